@@ -1,0 +1,177 @@
+"""Space-time control bases: which modes a control may use, and in which order.
+
+A mode ``(field, k, time, l, space)`` is the function ``time(omega*k*t) * space(2*pi*l*y)``
+added to ``field`` (``"s"``, the active-stress potential s1, or ``"u"``, the chemical control
+u1 = mu1 * rho_tilde).  ``k >= 1`` is the temporal harmonic of ``omega``; ``l >= 1`` the spatial
+mode on the body ``y in [-1/2, 1/2]``.  ``l = 0`` is the spatially uniform chemical mode (space
+"cos" only), which lies outside the paper's admissible controls (eq. expansions1 asks for a zero
+spatial mean of mu) and is therefore off unless ``u_mean=True``.
+
+Coefficient order: field ("s" then "u"), then k, then time ("cos", "sin"), then l, then space
+("cos", "sin").  For ``Basis(L=1, K=1)`` this is the paper's eq. ansatz order
+``s_cc, s_cs, s_sc, s_ss, u_cc, u_cs, u_sc, u_ss`` (first letter time, second space).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+import pandas as pd
+
+OMEGA_PAPER = 4.0 * math.pi**2
+FIELDS = ("s", "u")
+TRIG = ("cos", "sin")
+
+
+def _positive_int(name, value, minimum):
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+        raise TypeError(f"{name} must be an integer, got {value!r}")
+    if value < minimum:
+        raise ValueError(f"{name} must be >= {minimum}, got {value}")
+    return int(value)
+
+
+@dataclass(frozen=True)
+class Basis:
+    """Spatial modes 1..L and temporal harmonics 1..K of omega, for the fields named.
+
+    Parameters
+    ----------
+    L : int
+        Highest spatial mode (``space(2*pi*l*y)``, l = 1..L).
+    K : int
+        Highest temporal harmonic (``time(k*omega*t)``, k = 1..K).
+    omega : float
+        Fundamental angular frequency; the period is ``T = 2*pi/omega``.  The paper uses
+        ``4*pi**2`` (so that omega equals the diffusive rate of mode l = 1).
+    u_mean : bool
+        Add the spatially uniform chemical mode l = 0 (an extension beyond eq. expansions1).
+    fields : {"su", "s", "u"}
+        Which controls the basis spans: both, mechanical only, chemical only.
+
+    Examples
+    --------
+    >>> Basis().size          # the paper's 8-coefficient ansatz, eq. ansatz
+    8
+    """
+
+    L: int = 1
+    K: int = 1
+    omega: float = OMEGA_PAPER
+    u_mean: bool = False
+    fields: str = "su"
+
+    def __post_init__(self):
+        object.__setattr__(self, "L", _positive_int("L", self.L, 0))
+        object.__setattr__(self, "K", _positive_int("K", self.K, 1))
+        if self.fields not in ("su", "s", "u"):
+            raise ValueError(f"fields must be 'su', 's' or 'u', got {self.fields!r}")
+        omega = float(self.omega)
+        if not (math.isfinite(omega) and omega > 0):
+            raise ValueError(f"omega must be a positive finite number, got {self.omega!r}")
+        object.__setattr__(self, "omega", omega)
+        if not isinstance(self.u_mean, (bool, np.bool_)):
+            raise TypeError(f"u_mean must be True or False, got {self.u_mean!r}")
+        object.__setattr__(self, "u_mean", bool(self.u_mean))
+        if self.u_mean and "u" not in self.fields:
+            raise ValueError("u_mean=True needs the chemical field: fields must contain 'u'")
+        if self.L == 0 and not self.u_mean:
+            raise ValueError("L must be >= 1 (L = 0 is allowed only with u_mean=True)")
+
+    # --- layout -------------------------------------------------------------------------
+    @cached_property
+    def _table(self):
+        rows = []
+        for field in self.fields:
+            for k in range(1, self.K + 1):
+                for time in TRIG:
+                    if field == "u" and self.u_mean:
+                        rows.append((field, k, time, 0, "cos"))
+                    for l in range(1, self.L + 1):
+                        for space in TRIG:
+                            rows.append((field, k, time, l, space))
+        return rows
+
+    @property
+    def size(self) -> int:
+        """Number of coefficients."""
+        return len(self._table)
+
+    @property
+    def labels(self) -> pd.DataFrame:
+        """One row per coefficient, in order: field, k, time, l, space."""
+        return pd.DataFrame(self._table, columns=["field", "k", "time", "l", "space"])
+
+    @property
+    def period(self) -> float:
+        return 2.0 * math.pi / self.omega
+
+    @cached_property
+    def index_arrays(self):
+        """Integer arrays (field, k, time, l, space) per coefficient; 0/1 for names."""
+        t = self._table
+        return (
+            np.array([FIELDS.index(r[0]) for r in t]),
+            np.array([r[1] for r in t]),
+            np.array([TRIG.index(r[2]) for r in t]),
+            np.array([r[3] for r in t]),
+            np.array([TRIG.index(r[4]) for r in t]),
+        )
+
+    def index(self, field, k, time, l, space) -> int:
+        """Position of one mode in the coefficient vector (KeyError if absent)."""
+        try:
+            return self._positions[(field, k, time, l, space)]
+        except KeyError:
+            raise KeyError(f"mode {(field, k, time, l, space)} is not in {self.describe()}") from None
+
+    @cached_property
+    def _positions(self):
+        return {row: i for i, row in enumerate(self._table)}
+
+    @property
+    def extension(self) -> bool:
+        """True if the basis leaves the paper's admissible controls (uniform chemical mode)."""
+        return self.u_mean
+
+    def describe(self) -> str:
+        """Short text such as ``'su L=1 K=1 omega=39.4784'``; extensions say so."""
+        text = f"{self.fields} L={self.L} K={self.K} omega={self.omega:.6g}"
+        if self.u_mean:
+            text += " +u_mean (extension: uniform chemical mode, outside eq. expansions1)"
+        return text
+
+    def to_dict(self) -> dict:
+        return {"L": self.L, "K": self.K, "omega": self.omega, "u_mean": self.u_mean,
+                "fields": self.fields}
+
+    @classmethod
+    def from_dict(cls, d) -> "Basis":
+        return cls(L=int(d["L"]), K=int(d["K"]), omega=float(d["omega"]),
+                   u_mean=bool(d.get("u_mean", False)), fields=str(d.get("fields", "su")))
+
+    @cached_property
+    def synthesis(self):
+        """Complex synthesis matrix G, shape (2, K, 2L+1, size).
+
+        ``A = G @ x`` gives the complex amplitudes of a real field,
+        ``field(t, y) = Re sum_k e^{i k omega t} sum_{l=-L..L} A[f, k-1, l+L] e^{2 pi i l y}``,
+        with f = 0 for s and 1 for u.  For one (k, l >= 1) block with coefficients
+        (cc, cs, sc, ss) = (a, b, c, d): ``A_{+l} = ((a - d) - i(b + c))/2`` and
+        ``A_{-l} = ((a + d) + i(b - c))/2``; for l = 0, ``A_0 = cc - i sc``.
+        """
+        f, k, tm, l, sp = self.index_arrays
+        G = np.zeros((2, self.K, 2 * self.L + 1, self.size), dtype=complex)
+        # weights for (time, space) = (cos,cos), (cos,sin), (sin,cos), (sin,sin)
+        plus = {(0, 0): 0.5, (0, 1): -0.5j, (1, 0): -0.5j, (1, 1): -0.5}
+        minus = {(0, 0): 0.5, (0, 1): 0.5j, (1, 0): -0.5j, (1, 1): 0.5}
+        for i in range(self.size):
+            if l[i] == 0:
+                G[f[i], k[i] - 1, self.L, i] += 1.0 if tm[i] == 0 else -1.0j
+            else:
+                G[f[i], k[i] - 1, self.L + l[i], i] += plus[(tm[i], sp[i])]
+                G[f[i], k[i] - 1, self.L - l[i], i] += minus[(tm[i], sp[i])]
+        G.setflags(write=False)
+        return G

@@ -1,0 +1,148 @@
+"""``evaluate``: cost, performance and amplitude of a control, and the result it returns."""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Callable, Optional
+
+import numpy as np
+
+from . import spectral
+from .control import Control, grid
+
+
+def check_lam(lam) -> float:
+    """lambda as a float; ValueError for negative, NaN or infinite values (eq. const_06: lam >= 0)."""
+    if isinstance(lam, (bool, np.bool_)):
+        raise TypeError(f"lam must be a real number, got {lam!r}")
+    try:
+        value = float(lam)
+    except (TypeError, ValueError):
+        raise TypeError(f"lam must be a real number, got {lam!r}") from None
+    if not math.isfinite(value) or value < 0:
+        raise ValueError(f"lam must be finite and >= 0, got {lam!r}")
+    return value
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """Weak-actuation functionals of one control at one lambda.
+
+    Attributes
+    ----------
+    P2 : float
+        Mean velocity at second order, ``-d_y <w2>`` at the seam (eq. perf_2).
+    C2_mech, C2_chem : float
+        ``<mean(d_y w1 d_y s1)>`` and ``lam <mean(u1 (s1 + u1 - w1))>`` (eq. perf1).
+    amplitude : float
+        ``<mean(f1**2 + u1**2)>`` (eq. ineq_const), f1 = -d_y s1.
+    lam : float
+    method : str
+    grid : tuple or None
+        (Nt, Ny) of the finite-difference grid, or ``(None, Ny)`` for the spectral solver.
+    error_estimate : float
+        Bound on the absolute error of P2, C2_mech, C2_chem divided by the amplitude
+        (0 for the exact spectral solver, round-off aside).
+    """
+
+    P2: float
+    C2_mech: float
+    C2_chem: float
+    amplitude: float
+    lam: float
+    method: str
+    grid: tuple
+    error_estimate: float = 0.0
+    control: Optional[Control] = field(default=None, repr=False, compare=False)
+    _fields: Optional[Callable[..., Any]] = field(default=None, repr=False, compare=False)
+
+    @property
+    def C2(self) -> float:
+        """Total cost C2 = C2_mech + C2_chem (eq. perf1)."""
+        return self.C2_mech + self.C2_chem
+
+    def V1(self, Nt=128):
+        """``(t, V1)``: first-order edge velocity over one period (eq. first_order_bc)."""
+        return self._fields("V1", Nt=Nt)
+
+    def w1(self, Nt=64, Ny=64):
+        """``(t, y, w1)``: the first-order field on a grid, shape (Nt, Ny)."""
+        return self._fields("w1", Nt=Nt, Ny=Ny)
+
+    def w2_mean(self, Ny=128):
+        """``(y, <w2>)``: the time-averaged second-order field (eq. second_order_aver); at
+        lam = 0 its spatial mean is set to zero (it is not determined there)."""
+        return self._fields("w2", Ny=Ny)
+
+    def as_dict(self) -> dict:
+        return dict(P2=self.P2, C2=self.C2, C2_mech=self.C2_mech, C2_chem=self.C2_chem,
+                    amplitude=self.amplitude, lam=self.lam, method=self.method,
+                    error_estimate=self.error_estimate)
+
+
+def evaluate(ctrl: Control, lam, method: str = "spectral", **options) -> Evaluation:
+    """Cost C2 (eq. perf1), performance P2 (eqs. second_order_aver, perf_2) and amplitude of a
+    control at turnover ratio ``lam``.
+
+    Parameters
+    ----------
+    ctrl : Control
+    lam : float >= 0
+    method : {"spectral", "fd"}
+        "spectral" is exact for the (band-limited) control; "fd" is the finite-difference
+        solver, with ``tol=`` or an explicit ``grid=(Nt, Ny)``.
+
+    Examples
+    --------
+    >>> import gaitsearch as gs
+    >>> ev = gs.evaluate(gs.limits.travelling_wave(), 0.0)
+    >>> round(ev.P2 * 4 * 3.141592653589793, 12), round(ev.C2, 12), round(ev.amplitude, 12)
+    (1.0, 0.5, 1.0)
+    """
+    if not isinstance(ctrl, Control):
+        raise TypeError(f"ctrl must be a gaitsearch.Control, got {type(ctrl).__name__}")
+    lam = check_lam(lam)
+    if method == "spectral":
+        if options:
+            raise TypeError(f"method='spectral' takes no options, got {sorted(options)}")
+        return evaluate_spectral(ctrl, lam)
+    if method == "fd":
+        try:
+            from .fd import evaluate_fd
+        except ImportError:  # pragma: no cover - until the FD solver lands
+            raise NotImplementedError("method='fd' is not available in this version") from None
+        return evaluate_fd(ctrl, lam, **options)
+    raise ValueError(f"method must be 'spectral' or 'fd', got {method!r}")
+
+
+def evaluate_spectral(ctrl: Control, lam: float) -> Evaluation:
+    """The exact spectral evaluation (see :mod:`gaitsearch.spectral`)."""
+    S, U = spectral.spectra_of(ctrl)
+    out = spectral.evaluate_spectra(S, U, ctrl.omega, lam)
+    Ny = out["Ny"]
+    return Evaluation(
+        P2=float(out["P2"]), C2_mech=float(out["C2_mech"]), C2_chem=float(out["C2_chem"]),
+        amplitude=float(out["amplitude"]), lam=lam, method="spectral", grid=(None, Ny),
+        control=ctrl, _fields=lambda what, **kw: _spectral_fields(ctrl, out, lam, what, **kw))
+
+
+def _spectral_fields(ctrl, out, lam, what, Nt=None, Ny=None):
+    K = ctrl.basis.K
+    ks = np.arange(1, K + 1)
+    Nf = out["Ny"]
+    ls, q = spectral.wavenumbers(Nf)
+    if what == "V1":
+        t, _ = grid(Nt, 1, ctrl.period)
+        return t, np.real(np.exp(1j * ctrl.omega * np.outer(t, ks)) @ out["V"])
+    if what == "w1":
+        t, y = grid(Nt, Ny, ctrl.period)
+        field = np.exp(1j * ctrl.omega * np.outer(t, ks)) @ out["W"] @ np.exp(1j * np.outer(q, y))
+        return t, y, np.real(field)
+    if what == "w2":
+        _, y = grid(1, Ny, 1.0)
+        Rhat = out["Rhat"]
+        What = np.zeros_like(Rhat)
+        nz = (ls != 0) | (lam > 0)
+        What[nz] = Rhat[nz] / (q[nz] ** 2 + lam)
+        return y, np.real(np.exp(1j * np.outer(y, q)) @ What)
+    raise ValueError(what)

@@ -1,0 +1,77 @@
+"""Closed-form limits of the paper and the travelling/standing order parameter.
+
+* lambda -> 0 (section V, eq. TW_actuation_no_turnover with PAPER-NOTES item 1): the travelling
+  wave ``s1 = (sqrt(2)/(2 pi)) sin(2 pi (2 pi t - y))`` has amplitude 1, C2 = 1/2 and
+  ``P2 = 1/(4 pi)``.
+* lambda -> infinity (section VI, eq. protocols_inf_lambda, times sqrt(2) per PAPER-NOTES item 2):
+  a standing wave with amplitude 1, C2 -> 1/2 and
+  ``P2 -> 1/(1/pi + 12 pi - 4 sqrt(1 + 8 pi^2))`` = 0.444447, approached from below.
+* theta (section VIII, PAPER-NOTES item 10): for the 2x2 block S of s1 coefficients of one
+  (k, l) (rows time cos/sin, columns space cos/sin), ``theta = 1 - sigma_max(S)/|S|_F``:
+  1 - 1/sqrt(2) for a pure travelling wave, 0 for a standing wave.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .basis import OMEGA_PAPER, Basis
+from .control import Control
+
+P2_slow_turnover = 1.0 / (4.0 * math.pi)
+P2_fast_turnover = 1.0 / (1.0 / math.pi + 12.0 * math.pi - 4.0 * math.sqrt(1.0 + 8.0 * math.pi**2))
+THETA_TRAVELLING = 1.0 - 1.0 / math.sqrt(2.0)
+
+
+def travelling_wave(basis: Basis | None = None, phase: float = 0.0) -> Control:
+    """The lambda -> 0 optimum ``s1 = a sin(omega t - 2 pi y + phase)``, ``a = sqrt(2)/(2 pi)``,
+    ``u1 = 0``, in ``basis`` (default: the paper's ansatz at omega = 4 pi^2).
+
+    It moves towards +y with ``P2 = 1/(4 pi)``, C2 = 1/2 and amplitude 1 at lambda = 0 when
+    omega = 4 pi^2 (PAPER-NOTES item 1)."""
+    basis = basis or Basis()
+    a = math.sqrt(2.0) / (2.0 * math.pi)
+    # sin(wt - qy + p) = cos p (sin wt cos qy - cos wt sin qy) + sin p (cos wt cos qy + sin wt sin qy)
+    rows = [("s", 1, "sin", 1, "cos", a * math.cos(phase)), ("s", 1, "cos", 1, "sin", -a * math.cos(phase)),
+            ("s", 1, "cos", 1, "cos", a * math.sin(phase)), ("s", 1, "sin", 1, "sin", a * math.sin(phase))]
+    return Control.from_modes(rows, basis.omega).in_basis(basis)
+
+
+def standing_wave(basis: Basis | None = None) -> Control:
+    """The lambda -> infinity optimum of eq. protocols_inf_lambda, normalised to amplitude 1
+    (the printed protocol times sqrt(2), PAPER-NOTES item 2):
+    ``(u1, s1) = phi(t) (A_u, A_s) sin(pi (1/4 - 2 y))``, ``phi = 2 sin(4 pi^2 t)``."""
+    basis = basis or Basis()
+    pi = math.pi
+    r = math.sqrt(1 + 8 * pi**2)
+    num = math.sqrt(1 + 4 * pi * (pi + 8 * pi**3 - r))
+    A_u = num / (math.sqrt(2) * (1 + 4 * pi**2) * (4 * pi - r))
+    A_s = num / (-2 * math.sqrt(2) * pi * (1 + 4 * pi**2))
+    # sin(pi/4 - 2 pi y) = (cos 2 pi y - sin 2 pi y)/sqrt(2); phi = sqrt(2) * sqrt(2) sin(w t)
+    c = 2.0 / math.sqrt(2.0)
+    rows = []
+    for field, A in (("s", A_s), ("u", A_u)):
+        rows += [(field, 1, "sin", 1, "cos", c * A), (field, 1, "sin", 1, "sin", -c * A)]
+    return Control.from_modes(rows, OMEGA_PAPER).in_basis(basis)
+
+
+def block(ctrl: Control, k: int = 1, l: int = 1, field: str = "s") -> np.ndarray:
+    """2x2 coefficient block of one (k, l): rows time (cos, sin), columns space (cos, sin)."""
+    b = ctrl.basis
+    return np.array([[ctrl.coeffs[b.index(field, k, tm, l, sp)] for sp in ("cos", "sin")]
+                     for tm in ("cos", "sin")])
+
+
+def theta_of_block(S) -> float:
+    """``1 - sigma_max(S)/|S|_F`` for a 2x2 block (NaN for a zero block: no wave to classify)."""
+    S = np.asarray(S, dtype=float)
+    norm = np.linalg.norm(S)
+    if norm == 0:
+        return float("nan")
+    return float(1.0 - np.linalg.svd(S, compute_uv=False)[0] / norm)
+
+
+def theta(ctrl: Control, k: int = 1, l: int = 1, field: str = "s") -> float:
+    """The order parameter of section VIII from the (k, l) block of s1 (or of u1)."""
+    return theta_of_block(block(ctrl, k, l, field))
