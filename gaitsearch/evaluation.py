@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass, field
 from typing import Any, Callable, Optional
 
@@ -13,12 +14,9 @@ from .control import Control, grid
 
 def check_lam(lam) -> float:
     """lambda as a float; ValueError for negative, NaN or infinite values (eq. const_06: lam >= 0)."""
-    if isinstance(lam, (bool, np.bool_)):
+    if isinstance(lam, (bool, np.bool_)) or not isinstance(lam, numbers.Real):
         raise TypeError(f"lam must be a real number, got {lam!r}")
-    try:
-        value = float(lam)
-    except (TypeError, ValueError):
-        raise TypeError(f"lam must be a real number, got {lam!r}") from None
+    value = float(lam)
     if not math.isfinite(value) or value < 0:
         raise ValueError(f"lam must be finite and >= 0, got {lam!r}")
     return value

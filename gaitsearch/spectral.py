@@ -118,6 +118,8 @@ def spectra_of(ctrl, Ny=None):
 def batch_spectra(basis, X, Ny=None):
     """FFT-ordered amplitudes (S, U), shape (n, K, Ny), for coefficient rows X (n, size)."""
     Ny = Ny or fft_size(basis.L)
-    A = np.einsum("fkli,ni->nfkl", basis.synthesis, np.asarray(X, dtype=float))
+    X = np.asarray(X, dtype=float)
+    G = basis.synthesis
+    A = (X @ G.reshape(-1, G.shape[-1]).T).reshape((X.shape[0],) + G.shape[:-1])
     A = to_fft_order(A, Ny)
     return A[:, 0], A[:, 1]
