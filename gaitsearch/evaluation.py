@@ -113,6 +113,17 @@ def evaluate(ctrl: Control, lam, method: str = "spectral", **options) -> Evaluat
     raise ValueError(f"method must be 'spectral' or 'fd', got {method!r}")
 
 
+def scale_to_cost(ctrl: Control, lam, cost: float = 0.5, method: str = "spectral", **options):
+    """The control rescaled to ``C2 = cost`` (exact: C2 is quadratic).
+
+    ValueError for a zero control or one whose cost is not positive (it cannot be normalised)."""
+    ev = evaluate(ctrl, lam, method, **options)
+    if not ev.C2 > 0:
+        raise ValueError(f"cannot rescale to C2 = {cost}: this control has C2 = {ev.C2!r} "
+                         "(a zero control, or one that costs nothing at this lambda)")
+    return ctrl.scaled(math.sqrt(cost / ev.C2))
+
+
 def evaluate_spectral(ctrl: Control, lam: float) -> Evaluation:
     """The exact spectral evaluation (see :mod:`gaitsearch.spectral`)."""
     S, U = spectral.spectra_of(ctrl)

@@ -64,11 +64,13 @@ def block(ctrl: Control, k: int = 1, l: int = 1, field: str = "s") -> np.ndarray
 
 
 def theta_of_block(S) -> float:
-    """``1 - sigma_max(S)/|S|_F`` for a 2x2 block (NaN for a zero block: no wave to classify)."""
+    """``1 - sigma_max(S)/|S|_F`` for a 2x2 block; ValueError for a zero block (no wave)."""
     S = np.asarray(S, dtype=float)
+    if S.shape != (2, 2) or not np.all(np.isfinite(S)):
+        raise ValueError(f"theta needs a finite 2x2 block, got {S!r}")
     norm = np.linalg.norm(S)
     if norm == 0:
-        return float("nan")
+        raise ValueError("theta is undefined for a zero block: there is no wave to classify")
     return float(1.0 - np.linalg.svd(S, compute_uv=False)[0] / norm)
 
 

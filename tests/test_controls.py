@@ -164,3 +164,17 @@ def test_units():
     assert gs.units.dimensional_velocity(0.1, 0.2, E=1.5, xi=2.0, L=0.5) == pytest.approx(0.04 * 0.1 * 1.5 / 1.0)
     with pytest.raises(ValueError, match="xi"):
         gs.units.lam_from_dimensional(xi=0.0, psi_tilde=1.0, L=1.0, nu=1.0, E=1.0)
+
+
+def test_zero_controls_are_refused_where_normalised():
+    zero = gs.Control(gs.Basis(), np.zeros(8))
+    with pytest.raises(ValueError, match="zero"):
+        gs.limits.theta(zero)
+    with pytest.raises(ValueError, match="C2"):
+        gs.evaluation.scale_to_cost(zero, 1.0)
+    # a chemical-only control costs nothing at lam = 0 (PAPER-NOTES item 6)
+    chem = gs.Control(gs.Basis(fields="u"), np.ones(4))
+    with pytest.raises(ValueError, match="costs nothing"):
+        gs.evaluation.scale_to_cost(chem, 0.0)
+    c = gs.evaluation.scale_to_cost(gs.Control(gs.Basis(), np.arange(8.0)), 3.0)
+    assert gs.evaluate(c, 3.0).C2 == pytest.approx(0.5, rel=1e-14)
