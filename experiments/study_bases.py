@@ -1,0 +1,131 @@
+"""The study: does the ansatz optimum survive in richer control spaces?
+
+For bases of the paper's admissible space (no uniform mode) with L in {1, 2, 4, 8, 16, 32}
+(K in {1, 2, 3} for L <= 8, K = 1 above) at omega = 4 pi^2, on a log grid of lambda from 1e-2 to
+1e5, computes the certified optimum (``gs.optimize``) and the best gait found by the default
+search strategy (``gs.random_search``, 10,000 evaluations through the quadratic forms), with
+their costs, theta and travelling fractions.
+
+Writes ``data/study_bases.csv`` (one row per basis and lambda), ``data/study_bases_summary.csv``
+(L-convergence at fixed lambda, gain over the ansatz, dip and transition per basis) and
+``data/study_bases.png``.  Resolution (``GAITSEARCH_RESOLUTION``): ``full`` is the grid above
+(25 lambdas); ``quick`` uses 9 lambdas and L <= 16.
+Run: ``python experiments/study_bases.py``.
+"""
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+
+import gaitsearch as gs  # noqa: E402
+from gaitsearch.cli import resolution  # noqa: E402
+from gaitsearch.optimize import optimize  # noqa: E402
+from gaitsearch.provenance import stamp  # noqa: E402
+from gaitsearch.search import random_search, wave_measures  # noqa: E402
+
+OUT = Path(__file__).resolve().parents[1] / "data"
+SEED = 20261213
+
+
+def bases(level):
+    Ls = [1, 2, 4, 8, 16, 32] if level == "full" else [1, 2, 4, 8, 16]
+    out = [(L, K) for L in Ls if L <= 8 for K in (1, 2, 3)]
+    out += [(L, 1) for L in Ls if L > 8]
+    return out
+
+
+def main():
+    level = resolution()
+    lams = np.logspace(-2, 5, 25 if level == "full" else 9)
+    n_search = 10_000
+    rows = []
+    seeds = np.random.SeedSequence(SEED).generate_state(len(lams) * 64)
+    for bi, (L, K) in enumerate(bases(level)):
+        basis = gs.Basis(L=L, K=K)
+        for li, lam in enumerate(lams):
+            g = optimize(basis, lam)
+            seed = int(seeds[li * 64 + bi])
+            table = random_search(basis, lam, n_search, seed=seed)
+            best = table.iloc[0]
+            rows.append(dict(
+                L=L, K=K, size=basis.size, lam=lam, P2_opt=g.P2, upper_bound=g.upper_bound,
+                gap_certificate=g.gap, C2_mech=g.C2_mech, C2_chem=g.C2_chem,
+                amplitude=g.amplitude, case=g.case, **wave_measures(g.control),
+                P2_search=best.P2, search_gap=(g.P2 - best.P2) / g.P2,
+                search_evaluations=table.attrs["n_evaluations"],
+                search_acceptance=table.attrs["acceptance_rate"],
+                search_feasible_map=table.attrs["feasible_map"], search_seed=seed,
+                search_theta=best.theta, search_travelling_s=best.travelling_s,
+                coeffs=gs.search.json.dumps(g.control.coeffs.tolist()),
+                seconds_optimize=g.seconds))
+        print(f"L={L:2d} K={K}: P2* from {rows[-len(lams)]['P2_opt']:.4f} to {rows[-1]['P2_opt']:.4f}; "
+              f"worst search gap {max(r['search_gap'] for r in rows[-len(lams):]):.2e}", flush=True)
+    table = pd.DataFrame(rows)
+    # the search never beats the certificate by more than the round-off of the forms
+    assert np.all(table.P2_search <= table.upper_bound + 1e-12), "search above the bound"
+    OUT.mkdir(exist_ok=True)
+    stamp(table, OUT / "study_bases.csv", script=__file__,
+          params=dict(level=level, lams=lams.tolist(), bases=bases(level), n_search=n_search,
+                      omega=gs.OMEGA_PAPER, cost=0.5, amplitude=1.0), seeds=dict(root=SEED))
+    summary = summarise(table)
+    stamp(summary, OUT / "study_bases_summary.csv", script=__file__, params=dict(level=level))
+    with pd.option_context("display.width", 160, "display.max_rows", 200):
+        print(summary.to_string(index=False))
+    figure(table, OUT / "study_bases.png")
+
+
+def summarise(table):
+    """Per lambda: the ansatz optimum, the best over all bases, the L-sequence at K = 1 and
+    whether it has settled to 1% (relative change between the two largest L)."""
+    rows = []
+    k1 = table[table.K == 1]
+    Lmax = k1.L.max()
+    Lprev = sorted(k1.L.unique())[-2]
+    for lam, grp in table.groupby("lam"):
+        ansatz = float(grp[(grp.L == 1) & (grp.K == 1)].P2_opt.iloc[0])
+        best = grp.loc[grp.P2_opt.idxmax()]
+        g1 = k1[k1.lam == lam].set_index("L").P2_opt
+        change = abs(g1[Lmax] - g1[Lprev]) / abs(g1[Lmax])
+        rows.append(dict(lam=lam, P2_ansatz=ansatz, P2_best=best.P2_opt, best_L=int(best.L),
+                         best_K=int(best.K), gain_over_ansatz=best.P2_opt / ansatz - 1,
+                         **{f"P2_L{L}_K1": g1[L] for L in g1.index},
+                         L_change_last=change, L_settled_1pct=bool(change < 0.01),
+                         theta_best=best.theta, travelling_s_best=best.travelling_s,
+                         worst_search_gap=grp.search_gap.max()))
+    return pd.DataFrame(rows)
+
+
+def figure(table, path):
+    fig, axes = plt.subplots(1, 3, figsize=(16, 4.6))
+    ax = axes[0]
+    for (L, K), grp in table.groupby(["L", "K"]):
+        if K == 1 or L == 8:
+            ax.semilogx(grp.lam, grp.P2_opt, label=f"L={L}, K={K}", lw=1.4 if K == 1 else 0.8,
+                        ls="-" if K == 1 else "--")
+    ax.axhline(gs.limits.P2_slow_turnover, color="k", ls=":", lw=0.8)
+    ax.axhline(gs.limits.P2_fast_turnover, color="k", ls=":", lw=0.8)
+    ax.set(xlabel="lambda", ylabel="certified optimal P2", title="optimum by basis (omega = 4 pi^2)")
+    ax.legend(fontsize=7)
+    ax = axes[1]
+    for L, grp in table[table.K == 1].groupby("L"):
+        ax.semilogx(grp.lam, grp.travelling_s, label=f"L={L}")
+    ax.set(xlabel="lambda", ylabel="travelling fraction of s1 (optimum)",
+           title="travelling (1) to standing (0)")
+    ax.legend(fontsize=7)
+    ax = axes[2]
+    for L, grp in table.groupby("L"):
+        ax.loglog(grp.lam, np.maximum(grp.search_gap, 1e-16), ".", label=f"L={L}")
+    ax.set(xlabel="lambda", ylabel="(P2* - P2 search)/P2*",
+           title="default search, 10,000 evaluations")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+if __name__ == "__main__":
+    main()

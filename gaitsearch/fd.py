@@ -1,0 +1,704 @@
+"""Finite-difference solvers of the first- and second-order weak-actuation problems.
+
+The time-periodic solution is computed directly on the periodic space-time grid
+``t_n = n T/Nt``, ``y_j = -1/2 + j/Ny`` (API.md), with node ``j = 0`` at the seam.
+
+First order (eq. first_order, with eq. first_order_bc)
+    The unknown is ``z = w1 - s1 - u1`` (the large-lambda balance of section VII,
+    PAPER-NOTES item 3), which solves ``d_t z - d_yy z + lam z = -d_t u1 + d_yy (s1 + u1)``: it
+    is small when lam is large, so ``lam (s1 + u1 - w1) = -lam z`` is formed without
+    cancellation.  Space: the 3-point Laplacian ``(z[j-1] - 2 z[j] + z[j+1]) / h^2``.  Time: the
+    periodic trapezoidal rule (Crank-Nicolson on a circle),
+    ``(z_n - z_{n-1})/dt + A (z_n + z_{n-1})/2 = ...`` for every term, including
+    ``-d_t u1 -> -(u_n - u_{n-1})/dt``.  The system is circulant in time, so the temporal DFT
+    diagonalises it exactly: frequency k of the grid sees the exact resolvent of the spatial
+    operator at the warped frequency ``Om_k = (2/dt) tan(pi k/Nt)`` (the bilinear map),
+
+        (i Om_k + lam - D2) z_k = -i Om_k u_k + D2 (s_k + u_k),
+
+    one complex periodic tridiagonal system per frequency, solved in a Numba kernel
+    (:func:`gaitsearch.fd_kernels.solve_periodic`).  Because ``Re(i Om_k + lam - D2) >= 0`` for
+    every k, the discrete response never exceeds ``|forcing| / max(lam, |Om_k|)``: there is no
+    amplification or oscillation however large ``dt lam`` or ``dt/h^2`` are, and at the Nyquist
+    frequency of an even Nt the rule gives ``w1 = s1`` (z = -u1), the limit ``Om -> infinity``.
+    Errors are ``O(dt^2 + h^2)`` with expansions in even powers of dt and h.
+
+Cost and amplitude (eqs. perf1, ineq_const)
+    ``C2_mech = <mean(D w1 D s1)>`` with the forward difference D at the half points (the form
+    that sums by parts to the 3-point Laplacian), ``C2_chem = -lam <mean(u1 z)>``,
+    ``amplitude = <mean((D s1)^2 + u1^2)>``.  Time means of products are exact grid means,
+    computed by the discrete Parseval identity from the temporal DFT.
+
+Second order (eqs. second_order_aver, perf_2)
+    ``R = <(D w1 + V1) D(z + u1)> + (lam/2) <(z + u1)(u1 + 3 z)>`` (the right-hand side in terms
+    of z, see :mod:`gaitsearch.spectral`); the first product is formed at the half points and
+    averaged to the nodes, ``V1 = -(w1[1] - w1[-1])/(2h)`` is the central difference across the
+    seam.  ``<w2>`` is the periodic solution of ``-(W[j-1] - 2W[j] + W[j+1])/h^2 + lam W = R``
+    and ``P2 = -(W[1] - W[-1])/(2h)``, the second-order central difference at the seam.  With
+    the half-point form, the discrete solvability condition at lam = 0 holds to round-off
+    (``sum_j R_j = 0``, the discrete image of ``<d_t (z + u1)^2> = 0``); P2 never depends on the
+    mean of R nor on the gauge of ``<w2>``: it is computed from the Dirichlet problem with
+    ``W(seam) = 0``, whose seam difference equals the periodic one because the homogeneous
+    solution is symmetric about the seam.  The matrix ``tridiag(-1, 2 + lam h^2, -1)`` is an
+    M-matrix, so for lam up to 1e12 (a layer of width lam**-0.5 at the seam when R is not
+    smooth across it) the discrete solution obeys the maximum principle: no spurious
+    oscillation, ``min(R)/lam <= W <= max(R)/lam``.
+
+Resolution
+    ``grid=(Nt, Ny)`` evaluates on one grid (``error_estimate`` from the grid halved in both
+    directions).  ``tol=...`` chooses the first grid from the control's modes (Nt > 2K for the
+    temporal DFT, Ny > 4L so that the quadratic products do not alias; lambda and omega need no
+    extra resolution for band-limited controls, whose discrete solution has no layers), doubles
+    Nt and Ny together (dt proportional to h) and extrapolates, Richardson with orders read off
+    the data (:func:`_extrapolate`), until its own estimate of the error of P2, C2_mech and
+    C2_chem, divided by the amplitude, meets tol (and the amplitude's own estimate too).  For a
+    modal control the expansion is in even powers (the discrete solution is analytic in h^2 and
+    dt^2), checked column by column on the observed ratios; for sampled functions every order
+    must be confirmed by two ratios, a leading first-order term (point-sampled jumps) is removed
+    once and nothing assumed beyond it, and without a confirmed order the estimate is a
+    first-order envelope of the last differences.  A tol the budget ``max_points`` (Nt * Ny)
+    cannot reach raises ValueError.  The fields ``V1``, ``w1``, ``<w2>`` of the result are those
+    of the finest grid (not extrapolated).
+
+For a modal :class:`~gaitsearch.control.Control` the temporal DFT of its samples on a grid with
+``Nt > 2K`` is known in closed form (nonzero at frequencies 1..K only), so only those K systems
+are solved: the result is the exact solution of the (Nt, Ny) space-time difference equations at
+a cost independent of Nt.  Sampled arrays (any function, smooth or not) go through an FFT in t
+and every frequency is solved.
+
+Public functions: :func:`evaluate_fd` (what ``gs.evaluate(ctrl, lam, method="fd")`` calls),
+:func:`evaluate_sampled` (arrays s1, u1 on a grid), :func:`evaluate_functions` (callables,
+sampled on the grids the tolerance needs), :func:`evaluate_batch` (rows of a coefficient
+matrix, one kernel call), :func:`quadratic_parts` (the FD quadratic forms for
+:mod:`gaitsearch.forms`).
+"""
+from __future__ import annotations
+
+import math
+from functools import lru_cache
+
+import numpy as np
+
+from . import fd_kernels as K_
+from .basis import Basis
+from .control import Control, grid as std_grid
+from .evaluation import Evaluation, check_lam
+
+__all__ = ["evaluate_fd", "evaluate_sampled", "evaluate_functions", "evaluate_batch",
+           "quadratic_parts", "warped_frequencies", "DEFAULT_TOL", "MAX_POINTS"]
+
+DEFAULT_TOL = 1e-6
+"""Tolerance used when neither ``grid`` nor ``tol`` is given."""
+
+MAX_POINTS = 2**22
+"""Default grid budget: the largest ``Nt * Ny`` a tolerance-driven evaluation may use."""
+
+_NAMES = ("P2", "C2_mech", "C2_chem", "amplitude")
+
+SCHEME_ORDER = K_.SCHEME_ORDER
+"""Order of the discretisation in h and dt (both expansions are in even powers)."""
+
+
+# --------------------------------------------------------------------------------------------
+# validation
+# --------------------------------------------------------------------------------------------
+def _check_int(name, v, minimum):
+    if isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, np.integer)):
+        raise ValueError(f"{name} must be an integer, got {v!r}")
+    if v < minimum:
+        raise ValueError(f"{name} must be >= {minimum}, got {v}")
+    return int(v)
+
+
+def _check_grid(grid, K=None, L=None):
+    """(Nt, Ny) as ints; ValueError for a malformed grid or one too coarse for the control."""
+    try:
+        Nt, Ny = grid
+    except (TypeError, ValueError):
+        raise ValueError(f"grid must be a pair (Nt, Ny) of integers, got {grid!r}") from None
+    Nt = _check_int("grid Nt", Nt, 3)
+    Ny = _check_int("grid Ny", Ny, 4)
+    if K is not None and Nt <= 2 * K:
+        raise ValueError(f"grid Nt = {Nt} must exceed 2K = {2 * K}: the control's highest "
+                         f"harmonic K = {K} must lie below the temporal Nyquist frequency")
+    if L is not None and Ny <= 2 * L:
+        raise ValueError(f"grid Ny = {Ny} must exceed 2L = {2 * L}: the samples must resolve "
+                         f"the control's highest spatial mode L = {L}")
+    return Nt, Ny
+
+
+def _check_tol(tol):
+    try:
+        t = float(tol)
+    except (TypeError, ValueError):
+        raise ValueError(f"tol must be a positive number, got {tol!r}") from None
+    if not (math.isfinite(t) and t > 0):
+        raise ValueError(f"tol must be positive and finite, got {tol!r}")
+    return t
+
+
+def _check_omega(omega):
+    try:
+        w = float(omega)
+    except (TypeError, ValueError):
+        raise ValueError(f"omega must be a positive number, got {omega!r}") from None
+    if not (math.isfinite(w) and w > 0):
+        raise ValueError(f"omega must be positive and finite, got {omega!r}")
+    return w
+
+
+def _grid_or_tol(grid, tol):
+    if grid is not None and tol is not None:
+        raise ValueError("give either grid=(Nt, Ny) or tol=..., not both")
+    if grid is None and tol is None:
+        tol = DEFAULT_TOL
+    return grid, (None if tol is None else _check_tol(tol))
+
+
+# --------------------------------------------------------------------------------------------
+# discretisation pieces
+# --------------------------------------------------------------------------------------------
+def warped_frequencies(omega, Nt, ks):
+    """``Om_k = (2/dt) tan(pi k/Nt)``, ``dt = 2 pi/(omega Nt)``: the frequency that the periodic
+    trapezoidal rule assigns to DFT frequency k (``inf`` at the Nyquist frequency k = Nt/2)."""
+    ks = np.asarray(ks, dtype=float)
+    Om = (omega * Nt / math.pi) * np.tan(math.pi * ks / Nt)
+    return np.where(2 * ks == Nt, np.inf, Om)
+
+
+@lru_cache(maxsize=128)
+def _modal_tables(basis: Basis, Nt: int, Ny: int):
+    """Arrays for :func:`gaitsearch.fd_kernels.modal_batch`: field, harmonic, temporal DFT
+    factor (1/2 for cos, -i/2 for sin), spatial samples ``cos/sin(2 pi l y_j)`` and the warped
+    frequencies of harmonics 1..K."""
+    f, k, tm, l, sp = basis.index_arrays
+    y = -0.5 + np.arange(Ny) / Ny
+    arg = 2 * np.pi * np.outer(l, y)
+    phi = np.where(sp[:, None] == 0, np.cos(arg), np.sin(arg))
+    tre = np.where(tm == 0, 0.5, 0.0)
+    tim = np.where(tm == 0, 0.0, -0.5)
+    Om = warped_frequencies(basis.omega, Nt, np.arange(1, basis.K + 1))
+    out = (np.ascontiguousarray(f, dtype=np.int64), np.ascontiguousarray(k, dtype=np.int64),
+           np.ascontiguousarray(tre), np.ascontiguousarray(tim), np.ascontiguousarray(phi),
+           np.ascontiguousarray(Om))
+    for a in out:
+        a.setflags(write=False)
+    return out
+
+
+def _modal_hat(basis, x, Nt, Ny):
+    """Temporal DFT (rfft/Nt) of a modal control's samples at frequencies 1..K: (Sh, Uh)."""
+    f, k, tre, tim, phi, Om = _modal_tables(basis, Nt, Ny)
+    Sh = np.zeros((basis.K, Ny), dtype=complex)
+    Uh = np.zeros((basis.K, Ny), dtype=complex)
+    for i in np.flatnonzero(x):
+        target = Sh if f[i] == 0 else Uh
+        target[k[i] - 1] += x[i] * (tre[i] + 1j * tim[i]) * phi[i]
+    return Sh, Uh, np.arange(1, basis.K + 1), Om
+
+
+def _run_modal(basis, X, lam, Nt, Ny):
+    """(n, 4) array of (P2, C2_mech, C2_chem, amplitude) on grid (Nt, Ny), one kernel call."""
+    f, k, tre, tim, phi, Om = _modal_tables(basis, Nt, Ny)
+    X = np.ascontiguousarray(X, dtype=np.float64)
+    out = np.empty((X.shape[0], 4))
+    K_.modal_batch(X, f, k, tre, tim, phi, Om, float(lam), 1.0 / Ny, out)
+    return out
+
+
+def _sampled_hat(s, u, Nt, Ny, omega):
+    """rfft/Nt of sampled arrays at frequencies 1..Nt//2 (the zero frequency must vanish)."""
+    Sh = np.fft.rfft(s, axis=0) / Nt
+    Uh = np.fft.rfft(u, axis=0) / Nt
+    for name, a, A in (("s", s, Sh), ("u", u, Uh)):
+        scale = max(float(np.abs(a).max()), np.finfo(float).tiny)
+        if np.abs(A[0]).max() > 1e-12 * scale:
+            raise ValueError(f"{name} has a nonzero time mean (controls have zero time mean, "
+                             "eq. expansions1): subtract its mean over t first")
+    ks = np.arange(1, Nt // 2 + 1)
+    return (np.ascontiguousarray(Sh[1:]), np.ascontiguousarray(Uh[1:]), ks,
+            warped_frequencies(omega, Nt, ks))
+
+
+def _weights(ks, Nt):
+    return np.where(2 * ks == Nt, 1.0, 2.0)
+
+
+def _solve_hat(Sh, Uh, ks, Om, Nt, Ny, lam):
+    """Run the single-control kernel; returns (values (4,), Z, R)."""
+    nk = Sh.shape[0]
+    Z = np.empty((nk, Ny), dtype=complex)
+    R = np.empty(Ny)
+    vals = K_.sampled_control(np.ascontiguousarray(Sh, dtype=complex),
+                              np.ascontiguousarray(Uh, dtype=complex),
+                              np.ascontiguousarray(Om, dtype=float),
+                              np.ascontiguousarray(_weights(ks, Nt)), float(lam), 1.0 / Ny, Z, R)
+    return np.array(vals), Z, R
+
+
+def _fields_from_hat(Sh, Uh, ks, Nt, Ny, omega, lam, Z, R, what):
+    """(t, V1), (t, y, w1) or (y, <w2>) on the grid from the DFT coefficients."""
+    t, y = std_grid(Nt, Ny, 2 * math.pi / omega)
+    h = 1.0 / Ny
+    W = Z + Sh + Uh
+
+    def synth(A):  # from coefficients at frequencies ks (rfft/Nt) to real samples
+        full = np.zeros((Nt // 2 + 1,) + A.shape[1:], dtype=complex)
+        full[ks] = A
+        return np.fft.irfft(full, n=Nt, axis=0) * Nt
+
+    if what == "V1":
+        V = -(W[:, 1] - W[:, -1]) / (2 * h)
+        return t, synth(V)
+    if what == "w1":
+        return t, y, synth(W)
+    if what == "w2":
+        g = (h * h) * R.astype(complex)
+        x = np.empty(Ny, dtype=complex)
+        cp = np.empty(Ny, dtype=complex)
+        e = np.empty(Ny, dtype=complex)
+        mu = complex(lam * h * h)
+        K_.solve_periodic(mu, g, x, cp, e)
+        w2 = x.real
+        mean = R.mean() / lam if lam > 0 else 0.0   # exact mean (summed rows) or the gauge
+        return y, w2 - w2.mean() + mean
+    raise ValueError(f"what must be 'V1', 'w1' or 'w2', got {what!r}")
+
+
+# --------------------------------------------------------------------------------------------
+# error estimation: Richardson extrapolation with detected orders
+# --------------------------------------------------------------------------------------------
+def _extrapolate(F, noise, smooth):
+    """Best value, absolute error estimate and order reached for one output, from its values
+    ``F[0..J]`` on grids refined by 2 in t and y (dt proportional to h).
+
+    Richardson extrapolation whose orders are read off the data: a column ``c_j`` with
+    differences ``D_j = c_j - c_{j-1}`` has order p when the ratios ``|D_{j-1}| / |D_j|`` are
+    within a factor ``2**0.3`` of ``2**p`` (differences of one sign); then
+    ``c_j + D_j / (2**p - 1)`` is the next column.
+
+    * ``smooth=True`` (a modal, band-limited control): the discrete solution is an analytic
+      function of h^2 and dt^2 once the grid resolves the control, so the orders must be the
+      even p = 2, 4, 6, ..., each checked on the last ratio of its column.  The value is the
+      last column's finest entry, the estimate ``|D_J| / (2**p - 1)`` for the last accepted p:
+      the error of the column before, which bounds that of the extrapolant for any ratio in
+      the accepted band (the residual is at most 0.11 |D_J| against the estimate |D_J|/3 at
+      p = 2).
+    * ``smooth=False`` (sampled data, possibly with jumps): orders are checked on the last two
+      ratios.  A confirmed order p >= 2 is treated as above; p = 1 (the energy of point-sampled
+      jumps) is removed once and nothing is assumed beyond it, because past its leading term
+      the expansion of sampled jumps depends on where they sit on the grid: the estimate is the
+      geometric tail ``2 |D'_J| / (r' - 1)`` of the extrapolated column when two of its ratios
+      agree (r' the smaller, above 2**1.7), else ``|D_J|``.  Without any confirmed order
+      (jumps off the grid points give an oscillating first-order error) the value is ``F[J]``
+      and the estimate ``2 max(|D_J|, |D_{J-1}|/2, |D_{J-2}|/4)``: a first-order envelope with
+      a safety factor 2, or infinity when the differences do not decrease.
+
+    Differences below the round-off level ``noise`` count as converged.
+    """
+    return K_.extrapolate(np.ascontiguousarray(F, dtype=np.float64), float(noise), bool(smooth))
+
+
+def _run_levels(level_fn, grid0, tol, max_points, smooth):
+    """Refine (Nt, Ny) by 2 until the estimate meets tol * amplitude; ValueError when the next
+    grid would exceed max_points.  level_fn(Nt, Ny) -> array (n, 4).  Returns
+    (best (n, 4), est_rel (n,), (Nt, Ny) finest, order (n, 4)).  ``smooth`` selects the
+    extrapolation rules of :func:`_extrapolate` (and 3 or 4 grids at least)."""
+    Nt, Ny = grid0
+    vals = []
+    need = 3 if smooth else 4
+    last = ""
+    while True:
+        if Nt * Ny > max_points:
+            if len(vals) < need:
+                last = (f"; only {len(vals)} grid(s) from {grid0} fit, and the estimate needs "
+                        f"{need}")
+            raise ValueError(f"tol={tol:g} is not reachable within the grid budget "
+                             f"max_points={max_points} (Nt*Ny){last}; the convergence may be "
+                             "only algebraic (non-smooth control) or the control may need more "
+                             "resolution: raise max_points or relax tol")
+        vals.append(np.asarray(level_fn(Nt, Ny), dtype=float))
+        if len(vals) >= need:
+            best, est_rel, order, amp_ok = _estimate_rows(vals, 1.0 / Ny, smooth, tol)
+            last = (f"; the finest affordable grid {(Nt, Ny)} gives an error estimate of "
+                    f"{float(np.max(est_rel)):.2e} of the amplitude")
+            # the amplitude normalises the tolerance: it must be converged to tol as well
+            if np.all(est_rel <= tol) and np.all(amp_ok):
+                return best, est_rel, (Nt, Ny), order
+        Nt, Ny = 2 * Nt, 2 * Ny
+
+
+def _estimate_rows(vals, h, smooth, tol=np.inf):
+    """Per row (control): extrapolated values (:func:`_extrapolate` on each output), est_rel =
+    the largest absolute estimate of P2, C2_mech, C2_chem divided by the (extrapolated)
+    amplitude, the orders reached per output, and whether the amplitude's own estimate meets
+    tol (relative).  The round-off level of each output on the finest grid is 256 ulps of
+    max(|value|, amplitude), times 1/h for P2 (a difference quotient of values of <w2> of the
+    size of the amplitude).  Compiled: :func:`gaitsearch.fd_kernels.estimate_rows`."""
+    V = np.ascontiguousarray(np.stack(vals), dtype=np.float64)      # (levels, n, 4)
+    n = V.shape[1]
+    best = np.empty((n, 4))
+    est_rel = np.empty(n)
+    order = np.empty((n, 4), dtype=np.int64)
+    amp_ok = np.empty(n, dtype=np.bool_)
+    K_.estimate_rows(V, float(h), bool(smooth), float(tol), best, est_rel, order, amp_ok)
+    return best, est_rel, order, amp_ok
+
+
+def _initial_grid(K, L):
+    """First grid of the tol-driven sequence: Nt > 2K (temporal DFT without aliasing) and
+    Ny > 4L (quadratic products without aliasing), powers of two, at least (8, 8)."""
+    Nt = max(8, 1 << int(math.ceil(math.log2(2 * K + 1))))
+    Ny = max(8, 1 << int(math.ceil(math.log2(4 * L + 1))))
+    return Nt, Ny
+
+
+def _effective_KL(basis, X):
+    """Highest harmonic and spatial mode carrying a nonzero coefficient in any row of X."""
+    f, k, tm, l, sp = basis.index_arrays
+    used = np.any(np.asarray(X) != 0, axis=0)
+    if not used.any():
+        return 1, 1
+    return int(k[used].max()), max(int(l[used].max()), 1)
+
+
+# --------------------------------------------------------------------------------------------
+# public API
+# --------------------------------------------------------------------------------------------
+def evaluate_fd(ctrl: Control, lam, *, grid=None, tol=None, max_points=MAX_POINTS,
+                estimate=True) -> Evaluation:
+    """Finite-difference evaluation of a control: eqs. first_order, perf1, second_order_aver,
+    perf_2 on the periodic space-time grid (see the module docstring).
+
+    Parameters
+    ----------
+    ctrl : Control
+    lam : float >= 0
+    grid : (Nt, Ny), optional
+        One explicit grid (``Nt > 2K``, ``Ny > 2L``).  ``error_estimate`` is then the largest
+        difference of P2, C2_mech, C2_chem to the grid (Nt/2, Ny/2), divided by the amplitude
+        (NaN when that grid is too coarse or ``estimate=False``).
+    tol : float, optional
+        Target for the absolute error of P2, C2_mech and C2_chem divided by the amplitude
+        (default 1e-6 when no grid is given).  The grid is refined by 2 in t and y and the
+        results extrapolated until the estimate meets tol; ValueError if that needs more than
+        ``max_points`` grid points.
+    max_points : int
+        Budget ``Nt * Ny`` of the finest grid in tol mode.
+    estimate : bool
+        In grid mode, whether to spend the (cheaper) half grid on an error estimate.
+
+    Returns
+    -------
+    Evaluation
+        ``method="fd"``, ``grid=(Nt, Ny)`` (the finest grid used), ``error_estimate`` as above.
+
+    Examples
+    --------
+    >>> import gaitsearch as gs
+    >>> ev = gs.evaluate(gs.limits.travelling_wave(), 0.0, method="fd", tol=1e-8)
+    >>> abs(ev.P2 - gs.limits.P2_slow_turnover) < 1e-8
+    True
+    """
+    if not isinstance(ctrl, Control):
+        raise TypeError(f"ctrl must be a gaitsearch.Control, got {type(ctrl).__name__}")
+    lam = check_lam(lam)
+    grid, tol = _grid_or_tol(grid, tol)
+    basis = ctrl.basis
+    x = ctrl.coeffs[None, :]
+    if grid is not None:
+        Nt, Ny = _check_grid(grid, basis.K, basis.L)
+        vals = _run_modal(basis, x, lam, Nt, Ny)[0]
+        err = _grid_estimate(vals, lambda a, b: _run_modal(basis, x, lam, a, b)[0], Nt, Ny,
+                             basis.K, basis.L, estimate)
+    else:
+        max_points = _check_int("max_points", max_points, 16)
+        Kx, Lx = _effective_KL(basis, x)
+        best, est, (Nt, Ny), _ = _run_levels(lambda a, b: _run_modal(basis, x, lam, a, b),
+                                             _initial_grid(Kx, Lx), tol, max_points, True)
+        vals, err = best[0], float(est[0])
+
+    def fields(what, **_):
+        Sh, Uh, ks, Om = _modal_hat(basis, ctrl.coeffs, Nt, Ny)
+        _, Z, R = _solve_hat(Sh, Uh, ks, Om, Nt, Ny, lam)
+        return _fields_from_hat(Sh, Uh, ks, Nt, Ny, basis.omega, lam, Z, R, what)
+
+    return _evaluation(vals, lam, (Nt, Ny), err, ctrl, fields)
+
+
+def _evaluation(vals, lam, grid, err, ctrl, fields):
+    return Evaluation(P2=float(vals[0]), C2_mech=float(vals[1]), C2_chem=float(vals[2]),
+                      amplitude=float(vals[3]), lam=lam, method="fd", grid=tuple(grid),
+                      error_estimate=float(err), control=ctrl, _fields=fields)
+
+
+def _grid_estimate(vals, coarse_fn, Nt, Ny, K, L, estimate):
+    """max |fine - coarse| / amplitude for P2, C2_mech, C2_chem with the grid halved."""
+    if not estimate or Nt % 2 or Ny % 2 or Nt // 2 <= 2 * K or Ny // 2 <= 2 * L or Ny // 2 < 4:
+        return float("nan")
+    coarse = coarse_fn(Nt // 2, Ny // 2)
+    d = float(np.max(np.abs(vals[:3] - coarse[:3])))
+    return 0.0 if d == 0 else (d / vals[3] if vals[3] > 0 else float("inf"))
+
+
+def _check_fields(s, u):
+    if s is None and u is None:
+        raise ValueError("give at least one of s and u")
+    arrs = []
+    for name, a in (("s", s), ("u", u)):
+        if a is None:
+            arrs.append(None)
+            continue
+        a = np.asarray(a, dtype=float)
+        if a.ndim != 2:
+            raise ValueError(f"{name} must be a 2-D array of shape (Nt, Ny), got shape {a.shape}")
+        if not np.all(np.isfinite(a)):
+            raise ValueError(f"{name} contains NaN or infinite samples")
+        arrs.append(a)
+    shape = next(a.shape for a in arrs if a is not None)
+    for name, a in zip("su", arrs):
+        if a is not None and a.shape != shape:
+            raise ValueError(f"s and u must have the same shape, got {arrs[0].shape} and "
+                             f"{arrs[1].shape}")
+    s, u = (np.zeros(shape) if a is None else a for a in arrs)
+    _check_grid(shape)
+    return s, u
+
+
+def _sampled_values(s, u, omega, lam):
+    Nt, Ny = s.shape
+    Sh, Uh, ks, Om = _sampled_hat(s, u, Nt, Ny, omega)
+    vals, Z, R = _solve_hat(Sh, Uh, ks, Om, Nt, Ny, lam)
+    return vals, (Sh, Uh, ks, Z, R)
+
+
+def evaluate_sampled(s, u, omega, lam, *, estimate=True) -> Evaluation:
+    """Finite-difference evaluation of sampled controls (no band limit needed).
+
+    Parameters
+    ----------
+    s, u : array_like, shape (Nt, Ny), or None (a zero field)
+        s1 and u1 on ``t_n = n T/Nt``, ``y_j = -1/2 + j/Ny``, ``T = 2 pi/omega``; zero time mean.
+    omega : float > 0
+    lam : float >= 0
+    estimate : bool
+        Spend the subsampled grid ``[::2, ::2]`` (both sizes even) on an error estimate:
+        ``error_estimate`` = max difference of P2, C2_mech, C2_chem / amplitude (NaN otherwise).
+
+    Returns
+    -------
+    Evaluation with ``control=None``.
+    """
+    omega = _check_omega(omega)
+    lam = check_lam(lam)
+    s, u = _check_fields(s, u)
+    Nt, Ny = s.shape
+    vals, (Sh, Uh, ks, Z, R) = _sampled_values(s, u, omega, lam)
+    err = _grid_estimate(vals, lambda a, b: _sampled_values(s[::2, ::2], u[::2, ::2], omega,
+                                                            lam)[0], Nt, Ny, 1, 1, estimate)
+
+    def fields(what, **_):
+        return _fields_from_hat(Sh, Uh, ks, Nt, Ny, omega, lam, Z, R, what)
+
+    return _evaluation(vals, lam, (Nt, Ny), err, None, fields)
+
+
+def _sample_functions(s_fn, u_fn, omega, Nt, Ny):
+    """Samples on the standard grid; the functions get the broadcastable arrays t (Nt, 1) and
+    y (1, Ny), so separable functions cost O(Nt + Ny) before the product."""
+    t, y = std_grid(Nt, Ny, 2 * math.pi / omega)
+    t, y = t[:, None], y[None, :]
+    out = []
+    for fn in (s_fn, u_fn):
+        if fn is None:
+            out.append(np.zeros((Nt, Ny)))
+            continue
+        a = np.asarray(fn(t, y), dtype=float)
+        if a.shape != (Nt, Ny):
+            try:
+                a = np.array(np.broadcast_to(a, (Nt, Ny)))
+            except ValueError:
+                raise ValueError(f"the function returned shape {a.shape}, which does not "
+                                 f"broadcast to the grid {(Nt, Ny)}") from None
+        out.append(a)
+    return out
+
+
+def evaluate_functions(s_fn, u_fn, omega, lam, *, grid=None, tol=None, start=(16, 16),
+                       max_points=MAX_POINTS, estimate=True) -> Evaluation:
+    """Finite-difference evaluation of controls given as functions ``s_fn(t, y)``,
+    ``u_fn(t, y)`` (numpy-vectorised; None for a zero field), sampled on the FD grids.
+
+    The functions are called with broadcastable arrays ``t`` of shape (Nt, 1) and ``y`` of
+    shape (1, Ny) and must return an array that broadcasts to (Nt, Ny).  At a jump, sample the
+    mean of the one-sided limits (as ``np.sign(0) = 0`` does, and as the Fourier series
+    converges): the sampled energies then have an error expansion in integer powers of h.
+
+    Unlike :meth:`Control.from_function` nothing is band-limited: a discontinuous function is
+    sampled as it is, and the (then algebraic) convergence is what the estimate sees.
+
+    Parameters
+    ----------
+    s_fn, u_fn : callable or None
+    omega : float > 0
+    lam : float >= 0
+    grid : (Nt, Ny), optional
+        One explicit grid; the estimate compares with the subsampled grid.
+    tol : float, optional
+        As in :func:`evaluate_fd`; the sequence starts at ``start`` and doubles both sizes.
+    start : (Nt, Ny)
+        First grid of the tol-driven sequence.
+    max_points : int
+        Budget ``Nt * Ny`` of the finest grid.
+    estimate : bool
+        In grid mode, whether to spend the subsampled grid on an error estimate.
+    """
+    omega = _check_omega(omega)
+    lam = check_lam(lam)
+    if s_fn is None and u_fn is None:
+        raise ValueError("give at least one of s_fn and u_fn")
+    for name, fn in (("s_fn", s_fn), ("u_fn", u_fn)):
+        if fn is not None and not callable(fn):
+            raise TypeError(f"{name} must be callable or None, got {type(fn).__name__}")
+    grid, tol = _grid_or_tol(grid, tol)
+    if grid is not None:
+        Nt, Ny = _check_grid(grid)
+        return evaluate_sampled(*_sample_functions(s_fn, u_fn, omega, Nt, Ny), omega, lam,
+                                estimate=estimate)
+    max_points = _check_int("max_points", max_points, 16)
+    Nt0, Ny0 = _check_grid(start)
+    best, est, (Nt, Ny), _ = _run_levels(
+        lambda a, b: _sampled_values(*_check_fields(*_sample_functions(s_fn, u_fn, omega, a, b)),
+                                     omega, lam)[0][None, :], (Nt0, Ny0), tol, max_points, False)
+    s, u = _sample_functions(s_fn, u_fn, omega, Nt, Ny)
+
+    def fields(what, **_):
+        _, (Sh, Uh, ks, Z, R) = _sampled_values(s, u, omega, lam)
+        return _fields_from_hat(Sh, Uh, ks, Nt, Ny, omega, lam, Z, R, what)
+
+    return _evaluation(best[0], lam, (Nt, Ny), float(est[0]), None, fields)
+
+
+def evaluate_batch(basis: Basis, X, lam, *, grid=None, tol=None, max_points=MAX_POINTS,
+                   executor=None, chunk_size=4096) -> dict:
+    """P2, C2_mech, C2_chem and amplitude of many controls of one basis (rows of X).
+
+    One compiled kernel call per grid (:func:`gaitsearch.fd_kernels.modal_batch`), serial
+    inside; with an ``executor`` (any :class:`concurrent.futures.Executor`, e.g. a
+    ProcessPoolExecutor whose workers set NUMBA_NUM_THREADS=1) the rows are split into chunks of
+    ``chunk_size`` evaluated in parallel.  Row by row the arithmetic is that of
+    :func:`evaluate_fd` on the same grid.
+
+    Parameters
+    ----------
+    basis : Basis
+    X : array_like, shape (n, basis.size)
+    lam : float >= 0
+    grid : (Nt, Ny), optional
+        One grid for all rows.
+    tol : float, optional
+        Tolerance mode (default 1e-6 when no grid): the grid sequence is refined until every
+        row meets tol; ``error_estimate`` per row.
+    max_points, executor, chunk_size
+        See above.
+
+    Returns
+    -------
+    dict
+        Arrays ``P2, C2_mech, C2_chem, amplitude, error_estimate`` of shape (n,) and ``grid``.
+    """
+    if not isinstance(basis, Basis):
+        raise TypeError(f"basis must be a gaitsearch.Basis, got {type(basis).__name__}")
+    lam = check_lam(lam)
+    X = np.asarray(X, dtype=float)
+    if X.ndim == 1:
+        X = X[None, :]
+    if X.ndim != 2 or X.shape[1] != basis.size:
+        raise ValueError(f"X must have shape (n, {basis.size}) for {basis.describe()}, "
+                         f"got {X.shape}")
+    if not np.all(np.isfinite(X)):
+        raise ValueError("X contains NaN or infinite values")
+    grid, tol = _grid_or_tol(grid, tol)
+    chunk_size = _check_int("chunk_size", chunk_size, 1)
+    if executor is not None and X.shape[0] > chunk_size:
+        parts = [X[i:i + chunk_size] for i in range(0, X.shape[0], chunk_size)]
+        futures = [executor.submit(evaluate_batch, basis, p, lam, grid=grid, tol=tol,
+                                   max_points=max_points) for p in parts]
+        results = [f.result() for f in futures]
+        out = {k: np.concatenate([r[k] for r in results])
+               for k in _NAMES + ("error_estimate",)}
+        out["grid"] = max((r["grid"] for r in results), key=lambda g: g[0] * g[1])
+        return out
+    if grid is not None:
+        Nt, Ny = _check_grid(grid, basis.K, basis.L)
+        vals = _run_modal(basis, X, lam, Nt, Ny)
+        est = np.full(X.shape[0], np.nan)
+    else:
+        max_points = _check_int("max_points", max_points, 16)
+        vals, est, (Nt, Ny), _ = _run_levels(lambda a, b: _run_modal(basis, X, lam, a, b),
+                                             _initial_grid(*_effective_KL(basis, X)), tol,
+                                             max_points, True)
+    out = {name: vals[:, i].copy() for i, name in enumerate(_NAMES)}
+    out["error_estimate"] = est
+    out["grid"] = (Nt, Ny)
+    return out
+
+
+def quadratic_parts(basis: Basis, lam, *, grid=None, tol=None, max_points=MAX_POINTS):
+    """The FD quadratic forms (:class:`gaitsearch.forms.Forms`) of P2, C2_mech, C2_chem and the
+    amplitude in ``basis`` (the hook of ``gs.forms.quadratic_forms(..., solver="fd")``).
+
+    Every FD output on a fixed grid is a quadratic form in the coefficients (the difference
+    equations are linear in the control and the functionals bilinear in its response), so
+    the forms are recovered exactly by polarisation of the batched kernel,
+    ``B(e_i, e_j) = (Q(e_i + e_j) - Q(e_i) - Q(e_j))/2``, over ``n (n + 1)/2`` rows: with
+    ``grid`` on that grid, ``x @ P @ x`` equals :func:`evaluate_batch` to round-off.  With
+    ``tol`` (default 1e-6 when no grid is given) the grids are doubled and the values combined
+    by Romberg extrapolation with the fixed even orders 2, 4, ... of the scheme (a linear
+    combination, so the result is still exactly quadratic), until
+    ``|T[J][J] - T[J][J-1]|`` meets tol times the row's amplitude for every row; ``grid`` of
+    the result is the finest grid used.  Meant for small bases.
+    """
+    from .forms import Forms
+
+    if not isinstance(basis, Basis):
+        raise TypeError(f"basis must be a gaitsearch.Basis, got {type(basis).__name__}")
+    lam = check_lam(lam)
+    grid, tol = _grid_or_tol(grid, tol)
+    n = basis.size
+    iu, ju = np.triu_indices(n, 1)
+    E = np.eye(n)
+    X = np.vstack([E, E[iu] + E[ju]])
+    if grid is not None:
+        Nt, Ny = _check_grid(grid, basis.K, basis.L)
+        V = _run_modal(basis, X, lam, Nt, Ny)
+    else:
+        max_points = _check_int("max_points", max_points, 16)
+        Nt, Ny = _initial_grid(basis.K, basis.L)
+        T = []
+        while True:
+            if Nt * Ny > max_points:
+                raise ValueError(f"tol={tol:g} is not reachable within the grid budget "
+                                 f"max_points={max_points} (Nt*Ny) for the forms of "
+                                 f"{basis.describe()}")
+            row = [_run_modal(basis, X, lam, Nt, Ny)]
+            for m in range(1, len(T) + 1):
+                row.append(row[m - 1] + (row[m - 1] - T[-1][m - 1]) / (4.0**m - 1.0))
+            T.append(row)
+            if len(T) >= 3:
+                d = np.abs(T[-1][-1] - T[-1][-2])[:, :3].max(axis=1)
+                if np.all(d <= tol * np.abs(T[-1][-1][:, 3])):
+                    V = T[-1][-1]
+                    break
+            Nt, Ny = 2 * Nt, 2 * Ny
+    mats = []
+    for i in range(4):
+        v = V[:, i]
+        M = np.diag(v[:n]).astype(float)
+        off = 0.5 * (v[n:] - v[iu] - v[ju])
+        M[iu, ju] = off
+        M[ju, iu] = off
+        M.setflags(write=False)
+        mats.append(M)
+    return Forms(P=mats[0], C_mech=mats[1], C_chem=mats[2], A=mats[3], basis=basis, lam=lam,
+                 solver="fd", grid=(Nt, Ny))

@@ -1,0 +1,411 @@
+"""Compiled kernels of the finite-difference solver (:mod:`gaitsearch.fd`).
+
+Every kernel is a module-level ``numba.njit(cache=True, nogil=True)`` function that takes all
+its parameters as arguments and parses no options, so each compiles once per signature (one
+signature each: C-contiguous float64/complex128 arrays and float64/int64 scalars) and is reused
+for a whole search; ``nogil`` lets threads of a ThreadPoolExecutor run them in parallel.  The
+Python wrappers in :mod:`gaitsearch.fd` validate input and build the arrays.
+
+The discretisation is described in :mod:`gaitsearch.fd`.  In brief, for one temporal frequency
+of the periodic trapezoidal rule (warped frequency ``Om``) and the grid ``y_j = -1/2 + j h``,
+``j = 0..N-1`` (node 0 is the seam), the first-order unknown ``z = w1 - s1 - u1`` solves the
+periodic tridiagonal system
+
+    -z[j-1] + (2 + mu) z[j] - z[j+1] = h^2 (-i Om u[j]) + (s+u)[j-1] - 2 (s+u)[j] + (s+u)[j+1],
+    mu = h^2 (lam + i Om),
+
+and the time average of eq. second_order_aver is a real periodic tridiagonal problem of the
+same form with ``mu = lam h^2``.
+"""
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+
+@nb.njit(cache=True, nogil=True)
+def solve_periodic(mu, g, x, cp, e):
+    """Solve the periodic system ``-x[j-1] + (2 + mu) x[j] - x[j+1] = g[j]`` (indices mod N).
+
+    The seam node 0 is eliminated last ("pinning"): the Dirichlet problem on nodes 1..N-1 is
+    solved by the Thomas algorithm for the two right-hand sides ``g`` and ``1``,
+    ``x = X + x0 (1 - mu E)``, and row 0 gives
+    ``x0 = (g0 + X1 + X_{N-1}) / (mu (1 + E1 + E_{N-1}))``,
+    a Schur complement written without the cancellation ``2 + mu - Y1 - Y_{N-1}`` (Y = 1 - mu E),
+    so it stays accurate for ``|mu|`` from 1e-20 to 1e10.  ``Re(mu) >= 0`` makes the Dirichlet
+    matrix diagonally dominant (no pivoting needed).  For ``mu == 0`` (singular: constants are
+    in the kernel) the gauge ``x0 = 0`` is used and the caller fixes the mean.
+
+    Parameters
+    ----------
+    mu : complex
+    g : complex128[N]      right-hand side (already multiplied by h^2)
+    x : complex128[N]      output
+    cp, e : complex128[N]  work arrays
+    """
+    N = g.shape[0]
+    d = 2.0 + mu
+    inv = 1.0 / d
+    cp[1] = -inv
+    x[1] = g[1] * inv
+    e[1] = inv
+    for i in range(2, N):
+        inv = 1.0 / (d + cp[i - 1])
+        cp[i] = -inv
+        x[i] = (g[i] + x[i - 1]) * inv
+        e[i] = (1.0 + e[i - 1]) * inv
+    for i in range(N - 2, 0, -1):
+        x[i] -= cp[i] * x[i + 1]
+        e[i] -= cp[i] * e[i + 1]
+    if mu == 0.0:
+        x0 = 0.0 + 0.0j
+    else:
+        x0 = (g[0] + x[1] + x[N - 1]) / (mu * (1.0 + e[1] + e[N - 1]))
+    x[0] = x0
+    for i in range(1, N):
+        x[i] += x0 * (1.0 - mu * e[i])
+
+
+@nb.njit(cache=True, nogil=True)
+def seam_slope(R, lam, h, x, cp):
+    """``P2 = -(W[1] - W[N-1]) / (2 h)`` for the periodic solution of
+    ``-(W[j-1] - 2 W[j] + W[j+1]) / h^2 + lam W[j] = R[j]`` (eqs. second_order_aver, perf_2).
+
+    The homogeneous part ``x0 (1 - mu E)`` of the pinned solution (see :func:`solve_periodic`)
+    is symmetric about the seam, so the central difference at the seam equals that of the
+    Dirichlet solution X with ``W(seam) = 0``: one real Thomas solve, for every lam >= 0
+    (at lam = 0 neither the solvability condition nor the gauge enters: the mean of R and the
+    constant of W drop out of the difference by the same symmetry).
+    """
+    N = R.shape[0]
+    h2 = h * h
+    d = 2.0 + lam * h2
+    inv = 1.0 / d
+    cp[1] = -inv
+    x[1] = h2 * R[1] * inv
+    for i in range(2, N):
+        inv = 1.0 / (d + cp[i - 1])
+        cp[i] = -inv
+        x[i] = (h2 * R[i] + x[i - 1]) * inv
+    for i in range(N - 2, 0, -1):
+        x[i] -= cp[i] * x[i + 1]
+    return -(x[1] - x[N - 1]) / (2.0 * h)
+
+
+@nb.njit(cache=True, nogil=True)
+def frequency(sh, uh, Om, wt, lam, h, z, g, cp, e, R):
+    """First-order solve of one temporal frequency and its share of every functional.
+
+    Parameters
+    ----------
+    sh, uh : complex128[N]
+        Temporal DFT coefficients (``rfft(.)/Nt``) of s1 and u1 at this frequency, on the grid.
+    Om : float
+        Warped frequency of the periodic trapezoidal rule, ``(2/dt) tan(pi k/Nt)``; ``inf`` for
+        the Nyquist frequency of an even Nt (where the rule gives ``w1 = s1``, i.e. z = -u1).
+    wt : float
+        Parseval weight of the frequency (2, or 1 for the Nyquist frequency).
+    lam, h : float
+    z : complex128[N]
+        Output: the DFT coefficient of z = w1 - s1 - u1.
+    g, cp, e : complex128[N]
+        Work arrays.
+    R : float64[N]
+        Accumulates the right-hand side of eq. second_order_aver at the nodes:
+        ``<(D w1 + V1) D(z + u1)>`` formed at the half points (forward differences D) and averaged
+        to the nodes, plus ``(lam/2) <(z + u1)(u1 + 3 z)>`` at the nodes.
+
+    Returns
+    -------
+    (C2_mech, C2_chem, amplitude) contributions: ``<mean(D w1 D s1)>``, ``-lam <mean(u1 z)>``
+    and ``<mean((D s1)^2 + u1^2)>`` (eqs. perf1, ineq_const) with D the forward difference.
+    """
+    N = sh.shape[0]
+    h2 = h * h
+    if np.isinf(Om):
+        for j in range(N):
+            z[j] = -uh[j]
+    else:
+        iO = 1j * Om
+        mu = h2 * (lam + iO)
+        for j in range(N):
+            jm = j - 1 if j > 0 else N - 1
+            jp = j + 1 if j < N - 1 else 0
+            g[j] = (-h2 * iO * uh[j] + (sh[jm] + uh[jm]) - 2.0 * (sh[j] + uh[j])
+                    + (sh[jp] + uh[jp]))
+        solve_periodic(mu, g, z, cp, e)
+        # the spatial mean is exact: summing the rows, (i Om + lam) mean(z) = -i Om mean(u)
+        ubar = 0.0j
+        zbar = 0.0j
+        for j in range(N):
+            ubar += uh[j]
+            zbar += z[j]
+        ubar /= N
+        zbar /= N
+        den = iO + lam
+        exact = -iO * ubar / den if den != 0.0 else 0.0j
+        shift = exact - zbar
+        for j in range(N):
+            z[j] += shift
+    # V1 = -d_y w1 at the seam, central difference across node 0
+    V = -((z[1] + sh[1] + uh[1]) - (z[N - 1] + sh[N - 1] + uh[N - 1])) / (2.0 * h)
+    c2m = 0.0
+    c2c = 0.0
+    amp = 0.0
+    half_lam = 0.5 * lam
+    for j in range(N):
+        jp = j + 1 if j < N - 1 else 0
+        rho_j = z[j] + uh[j]
+        Ds = (sh[jp] - sh[j]) / h
+        Dr = ((z[jp] + uh[jp]) - rho_j) / h
+        Dw = Dr + Ds
+        c2m += (Dw * np.conj(Ds)).real
+        amp += (Ds * np.conj(Ds)).real + (uh[j] * np.conj(uh[j])).real
+        c2c += (uh[j] * np.conj(z[j])).real
+        p = 0.5 * wt * ((Dw + V) * np.conj(Dr)).real
+        R[j] += p
+        R[jp] += p
+        R[j] += wt * half_lam * (rho_j * np.conj(uh[j] + 3.0 * z[j])).real
+    return wt * c2m / N, -lam * wt * c2c / N, wt * amp / N
+
+
+@nb.njit(cache=True, nogil=True)
+def sampled_control(Sh, Uh, Om, wt, lam, h, Z, R):
+    """All functionals of one control given by its temporal DFT on the grid.
+
+    Parameters
+    ----------
+    Sh, Uh : complex128[nk, N]
+        ``rfft(s1)/Nt``, ``rfft(u1)/Nt`` at the nk frequencies solved (the zero frequency is
+        excluded: controls have zero time mean).
+    Om, wt : float64[nk]
+        Warped frequencies and Parseval weights (see :func:`frequency`).
+    lam, h : float
+    Z : complex128[nk, N]
+        Output: the DFT coefficients of z.
+    R : float64[N]
+        Output: the right-hand side of eq. second_order_aver.
+
+    Returns
+    -------
+    (P2, C2_mech, C2_chem, amplitude)
+    """
+    nk, N = Sh.shape
+    g = np.empty(N, dtype=np.complex128)
+    cp = np.empty(N, dtype=np.complex128)
+    e = np.empty(N, dtype=np.complex128)
+    x = np.empty(N, dtype=np.float64)
+    cpr = np.empty(N, dtype=np.float64)
+    c2m = 0.0
+    c2c = 0.0
+    amp = 0.0
+    for j in range(N):
+        R[j] = 0.0
+    for k in range(nk):
+        a, b, c = frequency(Sh[k], Uh[k], Om[k], wt[k], lam, h, Z[k], g, cp, e, R)
+        c2m += a
+        c2c += b
+        amp += c
+    return seam_slope(R, lam, h, x, cpr), c2m, c2c, amp
+
+
+@nb.njit(cache=True, nogil=True)
+def modal_batch(X, fld, kk, tre, tim, phi, Om, lam, h, out):
+    """All functionals of many controls of one basis (rows of X), serially.
+
+    The temporal DFT of a modal control sampled on a grid with ``Nt > 2K`` is known in closed
+    form: harmonic k of ``cos(k omega t)`` contributes 1/2 and of ``sin(k omega t)`` ``-i/2`` at
+    frequency k, and nothing else (so only the K frequencies 1..K are solved; the others have
+    zero forcing and zero solution).  The spatial factors are the samples ``phi[i, j]`` of
+    ``cos/sin(2 pi l y_j)``.
+
+    Parameters
+    ----------
+    X : float64[n, size]       coefficient rows
+    fld, kk : int64[size]       field (0 = s, 1 = u) and harmonic (1..K) of each coefficient
+    tre, tim : float64[size]    real and imaginary part of the temporal DFT factor
+    phi : float64[size, N]      spatial factor sampled on the grid
+    Om : float64[K]             warped frequencies of harmonics 1..K
+    lam, h : float
+    out : float64[n, 4]         output rows (P2, C2_mech, C2_chem, amplitude)
+    """
+    n, size = X.shape
+    N = phi.shape[1]
+    K = Om.shape[0]
+    sh = np.empty(N, dtype=np.complex128)
+    uh = np.empty(N, dtype=np.complex128)
+    z = np.empty(N, dtype=np.complex128)
+    g = np.empty(N, dtype=np.complex128)
+    cp = np.empty(N, dtype=np.complex128)
+    e = np.empty(N, dtype=np.complex128)
+    R = np.empty(N, dtype=np.float64)
+    x = np.empty(N, dtype=np.float64)
+    cpr = np.empty(N, dtype=np.float64)
+    for c in range(n):
+        for j in range(N):
+            R[j] = 0.0
+        c2m = 0.0
+        c2c = 0.0
+        amp = 0.0
+        for k in range(K):
+            active = False
+            for j in range(N):
+                sh[j] = 0.0
+                uh[j] = 0.0
+            for i in range(size):
+                xi = X[c, i]
+                if kk[i] != k + 1 or xi == 0.0:
+                    continue
+                active = True
+                f = xi * (tre[i] + 1j * tim[i])
+                if fld[i] == 0:
+                    for j in range(N):
+                        sh[j] += f * phi[i, j]
+                else:
+                    for j in range(N):
+                        uh[j] += f * phi[i, j]
+            if not active:
+                continue
+            a, b, cc = frequency(sh, uh, Om[k], 2.0, lam, h, z, g, cp, e, R)
+            c2m += a
+            c2c += b
+            amp += cc
+        out[c, 0] = seam_slope(R, lam, h, x, cpr)
+        out[c, 1] = c2m
+        out[c, 2] = c2c
+        out[c, 3] = amp
+
+
+# --------------------------------------------------------------------------------------------
+# error estimation (see gaitsearch.fd._extrapolate for the rules); compiled because the
+# tolerance-driven path calls it once per output and level, and in Python it cost more than
+# the solves themselves
+# --------------------------------------------------------------------------------------------
+SCHEME_ORDER = 2
+
+
+@nb.njit(cache=True, nogil=True)
+def _order(c, n, noise, n_ratios):
+    """(p, last difference, converged) for the first n entries of column c; p = -1 if no
+    integer order is confirmed by the last n_ratios ratios (see gaitsearch.fd._extrapolate)."""
+    m = n_ratios + 1
+    d = np.empty(m)
+    for i in range(m):
+        j = n - m + i
+        d[i] = c[j] - c[j - 1]
+    dJ = d[m - 1]
+    if abs(d[m - 1]) <= noise and abs(d[m - 2]) <= 16.0 * noise:
+        return -1, dJ, True
+    pos = True
+    neg = True
+    for i in range(m):
+        if d[i] == 0.0:
+            return -1, dJ, False
+        if d[i] < 0.0:
+            pos = False
+        if d[i] > 0.0:
+            neg = False
+    if not (pos or neg):
+        return -1, dJ, False
+    x = math.log2(abs(d[m - 2]) / abs(d[m - 1]))
+    p = int(math.floor(x + 0.5))
+    if p < 1:
+        return -1, dJ, False
+    for i in range(1, m):
+        if abs(math.log2(abs(d[i - 1]) / abs(d[i])) - p) > 0.3:
+            return -1, dJ, False
+    return p, dJ, False
+
+
+@nb.njit(cache=True, nogil=True)
+def extrapolate(F, noise, smooth):
+    """(value, absolute error estimate, order) of one output from its values F on grids refined
+    by 2; the rules are documented in :func:`gaitsearch.fd._extrapolate`."""
+    n = F.shape[0]
+    n_ratios = 1 if smooth else 2
+    if n < 2 + n_ratios:
+        d = abs(F[n - 1] - F[n - 2]) if n >= 2 else np.inf
+        return F[n - 1], (noise if d <= noise else np.inf), 0
+    col = F.copy()
+    ncol = n
+    last_p = 0
+    est = -1.0
+    value = F[n - 1]
+    while ncol >= 2 + n_ratios:
+        p, dJ, conv = _order(col, ncol, noise, n_ratios)
+        if conv:
+            return col[ncol - 1], noise, last_p
+        if p < 0 or p <= last_p or (smooth and p % 2 == 1):
+            break
+        factor = 2.0**p - 1.0
+        for i in range(1, ncol):             # in place: entry i-1 of the next column
+            col[i - 1] = col[i] + (col[i] - col[i - 1]) / factor
+        ncol -= 1
+        value = col[ncol - 1]
+        est = max(abs(dJ) / factor, noise)
+        last_p = p
+        if p < SCHEME_ORDER:
+            # non-smooth data: the leading term is removed once, nothing assumed beyond it
+            if ncol >= 4:
+                d0 = col[ncol - 3] - col[ncol - 4]
+                d1 = col[ncol - 2] - col[ncol - 3]
+                d2 = col[ncol - 1] - col[ncol - 2]
+                if abs(d2) <= noise:
+                    return value, noise, last_p
+                same = (d0 > 0 and d1 > 0 and d2 > 0) or (d0 < 0 and d1 < 0 and d2 < 0)
+                r = min(abs(d0) / abs(d1), abs(d1) / abs(d2)) if same else 0.0
+                if r > 2.0**1.7:
+                    est = min(est, max(2.0 * abs(d2) / (r - 1.0), noise))
+            return value, est, last_p
+    if est >= 0.0:
+        return value, est, last_p
+    d0 = F[n - 1] - F[n - 2]
+    d1 = F[n - 2] - F[n - 3]
+    if abs(d0) <= noise:
+        return F[n - 1], noise, 0
+    if smooth:
+        r = abs(d1) / abs(d0)
+        return F[n - 1], (2.0 * abs(d0) / (r - 1.0) if r > 1.2 else np.inf), 0
+    envelope = max(abs(d0), abs(d1) / 2.0)
+    oldest = d1
+    if n >= 4:
+        d2 = F[n - 3] - F[n - 4]
+        envelope = max(envelope, abs(d2) / 4.0)
+        oldest = d2
+    return F[n - 1], (2.0 * envelope if abs(d0) < abs(oldest) else np.inf), 0
+
+
+@nb.njit(cache=True, nogil=True)
+def estimate_rows(V, h, smooth, tol, best, est_rel, order, amp_ok):
+    """Extrapolate every output of every row of V (levels, n, 4) (P2, C2_mech, C2_chem,
+    amplitude on grids refined by 2); est_rel = max estimate of the first three / amplitude,
+    amp_ok = the amplitude's own estimate meets tol (relative).  Round-off level per output:
+    256 ulps of max(|value|, amplitude), times 1/h for P2 (a difference quotient of <w2>)."""
+    L, n, nq = V.shape
+    eps = 2.220446049250313e-16
+    for r in range(n):
+        amp_last = abs(V[L - 1, r, 3])
+        emax = 0.0
+        e_amp = 0.0
+        for q in range(nq):
+            if q == 0:
+                noise = 256.0 * eps * amp_last / h
+            else:
+                noise = 256.0 * eps * max(abs(V[L - 1, r, q]), amp_last)
+            val, e, p = extrapolate(np.ascontiguousarray(V[:, r, q]), noise, smooth)
+            best[r, q] = val
+            order[r, q] = p
+            if q < 3:
+                emax = max(emax, e)
+            else:
+                e_amp = e
+        amp = best[r, 3]
+        if emax == 0.0:
+            est_rel[r] = 0.0
+        elif amp > 0.0:
+            est_rel[r] = emax / amp
+        else:
+            est_rel[r] = np.inf
+        amp_ok[r] = e_amp <= tol * amp

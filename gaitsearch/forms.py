@@ -1,0 +1,325 @@
+"""Quadratic forms of the weak-actuation functionals in a control basis.
+
+Every functional of the weak-actuation expansion is quadratic in the control: the first-order
+field w1 is linear in (s1, u1) (eq. first_order), and the cost C2 (eq. perf1), the amplitude
+(eq. ineq_const) and the performance P2 (eqs. second_order_aver, perf_2: the right-hand side of
+eq. second_order_aver is a sum of products of first-order fields and P2 is a linear functional of
+it) are time-averaged bilinear products of first-order fields.  For a coefficient vector x in a
+:class:`~gaitsearch.basis.Basis`
+
+    P2 = x' P x,   C2_mech = x' Cm x,   C2_chem = x' Cc x,   amplitude = x' A x,
+
+with symmetric n x n matrices.  They are assembled from n first-order solves (one per basis
+vector) and matrix products of the resulting first-order amplitudes, never from n**2 full
+evaluations.
+
+A is positive definite (``f1 = -d_y s1`` and ``u1`` vanish only for x = 0 when every spatial
+mode has l >= 1, or is the uniform chemical mode).  The cost form C = Cm + Cc is in general
+neither definite nor invertible: at lam = 0 the chemical coefficients are in its null space
+(PAPER-NOTES item 6) and at large lam it is nearly singular along s1 = -u1 (eq. C_2_inf:
+C2 -> <(d_y (s1 + u1))^2>).  Nothing here inverts it.
+
+Solvers
+-------
+``solver="spectral"`` (default) uses the exact Fourier solution of :mod:`gaitsearch.spectral`:
+the forms agree with :func:`gaitsearch.evaluate` to round-off.  ``solver="fd"`` assembles the
+forms of the finite-difference discretisation of :mod:`gaitsearch.fd` the same way (n first-order
+solves by the FD kernel, bilinear products of its discrete expressions, see :func:`fd_forms`):
+on one grid they agree with :func:`gaitsearch.fd.evaluate_batch` on that grid to round-off; by
+default two grids are combined by Richardson extrapolation.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from functools import lru_cache
+
+import numpy as np
+import scipy.fft as sfft
+
+from . import spectral
+from .basis import Basis
+from .evaluation import check_lam
+
+__all__ = ["Forms", "quadratic_forms", "spectral_forms", "fd_forms", "fd_default_grid",
+           "SOLVERS"]
+
+
+@dataclass(frozen=True)
+class Forms:
+    """The symmetric matrices of P2, C2_mech, C2_chem and the amplitude in one basis at one lam.
+
+    Attributes
+    ----------
+    P, C_mech, C_chem, A : ndarray, shape (n, n)
+        Symmetric, read-only.  ``x @ P @ x`` is P2 (eq. perf_2), ``x @ C_mech @ x`` is
+        ``<mean(d_y w1 d_y s1)>`` and ``x @ C_chem @ x`` is ``lam <mean(u1 (s1 + u1 - w1))>``
+        (eq. perf1), ``x @ A @ x`` is ``<mean(f1**2 + u1**2)>`` (eq. ineq_const).
+    basis : Basis
+    lam : float
+    solver : str
+        "spectral" or "fd".
+    grid : tuple
+        ``(None, Ny)`` for the spectral solver (Ny: the product grid), ``(Nt, Ny)`` for FD.
+    """
+
+    P: np.ndarray
+    C_mech: np.ndarray
+    C_chem: np.ndarray
+    A: np.ndarray
+    basis: Basis
+    lam: float
+    solver: str = "spectral"
+    grid: tuple = field(default=(None, None))
+
+    @property
+    def C(self) -> np.ndarray:
+        """The total cost form ``C_mech + C_chem`` (eq. perf1)."""
+        return self.C_mech + self.C_chem
+
+    @property
+    def size(self) -> int:
+        return self.P.shape[0]
+
+    def values(self, x):
+        """``dict(P2, C2_mech, C2_chem, C2, amplitude)`` for coefficient vector(s) x.
+
+        ``x`` has shape (n,) or (m, n); the values then have shape () or (m,).
+        """
+        x = np.asarray(x, dtype=float)
+        if x.shape[-1] != self.size or x.ndim > 2:
+            raise ValueError(f"x must have shape ({self.size},) or (m, {self.size}), got {x.shape}")
+        q = lambda M: np.einsum("...i,ij,...j->...", x, M, x)  # noqa: E731
+        out = dict(P2=q(self.P), C2_mech=q(self.C_mech), C2_chem=q(self.C_chem),
+                   amplitude=q(self.A))
+        out["C2"] = out["C2_mech"] + out["C2_chem"]
+        return out
+
+
+def _sym(M):
+    M = 0.5 * (M + M.T)
+    M.setflags(write=False)
+    return M
+
+
+def _gram(X, Y, weight=None):
+    """``Re(X diag(weight) Y^H)`` for complex rows X, Y of shape (n, m): the bilinear form
+    ``B_ij = sum_m w_m Re(X_im conj(Y_jm))``."""
+    if weight is not None:
+        X = X * weight
+    return (X @ Y.conj().T).real
+
+
+@lru_cache(maxsize=8)
+def _spectral_forms_cached(basis: Basis, lam: float):
+    n = basis.size
+    Ny = spectral.fft_size(basis.L)
+    K = basis.K
+    # first-order amplitudes of every basis vector: n solves of eq. first_order at once
+    S, U = spectral.batch_spectra(basis, np.eye(n), Ny)          # (n, K, Ny)
+    Z, lamZ, W = spectral.first_order(S, U, basis.omega, lam)
+    ls, q = spectral.wavenumbers(Ny)
+    q2 = np.broadcast_to(q**2, (K, Ny)).ravel()
+    flat = lambda B: B.reshape(n, K * Ny)  # noqa: E731
+    Sf, Uf, Wf, lamZf = flat(S), flat(U), flat(W), flat(lamZ)
+    # eq. ineq_const and eq. perf1 by Parseval: <mean(a b)> = sum Re(A conj B)/2
+    A = 0.5 * (_gram(Sf, Sf, q2) + _gram(Uf, Uf))
+    C_mech = 0.5 * _gram(Wf, Sf, q2)
+    C_chem = -0.5 * _gram(lamZf, Uf)
+    # eq. second_order_aver: R(y) = <(d_y w1 + V1) d_y (z + u1)> + (lam/2) <(z + u1)(u1 + 3 z)>
+    # (see gaitsearch.spectral), products formed on the grid y_j = j/Ny, exact for Ny > 4L.
+    sgn = spectral.seam_sign(Ny)
+    iq = 1j * q
+    V = -np.sum(iq * sgn * W, axis=-1)                            # (n, K): V1 = -d_y w1 at seam
+    synth = lambda B: sfft.ifft(B, axis=-1) * Ny  # noqa: E731
+    a = synth(iq * W) + V[..., None]
+    b = synth(iq * (Z + U))
+    # eq. perf_2: P2 = sum_m G_m Rhat_m = sum_j g_j R(y_j), g = Re(fft(G))/Ny
+    nonzero = ls != 0
+    G = np.zeros(Ny, dtype=complex)
+    G[nonzero] = -1j * q[nonzero] * sgn[nonzero] / (q[nonzero] ** 2 + lam)
+    g = np.broadcast_to(sfft.fft(G).real / Ny, (K, Ny)).ravel()
+    P = 0.5 * _gram(flat(a), flat(b), g)
+    if lam != 0:
+        c = synth(lamZ + lam * U)                                 # lam (z + u1)
+        d = synth(U + 3 * Z)                                      # u1 + 3 z
+        P = P + 0.25 * _gram(flat(c), flat(d), g)
+    return _sym(P), _sym(C_mech), _sym(C_chem), _sym(A), Ny
+
+
+def spectral_forms(basis: Basis, lam) -> Forms:
+    """The forms from the exact spectral solution (:mod:`gaitsearch.spectral`).
+
+    Cost: one batched first-order solve for the n basis vectors (eq. first_order, diagonal in
+    Fourier space), the right-hand side of eq. second_order_aver as bilinear products of their
+    fields on the product grid, and the seam functional of eq. perf_2 as one weight vector; four
+    (n, K*Ny) x (K*Ny, n) matrix products in all.
+    """
+    if not isinstance(basis, Basis):
+        raise TypeError(f"basis must be a gaitsearch.Basis, got {type(basis).__name__}")
+    lam = check_lam(lam)
+    P, Cm, Cc, A, Ny = _spectral_forms_cached(basis, lam)
+    return Forms(P=P, C_mech=Cm, C_chem=Cc, A=A, basis=basis, lam=lam, solver="spectral",
+                 grid=(None, Ny))
+
+
+def fd_default_grid(basis: Basis):
+    """Default FD grid for the forms: ``Nt = 32 K``, ``Ny = 64 L`` rounded up to powers of two,
+    used with Richardson extrapolation (the optimum of the paper's ansatz is then within a few
+    1e-6 of the exact spectral one)."""
+    Nt = 1 << int(math.ceil(math.log2(32 * basis.K)))
+    Ny = 1 << int(math.ceil(math.log2(64 * max(basis.L, 1))))
+    return Nt, Ny
+
+
+def _fd_forms_on_grid(basis: Basis, lam: float, Nt: int, Ny: int):
+    """The FD forms on one grid: n first-order solves and bilinear products.
+
+    Mirrors, term by term, the discretisation of :func:`gaitsearch.fd_kernels.frequency` and
+    :func:`gaitsearch.fd_kernels.seam_slope` (see :mod:`gaitsearch.fd`): per basis vector e_i the
+    first-order DFT coefficient z_i at its own harmonic (one periodic tridiagonal solve, by the
+    FD kernel itself), then the kernel's quadratic expressions as bilinear forms.  The seam
+    functional is linear in R: ``P2 = sum_j g_j R_j`` with ``g_j`` the kernel's seam slope of the
+    unit vector e_j (the half-point products enter R[j] and R[j+1], so they carry
+    ``g_j + g_{j+1}``).  Harmonics do not mix (Parseval per frequency), so blocks of different
+    harmonics are zero.
+    """
+    from . import fd
+    from . import fd_kernels as FK
+
+    n, h = basis.size, 1.0 / Ny
+    f, k, tre, tim, phi, Om = fd._modal_tables(basis, Nt, Ny)
+    factor = (tre + 1j * tim)[:, None] * phi                     # (n, Ny) DFT samples of e_i
+    sh = np.where((f == 0)[:, None], factor, 0.0).astype(complex)
+    uh = np.where((f == 1)[:, None], factor, 0.0).astype(complex)
+    z = np.empty((n, Ny), dtype=complex)
+    g_, cp, e = (np.empty(Ny, dtype=complex) for _ in range(3))
+    dummy = np.zeros(Ny)
+    wt = 2.0                                                     # Nt > 2K: no Nyquist term
+    for i in range(n):
+        FK.frequency(np.ascontiguousarray(sh[i]), np.ascontiguousarray(uh[i]),
+                     float(Om[k[i] - 1]), wt, lam, h, z[i], g_, cp, e, dummy)
+    roll = lambda a: np.roll(a, -1, axis=-1)  # noqa: E731  (a[j+1], periodic)
+    rho = z + uh
+    Ds = (roll(sh) - sh) / h
+    Dr = (roll(rho) - rho) / h
+    Dw = Dr + Ds
+    W = z + sh + uh
+    V = -(W[:, 1] - W[:, -1]) / (2 * h)
+    # seam functional: g_j = P2 of R = e_j
+    x, cpr, unit = np.empty(Ny), np.empty(Ny), np.zeros(Ny)
+    gvec = np.empty(Ny)
+    for j in range(Ny):
+        unit[:] = 0.0
+        unit[j] = 1.0
+        gvec[j] = FK.seam_slope(unit, lam, h, x, cpr)
+    ghalf = gvec + np.roll(gvec, -1)
+    same = k[:, None] == k[None, :]
+    c = wt / Ny
+    A = c * (_gram(Ds, Ds) + _gram(uh, uh))
+    C_mech = c * _gram(Dw, Ds)
+    C_chem = -lam * c * _gram(uh, z)
+    P = 0.5 * wt * _gram(Dw + V[:, None], Dr, ghalf)
+    if lam != 0:
+        P = P + wt * 0.5 * lam * _gram(rho, uh + 3 * z, gvec)
+    return tuple(np.where(same, M, 0.0) for M in (P, C_mech, C_chem, A))
+
+
+def fd_forms(basis: Basis, lam, grid=None, richardson=None) -> Forms:
+    """The forms from the finite-difference solver of :mod:`gaitsearch.fd`.
+
+    Parameters
+    ----------
+    basis : Basis
+    lam : float >= 0
+    grid : (Nt, Ny), optional
+        The space-time grid (``Nt > 2K``, ``Ny > 2L``).  On one grid the forms reproduce
+        :func:`gaitsearch.fd.evaluate_batch` with the same grid to round-off.  Default:
+        :func:`fd_default_grid`, with Richardson extrapolation.
+    richardson : bool, optional
+        Combine the grid and the grid doubled in both directions, ``(4 F(2Nt, 2Ny) - F(Nt, Ny))/3``
+        (the scheme's errors are expansions in even powers of h and dt with dt proportional to
+        h: this removes the O(h^2) term).  Default: True without ``grid``, False with it.
+
+    Cost: n tridiagonal solves of size Ny per grid (one per basis vector, at its harmonic),
+    Ny seam solves for the functional of eq. perf_2, and matrix products.
+    """
+    from . import fd
+
+    if not isinstance(basis, Basis):
+        raise TypeError(f"basis must be a gaitsearch.Basis, got {type(basis).__name__}")
+    lam = check_lam(lam)
+    if richardson is None:
+        richardson = grid is None
+    if grid is None:
+        grid = fd_default_grid(basis)
+    Nt, Ny = fd._check_grid(grid, basis.K, basis.L)
+    mats = _fd_forms_on_grid(basis, lam, Nt, Ny)
+    used = (Nt, Ny)
+    if richardson:
+        fine = _fd_forms_on_grid(basis, lam, 2 * Nt, 2 * Ny)
+        mats = tuple((4.0 * b - a) / 3.0 for a, b in zip(mats, fine))
+        used = (2 * Nt, 2 * Ny)
+    P, Cm, Cc, A = (_sym(M) for M in mats)
+    return Forms(P=P, C_mech=Cm, C_chem=Cc, A=A, basis=basis, lam=lam,
+                 solver="fd+richardson" if richardson else "fd", grid=used)
+
+
+def _fd_forms(basis: Basis, lam, **options) -> Forms:
+    """Forms from the finite-difference solver; see :func:`fd_forms`."""
+    try:
+        from . import fd  # noqa: F401
+    except ImportError:  # pragma: no cover - the FD module ships with the package
+        raise NotImplementedError("solver='fd' needs gaitsearch.fd, which this installation "
+                                  "lacks; use solver='spectral'") from None
+    unknown = set(options) - {"grid", "richardson"}
+    if unknown:
+        raise TypeError(f"solver='fd' takes grid= and richardson=, got {sorted(unknown)}")
+    return fd_forms(basis, lam, **options)
+
+
+SOLVERS = {"spectral": spectral_forms, "fd": _fd_forms}
+
+
+def quadratic_forms(basis: Basis, lam, solver: str = "spectral", **options) -> Forms:
+    """Symmetric matrices of P2, C2_mech, C2_chem and the amplitude for ``basis`` at ``lam``.
+
+    Parameters
+    ----------
+    basis : Basis
+    lam : float >= 0
+        Turnover ratio (eq. const_06).
+    solver : {"spectral", "fd"}
+        Which first-order solver supplies the fields.  "spectral" is exact (round-off aside);
+        "fd" is the finite-difference discretisation of :mod:`gaitsearch.fd`.
+    **options
+        Passed to the solver: "spectral" takes none, "fd" takes ``grid=(Nt, Ny)`` and
+        ``richardson=`` (see :func:`fd_forms`).
+
+    Returns
+    -------
+    Forms
+        With ``x @ forms.P @ x == evaluate(Control(basis, x), lam).P2`` and likewise for
+        C_mech, C_chem and the amplitude.
+
+    Raises
+    ------
+    NotImplementedError
+        For ``solver="fd"`` in an installation without :mod:`gaitsearch.fd`.
+
+    Examples
+    --------
+    >>> import numpy as np, gaitsearch as gs
+    >>> from gaitsearch.forms import quadratic_forms
+    >>> F = quadratic_forms(gs.Basis(), 0.0)
+    >>> x = gs.limits.travelling_wave().coeffs
+    >>> round(float(x @ F.P @ x) * 4 * np.pi, 12), round(float(x @ F.C @ x), 12)
+    (1.0, 0.5)
+    """
+    try:
+        assemble = SOLVERS[solver]
+    except (KeyError, TypeError):
+        raise ValueError(f"solver must be one of {sorted(SOLVERS)}, got {solver!r}") from None
+    if solver == "spectral" and options:
+        raise TypeError(f"solver='spectral' takes no options, got {sorted(options)}")
+    return assemble(basis, lam, **options)

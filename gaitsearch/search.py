@@ -1,0 +1,466 @@
+"""Random search for good gaits in any control basis: ``random_search``.
+
+Every candidate is a coefficient vector of a :class:`Basis`, put on the cost sphere C2 = cost by
+exact rescaling (C2 is quadratic) and kept only if its amplitude is within the bound
+(``amplitude <= bound (1 + 1e-10)``).  Where fewer than 1% of blindly rescaled samples are
+feasible (small lambda: the feasible set shrinks to its boundary), the documented map of
+:class:`gaitsearch.feasible.FeasibleMap` carries every sample onto the feasible set; the
+acceptance rate of blind rescaling is reported either way (``table.attrs``).
+
+Evaluation paths (``path=``):
+
+* ``"forms"``: the assembled quadratic forms of :mod:`gaitsearch.forms` (``solver="spectral"`` or
+  ``"fd"``): millions of samples; the kept gaits and a random subsample are re-evaluated directly
+  and must agree with the forms to the solver's tolerance (``attrs["recheck_max_error"]``);
+* ``"spectral"``: the batched exact spectral evaluator, one control at a time in spirit;
+* ``"fd"``: the batched Numba finite-difference solver (the design's direct path).
+
+In the direct paths each candidate's cost is recomputed by that solver and the candidate rescaled
+to that solver's cost sphere, so the constraint holds for the solver that measured P2.
+
+Strategies (``strategy=``):
+
+* ``"blind"``: pure sampling from ``sampler`` (see :mod:`gaitsearch.samplers`);
+* ``"cem"`` (the default): a cross-entropy method over directions: a Gaussian population is
+  mapped onto the feasible set and evaluated; its best 10% (aligned first to the best gait so
+  far by the symmetries of the problem, a time shift and a sign, so that equivalent gaits do not
+  average out) refit the Gaussian's mean and covariance.
+
+``n_samples`` counts control evaluations.  Candidates are drawn in the calling process from
+``numpy.random.SeedSequence(seed)``, and evaluated in chunks of fixed size, optionally through an
+executor, so the table is the same whatever the number of workers.
+"""
+from __future__ import annotations
+
+import json
+import math
+from typing import Optional
+
+import numpy as np
+import pandas as pd
+
+from . import spectral, waves
+from .basis import Basis
+from .control import Control
+from .evaluation import check_lam
+from .feasible import AMPLITUDE_TOL, FeasibleMap, Infeasible
+from .samplers import SAMPLERS, sample_coefficients
+
+STRATEGIES = ("blind", "cem", "ascent")
+PATHS = ("forms", "spectral", "fd")
+CHUNK = 2048
+MAP_THRESHOLD = 0.01
+
+
+# --- evaluators -------------------------------------------------------------------------------
+def _forms_chunk(forms, X):
+    out = {}
+    for name, M in (("P2", forms.P), ("C2_mech", forms.C_mech), ("C2_chem", forms.C_chem),
+                    ("amplitude", forms.A)):
+        out[name] = np.einsum("ij,ij->i", X @ M, X)
+    return out
+
+
+def _spectral_chunk(basis, lam, X):
+    S, U = spectral.batch_spectra(basis, X)
+    out = spectral.evaluate_spectra(S, U, basis.omega, lam)
+    return {k: out[k] for k in ("P2", "C2_mech", "C2_chem", "amplitude")}
+
+
+def _fd_chunk(basis, lam, fd_options, X):
+    from . import fd
+
+    out = fd.evaluate_batch(basis, X, lam, **fd_options)
+    return {k: np.asarray(out[k]) for k in ("P2", "C2_mech", "C2_chem", "amplitude")}
+
+
+class _Evaluator:
+    """Evaluates coefficient rows through one path, in chunks, optionally on an executor."""
+
+    def __init__(self, basis, lam, path, forms, fd_options, executor):
+        self.path, self.executor = path, executor
+        if path == "forms":
+            self.fn, self.args = _forms_chunk, (forms,)
+        elif path == "spectral":
+            self.fn, self.args = _spectral_chunk, (basis, lam)
+        else:
+            self.fn, self.args = _fd_chunk, (basis, lam, dict(fd_options or {}))
+        self.count = 0
+
+    def __call__(self, X):
+        chunks = [X[i:i + CHUNK] for i in range(0, len(X), CHUNK)]
+        if self.executor is None or len(chunks) == 1:
+            parts = [self.fn(*self.args, c) for c in chunks]
+        else:
+            parts = list(self.executor.map(_call, [(self.fn, self.args, c) for c in chunks]))
+        self.count += len(X)
+        return {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
+
+
+def _call(job):
+    fn, args, X = job
+    return fn(*args, X)
+
+
+# --- symmetry alignment (for the cross-entropy update) -------------------------------------
+class _Aligner:
+    """Aligns rows to a reference over the symmetry group (time shift x sign) of the problem.
+
+    A time shift tau rotates each (cos, sin) time pair of harmonic k by the angle k omega tau,
+    so ``<ref, R(tau) x> = Re sum_k c_k e^{i k omega tau}``; it is maximised (in |.|, the sign
+    being the other symmetry) on a fine grid of tau, which is enough for an alignment.
+    """
+
+    def __init__(self, basis: Basis, n_grid=None):
+        _, k, tm, _, _ = basis.index_arrays
+        self.K = basis.K
+        self.k = k
+        cos_idx = np.flatnonzero(tm == 0)
+        partner = np.array([basis.index(r[0], r[1], "sin", r[3], r[4])
+                            for r in (basis._table[i] for i in cos_idx)])
+        self.cos_idx, self.sin_idx = cos_idx, partner
+        n_grid = n_grid or 64 * basis.K
+        self.phis = 2 * np.pi * np.arange(n_grid) / n_grid        # omega * tau
+
+    def __call__(self, X, ref):
+        c, s = self.cos_idx, self.sin_idx
+        kk = self.k[c]
+        # complex pair z = cos + i sin per mode; shift by phi multiplies z by e^{-i k phi}
+        zx = X[:, c] + 1j * X[:, s]
+        zr = ref[c] + 1j * ref[s]
+        rot = np.exp(-1j * np.outer(kk, self.phis))               # (modes, grid)
+        corr = np.real((zx * zr.conj()) @ rot)                    # (n, grid)
+        best = np.argmax(np.abs(corr), axis=1)
+        sign = np.sign(corr[np.arange(len(X)), best])
+        sign[sign == 0] = 1.0
+        z = zx * rot[:, best].T * sign[:, None]
+        out = np.empty_like(X)
+        out[:, c], out[:, s] = z.real, z.imag
+        return out
+
+
+# --- the search -------------------------------------------------------------------------------
+def random_search(basis: Basis, lam, n_samples: int = 10_000, seed: int = 0,
+                  strategy: Optional[str] = None, *, cost: float = 0.5, amplitude: float = 1.0,
+                  sampler: str = "gaussian", smoothness: float = 1.0, density: float = 0.25,
+                  path: str = "forms", solver: str = "spectral", fd_options=None,
+                  n_keep: int = 10, executor=None, recheck: int = 32,
+                  progress: bool = False) -> pd.DataFrame:
+    """Search ``basis`` for the gait of largest P2 at ``C2 = cost``, ``amplitude <= amplitude``.
+
+    Parameters
+    ----------
+    basis : Basis
+    lam : float >= 0
+    n_samples : int
+        Number of control evaluations.
+    seed : int
+        Seed of the ``numpy.random.SeedSequence`` that draws every candidate.
+    strategy : {"blind", "cem"} or None
+        None selects the default, ``"cem"``.
+    sampler, smoothness, density :
+        The blind sampler and the initial distribution (see :mod:`gaitsearch.samplers`).
+    path : {"forms", "spectral", "fd"}
+        How candidates are evaluated (module docstring).  ``solver`` picks the forms' solver.
+    n_keep : int
+        Rows in the returned table.
+    executor : concurrent.futures.Executor, optional
+        Evaluates chunks of candidates in parallel; the table does not depend on it.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Best first: lam, basis, extension, strategy, path, P2, C2, C2_mech, C2_chem, amplitude,
+        theta (section VIII, of the dominant s1 block), theta_weighted, travelling_s,
+        travelling_u (energy-weighted travelling fractions, :mod:`gaitsearch.waves`) and coeffs
+        (JSON list, canonical phase).  ``attrs`` records acceptance rate, whether the feasible
+        map was used, evaluations, seed and the direct recheck of the kept gaits.
+    """
+    lam = check_lam(lam)
+    strategy = "cem" if strategy is None else strategy
+    if not isinstance(basis, Basis):
+        raise TypeError(f"basis must be a gaitsearch.Basis, got {type(basis).__name__}")
+    if strategy not in STRATEGIES:
+        raise ValueError(f"strategy must be one of {STRATEGIES} or None, got {strategy!r}")
+    if path not in PATHS:
+        raise ValueError(f"path must be one of {PATHS}, got {path!r}")
+    if sampler not in SAMPLERS:
+        raise ValueError(f"sampler must be one of {SAMPLERS}, got {sampler!r}")
+    if isinstance(n_samples, bool) or int(n_samples) != n_samples or n_samples < 1:
+        raise ValueError(f"n_samples must be a positive integer, got {n_samples!r}")
+    for name, v in (("cost", cost), ("amplitude", amplitude)):
+        if not (math.isfinite(v) and v > 0):
+            raise ValueError(f"{name} must be positive and finite, got {v!r}")
+    n_samples = int(n_samples)
+
+    from .forms import quadratic_forms
+
+    forms = quadratic_forms(basis, lam, solver=solver)
+    fmap = FeasibleMap(forms.C, forms.A, cost, amplitude)   # raises Infeasible
+    evaluate = _Evaluator(basis, lam, path, forms, fd_options, executor)
+    rng = np.random.default_rng(np.random.SeedSequence(seed))
+
+    # acceptance of blind rescaling, on the first draw of the sampler
+    probe = sample_coefficients(basis, min(n_samples, 4096), rng, sampler, smoothness, density)
+    on_sphere = fmap.rescale(probe)
+    acceptance = float(np.mean(fmap.feasible(on_sphere)))
+    use_map = acceptance < MAP_THRESHOLD
+
+    def candidates(X):
+        return fmap(X) if use_map else fmap.rescale(X)
+
+    bar = _progress(n_samples, progress)
+    pool = _Pool(n_keep=max(n_keep, 1), cost=cost, amplitude=amplitude)
+    if strategy == "blind":
+        first = True
+        while evaluate.count < n_samples:
+            m = min(CHUNK * 4, n_samples - evaluate.count)
+            X = probe[:m] if first and m <= len(probe) else sample_coefficients(
+                basis, m, rng, sampler, smoothness, density)
+            first = False
+            X = candidates(X)
+            pool.add(X, evaluate(X))
+            bar.update(m)
+    elif strategy == "cem":
+        _cem(basis, rng, n_samples, evaluate, candidates, pool, probe, bar)
+    else:
+        _ascent(forms, cost, amplitude, n_samples, evaluate, candidates, pool, probe, bar)
+    bar.close()
+
+    table = pool.table(basis, lam, strategy, path)
+    table.attrs.update(dict(acceptance_rate=acceptance, feasible_map=use_map,
+                            n_evaluations=evaluate.count, seed=seed, sampler=sampler,
+                            cost=cost, amplitude_bound=amplitude, basis=basis.to_dict()))
+    if recheck and len(table):
+        table.attrs["recheck_max_error"] = _recheck(basis, lam, table, path, solver, fd_options)
+    return table
+
+
+def _cem(basis, rng, n_samples, evaluate, candidates, pool, probe, bar, smoothing=0.7):
+    """Cross-entropy method over directions (see the module docstring).
+
+    Population ``max(240, 20 n)`` (at most an eighth of the budget, but not below 240) and
+    ``max(3 n, pop/10)`` elites (at most half the population), so that the fitted covariance
+    has full rank: with fewer elites than dimensions it collapses onto a subspace and the
+    method stalls (measured: 2-3% gaps on the ansatz at lambda = 5 to 10 with 6 elites,
+    below 1e-4 with 24).
+    """
+    n = basis.size
+    pop = int(max(240, min(20 * n, n_samples // 8)))
+    n_elite = int(min(max(3 * n, pop // 10), pop // 2))
+    align = _Aligner(basis)
+    mean = np.zeros(n)
+    cov_root = np.eye(n)
+    X0 = probe
+    while evaluate.count < n_samples:
+        m = min(pop, n_samples - evaluate.count)
+        if X0 is not None:
+            Z = X0[:m]
+            X0 = None
+        else:
+            Z = mean + rng.standard_normal((m, n)) @ cov_root.T
+        X = candidates(Z)
+        vals = evaluate(X)
+        X, vals = pool.add(X, vals)
+        bar.update(m)
+        if len(X) < n_elite:
+            continue
+        order = np.argsort(vals["P2"])[::-1][:n_elite]
+        elite = align(X[order], pool.best_x)
+        new_mean = elite.mean(axis=0)
+        dev = elite - new_mean
+        cov = dev.T @ dev / (len(elite) - 1)
+        scale = np.trace(cov) / n
+        cov += 1e-10 * max(scale, 1e-300) * np.eye(n)
+        mean = smoothing * new_mean + (1 - smoothing) * mean
+        prev = cov_root @ cov_root.T
+        cov = smoothing * cov + (1 - smoothing) * prev
+        w, V = np.linalg.eigh(cov)
+        cov_root = V * np.sqrt(np.clip(w, 0, None))
+
+
+def _ascent(forms, cost, amplitude, n_samples, evaluate, candidates, pool, probe, bar,
+            n_starts=None, max_iter=200, rtol=1e-13):
+    """Random restarts followed by subspace ascent on the constraint set.
+
+    A tenth of the budget (at most 2048) goes to blind candidates on the feasible set; from the
+    best distinct ones, each iteration replaces x by the certified optimum of the problem
+    restricted to span{x, A^-1 r, x - x_prev} (r = (P - mu C - nu A) x, the residual of the
+    optimality condition with the multipliers of the last restricted solve; a 3x3 QCQP solved
+    exactly by :func:`gaitsearch.optimize.solve_qcqp`), so P2 never decreases and stays
+    feasible.  This is LOBPCG's idea applied to the two-constraint problem.  Each iterate is
+    evaluated through the search's path and counts as one evaluation; gradients come from the
+    quadratic forms.
+    """
+    from .optimize import solve_qcqp
+
+    P, C, A = forms.P, forms.C, forms.A
+    A_cho = np.linalg.cholesky(A)
+    n0 = int(min(max(n_samples // 10, 1), 2048, len(probe)))
+    X = candidates(probe[:n0])
+    vals = evaluate(X)
+    X, vals = pool.add(X, vals)
+    bar.update(n0)
+    if not len(X):
+        return
+    order = np.argsort(vals["P2"])[::-1]
+    starts = X[order]
+    i_start = 0
+    while evaluate.count < n_samples and i_start < len(starts):
+        x = starts[i_start]
+        i_start += 1
+        prev = None
+        mu, nu = float(x @ P @ x) / cost, 0.0
+        best = -np.inf
+        stall = 0
+        for _ in range(max_iter):
+            if evaluate.count >= n_samples:
+                break
+            r = P @ x - mu * (C @ x) - nu * (A @ x)
+            d = np.linalg.solve(A_cho.T, np.linalg.solve(A_cho, r))
+            vecs = [x, d] + ([x - prev] if prev is not None else [])
+            Q = _a_orthonormal(np.array(vecs).T, A_cho)
+            sol = solve_qcqp(Q.T @ P @ Q, Q.T @ C @ Q, Q.T @ A @ Q, cost, amplitude)
+            prev, x = x, Q @ sol.x
+            mu, nu = sol.mu, sol.nu
+            vals_x = evaluate(x[None, :])
+            pool.add(x[None, :], vals_x)
+            bar.update(1)
+            value = float(vals_x["P2"][0])
+            stall = stall + 1 if value <= best + rtol * max(abs(best), 1e-300) else 0
+            best = max(best, value)
+            if stall >= 2:
+                break
+
+
+def _a_orthonormal(V, A_cho):
+    """Columns of V orthonormalised in the A inner product; near-dependent ones dropped."""
+    W = A_cho.T @ V                       # A = L L', so <u, v>_A = (L'u).(L'v)
+    Qw, R = np.linalg.qr(W)
+    keep = np.abs(np.diag(R)) > 1e-12 * np.abs(np.diag(R)).max()
+    return np.linalg.solve(A_cho.T, Qw[:, keep])
+
+
+class _Pool:
+    """The best feasible gaits seen, rescaled to the evaluating solver's cost sphere."""
+
+    def __init__(self, n_keep, cost, amplitude):
+        self.n_keep, self.cost, self.bound = n_keep, cost, amplitude
+        self.X = None
+        self.vals = None
+
+    @property
+    def best_x(self):
+        return self.X[0]
+
+    def add(self, X, vals):
+        C2 = vals["C2_mech"] + vals["C2_chem"]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            r = np.where(C2 > 0, self.cost / C2, np.nan)
+        vals = {k: v * r for k, v in vals.items()}
+        X = X * np.sqrt(r)[:, None]
+        ok = np.isfinite(r) & (vals["amplitude"] <= self.bound * (1 + AMPLITUDE_TOL))
+        X = X[ok]
+        vals = {k: v[ok] for k, v in vals.items()}
+        if self.X is None:
+            allX, allv = X, vals
+        else:
+            allX = np.concatenate([self.X, X])
+            allv = {k: np.concatenate([self.vals[k], vals[k]]) for k in vals}
+        if len(allX):
+            order = np.argsort(allv["P2"], kind="stable")[::-1][: self.n_keep]
+            self.X, self.vals = allX[order], {k: v[order] for k, v in allv.items()}
+        return X, vals
+
+    def table(self, basis, lam, strategy, path):
+        rows = []
+        if self.X is None:
+            return pd.DataFrame(rows)
+        for x, i in zip(self.X, range(len(self.X))):
+            ctrl = canonical(Control(basis, x))
+            v = {k: float(self.vals[k][i]) for k in self.vals}
+            rows.append(dict(
+                lam=lam, basis=basis.describe(), extension=basis.extension, strategy=strategy,
+                path=path, P2=v["P2"], C2=v["C2_mech"] + v["C2_chem"], C2_mech=v["C2_mech"],
+                C2_chem=v["C2_chem"], amplitude=v["amplitude"], **wave_measures(ctrl),
+                coeffs=json.dumps(ctrl.coeffs.tolist())))
+        return pd.DataFrame(rows)
+
+
+def wave_measures(ctrl: Control) -> dict:
+    """theta of the dominant s1 block, energy-weighted theta, travelling fractions of s1, u1.
+
+    A measure of a field the gait does not use (zero s1 or u1) is reported as NaN."""
+    from .limits import theta
+
+    def guarded(fn, *args):
+        try:
+            return fn(*args)
+        except ValueError:
+            return float("nan")
+
+    def dominant_theta():
+        k, l = waves.dominant_block(ctrl, "s")
+        return theta(ctrl, k, l)
+
+    return dict(theta=guarded(dominant_theta),
+                theta_weighted=guarded(waves.theta_weighted, ctrl, "s"),
+                travelling_s=guarded(waves.travelling_fraction, ctrl, "s"),
+                travelling_u=guarded(waves.travelling_fraction, ctrl, "u"))
+
+
+def canonical(ctrl: Control) -> Control:
+    """The control in canonical phase (delegates to :func:`gaitsearch.optimize.canonical_phase`
+    when available)."""
+    try:
+        from .optimize import canonical_phase
+    except ImportError:  # pragma: no cover
+        return ctrl
+    return canonical_phase(ctrl)
+
+
+def _recheck(basis, lam, table, path, solver, fd_options):
+    """Largest |direct - reported| over the kept gaits, divided by the amplitude."""
+    X = np.array([json.loads(c) for c in table["coeffs"]])
+    if path == "fd" or (path == "forms" and solver == "fd"):
+        direct = _fd_chunk(basis, lam, dict(fd_options or {}), X)
+    else:
+        direct = _spectral_chunk(basis, lam, X)
+    err = 0.0
+    for name in ("P2", "C2_mech", "C2_chem", "amplitude"):
+        err = max(err, float(np.max(np.abs(direct[name] - table[name].to_numpy())
+                                    / table["amplitude"].to_numpy())))
+    return err
+
+
+def gaits(table: pd.DataFrame, basis: Basis):
+    """The table's gaits as :class:`Control` objects, best first."""
+    return [Control(basis, json.loads(c)) for c in table["coeffs"]]
+
+
+def save_gaits(table: pd.DataFrame, basis: Basis, directory, prefix="gait"):
+    """Write each gait as a JSON mode table (``Control.save``) that ``Control.load`` reads."""
+    from pathlib import Path
+
+    directory = Path(directory)
+    directory.mkdir(parents=True, exist_ok=True)
+    return [c.save(directory / f"{prefix}_{i:03d}.json") for i, c in enumerate(gaits(table, basis))]
+
+
+class _NoBar:
+    def update(self, n):
+        pass
+
+    def close(self):
+        pass
+
+
+def _progress(total, enabled):
+    if not enabled:
+        return _NoBar()
+    from tqdm import tqdm
+
+    return tqdm(total=total, unit="eval", desc="random_search")
+
+
+__all__ = ["random_search", "save_gaits", "gaits", "wave_measures", "Infeasible", "STRATEGIES"]

@@ -1,0 +1,405 @@
+"""The full nonlinear model (gaitsearch.full_model) against the weak-actuation theory.
+
+What is checked, and against what:
+
+* the equations: the discrete right-hand side against PAPER-NOTES item 7 written out with exact
+  derivatives (the nonlinear model), its linearisation against eq. first_order, the first-order
+  velocity against the exact spectral V1, the lam = 0 bulk formula for <V>;
+* the numerics: the SDIRK4 tableau, the Jacobian, one period against scipy's Radau on the same
+  semi-discretisation, second-order grid convergence in y and fourth-order in t, exact mass
+  conservation and homogeneity at lam = 0, reflection and time-shift symmetry;
+* the decisive check: <V>/eps**2 -> P2 for the travelling wave at lam = 0 (P2 = 1/(4 pi)) and
+  for the certified optimum of the L <= 4 basis at lam = 100, with the measured order of the
+  correction in eps, separated from the grid error by the eps -> 0 limit on the same grid;
+* errors: bad input, density collapse and blow-up as exceptions, never NaN.
+"""
+import math
+from fractions import Fraction
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+import gaitsearch as gs
+from gaitsearch import full_model as fm
+
+TW = gs.limits.travelling_wave()
+P2_TW = gs.limits.P2_slow_turnover
+
+
+@pytest.fixture(scope="module")
+def gait100():
+    """Optimised gait with L <= 4 at lam = 100: the certified optimum of Basis(L=4, K=1)
+    (gaitsearch.optimize); P2 = 0.1405."""
+    from gaitsearch.optimize import optimize
+
+    return optimize(gs.Basis(L=4, K=1), 100.0).control
+
+
+def random_control(seed, L=2, K=2, scale=0.15):
+    basis = gs.Basis(L=L, K=K)
+    return gs.Control(basis, scale * np.random.default_rng(seed).standard_normal(basis.size))
+
+
+def observed_order(values, ratio=2.0):
+    """Order p from three values at parameters h, h/ratio, h/ratio^2 (no reference needed)."""
+    d1, d2 = values[0] - values[1], values[1] - values[2]
+    return math.log(abs(d1 / d2)) / math.log(ratio)
+
+
+def exact_fields(ctrl, t, y, eps):
+    """eps*s1, its first and second y-derivatives, and eps*u1, from the control's spectrum."""
+    L, K = ctrl.basis.L, ctrl.basis.K
+    ls = np.arange(-L, L + 1)
+    et = np.exp(1j * ctrl.omega * t * np.arange(1, K + 1))
+    out = []
+    for f, n in ((0, 0), (0, 1), (0, 2), (1, 0)):
+        ey = (2j * np.pi * ls[:, None]) ** n * np.exp(2j * np.pi * np.outer(ls, y))
+        out.append(eps * np.real(et @ ctrl.spectrum[f] @ ey))
+    return out
+
+
+# --------------------------------------------------------------------------------------------
+# the time stepper
+def test_sdirk4_tableau_is_order_4_stiffly_accurate_and_L_stable():
+    A = [[Fraction(1, 4), 0, 0, 0, 0], [Fraction(1, 2), Fraction(1, 4), 0, 0, 0],
+         [Fraction(17, 50), Fraction(-1, 25), Fraction(1, 4), 0, 0],
+         [Fraction(371, 1360), Fraction(-137, 2720), Fraction(15, 544), Fraction(1, 4), 0],
+         [Fraction(25, 24), Fraction(-49, 48), Fraction(125, 16), Fraction(-85, 12),
+          Fraction(1, 4)]]
+    # the float tableau is the rational one to round-off
+    np.testing.assert_allclose(fm.SDIRK4_A, np.array(A, dtype=float), rtol=0, atol=1e-16)
+    b, c = A[-1], [sum(row) for row in A]          # stiffly accurate: b = last row, c_5 = 1
+    assert c[-1] == 1
+    dot = lambda x, y: sum(p * q for p, q in zip(x, y))  # noqa: E731
+    Ac = [dot(row, c) for row in A]
+    Ac2 = [dot(row, [x * x for x in c]) for row in A]
+    AAc = [dot(row, Ac) for row in A]
+    conditions = [(sum(b), 1), (dot(b, c), Fraction(1, 2)), (dot(b, [x * x for x in c]),
+                  Fraction(1, 3)), (dot(b, Ac), Fraction(1, 6)), (dot(b, [x**3 for x in c]),
+                  Fraction(1, 4)), (dot(b, [x * y for x, y in zip(c, Ac)]), Fraction(1, 8)),
+                  (dot(b, Ac2), Fraction(1, 12)), (dot(b, AAc), Fraction(1, 24))]
+    for got, want in conditions:                   # all eight order conditions, exactly
+        assert got == want
+    # stability function R(z) = 1 + z b^T (I - z A)^{-1} 1: |R| <= 1 on the imaginary axis
+    # (A-stable) and R(-inf) = 0 (L-stable), which is what large lam and fine grids need
+    Af, bf = fm.SDIRK4_A, fm.SDIRK4_A[-1]
+    R = lambda z: 1 + z * bf @ np.linalg.solve(np.eye(5) - z * Af, np.ones(5))  # noqa: E731
+    assert max(abs(R(1j * y)) for y in np.logspace(-3, 6, 200)) <= 1 + 1e-12
+    assert abs(R(-1e12)) < 1e-10
+
+
+def test_bernoulli_kernels():
+    xs = np.concatenate([-np.logspace(-8, 2.5, 60), [0.0], np.logspace(-8, 2.5, 60)])
+    for x in xs:
+        # B(x) = x/expm1(x) is well conditioned; the series branch (|x| < 0.1) must agree
+        ref = 1.0 if x == 0 else x / math.expm1(x)
+        assert abs(fm._bern(x) - ref) <= 4e-16 * max(1.0, abs(ref))
+        # B' against a central difference of B (step 1e-5: truncation ~1e-11, round-off
+        # ~1e-16 |B| / 1e-5 ~ 1e-11 |B|)
+        hstep = 1e-5
+        fd = (fm._bern(x + hstep) - fm._bern(x - hstep)) / (2 * hstep)
+        assert abs(fm._dbern(x) - fd) <= 1e-9 * max(1.0, abs(ref))
+    assert fm._dbern(0.0) == -0.5
+
+
+def test_jacobian_matches_finite_differences():
+    ctrl = random_control(3)
+    sd = fm.SemiDiscretisation(ctrl, 7.0, 2.0, 24)
+    rng = np.random.default_rng(0)
+    r = np.exp(0.3 * rng.standard_normal(sd.Ny))
+    J = sd.jac(0.013, r).toarray()
+    Jfd = np.empty_like(J)
+    for j in range(sd.Ny):
+        e = np.zeros(sd.Ny)
+        e[j] = 1e-6
+        Jfd[:, j] = (sd.rhs(0.013, r + e) - sd.rhs(0.013, r - e)) / 2e-6
+    # central differences with step 1e-6 on entries of size ~1/h^2 = 576: error ~1e-8 relative
+    np.testing.assert_allclose(J, Jfd, rtol=0, atol=1e-6 * np.abs(J).max())
+
+
+def test_one_period_matches_scipy_radau():
+    ctrl = random_control(5, L=1, K=1, scale=0.3)
+    sd = fm.SemiDiscretisation(ctrl, 3.0, 1.0, 32)
+    rT, V, rho, status, _ = sd.period_map(np.ones(sd.Ny), 64)
+    assert status == 0
+    ref = solve_ivp(sd.rhs, (0.0, sd.period), np.ones(sd.Ny), method="Radau", jac=sd.jac,
+                    rtol=1e-12, atol=1e-14, dense_output=True)
+    # SDIRK4 with 64 steps per period: local error ~ (omega dt)^5 ~ 1e-7 per step, global
+    # ~1e-6 of the O(eps) variation; the Radau reference is 1e-12 accurate
+    np.testing.assert_allclose(rT, ref.y[:, -1], rtol=0, atol=2e-6)
+    t = np.arange(64) * sd.period / 64
+    Vref = np.array([sd.velocity(tk, ref.sol(tk)) for tk in t])
+    np.testing.assert_allclose(V, Vref, rtol=0, atol=2e-6 / sd.h)
+
+
+# --------------------------------------------------------------------------------------------
+# the equations
+@pytest.mark.parametrize("lam", [0.0, 5.0, 300.0])
+def test_rhs_is_paper_notes_item7(lam):
+    """Eq. (1) discretised equals d_t q = d_yy w + d_y q (d_y w + V) + lam (e^{-2q} - e^{-q}
+    + u e^{-q}) (PAPER-NOTES item 7, from eq. model_nd) up to O(h^2), for a large, nonlinear
+    state: this checks the derivation, not only the linearisation."""
+    ctrl = random_control(11, L=2, K=1, scale=0.4)
+    eps, t = 1.5, 0.021
+    errs = []
+    for Ny in (32, 64, 128):
+        sd = fm.SemiDiscretisation(ctrl, lam, eps, Ny)
+        y = sd.y
+        q = 0.4 * np.cos(2 * np.pi * y + 0.3) - 0.25 * np.sin(4 * np.pi * y)
+        qy = -0.8 * np.pi * np.sin(2 * np.pi * y + 0.3) - np.pi * np.cos(4 * np.pi * y)
+        qyy = -1.6 * np.pi**2 * np.cos(2 * np.pi * y + 0.3) + 4 * np.pi**2 * np.sin(4 * np.pi * y)
+        s, sy, syy, u = exact_fields(ctrl, t, y, eps)
+        _, sy_seam, _, _ = exact_fields(ctrl, t, np.array([0.5]), eps)
+        V = -(sy_seam[0] + (-0.8 * np.pi * np.sin(np.pi + 0.3) - np.pi * np.cos(2 * np.pi)))
+        item7 = (syy + qyy) + qy * (sy + qy + V) \
+            + lam * (np.exp(-2 * q) - np.exp(-q) + u * np.exp(-q))
+        r = np.exp(q)
+        got = sd.rhs(t, r) / r                    # d_t q = d_t r / r
+        errs.append(np.abs(got - item7).max() / np.abs(item7).max())
+        assert abs(sd.velocity(t, r) - V) <= 0.05 * abs(V) * (32 / Ny) ** 2
+    # second order in h: the error falls by ~4 per halving and is small
+    assert 3.5 < errs[0] / errs[1] < 4.5 and 3.5 < errs[1] / errs[2] < 4.5, errs
+    assert errs[-1] < 2e-3, errs
+
+
+@pytest.mark.parametrize("lam", [0.0, 2.0, 100.0])
+def test_linearisation_is_eq_first_order(lam):
+    """F(1 + eps q1; eps s1, eps u1)/eps -> the semi-discrete eq. first_order written for q1 =
+    w1 - s1, d_t q1 = D2 (s1 + q1) + lam (u1 - q1), with an O(eps) remainder; and V/eps -> V1 =
+    -(w1_0 - w1_{N-1})/h, the centred form of eq. first_order_bc."""
+    ctrl = random_control(2, L=2, K=2)
+    Ny, t = 48, 0.037
+    h = 1.0 / Ny
+    y = -0.5 + (np.arange(Ny) + 0.5) * h
+    q1 = np.cos(2 * np.pi * y) + 0.5 * np.sin(6 * np.pi * y + 1.0)
+    s1, _, _, u1 = exact_fields(ctrl, t, y, 1.0)
+    w1 = s1 + q1
+    D2 = lambda a: (np.roll(a, -1) - 2 * a + np.roll(a, 1)) / h**2  # noqa: E731
+    lin = D2(w1) + lam * (u1 - q1)
+    V1 = -(w1[0] - w1[-1]) / h
+    rem, remV = [], []
+    for eps in (1e-3, 5e-4, 2.5e-4):
+        sd = fm.SemiDiscretisation(ctrl, lam, eps, Ny)
+        r = 1 + eps * q1
+        rem.append(np.abs(sd.rhs(t, r) / eps - lin).max() / np.abs(lin).max())
+        remV.append(abs(sd.velocity(t, r) / eps - V1) / abs(V1))
+    # the remainder is first order in eps (the second-order terms of eq. second_order), and small
+    assert 1.9 < rem[0] / rem[1] < 2.1 and 1.9 < rem[1] / rem[2] < 2.1, rem
+    assert rem[-1] < 5e-3
+    assert 1.9 < remV[0] / remV[1] < 2.1 and remV[-1] < 5e-3, remV
+
+
+@pytest.mark.parametrize("which,lam", [("tw", 0.0), ("gait100", 100.0), ("random", 1.0)])
+def test_first_order_velocity_and_cost_are_the_weak_theory(which, lam, gait100):
+    ctrl = {"tw": TW, "gait100": gait100, "random": random_control(4)}[which]
+    eps, Nt = 1e-3, 64
+    sol = fm.periodic_state(ctrl, lam, eps, grid=(Nt, 256))
+    ev = gs.evaluate(ctrl, lam)
+    _, V1 = ev.V1(Nt)                           # same time points t_n = n T / Nt
+    # error: O(eps) from V2 (~1e-4 relative) + O(h^2) grid (~2e-4 at Ny = 256 for l <= 4 modes)
+    assert np.abs(sol.V / eps - V1).max() <= 1e-3 * np.abs(V1).max()
+    # the full-model power (eq. expansions11) is eps^2 C2 (eq. perf1) at leading order; the
+    # centred differences on 256 cells leave ~1.5e-4 of the amplitude
+    assert abs(sol.cost_mech / eps**2 - ev.C2_mech) <= 5e-4 * ev.amplitude
+    assert abs(sol.cost_chem / eps**2 - ev.C2_chem) <= 5e-4 * ev.amplitude
+
+
+def test_bulk_formula_at_lam0():
+    """At lam = 0, <V> = <mean(rho f)> / mean(rho) (f = -d_y s; integrate y times eq. (1)):
+    an independent check of the seam velocity at finite amplitude."""
+    ctrl = random_control(8, L=2, K=1, scale=0.3)
+    eps, gaps = 2.0, []
+    for Ny in (96, 192):
+        sol = fm.periodic_state(ctrl, 0.0, eps, grid=(64, Ny))
+        f = np.array([-exact_fields(ctrl, t, sol.y, eps)[1] for t in sol.t])
+        bulk = np.mean(np.mean(sol.rho * f, axis=1) / np.mean(sol.rho, axis=1))
+        gaps.append(abs(sol.mean_V - bulk) / abs(bulk))
+    # both are second-order approximations of the same number: the gap shrinks ~4x per halving
+    # (measured 1.8e-3 at Ny = 96, 4.4e-4 at 192)
+    assert gaps[1] < 1e-3 and 3.0 < gaps[0] / gaps[1] < 5.0, gaps
+
+
+def test_mass_conservation_and_homogeneity_at_lam0():
+    ctrl = random_control(9)
+    sol = fm.periodic_state(ctrl, 0.0, 2.0, grid=(32, 64))
+    # the flux form telescopes: mass is conserved to round-off at every step of the period
+    np.testing.assert_allclose(sol.rho.mean(axis=1), 1.0, rtol=0, atol=1e-13)
+    # eq. (1) at lam = 0 is homogeneous of degree one in rho: the family of periodic states
+    # indexed by the mass has one <V> (to round-off and the 1e-9 periodicity tolerance)
+    sol2 = fm.periodic_state(ctrl, 0.0, 2.0, grid=(32, 64), rho0=np.full(64, 2.0))
+    assert abs(sol2.mass - 2.0) < 1e-13
+    np.testing.assert_allclose(sol2.rho, 2 * sol.rho, rtol=1e-9)
+    assert abs(sol2.mean_V - sol.mean_V) <= 1e-9 * abs(sol.mean_V)
+    # with turnover the mass is not conserved (a test that would catch a lam = 0 shortcut)
+    sol3 = fm.periodic_state(ctrl, 5.0, 2.0, grid=(32, 64))
+    assert np.ptp(sol3.rho.mean(axis=1)) > 1e-4
+
+
+def test_reflection_and_time_shift_symmetry():
+    ctrl = random_control(12)
+    lam, eps, grid = 3.0, 1.5, (32, 64)
+    sol = fm.periodic_state(ctrl, lam, eps, grid=grid)
+    # y -> -y maps the cell grid onto itself and reverses the motion (P2 odd, API.md): exact
+    mirror = fm.periodic_state(ctrl.reflected(), lam, eps, grid=grid)
+    assert abs(mirror.mean_V + sol.mean_V) <= 1e-10 * abs(sol.mean_V)
+    # a time shift by whole steps gives the same discrete periodic orbit, rotated
+    dt = ctrl.period / grid[0]
+    shifted = fm.periodic_state(ctrl.time_shifted(5 * dt), lam, eps, grid=grid)
+    np.testing.assert_allclose(shifted.V, np.roll(sol.V, -5), rtol=0,
+                               atol=1e-9 * np.abs(sol.V).max())
+
+
+# --------------------------------------------------------------------------------------------
+# convergence to the weak-actuation theory (the decisive check)
+def _eps_study(ctrl, lam, grid, eps_values):
+    P = np.array([fm.periodic_state(ctrl, lam, e, grid=grid).P2_estimate for e in eps_values])
+    P2h = fm.weak_limit(ctrl, lam, grid=grid)
+    orders = [math.log((P[i] - P2h) / (P[i + 1] - P2h)) / math.log(2) for i in range(len(P) - 1)]
+    return P, P2h, orders
+
+
+def test_travelling_wave_at_lam0_tends_to_P2():
+    eps_values = [0.8, 0.4, 0.2, 0.1]
+    P, P2h, orders = _eps_study(TW, 0.0, (48, 192), eps_values)
+    print("\ntravelling wave, lam = 0, grid (48, 192): P2 exact", P2_TW, "eps -> 0 on grid", P2h)
+    for e, p in zip(eps_values, P):
+        print(f"  eps = {e:4}: <V>/eps^2 = {p:.8f}, minus grid limit {p - P2h:+.3e}")
+    print("  measured orders of the eps correction:", np.round(orders, 3))
+    # the wave has one harmonic, so <V>(eps) is even in eps (eps -> -eps is a half-period shift):
+    # the correction is O(eps^2); measured ~2.00 (threshold allows the O(eps^4) term at eps 0.8)
+    assert all(1.9 < p < 2.1 for p in orders), orders
+    # it is small and negative: <V>/eps^2 = P2 (1 - 0.0125 eps^2 + ...) for this wave
+    assert np.all(P < P2h) and abs(P[-1] / P2h - 1) < 2e-4
+    # the eps -> 0 limit on the grid is the exact P2 = 1/(4 pi) up to the O(h^2) grid error
+    # (measured 1.6e-3 (64/Ny)^2 relative: 1.8e-4 at Ny = 192)
+    assert abs(P2h / P2_TW - 1) < 3e-4
+    assert abs(P[-1] / P2_TW - 1) < 5e-4
+
+
+def test_optimised_gait_at_lam100_tends_to_P2(gait100):
+    P2 = gs.evaluate(gait100, 100.0).P2
+    eps_values = [0.8, 0.4, 0.2, 0.1]
+    P, P2h, orders = _eps_study(gait100, 100.0, (64, 256), eps_values)
+    print("\noptimum of Basis(L=4, K=1), lam = 100, grid (64, 256): P2 exact", P2,
+          "eps -> 0 on grid", P2h)
+    for e, p in zip(eps_values, P):
+        print(f"  eps = {e:4}: <V>/eps^2 = {p:.8f}, minus grid limit {p - P2h:+.3e}")
+    print("  measured orders of the eps correction:", np.round(orders, 3))
+    # one harmonic again (K = 1): O(eps^2) correction, measured 1.99
+    assert all(1.9 < p < 2.1 for p in orders), orders
+    assert abs(P[-1] / P2h - 1) < 1e-3
+    # grid limit vs exact P2: at lam = 100 the time error dominates (5e-5 at Nt = 64)
+    assert abs(P2h / P2 - 1) < 2e-4
+    assert abs(P[-1] / P2 - 1) < 1e-3
+
+
+def test_eps_limit_on_the_grid_against_the_fd_weak_solver(gait100):
+    """The eps -> 0 limit of the full model on Ny cells and the FD weak-theory P2 on Ny nodes
+    (gaitsearch.fd, an independent discretisation of eqs. first_order, second_order_aver,
+    perf_2) are two O(h^2) approximations of the same P2: their gap falls ~4x per halving.  At
+    the sizes used here the eps effect at eps = 0.1 (1e-4 relative) is smaller than either grid
+    error (2.5e-4 for FD at Ny = 256), which is why the eps study compares with the limit on
+    the same discretisation."""
+    pytest.importorskip("gaitsearch.fd")
+    for ctrl, lam in ((TW, 0.0), (gait100, 100.0)):
+        gaps = []
+        for Ny in (64, 128, 256):
+            # FD time-converged (its cost does not depend on Nt for a modal control); the full
+            # model at Nt = 128 (time error < 1e-5)
+            fd = gs.evaluate(ctrl, lam, method="fd", grid=(4096, Ny)).P2
+            gaps.append(abs(fm.weak_limit(ctrl, lam, grid=(128, Ny)) - fd) / abs(fd))
+        assert 3.5 < gaps[0] / gaps[1] < 4.5 and 3.5 < gaps[1] / gaps[2] < 4.5, gaps
+        assert gaps[-1] < 1e-3, gaps
+
+
+def test_two_harmonic_control_has_first_order_eps_correction():
+    """With harmonics k = 1 and 2, cubic terms have a nonzero time mean and <V>/eps^2 - P2 is
+    O(eps): the order measured from three eps values is ~1, not 2."""
+    ctrl = random_control(0, L=2, K=2, scale=0.1)
+    P = [fm.periodic_state(ctrl, 1.0, e, grid=(64, 64)).P2_estimate for e in (0.4, 0.2, 0.1)]
+    assert 0.8 < observed_order(P) < 1.2, observed_order(P)
+
+
+def test_grid_convergence():
+    eps = 0.5
+    Py = [fm.mean_velocity(TW, 0.0, eps, grid=(64, Ny)) for Ny in (32, 64, 128)]
+    Pt = [fm.mean_velocity(TW, 0.0, eps, grid=(Nt, 64)) for Nt in (8, 16, 32)]
+    print("\ngrid convergence, travelling wave, lam = 0, eps = 0.5: order in y",
+          observed_order(Py), "order in t", observed_order(Pt))
+    # finite volumes with Scharfetter-Gummel fluxes and the centred seam velocity: order 2
+    assert 1.9 < observed_order(Py) < 2.1
+    # SDIRK4: order 4 (measured 4.1 from Nt = 8, 16, 32)
+    assert 3.6 < observed_order(Pt) < 4.6
+    # at lam = 100 the problem is stiff and the DIRK shows the usual order reduction towards its
+    # stage order; still better than 3 (measured 3.7 from Nt = 32, 64, 128)
+    sw = gs.limits.standing_wave()
+    Ps = [fm.mean_velocity(sw, 100.0, eps, grid=(Nt, 64)) for Nt in (32, 64, 128)]
+    assert observed_order(Ps) > 3.0
+
+
+def test_periodic_state_at_small_lambda():
+    """lam = 0.5: the uniform mode decays by only exp(-lam T) = 0.92 per period; Anderson
+    acceleration reaches the stated criterion anyway, and the state is periodic."""
+    ctrl = random_control(6, L=1, K=1, scale=0.3)
+    eps = 1.0
+    sol = fm.periodic_state(ctrl, 0.5, eps, grid=(32, 64))
+    assert sol.periods < 40 and sol.residual <= 1e-9 * eps**2
+    sd = fm.SemiDiscretisation(ctrl, 0.5, eps, 64)
+    rT, V, _, status, _ = sd.period_map(sol.rho[0], 32)
+    assert status == 0 and np.abs(rT - sol.rho[0]).max() <= 1e-9 * eps**2
+    assert abs(V.mean() - sol.mean_V) <= 1e-8 * abs(sol.mean_V)
+    with pytest.raises(fm.PeriodicStateError, match="no periodic state after 10 periods"):
+        fm.periodic_state(ctrl, 0.5, eps, grid=(32, 64), anderson=0, max_periods=10)
+
+
+# --------------------------------------------------------------------------------------------
+# errors
+def test_density_collapse_and_blow_up_are_errors_not_nan():
+    with pytest.raises(fm.DensityCollapseError, match="rho_floor") as info:
+        fm.periodic_state(TW, 0.0, 4.0, grid=(32, 64), rho_floor=0.5)   # rho_min = 0.41 there
+    assert 0 < info.value.rho <= 0.5 and -0.5 <= info.value.y <= 0.5
+    with pytest.raises(fm.DensityBlowUpError, match="rho_ceiling"):
+        fm.periodic_state(gs.limits.standing_wave(), 100.0, 2.0, grid=(32, 64), rho_ceiling=2.0)
+    # a control strong enough to empty part of the body: rho/rho_tilde < 1e-6 at eps = 48
+    with pytest.raises(fm.DensityCollapseError):
+        fm.periodic_state(TW, 0.0, 48.0, grid=(64, 256))
+    # up to and beyond breakdown: a finite answer or a FullModelError, never NaN
+    for eps in (8.0, 32.0, 64.0):
+        try:
+            V = fm.mean_velocity(gs.limits.standing_wave(), 1.0, eps, grid=(32, 128))
+        except fm.FullModelError:
+            continue
+        assert math.isfinite(V)
+
+
+@pytest.mark.parametrize("eps", [0.0, -1.0, float("nan"), float("inf")])
+def test_bad_eps(eps):
+    with pytest.raises(ValueError, match="eps"):
+        fm.mean_velocity(TW, 0.0, eps)
+
+
+def test_bad_input():
+    with pytest.raises(TypeError, match="eps"):
+        fm.mean_velocity(TW, 0.0, True)
+    with pytest.raises(TypeError, match="eps"):
+        fm.mean_velocity(TW, 0.0, "0.1")
+    for lam in (-1.0, float("nan"), float("inf")):
+        with pytest.raises(ValueError, match="lam"):
+            fm.mean_velocity(TW, lam, 0.1)
+    with pytest.raises(TypeError, match="Control"):
+        fm.mean_velocity(np.zeros(8), 0.0, 0.1)
+    for grid, exc in (((32,), ValueError), ((2, 64), ValueError), ((32, 4), ValueError),
+                      ((32.0, 64), TypeError)):
+        with pytest.raises(exc):
+            fm.mean_velocity(TW, 0.0, 0.1, grid=grid)
+    with pytest.raises(ValueError, match="under-resolve"):
+        fm.mean_velocity(random_control(0, L=4, K=1), 0.0, 0.1, grid=(32, 16))
+    with pytest.raises(ValueError, match="rho0"):
+        fm.periodic_state(TW, 0.0, 0.1, grid=(32, 64), rho0=np.ones(10))
+    with pytest.raises(ValueError, match="rho0"):
+        fm.periodic_state(TW, 0.0, 0.1, grid=(32, 64), rho0=-np.ones(64))
+    with pytest.raises(ValueError, match="tol"):
+        fm.periodic_state(TW, 0.0, 0.1, grid=(32, 64), tol=0.0)
+    with pytest.raises(ValueError, match="max_periods"):
+        fm.periodic_state(TW, 0.0, 0.1, grid=(32, 64), max_periods=0)

@@ -1,0 +1,125 @@
+"""Random search: samplers, the feasible map, wave measures, reproducibility, cross-checks."""
+import json
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+import pytest
+from hypothesis import given, settings, strategies as st
+
+import gaitsearch as gs
+from gaitsearch import waves
+from gaitsearch.feasible import FeasibleMap, Infeasible
+from gaitsearch.forms import quadratic_forms
+from gaitsearch.samplers import sample_coefficients
+from gaitsearch.search import gaits, random_search, save_gaits
+
+
+@pytest.mark.parametrize("lam", [0.0, 1e-6, 1.0, 1e4])
+@pytest.mark.parametrize("L,K,fields", [(1, 1, "su"), (4, 2, "su"), (1, 1, "s")])
+def test_feasible_map_lands_on_the_constraint_set(lam, L, K, fields):
+    basis = gs.Basis(L=L, K=K, fields=fields)
+    forms = quadratic_forms(basis, lam)
+    fmap = FeasibleMap(forms.C, forms.A, cost=0.5, amplitude=1.0)
+    X = np.random.default_rng(0).standard_normal((500, basis.size))
+    Y = fmap(X)
+    v = forms.values(Y)
+    # exact rescaling: C2 = 1/2 to round-off; amplitude within the stated 1e-10 tolerance
+    np.testing.assert_allclose(v["C2"], 0.5, rtol=1e-12)
+    assert np.all(v["amplitude"] <= 1 + 1e-10)
+    # rows that were feasible after plain rescaling are only rescaled (same direction)
+    plain = fmap.rescale(X)
+    ok = fmap.feasible(plain)
+    np.testing.assert_allclose(Y[ok], plain[ok], rtol=1e-12, atol=1e-15)
+
+
+def test_flow_raises_the_ratio_monotonically():
+    forms = quadratic_forms(gs.Basis(L=2, K=1), 0.05)
+    fmap = FeasibleMap(forms.C, forms.A)
+    a = np.random.default_rng(1).standard_normal(fmap.mu.size)
+    taus = np.linspace(0, 5, 30)
+    rho = [np.sum(fmap.mu * (a * np.exp(t * fmap.mu))**2) / np.sum((a * np.exp(t * fmap.mu))**2)
+           for t in taus]
+    assert np.all(np.diff(rho) >= -1e-15)
+
+
+@pytest.mark.parametrize("lam", [0.0, 0.1])
+def test_chemical_only_is_infeasible_at_small_lambda(lam):
+    # PAPER-NOTES items 6 and 9: C2 <= lam * amplitude for s1 = 0
+    with pytest.raises(Infeasible):
+        random_search(gs.Basis(fields="u"), lam, 100, seed=0)
+
+
+def test_samplers():
+    basis = gs.Basis(L=6, K=3)
+    rng = np.random.default_rng(2)
+    X = sample_coefficients(basis, 4000, rng, "smooth", smoothness=2.0)
+    _, k, _, l, _ = basis.index_arrays
+    hi = (k == 3) & (l == 6)
+    lo = (k == 1) & (l == 1)
+    # std (k l)^-2: ratio 18^2 between the (1,1) and (3,6) blocks
+    assert X[:, lo].std() / X[:, hi].std() == pytest.approx(18.0**2, rel=0.1)
+    Xs = sample_coefficients(basis, 200, rng, "sparse", density=0.1)
+    assert np.all((Xs != 0).any(axis=1)) and (Xs == 0).mean() > 0.8
+    with pytest.raises(ValueError, match="sampler"):
+        sample_coefficients(basis, 1, rng, "levy")
+
+
+def test_wave_measures():
+    tw, sw = gs.limits.travelling_wave(), gs.limits.standing_wave()
+    assert waves.travelling_fraction(tw) == pytest.approx(1.0)
+    assert waves.travelling_fraction(tw, signed=True) == pytest.approx(1.0)
+    assert waves.travelling_fraction(tw.reflected(), signed=True) == pytest.approx(-1.0)
+    assert waves.travelling_fraction(sw) == pytest.approx(0.0, abs=1e-15)
+    assert waves.travelling_fraction(sw, "u") == pytest.approx(0.0, abs=1e-15)
+    assert waves.theta_weighted(tw) == pytest.approx(gs.limits.THETA_TRAVELLING)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.lists(st.floats(-10, 10), min_size=4, max_size=4).filter(lambda v: np.linalg.norm(v) > 1e-3))
+def test_theta_and_travelling_fraction_are_tied(block):
+    # per block, theta = 1 - sqrt((1 + sqrt(1 - tau^2))/2) (derivation in gaitsearch.waves)
+    ctrl = gs.Control(gs.Basis(fields="s"), block)
+    tau = waves.travelling_fraction(ctrl)
+    assert gs.limits.theta(ctrl) == pytest.approx(1 - np.sqrt((1 + np.sqrt(1 - tau**2)) / 2), abs=1e-12)
+
+
+@pytest.mark.parametrize("strategy", ["blind", "cem"])
+def test_search_rows_satisfy_the_constraints(strategy):
+    table = random_search(gs.Basis(L=2, K=2), 3.0, 3000, seed=1, strategy=strategy)
+    assert list(table.P2) == sorted(table.P2, reverse=True)
+    np.testing.assert_allclose(table.C2, 0.5, rtol=1e-12)
+    assert np.all(table.amplitude <= 1 + 1e-10)
+    # the forms path re-evaluates the kept gaits with the exact evaluator: round-off agreement
+    assert table.attrs["recheck_max_error"] < 1e-12
+    assert table.attrs["n_evaluations"] == 3000
+
+
+def test_same_seed_same_table_whatever_the_workers():
+    basis = gs.Basis(L=2, K=1)
+    a = random_search(basis, 10.0, 6000, seed=5, path="spectral")
+    with ThreadPoolExecutor(2) as ex:
+        b = random_search(basis, 10.0, 6000, seed=5, path="spectral", executor=ex)
+    assert a.equals(b)
+    c = random_search(basis, 10.0, 6000, seed=6, path="spectral")
+    assert not a.equals(c)
+
+
+def test_saved_gaits_read_back(tmp_path):
+    basis = gs.Basis(L=2, K=1)
+    table = random_search(basis, 1.0, 2000, seed=0, n_keep=3)
+    paths = save_gaits(table, basis, tmp_path)
+    for path, (_, row) in zip(paths, table.iterrows()):
+        ev = gs.evaluate(gs.Control.load(path), 1.0)
+        assert ev.P2 == pytest.approx(row.P2, abs=1e-14)
+        assert ev.C2 == pytest.approx(0.5, abs=1e-14)
+
+
+def test_bad_search_input():
+    with pytest.raises(ValueError, match="strategy"):
+        random_search(gs.Basis(), 1.0, 10, strategy="annealing")
+    with pytest.raises(ValueError, match="n_samples"):
+        random_search(gs.Basis(), 1.0, 0)
+    with pytest.raises(ValueError, match="lam"):
+        random_search(gs.Basis(), -1.0, 10)
+    with pytest.raises(ValueError, match="path"):
+        random_search(gs.Basis(), 1.0, 10, path="gpu")
