@@ -16,9 +16,11 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
+import scipy.optimize as so  # noqa: E402
 
 import gaitsearch as gs  # noqa: E402
 from gaitsearch import paperfigs as pf  # noqa: E402
+from gaitsearch.optimize import optimize  # noqa: E402
 from gaitsearch.provenance import stamp  # noqa: E402
 
 OUT = Path(__file__).resolve().parents[1] / "data"
@@ -40,9 +42,6 @@ def main():
     diff = (c - m).dropna()
     j = int(np.flatnonzero(np.diff(np.sign(diff.to_numpy())) != 0)[0])
     lo, hi = diff.index[j], diff.index[j + 1]
-    import scipy.optimize as so
-    from gaitsearch.optimize import optimize
-
     def d(s):
         lam = 10.0**s
         return optimize(gs.Basis(fields="u"), lam).P2 - optimize(gs.Basis(fields="s"), lam).P2
@@ -88,7 +87,7 @@ def main():
     ax.text(np.sqrt(1e-3 * lam_c), 0.03, "chemical only\ninfeasible:\n"
             rf"$\max C_2 < 1/2$ for $\lambda$ < {lam_c:.3f}", color="g", fontsize=8, ha="center")
     ax.axhline(P0, ls="--", color="0.3", lw=1, label=r"$P_2^0 = 1/(4\pi)$")
-    ax.annotate(rf"$P_2 \equiv 0$ at $\lambda = 8\pi^2$", (still, 0.0), xytext=(-15, 22),
+    ax.annotate(r"$P_2 \equiv 0$ at $\lambda = 8\pi^2$", (still, 0.0), xytext=(-15, 22),
                 textcoords="offset points", fontsize=7, color="g", ha="right",
                 arrowprops=dict(arrowstyle="->", color="g", lw=0.6))
     ax.set_ylim(0, 0.1)

@@ -40,6 +40,7 @@ import scipy.fft as sfft
 from . import spectral
 from .basis import Basis
 from .evaluation import check_lam
+from .threads import single_threaded_blas
 
 __all__ = ["Forms", "quadratic_forms", "spectral_forms", "fd_forms", "fd_default_grid",
            "SOLVERS"]
@@ -152,7 +153,7 @@ def spectral_forms(basis: Basis, lam) -> Forms:
 
     Cost: one batched first-order solve for the n basis vectors (eq. first_order, diagonal in
     Fourier space), the right-hand side of eq. second_order_aver as bilinear products of their
-    fields on the product grid, and the seam functional of eq. perf_2 as one weight vector; four
+    fields on the product grid, and the seam functional of eq. perf_2 as one weight vector; six
     (n, K*Ny) x (K*Ny, n) matrix products in all.
     """
     if not isinstance(basis, Basis):
@@ -281,6 +282,7 @@ def _fd_forms(basis: Basis, lam, **options) -> Forms:
 SOLVERS = {"spectral": spectral_forms, "fd": _fd_forms}
 
 
+@single_threaded_blas
 def quadratic_forms(basis: Basis, lam, solver: str = "spectral", **options) -> Forms:
     """Symmetric matrices of P2, C2_mech, C2_chem and the amplitude for ``basis`` at ``lam``.
 

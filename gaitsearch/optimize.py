@@ -40,12 +40,21 @@ identity on each such symmetric pair).
 
 The boundary case ``c = lambda_max(C)`` (the feasible set is its own boundary: at lam = 0 the
 s-only ansatz has amplitude = 2 C2 identically, PAPER-NOTES item 9) has its optimum on the top
-eigenspace E_C of C, ``lambda_max(P|E_C)``; D then decreases to it as mu -> -infinity (it is
-reached at finite mu when E_C is invariant under P, as in both lam = 0 cases of the paper).
+eigenspace E_C of C, ``lambda_max(P|E_C)``, computed directly; D then decreases to it as
+mu -> -infinity.  It is reached at finite mu when E_C is invariant under P, as in both lam = 0
+cases of the paper (gap at round-off); otherwise the reported bound is D at the mu where the
+subgradient vanished to 1e-13, and the gap is of order 1e-6.
 Feasibility is decided at the stated tolerance: the problem is feasible when
 ``cost <= (1 + tol) * a * lambda_max(C, A)`` with ``tol = 1e-10``; when
 ``lambda_max < cost/a <= (1 + tol) lambda_max`` the amplitude bound used is raised to
 ``cost/lambda_max`` (at most ``a (1 + tol)``) and the gait reports that amplitude.
+
+Cost
+----
+One Cholesky factorisation of A, then extreme eigenpairs of n x n matrices (LAPACK's subset
+driver): 3 to set up, 10 to 30 in the search for mu*.  A basis of a few hundred coefficients
+takes about 0.1-0.5 s, forms included; dense linear algebra runs with one BLAS thread
+(:mod:`gaitsearch.threads`).
 
 Canonical phase
 ---------------
@@ -66,10 +75,12 @@ import pandas as pd
 import scipy.linalg as sla
 
 from . import limits
-from .basis import TRIG, Basis
+from .basis import Basis
 from .control import Control
 from .evaluation import check_lam
+from .feasible import Infeasible as _FeasibleSetEmpty
 from .forms import Forms, quadratic_forms
+from .threads import single_threaded_blas
 
 __all__ = ["Gait", "Infeasible", "QCQPSolution", "solve_qcqp", "optimize", "canonical_phase",
            "optimize_local", "FEASIBILITY_TOL"]
@@ -78,8 +89,10 @@ FEASIBILITY_TOL = 1e-10
 """Relative tolerance on the amplitude bound when deciding feasibility (amplitude <= 1 + 1e-10)."""
 
 
-class Infeasible(ValueError):
+class Infeasible(_FeasibleSetEmpty):
     """No control of the basis reaches ``C2 = cost`` with ``amplitude <= amplitude bound``.
+
+    A ValueError, and a :class:`gaitsearch.feasible.Infeasible`, so either ``except`` catches it.
 
     Attributes
     ----------
@@ -222,7 +235,8 @@ def _combine(u, v, C, P, c):
     return best
 
 
-def solve_qcqp(P, C, A, cost, amplitude=1.0, tol=FEASIBILITY_TOL, rtol=1e-14, max_iter=200):
+@single_threaded_blas
+def solve_qcqp(P, C, A, cost, amplitude=1.0, tol=FEASIBILITY_TOL, rtol=1e-15, max_iter=200):
     """Global maximum of ``x'Px`` subject to ``x'Cx = cost`` and ``x'Ax <= amplitude``.
 
     Parameters
@@ -571,6 +585,7 @@ class Gait:
                     theta=self.theta)
 
 
+@single_threaded_blas
 def optimize(basis: Basis, lam, cost=0.5, amplitude=1.0, solver="spectral", tol=FEASIBILITY_TOL,
              canonical=True, **solver_options) -> Gait:
     """Certified global optimum of P2 at ``C2 = cost``, ``amplitude <= amplitude`` in ``basis``.
@@ -596,7 +611,8 @@ def optimize(basis: Basis, lam, cost=0.5, amplitude=1.0, solver="spectral", tol=
     canonical : bool
         Put the control in canonical phase (:func:`canonical_phase`).
     **solver_options
-        Passed to the solver (FD grid).
+        Passed to the solver: for "fd", ``grid=(Nt, Ny)`` and ``richardson=``
+        (:func:`gaitsearch.forms.fd_forms`).
 
     Returns
     -------
@@ -607,12 +623,15 @@ def optimize(basis: Basis, lam, cost=0.5, amplitude=1.0, solver="spectral", tol=
     Infeasible
         When no control of the basis reaches the cost within the amplitude bound, e.g. the
         chemical-only ansatz below lambda of about 1/2 (PAPER-NOTES item 9) or at lam = 0
-        (C2 = 0 identically, item 6).
+        (C2 = 0 identically, item 6).  With FD forms at small lambda (below about 1e-2 for the
+        ansatz, where the largest C2 at amplitude 1 exceeds 1/2 by only ~0.013 lambda^2) the
+        truncation error can decide feasibility: the message says so, and ``tol=`` of the FD
+        error's size lifts it.
 
     Examples
     --------
     >>> import gaitsearch as gs
-    >>> g = optimize(gs.Basis(), 0.0)
+    >>> g = gs.optimize(gs.Basis(), 0.0)
     >>> round(g.P2 * 4 * 3.141592653589793, 10), abs(g.gap) < 1e-14
     (1.0, True)
     """
@@ -646,6 +665,7 @@ def optimize(basis: Basis, lam, cost=0.5, amplitude=1.0, solver="spectral", tol=
 # --------------------------------------------------------------------------------------------
 # a local optimiser like the paper's
 # --------------------------------------------------------------------------------------------
+@single_threaded_blas
 def optimize_local(basis: Basis, lam, n_starts=20, seed=0, cost=0.5, amplitude=1.0,
                    solver="spectral", maxiter=1000, gtol=1e-10, xtol=1e-12, barrier_tol=1e-10,
                    reference: Optional[Gait] = None, rtol=1e-5,

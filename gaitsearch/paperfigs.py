@@ -19,7 +19,6 @@ import pandas as pd
 import scipy.linalg as sla
 import scipy.optimize as so
 
-from . import limits
 from .basis import Basis
 from .forms import quadratic_forms
 from .optimize import Infeasible, optimize
@@ -106,13 +105,3 @@ def log_minimum(basis: Basis, name, lo, hi, cost=0.5, amplitude=1.0):
     res = so.minimize_scalar(f, bounds=(math.log10(lo), math.log10(hi)), method="bounded",
                              options=dict(xatol=1e-10))
     return 10.0**res.x, float(res.fun)
-
-
-def limit_lines(ax, which=("slow", "fast"), **kw):
-    """Dashed horizontal lines at the closed-form limits P2_slow_turnover, P2_fast_turnover."""
-    style = dict(ls="--", lw=1.0, color="0.4")
-    style.update(kw)
-    if "slow" in which:
-        ax.axhline(limits.P2_slow_turnover, **style)
-    if "fast" in which:
-        ax.axhline(limits.P2_fast_turnover, **style)

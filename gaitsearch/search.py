@@ -21,10 +21,14 @@ to that solver's cost sphere, so the constraint holds for the solver that measur
 Strategies (``strategy=``):
 
 * ``"blind"``: pure sampling from ``sampler`` (see :mod:`gaitsearch.samplers`);
-* ``"cem"`` (the default): a cross-entropy method over directions: a Gaussian population is
-  mapped onto the feasible set and evaluated; its best 10% (aligned first to the best gait so
-  far by the symmetries of the problem, a time shift and a sign, so that equivalent gaits do not
-  average out) refit the Gaussian's mean and covariance.
+* ``"cem"``: a cross-entropy method over directions: a Gaussian population is mapped onto the
+  feasible set and evaluated; its best elites (aligned first to the best gait so far by the
+  symmetries of the problem, a time shift and a sign, so that equivalent gaits do not average
+  out) refit the Gaussian's mean and covariance.  Derivative-free: it needs only P2 values, so
+  it is the strategy for a solver without forms;
+* ``"ascent"`` (the default, the best measured: ``experiments/study_convergence.py``): random
+  restarts followed by Krylov-subspace ascent on the constraint set, using the gradients of the
+  quadratic forms (see :func:`_ascent`).
 
 ``n_samples`` counts control evaluations.  Candidates are drawn in the calling process from
 ``numpy.random.SeedSequence(seed)``, and evaluated in chunks of fixed size, optionally through an
@@ -45,8 +49,10 @@ from .control import Control
 from .evaluation import check_lam
 from .feasible import AMPLITUDE_TOL, FeasibleMap, Infeasible
 from .samplers import SAMPLERS, sample_coefficients
+from .threads import single_threaded_blas
 
 STRATEGIES = ("blind", "cem", "ascent")
+DEFAULT_STRATEGY = "ascent"
 PATHS = ("forms", "spectral", "fd")
 CHUNK = 2048
 MAP_THRESHOLD = 0.01
@@ -140,6 +146,7 @@ class _Aligner:
 
 
 # --- the search -------------------------------------------------------------------------------
+@single_threaded_blas
 def random_search(basis: Basis, lam, n_samples: int = 10_000, seed: int = 0,
                   strategy: Optional[str] = None, *, cost: float = 0.5, amplitude: float = 1.0,
                   sampler: str = "gaussian", smoothness: float = 1.0, density: float = 0.25,
@@ -156,8 +163,8 @@ def random_search(basis: Basis, lam, n_samples: int = 10_000, seed: int = 0,
         Number of control evaluations.
     seed : int
         Seed of the ``numpy.random.SeedSequence`` that draws every candidate.
-    strategy : {"blind", "cem"} or None
-        None selects the default, ``"cem"``.
+    strategy : {"blind", "cem", "ascent"} or None
+        None selects the default, ``"ascent"``.
     sampler, smoothness, density :
         The blind sampler and the initial distribution (see :mod:`gaitsearch.samplers`).
     path : {"forms", "spectral", "fd"}
@@ -177,7 +184,7 @@ def random_search(basis: Basis, lam, n_samples: int = 10_000, seed: int = 0,
         map was used, evaluations, seed and the direct recheck of the kept gaits.
     """
     lam = check_lam(lam)
-    strategy = "cem" if strategy is None else strategy
+    strategy = DEFAULT_STRATEGY if strategy is None else strategy
     if not isinstance(basis, Basis):
         raise TypeError(f"basis must be a gaitsearch.Basis, got {type(basis).__name__}")
     if strategy not in STRATEGIES:
@@ -280,22 +287,26 @@ def _cem(basis, rng, n_samples, evaluate, candidates, pool, probe, bar, smoothin
 
 
 def _ascent(forms, cost, amplitude, n_samples, evaluate, candidates, pool, probe, bar,
-            n_starts=None, max_iter=200, rtol=1e-13):
+            max_iter=200, rtol=1e-13, krylov=4):
     """Random restarts followed by subspace ascent on the constraint set.
 
-    A tenth of the budget (at most 2048) goes to blind candidates on the feasible set; from the
-    best distinct ones, each iteration replaces x by the certified optimum of the problem
-    restricted to span{x, A^-1 r, x - x_prev} (r = (P - mu C - nu A) x, the residual of the
-    optimality condition with the multipliers of the last restricted solve; a 3x3 QCQP solved
-    exactly by :func:`gaitsearch.optimize.solve_qcqp`), so P2 never decreases and stays
-    feasible.  This is LOBPCG's idea applied to the two-constraint problem.  Each iterate is
-    evaluated through the search's path and counts as one evaluation; gradients come from the
-    quadratic forms.
+    A tenth of the budget (at most 2048) goes to blind candidates on the feasible set.  From the
+    best of them, in turn, each iteration replaces x by the certified optimum of the problem
+    restricted to span{x, x - x_prev, d, M d, ..., M^(b-1) d}: d = A^-1 r with
+    r = (P - mu C - nu A) x the residual of the optimality condition (multipliers of the last
+    restricted solve) and M = A^-1 (P - mu C - nu A), a Krylov block of b = ``krylov``
+    directions (a small QCQP solved exactly by :func:`gaitsearch.optimize.solve_qcqp`).  So P2
+    never decreases and every iterate is feasible: LOBPCG's idea applied to the two-constraint
+    problem.  Each iterate counts as one evaluation and is evaluated through the search's path;
+    each product with the forms (a gradient-sized computation) counts as one evaluation too.
+    A start ends when P2 stalls (two iterations without relative gain above ``rtol``).
     """
     from .optimize import solve_qcqp
 
     P, C, A = forms.P, forms.C, forms.A
-    A_cho = np.linalg.cholesky(A)
+    A_cho = np.linalg.cholesky(A)                  # A = L L'
+    Lt_inv = np.linalg.inv(A_cho.T)                # small and fixed: one inversion, then matvecs
+    A_inv = Lt_inv @ Lt_inv.T
     n0 = int(min(max(n_samples // 10, 1), 2048, len(probe)))
     X = candidates(probe[:n0])
     vals = evaluate(X)
@@ -303,23 +314,27 @@ def _ascent(forms, cost, amplitude, n_samples, evaluate, candidates, pool, probe
     bar.update(n0)
     if not len(X):
         return
-    order = np.argsort(vals["P2"])[::-1]
-    starts = X[order]
-    i_start = 0
-    while evaluate.count < n_samples and i_start < len(starts):
-        x = starts[i_start]
-        i_start += 1
+    starts = X[np.argsort(vals["P2"])[::-1]]
+    precondition = lambda v: A_inv @ v  # noqa: E731
+    for x in starts:
+        if evaluate.count >= n_samples:
+            break
         prev = None
         mu, nu = float(x @ P @ x) / cost, 0.0
-        best = -np.inf
-        stall = 0
+        best, stall = -np.inf, 0
         for _ in range(max_iter):
-            if evaluate.count >= n_samples:
+            if evaluate.count + krylov + 1 > n_samples:
                 break
-            r = P @ x - mu * (C @ x) - nu * (A @ x)
-            d = np.linalg.solve(A_cho.T, np.linalg.solve(A_cho, r))
+            L = lambda v: P @ v - mu * (C @ v) - nu * (A @ v)  # noqa: E731
+            d = precondition(L(x))
             vecs = [x, d] + ([x - prev] if prev is not None else [])
-            Q = _a_orthonormal(np.array(vecs).T, A_cho)
+            for _ in range(krylov - 1):
+                d = precondition(L(d))
+                d /= max(np.abs(d).max(), 1e-300)
+                vecs.append(d)
+            evaluate.count += krylov                  # the products with the forms
+            bar.update(krylov)
+            Q = _a_orthonormal(np.array(vecs).T, A_cho, Lt_inv)
             sol = solve_qcqp(Q.T @ P @ Q, Q.T @ C @ Q, Q.T @ A @ Q, cost, amplitude)
             prev, x = x, Q @ sol.x
             mu, nu = sol.mu, sol.nu
@@ -333,12 +348,12 @@ def _ascent(forms, cost, amplitude, n_samples, evaluate, candidates, pool, probe
                 break
 
 
-def _a_orthonormal(V, A_cho):
+def _a_orthonormal(V, A_cho, Lt_inv):
     """Columns of V orthonormalised in the A inner product; near-dependent ones dropped."""
     W = A_cho.T @ V                       # A = L L', so <u, v>_A = (L'u).(L'v)
     Qw, R = np.linalg.qr(W)
     keep = np.abs(np.diag(R)) > 1e-12 * np.abs(np.diag(R)).max()
-    return np.linalg.solve(A_cho.T, Qw[:, keep])
+    return Lt_inv @ Qw[:, keep]
 
 
 class _Pool:

@@ -89,7 +89,6 @@ def test_evaluate_named_protocol_through_python_dash_m():
 
 
 def test_evaluate_fd_passes_tol(capsys):
-    pytest.importorskip("gaitsearch.fd")
     assert cli.main(["evaluate", "travelling_wave", "--lam", "1", "--method", "fd",
                      "--tol", "1e-4"]) == 0
     out = json.loads(capsys.readouterr().out)
@@ -143,7 +142,6 @@ def test_unreadable_mode_table_exit_status(tmp_path):
 # optimize and search: mode tables that evaluate reads back
 # --------------------------------------------------------------------------------------------
 def test_optimize_writes_a_mode_table_that_evaluate_reads_back(tmp_path, capsys):
-    pytest.importorskip("gaitsearch.optimize")
     path = tmp_path / "opt.csv"
     assert cli.main(["optimize", "--lam", "10", "--L", "2", "--out", str(path)]) == 0
     opt = json.loads(capsys.readouterr().out)
@@ -154,7 +152,6 @@ def test_optimize_writes_a_mode_table_that_evaluate_reads_back(tmp_path, capsys)
 
 
 def test_search_writes_mode_tables_that_evaluate_reads_back(tmp_path, capsys):
-    pytest.importorskip("gaitsearch.search")
     out = tmp_path / "search"
     assert cli.main(["search", "--lam", "1", "--n-samples", "300", "--strategy", "blind",
                      "--keep", "2", "--seed", "4", "--out", str(out)]) == 0

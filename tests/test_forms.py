@@ -19,7 +19,6 @@ import gaitsearch as gs
 from gaitsearch.forms import Forms, quadratic_forms
 
 OMEGA = 4 * math.pi**2
-HAVE_FD = importlib.util.find_spec("gaitsearch.fd") is not None
 
 BASES = [
     gs.Basis(),                                  # the paper's 8-coefficient ansatz
@@ -224,16 +223,8 @@ def test_time_shift_invariance_and_mirror(lam):
 # --------------------------------------------------------------------------------------------
 # the FD hook
 # --------------------------------------------------------------------------------------------
-@pytest.mark.skipif(HAVE_FD, reason="gaitsearch.fd is present: the FD assembly is tested instead")
-def test_fd_solver_not_available_says_so():
-    with pytest.raises(NotImplementedError, match="fd"):
-        quadratic_forms(gs.Basis(), 1.0, solver="fd")
 
 
-needs_fd = pytest.mark.skipif(not HAVE_FD, reason="gaitsearch.fd is not installed")
-
-
-@needs_fd
 @pytest.mark.parametrize("basis", BASES, ids=_ids)
 @pytest.mark.parametrize("lam", LAMS)
 def test_fd_forms_match_fd_evaluator(basis, lam):
@@ -253,7 +244,6 @@ def test_fd_forms_match_fd_evaluator(basis, lam):
         assert np.all(np.abs(v[name] - ref[name]) <= 1e-12 * ref["amplitude"]), name
 
 
-@needs_fd
 @pytest.mark.parametrize("lam", [0.0, 0.7, 1e4])
 def test_fd_forms_converge_at_second_order(lam):
     # The scheme is second order in h and dt (dt ~ h): doubling the grid divides the error
@@ -273,14 +263,11 @@ def test_fd_forms_converge_at_second_order(lam):
     assert err(R) < 1e-4 * scale < e2
 
 
-@needs_fd
 def test_fd_forms_agree_with_polarisation():
     # gaitsearch.fd.quadratic_parts builds the same FD forms independently, by polarisation of
     # n (n + 1)/2 batched evaluations; the two assemblies must agree to round-off.
     from gaitsearch import fd
 
-    if not hasattr(fd, "quadratic_parts"):
-        pytest.skip("gaitsearch.fd has no quadratic_parts")
     basis, lam, grid = gs.Basis(L=2, K=1), 3.0, (16, 32)
     mine = quadratic_forms(basis, lam, solver="fd", grid=grid)
     theirs = fd.quadratic_parts(basis, lam, grid=grid)
@@ -289,7 +276,6 @@ def test_fd_forms_agree_with_polarisation():
         assert np.abs(a - b).max() <= 1e-11 * max(1.0, np.abs(b).max()), name
 
 
-@needs_fd
 def test_fd_options_checked():
     with pytest.raises(TypeError, match="grid"):
         quadratic_forms(gs.Basis(), 1.0, solver="fd", tol=1e-6)

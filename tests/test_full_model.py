@@ -301,7 +301,6 @@ def test_eps_limit_on_the_grid_against_the_fd_weak_solver(gait100):
     the sizes used here the eps effect at eps = 0.1 (1e-4 relative) is smaller than either grid
     error (2.5e-4 for FD at Ny = 256), which is why the eps study compares with the limit on
     the same discretisation."""
-    pytest.importorskip("gaitsearch.fd")
     for ctrl, lam in ((TW, 0.0), (gait100, 100.0)):
         gaps = []
         for Ny in (64, 128, 256):

@@ -35,7 +35,9 @@ def _lp_instance(seed):
     rng = np.random.default_rng(seed)
     n = int(rng.integers(2, 9))
     p, c = rng.standard_normal(n), rng.standard_normal(n)
-    kind = seed % 5
+    cost = 0.01 + 0.5 * abs(rng.standard_normal())
+    amplitude = rng.uniform(0.5, 2.0)
+    kind = seed % 7
     if kind == 0:
         p[1] = p[0]                      # degenerate objective: a two-dimensional top space
     elif kind == 1:
@@ -44,8 +46,14 @@ def _lp_instance(seed):
         c = np.abs(c)                    # semidefinite cost form, as in the model
     elif kind == 3:
         c[-1] = 1e-9                     # nearly singular
-    cost = 0.01 + 0.5 * abs(rng.standard_normal())
-    amplitude = rng.uniform(0.5, 2.0)
+    elif kind == 5:
+        # every eigenvalue doubled, as the time-shift symmetry does to the model's forms
+        m = max(n // 2, 1)
+        n = 2 * m
+        p, c = np.repeat(p[:m], 2), np.repeat(np.abs(c[:m]), 2)
+    elif kind == 6:
+        c = np.abs(c)
+        cost = amplitude * c.max()       # exact boundary: feasible set = top eigenspace of C
     Q, _ = np.linalg.qr(rng.standard_normal((n, n)))
     M = rng.standard_normal((n, n))
     A = M @ M.T + 0.1 * np.eye(n)
@@ -57,7 +65,7 @@ def _lp_instance(seed):
     return P, C, A, cost, amplitude, lp
 
 
-@pytest.mark.parametrize("seed", range(60))
+@pytest.mark.parametrize("seed", range(70))
 def test_qcqp_matches_linear_programme(seed):
     P, C, A, cost, amplitude, lp = _lp_instance(seed)
     if lp.status == 2:                    # the LP is infeasible: so is the QCQP
@@ -77,7 +85,9 @@ def test_qcqp_matches_linear_programme(seed):
     x = sol.x
     assert x @ C @ x == pytest.approx(cost, rel=1e-12)
     assert x @ A @ x <= amplitude * (1 + FEASIBILITY_TOL)
-    assert sol.amplitude_active == (sol.case == "amplitude active")
+    assert sol.amplitude_active == (sol.case != "amplitude inactive")
+    if seed % 7 == 6:
+        assert sol.case == "boundary"
 
 
 def test_qcqp_crossing_needs_two_eigenvectors():
@@ -98,6 +108,26 @@ def test_qcqp_amplitude_inactive():
     assert sol.value == pytest.approx(0.5, abs=1e-14)
     assert sol.case == "amplitude inactive" and sol.nu == pytest.approx(0.0, abs=1e-14)
     assert sol.x @ sol.x == pytest.approx(0.5, rel=1e-12)
+
+
+def test_qcqp_boundary_with_coupling():
+    # Feasible set = unit sphere of E = span(e1, e2), the top eigenspace of C (cost = lambda_max
+    # of C at amplitude 1).  The optimum is lambda_max of P compressed to E, computed here
+    # directly.  With P coupling E to its complement the dual bound is approached only as
+    # mu -> -infinity (module docstring): it must still bound the value, with a gap well below
+    # the coupling's O(1) effect (1e-5: D(mu) - optimum ~ |P_EF|^2 / |mu| at the |mu| ~ 1e6
+    # where the subgradient vanishes to 1e-13).
+    rng = np.random.default_rng(4)
+    Q, _ = np.linalg.qr(rng.standard_normal((6, 6)))
+    C = Q @ np.diag([1.0, 1.0, 0.5, 0.2, 0.0, -0.3]) @ Q.T
+    M = rng.standard_normal((6, 6))
+    M = M + M.T
+    P = Q @ M @ Q.T
+    ref = np.linalg.eigvalsh(M[:2, :2])[-1]
+    sol = solve_qcqp(P, C, np.eye(6), 1.0, 1.0)
+    assert sol.case == "boundary"
+    assert sol.value == pytest.approx(ref, abs=1e-12)
+    assert -1e-12 <= sol.gap <= 1e-5
 
 
 def test_qcqp_bad_input():
@@ -250,6 +280,7 @@ def test_chemical_only_infeasible_at_slow_turnover(lam):
     with pytest.raises(Infeasible) as info:
         optimize(gs.Basis(fields="u"), lam)
     assert isinstance(info.value, ValueError)
+    assert isinstance(info.value, __import__("gaitsearch.feasible").feasible.Infeasible)
     assert info.value.max_cost <= lam * (1 + 1e-12)
     assert "lam" in str(info.value)
 
@@ -354,11 +385,6 @@ def test_local_optimiser_reproducible_per_start():
 # --------------------------------------------------------------------------------------------
 # the FD forms
 # --------------------------------------------------------------------------------------------
-fd_available = pytest.mark.skipif(
-    __import__("importlib").util.find_spec("gaitsearch.fd") is None, reason="no gaitsearch.fd")
-
-
-@fd_available
 @pytest.mark.parametrize("lam", [1.0, 1e3])
 def test_optimize_with_fd_forms(lam):
     # Richardson-extrapolated FD forms (default grids): the optimum agrees with the exact one to
@@ -374,7 +400,6 @@ def test_optimize_with_fd_forms(lam):
     assert top <= g.nu + 1e-12
 
 
-@fd_available
 def test_fd_boundary_case_needs_a_tolerance():
     # At lam = 0 the exact problem sits on its boundary (max C2 at amplitude 1 is exactly 1/2);
     # the FD forms miss it by their truncation error (~5e-7 on the default grids), more than the

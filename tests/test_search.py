@@ -77,10 +77,12 @@ def test_wave_measures():
 @settings(max_examples=40, deadline=None)
 @given(st.lists(st.floats(-10, 10), min_size=4, max_size=4).filter(lambda v: np.linalg.norm(v) > 1e-3))
 def test_theta_and_travelling_fraction_are_tied(block):
-    # per block, theta = 1 - sqrt((1 + sqrt(1 - tau^2))/2) (derivation in gaitsearch.waves)
+    # per block, theta = 1 - sqrt((1 + sqrt(1 - tau^2))/2) (derivation in gaitsearch.waves).
+    # Near a pure travelling wave (tau -> 1) a round-off eps in tau becomes sqrt(2 eps) ~ 2e-8
+    # in sqrt(1 - tau^2), hence the tolerance 1e-7; elsewhere the two agree to ~1e-15.
     ctrl = gs.Control(gs.Basis(fields="s"), block)
     tau = waves.travelling_fraction(ctrl)
-    assert gs.limits.theta(ctrl) == pytest.approx(1 - np.sqrt((1 + np.sqrt(1 - tau**2)) / 2), abs=1e-12)
+    assert gs.limits.theta(ctrl) == pytest.approx(1 - np.sqrt((1 + np.sqrt(1 - tau**2)) / 2), abs=1e-7)
 
 
 @pytest.mark.parametrize("strategy", ["blind", "cem"])

@@ -535,8 +535,6 @@ def test_bad_executor_arguments(tmp_path):
 # optimize and search tasks (need gaitsearch.optimize / gaitsearch.search)
 # --------------------------------------------------------------------------------------------
 def test_optimize_and_search_tasks_write_mode_tables(tmp_path):
-    pytest.importorskip("gaitsearch.optimize")
-    pytest.importorskip("gaitsearch.search")
     spec = {"sweep": {"seed": 3},
             "grid": [{"kind": "optimize", "lam": [0.0, 10.0]},
                      {"kind": "search", "lam": 10.0, "n_samples": 400, "strategy": "blind",

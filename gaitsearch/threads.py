@@ -1,0 +1,36 @@
+"""One BLAS thread inside gaitsearch's dense linear algebra.
+
+The matrices here are small (a few hundred rows at most) and many: on a two-core machine a
+multithreaded BLAS spends more time waking threads than computing (measured: a 3x3 triangular
+solve 600 us with two OpenBLAS threads under load, 13 us with one; the certified optimum of a
+256-coefficient basis 0.48 s against 0.06 s).  Parallelism comes from running controls or tasks
+side by side instead (processes, a sweep's workers).
+"""
+from __future__ import annotations
+
+import functools
+import threading
+
+from threadpoolctl import threadpool_limits
+
+_state = threading.local()
+
+
+def single_threaded_blas(fn):
+    """Decorator: run ``fn`` with the BLAS thread pools limited to one thread.
+
+    Entering the limit costs a scan of the loaded libraries (about a millisecond), so nested
+    calls (a search calling the small-QCQP solver thousands of times) enter it once."""
+
+    @functools.wraps(fn)
+    def wrapper(*args, **kwargs):
+        if getattr(_state, "depth", 0):
+            return fn(*args, **kwargs)
+        _state.depth = 1
+        try:
+            with threadpool_limits(limits=1, user_api="blas"):
+                return fn(*args, **kwargs)
+        finally:
+            _state.depth = 0
+
+    return wrapper
