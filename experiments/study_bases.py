@@ -9,9 +9,10 @@ their costs, theta and travelling fractions.
 Writes ``data/study_bases.csv`` (one row per basis and lambda), ``data/study_bases_summary.csv``
 (L-convergence at fixed lambda, gain over the ansatz, dip and transition per basis) and
 ``data/study_bases.png``.  Resolution (``GAITSEARCH_RESOLUTION``): ``full`` is the grid above
-(25 lambdas); ``quick`` uses 9 lambdas and L <= 16.
+(25 lambdas); ``quick`` uses 7 lambdas, K <= 2 and L <= 16.
 Run: ``python experiments/study_bases.py``.
 """
+import json
 from pathlib import Path
 
 import matplotlib
@@ -32,16 +33,15 @@ SEED = 20261213
 
 
 def bases(level):
-    Ls = [1, 2, 4, 8, 16, 32] if level == "full" else [1, 2, 4, 8, 16]
-    out = [(L, K) for L in Ls if L <= 8 for K in (1, 2, 3)]
-    out += [(L, 1) for L in Ls if L > 8]
-    return out
+    if level == "full":
+        return [(L, K) for L in (1, 2, 4, 8) for K in (1, 2, 3)] + [(16, 1), (32, 1)]
+    return [(L, K) for L in (1, 2, 4, 8) for K in (1, 2)] + [(16, 1)]
 
 
 def main():
     level = resolution()
-    lams = np.logspace(-2, 5, 25 if level == "full" else 9)
-    n_search = 10_000
+    lams = np.logspace(-2, 5, 25 if level == "full" else 7)
+    n_search = 5_000 if level == "full" else 2_000
     rows = []
     seeds = np.random.SeedSequence(SEED).generate_state(len(lams) * 64)
     for bi, (L, K) in enumerate(bases(level)):
@@ -60,7 +60,7 @@ def main():
                 search_acceptance=table.attrs["acceptance_rate"],
                 search_feasible_map=table.attrs["feasible_map"], search_seed=seed,
                 search_theta=best.theta, search_travelling_s=best.travelling_s,
-                coeffs=gs.search.json.dumps(g.control.coeffs.tolist()),
+                coeffs=json.dumps(g.control.coeffs.tolist()),
                 seconds_optimize=g.seconds))
         print(f"L={L:2d} K={K}: P2* from {rows[-len(lams)]['P2_opt']:.4f} to {rows[-1]['P2_opt']:.4f}; "
               f"worst search gap {max(r['search_gap'] for r in rows[-len(lams):]):.2e}", flush=True)
@@ -120,7 +120,7 @@ def figure(table, path):
     for L, grp in table.groupby("L"):
         ax.loglog(grp.lam, np.maximum(grp.search_gap, 1e-16), ".", label=f"L={L}")
     ax.set(xlabel="lambda", ylabel="(P2* - P2 search)/P2*",
-           title="default search, 10,000 evaluations")
+           title="default search")
     ax.legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
