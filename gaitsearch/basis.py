@@ -20,17 +20,11 @@ from functools import cached_property
 import numpy as np
 import pandas as pd
 
+from .checks import integer, positive_number
+
 OMEGA_PAPER = 4.0 * math.pi**2
 FIELDS = ("s", "u")
 TRIG = ("cos", "sin")
-
-
-def _positive_int(name, value, minimum):
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
-        raise TypeError(f"{name} must be an integer, got {value!r}")
-    if value < minimum:
-        raise ValueError(f"{name} must be >= {minimum}, got {value}")
-    return int(value)
 
 
 @dataclass(frozen=True)
@@ -64,14 +58,11 @@ class Basis:
     fields: str = "su"
 
     def __post_init__(self):
-        object.__setattr__(self, "L", _positive_int("L", self.L, 0))
-        object.__setattr__(self, "K", _positive_int("K", self.K, 1))
+        object.__setattr__(self, "L", integer("L", self.L, 0))
+        object.__setattr__(self, "K", integer("K", self.K, 1))
         if self.fields not in ("su", "s", "u"):
             raise ValueError(f"fields must be 'su', 's' or 'u', got {self.fields!r}")
-        omega = float(self.omega)
-        if not (math.isfinite(omega) and omega > 0):
-            raise ValueError(f"omega must be a positive finite number, got {self.omega!r}")
-        object.__setattr__(self, "omega", omega)
+        object.__setattr__(self, "omega", positive_number("omega", self.omega))
         if not isinstance(self.u_mean, (bool, np.bool_)):
             raise TypeError(f"u_mean must be True or False, got {self.u_mean!r}")
         object.__setattr__(self, "u_mean", bool(self.u_mean))

@@ -2,24 +2,17 @@
 from __future__ import annotations
 
 import math
-import numbers
 from dataclasses import dataclass, field
 from typing import Any, Callable, Optional
 
 import numpy as np
 
 from . import spectral
+from .checks import nonnegative_lam
 from .control import Control, grid
 
 
-def check_lam(lam) -> float:
-    """lambda as a float; ValueError for negative, NaN or infinite values (eq. const_06: lam >= 0)."""
-    if isinstance(lam, (bool, np.bool_)) or not isinstance(lam, numbers.Real):
-        raise TypeError(f"lam must be a real number, got {lam!r}")
-    value = float(lam)
-    if not math.isfinite(value) or value < 0:
-        raise ValueError(f"lam must be finite and >= 0, got {lam!r}")
-    return value
+check_lam = nonnegative_lam   # the name other modules import
 
 
 @dataclass(frozen=True)

@@ -82,6 +82,7 @@ import numpy as np
 from . import fd_kernels as K_
 from .basis import Basis
 from .control import Control, grid as std_grid
+from .checks import integer, positive_number
 from .evaluation import Evaluation, check_lam
 
 __all__ = ["evaluate_fd", "evaluate_sampled", "evaluate_functions", "evaluate_batch",
@@ -102,22 +103,14 @@ SCHEME_ORDER = K_.SCHEME_ORDER
 # --------------------------------------------------------------------------------------------
 # validation
 # --------------------------------------------------------------------------------------------
-def _check_int(name, v, minimum):
-    if isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, np.integer)):
-        raise ValueError(f"{name} must be an integer, got {v!r}")
-    if v < minimum:
-        raise ValueError(f"{name} must be >= {minimum}, got {v}")
-    return int(v)
-
-
 def _check_grid(grid, K=None, L=None):
     """(Nt, Ny) as ints; ValueError for a malformed grid or one too coarse for the control."""
     try:
         Nt, Ny = grid
     except (TypeError, ValueError):
         raise ValueError(f"grid must be a pair (Nt, Ny) of integers, got {grid!r}") from None
-    Nt = _check_int("grid Nt", Nt, 3)
-    Ny = _check_int("grid Ny", Ny, 4)
+    Nt = integer("grid Nt", Nt, 3)
+    Ny = integer("grid Ny", Ny, 4)
     if K is not None and Nt <= 2 * K:
         raise ValueError(f"grid Nt = {Nt} must exceed 2K = {2 * K}: the control's highest "
                          f"harmonic K = {K} must lie below the temporal Nyquist frequency")
@@ -127,32 +120,12 @@ def _check_grid(grid, K=None, L=None):
     return Nt, Ny
 
 
-def _check_tol(tol):
-    try:
-        t = float(tol)
-    except (TypeError, ValueError):
-        raise ValueError(f"tol must be a positive number, got {tol!r}") from None
-    if not (math.isfinite(t) and t > 0):
-        raise ValueError(f"tol must be positive and finite, got {tol!r}")
-    return t
-
-
-def _check_omega(omega):
-    try:
-        w = float(omega)
-    except (TypeError, ValueError):
-        raise ValueError(f"omega must be a positive number, got {omega!r}") from None
-    if not (math.isfinite(w) and w > 0):
-        raise ValueError(f"omega must be positive and finite, got {omega!r}")
-    return w
-
-
 def _grid_or_tol(grid, tol):
     if grid is not None and tol is not None:
         raise ValueError("give either grid=(Nt, Ny) or tol=..., not both")
     if grid is None and tol is None:
         tol = DEFAULT_TOL
-    return grid, (None if tol is None else _check_tol(tol))
+    return grid, (None if tol is None else positive_number("tol", tol))
 
 
 # --------------------------------------------------------------------------------------------
@@ -412,7 +385,7 @@ def evaluate_fd(ctrl: Control, lam, *, grid=None, tol=None, max_points=MAX_POINT
         err = _grid_estimate(vals, lambda a, b: _run_modal(basis, x, lam, a, b)[0], Nt, Ny,
                              basis.K, basis.L, estimate)
     else:
-        max_points = _check_int("max_points", max_points, 16)
+        max_points = integer("max_points", max_points, 16)
         Kx, Lx = _effective_KL(basis, x)
         best, est, (Nt, Ny), _ = _run_levels(lambda a, b: _run_modal(basis, x, lam, a, b),
                                              _initial_grid(Kx, Lx), tol, max_points, True)
@@ -489,7 +462,7 @@ def evaluate_sampled(s, u, omega, lam, *, estimate=True) -> Evaluation:
     -------
     Evaluation with ``control=None``.
     """
-    omega = _check_omega(omega)
+    omega = positive_number("omega", omega)
     lam = check_lam(lam)
     s, u = _check_fields(s, u)
     Nt, Ny = s.shape
@@ -553,7 +526,7 @@ def evaluate_functions(s_fn, u_fn, omega, lam, *, grid=None, tol=None, start=(16
     estimate : bool
         In grid mode, whether to spend the subsampled grid on an error estimate.
     """
-    omega = _check_omega(omega)
+    omega = positive_number("omega", omega)
     lam = check_lam(lam)
     if s_fn is None and u_fn is None:
         raise ValueError("give at least one of s_fn and u_fn")
@@ -565,7 +538,7 @@ def evaluate_functions(s_fn, u_fn, omega, lam, *, grid=None, tol=None, start=(16
         Nt, Ny = _check_grid(grid)
         return evaluate_sampled(*_sample_functions(s_fn, u_fn, omega, Nt, Ny), omega, lam,
                                 estimate=estimate)
-    max_points = _check_int("max_points", max_points, 16)
+    max_points = integer("max_points", max_points, 16)
     Nt0, Ny0 = _check_grid(start)
     best, est, (Nt, Ny), _ = _run_levels(
         lambda a, b: _sampled_values(*_check_fields(*_sample_functions(s_fn, u_fn, omega, a, b)),
@@ -619,7 +592,7 @@ def evaluate_batch(basis: Basis, X, lam, *, grid=None, tol=None, max_points=MAX_
     if not np.all(np.isfinite(X)):
         raise ValueError("X contains NaN or infinite values")
     grid, tol = _grid_or_tol(grid, tol)
-    chunk_size = _check_int("chunk_size", chunk_size, 1)
+    chunk_size = integer("chunk_size", chunk_size, 1)
     if executor is not None and X.shape[0] > chunk_size:
         parts = [X[i:i + chunk_size] for i in range(0, X.shape[0], chunk_size)]
         futures = [executor.submit(evaluate_batch, basis, p, lam, grid=grid, tol=tol,
@@ -634,7 +607,7 @@ def evaluate_batch(basis: Basis, X, lam, *, grid=None, tol=None, max_points=MAX_
         vals = _run_modal(basis, X, lam, Nt, Ny)
         est = np.full(X.shape[0], np.nan)
     else:
-        max_points = _check_int("max_points", max_points, 16)
+        max_points = integer("max_points", max_points, 16)
         vals, est, (Nt, Ny), _ = _run_levels(lambda a, b: _run_modal(basis, X, lam, a, b),
                                              _initial_grid(*_effective_KL(basis, X)), tol,
                                              max_points, True)
@@ -673,7 +646,7 @@ def quadratic_parts(basis: Basis, lam, *, grid=None, tol=None, max_points=MAX_PO
         Nt, Ny = _check_grid(grid, basis.K, basis.L)
         V = _run_modal(basis, X, lam, Nt, Ny)
     else:
-        max_points = _check_int("max_points", max_points, 16)
+        max_points = integer("max_points", max_points, 16)
         Nt, Ny = _initial_grid(basis.K, basis.L)
         T = []
         while True:

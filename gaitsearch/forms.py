@@ -268,11 +268,6 @@ def fd_forms(basis: Basis, lam, grid=None, richardson=None) -> Forms:
 
 def _fd_forms(basis: Basis, lam, **options) -> Forms:
     """Forms from the finite-difference solver; see :func:`fd_forms`."""
-    try:
-        from . import fd  # noqa: F401
-    except ImportError:  # pragma: no cover - the FD module ships with the package
-        raise NotImplementedError("solver='fd' needs gaitsearch.fd, which this installation "
-                                  "lacks; use solver='spectral'") from None
     unknown = set(options) - {"grid", "richardson"}
     if unknown:
         raise TypeError(f"solver='fd' takes grid= and richardson=, got {sorted(unknown)}")

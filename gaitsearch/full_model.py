@@ -85,6 +85,7 @@ import numba
 import numpy as np
 
 from .control import Control
+from .checks import integer, positive_number
 from .evaluation import check_lam
 
 __all__ = ["mean_velocity", "periodic_state", "weak_limit", "default_grid", "FullModelSolution",
@@ -437,12 +438,7 @@ def _integrate_period(r, Nt, T, omega, dsc, dss, uc, us, lam, h, A, newton_tol, 
 # ----------------------------------------------------------------------------------------------
 # Python layer: validation, control data, the periodic-state driver
 def _check_eps(eps) -> float:
-    if isinstance(eps, (bool, np.bool_)) or not isinstance(eps, numbers.Real):
-        raise TypeError(f"eps must be a real number, got {eps!r}")
-    value = float(eps)
-    if not math.isfinite(value) or value <= 0:
-        raise ValueError(f"eps must be a finite number > 0 (the actuation amplitude), got {eps!r}")
-    return value
+    return positive_number("eps (the actuation amplitude)", eps)
 
 
 def _check_grid(grid, ctrl):
@@ -462,14 +458,6 @@ def _check_grid(grid, ctrl):
         raise ValueError(f"Nt = {Nt} steps per period under-resolve harmonic K = {K}: use "
                          "Nt >= 4 K")
     return int(Nt), int(Ny)
-
-
-def _positive(name, value, upper=None):
-    value = float(value)
-    if not math.isfinite(value) or value <= 0 or (upper is not None and value >= upper):
-        bound = f" and < {upper}" if upper is not None else ""
-        raise ValueError(f"{name} must be a finite number > 0{bound}, got {value!r}")
-    return value
 
 
 def default_grid(ctrl: Control) -> tuple:
@@ -693,12 +681,6 @@ def _anderson_step(X, Gs, depth):
     return Gs[-1] - dG @ gamma
 
 
-def _check_int(name, v, minimum):
-    if isinstance(v, (bool, np.bool_)) or not isinstance(v, numbers.Integral) or v < minimum:
-        raise ValueError(f"{name} must be an integer >= {minimum}, got {v!r}")
-    return int(v)
-
-
 def periodic_state(ctrl: Control, lam, eps, *, grid=None, tol=1e-9, max_periods=200,
                    rho_floor=1e-6, rho_ceiling=1e6, newton_tol=1e-12, newton_maxit=25,
                    max_halvings=10, anderson=3, rho0=None) -> FullModelSolution:
@@ -767,16 +749,16 @@ def periodic_state(ctrl: Control, lam, eps, *, grid=None, tol=1e-9, max_periods=
     lam = check_lam(lam)
     eps = _check_eps(eps)
     Nt, Ny = _check_grid(default_grid(ctrl) if grid is None else grid, ctrl)
-    tol = _positive("tol", tol)
-    newton_tol = _positive("newton_tol", newton_tol)
-    rho_floor = _positive("rho_floor", rho_floor, 1.0)
+    tol = positive_number("tol", tol)
+    newton_tol = positive_number("newton_tol", newton_tol)
+    rho_floor = positive_number("rho_floor", rho_floor, 1.0)
     rho_ceiling = float(rho_ceiling)
     if not rho_ceiling > 1.0:
         raise ValueError(f"rho_ceiling must be > 1, got {rho_ceiling!r}")
-    max_periods = _check_int("max_periods", max_periods, 1)
-    newton_maxit = _check_int("newton_maxit", newton_maxit, 1)
-    max_halvings = _check_int("max_halvings", max_halvings, 0)
-    anderson = _check_int("anderson", anderson, 0)
+    max_periods = integer("max_periods", max_periods, 1)
+    newton_maxit = integer("newton_maxit", newton_maxit, 1)
+    max_halvings = integer("max_halvings", max_halvings, 0)
+    anderson = integer("anderson", anderson, 0)
 
     sd = SemiDiscretisation(ctrl, lam, eps, Ny)
     dt = sd.period / Nt

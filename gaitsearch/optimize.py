@@ -77,6 +77,7 @@ import scipy.linalg as sla
 from . import limits
 from .basis import Basis
 from .control import Control
+from .checks import positive_number
 from .evaluation import check_lam
 from .feasible import Infeasible as _FeasibleSetEmpty
 from .forms import Forms, quadratic_forms
@@ -166,18 +167,6 @@ def _check_matrix(name, M, n=None):
     if np.abs(M - M.T).max() > 1e-10 * scale:
         raise ValueError(f"{name} must be symmetric")
     return 0.5 * (M + M.T)
-
-
-def _positive_number(name, value):
-    if isinstance(value, (bool, np.bool_)):
-        raise TypeError(f"{name} must be a real number, got {value!r}")
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise TypeError(f"{name} must be a real number, got {value!r}") from None
-    if not (math.isfinite(v) and v > 0):
-        raise ValueError(f"{name} must be positive and finite, got {value!r}")
-    return v
 
 
 def _extreme_eig(M, top=True):
@@ -277,8 +266,8 @@ def solve_qcqp(P, C, A, cost, amplitude=1.0, tol=FEASIBILITY_TOL, rtol=1e-15, ma
     n = P.shape[0]
     C = _check_matrix("C", C, n)
     A = _check_matrix("A", A, n)
-    cost = _positive_number("cost", cost)
-    amplitude = _positive_number("amplitude", amplitude)
+    cost = positive_number("cost", cost)
+    amplitude = positive_number("amplitude", amplitude)
     try:
         R = sla.cholesky(A, lower=False)
     except sla.LinAlgError:
@@ -713,8 +702,8 @@ def optimize_local(basis: Basis, lam, n_starts=20, seed=0, cost=0.5, amplitude=1
     if isinstance(n_starts, bool) or int(n_starts) != n_starts or n_starts < 1:
         raise ValueError(f"n_starts must be a positive integer, got {n_starts!r}")
     lam = check_lam(lam)
-    cost = _positive_number("cost", cost)
-    amplitude = _positive_number("amplitude", amplitude)
+    cost = positive_number("cost", cost)
+    amplitude = positive_number("amplitude", amplitude)
     F = quadratic_forms(basis, lam, solver=solver, **solver_options)
     P, C, A = F.P, F.C, F.A
     Rinv = sla.solve_triangular(sla.cholesky(A), np.eye(basis.size))

@@ -5,14 +5,12 @@ Space is measured in units of L, time in ``xi L^2 / E``, so a nondimensional vel
 """
 from __future__ import annotations
 
-import math
+from .checks import positive_number
 
 
 def _positive(**kw):
     for name, v in kw.items():
-        v = float(v)
-        if not (math.isfinite(v) and v > 0):
-            raise ValueError(f"{name} must be positive and finite, got {v!r}")
+        positive_number(name, v)
 
 
 def lam_from_dimensional(xi, psi_tilde, L, nu, E) -> float:

@@ -9,7 +9,6 @@ References, none of them computed by the code under test:
   first-order convergence in 1/lam measured;
 * symmetries: a time shift preserves every functional, the mirror y -> -y flips P2.
 """
-import importlib.util
 import math
 
 import numpy as np

@@ -1,5 +1,4 @@
 """Random search: samplers, the feasible map, wave measures, reproducibility, cross-checks."""
-import json
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
@@ -11,7 +10,7 @@ from gaitsearch import waves
 from gaitsearch.feasible import FeasibleMap, Infeasible
 from gaitsearch.forms import quadratic_forms
 from gaitsearch.samplers import sample_coefficients
-from gaitsearch.search import gaits, random_search, save_gaits
+from gaitsearch.search import random_search, save_gaits
 
 
 @pytest.mark.parametrize("lam", [0.0, 1e-6, 1.0, 1e4])

@@ -1,6 +1,4 @@
 """The exact spectral evaluator against hand-derived formulas, closed forms and symmetries."""
-import math
-
 import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
