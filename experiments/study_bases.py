@@ -13,6 +13,8 @@ Writes ``data/study_bases.csv`` (one row per basis and lambda), ``data/study_bas
 Run: ``python experiments/study_bases.py``.
 """
 import json
+import os
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import matplotlib
@@ -38,33 +40,40 @@ def bases(level):
     return [(L, K) for L in (1, 2, 4, 8) for K in (1, 2)] + [(16, 1)]
 
 
-def main():
+def case(job):
+    """Certified optimum and default search for one (L, K, lam, seed)."""
+    L, K, lam, seed, n_search = job
+    basis = gs.Basis(L=L, K=K)
+    g = optimize(basis, lam)
+    table = random_search(basis, lam, n_search, seed=seed)
+    best = table.iloc[0]
+    return dict(
+        L=L, K=K, size=basis.size, lam=lam, P2_opt=g.P2, upper_bound=g.upper_bound,
+        gap_certificate=g.gap, C2_mech=g.C2_mech, C2_chem=g.C2_chem, amplitude=g.amplitude,
+        case=g.case, **wave_measures(g.control), P2_search=best.P2,
+        search_gap=(g.P2 - best.P2) / g.P2, search_evaluations=table.attrs["n_evaluations"],
+        search_acceptance=table.attrs["acceptance_rate"],
+        search_feasible_map=table.attrs["feasible_map"], search_seed=seed,
+        search_recheck=table.attrs["recheck_max_error"], search_theta=best.theta,
+        search_travelling_s=best.travelling_s, coeffs=json.dumps(g.control.coeffs.tolist()),
+        seconds_optimize=g.seconds)
+
+
+def main(workers=2):
     level = resolution()
     lams = np.logspace(-2, 5, 25 if level == "full" else 7)
     n_search = 5_000 if level == "full" else 2_000
-    rows = []
     seeds = np.random.SeedSequence(SEED).generate_state(len(lams) * 64)
-    for bi, (L, K) in enumerate(bases(level)):
-        basis = gs.Basis(L=L, K=K)
-        for li, lam in enumerate(lams):
-            g = optimize(basis, lam)
-            seed = int(seeds[li * 64 + bi])
-            table = random_search(basis, lam, n_search, seed=seed)
-            best = table.iloc[0]
-            rows.append(dict(
-                L=L, K=K, size=basis.size, lam=lam, P2_opt=g.P2, upper_bound=g.upper_bound,
-                gap_certificate=g.gap, C2_mech=g.C2_mech, C2_chem=g.C2_chem,
-                amplitude=g.amplitude, case=g.case, **wave_measures(g.control),
-                P2_search=best.P2, search_gap=(g.P2 - best.P2) / g.P2,
-                search_evaluations=table.attrs["n_evaluations"],
-                search_acceptance=table.attrs["acceptance_rate"],
-                search_feasible_map=table.attrs["feasible_map"], search_seed=seed,
-                search_theta=best.theta, search_travelling_s=best.travelling_s,
-                coeffs=json.dumps(g.control.coeffs.tolist()),
-                seconds_optimize=g.seconds))
-        print(f"L={L:2d} K={K}: P2* from {rows[-len(lams)]['P2_opt']:.4f} to {rows[-1]['P2_opt']:.4f}; "
-              f"worst search gap {max(r['search_gap'] for r in rows[-len(lams):]):.2e}", flush=True)
+    jobs = [(L, K, lam, int(seeds[li * 64 + bi]), n_search)
+            for bi, (L, K) in enumerate(bases(level)) for li, lam in enumerate(lams)]
+    # one process per core; each case is independent and seeded, so the table does not
+    # depend on the number of workers
+    with ProcessPoolExecutor(workers, initializer=_one_thread) as ex:
+        rows = list(ex.map(case, jobs, chunksize=1))
     table = pd.DataFrame(rows)
+    for (L, K), grp in table.groupby(["L", "K"], sort=False):
+        print(f"L={L:2d} K={K}: P2* from {grp.P2_opt.iloc[0]:.4f} to {grp.P2_opt.iloc[-1]:.4f}; "
+              f"worst search gap {grp.search_gap.max():.2e}")
     # the search never beats the certificate by more than the round-off of the forms
     assert np.all(table.P2_search <= table.upper_bound + 1e-12), "search above the bound"
     OUT.mkdir(exist_ok=True)
@@ -76,6 +85,10 @@ def main():
     with pd.option_context("display.width", 160, "display.max_rows", 200):
         print(summary.to_string(index=False))
     figure(table, OUT / "study_bases.png")
+
+
+def _one_thread():
+    os.environ["NUMBA_NUM_THREADS"] = "1"
 
 
 def summarise(table):

@@ -1,0 +1,96 @@
+"""Does the optimum converge as the basis grows?  L-sequences of certified optima at fixed lambda.
+
+For ``Basis(L, K=1)`` with L = 1, 2, 4, ..., 128 (quick: up to 64) at lambda in
+{1, 10, 100, 1e3, 1e4, 1e5}, records the certified optimum P2*(L), the increments between
+successive L, their ratio (1/2 means P2*(L) = P2*(inf) - c/L), a Richardson estimate of the
+L -> infinity limit ``2 P2*(L) - P2*(L/2)`` (valid once the ratio is near 1/2), and where the
+optimum puts its energy: the energy-weighted mean spatial mode and the width of the region near
+the crawler's edges (the seam y = +-1/2) holding half of <u1^2>.  The layer of eq.
+second_order_aver at the seam has width lambda**-0.5, i.e. modes up to l ~ sqrt(lambda)/(2 pi):
+the L-sequence can only settle once L is well above that.
+
+Writes ``data/study_L.csv`` and ``data/study_L.png``.  Run: ``python experiments/study_L.py``.
+"""
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+
+import gaitsearch as gs  # noqa: E402
+from gaitsearch import waves  # noqa: E402
+from gaitsearch.cli import resolution  # noqa: E402
+from gaitsearch.provenance import stamp  # noqa: E402
+
+OUT = Path(__file__).resolve().parents[1] / "data"
+LAMS = (1.0, 10.0, 100.0, 1e3, 1e4, 1e5)
+
+
+def edge_width(ctrl, Ny=4096):
+    """Distance from the seam within which half of the time-averaged <u1^2> lies."""
+    _, u1 = ctrl.sample(16, Ny)
+    y = -0.5 + np.arange(Ny) / Ny
+    w = (u1**2).mean(axis=0)
+    d = 0.5 - np.abs(y)                      # distance to the nearest edge
+    order = np.argsort(d)
+    cum = np.cumsum(w[order]) / w.sum()
+    return float(d[order][np.searchsorted(cum, 0.5)])
+
+
+def main():
+    level = resolution()
+    Ls = [2**j for j in range(8 if level == "full" else 7)]
+    rows, profiles = [], {}
+    for lam in LAMS:
+        prev = []
+        for L in Ls:
+            g = gs.optimize(gs.Basis(L=L), lam)
+            pro, retro = waves.block_energies(g.control, "u")
+            e = (pro + retro).sum(axis=0)
+            prev.append(g.P2)
+            inc = prev[-1] - prev[-2] if len(prev) > 1 else np.nan
+            ratio = inc / (prev[-2] - prev[-3]) if len(prev) > 2 and prev[-2] != prev[-3] else np.nan
+            rows.append(dict(lam=lam, L=L, P2=g.P2, gap_certificate=g.gap, increment=inc,
+                             increment_ratio=ratio,
+                             richardson_limit=2 * prev[-1] - prev[-2] if len(prev) > 1 else np.nan,
+                             mean_l_u=float((np.arange(e.size) * e).sum() / e.sum()),
+                             edge_half_width=edge_width(g.control), layer_width=lam**-0.5,
+                             seconds=g.seconds))
+            if L == Ls[-1]:
+                _, u1 = g.control.sample(16, 2048)
+                profiles[lam] = (u1**2).mean(axis=0)
+        print(f"lam={lam:g}: P2*(L) = " + ", ".join(f"{p:.5f}" for p in prev), flush=True)
+    table = pd.DataFrame(rows)
+    OUT.mkdir(exist_ok=True)
+    stamp(table, OUT / "study_L.csv", script=__file__, params=dict(level=level, Ls=Ls, lams=LAMS))
+    with pd.option_context("display.width", 180, "display.max_rows", 200):
+        print(table.to_string(index=False, float_format=lambda v: f"{v:.5g}"))
+    fig, axes = plt.subplots(1, 3, figsize=(16, 4.5))
+    for lam, grp in table.groupby("lam"):
+        axes[0].semilogx(grp.L, grp.P2, "o-", ms=3, base=2, label=f"lambda={lam:g}")
+    axes[0].set(xlabel="L (K = 1)", ylabel="certified P2*", yscale="log",
+                title="optimum as the basis grows")
+    last = table[table.L == Ls[-1]]
+    axes[1].loglog(last.lam, last.richardson_limit, "o-", label=f"2 P2*({Ls[-1]}) - P2*({Ls[-2]})")
+    axes[1].loglog(last.lam, last.P2, "s--", label=f"P2*(L={Ls[-1]})")
+    lam_ref = np.array([1e3, 1e5])
+    axes[1].loglog(lam_ref, 0.8 * (lam_ref / 1e3) ** 0.25, "k:", label="lambda^(1/4)")
+    axes[1].axhline(gs.limits.P2_fast_turnover, color="0.5", lw=0.8, label="ansatz limit 0.444")
+    axes[1].set(xlabel="lambda", ylabel="P2*", title="scaling with lambda")
+    y = -0.5 + np.arange(2048) / 2048
+    for lam, prof in profiles.items():
+        axes[2].semilogy(y, prof / prof.max(), label=f"lambda={lam:g}")
+    axes[2].set(xlabel="y (edges at +-1/2)", ylabel="<u1^2>(y) / max", ylim=(1e-4, 1.5),
+                title=f"where the optimum acts (L = {Ls[-1]})")
+    for ax in axes:
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(OUT / "study_L.png", dpi=110)
+    plt.close(fig)
+
+
+if __name__ == "__main__":
+    main()
