@@ -25,6 +25,7 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 import gaitsearch as gs  # noqa: E402
+from gaitsearch import paperfigs as pf  # noqa: E402
 from gaitsearch.cli import resolution  # noqa: E402
 from gaitsearch.optimize import optimize  # noqa: E402
 from gaitsearch.provenance import stamp  # noqa: E402
@@ -84,7 +85,31 @@ def main(workers=2):
     stamp(summary, OUT / "study_bases_summary.csv", script=__file__, params=dict(level=level))
     with pd.option_context("display.width", 160, "display.max_rows", 200):
         print(summary.to_string(index=False))
+    trans = transitions(table)
+    stamp(trans, OUT / "study_bases_transitions.csv", script=__file__, params=dict(level=level))
+    print(trans.to_string(index=False))
     figure(table, OUT / "study_bases.png")
+
+
+def transitions(table):
+    """Per K = 1 basis, located precisely from the certified optimum (Brent in log10 lambda,
+    :mod:`gaitsearch.paperfigs`): the dip of P2*(lambda) (position, depth below 1/(4 pi)) and
+    the lambda where theta falls below 0.01, each bracketed by the study's grid."""
+    rows = []
+    for L, grp in table[table.K == 1].groupby("L"):
+        grp = grp.sort_values("lam").reset_index(drop=True)
+        basis = gs.Basis(L=int(L))
+        i = int(grp.P2_opt.idxmin())
+        lo, hi = grp.lam.iloc[max(i - 1, 0)], grp.lam.iloc[min(i + 1, len(grp) - 1)]
+        dip_lam, dip_P2 = pf.log_minimum(basis, "P2", lo, hi)
+        below = np.flatnonzero(grp.theta.to_numpy() < 0.01)
+        j = int(below[0]) if below.size else None
+        theta_lam = (pf.log_crossing(basis, "theta", 0.01, grp.lam.iloc[j - 1], grp.lam.iloc[j])
+                     if j else np.nan)
+        P0 = gs.limits.P2_slow_turnover
+        rows.append(dict(L=int(L), dip_lambda=dip_lam, dip_P2=dip_P2,
+                         dip_depth_relative=(P0 - dip_P2) / P0, theta_below_001_lambda=theta_lam))
+    return pd.DataFrame(rows)
 
 
 def _one_thread():

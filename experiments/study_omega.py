@@ -4,8 +4,9 @@ For the bases ``Basis(L, K=1, omega)`` with L in {1, 2, 4, 8} (quick: {1, 2, 4})
 of lambda from 1e-2 to 1e5 (full: 25 values, quick: 5), maximises the certified optimum
 ``gs.optimize(basis, lam).P2`` over omega in [1e-3, 1e2] x 4 pi^2: a coarse log grid (21 points,
 quick 11) and a bounded Brent refinement in log10(omega) around the best grid point.  Records
-omega*, P2*(omega*), P2* at omega = 4 pi^2, and whether omega* is interior or pinned at an end
-of the range.  Harmonics k > 1 of a K > 1 basis are frequencies k omega, so K = 1 with free
+omega*, P2*(omega*), P2* at omega = 4 pi^2, and where omega* sits: interior, pinned at an end
+of the range, or at the feasibility edge (the lowest omega at which C2 = 1/2 is reachable with
+amplitude <= 1; at lambda -> 0 that edge is omega = 4 pi^2, PAPER-NOTES item 1).  Harmonics k > 1 of a K > 1 basis are frequencies k omega, so K = 1 with free
 omega already spans the single-harmonic gaits.
 
 Writes ``data/study_omega.csv`` and ``data/study_omega.png``.
@@ -64,7 +65,10 @@ def main():
         for lam in lams:
             z, P, zs, vals = best_omega(L, lam, n_grid)
             at_paper = gs.optimize(gs.Basis(L=L, K=1), lam).P2
-            edge = "low end" if z <= LOG_RANGE[0] + 1e-3 else "high end" if z >= LOG_RANGE[1] - 1e-3 else "interior"
+            below = vals[zs < z - 1e-9]
+            edge = ("low end" if z <= LOG_RANGE[0] + 1e-3 else
+                    "high end" if z >= LOG_RANGE[1] - 1e-3 else
+                    "feasibility edge" if below.size and below[-1] == INFEASIBLE else "interior")
             feasible = zs[vals > INFEASIBLE]
             rows.append(dict(L=L, lam=lam, omega_over_4pi2=10**z, log10_omega_over_4pi2=z,
                              P2_best_omega=P, P2_at_4pi2=at_paper, gain=P / at_paper - 1,
