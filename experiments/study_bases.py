@@ -75,8 +75,9 @@ def main(workers=2):
     for (L, K), grp in table.groupby(["L", "K"], sort=False):
         print(f"L={L:2d} K={K}: P2* from {grp.P2_opt.iloc[0]:.4f} to {grp.P2_opt.iloc[-1]:.4f}; "
               f"worst search gap {grp.search_gap.max():.2e}")
-    # the search never beats the certificate by more than the round-off of the forms
-    assert np.all(table.P2_search <= table.upper_bound + 1e-12), "search above the bound"
+    # the search never beats the certificate beyond round-off and the amplitude tolerance
+    # (candidates may use amplitude 1 + 1e-10, worth at most about 1e-10 relative in P2)
+    assert np.all(table.P2_search <= table.upper_bound * (1 + 1e-10) + 1e-12), "above the bound"
     OUT.mkdir(exist_ok=True)
     stamp(table, OUT / "study_bases.csv", script=__file__,
           params=dict(level=level, lams=lams.tolist(), bases=bases(level), n_search=n_search,

@@ -175,6 +175,9 @@ def _extreme_eig(M, top=True):
     degenerate matrices)."""
     n = M.shape[0]
     i = n - 1 if top else 0
+    if n <= 32:        # small: numpy's full decomposition has far less call overhead
+        w, V = np.linalg.eigh(M)
+        return float(w[i]), V[:, i]
     w, V = sla.eigh(M, subset_by_index=[i, i])
     if w.shape[0] != 1 or not np.all(np.isfinite(V)):
         w, V = np.linalg.eigh(M)

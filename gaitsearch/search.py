@@ -10,13 +10,15 @@ acceptance rate of blind rescaling is reported either way (``table.attrs``).
 Evaluation paths (``path=``):
 
 * ``"forms"``: the assembled quadratic forms of :mod:`gaitsearch.forms` (``solver="spectral"`` or
-  ``"fd"``): millions of samples; the kept gaits and a random subsample are re-evaluated directly
-  and must agree with the forms to the solver's tolerance (``attrs["recheck_max_error"]``);
+  ``"fd"``): millions of samples;
 * ``"spectral"``: the batched exact spectral evaluator, one control at a time in spirit;
 * ``"fd"``: the batched Numba finite-difference solver (the design's direct path).
 
 In the direct paths each candidate's cost is recomputed by that solver and the candidate rescaled
-to that solver's cost sphere, so the constraint holds for the solver that measured P2.
+to that solver's cost sphere, so the constraint holds for the solver that measured P2.  Whatever
+the path, the kept gaits are re-evaluated by the exact spectral evaluator and the largest
+deviation, divided by the amplitude, is ``attrs["recheck_max_error"]``: round-off for the
+spectral forms, the FD error (to compare with the FD tolerance) otherwise.
 
 Strategies (``strategy=``):
 
@@ -211,7 +213,11 @@ def random_search(basis: Basis, lam, n_samples: int = 10_000, seed: int = 0,
     probe = sample_coefficients(basis, min(n_samples, 4096), rng, sampler, smoothness, density)
     on_sphere = fmap.rescale(probe)
     acceptance = float(np.mean(fmap.feasible(on_sphere)))
-    use_map = acceptance < MAP_THRESHOLD
+    # blind rescaling is kept where enough samples are feasible; the CEM needs a full set of
+    # feasible elites from every population, so it maps below its elite fraction too
+    threshold = max(MAP_THRESHOLD, _cem_sizes(basis.size, n_samples)[1] / _cem_sizes(
+        basis.size, n_samples)[0]) if strategy == "cem" else MAP_THRESHOLD
+    use_map = acceptance < threshold
 
     def candidates(X):
         return fmap(X) if use_map else fmap.rescale(X)
@@ -253,8 +259,7 @@ def _cem(basis, rng, n_samples, evaluate, candidates, pool, probe, bar, smoothin
     below 1e-4 with 24).
     """
     n = basis.size
-    pop = int(max(240, min(20 * n, n_samples // 8)))
-    n_elite = int(min(max(3 * n, pop // 10), pop // 2))
+    pop, n_elite = _cem_sizes(n, n_samples)
     align = _Aligner(basis)
     mean = np.zeros(n)
     cov_root = np.eye(n)
@@ -338,10 +343,9 @@ def _ascent(forms, cost, amplitude, n_samples, evaluate, candidates, pool, probe
             sol = solve_qcqp(Q.T @ P @ Q, Q.T @ C @ Q, Q.T @ A @ Q, cost, amplitude)
             prev, x = x, Q @ sol.x
             mu, nu = sol.mu, sol.nu
-            vals_x = evaluate(x[None, :])
-            pool.add(x[None, :], vals_x)
+            pool.add(x[None, :], evaluate(x[None, :]))
             bar.update(1)
-            value = float(vals_x["P2"][0])
+            value = float(x @ P @ x)     # the stall test uses the forms: solver noise would stop it
             stall = stall + 1 if value <= best + rtol * max(abs(best), 1e-300) else 0
             best = max(best, value)
             if stall >= 2:
@@ -354,6 +358,12 @@ def _a_orthonormal(V, A_cho, Lt_inv):
     Qw, R = np.linalg.qr(W)
     keep = np.abs(np.diag(R)) > 1e-12 * np.abs(np.diag(R)).max()
     return Lt_inv @ Qw[:, keep]
+
+
+def _cem_sizes(n, n_samples):
+    """(population, elites) of the cross-entropy method for n coefficients."""
+    pop = int(max(240, min(20 * n, n_samples // 8)))
+    return pop, int(min(max(3 * n, pop // 10), pop // 2))
 
 
 class _Pool:
@@ -435,12 +445,11 @@ def canonical(ctrl: Control) -> Control:
 
 
 def _recheck(basis, lam, table, path, solver, fd_options):
-    """Largest |direct - reported| over the kept gaits, divided by the amplitude."""
+    """Largest |exact - reported| over the kept gaits, divided by the amplitude: the exact
+    spectral evaluator re-evaluates every kept gait, whatever path reported it (for the FD
+    paths this is the FD error, to be compared with the FD tolerance)."""
     X = np.array([json.loads(c) for c in table["coeffs"]])
-    if path == "fd" or (path == "forms" and solver == "fd"):
-        direct = _fd_chunk(basis, lam, dict(fd_options or {}), X)
-    else:
-        direct = _spectral_chunk(basis, lam, X)
+    direct = _spectral_chunk(basis, lam, X)
     err = 0.0
     for name in ("P2", "C2_mech", "C2_chem", "amplitude"):
         err = max(err, float(np.max(np.abs(direct[name] - table[name].to_numpy())

@@ -1,0 +1,136 @@
+"""The study scripts' core functions on cheap settings: sane tables and the identities they rest on.
+
+The scripts in ``experiments/`` are programs (``main()`` writes ``data/``); their logic is in
+importable functions, loaded here from the files.  Nothing here writes to ``data/``.
+"""
+from __future__ import annotations
+
+import importlib.util
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import gaitsearch as gs
+from gaitsearch.forms import quadratic_forms
+from gaitsearch.optimize import optimize
+
+EXPERIMENTS = Path(__file__).resolve().parents[1] / "experiments"
+
+
+def load(name):
+    """Import ``experiments/<name>.py`` as a module (registered, so worker processes and
+    pickling find it)."""
+    key = f"_experiments_{name}"
+    if key in sys.modules:
+        return sys.modules[key]
+    spec = importlib.util.spec_from_file_location(key, EXPERIMENTS / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[key] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+# --- the cost-to-amplitude identity ---------------------------------------------------------
+# P2, C2 and the amplitude are quadratic forms of the coefficients x (gaitsearch.forms), so
+# x -> sqrt(m) x multiplies each of them by m: it maps {C2 = c/m, amplitude <= 1} one-to-one
+# onto {C2 = c, amplitude <= m} and P2 to m P2.  Hence P2*(c, m) = m P2*(c/m, 1), and one
+# problem is infeasible exactly when the other is.  The certified optimiser solves both to
+# round-off (its dual gap is ~1e-15 relative), so 1e-10 relative leaves a wide margin.
+def test_forms_scale_quadratically():
+    F = quadratic_forms(gs.Basis(L=2, K=1), 5.0)
+    x = np.random.default_rng(0).standard_normal(F.size)
+    for m in (0.5, 2.0, 7.0):
+        a, b = F.values(math.sqrt(m) * x), F.values(x)
+        for k in a:
+            assert a[k] == pytest.approx(m * b[k], rel=1e-13, abs=1e-15)
+
+
+@pytest.mark.parametrize("lam", [0.3, 37.0, 1e4])
+@pytest.mark.parametrize("cost", [0.25, 2.0])
+@pytest.mark.parametrize("m", [0.5, 2.0])
+def test_cost_amplitude_identity(lam, cost, m):
+    ext = load("study_extensions")
+    check = ext.identity_check(gs.Basis(), lam, cost, m)
+    assert check["same_feasibility"]
+    assert check["rel"] <= 1e-10
+    if not math.isnan(check["lhs"]):
+        assert check["lhs"] == pytest.approx(check["rhs"], rel=1e-10)
+
+
+def test_cost_ratio_table_marks_infeasible_rows():
+    ext = load("study_extensions")
+    table = ext.cost_ratio_table([0.3, 37.0], bases={"ansatz": (1, 1)})
+    assert len(table) == 2 * len(ext.COSTS)
+    # C2 <= max C2 = 1/2 + O(lam^2) at amplitude 1 for small lam: c = 2 is out of reach
+    row = table[(table.lam == 0.3) & (table.cost == 2.0)].iloc[0]
+    assert not row.feasible and row.case == "infeasible" and math.isnan(row.P2)
+    assert row.max_cost < 2.0
+    assert table[table.cost <= 0.5].feasible.all()
+    assert (table.identity_rel_error <= ext.IDENTITY_RTOL).all()
+
+
+def test_thresholds_bracket_the_feasible_range():
+    ext = load("study_extensions")
+    th = ext.thresholds(bases={"ansatz": (1, 1)}, costs=[0.5, 2.0], n=12).set_index("cost")
+    assert th.loc[0.5, "lam_threshold"] == 0.0            # max C2 = 1/2 already at lam = 0
+    lam_c = th.loc[2.0, "lam_threshold"]
+    assert 1.0 < lam_c < 10.0
+    assert ext.max_cost(gs.Basis(), lam_c) == pytest.approx(2.0, rel=1e-8)
+
+
+def test_uniform_mode_never_loses():
+    # Basis(L, K, u_mean=True) contains Basis(L, K): its optimum cannot be smaller
+    ext = load("study_extensions")
+    table = ext.u_mean_table([0.1, 1e3], Ls=(1,))
+    ext_rows = table[table.u_mean]
+    assert (ext_rows.extension).all() and not table[~table.u_mean].extension.any()
+    assert (ext_rows.gain >= -1e-12).all()
+    assert ((ext_rows.uniform_share >= 0) & (ext_rows.uniform_share <= 1)).all()
+
+
+# --- convergence of the search strategies ---------------------------------------------------
+def test_convergence_table_is_sane():
+    conv = load("study_convergence")
+    cfg = dict(budgets=[100, 300], lams=[10.0], n_seeds=1, ascent_seeds_at_max=1,
+               bases=["ansatz", "L4K1"])
+    table = conv.convergence_table(cfg, workers=1)
+    assert len(table) == 2 * 3 * 2
+    # forms path: exact to round-off, so never above the dual bound by more than 1e-12, at the
+    # candidate's own C2 and amplitude (mu C2 + nu amplitude bounds every control) and, for
+    # these budgets, at amplitude 1 too (the search's amplitude tolerance of 1e-10 could allow
+    # nu * 1e-10 more: seen once in 30,000 CEM evaluations, 2.6e-12 at lam = 10)
+    assert (table.excess_over_own_bound <= 1e-12).all()
+    assert (table.P2_best <= table.upper_bound + 1e-12).all()
+    assert (table.gap >= -1e-12).all() and (table.gap < 1).all()
+    assert (table.n_evaluations <= table.budget).all()
+    a = table[(table.strategy == "ascent") & (table.basis == "ansatz")]
+    assert a.gap.max() < 1e-6
+    summary = conv.summarise(table)
+    assert set(summary.winner) <= set(gs.search.STRATEGIES)
+    assert (summary[summary.basis == "ansatz"].winner == "ascent").all()
+
+
+def test_default_strategy_at_lambda_zero():
+    # the boundary case of the feasible set (amplitude = 2 C2 for s-only ansatz controls)
+    conv = load("study_convergence")
+    grid = conv.lambda_grid_check(dict(grid_lams=[0.0]), workers=1)
+    assert grid.within_1pct.all() and abs(grid.gap.iloc[0]) < 1e-10
+
+
+# --- the direct FD path ---------------------------------------------------------------------
+def test_fd_search_agrees_with_forms_and_certificate():
+    fds = load("study_fd_search")
+    cfg = dict(n_samples=dict(blind=400, ascent=300), strategies=["blind", "ascent"],
+               lams=[3.0], bases=["ansatz"], fd_options=fds.FD_OPTIONS)
+    table = fds.fd_search_table(cfg, threads=2)
+    v = fds.verdicts(table)
+    assert v["fd_agrees_with_spectral"] and v["fd_never_above_bound"]
+    assert v["forms_never_above_bound"]
+    # blind: the same seed draws the same candidates on both paths; they differ by FD error
+    blind = table[table.strategy == "blind"].set_index("path")
+    assert abs(blind.P2["fd"] - blind.P2["forms"]) <= fds.FD_TOL
+    g = optimize(gs.Basis(), 3.0)
+    assert table.P2_opt.iloc[0] == pytest.approx(g.P2, rel=1e-14)
