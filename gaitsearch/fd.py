@@ -49,16 +49,19 @@ Resolution
     directions).  ``tol=...`` chooses the first grid from the control's modes (Nt > 2K for the
     temporal DFT, Ny > 4L so that the quadratic products do not alias; lambda and omega need no
     extra resolution for band-limited controls, whose discrete solution has no layers), doubles
-    Nt and Ny together (dt proportional to h) and extrapolates, Richardson with orders read off
-    the data (:func:`_extrapolate`), until its own estimate of the error of P2, C2_mech and
+    Nt and Ny together (dt proportional to h) and extrapolates, Richardson with orders checked
+    on the data (:func:`_extrapolate`), until its own estimate of the error of P2, C2_mech and
     C2_chem, divided by the amplitude, meets tol (and the amplitude's own estimate too).  For a
     modal control the expansion is in even powers (the discrete solution is analytic in h^2 and
-    dt^2), checked column by column on the observed ratios; for sampled functions every order
-    must be confirmed by two ratios, a leading first-order term (point-sampled jumps) is removed
-    once and nothing assumed beyond it, and without a confirmed order the estimate is a
-    first-order envelope of the last differences.  A tol the budget ``max_points`` (Nt * Ny)
-    cannot reach raises ValueError.  The fields ``V1``, ``w1``, ``<w2>`` of the result are those
-    of the finest grid (not extrapolated).
+    dt^2): a Romberg table with the orders 2, 4, 6, ..., each column checked on its observed
+    ratio, a column at the round-off floor (``eps/h`` of the amplitude: every output is a
+    difference quotient) counting as converged; for sampled functions every order must be
+    confirmed by two ratios, a leading first-order term (point-sampled jumps) is removed once
+    and nothing assumed beyond it, and without a confirmed order the estimate is a first-order
+    envelope of the last differences.  In a batch every row is refined on its own until its
+    own estimate meets tol, and no further.  A tol the budget ``max_points`` (Nt * Ny) cannot
+    reach raises ValueError.  The fields ``V1``, ``w1``, ``<w2>`` of the result are those of
+    the finest grid (not extrapolated).
 
 For a modal :class:`~gaitsearch.control.Control` the temporal DFT of its samples on a grid with
 ``Nt > 2K`` is known in closed form (nonzero at frequencies 1..K only), so only those K systems
@@ -245,59 +248,89 @@ def _extrapolate(F, noise, smooth):
     """Best value, absolute error estimate and order reached for one output, from its values
     ``F[0..J]`` on grids refined by 2 in t and y (dt proportional to h).
 
-    Richardson extrapolation whose orders are read off the data: a column ``c_j`` with
-    differences ``D_j = c_j - c_{j-1}`` has order p when the ratios ``|D_{j-1}| / |D_j|`` are
-    within a factor ``2**0.3`` of ``2**p`` (differences of one sign); then
-    ``c_j + D_j / (2**p - 1)`` is the next column.
+    Richardson extrapolation: a column ``c_j`` with differences ``D_j = c_j - c_{j-1}`` has
+    order p *confirmed* when its last ratio(s) ``|D_{j-1}| / |D_j|`` are within a factor
+    ``2**0.3`` of ``2**p`` (differences of one sign); ``c_j + D_j / (2**p - 1)`` is the next
+    column.  A column whose last two differences are below the round-off level ``noise``
+    (``|D_J| <= noise``, ``|D_{J-1}| <= 16 noise``) is converged: its finest entry, estimate
+    ``noise``.
 
     * ``smooth=True`` (a modal, band-limited control): the discrete solution is an analytic
-      function of h^2 and dt^2 once the grid resolves the control, so the orders must be the
-      even p = 2, 4, 6, ..., each checked on the last ratio of its column.  The value is the
-      last column's finest entry, the estimate ``|D_J| / (2**p - 1)`` for the last accepted p:
-      the error of the column before, which bounds that of the extrapolant for any ratio in
-      the accepted band (the residual is at most 0.11 |D_J| against the estimate |D_J|/3 at
-      p = 2).
-    * ``smooth=False`` (sampled data, possibly with jumps): orders are checked on the last two
-      ratios.  A confirmed order p >= 2 is treated as above; p = 1 (the energy of point-sampled
-      jumps) is removed once and nothing is assumed beyond it, because past its leading term
-      the expansion of sampled jumps depends on where they sit on the grid: the estimate is the
-      geometric tail ``2 |D'_J| / (r' - 1)`` of the extrapolated column when two of its ratios
-      agree (r' the smaller, above 2**1.7), else ``|D_J|``.  Without any confirmed order
-      (jumps off the grid points give an oscillating first-order error) the value is ``F[J]``
-      and the estimate ``2 max(|D_J|, |D_{J-1}|/2, |D_{J-2}|/4)``: a first-order envelope with
-      a safety factor 2, or infinity when the differences do not decrease.
-
-    Differences below the round-off level ``noise`` count as converged.
+      function of h^2 and dt^2 once the grid resolves the control, so the orders are known,
+      p = 2, 4, 6, ... for columns 0, 1, 2, ... (a Romberg table), and each column's order is
+      checked on its last ratio.  A column whose check fails (its leading coefficient is small
+      next to the following ones and changes sign between the grids, or it is round-off) is
+      still eliminated when no column below it was confirmed: the elimination of a known
+      power is exact whatever the size of its coefficient, and a confirmed column higher up
+      shows that the expansion holds on these grids.  After the first confirmed column the
+      table stops at the first column that fails, with the value of the last confirmed
+      column's extrapolant and the estimate ``|D_J| / (2**p - 1)`` of that column (the error
+      of its finest entry, which bounds that of the extrapolant for any ratio in the accepted
+      band).  If the failing column's last two differences are far below that estimate (by
+      16: round-off, or a vanishing coefficient), the error is at that level: its finest
+      entry, estimate twice its largest last difference.  With no confirmed column at all,
+      the value is ``F[J]`` and the estimate a geometric tail ``2 |D_J| / (min(r, 4) - 1)``
+      (r the last ratio, above 1.2), or ``2 max(|D_J|, |D_{J-1}|/2)`` when the last two
+      differences change sign, or infinity.
+    * ``smooth=False`` (sampled data, possibly with jumps): orders are read off the data and
+      checked on the last two ratios, column by column from the first.  A confirmed order
+      p >= 2 is treated as above (the table stops at the first failure); p = 1 (the energy of
+      point-sampled jumps) is removed once and nothing is assumed beyond it, because past its
+      leading term the expansion of sampled jumps depends on where they sit on the grid: the
+      estimate is the geometric tail ``2 |D'_J| / (r' - 1)`` of the extrapolated column when
+      two of its ratios agree (r' the smaller, above 2**1.7), else ``|D_J|``.  Without any
+      confirmed order (jumps off the grid points give an oscillating first-order error) the
+      value is ``F[J]`` and the estimate ``2 max(|D_J|, |D_{J-1}|/2, |D_{J-2}|/4)``: a
+      first-order envelope with a safety factor 2, or infinity when the differences do not
+      decrease.
     """
     return K_.extrapolate(np.ascontiguousarray(F, dtype=np.float64), float(noise), bool(smooth))
 
 
-def _run_levels(level_fn, grid0, tol, max_points, smooth):
-    """Refine (Nt, Ny) by 2 until the estimate meets tol * amplitude; ValueError when the next
-    grid would exceed max_points.  level_fn(Nt, Ny) -> array (n, 4).  Returns
-    (best (n, 4), est_rel (n,), (Nt, Ny) finest, order (n, 4)).  ``smooth`` selects the
-    extrapolation rules of :func:`_extrapolate` (and 3 or 4 grids at least)."""
+def _run_levels(level_fn, grid0, tol, max_points, smooth, n=1):
+    """Refine (Nt, Ny) by 2, row by row, until each row's estimate meets tol * amplitude.
+
+    ``level_fn(Nt, Ny, rows)`` -> array (len(rows), 4) of (P2, C2_mech, C2_chem, amplitude) of
+    the rows ``rows`` (indices into 0..n-1) on grid (Nt, Ny).  A row that meets tol (and whose
+    amplitude meets it too) is done: it is not evaluated on finer grids, and its result depends
+    on its own values only (not on the other rows).  ValueError when the next grid would exceed
+    max_points with rows left.  Returns (best (n, 4), est_rel (n,), grids (n, 2) (each row's
+    finest grid), order (n, 4)).  ``smooth`` selects the extrapolation rules of
+    :func:`_extrapolate` (and 3 or 4 grids at least)."""
     Nt, Ny = grid0
-    vals = []
     need = 3 if smooth else 4
+    best = np.full((n, 4), np.nan)
+    est = np.full(n, np.nan)
+    grids = np.zeros((n, 2), dtype=np.int64)
+    order = np.zeros((n, 4), dtype=np.int64)
+    active = np.arange(n)
+    hist = []                         # one (len(active at that level), 4) array per level
     last = ""
     while True:
         if Nt * Ny > max_points:
-            if len(vals) < need:
-                last = (f"; only {len(vals)} grid(s) from {grid0} fit, and the estimate needs "
+            if len(hist) < need:
+                last = (f"; only {len(hist)} grid(s) from {grid0} fit, and the estimate needs "
                         f"{need}")
+            rows = "" if n == 1 else f" for {active.size} of {n} rows"
             raise ValueError(f"tol={tol:g} is not reachable within the grid budget "
-                             f"max_points={max_points} (Nt*Ny){last}; the convergence may be "
-                             "only algebraic (non-smooth control) or the control may need more "
-                             "resolution: raise max_points or relax tol")
-        vals.append(np.asarray(level_fn(Nt, Ny), dtype=float))
-        if len(vals) >= need:
-            best, est_rel, order, amp_ok = _estimate_rows(vals, 1.0 / Ny, smooth, tol)
-            last = (f"; the finest affordable grid {(Nt, Ny)} gives an error estimate of "
-                    f"{float(np.max(est_rel)):.2e} of the amplitude")
+                             f"max_points={max_points} (Nt*Ny){rows}{last}; the convergence "
+                             "may be only algebraic (non-smooth control) or the control may "
+                             "need more resolution: raise max_points or relax tol")
+        hist.append(np.asarray(level_fn(Nt, Ny, active), dtype=float).reshape(active.size, 4))
+        if len(hist) >= need:
+            b, e, o, amp_ok = _estimate_rows(hist, 1.0 / Ny, smooth, tol)
             # the amplitude normalises the tolerance: it must be converged to tol as well
-            if np.all(est_rel <= tol) and np.all(amp_ok):
-                return best, est_rel, (Nt, Ny), order
+            done = (e <= tol) & amp_ok
+            rows = active[done]
+            best[rows], est[rows], order[rows] = b[done], e[done], o[done]
+            grids[rows] = (Nt, Ny)
+            keep = ~done
+            if not keep.any():
+                return best, est, grids, order
+            active = active[keep]
+            hist = [v[keep] for v in hist]
+            last = (f"; the finest affordable grid {(Nt, Ny)} gives an error estimate of "
+                    f"{float(np.max(e[keep])):.2e} of the amplitude")
         Nt, Ny = 2 * Nt, 2 * Ny
 
 
@@ -306,8 +339,9 @@ def _estimate_rows(vals, h, smooth, tol=np.inf):
     the largest absolute estimate of P2, C2_mech, C2_chem divided by the (extrapolated)
     amplitude, the orders reached per output, and whether the amplitude's own estimate meets
     tol (relative).  The round-off level of each output on the finest grid is 256 ulps of
-    max(|value|, amplitude), times 1/h for P2 (a difference quotient of values of <w2> of the
-    size of the amplitude).  Compiled: :func:`gaitsearch.fd_kernels.estimate_rows`."""
+    max(|value|, amplitude), times 1/h for P2, C2_mech and C2_chem (difference quotients and
+    sums of their products: the measured round-off grows like eps/h, about 3 eps/h of the
+    amplitude at most).  Compiled: :func:`gaitsearch.fd_kernels.estimate_rows`."""
     V = np.ascontiguousarray(np.stack(vals), dtype=np.float64)      # (levels, n, 4)
     n = V.shape[1]
     best = np.empty((n, 4))
@@ -333,6 +367,22 @@ def _effective_KL(basis, X):
     if not used.any():
         return 1, 1
     return int(k[used].max()), max(int(l[used].max()), 1)
+
+
+def _row_initial_grids(basis, X):
+    """(n, 2) first grid of each row's tol-driven sequence, from the row's own highest
+    harmonic and spatial mode (so a row's result does not depend on the batch it is in)."""
+    f, k, tm, l, sp = basis.index_arrays
+    used = np.asarray(X) != 0
+    Kr = np.maximum(np.max(np.where(used, k[None, :], 0), axis=1, initial=0), 1)
+    Lr = np.maximum(np.max(np.where(used, l[None, :], 0), axis=1, initial=0), 1)
+    cache = {}
+    out = np.empty((used.shape[0], 2), dtype=np.int64)
+    for i, KL in enumerate(zip(Kr.tolist(), Lr.tolist())):
+        if KL not in cache:
+            cache[KL] = _initial_grid(*KL)
+        out[i] = cache[KL]
+    return out
 
 
 # --------------------------------------------------------------------------------------------
@@ -387,9 +437,10 @@ def evaluate_fd(ctrl: Control, lam, *, grid=None, tol=None, max_points=MAX_POINT
     else:
         max_points = integer("max_points", max_points, 16)
         Kx, Lx = _effective_KL(basis, x)
-        best, est, (Nt, Ny), _ = _run_levels(lambda a, b: _run_modal(basis, x, lam, a, b),
-                                             _initial_grid(Kx, Lx), tol, max_points, True)
+        best, est, grids, _ = _run_levels(lambda a, b, rows: _run_modal(basis, x, lam, a, b),
+                                          _initial_grid(Kx, Lx), tol, max_points, True)
         vals, err = best[0], float(est[0])
+        Nt, Ny = (int(v) for v in grids[0])
 
     def fields(what, **_):
         Sh, Uh, ks, Om = _modal_hat(basis, ctrl.coeffs, Nt, Ny)
@@ -540,9 +591,12 @@ def evaluate_functions(s_fn, u_fn, omega, lam, *, grid=None, tol=None, start=(16
                                 estimate=estimate)
     max_points = integer("max_points", max_points, 16)
     Nt0, Ny0 = _check_grid(start)
-    best, est, (Nt, Ny), _ = _run_levels(
-        lambda a, b: _sampled_values(*_check_fields(*_sample_functions(s_fn, u_fn, omega, a, b)),
-                                     omega, lam)[0][None, :], (Nt0, Ny0), tol, max_points, False)
+    best, est, grids, _ = _run_levels(
+        lambda a, b, rows: _sampled_values(*_check_fields(*_sample_functions(s_fn, u_fn, omega,
+                                                                             a, b)),
+                                           omega, lam)[0][None, :],
+        (Nt0, Ny0), tol, max_points, False)
+    Nt, Ny = (int(v) for v in grids[0])
     s, u = _sample_functions(s_fn, u_fn, omega, Nt, Ny)
 
     def fields(what, **_):
@@ -570,15 +624,19 @@ def evaluate_batch(basis: Basis, X, lam, *, grid=None, tol=None, max_points=MAX_
     grid : (Nt, Ny), optional
         One grid for all rows.
     tol : float, optional
-        Tolerance mode (default 1e-6 when no grid): the grid sequence is refined until every
-        row meets tol; ``error_estimate`` per row.
+        Tolerance mode (default 1e-6 when no grid): each row is refined on its own grid
+        sequence (from its own highest harmonic and mode) until its own estimate meets tol,
+        and then no further, so a row's result does not depend on the other rows of the batch
+        (it equals :func:`evaluate_fd` of that row); ``error_estimate`` per row.  ValueError
+        if a row needs more than ``max_points``.
     max_points, executor, chunk_size
         See above.
 
     Returns
     -------
     dict
-        Arrays ``P2, C2_mech, C2_chem, amplitude, error_estimate`` of shape (n,) and ``grid``.
+        Arrays ``P2, C2_mech, C2_chem, amplitude, error_estimate`` of shape (n,), ``grids``
+        of shape (n, 2) (each row's finest grid) and ``grid``, the finest of them.
     """
     if not isinstance(basis, Basis):
         raise TypeError(f"basis must be a gaitsearch.Basis, got {type(basis).__name__}")
@@ -599,22 +657,44 @@ def evaluate_batch(basis: Basis, X, lam, *, grid=None, tol=None, max_points=MAX_
                                    max_points=max_points) for p in parts]
         results = [f.result() for f in futures]
         out = {k: np.concatenate([r[k] for r in results])
-               for k in _NAMES + ("error_estimate",)}
-        out["grid"] = max((r["grid"] for r in results), key=lambda g: g[0] * g[1])
+               for k in _NAMES + ("error_estimate", "grids")}
+        out["grid"] = _finest(out["grids"])
         return out
+    n = X.shape[0]
     if grid is not None:
         Nt, Ny = _check_grid(grid, basis.K, basis.L)
         vals = _run_modal(basis, X, lam, Nt, Ny)
-        est = np.full(X.shape[0], np.nan)
+        est = np.full(n, np.nan)
+        grids = np.tile(np.array([Nt, Ny], dtype=np.int64), (n, 1))
     else:
         max_points = integer("max_points", max_points, 16)
-        vals, est, (Nt, Ny), _ = _run_levels(lambda a, b: _run_modal(basis, X, lam, a, b),
-                                             _initial_grid(*_effective_KL(basis, X)), tol,
-                                             max_points, True)
+        vals = np.empty((n, 4))
+        est = np.empty(n)
+        grids = np.zeros((n, 2), dtype=np.int64)
+        starts = _row_initial_grids(basis, X)
+        # rows with the same first grid share the grid sequence; each row is refined until
+        # its own estimate meets tol (rows that need no more are not evaluated further)
+        for g0 in np.unique(starts, axis=0):
+            sel = np.flatnonzero(np.all(starts == g0, axis=1))
+            Xg = X[sel]
+            b, e, gr, _ = _run_levels(lambda a, c, rows: _run_modal(basis, Xg[rows], lam, a, c),
+                                      (int(g0[0]), int(g0[1])), tol, max_points, True,
+                                      n=sel.size)
+            vals[sel], est[sel], grids[sel] = b, e, gr
     out = {name: vals[:, i].copy() for i, name in enumerate(_NAMES)}
     out["error_estimate"] = est
-    out["grid"] = (Nt, Ny)
+    out["grids"] = grids
+    out["grid"] = (_finest(grids) if n else
+                   (grid if grid is not None else _initial_grid(*_effective_KL(basis, X))))
     return out
+
+
+def _finest(grids):
+    """The largest (Nt, Ny) of the rows' grids (by Nt * Ny), as a tuple of ints."""
+    if len(grids) == 0:
+        return (0, 0)
+    i = int(np.argmax(grids[:, 0] * grids[:, 1]))
+    return int(grids[i, 0]), int(grids[i, 1])
 
 
 def quadratic_parts(basis: Basis, lam, *, grid=None, tol=None, max_points=MAX_POINTS):

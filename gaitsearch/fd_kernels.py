@@ -320,6 +320,67 @@ def _order(c, n, noise, n_ratios):
 
 
 @nb.njit(cache=True, nogil=True)
+def _confirmed(d0, d1, p):
+    """Whether the last two differences d0, d1 of a column (same sign, nonzero) have the ratio
+    ``|d0/d1|`` within a factor ``2**0.3`` of ``2**p``."""
+    if d0 == 0.0 or d1 == 0.0 or (d0 > 0.0) != (d1 > 0.0):
+        return False
+    return abs(math.log2(abs(d0) / abs(d1)) - p) <= 0.3
+
+
+@nb.njit(cache=True, nogil=True)
+def _extrapolate_smooth(F, noise):
+    """Romberg table with the fixed even orders 2, 4, 6, ... of a band-limited control (see
+    :func:`gaitsearch.fd._extrapolate`); (value, estimate, order)."""
+    n = F.shape[0]
+    col = F.copy()
+    ncol = n
+    m = 0
+    have = False
+    value = F[n - 1]
+    est = np.inf
+    last_p = 0
+    while ncol >= 3:
+        p = 2 * (m + 1)
+        d1 = col[ncol - 1] - col[ncol - 2]
+        d0 = col[ncol - 2] - col[ncol - 3]
+        if abs(d1) <= noise and abs(d0) <= 16.0 * noise:
+            # the column is converged to round-off
+            return col[ncol - 1], noise, last_p
+        ok = _confirmed(d0, d1, p)
+        if have and not ok:
+            dd = max(abs(d0), abs(d1))
+            if 16.0 * dd <= est:
+                # differences far below the estimate of the column before: what is left of
+                # the error is round-off (or an expansion coefficient that vanishes), and the
+                # column's own differences bound it, with a safety factor 2
+                return col[ncol - 1], max(2.0 * dd, noise), last_p
+            return value, est, last_p
+        factor = 2.0**p - 1.0
+        for i in range(1, ncol):             # in place: entry i-1 of the next column
+            col[i - 1] = col[i] + (col[i] - col[i - 1]) / factor
+        ncol -= 1
+        if ok:
+            have = True
+            value = col[ncol - 1]
+            est = max(abs(d1) / factor, noise)
+            last_p = p
+        m += 1
+    if have:
+        return value, est, last_p
+    # no order confirmed on any column: the unextrapolated finest value, with a geometric tail
+    # of the last differences (ratio at most 4, the asymptotic ratio of a second-order scheme)
+    d0 = F[n - 1] - F[n - 2]
+    d1 = F[n - 2] - F[n - 3]
+    if abs(d0) <= noise:
+        return F[n - 1], noise, 0
+    if (d0 > 0.0) != (d1 > 0.0):
+        return F[n - 1], 2.0 * max(abs(d0), 0.5 * abs(d1)), 0
+    r = abs(d1) / abs(d0)
+    return F[n - 1], (2.0 * abs(d0) / (min(r, 4.0) - 1.0) if r > 1.2 else np.inf), 0
+
+
+@nb.njit(cache=True, nogil=True)
 def extrapolate(F, noise, smooth):
     """(value, absolute error estimate, order) of one output from its values F on grids refined
     by 2; the rules are documented in :func:`gaitsearch.fd._extrapolate`."""
@@ -328,6 +389,8 @@ def extrapolate(F, noise, smooth):
     if n < 2 + n_ratios:
         d = abs(F[n - 1] - F[n - 2]) if n >= 2 else np.inf
         return F[n - 1], (noise if d <= noise else np.inf), 0
+    if smooth:
+        return _extrapolate_smooth(F, noise)
     col = F.copy()
     ncol = n
     last_p = 0
@@ -337,7 +400,7 @@ def extrapolate(F, noise, smooth):
         p, dJ, conv = _order(col, ncol, noise, n_ratios)
         if conv:
             return col[ncol - 1], noise, last_p
-        if p < 0 or p <= last_p or (smooth and p % 2 == 1):
+        if p < 0 or p <= last_p:
             break
         factor = 2.0**p - 1.0
         for i in range(1, ncol):             # in place: entry i-1 of the next column
@@ -365,9 +428,6 @@ def extrapolate(F, noise, smooth):
     d1 = F[n - 2] - F[n - 3]
     if abs(d0) <= noise:
         return F[n - 1], noise, 0
-    if smooth:
-        r = abs(d1) / abs(d0)
-        return F[n - 1], (2.0 * abs(d0) / (r - 1.0) if r > 1.2 else np.inf), 0
     envelope = max(abs(d0), abs(d1) / 2.0)
     oldest = d1
     if n >= 4:
@@ -377,12 +437,18 @@ def extrapolate(F, noise, smooth):
     return F[n - 1], (2.0 * envelope if abs(d0) < abs(oldest) else np.inf), 0
 
 
+NOISE_ULPS = 256.0
+"""Round-off level of P2, C2_mech and C2_chem on a grid of spacing h, in units of
+``eps max(|value|, amplitude) / h`` (measured: below 3 of those units up to Ny = 8192)."""
+
+
 @nb.njit(cache=True, nogil=True)
 def estimate_rows(V, h, smooth, tol, best, est_rel, order, amp_ok):
     """Extrapolate every output of every row of V (levels, n, 4) (P2, C2_mech, C2_chem,
     amplitude on grids refined by 2); est_rel = max estimate of the first three / amplitude,
     amp_ok = the amplitude's own estimate meets tol (relative).  Round-off level per output:
-    256 ulps of max(|value|, amplitude), times 1/h for P2 (a difference quotient of <w2>)."""
+    256 ulps of max(|value|, amplitude), times 1/h for P2, C2_mech and C2_chem (difference
+    quotients: their round-off grows like eps/h).  Each row uses its own values only."""
     L, n, nq = V.shape
     eps = 2.220446049250313e-16
     for r in range(n):
@@ -390,10 +456,9 @@ def estimate_rows(V, h, smooth, tol, best, est_rel, order, amp_ok):
         emax = 0.0
         e_amp = 0.0
         for q in range(nq):
-            if q == 0:
-                noise = 256.0 * eps * amp_last / h
-            else:
-                noise = 256.0 * eps * max(abs(V[L - 1, r, q]), amp_last)
+            noise = NOISE_ULPS * eps * max(abs(V[L - 1, r, q]), amp_last)
+            if q < 3:
+                noise /= h
             val, e, p = extrapolate(np.ascontiguousarray(V[:, r, q]), noise, smooth)
             best[r, q] = val
             order[r, q] = p

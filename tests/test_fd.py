@@ -444,10 +444,89 @@ def test_batch_tol_mode_and_executor():
         ref = gs.evaluate(gs.Control(basis, x), 37.0)
         err = max(abs(serial[n][i] - getattr(ref, n)) for n in NAMES[:3]) / ref.amplitude
         assert serial["error_estimate"][i] <= 1e-6 and err <= serial["error_estimate"][i]
-    # chunks extrapolate on their own grid sequences: agreement within both estimates
-    for n in NAMES[:3]:
-        scale = serial["amplitude"]
-        assert np.all(np.abs(par[n] - serial[n]) <= 2e-6 * scale)
+    # every row is refined on its own, so the chunks give the rows' results unchanged
+    for n in NAMES + ("error_estimate",):
+        assert np.array_equal(par[n], serial[n]), n
+    assert np.array_equal(par["grids"], serial["grids"]) and par["grid"] == serial["grid"]
+
+
+def _exact_rows(basis, X, lam):
+    S, U = spectral.batch_spectra(basis, X)
+    r = spectral.evaluate_spectra(S, U, basis.omega, lam)
+    return np.stack([r[n] for n in NAMES], axis=1)
+
+
+@pytest.mark.parametrize("L, n, lam, finest", [(1, 4000, 37.0, (256, 256)),
+                                               (4, 2000, 1e3, (256, 1024))])
+def test_batch_tol_mode_random_rows_honest(L, n, lam, finest):
+    # Regression: rows whose h^2 error term (nearly) vanishes, or is exactly h^2, leave the
+    # next Richardson column at round-off, which grows like eps/h for C2_mech and C2_chem as
+    # for P2; and rows whose h^2 coefficient is small next to the h^4 one change sign between
+    # grids.  Such rows used to get infinite or 1e7-times conservative estimates (so that
+    # tol=1e-6 raised for the whole batch at L = 4, lam = 1e3), or estimates below their true
+    # error.  Now every row meets tol honestly and none needs more than 6 grids.
+    basis = gs.Basis(L=L)
+    X = np.random.default_rng(13).standard_normal((n, basis.size))
+    out = fd.evaluate_batch(basis, X, lam, tol=1e-6)
+    ref = _exact_rows(basis, X, lam)
+    got = np.stack([out[k] for k in NAMES], axis=1)
+    err = np.max(np.abs(got[:, :3] - ref[:, :3]), axis=1) / ref[:, 3]
+    est = out["error_estimate"]
+    assert np.all(np.isfinite(got)) and np.all(est <= 1e-6)
+    assert np.all(err <= est), (np.max(err / est), int(np.argmax(err / est)))
+    assert np.all(np.abs(got[:, 3] - ref[:, 3]) <= 1e-6 * ref[:, 3])
+    # not absurdly conservative: no row refines past the grid that the h^2 error alone needs
+    assert out["grid"][0] <= finest[0] and out["grid"][1] <= finest[1], out["grid"]
+    print(f"L={L} lam={lam:g}: max err/est {np.max(err / est):.3f}, grids used "
+          f"{sorted(set(map(tuple, out['grids'].tolist())))}")
+
+
+def test_batch_rows_independent_of_the_batch():
+    # per-row refinement: a row's result (values, estimate, grid) is that of the row alone,
+    # whatever else is in the batch, including rows that start on other grids (fewer modes)
+    basis = gs.Basis(L=4, K=2)
+    rng = np.random.default_rng(14)
+    X = rng.standard_normal((40, basis.size))
+    f, k, tm, l, sp = basis.index_arrays
+    X[3, l > 1] = 0.0                    # one spatial mode only: a coarser first grid
+    X[5, k > 1] = 0.0                    # one harmonic only
+    X[7] = 0.0                           # the zero control
+    full = fd.evaluate_batch(basis, X, 37.0, tol=1e-6)
+    part = fd.evaluate_batch(basis, X[[3, 5, 7, 11]], 37.0, tol=1e-6)
+    for j, i in enumerate([3, 5, 7, 11]):
+        one = fd.evaluate_fd(gs.Control(basis, X[i]), 37.0, tol=1e-6)
+        a = np.array([full[n][i] for n in NAMES])
+        b = np.array([part[n][j] for n in NAMES])
+        scale = np.maximum(np.abs(values(one)), one.amplitude)
+        assert np.all(np.abs(a - values(one)) <= 1e-14 * scale), (i, a, values(one))
+        assert np.all(np.abs(b - values(one)) <= 1e-14 * scale), (i, b, values(one))
+        assert full["error_estimate"][i] == part["error_estimate"][j]
+        assert full["error_estimate"][i] == pytest.approx(one.error_estimate, rel=1e-14, abs=0)
+        assert tuple(full["grids"][i]) == tuple(part["grids"][j]) == one.grid
+    assert tuple(full["grids"][3]) < tuple(full["grids"][11])     # it did start coarser
+
+
+def test_extrapolate_smooth_round_off_and_sign_change():
+    # Synthetic sequences on grids h = 2^-3 .. 2^-10 with the known even expansion.
+    h = 2.0 ** -np.arange(3, 11)
+    noise_rng = np.random.default_rng(15)
+    eps_h = 2.2e-16 / h                                   # round-off growing like eps/h
+    floor = 256 * 2.2e-16 / h[-1]
+    # (a) no h^2 term: a pure h^4 error, then round-off; the estimate must stay finite,
+    # honest, and near the round-off level rather than the unextrapolated |D|
+    F = 1.0 + 3.0 * h**4 + eps_h * noise_rng.uniform(-1, 1, h.size)
+    v, e, p = fd._extrapolate(F, floor, True)
+    assert math.isfinite(e) and abs(v - 1.0) <= e <= 1e-9, (v - 1.0, e)
+    # (b) the error exactly h^2: the next column is round-off only
+    F = 1.0 + 0.5 * h**2 + eps_h * noise_rng.uniform(-1, 1, h.size)
+    v, e, p = fd._extrapolate(F, floor, True)
+    assert math.isfinite(e) and abs(v - 1.0) <= e <= 1e-9, (v - 1.0, e)
+    # (c) a small h^2 coefficient against a large h^4 one: the differences change sign
+    # between grids; the h^4 column confirms the expansion, and the estimate is honest
+    for J in range(3, h.size + 1):
+        F = (1.0 - 1e-3 * h**2 + 2.0 * h**4 + 5.0 * h**6)[:J]
+        v, e, p = fd._extrapolate(F, 256 * 2.2e-16 / h[J - 1], True)
+        assert abs(v - 1.0) <= e, (J, v - 1.0, e)
 
 
 def test_quadratic_parts_match_batch_and_spectral():
