@@ -153,7 +153,7 @@ def random_search(basis: Basis, lam, n_samples: int = 10_000, seed: int = 0,
                   strategy: Optional[str] = None, *, cost: float = 0.5, amplitude: float = 1.0,
                   sampler: str = "gaussian", smoothness: float = 1.0, density: float = 0.25,
                   path: str = "forms", solver: str = "spectral", fd_options=None,
-                  n_keep: int = 10, executor=None, recheck: int = 32,
+                  n_keep: int = 10, executor=None, recheck: bool = True,
                   progress: bool = False) -> pd.DataFrame:
     """Search ``basis`` for the gait of largest P2 at ``C2 = cost``, ``amplitude <= amplitude``.
 
@@ -174,7 +174,12 @@ def random_search(basis: Basis, lam, n_samples: int = 10_000, seed: int = 0,
     n_keep : int
         Rows in the returned table.
     executor : concurrent.futures.Executor, optional
-        Evaluates chunks of candidates in parallel; the table does not depend on it.
+        Evaluates chunks of candidates in parallel (the FD kernels release the GIL, so a
+        ``ThreadPoolExecutor(2)`` uses both cores); the table does not depend on it.
+    recheck : bool
+        Re-evaluate the kept gaits with the exact spectral evaluator
+        (``attrs["recheck_max_error"]``); through the spectral forms a deviation above 1e-9
+        of the amplitude means the forms are wrong and raises RuntimeError.
 
     Returns
     -------
@@ -245,7 +250,11 @@ def random_search(basis: Basis, lam, n_samples: int = 10_000, seed: int = 0,
                             n_evaluations=evaluate.count, seed=seed, sampler=sampler,
                             cost=cost, amplitude_bound=amplitude, basis=basis.to_dict()))
     if recheck and len(table):
-        table.attrs["recheck_max_error"] = _recheck(basis, lam, table, path, solver, fd_options)
+        err = _recheck(basis, lam, table, path, solver, fd_options)
+        table.attrs["recheck_max_error"] = err
+        if solver == "spectral" and path in ("forms", "spectral") and not err <= 1e-9:
+            raise RuntimeError(f"the kept gaits disagree with the exact evaluator by {err:.3g} "
+                               "x amplitude: the quadratic forms are inconsistent")
     return table
 
 
