@@ -119,6 +119,15 @@ class Basis:
             raise KeyError(f"mode {(field, k, time, l, space)} is not in {self.describe()}") from None
 
     @cached_property
+    def time_partner(self) -> np.ndarray:
+        """Index of the same mode with the other time function (cos <-> sin), per coefficient:
+        a time shift rotates each such pair (see :meth:`Control.time_shifted`)."""
+        p = np.array([self._positions[(r[0], r[1], TRIG[1 - TRIG.index(r[2])], r[3], r[4])]
+                      for r in self._table], dtype=int)
+        p.setflags(write=False)
+        return p
+
+    @cached_property
     def _positions(self):
         return {row: i for i, row in enumerate(self._table)}
 

@@ -210,9 +210,7 @@ class Control:
         f, k, tm, l, sp = self.basis.index_arrays
         x = self.coeffs
         phase = self.omega * k * tau
-        # partner index: same mode with the other time function
-        partner = np.array([self.basis.index(r[0], r[1], TRIG[1 - TRIG.index(r[2])], r[3], r[4])
-                            for r in self.basis._table])
+        partner = self.basis.time_partner
         cos_part = np.where(tm == 0, x, x[partner])
         sin_part = np.where(tm == 0, x[partner], x)
         new_cos = cos_part * np.cos(phase) + sin_part * np.sin(phase)

@@ -421,13 +421,10 @@ def solve_qcqp(P, C, A, cost, amplitude=1.0, tol=FEASIBILITY_TOL, rtol=1e-15, ma
 # --------------------------------------------------------------------------------------------
 def _pairs(basis: Basis):
     """Per harmonic k: list of (cos index, sin index) of the modes, in basis order."""
-    f, k, tm, l, sp = basis.index_arrays
+    _, k, tm, _, _ = basis.index_arrays
     out = {}
-    for i, row in enumerate(basis._table):
-        if tm[i] != 0:
-            continue
-        j = basis.index(row[0], row[1], "sin", row[3], row[4])
-        out.setdefault(int(k[i]), []).append((i, j))
+    for i in np.flatnonzero(tm == 0):
+        out.setdefault(int(k[i]), []).append((int(i), int(basis.time_partner[i])))
     return out
 
 

@@ -124,9 +124,7 @@ class _Aligner:
         self.K = basis.K
         self.k = k
         cos_idx = np.flatnonzero(tm == 0)
-        partner = np.array([basis.index(r[0], r[1], "sin", r[3], r[4])
-                            for r in (basis._table[i] for i in cos_idx)])
-        self.cos_idx, self.sin_idx = cos_idx, partner
+        self.cos_idx, self.sin_idx = cos_idx, basis.time_partner[cos_idx]
         n_grid = n_grid or 64 * basis.K
         self.phis = 2 * np.pi * np.arange(n_grid) / n_grid        # omega * tau
 
@@ -444,12 +442,9 @@ def wave_measures(ctrl: Control) -> dict:
 
 
 def canonical(ctrl: Control) -> Control:
-    """The control in canonical phase (delegates to :func:`gaitsearch.optimize.canonical_phase`
-    when available)."""
-    try:
-        from .optimize import canonical_phase
-    except ImportError:  # pragma: no cover
-        return ctrl
+    """The control in canonical phase (:func:`gaitsearch.optimize.canonical_phase`)."""
+    from .optimize import canonical_phase
+
     return canonical_phase(ctrl)
 
 
