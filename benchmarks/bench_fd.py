@@ -12,7 +12,7 @@ discontinuous "square wave" control ``s1 = a sq(omega t) sin(2 pi y)``,
 
 Methods, each timed per evaluation (best of several repeats for the fast ones):
 
-* ``fd-grid``: :func:`gaitsearch.fd.evaluate_fd` (or ``evaluate_functions`` for the square
+* ``fd-grid``: :func:`gaitsearch.weak.fd.evaluate_fd` (or ``evaluate_functions`` for the square
   wave) on square grids N x N, no error estimate;
 * ``fd-tol``: the tolerance-driven FD at tol in {1e-3, 1e-6, 1e-9} (1e-3 only for the square
   wave, whose convergence is algebraic);
@@ -46,7 +46,8 @@ import scipy.sparse as sp
 from scipy.special import polygamma
 
 import gaitsearch as gs
-from gaitsearch import fd, spectral
+from gaitsearch.weak import fd
+from gaitsearch.weak import spectral
 
 ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "data"
@@ -61,7 +62,7 @@ def ansatz_optimum(lam):
     opt = getattr(gs, "optimize", None)
     if not callable(opt):       # absent, or the submodule gaitsearch.optimize itself
         try:
-            from gaitsearch.optimize import optimize as opt
+            from gaitsearch.optimization.certified import optimize as opt
         except Exception:  # noqa: BLE001 - the optimiser is someone else's work in progress
             opt = None
     if opt is None:

@@ -39,7 +39,7 @@ RTOL_LADDER = [1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9]
 
 
 def cases():
-    from gaitsearch.optimize import optimize
+    from gaitsearch.optimization.certified import optimize
 
     return [("travelling wave", gs.limits.travelling_wave(), 0.0),
             ("optimum L=4 K=1", optimize(gs.Basis(L=4, K=1), 100.0).control, 100.0)]

@@ -8,7 +8,7 @@ writes ``data/bench_search.csv`` (with
 Measured, for the paper's ansatz ``Basis()`` (8 coefficients) and ``Basis(L=6, K=2)`` (96), at
 lambda = 37 on random controls mapped onto the constraint set (C2 = 1/2, amplitude <= 1):
 
-* ``fd-grid``: the direct FD path, :func:`gaitsearch.fd.evaluate_batch` on one fixed grid
+* ``fd-grid``: the direct FD path, :func:`gaitsearch.weak.fd.evaluate_batch` on one fixed grid
   ``(Nt, Ny) = (2**16, Ny)``, Ny the smallest power of two (from 256) whose largest error
   against the exact spectral evaluator over the measured controls, |FD - spectral| / amplitude
   for P2, C2_mech, C2_chem and the amplitude, is at most 1e-6 (the modal kernel's cost does not
@@ -41,12 +41,13 @@ import pandas as pd
 from threadpoolctl import threadpool_limits
 
 import gaitsearch as gs
-from gaitsearch import fd, spectral
+from gaitsearch.weak import fd
+from gaitsearch.weak import spectral
 from gaitsearch.cli import resolution
-from gaitsearch.feasible import FeasibleMap
-from gaitsearch.forms import quadratic_forms
+from gaitsearch.search.feasible import FeasibleMap
+from gaitsearch.weak.forms import quadratic_forms
 from gaitsearch.provenance import stamp
-from gaitsearch.search import STRATEGIES, random_search
+from gaitsearch.search.driver import STRATEGIES, random_search
 
 OUT = Path(__file__).resolve().parents[1] / "data"
 LAM = 37.0

@@ -11,7 +11,7 @@ import numpy as np
 import pandas as pd
 
 import gaitsearch as gs
-from gaitsearch import spectral
+from gaitsearch.weak import spectral
 from gaitsearch.provenance import stamp
 
 OUT = Path(__file__).resolve().parents[1] / "data"

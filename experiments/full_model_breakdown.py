@@ -1,7 +1,7 @@
 """Where the weak-actuation theory breaks, and whether its optimum survives: the full model.
 
 For the best gaits of the paper's 8-coefficient ansatz (Basis(L=1, K=1)) and of the richest
-search basis (Basis(L=4, K=2)), certified optima of :func:`gaitsearch.optimize.optimize`, at
+search basis (Basis(L=4, K=2)), certified optima of :func:`gaitsearch.optimization.certified.optimize`, at
 lambda in {0, 1, 10, 100}:
 
 1. **Breakdown sweep.**  ``<V>/eps**2`` of the full model (eqs. model_nd, model_bc_nd;
@@ -51,7 +51,7 @@ PAPER, RICH = gs.Basis(L=1, K=1), gs.Basis(L=4, K=2)
 
 def optimum(basis, lam):
     """The certified optimum of the basis, or None where the problem is infeasible."""
-    from gaitsearch.optimize import Infeasible, optimize
+    from gaitsearch.optimization.certified import Infeasible, optimize
 
     try:
         return optimize(basis, lam).control
@@ -138,7 +138,7 @@ def eps_at_10_percent(name, ctrl, lam, P2, rows):
 def rerank(lam, n_search, seed):
     """Rank the top search gaits, the optima and the closed forms by P2 and by full-model
     <V>/eps^2 at each eps of RERANK_EPS."""
-    from gaitsearch.search import gaits, random_search
+    from gaitsearch.search.driver import gaits, random_search
 
     cands = []
     for label, basis in (("optimum L=1 K=1", PAPER), ("optimum L=4 K=2", RICH)):

@@ -2,9 +2,9 @@
 
 For the 8-coefficient ansatz (eq. ansatz) at C2 = 1/2, amplitude <= 1, omega = 4 pi^2, on
 lambda = 0 and 19 log-spaced values from 1e-3 to 1e6: scipy ``trust-constr`` from 8 random
-starts per lambda (:func:`gaitsearch.optimize.optimize_local`, exact gradients and Hessians of
+starts per lambda (:func:`gaitsearch.optimization.certified.optimize_local`, exact gradients and Hessians of
 the quadratic forms), each run classified against the certified optimum
-(:func:`gaitsearch.optimize.optimize`) as
+(:func:`gaitsearch.optimization.certified.optimize`) as
 
 * ``hit``: feasible (constraint violation <= 1e-6) and P2 within 1e-5 of the optimum;
 * ``stopped``: iteration limit reached, or infeasible at the end;
@@ -29,7 +29,7 @@ import pandas as pd  # noqa: E402
 
 import gaitsearch as gs  # noqa: E402
 from gaitsearch import paperfigs as pf  # noqa: E402
-from gaitsearch.optimize import optimize, optimize_local  # noqa: E402
+from gaitsearch.optimization.certified import optimize, optimize_local  # noqa: E402
 from gaitsearch.provenance import stamp  # noqa: E402
 
 OUT = Path(__file__).resolve().parents[1] / "data"

@@ -20,7 +20,7 @@ import scipy.optimize as so  # noqa: E402
 
 import gaitsearch as gs  # noqa: E402
 from gaitsearch import paperfigs as pf  # noqa: E402
-from gaitsearch.optimize import optimize  # noqa: E402
+from gaitsearch.optimization.certified import optimize  # noqa: E402
 from gaitsearch.provenance import stamp  # noqa: E402
 
 OUT = Path(__file__).resolve().parents[1] / "data"

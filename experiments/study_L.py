@@ -21,7 +21,7 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 import gaitsearch as gs  # noqa: E402
-from gaitsearch import waves  # noqa: E402
+from gaitsearch.controls import waves  # noqa: E402
 from gaitsearch.cli import resolution  # noqa: E402
 from gaitsearch.provenance import stamp  # noqa: E402
 

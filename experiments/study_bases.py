@@ -27,9 +27,9 @@ import pandas as pd  # noqa: E402
 import gaitsearch as gs  # noqa: E402
 from gaitsearch import paperfigs as pf  # noqa: E402
 from gaitsearch.cli import resolution  # noqa: E402
-from gaitsearch.optimize import optimize  # noqa: E402
+from gaitsearch.optimization.certified import optimize  # noqa: E402
 from gaitsearch.provenance import stamp  # noqa: E402
-from gaitsearch.search import random_search, wave_measures  # noqa: E402
+from gaitsearch.search.driver import random_search, wave_measures  # noqa: E402
 
 OUT = Path(__file__).resolve().parents[1] / "data"
 SEED = 20261213

@@ -44,10 +44,10 @@ import pandas as pd  # noqa: E402
 
 import gaitsearch as gs  # noqa: E402
 from gaitsearch.cli import resolution  # noqa: E402
-from gaitsearch.feasible import AMPLITUDE_TOL  # noqa: E402
-from gaitsearch.optimize import optimize  # noqa: E402
+from gaitsearch.search.feasible import AMPLITUDE_TOL  # noqa: E402
+from gaitsearch.optimization.certified import optimize  # noqa: E402
 from gaitsearch.provenance import stamp  # noqa: E402
-from gaitsearch.search import STRATEGIES, random_search  # noqa: E402
+from gaitsearch.search.driver import STRATEGIES, random_search  # noqa: E402
 
 OUT = Path(__file__).resolve().parents[1] / "data"
 SEED = 20261214
@@ -117,7 +117,7 @@ def with_gaps(rows, certs) -> pd.DataFrame:
     """Gap to the optimum, and the excess of the best P2 over two dual bounds.
 
     ``excess_over_bound`` is against the certificate's bound at amplitude 1.  The search keeps
-    candidates with amplitude <= 1 + 1e-10 (``gaitsearch.feasible.AMPLITUDE_TOL``), so it may
+    candidates with amplitude <= 1 + 1e-10 (``gaitsearch.search.feasible.AMPLITUDE_TOL``), so it may
     legitimately exceed that bound by up to ``nu * 1e-10``; ``excess_over_own_bound`` is
     against ``mu C2 + nu amplitude`` at the candidate's own cost and amplitude, a valid bound
     for any control (``P - mu C - nu A`` is negative semidefinite), so only round-off is left.

@@ -45,10 +45,10 @@ from scipy.optimize import brentq  # noqa: E402
 
 import gaitsearch as gs  # noqa: E402
 from gaitsearch.cli import resolution  # noqa: E402
-from gaitsearch.forms import quadratic_forms  # noqa: E402
-from gaitsearch.optimize import Infeasible, optimize  # noqa: E402
+from gaitsearch.weak.forms import quadratic_forms  # noqa: E402
+from gaitsearch.optimization.certified import Infeasible, optimize  # noqa: E402
 from gaitsearch.provenance import stamp  # noqa: E402
-from gaitsearch.search import wave_measures  # noqa: E402
+from gaitsearch.search.driver import wave_measures  # noqa: E402
 
 OUT = Path(__file__).resolve().parents[1] / "data"
 COSTS = [0.25, 0.5, 1.0, 2.0]

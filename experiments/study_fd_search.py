@@ -42,11 +42,11 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 import gaitsearch as gs  # noqa: E402
-from gaitsearch import fd, spectral  # noqa: E402
+from gaitsearch.weak import fd, spectral  # noqa: E402
 from gaitsearch.cli import resolution  # noqa: E402
-from gaitsearch.optimize import optimize  # noqa: E402
+from gaitsearch.optimization.certified import optimize  # noqa: E402
 from gaitsearch.provenance import stamp  # noqa: E402
-from gaitsearch.search import random_search  # noqa: E402
+from gaitsearch.search.driver import random_search  # noqa: E402
 
 OUT = Path(__file__).resolve().parents[1] / "data"
 SEED = 20261215

@@ -19,9 +19,9 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 import gaitsearch as gs  # noqa: E402
-from gaitsearch import waves  # noqa: E402
+from gaitsearch.controls import waves  # noqa: E402
 from gaitsearch.provenance import stamp  # noqa: E402
-from gaitsearch.search import wave_measures  # noqa: E402
+from gaitsearch.search.driver import wave_measures  # noqa: E402
 
 OUT = Path(__file__).resolve().parents[1] / "data"
 LAMS = (0.1, 30.0, 1e3, 1e5)

@@ -24,7 +24,7 @@ import scipy.optimize as so  # noqa: E402
 
 import gaitsearch as gs  # noqa: E402
 from gaitsearch.cli import resolution  # noqa: E402
-from gaitsearch.optimize import Infeasible  # noqa: E402
+from gaitsearch.optimization.certified import Infeasible  # noqa: E402
 from gaitsearch.provenance import stamp  # noqa: E402
 
 OUT = Path(__file__).resolve().parents[1] / "data"

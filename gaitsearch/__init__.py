@@ -1,15 +1,22 @@
-"""gaitsearch: optimal gaits of the 1D chemo-mechanical crawler (Recho & Truskinovsky).
+"""gaitsearch: optimal gaits of the 1D chemo-mechanical crawler of arXiv:2405.09302.
 
-Public names (shared/API.md): :class:`Basis`, :class:`Control`, :func:`evaluate`,
-:func:`optimize`, :func:`random_search`, :mod:`limits`, :mod:`units`, :mod:`full_model`.
+Public names: :class:`Basis`, :class:`Control`, :func:`evaluate`, :func:`optimize`,
+:func:`random_search`, :mod:`limits`, :mod:`units`, :mod:`full_model`.
+
+Layout: ``controls/`` (bases, controls, wave measures), ``weak/`` (the weak-actuation problem:
+spectral and finite-difference solvers, quadratic forms, ``evaluate``), ``optimization/``
+(certified and local optima), ``search/`` (samplers, constraint set, strategies, driver),
+``full_model/`` (the nonlinear model), ``sweep/`` (resumable sweeps), and at the top the CLI,
+input checks, closed-form limits, units and provenance.
 """
-from . import full_model, limits, search, units, waves
-from .basis import OMEGA_PAPER, Basis
-from .control import Control
-from .evaluation import Evaluation, evaluate
-from .optimize import optimize
-from .search import random_search
+from gaitsearch import full_model, limits, search, units, weak
+from gaitsearch.controls import waves
+from gaitsearch.controls.basis import OMEGA_PAPER, Basis
+from gaitsearch.controls.control import Control
+from gaitsearch.optimization.certified import optimize
+from gaitsearch.search.driver import random_search
+from gaitsearch.weak.evaluation import Evaluation, evaluate
 
 __version__ = "0.1.0"
 __all__ = ["Basis", "Control", "Evaluation", "evaluate", "optimize", "random_search", "limits",
-           "units", "waves", "full_model", "search", "OMEGA_PAPER"]
+           "units", "waves", "weak", "full_model", "search", "OMEGA_PAPER"]

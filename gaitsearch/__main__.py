@@ -1,7 +1,7 @@
 """``python -m gaitsearch``: the ``gaitsearch`` command line (see :mod:`gaitsearch.cli`)."""
 import sys
 
-from .cli import main
+from gaitsearch.cli import main
 
 if __name__ == "__main__":
     sys.exit(main())

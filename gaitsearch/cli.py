@@ -104,7 +104,7 @@ def _int_at_least(name, minimum):
 
 
 def _add_basis(p):
-    from .basis import OMEGA_PAPER
+    from gaitsearch.controls.basis import OMEGA_PAPER
 
     g = p.add_argument_group("basis (default: the paper's 8-coefficient ansatz)")
     g.add_argument("--L", type=_int_at_least("L", 1), default=1,
@@ -126,7 +126,7 @@ def build_parser() -> argparse.ArgumentParser:
         "Optimal gaits of the 1D chemo-mechanical crawler (Recho & Truskinovsky): evaluate "
         "controls, optimise, search, run resumable sweeps and reproduce the study's tables."),
         epilog="Run 'gaitsearch COMMAND --help' for the options of each command.")
-    from . import __version__
+    from gaitsearch import __version__
 
     parser.add_argument("--version", action="version", version=f"gaitsearch {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
@@ -223,7 +223,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     """Entry point of the ``gaitsearch`` console script; returns the exit status."""
-    from .sweep import FeatureUnavailable, SpecError, SweepFolderError, SweepInterrupted
+    from gaitsearch.sweep import FeatureUnavailable, SpecError, SweepFolderError, SweepInterrupted
 
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -253,8 +253,8 @@ def _print_json(obj):
 
 def load_control(spec):
     """A control from a mode-table path or a named protocol (see ``gaitsearch evaluate``)."""
-    from . import limits
-    from .control import Control
+    from gaitsearch import limits
+    from gaitsearch.controls.control import Control
 
     if spec in NAMED_PROTOCOLS:
         return getattr(limits, spec)()
@@ -271,7 +271,7 @@ def load_control(spec):
 
 
 def _cmd_evaluate(args):
-    from .evaluation import evaluate
+    from gaitsearch.weak.evaluation import evaluate
 
     if args.tol is not None and args.method != "fd":
         raise UsageError(f"--tol {args.tol!r} applies only to --method fd")
@@ -280,7 +280,7 @@ def _cmd_evaluate(args):
     try:
         ev = evaluate(ctrl, args.lam, method=args.method, **options)
     except NotImplementedError as e:
-        from .sweep import FeatureUnavailable
+        from gaitsearch.sweep import FeatureUnavailable
 
         raise FeatureUnavailable(str(e)) from None
     out = {"control": args.control, "basis": ctrl.basis.to_dict(), **ev.as_dict()}
@@ -289,7 +289,7 @@ def _cmd_evaluate(args):
 
 
 def _basis(args):
-    from .basis import Basis
+    from gaitsearch.controls.basis import Basis
 
     return Basis(L=args.L, K=args.K, omega=args.omega, u_mean=args.u_mean, fields=args.fields)
 
@@ -302,14 +302,14 @@ def _check_table_path(path, what="--out"):
 
 
 def _cmd_optimize(args):
-    from .sweep import lazy_function
+    from gaitsearch.sweep import lazy_function
 
     _check_table_path(args.out)
     basis = _basis(args)
-    optimize = lazy_function("optimize", "optimize")
+    optimize = lazy_function("optimization.certified", "optimize")
     gait = optimize(basis, args.lam, cost=args.cost, amplitude=args.amplitude)
     gait.control.save(args.out)
-    from .sweep import _plain_values
+    from gaitsearch.sweep import _plain_values
 
     f = lambda x: None if x is None else float(x)  # noqa: E731
     out = {"out": str(args.out), "basis": basis.to_dict(), "lam": args.lam, "cost": args.cost,
@@ -322,8 +322,8 @@ def _cmd_optimize(args):
 
 
 def _cmd_search(args):
-    from .provenance import code_version
-    from .sweep import atomic_write_text, lazy_function, scalar_columns, search_controls
+    from gaitsearch.provenance import code_version
+    from gaitsearch.sweep import atomic_write_text, lazy_function, scalar_columns, search_controls
 
     if args.out.exists() and not args.out.is_dir():
         raise UsageError(f"--out {str(args.out)!r} exists and is not a folder")
@@ -349,7 +349,7 @@ def _cmd_search(args):
 
 
 def _cmd_sweep(args):
-    from .sweep import plan, sweep
+    from gaitsearch.sweep import plan, sweep
 
     if args.dry_run:
         info = plan(args.spec, args.out)
@@ -403,8 +403,8 @@ def reproduce(full=False, only=None, experiments=None, quiet=False, stream=None)
         The summary also written to ``data/reproduce.json`` beside the experiments folder:
         resolution, code version, and per script its seconds and exit status.
     """
-    from .provenance import code_version
-    from .sweep import atomic_write_text
+    from gaitsearch.provenance import code_version
+    from gaitsearch.sweep import atomic_write_text
 
     stream = stream or sys.stdout
     folder = Path(experiments) if experiments is not None else _repository_root() / "experiments"

@@ -16,8 +16,8 @@ import math
 
 import numpy as np
 
-from .basis import OMEGA_PAPER, Basis
-from .control import Control
+from gaitsearch.controls.basis import OMEGA_PAPER, Basis
+from gaitsearch.controls.control import Control
 
 P2_slow_turnover = 1.0 / (4.0 * math.pi)
 P2_fast_turnover = 1.0 / (1.0 / math.pi + 12.0 * math.pi - 4.0 * math.sqrt(1.0 + 8.0 * math.pi**2))

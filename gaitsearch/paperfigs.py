@@ -3,7 +3,7 @@
 The experiment scripts ``experiments/paper_*.py`` call these functions; each writes a CSV table
 to ``data/`` (with provenance, :func:`gaitsearch.provenance.stamp`) and a PNG next to it.
 
-* :func:`optimal_table` -- the certified optimum (:func:`gaitsearch.optimize.optimize`) on a
+* :func:`optimal_table` -- the certified optimum (:func:`gaitsearch.optimization.certified.optimize`) on a
   lambda grid, one row per lambda, infeasible problems kept as rows with ``feasible = False``;
 * :func:`log_crossing`, :func:`log_minimum` -- where a quantity crosses a level, where it is
   smallest, located to ~1e-10 in log10(lambda) from the certified optimum at any lambda;
@@ -19,9 +19,9 @@ import pandas as pd
 import scipy.linalg as sla
 import scipy.optimize as so
 
-from .basis import Basis
-from .forms import quadratic_forms
-from .optimize import Infeasible, optimize
+from gaitsearch.controls.basis import Basis
+from gaitsearch.weak.forms import quadratic_forms
+from gaitsearch.optimization.certified import Infeasible, optimize
 
 __all__ = ["lam_grid", "coefficient_names", "optimal_table", "log_crossing", "log_minimum",
            "max_cost", "feasibility_threshold", "PAPER_GRID"]

@@ -11,7 +11,7 @@ from pathlib import Path
 
 def code_version() -> str:
     """``git describe`` of the source tree (with '-dirty' if modified), or the package version."""
-    from . import __version__
+    from gaitsearch import __version__
 
     root = Path(__file__).resolve().parents[1]
     try:

@@ -5,7 +5,7 @@ Space is measured in units of L, time in ``xi L^2 / E``, so a nondimensional vel
 """
 from __future__ import annotations
 
-from .checks import positive_number
+from gaitsearch.checks import positive_number
 
 
 def _positive(**kw):

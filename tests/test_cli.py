@@ -166,7 +166,7 @@ def test_search_writes_mode_tables_that_evaluate_reads_back(tmp_path, capsys):
 
 
 @pytest.mark.parametrize("command, module", [
-    (["optimize", "--lam", "1", "--out", "g.json"], "gaitsearch.optimize"),
+    (["optimize", "--lam", "1", "--out", "g.json"], "gaitsearch.optimization.certified"),
     (["search", "--lam", "1", "--n-samples", "10", "--out", "d"], "gaitsearch.search"),
 ])
 def test_missing_module_exits_non_zero_with_a_clear_message(command, module, monkeypatch,

@@ -171,10 +171,10 @@ def test_zero_controls_are_refused_where_normalised():
     with pytest.raises(ValueError, match="zero"):
         gs.limits.theta(zero)
     with pytest.raises(ValueError, match="C2"):
-        gs.evaluation.scale_to_cost(zero, 1.0)
+        gs.weak.evaluation.scale_to_cost(zero, 1.0)
     # a chemical-only control costs nothing at lam = 0 (PAPER-NOTES item 6)
     chem = gs.Control(gs.Basis(fields="u"), np.ones(4))
     with pytest.raises(ValueError, match="costs nothing"):
-        gs.evaluation.scale_to_cost(chem, 0.0)
-    c = gs.evaluation.scale_to_cost(gs.Control(gs.Basis(), np.arange(8.0)), 3.0)
+        gs.weak.evaluation.scale_to_cost(chem, 0.0)
+    c = gs.weak.evaluation.scale_to_cost(gs.Control(gs.Basis(), np.arange(8.0)), 3.0)
     assert gs.evaluate(c, 3.0).C2 == pytest.approx(0.5, rel=1e-14)

@@ -17,7 +17,9 @@ from hypothesis import given, settings, strategies as st
 from scipy.special import polygamma
 
 import gaitsearch as gs
-from gaitsearch import fd, forms as gs_forms, spectral
+from gaitsearch.weak import fd
+from gaitsearch.weak import forms as gs_forms
+from gaitsearch.weak import spectral
 
 LAMS = [0.0, 1e-12, 1e-6, 1.0, 37.0, 1e4, 1e8, 1e12]
 NAMES = ("P2", "C2_mech", "C2_chem", "amplitude")

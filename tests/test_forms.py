@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 import gaitsearch as gs
-from gaitsearch.forms import Forms, quadratic_forms
+from gaitsearch.weak.forms import Forms, quadratic_forms
 
 OMEGA = 4 * math.pi**2
 
@@ -231,7 +231,7 @@ def test_fd_forms_match_fd_evaluator(basis, lam):
     # reference is the FD solver's own batched evaluation on the same grid.  Round-off only:
     # 1e-12 of the amplitude, as for the spectral forms (a few hundred terms, entries up to
     # 1/h^2 ~ 1e3 in the difference quotients, hence not tighter).
-    from gaitsearch import fd
+    from gaitsearch.weak import fd
 
     grid = (16, 32)
     F = quadratic_forms(basis, lam, solver="fd", grid=grid)
@@ -263,9 +263,9 @@ def test_fd_forms_converge_at_second_order(lam):
 
 
 def test_fd_forms_agree_with_polarisation():
-    # gaitsearch.fd.quadratic_parts builds the same FD forms independently, by polarisation of
+    # gaitsearch.weak.fd.quadratic_parts builds the same FD forms independently, by polarisation of
     # n (n + 1)/2 batched evaluations; the two assemblies must agree to round-off.
-    from gaitsearch import fd
+    from gaitsearch.weak import fd
 
     basis, lam, grid = gs.Basis(L=2, K=1), 3.0, (16, 32)
     mine = quadratic_forms(basis, lam, solver="fd", grid=grid)

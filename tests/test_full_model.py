@@ -31,7 +31,7 @@ P2_TW = gs.limits.P2_slow_turnover
 def gait100():
     """Optimised gait with L <= 4 at lam = 100: the certified optimum of Basis(L=4, K=1)
     (gaitsearch.optimize); P2 = 0.1405."""
-    from gaitsearch.optimize import optimize
+    from gaitsearch.optimization.certified import optimize
 
     return optimize(gs.Basis(L=4, K=1), 100.0).control
 

@@ -20,8 +20,8 @@ import scipy.linalg as sla
 import scipy.optimize as so
 
 import gaitsearch as gs
-from gaitsearch.forms import quadratic_forms
-from gaitsearch.optimize import (FEASIBILITY_TOL, Gait, Infeasible, canonical_phase,
+from gaitsearch.weak.forms import quadratic_forms
+from gaitsearch.optimization.certified import (FEASIBILITY_TOL, Gait, Infeasible, canonical_phase,
                                  optimize, optimize_local, solve_qcqp)
 
 P2_0 = 1 / (4 * math.pi)
@@ -280,7 +280,7 @@ def test_chemical_only_infeasible_at_slow_turnover(lam):
     with pytest.raises(Infeasible) as info:
         optimize(gs.Basis(fields="u"), lam)
     assert isinstance(info.value, ValueError)
-    assert isinstance(info.value, __import__("gaitsearch.feasible").feasible.Infeasible)
+    assert isinstance(info.value, __import__("gaitsearch.search.feasible").search.feasible.Infeasible)
     assert info.value.max_cost <= lam * (1 + 1e-12)
     assert "lam" in str(info.value)
 

@@ -6,11 +6,11 @@ import pytest
 from hypothesis import given, settings, strategies as st
 
 import gaitsearch as gs
-from gaitsearch import waves
-from gaitsearch.feasible import FeasibleMap, Infeasible
-from gaitsearch.forms import quadratic_forms
-from gaitsearch.samplers import sample_coefficients
-from gaitsearch.search import random_search, save_gaits
+from gaitsearch.controls import waves
+from gaitsearch.search.feasible import FeasibleMap, Infeasible
+from gaitsearch.weak.forms import quadratic_forms
+from gaitsearch.search.samplers import sample_coefficients
+from gaitsearch.search.driver import random_search, save_gaits
 
 
 @pytest.mark.parametrize("lam", [0.0, 1e-6, 1.0, 1e4])

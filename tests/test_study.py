@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 
 import gaitsearch as gs
-from gaitsearch.forms import quadratic_forms
-from gaitsearch.optimize import optimize
+from gaitsearch.weak.forms import quadratic_forms
+from gaitsearch.optimization.certified import optimize
 
 EXPERIMENTS = Path(__file__).resolve().parents[1] / "experiments"
 

@@ -227,8 +227,8 @@ def test_bad_spec_files(tmp_path):
 
 
 def test_missing_module_is_a_clear_spec_error(monkeypatch, tmp_path):
-    monkeypatch.setitem(sys.modules, "gaitsearch.optimize", None)   # as if not written yet
-    with pytest.raises(sw.SpecError, match=r"gaitsearch\.optimize\.optimize is not available"):
+    monkeypatch.setitem(sys.modules, "gaitsearch.optimization.certified", None)   # as if not written yet
+    with pytest.raises(sw.SpecError, match=r"gaitsearch\.optimization\.certified\.optimize is not available"):
         sw.load_spec({"params": {"kind": "optimize"}, "grid": {"lam": [1.0]}})
 
 

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .basis import FIELDS, TRIG, Basis
+from gaitsearch.controls.basis import FIELDS, TRIG, Basis
 
 FORMAT = "gaitsearch-modes"
 

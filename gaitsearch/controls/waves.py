@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .control import Control
+from gaitsearch.controls.control import Control
 
 
 def block_energies(ctrl: Control, field: str = "s"):

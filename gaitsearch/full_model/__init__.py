@@ -84,9 +84,9 @@ from typing import Optional
 import numba
 import numpy as np
 
-from .control import Control
-from .checks import integer, positive_number
-from .evaluation import check_lam
+from gaitsearch.controls.control import Control
+from gaitsearch.checks import integer, positive_number
+from gaitsearch.weak.evaluation import check_lam
 
 __all__ = ["mean_velocity", "periodic_state", "weak_limit", "default_grid", "FullModelSolution",
            "SemiDiscretisation", "FullModelError", "DensityError", "DensityCollapseError",

@@ -17,7 +17,7 @@ First order (eq. first_order, with eq. first_order_bc)
         (i Om_k + lam - D2) z_k = -i Om_k u_k + D2 (s_k + u_k),
 
     one complex periodic tridiagonal system per frequency, solved in a Numba kernel
-    (:func:`gaitsearch.fd_kernels.solve_periodic`).  Because ``Re(i Om_k + lam - D2) >= 0`` for
+    (:func:`gaitsearch.weak.fd_kernels.solve_periodic`).  Because ``Re(i Om_k + lam - D2) >= 0`` for
     every k, the discrete response never exceeds ``|forcing| / max(lam, |Om_k|)``: there is no
     amplification or oscillation however large ``dt lam`` or ``dt/h^2`` are, and at the Nyquist
     frequency of an even Nt the rule gives ``w1 = s1`` (z = -u1), the limit ``Om -> infinity``.
@@ -63,7 +63,7 @@ Resolution
     reach raises ValueError.  The fields ``V1``, ``w1``, ``<w2>`` of the result are those of
     the finest grid (not extrapolated).
 
-For a modal :class:`~gaitsearch.control.Control` the temporal DFT of its samples on a grid with
+For a modal :class:`~gaitsearch.controls.control.Control` the temporal DFT of its samples on a grid with
 ``Nt > 2K`` is known in closed form (nonzero at frequencies 1..K only), so only those K systems
 are solved: the result is the exact solution of the (Nt, Ny) space-time difference equations at
 a cost independent of Nt.  Sampled arrays (any function, smooth or not) go through an FFT in t
@@ -82,11 +82,11 @@ from functools import lru_cache
 
 import numpy as np
 
-from . import fd_kernels as K_
-from .basis import Basis
-from .control import Control, grid as std_grid
-from .checks import integer, positive_number
-from .evaluation import Evaluation, check_lam
+from gaitsearch.weak import fd_kernels as K_
+from gaitsearch.controls.basis import Basis
+from gaitsearch.controls.control import Control, grid as std_grid
+from gaitsearch.checks import integer, positive_number
+from gaitsearch.weak.evaluation import Evaluation, check_lam
 
 __all__ = ["evaluate_fd", "evaluate_sampled", "evaluate_functions", "evaluate_batch",
            "quadratic_parts", "warped_frequencies", "DEFAULT_TOL", "MAX_POINTS"]
@@ -144,7 +144,7 @@ def warped_frequencies(omega, Nt, ks):
 
 @lru_cache(maxsize=128)
 def _modal_tables(basis: Basis, Nt: int, Ny: int):
-    """Arrays for :func:`gaitsearch.fd_kernels.modal_batch`: field, harmonic, temporal DFT
+    """Arrays for :func:`gaitsearch.weak.fd_kernels.modal_batch`: field, harmonic, temporal DFT
     factor (1/2 for cos, -i/2 for sin), spatial samples ``cos/sin(2 pi l y_j)`` and the warped
     frequencies of harmonics 1..K."""
     f, k, tm, l, sp = basis.index_arrays
@@ -341,7 +341,7 @@ def _estimate_rows(vals, h, smooth, tol=np.inf):
     tol (relative).  The round-off level of each output on the finest grid is 256 ulps of
     max(|value|, amplitude), times 1/h for P2, C2_mech and C2_chem (difference quotients and
     sums of their products: the measured round-off grows like eps/h, about 3 eps/h of the
-    amplitude at most).  Compiled: :func:`gaitsearch.fd_kernels.estimate_rows`."""
+    amplitude at most).  Compiled: :func:`gaitsearch.weak.fd_kernels.estimate_rows`."""
     V = np.ascontiguousarray(np.stack(vals), dtype=np.float64)      # (levels, n, 4)
     n = V.shape[1]
     best = np.empty((n, 4))
@@ -610,7 +610,7 @@ def evaluate_batch(basis: Basis, X, lam, *, grid=None, tol=None, max_points=MAX_
                    executor=None, chunk_size=4096) -> dict:
     """P2, C2_mech, C2_chem and amplitude of many controls of one basis (rows of X).
 
-    One compiled kernel call per grid (:func:`gaitsearch.fd_kernels.modal_batch`), serial
+    One compiled kernel call per grid (:func:`gaitsearch.weak.fd_kernels.modal_batch`), serial
     inside; with an ``executor`` (any :class:`concurrent.futures.Executor`, e.g. a
     ProcessPoolExecutor whose workers set NUMBA_NUM_THREADS=1) the rows are split into chunks of
     ``chunk_size`` evaluated in parallel.  Row by row the arithmetic is that of
@@ -698,8 +698,8 @@ def _finest(grids):
 
 
 def quadratic_parts(basis: Basis, lam, *, grid=None, tol=None, max_points=MAX_POINTS):
-    """The FD quadratic forms (:class:`gaitsearch.forms.Forms`) of P2, C2_mech, C2_chem and the
-    amplitude in ``basis`` (the hook of ``gs.forms.quadratic_forms(..., solver="fd")``).
+    """The FD quadratic forms (:class:`gaitsearch.weak.forms.Forms`) of P2, C2_mech, C2_chem and the
+    amplitude in ``basis`` (the hook of ``gs.weak.forms.quadratic_forms(..., solver="fd")``).
 
     Every FD output on a fixed grid is a quadratic form in the coefficients (the difference
     equations are linear in the control and the functionals bilinear in its response), so
@@ -712,7 +712,7 @@ def quadratic_parts(basis: Basis, lam, *, grid=None, tol=None, max_points=MAX_PO
     ``|T[J][J] - T[J][J-1]|`` meets tol times the row's amplitude for every row; ``grid`` of
     the result is the finest grid used.  Meant for small bases.
     """
-    from .forms import Forms
+    from gaitsearch.weak.forms import Forms
 
     if not isinstance(basis, Basis):
         raise TypeError(f"basis must be a gaitsearch.Basis, got {type(basis).__name__}")

@@ -279,7 +279,7 @@ def modal_batch(X, fld, kk, tre, tim, phi, Om, lam, h, out):
 
 
 # --------------------------------------------------------------------------------------------
-# error estimation (see gaitsearch.fd._extrapolate for the rules); compiled because the
+# error estimation (see gaitsearch.weak.fd._extrapolate for the rules); compiled because the
 # tolerance-driven path calls it once per output and level, and in Python it cost more than
 # the solves themselves
 # --------------------------------------------------------------------------------------------
@@ -289,7 +289,7 @@ SCHEME_ORDER = 2
 @nb.njit(cache=True, nogil=True)
 def _order(c, n, noise, n_ratios):
     """(p, last difference, converged) for the first n entries of column c; p = -1 if no
-    integer order is confirmed by the last n_ratios ratios (see gaitsearch.fd._extrapolate)."""
+    integer order is confirmed by the last n_ratios ratios (see gaitsearch.weak.fd._extrapolate)."""
     m = n_ratios + 1
     d = np.empty(m)
     for i in range(m):
@@ -331,7 +331,7 @@ def _confirmed(d0, d1, p):
 @nb.njit(cache=True, nogil=True)
 def _extrapolate_smooth(F, noise):
     """Romberg table with the fixed even orders 2, 4, 6, ... of a band-limited control (see
-    :func:`gaitsearch.fd._extrapolate`); (value, estimate, order)."""
+    :func:`gaitsearch.weak.fd._extrapolate`); (value, estimate, order)."""
     n = F.shape[0]
     col = F.copy()
     ncol = n
@@ -383,7 +383,7 @@ def _extrapolate_smooth(F, noise):
 @nb.njit(cache=True, nogil=True)
 def extrapolate(F, noise, smooth):
     """(value, absolute error estimate, order) of one output from its values F on grids refined
-    by 2; the rules are documented in :func:`gaitsearch.fd._extrapolate`."""
+    by 2; the rules are documented in :func:`gaitsearch.weak.fd._extrapolate`."""
     n = F.shape[0]
     n_ratios = 1 if smooth else 2
     if n < 2 + n_ratios:

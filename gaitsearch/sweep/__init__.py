@@ -306,8 +306,8 @@ def _brief(params):
 
 def _normalise_task(raw, where, index, base, hashes):
     """One task's parameters, checked and in canonical order with defaults filled in."""
-    from .basis import OMEGA_PAPER, Basis
-    from .evaluation import check_lam
+    from gaitsearch.controls.basis import OMEGA_PAPER, Basis
+    from gaitsearch.weak.evaluation import check_lam
 
     def fail(key, msg):
         value = raw.get(key, "<missing>")
@@ -396,7 +396,7 @@ def _normalise_task(raw, where, index, base, hashes):
         if "tol" in raw and method != "fd":
             fail("tol", "tol applies only to method = 'fd'")
         positive("tol")
-        if method == "fd" and importlib.util.find_spec("gaitsearch.fd") is None:
+        if method == "fd" and importlib.util.find_spec("gaitsearch.weak.fd") is None:
             fail("method", "the finite-difference solver (gaitsearch.fd) is not available "
                            "in this version")
         if raw["control"] == "standing_wave" and not math.isclose(out["omega"], OMEGA_PAPER,
@@ -423,7 +423,8 @@ def _normalise_task(raw, where, index, base, hashes):
         options = raw.get("options", {})
         if not isinstance(options, dict):
             fail("options", "options must be a table of keyword arguments")
-        fn_name = {"optimize": ("optimize", "optimize"), "search": ("search", "random_search")}
+        fn_name = {"optimize": ("optimization.certified", "optimize"),
+                   "search": ("search", "random_search")}
         module, name = fn_name[kind]
         try:
             fn = lazy_function(module, name)
@@ -444,7 +445,7 @@ def _normalise_task(raw, where, index, base, hashes):
 
 
 def _load_control(path, fail):
-    from .control import Control
+    from gaitsearch.controls.control import Control
 
     try:
         return Control.load(path)
@@ -480,7 +481,7 @@ def lazy_function(module, name):
 # the task function (runs on workers: must be importable, pickles only plain data)
 # --------------------------------------------------------------------------------------------
 def _basis_of(params):
-    from .basis import Basis
+    from gaitsearch.controls.basis import Basis
 
     return Basis(**{k: params[k] for k in BASIS_KEYS})
 
@@ -509,10 +510,10 @@ def run_task(payload) -> dict:
         ``{"result": {name: number}, "gaits": [{"rank", "basis", "coeffs"}], "table": None or
         DataFrame}``.
     """
-    from . import limits
-    from .basis import Basis
-    from .control import Control
-    from .evaluation import evaluate
+    from gaitsearch import limits
+    from gaitsearch.controls.basis import Basis
+    from gaitsearch.controls.control import Control
+    from gaitsearch.weak.evaluation import evaluate
 
     p = payload["params"]
     seed = int(payload["seed"])
@@ -541,7 +542,7 @@ def run_task(payload) -> dict:
             result["Nt"], result["Ny"] = int(ev.grid[0]), int(ev.grid[1])
         return {"result": result, "gaits": [], "table": None}
     if kind == "optimize":
-        optimize = lazy_function("optimize", "optimize")
+        optimize = lazy_function("optimization.certified", "optimize")
         gait = optimize(basis, p["lam"], cost=p["cost"], amplitude=p["amplitude"],
                         **p.get("options", {}))
         result = {"P2": _float(gait.P2), "C2": _float(gait.C2_mech) + _float(gait.C2_chem),
@@ -586,9 +587,9 @@ def search_controls(table, basis):
 
     Reads a ``control`` column of :class:`Control` objects, or a ``coeffs`` column of
     coefficient vectors in ``basis`` order (lists, arrays or JSON text, as
-    :func:`gaitsearch.search.random_search` writes them); ValueError if there is neither.
+    :func:`gaitsearch.search.driver.random_search` writes them); ValueError if there is neither.
     """
-    from .control import Control
+    from gaitsearch.controls.control import Control
 
     def vector(c):
         return np.asarray(json.loads(c) if isinstance(c, str) else c, dtype=float)
@@ -1074,7 +1075,7 @@ def sweep(spec, out, executor=None, workers=None, quiet=False, scheduler=None) -
     >>> res = sweep(spec, "out/tw", quiet=True)             # doctest: +SKIP
     >>> res.table[["lam", "P2"]]                            # doctest: +SKIP
     """
-    from .provenance import code_version
+    from gaitsearch.provenance import code_version
 
     start = time.perf_counter()
     _check_engine_args(executor, workers, scheduler)
@@ -1285,8 +1286,8 @@ def _record(folder, entry, outcome, version, run_no, counts):
     if outcome["status"] == "done":
         gait_paths = []
         if outcome.get("gaits"):
-            from .basis import Basis
-            from .control import Control
+            from gaitsearch.controls.basis import Basis
+            from gaitsearch.controls.control import Control
 
             for g in outcome["gaits"]:
                 ctrl = Control(Basis.from_dict(g["basis"]), g["coeffs"])

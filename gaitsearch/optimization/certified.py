@@ -74,14 +74,14 @@ import numpy as np
 import pandas as pd
 import scipy.linalg as sla
 
-from . import limits
-from .basis import Basis
-from .control import Control
-from .checks import positive_number
-from .evaluation import check_lam
-from .feasible import Infeasible as _FeasibleSetEmpty
-from .forms import Forms, quadratic_forms
-from .threads import single_threaded_blas
+from gaitsearch import limits
+from gaitsearch.controls.basis import Basis
+from gaitsearch.controls.control import Control
+from gaitsearch.checks import positive_number
+from gaitsearch.weak.evaluation import check_lam
+from gaitsearch.search.feasible import Infeasible as _FeasibleSetEmpty
+from gaitsearch.weak.forms import Forms, quadratic_forms
+from gaitsearch.threads import single_threaded_blas
 
 __all__ = ["Gait", "Infeasible", "QCQPSolution", "solve_qcqp", "optimize", "canonical_phase",
            "optimize_local", "FEASIBILITY_TOL"]
@@ -93,7 +93,7 @@ FEASIBILITY_TOL = 1e-10
 class Infeasible(_FeasibleSetEmpty):
     """No control of the basis reaches ``C2 = cost`` with ``amplitude <= amplitude bound``.
 
-    A ValueError, and a :class:`gaitsearch.feasible.Infeasible`, so either ``except`` catches it.
+    A ValueError, and a :class:`gaitsearch.search.feasible.Infeasible`, so either ``except`` catches it.
 
     Attributes
     ----------
@@ -564,7 +564,7 @@ class Gait:
 
     def evaluate(self, method="spectral", **options):
         """Re-evaluate the control with :func:`gaitsearch.evaluate` (an independent check)."""
-        from .evaluation import evaluate
+        from gaitsearch.weak.evaluation import evaluate
         return evaluate(self.control, self.lam, method=method, **options)
 
     def as_dict(self) -> dict:
@@ -594,14 +594,14 @@ def optimize(basis: Basis, lam, cost=0.5, amplitude=1.0, solver="spectral", tol=
     amplitude : float > 0
         Bound on ``<mean(f1**2 + u1**2)>``; the paper's value is 1 (eq. ineq_const).
     solver : {"spectral", "fd"}
-        Which solver supplies the quadratic forms (:func:`gaitsearch.forms.quadratic_forms`).
+        Which solver supplies the quadratic forms (:func:`gaitsearch.weak.forms.quadratic_forms`).
     tol : float
         Feasibility tolerance on the amplitude (default 1e-10, see the module docstring).
     canonical : bool
         Put the control in canonical phase (:func:`canonical_phase`).
     **solver_options
         Passed to the solver: for "fd", ``grid=(Nt, Ny)`` and ``richardson=``
-        (:func:`gaitsearch.forms.fd_forms`).
+        (:func:`gaitsearch.weak.forms.fd_forms`).
 
     Returns
     -------

@@ -7,9 +7,9 @@ from typing import Any, Callable, Optional
 
 import numpy as np
 
-from . import spectral
-from .checks import nonnegative_lam
-from .control import Control, grid
+from gaitsearch.weak import spectral
+from gaitsearch.checks import nonnegative_lam
+from gaitsearch.controls.control import Control, grid
 
 
 check_lam = nonnegative_lam   # the name other modules import
@@ -99,7 +99,7 @@ def evaluate(ctrl: Control, lam, method: str = "spectral", **options) -> Evaluat
         return evaluate_spectral(ctrl, lam)
     if method == "fd":
         try:
-            from .fd import evaluate_fd
+            from gaitsearch.weak.fd import evaluate_fd
         except ImportError:  # pragma: no cover - until the FD solver lands
             raise NotImplementedError("method='fd' is not available in this version") from None
         return evaluate_fd(ctrl, lam, **options)

@@ -4,7 +4,7 @@ Every candidate is a coefficient vector of a :class:`Basis`, put on the cost sph
 exact rescaling (C2 is quadratic) and kept only if its amplitude is within the bound
 (``amplitude <= bound (1 + 1e-10)``).  Where fewer than 1% of blindly rescaled samples are
 feasible (small lambda: the feasible set shrinks to its boundary), the documented map of
-:class:`gaitsearch.feasible.FeasibleMap` carries every sample onto the feasible set; the
+:class:`gaitsearch.search.feasible.FeasibleMap` carries every sample onto the feasible set; the
 acceptance rate of blind rescaling is reported either way (``table.attrs``).
 
 Evaluation paths (``path=``):
@@ -45,13 +45,14 @@ from typing import Optional
 import numpy as np
 import pandas as pd
 
-from . import spectral, waves
-from .basis import Basis
-from .control import Control
-from .evaluation import check_lam
-from .feasible import AMPLITUDE_TOL, FeasibleMap, Infeasible
-from .samplers import SAMPLERS, sample_coefficients
-from .threads import single_threaded_blas
+from gaitsearch.weak import spectral
+from gaitsearch.controls import waves
+from gaitsearch.controls.basis import Basis
+from gaitsearch.controls.control import Control
+from gaitsearch.weak.evaluation import check_lam
+from gaitsearch.search.feasible import AMPLITUDE_TOL, FeasibleMap, Infeasible
+from gaitsearch.search.samplers import SAMPLERS, sample_coefficients
+from gaitsearch.threads import single_threaded_blas
 
 STRATEGIES = ("blind", "cem", "ascent")
 DEFAULT_STRATEGY = "ascent"
@@ -76,7 +77,7 @@ def _spectral_chunk(basis, lam, X):
 
 
 def _fd_chunk(basis, lam, fd_options, X):
-    from . import fd
+    from gaitsearch.weak import fd
 
     out = fd.evaluate_batch(basis, X, lam, **fd_options)
     return {k: np.asarray(out[k]) for k in ("P2", "C2_mech", "C2_chem", "amplitude")}
@@ -205,7 +206,7 @@ def random_search(basis: Basis, lam, n_samples: int = 10_000, seed: int = 0,
             raise ValueError(f"{name} must be positive and finite, got {v!r}")
     n_samples = int(n_samples)
 
-    from .forms import quadratic_forms
+    from gaitsearch.weak.forms import quadratic_forms
 
     forms = quadratic_forms(basis, lam, solver=solver)
     fmap = FeasibleMap(forms.C, forms.A, cost, amplitude)   # raises Infeasible
@@ -307,13 +308,13 @@ def _ascent(forms, cost, amplitude, n_samples, evaluate, candidates, pool, probe
     restricted to span{x, x - x_prev, d, M d, ..., M^(b-1) d}: d = A^-1 r with
     r = (P - mu C - nu A) x the residual of the optimality condition (multipliers of the last
     restricted solve) and M = A^-1 (P - mu C - nu A), a Krylov block of b = ``krylov``
-    directions (a small QCQP solved exactly by :func:`gaitsearch.optimize.solve_qcqp`).  So P2
+    directions (a small QCQP solved exactly by :func:`gaitsearch.optimization.certified.solve_qcqp`).  So P2
     never decreases and every iterate is feasible: LOBPCG's idea applied to the two-constraint
     problem.  Each iterate counts as one evaluation and is evaluated through the search's path;
     each product with the forms (a gradient-sized computation) counts as one evaluation too.
     A start ends when P2 stalls (two iterations without relative gain above ``rtol``).
     """
-    from .optimize import solve_qcqp
+    from gaitsearch.optimization.certified import solve_qcqp
 
     P, C, A = forms.P, forms.C, forms.A
     A_cho = np.linalg.cholesky(A)                  # A = L L'
@@ -423,7 +424,7 @@ def wave_measures(ctrl: Control) -> dict:
     """theta of the dominant s1 block, energy-weighted theta, travelling fractions of s1, u1.
 
     A measure of a field the gait does not use (zero s1 or u1) is reported as NaN."""
-    from .limits import theta
+    from gaitsearch.limits import theta
 
     def guarded(fn, *args):
         try:
@@ -442,8 +443,8 @@ def wave_measures(ctrl: Control) -> dict:
 
 
 def canonical(ctrl: Control) -> Control:
-    """The control in canonical phase (:func:`gaitsearch.optimize.canonical_phase`)."""
-    from .optimize import canonical_phase
+    """The control in canonical phase (:func:`gaitsearch.optimization.certified.canonical_phase`)."""
+    from gaitsearch.optimization.certified import canonical_phase
 
     return canonical_phase(ctrl)
 

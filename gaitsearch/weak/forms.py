@@ -5,7 +5,7 @@ field w1 is linear in (s1, u1) (eq. first_order), and the cost C2 (eq. perf1), t
 (eq. ineq_const) and the performance P2 (eqs. second_order_aver, perf_2: the right-hand side of
 eq. second_order_aver is a sum of products of first-order fields and P2 is a linear functional of
 it) are time-averaged bilinear products of first-order fields.  For a coefficient vector x in a
-:class:`~gaitsearch.basis.Basis`
+:class:`~gaitsearch.controls.basis.Basis`
 
     P2 = x' P x,   C2_mech = x' Cm x,   C2_chem = x' Cc x,   amplitude = x' A x,
 
@@ -25,7 +25,7 @@ Solvers
 the forms agree with :func:`gaitsearch.evaluate` to round-off.  ``solver="fd"`` assembles the
 forms of the finite-difference discretisation of :mod:`gaitsearch.fd` the same way (n first-order
 solves by the FD kernel, bilinear products of its discrete expressions, see :func:`fd_forms`):
-on one grid they agree with :func:`gaitsearch.fd.evaluate_batch` on that grid to round-off; by
+on one grid they agree with :func:`gaitsearch.weak.fd.evaluate_batch` on that grid to round-off; by
 default two grids are combined by Richardson extrapolation.
 """
 from __future__ import annotations
@@ -37,10 +37,10 @@ from functools import lru_cache
 import numpy as np
 import scipy.fft as sfft
 
-from . import spectral
-from .basis import Basis
-from .evaluation import check_lam
-from .threads import single_threaded_blas
+from gaitsearch.weak import spectral
+from gaitsearch.controls.basis import Basis
+from gaitsearch.weak.evaluation import check_lam
+from gaitsearch.threads import single_threaded_blas
 
 __all__ = ["Forms", "quadratic_forms", "spectral_forms", "fd_forms", "fd_default_grid",
            "SOLVERS"]
@@ -176,8 +176,8 @@ def fd_default_grid(basis: Basis):
 def _fd_forms_on_grid(basis: Basis, lam: float, Nt: int, Ny: int):
     """The FD forms on one grid: n first-order solves and bilinear products.
 
-    Mirrors, term by term, the discretisation of :func:`gaitsearch.fd_kernels.frequency` and
-    :func:`gaitsearch.fd_kernels.seam_slope` (see :mod:`gaitsearch.fd`): per basis vector e_i the
+    Mirrors, term by term, the discretisation of :func:`gaitsearch.weak.fd_kernels.frequency` and
+    :func:`gaitsearch.weak.fd_kernels.seam_slope` (see :mod:`gaitsearch.fd`): per basis vector e_i the
     first-order DFT coefficient z_i at its own harmonic (one periodic tridiagonal solve, by the
     FD kernel itself), then the kernel's quadratic expressions as bilinear forms.  The seam
     functional is linear in R: ``P2 = sum_j g_j R_j`` with ``g_j`` the kernel's seam slope of the
@@ -185,8 +185,8 @@ def _fd_forms_on_grid(basis: Basis, lam: float, Nt: int, Ny: int):
     ``g_j + g_{j+1}``).  Harmonics do not mix (Parseval per frequency), so blocks of different
     harmonics are zero.
     """
-    from . import fd
-    from . import fd_kernels as FK
+    from gaitsearch.weak import fd
+    from gaitsearch.weak import fd_kernels as FK
 
     n, h = basis.size, 1.0 / Ny
     f, k, tre, tim, phi, Om = fd._modal_tables(basis, Nt, Ny)
@@ -235,7 +235,7 @@ def fd_forms(basis: Basis, lam, grid=None, richardson=None) -> Forms:
     lam : float >= 0
     grid : (Nt, Ny), optional
         The space-time grid (``Nt > 2K``, ``Ny > 2L``).  On one grid the forms reproduce
-        :func:`gaitsearch.fd.evaluate_batch` with the same grid to round-off.  Default:
+        :func:`gaitsearch.weak.fd.evaluate_batch` with the same grid to round-off.  Default:
         :func:`fd_default_grid`, with Richardson extrapolation.
     richardson : bool, optional
         Combine the grid and the grid doubled in both directions, ``(4 F(2Nt, 2Ny) - F(Nt, Ny))/3``
@@ -245,7 +245,7 @@ def fd_forms(basis: Basis, lam, grid=None, richardson=None) -> Forms:
     Cost: n tridiagonal solves of size Ny per grid (one per basis vector, at its harmonic),
     Ny seam solves for the functional of eq. perf_2, and matrix products.
     """
-    from . import fd
+    from gaitsearch.weak import fd
 
     if not isinstance(basis, Basis):
         raise TypeError(f"basis must be a gaitsearch.Basis, got {type(basis).__name__}")
@@ -307,7 +307,7 @@ def quadratic_forms(basis: Basis, lam, solver: str = "spectral", **options) -> F
     Examples
     --------
     >>> import numpy as np, gaitsearch as gs
-    >>> from gaitsearch.forms import quadratic_forms
+    >>> from gaitsearch.weak.forms import quadratic_forms
     >>> F = quadratic_forms(gs.Basis(), 0.0)
     >>> x = gs.limits.travelling_wave().coeffs
     >>> round(float(x @ F.P @ x) * 4 * np.pi, 12), round(float(x @ F.C @ x), 12)

@@ -20,7 +20,7 @@ from functools import cached_property
 import numpy as np
 import pandas as pd
 
-from .checks import integer, positive_number
+from gaitsearch.checks import integer, positive_number
 
 OMEGA_PAPER = 4.0 * math.pi**2
 FIELDS = ("s", "u")

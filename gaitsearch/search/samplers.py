@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .basis import Basis
+from gaitsearch.controls.basis import Basis
 
 SAMPLERS = ("gaussian", "smooth", "sparse")
 

@@ -1,0 +1,1 @@
+"""Controls: bases of space-time modes, controls in them, and measures of their wave shape."""
