@@ -531,24 +531,22 @@ def test_extrapolate_smooth_round_off_and_sign_change():
         assert abs(v - 1.0) <= e, (J, v - 1.0, e)
 
 
-def test_quadratic_parts_match_batch_and_spectral():
+def test_fd_forms_match_batch_and_converge_to_spectral():
     basis = gs.Basis(L=2, K=1)
-    forms = fd.quadratic_parts(basis, 37.0, grid=(8, 32))
+    forms = gs_forms.fd_forms(basis, 37.0, grid=(8, 32))
     X = np.random.default_rng(12).standard_normal((4, basis.size))
     out = fd.evaluate_batch(basis, X, 37.0, grid=(8, 32))
     got = forms.values(X)
     for n in NAMES:
-        # polarisation: differences of O(|x|^2) values, round-off ~1e-15 of that scale, times
-        # 1/h for P2
+        # two codes (compiled kernel, numpy Gram products) for one discretisation: round-off
+        # ~1e-15 of the amplitude scale, times 1/h for P2
         atol = 1e-12 * np.max(np.abs(out["amplitude"])) * 32
         assert np.allclose(got[n], out[n], rtol=0, atol=atol)
-    # tol mode: fixed-order Romberg keeps the forms quadratic and close to the spectral ones
-    ftol = fd.quadratic_parts(basis, 37.0, tol=1e-8)
+    # Richardson-extrapolated forms close to the spectral ones (O(h^4) left)
+    fine = gs_forms.fd_forms(basis, 37.0, grid=(64, 256), richardson=True)
     exact = gs_forms.spectral_forms(basis, 37.0)
-    for a, b in ((ftol.P, exact.P), (ftol.C_mech, exact.C_mech), (ftol.C_chem, exact.C_chem)):
-        # entries of size <= the amplitude form's; the estimate of 1e-8 per row of amplitude
-        # ~1..2 bounds each polarised entry by ~3e-8 (conservative by ~10 in practice)
-        assert np.max(np.abs(a - b)) <= 3e-8 * np.max(np.abs(exact.A))
+    for a, b in ((fine.P, exact.P), (fine.C_mech, exact.C_mech), (fine.C_chem, exact.C_chem)):
+        assert np.max(np.abs(a - b)) <= 1e-6 * np.max(np.abs(exact.A))
 
 
 # --------------------------------------------------------------------------------------------

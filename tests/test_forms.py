@@ -263,16 +263,24 @@ def test_fd_forms_converge_at_second_order(lam):
 
 
 def test_fd_forms_agree_with_polarisation():
-    # gaitsearch.weak.fd.quadratic_parts builds the same FD forms independently, by polarisation of
-    # n (n + 1)/2 batched evaluations; the two assemblies must agree to round-off.
+    # the kernel route (evaluate_batch, compiled) and the forms route (numpy, Gram pair) are
+    # separate codes for the same FD discretisation: the forms recovered by polarisation of
+    # n (n + 1)/2 batched evaluations, B(e_i, e_j) = (Q(e_i + e_j) - Q(e_i) - Q(e_j))/2, must
+    # equal the assembled ones to round-off (differences of O(1) values, times 1/h for P2)
     from gaitsearch.weak import fd
 
     basis, lam, grid = gs.Basis(L=2, K=1), 3.0, (16, 32)
     mine = quadratic_forms(basis, lam, solver="fd", grid=grid)
-    theirs = fd.quadratic_parts(basis, lam, grid=grid)
-    for name in ("P", "C_mech", "C_chem", "A"):
-        a, b = getattr(mine, name), getattr(theirs, name)
-        assert np.abs(a - b).max() <= 1e-11 * max(1.0, np.abs(b).max()), name
+    n = basis.size
+    iu, ju = np.triu_indices(n, 1)
+    E = np.eye(n)
+    V = fd.evaluate_batch(basis, np.vstack([E, E[iu] + E[ju]]), lam, grid=grid)
+    for name, key in (("P", "P2"), ("C_mech", "C2_mech"), ("C_chem", "C2_chem"), ("A", "amplitude")):
+        v = V[key]
+        M = np.diag(v[:n])
+        M[iu, ju] = M[ju, iu] = 0.5 * (v[n:] - v[iu] - v[ju])
+        a = getattr(mine, name)
+        assert np.abs(a - M).max() <= 1e-11 * max(1.0, np.abs(M).max()), name
 
 
 def test_fd_options_checked():

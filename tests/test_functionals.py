@@ -100,3 +100,44 @@ def test_seam_weight_overflow_free_and_accurate(lam):
 def test_seam_weight_rejects_negative_lam():
     with pytest.raises(ValueError, match="lam"):
         F.seam_weight(0.1, -1.0)
+
+
+# --------------------------------------------------------------------------------------------
+# each route's exact discrete equivalent of the seam weight, against seam_weight
+# --------------------------------------------------------------------------------------------
+@pytest.mark.parametrize("lam", [0.0, 3.0, 400.0])
+def test_spectral_seam_fourier_is_the_fourier_transform_of_seam_weight(lam):
+    from gaitsearch.weak import spectral
+
+    Ny = 16
+    ls, q = spectral.wavenumbers(Ny)
+    G = spectral.seam_fourier(Ny, lam)
+    for m, qm, Gm in zip(ls, q, G):
+        if m == 0:
+            continue   # G_0 = 0: at lam > 0 H is odd, at lam = 0 int R = 0
+        re = quad(lambda y: F.seam_weight(y, lam) * np.cos(qm * y), -0.5, 0.5, limit=200)[0]
+        im = quad(lambda y: F.seam_weight(y, lam) * np.sin(qm * y), -0.5, 0.5, limit=200)[0]
+        assert abs(Gm - (re + 1j * im)) < 1e-10, m
+
+
+@pytest.mark.parametrize("lam", [0.0, 5.0, 1e4, 1e12])
+def test_fd_seam_weights_are_the_discrete_green_function(lam):
+    from gaitsearch.weak import fd, fd_kernels
+
+    Ny = 256
+    h = 1.0 / Ny
+    g = fd.seam_weights(lam, Ny)
+    # the same linear functional as the kernel's seam solve
+    R = np.random.default_rng(3).normal(size=Ny)
+    x, cp = np.empty(Ny), np.empty(Ny)
+    assert g @ R == pytest.approx(fd_kernels.seam_slope(R, lam, h, x, cp), rel=1e-12, abs=1e-14)
+    if lam > 1e5:
+        return    # the layer of H (width lam**-0.5) is far below h: nothing to compare
+    # and sum_j g_j R(y_j) -> int H R dy at second order for a smooth periodic R (the FD
+    # route's R is smooth across the seam when the control is; a jump there costs an order)
+    Rp = lambda y: np.exp(np.sin(2 * np.pi * y)) + np.cos(4 * np.pi * y + 1.0)  # noqa: E731
+    exact = quad(lambda y: F.seam_weight(y, lam) * Rp(y), -0.5, 0.5, epsabs=1e-14,
+                 limit=400)[0]
+    errs = [abs(fd.seam_weights(lam, N) @ Rp(-0.5 + np.arange(N) / N) - exact)
+            for N in (512, 1024)]
+    assert errs[1] < 1e-3 * abs(exact) and 3.5 < errs[0] / errs[1] < 4.5, errs

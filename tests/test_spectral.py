@@ -160,7 +160,8 @@ def test_solvability_at_zero_lambda():
     ctrl = random_control(rng, 5, 3)
     S, U = spectral.spectra_of(ctrl)
     out = spectral.evaluate_spectra(S, U, ctrl.omega, 0.0)
-    assert abs(out["Rhat"][0]) < 1e-13 * float(out["amplitude"]) * 100
+    Rhat = spectral.second_order_rhs(S, U, ctrl.omega, 0.0)
+    assert abs(Rhat[0]) < 1e-13 * float(out["amplitude"]) * 100
 
 
 def test_chemical_only_zero_cost_at_zero_lambda():

@@ -142,7 +142,7 @@ def _spectral_fields(ctrl, out, lam, what, Nt=None, Ny=None):
         return t, y, np.real(field)
     if what == "w2":
         _, y = grid(1, Ny, 1.0)
-        Rhat = out["Rhat"]
+        Rhat = spectral.second_order_rhs(*spectral.spectra_of(ctrl, Nf), ctrl.omega, lam)
         What = np.zeros_like(Rhat)
         nz = (ls != 0) | (lam > 0)
         What[nz] = Rhat[nz] / (q[nz] ** 2 + lam)

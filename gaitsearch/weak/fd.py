@@ -72,8 +72,9 @@ and every frequency is solved.
 Public functions: :func:`evaluate_fd` (what ``gs.evaluate(ctrl, lam, method="fd")`` calls),
 :func:`evaluate_sampled` (arrays s1, u1 on a grid), :func:`evaluate_functions` (callables,
 sampled on the grids the tolerance needs), :func:`evaluate_batch` (rows of a coefficient
-matrix, one kernel call), :func:`quadratic_parts` (the FD quadratic forms for
-:mod:`gaitsearch.forms`).
+matrix, one kernel call), :func:`functionals_of` (the FD route in numpy, with any bilinear
+``pair``: the FD quadratic forms of :mod:`gaitsearch.weak.forms` use it) and
+:func:`seam_weights` (the discrete seam weight of eq. perf_2).
 """
 from __future__ import annotations
 
@@ -82,14 +83,17 @@ from functools import lru_cache
 
 import numpy as np
 
+import scipy.linalg as sla
+
 from gaitsearch.weak import fd_kernels as K_
+from gaitsearch.weak import functionals as F
 from gaitsearch.controls.basis import Basis
 from gaitsearch.controls.control import Control, grid as std_grid
 from gaitsearch.checks import integer, positive_number
 from gaitsearch.weak.evaluation import Evaluation, check_lam
 
 __all__ = ["evaluate_fd", "evaluate_sampled", "evaluate_functions", "evaluate_batch",
-           "quadratic_parts", "warped_frequencies", "DEFAULT_TOL", "MAX_POINTS"]
+           "functionals_of", "seam_weights", "warped_frequencies", "DEFAULT_TOL", "MAX_POINTS"]
 
 DEFAULT_TOL = 1e-6
 """Tolerance used when neither ``grid`` nor ``tol`` is given."""
@@ -239,6 +243,54 @@ def _fields_from_hat(Sh, Uh, ks, Nt, Ny, omega, lam, Z, R, what):
         mean = R.mean() / lam if lam > 0 else 0.0   # exact mean (summed rows) or the gauge
         return y, w2 - w2.mean() + mean
     raise ValueError(f"what must be 'V1', 'w1' or 'w2', got {what!r}")
+
+
+def seam_weights(lam, Ny):
+    """Weights g_j with ``P2 = sum_j g_j R_j`` for the discrete second-order problem
+    (:func:`gaitsearch.weak.fd_kernels.seam_slope`): the exact discrete equivalent of
+    ``int H R dy`` with the seam weight H of :func:`gaitsearch.weak.functionals.seam_weight`
+    (``g_j / h -> H(y_j)``, tested).  The seam difference is that of the Dirichlet problem
+    ``A X = h^2 R`` on the nodes 1..N-1 (A = tridiag(-1, 2 + lam h^2, -1), symmetric), so
+    ``g = -(h/2) A^{-1} (e_1 - e_{N-1})`` and ``g_0 = 0``."""
+    h = 1.0 / Ny
+    n = Ny - 1
+    bands = np.empty((2, n))
+    bands[0] = -1.0
+    bands[1] = 2.0 + lam * h * h
+    rhs = np.zeros(n)
+    rhs[0], rhs[-1] = 1.0, -1.0
+    g = np.zeros(Ny)
+    g[1:] = -0.5 * h * sla.solveh_banded(bands, rhs)
+    return g
+
+
+def functionals_of(Sh, Uh, Z, wt, lam, integrate=F.points):
+    """P2, C2_mech, C2_chem, amplitude of the FD discretisation from the DFT coefficients
+    ``Sh, Uh, Z`` (…, nk, Ny) of s1, u1 and z at frequencies of Parseval weights ``wt`` (nk,),
+    with the functionals of :mod:`gaitsearch.weak.functionals`: the numpy route of what
+    :func:`gaitsearch.weak.fd_kernels.frequency` compiles (forward differences D at the half
+    points, the transport term of R averaged from the half points to the nodes, the turnover
+    term at the nodes, V1 the central difference across the seam, grid means for the costs,
+    :func:`seam_weights` for P2).  ``integrate(weights)`` is the bilinear pair integrated over
+    the points, as in :func:`gaitsearch.weak.spectral.functionals_of` (:func:`gaitsearch.weak.functionals.gram` gives
+    the forms)."""
+    Ny = Sh.shape[-1]
+    h = 1.0 / Ny
+    c = np.sqrt(2.0 * np.asarray(wt, dtype=float))[:, None]
+    S, U, Zc = c * Sh, c * Uh, c * Z
+    D = lambda a: (np.roll(a, -1, axis=-1) - a) / h  # noqa: E731  (forward difference)
+    dS, dZ, dU = D(S), D(Zc), D(U)
+    dW = dZ + dS + dU
+    W = Zc + S + U
+    V = -(W[..., 1:2] - W[..., -1:]) / (2 * h)
+    mean = integrate(np.full(Ny, h))
+    g = seam_weights(lam, Ny)
+    return dict(
+        C2_mech=F.mech_cost_density(dW, dS, mean),
+        C2_chem=F.chem_cost_density(lam * Zc, U, mean),
+        amplitude=F.amplitude_density(dS, U, mean),
+        P2=(F.transport_rhs(dW, V, dZ, dU, integrate(0.5 * (g + np.roll(g, -1))))
+            + F.turnover_rhs(lam * Zc, lam * U, Zc, U, integrate(g))))
 
 
 # --------------------------------------------------------------------------------------------
@@ -695,63 +747,3 @@ def _finest(grids):
         return (0, 0)
     i = int(np.argmax(grids[:, 0] * grids[:, 1]))
     return int(grids[i, 0]), int(grids[i, 1])
-
-
-def quadratic_parts(basis: Basis, lam, *, grid=None, tol=None, max_points=MAX_POINTS):
-    """The FD quadratic forms (:class:`gaitsearch.weak.forms.Forms`) of P2, C2_mech, C2_chem and the
-    amplitude in ``basis`` (the hook of ``gs.weak.forms.quadratic_forms(..., solver="fd")``).
-
-    Every FD output on a fixed grid is a quadratic form in the coefficients (the difference
-    equations are linear in the control and the functionals bilinear in its response), so
-    the forms are recovered exactly by polarisation of the batched kernel,
-    ``B(e_i, e_j) = (Q(e_i + e_j) - Q(e_i) - Q(e_j))/2``, over ``n (n + 1)/2`` rows: with
-    ``grid`` on that grid, ``x @ P @ x`` equals :func:`evaluate_batch` to round-off.  With
-    ``tol`` (default 1e-6 when no grid is given) the grids are doubled and the values combined
-    by Romberg extrapolation with the fixed even orders 2, 4, ... of the scheme (a linear
-    combination, so the result is still exactly quadratic), until
-    ``|T[J][J] - T[J][J-1]|`` meets tol times the row's amplitude for every row; ``grid`` of
-    the result is the finest grid used.  Meant for small bases.
-    """
-    from gaitsearch.weak.forms import Forms
-
-    if not isinstance(basis, Basis):
-        raise TypeError(f"basis must be a gaitsearch.Basis, got {type(basis).__name__}")
-    lam = check_lam(lam)
-    grid, tol = _grid_or_tol(grid, tol)
-    n = basis.size
-    iu, ju = np.triu_indices(n, 1)
-    E = np.eye(n)
-    X = np.vstack([E, E[iu] + E[ju]])
-    if grid is not None:
-        Nt, Ny = _check_grid(grid, basis.K, basis.L)
-        V = _run_modal(basis, X, lam, Nt, Ny)
-    else:
-        max_points = integer("max_points", max_points, 16)
-        Nt, Ny = _initial_grid(basis.K, basis.L)
-        T = []
-        while True:
-            if Nt * Ny > max_points:
-                raise ValueError(f"tol={tol:g} is not reachable within the grid budget "
-                                 f"max_points={max_points} (Nt*Ny) for the forms of "
-                                 f"{basis.describe()}")
-            row = [_run_modal(basis, X, lam, Nt, Ny)]
-            for m in range(1, len(T) + 1):
-                row.append(row[m - 1] + (row[m - 1] - T[-1][m - 1]) / (4.0**m - 1.0))
-            T.append(row)
-            if len(T) >= 3:
-                d = np.abs(T[-1][-1] - T[-1][-2])[:, :3].max(axis=1)
-                if np.all(d <= tol * np.abs(T[-1][-1][:, 3])):
-                    V = T[-1][-1]
-                    break
-            Nt, Ny = 2 * Nt, 2 * Ny
-    mats = []
-    for i in range(4):
-        v = V[:, i]
-        M = np.diag(v[:n]).astype(float)
-        off = 0.5 * (v[n:] - v[iu] - v[ju])
-        M[iu, ju] = off
-        M[ju, iu] = off
-        M.setflags(write=False)
-        mats.append(M)
-    return Forms(P=mats[0], C_mech=mats[1], C_chem=mats[2], A=mats[3], basis=basis, lam=lam,
-                 solver="fd", grid=(Nt, Ny))

@@ -20,9 +20,32 @@ same form with ``mu = lam h^2``.
 from __future__ import annotations
 
 import math
+import os
 
 import numba as nb
 import numpy as np
+
+from gaitsearch.weak import functionals
+
+_jit = nb.njit(cache=True, nogil=True)
+
+
+# Compiled twins of the densities of gaitsearch.weak.functionals: the same Python functions,
+# compiled by Numba, called on complex scalars with pair_point.  Numba's on-disk cache of a
+# kernel is keyed on this file only, although the twins are compiled into it:
+# _drop_stale_cache (below) discards the kernels' cache when functionals.py is newer.
+amplitude_density = _jit(functionals.amplitude_density)
+mech_cost_density = _jit(functionals.mech_cost_density)
+chem_cost_density = _jit(functionals.chem_cost_density)
+transport_rhs = _jit(functionals.transport_rhs)
+turnover_rhs = _jit(functionals.turnover_rhs)
+
+
+@_jit
+def pair_point(a, b):
+    """:func:`gaitsearch.weak.functionals.pair` of one harmonic at one point (the kernels sum
+    the harmonics by accumulating over the frequencies)."""
+    return 0.5 * (a * np.conj(b)).real
 
 
 @nb.njit(cache=True, nogil=True)
@@ -95,33 +118,10 @@ def seam_slope(R, lam, h, x, cp):
 
 
 @nb.njit(cache=True, nogil=True)
-def frequency(sh, uh, Om, wt, lam, h, z, g, cp, e, R):
-    """First-order solve of one temporal frequency and its share of every functional.
-
-    Parameters
-    ----------
-    sh, uh : complex128[N]
-        Temporal DFT coefficients (``rfft(.)/Nt``) of s1 and u1 at this frequency, on the grid.
-    Om : float
-        Warped frequency of the periodic trapezoidal rule, ``(2/dt) tan(pi k/Nt)``; ``inf`` for
-        the Nyquist frequency of an even Nt (where the rule gives ``w1 = s1``, i.e. z = -u1).
-    wt : float
-        Parseval weight of the frequency (2, or 1 for the Nyquist frequency).
-    lam, h : float
-    z : complex128[N]
-        Output: the DFT coefficient of z = w1 - s1 - u1.
-    g, cp, e : complex128[N]
-        Work arrays.
-    R : float64[N]
-        Accumulates the right-hand side of eq. second_order_aver at the nodes:
-        ``<(D w1 + V1) D(z + u1)>`` formed at the half points (forward differences D) and averaged
-        to the nodes, plus ``(lam/2) <(z + u1)(u1 + 3 z)>`` at the nodes.
-
-    Returns
-    -------
-    (C2_mech, C2_chem, amplitude) contributions: ``<mean(D w1 D s1)>``, ``-lam <mean(u1 z)>``
-    and ``<mean((D s1)^2 + u1^2)>`` (eqs. perf1, ineq_const) with D the forward difference.
-    """
+def first_order_frequency(sh, uh, Om, lam, h, z, g, cp, e):
+    """First-order solve of one temporal frequency: z (output) is the DFT coefficient of
+    ``z = w1 - s1 - u1`` for the DFT coefficients sh, uh of s1, u1 (see :func:`frequency`);
+    g, cp, e are work arrays."""
     N = sh.shape[0]
     h2 = h * h
     if np.isinf(Om):
@@ -149,26 +149,65 @@ def frequency(sh, uh, Om, wt, lam, h, z, g, cp, e, R):
         shift = exact - zbar
         for j in range(N):
             z[j] += shift
+
+
+@nb.njit(cache=True, nogil=True)
+def frequency(sh, uh, Om, wt, lam, h, z, g, cp, e, R):
+    """First-order solve of one temporal frequency and its share of every functional.
+
+    Parameters
+    ----------
+    sh, uh : complex128[N]
+        Temporal DFT coefficients (``rfft(.)/Nt``) of s1 and u1 at this frequency, on the grid.
+    Om : float
+        Warped frequency of the periodic trapezoidal rule, ``(2/dt) tan(pi k/Nt)``; ``inf`` for
+        the Nyquist frequency of an even Nt (where the rule gives ``w1 = s1``, i.e. z = -u1).
+    wt : float
+        Parseval weight of the frequency (2, or 1 for the Nyquist frequency).
+    lam, h : float
+    z : complex128[N]
+        Output: the DFT coefficient of z = w1 - s1 - u1.
+    g, cp, e : complex128[N]
+        Work arrays.
+    R : float64[N]
+        Accumulates the right-hand side of eq. second_order_aver at the nodes: the transport
+        term of :mod:`gaitsearch.weak.functionals` formed at the half points (forward
+        differences D) and averaged to the nodes, plus the turnover term at the nodes.
+
+    Returns
+    -------
+    (C2_mech, C2_chem, amplitude) contributions: the densities of
+    :mod:`gaitsearch.weak.functionals` (eqs. perf1, ineq_const) averaged over the grid, with D
+    the forward difference for d_y.  The functionals come from that module (compiled twins),
+    evaluated with :func:`pair_point` on the amplitudes ``sqrt(2 wt)`` times the DFT
+    coefficients (so that pair is the grid's exact time mean).
+    """
+    N = sh.shape[0]
+    first_order_frequency(sh, uh, Om, lam, h, z, g, cp, e)
+    # amplitudes of the real fields: pair() of them is the grid's exact (Parseval) time mean
+    c = math.sqrt(2.0 * wt)
     # V1 = -d_y w1 at the seam, central difference across node 0
-    V = -((z[1] + sh[1] + uh[1]) - (z[N - 1] + sh[N - 1] + uh[N - 1])) / (2.0 * h)
+    V = -c * ((z[1] + sh[1] + uh[1]) - (z[N - 1] + sh[N - 1] + uh[N - 1])) / (2.0 * h)
     c2m = 0.0
     c2c = 0.0
     amp = 0.0
-    half_lam = 0.5 * lam
     for j in range(N):
         jp = j + 1 if j < N - 1 else 0
-        rho_j = z[j] + uh[j]
-        Ds = (sh[jp] - sh[j]) / h
-        Dr = ((z[jp] + uh[jp]) - rho_j) / h
-        Dw = Dr + Ds
-        c2m += (Dw * np.conj(Ds)).real
-        amp += (Ds * np.conj(Ds)).real + (uh[j] * np.conj(uh[j])).real
-        c2c += (uh[j] * np.conj(z[j])).real
-        p = 0.5 * wt * ((Dw + V) * np.conj(Dr)).real
+        Zj, Uj = c * z[j], c * uh[j]
+        # forward differences: the half point j + 1/2
+        Ds = c * (sh[jp] - sh[j]) / h
+        Dz = c * (z[jp] - z[j]) / h
+        Du = c * (uh[jp] - uh[j]) / h
+        Dw = Dz + Ds + Du
+        c2m += mech_cost_density(Dw, Ds, pair_point)
+        amp += amplitude_density(Ds, Uj, pair_point)
+        c2c += chem_cost_density(lam * Zj, Uj, pair_point)
+        # transport term at the half point, averaged to its two nodes; turnover at the node
+        p = 0.5 * transport_rhs(Dw, V, Dz, Du, pair_point)
         R[j] += p
         R[jp] += p
-        R[j] += wt * half_lam * (rho_j * np.conj(uh[j] + 3.0 * z[j])).real
-    return wt * c2m / N, -lam * wt * c2c / N, wt * amp / N
+        R[j] += turnover_rhs(lam * Zj, lam * Uj, Zj, Uj, pair_point)
+    return c2m / N, c2c / N, amp / N
 
 
 @nb.njit(cache=True, nogil=True)
@@ -474,3 +513,17 @@ def estimate_rows(V, h, smooth, tol, best, est_rel, order, amp_ok):
         else:
             est_rel[r] = np.inf
         amp_ok[r] = e_amp <= tol * amp
+
+
+def _drop_stale_cache():
+    """Flush the on-disk cache of the kernels that inline :mod:`gaitsearch.weak.functionals`
+    when that file is newer than their cache index (Numba checks the kernel's own file only)."""
+    stamp = os.path.getmtime(functionals.__file__)
+    for kernel in (frequency, sampled_control, modal_batch):
+        cache = getattr(kernel, "_cache", None)
+        index = os.path.join(getattr(cache, "_cache_path", ""), getattr(cache, "_index_name", ""))
+        if os.path.isfile(index) and os.path.getmtime(index) < stamp:
+            cache.flush()
+
+
+_drop_stale_cache()

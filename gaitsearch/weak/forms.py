@@ -35,11 +35,12 @@ from dataclasses import dataclass, field
 from functools import lru_cache
 
 import numpy as np
-import scipy.fft as sfft
 
-from gaitsearch.weak import spectral
+from gaitsearch.weak import fd, spectral
+from gaitsearch.weak import fd_kernels as FK
+from gaitsearch.weak import functionals as F
 from gaitsearch.controls.basis import Basis
-from gaitsearch.weak.evaluation import check_lam
+from gaitsearch.checks import nonnegative_lam as check_lam
 from gaitsearch.threads import single_threaded_blas
 
 __all__ = ["Forms", "quadratic_forms", "spectral_forms", "fd_forms", "fd_default_grid",
@@ -97,55 +98,22 @@ class Forms:
         return out
 
 
+_KEYS = ("P2", "C2_mech", "C2_chem", "amplitude")
+
+
 def _sym(M):
     M = 0.5 * (M + M.T)
     M.setflags(write=False)
     return M
 
 
-def _gram(X, Y, weight=None):
-    """``Re(X diag(weight) Y^H)`` for complex rows X, Y of shape (n, m): the bilinear form
-    ``B_ij = sum_m w_m Re(X_im conj(Y_jm))``."""
-    if weight is not None:
-        X = X * weight
-    return (X @ Y.conj().T).real
-
-
 @lru_cache(maxsize=8)
 def _spectral_forms_cached(basis: Basis, lam: float):
-    n = basis.size
     Ny = spectral.fft_size(basis.L)
-    K = basis.K
     # first-order amplitudes of every basis vector: n solves of eq. first_order at once
-    S, U = spectral.batch_spectra(basis, np.eye(n), Ny)          # (n, K, Ny)
-    Z, lamZ, W = spectral.first_order(S, U, basis.omega, lam)
-    ls, q = spectral.wavenumbers(Ny)
-    q2 = np.broadcast_to(q**2, (K, Ny)).ravel()
-    flat = lambda B: B.reshape(n, K * Ny)  # noqa: E731
-    Sf, Uf, Wf, lamZf = flat(S), flat(U), flat(W), flat(lamZ)
-    # eq. ineq_const and eq. perf1 by Parseval: <mean(a b)> = sum Re(A conj B)/2
-    A = 0.5 * (_gram(Sf, Sf, q2) + _gram(Uf, Uf))
-    C_mech = 0.5 * _gram(Wf, Sf, q2)
-    C_chem = -0.5 * _gram(lamZf, Uf)
-    # eq. second_order_aver: R(y) = <(d_y w1 + V1) d_y (z + u1)> + (lam/2) <(z + u1)(u1 + 3 z)>
-    # (see gaitsearch.spectral), products formed on the grid y_j = j/Ny, exact for Ny > 4L.
-    sgn = spectral.seam_sign(Ny)
-    iq = 1j * q
-    V = -np.sum(iq * sgn * W, axis=-1)                            # (n, K): V1 = -d_y w1 at seam
-    synth = lambda B: sfft.ifft(B, axis=-1) * Ny  # noqa: E731
-    a = synth(iq * W) + V[..., None]
-    b = synth(iq * (Z + U))
-    # eq. perf_2: P2 = sum_m G_m Rhat_m = sum_j g_j R(y_j), g = Re(fft(G))/Ny
-    nonzero = ls != 0
-    G = np.zeros(Ny, dtype=complex)
-    G[nonzero] = -1j * q[nonzero] * sgn[nonzero] / (q[nonzero] ** 2 + lam)
-    g = np.broadcast_to(sfft.fft(G).real / Ny, (K, Ny)).ravel()
-    P = 0.5 * _gram(flat(a), flat(b), g)
-    if lam != 0:
-        c = synth(lamZ + lam * U)                                 # lam (z + u1)
-        d = synth(U + 3 * Z)                                      # u1 + 3 z
-        P = P + 0.25 * _gram(flat(c), flat(d), g)
-    return _sym(P), _sym(C_mech), _sym(C_chem), _sym(A), Ny
+    S, U = spectral.batch_spectra(basis, np.eye(basis.size), Ny)     # (n, K, Ny)
+    out = spectral.functionals_of(S, U, basis.omega, lam, integrate=F.gram)
+    return (*(_sym(out[k]) for k in _KEYS), Ny)
 
 
 def spectral_forms(basis: Basis, lam) -> Forms:
@@ -174,56 +142,24 @@ def fd_default_grid(basis: Basis):
 
 
 def _fd_forms_on_grid(basis: Basis, lam: float, Nt: int, Ny: int):
-    """The FD forms on one grid: n first-order solves and bilinear products.
-
-    Mirrors, term by term, the discretisation of :func:`gaitsearch.weak.fd_kernels.frequency` and
-    :func:`gaitsearch.weak.fd_kernels.seam_slope` (see :mod:`gaitsearch.fd`): per basis vector e_i the
-    first-order DFT coefficient z_i at its own harmonic (one periodic tridiagonal solve, by the
-    FD kernel itself), then the kernel's quadratic expressions as bilinear forms.  The seam
-    functional is linear in R: ``P2 = sum_j g_j R_j`` with ``g_j`` the kernel's seam slope of the
-    unit vector e_j (the half-point products enter R[j] and R[j+1], so they carry
-    ``g_j + g_{j+1}``).  Harmonics do not mix (Parseval per frequency), so blocks of different
-    harmonics are zero.
-    """
-    from gaitsearch.weak import fd
-    from gaitsearch.weak import fd_kernels as FK
-
+    """The FD forms on one grid: per basis vector e_i the first-order DFT coefficient z_i at its
+    own harmonic (one periodic tridiagonal solve, by the FD kernel), then the FD route of
+    :func:`gaitsearch.weak.fd.functionals_of` with the Gram pair.  Harmonics do not mix
+    (Parseval per frequency), so blocks of different harmonics are zero."""
     n, h = basis.size, 1.0 / Ny
     f, k, tre, tim, phi, Om = fd._modal_tables(basis, Nt, Ny)
     factor = (tre + 1j * tim)[:, None] * phi                     # (n, Ny) DFT samples of e_i
-    sh = np.where((f == 0)[:, None], factor, 0.0).astype(complex)
-    uh = np.where((f == 1)[:, None], factor, 0.0).astype(complex)
-    z = np.empty((n, Ny), dtype=complex)
-    g_, cp, e = (np.empty(Ny, dtype=complex) for _ in range(3))
-    dummy = np.zeros(Ny)
-    wt = 2.0                                                     # Nt > 2K: no Nyquist term
+    Sh = np.zeros((n, basis.K, Ny), dtype=complex)
+    Uh = np.zeros((n, basis.K, Ny), dtype=complex)
+    Z = np.zeros((n, basis.K, Ny), dtype=complex)
+    work = [np.empty(Ny, dtype=complex) for _ in range(3)]
     for i in range(n):
-        FK.frequency(np.ascontiguousarray(sh[i]), np.ascontiguousarray(uh[i]),
-                     float(Om[k[i] - 1]), wt, lam, h, z[i], g_, cp, e, dummy)
-    roll = lambda a: np.roll(a, -1, axis=-1)  # noqa: E731  (a[j+1], periodic)
-    rho = z + uh
-    Ds = (roll(sh) - sh) / h
-    Dr = (roll(rho) - rho) / h
-    Dw = Dr + Ds
-    W = z + sh + uh
-    V = -(W[:, 1] - W[:, -1]) / (2 * h)
-    # seam functional: g_j = P2 of R = e_j
-    x, cpr, unit = np.empty(Ny), np.empty(Ny), np.zeros(Ny)
-    gvec = np.empty(Ny)
-    for j in range(Ny):
-        unit[:] = 0.0
-        unit[j] = 1.0
-        gvec[j] = FK.seam_slope(unit, lam, h, x, cpr)
-    ghalf = gvec + np.roll(gvec, -1)
-    same = k[:, None] == k[None, :]
-    c = wt / Ny
-    A = c * (_gram(Ds, Ds) + _gram(uh, uh))
-    C_mech = c * _gram(Dw, Ds)
-    C_chem = -lam * c * _gram(uh, z)
-    P = 0.5 * wt * _gram(Dw + V[:, None], Dr, ghalf)
-    if lam != 0:
-        P = P + wt * 0.5 * lam * _gram(rho, uh + 3 * z, gvec)
-    return tuple(np.where(same, M, 0.0) for M in (P, C_mech, C_chem, A))
+        (Sh if f[i] == 0 else Uh)[i, k[i] - 1] = factor[i]
+        FK.first_order_frequency(Sh[i, k[i] - 1], Uh[i, k[i] - 1], float(Om[k[i] - 1]), lam,
+                                 h, Z[i, k[i] - 1], *work)
+    wt = np.full(basis.K, 2.0)                                    # Nt > 2K: no Nyquist term
+    out = fd.functionals_of(Sh, Uh, Z, wt, lam, integrate=F.gram)
+    return tuple(out[key] for key in _KEYS)
 
 
 def fd_forms(basis: Basis, lam, grid=None, richardson=None) -> Forms:
@@ -245,8 +181,6 @@ def fd_forms(basis: Basis, lam, grid=None, richardson=None) -> Forms:
     Cost: n tridiagonal solves of size Ny per grid (one per basis vector, at its harmonic),
     Ny seam solves for the functional of eq. perf_2, and matrix products.
     """
-    from gaitsearch.weak import fd
-
     if not isinstance(basis, Basis):
         raise TypeError(f"basis must be a gaitsearch.Basis, got {type(basis).__name__}")
     lam = check_lam(lam)

@@ -63,7 +63,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["pair", "amplitude_density", "mech_cost_density", "chem_cost_density",
+__all__ = ["pair", "points", "gram", "amplitude_density", "mech_cost_density", "chem_cost_density",
            "transport_rhs", "turnover_rhs", "second_order_rhs", "seam_weight"]
 
 
@@ -71,6 +71,29 @@ def pair(a, b):
     """Time average of the product of two real fields given by their amplitudes:
     ``sum_k Re(a_k conj b_k) / 2`` over the harmonic axis -2."""
     return 0.5 * np.real(a * np.conj(b)).sum(axis=-2)
+
+
+def points(weights=None):
+    """:func:`pair` integrated over the points (axis -1) with ``weights`` (None: summed, as
+    Parseval's rule does for Fourier amplitudes): the value of a density, shape (...)."""
+    if weights is None:
+        return lambda a, b: pair(a, b).sum(axis=-1)
+    return lambda a, b: pair(a, b) @ weights
+
+
+def gram(weights=None):
+    """The matrix version of :func:`points` over a batch of basis vectors (axis 0, n of them):
+    ``M[i, j] = sum_{k, m} w_m Re(a_ikm conj b_jkm) / 2``, so that a density evaluated with it
+    is the (not yet symmetrised) matrix of its quadratic form, ``x' M x``."""
+    def pair_matrix(a, b):
+        n = max(a.shape[0], b.shape[0])
+        shape = np.broadcast_shapes(a.shape, b.shape)
+        a = np.broadcast_to(a, shape).reshape(n, -1)
+        b = np.broadcast_to(b, shape).reshape(n, -1)
+        if weights is not None:
+            a = a * np.broadcast_to(weights, shape[1:]).ravel()
+        return 0.5 * (a @ b.conj().T).real
+    return pair_matrix
 
 
 def amplitude_density(dS, U, pair=pair):

@@ -7,16 +7,17 @@ For band-limited controls every step is exact up to round-off:
   ``d_t z - d_yy z + lam z = -d_t u1 + d_yy (s1 + u1)``, whose amplitude is
   ``Z = -(q^2 S + (i Omega + q^2) U) / (i Omega + q^2 + lam)``: small when lam is large, so
   ``lam (s1 + u1 - w1) = -lam z`` is formed without cancellation (``lam Z`` uses ``lam/D``).
-* the costs of eq. perf1 and the amplitude of eq. ineq_const are Parseval sums;
-* the time average of eq. second_order_aver is exact on the complex time amplitudes
-  (``<Re(A e^{i Omega t}) Re(B e^{i Omega t})> = Re(A conj B)/2``); in terms of z its right-hand
-  side is ``R = <(d_y w1 + V1) d_y(z + u1)> + (lam/2) <(z + u1)(u1 + 3 z)>`` (using
-  ``s1 - w1 = -(z + u1)`` and ``2u1 - 3w1 + 3s1 = -(u1 + 3z)``), products formed on a spatial grid
-  of ``Ny > 4L`` points, which resolves them exactly (they hold modes up to 2L);
+* the costs of eq. perf1 and the amplitude of eq. ineq_const are Parseval sums of the
+  densities of :mod:`gaitsearch.weak.functionals` (the one definition of the functionals);
+* the time average of eq. second_order_aver is exact on the complex time amplitudes, and its
+  right-hand side (:func:`gaitsearch.weak.functionals.second_order_rhs`, in z) is formed from
+  the fields on a spatial grid of ``Ny > 4L`` points, which resolves its products exactly
+  (they hold modes up to 2L);
 * the periodic screened Poisson problem ``-W'' + lam W = R`` is diagonal too, and
-  ``P2 = -W'(1/2) = -sum_{m != 0} i q_m (-1)^m R_m / (q_m^2 + lam)`` (eq. perf_2).  The m = 0
-  mode only shifts W and never enters P2; at lam = 0 it is the solvability condition
-  (R_0 = 0, checked in the tests) and the gauge (mean of <w2> set to zero).
+  ``P2 = -W'(1/2) = sum_m G_m R_m`` (eq. perf_2) with G the Fourier coefficients of the seam
+  weight H of :func:`gaitsearch.weak.functionals.seam_weight` (:func:`seam_fourier`), applied
+  as node weights (:func:`seam_nodes`).  The m = 0 mode never enters P2; at lam = 0 it is the
+  solvability condition (R_0 = 0, checked in the tests) and the gauge (mean of <w2> zero).
 
 Arrays carry leading batch dimensions, so one call evaluates many controls of one basis.
 """
@@ -24,6 +25,8 @@ from __future__ import annotations
 
 import numpy as np
 import scipy.fft as sfft
+
+from gaitsearch.weak import functionals as F
 
 
 def fft_size(L: int) -> int:
@@ -71,41 +74,82 @@ def seam_sign(Ny):
     return np.where(ls % 2 == 0, 1.0, -1.0)
 
 
+def seam_fourier(Ny, lam):
+    """Fourier coefficients ``G_m = int H(y) e^{2 pi i m y} dy = -i q_m (-1)^m / (q_m^2 + lam)``
+    (``G_0 = 0``) of the seam weight H of :func:`gaitsearch.weak.functionals.seam_weight`, in
+    FFT order: ``P2 = sum_m G_m Rhat_m`` for ``R = sum_m Rhat_m e^{2 pi i m y}`` (eq. perf_2)."""
+    ls, q = wavenumbers(Ny)
+    nonzero = ls != 0
+    G = np.zeros(Ny, dtype=complex)
+    G[nonzero] = -1j * q[nonzero] * seam_sign(Ny)[nonzero] / (q[nonzero] ** 2 + lam)
+    return G
+
+
+def seam_nodes(Ny, lam):
+    """Weights g_j with ``P2 = sum_j g_j R(y_j)`` on the grid ``y_j = j/Ny`` for any R whose
+    modes lie below Ny/2 (as the products of eq. second_order_aver do when ``Ny > 4L``):
+    ``g = Re(fft(G))/Ny`` with G of :func:`seam_fourier`."""
+    return sfft.fft(seam_fourier(Ny, lam)).real / Ny
+
+
+def functionals_of(S, U, omega, lam, integrate=F.points):
+    """P2, C2_mech, C2_chem, amplitude from the exact first-order solution, with the
+    functionals of :mod:`gaitsearch.weak.functionals`.
+
+    ``integrate(weights)`` returns the bilinear ``pair`` integrated over the points with
+    ``weights`` (None: summed): :func:`gaitsearch.weak.functionals.points` gives values (shape (…)), 
+    :func:`gaitsearch.weak.functionals.gram` the matrices of the quadratic forms.  The spectral route
+    supplies only its discretisation: Fourier amplitudes for the costs (Parseval: the integral
+    of a product is the sum over modes), the fields on the grid ``y_j = j/Ny`` for the products
+    of eq. second_order_aver (exact for ``Ny > 4L``) and the seam weights of :func:`seam_nodes`.
+    Also returns ``V`` (…, K), the amplitudes of V1(t), and ``W`` (…, K, Ny) those of w1.
+    """
+    Ny = S.shape[-1]
+    _, q = wavenumbers(Ny)
+    iq = 1j * q
+    Z, lamZ, W = first_order(S, U, omega, lam)
+    parseval = integrate(None)
+    out = dict(C2_mech=F.mech_cost_density(iq * W, iq * S, parseval),
+               C2_chem=F.chem_cost_density(lamZ, U, parseval),
+               amplitude=F.amplitude_density(iq * S, U, parseval))
+    # V1(t) = -d_y w1 at the seam y = 1/2, where e^{i q/2} = (-1)^l
+    V = -np.sum(iq * seam_sign(Ny) * W, axis=-1)
+    grid = _on_grid(W, Z, lamZ, U, lam, V)
+    out["P2"] = F.second_order_rhs(*grid, pair=integrate(seam_nodes(Ny, lam)))
+    out["V"], out["W"] = V, W
+    return out
+
+
+def _on_grid(W, Z, lamZ, U, lam, V):
+    """The arguments of :func:`gaitsearch.weak.functionals.second_order_rhs` on the grid
+    ``y_j = j/Ny`` (any origin works for products), from Fourier amplitudes."""
+    Ny = W.shape[-1]
+    iq = 1j * wavenumbers(Ny)[1]
+    synth = lambda A: sfft.ifft(A, axis=-1) * Ny  # noqa: E731
+    Ug = synth(U)
+    return (synth(iq * W), V[..., None], synth(iq * Z), synth(iq * U), synth(lamZ), lam * Ug,
+            synth(Z), Ug)
+
+
 def evaluate_spectra(S, U, omega, lam):
     """All functionals for amplitudes S, U of shape (…, K, Ny) with ``Ny > 4L``.
 
     Returns a dict of arrays of shape (…): P2, C2_mech, C2_chem, amplitude, and the
-    intermediate amplitudes ``V`` (…, K) of V1(t), ``W`` of w1 and ``Rhat`` of the right-hand
-    side of eq. second_order_aver (FFT order, ``R(y) = sum Rhat_m e^{2 pi i m y}``).
+    intermediate amplitudes ``V`` (…, K) of V1(t) and ``W`` of w1, and ``Ny``.
     """
+    out = functionals_of(S, U, omega, lam)
+    out["Ny"] = S.shape[-1]
+    return out
+
+
+def second_order_rhs(S, U, omega, lam):
+    """Fourier coefficients (FFT order) of the right-hand side R of eq. second_order_aver:
+    ``R(y) = sum_m Rhat_m e^{2 pi i m y}``."""
     Ny = S.shape[-1]
-    ls, q = wavenumbers(Ny)
-    q2 = q**2
-    sgn = seam_sign(Ny)
     Z, lamZ, W = first_order(S, U, omega, lam)
-    # eq. perf1 and eq. ineq_const by Parseval: <mean(a b)> = sum Re(A conj B) / 2
-    C2_mech = 0.5 * np.sum(q2 * (W * S.conj()).real, axis=(-2, -1))
-    C2_chem = -0.5 * np.sum((lamZ * U.conj()).real, axis=(-2, -1))
-    amplitude = 0.5 * np.sum(q2 * np.abs(S) ** 2 + np.abs(U) ** 2, axis=(-2, -1))
-    # V1(t) = -d_y w1 at the seam y = 1/2, where e^{i q/2} = (-1)^l
-    V = -np.sum(1j * q * sgn * W, axis=-1)
-    # fields on the grid y_j = j/Ny (any origin works for products)
-    iq = 1j * q
-    synth = lambda A: sfft.ifft(A, axis=-1) * Ny  # noqa: E731
-    a = synth(iq * W) + V[..., None]          # d_y w1 + V1
-    b = synth(iq * (Z + U))                   # d_y w1 - d_y s1 = d_y (z + u1)
-    R = 0.5 * np.sum((a * b.conj()).real, axis=-2)
-    if lam != 0:
-        c_lam = synth(lamZ + lam * U)         # lam (z + u1) = lam (w1 - s1)
-        d = synth(U + 3 * Z)                  # u1 + 3 z
-        R = R + 0.25 * np.sum((c_lam * d.conj()).real, axis=-2)
-    Rhat = sfft.fft(R, axis=-1) / Ny
-    nonzero = ls != 0
-    G = np.zeros(Ny, dtype=complex)
-    G[nonzero] = -1j * q[nonzero] * sgn[nonzero] / (q2[nonzero] + lam)
-    P2 = np.sum(G * Rhat, axis=-1).real
-    return dict(P2=P2, C2_mech=C2_mech, C2_chem=C2_chem, amplitude=amplitude, V=V, W=W,
-                Rhat=Rhat, Ny=Ny)
+    V = -np.sum(1j * wavenumbers(Ny)[1] * seam_sign(Ny) * W, axis=-1)
+    R = F.second_order_rhs(*_on_grid(W, Z, lamZ, U, lam, V))
+    return sfft.fft(R, axis=-1) / Ny
 
 
 def spectra_of(ctrl, Ny=None):
