@@ -31,14 +31,26 @@ def test_feasible_map_lands_on_the_constraint_set(lam, L, K, fields):
     np.testing.assert_allclose(Y[ok], plain[ok], rtol=1e-12, atol=1e-15)
 
 
-def test_flow_raises_the_ratio_monotonically():
+def test_feasible_map_follows_the_generalised_eigen_flow():
+    """FeasibleMap's output for an infeasible direction x is the flow
+    x(tau) = V diag(exp(tau mu)) V^{-1} x (module docstring) at the smallest tau that meets the
+    amplitude bound, rescaled: in the generalised-eigen coordinates a = V'A x the output is
+    s exp(tau mu) a (log-ratios linear in mu, slope tau >= 0), it lies on the cost sphere and on
+    the amplitude bound, and a tighter bound needs a longer flow."""
     forms = quadratic_forms(gs.Basis(L=2, K=1), 0.05)
-    fmap = FeasibleMap(forms.C, forms.A)
-    a = np.random.default_rng(1).standard_normal(fmap.mu.size)
-    taus = np.linspace(0, 5, 30)
-    rho = [np.sum(fmap.mu * (a * np.exp(t * fmap.mu))**2) / np.sum((a * np.exp(t * fmap.mu))**2)
-           for t in taus]
-    assert np.all(np.diff(rho) >= -1e-15)
+    x = np.random.default_rng(1).standard_normal(forms.size)
+    rho_x = float(x @ forms.C @ x / (x @ forms.A @ x))
+    taus = []
+    for m in (0.5 / rho_x * 0.9, 0.5 / rho_x * 0.6, 0.5 / rho_x * 0.3):   # all infeasible
+        fmap = FeasibleMap(forms.C, forms.A, cost=0.5, amplitude=m)
+        y = fmap(x)[0]
+        assert y @ forms.C @ y == pytest.approx(0.5, rel=1e-12)
+        assert y @ forms.A @ y == pytest.approx(m, rel=1e-9)             # on the bound
+        a, b = fmap.VtA @ x, fmap.VtA @ y
+        slope, icpt = np.polyfit(fmap.mu, np.log(b / a), 1)
+        assert np.allclose(np.log(b / a), slope * fmap.mu + icpt, rtol=0, atol=1e-8)
+        taus.append(slope)
+    assert 0 < taus[0] < taus[1] < taus[2]
 
 
 @pytest.mark.parametrize("lam", [0.0, 0.1])

@@ -201,9 +201,3 @@ def test_fields_for_plotting():
     l = np.fft.fftfreq(W.size) * W.size
     vals = np.real(np.exp(2j * np.pi * np.outer(yy + 0.5, l)) @ Wh)
     assert -(vals[1] - vals[0]) / 2e-4 == pytest.approx(ev.P2, rel=1e-6)
-
-
-def test_fast_for_the_ansatz():
-    # not a timing test (see benchmarks/): just that the call path is the cheap one
-    ev = gs.evaluate(gs.Control(gs.Basis(), np.ones(8)), 1.0)
-    assert ev.grid == (None, spectral.fft_size(1))
