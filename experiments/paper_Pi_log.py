@@ -16,7 +16,7 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 import gaitsearch as gs  # noqa: E402
-from gaitsearch import paperfigs as pf  # noqa: E402
+from gaitsearch.optimization import scans as pf  # noqa: E402
 from gaitsearch.provenance import stamp  # noqa: E402
 
 OUT = Path(__file__).resolve().parents[1] / "data"

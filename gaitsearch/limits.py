@@ -6,9 +6,9 @@
 * lambda -> infinity (section VI, eq. protocols_inf_lambda, times sqrt(2) per PAPER-NOTES item 2):
   a standing wave with amplitude 1, C2 -> 1/2 and
   ``P2 -> 1/(1/pi + 12 pi - 4 sqrt(1 + 8 pi^2))`` = 0.444447, approached from below.
-* theta (section VIII, PAPER-NOTES item 10): for the 2x2 block S of s1 coefficients of one
-  (k, l) (rows time cos/sin, columns space cos/sin), ``theta = 1 - sigma_max(S)/|S|_F``:
-  1 - 1/sqrt(2) for a pure travelling wave, 0 for a standing wave.
+* theta (section VIII): the travelling/standing order parameter, defined in
+  :mod:`gaitsearch.controls.waves` (``block``, ``theta_of_block``, ``theta`` are re-exported
+  here); ``THETA_TRAVELLING = 1 - 1/sqrt(2)`` is its value for a pure travelling wave.
 """
 from __future__ import annotations
 
@@ -18,10 +18,11 @@ import numpy as np
 
 from gaitsearch.controls.basis import OMEGA_PAPER, Basis
 from gaitsearch.controls.control import Control
+from gaitsearch.controls.waves import (  # noqa: F401  (re-exported)
+    THETA_TRAVELLING, block, theta, theta_of_block)
 
 P2_slow_turnover = 1.0 / (4.0 * math.pi)
 P2_fast_turnover = 1.0 / (1.0 / math.pi + 12.0 * math.pi - 4.0 * math.sqrt(1.0 + 8.0 * math.pi**2))
-THETA_TRAVELLING = 1.0 - 1.0 / math.sqrt(2.0)
 
 
 def travelling_wave(basis: Basis | None = None, phase: float = 0.0) -> Control:
@@ -54,26 +55,3 @@ def standing_wave(basis: Basis | None = None) -> Control:
     for field, A in (("s", A_s), ("u", A_u)):
         rows += [(field, 1, "sin", 1, "cos", c * A), (field, 1, "sin", 1, "sin", -c * A)]
     return Control.from_modes(rows, OMEGA_PAPER).in_basis(basis)
-
-
-def block(ctrl: Control, k: int = 1, l: int = 1, field: str = "s") -> np.ndarray:
-    """2x2 coefficient block of one (k, l): rows time (cos, sin), columns space (cos, sin)."""
-    b = ctrl.basis
-    return np.array([[ctrl.coeffs[b.index(field, k, tm, l, sp)] for sp in ("cos", "sin")]
-                     for tm in ("cos", "sin")])
-
-
-def theta_of_block(S) -> float:
-    """``1 - sigma_max(S)/|S|_F`` for a 2x2 block; ValueError for a zero block (no wave)."""
-    S = np.asarray(S, dtype=float)
-    if S.shape != (2, 2) or not np.all(np.isfinite(S)):
-        raise ValueError(f"theta needs a finite 2x2 block, got {S!r}")
-    norm = np.linalg.norm(S)
-    if norm == 0:
-        raise ValueError("theta is undefined for a zero block: there is no wave to classify")
-    return float(1.0 - np.linalg.svd(S, compute_uv=False)[0] / norm)
-
-
-def theta(ctrl: Control, k: int = 1, l: int = 1, field: str = "s") -> float:
-    """The order parameter of section VIII from the (k, l) block of s1 (or of u1)."""
-    return theta_of_block(block(ctrl, k, l, field))

@@ -21,8 +21,10 @@ import scipy.optimize as so
 
 import gaitsearch as gs
 from gaitsearch.weak.forms import quadratic_forms
-from gaitsearch.optimization.certified import (FEASIBILITY_TOL, Gait, Infeasible, canonical_phase,
-                                 optimize, optimize_local, solve_qcqp)
+from gaitsearch.controls.symmetry import canonical_phase
+from gaitsearch.optimization.certified import Gait, optimize
+from gaitsearch.optimization.local import optimize_local
+from gaitsearch.optimization.qcqp import FEASIBILITY_TOL, Infeasible, solve_qcqp
 
 P2_0 = 1 / (4 * math.pi)
 ANSATZ = gs.Basis()

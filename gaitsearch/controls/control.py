@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from gaitsearch.controls import symmetry
 from gaitsearch.controls.basis import FIELDS, TRIG, Basis
 
 FORMAT = "gaitsearch-modes"
@@ -206,21 +207,13 @@ class Control:
         return Control(self.basis, a * self.coeffs)
 
     def time_shifted(self, tau):
-        """The control ``(s1, u1)(y, t + tau)``: same cost and performance (time invariance)."""
-        f, k, tm, l, sp = self.basis.index_arrays
-        x = self.coeffs
-        phase = self.omega * k * tau
-        partner = self.basis.time_partner
-        cos_part = np.where(tm == 0, x, x[partner])
-        sin_part = np.where(tm == 0, x[partner], x)
-        new_cos = cos_part * np.cos(phase) + sin_part * np.sin(phase)
-        new_sin = sin_part * np.cos(phase) - cos_part * np.sin(phase)
-        return Control(self.basis, np.where(tm == 0, new_cos, new_sin))
+        """The control ``(s1, u1)(y, t + tau)``: same cost and performance (time invariance,
+        :mod:`gaitsearch.controls.symmetry`)."""
+        return Control(self.basis, symmetry.time_shift(self.basis, self.coeffs, tau))
 
     def reflected(self):
         """The mirror control ``(s1, u1)(-y, t)``: it moves the other way (P2 -> -P2)."""
-        sp = self.basis.index_arrays[4]
-        return Control(self.basis, np.where(sp == 1, -self.coeffs, self.coeffs))
+        return Control(self.basis, symmetry.reflect(self.basis, self.coeffs))
 
     def in_basis(self, basis: Basis):
         """The same control written in a larger ``basis`` (ValueError if it does not fit)."""

@@ -8,7 +8,7 @@ Each (k, l >= 1) component of a field is a sum of two travelling waves,
 
 with Omega = k omega, q = 2 pi l and A+- the amplitudes of :attr:`Basis.synthesis`.
 
-* **theta** (section VIII, PAPER-NOTES item 10): per block, ``1 - sigma_max(S)/|S|_F`` for the
+* **theta** (section VIII, PAPER-NOTES item 10; :func:`theta`, :func:`theta_of_block`): per block, ``1 - sigma_max(S)/|S|_F`` for the
   2x2 coefficient block S (rows time cos/sin, columns space cos/sin).  The singular values of S
   are ``|A+| + |A-|`` and ``||A+| - |A-||``, so ``theta = 1 - (|A+| + |A-|)/sqrt(2 (|A+|^2 +
   |A-|^2))``: 1 - 1/sqrt(2) for a pure travelling wave, 0 for a standing one.
@@ -22,9 +22,37 @@ For a gait, both are energy-weighted over blocks, the weight of a block being it
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from gaitsearch.controls.control import Control
+
+THETA_TRAVELLING = 1.0 - 1.0 / math.sqrt(2.0)
+"""theta of a pure travelling wave (a standing wave has 0)."""
+
+
+def block(ctrl: Control, k: int = 1, l: int = 1, field: str = "s") -> np.ndarray:
+    """2x2 coefficient block of one (k, l): rows time (cos, sin), columns space (cos, sin)."""
+    b = ctrl.basis
+    return np.array([[ctrl.coeffs[b.index(field, k, tm, l, sp)] for sp in ("cos", "sin")]
+                     for tm in ("cos", "sin")])
+
+
+def theta_of_block(S) -> float:
+    """``1 - sigma_max(S)/|S|_F`` for a 2x2 block; ValueError for a zero block (no wave)."""
+    S = np.asarray(S, dtype=float)
+    if S.shape != (2, 2) or not np.all(np.isfinite(S)):
+        raise ValueError(f"theta needs a finite 2x2 block, got {S!r}")
+    norm = np.linalg.norm(S)
+    if norm == 0:
+        raise ValueError("theta is undefined for a zero block: there is no wave to classify")
+    return float(1.0 - np.linalg.svd(S, compute_uv=False)[0] / norm)
+
+
+def theta(ctrl: Control, k: int = 1, l: int = 1, field: str = "s") -> float:
+    """The order parameter of section VIII from the (k, l) block of s1 (or of u1)."""
+    return theta_of_block(block(ctrl, k, l, field))
 
 
 def block_energies(ctrl: Control, field: str = "s"):

@@ -30,7 +30,7 @@ Strategies (``strategy=``):
   it is the strategy for a solver without forms;
 * ``"ascent"`` (the default, the best measured: ``experiments/study_convergence.py``): random
   restarts followed by Krylov-subspace ascent on the constraint set, using the gradients of the
-  quadratic forms (see :func:`_ascent`).
+  quadratic forms (see :func:`gaitsearch.search.strategies.ascent`).
 
 ``n_samples`` counts control evaluations.  Candidates are drawn in the calling process from
 ``numpy.random.SeedSequence(seed)``, and evaluated in chunks of fixed size, optionally through an
@@ -40,21 +40,25 @@ from __future__ import annotations
 
 import json
 import math
+from pathlib import Path
 from typing import Optional
 
 import numpy as np
 import pandas as pd
+from tqdm import tqdm
 
-from gaitsearch.weak import spectral
+from gaitsearch.checks import nonnegative_lam as check_lam
 from gaitsearch.controls import waves
 from gaitsearch.controls.basis import Basis
 from gaitsearch.controls.control import Control
-from gaitsearch.weak.evaluation import check_lam
+from gaitsearch.controls.symmetry import canonical_phase
+from gaitsearch.search.strategies import STRATEGIES, ascent, blind, cem, cem_sizes
 from gaitsearch.search.feasible import AMPLITUDE_TOL, FeasibleMap, Infeasible
 from gaitsearch.search.samplers import SAMPLERS, sample_coefficients
 from gaitsearch.threads import single_threaded_blas
+from gaitsearch.weak import fd, spectral
+from gaitsearch.weak.forms import quadratic_forms
 
-STRATEGIES = ("blind", "cem", "ascent")
 DEFAULT_STRATEGY = "ascent"
 PATHS = ("forms", "spectral", "fd")
 CHUNK = 2048
@@ -77,8 +81,6 @@ def _spectral_chunk(basis, lam, X):
 
 
 def _fd_chunk(basis, lam, fd_options, X):
-    from gaitsearch.weak import fd
-
     out = fd.evaluate_batch(basis, X, lam, **fd_options)
     return {k: np.asarray(out[k]) for k in ("P2", "C2_mech", "C2_chem", "amplitude")}
 
@@ -109,41 +111,6 @@ class _Evaluator:
 def _call(job):
     fn, args, X = job
     return fn(*args, X)
-
-
-# --- symmetry alignment (for the cross-entropy update) -------------------------------------
-class _Aligner:
-    """Aligns rows to a reference over the symmetry group (time shift x sign) of the problem.
-
-    A time shift tau rotates each (cos, sin) time pair of harmonic k by the angle k omega tau,
-    so ``<ref, R(tau) x> = Re sum_k c_k e^{i k omega tau}``; it is maximised (in |.|, the sign
-    being the other symmetry) on a fine grid of tau, which is enough for an alignment.
-    """
-
-    def __init__(self, basis: Basis, n_grid=None):
-        _, k, tm, _, _ = basis.index_arrays
-        self.K = basis.K
-        self.k = k
-        cos_idx = np.flatnonzero(tm == 0)
-        self.cos_idx, self.sin_idx = cos_idx, basis.time_partner[cos_idx]
-        n_grid = n_grid or 64 * basis.K
-        self.phis = 2 * np.pi * np.arange(n_grid) / n_grid        # omega * tau
-
-    def __call__(self, X, ref):
-        c, s = self.cos_idx, self.sin_idx
-        kk = self.k[c]
-        # complex pair z = cos + i sin per mode; shift by phi multiplies z by e^{-i k phi}
-        zx = X[:, c] + 1j * X[:, s]
-        zr = ref[c] + 1j * ref[s]
-        rot = np.exp(-1j * np.outer(kk, self.phis))               # (modes, grid)
-        corr = np.real((zx * zr.conj()) @ rot)                    # (n, grid)
-        best = np.argmax(np.abs(corr), axis=1)
-        sign = np.sign(corr[np.arange(len(X)), best])
-        sign[sign == 0] = 1.0
-        z = zx * rot[:, best].T * sign[:, None]
-        out = np.empty_like(X)
-        out[:, c], out[:, s] = z.real, z.imag
-        return out
 
 
 # --- the search -------------------------------------------------------------------------------
@@ -206,8 +173,6 @@ def random_search(basis: Basis, lam, n_samples: int = 10_000, seed: int = 0,
             raise ValueError(f"{name} must be positive and finite, got {v!r}")
     n_samples = int(n_samples)
 
-    from gaitsearch.weak.forms import quadratic_forms
-
     forms = quadratic_forms(basis, lam, solver=solver)
     fmap = FeasibleMap(forms.C, forms.A, cost, amplitude)   # raises Infeasible
     evaluate = _Evaluator(basis, lam, path, forms, fd_options, executor)
@@ -219,8 +184,8 @@ def random_search(basis: Basis, lam, n_samples: int = 10_000, seed: int = 0,
     acceptance = float(np.mean(fmap.feasible(on_sphere)))
     # blind rescaling is kept where enough samples are feasible; the CEM needs a full set of
     # feasible elites from every population, so it maps below its elite fraction too
-    threshold = max(MAP_THRESHOLD, _cem_sizes(basis.size, n_samples)[1] / _cem_sizes(
-        basis.size, n_samples)[0]) if strategy == "cem" else MAP_THRESHOLD
+    pop, n_elite = cem_sizes(basis.size, n_samples)
+    threshold = max(MAP_THRESHOLD, n_elite / pop) if strategy == "cem" else MAP_THRESHOLD
     use_map = acceptance < threshold
 
     def candidates(X):
@@ -229,19 +194,13 @@ def random_search(basis: Basis, lam, n_samples: int = 10_000, seed: int = 0,
     bar = _progress(n_samples, progress)
     pool = _Pool(n_keep=max(n_keep, 1), cost=cost, amplitude=amplitude)
     if strategy == "blind":
-        first = True
-        while evaluate.count < n_samples:
-            m = min(CHUNK * 4, n_samples - evaluate.count)
-            X = probe[:m] if first and m <= len(probe) else sample_coefficients(
-                basis, m, rng, sampler, smoothness, density)
-            first = False
-            X = candidates(X)
-            pool.add(X, evaluate(X))
-            bar.update(m)
+        blind(n_samples, evaluate, candidates, pool, probe, bar,
+              lambda m: sample_coefficients(basis, m, rng, sampler, smoothness, density),
+              chunk=CHUNK * 4)
     elif strategy == "cem":
-        _cem(basis, rng, n_samples, evaluate, candidates, pool, probe, bar)
+        cem(basis, rng, n_samples, evaluate, candidates, pool, probe, bar)
     else:
-        _ascent(forms, cost, amplitude, n_samples, evaluate, candidates, pool, probe, bar)
+        ascent(forms, cost, amplitude, n_samples, evaluate, candidates, pool, probe, bar)
     bar.close()
 
     table = pool.table(basis, lam, strategy, path)
@@ -255,123 +214,6 @@ def random_search(basis: Basis, lam, n_samples: int = 10_000, seed: int = 0,
             raise RuntimeError(f"the kept gaits disagree with the exact evaluator by {err:.3g} "
                                "x amplitude: the quadratic forms are inconsistent")
     return table
-
-
-def _cem(basis, rng, n_samples, evaluate, candidates, pool, probe, bar, smoothing=0.7):
-    """Cross-entropy method over directions (see the module docstring).
-
-    Population ``max(240, 20 n)`` (at most an eighth of the budget, but not below 240) and
-    ``max(3 n, pop/10)`` elites (at most half the population), so that the fitted covariance
-    has full rank: with fewer elites than dimensions it collapses onto a subspace and the
-    method stalls (measured: 2-3% gaps on the ansatz at lambda = 5 to 10 with 6 elites,
-    below 1e-4 with 24).
-    """
-    n = basis.size
-    pop, n_elite = _cem_sizes(n, n_samples)
-    align = _Aligner(basis)
-    mean = np.zeros(n)
-    cov_root = np.eye(n)
-    X0 = probe
-    while evaluate.count < n_samples:
-        m = min(pop, n_samples - evaluate.count)
-        if X0 is not None:
-            Z = X0[:m]
-            X0 = None
-        else:
-            Z = mean + rng.standard_normal((m, n)) @ cov_root.T
-        X = candidates(Z)
-        vals = evaluate(X)
-        X, vals = pool.add(X, vals)
-        bar.update(m)
-        if len(X) < n_elite:
-            continue
-        order = np.argsort(vals["P2"])[::-1][:n_elite]
-        elite = align(X[order], pool.best_x)
-        new_mean = elite.mean(axis=0)
-        dev = elite - new_mean
-        cov = dev.T @ dev / (len(elite) - 1)
-        scale = np.trace(cov) / n
-        cov += 1e-10 * max(scale, 1e-300) * np.eye(n)
-        mean = smoothing * new_mean + (1 - smoothing) * mean
-        prev = cov_root @ cov_root.T
-        cov = smoothing * cov + (1 - smoothing) * prev
-        w, V = np.linalg.eigh(cov)
-        cov_root = V * np.sqrt(np.clip(w, 0, None))
-
-
-def _ascent(forms, cost, amplitude, n_samples, evaluate, candidates, pool, probe, bar,
-            max_iter=200, rtol=1e-13, krylov=4):
-    """Random restarts followed by subspace ascent on the constraint set.
-
-    A tenth of the budget (at most 2048) goes to blind candidates on the feasible set.  From the
-    best of them, in turn, each iteration replaces x by the certified optimum of the problem
-    restricted to span{x, x - x_prev, d, M d, ..., M^(b-1) d}: d = A^-1 r with
-    r = (P - mu C - nu A) x the residual of the optimality condition (multipliers of the last
-    restricted solve) and M = A^-1 (P - mu C - nu A), a Krylov block of b = ``krylov``
-    directions (a small QCQP solved exactly by :func:`gaitsearch.optimization.certified.solve_qcqp`).  So P2
-    never decreases and every iterate is feasible: LOBPCG's idea applied to the two-constraint
-    problem.  Each iterate counts as one evaluation and is evaluated through the search's path;
-    each product with the forms (a gradient-sized computation) counts as one evaluation too.
-    A start ends when P2 stalls (two iterations without relative gain above ``rtol``).
-    """
-    from gaitsearch.optimization.certified import solve_qcqp
-
-    P, C, A = forms.P, forms.C, forms.A
-    A_cho = np.linalg.cholesky(A)                  # A = L L'
-    Lt_inv = np.linalg.inv(A_cho.T)                # small and fixed: one inversion, then matvecs
-    A_inv = Lt_inv @ Lt_inv.T
-    n0 = int(min(max(n_samples // 10, 1), 2048, len(probe)))
-    X = candidates(probe[:n0])
-    vals = evaluate(X)
-    X, vals = pool.add(X, vals)
-    bar.update(n0)
-    if not len(X):
-        return
-    starts = X[np.argsort(vals["P2"])[::-1]]
-    precondition = lambda v: A_inv @ v  # noqa: E731
-    for x in starts:
-        if evaluate.count >= n_samples:
-            break
-        prev = None
-        mu, nu = float(x @ P @ x) / cost, 0.0
-        best, stall = -np.inf, 0
-        for _ in range(max_iter):
-            if evaluate.count + krylov + 1 > n_samples:
-                break
-            L = lambda v: P @ v - mu * (C @ v) - nu * (A @ v)  # noqa: E731
-            d = precondition(L(x))
-            vecs = [x, d] + ([x - prev] if prev is not None else [])
-            for _ in range(krylov - 1):
-                d = precondition(L(d))
-                d /= max(np.abs(d).max(), 1e-300)
-                vecs.append(d)
-            evaluate.count += krylov                  # the products with the forms
-            bar.update(krylov)
-            Q = _a_orthonormal(np.array(vecs).T, A_cho, Lt_inv)
-            sol = solve_qcqp(Q.T @ P @ Q, Q.T @ C @ Q, Q.T @ A @ Q, cost, amplitude)
-            prev, x = x, Q @ sol.x
-            mu, nu = sol.mu, sol.nu
-            pool.add(x[None, :], evaluate(x[None, :]))
-            bar.update(1)
-            value = float(x @ P @ x)     # the stall test uses the forms: solver noise would stop it
-            stall = stall + 1 if value <= best + rtol * max(abs(best), 1e-300) else 0
-            best = max(best, value)
-            if stall >= 2:
-                break
-
-
-def _a_orthonormal(V, A_cho, Lt_inv):
-    """Columns of V orthonormalised in the A inner product; near-dependent ones dropped."""
-    W = A_cho.T @ V                       # A = L L', so <u, v>_A = (L'u).(L'v)
-    Qw, R = np.linalg.qr(W)
-    keep = np.abs(np.diag(R)) > 1e-12 * np.abs(np.diag(R)).max()
-    return Lt_inv @ Qw[:, keep]
-
-
-def _cem_sizes(n, n_samples):
-    """(population, elites) of the cross-entropy method for n coefficients."""
-    pop = int(max(240, min(20 * n, n_samples // 8)))
-    return pop, int(min(max(3 * n, pop // 10), pop // 2))
 
 
 class _Pool:
@@ -410,7 +252,7 @@ class _Pool:
         if self.X is None:
             return pd.DataFrame(rows)
         for x, i in zip(self.X, range(len(self.X))):
-            ctrl = canonical(Control(basis, x))
+            ctrl = canonical_phase(Control(basis, x))
             v = {k: float(self.vals[k][i]) for k in self.vals}
             rows.append(dict(
                 lam=lam, basis=basis.describe(), extension=basis.extension, strategy=strategy,
@@ -424,7 +266,6 @@ def wave_measures(ctrl: Control) -> dict:
     """theta of the dominant s1 block, energy-weighted theta, travelling fractions of s1, u1.
 
     A measure of a field the gait does not use (zero s1 or u1) is reported as NaN."""
-    from gaitsearch.limits import theta
 
     def guarded(fn, *args):
         try:
@@ -434,19 +275,12 @@ def wave_measures(ctrl: Control) -> dict:
 
     def dominant_theta():
         k, l = waves.dominant_block(ctrl, "s")
-        return theta(ctrl, k, l)
+        return waves.theta(ctrl, k, l)
 
     return dict(theta=guarded(dominant_theta),
                 theta_weighted=guarded(waves.theta_weighted, ctrl, "s"),
                 travelling_s=guarded(waves.travelling_fraction, ctrl, "s"),
                 travelling_u=guarded(waves.travelling_fraction, ctrl, "u"))
-
-
-def canonical(ctrl: Control) -> Control:
-    """The control in canonical phase (:func:`gaitsearch.optimization.certified.canonical_phase`)."""
-    from gaitsearch.optimization.certified import canonical_phase
-
-    return canonical_phase(ctrl)
 
 
 def _recheck(basis, lam, table, path, solver, fd_options):
@@ -469,8 +303,6 @@ def gaits(table: pd.DataFrame, basis: Basis):
 
 def save_gaits(table: pd.DataFrame, basis: Basis, directory, prefix="gait"):
     """Write each gait as a JSON mode table (``Control.save``) that ``Control.load`` reads."""
-    from pathlib import Path
-
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
     return [c.save(directory / f"{prefix}_{i:03d}.json") for i, c in enumerate(gaits(table, basis))]
@@ -487,8 +319,6 @@ class _NoBar:
 def _progress(total, enabled):
     if not enabled:
         return _NoBar()
-    from tqdm import tqdm
-
     return tqdm(total=total, unit="eval", desc="random_search")
 
 

@@ -24,11 +24,11 @@ from __future__ import annotations
 import numpy as np
 import scipy.linalg as sla
 
+from gaitsearch.optimization.qcqp import Infeasible
+
+__all__ = ["FeasibleMap", "Infeasible", "AMPLITUDE_TOL"]
+
 AMPLITUDE_TOL = 1e-10
-
-
-class Infeasible(ValueError):
-    """No control of the basis has the requested cost within the amplitude bound."""
 
 
 class FeasibleMap:

@@ -1,4 +1,5 @@
-"""Random multimode space-time controls: coefficient samplers over a :class:`Basis`.
+"""Every random draw of the package: coefficient samplers over a :class:`Basis` (the search),
+the cross-entropy population and the local optimiser's starts.
 
 * ``"gaussian"``: isotropic standard normal coefficients;
 * ``"smooth"``: normal coefficients with standard deviation ``(k * max(l, 1))**-p``, p the
@@ -38,3 +39,18 @@ def sample_coefficients(basis: Basis, n: int, rng: np.random.Generator, sampler=
         keep[none, rng.integers(0, ids.size, none.sum())] = True
         X *= keep[:, inverse]
     return X
+
+
+def local_starts(Rinv, n_starts: int, seed: int):
+    """Start directions of :func:`gaitsearch.optimization.local.optimize_local`: Gaussian in
+    the coordinates where the amplitude form is the identity (``Rinv`` = R^{-1}, A = R'R), so
+    uniform on the amplitude ellipsoid after normalisation.  Start i draws from
+    ``SeedSequence(seed).spawn(n_starts)[i]``, so it does not depend on how many precede it."""
+    return [Rinv @ np.random.default_rng(ss).standard_normal(Rinv.shape[0])
+            for ss in np.random.SeedSequence(seed).spawn(n_starts)]
+
+
+def correlated_gaussian(rng: np.random.Generator, mean, cov_root, m: int) -> np.ndarray:
+    """``m`` rows ``mean + cov_root z``, z standard normal: the cross-entropy population of
+    :mod:`gaitsearch.search.strategies`."""
+    return mean + rng.standard_normal((m, mean.size)) @ cov_root.T

@@ -2,73 +2,18 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
-from typing import Any, Callable, Optional
 
 import numpy as np
 
-from gaitsearch.weak import spectral
 from gaitsearch.checks import nonnegative_lam
 from gaitsearch.controls.control import Control, grid
+from gaitsearch.weak import spectral
+from gaitsearch.weak.fd import evaluate_fd
+from gaitsearch.weak.result import Evaluation
 
+__all__ = ["Evaluation", "evaluate", "scale_to_cost", "evaluate_spectral"]
 
-check_lam = nonnegative_lam   # the name other modules import
-
-
-@dataclass(frozen=True)
-class Evaluation:
-    """Weak-actuation functionals of one control at one lambda.
-
-    Attributes
-    ----------
-    P2 : float
-        Mean velocity at second order, ``-d_y <w2>`` at the seam (eq. perf_2).
-    C2_mech, C2_chem : float
-        ``<mean(d_y w1 d_y s1)>`` and ``lam <mean(u1 (s1 + u1 - w1))>`` (eq. perf1).
-    amplitude : float
-        ``<mean(f1**2 + u1**2)>`` (eq. ineq_const), f1 = -d_y s1.
-    lam : float
-    method : str
-    grid : tuple or None
-        (Nt, Ny) of the finite-difference grid, or ``(None, Ny)`` for the spectral solver.
-    error_estimate : float
-        Bound on the absolute error of P2, C2_mech, C2_chem divided by the amplitude
-        (0 for the exact spectral solver, round-off aside).
-    """
-
-    P2: float
-    C2_mech: float
-    C2_chem: float
-    amplitude: float
-    lam: float
-    method: str
-    grid: tuple
-    error_estimate: float = 0.0
-    control: Optional[Control] = field(default=None, repr=False, compare=False)
-    _fields: Optional[Callable[..., Any]] = field(default=None, repr=False, compare=False)
-
-    @property
-    def C2(self) -> float:
-        """Total cost C2 = C2_mech + C2_chem (eq. perf1)."""
-        return self.C2_mech + self.C2_chem
-
-    def V1(self, Nt=128):
-        """``(t, V1)``: first-order edge velocity over one period (eq. first_order_bc)."""
-        return self._fields("V1", Nt=Nt)
-
-    def w1(self, Nt=64, Ny=64):
-        """``(t, y, w1)``: the first-order field on a grid, shape (Nt, Ny)."""
-        return self._fields("w1", Nt=Nt, Ny=Ny)
-
-    def w2_mean(self, Ny=128):
-        """``(y, <w2>)``: the time-averaged second-order field (eq. second_order_aver); at
-        lam = 0 its spatial mean is set to zero (it is not determined there)."""
-        return self._fields("w2", Ny=Ny)
-
-    def as_dict(self) -> dict:
-        return dict(P2=self.P2, C2=self.C2, C2_mech=self.C2_mech, C2_chem=self.C2_chem,
-                    amplitude=self.amplitude, lam=self.lam, method=self.method,
-                    error_estimate=self.error_estimate)
+check_lam = nonnegative_lam   # kept for gaitsearch.sweep and gaitsearch.full_model
 
 
 def evaluate(ctrl: Control, lam, method: str = "spectral", **options) -> Evaluation:
@@ -98,10 +43,6 @@ def evaluate(ctrl: Control, lam, method: str = "spectral", **options) -> Evaluat
             raise TypeError(f"method='spectral' takes no options, got {sorted(options)}")
         return evaluate_spectral(ctrl, lam)
     if method == "fd":
-        try:
-            from gaitsearch.weak.fd import evaluate_fd
-        except ImportError:  # pragma: no cover - until the FD solver lands
-            raise NotImplementedError("method='fd' is not available in this version") from None
         return evaluate_fd(ctrl, lam, **options)
     raise ValueError(f"method must be 'spectral' or 'fd', got {method!r}")
 

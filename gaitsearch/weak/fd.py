@@ -90,7 +90,8 @@ from gaitsearch.weak import functionals as F
 from gaitsearch.controls.basis import Basis
 from gaitsearch.controls.control import Control, grid as std_grid
 from gaitsearch.checks import integer, positive_number
-from gaitsearch.weak.evaluation import Evaluation, check_lam
+from gaitsearch.checks import nonnegative_lam as check_lam
+from gaitsearch.weak.result import Evaluation
 
 __all__ = ["evaluate_fd", "evaluate_sampled", "evaluate_functions", "evaluate_batch",
            "functionals_of", "seam_weights", "warped_frequencies", "DEFAULT_TOL", "MAX_POINTS"]

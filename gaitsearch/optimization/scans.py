@@ -1,7 +1,8 @@
-"""Tables and figures of the paper's section VIII from certified optima.
+"""Scans of the certified optimum over lambda: the tables behind the paper's section VIII.
 
-The experiment scripts ``experiments/paper_*.py`` call these functions; each writes a CSV table
-to ``data/`` (with provenance, :func:`gaitsearch.provenance.stamp`) and a PNG next to it.
+The experiment scripts ``experiments/paper_*.py`` call these functions and write the tables and
+figures themselves (``data/``, with provenance).  (This module was ``gaitsearch.paperfigs``;
+it draws no figures, hence the name.)
 
 * :func:`optimal_table` -- the certified optimum (:func:`gaitsearch.optimization.certified.optimize`) on a
   lambda grid, one row per lambda, infeasible problems kept as rows with ``feasible = False``;
@@ -21,7 +22,8 @@ import scipy.optimize as so
 
 from gaitsearch.controls.basis import Basis
 from gaitsearch.weak.forms import quadratic_forms
-from gaitsearch.optimization.certified import Infeasible, optimize
+from gaitsearch.optimization.certified import optimize
+from gaitsearch.optimization.qcqp import Infeasible
 
 __all__ = ["lam_grid", "coefficient_names", "optimal_table", "log_crossing", "log_minimum",
            "max_cost", "feasibility_threshold", "PAPER_GRID"]
