@@ -178,3 +178,21 @@ def test_zero_controls_are_refused_where_normalised():
         gs.weak.evaluation.scale_to_cost(chem, 0.0)
     c = gs.weak.evaluation.scale_to_cost(gs.Control(gs.Basis(), np.arange(8.0)), 3.0)
     assert gs.evaluate(c, 3.0).C2 == pytest.approx(0.5, rel=1e-14)
+
+
+def test_symmetry_align_undoes_a_time_shift_and_sign():
+    # align() searches a grid of 64 K shifts: a shift on the grid is undone exactly
+    from gaitsearch.controls import symmetry
+
+    basis = gs.Basis(L=2, K=2)
+    x = np.random.default_rng(5).standard_normal(basis.size)
+    n_grid = 64 * basis.K
+    tau = 7 * basis.period / n_grid
+    moved = -symmetry.time_shift(basis, x, tau)
+    back = symmetry.align(basis, moved[None, :], x, n_grid=n_grid)[0]
+    np.testing.assert_allclose(back, x, rtol=0, atol=1e-12)
+    # time shifts preserve every functional; the reflection flips P2
+    ev, es = gs.evaluate(gs.Control(basis, x), 3.0), gs.evaluate(gs.Control(basis, moved), 3.0)
+    assert es.P2 == pytest.approx(ev.P2, rel=1e-12) and es.C2 == pytest.approx(ev.C2, rel=1e-12)
+    er = gs.evaluate(gs.Control(basis, symmetry.reflect(basis, x)), 3.0)
+    assert er.P2 == pytest.approx(-ev.P2, rel=1e-12)

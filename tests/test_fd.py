@@ -46,6 +46,20 @@ def observed_orders(errors):
     return np.log2(e[:-1] / e[1:])
 
 
+def assert_second_order(errs, label, lam, exact=()):
+    """Every column of errs (one per output, rows on grids refined by 2) of order 2: the last
+    observed orders within 0.05 of 2 (the next term of the even expansion moves them by well
+    under that at these resolutions).  Outputs in ``exact`` (or C2_chem at lam = 0, which
+    vanishes identically) must have no error at all, to round-off."""
+    for i, name in enumerate(NAMES[:errs.shape[1]]):
+        if name in exact or (name == "C2_chem" and lam == 0):
+            assert np.all(np.abs(errs[:, i]) <= 1e-13), name
+            continue
+        p = observed_orders(errs[:, i])
+        print(f"order in {label}, lam={lam:g}, {name}: {np.round(p, 3)}")
+        assert np.all(np.abs(p[1:] - 2) < 0.05), (name, p)
+
+
 # --------------------------------------------------------------------------------------------
 # orders
 # --------------------------------------------------------------------------------------------
@@ -58,15 +72,7 @@ def test_second_order_in_h(lam):
     Nys = [64, 128, 256, 512]
     errs = np.array([values(fd.evaluate_fd(ctrl, lam, grid=(2**20, Ny), estimate=False))
                      - values(ref) for Ny in Nys])
-    for i, name in enumerate(NAMES):
-        if name == "C2_chem" and lam == 0:
-            assert np.all(errs[:, i] == 0)      # lam <u1 z> vanishes identically at lam = 0
-            continue
-        p = observed_orders(errs[:, i])
-        print(f"order in h, lam={lam:g}, {name}: {np.round(p, 3)}")
-        # second order: the expansion is in h^2, so the ratios tend to 4 (order 2); the next
-        # term (h^4) moves the last measured order by well under 0.05 at these resolutions
-        assert np.all(np.abs(p[1:] - 2) < 0.05), (name, p)
+    assert_second_order(errs, "h", lam)
 
 
 @pytest.mark.parametrize("lam", [0.0, 37.0, 1e4])
@@ -80,15 +86,9 @@ def test_second_order_in_dt(lam):
     Nts = [16, 32, 64, 128]
     errs = np.array([values(fd.evaluate_fd(ctrl, lam, grid=(Nt, Ny), estimate=False)) - fine
                      for Nt in Nts])
-    for i, name in enumerate(NAMES):
-        if name == "amplitude" or (name == "C2_chem" and lam == 0):
-            # the amplitude does not depend on dt: the samples' temporal DFT is exact for Nt > 2K
-            assert np.all(np.abs(errs[:, i]) <= 1e-13)
-            continue
-        p = observed_orders(errs[:, i])
-        print(f"order in dt, lam={lam:g}, {name}: {np.round(p, 3)}")
-        # expansion in (omega dt)^2: the last orders are within 0.05 of 2 (next term ~ dt^4)
-        assert np.all(np.abs(p[1:] - 2) < 0.05), (name, p)
+    # the amplitude does not depend on dt: the samples' temporal DFT is exact for Nt > 2K;
+    # the others expand in (omega dt)^2
+    assert_second_order(errs, "dt", lam, exact=("amplitude",))
 
 
 def test_second_order_sampled_path_joint():
@@ -103,11 +103,7 @@ def test_second_order_sampled_path_joint():
         s, u = ctrl.sample(N, N)
         errs.append(values(fd.evaluate_sampled(s, u, ctrl.omega, lam, estimate=False))
                     - values(ref))
-    errs = np.array(errs)
-    for i, name in enumerate(NAMES[:3]):
-        p = observed_orders(errs[:, i])
-        print(f"joint order (N, N), {name}: {np.round(p, 3)}")
-        assert np.all(np.abs(p[1:] - 2) < 0.05), (name, p)
+    assert_second_order(np.array(errs)[:, :3], "(N, N)", lam)
 
 
 @pytest.mark.parametrize("lam", [0.0, 37.0, 1e12])

@@ -23,6 +23,13 @@ First order (eq. first_order, with eq. first_order_bc)
     frequency of an even Nt the rule gives ``w1 = s1`` (z = -u1), the limit ``Om -> infinity``.
     Errors are ``O(dt^2 + h^2)`` with expansions in even powers of dt and h.
 
+Functionals
+    The combinations of first-order fields are those of :mod:`gaitsearch.weak.functionals` (the
+    one definition), evaluated by the kernels through their compiled twins and by
+    :func:`functionals_of` in numpy; this solver supplies the discretisation: the forward
+    difference D for d_y at the half points, the staggering of R below, grid means, and the
+    discrete seam weight :func:`seam_weights` of eq. perf_2.
+
 Cost and amplitude (eqs. perf1, ineq_const)
     ``C2_mech = <mean(D w1 D s1)>`` with the forward difference D at the half points (the form
     that sums by parts to the 3-point Laplacian), ``C2_chem = -lam <mean(u1 z)>``,

@@ -21,12 +21,14 @@ C2 -> <(d_y (s1 + u1))^2>).  Nothing here inverts it.
 
 Solvers
 -------
-``solver="spectral"`` (default) uses the exact Fourier solution of :mod:`gaitsearch.spectral`:
-the forms agree with :func:`gaitsearch.evaluate` to round-off.  ``solver="fd"`` assembles the
-forms of the finite-difference discretisation of :mod:`gaitsearch.fd` the same way (n first-order
-solves by the FD kernel, bilinear products of its discrete expressions, see :func:`fd_forms`):
-on one grid they agree with :func:`gaitsearch.weak.fd.evaluate_batch` on that grid to round-off; by
-default two grids are combined by Richardson extrapolation.
+Both solvers evaluate the one definition of the functionals (:mod:`gaitsearch.weak.functionals`)
+with a Gram ``pair`` (:func:`gaitsearch.weak.functionals.gram`) in place of the pointwise one, so
+each density becomes the matrix of its quadratic form.  ``solver="spectral"`` (default) uses the
+exact Fourier solution (:func:`gaitsearch.weak.spectral.functionals_of`): the forms agree with
+:func:`gaitsearch.evaluate` to round-off.  ``solver="fd"`` uses the finite-difference
+discretisation (:func:`gaitsearch.weak.fd.functionals_of`, n first-order solves by the FD
+kernel): on one grid the forms agree with :func:`gaitsearch.weak.fd.evaluate_batch` on that grid
+to round-off; by default two grids are combined by Richardson extrapolation.
 """
 from __future__ import annotations
 
@@ -232,11 +234,6 @@ def quadratic_forms(basis: Basis, lam, solver: str = "spectral", **options) -> F
     Forms
         With ``x @ forms.P @ x == evaluate(Control(basis, x), lam).P2`` and likewise for
         C_mech, C_chem and the amplitude.
-
-    Raises
-    ------
-    NotImplementedError
-        For ``solver="fd"`` in an installation without :mod:`gaitsearch.fd`.
 
     Examples
     --------
