@@ -520,9 +520,10 @@ def _drop_stale_cache():
     when that file is newer than their cache index (Numba checks the kernel's own file only)."""
     stamp = os.path.getmtime(functionals.__file__)
     for kernel in (frequency, sampled_control, modal_batch):
-        cache = kernel._cache
-        index = cache._cache_file._index_path        # Numba internals (stable since 0.49)
-        if os.path.isfile(index) and os.path.getmtime(index) < stamp:
+        cache = getattr(kernel, "_cache", None)
+        # Numba internals (stable since 0.49); without them nothing is flushed
+        index = getattr(getattr(cache, "_cache_file", None), "_index_path", None)
+        if index and os.path.isfile(index) and os.path.getmtime(index) < stamp:
             cache.flush()
 
 

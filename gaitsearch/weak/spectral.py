@@ -23,6 +23,8 @@ Arrays carry leading batch dimensions, so one call evaluates many controls of on
 """
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 import scipy.fft as sfft
 
@@ -85,11 +87,14 @@ def seam_fourier(Ny, lam):
     return G
 
 
+@lru_cache(maxsize=64)
 def seam_nodes(Ny, lam):
     """Weights g_j with ``P2 = sum_j g_j R(y_j)`` on the grid ``y_j = j/Ny`` for any R whose
     modes lie below Ny/2 (as the products of eq. second_order_aver do when ``Ny > 4L``):
     ``g = Re(fft(G))/Ny`` with G of :func:`seam_fourier`."""
-    return sfft.fft(seam_fourier(Ny, lam)).real / Ny
+    g = sfft.fft(seam_fourier(Ny, lam)).real / Ny
+    g.setflags(write=False)
+    return g
 
 
 def functionals_of(S, U, omega, lam, integrate=F.points):
@@ -122,13 +127,13 @@ def functionals_of(S, U, omega, lam, integrate=F.points):
 
 def _on_grid(W, Z, lamZ, U, lam, V):
     """The arguments of :func:`gaitsearch.weak.functionals.second_order_rhs` on the grid
-    ``y_j = j/Ny`` (any origin works for products), from Fourier amplitudes."""
+    ``y_j = j/Ny`` (any origin works for products), from Fourier amplitudes (one inverse FFT
+    of the six fields stacked)."""
     Ny = W.shape[-1]
     iq = 1j * wavenumbers(Ny)[1]
-    synth = lambda A: sfft.ifft(A, axis=-1) * Ny  # noqa: E731
-    Ug = synth(U)
-    return (synth(iq * W), V[..., None], synth(iq * Z), synth(iq * U), synth(lamZ), lam * Ug,
-            synth(Z), Ug)
+    dW, dZ, dU, lamZg, Zg, Ug = sfft.ifft(np.stack([iq * W, iq * Z, iq * U, lamZ, Z, U]),
+                                          axis=-1) * Ny
+    return dW, V[..., None], dZ, dU, lamZg, lam * Ug, Zg, Ug
 
 
 def evaluate_spectra(S, U, omega, lam):
