@@ -3,11 +3,12 @@
 Public names: :class:`Basis`, :class:`Control`, :func:`evaluate`, :func:`optimize`,
 :func:`random_search`, :mod:`limits`, :mod:`units`, :mod:`full_model`.
 
-Layout: ``controls/`` (bases, controls, wave measures), ``weak/`` (the weak-actuation problem:
-spectral and finite-difference solvers, quadratic forms, ``evaluate``), ``optimization/``
-(certified and local optima), ``search/`` (samplers, constraint set, strategies, driver),
-``full_model/`` (the nonlinear model), ``sweep/`` (resumable sweeps), and at the top the CLI,
-input checks, closed-form limits, units and provenance.
+Layout: ``controls/`` (bases, controls, symmetries, wave measures), ``weak/`` (the
+weak-actuation problem: the one definition of the functionals, spectral and finite-difference
+solvers, quadratic forms, ``evaluate``), ``optimization/`` (QCQP, certified and local optima,
+lambda scans), ``search/`` (samplers, constraint set, strategies, driver), ``full_model/``
+(the nonlinear model), ``sweep/`` (resumable sweeps), and at the top the CLI, input checks,
+closed-form limits, units and provenance.
 """
 from gaitsearch import full_model, limits, search, units, weak
 from gaitsearch.controls import waves

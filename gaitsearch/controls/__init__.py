@@ -1,1 +1,3 @@
-"""Controls: bases of space-time modes, controls in them, and measures of their wave shape."""
+"""Controls: bases of space-time modes (``basis``), controls in them (``control``), the
+problem's symmetries (``symmetry``: time shift, reflection, canonical phase) and measures of
+their wave shape (``waves``: theta, travelling fractions)."""
