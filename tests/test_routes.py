@@ -175,3 +175,22 @@ def test_naive_reference_reproduces_the_paper_closed_form():
     assert out["P2"] == pytest.approx(1 / (4 * np.pi), rel=1e-11)
     assert out["C2_mech"] + out["C2_chem"] == pytest.approx(0.5, rel=1e-11)
     assert out["amplitude"] == pytest.approx(1.0, rel=1e-12)
+
+
+@pytest.mark.parametrize("lam", [0.0, 37.0, 1e4])
+def test_second_order_rhs_pointwise_against_naive(lam):
+    """R(y) of eq. second_order_aver, formed literally in w1, s1, u1 by the reference, against
+    the spectral route's R (functionals.second_order_rhs in z) on the reference's nodes: the
+    identity s1 - w1 = -(z + u1) etc. of the one definition, checked point by point (not only
+    through P2).  Tolerance 2e-10 of max |R|: the reference's derivatives are least accurate at
+    the end nodes, where Chebyshev differentiation amplifies round-off by ~N^2 (measured: 4e-11
+    of max |R| there, 1e-13 inside)."""
+    ctrl = control("two-harmonics")
+    out = naive.functionals(*callables(ctrl), ctrl.omega, lam, ctrl.basis.K, N=48)
+    y, R_naive = out["R"]
+    S, U = spectral.spectra_of(ctrl)
+    Rhat = spectral.second_order_rhs(S, U, ctrl.omega, lam)
+    ls, q = spectral.wavenumbers(Rhat.size)
+    R_fast = np.real(np.exp(1j * np.outer(y, q)) @ Rhat)
+    scale = np.abs(R_naive).max()
+    assert np.max(np.abs(R_fast - R_naive)) <= 2e-10 * scale
