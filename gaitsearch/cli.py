@@ -12,33 +12,55 @@ Subcommands
     ``DIR/gait_000.json``, ... and its table ``DIR/search.csv``.
 ``sweep SPEC --out DIR [--workers N | --scheduler ADDRESS] [--quiet] [--dry-run]``
     A resumable sweep over the grid of a TOML spec (:func:`gaitsearch.sweep.sweep`).
+``sweep --check DIR [SPEC]``
+    Verify a sweep folder (checksums, gait files, manifest) and say what a run would rerun
+    (:func:`gaitsearch.sweep.check`); changes nothing.
 ``reproduce [--full] [--only NAME ...] [--list]``
     Run every experiment script in ``experiments/`` (tables and figures in ``data/``), at the
     quick default resolution or, with ``--full``, at full resolution.  The resolution reaches
     the scripts as the environment variable ``GAITSEARCH_RESOLUTION`` (``quick`` or ``full``),
     read with :func:`resolution`.
 
-Exit status: 0 on success; 1 when tasks or scripts failed (the rest ran); 2 for bad input
-(the message names the bad value); 3 when a feature is missing from this version (e.g. no
-optimiser yet); 128 + signal number when interrupted (130 for Ctrl-C, 143 for SIGTERM).
+Exit status: 0 on success; 1 when tasks or scripts failed (the rest ran), or when ``--check``
+finds tasks to rerun; 2 for bad input (the message names the bad value); 4 when the
+environment refuses (disk full, read-only folder, permission: the message names the path);
+128 + signal number when interrupted (130 for Ctrl-C, 143 for SIGTERM, 129 for SIGHUP).
 """
 from __future__ import annotations
 
 import argparse
+import errno
 import json
 import math
 import os
+import shlex
 import subprocess
 import sys
 import time
 from pathlib import Path
+
+import pandas as pd
+
+from gaitsearch import __version__, limits
+from gaitsearch.controls.basis import OMEGA_PAPER, Basis
+from gaitsearch.controls.control import Control
+from gaitsearch.optimization.certified import optimize
+from gaitsearch.provenance import code_version
+from gaitsearch.search.driver import random_search
+from gaitsearch.sweep import (SCHEDULER_TIMEOUT, SpecError, StorageError, SweepFolderError,
+                              SweepInterrupted, atomic_write_text, check, optimum_summary, plan,
+                              scalar_columns, search_controls, sweep)
+from gaitsearch.weak.evaluation import evaluate
 
 RESOLUTION_ENV = "GAITSEARCH_RESOLUTION"
 RESOLUTIONS = ("quick", "full")
 NAMED_PROTOCOLS = ("travelling_wave", "standing_wave")
 #: scripts that run first, in this order (the rest follow in alphabetical order)
 REPRODUCE_FIRST = ("limits_table.py",)
-EXIT_FAILED, EXIT_USAGE, EXIT_UNAVAILABLE = 1, 2, 3
+EXIT_FAILED, EXIT_USAGE, EXIT_ENVIRONMENT = 1, 2, 4
+#: errno values of an environment that refuses a write (exit status EXIT_ENVIRONMENT)
+ENVIRONMENT_ERRNOS = {errno.ENOSPC, errno.EROFS, errno.EACCES, errno.EPERM, errno.EDQUOT,
+                      errno.ENOTDIR, errno.EIO, errno.EISDIR}
 
 
 class UsageError(ValueError):
@@ -104,8 +126,6 @@ def _int_at_least(name, minimum):
 
 
 def _add_basis(p):
-    from gaitsearch.controls.basis import OMEGA_PAPER
-
     g = p.add_argument_group("basis (default: the paper's 8-coefficient ansatz)")
     g.add_argument("--L", type=_int_at_least("L", 1), default=1,
                    help="highest spatial mode l (default 1)")
@@ -126,8 +146,6 @@ def build_parser() -> argparse.ArgumentParser:
         "Optimal gaits of the 1D chemo-mechanical crawler (Recho & Truskinovsky): evaluate "
         "controls, optimise, search, run resumable sweeps and reproduce the study's tables."),
         epilog="Run 'gaitsearch COMMAND --help' for the options of each command.")
-    from gaitsearch import __version__
-
     parser.add_argument("--version", action="version", version=f"gaitsearch {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
@@ -184,14 +202,21 @@ def build_parser() -> argparse.ArgumentParser:
                            "moment (Ctrl-C, SIGTERM, kill -9), the same command resumes and "
                            "gives the table of an uninterrupted run. A different spec in an "
                            "existing DIR is refused."))
-    p.add_argument("spec", type=Path, metavar="SPEC", help="TOML spec file")
-    p.add_argument("--out", required=True, type=Path, metavar="DIR",
+    p.add_argument("spec", type=Path, metavar="SPEC", nargs="?", default=None,
+                   help="TOML spec file (optional with --check)")
+    p.add_argument("--out", type=Path, metavar="DIR", default=None,
                    help="output folder (created, or resumed if it holds this sweep)")
+    p.add_argument("--check", type=Path, metavar="DIR", default=None,
+                   help="verify the sweep folder DIR (checksums, gait files, manifest) and say "
+                        "what a run would rerun; changes nothing")
     g = p.add_mutually_exclusive_group()
     g.add_argument("--workers", type=_int_at_least("workers", 1), default=None, metavar="N",
                    help="local worker processes (NUMBA_NUM_THREADS=1 in each; default: serial)")
     g.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="Dask scheduler address, e.g. tcp://host:8786 (needs gaitsearch[dask])")
+    p.add_argument("--scheduler-timeout", type=_positive_float("scheduler-timeout"),
+                   default=SCHEDULER_TIMEOUT, metavar="S",
+                   help=f"seconds the scheduler has to answer (default {SCHEDULER_TIMEOUT:g})")
     p.add_argument("--quiet", action="store_true", help="no progress bar or messages")
     p.add_argument("--dry-run", action="store_true",
                    help="validate the spec and list the tasks; run nothing")
@@ -223,20 +248,23 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     """Entry point of the ``gaitsearch`` console script; returns the exit status."""
-    from gaitsearch.sweep import FeatureUnavailable, SpecError, SweepFolderError, SweepInterrupted
-
     parser = build_parser()
     args = parser.parse_args(argv)
     prog = f"gaitsearch {args.command}"
     try:
         return int(args.run(args) or 0)
-    except FeatureUnavailable as e:
+    except StorageError as e:
         print(f"{prog}: error: {e}", file=sys.stderr)
-        return EXIT_UNAVAILABLE
+        return EXIT_ENVIRONMENT
     except (UsageError, SpecError, SweepFolderError, ValueError, FileNotFoundError,
             ConnectionError) as e:
         print(f"{prog}: error: {e}", file=sys.stderr)
         return EXIT_USAGE
+    except OSError as e:
+        if e.errno not in ENVIRONMENT_ERRNOS:
+            raise
+        print(f"{prog}: error: {str(e.filename)!r}: {e.strerror}", file=sys.stderr)
+        return EXIT_ENVIRONMENT
     except SweepInterrupted as e:
         return 128 + int(e.signum)
     except KeyboardInterrupt:
@@ -253,9 +281,6 @@ def _print_json(obj):
 
 def load_control(spec):
     """A control from a mode-table path or a named protocol (see ``gaitsearch evaluate``)."""
-    from gaitsearch import limits
-    from gaitsearch.controls.control import Control
-
     if spec in NAMED_PROTOCOLS:
         return getattr(limits, spec)()
     path = Path(spec)
@@ -271,26 +296,17 @@ def load_control(spec):
 
 
 def _cmd_evaluate(args):
-    from gaitsearch.weak.evaluation import evaluate
-
     if args.tol is not None and args.method != "fd":
         raise UsageError(f"--tol {args.tol!r} applies only to --method fd")
     ctrl = load_control(args.control)
     options = {} if args.tol is None else {"tol": args.tol}
-    try:
-        ev = evaluate(ctrl, args.lam, method=args.method, **options)
-    except NotImplementedError as e:
-        from gaitsearch.sweep import FeatureUnavailable
-
-        raise FeatureUnavailable(str(e)) from None
+    ev = evaluate(ctrl, args.lam, method=args.method, **options)
     out = {"control": args.control, "basis": ctrl.basis.to_dict(), **ev.as_dict()}
     _print_json(out)
     return 0
 
 
 def _basis(args):
-    from gaitsearch.controls.basis import Basis
-
     return Basis(L=args.L, K=args.K, omega=args.omega, u_mean=args.u_mean, fields=args.fields)
 
 
@@ -302,33 +318,20 @@ def _check_table_path(path, what="--out"):
 
 
 def _cmd_optimize(args):
-    from gaitsearch.sweep import lazy_function
-
     _check_table_path(args.out)
     basis = _basis(args)
-    optimize = lazy_function("optimization.certified", "optimize")
     gait = optimize(basis, args.lam, cost=args.cost, amplitude=args.amplitude)
     gait.control.save(args.out)
-    from gaitsearch.sweep import _plain_values
-
-    f = lambda x: None if x is None else float(x)  # noqa: E731
     out = {"out": str(args.out), "basis": basis.to_dict(), "lam": args.lam, "cost": args.cost,
-           "amplitude_bound": args.amplitude, "P2": f(gait.P2), "C2_mech": f(gait.C2_mech),
-           "C2_chem": f(gait.C2_chem), "upper_bound": f(getattr(gait, "upper_bound", None))}
-    if hasattr(gait, "as_dict"):
-        out.update(_plain_values(gait.as_dict(), skip=("lam",)))
+           "amplitude_bound": args.amplitude, **optimum_summary(gait)}
     _print_json(out)
     return 0
 
 
 def _cmd_search(args):
-    from gaitsearch.provenance import code_version
-    from gaitsearch.sweep import atomic_write_text, lazy_function, scalar_columns, search_controls
-
     if args.out.exists() and not args.out.is_dir():
         raise UsageError(f"--out {str(args.out)!r} exists and is not a folder")
     basis = _basis(args)
-    random_search = lazy_function("search", "random_search")
     table = random_search(basis, args.lam, n_samples=args.n_samples, seed=args.seed,
                           strategy=args.strategy)
     controls = search_controls(table, basis)[: args.keep]
@@ -349,25 +352,49 @@ def _cmd_search(args):
 
 
 def _cmd_sweep(args):
-    from gaitsearch.sweep import plan, sweep
-
+    if args.check is not None:
+        return _cmd_sweep_check(args)
+    if args.spec is None or args.out is None:
+        raise UsageError("give a spec and --out DIR (or --check DIR)")
     if args.dry_run:
         info = plan(args.spec, args.out)
-        import pandas as pd
-
         with pd.option_context("display.width", 160, "display.max_columns", 40,
                                "display.max_rows", 40):
             print(info["tasks"].to_string(index=False, max_rows=40))
         print(f"{info['n_tasks']} tasks, {info['done']} already done in {str(args.out)!r}")
         return 0
     res = sweep(args.spec, args.out, workers=args.workers, scheduler=args.scheduler,
-                quiet=args.quiet)
+                quiet=args.quiet, scheduler_timeout=args.scheduler_timeout)
     if not res.complete:
         print(f"gaitsearch sweep: {len(res.done)} of {res.n_tasks} tasks done, "
               f"{len(res.failed)} failed (see {str(res.out / 'failures.jsonl')!r}), "
               f"{len(res.pending)} pending: rerun the same command to retry", file=sys.stderr)
         return EXIT_FAILED
     return 0
+
+
+def _cmd_sweep_check(args):
+    """``sweep --check DIR``: what a run would rerun (exit 0 if nothing, 1 otherwise)."""
+    if args.out is not None and args.out != args.check:
+        raise UsageError(f"--check {str(args.check)!r} and --out {str(args.out)!r} differ")
+    report = check(args.check, args.spec)
+    if report["note"]:
+        print(f"note: {report['note']}")
+    for problem in report["damaged"].values():
+        print(f"damaged: {problem}")
+    rerun = report["rerun"]
+    print(f"{str(args.check)!r}: {report['done']} of {report['n_tasks']} tasks done, "
+          f"{len(report['failed'])} failed, {len(report['pending'])} pending "
+          f"({len(report['damaged'])} of them damaged)")
+    if report["results_stale"]:
+        print("results.csv is missing or stale: the next run rewrites it")
+    if rerun:
+        spec = shlex.quote(str(args.spec)) if args.spec is not None else "SPEC"
+        print(f"would rerun {len(rerun)} task(s): {rerun[:30]}{' ...' if len(rerun) > 30 else ''}"
+              f" (gaitsearch sweep {spec} --out {shlex.quote(str(args.check))})")
+        return EXIT_FAILED
+    print("nothing to rerun")
+    return EXIT_FAILED if report["results_stale"] else 0
 
 
 def _repository_root():
@@ -403,9 +430,6 @@ def reproduce(full=False, only=None, experiments=None, quiet=False, stream=None)
         The summary also written to ``data/reproduce.json`` beside the experiments folder:
         resolution, code version, and per script its seconds and exit status.
     """
-    from gaitsearch.provenance import code_version
-    from gaitsearch.sweep import atomic_write_text
-
     stream = stream or sys.stdout
     folder = Path(experiments) if experiments is not None else _repository_root() / "experiments"
     if not folder.is_dir():

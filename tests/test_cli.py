@@ -165,20 +165,6 @@ def test_search_writes_mode_tables_that_evaluate_reads_back(tmp_path, capsys):
     assert json.loads((out / "search.meta.json").read_text())["params"]["seed"] == 4
 
 
-@pytest.mark.parametrize("command, module", [
-    (["optimize", "--lam", "1", "--out", "g.json"], "gaitsearch.optimization.certified"),
-    (["search", "--lam", "1", "--n-samples", "10", "--out", "d"], "gaitsearch.search"),
-])
-def test_missing_module_exits_non_zero_with_a_clear_message(command, module, monkeypatch,
-                                                            tmp_path, capsys):
-    monkeypatch.chdir(tmp_path)
-    monkeypatch.setitem(sys.modules, module, None)   # as if the module were not written yet
-    assert cli.main(command) == 3
-    err = capsys.readouterr().err
-    assert f"{module}." in err and "not available in this version" in err
-    assert not list(tmp_path.iterdir())              # nothing written
-
-
 # --------------------------------------------------------------------------------------------
 # sweep
 # --------------------------------------------------------------------------------------------
@@ -221,7 +207,7 @@ def test_sweep_command_bad_spec_value(tmp_path, capsys):
 
 
 def test_sweep_command_with_failures_exits_1(tmp_path, capsys, monkeypatch):
-    sw = importlib.import_module("gaitsearch.sweep")
+    sw = importlib.import_module("gaitsearch.sweep.tasks")
     real = sw.run_task
     monkeypatch.setattr(sw, "run_task", lambda p: (_ for _ in ()).throw(ValueError("boom"))
                         if p["params"]["control"] == "random" else real(p))

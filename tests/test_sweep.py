@@ -52,12 +52,12 @@ lam = {json.dumps(LAMS)}
 # at module level, so spawned worker processes (which import this file as __mp_main__) get it.
 SLOW_CLI = """
 import importlib, os, sys, time
-sw = importlib.import_module("gaitsearch.sweep")
-_run = sw.run_task
+tasks = importlib.import_module("gaitsearch.sweep.tasks")
+_run = tasks.run_task
 def _slow(payload):
     time.sleep(float(os.environ["GAITSEARCH_TEST_DELAY"]))
     return _run(payload)
-sw.run_task = _slow
+tasks.run_task = _slow
 if __name__ == "__main__":
     from gaitsearch.cli import main
     sys.exit(main(sys.argv[1:]))
@@ -226,12 +226,6 @@ def test_bad_spec_files(tmp_path):
                       "grid": {"lam": [0.0]}})
 
 
-def test_missing_module_is_a_clear_spec_error(monkeypatch, tmp_path):
-    monkeypatch.setitem(sys.modules, "gaitsearch.optimization.certified", None)   # as if not written yet
-    with pytest.raises(sw.SpecError, match=r"gaitsearch\.optimization\.certified\.optimize is not available"):
-        sw.load_spec({"params": {"kind": "optimize"}, "grid": {"lam": [1.0]}})
-
-
 # --------------------------------------------------------------------------------------------
 # results
 # --------------------------------------------------------------------------------------------
@@ -301,7 +295,7 @@ def test_table_does_not_depend_on_worker_count_or_order(reference, tmp_path):
 
 def test_local_workers_run_single_threaded(tmp_path):
     before = {k: os.environ.get(k) for k in sw.SINGLE_THREAD_ENV}
-    engine = sw._Engine(workers=2)
+    engine = sw.Engine(workers=2)
     try:
         got = [engine.executor.submit(os.getenv, k).result(timeout=60)
                for k in ("NUMBA_NUM_THREADS", "OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS")]
@@ -370,7 +364,8 @@ def test_resume_after_kill_9(reference, tmp_path, workers):
     assert res.returncode == 0, res.stderr
     assert (out / "results.csv").read_text() == text          # identical to uninterrupted
     runs = json.loads((out / "manifest.json").read_text())["runs"]
-    assert [r["completed"] for r in runs] == [0, N_TASKS - k]  # first run never finished
+    assert [r["completed"] for r in runs] == [k, N_TASKS - k]  # recounted from the task files
+    assert runs[0]["interrupted"] == "killed" and runs[1]["interrupted"] is None
     written_by = [json.loads(p.read_text())["run"] for p in _files(out)]
     assert written_by.count(0) == k and written_by.count(1) == N_TASKS - k   # none twice
     assert not list(out.rglob(".tmp-*"))
@@ -453,14 +448,14 @@ def test_a_second_concurrent_sweep_is_refused(tmp_path):
 def test_failed_tasks_are_logged_marked_and_retried(reference, tmp_path, monkeypatch, capsys):
     _, text = reference
     out = tmp_path / "out"
-    real = sw.run_task
+    real = sw.tasks.run_task
 
     def flaky(payload):
         if payload["params"]["lam"] == 1.0:
             raise RuntimeError("solver blew up")
         return real(payload)
 
-    monkeypatch.setattr(sw, "run_task", flaky)
+    monkeypatch.setattr(sw.tasks, "run_task", flaky)
     res = sw.sweep(SPEC, out)
     failed = [i for i, t in enumerate(sw.load_spec(SPEC).tasks) if t["lam"] == 1.0]
     assert res.failed == failed and res.failed_now == 3 and not res.complete
@@ -476,7 +471,7 @@ def test_failed_tasks_are_logged_marked_and_retried(reference, tmp_path, monkeyp
     assert table.loc[table.status == "failed", "P2"].isna().all()
     for i in failed:
         assert (out / "tasks" / f"{i:06d}.failed.json").exists()
-    monkeypatch.setattr(sw, "run_task", real)
+    monkeypatch.setattr(sw.tasks, "run_task", real)
     again = sw.sweep(SPEC, out, quiet=True)
     assert again.completed == 3 and again.complete           # only the failed ones reran
     assert not list((out / "tasks").glob("*.failed.json"))

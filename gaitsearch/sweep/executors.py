@@ -1,0 +1,268 @@
+"""Where a sweep's tasks run: in the driver's process, local worker processes, any
+:class:`concurrent.futures.Executor`, or a Dask cluster (imported only when asked for).
+
+Local workers are ``spawn``-ed with ``NUMBA_NUM_THREADS=1`` and one BLAS thread each
+(:func:`init_worker`): parallel over tasks, serial inside each.  A Dask scheduler is probed
+with a handshake bounded by a timeout before a client is made, so an address that accepts but
+never answers (or answers something else) is a clear :class:`SchedulerError`, not a hang.
+:meth:`Engine.close` is bounded in time: workers still running after an interruption are
+terminated, never waited for.
+"""
+from __future__ import annotations
+
+import asyncio
+import concurrent.futures as cf
+import contextlib
+import multiprocessing
+import numbers
+import os
+import signal
+import sys
+import threading
+import time
+
+from gaitsearch import checks
+
+#: environment of worker processes: one thread per process (parallel over tasks only)
+SINGLE_THREAD_ENV = {"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1",
+                     "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+#: seconds a Dask scheduler has to answer the handshake (default of ``scheduler_timeout``)
+SCHEDULER_TIMEOUT = 20.0
+#: seconds :meth:`Engine.close` waits for local workers before terminating them
+CLOSE_TIMEOUT = 5.0
+
+
+class SchedulerError(ConnectionError):
+    """The Dask scheduler address cannot be reached, does not answer, or is not a scheduler."""
+
+
+def init_worker(parent_pid=None):
+    """Initializer of local worker processes.
+
+    Sets ``NUMBA_NUM_THREADS=1`` (and one OpenMP/BLAS thread) for anything imported later,
+    caps an already imported Numba at one thread, lets the driver alone handle Ctrl-C (workers
+    ignore SIGINT and are ended by the driver), and, given ``parent_pid``, exits the worker
+    within a second of its driver's death (``kill -9`` leaves no orphans).  Pass it as
+    ``initializer=`` to your own ``ProcessPoolExecutor`` to get the same behaviour.
+    """
+    os.environ.update(single_thread_env())
+    cap_numba_threads()
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    if parent_pid is not None:
+        threading.Thread(target=_watch_parent, args=(parent_pid,), daemon=True).start()
+
+
+def _watch_parent(parent_pid):
+    while True:
+        if os.getppid() != parent_pid:
+            os._exit(3)
+        time.sleep(0.5)
+
+
+def cap_numba_threads():
+    """One Numba thread for the calling thread (``set_num_threads`` is per thread)."""
+    if "numba" in sys.modules:
+        with contextlib.suppress(Exception):
+            sys.modules["numba"].set_num_threads(1)
+
+
+def _numba_threads_launched():
+    """True if this process has started Numba's thread pool (its size is then fixed)."""
+    parallel = sys.modules.get("numba.np.ufunc.parallel")
+    return bool(getattr(parallel, "_is_initialized", False))
+
+
+def single_thread_env():
+    """:data:`SINGLE_THREAD_ENV`, less NUMBA_NUM_THREADS where changing it would make Numba
+    refuse (its threads already launched in this process)."""
+    env = dict(SINGLE_THREAD_ENV)
+    if _numba_threads_launched():
+        env.pop("NUMBA_NUM_THREADS")
+    return env
+
+
+def dask_worker_setup(driver_pid):  # runs on each Dask worker (client.run)
+    """NUMBA_NUM_THREADS=1 for a worker process's later imports (not for a worker living in
+    the driver's own process, whose environment is left alone)."""
+    if os.getpid() != driver_pid:
+        os.environ.update(single_thread_env())
+    return True
+
+
+@contextlib.contextmanager
+def environment(values):
+    """Set the environment variables ``values`` for the duration of a ``with`` block."""
+    old = {k: os.environ.get(k) for k in values}
+    os.environ.update(values)
+    try:
+        yield
+    finally:
+        for k, v in old.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+
+
+def check_engine_args(executor, workers, scheduler, scheduler_timeout=SCHEDULER_TIMEOUT):
+    """ValueError for bad ``workers``, ``scheduler`` or ``scheduler_timeout``, or for more than
+    one of ``executor``, ``workers`` and ``scheduler``."""
+    if workers is not None:
+        if isinstance(workers, bool) or not isinstance(workers, numbers.Integral) or workers < 1:
+            raise ValueError(f"workers must be an integer >= 1, got {workers!r}")
+    if scheduler is not None and not (isinstance(scheduler, str) and scheduler):
+        raise ValueError(f"scheduler must be an address such as 'tcp://host:8786', "
+                         f"got {scheduler!r}")
+    checks.positive_number("scheduler_timeout", scheduler_timeout)
+    given = [name for name, v in (("executor", executor), ("workers", workers),
+                                  ("scheduler", scheduler))
+             if v is not None and not (name == "workers" and v == 1)]
+    if len(given) > 1:
+        raise ValueError(f"give only one of executor, workers and scheduler, got {given}")
+
+
+class Engine:
+    """How tasks run: in-process (``executor is None``) or through an Executor.
+
+    Parameters as :func:`gaitsearch.sweep.sweep`.  Attributes: ``executor`` (None for serial),
+    ``description`` (for the run record), ``max_inflight`` (tasks submitted ahead).
+    """
+
+    def __init__(self, executor=None, workers=None, scheduler=None,
+                 scheduler_timeout=SCHEDULER_TIMEOUT):
+        self.executor = None
+        self.owned = False
+        self.client = None
+        self.max_inflight = 1
+        self.description = "serial"
+        self._stack = contextlib.ExitStack()
+        self._closed = False
+        check_engine_args(executor, workers, scheduler, scheduler_timeout)
+        if scheduler is not None:
+            self._connect(scheduler, float(scheduler_timeout))
+        elif executor is not None:
+            self._adopt(executor)
+        elif workers is not None and workers > 1:
+            # spawned children inherit the environment as it is when they start: set it for
+            # the pool's lifetime (restored in close), so Numba and BLAS start single-threaded
+            self._stack.enter_context(environment(single_thread_env()))
+            self.executor = cf.ProcessPoolExecutor(
+                max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
+                initializer=init_worker, initargs=(os.getpid(),))
+            self.owned = True
+            self.description = f"{workers} local processes"
+            self.max_inflight = 4 * workers
+
+    def _connect(self, scheduler, timeout):
+        distributed = import_distributed()
+        probe_scheduler(scheduler, timeout)
+        try:
+            self.client = distributed.Client(scheduler, timeout=f"{timeout}s")
+        except (OSError, TimeoutError) as e:
+            raise SchedulerError(f"cannot reach the Dask scheduler at {scheduler!r}: {e}") from None
+        self.client.run(dask_worker_setup, os.getpid())
+        self.executor = self.client.get_executor()
+        self.owned = True
+        self.description = f"dask scheduler {scheduler}"
+        self.max_inflight = max(4, 4 * sum(self.client.nthreads().values()))
+
+    def _adopt(self, executor):
+        if hasattr(executor, "get_executor") and not isinstance(executor, cf.Executor):
+            self.executor = executor.get_executor()  # a distributed.Client
+            self.description = f"dask client {getattr(executor, 'scheduler', '')}"
+            try:
+                self.max_inflight = max(4, 4 * sum(executor.nthreads().values()))
+            except Exception:  # noqa: BLE001 - any failure: a generous default
+                self.max_inflight = 1024
+        elif isinstance(executor, cf.Executor):
+            self.executor = executor
+            self.description = type(executor).__name__
+            n = getattr(executor, "_max_workers", None)
+            self.max_inflight = 4 * n if isinstance(n, int) else 1024
+        else:
+            raise TypeError("executor must be a concurrent.futures.Executor or a Dask "
+                            f"Client, got {type(executor).__name__}")
+
+    def close(self, interrupted=False):
+        """Shut down what this engine started, within about :data:`CLOSE_TIMEOUT` seconds.
+
+        Never blocks in ``shutdown(wait=True)``: a local pool is asked to stop, its workers
+        are joined with a deadline and terminated if still alive (at once when
+        ``interrupted``), so neither a signal nor a stuck worker can hang the driver.
+        """
+        if self._closed:
+            return
+        self._closed = True
+        try:
+            if self.owned and isinstance(self.executor, cf.ProcessPoolExecutor):
+                _close_pool(self.executor, 0.0 if interrupted else CLOSE_TIMEOUT)
+            elif self.owned and self.executor is not None:  # a Dask ClientExecutor
+                self.executor.shutdown(wait=False)
+            if self.client is not None:
+                with contextlib.suppress(Exception):
+                    self.client.close(timeout=CLOSE_TIMEOUT)
+        finally:
+            self._stack.close()
+
+
+def _close_pool(pool, grace):
+    processes = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    deadline = time.monotonic() + grace
+    for proc in processes:
+        proc.join(max(0.0, deadline - time.monotonic()))
+    for proc in processes:
+        if proc.is_alive():
+            with contextlib.suppress(Exception):
+                proc.terminate()
+    for proc in processes:
+        proc.join(CLOSE_TIMEOUT)
+        if proc.is_alive():
+            with contextlib.suppress(Exception):
+                proc.kill()
+    manager = getattr(pool, "_executor_manager_thread", None)
+    if manager is not None:
+        manager.join(CLOSE_TIMEOUT)
+
+
+async def _identity(address, timeout):
+    from distributed.comm import connect
+
+    comm = await asyncio.wait_for(connect(address, timeout=timeout), timeout)
+    try:
+        await asyncio.wait_for(comm.write({"op": "identity"}), timeout)
+        return await asyncio.wait_for(comm.read(), timeout)
+    finally:
+        comm.abort()
+
+
+def probe_scheduler(address, timeout=SCHEDULER_TIMEOUT):
+    """The identity of the Dask scheduler at ``address``; :class:`SchedulerError` if it
+    cannot be reached, does not answer the handshake within ``timeout`` seconds, or answers
+    something that is not a Dask scheduler's identity."""
+    import_distributed()
+    try:
+        reply = asyncio.run(_identity(address, timeout))
+    except (TimeoutError, asyncio.TimeoutError):
+        raise SchedulerError(f"the Dask scheduler at {address!r} did not answer a handshake "
+                             f"within {timeout:g} s (is a Dask scheduler listening there?)") from None
+    except OSError as e:
+        raise SchedulerError(f"cannot reach the Dask scheduler at {address!r}: {e}") from None
+    except Exception as e:  # noqa: BLE001 - whatever a non-Dask server's reply does to the parser
+        raise SchedulerError(f"{address!r} is not a Dask scheduler (its reply could not be read: "
+                             f"{type(e).__name__})") from None
+    if not (isinstance(reply, dict) and reply.get("type") == "Scheduler"):
+        raise SchedulerError(f"{address!r} is not a Dask scheduler (it answered {reply!r:.80})")
+    return reply
+
+
+def import_distributed():
+    """The ``distributed`` module; ImportError saying how to install it."""
+    try:
+        import distributed
+    except ImportError:
+        raise ImportError("Dask is not installed: pip install 'gaitsearch[dask]' "
+                          "(or pip install dask distributed)") from None
+    return distributed

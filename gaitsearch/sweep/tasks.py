@@ -1,0 +1,178 @@
+"""The task function of a sweep: runs on workers, so it is importable and takes and returns
+plain data (a payload dict in, a result dict out).
+
+:func:`run_task` runs one task of a kind described in :mod:`gaitsearch.sweep`;
+:func:`run_guarded` (what executors are given) returns a task's failure as data, with the time
+taken and the worker's pid.
+"""
+from __future__ import annotations
+
+import json
+import math
+import numbers
+import os
+import time
+import traceback
+
+import numpy as np
+
+from gaitsearch import limits
+from gaitsearch.controls.basis import Basis
+from gaitsearch.controls.control import Control
+from gaitsearch.optimization.certified import optimize
+from gaitsearch.search.driver import random_search
+from gaitsearch.sweep.executors import cap_numba_threads
+from gaitsearch.sweep.spec import BASIS_KEYS
+from gaitsearch.weak.evaluation import evaluate
+
+
+def basis_of(params):
+    """The :class:`Basis` of a task's parameters."""
+    return Basis(**{k: params[k] for k in BASIS_KEYS})
+
+
+def _float(x):
+    return float("nan") if x is None else float(x)
+
+
+def gait_record(ctrl, rank):
+    """A control as plain data: ``{"rank", "basis", "coeffs"}``."""
+    return {"rank": rank, "basis": ctrl.basis.to_dict(), "coeffs": [float(c) for c in ctrl.coeffs]}
+
+
+def run_task(payload) -> dict:
+    """Run one task.
+
+    Parameters
+    ----------
+    payload : dict
+        ``{"params": ..., "seed": int, "control": None or {"basis": ..., "coeffs": ...}}``: the
+        task's parameters (as in the spec), its seed, and a file control's mode table (read by
+        the driver, so that workers need no access to the spec's folder).
+
+    Returns
+    -------
+    dict
+        ``{"result": {name: number}, "gaits": [{"rank", "basis", "coeffs"}], "table": None or
+        DataFrame}``.
+    """
+    kind = payload["params"]["kind"]
+    runners = {"evaluate": _evaluate_task, "optimize": _optimize_task, "search": _search_task}
+    if kind not in runners:  # pragma: no cover - validated in the spec
+        raise ValueError(f"unknown task kind {kind!r}")
+    return runners[kind](payload["params"], int(payload["seed"]), payload.get("control"))
+
+
+def _evaluate_task(p, seed, table):
+    basis = basis_of(p)
+    name = p["control"]
+    if name == "travelling_wave":
+        ctrl = limits.travelling_wave(basis)
+    elif name == "standing_wave":
+        ctrl = limits.standing_wave(basis)
+    elif name == "random":
+        x = np.random.default_rng(seed).standard_normal(basis.size)
+        ctrl = Control(basis, x)
+        amp = evaluate(ctrl, 0.0).amplitude
+        ctrl = ctrl.scaled(1.0 / math.sqrt(amp))
+    else:
+        ctrl = Control(Basis.from_dict(table["basis"]), table["coeffs"])
+        if ctrl.basis != basis:
+            ctrl = ctrl.in_basis(basis)
+    options = {"tol": p["tol"]} if "tol" in p else {}
+    ev = evaluate(ctrl, p["lam"], method=p["method"], **options)
+    result = {k: v for k, v in ev.as_dict().items() if k not in ("lam", "method")}
+    if p["method"] == "fd" and ev.grid and ev.grid[0] is not None:
+        result["Nt"], result["Ny"] = int(ev.grid[0]), int(ev.grid[1])
+    return {"result": result, "gaits": [], "table": None}
+
+
+def _optimize_task(p, seed, table):
+    gait = optimize(basis_of(p), p["lam"], cost=p["cost"], amplitude=p["amplitude"],
+                    **p.get("options", {}))
+    return {"result": optimum_summary(gait), "gaits": [gait_record(gait.control, 0)],
+            "table": None}
+
+
+def optimum_summary(gait) -> dict:
+    """The numbers of a certified optimum (:func:`gaitsearch.optimize`) as plain floats:
+    P2, C2, C2_mech, C2_chem, upper_bound, gap and the rest of ``gait.as_dict()``."""
+    result = {"P2": _float(gait.P2), "C2": _float(gait.C2_mech) + _float(gait.C2_chem),
+              "C2_mech": _float(gait.C2_mech), "C2_chem": _float(gait.C2_chem),
+              "upper_bound": _float(getattr(gait, "upper_bound", None))}
+    result["gap"] = result["upper_bound"] - result["P2"]
+    if hasattr(gait, "as_dict"):
+        result.update(plain_values(gait.as_dict(), skip=("lam",)))
+    return result
+
+
+def _search_task(p, seed, table):
+    basis = basis_of(p)
+    strategy = None if p["strategy"] == "default" else p["strategy"]
+    found = random_search(basis, p["lam"], n_samples=p["n_samples"], seed=seed,
+                          strategy=strategy, **p.get("options", {}))
+    controls = search_controls(found, basis)
+    gaits = [gait_record(c, r) for r, c in enumerate(controls[: p["keep"]])]
+    result = {"n_kept": int(len(found))}
+    if len(found):
+        result.update(plain_values(found.iloc[0].to_dict(), skip=("lam",), strings=False))
+    return {"result": result, "gaits": gaits, "table": scalar_columns(found)}
+
+
+def plain_values(values, skip=(), strings=True):
+    """The numeric (and, with ``strings``, text) entries of a dict, as plain Python values,
+    leaving out the keys in ``skip`` (a task's parameters, e.g. lam)."""
+    out = {}
+    for k, v in values.items():
+        if k in skip:
+            continue
+        if isinstance(v, (bool, np.bool_)):
+            out[k] = bool(v)
+        elif isinstance(v, (numbers.Real, np.number)):
+            out[k] = float(v)
+        elif strings and isinstance(v, str):
+            out[k] = v
+    return out
+
+
+def search_controls(table, basis):
+    """The controls of a :func:`random_search` table, best first.
+
+    Reads a ``control`` column of :class:`Control` objects, or a ``coeffs`` column of
+    coefficient vectors in ``basis`` order (lists, arrays or JSON text, as
+    :func:`gaitsearch.search.driver.random_search` writes them); ValueError if there is neither.
+    """
+    def vector(c):
+        return np.asarray(json.loads(c) if isinstance(c, str) else c, dtype=float)
+
+    if "control" in table.columns:
+        return [c if isinstance(c, Control) else Control(basis, vector(c)) for c in table["control"]]
+    for col in ("coeffs", "coefficients"):
+        if col in table.columns:
+            return [Control(basis, vector(c)) for c in table[col]]
+    raise ValueError("the search table has no 'control' or 'coeffs' column: cannot write its "
+                     f"gaits as mode tables (columns: {list(table.columns)})")
+
+
+def scalar_columns(table):
+    """The columns of ``table`` holding plain scalars (drops controls and arrays)."""
+    keep = [c for c in table.columns
+            if all(isinstance(v, (numbers.Number, str, np.number, np.bool_)) or v is None
+                   for v in table[c])]
+    return table[keep].reset_index(drop=True)
+
+
+def run_guarded(payload):
+    """``run_task`` with its failure (if any) returned as data, with the time taken."""
+    start = time.perf_counter()
+    if payload.get("single_thread"):
+        cap_numba_threads()
+    try:
+        out = run_task(payload)
+        out["status"] = "done"
+    except Exception as e:  # noqa: BLE001 - a task's failure is recorded, never fatal
+        out = {"status": "failed", "error": f"{type(e).__name__}: {e}",
+               "traceback": traceback.format_exc()}
+    out["elapsed_s"] = time.perf_counter() - start
+    out["pid"] = os.getpid()
+    return out
