@@ -83,13 +83,28 @@ def _spec_file(tmp_path):
     return path
 
 
-def _start_slow(tmp_path, out, delay, *extra):
+HANDLED = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+
+
+def dispositions(ignored=()):
+    """A ``preexec_fn`` giving the child default handling of SIGINT, SIGTERM and SIGHUP (or
+    ``SIG_IGN`` for those in ``ignored``), unblocked: so a test does not depend on how the
+    suite was launched (a background job of a non-interactive shell inherits SIGINT ignored)."""
+    def preexec():
+        for sig in HANDLED:
+            signal.signal(sig, signal.SIG_IGN if sig in ignored else signal.SIG_DFL)
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, HANDLED)
+    return preexec
+
+
+def _start_slow(tmp_path, out, delay, *extra, ignored=()):
     script = tmp_path / "slow_cli.py"
     script.write_text(SLOW_CLI)
     env = {**os.environ, "GAITSEARCH_TEST_DELAY": str(delay)}
     return subprocess.Popen([sys.executable, str(script), "sweep", str(_spec_file(tmp_path)),
                              "--out", str(out), "--quiet", *extra], env=env,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, preexec_fn=dispositions(ignored))
 
 
 def _wait_for_files(proc, out, n, timeout=60):
