@@ -81,10 +81,10 @@ import numbers
 from dataclasses import dataclass, field
 from typing import Optional
 
-import numba
 import numpy as np
 
 from gaitsearch.controls.control import Control
+from gaitsearch.kernel_cache import njit
 from gaitsearch.checks import integer, positive_number
 from gaitsearch.weak.evaluation import check_lam
 
@@ -152,7 +152,7 @@ class PeriodicStateError(FullModelError):
 
 # ----------------------------------------------------------------------------------------------
 # compiled kernels: module level, every parameter an argument (compiled once per signature)
-@numba.njit(cache=True)
+@njit()
 def _bern(x):
     """Bernoulli function ``B(x) = x / (e^x - 1)``, B(0) = 1, accurate to round-off."""
     if abs(x) < 0.1:
@@ -165,7 +165,7 @@ def _bern(x):
     return x / math.expm1(x)
 
 
-@numba.njit(cache=True)
+@njit()
 def _dbern(x):
     """``B'(x) = (e^x - 1 - x e^x) / (e^x - 1)^2``, B'(0) = -1/2."""
     if abs(x) < 0.1:
@@ -180,7 +180,7 @@ def _dbern(x):
     return (d - x * e) / (d * d)
 
 
-@numba.njit(cache=True)
+@njit()
 def _rhs(r, ds, u, lam, h, F):
     """Right-hand side of the semi-discrete eq. (1) into F; returns V (eq. (2)).
 
@@ -202,13 +202,13 @@ def _rhs(r, ds, u, lam, h, F):
     return V
 
 
-@numba.njit(cache=True)
+@njit()
 def _seam_velocity(r, ds, h):
     N = r.size
     return -(ds[N - 1] + math.log(r[0]) - math.log(r[N - 1])) / h
 
 
-@numba.njit(cache=True)
+@njit()
 def _jacobian(r, ds, lam, h, lo, di, up, b, c):
     """Jacobian of ``_rhs`` in r: tridiagonal (lo, di, up) plus ``outer(b, c)``.
 
@@ -244,7 +244,7 @@ def _jacobian(r, ds, lam, h, lo, di, up, b, c):
     c[N - 1] = 1.0 / (h * r[N - 1])
 
 
-@numba.njit(cache=True)
+@njit()
 def _newton_matrix_solve(lo, di, up, b, c, a, g, x, work1, work2, work3):
     """Solve ``(I - a (T + b c^T)) x = g`` (T tridiagonal) by Thomas + Sherman-Morrison.
 
@@ -282,7 +282,7 @@ def _newton_matrix_solve(lo, di, up, b, c, a, g, x, work1, work2, work3):
     return True
 
 
-@numba.njit(cache=True)
+@njit()
 def _control_at(t, omega, dsc, dss, uc, us, ds, u):
     """Control data at time t: ``ds = sum_k dsc_k cos(k omega t) + dss_k sin(k omega t)`` (face
     differences of eps s1) and likewise u (cell values of eps u1), k = 1..K."""
@@ -298,7 +298,7 @@ def _control_at(t, omega, dsc, dss, uc, us, ds, u):
             u[j] += uc[k, j] * ck + us[k, j] * sk
 
 
-@numba.njit(cache=True)
+@njit()
 def _sdirk_step(r, t, dt, omega, dsc, dss, uc, us, lam, h, A, newton_tol, newton_maxit, Kst,
                 work):
     """One SDIRK step of the semi-discrete eq. (1) from (t, r), in place.
@@ -365,7 +365,7 @@ def _sdirk_step(r, t, dt, omega, dsc, dss, uc, us, lam, h, A, newton_tol, newton
     return _OK
 
 
-@numba.njit(cache=True)
+@njit()
 def _integrate_period(r, Nt, T, omega, dsc, dss, uc, us, lam, h, A, newton_tol, newton_maxit,
                       max_halvings, rho_floor, rho_ceiling, V_out, r_out, info):
     """One period of ``Nt`` SDIRK steps of the semi-discrete eq. (1) from t = 0, r in place.

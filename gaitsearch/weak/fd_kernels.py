@@ -1,6 +1,6 @@
 """Compiled kernels of the finite-difference solver (:mod:`gaitsearch.fd`).
 
-Every kernel is a module-level ``numba.njit(cache=True, nogil=True)`` function that takes all
+Every kernel is a module-level ``njit(nogil=True)`` function (:mod:`gaitsearch.kernel_cache`) that takes all
 its parameters as arguments and parses no options, so each compiles once per signature (one
 signature each: C-contiguous float64/complex128 arrays and float64/int64 scalars) and is reused
 for a whole search; ``nogil`` lets threads of a ThreadPoolExecutor run them in parallel.  The
@@ -21,11 +21,12 @@ from __future__ import annotations
 
 import math
 
-import numba as nb
 import numpy as np
 
+from gaitsearch.kernel_cache import njit
 
-@nb.njit(cache=True, nogil=True)
+
+@njit(nogil=True)
 def solve_periodic(mu, g, x, cp, e):
     """Solve the periodic system ``-x[j-1] + (2 + mu) x[j] - x[j+1] = g[j]`` (indices mod N).
 
@@ -68,7 +69,7 @@ def solve_periodic(mu, g, x, cp, e):
         x[i] += x0 * (1.0 - mu * e[i])
 
 
-@nb.njit(cache=True, nogil=True)
+@njit(nogil=True)
 def seam_slope(R, lam, h, x, cp):
     """``P2 = -(W[1] - W[N-1]) / (2 h)`` for the periodic solution of
     ``-(W[j-1] - 2 W[j] + W[j+1]) / h^2 + lam W[j] = R[j]`` (eqs. second_order_aver, perf_2).
@@ -94,7 +95,7 @@ def seam_slope(R, lam, h, x, cp):
     return -(x[1] - x[N - 1]) / (2.0 * h)
 
 
-@nb.njit(cache=True, nogil=True)
+@njit(nogil=True)
 def frequency(sh, uh, Om, wt, lam, h, z, g, cp, e, R):
     """First-order solve of one temporal frequency and its share of every functional.
 
@@ -171,7 +172,7 @@ def frequency(sh, uh, Om, wt, lam, h, z, g, cp, e, R):
     return wt * c2m / N, -lam * wt * c2c / N, wt * amp / N
 
 
-@nb.njit(cache=True, nogil=True)
+@njit(nogil=True)
 def sampled_control(Sh, Uh, Om, wt, lam, h, Z, R):
     """All functionals of one control given by its temporal DFT on the grid.
 
@@ -211,7 +212,7 @@ def sampled_control(Sh, Uh, Om, wt, lam, h, Z, R):
     return seam_slope(R, lam, h, x, cpr), c2m, c2c, amp
 
 
-@nb.njit(cache=True, nogil=True)
+@njit(nogil=True)
 def modal_batch(X, fld, kk, tre, tim, phi, Om, lam, h, out):
     """All functionals of many controls of one basis (rows of X), serially.
 
@@ -286,7 +287,7 @@ def modal_batch(X, fld, kk, tre, tim, phi, Om, lam, h, out):
 SCHEME_ORDER = 2
 
 
-@nb.njit(cache=True, nogil=True)
+@njit(nogil=True)
 def _order(c, n, noise, n_ratios):
     """(p, last difference, converged) for the first n entries of column c; p = -1 if no
     integer order is confirmed by the last n_ratios ratios (see gaitsearch.weak.fd._extrapolate)."""
@@ -319,7 +320,7 @@ def _order(c, n, noise, n_ratios):
     return p, dJ, False
 
 
-@nb.njit(cache=True, nogil=True)
+@njit(nogil=True)
 def _confirmed(d0, d1, p):
     """Whether the last two differences d0, d1 of a column (same sign, nonzero) have the ratio
     ``|d0/d1|`` within a factor ``2**0.3`` of ``2**p``."""
@@ -328,7 +329,7 @@ def _confirmed(d0, d1, p):
     return abs(math.log2(abs(d0) / abs(d1)) - p) <= 0.3
 
 
-@nb.njit(cache=True, nogil=True)
+@njit(nogil=True)
 def _extrapolate_smooth(F, noise):
     """Romberg table with the fixed even orders 2, 4, 6, ... of a band-limited control (see
     :func:`gaitsearch.weak.fd._extrapolate`); (value, estimate, order)."""
@@ -380,7 +381,7 @@ def _extrapolate_smooth(F, noise):
     return F[n - 1], (2.0 * abs(d0) / (min(r, 4.0) - 1.0) if r > 1.2 else np.inf), 0
 
 
-@nb.njit(cache=True, nogil=True)
+@njit(nogil=True)
 def extrapolate(F, noise, smooth):
     """(value, absolute error estimate, order) of one output from its values F on grids refined
     by 2; the rules are documented in :func:`gaitsearch.weak.fd._extrapolate`."""
@@ -442,7 +443,7 @@ NOISE_ULPS = 256.0
 ``eps max(|value|, amplitude) / h`` (measured: below 3 of those units up to Ny = 8192)."""
 
 
-@nb.njit(cache=True, nogil=True)
+@njit(nogil=True)
 def estimate_rows(V, h, smooth, tol, best, est_rel, order, amp_ok):
     """Extrapolate every output of every row of V (levels, n, 4) (P2, C2_mech, C2_chem,
     amplitude on grids refined by 2); est_rel = max estimate of the first three / amplitude,
