@@ -1,6 +1,6 @@
 """Compiled kernels of the finite-difference solver (:mod:`gaitsearch.fd`).
 
-Every kernel is a module-level ``njit(nogil=True)`` function (:mod:`gaitsearch.kernel_cache`) that takes all
+Every kernel is a module-level ``numba.njit(cache=True, nogil=True)`` function that takes all
 its parameters as arguments and parses no options, so each compiles once per signature (one
 signature each: C-contiguous float64/complex128 arrays and float64/int64 scalars) and is reused
 for a whole search; ``nogil`` lets threads of a ThreadPoolExecutor run them in parallel.  The
