@@ -120,8 +120,11 @@ class Soak:
         return {i: rec["run"] for i, rec in state["done"].items()}
 
     def wait_files(self, proc, out, k, timeout=120):
+        """Wait until the sweep has started (its manifest exists: its handlers are in place)
+        and ``k`` task files exist, or the process ended."""
         start = time.monotonic()
-        while len(list((out / "tasks").glob("[0-9]*[0-9].json"))) < k:
+        while (not (out / "manifest.json").exists()
+               or len(list((out / "tasks").glob("[0-9]*[0-9].json"))) < k):
             if proc.poll() is not None or time.monotonic() - start > timeout:
                 return
             time.sleep(0.005)
@@ -145,14 +148,16 @@ class Soak:
                 if kids:
                     os.kill(rng.choice(kids), signal.SIGKILL)
                 rc = proc.wait(timeout=120)
-                bad["bad exit"] += rc not in (0, 1)
+                if rc not in (0, 1):
+                    bad[f"bad exit {rc}"] += 1
             else:
                 sig = {"SIGINT": signal.SIGINT, "SIGTERM": signal.SIGTERM,
                        "kill -9 driver": signal.SIGKILL}[fault]
                 proc.send_signal(sig)
                 try:
                     rc = proc.wait(timeout=EXIT_WITHIN_S)
-                    bad["bad exit"] += rc not in (0, 128 + sig, -signal.SIGKILL)
+                    if rc not in (0, 128 + sig, -signal.SIGKILL):
+                        bad[f"bad exit {rc}"] += 1
                 except subprocess.TimeoutExpired:
                     bad["hang"] += 1
                     proc.kill()
@@ -164,12 +169,14 @@ class Soak:
             before = self.task_runs(out)
             proc.send_signal(signal.SIGHUP)
             rc = proc.wait(timeout=120)
-            bad["bad exit"] += rc != 0       # ignored: the sweep finished
+            if rc != 0:                      # ignored: the sweep finished
+                bad[f"bad exit {rc}"] += 1
         elif fault == "disk full":
             proc = self.cli(base + workers, env={"GAITSEARCH_SOAK_ENOSPC_AFTER": str(k + 1)})
             rc = proc.wait(timeout=120)
             before = self.task_runs(out) if out.exists() else {}
-            bad["bad exit"] += rc not in (0, 4)
+            if rc not in (0, 4):
+                bad[f"bad exit {rc}"] += 1
         else:
             self.cli(base, delay=0).wait(timeout=120)
             before = self.task_runs(out)
@@ -235,7 +242,8 @@ def main(argv=None):
             fault = FAULTS[t % len(FAULTS)] if t < len(FAULTS) else soak.rng.choice(FAULTS)
             bad, resumes = soak.trial(fault)
             by_fault[fault] += 1
-            totals.update(bad)
+            totals.update({("bad exit" if k.startswith("bad exit") else k): v
+                           for k, v in bad.items()})
             problems = ", ".join(f"{k} {v}" for k, v in bad.items() if v) or "ok"
             print(f"trial {t:3d}  {fault:20s} resumes {resumes}  {problems}", flush=True)
     counts = ["hang", "bad exit", "table differs", "data lost", "check"]

@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from gaitsearch.checks import coefficients as check_coefficients
 from gaitsearch.controls.basis import FIELDS, TRIG, Basis
 
 FORMAT = "gaitsearch-modes"
@@ -50,6 +51,7 @@ class Control:
     def __init__(self, basis: Basis, coeffs):
         if not isinstance(basis, Basis):
             raise TypeError(f"basis must be a gaitsearch.Basis, got {type(basis).__name__}")
+        check_coefficients("coeffs", coeffs)
         x = np.array(coeffs, dtype=float)
         if x.shape != (basis.size,):
             raise ValueError(f"coeffs must have shape ({basis.size},) for {basis.describe()}, "

@@ -85,7 +85,7 @@ import numpy as np
 
 from gaitsearch.controls.control import Control
 from gaitsearch.kernel_cache import njit
-from gaitsearch.checks import integer, positive_number
+from gaitsearch.checks import actuation_amplitude, integer, positive_number
 from gaitsearch.weak.evaluation import check_lam
 
 __all__ = ["mean_velocity", "periodic_state", "weak_limit", "default_grid", "FullModelSolution",
@@ -438,7 +438,7 @@ def _integrate_period(r, Nt, T, omega, dsc, dss, uc, us, lam, h, A, newton_tol, 
 # ----------------------------------------------------------------------------------------------
 # Python layer: validation, control data, the periodic-state driver
 def _check_eps(eps) -> float:
-    return positive_number("eps (the actuation amplitude)", eps)
+    return actuation_amplitude(eps)
 
 
 def _check_grid(grid, ctrl):

@@ -39,12 +39,12 @@ executor, so the table is the same whatever the number of workers.
 from __future__ import annotations
 
 import json
-import math
 from typing import Optional
 
 import numpy as np
 import pandas as pd
 
+from gaitsearch import checks
 from gaitsearch.weak import spectral
 from gaitsearch.controls import waves
 from gaitsearch.controls.basis import Basis
@@ -199,12 +199,10 @@ def random_search(basis: Basis, lam, n_samples: int = 10_000, seed: int = 0,
         raise ValueError(f"path must be one of {PATHS}, got {path!r}")
     if sampler not in SAMPLERS:
         raise ValueError(f"sampler must be one of {SAMPLERS}, got {sampler!r}")
-    if isinstance(n_samples, bool) or int(n_samples) != n_samples or n_samples < 1:
-        raise ValueError(f"n_samples must be a positive integer, got {n_samples!r}")
-    for name, v in (("cost", cost), ("amplitude", amplitude)):
-        if not (math.isfinite(v) and v > 0):
-            raise ValueError(f"{name} must be positive and finite, got {v!r}")
-    n_samples = int(n_samples)
+    n_samples, seed, n_keep = (checks.count("n_samples", n_samples),
+                               checks.seed(seed), checks.integer("n_keep", n_keep, 1))
+    cost, amplitude = (checks.positive_number("cost", cost),
+                       checks.positive_number("amplitude", amplitude))
 
     from gaitsearch.weak.forms import quadratic_forms
 
@@ -248,6 +246,7 @@ def random_search(basis: Basis, lam, n_samples: int = 10_000, seed: int = 0,
     table.attrs.update(dict(acceptance_rate=acceptance, feasible_map=use_map,
                             n_evaluations=evaluate.count, seed=seed, sampler=sampler,
                             cost=cost, amplitude_bound=amplitude, basis=basis.to_dict()))
+    checks.budget_used(evaluate.count, n_samples, strategy)
     if recheck and len(table):
         err = _recheck(basis, lam, table, path, solver, fd_options)
         table.attrs["recheck_max_error"] = err

@@ -8,7 +8,7 @@ from typing import Any, Callable, Optional
 import numpy as np
 
 from gaitsearch.weak import spectral
-from gaitsearch.checks import nonnegative_lam
+from gaitsearch.checks import finite_outputs, nonnegative_lam
 from gaitsearch.controls.control import Control, grid
 
 
@@ -96,13 +96,13 @@ def evaluate(ctrl: Control, lam, method: str = "spectral", **options) -> Evaluat
     if method == "spectral":
         if options:
             raise TypeError(f"method='spectral' takes no options, got {sorted(options)}")
-        return evaluate_spectral(ctrl, lam)
+        return finite_outputs(evaluate_spectral(ctrl, lam), ctrl, lam)
     if method == "fd":
         try:
             from gaitsearch.weak.fd import evaluate_fd
         except ImportError:  # pragma: no cover - until the FD solver lands
             raise NotImplementedError("method='fd' is not available in this version") from None
-        return evaluate_fd(ctrl, lam, **options)
+        return finite_outputs(evaluate_fd(ctrl, lam, **options), ctrl, lam)
     raise ValueError(f"method must be 'spectral' or 'fd', got {method!r}")
 
 
