@@ -98,11 +98,15 @@ def coefficients(name, values) -> None:
     if x.dtype == object or x.dtype.kind not in "biuf":
         raise WrongType(f"{name} must be an array of real numbers, got dtype {x.dtype}")
     x = x.astype(float, copy=False).ravel()
-    bad = np.flatnonzero(~(np.abs(x) <= COEFF_LIMIT))
+    bad = np.flatnonzero(~np.isfinite(x))
     if bad.size:
-        raise ValueError(f"{name} must be finite with magnitude <= {COEFF_LIMIT:g} (the "
-                         f"quadratic outputs would overflow), got {float(x[bad[0]])!r} at positions "
+        raise ValueError(f"{name} contain NaN or infinite values at positions "
                          f"{bad.tolist()[:10]}")
+    bad = np.flatnonzero(np.abs(x) > COEFF_LIMIT)
+    if bad.size:
+        raise ValueError(f"{name} must have magnitude <= {COEFF_LIMIT:g} (the "
+                         f"quadratic outputs would overflow), got {float(x[bad[0]])!r} at "
+                         f"positions {bad.tolist()[:10]}")
 
 
 def finite_outputs(ev, ctrl, lam):
@@ -111,9 +115,10 @@ def finite_outputs(ev, ctrl, lam):
     values = {k: getattr(ev, k) for k in ("P2", "C2_mech", "C2_chem", "amplitude")}
     bad = {k: v for k, v in values.items() if not np.isfinite(v)}
     if bad:
-        raise ValueError(f"the evaluation overflowed ({', '.join(f'{k} = {v}' for k, v in bad.items())}) "
-                         f"for coeffs of max |c| = {np.max(np.abs(ctrl.coeffs)):.3g} at "
-                         f"lam = {lam!r}: scale the control down (the outputs are quadratic in it)")
+        which = ", ".join(f"{k} = {v}" for k, v in bad.items())
+        raise ValueError(f"the evaluation overflowed ({which}) for coeffs of max |c| = "
+                         f"{np.max(np.abs(ctrl.coeffs)):.3g} at lam = {lam!r}: scale the control "
+                         "down (the outputs are quadratic in it)")
     return ev
 
 

@@ -140,6 +140,39 @@ def _add_basis(p):
                         "expansions1)")
 
 
+def _add_sweep_parser(sub):
+    """The ``sweep`` subcommand's options."""
+    p = sub.add_parser("sweep", help="resumable sweep over a TOML spec",
+                       description=(
+                           "Run the grid of tasks of a TOML spec (see "
+                           "experiments/specs/example_sweep.toml and gaitsearch.sweep). Each "
+                           "result is written atomically as it finishes; interrupted at any "
+                           "moment (Ctrl-C, SIGTERM, SIGHUP, kill -9), the same command "
+                           "resumes and gives the table of an uninterrupted run; a signal "
+                           "ignored at start (nohup) stays ignored. Damaged task or gait files "
+                           "are reported and rerun, a lost manifest is rebuilt. A different "
+                           "spec in an existing DIR is refused."))
+    p.add_argument("spec", type=Path, metavar="SPEC", nargs="?", default=None,
+                   help="TOML spec file (optional with --check)")
+    p.add_argument("--out", type=Path, metavar="DIR", default=None,
+                   help="output folder (created, or resumed if it holds this sweep)")
+    p.add_argument("--check", type=Path, metavar="DIR", default=None,
+                   help="verify the sweep folder DIR (checksums, gait files, manifest) and say "
+                        "what a run would rerun; changes nothing")
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--workers", type=_int_at_least("workers", 1), default=None, metavar="N",
+                   help="local worker processes (NUMBA_NUM_THREADS=1 in each; default: serial)")
+    g.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="Dask scheduler address, e.g. tcp://host:8786 (needs gaitsearch[dask])")
+    p.add_argument("--scheduler-timeout", type=_positive_float("scheduler-timeout"),
+                   default=SCHEDULER_TIMEOUT, metavar="S",
+                   help=f"seconds the scheduler has to answer (default {SCHEDULER_TIMEOUT:g})")
+    p.add_argument("--quiet", action="store_true", help="no progress bar or messages")
+    p.add_argument("--dry-run", action="store_true",
+                   help="validate the spec and list the tasks; run nothing")
+    p.set_defaults(run=_cmd_sweep)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``gaitsearch`` command."""
     parser = argparse.ArgumentParser(prog="gaitsearch", description=(
@@ -194,33 +227,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="folder for the mode tables")
     p.set_defaults(run=_cmd_search)
 
-    p = sub.add_parser("sweep", help="resumable sweep over a TOML spec",
-                       description=(
-                           "Run the grid of tasks of a TOML spec (see "
-                           "experiments/specs/example_sweep.toml and gaitsearch.sweep). Each "
-                           "result is written atomically as it finishes; interrupted at any "
-                           "moment (Ctrl-C, SIGTERM, kill -9), the same command resumes and "
-                           "gives the table of an uninterrupted run. A different spec in an "
-                           "existing DIR is refused."))
-    p.add_argument("spec", type=Path, metavar="SPEC", nargs="?", default=None,
-                   help="TOML spec file (optional with --check)")
-    p.add_argument("--out", type=Path, metavar="DIR", default=None,
-                   help="output folder (created, or resumed if it holds this sweep)")
-    p.add_argument("--check", type=Path, metavar="DIR", default=None,
-                   help="verify the sweep folder DIR (checksums, gait files, manifest) and say "
-                        "what a run would rerun; changes nothing")
-    g = p.add_mutually_exclusive_group()
-    g.add_argument("--workers", type=_int_at_least("workers", 1), default=None, metavar="N",
-                   help="local worker processes (NUMBA_NUM_THREADS=1 in each; default: serial)")
-    g.add_argument("--scheduler", default=None, metavar="ADDRESS",
-                   help="Dask scheduler address, e.g. tcp://host:8786 (needs gaitsearch[dask])")
-    p.add_argument("--scheduler-timeout", type=_positive_float("scheduler-timeout"),
-                   default=SCHEDULER_TIMEOUT, metavar="S",
-                   help=f"seconds the scheduler has to answer (default {SCHEDULER_TIMEOUT:g})")
-    p.add_argument("--quiet", action="store_true", help="no progress bar or messages")
-    p.add_argument("--dry-run", action="store_true",
-                   help="validate the spec and list the tasks; run nothing")
-    p.set_defaults(run=_cmd_sweep)
+    _add_sweep_parser(sub)
 
     p = sub.add_parser("reproduce", help="regenerate every table and figure in data/",
                        description=(

@@ -62,10 +62,11 @@ class GuardedCache:
             return self._wrapped.load_overload(sig, target_context)
         except Exception as e:  # noqa: BLE001 - whatever a damaged file does to unpickling
             folder = self._wrapped._cache_path
+            name = self._wrapped._py_func.__qualname__
             _warn_once(("damaged", folder),
                        f"the Numba cache in {folder!r} is damaged ({type(e).__name__} while "
-                       f"loading {self._wrapped._py_func.__qualname__}): clearing the damaged kernels' files "
-                       "there and compiling them again")
+                       f"loading {name}): clearing the damaged kernels' files there and "
+                       "compiling them again")
             for path in self.files():
                 with contextlib.suppress(OSError):
                     path.unlink()

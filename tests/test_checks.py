@@ -16,7 +16,7 @@ COEFFS = np.ones(BASIS.size)
 
 
 @pytest.mark.parametrize("call, words", [
-    (lambda: gs.Control(BASIS, np.full(BASIS.size, 1e300)), "coeffs must be finite with magnitude"),
+    (lambda: gs.Control(BASIS, COEFFS * 1e300), "coeffs must have magnitude <= 1e+100"),
     (lambda: gs.Control(BASIS, COEFFS * (1 + 1j)), "coeffs must be real, got complex"),
     (lambda: gs.Control(BASIS, ["a"] * BASIS.size), "coeffs must be an array of real numbers"),
     (lambda: gs.evaluate(gs.Control(BASIS, COEFFS * 1e99), 1e300), "the evaluation overflowed"),

@@ -27,7 +27,8 @@ CALL = "import kern; print(kern.twice(1.5))"
 
 
 def _run(code, env, cwd):
-    full = {**os.environ, **env, "PYTHONPATH": os.pathsep.join([str(cwd), env.get("ROOT", str(ROOT))])}
+    path = os.pathsep.join([str(cwd), env.get("ROOT", str(ROOT))])
+    full = {**os.environ, **env, "PYTHONPATH": path}
     full.pop("ROOT", None)
     return subprocess.run([sys.executable, "-c", code], env=full, cwd=cwd, capture_output=True,
                           text=True, stdin=subprocess.DEVNULL, timeout=120)

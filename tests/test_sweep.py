@@ -51,7 +51,15 @@ lam = {json.dumps(LAMS)}
 # Runs the CLI with every task slowed down by GAITSEARCH_TEST_DELAY seconds.  The patch sits
 # at module level, so spawned worker processes (which import this file as __mp_main__) get it.
 SLOW_CLI = """
-import importlib, os, sys, time
+import importlib, os, signal, sys, time
+# the test's own signal dispositions, whatever this process inherited (a background job of a
+# non-interactive shell starts with SIGINT ignored): GAITSEARCH_TEST_IGNORE names those ignored
+IGNORED = os.environ.get("GAITSEARCH_TEST_IGNORE", "").split(",")
+for name in ("SIGINT", "SIGTERM", "SIGHUP"):
+    sig = getattr(signal, name)
+    signal.signal(sig, signal.SIG_IGN if name in IGNORED else
+                  signal.default_int_handler if name == "SIGINT" else signal.SIG_DFL)
+signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM, signal.SIGHUP})
 tasks = importlib.import_module("gaitsearch.sweep.tasks")
 _run = tasks.run_task
 def _slow(payload):
@@ -83,28 +91,18 @@ def _spec_file(tmp_path):
     return path
 
 
-HANDLED = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
-
-
-def dispositions(ignored=()):
-    """A ``preexec_fn`` giving the child default handling of SIGINT, SIGTERM and SIGHUP (or
-    ``SIG_IGN`` for those in ``ignored``), unblocked: so a test does not depend on how the
-    suite was launched (a background job of a non-interactive shell inherits SIGINT ignored)."""
-    def preexec():
-        for sig in HANDLED:
-            signal.signal(sig, signal.SIG_IGN if sig in ignored else signal.SIG_DFL)
-        signal.pthread_sigmask(signal.SIG_UNBLOCK, HANDLED)
-    return preexec
-
-
 def _start_slow(tmp_path, out, delay, *extra, ignored=()):
+    """The CLI sweep of SPEC in a child with tasks slowed down by ``delay`` seconds, default
+    dispositions of SIGINT, SIGTERM and SIGHUP (``ignored``: signal names left ignored), stdin
+    closed."""
     script = tmp_path / "slow_cli.py"
     script.write_text(SLOW_CLI)
-    env = {**os.environ, "GAITSEARCH_TEST_DELAY": str(delay)}
+    env = {**os.environ, "GAITSEARCH_TEST_DELAY": str(delay),
+           "GAITSEARCH_TEST_IGNORE": ",".join(ignored)}
     return subprocess.Popen([sys.executable, str(script), "sweep", str(_spec_file(tmp_path)),
                              "--out", str(out), "--quiet", *extra], env=env,
                             stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, preexec_fn=dispositions(ignored))
+                            stderr=subprocess.PIPE, text=True)
 
 
 def _wait_for_files(proc, out, n, timeout=60):

@@ -4,8 +4,8 @@ files and manifests, and writes refused by the environment.
 
 Each fault is followed by a resume; the reference for the final table is an uninterrupted
 serial run of the same spec (``reference``), so "resumable" means "ends in the same bytes".
-Signal tests give the child its own dispositions (:func:`test_sweep.dispositions`), so they
-pass however the suite is launched (from a background job with SIGINT ignored, stdin closed).
+Signal tests give the child its own dispositions (``SLOW_CLI`` of test_sweep), so they pass
+however the suite is launched (from a background job with SIGINT ignored, stdin closed).
 """
 from __future__ import annotations
 
@@ -100,7 +100,7 @@ def test_ignored_sighup_and_sigint_stay_ignored(reference, tmp_path):
     not stop the sweep; SIGTERM still does."""
     _, text = reference
     out = tmp_path / "out"
-    proc = _start_slow(tmp_path, out, 0.02, ignored=(signal.SIGHUP, signal.SIGINT))
+    proc = _start_slow(tmp_path, out, 0.02, ignored=("SIGHUP", "SIGINT"))
     _wait_for_files(proc, out, 3)
     proc.send_signal(signal.SIGHUP)
     proc.send_signal(signal.SIGINT)

@@ -372,7 +372,7 @@ def plan(spec, out=None) -> dict:
     done = 0
     if out is not None:
         folder = store.Folder(out, len(entries))
-        manifest, _ = store.open_manifest(folder, spec.identity(), {"tasks": []})
+        manifest, _ = store.open_manifest(folder, spec.identity(), {"tasks": entries})
         done = len(store.scan(folder, manifest["tasks"])["done"])
     table = pd.DataFrame([{"task": e["task"], **e["params"], "seed": e["seed"]} for e in entries])
     return {"tasks": table, "n_tasks": len(entries), "done": done}

@@ -161,7 +161,8 @@ class Engine:
         try:
             self.client = distributed.Client(scheduler, timeout=f"{timeout}s")
         except (OSError, TimeoutError) as e:
-            raise SchedulerError(f"cannot reach the Dask scheduler at {scheduler!r}: {e}") from None
+            raise SchedulerError(f"cannot reach the Dask scheduler at {scheduler!r}: "
+                                 f"{e}") from None
         self.client.run(dask_worker_setup, os.getpid())
         self.executor = self.client.get_executor()
         self.owned = True
@@ -247,7 +248,8 @@ def probe_scheduler(address, timeout=SCHEDULER_TIMEOUT):
         reply = asyncio.run(_identity(address, timeout))
     except (TimeoutError, asyncio.TimeoutError):
         raise SchedulerError(f"the Dask scheduler at {address!r} did not answer a handshake "
-                             f"within {timeout:g} s (is a Dask scheduler listening there?)") from None
+                             f"within {timeout:g} s (is a Dask scheduler listening "
+                             "there?)") from None
     except OSError as e:
         raise SchedulerError(f"cannot reach the Dask scheduler at {address!r}: {e}") from None
     except Exception as e:  # noqa: BLE001 - whatever a non-Dask server's reply does to the parser
