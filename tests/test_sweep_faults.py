@@ -16,15 +16,12 @@ import random
 import signal
 import socket
 import subprocess
-import sys
 import threading
 import time
-from pathlib import Path
 
 import pandas as pd
 import pytest
 
-import gaitsearch as gs
 from gaitsearch import cli
 from gaitsearch import sweep as sw
 from test_sweep import (N_TASKS, SPEC, _assert_all_exit, _children, _files, _spec_file,

@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from gaitsearch import checks
 from gaitsearch.controls.basis import OMEGA_PAPER, Basis
 from gaitsearch.controls.control import Control
 from gaitsearch.optimization.certified import optimize
@@ -160,9 +161,10 @@ def parse(source, base):
     bad = [k for k in meta if k not in SWEEP_KEYS]
     if bad:
         raise SpecError(f"unknown key(s) {bad} in [sweep]; expected {list(SWEEP_KEYS)}")
-    seed = meta.get("seed", 0)
-    if isinstance(seed, bool) or not isinstance(seed, numbers.Integral) or seed < 0:
-        raise SpecError(f"[sweep] seed must be an integer >= 0, got {seed!r}")
+    try:
+        seed = checks.seed(meta.get("seed", 0))
+    except ValueError as e:
+        raise SpecError(f"[sweep] {e}") from None
     name = str(meta.get("name", ""))
     description = str(meta.get("description", ""))
 
@@ -228,15 +230,11 @@ class _Task:
             if default is not None:
                 self.out[key] = default
             return
-        v = self.raw[key]
-        if integer:
-            ok = not isinstance(v, bool) and isinstance(v, numbers.Integral) and v >= 1
-        else:
-            ok = (not isinstance(v, bool) and isinstance(v, numbers.Real) and math.isfinite(v)
-                  and v > 0)
-        if not ok:
-            self.fail(key, f"{key} must be a positive {'integer' if integer else 'finite number'}")
-        self.out[key] = int(v) if integer else float(v)
+        try:
+            self.out[key] = (checks.integer(key, self.raw[key], 1) if integer
+                             else checks.positive_number(key, self.raw[key]))
+        except ValueError as e:
+            self.fail(key, str(e))
 
 
 def normalise_task(raw, where, index, base, hashes):
@@ -263,10 +261,10 @@ def normalise_task(raw, where, index, base, hashes):
         t.fail("lam", str(e))
     _basis_keys(t, _control_basis(t, base, hashes) if kind == "evaluate" else None)
     if "seed" in raw:
-        s = raw["seed"]
-        if isinstance(s, bool) or not isinstance(s, numbers.Integral) or s < 0:
-            t.fail("seed", "seed must be an integer >= 0")
-        t.out["seed"] = int(s)
+        try:
+            t.out["seed"] = checks.seed(raw["seed"])
+        except ValueError as e:
+            t.fail("seed", str(e))
     {"evaluate": _evaluate_keys, "optimize": _optimize_keys, "search": _search_keys}[kind](t)
     if kind in TASK_FUNCTIONS:
         _options(t, TASK_FUNCTIONS[kind])

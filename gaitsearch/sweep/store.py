@@ -12,8 +12,6 @@ the path.
 from __future__ import annotations
 
 import contextlib
-import dataclasses
-import errno
 import hashlib
 import io
 import json
@@ -28,7 +26,7 @@ import pandas as pd
 
 from gaitsearch.controls.basis import Basis
 from gaitsearch.controls.control import Control
-from gaitsearch.sweep.spec import FORMAT, FORMAT_VERSION, SpecMismatchError
+from gaitsearch.sweep.spec import SpecMismatchError
 
 #: table column of a task parameter whose name a result also uses
 PARAM_COLUMNS = {"amplitude": "amplitude_bound"}
