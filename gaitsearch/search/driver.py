@@ -39,7 +39,6 @@ executor, so the table is the same whatever the number of workers.
 from __future__ import annotations
 
 import json
-import math
 from pathlib import Path
 from typing import Optional
 
@@ -47,6 +46,7 @@ import numpy as np
 import pandas as pd
 from tqdm import tqdm
 
+from gaitsearch import checks
 from gaitsearch.checks import nonnegative_lam as check_lam
 from gaitsearch.controls import waves
 from gaitsearch.controls.basis import Basis
@@ -166,12 +166,10 @@ def random_search(basis: Basis, lam, n_samples: int = 10_000, seed: int = 0,
         raise ValueError(f"path must be one of {PATHS}, got {path!r}")
     if sampler not in SAMPLERS:
         raise ValueError(f"sampler must be one of {SAMPLERS}, got {sampler!r}")
-    if isinstance(n_samples, bool) or int(n_samples) != n_samples or n_samples < 1:
-        raise ValueError(f"n_samples must be a positive integer, got {n_samples!r}")
-    for name, v in (("cost", cost), ("amplitude", amplitude)):
-        if not (math.isfinite(v) and v > 0):
-            raise ValueError(f"{name} must be positive and finite, got {v!r}")
-    n_samples = int(n_samples)
+    n_samples, seed, n_keep = (checks.count("n_samples", n_samples),
+                               checks.seed(seed), checks.integer("n_keep", n_keep, 1))
+    cost, amplitude = (checks.positive_number("cost", cost),
+                       checks.positive_number("amplitude", amplitude))
 
     forms = quadratic_forms(basis, lam, solver=solver)
     fmap = FeasibleMap(forms.C, forms.A, cost, amplitude)   # raises Infeasible
@@ -207,6 +205,7 @@ def random_search(basis: Basis, lam, n_samples: int = 10_000, seed: int = 0,
     table.attrs.update(dict(acceptance_rate=acceptance, feasible_map=use_map,
                             n_evaluations=evaluate.count, seed=seed, sampler=sampler,
                             cost=cost, amplitude_bound=amplitude, basis=basis.to_dict()))
+    checks.budget_used(evaluate.count, n_samples, strategy)
     if recheck and len(table):
         err = _recheck(basis, lam, table, path, solver, fd_options)
         table.attrs["recheck_max_error"] = err

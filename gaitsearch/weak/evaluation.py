@@ -5,7 +5,7 @@ import math
 
 import numpy as np
 
-from gaitsearch.checks import nonnegative_lam
+from gaitsearch.checks import finite_outputs, nonnegative_lam
 from gaitsearch.controls.control import Control, grid
 from gaitsearch.weak import spectral
 from gaitsearch.weak.fd import evaluate_fd
@@ -41,9 +41,9 @@ def evaluate(ctrl: Control, lam, method: str = "spectral", **options) -> Evaluat
     if method == "spectral":
         if options:
             raise TypeError(f"method='spectral' takes no options, got {sorted(options)}")
-        return evaluate_spectral(ctrl, lam)
+        return finite_outputs(evaluate_spectral(ctrl, lam), ctrl, lam)
     if method == "fd":
-        return evaluate_fd(ctrl, lam, **options)
+        return finite_outputs(evaluate_fd(ctrl, lam, **options), ctrl, lam)
     raise ValueError(f"method must be 'spectral' or 'fd', got {method!r}")
 
 

@@ -22,12 +22,12 @@ from __future__ import annotations
 import math
 import os
 
-import numba as nb
 import numpy as np
 
+from gaitsearch.kernel_cache import njit
 from gaitsearch.weak import functionals
 
-_jit = nb.njit(cache=True, nogil=True)
+_jit = njit(nogil=True)
 
 
 # Compiled twins of the densities of gaitsearch.weak.functionals: the same Python functions,
@@ -48,7 +48,7 @@ def pair_point(a, b):
     return 0.5 * (a * np.conj(b)).real
 
 
-@nb.njit(cache=True, nogil=True)
+@njit(nogil=True)
 def solve_periodic(mu, g, x, cp, e):
     """Solve the periodic system ``-x[j-1] + (2 + mu) x[j] - x[j+1] = g[j]`` (indices mod N).
 
@@ -91,7 +91,7 @@ def solve_periodic(mu, g, x, cp, e):
         x[i] += x0 * (1.0 - mu * e[i])
 
 
-@nb.njit(cache=True, nogil=True)
+@njit(nogil=True)
 def seam_slope(R, lam, h, x, cp):
     """``P2 = -(W[1] - W[N-1]) / (2 h)`` for the periodic solution of
     ``-(W[j-1] - 2 W[j] + W[j+1]) / h^2 + lam W[j] = R[j]`` (eqs. second_order_aver, perf_2).
@@ -117,7 +117,7 @@ def seam_slope(R, lam, h, x, cp):
     return -(x[1] - x[N - 1]) / (2.0 * h)
 
 
-@nb.njit(cache=True, nogil=True)
+@njit(nogil=True)
 def first_order_frequency(sh, uh, Om, lam, h, z, g, cp, e):
     """First-order solve of one temporal frequency: z (output) is the DFT coefficient of
     ``z = w1 - s1 - u1`` for the DFT coefficients sh, uh of s1, u1 (see :func:`frequency`);
@@ -151,7 +151,7 @@ def first_order_frequency(sh, uh, Om, lam, h, z, g, cp, e):
             z[j] += shift
 
 
-@nb.njit(cache=True, nogil=True)
+@njit(nogil=True)
 def frequency(sh, uh, Om, wt, lam, h, z, g, cp, e, R):
     """First-order solve of one temporal frequency and its share of every functional.
 
@@ -210,7 +210,7 @@ def frequency(sh, uh, Om, wt, lam, h, z, g, cp, e, R):
     return c2m / N, c2c / N, amp / N
 
 
-@nb.njit(cache=True, nogil=True)
+@njit(nogil=True)
 def sampled_control(Sh, Uh, Om, wt, lam, h, Z, R):
     """All functionals of one control given by its temporal DFT on the grid.
 
@@ -250,7 +250,7 @@ def sampled_control(Sh, Uh, Om, wt, lam, h, Z, R):
     return seam_slope(R, lam, h, x, cpr), c2m, c2c, amp
 
 
-@nb.njit(cache=True, nogil=True)
+@njit(nogil=True)
 def modal_batch(X, fld, kk, tre, tim, phi, Om, lam, h, out):
     """All functionals of many controls of one basis (rows of X), serially.
 
@@ -325,7 +325,7 @@ def modal_batch(X, fld, kk, tre, tim, phi, Om, lam, h, out):
 SCHEME_ORDER = 2
 
 
-@nb.njit(cache=True, nogil=True)
+@njit(nogil=True)
 def _order(c, n, noise, n_ratios):
     """(p, last difference, converged) for the first n entries of column c; p = -1 if no
     integer order is confirmed by the last n_ratios ratios (see gaitsearch.weak.fd._extrapolate)."""
@@ -358,7 +358,7 @@ def _order(c, n, noise, n_ratios):
     return p, dJ, False
 
 
-@nb.njit(cache=True, nogil=True)
+@njit(nogil=True)
 def _confirmed(d0, d1, p):
     """Whether the last two differences d0, d1 of a column (same sign, nonzero) have the ratio
     ``|d0/d1|`` within a factor ``2**0.3`` of ``2**p``."""
@@ -367,7 +367,7 @@ def _confirmed(d0, d1, p):
     return abs(math.log2(abs(d0) / abs(d1)) - p) <= 0.3
 
 
-@nb.njit(cache=True, nogil=True)
+@njit(nogil=True)
 def _extrapolate_smooth(F, noise):
     """Romberg table with the fixed even orders 2, 4, 6, ... of a band-limited control (see
     :func:`gaitsearch.weak.fd._extrapolate`); (value, estimate, order)."""
@@ -419,7 +419,7 @@ def _extrapolate_smooth(F, noise):
     return F[n - 1], (2.0 * abs(d0) / (min(r, 4.0) - 1.0) if r > 1.2 else np.inf), 0
 
 
-@nb.njit(cache=True, nogil=True)
+@njit(nogil=True)
 def extrapolate(F, noise, smooth):
     """(value, absolute error estimate, order) of one output from its values F on grids refined
     by 2; the rules are documented in :func:`gaitsearch.weak.fd._extrapolate`."""
@@ -481,7 +481,7 @@ NOISE_ULPS = 256.0
 ``eps max(|value|, amplitude) / h`` (measured: below 3 of those units up to Ny = 8192)."""
 
 
-@nb.njit(cache=True, nogil=True)
+@njit(nogil=True)
 def estimate_rows(V, h, smooth, tol, best, est_rel, order, amp_ok):
     """Extrapolate every output of every row of V (levels, n, 4) (P2, C2_mech, C2_chem,
     amplitude on grids refined by 2); est_rel = max estimate of the first three / amplitude,
