@@ -22,6 +22,7 @@ from scipy.integrate import solve_ivp
 
 import gaitsearch as gs
 from gaitsearch import full_model as fm
+from gaitsearch.full_model import kernels
 
 TW = gs.limits.travelling_wave()
 P2_TW = gs.limits.P2_slow_turnover
@@ -94,13 +95,13 @@ def test_bernoulli_kernels():
     for x in xs:
         # B(x) = x/expm1(x) is well conditioned; the series branch (|x| < 0.1) must agree
         ref = 1.0 if x == 0 else x / math.expm1(x)
-        assert abs(fm._bern(x) - ref) <= 4e-16 * max(1.0, abs(ref))
+        assert abs(kernels.bern(x) - ref) <= 4e-16 * max(1.0, abs(ref))
         # B' against a central difference of B (step 1e-5: truncation ~1e-11, round-off
         # ~1e-16 |B| / 1e-5 ~ 1e-11 |B|)
         hstep = 1e-5
-        fd = (fm._bern(x + hstep) - fm._bern(x - hstep)) / (2 * hstep)
-        assert abs(fm._dbern(x) - fd) <= 1e-9 * max(1.0, abs(ref))
-    assert fm._dbern(0.0) == -0.5
+        fd = (kernels.bern(x + hstep) - kernels.bern(x - hstep)) / (2 * hstep)
+        assert abs(kernels.dbern(x) - fd) <= 1e-9 * max(1.0, abs(ref))
+    assert kernels.dbern(0.0) == -0.5
 
 
 def test_jacobian_matches_finite_differences():

@@ -1,0 +1,323 @@
+"""Compiled kernels of the full model: the semi-discrete eq. (1) of :mod:`gaitsearch.full_model`
+on a graded cell grid, its Jacobian, the Newton-matrix solve, one SDIRK4 step, one period.
+
+Every kernel is a module-level ``@numba.njit(cache=True)`` function taking every parameter as
+an argument (compiled once per signature); none parses options.  The grid enters as two arrays:
+
+* ``hc[k]``: width of cell k (``sum(hc) = 1``);
+* ``dc[k]``: distance from the centre of cell k to that of cell k+1; ``dc[N-1]`` is the distance
+  across the seam face (from cell N-1 to cell 0 through y = +-1/2).
+
+The state is the deviation ``v = r - 1 = rho / rho_tilde - 1`` rather than r, so that round-off
+is relative to the size of the deviation (O(eps)) and not to 1: at eps = 1e-4, ``<V> ~ 1e-8``
+would otherwise be computed from differences of numbers near 1.  The identity ``B(-x) = B(x) +
+x`` gives the flux of ``r = 1 + v`` without forming r: ``J = (x + B(-x) v_{k+1} - B(x) v_k) /
+dc_k``, and ``log r = log1p(v)``, ``1/r - 1 = -v / (1 + v)``.
+
+The control enters as ``ds[k] = s_{k+1} - s_k`` (face differences of ``eps s1``; ``ds[N-1] =
+s_0 - s_{N-1}``, the seam face) and ``u[k]`` (cell values of ``eps u1``), both evaluated from
+their time harmonics by :func:`control_at`.
+"""
+import math
+
+import numba
+import numpy as np
+
+# status codes of the kernels
+OK, COLLAPSE, BLOWUP, NEWTON = 0, 1, 2, 3
+
+
+@numba.njit(cache=True)
+def bern(x):
+    """Bernoulli function ``B(x) = x / (e^x - 1)``, B(0) = 1, accurate to round-off."""
+    if abs(x) < 0.1:
+        x2 = x * x
+        return 1.0 - 0.5 * x + x2 * (1.0 / 12.0 - x2 * (1.0 / 720.0 - x2 * (1.0 / 30240.0
+                                                                            - x2 / 1209600.0)))
+    if x > 0.0:
+        e = math.exp(-x)
+        return x * e / (1.0 - e)
+    return x / math.expm1(x)
+
+
+@numba.njit(cache=True)
+def dbern(x):
+    """``B'(x) = (e^x - 1 - x e^x) / (e^x - 1)^2``, B'(0) = -1/2."""
+    if abs(x) < 0.1:
+        x2 = x * x
+        return -0.5 + x * (1.0 / 6.0 - x2 * (1.0 / 180.0 - x2 * (1.0 / 5040.0 - x2 / 151200.0)))
+    if x > 0.0:
+        e = math.exp(-x)
+        d = 1.0 - e
+        return e * (1.0 - e - x) / (d * d)
+    e = math.exp(x)
+    d = e - 1.0
+    return (d - x * e) / (d * d)
+
+
+@numba.njit(cache=True)
+def seam_velocity(v, ds, dc):
+    """V of eq. (2): zero Scharfetter-Gummel flux through the seam face, ``V = -(w_0 -
+    w_{N-1}) / dc_{N-1}`` with ``w = s + log(1 + v)`` (the centred form of ``-d_y w`` at the
+    seam)."""
+    N = v.size
+    return -(ds[N - 1] + math.log1p(v[0]) - math.log1p(v[N - 1])) / dc[N - 1]
+
+
+@numba.njit(cache=True)
+def rhs(v, ds, u, lam, hc, dc, F):
+    """Right-hand side of the semi-discrete eq. (1) for ``v = r - 1`` into F; returns V (eq. (2)).
+
+    ``F_k = (J_{k+1/2} - J_{k-1/2}) / hc_k + lam (1/r_k - 1 + u_k)`` with the Scharfetter-Gummel
+    flux ``J_{k+1/2} = (B(-x) r_{k+1} - B(x) r_k) / dc_k``, ``x = ds_k + V dc_k`` (the drift
+    potential ``s + V y`` across the face), written in v (module docstring).  ``v > -1``.
+    """
+    N = v.size
+    V = seam_velocity(v, ds, dc)
+    Jm = 0.0                      # flux through the seam face: zero, which is what defines V
+    for k in range(N - 1):
+        x = ds[k] + V * dc[k]
+        J = (x + bern(-x) * v[k + 1] - bern(x) * v[k]) / dc[k]
+        F[k] = (J - Jm) / hc[k]
+        Jm = J
+    F[N - 1] = -Jm / hc[N - 1]
+    if lam != 0.0:
+        for k in range(N):
+            F[k] += lam * (u[k] - v[k] / (1.0 + v[k]))
+    return V
+
+
+@numba.njit(cache=True)
+def jacobian(v, ds, lam, hc, dc, lo, di, up, b, c):
+    """Jacobian of :func:`rhs` in v (= in r): tridiagonal (lo, di, up) plus ``outer(b, c)``.
+
+    ``lo[j] = dF_j/dr_{j-1}``, ``up[j] = dF_j/dr_{j+1}``, ``b = dF/dV``, ``c = dV/dr`` (nonzero at
+    j = 0 and N-1 only).
+    """
+    N = v.size
+    V = seam_velocity(v, ds, dc)
+    for k in range(N):
+        di[k] = 0.0
+        lo[k] = 0.0
+        up[k] = 0.0
+        b[k] = 0.0
+        c[k] = 0.0
+    dJm = 0.0
+    for k in range(N - 1):
+        x = ds[k] + V * dc[k]
+        Bp, Bm = bern(x), bern(-x)
+        # J_k = (Bm r_{k+1} - Bp r_k)/dc_k enters F_k with +1/hc_k and F_{k+1} with -1/hc_{k+1}
+        up[k] = Bm / (dc[k] * hc[k])
+        di[k] += -Bp / (dc[k] * hc[k])
+        di[k + 1] += -Bm / (dc[k] * hc[k + 1])
+        lo[k + 1] = Bp / (dc[k] * hc[k + 1])
+        dJ = 1.0 - dbern(-x) * v[k + 1] - dbern(x) * v[k]     # dJ_k / dV (dx/dV = dc_k)
+        b[k] = (dJ - dJm) / hc[k]
+        dJm = dJ
+    b[N - 1] = -dJm / hc[N - 1]
+    if lam != 0.0:
+        for k in range(N):
+            di[k] -= lam / ((1.0 + v[k]) * (1.0 + v[k]))
+    c[0] = -1.0 / (dc[N - 1] * (1.0 + v[0]))
+    c[N - 1] = 1.0 / (dc[N - 1] * (1.0 + v[N - 1]))
+
+
+@numba.njit(cache=True)
+def newton_matrix_solve(lo, di, up, b, c, a, g, x, work1, work2, work3):
+    """Solve ``(I - a (T + b c^T)) x = g`` (T tridiagonal) by Thomas + Sherman-Morrison.
+
+    ``H (I - a T)`` with ``H = diag(hc)`` is column diagonally dominant (the flux part of ``H T``
+    has zero column sums, the reaction part is nonpositive), and elimination without pivoting is
+    invariant under the row scaling H, so it is stable.  Returns False if the Sherman-Morrison
+    denominator vanishes.
+    """
+    N = g.size
+    cp, y1, y2 = work1, work2, work3
+    m = 1.0 - a * di[0]
+    cp[0] = -a * up[0] / m
+    y1[0] = g[0] / m
+    y2[0] = b[0] / m
+    for k in range(1, N):
+        lk = -a * lo[k]
+        m = (1.0 - a * di[k]) - lk * cp[k - 1]
+        cp[k] = (-a * up[k] / m) if k < N - 1 else 0.0
+        y1[k] = (g[k] - lk * y1[k - 1]) / m
+        y2[k] = (b[k] - lk * y2[k - 1]) / m
+    for k in range(N - 2, -1, -1):
+        y1[k] -= cp[k] * y1[k + 1]
+        y2[k] -= cp[k] * y2[k + 1]
+    # M = M0 - a b c^T:  x = y1 + a y2 (c.y1) / (1 - a c.y2)
+    cy1 = c[0] * y1[0] + c[N - 1] * y1[N - 1]
+    cy2 = c[0] * y2[0] + c[N - 1] * y2[N - 1]
+    den = 1.0 - a * cy2
+    if den == 0.0 or not math.isfinite(den):
+        return False
+    fac = a * cy1 / den
+    for k in range(N):
+        x[k] = y1[k] + fac * y2[k]
+    return True
+
+
+@numba.njit(cache=True)
+def control_at(t, omega, dsc, dss, uc, us, ds, u):
+    """Control data at time t: ``ds = sum_k dsc_k cos(k omega t) + dss_k sin(k omega t)`` (face
+    differences of eps s1) and likewise u (cell values of eps u1), k = 1..K."""
+    K, N = dsc.shape
+    for j in range(N):
+        ds[j] = 0.0
+        u[j] = 0.0
+    for k in range(K):
+        ck = math.cos((k + 1) * omega * t)
+        sk = math.sin((k + 1) * omega * t)
+        for j in range(N):
+            ds[j] += dsc[k, j] * ck + dss[k, j] * sk
+            u[j] += uc[k, j] * ck + us[k, j] * sk
+
+
+@numba.njit(cache=True)
+def _newton_stage(Y, z, a, ds, u, lam, hc, dc, newton_tol, newton_maxit, work):
+    """Solve ``Y - a F(Y) = z`` for one SDIRK stage by Newton's method from the guess in Y.
+
+    Y is the deviation v at the stage; the update is damped so that ``1 + Y`` stays positive
+    (V involves log r).  Returns True when an undamped update fell below ``newton_tol`` relative
+    to ``max |Y|`` (the size of the deviation: scale-aware, so small eps keeps its digits).
+    """
+    N = Y.size
+    G, dx, F = work[2], work[3], work[4]
+    lo, di, up, bb, cc = work[5], work[6], work[7], work[8], work[9]
+    w1, w2, w3 = work[12], work[13], work[14]
+    for it in range(newton_maxit):
+        rhs(Y, ds, u, lam, hc, dc, F)
+        for k in range(N):
+            G[k] = -(Y[k] - z[k] - a * F[k])
+        jacobian(Y, ds, lam, hc, dc, lo, di, up, bb, cc)
+        if not newton_matrix_solve(lo, di, up, bb, cc, a, G, dx, w1, w2, w3):
+            return False
+        step = 1.0
+        for k in range(N):
+            if 1.0 + Y[k] + step * dx[k] <= 0.0:
+                step = min(step, 0.5 * (1.0 + Y[k]) / (-dx[k]))
+        err = 0.0
+        size = 0.0
+        for k in range(N):
+            Y[k] += step * dx[k]
+            e = abs(step * dx[k])
+            if not (e <= err):                # NaN makes this true, and is caught below
+                err = e
+            size = max(size, abs(Y[k]))
+        if not math.isfinite(err):
+            return False
+        if err <= newton_tol * size and step == 1.0:
+            return True
+    return False
+
+
+@numba.njit(cache=True)
+def sdirk_step(r, t, dt, omega, dsc, dss, uc, us, lam, hc, dc, A, newton_tol, newton_maxit,
+               Kst, work):
+    """One SDIRK step of the semi-discrete eq. (1) from (t, r), in place (r holds v = r - 1).
+
+    ``Kst`` (S, N) receives the stage derivatives; ``work`` (15, N) is scratch.  Returns OK, or
+    NEWTON when Newton's method fails on a stage (the caller retries with a smaller step); r is
+    then left unchanged.
+    """
+    S, N = Kst.shape
+    z, Y, F = work[0], work[1], work[4]
+    ds, u = work[10], work[11]
+    a = A[S - 1, S - 1] * dt
+    for i in range(S):
+        control_at(t + (A[i, :].sum()) * dt, omega, dsc, dss, uc, us, ds, u)
+        if i == 0:
+            rhs(r, ds, u, lam, hc, dc, F)             # predictor slope: F(t_n + c_1 dt, r_n)
+            for k in range(N):
+                Kst[0, k] = F[k]
+        for k in range(N):
+            acc = r[k]
+            for j in range(i):
+                acc += dt * A[i, j] * Kst[j, k]
+            z[k] = acc
+            # predictor: the explicit guess from the previous stage's slope
+            g = acc + a * Kst[max(i - 1, 0), k]
+            Y[k] = g if g > -1.0 else (acc if acc > -1.0 else r[k])
+        if not _newton_stage(Y, z, a, ds, u, lam, hc, dc, newton_tol, newton_maxit, work):
+            return NEWTON
+        rhs(Y, ds, u, lam, hc, dc, F)
+        for k in range(N):
+            Kst[i, k] = F[k]
+    # r_{n+1} = r_n + dt sum_i b_i K_i with K_i = F(Y_i) (b = last row of A, stiffly accurate):
+    # the mass sum(hc r) is then conserved to round-off at lam = 0 whatever the Newton tolerance
+    for k in range(N):
+        acc = r[k]
+        for j in range(S):
+            acc += dt * A[S - 1, j] * Kst[j, k]
+        r[k] = acc
+    return OK
+
+
+@numba.njit(cache=True)
+def _extremes(r):
+    kmin = 0
+    kmax = 0
+    for k in range(r.size):
+        if r[k] < r[kmin]:
+            kmin = k
+        if r[k] > r[kmax]:
+            kmax = k
+    return kmin, kmax
+
+
+@numba.njit(cache=True)
+def integrate_period(r, Nt, T, omega, dsc, dss, uc, us, lam, hc, dc, A, newton_tol,
+                     newton_maxit, max_halvings, rho_floor, rho_ceiling, V_out, r_out, info):
+    """One period of ``Nt`` SDIRK steps of the semi-discrete eq. (1) from t = 0, r in place
+    (r holds the deviation v = r - 1, and so does r_out).
+
+    V_out (Nt,) and r_out (Nt, N) receive V and v at the step points t_n = n T / Nt.  A step
+    whose Newton iteration fails is retried as 2, 4, ... substeps (at most 2**max_halvings).
+    info (4,): [step, cell, value of r = 1 + v, most substeps used].  Returns OK, COLLAPSE (r <= rho_floor),
+    BLOWUP (r >= rho_ceiling) or NEWTON.
+    """
+    S = A.shape[0]
+    N = r.size
+    dt = T / Nt
+    Kst = np.empty((S, N))
+    work = np.empty((15, N))
+    save = np.empty(N)
+    ds = np.empty(N)
+    u = np.empty(N)
+    info[3] = 1.0
+    for n in range(Nt):
+        t = n * dt
+        control_at(t, omega, dsc, dss, uc, us, ds, u)
+        V_out[n] = seam_velocity(r, ds, dc)
+        for k in range(N):
+            r_out[n, k] = r[k]
+            save[k] = r[k]
+        m = 1
+        while True:
+            status = OK
+            for sub in range(m):
+                status = sdirk_step(r, t + sub * (dt / m), dt / m, omega, dsc, dss, uc, us,
+                                    lam, hc, dc, A, newton_tol, newton_maxit, Kst, work)
+                if status != OK:
+                    break
+            if status == OK:
+                break
+            for k in range(N):
+                r[k] = save[k]
+            m *= 2
+            if m > 2 ** max_halvings:
+                info[0] = n
+                info[1] = _extremes(r)[0]
+                info[2] = 1.0 + r[int(info[1])]
+                return NEWTON
+        if m > info[3]:
+            info[3] = m
+        kmin, kmax = _extremes(r)
+        if not (1.0 + r[kmin] > rho_floor):
+            info[0], info[1], info[2] = n + 1, kmin, 1.0 + r[kmin]
+            return COLLAPSE
+        if not (1.0 + r[kmax] < rho_ceiling):
+            info[0], info[1], info[2] = n + 1, kmax, 1.0 + r[kmax]
+            return BLOWUP
+    return OK

@@ -1,0 +1,172 @@
+"""The method-of-lines system of eq. (1) of :mod:`gaitsearch.full_model` for one control,
+amplitude and cell grid: control data, right-hand side, Jacobian, one period, the costs."""
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+
+from gaitsearch.checks import nonnegative_lam, positive_number
+from gaitsearch.controls.control import Control
+from gaitsearch.full_model import kernels
+from gaitsearch.full_model.grid import CellGrid, uniform
+
+# Hairer & Wanner, Solving ODEs II, Table IV.6.5 ("SDIRK4"): L-stable, stiffly accurate, order 4.
+SDIRK4_A = np.array([
+    [1 / 4, 0, 0, 0, 0],
+    [1 / 2, 1 / 4, 0, 0, 0],
+    [17 / 50, -1 / 25, 1 / 4, 0, 0],
+    [371 / 1360, -137 / 2720, 15 / 544, 1 / 4, 0],
+    [25 / 24, -49 / 48, 125 / 16, -85 / 12, 1 / 4],
+])
+SDIRK4_C = SDIRK4_A.sum(axis=1)
+
+
+def check_control(ctrl) -> Control:
+    if not isinstance(ctrl, Control):
+        raise TypeError(f"ctrl must be a gaitsearch.Control, got {type(ctrl).__name__}")
+    return ctrl
+
+
+def check_eps(eps) -> float:
+    return positive_number("eps (the actuation amplitude)", eps)
+
+
+def check_cells(cells, ctrl) -> CellGrid:
+    """A CellGrid, or an integer Ny for the uniform grid; enough cells for the control's modes."""
+    grid = cells if isinstance(cells, CellGrid) else uniform(cells)
+    L = ctrl.basis.L
+    if grid.N < 8 * L:
+        raise ValueError(f"Ny = {grid.N} cells under-resolve spatial mode L = {L}: use Ny >= 8 L")
+    return grid
+
+
+class SemiDiscretisation:
+    """The method-of-lines system of eq. (1) for one control, amplitude and cell grid.
+
+    ``rhs(t, r)``, ``velocity(t, r)`` and ``jac(t, r)`` (a ``scipy.sparse`` matrix: tridiagonal
+    plus the columns of r_0 and r_{N-1}, through which V depends on r) are the compiled kernels
+    that :func:`gaitsearch.full_model.periodic_state` integrates; they exist for reference
+    integrators (scipy's ``solve_ivp`` in the tests and the benchmark).
+
+    Parameters
+    ----------
+    ctrl : Control
+    lam : float >= 0
+    eps : float > 0
+    cells : int or CellGrid
+        Number of uniform cells (centres ``y_j = -1/2 + (j + 1/2)/Ny``), or a graded grid.
+
+    Attributes
+    ----------
+    grid : CellGrid
+    y, hc, dc : ndarray (Ny,)
+        Centres, cell widths, centre distances (``dc[-1]`` across the seam).
+    h : float
+        Smallest cell width.
+    dsc, dss, uc, us : ndarray (K, Ny)
+        Harmonic k of the face differences ``eps (s1(y_{j+1}) - s1(y_j))`` (cos and sin parts)
+        and of ``eps u1(y_j)``; the seam face is j = Ny - 1.
+    """
+
+    def __init__(self, ctrl, lam, eps, cells):
+        self.ctrl = check_control(ctrl)
+        self.lam, self.eps = nonnegative_lam(lam), check_eps(eps)
+        self.grid = check_cells(cells, ctrl)
+        self.Ny = self.grid.N
+        self.y, self.hc, self.dc = self.grid.y, self.grid.hc, self.grid.dc
+        self.h = self.grid.h_min
+        self.omega = float(ctrl.omega)
+        self.period = float(ctrl.period)
+        L = ctrl.basis.L
+        ey = np.exp(2j * np.pi * np.outer(np.arange(-L, L + 1), self.y))
+        # Re(e^{i k omega t} P_k(y)) = Re P_k cos(k omega t) - Im P_k sin(k omega t)
+        Ps, Pu = (self.eps * (ctrl.spectrum[f] @ ey) for f in range(2))
+        Pds = np.roll(Ps, -1, axis=-1) - Ps
+        self._Ps, self._Pu = Ps, Pu
+        self.dsc, self.dss = np.ascontiguousarray(Pds.real), np.ascontiguousarray(-Pds.imag)
+        self.uc, self.us = np.ascontiguousarray(Pu.real), np.ascontiguousarray(-Pu.imag)
+
+    def fields(self, t):
+        """``(eps s1, eps u1)`` at the cells for the times t (1-D), shape (len(t), Ny)."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        et = np.exp(1j * self.omega * np.outer(t, np.arange(1, self.ctrl.basis.K + 1)))
+        return np.real(et @ self._Ps), np.real(et @ self._Pu)
+
+    def mass(self, r) -> float:
+        """``integral of r dy = sum(hc r)`` (conserved at lam = 0)."""
+        return float(self.hc @ r)
+
+    def cost(self, t, v):
+        """Time-averaged power of the actuation (section IV, eq. expansions11) over the samples
+        ``v = rho/rho_tilde - 1`` (len(t), Ny) at equally spaced times t of one period:
+        ``(C_mech, C_chem)``.
+
+        In the scaled variables ``C = <mean(f (f - d_y rho / rho))> + (1/tau) <mean(mu (mu +
+        1/rho - 1/rho_tilde))>`` is ``<int -f d_y w dy> + lam <int u (u + 1/r - 1) dy>`` with
+        ``f = -d_y s``, ``w = s + log r``, ``r = rho / rho_tilde``; ``C / eps**2 -> C2`` of eq.
+        perf1 (``-f d_y w -> d_y s1 d_y w1``, ``u (u + 1/r - 1) -> u1 (u1 + s1 - w1)``).  The
+        mechanical integral is the midpoint rule on the faces (``sum ds dw / dc``), the chemical
+        one on the cells (both second order).
+        """
+        s, u = self.fields(t)
+        v = np.asarray(v, dtype=float)
+        w = s + np.log1p(v)
+        face = lambda a: np.roll(a, -1, axis=-1) - a  # noqa: E731
+        mech = float(np.mean(face(s) * face(w) @ (1.0 / self.dc)))
+        chem = float(self.lam * np.mean(u * (u - v / (1.0 + v)) @ self.hc)) if self.lam else 0.0
+        return mech, chem
+
+    def control_data(self, t):
+        """``(ds, u)`` at time t: face differences of ``eps s1`` and cell values of ``eps u1``."""
+        ds, u = np.empty(self.Ny), np.empty(self.Ny)
+        kernels.control_at(float(t), self.omega, self.dsc, self.dss, self.uc, self.us, ds, u)
+        return ds, u
+
+    def rhs(self, t, r):
+        """Right-hand side of the semi-discrete eq. (1) (``r`` positive)."""
+        ds, u = self.control_data(t)
+        F = np.empty(self.Ny)
+        kernels.rhs(np.asarray(r, dtype=float) - 1.0, ds, u, self.lam, self.hc, self.dc, F)
+        return F
+
+    def velocity(self, t, r):
+        """V(t) of eq. (2) for the state r."""
+        ds, _ = self.control_data(t)
+        return float(kernels.seam_velocity(np.asarray(r, dtype=float) - 1.0, ds, self.dc))
+
+    def jac(self, t, r):
+        """Jacobian of :meth:`rhs` in r, as a CSC sparse matrix."""
+        ds, _ = self.control_data(t)
+        N = self.Ny
+        lo, di, up, b, c = (np.empty(N) for _ in range(5))
+        kernels.jacobian(np.asarray(r, dtype=float) - 1.0, ds, self.lam, self.hc, self.dc,
+                         lo, di, up, b, c)
+        tri = sp.diags([lo[1:], di, up[:-1]], [-1, 0, 1], format="csc")
+        cols = sp.csc_matrix((np.concatenate([b * c[0], b * c[N - 1]]),
+                              (np.tile(np.arange(N), 2), np.repeat([0, N - 1], N))), shape=(N, N))
+        return (tri + cols).tocsc()
+
+    def period_map(self, r, Nt, **options):
+        """One period of Nt SDIRK4 steps from ``r`` at t = 0 (options of :meth:`advance`).
+
+        Returns ``(r_T, V, rho, status, info)``: the state after one period, V and r at the
+        Nt step points, the kernel status (0: ok) and its info array.
+        """
+        vT, V, v, status, info = self.advance(np.asarray(r, dtype=float) - 1.0, Nt, **options)
+        return 1.0 + vT, V, 1.0 + v, status, info
+
+    def advance(self, v, Nt, *, newton_tol=1e-12, newton_maxit=25, max_halvings=10,
+                rho_floor=1e-6, rho_ceiling=1e6):
+        """:meth:`period_map` for the deviation ``v = r - 1`` (what the kernels integrate).
+
+        Returns ``(v_T, V, v_steps, status, info)``.
+        """
+        x = np.array(v, dtype=float)
+        V = np.empty(Nt)
+        rho = np.empty((Nt, self.Ny))
+        info = np.zeros(4)
+        status = kernels.integrate_period(
+            x, Nt, self.period, self.omega, self.dsc, self.dss, self.uc, self.us, self.lam,
+            self.hc, self.dc, SDIRK4_A, newton_tol, newton_maxit, max_halvings, rho_floor,
+            rho_ceiling, V, rho, info)
+        return x, V, rho, status, info
