@@ -394,7 +394,7 @@ def test_bad_input():
         with pytest.raises(exc):
             fm.mean_velocity(TW, 0.0, 0.1, grid=grid)
     with pytest.raises(ValueError, match="under-resolve"):
-        fm.mean_velocity(random_control(0, L=4, K=1), 0.0, 0.1, grid=(32, 16))
+        fm.mean_velocity(random_control(0, L=4, K=1), 0.0, 0.1, grid=(32, 12))
     with pytest.raises(ValueError, match="rho0"):
         fm.periodic_state(TW, 0.0, 0.1, grid=(32, 64), rho0=np.ones(10))
     with pytest.raises(ValueError, match="rho0"):

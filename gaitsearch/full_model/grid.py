@@ -89,9 +89,10 @@ def uniform(N) -> CellGrid:
 
 
 def _inverse_monitor(target, A, ell):
-    """d in [0, 1/2] with ``d + A ell (1 - e^{-d/ell}) = target`` (Newton from the right: M is
-    increasing and concave, so the iterates decrease monotonically to the root)."""
-    d = np.array(target, dtype=float)
+    """d in [0, 1/2] with ``d + A ell (1 - e^{-d/ell}) = target`` (Newton from the left: M is
+    increasing and concave with ``M(d) <= (1 + A) d``, so from ``target / (1 + A)`` the iterates
+    increase monotonically to the root)."""
+    d = np.array(target, dtype=float) / (1.0 + A)
     for _ in range(200):
         e = np.exp(-d / ell)
         step = (d + A * ell * (1.0 - e) - target) / (1.0 + A * e)

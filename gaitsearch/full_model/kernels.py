@@ -241,16 +241,15 @@ def sdirk_step(r, t, dt, omega, dsc, dss, uc, us, lam, hc, dc, A, newton_tol, ne
             Y[k] = g if g > -1.0 else (acc if acc > -1.0 else r[k])
         if not _newton_stage(Y, z, a, ds, u, lam, hc, dc, newton_tol, newton_maxit, work):
             return NEWTON
-        rhs(Y, ds, u, lam, hc, dc, F)
+        # the stage slope from the stage equation, K_i = (Y_i - z_i) / a, not F(Y_i): F
+        # multiplies the stage's round-off by ~1/h^2, which dt sum |b_i| ~ 17 dt would carry into
+        # r (1e-13 noise per period on cells of 2e-5 at dt = 1.6e-3); this way the mass sum(hc r)
+        # is conserved at lam = 0 to the Newton residual (scale-aware: newton_tol times |v|)
         for k in range(N):
-            Kst[i, k] = F[k]
-    # r_{n+1} = r_n + dt sum_i b_i K_i with K_i = F(Y_i) (b = last row of A, stiffly accurate):
-    # the mass sum(hc r) is then conserved to round-off at lam = 0 whatever the Newton tolerance
+            Kst[i, k] = (Y[k] - z[k]) / a
+    # stiffly accurate (b = last row of A): r_{n+1} = r_n + dt sum_i b_i K_i = Y_S
     for k in range(N):
-        acc = r[k]
-        for j in range(S):
-            acc += dt * A[S - 1, j] * Kst[j, k]
-        r[k] = acc
+        r[k] = Y[k]
     return OK
 
 

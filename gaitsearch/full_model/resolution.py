@@ -1,9 +1,73 @@
-"""The grid (Nt, cells) the full model uses by default, chosen from the control and lambda."""
+"""The grid (Nt, cells) the full model uses by default, chosen from the control, lambda and a
+tolerance on ``<V>`` (the resolution rule; measured by ``benchmarks/bench_full_model.py`` and
+``tests/test_full_model.py``).
+
+Cells.  The weak optima concentrate their actuation at the seam once the reaction-diffusion
+length ``lam^-1/2`` is short (lambda >~ 10), in a layer no narrower than what the control's
+highest mode L can draw: ``ell = 0.64 / L``, measured on the certified Fourier optima of
+Basis(L=64), whose seam features have the width 0.01 at every lambda from 1e2 to 1e6 (grading
+at ``ell = lam^-1/2 = 1e-3`` instead is 50 times worse at lambda = 1e6: the solution has no
+feature the control does not draw, since the bulk is quasi-static, ``w ~ s + u``).  Where
+``lam^-1/2 < 0.3`` and ``ell < 0.1`` the cells are graded
+(:func:`gaitsearch.full_model.grid.graded`) with half of them in the layer (``A ell = 1/2``);
+otherwise they are uniform.  The error of ``<V>`` is then ``~C_Y / N**2``
+with ``C_Y <= 20`` over the gaits measured (travelling wave at lam = 0: 10; Fourier L = 64
+optima, graded, lam = 1e2 .. 1e6: 1 to 18), so ``N = sqrt(C_Y / (tol / 2))``, at least 8 L
+(each mode l <= L needs 8 cells per wavelength) and even.
+
+Steps.  SDIRK4 is fourth order in dt where the reaction is not stiff (``lam dt < 1``) and
+stiffly accurate, hence convergent, far beyond (``lam dt >> 100``: the bulk is quasi-static);
+between, its stage order 1 shows as an erratic, slower convergence.  ``Nt = 192 K`` steps per
+period (K the highest harmonic) where ``lam T / (192 K) < 0.5`` or ``> 100``, ``384 K`` in the
+transition band, scaled by ``(1e-4 / tol)**(1/4)``.
+"""
 from __future__ import annotations
 
+import math
+
+from gaitsearch.checks import nonnegative_lam, positive_number
 from gaitsearch.full_model.grid import graded, uniform
 
+C_Y = 20.0
+LAYER_PER_MODE = 0.64
+GRADED_BELOW = 0.1
+GRADED_REACH = 0.3
+NT_PER_HARMONIC = 192
 
-def default_grid(ctrl, lam=0.0):
-    """Placeholder: uniform (96 K, 320 L)."""
-    return 96 * ctrl.basis.K, uniform(320 * max(ctrl.basis.L, 1))
+
+def layer_width(ctrl, lam) -> float:
+    """The width of the seam layer to grade for: ``0.64 / L`` where the control's actuation
+    concentrates at the seam (``lam^-1/2 < 0.3``), else infinity (no layer)."""
+    lam = nonnegative_lam(lam)
+    if lam * GRADED_REACH**2 <= 1.0:
+        return math.inf
+    return LAYER_PER_MODE / max(ctrl.basis.L, 1)
+
+
+def default_cells(ctrl, lam=0.0, tol=1e-4):
+    """The cells of :func:`default_grid`."""
+    tol = positive_number("tol", tol)
+    L = max(ctrl.basis.L, 1)
+    N = max(8 * L, math.ceil(math.sqrt(C_Y / (tol / 2))))
+    N += N % 2
+    ell = layer_width(ctrl, lam)
+    if ell >= GRADED_BELOW:
+        return uniform(N)
+    return graded(N, ell, 0.5 / ell)
+
+
+def default_steps(ctrl, lam=0.0, tol=1e-4) -> int:
+    """The steps per period of :func:`default_grid`."""
+    lam, tol = nonnegative_lam(lam), positive_number("tol", tol)
+    K = ctrl.basis.K
+    stiff = lam * float(ctrl.period) / (NT_PER_HARMONIC * K)
+    per = NT_PER_HARMONIC * (2 if 0.5 <= stiff <= 100 else 1)
+    return int(math.ceil(per * K * max(1.0, (1e-4 / tol) ** 0.25)))
+
+
+def default_grid(ctrl, lam=0.0, tol=1e-4):
+    """``(Nt, cells)`` for ``<V>`` within about ``tol`` relative of its grid limit (module
+    docstring): cells graded towards the seam where the control and lambda make a layer
+    narrower than 0.1, about ``sqrt(40 / tol)`` of them (at least 8 L), and ``192 K`` or
+    ``384 K`` steps per period."""
+    return default_steps(ctrl, lam, tol), default_cells(ctrl, lam, tol)

@@ -35,8 +35,10 @@ def check_cells(cells, ctrl) -> CellGrid:
     """A CellGrid, or an integer Ny for the uniform grid; enough cells for the control's modes."""
     grid = cells if isinstance(cells, CellGrid) else uniform(cells)
     L = ctrl.basis.L
-    if grid.N < 8 * L:
-        raise ValueError(f"Ny = {grid.N} cells under-resolve spatial mode L = {L}: use Ny >= 8 L")
+    if grid.hc.max() * 4 * L > 1.0 + 1e-12:
+        raise ValueError(f"Ny = {grid.N} cells (widest {grid.hc.max():.3g}) under-resolve "
+                         f"spatial mode L = {L}: use cells no wider than 1/(4 L) (Ny >= 4 L "
+                         "uniform cells; 8 L or more for accuracy)")
     return grid
 
 
