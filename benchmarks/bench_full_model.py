@@ -1,25 +1,34 @@
-"""Time for one periodic-state solve of the full model at 1e-4 relative accuracy in <V>.
+"""Accuracy and time of one periodic-state solve of the full model, against scipy's solve_ivp.
 
-Run: ``python benchmarks/bench_full_model.py``; prints a table and writes
-``data/bench_full_model.csv`` (with a ``.meta.json`` provenance record).
+Run: ``python benchmarks/bench_full_model.py`` (about 10 minutes on one core; ``--quick``:
+one case, shorter ladders); prints tables and writes ``data/bench_full_model.csv`` (time
+against error) and ``data/bench_full_model_limits.csv`` (the eps -> 0 check), each with a
+``.meta.json`` provenance record.
 
-For two cases (the travelling wave at lam = 0 and the certified optimum of Basis(L=4, K=1) at
-lam = 100, both at eps = 0.5):
+Cases: the certified optima of the Fourier basis Basis(L=64) (``gaitsearch.optimize``: edge
+layers at the seam) at lambda = 1e2, 1e4, 1e6, and the travelling wave at lambda = 0, at
+eps = 0.1 (where the full model differs from eps^2 P2 by ~1e-3, so that the grid, not the
+amplitude, is what is measured).
 
-1. a reference <V>: SDIRK4 with Nt = 256 steps per period on Ny = 1024 and 2048 cells,
-   Richardson-extrapolated in 1/Ny (the scheme is second order in y, fourth in t);
-2. the resolution: the smallest Ny of a ladder from which on the spatial error (at Nt = 256)
-   stays below 0.7e-4, then the smallest Nt from which on the time error (against Nt = 256 on
-   that Ny) stays below 0.3e-4, so that the total error is below 1e-4;
-3. the time of :func:`gaitsearch.full_model.periodic_state` at that grid (best of 5, compiled);
-4. scipy's ``solve_ivp`` (BDF and Radau, best of 3, with the analytic sparse Jacobian) on the same
-   semi-discretisation (:class:`gaitsearch.full_model.SemiDiscretisation`, same Ny), period map
-   iterated from rho = rho_tilde until ``max |Phi(r) - r| <= 1e-6 eps^2`` (enough for 1e-5 in
-   <V>; a stricter criterion would not be met at the tolerances scipy needs), with the loosest
-   ``rtol`` (atol = rtol) of a ladder from which on its time error is below the same 0.3e-4,
-   V sampled from the dense output at the same Nt points.
+1. **Reference.**  ``<V>`` on the default grid's cell family refined 2x and 4x, at twice the
+   default steps, Richardson-extrapolated in the cell width (second order; the correction it
+   applies is printed), and checked against 4x the default steps.
+2. **Default grid.**  :func:`gaitsearch.full_model.default_grid` (``tol = 1e-4``): its error
+   against the reference, its time (best of 3, one core, compiled).
+3. **Time against error.**  The same cell family with 1/2 .. 2 times the default cells (as
+   many as the control's modes allow), and
+   scipy's ``solve_ivp`` (Radau and BDF, sparse analytic Jacobian) on the same semi-
+   discretisation at the default cells (:class:`gaitsearch.full_model.SemiDiscretisation`:
+   tridiagonal plus two columns; the best semi-discretisation found for it, since it is
+   the one whose grid error is 1e-4), period map iterated from rho = rho_tilde until ``max
+   |Phi(r) - r| <= max(1e-7 eps^2, 10 atol)``, at a ladder of rtol with ``atol = rtol eps``
+   (the deviation of r from 1 is O(eps)).
+4. **eps -> 0.**  ``<V>/eps^2`` at eps = 0.2, 0.1, 0.05, 0.025 on the default grid against the
+   exact P2 (eq. perf_2, spectral): the correction ``<V>/(eps^2 P2) - 1 = c eps^p`` (p and c
+   measured) and the limit's gap to P2 (the grid error of the eps -> 0 limit).
 """
 import argparse
+import math
 import time
 from pathlib import Path
 
@@ -29,33 +38,36 @@ from scipy.integrate import solve_ivp
 
 import gaitsearch as gs
 from gaitsearch import full_model as fm
+from gaitsearch.full_model.grid import graded, uniform
 from gaitsearch.provenance import stamp
+from gaitsearch.threads import single_threaded_blas
 
 OUT = Path(__file__).resolve().parents[1] / "data"
-TARGET = 1e-4
-NY_LADDER = [64, 96, 128, 160, 192, 256, 320, 384, 512, 768]
-NT_LADDER = [12, 16, 24, 32, 48, 64, 96, 128]
-RTOL_LADDER = [1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9]
+EPS = 0.1
+CELL_FACTORS = [0.5, 0.82, 1.0, 1.41, 2.0]
+RTOL_LADDER = [1e-3, 1e-4, 1e-5, 1e-6, 1e-7]
+LIMIT_EPS = [0.2, 0.1, 0.05, 0.025]
 
 
-def cases():
-    from gaitsearch.optimization.certified import optimize
-
-    return [("travelling wave", gs.limits.travelling_wave(), 0.0),
-            ("optimum L=4 K=1", optimize(gs.Basis(L=4, K=1), 100.0).control, 100.0)]
-
-
-def first_from_which_on(errors, bound):
-    """Index of the first entry from which on every error is below bound."""
-    ok = np.asarray(errors) < bound
-    if not ok[-1]:
-        raise RuntimeError(f"the ladder never reaches {bound:g}: {errors}")
-    bad = np.flatnonzero(~ok)
-    return 0 if bad.size == 0 else int(bad[-1]) + 1
+def cases(quick):
+    tw = ("travelling wave", gs.limits.travelling_wave(), 0.0)
+    opt = [("Fourier L=64 optimum", gs.optimize(gs.Basis(L=64), lam).control, lam)
+           for lam in ([1e6] if quick else [1e2, 1e4, 1e6])]
+    return opt if quick else [tw] + opt
 
 
-def best_time(fn, repeat=5):
-    best = np.inf
+def family(cells, factor):
+    """The default grid's cells with ``factor`` times as many (same grading)."""
+    N = 2 * max(4, round(cells.N * factor / 2))
+    if cells.label == "uniform":
+        return uniform(N)
+    ell = float(cells.label.split("ell=")[1].split()[0])
+    A = float(cells.label.split("A=")[1])
+    return graded(N, ell, A)
+
+
+def best_time(fn, repeat=3):
+    best, out = np.inf, None
     for _ in range(repeat):
         t0 = time.perf_counter()
         out = fn()
@@ -63,87 +75,105 @@ def best_time(fn, repeat=5):
     return best, out
 
 
-def scipy_periodic_state(ctrl, lam, eps, Ny, Nt, method, rtol, max_periods=40):
+def reference(ctrl, lam, eps, Nt, cells):
+    """Richardson limit in the cell width at 2 Nt steps, and the time-refinement check."""
+    P2x = fm.mean_velocity(ctrl, lam, eps, grid=(2 * Nt, family(cells, 2)))
+    P4x = fm.mean_velocity(ctrl, lam, eps, grid=(2 * Nt, family(cells, 4)))
+    ref = (4 * P4x - P2x) / 3
+    P4t = fm.mean_velocity(ctrl, lam, eps, grid=(4 * Nt, family(cells, 4)))
+    return ref, abs(P4x - ref) / abs(ref), abs(P4t - P4x) / abs(ref)
+
+
+def scipy_periodic_state(sd, Nt, method, rtol, max_periods=60):
     """Period map by solve_ivp on the same semi-discretisation; plain iteration."""
-    sd = fm.SemiDiscretisation(ctrl, lam, eps, Ny)
     T = sd.period
     t_steps = np.arange(Nt) * T / Nt
-    x = np.ones(Ny)
-    nfev = 0
+    x = np.ones(sd.Ny)
     for p in range(1, max_periods + 1):
-        sol = solve_ivp(sd.rhs, (0.0, T), x, method=method, jac=sd.jac, rtol=rtol, atol=rtol,
-                        dense_output=True)
+        sol = solve_ivp(sd.rhs, (0.0, T), x, method=method, jac=sd.jac, rtol=rtol,
+                        atol=rtol * sd.eps, dense_output=True)
         if not sol.success:
             raise RuntimeError(sol.message)
-        nfev += sol.nfev
         g = sol.y[:, -1]
-        if np.max(np.abs(g - x)) <= 1e-6 * eps**2:
-            V = np.array([sd.velocity(t, sol.sol(t)) for t in t_steps])
-            return V.mean(), p, nfev
+        if np.max(np.abs(g - x)) <= max(1e-7 * sd.eps**2, 10 * rtol * sd.eps):
+            return np.mean([sd.velocity(t, sol.sol(t)) for t in t_steps]), p
         x = g
     raise RuntimeError("no periodic state")
 
 
+def time_against_error(name, ctrl, lam, ref, Nt, cells, quick):
+    rows = []
+    err = lambda v: abs(v - ref) / abs(ref)  # noqa: E731
+    for f in (CELL_FACTORS[1:3] if quick else CELL_FACTORS):
+        g = family(cells, f)
+        try:
+            fm.SemiDiscretisation(ctrl, lam, EPS, g)
+        except ValueError:
+            continue                                # too few cells for the control's modes
+        seconds, sol = best_time(lambda: fm.periodic_state(ctrl, lam, EPS, grid=(Nt, g)))
+        rows.append(dict(case=name, lam=lam, eps=EPS, method="gaitsearch SDIRK4", Nt=Nt, Ny=g.N,
+                         rtol=np.nan, seconds=seconds, periods=sol.periods,
+                         rel_error=err(sol.mean_V), default=(f == 1.0)))
+        print(f"  SDIRK4 ({Nt}, {g.N}{' default' if f == 1.0 else ''}): {seconds:.3f} s, "
+              f"{sol.periods} periods, error {err(sol.mean_V):.2e}", flush=True)
+    sd = fm.SemiDiscretisation(ctrl, lam, EPS, cells)
+    for method in ("Radau", "BDF"):
+        for rtol in (RTOL_LADDER[:3] if quick else RTOL_LADDER):
+            try:
+                seconds, (V, periods) = best_time(
+                    lambda: scipy_periodic_state(sd, Nt, method, rtol), repeat=1)
+            except RuntimeError as exc:
+                print(f"  solve_ivp {method} rtol {rtol:g}: {exc}")
+                continue
+            rows.append(dict(case=name, lam=lam, eps=EPS, method=f"solve_ivp {method}", Nt=Nt,
+                             Ny=cells.N, rtol=rtol, seconds=seconds, periods=periods,
+                             rel_error=err(V), default=False))
+            print(f"  solve_ivp {method} rtol {rtol:g} (cells {cells.N}): {seconds:.3f} s, "
+                  f"{periods} periods, error {err(V):.2e}", flush=True)
+    return rows
+
+
+def eps_limit(name, ctrl, lam):
+    """<V>/eps^2 against the exact P2 as eps -> 0 on the default grid."""
+    P2 = gs.evaluate(ctrl, lam).P2
+    ratio = np.array([fm.periodic_state(ctrl, lam, e).P2_estimate / P2 - 1 for e in LIMIT_EPS])
+    tiny = fm.periodic_state(ctrl, lam, 1e-3).P2_estimate / P2 - 1      # the grid error
+    dev = ratio - tiny
+    p = math.log(abs(dev[1] / dev[3])) / math.log(LIMIT_EPS[1] / LIMIT_EPS[3])
+    c = dev[3] / LIMIT_EPS[3] ** p
+    print(f"  eps -> 0: <V>/(eps^2 P2) - 1 = {np.array2string(ratio, precision=3)} at eps "
+          f"{LIMIT_EPS}; at eps = 1e-3 (grid error) {tiny:+.2e}; correction {c:+.4f} eps^{p:.3f}",
+          flush=True)
+    return dict(case=name, lam=lam, P2=P2, **{f"dev_eps_{e:g}": d for e, d in zip(LIMIT_EPS,
+                                                                                 ratio)},
+                grid_error_eps0=tiny, order=p, coefficient=c)
+
+
+@single_threaded_blas
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--eps", type=float, default=0.5)
+    ap.add_argument("--quick", action="store_true", help="one case, short ladders")
     args = ap.parse_args(argv)
-    eps = args.eps
-    rows = []
+    rows, limits = [], []
     fm.periodic_state(gs.limits.travelling_wave(), 0.0, 0.1, grid=(8, 16))   # compile / load
-    for name, ctrl, lam in cases():
+    for name, ctrl, lam in cases(args.quick):
+        Nt, cells = fm.default_grid(ctrl, lam)
         t0 = time.perf_counter()
-        P = {Ny: fm.mean_velocity(ctrl, lam, eps, grid=(256, Ny)) for Ny in (1024, 2048)}
-        ref = (4 * P[2048] - P[1024]) / 3
-        print(f"{name}, lam = {lam:g}, eps = {eps:g}: reference <V> = {ref:.10g} "
-              f"(<V>/eps^2 = {ref / eps**2:.8f}; Richardson correction "
-              f"{abs(P[2048] - ref) / abs(ref):.1e}; {time.perf_counter() - t0:.1f} s)")
-        err = lambda v, r=ref: abs(v - r) / abs(r)  # noqa: E731
-        # grid: the smallest Ny from which on the spatial error (at Nt = 256) stays below
-        # 0.7e-4, and the smallest Nt from which on the time error (against Nt = 256 on the same
-        # Ny) stays below 0.3e-4: the total is then below 1e-4 whatever the signs (errors of
-        # opposite sign can cancel at one grid, which is why a single grid is not enough)
-        space = [err(fm.mean_velocity(ctrl, lam, eps, grid=(256, n))) for n in NY_LADDER]
-        Ny = NY_LADDER[first_from_which_on(space, 0.7 * TARGET)]
-        semi = fm.mean_velocity(ctrl, lam, eps, grid=(256, Ny))        # time-converged, this Ny
-        timing = [err(fm.mean_velocity(ctrl, lam, eps, grid=(n, Ny)), semi) for n in NT_LADDER]
-        Nt = NT_LADDER[first_from_which_on(timing, 0.3 * TARGET)]
-        seconds, sol = best_time(lambda: fm.periodic_state(ctrl, lam, eps, grid=(Nt, Ny)))
-        rows.append(dict(case=name, lam=lam, eps=eps, method="gaitsearch SDIRK4", Nt=Nt, Ny=Ny,
-                         rtol=np.nan, seconds=seconds, periods=sol.periods, nfev=np.nan,
-                         time_error=err(sol.mean_V, semi), rel_error=err(sol.mean_V),
-                         P2_estimate=sol.P2_estimate))
-        print(f"  spatial errors {dict(zip(NY_LADDER, np.round(space, 7)))}")
-        print(f"  time errors at Ny = {Ny}: {dict(zip(NT_LADDER, np.round(timing, 7)))}")
-        print(f"  SDIRK4 at (Nt, Ny) = ({Nt}, {Ny}): {seconds * 1e3:.1f} ms, {sol.periods} "
-              f"periods, error {err(sol.mean_V):.1e}")
-        # scipy on the same semi-discretisation, to the same time-integration budget
-        for method in ("BDF", "Radau"):
-            results = []
-            for rtol in RTOL_LADDER:
-                t1 = time.perf_counter()
-                V, periods, nfev = scipy_periodic_state(ctrl, lam, eps, Ny, Nt, method, rtol)
-                results.append((rtol, time.perf_counter() - t1, V, periods, nfev))
-            i = first_from_which_on([err(r[2], semi) for r in results], 0.3 * TARGET)
-            rtol, _, V, periods, nfev = results[i]
-            seconds, _ = best_time(lambda: scipy_periodic_state(ctrl, lam, eps, Ny, Nt, method,
-                                                                 rtol), repeat=3)
-            rows.append(dict(case=name, lam=lam, eps=eps, method=f"solve_ivp {method}", Nt=Nt,
-                             Ny=Ny, rtol=rtol, seconds=seconds, periods=periods, nfev=nfev,
-                             time_error=err(V, semi), rel_error=err(V), P2_estimate=V / eps**2))
-            print(f"  solve_ivp {method} at rtol = atol = {rtol:g}: {seconds:.3f} s, {periods} "
-                  f"periods, {nfev} rhs calls, time error {err(V, semi):.1e}, error "
-                  f"{err(V):.1e}")
-    table = pd.DataFrame(rows)
-    base = table[table.method == "gaitsearch SDIRK4"].set_index("case").seconds
-    table["speedup_vs_this"] = table.seconds / table.case.map(base)
+        ref, rich, terr = reference(ctrl, lam, EPS, Nt, cells)
+        print(f"{name}, lam = {lam:g}, eps = {EPS:g}, default grid ({Nt}, {cells!r}): "
+              f"reference <V>/eps^2 = {ref / EPS**2:.8f} (Richardson correction {rich:.1e}, "
+              f"time check {terr:.1e}; {time.perf_counter() - t0:.0f} s)", flush=True)
+        rows += time_against_error(name, ctrl, lam, ref, Nt, cells, args.quick)
+        limits.append(eps_limit(name, ctrl, lam))
+    table, lim = pd.DataFrame(rows), pd.DataFrame(limits)
     with pd.option_context("display.width", 160):
         print(table.to_string(index=False, float_format=lambda v: f"{v:.4g}"))
+        print(lim.to_string(index=False, float_format=lambda v: f"{v:.4g}"))
     OUT.mkdir(exist_ok=True)
-    path = stamp(table, OUT / "bench_full_model.csv", script=__file__,
-                 params=dict(eps=eps, target=TARGET, ny_ladder=NY_LADDER, nt_ladder=NT_LADDER,
-                             rtol_ladder=RTOL_LADDER))
-    print(f"wrote {path}")
+    params = dict(eps=EPS, cell_factors=CELL_FACTORS, rtol_ladder=RTOL_LADDER,
+                  limit_eps=LIMIT_EPS, quick=args.quick)
+    for df, fname in ((table, "bench_full_model.csv"), (lim, "bench_full_model_limits.csv")):
+        print("wrote", stamp(df, OUT / fname, script=__file__, params=params))
 
 
 if __name__ == "__main__":

@@ -403,3 +403,119 @@ def test_bad_input():
         fm.periodic_state(TW, 0.0, 0.1, grid=(32, 64), tol=0.0)
     with pytest.raises(ValueError, match="max_periods"):
         fm.periodic_state(TW, 0.0, 0.1, grid=(32, 64), max_periods=0)
+
+
+# --------------------------------------------------------------------------------------------
+# graded cells (issue 12 item 1)
+def test_graded_cells_equidistribute_the_monitor():
+    """Faces and centres are the images of uniform points under the inverse of the monitor's
+    closed-form integral M(d) = d + A ell (1 - e^{-d/ell}): equal monitor mass per cell, the
+    seam spacing h_bulk/(1 + A), symmetric about y = 0, widths summing to 1."""
+    N, ell, A = 200, 0.01, 50.0
+    g = fm.graded(N, ell, A)
+    M = lambda d: d + A * ell * (1 - np.exp(-d / ell))  # noqa: E731
+    d = 0.5 - np.abs(g.faces)                           # distance of each face to the seam
+    left = g.faces <= 0
+    mass = np.diff(M(d[left]))                          # monitor mass of the left half's cells
+    np.testing.assert_allclose(mass, 2 * M(0.5) / N, rtol=1e-10)
+    np.testing.assert_allclose(g.faces, -g.faces[::-1], atol=1e-15)
+    np.testing.assert_allclose(g.y, -g.y[::-1], atol=1e-15)
+    assert abs(g.hc.sum() - 1) < 1e-14 and np.all(g.hc > 0)
+    # spacing at the seam and in the bulk: h_bulk / (1 + A) and h_bulk = 2 M(1/2) / N (to the
+    # first order in the cell: the monitor varies by e^{-h/ell} across the seam cell)
+    h_bulk = 2 * M(0.5) / N
+    assert abs(g.hc[0] / (h_bulk / (1 + A)) - 1) < 0.05
+    assert abs(g.hc[N // 2] / h_bulk - 1) < 1e-6
+    # centres are the images of the half-integer points: dc across the seam is symmetric
+    assert abs(g.dc[-1] - 2 * (g.y[0] + 0.5)) < 1e-15
+    with pytest.raises(ValueError, match="even"):
+        fm.graded(201, ell, A)
+    with pytest.raises(ValueError, match="A"):
+        fm.graded(200, ell, -1.0)
+
+
+def test_graded_cells_keep_second_order_mass_and_symmetry():
+    """On a graded grid (a smooth map of uniform cells) the finite volumes stay second order
+    in 1/N: three graded grids N, 2N, 4N give the observed order ~2 (measured 1.95 from N = 96;
+    1.77 from N = 48, where the seam cells are still pre-asymptotic); the mass sum(hc rho) is
+    conserved at lam = 0 and reflection is exact (the grid is symmetric)."""
+    ctrl = random_control(21, L=3, K=1, scale=0.3)
+    lam, eps, Nt = 50.0, 0.5, 32
+    P = [fm.mean_velocity(ctrl, lam, eps, grid=(Nt, fm.graded(N, 0.03, 20.0)))
+         for N in (96, 192, 384)]
+    assert 1.85 < observed_order(P) < 2.15, observed_order(P)
+    g = fm.graded(64, 0.03, 20.0)
+    sol = fm.periodic_state(ctrl, 0.0, 2.0, grid=(32, g))
+    np.testing.assert_allclose(sol.rho @ g.hc, 1.0, rtol=0, atol=1e-13)
+    mirror = fm.periodic_state(ctrl.reflected(), 0.0, 2.0, grid=(32, g))
+    assert abs(mirror.mean_V + sol.mean_V) <= 1e-10 * abs(sol.mean_V)
+
+
+def test_graded_jacobian_matches_finite_differences():
+    ctrl = random_control(3)
+    sd = fm.SemiDiscretisation(ctrl, 7.0, 2.0, fm.graded(24, 0.05, 10.0))
+    r = np.exp(0.3 * np.random.default_rng(1).standard_normal(sd.Ny))
+    J = sd.jac(0.013, r).toarray()
+    Jfd = np.empty_like(J)
+    for j in range(sd.Ny):
+        e = np.zeros(sd.Ny)
+        e[j] = 1e-6
+        Jfd[:, j] = (sd.rhs(0.013, r + e) - sd.rhs(0.013, r - e)) / 2e-6
+    np.testing.assert_allclose(J, Jfd, rtol=0, atol=1e-6 * np.abs(J).max())
+
+
+@pytest.fixture(scope="module")
+def fourier64():
+    """Certified optima of the Fourier basis Basis(L=64) (edge layers at the seam)."""
+    return {lam: gs.optimize(gs.Basis(L=64), lam).control for lam in (1e2, 1e4, 1e6)}
+
+
+@pytest.mark.parametrize("lam", [1e2, 1e4, 1e6])
+def test_default_grid_resolves_the_edge_layer_optima(lam, fourier64):
+    """At the L = 64 Fourier optima the default grid (graded, 634 cells) gives <V>/eps^2 -> P2
+    (exact spectral, eq. perf_2) within 1e-4 (measured 2.3e-5, 1.4e-6, 1.6e-5 at eps = 1e-3,
+    where the amplitude effect is ~1e-7), and the correction at eps = 0.1, 0.05 is second
+    order in eps (one harmonic: <V>(eps) is even in eps).  A uniform grid of as many cells is
+    worse by 10-30 at lam >= 1e4 (measured in benchmarks/bench_full_model.py)."""
+    ctrl = fourier64[lam]
+    P2 = gs.evaluate(ctrl, lam).P2
+    dev = {e: fm.periodic_state(ctrl, lam, e).P2_estimate / P2 - 1 for e in (1e-3, 0.05, 0.1)}
+    assert abs(dev[1e-3]) < 1e-4, dev
+    p = math.log((dev[0.1] - dev[1e-3]) / (dev[0.05] - dev[1e-3])) / math.log(2)
+    assert 1.8 < p < 2.2, (p, dev)
+
+
+# --------------------------------------------------------------------------------------------
+# the periodic state at small eps (issue 12 item 5)
+@pytest.mark.parametrize("lam", [100.0, 1e6])
+def test_small_eps_reaches_the_periodic_state(lam, gait100):
+    """Down to eps = 1e-4 the state converges (the deviation v = rho/rho_tilde - 1 keeps its
+    digits, the Newton and periodicity tests are relative to its size) and <V>/eps^2 follows
+    P2_h (1 + c eps^2): the differences between eps = 1e-2, 1e-3, 1e-4 fall by 100 per decade."""
+    grid = (96, 128)
+    P = [fm.periodic_state(gait100, lam, e, grid=grid).P2_estimate for e in (1e-2, 1e-3, 1e-4)]
+    d1, d2 = P[0] - P[1], P[1] - P[2]
+    assert abs(d2) < 1e-7 * abs(P[2])
+    assert 80 < d1 / d2 < 120, (d1, d2)
+    # the issue's case: the default grid at lam = 100, eps = 0.01
+    sol = fm.periodic_state(gait100, 100.0, 0.01)
+    assert sol.converged == "tol" and sol.residual <= 1e-9 * 0.01**2
+
+
+def test_roundoff_stagnation_is_accepted_and_advice_names_only_what_is_off(gait100):
+    """A tolerance below what one period can reach ends at the round-off stagnation test (the
+    defect stopped falling and lies below the bound 64 u Nt max|v|); a period map that is still
+    converging when max_periods runs out says to raise max_periods, and names anderson only
+    when it is off."""
+    from gaitsearch.full_model import solver
+
+    sol = fm.periodic_state(gait100, 100.0, 0.01, grid=(32, 64), tol=1e-30)
+    assert sol.converged == "roundoff"
+    bound = solver.ROUNDOFF_FACTOR * solver.UNIT_ROUNDOFF * 32 * np.abs(sol.rho[0] - 1).max()
+    assert 0 <= sol.residual <= bound
+    ctrl = random_control(6, L=1, K=1, scale=0.3)
+    with pytest.raises(fm.PeriodicStateError, match="raise max_periods") as info:
+        fm.periodic_state(ctrl, 0.5, 1.0, grid=(32, 64), max_periods=3)
+    assert "anderson" not in str(info.value)
+    with pytest.raises(fm.PeriodicStateError, match="anderson > 0"):
+        fm.periodic_state(ctrl, 0.5, 1.0, grid=(32, 64), anderson=0, max_periods=3)

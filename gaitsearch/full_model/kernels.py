@@ -77,7 +77,8 @@ def rhs(v, ds, u, lam, hc, dc, F):
     Jm = 0.0                      # flux through the seam face: zero, which is what defines V
     for k in range(N - 1):
         x = ds[k] + V * dc[k]
-        J = (x + bern(-x) * v[k + 1] - bern(x) * v[k]) / dc[k]
+        # (x + B(-x) v_{k+1} - B(x) v_k) with B(-x) = B(x) + x: one exponential per face
+        J = (x * (1.0 + v[k + 1]) + bern(x) * (v[k + 1] - v[k])) / dc[k]
         F[k] = (J - Jm) / hc[k]
         Jm = J
     F[N - 1] = -Jm / hc[N - 1]
@@ -105,13 +106,15 @@ def jacobian(v, ds, lam, hc, dc, lo, di, up, b, c):
     dJm = 0.0
     for k in range(N - 1):
         x = ds[k] + V * dc[k]
-        Bp, Bm = bern(x), bern(-x)
+        Bp = bern(x)
+        Bm = Bp + x                                        # B(-x) = B(x) + x
         # J_k = (Bm r_{k+1} - Bp r_k)/dc_k enters F_k with +1/hc_k and F_{k+1} with -1/hc_{k+1}
         up[k] = Bm / (dc[k] * hc[k])
         di[k] += -Bp / (dc[k] * hc[k])
         di[k + 1] += -Bm / (dc[k] * hc[k + 1])
         lo[k + 1] = Bp / (dc[k] * hc[k + 1])
-        dJ = 1.0 - dbern(-x) * v[k + 1] - dbern(x) * v[k]     # dJ_k / dV (dx/dV = dc_k)
+        # dJ_k / dV (dx/dV = dc_k), with B'(-x) = -1 - B'(x)
+        dJ = 1.0 + v[k + 1] + dbern(x) * (v[k + 1] - v[k])
         b[k] = (dJ - dJm) / hc[k]
         dJm = dJ
     b[N - 1] = -dJm / hc[N - 1]
@@ -123,39 +126,48 @@ def jacobian(v, ds, lam, hc, dc, lo, di, up, b, c):
 
 
 @numba.njit(cache=True)
-def newton_matrix_solve(lo, di, up, b, c, a, g, x, work1, work2, work3):
-    """Solve ``(I - a (T + b c^T)) x = g`` (T tridiagonal) by Thomas + Sherman-Morrison.
+def factor_newton_matrix(lo, di, up, b, c, a, cp, im, y2):
+    """Factor ``M = I - a (T + b c^T)`` (T tridiagonal) for :func:`solve_newton_matrix`: the
+    Thomas elimination of ``M0 = I - a T`` (``cp``: super-diagonal multipliers, ``im``: inverse
+    pivots), ``y2 = M0^{-1} b`` and the Sherman-Morrison denominator ``1 - a c.y2`` (returned;
+    0 or non-finite: singular).
 
     ``H (I - a T)`` with ``H = diag(hc)`` is column diagonally dominant (the flux part of ``H T``
     has zero column sums, the reaction part is nonpositive), and elimination without pivoting is
-    invariant under the row scaling H, so it is stable.  Returns False if the Sherman-Morrison
-    denominator vanishes.
+    invariant under the row scaling H, so it is stable.
     """
-    N = g.size
-    cp, y1, y2 = work1, work2, work3
+    N = di.size
     m = 1.0 - a * di[0]
     cp[0] = -a * up[0] / m
-    y1[0] = g[0] / m
-    y2[0] = b[0] / m
+    im[0] = 1.0 / m
     for k in range(1, N):
-        lk = -a * lo[k]
-        m = (1.0 - a * di[k]) - lk * cp[k - 1]
+        m = (1.0 - a * di[k]) + a * lo[k] * cp[k - 1]
         cp[k] = (-a * up[k] / m) if k < N - 1 else 0.0
-        y1[k] = (g[k] - lk * y1[k - 1]) / m
-        y2[k] = (b[k] - lk * y2[k - 1]) / m
+        im[k] = 1.0 / m
+    _thomas(lo, a, cp, im, b, y2)
+    return 1.0 - a * (c[0] * y2[0] + c[N - 1] * y2[N - 1])
+
+
+@numba.njit(cache=True)
+def _thomas(lo, a, cp, im, g, y):
+    """``y = M0^{-1} g`` with the factors of :func:`factor_newton_matrix`."""
+    N = g.size
+    y[0] = g[0] * im[0]
+    for k in range(1, N):
+        y[k] = (g[k] + a * lo[k] * y[k - 1]) * im[k]
     for k in range(N - 2, -1, -1):
-        y1[k] -= cp[k] * y1[k + 1]
-        y2[k] -= cp[k] * y2[k + 1]
-    # M = M0 - a b c^T:  x = y1 + a y2 (c.y1) / (1 - a c.y2)
-    cy1 = c[0] * y1[0] + c[N - 1] * y1[N - 1]
-    cy2 = c[0] * y2[0] + c[N - 1] * y2[N - 1]
-    den = 1.0 - a * cy2
-    if den == 0.0 or not math.isfinite(den):
-        return False
-    fac = a * cy1 / den
+        y[k] -= cp[k] * y[k + 1]
+
+
+@numba.njit(cache=True)
+def solve_newton_matrix(lo, c, a, cp, im, y2, den, g, x):
+    """``x = M^{-1} g`` for the factored ``M = M0 - a b c^T``: ``x = y1 + a y2 (c.y1) / den``
+    with ``y1 = M0^{-1} g`` (Sherman-Morrison)."""
+    N = g.size
+    _thomas(lo, a, cp, im, g, x)
+    fac = a * (c[0] * x[0] + c[N - 1] * x[N - 1]) / den
     for k in range(N):
-        x[k] = y1[k] + fac * y2[k]
-    return True
+        x[k] += fac * y2[k]
 
 
 @numba.njit(cache=True)
@@ -175,24 +187,39 @@ def control_at(t, omega, dsc, dss, uc, us, ds, u):
 
 
 @numba.njit(cache=True)
-def _newton_stage(Y, z, a, ds, u, lam, hc, dc, newton_tol, newton_maxit, work):
-    """Solve ``Y - a F(Y) = z`` for one SDIRK stage by Newton's method from the guess in Y.
+def _refactor(Y, ds, lam, hc, dc, a, work, fac):
+    """Jacobian at Y and its Newton-matrix factors into work rows 5-9, 12-14; fac[0] = den."""
+    lo, di, up, bb, cc = work[5], work[6], work[7], work[8], work[9]
+    jacobian(Y, ds, lam, hc, dc, lo, di, up, bb, cc)
+    fac[0] = factor_newton_matrix(lo, di, up, bb, cc, a, work[12], work[13], work[14])
+    return fac[0] != 0.0 and math.isfinite(fac[0])
 
-    Y is the deviation v at the stage; the update is damped so that ``1 + Y`` stays positive
-    (V involves log r).  Returns True when an undamped update fell below ``newton_tol`` relative
-    to ``max |Y|`` (the size of the deviation: scale-aware, so small eps keeps its digits).
+
+@numba.njit(cache=True)
+def _newton_stage(Y, z, a, ds, u, lam, hc, dc, newton_tol, newton_maxit, work, fac):
+    """Solve ``Y - a F(Y) = z`` for one SDIRK stage by simplified Newton from the guess in Y.
+
+    The Newton matrix ``I - a J`` is the same for every stage of a step up to the change of J
+    (a = gamma dt is), so it is factored once (``fac[1] = 1``: the factors in work are usable)
+    and refreshed at the current iterate only when an update shrinks by less than a factor 10
+    (full Newton then).  Y is the deviation v at the stage; the update is damped so that
+    ``1 + Y`` stays positive (V involves log r).  Returns True when an undamped update fell
+    below ``newton_tol`` relative to ``max |Y|`` (scale-aware, so small eps keeps its digits).
     """
     N = Y.size
     G, dx, F = work[2], work[3], work[4]
-    lo, di, up, bb, cc = work[5], work[6], work[7], work[8], work[9]
-    w1, w2, w3 = work[12], work[13], work[14]
+    fresh = False
+    if fac[1] == 0.0:
+        if not _refactor(Y, ds, lam, hc, dc, a, work, fac):
+            return False
+        fac[1] = 1.0
+        fresh = True
+    prev = math.inf
     for it in range(newton_maxit):
         rhs(Y, ds, u, lam, hc, dc, F)
         for k in range(N):
             G[k] = -(Y[k] - z[k] - a * F[k])
-        jacobian(Y, ds, lam, hc, dc, lo, di, up, bb, cc)
-        if not newton_matrix_solve(lo, di, up, bb, cc, a, G, dx, w1, w2, w3):
-            return False
+        solve_newton_matrix(work[5], work[9], a, work[12], work[13], work[14], fac[0], G, dx)
         step = 1.0
         for k in range(N):
             if 1.0 + Y[k] + step * dx[k] <= 0.0:
@@ -209,6 +236,13 @@ def _newton_stage(Y, z, a, ds, u, lam, hc, dc, newton_tol, newton_maxit, work):
             return False
         if err <= newton_tol * size and step == 1.0:
             return True
+        if err > 0.1 * prev and not fresh:
+            if not _refactor(Y, ds, lam, hc, dc, a, work, fac):
+                return False
+            fresh = True
+        elif it > 0:
+            fresh = False
+        prev = err
     return False
 
 
@@ -225,21 +259,19 @@ def sdirk_step(r, t, dt, omega, dsc, dss, uc, us, lam, hc, dc, A, newton_tol, ne
     z, Y, F = work[0], work[1], work[4]
     ds, u = work[10], work[11]
     a = A[S - 1, S - 1] * dt
+    fac = np.zeros(2)                 # [Sherman-Morrison denominator, factors usable]
     for i in range(S):
         control_at(t + (A[i, :].sum()) * dt, omega, dsc, dss, uc, us, ds, u)
-        if i == 0:
-            rhs(r, ds, u, lam, hc, dc, F)             # predictor slope: F(t_n + c_1 dt, r_n)
-            for k in range(N):
-                Kst[0, k] = F[k]
         for k in range(N):
             acc = r[k]
             for j in range(i):
                 acc += dt * A[i, j] * Kst[j, k]
             z[k] = acc
-            # predictor: the explicit guess from the previous stage's slope
-            g = acc + a * Kst[max(i - 1, 0), k]
-            Y[k] = g if g > -1.0 else (acc if acc > -1.0 else r[k])
-        if not _newton_stage(Y, z, a, ds, u, lam, hc, dc, newton_tol, newton_maxit, work):
+            # predictor: the previous stage (r_n for the first); an explicit guess would be
+            # off by ~lam dt where the reaction is stiff
+            if i == 0:
+                Y[k] = r[k]
+        if not _newton_stage(Y, z, a, ds, u, lam, hc, dc, newton_tol, newton_maxit, work, fac):
             return NEWTON
         # the stage slope from the stage equation, K_i = (Y_i - z_i) / a, not F(Y_i): F
         # multiplies the stage's round-off by ~1/h^2, which dt sum |b_i| ~ 17 dt would carry into
