@@ -38,7 +38,6 @@ from scipy.integrate import solve_ivp
 
 import gaitsearch as gs
 from gaitsearch import full_model as fm
-from gaitsearch.full_model.grid import graded, uniform
 from gaitsearch.provenance import stamp
 from gaitsearch.threads import single_threaded_blas
 
@@ -58,12 +57,7 @@ def cases(quick):
 
 def family(cells, factor):
     """The default grid's cells with ``factor`` times as many (same grading)."""
-    N = 2 * max(4, round(cells.N * factor / 2))
-    if cells.label == "uniform":
-        return uniform(N)
-    ell = float(cells.label.split("ell=")[1].split()[0])
-    A = float(cells.label.split("A=")[1])
-    return graded(N, ell, A)
+    return cells.with_cells(2 * max(4, round(cells.N * factor / 2)))
 
 
 def best_time(fn, repeat=3):

@@ -104,9 +104,10 @@ def test_bernoulli_kernels():
     assert kernels.dbern(0.0) == -0.5
 
 
-def test_jacobian_matches_finite_differences():
+@pytest.mark.parametrize("cells", [24, fm.graded(24, 0.05, 10.0)], ids=["uniform", "graded"])
+def test_jacobian_matches_finite_differences(cells):
     ctrl = random_control(3)
-    sd = fm.SemiDiscretisation(ctrl, 7.0, 2.0, 24)
+    sd = fm.SemiDiscretisation(ctrl, 7.0, 2.0, cells)
     rng = np.random.default_rng(0)
     r = np.exp(0.3 * rng.standard_normal(sd.Ny))
     J = sd.jac(0.013, r).toarray()
@@ -451,19 +452,6 @@ def test_graded_cells_keep_second_order_mass_and_symmetry():
     assert abs(mirror.mean_V + sol.mean_V) <= 1e-10 * abs(sol.mean_V)
 
 
-def test_graded_jacobian_matches_finite_differences():
-    ctrl = random_control(3)
-    sd = fm.SemiDiscretisation(ctrl, 7.0, 2.0, fm.graded(24, 0.05, 10.0))
-    r = np.exp(0.3 * np.random.default_rng(1).standard_normal(sd.Ny))
-    J = sd.jac(0.013, r).toarray()
-    Jfd = np.empty_like(J)
-    for j in range(sd.Ny):
-        e = np.zeros(sd.Ny)
-        e[j] = 1e-6
-        Jfd[:, j] = (sd.rhs(0.013, r + e) - sd.rhs(0.013, r - e)) / 2e-6
-    np.testing.assert_allclose(J, Jfd, rtol=0, atol=1e-6 * np.abs(J).max())
-
-
 @pytest.fixture(scope="module")
 def fourier64():
     """Certified optima of the Fourier basis Basis(L=64) (edge layers at the seam)."""
@@ -519,3 +507,64 @@ def test_roundoff_stagnation_is_accepted_and_advice_names_only_what_is_off(gait1
     assert "anderson" not in str(info.value)
     with pytest.raises(fm.PeriodicStateError, match="anderson > 0"):
         fm.periodic_state(ctrl, 0.5, 1.0, grid=(32, 64), anderson=0, max_periods=3)
+
+
+# --------------------------------------------------------------------------------------------
+# gradients and the full-model optimiser (issue 12 item 3)
+@pytest.mark.parametrize("lam", [10.0, 1e4])
+def test_tangent_gradient_matches_finite_differences(lam):
+    """The tangent-linear gradients of <V> and of the full-model cost C against central
+    differences of the periodic state (step 1e-6: truncation ~1e-12, round-off ~1e-15 / 1e-6;
+    both periodic states to tol 1e-13): agreement to 1e-6 of the largest component (measured
+    ~1e-9)."""
+    ctrl = random_control(31, L=2, K=1, scale=0.3)
+    eps, grid, h = 0.7, (32, 48), 1e-6
+    S = fm.gradient(ctrl, lam, eps, grid=grid, tol=1e-13)
+    n = ctrl.basis.size
+    fdV, fdC = np.empty(n), np.empty(n)
+    for p in range(n):
+        e = np.zeros(n)
+        e[p] = h
+        sp, sm = (fm.periodic_state(gs.Control(ctrl.basis, ctrl.coeffs + sgn * e), lam, eps,
+                                    grid=grid, tol=1e-13) for sgn in (1, -1))
+        fdV[p] = (sp.mean_V - sm.mean_V) / (2 * h)
+        fdC[p] = (sp.cost - sm.cost) / (2 * h)
+    np.testing.assert_allclose(S.grad_V, fdV, rtol=0, atol=1e-6 * np.abs(fdV).max())
+    np.testing.assert_allclose(S.grad_cost, fdC, rtol=0, atol=1e-6 * np.abs(fdC).max())
+    assert S.solution.mean_V == fm.periodic_state(ctrl, lam, eps, grid=grid, tol=1e-13).mean_V
+
+
+def test_full_model_optimum():
+    """At eps = 1 the full-model optimum of Basis(L=1) at lam = 100 holds its constraints and
+    beats the weak optimum rescaled to the same full-model cost (measured +5.6%); at eps =
+    0.05, where the full model is the weak one to O(eps^2), it is the weak optimum (gain 1 to
+    the O(eps^2) ~ 1e-4 correction)."""
+    basis, lam, grid = gs.Basis(L=1), 100.0, (48, 64)
+    g = fm.optimize(basis, lam, 1.0, grid=grid)
+    assert g.success and abs(g.cost - 0.5) < 1e-7 and g.amplitude <= 1 + 1e-7
+    assert g.gain > 1.03, g
+    assert abs(g.mean_V - fm.mean_velocity(g.control, lam, 1.0, grid=grid)) < 1e-12
+    small = fm.optimize(basis, lam, 0.05, grid=grid)
+    assert 1.0 <= small.gain < 1 + 1e-3, small
+
+
+def test_optimiser_rejects_steps_that_leave_the_density_range():
+    """A trial point whose density leaves its range gets a merit far worse than any
+    admissible point (so SLSQP's line search retries shorter), is counted and never raises;
+    the optimiser run with a density range barely wider than the start's stays in it and
+    returns finite values only."""
+    from gaitsearch.full_model.optimize import REJECTED_MERIT, _Problem
+
+    basis, lam, eps, grid = gs.Basis(L=1), 100.0, 3.0, (48, 64)
+    weak = gs.optimize(basis, lam).control
+    start = fm.periodic_state(weak, lam, eps, grid=grid)
+    opts = dict(grid=grid, rho_floor=0.98 * start.rho_min, rho_ceiling=1.01 * start.rho_max)
+    prob = _Problem(basis, lam, eps, opts)
+    assert prob.objective(weak.coeffs.copy()) == -start.mean_V
+    strong = 1.2 * weak.coeffs                          # rho_max 3.9 > 1.01 * 3.2
+    assert prob.objective(strong) == REJECTED_MERIT
+    assert prob.cost_constraint(strong, 0.5) == REJECTED_MERIT and prob.rejected == 1
+    g = fm.optimize(basis, lam, eps, cost=0.9, **opts)
+    assert g.success and abs(g.cost - 0.9) < 1e-7
+    assert all(math.isfinite(x) for x in (g.mean_V, g.cost, g.amplitude))
+    assert opts["rho_floor"] < g.solution.rho_min and g.solution.rho_max < opts["rho_ceiling"]

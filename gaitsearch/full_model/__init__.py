@@ -35,35 +35,42 @@ over the body), which the tests use as an independent check of the seam formula 
 
 Discretisation
 --------------
-*Space*: ``Ny`` finite-volume cells of width ``h = 1/Ny`` centred at ``y_j = -1/2 + (j + 1/2) h``,
-so that the seam is a cell face.  The flux on the face between cells j and j+1 is the
-Scharfetter-Gummel flux ``J = (B(-x) r_{j+1} - B(x) r_j) / h``, ``x = s_{j+1} - s_j + V h``,
-``B(x) = x / (e^x - 1)``: second order, exact on the discrete equilibria ``r ~ exp(-s - V y)``,
-and a monotone (M-matrix) scheme, so implicit steps keep r > 0.  Zero flux on the seam face
-gives ``V = -(w_0 - w_{N-1}) / h`` exactly, the centred (second-order) form of (2).  The
-semi-discretisation is an ODE for r alone, with a Jacobian that is tridiagonal plus the two
-columns through which r_0 and r_{N-1} set V (a rank-one term).
+*Space*: finite volumes on cells with the seam a face (:mod:`~gaitsearch.full_model.grid`):
+uniform, or graded towards the seam by an equidistributed exponential monitor (a smooth map of
+uniform cells), with widths ``hc_j`` and centre distances ``dc_j``.  The flux on the face between
+cells j and j+1 is the Scharfetter-Gummel flux ``J = (B(-x) r_{j+1} - B(x) r_j) / dc_j``,
+``x = s_{j+1} - s_j + V dc_j``, ``B(x) = x / (e^x - 1)``: second order in the cell width, exact
+on the discrete equilibria ``r ~ exp(-s - V y)``, and a monotone (M-matrix) scheme, so implicit
+steps keep r > 0.  Zero flux on the seam face gives ``V = -(w_0 - w_{N-1}) / dc_{N-1}``
+exactly, the centred (second-order) form of (2).  The unknown is the deviation ``v = r - 1``
+(:mod:`~gaitsearch.full_model.kernels`), so round-off is relative to eps.  The
+semi-discretisation is an ODE for v alone, with a Jacobian that is tridiagonal plus the two
+columns through which v_0 and v_{N-1} set V (a rank-one term).
 
 *Time*: ``Nt`` fixed steps per period of the 5-stage, order-4, L-stable, stiffly accurate SDIRK
-of Hairer & Wanner (gamma = 1/4), stable for any lam and any h.  Each stage is solved by Newton's
-method with the exact Jacobian, each Newton step by a tridiagonal (Thomas) solve and the
-Sherman-Morrison formula for the rank-one V term: O(Ny) work.  Stage derivatives are
-re-evaluated as ``F(Y_i)``, so the discrete mass is conserved to round-off at lam = 0.
+of Hairer & Wanner (gamma = 1/4), stable for any lam and any cell width.  The stages are solved
+by simplified Newton (the Newton matrix ``I - gamma dt J`` factored once per step, refreshed
+when the iteration slows), each iteration a tridiagonal (Thomas) solve and the Sherman-Morrison
+formula for the rank-one V term: O(Ny) work.  Stage slopes are taken from the stage equations,
+so no 1/h^2 amplification of round-off reaches the state, and the mass is conserved at lam = 0
+to the Newton residual.
 
-*Periodic state*: the period map ``r -> Phi(r)`` (one period of time steps) is iterated from
-``r = 1`` with Anderson acceleration (depth 3; it removes the slowly decaying uniform mode,
-rate lam, that plain iteration would need ~1/(lam T) periods for when lam is small).  The state
-is periodic when ``max |Phi(r) - r| <= max(tol * eps**2, 1e-13)`` (default ``tol = 1e-9``;
-1e-13 is the round-off level of one period): a residual
-``delta`` changes ``<V>`` by about ``delta`` (the slowest transient, mode l = 1, decays at rate
-``4 pi^2 + lam``, comparable to ``omega``), and ``<V> ~ eps**2 P2``, so this bounds the error of
-``<V>/eps**2`` by about ``1e-9``.  ``<V>`` is the mean of V over the Nt step points of the last
-period (spectrally accurate for a periodic V).
+*Periodic state* (:mod:`~gaitsearch.full_model.solver`): the period map ``v -> Phi(v)`` is
+iterated from ``v = 0`` with Anderson acceleration (depth 3; it removes the slowly decaying
+uniform mode, rate lam) until ``max |Phi(v) - v| <= tol * eps**2`` (default ``tol = 1e-9``) or
+the defect stagnates at round-off (scale-aware: relative to max |v|).  ``<V>`` is the mean of V
+over the Nt step points of the last period (spectrally accurate for a periodic V).
 
-Accuracy: second order in ``1/Ny`` and fourth order in ``1/Nt``.  The default grid
-(:func:`default_grid`, ``(Nt, Ny) = (96 K, 320 L)``) gives ``<V>`` within 1e-4 relative of its
-grid limit for the gaits of the paper's ansatz at amplitude 1 and eps <= 1 (measured by
-``benchmarks/bench_full_model.py``).
+*Resolution* (:mod:`~gaitsearch.full_model.resolution`): :func:`default_grid` picks the cells
+(graded where the control's actuation sits in a seam layer) and the steps (by the stiffness
+``lam T``) from the control, lambda and a tolerance: ``<V>`` within 1e-4 relative of its grid
+limit, measured on the Fourier L = 64 optima at lambda = 1e2 .. 1e6 and the travelling wave
+(``benchmarks/bench_full_model.py``, ``tests/test_full_model.py``).
+
+*Gradients and the optimiser*: :func:`gradient` (:mod:`~gaitsearch.full_model.sensitivity`) is
+the discrete tangent-linear model through the periodic state; :func:`optimize`
+(:mod:`~gaitsearch.full_model.optimize`) maximises the full model's <V> at fixed full-model cost
+and amplitude from the weak optimum.
 
 Examples
 --------
@@ -79,10 +86,13 @@ from gaitsearch.full_model.errors import (DensityBlowUpError, DensityCollapseErr
 from gaitsearch.full_model.grid import CellGrid, graded, uniform
 from gaitsearch.full_model.resolution import default_grid
 from gaitsearch.full_model.semidiscrete import SDIRK4_A, SDIRK4_C, SemiDiscretisation
+from gaitsearch.full_model.optimize import FullModelGait, optimize
+from gaitsearch.full_model.sensitivity import Sensitivity, gradient
 from gaitsearch.full_model.solver import (FullModelSolution, mean_velocity, periodic_state,
                                           weak_limit)
 
 __all__ = ["mean_velocity", "periodic_state", "weak_limit", "default_grid", "FullModelSolution",
+           "optimize", "FullModelGait", "gradient", "Sensitivity",
            "SemiDiscretisation", "CellGrid", "graded", "uniform", "FullModelError",
            "DensityError", "DensityCollapseError", "DensityBlowUpError", "SolverError",
            "PeriodicStateError", "SDIRK4_A", "SDIRK4_C"]

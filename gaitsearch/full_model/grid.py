@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Optional
 
 import numpy as np
 
@@ -44,11 +45,15 @@ class CellGrid:
         ``dc[k] = y[k+1] - y[k]``; ``dc[N-1] = y[0] + 1 - y[N-1]`` across the seam.
     label : str
         How the grid was made (for tables).
+    ell, A : float or None
+        The grading of :func:`graded` (None: not from that family).
     """
 
     faces: np.ndarray
     y: np.ndarray
     label: str = ""
+    ell: Optional[float] = None
+    A: Optional[float] = None
 
     def __post_init__(self):
         f, y = np.asarray(self.faces, dtype=float), np.asarray(self.y, dtype=float)
@@ -75,6 +80,15 @@ class CellGrid:
     @property
     def h_min(self) -> float:
         return float(self.hc.min())
+
+    def with_cells(self, N) -> "CellGrid":
+        """The grid of the same family (uniform, or graded with the same ell and A) with N
+        cells: what refinement studies use."""
+        if self.ell is not None:
+            return graded(N, self.ell, self.A)
+        if self.label == "uniform":
+            return uniform(N)
+        raise ValueError("only uniform and graded grids can be refined")
 
     def __repr__(self):
         return (f"CellGrid(N={self.N}, h_min={self.h_min:.3g}, h_max={self.hc.max():.3g}"
@@ -125,4 +139,4 @@ def graded(N, ell, A) -> CellGrid:
     left_f, left_c = -0.5 + d_f, -0.5 + d_c
     faces = np.concatenate([left_f, -left_f[-2::-1]])
     y = np.concatenate([left_c, -left_c[::-1]])
-    return CellGrid(faces=faces, y=y, label=f"graded ell={ell:.3g} A={A:.3g}")
+    return CellGrid(faces=faces, y=y, label=f"graded ell={ell:.3g} A={A:.3g}", ell=ell, A=A)

@@ -256,33 +256,46 @@ def sdirk_step(r, t, dt, omega, dsc, dss, uc, us, lam, hc, dc, A, newton_tol, ne
     then left unchanged.
     """
     S, N = Kst.shape
-    z, Y, F = work[0], work[1], work[4]
-    ds, u = work[10], work[11]
-    a = A[S - 1, S - 1] * dt
     fac = np.zeros(2)                 # [Sherman-Morrison denominator, factors usable]
     for i in range(S):
-        control_at(t + (A[i, :].sum()) * dt, omega, dsc, dss, uc, us, ds, u)
-        for k in range(N):
-            acc = r[k]
-            for j in range(i):
-                acc += dt * A[i, j] * Kst[j, k]
-            z[k] = acc
-            # predictor: the previous stage (r_n for the first); an explicit guess would be
-            # off by ~lam dt where the reaction is stiff
-            if i == 0:
-                Y[k] = r[k]
-        if not _newton_stage(Y, z, a, ds, u, lam, hc, dc, newton_tol, newton_maxit, work, fac):
+        if not _stage(i, r, t, dt, omega, dsc, dss, uc, us, lam, hc, dc, A, newton_tol,
+                      newton_maxit, Kst, work, fac):
             return NEWTON
-        # the stage slope from the stage equation, K_i = (Y_i - z_i) / a, not F(Y_i): F
-        # multiplies the stage's round-off by ~1/h^2, which dt sum |b_i| ~ 17 dt would carry into
-        # r (1e-13 noise per period on cells of 2e-5 at dt = 1.6e-3); this way the mass sum(hc r)
-        # is conserved at lam = 0 to the Newton residual (scale-aware: newton_tol times |v|)
-        for k in range(N):
-            Kst[i, k] = (Y[k] - z[k]) / a
     # stiffly accurate (b = last row of A): r_{n+1} = r_n + dt sum_i b_i K_i = Y_S
     for k in range(N):
-        r[k] = Y[k]
+        r[k] = work[1][k]
     return OK
+
+
+@numba.njit(cache=True)
+def _stage(i, r, t, dt, omega, dsc, dss, uc, us, lam, hc, dc, A, newton_tol, newton_maxit,
+           Kst, work, fac):
+    """Stage i of the SDIRK step from (t, r): the control data at ``t + c_i dt`` into work rows
+    10 and 11, ``z_i`` and the stage value ``Y_i`` into rows 0 and 1, the slope into Kst[i].
+    Returns False when Newton's method fails."""
+    S, N = Kst.shape
+    z, Y = work[0], work[1]
+    a = A[S - 1, S - 1] * dt
+    control_at(t + (A[i, :].sum()) * dt, omega, dsc, dss, uc, us, work[10], work[11])
+    for k in range(N):
+        acc = r[k]
+        for j in range(i):
+            acc += dt * A[i, j] * Kst[j, k]
+        z[k] = acc
+        # predictor: the previous stage (r_n for the first); an explicit guess would be off by
+        # ~lam dt where the reaction is stiff
+        if i == 0:
+            Y[k] = r[k]
+    if not _newton_stage(Y, z, a, work[10], work[11], lam, hc, dc, newton_tol, newton_maxit,
+                         work, fac):
+        return False
+    # the stage slope from the stage equation, K_i = (Y_i - z_i) / a, not F(Y_i): F multiplies
+    # the stage's round-off by ~1/h^2, which dt sum |b_i| ~ 17 dt would carry into r (1e-13
+    # noise per period on cells of 2e-5 at dt = 1.6e-3); this way the mass sum(hc r) is
+    # conserved at lam = 0 to the Newton residual (scale-aware: newton_tol times |v|)
+    for k in range(N):
+        Kst[i, k] = (Y[k] - z[k]) / a
+    return True
 
 
 @numba.njit(cache=True)
@@ -351,4 +364,132 @@ def integrate_period(r, Nt, T, omega, dsc, dss, uc, us, lam, hc, dc, A, newton_t
         if not (1.0 + r[kmax] < rho_ceiling):
             info[0], info[1], info[2] = n + 1, kmax, 1.0 + r[kmax]
             return BLOWUP
+    return OK
+
+
+# ----------------------------------------------------------------------------------------------
+# tangent-linear model: derivatives of one period with respect to the control's coefficients
+@numba.njit(cache=True)
+def _control_tangents(t, omega, Tdsc, Tdss, Tuc, Tus, dds, du):
+    """:func:`control_at` for each of the P coefficient directions: dds, du (P, N)."""
+    P, K, N = Tdsc.shape
+    for p in range(P):
+        control_at(t, omega, Tdsc[p], Tdss[p], Tuc[p], Tus[p], dds[p], du[p])
+
+
+@numba.njit(cache=True)
+def _flux_x_derivative(v, ds, dc, gJ):
+    """``gJ[k] = dJ_k / dx_k`` for the faces k < N-1 (gJ[N-1] = 0: the seam flux is zero)."""
+    N = v.size
+    V = seam_velocity(v, ds, dc)
+    for k in range(N - 1):
+        x = ds[k] + V * dc[k]
+        gJ[k] = ((1.0 + v[k + 1]) + dbern(x) * (v[k + 1] - v[k])) / dc[k]
+    gJ[N - 1] = 0.0
+
+
+@numba.njit(cache=True)
+def _rhs_control_derivative(gJ, b, lam, hc, dc, dds, du, out):
+    """``dF/d(control) . (dds, du)`` for one direction: the face fluxes through x = ds + V dc,
+    V through the seam difference (``dV = -dds_{N-1} / dc_{N-1}``, entering as b dV), and the
+    reaction ``lam du``."""
+    N = hc.size
+    dV = -dds[N - 1] / dc[N - 1]
+    prev = 0.0
+    for k in range(N):
+        cur = gJ[k] * dds[k]
+        out[k] = (cur - prev) / hc[k] + b[k] * dV + lam * du[k]
+        prev = cur
+
+
+@numba.njit(cache=True)
+def _step_point_sensitivities(v, X, ds, u, dds, du, lam, hc, dc, dV, dmech, dchem):
+    """Add the derivatives of V (eq. (2)) and of the two cost densities of
+    SemiDiscretisation.cost at one step point, for every direction (X: (P, N) tangents of v)."""
+    P, N = X.shape
+    w = np.empty(N)                   # 1 / r
+    dq = np.empty(N)                  # face differences of log r, the seam last
+    for k in range(N):
+        w[k] = 1.0 / (1.0 + v[k])
+    for j in range(N):
+        jn = j + 1 if j < N - 1 else 0
+        dq[j] = math.log1p(v[jn]) - math.log1p(v[j])
+    for p in range(P):
+        dV[p] = -(dds[p, N - 1] + X[p, 0] * w[0] - X[p, N - 1] * w[N - 1]) / dc[N - 1]
+        m = 0.0
+        for j in range(N):
+            jn = j + 1 if j < N - 1 else 0
+            ddq = X[p, jn] * w[jn] - X[p, j] * w[j]
+            m += ((2.0 * ds[j] + dq[j]) * dds[p, j] + ds[j] * ddq) / dc[j]
+        dmech[p] += m
+        if lam != 0.0:
+            c = 0.0
+            for k in range(N):
+                c += hc[k] * ((2.0 * u[k] - v[k] * w[k]) * du[p, k] - u[k] * X[p, k] * w[k] * w[k])
+            dchem[p] += lam * c
+
+
+@numba.njit(cache=True)
+def tangent_period(r, X, Nt, T, omega, dsc, dss, uc, us, Tdsc, Tdss, Tuc, Tus, lam, hc, dc, A,
+                   newton_tol, newton_maxit, dV_out, dmech, dchem):
+    """One period of the SDIRK steps of :func:`integrate_period` (no substeps) together with
+    its discrete tangent-linear model for P coefficient directions.
+
+    r (N,) is the deviation v at t = 0 and X (P, N) its tangents, both advanced in place.  The
+    tangent of stage i solves ``(I - a J(Y_i)) dY_i = dz_i + a F_c(Y_i) . dc`` with ``dz_i``,
+    ``dK_i = (dY_i - dz_i) / a`` as in the step, so it is the exact derivative of the discrete
+    period map.  dV_out (Nt, P) receives dV at the step points; dmech, dchem (P,) accumulate
+    the sums over the step points of the derivatives of the cost densities.  Returns OK or
+    NEWTON.
+    """
+    S = A.shape[0]
+    P, N = X.shape
+    dt = T / Nt
+    a = A[S - 1, S - 1] * dt
+    Kst = np.empty((S, N))
+    dK = np.empty((S, P, N))
+    work = np.empty((15, N))
+    dz = np.empty((P, N))
+    dds = np.empty((P, N))
+    du = np.empty((P, N))
+    gJ = np.empty(N)
+    rhsP = np.empty(N)
+    fac = np.zeros(2)
+    ds = np.empty(N)
+    u = np.empty(N)
+    Y = work[1]
+    for n in range(Nt):
+        t = n * dt
+        control_at(t, omega, dsc, dss, uc, us, ds, u)
+        _control_tangents(t, omega, Tdsc, Tdss, Tuc, Tus, dds, du)
+        _step_point_sensitivities(r, X, ds, u, dds, du, lam, hc, dc, dV_out[n], dmech, dchem)
+        fac[1] = 0.0
+        for i in range(S):
+            if not _stage(i, r, t, dt, omega, dsc, dss, uc, us, lam, hc, dc, A, newton_tol,
+                          newton_maxit, Kst, work, fac):
+                return NEWTON
+            # the tangent: the Newton matrix at the converged stage, exactly
+            if not _refactor(Y, work[10], lam, hc, dc, a, work, fac):
+                return NEWTON
+            _flux_x_derivative(Y, work[10], dc, gJ)
+            _control_tangents(t + (A[i, :].sum()) * dt, omega, Tdsc, Tdss, Tuc, Tus, dds, du)
+            for p in range(P):
+                for k in range(N):
+                    acc = X[p, k]
+                    for j in range(i):
+                        acc += dt * A[i, j] * dK[j, p, k]
+                    dz[p, k] = acc
+                _rhs_control_derivative(gJ, work[8], lam, hc, dc, dds[p], du[p], rhsP)
+                for k in range(N):
+                    rhsP[k] = dz[p, k] + a * rhsP[k]
+                solve_newton_matrix(work[5], work[9], a, work[12], work[13], work[14], fac[0],
+                                    rhsP, work[2])
+                for k in range(N):
+                    dK[i, p, k] = (work[2][k] - dz[p, k]) / a
+            # the last stage's tangent is the new X (stiffly accurate: r_{n+1} = Y_S)
+        for k in range(N):
+            r[k] = Y[k]
+        for p in range(P):
+            for k in range(N):
+                X[p, k] = dz[p, k] + a * dK[S - 1, p, k]
     return OK

@@ -78,6 +78,9 @@ class FullModelSolution:
         docstring).
     cells : CellGrid
         The grid in y.
+    deviation : ndarray (Ny,)
+        ``rho / rho_tilde - 1`` at t = 0, to full relative precision (what the kernels
+        integrate; ``rho[0] - 1`` loses digits at small eps).
     """
 
     mean_V: float
@@ -96,6 +99,7 @@ class FullModelSolution:
     cost_chem: float = float("nan")
     converged: str = "tol"
     cells: Optional[CellGrid] = field(default=None, repr=False, compare=False)
+    deviation: Optional[np.ndarray] = field(default=None, repr=False, compare=False)
     control: Optional[Control] = field(default=None, repr=False, compare=False)
 
     @property
@@ -361,7 +365,7 @@ def _solution(sd, Nt, x, V, v, residual, phi, how, ctrl):
         mean_V=float(V.mean()), t=t, V=V, y=sd.y.copy(), rho=1.0 + v, eps=sd.eps, lam=sd.lam,
         grid=(Nt, sd.Ny), periods=phi.calls, residual=residual, mass=1.0 + sd.mass(x),
         max_substeps=phi.substeps, cost_mech=cost_mech, cost_chem=cost_chem, converged=how,
-        cells=sd.grid, control=ctrl)
+        cells=sd.grid, deviation=x.copy(), control=ctrl)
 
 
 def mean_velocity(ctrl: Control, lam, eps, **options) -> float:

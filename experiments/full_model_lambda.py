@@ -1,0 +1,223 @@
+"""Does the fast-turnover growth survive at finite amplitude?  The full model against lambda.
+
+For the certified optimum of the Fourier basis Basis(L) (``gaitsearch.optimize``; L = 64 in the
+full run, 16 in the quick one; the edge-layer gaits of the weak theory, standing in for its
+continuum optimum) at 13 lambdas from 0 to 1e6, the full model (eqs. model_nd, model_bc_nd;
+:mod:`gaitsearch.full_model`, default graded grid) driven by ``eps (s1, u1)``:
+
+1. **<V> against eps** on a geometric ladder from 0.05 (ratio 2^(1/4); quick 2^(1/2)) until the
+   density leaves ``(RHO_FLOOR, RHO_CEILING) = (1e-3, 1e3)`` (DensityCollapseError /
+   DensityBlowUpError) or the solver gives up; ``<V>/(eps^2 P2)`` and the full-model cost
+   ``C/eps^2`` (eq. expansions11; ``-> C2`` of eq. perf1).
+2. **eps_10**: the amplitude at which ``eps^2 P2`` is 10% off (Brent on the ladder's bracket),
+   with a grid check there (the same solve with twice the cells and steps).
+3. **eps_max**: the largest eps before the density leaves its range (bisection to 2%; NaN
+   with ``stop = "eps_max"`` where it stays in range up to EPS_MAX = 16).
+4. **<V> at fixed full-model cost**: for each cost level c, the eps with ``C(eps) = c`` (Brent)
+   and the full model's <V> there, against the weak prediction ``c P2 / C2``.
+5. **Scaling laws**: least-squares slopes against log lambda, over 1e2..1e6 and 1e4..1e6, of
+   log eps_10, log eps_max, the log of the second-order correction coefficient c
+   (``<V>/(eps^2 P2) = 1 + c eps^2 + ...``), log P2 and log <V> at each fixed cost.
+
+Writes ``data/full_model_lambda_sweep.csv`` (the ladders), ``data/full_model_lambda.csv`` (one
+row per lambda), ``data/full_model_lambda_fits.csv`` (the slopes) and
+``data/full_model_lambda.png``.  Run: ``python experiments/full_model_lambda.py`` (resolution
+from ``GAITSEARCH_RESOLUTION``, :func:`gaitsearch.cli.resolution`; quick: L = 16, 5 lambdas,
+about a minute; full: about 10 minutes on two cores).
+"""
+import math
+import os
+import time
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+from scipy.optimize import brentq  # noqa: E402
+
+import gaitsearch as gs  # noqa: E402
+from gaitsearch import full_model as fm  # noqa: E402
+from gaitsearch.cli import resolution  # noqa: E402
+from gaitsearch.provenance import stamp  # noqa: E402
+
+OUT = Path(__file__).resolve().parents[1] / "data"
+LAMS_FULL = [0.0, 1.0, 3.0, 10.0, 30.0, 100.0, 300.0, 1e3, 1e4, 3e4, 1e5, 3e5, 1e6]
+LAMS_QUICK = [0.0, 10.0, 100.0, 1e4, 1e6]
+RHO_FLOOR, RHO_CEILING = 1e-3, 1e3
+EPS0, EPS_MAX = 0.05, 16.0
+COSTS = [1e-2, 0.1, 0.5, 2.0]
+FIT_RANGES = [(1e2, 1e6), (1e4, 1e6)]
+
+
+def settings(level):
+    full = level == "full"
+    return dict(L=64 if full else 16, lams=LAMS_FULL if full else LAMS_QUICK,
+                step=2 ** 0.25 if full else 2 ** 0.5, workers=2)
+
+
+def solve(ctrl, lam, eps, grid=None, rho0=None):
+    return fm.periodic_state(ctrl, lam, eps, grid=grid, rho0=rho0, rho_floor=RHO_FLOOR,
+                             rho_ceiling=RHO_CEILING)
+
+
+def ladder(ctrl, lam, P2, step):
+    """<V> along the eps ladder until the density leaves its range or the solver fails."""
+    rows, rho0, stop = [], None, "eps_max"
+    eps = EPS0
+    while eps <= EPS_MAX * (1 + 1e-9):
+        try:
+            sol = solve(ctrl, lam, eps, rho0=rho0)
+        except fm.FullModelError as exc:
+            stop = type(exc).__name__
+            break
+        rho0 = sol.rho[0]
+        rows.append(dict(lam=lam, eps=eps, V=sol.mean_V, V_over_eps2=sol.P2_estimate,
+                         ratio=sol.P2_estimate / P2, C=sol.cost, C_over_eps2=sol.C2_estimate,
+                         rho_min=sol.rho_min, rho_max=sol.rho_max, periods=sol.periods,
+                         substeps=sol.max_substeps))
+        eps *= step
+    return rows, stop, eps
+
+
+def eps_max(ctrl, lam, ok, bad):
+    """Bisection (in log eps, to 2%) for the largest eps whose periodic state stays in range."""
+    while bad / ok > 1.02:
+        mid = math.sqrt(ok * bad)
+        try:
+            solve(ctrl, lam, mid)
+            ok = mid
+        except fm.FullModelError:
+            bad = mid
+    return ok
+
+
+def eps_10(ctrl, lam, P2, rows):
+    """Root of ``|<V>/(eps^2 P2) - 1| = 0.1`` bracketed by the ladder; NaN if not reached."""
+    dev = np.array([r["ratio"] - 1 for r in rows])
+    hit = np.flatnonzero(np.abs(dev) >= 0.1)
+    if hit.size == 0 or hit[0] == 0:
+        return math.nan, "", math.nan
+    i = hit[0]
+    sign = math.copysign(1.0, dev[i])
+    f = lambda e: solve(ctrl, lam, e).P2_estimate / P2 - 1 - 0.1 * sign  # noqa: E731
+    e10 = brentq(f, rows[i - 1]["eps"], rows[i]["eps"], xtol=1e-4, rtol=1e-3)
+    Nt, cells = fm.default_grid(ctrl, lam)
+    fine = (2 * Nt, cells.with_cells(2 * cells.N))
+    coarse, refined = solve(ctrl, lam, e10).mean_V, solve(ctrl, lam, e10, grid=fine).mean_V
+    return e10, "above" if sign > 0 else "below", abs(refined - coarse) / abs(refined)
+
+
+def at_cost(ctrl, lam, rows, c):
+    """(eps, <V>) with full-model cost C(eps) = c, bracketed by the ladder; NaNs outside."""
+    C = np.array([r["C"] for r in rows])
+    hit = np.flatnonzero(C >= c)
+    if hit.size == 0 or hit[0] == 0:
+        return math.nan, math.nan
+    i = hit[0]
+    e = brentq(lambda x: solve(ctrl, lam, x).cost - c, rows[i - 1]["eps"], rows[i]["eps"],
+               xtol=1e-5, rtol=1e-4)
+    return e, solve(ctrl, lam, e).mean_V
+
+
+def one_lambda(args):
+    """Everything for one lambda (a worker task)."""
+    lam, L, step = args
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    t0 = time.perf_counter()
+    ctrl = gs.optimize(gs.Basis(L=L), lam).control
+    ev = gs.evaluate(ctrl, lam)
+    rows, stop, bad = ladder(ctrl, lam, ev.P2, step)
+    e10, side, check = eps_10(ctrl, lam, ev.P2, rows)
+    emax = eps_max(ctrl, lam, rows[-1]["eps"], bad) if stop != "eps_max" else math.nan
+    # the second-order correction <V>/(eps^2 P2) = 1 + c eps^2 + ... from the two smallest eps
+    # (their difference cancels the grid error of the eps -> 0 limit, ~1e-5)
+    (e1, r1), (e2, r2) = ((r["eps"], r["ratio"]) for r in rows[:2])
+    summary = dict(lam=lam, L=L, P2=ev.P2, C2=ev.C2, eps_10=e10, side=side, grid_check=check,
+                   eps_max=emax, stop=stop, ratio_at_eps0=r1,
+                   correction_coeff=(r2 - r1) / (e2**2 - e1**2))
+    for c in COSTS:
+        e, V = at_cost(ctrl, lam, rows, c)
+        summary[f"eps_at_C{c:g}"] = e
+        summary[f"V_at_C{c:g}"] = V
+        summary[f"weak_V_at_C{c:g}"] = c * ev.P2 / ev.C2
+    summary["seconds"] = time.perf_counter() - t0
+    print(f"lam = {lam:8g}: P2 = {ev.P2:.4f}, eps_10 = {e10:.3g} ({side}, grid check "
+          f"{check:.1e}), eps_max = {emax:.3g} ({stop}), correction {summary['correction_coeff']:+.3f}"
+          f" eps^2; <V> at C = {COSTS[-1]:g}: {summary[f'V_at_C{COSTS[-1]:g}']:.4g} (weak "
+          f"{summary[f'weak_V_at_C{COSTS[-1]:g}']:.4g})  [{summary['seconds']:.0f} s]", flush=True)
+    return rows, summary
+
+
+def fit_slope(x, y, lo, hi):
+    ok = np.isfinite(y) & (x >= lo) & (x <= hi)
+    if ok.sum() < 2:
+        return math.nan, math.nan
+    slope, intercept = np.polyfit(np.log(x[ok]), np.log(y[ok]), 1)
+    return float(slope), float(math.exp(intercept))
+
+
+def plot(sweep, summary, path):
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4.4))
+    cmap = plt.get_cmap("viridis")
+    lams = sorted(sweep.lam.unique())
+    for i, lam in enumerate(lams):
+        g = sweep[sweep.lam == lam]
+        axes[0].semilogx(g.eps, g.ratio, "o-", ms=2.5, color=cmap(i / max(len(lams) - 1, 1)),
+                         label=f"lambda = {lam:g}")
+    axes[0].axhspan(0.9, 1.1, color="0.9", zorder=0)
+    axes[0].set(xlabel="eps", ylabel="<V> / (eps^2 P2)", title="full model / weak theory")
+    axes[0].legend(fontsize=6, ncol=2)
+    pos = summary[summary.lam > 0]
+    axes[1].loglog(pos.lam, pos.eps_10, "o-", label="eps_10 (10% off)")
+    axes[1].loglog(pos.lam, pos.eps_max, "s--", label="eps_max (density range)")
+    axes[1].set(xlabel="lambda", ylabel="eps", title="breakdown amplitude")
+    axes[1].legend(fontsize=8)
+    for c, marker in zip(COSTS, "o^sv"):
+        axes[2].loglog(pos.lam, pos[f"V_at_C{c:g}"] / c, marker + "-", label=f"full, C = {c:g}")
+    axes[2].loglog(pos.lam, pos.P2 / pos.C2, "k:", label="weak: P2 / C2")
+    axes[2].set(xlabel="lambda", ylabel="<V> / C", title="speed at fixed full-model cost")
+    axes[2].legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def main():
+    level = resolution()
+    cfg = settings(level)
+    t0 = time.perf_counter()
+    tasks = [(lam, cfg["L"], cfg["step"]) for lam in cfg["lams"]]
+    with ProcessPoolExecutor(cfg["workers"]) as pool:
+        results = list(pool.map(one_lambda, tasks))
+    sweep = pd.DataFrame([r for rows, _ in results for r in rows])
+    summary = pd.DataFrame([s for _, s in results])
+    fits = []
+    lam = summary.lam.to_numpy()
+    quantities = ["eps_10", "eps_max", "correction_coeff", "P2"] + [f"V_at_C{c:g}"
+                                                                   for c in COSTS]
+    for lo, hi in FIT_RANGES:
+        for col in quantities:
+            slope, pref = fit_slope(lam, np.abs(summary[col].to_numpy()), lo, hi)
+            fits.append(dict(quantity=col, lambda_from=lo, lambda_to=hi, exponent=slope,
+                             prefactor=pref))
+            print(f"|{col}| ~ {pref:.3g} lambda^{slope:.3f} for {lo:g} <= lambda <= {hi:g}")
+    fits = pd.DataFrame(fits)
+    OUT.mkdir(exist_ok=True)
+    params = dict(level=level, rho_floor=RHO_FLOOR, rho_ceiling=RHO_CEILING, eps0=EPS0,
+                  eps_max=EPS_MAX, costs=COSTS, **{k: v for k, v in cfg.items()})
+    paths = [stamp(sweep, OUT / "full_model_lambda_sweep.csv", script=__file__, params=params),
+             stamp(summary, OUT / "full_model_lambda.csv", script=__file__, params=params),
+             stamp(fits, OUT / "full_model_lambda_fits.csv", script=__file__, params=params)]
+    plot(sweep, summary, OUT / "full_model_lambda.png")
+    with pd.option_context("display.width", 220, "display.max_columns", 40):
+        print(summary.to_string(index=False, float_format=lambda v: f"{v:.4g}"))
+    print("wrote", *paths, OUT / "full_model_lambda.png")
+    print(f"done in {time.perf_counter() - t0:.0f} s")
+
+
+if __name__ == "__main__":
+    main()
