@@ -11,7 +11,7 @@ import sys
 from pathlib import Path
 
 import gaitsearch
-from gaitsearch import full_model as fm
+from gaitsearch.full_model import kernels as fm_kernels
 from gaitsearch import kernel_cache
 from gaitsearch.weak import fd_kernels
 
@@ -39,7 +39,7 @@ def _cache_files(cache):
 
 
 def test_every_kernel_of_the_package_uses_the_guarded_cache():
-    kernels = [v for m in (fd_kernels, fm) for v in vars(m).values()
+    kernels = [v for m in (fd_kernels, fm_kernels) for v in vars(m).values()
                if hasattr(v, "py_func") and v.__module__ == m.__name__]
     assert len(kernels) >= 15
     assert all(isinstance(k._cache, kernel_cache.GuardedCache) for k in kernels)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
-from gaitsearch.checks import actuation_amplitude, nonnegative_lam, positive_number
+from gaitsearch.checks import actuation_amplitude, nonnegative_lam
 from gaitsearch.controls.control import Control
 from gaitsearch.full_model import kernels
 from gaitsearch.full_model.grid import CellGrid, uniform
