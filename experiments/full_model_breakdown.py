@@ -19,15 +19,14 @@ lambda in {0, 1, 10, 100}:
    All have C2 = 1/2 and amplitude <= 1 (the closed forms at their own C2), so they are
    compared at equal weak-theory cost; the full-model power C (eq. expansions11) is reported too.
 
-Writes ``data/full_model_breakdown.csv`` (the sweep), ``data/full_model_breakdown_eps10.csv``,
-``data/full_model_reranking.csv`` and ``data/full_model_breakdown.png``.
+Writes ``OUT/full_model_breakdown.csv`` (the sweep), ``OUT/full_model_breakdown_eps10.csv``,
+``OUT/full_model_reranking.csv`` and ``OUT/full_model_breakdown.png``.
 Run: ``python experiments/full_model_breakdown.py`` (about a minute on two cores);
 ``--quick`` for a smoke run.
 """
 import argparse
 import math
 import time
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -36,9 +35,9 @@ from scipy.stats import kendalltau
 
 import gaitsearch as gs
 from gaitsearch import full_model as fm
-from gaitsearch.provenance import stamp
+from gaitsearch.provenance import output_dir, stamp
 
-OUT = Path(__file__).resolve().parents[1] / "data"
+OUT = output_dir()
 LAMS = [0.0, 1.0, 10.0, 100.0]
 RERANK_LAMS = [0.0, 10.0, 100.0]
 RERANK_EPS = [0.5, 1.0, 2.0, 4.0]
@@ -266,7 +265,7 @@ def main(argv=None):
                   flush=True)
     rerank_df = pd.concat(rerank_frames, ignore_index=True)
 
-    OUT.mkdir(exist_ok=True)
+    OUT.mkdir(parents=True, exist_ok=True)
     params = dict(lams=lams, grid=GRID, fine=FINE, rho_low=RHO_LOW, rho_high=RHO_HIGH,
                   eps_ladder=eps_ladder, rerank_eps=RERANK_EPS, n_search=args.n_search,
                   quick=args.quick)

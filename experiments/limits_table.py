@@ -1,19 +1,18 @@
 """The closed-form protocols of the paper evaluated exactly over lambda.
 
-Writes ``data/limits_table.csv``: for the travelling wave (lambda -> 0 optimum, PAPER-NOTES
+Writes ``OUT/limits_table.csv``: for the travelling wave (lambda -> 0 optimum, PAPER-NOTES
 item 1) and the amplitude-1 standing wave (lambda -> infinity optimum, PAPER-NOTES item 2), the
 exact spectral P2, C2_mech, C2_chem and amplitude at lambda = 0 and on a log grid, beside the
 two closed-form limits.  Run: ``python experiments/limits_table.py``.
 """
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
 import gaitsearch as gs
-from gaitsearch.provenance import stamp
+from gaitsearch.provenance import output_dir, stamp
 
-OUT = Path(__file__).resolve().parents[1] / "data"
+OUT = output_dir()
 
 
 def main():
@@ -28,7 +27,7 @@ def main():
                              P2_slow_turnover=gs.limits.P2_slow_turnover,
                              P2_fast_turnover=gs.limits.P2_fast_turnover))
     table = pd.DataFrame(rows)
-    OUT.mkdir(exist_ok=True)
+    OUT.mkdir(parents=True, exist_ok=True)
     path = stamp(table, OUT / "limits_table.csv", script=__file__, params={"lams": lams.tolist()})
     with pd.option_context("display.width", 140, "display.max_rows", 100):
         print(table.drop(columns=["P2_slow_turnover", "P2_fast_turnover"]).to_string(index=False))

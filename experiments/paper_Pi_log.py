@@ -3,10 +3,9 @@
 The optimum of the 8-coefficient ansatz (eq. ansatz) at C2 = 1/2, amplitude <= 1, omega =
 4 pi^2 on 91 log-spaced lambda from 1e-3 to 1e6: C2_mech = <mean(d_y w1 d_y s1)> and
 C2_chem = lam <mean(u1 (s1 + u1 - w1))> (eq. perf1), whose sum is held at 1/2.  Writes
-``data/Pi_log.csv``, ``data/Pi_log_summary.csv`` (where each cost changes sign, the limits) and
-``data/Pi_log.png``.  Run: ``python experiments/paper_Pi_log.py``.
+``OUT/Pi_log.csv``, ``OUT/Pi_log_summary.csv`` (where each cost changes sign, the limits) and
+``OUT/Pi_log.png``.  Run: ``python experiments/paper_Pi_log.py``.
 """
-from pathlib import Path
 
 import matplotlib
 
@@ -17,9 +16,9 @@ import pandas as pd  # noqa: E402
 
 import gaitsearch as gs  # noqa: E402
 from gaitsearch import paperfigs as pf  # noqa: E402
-from gaitsearch.provenance import stamp  # noqa: E402
+from gaitsearch.provenance import output_dir, stamp  # noqa: E402
 
-OUT = Path(__file__).resolve().parents[1] / "data"
+OUT = output_dir()
 
 
 def sign_changes(basis, table, name):
@@ -46,7 +45,7 @@ def main():
              ("standing wave C2_chem at lam=1e12", sw.C2_chem),
              ("max |C2 - 1/2|", float(np.abs(table.C2 - 0.5).max()))]
     summary = pd.DataFrame(rows, columns=["quantity", "value"])
-    OUT.mkdir(exist_ok=True)
+    OUT.mkdir(parents=True, exist_ok=True)
     params = dict(basis=basis.to_dict(), cost=0.5, amplitude=1.0, lams="logspace(-3, 6, 91)")
     stamp(table[["lam", "C2_mech", "C2_chem", "C2", "P2", "amplitude", "theta"]],
           OUT / "Pi_log.csv", script=__file__, params=params)

@@ -5,12 +5,11 @@
 of the 8-coefficient ansatz at C2 = 1/2, amplitude <= 1, omega = 4 pi^2, on 91 log-spaced
 lambda from 1e-3 to 1e6, with the lambda where it falls below 0.01; (b) space-time maps of the
 density variation ``w1 - s1 = log(rho/rho_tilde)`` at first order at four lambda values.
-Writes ``data/TWtoSWtransition.csv`` (theta, also from the u1 block),
-``data/TWtoSWtransition_maps.csv`` (long format: lam, t, y, w1_minus_s1),
-``data/TWtoSWtransition_summary.csv`` and ``data/TWtoSWtransition.png``.
+Writes ``OUT/TWtoSWtransition.csv`` (theta, also from the u1 block),
+``OUT/TWtoSWtransition_maps.csv`` (long format: lam, t, y, w1_minus_s1),
+``OUT/TWtoSWtransition_summary.csv`` and ``OUT/TWtoSWtransition.png``.
 Run: ``python experiments/paper_TWtoSWtransition.py``.
 """
-from pathlib import Path
 
 import matplotlib
 
@@ -22,9 +21,9 @@ import pandas as pd  # noqa: E402
 import gaitsearch as gs  # noqa: E402
 from gaitsearch import paperfigs as pf  # noqa: E402
 from gaitsearch.optimization.certified import optimize  # noqa: E402
-from gaitsearch.provenance import stamp  # noqa: E402
+from gaitsearch.provenance import output_dir, stamp  # noqa: E402
 
-OUT = Path(__file__).resolve().parents[1] / "data"
+OUT = output_dir()
 MAP_LAMS = (1e-3, 30.0, 100.0, 1e4)
 NT, NY = 64, 64
 
@@ -61,7 +60,7 @@ def main():
         ("max theta_u (u1 block) over the grid", float(table.theta_u.max())),
         *[(f"theta at map lambda {lam:g}", maps[lam][3]) for lam in MAP_LAMS],
     ], columns=["quantity", "value"])
-    OUT.mkdir(exist_ok=True)
+    OUT.mkdir(parents=True, exist_ok=True)
     params = dict(basis=basis.to_dict(), cost=0.5, amplitude=1.0, lams="logspace(-3, 6, 91)",
                   map_lams=list(MAP_LAMS), grid=[NT, NY])
     stamp(table[["lam", "theta", "theta_u", "P2", "C2_mech", "C2_chem"]],

@@ -13,12 +13,11 @@ the quadratic forms), each run classified against the certified optimum
   full: the barrier stalled before the bound became active (not a different local maximum);
 * ``other maximum``: any other converged, feasible, lower point.
 
-Writes ``data/local_vs_certified.csv`` (per run), ``data/local_vs_certified_summary.csv`` (per
-lambda) and ``data/local_vs_certified.png``.  Run:
+Writes ``OUT/local_vs_certified.csv`` (per run), ``OUT/local_vs_certified_summary.csv`` (per
+lambda) and ``OUT/local_vs_certified.png``.  Run:
 ``python experiments/paper_local_vs_certified.py [n_starts]``.
 """
 import sys
-from pathlib import Path
 
 import matplotlib
 
@@ -30,9 +29,9 @@ import pandas as pd  # noqa: E402
 import gaitsearch as gs  # noqa: E402
 from gaitsearch import paperfigs as pf  # noqa: E402
 from gaitsearch.optimization.certified import optimize, optimize_local  # noqa: E402
-from gaitsearch.provenance import stamp  # noqa: E402
+from gaitsearch.provenance import output_dir, stamp  # noqa: E402
 
-OUT = Path(__file__).resolve().parents[1] / "data"
+OUT = output_dir()
 SEED = 20240601
 
 
@@ -62,7 +61,7 @@ def main(n_starts=8):
             worst_feasible_deficit=float(feas.relative_deficit.max()) if len(feas) else np.nan))
     runs = pd.concat(runs, ignore_index=True)
     summary = pd.DataFrame(per_lam)
-    OUT.mkdir(exist_ok=True)
+    OUT.mkdir(parents=True, exist_ok=True)
     params = dict(basis=basis.to_dict(), cost=0.5, amplitude=1.0, n_starts=n_starts,
                   lams="0 and logspace(-3, 6, 19)", hit_rtol=1e-5)
     stamp(runs, OUT / "local_vs_certified.csv", script=__file__, params=params, seeds=SEED)

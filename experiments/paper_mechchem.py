@@ -5,10 +5,9 @@ Mechanical only (u1 = 0, ``Basis(fields="s")``) and chemical only (s1 = 0,
 from 1e-3 to 1e6 (and lambda = 0), beside the full 8-coefficient ansatz.  The chemical-only
 problem is infeasible below the lambda where its largest reachable C2 at amplitude 1 is 1/2
 (C2 <= lambda * amplitude, PAPER-NOTES item 9): those rows are kept, marked infeasible, and the
-range is shaded in the figure.  Writes ``data/mechchem.csv``, ``data/mechchem_summary.csv`` and
-``data/mechchem.png``.  Run: ``python experiments/paper_mechchem.py``.
+range is shaded in the figure.  Writes ``OUT/mechchem.csv``, ``OUT/mechchem_summary.csv`` and
+``OUT/mechchem.png``.  Run: ``python experiments/paper_mechchem.py``.
 """
-from pathlib import Path
 
 import matplotlib
 
@@ -21,9 +20,9 @@ import scipy.optimize as so  # noqa: E402
 import gaitsearch as gs  # noqa: E402
 from gaitsearch import paperfigs as pf  # noqa: E402
 from gaitsearch.optimization.certified import optimize  # noqa: E402
-from gaitsearch.provenance import stamp  # noqa: E402
+from gaitsearch.provenance import output_dir, stamp  # noqa: E402
 
-OUT = Path(__file__).resolve().parents[1] / "data"
+OUT = output_dir()
 KEEP = ["lam", "feasible", "P2", "upper_bound", "gap", "C2_mech", "C2_chem", "amplitude",
         "theta", "case", "max_cost"]
 
@@ -70,7 +69,7 @@ def main():
         ("that lambda - 8 pi^2", still - 8 * np.pi**2),
         ("max |gap| (all three ansatz)", float(np.nanmax(np.abs(table.gap)))),
     ], columns=["quantity", "value"])
-    OUT.mkdir(exist_ok=True)
+    OUT.mkdir(parents=True, exist_ok=True)
     params = dict(cost=0.5, amplitude=1.0, lams="0 and logspace(-3, 6, 91)",
                   bases={k: gs.Basis(fields=f).to_dict() for k, f in
                          (("mechanical only", "s"), ("chemical only", "u"), ("both", "su"))})

@@ -1,12 +1,11 @@
 """Fig. optP2 of the paper: the certified optimal performance P2(lambda) of the 8-coefficient
 ansatz (eq. ansatz) at C2 = 1/2, amplitude <= 1, omega = 4 pi^2.
 
-Writes ``data/optP2.csv`` (one row per lambda: lambda = 0 and 91 log-spaced values from 1e-3 to
+Writes ``OUT/optP2.csv`` (one row per lambda: lambda = 0 and 91 log-spaced values from 1e-3 to
 1e6; P2, its dual upper bound and the gap, the costs, theta, the multipliers and the
-coefficients in canonical phase), ``data/optP2_summary.csv`` (limits reached, the dip) and
-``data/optP2.png``.  Run: ``python experiments/paper_optP2.py``.
+coefficients in canonical phase), ``OUT/optP2_summary.csv`` (limits reached, the dip) and
+``OUT/optP2.png``.  Run: ``python experiments/paper_optP2.py``.
 """
-from pathlib import Path
 
 import matplotlib
 
@@ -17,9 +16,9 @@ import pandas as pd  # noqa: E402
 
 import gaitsearch as gs  # noqa: E402
 from gaitsearch import paperfigs as pf  # noqa: E402
-from gaitsearch.provenance import stamp  # noqa: E402
+from gaitsearch.provenance import output_dir, stamp  # noqa: E402
 
-OUT = Path(__file__).resolve().parents[1] / "data"
+OUT = output_dir()
 
 
 def main():
@@ -45,7 +44,7 @@ def main():
         ("max |gap| / P2", float(np.nanmax(np.abs(table.gap / table.P2)))),
         ("mean seconds per optimum", float(table.seconds.mean())),
     ], columns=["quantity", "value"])
-    OUT.mkdir(exist_ok=True)
+    OUT.mkdir(parents=True, exist_ok=True)
     params = dict(basis=basis.to_dict(), cost=0.5, amplitude=1.0,
                   lams="0 and logspace(-3, 6, 91)")
     stamp(table, OUT / "optP2.csv", script=__file__, params=params)

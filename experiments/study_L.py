@@ -9,9 +9,8 @@ the crawler's edges (the seam y = +-1/2) holding half of <u1^2>.  The layer of e
 second_order_aver at the seam has width lambda**-0.5, i.e. modes up to l ~ sqrt(lambda)/(2 pi):
 the L-sequence can only settle once L is well above that.
 
-Writes ``data/study_L.csv`` and ``data/study_L.png``.  Run: ``python experiments/study_L.py``.
+Writes ``OUT/study_L.csv`` and ``OUT/study_L.png``.  Run: ``python experiments/study_L.py``.
 """
-from pathlib import Path
 
 import matplotlib
 
@@ -23,9 +22,9 @@ import pandas as pd  # noqa: E402
 import gaitsearch as gs  # noqa: E402
 from gaitsearch.controls import waves  # noqa: E402
 from gaitsearch.cli import resolution  # noqa: E402
-from gaitsearch.provenance import stamp  # noqa: E402
+from gaitsearch.provenance import output_dir, stamp  # noqa: E402
 
-OUT = Path(__file__).resolve().parents[1] / "data"
+OUT = output_dir()
 LAMS = (1.0, 10.0, 100.0, 1e3, 1e4, 1e5)
 
 
@@ -64,7 +63,7 @@ def main():
                 profiles[lam] = (u1**2).mean(axis=0)
         print(f"lam={lam:g}: P2*(L) = " + ", ".join(f"{p:.5f}" for p in prev), flush=True)
     table = pd.DataFrame(rows)
-    OUT.mkdir(exist_ok=True)
+    OUT.mkdir(parents=True, exist_ok=True)
     stamp(table, OUT / "study_L.csv", script=__file__, params=dict(level=level, Ls=Ls, lams=LAMS))
     with pd.option_context("display.width", 180, "display.max_rows", 200):
         print(table.to_string(index=False, float_format=lambda v: f"{v:.5g}"))

@@ -6,16 +6,15 @@ For bases of the paper's admissible space (no uniform mode) with L in {1, 2, 4, 
 search strategy (``gs.random_search``, 10,000 evaluations through the quadratic forms), with
 their costs, theta and travelling fractions.
 
-Writes ``data/study_bases.csv`` (one row per basis and lambda), ``data/study_bases_summary.csv``
+Writes ``OUT/study_bases.csv`` (one row per basis and lambda), ``OUT/study_bases_summary.csv``
 (L-convergence at fixed lambda, gain over the ansatz, dip and transition per basis) and
-``data/study_bases.png``.  Resolution (``GAITSEARCH_RESOLUTION``): ``full`` is the grid above
+``OUT/study_bases.png``.  Resolution (``GAITSEARCH_RESOLUTION``): ``full`` is the grid above
 (25 lambdas); ``quick`` uses 7 lambdas, K <= 2 and L <= 16.
 Run: ``python experiments/study_bases.py``.
 """
 import json
 import os
 from concurrent.futures import ProcessPoolExecutor
-from pathlib import Path
 
 import matplotlib
 
@@ -28,10 +27,10 @@ import gaitsearch as gs  # noqa: E402
 from gaitsearch import paperfigs as pf  # noqa: E402
 from gaitsearch.cli import resolution  # noqa: E402
 from gaitsearch.optimization.certified import optimize  # noqa: E402
-from gaitsearch.provenance import stamp  # noqa: E402
+from gaitsearch.provenance import output_dir, stamp  # noqa: E402
 from gaitsearch.search.driver import random_search, wave_measures  # noqa: E402
 
-OUT = Path(__file__).resolve().parents[1] / "data"
+OUT = output_dir()
 SEED = 20261213
 
 
@@ -78,7 +77,7 @@ def main(workers=2):
     # the search never beats the certificate beyond round-off and the amplitude tolerance
     # (candidates may use amplitude 1 + 1e-10, worth at most about 1e-10 relative in P2)
     assert np.all(table.P2_search <= table.upper_bound * (1 + 1e-10) + 1e-12), "above the bound"
-    OUT.mkdir(exist_ok=True)
+    OUT.mkdir(parents=True, exist_ok=True)
     stamp(table, OUT / "study_bases.csv", script=__file__,
           params=dict(level=level, lams=lams.tolist(), bases=bases(level), n_search=n_search,
                       omega=gs.OMEGA_PAPER, cost=0.5, amplitude=1.0), seeds=dict(root=SEED))

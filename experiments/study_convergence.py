@@ -18,10 +18,10 @@ Second, the claim of the issue for the default strategy: on the ansatz it comes 
 certified optimum in 10,000 evaluations at every lambda of a 25-point log grid 1e-2..1e5 and at
 lambda = 0 (the boundary case where the feasible set is its own boundary).
 
-Writes ``data/study_convergence.csv`` (one row per basis, lambda, strategy, budget, seed),
-``data/study_convergence_summary.csv`` (median gap per strategy and the winner, per basis, lambda
-and budget), ``data/study_convergence_lambda_grid.csv`` (the default strategy at 10,000
-evaluations over the lambda grid) and ``data/study_convergence.png`` (log-log gap curves, one
+Writes ``OUT/study_convergence.csv`` (one row per basis, lambda, strategy, budget, seed),
+``OUT/study_convergence_summary.csv`` (median gap per strategy and the winner, per basis, lambda
+and budget), ``OUT/study_convergence_lambda_grid.csv`` (the default strategy at 10,000
+evaluations over the lambda grid) and ``OUT/study_convergence.png`` (log-log gap curves, one
 panel per basis, and blind sampling's gap against the dimension).
 
 Resolution (``GAITSEARCH_RESOLUTION``): ``full``: budgets 100..30,000, lambda in {0.1, 10, 1e3,
@@ -33,7 +33,6 @@ from __future__ import annotations
 
 import time
 from concurrent.futures import ProcessPoolExecutor
-from pathlib import Path
 
 import matplotlib
 
@@ -46,10 +45,10 @@ import gaitsearch as gs  # noqa: E402
 from gaitsearch.cli import resolution  # noqa: E402
 from gaitsearch.search.feasible import AMPLITUDE_TOL  # noqa: E402
 from gaitsearch.optimization.certified import optimize  # noqa: E402
-from gaitsearch.provenance import stamp  # noqa: E402
+from gaitsearch.provenance import output_dir, stamp  # noqa: E402
 from gaitsearch.search.driver import STRATEGIES, random_search  # noqa: E402
 
-OUT = Path(__file__).resolve().parents[1] / "data"
+OUT = output_dir()
 SEED = 20261214
 BASES = {"ansatz": (1, 1), "L4K1": (4, 1), "L6K2": (6, 2)}
 GRID_BUDGET = 10_000          # the issue's claim: within 1% in 10,000 evaluations
@@ -264,7 +263,7 @@ def main():
     table = convergence_table(cfg)
     grid = lambda_grid_check(cfg)
     summary = summarise(table)
-    OUT.mkdir(exist_ok=True)
+    OUT.mkdir(parents=True, exist_ok=True)
     params = dict(level=level, **cfg, bases_LK=BASES, omega=gs.OMEGA_PAPER, cost=0.5,
                   amplitude=1.0, path="forms", solver="spectral", workers=WORKERS,
                   grid_budget=GRID_BUDGET, gap="(P2_opt - P2_best)/P2_opt")

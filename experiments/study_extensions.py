@@ -22,9 +22,9 @@
     ``optimize(basis, lam, cost=c, amplitude=m)`` against ``m * optimize(basis, lam,
     cost=c/m, amplitude=1)`` (relative difference, column ``identity_rel_error``).
 
-Writes ``data/study_extensions.csv`` (part "u_mean" and part "cost_ratio", one row per basis,
-lambda and setting), ``data/study_extensions_thresholds.csv`` (the lambda where each cost
-becomes feasible) and ``data/study_extensions.png``.  Resolution (``GAITSEARCH_RESOLUTION``):
+Writes ``OUT/study_extensions.csv`` (part "u_mean" and part "cost_ratio", one row per basis,
+lambda and setting), ``OUT/study_extensions_thresholds.csv`` (the lambda where each cost
+becomes feasible) and ``OUT/study_extensions.png``.  Resolution (``GAITSEARCH_RESOLUTION``):
 ``full``: 25 lambdas from 1e-2 to 1e5; ``quick``: 8.
 Run: ``python experiments/study_extensions.py``.
 """
@@ -32,7 +32,6 @@ from __future__ import annotations
 
 import math
 import time
-from pathlib import Path
 
 import matplotlib
 
@@ -47,10 +46,10 @@ import gaitsearch as gs  # noqa: E402
 from gaitsearch.cli import resolution  # noqa: E402
 from gaitsearch.weak.forms import quadratic_forms  # noqa: E402
 from gaitsearch.optimization.certified import Infeasible, optimize  # noqa: E402
-from gaitsearch.provenance import stamp  # noqa: E402
+from gaitsearch.provenance import output_dir, stamp  # noqa: E402
 from gaitsearch.search.driver import wave_measures  # noqa: E402
 
-OUT = Path(__file__).resolve().parents[1] / "data"
+OUT = output_dir()
 COSTS = [0.25, 0.5, 1.0, 2.0]
 AMPLITUDES = [0.5, 2.0]          # m of the identity check
 IDENTITY_RTOL = 1e-10
@@ -225,7 +224,7 @@ def main():
     assert cr.identity_same_feasibility.all(), "identity: feasibility differs"
     assert (cr.identity_rel_error <= IDENTITY_RTOL).all(), cr.identity_rel_error.max()
     table = pd.concat([um, cr], ignore_index=True)
-    OUT.mkdir(exist_ok=True)
+    OUT.mkdir(parents=True, exist_ok=True)
     params = dict(level=level, lams=lams.tolist(), costs=COSTS, identity_amplitudes=AMPLITUDES,
                   identity_rtol=IDENTITY_RTOL, u_mean_L=[1, 4], ratio_bases=RATIO_BASES,
                   omega=gs.OMEGA_PAPER, note="both parts are extensions beyond the paper")

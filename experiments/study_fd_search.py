@@ -21,8 +21,8 @@ the amplitude), its excess over the certificate's dual bound (``excess_over_boun
 control at C2 = 1/2 +- tol cannot exceed the bound by more than O(tol)), the grid the tolerance
 reached on the kept gaits and the FD error estimate there.
 
-Writes ``data/study_fd_search.csv`` (one row per basis, lambda, strategy and path) and
-``data/study_fd_search.png``.  Resolution (``GAITSEARCH_RESOLUTION``): ``full``: 10,000
+Writes ``OUT/study_fd_search.csv`` (one row per basis, lambda, strategy and path) and
+``OUT/study_fd_search.png``.  Resolution (``GAITSEARCH_RESOLUTION``): ``full``: 10,000
 evaluations per "blind" and "cem" search, 3,000 per "ascent" (it converges in a few hundred
 iterations); ``quick``: 1,000 evaluations, "blind" and "ascent".
 Run: ``python experiments/study_fd_search.py``.
@@ -32,7 +32,6 @@ from __future__ import annotations
 import json
 import time
 from concurrent.futures import ThreadPoolExecutor
-from pathlib import Path
 
 import matplotlib
 
@@ -45,10 +44,10 @@ import gaitsearch as gs  # noqa: E402
 from gaitsearch.weak import fd, spectral  # noqa: E402
 from gaitsearch.cli import resolution  # noqa: E402
 from gaitsearch.optimization.certified import optimize  # noqa: E402
-from gaitsearch.provenance import stamp  # noqa: E402
+from gaitsearch.provenance import output_dir, stamp  # noqa: E402
 from gaitsearch.search.driver import random_search  # noqa: E402
 
-OUT = Path(__file__).resolve().parents[1] / "data"
+OUT = output_dir()
 SEED = 20261215
 BASES = {"ansatz": (1, 1), "L4K1": (4, 1)}
 LAMS = [0.1, 3.0, 37.0, 1e3, 1e5]
@@ -199,7 +198,7 @@ def main():
     t0 = time.perf_counter()
     table = fd_search_table(cfg)
     v = verdicts(table)
-    OUT.mkdir(exist_ok=True)
+    OUT.mkdir(parents=True, exist_ok=True)
     stamp(table, OUT / "study_fd_search.csv", script=__file__,
           params=dict(level=level, **cfg, bases_LK=BASES, threads=THREADS, omega=gs.OMEGA_PAPER,
                       cost=0.5, amplitude=1.0, verdicts=v),

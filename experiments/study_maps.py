@@ -7,9 +7,8 @@ and how the energy of s1 and u1 is spread over spatial modes l; plots s1, u1 and
 variation w1 - s1 over one period for the L = 8 optima (the paper's Fig. TWtoSWtransition (b)
 for a richer basis).
 
-Writes ``data/study_maps.csv`` and ``data/study_maps.png``.  Run: ``python experiments/study_maps.py``.
+Writes ``OUT/study_maps.csv`` and ``OUT/study_maps.png``.  Run: ``python experiments/study_maps.py``.
 """
-from pathlib import Path
 
 import matplotlib
 
@@ -20,10 +19,10 @@ import pandas as pd  # noqa: E402
 
 import gaitsearch as gs  # noqa: E402
 from gaitsearch.controls import waves  # noqa: E402
-from gaitsearch.provenance import stamp  # noqa: E402
+from gaitsearch.provenance import output_dir, stamp  # noqa: E402
 from gaitsearch.search.driver import wave_measures  # noqa: E402
 
-OUT = Path(__file__).resolve().parents[1] / "data"
+OUT = output_dir()
 LAMS = (0.1, 30.0, 1e3, 1e5)
 BASES = ((1, 1), (8, 1), (4, 3))
 
@@ -58,7 +57,7 @@ def main():
                 s1, u1 = ctrl.sample(64, 128)
                 maps[lam] = (t, y, s1, u1, w1 - s1)
     table = pd.DataFrame(rows)
-    OUT.mkdir(exist_ok=True)
+    OUT.mkdir(parents=True, exist_ok=True)
     stamp(table, OUT / "study_maps.csv", script=__file__,
           params=dict(lams=LAMS, bases=BASES, omega=gs.OMEGA_PAPER))
     with pd.option_context("display.width", 200, "display.max_rows", 100):

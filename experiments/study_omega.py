@@ -9,10 +9,9 @@ of the range, or at the feasibility edge (the lowest omega at which C2 = 1/2 is 
 amplitude <= 1; at lambda -> 0 that edge is omega = 4 pi^2, PAPER-NOTES item 1).  Harmonics k > 1 of a K > 1 basis are frequencies k omega, so K = 1 with free
 omega already spans the single-harmonic gaits.
 
-Writes ``data/study_omega.csv`` and ``data/study_omega.png``.
+Writes ``OUT/study_omega.csv`` and ``OUT/study_omega.png``.
 Run: ``python experiments/study_omega.py``.
 """
-from pathlib import Path
 
 import matplotlib
 
@@ -25,9 +24,9 @@ import scipy.optimize as so  # noqa: E402
 import gaitsearch as gs  # noqa: E402
 from gaitsearch.cli import resolution  # noqa: E402
 from gaitsearch.optimization.certified import Infeasible  # noqa: E402
-from gaitsearch.provenance import stamp  # noqa: E402
+from gaitsearch.provenance import output_dir, stamp  # noqa: E402
 
-OUT = Path(__file__).resolve().parents[1] / "data"
+OUT = output_dir()
 LOG_RANGE = (-3.0, 2.0)          # log10(omega / (4 pi^2))
 INFEASIBLE = -1.0
 
@@ -77,7 +76,7 @@ def main():
         print(f"L={L}: omega*/(4 pi^2) from {rows[-len(lams)]['omega_over_4pi2']:.3g} to "
               f"{rows[-1]['omega_over_4pi2']:.3g}", flush=True)
     table = pd.DataFrame(rows)
-    OUT.mkdir(exist_ok=True)
+    OUT.mkdir(parents=True, exist_ok=True)
     stamp(table, OUT / "study_omega.csv", script=__file__,
           params=dict(level=level, Ls=Ls, lams=lams.tolist(), log_range=LOG_RANGE, n_grid=n_grid))
     with pd.option_context("display.width", 160, "display.max_rows", 200):

@@ -12,11 +12,13 @@ Subcommands
     ``DIR/gait_000.json``, ... and its table ``DIR/search.csv``.
 ``sweep SPEC --out DIR [--workers N | --scheduler ADDRESS] [--quiet] [--dry-run]``
     A resumable sweep over the grid of a TOML spec (:func:`gaitsearch.sweep.sweep`).
-``reproduce [--full] [--only NAME ...] [--list]``
-    Run every experiment script in ``experiments/`` (tables and figures in ``data/``), at the
-    quick default resolution or, with ``--full``, at full resolution.  The resolution reaches
-    the scripts as the environment variable ``GAITSEARCH_RESOLUTION`` (``quick`` or ``full``),
-    read with :func:`resolution`.
+``reproduce [--full] [--only NAME ...] [--out DIR | --write-data] [--list]``
+    Run every experiment script in ``experiments/``, at ``$GAITSEARCH_RESOLUTION`` (default
+    quick) or, with ``--full``, at full resolution, writing tables and figures into
+    ``results/`` (ignored by git) or ``--out DIR``; ``--full --write-data`` regenerates the
+    committed ``data/``.  The resolution and the folder reach the scripts as the environment
+    variables ``GAITSEARCH_RESOLUTION`` (read with :func:`resolution`) and ``GAITSEARCH_OUTPUT``
+    (read with :func:`gaitsearch.provenance.output_dir`).
 
 Exit status: 0 on success; 1 when tasks or scripts failed (the rest ran); 2 for bad input
 (the message names the bad value); 3 when a feature is missing from this version (e.g. no
@@ -197,19 +199,26 @@ def build_parser() -> argparse.ArgumentParser:
                    help="validate the spec and list the tasks; run nothing")
     p.set_defaults(run=_cmd_sweep)
 
-    p = sub.add_parser("reproduce", help="regenerate every table and figure in data/",
+    p = sub.add_parser("reproduce", help="rerun every experiment: tables and figures",
                        description=(
                            "Run every experiment script in experiments/ (each writes its tables "
-                           "and figures to data/, with provenance). Default: quick resolution "
-                           f"({RESOLUTION_ENV}=quick), the README's main job; --full: the full "
-                           "resolution. Writes data/reproduce.json with the time of each "
-                           "script."),
+                           "and figures, with provenance, into the output folder: results/ by "
+                           "default, never the committed data/ unless --full --write-data). "
+                           f"Default: ${RESOLUTION_ENV}, else quick (the README's main job); "
+                           "--full: the full resolution. Writes OUT/reproduce.json with the "
+                           "time of each script (other scripts' records are kept)."),
                        epilog=(
                            "Each script reads the resolution with gaitsearch.cli.resolution() "
                            f"(or os.environ['{RESOLUTION_ENV}']) and documents what 'quick' "
                            "and 'full' mean for it; the quick run of all scripts is meant to "
                            "finish within 10 minutes on 2 cores."))
-    p.add_argument("--full", action="store_true", help="full resolution (slow)")
+    p.add_argument("--full", action="store_true",
+                   help=f"full resolution (slow; default: ${RESOLUTION_ENV}, else quick)")
+    p.add_argument("--out", type=Path, default=None, metavar="DIR",
+                   help="output folder (default: results/ at the repository root, ignored by "
+                        "git); reaches the scripts as GAITSEARCH_OUTPUT")
+    p.add_argument("--write-data", action="store_true",
+                   help="write into the committed data/ instead (needs --full)")
     p.add_argument("--only", nargs="+", metavar="NAME", default=None,
                    help="run only these scripts (file names, with or without .py)")
     p.add_argument("--list", action="store_true", help="list the scripts and exit")
@@ -383,73 +392,129 @@ def experiment_scripts(folder):
     return [Path(folder) / n for n in first + [n for n in names if n not in first]]
 
 
-def reproduce(full=False, only=None, experiments=None, quiet=False, stream=None) -> dict:
+def reproduce(full=None, only=None, experiments=None, quiet=False, stream=None, out=None,
+              write_data=False) -> dict:
     """Run every experiment script (each in its own Python process) and time it.
 
     Parameters
     ----------
-    full : bool
-        ``GAITSEARCH_RESOLUTION=full`` instead of the default ``quick``.
+    full : bool, optional
+        True: ``GAITSEARCH_RESOLUTION=full``; False: ``quick``; None (default): the value of
+        ``GAITSEARCH_RESOLUTION`` if set, else ``quick`` (see :func:`resolution`).
     only : list of str, optional
-        Script names to run (with or without ``.py``); ValueError naming an unknown one.
+        Script names to run (with or without ``.py``); UsageError naming an unknown one.
     experiments : path, optional
         Folder of the scripts (default: the repository's ``experiments/``).
     quiet : bool
         Capture the scripts' output (printed only for a script that fails).
+    out : path, optional
+        Output folder, passed to the scripts as ``GAITSEARCH_OUTPUT`` (default: ``results/``
+        beside the experiments folder, ignored by git).
+    write_data : bool
+        Write into ``data/`` beside the experiments folder (the committed tables and figures);
+        only at full resolution and without ``out``.
 
     Returns
     -------
     dict
-        The summary also written to ``data/reproduce.json`` beside the experiments folder:
-        resolution, code version, and per script its seconds and exit status.
+        The summary also written to ``OUT/reproduce.json``: per script its resolution, code
+        version, seconds and exit status.  Records of scripts not run this time are kept.
     """
-    from gaitsearch.provenance import code_version
-    from gaitsearch.sweep import atomic_write_text
+    from gaitsearch.provenance import OUTPUT_ENV, code_version
 
     stream = stream or sys.stdout
     folder = Path(experiments) if experiments is not None else _repository_root() / "experiments"
     if not folder.is_dir():
         raise UsageError(f"experiments folder {str(folder)!r} does not exist (pass --experiments)")
-    scripts = experiment_scripts(folder)
-    if only:
-        wanted = [n if n.endswith(".py") else n + ".py" for n in only]
-        known = {p.name for p in scripts}
-        bad = [n for n in wanted if n not in known]
-        if bad:
-            raise UsageError(f"unknown experiment(s) {bad}; available: {sorted(known)}")
-        scripts = [p for p in scripts if p.name in wanted]
-    level = "full" if full else "quick"
-    env = {**os.environ, RESOLUTION_ENV: level}
+    scripts = _selected_scripts(folder, only)
+    level = ("full" if full else "quick") if full is not None else resolution()
+    out = _reproduce_output(folder.parent, out, write_data, level)
+    env = {**os.environ, RESOLUTION_ENV: level, OUTPUT_ENV: str(out)}
     env.setdefault("MPLBACKEND", "Agg")
-    cwd = folder.parent
     records = []
     start_all = time.perf_counter()
+    print(f"== writing to {str(out)!r}", file=stream, flush=True)
     for path in scripts:
-        print(f"== {path.name} ({level})", file=stream, flush=True)
-        start = time.perf_counter()
-        proc = subprocess.run([sys.executable, str(path)], cwd=cwd, env=env,
-                              capture_output=quiet, text=True)
-        seconds = time.perf_counter() - start
-        records.append({"script": path.name, "seconds": round(seconds, 2),
-                        "returncode": proc.returncode})
-        if proc.returncode:
-            if quiet:
-                tail = (proc.stdout or "")[-4000:] + (proc.stderr or "")[-4000:]
-                print(tail, file=sys.stderr)
-            print(f"== {path.name} FAILED (exit {proc.returncode}) after {seconds:.1f} s",
-                  file=stream, flush=True)
-        else:
-            print(f"== {path.name} done in {seconds:.1f} s", file=stream, flush=True)
-    summary = {"resolution": level, "code_version": code_version(), "python": sys.version.split()[0],
-               "finished": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
-               "total_seconds": round(time.perf_counter() - start_all, 2), "scripts": records}
-    data = cwd / "data"
-    data.mkdir(exist_ok=True)
-    atomic_write_text(data / "reproduce.json", json.dumps(summary, indent=1))
+        records.append(_run_script(path, folder.parent, env, level, quiet, stream))
+        records[-1]["code_version"] = code_version([out])
+    total = round(time.perf_counter() - start_all, 2)
+    summary = _merge_summary(out / "reproduce.json", records)
     failed = [r["script"] for r in records if r["returncode"]]
     print(f"== {len(records) - len(failed)} of {len(records)} scripts succeeded in "
-          f"{summary['total_seconds']:.1f} s ({level} resolution)"
+          f"{total:.1f} s ({level} resolution), outputs in {str(out)!r}"
           + (f"; failed: {failed}" if failed else ""), file=stream, flush=True)
+    return {**summary, "resolution": level, "total_seconds": total, "ran": records}
+
+
+def _selected_scripts(folder, only):
+    scripts = experiment_scripts(folder)
+    if not only:
+        return scripts
+    wanted = [n if n.endswith(".py") else n + ".py" for n in only]
+    known = {p.name for p in scripts}
+    bad = [n for n in wanted if n not in known]
+    if bad:
+        raise UsageError(f"unknown experiment(s) {bad}; available: {sorted(known)}")
+    return [p for p in scripts if p.name in wanted]
+
+
+def _reproduce_output(root, out, write_data, level):
+    """The output folder of :func:`reproduce`, created; UsageError if it cannot be."""
+    from gaitsearch.provenance import DEFAULT_OUTPUT
+
+    if write_data:
+        if out is not None:
+            raise UsageError("--write-data writes data/; it cannot be combined with --out")
+        if level != "full":
+            raise UsageError("--write-data regenerates the committed data/ and needs the full "
+                             "resolution (--full)")
+        out = root / "data"
+    out = Path(out) if out is not None else root / DEFAULT_OUTPUT
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"--out {str(out)!r} exists and is not a folder")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise UsageError(f"cannot create the output folder {str(out)!r}: {e.strerror}") from None
+    if not os.access(out, os.W_OK):
+        raise UsageError(f"the output folder {str(out)!r} is not writable (pass --out DIR)")
+    return out.resolve()
+
+
+def _run_script(path, cwd, env, level, quiet, stream):
+    print(f"== {path.name} ({level})", file=stream, flush=True)
+    start = time.perf_counter()
+    proc = subprocess.run([sys.executable, str(path)], cwd=cwd, env=env,
+                          capture_output=quiet, text=True)
+    seconds = time.perf_counter() - start
+    if proc.returncode:
+        if quiet:
+            print((proc.stdout or "")[-4000:] + (proc.stderr or "")[-4000:], file=sys.stderr)
+        print(f"== {path.name} FAILED (exit {proc.returncode}) after {seconds:.1f} s",
+              file=stream, flush=True)
+    else:
+        print(f"== {path.name} done in {seconds:.1f} s", file=stream, flush=True)
+    return {"script": path.name, "resolution": level, "seconds": round(seconds, 2),
+            "returncode": proc.returncode, "finished": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
+
+
+def _merge_summary(path, records):
+    """Update ``reproduce.json``: the records of the scripts just run replace theirs, the
+    others are kept (so ``--only X`` rewrites X's record alone); ``resolution`` is the one of
+    every record, or ``"mixed"``."""
+    from gaitsearch.sweep import atomic_write_text
+
+    try:
+        old = json.loads(path.read_text()).get("scripts", [])
+        old = [r for r in old if isinstance(r, dict) and "script" in r]
+    except (OSError, ValueError, AttributeError):
+        old = []
+    merged = {r["script"]: r for r in old}
+    merged.update({r["script"]: r for r in records})
+    levels = {r.get("resolution") for r in merged.values()}
+    summary = {"resolution": levels.pop() if len(levels) == 1 else "mixed",
+               "python": sys.version.split()[0], "scripts": list(merged.values())}
+    atomic_write_text(path, json.dumps(summary, indent=1))
     return summary
 
 
@@ -461,9 +526,10 @@ def _cmd_reproduce(args):
         for p in experiment_scripts(folder):
             print(p.name)
         return 0
-    summary = reproduce(full=args.full, only=args.only, experiments=args.experiments,
-                        quiet=args.quiet)
-    return EXIT_FAILED if any(r["returncode"] for r in summary["scripts"]) else 0
+    summary = reproduce(full=True if args.full else None, only=args.only,
+                        experiments=args.experiments, quiet=args.quiet, out=args.out,
+                        write_data=args.write_data)
+    return EXIT_FAILED if any(r["returncode"] for r in summary["ran"]) else 0
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -48,7 +48,8 @@ def test_help_explains_every_command(capsys):
         "optimize": ["--lam", "--cost", "--amplitude", "--out", "--L", "--K", "--u-mean"],
         "search": ["--n-samples", "--seed", "--strategy", "--keep", "--out"],
         "sweep": ["--out", "--workers", "--scheduler", "--quiet", "kill -9", "NUMBA_NUM_THREADS"],
-        "reproduce": ["--full", "GAITSEARCH_RESOLUTION", "--only", "data/"],
+        "reproduce": ["--full", "GAITSEARCH_RESOLUTION", "--only", "data/", "--out",
+                      "--write-data", "results/"],
     }
     for command, words in expected.items():
         with pytest.raises(SystemExit) as info:
@@ -244,8 +245,7 @@ def test_sweep_command_on_the_example_spec_through_python_dash_m(tmp_path):
 # --------------------------------------------------------------------------------------------
 SCRIPT = """
 import os, pathlib, sys
-data = pathlib.Path(__file__).resolve().parents[1] / "data"
-data.mkdir(exist_ok=True)
+data = pathlib.Path(os.environ["GAITSEARCH_OUTPUT"])
 (data / "{name}.txt").write_text(os.environ["GAITSEARCH_RESOLUTION"])
 print("{name} ran")
 sys.exit({rc})
@@ -262,11 +262,13 @@ def _experiments(tmp_path, failing=()):
 
 
 @pytest.mark.parametrize("full", [False, True], ids=["quick", "full"])
-def test_reproduce_runs_every_script_at_the_resolution(tmp_path, full, capsys):
+def test_reproduce_runs_every_script_at_the_resolution(tmp_path, full, capsys, monkeypatch):
+    monkeypatch.delenv(cli.RESOLUTION_ENV, raising=False)
     folder = _experiments(tmp_path)
     argv = ["reproduce", "--experiments", str(folder), "--quiet"] + (["--full"] if full else [])
     assert cli.main(argv) == 0
-    data = folder.parent / "data"
+    data = folder.parent / "results"
+    assert not (folder.parent / "data").exists()
     level = "full" if full else "quick"
     ran = sorted(p.stem for p in data.glob("*.txt"))
     assert ran == ["a_first", "b_second", "limits_table"]      # not run_all, not _helper
@@ -284,7 +286,7 @@ def test_reproduce_goes_on_after_a_failing_script_and_exits_1(tmp_path, capsys):
     assert cli.main(["reproduce", "--experiments", str(folder), "--quiet"]) == 1
     captured = capsys.readouterr()
     assert "a_first.py FAILED (exit 1)" in captured.out and "a_first ran" in captured.err
-    assert (folder.parent / "data" / "b_second.txt").exists()
+    assert (folder.parent / "results" / "b_second.txt").exists()
     assert cli.main(["reproduce", "--experiments", str(folder), "--only", "b_second",
                      "--quiet"]) == 0
     assert cli.main(["reproduce", "--experiments", str(folder), "--list"]) == 0
