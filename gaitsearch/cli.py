@@ -28,12 +28,20 @@ from __future__ import annotations
 
 import argparse
 import json
+import logging
 import math
 import os
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
+
+import numpy as np
+
+from gaitsearch.memory import MemoryBudgetError
+
+log = logging.getLogger("gaitsearch")
 
 RESOLUTION_ENV = "GAITSEARCH_RESOLUTION"
 RESOLUTIONS = ("quick", "full")
@@ -131,6 +139,8 @@ def build_parser() -> argparse.ArgumentParser:
     from gaitsearch import __version__
 
     parser.add_argument("--version", action="version", version=f"gaitsearch {__version__}")
+    parser.add_argument("--debug", action="store_true",
+                        help="show the Python traceback of an error (and debug messages)")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
 
@@ -140,7 +150,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("control", help="a JSON or CSV mode table (as written by Control.save, "
                                    "'gaitsearch optimize' or 'gaitsearch search'), or a named "
                                    f"protocol: {', '.join(NAMED_PROTOCOLS)}")
-    p.add_argument("--lam", type=_lam, default=0.0, help="turnover ratio lambda >= 0 (default 0)")
+    p.add_argument("--lam", type=_lam, default=None,
+                   help="turnover ratio lambda >= 0 (default: the lambda saved in the mode "
+                        "table, else 0; the output says which was used)")
     p.add_argument("--method", choices=("spectral", "fd"), default="spectral",
                    help="exact spectral solver (default) or finite differences")
     p.add_argument("--tol", type=_positive_float("tol"), default=None,
@@ -157,7 +169,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--amplitude", type=_positive_float("amplitude"), default=1.0,
                    help="amplitude <f1^2 + u1^2> (default 1)")
     p.add_argument("--out", required=True, type=Path, metavar="FILE",
-                   help="mode table to write (.json, or .csv by suffix)")
+                   help="mode table to write (.json, or .csv by suffix), with lambda, cost, "
+                        "amplitude and provenance; an existing file is replaced only if it "
+                        "holds the same request")
     p.set_defaults(run=_cmd_optimize)
 
     p = sub.add_parser("search", help="random search; best gaits as mode tables",
@@ -173,9 +187,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--strategy", default=None, metavar="NAME",
                    help="search strategy ('blind' for pure sampling; default: the best one)")
     p.add_argument("--keep", type=_int_at_least("keep", 1), default=5, metavar="N",
-                   help="how many of the best gaits to write (default 5)")
+                   help="how many of the best distinct gaits to write (default 5; gaits equal "
+                        "up to a time shift count once)")
     p.add_argument("--out", required=True, type=Path, metavar="DIR",
-                   help="folder for the mode tables")
+                   help="folder for the mode tables: new, empty, or holding the same search "
+                        "(rerun); another search's folder is refused")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(run=_cmd_search)
 
     p = sub.add_parser("sweep", help="resumable sweep over a TOML spec",
@@ -231,26 +248,56 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
-    """Entry point of the ``gaitsearch`` console script; returns the exit status."""
-    from gaitsearch.sweep import FeatureUnavailable, SpecError, SweepFolderError, SweepInterrupted
+    """Entry point of the ``gaitsearch`` console script; returns the exit status.
 
+    Errors of input or environment (a bad value, a missing or unwritable file, a closed pipe)
+    print one line naming the problem; ``--debug`` shows the traceback instead.
+    """
     parser = build_parser()
     args = parser.parse_args(argv)
+    logging.basicConfig(level=logging.DEBUG if args.debug else logging.INFO,
+                        format="gaitsearch: %(message)s", stream=sys.stderr, force=True)
     prog = f"gaitsearch {args.command}"
     try:
-        return int(args.run(args) or 0)
-    except FeatureUnavailable as e:
+        status = int(args.run(args) or 0)
+        sys.stdout.flush()
+        return status
+    except BrokenPipeError:
+        # the reader went away (`gaitsearch ... | head`): stop quietly, like a shell tool
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 128 + 13
+    except KeyboardInterrupt as e:
+        signum = getattr(e, "signum", None)             # SweepInterrupted: SIGTERM, SIGHUP
+        if signum is None:
+            print(f"{prog}: interrupted", file=sys.stderr)
+        return 128 + int(signum or 2)
+    except Exception as e:                                      # noqa: BLE001 - see below
+        if args.debug:
+            raise
+        return _report_error(prog, e)
+
+
+def _report_error(prog, e) -> int:
+    """One line for ``e`` on stderr and the exit status of its kind (module docstring)."""
+    from gaitsearch.sweep import FeatureUnavailable, SpecError, SweepFolderError
+
+    if isinstance(e, FeatureUnavailable):
         print(f"{prog}: error: {e}", file=sys.stderr)
         return EXIT_UNAVAILABLE
-    except (UsageError, SpecError, SweepFolderError, ValueError, FileNotFoundError,
-            ConnectionError) as e:
+    if isinstance(e, MemoryBudgetError):
         print(f"{prog}: error: {e}", file=sys.stderr)
         return EXIT_USAGE
-    except SweepInterrupted as e:
-        return 128 + int(e.signum)
-    except KeyboardInterrupt:
-        print(f"{prog}: interrupted", file=sys.stderr)
-        return 130
+    if isinstance(e, (UsageError, SpecError, SweepFolderError, ValueError, FileNotFoundError,
+                      ConnectionError)):
+        print(f"{prog}: error: {e}", file=sys.stderr)
+        return EXIT_USAGE
+    if isinstance(e, OSError):
+        where = f" ({e.filename})" if e.filename else ""
+        print(f"{prog}: error: {e.strerror or e}{where}", file=sys.stderr)
+        return EXIT_FAILED
+    print(f"{prog}: internal error: {type(e).__name__}: {e} (rerun with --debug for the "
+          "traceback, and please report it)", file=sys.stderr)
+    return EXIT_FAILED
 
 
 # --------------------------------------------------------------------------------------------
@@ -262,11 +309,16 @@ def _print_json(obj):
 
 def load_control(spec):
     """A control from a mode-table path or a named protocol (see ``gaitsearch evaluate``)."""
+    return load_control_with_metadata(spec)[0]
+
+
+def load_control_with_metadata(spec):
+    """``(control, metadata)`` from a mode-table path or a named protocol (metadata ``{}``)."""
     from gaitsearch import limits
     from gaitsearch.controls.control import Control
 
     if spec in NAMED_PROTOCOLS:
-        return getattr(limits, spec)()
+        return getattr(limits, spec)(), {}
     path = Path(spec)
     if not path.exists():
         raise UsageError(f"control {spec!r} is neither a file nor a named protocol "
@@ -274,25 +326,38 @@ def load_control(spec):
     if path.is_dir():
         raise UsageError(f"control {spec!r} is a folder, not a mode table")
     try:
-        return Control.load(path)
+        return Control.load_with_metadata(path)
     except (ValueError, KeyError, TypeError, IndexError) as e:
         raise UsageError(f"control {spec!r} is not a readable mode table: {e}") from None
 
 
 def _cmd_evaluate(args):
+    from gaitsearch.checks import nonnegative_lam
     from gaitsearch.weak.evaluation import evaluate
 
     if args.tol is not None and args.method != "fd":
         raise UsageError(f"--tol {args.tol!r} applies only to --method fd")
-    ctrl = load_control(args.control)
+    ctrl, meta = load_control_with_metadata(args.control)
+    if args.lam is not None:
+        lam, source = args.lam, "--lam"
+    elif "lam" in meta:
+        try:
+            lam = nonnegative_lam(meta["lam"])
+        except ValueError as e:
+            raise UsageError(f"{args.control}: the saved {e}; pass --lam") from None
+        source = f"saved in {args.control}"
+    else:
+        lam, source = 0.0, "default (the mode table records no lambda)"
+    log.info("evaluate: lambda = %g (%s)", lam, source)
     options = {} if args.tol is None else {"tol": args.tol}
     try:
-        ev = evaluate(ctrl, args.lam, method=args.method, **options)
+        ev = evaluate(ctrl, lam, method=args.method, **options)
     except NotImplementedError as e:
         from gaitsearch.sweep import FeatureUnavailable
 
         raise FeatureUnavailable(str(e)) from None
-    out = {"control": args.control, "basis": ctrl.basis.to_dict(), **ev.as_dict()}
+    out = {"control": args.control, "basis": ctrl.basis.to_dict(), **ev.as_dict(),
+           "lam_source": source}
     _print_json(out)
     return 0
 
@@ -306,55 +371,160 @@ def _basis(args):
 def _check_table_path(path, what="--out"):
     if path.suffix.lower() not in (".json", ".csv"):
         raise UsageError(f"{what} {str(path)!r} must end in .json or .csv (the mode table format)")
+    if path.is_dir():
+        raise UsageError(f"{what} {str(path)!r} is a folder, not a mode-table file name")
     if not path.parent.exists():
         raise UsageError(f"{what} {str(path)!r}: folder {str(path.parent)!r} does not exist")
+    if not os.access(path.parent, os.W_OK):
+        raise UsageError(f"{what} {str(path)!r}: folder {str(path.parent)!r} is not writable")
+
+
+def _request_matches(saved, request):
+    """Keys of ``request`` whose saved value differs (``[]``: the same request)."""
+    return [k for k in request if saved.get(k) != request[k]]
+
+
+def _gait_metadata(command, request, **result):
+    """A saved gait's context: the request (lambda, cost, amplitude bound, basis...) at the top
+    level, the computed values under ``result``, and the provenance."""
+    from gaitsearch.provenance import provenance
+
+    plain = {k: (v.item() if hasattr(v, "item") else v) for k, v in result.items()}
+    return {"command": command, **request, "result": plain,
+            "provenance": provenance([])}
+
+
+def _save_somewhere(write, target):
+    """``write(target)``; if that fails (OSError), ``write`` into a fresh temporary folder
+    instead, so that a computed result is never lost.  Returns ``(path, error or None)``."""
+    try:
+        return write(target), None
+    except OSError as e:
+        fallback = Path(tempfile.mkdtemp(prefix="gaitsearch-")) / Path(target).name
+        path = write(fallback)
+        log.warning("could not write %s (%s); the result is saved in %s instead",
+                    target, e.strerror or e, path)
+        return path, e
 
 
 def _cmd_optimize(args):
-    from gaitsearch.sweep import lazy_function
+    from gaitsearch.controls.control import Control
+    from gaitsearch.sweep import _plain_values, lazy_function
 
     _check_table_path(args.out)
     basis = _basis(args)
+    request = {"basis": basis.to_dict(), "lam": args.lam, "cost": args.cost,
+               "amplitude": args.amplitude}
+    if args.out.exists():
+        try:
+            saved = Control.load_with_metadata(args.out)[1]
+        except ValueError:
+            saved = None
+        if not saved or _request_matches(saved, request):
+            raise UsageError(f"--out {str(args.out)!r} exists and holds "
+                             + ("no gaitsearch gait" if not saved else
+                                "the gait of another request (differs in "
+                                + ", ".join(_request_matches(saved, request)) + ")")
+                             + ": remove it or choose another name")
     optimize = lazy_function("optimization.certified", "optimize")
     gait = optimize(basis, args.lam, cost=args.cost, amplitude=args.amplitude)
-    gait.control.save(args.out)
-    from gaitsearch.sweep import _plain_values
-
     f = lambda x: None if x is None else float(x)  # noqa: E731
-    out = {"out": str(args.out), "basis": basis.to_dict(), "lam": args.lam, "cost": args.cost,
-           "amplitude_bound": args.amplitude, "P2": f(gait.P2), "C2_mech": f(gait.C2_mech),
-           "C2_chem": f(gait.C2_chem), "upper_bound": f(getattr(gait, "upper_bound", None))}
+    values = {"P2": f(gait.P2), "C2_mech": f(gait.C2_mech), "C2_chem": f(gait.C2_chem),
+              "upper_bound": f(getattr(gait, "upper_bound", None))}
     if hasattr(gait, "as_dict"):
-        out.update(_plain_values(gait.as_dict(), skip=("lam",)))
-    _print_json(out)
-    return 0
+        values.update(_plain_values(gait.as_dict(), skip=("lam",)))
+    meta = _gait_metadata("gaitsearch optimize", request, **values)
+    path, error = _save_somewhere(lambda p: gait.control.save(p, metadata=meta), args.out)
+    _print_json({"out": str(path), "basis": basis.to_dict(), "lam": args.lam,
+                 "cost": args.cost, "amplitude_bound": args.amplitude, **values})
+    return EXIT_FAILED if error else 0
+
+
+def distinct_gaits(controls, rtol=1e-3):
+    """Positions of the controls that differ from every earlier one, up to a time shift.
+
+    Two controls are the same gait when their coefficients in canonical phase
+    (:func:`gaitsearch.optimization.certified.canonical_phase`, which removes the time-shift
+    symmetry) differ by at most ``rtol`` times the larger coefficient norm.
+    """
+    from gaitsearch.optimization.certified import canonical_phase
+
+    kept, canon = [], []
+    for i, ctrl in enumerate(controls):
+        x = canonical_phase(ctrl).coeffs
+        scale = np.linalg.norm(x)
+        if all(np.linalg.norm(x - y) > rtol * max(scale, np.linalg.norm(y)) for y in canon):
+            kept.append(i)
+            canon.append(x)
+    return kept
+
+
+def _search_folder(out, request):
+    """Check ``out`` for ``gaitsearch search``: new, empty, or holding the same request."""
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"--out {str(out)!r} exists and is not a folder")
+    if not out.exists() or not any(out.iterdir()):
+        return "new"
+    meta_path = out / "search.meta.json"
+    try:
+        saved = json.loads(meta_path.read_text()).get("request", {})
+    except (OSError, ValueError, AttributeError):
+        raise UsageError(f"--out {str(out)!r} is not empty and holds no gaitsearch search: "
+                         "choose a new folder") from None
+    differs = _request_matches(saved, request)
+    if differs:
+        raise UsageError(f"--out {str(out)!r} holds another search (differs in "
+                         f"{', '.join(differs)}): choose a new folder or remove it")
+    return "same request"
 
 
 def _cmd_search(args):
-    from gaitsearch.provenance import code_version
-    from gaitsearch.sweep import atomic_write_text, lazy_function, scalar_columns, search_controls
+    from gaitsearch.sweep import (_plain_values, atomic_write_text, lazy_function,
+                                  scalar_columns, search_controls)
 
-    if args.out.exists() and not args.out.is_dir():
-        raise UsageError(f"--out {str(args.out)!r} exists and is not a folder")
     basis = _basis(args)
+    request = {"basis": basis.to_dict(), "lam": args.lam, "cost": 0.5, "amplitude": 1.0,
+               "n_samples": args.n_samples, "seed": args.seed, "strategy": args.strategy,
+               "keep": args.keep}
+    state = _search_folder(args.out, request)
     random_search = lazy_function("search", "random_search")
     table = random_search(basis, args.lam, n_samples=args.n_samples, seed=args.seed,
-                          strategy=args.strategy)
-    controls = search_controls(table, basis)[: args.keep]
-    args.out.mkdir(parents=True, exist_ok=True)
-    paths = []
-    for rank, ctrl in enumerate(controls):
-        paths.append(str(ctrl.save(args.out / f"gait_{rank:03d}.json")))
+                          strategy=args.strategy, n_keep=max(10, 10 * args.keep),
+                          progress=not args.quiet and sys.stderr.isatty())
+    controls = search_controls(table, basis)
+    distinct = distinct_gaits(controls)
+    chosen = distinct[: args.keep]
+    if len(chosen) < args.keep:
+        log.info("search: %d distinct gait(s) among the %d best rows (asked for %d)",
+                 len(chosen), len(table), args.keep)
     scalars = scalar_columns(table)
-    atomic_write_text(args.out / "search.csv", scalars.to_csv(index=False))
-    meta = {"table": "search.csv", "command": "gaitsearch search", "code_version": code_version(),
-            "params": {"basis": basis.to_dict(), "lam": args.lam, "n_samples": args.n_samples,
-                       "seed": args.seed, "strategy": args.strategy}, "gaits": paths}
-    atomic_write_text(args.out / "search.meta.json", json.dumps(meta, indent=1))
+    counts = {"n_rows": int(len(table)), "n_distinct": len(distinct), "n_written": len(chosen)}
+
+    def write(folder):
+        folder = Path(folder)
+        folder = folder.with_suffix("") if folder.suffix else folder   # fallback names a file
+        folder.mkdir(parents=True, exist_ok=True)
+        for old in folder.glob("gait_*.json"):
+            old.unlink()
+        paths = []
+        for rank, i in enumerate(chosen):
+            row = _plain_values(scalars.iloc[i].to_dict(), skip=tuple(request))
+            meta = _gait_metadata("gaitsearch search", request, rank=rank, row=i, **row)
+            paths.append(str(controls[i].save(folder / f"gait_{rank:03d}.json", metadata=meta)))
+        atomic_write_text(folder / "search.csv", scalars.to_csv(index=False))
+        meta = {"table": "search.csv", "command": "gaitsearch search", "request": request,
+                "params": request, **counts, "gaits": paths,
+                "provenance": _gait_metadata("gaitsearch search", request)["provenance"]}
+        atomic_write_text(folder / "search.meta.json", json.dumps(meta, indent=1))
+        return folder
+
+    folder, error = _save_somewhere(write, args.out)
     best = {k: (v.item() if hasattr(v, "item") else v)
             for k, v in (scalars.iloc[0].to_dict().items() if len(scalars) else {})}
-    _print_json({"out": str(args.out), "gaits": paths, "n_kept": int(len(table)), "best": best})
-    return 0
+    _print_json({"out": str(folder), "folder": state,
+                 "gaits": sorted(str(p) for p in Path(folder).glob("gait_*.json")),
+                 **counts, "best": best})
+    return EXIT_FAILED if error else 0
 
 
 def _cmd_sweep(args):

@@ -20,6 +20,7 @@ from functools import cached_property
 import numpy as np
 import pandas as pd
 
+from gaitsearch import memory
 from gaitsearch.checks import integer, positive_number
 
 OMEGA_PAPER = 4.0 * math.pi**2
@@ -149,8 +150,18 @@ class Basis:
 
     @classmethod
     def from_dict(cls, d) -> "Basis":
-        return cls(L=int(d["L"]), K=int(d["K"]), omega=float(d["omega"]),
-                   u_mean=bool(d.get("u_mean", False)), fields=str(d.get("fields", "su")))
+        """The basis of :meth:`to_dict`'s dict; L, K and omega required, values checked as in
+        the constructor (no conversions: ``"false"`` or ``1.7`` are refused)."""
+        if not isinstance(d, dict):
+            raise TypeError(f"a basis must be a dict with L, K, omega, u_mean, fields; got {d!r}")
+        keys = ("L", "K", "omega", "u_mean", "fields")
+        unknown = [k for k in d if k not in keys]
+        if unknown:
+            raise ValueError(f"unknown basis key {unknown[0]!r}; a basis has {', '.join(keys)}")
+        missing = [k for k in keys[:3] if k not in d]
+        if missing:
+            raise ValueError(f"the basis is missing {', '.join(map(repr, missing))}")
+        return cls(**d)
 
     @cached_property
     def synthesis(self):
@@ -162,6 +173,8 @@ class Basis:
         (cc, cs, sc, ss) = (a, b, c, d): ``A_{+l} = ((a - d) - i(b + c))/2`` and
         ``A_{-l} = ((a + d) + i(b - c))/2``; for l = 0, ``A_0 = cc - i sc``.
         """
+        memory.require(f"the synthesis matrix of {self.describe()}",
+                       memory.synthesis_bytes(self.size, self.K, self.L))
         f, k, tm, l, sp = self.index_arrays
         G = np.zeros((2, self.K, 2 * self.L + 1, self.size), dtype=complex)
         # weights for (time, space) = (cos,cos), (cos,sin), (sin,cos), (sin,sin)

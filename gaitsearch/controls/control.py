@@ -6,16 +6,15 @@ Conventions (shared/API.md): a mode ``(field, k, time, l, space, coef)`` adds
 """
 from __future__ import annotations
 
-import json
 import math
 from functools import cached_property
 from pathlib import Path
 
 import numpy as np
 
-from gaitsearch.controls.basis import FIELDS, TRIG, Basis
-
-FORMAT = "gaitsearch-modes"
+from gaitsearch.controls import modetable
+from gaitsearch.controls.basis import FIELDS, Basis
+from gaitsearch.controls.modetable import FORMAT, ModeTableError, mode_row  # noqa: F401
 
 
 def _check_grid_array(name, a, shape=None):
@@ -50,6 +49,9 @@ class Control:
     def __init__(self, basis: Basis, coeffs):
         if not isinstance(basis, Basis):
             raise TypeError(f"basis must be a gaitsearch.Basis, got {type(basis).__name__}")
+        if np.iscomplexobj(coeffs):
+            raise TypeError("coeffs must be real (a control is a real field); got complex "
+                            "values: pass their real and imaginary parts as separate modes")
         x = np.array(coeffs, dtype=float)
         if x.shape != (basis.size,):
             raise ValueError(f"coeffs must have shape ({basis.size},) for {basis.describe()}, "
@@ -70,31 +72,8 @@ class Control:
         u_mean if a uniform chemical mode appears).  A uniform ``s`` mode (l = 0) changes no
         output (only d_y s and w1 - s1 enter the model) and is dropped.
         """
-        parsed = []
-        for i, row in enumerate(rows):
-            try:
-                field, k, time, l, space, coef = row
-            except (TypeError, ValueError):
-                raise ValueError(f"mode row {i} must be (field, k, time, l, space, coef), "
-                                 f"got {row!r}") from None
-            if field not in FIELDS:
-                raise ValueError(f"mode row {i}: field must be 's' or 'u', got {field!r}")
-            if time not in TRIG or space not in TRIG:
-                raise ValueError(f"mode row {i}: time and space must be 'cos' or 'sin', "
-                                 f"got {time!r}, {space!r}")
-            if isinstance(k, bool) or int(k) != k or k < 1:
-                raise ValueError(f"mode row {i}: k must be an integer >= 1 (zero time mean), "
-                                 f"got {k!r}")
-            if isinstance(l, bool) or int(l) != l or l < 0:
-                raise ValueError(f"mode row {i}: l must be an integer >= 0, got {l!r}")
-            if l == 0 and space == "sin":
-                raise ValueError(f"mode row {i}: l = 0 with space 'sin' is identically zero")
-            coef = float(coef)
-            if not math.isfinite(coef):
-                raise ValueError(f"mode row {i}: coefficient is {coef}")
-            if field == "s" and l == 0:
-                continue
-            parsed.append((field, int(k), time, int(l), space, coef))
+        parsed = [r for r in (mode_row(i, row) for i, row in enumerate(rows))
+                  if not (r[0] == "s" and r[3] == 0)]
         if not parsed:
             raise ValueError("no (non-uniform-s) modes given: the control would be empty")
         fields = "".join(f for f in FIELDS if any(r[0] == f for r in parsed))
@@ -245,48 +224,46 @@ class Control:
         return f"Control({self.basis.describe()}, {np.count_nonzero(self.coeffs)} nonzero coefficients)"
 
     # --- files ----------------------------------------------------------------------------
-    def save(self, path):
-        """Write a mode table: JSON (default) or CSV by the file's suffix; round-trips exactly."""
-        path = Path(path)
-        rows = [[*row, float(c)] for row, c in zip(self.basis._table, self.coeffs)]
-        header = {"format": FORMAT, "version": 1, "basis": self.basis.to_dict()}
-        if path.suffix.lower() == ".csv":
-            lines = ["# " + json.dumps(header), "field,k,time,l,space,coef"]
-            lines += [f"{f},{k},{tm},{l},{sp},{c!r}" for f, k, tm, l, sp, c in rows]
-            path.write_text("\n".join(lines) + "\n")
-        else:
-            path.write_text(json.dumps({**header, "columns": ["field", "k", "time", "l", "space",
-                                                               "coef"], "modes": rows}, indent=1))
-        return path
+    def save(self, path, metadata=None):
+        """Write a mode table (:mod:`gaitsearch.controls.modetable`): JSON, or by a ``.csv``
+        suffix a CSV that ``pandas.read_csv`` reads plus a ``.meta.json`` sidecar; the nonzero
+        modes only, round-tripping exactly.
+
+        ``metadata``: a JSON-able dict stored with the table (e.g. lambda, cost, amplitude and
+        provenance of a gait); read it back with :meth:`load_with_metadata`.
+        """
+        if metadata is not None and not isinstance(metadata, dict):
+            raise TypeError(f"metadata must be a dict, got {type(metadata).__name__}")
+        rows = [[*row, float(c)] for row, c in zip(self.basis._table, self.coeffs) if c != 0.0]
+        return modetable.write(path, self.basis.to_dict(), rows, metadata)
 
     @classmethod
     def load(cls, path):
-        """Read a mode table written by :meth:`save` (JSON or CSV)."""
-        path = Path(path)
-        text = path.read_text()
-        if path.suffix.lower() == ".csv":
-            lines = [ln for ln in text.splitlines() if ln.strip()]
-            if not lines or not lines[0].startswith("#"):
-                raise ValueError(f"{path}: not a gaitsearch CSV mode table (missing '# {{...}}' header)")
-            header = json.loads(lines[0][1:])
-            if lines[1].split(",") != ["field", "k", "time", "l", "space", "coef"]:
-                raise ValueError(f"{path}: expected columns field,k,time,l,space,coef")
-            rows = []
-            for ln in lines[2:]:
-                f, k, tm, l, sp, c = ln.split(",")
-                rows.append([f, int(k), tm, int(l), sp, float(c)])
-        else:
-            header = json.loads(text)
-            rows = header.get("modes")
-            if rows is None:
-                raise ValueError(f"{path}: no 'modes' in the JSON mode table")
-        if header.get("format") != FORMAT:
-            raise ValueError(f"{path}: format is {header.get('format')!r}, expected {FORMAT!r}")
-        basis = Basis.from_dict(header["basis"])
+        """Read a mode table (written by :meth:`save`, or hand-written: see
+        :mod:`gaitsearch.controls.modetable`); :class:`ModeTableError` names what is wrong."""
+        return cls.load_with_metadata(path)[0]
+
+    @classmethod
+    def load_with_metadata(cls, path):
+        """``(control, metadata)`` from a mode table (metadata ``{}`` if it holds none)."""
+        table = modetable.read(path)
+        if table["basis"] is None:
+            try:
+                return cls.from_modes(table["rows"], table["omega"]), table["metadata"]
+            except ValueError as e:
+                raise ModeTableError(f"{path}: {e}") from None
+        try:
+            basis = Basis.from_dict(table["basis"])
+        except (ValueError, TypeError) as e:
+            raise ModeTableError(f"{path}: basis: {e}") from None
         x = np.zeros(basis.size)
-        for f, k, tm, l, sp, c in rows:
-            x[basis.index(f, int(k), tm, int(l), sp)] += float(c)
-        return cls(basis, x)
+        for i, (f, k, tm, l, sp, c) in enumerate(table["rows"]):
+            try:
+                x[basis.index(f, k, tm, l, sp)] += c
+            except KeyError:
+                raise ModeTableError(f"{path}: mode row {i + 1} {(f, k, tm, l, sp)} is not in "
+                                     f"the table's basis {basis.describe()}") from None
+        return cls(basis, x), table["metadata"]
 
 
 def grid(Nt, Ny, T):

@@ -573,6 +573,12 @@ class Gait:
                     amplitude=self.amplitude, mu=self.mu, nu=self.nu, case=self.case,
                     theta=self.theta)
 
+    def to_frame(self) -> pd.DataFrame:
+        """One-row DataFrame of :meth:`as_dict` with the coefficients as a JSON list
+        (``coeffs``) and the basis (``basis``), as :func:`random_search` tables hold them."""
+        return pd.DataFrame([{**self.as_dict(), "basis": self.control.basis.describe(),
+                              "coeffs": json.dumps(self.control.coeffs.tolist())}])
+
 
 @single_threaded_blas
 def optimize(basis: Basis, lam, cost=0.5, amplitude=1.0, solver="spectral", tol=FEASIBILITY_TOL,

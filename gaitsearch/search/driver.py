@@ -489,7 +489,7 @@ def _progress(total, enabled):
         return _NoBar()
     from tqdm import tqdm
 
-    return tqdm(total=total, unit="eval", desc="random_search")
+    return tqdm(total=total, unit="eval", desc="random_search", disable=None)  # off if no tty
 
 
 __all__ = ["random_search", "save_gaits", "gaits", "wave_measures", "Infeasible", "STRATEGIES"]

@@ -6,6 +6,7 @@ from dataclasses import dataclass, field
 from typing import Any, Callable, Optional
 
 import numpy as np
+import pandas as pd
 
 from gaitsearch.weak import spectral
 from gaitsearch.checks import nonnegative_lam
@@ -69,6 +70,10 @@ class Evaluation:
         return dict(P2=self.P2, C2=self.C2, C2_mech=self.C2_mech, C2_chem=self.C2_chem,
                     amplitude=self.amplitude, lam=self.lam, method=self.method,
                     error_estimate=self.error_estimate)
+
+    def to_frame(self) -> pd.DataFrame:
+        """One-row DataFrame of :meth:`as_dict` (``pd.concat`` a list of them for a table)."""
+        return pd.DataFrame([self.as_dict()])
 
 
 def evaluate(ctrl: Control, lam, method: str = "spectral", **options) -> Evaluation:

@@ -82,6 +82,7 @@ from functools import lru_cache
 
 import numpy as np
 
+from gaitsearch import memory
 from gaitsearch.weak import fd_kernels as K_
 from gaitsearch.controls.basis import Basis
 from gaitsearch.controls.control import Control, grid as std_grid
@@ -360,6 +361,14 @@ def _initial_grid(K, L):
     return Nt, Ny
 
 
+def _finest_ny(grid0, max_points):
+    """Largest Ny of the doubling sequence from ``grid0`` within ``max_points`` (memory bound)."""
+    Nt, Ny = grid0
+    while 4 * Nt * Ny <= max_points:
+        Nt, Ny = 2 * Nt, 2 * Ny
+    return Ny
+
+
 def _effective_KL(basis, X):
     """Highest harmonic and spatial mode carrying a nonzero coefficient in any row of X."""
     f, k, tm, l, sp = basis.index_arrays
@@ -437,6 +446,8 @@ def evaluate_fd(ctrl: Control, lam, *, grid=None, tol=None, max_points=MAX_POINT
     else:
         max_points = integer("max_points", max_points, 16)
         Kx, Lx = _effective_KL(basis, x)
+        memory.require(f"finite differences of {basis.describe()} to tol={tol:g}",
+                       memory.fd_bytes(basis.size, _finest_ny(_initial_grid(Kx, Lx), max_points)))
         best, est, grids, _ = _run_levels(lambda a, b, rows: _run_modal(basis, x, lam, a, b),
                                           _initial_grid(Kx, Lx), tol, max_points, True)
         vals, err = best[0], float(est[0])

@@ -37,6 +37,7 @@ from functools import lru_cache
 import numpy as np
 import scipy.fft as sfft
 
+from gaitsearch import memory
 from gaitsearch.weak import spectral
 from gaitsearch.controls.basis import Basis
 from gaitsearch.weak.evaluation import check_lam
@@ -319,4 +320,7 @@ def quadratic_forms(basis: Basis, lam, solver: str = "spectral", **options) -> F
         raise ValueError(f"solver must be one of {sorted(SOLVERS)}, got {solver!r}") from None
     if solver == "spectral" and options:
         raise TypeError(f"solver='spectral' takes no options, got {sorted(options)}")
+    if isinstance(basis, Basis):                # (anything else is refused by assemble)
+        memory.require(f"the quadratic forms of {basis.describe()} ({basis.size} "
+                       "coefficients)", memory.forms_bytes(basis.size))
     return assemble(basis, lam, **options)
