@@ -93,7 +93,9 @@ def main():
         f2 = np.concatenate([field, field], axis=0)
         a = axes[k]
         vmax = np.abs(f2).max()
-        a.pcolormesh(t2, y, f2.T, cmap="RdBu_r", vmin=-vmax, vmax=vmax, shading="auto")
+        mesh = a.pcolormesh(t2, y, f2.T, cmap="RdBu_r", vmin=-vmax, vmax=vmax, shading="auto")
+        cbar = fig.colorbar(mesh, ax=a, pad=0.02)
+        cbar.ax.tick_params(labelsize=6)
         a.set_title(rf"$\lambda$ = {lam:g}, $\theta$ = {theta:.3f}", fontsize=8)
         a.set_xlabel(r"$t/T$", fontsize=8)
         if k == 0:

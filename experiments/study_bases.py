@@ -27,6 +27,7 @@ import gaitsearch as gs  # noqa: E402
 from gaitsearch import paperfigs as pf  # noqa: E402
 from gaitsearch.cli import resolution  # noqa: E402
 from gaitsearch.optimization.certified import optimize  # noqa: E402
+from gaitsearch import plots  # noqa: E402
 from gaitsearch.provenance import output_dir, stamp  # noqa: E402
 from gaitsearch.search.driver import random_search, wave_measures  # noqa: E402
 
@@ -138,29 +139,42 @@ def summarise(table):
 
 
 def figure(table, path):
-    fig, axes = plt.subplots(1, 3, figsize=(16, 4.6))
+    """(a) the certified optimum per basis on log axes (the dip below 1/(4 pi) and the climb
+    to the lambda -> infinity limit; K = 2, 3 dashed with markers over K = 1); (b) the
+    travelling fraction of s1; (c) the default search's gap to the certificate."""
+    plots.style()
+    fig, axes = plt.subplots(1, 3, figsize=(16, 4.6), layout="constrained")
     ax = axes[0]
+    markers = {2: "o", 3: "s"}
     for (L, K), grp in table.groupby(["L", "K"]):
-        if K == 1 or L == 8:
-            ax.semilogx(grp.lam, grp.P2_opt, label=f"L={L}, K={K}", lw=1.4 if K == 1 else 0.8,
-                        ls="-" if K == 1 else "--")
+        if K == 1:
+            ax.loglog(grp.lam, grp.P2_opt, lw=1.4, label=f"$L={L}$, $K=1$", zorder=2)
+        elif L == table.L.max() or L == 8:
+            ax.loglog(grp.lam, grp.P2_opt, ls="--", lw=0.9, marker=markers.get(K, "^"), ms=4,
+                      mfc="none", label=f"$L={L}$, $K={K}$", zorder=3)
     ax.axhline(gs.limits.P2_slow_turnover, color="k", ls=":", lw=0.8)
     ax.axhline(gs.limits.P2_fast_turnover, color="k", ls=":", lw=0.8)
-    ax.set(xlabel="lambda", ylabel="certified optimal P2", title="optimum by basis (omega = 4 pi^2)")
-    ax.legend(fontsize=7)
+    ax.annotate(r"$1/(4\pi)$", (table.lam[table.lam > 0].min(), gs.limits.P2_slow_turnover),
+                xytext=(2, 3), textcoords="offset points", fontsize=8)
+    ax.annotate(r"$P_2^\infty$ (ansatz)", (table.lam[table.lam > 0].min(),
+                                           gs.limits.P2_fast_turnover),
+                xytext=(2, 3), textcoords="offset points", fontsize=8)
+    ax.set(xlabel=r"$\lambda$", ylabel=r"certified optimum $P_2^*$",
+           title=r"optimum by basis ($\omega = 4\pi^2$)")
+    ax.legend(fontsize=7, ncol=2)
     ax = axes[1]
     for L, grp in table[table.K == 1].groupby("L"):
-        ax.semilogx(grp.lam, grp.travelling_s, label=f"L={L}")
-    ax.set(xlabel="lambda", ylabel="travelling fraction of s1 (optimum)",
+        ax.semilogx(grp.lam, grp.travelling_s, label=f"$L={L}$")
+    ax.set(xlabel=r"$\lambda$", ylabel=r"travelling fraction of $s_1$ (optimum)",
            title="travelling (1) to standing (0)")
     ax.legend(fontsize=7)
     ax = axes[2]
     for L, grp in table.groupby("L"):
-        ax.loglog(grp.lam, np.maximum(grp.search_gap, 1e-16), ".", label=f"L={L}")
-    ax.set(xlabel="lambda", ylabel="(P2* - P2 search)/P2*",
-           title="default search")
+        ax.loglog(grp.lam, np.maximum(grp.search_gap, 1e-16), ".", label=f"$L={L}$")
+    ax.set(xlabel=r"$\lambda$", ylabel=r"$(P_2^* - P_2^{search})/P_2^*$ (floor $10^{-16}$)",
+           title="default search against the certificate")
     ax.legend(fontsize=7)
-    fig.tight_layout()
+    plots.panel_labels(axes)
     fig.savefig(path, dpi=110)
     plt.close(fig)
 

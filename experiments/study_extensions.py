@@ -46,6 +46,7 @@ import gaitsearch as gs  # noqa: E402
 from gaitsearch.cli import resolution  # noqa: E402
 from gaitsearch.weak.forms import quadratic_forms  # noqa: E402
 from gaitsearch.optimization.certified import Infeasible, optimize  # noqa: E402
+from gaitsearch import plots  # noqa: E402
 from gaitsearch.provenance import output_dir, stamp  # noqa: E402
 from gaitsearch.search.driver import wave_measures  # noqa: E402
 
@@ -177,13 +178,14 @@ def thresholds(bases=RATIO_BASES, costs=COSTS, lo=1e-3, hi=1e6, n=40) -> pd.Data
 
 
 def figure(um: pd.DataFrame, cr: pd.DataFrame, th: pd.DataFrame, path):
-    fig, axes = plt.subplots(1, 3, figsize=(16, 4.5))
+    plots.style()
+    fig, axes = plt.subplots(1, 3, figsize=(16, 4.5), layout="constrained")
     ax = axes[0]
     for (L, u_mean), grp in um.groupby(["L", "u_mean"]):
         ax.semilogx(grp.lam, grp.P2, ls="--" if u_mean else "-", marker="." if u_mean else None,
                     label=f"L={L}, K=1" + (" + uniform u (ext.)" if u_mean else ""))
-    ax.set(xlabel="lambda", ylabel="certified optimal P2",
-           title="(a) extension: uniform chemical mode")
+    ax.set(xlabel=r"$\lambda$", ylabel=r"certified optimum $P_2^*$",
+           title="extension: uniform chemical mode")
     ax.legend(fontsize=7)
     ax = axes[1]
     ext = um[um.u_mean]
@@ -191,7 +193,8 @@ def figure(um: pd.DataFrame, cr: pd.DataFrame, th: pd.DataFrame, path):
         ax.semilogx(grp.lam, 100 * grp.gain, marker="o", ms=3, color=color, label=f"gain, L={L}")
         ax.semilogx(grp.lam, 100 * grp.uniform_share, ls=":", color=color,
                     label=f"uniform share of the amplitude, L={L}")
-    ax.set(xlabel="lambda", ylabel="%", title="(a) gain P2*(u_mean)/P2* - 1, and uniform share")
+    ax.set(xlabel=r"$\lambda$", ylabel="%",
+           title=r"gain $P_2^*(u_{mean})/P_2^* - 1$, and uniform share")
     ax.legend(fontsize=7)
     ax = axes[2]
     colors = dict(zip(COSTS, ["tab:blue", "tab:green", "tab:orange", "tab:red"]))
@@ -205,10 +208,10 @@ def figure(um: pd.DataFrame, cr: pd.DataFrame, th: pd.DataFrame, path):
     for r in th[th.basis == "ansatz"].itertuples():
         if r.lam_threshold > 0:
             ax.axvline(r.lam_threshold, color=colors[r.cost], lw=0.7, ls=":")
-    ax.set(xlabel="lambda", ylabel="P2*(c, amplitude 1)",
-           title="(b) extension: cost c, amplitude 1 (x: infeasible)")
+    ax.set(xlabel=r"$\lambda$", ylabel=r"$P_2^*(c$, amplitude 1$)$",
+           title=r"extension: cost $c$, amplitude 1 ($\times$: infeasible; dotted: threshold)")
     ax.legend(fontsize=6, ncol=2)
-    fig.tight_layout()
+    plots.panel_labels(axes)
     fig.savefig(path, dpi=110)
     plt.close(fig)
 

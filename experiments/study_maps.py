@@ -19,6 +19,7 @@ import pandas as pd  # noqa: E402
 
 import gaitsearch as gs  # noqa: E402
 from gaitsearch.controls import waves  # noqa: E402
+from gaitsearch import plots  # noqa: E402
 from gaitsearch.provenance import output_dir, stamp  # noqa: E402
 from gaitsearch.search.driver import wave_measures  # noqa: E402
 
@@ -62,20 +63,26 @@ def main():
           params=dict(lams=LAMS, bases=BASES, omega=gs.OMEGA_PAPER))
     with pd.option_context("display.width", 200, "display.max_rows", 100):
         print(table.to_string(index=False, float_format=lambda v: f"{v:.4g}"))
-    fig, axes = plt.subplots(3, len(LAMS), figsize=(4 * len(LAMS), 9), sharex=True, sharey=True)
+    plots.style()
+    fig, axes = plt.subplots(3, len(LAMS), figsize=(4.4 * len(LAMS), 9), sharex=True,
+                             sharey=True, layout="constrained")
+    names = (r"$s_1$", r"$u_1$", r"$w_1 - s_1$")
     for j, lam in enumerate(LAMS):
         t, y, s1, u1, rho1 = maps[lam]
-        for i, (name, F) in enumerate((("s1", s1), ("u1", u1), ("w1 - s1", rho1))):
+        T = 2 * np.pi / gs.OMEGA_PAPER
+        for i, (name, F) in enumerate(zip(names, (s1, u1, rho1))):
             ax = axes[i, j]
             vmax = max(np.abs(F).max(), 1e-300)
-            ax.pcolormesh(y, t / t[-1], F, cmap="RdBu_r", vmin=-vmax, vmax=vmax, shading="auto")
-            ax.set_title(f"{name}, lambda = {lam:g}, max |.| = {vmax:.3g}", fontsize=9)
+            mesh = ax.pcolormesh(t / T, y, F.T, cmap="RdBu_r", vmin=-vmax, vmax=vmax,
+                                 shading="auto")
+            fig.colorbar(mesh, ax=ax, label=name)
+            ax.set_title(rf"{name}, $\lambda = {lam:g}$", fontsize=9)
             if i == 2:
-                ax.set_xlabel("y")
+                ax.set_xlabel(r"$t/T$")
             if j == 0:
-                ax.set_ylabel("t / T")
-    fig.suptitle("certified optima of Basis(L=8, K=1) at omega = 4 pi^2 (colour scale per panel)")
-    fig.tight_layout()
+                ax.set_ylabel(r"$y$")
+    fig.suptitle(r"certified optima of Basis(L=8, K=1) at $\omega = 4\pi^2$ "
+                 "(colour scale per panel)")
     fig.savefig(OUT / "study_maps.png", dpi=100)
     plt.close(fig)
 

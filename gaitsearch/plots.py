@@ -34,6 +34,13 @@ def style() -> None:
     plt.rcParams.update(STYLE)
 
 
+def panel_labels(axes, start: str = "a") -> None:
+    """Label panels (a), (b), ... in their top-left corners, in order."""
+    for i, ax in enumerate(axes):
+        ax.text(-0.02, 1.02, f"({chr(ord(start) + i)})", transform=ax.transAxes,
+                ha="right", va="bottom", fontweight="bold")
+
+
 def _control(obj) -> Control:
     ctrl = getattr(obj, "control", obj)
     if not isinstance(ctrl, Control):

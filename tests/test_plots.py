@@ -55,3 +55,23 @@ def test_to_frame_of_results():
     row = gait.to_frame().iloc[0]
     assert row["P2"] == gait.P2 and row["lam"] == 10.0
     assert np.array_equal(np.array(json.loads(row["coeffs"])), gait.control.coeffs)
+
+
+def test_compile_note_once_and_only_for_uncached_kernels(caplog, tmp_path):
+    from types import SimpleNamespace
+
+    from gaitsearch import jit
+
+    def kernel(index_path, signatures=()):
+        cache = SimpleNamespace(_cache_file=SimpleNamespace(_index_path=str(index_path)))
+        return SimpleNamespace(signatures=list(signatures), _cache=cache)
+
+    (tmp_path / "cached.nbi").write_text("")
+    with caplog.at_level("WARNING", logger="gaitsearch"):
+        jit.note_first_compile("test-cached", kernel(tmp_path / "cached.nbi"))
+        jit.note_first_compile("test-loaded", kernel(tmp_path / "none.nbi", ["(f8,)"]))
+        assert caplog.messages == []
+        jit.note_first_compile("test-new", kernel(tmp_path / "none.nbi"))
+        jit.note_first_compile("test-new", kernel(tmp_path / "none.nbi"))
+    assert caplog.messages == ["note: compiling the test-new kernels (first use, several "
+                               "seconds; cached for later runs)"]

@@ -85,6 +85,7 @@ import numba
 import numpy as np
 
 from gaitsearch.controls.control import Control
+from gaitsearch.jit import note_first_compile
 from gaitsearch.checks import integer, positive_number
 from gaitsearch.weak.evaluation import check_lam
 
@@ -744,6 +745,7 @@ def periodic_state(ctrl: Control, lam, eps, *, grid=None, tol=1e-9, max_periods=
     >>> sol.rho.shape, round(sol.mass, 12), sol.rho_min > 0.9
     ((32, 128), 1.0, True)
     """
+    note_first_compile("full-model", _integrate_period)
     if not isinstance(ctrl, Control):
         raise TypeError(f"ctrl must be a gaitsearch.Control, got {type(ctrl).__name__}")
     lam = check_lam(lam)

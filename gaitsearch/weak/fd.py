@@ -83,6 +83,7 @@ from functools import lru_cache
 import numpy as np
 
 from gaitsearch import memory
+from gaitsearch.jit import note_first_compile
 from gaitsearch.weak import fd_kernels as K_
 from gaitsearch.controls.basis import Basis
 from gaitsearch.controls.control import Control, grid as std_grid
@@ -176,6 +177,7 @@ def _modal_hat(basis, x, Nt, Ny):
 
 def _run_modal(basis, X, lam, Nt, Ny):
     """(n, 4) array of (P2, C2_mech, C2_chem, amplitude) on grid (Nt, Ny), one kernel call."""
+    note_first_compile("finite-difference", K_.modal_batch)
     f, k, tre, tim, phi, Om = _modal_tables(basis, Nt, Ny)
     X = np.ascontiguousarray(X, dtype=np.float64)
     out = np.empty((X.shape[0], 4))

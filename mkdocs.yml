@@ -1,0 +1,43 @@
+site_name: gaitsearch
+site_description: Optimal gaits of the 1D chemo-mechanical crawler (arXiv:2405.09302)
+docs_dir: docs
+strict: true
+theme:
+  name: mkdocs
+nav:
+  - Home: index.md
+  - Getting started: getting-started.md
+  - How-to:
+      - Evaluate a control: howto/evaluate.md
+      - Optimise in a basis: howto/optimise.md
+      - Search richer control spaces: howto/search.md
+      - Sweeps and the spec format: howto/sweeps.md
+      - The full model: howto/full-model.md
+      - Mode tables (files of controls): howto/mode-tables.md
+      - Figures of your own gaits: howto/plots.md
+      - Reproduce the study: howto/reproduce.md
+  - The physics: physics.md
+  - The paper's equations: paper_equations.md
+  - API reference:
+      - Controls: reference/controls.md
+      - Weak-actuation solvers: reference/weak.md
+      - Optimisation: reference/optimization.md
+      - Search: reference/search.md
+      - Sweeps: reference/sweep.md
+      - Full model: reference/full_model.md
+      - Utilities: reference/utilities.md
+plugins:
+  - search
+  - mkdocstrings:
+      handlers:
+        python:
+          options:
+            docstring_style: numpy
+            show_source: false
+            show_root_heading: true
+            heading_level: 2
+            members_order: source
+            show_if_no_docstring: false
+exclude_docs: |
+  make_paper_equations.py
+  *.csv
