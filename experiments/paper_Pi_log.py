@@ -62,7 +62,7 @@ def main():
         ax.axvline(x, color="k", lw=0.6, ls=":")
         ax.annotate(rf"$C_2^{{mech}} = 0$ at $\lambda$ = {x:.1f}", (x, 0.0), xytext=(12, 8),
                     textcoords="offset points", fontsize=8)
-    ins = ax.inset_axes([0.58, 0.36, 0.36, 0.24])   # right middle: clear of the curves
+    ins = ax.inset_axes([0.09, 0.68, 0.33, 0.2])   # top left: above the curves
     near = pf.optimal_table(basis, np.logspace(-2, 0, 60))   # finer, for the zoom
     ins.semilogx(near.lam, 1e3 * near.C2_chem, "r-", lw=1.2)
     ins.axhline(0.0, ls=":", color="0.5", lw=0.8)
