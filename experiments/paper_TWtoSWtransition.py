@@ -75,12 +75,12 @@ def main():
     ax.semilogx(table.lam, table.theta, "k-", lw=1.8, label=r"$\theta$ of the optimum ($s_1$)")
     ax.axhline(gs.limits.THETA_TRAVELLING, ls="--", color="tab:blue", lw=1,
                label=r"travelling wave $1 - 1/\sqrt{2}$")
-    ax.axhline(0.01, ls=":", color="tab:red", lw=1)
+    ax.axhline(0.01, ls=":", color="tab:red", lw=1, label=r"$\theta = 0.01$")
     ax.axvline(lam01, ls=":", color="tab:red", lw=1)
     ax.annotate(rf"$\theta < 0.01$ for $\lambda$ > {lam01:.1f}", (lam01, 0.01),
                 xytext=(10, 30), textcoords="offset points", fontsize=8, color="tab:red")
-    for lam in MAP_LAMS:
-        ax.plot([lam], [maps[lam][3]], "o", color="tab:orange", ms=4)
+    ax.plot(MAP_LAMS, [maps[lam][3] for lam in MAP_LAMS], "o", color="tab:orange", ms=4,
+            label=r"the $\lambda$ of the maps (b)")
     ax.set_xlabel(r"turnover $\lambda$")
     ax.set_ylabel(r"order parameter $\theta$")
     ax.set_title(r"(a) travelling ($\theta = 0.293$) to standing ($\theta = 0$) wave")
