@@ -4,12 +4,15 @@ Subcommands
 -----------
 ``evaluate CONTROL [--lam L] [--method spectral|fd] [--tol T]``
     Metrics of a control (a JSON or CSV mode table written by :meth:`Control.save`, or a named
-    protocol: ``travelling_wave``, ``standing_wave``) as JSON on stdout.
+    protocol: ``travelling_wave``, ``standing_wave``) as JSON on stdout, at ``--lam`` or else
+    the lambda saved in the table (``lam_source`` says which).
 ``optimize --lam L [basis options] [--cost C] [--amplitude A] --out FILE``
-    The certified optimum in a basis (:func:`gaitsearch.optimize`), written as a mode table.
+    The certified optimum in a basis (:func:`gaitsearch.optimize`), written as a mode table
+    with its lambda, cost, amplitude bound, result and provenance.
 ``search --lam L [basis options] --n-samples N [--seed S] [--strategy NAME] [--keep N] --out DIR``
-    A random search (:func:`gaitsearch.random_search`): its best gaits as mode tables
-    ``DIR/gait_000.json``, ... and its table ``DIR/search.csv``.
+    A random search (:func:`gaitsearch.random_search`): its best distinct gaits (up to a time
+    shift, :func:`distinct_gaits`) as mode tables ``DIR/gait_000.json``, ... and its table
+    ``DIR/search.csv``.  An output of another request is refused.
 ``sweep SPEC --out DIR [--workers N | --scheduler ADDRESS] [--quiet] [--dry-run]``
     A resumable sweep over the grid of a TOML spec (:func:`gaitsearch.sweep.sweep`).
 ``reproduce [--full] [--only NAME ...] [--out DIR | --write-data] [--list]``
@@ -20,9 +23,14 @@ Subcommands
     variables ``GAITSEARCH_RESOLUTION`` (read with :func:`resolution`) and ``GAITSEARCH_OUTPUT``
     (read with :func:`gaitsearch.provenance.output_dir`).
 
-Exit status: 0 on success; 1 when tasks or scripts failed (the rest ran); 2 for bad input
-(the message names the bad value); 3 when a feature is missing from this version (e.g. no
-optimiser yet); 128 + signal number when interrupted (130 for Ctrl-C, 143 for SIGTERM).
+``gaitsearch --debug COMMAND ...`` shows the traceback of an error instead of one line.
+
+Exit status: 0 on success; 1 when tasks or scripts failed (the rest ran), for an environment
+error (a file system error), or when a computed result had to be saved elsewhere than asked
+(the path is said); 2 for bad input (the message names the bad value) and for work over the
+memory budget; 3 when a feature is missing from this version (e.g. no optimiser yet); 128 +
+signal number when interrupted (130 for Ctrl-C, 143 for SIGTERM, 141 when the reader of the
+output went away).
 """
 from __future__ import annotations
 
@@ -463,6 +471,9 @@ def _search_folder(out, request):
     """Check ``out`` for ``gaitsearch search``: new, empty, or holding the same request."""
     if out.exists() and not out.is_dir():
         raise UsageError(f"--out {str(out)!r} exists and is not a folder")
+    existing = next(p for p in (out, *out.absolute().parents) if p.exists())
+    if not os.access(existing, os.W_OK):
+        raise UsageError(f"--out {str(out)!r}: {str(existing)!r} is not writable")
     if not out.exists() or not any(out.iterdir()):
         return "new"
     meta_path = out / "search.meta.json"
