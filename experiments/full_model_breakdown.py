@@ -35,6 +35,7 @@ from scipy.stats import kendalltau
 
 import gaitsearch as gs
 from gaitsearch import full_model as fm
+from gaitsearch import plots
 from gaitsearch.provenance import output_dir, stamp
 
 OUT = output_dir()
@@ -180,29 +181,31 @@ def plot(sweep_df, eps10_df, path):
     import matplotlib.pyplot as plt
 
     lams = sorted(sweep_df.lam.unique())
+    plots.style()
     fig, axes = plt.subplots(2, len(lams), figsize=(4.2 * len(lams), 6.4), sharex="col",
-                             gridspec_kw=dict(height_ratios=[2, 1]), squeeze=False)
+                             gridspec_kw=dict(height_ratios=[2, 1]), squeeze=False,
+                             layout="constrained")
     for col, lam in enumerate(lams):
         ax, ax2 = axes[0, col], axes[1, col]
         for (gait, g), marker in zip(sweep_df[sweep_df.lam == lam].groupby("gait", sort=False),
                                      "os^v"):
             line, = ax.semilogx(g.eps, g.ratio, marker=marker, ms=3,
-                                label=f"{gait} (P2={g.P2.iloc[0]:.4f})")
+                                label=f"{gait} ($P_2$={g.P2.iloc[0]:.4f})")
             e = eps10_df[(eps10_df.lam == lam) & (eps10_df.gait == gait)].eps_10
             if e.notna().any():
                 ax.axvline(float(e.iloc[0]), color=line.get_color(), ls=":", lw=1)
             ax2.loglog(g.eps, g.rho_min, marker=marker, ms=3, color=line.get_color())
             ax2.loglog(g.eps, g.rho_max, marker=marker, ms=3, ls="--", color=line.get_color())
-        ax.axhspan(0.9, 1.1, color="0.9", zorder=0)
+        ax.axhspan(0.9, 1.1, color="0.9", zorder=0, label="within 10% of the weak theory")
         ax.axhline(1.0, color="k", lw=0.8)
-        ax.set_title(f"lambda = {lam:g}")
+        ax.plot([], [], "k:", lw=1, label=r"$\varepsilon$ where 10% off (colour: gait)")
+        ax.set_title(rf"$\lambda = {lam:g}$")
         ax.legend(fontsize=7)
         for level in (RHO_LOW, RHO_HIGH):
             ax2.axhline(level, color="0.5", lw=0.8, ls=":")
-        ax2.set_xlabel("eps")
-    axes[0, 0].set_ylabel("<V> / (eps^2 P2)")
-    axes[1, 0].set_ylabel("rho/rho_tilde: min, max (--)")
-    fig.tight_layout()
+        ax2.set_xlabel(r"$\varepsilon$")
+    axes[0, 0].set_ylabel(r"$\langle V\rangle / (\varepsilon^2 P_2)$")
+    axes[1, 0].set_ylabel(r"$\rho/\tilde\rho$: min (—), max (--); dotted: run stops")
     fig.savefig(path, dpi=120)
     plt.close(fig)
 

@@ -83,8 +83,10 @@ def main(n_starts=8):
     a1.set_title(r"trust-constr from random starts vs the certified optimum", fontsize=10)
     d = runs[runs.feasible]
     xd = np.where(d.lam > 0, d.lam, 3e-4)
-    a2.loglog(xd, np.maximum(d.relative_deficit, 1e-16), ".", color="0.3", ms=4)
-    a2.axhline(1e-5, ls=":", color="tab:red", lw=1)
+    a2.loglog(xd, np.maximum(d.relative_deficit, 1e-16), ".", color="0.3", ms=4,
+              label=r"one run (floor $10^{-16}$)")
+    a2.axhline(1e-5, ls=":", color="tab:red", lw=1, label=r"hit threshold $10^{-5}$")
+    a2.legend(fontsize=7, frameon=False)
     a2.set_ylabel(r"$(P_2^* - P_2)/P_2^*$, feasible runs")
     a2.set_xlabel(r"turnover $\lambda$ ($\lambda = 0$ drawn at the left edge)")
     fig.tight_layout()
