@@ -69,20 +69,20 @@ def main():
         print(table.to_string(index=False, float_format=lambda v: f"{v:.5g}"))
     fig, axes = plt.subplots(1, 3, figsize=(16, 4.5))
     for lam, grp in table.groupby("lam"):
-        axes[0].semilogx(grp.L, grp.P2, "o-", ms=3, base=2, label=f"lambda={lam:g}")
-    axes[0].set(xlabel="L (K = 1)", ylabel="certified P2*", yscale="log",
+        axes[0].semilogx(grp.L, grp.P2, "o-", ms=3, base=2, label=rf"$\lambda={lam:g}$")
+    axes[0].set(xlabel=r"$L$ ($K = 1$)", ylabel=r"certified $P_2^*$", yscale="log",
                 title="optimum as the basis grows")
     last = table[table.L == Ls[-1]]
-    axes[1].loglog(last.lam, last.richardson_limit, "o-", label=f"2 P2*({Ls[-1]}) - P2*({Ls[-2]})")
-    axes[1].loglog(last.lam, last.P2, "s--", label=f"P2*(L={Ls[-1]})")
+    axes[1].loglog(last.lam, last.richardson_limit, "o-", label=rf"$2P_2^*({Ls[-1]}) - P_2^*({Ls[-2]})$ (Richardson)")
+    axes[1].loglog(last.lam, last.P2, "s--", label=rf"$P_2^*(L={Ls[-1]})$")
     lam_ref = np.array([1e3, 1e5])
-    axes[1].loglog(lam_ref, 0.8 * (lam_ref / 1e3) ** 0.25, "k:", label="lambda^(1/4)")
-    axes[1].axhline(gs.limits.P2_fast_turnover, color="0.5", lw=0.8, label="ansatz limit 0.444")
-    axes[1].set(xlabel="lambda", ylabel="P2*", title="scaling with lambda")
+    axes[1].loglog(lam_ref, 0.8 * (lam_ref / 1e3) ** 0.25, "k:", label=r"$\propto\lambda^{1/4}$")
+    axes[1].axhline(gs.limits.P2_fast_turnover, color="0.5", lw=0.8, label=r"ansatz limit $P_2^\infty = 0.444$")
+    axes[1].set(xlabel=r"$\lambda$", ylabel=r"$P_2^*$", title=r"scaling with $\lambda$")
     y = -0.5 + np.arange(2048) / 2048
     for lam, prof in profiles.items():
-        axes[2].semilogy(y, prof / prof.max(), label=f"lambda={lam:g}")
-    axes[2].set(xlabel="y (edges at +-1/2)", ylabel="<u1^2>(y) / max", ylim=(1e-4, 1.5),
+        axes[2].semilogy(y, prof / prof.max(), label=rf"$\lambda={lam:g}$")
+    axes[2].set(xlabel=r"$y$ (edges at $\pm 1/2$)", ylabel=r"$\langle u_1^2\rangle(y)$ / max", ylim=(1e-4, 1.5),
                 title=f"where the optimum acts (L = {Ls[-1]})")
     for ax in axes:
         ax.legend(fontsize=7)

@@ -232,7 +232,7 @@ def figure(table: pd.DataFrame, path):
             ax.fill_between(med.index, lo.values, hi.values, color=colors[strategy], alpha=0.08)
         ax.axhline(GRID_THRESHOLD, color="k", lw=0.6, ls=":")
         ax.set(xlabel="evaluations (n_samples)",
-               ylabel="(P2* - best)/P2*  (median, range; 1e-16: round-off)",
+               ylabel=r"$(P_2^* - P_2^{best})/P_2^*$ (median, range; $10^{-16}$: round-off)",
                title=f"{name}: {int(sub['size'].iloc[0])} coefficients", ylim=(floor / 2, 2))
         ax.grid(True, which="major", lw=0.3)
     ax = axes[-1]
@@ -242,12 +242,12 @@ def figure(table: pd.DataFrame, path):
     for lam, grp in blind.groupby("lam"):
         m = grp.groupby("size").gap.median()
         ax.loglog(m.index, m.values, marker="o", ls=styles[lam], color="tab:red")
-    ax.set(xlabel="coefficients", ylabel="(P2* - best)/P2*  (median)",
+    ax.set(xlabel="coefficients", ylabel=r"$(P_2^* - P_2^{best})/P_2^*$ (median)",
            title=f"blind sampling's best after {top} evaluations")
     ax.set_xticks(sizes, [str(s) for s in sizes])
     ax.grid(True, which="major", lw=0.3)
     handles = [Line2D([], [], color=c, lw=2, label=s) for s, c in colors.items()]
-    handles += [Line2D([], [], color="k", ls=styles[lam], label=f"lam = {lam:g}") for lam in lams]
+    handles += [Line2D([], [], color="k", ls=styles[lam], label=rf"$\lambda = {lam:g}$") for lam in lams]
     handles += [Line2D([], [], color="k", ls=":", lw=0.6, label="1% gap")]
     fig.legend(handles=handles, loc="lower center", ncol=len(handles), fontsize=8,
                frameon=False)

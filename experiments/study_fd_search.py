@@ -169,12 +169,12 @@ def figure(table: pd.DataFrame, path):
     for ax, name in zip(axes, names):
         sub = table[table.basis == name]
         cert = sub.drop_duplicates("lam")
-        ax.semilogx(cert.lam, cert.P2_opt, "k-", lw=1, label="certificate P2*")
+        ax.semilogx(cert.lam, cert.P2_opt, "k-", lw=1, label=r"certificate $P_2^*$")
         for (strategy, p), grp in sub.groupby(["strategy", "path"]):
             ax.semilogx(grp.lam, grp.P2, "o" if p == "fd" else "x", color=colors[strategy],
                         mfc="none" if p == "fd" else None, ms=7 if p == "fd" else 5,
                         label=f"{strategy}, {p}")
-        ax.set(xlabel="lambda", ylabel="best P2",
+        ax.set(xlabel=r"$\lambda$", ylabel=r"best $P_2$",
                title=f"{name} ({int(sub['size'].iloc[0])} coefficients)")
         ax.legend(fontsize=7)
     ax = axes[-1]
@@ -183,8 +183,8 @@ def figure(table: pd.DataFrame, path):
         ax.loglog(grp.lam, np.maximum(grp.spectral_disagreement, 1e-17), marker="o",
                   color=colors[strategy], ls="-" if name == "ansatz" else "--", ms=4,
                   label=f"{name} {strategy}")
-    ax.axhline(FD_TOL, color="k", ls=":", lw=0.8, label="FD tol")
-    ax.set(xlabel="lambda", ylabel="|FD - spectral| / amplitude (kept gaits)",
+    ax.axhline(FD_TOL, color="k", ls=":", lw=0.8, label="FD tolerance")
+    ax.set(xlabel=r"$\lambda$", ylabel=r"$|P_2^{FD} - P_2^{spectral}|$ / amplitude (kept gaits)",
            title="FD best re-evaluated spectrally")
     ax.legend(fontsize=6)
     fig.tight_layout()

@@ -86,8 +86,8 @@ def main():
         axes[0].loglog(grp.lam, grp.omega_over_4pi2, "o-", ms=3, label=f"L={L}")
         axes[1].semilogx(grp.lam, grp.gain, "o-", ms=3, label=f"L={L}")
     axes[0].axhspan(10**LOG_RANGE[0], 10**LOG_RANGE[1], color="0.95")
-    axes[0].set(xlabel="lambda", ylabel="omega* / (4 pi^2)", title="best frequency (K = 1)")
-    axes[1].set(xlabel="lambda", ylabel="P2*(omega*) / P2*(4 pi^2) - 1",
+    axes[0].set(xlabel=r"$\lambda$", ylabel=r"$\omega^* / (4\pi^2)$", title=r"best frequency ($K = 1$)")
+    axes[1].set(xlabel=r"$\lambda$", ylabel=r"$P_2^*(\omega^*) / P_2^*(4\pi^2) - 1$",
                 title="gain from optimising omega")
     for ax in axes:
         ax.legend(fontsize=8)
