@@ -202,7 +202,9 @@ def test_debug_shows_the_traceback(tmp_path):
 
 # --- memory ------------------------------------------------------------------------------
 def test_large_bases_are_refused_with_the_estimate(monkeypatch):
-    monkeypatch.delenv(memory.BUDGET_ENV, raising=False)
+    # a fixed budget, so that the test means the same on any machine: the estimates at
+    # L = 2000 (16000 coefficients) are 34 GB (forms) and 47 GB (finite differences)
+    monkeypatch.setenv(memory.BUDGET_ENV, "16G")
     big = gs.Basis(L=2000)
     for call in (lambda: gs.optimize(big, 1.0),
                  lambda: gs.random_search(big, 1.0, n_samples=10),
@@ -213,6 +215,8 @@ def test_large_bases_are_refused_with_the_estimate(monkeypatch):
 
 
 def test_the_budget_variable(monkeypatch):
+    monkeypatch.delenv(memory.BUDGET_ENV, raising=False)
+    assert memory.budget() == int(memory.DEFAULT_FRACTION * memory.machine_memory())
     monkeypatch.setenv(memory.BUDGET_ENV, "1M")
     assert memory.budget() == 2**20
     with pytest.raises(memory.MemoryBudgetError, match="GAITSEARCH_MEMORY_BUDGET=1M"):
@@ -224,7 +228,8 @@ def test_the_budget_variable(monkeypatch):
         memory.budget()
 
 
-def test_cli_refuses_a_large_basis_with_a_message(capsys):
+def test_cli_refuses_a_large_basis_with_a_message(capsys, monkeypatch):
+    monkeypatch.setenv(memory.BUDGET_ENV, "16G")
     assert cli.main(["optimize", "--lam", "1", "--L", "2000", "--out", "x.json"]) == 2
     err = capsys.readouterr().err
     assert "over the memory budget" in err and "Traceback" not in err
