@@ -19,15 +19,14 @@ lambda in {0, 1, 10, 100}:
    All have C2 = 1/2 and amplitude <= 1 (the closed forms at their own C2), so they are
    compared at equal weak-theory cost; the full-model power C (eq. expansions11) is reported too.
 
-Writes ``data/full_model_breakdown.csv`` (the sweep), ``data/full_model_breakdown_eps10.csv``,
-``data/full_model_reranking.csv`` and ``data/full_model_breakdown.png``.
+Writes ``OUT/full_model_breakdown.csv`` (the sweep), ``OUT/full_model_breakdown_eps10.csv``,
+``OUT/full_model_reranking.csv`` and ``OUT/full_model_breakdown.png``.
 Run: ``python experiments/full_model_breakdown.py`` (about a minute on two cores);
 ``--quick`` for a smoke run.
 """
 import argparse
 import math
 import time
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -36,9 +35,10 @@ from scipy.stats import kendalltau
 
 import gaitsearch as gs
 from gaitsearch import full_model as fm
-from gaitsearch.provenance import stamp
+from gaitsearch import plots
+from gaitsearch.provenance import output_dir, stamp
 
-OUT = Path(__file__).resolve().parents[1] / "data"
+OUT = output_dir()
 LAMS = [0.0, 1.0, 10.0, 100.0]
 RERANK_LAMS = [0.0, 10.0, 100.0]
 RERANK_EPS = [0.5, 1.0, 2.0, 4.0]
@@ -181,29 +181,31 @@ def plot(sweep_df, eps10_df, path):
     import matplotlib.pyplot as plt
 
     lams = sorted(sweep_df.lam.unique())
+    plots.style()
     fig, axes = plt.subplots(2, len(lams), figsize=(4.2 * len(lams), 6.4), sharex="col",
-                             gridspec_kw=dict(height_ratios=[2, 1]), squeeze=False)
+                             gridspec_kw=dict(height_ratios=[2, 1]), squeeze=False,
+                             layout="constrained")
     for col, lam in enumerate(lams):
         ax, ax2 = axes[0, col], axes[1, col]
         for (gait, g), marker in zip(sweep_df[sweep_df.lam == lam].groupby("gait", sort=False),
                                      "os^v"):
             line, = ax.semilogx(g.eps, g.ratio, marker=marker, ms=3,
-                                label=f"{gait} (P2={g.P2.iloc[0]:.4f})")
+                                label=f"{gait} ($P_2$={g.P2.iloc[0]:.4f})")
             e = eps10_df[(eps10_df.lam == lam) & (eps10_df.gait == gait)].eps_10
             if e.notna().any():
                 ax.axvline(float(e.iloc[0]), color=line.get_color(), ls=":", lw=1)
             ax2.loglog(g.eps, g.rho_min, marker=marker, ms=3, color=line.get_color())
             ax2.loglog(g.eps, g.rho_max, marker=marker, ms=3, ls="--", color=line.get_color())
-        ax.axhspan(0.9, 1.1, color="0.9", zorder=0)
+        ax.axhspan(0.9, 1.1, color="0.9", zorder=0, label="within 10% of the weak theory")
         ax.axhline(1.0, color="k", lw=0.8)
-        ax.set_title(f"lambda = {lam:g}")
+        ax.plot([], [], "k:", lw=1, label=r"$\varepsilon$ where 10% off (colour: gait)")
+        ax.set_title(rf"$\lambda = {lam:g}$")
         ax.legend(fontsize=7)
         for level in (RHO_LOW, RHO_HIGH):
             ax2.axhline(level, color="0.5", lw=0.8, ls=":")
-        ax2.set_xlabel("eps")
-    axes[0, 0].set_ylabel("<V> / (eps^2 P2)")
-    axes[1, 0].set_ylabel("rho/rho_tilde: min, max (--)")
-    fig.tight_layout()
+        ax2.set_xlabel(r"$\varepsilon$")
+    axes[0, 0].set_ylabel(r"$\langle V\rangle / (\varepsilon^2 P_2)$")
+    axes[1, 0].set_ylabel(r"$\rho/\tilde\rho$: min (—), max (--); dotted: run stops")
     fig.savefig(path, dpi=120)
     plt.close(fig)
 
@@ -266,7 +268,7 @@ def main(argv=None):
                   flush=True)
     rerank_df = pd.concat(rerank_frames, ignore_index=True)
 
-    OUT.mkdir(exist_ok=True)
+    OUT.mkdir(parents=True, exist_ok=True)
     params = dict(lams=lams, grid=GRID, fine=FINE, rho_low=RHO_LOW, rho_high=RHO_HIGH,
                   eps_ladder=eps_ladder, rerank_eps=RERANK_EPS, n_search=args.n_search,
                   quick=args.quick)

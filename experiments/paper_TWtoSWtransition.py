@@ -5,12 +5,11 @@
 of the 8-coefficient ansatz at C2 = 1/2, amplitude <= 1, omega = 4 pi^2, on 91 log-spaced
 lambda from 1e-3 to 1e6, with the lambda where it falls below 0.01; (b) space-time maps of the
 density variation ``w1 - s1 = log(rho/rho_tilde)`` at first order at four lambda values.
-Writes ``data/TWtoSWtransition.csv`` (theta, also from the u1 block),
-``data/TWtoSWtransition_maps.csv`` (long format: lam, t, y, w1_minus_s1),
-``data/TWtoSWtransition_summary.csv`` and ``data/TWtoSWtransition.png``.
+Writes ``OUT/TWtoSWtransition.csv`` (theta, also from the u1 block),
+``OUT/TWtoSWtransition_maps.csv`` (long format: lam, t, y, w1_minus_s1),
+``OUT/TWtoSWtransition_summary.csv`` and ``OUT/TWtoSWtransition.png``.
 Run: ``python experiments/paper_TWtoSWtransition.py``.
 """
-from pathlib import Path
 
 import matplotlib
 
@@ -22,9 +21,9 @@ import pandas as pd  # noqa: E402
 import gaitsearch as gs  # noqa: E402
 from gaitsearch.optimization import scans as pf  # noqa: E402
 from gaitsearch.optimization.certified import optimize  # noqa: E402
-from gaitsearch.provenance import stamp  # noqa: E402
+from gaitsearch.provenance import output_dir, stamp  # noqa: E402
 
-OUT = Path(__file__).resolve().parents[1] / "data"
+OUT = output_dir()
 MAP_LAMS = (1e-3, 30.0, 100.0, 1e4)
 NT, NY = 64, 64
 
@@ -61,7 +60,7 @@ def main():
         ("max theta_u (u1 block) over the grid", float(table.theta_u.max())),
         *[(f"theta at map lambda {lam:g}", maps[lam][3]) for lam in MAP_LAMS],
     ], columns=["quantity", "value"])
-    OUT.mkdir(exist_ok=True)
+    OUT.mkdir(parents=True, exist_ok=True)
     params = dict(basis=basis.to_dict(), cost=0.5, amplitude=1.0, lams="logspace(-3, 6, 91)",
                   map_lams=list(MAP_LAMS), grid=[NT, NY])
     stamp(table[["lam", "theta", "theta_u", "P2", "C2_mech", "C2_chem"]],
@@ -76,12 +75,12 @@ def main():
     ax.semilogx(table.lam, table.theta, "k-", lw=1.8, label=r"$\theta$ of the optimum ($s_1$)")
     ax.axhline(gs.limits.THETA_TRAVELLING, ls="--", color="tab:blue", lw=1,
                label=r"travelling wave $1 - 1/\sqrt{2}$")
-    ax.axhline(0.01, ls=":", color="tab:red", lw=1)
+    ax.axhline(0.01, ls=":", color="tab:red", lw=1, label=r"$\theta = 0.01$")
     ax.axvline(lam01, ls=":", color="tab:red", lw=1)
     ax.annotate(rf"$\theta < 0.01$ for $\lambda$ > {lam01:.1f}", (lam01, 0.01),
                 xytext=(10, 30), textcoords="offset points", fontsize=8, color="tab:red")
-    for lam in MAP_LAMS:
-        ax.plot([lam], [maps[lam][3]], "o", color="tab:orange", ms=4)
+    ax.plot(MAP_LAMS, [maps[lam][3] for lam in MAP_LAMS], "o", color="tab:orange", ms=4,
+            label=r"the $\lambda$ of the maps (b)")
     ax.set_xlabel(r"turnover $\lambda$")
     ax.set_ylabel(r"order parameter $\theta$")
     ax.set_title(r"(a) travelling ($\theta = 0.293$) to standing ($\theta = 0$) wave")
@@ -94,7 +93,9 @@ def main():
         f2 = np.concatenate([field, field], axis=0)
         a = axes[k]
         vmax = np.abs(f2).max()
-        a.pcolormesh(t2, y, f2.T, cmap="RdBu_r", vmin=-vmax, vmax=vmax, shading="auto")
+        mesh = a.pcolormesh(t2, y, f2.T, cmap="RdBu_r", vmin=-vmax, vmax=vmax, shading="auto")
+        cbar = fig.colorbar(mesh, ax=a, pad=0.02)
+        cbar.ax.tick_params(labelsize=6)
         a.set_title(rf"$\lambda$ = {lam:g}, $\theta$ = {theta:.3f}", fontsize=8)
         a.set_xlabel(r"$t/T$", fontsize=8)
         if k == 0:

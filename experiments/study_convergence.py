@@ -18,10 +18,10 @@ Second, the claim of the issue for the default strategy: on the ansatz it comes 
 certified optimum in 10,000 evaluations at every lambda of a 25-point log grid 1e-2..1e5 and at
 lambda = 0 (the boundary case where the feasible set is its own boundary).
 
-Writes ``data/study_convergence.csv`` (one row per basis, lambda, strategy, budget, seed),
-``data/study_convergence_summary.csv`` (median gap per strategy and the winner, per basis, lambda
-and budget), ``data/study_convergence_lambda_grid.csv`` (the default strategy at 10,000
-evaluations over the lambda grid) and ``data/study_convergence.png`` (log-log gap curves, one
+Writes ``OUT/study_convergence.csv`` (one row per basis, lambda, strategy, budget, seed),
+``OUT/study_convergence_summary.csv`` (median gap per strategy and the winner, per basis, lambda
+and budget), ``OUT/study_convergence_lambda_grid.csv`` (the default strategy at 10,000
+evaluations over the lambda grid) and ``OUT/study_convergence.png`` (log-log gap curves, one
 panel per basis, and blind sampling's gap against the dimension).
 
 Resolution (``GAITSEARCH_RESOLUTION``): ``full``: budgets 100..30,000, lambda in {0.1, 10, 1e3,
@@ -33,7 +33,6 @@ from __future__ import annotations
 
 import time
 from concurrent.futures import ProcessPoolExecutor
-from pathlib import Path
 
 import matplotlib
 
@@ -46,10 +45,10 @@ import gaitsearch as gs  # noqa: E402
 from gaitsearch.cli import resolution  # noqa: E402
 from gaitsearch.search.feasible import AMPLITUDE_TOL  # noqa: E402
 from gaitsearch.optimization.certified import optimize  # noqa: E402
-from gaitsearch.provenance import stamp  # noqa: E402
+from gaitsearch.provenance import output_dir, stamp  # noqa: E402
 from gaitsearch.search.driver import STRATEGIES, random_search  # noqa: E402
 
-OUT = Path(__file__).resolve().parents[1] / "data"
+OUT = output_dir()
 SEED = 20261214
 BASES = {"ansatz": (1, 1), "L4K1": (4, 1), "L6K2": (6, 2)}
 GRID_BUDGET = 10_000          # the issue's claim: within 1% in 10,000 evaluations
@@ -233,7 +232,7 @@ def figure(table: pd.DataFrame, path):
             ax.fill_between(med.index, lo.values, hi.values, color=colors[strategy], alpha=0.08)
         ax.axhline(GRID_THRESHOLD, color="k", lw=0.6, ls=":")
         ax.set(xlabel="evaluations (n_samples)",
-               ylabel="(P2* - best)/P2*  (median, range; 1e-16: round-off)",
+               ylabel=r"$(P_2^* - P_2^{best})/P_2^*$ (median, range; $10^{-16}$: round-off)",
                title=f"{name}: {int(sub['size'].iloc[0])} coefficients", ylim=(floor / 2, 2))
         ax.grid(True, which="major", lw=0.3)
     ax = axes[-1]
@@ -243,12 +242,12 @@ def figure(table: pd.DataFrame, path):
     for lam, grp in blind.groupby("lam"):
         m = grp.groupby("size").gap.median()
         ax.loglog(m.index, m.values, marker="o", ls=styles[lam], color="tab:red")
-    ax.set(xlabel="coefficients", ylabel="(P2* - best)/P2*  (median)",
+    ax.set(xlabel="coefficients", ylabel=r"$(P_2^* - P_2^{best})/P_2^*$ (median)",
            title=f"blind sampling's best after {top} evaluations")
     ax.set_xticks(sizes, [str(s) for s in sizes])
     ax.grid(True, which="major", lw=0.3)
     handles = [Line2D([], [], color=c, lw=2, label=s) for s, c in colors.items()]
-    handles += [Line2D([], [], color="k", ls=styles[lam], label=f"lam = {lam:g}") for lam in lams]
+    handles += [Line2D([], [], color="k", ls=styles[lam], label=rf"$\lambda = {lam:g}$") for lam in lams]
     handles += [Line2D([], [], color="k", ls=":", lw=0.6, label="1% gap")]
     fig.legend(handles=handles, loc="lower center", ncol=len(handles), fontsize=8,
                frameon=False)
@@ -264,7 +263,7 @@ def main():
     table = convergence_table(cfg)
     grid = lambda_grid_check(cfg)
     summary = summarise(table)
-    OUT.mkdir(exist_ok=True)
+    OUT.mkdir(parents=True, exist_ok=True)
     params = dict(level=level, **cfg, bases_LK=BASES, omega=gs.OMEGA_PAPER, cost=0.5,
                   amplitude=1.0, path="forms", solver="spectral", workers=WORKERS,
                   grid_budget=GRID_BUDGET, gap="(P2_opt - P2_best)/P2_opt")

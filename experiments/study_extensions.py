@@ -22,9 +22,9 @@
     ``optimize(basis, lam, cost=c, amplitude=m)`` against ``m * optimize(basis, lam,
     cost=c/m, amplitude=1)`` (relative difference, column ``identity_rel_error``).
 
-Writes ``data/study_extensions.csv`` (part "u_mean" and part "cost_ratio", one row per basis,
-lambda and setting), ``data/study_extensions_thresholds.csv`` (the lambda where each cost
-becomes feasible) and ``data/study_extensions.png``.  Resolution (``GAITSEARCH_RESOLUTION``):
+Writes ``OUT/study_extensions.csv`` (part "u_mean" and part "cost_ratio", one row per basis,
+lambda and setting), ``OUT/study_extensions_thresholds.csv`` (the lambda where each cost
+becomes feasible) and ``OUT/study_extensions.png``.  Resolution (``GAITSEARCH_RESOLUTION``):
 ``full``: 25 lambdas from 1e-2 to 1e5; ``quick``: 8.
 Run: ``python experiments/study_extensions.py``.
 """
@@ -32,7 +32,6 @@ from __future__ import annotations
 
 import math
 import time
-from pathlib import Path
 
 import matplotlib
 
@@ -47,10 +46,11 @@ import gaitsearch as gs  # noqa: E402
 from gaitsearch.cli import resolution  # noqa: E402
 from gaitsearch.weak.forms import quadratic_forms  # noqa: E402
 from gaitsearch.optimization.certified import Infeasible, optimize  # noqa: E402
-from gaitsearch.provenance import stamp  # noqa: E402
+from gaitsearch import plots  # noqa: E402
+from gaitsearch.provenance import output_dir, stamp  # noqa: E402
 from gaitsearch.search.driver import wave_measures  # noqa: E402
 
-OUT = Path(__file__).resolve().parents[1] / "data"
+OUT = output_dir()
 COSTS = [0.25, 0.5, 1.0, 2.0]
 AMPLITUDES = [0.5, 2.0]          # m of the identity check
 IDENTITY_RTOL = 1e-10
@@ -178,13 +178,14 @@ def thresholds(bases=RATIO_BASES, costs=COSTS, lo=1e-3, hi=1e6, n=40) -> pd.Data
 
 
 def figure(um: pd.DataFrame, cr: pd.DataFrame, th: pd.DataFrame, path):
-    fig, axes = plt.subplots(1, 3, figsize=(16, 4.5))
+    plots.style()
+    fig, axes = plt.subplots(1, 3, figsize=(16, 4.5), layout="constrained")
     ax = axes[0]
     for (L, u_mean), grp in um.groupby(["L", "u_mean"]):
         ax.semilogx(grp.lam, grp.P2, ls="--" if u_mean else "-", marker="." if u_mean else None,
                     label=f"L={L}, K=1" + (" + uniform u (ext.)" if u_mean else ""))
-    ax.set(xlabel="lambda", ylabel="certified optimal P2",
-           title="(a) extension: uniform chemical mode")
+    ax.set(xlabel=r"$\lambda$", ylabel=r"certified optimum $P_2^*$",
+           title="extension: uniform chemical mode")
     ax.legend(fontsize=7)
     ax = axes[1]
     ext = um[um.u_mean]
@@ -192,7 +193,8 @@ def figure(um: pd.DataFrame, cr: pd.DataFrame, th: pd.DataFrame, path):
         ax.semilogx(grp.lam, 100 * grp.gain, marker="o", ms=3, color=color, label=f"gain, L={L}")
         ax.semilogx(grp.lam, 100 * grp.uniform_share, ls=":", color=color,
                     label=f"uniform share of the amplitude, L={L}")
-    ax.set(xlabel="lambda", ylabel="%", title="(a) gain P2*(u_mean)/P2* - 1, and uniform share")
+    ax.set(xlabel=r"$\lambda$", ylabel="%",
+           title=r"gain $P_2^*(u_{mean})/P_2^* - 1$, and uniform share")
     ax.legend(fontsize=7)
     ax = axes[2]
     colors = dict(zip(COSTS, ["tab:blue", "tab:green", "tab:orange", "tab:red"]))
@@ -206,10 +208,10 @@ def figure(um: pd.DataFrame, cr: pd.DataFrame, th: pd.DataFrame, path):
     for r in th[th.basis == "ansatz"].itertuples():
         if r.lam_threshold > 0:
             ax.axvline(r.lam_threshold, color=colors[r.cost], lw=0.7, ls=":")
-    ax.set(xlabel="lambda", ylabel="P2*(c, amplitude 1)",
-           title="(b) extension: cost c, amplitude 1 (x: infeasible)")
+    ax.set(xlabel=r"$\lambda$", ylabel=r"$P_2^*(c$, amplitude 1$)$",
+           title=r"extension: cost $c$, amplitude 1 ($\times$: infeasible; dotted: threshold)")
     ax.legend(fontsize=6, ncol=2)
-    fig.tight_layout()
+    plots.panel_labels(axes)
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
@@ -225,7 +227,7 @@ def main():
     assert cr.identity_same_feasibility.all(), "identity: feasibility differs"
     assert (cr.identity_rel_error <= IDENTITY_RTOL).all(), cr.identity_rel_error.max()
     table = pd.concat([um, cr], ignore_index=True)
-    OUT.mkdir(exist_ok=True)
+    OUT.mkdir(parents=True, exist_ok=True)
     params = dict(level=level, lams=lams.tolist(), costs=COSTS, identity_amplitudes=AMPLITUDES,
                   identity_rtol=IDENTITY_RTOL, u_mean_L=[1, 4], ratio_bases=RATIO_BASES,
                   omega=gs.OMEGA_PAPER, note="both parts are extensions beyond the paper")

@@ -4,53 +4,69 @@ Subcommands
 -----------
 ``evaluate CONTROL [--lam L] [--method spectral|fd] [--tol T]``
     Metrics of a control (a JSON or CSV mode table written by :meth:`Control.save`, or a named
-    protocol: ``travelling_wave``, ``standing_wave``) as JSON on stdout.
+    protocol: ``travelling_wave``, ``standing_wave``) as JSON on stdout, at ``--lam`` or else
+    the lambda saved in the table (``lam_source`` says which).
 ``optimize --lam L [basis options] [--cost C] [--amplitude A] --out FILE``
-    The certified optimum in a basis (:func:`gaitsearch.optimize`), written as a mode table.
+    The certified optimum in a basis (:func:`gaitsearch.optimize`), written as a mode table
+    with its lambda, cost, amplitude bound, result and provenance.
 ``search --lam L [basis options] --n-samples N [--seed S] [--strategy NAME] [--keep N] --out DIR``
-    A random search (:func:`gaitsearch.random_search`): its best gaits as mode tables
-    ``DIR/gait_000.json``, ... and its table ``DIR/search.csv``.
+    A random search (:func:`gaitsearch.random_search`): its best distinct gaits (up to a time
+    shift, :func:`distinct_gaits`) as mode tables ``DIR/gait_000.json``, ... and its table
+    ``DIR/search.csv``.  An output of another request is refused.
 ``sweep SPEC --out DIR [--workers N | --scheduler ADDRESS] [--quiet] [--dry-run]``
     A resumable sweep over the grid of a TOML spec (:func:`gaitsearch.sweep.sweep`).
 ``sweep --check DIR [SPEC]``
     Verify a sweep folder (checksums, gait files, manifest) and say what a run would rerun
     (:func:`gaitsearch.sweep.check`); changes nothing.
-``reproduce [--full] [--only NAME ...] [--list]``
-    Run every experiment script in ``experiments/`` (tables and figures in ``data/``), at the
-    quick default resolution or, with ``--full``, at full resolution.  The resolution reaches
-    the scripts as the environment variable ``GAITSEARCH_RESOLUTION`` (``quick`` or ``full``),
-    read with :func:`resolution`.
+``reproduce [--full] [--only NAME ...] [--out DIR | --write-data] [--list]``
+    Run every experiment script in ``experiments/``, at ``$GAITSEARCH_RESOLUTION`` (default
+    quick) or, with ``--full``, at full resolution, writing tables and figures into
+    ``results/`` (ignored by git) or ``--out DIR``; ``--full --write-data`` regenerates the
+    committed ``data/``.  The resolution and the folder reach the scripts as the environment
+    variables ``GAITSEARCH_RESOLUTION`` (read with :func:`resolution`) and ``GAITSEARCH_OUTPUT``
+    (read with :func:`gaitsearch.provenance.output_dir`).
 
-Exit status: 0 on success; 1 when tasks or scripts failed (the rest ran), or when ``--check``
-finds tasks to rerun; 2 for bad input (the message names the bad value); 4 when the
-environment refuses (disk full, read-only folder, permission: the message names the path);
-128 + signal number when interrupted (130 for Ctrl-C, 143 for SIGTERM, 129 for SIGHUP).
+``gaitsearch --debug COMMAND ...`` shows the traceback of an error instead of one line.
+
+Exit status: 0 on success; 1 when tasks or scripts failed (the rest ran), or when a computed result had to be saved elsewhere than asked
+(the path is said); 1 also when ``sweep --check`` finds tasks to rerun; 2 for bad input (the message names the bad value) and for work over the
+memory budget; 3 when a feature is missing from this version (e.g. no optimiser yet); 128 +
+signal number when interrupted (130 for Ctrl-C, 143 for SIGTERM, 141 when the reader of the
+output went away).
 """
 from __future__ import annotations
 
 import argparse
 import errno
 import json
+import logging
 import math
 import os
 import shlex
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 
 from gaitsearch import __version__, limits
 from gaitsearch.controls.basis import OMEGA_PAPER, Basis
+from gaitsearch.checks import nonnegative_lam
 from gaitsearch.controls.control import Control
+from gaitsearch.controls.symmetry import canonical_phase
+from gaitsearch.memory import MemoryBudgetError
 from gaitsearch.optimization.certified import optimize
-from gaitsearch.provenance import code_version
+from gaitsearch.provenance import DEFAULT_OUTPUT, OUTPUT_ENV, code_version, provenance
 from gaitsearch.search.driver import random_search
 from gaitsearch.sweep import (SCHEDULER_TIMEOUT, SpecError, StorageError, SweepFolderError,
-                              SweepInterrupted, atomic_write_text, check, optimum_summary, plan,
-                              scalar_columns, search_controls, sweep)
+                              atomic_write_text, check, optimum_summary, plan,
+                              plain_values, scalar_columns, search_controls, sweep)
 from gaitsearch.weak.evaluation import evaluate
+
+log = logging.getLogger("gaitsearch")
 
 RESOLUTION_ENV = "GAITSEARCH_RESOLUTION"
 RESOLUTIONS = ("quick", "full")
@@ -180,6 +196,8 @@ def build_parser() -> argparse.ArgumentParser:
         "controls, optimise, search, run resumable sweeps and reproduce the study's tables."),
         epilog="Run 'gaitsearch COMMAND --help' for the options of each command.")
     parser.add_argument("--version", action="version", version=f"gaitsearch {__version__}")
+    parser.add_argument("--debug", action="store_true",
+                        help="show the Python traceback of an error (and debug messages)")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
 
@@ -189,7 +207,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("control", help="a JSON or CSV mode table (as written by Control.save, "
                                    "'gaitsearch optimize' or 'gaitsearch search'), or a named "
                                    f"protocol: {', '.join(NAMED_PROTOCOLS)}")
-    p.add_argument("--lam", type=_lam, default=0.0, help="turnover ratio lambda >= 0 (default 0)")
+    p.add_argument("--lam", type=_lam, default=None,
+                   help="turnover ratio lambda >= 0 (default: the lambda saved in the mode "
+                        "table, else 0; the output says which was used)")
     p.add_argument("--method", choices=("spectral", "fd"), default="spectral",
                    help="exact spectral solver (default) or finite differences")
     p.add_argument("--tol", type=_positive_float("tol"), default=None,
@@ -206,7 +226,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--amplitude", type=_positive_float("amplitude"), default=1.0,
                    help="amplitude <f1^2 + u1^2> (default 1)")
     p.add_argument("--out", required=True, type=Path, metavar="FILE",
-                   help="mode table to write (.json, or .csv by suffix)")
+                   help="mode table to write (.json, or .csv by suffix), with lambda, cost, "
+                        "amplitude and provenance; an existing file is replaced only if it "
+                        "holds the same request")
     p.set_defaults(run=_cmd_optimize)
 
     p = sub.add_parser("search", help="random search; best gaits as mode tables",
@@ -222,26 +244,36 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--strategy", default=None, metavar="NAME",
                    help="search strategy ('blind' for pure sampling; default: the best one)")
     p.add_argument("--keep", type=_int_at_least("keep", 1), default=5, metavar="N",
-                   help="how many of the best gaits to write (default 5)")
+                   help="how many of the best distinct gaits to write (default 5; gaits equal "
+                        "up to a time shift count once)")
     p.add_argument("--out", required=True, type=Path, metavar="DIR",
-                   help="folder for the mode tables")
+                   help="folder for the mode tables: new, empty, or holding the same search "
+                        "(rerun); another search's folder is refused")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(run=_cmd_search)
 
     _add_sweep_parser(sub)
 
-    p = sub.add_parser("reproduce", help="regenerate every table and figure in data/",
+    p = sub.add_parser("reproduce", help="rerun every experiment: tables and figures",
                        description=(
                            "Run every experiment script in experiments/ (each writes its tables "
-                           "and figures to data/, with provenance). Default: quick resolution "
-                           f"({RESOLUTION_ENV}=quick), the README's main job; --full: the full "
-                           "resolution. Writes data/reproduce.json with the time of each "
-                           "script."),
+                           "and figures, with provenance, into the output folder: results/ by "
+                           "default, never the committed data/ unless --full --write-data). "
+                           f"Default: ${RESOLUTION_ENV}, else quick (the README's main job); "
+                           "--full: the full resolution. Writes OUT/reproduce.json with the "
+                           "time of each script (other scripts' records are kept)."),
                        epilog=(
                            "Each script reads the resolution with gaitsearch.cli.resolution() "
                            f"(or os.environ['{RESOLUTION_ENV}']) and documents what 'quick' "
                            "and 'full' mean for it; the quick run of all scripts is meant to "
                            "finish within 10 minutes on 2 cores."))
-    p.add_argument("--full", action="store_true", help="full resolution (slow)")
+    p.add_argument("--full", action="store_true",
+                   help=f"full resolution (slow; default: ${RESOLUTION_ENV}, else quick)")
+    p.add_argument("--out", type=Path, default=None, metavar="DIR",
+                   help="output folder (default: results/ at the repository root, ignored by "
+                        "git); reaches the scripts as GAITSEARCH_OUTPUT")
+    p.add_argument("--write-data", action="store_true",
+                   help="write into the committed data/ instead (needs --full)")
     p.add_argument("--only", nargs="+", metavar="NAME", default=None,
                    help="run only these scripts (file names, with or without .py)")
     p.add_argument("--list", action="store_true", help="list the scripts and exit")
@@ -254,29 +286,54 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
-    """Entry point of the ``gaitsearch`` console script; returns the exit status."""
+    """Entry point of the ``gaitsearch`` console script; returns the exit status.
+
+    Errors of input or environment (a bad value, a missing or unwritable file, a closed pipe)
+    print one line naming the problem; ``--debug`` shows the traceback instead.
+    """
     parser = build_parser()
     args = parser.parse_args(argv)
+    logging.basicConfig(level=logging.DEBUG if args.debug else logging.INFO,
+                        format="gaitsearch: %(message)s", stream=sys.stderr, force=True)
     prog = f"gaitsearch {args.command}"
     try:
-        return int(args.run(args) or 0)
-    except StorageError as e:
+        status = int(args.run(args) or 0)
+        sys.stdout.flush()
+        return status
+    except BrokenPipeError:
+        # the reader went away (`gaitsearch ... | head`): stop quietly, like a shell tool
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 128 + 13
+    except KeyboardInterrupt as e:
+        signum = getattr(e, "signum", None)             # SweepInterrupted: SIGTERM, SIGHUP
+        if signum is None:
+            print(f"{prog}: interrupted", file=sys.stderr)
+        return 128 + int(signum or 2)
+    except Exception as e:                                      # noqa: BLE001 - see below
+        if args.debug:
+            raise
+        return _report_error(prog, e)
+
+
+def _report_error(prog, e) -> int:
+    """One line for ``e`` on stderr and the exit status of its kind (module docstring)."""
+    if isinstance(e, StorageError):
         print(f"{prog}: error: {e}", file=sys.stderr)
         return EXIT_ENVIRONMENT
-    except (UsageError, SpecError, SweepFolderError, ValueError, FileNotFoundError,
-            ConnectionError) as e:
+    if isinstance(e, MemoryBudgetError):
         print(f"{prog}: error: {e}", file=sys.stderr)
         return EXIT_USAGE
-    except OSError as e:
-        if e.errno not in ENVIRONMENT_ERRNOS:
-            raise
-        print(f"{prog}: error: {str(e.filename)!r}: {e.strerror}", file=sys.stderr)
-        return EXIT_ENVIRONMENT
-    except SweepInterrupted as e:
-        return 128 + int(e.signum)
-    except KeyboardInterrupt:
-        print(f"{prog}: interrupted", file=sys.stderr)
-        return 130
+    if isinstance(e, (UsageError, SpecError, SweepFolderError, ValueError, FileNotFoundError,
+                      ConnectionError)):
+        print(f"{prog}: error: {e}", file=sys.stderr)
+        return EXIT_USAGE
+    if isinstance(e, OSError):
+        where = f" ({e.filename})" if e.filename else ""
+        print(f"{prog}: error: {e.strerror or e}{where}", file=sys.stderr)
+        return EXIT_ENVIRONMENT if e.errno in ENVIRONMENT_ERRNOS else EXIT_FAILED
+    print(f"{prog}: internal error: {type(e).__name__}: {e} (rerun with --debug for the "
+          "traceback, and please report it)", file=sys.stderr)
+    return EXIT_FAILED
 
 
 # --------------------------------------------------------------------------------------------
@@ -288,8 +345,13 @@ def _print_json(obj):
 
 def load_control(spec):
     """A control from a mode-table path or a named protocol (see ``gaitsearch evaluate``)."""
+    return load_control_with_metadata(spec)[0]
+
+
+def load_control_with_metadata(spec):
+    """``(control, metadata)`` from a mode-table path or a named protocol (metadata ``{}``)."""
     if spec in NAMED_PROTOCOLS:
-        return getattr(limits, spec)()
+        return getattr(limits, spec)(), {}
     path = Path(spec)
     if not path.exists():
         raise UsageError(f"control {spec!r} is neither a file nor a named protocol "
@@ -297,7 +359,7 @@ def load_control(spec):
     if path.is_dir():
         raise UsageError(f"control {spec!r} is a folder, not a mode table")
     try:
-        return Control.load(path)
+        return Control.load_with_metadata(path)
     except (ValueError, KeyError, TypeError, IndexError) as e:
         raise UsageError(f"control {spec!r} is not a readable mode table: {e}") from None
 
@@ -305,10 +367,22 @@ def load_control(spec):
 def _cmd_evaluate(args):
     if args.tol is not None and args.method != "fd":
         raise UsageError(f"--tol {args.tol!r} applies only to --method fd")
-    ctrl = load_control(args.control)
+    ctrl, meta = load_control_with_metadata(args.control)
+    if args.lam is not None:
+        lam, source = args.lam, "--lam"
+    elif "lam" in meta:
+        try:
+            lam = nonnegative_lam(meta["lam"])
+        except ValueError as e:
+            raise UsageError(f"{args.control}: the saved {e}; pass --lam") from None
+        source = f"saved in {args.control}"
+    else:
+        lam, source = 0.0, "default (the mode table records no lambda)"
+    log.info("evaluate: lambda = %g (%s)", lam, source)
     options = {} if args.tol is None else {"tol": args.tol}
-    ev = evaluate(ctrl, args.lam, method=args.method, **options)
-    out = {"control": args.control, "basis": ctrl.basis.to_dict(), **ev.as_dict()}
+    ev = evaluate(ctrl, lam, method=args.method, **options)
+    out = {"control": args.control, "basis": ctrl.basis.to_dict(), **ev.as_dict(),
+           "lam_source": source}
     _print_json(out)
     return 0
 
@@ -320,42 +394,147 @@ def _basis(args):
 def _check_table_path(path, what="--out"):
     if path.suffix.lower() not in (".json", ".csv"):
         raise UsageError(f"{what} {str(path)!r} must end in .json or .csv (the mode table format)")
+    if path.is_dir():
+        raise UsageError(f"{what} {str(path)!r} is a folder, not a mode-table file name")
     if not path.parent.exists():
         raise UsageError(f"{what} {str(path)!r}: folder {str(path.parent)!r} does not exist")
+    if not os.access(path.parent, os.W_OK):
+        raise UsageError(f"{what} {str(path)!r}: folder {str(path.parent)!r} is not writable")
+
+
+def _request_matches(saved, request):
+    """Keys of ``request`` whose saved value differs (``[]``: the same request)."""
+    return [k for k in request if saved.get(k) != request[k]]
+
+
+def _gait_metadata(command, request, **result):
+    """A saved gait's context: the request (lambda, cost, amplitude bound, basis...) at the top
+    level, the computed values under ``result``, and the provenance."""
+    plain = {k: (v.item() if hasattr(v, "item") else v) for k, v in result.items()}
+    return {"command": command, **request, "result": plain,
+            "provenance": provenance([])}
+
+
+def _save_somewhere(write, target):
+    """``write(target)``; if that fails (OSError), ``write`` into a fresh temporary folder
+    instead, so that a computed result is never lost.  Returns ``(path, error or None)``."""
+    try:
+        return write(target), None
+    except OSError as e:
+        fallback = Path(tempfile.mkdtemp(prefix="gaitsearch-")) / Path(target).name
+        path = write(fallback)
+        log.warning("could not write %s (%s); the result is saved in %s instead",
+                    target, e.strerror or e, path)
+        return path, e
 
 
 def _cmd_optimize(args):
     _check_table_path(args.out)
     basis = _basis(args)
+    request = {"basis": basis.to_dict(), "lam": args.lam, "cost": args.cost,
+               "amplitude": args.amplitude}
+    if args.out.exists():
+        try:
+            saved = Control.load_with_metadata(args.out)[1]
+        except ValueError:
+            saved = None
+        if not saved or _request_matches(saved, request):
+            raise UsageError(f"--out {str(args.out)!r} exists and holds "
+                             + ("no gaitsearch gait" if not saved else
+                                "the gait of another request (differs in "
+                                + ", ".join(_request_matches(saved, request)) + ")")
+                             + ": remove it or choose another name")
     gait = optimize(basis, args.lam, cost=args.cost, amplitude=args.amplitude)
-    gait.control.save(args.out)
-    out = {"out": str(args.out), "basis": basis.to_dict(), "lam": args.lam, "cost": args.cost,
-           "amplitude_bound": args.amplitude, **optimum_summary(gait)}
-    _print_json(out)
-    return 0
+    values = optimum_summary(gait)
+    meta = _gait_metadata("gaitsearch optimize", request, **values)
+    path, error = _save_somewhere(lambda p: gait.control.save(p, metadata=meta), args.out)
+    _print_json({"out": str(path), "basis": basis.to_dict(), "lam": args.lam,
+                 "cost": args.cost, "amplitude_bound": args.amplitude, **values})
+    return EXIT_FAILED if error else 0
+
+
+def distinct_gaits(controls, rtol=1e-3):
+    """Positions of the controls that differ from every earlier one, up to a time shift.
+
+    Two controls are the same gait when their coefficients in canonical phase
+    (:func:`gaitsearch.optimization.certified.canonical_phase`, which removes the time-shift
+    symmetry) differ by at most ``rtol`` times the larger coefficient norm.
+    """
+    kept, canon = [], []
+    for i, ctrl in enumerate(controls):
+        x = canonical_phase(ctrl).coeffs
+        scale = np.linalg.norm(x)
+        if all(np.linalg.norm(x - y) > rtol * max(scale, np.linalg.norm(y)) for y in canon):
+            kept.append(i)
+            canon.append(x)
+    return kept
+
+
+def _search_folder(out, request):
+    """Check ``out`` for ``gaitsearch search``: new, empty, or holding the same request."""
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"--out {str(out)!r} exists and is not a folder")
+    existing = next(p for p in (out, *out.absolute().parents) if p.exists())
+    if not os.access(existing, os.W_OK):
+        raise UsageError(f"--out {str(out)!r}: {str(existing)!r} is not writable")
+    if not out.exists() or not any(out.iterdir()):
+        return "new"
+    meta_path = out / "search.meta.json"
+    try:
+        saved = json.loads(meta_path.read_text()).get("request", {})
+    except (OSError, ValueError, AttributeError):
+        raise UsageError(f"--out {str(out)!r} is not empty and holds no gaitsearch search: "
+                         "choose a new folder") from None
+    differs = _request_matches(saved, request)
+    if differs:
+        raise UsageError(f"--out {str(out)!r} holds another search (differs in "
+                         f"{', '.join(differs)}): choose a new folder or remove it")
+    return "same request"
 
 
 def _cmd_search(args):
-    if args.out.exists() and not args.out.is_dir():
-        raise UsageError(f"--out {str(args.out)!r} exists and is not a folder")
     basis = _basis(args)
+    request = {"basis": basis.to_dict(), "lam": args.lam, "cost": 0.5, "amplitude": 1.0,
+               "n_samples": args.n_samples, "seed": args.seed, "strategy": args.strategy,
+               "keep": args.keep}
+    state = _search_folder(args.out, request)
     table = random_search(basis, args.lam, n_samples=args.n_samples, seed=args.seed,
-                          strategy=args.strategy)
-    controls = search_controls(table, basis)[: args.keep]
-    args.out.mkdir(parents=True, exist_ok=True)
-    paths = []
-    for rank, ctrl in enumerate(controls):
-        paths.append(str(ctrl.save(args.out / f"gait_{rank:03d}.json")))
+                          strategy=args.strategy, n_keep=max(10, 10 * args.keep),
+                          progress=not args.quiet and sys.stderr.isatty())
+    controls = search_controls(table, basis)
+    distinct = distinct_gaits(controls)
+    chosen = distinct[: args.keep]
+    if len(chosen) < args.keep:
+        log.info("search: %d distinct gait(s) among the %d best rows (asked for %d)",
+                 len(chosen), len(table), args.keep)
     scalars = scalar_columns(table)
-    atomic_write_text(args.out / "search.csv", scalars.to_csv(index=False))
-    meta = {"table": "search.csv", "command": "gaitsearch search", "code_version": code_version(),
-            "params": {"basis": basis.to_dict(), "lam": args.lam, "n_samples": args.n_samples,
-                       "seed": args.seed, "strategy": args.strategy}, "gaits": paths}
-    atomic_write_text(args.out / "search.meta.json", json.dumps(meta, indent=1))
+    counts = {"n_rows": int(len(table)), "n_distinct": len(distinct), "n_written": len(chosen)}
+
+    def write(folder):
+        folder = Path(folder)
+        folder = folder.with_suffix("") if folder.suffix else folder   # fallback names a file
+        folder.mkdir(parents=True, exist_ok=True)
+        for old in folder.glob("gait_*.json"):
+            old.unlink()
+        paths = []
+        for rank, i in enumerate(chosen):
+            row = plain_values(scalars.iloc[i].to_dict(), skip=tuple(request))
+            meta = _gait_metadata("gaitsearch search", request, rank=rank, row=i, **row)
+            paths.append(str(controls[i].save(folder / f"gait_{rank:03d}.json", metadata=meta)))
+        atomic_write_text(folder / "search.csv", scalars.to_csv(index=False))
+        meta = {"table": "search.csv", "command": "gaitsearch search", "request": request,
+                "params": request, **counts, "gaits": paths,
+                "provenance": _gait_metadata("gaitsearch search", request)["provenance"]}
+        atomic_write_text(folder / "search.meta.json", json.dumps(meta, indent=1))
+        return folder
+
+    folder, error = _save_somewhere(write, args.out)
     best = {k: (v.item() if hasattr(v, "item") else v)
             for k, v in (scalars.iloc[0].to_dict().items() if len(scalars) else {})}
-    _print_json({"out": str(args.out), "gaits": paths, "n_kept": int(len(table)), "best": best})
-    return 0
+    _print_json({"out": str(folder), "folder": state,
+                 "gaits": sorted(str(p) for p in Path(folder).glob("gait_*.json")),
+                 **counts, "best": best})
+    return EXIT_FAILED if error else 0
 
 
 def _cmd_sweep(args):
@@ -417,70 +596,123 @@ def experiment_scripts(folder):
     return [Path(folder) / n for n in first + [n for n in names if n not in first]]
 
 
-def reproduce(full=False, only=None, experiments=None, quiet=False, stream=None) -> dict:
+def reproduce(full=None, only=None, experiments=None, quiet=False, stream=None, out=None,
+              write_data=False) -> dict:
     """Run every experiment script (each in its own Python process) and time it.
 
     Parameters
     ----------
-    full : bool
-        ``GAITSEARCH_RESOLUTION=full`` instead of the default ``quick``.
+    full : bool, optional
+        True: ``GAITSEARCH_RESOLUTION=full``; False: ``quick``; None (default): the value of
+        ``GAITSEARCH_RESOLUTION`` if set, else ``quick`` (see :func:`resolution`).
     only : list of str, optional
-        Script names to run (with or without ``.py``); ValueError naming an unknown one.
+        Script names to run (with or without ``.py``); UsageError naming an unknown one.
     experiments : path, optional
         Folder of the scripts (default: the repository's ``experiments/``).
     quiet : bool
         Capture the scripts' output (printed only for a script that fails).
+    out : path, optional
+        Output folder, passed to the scripts as ``GAITSEARCH_OUTPUT`` (default: ``results/``
+        beside the experiments folder, ignored by git).
+    write_data : bool
+        Write into ``data/`` beside the experiments folder (the committed tables and figures);
+        only at full resolution and without ``out``.
 
     Returns
     -------
     dict
-        The summary also written to ``data/reproduce.json`` beside the experiments folder:
-        resolution, code version, and per script its seconds and exit status.
+        The summary also written to ``OUT/reproduce.json``: per script its resolution, code
+        version, seconds and exit status.  Records of scripts not run this time are kept.
     """
     stream = stream or sys.stdout
     folder = Path(experiments) if experiments is not None else _repository_root() / "experiments"
     if not folder.is_dir():
         raise UsageError(f"experiments folder {str(folder)!r} does not exist (pass --experiments)")
-    scripts = experiment_scripts(folder)
-    if only:
-        wanted = [n if n.endswith(".py") else n + ".py" for n in only]
-        known = {p.name for p in scripts}
-        bad = [n for n in wanted if n not in known]
-        if bad:
-            raise UsageError(f"unknown experiment(s) {bad}; available: {sorted(known)}")
-        scripts = [p for p in scripts if p.name in wanted]
-    level = "full" if full else "quick"
-    env = {**os.environ, RESOLUTION_ENV: level}
+    scripts = _selected_scripts(folder, only)
+    level = ("full" if full else "quick") if full is not None else resolution()
+    out = _reproduce_output(folder.parent, out, write_data, level)
+    env = {**os.environ, RESOLUTION_ENV: level, OUTPUT_ENV: str(out)}
     env.setdefault("MPLBACKEND", "Agg")
-    cwd = folder.parent
     records = []
     start_all = time.perf_counter()
+    print(f"== writing to {str(out)!r}", file=stream, flush=True)
     for path in scripts:
-        print(f"== {path.name} ({level})", file=stream, flush=True)
-        start = time.perf_counter()
-        proc = subprocess.run([sys.executable, str(path)], cwd=cwd, env=env,
-                              capture_output=quiet, text=True)
-        seconds = time.perf_counter() - start
-        records.append({"script": path.name, "seconds": round(seconds, 2),
-                        "returncode": proc.returncode})
-        if proc.returncode:
-            if quiet:
-                tail = (proc.stdout or "")[-4000:] + (proc.stderr or "")[-4000:]
-                print(tail, file=sys.stderr)
-            print(f"== {path.name} FAILED (exit {proc.returncode}) after {seconds:.1f} s",
-                  file=stream, flush=True)
-        else:
-            print(f"== {path.name} done in {seconds:.1f} s", file=stream, flush=True)
-    summary = {"resolution": level, "code_version": code_version(), "python": sys.version.split()[0],
-               "finished": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
-               "total_seconds": round(time.perf_counter() - start_all, 2), "scripts": records}
-    data = cwd / "data"
-    data.mkdir(exist_ok=True)
-    atomic_write_text(data / "reproduce.json", json.dumps(summary, indent=1))
+        records.append(_run_script(path, folder.parent, env, level, quiet, stream))
+        records[-1]["code_version"] = code_version([out])
+    total = round(time.perf_counter() - start_all, 2)
+    summary = _merge_summary(out / "reproduce.json", records)
     failed = [r["script"] for r in records if r["returncode"]]
     print(f"== {len(records) - len(failed)} of {len(records)} scripts succeeded in "
-          f"{summary['total_seconds']:.1f} s ({level} resolution)"
+          f"{total:.1f} s ({level} resolution), outputs in {str(out)!r}"
           + (f"; failed: {failed}" if failed else ""), file=stream, flush=True)
+    return {**summary, "resolution": level, "total_seconds": total, "ran": records}
+
+
+def _selected_scripts(folder, only):
+    scripts = experiment_scripts(folder)
+    if not only:
+        return scripts
+    wanted = [n if n.endswith(".py") else n + ".py" for n in only]
+    known = {p.name for p in scripts}
+    bad = [n for n in wanted if n not in known]
+    if bad:
+        raise UsageError(f"unknown experiment(s) {bad}; available: {sorted(known)}")
+    return [p for p in scripts if p.name in wanted]
+
+
+def _reproduce_output(root, out, write_data, level):
+    """The output folder of :func:`reproduce`, created; UsageError if it cannot be."""
+    if write_data:
+        if out is not None:
+            raise UsageError("--write-data writes data/; it cannot be combined with --out")
+        if level != "full":
+            raise UsageError("--write-data regenerates the committed data/ and needs the full "
+                             "resolution (--full)")
+        out = root / "data"
+    out = Path(out) if out is not None else root / DEFAULT_OUTPUT
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"--out {str(out)!r} exists and is not a folder")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise UsageError(f"cannot create the output folder {str(out)!r}: {e.strerror}") from None
+    if not os.access(out, os.W_OK):
+        raise UsageError(f"the output folder {str(out)!r} is not writable (pass --out DIR)")
+    return out.resolve()
+
+
+def _run_script(path, cwd, env, level, quiet, stream):
+    print(f"== {path.name} ({level})", file=stream, flush=True)
+    start = time.perf_counter()
+    proc = subprocess.run([sys.executable, str(path)], cwd=cwd, env=env,
+                          capture_output=quiet, text=True)
+    seconds = time.perf_counter() - start
+    if proc.returncode:
+        if quiet:
+            print((proc.stdout or "")[-4000:] + (proc.stderr or "")[-4000:], file=sys.stderr)
+        print(f"== {path.name} FAILED (exit {proc.returncode}) after {seconds:.1f} s",
+              file=stream, flush=True)
+    else:
+        print(f"== {path.name} done in {seconds:.1f} s", file=stream, flush=True)
+    return {"script": path.name, "resolution": level, "seconds": round(seconds, 2),
+            "returncode": proc.returncode, "finished": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
+
+
+def _merge_summary(path, records):
+    """Update ``reproduce.json``: the records of the scripts just run replace theirs, the
+    others are kept (so ``--only X`` rewrites X's record alone); ``resolution`` is the one of
+    every record, or ``"mixed"``."""
+    try:
+        old = json.loads(path.read_text()).get("scripts", [])
+        old = [r for r in old if isinstance(r, dict) and "script" in r]
+    except (OSError, ValueError, AttributeError):
+        old = []
+    merged = {r["script"]: r for r in old}
+    merged.update({r["script"]: r for r in records})
+    levels = {r.get("resolution") for r in merged.values()}
+    summary = {"resolution": levels.pop() if len(levels) == 1 else "mixed",
+               "python": sys.version.split()[0], "scripts": list(merged.values())}
+    atomic_write_text(path, json.dumps(summary, indent=1))
     return summary
 
 
@@ -492,9 +724,10 @@ def _cmd_reproduce(args):
         for p in experiment_scripts(folder):
             print(p.name)
         return 0
-    summary = reproduce(full=args.full, only=args.only, experiments=args.experiments,
-                        quiet=args.quiet)
-    return EXIT_FAILED if any(r["returncode"] for r in summary["scripts"]) else 0
+    summary = reproduce(full=True if args.full else None, only=args.only,
+                        experiments=args.experiments, quiet=args.quiet, out=args.out,
+                        write_data=args.write_data)
+    return EXIT_FAILED if any(r["returncode"] for r in summary["ran"]) else 0
 
 
 if __name__ == "__main__":  # pragma: no cover

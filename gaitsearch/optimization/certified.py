@@ -30,9 +30,12 @@ cosine coefficient positive and its sine partner zero: see
 """
 from __future__ import annotations
 
+import json
 import time as _time
 from dataclasses import dataclass, field
 from typing import Optional
+
+import pandas as pd
 
 from gaitsearch.checks import nonnegative_lam as check_lam
 from gaitsearch.controls import waves
@@ -127,6 +130,12 @@ class Gait(Values):
                     C2=self.C2, C2_mech=self.C2_mech, C2_chem=self.C2_chem,
                     amplitude=self.amplitude, mu=self.mu, nu=self.nu, case=self.case,
                     theta=self.theta)
+
+    def to_frame(self) -> pd.DataFrame:
+        """One-row DataFrame of :meth:`as_dict` with the coefficients as a JSON list
+        (``coeffs``) and the basis (``basis``), as :func:`random_search` tables hold them."""
+        return pd.DataFrame([{**self.as_dict(), "basis": self.control.basis.describe(),
+                              "coeffs": json.dumps(self.control.coeffs.tolist())}])
 
 
 @single_threaded_blas

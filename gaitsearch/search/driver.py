@@ -318,7 +318,7 @@ class _NoBar:
 def _progress(total, enabled):
     if not enabled:
         return _NoBar()
-    return tqdm(total=total, unit="eval", desc="random_search")
+    return tqdm(total=total, unit="eval", desc="random_search", disable=None)  # off if no tty
 
 
 __all__ = ["random_search", "save_gaits", "gaits", "wave_measures", "Infeasible", "STRATEGIES"]

@@ -15,7 +15,6 @@ __all__ = ["Evaluation", "evaluate", "scale_to_cost", "evaluate_spectral"]
 
 check_lam = nonnegative_lam   # kept for gaitsearch.sweep and gaitsearch.full_model
 
-
 def evaluate(ctrl: Control, lam, method: str = "spectral", **options) -> Evaluation:
     """Cost C2 (eq. perf1), performance P2 (eqs. second_order_aver, perf_2) and amplitude of a
     control at turnover ratio ``lam``.

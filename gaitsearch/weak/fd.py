@@ -92,6 +92,8 @@ import numpy as np
 
 import scipy.linalg as sla
 
+from gaitsearch import memory
+from gaitsearch.jit import note_first_compile
 from gaitsearch.weak import fd_kernels as K_
 from gaitsearch.weak import functionals as F
 from gaitsearch.controls.basis import Basis
@@ -187,6 +189,7 @@ def _modal_hat(basis, x, Nt, Ny):
 
 def _run_modal(basis, X, lam, Nt, Ny):
     """(n, 4) array of (P2, C2_mech, C2_chem, amplitude) on grid (Nt, Ny), one kernel call."""
+    note_first_compile("finite-difference", K_.modal_batch)
     f, k, tre, tim, phi, Om = _modal_tables(basis, Nt, Ny)
     X = np.ascontiguousarray(X, dtype=np.float64)
     out = np.empty((X.shape[0], 4))
@@ -420,6 +423,14 @@ def _initial_grid(K, L):
     return Nt, Ny
 
 
+def _finest_ny(grid0, max_points):
+    """Largest Ny of the doubling sequence from ``grid0`` within ``max_points`` (memory bound)."""
+    Nt, Ny = grid0
+    while 4 * Nt * Ny <= max_points:
+        Nt, Ny = 2 * Nt, 2 * Ny
+    return Ny
+
+
 def _effective_KL(basis, X):
     """Highest harmonic and spatial mode carrying a nonzero coefficient in any row of X."""
     f, k, tm, l, sp = basis.index_arrays
@@ -497,6 +508,8 @@ def evaluate_fd(ctrl: Control, lam, *, grid=None, tol=None, max_points=MAX_POINT
     else:
         max_points = integer("max_points", max_points, 16)
         Kx, Lx = _effective_KL(basis, x)
+        memory.require(f"finite differences of {basis.describe()} to tol={tol:g}",
+                       memory.fd_bytes(basis.size, _finest_ny(_initial_grid(Kx, Lx), max_points)))
         best, est, grids, _ = _run_levels(lambda a, b, rows: _run_modal(basis, x, lam, a, b),
                                           _initial_grid(Kx, Lx), tol, max_points, True)
         vals, err = best[0], float(est[0])

@@ -38,6 +38,7 @@ from functools import lru_cache
 
 import numpy as np
 
+from gaitsearch import memory
 from gaitsearch.weak import fd, spectral
 from gaitsearch.weak import fd_kernels as FK
 from gaitsearch.weak import functionals as F
@@ -250,4 +251,7 @@ def quadratic_forms(basis: Basis, lam, solver: str = "spectral", **options) -> F
         raise ValueError(f"solver must be one of {sorted(SOLVERS)}, got {solver!r}") from None
     if solver == "spectral" and options:
         raise TypeError(f"solver='spectral' takes no options, got {sorted(options)}")
+    if isinstance(basis, Basis):                # (anything else is refused by assemble)
+        memory.require(f"the quadratic forms of {basis.describe()} ({basis.size} "
+                       "coefficients)", memory.forms_bytes(basis.size))
     return assemble(basis, lam, **options)

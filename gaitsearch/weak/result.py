@@ -5,6 +5,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any, Callable, Optional
 
+import pandas as pd
+
 from gaitsearch.controls.control import Control
 
 __all__ = ["Values", "Evaluation"]
@@ -71,3 +73,7 @@ class Evaluation(Values):
         return dict(P2=self.P2, C2=self.C2, C2_mech=self.C2_mech, C2_chem=self.C2_chem,
                     amplitude=self.amplitude, lam=self.lam, method=self.method,
                     error_estimate=self.error_estimate)
+
+    def to_frame(self) -> pd.DataFrame:
+        """One-row DataFrame of :meth:`as_dict` (``pd.concat`` a list of them for a table)."""
+        return pd.DataFrame([self.as_dict()])
