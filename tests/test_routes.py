@@ -18,8 +18,8 @@ Tolerances (absolute, in units of the control's amplitude):
   second-order scheme (about a third of it) in the asymptotic range, plus ``NAIVE_TOL``;
 * FD forms with Richardson extrapolation from the grid (64 K, 256 L) (O(h^4) left): 2e-5
   (measured: 1e-5 in the stiff case lam = omega = 1e4, where the error constant grows with
-  lam h^2; below 1e-8 elsewhere) plus ``NAIVE_TOL``; not run on the 190-coefficient truncated
-  square wave, whose FD forms take seconds (n first-order solves and Gram products);
+  lam h^2; below 1e-8 elsewhere) plus ``NAIVE_TOL``; not run on the 360-coefficient truncated
+  square wave, whose FD forms take 3 s per lambda (n first-order solves, Gram products);
 * FD on sampled functions (tol = 1e-6): 10 tol plus ``NAIVE_TOL``.
 """
 from functools import lru_cache
@@ -159,7 +159,7 @@ ROUTES = {"spectral": spectral_route, "spectral-batch": spectral_batch,
 def test_route_against_naive_reference(route, name, lam):
     ctrl = control(name)
     if route == "fd-forms" and ctrl.basis.size > 100:
-        pytest.skip("FD forms of a 190-coefficient basis take seconds (see the docstring)")
+        pytest.skip("FD forms of a 360-coefficient basis take seconds (see the docstring)")
     ref = reference(name, lam)
     got, tol = ROUTES[route](ctrl, lam)
     amp = ref[3]

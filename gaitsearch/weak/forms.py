@@ -118,6 +118,7 @@ def _spectral_forms_cached(basis: Basis, lam: float):
     return (*(_sym(out[k]) for k in _KEYS), Ny)
 
 
+@single_threaded_blas
 def spectral_forms(basis: Basis, lam) -> Forms:
     """The forms from the exact spectral solution (:mod:`gaitsearch.spectral`).
 
@@ -146,24 +147,30 @@ def fd_default_grid(basis: Basis):
 def _fd_forms_on_grid(basis: Basis, lam: float, Nt: int, Ny: int):
     """The FD forms on one grid: per basis vector e_i the first-order DFT coefficient z_i at its
     own harmonic (one periodic tridiagonal solve, by the FD kernel), then the FD route of
-    :func:`gaitsearch.weak.fd.functionals_of` with the Gram pair.  Harmonics do not mix
-    (Parseval per frequency), so blocks of different harmonics are zero."""
+    :func:`gaitsearch.weak.fd.functionals_of` with the Gram pair, harmonic by harmonic:
+    harmonics do not mix (Parseval per frequency), so blocks of different harmonics are zero."""
     n, h = basis.size, 1.0 / Ny
     f, k, tre, tim, phi, Om = fd._modal_tables(basis, Nt, Ny)
     factor = (tre + 1j * tim)[:, None] * phi                     # (n, Ny) DFT samples of e_i
-    Sh = np.zeros((n, basis.K, Ny), dtype=complex)
-    Uh = np.zeros((n, basis.K, Ny), dtype=complex)
-    Z = np.zeros((n, basis.K, Ny), dtype=complex)
     work = [np.empty(Ny, dtype=complex) for _ in range(3)]
-    for i in range(n):
-        (Sh if f[i] == 0 else Uh)[i, k[i] - 1] = factor[i]
-        FK.first_order_frequency(Sh[i, k[i] - 1], Uh[i, k[i] - 1], float(Om[k[i] - 1]), lam,
-                                 h, Z[i, k[i] - 1], *work)
-    wt = np.full(basis.K, 2.0)                                    # Nt > 2K: no Nyquist term
-    out = fd.functionals_of(Sh, Uh, Z, wt, lam, integrate=F.gram)
-    return tuple(out[key] for key in _KEYS)
+    mats = [np.zeros((n, n)) for _ in _KEYS]
+    for kk in range(1, basis.K + 1):
+        idx = np.flatnonzero(k == kk)
+        Sh = np.zeros((idx.size, 1, Ny), dtype=complex)
+        Uh = np.zeros((idx.size, 1, Ny), dtype=complex)
+        Z = np.zeros((idx.size, 1, Ny), dtype=complex)
+        for r, i in enumerate(idx):
+            (Sh if f[i] == 0 else Uh)[r, 0] = factor[i]
+            FK.first_order_frequency(Sh[r, 0], Uh[r, 0], float(Om[kk - 1]), lam, h, Z[r, 0],
+                                     *work)
+        # Nt > 2K: no Nyquist term, Parseval weight 2
+        out = fd.functionals_of(Sh, Uh, Z, np.array([2.0]), lam, integrate=F.gram)
+        for M, key in zip(mats, _KEYS):
+            M[np.ix_(idx, idx)] = out[key]
+    return tuple(mats)
 
 
+@single_threaded_blas
 def fd_forms(basis: Basis, lam, grid=None, richardson=None) -> Forms:
     """The forms from the finite-difference solver of :mod:`gaitsearch.fd`.
 
