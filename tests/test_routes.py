@@ -153,13 +153,14 @@ ROUTES = {"spectral": spectral_route, "spectral-batch": spectral_batch,
           "fd-batch": fd_batch, "fd-forms": fd_forms, "fd-functions": fd_functions}
 
 
-@pytest.mark.parametrize("lam", LAMS)
-@pytest.mark.parametrize("name", list(CONTROLS))
-@pytest.mark.parametrize("route", list(ROUTES))
+# every (route, control, lambda) except the FD forms of the 360-coefficient square wave (cost)
+CASES = [(r, c, lam) for r in ROUTES for c in CONTROLS for lam in LAMS
+         if not (r == "fd-forms" and c == "square-wave-truncated")]
+
+
+@pytest.mark.parametrize("route,name,lam", CASES)
 def test_route_against_naive_reference(route, name, lam):
     ctrl = control(name)
-    if route == "fd-forms" and ctrl.basis.size > 100:
-        pytest.skip("FD forms of a 360-coefficient basis take seconds (see the docstring)")
     ref = reference(name, lam)
     got, tol = ROUTES[route](ctrl, lam)
     amp = ref[3]
