@@ -214,7 +214,8 @@ def test_leading_order_control_attains_c_at_large_lam():
 def test_fourier_optimum_spends_its_amplitude_as_predicted():
     """At lam = 1e4, L = 32 the certified optimum: f1 carries ~97% of the amplitude, u1 the
     rest (predicted outer u1 share 0.023, O(lam^(-1/4)) corrections), u1 at the seam near the
-    predicted Ubar = 0.486, and over half of f1's amplitude within 5 layer widths of the seam."""
+    predicted Ubar = 0.486, over half of f1's amplitude within 5 layer widths of the seam, and
+    the same split of P2 between s1, u1 and their cross term as the leading-order control."""
     p = el.leading_constant()
     g = gs.optimize(gs.Basis(L=32), 1e4)
     s = el.fourier_optimum_split(g)
@@ -222,3 +223,10 @@ def test_fourier_optimum_spends_its_amplitude_as_predicted():
     assert s["u_total"] == pytest.approx(p["outer_amplitude_u"], abs=0.015)
     assert s["u_seam"] == pytest.approx(p["Ubar"], rel=0.1)
     assert s["f_layer"] > 0.5
+    # the gain: s1 alone gives almost nothing; u1 alone and the cross term carry it, as in the
+    # leading-order control evaluated exactly at the same lam
+    S, U = el.asymptotic_control(1e4, 2**12)
+    r = el.evaluate_amplitudes(S, U, 1e4, gs.OMEGA_PAPER, split=True)
+    for part in ("P2_s_only", "P2_u_only", "P2_cross"):
+        assert s[part] == pytest.approx(r[part], abs=0.1 * g.P2)
+    assert abs(s["P2_s_only"]) < 0.02 * g.P2

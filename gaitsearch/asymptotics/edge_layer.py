@@ -272,8 +272,16 @@ def asymptotic_control(lam, L):
     return S, U
 
 
-def evaluate_amplitudes(S, U, lam, omega):
-    """Exact spectral P2, C2, amplitude of harmonic-1 amplitudes S, U (modes -L..L)."""
+def evaluate_amplitudes(S, U, lam, omega, split=False):
+    """Exact spectral P2, C2, amplitude of harmonic-1 amplitudes S, U (modes -L..L); with
+    ``split`` also ``P2_s_only``, ``P2_u_only`` and ``P2_cross`` as in
+    :func:`fourier_optimum_split`."""
+    if split:
+        out = evaluate_amplitudes(S, U, lam, omega)
+        out["P2_s_only"] = evaluate_amplitudes(S, 0 * U, lam, omega)["P2"]
+        out["P2_u_only"] = evaluate_amplitudes(0 * S, U, lam, omega)["P2"]
+        out["P2_cross"] = out["P2"] - out["P2_s_only"] - out["P2_u_only"]
+        return out
     L = (len(S) - 1) // 2
     Ny = spectral.fft_size(L)
     r = spectral.evaluate_spectra(spectral.to_fft_order(S[None, :], Ny),
@@ -288,7 +296,8 @@ def fourier_optimum_split(gait, widths=5.0, n_grid=None):
     ``layer`` means within ``widths / sqrt(lam)`` of the seam.  Returns a dict with the
     amplitude parts ``f_total``, ``u_total``, ``f_layer``, ``u_layer`` (time-averaged
     ``int f1^2`` etc., summing to the amplitude), ``u_seam`` (|U| at the seam: the mean of the
-    two edges' values) and ``P2_scaled = P2 / lam^(1/4)``.
+    two edges' values) and the gain split ``P2_s_only`` (P2 of the s1 part alone),
+    ``P2_u_only`` and ``P2_cross`` (the rest: P2 is quadratic).
     """
     ctrl, lam = gait.control, gait.lam
     L = ctrl.basis.L
@@ -306,6 +315,12 @@ def fourier_optimum_split(gait, widths=5.0, n_grid=None):
     # |U| at the seam: the Fourier series' value there (the mean of the two edges' values)
     ls = np.arange(-L, L + 1)
     seam = np.sum(ctrl.spectrum[1] * np.where(ls % 2 == 0, 1.0, -1.0), axis=-1)
+    # the gain split P2 = P2(s1 alone) + P2(u1 alone) + cross, from the exact forms
+    x = ctrl.coeffs
+    is_s = (ctrl.basis.labels["field"] == "s").values
+    P = gait.forms.P
+    xs, xu = np.where(is_s, x, 0.0), np.where(is_s, 0.0, x)
+    P2_s, P2_u = float(xs @ P @ xs), float(xu @ P @ xu)
     return dict(f_total=float(fd.sum()), u_total=float(ud.sum()), f_layer=float(fd[layer].sum()),
                 u_layer=float(ud[layer].sum()), u_seam=float(np.abs(seam).max()),
-                P2_scaled=gait.P2 / lam**0.25)
+                P2_s_only=P2_s, P2_u_only=P2_u, P2_cross=float(gait.P2) - P2_s - P2_u)

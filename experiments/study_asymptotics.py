@@ -1,0 +1,204 @@
+"""Asymptotic limits of the optimum (issue 10, items 4 and 6): small lam, omega -> 0, large lam.
+
+K = 1 (and K = 2 where said), C2 = 1/2, amplitude <= 1, no uniform chemical mode.
+
+* Small lam (:mod:`gaitsearch.asymptotics.small_lambda`): finite-difference slopes
+  ``(P2*(lam) - 1/(4 pi))/lam`` of certified Fourier optima for lam = 1e-4 .. 1e-2 and L = 1 .. 64,
+  against the derived ``a = -1/(8 pi^3)``.  Table ``data/asymptotics_small_lambda.csv``.
+* omega -> 0 (:mod:`gaitsearch.asymptotics.quasi_static`): the limit problem solved directly;
+  the approach ``P2*(omega) - P2*(0)`` of certified optima (``data/asymptotics_omega_approach.csv``);
+  for a lam grid the sup over omega of the certified optimum with its argmax (0 = the limit),
+  K = 1 and K = 2 (``data/asymptotics_omega_sup.csv``).
+* Large lam (:mod:`gaitsearch.asymptotics.edge_layer`): c of ``P2* ~ c lam^(1/4)`` and the
+  optimum's parts (``data/asymptotics_edge_constant.csv``); the unreduced discretised inner
+  problem under refinement (``data/asymptotics_edge_refinement.csv``); the leading-order control
+  evaluated exactly at lam = 1e4 .. 1e9 and certified Fourier optima at lam = 1e2 .. 1e5, L = 32 ..
+  128 with their amplitude split (``data/asymptotics_edge_approach.csv``).
+
+Figure ``data/asymptotics.png``.  Run: ``python experiments/study_asymptotics.py``
+(``GAITSEARCH_RESOLUTION=full`` for the committed tables).
+"""
+import math
+import time
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+
+import gaitsearch as gs  # noqa: E402
+from gaitsearch.asymptotics import edge_layer as el  # noqa: E402
+from gaitsearch.asymptotics import quasi_static as qs  # noqa: E402
+from gaitsearch.asymptotics import small_lambda as sl  # noqa: E402
+from gaitsearch.cli import resolution  # noqa: E402
+from gaitsearch.optimization.certified import Infeasible  # noqa: E402
+from gaitsearch.provenance import stamp  # noqa: E402
+
+OUT = Path(__file__).resolve().parents[1] / "data"
+P2_0 = 1 / (4 * math.pi)
+
+
+def small_lambda_table(Ls, lams):
+    rows = []
+    for L in Ls:
+        for lam in lams:
+            g = gs.optimize(gs.Basis(L=L), lam)
+            rows.append(dict(L=L, lam=lam, P2=g.P2, slope=(g.P2 - P2_0) / lam,
+                             a=sl.SLOPE, gap_certificate=g.gap))
+    t = pd.DataFrame(rows)
+    t["slope_minus_a"] = t.slope - t.a
+    return t
+
+
+def omega_approach_table(lams, ws, L):
+    rows = []
+    for lam in lams:
+        try:
+            P0 = qs.static_optimum(lam, L).P2
+        except Infeasible:
+            P0 = math.nan
+        for w in ws:
+            try:
+                P = gs.optimize(gs.Basis(L=L, omega=w * gs.OMEGA_PAPER), lam).P2
+            except Infeasible:
+                P = math.nan
+            rows.append(dict(lam=lam, L=L, omega_over_4pi2=w, P2=P, P2_limit=P0,
+                             P2_minus_limit=P - P0))
+    return pd.DataFrame(rows)
+
+
+def omega_sup_table(lams, L, Ks):
+    rows = []
+    for lam in lams:
+        row = dict(lam=lam, L=L,
+                   P2_paper_omega=gs.optimize(gs.Basis(L=L), lam).P2)
+        for K in Ks:
+            r = qs.sup_over_omega(lam, L=L, K=K)
+            row[f"P2_sup_K{K}"] = r["P2"]
+            row[f"argmax_omega_over_4pi2_K{K}"] = r["omega"] / gs.OMEGA_PAPER
+            row[f"P2_limit_K{K}"] = r["limit"]
+        rows.append(row)
+    t = pd.DataFrame(rows)
+    t["argmax"] = np.where(t.argmax_omega_over_4pi2_K1 == 0.0, "omega -> 0", "interior")
+    return t
+
+
+def edge_refinement_table(levels):
+    c = el.leading_constant()["c"]
+    rows = []
+    for n_layer, n_outer in levels:
+        t0 = time.perf_counter()
+        ch, sol = el.discretised_problem(n_layer, n_outer)
+        rows.append(dict(n_layer=n_layer, n_outer=n_outer, c_h=ch, gap_certificate=sol.gap,
+                         c_reduced=c, error=c - ch, seconds=time.perf_counter() - t0))
+    t = pd.DataFrame(rows)
+    t["richardson"] = np.r_[np.nan, 2 * t.c_h.values[1:] - t.c_h.values[:-1]]
+    t["error_ratio"] = np.r_[np.nan, t.error.values[:-1] / t.error.values[1:]]
+    return t
+
+
+def edge_approach_table(lams_ctrl, L_ctrl, lams_fourier, Ls):
+    c = el.leading_constant()["c"]
+    rows = []
+    for lam in lams_ctrl:
+        L = L_ctrl(lam)
+        S, U = el.asymptotic_control(lam, L)
+        r = el.evaluate_amplitudes(S, U, lam, gs.OMEGA_PAPER, split=True)
+        rows.append(dict(kind="leading-order control", lam=lam, L=L, **r))
+    for lam in lams_fourier:
+        for L in Ls:
+            g = gs.optimize(gs.Basis(L=L), lam)
+            rows.append(dict(kind="certified Fourier optimum", lam=lam, L=L, P2=g.P2,
+                             C2=g.C2_mech + g.C2_chem, amplitude=g.amplitude,
+                             **el.fourier_optimum_split(g)))
+    t = pd.DataFrame(rows)
+    for col in ("P2", "P2_s_only", "P2_u_only", "P2_cross"):
+        t[col + "_scaled"] = t[col] / t.lam**0.25
+    t["c"] = c
+    t["relative_difference"] = (c * t.lam**0.25 - t.P2) / (c * t.lam**0.25)
+    return t
+
+
+def figure(small, approach, sup, refine, edge, path):
+    fig, ax = plt.subplots(2, 2, figsize=(11, 8.5))
+    a = ax[0, 0]
+    for L, grp in small.groupby("L"):
+        a.semilogx(grp.lam, grp.slope * 1e3, "o-", ms=3, label=f"L = {L}")
+    a.axhline(sl.SLOPE * 1e3, color="k", ls="--", label="a = -1/(8 pi^3)")
+    a.set(xlabel="lambda", ylabel="(P2* - 1/(4 pi))/lambda  [1e-3]",
+          title="small lambda: slope of certified optima")
+    a.legend(fontsize=7)
+    a = ax[0, 1]
+    for lam, grp in approach.groupby("lam"):
+        d = np.abs(grp.P2_minus_limit)
+        a.loglog(grp.omega_over_4pi2, d, "o-", ms=3, label=f"lambda = {lam:g}")
+    w = np.array([1e-4, 1e-1])
+    a.loglog(w, 0.05 * w**2, "k:", label="omega^2")
+    a.set(xlabel="omega / 4 pi^2", ylabel="|P2*(omega) - P2*(0)|",
+          title="omega -> 0: approach to the static problem")
+    a.legend(fontsize=7)
+    a = ax[1, 0]
+    a.semilogx(sup.lam, sup.P2_sup_K1 / sup.P2_paper_omega, "o-", label="sup over omega / at 4 pi^2")
+    lim = sup.P2_limit_K1 / sup.P2_paper_omega
+    a.semilogx(sup.lam, lim, "s--", ms=4, label="omega -> 0 limit / at 4 pi^2")
+    a2 = a.twinx()
+    a2.semilogx(sup.lam, np.where(sup.argmax_omega_over_4pi2_K1 > 0,
+                                  sup.argmax_omega_over_4pi2_K1, np.nan), "r^", ms=4)
+    a2.set_ylabel("argmax omega / 4 pi^2 (none: omega -> 0)", color="r")
+    a.set(xlabel="lambda", ylabel="ratio", title=f"sup over omega (L = {sup.L.iloc[0]})")
+    a.legend(fontsize=7, loc="upper left")
+    a = ax[1, 1]
+    c = el.leading_constant()["c"]
+    ctrl = edge[edge.kind == "leading-order control"]
+    a.loglog(ctrl.lam, np.abs(ctrl.relative_difference), "ko-", ms=3,
+             label="leading-order control (exact eval.)")
+    four = edge[edge.kind == "certified Fourier optimum"]
+    for L, grp in four.groupby("L"):
+        a.loglog(grp.lam, np.abs(grp.relative_difference), "o-", ms=3, label=f"Fourier L = {L}")
+    lam = np.logspace(2, 9, 8)
+    a.loglog(lam, lam**-0.25, "k:", label="lambda^(-1/4)")
+    a.set(xlabel="lambda", ylabel="|1 - P2 / (c lambda^(1/4))|",
+          title=f"large lambda: P2* ~ c lambda^(1/4), c = {c:.5f}")
+    a.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def main():
+    full = resolution() == "full"
+    t0 = time.perf_counter()
+    small = small_lambda_table((1, 2, 4, 8, 16, 32, 64) if full else (1, 4, 16),
+                               (1e-4, 3e-4, 1e-3, 3e-3, 1e-2) if full else (1e-4, 1e-3, 1e-2))
+    approach = omega_approach_table((1.0, 10.0, 100.0, 1e3, 1e4),
+                                    np.logspace(-4, 0, 9 if full else 5), 16 if full else 8)
+    sup = omega_sup_table(np.logspace(-2, 5, 15 if full else 4), 16 if full else 8,
+                          (1, 2) if full else (1,))
+    refine = edge_refinement_table([(20, 40), (40, 80), (80, 160), (160, 320)] if full
+                                   else [(20, 40), (40, 80)])
+    edge = edge_approach_table(
+        np.logspace(4, 9, 11 if full else 3),
+        lambda lam: int(min(2**20, max(2**14, 2 ** math.ceil(math.log2(40 * math.sqrt(lam)))))),
+        (1e2, 1e3, 1e4, 1e5) if full else (1e3, 1e4), (32, 64, 128) if full else (16, 32))
+    p = el.leading_constant()
+    const = pd.DataFrame([dict(beta=el.BETA, **p,
+                               c_refined=refine.richardson.iloc[-1],
+                               c_refinement_error=abs(refine.richardson.iloc[-1] - p["c"]))])
+    params = dict(resolution=resolution())
+    for name, table in (("small_lambda", small), ("omega_approach", approach),
+                        ("omega_sup", sup), ("edge_refinement", refine),
+                        ("edge_approach", edge), ("edge_constant", const)):
+        stamp(table, OUT / f"asymptotics_{name}.csv", __file__, params)
+    figure(small, approach, sup, refine, edge, OUT / "asymptotics.png")
+    print(const.T.to_string())
+    print(sup.to_string())
+    print(refine.to_string())
+    print(edge.to_string())
+    print(f"{time.perf_counter() - t0:.0f} s")
+
+
+if __name__ == "__main__":
+    main()
