@@ -12,7 +12,7 @@ K = 1 (and K = 2 where said), C2 = 1/2, amplitude <= 1, no uniform chemical mode
 * Large lam (:mod:`gaitsearch.asymptotics.edge_layer`): c of ``P2* ~ c lam^(1/4)`` and the
   optimum's parts (``data/asymptotics_edge_constant.csv``); the unreduced discretised inner
   problem under refinement (``data/asymptotics_edge_refinement.csv``); the leading-order control
-  evaluated exactly at lam = 1e4 .. 1e9 and certified Fourier optima at lam = 1e2 .. 1e5, L = 32 ..
+  evaluated exactly at lam = 1e4 .. 10^8.5 (each resolved: L >= 40 sqrt(lam)) and certified Fourier optima at lam = 1e2 .. 1e5, L = 32 ..
   128 with their amplitude split (``data/asymptotics_edge_approach.csv``).
 
 Figure ``data/asymptotics.png``.  Run: ``python experiments/study_asymptotics.py``
@@ -180,7 +180,7 @@ def main():
     refine = edge_refinement_table([(20, 40), (40, 80), (80, 160), (160, 320)] if full
                                    else [(20, 40), (40, 80)])
     edge = edge_approach_table(
-        np.logspace(4, 9, 11 if full else 3),
+        np.logspace(4, 8.5, 10) if full else np.logspace(4, 7, 3),
         lambda lam: int(min(2**20, max(2**14, 2 ** math.ceil(math.log2(40 * math.sqrt(lam)))))),
         (1e2, 1e3, 1e4, 1e5) if full else (1e3, 1e4), (32, 64, 128) if full else (16, 32))
     p = el.leading_constant()
