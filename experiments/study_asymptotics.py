@@ -12,8 +12,9 @@ K = 1 (and K = 2 where said), C2 = 1/2, amplitude <= 1, no uniform chemical mode
 * Large lam (:mod:`gaitsearch.asymptotics.edge_layer`): c of ``P2* ~ c lam^(1/4)`` and the
   optimum's parts (``data/asymptotics_edge_constant.csv``); the unreduced discretised inner
   problem under refinement (``data/asymptotics_edge_refinement.csv``); the leading-order control
-  evaluated exactly at lam = 1e4 .. 10^8.5 (each resolved: L >= 40 sqrt(lam)) and certified Fourier optima at lam = 1e2 .. 1e5, L = 32 ..
-  128 with their amplitude split (``data/asymptotics_edge_approach.csv``).
+  evaluated exactly at lam = 1e4 .. 10^8.5 (each resolved: L >= 40 sqrt(lam)) and certified
+  Fourier optima at lam = 1e2 .. 1e5, L = 32 .. 128 with their amplitude and gain split
+  (``data/asymptotics_edge_approach.csv``).
 
 Figure ``data/asymptotics.png``.  Run: ``python experiments/study_asymptotics.py``
 (``GAITSEARCH_RESOLUTION=full`` for the committed tables).
