@@ -6,7 +6,8 @@ K = 1 (and K = 2 where said), C2 = 1/2, amplitude <= 1, no uniform chemical mode
   ``(P2*(lam) - 1/(4 pi))/lam`` of certified Fourier optima for lam = 1e-4 .. 1e-2 and L = 1 .. 64,
   against the derived ``a = -1/(8 pi^3)``.  Table ``data/asymptotics_small_lambda.csv``.
 * omega -> 0 (:mod:`gaitsearch.asymptotics.quasi_static`): the limit problem solved directly;
-  the approach ``P2*(omega) - P2*(0)`` of certified optima (``data/asymptotics_omega_approach.csv``);
+  the approach ``P2*(omega) - P2*(0)`` of certified optima
+  (``data/asymptotics_omega_approach.csv``);
   for a lam grid the sup over omega of the certified optimum with its argmax (0 = the limit),
   K = 1 and K = 2 (``data/asymptotics_omega_sup.csv``).
 * Large lam (:mod:`gaitsearch.asymptotics.edge_layer`): c of ``P2* ~ c lam^(1/4)`` and the
@@ -142,7 +143,8 @@ def figure(small, approach, sup, refine, edge, path):
           title="omega -> 0: approach to the static problem")
     a.legend(fontsize=7)
     a = ax[1, 0]
-    a.semilogx(sup.lam, sup.P2_sup_K1 / sup.P2_paper_omega, "o-", label="sup over omega / at 4 pi^2")
+    a.semilogx(sup.lam, sup.P2_sup_K1 / sup.P2_paper_omega, "o-",
+               label="sup over omega / at 4 pi^2")
     lim = sup.P2_limit_K1 / sup.P2_paper_omega
     a.semilogx(sup.lam, lim, "s--", ms=4, label="omega -> 0 limit / at 4 pi^2")
     a2 = a.twinx()

@@ -148,7 +148,8 @@ def test_outer_frontier_closed_form_against_direct_sums(eps):
     q2 = (2 * np.pi * n) ** 2
     S1 = 2 * np.sum(1 / (eps * q2 + 1))
     S1 += 2 / (eps * 4 * np.pi**2 * n[-1])                 # tail of sum 1/(eps q^2)
-    A2 = 2 * np.sum((eps**2 * q2 + 1) / (eps * q2 + 1) ** 2) + 2 * eps / (eps * 4 * np.pi**2 * n[-1])
+    A2 = 2 * np.sum((eps**2 * q2 + 1) / (eps * q2 + 1) ** 2)
+    A2 += 2 * eps / (eps * 4 * np.pi**2 * n[-1])
     C2 = 2 * np.sum(q2 / (eps * q2 + 1) ** 2) + 2 / (eps**2 * 4 * np.pi**2 * n[-1])
     a_out, c_out = el.outer_frontier(eps)
     assert a_out == pytest.approx(A2 / (2 * S1**2), rel=1e-9)
@@ -209,6 +210,36 @@ def test_leading_order_control_attains_c_at_large_lam():
     assert dev[1] < dev[0] / 3
     assert r["C2"] == pytest.approx(0.5, rel=0.02)
     assert r["amplitude"] == pytest.approx(1.0, rel=0.005)
+
+
+def test_leading_order_functionals_for_other_shapes():
+    """Steps 2-4 for shapes that are not optimal: the exact evaluation at lam = 1e6, 1e8 of a
+    control with tau ~ sign(X)(e^{-2|X|} - 1/2), sigma ~ sign(X)(1 - e^{-|X|/2})/2 and an outer field at
+    eps = 0.3 against the predicted P2 = lam^(1/4) Ubar (l_tau - l_sigma)/2, C2 = Q(tau) +
+    outer cost and amplitude = |sigma_X|^2/2 + outer amplitude, with the layer integrals by
+    quadrature in Fourier space (tau^ = i alpha (r^2 - k^2)/(k (r^2 + k^2))); the deviations
+    shrink like lam^(-1/4), the order of the neglected terms."""
+    sh = dict(eps=0.3, Ubar=0.4, alpha=1.0, beta=0.8, rate_tau=2.0, rate_sigma=0.5)
+    r, rs = sh["rate_tau"], sh["rate_sigma"]
+    quad = lambda f: si.quad(f, 0, np.inf, limit=200)[0] / np.pi  # noqa: E731  (even integrands)
+    l_tau = sh["alpha"] * quad(lambda k: (1 - k * k) * (r * r - k * k)
+                               / ((1 + k * k) ** 2 * (r * r + k * k)))
+    Q = 0.5 * sh["alpha"] ** 2 * quad(lambda k: (r * r - k * k) ** 2
+                                      / ((1 + k * k) * (r * r + k * k) ** 2))
+    l_sigma = -sh["beta"] * rs / (2 * (1 + rs))            # -int (e^{-|X|}/2) sigma_X dX
+    amp_sigma = sh["beta"] ** 2 * rs / 8
+    a_out, c_out = el.outer_frontier(sh["eps"])
+    pred = np.array([0.5 * sh["Ubar"] * (l_tau - l_sigma), Q + sh["Ubar"] ** 2 * c_out,
+                     amp_sigma + sh["Ubar"] ** 2 * a_out])
+    dev = []
+    for lam, L in ((1e6, 2**15), (1e8, 2**18)):
+        S, U = el.asymptotic_control(lam, L, shape=sh)
+        got = el.evaluate_amplitudes(S, U, lam, gs.OMEGA_PAPER)
+        dev.append(np.array([got["P2"] / lam**0.25, got["C2"], got["amplitude"]]) / pred - 1)
+    assert np.all(np.abs(dev[1]) < [0.01, 0.005, 1e-3])
+    # P2 and C2 deviate by O(lam^(-1/4)): a factor 10^(1/2) over two decades
+    assert dev[0][0] / dev[1][0] == pytest.approx(10**0.5, rel=0.15)
+    assert dev[0][1] / dev[1][1] == pytest.approx(10**0.5, rel=0.15)
 
 
 def test_fourier_optimum_spends_its_amplitude_as_predicted():

@@ -37,7 +37,8 @@ Derivation
        l = int H_in (upsilon + 2 zeta) dX = int H_in (2 G tau - tau) dX - int H_in sigma dX.
 
    Layer-layer and outer-outer products give O(1) (the outer ``(lam/4)|U|^2`` is even across
-   the seam to leading order and H is odd), Omega enters only at O(lam^(-1/2)) relative.
+   the seam to leading order and H is odd).  Omega does not enter the leading order (the
+   d_t terms are O(Omega/lam) in the layer and O(1) at most in the remainder).
    **So beta = 1/4, and the leading-order problem couples the layer to the outer region** through
    the single number Ubar: it is not a problem of the layer alone.  (The lead's heuristic, an
    outer field times a lam^(-1/4) layer, is confirmed; the layer's own quadratic P2 is O(1).)
@@ -83,7 +84,7 @@ from gaitsearch.optimization.certified import solve_qcqp
 from gaitsearch.weak import spectral
 
 __all__ = ["BETA", "outer_frontier", "leading_value", "leading_constant", "layer_fe",
-           "discretised_problem", "asymptotic_control", "evaluate_amplitudes",
+           "discretised_problem", "optimal_shape", "asymptotic_control", "evaluate_amplitudes",
            "fourier_optimum_split"]
 
 BETA = 0.25
@@ -94,7 +95,8 @@ BETA = 0.25
 # the reduced leading-order problem (step 5)
 # --------------------------------------------------------------------------------------------
 def _sums(eps):
-    """``S1 = sum_{n != 0} 1/(eps q^2 + 1)``, ``S2 = sum_{n != 0} 1/(eps q^2 + 1)^2``, q = 2 pi n."""
+    """``S1 = sum_{n != 0} 1/(eps q^2 + 1)``, ``S2 = sum_{n != 0} 1/(eps q^2 + 1)^2``,
+    q = 2 pi n."""
     a = 1.0 / math.sqrt(eps)
     F = 1.0 / (2.0 * a * math.tanh(a / 2.0))                          # sum_n 1/(q^2 + a^2)
     dF = -1.0 / (2.0 * a * a * math.tanh(a / 2.0)) - 1.0 / (4.0 * a * math.sinh(a / 2.0) ** 2)
@@ -243,29 +245,37 @@ def discretised_problem(n_layer=60, n_outer=200, X_max=30.0, delta=1e-7):
 # --------------------------------------------------------------------------------------------
 # the leading-order optimum as a control at finite lam, and the Fourier optima's own split
 # --------------------------------------------------------------------------------------------
-def asymptotic_control(lam, L):
-    """Fourier amplitudes ``(S, U)`` (modes -L..L, harmonic 1) of the leading-order optimum.
+def optimal_shape():
+    """The parameters of the leading-order optimum for :func:`asymptotic_control`."""
+    p = leading_constant()
+    return dict(eps=p["eps"], Ubar=p["Ubar"], alpha=math.sqrt(8 * p["layer_cost"]),
+                beta=math.sqrt(8 * p["layer_amplitude"]), rate_tau=1.0, rate_sigma=1.0)
+
+
+def asymptotic_control(lam, L, shape=None):
+    """Fourier amplitudes ``(S, U)`` (modes -L..L, harmonic 1) of a leading-order control.
 
     Outer: ``U_out`` with ``U_n = Ubar / ((eps q^2 + 1) S1)``, ``S_out = -eps U_out``; layer:
-    ``lam^(-1/4) sigma`` in s1 and ``lam^(-1/4) (tau - sigma)`` in u1 with the optimal shapes of
-    step 5 (the far-field mismatch carried by the ramp y).  All coefficients in closed form
+    ``lam^(-1/4) sigma`` in s1 and ``lam^(-1/4) (tau - sigma)`` in u1 with
+    ``tau = alpha sign(X) (e^{-r_tau |X|} - 1/2)`` and
+    ``sigma = beta sign(X) (1 - e^{-r_sigma |X|}) / 2``, their far-field mismatch carried by the
+    ramp y.  ``shape`` (dict of eps, Ubar, alpha, beta, rate_tau, rate_sigma) defaults to the
+    optimum of step 5 (:func:`optimal_shape`, rates 1).  All coefficients in closed form
     (exponentially small terms e^{-sqrt(lam)/2} dropped), so the truncation to |l| <= L is exact.
     """
-    p = leading_constant()
-    eps, Ub = p["eps"], p["Ubar"]
+    sh = shape or optimal_shape()
+    eps, Ub = sh["eps"], sh["Ubar"]
     S1, _ = _sums(eps)
     l = np.arange(-L, L + 1)
     k = 2 * math.pi * l
     sgn = np.where(l % 2 == 0, 1.0, -1.0)                     # e^{-i pi l}: seam at y = 1/2
+    kappa = math.sqrt(lam)
     with np.errstate(divide="ignore", invalid="ignore"):
         ramp = np.where(l == 0, 0.0, 1j * sgn / k)            # coefficients of y (sawtooth)
-        kappa = math.sqrt(lam)
-        odd_exp = -2j * sgn * k / (kappa**2 + k**2)           # of sign(X) e^{-|X|}
+    odd_exp = lambda r: -2j * sgn * k / ((r * kappa) ** 2 + k**2)  # noqa: E731  sign(X) e^{-r|X|}
     U_out = np.where(l == 0, 0.0, Ub / ((eps * k**2 + 1) * S1)) * sgn
-    alpha = math.sqrt(8 * p["layer_cost"])                     # tau = alpha tau*, Q = alpha^2/8
-    beta = math.sqrt(8 * p["layer_amplitude"])                 # sigma_X = (beta/2) e^{-|X|}
-    tau = alpha * (odd_exp + ramp)                            # sign(X)(e^{-|X|} - 1/2), periodised
-    sigma = beta * (-0.5 * odd_exp - ramp)                    # sign(X)(1 - e^{-|X|})/2, periodised
+    tau = sh["alpha"] * (odd_exp(sh["rate_tau"]) + ramp)
+    sigma = sh["beta"] * (-0.5 * odd_exp(sh["rate_sigma"]) - ramp)
     s = lam ** -0.25
     S = -eps * U_out + s * sigma
     U = U_out + s * (tau - sigma)

@@ -65,7 +65,8 @@ __all__ = ["SLOPE", "travelling_wave_P2", "derivative_form", "slope_on_optimal_s
            "expansion_checks", "slope_from_optima"]
 
 SLOPE = -1.0 / (8.0 * math.pi**3)
-"""a in ``P2*(lam) = 1/(4 pi) + a lam + O(lam^2)`` (K = 1, omega = 4 pi^2, C2 = 1/2, amplitude 1)."""
+"""a in ``P2*(lam) = 1/(4 pi) + a lam + O(lam^2)`` (K = 1, omega = 4 pi^2, C2 = 1/2,
+amplitude 1)."""
 
 
 def travelling_wave_P2(lam, omega=OMEGA_PAPER):
