@@ -9,7 +9,7 @@ K = 1 (and K = 2 where said), C2 = 1/2, amplitude <= 1, no uniform chemical mode
   the approach ``P2*(omega) - P2*(0)`` of certified optima
   (``data/asymptotics_omega_approach.csv``);
   for a lam grid the sup over omega of the certified optimum with its argmax (0 = the limit),
-  K = 1 and K = 2 (``data/asymptotics_omega_sup.csv``).
+  K = 1 and K = 2, L = 16, and at three lams L = 64 (``data/asymptotics_omega_sup.csv``).
 * Large lam (:mod:`gaitsearch.asymptotics.edge_layer`): c of ``P2* ~ c lam^(1/4)`` and the
   optimum's parts (``data/asymptotics_edge_constant.csv``); the unreduced discretised inner
   problem under refinement (``data/asymptotics_edge_refinement.csv``); the leading-order control
@@ -125,6 +125,7 @@ def edge_approach_table(lams_ctrl, L_ctrl, lams_fourier, Ls):
 
 
 def figure(small, approach, sup, refine, edge, path):
+    sup = sup[sup.L == sup.L.iloc[0]]
     fig, ax = plt.subplots(2, 2, figsize=(11, 8.5))
     a = ax[0, 0]
     for L, grp in small.groupby("L"):
@@ -180,6 +181,8 @@ def main():
                                     np.logspace(-4, 0, 9 if full else 5), 16 if full else 8)
     sup = omega_sup_table(np.logspace(-2, 5, 15 if full else 4), 16 if full else 8,
                           (1, 2) if full else (1,))
+    if full:   # the same sup with the layer better resolved, where omega -> 0 wins at L = 16
+        sup = pd.concat([sup, omega_sup_table((10**1.5, 1e3, 1e4), 64, (1,))], ignore_index=True)
     refine = edge_refinement_table([(20, 40), (40, 80), (80, 160), (160, 320)] if full
                                    else [(20, 40), (40, 80)])
     edge = edge_approach_table(
