@@ -1,4 +1,4 @@
-"""Fast turnover: the edge layer coupled to an outer field, ``P2* ~ c lam^(1/4)``, c = 0.2019.
+"""Fast turnover: the edge layer coupled to an outer field, ``P2* ~ c lam^(1/4)``, c = 0.20741.
 
 Setting: K = 1, C2 = 1/2, amplitude <= 1, no uniform chemical mode (eq. expansions1), the
 circle picture of :mod:`gaitsearch.weak.spectral` (the seam y = +-1/2 is the crawler's two
@@ -59,12 +59,13 @@ Derivation
      minimise amplitude + nu cost, eps = nu/(1 + nu)), with ``S1 = sum_{n != 0} 1/(eps q^2 +
      1)``, ``S2 = sum_{n != 0} 1/(eps q^2 + 1)^2`` in closed form from
      ``sum_n 1/(q_n^2 + a^2) = coth(a/2)/(2a)``: amplitude
-     ``a_out = (eps S1 + (1 - eps) S2) / (2 S1^2)``, cost
+     ``a_out = sum (eps^2 q^2 + 1) U_n^2 / 2 = (eps S1 + (1 - eps) S2) / (2 S1^2)`` (f1 = eps U'
+     outside), cost
      ``c_out = (1 - eps)^2 (S1 - S2) / (2 eps S1^2)`` (times Ubar^2).
    * Hence ``c = max_{eps, Ubar} (Ubar/4) (sqrt(1 - 2 Ubar^2 c_out) + sqrt(2 - 2 Ubar^2 a_out))``,
-     a smooth two-parameter maximisation (:func:`leading_constant`): c = 0.20189 at
-     eps = 0.55 (the outer u1 spread over the body on the scale sqrt(eps) ~ 0.7, partly
-     compensated by s1 = -eps u1).
+     a smooth two-parameter maximisation (:func:`leading_constant`): c = 0.207413 at
+     eps = 0.583, Ubar = 0.486 (the outer u1 spread over the body on the scale
+     sqrt(eps) ~ 0.76, partly compensated by s1 = -eps u1).
 
 Checks: :func:`discretised_problem` solves the leading-order problem of step 5 *without* the
 Cauchy-Schwarz and frontier reductions, as a QCQP (finite elements on the stretched line with a
