@@ -29,9 +29,11 @@ Derivation
    it must be continuous at the seam up to the layer's O(lam^(-1/4)) jump (else the cost is
    O(sqrt(lam))), and ``int U = 0``.
 4. **Where P2 comes from.**  Substituting ``U = Ubar + lam^(-1/4) upsilon`` (Ubar = the outer u1
-   at the seam), ``Z = lam^(-1/4) (G tau - tau)``, the term ``(lam/2) pair(Z + U, U + 3Z)`` has
-   the cross part ``lam^(3/4) pair(Ubar, upsilon + 2 Z lam^(1/4))``, and integrated against
-   H over the width lam^(-1/2) it gives
+   at the seam), ``Z = lam^(-1/4) zeta``, ``zeta = G tau - tau``, the term
+   ``(lam/2) pair(Z + U, U + 3Z)`` has the part linear in the layer fields
+   ``(lam^(3/4)/2) (pair(Ubar, upsilon + 3 zeta) + pair(zeta + upsilon, Ubar))
+   = lam^(3/4) pair(Ubar, upsilon + 2 zeta)``, and integrated against H over the width
+   lam^(-1/2) (``dy = lam^(-1/2) dX``) it gives
 
        P2 = lam^(1/4) pair(Ubar, l(sigma, tau)) + O(1),
        l = int H_in (upsilon + 2 zeta) dX = int H_in (2 G tau - tau) dX - int H_in sigma dX.
