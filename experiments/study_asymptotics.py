@@ -17,7 +17,8 @@ K = 1 (and K = 2 where said), C2 = 1/2, amplitude <= 1, no uniform chemical mode
   Fourier optima at lam = 1e2 .. 1e5, L = 32 .. 128 with their amplitude and gain split
   (``data/asymptotics_edge_approach.csv``).
 
-Figure ``data/asymptotics.png``.  Run: ``python experiments/study_asymptotics.py``
+Figure ``data/asymptotics.png`` (with the rms f1 and u1 of the certified Fourier optimum near
+the seam, in the stretched coordinate, against the leading-order optimum at lam = 1e4, 1e5).  Run: ``python experiments/study_asymptotics.py``
 (``GAITSEARCH_RESOLUTION=full`` for the committed tables).
 """
 import math
@@ -124,9 +125,38 @@ def edge_approach_table(lams_ctrl, L_ctrl, lams_fourier, Ls):
     return t
 
 
-def figure(small, approach, sup, refine, edge, path):
+def _profiles(S, U, lam, n=4096, widths=12.0):
+    """rms f1 and u1 (time average) on X = sqrt(lam)(y - 1/2) in [-widths, widths] from the
+    harmonic-1 amplitudes S, U (modes -L..L)."""
+    L = (len(S) - 1) // 2
+    X = np.linspace(-widths, widths, n)
+    y = 0.5 + X / math.sqrt(lam)
+    l = np.arange(-L, L + 1)
+    E = np.exp(2j * math.pi * np.outer(y, l))
+    f = E @ (-2j * math.pi * l * S)
+    u = E @ U
+    return X, np.abs(f) / math.sqrt(2), np.abs(u) / math.sqrt(2)
+
+
+def profile_panel(a, lam, L):
+    """Fourier optimum against the leading-order optimum near the seam, stretched."""
+    g = gs.optimize(gs.Basis(L=L), lam)
+    spec = g.control.spectrum
+    for (S, U), style, name in (((spec[0, 0], spec[1, 0]), "-", f"Fourier optimum L = {L}"),
+                                (el.asymptotic_control(lam, 4096), "--", "leading order")):
+        X, f, u = _profiles(S, U, lam)
+        a.plot(X, f * lam**-0.25, "C0" + style, label=f"f1 lam^(-1/4), {name}")
+        a.plot(X, u, "C3" + style, label=f"u1, {name}")
+    a.set(xlabel="X = sqrt(lambda) (y - 1/2) mod sqrt(lambda)   (X > 0: edge y = -1/2)",
+          ylabel="rms amplitude", title=f"the optimum near the seam, lambda = {lam:g}")
+    a.legend(fontsize=7)
+
+
+def figure(small, approach, sup, refine, edge, path, L_profile):
     sup = sup[sup.L == sup.L.iloc[0]]
-    fig, ax = plt.subplots(2, 2, figsize=(11, 8.5))
+    fig, ax = plt.subplots(2, 3, figsize=(16, 8.5))
+    profile_panel(ax[0, 2], 1e4, L_profile)
+    profile_panel(ax[1, 2], 1e5, L_profile)
     a = ax[0, 0]
     for L, grp in small.groupby("L"):
         a.semilogx(grp.lam, grp.slope * 1e3, "o-", ms=3, label=f"L = {L}")
@@ -198,7 +228,7 @@ def main():
                         ("omega_sup", sup), ("edge_refinement", refine),
                         ("edge_approach", edge), ("edge_constant", const)):
         stamp(table, OUT / f"asymptotics_{name}.csv", __file__, params)
-    figure(small, approach, sup, refine, edge, OUT / "asymptotics.png")
+    figure(small, approach, sup, refine, edge, OUT / "asymptotics.png", 128 if full else 32)
     print(const.T.to_string())
     print(sup.to_string())
     print(refine.to_string())
