@@ -24,9 +24,10 @@ A does not depend on lam.  In A-whitened coordinates (``|y|^2`` = amplitude):
    * ``C1`` vanishes on E (the mechanical cost of an l = 1 mode changes like
      ``Re(q^2/D^2)`` with ``D = Omega(1 + i)``, which is 0), so the cost leaves 1/2 only at
      O(lam^2) along E and ``|eta| = O(lam)``;
-   * ``P0`` maps E into E (no coupling ``e'P0 eta``; at lam = 0 the seam functional of a
-     travelling wave sees only the modes of E), so the O(lam^(1/2)) or O(lam) gain
-     ``2 alpha e'P0 eta`` that a coupled eta would bring is absent.
+   * ``P0`` maps E into E (no coupling ``e'P0 eta``; measured: the A-orthogonal part of
+     ``A^-1 P0 E`` is below 1e-17 for every L tested, 1 to 8), so the gain ``2 alpha e'P0 eta``
+     that a coupled eta would bring (of order lam^(1/2) if C1|E were non-zero, lam otherwise)
+     is absent.
 
    Hence ``P2*(lam) = max_{e in O} (e'P0 e + lam e'P1 e) + O(lam^2)``: the slope is the largest
    eigenvalue of the derivative form ``P1 = dP/dlam`` restricted to the lam = 0 optimal set O (the
