@@ -147,7 +147,7 @@ def profile_panel(a, lam, L):
         X, f, u = _profiles(S, U, lam)
         a.plot(X, f * lam**-0.25, "C0" + style, label=f"f1 lam^(-1/4), {name}")
         a.plot(X, u, "C3" + style, label=f"u1, {name}")
-    a.set(xlabel="X = sqrt(lambda) (y - 1/2) mod sqrt(lambda)   (X > 0: edge y = -1/2)",
+    a.set(xlabel="X = sqrt(lambda) (y - 1/2), wrapped at the seam",
           ylabel="rms amplitude", title=f"the optimum near the seam, lambda = {lam:g}")
     a.legend(fontsize=7)
 
