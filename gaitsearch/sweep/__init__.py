@@ -2,8 +2,10 @@
 
 A *spec* (a TOML file or the equivalent dict) names a grid of tasks; :func:`sweep` runs the
 tasks not yet done in an output folder and writes each result the moment it finishes.  Killed
-at any moment (SIGINT, SIGTERM, ``kill -9``) and rerun with the same spec and folder, it runs
-only the missing tasks, and the final table is byte-for-byte the table of an uninterrupted run.
+at any moment (SIGINT, SIGTERM, SIGHUP, ``kill -9``) and rerun with the same spec and folder, it
+runs only the missing tasks, and the final table is byte-for-byte the table of an uninterrupted
+run.  A signal stops it within seconds, after its bookkeeping (see :mod:`.driver`); a signal
+ignored at start (``nohup``) stays ignored.
 
 Spec format
 -----------
