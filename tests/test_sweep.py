@@ -91,10 +91,10 @@ def _spec_file(tmp_path):
     return path
 
 
-def _start_slow(tmp_path, out, delay, *extra, ignored=()):
+def _start_slow(tmp_path, out, delay, *extra, ignored=(), new_group=False):
     """The CLI sweep of SPEC in a child with tasks slowed down by ``delay`` seconds, default
     dispositions of SIGINT, SIGTERM and SIGHUP (``ignored``: signal names left ignored), stdin
-    closed."""
+    closed; ``new_group``: in a process group of its own (with its workers)."""
     script = tmp_path / "slow_cli.py"
     script.write_text(SLOW_CLI)
     env = {**os.environ, "GAITSEARCH_TEST_DELAY": str(delay),
@@ -102,7 +102,7 @@ def _start_slow(tmp_path, out, delay, *extra, ignored=()):
     return subprocess.Popen([sys.executable, str(script), "sweep", str(_spec_file(tmp_path)),
                              "--out", str(out), "--quiet", *extra], env=env,
                             stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
+                            stderr=subprocess.PIPE, text=True, start_new_session=new_group)
 
 
 def _wait_for_files(proc, out, n, timeout=60):

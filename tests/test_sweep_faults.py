@@ -92,6 +92,19 @@ def test_signal_at_a_random_moment_of_a_2_worker_sweep(reference, tmp_path, tria
     assert res.completed == N_TASKS - k
 
 
+def test_sigterm_to_the_whole_process_group_records_no_failures(reference, tmp_path):
+    """A service manager or ``kill -- -PGID`` ends the driver and its workers at once: the
+    workers' deaths are not task failures, and the resume gives the reference table."""
+    _, text = reference
+    out = tmp_path / "out"
+    proc = _start_slow(tmp_path, out, 0.05, "--workers", "2", new_group=True)
+    _wait_for_files(proc, out, 4)
+    os.killpg(proc.pid, signal.SIGTERM)
+    assert proc.wait(timeout=EXIT_WITHIN_S) == 128 + signal.SIGTERM
+    assert not (out / "failures.jsonl").exists() and not list(out.glob("tasks/*.failed.json"))
+    _resume_and_compare(out, tmp_path, text)
+
+
 def test_ignored_sighup_and_sigint_stay_ignored(reference, tmp_path):
     """Under nohup (SIGHUP ignored) or in a background job (SIGINT ignored) those signals do
     not stop the sweep; SIGTERM still does."""

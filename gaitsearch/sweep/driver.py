@@ -344,6 +344,8 @@ def _run_parallel(engine, pending, payloads, on_outcome, signals):
                 try:
                     outcome = fut.result()
                 except Exception as exc:  # noqa: BLE001 - worker lost, pool broken, ...
+                    if isinstance(exc, cf.BrokenExecutor) and signals.received is not None:
+                        continue   # workers ended by the same (process group's) signal
                     outcome = {"status": "failed", "error": f"{type(exc).__name__}: {exc}",
                                "traceback": "".join(traceback.format_exception(exc)),
                                "elapsed_s": None, "pid": None}
