@@ -13,7 +13,8 @@ As eps -> 0 this is the weak problem (P2 at C2 = cost, amplitude bound), whose c
 Method: SLSQP (scipy) with the exact gradients of the discrete <V> and C
 (:mod:`gaitsearch.full_model.sensitivity`, tangent-linear through the periodic state) and of
 the amplitude (``2 A c``).  A trial point where the density leaves its range or the solver
-fails (:class:`gaitsearch.full_model.FullModelError`) is rejected: it is given a merit far worse
+fails (:class:`gaitsearch.full_model.FullModelError`), or needs substeps (a different discrete
+map than the fixed steps the gradients follow), is rejected: it is given a merit far worse
 than any admissible point, so SLSQP's line search retries a shorter step; such trials are
 counted, never returned, and no NaN reaches the result.
 """
@@ -28,7 +29,8 @@ from scipy.optimize import minimize
 from gaitsearch.checks import integer, nonnegative_lam, positive_number
 from gaitsearch.controls.basis import Basis
 from gaitsearch.controls.control import Control
-from gaitsearch.full_model.errors import FullModelError
+from gaitsearch.full_model.errors import FullModelError, SolverError
+from gaitsearch.full_model.resolution import default_grid
 from gaitsearch.full_model.semidiscrete import check_eps
 from gaitsearch.full_model.sensitivity import gradient
 from gaitsearch.full_model.solver import FullModelSolution, periodic_state
@@ -119,6 +121,8 @@ class _Problem:
                     sol, self.grad = s.solution, (s.grad_V, s.grad_cost)
                 else:
                     sol = periodic_state(ctrl, self.lam, self.eps, **self.options)
+                    if sol.max_substeps > 1:
+                        raise SolverError("substeps: not the fixed-step discrete map")
                 self.value = (sol.mean_V, sol.cost)
                 self.evaluations += 1
             except FullModelError:
@@ -187,6 +191,7 @@ def optimize(basis: Basis, lam, eps, cost=0.5, amplitude=1.0, *, start=None, max
     weak = weak_optimize(basis, lam).control
     c0w = np.asarray(weak.coeffs, dtype=float)
     c0 = np.array((start if start is not None else weak).coeffs, dtype=float)
+    options = _fixed_steps(Control(basis, c0), lam, eps, options)
     prob = _Problem(basis, lam, eps, options)
     weak_sol = periodic_state(weak, lam, eps, **options)
     constraints = [
@@ -227,3 +232,17 @@ def _at_cost(ctrl, lam, eps, cost, sol, options):
         sigma = float(new)
         sol = periodic_state(ctrl.scaled(sigma), lam, eps, **options)
     return sigma, sol
+
+
+def _fixed_steps(ctrl, lam, eps, options):
+    """The options with a grid on which the start needs no substeps (the default grid, its
+    steps multiplied by the substeps the start needed), fixed for the whole optimisation."""
+    options = dict(options)
+    Nt, cells = options.get("grid") or default_grid(ctrl, lam)
+    for _ in range(4):
+        sol = periodic_state(ctrl, lam, eps, **{**options, "grid": (Nt, cells)})
+        if sol.max_substeps == 1:
+            break
+        Nt *= sol.max_substeps
+    options["grid"] = (Nt, cells)
+    return options

@@ -8,18 +8,19 @@ package the result (:class:`FullModelSolution`).
 
 Stopping rule
 -------------
-The state is periodic when the defect ``delta = max |Phi(r) - r|`` is at most ``tol * eps**2``
-(``tol = 1e-9`` by default: a defect delta changes ``<V>`` by about delta, and ``<V> ~ eps**2
-P2``).  One period of steps cannot reach below its own round-off, which grows with the number
-of steps, the conditioning of the Newton matrices and the size of r; at small eps, ``tol *
-eps**2`` can lie below it (e.g. 1e-13 at eps = 0.01).  The period map is then iterated until
-the defect stagnates: the state is accepted as periodic at round-off when the defect has not
-fallen by a factor 2 over ``STAGNATION_PERIODS`` periods and is below the round-off bound
-``ROUNDOFF_FACTOR * u * Nt * max(r)`` (u the unit round-off); :attr:`FullModelSolution.residual`
-records the defect reached and ``converged`` says which criterion ended the iteration.  A
-defect that stagnates above that bound means the period map is not converging (a bifurcated,
-non-contracting orbit, or an accelerator confused by round-off): PeriodicStateError, saying
-the defect reached and what to change.
+The state is periodic when the defect ``delta = max |Phi(v) - v|`` is at most ``tol * eps**2``
+(``tol = 1e-9`` by default; ``<V> ~ eps**2 P2``, and a defect delta changes ``<V>`` by about
+``delta / (mu T dc_seam)``, mu ~ 4 pi^2 + lam the slowest decay rate: at most a few 1e-6
+relative at the defaults, estimated).  The state is the deviation v = r - 1, so the defect's round-off floor scales with
+eps (measured: 7e-19 at eps = 1e-4, where ``tol eps^2 = 1e-17``); with r itself it was a fixed
+~3e-14, above ``tol eps^2`` for eps < 0.01.  Where a tolerance lies below what one period can
+reach anyway, the period map is iterated until the defect stagnates: the state is accepted as
+periodic at round-off when the defect has not fallen by a factor 2 over
+``STAGNATION_PERIODS`` periods and is below the round-off bound ``ROUNDOFF_FACTOR * u * Nt *
+max |v|`` (u the unit round-off); :attr:`FullModelSolution.residual` records the defect reached
+and ``converged`` says which criterion ended the iteration.  A defect that stagnates above that
+bound means the period map is not converging: PeriodicStateError, saying the defect reached and
+what to change (never an option that is already on).
 """
 from __future__ import annotations
 
