@@ -38,6 +38,7 @@ from gaitsearch.full_model.grid import CellGrid
 from gaitsearch.full_model.resolution import default_grid
 from gaitsearch.full_model.semidiscrete import (SemiDiscretisation, check_cells, check_control,
                                                 check_eps)
+from gaitsearch.jit import note_first_compile
 
 STAGNATION_PERIODS = 4
 ROUNDOFF_FACTOR = 64.0
@@ -334,6 +335,7 @@ def periodic_state(ctrl: Control, lam, eps, *, grid=None, tol=1e-9, max_periods=
     >>> sol.rho.shape, round(sol.mass, 12), sol.rho_min > 0.9
     ((32, 128), 1.0, True)
     """
+    note_first_compile("full-model", kernels.integrate_period)
     ctrl = check_control(ctrl)
     lam, eps = nonnegative_lam(lam), check_eps(eps)
     Nt, cells = check_grid(default_grid(ctrl, lam) if grid is None else grid, ctrl)
