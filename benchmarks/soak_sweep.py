@@ -1,7 +1,8 @@
 """Randomised soak of the sweep's fault handling (minutes): faults at random moments, each
 followed by resumes until the sweep completes, then its table compared with an uninterrupted run.
 
-Faults drawn per trial: SIGINT or SIGTERM at a random moment (serial or 2 workers), kill -9 of
+Faults drawn per trial: SIGINT or SIGTERM at a random moment (serial or 2 workers; SIGTERM to
+the driver alone or to its whole process group), kill -9 of
 the driver or of a worker, SIGHUP under nohup (must be ignored), a damaged task file (edited,
 truncated, garbage, wrong JSON shape), a deleted or edited gait file, a deleted manifest, and a
 disk that fills up mid-run (``os.replace`` refusing with ENOSPC).  Counted per trial:
@@ -11,7 +12,8 @@ disk that fills up mid-run (``os.replace`` refusing with ENOSPC).  Counted per t
 - *table differs*: the final ``results.csv`` is not byte-identical to the uninterrupted one;
 - *data lost*: a task whose intact result existed before the fault and was not deliberately
   damaged, yet was computed again (its task file's run number changed);
-- *check*: ``gaitsearch sweep --check`` does not say "nothing to rerun" at the end.
+- *check*: ``gaitsearch sweep --check`` does not say "nothing to rerun" at the end;
+- *spurious failures*: workers ended by a SIGTERM to the process group recorded as failed tasks.
 
 Usage::
 
@@ -75,7 +77,8 @@ if __name__ == "__main__":
     from gaitsearch.cli import main
     sys.exit(main(sys.argv[1:]))
 """
-FAULTS = ("SIGINT", "SIGTERM", "kill -9 driver", "kill -9 worker", "SIGHUP under nohup",
+FAULTS = ("SIGINT", "SIGTERM", "SIGTERM to group", "kill -9 driver", "kill -9 worker",
+          "SIGHUP under nohup",
           "damaged task file", "gait file", "manifest deleted", "disk full")
 HANDLED = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 EXIT_WITHIN_S = 10
@@ -102,11 +105,12 @@ class Soak:
         self.cli(["sweep", str(self.spec), "--out", str(ref), "--quiet"], delay=0).wait()
         self.reference = (ref / "results.csv").read_text()
 
-    def cli(self, args, delay=0.03, ignored=(), env=None):
+    def cli(self, args, delay=0.03, ignored=(), env=None, new_group=False):
         env = {**os.environ, "GAITSEARCH_SOAK_DELAY": str(delay), **(env or {})}
         return subprocess.Popen([sys.executable, str(self.wrapper), *args], env=env,
                                 stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-                                stderr=subprocess.PIPE, text=True, preexec_fn=preexec(ignored))
+                                stderr=subprocess.PIPE, text=True, preexec_fn=preexec(ignored),
+                                start_new_session=new_group)
 
     @staticmethod
     def task_runs(out):
@@ -138,8 +142,8 @@ class Soak:
         bad = collections.Counter()
         damaged = set()
         k = rng.randrange(0, N_TASKS + 1)
-        if fault in ("SIGINT", "SIGTERM", "kill -9 driver", "kill -9 worker"):
-            proc = self.cli(base + workers)
+        if fault in ("SIGINT", "SIGTERM", "SIGTERM to group", "kill -9 driver", "kill -9 worker"):
+            proc = self.cli(base + workers, new_group=fault == "SIGTERM to group")
             self.wait_files(proc, out, k)
             time.sleep(rng.random() * 0.03)
             before = self.task_runs(out) if out.exists() else {}
@@ -152,8 +156,11 @@ class Soak:
                     bad[f"bad exit {rc}"] += 1
             else:
                 sig = {"SIGINT": signal.SIGINT, "SIGTERM": signal.SIGTERM,
-                       "kill -9 driver": signal.SIGKILL}[fault]
-                proc.send_signal(sig)
+                       "SIGTERM to group": signal.SIGTERM, "kill -9 driver": signal.SIGKILL}[fault]
+                if fault == "SIGTERM to group":
+                    os.killpg(proc.pid, sig)         # the driver and its workers at once
+                else:
+                    proc.send_signal(sig)
                 try:
                     rc = proc.wait(timeout=EXIT_WITHIN_S)
                     if rc not in (0, 128 + sig, -signal.SIGKILL):
@@ -162,6 +169,8 @@ class Soak:
                     bad["hang"] += 1
                     proc.kill()
                     proc.wait()
+                if fault == "SIGTERM to group":   # the workers' deaths are no task failures
+                    bad["spurious failures"] += (out / "failures.jsonl").exists()
                 time.sleep(1.5)   # orphaned workers notice their driver's death
         elif fault == "SIGHUP under nohup":
             proc = self.cli(base + workers, ignored=(signal.SIGHUP,))
@@ -246,11 +255,12 @@ def main(argv=None):
                            for k, v in bad.items()})
             problems = ", ".join(f"{k} {v}" for k, v in bad.items() if v) or "ok"
             print(f"trial {t:3d}  {fault:20s} resumes {resumes}  {problems}", flush=True)
-    counts = ["hang", "bad exit", "table differs", "data lost", "check"]
+    counts = ["hang", "bad exit", "table differs", "data lost", "check", "spurious failures"]
     print(f"\n{args.trials} trials in {time.perf_counter() - start:.0f} s; faults: "
           + ", ".join(f"{f} {n}" for f, n in by_fault.items()))
     print("hangs {hang}, bad exits {bad exit}, tables differing {table differs}, "
-          "tasks of data lost {data lost}, failed checks {check}".format(
+          "tasks of data lost {data lost}, failed checks {check}, spurious failures "
+          "{spurious failures}".format(
               **{k: totals[k] for k in counts}))
     return 1 if any(totals[k] for k in counts) else 0
 
