@@ -14,9 +14,11 @@ from gaitsearch.controls import waves
 from gaitsearch.controls.basis import OMEGA_PAPER, Basis
 from gaitsearch.controls.control import Control
 from gaitsearch.optimization.certified import optimize
+from gaitsearch.optimization.continuum import continuum_optimum
 from gaitsearch.search.driver import random_search
 from gaitsearch.weak.evaluation import Evaluation, evaluate
+from gaitsearch.weak.segment_control import SegmentControl
 
 __version__ = "0.1.0"
-__all__ = ["Basis", "Control", "Evaluation", "evaluate", "optimize", "random_search", "limits",
+__all__ = ["Basis", "Control", "Evaluation", "evaluate", "optimize", "random_search", "continuum_optimum", "SegmentControl", "limits",
            "units", "waves", "weak", "full_model", "search", "OMEGA_PAPER"]

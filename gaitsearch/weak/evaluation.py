@@ -10,6 +10,7 @@ import numpy as np
 from gaitsearch.weak import spectral
 from gaitsearch.checks import nonnegative_lam
 from gaitsearch.controls.control import Control, grid
+from gaitsearch.weak.segment_control import SegmentControl
 
 
 check_lam = nonnegative_lam   # the name other modules import
@@ -90,6 +91,8 @@ def evaluate(ctrl: Control, lam, method: str = "spectral", **options) -> Evaluat
     >>> round(ev.P2 * 4 * 3.141592653589793, 12), round(ev.C2, 12), round(ev.amplitude, 12)
     (1.0, 0.5, 1.0)
     """
+    if isinstance(ctrl, SegmentControl):
+        return _evaluate_segment(ctrl, check_lam(lam), method)
     if not isinstance(ctrl, Control):
         raise TypeError(f"ctrl must be a gaitsearch.Control, got {type(ctrl).__name__}")
     lam = check_lam(lam)
@@ -115,6 +118,20 @@ def scale_to_cost(ctrl: Control, lam, cost: float = 0.5, method: str = "spectral
         raise ValueError(f"cannot rescale to C2 = {cost}: this control has C2 = {ev.C2!r} "
                          "(a zero control, or one that costs nothing at this lambda)")
     return ctrl.scaled(math.sqrt(cost / ev.C2))
+
+
+def _evaluate_segment(ctrl: SegmentControl, lam: float, method: str) -> Evaluation:
+    """A segment control at its own lambda: exact (gaitsearch.weak.segment_forms)."""
+    if method not in ("spectral", "segment"):
+        raise ValueError(f"a SegmentControl is evaluated by method='segment', got {method!r}")
+    if lam != ctrl.lam:
+        raise NotImplementedError(
+            f"this SegmentControl is parametrised at lam = {ctrl.lam:g} (S from W and U); "
+            f"evaluate its Fourier projection ctrl.to_control(L) at lam = {lam:g} instead")
+    v = ctrl.values()
+    return Evaluation(P2=v["P2"], C2_mech=v["C2_mech"], C2_chem=v["C2_chem"],
+                      amplitude=v["amplitude"], lam=lam, method="segment",
+                      grid=(None, len(ctrl.disc.nodes) - 1))
 
 
 def evaluate_spectral(ctrl: Control, lam: float) -> Evaluation:

@@ -1,0 +1,206 @@
+"""The continuum optimum: max P2 over every admissible control, by p-refinement on the segment.
+
+:mod:`gaitsearch.weak.segment_forms` gives, for a mesh graded towards both edges and a degree
+p, the exact quadratic forms of a subspace of the admissible controls (eq. expansions1, jumps of
+u1 across the seam allowed); the certified QCQP solver (:func:`solve_qcqp`) gives its optimum.
+Raising p on a fixed mesh nests the spaces, so the optima P2(p) increase to the continuum
+optimum; on the geometric mesh they do so exponentially, ``d_p = P2(p) - P2(p-1) ~ r^p``.
+
+Estimate: with the last two increments ``d_p``, ``d_{p-1}`` and ``r = d_p / d_{p-1}``, the tail is
+``d_p r/(1 - r)``; the value returned is ``P2(p) + tail`` and the error estimate is
+``max(d_p, 2 * tail)`` (more than the tail whenever r < 2/3).  It is accepted when it is below
+``tol * P2`` and the last increments are positive and shrinking (0 < r < 2/3); an increment that
+is negative beyond round-off means the forms are no longer accurate (see Limits) and raises.
+
+lambda = 0 is not refined: there C2 <= amplitude/2 for every control, with equality only on the
+l = 1 travelling modes (PAPER-NOTES item 9, the boundary case of the QCQP), so the feasible set
+at C2 = 1/2, amplitude <= 1 is that of the Fourier basis L = 1 and the optimum is exactly
+``1/(4 pi)`` (:func:`gaitsearch.optimize` on ``Basis(L=1)``).
+
+Limits
+------
+P2 = int H R collects O(lam) terms of R that cancel (the edge layer): the forms carry round-off
+of relative size ~1e-16 lam times the amplification of the whitening.  Up to lam ~ 1e5 this is
+invisible (the p-sequence converges to 1e-10); beyond it the sequence stops being monotone and
+the call raises instead of returning an unconverged number.
+"""
+from __future__ import annotations
+
+import math
+import time as _time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from gaitsearch.checks import integer, positive_number
+from gaitsearch.controls.basis import OMEGA_PAPER, Basis
+from gaitsearch.optimization.certified import Infeasible, optimize, solve_qcqp
+from gaitsearch.weak.evaluation import check_lam
+from gaitsearch.weak.segment_forms import SegmentDiscretisation, hermitian_real, harmonic_forms
+from gaitsearch.weak.segment_control import SegmentControl
+from gaitsearch.weak.splines import graded_nodes
+from gaitsearch.threads import single_threaded_blas
+
+__all__ = ["ContinuumGait", "NotConverged", "continuum_optimum", "discrete_optimum",
+           "default_mesh"]
+
+
+class NotConverged(RuntimeError):
+    """The refinement did not reach the requested tolerance (the message says why)."""
+
+
+@dataclass(frozen=True)
+class ContinuumGait:
+    """The continuum optimum at one lambda.
+
+    Attributes
+    ----------
+    P2 : float
+        Extrapolated optimum (eq. perf_2).
+    error_estimate : float
+        Absolute error estimate on P2 (module docstring).
+    control : SegmentControl
+        The optimal control of the finest space.
+    P2_discrete : float
+        Certified optimum of the finest space (a lower bound on the continuum optimum).
+    C2_mech, C2_chem, amplitude : float
+        Of ``control`` (eqs. perf1, ineq_const).
+    lam, omega, cost, amplitude_bound : float
+        The problem.
+    upper_bound : float
+        Dual bound of the finest space's QCQP (certifies ``P2_discrete`` in that space).
+    sequence : list of (p, real dimension, P2)
+        The refinement sequence.
+    """
+
+    P2: float
+    error_estimate: float
+    control: SegmentControl
+    P2_discrete: float
+    C2_mech: float
+    C2_chem: float
+    amplitude: float
+    lam: float
+    omega: float
+    cost: float
+    amplitude_bound: float
+    upper_bound: float
+    sequence: list = field(default_factory=list)
+    seconds: float = 0.0
+
+    @property
+    def C2(self):
+        return self.C2_mech + self.C2_chem
+
+
+def default_mesh(lam, omega=OMEGA_PAPER, width_factor=0.5, sigma=0.3):
+    """Nodes graded geometrically (ratio ``sigma``) towards both edges down to
+    ``width_factor * |kappa|^-1/2``, kappa = i omega + lam (the scale of S = W - W''/kappa)."""
+    delta = (lam * lam + omega * omega) ** -0.25
+    return graded_nodes(min(width_factor * delta, 0.2), sigma)
+
+
+@single_threaded_blas
+def discrete_optimum(lam, nodes, p, omega=OMEGA_PAPER, K=1, cost=0.5, amplitude=1.0):
+    """Certified optimum of one (mesh, p) space: ``(QCQPSolution, SegmentControl, values)``."""
+    D = SegmentDiscretisation(np.asarray(nodes, dtype=float), p)
+    blocks, Qs = [], []
+    for k in range(1, K + 1):
+        M, Q = harmonic_forms(D, lam, k * omega)
+        blocks.append({key: hermitian_real(v) for key, v in M.items()})
+        Qs.append(Q)
+    F = {key: _block_diag([b[key] for b in blocks]) for key in blocks[0]}
+    sol = solve_qcqp(F["P"], F["C_mech"] + F["C_chem"], F["A"], cost, amplitude)
+    x = sol.x
+    coefs, start = [], 0
+    for Q in Qs:
+        r = Q.shape[1]
+        y = x[start:start + r] + 1j * x[start + r:start + 2 * r]
+        coefs.append(Q @ y)
+        start += 2 * r
+    ctrl = SegmentControl.from_wu(D, lam, omega, np.array(coefs))
+    vals = {key: float(x @ F[key] @ x) for key in F}
+    return sol, ctrl, vals
+
+
+def _block_diag(mats):
+    n = sum(m.shape[0] for m in mats)
+    out = np.zeros((n, n))
+    i = 0
+    for m in mats:
+        out[i:i + m.shape[0], i:i + m.shape[0]] = m
+        i += m.shape[0]
+    return out
+
+
+def continuum_optimum(lam, *, omega=OMEGA_PAPER, K=1, cost=0.5, amplitude=1.0, tol=1e-4,
+                      p_start=4, p_max=14, nodes=None) -> ContinuumGait:
+    """The continuum optimum of P2 at ``C2 = cost``, ``amplitude <= amplitude`` (section IV),
+    over all admissible controls with K harmonics of omega, to relative accuracy ``tol``.
+
+    Refines the degree p on the graded mesh (:func:`default_mesh`, or ``nodes``) from
+    ``p_start`` until the error estimate (module docstring) is below ``tol * P2``.
+
+    Raises
+    ------
+    Infeasible
+        When no space up to ``p_max`` reaches the cost within the amplitude bound.
+    NotConverged
+        When p reaches ``p_max`` first, or the sequence stops increasing beyond round-off
+        (the forms have lost their accuracy: module docstring, Limits).
+    """
+    lam = check_lam(lam)
+    omega = positive_number("omega", omega)
+    K = integer("K", K, 1)
+    cost = positive_number("cost", cost)
+    amplitude = positive_number("amplitude", amplitude)
+    tol = positive_number("tol", tol)
+    t0 = _time.perf_counter()
+    if lam == 0:
+        return _zero_lambda(omega, K, cost, amplitude, t0)
+    nodes = default_mesh(lam, omega) if nodes is None else np.asarray(nodes, dtype=float)
+    seq, P = [], []
+    for p in range(p_start, p_max + 1):
+        try:
+            sol, ctrl, vals = discrete_optimum(lam, nodes, p, omega, K, cost, amplitude)
+        except Infeasible:          # small lam: the cost is reached only near the l = 1 modes
+            if p == p_max:
+                raise
+            continue
+        seq.append((p, sol.x.size, sol.value))
+        P.append(sol.value)
+        if len(P) < 3:
+            continue
+        d1, d2 = P[-2] - P[-3], P[-1] - P[-2]
+        noise = 1e-12 * abs(P[-1])
+        if d2 < -noise:
+            raise NotConverged(
+                f"lam = {lam:g}: P2(p) decreased from p = {p - 1} to {p} by {-d2:.3g} (nested "
+                f"spaces: the forms lost accuracy); sequence {[f'{v:.10g}' for v in P]}")
+        r = d2 / d1 if d1 > noise else 0.0
+        if d2 <= noise:
+            tail, err = 0.0, max(noise, abs(d2))
+        elif 0 < r < 2.0 / 3.0:
+            tail = d2 * r / (1 - r)
+            err = max(d2, 2 * tail)
+        else:
+            continue
+        if err <= tol * abs(P[-1]):
+            return ContinuumGait(
+                P2=P[-1] + tail, error_estimate=err, control=ctrl, P2_discrete=P[-1],
+                C2_mech=vals["C_mech"], C2_chem=vals["C_chem"], amplitude=vals["A"], lam=lam,
+                omega=omega, cost=cost, amplitude_bound=amplitude, upper_bound=sol.upper_bound,
+                sequence=seq, seconds=_time.perf_counter() - t0)
+    raise NotConverged(f"lam = {lam:g}: no estimate below tol = {tol:g} by p = {p_max}; "
+                       f"sequence {[f'{v:.10g}' for v in P]}")
+
+
+def _zero_lambda(omega, K, cost, amplitude, t0):
+    """lambda = 0 (module docstring): the Fourier L = 1 optimum is the continuum optimum."""
+    g = optimize(Basis(L=1, K=K, omega=omega), 0.0, cost=cost, amplitude=amplitude)
+    ctrl = SegmentControl.from_control(g.control, default_mesh(0.0, omega), 12)
+    return ContinuumGait(
+        P2=g.P2, error_estimate=abs(g.gap) + 1e-15, control=ctrl, P2_discrete=g.P2,
+        C2_mech=g.C2_mech, C2_chem=g.C2_chem, amplitude=g.amplitude, lam=0.0, omega=omega,
+        cost=cost, amplitude_bound=amplitude, upper_bound=g.upper_bound,
+        sequence=[(1, g.basis.size, g.P2)], seconds=_time.perf_counter() - t0)

@@ -1,0 +1,165 @@
+"""Controls of the segment discretisation: piecewise polynomials, free to jump across the seam.
+
+A :class:`SegmentControl` is a control of :mod:`gaitsearch.weak.segment_forms`: per harmonic k
+the complex spline coefficients of (W, U) (W the first-order field, a C^2 spline, U the chemical
+control, a C^0 spline free at the edges) on a graded mesh, at the lambda it was built for; the
+active-stress potential is ``S = W - (W'' + lam U)/kappa`` (eq. first_order).  It is written
+``s1 = Re sum_k S_k(y) e^{i k omega t}``, likewise u1.  Its functionals at that lambda are exact
+(:meth:`evaluate`); projection to Fourier mode tables (:meth:`to_control`), sampled fields
+(:meth:`sample`) and a small JSON file of its own (:meth:`save`, :meth:`load`).
+"""
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+from gaitsearch.controls.basis import Basis
+from gaitsearch.controls.control import Control, grid
+from gaitsearch.weak import spectral
+from gaitsearch.weak.segment_forms import SegmentDiscretisation, forms_of_fields, _rule
+from gaitsearch.weak.splines import gauss_rule
+
+FORMAT = "gaitsearch-segment"
+
+
+class SegmentControl:
+    """(W, U) spline coefficients, shape (K, n), of a segment discretisation at one lambda."""
+
+    def __init__(self, disc: SegmentDiscretisation, lam, omega, coefs):
+        c = np.array(coefs, dtype=complex)
+        if c.ndim != 2 or c.shape[1] != disc.n:
+            raise ValueError(f"coefs must have shape (K, {disc.n}), got {c.shape}")
+        if not np.all(np.isfinite(c)):
+            raise ValueError("coefs contain NaN or infinite values")
+        c.setflags(write=False)
+        self.disc, self.lam, self.omega, self.coefs = disc, float(lam), float(omega), c
+
+    from_wu = classmethod(lambda cls, disc, lam, omega, coefs: cls(disc, lam, omega, coefs))
+
+    @property
+    def K(self) -> int:
+        return self.coefs.shape[0]
+
+    @property
+    def period(self) -> float:
+        return 2 * math.pi / self.omega
+
+    def __repr__(self):
+        return (f"SegmentControl(p={self.disc.p}, {len(self.disc.nodes) - 1} elements, "
+                f"K={self.K}, lam={self.lam:g})")
+
+    # --- fields ---------------------------------------------------------------------------
+    def _parts(self, k):
+        D = self.disc
+        return self.coefs[k, :D.W.size], self.coefs[k, D.W.size:]
+
+    def complex_fields(self, y, nu=0):
+        """Complex amplitudes ``(S^(nu), U^(nu))`` per harmonic at points y, shape (K, len(y));
+        nu = 0 or 1."""
+        y = np.atleast_1d(np.asarray(y, dtype=float))
+        D, lam = self.disc, self.lam
+        S, U = [], []
+        for k in range(self.K):
+            kap = 1j * (k + 1) * self.omega + lam
+            cw, cu = self._parts(k)
+            Wn = D.W.evaluate(cw, y, nu)
+            W2 = D.W.evaluate(cw, y, nu + 2)
+            Un = D.U.evaluate(cu, y, nu)
+            S.append(Wn - (W2 + lam * Un) / kap)
+            U.append(Un)
+        return np.array(S), np.array(U)
+
+    def fields(self, t, y):
+        """Real ``(s1, u1)`` on the tensor grid of 1-D arrays t and y, shape (len(t), len(y))."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        et = np.exp(1j * self.omega * np.outer(t, np.arange(1, self.K + 1)))
+        S, U = self.complex_fields(y)
+        return np.real(et @ S), np.real(et @ U)
+
+    def sample(self, Nt, Ny):
+        """``(s1, u1)`` on the standard grid ``t_n = n*T/Nt``, ``y_j = -1/2 + j/Ny``."""
+        return self.fields(*grid(Nt, Ny, self.period))
+
+    # --- functionals ----------------------------------------------------------------------
+    def values(self):
+        """dict P2, C2_mech, C2_chem, amplitude, amplitude_mech (<f1^2>), amplitude_chem
+        (<u1^2>), exact at the control's own lambda (:mod:`gaitsearch.weak.segment_forms`)."""
+        D, lam = self.disc, self.lam
+        x, w = _rule(D.nodes, D.p, lam)
+        Wd = [D.W.design(x, nu) for nu in range(4)]
+        Ud = [D.U.design(x, nu) for nu in range(2)]
+        W1 = D.W.design(np.array([0.5]), 1).toarray()[0]
+        out = dict(P2=0.0, C2_mech=0.0, C2_chem=0.0, amplitude=0.0)
+        key = dict(P="P2", C_mech="C2_mech", C_chem="C2_chem", A="amplitude")
+        for k in range(self.K):
+            M = forms_of_fields(Wd, Ud, W1, x, w, lam, (k + 1) * self.omega)
+            c = self.coefs[k]
+            for name, mat in M.items():
+                out[key[name]] += float(np.real(c.conj() @ mat @ c)) / 2
+        xa, wa = gauss_rule(D.nodes, D.p + 2)
+        S1, U0 = self.complex_fields(xa, 1)[0], self.complex_fields(xa, 0)[1]
+        out["amplitude_mech"] = float(np.sum(wa * np.abs(S1) ** 2) / 2)
+        out["amplitude_chem"] = float(np.sum(wa * np.abs(U0) ** 2) / 2)
+        out["C2"] = out["C2_mech"] + out["C2_chem"]
+        return out
+
+    def seam_jump(self):
+        """Per harmonic ``U(1/2) - U(-1/2)`` (complex amplitudes): the jump of u1 at the edges."""
+        _, U = self.complex_fields(np.array([-0.5, 0.5]))
+        return U[:, 1] - U[:, 0]
+
+    # --- projections ----------------------------------------------------------------------
+    def to_control(self, L: int) -> Control:
+        """The L2 projection on the Fourier basis ``Basis(L, K, omega)`` (modes l = 1..L; the
+        spatial mean of u1, zero for admissible controls, is dropped)."""
+        basis = Basis(L=L, K=self.K, omega=self.omega)
+        D = self.disc
+        cells = np.union1d(D.nodes, np.linspace(-0.5, 0.5, 2 * L + 1))
+        y, w = gauss_rule(cells, D.p + 8)                               # exact on every piece
+        S, U = self.complex_fields(y)
+        ls = np.arange(-L, L + 1)
+        E = np.exp(-2j * np.pi * np.outer(y, ls)) * w[:, None]          # (ny, 2L+1)
+        A = np.stack([S @ E, U @ E])                                     # (2, K, 2L+1)
+        A[:, :, L] = 0.0
+        G = basis.synthesis.reshape(-1, basis.size)
+        x, *_ = np.linalg.lstsq(np.vstack([G.real, G.imag]),
+                                np.concatenate([A.ravel().real, A.ravel().imag]), rcond=None)
+        return Control(basis, x)
+
+    @classmethod
+    def from_control(cls, ctrl: Control, nodes, p, lam=0.0):
+        """A Fourier control written in the segment spaces at ``lam``: W from the exact spectral
+        solution of eq. first_order, W and U fitted by least squares (accurate when the mesh
+        resolves the control's modes; ``S = W - (W'' + lam U)/kappa`` amplifies the fit error of W
+        by ~(p^2/h)^2/|kappa| on the smallest elements)."""
+        D = SegmentDiscretisation(np.asarray(nodes, dtype=float), p)
+        S, U = spectral.spectra_of(ctrl)
+        _, _, W = spectral.first_order(S, U, ctrl.omega, lam)
+        _, q = spectral.wavenumbers(S.shape[-1])
+        y, _ = gauss_rule(D.nodes, p + 3)
+        E = np.exp(1j * np.outer(y, q))
+        BW, BU = D.W.design(y).toarray(), D.U.design(y).toarray()
+        coefs = [np.r_[np.linalg.lstsq(BW, E @ W[k], rcond=None)[0],
+                       np.linalg.lstsq(BU, E @ U[k], rcond=None)[0]] for k in range(S.shape[0])]
+        return cls(D, lam, ctrl.omega, np.array(coefs))
+
+    # --- files ----------------------------------------------------------------------------
+    def save(self, path):
+        """Write a small JSON file (mesh, degree, lambda, omega, coefficients); round-trips."""
+        path = Path(path)
+        path.write_text(json.dumps({
+            "format": FORMAT, "version": 1, "nodes": self.disc.nodes.tolist(), "p": self.disc.p,
+            "lam": self.lam, "omega": self.omega, "re": self.coefs.real.tolist(),
+            "im": self.coefs.imag.tolist()}))
+        return path
+
+    @classmethod
+    def load(cls, path):
+        d = json.loads(Path(path).read_text())
+        if d.get("format") != FORMAT:
+            raise ValueError(f"{path}: format is {d.get('format')!r}, expected {FORMAT!r}")
+        D = SegmentDiscretisation(np.array(d["nodes"]), int(d["p"]))
+        return cls(D, d["lam"], d["omega"], np.array(d["re"]) + 1j * np.array(d["im"]))

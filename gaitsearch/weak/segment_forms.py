@@ -1,0 +1,235 @@
+"""Quadratic forms of the weak-actuation functionals on the segment, without a field solve.
+
+The discretisation (why it is exact in its space)
+-------------------------------------------------
+Per time harmonic k (Omega = k omega, kappa = i Omega + lam) the first-order problem
+(eq. first_order) is the ODE ``kappa W - W'' = i Omega S + lam (S + U)`` on the circle, W and W'
+periodic.  Instead of discretising the control and then solving for W, the control is
+parametrised by the pair (W, U): the ODE gives S pointwise,
+
+    S = W - (W'' + lam U) / kappa,     Z = W - S - U = (W'' - i Omega U) / kappa,
+
+so every field the functionals need is an explicit local expression in W, U and their
+derivatives, and ``lam (W - S) = lam (W'' + lam U)/kappa`` is formed without cancellation.  The map
+(W, U) -> (S, U) is a bijection of the admissible controls (S = U = 0 forces the periodic
+solution W = 0), and the admissible set (eq. expansions1: f = -S' and U in L2, U of zero mean) in
+the (W, U) picture is: W in H^3 with W, W' periodic, U in H^1 inside the segment (so that S is
+continuous there) with a free jump across the seam, tied to W by the periodicity of S,
+
+    W''(1/2) - W''(-1/2) = -lam (U(1/2) - U(-1/2)),
+
+plus int U = 0 and int W = 0 (= int S: it removes the uniform s, which changes nothing).
+
+The discrete space: W a C^2 spline of degree p, U a C^0 spline of degree p, on a mesh graded
+geometrically towards both edges (:mod:`gaitsearch.weak.splines`), with those five linear
+constraints.  For every control of this space the functionals are computed exactly: the costs and
+the amplitude (eqs. perf1, ineq_const) are integrals of products of piecewise polynomials (Gauss
+rules exact for degree 2p), the seam velocity V1 = -W'(1/2) is a point value, and
+P2 = int H R (eq. perf_2 through the seam weight H of :func:`seam_weight`, R the right-hand side of
+eq. second_order_aver) uses a Gauss rule refined to the scale lam^-1/2 of H near the edges.  The
+discrete optimum is therefore the exact optimum over a subspace of the admissible controls: a
+lower bound on the continuum optimum, increasing under refinement of nested spaces (raising p on
+a fixed mesh nests them), with no discretisation error in the functionals to hide behind.  The
+only approximation is the control space itself, and the optimal fields are analytic inside the
+segment with their structure (layers, seam jumps) at the graded edges, where hp spaces converge
+exponentially in p.
+
+Forms are Hermitian in the complex coefficients of each harmonic (a time shift multiplies them
+by a phase); they are returned in the real embedding x = (Re c, Im c) for the certified QCQP
+solver, harmonics in separate diagonal blocks (time averages of products of different harmonics
+vanish).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg as sla
+import scipy.sparse as sp
+
+from gaitsearch.weak.splines import SplineSpace, gauss_rule
+
+
+def seam_weight(y, lam):
+    """``H(y)`` with ``P2 = int H R dy`` (eq. perf_2 with ``-W2'' + lam W2 = R`` periodic).
+
+    ``H = sinh(sqrt(lam) y) / (2 sinh(sqrt(lam)/2))`` (H = y at lam = 0, where int R = 0), written
+    with decaying exponentials only so that it does not overflow at large lam.
+    """
+    y = np.asarray(y, dtype=float)
+    if lam == 0:
+        return y.copy()
+    r = math.sqrt(lam)
+    if r < 1e-4:                                    # sinh ratio -> y (1 + lam (y^2 - 1/4)/6)
+        return y * (1 + lam * (y * y - 0.25) / 6)
+    return (np.exp(r * (y - 0.5)) - np.exp(-r * (y + 0.5))) / (2 * (-np.expm1(-r)))
+
+
+RCOND = 1e-9
+
+
+def layer_width(lam):
+    """Width of the edge layers, ``min(1, lam**-1/2)``."""
+    return 1.0 / math.sqrt(max(lam, 1.0))
+
+
+@dataclass(frozen=True, eq=False)
+class SegmentDiscretisation:
+    """The (W, U) spline spaces on ``nodes`` with degree ``p`` (module docstring)."""
+
+    nodes: np.ndarray
+    p: int
+
+    def __post_init__(self):
+        if int(self.p) != self.p or self.p < 3:
+            raise ValueError(f"p must be an integer >= 3 (W is a C^2 spline), got {self.p!r}")
+        object.__setattr__(self, "W", SplineSpace(self.nodes, self.p, 2))
+        object.__setattr__(self, "U", SplineSpace(self.nodes, self.p, 0))
+
+    @property
+    def n(self) -> int:
+        return self.W.size + self.U.size
+
+
+def _rule(nodes, p, lam):
+    width = layer_width(lam)
+    refine = width < 0.05
+    return gauss_rule(nodes, p + 3, [-0.5, 0.5] if refine else None, width if refine else None)
+
+
+def _fields(Wd, Ud, lam, Omega, shared=False):
+    """The fields of one harmonic as (len(x), n) complex matrices (module docstring).
+
+    ``Wd[nu]`` and ``Ud[nu]`` hold the nu-th derivatives of the W and U basis functions at the
+    quadrature points (sparse design matrices), the columns of W and of U being separate
+    coordinates; with ``shared=True`` they are dense values of the same n directions (W and U
+    parts of each), and the parts add.
+    """
+    kap = 1j * Omega + lam
+    if shared:
+        zW = zU = 0.0
+        cat = lambda a, b: a + b  # noqa: E731
+    else:
+        zW, zU = sp.csr_matrix(Wd[0].shape), sp.csr_matrix(Ud[0].shape)
+        cat = lambda a, b: sp.hstack([sp.csr_matrix(a), sp.csr_matrix(b)], format="csr")  # noqa: E731
+    return dict(
+        Wp=cat(Wd[1], zU),
+        Sp=cat(Wd[1] - Wd[3] / kap, -(lam / kap) * Ud[1]),
+        U=cat(zW, Ud[0]),
+        WmS=cat(Wd[2] / kap, (lam / kap) * Ud[0]),
+        Z=cat(Wd[2] / kap, -(1j * Omega / kap) * Ud[0]),
+        dZU=cat(Wd[3] / kap, (lam / kap) * Ud[1]),
+        S=cat(Wd[0] - Wd[2] / kap, -(lam / kap) * Ud[0]),
+    )
+
+
+def constraints(D: SegmentDiscretisation, lam, x, w):
+    """The five real constraint rows on (W, U) coefficients (module docstring)."""
+    ends = np.array([-0.5, 0.5])
+    dW = [np.diff(D.W.design(ends, nu).toarray(), axis=0)[0] for nu in range(3)]
+    dU = np.diff(D.U.design(ends, 0).toarray(), axis=0)[0]
+    zW, zU = np.zeros(D.W.size), np.zeros(D.U.size)
+    rows = [np.r_[dW[0], zU], np.r_[dW[1], zU], np.r_[dW[2], lam * dU],
+            np.r_[zW, w @ D.U.design(x, 0)], np.r_[w @ D.W.design(x, 0), zU]]
+    return np.array(rows)
+
+
+def _gram(a, b, w):
+    """``G = b^H diag(w) a`` for field matrices: int pair(a, b) = Re(c^H G c)/2."""
+    G = b.conj().T @ (a.multiply(w[:, None]) if sp.issparse(a) else a * w[:, None])
+    return G.toarray() if sp.issparse(G) else np.asarray(G)
+
+
+def forms_of_fields(Wd, Ud, W1_seam, x, w, lam, Omega, shared=False):
+    """Complex sesquilinear matrices of one harmonic from basis values (see :func:`_fields`).
+
+    ``W1_seam`` is the row of W'(1/2) of the W basis.  Returns dict P, C_mech, C_chem, A with
+    ``value = Re(c^H M c) / 2`` for coefficients c of (W basis, U basis).
+    """
+    f = _fields(Wd, Ud, lam, Omega, shared)
+    wH = w * seam_weight(x, lam)
+    v1 = -np.ravel(W1_seam)                                                 # V1 = -W'(1/2)
+    if not shared:
+        v1 = np.r_[v1, np.zeros(Ud[0].shape[1])]
+    g = np.asarray(wH @ f["dZU"]).ravel()                                   # int H (Z' + U')
+    # eq. second_order_aver: R = pair(W' + V1, Z' + U') + (1/2) pair(lam (W - S), U + 3 Z),
+    # U + 3 Z = 3 (W - S) - 2 U
+    U3Z = 3 * f["WmS"] - 2 * f["U"]
+    P = _gram(f["Wp"], f["dZU"], wH) + np.outer(g.conj(), v1) \
+        + 0.5 * _gram(lam * f["WmS"], U3Z, wH)
+    return dict(P=P, C_mech=_gram(f["Wp"], f["Sp"], w), C_chem=-lam * _gram(f["Z"], f["U"], w),
+                A=_gram(f["Sp"], f["Sp"], w) + _gram(f["U"], f["U"], w))
+
+
+def harmonic_forms(D: SegmentDiscretisation, lam, Omega, rcond=RCOND):
+    """Hermitian forms of one harmonic in whitened coordinates of the constrained space.
+
+    The constrained coefficients are ``c = T a`` (:func:`reduction`).  The amplitude is
+    ``|B a|^2`` with B the square-root fields (f1 and u1 at the points of a Gauss rule exact for
+    the amplitude); its singular value decomposition ``B = U s V^H`` gives the coordinates
+    ``y = s V^H a`` in which the amplitude is ``|y|^2`` exactly.  Working with B rather than
+    ``A = B^H B`` keeps the accuracy at ``eps * s_max/s_min`` instead of its square: the space has
+    directions of very different amplitude per coefficient (rough W on the finest elements,
+    where the third derivative of W dominates f1, against smooth ones).  Directions with
+    ``s < rcond * s_max`` (amplitude below 1e-18 of the largest per unit coefficient) are
+    dropped, so the space used is still a subspace of the admissible controls.
+
+    Returns ``(M, Q)``: dict of Hermitian (r, r) matrices P, C_mech, C_chem, A (A = identity)
+    with ``value = y^H M y``, and the (n, r) complex map ``c = Q y`` to spline coefficients.
+    """
+    xa, wa = gauss_rule(D.nodes, D.p + 1)
+    Wd = [D.W.design(xa, nu) for nu in range(4)]
+    Ud = [D.U.design(xa, nu) for nu in range(2)]
+    fa = _fields(Wd, Ud, lam, Omega)
+    T = reduction(D, lam, fa, wa)
+    r2 = np.sqrt(wa / 2)[:, None]
+    B = np.vstack([r2 * (fa["Sp"] @ T), r2 * (fa["U"] @ T)])
+    _, s, Vh = sla.svd(B, full_matrices=False)
+    keep = s > rcond * s[0]
+    Q = T @ (Vh[keep].conj().T / s[keep])
+    x, w = _rule(D.nodes, D.p, lam)
+    Wd = [D.W.design(x, nu) @ Q[:D.W.size] for nu in range(4)]
+    Ud = [D.U.design(x, nu) @ Q[D.W.size:] for nu in range(2)]
+    W1_seam = D.W.design(np.array([0.5]), 1).toarray()[0] @ Q[:D.W.size]
+    M = forms_of_fields(Wd, Ud, W1_seam, x, w, lam, Omega, shared=True)
+    M = {k: (v + v.conj().T) / 4 for k, v in M.items()}
+    return M, Q
+
+
+def reduction(D: SegmentDiscretisation, lam, fa, wa):
+    """Real (n, m) matrix T whose columns span the constrained space, columns scaled by the
+    amplitude of each basis function (from the fields ``fa`` on the rule ``wa``)."""
+    diag = np.asarray(wa @ (abs(fa["Sp"]).power(2) + abs(fa["U"]).power(2))).ravel() / 2
+    d = 1.0 / np.sqrt(np.maximum(diag, 1e-300))
+    Cs = constraints(D, lam, *gauss_rule(D.nodes, D.p + 1)) * d
+    Cs /= np.linalg.norm(Cs, axis=1, keepdims=True)
+    _, s, Vh = sla.svd(Cs, full_matrices=True)
+    rank = int(np.sum(s > 1e-12 * s[0]))
+    if rank != Cs.shape[0]:
+        raise RuntimeError(f"constraints are degenerate (rank {rank} of {Cs.shape[0]})")
+    return d[:, None] * Vh[rank:].T
+
+
+def hermitian_real(H):
+    """Real symmetric embedding of a Hermitian H: ``y^H H y = x' E x`` for ``x = (Re y, Im y)``."""
+    E = np.block([[H.real, -H.imag], [H.imag, H.real]])
+    return 0.5 * (E + E.T)
+
+
+def segment_forms(D: SegmentDiscretisation, lam, omega, K=1):
+    """Real forms (P, C_mech, C_chem, A) of all K harmonics in whitened coordinates.
+
+    Returns ``(forms, Qs)``: ``forms`` a dict of real symmetric matrices (harmonics in diagonal
+    blocks, each block the embedding ``x = (Re y, Im y)`` of :func:`harmonic_forms`), and per
+    harmonic the map Q with spline coefficients ``c = Q (x_re + 1j x_im)``.
+    """
+    mats = {key: [] for key in ("P", "C_mech", "C_chem", "A")}
+    Qs = []
+    for k in range(1, K + 1):
+        M, Q = harmonic_forms(D, lam, k * omega)
+        Qs.append(Q)
+        for key in mats:
+            mats[key].append(hermitian_real(M[key]))
+    forms = {key: sla.block_diag(*v) for key, v in mats.items()}
+    return forms, Qs

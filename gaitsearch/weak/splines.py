@@ -1,0 +1,112 @@
+"""Piecewise polynomials on the body segment: graded meshes, B-spline spaces, quadrature.
+
+The crawler is the segment ``y in [-1/2, 1/2]`` whose two free edges meet at the seam of the
+circle picture.  Its fast-turnover fields have layers of width ``lam**-1/2`` at both edges, so the
+meshes here are graded geometrically towards y = -1/2 and y = +1/2 (element sizes ``d sigma^j``
+down to a fraction of the layer width), the classical hp mesh for reaction-diffusion layers and
+edge singularities (Schwab & Suri): with the polynomial degree p raised on a fixed geometric mesh
+the error falls exponentially.
+
+A space is a B-spline space of degree p on such a mesh with a chosen smoothness across interior
+nodes (``C^r``: knots of multiplicity p - r); the two edges are free (open knot vectors), so
+periodicity or jumps across the seam are imposed, or not, by the caller.  Values and derivatives
+at points are sparse design matrices (each point meets p + 1 basis functions).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.interpolate import BSpline
+
+
+def graded_nodes(width: float, sigma: float = 0.3, center: float = 0.25) -> np.ndarray:
+    """Mesh nodes on [-1/2, 1/2], geometric towards both edges down to ``width``.
+
+    Nodes sit at distances ``center * sigma**j`` (j = 0, 1, ... while above ``width``, then
+    ``width`` itself) from each edge, plus the midpoint y = 0.
+    """
+    if not (0 < sigma < 1) or not (0 < width <= center < 0.5):
+        raise ValueError(f"need 0 < sigma < 1 and 0 < width <= center < 1/2, got "
+                         f"sigma={sigma!r}, width={width!r}, center={center!r}")
+    n = int(math.floor(math.log(width / center) / math.log(sigma) + 1e-9))
+    d = center * sigma ** np.arange(n + 1)
+    if d[-1] > width * (1 + 1e-9):
+        d = np.append(d, width)
+    left = -0.5 + d[::-1]
+    return np.concatenate([[-0.5], left, [0.0], -left[::-1], [0.5]])
+
+
+@dataclass(frozen=True, eq=False)
+class SplineSpace:
+    """B-splines of ``degree`` on ``nodes`` with ``C^smooth`` continuity at interior nodes."""
+
+    nodes: np.ndarray
+    degree: int
+    smooth: int
+
+    def __post_init__(self):
+        x = np.asarray(self.nodes, dtype=float)
+        if x.ndim != 1 or x.size < 2 or np.any(np.diff(x) <= 0):
+            raise ValueError("nodes must be a strictly increasing 1-D array of >= 2 points")
+        if not (0 <= self.smooth < self.degree):
+            raise ValueError(f"need 0 <= smooth < degree, got {self.smooth}, {self.degree}")
+        object.__setattr__(self, "nodes", x)
+
+    @cached_property
+    def knots(self) -> np.ndarray:
+        p, m = self.degree, self.degree - self.smooth
+        inner = np.repeat(self.nodes[1:-1], m)
+        return np.concatenate([[self.nodes[0]] * (p + 1), inner, [self.nodes[-1]] * (p + 1)])
+
+    @property
+    def size(self) -> int:
+        return self.knots.size - self.degree - 1
+
+    def design(self, x, nu: int = 0) -> sp.csr_matrix:
+        """Sparse (len(x), size): the nu-th derivative of every basis function at x."""
+        x = np.asarray(x, dtype=float)
+        t, k = self.knots, self.degree
+        D = sp.identity(self.size, format="csr")
+        for _ in range(nu):                       # d/dy: degree k on t -> degree k-1 on t[1:-1]
+            n = t.size - k - 1
+            gap = t[k + 1:k + n] - t[1:n]
+            c = np.divide(k, gap, out=np.zeros_like(gap), where=gap > 0)  # empty: no function
+            step = sp.diags([-c, c], [0, 1], shape=(n - 1, n), format="csr")
+            D = step @ D
+            t, k = t[1:-1], k - 1
+        if k < 0:
+            return sp.csr_matrix((x.size, self.size))
+        B = BSpline.design_matrix(np.clip(x, t[0], t[-1]), t, k)
+        return sp.csr_matrix(B @ D)
+
+    def evaluate(self, coef, x, nu: int = 0):
+        """The spline with coefficients ``coef`` (size, ...) and its nu-th derivative at x."""
+        return self.design(x, nu) @ coef
+
+
+def gauss_rule(nodes, n: int, refine_at=None, width=None, reach=60.0):
+    """Composite Gauss-Legendre rule: ``n`` points on every cell between ``nodes``.
+
+    Cells within ``reach * width`` of the points ``refine_at`` are split into pieces of length
+    at most ``width`` (geometrically growing away from those points), so that a weight varying
+    on the scale ``width`` near them (the seam weight of eq. perf_2, or a solution layer) is
+    integrated to round-off.  Returns (points, weights).
+    """
+    cuts = [np.asarray(nodes, dtype=float)]
+    if refine_at is not None and width is not None:
+        steps = np.concatenate([np.arange(0.0, 8.0) * width,
+                                width * 8.0 * 1.5 ** np.arange(0, 40)])
+        steps = steps[steps <= reach * width]
+        for c in np.atleast_1d(refine_at):
+            cuts += [c + steps, c - steps]
+    edges = np.unique(np.concatenate(cuts))
+    edges = edges[(edges >= nodes[0]) & (edges <= nodes[-1])]
+    xi, wi = np.polynomial.legendre.leggauss(n)
+    a, b = edges[:-1, None], edges[1:, None]
+    pts = 0.5 * (a + b) + 0.5 * (b - a) * xi
+    wts = 0.5 * (b - a) * wi
+    return pts.ravel(), wts.ravel()
