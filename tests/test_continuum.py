@@ -1,0 +1,176 @@
+"""The segment discretisation and the continuum optimum (gaitsearch.weak.segment_forms,
+gaitsearch.optimization.continuum).
+
+References: the exact spectral evaluator (gaitsearch.weak.spectral) for band-limited controls;
+the Fourier projection (L = 256, 512, error O(1/L) for a control that jumps across the seam) for a
+seam-jump control; the Fourier L-sequence of certified optima, extrapolated in 1/L (issue 10).
+"""
+import math
+
+import numpy as np
+import pytest
+
+import gaitsearch as gs
+from gaitsearch.optimization.continuum import NotConverged, continuum_optimum, discrete_optimum
+from gaitsearch.weak import spectral
+from gaitsearch.weak.segment_forms import (SegmentDiscretisation, _rule, forms_of_fields,
+                                           layer_width, seam_weight)
+from gaitsearch.weak.splines import graded_nodes
+
+OM = 4 * math.pi**2
+
+
+def _values(Wd, Ud, W1s, x, w, lam):
+    """Functionals of one (W, U) pair given as exact values at the rule's points."""
+    M = forms_of_fields([a[:, None] for a in Wd], [a[:, None] for a in Ud], [W1s], x, w, lam, OM)
+    c = np.array([1.0, 1.0])
+    return {k: float(np.real(c.conj() @ v @ c)) / 2 for k, v in M.items()}
+
+
+@pytest.mark.parametrize("lam", [0.0, 1.0, 100.0, 1e4, 1e8, 1e12])
+@pytest.mark.parametrize("which", ["travelling", "L4 optimum"])
+def test_functionals_match_spectral(lam, which):
+    """The (W, U) formulas of the segment forms (S = W - (W'' + lam U)/kappa, R, H) against the
+    exact spectral evaluator, for smooth periodic controls with W its spectral solution."""
+    ctrl = (gs.limits.travelling_wave() if which == "travelling"
+            else gs.optimize(gs.Basis(L=4), 100.0).control)
+    ev = gs.evaluate(ctrl, lam)
+    S, U = spectral.spectra_of(ctrl)
+    _, _, W = spectral.first_order(S, U, OM, lam)
+    _, q = spectral.wavenumbers(S.shape[-1])
+    x, w = _rule(graded_nodes(0.05 * layer_width(lam)), 10, lam)
+    E = np.exp(1j * np.outer(x, q))
+    Wd = [(E * (1j * q) ** nu) @ W[0] for nu in range(4)]
+    Ud = [(E * (1j * q) ** nu) @ U[0] for nu in range(2)]
+    v = _values(Wd, Ud, (np.exp(0.5j * q) * 1j * q) @ W[0], x, w, lam)
+    assert v["P"] == pytest.approx(ev.P2, rel=1e-9, abs=1e-13)
+    assert v["C_mech"] == pytest.approx(ev.C2_mech, rel=1e-12, abs=1e-13)
+    assert v["C_chem"] == pytest.approx(ev.C2_chem, rel=1e-12, abs=1e-13)
+    assert v["A"] == pytest.approx(ev.amplitude, rel=1e-12)
+
+
+def test_seam_weight():
+    """H -> y at lam = 0, and int H R equals the Fourier seam functional of spectral.py
+    (G_m = -i q_m (-1)^m/(q_m^2 + lam)) for R = cos(2 pi m y), sin(2 pi m y)."""
+    y = np.linspace(-0.5, 0.5, 11)
+    assert np.allclose(seam_weight(y, 0.0), y)
+    xs, ws = np.polynomial.legendre.leggauss(200)
+    xs, ws = xs / 2, ws / 2
+    for lam in (0.5, 30.0, 1e6):
+        for m in (1, 2, 3):
+            qm = 2 * math.pi * m
+            # R = sin(q y): Rhat_{+-m} = -+ i/2 ; P2 = sum G_m Rhat_m = 2 q (-1)^m / 2 / (q^2+lam)
+            want = -qm * (-1) ** m / (qm**2 + lam)
+            got = np.sum(ws * seam_weight(xs, lam) * np.sin(qm * xs))
+            assert got == pytest.approx(want, rel=1e-9, abs=1e-14)
+
+
+def _jump_control_values(lam, J=0.3, a=0.2):
+    """A control with u1 jumping by J across the seam: U = J y (zero mean), W = a e^{2 pi i y}
+    - lam J B(y) with B = y^3/6 - y/24 (B, B' periodic, B'' jumps by 1), so that S is periodic
+    (W'' jump = -lam U jump).  Returns the exact segment values and the Fourier projection's
+    spectral values at L = 256 and 512."""
+    kap = 1j * OM + lam
+    Wf = [lambda y: a * np.exp(2j * np.pi * y) - lam * J * (y**3 / 6 - y / 24),
+          lambda y: 2j * np.pi * a * np.exp(2j * np.pi * y) - lam * J * (y**2 / 2 - 1 / 24),
+          lambda y: -(2 * np.pi) ** 2 * a * np.exp(2j * np.pi * y) - lam * J * y,
+          lambda y: -1j * (2 * np.pi) ** 3 * a * np.exp(2j * np.pi * y) - lam * J + 0 * y]
+    Uf = [lambda y: J * y + 0j, lambda y: J + 0j * y]
+    x, w = _rule(graded_nodes(0.01), 12, lam)
+    exact = _values([f(x) for f in Wf], [f(x) for f in Uf], Wf[1](np.array(0.5)), x, w, lam)
+    xs, ws = np.polynomial.legendre.leggauss(2500)
+    xs, ws = xs / 2, ws / 2
+    Sx = Wf[0](xs) - (Wf[2](xs) + lam * Uf[0](xs)) / kap
+    Ux = Uf[0](xs)
+    out = []
+    for L in (256, 512):
+        ls = np.arange(-L, L + 1)
+        E = np.exp(-2j * np.pi * np.outer(ls, xs)) * ws
+        A = np.stack([E @ Sx, E @ Ux])
+        A[:, L] = 0.0
+        Ny = spectral.fft_size(L)
+        F = spectral.to_fft_order(A[:, None, :], Ny)
+        out.append(spectral.evaluate_spectra(F[0], F[1], OM, lam))
+    return exact, out
+
+
+@pytest.mark.parametrize("lam", [1.0, 100.0])
+def test_seam_jump_control_against_fourier_projection(lam):
+    """For a control jumping across the seam, the Fourier projection converges like 1/L: its
+    values at L = 256, 512 extrapolated in 1/L agree with the exact segment values to well
+    within the increment (measured: relative 1e-6 or better)."""
+    exact, (f1, f2) = _jump_control_values(lam)
+    for key, name in (("P", "P2"), ("C_mech", "C2_mech"), ("C_chem", "C2_chem"),
+                      ("A", "amplitude")):
+        a, b = float(f1[name]), float(f2[name])
+        rich = 2 * b - a
+        scale = abs(exact["A"])
+        assert abs(b - exact[key]) < 2e-3 * scale          # plain projection: O(1/L)
+        assert abs(rich - exact[key]) < 1e-5 * scale, (key, exact[key], a, b, rich)
+
+
+@pytest.fixture(scope="module")
+def fourier_sequence():
+    return {L: gs.optimize(gs.Basis(L=L), 100.0).P2 for L in (16, 32, 64)}
+
+
+def test_continuum_optimum_against_fourier_limit(fourier_sequence):
+    """lam = 100: the continuum optimum against the Fourier L-sequence extrapolated in 1/L
+    (2 P(64) - P(32); measured relative difference 1.9e-5, increments ratio 0.503), and above
+    every Fourier optimum (the continuum space contains better approximations)."""
+    g = continuum_optimum(100.0, tol=1e-6)
+    P = fourier_sequence
+    rich = 2 * P[64] - P[32]
+    assert abs(rich - g.P2) < 5e-5 * g.P2
+    for L, v in P.items():
+        assert g.P2 >= v - g.error_estimate
+    assert g.C2 == pytest.approx(0.5, rel=1e-9)
+    assert g.amplitude == pytest.approx(1.0, rel=1e-8)
+
+
+def test_continuum_small_lambda_and_zero():
+    """lam = 0 is the Fourier L = 1 optimum 1/(4 pi) exactly; lam = 1e-2 is just below it."""
+    g0 = continuum_optimum(0.0)
+    assert g0.P2 == pytest.approx(1 / (4 * math.pi), rel=1e-12)
+    g = continuum_optimum(1e-2)
+    assert 0.0795 < g.P2 < 1 / (4 * math.pi)
+    assert g.P2 >= gs.optimize(gs.Basis(L=8), 1e-2).P2 - g.error_estimate
+
+
+def test_error_estimate_is_conservative():
+    """The estimate at tol = 1e-4 covers the distance to a much finer space (p = 12)."""
+    lam = 1e4
+    g = continuum_optimum(lam, tol=1e-4)
+    sol, _, _ = discrete_optimum(lam, g.control.disc.nodes, 12)
+    assert abs(g.P2 - sol.value) <= g.error_estimate
+    assert sol.value >= g.P2_discrete - 1e-12 * g.P2          # nested spaces: monotone
+
+
+def test_segment_control_round_trip(tmp_path):
+    g = continuum_optimum(100.0)
+    c = g.control
+    ev = gs.evaluate(c, 100.0)
+    assert ev.P2 == pytest.approx(g.P2_discrete, rel=1e-10)
+    path = c.save(tmp_path / "c.json")
+    c2 = gs.SegmentControl.load(path)
+    assert gs.evaluate(c2, 100.0).P2 == ev.P2
+    with pytest.raises(NotImplementedError):
+        gs.evaluate(c, 50.0)
+    jump = c.seam_jump()
+    assert abs(jump[0]) > 1e-3                                  # the optimum jumps at the seam
+    s, u = c.sample(8, 16)
+    assert s.shape == (8, 16)
+    # the Fourier projection's amplitude tends to the control's (L2 projection)
+    a = [gs.evaluate(c.to_control(L), 100.0).amplitude for L in (8, 64)]
+    assert abs(a[1] - ev.amplitude) < abs(a[0] - ev.amplitude)
+
+
+def test_bad_input():
+    with pytest.raises(ValueError):
+        continuum_optimum(-1.0)
+    with pytest.raises(ValueError):
+        continuum_optimum(1.0, tol=0.0)
+    with pytest.raises(NotConverged):
+        continuum_optimum(1e4, tol=1e-12, p_max=6)
+    with pytest.raises(ValueError):
+        SegmentDiscretisation(graded_nodes(0.01), 2)
