@@ -174,3 +174,9 @@ def test_bad_input():
         continuum_optimum(1e4, tol=1e-12, p_max=6)
     with pytest.raises(ValueError):
         SegmentDiscretisation(graded_nodes(0.01), 2)
+
+
+def test_above_validated_range_raises():
+    """Above LAM_MAX the discretisation cannot certify its accuracy: a clear error, no number."""
+    with pytest.raises(NotConverged, match="LAM_MAX"):
+        continuum_optimum(1e8)

@@ -22,7 +22,9 @@ Limits
 P2 = int H R collects O(lam) terms of R that cancel (the edge layer): the forms carry round-off
 of relative size ~1e-16 lam times the amplification of the whitening.  Up to lam ~ 1e5 this is
 invisible (the p-sequence converges to 1e-10); beyond it the sequence stops being monotone and
-the call raises instead of returning an unconverged number.
+the call raises instead of returning an unconverged number.  Above ``LAM_MAX = 1e7`` a short
+p-sequence can look converged while it is not (at lam = 1e8: 20.72, 15.02, 15.02, 14.61 for
+p = 4..7), so such lam are refused outright.
 """
 from __future__ import annotations
 
@@ -43,6 +45,10 @@ from gaitsearch.threads import single_threaded_blas
 
 __all__ = ["ContinuumGait", "NotConverged", "continuum_optimum", "discrete_optimum",
            "default_mesh"]
+
+
+LAM_MAX = 1e7
+"""Largest lambda at which the p-sequence was checked to converge (module docstring, Limits)."""
 
 
 class NotConverged(RuntimeError):
@@ -158,6 +164,10 @@ def continuum_optimum(lam, *, omega=OMEGA_PAPER, K=1, cost=0.5, amplitude=1.0, t
     t0 = _time.perf_counter()
     if lam == 0:
         return _zero_lambda(omega, K, cost, amplitude, t0)
+    if lam > LAM_MAX:
+        raise NotConverged(f"lam = {lam:g} is above LAM_MAX = {LAM_MAX:g}: the forms of the "
+                           "segment discretisation lose accuracy there (cancellation of O(lam) "
+                           "terms in int H R); no converged value can be given")
     nodes = default_mesh(lam, omega) if nodes is None else np.asarray(nodes, dtype=float)
     seq, P = [], []
     for p in range(p_start, p_max + 1):

@@ -1,0 +1,93 @@
+"""The continuum optimum P2*(lambda) (issue 10): every admissible control, edges resolved.
+
+K = 1, omega = 4 pi^2, C2 = 1/2, amplitude <= 1, no uniform mode, by
+:func:`gaitsearch.continuum_optimum` (p-refinement on a mesh graded towards both edges, see
+gaitsearch/optimization/continuum.py) at lambda = 0 and 40 values log-spaced from 1e-2 to 1e12
+(quick: 12 values).  Where the refinement cannot reach the tolerance (the forms lose accuracy
+above lambda ~ 1e7, module docstring of gaitsearch.optimization.continuum) the row says so
+(status, P2 empty) instead of giving an unconverged number.
+
+Columns: lam, P2 (extrapolated), P2_error (absolute estimate), P2_discrete (certified optimum of
+the finest space, a lower bound), p, C2_mech, C2_chem, amplitude_mech (<f1^2>),
+amplitude_chem (<u1^2>), theta and travelling fractions of s1 and u1 (gaitsearch.controls.waves on
+the Fourier projection L = 32 of the optimum), u_jump (|U(1/2) - U(-1/2)|), seconds, status.
+Also the optimal |F1| = |S'| and |U| of harmonic 1 near the edge y = 1/2 against the stretched
+coordinate xi = sqrt(lam) (1/2 - y), for lam = 1e4 ... 1e7 (data/continuum_edge.csv).
+
+Writes data/continuum.csv, data/continuum_edge.csv, data/continuum.png.
+Run: ``python experiments/study_continuum.py`` (GAITSEARCH_RESOLUTION=quick for CI).
+"""
+from pathlib import Path
+import time
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+
+import gaitsearch as gs  # noqa: E402
+from gaitsearch.controls import waves  # noqa: E402
+from gaitsearch.cli import resolution  # noqa: E402
+from gaitsearch.optimization.continuum import NotConverged  # noqa: E402
+
+OUT = Path(__file__).resolve().parents[1] / "data"
+
+
+def row(lam, tol=1e-4):
+    t0 = time.perf_counter()
+    try:
+        g = gs.continuum_optimum(lam, tol=tol, p_max=14)
+    except (NotConverged, gs.search.feasible.Infeasible) as exc:
+        return dict(lam=lam, status=f"not converged: {str(exc)[:120]}",
+                    seconds=time.perf_counter() - t0), None
+    v = g.control.values()
+    F = g.control.to_control(32)
+    return dict(lam=lam, P2=g.P2, P2_error=g.error_estimate, P2_discrete=g.P2_discrete,
+                p=g.sequence[-1][0], C2_mech=g.C2_mech, C2_chem=g.C2_chem,
+                amplitude_mech=v["amplitude_mech"], amplitude_chem=v["amplitude_chem"],
+                theta_s=waves.theta_weighted(F, "s"), theta_u=waves.theta_weighted(F, "u"),
+                travelling_s=waves.travelling_fraction(F, "s"),
+                travelling_u=waves.travelling_fraction(F, "u"),
+                u_jump=float(abs(g.control.seam_jump()[0])),
+                seconds=time.perf_counter() - t0, status="converged"), g
+
+
+def main():
+    full = resolution() == "full"
+    lams = [0.0] + list(np.logspace(-2, 12, 40 if full else 12))
+    rows, edge = [], []
+    for lam in lams:
+        r, g = row(float(lam))
+        rows.append(r)
+        print(f"lam={lam:.3g} P2={r.get('P2', float('nan')):.8g} err={r.get('P2_error', float('nan')):.2g} "
+              f"{r['seconds']:.2f}s {r['status'][:60]}", flush=True)
+        if g is not None and 1e4 <= lam:
+            xi = np.logspace(-3, 1.5, 200)
+            y = 0.5 - xi / np.sqrt(lam)
+            S1, _ = g.control.complex_fields(y, 1)
+            _, U = g.control.complex_fields(y, 0)
+            edge += [dict(lam=lam, xi=a, abs_f1=abs(b), abs_u1=abs(c)) for a, b, c in
+                     zip(xi, S1[0], U[0])]
+    df = pd.DataFrame(rows)
+    OUT.mkdir(exist_ok=True)
+    df.to_csv(OUT / "continuum.csv", index=False)
+    pd.DataFrame(edge).to_csv(OUT / "continuum_edge.csv", index=False)
+    ok = df[df.status == "converged"]
+    fig, ax = plt.subplots(1, 2, figsize=(10, 4))
+    ax[0].errorbar(ok.lam[ok.lam > 0], ok.P2[ok.lam > 0], yerr=ok.P2_error[ok.lam > 0], fmt=".-")
+    ax[0].set(xscale="log", yscale="log", xlabel="lambda", ylabel="continuum P2*")
+    ed = pd.DataFrame(edge)
+    for lam, grp in (ed.groupby("lam") if len(ed) else []):
+        ax[1].plot(grp.xi, grp.abs_u1 * lam**0.25, label=f"|u1| lam^1/4, lam={lam:.0e}")
+        ax[1].plot(grp.xi, grp.abs_f1 * lam**-0.25, "--", label=f"|f1| lam^-1/4, lam={lam:.0e}")
+    ax[1].set(xscale="log", xlabel="sqrt(lam) (1/2 - y)")
+    ax[1].legend(fontsize=6)
+    fig.tight_layout()
+    fig.savefig(OUT / "continuum.png", dpi=120)
+    print(f"{len(ok)} of {len(df)} converged; total {df.seconds.sum():.1f} s")
+
+
+if __name__ == "__main__":
+    main()
