@@ -1,7 +1,7 @@
 """Time against error: the continuum optimum (segment discretisation) beside the Fourier route.
 
 At lambda = 1e2, 1e4, 1e8: gs.continuum_optimum at tol = 1e-3, 1e-4, 1e-6 (time, returned error
-estimate, actual error against a tol = 1e-9 reference) and gs.optimize on Basis(L) for
+estimate, actual error against a tol = 1e-7 reference) and gs.optimize on Basis(L) for
 L = 16, 32, 64 (time, error of P2*(L) and of the 1/L extrapolation 2 P2*(L) - P2*(L/2) against
 the same reference).  One core (BLAS single-threaded by the solvers).
 Run: ``python benchmarks/bench_continuum.py``.
@@ -21,7 +21,7 @@ def timed(fn):
 def main():
     for lam in (1e2, 1e4, 1e8):
         try:
-            ref = gs.continuum_optimum(lam, tol=1e-9)
+            ref = gs.continuum_optimum(lam, tol=1e-7)
         except NotConverged as exc:
             print(f"lam={lam:g}: continuum reference not converged ({str(exc)[:100]})")
             ref = None

@@ -15,14 +15,20 @@ from gaitsearch.optimization.continuum import NotConverged, continuum_optimum, d
 from gaitsearch.weak import spectral
 from gaitsearch.weak.segment_forms import (SegmentDiscretisation, _rule, forms_of_fields,
                                            layer_width, seam_weight)
-from gaitsearch.weak.splines import graded_nodes
+from gaitsearch.weak.splines import gauss_rule, half_nodes
 
 OM = 4 * math.pi**2
 
 
-def _values(Wd, Ud, W1s, x, w, lam):
+def _points(width, p, lam):
+    """The segment rule (side, d, w) and its points y."""
+    rule = _rule(SegmentDiscretisation(half_nodes(width), p), lam)
+    return rule, rule[0] * (0.5 - rule[1])
+
+
+def _values(Wd, Ud, W1s, rule, lam):
     """Functionals of one (W, U) pair given as exact values at the rule's points."""
-    M = forms_of_fields([a[:, None] for a in Wd], [a[:, None] for a in Ud], [W1s], x, w, lam, OM)
+    M = forms_of_fields([a[:, None] for a in Wd], [a[:, None] for a in Ud], [W1s], rule, lam, OM)
     c = np.array([1.0, 1.0])
     return {k: float(np.real(c.conj() @ v @ c)) / 2 for k, v in M.items()}
 
@@ -38,11 +44,11 @@ def test_functionals_match_spectral(lam, which):
     S, U = spectral.spectra_of(ctrl)
     _, _, W = spectral.first_order(S, U, OM, lam)
     _, q = spectral.wavenumbers(S.shape[-1])
-    x, w = _rule(graded_nodes(0.05 * layer_width(lam)), 10, lam)
+    rule, x = _points(0.05 * layer_width(lam), 10, lam)
     E = np.exp(1j * np.outer(x, q))
     Wd = [(E * (1j * q) ** nu) @ W[0] for nu in range(4)]
     Ud = [(E * (1j * q) ** nu) @ U[0] for nu in range(2)]
-    v = _values(Wd, Ud, (np.exp(0.5j * q) * 1j * q) @ W[0], x, w, lam)
+    v = _values(Wd, Ud, (np.exp(0.5j * q) * 1j * q) @ W[0], rule, lam)
     assert v["P"] == pytest.approx(ev.P2, rel=1e-9, abs=1e-13)
     assert v["C_mech"] == pytest.approx(ev.C2_mech, rel=1e-12, abs=1e-13)
     assert v["C_chem"] == pytest.approx(ev.C2_chem, rel=1e-12, abs=1e-13)
@@ -54,6 +60,8 @@ def test_seam_weight():
     (G_m = -i q_m (-1)^m/(q_m^2 + lam)) for R = cos(2 pi m y), sin(2 pi m y)."""
     y = np.linspace(-0.5, 0.5, 11)
     assert np.allclose(seam_weight(y, 0.0), y)
+    d = np.array([1e-9, 1e-7])           # near the right edge, given by its distance
+    assert np.allclose(seam_weight(None, 1e12, np.ones(2), d), np.exp(-1e6 * d) / 2, rtol=1e-12)
     xs, ws = np.polynomial.legendre.leggauss(200)
     xs, ws = xs / 2, ws / 2
     for lam in (0.5, 30.0, 1e6):
@@ -76,10 +84,9 @@ def _jump_control_values(lam, J=0.3, a=0.2):
           lambda y: -(2 * np.pi) ** 2 * a * np.exp(2j * np.pi * y) - lam * J * y,
           lambda y: -1j * (2 * np.pi) ** 3 * a * np.exp(2j * np.pi * y) - lam * J + 0 * y]
     Uf = [lambda y: J * y + 0j, lambda y: J + 0j * y]
-    x, w = _rule(graded_nodes(0.01), 12, lam)
-    exact = _values([f(x) for f in Wf], [f(x) for f in Uf], Wf[1](np.array(0.5)), x, w, lam)
-    xs, ws = np.polynomial.legendre.leggauss(2500)
-    xs, ws = xs / 2, ws / 2
+    rule, x = _points(0.01, 12, lam)
+    exact = _values([f(x) for f in Wf], [f(x) for f in Uf], Wf[1](np.array(0.5)), rule, lam)
+    xs, ws = gauss_rule(np.linspace(-0.5, 0.5, 101), 30)
     Sx = Wf[0](xs) - (Wf[2](xs) + lam * Uf[0](xs)) / kap
     Ux = Uf[0](xs)
     out = []
@@ -141,7 +148,7 @@ def test_error_estimate_is_conservative():
     """The estimate at tol = 1e-4 covers the distance to a much finer space (p = 12)."""
     lam = 1e4
     g = continuum_optimum(lam, tol=1e-4)
-    sol, _, _ = discrete_optimum(lam, g.control.disc.nodes, 12)
+    sol, _, _ = discrete_optimum(lam, g.control.disc.dnodes, 12)
     assert abs(g.P2 - sol.value) <= g.error_estimate
     assert sol.value >= g.P2_discrete - 1e-12 * g.P2          # nested spaces: monotone
 
@@ -173,10 +180,10 @@ def test_bad_input():
     with pytest.raises(NotConverged):
         continuum_optimum(1e4, tol=1e-12, p_max=6)
     with pytest.raises(ValueError):
-        SegmentDiscretisation(graded_nodes(0.01), 2)
+        SegmentDiscretisation(half_nodes(0.01), 2)
 
 
 def test_above_validated_range_raises():
     """Above LAM_MAX the discretisation cannot certify its accuracy: a clear error, no number."""
     with pytest.raises(NotConverged, match="LAM_MAX"):
-        continuum_optimum(1e8)
+        continuum_optimum(1e13)

@@ -19,12 +19,15 @@ at C2 = 1/2, amplitude <= 1 is that of the Fourier basis L = 1 and the optimum i
 
 Limits
 ------
-P2 = int H R collects O(lam) terms of R that cancel (the edge layer): the forms carry round-off
-of relative size ~1e-16 lam times the amplification of the whitening.  Up to lam ~ 1e5 this is
-invisible (the p-sequence converges to 1e-10); beyond it the sequence stops being monotone and
-the call raises instead of returning an unconverged number.  Above ``LAM_MAX = 1e7`` a short
-p-sequence can look converged while it is not (at lam = 1e8: 20.72, 15.02, 15.02, 14.61 for
-p = 4..7), so such lam are refused outright.
+P2 = int H R collects terms of size lam that cancel (the edge layer), so the forms carry
+absolute round-off growing like eps * lam (:func:`round_off`); the estimate never goes below
+twice that floor, and increments below it count as converged.  At lam = 1e12 the floor is
+1e-2 on P2 = 207, i.e. 5e-5 relative: tol = 1e-4 is about the limit there, and lam above
+``LAM_MAX = 1e12`` is refused.  The whitening keeps directions down to RCOND = 1e-13 of the
+largest amplitude per unit coefficient: a larger cut loses directions the optimum needs (at
+lam = 1e8 a cut at 1e-9 gave a non-monotone sequence 20.72, 15.02, ..., against 20.7208 with
+1e-13), and elements far below |kappa|^-1/2 make such directions smaller still (a mesh graded
+to 0.01 |kappa|^-1/2 lost a quarter of P2 at lam = 1e12), hence the default 0.3.
 """
 from __future__ import annotations
 
@@ -40,15 +43,24 @@ from gaitsearch.optimization.certified import Infeasible, optimize, solve_qcqp
 from gaitsearch.weak.evaluation import check_lam
 from gaitsearch.weak.segment_forms import SegmentDiscretisation, hermitian_real, harmonic_forms
 from gaitsearch.weak.segment_control import SegmentControl
-from gaitsearch.weak.splines import graded_nodes
+from gaitsearch.weak.splines import half_nodes
 from gaitsearch.threads import single_threaded_blas
 
 __all__ = ["ContinuumGait", "NotConverged", "continuum_optimum", "discrete_optimum",
            "default_mesh"]
 
 
-LAM_MAX = 1e7
+LAM_MAX = 1e12
 """Largest lambda at which the p-sequence was checked to converge (module docstring, Limits)."""
+
+
+def round_off(lam, value):
+    """Round-off floor of the discrete optima (absolute): ``1e-12 |P2| + 1e-14 lam``.
+
+    P2 = int H R collects terms of size lam that cancel (edge layer), so the forms carry
+    absolute errors growing like eps * lam; measured spread of P2(p) once converged: below 1e-5
+    at lam = 1e10, about 1e-2 at lam = 1e12 (P2 = 207)."""
+    return 1e-12 * abs(value) + 1e-14 * lam
 
 
 class NotConverged(RuntimeError):
@@ -99,17 +111,17 @@ class ContinuumGait:
         return self.C2_mech + self.C2_chem
 
 
-def default_mesh(lam, omega=OMEGA_PAPER, width_factor=0.5, sigma=0.3):
-    """Nodes graded geometrically (ratio ``sigma``) towards both edges down to
+def default_mesh(lam, omega=OMEGA_PAPER, width_factor=0.3, sigma=0.3):
+    """Half-mesh (distances to the edge) graded geometrically (ratio ``sigma``) down to
     ``width_factor * |kappa|^-1/2``, kappa = i omega + lam (the scale of S = W - W''/kappa)."""
     delta = (lam * lam + omega * omega) ** -0.25
-    return graded_nodes(min(width_factor * delta, 0.2), sigma)
+    return half_nodes(min(width_factor * delta, 0.2), sigma)
 
 
 @single_threaded_blas
-def discrete_optimum(lam, nodes, p, omega=OMEGA_PAPER, K=1, cost=0.5, amplitude=1.0):
+def discrete_optimum(lam, dnodes, p, omega=OMEGA_PAPER, K=1, cost=0.5, amplitude=1.0):
     """Certified optimum of one (mesh, p) space: ``(QCQPSolution, SegmentControl, values)``."""
-    D = SegmentDiscretisation(np.asarray(nodes, dtype=float), p)
+    D = SegmentDiscretisation(np.asarray(dnodes, dtype=float), p)
     blocks, Qs = [], []
     for k in range(1, K + 1):
         M, Q = harmonic_forms(D, lam, k * omega)
@@ -140,11 +152,11 @@ def _block_diag(mats):
 
 
 def continuum_optimum(lam, *, omega=OMEGA_PAPER, K=1, cost=0.5, amplitude=1.0, tol=1e-4,
-                      p_start=4, p_max=14, nodes=None) -> ContinuumGait:
+                      p_start=4, p_max=14, dnodes=None) -> ContinuumGait:
     """The continuum optimum of P2 at ``C2 = cost``, ``amplitude <= amplitude`` (section IV),
     over all admissible controls with K harmonics of omega, to relative accuracy ``tol``.
 
-    Refines the degree p on the graded mesh (:func:`default_mesh`, or ``nodes``) from
+    Refines the degree p on the graded mesh (:func:`default_mesh`, or the half-mesh ``dnodes``) from
     ``p_start`` until the error estimate (module docstring) is below ``tol * P2``.
 
     Raises
@@ -165,14 +177,14 @@ def continuum_optimum(lam, *, omega=OMEGA_PAPER, K=1, cost=0.5, amplitude=1.0, t
     if lam == 0:
         return _zero_lambda(omega, K, cost, amplitude, t0)
     if lam > LAM_MAX:
-        raise NotConverged(f"lam = {lam:g} is above LAM_MAX = {LAM_MAX:g}: the forms of the "
-                           "segment discretisation lose accuracy there (cancellation of O(lam) "
-                           "terms in int H R); no converged value can be given")
-    nodes = default_mesh(lam, omega) if nodes is None else np.asarray(nodes, dtype=float)
+        raise NotConverged(f"lam = {lam:g} is above LAM_MAX = {LAM_MAX:g}: the round-off of the "
+                           "segment forms (cancellation of O(lam) terms in int H R) exceeds "
+                           "1e-4 of P2 there; no converged value can be given")
+    dnodes = default_mesh(lam, omega) if dnodes is None else np.asarray(dnodes, dtype=float)
     seq, P = [], []
     for p in range(p_start, p_max + 1):
         try:
-            sol, ctrl, vals = discrete_optimum(lam, nodes, p, omega, K, cost, amplitude)
+            sol, ctrl, vals = discrete_optimum(lam, dnodes, p, omega, K, cost, amplitude)
         except Infeasible:          # small lam: the cost is reached only near the l = 1 modes
             if p == p_max:
                 raise
@@ -182,17 +194,17 @@ def continuum_optimum(lam, *, omega=OMEGA_PAPER, K=1, cost=0.5, amplitude=1.0, t
         if len(P) < 3:
             continue
         d1, d2 = P[-2] - P[-3], P[-1] - P[-2]
-        noise = 1e-12 * abs(P[-1])
-        if d2 < -noise:
+        noise = round_off(lam, P[-1])
+        if d2 < -2 * noise:
             raise NotConverged(
                 f"lam = {lam:g}: P2(p) decreased from p = {p - 1} to {p} by {-d2:.3g} (nested "
                 f"spaces: the forms lost accuracy); sequence {[f'{v:.10g}' for v in P]}")
         r = d2 / d1 if d1 > noise else 0.0
-        if d2 <= noise:
-            tail, err = 0.0, max(noise, abs(d2))
+        if abs(d2) <= 2 * noise:
+            tail, err = 0.0, 2 * noise + abs(d2)
         elif 0 < r < 2.0 / 3.0:
             tail = d2 * r / (1 - r)
-            err = max(d2, 2 * tail)
+            err = max(d2, 2 * tail, 2 * noise)
         else:
             continue
         if err <= tol * abs(P[-1]):

@@ -20,7 +20,7 @@ from gaitsearch.controls.basis import Basis
 from gaitsearch.controls.control import Control, grid
 from gaitsearch.weak import spectral
 from gaitsearch.weak.segment_forms import SegmentDiscretisation, forms_of_fields, _rule
-from gaitsearch.weak.splines import gauss_rule
+from gaitsearch.weak.splines import gauss_rule, half_rule, to_side_distance
 
 FORMAT = "gaitsearch-segment"
 
@@ -56,18 +56,21 @@ class SegmentControl:
         D = self.disc
         return self.coefs[k, :D.W.size], self.coefs[k, D.W.size:]
 
-    def complex_fields(self, y, nu=0):
+    def complex_fields(self, y, nu=0, side=None, d=None):
         """Complex amplitudes ``(S^(nu), U^(nu))`` per harmonic at points y, shape (K, len(y));
-        nu = 0 or 1."""
-        y = np.atleast_1d(np.asarray(y, dtype=float))
+        nu = 0 or 1.  Near an edge pass ``y=None`` and the distance ``d`` to the edge with
+        ``side`` (+1: y = 1/2 - d, -1: y = -1/2 + d), which keeps full precision."""
+        if y is not None:
+            side, d = to_side_distance(np.atleast_1d(y))
+        side, d = np.broadcast_arrays(np.asarray(side, dtype=float), np.atleast_1d(d))
         D, lam = self.disc, self.lam
         S, U = [], []
         for k in range(self.K):
             kap = 1j * (k + 1) * self.omega + lam
             cw, cu = self._parts(k)
-            Wn = D.W.evaluate(cw, y, nu)
-            W2 = D.W.evaluate(cw, y, nu + 2)
-            Un = D.U.evaluate(cu, y, nu)
+            Wn = D.W.evaluate(cw, side, d, nu)
+            W2 = D.W.evaluate(cw, side, d, nu + 2)
+            Un = D.U.evaluate(cu, side, d, nu)
             S.append(Wn - (W2 + lam * Un) / kap)
             U.append(Un)
         return np.array(S), np.array(U)
@@ -88,19 +91,20 @@ class SegmentControl:
         """dict P2, C2_mech, C2_chem, amplitude, amplitude_mech (<f1^2>), amplitude_chem
         (<u1^2>), exact at the control's own lambda (:mod:`gaitsearch.weak.segment_forms`)."""
         D, lam = self.disc, self.lam
-        x, w = _rule(D.nodes, D.p, lam)
-        Wd = [D.W.design(x, nu) for nu in range(4)]
-        Ud = [D.U.design(x, nu) for nu in range(2)]
-        W1 = D.W.design(np.array([0.5]), 1).toarray()[0]
+        rule = _rule(D, lam)
+        Wd = [D.W.design(rule[0], rule[1], nu) for nu in range(4)]
+        Ud = [D.U.design(rule[0], rule[1], nu) for nu in range(2)]
+        W1 = D.W.design([1], np.zeros(1), 1).toarray()[0]
         out = dict(P2=0.0, C2_mech=0.0, C2_chem=0.0, amplitude=0.0)
         key = dict(P="P2", C_mech="C2_mech", C_chem="C2_chem", A="amplitude")
         for k in range(self.K):
-            M = forms_of_fields(Wd, Ud, W1, x, w, lam, (k + 1) * self.omega)
+            M = forms_of_fields(Wd, Ud, W1, rule, lam, (k + 1) * self.omega)
             c = self.coefs[k]
             for name, mat in M.items():
                 out[key[name]] += float(np.real(c.conj() @ mat @ c)) / 2
-        xa, wa = gauss_rule(D.nodes, D.p + 2)
-        S1, U0 = self.complex_fields(xa, 1)[0], self.complex_fields(xa, 0)[1]
+        sa, da, wa = half_rule(D.dnodes, D.p + 2)
+        S1 = self.complex_fields(None, 1, sa, da)[0]
+        U0 = self.complex_fields(None, 0, sa, da)[1]
         out["amplitude_mech"] = float(np.sum(wa * np.abs(S1) ** 2) / 2)
         out["amplitude_chem"] = float(np.sum(wa * np.abs(U0) ** 2) / 2)
         out["C2"] = out["C2_mech"] + out["C2_chem"]
@@ -108,7 +112,7 @@ class SegmentControl:
 
     def seam_jump(self):
         """Per harmonic ``U(1/2) - U(-1/2)`` (complex amplitudes): the jump of u1 at the edges."""
-        _, U = self.complex_fields(np.array([-0.5, 0.5]))
+        _, U = self.complex_fields(None, 0, [-1.0, 1.0], [0.0, 0.0])
         return U[:, 1] - U[:, 0]
 
     # --- projections ----------------------------------------------------------------------
@@ -117,9 +121,10 @@ class SegmentControl:
         spatial mean of u1, zero for admissible controls, is dropped)."""
         basis = Basis(L=L, K=self.K, omega=self.omega)
         D = self.disc
-        cells = np.union1d(D.nodes, np.linspace(-0.5, 0.5, 2 * L + 1))
-        y, w = gauss_rule(cells, D.p + 8)                               # exact on every piece
-        S, U = self.complex_fields(y)
+        cells = np.union1d(D.dnodes, np.linspace(0.0, 0.5, L + 1))
+        side, d, w = half_rule(cells, D.p + 8)                           # exact on every piece
+        y = side * (0.5 - d)
+        S, U = self.complex_fields(None, 0, side, d)
         ls = np.arange(-L, L + 1)
         E = np.exp(-2j * np.pi * np.outer(y, ls)) * w[:, None]          # (ny, 2L+1)
         A = np.stack([S @ E, U @ E])                                     # (2, K, 2L+1)
@@ -130,18 +135,18 @@ class SegmentControl:
         return Control(basis, x)
 
     @classmethod
-    def from_control(cls, ctrl: Control, nodes, p, lam=0.0):
+    def from_control(cls, ctrl: Control, dnodes, p, lam=0.0):
         """A Fourier control written in the segment spaces at ``lam``: W from the exact spectral
         solution of eq. first_order, W and U fitted by least squares (accurate when the mesh
         resolves the control's modes; ``S = W - (W'' + lam U)/kappa`` amplifies the fit error of W
         by ~(p^2/h)^2/|kappa| on the smallest elements)."""
-        D = SegmentDiscretisation(np.asarray(nodes, dtype=float), p)
+        D = SegmentDiscretisation(np.asarray(dnodes, dtype=float), p)
         S, U = spectral.spectra_of(ctrl)
         _, _, W = spectral.first_order(S, U, ctrl.omega, lam)
         _, q = spectral.wavenumbers(S.shape[-1])
-        y, _ = gauss_rule(D.nodes, p + 3)
-        E = np.exp(1j * np.outer(y, q))
-        BW, BU = D.W.design(y).toarray(), D.U.design(y).toarray()
+        side, d, _ = half_rule(D.dnodes, p + 3)
+        E = np.exp(1j * np.outer(side * (0.5 - d), q))
+        BW, BU = D.W.design(side, d).toarray(), D.U.design(side, d).toarray()
         coefs = [np.r_[np.linalg.lstsq(BW, E @ W[k], rcond=None)[0],
                        np.linalg.lstsq(BU, E @ U[k], rcond=None)[0]] for k in range(S.shape[0])]
         return cls(D, lam, ctrl.omega, np.array(coefs))
@@ -151,7 +156,7 @@ class SegmentControl:
         """Write a small JSON file (mesh, degree, lambda, omega, coefficients); round-trips."""
         path = Path(path)
         path.write_text(json.dumps({
-            "format": FORMAT, "version": 1, "nodes": self.disc.nodes.tolist(), "p": self.disc.p,
+            "format": FORMAT, "version": 2, "dnodes": self.disc.dnodes.tolist(), "p": self.disc.p,
             "lam": self.lam, "omega": self.omega, "re": self.coefs.real.tolist(),
             "im": self.coefs.imag.tolist()}))
         return path
@@ -161,5 +166,5 @@ class SegmentControl:
         d = json.loads(Path(path).read_text())
         if d.get("format") != FORMAT:
             raise ValueError(f"{path}: format is {d.get('format')!r}, expected {FORMAT!r}")
-        D = SegmentDiscretisation(np.array(d["nodes"]), int(d["p"]))
+        D = SegmentDiscretisation(np.array(d["dnodes"]), int(d["p"]))
         return cls(D, d["lam"], d["omega"], np.array(d["re"]) + 1j * np.array(d["im"]))

@@ -48,25 +48,32 @@ import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sp
 
-from gaitsearch.weak.splines import SplineSpace, gauss_rule
+from gaitsearch.weak.splines import HalfSpace, half_rule
 
 
-def seam_weight(y, lam):
+def seam_weight(y, lam, side=None, d=None):
     """``H(y)`` with ``P2 = int H R dy`` (eq. perf_2 with ``-W2'' + lam W2 = R`` periodic).
 
     ``H = sinh(sqrt(lam) y) / (2 sinh(sqrt(lam)/2))`` (H = y at lam = 0, where int R = 0), written
-    with decaying exponentials only so that it does not overflow at large lam.
+    with decaying exponentials of the distance d to the edge (``side`` = sign of y), so that it
+    neither overflows nor loses the precision of d near the edges at large lam.  Pass y, or
+    (side, d) with y = None.
     """
-    y = np.asarray(y, dtype=float)
+    if y is not None:
+        y = np.asarray(y, dtype=float)
+        side, d = np.where(y < 0, -1.0, 1.0), 0.5 - np.abs(y)
+    side, d = np.asarray(side, dtype=float), np.asarray(d, dtype=float)
+    yy = side * (0.5 - d)
     if lam == 0:
-        return y.copy()
+        return yy
     r = math.sqrt(lam)
     if r < 1e-4:                                    # sinh ratio -> y (1 + lam (y^2 - 1/4)/6)
-        return y * (1 + lam * (y * y - 0.25) / 6)
-    return (np.exp(r * (y - 0.5)) - np.exp(-r * (y + 0.5))) / (2 * (-np.expm1(-r)))
+        return yy * (1 + lam * (yy * yy - 0.25) / 6)
+    return side * (np.exp(-r * d) - np.exp(-r * (1.0 - d))) / (2 * (-np.expm1(-r)))
 
 
-RCOND = 1e-9
+RCOND = 1e-13
+"""Relative singular value below which directions of the amplitude are dropped."""
 
 
 def layer_width(lam):
@@ -76,26 +83,36 @@ def layer_width(lam):
 
 @dataclass(frozen=True, eq=False)
 class SegmentDiscretisation:
-    """The (W, U) spline spaces on ``nodes`` with degree ``p`` (module docstring)."""
+    """The (W, U) spline spaces of degree ``p`` on the half-mesh ``dnodes`` (distances to the
+    nearest edge, 0 ... 1/2, the same on both halves; module docstring)."""
 
-    nodes: np.ndarray
+    dnodes: np.ndarray
     p: int
 
     def __post_init__(self):
-        if int(self.p) != self.p or self.p < 3:
+        if isinstance(self.p, bool) or int(self.p) != self.p or self.p < 3:
             raise ValueError(f"p must be an integer >= 3 (W is a C^2 spline), got {self.p!r}")
-        object.__setattr__(self, "W", SplineSpace(self.nodes, self.p, 2))
-        object.__setattr__(self, "U", SplineSpace(self.nodes, self.p, 0))
+        d = np.asarray(self.dnodes, dtype=float)
+        if d.ndim != 1 or d[0] != 0.0 or d[-1] != 0.5 or np.any(np.diff(d) <= 0):
+            raise ValueError("dnodes must increase strictly from 0 (the edge) to 1/2 (y = 0)")
+        object.__setattr__(self, "dnodes", d)
+        object.__setattr__(self, "W", HalfSpace(d, self.p, 2))
+        object.__setattr__(self, "U", HalfSpace(d, self.p, 0))
 
     @property
     def n(self) -> int:
         return self.W.size + self.U.size
 
+    @property
+    def nodes(self) -> np.ndarray:
+        """The mesh nodes in y."""
+        return np.concatenate([-0.5 + self.dnodes[:-1], 0.5 - self.dnodes[::-1]])
 
-def _rule(nodes, p, lam):
+
+def _rule(D, lam):
+    """(side, d, w): Gauss rule refined near the edges to the scale of the seam weight."""
     width = layer_width(lam)
-    refine = width < 0.05
-    return gauss_rule(nodes, p + 3, [-0.5, 0.5] if refine else None, width if refine else None)
+    return half_rule(D.dnodes, D.p + 3, width if width < 0.05 else None)
 
 
 def _fields(Wd, Ud, lam, Omega, shared=False):
@@ -124,14 +141,19 @@ def _fields(Wd, Ud, lam, Omega, shared=False):
     )
 
 
-def constraints(D: SegmentDiscretisation, lam, x, w):
-    """The five real constraint rows on (W, U) coefficients (module docstring)."""
-    ends = np.array([-0.5, 0.5])
-    dW = [np.diff(D.W.design(ends, nu).toarray(), axis=0)[0] for nu in range(3)]
-    dU = np.diff(D.U.design(ends, 0).toarray(), axis=0)[0]
+def constraints(D: SegmentDiscretisation, lam, rule):
+    """The real constraint rows on (W, U) coefficients (module docstring): periodic W and W',
+    the W'' jump tied to the U jump, zero means, and continuity across y = 0 (C^2 for W, C^0
+    for U) between the two halves."""
+    side, d, w = rule
+    e0 = np.zeros(1)
+    jump = lambda S, nu: (S.design([1], e0, nu) - S.design([-1], e0, nu)).toarray()[0]  # noqa
     zW, zU = np.zeros(D.W.size), np.zeros(D.U.size)
-    rows = [np.r_[dW[0], zU], np.r_[dW[1], zU], np.r_[dW[2], lam * dU],
-            np.r_[zW, w @ D.U.design(x, 0)], np.r_[w @ D.W.design(x, 0), zU]]
+    rows = [np.r_[jump(D.W, 0), zU], np.r_[jump(D.W, 1), zU],
+            np.r_[jump(D.W, 2), lam * jump(D.U, 0)],
+            np.r_[zW, w @ D.U.design(side, d, 0)], np.r_[w @ D.W.design(side, d, 0), zU]]
+    rows += [np.r_[r, zU] for r in D.W.middle_rows()]
+    rows += [np.r_[zW, r] for r in D.U.middle_rows()]
     return np.array(rows)
 
 
@@ -141,14 +163,16 @@ def _gram(a, b, w):
     return G.toarray() if sp.issparse(G) else np.asarray(G)
 
 
-def forms_of_fields(Wd, Ud, W1_seam, x, w, lam, Omega, shared=False):
+def forms_of_fields(Wd, Ud, W1_seam, rule, lam, Omega, shared=False):
     """Complex sesquilinear matrices of one harmonic from basis values (see :func:`_fields`).
 
-    ``W1_seam`` is the row of W'(1/2) of the W basis.  Returns dict P, C_mech, C_chem, A with
+    ``W1_seam`` is the row of W'(1/2) of the W basis, ``rule`` the points (side, d) and weights
+    w of the quadrature (:func:`_rule`).  Returns dict P, C_mech, C_chem, A with
     ``value = Re(c^H M c) / 2`` for coefficients c of (W basis, U basis).
     """
+    side, d, w = rule
     f = _fields(Wd, Ud, lam, Omega, shared)
-    wH = w * seam_weight(x, lam)
+    wH = w * seam_weight(None, lam, side, d)
     v1 = -np.ravel(W1_seam)                                                 # V1 = -W'(1/2)
     if not shared:
         v1 = np.r_[v1, np.zeros(Ud[0].shape[1])]
@@ -178,31 +202,32 @@ def harmonic_forms(D: SegmentDiscretisation, lam, Omega, rcond=RCOND):
     Returns ``(M, Q)``: dict of Hermitian (r, r) matrices P, C_mech, C_chem, A (A = identity)
     with ``value = y^H M y``, and the (n, r) complex map ``c = Q y`` to spline coefficients.
     """
-    xa, wa = gauss_rule(D.nodes, D.p + 1)
-    Wd = [D.W.design(xa, nu) for nu in range(4)]
-    Ud = [D.U.design(xa, nu) for nu in range(2)]
+    sa, da, wa = half_rule(D.dnodes, D.p + 1)
+    Wd = [D.W.design(sa, da, nu) for nu in range(4)]
+    Ud = [D.U.design(sa, da, nu) for nu in range(2)]
     fa = _fields(Wd, Ud, lam, Omega)
-    T = reduction(D, lam, fa, wa)
+    T = reduction(D, lam, fa, (sa, da, wa))
     r2 = np.sqrt(wa / 2)[:, None]
     B = np.vstack([r2 * (fa["Sp"] @ T), r2 * (fa["U"] @ T)])
     _, s, Vh = sla.svd(B, full_matrices=False)
     keep = s > rcond * s[0]
     Q = T @ (Vh[keep].conj().T / s[keep])
-    x, w = _rule(D.nodes, D.p, lam)
-    Wd = [D.W.design(x, nu) @ Q[:D.W.size] for nu in range(4)]
-    Ud = [D.U.design(x, nu) @ Q[D.W.size:] for nu in range(2)]
-    W1_seam = D.W.design(np.array([0.5]), 1).toarray()[0] @ Q[:D.W.size]
-    M = forms_of_fields(Wd, Ud, W1_seam, x, w, lam, Omega, shared=True)
+    rule = _rule(D, lam)
+    Wd = [D.W.design(rule[0], rule[1], nu) @ Q[:D.W.size] for nu in range(4)]
+    Ud = [D.U.design(rule[0], rule[1], nu) @ Q[D.W.size:] for nu in range(2)]
+    W1_seam = D.W.design([1], np.zeros(1), 1).toarray()[0] @ Q[:D.W.size]
+    M = forms_of_fields(Wd, Ud, W1_seam, rule, lam, Omega, shared=True)
     M = {k: (v + v.conj().T) / 4 for k, v in M.items()}
     return M, Q
 
 
-def reduction(D: SegmentDiscretisation, lam, fa, wa):
+def reduction(D: SegmentDiscretisation, lam, fa, rule):
     """Real (n, m) matrix T whose columns span the constrained space, columns scaled by the
     amplitude of each basis function (from the fields ``fa`` on the rule ``wa``)."""
+    wa = rule[2]
     diag = np.asarray(wa @ (abs(fa["Sp"]).power(2) + abs(fa["U"]).power(2))).ravel() / 2
     d = 1.0 / np.sqrt(np.maximum(diag, 1e-300))
-    Cs = constraints(D, lam, *gauss_rule(D.nodes, D.p + 1)) * d
+    Cs = constraints(D, lam, rule) * d
     Cs /= np.linalg.norm(Cs, axis=1, keepdims=True)
     _, s, Vh = sla.svd(Cs, full_matrices=True)
     rank = int(np.sum(s > 1e-12 * s[0]))

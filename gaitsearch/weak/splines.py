@@ -110,3 +110,59 @@ def gauss_rule(nodes, n: int, refine_at=None, width=None, reach=60.0):
     pts = 0.5 * (a + b) + 0.5 * (b - a) * xi
     wts = 0.5 * (b - a) * wi
     return pts.ravel(), wts.ravel()
+
+
+def half_nodes(width: float, sigma: float = 0.3, center: float = 0.25) -> np.ndarray:
+    """Nodes in the distance ``d`` to the nearest edge, 0 <= d <= 1/2: 0, then geometric
+    ``center * sigma**j`` down to ``width``, and 1/2 (the midpoint y = 0)."""
+    y = graded_nodes(width, sigma, center)
+    return np.concatenate([[0.0], 0.5 + y[1:y.size // 2 + 1]])
+
+
+class HalfSpace:
+    """A spline space on each half of the segment, in the distance d to that half's edge.
+
+    Near the edges y = +-1/2 the distance d carries full relative precision (y itself holds
+    only ~5e-17 absolute, i.e. 5e-9 of an element of size 1e-8, which the derivatives of the
+    fields and the O(lam) cancellations of eq. second_order_aver cannot afford).  A point is a
+    pair (side, d) with side = -1 (left half, y = -1/2 + d) or +1 (right half, y = 1/2 - d);
+    coefficients are (left half's, right half's); ``design`` returns y-derivatives.  Continuity
+    across the midpoint is imposed by the caller (:meth:`middle_rows`).
+    """
+
+    def __init__(self, dnodes, degree, smooth):
+        self.half = SplineSpace(dnodes, degree, smooth)
+        self.smooth = smooth
+
+    @property
+    def size(self) -> int:
+        return 2 * self.half.size
+
+    def design(self, side, d, nu: int = 0) -> sp.csr_matrix:
+        side = np.asarray(side)
+        B = self.half.design(d, nu)
+        left = sp.diags((side < 0).astype(float))
+        right = sp.diags((side > 0).astype(float) * (-1.0) ** nu)   # d/dy = -d/dd on the right
+        return sp.hstack([left @ B, right @ B], format="csr")
+
+    def evaluate(self, coef, side, d, nu: int = 0):
+        return self.design(side, d, nu) @ coef
+
+    def middle_rows(self):
+        """Rows (smooth + 1, size) whose vanishing makes the spline C^smooth across y = 0."""
+        m = np.array([0.5])
+        return np.vstack([(self.design([1], m, nu) - self.design([-1], m, nu)).toarray()
+                          for nu in range(self.smooth + 1)])
+
+
+def half_rule(dnodes, n: int, width=None, reach=60.0):
+    """A composite Gauss rule on both halves: arrays (side, d, w) (see :func:`gauss_rule`)."""
+    d, w = gauss_rule(dnodes, n, None if width is None else [0.0], width, reach)
+    side = np.r_[-np.ones(d.size), np.ones(d.size)]
+    return side, np.r_[d, d], np.r_[w, w]
+
+
+def to_side_distance(y):
+    """(side, d) of points y (d = 1/2 - |y|; y = 0 goes to the right half)."""
+    y = np.asarray(y, dtype=float)
+    return np.where(y < 0, -1.0, 1.0), 0.5 - np.abs(y)
