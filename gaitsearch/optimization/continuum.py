@@ -41,7 +41,7 @@ from gaitsearch.checks import integer, positive_number
 from gaitsearch.controls.basis import OMEGA_PAPER, Basis
 from gaitsearch.optimization.certified import Infeasible, optimize, solve_qcqp
 from gaitsearch.weak.evaluation import check_lam
-from gaitsearch.weak.segment_forms import SegmentDiscretisation, hermitian_real, harmonic_forms
+from gaitsearch.weak.segment_forms import SegmentDiscretisation, segment_forms
 from gaitsearch.weak.segment_control import SegmentControl
 from gaitsearch.weak.splines import half_nodes
 from gaitsearch.threads import single_threaded_blas
@@ -122,12 +122,7 @@ def default_mesh(lam, omega=OMEGA_PAPER, width_factor=0.3, sigma=0.3):
 def discrete_optimum(lam, dnodes, p, omega=OMEGA_PAPER, K=1, cost=0.5, amplitude=1.0):
     """Certified optimum of one (mesh, p) space: ``(QCQPSolution, SegmentControl, values)``."""
     D = SegmentDiscretisation(np.asarray(dnodes, dtype=float), p)
-    blocks, Qs = [], []
-    for k in range(1, K + 1):
-        M, Q = harmonic_forms(D, lam, k * omega)
-        blocks.append({key: hermitian_real(v) for key, v in M.items()})
-        Qs.append(Q)
-    F = {key: _block_diag([b[key] for b in blocks]) for key in blocks[0]}
+    F, Qs = segment_forms(D, lam, omega, K)
     sol = solve_qcqp(F["P"], F["C_mech"] + F["C_chem"], F["A"], cost, amplitude)
     x = sol.x
     coefs, start = [], 0
@@ -139,16 +134,6 @@ def discrete_optimum(lam, dnodes, p, omega=OMEGA_PAPER, K=1, cost=0.5, amplitude
     ctrl = SegmentControl.from_wu(D, lam, omega, np.array(coefs))
     vals = {key: float(x @ F[key] @ x) for key in F}
     return sol, ctrl, vals
-
-
-def _block_diag(mats):
-    n = sum(m.shape[0] for m in mats)
-    out = np.zeros((n, n))
-    i = 0
-    for m in mats:
-        out[i:i + m.shape[0], i:i + m.shape[0]] = m
-        i += m.shape[0]
-    return out
 
 
 def continuum_optimum(lam, *, omega=OMEGA_PAPER, K=1, cost=0.5, amplitude=1.0, tol=1e-4,

@@ -21,8 +21,9 @@ continuous there) with a free jump across the seam, tied to W by the periodicity
 plus int U = 0 and int W = 0 (= int S: it removes the uniform s, which changes nothing).
 
 The discrete space: W a C^2 spline of degree p, U a C^0 spline of degree p, on a mesh graded
-geometrically towards both edges (:mod:`gaitsearch.weak.splines`), with those five linear
-constraints.  For every control of this space the functionals are computed exactly: the costs and
+geometrically towards both edges (:mod:`gaitsearch.weak.splines`), each half written in the
+distance d to its own edge (so that points 1e-8 from an edge keep full precision), with those
+five linear constraints and C^2 (W), C^0 (U) matching of the halves at y = 0.  For every control of this space the functionals are computed exactly: the costs and
 the amplitude (eqs. perf1, ineq_const) are integrals of products of piecewise polynomials (Gauss
 rules exact for degree 2p), the seam velocity V1 = -W'(1/2) is a point value, and
 P2 = int H R (eq. perf_2 through the seam weight H of :func:`seam_weight`, R the right-hand side of
