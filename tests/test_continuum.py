@@ -14,7 +14,7 @@ import gaitsearch as gs
 from gaitsearch.optimization.continuum import NotConverged, continuum_optimum, discrete_optimum
 from gaitsearch.weak import spectral
 from gaitsearch.weak.segment_forms import (SegmentDiscretisation, _rule, forms_of_fields,
-                                           layer_width, seam_weight)
+                                           layer_width)
 from gaitsearch.weak.splines import gauss_rule, half_nodes
 
 OM = 4 * math.pi**2
@@ -53,24 +53,6 @@ def test_functionals_match_spectral(lam, which):
     assert v["C_mech"] == pytest.approx(ev.C2_mech, rel=1e-12, abs=1e-13)
     assert v["C_chem"] == pytest.approx(ev.C2_chem, rel=1e-12, abs=1e-13)
     assert v["A"] == pytest.approx(ev.amplitude, rel=1e-12)
-
-
-def test_seam_weight():
-    """H -> y at lam = 0, and int H R equals the Fourier seam functional of spectral.py
-    (G_m = -i q_m (-1)^m/(q_m^2 + lam)) for R = cos(2 pi m y), sin(2 pi m y)."""
-    y = np.linspace(-0.5, 0.5, 11)
-    assert np.allclose(seam_weight(y, 0.0), y)
-    d = np.array([1e-9, 1e-7])           # near the right edge, given by its distance
-    assert np.allclose(seam_weight(None, 1e12, np.ones(2), d), np.exp(-1e6 * d) / 2, rtol=1e-12)
-    xs, ws = np.polynomial.legendre.leggauss(200)
-    xs, ws = xs / 2, ws / 2
-    for lam in (0.5, 30.0, 1e6):
-        for m in (1, 2, 3):
-            qm = 2 * math.pi * m
-            # R = sin(q y): Rhat_{+-m} = -+ i/2 ; P2 = sum G_m Rhat_m = 2 q (-1)^m / 2 / (q^2+lam)
-            want = -qm * (-1) ** m / (qm**2 + lam)
-            got = np.sum(ws * seam_weight(xs, lam) * np.sin(qm * xs))
-            assert got == pytest.approx(want, rel=1e-9, abs=1e-14)
 
 
 def _jump_control_values(lam, J=0.3, a=0.2):

@@ -23,10 +23,11 @@ plus int U = 0 and int W = 0 (= int S: it removes the uniform s, which changes n
 The discrete space: W a C^2 spline of degree p, U a C^0 spline of degree p, on a mesh graded
 geometrically towards both edges (:mod:`gaitsearch.weak.splines`), each half written in the
 distance d to its own edge (so that points 1e-8 from an edge keep full precision), with those
-five linear constraints and C^2 (W), C^0 (U) matching of the halves at y = 0.  For every control of this space the functionals are computed exactly: the costs and
-the amplitude (eqs. perf1, ineq_const) are integrals of products of piecewise polynomials (Gauss
+five linear constraints and C^2 (W), C^0 (U) matching of the halves at y = 0.  For every
+control of this space the functionals are computed exactly: the costs and the amplitude (eqs. perf1, ineq_const) are integrals of products of piecewise polynomials (Gauss
 rules exact for degree 2p), the seam velocity V1 = -W'(1/2) is a point value, and
-P2 = int H R (eq. perf_2 through the seam weight H of :func:`seam_weight`, R the right-hand side of
+P2 = int H R (eq. perf_2 through the seam weight H of
+:func:`gaitsearch.weak.functionals.seam_weight`, R the right-hand side of
 eq. second_order_aver) uses a Gauss rule refined to the scale lam^-1/2 of H near the edges.  The
 discrete optimum is therefore the exact optimum over a subspace of the admissible controls: a
 lower bound on the continuum optimum, increasing under refinement of nested spaces (raising p on
@@ -49,28 +50,8 @@ import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sp
 
+from gaitsearch.weak import functionals as fn
 from gaitsearch.weak.splines import HalfSpace, half_rule
-
-
-def seam_weight(y, lam, side=None, d=None):
-    """``H(y)`` with ``P2 = int H R dy`` (eq. perf_2 with ``-W2'' + lam W2 = R`` periodic).
-
-    ``H = sinh(sqrt(lam) y) / (2 sinh(sqrt(lam)/2))`` (H = y at lam = 0, where int R = 0), written
-    with decaying exponentials of the distance d to the edge (``side`` = sign of y), so that it
-    neither overflows nor loses the precision of d near the edges at large lam.  Pass y, or
-    (side, d) with y = None.
-    """
-    if y is not None:
-        y = np.asarray(y, dtype=float)
-        side, d = np.where(y < 0, -1.0, 1.0), 0.5 - np.abs(y)
-    side, d = np.asarray(side, dtype=float), np.asarray(d, dtype=float)
-    yy = side * (0.5 - d)
-    if lam == 0:
-        return yy
-    r = math.sqrt(lam)
-    if r < 1e-4:                                    # sinh ratio -> y (1 + lam (y^2 - 1/4)/6)
-        return yy * (1 + lam * (yy * yy - 0.25) / 6)
-    return side * (np.exp(-r * d) - np.exp(-r * (1.0 - d))) / (2 * (-np.expm1(-r)))
 
 
 RCOND = 1e-13
@@ -159,32 +140,34 @@ def constraints(D: SegmentDiscretisation, lam, rule):
 
 
 def _gram(a, b, w):
-    """``G = b^H diag(w) a`` for field matrices: int pair(a, b) = Re(c^H G c)/2."""
-    G = b.conj().T @ (a.multiply(w[:, None]) if sp.issparse(a) else a * w[:, None])
-    return G.toarray() if sp.issparse(G) else np.asarray(G)
+    """``G = b^H diag(w) a`` for dense field matrices (points x directions): the value of the
+    weighted pair of the two fields is ``Re(c^H G c)/2``."""
+    return b.conj().T @ (a * w[:, None])
 
 
 def forms_of_fields(Wd, Ud, W1_seam, rule, lam, Omega, shared=False):
     """Complex sesquilinear matrices of one harmonic from basis values (see :func:`_fields`).
 
-    ``W1_seam`` is the row of W'(1/2) of the W basis, ``rule`` the points (side, d) and weights
-    w of the quadrature (:func:`_rule`).  Returns dict P, C_mech, C_chem, A with
-    ``value = Re(c^H M c) / 2`` for coefficients c of (W basis, U basis).
+    The densities are those of :mod:`gaitsearch.weak.functionals` (the one definition of the
+    functionals), evaluated with a Gram ``pair`` over the directions and the quadrature
+    weights (w for the costs and the amplitude, w H for P2 = int H R).  ``W1_seam`` is the row
+    of W'(1/2) of the W basis, ``rule`` the points (side, d) and weights w (:func:`_rule`).
+    Returns dict P, C_mech, C_chem, A with ``value = Re(c^H M c) / 2`` for coefficients c.
     """
     side, d, w = rule
-    f = _fields(Wd, Ud, lam, Omega, shared)
-    wH = w * seam_weight(None, lam, side, d)
+    f = {k: v.toarray() if sp.issparse(v) else np.asarray(v)
+         for k, v in _fields(Wd, Ud, lam, Omega, shared).items()}
+    wH = w * fn.seam_weight(side * (0.5 - d), lam)
     v1 = -np.ravel(W1_seam)                                                 # V1 = -W'(1/2)
     if not shared:
         v1 = np.r_[v1, np.zeros(Ud[0].shape[1])]
-    g = np.asarray(wH @ f["dZU"]).ravel()                                   # int H (Z' + U')
-    # eq. second_order_aver: R = pair(W' + V1, Z' + U') + (1/2) pair(lam (W - S), U + 3 Z),
-    # U + 3 Z = 3 (W - S) - 2 U
-    U3Z = 3 * f["WmS"] - 2 * f["U"]
-    P = _gram(f["Wp"], f["dZU"], wH) + np.outer(g.conj(), v1) \
-        + 0.5 * _gram(lam * f["WmS"], U3Z, wH)
-    return dict(P=P, C_mech=_gram(f["Wp"], f["Sp"], w), C_chem=-lam * _gram(f["Z"], f["U"], w),
-                A=_gram(f["Sp"], f["Sp"], w) + _gram(f["U"], f["U"], w))
+    pw = lambda a, b: _gram(a, b, w)  # noqa: E731
+    pH = lambda a, b: _gram(a, b, wH)  # noqa: E731
+    P = fn.second_order_rhs(f["Wp"], v1[None, :], f["dZU"], 0.0, lam * f["Z"], lam * f["U"],
+                            f["Z"], f["U"], pair=pH)
+    return dict(P=P, C_mech=fn.mech_cost_density(f["Wp"], f["Sp"], pair=pw),
+                C_chem=fn.chem_cost_density(lam * f["Z"], f["U"], pair=pw),
+                A=fn.amplitude_density(f["Sp"], f["U"], pair=pw))
 
 
 def harmonic_forms(D: SegmentDiscretisation, lam, Omega, rcond=RCOND):
