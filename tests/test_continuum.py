@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 
 import gaitsearch as gs
-from gaitsearch.optimization.continuum import NotConverged, continuum_optimum, discrete_optimum
+from gaitsearch.optimization.continuum import (NotConverged, continuum_optimum, default_mesh,
+                                               discrete_optimum)
 from gaitsearch.weak import spectral
 from gaitsearch.weak.segment_forms import (SegmentDiscretisation, _rule, forms_of_fields,
                                            layer_width)
@@ -143,8 +144,6 @@ def test_segment_control_round_trip(tmp_path):
     path = c.save(tmp_path / "c.json")
     c2 = gs.SegmentControl.load(path)
     assert gs.evaluate(c2, 100.0).P2 == ev.P2
-    with pytest.raises(NotImplementedError):
-        gs.evaluate(c, 50.0)
     jump = c.seam_jump()
     assert abs(jump[0]) > 1e-3                                  # the optimum jumps at the seam
     s, u = c.sample(8, 16)
@@ -169,3 +168,21 @@ def test_above_validated_range_raises():
     """Above LAM_MAX the discretisation cannot certify its accuracy: a clear error, no number."""
     with pytest.raises(NotConverged, match="LAM_MAX"):
         continuum_optimum(1e13)
+
+
+@pytest.mark.parametrize("lam", [1.0, 1e4, 1e12])
+@pytest.mark.parametrize("which", ["travelling", "L4 optimum"])
+def test_segment_control_evaluate_matches_spectral(lam, which):
+    """gs.evaluate of a SegmentControl (written at lam = 0, re-solved at each lam by
+    SegmentControl.at_lambda) against the exact spectral evaluator of the Fourier control it
+    came from.  Measured: P2 within 4e-8, C2 within 2e-5 (lam = 1e12), amplitude 4e-8 for the
+    L4 optimum (fit residual 2.5e-8 on the default lam = 0 mesh at p = 10); 1e-10 for the
+    travelling wave."""
+    ctrl = (gs.limits.travelling_wave() if which == "travelling"
+            else gs.optimize(gs.Basis(L=4), 100.0).control)
+    seg = gs.SegmentControl.from_control(ctrl, default_mesh(0.0), 10)
+    ev, ref = gs.evaluate(seg, lam), gs.evaluate(ctrl, lam)
+    tol = 1e-9 if which == "travelling" else 1e-4
+    for name in ("P2", "C2_mech", "C2_chem", "amplitude"):
+        assert getattr(ev, name) == pytest.approx(getattr(ref, name), abs=tol * ref.amplitude)
+    assert ev.error_estimate < 1e-3

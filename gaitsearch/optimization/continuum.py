@@ -41,9 +41,8 @@ from gaitsearch.checks import integer, positive_number
 from gaitsearch.controls.basis import OMEGA_PAPER, Basis
 from gaitsearch.optimization.certified import Infeasible, optimize, solve_qcqp
 from gaitsearch.weak.evaluation import check_lam
-from gaitsearch.weak.segment_forms import SegmentDiscretisation, segment_forms
+from gaitsearch.weak.segment_forms import SegmentDiscretisation, default_mesh, segment_forms
 from gaitsearch.weak.segment_control import SegmentControl
-from gaitsearch.weak.splines import half_nodes
 from gaitsearch.threads import single_threaded_blas
 
 __all__ = ["ContinuumGait", "NotConverged", "continuum_optimum", "discrete_optimum",
@@ -109,13 +108,6 @@ class ContinuumGait:
     @property
     def C2(self):
         return self.C2_mech + self.C2_chem
-
-
-def default_mesh(lam, omega=OMEGA_PAPER, width_factor=0.3, sigma=0.3):
-    """Half-mesh (distances to the edge) graded geometrically (ratio ``sigma``) down to
-    ``width_factor * |kappa|^-1/2``, kappa = i omega + lam (the scale of S = W - W''/kappa)."""
-    delta = (lam * lam + omega * omega) ** -0.25
-    return half_nodes(min(width_factor * delta, 0.2), sigma)
 
 
 @single_threaded_blas

@@ -62,17 +62,20 @@ def scale_to_cost(ctrl: Control, lam, cost: float = 0.5, method: str = "spectral
 
 
 def _evaluate_segment(ctrl: SegmentControl, lam: float, method: str) -> Evaluation:
-    """A segment control at its own lambda: exact (gaitsearch.weak.segment_forms)."""
+    """A segment control: exact at its own lambda (gaitsearch.weak.segment_forms); at another
+    lambda through :meth:`SegmentControl.at_lambda`, whose fit residual r (the amplitude of
+    the difference between the control evaluated and the control given) gives
+    ``error_estimate = 2 sqrt(r)`` (relative, by Cauchy-Schwarz on amplitude-bounded forms)."""
     if method not in ("spectral", "segment"):
         raise ValueError(f"a SegmentControl is evaluated by method='segment', got {method!r}")
+    residual = 0.0
     if lam != ctrl.lam:
-        raise NotImplementedError(
-            f"this SegmentControl is parametrised at lam = {ctrl.lam:g} (S from W and U); "
-            f"evaluate its Fourier projection ctrl.to_control(L) at lam = {lam:g} instead")
+        ctrl, residual = ctrl.at_lambda(lam)
     v = ctrl.values()
     return Evaluation(P2=v["P2"], C2_mech=v["C2_mech"], C2_chem=v["C2_chem"],
                       amplitude=v["amplitude"], lam=lam, method="segment",
-                      grid=(None, len(ctrl.disc.nodes) - 1))
+                      grid=(None, len(ctrl.disc.nodes) - 1),
+                      error_estimate=2 * math.sqrt(residual))
 
 
 def evaluate_spectral(ctrl: Control, lam: float) -> Evaluation:

@@ -18,8 +18,9 @@ import numpy as np
 
 from gaitsearch.controls.basis import Basis
 from gaitsearch.controls.control import Control, grid
-from gaitsearch.weak import spectral
-from gaitsearch.weak.segment_forms import SegmentDiscretisation, forms_of_fields, _rule
+import scipy.linalg as sla
+
+from gaitsearch.weak.segment_forms import SegmentDiscretisation, default_mesh, forms_of_fields, _rule
 from gaitsearch.weak.splines import gauss_rule, half_rule, to_side_distance
 
 FORMAT = "gaitsearch-segment"
@@ -92,16 +93,18 @@ class SegmentControl:
         (<u1^2>), exact at the control's own lambda (:mod:`gaitsearch.weak.segment_forms`)."""
         D, lam = self.disc, self.lam
         rule = _rule(D, lam)
-        Wd = [D.W.design(rule[0], rule[1], nu) for nu in range(4)]
-        Ud = [D.U.design(rule[0], rule[1], nu) for nu in range(2)]
-        W1 = D.W.design([1], np.zeros(1), 1).toarray()[0]
         out = dict(P2=0.0, C2_mech=0.0, C2_chem=0.0, amplitude=0.0)
         key = dict(P="P2", C_mech="C2_mech", C_chem="C2_chem", A="amplitude")
         for k in range(self.K):
-            M = forms_of_fields(Wd, Ud, W1, rule, lam, (k + 1) * self.omega)
-            c = self.coefs[k]
+            # the control's own fields first (a Gram matrix contracted with the coefficients
+            # would lose the digits that cancel between basis functions)
+            cw, cu = self._parts(k)
+            Wd = [(D.W.design(rule[0], rule[1], nu) @ cw)[:, None] for nu in range(4)]
+            Ud = [(D.U.design(rule[0], rule[1], nu) @ cu)[:, None] for nu in range(2)]
+            W1 = D.W.design([1], np.zeros(1), 1) @ cw
+            M = forms_of_fields(Wd, Ud, W1, rule, lam, (k + 1) * self.omega, shared=True)
             for name, mat in M.items():
-                out[key[name]] += float(np.real(c.conj() @ mat @ c)) / 2
+                out[key[name]] += float(np.real(mat[0, 0])) / 2
         sa, da, wa = half_rule(D.dnodes, D.p + 2)
         S1 = self.complex_fields(None, 1, sa, da)[0]
         U0 = self.complex_fields(None, 0, sa, da)[1]
@@ -109,6 +112,64 @@ class SegmentControl:
         out["amplitude_chem"] = float(np.sum(wa * np.abs(U0) ** 2) / 2)
         out["C2"] = out["C2_mech"] + out["C2_chem"]
         return out
+
+    def at_lambda(self, lam, p=None):
+        """The same control (S, U) written in the (W, U) spaces at another ``lam``.
+
+        W is not a property of the control but of the control and lam (eq. first_order), so a
+        new W is fitted (:meth:`fit`, degree ``p``, default the control's + 2, on the union of
+        the control's mesh and :func:`default_mesh` of the new lam).  Returns
+        ``(control, residual)`` (see :meth:`fit`).
+        """
+        lam = float(lam)
+        old = self.disc.dnodes
+        new = default_mesh(lam, self.omega)
+        far = [x for x in new if np.min(np.abs(old - x)) > 0.2 * min(x, 0.5 - x)]
+        dn = np.union1d(old, far)                     # no slivers next to the control's nodes
+        D = SegmentDiscretisation(dn, p or self.disc.p + 2)
+
+        def target(side, d):
+            S0, U0 = self.complex_fields(None, 0, side, d)
+            return S0, self.complex_fields(None, 1, side, d)[0], U0
+        return self.fit(D, lam, self.omega, target, self.K)
+
+    @classmethod
+    def fit(cls, D: SegmentDiscretisation, lam, omega, target, K=1):
+        """The control of ``D`` at ``lam`` closest to given fields.
+
+        ``target(side, d)`` returns complex (S, S', U), each (K, n points).  U is fitted by least
+        squares in its space (exact when it lies there); W is the C^2 spline, with the seam
+        conditions (W, W' periodic, W'' jump = -lam U jump), whose
+        ``S_W = W - (W'' + lam U)/kappa`` is closest to S in the amplitude norm
+        ``int |r'|^2 + |r|^2`` (r = S_W - S).  Returns ``(control, residual)``: residual is the
+        amplitude of r, i.e. the functionals of the control are exact for a control that close
+        to the target.
+        """
+        side, d, w = half_rule(D.dnodes, D.p + 2)
+        S0, S1, U0 = (np.atleast_2d(a) for a in target(side, d))
+        sw = np.sqrt(w / 2)[:, None]
+        BU = D.U.design(side, d).toarray()
+        BU1 = D.U.design(side, d, 1).toarray()
+        BW = [D.W.design(side, d, nu).toarray() for nu in range(4)]
+        e0 = np.zeros(1)
+        jump = lambda S, nu: (S.design([1], e0, nu) - S.design([-1], e0, nu)).toarray()[0]  # noqa
+        Cw = np.vstack([jump(D.W, 0), jump(D.W, 1), jump(D.W, 2), D.W.middle_rows()])
+        null = sla.null_space(Cw)
+        coefs, residual = [], 0.0
+        for k in range(K):
+            kap = 1j * (k + 1) * omega + lam
+            cu = np.linalg.lstsq(BU, U0[k], rcond=None)[0]
+            b = np.zeros(Cw.shape[0], dtype=complex)
+            b[2] = -lam * (jump(D.U, 0) @ cu)             # S periodic: W'' jump = -lam U jump
+            c0 = np.linalg.lstsq(Cw, b, rcond=None)[0]
+            M = np.vstack([sw * (BW[0] - BW[2] / kap), sw * (BW[1] - BW[3] / kap)])
+            t = np.r_[sw[:, 0] * (S0[k] + lam * (BU @ cu) / kap),
+                      sw[:, 0] * (S1[k] + lam * (BU1 @ cu) / kap)]
+            z, *_ = np.linalg.lstsq(M @ null, t - M @ c0, rcond=None)
+            cw = c0 + null @ z
+            residual += float(np.sum(np.abs(M @ cw - t) ** 2))
+            coefs.append(np.r_[cw, cu])
+        return cls(D, lam, omega, np.array(coefs)), residual
 
     def seam_jump(self):
         """Per harmonic ``U(1/2) - U(-1/2)`` (complex amplitudes): the jump of u1 at the edges."""
@@ -136,20 +197,19 @@ class SegmentControl:
 
     @classmethod
     def from_control(cls, ctrl: Control, dnodes, p, lam=0.0):
-        """A Fourier control written in the segment spaces at ``lam``: W from the exact spectral
-        solution of eq. first_order, W and U fitted by least squares (accurate when the mesh
-        resolves the control's modes; ``S = W - (W'' + lam U)/kappa`` amplifies the fit error of W
-        by ~(p^2/h)^2/|kappa| on the smallest elements)."""
+        """A Fourier control in the segment spaces at ``lam`` (:meth:`fit` to its exact S, S'
+        and U); returns the control (the fit's residual is ``fit_residual``)."""
         D = SegmentDiscretisation(np.asarray(dnodes, dtype=float), p)
-        S, U = spectral.spectra_of(ctrl)
-        _, _, W = spectral.first_order(S, U, ctrl.omega, lam)
-        _, q = spectral.wavenumbers(S.shape[-1])
-        side, d, _ = half_rule(D.dnodes, p + 3)
-        E = np.exp(1j * np.outer(side * (0.5 - d), q))
-        BW, BU = D.W.design(side, d).toarray(), D.U.design(side, d).toarray()
-        coefs = [np.r_[np.linalg.lstsq(BW, E @ W[k], rcond=None)[0],
-                       np.linalg.lstsq(BU, E @ U[k], rcond=None)[0]] for k in range(S.shape[0])]
-        return cls(D, lam, ctrl.omega, np.array(coefs))
+        L = ctrl.basis.L
+        ls = np.arange(-L, L + 1)
+        A = ctrl.spectrum
+
+        def target(side, d):
+            E = np.exp(2j * np.pi * np.outer(ls, side * (0.5 - d)))
+            return A[0] @ E, (A[0] * 2j * np.pi * ls) @ E, A[1] @ E
+        out, residual = cls.fit(D, lam, ctrl.omega, target, ctrl.basis.K)
+        out.fit_residual = residual
+        return out
 
     # --- files ----------------------------------------------------------------------------
     def save(self, path):

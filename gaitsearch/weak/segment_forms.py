@@ -51,7 +51,7 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 
 from gaitsearch.weak import functionals as fn
-from gaitsearch.weak.splines import HalfSpace, half_rule
+from gaitsearch.weak.splines import HalfSpace, half_nodes, half_rule
 
 
 RCOND = 1e-13
@@ -89,6 +89,13 @@ class SegmentDiscretisation:
     def nodes(self) -> np.ndarray:
         """The mesh nodes in y."""
         return np.concatenate([-0.5 + self.dnodes[:-1], 0.5 - self.dnodes[::-1]])
+
+
+def default_mesh(lam, omega=4 * math.pi**2, width_factor=0.3, sigma=0.3):
+    """Half-mesh (distances to the edge) graded geometrically (ratio ``sigma``) down to
+    ``width_factor * |kappa|^-1/2``, kappa = i omega + lam (the scale of S = W - W''/kappa)."""
+    delta = (lam * lam + omega * omega) ** -0.25
+    return half_nodes(min(width_factor * delta, 0.2), sigma)
 
 
 def _rule(D, lam):
