@@ -123,7 +123,7 @@ def discrete_optimum(lam, dnodes, p, omega=OMEGA_PAPER, K=1, cost=0.5, amplitude
         y = x[start:start + r] + 1j * x[start + r:start + 2 * r]
         coefs.append(Q @ y)
         start += 2 * r
-    ctrl = SegmentControl.from_wu(D, lam, omega, np.array(coefs))
+    ctrl = SegmentControl(D, lam, omega, np.array(coefs))
     vals = {key: float(x @ F[key] @ x) for key in F}
     return sol, ctrl, vals
 

@@ -5,8 +5,10 @@ the complex spline coefficients of (W, U) (W the first-order field, a C^2 spline
 control, a C^0 spline free at the edges) on a graded mesh, at the lambda it was built for; the
 active-stress potential is ``S = W - (W'' + lam U)/kappa`` (eq. first_order).  It is written
 ``s1 = Re sum_k S_k(y) e^{i k omega t}``, likewise u1.  Its functionals at that lambda are exact
-(:meth:`evaluate`); projection to Fourier mode tables (:meth:`to_control`), sampled fields
-(:meth:`sample`) and a small JSON file of its own (:meth:`save`, :meth:`load`).
+(:meth:`values`); at another lambda W is re-fitted to the same (S, U) (:meth:`at_lambda`,
+:meth:`fit`).  Projection to Fourier mode tables (:meth:`to_control`) and from them
+(:meth:`from_control`), sampled fields (:meth:`sample`) and a small JSON file of its own
+(:meth:`save`, :meth:`load`).
 """
 from __future__ import annotations
 
@@ -37,8 +39,7 @@ class SegmentControl:
             raise ValueError("coefs contain NaN or infinite values")
         c.setflags(write=False)
         self.disc, self.lam, self.omega, self.coefs = disc, float(lam), float(omega), c
-
-    from_wu = classmethod(lambda cls, disc, lam, omega, coefs: cls(disc, lam, omega, coefs))
+        self.fit_residual = 0.0          # set by from_control: amplitude of the fit's error
 
     @property
     def K(self) -> int:
