@@ -54,6 +54,28 @@ def row(lam, tol=1e-4):
                 seconds=time.perf_counter() - t0, status="converged"), g
 
 
+def plot(df, ed):
+    """P2*(lambda) with error bars; f1 and u1 near the edge in the stretched coordinate."""
+    ok = df[(df.status == "converged") & (df.lam > 0)]
+    fig, ax = plt.subplots(1, 3, figsize=(13, 4))
+    ax[0].errorbar(ok.lam, ok.P2, yerr=ok.P2_error, fmt=".-")
+    ax[0].set(xscale="log", yscale="log", xlabel="lambda", ylabel="continuum P2*",
+              title="K = 1, omega = 4 pi^2, C2 = 1/2, amplitude <= 1")
+    if len(ed):
+        lams = sorted(ed.lam.unique())
+        for lam in [x for x in lams if abs(np.log10(x) - round(np.log10(x))) < 0.2][::2]:
+            grp = ed[ed.lam == lam]
+            ax[1].plot(grp.xi, grp.abs_f1 * lam**-0.25, label=f"lam = {lam:.0e}")
+            ax[2].plot(grp.xi, grp.abs_u1, label=f"lam = {lam:.0e}")
+    ax[1].set(xscale="log", xlabel="xi = sqrt(lam) (1/2 - y)", ylabel="|f1| lam^-1/4 (harmonic 1)")
+    ax[2].set(xscale="log", xlabel="xi = sqrt(lam) (1/2 - y)", ylabel="|u1| (harmonic 1)")
+    for a in ax[1:]:
+        a.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(OUT / "continuum.png", dpi=120)
+    plt.close(fig)
+
+
 def main():
     full = resolution() == "full"
     lams = [0.0] + list(np.logspace(-2, 12, 40 if full else 12))
@@ -74,18 +96,8 @@ def main():
     OUT.mkdir(exist_ok=True)
     df.to_csv(OUT / "continuum.csv", index=False)
     pd.DataFrame(edge).to_csv(OUT / "continuum_edge.csv", index=False)
+    plot(df, pd.DataFrame(edge))
     ok = df[df.status == "converged"]
-    fig, ax = plt.subplots(1, 2, figsize=(10, 4))
-    ax[0].errorbar(ok.lam[ok.lam > 0], ok.P2[ok.lam > 0], yerr=ok.P2_error[ok.lam > 0], fmt=".-")
-    ax[0].set(xscale="log", yscale="log", xlabel="lambda", ylabel="continuum P2*")
-    ed = pd.DataFrame(edge)
-    for lam, grp in (ed.groupby("lam") if len(ed) else []):
-        ax[1].plot(grp.xi, grp.abs_u1 * lam**0.25, label=f"|u1| lam^1/4, lam={lam:.0e}")
-        ax[1].plot(grp.xi, grp.abs_f1 * lam**-0.25, "--", label=f"|f1| lam^-1/4, lam={lam:.0e}")
-    ax[1].set(xscale="log", xlabel="sqrt(lam) (1/2 - y)")
-    ax[1].legend(fontsize=6)
-    fig.tight_layout()
-    fig.savefig(OUT / "continuum.png", dpi=120)
     print(f"{len(ok)} of {len(df)} converged; total {df.seconds.sum():.1f} s")
 
 
