@@ -127,13 +127,21 @@ def test_continuum_small_lambda_and_zero():
     assert g.P2 >= gs.optimize(gs.Basis(L=8), 1e-2).P2 - g.error_estimate
 
 
-def test_error_estimate_is_conservative():
-    """The estimate at tol = 1e-4 covers the distance to a much finer space (p = 12)."""
-    lam = 1e4
+@pytest.mark.parametrize("lam", [1e4, 1e8])
+def test_error_estimate_is_conservative(lam):
+    """The estimate at tol = 1e-4 covers the distance to a finer space (p + 3; measured at
+    lam = 1e4: estimate 1.4e-5, distance 2.7e-6; at 1e8: 5.5e-4 and 1.25e-4)."""
     g = continuum_optimum(lam, tol=1e-4)
-    sol, _, _ = discrete_optimum(lam, g.control.disc.dnodes, 12)
+    sol, _, _ = discrete_optimum(lam, g.control.disc.dnodes, g.sequence[-1][0] + 3)
     assert abs(g.P2 - sol.value) <= g.error_estimate
     assert sol.value >= g.P2_discrete - 1e-12 * g.P2          # nested spaces: monotone
+
+
+def test_second_harmonic_space_contains_the_first():
+    """K = 2 contains the K = 1 controls: its optimum is at least the K = 1 optimum."""
+    g1, g2 = continuum_optimum(100.0), continuum_optimum(100.0, K=2)
+    assert g2.P2_discrete >= g1.P2_discrete - 1e-12
+    assert g2.control.K == 2
 
 
 def test_segment_control_round_trip(tmp_path):
