@@ -18,8 +18,8 @@ Tolerances (absolute, in units of the control's amplitude):
   second-order scheme (about a third of it) in the asymptotic range, plus ``NAIVE_TOL``;
 * FD forms with Richardson extrapolation from the grid (64 K, 256 L) (O(h^4) left): 2e-5
   (measured: 1e-5 in the stiff case lam = omega = 1e4, where the error constant grows with
-  lam h^2; below 1e-8 elsewhere) plus ``NAIVE_TOL``; not run on the 190-coefficient truncated
-  square wave, whose FD forms take seconds (n first-order solves and Gram products);
+  lam h^2; below 1e-8 elsewhere) plus ``NAIVE_TOL``; not run on the 360-coefficient truncated
+  square wave, whose FD forms take 3 s per lambda (n first-order solves, Gram products);
 * FD on sampled functions (tol = 1e-6): 10 tol plus ``NAIVE_TOL``.
 """
 from functools import lru_cache
@@ -153,13 +153,14 @@ ROUTES = {"spectral": spectral_route, "spectral-batch": spectral_batch,
           "fd-batch": fd_batch, "fd-forms": fd_forms, "fd-functions": fd_functions}
 
 
-@pytest.mark.parametrize("lam", LAMS)
-@pytest.mark.parametrize("name", list(CONTROLS))
-@pytest.mark.parametrize("route", list(ROUTES))
+# every (route, control, lambda) except the FD forms of the 360-coefficient square wave (cost)
+CASES = [(r, c, lam) for r in ROUTES for c in CONTROLS for lam in LAMS
+         if not (r == "fd-forms" and c == "square-wave-truncated")]
+
+
+@pytest.mark.parametrize("route,name,lam", CASES)
 def test_route_against_naive_reference(route, name, lam):
     ctrl = control(name)
-    if route == "fd-forms" and ctrl.basis.size > 100:
-        pytest.skip("FD forms of a 190-coefficient basis take seconds (see the docstring)")
     ref = reference(name, lam)
     got, tol = ROUTES[route](ctrl, lam)
     amp = ref[3]
@@ -175,3 +176,22 @@ def test_naive_reference_reproduces_the_paper_closed_form():
     assert out["P2"] == pytest.approx(1 / (4 * np.pi), rel=1e-11)
     assert out["C2_mech"] + out["C2_chem"] == pytest.approx(0.5, rel=1e-11)
     assert out["amplitude"] == pytest.approx(1.0, rel=1e-12)
+
+
+@pytest.mark.parametrize("lam", [0.0, 37.0, 1e4])
+def test_second_order_rhs_pointwise_against_naive(lam):
+    """R(y) of eq. second_order_aver, formed literally in w1, s1, u1 by the reference, against
+    the spectral route's R (functionals.second_order_rhs in z) on the reference's nodes: the
+    identity s1 - w1 = -(z + u1) etc. of the one definition, checked point by point (not only
+    through P2).  Tolerance 2e-10 of max |R|: the reference's derivatives are least accurate at
+    the end nodes, where Chebyshev differentiation amplifies round-off by ~N^2 (measured: 4e-11
+    of max |R| there, 1e-13 inside)."""
+    ctrl = control("two-harmonics")
+    out = naive.functionals(*callables(ctrl), ctrl.omega, lam, ctrl.basis.K, N=48)
+    y, R_naive = out["R"]
+    S, U = spectral.spectra_of(ctrl)
+    Rhat = spectral.second_order_rhs(S, U, ctrl.omega, lam)
+    ls, q = spectral.wavenumbers(Rhat.size)
+    R_fast = np.real(np.exp(1j * np.outer(y, q)) @ Rhat)
+    scale = np.abs(R_naive).max()
+    assert np.max(np.abs(R_fast - R_naive)) <= 2e-10 * scale
