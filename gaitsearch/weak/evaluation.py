@@ -10,6 +10,7 @@ from gaitsearch.controls.control import Control, grid
 from gaitsearch.weak import spectral
 from gaitsearch.weak.fd import evaluate_fd
 from gaitsearch.weak.result import Evaluation
+from gaitsearch.weak.segment_control import SegmentControl
 
 __all__ = ["Evaluation", "evaluate", "scale_to_cost", "evaluate_spectral"]
 
@@ -34,6 +35,8 @@ def evaluate(ctrl: Control, lam, method: str = "spectral", **options) -> Evaluat
     >>> round(ev.P2 * 4 * 3.141592653589793, 12), round(ev.C2, 12), round(ev.amplitude, 12)
     (1.0, 0.5, 1.0)
     """
+    if isinstance(ctrl, SegmentControl):
+        return _evaluate_segment(ctrl, check_lam(lam), method)
     if not isinstance(ctrl, Control):
         raise TypeError(f"ctrl must be a gaitsearch.Control, got {type(ctrl).__name__}")
     lam = check_lam(lam)
@@ -55,6 +58,23 @@ def scale_to_cost(ctrl: Control, lam, cost: float = 0.5, method: str = "spectral
         raise ValueError(f"cannot rescale to C2 = {cost}: this control has C2 = {ev.C2!r} "
                          "(a zero control, or one that costs nothing at this lambda)")
     return ctrl.scaled(math.sqrt(cost / ev.C2))
+
+
+def _evaluate_segment(ctrl: SegmentControl, lam: float, method: str) -> Evaluation:
+    """A segment control: exact at its own lambda (gaitsearch.weak.segment_forms); at another
+    lambda through :meth:`SegmentControl.at_lambda`, whose fit residual r (the amplitude of
+    the difference between the control evaluated and the control given) gives
+    ``error_estimate = 2 sqrt(r)`` (relative, by Cauchy-Schwarz on amplitude-bounded forms)."""
+    if method not in ("spectral", "segment"):
+        raise ValueError(f"a SegmentControl is evaluated by method='segment', got {method!r}")
+    residual = 0.0
+    if lam != ctrl.lam:
+        ctrl, residual = ctrl.at_lambda(lam)
+    v = ctrl.values()
+    return Evaluation(P2=v["P2"], C2_mech=v["C2_mech"], C2_chem=v["C2_chem"],
+                      amplitude=v["amplitude"], lam=lam, method="segment",
+                      grid=(None, len(ctrl.disc.nodes) - 1),
+                      error_estimate=2 * math.sqrt(residual))
 
 
 def evaluate_spectral(ctrl: Control, lam: float) -> Evaluation:
