@@ -40,7 +40,7 @@ import numpy as np
 from gaitsearch.checks import integer, positive_number
 from gaitsearch.controls.basis import OMEGA_PAPER, Basis
 from gaitsearch.optimization.certified import Infeasible, optimize, solve_qcqp
-from gaitsearch.weak.evaluation import check_lam
+from gaitsearch.checks import nonnegative_lam as check_lam
 from gaitsearch.weak.segment_forms import SegmentDiscretisation, default_mesh, segment_forms
 from gaitsearch.weak.segment_control import SegmentControl
 from gaitsearch.threads import single_threaded_blas

@@ -54,3 +54,9 @@ def correlated_gaussian(rng: np.random.Generator, mean, cov_root, m: int) -> np.
     """``m`` rows ``mean + cov_root z``, z standard normal: the cross-entropy population of
     :mod:`gaitsearch.search.strategies`."""
     return mean + rng.standard_normal((m, mean.size)) @ cov_root.T
+
+
+def random_control_coefficients(basis: Basis, seed) -> np.ndarray:
+    """Standard normal coefficients of one control, drawn from ``seed`` (an int or a
+    SeedSequence): the ``control = "random"`` evaluate task of :mod:`gaitsearch.sweep`."""
+    return np.random.default_rng(seed).standard_normal(basis.size)

@@ -21,6 +21,7 @@ from gaitsearch.controls.basis import Basis
 from gaitsearch.controls.control import Control
 from gaitsearch.optimization.certified import optimize
 from gaitsearch.search.driver import random_search
+from gaitsearch.search.samplers import random_control_coefficients
 from gaitsearch.sweep.executors import cap_numba_threads
 from gaitsearch.sweep.spec import BASIS_KEYS
 from gaitsearch.weak.evaluation import evaluate
@@ -71,7 +72,7 @@ def _evaluate_task(p, seed, table):
     elif name == "standing_wave":
         ctrl = limits.standing_wave(basis)
     elif name == "random":
-        x = np.random.default_rng(seed).standard_normal(basis.size)
+        x = random_control_coefficients(basis, seed)
         ctrl = Control(basis, x)
         amp = evaluate(ctrl, 0.0).amplitude
         ctrl = ctrl.scaled(1.0 / math.sqrt(amp))
