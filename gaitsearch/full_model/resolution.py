@@ -19,10 +19,12 @@ Steps.  SDIRK4 is fourth order in dt where the reaction is not stiff over a peri
 50``) and stiffly accurate, hence convergent at first order with a small constant, where it is
 very stiff (``lam T > 5e4``: the bulk is quasi-static); between, its stage order 1 shows as an
 erratic, slower convergence.  Measured time errors of ``<V>`` at the Fourier L = 64 optima,
-eps = 0.1, against 4 times the steps: lam = 1e2: 3.8e-4 (48 steps), 4.7e-5 (96); lam = 1e4:
+eps = 0.1 and 1, against 384 or 4 times the steps: lam = 0: 7e-7 (48 steps); lam = 1: 3.6e-6
+(48); lam = 10: 1.1e-4 (48), 1.8e-5 (96); lam = 1e2: 3.8e-4 (48), 4.7e-5 (96); lam = 1e4:
 4.2e-5 (96), 3.1e-5 (192), ~2e-6 (384); lam = 1e5: 1.4e-5 (96), 4.7e-6 (192); lam = 1e6: 3e-6
-(48), 1e-6 (96).  Hence ``Nt = 192 K`` steps per period (K the highest harmonic) below the band,
-``384 K`` in it, ``96 K`` above, scaled by ``(1e-4 / tol)**(1/4)``.
+(48), 1e-6 (96).  Hence ``Nt = 48 K`` steps per period (K the highest harmonic) where ``lam T <
+0.5``, ``192 K`` up to the band, ``384 K`` in it, ``96 K`` above, scaled by ``(1e-4 /
+tol)**(1/4)``.
 """
 from __future__ import annotations
 
@@ -36,6 +38,7 @@ LAYER_PER_MODE = 0.64
 GRADED_BELOW = 0.1
 GRADED_REACH = 0.3
 STIFF_BAND = (50.0, 5e4)
+SLOW_TURNOVER = 0.5
 
 
 def layer_width(ctrl, lam) -> float:
@@ -63,13 +66,16 @@ def default_steps(ctrl, lam=0.0, tol=1e-4) -> int:
     """The steps per period of :func:`default_grid`."""
     lam, tol = nonnegative_lam(lam), positive_number("tol", tol)
     stiffness = lam * float(ctrl.period)
-    per = 192 if stiffness < STIFF_BAND[0] else (384 if stiffness <= STIFF_BAND[1] else 96)
+    if stiffness < SLOW_TURNOVER:
+        per = 48
+    else:
+        per = 192 if stiffness < STIFF_BAND[0] else (384 if stiffness <= STIFF_BAND[1] else 96)
     return int(math.ceil(per * ctrl.basis.K * max(1.0, (1e-4 / tol) ** 0.25)))
 
 
 def default_grid(ctrl, lam=0.0, tol=1e-4):
     """``(Nt, cells)`` for ``<V>`` within about ``tol`` relative of its grid limit (module
     docstring): cells graded towards the seam where the control and lambda make a layer
-    narrower than 0.1, about ``sqrt(40 / tol)`` of them (at least 8 L), and ``96 K`` to ``384 K``
+    narrower than 0.1, about ``sqrt(40 / tol)`` of them (at least 8 L), and ``48 K`` to ``384 K``
     steps per period by the stiffness ``lam T``."""
     return default_steps(ctrl, lam, tol), default_cells(ctrl, lam, tol)
