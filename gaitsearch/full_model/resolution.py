@@ -11,9 +11,10 @@ feature the control does not draw, since the bulk is quasi-static, ``w ~ s + u``
 ``lam^-1/2 < 0.3`` and ``ell < 0.1`` the cells are graded
 (:func:`gaitsearch.full_model.grid.graded`) with half of them in the layer (``A ell = 1/2``);
 otherwise they are uniform.  The error of ``<V>`` is then ``~C_Y / N**2``
-with ``C_Y <= 20`` over the gaits measured (travelling wave at lam = 0: 10; Fourier L = 64
-optima, graded, lam = 1e2 .. 1e6: 1 to 18), so ``N = sqrt(C_Y / (tol / 2))``, at least 8 L
-(each mode l <= L needs 8 cells per wavelength) and even.
+with ``C_Y = 20`` a bound on the gaits measured (at 634 cells, eps = 0.1: travelling wave at
+lam = 0: 6.4; Fourier L = 64 optima, graded, lam = 1e2, 1e4, 1e6: 9.8, 1.4, 6.5), so ``N =
+sqrt(C_Y / (tol / 2))``, at least 8 L (each mode l <= L needs 8 cells per wavelength in the
+layer, 4 in the bulk of a graded grid) and even.
 
 Steps.  SDIRK4 is fourth order in dt where the reaction is not stiff over a period (``lam T <
 50``) and stiffly accurate, hence convergent at first order with a small constant, where it is
