@@ -29,7 +29,6 @@ import math
 import os
 import time
 from concurrent.futures import ProcessPoolExecutor
-from pathlib import Path
 
 import matplotlib
 
@@ -42,9 +41,9 @@ from scipy.optimize import brentq  # noqa: E402
 import gaitsearch as gs  # noqa: E402
 from gaitsearch import full_model as fm  # noqa: E402
 from gaitsearch.cli import resolution  # noqa: E402
-from gaitsearch.provenance import stamp  # noqa: E402
+from gaitsearch.provenance import output_dir, stamp  # noqa: E402
 
-OUT = Path(__file__).resolve().parents[1] / "data"
+OUT = output_dir()
 LAMS_FULL = [0.0, 1.0, 3.0, 10.0, 30.0, 100.0, 300.0, 1e3, 1e4, 3e4, 1e5, 3e5, 1e6]
 LAMS_QUICK = [0.0, 10.0, 100.0, 1e4, 1e6]
 RHO_FLOOR, RHO_CEILING = 1e-3, 1e3

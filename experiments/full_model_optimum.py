@@ -13,7 +13,6 @@ Writes ``data/full_model_optimum.csv`` and ``data/full_model_optimum.png``.  Run
 about 5 minutes on one core).
 """
 import time
-from pathlib import Path
 
 import matplotlib
 
@@ -25,9 +24,9 @@ import pandas as pd  # noqa: E402
 import gaitsearch as gs  # noqa: E402
 from gaitsearch import full_model as fm  # noqa: E402
 from gaitsearch.cli import resolution  # noqa: E402
-from gaitsearch.provenance import stamp  # noqa: E402
+from gaitsearch.provenance import output_dir, stamp  # noqa: E402
 
-OUT = Path(__file__).resolve().parents[1] / "data"
+OUT = output_dir()
 BASIS = gs.Basis(L=1)
 
 

@@ -23,7 +23,6 @@ the seam, in the stretched coordinate, against the leading-order optimum at lam 
 """
 import math
 import time
-from pathlib import Path
 
 import matplotlib
 
@@ -38,9 +37,9 @@ from gaitsearch.asymptotics import quasi_static as qs  # noqa: E402
 from gaitsearch.asymptotics import small_lambda as sl  # noqa: E402
 from gaitsearch.cli import resolution  # noqa: E402
 from gaitsearch.optimization.certified import Infeasible  # noqa: E402
-from gaitsearch.provenance import stamp  # noqa: E402
+from gaitsearch.provenance import output_dir, stamp  # noqa: E402
 
-OUT = Path(__file__).resolve().parents[1] / "data"
+OUT = output_dir()
 P2_0 = 1 / (4 * math.pi)
 
 

@@ -17,7 +17,6 @@ coordinate xi = sqrt(lam) (1/2 - y), for lam = 1e4 ... 1e7 (data/continuum_edge.
 Writes data/continuum.csv, data/continuum_edge.csv, data/continuum.png.
 Run: ``python experiments/study_continuum.py`` (GAITSEARCH_RESOLUTION=quick for CI).
 """
-from pathlib import Path
 import time
 
 import matplotlib
@@ -31,8 +30,9 @@ import gaitsearch as gs  # noqa: E402
 from gaitsearch.controls import waves  # noqa: E402
 from gaitsearch.cli import resolution  # noqa: E402
 from gaitsearch.optimization.continuum import NotConverged  # noqa: E402
+from gaitsearch.provenance import output_dir  # noqa: E402
 
-OUT = Path(__file__).resolve().parents[1] / "data"
+OUT = output_dir()
 
 
 def row(lam, tol=1e-4):
