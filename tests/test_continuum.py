@@ -11,8 +11,9 @@ import numpy as np
 import pytest
 
 import gaitsearch as gs
-from gaitsearch.optimization.continuum import (NotConverged, continuum_optimum, default_mesh,
-                                               discrete_optimum)
+from gaitsearch.asymptotics import edge_layer, small_lambda
+from gaitsearch.optimization.continuum import (NotConverged, _estimate, continuum_optimum,
+                                               default_mesh, discrete_optimum)
 from gaitsearch.weak import spectral
 from gaitsearch.weak.segment_forms import (SegmentDiscretisation, _rule, forms_of_fields,
                                            layer_width)
@@ -194,3 +195,43 @@ def test_segment_control_evaluate_matches_spectral(lam, which):
     for name in ("P2", "C2_mech", "C2_chem", "amplitude"):
         assert getattr(ev, name) == pytest.approx(getattr(ref, name), abs=tol * ref.amplitude)
     assert ev.error_estimate < 1e-3
+
+
+def test_floor_rule_needs_convergence_into_the_band():
+    """The round-off rule of the estimate (continuum.py, _estimate): increments within twice the
+    floor stop the refinement only after one above it was seen; the lam = 1e12 sequence
+    (p = 4 .. 9, measured) has p = 5, 6 in the band and p = 7 0.035 above p = 6."""
+    P = [207.360485, 207.371803, 207.370077, 207.404893, 207.408303, 207.405339]
+    noise = 1e-12 * 207.4 + 1e-14 * 1e12
+    assert _estimate(np.diff(P[:3]), noise, 1e12, 6, P[:3]) is None
+    assert _estimate(np.diff(P[:4]), noise, 1e12, 7, P[:4]) is None
+    tail, err, at_floor = _estimate(np.diff(P), noise, 1e12, 9, P)
+    assert at_floor and tail == 0.0
+    assert err == pytest.approx(2 * noise + (P[4] - P[3]))
+    with pytest.raises(NotConverged):
+        _estimate(np.diff(P[:2] + [P[1] - 3 * noise]), noise, 1e12, 6, P[:2])
+
+
+def test_small_lambda_slope_agrees_with_asymptotics():
+    """(P2*(lam) - 1/(4 pi))/lam -> a = -1/(8 pi^3) (gaitsearch.asymptotics.small_lambda,
+    derived there by perturbing the lam = 0 problem), with an O(lam) remainder.  Measured:
+    slope - a = 4.806e-7 at lam = 1e-3 and 4.827e-6 at 1e-2, i.e. 4.81e-4 lam and 4.83e-4 lam
+    (the Fourier optima's O(lam^2) coefficient is 4.803e-4, README "Asymptotic limits")."""
+    for lam in (1e-3, 1e-2):
+        g = continuum_optimum(lam, tol=1e-11)
+        slope = (g.P2 - 1 / (4 * math.pi)) / lam
+        assert g.error_estimate / lam < 1e-8
+        assert abs(slope - small_lambda.SLOPE) <= 1e-3 * lam
+
+
+def test_large_lambda_approaches_edge_layer_constant():
+    """P2*(lam)/lam^(1/4) -> c of the reduced leading-order problem (gaitsearch.asymptotics.
+    edge_layer.leading_constant, c = 0.2074133), the neglected terms O(lam^(-1/4)) relative.
+    Measured relative differences: -9.8e-4 at lam = 1e8, -9.2e-5 at 1e10 (and -3.9e-5 at 1e12,
+    data/continuum.csv, within that point's error bar 1.1e-4)."""
+    c = edge_layer.leading_constant()["c"]
+    for lam in (1e8, 1e10):
+        g = continuum_optimum(lam)
+        rel = (g.P2 / lam**0.25 - c) / c
+        assert abs(rel) <= lam**-0.25
+        assert abs(rel) > g.error_estimate / g.P2          # a difference the estimate resolves

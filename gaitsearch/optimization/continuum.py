@@ -11,6 +11,10 @@ Estimate: with the last two increments ``d_p``, ``d_{p-1}`` and ``r = d_p / d_{p
 ``max(d_p, 2 * tail)`` (more than the tail whenever r < 2/3).  It is accepted when it is below
 ``tol * P2`` and the last increments are positive and shrinking (0 < r < 2/3); an increment that
 is negative beyond round-off means the forms are no longer accurate (see Limits) and raises.
+When the increments reach the round-off floor (two in a row within twice :func:`round_off`,
+after one above it) refinement stops there whatever tol asks: the estimate is then the floor,
+``2 * round_off + max |last two increments|``, and ``at_floor`` is set (lam = 1e12: p = 9,
+1.1e-4 relative, instead of running on to p = 11 for nothing).
 
 lambda = 0 is not refined: there C2 <= amplitude/2 for every control, with equality only on the
 l = 1 travelling modes (PAPER-NOTES item 9, the boundary case of the QCQP), so the feasible set
@@ -88,6 +92,10 @@ class ContinuumGait:
         Dual bound of the finest space's QCQP (certifies ``P2_discrete`` in that space).
     sequence : list of (p, real dimension, P2)
         The refinement sequence.
+    at_floor : bool
+        True when refinement stopped because the increments reached the round-off floor
+        (:func:`round_off`); ``error_estimate`` may then exceed ``tol * P2`` (it is what the
+        floor allows, e.g. 1.1e-4 relative at lam = 1e12).
     """
 
     P2: float
@@ -104,6 +112,7 @@ class ContinuumGait:
     upper_bound: float
     sequence: list = field(default_factory=list)
     seconds: float = 0.0
+    at_floor: bool = False
 
     @property
     def C2(self):
@@ -170,28 +179,44 @@ def continuum_optimum(lam, *, omega=OMEGA_PAPER, K=1, cost=0.5, amplitude=1.0, t
         P.append(sol.value)
         if len(P) < 3:
             continue
-        d1, d2 = P[-2] - P[-3], P[-1] - P[-2]
-        noise = round_off(lam, P[-1])
-        if d2 < -2 * noise:
-            raise NotConverged(
-                f"lam = {lam:g}: P2(p) decreased from p = {p - 1} to {p} by {-d2:.3g} (nested "
-                f"spaces: the forms lost accuracy); sequence {[f'{v:.10g}' for v in P]}")
-        r = d2 / d1 if d1 > noise else 0.0
-        if abs(d2) <= 2 * noise:
-            tail, err = 0.0, 2 * noise + abs(d2)
-        elif 0 < r < 2.0 / 3.0:
-            tail = d2 * r / (1 - r)
-            err = max(d2, 2 * tail, 2 * noise)
-        else:
+        est = _estimate(np.diff(P), round_off(lam, P[-1]), lam, p, P)
+        if est is None:
             continue
-        if err <= tol * abs(P[-1]):
+        tail, err, at_floor = est
+        if err <= tol * abs(P[-1]) or at_floor:
             return ContinuumGait(
                 P2=P[-1] + tail, error_estimate=err, control=ctrl, P2_discrete=P[-1],
                 C2_mech=vals["C_mech"], C2_chem=vals["C_chem"], amplitude=vals["A"], lam=lam,
                 omega=omega, cost=cost, amplitude_bound=amplitude, upper_bound=sol.upper_bound,
-                sequence=seq, seconds=_time.perf_counter() - t0)
+                sequence=seq, seconds=_time.perf_counter() - t0, at_floor=at_floor)
     raise NotConverged(f"lam = {lam:g}: no estimate below tol = {tol:g} by p = {p_max}; "
                        f"sequence {[f'{v:.10g}' for v in P]}")
+
+
+def _estimate(d, noise, lam, p, P):
+    """``(tail, error, at_floor)`` from the increments ``d`` of the p-sequence, or None when the
+    sequence does not yet allow an estimate (module docstring, Estimate).
+
+    At the floor: the last two increments both within ``2 noise`` after an earlier increment above
+    it (the sequence was seen to converge into the round-off band; two in-band increments
+    alone are not enough: at lam = 1e12 p = 4, 5, 6 lie in the band and p = 7 is 0.035 higher).
+    The error is then ``2 noise + max |last two increments|`` and refinement stops: further
+    degrees only move P2 within the band."""
+    d1, d2 = d[-2], d[-1]
+    if d2 < -2 * noise:
+        raise NotConverged(
+            f"lam = {lam:g}: P2(p) decreased from p = {p - 1} to {p} by {-d2:.3g} (nested "
+            f"spaces: the forms lost accuracy); sequence {[f'{v:.10g}' for v in P]}")
+    in_band = np.abs(d) <= 2 * noise
+    if in_band[-1] and in_band[-2] and not in_band[:-2].all():
+        return 0.0, 2 * noise + max(abs(d1), abs(d2)), True
+    if in_band[-1]:     # needs an earlier increment above the band (lam = 1e12, p = 6: no)
+        return (0.0, 2 * noise + abs(d2), False) if not in_band[:-1].all() else None
+    r = d2 / d1 if d1 > noise else 0.0
+    if 0 < r < 2.0 / 3.0:
+        tail = d2 * r / (1 - r)
+        return tail, max(d2, 2 * tail, 2 * noise), False
+    return None
 
 
 def _zero_lambda(omega, K, cost, amplitude, t0):
