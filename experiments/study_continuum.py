@@ -9,15 +9,21 @@ above lambda ~ 1e7, module docstring of gaitsearch.optimization.continuum) the r
 
 Columns: lam, P2 (extrapolated), P2_error (absolute estimate), P2_discrete (certified optimum of
 the finest space, a lower bound), p, C2_mech, C2_chem, amplitude_mech (<f1^2>),
-amplitude_chem (<u1^2>), theta and travelling fractions of s1 and u1 (gaitsearch.controls.waves on
+amplitude_chem (<u1^2>), at_floor (refinement stopped at the round-off floor), the split of P2
+itself, P2_s_only (u1 set to zero), P2_u_only (s1 set to zero), P2_cross = P2 - both
+(SegmentControl.parts on the finest space's control; split_residual the fits' residual), theta and travelling fractions of s1 and u1 (gaitsearch.controls.waves on
 the Fourier projection L = 32 of the optimum), u_jump (|U(1/2) - U(-1/2)|), seconds, status.
 Also the optimal |F1| = |S'| and |U| of harmonic 1 near the edge y = 1/2 against the stretched
 coordinate xi = sqrt(lam) (1/2 - y), for lam = 1e4 ... 1e7 (data/continuum_edge.csv).
 
-Writes data/continuum.csv, data/continuum_edge.csv, data/continuum.png.
+The dip: Brent's method on the continuum optimum (tol 1e-8) between the table's neighbours of its
+smallest P2, written to data/continuum_summary.csv (lambda of the minimum, P2 there, depth
+below 1/(4 pi)).
+
+Writes data/continuum.csv, data/continuum_edge.csv, data/continuum_summary.csv,
+data/continuum.png.
 Run: ``python experiments/study_continuum.py`` (GAITSEARCH_RESOLUTION=quick for CI).
 """
-from pathlib import Path
 import time
 
 import matplotlib
@@ -26,13 +32,15 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
+from scipy.optimize import minimize_scalar  # noqa: E402
 
 import gaitsearch as gs  # noqa: E402
 from gaitsearch.controls import waves  # noqa: E402
 from gaitsearch.cli import resolution  # noqa: E402
 from gaitsearch.optimization.continuum import NotConverged  # noqa: E402
+from gaitsearch.provenance import output_dir  # noqa: E402
 
-OUT = Path(__file__).resolve().parents[1] / "data"
+OUT = output_dir()
 
 
 def row(lam, tol=1e-4):
@@ -44,7 +52,11 @@ def row(lam, tol=1e-4):
                     seconds=time.perf_counter() - t0), None
     v = g.control.values()
     F = g.control.to_control(32)
+    mech, chem, split_residual = g.control.parts()
+    P2_s, P2_u = mech.values()["P2"], chem.values()["P2"]
     return dict(lam=lam, P2=g.P2, P2_error=g.error_estimate, P2_discrete=g.P2_discrete,
+                at_floor=g.at_floor, P2_s_only=P2_s, P2_u_only=P2_u,
+                P2_cross=v["P2"] - P2_s - P2_u, split_residual=split_residual,
                 p=g.sequence[-1][0], C2_mech=g.C2_mech, C2_chem=g.C2_chem,
                 amplitude_mech=v["amplitude_mech"], amplitude_chem=v["amplitude_chem"],
                 theta_s=waves.theta_weighted(F, "s"), theta_u=waves.theta_weighted(F, "u"),
@@ -99,6 +111,24 @@ def main():
     plot(df, pd.DataFrame(edge))
     ok = df[df.status == "converged"]
     print(f"{len(ok)} of {len(df)} converged; total {df.seconds.sum():.1f} s")
+    summary = pd.DataFrame([dict(quantity=k, value=v) for k, v in dip(ok).items()])
+    summary.to_csv(OUT / "continuum_summary.csv", index=False)
+    print(summary.to_string(index=False))
+
+
+def dip(ok, tol=1e-8):
+    """The continuum dip: Brent's method (bounded, on log10 lambda) on the continuum optimum at
+    ``tol``, bracketed by the smallest P2 of the table and its neighbours."""
+    i = int(np.argmin(ok.P2.values))
+    lo, hi = np.log10(ok.lam.values[max(i - 1, 1)]), np.log10(ok.lam.values[i + 1])
+    t0 = time.perf_counter()
+    res = minimize_scalar(lambda t: gs.continuum_optimum(10.0**t, tol=tol).P2, bounds=(lo, hi),
+                          method="bounded", options=dict(xatol=1e-4))
+    g = gs.continuum_optimum(10.0**res.x, tol=tol)
+    return dict(dip_lam=10.0**res.x, dip_P2=g.P2, dip_P2_error=g.error_estimate,
+                dip_depth=1 / (4 * np.pi) - g.P2, dip_relative_depth=1 - 4 * np.pi * g.P2,
+                dip_log10_lam_xatol=1e-4, dip_evaluations=res.nfev,
+                dip_seconds=time.perf_counter() - t0)
 
 
 if __name__ == "__main__":

@@ -235,3 +235,20 @@ def test_large_lambda_approaches_edge_layer_constant():
         rel = (g.P2 / lam**0.25 - c) / c
         assert abs(rel) <= lam**-0.25
         assert abs(rel) > g.error_estimate / g.P2          # a difference the estimate resolves
+
+
+@pytest.mark.parametrize("lam", [100.0, 1e6])
+def test_mechanical_and_chemical_parts_against_spectral(lam):
+    """SegmentControl.parts (u1 set to zero / s1 set to zero, refitted) against the exact spectral
+    evaluator of the Basis(L=4) optimum with the other field zeroed on its sampled grid."""
+    c = gs.optimize(gs.Basis(L=4), lam).control
+    s, u = c.sample(16, 32)
+    ref_m = gs.evaluate(gs.Control.from_fields(s=s, u=0 * u, T=c.period), lam).P2
+    ref_c = gs.evaluate(gs.Control.from_fields(s=0 * s, u=u, T=c.period), lam).P2
+    sc = gs.SegmentControl.from_control(c, default_mesh(lam), 8, lam)
+    mech, chem, residual = sc.parts()
+    assert residual < 1e-5
+    # the scale: from_control's own fit (p = 8) moves P2 by 1.1e-6 relative at lam = 100
+    tol = 1e-5 * abs(gs.evaluate(c, lam).P2)
+    assert mech.values()["P2"] == pytest.approx(ref_m, abs=tol)
+    assert chem.values()["P2"] == pytest.approx(ref_c, abs=tol)

@@ -39,6 +39,8 @@ from gaitsearch.full_model.resolution import default_grid
 from gaitsearch.full_model.semidiscrete import (SemiDiscretisation, check_cells, check_control,
                                                 check_eps)
 from gaitsearch.jit import note_first_compile
+from gaitsearch.weak.evaluation import PROJECTION_RTOL, fourier_projection
+from gaitsearch.weak.segment_control import SegmentControl
 
 STAGNATION_PERIODS = 4
 ROUNDOFF_FACTOR = 64.0
@@ -371,13 +373,18 @@ def _solution(sd, Nt, x, V, v, residual, phi, how, ctrl):
         cells=sd.grid, deviation=x.copy(), control=ctrl)
 
 
-def mean_velocity(ctrl: Control, lam, eps, **options) -> float:
+def mean_velocity(ctrl: Control, lam, eps, *, projection_rtol=PROJECTION_RTOL,
+                  **options) -> float:
     """``<V>`` over a period of the full model (eq. model_nd, eq. model_bc_nd) driven by
     ``eps*s1`` and ``eps*u1``, at its periodic state; ``<V>/eps**2 -> P2`` as eps -> 0.
 
     Parameters
     ----------
-    ctrl : Control
+    ctrl : Control or SegmentControl
+        A SegmentControl is driven through its Fourier projection
+        (:func:`gaitsearch.weak.evaluation.fourier_projection`: the smallest L whose P2 is
+        within ``projection_rtol`` of the control's own, default 1e-2; ValueError if L = 256
+        does not reach it).
     lam : float >= 0
     eps : float > 0
     **options
@@ -391,6 +398,8 @@ def mean_velocity(ctrl: Control, lam, eps, **options) -> float:
     >>> round(V / 0.1**2, 3)
     0.08
     """
+    if isinstance(ctrl, SegmentControl):
+        ctrl = fourier_projection(ctrl, lam, projection_rtol)[0]
     return periodic_state(ctrl, lam, eps, **options).mean_V
 
 

@@ -12,7 +12,10 @@ from gaitsearch.weak.fd import evaluate_fd
 from gaitsearch.weak.result import Evaluation
 from gaitsearch.weak.segment_control import SegmentControl
 
-__all__ = ["Evaluation", "evaluate", "scale_to_cost", "evaluate_spectral"]
+__all__ = ["Evaluation", "evaluate", "scale_to_cost", "evaluate_spectral", "fourier_projection"]
+
+PROJECTION_RTOL = 1e-2
+"""Default tolerance of :func:`fourier_projection` on P2 (relative)."""
 
 check_lam = nonnegative_lam   # kept for gaitsearch.sweep and gaitsearch.full_model
 
@@ -58,6 +61,33 @@ def scale_to_cost(ctrl: Control, lam, cost: float = 0.5, method: str = "spectral
         raise ValueError(f"cannot rescale to C2 = {cost}: this control has C2 = {ev.C2!r} "
                          "(a zero control, or one that costs nothing at this lambda)")
     return ctrl.scaled(math.sqrt(cost / ev.C2))
+
+
+def fourier_projection(ctrl: SegmentControl, lam, rtol=PROJECTION_RTOL, L_max=256):
+    """``(control, L, error)``: the Fourier projection ``ctrl.to_control(L)`` for the smallest L
+    in 16, 32, ..., ``L_max`` whose exact P2 at ``lam`` (spectral) is within ``rtol`` of the
+    segment control's exact P2 (relative ``error``).
+
+    Why P2 and why 1e-2 by default: a control jumping across the seam projects with an O(1/L)
+    error on its functionals (P2 of the continuum optimum at lam = 100: -2.7e-2 at L = 64,
+    -1.3e-2 at L = 128; at lam = 1e4: -7.1e-2 at L = 128; at lam = 1: 7e-7 at L = 64), so a
+    Fourier solver (the full model) sees another control; P2 is the quantity the full model is
+    compared with (<V>/eps^2 -> P2), and 1e-2 is what L <= 256 reaches up to about lam = 1e3.
+    ValueError when ``L_max`` does not reach ``rtol`` (the message gives the error reached)."""
+    lam = check_lam(lam)
+    if not 0 < rtol < 1:
+        raise ValueError(f"rtol must be in (0, 1), got {rtol!r}")
+    exact = evaluate(ctrl, lam).P2
+    L, error = 16, math.inf
+    while L <= L_max:
+        proj = ctrl.to_control(L)
+        error = abs(evaluate_spectral(proj, lam).P2 - exact) / max(abs(exact), 1e-300)
+        if error <= rtol:
+            return proj, L, error
+        L *= 2
+    raise ValueError(f"the Fourier projection of {ctrl!r} misses its P2 at lam = {lam:g} by "
+                     f"{error:.2g} (relative) at L = {L // 2}, above rtol = {rtol:g}: a control "
+                     "that jumps across the seam converges like 1/L; raise rtol or L_max")
 
 
 def _evaluate_segment(ctrl: SegmentControl, lam: float, method: str) -> Evaluation:

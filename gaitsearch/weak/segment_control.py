@@ -134,6 +134,26 @@ class SegmentControl:
             return S0, self.complex_fields(None, 1, side, d)[0], U0
         return self.fit(D, lam, self.omega, target, self.K)
 
+    def parts(self, p=None):
+        """``(mechanical, chemical, residual)``: the control with u1 set to zero and the one
+        with s1 set to zero, each fitted (:meth:`fit`, degree ``p``, default the control's + 2,
+        same mesh) at the control's lambda; residual is the sum of the two fits' residuals.
+
+        P2 is a quadratic form (eq. perf_2), so P2 = P2(mechanical) + P2(chemical) + cross."""
+        D = SegmentDiscretisation(self.disc.dnodes, p or self.disc.p + 2)
+
+        def fields(side, d):
+            S0, U0 = self.complex_fields(None, 0, side, d)
+            return S0, self.complex_fields(None, 1, side, d)[0], U0
+
+        mech, rm = self.fit(D, self.lam, self.omega,
+                            lambda side, d: fields(side, d)[:2] + (0.0 * fields(side, d)[2],),
+                            self.K)
+        chem, rc = self.fit(D, self.lam, self.omega,
+                            lambda side, d: (0.0 * fields(side, d)[0],) * 2 + fields(side, d)[2:],
+                            self.K)
+        return mech, chem, rm + rc
+
     @classmethod
     def fit(cls, D: SegmentDiscretisation, lam, omega, target, K=1):
         """The control of ``D`` at ``lam`` closest to given fields.
