@@ -9,6 +9,10 @@ Subcommands
 ``optimize --lam L [basis options] [--cost C] [--amplitude A] --out FILE``
     The certified optimum in a basis (:func:`gaitsearch.optimize`), written as a mode table
     with its lambda, cost, amplitude bound, result and provenance.
+``continuum --lam L [--tol T] [--omega W] [--K K] [--cost C] [--amplitude A] --out FILE``
+    The continuum optimum (:func:`gaitsearch.continuum_optimum`), written as a segment control
+    (:meth:`gaitsearch.SegmentControl.save`, JSON) with its lambda, cost, amplitude bound,
+    result (P2, error estimate, ...) and provenance; ``evaluate FILE`` reads it back.
 ``search --lam L [basis options] --n-samples N [--seed S] [--strategy NAME] [--keep N] --out DIR``
     A random search (:func:`gaitsearch.random_search`): its best distinct gaits (up to a time
     shift, :func:`distinct_gaits`) as mode tables ``DIR/gait_000.json``, ... and its table
@@ -64,7 +68,9 @@ from gaitsearch.search.driver import random_search
 from gaitsearch.sweep import (SCHEDULER_TIMEOUT, SpecError, StorageError, SweepFolderError,
                               atomic_write_text, check, optimum_summary, plan,
                               plain_values, scalar_columns, search_controls, sweep)
+from gaitsearch.optimization.continuum import continuum_optimum
 from gaitsearch.weak.evaluation import evaluate
+from gaitsearch.weak.segment_control import SegmentControl, is_segment_file
 
 log = logging.getLogger("gaitsearch")
 
@@ -231,6 +237,24 @@ def build_parser() -> argparse.ArgumentParser:
                         "holds the same request")
     p.set_defaults(run=_cmd_optimize)
 
+    p = sub.add_parser("continuum", help="continuum optimum, as a segment control (JSON)",
+                       description="The optimum of P2 over every admissible control "
+                                   "(gaitsearch.continuum_optimum), to relative accuracy --tol; "
+                                   "write its SegmentControl and print its metrics as JSON.")
+    p.add_argument("--lam", type=_lam, required=True, help="turnover ratio lambda >= 0")
+    p.add_argument("--tol", type=_positive_float("tol"), default=1e-4,
+                   help="relative accuracy of P2 (default 1e-4)")
+    p.add_argument("--omega", type=_positive_float("omega"), default=OMEGA_PAPER,
+                   help="frequency (default 4 pi^2)")
+    p.add_argument("--K", type=_int_at_least("K", 1), default=1, help="harmonics (default 1)")
+    p.add_argument("--cost", type=_positive_float("cost"), default=0.5, help="C2 (default 0.5)")
+    p.add_argument("--amplitude", type=_positive_float("amplitude"), default=1.0,
+                   help="amplitude <f1^2 + u1^2> (default 1)")
+    p.add_argument("--out", required=True, type=Path, metavar="FILE",
+                   help="segment-control file to write (.json), with lambda, cost, amplitude, "
+                        "result and provenance; an existing file is not replaced")
+    p.set_defaults(run=_cmd_continuum)
+
     p = sub.add_parser("search", help="random search; best gaits as mode tables",
                        description="Random search of the best gaits (gaitsearch.random_search); "
                                    "writes DIR/gait_000.json ... (best first) and "
@@ -367,6 +391,8 @@ def load_control_with_metadata(spec):
 def _cmd_evaluate(args):
     if args.tol is not None and args.method != "fd":
         raise UsageError(f"--tol {args.tol!r} applies only to --method fd")
+    if is_segment_file(args.control):
+        return _evaluate_segment_file(args)
     ctrl, meta = load_control_with_metadata(args.control)
     if args.lam is not None:
         lam, source = args.lam, "--lam"
@@ -385,6 +411,50 @@ def _cmd_evaluate(args):
            "lam_source": source}
     _print_json(out)
     return 0
+
+
+def _evaluate_segment_file(args):
+    """``evaluate`` of a segment control (``gaitsearch continuum``): exact at its own lambda,
+    else through :meth:`SegmentControl.at_lambda` (``error_estimate`` in the output)."""
+    if args.method != "spectral":
+        raise UsageError(f"{args.control} is a segment control: it is evaluated exactly by its "
+                         f"own forms, not by --method {args.method}")
+    try:
+        ctrl, meta = SegmentControl.load_with_metadata(args.control)
+    except (ValueError, KeyError, TypeError, IndexError) as e:
+        raise UsageError(f"control {args.control!r} is not a readable segment control: {e}") \
+            from None
+    if args.lam is not None:
+        lam, source = args.lam, "--lam"
+    else:
+        lam, source = ctrl.lam, f"saved in {args.control}"
+    ev = evaluate(ctrl, lam)
+    _print_json({"control": args.control, "segment": repr(ctrl), **ev.as_dict(),
+                 "lam_source": source, "saved_result": meta.get("result")})
+    return 0
+
+
+def _cmd_continuum(args):
+    if args.out.suffix.lower() != ".json":
+        raise UsageError(f"--out {str(args.out)!r} must end in .json (a segment control)")
+    if args.out.exists():
+        raise UsageError(f"--out {str(args.out)!r} exists: remove it or choose another name")
+    if not args.out.parent.exists():
+        raise UsageError(f"--out {str(args.out)!r}: folder {str(args.out.parent)!r} does not "
+                         "exist")
+    request = {"lam": args.lam, "omega": args.omega, "K": args.K, "cost": args.cost,
+               "amplitude": args.amplitude, "tol": args.tol}
+    g = continuum_optimum(args.lam, omega=args.omega, K=args.K, cost=args.cost,
+                          amplitude=args.amplitude, tol=args.tol)
+    values = {"P2": g.P2, "error_estimate": g.error_estimate, "P2_discrete": g.P2_discrete,
+              "upper_bound": g.upper_bound, "C2": g.C2, "C2_mech": g.C2_mech,
+              "C2_chem": g.C2_chem, "amplitude": g.amplitude, "p": g.sequence[-1][0],
+              "at_floor": g.at_floor, "seconds": g.seconds}
+    meta = _gait_metadata("gaitsearch continuum", request, **values)
+    path, error = _save_somewhere(lambda p: g.control.save(p, metadata=meta), args.out)
+    _print_json({"out": str(path), **request, "amplitude_bound": args.amplitude,
+                 **meta["result"]})
+    return EXIT_FAILED if error else 0
 
 
 def _basis(args):

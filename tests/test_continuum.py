@@ -5,16 +5,19 @@ References: the exact spectral evaluator (gaitsearch.weak.spectral) for band-lim
 the Fourier projection (L = 256, 512, error O(1/L) for a control that jumps across the seam) for a
 seam-jump control; the Fourier L-sequence of certified optima, extrapolated in 1/L (issue 10).
 """
+import json
 import math
 
 import numpy as np
 import pytest
 
 import gaitsearch as gs
+from gaitsearch import cli
 from gaitsearch.asymptotics import edge_layer, small_lambda
 from gaitsearch.optimization.continuum import (NotConverged, _estimate, continuum_optimum,
                                                default_mesh, discrete_optimum)
 from gaitsearch.weak import spectral
+from gaitsearch.weak.evaluation import fourier_projection
 from gaitsearch.weak.segment_forms import (SegmentDiscretisation, _rule, forms_of_fields,
                                            layer_width)
 from gaitsearch.weak.splines import gauss_rule, half_nodes
@@ -252,3 +255,39 @@ def test_mechanical_and_chemical_parts_against_spectral(lam):
     tol = 1e-5 * abs(gs.evaluate(c, lam).P2)
     assert mech.values()["P2"] == pytest.approx(ref_m, abs=tol)
     assert chem.values()["P2"] == pytest.approx(ref_c, abs=tol)
+
+
+def test_cli_continuum_writes_a_segment_control_that_evaluate_reads(tmp_path, capsys):
+    """``gaitsearch continuum`` -> SegmentControl JSON (request, result, provenance) ->
+    ``gaitsearch evaluate``: the saved control's own functionals are the certified optimum of
+    its space (P2_discrete, C2 = 1/2, amplitude 1), and at another lambda the segment
+    evaluator agrees with the Fourier projection L = 64's spectral value to its 1/L error."""
+    out = tmp_path / "c.json"
+    assert cli.main(["continuum", "--lam", "1", "--out", str(out)]) == 0
+    made = json.loads(capsys.readouterr().out)
+    ctrl, meta = gs.SegmentControl.load_with_metadata(out)
+    assert meta["lam"] == 1.0 and meta["result"]["P2"] == made["P2"]
+    assert meta["provenance"]["code_version"]
+    assert cli.main(["evaluate", str(out)]) == 0
+    ev = json.loads(capsys.readouterr().out)
+    assert ev["P2"] == pytest.approx(made["P2_discrete"], rel=1e-12)
+    assert ev["C2"] == pytest.approx(0.5, rel=1e-10)
+    assert ev["amplitude"] == pytest.approx(1.0, rel=1e-9)
+    assert cli.main(["evaluate", str(out), "--lam", "10"]) == 0
+    ev10 = json.loads(capsys.readouterr().out)
+    ref = gs.evaluate(ctrl.to_control(64), 10.0).P2
+    assert ev10["P2"] == pytest.approx(ref, rel=1e-4)
+    assert cli.main(["continuum", "--lam", "1", "--out", str(out)]) == 2        # exists
+    assert cli.main(["evaluate", str(out), "--method", "fd"]) == 2
+    capsys.readouterr()
+
+
+def test_fourier_projection_tolerance():
+    """fourier_projection picks the smallest L meeting rtol and refuses what L_max cannot reach
+    (the continuum optimum at lam = 100 projects with a 1/L error: 2.7e-2 at L = 64)."""
+    g = continuum_optimum(100.0)
+    proj, L, err = fourier_projection(g.control, 100.0, rtol=3e-2)
+    assert L == 64 and err <= 3e-2
+    assert abs(gs.evaluate(proj, 100.0).P2 / g.P2_discrete - 1) == pytest.approx(err)
+    with pytest.raises(ValueError, match="1/L"):
+        fourier_projection(g.control, 100.0, rtol=1e-3, L_max=64)

@@ -233,19 +233,39 @@ class SegmentControl:
         return out
 
     # --- files ----------------------------------------------------------------------------
-    def save(self, path):
-        """Write a small JSON file (mesh, degree, lambda, omega, coefficients); round-trips."""
+    def save(self, path, metadata=None):
+        """Write a small JSON file (mesh, degree, lambda, omega, coefficients, and a
+        ``metadata`` dict if given, e.g. the request and provenance); round-trips."""
         path = Path(path)
         path.write_text(json.dumps({
             "format": FORMAT, "version": 2, "dnodes": self.disc.dnodes.tolist(), "p": self.disc.p,
             "lam": self.lam, "omega": self.omega, "re": self.coefs.real.tolist(),
-            "im": self.coefs.imag.tolist()}))
+            "im": self.coefs.imag.tolist(), "metadata": metadata or {}}))
         return path
 
     @classmethod
     def load(cls, path):
+        return cls.load_with_metadata(path)[0]
+
+    @classmethod
+    def load_with_metadata(cls, path):
+        """``(control, metadata)`` from a file written by :meth:`save` (metadata ``{}`` if
+        none was saved)."""
         d = json.loads(Path(path).read_text())
-        if d.get("format") != FORMAT:
-            raise ValueError(f"{path}: format is {d.get('format')!r}, expected {FORMAT!r}")
+        if not isinstance(d, dict) or d.get("format") != FORMAT:
+            got = d.get("format") if isinstance(d, dict) else type(d).__name__
+            raise ValueError(f"{path}: format is {got!r}, expected {FORMAT!r}")
         D = SegmentDiscretisation(np.array(d["dnodes"]), int(d["p"]))
-        return cls(D, d["lam"], d["omega"], np.array(d["re"]) + 1j * np.array(d["im"]))
+        ctrl = cls(D, d["lam"], d["omega"], np.array(d["re"]) + 1j * np.array(d["im"]))
+        return ctrl, d.get("metadata") or {}
+
+
+def is_segment_file(path) -> bool:
+    """Whether ``path`` is a JSON file written by :meth:`SegmentControl.save`."""
+    path = Path(path)
+    if path.suffix.lower() != ".json" or not path.is_file():
+        return False
+    try:
+        return json.loads(path.read_text()).get("format") == FORMAT
+    except (ValueError, AttributeError, UnicodeDecodeError):
+        return False
