@@ -5,15 +5,19 @@ References: the exact spectral evaluator (gaitsearch.weak.spectral) for band-lim
 the Fourier projection (L = 256, 512, error O(1/L) for a control that jumps across the seam) for a
 seam-jump control; the Fourier L-sequence of certified optima, extrapolated in 1/L (issue 10).
 """
+import json
 import math
 
 import numpy as np
 import pytest
 
 import gaitsearch as gs
-from gaitsearch.optimization.continuum import (NotConverged, continuum_optimum, default_mesh,
-                                               discrete_optimum)
+from gaitsearch import cli
+from gaitsearch.asymptotics import edge_layer, small_lambda
+from gaitsearch.optimization.continuum import (NotConverged, _estimate, continuum_optimum,
+                                               default_mesh, discrete_optimum)
 from gaitsearch.weak import spectral
+from gaitsearch.weak.evaluation import fourier_projection
 from gaitsearch.weak.segment_forms import (SegmentDiscretisation, _rule, forms_of_fields,
                                            layer_width)
 from gaitsearch.weak.splines import gauss_rule, half_nodes
@@ -194,3 +198,96 @@ def test_segment_control_evaluate_matches_spectral(lam, which):
     for name in ("P2", "C2_mech", "C2_chem", "amplitude"):
         assert getattr(ev, name) == pytest.approx(getattr(ref, name), abs=tol * ref.amplitude)
     assert ev.error_estimate < 1e-3
+
+
+def test_floor_rule_needs_convergence_into_the_band():
+    """The round-off rule of the estimate (continuum.py, _estimate): increments within twice the
+    floor stop the refinement only after one above it was seen; the lam = 1e12 sequence
+    (p = 4 .. 9, measured) has p = 5, 6 in the band and p = 7 0.035 above p = 6."""
+    P = [207.360485, 207.371803, 207.370077, 207.404893, 207.408303, 207.405339]
+    noise = 1e-12 * 207.4 + 1e-14 * 1e12
+    assert _estimate(np.diff(P[:3]), noise, 1e12, 6, P[:3]) is None
+    assert _estimate(np.diff(P[:4]), noise, 1e12, 7, P[:4]) is None
+    tail, err, at_floor = _estimate(np.diff(P), noise, 1e12, 9, P)
+    assert at_floor and tail == 0.0
+    assert err == pytest.approx(2 * noise + (P[4] - P[3]))
+    with pytest.raises(NotConverged):
+        _estimate(np.diff(P[:2] + [P[1] - 3 * noise]), noise, 1e12, 6, P[:2])
+
+
+def test_small_lambda_slope_agrees_with_asymptotics():
+    """(P2*(lam) - 1/(4 pi))/lam -> a = -1/(8 pi^3) (gaitsearch.asymptotics.small_lambda,
+    derived there by perturbing the lam = 0 problem), with an O(lam) remainder.  Measured:
+    slope - a = 4.806e-7 at lam = 1e-3 and 4.827e-6 at 1e-2, i.e. 4.81e-4 lam and 4.83e-4 lam
+    (the Fourier optima's O(lam^2) coefficient is 4.803e-4, README "Asymptotic limits")."""
+    for lam in (1e-3, 1e-2):
+        g = continuum_optimum(lam, tol=1e-11)
+        slope = (g.P2 - 1 / (4 * math.pi)) / lam
+        assert g.error_estimate / lam < 1e-8
+        assert abs(slope - small_lambda.SLOPE) <= 1e-3 * lam
+
+
+def test_large_lambda_approaches_edge_layer_constant():
+    """P2*(lam)/lam^(1/4) -> c of the reduced leading-order problem (gaitsearch.asymptotics.
+    edge_layer.leading_constant, c = 0.2074133), the neglected terms O(lam^(-1/4)) relative.
+    Measured relative differences: -9.8e-4 at lam = 1e8, -9.2e-5 at 1e10 (and -3.9e-5 at 1e12,
+    data/continuum.csv, within that point's error bar 1.1e-4)."""
+    c = edge_layer.leading_constant()["c"]
+    for lam in (1e8, 1e10):
+        g = continuum_optimum(lam)
+        rel = (g.P2 / lam**0.25 - c) / c
+        assert abs(rel) <= lam**-0.25
+        assert abs(rel) > g.error_estimate / g.P2          # a difference the estimate resolves
+
+
+@pytest.mark.parametrize("lam", [100.0, 1e6])
+def test_mechanical_and_chemical_parts_against_spectral(lam):
+    """SegmentControl.parts (u1 set to zero / s1 set to zero, refitted) against the exact spectral
+    evaluator of the Basis(L=4) optimum with the other field zeroed on its sampled grid."""
+    c = gs.optimize(gs.Basis(L=4), lam).control
+    s, u = c.sample(16, 32)
+    ref_m = gs.evaluate(gs.Control.from_fields(s=s, u=0 * u, T=c.period), lam).P2
+    ref_c = gs.evaluate(gs.Control.from_fields(s=0 * s, u=u, T=c.period), lam).P2
+    sc = gs.SegmentControl.from_control(c, default_mesh(lam), 8, lam)
+    mech, chem, residual = sc.parts()
+    assert residual < 1e-5
+    # the scale: from_control's own fit (p = 8) moves P2 by 1.1e-6 relative at lam = 100
+    tol = 1e-5 * abs(gs.evaluate(c, lam).P2)
+    assert mech.values()["P2"] == pytest.approx(ref_m, abs=tol)
+    assert chem.values()["P2"] == pytest.approx(ref_c, abs=tol)
+
+
+def test_cli_continuum_writes_a_segment_control_that_evaluate_reads(tmp_path, capsys):
+    """``gaitsearch continuum`` -> SegmentControl JSON (request, result, provenance) ->
+    ``gaitsearch evaluate``: the saved control's own functionals are the certified optimum of
+    its space (P2_discrete, C2 = 1/2, amplitude 1), and at another lambda the segment
+    evaluator agrees with the Fourier projection L = 64's spectral value to its 1/L error."""
+    out = tmp_path / "c.json"
+    assert cli.main(["continuum", "--lam", "1", "--out", str(out)]) == 0
+    made = json.loads(capsys.readouterr().out)
+    ctrl, meta = gs.SegmentControl.load_with_metadata(out)
+    assert meta["lam"] == 1.0 and meta["result"]["P2"] == made["P2"]
+    assert meta["provenance"]["code_version"]
+    assert cli.main(["evaluate", str(out)]) == 0
+    ev = json.loads(capsys.readouterr().out)
+    assert ev["P2"] == pytest.approx(made["P2_discrete"], rel=1e-12)
+    assert ev["C2"] == pytest.approx(0.5, rel=1e-10)
+    assert ev["amplitude"] == pytest.approx(1.0, rel=1e-9)
+    assert cli.main(["evaluate", str(out), "--lam", "10"]) == 0
+    ev10 = json.loads(capsys.readouterr().out)
+    ref = gs.evaluate(ctrl.to_control(64), 10.0).P2
+    assert ev10["P2"] == pytest.approx(ref, rel=1e-4)
+    assert cli.main(["continuum", "--lam", "1", "--out", str(out)]) == 2        # exists
+    assert cli.main(["evaluate", str(out), "--method", "fd"]) == 2
+    capsys.readouterr()
+
+
+def test_fourier_projection_tolerance():
+    """fourier_projection picks the smallest L meeting rtol and refuses what L_max cannot reach
+    (the continuum optimum at lam = 100 projects with a 1/L error: 2.7e-2 at L = 64)."""
+    g = continuum_optimum(100.0)
+    proj, L, err = fourier_projection(g.control, 100.0, rtol=3e-2)
+    assert L == 64 and err <= 3e-2
+    assert abs(gs.evaluate(proj, 100.0).P2 / g.P2_discrete - 1) == pytest.approx(err)
+    with pytest.raises(ValueError, match="1/L"):
+        fourier_projection(g.control, 100.0, rtol=1e-3, L_max=64)

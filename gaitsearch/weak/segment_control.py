@@ -134,6 +134,26 @@ class SegmentControl:
             return S0, self.complex_fields(None, 1, side, d)[0], U0
         return self.fit(D, lam, self.omega, target, self.K)
 
+    def parts(self, p=None):
+        """``(mechanical, chemical, residual)``: the control with u1 set to zero and the one
+        with s1 set to zero, each fitted (:meth:`fit`, degree ``p``, default the control's + 2,
+        same mesh) at the control's lambda; residual is the sum of the two fits' residuals.
+
+        P2 is a quadratic form (eq. perf_2), so P2 = P2(mechanical) + P2(chemical) + cross."""
+        D = SegmentDiscretisation(self.disc.dnodes, p or self.disc.p + 2)
+
+        def fields(side, d):
+            S0, U0 = self.complex_fields(None, 0, side, d)
+            return S0, self.complex_fields(None, 1, side, d)[0], U0
+
+        mech, rm = self.fit(D, self.lam, self.omega,
+                            lambda side, d: fields(side, d)[:2] + (0.0 * fields(side, d)[2],),
+                            self.K)
+        chem, rc = self.fit(D, self.lam, self.omega,
+                            lambda side, d: (0.0 * fields(side, d)[0],) * 2 + fields(side, d)[2:],
+                            self.K)
+        return mech, chem, rm + rc
+
     @classmethod
     def fit(cls, D: SegmentDiscretisation, lam, omega, target, K=1):
         """The control of ``D`` at ``lam`` closest to given fields.
@@ -213,19 +233,39 @@ class SegmentControl:
         return out
 
     # --- files ----------------------------------------------------------------------------
-    def save(self, path):
-        """Write a small JSON file (mesh, degree, lambda, omega, coefficients); round-trips."""
+    def save(self, path, metadata=None):
+        """Write a small JSON file (mesh, degree, lambda, omega, coefficients, and a
+        ``metadata`` dict if given, e.g. the request and provenance); round-trips."""
         path = Path(path)
         path.write_text(json.dumps({
             "format": FORMAT, "version": 2, "dnodes": self.disc.dnodes.tolist(), "p": self.disc.p,
             "lam": self.lam, "omega": self.omega, "re": self.coefs.real.tolist(),
-            "im": self.coefs.imag.tolist()}))
+            "im": self.coefs.imag.tolist(), "metadata": metadata or {}}))
         return path
 
     @classmethod
     def load(cls, path):
+        return cls.load_with_metadata(path)[0]
+
+    @classmethod
+    def load_with_metadata(cls, path):
+        """``(control, metadata)`` from a file written by :meth:`save` (metadata ``{}`` if
+        none was saved)."""
         d = json.loads(Path(path).read_text())
-        if d.get("format") != FORMAT:
-            raise ValueError(f"{path}: format is {d.get('format')!r}, expected {FORMAT!r}")
+        if not isinstance(d, dict) or d.get("format") != FORMAT:
+            got = d.get("format") if isinstance(d, dict) else type(d).__name__
+            raise ValueError(f"{path}: format is {got!r}, expected {FORMAT!r}")
         D = SegmentDiscretisation(np.array(d["dnodes"]), int(d["p"]))
-        return cls(D, d["lam"], d["omega"], np.array(d["re"]) + 1j * np.array(d["im"]))
+        ctrl = cls(D, d["lam"], d["omega"], np.array(d["re"]) + 1j * np.array(d["im"]))
+        return ctrl, d.get("metadata") or {}
+
+
+def is_segment_file(path) -> bool:
+    """Whether ``path`` is a JSON file written by :meth:`SegmentControl.save`."""
+    path = Path(path)
+    if path.suffix.lower() != ".json" or not path.is_file():
+        return False
+    try:
+        return json.loads(path.read_text()).get("format") == FORMAT
+    except (ValueError, AttributeError, UnicodeDecodeError):
+        return False
