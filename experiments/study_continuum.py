@@ -38,7 +38,7 @@ import gaitsearch as gs  # noqa: E402
 from gaitsearch.controls import waves  # noqa: E402
 from gaitsearch.cli import resolution  # noqa: E402
 from gaitsearch.optimization.continuum import NotConverged  # noqa: E402
-from gaitsearch.provenance import output_dir  # noqa: E402
+from gaitsearch.provenance import output_dir, stamp  # noqa: E402
 
 OUT = output_dir()
 
@@ -106,13 +106,13 @@ def main():
                      zip(xi, S1[0], U[0])]
     df = pd.DataFrame(rows)
     OUT.mkdir(exist_ok=True)
-    df.to_csv(OUT / "continuum.csv", index=False)
-    pd.DataFrame(edge).to_csv(OUT / "continuum_edge.csv", index=False)
+    stamp(df, OUT / "continuum.csv", __file__, {"resolution": resolution()})
+    stamp(pd.DataFrame(edge), OUT / "continuum_edge.csv", __file__, {"resolution": resolution()})
     plot(df, pd.DataFrame(edge))
     ok = df[df.status == "converged"]
     print(f"{len(ok)} of {len(df)} converged; total {df.seconds.sum():.1f} s")
     summary = pd.DataFrame([dict(quantity=k, value=v) for k, v in dip(ok).items()])
-    summary.to_csv(OUT / "continuum_summary.csv", index=False)
+    stamp(summary, OUT / "continuum_summary.csv", __file__, {"resolution": resolution()})
     print(summary.to_string(index=False))
 
 

@@ -25,7 +25,7 @@ from gaitsearch.asymptotics.quasi_static import OMEGA_STATIC
 from gaitsearch.cli import resolution
 from gaitsearch.controls.basis import OMEGA_PAPER
 from gaitsearch.optimization.certified import Infeasible
-from gaitsearch.provenance import output_dir
+from gaitsearch.provenance import output_dir, stamp
 
 OUT = output_dir()
 TOL = 1e-6
@@ -82,7 +82,7 @@ def main():
         print({k: r[k] for k in ("lam", "K", "sup_P2", "argmax", "gain_K2", "seconds")},
               flush=True)
     OUT.mkdir(exist_ok=True)
-    pd.DataFrame(rows).to_csv(OUT / "continuum_omega.csv", index=False)
+    stamp(pd.DataFrame(rows), OUT / "continuum_omega.csv", __file__, {"resolution": resolution()})
 
 
 if __name__ == "__main__":

@@ -35,7 +35,6 @@ to 0.01 |kappa|^-1/2 lost a quarter of P2 at lam = 1e12), hence the default 0.3.
 """
 from __future__ import annotations
 
-import math
 import time as _time
 from dataclasses import dataclass, field
 

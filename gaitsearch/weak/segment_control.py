@@ -23,7 +23,7 @@ from gaitsearch.controls.control import Control, grid
 import scipy.linalg as sla
 
 from gaitsearch.weak.segment_forms import SegmentDiscretisation, default_mesh, forms_of_fields, _rule
-from gaitsearch.weak.splines import gauss_rule, half_rule, to_side_distance
+from gaitsearch.weak.splines import half_rule, to_side_distance
 
 FORMAT = "gaitsearch-segment"
 
