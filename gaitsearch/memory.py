@@ -12,8 +12,11 @@ fraction of the machine's memory: ``0.8``), by default half of the machine's phy
 The estimates are peak resident memory measured on this code (``ru_maxrss`` minus the
 interpreter's, basis ``Basis(L=l)`` with n = 8 l coefficients):
 
-* quadratic forms (``forms_bytes``): 17.5 to 17.9 times ``8 n**2`` bytes for n = 800, 1600,
-  3200 (91 MB, 358 MB, 1.42 GB); the estimate uses 18.
+* quadratic forms (``forms_bytes``), with the certified optimum that follows them: the forms
+  are four dense n x n matrices assembled in O(n**2) memory
+  (:mod:`gaitsearch.weak.spectral_blocks`); ``optimize`` peaks at 10 to 12 times ``8 n**2``
+  bytes (the forms, C, the whitened P and C and the eigensolver's copies; benchmarks/
+  bench_memory.py).  The estimate uses 12 times ``8 n**2`` plus 64 MB of row-chunk temporaries.
 * tolerance-driven finite differences (``fd_bytes``): the (n, Ny) mode tables dominate,
   4.9 to 5.6 times ``8 n Ny`` at the finest grid (293 MB at n = 800, Ny = 8192; 1.03 GB at
   n = 1600, Ny = 16384); the estimate uses 6 times ``8 n Ny`` at the finest grid the grid
@@ -79,7 +82,7 @@ def require(what: str, nbytes: float, hint: str = "use a smaller basis") -> None
 
 def forms_bytes(n: int) -> float:
     """Peak memory of the quadratic forms of an n-coefficient basis (module docstring)."""
-    return 18.0 * 8 * n * n
+    return 12.0 * 8 * n * n + 64 * 2**20
 
 
 def fd_bytes(n: int, Ny: int) -> float:

@@ -22,7 +22,8 @@ C2 -> <(d_y (s1 + u1))^2>).  Nothing here inverts it.
 Solvers
 -------
 Both solvers evaluate the one definition of the functionals (:mod:`gaitsearch.weak.functionals`)
-with a Gram ``pair`` (:func:`gaitsearch.weak.functionals.gram`) in place of the pointwise one, so
+(the spectral one with the Gram ``pair`` written out for two-mode basis vectors,
+:mod:`gaitsearch.weak.spectral_blocks`) with a Gram ``pair`` (:func:`gaitsearch.weak.functionals.gram`) in place of the pointwise one, so
 each density becomes the matrix of its quadratic form.  ``solver="spectral"`` (default) uses the
 exact Fourier solution (:func:`gaitsearch.weak.spectral.functionals_of`): the forms agree with
 :func:`gaitsearch.evaluate` to round-off.  ``solver="fd"`` uses the finite-difference
@@ -34,12 +35,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from functools import lru_cache
-
 import numpy as np
 
 from gaitsearch import memory
-from gaitsearch.weak import fd, spectral
+from gaitsearch.weak import fd, spectral, spectral_blocks
+from gaitsearch.weak.bytes_cache import BytesLRU
 from gaitsearch.weak import fd_kernels as FK
 from gaitsearch.weak import functionals as F
 from gaitsearch.controls.basis import Basis
@@ -104,29 +104,38 @@ class Forms:
 _KEYS = ("P2", "C2_mech", "C2_chem", "amplitude")
 
 
-def _sym(M):
-    M = 0.5 * (M + M.T)
+#: the spectral forms of the last few (basis, lam), bounded in bytes (:mod:`bytes_cache`)
+_CACHE = BytesLRU()
+
+
+def _sym(M, rows=256):
+    """``(M + M')/2`` in place, a band of rows at a time (temporaries of ``rows`` x n only)."""
+    for r0 in range(0, M.shape[0], rows):
+        r1 = r0 + rows
+        avg = 0.5 * (M[r0:r1, r0:] + M[r0:, r0:r1].T)
+        M[r0:r1, r0:] = avg
+        M[r0:, r0:r1] = avg.T
     M.setflags(write=False)
     return M
 
 
-@lru_cache(maxsize=8)
 def _spectral_forms_cached(basis: Basis, lam: float):
-    Ny = spectral.fft_size(basis.L)
-    # first-order amplitudes of every basis vector: n solves of eq. first_order at once
-    S, U = spectral.batch_spectra(basis, np.eye(basis.size), Ny)     # (n, K, Ny)
-    out = spectral.functionals_of(S, U, basis.omega, lam, integrate=F.gram)
-    return (*(_sym(out[k]) for k in _KEYS), Ny)
+    key = (basis, lam)
+    hit = _CACHE.get(key)
+    if hit is None:
+        hit = tuple(map(_sym, spectral_blocks.assemble(basis, lam)))
+        _CACHE.put(key, hit)
+    return (*hit, spectral.fft_size(basis.L))
 
 
 @single_threaded_blas
 def spectral_forms(basis: Basis, lam) -> Forms:
-    """The forms from the exact spectral solution (:mod:`gaitsearch.spectral`).
+    """The forms from the exact spectral solution (:mod:`gaitsearch.weak.spectral`).
 
-    Cost: one batched first-order solve for the n basis vectors (eq. first_order, diagonal in
-    Fourier space), the right-hand side of eq. second_order_aver as bilinear products of their
-    fields on the product grid, and the seam functional of eq. perf_2 as one weight vector; six
-    (n, K*Ny) x (K*Ny, n) matrix products in all.
+    Cost: O(n**2) work and memory (:mod:`gaitsearch.weak.spectral_blocks`): each basis vector
+    holds the modes +-l of one harmonic, so C_mech, C_chem and A are block-diagonal by (k, l)
+    and P, dense within a harmonic, is a short sum over modes per entry, formed in row chunks.
+    The last forms are kept in a cache bounded in bytes (:mod:`gaitsearch.weak.bytes_cache`).
     """
     if not isinstance(basis, Basis):
         raise TypeError(f"basis must be a gaitsearch.Basis, got {type(basis).__name__}")

@@ -24,6 +24,7 @@ Arrays carry leading batch dimensions, so one call evaluates many controls of on
 from __future__ import annotations
 
 from functools import lru_cache
+from typing import NamedTuple
 
 import numpy as np
 import scipy.fft as sfft
@@ -31,6 +32,7 @@ import scipy.fft as sfft
 from gaitsearch.weak import functionals as F
 
 
+@lru_cache(maxsize=256)
 def fft_size(L: int) -> int:
     """Smallest fast FFT length above 4L: resolves the quadratic products exactly."""
     return sfft.next_fast_len(4 * L + 1, real=False)
@@ -46,10 +48,32 @@ def to_fft_order(A, Ny):
     return out
 
 
+class _Grid(NamedTuple):
+    """Per-grid constants, computed once per Ny (:func:`grid_constants`); read-only arrays."""
+    ls: np.ndarray        # integer modes l in FFT order (as floats)
+    q: np.ndarray         # wavenumbers 2 pi l
+    q2: np.ndarray        # q**2
+    iq: np.ndarray        # i q: the spectral d/dy
+    sign: np.ndarray      # (-1)**l = e^{i q / 2}: the seam y = 1/2
+    iq_sign: np.ndarray   # i q (-1)**l: -V1 = sum(iq_sign * W)
+
+
+@lru_cache(maxsize=64)
+def grid_constants(Ny) -> _Grid:
+    """The constants of the grid of Ny modes used by every evaluation on it."""
+    ls = np.rint(np.fft.fftfreq(Ny) * Ny)
+    q = 2 * np.pi * ls
+    sign = np.where(ls % 2 == 0, 1.0, -1.0)
+    out = _Grid(ls, q, q**2, 1j * q, sign, 1j * q * sign)
+    for a in out:
+        a.setflags(write=False)
+    return out
+
+
 def wavenumbers(Ny):
     """Integer spatial modes l in FFT order and their wavenumbers q = 2 pi l."""
-    ls = np.rint(np.fft.fftfreq(Ny) * Ny)
-    return ls, 2 * np.pi * ls
+    g = grid_constants(Ny)
+    return g.ls, g.q
 
 
 def first_order(S, U, omega, lam):
@@ -61,19 +85,26 @@ def first_order(S, U, omega, lam):
     since the controls have zero time mean).
     """
     K, Ny = S.shape[-2:]
-    Om = omega * np.arange(1, K + 1)[:, None]
-    ls, q = wavenumbers(Ny)
-    q2 = q**2
-    D = 1j * Om + q2 + lam
-    num = -(q2 * S + (1j * Om + q2) * U)
+    q2 = grid_constants(Ny).q2
+    iOm = _harmonics(K, omega)
+    D = iOm + q2 + lam
+    num = -(q2 * S + (iOm + q2) * U)
     Z = num / D
     lamZ = (lam / D) * num
     return Z, lamZ, Z + S + U
 
 
+@lru_cache(maxsize=64)
+def _harmonics(K, omega):
+    """``i k omega`` for k = 1..K, shape (K, 1)."""
+    out = 1j * omega * np.arange(1, K + 1)[:, None]
+    out.setflags(write=False)
+    return out
+
+
 def seam_sign(Ny):
-    ls, _ = wavenumbers(Ny)
-    return np.where(ls % 2 == 0, 1.0, -1.0)
+    """``(-1)**l`` in FFT order: ``e^{i q y}`` at the seam y = 1/2."""
+    return grid_constants(Ny).sign
 
 
 def seam_fourier(Ny, lam):
@@ -110,15 +141,15 @@ def functionals_of(S, U, omega, lam, integrate=F.points):
     Also returns ``V`` (…, K), the amplitudes of V1(t), and ``W`` (…, K, Ny) those of w1.
     """
     Ny = S.shape[-1]
-    _, q = wavenumbers(Ny)
-    iq = 1j * q
+    g = grid_constants(Ny)
+    iq = g.iq
     Z, lamZ, W = first_order(S, U, omega, lam)
     parseval = integrate(None)
     out = dict(C2_mech=F.mech_cost_density(iq * W, iq * S, parseval),
                C2_chem=F.chem_cost_density(lamZ, U, parseval),
                amplitude=F.amplitude_density(iq * S, U, parseval))
     # V1(t) = -d_y w1 at the seam y = 1/2, where e^{i q/2} = (-1)^l
-    V = -np.sum(iq * seam_sign(Ny) * W, axis=-1)
+    V = -(W @ g.iq_sign)
     grid = _on_grid(W, Z, lamZ, U, lam, V)
     out["P2"] = F.second_order_rhs(*grid, pair=integrate(seam_nodes(Ny, lam)))
     out["V"], out["W"] = V, W
@@ -130,7 +161,7 @@ def _on_grid(W, Z, lamZ, U, lam, V):
     ``y_j = j/Ny`` (any origin works for products), from Fourier amplitudes (one inverse FFT
     of the six fields stacked)."""
     Ny = W.shape[-1]
-    iq = 1j * wavenumbers(Ny)[1]
+    iq = grid_constants(Ny).iq
     dW, dZ, dU, lamZg, Zg, Ug = sfft.ifft(np.stack([iq * W, iq * Z, iq * U, lamZ, Z, U]),
                                           axis=-1) * Ny
     return dW, V[..., None], dZ, dU, lamZg, lam * Ug, Zg, Ug
@@ -152,7 +183,7 @@ def second_order_rhs(S, U, omega, lam):
     ``R(y) = sum_m Rhat_m e^{2 pi i m y}``."""
     Ny = S.shape[-1]
     Z, lamZ, W = first_order(S, U, omega, lam)
-    V = -np.sum(1j * wavenumbers(Ny)[1] * seam_sign(Ny) * W, axis=-1)
+    V = -(W @ grid_constants(Ny).iq_sign)
     R = F.second_order_rhs(*_on_grid(W, Z, lamZ, U, lam, V))
     return sfft.fft(R, axis=-1) / Ny
 

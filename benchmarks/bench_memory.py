@@ -1,0 +1,64 @@
+"""Peak resident memory and wall time of ``optimize`` and of the quadratic forms, one subprocess
+per case (so each peak is that case's alone).
+
+Run: ``python benchmarks/bench_memory.py [--L 250 500 1000] [--K 1] [--tree PATH]``.
+``--tree`` puts another checkout of gaitsearch on the subprocess's PYTHONPATH (to measure the
+code before a change in the same session, under the same load).  Peak RSS is ``ru_maxrss`` of
+the child minus its peak after the imports (the interpreter, numpy, scipy).  Prints one row per
+case; nothing is written to data/.
+"""
+import argparse
+import json
+import os
+import subprocess
+import sys
+
+CHILD = r"""
+import json, resource, sys, time
+import gaitsearch as gs
+from gaitsearch.weak.forms import quadratic_forms
+L, K, what = int(sys.argv[1]), int(sys.argv[2]), sys.argv[3]
+basis = gs.Basis(L=L, K=K)
+base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+t0 = time.perf_counter()
+if what == "optimize":
+    g = gs.optimize(basis, 1.0)
+    value = g.P2
+else:
+    F = quadratic_forms(basis, 1.0)
+    value = float(F.P[0, 0])
+seconds = time.perf_counter() - t0
+peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+print(json.dumps(dict(L=L, K=K, n=basis.size, what=what, seconds=seconds, value=value,
+                      peak_MB=(peak - base) / 1024, dense_nxn_MB=8 * basis.size**2 / 2**20)))
+"""
+
+
+def run_case(L, K, what, tree):
+    env = dict(os.environ)
+    if tree:
+        env["PYTHONPATH"] = tree
+    env["GAITSEARCH_MEMORY_BUDGET"] = env.get("GAITSEARCH_MEMORY_BUDGET", "0.9")
+    out = subprocess.run([sys.executable, "-c", CHILD, str(L), str(K), what], env=env,
+                         capture_output=True, text=True, cwd=tree or None)
+    if out.returncode:
+        return dict(L=L, K=K, what=what, error=out.stderr.strip().splitlines()[-1])
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--L", type=int, nargs="+", default=[250, 500, 1000])
+    ap.add_argument("--K", type=int, nargs="+", default=[1])
+    ap.add_argument("--what", nargs="+", default=["optimize"])
+    ap.add_argument("--tree", default=None)
+    args = ap.parse_args()
+    print("load:", os.getloadavg(), "tree:", args.tree or "this checkout", flush=True)
+    for K in args.K:
+        for L in args.L:
+            for what in args.what:
+                print(json.dumps(run_case(L, K, what, args.tree)), flush=True)
+
+
+if __name__ == "__main__":
+    main()

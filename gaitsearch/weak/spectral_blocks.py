@@ -1,0 +1,150 @@
+"""The spectral quadratic forms assembled in their block structure, in O(n^2) work and memory.
+
+A basis vector (field, k, time, l, space) of :class:`~gaitsearch.controls.basis.Basis` holds the
+two Fourier modes +l and -l of harmonic k only (l = 0: the mode 0).  The first-order solution
+(eq. first_order, :func:`gaitsearch.weak.spectral.first_order`) is diagonal in the modes, so
+each vector's fields S, U, Z, lam Z, W are two complex amplitudes each, and
+
+* the costs (eq. perf1) and the amplitude (eq. ineq_const) are Parseval sums of
+  :func:`gaitsearch.weak.functionals.pair` over modes: nonzero only between vectors of the
+  same (k, l), so C_mech, C_chem and A are block-diagonal with blocks of at most 8 x 8;
+* P2 (eqs. second_order_aver, perf_2) is ``sum_m g_m R(y_m)`` with the seam nodes g of
+  :func:`gaitsearch.weak.spectral.seam_nodes`; for trigonometric polynomials a, b of modes
+  below Ny/2 (``Ny > 4L``) ``sum_m g_m a(y_m) conj b(y_m) = sum_{p, r} a_p conj(b_r) G_{p-r}``
+  with G of :func:`gaitsearch.weak.spectral.seam_fourier`, ``G_d = i gamma(d)``,
+  ``gamma(d) = -2 pi d (-1)^d / ((2 pi d)^2 + lam)`` (real and odd in d).  So P is dense within
+  a harmonic and zero between harmonics (distinct harmonics average to zero), and each entry
+  is a short sum over the modes +-l_i, +-l_j and the mode 0 of V1 (eq. first_order_bc).
+
+The densities are those of :mod:`gaitsearch.weak.functionals` with its Gram ``pair`` written out
+for two-mode vectors; the fields on the product grid are never formed.  The forms agree with
+the grid route (:func:`gaitsearch.weak.spectral.functionals_of` with
+:func:`gaitsearch.weak.functionals.gram`) to round-off (tests/test_forms.py checks them against
+:func:`gaitsearch.evaluate`).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["assemble", "mode_amplitudes", "CHUNK_ENTRIES"]
+
+#: entries of one row chunk of P (bounds the temporaries: ~8 real arrays of this many entries)
+CHUNK_ENTRIES = 1 << 19
+
+# synthesis weights of Basis.synthesis: (time, space) -> amplitude at +l and at -l
+_PLUS = {(0, 0): 0.5, (0, 1): -0.5j, (1, 0): -0.5j, (1, 1): -0.5}
+_MINUS = {(0, 0): 0.5, (0, 1): 0.5j, (1, 0): -0.5j, (1, 1): 0.5}
+
+
+def mode_amplitudes(basis):
+    """(n, 2) complex amplitudes at the modes (+l, -l) of each basis vector's own field and
+    harmonic (the nonzero entries of :attr:`Basis.synthesis`; for l = 0 the mode 0, then 0)."""
+    _, _, tm, l, sp = basis.index_arrays
+    c = np.zeros((basis.size, 2), dtype=complex)
+    for (t, s), w in _PLUS.items():
+        c[(tm == t) & (sp == s), 0] = w
+    for (t, s), w in _MINUS.items():
+        c[(tm == t) & (sp == s), 1] = w
+    zero = l == 0
+    c[zero, 0] = np.where(tm[zero] == 0, 1.0, -1.0j)
+    c[zero, 1] = 0.0
+    return c
+
+
+def _fields(basis, lam):
+    """Per vector (rows) and mode (+l, -l): q, S, U, Z, lam Z, W (eq. first_order, as in
+    :func:`gaitsearch.weak.spectral.first_order`)."""
+    f, k, _, l, _ = basis.index_arrays
+    c = mode_amplitudes(basis)
+    S = np.where((f == 0)[:, None], c, 0.0)
+    U = np.where((f == 1)[:, None], c, 0.0)
+    q = 2 * np.pi * np.stack([l, -l], axis=1).astype(float)
+    q2 = q**2
+    iOm = 1j * basis.omega * k.astype(float)[:, None]
+    D = iOm + q2 + lam
+    num = -(q2 * S + (iOm + q2) * U)
+    Z = num / D
+    lamZ = (lam / D) * num
+    return q, S, U, Z, lamZ, Z + S + U
+
+
+def _pair_blocks(a, b, groups):
+    """Block-diagonal Gram ``M[i, j] = sum_p Re(a_ip conj b_jp) / 2`` (Parseval's rule of
+    :func:`gaitsearch.weak.functionals.gram` for two-mode vectors), over vectors of one group."""
+    n = a.shape[0]
+    M = np.zeros((n, n))
+    for members in groups:                    # (blocks, size) index arrays, one per size
+        blk = 0.5 * np.einsum("bip,bjp->bij", a[members], np.conj(b[members])).real
+        M[members[:, :, None], members[:, None, :]] = blk
+    return M
+
+
+def _groups(basis):
+    """Vectors of equal (k, l) as (blocks, size) index arrays, one array per block size."""
+    _, k, _, l, _ = basis.index_arrays
+    key = k * (basis.L + 1) + l
+    order = np.argsort(key, kind="stable")
+    sk = key[order]
+    starts = np.flatnonzero(np.r_[True, sk[1:] != sk[:-1]])
+    sizes = np.diff(np.r_[starts, key.size])
+    out = []
+    for s in np.unique(sizes):
+        st = starts[sizes == s]
+        out.append(order[st[:, None] + np.arange(s)])
+    return out
+
+
+def _seam_gamma(L, lam):
+    """``gamma(d)`` for d = -2L..2L (index d + 2L), with ``G_d = i gamma(d)`` of
+    :func:`gaitsearch.weak.spectral.seam_fourier`."""
+    d = np.arange(-2 * L, 2 * L + 1)
+    q = 2 * np.pi * d
+    den = np.where(d == 0, 1.0, q**2 + lam)          # gamma(0) = 0 (G_0 = 0), also at lam = 0
+    return np.where(d % 2 == 0, -1.0, 1.0) * q / den
+
+
+def _perf_block(idx, q, S, U, Z, lamZ, W, l, gamma, L, lam, out):
+    """P of the vectors ``idx`` of one harmonic, written into ``out[np.ix_(idx, idx)]`` in row
+    chunks (module docstring).  With a1 = dW + V1, b1 = d(Z + U), a2 = lam(Z + U), b2 = U + 3Z
+    (eq. second_order_aver through :func:`gaitsearch.weak.functionals.second_order_rhs`),
+    ``P = Re sum (a1 conj b1 / 2 + a2 conj b2 / 4) G``; with gamma odd the mode sums collapse to
+    ``-(gamma(l_i - l_j) Im X + gamma(l_i + l_j) Im Y + Im(V1_i conj v_j) / 2)``."""
+    iq = 1j * q[idx]
+    a1, b1 = iq * W[idx], iq * (Z[idx] + U[idx])
+    a2, b2 = lamZ[idx] + lam * U[idx], U[idx] + 3 * Z[idx]
+    sign = np.where(l[idx] % 2 == 0, 1.0, -1.0)
+    V1 = -np.sum(iq * sign[:, None] * W[idx], axis=1)
+    li = l[idx]
+    v = gamma[li + 2 * L] * (b1[:, 1] - b1[:, 0])
+    A = np.stack([0.5 * a1[:, 0], -0.5 * a1[:, 1], 0.25 * a2[:, 0], -0.25 * a2[:, 1]], axis=1)
+    BX = np.stack([b1[:, 0], b1[:, 1], b2[:, 0], b2[:, 1]], axis=1)
+    BY = np.stack([b1[:, 1], b1[:, 0], b2[:, 1], b2[:, 0]], axis=1)
+    m = idx.size
+    step = max(1, CHUNK_ENTRIES // max(m, 1))
+    for r0 in range(0, m, step):
+        r = slice(r0, r0 + step)
+        ImX = A[r].imag @ BX.real.T - A[r].real @ BX.imag.T
+        ImY = A[r].imag @ BY.real.T - A[r].real @ BY.imag.T
+        blk = gamma[np.subtract.outer(li[r], li) + 2 * L] * ImX
+        blk += gamma[np.add.outer(li[r], li) + 2 * L] * ImY
+        blk += 0.5 * (np.outer(V1[r].imag, v.real) - np.outer(V1[r].real, v.imag))
+        out[np.ix_(idx[r], idx)] = -blk
+
+
+def assemble(basis, lam):
+    """The (not yet symmetrised) matrices of P2, C2_mech, C2_chem and the amplitude of ``basis``
+    at ``lam``, in the order of :data:`gaitsearch.weak.forms._KEYS`."""
+    lam = float(lam)
+    q, S, U, Z, lamZ, W = _fields(basis, lam)
+    groups = _groups(basis)
+    iq = 1j * q
+    Cm = _pair_blocks(iq * W, iq * S, groups)
+    Cc = -_pair_blocks(lamZ, U, groups)
+    A = _pair_blocks(np.concatenate([iq * S, U], axis=1), np.concatenate([iq * S, U], axis=1),
+                     groups)                     # pair(dS, dS) + pair(U, U), one sum of modes
+    _, k, _, l, _ = basis.index_arrays
+    gamma = _seam_gamma(basis.L, lam)
+    P = np.zeros((basis.size, basis.size))
+    for kk in range(1, basis.K + 1):
+        _perf_block(np.flatnonzero(k == kk), q, S, U, Z, lamZ, W, l, gamma, basis.L, lam, P)
+    return P, Cm, Cc, A
