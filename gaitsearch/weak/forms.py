@@ -108,13 +108,8 @@ _KEYS = ("P2", "C2_mech", "C2_chem", "amplitude")
 _CACHE = BytesLRU()
 
 
-def _sym(M, rows=256):
-    """``(M + M')/2`` in place, a band of rows at a time (temporaries of ``rows`` x n only)."""
-    for r0 in range(0, M.shape[0], rows):
-        r1 = r0 + rows
-        avg = 0.5 * (M[r0:r1, r0:] + M[r0:, r0:r1].T)
-        M[r0:r1, r0:] = avg
-        M[r0:, r0:r1] = avg.T
+def _sym(M):
+    M = spectral_blocks.symmetrise(M)
     M.setflags(write=False)
     return M
 
@@ -123,7 +118,9 @@ def _spectral_forms_cached(basis: Basis, lam: float):
     key = (basis, lam)
     hit = _CACHE.get(key)
     if hit is None:
-        hit = tuple(map(_sym, spectral_blocks.assemble(basis, lam)))
+        hit = spectral_blocks.assemble(basis, lam)           # symmetric already
+        for M in hit:
+            M.setflags(write=False)
         _CACHE.put(key, hit)
     return (*hit, spectral.fft_size(basis.L))
 

@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["assemble", "mode_amplitudes", "CHUNK_ENTRIES"]
+__all__ = ["assemble", "mode_amplitudes", "symmetrise", "CHUNK_ENTRIES"]
 
 #: entries of one row chunk of P (bounds the temporaries: ~8 real arrays of this many entries)
 CHUNK_ENTRIES = 1 << 19
@@ -75,6 +75,7 @@ def _pair_blocks(a, b, groups):
     M = np.zeros((n, n))
     for members in groups:                    # (blocks, size) index arrays, one per size
         blk = 0.5 * np.einsum("bip,bjp->bij", a[members], np.conj(b[members])).real
+        blk = 0.5 * (blk + blk.transpose(0, 2, 1))        # symmetrised block by block
         M[members[:, :, None], members[:, None, :]] = blk
     return M
 
@@ -120,6 +121,7 @@ def _perf_block(idx, q, S, U, Z, lamZ, W, l, gamma, L, lam, out):
     BX = np.stack([b1[:, 0], b1[:, 1], b2[:, 0], b2[:, 1]], axis=1)
     BY = np.stack([b1[:, 1], b1[:, 0], b2[:, 1], b2[:, 0]], axis=1)
     m = idx.size
+    contiguous = m > 0 and idx[-1] - idx[0] == m - 1       # one harmonic: plain slices
     step = max(1, CHUNK_ENTRIES // max(m, 1))
     for r0 in range(0, m, step):
         r = slice(r0, r0 + step)
@@ -128,12 +130,25 @@ def _perf_block(idx, q, S, U, Z, lamZ, W, l, gamma, L, lam, out):
         blk = gamma[np.subtract.outer(li[r], li) + 2 * L] * ImX
         blk += gamma[np.add.outer(li[r], li) + 2 * L] * ImY
         blk += 0.5 * (np.outer(V1[r].imag, v.real) - np.outer(V1[r].real, v.imag))
-        out[np.ix_(idx[r], idx)] = -blk
+        if contiguous:
+            out[idx[0] + r0: idx[0] + r0 + blk.shape[0], idx[0]: idx[-1] + 1] = -blk
+        else:
+            out[np.ix_(idx[r], idx)] = -blk
+
+
+def symmetrise(M, rows=256):
+    """``(M + M')/2`` in place, a band of rows at a time (temporaries of ``rows`` x n only)."""
+    for r0 in range(0, M.shape[0], rows):
+        r1 = r0 + rows
+        avg = 0.5 * (M[r0:r1, r0:] + M[r0:, r0:r1].T)
+        M[r0:r1, r0:] = avg
+        M[r0:, r0:r1] = avg.T
+    return M
 
 
 def assemble(basis, lam):
-    """The (not yet symmetrised) matrices of P2, C2_mech, C2_chem and the amplitude of ``basis``
-    at ``lam``, in the order of :data:`gaitsearch.weak.forms._KEYS`."""
+    """The symmetric matrices of P2, C2_mech, C2_chem and the amplitude of ``basis`` at ``lam``,
+    in the order of :data:`gaitsearch.weak.forms._KEYS`."""
     lam = float(lam)
     q, S, U, Z, lamZ, W = _fields(basis, lam)
     groups = _groups(basis)
@@ -147,4 +162,4 @@ def assemble(basis, lam):
     P = np.zeros((basis.size, basis.size))
     for kk in range(1, basis.K + 1):
         _perf_block(np.flatnonzero(k == kk), q, S, U, Z, lamZ, W, l, gamma, basis.L, lam, P)
-    return P, Cm, Cc, A
+    return symmetrise(P), Cm, Cc, A
