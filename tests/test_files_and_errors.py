@@ -203,7 +203,7 @@ def test_debug_shows_the_traceback(tmp_path):
 # --- memory ------------------------------------------------------------------------------
 def test_large_bases_are_refused_with_the_estimate(monkeypatch):
     # a fixed budget, so that the test means the same on any machine: the estimates at
-    # L = 2000 (16000 coefficients) are 23 GB (forms and optimum) and 47 GB (finite differences)
+    # L = 2000 (16000 coefficients) are 31 GB (forms and optimum) and 47 GB (finite differences)
     monkeypatch.setenv(memory.BUDGET_ENV, "16G")
     big = gs.Basis(L=2000)
     for call in (lambda: gs.optimize(big, 1.0),
@@ -220,7 +220,7 @@ def test_the_budget_variable(monkeypatch):
     monkeypatch.setenv(memory.BUDGET_ENV, "1M")
     assert memory.budget() == 2**20
     with pytest.raises(memory.MemoryBudgetError, match="GAITSEARCH_MEMORY_BUDGET=1M"):
-        gs.optimize(gs.Basis(L=40), 1.0)            # 320 coefficients: 73 MB of forms and optimum
+        gs.optimize(gs.Basis(L=40), 1.0)            # 320 coefficients: 77 MB of forms and optimum
     monkeypatch.setenv(memory.BUDGET_ENV, "0.25")
     assert memory.budget() == int(0.25 * memory.machine_memory())
     monkeypatch.setenv(memory.BUDGET_ENV, "lots")
