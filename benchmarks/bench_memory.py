@@ -1,7 +1,8 @@
 """Peak resident memory and wall time of ``optimize`` and of the quadratic forms, one subprocess
 per case (so each peak is that case's alone).
 
-Run: ``python benchmarks/bench_memory.py [--L 250 500 1000] [--K 1] [--tree PATH]``.
+Run: ``python benchmarks/bench_memory.py [--L 250 500 1000] [--K 1] [--tree PATH]
+[--limit SECONDS]``.
 ``--tree`` puts another checkout of gaitsearch on the subprocess's PYTHONPATH (to measure the
 code before a change in the same session, under the same load).  Peak RSS is ``ru_maxrss`` of
 the child minus its peak after the imports (the interpreter, numpy, scipy).  Prints one row per
@@ -12,6 +13,7 @@ import json
 import os
 import subprocess
 import sys
+import time
 
 CHILD = r"""
 import json, resource, sys, time
@@ -34,6 +36,40 @@ print(json.dumps(dict(L=L, K=K, n=basis.size, what=what, seconds=seconds, value=
 """
 
 
+def vm_hwm_mb(pid):
+    """Peak resident memory of a running process (VmHWM of /proc/PID/status), MB."""
+    try:
+        with open(f"/proc/{pid}/status") as fh:
+            for line in fh:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1]) / 1024
+    except OSError:
+        pass
+    return float("nan")
+
+
+def run_limited(L, K, what, tree, limit):
+    """The case with a wall-time limit: the child's VmHWM (imports included) when it ends or
+    when it is stopped at ``limit`` seconds (a peak so far: the forms and the whitening of the
+    QCQP come first, the eigen-solves reuse their memory)."""
+    env = dict(os.environ, GAITSEARCH_MEMORY_BUDGET="0.9")
+    if tree:
+        env["PYTHONPATH"] = tree
+    proc = subprocess.Popen([sys.executable, "-c", CHILD, str(L), str(K), what], env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            cwd=tree or None)
+    t0, peak = time.monotonic(), 0.0
+    while proc.poll() is None and time.monotonic() - t0 < limit:
+        peak = max(peak, vm_hwm_mb(proc.pid))
+        time.sleep(0.5)
+    finished = proc.poll() is not None
+    if not finished:
+        proc.kill()
+    proc.wait()
+    return dict(L=L, K=K, what=what, finished=finished, seconds=time.monotonic() - t0,
+                vm_hwm_MB=peak)
+
+
 def run_case(L, K, what, tree):
     env = dict(os.environ)
     if tree:
@@ -52,12 +88,16 @@ def main():
     ap.add_argument("--K", type=int, nargs="+", default=[1])
     ap.add_argument("--what", nargs="+", default=["optimize"])
     ap.add_argument("--tree", default=None)
+    ap.add_argument("--limit", type=float, default=None,
+                    help="stop each case after this many seconds and report VmHWM so far")
     args = ap.parse_args()
     print("load:", os.getloadavg(), "tree:", args.tree or "this checkout", flush=True)
     for K in args.K:
         for L in args.L:
             for what in args.what:
-                print(json.dumps(run_case(L, K, what, args.tree)), flush=True)
+                row = (run_limited(L, K, what, args.tree, args.limit) if args.limit
+                       else run_case(L, K, what, args.tree))
+                print(json.dumps(row), flush=True)
 
 
 if __name__ == "__main__":

@@ -15,10 +15,11 @@ interpreter's, basis ``Basis(L=l)`` with n = 8 l coefficients):
 * quadratic forms (``forms_bytes``), with the certified optimum that follows them: the forms
   are four dense n x n matrices assembled in O(n**2) memory
   (:mod:`gaitsearch.weak.spectral_blocks`; 1.98 GB at n = 8000, 3.9 times ``8 n**2``), and
-  ``optimize`` peaks at 13.7 to 14.5 times ``8 n**2`` (the forms, C, the symmetrised and whitened
-  copies in the QCQP and the eigensolver's work; n = 1024 by tracemalloc, n = 2000 by
-  ``ru_maxrss``: benchmarks/bench_scaling.py, bench_memory.py).  The estimate uses 16 times
-  ``8 n**2`` plus 64 MB.
+  ``optimize`` peaked at 13.7 to 14.5 times ``8 n**2`` (the forms, C, the whitened copies in
+  the QCQP and the eigensolver's work; n = 1024 by tracemalloc, n = 2000 by ``ru_maxrss``:
+  benchmarks/bench_scaling.py, bench_memory.py), 11 times since the QCQP no longer copies
+  exactly symmetric input (n = 768, tracemalloc).  The estimate uses 16 times ``8 n**2`` plus
+  64 MB.
 * tolerance-driven finite differences (``fd_bytes``): the (n, Ny) mode tables dominate,
   4.9 to 5.6 times ``8 n Ny`` at the finest grid (293 MB at n = 800, Ny = 8192; 1.03 GB at
   n = 1600, Ny = 16384); the estimate uses 6 times ``8 n Ny`` at the finest grid the grid

@@ -155,6 +155,9 @@ class QCQPSolution:
         return self.upper_bound - self.value
 
 
+_BAND = 256
+
+
 def _check_matrix(name, M, n=None):
     M = np.asarray(M, dtype=float)
     if M.ndim != 2 or M.shape[0] != M.shape[1] or (n is not None and M.shape[0] != n):
@@ -162,9 +165,15 @@ def _check_matrix(name, M, n=None):
         raise ValueError(f"{name} must be a {want} matrix, got shape {M.shape}")
     if not np.all(np.isfinite(M)):
         raise ValueError(f"{name} contains NaN or infinite entries")
-    scale = max(np.abs(M).max(), np.finfo(float).tiny)
-    if np.abs(M - M.T).max() > 1e-10 * scale:
+    scale = max(float(M.max()), -float(M.min()), np.finfo(float).tiny)   # no n x n temporary
+    asym = 0.0
+    for r0 in range(0, M.shape[0], _BAND):        # bands of rows: temporaries of _BAND x n
+        d = M[r0:r0 + _BAND] - M[:, r0:r0 + _BAND].T
+        asym = max(asym, float(np.abs(d).max(initial=0.0)))
+    if asym > 1e-10 * scale:
         raise ValueError(f"{name} must be symmetric")
+    if asym == 0.0:           # exactly symmetric (the forms are): (M + M')/2 is M itself
+        return M
     return 0.5 * (M + M.T)
 
 
