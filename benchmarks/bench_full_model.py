@@ -24,7 +24,7 @@ amplitude, is what is measured).
    |Phi(r) - r| <= max(1e-7 eps^2, 10 atol)``, at a ladder of rtol with ``atol = rtol eps``
    (the deviation of r from 1 is O(eps)).
 4. **eps -> 0.**  ``<V>/eps^2`` at eps = 0.2, 0.1, 0.05, 0.025 on the default grid against the
-   exact P2 (eq. perf_2, spectral): the correction ``<V>/(eps^2 P2) - 1 = c eps^p`` (p and c
+   exact P2 (eq. (27), spectral): the correction ``<V>/(eps^2 P2) - 1 = c eps^p`` (p and c
    measured) and the limit's gap to P2 (the grid error of the eps -> 0 limit).
 """
 import argparse

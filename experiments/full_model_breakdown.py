@@ -4,11 +4,11 @@ For the best gaits of the paper's 8-coefficient ansatz (Basis(L=1, K=1)) and of 
 search basis (Basis(L=4, K=2)), certified optima of :func:`gaitsearch.optimization.certified.optimize`, at
 lambda in {0, 1, 10, 100}:
 
-1. **Breakdown sweep.**  ``<V>/eps**2`` of the full model (eqs. model_nd, model_bc_nd;
+1. **Breakdown sweep.**  ``<V>/eps**2`` of the full model (eqs. (12), (13);
    :mod:`gaitsearch.full_model`) on a geometric eps ladder from 0.1 up to the amplitude where the
    density approaches zero (``min rho/rho_tilde <= 0.05``), where it piles up instead
    (``max rho/rho_tilde >= 20``: at lam > 0 the reaction has no positive equilibrium where
-   ``u >= 1``), or where the solver gives up; against the weak-theory P2 (eq. perf_2, exact
+   ``u >= 1``), or where the solver gives up; against the weak-theory P2 (eq. (27), exact
    spectral) and the eps -> 0 limit of the same discretisation (so the grid error is separated).
 2. **eps_10**: the amplitude at which the second-order prediction ``eps**2 P2`` is off by 10%
    (root of ``|<V>/(eps**2 P2) - 1| = 0.1``, bracketed by the sweep and refined by Brent's
@@ -17,7 +17,7 @@ lambda in {0, 1, 10, 100}:
    optima and the closed-form protocols (travelling and standing wave), ranked by P2 and by their
    full-model ``<V>/eps**2`` at eps in {0.5, 1, 2, 4}: is the weak-theory optimum still the best?
    All have C2 = 1/2 and amplitude <= 1 (the closed forms at their own C2), so they are
-   compared at equal weak-theory cost; the full-model power C (eq. expansions11) is reported too.
+   compared at equal weak-theory cost; the full-model power C (eq. (18)) is reported too.
 
 Writes ``OUT/full_model_breakdown.csv`` (the sweep), ``OUT/full_model_breakdown_eps10.csv``,
 ``OUT/full_model_reranking.csv`` and ``OUT/full_model_breakdown.png``.

@@ -2,13 +2,13 @@
 
 For the certified optimum of the Fourier basis Basis(L) (``gaitsearch.optimize``; L = 64 in the
 full run, 16 in the quick one; the edge-layer gaits of the weak theory, standing in for its
-continuum optimum) at 13 lambdas from 0 to 1e6, the full model (eqs. model_nd, model_bc_nd;
+continuum optimum) at 13 lambdas from 0 to 1e6, the full model (eqs. (12), (13);
 :mod:`gaitsearch.full_model`, default graded grid) driven by ``eps (s1, u1)``:
 
 1. **<V> against eps** on a geometric ladder from 0.05 (ratio 2^(1/4); quick 2^(1/2)) until the
    density leaves ``(RHO_FLOOR, RHO_CEILING) = (1e-3, 1e3)`` (DensityCollapseError /
    DensityBlowUpError) or the solver gives up; ``<V>/(eps^2 P2)`` and the full-model cost
-   ``C/eps^2`` (eq. expansions11; ``-> C2`` of eq. perf1).
+   ``C/eps^2`` (eq. (18); ``-> C2`` of eq. (23)).
 2. **eps_10**: the amplitude at which ``eps^2 P2`` is 10% off (Brent on the ladder's bracket),
    with a grid check there (the same solve with twice the cells and steps).
 3. **eps_max**: the largest eps before the density leaves its range (bisection to 2%; NaN

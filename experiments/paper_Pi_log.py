@@ -1,8 +1,8 @@
 """Fig. Pi_log of the paper: mechanical and chemical costs of the certified optimum.
 
-The optimum of the 8-coefficient ansatz (eq. ansatz) at C2 = 1/2, amplitude <= 1, omega =
+The optimum of the 8-coefficient ansatz (eq. (48)) at C2 = 1/2, amplitude <= 1, omega =
 4 pi^2 on 91 log-spaced lambda from 1e-3 to 1e6: C2_mech = <mean(d_y w1 d_y s1)> and
-C2_chem = lam <mean(u1 (s1 + u1 - w1))> (eq. perf1), whose sum is held at 1/2.  Writes
+C2_chem = lam <mean(u1 (s1 + u1 - w1))> (eq. (23)), whose sum is held at 1/2.  Writes
 ``OUT/Pi_log.csv``, ``OUT/Pi_log_summary.csv`` (where each cost changes sign, the limits) and
 ``OUT/Pi_log.png``.  Run: ``python experiments/paper_Pi_log.py``.
 """

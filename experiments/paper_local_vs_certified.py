@@ -1,6 +1,6 @@
 """How often a local interior-point method, like the paper's, finds the certified optimum.
 
-For the 8-coefficient ansatz (eq. ansatz) at C2 = 1/2, amplitude <= 1, omega = 4 pi^2, on
+For the 8-coefficient ansatz (eq. (48)) at C2 = 1/2, amplitude <= 1, omega = 4 pi^2, on
 lambda = 0 and 19 log-spaced values from 1e-3 to 1e6: scipy ``trust-constr`` from 8 random
 starts per lambda (:func:`gaitsearch.optimization.certified.optimize_local`, exact gradients and Hessians of
 the quadratic forms), each run classified against the certified optimum

@@ -1,5 +1,5 @@
 """Fig. optP2 of the paper: the certified optimal performance P2(lambda) of the 8-coefficient
-ansatz (eq. ansatz) at C2 = 1/2, amplitude <= 1, omega = 4 pi^2.
+ansatz (eq. (48)) at C2 = 1/2, amplitude <= 1, omega = 4 pi^2.
 
 Writes ``OUT/optP2.csv`` (one row per lambda: lambda = 0 and 91 log-spaced values from 1e-3 to
 1e6; P2, its dual upper bound and the gap, the costs, theta, the multipliers and the

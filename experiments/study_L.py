@@ -6,7 +6,7 @@ successive L, their ratio (1/2 means P2*(L) = P2*(inf) - c/L), a Richardson esti
 L -> infinity limit ``2 P2*(L) - P2*(L/2)`` (valid once the ratio is near 1/2), and where the
 optimum puts its energy: the energy-weighted mean spatial mode and the width of the region near
 the crawler's edges (the seam y = +-1/2) holding half of <u1^2>.  The layer of eq.
-second_order_aver at the seam has width lambda**-0.5, i.e. modes up to l ~ sqrt(lambda)/(2 pi):
+(26) at the seam has width lambda**-0.5, i.e. modes up to l ~ sqrt(lambda)/(2 pi):
 the L-sequence can only settle once L is well above that.
 
 Writes ``OUT/study_L.csv`` and ``OUT/study_L.png``.  Run: ``python experiments/study_L.py``.

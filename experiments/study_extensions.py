@@ -1,7 +1,7 @@
 """Two extensions beyond the paper's problem, labelled as such (issue 5, item 5).
 
 (a) **The uniform chemical mode** (EXTENSION: outside the paper's admissible controls, eq.
-    expansions1 asks for zero spatial mean of mu).  ``Basis(L, K=1, u_mean=True)`` adds the modes
+    (17) asks for zero spatial mean of mu).  ``Basis(L, K=1, u_mean=True)`` adds the modes
     ``u1 = a cos(k omega t) + b sin(k omega t)`` (l = 0) to ``Basis(L, K=1)``; the certified
     optimum of both on a log grid of lambda, the gain ``P2*(u_mean) / P2*(admissible) - 1`` (>= 0:
     the bases are nested) and the share of the optimum's amplitude in the uniform mode.

@@ -34,7 +34,7 @@ def positive_number(name, value, upper=None) -> float:
 
 
 def nonnegative_lam(lam) -> float:
-    """lambda of eq. const_06: a finite float >= 0."""
+    """lambda of eq. (16): a finite float >= 0."""
     v = real_number("lam", lam)
     if not math.isfinite(v) or v < 0:
         raise ValueError(f"lam must be finite and >= 0, got {lam!r}")
@@ -51,7 +51,7 @@ def integer(name, value, minimum) -> int:
 
 
 #: largest coefficient magnitude accepted in a control.  P2, C2 and the amplitude are quadratic
-#: in the coefficients (eqs. perf1, perf_2), with form entries that grow like lam and (2 pi L)^4;
+#: in the coefficients (eqs. (23), (27)), with form entries that grow like lam and (2 pi L)^4;
 #: below 1e100 the squares (1e200) leave about 1e108 of headroom before double precision
 #: overflows, so any real basis and lambda stay finite.  Larger values gave P2 = NaN silently.
 COEFF_LIMIT = 1e100
@@ -123,7 +123,7 @@ def finite_outputs(ev, ctrl, lam):
 
 
 def actuation_amplitude(eps) -> float:
-    """eps of the full model (eq. model_nd): a finite number in (0, :data:`EPS_LIMIT`)."""
+    """eps of the full model (eq. (12)): a finite number in (0, :data:`EPS_LIMIT`)."""
     return positive_number("eps (the actuation amplitude)", eps, upper=EPS_LIMIT)
 
 

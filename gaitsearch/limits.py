@@ -1,9 +1,9 @@
 """Closed-form limits of the paper and the travelling/standing order parameter.
 
-* lambda -> 0 (section V, eq. TW_actuation_no_turnover with PAPER-NOTES item 1): the travelling
+* lambda -> 0 (section V, eq. (39) with PAPER-NOTES item 1): the travelling
   wave ``s1 = (sqrt(2)/(2 pi)) sin(2 pi (2 pi t - y))`` has amplitude 1, C2 = 1/2 and
   ``P2 = 1/(4 pi)``.
-* lambda -> infinity (section VI, eq. protocols_inf_lambda, times sqrt(2) per PAPER-NOTES item 2):
+* lambda -> infinity (section VI, eq. (47), times sqrt(2) per PAPER-NOTES item 2):
   a standing wave with amplitude 1, C2 -> 1/2 and
   ``P2 -> 1/(1/pi + 12 pi - 4 sqrt(1 + 8 pi^2))`` = 0.444447, approached from below.
 * theta (section VIII): the travelling/standing order parameter, defined in
@@ -40,7 +40,7 @@ def travelling_wave(basis: Basis | None = None, phase: float = 0.0) -> Control:
 
 
 def standing_wave(basis: Basis | None = None) -> Control:
-    """The lambda -> infinity optimum of eq. protocols_inf_lambda, normalised to amplitude 1
+    """The lambda -> infinity optimum of eq. (47), normalised to amplitude 1
     (the printed protocol times sqrt(2), PAPER-NOTES item 2):
     ``(u1, s1) = phi(t) (A_u, A_s) sin(pi (1/4 - 2 y))``, ``phi = 2 sin(4 pi^2 t)``."""
     basis = basis or Basis()

@@ -1,7 +1,7 @@
 """Dimensional parameters of section III and the dimensional velocity.
 
 Space is measured in units of L, time in ``xi L^2 / E``, so a nondimensional velocity V maps to
-``V E / (xi L)``; the turnover ratio is eq. const_06, ``lambda = xi psi_tilde^2 L^2 / (nu E^2)``.
+``V E / (xi L)``; the turnover ratio is eq. (16), ``lambda = xi psi_tilde^2 L^2 / (nu E^2)``.
 """
 from __future__ import annotations
 
@@ -14,7 +14,7 @@ def _positive(**kw):
 
 
 def lam_from_dimensional(xi, psi_tilde, L, nu, E) -> float:
-    """lambda of eq. const_06 from friction xi, chemical energy psi_tilde, length L, turnover
+    """lambda of eq. (16) from friction xi, chemical energy psi_tilde, length L, turnover
     kinetic coefficient nu and Young modulus E."""
     _positive(xi=xi, psi_tilde=psi_tilde, L=L, nu=nu, E=E)
     return xi * psi_tilde**2 * L**2 / (nu * E**2)

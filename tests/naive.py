@@ -9,20 +9,20 @@ Method (nothing here is Fourier in y, nor finite differences, nor in z):
 * space is Chebyshev collocation on the segment [-1/2, 1/2] (a basis that is not periodic),
   the circle entering only through the boundary conditions ``W(-1/2) = W(1/2)``,
   ``W'(-1/2) = W'(1/2)``;
-* eq. first_order, ``d_t w1 - d_yy w1 + lam w1 = d_t s1 + lam (s1 + u1)``, is solved per time
+* eq. (21), ``d_t w1 - d_yy w1 + lam w1 = d_t s1 + lam (s1 + u1)``, is solved per time
   harmonic k as the dense collocation system
   ``(i k omega + lam) W - W'' = i k omega S + lam (S + U)``;
 * every time average is a literal mean over the ``Nt`` sampled times of products of the real
   fields;
-* eq. perf1: ``C2_mech = int <d_y w1 d_y s1>``, ``C2_chem = int <u1 lam (s1 + u1 - w1)>``,
-  where ``lam (s1 + u1 - w1) = d_t w1 - d_yy w1 - d_t s1`` is eq. first_order itself (as the
-  paper uses it in eq. C_2_inf); unlike ``lam (s1 + u1 - w1)`` formed from w1 it keeps its
+* eq. (23): ``C2_mech = int <d_y w1 d_y s1>``, ``C2_chem = int <u1 lam (s1 + u1 - w1)>``,
+  where ``lam (s1 + u1 - w1) = d_t w1 - d_yy w1 - d_t s1`` is eq. (21) itself (as the
+  paper uses it in eq. (40)); unlike ``lam (s1 + u1 - w1)`` formed from w1 it keeps its
   accuracy at lam = 1e12;
-* eq. ineq_const: ``amplitude = int <f1^2 + u1^2>``, ``f1 = -d_y s1``;
-* eq. second_order_aver: ``R = <(d_y w1 + V1)(d_y w1 - d_y s1)>
+* eq. (28): ``amplitude = int <f1^2 + u1^2>``, ``f1 = -d_y s1``;
+* eq. (26): ``R = <(d_y w1 + V1)(d_y w1 - d_y s1)>
   + (lam/2) <(s1 - w1)(2 u1 - 3 w1 + 3 s1)>`` formed literally, with
   ``lam (s1 - w1) = lam (s1 + u1 - w1) - lam u1``, and ``V1 = -d_y w1`` at the seam;
-* eq. perf_2: ``-<w2>'' + lam <w2> = R`` solved densely with the periodic conditions (at
+* eq. (27): ``-<w2>'' + lam <w2> = R`` solved densely with the periodic conditions (at
   lam = 0 with the gauge ``int <w2> = 0`` and a Lagrange multiplier that absorbs the
   solvability condition), and ``P2 = -d_y <w2>`` at y = 1/2;
 * integrals over y by Clenshaw-Curtis quadrature on the same nodes.
@@ -101,7 +101,7 @@ def functionals(s_fn, u_fn, omega, lam, K, N=64, Nt=None):
     Uk = np.fft.rfft(u, axis=0) / Nt
     Wk = np.zeros_like(Sk)
     I = np.eye(N + 1)
-    for k in range(1, K + 1):                   # eq. first_order, harmonic k
+    for k in range(1, K + 1):                   # eq. (21), harmonic k
         iO = 1j * k * omega
         A, b = _periodic_rows((iO + lam) * I - D2, iO * Sk[k] + lam * (Sk[k] + Uk[k]), D)
         Wk[k] = np.linalg.solve(A, b)
@@ -114,7 +114,7 @@ def functionals(s_fn, u_fn, omega, lam, K, N=64, Nt=None):
     sy = real(Sk @ D.T)
     wt = real(1j * omega * ks[:, None] * Wk)
     st = real(1j * omega * ks[:, None] * Sk)
-    lam_excess = wt - wyy - st                  # lam (s1 + u1 - w1), eq. first_order
+    lam_excess = wt - wyy - st                  # lam (s1 + u1 - w1), eq. (21)
     V1 = -wy[:, 0:1]                            # -d_y w1 at the seam y = 1/2 (node 0)
     avg = lambda a: a.mean(axis=0)  # noqa: E731  (time average over the samples)
     out = dict(amplitude=wq @ avg(sy**2 + u**2),            # f1 = -d_y s1
@@ -127,7 +127,7 @@ def functionals(s_fn, u_fn, omega, lam, K, N=64, Nt=None):
 
 
 def _seam_slope(R, lam, D, D2, wq):
-    """-<w2>'(1/2) for -<w2>'' + lam <w2> = R on the circle (eq. perf_2), by a dense solve."""
+    """-<w2>'(1/2) for -<w2>'' + lam <w2> = R on the circle (eq. (27)), by a dense solve."""
     n = R.size
     A, b = _periodic_rows(lam * np.eye(n) - D2, R.astype(float), D)
     if lam == 0:

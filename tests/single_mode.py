@@ -11,19 +11,19 @@ Derivation.  Write Omega = k*omega, q = 2*pi*l and, for a field with coefficient
 (check: a = 1 gives F+- = 1/2, i.e. cos(Omega t) cos(q y)).  Eq. first_order is diagonal:
 W+- = (i Omega S+- + lam (S+- + U+-)) / D with D = i Omega + q^2 + lam.  Everything below is in
 the paper's variables w1, s1, u1.  The turnover excess e = lam (s1 + u1 - w1) is taken from
-eq. first_order itself, e = d_t w1 - d_yy w1 - d_t s1, i.e. E+- = (i Omega + q^2) W+- -
-i Omega S+- (as the paper does in eq. C_2_inf), when lam > Omega + q^2: formed as
+eq. (21) itself, e = d_t w1 - d_yy w1 - d_t s1, i.e. E+- = (i Omega + q^2) W+- -
+i Omega S+- (as the paper does in eq. (40)), when lam > Omega + q^2: formed as
 lam (S + U - W) it would lose lam * eps to cancellation at lam = 1e12, while the identity
 loses (Omega + q^2) * eps, so each form is used where it is the accurate one.  Time averages of products of two fields of one
 harmonic are <Re(A e^{iOt}) Re(B e^{iOt})> = Re(A conj B)/2, and the spatial mean of
-A(y) conj B(y) is A+ conj B+ + A- conj B- (l >= 1).  Hence (eqs. perf1, ineq_const)
+A(y) conj B(y) is A+ conj B+ + A- conj B- (l >= 1).  Hence (eqs. (23), (28))
 
     C2_mech   = <d_y w1 d_y s1>      = (q^2/2) Re(W+ conj S+ + W- conj S-)
     C2_chem   = <u1 e>               = (1/2) Re(E+ conj U+ + E- conj U-)
     amplitude = <f1^2 + u1^2>        = (q^2 (|S+|^2 + |S-|^2) + |U+|^2 + |U-|^2)/2
     V1(t)     = Re[v e^{iOt}],  v = -i q (-1)^l (W+ - W-)        (e^{+-iq/2} = (-1)^l)
 
-For the second order (eq. second_order_aver, literally), with a = d_y w1 + V1 (components
+For the second order (eq. (26), literally), with a = d_y w1 + V1 (components
 i q W+ at +q, -i q W- at -q, v at 0) and b = d_y w1 - d_y s1 (components i q (W+ - S+),
 -i q (W- - S-)), the time-averaged product <a b>(y) = (1/4)(A conj B + conj A B) has Fourier
 coefficients
@@ -55,7 +55,7 @@ def single_mode(s_block, u_block, k, l, omega, lam):
     Wm = (1j * Om * Sm + lam * (Sm + Um)) / D
     if lam <= Om + q**2:                                 # lam (s1 + u1 - w1) as it reads
         Ep, Em = lam * (Sp + Up - Wp), lam * (Sm + Um - Wm)
-    else:                                                # ... or by eq. first_order
+    else:                                                # ... or by eq. (21)
         Ep = (1j * Om + q**2) * Wp - 1j * Om * Sp
         Em = (1j * Om + q**2) * Wm - 1j * Om * Sm
     C2_mech = q**2 / 2 * (Wp * np.conj(Sp) + Wm * np.conj(Sm)).real

@@ -14,7 +14,7 @@ def test_ansatz_layout():
     assert b.size == 8
     lab = b.labels
     assert list(lab.columns) == ["field", "k", "time", "l", "space"]
-    # eq. ansatz order: s_cc, s_cs, s_sc, s_ss, u_cc, u_cs, u_sc, u_ss
+    # eq. (48) order: s_cc, s_cs, s_sc, s_ss, u_cc, u_cs, u_sc, u_ss
     names = [f"{r.field}_{r.time[0]}{r.space[0]}" for r in lab.itertuples()]
     assert names == ["s_cc", "s_cs", "s_sc", "s_ss", "u_cc", "u_cs", "u_sc", "u_ss"]
     # fields x K x time x (L x space) + u_mean: K x time

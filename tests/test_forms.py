@@ -5,7 +5,7 @@ References, none of them computed by the code under test:
 * the direct spectral evaluator ``gaitsearch.evaluate`` (it forms P2 of one control from its
   own fields; the forms are assembled from bilinear products of basis-vector fields);
 * closed forms at lam = 0 (section V), derived below per travelling wave;
-* closed forms of the lam -> infinity limit (section VI, eqs. C_2_inf, P_2_inf), with their
+* closed forms of the lam -> infinity limit (section VI, eqs. (40), (41)), with their
   first-order convergence in 1/lam measured;
 * symmetries: a time shift preserves every functional, the mirror y -> -y flips P2.
 """
@@ -69,14 +69,14 @@ def test_values_accepts_batches():
 def _reference_lam0(basis):
     """Closed-form matrices at lam = 0.
 
-    Derivation.  At lam = 0, with j1 = -d_y w1 and f1 = -d_y s1, eq. first_order is
-    ``d_t j1 - d_yy j1 = d_t f1`` (eq. flux_lin_tau_lim).  For one wave
+    Derivation.  At lam = 0, with j1 = -d_y w1 and f1 = -d_y s1, eq. (21) is
+    ``d_t j1 - d_yy j1 = d_t f1`` (eq. (29)).  For one wave
     ``f1 = Re F e^{i(Omega t + Q y)}`` (alpha = Q^2) it gives ``J = F i Omega/(i Omega + alpha)``
     and ``rho1 = (f1 - j1)/(iQ)``: ``R = F alpha/(iQ (i Omega + alpha))``.  Time and space
     averages of products of waves vanish unless the waves are the same, so per wave
 
         C2 = <mean(j1 f1)> = |F|^2/2 * Omega^2/(Omega^2 + alpha^2),
-        P2 = <mean(rho1 j1)> (eq. perf2) = -|F|^2/2 * Omega alpha/(Q (Omega^2 + alpha^2)).
+        P2 = <mean(rho1 j1)> (eq. (30)) = -|F|^2/2 * Omega alpha/(Q (Omega^2 + alpha^2)).
 
     A block (cc, cs, sc, ss) = (a, b, c, d) of s1 at (k, l), q = 2 pi l, Omega = k omega, is the
     sum of the waves cos/sin(Omega t -+ q y) with squared amplitudes ((a+d)^2 + (c-b)^2)/4
@@ -132,15 +132,15 @@ def test_travelling_wave_values():
 
 
 # --------------------------------------------------------------------------------------------
-# lam -> infinity: eqs. C_2_inf and P_2_inf
+# lam -> infinity: eqs. (40) and (41)
 # --------------------------------------------------------------------------------------------
 def _reference_lam_inf(basis):
     """Limits as lam -> infinity (section VI, PAPER-NOTES item 3: w1 - s1 - u1 -> 0).
 
-    ``C2 -> <mean((d_y (s1 + u1))^2)>`` (eq. C_2_inf): per (k, l >= 1) coefficient pair of s1 and
+    ``C2 -> <mean((d_y (s1 + u1))^2)>`` (eq. (40)): per (k, l >= 1) coefficient pair of s1 and
     u1 with the same (time, space) functions, ``q^2 (x_s + x_u)^2 / 4``.
 
-    ``P2 -> -(1/2) d_y <u1^2>`` at the seam y = 1/2 (eq. P_2_inf).  Per harmonic write
+    ``P2 -> -(1/2) d_y <u1^2>`` at the seam y = 1/2 (eq. (41)).  Per harmonic write
     ``u1 = cos(Omega t) alpha(y) + sin(Omega t) beta(y)``; then ``<u1^2> = (alpha^2 + beta^2)/2``
     and ``d_y <u1^2> = alpha alpha' + beta beta'``.  At y = 1/2, ``cos(q_l/2) = (-1)^l`` and
     ``sin(q_l/2) = 0``, so ``alpha(1/2) = sum_l a_l (-1)^l`` (cos-space coefficients, the uniform
@@ -187,7 +187,7 @@ def test_large_lam_limit_first_order(basis):
 
 
 def test_cost_form_nearly_singular_at_large_lam():
-    # eq. C_2_inf: C2 -> <(d_y(s1 + u1))^2>, which vanishes along s1 = -u1: the smallest
+    # eq. (40): C2 -> <(d_y(s1 + u1))^2>, which vanishes along s1 = -u1: the smallest
     # generalised eigenvalue of (C, A) is O(1/lam); the forms keep it (no inversion anywhere).
     import scipy.linalg as sla
     for lam in (1e4, 1e6):
@@ -201,7 +201,7 @@ def test_cost_form_nearly_singular_at_large_lam():
 # --------------------------------------------------------------------------------------------
 @pytest.mark.parametrize("lam", [0.0, 3.0, 300.0])
 def test_time_shift_invariance_and_mirror(lam):
-    # A time shift maps a gait onto a gait with the same P2, C2, amplitude (eq. first_order is
+    # A time shift maps a gait onto a gait with the same P2, C2, amplitude (eq. (21) is
     # autonomous); the mirror y -> -y (with the seam fixed at +-1/2) reverses the motion.
     basis = gs.Basis(L=2, K=2)
     F = quadratic_forms(basis, lam)

@@ -3,7 +3,7 @@
 What is checked, and against what:
 
 * the equations: the discrete right-hand side against PAPER-NOTES item 7 written out with exact
-  derivatives (the nonlinear model), its linearisation against eq. first_order, the first-order
+  derivatives (the nonlinear model), its linearisation against eq. (21), the first-order
   velocity against the exact spectral V1, the lam = 0 bulk formula for <V>;
 * the numerics: the SDIRK4 tableau, the Jacobian, one period against scipy's Radau on the same
   semi-discretisation, second-order grid convergence in y and fourth-order in t, exact mass
@@ -140,7 +140,7 @@ def test_one_period_matches_scipy_radau():
 @pytest.mark.parametrize("lam", [0.0, 5.0, 300.0])
 def test_rhs_is_paper_notes_item7(lam):
     """Eq. (1) discretised equals d_t q = d_yy w + d_y q (d_y w + V) + lam (e^{-2q} - e^{-q}
-    + u e^{-q}) (PAPER-NOTES item 7, from eq. model_nd) up to O(h^2), for a large, nonlinear
+    + u e^{-q}) (PAPER-NOTES item 7, from eq. (12)) up to O(h^2), for a large, nonlinear
     state: this checks the derivation, not only the linearisation."""
     ctrl = random_control(11, L=2, K=1, scale=0.4)
     eps, t = 1.5, 0.021
@@ -167,9 +167,9 @@ def test_rhs_is_paper_notes_item7(lam):
 
 @pytest.mark.parametrize("lam", [0.0, 2.0, 100.0])
 def test_linearisation_is_eq_first_order(lam):
-    """F(1 + eps q1; eps s1, eps u1)/eps -> the semi-discrete eq. first_order written for q1 =
+    """F(1 + eps q1; eps s1, eps u1)/eps -> the semi-discrete eq. (21) written for q1 =
     w1 - s1, d_t q1 = D2 (s1 + q1) + lam (u1 - q1), with an O(eps) remainder; and V/eps -> V1 =
-    -(w1_0 - w1_{N-1})/h, the centred form of eq. first_order_bc."""
+    -(w1_0 - w1_{N-1})/h, the centred form of eq. (22)."""
     ctrl = random_control(2, L=2, K=2)
     Ny, t = 48, 0.037
     h = 1.0 / Ny
@@ -186,7 +186,7 @@ def test_linearisation_is_eq_first_order(lam):
         r = 1 + eps * q1
         rem.append(np.abs(sd.rhs(t, r) / eps - lin).max() / np.abs(lin).max())
         remV.append(abs(sd.velocity(t, r) / eps - V1) / abs(V1))
-    # the remainder is first order in eps (the second-order terms of eq. second_order), and small
+    # the remainder is first order in eps (the second-order terms of eq. (25)), and small
     assert 1.9 < rem[0] / rem[1] < 2.1 and 1.9 < rem[1] / rem[2] < 2.1, rem
     assert rem[-1] < 5e-3
     assert 1.9 < remV[0] / remV[1] < 2.1 and remV[-1] < 5e-3, remV
@@ -201,7 +201,7 @@ def test_first_order_velocity_and_cost_are_the_weak_theory(which, lam, gait100):
     _, V1 = ev.V1(Nt)                           # same time points t_n = n T / Nt
     # error: O(eps) from V2 (~1e-4 relative) + O(h^2) grid (~2e-4 at Ny = 256 for l <= 4 modes)
     assert np.abs(sol.V / eps - V1).max() <= 1e-3 * np.abs(V1).max()
-    # the full-model power (eq. expansions11) is eps^2 C2 (eq. perf1) at leading order; the
+    # the full-model power (eq. (18)) is eps^2 C2 (eq. (23)) at leading order; the
     # centred differences on 256 cells leave ~1.5e-4 of the amplitude
     assert abs(sol.cost_mech / eps**2 - ev.C2_mech) <= 5e-4 * ev.amplitude
     assert abs(sol.cost_chem / eps**2 - ev.C2_chem) <= 5e-4 * ev.amplitude
@@ -298,7 +298,7 @@ def test_optimised_gait_at_lam100_tends_to_P2(gait100):
 
 def test_eps_limit_on_the_grid_against_the_fd_weak_solver(gait100):
     """The eps -> 0 limit of the full model on Ny cells and the FD weak-theory P2 on Ny nodes
-    (gaitsearch.fd, an independent discretisation of eqs. first_order, second_order_aver,
+    (gaitsearch.fd, an independent discretisation of eqs. (21), (26),
     perf_2) are two O(h^2) approximations of the same P2: their gap falls ~4x per halving.  At
     the sizes used here the eps effect at eps = 0.1 (1e-4 relative) is smaller than either grid
     error (2.5e-4 for FD at Ny = 256), which is why the eps study compares with the limit on
@@ -461,7 +461,7 @@ def fourier64():
 @pytest.mark.parametrize("lam", [1e2, 1e4, 1e6])
 def test_default_grid_resolves_the_edge_layer_optima(lam, fourier64):
     """At the L = 64 Fourier optima the default grid (graded, 634 cells) gives <V>/eps^2 -> P2
-    (exact spectral, eq. perf_2) within 1e-4 (measured 2.3e-5, 1.4e-6, 1.6e-5 at eps = 1e-3,
+    (exact spectral, eq. (27)) within 1e-4 (measured 2.3e-5, 1.4e-6, 1.6e-5 at eps = 1e-3,
     where the amplitude effect is ~1e-7), and the correction at eps = 0.1, 0.05 is second
     order in eps (one harmonic: <V>(eps) is even in eps).  A uniform grid of as many cells is
     worse by 10-30 at lam >= 1e4 (measured in benchmarks/bench_full_model.py)."""

@@ -224,7 +224,7 @@ def test_fast_turnover_limit_from_below():
 
 
 def test_fast_turnover_gait_is_the_standing_wave():
-    # at large lam the optimum tends to eq. protocols_inf_lambda (times sqrt 2), up to a time
+    # at large lam the optimum tends to eq. (47) (times sqrt 2), up to a time
     # shift: compare canonical representatives; distance O(1/lam) (1e-3 at lam = 1e6 is loose)
     g = optimize(ANSATZ, 1e6)
     sw = canonical_phase(gs.limits.standing_wave())
@@ -258,7 +258,7 @@ def test_boundary_tolerance():
 
 
 def test_chemical_only_large_lam():
-    # Chemical-only, lam -> infinity (eqs. C_2_inf, P_2_inf with s1 = 0): for the l = 1 block
+    # Chemical-only, lam -> infinity (eqs. (40), (41) with s1 = 0): for the l = 1 block
     # u1 = Re(e^{i Omega t} (alpha cos 2 pi y + beta sin 2 pi y)), P2 -> -(q/2) Re(alpha conj
     # beta), C2 -> q^2 (|alpha|^2 + |beta|^2)/4 = 1/2 with q = 2 pi, so the best P2 is
     # q/2 * (|alpha|^2 + |beta|^2)/2 = 1/(2q) = 1/(4 pi), the paper's statement; amplitude

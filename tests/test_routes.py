@@ -169,7 +169,7 @@ def test_route_against_naive_reference(route, name, lam):
 
 
 def test_naive_reference_reproduces_the_paper_closed_form():
-    """The travelling wave at lam = 0 (API.md, eq. TW_actuation_no_turnover): P2 = 1/(4 pi),
+    """The travelling wave at lam = 0 (API.md, eq. (39)): P2 = 1/(4 pi),
     C2 = 1/2, amplitude 1, from the reference alone."""
     tw = gs.limits.travelling_wave()
     out = naive.functionals(*callables(tw), tw.omega, 0.0, 1, N=48)
@@ -180,7 +180,7 @@ def test_naive_reference_reproduces_the_paper_closed_form():
 
 @pytest.mark.parametrize("lam", [0.0, 37.0, 1e4])
 def test_second_order_rhs_pointwise_against_naive(lam):
-    """R(y) of eq. second_order_aver, formed literally in w1, s1, u1 by the reference, against
+    """R(y) of eq. (26), formed literally in w1, s1, u1 by the reference, against
     the spectral route's R (functionals.second_order_rhs in z) on the reference's nodes: the
     identity s1 - w1 = -(z + u1) etc. of the one definition, checked point by point (not only
     through P2).  Tolerance 2e-10 of max |R|: the reference's derivatives are least accurate at

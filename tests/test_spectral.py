@@ -69,7 +69,7 @@ def test_travelling_wave_closed_form():
 
 @pytest.mark.parametrize("phase", [0.3, 2.0])
 def test_travelling_wave_phase_is_free(phase):
-    # eq. TW_actuation_no_turnover: the phase a is arbitrary.
+    # eq. (39): the phase a is arbitrary.
     ev = gs.evaluate(gs.limits.travelling_wave(phase=phase), 0.0)
     assert ev.P2 == pytest.approx(1 / (4 * np.pi), rel=1e-13)
 
@@ -90,7 +90,7 @@ def test_standing_wave_tends_to_fast_turnover_limit():
 
 @pytest.mark.parametrize("lam", LAMS)
 def test_cost_is_nonnegative(lam):
-    # C2 is a time-averaged dissipation (eq. dissipation): >= 0 for every control.
+    # C2 is a time-averaged dissipation (eq. (5)): >= 0 for every control.
     rng = np.random.default_rng(11)
     for _ in range(20):
         ev = gs.evaluate(random_control(rng, 3, 2, u_mean=True), lam)
@@ -137,7 +137,7 @@ def test_independent_of_grid_once_resolved(seed, L, K, lam, u_mean):
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_bulk_formula_at_zero_lambda(seed):
-    # eq. perf2: at lam = 0, P2 = <mean(rho1 j1)>, rho1 = w1 - s1 (zero spatial mean),
+    # eq. (30): at lam = 0, P2 = <mean(rho1 j1)>, rho1 = w1 - s1 (zero spatial mean),
     # j1 = -d_y w1.  Computed here from samples of w1 and s1 (differentiated by FFT, exact for
     # these band-limited fields; means of products exact on Nt > 2K, Ny > 4L points).
     rng = np.random.default_rng(seed)
@@ -155,7 +155,7 @@ def test_bulk_formula_at_zero_lambda(seed):
 
 
 def test_solvability_at_zero_lambda():
-    # At lam = 0 the mean of the right-hand side of eq. second_order_aver vanishes.
+    # At lam = 0 the mean of the right-hand side of eq. (26) vanishes.
     rng = np.random.default_rng(5)
     ctrl = random_control(rng, 5, 3)
     S, U = spectral.spectra_of(ctrl)
@@ -173,7 +173,7 @@ def test_chemical_only_zero_cost_at_zero_lambda():
 
 def test_uniform_chemical_mode_alone():
     # u1 = cos(Omega t) uniform: z = -i Omega U/(i Omega + lam) uniform, so nothing moves and
-    # C2_chem = (lam/2) Omega^2/(Omega^2 + lam^2) (derived from eq. perf1).
+    # C2_chem = (lam/2) Omega^2/(Omega^2 + lam^2) (derived from eq. (23)).
     lam, Om = 3.0, gs.OMEGA_PAPER
     ctrl = gs.Control.from_modes([("u", 1, "cos", 0, "cos", 1.0)], Om)
     assert ctrl.basis.u_mean and "extension" in ctrl.basis.describe()

@@ -1,24 +1,24 @@
 """Fast turnover: the edge layer coupled to an outer field, ``P2* ~ c lam^(1/4)``, c = 0.20741.
 
-Setting: K = 1, C2 = 1/2, amplitude <= 1, no uniform chemical mode (eq. expansions1), the
+Setting: K = 1, C2 = 1/2, amplitude <= 1, no uniform chemical mode (eq. (17)), the
 circle picture of :mod:`gaitsearch.weak.spectral` (the seam y = +-1/2 is the crawler's two
 edges, where u1 and f1 = -d_y s1 may jump but s1, w1, d_y w1 are continuous).  Notation: T = S + U
 (complex time amplitudes), Z = W - T, pair(a, b) = Re(a conj b)/2, and
-``R = pair(W' + V1, Z' + U') + (1/2) pair(lam (Z + U), U + 3 Z)`` (eq. second_order_aver),
-``P2 = int H R dy`` with ``H = sinh(sqrt(lam) y) / (2 sinh(sqrt(lam)/2))`` (eq. perf_2).
+``R = pair(W' + V1, Z' + U') + (1/2) pair(lam (Z + U), U + 3 Z)`` (eq. (26)),
+``P2 = int H R dy`` with ``H = sinh(sqrt(lam) y) / (2 sinh(sqrt(lam)/2))`` (eq. (27)).
 
 Derivation
 ----------
 1. **Stretched coordinate.** Near the seam put ``X = sqrt(lam) (y - 1/2)`` (mod 1): X < 0 is the
    edge y = 1/2, X > 0 the edge y = -1/2, and the layer is one interval of the circle across the
    seam.  There ``H -> H_in(X) = -(1/2) sign(X) e^{-|X|}`` (Fourier transform ``i k/(1 + k^2)``),
-   and eq. first_order ``(i Omega + lam) W - W_yy = i Omega S + lam T`` becomes
+   and eq. (21) ``(i Omega + lam) W - W_yy = i Omega S + lam T`` becomes
    ``W - W_XX = T + O(Omega/lam)``: **the layer is quasi-static**, ``W = G T`` with
    ``G = (1 - d_XX)^(-1)``.
 2. **Costs in the layer.**  Eq. perf1 gives ``C2 = sqrt(lam) int pair(W_X, S_X) - pair(Z, U) dX``
    and with ``W = G T`` both terms combine to ``sqrt(lam) Q(T)``,
    ``Q(T) = (1/2) int k^2/(1 + k^2) |T^(k)|^2 dk/2 pi = (1/2) int T (T - G T) dX``: the layer
-   cost sees only s1 + u1 (the large-lam degeneracy of eq. C_2_inf), and a jump of T of size J
+   cost sees only s1 + u1 (the large-lam degeneracy of eq. (40)), and a jump of T of size J
    costs ``sqrt(lam) J^2/4``.  In the outer region (scales O(1)) ``W = T + O(1/lam)`` and
    ``C2 = int |T'|^2/2 dy + O(1/lam)``.
 3. **Scalings that balance cost and amplitude.**  Layer fields ``S = lam^(-1/4) sigma(X)``,

@@ -1,7 +1,7 @@
 """The quasi-static limit omega -> 0 as a problem of its own, and the sup over omega.
 
-Derivation (harmonic k has Omega = k omega; every term below is from eq. first_order, eq. perf1,
-eq. ineq_const, eqs. second_order_aver and perf_2 as written in :mod:`gaitsearch.weak.spectral`):
+Derivation (harmonic k has Omega = k omega; every term below is from eq. (21), eq. (23),
+eq. (28), eqs. (26) and (27) as written in :mod:`gaitsearch.weak.spectral`):
 
 1. **Which terms survive.**  In ``kappa W - W'' = i Omega S + lam (S + U)``, kappa = i Omega +
    lam, the terms ``i Omega W`` (d_t w1) and ``i Omega S`` (d_t s1) are O(Omega) relative to the
@@ -9,7 +9,7 @@ eq. ineq_const, eqs. second_order_aver and perf_2 as written in :mod:`gaitsearch
    ``W = lam (1 - d_yy / lam)^(-1)... ``, in Fourier ``W = lam (S + U) / (q^2 + lam)``,
    ``Z = W - S - U = -q^2 (S + U) / (q^2 + lam)``.  No rescaling is needed: at fixed amplitude the
    costs, the amplitude and P2 all have finite, non-zero limits, because every term of R in eq.
-   second_order_aver is an *instantaneous* quadratic expression of the fields (the velocity is
+   (26) is an *instantaneous* quadratic expression of the fields (the velocity is
    not a geometric 1-form in shape space, so it does not vanish with the rate).  The forms are
    analytic in Omega and even in it (Omega -> -Omega is complex conjugation of the time
    amplitudes, which maps controls onto controls), so the optimum approaches its limit like

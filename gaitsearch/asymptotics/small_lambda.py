@@ -1,12 +1,12 @@
 """Slow turnover: ``P2*(lam) = 1/(4 pi) + a lam + O(lam^2)`` with ``a = -1/(8 pi^3)``.
 
-Problem: maximise P2 (eq. perf_2) at C2 = 1/2 (eq. perf1), amplitude <= 1 (eq. ineq_const),
+Problem: maximise P2 (eq. (27)) at C2 = 1/2 (eq. (23)), amplitude <= 1 (eq. (28)),
 K = 1, omega = 4 pi^2, no uniform chemical mode.  Write the quadratic forms of
 :mod:`gaitsearch.weak.forms` as ``P(lam) = P0 + lam P1 + ...``, ``C(lam) = C0 + lam C1 + ...``;
 A does not depend on lam.  In A-whitened coordinates (``|y|^2`` = amplitude):
 
 1. **The lam = 0 problem is a boundary case, so the textbook envelope theorem does not apply.**
-   At lam = 0, u1 drops out of eq. first_order (``W = i Omega S / (i Omega + q^2)``), so
+   At lam = 0, u1 drops out of eq. (21) (``W = i Omega S / (i Omega + q^2)``), so
    ``C2 = sum_l (q^2 |S|^2 / 2) Omega^2 / (Omega^2 + q^4)`` while the amplitude is
    ``sum (q^2 |S|^2 + |U|^2) / 2``: the largest C2 at unit amplitude is 1/2, reached only on the
    4-dimensional space E of l = 1, k = 1 mechanical modes (``Omega = q_1^2``).  C2 = 1/2 then
@@ -37,8 +37,8 @@ A does not depend on lam.  In A-whitened coordinates (``|y|^2`` = amplitude):
 4. **Closed form.** For ``s1 = Re(A e^{i(Omega t - 2 pi y)})``, ``A^2 = 1/(2 pi^2)`` (amplitude 1),
    ``u1 = 0``, the exact spectral solution (:mod:`gaitsearch.weak.spectral`) has one mode:
    ``D = i Omega + p + lam`` (p = 4 pi^2), ``Z = -p A/D``, ``W = A (i Omega + lam)/D``,
-   ``V1 = -2 pi i W``; the right-hand side of eq. second_order_aver is
-   ``R = 2 pi^2 Re(W conj(Z) (1 + e^{2 pi i y})) + const`` and eq. perf_2 gives
+   ``V1 = -2 pi i W``; the right-hand side of eq. (26) is
+   ``R = 2 pi^2 Re(W conj(Z) (1 + e^{2 pi i y})) + const`` and eq. (27) gives
    ``P2 = -4 pi^3 Im(W conj Z) / (p + lam)``, i.e.
 
        P2_TW(lam) = 8 pi^3 Omega / ((p + lam) ((p + lam)^2 + Omega^2)).

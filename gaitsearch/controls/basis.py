@@ -4,11 +4,11 @@ A mode ``(field, k, time, l, space)`` is the function ``time(omega*k*t) * space(
 added to ``field`` (``"s"``, the active-stress potential s1, or ``"u"``, the chemical control
 u1 = mu1 * rho_tilde).  ``k >= 1`` is the temporal harmonic of ``omega``; ``l >= 1`` the spatial
 mode on the body ``y in [-1/2, 1/2]``.  ``l = 0`` is the spatially uniform chemical mode (space
-"cos" only), which lies outside the paper's admissible controls (eq. expansions1 asks for a zero
+"cos" only), which lies outside the paper's admissible controls (eq. (17) asks for a zero
 spatial mean of mu) and is therefore off unless ``u_mean=True``.
 
 Coefficient order: field ("s" then "u"), then k, then time ("cos", "sin"), then l, then space
-("cos", "sin").  For ``Basis(L=1, K=1)`` this is the paper's eq. ansatz order
+("cos", "sin").  For ``Basis(L=1, K=1)`` this is the paper's eq. (48) order
 ``s_cc, s_cs, s_sc, s_ss, u_cc, u_cs, u_sc, u_ss`` (first letter time, second space).
 """
 from __future__ import annotations
@@ -42,13 +42,13 @@ class Basis:
         Fundamental angular frequency; the period is ``T = 2*pi/omega``.  The paper uses
         ``4*pi**2`` (so that omega equals the diffusive rate of mode l = 1).
     u_mean : bool
-        Add the spatially uniform chemical mode l = 0 (an extension beyond eq. expansions1).
+        Add the spatially uniform chemical mode l = 0 (an extension beyond eq. (17)).
     fields : {"su", "s", "u"}
         Which controls the basis spans: both, mechanical only, chemical only.
 
     Examples
     --------
-    >>> Basis().size          # the paper's 8-coefficient ansatz, eq. ansatz
+    >>> Basis().size          # the paper's 8-coefficient ansatz, eq. (48)
     8
     """
 
@@ -141,7 +141,7 @@ class Basis:
         """Short text such as ``'su L=1 K=1 omega=39.4784'``; extensions say so."""
         text = f"{self.fields} L={self.L} K={self.K} omega={self.omega:.6g}"
         if self.u_mean:
-            text += " +u_mean (extension: uniform chemical mode, outside eq. expansions1)"
+            text += " +u_mean (extension: uniform chemical mode, outside eq. (17))"
         return text
 
     def to_dict(self) -> dict:

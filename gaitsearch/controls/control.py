@@ -90,7 +90,7 @@ class Control:
 
         Samples are on ``t_n = n*T/Nt``, ``y_j = -1/2 + j/Ny``.  The basis holds every mode the
         grid resolves (K = Nt//2, L = Ny//2; Nyquist modes as cosines).  A field with a nonzero
-        time mean is refused (controls have zero time mean, eq. expansions1).  A uniform
+        time mean is refused (controls have zero time mean, eq. (17)).  A uniform
         time-periodic u switches on ``u_mean`` (an extension, labelled as such); the spatial
         mean of s changes nothing and is dropped.
         """
@@ -111,7 +111,7 @@ class Control:
             scale = max(np.abs(a).max(), np.finfo(float).tiny)
             if np.abs(X[0]).max() > 1e-12 * scale:
                 raise ValueError(f"{name} has a nonzero time mean (controls must have zero time "
-                                 "mean, eq. expansions1): subtract field.mean(axis=0) first")
+                                 "mean, eq. (17)): subtract field.mean(axis=0) first")
             spectra[name] = _dft_to_amplitudes(X)
         u_mean = "u" in spectra and bool(
             np.abs(spectra["u"][:, Ny // 2]).max() > 1e-13 * max(np.abs(u).max(), 1e-300))

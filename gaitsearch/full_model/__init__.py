@@ -1,6 +1,6 @@
-"""The full nonlinear model (eqs. model_nd, model_bc_nd) at finite actuation amplitude.
+"""The full nonlinear model (eqs. (12), (13)) at finite actuation amplitude.
 
-Everything else in gaitsearch uses the weak-actuation expansion (eqs. expansions, first_order,
+Everything else in gaitsearch uses the weak-actuation expansion (eqs. (19), (21),
 second_order_aver, perf_2).  This module solves the model that expansion came from, driven by
 ``s = eps * s1`` and ``u = eps * u1`` (``mu = u / rho_tilde``), so that ``<V> / eps**2`` can be
 compared with P2 and the amplitude where the expansion fails can be found.
@@ -11,9 +11,9 @@ Eq. model_nd with ``f = -d_y s`` and ``mu = u / rho_tilde`` reads, for ``r = rho
 
     d_t r = d_y J + lam (1/r - 1 + u),      J = d_y r + r (d_y s + V),      (1)
 
-with ``lam = 1 / (tau rho_tilde**2)`` (eq. const_06): dividing eq. model_nd by rho_tilde,
+with ``lam = 1 / (tau rho_tilde**2)`` (eq. (16)): dividing eq. (12) by rho_tilde,
 ``rho (f - V) - d_y rho = -rho_tilde J`` and ``(1/tau)(1/rho - 1/rho_tilde + mu) / rho_tilde =
-lam (1/r - 1 + u)``.  The boundary conditions eq. model_bc_nd (rho equal at both edges, zero flux
+lam (1/r - 1 + u)``.  The boundary conditions eq. (13) (rho equal at both edges, zero flux
 ``J = 0`` at both edges, which defines V) make it a problem on the circle y in [-1/2, 1/2)
 (PAPER-NOTES item 5) with the crawler's edges at the seam y = +-1/2, where
 
@@ -23,8 +23,8 @@ In ``q = log r`` eq. (1) is PAPER-NOTES item 7,
 ``d_t q = d_yy w + d_y q (d_y w + V) + lam (e^{-2q} - e^{-q} + u e^{-q})``; the flux form (1) is
 the one discretised, because it conserves the mass ``mean(r)`` exactly at lam = 0.  Linearised
 about r = 1 (``q = eps q1``, ``w1 = s1 + q1``), (1) gives ``d_t q1 = d_yy w1 + lam (u1 - q1)``, i.e.
-eq. first_order ``d_t w1 - d_yy w1 + lam w1 = d_t s1 + lam (s1 + u1)``, and at second order eq.
-second_order with ``s2 = u2 = 0``; ``tests/test_full_model.py`` checks the first statement on
+eq. (21) ``d_t w1 - d_yy w1 + lam w1 = d_t s1 + lam (s1 + u1)``, and at second order eq.
+(25) with ``s2 = u2 = 0``; ``tests/test_full_model.py`` checks the first statement on
 the discrete right-hand side and the consequence ``<V>/eps**2 -> P2`` on the solutions.
 
 At lam = 0 eq. (1) is homogeneous of degree one in r (a constant factor only shifts w), so the

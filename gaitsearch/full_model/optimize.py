@@ -4,9 +4,9 @@ Problem (issue 12 item 3): over the coefficients c of a control basis, at fixed 
 
     maximise <V>(c)   subject to   C(c) / eps**2 = cost,   <f1**2 + u1**2>(c) <= amplitude,
 
-where <V> and C (the cost of eq. perf1 evaluated on the nonlinear solution, section IV eq.
-expansions11) are the full model's (:func:`gaitsearch.full_model.periodic_state`) and the
-amplitude is the quadratic form of eq. ineq_const (:func:`gaitsearch.weak.forms.spectral_forms`).
+where <V> and C (the cost of eq. (23) evaluated on the nonlinear solution, section IV eq.
+(18)) are the full model's (:func:`gaitsearch.full_model.periodic_state`) and the
+amplitude is the quadratic form of eq. (28) (:func:`gaitsearch.weak.forms.spectral_forms`).
 As eps -> 0 this is the weak problem (P2 at C2 = cost, amplitude bound), whose certified optimum
 (:func:`gaitsearch.optimize`) is the start.
 
@@ -63,7 +63,7 @@ class FullModelGait:
         the bound where the full model's cost is below the weak one); None where that rescaled
         gait leaves the density range.
     P2 : float
-        The weak-theory P2 (eq. perf_2) of the optimised control.
+        The weak-theory P2 (eq. (27)) of the optimised control.
     lam, eps : float
     iterations, evaluations, rejected : int
         SLSQP iterations, full-model solves, and trial points rejected (density or solver
@@ -166,7 +166,7 @@ def optimize(basis: Basis, lam, eps, cost=0.5, amplitude=1.0, *, start=None, max
     cost : float > 0
         Full-model ``C / eps**2`` to hold (C2 = cost in the weak limit).
     amplitude : float > 0
-        Bound on ``<f1**2 + u1**2>`` (eq. ineq_const).
+        Bound on ``<f1**2 + u1**2>`` (eq. (28)).
     start : Control, optional
         Start (default: the certified weak optimum ``gaitsearch.optimize(basis, lam)``).
     max_iter : int

@@ -99,14 +99,14 @@ class SemiDiscretisation:
         return float(self.hc @ r)
 
     def cost(self, t, v):
-        """Time-averaged power of the actuation (section IV, eq. expansions11) over the samples
+        """Time-averaged power of the actuation (section IV, eq. (18)) over the samples
         ``v = rho/rho_tilde - 1`` (len(t), Ny) at equally spaced times t of one period:
         ``(C_mech, C_chem)``.
 
         In the scaled variables ``C = <mean(f (f - d_y rho / rho))> + (1/tau) <mean(mu (mu +
         1/rho - 1/rho_tilde))>`` is ``<int -f d_y w dy> + lam <int u (u + 1/r - 1) dy>`` with
         ``f = -d_y s``, ``w = s + log r``, ``r = rho / rho_tilde``; ``C / eps**2 -> C2`` of eq.
-        perf1 (``-f d_y w -> d_y s1 d_y w1``, ``u (u + 1/r - 1) -> u1 (u1 + s1 - w1)``).  The
+        (23) (``-f d_y w -> d_y s1 d_y w1``, ``u (u + 1/r - 1) -> u1 (u1 + s1 - w1)``).  The
         mechanical integral is the midpoint rule on the faces (``sum ds dw / dc``), the chemical
         one on the cells (both second order).
         """

@@ -31,7 +31,7 @@ class Sensitivity:
     ----------
     solution : FullModelSolution
     grad_V, grad_cost : ndarray (P,)
-        ``d<V>/dc`` and ``dC/dc`` (C = C_mech + C_chem, section IV, eq. expansions11) with
+        ``d<V>/dc`` and ``dC/dc`` (C = C_mech + C_chem, section IV, eq. (18)) with
         respect to ``ctrl.coeffs`` at fixed eps.
     periods : int
         Tangent periods iterated.

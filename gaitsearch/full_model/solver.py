@@ -49,16 +49,16 @@ UNIT_ROUNDOFF = np.finfo(float).eps / 2
 
 @dataclass(frozen=True)
 class FullModelSolution:
-    """The periodic state of the full model (eqs. model_nd, model_bc_nd) for one control.
+    """The periodic state of the full model (eqs. (12), (13)) for one control.
 
     Attributes
     ----------
     mean_V : float
-        ``<V>``, the mean edge velocity over one period (eq. perf: P = <V>).
+        ``<V>``, the mean edge velocity over one period (eq. (24): P = <V>).
     t : ndarray (Nt,)
         Step points ``t_n = n T / Nt`` of the period.
     V : ndarray (Nt,)
-        Edge velocity V(t_n) = -d_y w at the seam (eq. model_bc_nd).
+        Edge velocity V(t_n) = -d_y w at the seam (eq. (13)).
     y : ndarray (Ny,)
         Cell centres.
     rho : ndarray (Nt, Ny)
@@ -75,8 +75,8 @@ class FullModelSolution:
         Most substeps one time step needed (1 unless Newton's method failed on a full step,
         which happens only when the grid is too coarse in time for the amplitude).
     cost_mech, cost_chem : float
-        The full-model actuation cost (section IV, eq. expansions11), mechanical and chemical
-        parts (:meth:`SemiDiscretisation.cost`); ``cost / eps**2 -> C2`` (eq. perf1).
+        The full-model actuation cost (section IV, eq. (18)), mechanical and chemical
+        parts (:meth:`SemiDiscretisation.cost`); ``cost / eps**2 -> C2`` (eq. (23)).
     converged : str
         ``"tol"`` (defect <= tol eps**2) or ``"roundoff"`` (stagnated at round-off, module
         docstring).
@@ -108,17 +108,17 @@ class FullModelSolution:
 
     @property
     def P2_estimate(self) -> float:
-        """``<V> / eps**2``, which tends to P2 (eq. perf_2) as eps -> 0."""
+        """``<V> / eps**2``, which tends to P2 (eq. (27)) as eps -> 0."""
         return self.mean_V / self.eps**2
 
     @property
     def cost(self) -> float:
-        """Full-model cost C = cost_mech + cost_chem; ``C / eps**2 -> C2`` (eq. perf1)."""
+        """Full-model cost C = cost_mech + cost_chem; ``C / eps**2 -> C2`` (eq. (23))."""
         return self.cost_mech + self.cost_chem
 
     @property
     def C2_estimate(self) -> float:
-        """``C / eps**2``, which tends to C2 (eq. perf1) as eps -> 0."""
+        """``C / eps**2``, which tends to C2 (eq. (23)) as eps -> 0."""
         return self.cost / self.eps**2
 
     @property
@@ -279,7 +279,7 @@ def periodic_state(ctrl: Control, lam, eps, *, grid=None, tol=1e-9, max_periods=
                    max_halvings=10, anderson=3, rho0=None) -> FullModelSolution:
     """Periodic state of the full model driven by ``eps*s1`` and ``eps*u1``: <V>, V(t), rho(y, t).
 
-    Solves eq. model_nd with its boundary conditions eq. model_bc_nd, in the flux form (1) of
+    Solves eq. (12) with its boundary conditions eq. (13), in the flux form (1) of
     :mod:`gaitsearch.full_model`, by finite volumes in y and the SDIRK4 time stepper, and
     iterates the period map (Anderson-accelerated) from ``rho = rho_tilde`` until the defect
     ``max |Phi(r) - r|`` is below ``tol * eps**2`` or stagnates at round-off (module docstring).
@@ -290,7 +290,7 @@ def periodic_state(ctrl: Control, lam, eps, *, grid=None, tol=1e-9, max_periods=
         The first-order controls (s1, u1); the model is driven by ``s = eps s1`` and
         ``u = mu rho_tilde = eps u1``.
     lam : float >= 0
-        Turnover ratio lambda = 1 / (tau rho_tilde^2) (eq. const_06).
+        Turnover ratio lambda = 1 / (tau rho_tilde^2) (eq. (16)).
     eps : float > 0
         Actuation amplitude.
     grid : (Nt, Ny) or (Nt, CellGrid), optional
@@ -375,7 +375,7 @@ def _solution(sd, Nt, x, V, v, residual, phi, how, ctrl):
 
 def mean_velocity(ctrl: Control, lam, eps, *, projection_rtol=PROJECTION_RTOL,
                   **options) -> float:
-    """``<V>`` over a period of the full model (eq. model_nd, eq. model_bc_nd) driven by
+    """``<V>`` over a period of the full model (eq. (12), eq. (13)) driven by
     ``eps*s1`` and ``eps*u1``, at its periodic state; ``<V>/eps**2 -> P2`` as eps -> 0.
 
     Parameters
@@ -411,7 +411,7 @@ def weak_limit(ctrl: Control, lam, *, grid=None, eps=1e-2, **options) -> float:
     1e-6 relative at the default eps = 1e-2 for the gaits of the paper's ansatz (their
     correction is ``<V>/eps**2 = P2 (1 + c eps**2)`` with ``|c| < 0.05``).  Comparing
     ``<V>/eps**2`` with it on the same grid separates the finite-amplitude effect from the grid
-    error; it tends to the exact P2 (eq. perf_2) at second order in the cell width.
+    error; it tends to the exact P2 (eq. (27)) at second order in the cell width.
     """
     eps = check_eps(eps)
     if grid is None:

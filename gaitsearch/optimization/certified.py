@@ -1,6 +1,6 @@
 """Certified optimal gaits in a control basis, and a local optimiser like the paper's.
 
-The problem (section IV, eqs. perf1, perf_2, ineq_const) in a basis with coefficients x is the
+The problem (section IV, eqs. (23), (27), (28)) in a basis with coefficients x is the
 quadratically constrained quadratic programme
 
     maximise  P2 = x'Px   subject to   C2 = x'Cx = cost,   amplitude = x'Ax <= a,
@@ -62,7 +62,7 @@ class Gait(Values):
     Attributes
     ----------
     P2, C2_mech, C2_chem, amplitude : float
-        Of ``control`` (eqs. perf_2, perf1, ineq_const), from the quadratic forms.
+        Of ``control`` (eqs. (27), (23), (28)), from the quadratic forms.
     control : Control
         The optimum, in canonical phase (:func:`canonical_phase`).
     upper_bound : float
@@ -143,8 +143,8 @@ def optimize(basis: Basis, lam, cost=0.5, amplitude=1.0, solver="spectral", tol=
              canonical=True, **solver_options) -> Gait:
     """Certified global optimum of P2 at ``C2 = cost``, ``amplitude <= amplitude`` in ``basis``.
 
-    Maximises P2 (eqs. second_order_aver, perf_2) over the controls of ``basis`` subject to the
-    cost C2 of eq. perf1 equal to ``cost`` and the amplitude of eq. ineq_const at most
+    Maximises P2 (eqs. (26), (27)) over the controls of ``basis`` subject to the
+    cost C2 of eq. (23) equal to ``cost`` and the amplitude of eq. (28) at most
     ``amplitude``.  The problem is a QCQP in the coefficients (:mod:`gaitsearch.forms`); its
     global maximum is found with a dual bound proving it (module docstring: the bound is tight
     for two quadratic constraints one of which is positive definite).
@@ -156,7 +156,7 @@ def optimize(basis: Basis, lam, cost=0.5, amplitude=1.0, solver="spectral", tol=
     cost : float > 0
         The imposed C2; the paper's value is C2^0 = 1/2 (section V).
     amplitude : float > 0
-        Bound on ``<mean(f1**2 + u1**2)>``; the paper's value is 1 (eq. ineq_const).
+        Bound on ``<mean(f1**2 + u1**2)>``; the paper's value is 1 (eq. (28)).
     solver : {"spectral", "fd"}
         Which solver supplies the quadratic forms (:func:`gaitsearch.weak.forms.quadratic_forms`).
     tol : float

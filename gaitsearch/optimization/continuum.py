@@ -1,7 +1,7 @@
 """The continuum optimum: max P2 over every admissible control, by p-refinement on the segment.
 
 :mod:`gaitsearch.weak.segment_forms` gives, for a mesh graded towards both edges and a degree
-p, the exact quadratic forms of a subspace of the admissible controls (eq. expansions1, jumps of
+p, the exact quadratic forms of a subspace of the admissible controls (eq. (17), jumps of
 u1 across the seam allowed); the certified QCQP solver (:func:`solve_qcqp`) gives its optimum.
 Raising p on a fixed mesh nests the spaces, so the optima P2(p) increase to the continuum
 optimum; on the geometric mesh they do so exponentially, ``d_p = P2(p) - P2(p-1) ~ r^p``.
@@ -76,7 +76,7 @@ class ContinuumGait:
     Attributes
     ----------
     P2 : float
-        Extrapolated optimum (eq. perf_2).
+        Extrapolated optimum (eq. (27)).
     error_estimate : float
         Absolute error estimate on P2 (module docstring).
     control : SegmentControl
@@ -84,7 +84,7 @@ class ContinuumGait:
     P2_discrete : float
         Certified optimum of the finest space (a lower bound on the continuum optimum).
     C2_mech, C2_chem, amplitude : float
-        Of ``control`` (eqs. perf1, ineq_const).
+        Of ``control`` (eqs. (23), (28)).
     lam, omega, cost, amplitude_bound : float
         The problem.
     upper_bound : float

@@ -39,7 +39,7 @@ def lam_grid(lo=PAPER_GRID[0], hi=PAPER_GRID[1], n=PAPER_GRID[2]) -> np.ndarray:
 
 def coefficient_names(basis: Basis):
     """Column names of the coefficients: the paper's ``s_cc, s_cs, ...`` (first letter time,
-    second space, eq. ansatz) for one (k, l), else ``s_cs_k1l2`` and so on."""
+    second space, eq. (48)) for one (k, l), else ``s_cs_k1l2`` and so on."""
     single = basis.K == 1 and basis.L == 1 and not basis.u_mean
     names = []
     for f, k, tm, l, sp in basis._table:

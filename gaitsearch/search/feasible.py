@@ -1,7 +1,7 @@
 """The constraint set of the gait problem and a map onto it.
 
-Controls are compared at a fixed cost ``C2(x) = x'Cx = c`` (eq. perf1) with amplitude
-``A(x) = x'Ax <= m`` (eq. ineq_const); A is positive definite, C is indefinite in general.
+Controls are compared at a fixed cost ``C2(x) = x'Cx = c`` (eq. (23)) with amplitude
+``A(x) = x'Ax <= m`` (eq. (28)); A is positive definite, C is indefinite in general.
 Because both are quadratic, a direction x with ``C(x) > 0`` is put on the cost sphere by the exact
 rescaling ``x sqrt(c / C(x))``, and the result is feasible iff the Rayleigh ratio
 ``rho(x) = C(x)/A(x)`` is at least ``c/m``.

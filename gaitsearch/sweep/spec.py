@@ -323,7 +323,7 @@ def _evaluate_keys(t):
     t.positive("tol")
     if raw["control"] == "standing_wave" and not math.isclose(out["omega"], OMEGA_PAPER,
                                                                rel_tol=1e-14):
-        t.fail("omega", "the standing wave of eq. protocols_inf_lambda is defined at "
+        t.fail("omega", "the standing wave of eq. (47) is defined at "
                         "omega = 4 pi^2 only")
     if raw["control"] in ("travelling_wave", "standing_wave") and "s" not in out["fields"]:
         t.fail("fields", f"{raw['control']} needs the mechanical field 's'")

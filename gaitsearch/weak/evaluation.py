@@ -20,7 +20,7 @@ PROJECTION_RTOL = 1e-2
 check_lam = nonnegative_lam   # kept for gaitsearch.sweep and gaitsearch.full_model
 
 def evaluate(ctrl: Control, lam, method: str = "spectral", **options) -> Evaluation:
-    """Cost C2 (eq. perf1), performance P2 (eqs. second_order_aver, perf_2) and amplitude of a
+    """Cost C2 (eq. (23)), performance P2 (eqs. (26), (27)) and amplitude of a
     control at turnover ratio ``lam``.
 
     Parameters

@@ -3,7 +3,7 @@
 The time-periodic solution is computed directly on the periodic space-time grid
 ``t_n = n T/Nt``, ``y_j = -1/2 + j/Ny`` (API.md), with node ``j = 0`` at the seam.
 
-First order (eq. first_order, with eq. first_order_bc)
+First order (eq. (21), with eq. (22))
     The unknown is ``z = w1 - s1 - u1`` (the large-lambda balance of section VII,
     PAPER-NOTES item 3), which solves ``d_t z - d_yy z + lam z = -d_t u1 + d_yy (s1 + u1)``: it
     is small when lam is large, so ``lam (s1 + u1 - w1) = -lam z`` is formed without
@@ -28,15 +28,15 @@ Functionals
     one definition), evaluated by the kernels through their compiled twins and by
     :func:`functionals_of` in numpy; this solver supplies the discretisation: the forward
     difference D for d_y at the half points, the staggering of R below, grid means, and the
-    discrete seam weight :func:`seam_weights` of eq. perf_2.
+    discrete seam weight :func:`seam_weights` of eq. (27).
 
-Cost and amplitude (eqs. perf1, ineq_const)
+Cost and amplitude (eqs. (23), (28))
     ``C2_mech = <mean(D w1 D s1)>`` with the forward difference D at the half points (the form
     that sums by parts to the 3-point Laplacian), ``C2_chem = -lam <mean(u1 z)>``,
     ``amplitude = <mean((D s1)^2 + u1^2)>``.  Time means of products are exact grid means,
     computed by the discrete Parseval identity from the temporal DFT.
 
-Second order (eqs. second_order_aver, perf_2)
+Second order (eqs. (26), (27))
     ``R = <(D w1 + V1) D(z + u1)> + (lam/2) <(z + u1)(u1 + 3 z)>`` (the right-hand side in terms
     of z, see :mod:`gaitsearch.spectral`); the first product is formed at the half points and
     averaged to the nodes, ``V1 = -(w1[1] - w1[-1])/(2h)`` is the central difference across the
@@ -81,7 +81,7 @@ Public functions: :func:`evaluate_fd` (what ``gs.evaluate(ctrl, lam, method="fd"
 sampled on the grids the tolerance needs), :func:`evaluate_batch` (rows of a coefficient
 matrix, one kernel call), :func:`functionals_of` (the FD route in numpy, with any bilinear
 ``pair``: the FD quadratic forms of :mod:`gaitsearch.weak.forms` use it) and
-:func:`seam_weights` (the discrete seam weight of eq. perf_2).
+:func:`seam_weights` (the discrete seam weight of eq. (27)).
 """
 from __future__ import annotations
 
@@ -205,7 +205,7 @@ def _sampled_hat(s, u, Nt, Ny, omega):
         scale = max(float(np.abs(a).max()), np.finfo(float).tiny)
         if np.abs(A[0]).max() > 1e-12 * scale:
             raise ValueError(f"{name} has a nonzero time mean (controls have zero time mean, "
-                             "eq. expansions1): subtract its mean over t first")
+                             "eq. (17)): subtract its mean over t first")
     ks = np.arange(1, Nt // 2 + 1)
     return (np.ascontiguousarray(Sh[1:]), np.ascontiguousarray(Uh[1:]), ks,
             warped_frequencies(omega, Nt, ks))
@@ -461,7 +461,7 @@ def _row_initial_grids(basis, X):
 # --------------------------------------------------------------------------------------------
 def evaluate_fd(ctrl: Control, lam, *, grid=None, tol=None, max_points=MAX_POINTS,
                 estimate=True) -> Evaluation:
-    """Finite-difference evaluation of a control: eqs. first_order, perf1, second_order_aver,
+    """Finite-difference evaluation of a control: eqs. (21), (23), (26),
     perf_2 on the periodic space-time grid (see the module docstring).
 
     Parameters

@@ -14,7 +14,7 @@ periodic tridiagonal system
     -z[j-1] + (2 + mu) z[j] - z[j+1] = h^2 (-i Om u[j]) + (s+u)[j-1] - 2 (s+u)[j] + (s+u)[j+1],
     mu = h^2 (lam + i Om),
 
-and the time average of eq. second_order_aver is a real periodic tridiagonal problem of the
+and the time average of eq. (26) is a real periodic tridiagonal problem of the
 same form with ``mu = lam h^2``.
 """
 from __future__ import annotations
@@ -94,7 +94,7 @@ def solve_periodic(mu, g, x, cp, e):
 @njit(nogil=True)
 def seam_slope(R, lam, h, x, cp):
     """``P2 = -(W[1] - W[N-1]) / (2 h)`` for the periodic solution of
-    ``-(W[j-1] - 2 W[j] + W[j+1]) / h^2 + lam W[j] = R[j]`` (eqs. second_order_aver, perf_2).
+    ``-(W[j-1] - 2 W[j] + W[j+1]) / h^2 + lam W[j] = R[j]`` (eqs. (26), (27)).
 
     The homogeneous part ``x0 (1 - mu E)`` of the pinned solution (see :func:`solve_periodic`)
     is symmetric about the seam, so the central difference at the seam equals that of the
@@ -170,14 +170,14 @@ def frequency(sh, uh, Om, wt, lam, h, z, g, cp, e, R):
     g, cp, e : complex128[N]
         Work arrays.
     R : float64[N]
-        Accumulates the right-hand side of eq. second_order_aver at the nodes: the transport
+        Accumulates the right-hand side of eq. (26) at the nodes: the transport
         term of :mod:`gaitsearch.weak.functionals` formed at the half points (forward
         differences D) and averaged to the nodes, plus the turnover term at the nodes.
 
     Returns
     -------
     (C2_mech, C2_chem, amplitude) contributions: the densities of
-    :mod:`gaitsearch.weak.functionals` (eqs. perf1, ineq_const) averaged over the grid, with D
+    :mod:`gaitsearch.weak.functionals` (eqs. (23), (28)) averaged over the grid, with D
     the forward difference for d_y.  The functionals come from that module (compiled twins),
     evaluated with :func:`pair_point` on the amplitudes ``sqrt(2 wt)`` times the DFT
     coefficients (so that pair is the grid's exact time mean).
@@ -225,7 +225,7 @@ def sampled_control(Sh, Uh, Om, wt, lam, h, Z, R):
     Z : complex128[nk, N]
         Output: the DFT coefficients of z.
     R : float64[N]
-        Output: the right-hand side of eq. second_order_aver.
+        Output: the right-hand side of eq. (26).
 
     Returns
     -------

@@ -1,9 +1,9 @@
 """Quadratic forms of the weak-actuation functionals in a control basis.
 
 Every functional of the weak-actuation expansion is quadratic in the control: the first-order
-field w1 is linear in (s1, u1) (eq. first_order), and the cost C2 (eq. perf1), the amplitude
-(eq. ineq_const) and the performance P2 (eqs. second_order_aver, perf_2: the right-hand side of
-eq. second_order_aver is a sum of products of first-order fields and P2 is a linear functional of
+field w1 is linear in (s1, u1) (eq. (21)), and the cost C2 (eq. (23)), the amplitude
+(eq. (28)) and the performance P2 (eqs. (26), (27): the right-hand side of
+eq. (26) is a sum of products of first-order fields and P2 is a linear functional of
 it) are time-averaged bilinear products of first-order fields.  For a coefficient vector x in a
 :class:`~gaitsearch.controls.basis.Basis`
 
@@ -16,7 +16,7 @@ evaluations.
 A is positive definite (``f1 = -d_y s1`` and ``u1`` vanish only for x = 0 when every spatial
 mode has l >= 1, or is the uniform chemical mode).  The cost form C = Cm + Cc is in general
 neither definite nor invertible: at lam = 0 the chemical coefficients are in its null space
-(PAPER-NOTES item 6) and at large lam it is nearly singular along s1 = -u1 (eq. C_2_inf:
+(PAPER-NOTES item 6) and at large lam it is nearly singular along s1 = -u1 (eq. (40):
 C2 -> <(d_y (s1 + u1))^2>).  Nothing here inverts it.
 
 Solvers
@@ -57,9 +57,9 @@ class Forms:
     Attributes
     ----------
     P, C_mech, C_chem, A : ndarray, shape (n, n)
-        Symmetric, read-only.  ``x @ P @ x`` is P2 (eq. perf_2), ``x @ C_mech @ x`` is
+        Symmetric, read-only.  ``x @ P @ x`` is P2 (eq. (27)), ``x @ C_mech @ x`` is
         ``<mean(d_y w1 d_y s1)>`` and ``x @ C_chem @ x`` is ``lam <mean(u1 (s1 + u1 - w1))>``
-        (eq. perf1), ``x @ A @ x`` is ``<mean(f1**2 + u1**2)>`` (eq. ineq_const).
+        (eq. (23)), ``x @ A @ x`` is ``<mean(f1**2 + u1**2)>`` (eq. (28)).
     basis : Basis
     lam : float
     solver : str
@@ -79,7 +79,7 @@ class Forms:
 
     @property
     def C(self) -> np.ndarray:
-        """The total cost form ``C_mech + C_chem`` (eq. perf1)."""
+        """The total cost form ``C_mech + C_chem`` (eq. (23))."""
         return self.C_mech + self.C_chem
 
     @property
@@ -195,7 +195,7 @@ def fd_forms(basis: Basis, lam, grid=None, richardson=None) -> Forms:
         h: this removes the O(h^2) term).  Default: True without ``grid``, False with it.
 
     Cost: n tridiagonal solves of size Ny per grid (one per basis vector, at its harmonic),
-    Ny seam solves for the functional of eq. perf_2, and matrix products.
+    Ny seam solves for the functional of eq. (27), and matrix products.
     """
     if not isinstance(basis, Basis):
         raise TypeError(f"basis must be a gaitsearch.Basis, got {type(basis).__name__}")
@@ -235,7 +235,7 @@ def quadratic_forms(basis: Basis, lam, solver: str = "spectral", **options) -> F
     ----------
     basis : Basis
     lam : float >= 0
-        Turnover ratio (eq. const_06).
+        Turnover ratio (eq. (16)).
     solver : {"spectral", "fd"}
         Which first-order solver supplies the fields.  "spectral" is exact (round-off aside);
         "fd" is the finite-difference discretisation of :mod:`gaitsearch.fd`.

@@ -3,9 +3,9 @@
 Every route (the exact spectral solver, the finite-difference grid, its tolerance mode and
 batches, the quadratic forms, an edge-resolving discretisation) supplies only its
 discretisation: the first-order solve, derivatives and quadrature.  The combinations of
-first-order fields that make the costs (eq. perf1), the amplitude (eq. ineq_const), the
-right-hand side of the time-averaged second-order problem (eq. second_order_aver) and the
-performance (eq. perf_2) are written here and nowhere else.
+first-order fields that make the costs (eq. (23)), the amplitude (eq. (28)), the
+right-hand side of the time-averaged second-order problem (eq. (26)) and the
+performance (eq. (27)) are written here and nowhere else.
 
 Fields
 ------
@@ -28,9 +28,9 @@ commutes with them.
 
 Variables
 ---------
-The paper's first-order unknowns are w1 (eq. first_order), the controls s1 and u1 (the
+The paper's first-order unknowns are w1 (eq. (21)), the controls s1 and u1 (the
 active stress is f1 = -d_y s1) and the edge velocity V1 = -d_y w1 at the seam
-(eq. first_order_bc).  The functionals are written in ``z = w1 - s1 - u1``, which stays small
+(eq. (22)).  The functionals are written in ``z = w1 - s1 - u1``, which stays small
 when lam is large (so that ``lam (s1 + u1 - w1) = -lam z`` is formed without cancellation);
 the identities used are
 
@@ -43,10 +43,10 @@ Arguments named ``dX`` are spatial derivatives d_y of field X, ``lamZ`` and ``la
 
 Densities (integrate over y in [-1/2, 1/2] with the route's quadrature)
 --------------------------------------------------------------------------
-* amplitude (eq. ineq_const): ``<f1^2 + u1^2> = pair(dS, dS) + pair(U, U)``;
-* mechanical cost (eq. perf1): ``<d_y w1 d_y s1> = pair(dW, dS)``;
-* chemical cost (eq. perf1): ``lam <u1 (s1 + u1 - w1)> = -pair(lam Z, U)``;
-* second-order right-hand side (eq. second_order_aver, time-averaged): the paper writes
+* amplitude (eq. (28)): ``<f1^2 + u1^2> = pair(dS, dS) + pair(U, U)``;
+* mechanical cost (eq. (23)): ``<d_y w1 d_y s1> = pair(dW, dS)``;
+* chemical cost (eq. (23)): ``lam <u1 (s1 + u1 - w1)> = -pair(lam Z, U)``;
+* second-order right-hand side (eq. (26), time-averaged): the paper writes
   ``R = <(d_y w1 + V1)(d_y w1 - d_y s1)> + (lam/2) <(s1 - w1)(2 u1 - 3 w1 + 3 s1)>``; with the
   identities above (the two minus signs cancel in the second product) it is
 
@@ -55,7 +55,7 @@ Densities (integrate over y in [-1/2, 1/2] with the route's quadrature)
 
   split into :func:`transport_rhs` (the first term) and :func:`turnover_rhs` (the second),
   because a staggered discretisation forms them at different points.
-* performance (eq. perf_2): ``P2 = -d_y <w2>`` at the seam, with ``-<w2>'' + lam <w2> = R``
+* performance (eq. (27)): ``P2 = -d_y <w2>`` at the seam, with ``-<w2>'' + lam <w2> = R``
   on the circle.  By Green's identity ``P2 = int H R dy`` with the seam weight ``H`` of
   :func:`seam_weight` (see there), so no second-order solve is needed.
 """
@@ -97,38 +97,38 @@ def gram(weights=None):
 
 
 def amplitude_density(dS, U, pair=pair):
-    """``<f1^2 + u1^2>`` at each point (eq. ineq_const; f1 = -d_y s1)."""
+    """``<f1^2 + u1^2>`` at each point (eq. (28); f1 = -d_y s1)."""
     return pair(dS, dS) + pair(U, U)
 
 
 def mech_cost_density(dW, dS, pair=pair):
-    """``<d_y w1 d_y s1>`` at each point (eq. perf1)."""
+    """``<d_y w1 d_y s1>`` at each point (eq. (23))."""
     return pair(dW, dS)
 
 
 def chem_cost_density(lamZ, U, pair=pair):
-    """``lam <u1 (s1 + u1 - w1)> = -lam <z u1>`` at each point (eq. perf1)."""
+    """``lam <u1 (s1 + u1 - w1)> = -lam <z u1>`` at each point (eq. (23))."""
     return -pair(lamZ, U)
 
 
 def transport_rhs(dW, V1, dZ, dU, pair=pair):
-    """First term of eq. second_order_aver: ``<(d_y w1 + V1) d_y (z + u1)>``."""
+    """First term of eq. (26): ``<(d_y w1 + V1) d_y (z + u1)>``."""
     return pair(dW + V1, dZ + dU)
 
 
 def turnover_rhs(lamZ, lamU, Z, U, pair=pair):
-    """Second term of eq. second_order_aver: ``(lam/2) <(z + u1)(u1 + 3 z)>``."""
+    """Second term of eq. (26): ``(lam/2) <(z + u1)(u1 + 3 z)>``."""
     return 0.5 * pair(lamZ + lamU, U + 3 * Z)
 
 
 def second_order_rhs(dW, V1, dZ, dU, lamZ, lamU, Z, U, pair=pair):
-    """The time-averaged right-hand side R of eq. second_order_aver, both terms at the same
+    """The time-averaged right-hand side R of eq. (26), both terms at the same
     points (see the module docstring for the derivation in z)."""
     return transport_rhs(dW, V1, dZ, dU, pair) + turnover_rhs(lamZ, lamU, Z, U, pair)
 
 
 def seam_weight(y, lam):
-    """The weight H with ``P2 = int_{-1/2}^{1/2} H(y) R(y) dy`` (eq. perf_2).
+    """The weight H with ``P2 = int_{-1/2}^{1/2} H(y) R(y) dy`` (eq. (27)).
 
     ``H(y) = sinh(sqrt(lam) y) / (2 sinh(sqrt(lam)/2))`` (``H = y`` at lam = 0) solves
     ``-H'' + lam H = 0`` inside the segment with ``H(1/2) - H(-1/2) = 1`` and

@@ -14,7 +14,7 @@ __all__ = ["Values", "Evaluation"]
 
 @dataclass(frozen=True)
 class Values:
-    """P2 (eq. perf_2), C2_mech and C2_chem (eq. perf1) and the amplitude (eq. ineq_const) of
+    """P2 (eq. (27)), C2_mech and C2_chem (eq. (23)) and the amplitude (eq. (28)) of
     one control."""
 
     P2: float
@@ -24,7 +24,7 @@ class Values:
 
     @property
     def C2(self) -> float:
-        """Total cost C2 = C2_mech + C2_chem (eq. perf1)."""
+        """Total cost C2 = C2_mech + C2_chem (eq. (23))."""
         return self.C2_mech + self.C2_chem
 
 
@@ -35,11 +35,11 @@ class Evaluation(Values):
     Attributes
     ----------
     P2 : float
-        Mean velocity at second order, ``-d_y <w2>`` at the seam (eq. perf_2).
+        Mean velocity at second order, ``-d_y <w2>`` at the seam (eq. (27)).
     C2_mech, C2_chem : float
-        ``<mean(d_y w1 d_y s1)>`` and ``lam <mean(u1 (s1 + u1 - w1))>`` (eq. perf1).
+        ``<mean(d_y w1 d_y s1)>`` and ``lam <mean(u1 (s1 + u1 - w1))>`` (eq. (23)).
     amplitude : float
-        ``<mean(f1**2 + u1**2)>`` (eq. ineq_const), f1 = -d_y s1.
+        ``<mean(f1**2 + u1**2)>`` (eq. (28)), f1 = -d_y s1.
     lam : float
     method : str
     grid : tuple or None
@@ -57,7 +57,7 @@ class Evaluation(Values):
     _fields: Optional[Callable[..., Any]] = field(default=None, repr=False, compare=False)
 
     def V1(self, Nt=128):
-        """``(t, V1)``: first-order edge velocity over one period (eq. first_order_bc)."""
+        """``(t, V1)``: first-order edge velocity over one period (eq. (22))."""
         return self._fields("V1", Nt=Nt)
 
     def w1(self, Nt=64, Ny=64):
@@ -65,7 +65,7 @@ class Evaluation(Values):
         return self._fields("w1", Nt=Nt, Ny=Ny)
 
     def w2_mean(self, Ny=128):
-        """``(y, <w2>)``: the time-averaged second-order field (eq. second_order_aver); at
+        """``(y, <w2>)``: the time-averaged second-order field (eq. (26)); at
         lam = 0 its spatial mean is set to zero (it is not determined there)."""
         return self._fields("w2", Ny=Ny)
 

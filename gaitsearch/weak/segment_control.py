@@ -3,7 +3,7 @@
 A :class:`SegmentControl` is a control of :mod:`gaitsearch.weak.segment_forms`: per harmonic k
 the complex spline coefficients of (W, U) (W the first-order field, a C^2 spline, U the chemical
 control, a C^0 spline free at the edges) on a graded mesh, at the lambda it was built for; the
-active-stress potential is ``S = W - (W'' + lam U)/kappa`` (eq. first_order).  It is written
+active-stress potential is ``S = W - (W'' + lam U)/kappa`` (eq. (21)).  It is written
 ``s1 = Re sum_k S_k(y) e^{i k omega t}``, likewise u1.  Its functionals at that lambda are exact
 (:meth:`values`); at another lambda W is re-fitted to the same (S, U) (:meth:`at_lambda`,
 :meth:`fit`).  Projection to Fourier mode tables (:meth:`to_control`) and from them
@@ -117,7 +117,7 @@ class SegmentControl:
     def at_lambda(self, lam, p=None):
         """The same control (S, U) written in the (W, U) spaces at another ``lam``.
 
-        W is not a property of the control but of the control and lam (eq. first_order), so a
+        W is not a property of the control but of the control and lam (eq. (21)), so a
         new W is fitted (:meth:`fit`, degree ``p``, default the control's + 2, on the union of
         the control's mesh and :func:`default_mesh` of the new lam).  Returns
         ``(control, residual)`` (see :meth:`fit`).
@@ -139,7 +139,7 @@ class SegmentControl:
         with s1 set to zero, each fitted (:meth:`fit`, degree ``p``, default the control's + 2,
         same mesh) at the control's lambda; residual is the sum of the two fits' residuals.
 
-        P2 is a quadratic form (eq. perf_2), so P2 = P2(mechanical) + P2(chemical) + cross."""
+        P2 is a quadratic form (eq. (27)), so P2 = P2(mechanical) + P2(chemical) + cross."""
         D = SegmentDiscretisation(self.disc.dnodes, p or self.disc.p + 2)
 
         def fields(side, d):

@@ -3,7 +3,7 @@
 The discretisation (why it is exact in its space)
 -------------------------------------------------
 Per time harmonic k (Omega = k omega, kappa = i Omega + lam) the first-order problem
-(eq. first_order) is the ODE ``kappa W - W'' = i Omega S + lam (S + U)`` on the circle, W and W'
+(eq. (21)) is the ODE ``kappa W - W'' = i Omega S + lam (S + U)`` on the circle, W and W'
 periodic.  Instead of discretising the control and then solving for W, the control is
 parametrised by the pair (W, U): the ODE gives S pointwise,
 
@@ -12,7 +12,7 @@ parametrised by the pair (W, U): the ODE gives S pointwise,
 so every field the functionals need is an explicit local expression in W, U and their
 derivatives, and ``lam (W - S) = lam (W'' + lam U)/kappa`` is formed without cancellation.  The map
 (W, U) -> (S, U) is a bijection of the admissible controls (S = U = 0 forces the periodic
-solution W = 0), and the admissible set (eq. expansions1: f = -S' and U in L2, U of zero mean) in
+solution W = 0), and the admissible set (eq. (17): f = -S' and U in L2, U of zero mean) in
 the (W, U) picture is: W in H^3 with W, W' periodic, U in H^1 inside the segment (so that S is
 continuous there) with a free jump across the seam, tied to W by the periodicity of S,
 
@@ -24,11 +24,11 @@ The discrete space: W a C^2 spline of degree p, U a C^0 spline of degree p, on a
 geometrically towards both edges (:mod:`gaitsearch.weak.splines`), each half written in the
 distance d to its own edge (so that points 1e-8 from an edge keep full precision), with those
 five linear constraints and C^2 (W), C^0 (U) matching of the halves at y = 0.  For every
-control of this space the functionals are computed exactly: the costs and the amplitude (eqs. perf1, ineq_const) are integrals of products of piecewise polynomials (Gauss
+control of this space the functionals are computed exactly: the costs and the amplitude (eqs. (23), (28)) are integrals of products of piecewise polynomials (Gauss
 rules exact for degree 2p), the seam velocity V1 = -W'(1/2) is a point value, and
-P2 = int H R (eq. perf_2 through the seam weight H of
+P2 = int H R (eq. (27) through the seam weight H of
 :func:`gaitsearch.weak.functionals.seam_weight`, R the right-hand side of
-eq. second_order_aver) uses a Gauss rule refined to the scale lam^-1/2 of H near the edges.  The
+eq. (26)) uses a Gauss rule refined to the scale lam^-1/2 of H near the edges.  The
 discrete optimum is therefore the exact optimum over a subspace of the admissible controls: a
 lower bound on the continuum optimum, increasing under refinement of nested spaces (raising p on
 a fixed mesh nests them), with no discretisation error in the functionals to hide behind.  The

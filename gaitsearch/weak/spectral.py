@@ -2,19 +2,19 @@
 
 For band-limited controls every step is exact up to round-off:
 
-* eq. first_order, ``d_t w1 - d_yy w1 + lam w1 = d_t s1 + lam (s1 + u1)`` with periodic w1, is
+* eq. (21), ``d_t w1 - d_yy w1 + lam w1 = d_t s1 + lam (s1 + u1)`` with periodic w1, is
   diagonal in the space-time Fourier modes.  It is solved for ``z = w1 - s1 - u1``,
   ``d_t z - d_yy z + lam z = -d_t u1 + d_yy (s1 + u1)``, whose amplitude is
   ``Z = -(q^2 S + (i Omega + q^2) U) / (i Omega + q^2 + lam)``: small when lam is large, so
   ``lam (s1 + u1 - w1) = -lam z`` is formed without cancellation (``lam Z`` uses ``lam/D``).
-* the costs of eq. perf1 and the amplitude of eq. ineq_const are Parseval sums of the
+* the costs of eq. (23) and the amplitude of eq. (28) are Parseval sums of the
   densities of :mod:`gaitsearch.weak.functionals` (the one definition of the functionals);
-* the time average of eq. second_order_aver is exact on the complex time amplitudes, and its
+* the time average of eq. (26) is exact on the complex time amplitudes, and its
   right-hand side (:func:`gaitsearch.weak.functionals.second_order_rhs`, in z) is formed from
   the fields on a spatial grid of ``Ny > 4L`` points, which resolves its products exactly
   (they hold modes up to 2L);
 * the periodic screened Poisson problem ``-W'' + lam W = R`` is diagonal too, and
-  ``P2 = -W'(1/2) = sum_m G_m R_m`` (eq. perf_2) with G the Fourier coefficients of the seam
+  ``P2 = -W'(1/2) = sum_m G_m R_m`` (eq. (27)) with G the Fourier coefficients of the seam
   weight H of :func:`gaitsearch.weak.functionals.seam_weight` (:func:`seam_fourier`), applied
   as node weights (:func:`seam_nodes`).  The m = 0 mode never enters P2; at lam = 0 it is the
   solvability condition (R_0 = 0, checked in the tests) and the gauge (mean of <w2> zero).
@@ -77,7 +77,7 @@ def wavenumbers(Ny):
 
 
 def first_order(S, U, omega, lam):
-    """Periodic solution of eq. first_order, in Fourier amplitudes.
+    """Periodic solution of eq. (21), in Fourier amplitudes.
 
     S, U : complex (…, K, Ny), FFT order in y, row k-1 for harmonic k.
     Returns ``Z`` (amplitude of z = w1 - s1 - u1), ``lamZ`` (of lam z, formed without
@@ -110,7 +110,7 @@ def seam_sign(Ny):
 def seam_fourier(Ny, lam):
     """Fourier coefficients ``G_m = int H(y) e^{2 pi i m y} dy = -i q_m (-1)^m / (q_m^2 + lam)``
     (``G_0 = 0``) of the seam weight H of :func:`gaitsearch.weak.functionals.seam_weight`, in
-    FFT order: ``P2 = sum_m G_m Rhat_m`` for ``R = sum_m Rhat_m e^{2 pi i m y}`` (eq. perf_2)."""
+    FFT order: ``P2 = sum_m G_m Rhat_m`` for ``R = sum_m Rhat_m e^{2 pi i m y}`` (eq. (27))."""
     ls, q = wavenumbers(Ny)
     nonzero = ls != 0
     G = np.zeros(Ny, dtype=complex)
@@ -121,7 +121,7 @@ def seam_fourier(Ny, lam):
 @lru_cache(maxsize=64)
 def seam_nodes(Ny, lam):
     """Weights g_j with ``P2 = sum_j g_j R(y_j)`` on the grid ``y_j = j/Ny`` for any R whose
-    modes lie below Ny/2 (as the products of eq. second_order_aver do when ``Ny > 4L``):
+    modes lie below Ny/2 (as the products of eq. (26) do when ``Ny > 4L``):
     ``g = Re(fft(G))/Ny`` with G of :func:`seam_fourier`."""
     g = sfft.fft(seam_fourier(Ny, lam)).real / Ny
     g.setflags(write=False)
@@ -137,7 +137,7 @@ def functionals_of(S, U, omega, lam, integrate=F.points):
     :func:`gaitsearch.weak.functionals.gram` the matrices of the quadratic forms.  The spectral route
     supplies only its discretisation: Fourier amplitudes for the costs (Parseval: the integral
     of a product is the sum over modes), the fields on the grid ``y_j = j/Ny`` for the products
-    of eq. second_order_aver (exact for ``Ny > 4L``) and the seam weights of :func:`seam_nodes`.
+    of eq. (26) (exact for ``Ny > 4L``) and the seam weights of :func:`seam_nodes`.
     Also returns ``V`` (…, K), the amplitudes of V1(t), and ``W`` (…, K, Ny) those of w1.
     """
     Ny = S.shape[-1]
@@ -179,7 +179,7 @@ def evaluate_spectra(S, U, omega, lam):
 
 
 def second_order_rhs(S, U, omega, lam):
-    """Fourier coefficients (FFT order) of the right-hand side R of eq. second_order_aver:
+    """Fourier coefficients (FFT order) of the right-hand side R of eq. (26):
     ``R(y) = sum_m Rhat_m e^{2 pi i m y}``."""
     Ny = S.shape[-1]
     Z, lamZ, W = first_order(S, U, omega, lam)

@@ -93,7 +93,7 @@ def gauss_rule(nodes, n: int, refine_at=None, width=None, reach=60.0):
 
     Cells within ``reach * width`` of the points ``refine_at`` are split into pieces of length
     at most ``width`` (geometrically growing away from those points), so that a weight varying
-    on the scale ``width`` near them (the seam weight of eq. perf_2, or a solution layer) is
+    on the scale ``width`` near them (the seam weight of eq. (27), or a solution layer) is
     integrated to round-off.  Returns (points, weights).
     """
     cuts = [np.asarray(nodes, dtype=float)]
@@ -124,7 +124,7 @@ class HalfSpace:
 
     Near the edges y = +-1/2 the distance d carries full relative precision (y itself holds
     only ~5e-17 absolute, i.e. 5e-9 of an element of size 1e-8, which the derivatives of the
-    fields and the O(lam) cancellations of eq. second_order_aver cannot afford).  A point is a
+    fields and the O(lam) cancellations of eq. (26) cannot afford).  A point is a
     pair (side, d) with side = -1 (left half, y = -1/2 + d) or +1 (right half, y = 1/2 - d);
     coefficients are (left half's, right half's); ``design`` returns y-derivatives.  Continuity
     across the midpoint is imposed by the caller (:meth:`middle_rows`).
