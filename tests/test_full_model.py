@@ -568,3 +568,20 @@ def test_optimiser_rejects_steps_that_leave_the_density_range():
     assert g.success and abs(g.cost - 0.9) < 1e-7
     assert all(math.isfinite(x) for x in (g.mean_V, g.cost, g.amplitude))
     assert opts["rho_floor"] < g.solution.rho_min and g.solution.rho_max < opts["rho_ceiling"]
+
+
+def test_default_grid_holds_its_tolerance_at_large_eps():
+    """At eps = 32 the certified ansatz optimum (lambda = 0) drives the density over a log range
+    of about 14 (rho from 5e-6 to 6.6), where 48 steps per period are 2.1e-4 off; the default
+    resolution adds steps for that range (resolution.py, "Large amplitude") and must then be
+    within the default tolerance 1e-4 of the grid limit.  Reference: Richardson extrapolation
+    (second order in the cell width) of 1268 and 2536 uniform cells at 192 steps (time error
+    about 1e-6 there: 2.1e-4 at 48 steps, fourth order)."""
+    ctrl = gs.optimize(gs.Basis(), 0.0).control
+    eps = 32.0
+    sol = fm.periodic_state(ctrl, 0.0, eps)
+    coarse, fine = (fm.mean_velocity(ctrl, 0.0, eps, grid=(192, N)) for N in (1268, 2536))
+    reference = (4 * fine - coarse) / 3
+    assert sol.grid[0] > fm.default_grid(ctrl, 0.0)[0]
+    assert abs(sol.mean_V / reference - 1) < 1e-4
+    assert abs(fine / reference - 1) < 1e-5           # the extrapolation is a small correction

@@ -26,6 +26,18 @@ eps = 0.1 and 1, against 384 or 4 times the steps: lam = 0: 7e-7 (48 steps); lam
 (48), 1e-6 (96).  Hence ``Nt = 48 K`` steps per period (K the highest harmonic) where ``lam T <
 0.5``, ``192 K`` up to the band, ``384 K`` in it, ``96 K`` above, scaled by ``(1e-4 /
 tol)**(1/4)``.
+
+Large amplitude.  These constants hold while the density varies little; at large eps the
+density's log range ``D = log(rho_max / rho_min)`` grows about linearly in eps (0.43 eps at the
+certified ansatz optimum ``gs.optimize(Basis(), 0)``, lambda = 0) and its troughs sharpen in
+time.  Measured there at 48 steps (against 480, both on 63246 uniform cells): time error of
+``<V>`` 6.8e-7 at D = 0.34 (eps = 1), 4.9e-6 at D = 3.2 (eps = 8), 3.3e-5 at D = 6.9 (eps = 16),
+2.1e-4 at D = 14 (eps = 32; 1.2e-5 at 96 steps: fourth order), i.e. the small-amplitude value
+times ``(D / 1.56)**2.6``; the cell error at 634 cells stays 1.6e-5 to 2.2e-5 over the same
+range.  So the steps are multiplied by :func:`time_sharpness` ``**(1/4)``, ``max(1, (D /
+1.5)**2.6)**(1/4)``.  D is known only after a solve: :func:`gaitsearch.full_model.periodic_state`
+solves on the default grid and, where D asks for more steps, solves again on
+``default_grid(ctrl, lam, tol, log_range=D)``.
 """
 from __future__ import annotations
 
@@ -40,6 +52,8 @@ GRADED_BELOW = 0.1
 GRADED_REACH = 0.3
 STIFF_BAND = (50.0, 5e4)
 SLOW_TURNOVER = 0.5
+SHARP_RANGE = 1.5
+SHARP_POWER = 2.6
 
 
 def layer_width(ctrl, lam) -> float:
@@ -63,20 +77,31 @@ def default_cells(ctrl, lam=0.0, tol=1e-4):
     return graded(N, ell, 0.5 / ell)
 
 
-def default_steps(ctrl, lam=0.0, tol=1e-4) -> int:
-    """The steps per period of :func:`default_grid`."""
+def time_sharpness(log_range) -> float:
+    """The factor on the time error of ``<V>`` for a density of log range ``D = log(rho_max /
+    rho_min)``: ``max(1, (D / 1.5)**2.6)`` (module docstring, "Large amplitude")."""
+    if not (math.isfinite(log_range) and log_range >= 0):
+        raise ValueError(f"log_range must be finite and >= 0, got {log_range!r}")
+    return max(1.0, (log_range / SHARP_RANGE) ** SHARP_POWER)
+
+
+def default_steps(ctrl, lam=0.0, tol=1e-4, log_range=0.0) -> int:
+    """The steps per period of :func:`default_grid`; ``log_range`` is the density's
+    ``log(rho_max / rho_min)`` where known (more steps where it exceeds 1.5)."""
     lam, tol = nonnegative_lam(lam), positive_number("tol", tol)
     stiffness = lam * float(ctrl.period)
     if stiffness < SLOW_TURNOVER:
         per = 48
     else:
         per = 192 if stiffness < STIFF_BAND[0] else (384 if stiffness <= STIFF_BAND[1] else 96)
-    return int(math.ceil(per * ctrl.basis.K * max(1.0, (1e-4 / tol) ** 0.25)))
+    scale = max(1.0, (1e-4 / tol) ** 0.25) * time_sharpness(log_range) ** 0.25
+    return int(math.ceil(per * ctrl.basis.K * scale))
 
 
-def default_grid(ctrl, lam=0.0, tol=1e-4):
+def default_grid(ctrl, lam=0.0, tol=1e-4, log_range=0.0):
     """``(Nt, cells)`` for ``<V>`` within about ``tol`` relative of its grid limit (module
     docstring): cells graded towards the seam where the control and lambda make a layer
     narrower than 0.1, about ``sqrt(40 / tol)`` of them (at least 8 L), and ``48 K`` to ``384 K``
-    steps per period by the stiffness ``lam T``."""
-    return default_steps(ctrl, lam, tol), default_cells(ctrl, lam, tol)
+    steps per period by the stiffness ``lam T``, more where the density's log range
+    ``log_range = log(rho_max / rho_min)`` (known after a solve) exceeds 1.5."""
+    return default_steps(ctrl, lam, tol, log_range), default_cells(ctrl, lam, tol)

@@ -295,7 +295,10 @@ def periodic_state(ctrl: Control, lam, eps, *, grid=None, tol=1e-9, max_periods=
         Actuation amplitude.
     grid : (Nt, Ny) or (Nt, CellGrid), optional
         Time steps per period and cells (an integer: uniform cells); default
-        :func:`default_grid` (graded towards the seam for the control and lambda).
+        :func:`default_grid` (graded towards the seam for the control and lambda), and where the
+        periodic state on it has a density of log range ``log(rho_max / rho_min) > 1.5`` (large
+        eps), solved again, from that state, with the more steps :func:`default_grid` asks for
+        at that range (:mod:`~gaitsearch.full_model.resolution`, "Large amplitude").
     tol : float
         Periodicity tolerance, relative to eps**2 (it bounds the error of ``<V>/eps**2`` by
         about tol).
@@ -340,9 +343,20 @@ def periodic_state(ctrl: Control, lam, eps, *, grid=None, tol=1e-9, max_periods=
     note_first_compile("full-model", kernels.integrate_period)
     ctrl = check_control(ctrl)
     lam, eps = nonnegative_lam(lam), check_eps(eps)
-    Nt, cells = check_grid(default_grid(ctrl, lam) if grid is None else grid, ctrl)
     opts = _options(tol, rho_floor, rho_ceiling, max_periods, newton_tol, newton_maxit,
                     max_halvings, anderson)
+    if grid is not None:
+        return _solve(ctrl, lam, eps, check_grid(grid, ctrl), opts, rho0)
+    sol = _solve(ctrl, lam, eps, check_grid(default_grid(ctrl, lam), ctrl), opts, rho0)
+    Nt, cells = default_grid(ctrl, lam, log_range=float(np.log(sol.rho_max / sol.rho_min)))
+    if Nt <= sol.grid[0]:
+        return sol
+    return _solve(ctrl, lam, eps, (Nt, cells), opts, 1.0 + sol.deviation)
+
+
+def _solve(ctrl, lam, eps, grid, opts, rho0):
+    """:func:`periodic_state` on a checked grid."""
+    Nt, cells = grid
     sd = SemiDiscretisation(ctrl, lam, eps, cells)
     x = _initial_state(rho0, sd.Ny)
     phi = _PeriodMap(sd, Nt, opts)
