@@ -15,7 +15,8 @@ Subcommands
     result (P2, error estimate, ...) and provenance; ``evaluate FILE`` reads it back.
 ``search --lam L [basis options] --n-samples N [--seed S] [--strategy NAME] [--keep N] --out DIR``
     A random search (:func:`gaitsearch.random_search`): its best distinct gaits (up to a time
-    shift, :func:`distinct_gaits`) as mode tables ``DIR/gait_000.json``, ... and its table
+    shift, :func:`gaitsearch.controls.symmetry.distinct_gaits`) as mode tables
+    ``DIR/gait_000.json``, ... (:func:`gaitsearch.search.driver.save_gaits`) and its table
     ``DIR/search.csv``.  An output of another request is refused.
 ``sweep SPEC --out DIR [--workers N | --scheduler ADDRESS] [--quiet] [--dry-run]``
     A resumable sweep over the grid of a TOML spec (:func:`gaitsearch.sweep.sweep`).
@@ -60,14 +61,13 @@ from gaitsearch import __version__, limits
 from gaitsearch.controls.basis import OMEGA_PAPER, Basis
 from gaitsearch.checks import nonnegative_lam
 from gaitsearch.controls.control import Control
-from gaitsearch.controls.symmetry import canonical_phase
 from gaitsearch.memory import MemoryBudgetError
 from gaitsearch.optimization.certified import optimize
 from gaitsearch.provenance import DEFAULT_OUTPUT, OUTPUT_ENV, code_version, provenance
-from gaitsearch.search.driver import random_search
+from gaitsearch.search.driver import random_search, save_gaits
 from gaitsearch.sweep import (SCHEDULER_TIMEOUT, SpecError, StorageError, SweepFolderError,
                               atomic_write_text, check, optimum_summary, plan,
-                              plain_values, scalar_columns, search_controls, sweep)
+                              scalar_columns, sweep)
 from gaitsearch.optimization.continuum import continuum_optimum
 from gaitsearch.weak.evaluation import evaluate
 from gaitsearch.weak.segment_control import SegmentControl, is_segment_file
@@ -523,23 +523,6 @@ def _cmd_optimize(args):
     return EXIT_FAILED if error else 0
 
 
-def distinct_gaits(controls, rtol=1e-3):
-    """Positions of the controls that differ from every earlier one, up to a time shift.
-
-    Two controls are the same gait when their coefficients in canonical phase
-    (:func:`gaitsearch.optimization.certified.canonical_phase`, which removes the time-shift
-    symmetry) differ by at most ``rtol`` times the larger coefficient norm.
-    """
-    kept, canon = [], []
-    for i, ctrl in enumerate(controls):
-        x = canonical_phase(ctrl).coeffs
-        scale = np.linalg.norm(x)
-        if all(np.linalg.norm(x - y) > rtol * max(scale, np.linalg.norm(y)) for y in canon):
-            kept.append(i)
-            canon.append(x)
-    return kept
-
-
 def _search_folder(out, request):
     """Check ``out`` for ``gaitsearch search``: new, empty, or holding the same request."""
     if out.exists() and not out.is_dir():
@@ -569,16 +552,15 @@ def _cmd_search(args):
                "keep": args.keep}
     state = _search_folder(args.out, request)
     table = random_search(basis, args.lam, n_samples=args.n_samples, seed=args.seed,
-                          strategy=args.strategy, n_keep=max(10, 10 * args.keep),
+                          strategy=args.strategy, n_keep=args.keep,
                           progress=not args.quiet and sys.stderr.isatty())
-    controls = search_controls(table, basis)
-    distinct = distinct_gaits(controls)
-    chosen = distinct[: args.keep]
-    if len(chosen) < args.keep:
-        log.info("search: %d distinct gait(s) among the %d best rows (asked for %d)",
-                 len(chosen), len(table), args.keep)
+    if len(table) < args.keep:
+        log.info("search: %d distinct gait(s) among the %d best feasible evaluations "
+                 "(asked for %d)", len(table), table.attrs.get("n_candidates", 0), args.keep)
     scalars = scalar_columns(table)
-    counts = {"n_rows": int(len(table)), "n_distinct": len(distinct), "n_written": len(chosen)}
+    counts = {"n_evaluations": int(table.attrs["n_evaluations"]),
+              "n_candidates": int(table.attrs.get("n_candidates", 0)),
+              "n_distinct": int(table.attrs.get("n_distinct", 0)), "n_written": len(table)}
 
     def write(folder):
         folder = Path(folder)
@@ -586,11 +568,8 @@ def _cmd_search(args):
         folder.mkdir(parents=True, exist_ok=True)
         for old in folder.glob("gait_*.json"):
             old.unlink()
-        paths = []
-        for rank, i in enumerate(chosen):
-            row = plain_values(scalars.iloc[i].to_dict(), skip=tuple(request))
-            meta = _gait_metadata("gaitsearch search", request, rank=rank, row=i, **row)
-            paths.append(str(controls[i].save(folder / f"gait_{rank:03d}.json", metadata=meta)))
+        paths = [str(p) for p in save_gaits(table, basis, folder, metadata={
+            "command": "gaitsearch search", **request})]
         atomic_write_text(folder / "search.csv", scalars.to_csv(index=False))
         meta = {"table": "search.csv", "command": "gaitsearch search", "request": request,
                 "params": request, **counts, "gaits": paths,

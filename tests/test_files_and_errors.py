@@ -21,6 +21,7 @@ import gaitsearch as gs
 from gaitsearch import cli, memory
 from gaitsearch.controls.modetable import ModeTableError
 from gaitsearch.optimization.certified import canonical_phase
+from gaitsearch.controls.symmetry import distinct_gaits
 
 ROOT = Path(__file__).resolve().parents[1]
 W = 4 * np.pi**2
@@ -86,7 +87,7 @@ def test_distinct_gaits_merges_time_shifts_of_one_gait():
     tw = gs.limits.travelling_wave()
     sw = gs.limits.standing_wave()
     controls = [tw, tw.time_shifted(0.1), sw, tw.time_shifted(0.3), sw.time_shifted(0.05)]
-    assert cli.distinct_gaits(controls) == [0, 2]
+    assert distinct_gaits(controls) == [0, 2]
 
 
 # --- mode tables -------------------------------------------------------------------------

@@ -10,7 +10,9 @@ from gaitsearch.controls import waves
 from gaitsearch.search.feasible import FeasibleMap, Infeasible
 from gaitsearch.weak.forms import quadratic_forms
 from gaitsearch.search.samplers import sample_coefficients
-from gaitsearch.search.driver import random_search, save_gaits
+from gaitsearch.search.driver import _Pool, _forms_chunk, random_search, save_gaits
+from gaitsearch.controls.symmetry import canonical_phase
+from gaitsearch.optimization.certified import optimize
 
 
 @pytest.mark.parametrize("lam", [0.0, 1e-6, 1.0, 1e4])
@@ -117,14 +119,65 @@ def test_same_seed_same_table_whatever_the_workers():
     assert not a.equals(c)
 
 
-def test_saved_gaits_read_back(tmp_path):
-    basis = gs.Basis(L=2, K=1)
-    table = random_search(basis, 1.0, 2000, seed=0, n_keep=3)
-    paths = save_gaits(table, basis, tmp_path)
-    for path, (_, row) in zip(paths, table.iterrows()):
-        ev = gs.evaluate(gs.Control.load(path), 1.0)
+def test_saved_gaits_read_back_with_their_context(tmp_path):
+    basis = gs.Basis(L=2, K=2)
+    table = random_search(basis, 3.0, 600, seed=1, strategy="blind", n_keep=3, cost=0.4)
+    assert len(table) == 3
+    paths = save_gaits(table, basis, tmp_path, metadata={"note": "mine"})
+    for rank, (path, (_, row)) in enumerate(zip(paths, table.iterrows())):
+        ctrl, meta = gs.Control.load_with_metadata(path)
+        ev = gs.evaluate(ctrl, meta["lam"])
         assert ev.P2 == pytest.approx(row.P2, abs=1e-14)
-        assert ev.C2 == pytest.approx(0.5, abs=1e-14)
+        assert ev.C2 == pytest.approx(0.4, abs=1e-14)
+        assert (meta["lam"], meta["cost"], meta["amplitude"], meta["rank"]) == (3.0, 0.4, 1.0, rank)
+        assert gs.Basis.from_dict(meta["basis"]) == basis and meta["note"] == "mine"
+        assert meta["result"]["P2"] == row.P2 and "commit" in meta["provenance"]
+
+
+def test_search_of_one_optimum_gives_one_row():
+    # In Basis(L=2, K=1) at lambda = 1 the ascent's restarts all reach one optimum: its 100
+    # best evaluations are that gait (and time shifts of it), so the table has one row, the
+    # certified optimum (independent method: the QCQP of gaitsearch.optimization.certified).
+    basis = gs.Basis(L=2, K=1)
+    table = random_search(basis, 1.0, 2000, seed=0)
+    assert len(table) == 1
+    assert {k: table.attrs[k] for k in ("n_evaluations", "n_candidates", "n_distinct", "n_kept")} \
+        == {"n_evaluations": 2000, "n_candidates": 100, "n_distinct": 1, "n_kept": 1}
+    # the ascent's best point is within its convergence of the optimum (measured 1.4e-7 here)
+    # and never above it (the certified optimum is the global maximum)
+    best = optimize(basis, 1.0).P2
+    assert best * (1 - 1e-6) < table.P2[0] <= best * (1 + 1e-12)
+    for col in ("P2", "C2_mech", "C2_chem", "amplitude"):
+        assert col in table.columns
+
+
+def test_distinct_gaits_both_stay_and_time_shifts_merge():
+    # the pool of candidates holds a travelling wave, two time shifts of it and a standing wave
+    # (the ranking is by P2, equal for the shifts): two gaits, each once, best first (the ranking is by P2 at C2 = 1/2)
+    basis = gs.Basis()
+    tw, sw = gs.limits.travelling_wave(), gs.limits.standing_wave()
+    X = np.array([c.coeffs for c in (tw, tw.time_shifted(0.1), sw, tw.time_shifted(0.37))])
+    pool = _Pool(n_keep=100, cost=0.5, amplitude=10.0)
+    pool.add(X, _forms_chunk(quadratic_forms(basis, 1.0), X))
+    table, n_distinct = pool.table(basis, 1.0, "blind", "forms", n_keep=10)
+    assert n_distinct == 2 and len(table) == 2 and pool.size == 4
+    ev_tw, ev_sw = gs.evaluate(tw, 1.0), gs.evaluate(sw, 1.0)
+    assert list(table.P2) == pytest.approx(sorted([ev_tw.P2 * 0.5 / ev_tw.C2,
+                                                   ev_sw.P2 * 0.5 / ev_sw.C2], reverse=True))
+    for ctrl, (_, row) in zip(sorted((tw, sw), key=lambda c: -gs.evaluate(c, 1.0).P2 / gs.evaluate(c, 1.0).C2),
+                              table.iterrows()):
+        want = canonical_phase(ctrl).coeffs * np.sqrt(0.5 / gs.evaluate(ctrl, 1.0).C2)
+        np.testing.assert_allclose(np.array(eval(row.coeffs)), want, atol=1e-12)
+
+
+def test_search_rows_are_distinct_up_to_a_time_shift():
+    basis = gs.Basis(L=2, K=2)
+    table = random_search(basis, 3.0, 3000, seed=1, strategy="blind")
+    assert table.attrs["n_kept"] == len(table) == 10 <= table.attrs["n_distinct"]
+    canon = [canonical_phase(c).coeffs for c in gs.search.gaits(table, basis)]
+    for i in range(len(canon)):
+        for j in range(i):
+            assert np.linalg.norm(canon[i] - canon[j]) > 1e-3 * np.linalg.norm(canon[i])
 
 
 def test_bad_search_input():

@@ -9,6 +9,10 @@ costs and the amplitude unchanged (the problem is time invariant), so optima com
 Reflection.  ``y -> -y`` flips the sign of every space-sine coefficient; it maps a gait onto
 one that moves the other way (P2 -> -P2) at the same cost and amplitude.
 
+Distinct gaits.  :func:`distinct_gaits` picks, from controls ranked best first, those that are
+not a time shift of a better one (the rule of :func:`gaitsearch.random_search` and of
+``gaitsearch search``).
+
 Everything here works on coefficient arrays of a basis (no import of :class:`Control`, which
 calls these functions for :meth:`Control.time_shifted` and :meth:`Control.reflected`).
 """
@@ -17,7 +21,7 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = ["time_pairs", "phasors", "from_phasors", "time_shift", "reflect", "align",
-           "canonical_phase"]
+           "canonical_phase", "distinct_gaits"]
 
 
 def time_pairs(basis):
@@ -147,3 +151,38 @@ def canonical_phase(ctrl, rtol: float = 1e-6):
         raise TypeError(f"ctrl must be a gaitsearch.Control, got {type(ctrl).__name__}")
     xs = canonical_shift(ctrl.basis, ctrl.coeffs, rtol)
     return ctrl if xs is ctrl.coeffs else type(ctrl)(ctrl.basis, xs)
+
+
+DISTINCT_RTOL = 0.02
+
+
+def distinct_gaits(controls, rtol: float = DISTINCT_RTOL):
+    """Positions of the controls that differ from every earlier one, up to a time shift.
+
+    Two controls are the same gait when their coefficients in canonical phase
+    (:func:`canonical_phase`, which removes the time-shift symmetry) differ, in Euclidean
+    norm, by at most ``rtol`` times the larger of their coefficient norms.  Controls are taken
+    in the given order (best first), so each kept position is the best of its gait.
+
+    The default 2% merges the partly converged copies of one optimum that a search returns
+    (measured: ascent restarts in Basis(L=2, K=1) at lambda = 1 end within 1e-2 of each other
+    in coefficients, within 1e-5 in P2); P2, the costs and the amplitude are quadratic, so
+    gaits merged at 2% differ in them by about 4% at most, and typically far less.
+
+    Examples
+    --------
+    >>> import gaitsearch as gs
+    >>> tw, sw = gs.limits.travelling_wave(), gs.limits.standing_wave()
+    >>> distinct_gaits([tw, tw.time_shifted(0.1), sw, sw.time_shifted(0.3)])
+    [0, 2]
+    """
+    if not rtol >= 0:
+        raise ValueError(f"rtol must be a number >= 0, got {rtol!r}")
+    kept, canon = [], []
+    for i, ctrl in enumerate(controls):
+        x = canonical_phase(ctrl).coeffs
+        scale = np.linalg.norm(x)
+        if all(np.linalg.norm(x - y) > rtol * max(scale, np.linalg.norm(y)) for y in canon):
+            kept.append(i)
+            canon.append(x)
+    return kept

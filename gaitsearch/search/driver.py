@@ -32,6 +32,13 @@ Strategies (``strategy=``):
   restarts followed by Krylov-subspace ascent on the constraint set, using the gradients of the
   quadratic forms (see :func:`gaitsearch.search.strategies.ascent`).
 
+Distinct gaits.  A search finds each optimum many times (every restart of the ascent that
+converges to it, its time-shifted copies, the samples around it), so the table keeps one row per
+gait: the best ``max(10 n_keep, 100)`` feasible evaluations are the candidates, and a candidate
+is kept when it is not, up to a time shift, the same gait as a better one
+(:func:`gaitsearch.controls.symmetry.distinct_gaits`: canonical-phase coefficients within a
+relative ``distinct_rtol``, default 2%).  The first ``n_keep`` distinct gaits are the rows.
+
 ``n_samples`` counts control evaluations.  Candidates are drawn in the calling process from
 ``numpy.random.SeedSequence(seed)``, and evaluated in chunks of fixed size, optionally through an
 executor, so the table is the same whatever the number of workers.
@@ -51,7 +58,8 @@ from gaitsearch.checks import nonnegative_lam as check_lam
 from gaitsearch.controls import waves
 from gaitsearch.controls.basis import Basis
 from gaitsearch.controls.control import Control
-from gaitsearch.controls.symmetry import canonical_phase
+from gaitsearch.provenance import provenance
+from gaitsearch.controls.symmetry import DISTINCT_RTOL, canonical_phase, distinct_gaits
 from gaitsearch.search.strategies import STRATEGIES, ascent, blind, cem, cem_sizes
 from gaitsearch.search.feasible import AMPLITUDE_TOL, FeasibleMap, Infeasible
 from gaitsearch.search.samplers import SAMPLERS, sample_coefficients
@@ -63,6 +71,7 @@ DEFAULT_STRATEGY = "ascent"
 PATHS = ("forms", "spectral", "fd")
 CHUNK = 2048
 MAP_THRESHOLD = 0.01
+POOL_FACTOR, POOL_MIN = 10, 100     # candidates examined for distinct gaits: max(10 n_keep, 100)
 
 
 # --- evaluators -------------------------------------------------------------------------------
@@ -119,8 +128,8 @@ def random_search(basis: Basis, lam, n_samples: int = 10_000, seed: int = 0,
                   strategy: Optional[str] = None, *, cost: float = 0.5, amplitude: float = 1.0,
                   sampler: str = "gaussian", smoothness: float = 1.0, density: float = 0.25,
                   path: str = "forms", solver: str = "spectral", fd_options=None,
-                  n_keep: int = 10, executor=None, recheck: bool = True,
-                  progress: bool = False) -> pd.DataFrame:
+                  n_keep: int = 10, distinct_rtol: float = DISTINCT_RTOL, executor=None,
+                  recheck: bool = True, progress: bool = False) -> pd.DataFrame:
     """Search ``basis`` for the gait of largest P2 at ``C2 = cost``, ``amplitude <= amplitude``.
 
     Parameters
@@ -138,7 +147,12 @@ def random_search(basis: Basis, lam, n_samples: int = 10_000, seed: int = 0,
     path : {"forms", "spectral", "fd"}
         How candidates are evaluated (module docstring).  ``solver`` picks the forms' solver.
     n_keep : int
-        Rows in the returned table.
+        Most rows in the returned table: the best ``n_keep`` distinct gaits (module docstring);
+        fewer when the search found fewer.
+    distinct_rtol : float >= 0
+        Candidates whose canonical-phase coefficients differ by at most this fraction of their
+        norm are one gait (:func:`gaitsearch.controls.symmetry.distinct_gaits`); 0 keeps
+        every candidate that is not an exact time shift of a better one.
     executor : concurrent.futures.Executor, optional
         Evaluates chunks of candidates in parallel (the FD kernels release the GIL, so a
         ``ThreadPoolExecutor(2)`` uses both cores); the table does not depend on it.
@@ -153,8 +167,12 @@ def random_search(basis: Basis, lam, n_samples: int = 10_000, seed: int = 0,
         Best first: lam, basis, extension, strategy, path, P2, C2, C2_mech, C2_chem, amplitude,
         theta (section VIII, of the dominant s1 block), theta_weighted, travelling_s,
         travelling_u (energy-weighted travelling fractions, :mod:`gaitsearch.waves`) and coeffs
-        (JSON list, canonical phase).  ``attrs`` records acceptance rate, whether the feasible
-        map was used, evaluations, seed and the direct recheck of the kept gaits.
+        (JSON list, canonical phase); one row per distinct gait (up to a time shift).
+        ``attrs`` records the counts ``n_evaluations`` (control evaluations), ``n_candidates``
+        (feasible evaluations examined for distinct gaits, the best ``max(10 n_keep, 100)``),
+        ``n_distinct`` (distinct gaits among them) and ``n_kept`` (rows, ``min(n_keep,
+        n_distinct)``); the acceptance rate, whether the feasible map was used, seed, sampler,
+        cost, amplitude bound, basis and the direct recheck of the kept gaits.
     """
     lam = check_lam(lam)
     strategy = DEFAULT_STRATEGY if strategy is None else strategy
@@ -168,6 +186,8 @@ def random_search(basis: Basis, lam, n_samples: int = 10_000, seed: int = 0,
         raise ValueError(f"sampler must be one of {SAMPLERS}, got {sampler!r}")
     n_samples, seed, n_keep = (checks.count("n_samples", n_samples),
                                checks.seed(seed), checks.integer("n_keep", n_keep, 1))
+    if not (isinstance(distinct_rtol, (int, float)) and distinct_rtol >= 0):
+        raise ValueError(f"distinct_rtol must be a number >= 0, got {distinct_rtol!r}")
     cost, amplitude = (checks.positive_number("cost", cost),
                        checks.positive_number("amplitude", amplitude))
 
@@ -190,7 +210,7 @@ def random_search(basis: Basis, lam, n_samples: int = 10_000, seed: int = 0,
         return fmap(X) if use_map else fmap.rescale(X)
 
     bar = _progress(n_samples, progress)
-    pool = _Pool(n_keep=max(n_keep, 1), cost=cost, amplitude=amplitude)
+    pool = _Pool(n_keep=max(POOL_FACTOR * n_keep, POOL_MIN), cost=cost, amplitude=amplitude)
     if strategy == "blind":
         blind(n_samples, evaluate, candidates, pool, probe, bar,
               lambda m: sample_coefficients(basis, m, rng, sampler, smoothness, density),
@@ -201,8 +221,9 @@ def random_search(basis: Basis, lam, n_samples: int = 10_000, seed: int = 0,
         ascent(forms, cost, amplitude, n_samples, evaluate, candidates, pool, probe, bar)
     bar.close()
 
-    table = pool.table(basis, lam, strategy, path)
-    table.attrs.update(dict(acceptance_rate=acceptance, feasible_map=use_map,
+    table, n_distinct = pool.table(basis, lam, strategy, path, n_keep, distinct_rtol)
+    table.attrs.update(dict(n_candidates=pool.size, n_distinct=n_distinct, n_kept=len(table),
+                            acceptance_rate=acceptance, feasible_map=use_map,
                             n_evaluations=evaluate.count, seed=seed, sampler=sampler,
                             cost=cost, amplitude_bound=amplitude, basis=basis.to_dict()))
     checks.budget_used(evaluate.count, n_samples, strategy)
@@ -222,6 +243,10 @@ class _Pool:
         self.n_keep, self.cost, self.bound = n_keep, cost, amplitude
         self.X = None
         self.vals = None
+
+    @property
+    def size(self):
+        return 0 if self.X is None else len(self.X)
 
     @property
     def best_x(self):
@@ -246,19 +271,23 @@ class _Pool:
             self.X, self.vals = allX[order], {k: v[order] for k, v in allv.items()}
         return X, vals
 
-    def table(self, basis, lam, strategy, path):
+    def table(self, basis, lam, strategy, path, n_keep, rtol=DISTINCT_RTOL):
+        """``(table, n_distinct)``: the best ``n_keep`` distinct gaits of the pool, one row
+        each, and the number of distinct gaits in the pool."""
         rows = []
         if self.X is None:
-            return pd.DataFrame(rows)
-        for x, i in zip(self.X, range(len(self.X))):
-            ctrl = canonical_phase(Control(basis, x))
+            return pd.DataFrame(rows), 0
+        controls = [canonical_phase(Control(basis, x)) for x in self.X]
+        distinct = distinct_gaits(controls, rtol)
+        for i in distinct[:n_keep]:
+            ctrl = controls[i]
             v = {k: float(self.vals[k][i]) for k in self.vals}
             rows.append(dict(
                 lam=lam, basis=basis.describe(), extension=basis.extension, strategy=strategy,
                 path=path, P2=v["P2"], C2=v["C2_mech"] + v["C2_chem"], C2_mech=v["C2_mech"],
                 C2_chem=v["C2_chem"], amplitude=v["amplitude"], **wave_measures(ctrl),
                 coeffs=json.dumps(ctrl.coeffs.tolist())))
-        return pd.DataFrame(rows)
+        return pd.DataFrame(rows), len(distinct)
 
 
 def wave_measures(ctrl: Control) -> dict:
@@ -300,11 +329,34 @@ def gaits(table: pd.DataFrame, basis: Basis):
     return [Control(basis, json.loads(c)) for c in table["coeffs"]]
 
 
-def save_gaits(table: pd.DataFrame, basis: Basis, directory, prefix="gait"):
-    """Write each gait as a JSON mode table (``Control.save``) that ``Control.load`` reads."""
+def save_gaits(table: pd.DataFrame, basis: Basis, directory, prefix="gait", metadata=None):
+    """Write each gait of a :func:`random_search` table as a JSON mode table
+    ``directory/{prefix}_000.json``, ... (``Control.save``, read back by ``Control.load``),
+    best first, with the context it was found in (``Control.load_with_metadata``): ``lam``
+    (from the row), ``cost`` and ``amplitude`` (the bound, from ``table.attrs``, else the
+    row's C2 and amplitude), ``basis``, ``rank``, the row's values under ``result`` (P2,
+    C2_mech, C2_chem, amplitude, wave measures...), the provenance, and the entries of
+    ``metadata`` (a dict, e.g. the request of ``gaitsearch search``).  Returns the paths."""
+    if metadata is not None and not isinstance(metadata, dict):
+        raise TypeError(f"metadata must be a dict, got {type(metadata).__name__}")
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
-    return [c.save(directory / f"{prefix}_{i:03d}.json") for i, c in enumerate(gaits(table, basis))]
+    paths = []
+    for rank, ((_, row), ctrl) in enumerate(zip(table.iterrows(), gaits(table, basis))):
+        result = {k: _plain(v) for k, v in row.items() if k not in ("coeffs", "lam")}
+        meta = {"lam": _plain(row["lam"]),
+                "cost": float(table.attrs.get("cost", row["C2"])),
+                "amplitude": float(table.attrs.get("amplitude_bound", row["amplitude"])),
+                "basis": basis.to_dict(), "rank": rank, **(metadata or {}),
+                "result": result, "provenance": provenance([])}
+        paths.append(ctrl.save(directory / f"{prefix}_{rank:03d}.json", metadata=meta))
+    return paths
+
+
+def _plain(v):
+    """A JSON-able Python value of a table entry (NaN as None)."""
+    v = v.item() if hasattr(v, "item") else v
+    return None if isinstance(v, float) and not np.isfinite(v) else v
 
 
 class _NoBar:
