@@ -147,7 +147,8 @@ def rerank(lam, n_search, seed):
             cands.append((label, c))
     cands += [("travelling wave", gs.limits.travelling_wave()),
               ("standing wave", gs.limits.standing_wave())]
-    table = random_search(RICH, lam, n_samples=n_search, seed=seed, n_keep=6)
+    # several near-optimal search gaits to re-rank: merge exact time shifts only
+    table = random_search(RICH, lam, n_samples=n_search, seed=seed, n_keep=6, distinct_rtol=0.0)
     cands += [(f"search #{i + 1}", c) for i, c in enumerate(gaits(table, RICH))]
     rows = []
     for label, ctrl in cands:
