@@ -60,7 +60,7 @@ def test_to_frame_of_results():
 def test_compile_note_once_and_only_for_uncached_kernels(caplog, tmp_path):
     from types import SimpleNamespace
 
-    from gaitsearch import jit
+    from gaitsearch import kernel_cache
 
     def kernel(index_path, signatures=()):
         cache = SimpleNamespace(_cache_file=SimpleNamespace(_index_path=str(index_path)))
@@ -68,10 +68,10 @@ def test_compile_note_once_and_only_for_uncached_kernels(caplog, tmp_path):
 
     (tmp_path / "cached.nbi").write_text("")
     with caplog.at_level("WARNING", logger="gaitsearch"):
-        jit.note_first_compile("test-cached", kernel(tmp_path / "cached.nbi"))
-        jit.note_first_compile("test-loaded", kernel(tmp_path / "none.nbi", ["(f8,)"]))
+        kernel_cache.note_first_compile("test-cached", kernel(tmp_path / "cached.nbi"))
+        kernel_cache.note_first_compile("test-loaded", kernel(tmp_path / "none.nbi", ["(f8,)"]))
         assert caplog.messages == []
-        jit.note_first_compile("test-new", kernel(tmp_path / "none.nbi"))
-        jit.note_first_compile("test-new", kernel(tmp_path / "none.nbi"))
+        kernel_cache.note_first_compile("test-new", kernel(tmp_path / "none.nbi"))
+        kernel_cache.note_first_compile("test-new", kernel(tmp_path / "none.nbi"))
     assert caplog.messages == ["note: compiling the test-new kernels (first use, several "
                                "seconds; cached for later runs)"]

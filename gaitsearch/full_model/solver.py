@@ -38,7 +38,7 @@ from gaitsearch.full_model.grid import CellGrid
 from gaitsearch.full_model.resolution import default_grid
 from gaitsearch.full_model.semidiscrete import (SemiDiscretisation, check_cells, check_control,
                                                 check_eps)
-from gaitsearch.jit import note_first_compile
+from gaitsearch.kernel_cache import note_first_compile
 from gaitsearch.weak.evaluation import PROJECTION_RTOL, fourier_projection
 from gaitsearch.weak.segment_control import SegmentControl
 

@@ -63,6 +63,19 @@ def storage(path):
         raise StorageError(e.filename or path, e) from None
 
 
+@contextlib.contextmanager
+def _moved_into_place(tmp, path):
+    """The block writes ``tmp``; then ``tmp`` replaces ``path`` (:func:`os.replace`), or, if the
+    block or the move fails, ``tmp`` is deleted and the error goes on."""
+    try:
+        yield
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
+
+
 def atomic_write_text(path, text):
     """Write ``text`` to ``path`` atomically: a temporary file in the same folder, flushed to
     disk, then :func:`os.replace` (readers see the old file or the new one, never a part).
@@ -70,17 +83,12 @@ def atomic_write_text(path, text):
     path = Path(path)
     with storage(path):
         fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".tmp-{path.name}.")
-        try:
+        with _moved_into_place(tmp, path):
             os.fchmod(fd, 0o666 & ~_UMASK)  # mkstemp makes 0600; give the usual permissions
             with os.fdopen(fd, "w") as f:
                 f.write(text)
                 f.flush()
                 os.fsync(f.fileno())
-            os.replace(tmp, path)
-        except BaseException:
-            with contextlib.suppress(OSError):
-                os.unlink(tmp)
-            raise
     return path
 
 
@@ -88,14 +96,8 @@ def atomic_save_control(ctrl, path):
     """:meth:`Control.save` to ``path`` atomically (as :func:`atomic_write_text`)."""
     path = Path(path)
     tmp = path.with_name(f".tmp-{uuid.uuid4().hex}-{path.name}")  # keeps the suffix for save()
-    with storage(path):
-        try:
-            ctrl.save(tmp)
-            os.replace(tmp, path)
-        except BaseException:
-            with contextlib.suppress(OSError):
-                os.unlink(tmp)
-            raise
+    with storage(path), _moved_into_place(tmp, path):
+        ctrl.save(tmp)
     return path
 
 

@@ -93,7 +93,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from gaitsearch import memory
-from gaitsearch.jit import note_first_compile
+from gaitsearch.kernel_cache import note_first_compile
 from gaitsearch.weak import fd_kernels as K_
 from gaitsearch.weak import functionals as F
 from gaitsearch.controls.basis import Basis
