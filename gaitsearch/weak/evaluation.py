@@ -17,7 +17,6 @@ __all__ = ["Evaluation", "evaluate", "scale_to_cost", "evaluate_spectral", "four
 PROJECTION_RTOL = 1e-2
 """Default tolerance of :func:`fourier_projection` on P2 (relative)."""
 
-check_lam = nonnegative_lam   # kept for gaitsearch.sweep and gaitsearch.full_model
 
 def evaluate(ctrl: Control, lam, method: str = "spectral", **options) -> Evaluation:
     """Cost C2 (eq. (23)), performance P2 (eqs. (26), (27)) and amplitude of a
@@ -39,10 +38,10 @@ def evaluate(ctrl: Control, lam, method: str = "spectral", **options) -> Evaluat
     (1.0, 0.5, 1.0)
     """
     if isinstance(ctrl, SegmentControl):
-        return _evaluate_segment(ctrl, check_lam(lam), method)
+        return _evaluate_segment(ctrl, nonnegative_lam(lam), method)
     if not isinstance(ctrl, Control):
         raise TypeError(f"ctrl must be a gaitsearch.Control, got {type(ctrl).__name__}")
-    lam = check_lam(lam)
+    lam = nonnegative_lam(lam)
     if method == "spectral":
         if options:
             raise TypeError(f"method='spectral' takes no options, got {sorted(options)}")
@@ -74,7 +73,7 @@ def fourier_projection(ctrl: SegmentControl, lam, rtol=PROJECTION_RTOL, L_max=25
     Fourier solver (the full model) sees another control; P2 is the quantity the full model is
     compared with (<V>/eps^2 -> P2), and 1e-2 is what L <= 256 reaches up to about lam = 1e3.
     ValueError when ``L_max`` does not reach ``rtol`` (the message gives the error reached)."""
-    lam = check_lam(lam)
+    lam = nonnegative_lam(lam)
     if not 0 < rtol < 1:
         raise ValueError(f"rtol must be in (0, 1), got {rtol!r}")
     exact = evaluate(ctrl, lam).P2
