@@ -1,7 +1,8 @@
 """gaitsearch: optimal gaits of the 1D chemo-mechanical crawler of arXiv:2405.09302.
 
-Public names: :class:`Basis`, :class:`Control`, :func:`evaluate`, :func:`optimize`,
-:func:`random_search`, :mod:`limits`, :mod:`units`, :mod:`full_model`.
+Public names: :class:`Basis`, :class:`SegmentBasis` (the edge-resolving control space, accepted
+wherever a Basis is), :class:`Control`, :class:`SegmentControl`, :func:`evaluate`,
+:func:`optimize`, :func:`random_search`, :func:`continuum_optimum`, :mod:`limits`, :mod:`units`, :mod:`full_model`.
 
 Layout: ``controls/`` (bases, controls, symmetries, wave measures), ``weak/`` (the
 weak-actuation problem: the one definition of the functionals, spectral and finite-difference
@@ -18,8 +19,10 @@ from gaitsearch.optimization.certified import optimize
 from gaitsearch.optimization.continuum import continuum_optimum
 from gaitsearch.search.driver import random_search
 from gaitsearch.weak.evaluation import Evaluation, evaluate
+from gaitsearch.weak.segment_basis import SegmentBasis
 from gaitsearch.weak.segment_control import SegmentControl
 
 __version__ = "0.1.0"
-__all__ = ["Basis", "Control", "Evaluation", "evaluate", "optimize", "random_search", "continuum_optimum", "SegmentControl", "limits",
-           "units", "waves", "weak", "full_model", "search", "OMEGA_PAPER"]
+__all__ = ["Basis", "SegmentBasis", "Control", "Evaluation", "evaluate", "optimize",
+           "random_search", "continuum_optimum", "SegmentControl", "limits", "units", "waves",
+           "weak", "full_model", "search", "OMEGA_PAPER"]

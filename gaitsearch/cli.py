@@ -70,6 +70,8 @@ from gaitsearch.sweep import (SCHEDULER_TIMEOUT, SpecError, StorageError, SweepF
                               scalar_columns, sweep)
 from gaitsearch.optimization.continuum import continuum_optimum
 from gaitsearch.weak.evaluation import evaluate
+from gaitsearch.search import segment_gaits
+from gaitsearch.weak.segment_basis import P_MIN, SegmentBasis
 from gaitsearch.weak.segment_control import SegmentControl, is_segment_file
 
 log = logging.getLogger("gaitsearch")
@@ -147,6 +149,14 @@ def _int_at_least(name, minimum):
     return parse
 
 
+def _half_mesh_arg(text):
+    try:
+        return tuple(float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"segment-mesh must be comma-separated numbers, got "
+                                         f"{text!r}") from None
+
+
 def _add_basis(p):
     g = p.add_argument_group("basis (default: the paper's 8-coefficient ansatz)")
     g.add_argument("--L", type=_int_at_least("L", 1), default=1,
@@ -160,6 +170,13 @@ def _add_basis(p):
     g.add_argument("--u-mean", action="store_true",
                    help="add the spatially uniform chemical mode (an extension beyond eq. "
                         "expansions1)")
+    g.add_argument("--segment-p", type=_int_at_least("segment-p", P_MIN), default=None,
+                   metavar="P", help="the edge-resolving segment basis of degree P "
+                   "(gaitsearch.SegmentBasis, with --K and --omega; --L, --fields and --u-mean "
+                   "do not apply); gaits are written as segment controls (.json)")
+    g.add_argument("--segment-mesh", type=_half_mesh_arg, default=None, metavar="D0,D1,...",
+                   help="fixed half-mesh of the segment basis: distances to the edge from 0 to "
+                        "0.5, comma-separated (default: graded for each lambda)")
 
 
 def _add_sweep_parser(sub):
@@ -231,6 +248,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--cost", type=_positive_float("cost"), default=0.5, help="C2 (default 0.5)")
     p.add_argument("--amplitude", type=_positive_float("amplitude"), default=1.0,
                    help="amplitude <f1^2 + u1^2> (default 1)")
+    p.add_argument("--rtol", type=_positive_float("rtol"), default=None,
+                   help="with --segment-p: refuse (exit 2) when the estimated distance to the "
+                        "continuum optimum exceeds rtol * P2 (the basis does not resolve lambda)")
     p.add_argument("--out", required=True, type=Path, metavar="FILE",
                    help="mode table to write (.json, or .csv by suffix), with lambda, cost, "
                         "amplitude and provenance; an existing file is replaced only if it "
@@ -429,8 +449,8 @@ def _evaluate_segment_file(args):
     else:
         lam, source = ctrl.lam, f"saved in {args.control}"
     ev = evaluate(ctrl, lam)
-    _print_json({"control": args.control, "segment": repr(ctrl), **ev.as_dict(),
-                 "lam_source": source, "saved_result": meta.get("result")})
+    _print_json({"control": args.control, "segment": repr(ctrl), "basis": meta.get("basis"),
+                 **ev.as_dict(), "lam_source": source, "saved_result": meta.get("result")})
     return 0
 
 
@@ -458,7 +478,18 @@ def _cmd_continuum(args):
 
 
 def _basis(args):
-    return Basis(L=args.L, K=args.K, omega=args.omega, u_mean=args.u_mean, fields=args.fields)
+    """The Basis of the options, or the SegmentBasis of ``--segment-p``."""
+    if args.segment_p is None:
+        if args.segment_mesh is not None:
+            raise UsageError("--segment-mesh applies only with --segment-p")
+        return Basis(L=args.L, K=args.K, omega=args.omega, u_mean=args.u_mean,
+                     fields=args.fields)
+    fourier = [f for f, on in (("--L", args.L != 1), ("--fields", args.fields != "su"),
+                               ("--u-mean", args.u_mean)) if on]
+    if fourier:
+        raise UsageError(f"{', '.join(fourier)} describe a Fourier basis and do not apply with "
+                         "--segment-p (the segment basis takes --K, --omega, --segment-mesh)")
+    return SegmentBasis(p=args.segment_p, mesh=args.segment_mesh, K=args.K, omega=args.omega)
 
 
 def _check_table_path(path, what="--out"):
@@ -501,6 +532,10 @@ def _save_somewhere(write, target):
 def _cmd_optimize(args):
     _check_table_path(args.out)
     basis = _basis(args)
+    if isinstance(basis, SegmentBasis):
+        return _optimize_segment(args, basis)
+    if args.rtol is not None:
+        raise UsageError(f"--rtol {args.rtol!r} applies only with --segment-p")
     request = {"basis": basis.to_dict(), "lam": args.lam, "cost": args.cost,
                "amplitude": args.amplitude}
     if args.out.exists():
@@ -520,6 +555,34 @@ def _cmd_optimize(args):
     path, error = _save_somewhere(lambda p: gait.control.save(p, metadata=meta), args.out)
     _print_json({"out": str(path), "basis": basis.to_dict(), "lam": args.lam,
                  "cost": args.cost, "amplitude_bound": args.amplitude, **values})
+    return EXIT_FAILED if error else 0
+
+
+def _optimize_segment(args, basis):
+    """``optimize --segment-p``: the SegmentGait, written as a segment control (JSON)."""
+    if args.out.suffix.lower() != ".json":
+        raise UsageError(f"--out {str(args.out)!r} must end in .json (a segment control)")
+    request = {"basis": basis.to_dict(), "lam": args.lam, "cost": args.cost,
+               "amplitude": args.amplitude, "rtol": args.rtol}
+    if args.out.exists():
+        saved = (SegmentControl.load_with_metadata(args.out)[1]
+                 if is_segment_file(args.out) else None)
+        if not saved or _request_matches(saved, request):
+            raise UsageError(f"--out {str(args.out)!r} exists and holds "
+                             + ("no segment gait" if not saved else
+                                "the gait of another request (differs in "
+                                + ", ".join(_request_matches(saved, request)) + ")")
+                             + ": remove it or choose another name")
+    gait = optimize(basis, args.lam, cost=args.cost, amplitude=args.amplitude, rtol=args.rtol)
+    values = optimum_summary(gait)
+    meta = _gait_metadata("gaitsearch optimize", request)
+    path, error = _save_somewhere(
+        lambda p: gait.save(p, metadata={"command": meta["command"], "rtol": args.rtol}),
+        args.out)
+    _print_json({"out": str(path), "basis": basis.to_dict(), "lam": args.lam,
+                 "cost": args.cost, "amplitude_bound": args.amplitude,
+                 **{k: (None if isinstance(v, float) and not math.isfinite(v) else v)
+                    for k, v in values.items()}})
     return EXIT_FAILED if error else 0
 
 
@@ -568,7 +631,8 @@ def _cmd_search(args):
         folder.mkdir(parents=True, exist_ok=True)
         for old in folder.glob("gait_*.json"):
             old.unlink()
-        paths = [str(p) for p in save_gaits(table, basis, folder, metadata={
+        save = (segment_gaits.save_gaits if isinstance(basis, SegmentBasis) else save_gaits)
+        paths = [str(p) for p in save(table, basis, folder, metadata={
             "command": "gaitsearch search", **request})]
         atomic_write_text(folder / "search.csv", scalars.to_csv(index=False))
         meta = {"table": "search.csv", "command": "gaitsearch search", "request": request,

@@ -31,6 +31,7 @@ cosine coefficient positive and its sine partner zero: see
 from __future__ import annotations
 
 import json
+import math
 import time as _time
 from dataclasses import dataclass, field
 from typing import Optional
@@ -43,13 +44,17 @@ from gaitsearch.controls.basis import Basis
 from gaitsearch.controls.control import Control
 from gaitsearch.controls.symmetry import canonical_phase
 from gaitsearch.optimization.qcqp import FEASIBILITY_TOL, Infeasible, QCQPSolution, solve_qcqp
+from gaitsearch.optimization.segment_optimum import (UnresolvedMesh, sequence_estimate,
+                                                     space_optimum)
+from gaitsearch.provenance import provenance
 from gaitsearch.threads import single_threaded_blas
 from gaitsearch.weak.evaluation import evaluate
 from gaitsearch.weak.forms import Forms, quadratic_forms
 from gaitsearch.weak.result import Values
+from gaitsearch.weak.segment_basis import SegmentBasis, canonical_coordinates
 
-__all__ = ["Gait", "Infeasible", "QCQPSolution", "solve_qcqp", "optimize", "canonical_phase",
-           "FEASIBILITY_TOL"]
+__all__ = ["Gait", "SegmentGait", "Infeasible", "QCQPSolution", "solve_qcqp", "optimize",
+           "canonical_phase", "FEASIBILITY_TOL", "UnresolvedMesh"]
 
 
 # --------------------------------------------------------------------------------------------
@@ -151,7 +156,10 @@ def optimize(basis: Basis, lam, cost=0.5, amplitude=1.0, solver="spectral", tol=
 
     Parameters
     ----------
-    basis : Basis
+    basis : Basis or SegmentBasis
+        A SegmentBasis returns a :class:`SegmentGait` (its ``error_estimate`` is the distance to
+        the continuum optimum estimated from the degrees p - 2, p - 1; ``rtol=`` raises
+        :class:`UnresolvedMesh` when it exceeds ``rtol * P2``).
     lam : float >= 0
     cost : float > 0
         The imposed C2; the paper's value is C2^0 = 1/2 (section V).
@@ -188,8 +196,11 @@ def optimize(basis: Basis, lam, cost=0.5, amplitude=1.0, solver="spectral", tol=
     >>> round(g.P2 * 4 * 3.141592653589793, 10), abs(g.gap) < 1e-14
     (1.0, True)
     """
+    if isinstance(basis, SegmentBasis):
+        return _optimize_segment(basis, lam, cost, amplitude, tol, canonical, **solver_options)
     if not isinstance(basis, Basis):
-        raise TypeError(f"basis must be a gaitsearch.Basis, got {type(basis).__name__}")
+        raise TypeError("basis must be a gaitsearch.Basis or SegmentBasis, got "
+                        f"{type(basis).__name__}")
     lam = check_lam(lam)
     t0 = _time.perf_counter()
     F = quadratic_forms(basis, lam, solver=solver, **solver_options)
@@ -214,3 +225,88 @@ def optimize(basis: Basis, lam, cost=0.5, amplitude=1.0, solver="spectral", tol=
                 solver=F.solver, grid=F.grid, iterations=sol.iterations,
                 seconds=_time.perf_counter() - t0, forms=F)
 
+
+
+@dataclass(frozen=True)
+class SegmentGait(Gait):
+    """A certified optimal gait of a :class:`~gaitsearch.weak.segment_basis.SegmentBasis`.
+
+    The attributes of :class:`Gait` (``control`` a
+    :class:`~gaitsearch.weak.segment_control.SegmentControl` at ``lam``, ``basis`` the
+    SegmentBasis, ``solver = "segment"``, ``grid = (None, elements)``, ``forms`` in whitened
+    coordinates), and
+
+    Attributes
+    ----------
+    error_estimate : float
+        Estimate of ``P2* - P2``, P2* the continuum optimum (absolute;
+        :func:`gaitsearch.optimization.segment_optimum.sequence_estimate`); inf when the
+        degrees p - 2, p - 1, p allow none.
+    sequence : tuple of (p, P2)
+        The optima of those degrees on the same mesh.
+    """
+
+    error_estimate: float = math.inf
+    sequence: tuple = ()
+
+    @property
+    def theta(self) -> float:
+        """Section VIII's theta of the (k, l) = (1, 1) block of s1: the L2 projection on that
+        Fourier block (:meth:`SegmentControl.to_control`, exact for any L)."""
+        return waves.theta(self.control.to_control(1), field="s")
+
+    def fourier(self, L: int) -> Control:
+        """The L2 projection of the control on ``Basis(L, K, omega)``."""
+        return self.control.to_control(L)
+
+    def as_dict(self) -> dict:
+        return {**super().as_dict(), "error_estimate": self.error_estimate}
+
+    def to_frame(self) -> pd.DataFrame:
+        """One-row DataFrame of :meth:`as_dict` with the basis and the spline coefficients
+        (``coeffs``, JSON, :meth:`SegmentBasis.coefficients`), as segment search tables."""
+        return pd.DataFrame([{**self.as_dict(), "basis": self.basis.describe(),
+                              "coeffs": json.dumps(self.basis.coefficients(self.control))}])
+
+    def save(self, path, metadata=None):
+        """Write the control (:meth:`SegmentControl.save`) with lam, cost, amplitude (the
+        bound), the basis, the result (:meth:`as_dict`), the provenance and the entries of
+        ``metadata``; read back by :func:`gaitsearch.weak.segment_basis.load_gait`."""
+        meta = {"lam": self.lam, "cost": self.cost, "amplitude": self.amplitude_bound,
+                "basis": self.basis.to_dict(), **(metadata or {}),
+                "result": {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
+                           for k, v in self.as_dict().items()},
+                "provenance": provenance([])}
+        return self.control.save(path, metadata=meta)
+
+
+def _optimize_segment(basis, lam, cost, amplitude, tol, canonical, rtol=None, estimate=True):
+    """:func:`optimize` on a SegmentBasis (``estimate=False`` skips the error estimate)."""
+    lam = check_lam(lam)
+    if rtol is not None and not (isinstance(rtol, (int, float)) and 0 < rtol < 1):
+        raise ValueError(f"rtol must be a number in (0, 1), got {rtol!r}")
+    t0 = _time.perf_counter()
+    try:
+        sol, _, vals, F = space_optimum(basis, lam, cost, amplitude, tol)
+    except Infeasible as exc:
+        raise Infeasible(f"{basis.describe()} at lam = {lam:g}: {exc} (at lam = 0 only the l = 1 "
+                         "travelling modes reach C2 = amplitude/2: use Basis(L=1))",
+                         cost=exc.cost, max_cost=exc.max_cost) from None
+    x = canonical_coordinates(basis, lam, sol.x) if canonical else sol.x
+    v = F.values(x)
+    err, seq = (sequence_estimate(basis, lam, sol.value, cost, amplitude) if estimate
+                else (math.inf, ()))
+    if rtol is not None and not err <= rtol * abs(sol.value):
+        raise UnresolvedMesh(
+            f"{basis.describe()} does not resolve lam = {lam:g} at rtol = {rtol:g}: the "
+            f"estimated distance to the continuum optimum is {err:.3g} on P2 = {sol.value:.6g} "
+            f"(degrees {[q for q, _ in seq]}: {[f'{P:.8g}' for _, P in seq]}); raise p, use "
+            "the default graded mesh (mesh=None) or gaitsearch.continuum_optimum")
+    return SegmentGait(
+        P2=float(v["P2"]), C2_mech=float(v["C2_mech"]), C2_chem=float(v["C2_chem"]),
+        amplitude=float(v["amplitude"]), control=basis.control(lam, x),
+        upper_bound=sol.upper_bound, lam=lam, basis=basis, cost=float(cost),
+        amplitude_bound=float(amplitude), mu=sol.mu, nu=sol.nu,
+        amplitude_used=sol.amplitude_used, case=sol.case, solver=F.solver, grid=F.grid,
+        iterations=sol.iterations, seconds=_time.perf_counter() - t0, forms=F,
+        error_estimate=err, sequence=tuple(seq))

@@ -42,31 +42,19 @@ import numpy as np
 
 from gaitsearch.checks import integer, positive_number
 from gaitsearch.controls.basis import OMEGA_PAPER, Basis
-from gaitsearch.optimization.certified import Infeasible, optimize, solve_qcqp
+from gaitsearch.optimization.certified import Infeasible, optimize
 from gaitsearch.checks import nonnegative_lam as check_lam
-from gaitsearch.weak.segment_forms import SegmentDiscretisation, default_mesh, segment_forms
+from gaitsearch.optimization.segment_optimum import (NotConverged, discrete_optimum, round_off,
+                                                     estimate as _estimate)
+from gaitsearch.weak.segment_forms import default_mesh
 from gaitsearch.weak.segment_control import SegmentControl
-from gaitsearch.threads import single_threaded_blas
 
 __all__ = ["ContinuumGait", "NotConverged", "continuum_optimum", "discrete_optimum",
-           "default_mesh"]
+           "default_mesh", "round_off"]
 
 
 LAM_MAX = 1e12
 """Largest lambda at which the p-sequence was checked to converge (module docstring, Limits)."""
-
-
-def round_off(lam, value):
-    """Round-off floor of the discrete optima (absolute): ``1e-12 |P2| + 1e-14 lam``.
-
-    P2 = int H R collects terms of size lam that cancel (edge layer), so the forms carry
-    absolute errors growing like eps * lam; measured spread of P2(p) once converged: below 1e-5
-    at lam = 1e10, about 1e-2 at lam = 1e12 (P2 = 207)."""
-    return 1e-12 * abs(value) + 1e-14 * lam
-
-
-class NotConverged(RuntimeError):
-    """The refinement did not reach the requested tolerance (the message says why)."""
 
 
 @dataclass(frozen=True)
@@ -116,24 +104,6 @@ class ContinuumGait:
     @property
     def C2(self):
         return self.C2_mech + self.C2_chem
-
-
-@single_threaded_blas
-def discrete_optimum(lam, dnodes, p, omega=OMEGA_PAPER, K=1, cost=0.5, amplitude=1.0):
-    """Certified optimum of one (mesh, p) space: ``(QCQPSolution, SegmentControl, values)``."""
-    D = SegmentDiscretisation(np.asarray(dnodes, dtype=float), p)
-    F, Qs = segment_forms(D, lam, omega, K)
-    sol = solve_qcqp(F["P"], F["C_mech"] + F["C_chem"], F["A"], cost, amplitude)
-    x = sol.x
-    coefs, start = [], 0
-    for Q in Qs:
-        r = Q.shape[1]
-        y = x[start:start + r] + 1j * x[start + r:start + 2 * r]
-        coefs.append(Q @ y)
-        start += 2 * r
-    ctrl = SegmentControl(D, lam, omega, np.array(coefs))
-    vals = {key: float(x @ F[key] @ x) for key in F}
-    return sol, ctrl, vals
 
 
 def continuum_optimum(lam, *, omega=OMEGA_PAPER, K=1, cost=0.5, amplitude=1.0, tol=1e-4,
@@ -190,32 +160,6 @@ def continuum_optimum(lam, *, omega=OMEGA_PAPER, K=1, cost=0.5, amplitude=1.0, t
                 sequence=seq, seconds=_time.perf_counter() - t0, at_floor=at_floor)
     raise NotConverged(f"lam = {lam:g}: no estimate below tol = {tol:g} by p = {p_max}; "
                        f"sequence {[f'{v:.10g}' for v in P]}")
-
-
-def _estimate(d, noise, lam, p, P):
-    """``(tail, error, at_floor)`` from the increments ``d`` of the p-sequence, or None when the
-    sequence does not yet allow an estimate (module docstring, Estimate).
-
-    At the floor: the last two increments both within ``2 noise`` after an earlier increment above
-    it (the sequence was seen to converge into the round-off band; two in-band increments
-    alone are not enough: at lam = 1e12 p = 4, 5, 6 lie in the band and p = 7 is 0.035 higher).
-    The error is then ``2 noise + max |last two increments|`` and refinement stops: further
-    degrees only move P2 within the band."""
-    d1, d2 = d[-2], d[-1]
-    if d2 < -2 * noise:
-        raise NotConverged(
-            f"lam = {lam:g}: P2(p) decreased from p = {p - 1} to {p} by {-d2:.3g} (nested "
-            f"spaces: the forms lost accuracy); sequence {[f'{v:.10g}' for v in P]}")
-    in_band = np.abs(d) <= 2 * noise
-    if in_band[-1] and in_band[-2] and not in_band[:-2].all():
-        return 0.0, 2 * noise + max(abs(d1), abs(d2)), True
-    if in_band[-1]:     # needs an earlier increment above the band (lam = 1e12, p = 6: no)
-        return (0.0, 2 * noise + abs(d2), False) if not in_band[:-1].all() else None
-    r = d2 / d1 if d1 > noise else 0.0
-    if 0 < r < 2.0 / 3.0:
-        tail = d2 * r / (1 - r)
-        return tail, max(d2, 2 * tail, 2 * noise), False
-    return None
 
 
 def _zero_lambda(omega, K, cost, amplitude, t0):

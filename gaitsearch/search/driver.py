@@ -60,12 +60,14 @@ from gaitsearch.controls.basis import Basis
 from gaitsearch.controls.control import Control
 from gaitsearch.provenance import provenance
 from gaitsearch.controls.symmetry import DISTINCT_RTOL, canonical_phase, distinct_gaits
+from gaitsearch.search import segment_gaits
 from gaitsearch.search.strategies import STRATEGIES, ascent, blind, cem, cem_sizes
 from gaitsearch.search.feasible import AMPLITUDE_TOL, FeasibleMap, Infeasible
 from gaitsearch.search.samplers import SAMPLERS, sample_coefficients
 from gaitsearch.threads import single_threaded_blas
 from gaitsearch.weak import fd, spectral
 from gaitsearch.weak.forms import quadratic_forms
+from gaitsearch.weak.segment_basis import SegmentBasis
 
 DEFAULT_STRATEGY = "ascent"
 PATHS = ("forms", "spectral", "fd")
@@ -134,7 +136,9 @@ def random_search(basis: Basis, lam, n_samples: int = 10_000, seed: int = 0,
 
     Parameters
     ----------
-    basis : Basis
+    basis : Basis or SegmentBasis
+        A :class:`~gaitsearch.weak.segment_basis.SegmentBasis` is searched in its whitened
+        coordinates through its forms (:func:`_segment_search`).
     lam : float >= 0
     n_samples : int
         Number of control evaluations.
@@ -174,6 +178,10 @@ def random_search(basis: Basis, lam, n_samples: int = 10_000, seed: int = 0,
         n_distinct)``); the acceptance rate, whether the feasible map was used, seed, sampler,
         cost, amplitude bound, basis and the direct recheck of the kept gaits.
     """
+    if isinstance(basis, SegmentBasis):
+        return _segment_search(basis, lam, n_samples, seed, strategy, cost=cost,
+                               amplitude=amplitude, sampler=sampler, path=path, n_keep=n_keep,
+                               distinct_rtol=distinct_rtol, recheck=recheck, progress=progress)
     lam = check_lam(lam)
     strategy = DEFAULT_STRATEGY if strategy is None else strategy
     if not isinstance(basis, Basis):
@@ -357,6 +365,64 @@ def _plain(v):
     """A JSON-able Python value of a table entry (NaN as None)."""
     v = v.item() if hasattr(v, "item") else v
     return None if isinstance(v, float) and not np.isfinite(v) else v
+
+
+def _segment_search(basis, lam, n_samples, seed, strategy, *, cost, amplitude, sampler, path,
+                    n_keep, distinct_rtol, recheck, progress):
+    """:func:`random_search` in a SegmentBasis.  Candidates are isotropic Gaussians in its
+    whitened coordinates (uniform directions in the amplitude norm of eq. (28)), put on the cost
+    sphere (or mapped onto the feasible set) and evaluated through the forms; strategies
+    "blind" and "ascent" as for a Basis.  Distinct gaits, rows and the recheck (each kept
+    control's own fields, :meth:`SegmentControl.values`): :mod:`gaitsearch.search.segment_gaits`.
+    The table has the columns of a Basis search, ``coeffs`` holding spline coefficients."""
+    lam = check_lam(lam)
+    strategy = DEFAULT_STRATEGY if strategy is None else strategy
+    if strategy not in ("blind", "ascent"):
+        raise ValueError(f"strategy must be 'blind', 'ascent' or None for a SegmentBasis, got "
+                         f"{strategy!r} (the cross-entropy method aligns Fourier mode pairs)")
+    if path != "forms":
+        raise ValueError(f"a SegmentBasis is searched through its forms (path='forms'), got "
+                         f"path={path!r}: the spectral and FD evaluators take Fourier controls")
+    if sampler != "gaussian":
+        raise ValueError(f"a SegmentBasis is sampled by sampler='gaussian' (isotropic in the "
+                         f"amplitude norm), got {sampler!r}: 'smooth' and 'sparse' weight "
+                         "Fourier modes")
+    n_samples, seed, n_keep = (checks.count("n_samples", n_samples),
+                               checks.seed(seed), checks.integer("n_keep", n_keep, 1))
+    if not (isinstance(distinct_rtol, (int, float)) and distinct_rtol >= 0):
+        raise ValueError(f"distinct_rtol must be a number >= 0, got {distinct_rtol!r}")
+    cost, amplitude = (checks.positive_number("cost", cost),
+                       checks.positive_number("amplitude", amplitude))
+    forms = basis.forms(lam)
+    fmap = FeasibleMap(forms.C, forms.A, cost, amplitude)   # raises Infeasible
+    evaluate = _Evaluator(basis, lam, "forms", forms, None, None)
+    rng = np.random.default_rng(np.random.SeedSequence(seed))
+    draw = lambda m: rng.standard_normal((m, forms.size))  # noqa: E731
+    probe = draw(min(n_samples, 4096))
+    acceptance = float(np.mean(fmap.feasible(fmap.rescale(probe))))
+    use_map = acceptance < MAP_THRESHOLD
+    candidates = fmap if use_map else fmap.rescale
+    bar = _progress(n_samples, progress)
+    pool = _Pool(n_keep=max(POOL_FACTOR * n_keep, POOL_MIN), cost=cost, amplitude=amplitude)
+    if strategy == "blind":
+        blind(n_samples, evaluate, candidates, pool, probe, bar, draw, chunk=CHUNK * 4)
+    else:
+        ascent(forms, cost, amplitude, n_samples, evaluate, candidates, pool, probe, bar)
+    bar.close()
+    table, n_distinct = segment_gaits.table(basis, lam, strategy, pool.X, pool.vals, n_keep,
+                                            distinct_rtol, wave_measures)
+    table.attrs.update(dict(n_candidates=pool.size, n_distinct=n_distinct, n_kept=len(table),
+                            acceptance_rate=acceptance, feasible_map=use_map,
+                            n_evaluations=evaluate.count, seed=seed, sampler=sampler,
+                            cost=cost, amplitude_bound=amplitude, basis=basis.to_dict()))
+    checks.budget_used(evaluate.count, n_samples, strategy)
+    if recheck and len(table):
+        err, tol = segment_gaits.recheck(basis, lam, table)
+        table.attrs["recheck_max_error"] = err
+        if not err <= tol:
+            raise RuntimeError(f"the kept gaits disagree with their own fields by {err:.3g} x "
+                               "amplitude: the segment forms are inconsistent")
+    return table
 
 
 class _NoBar:
