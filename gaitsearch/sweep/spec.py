@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import difflib
 import hashlib
 import inspect
 import itertools
@@ -26,16 +27,20 @@ from gaitsearch.controls.control import Control
 from gaitsearch.optimization.certified import optimize
 from gaitsearch.search.driver import random_search
 from gaitsearch.checks import nonnegative_lam as check_lam
+from gaitsearch.weak.segment_basis import SegmentBasis
 
 FORMAT = "gaitsearch-sweep"
 FORMAT_VERSION = 1
 KINDS = ("evaluate", "optimize", "search")
 BASIS_KEYS = ("L", "K", "omega", "u_mean", "fields")
+#: the segment basis (gaitsearch.SegmentBasis): degree and an optional half-mesh "d0,d1,..."
+SEGMENT_KEYS = ("segment_p", "segment_mesh")
+FOURIER_ONLY_KEYS = ("L", "u_mean", "fields")
 COMMON_KEYS = ("kind", "lam") + BASIS_KEYS + ("seed",)
 KIND_KEYS = {
     "evaluate": ("control", "method", "tol"),
-    "optimize": ("cost", "amplitude", "options"),
-    "search": ("n_samples", "strategy", "keep", "options"),
+    "optimize": ("cost", "amplitude", "options") + SEGMENT_KEYS,
+    "search": ("n_samples", "strategy", "keep", "options") + SEGMENT_KEYS,
 }
 ALL_KEYS = COMMON_KEYS + tuple(dict.fromkeys(k for keys in KIND_KEYS.values() for k in keys))
 NAMED_CONTROLS = ("travelling_wave", "standing_wave", "random")
@@ -171,6 +176,10 @@ def parse(source, base):
     params = source.get("params", {})
     if not isinstance(params, dict):
         raise SpecError(f"[params] must be a table of values, got {params!r}")
+    unknown = [k for k in params if k not in ALL_KEYS]
+    if unknown:     # checked here: a [params] key that applies to no kind would be dropped
+        raise SpecError(f"[params]: unknown key(s) {unknown}{_nearest(unknown)}; "
+                        f"allowed: {list(ALL_KEYS)}")
     for key, value in params.items():
         if isinstance(value, list):
             raise SpecError(f"[params] {key} = {value!r} is a list: put axes in [grid]")
@@ -237,12 +246,18 @@ class _Task:
             self.fail(key, str(e))
 
 
+def _nearest(unknown):
+    """`` ('x': did you mean 'y'?)`` for each unknown key with a close valid one."""
+    near = {k: difflib.get_close_matches(str(k), ALL_KEYS, n=1) for k in unknown}
+    return "".join(f" ({k!r}: did you mean {m[0]!r}?)" for k, m in near.items() if m)
+
+
 def normalise_task(raw, where, index, base, hashes):
     """One task's parameters, checked and in canonical order with defaults filled in."""
     t = _Task(raw, where, index)
     unknown = [k for k in raw if k not in ALL_KEYS]
     if unknown:
-        raise SpecError(f"{where}, task {index}: unknown key(s) {unknown}; "
+        raise SpecError(f"{where}, task {index}: unknown key(s) {unknown}{_nearest(unknown)}; "
                         f"allowed: {list(ALL_KEYS)}")
     kind = raw.get("kind")
     if kind not in KINDS:
@@ -290,7 +305,10 @@ def _control_basis(t, base, hashes):
 
 
 def _basis_keys(t, control_basis):
-    """The basis keys: the paper's defaults, or the basis of a control read from a file."""
+    """The basis keys: the paper's defaults, or the basis of a control read from a file; the
+    segment basis keys (:func:`_segment_keys`) when the task names ``segment_p``."""
+    if any(k in t.raw for k in SEGMENT_KEYS):
+        return _segment_keys(t)
     defaults = (control_basis.to_dict() if control_basis is not None else
                 {"L": 1, "K": 1, "omega": OMEGA_PAPER, "u_mean": False, "fields": "su"})
     for key in BASIS_KEYS:
@@ -309,6 +327,49 @@ def _basis_keys(t, control_basis):
     except (TypeError, ValueError) as e:
         bad = next((k for k in BASIS_KEYS if k in str(e).split()[0]), "L")
         t.fail(bad, str(e))
+
+
+def _segment_keys(t):
+    """``K``, ``omega``, ``segment_p`` (integer >= 3) and ``segment_mesh`` (optional: the
+    half-mesh as a comma-separated string, a list being a grid axis) of a segment-basis task,
+    checked by building the :class:`~gaitsearch.weak.segment_basis.SegmentBasis`."""
+    if "segment_p" not in t.raw:
+        t.fail("segment_mesh", "segment_mesh applies only with segment_p")
+    for key in FOURIER_ONLY_KEYS:
+        if key in t.raw:
+            t.fail(key, f"{key} describes a Fourier basis; a segment basis (segment_p) takes K, "
+                        "omega and segment_mesh")
+    for key, default in (("K", 1), ("omega", OMEGA_PAPER), ("segment_p", None)):
+        value = t.raw.get(key, default)
+        integral = key != "omega"
+        if isinstance(value, bool) or not isinstance(
+                value, numbers.Integral if integral else numbers.Real):
+            t.fail(key, f"{key} must be {'an integer' if integral else 'a number'}")
+        t.out[key] = value if integral else float(value)
+    mesh = t.raw.get("segment_mesh")
+    if mesh is not None:
+        if not isinstance(mesh, str):
+            t.fail("segment_mesh", "segment_mesh must be a string of comma-separated distances "
+                                   "to the edge, e.g. \"0, 0.01, 0.1, 0.5\"")
+        t.out["segment_mesh"] = mesh
+    try:
+        segment_basis(t.out)
+    except (TypeError, ValueError) as e:
+        words = str(e).split()[0]
+        t.fail(next((k for k in ("K", "omega") if k == words), "segment_p" if words == "p"
+                    else "segment_mesh"), str(e))
+
+
+def segment_basis(params) -> SegmentBasis:
+    """The SegmentBasis of a task's (checked) parameters."""
+    mesh = params.get("segment_mesh")
+    if mesh is not None:
+        try:
+            mesh = tuple(float(v) for v in mesh.split(","))
+        except ValueError:
+            raise ValueError(f"segment_mesh must be comma-separated numbers, got {mesh!r}") \
+                from None
+    return SegmentBasis(p=params["segment_p"], mesh=mesh, K=params["K"], omega=params["omega"])
 
 
 def _evaluate_keys(t):

@@ -461,6 +461,9 @@ def record(folder, entry, outcome, meta):
         return rec
     files = {}
     for g in outcome.get("gaits") or ():
+        if "segment" in g:      # a segment control's JSON text (gaitsearch.sweep.tasks)
+            files[atomic_write_text(folder.gait_file(i, g["rank"]), g["segment"])] = None
+            continue
         ctrl = Control(Basis.from_dict(g["basis"]), g["coeffs"])
         files[atomic_save_control(ctrl, folder.gait_file(i, g["rank"]))] = None
     if outcome.get("table") is not None:

@@ -23,12 +23,17 @@ from gaitsearch.optimization.certified import optimize
 from gaitsearch.search.driver import random_search
 from gaitsearch.search.samplers import random_control_coefficients
 from gaitsearch.sweep.executors import cap_numba_threads
-from gaitsearch.sweep.spec import BASIS_KEYS
+from gaitsearch.search import segment_gaits
+from gaitsearch.sweep.spec import BASIS_KEYS, segment_basis
 from gaitsearch.weak.evaluation import evaluate
+from gaitsearch.weak.segment_basis import SegmentBasis
+from gaitsearch.weak.segment_control import SegmentControl
 
 
 def basis_of(params):
-    """The :class:`Basis` of a task's parameters."""
+    """The :class:`Basis` of a task's parameters, or its SegmentBasis (``segment_p``)."""
+    if "segment_p" in params:
+        return segment_basis(params)
     return Basis(**{k: params[k] for k in BASIS_KEYS})
 
 
@@ -36,8 +41,12 @@ def _float(x):
     return float("nan") if x is None else float(x)
 
 
-def gait_record(ctrl, rank):
-    """A control as plain data: ``{"rank", "basis", "coeffs"}``."""
+def gait_record(ctrl, rank, metadata=None):
+    """A control as plain data: ``{"rank", "basis", "coeffs"}``; a SegmentControl as
+    ``{"rank", "segment"}``, its file's text (:meth:`SegmentControl.to_json` with
+    ``metadata``, read back by :func:`gaitsearch.weak.segment_basis.load_gait`)."""
+    if isinstance(ctrl, SegmentControl):
+        return {"rank": rank, "segment": ctrl.to_json(metadata)}
     return {"rank": rank, "basis": ctrl.basis.to_dict(), "coeffs": [float(c) for c in ctrl.coeffs]}
 
 
@@ -89,10 +98,25 @@ def _evaluate_task(p, seed, table):
 
 
 def _optimize_task(p, seed, table):
-    gait = optimize(basis_of(p), p["lam"], cost=p["cost"], amplitude=p["amplitude"],
+    basis = basis_of(p)
+    gait = optimize(basis, p["lam"], cost=p["cost"], amplitude=p["amplitude"],
                     **p.get("options", {}))
-    return {"result": optimum_summary(gait), "gaits": [gait_record(gait.control, 0)],
+    result = optimum_summary(gait)
+    return {"result": result, "gaits": [gait_record(gait.control, 0, _context(p, basis, result))],
             "table": None}
+
+
+def _context(p, basis, result):
+    """What a segment gait file records (as ``gaitsearch optimize`` writes it): lam, cost,
+    amplitude bound, basis, result; None for a Fourier basis (its mode table has no metadata)."""
+    if not isinstance(basis, SegmentBasis):
+        return None
+    options = p.get("options", {})
+    return {"lam": p["lam"], "cost": p.get("cost", options.get("cost", 0.5)),
+            "amplitude": p.get("amplitude", options.get("amplitude", 1.0)),
+            "basis": basis.to_dict(),
+            "result": {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
+                       for k, v in result.items()}}
 
 
 def optimum_summary(gait) -> dict:
@@ -112,11 +136,17 @@ def _search_task(p, seed, table):
     strategy = None if p["strategy"] == "default" else p["strategy"]
     found = random_search(basis, p["lam"], n_samples=p["n_samples"], seed=seed,
                           strategy=strategy, **p.get("options", {}))
-    controls = search_controls(found, basis)
-    gaits = [gait_record(c, r) for r, c in enumerate(controls[: p["keep"]])]
     result = {"n_kept": int(len(found))}
     if len(found):
         result.update(plain_values(found.iloc[0].to_dict(), skip=("lam",), strings=False))
+    if isinstance(basis, SegmentBasis):
+        controls = segment_gaits.gaits(found, basis) if len(found) else []
+        gaits = [gait_record(c, r, {**_context(p, basis, plain_values(row.to_dict())),
+                                    "rank": r})
+                 for r, (c, (_, row)) in enumerate(zip(controls[: p["keep"]], found.iterrows()))]
+    else:
+        controls = search_controls(found, basis)
+        gaits = [gait_record(c, r) for r, c in enumerate(controls[: p["keep"]])]
     return {"result": result, "gaits": gaits, "table": scalar_columns(found)}
 
 

@@ -237,11 +237,15 @@ class SegmentControl:
         """Write a small JSON file (mesh, degree, lambda, omega, coefficients, and a
         ``metadata`` dict if given, e.g. the request and provenance); round-trips."""
         path = Path(path)
-        path.write_text(json.dumps({
+        path.write_text(self.to_json(metadata))
+        return path
+
+    def to_json(self, metadata=None) -> str:
+        """The text :meth:`save` writes."""
+        return json.dumps({
             "format": FORMAT, "version": 2, "dnodes": self.disc.dnodes.tolist(), "p": self.disc.p,
             "lam": self.lam, "omega": self.omega, "re": self.coefs.real.tolist(),
-            "im": self.coefs.imag.tolist(), "metadata": metadata or {}}))
-        return path
+            "im": self.coefs.imag.tolist(), "metadata": metadata or {}})
 
     @classmethod
     def load(cls, path):
