@@ -543,12 +543,7 @@ def _cmd_optimize(args):
             saved = Control.load_with_metadata(args.out)[1]
         except ValueError:
             saved = None
-        if not saved or _request_matches(saved, request):
-            raise UsageError(f"--out {str(args.out)!r} exists and holds "
-                             + ("no gaitsearch gait" if not saved else
-                                "the gait of another request (differs in "
-                                + ", ".join(_request_matches(saved, request)) + ")")
-                             + ": remove it or choose another name")
+        _refuse_other_gait(args.out, saved, request, "gaitsearch gait")
     gait = optimize(basis, args.lam, cost=args.cost, amplitude=args.amplitude)
     values = optimum_summary(gait)
     meta = _gait_metadata("gaitsearch optimize", request, **values)
@@ -556,6 +551,16 @@ def _cmd_optimize(args):
     _print_json({"out": str(path), "basis": basis.to_dict(), "lam": args.lam,
                  "cost": args.cost, "amplitude_bound": args.amplitude, **values})
     return EXIT_FAILED if error else 0
+
+
+def _refuse_other_gait(out, saved, request, what):
+    """UsageError unless the existing ``out`` holds a gait (metadata ``saved``) of ``request``."""
+    if not saved or _request_matches(saved, request):
+        raise UsageError(f"--out {str(out)!r} exists and holds "
+                         + (f"no {what}" if not saved else
+                            "the gait of another request (differs in "
+                            + ", ".join(_request_matches(saved, request)) + ")")
+                         + ": remove it or choose another name")
 
 
 def _optimize_segment(args, basis):
@@ -567,12 +572,7 @@ def _optimize_segment(args, basis):
     if args.out.exists():
         saved = (SegmentControl.load_with_metadata(args.out)[1]
                  if is_segment_file(args.out) else None)
-        if not saved or _request_matches(saved, request):
-            raise UsageError(f"--out {str(args.out)!r} exists and holds "
-                             + ("no segment gait" if not saved else
-                                "the gait of another request (differs in "
-                                + ", ".join(_request_matches(saved, request)) + ")")
-                             + ": remove it or choose another name")
+        _refuse_other_gait(args.out, saved, request, "segment gait")
     gait = optimize(basis, args.lam, cost=args.cost, amplitude=args.amplitude, rtol=args.rtol)
     values = optimum_summary(gait)
     meta = _gait_metadata("gaitsearch optimize", request)

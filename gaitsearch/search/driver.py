@@ -178,14 +178,11 @@ def random_search(basis: Basis, lam, n_samples: int = 10_000, seed: int = 0,
         n_distinct)``); the acceptance rate, whether the feasible map was used, seed, sampler,
         cost, amplitude bound, basis and the direct recheck of the kept gaits.
     """
-    if isinstance(basis, SegmentBasis):
-        return _segment_search(basis, lam, n_samples, seed, strategy, cost=cost,
-                               amplitude=amplitude, sampler=sampler, path=path, n_keep=n_keep,
-                               distinct_rtol=distinct_rtol, recheck=recheck, progress=progress)
     lam = check_lam(lam)
     strategy = DEFAULT_STRATEGY if strategy is None else strategy
-    if not isinstance(basis, Basis):
-        raise TypeError(f"basis must be a gaitsearch.Basis, got {type(basis).__name__}")
+    if not isinstance(basis, (Basis, SegmentBasis)):
+        raise TypeError("basis must be a gaitsearch.Basis or SegmentBasis, got "
+                        f"{type(basis).__name__}")
     if strategy not in STRATEGIES:
         raise ValueError(f"strategy must be one of {STRATEGIES} or None, got {strategy!r}")
     if path not in PATHS:
@@ -198,6 +195,10 @@ def random_search(basis: Basis, lam, n_samples: int = 10_000, seed: int = 0,
         raise ValueError(f"distinct_rtol must be a number >= 0, got {distinct_rtol!r}")
     cost, amplitude = (checks.positive_number("cost", cost),
                        checks.positive_number("amplitude", amplitude))
+    if isinstance(basis, SegmentBasis):
+        return _segment_search(basis, lam, n_samples, seed, strategy, cost=cost,
+                               amplitude=amplitude, sampler=sampler, path=path, n_keep=n_keep,
+                               distinct_rtol=distinct_rtol, recheck=recheck, progress=progress)
 
     forms = quadratic_forms(basis, lam, solver=solver)
     fmap = FeasibleMap(forms.C, forms.A, cost, amplitude)   # raises Infeasible
@@ -230,11 +231,10 @@ def random_search(basis: Basis, lam, n_samples: int = 10_000, seed: int = 0,
     bar.close()
 
     table, n_distinct = pool.table(basis, lam, strategy, path, n_keep, distinct_rtol)
-    table.attrs.update(dict(n_candidates=pool.size, n_distinct=n_distinct, n_kept=len(table),
-                            acceptance_rate=acceptance, feasible_map=use_map,
-                            n_evaluations=evaluate.count, seed=seed, sampler=sampler,
-                            cost=cost, amplitude_bound=amplitude, basis=basis.to_dict()))
-    checks.budget_used(evaluate.count, n_samples, strategy)
+    _record_counts(table, pool, n_distinct, evaluate, n_samples, strategy,
+                   dict(acceptance_rate=acceptance, feasible_map=use_map, seed=seed,
+                        sampler=sampler, cost=cost, amplitude_bound=amplitude,
+                        basis=basis.to_dict()))
     if recheck and len(table):
         err = _recheck(basis, lam, table, path, solver, fd_options)
         table.attrs["recheck_max_error"] = err
@@ -242,6 +242,14 @@ def random_search(basis: Basis, lam, n_samples: int = 10_000, seed: int = 0,
             raise RuntimeError(f"the kept gaits disagree with the exact evaluator by {err:.3g} "
                                "x amplitude: the quadratic forms are inconsistent")
     return table
+
+
+def _record_counts(table, pool, n_distinct, evaluate, n_samples, strategy, context):
+    """``table.attrs``: the counts (module docstring) and the search's ``context``; checks that
+    the strategy used its budget."""
+    table.attrs.update(dict(n_candidates=pool.size, n_distinct=n_distinct, n_kept=len(table),
+                            n_evaluations=evaluate.count, **context))
+    checks.budget_used(evaluate.count, n_samples, strategy)
 
 
 class _Pool:
@@ -369,14 +377,12 @@ def _plain(v):
 
 def _segment_search(basis, lam, n_samples, seed, strategy, *, cost, amplitude, sampler, path,
                     n_keep, distinct_rtol, recheck, progress):
-    """:func:`random_search` in a SegmentBasis.  Candidates are isotropic Gaussians in its
+    """:func:`random_search` in a SegmentBasis (arguments checked by the caller).  Candidates are isotropic Gaussians in its
     whitened coordinates (uniform directions in the amplitude norm of eq. (28)), put on the cost
     sphere (or mapped onto the feasible set) and evaluated through the forms; strategies
     "blind" and "ascent" as for a Basis.  Distinct gaits, rows and the recheck (each kept
     control's own fields, :meth:`SegmentControl.values`): :mod:`gaitsearch.search.segment_gaits`.
     The table has the columns of a Basis search, ``coeffs`` holding spline coefficients."""
-    lam = check_lam(lam)
-    strategy = DEFAULT_STRATEGY if strategy is None else strategy
     if strategy not in ("blind", "ascent"):
         raise ValueError(f"strategy must be 'blind', 'ascent' or None for a SegmentBasis, got "
                          f"{strategy!r} (the cross-entropy method aligns Fourier mode pairs)")
@@ -387,12 +393,6 @@ def _segment_search(basis, lam, n_samples, seed, strategy, *, cost, amplitude, s
         raise ValueError(f"a SegmentBasis is sampled by sampler='gaussian' (isotropic in the "
                          f"amplitude norm), got {sampler!r}: 'smooth' and 'sparse' weight "
                          "Fourier modes")
-    n_samples, seed, n_keep = (checks.count("n_samples", n_samples),
-                               checks.seed(seed), checks.integer("n_keep", n_keep, 1))
-    if not (isinstance(distinct_rtol, (int, float)) and distinct_rtol >= 0):
-        raise ValueError(f"distinct_rtol must be a number >= 0, got {distinct_rtol!r}")
-    cost, amplitude = (checks.positive_number("cost", cost),
-                       checks.positive_number("amplitude", amplitude))
     forms = basis.forms(lam)
     fmap = FeasibleMap(forms.C, forms.A, cost, amplitude)   # raises Infeasible
     evaluate = _Evaluator(basis, lam, "forms", forms, None, None)
@@ -411,11 +411,10 @@ def _segment_search(basis, lam, n_samples, seed, strategy, *, cost, amplitude, s
     bar.close()
     table, n_distinct = segment_gaits.table(basis, lam, strategy, pool.X, pool.vals, n_keep,
                                             distinct_rtol, wave_measures)
-    table.attrs.update(dict(n_candidates=pool.size, n_distinct=n_distinct, n_kept=len(table),
-                            acceptance_rate=acceptance, feasible_map=use_map,
-                            n_evaluations=evaluate.count, seed=seed, sampler=sampler,
-                            cost=cost, amplitude_bound=amplitude, basis=basis.to_dict()))
-    checks.budget_used(evaluate.count, n_samples, strategy)
+    _record_counts(table, pool, n_distinct, evaluate, n_samples, strategy,
+                   dict(acceptance_rate=acceptance, feasible_map=use_map, seed=seed,
+                        sampler=sampler, cost=cost, amplitude_bound=amplitude,
+                        basis=basis.to_dict()))
     if recheck and len(table):
         err, tol = segment_gaits.recheck(basis, lam, table)
         table.attrs["recheck_max_error"] = err
