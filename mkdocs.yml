@@ -11,6 +11,7 @@ nav:
       - Evaluate a control: howto/evaluate.md
       - Optimise in a basis: howto/optimise.md
       - Search richer control spaces: howto/search.md
+      - The edge-resolving basis: howto/segment-basis.md
       - Sweeps and the spec format: howto/sweeps.md
       - The full model: howto/full-model.md
       - Mode tables (files of controls): howto/mode-tables.md
@@ -23,6 +24,7 @@ nav:
       - Weak-actuation solvers: reference/weak.md
       - Optimisation: reference/optimization.md
       - Search: reference/search.md
+      - Segment basis: reference/segment.md
       - Sweeps: reference/sweep.md
       - Full model: reference/full_model.md
       - Utilities: reference/utilities.md
