@@ -17,7 +17,7 @@ from gaitsearch.weak import segment_basis
 
 
 def timed(fn):
-    segment_basis._assembled.cache_clear()
+    segment_basis._CACHE.clear()
     t = time.perf_counter()
     out = fn()
     return out, time.perf_counter() - t

@@ -8,7 +8,10 @@ Subcommands
     the lambda saved in the table (``lam_source`` says which).
 ``optimize --lam L [basis options] [--cost C] [--amplitude A] --out FILE``
     The certified optimum in a basis (:func:`gaitsearch.optimize`), written as a mode table
-    with its lambda, cost, amplitude bound, result and provenance.
+    with its lambda, cost, amplitude bound, result and provenance.  ``--segment-p P
+    [--segment-mesh D0,...] [--rtol R]`` (basis options) takes the edge-resolving
+    :class:`gaitsearch.SegmentBasis` instead and writes a segment gait file (JSON, read by
+    ``evaluate``), ``--rtol`` refusing a basis that does not resolve lambda.
 ``continuum --lam L [--tol T] [--omega W] [--K K] [--cost C] [--amplitude A] --out FILE``
     The continuum optimum (:func:`gaitsearch.continuum_optimum`), written as a segment control
     (:meth:`gaitsearch.SegmentControl.save`, JSON) with its lambda, cost, amplitude bound,
@@ -17,7 +20,8 @@ Subcommands
     A random search (:func:`gaitsearch.random_search`): its best distinct gaits (up to a time
     shift, :func:`gaitsearch.controls.symmetry.distinct_gaits`) as mode tables
     ``DIR/gait_000.json``, ... (:func:`gaitsearch.search.driver.save_gaits`) and its table
-    ``DIR/search.csv``.  An output of another request is refused.
+    ``DIR/search.csv``.  An output of another request is refused.  With ``--segment-p`` the
+    gaits are segment gait files.
 ``sweep SPEC --out DIR [--workers N | --scheduler ADDRESS] [--quiet] [--dry-run]``
     A resumable sweep over the grid of a TOML spec (:func:`gaitsearch.sweep.sweep`).
 ``sweep --check DIR [SPEC]``

@@ -159,7 +159,8 @@ def optimize(basis: Basis, lam, cost=0.5, amplitude=1.0, solver="spectral", tol=
     basis : Basis or SegmentBasis
         A SegmentBasis returns a :class:`SegmentGait` (its ``error_estimate`` is the distance to
         the continuum optimum estimated from the degrees p - 2, p - 1; ``rtol=`` raises
-        :class:`UnresolvedMesh` when it exceeds ``rtol * P2``).
+        :class:`UnresolvedMesh` when it exceeds ``rtol * P2``; ``estimate=False`` skips it:
+        two more, smaller, solves); ``solver`` does not apply to it.
     lam : float >= 0
     cost : float > 0
         The imposed C2; the paper's value is C2^0 = 1/2 (section V).

@@ -28,6 +28,7 @@ from gaitsearch.optimization.certified import optimize
 from gaitsearch.search.driver import random_search
 from gaitsearch.checks import nonnegative_lam as check_lam
 from gaitsearch.weak.segment_basis import SegmentBasis
+from gaitsearch.weak.segment_control import is_segment_file
 
 FORMAT = "gaitsearch-sweep"
 FORMAT_VERSION = 1
@@ -424,6 +425,9 @@ def _options(t, fn):
 
 def load_control(path, fail):
     """The control of a mode-table file; ``fail(message)`` if it cannot be read."""
+    if is_segment_file(path):
+        fail(f"{path} is a segment control: evaluate tasks take Fourier mode tables (evaluate "
+             "it with gs.evaluate or 'gaitsearch evaluate')")
     try:
         return Control.load(path)
     except (ValueError, KeyError, TypeError, json.JSONDecodeError, IndexError) as e:

@@ -35,12 +35,12 @@ resolves the lambda asked for.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import lru_cache
 
 import numpy as np
 
 from gaitsearch import checks
 from gaitsearch.controls.basis import OMEGA_PAPER
+from gaitsearch.weak.bytes_cache import BytesLRU
 from gaitsearch.weak.forms import Forms
 from gaitsearch.weak.segment_control import SegmentControl
 from gaitsearch.weak.segment_forms import SegmentDiscretisation, default_mesh, segment_forms
@@ -190,17 +190,23 @@ def _half_mesh(mesh) -> tuple:
     return tuple(float(v) for v in d)
 
 
-@lru_cache(maxsize=16)
-def _assembled(basis: SegmentBasis, lam: float):
-    """``(Forms, Qs, discretisation)`` of the basis at lam (forms read-only)."""
-    D = basis.discretisation(lam)
-    F, Qs = segment_forms(D, lam, basis.omega, basis.K)
-    for M in F.values():
-        M.setflags(write=False)
-    forms = Forms(P=F["P"], C_mech=F["C_mech"], C_chem=F["C_chem"], A=F["A"], basis=basis,
-                  lam=lam, solver="segment", grid=(None, len(D.nodes) - 1))
-    return forms, tuple(Qs), D
+#: the forms of the last few (basis, lam), bounded in bytes (:mod:`bytes_cache`)
+_CACHE = BytesLRU()
 
+
+def _assembled(basis: SegmentBasis, lam: float):
+    """``(Forms, Qs, discretisation)`` of the basis at lam (forms read-only; cached)."""
+    D = basis.discretisation(lam)
+    hit = _CACHE.get((basis, lam))
+    if hit is None:
+        F, Qs = segment_forms(D, lam, basis.omega, basis.K)
+        hit = (F["P"], F["C_mech"], F["C_chem"], F["A"], *Qs)
+        for M in hit:
+            M.setflags(write=False)
+        _CACHE.put((basis, lam), hit)
+    forms = Forms(P=hit[0], C_mech=hit[1], C_chem=hit[2], A=hit[3], basis=basis, lam=lam,
+                  solver="segment", grid=(None, len(D.nodes) - 1))
+    return forms, hit[4:], D
 
 
 def canonical_coordinates(basis: SegmentBasis, lam, x) -> np.ndarray:
