@@ -198,6 +198,9 @@ def optimize(basis: Basis, lam, cost=0.5, amplitude=1.0, solver="spectral", tol=
     (1.0, True)
     """
     if isinstance(basis, SegmentBasis):
+        if solver != "spectral":
+            raise ValueError(f"solver={solver!r} does not apply to a SegmentBasis: its forms are "
+                             "exact in its space (gaitsearch.weak.segment_forms)")
         return _optimize_segment(basis, lam, cost, amplitude, tol, canonical, **solver_options)
     if not isinstance(basis, Basis):
         raise TypeError("basis must be a gaitsearch.Basis or SegmentBasis, got "
