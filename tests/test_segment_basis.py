@@ -186,6 +186,8 @@ def test_mesh_not_resolving_lambda_is_refused_at_rtol():
     assert gs.optimize(gs.SegmentBasis(p=6), 1e4, rtol=1e-4).error_estimate <= 1e-4 * 1.87
     with pytest.raises(ValueError, match="rtol"):
         gs.optimize(gs.SegmentBasis(p=4), 1.0, rtol=2.0)
+    with pytest.raises(gs.optimization.certified.Infeasible, match="raise p"):
+        gs.optimize(gs.SegmentBasis(p=6), 1e-3)       # feasible from p = 8 (measured)
     with pytest.raises(ValueError, match="does not apply"):
         gs.optimize(gs.SegmentBasis(p=4), 1.0, solver="fd")
     with pytest.raises(TypeError):

@@ -293,9 +293,10 @@ def _optimize_segment(basis, lam, cost, amplitude, tol, canonical, rtol=None, es
     try:
         sol, _, vals, F = space_optimum(basis, lam, cost, amplitude, tol)
     except Infeasible as exc:
-        raise Infeasible(f"{basis.describe()} at lam = {lam:g}: {exc} (at lam = 0 only the l = 1 "
-                         "travelling modes reach C2 = amplitude/2: use Basis(L=1))",
-                         cost=exc.cost, max_cost=exc.max_cost) from None
+        raise Infeasible(f"{basis.describe()} at lam = {lam:g}: {exc} (as lam -> 0 only controls "
+                         "near the l = 1 travelling modes reach C2 = amplitude/2, PAPER-NOTES "
+                         "item 9: raise p, e.g. p = 8 at lam = 1e-3, or use Basis(L=1) at "
+                         "lam = 0)", cost=exc.cost, max_cost=exc.max_cost) from None
     x = canonical_coordinates(basis, lam, sol.x) if canonical else sol.x
     v = F.values(x)
     err, seq = (sequence_estimate(basis, lam, sol.value, cost, amplitude) if estimate
