@@ -21,6 +21,8 @@ import numpy as np
 from gaitsearch.controls.basis import Basis
 from gaitsearch.controls.control import Control, grid
 import scipy.linalg as sla
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
 
 from gaitsearch.weak.segment_forms import SegmentDiscretisation, default_mesh, forms_of_fields, _rule
 from gaitsearch.weak.splines import half_rule, to_side_distance
@@ -212,9 +214,13 @@ class SegmentControl:
         A = np.stack([S @ E, U @ E])                                     # (2, K, 2L+1)
         A[:, :, L] = 0.0
         G = basis.synthesis.reshape(-1, basis.size)
-        x, *_ = np.linalg.lstsq(np.vstack([G.real, G.imag]),
-                                np.concatenate([A.ravel().real, A.ravel().imag]), rcond=None)
-        return Control(basis, x)
+        # least squares by the normal equations: each coefficient meets the two spectral
+        # entries (+-l) of its (field, k, l), so G'G is block diagonal (4 x 4 blocks of
+        # orthogonal modes, well conditioned) and sparse solves are exact and fast
+        Gs = sp.csr_matrix(np.vstack([G.real, G.imag]))
+        rhs = np.concatenate([A.ravel().real, A.ravel().imag])
+        x = spla.spsolve((Gs.T @ Gs).tocsc(), Gs.T @ rhs)
+        return Control(basis, np.asarray(x, dtype=float))
 
     @classmethod
     def from_control(cls, ctrl: Control, dnodes, p, lam=0.0):
