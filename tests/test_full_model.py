@@ -511,29 +511,7 @@ def test_roundoff_stagnation_is_accepted_and_advice_names_only_what_is_off(gait1
 
 # --------------------------------------------------------------------------------------------
 # gradients and the full-model optimiser (issue 12 item 3)
-@pytest.mark.parametrize("lam", [10.0, 1e4])
-def test_tangent_gradient_matches_finite_differences(lam):
-    """The tangent-linear gradients of <V> and of the full-model cost C against central
-    differences of the periodic state (step 1e-6: truncation ~1e-12, round-off ~1e-15 / 1e-6;
-    both periodic states to tol 1e-13): agreement to 1e-6 of the largest component (measured
-    ~1e-9)."""
-    ctrl = random_control(31, L=2, K=1, scale=0.3)
-    eps, grid, h = 0.7, (32, 48), 1e-6
-    S = fm.gradient(ctrl, lam, eps, grid=grid, tol=1e-13)
-    n = ctrl.basis.size
-    fdV, fdC = np.empty(n), np.empty(n)
-    for p in range(n):
-        e = np.zeros(n)
-        e[p] = h
-        sp, sm = (fm.periodic_state(gs.Control(ctrl.basis, ctrl.coeffs + sgn * e), lam, eps,
-                                    grid=grid, tol=1e-13) for sgn in (1, -1))
-        fdV[p] = (sp.mean_V - sm.mean_V) / (2 * h)
-        fdC[p] = (sp.cost - sm.cost) / (2 * h)
-    np.testing.assert_allclose(S.grad_V, fdV, rtol=0, atol=1e-6 * np.abs(fdV).max())
-    np.testing.assert_allclose(S.grad_cost, fdC, rtol=0, atol=1e-6 * np.abs(fdC).max())
-    assert S.solution.mean_V == fm.periodic_state(ctrl, lam, eps, grid=grid, tol=1e-13).mean_V
-
-
+# (the gradients: tests/test_full_model_adjoint.py)
 def test_full_model_optimum():
     """At eps = 1 the full-model optimum of Basis(L=1) at lam = 100 holds its constraints and
     beats the weak optimum rescaled to the same full-model cost (measured +5.6%); at eps =

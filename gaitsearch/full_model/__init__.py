@@ -89,12 +89,14 @@ from gaitsearch.full_model.grid import CellGrid, graded, uniform
 from gaitsearch.full_model.resolution import default_grid
 from gaitsearch.full_model.semidiscrete import SDIRK4_A, SDIRK4_C, SemiDiscretisation
 from gaitsearch.full_model.optimize import FullModelGait, optimize
-from gaitsearch.full_model.sensitivity import Sensitivity, gradient
+from gaitsearch.full_model.sensitivity import Sensitivity, tangent_gradient
+from gaitsearch.full_model.adjoint import adjoint_gradient, gradient
 from gaitsearch.full_model.solver import (FullModelSolution, mean_velocity, periodic_state,
                                           weak_limit)
 
 __all__ = ["mean_velocity", "periodic_state", "weak_limit", "default_grid", "FullModelSolution",
-           "optimize", "FullModelGait", "gradient", "Sensitivity",
+           "optimize", "FullModelGait", "gradient", "adjoint_gradient", "tangent_gradient",
+           "Sensitivity",
            "SemiDiscretisation", "CellGrid", "graded", "uniform", "FullModelError",
            "DensityError", "DensityCollapseError", "DensityBlowUpError", "SolverError",
            "PeriodicStateError", "SDIRK4_A", "SDIRK4_C"]

@@ -32,7 +32,7 @@ from gaitsearch.controls.control import Control
 from gaitsearch.full_model.errors import FullModelError, SolverError
 from gaitsearch.full_model.resolution import default_grid
 from gaitsearch.full_model.semidiscrete import check_eps
-from gaitsearch.full_model.sensitivity import gradient
+from gaitsearch.full_model.adjoint import gradient
 from gaitsearch.full_model.solver import FullModelSolution, periodic_state
 from gaitsearch.optimization.certified import optimize as weak_optimize
 from gaitsearch.weak.evaluation import evaluate

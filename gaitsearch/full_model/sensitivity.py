@@ -1,4 +1,7 @@
-"""Derivatives of the full model's <V> and cost with respect to the control's coefficients.
+"""Derivatives of the full model's <V> and cost with respect to the control's coefficients:
+the result type (:class:`Sensitivity`) and the tangent-linear route, the slow reference of the
+adjoint (:mod:`gaitsearch.full_model.adjoint`, what :func:`gaitsearch.full_model.gradient` uses
+by default).
 
 The periodic state ``v* = Phi(v*; c)`` and ``<V>(c) = mean_n V(v_n, c)`` are differentiated
 through the discrete scheme itself (discrete tangent-linear model,
@@ -34,7 +37,7 @@ class Sensitivity:
         ``d<V>/dc`` and ``dC/dc`` (C = C_mech + C_chem, section IV, eq. (18)) with
         respect to ``ctrl.coeffs`` at fixed eps.
     periods : int
-        Tangent periods iterated.
+        Tangent periods iterated (tangent route) or backward sweeps (adjoint route).
     """
 
     solution: FullModelSolution
@@ -52,19 +55,26 @@ def _direction_data(ctrl, lam, eps, cells):
                  for f in ("dsc", "dss", "uc", "us"))
 
 
-def gradient(ctrl: Control, lam, eps, *, tangent_tol=1e-10, max_tangent_periods=400,
-             **options) -> Sensitivity:
+def require_fixed_steps(sol, route):
+    """SolverError where the periodic state needed substeps: the derivatives follow the
+    fixed steps of the grid."""
+    if sol.max_substeps > 1:
+        raise SolverError(f"full model: the periodic state needed {sol.max_substeps} substeps "
+                          f"per step; the {route} model follows fixed steps: use more time "
+                          "steps (grid)")
+
+
+def tangent_gradient(ctrl: Control, lam, eps, *, tangent_tol=1e-10, max_tangent_periods=400,
+                     **options) -> Sensitivity:
     """The periodic state of :func:`periodic_state` (same options) and the gradients of its
-    ``<V>`` and cost with respect to ``ctrl.coeffs`` (module docstring).
+    ``<V>`` and cost with respect to ``ctrl.coeffs`` by the tangent-linear model (module
+    docstring): P tangents through every period, the slow reference of the adjoint.
 
     Raises SolverError where the state needed substeps (the tangent follows the fixed steps:
     use more steps), PeriodicStateError where the tangents do not become periodic.
     """
     sol = periodic_state(ctrl, lam, eps, **options)
-    if sol.max_substeps > 1:
-        raise SolverError(f"full model: the periodic state needed {sol.max_substeps} substeps "
-                          "per step; the tangent-linear model follows fixed steps: use more "
-                          "time steps (grid)")
+    require_fixed_steps(sol, "tangent-linear")
     Nt = sol.grid[0]
     sd = SemiDiscretisation(ctrl, lam, eps, sol.cells)
     Tdata = _direction_data(ctrl, lam, eps, sol.cells)

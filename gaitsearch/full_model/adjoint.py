@@ -1,0 +1,160 @@
+"""The gradient of the full model's <V> and cost by the discrete adjoint of the periodic state.
+
+The periodic state is ``v_0 = v_Nt`` for the fixed-step scheme ``v_{n+1} = step_n(v_n; c)``, and
+each functional is a step-point mean ``G(c) = (1/Nt) sum_n g(v_n; c)`` (<V> and the cost C of
+:meth:`SemiDiscretisation.cost`).  With the adjoint recursion
+
+    lbar_n = g_v(v_n) / Nt + step_{n,v}^T lbar_{n+1},      n = Nt-1 .. 0,      lbar_Nt = lbar_0,
+
+the derivative is ``dG/dc = sum_n (g_c(v_n) / Nt + step_{n,c}^T lbar_{n+1})`` (multiply the
+tangent recursion by lbar_{n+1} and sum over the period: the boundary terms cancel by the
+periodicity of both).  The periodicity ``lbar_0 = Phi_v^T lbar_0 + G_0`` (Phi the period map) is
+the transpose of the tangent's ``X = Phi_v X + Phi_c``: it is solved by the same means as the
+forward state, sweeps of the backward recursion Anderson-accelerated
+(:func:`gaitsearch.full_model.solver.anderson_step`), from ``lbar = 0``.  The period map
+contracts its slowest mode by ``exp(-(4 pi^2 + lam) T)`` (the uniform mode by ``exp(-lam T)``),
+so two sweeps suffice at lam >= 1e3, three at lam = 1e2; at lam = 0 the uniform mode is neutral
+(the mass is conserved) but does not enter the gradient (every control conserves the mass).
+
+Cost: the periodic state (:func:`periodic_state`), one recorded period (the stage values, Nt S
+Ny numbers, :func:`~gaitsearch.full_model.adjoint_kernels.record_period`) and the sweeps, each
+about a period's work for both functionals together, independent of the number of
+coefficients P; the control adjoints are accumulated as time harmonics on the cells and
+contracted with the basis' synthesis matrix at the end (:func:`coefficient_gradient`, O(P K L
+Ny)).  Measured in ``benchmarks/bench_full_model.py --gradient``.
+
+:func:`gradient` is the public entry: the adjoint by default, the tangent-linear model
+(:func:`gaitsearch.full_model.sensitivity.tangent_gradient`, P directions carried through the
+period) as the slow reference.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from gaitsearch.checks import integer, positive_number
+from gaitsearch.controls.control import Control
+from gaitsearch.full_model import adjoint_kernels, kernels
+from gaitsearch.full_model.errors import PeriodicStateError, SolverError
+from gaitsearch.full_model.semidiscrete import SDIRK4_A, SemiDiscretisation
+from gaitsearch.full_model.sensitivity import (Sensitivity, require_fixed_steps,
+                                               tangent_gradient)
+from gaitsearch.full_model.solver import anderson_step, periodic_state
+
+ADJOINT_ANDERSON = 3
+
+
+def coefficient_gradient(ctrl, sd, H):
+    """``dG_q/dc`` (Q, P) from the harmonic accumulators H (Q, 4, K, Ny) of the control adjoints
+    (cos and sin parts of the face differences of eps s1, then of the cells of eps u1).
+
+    The data are ``Re(P e^{i k omega t}) = Re P cos - Im P sin`` with ``P = eps (G @ c) @ ey``
+    (G the basis' synthesis matrix, ey the cell values of ``e^{2 pi i l y}``, differenced over
+    the faces for s), so ``dG/dc_p = eps Re sum (G[f] @ e_p) . (E_f Z_f)`` with
+    ``Z = H_cos + i H_sin``."""
+    L = ctrl.basis.L
+    ey = np.exp(2j * np.pi * np.outer(np.arange(-L, L + 1), sd.y))
+    dey = np.roll(ey, -1, axis=-1) - ey
+    G = ctrl.basis.synthesis                                     # (2, K, 2L+1, P)
+    Zs, Zu = H[:, 0] + 1j * H[:, 1], H[:, 2] + 1j * H[:, 3]      # (Q, K, Ny)
+    Ws, Wu = (np.einsum("qkj,lj->qkl", Z, e) for Z, e in ((Zs, dey), (Zu, ey)))  # (Q, K, 2L+1)
+    return sd.eps * np.real(np.einsum("qkl,klp->qp", Ws, G[0])
+                            + np.einsum("qkl,klp->qp", Wu, G[1]))
+
+
+class _Recorded:
+    """The periodic orbit's step points and stage values, and the backward sweep over them."""
+
+    def __init__(self, sd, Nt, v0, newton_tol=1e-12, newton_maxit=25):
+        self.sd, self.Nt = sd, Nt
+        self.R = np.empty((Nt, sd.Ny))
+        self.Ys = np.empty((Nt, SDIRK4_A.shape[0], sd.Ny))
+        status = adjoint_kernels.record_period(
+            np.array(v0, dtype=float), Nt, sd.period, sd.omega, sd.dsc, sd.dss, sd.uc, sd.us,
+            sd.lam, sd.hc, sd.dc, SDIRK4_A, newton_tol, newton_maxit, self.R, self.Ys)
+        if status != kernels.OK:
+            raise SolverError("full model: Newton's method failed recording the periodic orbit "
+                              "(the state itself converged): use more time steps (grid)")
+
+    def sweep(self, terminal):
+        """``(lbar_0, H)`` from ``lbar_Nt = terminal`` (2, Ny)."""
+        sd = self.sd
+        lbar = np.array(terminal, dtype=float)
+        H = np.zeros((2, 4, sd.dsc.shape[0], sd.Ny))
+        status = adjoint_kernels.adjoint_period(
+            lbar, self.R, self.Ys, sd.period, sd.omega, sd.dsc, sd.dss, sd.uc, sd.us, sd.lam,
+            sd.hc, sd.dc, SDIRK4_A, H)
+        if status != kernels.OK:
+            raise SolverError("full model: a Newton matrix of the recorded orbit is singular in "
+                              "the adjoint sweep: use more time steps (grid)")
+        return lbar, H
+
+
+def adjoint_gradient(ctrl: Control, lam, eps, *, adjoint_tol=1e-10, max_adjoint_periods=100,
+                     **options) -> Sensitivity:
+    """The periodic state of :func:`periodic_state` (same options) and the gradients of its
+    ``<V>`` and cost with respect to ``ctrl.coeffs``, by the discrete adjoint (module
+    docstring).
+
+    Parameters
+    ----------
+    adjoint_tol : float
+        Stop when a sweep changes the adjoint's start value by at most this, relative to its
+        largest entry (for each functional).
+    max_adjoint_periods : int
+        At most this many backward sweeps (PeriodicStateError beyond).
+    **options
+        Passed to :func:`periodic_state`.
+
+    Raises SolverError where the state needed substeps (the adjoint follows the fixed steps:
+    use more steps), PeriodicStateError where the adjoint does not become periodic.
+    """
+    adjoint_tol = positive_number("adjoint_tol", adjoint_tol)
+    max_adjoint_periods = integer("max_adjoint_periods", max_adjoint_periods, 1)
+    sol = periodic_state(ctrl, lam, eps, **options)
+    require_fixed_steps(sol, "adjoint")
+    sd = SemiDiscretisation(ctrl, lam, eps, sol.cells)
+    orbit = _Recorded(sd, sol.grid[0], sol.deviation, options.get("newton_tol", 1e-12),
+                      options.get("newton_maxit", 25))
+    x = np.zeros(2 * sd.Ny)
+    X, Gs = [], []
+    for sweeps in range(1, max_adjoint_periods + 1):
+        lbar, H = orbit.sweep(x.reshape(2, sd.Ny))
+        g = lbar.ravel()
+        change = np.abs(lbar - x.reshape(2, sd.Ny)).max(axis=1)
+        if np.all(change <= adjoint_tol * np.maximum(np.abs(lbar).max(axis=1), 1e-300)):
+            grad_V, grad_cost = coefficient_gradient(ctrl, sd, H)
+            return Sensitivity(sol, grad_V, grad_cost, sweeps)
+        X, Gs = (X + [x])[-(ADJOINT_ANDERSON + 1):], (Gs + [g])[-(ADJOINT_ANDERSON + 1):]
+        x = anderson_step(X, Gs, ADJOINT_ANDERSON)
+    raise PeriodicStateError(f"full model: the adjoint did not become periodic in "
+                             f"{max_adjoint_periods} sweeps (last change {change.max():.3g}) for "
+                             f"lam = {sd.lam:g}; raise max_adjoint_periods")
+
+
+def gradient(ctrl: Control, lam, eps, *, method="adjoint", **options) -> Sensitivity:
+    """The periodic state of ``ctrl`` and the gradients of its ``<V>`` and full-model cost with
+    respect to ``ctrl.coeffs`` at fixed eps.
+
+    Parameters
+    ----------
+    method : {"adjoint", "tangent"}
+        ``"adjoint"`` (default; :func:`adjoint_gradient`: a few periods' work for all
+        coefficients at once) or ``"tangent"`` (:func:`~gaitsearch.full_model.sensitivity.
+        tangent_gradient`: one tangent per coefficient, the slow reference).
+    **options
+        Passed to the method (and from it to :func:`periodic_state`).
+
+    Examples
+    --------
+    >>> import gaitsearch as gs
+    >>> from gaitsearch import full_model
+    >>> ctrl = gs.optimize(gs.Basis(L=1), 100.0).control
+    >>> S = full_model.gradient(ctrl, 100.0, 0.5, grid=(48, 64))
+    >>> S.grad_V.shape == (ctrl.basis.size,)
+    True
+    """
+    if method == "adjoint":
+        return adjoint_gradient(ctrl, lam, eps, **options)
+    if method == "tangent":
+        return tangent_gradient(ctrl, lam, eps, **options)
+    raise ValueError(f"method must be 'adjoint' or 'tangent', got {method!r}")

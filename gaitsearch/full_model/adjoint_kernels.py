@@ -1,0 +1,227 @@
+"""Compiled kernels of the discrete adjoint of one period of the full model's SDIRK scheme
+(:func:`gaitsearch.full_model.kernels.integrate_period` without substeps).
+
+One SDIRK step of :mod:`~gaitsearch.full_model.kernels` is, stage by stage (i = 0 .. S-1),
+
+    z_i = r_n + dt sum_{j<i} A_ij K_j,    Y_i - a F(t_i, Y_i; c) = z_i,    K_i = (Y_i - z_i) / a,
+
+``r_{n+1} = Y_{S-1}`` (stiffly accurate), a = gamma dt.  Its linearisation (what
+:func:`~gaitsearch.full_model.kernels.tangent_period` computes) is ``dz_i = dr_n + dt sum_{j<i}
+A_ij dK_j``, ``M_i dY_i = dz_i + a F_c(Y_i) dc`` with ``M_i = I - a J(Y_i)``, ``dK_i = (dY_i -
+dz_i) / a``.  Its transpose, for an adjoint ``lbar`` of ``r_{n+1}``, runs the stages backwards
+(:func:`adjoint_step`):
+
+    Ybar_i = [i = S-1] lbar + Kbar_i / a,    w_i = M_i^{-T} Ybar_i,    zbar_i = w_i - Kbar_i / a,
+    rbar += zbar_i,    Kbar_j += dt A_ij zbar_i (j < i),    cbar += a F_c(Y_i)^T w_i,
+
+which is the exact transpose of the tangent: ``lbar . dr_{n+1} = rbar . dr_n + cbar . dc`` to
+round-off.  The transposed Newton matrix is solved with the factors of
+:func:`~gaitsearch.full_model.kernels.factor_newton_matrix` (``M0 = L U``: ``M0^T = U^T L^T``)
+and the Sherman-Morrison formula for ``M^T = M0^T - a c b^T``.
+
+The control enters through the face differences ``ds`` and the cell values ``u`` at each stage
+time; their adjoints are accumulated as time harmonics (``sum_t abar(t) cos(k omega t)``, ...),
+which :mod:`gaitsearch.full_model.adjoint` contracts with the coefficient directions.
+Q adjoint vectors (one per functional: <V> and the cost) are carried at once.
+"""
+import math
+
+import numpy as np
+
+from gaitsearch.full_model.kernels import (NEWTON, OK, _flux_x_derivative, _stage,
+                                           control_at, factor_newton_matrix, jacobian)
+from gaitsearch.kernel_cache import njit
+
+
+@njit()
+def record_period(r, Nt, T, omega, dsc, dss, uc, us, lam, hc, dc, A, newton_tol, newton_maxit,
+                  R, Ys):
+    """One period of fixed SDIRK steps from t = 0 (r, the deviation v, advanced in place),
+    exactly the arithmetic of :func:`~gaitsearch.full_model.kernels.integrate_period` without
+    substeps, storing the step points ``R[n] = v_n`` (Nt, N) and the converged stage values
+    ``Ys[n, i]`` (Nt, S, N).  Returns OK or NEWTON."""
+    S = A.shape[0]
+    N = r.size
+    dt = T / Nt
+    Kst = np.empty((S, N))
+    work = np.empty((15, N))
+    fac = np.zeros(2)
+    for n in range(Nt):
+        t = n * dt
+        for k in range(N):
+            R[n, k] = r[k]
+        fac[0] = 0.0
+        fac[1] = 0.0
+        for i in range(S):
+            if not _stage(i, r, t, dt, omega, dsc, dss, uc, us, lam, hc, dc, A, newton_tol,
+                          newton_maxit, Kst, work, fac):
+                return NEWTON
+            for k in range(N):
+                Ys[n, i, k] = work[1][k]
+        for k in range(N):
+            r[k] = work[1][k]
+    return OK
+
+
+@njit()
+def transpose_solve(lo, b, a, cp, im, yt, den, g, x):
+    """``x = M^{-T} g`` for ``M = M0 - a b c^T`` factored by :func:`factor_newton_matrix`
+    (``M0 = L U``, L lower bidiagonal with diagonal ``1/im`` and sub-diagonal ``-a lo``, U unit
+    upper bidiagonal with super-diagonal cp); ``yt = M0^{-T} c`` and ``den = 1 - a b.yt``."""
+    _thomas_transpose(lo, a, cp, im, g, x)
+    s = 0.0
+    for k in range(g.size):
+        s += b[k] * x[k]
+    fac = a * s / den
+    for k in range(g.size):
+        x[k] += fac * yt[k]
+
+
+@njit()
+def _thomas_transpose(lo, a, cp, im, g, x):
+    """``x = M0^{-T} g``: ``U^T p = g`` forwards, then ``L^T x = p`` backwards."""
+    N = g.size
+    x[0] = g[0]
+    for k in range(1, N):
+        x[k] = g[k] - cp[k - 1] * x[k - 1]
+    x[N - 1] *= im[N - 1]
+    for k in range(N - 2, -1, -1):
+        x[k] = (x[k] + a * lo[k + 1] * x[k + 1]) * im[k]
+
+
+@njit()
+def _accumulate(t, omega, weight, ads, au, H):
+    """Add ``weight * (ads, au)`` at time t to the harmonic accumulators H (4, K, N): rows cos
+    and sin of ds, cos and sin of u (the transpose of :func:`control_at`)."""
+    K, N = H.shape[1], H.shape[2]
+    for k in range(K):
+        ck = weight * math.cos((k + 1) * omega * t)
+        sk = weight * math.sin((k + 1) * omega * t)
+        for j in range(N):
+            H[0, k, j] += ck * ads[j]
+            H[1, k, j] += sk * ads[j]
+            H[2, k, j] += ck * au[j]
+            H[3, k, j] += sk * au[j]
+
+
+@njit()
+def _control_adjoint(w, gJ, b, lam, hc, dc, ads, au):
+    """``(ads, au) = F_c^T w``: the transpose of
+    :func:`~gaitsearch.full_model.kernels._rhs_control_derivative` (face fluxes through
+    ``x = ds + V dc``, V through the seam difference, the reaction ``lam u``)."""
+    N = w.size
+    bw = 0.0
+    for k in range(N):
+        bw += b[k] * w[k]
+    for j in range(N - 1):
+        ads[j] = gJ[j] * (w[j] / hc[j] - w[j + 1] / hc[j + 1])
+    ads[N - 1] = -bw / dc[N - 1]
+    for k in range(N):
+        au[k] = lam * w[k]
+
+
+@njit()
+def _functional_adjoint(v, ds, u, lam, hc, dc, scale, gv, ads, au):
+    """The derivatives, times ``scale``, of the step-point functionals of
+    :func:`~gaitsearch.full_model.kernels._step_point_sensitivities` at the state v: row 0 of
+    the outputs for V (eq. (2)), row 1 for the mechanical plus chemical cost density of
+    :meth:`SemiDiscretisation.cost` (``sum_j ds_j (ds_j + dq_j) / dc_j + lam sum_k hc_k u_k
+    (u_k - v_k / (1 + v_k))``, dq the face differences of log r).  gv (2, N): in v; ads, au
+    (2, N): in ds and u.  Overwrites the outputs."""
+    N = v.size
+    for q in range(2):
+        for k in range(N):
+            gv[q, k] = 0.0
+            ads[q, k] = 0.0
+            au[q, k] = 0.0
+    dcs = dc[N - 1]
+    gv[0, 0] = -scale / ((1.0 + v[0]) * dcs)
+    gv[0, N - 1] = scale / ((1.0 + v[N - 1]) * dcs)
+    ads[0, N - 1] = -scale / dcs
+    for j in range(N):
+        jn = j + 1 if j < N - 1 else 0
+        dq = math.log1p(v[jn]) - math.log1p(v[j])
+        ads[1, j] = scale * (2.0 * ds[j] + dq) / dc[j]
+        g = scale * ds[j] / dc[j]
+        gv[1, jn] += g / (1.0 + v[jn])
+        gv[1, j] -= g / (1.0 + v[j])
+    if lam != 0.0:
+        for k in range(N):
+            w = 1.0 / (1.0 + v[k])
+            au[1, k] = scale * lam * hc[k] * (2.0 * u[k] - v[k] * w)
+            gv[1, k] -= scale * lam * hc[k] * u[k] * w * w
+
+
+@njit()
+def adjoint_period(lbar, R, Ys, T, omega, dsc, dss, uc, us, lam, hc, dc, A, H):
+    """The transpose of one recorded period (:func:`record_period`) for Q = 2 functionals,
+    the period means of V and of the cost density (each ``(1/Nt) sum_n g(v_n)``).
+
+    lbar (2, N) holds on entry the adjoint of the state at the period's end and on return the
+    adjoint of its start (``lbar_n = g_v(v_n) / Nt + step_n^T lbar_{n+1}``).  H (2, 4, K, N)
+    accumulates the harmonics of the control adjoints (stages and step points) for the
+    coefficient gradient.  Returns OK or NEWTON (a singular Newton matrix)."""
+    S = A.shape[0]
+    Nt, N = R.shape
+    Q = lbar.shape[0]
+    dt = T / Nt
+    a = A[S - 1, S - 1] * dt
+    work = np.empty((15, N))
+    Ybar = np.empty((Q, N))
+    Kbar = np.zeros((S, Q, N))
+    rbar = np.empty((Q, N))
+    w = np.empty(N)
+    yt = np.empty(N)
+    gJ = np.empty(N)
+    cvec = np.zeros(N)
+    ads = np.empty(N)
+    au = np.empty(N)
+    gv = np.empty((Q, N))
+    fds = np.empty((Q, N))
+    fu = np.empty((Q, N))
+    ds, u = work[10], work[11]
+    lo, di, up, bb, cc = work[5], work[6], work[7], work[8], work[9]
+    cp, im, y2 = work[12], work[13], work[14]
+    for n in range(Nt - 1, -1, -1):
+        t = n * dt
+        for q in range(Q):
+            for k in range(N):
+                rbar[q, k] = 0.0
+        for i in range(S):
+            for q in range(Q):
+                for k in range(N):
+                    Kbar[i, q, k] = 0.0
+        for i in range(S - 1, -1, -1):
+            ti = t + (A[i, :].sum()) * dt
+            Y = Ys[n, i]
+            control_at(ti, omega, dsc, dss, uc, us, ds, u)
+            jacobian(Y, ds, lam, hc, dc, lo, di, up, bb, cc)
+            factor_newton_matrix(lo, di, up, bb, cc, a, cp, im, y2)
+            cvec[0], cvec[N - 1] = cc[0], cc[N - 1]
+            _thomas_transpose(lo, a, cp, im, cvec, yt)
+            den = 1.0
+            for k in range(N):
+                den -= a * bb[k] * yt[k]
+            if not (den != 0.0 and math.isfinite(den)):
+                return NEWTON
+            _flux_x_derivative(Y, ds, dc, gJ)
+            for q in range(Q):
+                for k in range(N):
+                    Ybar[q, k] = Kbar[i, q, k] / a
+                    if i == S - 1:
+                        Ybar[q, k] += lbar[q, k]
+                transpose_solve(lo, bb, a, cp, im, yt, den, Ybar[q], w)
+                _control_adjoint(w, gJ, bb, lam, hc, dc, ads, au)
+                _accumulate(ti, omega, a, ads, au, H[q])
+                for k in range(N):
+                    zb = w[k] - Kbar[i, q, k] / a
+                    rbar[q, k] += zb
+                    for j in range(i):
+                        Kbar[j, q, k] += dt * A[i, j] * zb
+        control_at(t, omega, dsc, dss, uc, us, ds, u)
+        _functional_adjoint(R[n], ds, u, lam, hc, dc, 1.0 / Nt, gv, fds, fu)
+        for q in range(Q):
+            _accumulate(t, omega, 1.0, fds[q], fu[q], H[q])
+            for k in range(N):
+                lbar[q, k] = rbar[q, k] + gv[q, k]
+    return OK
