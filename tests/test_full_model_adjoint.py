@@ -119,3 +119,48 @@ def test_gradient_errors():
         fm.gradient(ctrl, 1.0, EPS, grid=GRID, adjoint_tol=-1.0)
     with pytest.raises(fm.PeriodicStateError, match="max_adjoint_periods"):
         fm.gradient(ctrl, 10.0, EPS, grid=GRID, adjoint_tol=1e-13, max_adjoint_periods=1)
+
+
+# --------------------------------------------------------------------------------------------
+# the optimiser on the adjoint gradients
+def test_optimiser_routes_agree():
+    """SLSQP on the adjoint and on the tangent-linear gradients takes the same path: the same
+    optimum to the periodicity and SLSQP tolerances."""
+    basis, lam, grid = gs.Basis(L=1), 100.0, (48, 64)
+    a = fm.optimize(basis, lam, 1.0, grid=grid)
+    t = fm.optimize(basis, lam, 1.0, grid=grid, method="tangent")
+    assert a.success and t.success and a.iterations == t.iterations
+    np.testing.assert_allclose(a.control.coeffs, t.control.coeffs, rtol=0, atol=1e-7)
+    assert abs(a.mean_V / t.mean_V - 1) < 1e-9
+
+
+def test_optimiser_adds_steps_for_the_optimum_density_range():
+    """From a weak start (log range 1.0 at eps = 3) the optimum at cost 1/2 has a log range
+    about 1.6, where the resolution rule asks for more steps than the start's 192: the
+    optimiser runs again on that grid, so the returned state is resolved by the rule at its own
+    amplitude."""
+    from gaitsearch.full_model.resolution import default_steps
+
+    basis, lam, eps = gs.Basis(L=1), 100.0, 3.0
+    start = gs.optimize(basis, lam).control.scaled(0.6)
+    g = fm.optimize(basis, lam, eps, start=start, cells=64)
+    s = g.solution
+    D = np.log(s.rho_max / s.rho_min)
+    assert g.success and g.rounds == 2 and abs(g.cost - 0.5) < 1e-7
+    assert s.grid[0] >= default_steps(g.control, lam, log_range=D) > default_steps(start, lam)
+    with pytest.raises(ValueError, match="grid or cells"):
+        fm.optimize(basis, lam, eps, grid=(48, 64), cells=64)
+
+
+def test_optimiser_rejects_a_trial_point_without_periodic_state():
+    """A trial point whose period map does not converge (PeriodicStateError, here forced by
+    max_periods = 1) gets the rejected merit, is counted, and has no gradient."""
+    from gaitsearch.full_model.optimize import REJECTED_MERIT, _Problem, _RejectedIterate
+
+    basis, lam = gs.Basis(L=1), 10.0
+    prob = _Problem(basis, lam, 1.0, dict(grid=(48, 64), max_periods=1))
+    c = gs.optimize(basis, lam).control.coeffs.copy()
+    assert prob.objective(c) == REJECTED_MERIT
+    assert prob.cost_constraint(c, 0.5) == REJECTED_MERIT and prob.rejected == 1
+    with pytest.raises(_RejectedIterate, match="periodic state"):
+        prob.objective_grad(c)

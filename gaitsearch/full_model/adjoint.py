@@ -111,10 +111,21 @@ def adjoint_gradient(ctrl: Control, lam, eps, *, adjoint_tol=1e-10, max_adjoint_
     adjoint_tol = positive_number("adjoint_tol", adjoint_tol)
     max_adjoint_periods = integer("max_adjoint_periods", max_adjoint_periods, 1)
     sol = periodic_state(ctrl, lam, eps, **options)
+    return solution_gradient(sol, adjoint_tol=adjoint_tol,
+                             max_adjoint_periods=max_adjoint_periods,
+                             newton_tol=options.get("newton_tol", 1e-12),
+                             newton_maxit=options.get("newton_maxit", 25))
+
+
+def solution_gradient(sol, *, adjoint_tol=1e-10, max_adjoint_periods=100, newton_tol=1e-12,
+                      newton_maxit=25) -> Sensitivity:
+    """:func:`adjoint_gradient` at a periodic state already computed (``sol`` from
+    :func:`periodic_state` with these Newton options, so that the recorded period repeats its
+    last one)."""
     require_fixed_steps(sol, "adjoint")
-    sd = SemiDiscretisation(ctrl, lam, eps, sol.cells)
-    orbit = _Recorded(sd, sol.grid[0], sol.deviation, options.get("newton_tol", 1e-12),
-                      options.get("newton_maxit", 25))
+    ctrl = sol.control
+    sd = SemiDiscretisation(ctrl, sol.lam, sol.eps, sol.cells)
+    orbit = _Recorded(sd, sol.grid[0], sol.deviation, newton_tol, newton_maxit)
     x = np.zeros(2 * sd.Ny)
     X, Gs = [], []
     for sweeps in range(1, max_adjoint_periods + 1):

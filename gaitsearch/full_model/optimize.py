@@ -10,13 +10,30 @@ amplitude is the quadratic form of eq. (28) (:func:`gaitsearch.weak.forms.spectr
 As eps -> 0 this is the weak problem (P2 at C2 = cost, amplitude bound), whose certified optimum
 (:func:`gaitsearch.optimize`) is the start.
 
-Method: SLSQP (scipy) with the exact gradients of the discrete <V> and C
-(:mod:`gaitsearch.full_model.sensitivity`, tangent-linear through the periodic state) and of
-the amplitude (``2 A c``).  A trial point where the density leaves its range or the solver
-fails (:class:`gaitsearch.full_model.FullModelError`), or needs substeps (a different discrete
-map than the fixed steps the gradients follow), is rejected: it is given a merit far worse
-than any admissible point, so SLSQP's line search retries a shorter step; such trials are
-counted, never returned, and no NaN reaches the result.
+Method: SLSQP (scipy) with the exact gradients of the discrete <V> and C (the discrete
+adjoint through the periodic state, :mod:`gaitsearch.full_model.adjoint`: one solve, one
+recorded period and two or three backward sweeps per gradient, whatever the number of
+coefficients; ``method="tangent"`` for the tangent-linear reference) and of the amplitude
+(``2 A c``).
+
+Steps.  The gradients differentiate a fixed-step scheme, so the grid is fixed for one SLSQP run:
+by default the grid :func:`gaitsearch.full_model.periodic_state` chooses for the start at this
+eps (its steps raised for the density's log range, :mod:`~gaitsearch.full_model.resolution`,
+"Large amplitude"; multiplied further where the start needs substeps).  If the optimum's log
+range asks for more steps than the run used, SLSQP is run again from the optimum on that grid
+(at most :data:`MAX_ROUNDS` runs), so the result is resolved like a periodic_state at its own
+amplitude.
+
+Rejected steps.  SLSQP has no notion of a point where the model is undefined.  A trial point
+where the density leaves its range (DensityCollapseError, DensityBlowUpError), the period map
+does not converge (PeriodicStateError), Newton's method fails or substeps are needed (a
+different discrete map than the fixed steps the gradients follow; SolverError) is rejected: the
+objective and the cost constraint are given the value :data:`REJECTED_MERIT`, far worse than
+at any admissible point, so SLSQP's line search (an L1 merit function, step factor at least
+0.1 per retry) retries a shorter step.  Rejections are counted (:attr:`FullModelGait.rejected`);
+gradients are taken only at accepted points, and should SLSQP ever ask for one at a rejected
+point, or end on one, the run stops at the last accepted iterate (success False, the reason in
+the message).  No NaN reaches the result.
 """
 from __future__ import annotations
 
@@ -29,16 +46,18 @@ from scipy.optimize import minimize
 from gaitsearch.checks import integer, nonnegative_lam, positive_number
 from gaitsearch.controls.basis import Basis
 from gaitsearch.controls.control import Control
+from gaitsearch.full_model.adjoint import solution_gradient
 from gaitsearch.full_model.errors import FullModelError, SolverError
-from gaitsearch.full_model.resolution import default_grid
+from gaitsearch.full_model.resolution import default_steps
 from gaitsearch.full_model.semidiscrete import check_eps
-from gaitsearch.full_model.adjoint import gradient
+from gaitsearch.full_model.sensitivity import tangent_gradient
 from gaitsearch.full_model.solver import FullModelSolution, periodic_state
 from gaitsearch.optimization.certified import optimize as weak_optimize
 from gaitsearch.weak.evaluation import evaluate
 from gaitsearch.weak.forms import spectral_forms
 
 REJECTED_MERIT = 1e3
+MAX_ROUNDS = 3
 
 
 @dataclass(frozen=True)
@@ -66,8 +85,10 @@ class FullModelGait:
         The weak-theory P2 (eq. (27)) of the optimised control.
     lam, eps : float
     iterations, evaluations, rejected : int
-        SLSQP iterations, full-model solves, and trial points rejected (density or solver
-        failure).
+        SLSQP iterations, full-model solves, and trial points rejected (density, periodicity
+        or solver failure), summed over the runs.
+    rounds : int
+        SLSQP runs (more than one where the optimum's density range asked for more steps).
     success : bool
     message : str
     solution : FullModelSolution
@@ -87,6 +108,7 @@ class FullModelGait:
     iterations: int
     evaluations: int
     rejected: int
+    rounds: int
     success: bool
     message: str
     solution: Optional[FullModelSolution] = field(default=None, repr=False, compare=False)
@@ -100,67 +122,102 @@ class FullModelGait:
         return self.mean_V / self.weak_mean_V_at_cost
 
 
+class _RejectedIterate(FullModelError):
+    """SLSQP asked for a gradient at a rejected point."""
+
+
 class _Problem:
     """Values and gradients at c, cached (SLSQP asks for the objective, the constraints and
-    their gradients at the same points)."""
+    their gradients at the same points); the solve of a value call serves the gradient."""
 
-    def __init__(self, basis, lam, eps, options):
+    def __init__(self, basis, lam, eps, options, method="adjoint"):
         self.basis, self.lam, self.eps, self.options = basis, lam, eps, options
+        self.method = method
         self.A = np.asarray(spectral_forms(basis, lam).A)
-        self.key, self.value, self.grad = None, None, None
+        self.key, self.value, self.grad, self.sol = None, None, None, None
         self.evaluations = self.rejected = 0
+        self.accepted = None                 # the last point with gradients (an iterate)
 
-    def _at(self, c, need_grad):
+    def _at(self, c):
+        """``(<V>, C)`` at c, or None where c is rejected (module docstring)."""
         key = c.tobytes()
-        if key != self.key or (need_grad and self.grad is None):
+        if key != self.key:
             self.key, self.grad = key, None
-            ctrl = Control(self.basis, c.copy())
             try:
-                if need_grad:
-                    s = gradient(ctrl, self.lam, self.eps, **self.options)
-                    sol, self.grad = s.solution, (s.grad_V, s.grad_cost)
-                else:
-                    sol = periodic_state(ctrl, self.lam, self.eps, **self.options)
-                    if sol.max_substeps > 1:
-                        raise SolverError("substeps: not the fixed-step discrete map")
-                self.value = (sol.mean_V, sol.cost)
+                sol = periodic_state(Control(self.basis, c.copy()), self.lam, self.eps,
+                                     **self.options)
+                if sol.max_substeps > 1:
+                    raise SolverError("substeps: not the fixed-step discrete map")
+                self.sol, self.value = sol, (sol.mean_V, sol.cost)
                 self.evaluations += 1
-            except FullModelError:
+            except FullModelError as exc:
                 self.rejected += 1
-                self.value = None
-                if need_grad:                # SLSQP asks gradients only at accepted points
-                    raise
+                self.sol, self.value, self.error = None, None, exc
         return self.value
 
+    def _gradients(self, c):
+        if self._at(c) is None:
+            raise _RejectedIterate(f"SLSQP asked for a gradient at a rejected point "
+                                   f"({self.error})")
+        if self.grad is None:
+            if self.method == "adjoint":
+                o = self.options
+                s = solution_gradient(self.sol, newton_tol=o.get("newton_tol", 1e-12),
+                                      newton_maxit=o.get("newton_maxit", 25))
+            else:
+                s = tangent_gradient(self.sol.control, self.lam, self.eps, **self.options)
+            self.grad = (s.grad_V, s.grad_cost)
+            self.accepted = c.copy()
+        return self.grad
+
     def objective(self, c):
-        v = self._at(c, False)
+        v = self._at(c)
         return REJECTED_MERIT if v is None else -v[0]
 
     def objective_grad(self, c):
-        self._at(c, True)
-        return -self.grad[0]
+        return -self._gradients(c)[0]
 
     def cost_constraint(self, c, target):
-        v = self._at(c, False)
+        v = self._at(c)
         return REJECTED_MERIT if v is None else v[1] / self.eps**2 - target
 
     def cost_constraint_grad(self, c, target=None):
-        self._at(c, True)
-        return self.grad[1] / self.eps**2
+        return self._gradients(c)[1] / self.eps**2
 
     def amplitude(self, c):
         return float(c @ self.A @ c)
 
 
+def _slsqp(prob, c0, cost, amplitude, max_iter, ftol):
+    """One SLSQP run from c0: ``(c, iterations, success, message)``, c accepted (module
+    docstring)."""
+    constraints = [
+        dict(type="eq", fun=prob.cost_constraint, jac=prob.cost_constraint_grad,
+             args=(cost,)),
+        dict(type="ineq", fun=lambda c: amplitude - prob.amplitude(c),
+             jac=lambda c: -2.0 * prob.A @ c)]
+    try:
+        res = minimize(prob.objective, c0, jac=prob.objective_grad, method="SLSQP",
+                       constraints=constraints, options=dict(maxiter=max_iter, ftol=ftol))
+    except _RejectedIterate as exc:
+        return prob.accepted, 0, False, f"stopped at the last accepted iterate: {exc}"
+    c = np.asarray(res.x, dtype=float)
+    if prob._at(c) is None:
+        return prob.accepted, int(res.nit), False, (
+            f"SLSQP ended on a rejected point ({res.message}); returned the last accepted "
+            "iterate")
+    return c, int(res.nit), bool(res.success), str(res.message)
+
+
 def optimize(basis: Basis, lam, eps, cost=0.5, amplitude=1.0, *, start=None, max_iter=30,
-             ftol=1e-9, **options) -> FullModelGait:
+             ftol=1e-9, method="adjoint", cells=None, **options) -> FullModelGait:
     """Maximise the full model's <V> over ``basis`` at fixed full-model cost and amplitude
     (module docstring), from the weak optimum.
 
     Parameters
     ----------
     basis : Basis
-        Up to 64 coefficients (each gradient carries one tangent per coefficient).
+        Up to 64 coefficients.
     lam : float >= 0
     eps : float > 0
     cost : float > 0
@@ -170,11 +227,18 @@ def optimize(basis: Basis, lam, eps, cost=0.5, amplitude=1.0, *, start=None, max
     start : Control, optional
         Start (default: the certified weak optimum ``gaitsearch.optimize(basis, lam)``).
     max_iter : int
-        SLSQP iterations.
+        SLSQP iterations per run.
     ftol : float
         SLSQP's tolerance on the objective.
+    method : {"adjoint", "tangent"}
+        The gradient route (:func:`gaitsearch.full_model.gradient`).
+    cells : int or CellGrid, optional
+        The cells in y (default: :func:`gaitsearch.full_model.default_grid`'s); the steps
+        follow the resolution rule at the density's log range (module docstring, "Steps").
     **options
-        Passed to :func:`gaitsearch.full_model.periodic_state` (grid, tol, rho_floor, ...).
+        Passed to :func:`gaitsearch.full_model.periodic_state` (grid, tol, rho_floor, ...);
+        a given ``grid = (Nt, cells)`` is used as it is (no further steps for the density
+        range).
 
     Returns
     -------
@@ -185,37 +249,41 @@ def optimize(basis: Basis, lam, eps, cost=0.5, amplitude=1.0, *, start=None, max
     if basis.size > 64:
         raise ValueError(f"basis has {basis.size} coefficients; the full-model optimiser takes "
                          "at most 64")
+    if method not in ("adjoint", "tangent"):
+        raise ValueError(f"method must be 'adjoint' or 'tangent', got {method!r}")
     lam, eps = nonnegative_lam(lam), check_eps(eps)
     cost, amplitude = positive_number("cost", cost), positive_number("amplitude", amplitude)
     max_iter = integer("max_iter", max_iter, 1)
     weak = weak_optimize(basis, lam).control
-    c0w = np.asarray(weak.coeffs, dtype=float)
-    c0 = np.array((start if start is not None else weak).coeffs, dtype=float)
-    options = _fixed_steps(Control(basis, c0), lam, eps, options)
-    prob = _Problem(basis, lam, eps, options)
+    c = np.array((start if start is not None else weak).coeffs, dtype=float)
+    fixed_grid = options.get("grid") is not None
+    if fixed_grid and cells is not None:
+        raise ValueError("give grid or cells, not both")
+    options = _fixed_steps(Control(basis, c), lam, eps, options, cells)
+    nit, evaluations, rejected = 0, 0, 0
+    for rounds in range(1, MAX_ROUNDS + 1):
+        prob = _Problem(basis, lam, eps, options, method)
+        c, n, success, message = _slsqp(prob, c, cost, amplitude, max_iter, ftol)
+        nit, evaluations, rejected = nit + n, evaluations + prob.evaluations, (
+            rejected + prob.rejected)
+        sol = periodic_state(Control(basis, c), lam, eps, **options)
+        Nt = default_steps(sol.control, lam, log_range=_log_range(sol))
+        if fixed_grid or Nt <= options["grid"][0]:
+            break
+        options = {**options, "grid": (Nt, options["grid"][1])}
     weak_sol = periodic_state(weak, lam, eps, **options)
-    constraints = [
-        dict(type="eq", fun=prob.cost_constraint, jac=prob.cost_constraint_grad,
-             args=(cost,)),
-        dict(type="ineq", fun=lambda c: amplitude - prob.amplitude(c),
-             jac=lambda c: -2.0 * prob.A @ c)]
-    res = minimize(prob.objective, c0, jac=prob.objective_grad, method="SLSQP",
-                   constraints=constraints, options=dict(maxiter=max_iter, ftol=ftol))
-    c = np.asarray(res.x, dtype=float)
-    ctrl = Control(basis, c)
-    sol = periodic_state(ctrl, lam, eps, **options)    # SLSQP's iterates are admissible
     try:
         scale, scaled = _at_cost(weak, lam, eps, cost, weak_sol, options)
-        V_at_cost, A_at_cost = scaled.mean_V, prob.amplitude(scale * c0w)
+        V_at_cost, A_at_cost = scaled.mean_V, prob.amplitude(scale * weak.coeffs)
     except FullModelError:
         V_at_cost = A_at_cost = None
     return FullModelGait(
-        control=ctrl, mean_V=sol.mean_V, weak_mean_V=weak_sol.mean_V,
+        control=sol.control, mean_V=sol.mean_V, weak_mean_V=weak_sol.mean_V,
         cost=sol.cost / eps**2, amplitude=prob.amplitude(c), weak_cost=weak_sol.cost / eps**2,
         weak_mean_V_at_cost=V_at_cost, weak_amplitude_at_cost=A_at_cost,
-        P2=evaluate(ctrl, lam).P2, lam=lam, eps=eps, iterations=int(res.nit),
-        evaluations=prob.evaluations, rejected=prob.rejected, success=bool(res.success),
-        message=str(res.message), solution=sol)
+        P2=evaluate(sol.control, lam).P2, lam=lam, eps=eps, iterations=nit,
+        evaluations=evaluations, rejected=rejected, rounds=rounds, success=success,
+        message=message, solution=sol)
 
 
 def _at_cost(ctrl, lam, eps, cost, sol, options):
@@ -234,11 +302,24 @@ def _at_cost(ctrl, lam, eps, cost, sol, options):
     return sigma, sol
 
 
-def _fixed_steps(ctrl, lam, eps, options):
-    """The options with a grid on which the start needs no substeps (the default grid, its
-    steps multiplied by the substeps the start needed), fixed for the whole optimisation."""
+def _log_range(sol):
+    return float(np.log(sol.rho_max / sol.rho_min))
+
+
+def _fixed_steps(ctrl, lam, eps, options, cells):
+    """The options with a grid on which the start needs no substeps, fixed for one SLSQP run:
+    the given grid, or the one :func:`periodic_state` chooses for the start at this eps (steps
+    for its density's log range; on the given cells), its steps multiplied by the substeps the
+    start needed."""
     options = dict(options)
-    Nt, cells = options.get("grid") or default_grid(ctrl, lam)
+    if options.get("grid") is None and cells is None:
+        sol = periodic_state(ctrl, lam, eps, **options)
+        options["grid"] = (sol.grid[0], sol.cells)
+    elif options.get("grid") is None:
+        Nt = default_steps(ctrl, lam)
+        sol = periodic_state(ctrl, lam, eps, **{**options, "grid": (Nt, cells)})
+        options["grid"] = (max(Nt, default_steps(ctrl, lam, log_range=_log_range(sol))), cells)
+    Nt, cells = options["grid"]
     for _ in range(4):
         sol = periodic_state(ctrl, lam, eps, **{**options, "grid": (Nt, cells)})
         if sol.max_substeps == 1:
