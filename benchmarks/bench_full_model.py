@@ -26,6 +26,16 @@ amplitude, is what is measured).
 4. **eps -> 0.**  ``<V>/eps^2`` at eps = 0.2, 0.1, 0.05, 0.025 on the default grid against the
    exact P2 (eq. (27), spectral): the correction ``<V>/(eps^2 P2) - 1 = c eps^p`` (p and c
    measured) and the limit's gap to P2 (the grid error of the eps -> 0 limit).
+
+``--gradient`` instead times one gradient of <V> and the cost (issue 12 item 4: at most 3
+solves' time) against one periodic-state solve, in one process on one core (BLAS single
+threaded), best of 5 each: the certified weak optima of Basis(L=1) (8 coefficients), Basis(L=4)
+(32) and Basis(L=8) (64) at lambda = 1e2 and 1e4, eps = 1, default grid; the adjoint
+(:func:`gaitsearch.full_model.gradient`, the default) and, once, the tangent-linear reference
+(``method="tangent"``).  Writes ``bench_full_model_gradient.csv`` to the output folder
+(:func:`gaitsearch.provenance.output_dir`).  Run: ``python benchmarks/bench_full_model.py
+--gradient`` (about 2 minutes; ``--quick``: Basis(L=1) and Basis(L=8) at lambda = 1e4, no
+tangent).
 """
 import argparse
 import math
@@ -38,7 +48,7 @@ from scipy.integrate import solve_ivp
 
 import gaitsearch as gs
 from gaitsearch import full_model as fm
-from gaitsearch.provenance import stamp
+from gaitsearch.provenance import output_dir, stamp
 from gaitsearch.threads import single_threaded_blas
 
 OUT = Path(__file__).resolve().parents[1] / "data"
@@ -46,6 +56,9 @@ EPS = 0.1
 CELL_FACTORS = [0.5, 0.82, 1.0, 1.41, 2.0]
 RTOL_LADDER = [1e-3, 1e-4, 1e-5, 1e-6, 1e-7]
 LIMIT_EPS = [0.2, 0.1, 0.05, 0.025]
+GRADIENT_BASES = [1, 4, 8]
+GRADIENT_LAMS = [1e2, 1e4]
+GRADIENT_EPS = 1.0
 
 
 def cases(quick):
@@ -143,11 +156,51 @@ def eps_limit(name, ctrl, lam):
                 grid_error_eps0=tiny, order=p, coefficient=c)
 
 
+def gradient_benchmark(quick):
+    """Gradient time over solve time (module docstring, ``--gradient``)."""
+    rows = []
+    cases = ([(L, lam) for L in (1, 8) for lam in GRADIENT_LAMS[1:]] if quick else
+             [(L, lam) for L in GRADIENT_BASES for lam in GRADIENT_LAMS])
+    for L, lam in cases:
+        ctrl = gs.optimize(gs.Basis(L=L), lam).control
+        fm.gradient(ctrl, lam, GRADIENT_EPS)                     # compile, warm the caches
+        solve, sol = best_time(lambda: fm.periodic_state(ctrl, lam, GRADIENT_EPS), repeat=5)
+        adj, S = best_time(lambda: fm.gradient(ctrl, lam, GRADIENT_EPS), repeat=5)
+        tan, T = (np.nan, None) if quick else best_time(
+            lambda: fm.gradient(ctrl, lam, GRADIENT_EPS, method="tangent"), repeat=1)
+        agree = np.nan if T is None else float(
+            np.abs(S.grad_V - T.grad_V).max() / np.abs(T.grad_V).max())
+        rows.append(dict(basis=f"Basis(L={L})", coefficients=ctrl.basis.size, lam=lam,
+                         eps=GRADIENT_EPS, Nt=sol.grid[0], Ny=sol.grid[1], periods=sol.periods,
+                         solve_s=solve, adjoint_s=adj, adjoint_sweeps=S.periods,
+                         adjoint_ratio=adj / solve, tangent_s=tan, tangent_ratio=tan / solve,
+                         adjoint_vs_tangent=agree, load=open("/proc/loadavg").read().split()[0]))
+        print(f"  {ctrl.basis.size:3d} coefficients, lam = {lam:g}, grid {sol.grid}: solve "
+              f"{solve:.3f} s ({sol.periods} periods), adjoint gradient {adj:.3f} s "
+              f"({adj / solve:.2f} solves, {S.periods} sweeps), tangent {tan:.2f} s "
+              f"({tan / solve:.1f} solves); adjoint vs tangent {agree:.1e}; load "
+              f"{rows[-1]['load']}", flush=True)
+    return pd.DataFrame(rows)
+
+
 @single_threaded_blas
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="one case, short ladders")
+    ap.add_argument("--gradient", action="store_true",
+                    help="time the gradient against the solve instead")
     args = ap.parse_args(argv)
+    if args.gradient:
+        print(f"load {open('/proc/loadavg').read().strip()}")
+        table = gradient_benchmark(args.quick)
+        with pd.option_context("display.width", 200):
+            print(table.to_string(index=False, float_format=lambda v: f"{v:.4g}"))
+        out = output_dir()
+        out.mkdir(parents=True, exist_ok=True)
+        print("wrote", stamp(table, out / "bench_full_model_gradient.csv", script=__file__,
+                             params=dict(bases=GRADIENT_BASES, lams=GRADIENT_LAMS,
+                                         eps=GRADIENT_EPS, quick=args.quick)))
+        return
     rows, limits = [], []
     fm.periodic_state(gs.limits.travelling_wave(), 0.0, 0.1, grid=(8, 16))   # compile / load
     for name, ctrl, lam in cases(args.quick):

@@ -13,8 +13,10 @@ the transpose of the tangent's ``X = Phi_v X + Phi_c``: it is solved by the same
 forward state, sweeps of the backward recursion Anderson-accelerated
 (:func:`gaitsearch.full_model.solver.anderson_step`), from ``lbar = 0``.  The period map
 contracts its slowest mode by ``exp(-(4 pi^2 + lam) T)`` (the uniform mode by ``exp(-lam T)``),
-so two sweeps suffice at lam >= 1e3, three at lam = 1e2; at lam = 0 the uniform mode is neutral
-(the mass is conserved) but does not enter the gradient (every control conserves the mass).
+so at the default tolerance 1e-9 two sweeps suffice for lam >= 1e2 (the second one confirms
+the first: 2.6e-10 at lam = 1e2, T = 1/(2 pi)), about five at lam = 0 to 10 (Anderson);
+at lam = 0 the uniform mode is neutral (the mass is conserved) but does not enter the gradient
+(every control conserves the mass).
 
 Cost: the periodic state (:func:`periodic_state`), one recorded period (the stage values, Nt S
 Ny numbers, :func:`~gaitsearch.full_model.adjoint_kernels.record_period`) and the sweeps, each
@@ -89,7 +91,7 @@ class _Recorded:
         return lbar, H
 
 
-def adjoint_gradient(ctrl: Control, lam, eps, *, adjoint_tol=1e-10, max_adjoint_periods=100,
+def adjoint_gradient(ctrl: Control, lam, eps, *, adjoint_tol=1e-9, max_adjoint_periods=100,
                      **options) -> Sensitivity:
     """The periodic state of :func:`periodic_state` (same options) and the gradients of its
     ``<V>`` and cost with respect to ``ctrl.coeffs``, by the discrete adjoint (module
@@ -99,7 +101,8 @@ def adjoint_gradient(ctrl: Control, lam, eps, *, adjoint_tol=1e-10, max_adjoint_
     ----------
     adjoint_tol : float
         Stop when a sweep changes the adjoint's start value by at most this, relative to its
-        largest entry (for each functional).
+        largest entry (for each functional); the default 1e-9 is the periodic state's own
+        relative tolerance (``tol``), and the gradient's error is of that order relative.
     max_adjoint_periods : int
         At most this many backward sweeps (PeriodicStateError beyond).
     **options
@@ -117,7 +120,7 @@ def adjoint_gradient(ctrl: Control, lam, eps, *, adjoint_tol=1e-10, max_adjoint_
                              newton_maxit=options.get("newton_maxit", 25))
 
 
-def solution_gradient(sol, *, adjoint_tol=1e-10, max_adjoint_periods=100, newton_tol=1e-12,
+def solution_gradient(sol, *, adjoint_tol=1e-9, max_adjoint_periods=100, newton_tol=1e-12,
                       newton_maxit=25) -> Sensitivity:
     """:func:`adjoint_gradient` at a periodic state already computed (``sol`` from
     :func:`periodic_state` with these Newton options, so that the recorded period repeats its

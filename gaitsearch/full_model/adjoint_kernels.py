@@ -28,8 +28,8 @@ import math
 
 import numpy as np
 
-from gaitsearch.full_model.kernels import (NEWTON, OK, _flux_x_derivative, _stage,
-                                           control_at, factor_newton_matrix, jacobian)
+from gaitsearch.full_model.kernels import (NEWTON, OK, _stage, control_at,
+                                           factor_newton_matrix, jacobian)
 from gaitsearch.kernel_cache import njit
 
 
@@ -105,6 +105,21 @@ def _accumulate(t, omega, weight, ads, au, H):
 
 
 @njit()
+def _flux_x_from_columns(b, hc, dc, gJ):
+    """``gJ[k] = dJ_k / dx_k`` (faces k < N-1, gJ[N-1] = 0) from the V column b of
+    :func:`jacobian`: ``b_k = (dJ_k/dV - dJ_{k-1}/dV) / hc_k`` with ``dJ_k/dV = dc_k dJ_k/dx_k``
+    (``x = ds + V dc``) and no flux through the seam, so ``dJ_k/dx_k = sum_{j<=k} hc_j b_j /
+    dc_k`` (:func:`~gaitsearch.full_model.kernels._flux_x_derivative` without a second pass of
+    Bernoulli functions; equal to round-off)."""
+    N = b.size
+    acc = 0.0
+    for k in range(N - 1):
+        acc += hc[k] * b[k]
+        gJ[k] = acc / dc[k]
+    gJ[N - 1] = 0.0
+
+
+@njit()
 def _control_adjoint(w, gJ, b, lam, hc, dc, ads, au):
     """``(ads, au) = F_c^T w``: the transpose of
     :func:`~gaitsearch.full_model.kernels._rhs_control_derivative` (face fluxes through
@@ -138,10 +153,13 @@ def _functional_adjoint(v, ds, u, lam, hc, dc, scale, gv, ads, au):
     gv[0, 0] = -scale / ((1.0 + v[0]) * dcs)
     gv[0, N - 1] = scale / ((1.0 + v[N - 1]) * dcs)
     ads[0, N - 1] = -scale / dcs
+    q0 = math.log1p(v[0])
+    qj = q0
     for j in range(N):
         jn = j + 1 if j < N - 1 else 0
-        dq = math.log1p(v[jn]) - math.log1p(v[j])
-        ads[1, j] = scale * (2.0 * ds[j] + dq) / dc[j]
+        qn = math.log1p(v[jn]) if jn else q0
+        ads[1, j] = scale * (2.0 * ds[j] + qn - qj) / dc[j]
+        qj = qn
         g = scale * ds[j] / dc[j]
         gv[1, jn] += g / (1.0 + v[jn])
         gv[1, j] -= g / (1.0 + v[j])
@@ -204,7 +222,7 @@ def adjoint_period(lbar, R, Ys, T, omega, dsc, dss, uc, us, lam, hc, dc, A, H):
                 den -= a * bb[k] * yt[k]
             if not (den != 0.0 and math.isfinite(den)):
                 return NEWTON
-            _flux_x_derivative(Y, ds, dc, gJ)
+            _flux_x_from_columns(bb, hc, dc, gJ)
             for q in range(Q):
                 for k in range(N):
                     Ybar[q, k] = Kbar[i, q, k] / a
