@@ -16,6 +16,14 @@ recorded period and two or three backward sweeps per gradient, whatever the numb
 coefficients; ``method="tangent"`` for the tangent-linear reference) and of the amplitude
 (``2 A c``).
 
+Scaling.  SLSQP's quasi-Newton model of the Lagrangian's Hessian starts from the identity,
+which for 64 coefficients is far from the curvature and costs tens of iterations to learn (the
+constraints still 1.5% off after 30 iterations at eps = 1).  SLSQP therefore works in the
+coordinates ``z = R (c - c0)``, ``R = M^{1/2}``, with M the absolute value of the weak problem's
+Lagrangian Hessian at the start (:func:`weak_metric`; exact as eps -> 0, where the full problem
+is the weak one), and on ``-<V> / eps**2``: its identity is then the weak curvature (Basis(L=8),
+lambda = 1e2, eps = 1: 5 iterations to a KKT point, first-order residual 8e-7).
+
 Steps.  The gradients differentiate a fixed-step scheme, so the grid is fixed for one SLSQP run:
 by default the grid :func:`gaitsearch.full_model.periodic_state` chooses for the start at this
 eps (its steps raised for the density's log range, :mod:`~gaitsearch.full_model.resolution`,
@@ -188,20 +196,39 @@ class _Problem:
         return float(c @ self.A @ c)
 
 
+def weak_metric(forms, c0, cost):
+    """``R = M^{1/2}`` with M the absolute value of the weak problem's Lagrangian Hessian at c0
+    (module docstring, "Scaling"): ``2 (mu C + nu A - P)`` with the multipliers of
+    ``P c0 = mu C c0 + nu A c0`` (least squares, nu >= 0), eigenvalues floored at 1e-3 of the
+    largest; returns ``(R, R^{-1})``."""
+    P, C, A = forms.P, forms.C_mech + forms.C_chem, forms.A
+    B = np.stack([C @ c0, A @ c0], axis=1)
+    mu, nu = np.linalg.lstsq(B, P @ c0, rcond=None)[0]
+    if nu < 0:
+        mu, nu = float((C @ c0) @ (P @ c0) / max((C @ c0) @ (C @ c0), 1e-300)), 0.0
+    w, Q = np.linalg.eigh(2.0 * (mu * C + nu * A - P))
+    w = np.maximum(np.abs(w), 1e-3 * np.abs(w).max())
+    return (Q * np.sqrt(w)) @ Q.T, (Q / np.sqrt(w)) @ Q.T
+
+
 def _slsqp(prob, c0, cost, amplitude, max_iter, ftol):
-    """One SLSQP run from c0: ``(c, iterations, success, message)``, c accepted (module
-    docstring)."""
+    """One SLSQP run from c0 in the coordinates ``z = R (c - c0)`` of :func:`weak_metric`:
+    ``(c, iterations, success, message)``, c accepted (module docstring)."""
+    R, Ri = weak_metric(spectral_forms(prob.basis, prob.lam), c0, cost)
+    c_of = lambda z: c0 + Ri @ z  # noqa: E731
+    e2 = prob.eps**2
     constraints = [
-        dict(type="eq", fun=prob.cost_constraint, jac=prob.cost_constraint_grad,
-             args=(cost,)),
-        dict(type="ineq", fun=lambda c: amplitude - prob.amplitude(c),
-             jac=lambda c: -2.0 * prob.A @ c)]
+        dict(type="eq", fun=lambda z: prob.cost_constraint(c_of(z), cost),
+             jac=lambda z: Ri @ prob.cost_constraint_grad(c_of(z))),
+        dict(type="ineq", fun=lambda z: amplitude - prob.amplitude(c_of(z)),
+             jac=lambda z: -2.0 * Ri @ (prob.A @ c_of(z)))]
     try:
-        res = minimize(prob.objective, c0, jac=prob.objective_grad, method="SLSQP",
+        res = minimize(lambda z: prob.objective(c_of(z)) / e2, np.zeros(c0.size),
+                       jac=lambda z: Ri @ prob.objective_grad(c_of(z)) / e2, method="SLSQP",
                        constraints=constraints, options=dict(maxiter=max_iter, ftol=ftol))
     except _RejectedIterate as exc:
         return prob.accepted, 0, False, f"stopped at the last accepted iterate: {exc}"
-    c = np.asarray(res.x, dtype=float)
+    c = c_of(np.asarray(res.x, dtype=float))
     if prob._at(c) is None:
         return prob.accepted, int(res.nit), False, (
             f"SLSQP ended on a rejected point ({res.message}); returned the last accepted "
