@@ -164,3 +164,19 @@ def test_optimiser_rejects_a_trial_point_without_periodic_state():
     assert prob.cost_constraint(c, 0.5) == REJECTED_MERIT and prob.rejected == 1
     with pytest.raises(_RejectedIterate, match="periodic state"):
         prob.objective_grad(c)
+
+
+def test_weak_limit_default_grid_follows_the_amplitude():
+    """weak_limit on its default grid uses the steps periodic_state takes at that eps (the
+    density's log range at eps = 8 is about 3.4 for the ansatz optimum at lambda = 0, where the
+    small-amplitude 48 steps are not enough), the same grid for +eps and -eps.  Equal up to the
+    periodicity tolerance (periodic_state's second solve starts from the first's state;
+    measured 1.6e-10)."""
+    ctrl = gs.optimize(gs.Basis(), 0.0).control
+    eps = 8.0
+    plus, minus = (fm.periodic_state(c, 0.0, eps) for c in (ctrl, ctrl.scaled(-1.0)))
+    assert min(plus.grid[0], minus.grid[0]) > fm.default_grid(ctrl, 0.0)[0]
+    grid = (max(plus.grid[0], minus.grid[0]), plus.cells)
+    expected = sum(fm.mean_velocity(c, 0.0, eps, grid=grid)
+                   for c in (ctrl, ctrl.scaled(-1.0))) / (2 * eps**2)
+    assert fm.weak_limit(ctrl, 0.0, eps=eps) == pytest.approx(expected, rel=1e-8)

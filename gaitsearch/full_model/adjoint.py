@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from gaitsearch import memory
 from gaitsearch.checks import integer, positive_number
 from gaitsearch.controls.control import Control
 from gaitsearch.full_model import adjoint_kernels, kernels
@@ -67,9 +68,12 @@ class _Recorded:
     """The periodic orbit's step points and stage values, and the backward sweep over them."""
 
     def __init__(self, sd, Nt, v0, newton_tol=1e-12, newton_maxit=25):
+        S = SDIRK4_A.shape[0]
+        memory.require(f"the adjoint's recorded period ({Nt} steps, {S} stages, {sd.Ny} cells)",
+                       8.0 * Nt * (S + 1) * sd.Ny, hint="use fewer steps or cells (grid)")
         self.sd, self.Nt = sd, Nt
         self.R = np.empty((Nt, sd.Ny))
-        self.Ys = np.empty((Nt, SDIRK4_A.shape[0], sd.Ny))
+        self.Ys = np.empty((Nt, S, sd.Ny))
         status = adjoint_kernels.record_period(
             np.array(v0, dtype=float), Nt, sd.period, sd.omega, sd.dsc, sd.dss, sd.uc, sd.us,
             sd.lam, sd.hc, sd.dc, SDIRK4_A, newton_tol, newton_maxit, self.R, self.Ys)

@@ -421,15 +421,21 @@ def weak_limit(ctrl: Control, lam, *, grid=None, eps=1e-2, **options) -> float:
     """P2 of this semi-discretisation: ``lim <V>/eps**2`` as eps -> 0 on a fixed grid.
 
     Estimated as ``(<V>(eps) + <V>(-eps)) / (2 eps**2)`` (the control ``-s1, -u1`` gives
-    ``<V>(-eps)``), which cancels the odd orders in eps and leaves an O(eps**2) error, a few
+    ``<V>(-eps)``), both on one grid (default: :func:`periodic_state`'s at this eps, the more
+    steps of the two where their density ranges differ), which cancels the odd orders in eps
+    and leaves an O(eps**2) error, a few
     1e-6 relative at the default eps = 1e-2 for the gaits of the paper's ansatz (their
     correction is ``<V>/eps**2 = P2 (1 + c eps**2)`` with ``|c| < 0.05``).  Comparing
     ``<V>/eps**2`` with it on the same grid separates the finite-amplitude effect from the grid
     error; it tends to the exact P2 (eq. (27)) at second order in the cell width.
     """
     eps = check_eps(eps)
-    if grid is None:
-        grid = default_grid(ctrl, lam)
+    if grid is None:         # the default grid at this eps (steps for the density's log range)
+        sols = [periodic_state(c, lam, eps, **options) for c in (ctrl, ctrl.scaled(-1.0))]
+        Nt = max(s.grid[0] for s in sols)
+        if all(s.grid[0] == Nt for s in sols):
+            return (sols[0].mean_V + sols[1].mean_V) / (2 * eps**2)
+        grid = (Nt, sols[0].cells)
     plus = periodic_state(ctrl, lam, eps, grid=grid, **options).mean_V
     minus = periodic_state(ctrl.scaled(-1.0), lam, eps, grid=grid, **options).mean_V
     return (plus + minus) / (2 * eps**2)
