@@ -12,11 +12,12 @@ periodicity of both).  The periodicity ``lbar_0 = Phi_v^T lbar_0 + G_0`` (Phi th
 the transpose of the tangent's ``X = Phi_v X + Phi_c``: it is solved by the same means as the
 forward state, sweeps of the backward recursion Anderson-accelerated
 (:func:`gaitsearch.full_model.solver.anderson_step`), from ``lbar = 0``.  The period map
-contracts its slowest mode by ``exp(-(4 pi^2 + lam) T)`` (the uniform mode by ``exp(-lam T)``),
-so at the default tolerance 1e-9 two sweeps suffice for lam >= 1e2 (the second one confirms
-the first: 2.6e-10 at lam = 1e2, T = 1/(2 pi)), about five at lam = 0 to 10 (Anderson);
-at lam = 0 the uniform mode is neutral (the mass is conserved) but does not enter the gradient
-(every control conserves the mass).
+contracts its slowest mode by about ``exp(-(4 pi^2 + lam) T)`` near r = 1 (the uniform mode by
+``exp(-lam T)``; the reaction's rate is ``lam / r^2``, slower where the density is high), so
+at the default tolerance 1e-9 (measured on the weak optima at eps = 1) two sweeps suffice at
+lam = 1e4 (the second confirms the first), three at lam = 1e2, four or five at lam = 0 to 10
+(Anderson); at lam = 0 the uniform mode is neutral (the mass is conserved) but does not enter
+the gradient (every control conserves the mass).
 
 Cost: the periodic state (:func:`periodic_state`), one recorded period (the stage values, Nt S
 Ny numbers, :func:`~gaitsearch.full_model.adjoint_kernels.record_period`) and the sweeps, each

@@ -38,7 +38,11 @@ does not converge (PeriodicStateError), Newton's method fails or substeps are ne
 different discrete map than the fixed steps the gradients follow; SolverError) is rejected: the
 objective and the cost constraint are given the value :data:`REJECTED_MERIT`, far worse than
 at any admissible point, so SLSQP's line search (an L1 merit function, step factor at least
-0.1 per retry) retries a shorter step.  Rejections are counted (:attr:`FullModelGait.rejected`);
+0.1 per retry) retries a shorter step.  Trial points are solved without substeps
+(``max_halvings = 0``: a Newton failure rejects at once, as substeps would) and with at most
+:data:`TRIAL_MAX_PERIODS` period maps (the admissible iterates need 2 to 10), so that a
+rejection costs about what an accepted point does (Basis(L=1) at lambda = 1e6, eps = 2, 20 of
+its trial points rejected: 1087 s before, on a loaded machine).  Rejections are counted (:attr:`FullModelGait.rejected`);
 gradients are taken only at accepted points, and should SLSQP ever ask for one at a rejected
 point, or end on one, the run stops at the last accepted iterate (success False, the reason in
 the message).  No NaN reaches the result.
@@ -66,6 +70,7 @@ from gaitsearch.weak.forms import spectral_forms
 
 REJECTED_MERIT = 1e3
 MAX_ROUNDS = 3
+TRIAL_MAX_PERIODS = 60
 
 
 @dataclass(frozen=True)
@@ -140,6 +145,9 @@ class _Problem:
 
     def __init__(self, basis, lam, eps, options, method="adjoint"):
         self.basis, self.lam, self.eps, self.options = basis, lam, eps, options
+        # a trial that needs substeps is rejected anyway: no halvings; no long period maps
+        self.trial = {"max_halvings": 0, **options,
+                      "max_periods": min(options.get("max_periods", 200), TRIAL_MAX_PERIODS)}
         self.method = method
         self.A = np.asarray(spectral_forms(basis, lam).A)
         self.key, self.value, self.grad, self.sol = None, None, None, None
@@ -153,7 +161,7 @@ class _Problem:
             self.key, self.grad = key, None
             try:
                 sol = periodic_state(Control(self.basis, c.copy()), self.lam, self.eps,
-                                     **self.options)
+                                     **self.trial)
                 if sol.max_substeps > 1:
                     raise SolverError("substeps: not the fixed-step discrete map")
                 self.sol, self.value = sol, (sol.mean_V, sol.cost)
