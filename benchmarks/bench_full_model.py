@@ -29,7 +29,8 @@ amplitude, is what is measured).
 
 ``--gradient`` instead times one gradient of <V> and the cost (issue 12 item 4: at most 3
 solves' time) against one periodic-state solve, in one process on one core (BLAS single
-threaded), best of 5 each: the certified weak optima of Basis(L=1) (8 coefficients), Basis(L=4)
+threaded), best of 5 each in process CPU time (``time.process_time``: a shared machine's load
+stretches wall times, not the CPU time a computation takes): the certified weak optima of Basis(L=1) (8 coefficients), Basis(L=4)
 (32) and Basis(L=8) (64) at lambda = 1e2 and 1e4, eps = 1, default grid; the adjoint
 (:func:`gaitsearch.full_model.gradient`, the default) and, once, the tangent-linear reference
 (``method="tangent"``).  Writes ``bench_full_model_gradient.csv`` to the output folder
@@ -73,12 +74,12 @@ def family(cells, factor):
     return cells.with_cells(2 * max(4, round(cells.N * factor / 2)))
 
 
-def best_time(fn, repeat=3):
+def best_time(fn, repeat=3, clock=time.perf_counter):
     best, out = np.inf, None
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0 = clock()
         out = fn()
-        best = min(best, time.perf_counter() - t0)
+        best = min(best, clock() - t0)
     return best, out
 
 
@@ -164,10 +165,11 @@ def gradient_benchmark(quick):
     for L, lam in cases:
         ctrl = gs.optimize(gs.Basis(L=L), lam).control
         fm.gradient(ctrl, lam, GRADIENT_EPS)                     # compile, warm the caches
-        solve, sol = best_time(lambda: fm.periodic_state(ctrl, lam, GRADIENT_EPS), repeat=5)
-        adj, S = best_time(lambda: fm.gradient(ctrl, lam, GRADIENT_EPS), repeat=5)
+        cpu = time.process_time
+        solve, sol = best_time(lambda: fm.periodic_state(ctrl, lam, GRADIENT_EPS), 5, cpu)
+        adj, S = best_time(lambda: fm.gradient(ctrl, lam, GRADIENT_EPS), 5, cpu)
         tan, T = (np.nan, None) if quick else best_time(
-            lambda: fm.gradient(ctrl, lam, GRADIENT_EPS, method="tangent"), repeat=1)
+            lambda: fm.gradient(ctrl, lam, GRADIENT_EPS, method="tangent"), 1, cpu)
         agree = np.nan if T is None else float(
             np.abs(S.grad_V - T.grad_V).max() / np.abs(T.grad_V).max())
         rows.append(dict(basis=f"Basis(L={L})", coefficients=ctrl.basis.size, lam=lam,

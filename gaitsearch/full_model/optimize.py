@@ -42,10 +42,11 @@ at any admissible point, so SLSQP's line search (an L1 merit function, step fact
 (``max_halvings = 0``: a Newton failure rejects at once, as substeps would) and with at most
 :data:`TRIAL_MAX_PERIODS` period maps (the admissible iterates need 2 to 10), so that a
 rejection costs about what an accepted point does (Basis(L=1) at lambda = 1e6, eps = 2, 20 of
-its trial points rejected: 1087 s before, on a loaded machine).  Rejections are counted (:attr:`FullModelGait.rejected`);
-gradients are taken only at accepted points, and should SLSQP ever ask for one at a rejected
-point, or end on one, the run stops at the last accepted iterate (success False, the reason in
-the message).  No NaN reaches the result.
+its trial points rejected: 1087 s before, 330 s after, the same result, load 11).
+Rejections are counted (:attr:`FullModelGait.rejected`); gradients are taken only at accepted
+points, and should SLSQP ever ask for one at a rejected point, or end on one, the run stops at
+the last accepted iterate (success False, the reason in the message).  No NaN reaches the
+result.
 """
 from __future__ import annotations
 
