@@ -69,10 +69,13 @@ limit, measured on the Fourier L = 64 optima at lambda = 1e2 .. 1e6 and the trav
 log range sharpens it in time: :func:`periodic_state` on the default grid adds steps for the log
 range it finds and solves again (2.2e-5 off at eps = 32 for the ansatz optimum, was 2.3e-4).
 
-*Gradients and the optimiser*: :func:`gradient` (:mod:`~gaitsearch.full_model.sensitivity`) is
-the discrete tangent-linear model through the periodic state; :func:`optimize`
-(:mod:`~gaitsearch.full_model.optimize`) maximises the full model's <V> at fixed full-model cost
-and amplitude from the weak optimum.
+*Gradients and the optimiser*: :func:`gradient` (:mod:`~gaitsearch.full_model.adjoint`) is
+the discrete adjoint of the periodic state, the exact transpose of the SDIRK4 steps'
+linearisation with the adjoint's periodicity solved by Anderson-accelerated backward sweeps
+(about 2.2 solves' time for 8 to 64 coefficients); ``method="tangent"``
+(:mod:`~gaitsearch.full_model.sensitivity`) is the tangent-linear reference, one tangent per
+coefficient.  :func:`optimize` (:mod:`~gaitsearch.full_model.optimize`) maximises the full
+model's <V> at fixed full-model cost and amplitude from the weak optimum.
 
 Examples
 --------
