@@ -12,7 +12,8 @@ gaits at the largest eps, per basis and lambda.
 
 Writes ``data/full_model_optimum.csv`` and ``data/full_model_optimum.png``.  Run:
 ``python experiments/full_model_optimum.py`` (resolution from ``GAITSEARCH_RESOLUTION``; full:
-about 15 minutes on one core, most of it the 64-coefficient runs).
+about 10 minutes at load 11 on two cores, a third of it the lambda = 1e6, eps = 2 case; the
+64-coefficient runs 20-33 s each).
 """
 import time
 

@@ -544,6 +544,7 @@ def test_optimiser_rejects_steps_that_leave_the_density_range():
     assert prob.cost_constraint(strong, 0.5) == REJECTED_MERIT and prob.rejected == 1
     g = fm.optimize(basis, lam, eps, cost=0.9, **opts)
     assert g.success and abs(g.cost - 0.9) < 1e-7
+    assert g.rejected >= 1                  # the path met the range (measured: 1 trial point)
     assert all(math.isfinite(x) for x in (g.mean_V, g.cost, g.amplitude))
     assert opts["rho_floor"] < g.solution.rho_min and g.solution.rho_max < opts["rho_ceiling"]
 
