@@ -10,7 +10,8 @@ constraint values, the weak P2 of the full-model optimum, the iterations and rej
 steps; the figure shows the time-averaged actuation profiles <u1^2>(y) and <f1^2>(y) of both
 gaits at the largest eps, per basis and lambda.
 
-Writes ``data/full_model_optimum.csv`` and ``data/full_model_optimum.png``.  Run:
+Writes ``full_model_optimum.csv`` and ``.png`` to the output folder (results/ by default;
+data/ through ``gaitsearch reproduce --full --write-data``).  Run:
 ``python experiments/full_model_optimum.py`` (resolution from ``GAITSEARCH_RESOLUTION``; full:
 about 10 minutes at load 11 on two cores, a third of it the lambda = 1e6, eps = 2 case; the
 64-coefficient runs 20-33 s each).

@@ -111,6 +111,17 @@ def test_adjoint_gradient_matches_finite_differences(lam):
     np.testing.assert_allclose(S.grad_cost, fdC, rtol=0, atol=1e-6 * np.abs(fdC).max())
 
 
+def test_adjoint_gradient_with_two_harmonics_and_graded_cells():
+    """K = 2 (two time harmonics in the accumulators) on graded cells, lam = 1e3: the adjoint
+    against the tangent-linear gradient to round-off (measured 1e-13, 5e-13; asserted 1e-10)."""
+    ctrl = random_control(11, L=1, K=2)
+    opts = dict(grid=(32, fm.graded(48, 0.15, 1 / 0.3)), tol=1e-13)
+    A = fm.gradient(ctrl, 1e3, EPS, adjoint_tol=1e-13, **opts)
+    T = fm.gradient(ctrl, 1e3, EPS, method="tangent", tangent_tol=1e-13, **opts)
+    for a, t in ((A.grad_V, T.grad_V), (A.grad_cost, T.grad_cost)):
+        np.testing.assert_allclose(a, t, rtol=0, atol=1e-10 * np.abs(t).max())
+
+
 def test_gradient_errors():
     ctrl = random_control(1)
     with pytest.raises(ValueError, match="method must be"):
