@@ -69,10 +69,13 @@ limit, measured on the Fourier L = 64 optima at lambda = 1e2 .. 1e6 and the trav
 log range sharpens it in time: :func:`periodic_state` on the default grid adds steps for the log
 range it finds and solves again (2.2e-5 off at eps = 32 for the ansatz optimum, was 2.3e-4).
 
-*Gradients and the optimiser*: :func:`gradient` (:mod:`~gaitsearch.full_model.sensitivity`) is
-the discrete tangent-linear model through the periodic state; :func:`optimize`
-(:mod:`~gaitsearch.full_model.optimize`) maximises the full model's <V> at fixed full-model cost
-and amplitude from the weak optimum.
+*Gradients and the optimiser*: :func:`gradient` (:mod:`~gaitsearch.full_model.adjoint`) is
+the discrete adjoint of the periodic state, the exact transpose of the SDIRK4 steps'
+linearisation with the adjoint's periodicity solved by Anderson-accelerated backward sweeps
+(about 2.2 solves' time for 8 to 64 coefficients); ``method="tangent"``
+(:mod:`~gaitsearch.full_model.sensitivity`) is the tangent-linear reference, one tangent per
+coefficient.  :func:`optimize` (:mod:`~gaitsearch.full_model.optimize`) maximises the full
+model's <V> at fixed full-model cost and amplitude from the weak optimum.
 
 Examples
 --------
@@ -89,12 +92,14 @@ from gaitsearch.full_model.grid import CellGrid, graded, uniform
 from gaitsearch.full_model.resolution import default_grid
 from gaitsearch.full_model.semidiscrete import SDIRK4_A, SDIRK4_C, SemiDiscretisation
 from gaitsearch.full_model.optimize import FullModelGait, optimize
-from gaitsearch.full_model.sensitivity import Sensitivity, gradient
+from gaitsearch.full_model.sensitivity import Sensitivity, tangent_gradient
+from gaitsearch.full_model.adjoint import adjoint_gradient, gradient
 from gaitsearch.full_model.solver import (FullModelSolution, mean_velocity, periodic_state,
                                           weak_limit)
 
 __all__ = ["mean_velocity", "periodic_state", "weak_limit", "default_grid", "FullModelSolution",
-           "optimize", "FullModelGait", "gradient", "Sensitivity",
+           "optimize", "FullModelGait", "gradient", "adjoint_gradient", "tangent_gradient",
+           "Sensitivity",
            "SemiDiscretisation", "CellGrid", "graded", "uniform", "FullModelError",
            "DensityError", "DensityCollapseError", "DensityBlowUpError", "SolverError",
            "PeriodicStateError", "SDIRK4_A", "SDIRK4_C"]
