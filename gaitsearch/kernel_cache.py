@@ -172,3 +172,42 @@ def note_first_compile(what: str, *kernels) -> None:
     if any(_uncached(k) for k in kernels):
         log.warning("note: compiling the %s kernels (first use, several seconds; cached for "
                     "later runs)", what)
+
+
+# ---------------------------------------------------------------------------------------------
+# kernels that inline code of other files
+def drop_stale_cache(kernels, sources) -> None:
+    """Flush the on-disk cache of ``kernels`` when one of the files ``sources`` (of jitted code
+    they inline: Numba checks only the kernel's own file) is newer than their cache index."""
+    stamp = max(os.path.getmtime(s) for s in sources)
+    for kernel in kernels:
+        cache = getattr(kernel, "_cache", None)
+        # Numba internals (stable since 0.49); without them nothing is flushed
+        index = getattr(getattr(cache, "_cache_file", None), "_index_path", None)
+        if index and os.path.isfile(index) and os.path.getmtime(index) < stamp:
+            cache.flush()
+
+
+class Entry:
+    """A kernel called through the compiled entry point of one signature.
+
+    Numba's dispatcher resolves the types of every argument on each call (about 0.1-0.2 us an
+    argument); the entry point of a compiled signature skips that.  It does not check the
+    types it is given (an int64 array is read as float64), so it is for callers whose argument
+    types never vary: the first call goes through the dispatcher, which compiles or loads the
+    kernel (with the note of :func:`note_first_compile` under ``what``), and fixes the
+    signature (``typeof`` of those arguments) for the later calls.
+    """
+
+    def __init__(self, kernel, what):
+        self.kernel, self.what = kernel, what
+        self.call = self._first
+
+    def _first(self, *args):
+        note_first_compile(self.what, self.kernel)
+        out = self.kernel(*args)
+        try:
+            self.call = self.kernel.overloads[tuple(numba.typeof(a) for a in args)].entry_point
+        except (AttributeError, KeyError):     # another Numba layout: keep the dispatcher
+            self.call = self.kernel
+        return out

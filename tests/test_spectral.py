@@ -34,11 +34,13 @@ def test_single_mode_formula(lam, omega, k, l):
     ref = single_mode(s_block, u_block, k, l, omega, lam)
     # Round-off: each quantity is a short sum of products of O(1)-scaled terms (the lam-sized
     # pieces are formed as lam/D, never as differences), so the absolute error stays a few
-    # hundred ulps of the natural scale, the amplitude times q (for P2) or times 1.
+    # hundred ulps of the natural scale, the amplitude times q (for P2) or times 1, or the
+    # value itself where it is larger (C2_chem reaches 280 amplitudes at lam = 1e8, omega =
+    # 1e4 omega_paper, k = 3: its round-off, ~10 ulps of itself, exceeds 1e-13 of the other).
     scale = ref[3] * (1 + 2 * np.pi * l)
     for name, got, want in zip(("P2", "C2_mech", "C2_chem", "amplitude"),
                                (ev.P2, ev.C2_mech, ev.C2_chem, ev.amplitude), ref):
-        assert abs(got - want) <= 1e-13 * scale, (name, got, want)
+        assert abs(got - want) <= 1e-13 * max(scale, abs(want)), (name, got, want)
 
 
 @pytest.mark.parametrize("lam", [0.0, 37.0, 1e12])

@@ -2,12 +2,13 @@
 from __future__ import annotations
 
 import math
+from functools import partial
 
 import numpy as np
 
 from gaitsearch.checks import finite_outputs, nonnegative_lam
 from gaitsearch.controls.control import Control, grid
-from gaitsearch.weak import spectral
+from gaitsearch.weak import single, spectral
 from gaitsearch.weak.fd import evaluate_fd
 from gaitsearch.weak.result import Evaluation
 from gaitsearch.weak.segment_control import SegmentControl
@@ -45,10 +46,28 @@ def evaluate(ctrl: Control, lam, method: str = "spectral", **options) -> Evaluat
     if method == "spectral":
         if options:
             raise TypeError(f"method='spectral' takes no options, got {sorted(options)}")
-        return finite_outputs(evaluate_spectral(ctrl, lam), ctrl, lam)
+        return _finite(evaluate_spectral(ctrl, lam), ctrl, lam)
     if method == "fd":
-        return finite_outputs(evaluate_fd(ctrl, lam, **options), ctrl, lam)
+        fast = single.fd_tol_values(ctrl, lam, options) if single.small(ctrl.basis) else None
+        if fast is None:
+            return finite_outputs(evaluate_fd(ctrl, lam, **options), ctrl, lam)
+        (P2, C2m, C2c, amp), est, grid = fast
+        return _finite(single.evaluation(P2, C2m, C2c, amp, lam, "fd", grid, est, ctrl,
+                                         partial(_fd_fields, ctrl, lam, grid)), ctrl, lam)
     raise ValueError(f"method must be 'spectral' or 'fd', got {method!r}")
+
+
+def _finite(ev, ctrl, lam):
+    """:func:`gaitsearch.checks.finite_outputs`, its (3 us) test skipped when all is finite."""
+    if (math.isfinite(ev.P2) and math.isfinite(ev.C2_mech) and math.isfinite(ev.C2_chem)
+            and math.isfinite(ev.amplitude)):
+        return ev
+    return finite_outputs(ev, ctrl, lam)
+
+
+def _fd_fields(ctrl, lam, grid, what, **kw):
+    """The fields of the tolerance mode's result: those of its finest grid."""
+    return evaluate_fd(ctrl, lam, grid=grid, estimate=False)._fields(what, **kw)
 
 
 def scale_to_cost(ctrl: Control, lam, cost: float = 0.5, method: str = "spectral", **options):
@@ -107,7 +126,22 @@ def _evaluate_segment(ctrl: SegmentControl, lam: float, method: str) -> Evaluati
 
 
 def evaluate_spectral(ctrl: Control, lam: float) -> Evaluation:
-    """The exact spectral evaluation (see :mod:`gaitsearch.spectral`)."""
+    """The exact spectral evaluation (see :mod:`gaitsearch.spectral`): one compiled call for a
+    small basis (:mod:`gaitsearch.weak.single`), else the array route."""
+    if not single.small(ctrl.basis):
+        return _spectral_route(ctrl, lam)
+    P2, C2m, C2c, amp = single.spectral_values(ctrl, lam)
+    return single.evaluation(P2, C2m, C2c, amp, lam, "spectral",
+                             (None, spectral.fft_size(ctrl.basis.L)), 0.0, ctrl,
+                             partial(_lazy_spectral_fields, ctrl, lam))
+
+
+def _lazy_spectral_fields(ctrl, lam, what, **kw):
+    return _spectral_route(ctrl, lam)._fields(what, **kw)
+
+
+def _spectral_route(ctrl: Control, lam: float) -> Evaluation:
+    """The array route of :mod:`gaitsearch.weak.spectral` (any basis; the fields)."""
     S, U = spectral.spectra_of(ctrl)
     out = spectral.evaluate_spectra(S, U, ctrl.omega, lam)
     Ny = out["Ny"]
