@@ -66,6 +66,8 @@ import numpy as np
 import scipy.linalg as sla
 
 from gaitsearch.checks import positive_number
+from gaitsearch.kernel_cache import Entry
+from gaitsearch.optimization import qcqp_kernels as QK
 from gaitsearch.threads import single_threaded_blas
 
 __all__ = ["Infeasible", "QCQPSolution", "solve_qcqp", "FEASIBILITY_TOL"]
@@ -469,6 +471,9 @@ def solve_qcqp(P, C, A, cost, amplitude=1.0, tol=FEASIBILITY_TOL, rtol=1e-15, ma
     smoothly, bisection otherwise.  Every bracket update yields a feasible candidate, so the
     search stops as soon as primal and dual agree to round-off.
     """
+    small = _solve_small(P, C, A, cost, amplitude, tol, rtol, max_iter)
+    if small is not None:
+        return small
     P = _check_matrix("P", P)
     n = P.shape[0]
     C = _check_matrix("C", C, n)
@@ -487,3 +492,46 @@ def solve_qcqp(P, C, A, cost, amplitude=1.0, tol=FEASIBILITY_TOL, rtol=1e-15, ma
     if cands.y is None:        # pragma: no cover - a bracket always yields a candidate
         raise RuntimeError("no feasible candidate found")
     return _unwhiten(w, dual, cands.y, P, C, cost, amplitude)
+
+
+SMALL_N = 16
+"""Largest n solved by the compiled solver (:mod:`gaitsearch.optimization.qcqp_kernels`):
+the same steps, without the per-call overhead of numpy and of the Python objects (~1 ms for
+the search's 6 x 6 problems, against ~20 us)."""
+
+_SMALL = Entry(QK.solve, "small QCQP")
+_CONSTS = (BOUNDARY_TOL, CLUSTER_TOL, FLAT_SUBGRADIENT, SAFEGUARD, MAX_STEP)
+_CASES = ("amplitude inactive", "amplitude active", "boundary")
+
+
+def _solve_small(P, C, A, cost, amplitude, tol, rtol, max_iter):
+    """:func:`solve_qcqp` for n <= SMALL_N by the compiled solver, or None for a larger (or
+    malformed: :func:`_check_matrix` raises then) problem."""
+    mats = [np.ascontiguousarray(M, dtype=float) for M in (P, C, A)]
+    n = mats[0].shape[0] if mats[0].ndim == 2 else 0
+    if not 0 < n <= SMALL_N or any(M.shape != (n, n) for M in mats):
+        return None
+    cost = positive_number("cost", cost)
+    amplitude = positive_number("amplitude", amplitude)
+    out = _SMALL.call(*mats, cost, amplitude, float(tol), float(rtol), int(max_iter), _CONSTS)
+    status, which, x, yy, value, upper, mu, nu, amp_used, boundary, iterations, kappa = out
+    if status == QK.NOT_FINITE or status == QK.ASYMMETRIC:
+        _check_matrix("PCA"[which], mats[which], n)        # raises
+    if status == QK.NOT_PD:
+        raise ValueError("the amplitude form A must be positive definite")
+    if status == QK.INFEASIBLE:
+        max_cost = max(kappa, 0.0) * amplitude
+        raise Infeasible(
+            f"no control reaches C2 = {cost:g} with amplitude <= {amplitude:g}: the largest "
+            f"C2 at that amplitude is {max_cost:.6g}", cost=cost, max_cost=max_cost)
+    if status == QK.UNBOUNDED:
+        raise RuntimeError("could not bracket the dual minimiser (unbounded multiplier)")
+    if status == QK.NO_BRACKET:
+        raise RuntimeError("could not bracket the dual minimiser")
+    if status == QK.NO_CANDIDATE:        # pragma: no cover - a bracket always yields one
+        raise RuntimeError("no feasible candidate found")
+    case = _CASES[2 if boundary else int(yy > 1.0 - BOUNDARY_TOL)]
+    return QCQPSolution(x=x, value=value, upper_bound=upper, mu=mu, nu=nu,
+                        amplitude_used=amp_used, amplitude_active=case != "amplitude inactive",
+                        case=case, iterations=iterations)
+
