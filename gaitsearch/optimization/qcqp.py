@@ -500,20 +500,22 @@ the same steps, without the per-call overhead of numpy and of the Python objects
 the search's 6 x 6 problems, against ~20 us)."""
 
 _SMALL = Entry(QK.solve, "small QCQP")
-_CONSTS = (BOUNDARY_TOL, CLUSTER_TOL, FLAT_SUBGRADIENT, SAFEGUARD, MAX_STEP)
+KERNEL_CONSTS = (BOUNDARY_TOL, CLUSTER_TOL, FLAT_SUBGRADIENT, SAFEGUARD, MAX_STEP)
+"""The constants of the solve, in the order :func:`gaitsearch.optimization.qcqp_kernels.solve`
+takes them."""
 _CASES = ("amplitude inactive", "amplitude active", "boundary")
 
 
 def _solve_small(P, C, A, cost, amplitude, tol, rtol, max_iter):
     """:func:`solve_qcqp` for n <= SMALL_N by the compiled solver, or None for a larger (or
     malformed: :func:`_check_matrix` raises then) problem."""
-    mats = [np.ascontiguousarray(M, dtype=float) for M in (P, C, A)]
+    mats = [np.array(M, dtype=float, order="C") for M in (P, C, A)]   # one signature
     n = mats[0].shape[0] if mats[0].ndim == 2 else 0
     if not 0 < n <= SMALL_N or any(M.shape != (n, n) for M in mats):
         return None
     cost = positive_number("cost", cost)
     amplitude = positive_number("amplitude", amplitude)
-    out = _SMALL.call(*mats, cost, amplitude, float(tol), float(rtol), int(max_iter), _CONSTS)
+    out = _SMALL.call(*mats, cost, amplitude, float(tol), float(rtol), int(max_iter), KERNEL_CONSTS)
     status, which, x, yy, value, upper, mu, nu, amp_used, boundary, iterations, kappa = out
     if status == QK.NOT_FINITE or status == QK.ASYMMETRIC:
         _check_matrix("PCA"[which], mats[which], n)        # raises

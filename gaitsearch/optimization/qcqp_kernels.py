@@ -26,7 +26,7 @@ _jit = njit(nogil=True)
 
 @_jit
 def _symmetric(M):
-    """(status, M or (M + M')/2): NOT_FINITE for a non-finite entry, ASYMMETRIC for an
+    """(status, a copy of M or (M + M')/2): NOT_FINITE for a non-finite entry, ASYMMETRIC for an
     asymmetry above 1e-10 of the largest entry (as ``qcqp._check_matrix`` decides)."""
     n = M.shape[0]
     scale = 2.2250738585072014e-308
@@ -34,13 +34,13 @@ def _symmetric(M):
     for i in range(n):
         for j in range(n):
             if not math.isfinite(M[i, j]):
-                return NOT_FINITE, M
+                return NOT_FINITE, M.copy()
             scale = max(scale, M[i, j], -M[i, j])
             asym = max(asym, abs(M[i, j] - M[j, i]))
     if asym > 1e-10 * scale:
-        return ASYMMETRIC, M
+        return ASYMMETRIC, M.copy()
     if asym == 0.0:
-        return OK, M
+        return OK, M.copy()
     return OK, 0.5 * (M + M.T)
 
 
@@ -246,17 +246,12 @@ def solve(P, C, A, cost, amplitude, tol, rtol, max_iter, consts):
     boundary_tol, cluster, flat, safeguard, max_step = consts
     n = P.shape[0]
     x = np.zeros(n)
-    mats = (P, C, A)
-    for which in range(3):
-        status, M = _symmetric(mats[which])
+    sP_, P = _symmetric(P)
+    sC_, C = _symmetric(C)
+    sA_, A = _symmetric(A)
+    for which, status in enumerate((sP_, sC_, sA_)):
         if status != OK:
             return status, which, x, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, False, 0, 0.0
-        if which == 0:
-            P = M
-        elif which == 1:
-            C = M
-        else:
-            A = M
     # step 1: whiten
     Rinv = _upper_cholesky_inverse(A)
     if Rinv.shape[0] == 0:

@@ -17,7 +17,10 @@ from __future__ import annotations
 import numpy as np
 
 from gaitsearch.controls import symmetry
-from gaitsearch.optimization.qcqp import solve_qcqp
+from gaitsearch.kernel_cache import Entry
+from gaitsearch.optimization import qcqp_kernels as QK
+from gaitsearch.optimization.qcqp import FEASIBILITY_TOL, KERNEL_CONSTS, solve_qcqp
+from gaitsearch.search import ascent_kernels
 from gaitsearch.search.samplers import correlated_gaussian
 
 STRATEGIES = ("blind", "cem", "ascent")
@@ -79,7 +82,7 @@ def cem(basis, rng, n_samples, evaluate, candidates, pool, probe, bar, smoothing
 
 
 def ascent(forms, cost, amplitude, n_samples, evaluate, candidates, pool, probe, bar,
-            max_iter=200, rtol=1e-13, krylov=4):
+           max_iter=200, rtol=1e-13, krylov=4):
     """Random restarts followed by subspace ascent on the constraint set.
 
     A tenth of the budget (at most 2048) goes to blind candidates on the feasible set.  From the
@@ -87,13 +90,15 @@ def ascent(forms, cost, amplitude, n_samples, evaluate, candidates, pool, probe,
     restricted to span{x, x - x_prev, d, M d, ..., M^(b-1) d}: d = A^-1 r with
     r = (P - mu C - nu A) x the residual of the optimality condition (multipliers of the last
     restricted solve) and M = A^-1 (P - mu C - nu A), a Krylov block of b = ``krylov``
-    directions (a small QCQP solved exactly by :func:`gaitsearch.optimization.qcqp.solve_qcqp`).  So P2
-    never decreases and every iterate is feasible: LOBPCG's idea applied to the two-constraint
-    problem.  Each iterate counts as one evaluation and is evaluated through the search's path;
-    each product with the forms (a gradient-sized computation) counts as one evaluation too.
-    A start ends when P2 stalls (two iterations without relative gain above ``rtol``).
+    directions (a small QCQP solved exactly, as :func:`gaitsearch.optimization.qcqp.solve_qcqp`
+    does).  So P2 never decreases and every iterate is feasible: LOBPCG's idea applied to the
+    two-constraint problem.  Each iterate counts as one evaluation and is evaluated through the
+    search's path; each product with the forms (a gradient-sized computation) counts as one
+    evaluation too.  A start ends when P2 stalls (two iterations without relative gain above
+    ``rtol``).  The iterations of a start run in one compiled call
+    (:func:`gaitsearch.search.ascent_kernels.start`); its iterates are then evaluated together.
     """
-    P, C, A = forms.P, forms.C, forms.A
+    P, C, A = (np.array(M, dtype=float, order="C") for M in (forms.P, forms.C, forms.A))
     A_cho = np.linalg.cholesky(A)                  # A = L L'
     Lt_inv = np.linalg.inv(A_cho.T)                # small and fixed: one inversion, then matvecs
     A_inv = Lt_inv @ Lt_inv.T
@@ -105,44 +110,25 @@ def ascent(forms, cost, amplitude, n_samples, evaluate, candidates, pool, probe,
     if not len(X):
         return
     starts = X[np.argsort(vals["P2"])[::-1]]
-    precondition = lambda v: A_inv @ v  # noqa: E731
     for x in starts:
         if evaluate.count >= n_samples:
             break
-        prev = None
-        mu, nu = float(x @ P @ x) / cost, 0.0
-        best, stall = -np.inf, 0
-        for _ in range(max_iter):
-            if evaluate.count + krylov + 1 > n_samples:
-                break
-            L = lambda v: P @ v - mu * (C @ v) - nu * (A @ v)  # noqa: E731
-            d = precondition(L(x))
-            vecs = [x, d] + ([x - prev] if prev is not None else [])
-            for _ in range(krylov - 1):
-                d = precondition(L(d))
-                d /= max(np.abs(d).max(), 1e-300)
-                vecs.append(d)
-            evaluate.count += krylov                  # the products with the forms
-            bar.update(krylov)
-            Q = _a_orthonormal(np.array(vecs).T, A_cho, Lt_inv)
-            sol = solve_qcqp(Q.T @ P @ Q, Q.T @ C @ Q, Q.T @ A @ Q, cost, amplitude)
-            prev, x = x, Q @ sol.x
-            mu, nu = sol.mu, sol.nu
-            pool.add(x[None, :], evaluate(x[None, :]))
-            bar.update(1)
-            value = float(x @ P @ x)     # the stall test uses the forms: solver noise would stop it
-            stall = stall + 1 if value <= best + rtol * max(abs(best), 1e-300) else 0
-            best = max(best, value)
-            if stall >= 2:
-                break
+        status, iterates, *restricted = _START.call(
+            np.array(x, dtype=float), P, C, A, A_cho, Lt_inv, A_inv, float(cost),
+            float(amplitude), int(n_samples - evaluate.count), int(krylov), int(max_iter),
+            float(rtol), _QCQP_ARGS, KERNEL_CONSTS)
+        evaluate.count += krylov * len(iterates)      # the products with the forms
+        bar.update(krylov * len(iterates))
+        if len(iterates):
+            pool.add(iterates, evaluate(iterates))
+            bar.update(len(iterates))
+        if status != QK.OK:
+            solve_qcqp(*restricted, cost, amplitude)   # raises the restricted solve's error
+            raise RuntimeError(f"the restricted QCQP failed (status {status})")  # pragma: no cover
 
 
-def _a_orthonormal(V, A_cho, Lt_inv):
-    """Columns of V orthonormalised in the A inner product; near-dependent ones dropped."""
-    W = A_cho.T @ V                       # A = L L', so <u, v>_A = (L'u).(L'v)
-    Qw, R = np.linalg.qr(W)
-    keep = np.abs(np.diag(R)) > 1e-12 * np.abs(np.diag(R)).max()
-    return Lt_inv @ Qw[:, keep]
+_START = Entry(ascent_kernels.start, "search ascent")
+_QCQP_ARGS = (FEASIBILITY_TOL, 1e-15, 200)       # solve_qcqp's defaults
 
 
 def cem_sizes(n, n_samples):
