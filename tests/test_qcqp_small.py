@@ -4,7 +4,7 @@ several hundred random problems, degenerate ones included."""
 import numpy as np
 import pytest
 
-from gaitsearch.optimization import qcqp
+from gaitsearch.optimization import qcqp, small_eigh
 from gaitsearch.optimization.qcqp import Infeasible, solve_qcqp
 
 
@@ -100,3 +100,23 @@ def test_errors_as_the_python_solver():
         assert str(small.value) == str(python.value)
     with pytest.raises(Infeasible):
         solve_qcqp(*cases[0])
+
+
+def test_small_eigh_against_lapack():
+    """optimization.small_eigh (tred2 + implicit QL) against np.linalg.eigh: eigenvalues to
+    1e-14 of the largest entry (both backward stable: a few ulps times n), V orthogonal and
+    V diag(w) V' = M to the same level, on random, identity, zero, rank-one-plus-diagonal and
+    2 x 2-block-degenerate matrices of n = 1..16."""
+    rng = np.random.default_rng(7)
+    for n in range(1, 17):
+        u = rng.standard_normal(n)
+        B = rng.standard_normal((n, n))
+        for M in (B + B.T, 3.0 * np.eye(n), np.zeros((n, n)),
+                  1e-8 * np.outer(u, u) + np.diag(rng.integers(0, 2, n).astype(float)),
+                  np.kron(np.diag(rng.standard_normal(n)), np.eye(2))[:n, :n]):
+            w, V = small_eigh.eigh(M)
+            s = max(np.abs(M).max(), 1e-300)
+            assert np.all(np.diff(w) >= 0)
+            assert np.abs(w - np.linalg.eigvalsh(M)).max() <= 1e-14 * s
+            assert np.abs(V.T @ V - np.eye(n)).max() <= 1e-14
+            assert np.abs(V @ np.diag(w) @ V.T - M).max() <= 1e-14 * s

@@ -16,7 +16,9 @@ import math
 
 import numpy as np
 
-from gaitsearch.kernel_cache import njit
+from gaitsearch.kernel_cache import drop_stale_cache, njit
+from gaitsearch.optimization import small_eigh
+from gaitsearch.optimization.small_eigh import eigh
 
 OK, NOT_FINITE, ASYMMETRIC, NOT_PD, INFEASIBLE, UNBOUNDED, NO_BRACKET, NO_CANDIDATE = range(8)
 M_, LAM, CV, PV, D_, S_ = range(6)          # columns of the table of multipliers tried
@@ -75,8 +77,21 @@ def _upper_cholesky_inverse(A):
 
 @_jit
 def _quad(M, v):
-    """``v' M v``."""
-    return v @ (M @ v)
+    """``v' M v`` (loops: a BLAS call costs more than the arithmetic at this size)."""
+    return _bilinear(M, v, v)
+
+
+@_jit
+def _bilinear(M, u, v):
+    """``u' M v``."""
+    n = M.shape[0]
+    out = 0.0
+    for i in range(n):
+        s = 0.0
+        for j in range(n):
+            s += M[i, j] * v[j]
+        out += u[i] * s
+    return out
 
 
 @_jit
@@ -89,7 +104,7 @@ def _at(m, Ph, Ch, c, tab, V, count, best):
             return i
     i = count[0]
     count[0] += 1
-    w, U = np.linalg.eigh(Ph - m * Ch)
+    w, U = eigh(Ph - m * Ch)
     n = Ph.shape[0]
     for r in range(n):
         V[i, r] = U[r, n - 1]
@@ -151,7 +166,7 @@ def _combine(u, v, Ch, Ph, c, cand, cval):
     if nv < 1e-8:
         return
     v = v / nv
-    a, b, e = _quad(Ch, u), _quad(Ch, v), u @ (Ch @ v)
+    a, b, e = _quad(Ch, u), _quad(Ch, v), _bilinear(Ch, u, v)
     mid, amp = 0.5 * (a + b), math.hypot(0.5 * (a - b), e)
     if amp == 0 or abs(c - mid) > amp:
         return
@@ -182,13 +197,13 @@ def _from_bracket(lo, hi, Ph, Ch, c, tab, V, cand, cval):
 @_jit
 def _from_top_eigenspace_of_C(Ph, Ch, c, cluster, cand, cval):
     """The boundary case (``qcqp._Candidates.from_top_eigenspace_of_C``)."""
-    evC, VC = np.linalg.eigh(Ch)
+    evC, VC = eigh(Ch)
     n = Ch.shape[0]
     top = np.flatnonzero(evC >= 1.0 - cluster)
     E = np.empty((n, top.size))
     for j in range(top.size):
         E[:, j] = VC[:, top[j]]
-    _, UE = np.linalg.eigh(E.T @ Ph @ E)
+    _, UE = eigh(E.T @ Ph @ E)
     v = E @ np.ascontiguousarray(UE[:, -1])
     cv = _quad(Ch, v)
     _offer(v * math.sqrt(c / cv), c / cv * _quad(Ph, v), cand, cval)
@@ -258,13 +273,13 @@ def solve(P, C, A, cost, amplitude, tol, rtol, max_iter, consts):
         return NOT_PD, 2, x, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, False, 0, 0.0
     Pw, Cw = Rinv.T @ P @ Rinv, Rinv.T @ C @ Rinv
     Pw, Cw = 0.5 * (Pw + Pw.T), 0.5 * (Cw + Cw.T)
-    kappa = np.linalg.eigh(Cw)[0][n - 1]
+    kappa = eigh(Cw)[0][n - 1]
     chat = cost / amplitude / kappa if kappa > 0 else np.inf
     if not chat <= 1.0 + tol:
         return INFEASIBLE, 0, x, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, False, 0, kappa
     a_eff = max(1.0, chat)
     c = chat / a_eff
-    wP = np.linalg.eigh(Pw)[0]
+    wP = eigh(Pw)[0]
     sP = max(abs(wP[0]), abs(wP[n - 1]))
     if sP == 0.0:
         sP = 1.0
@@ -296,3 +311,7 @@ def solve(P, C, A, cost, amplitude, tol, rtol, max_iter, consts):
     return (OK, 0, x, cand @ cand, _quad(P, x), amp_used * sP * tab[b, D_],
             tab[b, M_] * sP / kappa, max(tab[b, LAM], 0.0) * sP, amp_used, boundary,
             count[0], kappa)
+
+
+# the eigensolver is compiled into these kernels, whose Numba cache is keyed on this file only
+drop_stale_cache((_at, _from_top_eigenspace_of_C, solve), (small_eigh.__file__,))
