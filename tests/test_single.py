@@ -100,7 +100,9 @@ def test_evaluation_and_fields():
     """The cheap constructor builds the dataclass' object; the fields are the array routes'."""
     ctrl = random_controls(gs.Basis(L=2, K=2), 1, 5)[0]
     fast, ref = gs.evaluate(ctrl, 7.0), E._spectral_route(ctrl, 7.0)
-    built = Evaluation(**{f.name: getattr(fast, f.name) for f in dataclasses.fields(Evaluation)})
+    names = [f.name for f in dataclasses.fields(Evaluation)]
+    assert sorted(vars(fast)) == sorted(names)          # every field set, nothing else
+    built = Evaluation(**{name: getattr(fast, name) for name in names})
     assert fast == built and repr(fast) == repr(built) and fast.as_dict() == built.as_dict()
     assert fast.control is ctrl
     for a, b in zip(fast.V1(16), ref.V1(16)):

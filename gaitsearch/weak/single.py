@@ -96,16 +96,18 @@ def fd_tables(basis: Basis):
 
 
 _new = object.__new__
+_set = object.__setattr__
 
 
 def evaluation(P2, C2_mech, C2_chem, amplitude, lam, method, grid, error_estimate, control,
-                fields):
+               fields):
     """``Evaluation(...)`` without the dataclass' per-field ``object.__setattr__`` (a frozen
     dataclass' __init__ costs ~2.4 us; this ~0.5 us); equal to the one it builds (tested)."""
     ev = _new(Evaluation)
-    ev.__dict__.update(P2=P2, C2_mech=C2_mech, C2_chem=C2_chem, amplitude=amplitude, lam=lam,
-                       method=method, grid=grid, error_estimate=error_estimate,
-                       control=control, _fields=fields)
+    _set(ev, "__dict__", {"P2": P2, "C2_mech": C2_mech, "C2_chem": C2_chem,
+                          "amplitude": amplitude, "lam": lam, "method": method, "grid": grid,
+                          "error_estimate": error_estimate, "control": control,
+                          "_fields": fields})
     return ev
 
 
