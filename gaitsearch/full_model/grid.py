@@ -21,7 +21,7 @@ accuracy).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Optional
 
 import numpy as np
@@ -47,6 +47,9 @@ class CellGrid:
         How the grid was made (for tables).
     ell, A : float or None
         The grading of :func:`graded` (None: not from that family).
+    dist : ndarray (N,)
+        Distance of each centre to the nearer edge, ``1/2 - |y|``, to full relative precision
+        where the grid was built from it (:func:`graded`); given or computed from y.
     """
 
     faces: np.ndarray
@@ -54,6 +57,7 @@ class CellGrid:
     label: str = ""
     ell: Optional[float] = None
     A: Optional[float] = None
+    dist: Optional[np.ndarray] = field(default=None, repr=False)
 
     def __post_init__(self):
         f, y = np.asarray(self.faces, dtype=float), np.asarray(self.y, dtype=float)
@@ -62,8 +66,18 @@ class CellGrid:
         if not (f[0] == -0.5 and f[-1] == 0.5 and np.all(np.diff(f) > 0)
                 and np.all(y > f[:-1]) and np.all(y < f[1:])):
             raise ValueError("faces must increase from -1/2 to 1/2 with one centre per cell")
+        d = 0.5 - np.abs(y) if self.dist is None else np.asarray(self.dist, dtype=float)
+        if d.shape != y.shape or np.any(np.abs(d - (0.5 - np.abs(y))) > 1e-12):
+            raise ValueError("dist must be 1/2 - |y| at every centre")
         object.__setattr__(self, "faces", f)
         object.__setattr__(self, "y", y)
+        object.__setattr__(self, "dist", d)
+
+    @property
+    def side(self) -> np.ndarray:
+        """-1 for centres in the left half (y < 0), +1 in the right half: with :attr:`dist`,
+        the centres as ``y = side (1/2 - dist)``."""
+        return np.where(self.y < 0, -1.0, 1.0)
 
     @property
     def N(self) -> int:
@@ -139,4 +153,5 @@ def graded(N, ell, A) -> CellGrid:
     left_f, left_c = -0.5 + d_f, -0.5 + d_c
     faces = np.concatenate([left_f, -left_f[-2::-1]])
     y = np.concatenate([left_c, -left_c[::-1]])
-    return CellGrid(faces=faces, y=y, label=f"graded ell={ell:.3g} A={A:.3g}", ell=ell, A=A)
+    return CellGrid(faces=faces, y=y, label=f"graded ell={ell:.3g} A={A:.3g}", ell=ell, A=A,
+                    dist=np.concatenate([d_c, d_c[::-1]]))

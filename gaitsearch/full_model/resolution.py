@@ -1,6 +1,7 @@
 """The grid (Nt, cells) the full model uses by default, chosen from the control, lambda and a
-tolerance on ``<V>`` (the resolution rule; measured by ``benchmarks/bench_full_model.py`` and
-``tests/test_full_model.py``).
+tolerance on ``<V>`` (the resolution rule; measured by ``benchmarks/bench_full_model.py``,
+``benchmarks/bench_full_model_continuum.py``, ``tests/test_full_model.py`` and
+``tests/test_full_model_continuum.py``).
 
 Cells.  The weak optima concentrate their actuation at the seam once the reaction-diffusion
 length ``lam^-1/2`` is short (lambda >~ 10), in a layer no narrower than what the control's
@@ -15,6 +16,18 @@ with ``C_Y = 20`` a bound on the gaits measured (at 634 cells, eps = 0.1: travel
 lam = 0: 6.4; Fourier L = 64 optima, graded, lam = 1e2, 1e4, 1e6: 9.8, 1.4, 6.5), so ``N =
 sqrt(C_Y / (tol / 2))``, at least 8 L (each mode l <= L needs 8 cells per wavelength in the
 layer, 4 in the bulk of a graded grid) and even.
+
+Segment controls.  A :class:`~gaitsearch.weak.segment_control.SegmentControl` (the continuum
+optimum ``gs.continuum_optimum(lam).control``) has true edge layers: S = W - (W'' + lam U)/kappa
+varies on the scale ``|kappa|^-1/2 = (lam^2 + omega^2)^-1/4`` (its own mesh is graded down to 0.3
+times that), with ``f1 ~ lam^(1/4)`` at the edge.  Its cells are graded at every lambda with
+``ell = 3 |kappa|^-1/2`` (at the larger of the control's and the solve's lambda) and ``A ell =
+1/2``.  Measured at the continuum optima, eps = 0.1 (``benchmarks/bench_full_model_continuum.py``;
+graded families of 64 .. 1024 cells, orders 1.96-2.01): ``err * N**2`` = 7.3 (lam = 0), 7.1 (3),
+6.9 (10), 7.6 (30), 10.4 (1e2), 13.1 (300), 14.2 (1e3), 14.8 (1e4), 14.8 (1e6); grading at ``ell =
+lam^-1/2`` instead is erratic (orders 0.5-4 at lam = 1e6: the control's layer reaches ~10
+lam^-1/2), at ``10 lam^-1/2`` ten times worse (144), and uniform cells at lam = 300 are 3.5
+times worse (45).  The same ``C_Y = 20`` bound then gives the cells.
 
 Steps.  SDIRK4 is fourth order in dt where the reaction is not stiff over a period (``lam T <
 50``) and stiffly accurate, hence convergent at first order with a small constant, where it is
@@ -44,9 +57,11 @@ from __future__ import annotations
 import math
 
 from gaitsearch.checks import nonnegative_lam, positive_number
+from gaitsearch.full_model import drive
 from gaitsearch.full_model.grid import graded, uniform
 
 C_Y = 20.0
+SEGMENT_LAYER = 3.0
 LAYER_PER_MODE = 0.64
 GRADED_BELOW = 0.1
 GRADED_REACH = 0.3
@@ -57,22 +72,35 @@ SHARP_POWER = 2.6
 
 
 def layer_width(ctrl, lam) -> float:
-    """The width of the seam layer to grade for: ``0.64 / L`` where the control's actuation
-    concentrates at the seam (``lam^-1/2 < 0.3``), else infinity (no layer)."""
+    """The width ell of the seam layer to grade for; infinity for none (uniform cells).
+
+    A Fourier control: ``0.64 / L`` where its actuation concentrates at the seam (``lam^-1/2 <
+    0.3``) and that is below 0.1.  A SegmentControl: ``3 |kappa|^-1/2`` (kappa = i omega +
+    lambda, at the larger of the control's own lambda and the solve's; at most 0.48), at every
+    lambda (module docstring, "Segment controls")."""
     lam = nonnegative_lam(lam)
-    if lam * GRADED_REACH**2 <= 1.0:
+    L = drive.fourier_modes(ctrl)
+    if L is None:
+        return SEGMENT_LAYER * kappa_length(max(ctrl.lam, lam), ctrl.omega)
+    if lam * GRADED_REACH**2 <= 1.0 or LAYER_PER_MODE / max(L, 1) >= GRADED_BELOW:
         return math.inf
-    return LAYER_PER_MODE / max(ctrl.basis.L, 1)
+    return LAYER_PER_MODE / max(L, 1)
+
+
+def kappa_length(lam, omega) -> float:
+    """``|kappa|^-1/2 = (lam^2 + omega^2)^-1/4``: the reaction-diffusion length of eq. (21) at
+    the first harmonic, the width of the weak optima's edge layer."""
+    return (lam * lam + omega * omega) ** -0.25
 
 
 def default_cells(ctrl, lam=0.0, tol=1e-4):
     """The cells of :func:`default_grid`."""
     tol = positive_number("tol", tol)
-    L = max(ctrl.basis.L, 1)
+    L = drive.fourier_modes(ctrl) or 1
     N = max(8 * L, math.ceil(math.sqrt(C_Y / (tol / 2))))
     N += N % 2
     ell = layer_width(ctrl, lam)
-    if ell >= GRADED_BELOW:
+    if math.isinf(ell):
         return uniform(N)
     return graded(N, ell, 0.5 / ell)
 
@@ -95,7 +123,7 @@ def default_steps(ctrl, lam=0.0, tol=1e-4, log_range=0.0) -> int:
     else:
         per = 192 if stiffness < STIFF_BAND[0] else (384 if stiffness <= STIFF_BAND[1] else 96)
     scale = max(1.0, (1e-4 / tol) ** 0.25) * time_sharpness(log_range) ** 0.25
-    return int(math.ceil(per * ctrl.basis.K * scale))
+    return int(math.ceil(per * drive.harmonics(ctrl) * scale))
 
 
 def default_grid(ctrl, lam=0.0, tol=1e-4, log_range=0.0):
@@ -103,5 +131,6 @@ def default_grid(ctrl, lam=0.0, tol=1e-4, log_range=0.0):
     docstring): cells graded towards the seam where the control and lambda make a layer
     narrower than 0.1, about ``sqrt(40 / tol)`` of them (at least 8 L), and ``48 K`` to ``384 K``
     steps per period by the stiffness ``lam T``, more where the density's log range
-    ``log_range = log(rho_max / rho_min)`` (known after a solve) exceeds 1.5."""
+    ``log_range = log(rho_max / rho_min)`` (known after a solve) exceeds 1.5.  A SegmentControl's
+    cells are graded to ``3 |kappa|^-1/2`` at every lambda (module docstring)."""
     return default_steps(ctrl, lam, tol, log_range), default_cells(ctrl, lam, tol)

@@ -6,8 +6,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from gaitsearch.checks import actuation_amplitude, nonnegative_lam
-from gaitsearch.controls.control import Control
-from gaitsearch.full_model import kernels
+from gaitsearch.full_model import drive, kernels
 from gaitsearch.full_model.grid import CellGrid, uniform
 
 # Hairer & Wanner, Solving ODEs II, Table IV.6.5 ("SDIRK4"): L-stable, stiffly accurate, order 4.
@@ -21,10 +20,9 @@ SDIRK4_A = np.array([
 SDIRK4_C = SDIRK4_A.sum(axis=1)
 
 
-def check_control(ctrl) -> Control:
-    if not isinstance(ctrl, Control):
-        raise TypeError(f"ctrl must be a gaitsearch.Control, got {type(ctrl).__name__}")
-    return ctrl
+def check_control(ctrl):
+    """A Control or a SegmentControl (:func:`gaitsearch.full_model.drive.check_control`)."""
+    return drive.check_control(ctrl)
 
 
 def check_eps(eps) -> float:
@@ -34,8 +32,8 @@ def check_eps(eps) -> float:
 def check_cells(cells, ctrl) -> CellGrid:
     """A CellGrid, or an integer Ny for the uniform grid; enough cells for the control's modes."""
     grid = cells if isinstance(cells, CellGrid) else uniform(cells)
-    L = ctrl.basis.L
-    if grid.hc.max() * 4 * L > 1.0 + 1e-12:
+    L = drive.fourier_modes(ctrl)
+    if L is not None and grid.hc.max() * 4 * L > 1.0 + 1e-12:
         raise ValueError(f"Ny = {grid.N} cells (widest {grid.hc.max():.3g}) under-resolve "
                          f"spatial mode L = {L}: use cells no wider than 1/(4 L) (Ny >= 4 L "
                          "uniform cells; 8 L or more for accuracy)")
@@ -52,7 +50,8 @@ class SemiDiscretisation:
 
     Parameters
     ----------
-    ctrl : Control
+    ctrl : Control or SegmentControl
+        Sampled at the cell centres (:mod:`~gaitsearch.full_model.drive`).
     lam : float >= 0
     eps : float > 0
     cells : int or CellGrid
@@ -79,11 +78,10 @@ class SemiDiscretisation:
         self.h = self.grid.h_min
         self.omega = float(ctrl.omega)
         self.period = float(ctrl.period)
-        L = ctrl.basis.L
-        ey = np.exp(2j * np.pi * np.outer(np.arange(-L, L + 1), self.y))
+        self.K = drive.harmonics(ctrl)
         # Re(e^{i k omega t} P_k(y)) = Re P_k cos(k omega t) - Im P_k sin(k omega t)
-        Ps, Pu = (self.eps * (ctrl.spectrum[f] @ ey) for f in range(2))
-        Pds = np.roll(Ps, -1, axis=-1) - Ps
+        Ps, Pu = drive.cell_harmonics(ctrl, self.grid, self.eps)
+        Pds = drive.face_harmonics(ctrl, self.grid, self.eps, self.lam, Ps)
         self._Ps, self._Pu = Ps, Pu
         self.dsc, self.dss = np.ascontiguousarray(Pds.real), np.ascontiguousarray(-Pds.imag)
         self.uc, self.us = np.ascontiguousarray(Pu.real), np.ascontiguousarray(-Pu.imag)
@@ -91,7 +89,7 @@ class SemiDiscretisation:
     def fields(self, t):
         """``(eps s1, eps u1)`` at the cells for the times t (1-D), shape (len(t), Ny)."""
         t = np.atleast_1d(np.asarray(t, dtype=float))
-        et = np.exp(1j * self.omega * np.outer(t, np.arange(1, self.ctrl.basis.K + 1)))
+        et = np.exp(1j * self.omega * np.outer(t, np.arange(1, self.K + 1)))
         return np.real(et @ self._Ps), np.real(et @ self._Pu)
 
     def mass(self, r) -> float:

@@ -31,7 +31,7 @@ import numpy as np
 
 from gaitsearch.checks import integer, nonnegative_lam, positive_number
 from gaitsearch.controls.control import Control
-from gaitsearch.full_model import kernels
+from gaitsearch.full_model import drive, kernels
 from gaitsearch.full_model.errors import (DensityBlowUpError, DensityCollapseError,
                                           PeriodicStateError, SolverError)
 from gaitsearch.full_model.grid import CellGrid
@@ -39,8 +39,6 @@ from gaitsearch.full_model.resolution import default_grid
 from gaitsearch.full_model.semidiscrete import (SemiDiscretisation, check_cells, check_control,
                                                 check_eps)
 from gaitsearch.kernel_cache import note_first_compile
-from gaitsearch.weak.evaluation import PROJECTION_RTOL, fourier_projection
-from gaitsearch.weak.segment_control import SegmentControl
 
 STAGNATION_PERIODS = 4
 ROUNDOFF_FACTOR = 64.0
@@ -170,7 +168,7 @@ def check_grid(grid, ctrl):
     except (TypeError, ValueError):
         raise ValueError(f"grid must be a pair (Nt, Ny) or (Nt, CellGrid), got {grid!r}") from None
     Nt = integer("Nt", Nt, 4)
-    K = ctrl.basis.K
+    K = drive.harmonics(ctrl)
     if Nt < 4 * K:
         raise ValueError(f"Nt = {Nt} steps per period under-resolve harmonic K = {K}: use "
                          "Nt >= 4 K")
@@ -274,7 +272,7 @@ class _Stopping:
             f"{sd.eps:g}, lam = {sd.lam:g}; {advice}")
 
 
-def periodic_state(ctrl: Control, lam, eps, *, grid=None, tol=1e-9, max_periods=200,
+def periodic_state(ctrl, lam, eps, *, grid=None, tol=1e-9, max_periods=200,
                    rho_floor=1e-6, rho_ceiling=1e6, newton_tol=1e-12, newton_maxit=25,
                    max_halvings=10, anderson=3, rho0=None) -> FullModelSolution:
     """Periodic state of the full model driven by ``eps*s1`` and ``eps*u1``: <V>, V(t), rho(y, t).
@@ -286,7 +284,7 @@ def periodic_state(ctrl: Control, lam, eps, *, grid=None, tol=1e-9, max_periods=
 
     Parameters
     ----------
-    ctrl : Control
+    ctrl : Control or SegmentControl
         The first-order controls (s1, u1); the model is driven by ``s = eps s1`` and
         ``u = mu rho_tilde = eps u1``.
     lam : float >= 0
@@ -387,18 +385,16 @@ def _solution(sd, Nt, x, V, v, residual, phi, how, ctrl):
         cells=sd.grid, deviation=x.copy(), control=ctrl)
 
 
-def mean_velocity(ctrl: Control, lam, eps, *, projection_rtol=PROJECTION_RTOL,
-                  **options) -> float:
+def mean_velocity(ctrl, lam, eps, **options) -> float:
     """``<V>`` over a period of the full model (eq. (12), eq. (13)) driven by
     ``eps*s1`` and ``eps*u1``, at its periodic state; ``<V>/eps**2 -> P2`` as eps -> 0.
 
     Parameters
     ----------
     ctrl : Control or SegmentControl
-        A SegmentControl is driven through its Fourier projection
-        (:func:`gaitsearch.weak.evaluation.fourier_projection`: the smallest L whose P2 is
-        within ``projection_rtol`` of the control's own, default 1e-2; ValueError if L = 256
-        does not reach it).
+        A SegmentControl (e.g. ``gs.continuum_optimum(lam).control``) drives the model by its
+        own fields, sampled at the cell centres (:mod:`~gaitsearch.full_model.drive`), on a
+        grid graded to its edge layer (:func:`default_grid`).
     lam : float >= 0
     eps : float > 0
     **options
@@ -412,12 +408,10 @@ def mean_velocity(ctrl: Control, lam, eps, *, projection_rtol=PROJECTION_RTOL,
     >>> round(V / 0.1**2, 3)
     0.08
     """
-    if isinstance(ctrl, SegmentControl):
-        ctrl = fourier_projection(ctrl, lam, projection_rtol)[0]
     return periodic_state(ctrl, lam, eps, **options).mean_V
 
 
-def weak_limit(ctrl: Control, lam, *, grid=None, eps=1e-2, **options) -> float:
+def weak_limit(ctrl, lam, *, grid=None, eps=1e-2, **options) -> float:
     """P2 of this semi-discretisation: ``lim <V>/eps**2`` as eps -> 0 on a fixed grid.
 
     Estimated as ``(<V>(eps) + <V>(-eps)) / (2 eps**2)`` (the control ``-s1, -u1`` gives
@@ -431,5 +425,5 @@ def weak_limit(ctrl: Control, lam, *, grid=None, eps=1e-2, **options) -> float:
     if grid is None:
         grid = default_grid(ctrl, lam)
     plus = periodic_state(ctrl, lam, eps, grid=grid, **options).mean_V
-    minus = periodic_state(ctrl.scaled(-1.0), lam, eps, grid=grid, **options).mean_V
+    minus = periodic_state(drive.negated(ctrl), lam, eps, grid=grid, **options).mean_V
     return (plus + minus) / (2 * eps**2)
