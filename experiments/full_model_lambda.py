@@ -1,9 +1,11 @@
 """Does the fast-turnover growth survive at finite amplitude?  The full model against lambda.
 
-For the certified optimum of the Fourier basis Basis(L) (``gaitsearch.optimize``; L = 64 in the
-full run, 16 in the quick one; the edge-layer gaits of the weak theory, standing in for its
-continuum optimum) at 13 lambdas from 0 to 1e6, the full model (eqs. (12), (13);
-:mod:`gaitsearch.full_model`, default graded grid) driven by ``eps (s1, u1)``:
+For the continuum optimum (``gaitsearch.continuum_optimum``: the weak theory's optimum over every
+admissible control, a SegmentControl with edge layers of width ~lambda^-1/2 and f1 ~ lambda^(1/4)
+at the edges) at 13 lambdas from 0 to 1e6 (quick: 5), the full model (eqs. (12), (13);
+:mod:`gaitsearch.full_model`, driven by the control's own fields on the default grid, graded to
+``3 |kappa|^-1/2``) driven by ``eps (s1, u1)``; P2 and C2 are the control's own (exact, segment
+forms):
 
 1. **<V> against eps** on a geometric ladder from 0.05 (ratio 2^(1/4); quick 2^(1/2)) until the
    density leaves ``(RHO_FLOOR, RHO_CEILING) = (1e-3, 1e3)`` (DensityCollapseError /
@@ -12,7 +14,7 @@ continuum optimum) at 13 lambdas from 0 to 1e6, the full model (eqs. (12), (13);
 2. **eps_10**: the amplitude at which ``eps^2 P2`` is 10% off (Brent on the ladder's bracket),
    with a grid check there (the same solve with twice the cells and steps).
 3. **eps_max**: the largest eps before the density leaves its range (bisection to 2%; NaN
-   with ``stop = "eps_max"`` where it stays in range up to EPS_MAX = 16).
+   with ``stop = "eps_max"`` where it stays in range up to EPS_MAX = 16, 8 in the quick mode).
 4. **<V> at fixed full-model cost**: for each cost level c, the eps with ``C(eps) = c`` (Brent)
    and the full model's <V> there, against the weak prediction ``c P2 / C2``.
 5. **Scaling laws**: least-squares slopes against log lambda, over 1e2..1e6 and 1e4..1e6, of
@@ -22,8 +24,8 @@ continuum optimum) at 13 lambdas from 0 to 1e6, the full model (eqs. (12), (13);
 Writes ``data/full_model_lambda_sweep.csv`` (the ladders), ``data/full_model_lambda.csv`` (one
 row per lambda), ``data/full_model_lambda_fits.csv`` (the slopes) and
 ``data/full_model_lambda.png``.  Run: ``python experiments/full_model_lambda.py`` (resolution
-from ``GAITSEARCH_RESOLUTION``, :func:`gaitsearch.cli.resolution`; quick: L = 16, 5 lambdas,
-about a minute; full: about 10 minutes on two cores).
+from ``GAITSEARCH_RESOLUTION``, :func:`gaitsearch.cli.resolution`; quick: 5 lambdas, ladder ratio
+2^(1/2); full: 13 lambdas, ratio 2^(1/4)).
 """
 import math
 import os
@@ -54,8 +56,8 @@ FIT_RANGES = [(1e2, 1e6), (1e4, 1e6)]
 
 def settings(level):
     full = level == "full"
-    return dict(L=64 if full else 16, lams=LAMS_FULL if full else LAMS_QUICK,
-                step=2 ** 0.25 if full else 2 ** 0.5, workers=2)
+    return dict(lams=LAMS_FULL if full else LAMS_QUICK, step=2 ** 0.25 if full else 2 ** 0.5,
+                eps_top=EPS_MAX if full else EPS_MAX / 2, workers=2)
 
 
 def solve(ctrl, lam, eps, grid=None, rho0=None):
@@ -63,11 +65,11 @@ def solve(ctrl, lam, eps, grid=None, rho0=None):
                              rho_ceiling=RHO_CEILING)
 
 
-def ladder(ctrl, lam, P2, step):
+def ladder(ctrl, lam, P2, step, eps_top):
     """<V> along the eps ladder until the density leaves its range or the solver fails."""
     rows, rho0, stop = [], None, "eps_max"
     eps = EPS0
-    while eps <= EPS_MAX * (1 + 1e-9):
+    while eps <= eps_top * (1 + 1e-9):
         try:
             sol = solve(ctrl, lam, eps, rho0=rho0)
         except fm.FullModelError as exc:
@@ -124,27 +126,29 @@ def at_cost(ctrl, lam, rows, c):
 
 def one_lambda(args):
     """Everything for one lambda (a worker task)."""
-    lam, L, step = args
+    lam, step, eps_top = args
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     t0 = time.perf_counter()
-    ctrl = gs.optimize(gs.Basis(L=L), lam).control
-    ev = gs.evaluate(ctrl, lam)
-    rows, stop, bad = ladder(ctrl, lam, ev.P2, step)
-    e10, side, check = eps_10(ctrl, lam, ev.P2, rows)
+    gait = gs.continuum_optimum(lam)
+    ctrl = gait.control
+    values = ctrl.values()
+    P2, C2 = values["P2"], values["C2"]
+    rows, stop, bad = ladder(ctrl, lam, P2, step, eps_top)
+    e10, side, check = eps_10(ctrl, lam, P2, rows)
     emax = eps_max(ctrl, lam, rows[-1]["eps"], bad) if stop != "eps_max" else math.nan
     # the second-order correction <V>/(eps^2 P2) = 1 + c eps^2 + ... from the two smallest eps
     # (their difference cancels the grid error of the eps -> 0 limit, ~1e-5)
     (e1, r1), (e2, r2) = ((r["eps"], r["ratio"]) for r in rows[:2])
-    summary = dict(lam=lam, L=L, P2=ev.P2, C2=ev.C2, eps_10=e10, side=side, grid_check=check,
+    summary = dict(lam=lam, P2=P2, C2=C2, P2_continuum=gait.P2, eps_10=e10, side=side, grid_check=check,
                    eps_max=emax, stop=stop, ratio_at_eps0=r1,
                    correction_coeff=(r2 - r1) / (e2**2 - e1**2))
     for c in COSTS:
         e, V = at_cost(ctrl, lam, rows, c)
         summary[f"eps_at_C{c:g}"] = e
         summary[f"V_at_C{c:g}"] = V
-        summary[f"weak_V_at_C{c:g}"] = c * ev.P2 / ev.C2
+        summary[f"weak_V_at_C{c:g}"] = c * P2 / C2
     summary["seconds"] = time.perf_counter() - t0
-    print(f"lam = {lam:8g}: P2 = {ev.P2:.4f}, eps_10 = {e10:.3g} ({side}, grid check "
+    print(f"lam = {lam:8g}: P2 = {P2:.4f}, eps_10 = {e10:.3g} ({side}, grid check "
           f"{check:.1e}), eps_max = {emax:.3g} ({stop}), correction {summary['correction_coeff']:+.3f}"
           f" eps^2; <V> at C = {COSTS[-1]:g}: {summary[f'V_at_C{COSTS[-1]:g}']:.4g} (weak "
           f"{summary[f'weak_V_at_C{COSTS[-1]:g}']:.4g})  [{summary['seconds']:.0f} s]", flush=True)
@@ -189,7 +193,7 @@ def main():
     level = resolution()
     cfg = settings(level)
     t0 = time.perf_counter()
-    tasks = [(lam, cfg["L"], cfg["step"]) for lam in cfg["lams"]]
+    tasks = [(lam, cfg["step"], cfg["eps_top"]) for lam in cfg["lams"]]
     with ProcessPoolExecutor(cfg["workers"]) as pool:
         results = list(pool.map(one_lambda, tasks))
     sweep = pd.DataFrame([r for rows, _ in results for r in rows])
