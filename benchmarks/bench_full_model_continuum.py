@@ -24,18 +24,22 @@ measured).
    (Radau, BDF; sparse analytic Jacobian) on the same semi-discretisation (the graded
    finite volumes at the default cells: tridiagonal plus the two columns of V, the one whose
    grid error is below 1e-4 at 634 cells, so the best found for it), period map iterated from
-   rho = rho_tilde until ``max |Phi(r) - r| <= max(1e-7 eps^2, 10 atol)``, <V> the mean of V
-   at the default steps' points from the dense output, at a ladder of rtol (``atol = rtol
-   eps``).
+   rho = rho_tilde until ``max |Phi(r) - r| <= max(1e-7 eps^2, 10 atol)``, at a ladder of rtol
+   (``atol = rtol eps``), with <V> either integrated as one more component ``dQ/dt = V``
+   (under the solver's error control: the better of the two) or sampled, the mean of V at the
+   default steps' points from the dense output (V is a difference quotient across the seam
+   cells, of width 2e-5 at lambda = 1e6, so the interpolation's error is amplified there).
 3. **eps -> 0.**  ``<V>/(eps^2 P2)`` at eps = 0.025 .. 0.4 on the default grid, P2 the control's
    own (segment forms, exact): the correction ``c`` in ``1 + c eps^2`` from successive pairs,
    and the eps -> 0 limit ``r(eps_0) - c eps_0^2`` (its gap to 1 is the default grid's error).
 """
 import argparse
+import itertools
 import time
 
 import numpy as np
 import pandas as pd
+import scipy.sparse as sp
 from scipy.integrate import solve_ivp
 
 import gaitsearch as gs
@@ -75,18 +79,45 @@ def reference(ctrl, lam, eps):
     return ref, abs(V4 - ref) / abs(ref), abs(V4t - V4) / abs(ref)
 
 
-def scipy_periodic_state(sd, Nt, method, rtol, max_periods=60):
-    """Period map by solve_ivp on the same semi-discretisation; plain iteration."""
-    T = sd.period
+def augmented(sd):
+    """``(rhs, jac)`` of the semi-discretisation with the quadrature ``dQ/dt = V(t, r)`` appended
+    (``<V> = Q(T) / T``): V of eq. (2) depends on r through r_0 and r_{N-1} only, ``dV/dr_0 =
+    -1 / (dc_{N-1} r_0)``, ``dV/dr_{N-1} = 1 / (dc_{N-1} r_{N-1})``."""
+    N, dcs = sd.Ny, sd.dc[-1]
+
+    def rhs(t, y):
+        r = y[:N]
+        return np.append(sd.rhs(t, r), sd.velocity(t, r))
+
+    def jac(t, y):
+        r = y[:N]
+        row = sp.csr_matrix(([-1.0 / (dcs * r[0]), 1.0 / (dcs * r[N - 1])], ([0, 0], [0, N - 1])),
+                            shape=(1, N))
+        return sp.bmat([[sd.jac(t, r), None], [row, sp.csr_matrix((1, 1))]], format="csc")
+    return rhs, jac
+
+
+def scipy_periodic_state(sd, Nt, method, rtol, integrated, max_periods=60):
+    """Period map by solve_ivp on the same semi-discretisation, plain iteration from r = 1;
+    ``<V>`` integrated as a quadrature component (:func:`augmented`, atol ``rtol eps^2 T``) or,
+    ``integrated=False``, the mean of V at the Nt step points from the dense output."""
+    T, N = sd.period, sd.Ny
     t_steps = np.arange(Nt) * T / Nt
-    x = np.ones(sd.Ny)
+    rhs, jac = augmented(sd) if integrated else (sd.rhs, sd.jac)
+    atol = np.full(N + 1 if integrated else N, rtol * sd.eps)
+    if integrated:
+        atol[-1] = rtol * sd.eps**2 * T
+    x = np.ones(N)
     for p in range(1, max_periods + 1):
-        sol = solve_ivp(sd.rhs, (0.0, T), x, method=method, jac=sd.jac, rtol=rtol,
-                        atol=rtol * sd.eps, dense_output=True)
+        y0 = np.append(x, 0.0) if integrated else x
+        sol = solve_ivp(rhs, (0.0, T), y0, method=method, jac=jac, rtol=rtol, atol=atol,
+                        dense_output=not integrated)
         if not sol.success:
             raise RuntimeError(sol.message)
-        g = sol.y[:, -1]
+        g = sol.y[:N, -1]
         if np.max(np.abs(g - x)) <= max(1e-7 * sd.eps**2, 10 * rtol * sd.eps):
+            if integrated:
+                return sol.y[N, -1] / T, p
             return np.mean([sd.velocity(t, sol.sol(t)) for t in t_steps]), p
         x = g
     raise RuntimeError("no periodic state")
@@ -107,18 +138,19 @@ def time_against_error(lam, ctrl, ref, quick):
               f"{sol.periods} periods, error {err(sol.mean_V):.2e}", flush=True)
     Nt, cells = fm.default_grid(ctrl, lam)
     sd = fm.SemiDiscretisation(ctrl, lam, EPS, cells)
-    for method in ("Radau", "BDF"):
+    for method, integrated in itertools.product(("Radau", "BDF"), (True, False)):
+        name = f"{method}, V {'integrated' if integrated else 'sampled'}"
         for rtol in (RTOL_LADDER[:2] if quick else RTOL_LADDER):
             try:
                 (seconds, cpu), (V, periods) = best_time(
-                    lambda: scipy_periodic_state(sd, Nt, method, rtol), repeat=1)
+                    lambda: scipy_periodic_state(sd, Nt, method, rtol, integrated), repeat=1)
             except RuntimeError as exc:
-                print(f"  solve_ivp {method} rtol {rtol:g}: {exc}")
+                print(f"  solve_ivp {name} rtol {rtol:g}: {exc}")
                 continue
-            rows.append(dict(lam=lam, eps=EPS, method=f"solve_ivp {method}", tol=np.nan,
+            rows.append(dict(lam=lam, eps=EPS, method=f"solve_ivp {name}", tol=np.nan,
                              Nt=Nt, Ny=cells.N, rtol=rtol, seconds=seconds, cpu_seconds=cpu,
                              periods=periods, rel_error=err(V)))
-            print(f"  solve_ivp {method} rtol {rtol:g} (cells {cells.N}): {seconds:.3f} s "
+            print(f"  solve_ivp {name} rtol {rtol:g} (cells {cells.N}): {seconds:.3f} s "
                   f"(CPU {cpu:.3f} s), "
                   f"{periods} periods, error {err(V):.2e}", flush=True)
     return rows

@@ -19,7 +19,9 @@ forms):
    and the full model's <V> there, against the weak prediction ``c P2 / C2``.
 5. **Scaling laws**: least-squares slopes against log lambda, over 1e2..1e6 and 1e4..1e6, of
    log eps_10, log eps_max, the log of the second-order correction coefficient c
-   (``<V>/(eps^2 P2) = 1 + c eps^2 + ...``), log P2 and log <V> at each fixed cost.
+   (``<V>/(eps^2 P2) = 1 + c eps^2 + ...``), log P2 and log <V> at each fixed cost; beside them
+   the control's pointwise peaks ``f1_peak = max |f1|`` and ``u1_peak = max |u1|`` (over y and
+   t) and ``eps_max * f1_peak`` (the breakdown amplitude against the peak mechanical forcing).
 
 Writes ``data/full_model_lambda_sweep.csv`` (the ladders), ``data/full_model_lambda.csv`` (one
 row per lambda), ``data/full_model_lambda_fits.csv`` (the slopes) and
@@ -139,8 +141,10 @@ def one_lambda(args):
     # the second-order correction <V>/(eps^2 P2) = 1 + c eps^2 + ... from the two smallest eps
     # (their difference cancels the grid error of the eps -> 0 limit, ~1e-5)
     (e1, r1), (e2, r2) = ((r["eps"], r["ratio"]) for r in rows[:2])
-    summary = dict(lam=lam, P2=P2, C2=C2, P2_continuum=gait.P2, eps_10=e10, side=side, grid_check=check,
-                   eps_max=emax, stop=stop, ratio_at_eps0=r1,
+    f1_peak, u1_peak = peaks(ctrl)
+    summary = dict(lam=lam, P2=P2, C2=C2, P2_continuum=gait.P2, eps_10=e10, side=side,
+                   grid_check=check, eps_max=emax, f1_peak=f1_peak, u1_peak=u1_peak,
+                   eps_max_f1_peak=emax * f1_peak, stop=stop, ratio_at_eps0=r1,
                    correction_coeff=(r2 - r1) / (e2**2 - e1**2))
     for c in COSTS:
         e, V = at_cost(ctrl, lam, rows, c)
@@ -153,6 +157,16 @@ def one_lambda(args):
           f" eps^2; <V> at C = {COSTS[-1]:g}: {summary[f'V_at_C{COSTS[-1]:g}']:.4g} (weak "
           f"{summary[f'weak_V_at_C{COSTS[-1]:g}']:.4g})  [{summary['seconds']:.0f} s]", flush=True)
     return rows, summary
+
+
+def peaks(ctrl):
+    """``(max |f1|, max |u1|)`` over y and t of a SegmentControl (K harmonics: bounded by the
+    sum of the harmonics' moduli, exact for K = 1), sampled geometrically towards both edges."""
+    d = np.geomspace(1e-9, 0.5, 4000)
+    side, d = np.r_[-np.ones(d.size), np.ones(d.size)], np.r_[d, d]
+    f1 = np.abs(ctrl.complex_fields(None, 1, side, d)[0]).sum(axis=0)
+    u1 = np.abs(ctrl.complex_fields(None, 0, side, d)[1]).sum(axis=0)
+    return float(f1.max()), float(u1.max())
 
 
 def fit_slope(x, y, lo, hi):
@@ -200,8 +214,8 @@ def main():
     summary = pd.DataFrame([s for _, s in results])
     fits = []
     lam = summary.lam.to_numpy()
-    quantities = ["eps_10", "eps_max", "correction_coeff", "P2"] + [f"V_at_C{c:g}"
-                                                                   for c in COSTS]
+    quantities = ["eps_10", "eps_max", "eps_max_f1_peak", "f1_peak", "correction_coeff",
+                  "P2"] + [f"V_at_C{c:g}" for c in COSTS]
     for lo, hi in FIT_RANGES:
         for col in quantities:
             slope, pref = fit_slope(lam, np.abs(summary[col].to_numpy()), lo, hi)
