@@ -67,13 +67,14 @@ over the Nt step points of the last period (spectrally accurate for a periodic V
 limit, measured on the Fourier L = 64 optima at lambda = 1e2 .. 1e6 and the travelling wave
 (``benchmarks/bench_full_model.py``, ``tests/test_full_model.py``), and on the continuum optima
 (SegmentControls, graded to ``3 |kappa|^-1/2``) at 13 lambdas from 0 to 1e6
-(``benchmarks/bench_full_model_continuum.py``, ``tests/test_full_model_continuum.py``).
+(``benchmarks/bench_full_model_continuum.py``, ``tests/test_full_model_continuum.py``).  At
+large eps the density's log range sharpens it in time: :func:`periodic_state` on the default
+grid adds steps for the log range it finds and solves again (2.2e-5 off at eps = 32 for the
+ansatz optimum, was 2.3e-4).
 
 *Controls* (:mod:`~gaitsearch.full_model.drive`): a Control or a SegmentControl, sampled at
 the cell centres (a SegmentControl by its own fields, from the centres' distance to the edge),
-with the seam-face difference corrected for a jump of u1 at the edges (second order again).  At large eps the density's
-log range sharpens it in time: :func:`periodic_state` on the default grid adds steps for the log
-range it finds and solves again (2.2e-5 off at eps = 32 for the ansatz optimum, was 2.3e-4).
+with the seam-face difference corrected for a jump of u1 at the edges (second order again).
 
 *Gradients and the optimiser*: :func:`gradient` (:mod:`~gaitsearch.full_model.sensitivity`) is
 the discrete tangent-linear model through the periodic state; :func:`optimize`

@@ -25,7 +25,7 @@ what to change (never an option that is already on).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Optional
+from typing import Optional, Union
 
 import numpy as np
 
@@ -39,6 +39,7 @@ from gaitsearch.full_model.resolution import default_grid
 from gaitsearch.full_model.semidiscrete import (SemiDiscretisation, check_cells, check_control,
                                                 check_eps)
 from gaitsearch.kernel_cache import note_first_compile
+from gaitsearch.weak.segment_control import SegmentControl
 
 STAGNATION_PERIODS = 4
 ROUNDOFF_FACTOR = 64.0
@@ -102,7 +103,8 @@ class FullModelSolution:
     converged: str = "tol"
     cells: Optional[CellGrid] = field(default=None, repr=False, compare=False)
     deviation: Optional[np.ndarray] = field(default=None, repr=False, compare=False)
-    control: Optional[Control] = field(default=None, repr=False, compare=False)
+    control: Optional[Union[Control, SegmentControl]] = field(default=None, repr=False,
+                                                              compare=False)
 
     @property
     def P2_estimate(self) -> float:
