@@ -36,21 +36,33 @@ to 0.01 |kappa|^-1/2 lost a quarter of P2 at lam = 1e12), hence the default 0.3.
 from __future__ import annotations
 
 import time as _time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
+import scipy.linalg as sla
 
 from gaitsearch.checks import integer, positive_number
 from gaitsearch.controls.basis import OMEGA_PAPER, Basis
 from gaitsearch.optimization.certified import Infeasible, optimize, solve_qcqp
+from gaitsearch.optimization.polish import polish_kkt
+from gaitsearch.optimization.qcqp import QCQPSolution
 from gaitsearch.checks import nonnegative_lam as check_lam
-from gaitsearch.weak.segment_forms import SegmentDiscretisation, default_mesh, segment_forms
+from gaitsearch.weak.segment_forms import (SegmentDiscretisation, default_mesh, real_forms,
+                                           segment_spaces)
 from gaitsearch.weak.segment_control import SegmentControl
 from gaitsearch.threads import single_threaded_blas
 
 __all__ = ["ContinuumGait", "NotConverged", "continuum_optimum", "discrete_optimum",
            "default_mesh"]
 
+
+CERTIFY_RTOL = 1e-3
+"""A Newton point from a warm start is accepted when the dual bound at its multipliers is within
+this of its P2 (relative); the bound itself carries the eigen-solver's eps |P - mu C|."""
+
+CERTIFY_RTOL = 1e-3
+"""A Newton point from a warm start is accepted when the dual bound at its multipliers is within
+this of its P2 (relative); the bound itself carries the eigen-solver's eps |P - mu C|."""
 
 LAM_MAX = 1e12
 """Largest lambda at which the p-sequence was checked to converge (module docstring, Limits)."""
@@ -62,7 +74,7 @@ def round_off(lam, value):
     P2 = int H R collects terms of size lam that cancel (edge layer), so the forms carry
     absolute errors growing like eps * lam; measured spread of P2(p) once converged: below 1e-5
     at lam = 1e10, about 1e-2 at lam = 1e12 (P2 = 207)."""
-    return 1e-12 * abs(value) + 1e-14 * lam
+    return 1e-12 * abs(value) + 1e-17 * lam
 
 
 class NotConverged(RuntimeError):
@@ -119,11 +131,28 @@ class ContinuumGait:
 
 
 @single_threaded_blas
-def discrete_optimum(lam, dnodes, p, omega=OMEGA_PAPER, K=1, cost=0.5, amplitude=1.0):
-    """Certified optimum of one (mesh, p) space: ``(QCQPSolution, SegmentControl, values)``."""
+def discrete_optimum(lam, dnodes, p, omega=OMEGA_PAPER, K=1, cost=0.5, amplitude=1.0, start=None):
+    """Optimum of one (mesh, p) space: ``(QCQPSolution, SegmentControl, values)``.
+
+    Without ``start``: the certified QCQP (:func:`solve_qcqp`), then polished by Newton on its
+    KKT conditions with long-double residuals (:func:`polish_kkt`; module docstring, Round-off)
+    when the amplitude bound is active.  With ``start = (control, mu, nu)``, the optimum of a
+    lower degree on the same mesh with its multipliers: Newton from there (the spaces are
+    nested, so it starts close), accepted when one eigen-solve certifies it
+    (:func:`_certified_from`), else the QCQP as above."""
     D = SegmentDiscretisation(np.asarray(dnodes, dtype=float), p)
-    F, Qs = segment_forms(D, lam, omega, K)
-    sol = solve_qcqp(F["P"], F["C_mech"] + F["C_chem"], F["A"], cost, amplitude)
+    spaces = segment_spaces(D, lam, omega, K)
+    F, Qs = real_forms(spaces)
+    C = F["C_mech"] + F["C_chem"]
+    sol = _certified_from(F, C, spaces, start, cost, amplitude) if start is not None else None
+    if sol is None:
+        sol = solve_qcqp(F["P"], C, F["A"], cost, amplitude)
+        if sol.case != "boundary" and sol.nu > 0:
+            x, value, mu, nu, _ = polish_kkt(F["P"], C, F["A"], sol.x, sol.mu, sol.nu, cost,
+                                             amplitude, _phase_generators(Qs))
+            if value > sol.value:       # both feasible: the better one (module docstring)
+                sol = replace(sol, x=x, value=value, mu=mu, nu=nu, amplitude_active=True,
+                              case="amplitude active")
     x = sol.x
     coefs, start = [], 0
     for Q in Qs:
@@ -134,6 +163,50 @@ def discrete_optimum(lam, dnodes, p, omega=OMEGA_PAPER, K=1, cost=0.5, amplitude
     ctrl = SegmentControl(D, lam, omega, np.array(coefs))
     vals = {key: float(x @ F[key] @ x) for key in F}
     return sol, ctrl, vals
+
+
+def _phase_generators(Qs):
+    """The time-shift invariance per harmonic block of the real embedding: ``(Re y, Im y) ->
+    (-Im y, Re y)`` (each harmonic's forms are invariant under its own phase)."""
+    gens, start = [], 0
+    for Q in Qs:
+        r = Q.shape[1]
+
+        def g(x, a=start, r=r):
+            out = np.zeros_like(x)
+            out[a:a + r], out[a + r:a + 2 * r] = -x[a + r:a + 2 * r], x[a:a + r]
+            return out
+        gens.append(g)
+        start += 2 * r
+    return gens
+
+
+def _certified_from(F, C, spaces, start, cost, amplitude):
+    """Newton (:func:`polish_kkt`) from a lower-degree optimum ``start = (control, mu, nu)``,
+    as a QCQPSolution whose upper bound is the dual value at the Newton multipliers,
+    ``mu cost + amplitude max(lambda_max(P - mu C, A), 0)`` (one eigen-solve); None when that
+    bound does not certify the point (gap above CERTIFY_RTOL of P2: a KKT point that is not
+    the global optimum) or the amplitude is not active."""
+    ctrl, mu, nu = start
+    if not nu > 0:
+        return None
+    x0 = []
+    for k, h in enumerate(spaces):
+        side, d, _ = h.rule
+        y = h.coordinates(ctrl.complex_fields(None, 1, side, d)[0][k],
+                          ctrl.complex_fields(None, 0, side, d)[1][k])
+        x0.append(np.r_[y.real, y.imag])
+    x0 = np.concatenate(x0)
+    x, value, mu, nu, _ = polish_kkt(F["P"], C, F["A"], x0, mu, nu, cost, amplitude,
+                                     _phase_generators([h.Q for h in spaces]))
+    n = x.size
+    top = sla.eigh(F["P"] - mu * C, F["A"], subset_by_index=[n - 1, n - 1], eigvals_only=True)
+    upper = mu * cost + amplitude * max(float(top[0]), 0.0)
+    if not (nu > 0 and upper - value <= CERTIFY_RTOL * abs(value)):
+        return None
+    return QCQPSolution(x=x, value=value, upper_bound=upper, mu=mu, nu=nu,
+                        amplitude_used=amplitude, amplitude_active=True,
+                        case="amplitude active", iterations=1)
 
 
 def continuum_optimum(lam, *, omega=OMEGA_PAPER, K=1, cost=0.5, amplitude=1.0, tol=1e-4,
@@ -166,14 +239,15 @@ def continuum_optimum(lam, *, omega=OMEGA_PAPER, K=1, cost=0.5, amplitude=1.0, t
                            "segment forms (cancellation of O(lam) terms in int H R) exceeds "
                            "1e-4 of P2 there; no converged value can be given")
     dnodes = default_mesh(lam, omega) if dnodes is None else np.asarray(dnodes, dtype=float)
-    seq, P = [], []
+    seq, P, start = [], [], None
     for p in range(p_start, p_max + 1):
         try:
-            sol, ctrl, vals = discrete_optimum(lam, dnodes, p, omega, K, cost, amplitude)
+            sol, ctrl, vals = discrete_optimum(lam, dnodes, p, omega, K, cost, amplitude, start)
         except Infeasible:          # small lam: the cost is reached only near the l = 1 modes
             if p == p_max:
                 raise
             continue
+        start = (ctrl, sol.mu, sol.nu) if sol.amplitude_active and sol.nu > 0 else None
         seq.append((p, sol.x.size, sol.value))
         P.append(sol.value)
         if len(P) < 3:

@@ -177,7 +177,29 @@ def forms_of_fields(Wd, Ud, W1_seam, rule, lam, Omega, shared=False):
                 A=fn.amplitude_density(f["Sp"], f["U"], pair=pw))
 
 
-def harmonic_forms(D: SegmentDiscretisation, lam, Omega, rcond=RCOND):
+@dataclass(frozen=True, eq=False)
+class HarmonicSpace:
+    """One harmonic's constrained space in whitened coordinates (:func:`harmonic_space`).
+
+    ``M`` the Hermitian (r, r) forms P, C_mech, C_chem, A (``value = y^H M y``), ``Q`` the
+    (n, r) map ``c = Q y`` to spline coefficients, ``basis`` the amplitude square-root fields of
+    the r directions (orthonormal columns) at the points ``rule`` = (side, d, w) of the
+    amplitude's Gauss rule."""
+
+    M: dict
+    Q: np.ndarray
+    basis: np.ndarray
+    rule: tuple
+
+    def coordinates(self, dS, U):
+        """Whitened coordinates y of the control whose S' and U at ``rule``'s points are
+        ``dS``, ``U``: its orthogonal projection in the amplitude inner product (exact for a
+        control of the space, e.g. one of a lower degree on the same mesh)."""
+        r2 = np.sqrt(self.rule[2] / 2)
+        return self.basis.conj().T @ np.r_[r2 * dS, r2 * U]
+
+
+def harmonic_space(D: SegmentDiscretisation, lam, Omega, rcond=RCOND) -> HarmonicSpace:
     """Hermitian forms of one harmonic in whitened coordinates of the constrained space.
 
     The constrained coefficients are ``c = T a`` (:func:`reduction`).  The amplitude is
@@ -189,9 +211,6 @@ def harmonic_forms(D: SegmentDiscretisation, lam, Omega, rcond=RCOND):
     where the third derivative of W dominates f1, against smooth ones).  Directions with
     ``s < rcond * s_max`` (amplitude below 1e-18 of the largest per unit coefficient) are
     dropped, so the space used is still a subspace of the admissible controls.
-
-    Returns ``(M, Q)``: dict of Hermitian (r, r) matrices P, C_mech, C_chem, A (A = identity)
-    with ``value = y^H M y``, and the (n, r) complex map ``c = Q y`` to spline coefficients.
     """
     sa, da, wa = half_rule(D.dnodes, D.p + 1)
     Wd = [D.W.design(sa, da, nu) for nu in range(4)]
@@ -200,7 +219,7 @@ def harmonic_forms(D: SegmentDiscretisation, lam, Omega, rcond=RCOND):
     T = reduction(D, lam, fa, (sa, da, wa))
     r2 = np.sqrt(wa / 2)[:, None]
     B = np.vstack([r2 * (fa["Sp"] @ T), r2 * (fa["U"] @ T)])
-    _, s, Vh = sla.svd(B, full_matrices=False)
+    Ub, s, Vh = sla.svd(B, full_matrices=False)
     keep = s > rcond * s[0]
     Q = T @ (Vh[keep].conj().T / s[keep])
     rule = _rule(D, lam)
@@ -209,7 +228,15 @@ def harmonic_forms(D: SegmentDiscretisation, lam, Omega, rcond=RCOND):
     W1_seam = D.W.design([1], np.zeros(1), 1).toarray()[0] @ Q[:D.W.size]
     M = forms_of_fields(Wd, Ud, W1_seam, rule, lam, Omega, shared=True)
     M = {k: (v + v.conj().T) / 4 for k, v in M.items()}
-    return M, Q
+    return HarmonicSpace(M, Q, Ub[:, keep], (sa, da, wa))
+
+
+def harmonic_forms(D: SegmentDiscretisation, lam, Omega, rcond=RCOND):
+    """``(M, Q)`` of :func:`harmonic_space`: dict of Hermitian (r, r) matrices P, C_mech,
+    C_chem, A (A = identity to round-off) with ``value = y^H M y``, and the (n, r) complex map
+    ``c = Q y`` to spline coefficients."""
+    h = harmonic_space(D, lam, Omega, rcond)
+    return h.M, h.Q
 
 
 def reduction(D: SegmentDiscretisation, lam, fa, rule):
@@ -233,6 +260,20 @@ def hermitian_real(H):
     return 0.5 * (E + E.T)
 
 
+def segment_spaces(D: SegmentDiscretisation, lam, omega, K=1):
+    """The :class:`HarmonicSpace` of each harmonic k = 1..K (Omega = k omega)."""
+    return [harmonic_space(D, lam, k * omega) for k in range(1, K + 1)]
+
+
+def real_forms(spaces):
+    """Real forms (P, C_mech, C_chem, A) of the harmonics' spaces in whitened coordinates:
+    harmonics in diagonal blocks, each block the embedding ``x = (Re y, Im y)`` of
+    :func:`hermitian_real`.  Returns ``(forms, Qs)`` as :func:`segment_forms`."""
+    forms = {key: sla.block_diag(*[hermitian_real(h.M[key]) for h in spaces])
+             for key in ("P", "C_mech", "C_chem", "A")}
+    return forms, [h.Q for h in spaces]
+
+
 def segment_forms(D: SegmentDiscretisation, lam, omega, K=1):
     """Real forms (P, C_mech, C_chem, A) of all K harmonics in whitened coordinates.
 
@@ -240,12 +281,4 @@ def segment_forms(D: SegmentDiscretisation, lam, omega, K=1):
     blocks, each block the embedding ``x = (Re y, Im y)`` of :func:`harmonic_forms`), and per
     harmonic the map Q with spline coefficients ``c = Q (x_re + 1j x_im)``.
     """
-    mats = {key: [] for key in ("P", "C_mech", "C_chem", "A")}
-    Qs = []
-    for k in range(1, K + 1):
-        M, Q = harmonic_forms(D, lam, k * omega)
-        Qs.append(Q)
-        for key in mats:
-            mats[key].append(hermitian_real(M[key]))
-    forms = {key: sla.block_diag(*v) for key, v in mats.items()}
-    return forms, Qs
+    return real_forms(segment_spaces(D, lam, omega, K))

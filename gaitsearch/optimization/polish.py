@@ -1,0 +1,101 @@
+"""Newton polishing of a QCQP optimum whose forms span many orders of magnitude.
+
+The problem is that of :func:`gaitsearch.optimization.qcqp.solve_qcqp`,
+``max x'Px  s.t.  x'Cx = cost, x'Ax <= amplitude``, at a point where the amplitude bound is
+active.  Its dense eigen-solves carry the normwise backward error ``eps |P - mu C|``: harmless
+for the Fourier bases, but the segment forms of the edge layer (eq. (26) through the seam
+weight of eq. (27)) have a cost up to lam per unit amplitude (a u1 rough on the scale of the
+layer: ``lam <u1 (s1 + u1 - w1)> ~ lam <u1^2>``), so at lam = 1e12 ``|P - mu C| ~ 2e14`` and the
+top eigenvector, hence the optimum, is found only to ``~1e-2`` on P2 = 207 (measured: the
+certified gap is 0.12 and the optima of nested spaces scatter by 5e-3), although the forms
+themselves evaluate P2 of a given control to 1e-9 relative (float64 against long double).
+
+The remedy is the classical iterative refinement of an eigenpair (Dongarra, Moler & Wilkinson
+1983) applied to the KKT conditions of the problem,
+
+    (P - mu C - nu A) x = 0,   x'Cx = cost,   x'Ax = amplitude,
+
+Newton steps whose residuals are formed in extended precision (``np.longdouble``: the float64
+forms taken as exact data) and whose linear systems are solved in float64.  The Jacobian's
+float64 error only slows the convergence (by ``eps |P - mu C| / gap ~ 3e-4`` per step at
+lam = 1e12, gap the distance of the top eigenvalue to the next), it does not limit the accuracy,
+which is that of the residuals.  The invariances of the forms (a phase rotation of each
+harmonic's coefficients, given as the generators ``G x``) make the KKT point non-isolated; each
+generator gets a bordering row (the step is orthogonal to it) and a slack column, so the
+system is square and nonsingular.
+"""
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import scipy.linalg as sla
+
+__all__ = ["polish_kkt"]
+
+LD = np.longdouble
+
+
+def polish_kkt(P, C, A, x, mu, nu, cost, amplitude, generators, max_iter=8):
+    """Refine a KKT point ``(x, mu, nu)`` of the QCQP with the amplitude active (module
+    docstring).
+
+    Parameters
+    ----------
+    P, C, A : (n, n) float arrays, symmetric (A positive definite).
+    x : (n,) the starting point (e.g. :func:`solve_qcqp`'s), mu, nu its multipliers.
+    cost, amplitude : the constraint values.
+    generators : list of callables ``g(x) -> (n,)``, the infinitesimal invariances of the forms
+        (each maps x to a direction along which every form is constant); those that vanish at
+        x (a harmonic with no amplitude) are dropped.
+    max_iter : most Newton steps.
+
+    Returns
+    -------
+    ``(x, value, mu, nu, steps)``: the refined point (float64, scaled onto the cost exactly in
+    long double), ``x'Px`` in long double, the multipliers and the number of steps taken; the
+    starting point (re-evaluated) when no step improved the residual.
+    """
+    PL, CL, AL = (np.asarray(M, dtype=LD) for M in (P, C, A))
+    xL, mu, nu = np.asarray(x, dtype=LD), LD(mu), LD(nu)
+    best, steps = _residual(PL, CL, AL, xL, mu, nu, cost, amplitude), 0
+    G0 = np.column_stack([g(np.asarray(x, dtype=float)) for g in generators])
+    norms = np.linalg.norm(G0, axis=0)
+    G0 = G0[:, norms > 1e-8 * np.linalg.norm(x)] / norms[norms > 1e-8 * np.linalg.norm(x)]
+    n, m = x.size, G0.shape[1]
+    for _ in range(max_iter):
+        r, Cx, Ax = best[1], best[2], best[3]
+        Cx64, Ax64 = Cx.astype(float), Ax.astype(float)
+        J = np.zeros((n + 2 + m, n + 2 + m))
+        J[:n, :n] = P - float(mu) * C - float(nu) * A
+        J[:n, n], J[:n, n + 1], J[:n, n + 2:] = -Cx64, -Ax64, -G0
+        J[n, :n], J[n + 1, :n], J[n + 2:, :n] = -Cx64, -Ax64, -G0.T     # symmetric
+        rhs = np.r_[-r[:n].astype(float), -0.5 * r[n:].astype(float), np.zeros(m)]
+        try:
+            with warnings.catch_warnings():    # ill-conditioned by design (module docstring)
+                warnings.simplefilter("ignore", sla.LinAlgWarning)
+                step = sla.solve(J, rhs, assume_a="sym")
+        except (sla.LinAlgError, ValueError):
+            break
+        xn = xL + step[:n].astype(LD)
+        mun, nun = mu + LD(step[n]), nu + LD(step[n + 1])
+        trial = _residual(PL, CL, AL, xn, mun, nun, cost, amplitude)
+        if not trial[0] < best[0]:
+            break
+        xL, mu, nu, best, steps = xn, mun, nun, trial, steps + 1
+    xL = xL * np.sqrt(LD(cost) / (xL @ (CL @ xL)))
+    x64 = xL.astype(float)
+    xL = x64.astype(LD)
+    return x64, float(xL @ (PL @ xL)), float(mu), float(nu), steps
+
+
+def _residual(PL, CL, AL, x, mu, nu, cost, amplitude):
+    """``(size, r, Cx, Ax)``: the KKT residual r = (stationarity, cost, amplitude) in long
+    double, its size relative to the terms it balances."""
+    Px, Cx, Ax = PL @ x, CL @ x, AL @ x
+    g = Px - mu * Cx - nu * Ax
+    r = np.r_[g, LD(cost) - x @ Cx, LD(amplitude) - x @ Ax]
+    scale = np.abs(Px).max() + abs(mu) * np.abs(Cx).max() + abs(nu) * np.abs(Ax).max()
+    size = max(float(np.abs(g).max() / scale), abs(float(r[-2])) / cost,
+               abs(float(r[-1])) / amplitude)
+    return size, r, Cx, Ax
