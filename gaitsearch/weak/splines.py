@@ -20,7 +20,8 @@ from functools import cached_property
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.interpolate import BSpline
+
+from gaitsearch.kernel_cache import njit
 
 
 def graded_nodes(width: float, sigma: float = 0.3, center: float = 0.25) -> np.ndarray:
@@ -67,21 +68,11 @@ class SplineSpace:
         return self.knots.size - self.degree - 1
 
     def design(self, x, nu: int = 0) -> sp.csr_matrix:
-        """Sparse (len(x), size): the nu-th derivative of every basis function at x."""
-        x = np.asarray(x, dtype=float)
-        t, k = self.knots, self.degree
-        D = sp.identity(self.size, format="csr")
-        for _ in range(nu):                       # d/dy: degree k on t -> degree k-1 on t[1:-1]
-            n = t.size - k - 1
-            gap = t[k + 1:k + n] - t[1:n]
-            c = np.divide(k, gap, out=np.zeros_like(gap), where=gap > 0)  # empty: no function
-            step = sp.diags([-c, c], [0, 1], shape=(n - 1, n), format="csr")
-            D = step @ D
-            t, k = t[1:-1], k - 1
-        if k < 0:
-            return sp.csr_matrix((x.size, self.size))
-        B = BSpline.design_matrix(np.clip(x, t[0], t[-1]), t, k)
-        return sp.csr_matrix(B @ D)
+        """Sparse (len(x), size): the nu-th derivative of every basis function at x (points
+        outside the nodes are clipped to them)."""
+        x = np.ascontiguousarray(np.atleast_1d(np.asarray(x, dtype=float)))
+        first, ders = _basis_derivatives(self.knots, self.degree, x, nu)
+        return _csr(first, ders[nu], self.size)
 
     def evaluate(self, coef, x, nu: int = 0):
         """The spline with coefficients ``coef`` (size, ...) and its nu-th derivative at x."""
@@ -139,11 +130,13 @@ class HalfSpace:
         return 2 * self.half.size
 
     def design(self, side, d, nu: int = 0) -> sp.csr_matrix:
-        side = np.asarray(side)
-        B = self.half.design(d, nu)
-        left = sp.diags((side < 0).astype(float))
-        right = sp.diags((side > 0).astype(float) * (-1.0) ** nu)   # d/dy = -d/dd on the right
-        return sp.hstack([left @ B, right @ B], format="csr")
+        side = np.asarray(side, dtype=float)
+        d = np.ascontiguousarray(np.atleast_1d(np.asarray(d, dtype=float)))
+        first, ders = _basis_derivatives(self.half.knots, self.half.degree, d, nu)
+        right = np.broadcast_to(side, d.shape) > 0
+        vals = ders[nu] * np.where(right, (-1.0) ** nu, 1.0)[:, None]  # d/dy = -d/dd on the right
+        vals[np.broadcast_to(side, d.shape) == 0] = 0.0
+        return _csr(first + right * self.half.size, vals, self.size)
 
     def evaluate(self, coef, side, d, nu: int = 0):
         return self.design(side, d, nu) @ coef
@@ -166,3 +159,65 @@ def to_side_distance(y):
     """(side, d) of points y (d = 1/2 - |y|; y = 0 goes to the right half)."""
     y = np.asarray(y, dtype=float)
     return np.where(y < 0, -1.0, 1.0), 0.5 - np.abs(y)
+
+
+def _csr(first, vals, ncols):
+    """CSR matrix with row q holding ``vals[q]`` in columns ``first[q] ... first[q] + k``."""
+    m, k1 = vals.shape
+    indices = (first[:, None] + np.arange(k1)).ravel()
+    return sp.csr_matrix((vals.ravel(), indices, np.arange(0, m * k1 + 1, k1)), shape=(m, ncols))
+
+
+@njit(nogil=True)
+def _basis_derivatives(t, k, x, n):
+    """``(first, ders)``: for each point x[q] (clipped to the knots' range) the index of the first
+    of the k + 1 B-splines of degree k on knots t that are nonzero there, and ``ders[j, q, i]``,
+    the j-th derivative (j = 0..n) of the i-th of them (zero for j > k).  The NURBS Book's
+    algorithm A2.3 on the knot span ``t[s] <= x < t[s + 1]`` (the last nonempty span at the
+    right end)."""
+    m, nb = x.size, t.size - k - 1
+    first = np.empty(m, np.int64)
+    ders = np.zeros((n + 1, m, k + 1))
+    ndu = np.empty((k + 1, k + 1))
+    left, right = np.empty(k + 1), np.empty(k + 1)
+    a = np.empty((2, k + 1))
+    for q in range(m):
+        xq = min(max(x[q], t[k]), t[nb])
+        s = min(max(np.searchsorted(t, xq, side="right") - 1, k), nb - 1)
+        first[q] = s - k
+        ndu[0, 0] = 1.0
+        for j in range(1, k + 1):
+            left[j], right[j] = xq - t[s + 1 - j], t[s + j] - xq
+            saved = 0.0
+            for r in range(j):
+                ndu[j, r] = right[r + 1] + left[j - r]
+                temp = ndu[r, j - 1] / ndu[j, r]
+                ndu[r, j] = saved + right[r + 1] * temp
+                saved = left[j - r] * temp
+            ndu[j, j] = saved
+        for j in range(k + 1):
+            ders[0, q, j] = ndu[j, k]
+        for r in range(k + 1):
+            s1, s2 = 0, 1
+            a[0, 0] = 1.0
+            for kk in range(1, min(n, k) + 1):
+                dsum, rk, pk = 0.0, r - kk, k - kk
+                if r >= kk:
+                    a[s2, 0] = a[s1, 0] / ndu[pk + 1, rk]
+                    dsum = a[s2, 0] * ndu[rk, pk]
+                j1 = 1 if rk >= -1 else -rk
+                j2 = kk - 1 if r - 1 <= pk else k - r
+                for j in range(j1, j2 + 1):
+                    a[s2, j] = (a[s1, j] - a[s1, j - 1]) / ndu[pk + 1, rk + j]
+                    dsum += a[s2, j] * ndu[rk + j, pk]
+                if r <= pk:
+                    a[s2, kk] = -a[s1, kk - 1] / ndu[pk + 1, r]
+                    dsum += a[s2, kk] * ndu[r, pk]
+                ders[kk, q, r] = dsum
+                s1, s2 = s2, s1
+        fac = float(k)
+        for kk in range(1, min(n, k) + 1):
+            for j in range(k + 1):
+                ders[kk, q, j] *= fac
+            fac *= k - kk
+    return first, ders
