@@ -2,6 +2,9 @@
 gaitsearch.optimization.continuum).
 
 References: the exact spectral evaluator (gaitsearch.weak.spectral) for band-limited controls;
+an extended-precision (long double) evaluation of a segment control written here (Cox-de Boor
+recursion, Gauss-Legendre nodes refined by Newton, the seam weight in long double) for the
+round-off;
 the Fourier projection (L = 256, 512, error O(1/L) for a control that jumps across the seam) for a
 seam-jump control; the Fourier L-sequence of certified optima, extrapolated in 1/L (issue 10).
 """
@@ -15,11 +18,14 @@ import gaitsearch as gs
 from gaitsearch import cli
 from gaitsearch.asymptotics import edge_layer, small_lambda
 from gaitsearch.optimization.continuum import (NotConverged, _estimate, continuum_optimum,
-                                               default_mesh, discrete_optimum)
+                                               default_mesh, discrete_optimum, round_off)
+from gaitsearch.optimization.polish import polish_kkt
+from gaitsearch.optimization.qcqp import solve_qcqp
+from gaitsearch.weak import functionals as fn
 from gaitsearch.weak import spectral
 from gaitsearch.weak.evaluation import fourier_projection
 from gaitsearch.weak.segment_forms import (SegmentDiscretisation, _rule, forms_of_fields,
-                                           layer_width)
+                                           layer_width, segment_forms)
 from gaitsearch.weak.splines import gauss_rule, half_nodes
 
 OM = 4 * math.pi**2
@@ -103,19 +109,16 @@ def test_seam_jump_control_against_fourier_projection(lam):
         assert abs(rich - exact[key]) < 1e-5 * scale, (key, exact[key], a, b, rich)
 
 
-@pytest.fixture(scope="module")
-def fourier_sequence():
-    return {L: gs.optimize(gs.Basis(L=L), 100.0).P2 for L in (16, 32, 64)}
-
-
-def test_continuum_optimum_against_fourier_limit(fourier_sequence):
-    """lam = 100: the continuum optimum against the Fourier L-sequence extrapolated in 1/L
-    (2 P(64) - P(32); measured relative difference 1.9e-5, increments ratio 0.503), and above
-    every Fourier optimum (the continuum space contains better approximations)."""
-    g = continuum_optimum(100.0, tol=1e-6)
-    P = fourier_sequence
+@pytest.mark.parametrize("lam, rtol", [(1.0, 1e-8), (100.0, 5e-5)])
+def test_continuum_optimum_against_fourier_limit(lam, rtol):
+    """The continuum optimum against the Fourier L-sequence extrapolated in 1/L
+    (2 P(64) - P(32); measured relative difference 1.6e-9 at lam = 1, 1.9e-5 at lam = 100 with
+    increment ratio 0.503), and above every Fourier optimum (the continuum space contains better
+    approximations)."""
+    g = continuum_optimum(lam, tol=1e-9 if lam == 1.0 else 1e-6)
+    P = {L: gs.optimize(gs.Basis(L=L), lam).P2 for L in (16, 32, 64)}
     rich = 2 * P[64] - P[32]
-    assert abs(rich - g.P2) < 5e-5 * g.P2
+    assert abs(rich - g.P2) < rtol * g.P2
     for L, v in P.items():
         assert g.P2 >= v - g.error_estimate
     assert g.C2 == pytest.approx(0.5, rel=1e-9)
@@ -131,14 +134,18 @@ def test_continuum_small_lambda_and_zero():
     assert g.P2 >= gs.optimize(gs.Basis(L=8), 1e-2).P2 - g.error_estimate
 
 
-@pytest.mark.parametrize("lam", [1e4, 1e8])
+@pytest.mark.parametrize("lam", [1e4, 1e8, 1e10, 1e12])
 def test_error_estimate_is_conservative(lam):
-    """The estimate at tol = 1e-4 covers the distance to a finer space (p + 3; measured at
-    lam = 1e4: estimate 1.4e-5, distance 2.7e-6; at 1e8: 5.5e-4 and 1.25e-4)."""
+    """The estimate at tol = 1e-4 covers the distance to a finer space (p + 3, solved afresh by
+    the certified QCQP and polished, not warm-started from the sequence; measured at lam = 1e4:
+    estimate 1.4e-5, distance 2.7e-6; 1e8: 5.5e-4 and 1.25e-4; 1e10: 2.3e-3 and 5.5e-4; 1e12:
+    8.4e-3 and 1.7e-3; the tail assumes the ratio of the last two increments, and the
+    convergence in p is faster than geometric, so the extrapolation overshoots)."""
     g = continuum_optimum(lam, tol=1e-4)
     sol, _, _ = discrete_optimum(lam, g.control.disc.dnodes, g.sequence[-1][0] + 3)
     assert abs(g.P2 - sol.value) <= g.error_estimate
-    assert sol.value >= g.P2_discrete - 1e-12 * g.P2          # nested spaces: monotone
+    assert sol.value >= g.P2_discrete - round_off(lam, g.P2)            # nested spaces: monotone
+    assert g.error_estimate <= 1e-4 * g.P2 and not g.at_floor
 
 
 def test_second_harmonic_space_contains_the_first():
@@ -291,3 +298,130 @@ def test_fourier_projection_tolerance():
     assert abs(gs.evaluate(proj, 100.0).P2 / g.P2_discrete - 1) == pytest.approx(err)
     with pytest.raises(ValueError, match="1/L"):
         fourier_projection(g.control, 100.0, rtol=1e-3, L_max=64)
+
+
+# --- extended precision ------------------------------------------------------------------
+LD = np.longdouble
+
+
+def _gauss_ld(n):
+    """Gauss-Legendre nodes and weights in long double (float64 nodes refined by Newton)."""
+    x = np.polynomial.legendre.leggauss(n)[0].astype(LD)
+    for _ in range(8):
+        p0, p1 = np.ones_like(x), x.copy()
+        for k in range(2, n + 1):
+            p0, p1 = p1, ((2 * k - 1) * x * p1 - (k - 1) * p0) / k
+        dp = n * (x * p1 - p0) / (x * x - 1)
+        x = x - p1 / dp
+    return x, 2 / ((1 - x * x) * dp * dp)
+
+
+def _bspline_ld(t, k, x, nu):
+    """Dense (len(x), n) nu-th derivatives of the degree-k B-splines on knots t at x, long double:
+    Cox-de Boor for degree k - nu, then the derivative recursion on the coefficients."""
+    t = np.asarray(t, dtype=LD)
+    n = t.size - k - 1
+    D = np.eye(n, dtype=LD)
+    tk, kk = t, k
+    for _ in range(nu):
+        m = tk.size - kk - 1
+        gap = tk[kk + 1:kk + m] - tk[1:m]
+        c = np.where(gap > 0, kk / np.where(gap > 0, gap, 1), 0)
+        step = np.zeros((m - 1, m), dtype=LD)
+        step[np.arange(m - 1), np.arange(m - 1)] = -c
+        step[np.arange(m - 1), np.arange(1, m)] = c
+        D, tk, kk = step @ D, tk[1:-1], kk - 1
+    B = np.zeros((x.size, tk.size - 1), dtype=LD)
+    for i in range(tk.size - 1):
+        if tk[i] < tk[i + 1]:
+            B[:, i] = (x >= tk[i]) & ((x < tk[i + 1]) | ((tk[i + 1] == tk[-1]) & (x == tk[-1])))
+    for j in range(1, kk + 1):
+        Bn = np.zeros((x.size, tk.size - j - 1), dtype=LD)
+        for i in range(tk.size - j - 1):
+            a, b = tk[i + j] - tk[i], tk[i + j + 1] - tk[i + 1]
+            if a > 0:
+                Bn[:, i] += (x - tk[i]) / a * B[:, i]
+            if b > 0:
+                Bn[:, i] += (tk[i + j + 1] - x) / b * B[:, i + 1]
+        B = Bn
+    return B @ D
+
+
+def _values_ld(ctrl):
+    """P2, C2 and amplitude of a K = 1 SegmentControl in long double, on a Gauss rule of its own
+    (p + 6 points on the mesh cells, split down to the layer width near the edges)."""
+    D, lam, Om = ctrl.disc, LD(ctrl.lam), LD(ctrl.omega)
+    w0 = layer_width(ctrl.lam)
+    cuts = w0 * np.r_[np.arange(0, 16) / 2, 8 * 1.25 ** np.arange(0, 30)]
+    edges = np.unique(np.r_[D.dnodes, cuts[cuts < 0.5]]).astype(LD)
+    xi, wi = _gauss_ld(D.p + 6)
+    a, b = edges[:-1, None], edges[1:, None]
+    d = (0.5 * (a + b) + 0.5 * (b - a) * xi).ravel()
+    w = (0.5 * (b - a) * wi).ravel()
+    c = ctrl.coefs[0].astype(np.clongdouble)
+    cw, cu = c[:D.W.size], c[D.W.size:]
+    kap = np.clongdouble(1j) * Om + lam
+    h, hu = D.W.half.size, D.U.half.size
+    tot = dict(P=LD(0), C=LD(0), A=LD(0))
+    for side in (-1, 1):                     # left half: y = -1/2 + d; right: y = 1/2 - d
+        sw, su = (slice(0, h), slice(0, hu)) if side < 0 else (slice(h, 2 * h), slice(hu, 2 * hu))
+        Wn = [(-side) ** nu * _bspline_ld(D.W.half.knots, D.p, d, nu) @ cw[sw] for nu in range(4)]
+        Un = [(-side) ** nu * _bspline_ld(D.U.half.knots, D.p, d, nu) @ cu[su] for nu in range(2)]
+        Sp = Wn[1] - (Wn[3] + lam * Un[1]) / kap
+        Z = (Wn[2] - np.clongdouble(1j) * Om * Un[0]) / kap
+        dZU = (Wn[3] + lam * Un[1]) / kap
+        s = np.sqrt(lam)
+        H = side * np.exp(-s * d) * np.expm1(-2 * s * (LD(0.5) - d)) / (2 * np.expm1(-s))
+        # V1 = -W'(1/2) = +dW/dd at d = 0 on the right half
+        V1 = (_bspline_ld(D.W.half.knots, D.p, np.array([LD(0)]), 1) @ cw[h:])[0]
+        f = lambda v: v[None, :]  # noqa: E731
+        pw = lambda x, y: fn.pair(f(x), f(y)) @ w  # noqa: E731
+        pH = lambda x, y: fn.pair(f(x), f(y)) @ (w * H)  # noqa: E731
+        tot["P"] += fn.second_order_rhs(f(Wn[1]), np.array([[V1]]), f(dZU), 0.0, f(lam * Z),
+                                        f(lam * Un[0]), f(Z), f(Un[0]), pair=pH)[0]
+        tot["C"] += (fn.mech_cost_density(Wn[1], Sp, pair=pw)
+                     + fn.chem_cost_density(lam * Z, Un[0], pair=pw))
+        tot["A"] += fn.amplitude_density(Sp, Un[0], pair=pw)
+    return tot
+
+
+@pytest.mark.parametrize("lam", [1e8, 1e10, 1e12])
+def test_round_off_floor_against_long_double(lam):
+    """The floor of the estimate (round_off) covers the float64 error of the discrete optimum
+    of the finest space, measured against the same control's functionals in long double
+    (_values_ld) carried to first order onto the constraints with the optimum's multipliers:
+    ``P_ld + mu (cost - C_ld) + nu (1 - A_ld)`` is the optimum of the exact forms to second
+    order.  Measured differences: 1.4e-11 (1e8), 2.4e-9 (1e10), 1.6e-7 (1e12), against floors
+    1.0e-9, 1.0e-7, 1.0e-5."""
+    sol, ctrl, _ = discrete_optimum(lam, default_mesh(lam), 6)
+    v = _values_ld(ctrl)
+    exact = float(v["P"]) + sol.mu * (0.5 - float(v["C"])) + sol.nu * (1.0 - float(v["A"]))
+    assert abs(sol.value - exact) <= round_off(lam, sol.value), (sol.value, exact)
+
+
+def test_polishing_recovers_what_the_eigen_solver_loses():
+    """lam = 1e12, p = 6: the certified QCQP's optimum is found only to eps |P - mu C| (gap of
+    its own certificate 0.06 on P2 = 207, and its value moves by 4e-2 with round-off changes of
+    the forms); the Newton polish raises it within that certificate (measured: 207.4073 ->
+    207.4108, upper bound 207.469).  At lam = 1 (certificate gap 3e-17) it returns from a
+    perturbed start to the certified optimum."""
+    for lam, check in ((1e12, "raise"), (1.0, "return")):
+        D = SegmentDiscretisation(default_mesh(lam), 6)
+        F, Qs = segment_forms(D, lam, OM)
+        C = F["C_mech"] + F["C_chem"]
+        ref = solve_qcqp(F["P"], C, F["A"], 0.5, 1.0)
+        r = Qs[0].shape[1]
+        rot = lambda x, r=r: np.r_[-x[r:], x[:r]]  # noqa: E731
+        if check == "raise":
+            x, value, mu, nu, steps = polish_kkt(F["P"], C, F["A"], ref.x, ref.mu, ref.nu, 0.5,
+                                                 1.0, [rot])
+            assert ref.value + 100 * round_off(lam, ref.value) < value <= ref.upper_bound
+            continue
+        assert ref.gap < 1e-15
+        rng = np.random.default_rng(1)
+        x0 = ref.x + 1e-3 * np.linalg.norm(ref.x) * rng.standard_normal(ref.x.size) / np.sqrt(2 * r)
+        x, value, mu, nu, steps = polish_kkt(F["P"], C, F["A"], x0, 1.01 * ref.mu, 0.99 * ref.nu,
+                                             0.5, 1.0, [rot])
+        assert steps >= 2
+        assert value == pytest.approx(ref.value, rel=1e-12)
+        assert mu == pytest.approx(ref.mu, rel=1e-9) and nu == pytest.approx(ref.nu, rel=1e-9)

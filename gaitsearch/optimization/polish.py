@@ -31,11 +31,14 @@ import warnings
 import numpy as np
 import scipy.linalg as sla
 
+from gaitsearch.threads import single_threaded_blas
+
 __all__ = ["polish_kkt"]
 
 LD = np.longdouble
 
 
+@single_threaded_blas
 def polish_kkt(P, C, A, x, mu, nu, cost, amplitude, generators, max_iter=8):
     """Refine a KKT point ``(x, mu, nu)`` of the QCQP with the amplitude active (module
     docstring).

@@ -50,6 +50,7 @@ import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sp
 
+from gaitsearch.threads import single_threaded_blas
 from gaitsearch.weak import functionals as fn
 from gaitsearch.weak.splines import HalfSpace, half_nodes, half_rule
 
@@ -260,6 +261,7 @@ def hermitian_real(H):
     return 0.5 * (E + E.T)
 
 
+@single_threaded_blas
 def segment_spaces(D: SegmentDiscretisation, lam, omega, K=1):
     """The :class:`HarmonicSpace` of each harmonic k = 1..K (Omega = k omega)."""
     return [harmonic_space(D, lam, k * omega) for k in range(1, K + 1)]
