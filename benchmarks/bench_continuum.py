@@ -1,12 +1,21 @@
 """Time against error: the continuum optimum (segment discretisation) beside the Fourier route.
 
-At lambda = 1e2, 1e4, 1e8: gs.continuum_optimum at tol = 1e-3, 1e-4, 1e-6 (time, returned error
-estimate, actual error against a tol = 1e-7 reference) and gs.optimize on Basis(L) for
-L = 16, 32, 64 (time, error of P2*(L) and of the 1/L extrapolation 2 P2*(L) - P2*(L/2) against
-the same reference).  One core (BLAS single-threaded by the solvers).
-Run: ``python benchmarks/bench_continuum.py``.
+At lambda = 1e2, 1e4, 1e8 and 1e12: gs.continuum_optimum at tol = 1e-3, 1e-4, 1e-6 (time,
+returned error estimate, actual error against a tol = 1e-8 reference, or the round-off floor
+where that stops first), and at 1e2 ... 1e8 gs.optimize on Basis(L) for L = 16, 32, 64 (time,
+error of P2*(L) and of the 1/L extrapolation 2 P2*(L) - P2*(L/2) against the same reference).
+Then every lambda of the study grid (experiments/study_continuum.py, full: 0 and 40 values
+log-spaced from 1e-2 to 1e12) at tol = 1e-4: time, estimate, and the maximum time (the issue's
+budget is 5 s per lambda on one core).  One core: BLAS limited to one thread throughout.
+The load of the machine is printed beside the timings.
+
+Run: ``OMP_NUM_THREADS=1 python benchmarks/bench_continuum.py`` (``--no-grid`` skips the grid).
 """
+import sys
 import time
+
+import numpy as np
+from threadpoolctl import threadpool_limits
 
 import gaitsearch as gs
 from gaitsearch.optimization.continuum import NotConverged
@@ -18,31 +27,57 @@ def timed(fn):
     return out, time.perf_counter() - t
 
 
-def main():
-    for lam in (1e2, 1e4, 1e8):
-        try:
-            ref = gs.continuum_optimum(lam, tol=1e-7)
-        except NotConverged as exc:
-            print(f"lam={lam:g}: continuum reference not converged ({str(exc)[:100]})")
-            ref = None
+def load():
+    with open("/proc/loadavg") as f:
+        return " ".join(f.read().split()[:3])
+
+
+def time_against_error():
+    for lam in (1e2, 1e4, 1e8, 1e12):
+        ref, t = timed(lambda: gs.continuum_optimum(lam, tol=1e-8))
+        print(f"lam={lam:g}: reference P2={ref.P2:.12g} +- {ref.error_estimate:.1e} "
+              f"(p={ref.sequence[-1][0]}, at_floor={ref.at_floor}, {t:.2f} s; load {load()})")
         for tol in (1e-3, 1e-4, 1e-6):
             try:
                 g, t = timed(lambda: gs.continuum_optimum(lam, tol=tol))
             except NotConverged as exc:
                 print(f"lam={lam:g} continuum tol={tol:g}: not converged ({str(exc)[:80]})")
                 continue
-            err = abs(g.P2 - ref.P2) / ref.P2 if ref else float("nan")
-            print(f"lam={lam:g} continuum tol={tol:g}: {t:.2f} s, P2={g.P2:.10g}, "
+            err = abs(g.P2 - ref.P2) / ref.P2
+            print(f"lam={lam:g} continuum tol={tol:g}: {t:.2f} s, P2={g.P2:.10g}, p={g.sequence[-1][0]}, "
                   f"estimate {g.error_estimate / g.P2:.1e}, actual {err:.1e} (relative)")
+        if lam > 1e8:
+            continue
         prev = None
         for L in (16, 32, 64):
             g, t = timed(lambda: gs.optimize(gs.Basis(L=L), lam))
-            err = abs(g.P2 - ref.P2) / ref.P2 if ref else float("nan")
+            err = abs(g.P2 - ref.P2) / ref.P2
             rich = 2 * g.P2 - prev if prev is not None else float("nan")
-            rerr = abs(rich - ref.P2) / ref.P2 if ref else float("nan")
             print(f"lam={lam:g} Fourier L={L}: {t:.2f} s, P2={g.P2:.10g}, error {err:.1e}, "
-                  f"1/L-extrapolated error {rerr:.1e}")
+                  f"1/L-extrapolated error {abs(rich - ref.P2) / ref.P2:.1e}")
             prev = g.P2
+
+
+def study_grid():
+    worst, worst_est = (0.0, None), (0.0, None)
+    for lam in [0.0] + list(np.logspace(-2, 12, 40)):
+        g, t = timed(lambda: gs.continuum_optimum(lam, tol=1e-4))
+        rel = g.error_estimate / g.P2
+        print(f"grid lam={lam:.4g}: {t:.2f} s, P2={g.P2:.10g}, estimate {rel:.1e}, "
+              f"p={g.sequence[-1][0]}, at_floor={g.at_floor}", flush=True)
+        worst = max(worst, (t, lam), key=lambda a: a[0])
+        worst_est = max(worst_est, (rel, lam), key=lambda a: a[0])
+    print(f"grid: max time {worst[0]:.2f} s (lam = {worst[1]:.4g}); max relative estimate "
+          f"{worst_est[0]:.2e} (lam = {worst_est[1]:.4g}); load {load()}")
+
+
+def main(argv=None):
+    argv = sys.argv[1:] if argv is None else argv
+    with threadpool_limits(limits=1):
+        gs.continuum_optimum(1.0)                       # compile / load the Numba kernels
+        time_against_error()
+        if "--no-grid" not in argv:
+            study_grid()
 
 
 if __name__ == "__main__":

@@ -209,8 +209,9 @@ def test_segment_control_evaluate_matches_spectral(lam, which):
 
 def test_floor_rule_needs_convergence_into_the_band():
     """The round-off rule of the estimate (continuum.py, _estimate): increments within twice the
-    floor stop the refinement only after one above it was seen; the lam = 1e12 sequence
-    (p = 4 .. 9, measured) has p = 5, 6 in the band and p = 7 0.035 above p = 6."""
+    floor stop the refinement only after one above it was seen; the lam = 1e12 sequence of the
+    unpolished QCQP with the former floor 1e-14 lam (p = 4 .. 9, measured before the polishing)
+    has p = 5, 6 in the band and p = 7 0.035 above p = 6."""
     P = [207.360485, 207.371803, 207.370077, 207.404893, 207.408303, 207.405339]
     noise = 1e-12 * 207.4 + 1e-14 * 1e12
     assert _estimate(np.diff(P[:3]), noise, 1e12, 6, P[:3]) is None

@@ -2,9 +2,11 @@
 
 :mod:`gaitsearch.weak.segment_forms` gives, for a mesh graded towards both edges and a degree
 p, the exact quadratic forms of a subspace of the admissible controls (eq. (17), jumps of
-u1 across the seam allowed); the certified QCQP solver (:func:`solve_qcqp`) gives its optimum.
-Raising p on a fixed mesh nests the spaces, so the optima P2(p) increase to the continuum
-optimum; on the geometric mesh they do so exponentially, ``d_p = P2(p) - P2(p-1) ~ r^p``.
+u1 across the seam allowed); the certified QCQP solver (:func:`solve_qcqp`) gives its optimum,
+polished by Newton on its KKT conditions (:func:`gaitsearch.optimization.polish.polish_kkt`,
+see Round-off).  Raising p on a fixed mesh nests the spaces, so the optima P2(p) increase to
+the continuum optimum; on the geometric mesh they do so exponentially (faster than geometric:
+at lam = 1e12 the increments are 4.2e-2, 8.4e-3, 4.2e-4, 3.3e-5, 7e-7 for p = 5 ... 9).
 
 Estimate: with the last two increments ``d_p``, ``d_{p-1}`` and ``r = d_p / d_{p-1}``, the tail is
 ``d_p r/(1 - r)``; the value returned is ``P2(p) + tail`` and the error estimate is
@@ -13,25 +15,53 @@ Estimate: with the last two increments ``d_p``, ``d_{p-1}`` and ``r = d_p / d_{p
 is negative beyond round-off means the forms are no longer accurate (see Limits) and raises.
 When the increments reach the round-off floor (two in a row within twice :func:`round_off`,
 after one above it) refinement stops there whatever tol asks: the estimate is then the floor,
-``2 * round_off + max |last two increments|``, and ``at_floor`` is set (lam = 1e12: p = 9,
-1.1e-4 relative, instead of running on to p = 11 for nothing).
+``2 * round_off + max |last two increments|``, and ``at_floor`` is set (since the polishing
+no lambda of the study grid stops there at tol = 1e-4; tol = 1e-9 at lam = 1e12 does).
+
+Levels after the first start from the previous optimum (``discrete_optimum(start=...)``):
+Newton from it, certified by one eigen-solve of ``P - mu C`` at its multipliers, instead of
+the ~16 eigen-solves of a fresh QCQP; the first level (p = 4) is a full certified QCQP.
 
 lambda = 0 is not refined: there C2 <= amplitude/2 for every control, with equality only on the
 l = 1 travelling modes (PAPER-NOTES item 9, the boundary case of the QCQP), so the feasible set
 at C2 = 1/2, amplitude <= 1 is that of the Fourier basis L = 1 and the optimum is exactly
 ``1/(4 pi)`` (:func:`gaitsearch.optimize` on ``Basis(L=1)``).
 
+Round-off
+---------
+The forms evaluate P2, C2 and the amplitude of a given control accurately: against a long double
+evaluation of the same control (tests/test_continuum.py) the float64 optimum of the space is off
+by 1.4e-11 at lam = 1e8, 2.4e-9 at 1e10 and 1.6e-7 at 1e12 (P2 = 207; p = 6), i.e. about
+``2e-19 lam``.  The cancellation of O(lam) terms in int H R (eq. (27)) costs nothing there:
+the z-form of :mod:`gaitsearch.weak.functionals` forms ``lam Z`` without it.  What carried an
+O(lam) error was the QCQP's eigen-solver: in amplitude-whitened coordinates the chemical cost
+reaches lam per unit amplitude (a u1 rough on the layer scale) and P2 about lam/15, so
+``|P - mu C| ~ 2e14`` at lam = 1e12 while the top eigenvalue is 120; a dense eigen-solve has
+the backward error ``eps |P - mu C| ~ 0.04``, so the optimum was found only to ~1e-2 (the
+certificate's gap 0.06 to 0.12, values scattered by 5e-3 under round-off changes of the
+forms, and the former floor ``1e-14 lam``).  Newton on the KKT conditions with long-double
+residuals removes that (:mod:`gaitsearch.optimization.polish`), leaving the forms' own
+round-off; :func:`round_off` is set 40 to 70 times above the measured values.
+
+Speed (one thread; profile of lam = 1e12, 1.7 s under a load of 6 on two cores, cProfile)
+---------------------------------------------------------------------------------------
+Dense linear algebra dominates and stays in LAPACK/BLAS: the first level's certified QCQP
+(16 top eigenpairs, 0.26 s), the polishing's long-double residuals (numpy, no BLAS for long
+double: 0.19 s) and float64 solves (0.14 s), the amplitude SVDs of the whitening (0.17 s), the
+Gram products of the forms (0.16 s).  The one Python-level hot loop, the B-spline design
+matrices (0.48 s of 2.7 s before), is compiled with Numba
+(:func:`gaitsearch.weak.splines._basis_derivatives`, now 0.06 s).  Before this module polished
+and warm-started, lam = 1e12 took 12.4 s (six fresh QCQPs up to 894 unknowns, 116
+eigen-solves, 2.9 s of eigen-solves in a 6 s profile).
+
 Limits
 ------
-P2 = int H R collects terms of size lam that cancel (the edge layer), so the forms carry
-absolute round-off growing like eps * lam (:func:`round_off`); the estimate never goes below
-twice that floor, and increments below it count as converged.  At lam = 1e12 the floor is
-1e-2 on P2 = 207, i.e. 5e-5 relative: tol = 1e-4 is about the limit there, and lam above
-``LAM_MAX = 1e12`` is refused.  The whitening keeps directions down to RCOND = 1e-13 of the
-largest amplitude per unit coefficient: a larger cut loses directions the optimum needs (at
-lam = 1e8 a cut at 1e-9 gave a non-monotone sequence 20.72, 15.02, ..., against 20.7208 with
-1e-13), and elements far below |kappa|^-1/2 make such directions smaller still (a mesh graded
-to 0.01 |kappa|^-1/2 lost a quarter of P2 at lam = 1e12), hence the default 0.3.
+lam above ``LAM_MAX = 1e12`` is refused (the range the p-sequence was checked on).  The
+whitening keeps directions down to RCOND = 1e-13 of the largest amplitude per unit coefficient:
+a larger cut loses directions the optimum needs (at lam = 1e8 a cut at 1e-9 gave a
+non-monotone sequence 20.72, 15.02, ..., against 20.7208 with 1e-13), and elements far below
+|kappa|^-1/2 make such directions smaller still (a mesh graded to 0.01 |kappa|^-1/2 lost a
+quarter of P2 at lam = 1e12), hence the default 0.3.
 """
 from __future__ import annotations
 
@@ -58,22 +88,20 @@ __all__ = ["ContinuumGait", "NotConverged", "continuum_optimum", "discrete_optim
 
 CERTIFY_RTOL = 1e-3
 """A Newton point from a warm start is accepted when the dual bound at its multipliers is within
-this of its P2 (relative); the bound itself carries the eigen-solver's eps |P - mu C|."""
-
-CERTIFY_RTOL = 1e-3
-"""A Newton point from a warm start is accepted when the dual bound at its multipliers is within
-this of its P2 (relative); the bound itself carries the eigen-solver's eps |P - mu C|."""
+this of its P2 (relative).  The bound carries the eigen-solver's eps |P - mu C| (3e-4 relative at
+lam = 1e12); a KKT point on another branch of the pencil is off by the distance to the top
+eigenvalue (120 against 0.13 for the next at lam = 1e12)."""
 
 LAM_MAX = 1e12
 """Largest lambda at which the p-sequence was checked to converge (module docstring, Limits)."""
 
 
 def round_off(lam, value):
-    """Round-off floor of the discrete optima (absolute): ``1e-12 |P2| + 1e-14 lam``.
+    """Round-off floor of the discrete optima (absolute): ``1e-12 |P2| + 1e-17 lam``.
 
-    P2 = int H R collects terms of size lam that cancel (edge layer), so the forms carry
-    absolute errors growing like eps * lam; measured spread of P2(p) once converged: below 1e-5
-    at lam = 1e10, about 1e-2 at lam = 1e12 (P2 = 207)."""
+    Measured error of the polished float64 optimum against long double (module docstring,
+    Round-off): 1.4e-11 at lam = 1e8, 2.4e-9 at 1e10, 1.6e-7 at 1e12, against floors 1.0e-9,
+    1.0e-7, 1.0e-5 (tests/test_continuum.py checks it at those three)."""
     return 1e-12 * abs(value) + 1e-17 * lam
 
 
@@ -106,7 +134,7 @@ class ContinuumGait:
     at_floor : bool
         True when refinement stopped because the increments reached the round-off floor
         (:func:`round_off`); ``error_estimate`` may then exceed ``tol * P2`` (it is what the
-        floor allows, e.g. 1.1e-4 relative at lam = 1e12).
+        floor allows: 1e-7 relative at lam = 1e12).
     """
 
     P2: float
@@ -272,7 +300,8 @@ def _estimate(d, noise, lam, p, P):
 
     At the floor: the last two increments both within ``2 noise`` after an earlier increment above
     it (the sequence was seen to converge into the round-off band; two in-band increments
-    alone are not enough: at lam = 1e12 p = 4, 5, 6 lie in the band and p = 7 is 0.035 higher).
+    alone are not enough: in the unpolished lam = 1e12 sequence of the former floor 1e-14 lam,
+    p = 4, 5, 6 lay in the band and p = 7 was 0.035 higher).
     The error is then ``2 noise + max |last two increments|`` and refinement stops: further
     degrees only move P2 within the band."""
     d1, d2 = d[-2], d[-1]
