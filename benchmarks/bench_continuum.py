@@ -7,7 +7,8 @@ error of P2*(L) and of the 1/L extrapolation 2 P2*(L) - P2*(L/2) against the sam
 Then every lambda of the study grid (experiments/study_continuum.py, full: 0 and 40 values
 log-spaced from 1e-2 to 1e12) at tol = 1e-4: time, estimate, and the maximum time (the issue's
 budget is 5 s per lambda on one core).  One core: BLAS limited to one thread throughout.
-The load of the machine is printed beside the timings.
+Wall and CPU seconds of the process are printed, with the load of the machine (on a shared
+machine the CPU seconds are the better measure of one core's work).
 
 Run: ``OMP_NUM_THREADS=1 python benchmarks/bench_continuum.py`` (``--no-grid`` skips the grid).
 """
@@ -22,8 +23,10 @@ from gaitsearch.optimization.continuum import NotConverged
 
 
 def timed(fn):
-    t = time.perf_counter()
+    """``(result, wall seconds)``; the CPU seconds of this process go to ``timed.cpu``."""
+    t, c = time.perf_counter(), time.process_time()
     out = fn()
+    timed.cpu = time.process_time() - c
     return out, time.perf_counter() - t
 
 
@@ -44,7 +47,8 @@ def time_against_error():
                 print(f"lam={lam:g} continuum tol={tol:g}: not converged ({str(exc)[:80]})")
                 continue
             err = abs(g.P2 - ref.P2) / ref.P2
-            print(f"lam={lam:g} continuum tol={tol:g}: {t:.2f} s, P2={g.P2:.10g}, p={g.sequence[-1][0]}, "
+            print(f"lam={lam:g} continuum tol={tol:g}: {t:.2f} s ({timed.cpu:.2f} s CPU), "
+                  f"P2={g.P2:.10g}, p={g.sequence[-1][0]}, "
                   f"estimate {g.error_estimate / g.P2:.1e}, actual {err:.1e} (relative)")
         if lam > 1e8:
             continue
@@ -53,21 +57,25 @@ def time_against_error():
             g, t = timed(lambda: gs.optimize(gs.Basis(L=L), lam))
             err = abs(g.P2 - ref.P2) / ref.P2
             rich = 2 * g.P2 - prev if prev is not None else float("nan")
-            print(f"lam={lam:g} Fourier L={L}: {t:.2f} s, P2={g.P2:.10g}, error {err:.1e}, "
+            print(f"lam={lam:g} Fourier L={L}: {t:.2f} s ({timed.cpu:.2f} s CPU), P2={g.P2:.10g}, "
+                  f"error {err:.1e}, "
                   f"1/L-extrapolated error {abs(rich - ref.P2) / ref.P2:.1e}")
             prev = g.P2
 
 
 def study_grid():
-    worst, worst_est = (0.0, None), (0.0, None)
+    worst, worst_cpu, worst_est = (0.0, None), (0.0, None), (0.0, None)
     for lam in [0.0] + list(np.logspace(-2, 12, 40)):
         g, t = timed(lambda: gs.continuum_optimum(lam, tol=1e-4))
         rel = g.error_estimate / g.P2
-        print(f"grid lam={lam:.4g}: {t:.2f} s, P2={g.P2:.10g}, estimate {rel:.1e}, "
+        print(f"grid lam={lam:.4g}: {t:.2f} s ({timed.cpu:.2f} s CPU), P2={g.P2:.10g}, "
+              f"estimate {rel:.1e}, "
               f"p={g.sequence[-1][0]}, at_floor={g.at_floor}", flush=True)
         worst = max(worst, (t, lam), key=lambda a: a[0])
+        worst_cpu = max(worst_cpu, (timed.cpu, lam), key=lambda a: a[0])
         worst_est = max(worst_est, (rel, lam), key=lambda a: a[0])
-    print(f"grid: max time {worst[0]:.2f} s (lam = {worst[1]:.4g}); max relative estimate "
+    print(f"grid: max time {worst[0]:.2f} s (lam = {worst[1]:.4g}), max CPU time "
+          f"{worst_cpu[0]:.2f} s (lam = {worst_cpu[1]:.4g}); max relative estimate "
           f"{worst_est[0]:.2e} (lam = {worst_est[1]:.4g}); load {load()}")
 
 

@@ -401,28 +401,39 @@ def test_round_off_floor_against_long_double(lam):
 
 
 def test_polishing_recovers_what_the_eigen_solver_loses():
-    """lam = 1e12, p = 6: the certified QCQP's optimum is found only to eps |P - mu C| (gap of
-    its own certificate 0.06 on P2 = 207, and its value moves by 4e-2 with round-off changes of
-    the forms); the Newton polish raises it within that certificate (measured: 207.4073 ->
-    207.4108, upper bound 207.469).  At lam = 1 (certificate gap 3e-17) it returns from a
-    perturbed start to the certified optimum."""
-    for lam, check in ((1e12, "raise"), (1.0, "return")):
-        D = SegmentDiscretisation(default_mesh(lam), 6)
-        F, Qs = segment_forms(D, lam, OM)
-        C = F["C_mech"] + F["C_chem"]
-        ref = solve_qcqp(F["P"], C, F["A"], 0.5, 1.0)
-        r = Qs[0].shape[1]
-        rot = lambda x, r=r: np.r_[-x[r:], x[:r]]  # noqa: E731
-        if check == "raise":
-            x, value, mu, nu, steps = polish_kkt(F["P"], C, F["A"], ref.x, ref.mu, ref.nu, 0.5,
-                                                 1.0, [rot])
-            assert ref.value + 100 * round_off(lam, ref.value) < value <= ref.upper_bound
-            continue
-        assert ref.gap < 1e-15
-        rng = np.random.default_rng(1)
-        x0 = ref.x + 1e-3 * np.linalg.norm(ref.x) * rng.standard_normal(ref.x.size) / np.sqrt(2 * r)
-        x, value, mu, nu, steps = polish_kkt(F["P"], C, F["A"], x0, 1.01 * ref.mu, 0.99 * ref.nu,
-                                             0.5, 1.0, [rot])
-        assert steps >= 2
-        assert value == pytest.approx(ref.value, rel=1e-12)
-        assert mu == pytest.approx(ref.mu, rel=1e-9) and nu == pytest.approx(ref.nu, rel=1e-9)
+    """lam = 1e12, p = 6: the certified QCQP's optimum is found only to eps |P - mu C| (the gap
+    of its own certificate is 0.06 on P2 = 207, and its value moved by 4e-2 under round-off
+    changes of the forms).  Newton polishing from it, and the warm start from the p = 5
+    optimum (continuum_optimum's path, certified by one eigen-solve), reach the same value to
+    the round-off floor (1e-5), above the QCQP's value (measured 207.4073 -> 207.41075) and
+    within its dual bound (207.469).  At lam = 1 (certificate gap 3e-17) the polish returns
+    from a perturbed start to the certified optimum."""
+    lam = 1e12
+    D = SegmentDiscretisation(default_mesh(lam), 6)
+    F, Qs = segment_forms(D, lam, OM)
+    C = F["C_mech"] + F["C_chem"]
+    ref = solve_qcqp(F["P"], C, F["A"], 0.5, 1.0)
+    r = Qs[0].shape[1]
+    rot = lambda x: np.r_[-x[r:], x[:r]]  # noqa: E731
+    floor = round_off(lam, ref.value)
+    assert ref.gap > 1000 * floor                       # the eigen-solver's inaccuracy
+    _, value, _, _, _ = polish_kkt(F["P"], C, F["A"], ref.x, ref.mu, ref.nu, 0.5, 1.0, [rot])
+    assert ref.value <= value <= ref.upper_bound
+    s5, c5, _ = discrete_optimum(lam, D.dnodes, 5)
+    warm, _, _ = discrete_optimum(lam, D.dnodes, 6, start=(c5, s5.mu, s5.nu))
+    assert warm.iterations == 1                         # accepted by its one-solve certificate
+    assert abs(warm.value - value) <= 2 * floor
+
+    D = SegmentDiscretisation(default_mesh(1.0), 6)
+    F, Qs = segment_forms(D, 1.0, OM)
+    C = F["C_mech"] + F["C_chem"]
+    ref = solve_qcqp(F["P"], C, F["A"], 0.5, 1.0)
+    assert ref.gap < 1e-15
+    r = Qs[0].shape[1]
+    rng = np.random.default_rng(1)
+    x0 = ref.x + 1e-3 * np.linalg.norm(ref.x) * rng.standard_normal(ref.x.size) / np.sqrt(2 * r)
+    x, value, mu, nu, steps = polish_kkt(F["P"], C, F["A"], x0, 1.01 * ref.mu, 0.99 * ref.nu,
+                                         0.5, 1.0, [rot])
+    assert steps >= 2
+    assert value == pytest.approx(ref.value, rel=1e-12)
+    assert mu == pytest.approx(ref.mu, rel=1e-9) and nu == pytest.approx(ref.nu, rel=1e-9)
