@@ -238,8 +238,8 @@ def test_small_lambda_slope_agrees_with_asymptotics():
 def test_large_lambda_approaches_edge_layer_constant():
     """P2*(lam)/lam^(1/4) -> c of the reduced leading-order problem (gaitsearch.asymptotics.
     edge_layer.leading_constant, c = 0.2074133), the neglected terms O(lam^(-1/4)) relative.
-    Measured relative differences: -9.8e-4 at lam = 1e8, -9.2e-5 at 1e10 (and -3.9e-5 at 1e12,
-    data/continuum.csv, within that point's error bar 1.1e-4)."""
+    Measured relative differences: -9.8e-4 at lam = 1e8, -9.1e-5 at 1e10 (and -1.9e-6 at 1e12,
+    within that point's error bar 4.1e-5)."""
     c = edge_layer.leading_constant()["c"]
     for lam in (1e8, 1e10):
         g = continuum_optimum(lam)
@@ -401,15 +401,15 @@ def test_round_off_floor_against_long_double(lam):
 
 
 def test_polishing_recovers_what_the_eigen_solver_loses():
-    """lam = 1e12, p = 6: the certified QCQP's optimum is found only to eps |P - mu C| (the gap
-    of its own certificate is 0.06 on P2 = 207, and its value moved by 4e-2 under round-off
-    changes of the forms).  Newton polishing from it, and the warm start from the p = 5
+    """lam = 1e12, p = 5: the certified QCQP's optimum is found only to eps |P - mu C| (the gap
+    of its own certificate is 0.14 on P2 = 207, and its value moves by 1e-2 under round-off
+    changes of the forms).  Newton polishing from it, and the warm start from the p = 4
     optimum (continuum_optimum's path, certified by one eigen-solve), reach the same value to
-    the round-off floor (1e-5), above the QCQP's value (measured 207.4073 -> 207.41075) and
-    within its dual bound (207.469).  At lam = 1 (certificate gap 3e-17) the polish returns
-    from a perturbed start to the certified optimum."""
+    the round-off floor (1e-5; measured 3e-13), above the QCQP's value (measured 207.3803 ->
+    207.40235) and within its dual bound (207.518).  At lam = 1 (certificate gap 3e-17) the
+    polish returns from a perturbed start to the certified optimum."""
     lam = 1e12
-    D = SegmentDiscretisation(default_mesh(lam), 6)
+    D = SegmentDiscretisation(default_mesh(lam), 5)
     F, Qs = segment_forms(D, lam, OM)
     C = F["C_mech"] + F["C_chem"]
     ref = solve_qcqp(F["P"], C, F["A"], 0.5, 1.0)
@@ -417,12 +417,12 @@ def test_polishing_recovers_what_the_eigen_solver_loses():
     rot = lambda x: np.r_[-x[r:], x[:r]]  # noqa: E731
     floor = round_off(lam, ref.value)
     assert ref.gap > 1000 * floor                       # the eigen-solver's inaccuracy
-    _, value, _, _, _ = polish_kkt(F["P"], C, F["A"], ref.x, ref.mu, ref.nu, 0.5, 1.0, [rot])
-    assert ref.value <= value <= ref.upper_bound
-    s5, c5, _ = discrete_optimum(lam, D.dnodes, 5)
-    warm, _, _ = discrete_optimum(lam, D.dnodes, 6, start=(c5, s5.mu, s5.nu))
+    pol = polish_kkt(F["P"], C, F["A"], ref.x, ref.mu, ref.nu, 0.5, 1.0, [rot])
+    assert pol.converged and ref.value <= pol.value <= ref.upper_bound
+    s4, c4, _ = discrete_optimum(lam, D.dnodes, 4)
+    warm, _, _ = discrete_optimum(lam, D.dnodes, 5, start=(c4, s4.mu, s4.nu))
     assert warm.iterations == 1                         # accepted by its one-solve certificate
-    assert abs(warm.value - value) <= 2 * floor
+    assert abs(warm.value - pol.value) <= 2 * floor
 
     D = SegmentDiscretisation(default_mesh(1.0), 6)
     F, Qs = segment_forms(D, 1.0, OM)
@@ -432,8 +432,8 @@ def test_polishing_recovers_what_the_eigen_solver_loses():
     r = Qs[0].shape[1]
     rng = np.random.default_rng(1)
     x0 = ref.x + 1e-3 * np.linalg.norm(ref.x) * rng.standard_normal(ref.x.size) / np.sqrt(2 * r)
-    x, value, mu, nu, steps = polish_kkt(F["P"], C, F["A"], x0, 1.01 * ref.mu, 0.99 * ref.nu,
-                                         0.5, 1.0, [rot])
-    assert steps >= 2
+    x, value, mu, nu, steps, residual = polish_kkt(F["P"], C, F["A"], x0, 1.01 * ref.mu,
+                                                   0.99 * ref.nu, 0.5, 1.0, [rot])
+    assert steps >= 2 and residual <= 1e-12
     assert value == pytest.approx(ref.value, rel=1e-12)
     assert mu == pytest.approx(ref.mu, rel=1e-9) and nu == pytest.approx(ref.nu, rel=1e-9)

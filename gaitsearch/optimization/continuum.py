@@ -74,7 +74,7 @@ import scipy.linalg as sla
 from gaitsearch.checks import integer, positive_number
 from gaitsearch.controls.basis import OMEGA_PAPER, Basis
 from gaitsearch.optimization.certified import Infeasible, optimize, solve_qcqp
-from gaitsearch.optimization.polish import polish_kkt
+from gaitsearch.optimization.polish import CONVERGED, polish_kkt
 from gaitsearch.optimization.qcqp import QCQPSolution
 from gaitsearch.checks import nonnegative_lam as check_lam
 from gaitsearch.weak.segment_forms import (SegmentDiscretisation, default_mesh, real_forms,
@@ -176,8 +176,8 @@ def discrete_optimum(lam, dnodes, p, omega=OMEGA_PAPER, K=1, cost=0.5, amplitude
     if sol is None:
         sol = solve_qcqp(F["P"], C, F["A"], cost, amplitude)
         if sol.case != "boundary" and sol.nu > 0:
-            x, value, mu, nu, _ = polish_kkt(F["P"], C, F["A"], sol.x, sol.mu, sol.nu, cost,
-                                             amplitude, _phase_generators(Qs))
+            x, value, mu, nu, _, _ = polish_kkt(F["P"], C, F["A"], sol.x, sol.mu, sol.nu, cost,
+                                                amplitude, _phase_generators(Qs))
             if value > sol.value:       # both feasible: the better one (module docstring)
                 sol = replace(sol, x=x, value=value, mu=mu, nu=nu, amplitude_active=True,
                               case="amplitude active")
@@ -212,9 +212,10 @@ def _phase_generators(Qs):
 def _certified_from(F, C, spaces, start, cost, amplitude):
     """Newton (:func:`polish_kkt`) from a lower-degree optimum ``start = (control, mu, nu)``,
     as a QCQPSolution whose upper bound is the dual value at the Newton multipliers,
-    ``mu cost + amplitude max(lambda_max(P - mu C, A), 0)`` (one eigen-solve); None when that
-    bound does not certify the point (gap above CERTIFY_RTOL of P2: a KKT point that is not
-    the global optimum) or the amplitude is not active."""
+    ``mu cost + amplitude max(lambda_max(P - mu C, A), 0)`` (one eigen-solve); None when
+    Newton did not converge (residual above polish.CONVERGED), the bound does not certify the
+    point (gap above CERTIFY_RTOL of P2: a KKT point that is not the global optimum) or the
+    amplitude is not active."""
     ctrl, mu, nu = start
     if not nu > 0:
         return None
@@ -225,8 +226,10 @@ def _certified_from(F, C, spaces, start, cost, amplitude):
                           ctrl.complex_fields(None, 0, side, d)[1][k])
         x0.append(np.r_[y.real, y.imag])
     x0 = np.concatenate(x0)
-    x, value, mu, nu, _ = polish_kkt(F["P"], C, F["A"], x0, mu, nu, cost, amplitude,
-                                     _phase_generators([h.Q for h in spaces]))
+    x, value, mu, nu, _, residual = polish_kkt(F["P"], C, F["A"], x0, mu, nu, cost, amplitude,
+                                               _phase_generators([h.Q for h in spaces]))
+    if not residual <= CONVERGED:
+        return None
     n = x.size
     top = sla.eigh(F["P"] - mu * C, F["A"], subset_by_index=[n - 1, n - 1], eigvals_only=True)
     upper = mu * cost + amplitude * max(float(top[0]), 0.0)

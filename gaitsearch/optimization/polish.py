@@ -27,15 +27,34 @@ system is square and nonsingular.
 from __future__ import annotations
 
 import warnings
+from typing import NamedTuple
 
 import numpy as np
 import scipy.linalg as sla
 
 from gaitsearch.threads import single_threaded_blas
 
-__all__ = ["polish_kkt"]
+__all__ = ["polish_kkt", "Polished"]
 
 LD = np.longdouble
+
+CONVERGED = 1e-12
+"""A polished point counts as a KKT point when its residual (:func:`_residual`) is below this;
+measured residuals once converged: 1e-19 (lam = 1e-2 ... 1e4) to 1e-14 (lam = 1e12)."""
+
+
+class Polished(NamedTuple):
+    """The result of :func:`polish_kkt`."""
+    x: np.ndarray
+    value: float
+    mu: float
+    nu: float
+    steps: int
+    residual: float
+
+    @property
+    def converged(self) -> bool:
+        return self.residual <= CONVERGED
 
 
 @single_threaded_blas
@@ -55,9 +74,11 @@ def polish_kkt(P, C, A, x, mu, nu, cost, amplitude, generators, max_iter=8):
 
     Returns
     -------
-    ``(x, value, mu, nu, steps)``: the refined point (float64, scaled onto the cost exactly in
-    long double), ``x'Px`` in long double, the multipliers and the number of steps taken; the
-    starting point (re-evaluated) when no step improved the residual.
+    Polished
+        ``(x, value, mu, nu, steps, residual)``: the refined point (float64, scaled onto the cost
+        exactly in long double), ``x'Px`` in long double, the multipliers, the number of steps
+        taken and the relative KKT residual reached (``converged`` when below CONVERGED); the
+        starting point (re-evaluated) when no step improved the residual.
     """
     PL, CL, AL = (np.asarray(M, dtype=LD) for M in (P, C, A))
     xL, mu, nu = np.asarray(x, dtype=LD), LD(mu), LD(nu)
@@ -89,7 +110,7 @@ def polish_kkt(P, C, A, x, mu, nu, cost, amplitude, generators, max_iter=8):
     xL = xL * np.sqrt(LD(cost) / (xL @ (CL @ xL)))
     x64 = xL.astype(float)
     xL = x64.astype(LD)
-    return x64, float(xL @ (PL @ xL)), float(mu), float(nu), steps
+    return Polished(x64, float(xL @ (PL @ xL)), float(mu), float(nu), steps, best[0])
 
 
 def _residual(PL, CL, AL, x, mu, nu, cost, amplitude):
