@@ -87,10 +87,11 @@ __all__ = ["ContinuumGait", "NotConverged", "continuum_optimum", "discrete_optim
 
 
 CERTIFY_RTOL = 1e-3
-"""A Newton point from a warm start is accepted when the dual bound at its multipliers is within
-this of its P2 (relative).  The bound carries the eigen-solver's eps |P - mu C| (3e-4 relative at
-lam = 1e12); a KKT point on another branch of the pencil is off by the distance to the top
-eigenvalue (120 against 0.13 for the next at lam = 1e12)."""
+"""A Newton point from a warm start is accepted when the dual bound at its multipliers exceeds its
+P2 by less than the eigen-solver's noise ``64 eps |P - mu C|_F`` and less than this fraction of P2
+(the bound's own error is eps |P - mu C|: 3e-4 of P2 at lam = 1e12, 1e-10 at 1e4).  A KKT point
+on another branch of the pencil is off by the distance to the top eigenvalue (120 against 0.13
+for the next at lam = 1e12), so it is rejected, and the QCQP solves that level afresh."""
 
 LAM_MAX = 1e12
 """Largest lambda at which the p-sequence was checked to converge (module docstring, Limits)."""
@@ -230,10 +231,11 @@ def _certified_from(F, C, spaces, start, cost, amplitude):
                                                _phase_generators([h.Q for h in spaces]))
     if not residual <= CONVERGED:
         return None
-    n = x.size
-    top = sla.eigh(F["P"] - mu * C, F["A"], subset_by_index=[n - 1, n - 1], eigvals_only=True)
+    n, N = x.size, F["P"] - mu * C
+    top = sla.eigh(N, F["A"], subset_by_index=[n - 1, n - 1], eigvals_only=True)
     upper = mu * cost + amplitude * max(float(top[0]), 0.0)
-    if not (nu > 0 and upper - value <= CERTIFY_RTOL * abs(value)):
+    noise = 64 * np.finfo(float).eps * amplitude * float(np.linalg.norm(N))    # Frobenius
+    if not (nu > 0 and upper - value <= min(CERTIFY_RTOL * abs(value), noise)):
         return None
     return QCQPSolution(x=x, value=value, upper_bound=upper, mu=mu, nu=nu,
                         amplitude_used=amplitude, amplitude_active=True,

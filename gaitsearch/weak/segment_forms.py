@@ -147,6 +147,26 @@ def constraints(D: SegmentDiscretisation, lam, rule):
     return np.array(rows)
 
 
+SUBNORMAL_GUARD = 1e-100
+"""Parts of a field below this fraction of its largest entry are set to zero (:func:`_flush`)."""
+
+
+def _flush(a, rel=SUBNORMAL_GUARD):
+    """``a`` with real and imaginary parts below ``rel * max |a|`` set to zero.
+
+    Far below round-off, so the forms do not change; but products of such parts are subnormal
+    numbers, on which arithmetic is about a hundred times slower: at the quasi-static limit
+    omega = 1e-150 (:data:`gaitsearch.asymptotics.quasi_static.OMEGA_STATIC`) the imaginary parts
+    ``Omega/kappa ~ 1e-156`` made the Gram products and SVDs of lam = 1e6 take 18 s instead of
+    1.5 s."""
+    a = np.asarray(a)
+    t = rel * float(np.abs(a).max(initial=0.0))
+    if np.iscomplexobj(a):
+        return np.where(np.abs(a.real) < t, 0.0, a.real) + 1j * np.where(np.abs(a.imag) < t, 0.0,
+                                                                       a.imag)
+    return np.where(np.abs(a) < t, 0.0, a)
+
+
 def _gram(a, b, w):
     """``G = b^H diag(w) a`` for dense field matrices (points x directions): the value of the
     weighted pair of the two fields is ``Re(c^H G c)/2``."""
@@ -163,7 +183,7 @@ def forms_of_fields(Wd, Ud, W1_seam, rule, lam, Omega, shared=False):
     Returns dict P, C_mech, C_chem, A with ``value = Re(c^H M c) / 2`` for coefficients c.
     """
     side, d, w = rule
-    f = {k: v.toarray() if sp.issparse(v) else np.asarray(v)
+    f = {k: _flush(v.toarray() if sp.issparse(v) else v)
          for k, v in _fields(Wd, Ud, lam, Omega, shared).items()}
     wH = w * fn.seam_weight(side * (0.5 - d), lam)
     v1 = -np.ravel(W1_seam)                                                 # V1 = -W'(1/2)
@@ -219,7 +239,7 @@ def harmonic_space(D: SegmentDiscretisation, lam, Omega, rcond=RCOND) -> Harmoni
     fa = _fields(Wd, Ud, lam, Omega)
     T = reduction(D, lam, fa, (sa, da, wa))
     r2 = np.sqrt(wa / 2)[:, None]
-    B = np.vstack([r2 * (fa["Sp"] @ T), r2 * (fa["U"] @ T)])
+    B = _flush(np.vstack([r2 * (fa["Sp"] @ T), r2 * (fa["U"] @ T)]))
     Ub, s, Vh = sla.svd(B, full_matrices=False)
     keep = s > rcond * s[0]
     Q = T @ (Vh[keep].conj().T / s[keep])
@@ -228,7 +248,7 @@ def harmonic_space(D: SegmentDiscretisation, lam, Omega, rcond=RCOND) -> Harmoni
     Ud = [D.U.design(rule[0], rule[1], nu) @ Q[D.W.size:] for nu in range(2)]
     W1_seam = D.W.design([1], np.zeros(1), 1).toarray()[0] @ Q[:D.W.size]
     M = forms_of_fields(Wd, Ud, W1_seam, rule, lam, Omega, shared=True)
-    M = {k: (v + v.conj().T) / 4 for k, v in M.items()}
+    M = {k: _flush((v + v.conj().T) / 4) for k, v in M.items()}
     return HarmonicSpace(M, Q, Ub[:, keep], (sa, da, wa))
 
 
