@@ -83,9 +83,11 @@ def polish_kkt(P, C, A, x, mu, nu, cost, amplitude, generators, max_iter=8):
     PL, CL, AL = (np.asarray(M, dtype=LD) for M in (P, C, A))
     xL, mu, nu = np.asarray(x, dtype=LD), LD(mu), LD(nu)
     best, steps = _residual(PL, CL, AL, xL, mu, nu, cost, amplitude), 0
-    G0 = np.column_stack([g(np.asarray(x, dtype=float)) for g in generators])
+    x = np.asarray(x, dtype=float)
+    G0 = np.column_stack([g(x) for g in generators] or [np.zeros((x.size, 0))])
     norms = np.linalg.norm(G0, axis=0)
-    G0 = G0[:, norms > 1e-8 * np.linalg.norm(x)] / norms[norms > 1e-8 * np.linalg.norm(x)]
+    keep = norms > 1e-8 * np.linalg.norm(x)
+    G0 = G0[:, keep] / norms[keep]
     n, m = x.size, G0.shape[1]
     for _ in range(max_iter):
         r, Cx, Ax = best[1], best[2], best[3]
