@@ -12,12 +12,18 @@ applies it to the spaces p - 2, p - 1, p of a basis: the ``error_estimate`` of
 """
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
+import scipy.linalg as sla
 
 from gaitsearch.controls.basis import OMEGA_PAPER
-from gaitsearch.optimization.qcqp import FEASIBILITY_TOL, Infeasible, solve_qcqp
+from gaitsearch.optimization.polish import CONVERGED, polish_kkt
+from gaitsearch.optimization.qcqp import FEASIBILITY_TOL, Infeasible, QCQPSolution, solve_qcqp
 from gaitsearch.threads import single_threaded_blas
-from gaitsearch.weak.segment_basis import P_MIN, SegmentBasis
+from gaitsearch.weak.segment_basis import P_MIN, SegmentBasis, _assembled
+from gaitsearch.weak.segment_control import SegmentControl
+from gaitsearch.weak.segment_forms import SegmentDiscretisation, real_forms, segment_spaces
 
 __all__ = ["NotConverged", "UnresolvedMesh", "round_off", "estimate", "space_optimum",
            "sequence_estimate", "discrete_optimum"]
@@ -32,13 +38,21 @@ class UnresolvedMesh(NotConverged, ValueError):
     tolerance (bad input: a mesh or degree too coarse for that lambda)."""
 
 
-def round_off(lam, value):
-    """Round-off floor of the discrete optima (absolute): ``1e-12 |P2| + 1e-14 lam``.
+CERTIFY_RTOL = 1e-3
+"""A Newton point from a warm start is accepted when the dual bound at its multipliers exceeds its
+P2 by less than the eigen-solver's noise ``64 eps |P - mu C|_F`` and less than this fraction of P2
+(the bound's own error is eps |P - mu C|: 3e-4 of P2 at lam = 1e12, 1e-10 at 1e4).  A KKT point
+on another branch of the pencil is off by the distance to the top eigenvalue (120 against 0.13
+for the next at lam = 1e12), so it is rejected, and the QCQP solves that level afresh."""
 
-    P2 = int H R collects terms of size lam that cancel (edge layer), so the forms carry
-    absolute errors growing like eps * lam; measured spread of P2(p) once converged: below 1e-5
-    at lam = 1e10, about 1e-2 at lam = 1e12 (P2 = 207)."""
-    return 1e-12 * abs(value) + 1e-14 * lam
+
+def round_off(lam, value):
+    """Round-off floor of the discrete optima (absolute): ``1e-12 |P2| + 1e-17 lam``.
+
+    Measured error of the polished float64 optimum against long double (module docstring,
+    Round-off): 1.4e-11 at lam = 1e8, 2.4e-9 at 1e10, 1.6e-7 at 1e12, against floors 1.0e-9,
+    1.0e-7, 1.0e-5 (tests/test_continuum.py checks it at those three)."""
+    return 1e-12 * abs(value) + 1e-17 * lam
 
 
 def estimate(d, noise, lam, p, P):
@@ -48,7 +62,8 @@ def estimate(d, noise, lam, p, P):
 
     At the floor: the last two increments both within ``2 noise`` after an earlier increment above
     it (the sequence was seen to converge into the round-off band; two in-band increments
-    alone are not enough: at lam = 1e12 p = 4, 5, 6 lie in the band and p = 7 is 0.035 higher).
+    alone are not enough: in the unpolished lam = 1e12 sequence of the former floor 1e-14 lam,
+    p = 4, 5, 6 lay in the band and p = 7 was 0.035 higher).
     The error is then ``2 noise + max |last two increments|`` and refinement stops: further
     degrees only move P2 within the band.  NotConverged when the sequence decreases beyond
     round-off (nested spaces: the forms lost accuracy)."""
@@ -77,6 +92,13 @@ def space_optimum(basis: SegmentBasis, lam, cost=0.5, amplitude=1.0, tol=FEASIBI
     Raises Infeasible when no control of the space reaches the cost within the bound."""
     F = basis.forms(lam)
     sol = solve_qcqp(F.P, F.C, F.A, cost, amplitude, tol=tol)
+    if sol.case != "boundary" and sol.nu > 0:      # as discrete_optimum: polished (Round-off)
+        Qs = _assembled(basis, lam)[1]
+        x, value, mu, nu, _, _ = polish_kkt(F.P, F.C, F.A, sol.x, sol.mu, sol.nu, cost,
+                                            amplitude, _phase_generators(Qs))
+        if value > sol.value:
+            sol = replace(sol, x=x, value=value, mu=mu, nu=nu, amplitude_active=True,
+                          case="amplitude active")
     x = sol.x
     vals = {"P": float(x @ F.P @ x), "C_mech": float(x @ F.C_mech @ x),
             "C_chem": float(x @ F.C_chem @ x), "A": float(x @ F.A @ x)}
@@ -107,9 +129,83 @@ def sequence_estimate(basis: SegmentBasis, lam, P2, cost=0.5, amplitude=1.0):
 
 
 @single_threaded_blas
-def discrete_optimum(lam, dnodes, p, omega=OMEGA_PAPER, K=1, cost=0.5, amplitude=1.0):
-    """Certified optimum of one (mesh, p) space: ``(QCQPSolution, SegmentControl, values)``
-    (:func:`space_optimum` of ``SegmentBasis(p, mesh=dnodes, K, omega)``)."""
-    basis = SegmentBasis(p=p, mesh=tuple(np.asarray(dnodes, dtype=float)), K=K, omega=omega)
-    sol, ctrl, vals, _ = space_optimum(basis, lam, cost, amplitude)
+def discrete_optimum(lam, dnodes, p, omega=OMEGA_PAPER, K=1, cost=0.5, amplitude=1.0, start=None):
+    """Optimum of one (mesh, p) space: ``(QCQPSolution, SegmentControl, values)``.
+
+    Without ``start``: the certified QCQP (:func:`solve_qcqp`), then polished by Newton on its
+    KKT conditions with long-double residuals (:func:`polish_kkt`; module docstring, Round-off)
+    when the amplitude bound is active.  With ``start = (control, mu, nu)``, the optimum of a
+    lower degree on the same mesh with its multipliers: Newton from there (the spaces are
+    nested, so it starts close), accepted when one eigen-solve certifies it
+    (:func:`_certified_from`), else the QCQP as above."""
+    D = SegmentDiscretisation(np.asarray(dnodes, dtype=float), p)
+    spaces = segment_spaces(D, lam, omega, K)
+    F, Qs = real_forms(spaces)
+    C = F["C_mech"] + F["C_chem"]
+    sol = _certified_from(F, C, spaces, start, cost, amplitude) if start is not None else None
+    if sol is None:
+        sol = solve_qcqp(F["P"], C, F["A"], cost, amplitude)
+        if sol.case != "boundary" and sol.nu > 0:
+            x, value, mu, nu, _, _ = polish_kkt(F["P"], C, F["A"], sol.x, sol.mu, sol.nu, cost,
+                                                amplitude, _phase_generators(Qs))
+            if value > sol.value:       # both feasible: the better one (module docstring)
+                sol = replace(sol, x=x, value=value, mu=mu, nu=nu, amplitude_active=True,
+                              case="amplitude active")
+    x = sol.x
+    coefs, start = [], 0
+    for Q in Qs:
+        r = Q.shape[1]
+        y = x[start:start + r] + 1j * x[start + r:start + 2 * r]
+        coefs.append(Q @ y)
+        start += 2 * r
+    ctrl = SegmentControl(D, lam, omega, np.array(coefs))
+    vals = {key: float(x @ F[key] @ x) for key in F}
     return sol, ctrl, vals
+
+
+def _phase_generators(Qs):
+    """The time-shift invariance per harmonic block of the real embedding: ``(Re y, Im y) ->
+    (-Im y, Re y)`` (each harmonic's forms are invariant under its own phase)."""
+    gens, start = [], 0
+    for Q in Qs:
+        r = Q.shape[1]
+
+        def g(x, a=start, r=r):
+            out = np.zeros_like(x)
+            out[a:a + r], out[a + r:a + 2 * r] = -x[a + r:a + 2 * r], x[a:a + r]
+            return out
+        gens.append(g)
+        start += 2 * r
+    return gens
+
+
+def _certified_from(F, C, spaces, start, cost, amplitude):
+    """Newton (:func:`polish_kkt`) from a lower-degree optimum ``start = (control, mu, nu)``,
+    as a QCQPSolution whose upper bound is the dual value at the Newton multipliers,
+    ``mu cost + amplitude max(lambda_max(P - mu C, A), 0)`` (one eigen-solve); None when
+    Newton did not converge (residual above polish.CONVERGED), the bound does not certify the
+    point (gap above CERTIFY_RTOL of P2: a KKT point that is not the global optimum) or the
+    amplitude is not active."""
+    ctrl, mu, nu = start
+    if not nu > 0:
+        return None
+    x0 = []
+    for k, h in enumerate(spaces):
+        side, d, _ = h.rule
+        y = h.coordinates(ctrl.complex_fields(None, 1, side, d)[0][k],
+                          ctrl.complex_fields(None, 0, side, d)[1][k])
+        x0.append(np.r_[y.real, y.imag])
+    x0 = np.concatenate(x0)
+    x, value, mu, nu, _, residual = polish_kkt(F["P"], C, F["A"], x0, mu, nu, cost, amplitude,
+                                               _phase_generators([h.Q for h in spaces]))
+    if not residual <= CONVERGED:
+        return None
+    n, N = x.size, F["P"] - mu * C
+    top = sla.eigh(N, F["A"], subset_by_index=[n - 1, n - 1], eigvals_only=True)
+    upper = mu * cost + amplitude * max(float(top[0]), 0.0)
+    noise = 64 * np.finfo(float).eps * amplitude * float(np.linalg.norm(N))    # Frobenius
+    if not (nu > 0 and upper - value <= min(CERTIFY_RTOL * abs(value), noise)):
+        return None
+    return QCQPSolution(x=x, value=value, upper_bound=upper, mu=mu, nu=nu,
+                        amplitude_used=amplitude, amplitude_active=True,
+                        case="amplitude active", iterations=1)

@@ -50,6 +50,7 @@ import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sp
 
+from gaitsearch.threads import single_threaded_blas
 from gaitsearch.weak import functionals as fn
 from gaitsearch.weak.splines import HalfSpace, half_nodes, half_rule
 
@@ -146,6 +147,26 @@ def constraints(D: SegmentDiscretisation, lam, rule):
     return np.array(rows)
 
 
+SUBNORMAL_GUARD = 1e-100
+"""Parts of a field below this fraction of its largest entry are set to zero (:func:`_flush`)."""
+
+
+def _flush(a, rel=SUBNORMAL_GUARD):
+    """``a`` with real and imaginary parts below ``rel * max |a|`` set to zero.
+
+    Far below round-off, so the forms do not change; but products of such parts are subnormal
+    numbers, on which arithmetic is about a hundred times slower: at the quasi-static limit
+    omega = 1e-150 (:data:`gaitsearch.asymptotics.quasi_static.OMEGA_STATIC`) the imaginary parts
+    ``Omega/kappa ~ 1e-156`` made the Gram products and SVDs of lam = 1e6 take 18 s instead of
+    1.5 s."""
+    a = np.asarray(a)
+    t = rel * float(np.abs(a).max(initial=0.0))
+    if np.iscomplexobj(a):
+        return np.where(np.abs(a.real) < t, 0.0, a.real) + 1j * np.where(np.abs(a.imag) < t, 0.0,
+                                                                       a.imag)
+    return np.where(np.abs(a) < t, 0.0, a)
+
+
 def _gram(a, b, w):
     """``G = b^H diag(w) a`` for dense field matrices (points x directions): the value of the
     weighted pair of the two fields is ``Re(c^H G c)/2``."""
@@ -162,7 +183,7 @@ def forms_of_fields(Wd, Ud, W1_seam, rule, lam, Omega, shared=False):
     Returns dict P, C_mech, C_chem, A with ``value = Re(c^H M c) / 2`` for coefficients c.
     """
     side, d, w = rule
-    f = {k: v.toarray() if sp.issparse(v) else np.asarray(v)
+    f = {k: _flush(v.toarray() if sp.issparse(v) else v)
          for k, v in _fields(Wd, Ud, lam, Omega, shared).items()}
     wH = w * fn.seam_weight(side * (0.5 - d), lam)
     v1 = -np.ravel(W1_seam)                                                 # V1 = -W'(1/2)
@@ -177,7 +198,29 @@ def forms_of_fields(Wd, Ud, W1_seam, rule, lam, Omega, shared=False):
                 A=fn.amplitude_density(f["Sp"], f["U"], pair=pw))
 
 
-def harmonic_forms(D: SegmentDiscretisation, lam, Omega, rcond=RCOND):
+@dataclass(frozen=True, eq=False)
+class HarmonicSpace:
+    """One harmonic's constrained space in whitened coordinates (:func:`harmonic_space`).
+
+    ``M`` the Hermitian (r, r) forms P, C_mech, C_chem, A (``value = y^H M y``), ``Q`` the
+    (n, r) map ``c = Q y`` to spline coefficients, ``basis`` the amplitude square-root fields of
+    the r directions (orthonormal columns) at the points ``rule`` = (side, d, w) of the
+    amplitude's Gauss rule."""
+
+    M: dict
+    Q: np.ndarray
+    basis: np.ndarray
+    rule: tuple
+
+    def coordinates(self, dS, U):
+        """Whitened coordinates y of the control whose S' and U at ``rule``'s points are
+        ``dS``, ``U``: its orthogonal projection in the amplitude inner product (exact for a
+        control of the space, e.g. one of a lower degree on the same mesh)."""
+        r2 = np.sqrt(self.rule[2] / 2)
+        return self.basis.conj().T @ np.r_[r2 * dS, r2 * U]
+
+
+def harmonic_space(D: SegmentDiscretisation, lam, Omega, rcond=RCOND) -> HarmonicSpace:
     """Hermitian forms of one harmonic in whitened coordinates of the constrained space.
 
     The constrained coefficients are ``c = T a`` (:func:`reduction`).  The amplitude is
@@ -189,9 +232,6 @@ def harmonic_forms(D: SegmentDiscretisation, lam, Omega, rcond=RCOND):
     where the third derivative of W dominates f1, against smooth ones).  Directions with
     ``s < rcond * s_max`` (amplitude below 1e-18 of the largest per unit coefficient) are
     dropped, so the space used is still a subspace of the admissible controls.
-
-    Returns ``(M, Q)``: dict of Hermitian (r, r) matrices P, C_mech, C_chem, A (A = identity)
-    with ``value = y^H M y``, and the (n, r) complex map ``c = Q y`` to spline coefficients.
     """
     sa, da, wa = half_rule(D.dnodes, D.p + 1)
     Wd = [D.W.design(sa, da, nu) for nu in range(4)]
@@ -199,8 +239,8 @@ def harmonic_forms(D: SegmentDiscretisation, lam, Omega, rcond=RCOND):
     fa = _fields(Wd, Ud, lam, Omega)
     T = reduction(D, lam, fa, (sa, da, wa))
     r2 = np.sqrt(wa / 2)[:, None]
-    B = np.vstack([r2 * (fa["Sp"] @ T), r2 * (fa["U"] @ T)])
-    _, s, Vh = sla.svd(B, full_matrices=False)
+    B = _flush(np.vstack([r2 * (fa["Sp"] @ T), r2 * (fa["U"] @ T)]))
+    Ub, s, Vh = sla.svd(B, full_matrices=False)
     keep = s > rcond * s[0]
     Q = T @ (Vh[keep].conj().T / s[keep])
     rule = _rule(D, lam)
@@ -208,8 +248,16 @@ def harmonic_forms(D: SegmentDiscretisation, lam, Omega, rcond=RCOND):
     Ud = [D.U.design(rule[0], rule[1], nu) @ Q[D.W.size:] for nu in range(2)]
     W1_seam = D.W.design([1], np.zeros(1), 1).toarray()[0] @ Q[:D.W.size]
     M = forms_of_fields(Wd, Ud, W1_seam, rule, lam, Omega, shared=True)
-    M = {k: (v + v.conj().T) / 4 for k, v in M.items()}
-    return M, Q
+    M = {k: _flush((v + v.conj().T) / 4) for k, v in M.items()}
+    return HarmonicSpace(M, Q, Ub[:, keep], (sa, da, wa))
+
+
+def harmonic_forms(D: SegmentDiscretisation, lam, Omega, rcond=RCOND):
+    """``(M, Q)`` of :func:`harmonic_space`: dict of Hermitian (r, r) matrices P, C_mech,
+    C_chem, A (A = identity to round-off) with ``value = y^H M y``, and the (n, r) complex map
+    ``c = Q y`` to spline coefficients."""
+    h = harmonic_space(D, lam, Omega, rcond)
+    return h.M, h.Q
 
 
 def reduction(D: SegmentDiscretisation, lam, fa, rule):
@@ -233,6 +281,21 @@ def hermitian_real(H):
     return 0.5 * (E + E.T)
 
 
+@single_threaded_blas
+def segment_spaces(D: SegmentDiscretisation, lam, omega, K=1):
+    """The :class:`HarmonicSpace` of each harmonic k = 1..K (Omega = k omega)."""
+    return [harmonic_space(D, lam, k * omega) for k in range(1, K + 1)]
+
+
+def real_forms(spaces):
+    """Real forms (P, C_mech, C_chem, A) of the harmonics' spaces in whitened coordinates:
+    harmonics in diagonal blocks, each block the embedding ``x = (Re y, Im y)`` of
+    :func:`hermitian_real`.  Returns ``(forms, Qs)`` as :func:`segment_forms`."""
+    forms = {key: sla.block_diag(*[hermitian_real(h.M[key]) for h in spaces])
+             for key in ("P", "C_mech", "C_chem", "A")}
+    return forms, [h.Q for h in spaces]
+
+
 def segment_forms(D: SegmentDiscretisation, lam, omega, K=1):
     """Real forms (P, C_mech, C_chem, A) of all K harmonics in whitened coordinates.
 
@@ -240,12 +303,4 @@ def segment_forms(D: SegmentDiscretisation, lam, omega, K=1):
     blocks, each block the embedding ``x = (Re y, Im y)`` of :func:`harmonic_forms`), and per
     harmonic the map Q with spline coefficients ``c = Q (x_re + 1j x_im)``.
     """
-    mats = {key: [] for key in ("P", "C_mech", "C_chem", "A")}
-    Qs = []
-    for k in range(1, K + 1):
-        M, Q = harmonic_forms(D, lam, k * omega)
-        Qs.append(Q)
-        for key in mats:
-            mats[key].append(hermitian_real(M[key]))
-    forms = {key: sla.block_diag(*v) for key, v in mats.items()}
-    return forms, Qs
+    return real_forms(segment_spaces(D, lam, omega, K))
