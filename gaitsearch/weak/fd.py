@@ -158,7 +158,7 @@ def warped_frequencies(omega, Nt, ks):
 
 @lru_cache(maxsize=128)
 def _modal_tables(basis: Basis, Nt: int, Ny: int):
-    """Arrays for :func:`gaitsearch.weak.fd_kernels.modal_batch`: field, harmonic, temporal DFT
+    """Arrays for :func:`_modal_hat` and the FD forms: field, harmonic, temporal DFT
     factor (1/2 for cos, -i/2 for sin), spatial samples ``cos/sin(2 pi l y_j)`` and the warped
     frequencies of harmonics 1..K."""
     f, k, tm, l, sp = basis.index_arrays
@@ -187,13 +187,41 @@ def _modal_hat(basis, x, Nt, Ny):
     return Sh, Uh, np.arange(1, basis.K + 1), Om
 
 
+@lru_cache(maxsize=64)
+def _row_tables(basis: Basis, Nt: int, Ny: int):
+    """Arrays for :func:`gaitsearch.weak.fd_kernels.modal_rows` on grid (Nt, Ny): ``idx``
+    (K', 4, m), the coefficient of each (harmonic, block, spatial mode) with blocks (s, u) x
+    (cos, sin) in time (-1 where the basis has none), ``phi`` (m, Ny), the m spatial modes
+    ``cos/sin(2 pi l y_j)`` of the basis sampled on the grid, and the warped frequencies of
+    harmonics 1..K', ``K' = min(K, (Nt - 1) // 2)`` (the harmonics below the temporal Nyquist
+    frequency; the callers check that no row uses the others)."""
+    f, k, tm, l, sp = basis.index_arrays
+    modes = sorted(set(zip(l.tolist(), sp.tolist())))           # (0, cos) first if present
+    where = {mode: i for i, mode in enumerate(modes)}
+    Kg = min(basis.K, (Nt - 1) // 2)
+    idx = np.full((Kg, 4, len(modes)), -1, dtype=np.int64)
+    for i in np.flatnonzero(k <= Kg):
+        idx[k[i] - 1, 2 * f[i] + tm[i], where[(l[i], sp[i])]] = i
+    y = -0.5 + np.arange(Ny) / Ny
+    ls, sps = (np.array(v) for v in zip(*modes))
+    arg = 2 * np.pi * np.outer(ls, y)
+    phi = np.ascontiguousarray(np.where(sps[:, None] == 0, np.cos(arg), np.sin(arg)))
+    Om = np.ascontiguousarray(warped_frequencies(basis.omega, Nt, np.arange(1, Kg + 1)))
+    for arr in (idx, phi, Om):
+        arr.setflags(write=False)
+    return idx, phi, Om
+
+
 def _run_modal(basis, X, lam, Nt, Ny):
-    """(n, 4) array of (P2, C2_mech, C2_chem, amplitude) on grid (Nt, Ny), one kernel call."""
-    note_first_compile("finite-difference", K_.modal_batch)
-    f, k, tre, tim, phi, Om = _modal_tables(basis, Nt, Ny)
+    """(n, 4) array of (P2, C2_mech, C2_chem, amplitude) on grid (Nt, Ny), one kernel call
+    (:func:`gaitsearch.weak.fd_kernels.modal_rows`: the systems factored once per harmonic)."""
+    note_first_compile("finite-difference", K_.modal_rows)
+    idx, phi, Om = _row_tables(basis, Nt, Ny)
     X = np.ascontiguousarray(X, dtype=np.float64)
+    if idx.shape[0] < basis.K and np.any(X[:, basis.index_arrays[1] > idx.shape[0]]):
+        raise ValueError(f"grid Nt = {Nt} must exceed twice the highest harmonic used")
     out = np.empty((X.shape[0], 4))
-    K_.modal_batch(X, f, k, tre, tim, phi, Om, float(lam), 1.0 / Ny, out)
+    K_.modal_rows(X, idx, phi, Om, float(lam), 1.0 / Ny, out)
     return out
 
 
@@ -683,7 +711,7 @@ def evaluate_batch(basis: Basis, X, lam, *, grid=None, tol=None, max_points=MAX_
                    executor=None, chunk_size=4096) -> dict:
     """P2, C2_mech, C2_chem and amplitude of many controls of one basis (rows of X).
 
-    One compiled kernel call per grid (:func:`gaitsearch.weak.fd_kernels.modal_batch`), serial
+    One compiled kernel call per grid (:func:`gaitsearch.weak.fd_kernels.modal_rows`), serial
     inside; with an ``executor`` (any :class:`concurrent.futures.Executor`, e.g. a
     ProcessPoolExecutor whose workers set NUMBA_NUM_THREADS=1) the rows are split into chunks of
     ``chunk_size`` evaluated in parallel.  Row by row the arithmetic is that of

@@ -118,37 +118,127 @@ def seam_slope(R, lam, h, x, cp):
 
 
 @njit(nogil=True)
+def _forcing(sh, uh, iO, h2, g):
+    """Right-hand side ``g = h^2 (-i Om u) + D2 (s + u)`` (times h^2) of the first-order system,
+    for B right-hand sides at once: arrays (N, B), one column per control (the row index
+    innermost, so that the loops run across controls in SIMD lanes)."""
+    N, B = sh.shape
+    for j in range(N):
+        jm = j - 1 if j > 0 else N - 1
+        jp = j + 1 if j < N - 1 else 0
+        for r in range(B):
+            g[j, r] = (-h2 * iO * uh[j, r] + (sh[jm, r] + uh[jm, r]) - 2.0 * (sh[j, r] + uh[j, r])
+                       + (sh[jp, r] + uh[jp, r]))
+
+
+@njit(nogil=True)
+def _exact_mean(uh, z, iO, lam):
+    """Give each column of z (N, B) its exact spatial mean: summing the rows,
+    ``(i Om + lam) mean(z) = -i Om mean(u)``."""
+    N, B = uh.shape
+    ubar = np.zeros(B, dtype=np.complex128)
+    zbar = np.zeros(B, dtype=np.complex128)
+    for j in range(N):
+        for r in range(B):
+            ubar[r] += uh[j, r]
+            zbar[r] += z[j, r]
+    den = iO + lam
+    for r in range(B):
+        exact = -iO * (ubar[r] / N) / den if den != 0.0 else 0.0j
+        zbar[r] = exact - zbar[r] / N
+    for j in range(N):
+        for r in range(B):
+            z[j, r] += zbar[r]
+
+
+@njit(nogil=True)
 def first_order_frequency(sh, uh, Om, lam, h, z, g, cp, e):
     """First-order solve of one temporal frequency: z (output) is the DFT coefficient of
-    ``z = w1 - s1 - u1`` for the DFT coefficients sh, uh of s1, u1 (see :func:`frequency`);
+    ``z = w1 - s1 - u1`` for the DFT coefficients sh, uh (N,) of s1, u1 (see :func:`frequency`);
     g, cp, e are work arrays."""
     N = sh.shape[0]
-    h2 = h * h
     if np.isinf(Om):
         for j in range(N):
             z[j] = -uh[j]
-    else:
-        iO = 1j * Om
-        mu = h2 * (lam + iO)
-        for j in range(N):
-            jm = j - 1 if j > 0 else N - 1
-            jp = j + 1 if j < N - 1 else 0
-            g[j] = (-h2 * iO * uh[j] + (sh[jm] + uh[jm]) - 2.0 * (sh[j] + uh[j])
-                    + (sh[jp] + uh[jp]))
-        solve_periodic(mu, g, z, cp, e)
-        # the spatial mean is exact: summing the rows, (i Om + lam) mean(z) = -i Om mean(u)
-        ubar = 0.0j
-        zbar = 0.0j
-        for j in range(N):
-            ubar += uh[j]
-            zbar += z[j]
-        ubar /= N
-        zbar /= N
-        den = iO + lam
-        exact = -iO * ubar / den if den != 0.0 else 0.0j
-        shift = exact - zbar
-        for j in range(N):
-            z[j] += shift
+        return
+    iO = 1j * Om
+    h2 = h * h
+    _forcing(sh.reshape((N, 1)), uh.reshape((N, 1)), iO, h2, g.reshape((N, 1)))
+    solve_periodic(h2 * (lam + iO), g, z, cp, e)
+    _exact_mean(uh.reshape((N, 1)), z.reshape((N, 1)), iO, lam)
+
+
+@njit(nogil=True)
+def factor_periodic(mu, inv, y):
+    """The part of :func:`solve_periodic` that depends on ``mu`` only (not on the right-hand
+    side), done once for many right-hand sides: the reciprocal pivots ``inv[i]`` of the Thomas
+    algorithm on nodes 1..N-1, ``y[i] = 1 - mu E[i]`` (the homogeneous part of the pinned
+    solution) and the returned ``q = 1 / (mu (1 + E1 + E_{N-1}))`` (0 for ``mu == 0``, the
+    gauge ``x0 = 0``).  The arithmetic is that of :func:`solve_periodic`."""
+    N = inv.shape[0]
+    d = 2.0 + mu
+    inv[1] = 1.0 / d
+    y[1] = inv[1]
+    for i in range(2, N):
+        inv[i] = 1.0 / (d - inv[i - 1])
+        y[i] = (1.0 + y[i - 1]) * inv[i]
+    for i in range(N - 2, 0, -1):
+        y[i] += inv[i] * y[i + 1]
+    q = 0.0j if mu == 0.0 else 1.0 / (mu * (1.0 + y[1] + y[N - 1]))
+    for i in range(1, N):
+        y[i] = 1.0 - mu * y[i]
+    return q
+
+
+@njit(nogil=True)
+def solve_factored(g, inv, y, q, x, x0):
+    """:func:`solve_periodic` for the B right-hand sides g (N, B) with the factors of
+    :func:`factor_periodic`: two substitution sweeps and the seam node, no division; x (N, B)
+    the output, x0 (B,) work."""
+    N, B = g.shape
+    for r in range(B):
+        x[1, r] = g[1, r] * inv[1]
+    for i in range(2, N):
+        for r in range(B):
+            x[i, r] = (g[i, r] + x[i - 1, r]) * inv[i]
+    for i in range(N - 2, 0, -1):
+        for r in range(B):
+            x[i, r] += inv[i] * x[i + 1, r]
+    for r in range(B):
+        x0[r] = (g[0, r] + x[1, r] + x[N - 1, r]) * q
+        x[0, r] = x0[r]
+    for i in range(1, N):
+        for r in range(B):
+            x[i, r] += x0[r] * y[i]
+
+
+@njit(nogil=True)
+def factor_dirichlet(lam, h, inv):
+    """Reciprocal pivots of the real Dirichlet matrix ``tridiag(-1, 2 + lam h^2, -1)`` on nodes
+    1..N-1 of :func:`seam_slope` (once per grid and lam, for :func:`seam_slope_factored`)."""
+    N = inv.shape[0]
+    d = 2.0 + lam * h * h
+    inv[1] = 1.0 / d
+    for i in range(2, N):
+        inv[i] = 1.0 / (d - inv[i - 1])
+
+
+@njit(nogil=True)
+def seam_slope_factored(R, h, inv, x, P2):
+    """:func:`seam_slope` of the B columns of R (N, B) with the pivots of
+    :func:`factor_dirichlet` (the same arithmetic), into P2 (B,); x (N, B) work."""
+    N, B = R.shape
+    h2 = h * h
+    for r in range(B):
+        x[1, r] = h2 * R[1, r] * inv[1]
+    for i in range(2, N):
+        for r in range(B):
+            x[i, r] = (h2 * R[i, r] + x[i - 1, r]) * inv[i]
+    for i in range(N - 2, 0, -1):
+        for r in range(B):
+            x[i, r] += inv[i] * x[i + 1, r]
+    for r in range(B):
+        P2[r] = -(x[1, r] - x[N - 1, r]) / (2.0 * h)
 
 
 @njit(nogil=True)
@@ -184,30 +274,50 @@ def frequency(sh, uh, Om, wt, lam, h, z, g, cp, e, R):
     """
     N = sh.shape[0]
     first_order_frequency(sh, uh, Om, lam, h, z, g, cp, e)
+    acc = np.zeros((3, 1))
+    frequency_functionals(sh.reshape((N, 1)), uh.reshape((N, 1)), z.reshape((N, 1)), wt, lam,
+                          h, R.reshape((N, 1)), acc)
+    return acc[0, 0], acc[1, 0], acc[2, 0]
+
+
+@njit(nogil=True)
+def frequency_functionals(sh, uh, z, wt, lam, h, R, acc):
+    """The share of one frequency in every functional (the second half of :func:`frequency`,
+    whose parameters these are) for B controls at once: sh, uh, z complex128[N, B] and
+    R float64[N, B] (accumulated), one column per control; acc float64[3, B] accumulates the
+    (C2_mech, C2_chem, amplitude) contributions (grid means) of each column."""
+    N, B = sh.shape
     # amplitudes of the real fields: pair() of them is the grid's exact (Parseval) time mean
     c = math.sqrt(2.0 * wt)
     # V1 = -d_y w1 at the seam, central difference across node 0
-    V = -c * ((z[1] + sh[1] + uh[1]) - (z[N - 1] + sh[N - 1] + uh[N - 1])) / (2.0 * h)
-    c2m = 0.0
-    c2c = 0.0
-    amp = 0.0
+    V = np.empty(B, dtype=np.complex128)
+    for r in range(B):
+        V[r] = -c * ((z[1, r] + sh[1, r] + uh[1, r])
+                     - (z[N - 1, r] + sh[N - 1, r] + uh[N - 1, r])) / (2.0 * h)
+    sums = np.zeros((3, B))
+    # a product, not a complex division (Numba divides complex by real as complex by complex,
+    # which does not vectorise); identical for the power-of-two Ny of the tolerance mode
+    ih = 1.0 / h
     for j in range(N):
         jp = j + 1 if j < N - 1 else 0
-        Zj, Uj = c * z[j], c * uh[j]
-        # forward differences: the half point j + 1/2
-        Ds = c * (sh[jp] - sh[j]) / h
-        Dz = c * (z[jp] - z[j]) / h
-        Du = c * (uh[jp] - uh[j]) / h
-        Dw = Dz + Ds + Du
-        c2m += mech_cost_density(Dw, Ds, pair_point)
-        amp += amplitude_density(Ds, Uj, pair_point)
-        c2c += chem_cost_density(lam * Zj, Uj, pair_point)
-        # transport term at the half point, averaged to its two nodes; turnover at the node
-        p = 0.5 * transport_rhs(Dw, V, Dz, Du, pair_point)
-        R[j] += p
-        R[jp] += p
-        R[j] += turnover_rhs(lam * Zj, lam * Uj, Zj, Uj, pair_point)
-    return c2m / N, c2c / N, amp / N
+        for r in range(B):
+            Zj, Uj = c * z[j, r], c * uh[j, r]
+            # forward differences: the half point j + 1/2
+            Ds = c * (sh[jp, r] - sh[j, r]) * ih
+            Dz = c * (z[jp, r] - z[j, r]) * ih
+            Du = c * (uh[jp, r] - uh[j, r]) * ih
+            Dw = Dz + Ds + Du
+            sums[0, r] += mech_cost_density(Dw, Ds, pair_point)
+            sums[1, r] += chem_cost_density(lam * Zj, Uj, pair_point)
+            sums[2, r] += amplitude_density(Ds, Uj, pair_point)
+            # transport term at the half point, averaged to its two nodes; turnover at the node
+            p = 0.5 * transport_rhs(Dw, V[r], Dz, Du, pair_point)
+            R[j, r] += p
+            R[jp, r] += p
+            R[j, r] += turnover_rhs(lam * Zj, lam * Uj, Zj, Uj, pair_point)
+    for q in range(3):
+        for r in range(B):
+            acc[q, r] += sums[q, r] / N
 
 
 @njit(nogil=True)
@@ -251,70 +361,120 @@ def sampled_control(Sh, Uh, Om, wt, lam, h, Z, R):
 
 
 @njit(nogil=True)
-def modal_batch(X, fld, kk, tre, tim, phi, Om, lam, h, out):
-    """All functionals of many controls of one basis (rows of X), serially.
+def _synthesise(xb, phi, F):
+    """``F = xb @ phi`` (B controls' coefficients times the sampled modes), each entry summed
+    in the order of the modes, four at a time: a control's samples do not depend on the other
+    controls of its block (a BLAS product would sum differently for different block sizes)."""
+    B, m = xb.shape
+    N = phi.shape[1]
+    m4 = m - m % 4
+    for r in range(B):
+        f = F[r]
+        f[:] = 0.0
+        for i in range(0, m4, 4):
+            a0, a1, a2, a3 = xb[r, i], xb[r, i + 1], xb[r, i + 2], xb[r, i + 3]
+            p0, p1, p2, p3 = phi[i], phi[i + 1], phi[i + 2], phi[i + 3]
+            for j in range(N):
+                f[j] = f[j] + a0 * p0[j] + a1 * p1[j] + a2 * p2[j] + a3 * p3[j]
+        for i in range(m4, m):
+            a = xb[r, i]
+            p = phi[i]
+            for j in range(N):
+                f[j] += a * p[j]
+
+
+ROW_BLOCK = 16
+"""Controls solved together by :func:`modal_rows` (one per SIMD lane of the inner loops)."""
+
+
+@njit(nogil=True)
+def modal_rows(X, idx, phi, Om, lam, h, out):
+    """All functionals of many controls of one basis (rows of X), with the systems factored
+    once per harmonic and grid.
 
     The temporal DFT of a modal control sampled on a grid with ``Nt > 2K`` is known in closed
     form: harmonic k of ``cos(k omega t)`` contributes 1/2 and of ``sin(k omega t)`` ``-i/2`` at
     frequency k, and nothing else (so only the K frequencies 1..K are solved; the others have
-    zero forcing and zero solution).  The spatial factors are the samples ``phi[i, j]`` of
-    ``cos/sin(2 pi l y_j)``.
+    zero forcing and zero solution).  The left-hand side of frequency k,
+    ``tridiag(-1, 2 + h^2 (lam + i Om_k), -1)``, is the same for every control: it is
+    factored once (:func:`factor_periodic`, and :func:`factor_dirichlet` for eq. (26)), and a
+    control costs two substitution sweeps per harmonic (:func:`solve_factored`).  The spatial
+    samples of its four real fields per harmonic (s and u times cos and sin in time) are the
+    product of its coefficients with the table ``phi`` of the modes ``cos/sin(2 pi l y_j)``
+    (:func:`_synthesise`).
+    Controls go in blocks of :data:`ROW_BLOCK`, one per lane of the inner loops; each
+    control's arithmetic is that of :func:`frequency` (an inactive harmonic of a control in
+    a block with active ones is solved with zero forcing, and adds exact zeros).
 
     Parameters
     ----------
-    X : float64[n, size]       coefficient rows
-    fld, kk : int64[size]       field (0 = s, 1 = u) and harmonic (1..K) of each coefficient
-    tre, tim : float64[size]    real and imaginary part of the temporal DFT factor
-    phi : float64[size, N]      spatial factor sampled on the grid
-    Om : float64[K]             warped frequencies of harmonics 1..K
+    X : float64[n, size]          coefficient rows
+    idx : int64[K, 4, m]          coefficient of (harmonic, block, spatial mode), -1 if none;
+                                  blocks (s cos, s sin, u cos, u sin) in time
+    phi : float64[m, N]           the spatial modes sampled on the grid
+    Om : float64[K]               warped frequencies of harmonics 1..K (finite)
     lam, h : float
-    out : float64[n, 4]         output rows (P2, C2_mech, C2_chem, amplitude)
+    out : float64[n, 4]           output rows (P2, C2_mech, C2_chem, amplitude)
     """
-    n, size = X.shape
+    n = X.shape[0]
+    K, nb, m = idx.shape
     N = phi.shape[1]
-    K = Om.shape[0]
-    sh = np.empty(N, dtype=np.complex128)
-    uh = np.empty(N, dtype=np.complex128)
-    z = np.empty(N, dtype=np.complex128)
-    g = np.empty(N, dtype=np.complex128)
-    cp = np.empty(N, dtype=np.complex128)
-    e = np.empty(N, dtype=np.complex128)
-    R = np.empty(N, dtype=np.float64)
-    x = np.empty(N, dtype=np.float64)
-    cpr = np.empty(N, dtype=np.float64)
-    for c in range(n):
-        for j in range(N):
-            R[j] = 0.0
-        c2m = 0.0
-        c2c = 0.0
-        amp = 0.0
+    h2 = h * h
+    inv = np.empty((K, N), dtype=np.complex128)
+    y = np.empty((K, N), dtype=np.complex128)
+    q = np.empty(K, dtype=np.complex128)
+    for k in range(K):
+        q[k] = factor_periodic(h2 * (lam + 1j * Om[k]), inv[k], y[k])
+    invr = np.empty(N, dtype=np.float64)
+    factor_dirichlet(lam, h, invr)
+    B = min(ROW_BLOCK, n)
+    xb = np.empty((nb, B, m))
+    F = np.empty((nb, B, N))
+    sh = np.empty((N, B), dtype=np.complex128)
+    uh = np.empty((N, B), dtype=np.complex128)
+    z = np.empty((N, B), dtype=np.complex128)
+    g = np.empty((N, B), dtype=np.complex128)
+    x0 = np.empty(B, dtype=np.complex128)
+    R = np.empty((N, B))
+    xr = np.empty((N, B))
+    acc = np.empty((3, B))
+    P2 = np.empty(B)
+    for c0 in range(0, n, B):
+        rows = min(B, n - c0)
+        R[:] = 0.0
+        acc[:] = 0.0
         for k in range(K):
             active = False
-            for j in range(N):
-                sh[j] = 0.0
-                uh[j] = 0.0
-            for i in range(size):
-                xi = X[c, i]
-                if kk[i] != k + 1 or xi == 0.0:
-                    continue
-                active = True
-                f = xi * (tre[i] + 1j * tim[i])
-                if fld[i] == 0:
-                    for j in range(N):
-                        sh[j] += f * phi[i, j]
+            for b in range(nb):
+                used = False
+                for r in range(B):
+                    for i in range(m):
+                        col = idx[k, b, i]
+                        v = X[c0 + r, col] if (col >= 0 and r < rows) else 0.0
+                        xb[b, r, i] = v
+                        used = used or v != 0.0
+                if used:
+                    _synthesise(xb[b], phi, F[b])
                 else:
-                    for j in range(N):
-                        uh[j] += f * phi[i, j]
+                    F[b] = 0.0
+                active = active or used
             if not active:
                 continue
-            a, b, cc = frequency(sh, uh, Om[k], 2.0, lam, h, z, g, cp, e, R)
-            c2m += a
-            c2c += b
-            amp += cc
-        out[c, 0] = seam_slope(R, lam, h, x, cpr)
-        out[c, 1] = c2m
-        out[c, 2] = c2c
-        out[c, 3] = amp
+            for j in range(N):
+                for r in range(B):
+                    sh[j, r] = complex(0.5 * F[0, r, j], -0.5 * F[1, r, j])
+                    uh[j, r] = complex(0.5 * F[2, r, j], -0.5 * F[3, r, j])
+            iO = 1j * Om[k]
+            _forcing(sh, uh, iO, h2, g)
+            solve_factored(g, inv[k], y[k], q[k], z, x0)
+            _exact_mean(uh, z, iO, lam)
+            frequency_functionals(sh, uh, z, 2.0, lam, h, R, acc)
+        seam_slope_factored(R, h, invr, xr, P2)
+        for r in range(rows):
+            out[c0 + r, 0] = P2[r]
+            out[c0 + r, 1] = acc[0, r]
+            out[c0 + r, 2] = acc[1, r]
+            out[c0 + r, 3] = acc[2, r]
 
 
 # --------------------------------------------------------------------------------------------
@@ -519,7 +679,7 @@ def _drop_stale_cache():
     """Flush the on-disk cache of the kernels that inline :mod:`gaitsearch.weak.functionals`
     when that file is newer than their cache index (Numba checks the kernel's own file only)."""
     stamp = os.path.getmtime(functionals.__file__)
-    for kernel in (frequency, sampled_control, modal_batch):
+    for kernel in (frequency, frequency_functionals, sampled_control, modal_rows):
         cache = getattr(kernel, "_cache", None)
         # Numba internals (stable since 0.49); without them nothing is flushed
         index = getattr(getattr(cache, "_cache_file", None), "_index_path", None)

@@ -1,0 +1,91 @@
+"""The FD batch route (systems factored once per harmonic and grid, fields synthesised by one
+product per block of controls, controls in SIMD lanes: issue 15) against the per-row route
+(the sampled-control kernel: its own tridiagonal factorisation per row and frequency) and
+against the independent Chebyshev reference of tests/naive.py."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import gaitsearch as gs
+from gaitsearch.weak import fd
+from gaitsearch.weak import fd_kernels as K_
+
+from naive import functionals as naive_functionals
+
+NAMES = ("P2", "C2_mech", "C2_chem", "amplitude")
+
+
+def per_row(basis, x, lam, Nt, Ny):
+    """The per-row route: the control's temporal DFT (closed form) and the sampled-control
+    kernel, which factors every system itself (:func:`gaitsearch.weak.fd_kernels.solve_periodic`)."""
+    Sh, Uh, ks, Om = fd._modal_hat(basis, x, Nt, Ny)
+    vals, _, _ = fd._solve_hat(Sh, Uh, ks, Om, Nt, Ny, lam)
+    return vals
+
+
+@pytest.mark.parametrize("basis", [gs.Basis(L=6, K=2), gs.Basis(L=2, K=3, u_mean=True),
+                                   gs.Basis(L=3, K=1, fields="s"), gs.Basis(L=2, K=2, fields="u")],
+                         ids=["L6K2", "L2K3-umean", "s-only", "u-only"])
+@pytest.mark.parametrize("lam", [0.0, 1.0, 37.0, 1e6])
+def test_batch_equals_per_row_route(basis, lam):
+    rng = np.random.default_rng(1)
+    n = 2 * K_.ROW_BLOCK + 5                      # full blocks and a partial one
+    X = rng.standard_normal((n, basis.size))
+    f, k, tm, l, sp = basis.index_arrays
+    X[1, k == 1] = 0.0                            # an inactive harmonic inside a block
+    X[2] = 0.0                                    # the zero control
+    X[3, : basis.size // 2] = 0.0                 # one field only (for two-field bases)
+    X[-3:, k > 1] = 0.0                           # a whole harmonic off in the last block
+    for grid in ((4 * basis.K + 4, 16 * basis.L + 8), (64, 128)):
+        out = fd.evaluate_batch(basis, X, lam, grid=grid)
+        got = np.stack([out[name] for name in NAMES], axis=1)
+        ref = np.stack([per_row(basis, x, lam, *grid) for x in X])
+        scale = np.maximum(np.abs(ref), ref[:, 3:4])
+        # two arithmetic orders for one discretisation: round-off (eps/h for P2)
+        assert np.all(np.abs(got - ref) <= 1e-13 * grid[1] * scale), np.max(np.abs(got - ref))
+        assert np.all(got[2] == 0.0)
+
+
+def test_batch_tol_mode_against_naive_reference():
+    basis = gs.Basis(L=3, K=2)
+    X = np.random.default_rng(2).standard_normal((20, basis.size))
+    lam = 37.0
+    out = fd.evaluate_batch(basis, X, lam, tol=1e-8)
+    for i in (0, 7, 19):
+        ctrl = gs.Control(basis, X[i])
+        s_fn, u_fn = _callables(ctrl)
+        ref = naive_functionals(s_fn, u_fn, basis.omega, lam, basis.K, N=48)
+        err = max(abs(out[n][i] - ref[n]) for n in NAMES[:3]) / ref["amplitude"]
+        assert err <= max(out["error_estimate"][i], 1e-12) <= 1e-8, (i, err)
+        assert abs(out["amplitude"][i] - ref["amplitude"]) <= 1e-8 * ref["amplitude"]
+
+
+def _callables(ctrl):
+    """s1(t, y), u1(t, y) of a modal control written from its coefficient labels."""
+    basis = ctrl.basis
+    trig = (np.cos, np.sin)
+    f, k, tm, l, sp = basis.index_arrays
+
+    def field(which):
+        def fn(t, y):
+            total = 0.0
+            for i in np.flatnonzero(f == which):
+                total = total + ctrl.coeffs[i] * trig[tm[i]](k[i] * basis.omega * t) * \
+                    trig[sp[i]](2 * np.pi * l[i] * y)
+            return total
+        return fn
+
+    return field(0), field(1)
+
+
+def test_rows_above_the_nyquist_harmonic_refused():
+    basis = gs.Basis(L=1, K=3)
+    x = np.zeros((1, basis.size))
+    x[0, basis.index("s", 3, "cos", 1, "sin")] = 1.0
+    with pytest.raises(ValueError, match="Nt = 6"):
+        fd._run_modal(basis, x, 1.0, 6, 16)
+    # a control of harmonic 1 only is fine on that grid (its higher harmonics are zero)
+    y = np.zeros((1, basis.size))
+    y[0, basis.index("s", 1, "cos", 1, "sin")] = 1.0
+    assert np.isfinite(fd._run_modal(basis, y, 1.0, 6, 16)).all()
