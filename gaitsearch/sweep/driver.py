@@ -301,7 +301,29 @@ def _execute(engine, pending, payloads, on_outcome, signals):
         return
     for p in payloads.values():
         p["single_thread"] = True   # parallel over tasks, serial inside each
-    _run_parallel(engine, pending, payloads, on_outcome, signals)
+    _run_parallel(engine, by_size(pending), payloads, on_outcome, signals)
+
+
+def estimated_cost(params) -> float:
+    """A rough relative cost of a task from its parameters, for ordering only: basis size n
+    (8 L K), times n^2 for an optimisation (dense eigen-solves), the number of samples for a
+    search, and 10 for an FD evaluation; 1 when the parameters say nothing usable."""
+    try:
+        n = 8.0 * float(params.get("L", 1)) * float(params.get("K", 1))
+        kind = params.get("kind")
+        if kind == "optimize":
+            return n**3
+        if kind == "search":
+            return n * float(params.get("n_samples", 1))
+        return n * (10.0 if params.get("method") == "fd" else 1.0)
+    except (TypeError, ValueError):
+        return 1.0
+
+
+def by_size(entries):
+    """The entries largest estimated cost first (stable): workers that pull the next task when
+    free then end together, instead of one finishing a large last task alone."""
+    return sorted(entries, key=lambda e: -estimated_cost(e["params"]))
 
 
 def payload(entry, spec, cache):

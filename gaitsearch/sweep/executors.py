@@ -1,8 +1,15 @@
 """Where a sweep's tasks run: in the driver's process, local worker processes, any
 :class:`concurrent.futures.Executor`, or a Dask cluster (imported only when asked for).
 
-Local workers are ``spawn``-ed with ``NUMBA_NUM_THREADS=1`` and one BLAS thread each
-(:func:`init_worker`): parallel over tasks, serial inside each.  A Dask scheduler is probed
+Local workers run with ``NUMBA_NUM_THREADS=1`` and one BLAS thread each (:func:`init_worker`):
+parallel over tasks, serial inside each.  On Linux they are forked from the driver, which has
+imported the package already, so a worker costs milliseconds to start instead of the ~1-3 s
+of imports and cache loading of a spawned one (what made short 2-worker sweeps slower than
+serial ones); they are started when the :class:`Engine` is made, before the driver opens the
+sweep's folder, so no worker inherits the folder's lock.  Where forking is unsafe (Numba's
+thread pool already launched in the driver) or unavailable, or when
+``GAITSEARCH_WORKER_START=spawn`` (or ``forkserver``) says so, they are spawned and import the
+task code in their initializer.  A Dask scheduler is probed
 with a handshake bounded by a timeout before a client is made, so an address that accepts but
 never answers (or answers something else) is a clear :class:`SchedulerError`, not a hang.
 :meth:`Engine.close` is bounded in time: workers still running after an interruption are
@@ -13,6 +20,8 @@ from __future__ import annotations
 import asyncio
 import concurrent.futures as cf
 import contextlib
+import gc
+import importlib
 import multiprocessing
 import numbers
 import os
@@ -20,6 +29,9 @@ import signal
 import sys
 import threading
 import time
+from multiprocessing import resource_tracker
+
+import threadpoolctl
 
 from gaitsearch import checks
 
@@ -30,28 +42,54 @@ SINGLE_THREAD_ENV = {"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1",
 SCHEDULER_TIMEOUT = 20.0
 #: seconds :meth:`Engine.close` waits for local workers before terminating them
 CLOSE_TIMEOUT = 5.0
+#: environment variable that chooses how local workers start: fork, spawn or forkserver
+START_ENV = "GAITSEARCH_WORKER_START"
 
 
 class SchedulerError(ConnectionError):
     """The Dask scheduler address cannot be reached, does not answer, or is not a scheduler."""
 
 
-def init_worker(parent_pid=None):
+def init_worker(parent_pid=None, preload=True):
     """Initializer of local worker processes.
 
     Sets ``NUMBA_NUM_THREADS=1`` (and one OpenMP/BLAS thread) for anything imported later,
-    caps an already imported Numba at one thread, lets the driver alone handle Ctrl-C (workers
-    ignore SIGINT and are ended by the driver), and, given ``parent_pid``, exits the worker
-    within a second of its driver's death (``kill -9`` leaves no orphans).  Pass it as
-    ``initializer=`` to your own ``ProcessPoolExecutor`` to get the same behaviour.
+    caps an already imported Numba and BLAS (a forked worker inherits the driver's) at one
+    thread, lets the driver alone handle signals (workers ignore SIGINT, take the default
+    action on SIGTERM and SIGHUP, and are ended by the driver), imports the task code
+    (``preload``: once per worker, before its first task), and, given ``parent_pid``, exits
+    the worker within a second of its driver's death (``kill -9`` leaves no orphans).  Pass it
+    as ``initializer=`` to your own ``ProcessPoolExecutor`` to get the same behaviour.
     """
     os.environ.update(single_thread_env())
     cap_numba_threads()
+    with contextlib.suppress(Exception):
+        threadpoolctl.threadpool_limits(1)
     if threading.current_thread() is threading.main_thread():
         signal.signal(signal.SIGINT, signal.SIG_IGN)
-        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+        for name in ("SIGTERM", "SIGHUP"):
+            if hasattr(signal, name):
+                signal.signal(getattr(signal, name), signal.SIG_DFL)
     if parent_pid is not None:
         threading.Thread(target=_watch_parent, args=(parent_pid,), daemon=True).start()
+    if preload:
+        importlib.import_module("gaitsearch.sweep.tasks")
+
+
+def start_method():
+    """How local workers start: :data:`START_ENV` if set (fork, spawn or forkserver), else
+    ``fork`` on Linux unless Numba's thread pool runs in this process (a forked copy of it
+    would deadlock), else ``spawn``."""
+    methods = multiprocessing.get_all_start_methods()
+    chosen = os.environ.get(START_ENV, "").strip().lower()
+    if chosen:
+        if chosen not in methods:
+            raise ValueError(f"{START_ENV}={chosen!r}: the start methods here are "
+                             f"{', '.join(methods)}")
+        return chosen
+    if sys.platform.startswith("linux") and "fork" in methods and not _numba_threads_launched():
+        return "fork"
+    return "spawn"
 
 
 def _watch_parent(parent_pid):
@@ -139,6 +177,7 @@ class Engine:
         self.description = "serial"
         self._stack = contextlib.ExitStack()
         self._closed = False
+        self._own_tracker = False
         check_engine_args(executor, workers, scheduler, scheduler_timeout)
         if scheduler is not None:
             self._connect(scheduler, float(scheduler_timeout))
@@ -148,12 +187,21 @@ class Engine:
             # spawned children inherit the environment as it is when they start: set it for
             # the pool's lifetime (restored in close), so Numba and BLAS start single-threaded
             self._stack.enter_context(environment(single_thread_env()))
+            method = start_method()
+            # a spawned pool starts multiprocessing's resource tracker, a process that would
+            # outlive the sweep: it is stopped in close() when this engine started it
+            self._own_tracker = method != "fork" and not _tracker_running()
             self.executor = cf.ProcessPoolExecutor(
-                max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
+                max_workers=workers, mp_context=multiprocessing.get_context(method),
                 initializer=init_worker, initargs=(os.getpid(),))
             self.owned = True
             self.description = f"{workers} local processes"
             self.max_inflight = 4 * workers
+            # start every worker now (a fork launches them all at the first submit, a spawn one
+            # per submit while none is idle): before the driver opens the sweep's folder, and
+            # importing while the driver prepares the tasks
+            for _ in range(workers):
+                self.executor.submit(os.getpid)
 
     def _connect(self, scheduler, timeout):
         distributed = import_distributed()
@@ -199,6 +247,10 @@ class Engine:
         try:
             if self.owned and isinstance(self.executor, cf.ProcessPoolExecutor):
                 _close_pool(self.executor, 0.0 if interrupted else CLOSE_TIMEOUT)
+                if self._own_tracker:
+                    self.executor = None          # its queues' semaphores go first
+                    gc.collect()
+                    _stop_tracker()
             elif self.owned and self.executor is not None:  # a Dask ClientExecutor
                 self.executor.shutdown(wait=False)
             if self.client is not None:
@@ -206,6 +258,17 @@ class Engine:
                     self.client.close(timeout=CLOSE_TIMEOUT)
         finally:
             self._stack.close()
+
+
+def _tracker_running():
+    """Whether multiprocessing's resource tracker process runs for this process."""
+    return getattr(resource_tracker._resource_tracker, "_fd", None) is not None
+
+
+def _stop_tracker():
+    """Stop the resource tracker (private API, stable since Python 3.8; skipped without it)."""
+    with contextlib.suppress(Exception):
+        resource_tracker._resource_tracker._stop()
 
 
 def _close_pool(pool, grace):

@@ -1,0 +1,124 @@
+"""Local sweep workers (issue 15): started once per sweep (forked on Linux, so that they cost
+milliseconds rather than the imports of a spawned process), fed the largest tasks first, and
+gone when the sweep returns, also after a SIGINT."""
+from __future__ import annotations
+
+import importlib
+import json
+import multiprocessing
+import os
+import signal
+import sys
+import threading
+import time
+import psutil
+import pytest
+
+sw = importlib.import_module("gaitsearch.sweep")
+tasks = importlib.import_module("gaitsearch.sweep.tasks")
+executors = importlib.import_module("gaitsearch.sweep.executors")
+driver = importlib.import_module("gaitsearch.sweep.driver")
+
+SPEC = {"sweep": {"name": "workers", "seed": 5}, "params": {"kind": "evaluate"},
+        "grid": {"control": ["travelling_wave", "random"], "lam": [0.0, 0.5, 1.0, 4.0, 16.0]}}
+
+
+def _children():
+    return {p.pid for p in psutil.Process().children(recursive=True)
+            if p.status() != psutil.STATUS_ZOMBIE}
+
+
+def _wait_gone(pids, within=5.0):
+    """The pids still alive after ``within`` seconds (zombies count as gone)."""
+    deadline = time.monotonic() + within
+    alive = set(pids)
+    while alive and time.monotonic() < deadline:
+        alive = {p for p in alive if psutil.pid_exists(p)
+                 and psutil.Process(p).status() != psutil.STATUS_ZOMBIE}
+        time.sleep(0.05)
+    return alive
+
+
+@pytest.fixture
+def forked(monkeypatch):
+    if "fork" not in multiprocessing.get_all_start_methods():
+        pytest.skip("no fork start method here")
+    monkeypatch.setenv(executors.START_ENV, "fork")
+
+
+def test_two_worker_sweep_leaves_no_process(forked, tmp_path):
+    before = _children()
+    res = sw.sweep(SPEC, tmp_path / "out", workers=2, quiet=True)
+    assert res.complete
+    pids = {json.loads(p.read_text())["pid"] for p in (tmp_path / "out" / "tasks").glob("*.json")}
+    assert pids and os.getpid() not in pids      # the tasks ran in the workers
+    assert not _wait_gone(_children() - before)
+
+
+def test_sigint_mid_sweep_leaves_no_process_and_no_lock_in_workers(forked, tmp_path,
+                                                                   monkeypatch):
+    original = tasks.run_task
+
+    def slow(payload):                       # forked workers inherit the patch
+        time.sleep(0.05)
+        return original(payload)
+
+    monkeypatch.setattr(tasks, "run_task", slow)
+    out = tmp_path / "out"
+    before = _children()
+    seen = {}
+
+    def interrupt():
+        deadline = time.monotonic() + 30
+        while len(list((out / "tasks").glob("*.json"))) < 3 and time.monotonic() < deadline:
+            time.sleep(0.01)
+        workers = _children() - before
+        seen["workers"] = workers
+        seen["lock_held"] = [p for p in workers
+                             for f in psutil.Process(p).open_files() if f.path.endswith(".lock")]
+        os.kill(os.getpid(), signal.SIGINT)
+
+    t = threading.Thread(target=interrupt)
+    t.start()
+    start = time.monotonic()
+    with pytest.raises(sw.SweepInterrupted):
+        sw.sweep(SPEC, out, workers=2, quiet=True)
+    t.join(30)
+    assert time.monotonic() - start < 30
+    assert len(seen["workers"]) == 2
+    assert seen["lock_held"] == []            # forked before the folder's lock was taken
+    assert not _wait_gone(seen["workers"] | (_children() - before))
+    res = sw.sweep(SPEC, out, quiet=True)     # and the folder resumes
+    assert res.complete
+
+
+def test_start_method_choice(monkeypatch):
+    monkeypatch.delenv(executors.START_ENV, raising=False)
+    if sys.platform.startswith("linux"):
+        assert executors.start_method() == "fork"
+    monkeypatch.setenv(executors.START_ENV, "spawn")
+    assert executors.start_method() == "spawn"
+    monkeypatch.setenv(executors.START_ENV, "teleport")
+    with pytest.raises(ValueError, match="GAITSEARCH_WORKER_START='teleport'"):
+        executors.start_method()
+
+
+def test_spawned_workers_still_work(monkeypatch, tmp_path):
+    monkeypatch.setenv(executors.START_ENV, "spawn")
+    before = _children()
+    small = {**SPEC, "grid": {"control": ["travelling_wave"], "lam": [0.0, 1.0]}}
+    res = sw.sweep(small, tmp_path / "spawned", workers=2, quiet=True)
+    assert res.complete
+    assert not _wait_gone(_children() - before, within=10)
+
+
+def test_largest_tasks_go_first():
+    entries = [{"task": 0, "params": {"kind": "evaluate", "L": 1, "K": 1}},
+               {"task": 1, "params": {"kind": "optimize", "L": 4, "K": 1}},
+               {"task": 2, "params": {"kind": "search", "L": 1, "K": 1, "n_samples": 10}},
+               {"task": 3, "params": {"kind": "evaluate", "L": 1, "K": 1, "method": "fd"}},
+               {"task": 4, "params": {"kind": "evaluate", "L": "x"}}]
+    order = [e["task"] for e in driver.by_size(entries)]
+    # optimize 32^3, search 8 * 10, fd 80 (ties keep their order), spectral 8, unusable 1
+    assert order == [1, 2, 3, 0, 4]
+
