@@ -29,6 +29,21 @@ Methods, each timed per evaluation (best of several repeats for the fast ones):
 Errors: ``|P2 - P2_ref| / amplitude`` with P2_ref from the spectral evaluator (smooth controls) or
 from the Fourier series of the square-wave control with its analytic tail corrections (as in
 tests/test_fd.py).
+
+Every mode is run once before any timing (grid and tol modes, modal and sampled routes: the
+first tol-mode call compiles the extrapolation kernels, seconds that used to be recorded as a
+tol-mode run), and the fast methods are timed as the best of at least two calls.
+
+Batches (issue 15): ``python benchmarks/bench_fd.py --batch [--quick]`` times
+:func:`gaitsearch.weak.fd.evaluate_batch` on 512 random controls of ``Basis()`` (8
+coefficients) and ``Basis(L=6, K=2)`` (96) at lambda = 37, grids (8, 32), (64, 256),
+(256, 1024) and tol = 1e-6, through the route before issue 15 (:func:`per_row_batch`: each
+row's fields synthesised coefficient by coefficient and each of its tridiagonal systems
+factored anew) and the current one (factored once per harmonic and grid, rows in SIMD lanes),
+alternating in one process, best of 5; then the current route on 1 and 2 threads (8 chunks on
+a ThreadPoolExecutor).  Prints the ratios, the largest difference between the routes (relative
+to the amplitude) and the load average before and after; writes ``bench_fd_batch.csv`` to
+:func:`gaitsearch.provenance.output_dir` (results/), not to data/.
 """
 from __future__ import annotations
 
@@ -36,6 +51,7 @@ import argparse
 import math
 import sys
 import time
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -46,7 +62,10 @@ import scipy.sparse as sp
 from scipy.special import polygamma
 
 import gaitsearch as gs
+from gaitsearch.kernel_cache import njit
+from gaitsearch.provenance import output_dir, stamp
 from gaitsearch.weak import fd
+from gaitsearch.weak import fd_kernels as K_
 from gaitsearch.weak import spectral
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -213,12 +232,13 @@ def square_dtu(t, y):
 # timing
 # --------------------------------------------------------------------------------------------
 def timed(fn, min_time=0.05, max_repeat=200):
-    """(result, seconds per call): best of repeated calls totalling at least min_time."""
+    """(result, seconds per call): best of repeated calls totalling at least min_time, and at
+    least two calls when min_time > 0."""
     t0 = time.perf_counter()
     res = fn()
     best = time.perf_counter() - t0
     total, n = best, 1
-    while total < min_time and n < max_repeat:
+    while (total < min_time or (n < 2 and min_time > 0)) and n < max_repeat:
         t0 = time.perf_counter()
         fn()
         dt = time.perf_counter() - t0
@@ -229,15 +249,17 @@ def timed(fn, min_time=0.05, max_repeat=200):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true", help="fewer grids and baseline runs")
+    ap.add_argument("--batch", action="store_true",
+                    help="only the batch timings (per-row route against the current one)")
     args = ap.parse_args(argv)
+    if args.batch:
+        return batch_main(args.quick)
     lams = (1.0, 37.0)
     grids = [16, 32, 64, 128, 256] if args.quick else [16, 32, 64, 128, 256, 512, 1024]
     ivp = [(16, 1e-5), (32, 1e-6), (64, 1e-7)] if args.quick else \
         [(16, 1e-5), (32, 1e-6), (64, 1e-7), (128, 1e-8), (256, 1e-9)]
     rows = []
-    # compile outside the timings
-    fd.evaluate_fd(gs.limits.travelling_wave(), 1.0, grid=(16, 16))
-    fd.evaluate_functions(square_s, square_u, OMEGA, 1.0, grid=(16, 16))
+    warm_up()
     for lam in lams:
         controls = []
         opt = ansatz_optimum(lam)
@@ -308,11 +330,148 @@ def main(argv=None):
         print()
         print(ratios.to_string(index=False, float_format="%.3g"))
     OUT.mkdir(exist_ok=True)
-    from gaitsearch.provenance import stamp
     stamp(table, OUT / "bench_fd.csv", script=__file__,
           params=dict(lams=lams, grids=grids, ivp=ivp, quick=args.quick))
     figure(table, OUT / "bench_fd.png")
     return table, ratios
+
+
+def warm_up():
+    """Compile (or load) every kernel outside the timings: grid and tol modes of the modal and
+    sampled routes, and the batch route."""
+    tw = gs.limits.travelling_wave()
+    fd.evaluate_fd(tw, 1.0, grid=(16, 16))
+    fd.evaluate_fd(tw, 1.0, tol=1e-6)
+    fd.evaluate_functions(square_s, square_u, OMEGA, 1.0, grid=(16, 16))
+    fd.evaluate_functions(square_s, square_u, OMEGA, 1.0, tol=1e-3)
+    fd.evaluate_batch(tw.basis, np.vstack([tw.coeffs] * 3), 1.0, tol=1e-6)
+
+
+# --------------------------------------------------------------------------------------------
+# batches: the route before issue 15 against the current one
+# --------------------------------------------------------------------------------------------
+@njit(nogil=True)
+def _per_row_kernel(X, fld, kk, tre, tim, phi, Om, lam, h, out):
+    """The FD batch kernel before issue 15 (kept here as the benchmark's baseline): per row and
+    harmonic, the DFT samples summed coefficient by coefficient in complex arithmetic, and the
+    periodic tridiagonal system factored anew (:func:`gaitsearch.weak.fd_kernels.frequency`)."""
+    n, size = X.shape
+    N = phi.shape[1]
+    K = Om.shape[0]
+    sh = np.empty(N, dtype=np.complex128)
+    uh = np.empty(N, dtype=np.complex128)
+    z = np.empty(N, dtype=np.complex128)
+    g = np.empty(N, dtype=np.complex128)
+    cp = np.empty(N, dtype=np.complex128)
+    e = np.empty(N, dtype=np.complex128)
+    R = np.empty(N, dtype=np.float64)
+    x = np.empty(N, dtype=np.float64)
+    cpr = np.empty(N, dtype=np.float64)
+    for c in range(n):
+        R[:] = 0.0
+        c2m = 0.0
+        c2c = 0.0
+        amp = 0.0
+        for k in range(K):
+            active = False
+            sh[:] = 0.0
+            uh[:] = 0.0
+            for i in range(size):
+                xi = X[c, i]
+                if kk[i] != k + 1 or xi == 0.0:
+                    continue
+                active = True
+                f = xi * (tre[i] + 1j * tim[i])
+                target = sh if fld[i] == 0 else uh
+                for j in range(N):
+                    target[j] += f * phi[i, j]
+            if not active:
+                continue
+            a, b, cc = K_.frequency(sh, uh, Om[k], 2.0, lam, h, z, g, cp, e, R)
+            c2m += a
+            c2c += b
+            amp += cc
+        out[c, 0] = K_.seam_slope(R, lam, h, x, cpr)
+        out[c, 1] = c2m
+        out[c, 2] = c2c
+        out[c, 3] = amp
+
+
+def per_row_batch(basis, X, lam, Nt, Ny):
+    """Drop-in for :func:`gaitsearch.weak.fd._run_modal` through :func:`_per_row_kernel`."""
+    f, k, tre, tim, phi, Om = fd._modal_tables(basis, Nt, Ny)
+    out = np.empty((X.shape[0], 4))
+    _per_row_kernel(np.ascontiguousarray(X, dtype=float), f, k, tre, tim, phi, Om, float(lam),
+                    1.0 / Ny, out)
+    return out
+
+
+def _batch(route, basis, X, options, executor=None):
+    """evaluate_batch with ``route`` as its per-grid kernel call (the tol machinery as is)."""
+    current = fd._run_modal
+    fd._run_modal = route
+    try:
+        return fd.evaluate_batch(basis, X, BATCH_LAM, executor=executor,
+                                 chunk_size=max(1, len(X) // 8), **options)
+    finally:
+        fd._run_modal = current
+
+
+BATCH_LAM = 37.0
+BATCH_OPTIONS = {"grid (8, 32)": dict(grid=(8, 32)), "grid (64, 256)": dict(grid=(64, 256)),
+                 "grid (256, 1024)": dict(grid=(256, 1024)), "tol 1e-6": dict(tol=1e-6)}
+
+
+def _load():
+    return float(Path("/proc/loadavg").read_text().split()[0]) if Path("/proc/loadavg").exists() \
+        else float("nan")
+
+
+def batch_main(quick=False):
+    n, repeats = (128, 3) if quick else (512, 5)
+    warm_up()
+    current = fd._run_modal
+    rows = []
+    pool = ThreadPoolExecutor(2)
+    for name, (L, K) in {"ansatz (8)": (1, 1), "L6K2 (96)": (6, 2)}.items():
+        basis = gs.Basis(L=L, K=K)
+        X = np.random.default_rng(4).standard_normal((n, basis.size))
+        for setting, options in BATCH_OPTIONS.items():
+            if basis.K * 2 >= options.get("grid", (99,))[0]:
+                continue
+            before = _load()
+            _batch(per_row_batch, basis, X, options)          # warm both routes on this case
+            _batch(current, basis, X, options)
+            t_old = t_new = t_two = np.inf
+            for _ in range(repeats):
+                t0 = time.perf_counter()
+                old = _batch(per_row_batch, basis, X, options)
+                t1 = time.perf_counter()
+                new = _batch(current, basis, X, options)
+                t2 = time.perf_counter()
+                two = _batch(current, basis, X, options, executor=pool)
+                t3 = time.perf_counter()
+                t_old, t_new, t_two = min(t_old, t1 - t0), min(t_new, t2 - t1), min(t_two, t3 - t2)
+            diff = max(float(np.max(np.abs(old[q] - new[q]) / old["amplitude"]))
+                       for q in ("P2", "C2_mech", "C2_chem", "amplitude"))
+            same_threads = all(np.array_equal(new[q], two[q]) for q in ("P2", "C2_mech"))
+            rows.append(dict(basis=name, setting=setting, n=n, before_us=1e6 * t_old / n,
+                             after_us=1e6 * t_new / n, speedup=t_old / t_new,
+                             two_threads_us=1e6 * t_two / n, two_over_one=t_new / t_two,
+                             max_diff_over_amp=diff, threads_identical=same_threads,
+                             load_before=before, load_after=_load()))
+            r = rows[-1]
+            print(f"{name:10s} {setting:17s} before {r['before_us']:8.2f} us/row, after "
+                  f"{r['after_us']:8.2f} ({r['speedup']:.2f}x), 2 threads "
+                  f"{r['two_threads_us']:8.2f} ({r['two_over_one']:.2f}x of 1), diff "
+                  f"{diff:.1e}, load {before:.2f} -> {r['load_after']:.2f}", flush=True)
+    pool.shutdown()
+    table = pd.DataFrame(rows)
+    out = output_dir()
+    out.mkdir(parents=True, exist_ok=True)
+    stamp(table, out / "bench_fd_batch.csv", script=__file__,
+          params=dict(n=n, repeats=repeats, lam=BATCH_LAM, quick=quick))
+    return table
 
 
 def speed_ratios(table):

@@ -11,7 +11,10 @@ serial / 2 workers printed with the load average (``/proc/loadavg``) before and 
 on a shared machine a busy core caps the 2-worker gain.  The tables of the two modes must be
 identical (the sweep does not depend on how it ran).  After each run every process whose
 command line names that run's output folder (the driver and forked workers carry it) must be
-gone: the count of those left is reported (``left``) and must be 0.
+gone: the count of those left is reported (``left``) and must be 0.  The CPU seconds of each run
+(driver and workers) are printed too: under load the wall times mostly measure the scheduler,
+while the CPU time shows what starting the workers costs (a spawned worker re-imports the
+package; a forked one does not).
 
 Run (quietly, both cores free, about 3 minutes)::
 
@@ -24,6 +27,7 @@ from __future__ import annotations
 import argparse
 import io
 import os
+import resource
 import shutil
 import subprocess
 import sys
@@ -72,8 +76,10 @@ def run(spec_path, out, workers, start=None):
     cmd = [sys.executable, "-m", "gaitsearch", "sweep", str(spec_path), "--out", str(out),
            "--quiet"] + (["--workers", str(workers)] if workers else [])
     t0 = time.perf_counter()
+    cpu0 = _children_cpu()
     res = subprocess.run(cmd, capture_output=True, text=True, env=env)
     wall = time.perf_counter() - t0
+    cpu = _children_cpu() - cpu0
     if res.returncode != 0:
         raise RuntimeError(f"{' '.join(cmd)} failed ({res.returncode}): {res.stderr[-2000:]}")
     deadline = time.monotonic() + 5.0        # orphans get 5 s to notice their driver is gone
@@ -81,7 +87,14 @@ def run(spec_path, out, workers, start=None):
     while left and time.monotonic() < deadline:
         time.sleep(0.1)
         left = leftovers(str(out))
-    return wall, len(left), (out / "results.csv").read_text()
+    return wall, cpu, len(left), (out / "results.csv").read_text()
+
+
+def _children_cpu():
+    """User + system CPU seconds of this process's waited-for children (the driver and, reaped
+    by it, its workers)."""
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
 
 
 def strip_times(text):
@@ -117,11 +130,11 @@ def main(argv=None):
                     label = f"workers={workers or 1}" + (f" ({start})" if start else "")
                     out = tmp / f"{name}-{workers or 1}-{start}-{rep}"
                     la = load()
-                    wall, left, text = run(spec, out, workers, start)
+                    wall, cpu, left, text = run(spec, out, workers, start)
                     best[mode] = min(best[mode], wall)
                     tables[mode] = strip_times(text)
-                    print(f"{name:5s} {label:19s} run {rep}: {wall:6.2f} s, left {left}, "
-                          f"load {la} -> {load()}", flush=True)
+                    print(f"{name:5s} {label:19s} run {rep}: {wall:6.2f} s wall, {cpu:6.2f} s "
+                          f"CPU, left {left}, load {la} -> {load()}", flush=True)
                     if left:
                         raise SystemExit(f"{left} process(es) outlived the sweep in {out}")
                     shutil.rmtree(out, ignore_errors=True)

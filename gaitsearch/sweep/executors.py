@@ -200,6 +200,12 @@ class Engine:
             # start every worker now (a fork launches them all at the first submit, a spawn one
             # per submit while none is idle): before the driver opens the sweep's folder, and
             # importing while the driver prepares the tasks
+            if method == "fork":
+                gc.freeze()       # the children's collector then leaves the inherited objects
+                try:              # alone (no copy-on-write of their pages by the collector)
+                    self.executor.submit(os.getpid)
+                finally:
+                    gc.unfreeze()
             for _ in range(workers):
                 self.executor.submit(os.getpid)
 

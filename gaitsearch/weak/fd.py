@@ -212,7 +212,7 @@ def _row_tables(basis: Basis, Nt: int, Ny: int):
     return idx, phi, Om
 
 
-def _run_modal(basis, X, lam, Nt, Ny):
+def _run_modal(basis, X, lam, Nt, Ny, block=K_.ROW_BLOCK):
     """(n, 4) array of (P2, C2_mech, C2_chem, amplitude) on grid (Nt, Ny), one kernel call
     (:func:`gaitsearch.weak.fd_kernels.modal_rows`: the systems factored once per harmonic)."""
     note_first_compile("finite-difference", K_.modal_rows)
@@ -221,7 +221,7 @@ def _run_modal(basis, X, lam, Nt, Ny):
     if idx.shape[0] < basis.K and np.any(X[:, basis.index_arrays[1] > idx.shape[0]]):
         raise ValueError(f"grid Nt = {Nt} must exceed twice the highest harmonic used")
     out = np.empty((X.shape[0], 4))
-    K_.modal_rows(X, idx, phi, Om, float(lam), 1.0 / Ny, out)
+    K_.modal_rows(X, idx, phi, Om, float(lam), 1.0 / Ny, int(block), out)
     return out
 
 

@@ -280,6 +280,13 @@ def frequency(sh, uh, Om, wt, lam, h, z, g, cp, e, R):
     return acc[0, 0], acc[1, 0], acc[2, 0]
 
 
+@_jit
+def _scaled(a, w):
+    """``a * w`` for real a and complex w in two real products (Numba multiplies a real by a
+    complex as two complex numbers, four products, with the same values)."""
+    return complex(a * w.real, a * w.imag)
+
+
 @njit(nogil=True)
 def frequency_functionals(sh, uh, z, wt, lam, h, R, acc):
     """The share of one frequency in every functional (the second half of :func:`frequency`,
@@ -301,20 +308,21 @@ def frequency_functionals(sh, uh, z, wt, lam, h, R, acc):
     for j in range(N):
         jp = j + 1 if j < N - 1 else 0
         for r in range(B):
-            Zj, Uj = c * z[j, r], c * uh[j, r]
+            Zj, Uj = _scaled(c, z[j, r]), _scaled(c, uh[j, r])
             # forward differences: the half point j + 1/2
-            Ds = c * (sh[jp, r] - sh[j, r]) * ih
-            Dz = c * (z[jp, r] - z[j, r]) * ih
-            Du = c * (uh[jp, r] - uh[j, r]) * ih
+            Ds = _scaled(ih, _scaled(c, sh[jp, r] - sh[j, r]))
+            Dz = _scaled(ih, _scaled(c, z[jp, r] - z[j, r]))
+            Du = _scaled(ih, _scaled(c, uh[jp, r] - uh[j, r]))
             Dw = Dz + Ds + Du
+            lamZ, lamU = _scaled(lam, Zj), _scaled(lam, Uj)
             sums[0, r] += mech_cost_density(Dw, Ds, pair_point)
-            sums[1, r] += chem_cost_density(lam * Zj, Uj, pair_point)
+            sums[1, r] += chem_cost_density(lamZ, Uj, pair_point)
             sums[2, r] += amplitude_density(Ds, Uj, pair_point)
             # transport term at the half point, averaged to its two nodes; turnover at the node
             p = 0.5 * transport_rhs(Dw, V[r], Dz, Du, pair_point)
             R[j, r] += p
             R[jp, r] += p
-            R[j, r] += turnover_rhs(lam * Zj, lam * Uj, Zj, Uj, pair_point)
+            R[j, r] += turnover_rhs(lamZ, lamU, Zj, Uj, pair_point)
     for q in range(3):
         for r in range(B):
             acc[q, r] += sums[q, r] / N
@@ -388,7 +396,7 @@ ROW_BLOCK = 16
 
 
 @njit(nogil=True)
-def modal_rows(X, idx, phi, Om, lam, h, out):
+def modal_rows(X, idx, phi, Om, lam, h, block, out):
     """All functionals of many controls of one basis (rows of X), with the systems factored
     once per harmonic and grid.
 
@@ -402,7 +410,7 @@ def modal_rows(X, idx, phi, Om, lam, h, out):
     samples of its four real fields per harmonic (s and u times cos and sin in time) are the
     product of its coefficients with the table ``phi`` of the modes ``cos/sin(2 pi l y_j)``
     (:func:`_synthesise`).
-    Controls go in blocks of :data:`ROW_BLOCK`, one per lane of the inner loops; each
+    Controls go in blocks of ``block`` (:data:`ROW_BLOCK`), one per lane of the inner loops; each
     control's arithmetic is that of :func:`frequency` (an inactive harmonic of a control in
     a block with active ones is solved with zero forcing, and adds exact zeros).
 
@@ -414,6 +422,7 @@ def modal_rows(X, idx, phi, Om, lam, h, out):
     phi : float64[m, N]           the spatial modes sampled on the grid
     Om : float64[K]               warped frequencies of harmonics 1..K (finite)
     lam, h : float
+    block : int                   controls per block (>= 1; the results do not depend on it)
     out : float64[n, 4]           output rows (P2, C2_mech, C2_chem, amplitude)
     """
     n = X.shape[0]
@@ -427,7 +436,7 @@ def modal_rows(X, idx, phi, Om, lam, h, out):
         q[k] = factor_periodic(h2 * (lam + 1j * Om[k]), inv[k], y[k])
     invr = np.empty(N, dtype=np.float64)
     factor_dirichlet(lam, h, invr)
-    B = min(ROW_BLOCK, n)
+    B = max(1, min(block, n))
     xb = np.empty((nb, B, m))
     F = np.empty((nb, B, N))
     sh = np.empty((N, B), dtype=np.complex128)
