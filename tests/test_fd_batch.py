@@ -89,3 +89,14 @@ def test_rows_above_the_nyquist_harmonic_refused():
     y = np.zeros((1, basis.size))
     y[0, basis.index("s", 1, "cos", 1, "sin")] = 1.0
     assert np.isfinite(fd._run_modal(basis, y, 1.0, 6, 16)).all()
+
+
+def test_rows_do_not_depend_on_the_block_they_share():
+    # a row's arithmetic is its own in every SIMD lane: any block size gives identical bits
+    basis = gs.Basis(L=6, K=2)
+    X = np.random.default_rng(3).standard_normal((23, basis.size))
+    X[4, basis.index_arrays[1] == 2] = 0.0
+    ref = fd._run_modal(basis, X, 37.0, 16, 64, block=1)
+    for block in (2, 7, 16, 64):
+        assert np.array_equal(fd._run_modal(basis, X, 37.0, 16, 64, block=block), ref), block
+    assert np.array_equal(fd._run_modal(basis, X[5:6], 37.0, 16, 64), ref[5:6])
