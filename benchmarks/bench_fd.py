@@ -40,7 +40,7 @@ coefficients) and ``Basis(L=6, K=2)`` (96) at lambda = 37, grids (8, 32), (64, 2
 (256, 1024) and tol = 1e-6, through the route before issue 15 (:func:`per_row_batch`: each
 row's fields synthesised coefficient by coefficient and each of its tridiagonal systems
 factored anew) and the current one (factored once per harmonic and grid, rows in SIMD lanes),
-alternating in one process, best of 5; then the current route on 1 and 2 threads (8 chunks on
+alternating in one process, best of 5; then the current route on 1 and 2 threads (4 chunks on
 a ThreadPoolExecutor).  Prints the ratios, the largest difference between the routes (relative
 to the amplitude) and the load average before and after; writes ``bench_fd_batch.csv`` to
 :func:`gaitsearch.provenance.output_dir` (results/), not to data/.
@@ -412,7 +412,7 @@ def _batch(route, basis, X, options, executor=None):
     fd._run_modal = route
     try:
         return fd.evaluate_batch(basis, X, BATCH_LAM, executor=executor,
-                                 chunk_size=max(1, len(X) // 8), **options)
+                                 chunk_size=max(1, -(-len(X) // 4)), **options)
     finally:
         fd._run_modal = current
 

@@ -95,7 +95,10 @@ def test_sigint_mid_sweep_leaves_no_process_and_no_lock_in_workers(forked, tmp_p
 def test_start_method_choice(monkeypatch):
     monkeypatch.delenv(executors.START_ENV, raising=False)
     if sys.platform.startswith("linux"):
-        assert executors.start_method() == "fork"
+        # fork unless Numba's thread pool runs here (an earlier in-process parallel sweep
+        # capped Numba's threads, which launches the pool): a forked copy of it is unsafe
+        expected = "spawn" if executors._numba_threads_launched() else "fork"
+        assert executors.start_method() == expected
     monkeypatch.setenv(executors.START_ENV, "spawn")
     assert executors.start_method() == "spawn"
     monkeypatch.setenv(executors.START_ENV, "teleport")
