@@ -3,12 +3,14 @@ a user runs it (a fresh driver process per run, workers included), and whether a
 outlives its sweep.
 
 Two specs of default searches (``random_search`` of the paper's ansatz at lambda from 0.5 to
-50, seeds from the spec): *long*, 32 tasks of 2,000 samples (30-40 s serially on this machine),
-for the target "2 workers >= 1.7x faster when both cores are free"; *short*, 6 tasks of 500
-samples (2-3 s), for "short sweeps are not slowed".  Serial and 2-worker runs alternate, each
+20, seeds from the spec): *long*, 64 tasks of 2,000 samples (about 33 s of CPU serially: 32 of
+them took 16.5 s), for the target "2 workers >= 1.7x faster when both cores are free";
+*short*, 6 tasks of 500 samples (about 2 s of CPU), for "short sweeps are not slowed".  Serial and 2-worker runs alternate, each
 in a fresh output folder; the best of ``--repeats`` runs of each is kept and the ratio
 serial / 2 workers printed with the load average (``/proc/loadavg``) before and after, since
-on a shared machine a busy core caps the 2-worker gain.  The tables of the two modes must be
+on a shared machine a busy core caps the 2-worker gain (with ``sched_autogroup`` on, as here,
+all processes of one session share one scheduling share: while other sessions keep the cores
+busy, two workers get the CPU time of one and no wall-time gain can show).  The tables of the two modes must be
 identical (the sweep does not depend on how it ran).  After each run every process whose
 command line names that run's output folder (the driver and forked workers carry it) must be
 gone: the count of those left is reported (``left``) and must be 0.  The CPU seconds of each run
@@ -38,7 +40,7 @@ from pathlib import Path
 import pandas as pd
 
 SPECS = {
-    "long": dict(n_samples=2000, lams=[0.5, 1.0, 2.0, 3.0, 5.0, 8.0, 13.0, 20.0], seeds=4),
+    "long": dict(n_samples=2000, lams=[0.5, 1.0, 2.0, 3.0, 5.0, 8.0, 13.0, 20.0], seeds=8),
     "short": dict(n_samples=500, lams=[1.0, 5.0, 20.0], seeds=2),
 }
 

@@ -409,10 +409,11 @@ def modal_rows(X, idx, phi, Om, lam, h, block, out):
     control costs two substitution sweeps per harmonic (:func:`solve_factored`).  The spatial
     samples of its four real fields per harmonic (s and u times cos and sin in time) are the
     product of its coefficients with the table ``phi`` of the modes ``cos/sin(2 pi l y_j)``
-    (:func:`_synthesise`).
-    Controls go in blocks of ``block`` (:data:`ROW_BLOCK`), one per lane of the inner loops; each
-    control's arithmetic is that of :func:`frequency` (an inactive harmonic of a control in
-    a block with active ones is solved with zero forcing, and adds exact zeros).
+    (:func:`_synthesise`).  Controls go in blocks of ``block`` (:data:`ROW_BLOCK`), one per
+    lane of the inner loops; each control's arithmetic is its own (bit for bit whatever the
+    block) and that of :func:`frequency` but for the seam node of the solve (a product by a
+    reciprocal, not a division); an inactive harmonic of a control in a block with active
+    ones is solved with zero forcing and adds exact zeros.
 
     Parameters
     ----------
