@@ -40,8 +40,9 @@ coefficients) and ``Basis(L=6, K=2)`` (96) at lambda = 37, grids (8, 32), (64, 2
 (256, 1024) and tol = 1e-6, through the route before issue 15 (:func:`per_row_batch`: each
 row's fields synthesised coefficient by coefficient and each of its tridiagonal systems
 factored anew) and the current one (factored once per harmonic and grid, rows in SIMD lanes),
-alternating in one process, best of 5; then the current route on 1 and 2 threads (4 chunks on
-a ThreadPoolExecutor).  Prints the ratios, the largest difference between the routes (relative
+alternating in one process, best of 5 in wall time and in CPU time (``process_time``: on a
+busy machine the wall time mostly measures the scheduler, the CPU time the work); then the
+current route on 1 and 2 threads (4 chunks on a ThreadPoolExecutor, wall time).  Prints the ratios, the largest difference between the routes (relative
 to the amplitude) and the load average before and after; writes ``bench_fd_batch.csv`` to
 :func:`gaitsearch.provenance.output_dir` (results/), not to data/.
 """
@@ -442,27 +443,31 @@ def batch_main(quick=False):
             before = _load()
             _batch(per_row_batch, basis, X, options)          # warm both routes on this case
             _batch(current, basis, X, options)
-            t_old = t_new = t_two = np.inf
+            t_old = t_new = t_two = c_old = c_new = np.inf
             for _ in range(repeats):
-                t0 = time.perf_counter()
+                t0, c0 = time.perf_counter(), time.process_time()
                 old = _batch(per_row_batch, basis, X, options)
-                t1 = time.perf_counter()
+                t1, c1 = time.perf_counter(), time.process_time()
                 new = _batch(current, basis, X, options)
-                t2 = time.perf_counter()
+                t2, c2 = time.perf_counter(), time.process_time()
                 two = _batch(current, basis, X, options, executor=pool)
                 t3 = time.perf_counter()
                 t_old, t_new, t_two = min(t_old, t1 - t0), min(t_new, t2 - t1), min(t_two, t3 - t2)
+                c_old, c_new = min(c_old, c1 - c0), min(c_new, c2 - c1)
             diff = max(float(np.max(np.abs(old[q] - new[q]) / old["amplitude"]))
                        for q in ("P2", "C2_mech", "C2_chem", "amplitude"))
             same_threads = all(np.array_equal(new[q], two[q]) for q in ("P2", "C2_mech"))
             rows.append(dict(basis=name, setting=setting, n=n, before_us=1e6 * t_old / n,
                              after_us=1e6 * t_new / n, speedup=t_old / t_new,
+                             before_cpu_us=1e6 * c_old / n, after_cpu_us=1e6 * c_new / n,
+                             speedup_cpu=c_old / c_new,
                              two_threads_us=1e6 * t_two / n, two_over_one=t_new / t_two,
                              max_diff_over_amp=diff, threads_identical=same_threads,
                              load_before=before, load_after=_load()))
             r = rows[-1]
             print(f"{name:10s} {setting:17s} before {r['before_us']:8.2f} us/row, after "
-                  f"{r['after_us']:8.2f} ({r['speedup']:.2f}x), 2 threads "
+                  f"{r['after_us']:8.2f} ({r['speedup']:.2f}x; CPU time {r['speedup_cpu']:.2f}x), "
+                  f"2 threads "
                   f"{r['two_threads_us']:8.2f} ({r['two_over_one']:.2f}x of 1), diff "
                   f"{diff:.1e}, load {before:.2f} -> {r['load_after']:.2f}", flush=True)
     pool.shutdown()

@@ -117,24 +117,38 @@ def seam_slope(R, lam, h, x, cp):
     return -(x[1] - x[N - 1]) / (2.0 * h)
 
 
+@_jit
+def _rhs(sh, uh, jm, j, jp, r, iO, h2):
+    """Node j of column r of the first-order right-hand side ``h^2 (-i Om u) + D2 (s + u)``
+    (times h^2), with neighbours jm and jp."""
+    return (-h2 * iO * uh[j, r] + (sh[jm, r] + uh[jm, r]) - 2.0 * (sh[j, r] + uh[j, r])
+            + (sh[jp, r] + uh[jp, r]))
+
+
+@_jit
+def _mean_shift(ubar, zbar, N, iO, lam):
+    """What to add to z for its exact spatial mean, from the sums of u and z over the N nodes:
+    summing the rows, ``(i Om + lam) mean(z) = -i Om mean(u)``."""
+    den = iO + lam
+    exact = -iO * (ubar / N) / den if den != 0.0 else 0.0j
+    return exact - zbar / N
+
+
 @njit(nogil=True)
 def _forcing(sh, uh, iO, h2, g):
-    """Right-hand side ``g = h^2 (-i Om u) + D2 (s + u)`` (times h^2) of the first-order system,
-    for B right-hand sides at once: arrays (N, B), one column per control (the row index
-    innermost, so that the loops run across controls in SIMD lanes)."""
+    """The right-hand side :func:`_rhs` of the first-order system for B right-hand sides at
+    once: arrays (N, B), one column per control."""
     N, B = sh.shape
     for j in range(N):
         jm = j - 1 if j > 0 else N - 1
         jp = j + 1 if j < N - 1 else 0
         for r in range(B):
-            g[j, r] = (-h2 * iO * uh[j, r] + (sh[jm, r] + uh[jm, r]) - 2.0 * (sh[j, r] + uh[j, r])
-                       + (sh[jp, r] + uh[jp, r]))
+            g[j, r] = _rhs(sh, uh, jm, j, jp, r, iO, h2)
 
 
 @njit(nogil=True)
 def _exact_mean(uh, z, iO, lam):
-    """Give each column of z (N, B) its exact spatial mean: summing the rows,
-    ``(i Om + lam) mean(z) = -i Om mean(u)``."""
+    """Give each column of z (N, B) its exact spatial mean (:func:`_mean_shift`)."""
     N, B = uh.shape
     ubar = np.zeros(B, dtype=np.complex128)
     zbar = np.zeros(B, dtype=np.complex128)
@@ -142,10 +156,8 @@ def _exact_mean(uh, z, iO, lam):
         for r in range(B):
             ubar[r] += uh[j, r]
             zbar[r] += z[j, r]
-    den = iO + lam
     for r in range(B):
-        exact = -iO * (ubar[r] / N) / den if den != 0.0 else 0.0j
-        zbar[r] = exact - zbar[r] / N
+        zbar[r] = _mean_shift(ubar[r], zbar[r], N, iO, lam)
     for j in range(N):
         for r in range(B):
             z[j, r] += zbar[r]
@@ -191,25 +203,37 @@ def factor_periodic(mu, inv, y):
 
 
 @njit(nogil=True)
-def solve_factored(g, inv, y, q, x, x0):
-    """:func:`solve_periodic` for the B right-hand sides g (N, B) with the factors of
-    :func:`factor_periodic`: two substitution sweeps and the seam node, no division; x (N, B)
-    the output, x0 (B,) work."""
-    N, B = g.shape
+def first_order_factored(sh, uh, iO, lam, h2, inv, y, q, z, x0, ubar, zbar):
+    """:func:`first_order_frequency` (finite ``Om``) for B controls at once, arrays (N, B), with
+    the factors of :func:`factor_periodic`: the right-hand side of :func:`_forcing` formed
+    inside the forward sweep, the back sweep, the seam node (a product by the reciprocal ``q``
+    instead of a division) and the exact mean of :func:`_exact_mean` summed in the last sweep,
+    each in the order of those functions (so the values are theirs); x0, ubar, zbar (B,) work."""
+    N, B = sh.shape
     for r in range(B):
-        x[1, r] = g[1, r] * inv[1]
+        z[1, r] = _rhs(sh, uh, 0, 1, 2 % N, r, iO, h2) * inv[1]
     for i in range(2, N):
+        ip = i + 1 if i < N - 1 else 0
         for r in range(B):
-            x[i, r] = (g[i, r] + x[i - 1, r]) * inv[i]
+            z[i, r] = (_rhs(sh, uh, i - 1, i, ip, r, iO, h2) + z[i - 1, r]) * inv[i]
     for i in range(N - 2, 0, -1):
         for r in range(B):
-            x[i, r] += inv[i] * x[i + 1, r]
+            z[i, r] += inv[i] * z[i + 1, r]
     for r in range(B):
-        x0[r] = (g[0, r] + x[1, r] + x[N - 1, r]) * q
-        x[0, r] = x0[r]
+        x0[r] = (_rhs(sh, uh, N - 1, 0, 1, r, iO, h2) + z[1, r] + z[N - 1, r]) * q
+        z[0, r] = x0[r]
+        ubar[r] = uh[0, r]
+        zbar[r] = x0[r]
     for i in range(1, N):
         for r in range(B):
-            x[i, r] += x0[r] * y[i]
+            z[i, r] += x0[r] * y[i]
+            ubar[r] += uh[i, r]
+            zbar[r] += z[i, r]
+    for r in range(B):
+        zbar[r] = _mean_shift(ubar[r], zbar[r], N, iO, lam)
+    for i in range(N):
+        for r in range(B):
+            z[i, r] += zbar[r]
 
 
 @njit(nogil=True)
@@ -406,7 +430,7 @@ def modal_rows(X, idx, phi, Om, lam, h, block, out):
     zero forcing and zero solution).  The left-hand side of frequency k,
     ``tridiag(-1, 2 + h^2 (lam + i Om_k), -1)``, is the same for every control: it is
     factored once (:func:`factor_periodic`, and :func:`factor_dirichlet` for eq. (26)), and a
-    control costs two substitution sweeps per harmonic (:func:`solve_factored`).  The spatial
+    control costs two substitution sweeps per harmonic (:func:`first_order_factored`).  The spatial
     samples of its four real fields per harmonic (s and u times cos and sin in time) are the
     product of its coefficients with the table ``phi`` of the modes ``cos/sin(2 pi l y_j)``
     (:func:`_synthesise`).  Controls go in blocks of ``block`` (:data:`ROW_BLOCK`), one per
@@ -443,8 +467,9 @@ def modal_rows(X, idx, phi, Om, lam, h, block, out):
     sh = np.empty((N, B), dtype=np.complex128)
     uh = np.empty((N, B), dtype=np.complex128)
     z = np.empty((N, B), dtype=np.complex128)
-    g = np.empty((N, B), dtype=np.complex128)
     x0 = np.empty(B, dtype=np.complex128)
+    ubar = np.empty(B, dtype=np.complex128)
+    zbar = np.empty(B, dtype=np.complex128)
     R = np.empty((N, B))
     xr = np.empty((N, B))
     acc = np.empty((3, B))
@@ -474,10 +499,8 @@ def modal_rows(X, idx, phi, Om, lam, h, block, out):
                 for r in range(B):
                     sh[j, r] = complex(0.5 * F[0, r, j], -0.5 * F[1, r, j])
                     uh[j, r] = complex(0.5 * F[2, r, j], -0.5 * F[3, r, j])
-            iO = 1j * Om[k]
-            _forcing(sh, uh, iO, h2, g)
-            solve_factored(g, inv[k], y[k], q[k], z, x0)
-            _exact_mean(uh, z, iO, lam)
+            first_order_factored(sh, uh, 1j * Om[k], lam, h2, inv[k], y[k], q[k], z, x0, ubar,
+                                 zbar)
             frequency_functionals(sh, uh, z, 2.0, lam, h, R, acc)
         seam_slope_factored(R, h, invr, xr, P2)
         for r in range(rows):
