@@ -156,6 +156,14 @@ def _exact_mean(uh, z, iO, lam):
         for r in range(B):
             ubar[r] += uh[j, r]
             zbar[r] += z[j, r]
+    _shift_columns(z, ubar, zbar, iO, lam)
+
+
+@njit(nogil=True)
+def _shift_columns(z, ubar, zbar, iO, lam):
+    """Add :func:`_mean_shift` to each column r of z (N, B), from the sums ubar[r], zbar[r]
+    (zbar is overwritten with the shift)."""
+    N, B = z.shape
     for r in range(B):
         zbar[r] = _mean_shift(ubar[r], zbar[r], N, iO, lam)
     for j in range(N):
@@ -229,11 +237,7 @@ def first_order_factored(sh, uh, iO, lam, h2, inv, y, q, z, x0, ubar, zbar):
             z[i, r] += x0[r] * y[i]
             ubar[r] += uh[i, r]
             zbar[r] += z[i, r]
-    for r in range(B):
-        zbar[r] = _mean_shift(ubar[r], zbar[r], N, iO, lam)
-    for i in range(N):
-        for r in range(B):
-            z[i, r] += zbar[r]
+    _shift_columns(z, ubar, zbar, iO, lam)
 
 
 @njit(nogil=True)
