@@ -52,6 +52,7 @@ import logging
 import math
 import os
 import shlex
+import signal
 import subprocess
 import sys
 import tempfile
@@ -69,7 +70,7 @@ from gaitsearch.memory import MemoryBudgetError
 from gaitsearch.optimization.certified import optimize
 from gaitsearch.provenance import DEFAULT_OUTPUT, OUTPUT_ENV, code_version, provenance
 from gaitsearch.search.driver import random_search, save_gaits
-from gaitsearch.sweep import (SCHEDULER_TIMEOUT, SpecError, StorageError, SweepFolderError,
+from gaitsearch.sweep import (HANDLED_SIGNALS, SweepInterrupted, SCHEDULER_TIMEOUT, SpecError, StorageError, SweepFolderError,
                               atomic_write_text, check, optimum_summary, plan,
                               scalar_columns, sweep)
 from gaitsearch.optimization.continuum import continuum_optimum
@@ -361,6 +362,9 @@ def main(argv=None) -> int:
         if args.debug:
             raise
         return _report_error(prog, e)
+    finally:
+        if argv is not None:        # in-process call: give the caller its handlers back
+            _restore_handlers()
 
 
 def _report_error(prog, e) -> int:
@@ -666,14 +670,50 @@ def _cmd_sweep(args):
             print(info["tasks"].to_string(index=False, max_rows=40))
         print(f"{info['n_tasks']} tasks, {info['done']} already done in {str(args.out)!r}")
         return 0
-    res = sweep(args.spec, args.out, workers=args.workers, scheduler=args.scheduler,
-                quiet=args.quiet, scheduler_timeout=args.scheduler_timeout)
+    with _LateSignals():
+        res = sweep(args.spec, args.out, workers=args.workers, scheduler=args.scheduler,
+                    quiet=args.quiet, scheduler_timeout=args.scheduler_timeout)
     if not res.complete:
         print(f"gaitsearch sweep: {len(res.done)} of {res.n_tasks} tasks done, "
               f"{len(res.failed)} failed (see {str(res.out / 'failures.jsonl')!r}), "
               f"{len(res.pending)} pending: rerun the same command to retry", file=sys.stderr)
         return EXIT_FAILED
     return 0
+
+
+class _LateSignals:
+    """The CLI's handlers around :func:`sweep` for the signals it handles.
+
+    :func:`sweep` installs its own handlers for its duration and restores these on return.
+    Before it has (folder set-up), a signal raises :class:`SweepInterrupted`, which ``main``
+    turns into exit status 128 + signal.  After it has returned, the sweep is finished and
+    saved: a signal that lands while the program is exiting is recorded and ignored, so the
+    exit status stays that of the finished sweep (0) instead of death by the signal.  The
+    handlers stay until the process exits; an in-process caller of :func:`main` gets its own
+    handlers back when ``main`` returns (``_restore_handlers``)."""
+
+    saved: dict = {}
+
+    def __enter__(self):
+        self.running = True
+        for name in HANDLED_SIGNALS:
+            sig = getattr(signal, name, None)
+            if sig is not None and signal.getsignal(sig) != signal.SIG_IGN:
+                _LateSignals.saved.setdefault(sig, signal.signal(sig, self._handle))
+        return self
+
+    def __exit__(self, *exc):
+        self.running = False
+
+    def _handle(self, signum, frame):
+        if self.running:
+            raise SweepInterrupted(signum)
+
+
+def _restore_handlers():
+    for sig, old in _LateSignals.saved.items():
+        signal.signal(sig, old if old is not None else signal.SIG_DFL)
+    _LateSignals.saved.clear()
 
 
 def _cmd_sweep_check(args):
