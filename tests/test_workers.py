@@ -60,7 +60,7 @@ def test_sigint_mid_sweep_leaves_no_process_and_no_lock_in_workers(forked, tmp_p
     original = tasks.run_task
 
     def slow(payload):                       # forked workers inherit the patch
-        time.sleep(0.05)
+        time.sleep(0.3)                      # 10 tasks: ~1.5 s, far longer than the probe
         return original(payload)
 
     monkeypatch.setattr(tasks, "run_task", slow)
