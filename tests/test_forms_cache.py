@@ -31,8 +31,10 @@ def test_least_recent_entries_go_first_and_oversized_ones_are_not_kept():
 
 
 def test_forms_of_many_lambdas_stay_within_the_budget(monkeypatch):
-    basis = gs.Basis(L=4, K=2)             # 64 coefficients: 4 forms of 32 KB each
-    small = BytesLRU(budget=300_000)       # room for two lambdas, not ten
+    # 64 coefficients: P in 2 harmonic blocks of 32 x 32 (16 KB), C_mech, C_chem, A in 8 blocks
+    # of 8 x 8 (4 KB each), with their index arrays about 31 KB per lambda
+    basis = gs.Basis(L=4, K=2)
+    small = BytesLRU(budget=75_000)        # room for two lambdas, not ten
     monkeypatch.setattr(forms, "_CACHE", small)
     first = forms.quadratic_forms(basis, 0.5).P
     for lam in np.linspace(1.0, 10.0, 10):

@@ -66,6 +66,8 @@ import numpy as np
 import scipy.linalg as sla
 
 from gaitsearch.checks import positive_number
+from gaitsearch.optimization import qcqp_blocks
+from gaitsearch.weak.blockdiag import BlockDiag
 from gaitsearch.threads import single_threaded_blas
 
 __all__ = ["Infeasible", "QCQPSolution", "solve_qcqp", "FEASIBILITY_TOL"]
@@ -158,6 +160,15 @@ class QCQPSolution:
 _BAND = 256
 
 
+def _asymmetry(M):
+    """``max |M - M'|`` in bands of rows (temporaries of _BAND x n only)."""
+    asym = 0.0
+    for r0 in range(0, M.shape[0], _BAND):
+        d = M[r0:r0 + _BAND] - M[:, r0:r0 + _BAND].T
+        asym = max(asym, float(np.abs(d).max(initial=0.0)))
+    return asym
+
+
 def _check_matrix(name, M, n=None):
     M = np.asarray(M, dtype=float)
     if M.ndim != 2 or M.shape[0] != M.shape[1] or (n is not None and M.shape[0] != n):
@@ -166,10 +177,7 @@ def _check_matrix(name, M, n=None):
     if not np.all(np.isfinite(M)):
         raise ValueError(f"{name} contains NaN or infinite entries")
     scale = max(float(M.max()), -float(M.min()), np.finfo(float).tiny)   # no n x n temporary
-    asym = 0.0
-    for r0 in range(0, M.shape[0], _BAND):        # bands of rows: temporaries of _BAND x n
-        d = M[r0:r0 + _BAND] - M[:, r0:r0 + _BAND].T
-        asym = max(asym, float(np.abs(d).max(initial=0.0)))
+    asym = _asymmetry(M)
     if asym > 1e-10 * scale:
         raise ValueError(f"{name} must be symmetric")
     if asym == 0.0:           # exactly symmetric (the forms are): (M + M')/2 is M itself
@@ -262,15 +270,20 @@ def _whiten(P, C, A, cost, amplitude, tol):
     kappa = _extreme_eig(Cw)[0]
     chat = cost / amplitude / kappa if kappa > 0 else math.inf
     if not chat <= 1.0 + tol:
-        max_cost = max(kappa, 0.0) * amplitude
-        raise Infeasible(
-            f"no control reaches C2 = {cost:g} with amplitude <= {amplitude:g}: the largest "
-            f"C2 at that amplitude is {max_cost:.6g}", cost=cost, max_cost=max_cost)
+        raise _infeasible(kappa, cost, amplitude)
     a_eff = max(1.0, chat)
     c = chat / a_eff
     sP = max(abs(_extreme_eig(Pw, top=False)[0]), abs(_extreme_eig(Pw)[0])) or 1.0
     return _Whitened(Ph=Pw / sP, Ch=Cw / kappa, c=c, Rinv=Rinv, kappa=kappa, sP=sP,
                      a_eff=a_eff, boundary=c >= 1.0 - BOUNDARY_TOL)
+
+
+def _infeasible(kappa, cost, amplitude):
+    """The Infeasible error when the largest C2 at the amplitude bound is ``kappa amplitude``."""
+    max_cost = max(kappa, 0.0) * amplitude
+    return Infeasible(f"no control reaches C2 = {cost:g} with amplitude <= {amplitude:g}: the "
+                      f"largest C2 at that amplitude is {max_cost:.6g}", cost=cost,
+                      max_cost=max_cost)
 
 
 @dataclass(frozen=True)
@@ -437,8 +450,12 @@ def solve_qcqp(P, C, A, cost, amplitude=1.0, tol=FEASIBILITY_TOL, rtol=1e-15, ma
 
     Parameters
     ----------
-    P, C, A : array_like, shape (n, n)
+    P, C, A : array_like or BlockDiag, shape (n, n)
         Symmetric; A positive definite (factorised), C any symmetric matrix (not inverted).
+        With C and A block-diagonal of one layout (:class:`~gaitsearch.weak.blockdiag.BlockDiag`,
+        as the forms are) and n >= 256, the problem is whitened block by block and solved on
+        a subspace with a Cholesky certificate (:mod:`gaitsearch.optimization.qcqp_blocks`),
+        in about the time of one dense eigensolve; otherwise densely.
     cost, amplitude : float > 0
     tol : float
         Feasibility tolerance on the amplitude bound (see the module docstring).
@@ -469,12 +486,50 @@ def solve_qcqp(P, C, A, cost, amplitude=1.0, tol=FEASIBILITY_TOL, rtol=1e-15, ma
     smoothly, bisection otherwise.  Every bracket update yields a feasible candidate, so the
     search stops as soon as primal and dual agree to round-off.
     """
+    cost = positive_number("cost", cost)
+    amplitude = positive_number("amplitude", amplitude)
+    if qcqp_blocks.applicable(P, C, A):
+        for name, M in (("P", P), ("C", C), ("A", A)):
+            _check_blocks(name, M, C.n)
+        try:
+            out = qcqp_blocks.solve_large(
+                P, C, A, cost, amplitude, tol, dense_solver=solve_qcqp,
+                infeasible=lambda kappa: _infeasible(kappa, cost, amplitude),
+                boundary_tol=BOUNDARY_TOL)
+        except ValueError as exc:
+            if isinstance(exc, Infeasible):
+                raise
+            raise ValueError("the amplitude form A must be positive definite") from None
+        if out is not None:
+            return QCQPSolution(**out)
+    return _solve_dense(P, C, A, cost, amplitude, tol, rtol, max_iter)
+
+
+def _check_blocks(name, M, n):
+    """Shape, finiteness and symmetry of a BlockDiag (block by block) or dense matrix."""
+    if not isinstance(M, BlockDiag):
+        _check_matrix(name, M, n)
+        return
+    if M.n != n:
+        raise ValueError(f"{name} must be a ({n}, {n}) matrix, got shape {M.shape}")
+    for d in M.data:
+        if not np.isfinite(d.max(initial=0.0) + d.min(initial=0.0)):   # no n x n temporary
+            raise ValueError(f"{name} contains NaN or infinite entries")
+        scale = max(float(d.max(initial=0.0)), -float(d.min(initial=0.0)), np.finfo(float).tiny)
+        if d.shape[1] > _BAND:
+            asym = max(_asymmetry(b) for b in d)
+        else:
+            asym = float(np.abs(d - d.transpose(0, 2, 1)).max(initial=0.0))
+        if asym > 1e-10 * scale:
+            raise ValueError(f"{name} must be symmetric")
+
+
+def _solve_dense(P, C, A, cost, amplitude, tol, rtol, max_iter):
+    """The dense route of :func:`solve_qcqp` (steps 1-6 of the module docstring)."""
     P = _check_matrix("P", P)
     n = P.shape[0]
     C = _check_matrix("C", C, n)
     A = _check_matrix("A", A, n)
-    cost = positive_number("cost", cost)
-    amplitude = positive_number("amplitude", amplitude)
     w = _whiten(P, C, A, cost, amplitude, tol)
     dual = _Dual(w)
     lo, hi = _bracket(dual, w.boundary)

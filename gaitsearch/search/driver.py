@@ -65,6 +65,7 @@ from gaitsearch.search.feasible import AMPLITUDE_TOL, FeasibleMap, Infeasible
 from gaitsearch.search.samplers import SAMPLERS, sample_coefficients
 from gaitsearch.threads import single_threaded_blas
 from gaitsearch.weak import fd, spectral
+from gaitsearch.weak.blockdiag import quad_many
 from gaitsearch.weak.forms import quadratic_forms
 
 DEFAULT_STRATEGY = "ascent"
@@ -76,11 +77,9 @@ POOL_FACTOR, POOL_MIN = 10, 100     # candidates examined for distinct gaits: ma
 
 # --- evaluators -------------------------------------------------------------------------------
 def _forms_chunk(forms, X):
-    out = {}
-    for name, M in (("P2", forms.P), ("C2_mech", forms.C_mech), ("C2_chem", forms.C_chem),
-                    ("amplitude", forms.A)):
-        out[name] = np.einsum("ij,ij->i", X @ M, X)
-    return out
+    """The four quadratic forms of every row of X (each block's rows of X read once)."""
+    mats = (forms.P, forms.C_mech, forms.C_chem, forms.A)
+    return dict(zip(("P2", "C2_mech", "C2_chem", "amplitude"), quad_many(mats, X)))
 
 
 def _spectral_chunk(basis, lam, X):

@@ -22,9 +22,9 @@ the projection onto the top eigenspace, is used.  The flow commutes with every s
 from __future__ import annotations
 
 import numpy as np
-import scipy.linalg as sla
 
 from gaitsearch.optimization.qcqp import Infeasible
+from gaitsearch.weak.blockdiag import as_blocks
 
 __all__ = ["FeasibleMap", "Infeasible", "AMPLITUDE_TOL"]
 
@@ -36,35 +36,39 @@ class FeasibleMap:
 
     Parameters
     ----------
-    C, A : (n, n) symmetric arrays; A positive definite.
+    C, A : (n, n) symmetric, as arrays or :class:`~gaitsearch.weak.blockdiag.BlockDiag` of one
+        layout (the generalised eigenproblem is then solved block by block); A positive
+        definite.
     cost, amplitude : float > 0
     tol : float
         Relative tolerance on the amplitude bound (``A(x) <= amplitude (1 + tol)``).
     """
 
     def __init__(self, C, A, cost=0.5, amplitude=1.0, tol=AMPLITUDE_TOL):
-        self.C = np.asarray(C, float)
-        self.A = np.asarray(A, float)
+        self.C, self.A = as_blocks(C), as_blocks(A)
+        if not self.C.same_layout(self.A):
+            self.C, self.A = as_blocks(np.asarray(self.C)), as_blocks(np.asarray(self.A))
         self.cost, self.amplitude, self.tol = float(cost), float(amplitude), float(tol)
-        mu, V = sla.eigh(self.C, self.A)
+        mu, V = self.C.eigh_generalized(self.A)   # mu in block order, not sorted
         self.mu, self.V = mu, V
+        self.mu_max, self.top_axis = float(mu.max()), int(np.argmax(mu))
         self.VtA = V.T @ self.A           # coordinates a = V'A x (since V'AV = I)
         self.ratio = self.cost / self.amplitude
-        if mu[-1] < self.ratio * (1 - tol):
+        if self.mu_max < self.ratio * (1 - tol):
             raise Infeasible(
-                f"the largest cost-to-amplitude ratio of this basis is {mu[-1]:.6g} < "
+                f"the largest cost-to-amplitude ratio of this basis is {self.mu_max:.6g} < "
                 f"cost/amplitude = {self.ratio:.6g}: no control has C2 = {self.cost} with "
                 f"amplitude <= {self.amplitude}")
 
     def ratios(self, X):
         """rho = C(x)/A(x) for rows x of X."""
         X = np.atleast_2d(X)
-        return np.einsum("ni,ij,nj->n", X, self.C, X) / np.einsum("ni,ij,nj->n", X, self.A, X)
+        return self.C.quad(X) / self.A.quad(X)
 
     def rescale(self, X):
         """Rows rescaled to the cost sphere; rows with C(x) <= 0 come back as NaN."""
         X = np.atleast_2d(np.asarray(X, float))
-        Cx = np.einsum("ni,ij,nj->n", X, self.C, X)
+        Cx = self.C.quad(X)
         with np.errstate(invalid="ignore", divide="ignore"):
             scale = np.where(Cx > 0, np.sqrt(self.cost / Cx), np.nan)
         return X * scale[:, None]
@@ -72,13 +76,14 @@ class FeasibleMap:
     def feasible(self, X):
         """Mask of rows with ``A(x) <= amplitude (1 + tol)`` (rows assumed on the cost sphere)."""
         X = np.atleast_2d(X)
-        Ax = np.einsum("ni,ij,nj->n", X, self.A, X)
+        Ax = self.A.quad(X)
         return np.isfinite(Ax) & (Ax <= self.amplitude * (1 + self.tol))
 
     def __call__(self, X):
         """Feasible points on the cost sphere, one per row of X (see the module docstring)."""
         X = np.atleast_2d(np.asarray(X, float))
-        a = X @ self.VtA.T                           # generalised-eigen coordinates
+        a = self.VtA @ X.T                           # generalised-eigen coordinates
+        a = a.T
         w = a**2
         mu = self.mu
         target = self.ratio
@@ -86,26 +91,27 @@ class FeasibleMap:
         out = np.empty_like(a)
         ok = rho >= target
         out[ok] = a[ok]
-        top = mu >= mu[-1] - self.tol * max(abs(mu[-1]), 1.0)
+        mu_max = self.mu_max
+        top = mu >= mu_max - self.tol * max(abs(mu_max), 1.0)
         bad = np.flatnonzero(~ok)
         if bad.size:
             ab, wb = a[bad], w[bad]
             no_top = np.all(wb[:, top] == 0, axis=1)   # measure zero: take the top axis
             ab[no_top] = 0.0
-            ab[no_top, -1] = 1.0
+            ab[no_top, self.top_axis] = 1.0
             wb = ab**2
-            if mu[-1] <= target * (1 + self.tol):      # boundary: the flow's limit
+            if mu_max <= target * (1 + self.tol):      # boundary: the flow's limit
                 out[bad] = np.where(top, ab, 0.0)
             else:
                 tau = self._flow_time(wb, target)
-                out[bad] = ab * np.exp(tau[:, None] * (mu - mu[-1]))
-        return self.rescale(out @ self.V.T)
+                out[bad] = ab * np.exp(tau[:, None] * (mu - mu_max))
+        return self.rescale((self.V @ out.T).T)
 
     def _flow_time(self, w, target):
         """Smallest tau with rho(tau) >= target per row of weights w, by bisection on the
         monotone rho(tau); exponents shifted by mu_max so nothing overflows."""
         mu = self.mu
-        shifted = mu - mu[-1]
+        shifted = mu - self.mu_max
 
         def rho(tau):
             e = w * np.exp(2 * tau[:, None] * shifted)

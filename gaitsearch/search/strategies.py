@@ -19,6 +19,7 @@ import numpy as np
 from gaitsearch.controls import symmetry
 from gaitsearch.optimization.qcqp import solve_qcqp
 from gaitsearch.search.samplers import correlated_gaussian
+from gaitsearch.weak.blockdiag import as_blocks
 
 STRATEGIES = ("blind", "cem", "ascent")
 
@@ -93,10 +94,9 @@ def ascent(forms, cost, amplitude, n_samples, evaluate, candidates, pool, probe,
     each product with the forms (a gradient-sized computation) counts as one evaluation too.
     A start ends when P2 stalls (two iterations without relative gain above ``rtol``).
     """
-    P, C, A = forms.P, forms.C, forms.A
-    A_cho = np.linalg.cholesky(A)                  # A = L L'
-    Lt_inv = np.linalg.inv(A_cho.T)                # small and fixed: one inversion, then matvecs
-    A_inv = Lt_inv @ Lt_inv.T
+    P, C, A = as_blocks(forms.P), as_blocks(forms.C), as_blocks(forms.A)
+    R = A.cholesky_upper()                         # A = R'R, block by block
+    R_inv = R.inv()                                # small blocks: one inversion, then matvecs
     n0 = int(min(max(n_samples // 10, 1), 2048, len(probe)))
     X = candidates(probe[:n0])
     vals = evaluate(X)
@@ -105,7 +105,7 @@ def ascent(forms, cost, amplitude, n_samples, evaluate, candidates, pool, probe,
     if not len(X):
         return
     starts = X[np.argsort(vals["P2"])[::-1]]
-    precondition = lambda v: A_inv @ v  # noqa: E731
+    precondition = lambda v: R_inv @ (R_inv.T @ v)  # noqa: E731
     for x in starts:
         if evaluate.count >= n_samples:
             break
@@ -124,7 +124,7 @@ def ascent(forms, cost, amplitude, n_samples, evaluate, candidates, pool, probe,
                 vecs.append(d)
             evaluate.count += krylov                  # the products with the forms
             bar.update(krylov)
-            Q = _a_orthonormal(np.array(vecs).T, A_cho, Lt_inv)
+            Q = _a_orthonormal(np.array(vecs).T, R, R_inv)
             sol = solve_qcqp(Q.T @ P @ Q, Q.T @ C @ Q, Q.T @ A @ Q, cost, amplitude)
             prev, x = x, Q @ sol.x
             mu, nu = sol.mu, sol.nu
@@ -137,12 +137,12 @@ def ascent(forms, cost, amplitude, n_samples, evaluate, candidates, pool, probe,
                 break
 
 
-def _a_orthonormal(V, A_cho, Lt_inv):
+def _a_orthonormal(V, R, R_inv):
     """Columns of V orthonormalised in the A inner product; near-dependent ones dropped."""
-    W = A_cho.T @ V                       # A = L L', so <u, v>_A = (L'u).(L'v)
-    Qw, R = np.linalg.qr(W)
-    keep = np.abs(np.diag(R)) > 1e-12 * np.abs(np.diag(R)).max()
-    return Lt_inv @ Qw[:, keep]
+    W = R @ V                             # A = R'R, so <u, v>_A = (Ru).(Rv)
+    Qw, T = np.linalg.qr(W)
+    keep = np.abs(np.diag(T)) > 1e-12 * np.abs(np.diag(T)).max()
+    return R_inv @ Qw[:, keep]
 
 
 def cem_sizes(n, n_samples):

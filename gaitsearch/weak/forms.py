@@ -39,6 +39,7 @@ import numpy as np
 
 from gaitsearch import memory
 from gaitsearch.weak import fd, spectral, spectral_blocks
+from gaitsearch.weak.blockdiag import BlockDiag, quad_many
 from gaitsearch.weak.bytes_cache import BytesLRU
 from gaitsearch.weak import fd_kernels as FK
 from gaitsearch.weak import functionals as F
@@ -56,8 +57,10 @@ class Forms:
 
     Attributes
     ----------
-    P, C_mech, C_chem, A : ndarray, shape (n, n)
-        Symmetric, read-only.  ``x @ P @ x`` is P2 (eq. (27)), ``x @ C_mech @ x`` is
+    P, C_mech, C_chem, A : BlockDiag, shape (n, n)
+        Symmetric, read-only, kept block-diagonal (:class:`~gaitsearch.weak.blockdiag.BlockDiag`:
+        P by harmonic, the others by (k, l) for the spectral solver; ``np.asarray`` gives the
+        dense matrix).  ``x @ P @ x`` is P2 (eq. (27)), ``x @ C_mech @ x`` is
         ``<mean(d_y w1 d_y s1)>`` and ``x @ C_chem @ x`` is ``lam <mean(u1 (s1 + u1 - w1))>``
         (eq. (23)), ``x @ A @ x`` is ``<mean(f1**2 + u1**2)>`` (eq. (28)).
     basis : Basis
@@ -68,17 +71,17 @@ class Forms:
         ``(None, Ny)`` for the spectral solver (Ny: the product grid), ``(Nt, Ny)`` for FD.
     """
 
-    P: np.ndarray
-    C_mech: np.ndarray
-    C_chem: np.ndarray
-    A: np.ndarray
+    P: BlockDiag
+    C_mech: BlockDiag
+    C_chem: BlockDiag
+    A: BlockDiag
     basis: Basis
     lam: float
     solver: str = "spectral"
     grid: tuple = field(default=(None, None))
 
     @property
-    def C(self) -> np.ndarray:
+    def C(self) -> BlockDiag:
         """The total cost form ``C_mech + C_chem`` (eq. (23))."""
         return self.C_mech + self.C_chem
 
@@ -94,9 +97,7 @@ class Forms:
         x = np.asarray(x, dtype=float)
         if x.shape[-1] != self.size or x.ndim > 2:
             raise ValueError(f"x must have shape ({self.size},) or (m, {self.size}), got {x.shape}")
-        q = lambda M: np.einsum("...i,ij,...j->...", x, M, x)  # noqa: E731
-        out = dict(P2=q(self.P), C2_mech=q(self.C_mech), C2_chem=q(self.C_chem),
-                   amplitude=q(self.A))
+        out = dict(zip(_KEYS, quad_many([self.P, self.C_mech, self.C_chem, self.A], x)))
         out["C2"] = out["C2_mech"] + out["C2_chem"]
         return out
 
@@ -108,19 +109,20 @@ _KEYS = ("P2", "C2_mech", "C2_chem", "amplitude")
 _CACHE = BytesLRU()
 
 
-def _sym(M):
+def _sym_by_harmonic(M, basis):
+    """The FD form M (zero between harmonics), symmetrised, as one block per harmonic."""
     M = spectral_blocks.symmetrise(M)
-    M.setflags(write=False)
-    return M
+    k = basis.index_arrays[1]
+    harmonics = [idx for idx in (np.flatnonzero(k == kk) for kk in range(1, basis.K + 1))
+                 if idx.size]
+    return spectral_blocks.by_harmonic(M.shape[0], harmonics, [M[np.ix_(i, i)] for i in harmonics])
 
 
 def _spectral_forms_cached(basis: Basis, lam: float):
     key = (basis, lam)
     hit = _CACHE.get(key)
     if hit is None:
-        hit = spectral_blocks.assemble(basis, lam)           # symmetric already
-        for M in hit:
-            M.setflags(write=False)
+        hit = spectral_blocks.assemble(basis, lam)           # symmetric, read-only already
         _CACHE.put(key, hit)
     return (*hit, spectral.fft_size(basis.L))
 
@@ -211,7 +213,7 @@ def fd_forms(basis: Basis, lam, grid=None, richardson=None) -> Forms:
         fine = _fd_forms_on_grid(basis, lam, 2 * Nt, 2 * Ny)
         mats = tuple((4.0 * b - a) / 3.0 for a, b in zip(mats, fine))
         used = (2 * Nt, 2 * Ny)
-    P, Cm, Cc, A = (_sym(M) for M in mats)
+    P, Cm, Cc, A = (_sym_by_harmonic(M, basis) for M in mats)
     return Forms(P=P, C_mech=Cm, C_chem=Cc, A=A, basis=basis, lam=lam,
                  solver="fd+richardson" if richardson else "fd", grid=used)
 
@@ -255,7 +257,7 @@ def quadratic_forms(basis: Basis, lam, solver: str = "spectral", **options) -> F
     >>> from gaitsearch.weak.forms import quadratic_forms
     >>> F = quadratic_forms(gs.Basis(), 0.0)
     >>> x = gs.limits.travelling_wave().coeffs
-    >>> round(float(x @ F.P @ x) * 4 * np.pi, 12), round(float(x @ F.C @ x), 12)
+    >>> round(float(x @ F.P @ x) * 4 * np.pi, 12), round(float(F.C.quad(x)), 12)
     (1.0, 0.5)
     """
     try:

@@ -26,7 +26,9 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["assemble", "mode_amplitudes", "symmetrise", "CHUNK_ENTRIES"]
+from gaitsearch.weak.blockdiag import BlockDiag
+
+__all__ = ["assemble", "by_harmonic", "mode_amplitudes", "symmetrise", "CHUNK_ENTRIES"]
 
 #: entries of one row chunk of P (bounds the temporaries: ~8 real arrays of this many entries)
 CHUNK_ENTRIES = 1 << 19
@@ -71,13 +73,11 @@ def _fields(basis, lam):
 def _pair_blocks(a, b, groups):
     """Block-diagonal Gram ``M[i, j] = sum_p Re(a_ip conj b_jp) / 2`` (Parseval's rule of
     :func:`gaitsearch.weak.functionals.gram` for two-mode vectors), over vectors of one group."""
-    n = a.shape[0]
-    M = np.zeros((n, n))
+    data = []
     for members in groups:                    # (blocks, size) index arrays, one per size
         blk = 0.5 * np.einsum("bip,bjp->bij", a[members], np.conj(b[members])).real
-        blk = 0.5 * (blk + blk.transpose(0, 2, 1))        # symmetrised block by block
-        M[members[:, :, None], members[:, None, :]] = blk
-    return M
+        data.append(0.5 * (blk + blk.transpose(0, 2, 1)))   # symmetrised block by block
+    return BlockDiag(a.shape[0], groups, data)
 
 
 def _groups(basis):
@@ -104,9 +104,9 @@ def _seam_gamma(L, lam):
     return np.where(d % 2 == 0, -1.0, 1.0) * q / den
 
 
-def _perf_block(idx, q, S, U, Z, lamZ, W, l, gamma, L, lam, out):
-    """P of the vectors ``idx`` of one harmonic, written into ``out[np.ix_(idx, idx)]`` in row
-    chunks (module docstring).  With a1 = dW + V1, b1 = d(Z + U), a2 = lam(Z + U), b2 = U + 3Z
+def _perf_block(idx, q, S, U, Z, lamZ, W, l, gamma, L, lam):
+    """P of the vectors ``idx`` of one harmonic (an (m, m) array), formed in row chunks (module
+    docstring).  With a1 = dW + V1, b1 = d(Z + U), a2 = lam(Z + U), b2 = U + 3Z
     (eq. (26) through :func:`gaitsearch.weak.functionals.second_order_rhs`),
     ``P = Re sum (a1 conj b1 / 2 + a2 conj b2 / 4) G``; with gamma odd the mode sums collapse to
     ``-(gamma(l_i - l_j) Im X + gamma(l_i + l_j) Im Y + Im(V1_i conj v_j) / 2)``."""
@@ -121,7 +121,7 @@ def _perf_block(idx, q, S, U, Z, lamZ, W, l, gamma, L, lam, out):
     BX = np.stack([b1[:, 0], b1[:, 1], b2[:, 0], b2[:, 1]], axis=1)
     BY = np.stack([b1[:, 1], b1[:, 0], b2[:, 1], b2[:, 0]], axis=1)
     m = idx.size
-    contiguous = m > 0 and idx[-1] - idx[0] == m - 1       # one harmonic: plain slices
+    out = np.empty((m, m))
     step = max(1, CHUNK_ENTRIES // max(m, 1))
     for r0 in range(0, m, step):
         r = slice(r0, r0 + step)
@@ -130,10 +130,8 @@ def _perf_block(idx, q, S, U, Z, lamZ, W, l, gamma, L, lam, out):
         blk = gamma[np.subtract.outer(li[r], li) + 2 * L] * ImX
         blk += gamma[np.add.outer(li[r], li) + 2 * L] * ImY
         blk += 0.5 * (np.outer(V1[r].imag, v.real) - np.outer(V1[r].real, v.imag))
-        if contiguous:
-            out[idx[0] + r0: idx[0] + r0 + blk.shape[0], idx[0]: idx[-1] + 1] = -blk
-        else:
-            out[np.ix_(idx[r], idx)] = -blk
+        np.negative(blk, out=out[r0:r0 + blk.shape[0]])
+    return symmetrise(out)
 
 
 def symmetrise(M, rows=256):
@@ -148,7 +146,8 @@ def symmetrise(M, rows=256):
 
 def assemble(basis, lam):
     """The symmetric matrices of P2, C2_mech, C2_chem and the amplitude of ``basis`` at ``lam``,
-    in the order of :data:`gaitsearch.weak.forms._KEYS`."""
+    in the order of :data:`gaitsearch.weak.forms._KEYS`, as :class:`BlockDiag`: P by harmonic,
+    the others by (k, l)."""
     lam = float(lam)
     q, S, U, Z, lamZ, W = _fields(basis, lam)
     groups = _groups(basis)
@@ -159,7 +158,20 @@ def assemble(basis, lam):
                      groups)                     # pair(dS, dS) + pair(U, U), one sum of modes
     _, k, _, l, _ = basis.index_arrays
     gamma = _seam_gamma(basis.L, lam)
-    P = np.zeros((basis.size, basis.size))
-    for kk in range(1, basis.K + 1):
-        _perf_block(np.flatnonzero(k == kk), q, S, U, Z, lamZ, W, l, gamma, basis.L, lam, P)
-    return symmetrise(P), Cm, Cc, A
+    harmonics = [idx for idx in (np.flatnonzero(k == kk) for kk in range(1, basis.K + 1))
+                 if idx.size]
+    blocks = [_perf_block(idx, q, S, U, Z, lamZ, W, l, gamma, basis.L, lam) for idx in harmonics]
+    return by_harmonic(basis.size, harmonics, blocks), Cm, Cc, A
+
+
+def by_harmonic(n, harmonics, blocks):
+    """A :class:`BlockDiag` of one dense block per harmonic (index arrays ``harmonics``),
+    equal-sized blocks stacked (one harmonic: the block itself, no copy)."""
+    sizes = sorted({idx.size for idx in harmonics})
+    index, data = [], []
+    for s in sizes:
+        members = [i for i, idx in enumerate(harmonics) if idx.size == s]
+        index.append(np.stack([harmonics[i] for i in members]))
+        data.append(blocks[members[0]][None] if len(members) == 1
+                    else np.stack([blocks[i] for i in members]))
+    return BlockDiag(n, index, data)

@@ -1,0 +1,262 @@
+"""Block-diagonal symmetric matrices: the storage of the quadratic forms.
+
+The cost forms C_mech, C_chem and the amplitude A (eqs. (23), (28)) of a
+:class:`~gaitsearch.controls.basis.Basis` couple only the vectors of one (k, l) (blocks of at
+most 8 x 8), and P2 (eq. (27)) only the vectors of one harmonic k
+(:mod:`gaitsearch.weak.spectral_blocks`).  :class:`BlockDiag` keeps such a matrix as its diagonal
+blocks: groups of equal-sized blocks stacked into ``(blocks, s, s)`` arrays with the
+``(blocks, s)`` positions of their rows in the full matrix.  Storage and products then cost
+``sum s**2`` instead of ``n**2``.
+
+It behaves like the dense matrix where that is cheap to honour: ``M @ x``, ``x @ M``,
+``X @ M`` (the products stay block-wise), ``M + N`` and ``a * M`` (block-wise when the layouts
+agree), ``np.asarray(M)`` / :meth:`to_dense` (the dense matrix, for tests and small n); any
+other numpy function sees the dense matrix.  A dense ndarray becomes one block
+(:func:`as_blocks`), so every consumer takes either.
+"""
+from __future__ import annotations
+
+import numpy as np
+import scipy.linalg as sla
+
+__all__ = ["BlockDiag", "as_blocks", "quad_many"]
+
+
+class BlockDiag:
+    """A block-diagonal n x n matrix (read-only).
+
+    Parameters
+    ----------
+    n : int
+    index : sequence of int arrays, shape (blocks, s)
+        The rows (and columns) of each block, one array per block size.
+    data : sequence of float arrays, shape (blocks, s, s)
+        The blocks, in the order of ``index``.
+    """
+
+    __array_priority__ = 100
+
+    def __init__(self, n, index, data):
+        self.n = int(n)
+        self.index = tuple(np.asarray(ix, dtype=np.intp) for ix in index)
+        self.data = tuple(np.asarray(d) for d in data)
+        for ix, d in zip(self.index, self.data):
+            if ix.ndim != 2 or d.shape != (ix.shape[0], ix.shape[1], ix.shape[1]):
+                raise ValueError(f"blocks {d.shape} do not match their index {ix.shape}")
+            d.setflags(write=False)
+        # a single block over 0..n-1 (one harmonic, or a dense matrix): plain slices
+        self._whole = (len(self.index) == 1 and self.index[0].shape == (1, self.n)
+                       and np.array_equal(self.index[0][0], np.arange(self.n)))
+
+    # --- shape and storage ---------------------------------------------------------------------
+    @property
+    def shape(self):
+        return (self.n, self.n)
+
+    ndim = 2
+    dtype = np.dtype(float)
+
+    @property
+    def nbytes(self) -> int:
+        return int(sum(d.nbytes + ix.nbytes for d, ix in zip(self.data, self.index)))
+
+    @property
+    def T(self):
+        return BlockDiag(self.n, self.index, [d.transpose(0, 2, 1) for d in self.data])
+
+    def same_layout(self, other) -> bool:
+        return (isinstance(other, BlockDiag) and other.n == self.n
+                and len(other.index) == len(self.index)
+                and all(a is b or np.array_equal(a, b) for a, b in zip(self.index, other.index)))
+
+    def to_dense(self) -> np.ndarray:
+        M = np.zeros((self.n, self.n), dtype=np.result_type(*self.data) if self.data else float)
+        for ix, d in zip(self.index, self.data):
+            M[ix[:, :, None], ix[:, None, :]] = d
+        return M
+
+    def __array__(self, dtype=None, copy=None):
+        M = self.to_dense()
+        return M if dtype is None else M.astype(dtype)
+
+    def __getitem__(self, key):
+        M = self.to_dense()
+        M.setflags(write=False)
+        return M[key]
+
+    def __setitem__(self, key, value):
+        raise ValueError("a BlockDiag form is read-only")
+
+    def diagonal(self):
+        out = np.zeros(self.n)
+        for ix, d in zip(self.index, self.data):
+            out[ix] = np.diagonal(d, axis1=1, axis2=2)
+        return out
+
+    # --- products ------------------------------------------------------------------------------
+    def _apply(self, X, transpose):
+        """``M @ X`` (transpose False) or ``M' @ X`` for X of shape (n,) or (n, m)."""
+        X = np.asarray(X)
+        if X.shape[0] != self.n or X.ndim > 2:
+            raise ValueError(f"shapes {self.shape} and {X.shape} do not align")
+        if self._whole:
+            d = self.data[0][0]
+            return (d.T if transpose else d) @ X
+        out = np.zeros(X.shape, dtype=np.result_type(X, *self.data))
+        sub = "bji" if transpose else "bij"
+        for ix, d in zip(self.index, self.data):
+            out[ix] = np.einsum(f"{sub},bj...->bi...", d, X[ix])
+        return out
+
+    def __matmul__(self, X):
+        if isinstance(X, BlockDiag):
+            return _block_product(self, X)
+        return self._apply(X, transpose=False)
+
+    def __rmatmul__(self, X):
+        X = np.asarray(X)
+        if X.ndim == 1:
+            return self._apply(X, transpose=True)
+        return self._apply(X.T, transpose=True).T
+
+    def quad(self, X):
+        """``x'Mx`` for each row x of X (shape (m, n); or one vector (n,): a float)."""
+        return quad_many([self], X)[0]
+
+    # --- arithmetic ----------------------------------------------------------------------------
+    def _combine(self, other, op):
+        if isinstance(other, BlockDiag) and self.same_layout(other):
+            return BlockDiag(self.n, self.index, [op(a, b) for a, b in zip(self.data, other.data)])
+        return op(self.to_dense(), np.asarray(other))
+
+    def __add__(self, other):
+        return self._combine(other, np.add)
+
+    def __radd__(self, other):
+        if np.isscalar(other) and other == 0:            # sum([...]) starts from 0
+            return self
+        return np.asarray(other) + self.to_dense()
+
+    def __sub__(self, other):
+        return self._combine(other, np.subtract)
+
+    def __rsub__(self, other):
+        return np.asarray(other) - self.to_dense()
+
+    def __mul__(self, a):
+        if np.isscalar(a):
+            return BlockDiag(self.n, self.index, [a * d for d in self.data])
+        return self.to_dense() * np.asarray(a)
+
+    __rmul__ = __mul__
+
+    def __truediv__(self, a):
+        return self * (1.0 / a)
+
+    def __neg__(self):
+        return self * -1.0
+
+    def __array_ufunc__(self, ufunc, method, *inputs, **kwargs):
+        """``ndarray @ M`` stays block-wise; any other ufunc sees the dense matrix."""
+        if ufunc is np.matmul and method == "__call__" and len(inputs) == 2 and not kwargs:
+            a, b = inputs
+            return a.__matmul__(b) if a is self else self.__rmatmul__(a)
+        dense = [x.to_dense() if isinstance(x, BlockDiag) else x for x in inputs]
+        return getattr(ufunc, method)(*dense, **kwargs)
+
+    def __repr__(self):
+        sizes = {int(ix.shape[1]): int(ix.shape[0]) for ix in self.index}
+        return f"BlockDiag(n={self.n}, blocks={sizes})"
+
+    # --- factorisations ------------------------------------------------------------------------
+    def map_blocks(self, fn):
+        """``BlockDiag`` of ``fn(block stack)`` (a function of (b, s, s) arrays)."""
+        return BlockDiag(self.n, self.index, [fn(d) for d in self.data])
+
+    def cholesky_upper(self):
+        """Upper-triangular R (block-diagonal) with ``M = R'R``; ValueError if not PD."""
+        try:
+            return self.map_blocks(lambda d: np.linalg.cholesky(d).transpose(0, 2, 1))
+        except np.linalg.LinAlgError:
+            raise ValueError("the matrix is not positive definite") from None
+
+    def inv(self):
+        return self.map_blocks(np.linalg.inv)
+
+    def eigvalsh(self):
+        """All eigenvalues, ascending."""
+        return np.sort(np.concatenate([np.linalg.eigvalsh(d).ravel() for d in self.data]))
+
+    def eigh_generalized(self, B):
+        """``(w, V)`` with ``M V = B V diag(w)`` and ``V'BV = I``, block by block (B positive
+        definite, of the same layout): V a BlockDiag, w in the order of V's columns (the
+        blocks' order, each block's eigenvalues ascending), not sorted overall."""
+        if not self.same_layout(B):
+            raise ValueError("M and B must share the block layout")
+        w, vs = np.zeros(self.n), []
+        for ix, d, b in zip(self.index, self.data, B.data):
+            pairs = [sla.eigh(di, bi) for di, bi in zip(d, b)]
+            w[ix] = np.array([p[0] for p in pairs])
+            vs.append(np.array([p[1] for p in pairs]))
+        return w, BlockDiag(self.n, self.index, vs)
+
+
+def _block_product(a: BlockDiag, b: BlockDiag):
+    if a.same_layout(b):
+        return BlockDiag(a.n, a.index, [x @ y for x, y in zip(a.data, b.data)])
+    return a.to_dense() @ b.to_dense()
+
+
+def as_blocks(M) -> BlockDiag:
+    """``M`` itself if a BlockDiag, else the square array M as one block."""
+    if isinstance(M, BlockDiag):
+        return M
+    M = np.asarray(M, dtype=float)
+    if M.ndim != 2 or M.shape[0] != M.shape[1]:
+        raise ValueError(f"a square matrix is needed, got shape {M.shape}")
+    return BlockDiag(M.shape[0], [np.arange(M.shape[0])[None, :]], [M[None]])
+
+
+def quad_many(mats, X):
+    """``[x'Mx for M in mats]`` for every row x of X, reading each block's rows of X once for
+    all the forms that share a layout (the search's four forms: P, then C_mech, C_chem, A)."""
+    X = np.asarray(X, dtype=float)
+    one = X.ndim == 1
+    X2 = X[None, :] if one else X
+    mats = [as_blocks(M) for M in mats]
+    out = [None] * len(mats)
+    done = set()
+    for i, M in enumerate(mats):
+        if i in done:
+            continue
+        group = [j for j in range(i, len(mats)) if j not in done and mats[j].same_layout(M)]
+        done.update(group)
+        vals = _quad_layout([mats[j] for j in group], X2)
+        for j, v in zip(group, vals):
+            out[j] = float(v[0]) if one else v
+    return out
+
+
+def _quad_layout(mats, X):
+    """x'Mx per row for forms of one layout: per block size, the rows' block entries are
+    gathered once and multiplied by all the forms' stacked blocks in one product."""
+    M0 = mats[0]
+    if M0._whole:
+        stacked = np.concatenate([M.data[0][0] for M in mats], axis=1)   # (n, f n)
+        Y = X @ stacked
+        m, n = X.shape
+        return list(np.einsum("mfi,mi->fm", Y.reshape(m, len(mats), n), X))
+    total = np.zeros((len(mats), X.shape[0]))
+    for g, ix in enumerate(M0.index):
+        b, s = ix.shape
+        Xg = X[:, ix.ravel()]                                          # (m, b s)
+        if b == 1:
+            W = np.concatenate([M.data[g][0] for M in mats], axis=1)   # (s, f s)
+            Y = (Xg @ W).reshape(X.shape[0], len(mats), s)
+            total += np.einsum("mfi,mi->fm", Y, Xg)
+            continue
+        W = np.stack([M.data[g] for M in mats], axis=1)                # (b, f, s, s)
+        Xb = Xg.reshape(X.shape[0], b, s)
+        Y = np.einsum("mbj,bfij->fmbi", Xb, W, optimize=True)
+        total += np.einsum("fmbi,mbi->fm", Y, Xb, optimize=True)
+    return list(total)
