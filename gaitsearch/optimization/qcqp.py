@@ -491,15 +491,10 @@ def solve_qcqp(P, C, A, cost, amplitude=1.0, tol=FEASIBILITY_TOL, rtol=1e-15, ma
     if qcqp_blocks.applicable(P, C, A):
         for name, M in (("P", P), ("C", C), ("A", A)):
             _check_blocks(name, M, C.n)
-        try:
-            out = qcqp_blocks.solve_large(
-                P, C, A, cost, amplitude, tol, dense_solver=solve_qcqp,
-                infeasible=lambda kappa: _infeasible(kappa, cost, amplitude),
-                boundary_tol=BOUNDARY_TOL)
-        except ValueError as exc:
-            if isinstance(exc, Infeasible):
-                raise
-            raise ValueError("the amplitude form A must be positive definite") from None
+        out = qcqp_blocks.solve_large(
+            P, C, A, cost, amplitude, tol, dense_solver=solve_qcqp,
+            infeasible=lambda kappa: _infeasible(kappa, cost, amplitude),
+            boundary_tol=BOUNDARY_TOL)
         if out is not None:
             return QCQPSolution(**out)
     return _solve_dense(P, C, A, cost, amplitude, tol, rtol, max_iter)

@@ -127,7 +127,10 @@ def _diagonal_blocks(D, o, b, s):
 
 def whiten(P, C, A, cost, amplitude, tol, infeasible):
     """Step 1 (module docstring); raises ``infeasible(kappa)`` beyond the amplitude bound."""
-    R_inv = A.cholesky_upper().inv()
+    try:
+        R_inv = A.cholesky_upper().inv()
+    except ValueError:
+        raise ValueError("the amplitude form A must be positive definite") from None
     Cw = R_inv.T @ C @ R_inv
     Cw = Cw.map_blocks(lambda d: 0.5 * (d + d.transpose(0, 2, 1)))
     kappa = float(Cw.eigvalsh()[-1])
@@ -213,7 +216,7 @@ def _converge_top(sub: _Subspace, mu, max_steps):
     Krylov vectors of it until the residual is below EIG_TOL.  Returns ``(residual, gap, steps,
     grown)``: the Ritz residual norm, the gap below the top Ritz cluster, the steps taken and
     whether the subspace changed."""
-    grown = False
+    grown, res, gap = False, math.inf, 1.0
     for step in range(max_steps):
         Ps, Cs = sub.projected()
         th, U = np.linalg.eigh(Ps - mu * Cs)
@@ -246,11 +249,12 @@ def search(pb: _Problem, dense_solver, rng):
     for _ in range(MAX_OUTER):
         Ps, Cs = sub.projected()
         sol = dense_solver(Ps, Cs, np.eye(Ps.shape[0]), pb.c, 1.0)
+        y = sub.V @ sol.x
         res, gap, taken, grown = _converge_top(sub, sol.mu, MAX_STEPS - steps)
         steps += taken + 1
         if not grown or steps >= MAX_STEPS:
-            return sub.V @ sol.x, sol.mu, sol.nu, res, gap, steps
-    return sub.V @ sol.x, sol.mu, sol.nu, res, gap, steps
+            break
+    return y, sol.mu, sol.nu, res, gap, steps
 
 
 def certify(pb: _Problem, mu, nu, res, gap):
