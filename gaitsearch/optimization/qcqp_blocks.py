@@ -6,19 +6,22 @@ with C and A block-diagonal by (k, l) (blocks of at most 8 x 8) and P block-diag
 harmonic (:mod:`gaitsearch.weak.blockdiag`).  The dense route factorises A, whitens P and C
 and then solves 10 to 30 eigenproblems of ``P - mu C``, each O(n**3).  Here:
 
-1. **Whitening by blocks**: ``A = R'R`` block by block; ``C_w = R^-T C R^-1`` stays
-   block-diagonal (O(n)); ``P_w = R^-T P R^-1`` is formed in place of a copy of P, one
-   harmonic at a time (O(8 n**2)).  P_w is the one n x n array beside P.
+1. **Whitening by blocks**: ``A = R'R`` block by block, ``C_w = R^-T C R^-1`` block-diagonal;
+   ``P_w = R^-T P R^-1`` is never formed: ``P_w y = R^-T (P (R^-1 y))`` costs one product with
+   P and O(n) block work.
 2. **Subspace search** (Davidson): the normalised problem ``max y'P_w y``, ``y'C_w y = c``,
    ``|y| <= 1`` is solved exactly (with its dual certificate) on a subspace V by the dense
-   solver; the residual of the optimality condition ``r = (P_w - mu C_w - nu I) y`` and its
-   Krylov vectors under ``P_w - mu C_w`` extend V (restarted on the top Ritz vectors), until
-   ``|r|`` is at round-off.  Each step costs a few products with P_w, O(n**2).
-3. **Certificate**: the bound ``mu c + nu'`` holds when ``P_w - mu C_w - nu' I`` is negative
-   semidefinite, which one Cholesky factorisation of ``nu' I - (P_w - mu C_w)`` per harmonic
-   proves (``nu' = max(nu, 0) + delta``, delta of the size of the residual and of the
-   factorisation's round-off; O(n**3 / 3), in place of P_w).  The subspace optimum is feasible,
-   so primal and dual are both in hand: the gap is delta.
+   solver; the subspace is extended by the residual of the top Ritz pair of
+   ``P_w - mu C_w`` at the subspace's multiplier mu and its Krylov vectors (restarted on the
+   top Ritz vectors), until that residual ``r`` is below EIG_TOL: the top eigenvalue is then
+   exact to ``|r|**2 / gap`` and the subspace's dual bound is the full problem's.  Each step
+   costs a few products with P, O(n**2).
+3. **Certificate**: the bound ``mu cost + nu' a`` holds when ``P - mu C - nu' A`` is negative
+   semidefinite (``nu' = nu + delta``, delta of the size of ``|r|**2 / gap`` and of the
+   factorisation's round-off), which one Cholesky factorisation of ``nu' A + mu C - P`` per
+   harmonic proves: O(n**3 / 3), in rectangular full packed storage (LAPACK ``dpftrf``), so
+   the one n x n temporary beside P is half of one.  The subspace optimum is feasible, so
+   primal and dual are both in hand: the gap is delta.
 
 Should the factorisation fail (a direction of larger ``lambda_max(P_w - mu C_w)`` outside the
 subspace), or the search not converge, or the problem be the boundary case, the caller's dense
@@ -31,7 +34,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg as sla
+import scipy.linalg.lapack as lapack
 
 from gaitsearch.weak.blockdiag import BlockDiag, as_blocks
 
@@ -45,7 +48,6 @@ MAX_OUTER = 20
 MAX_DIM = 72         # subspace size at which the search restarts on its top Ritz vectors
 KEEP = 24            # Ritz vectors kept at a restart
 MAX_STEPS = 150
-_ROWS = 1 << 22      # entries per chunk of rows in the in-place whitening
 
 
 def applicable(P, C, A) -> bool:
@@ -56,73 +58,24 @@ def applicable(P, C, A) -> bool:
     return C.n >= LARGE_N and max(ix.shape[1] for ix in A.index) <= 64
 
 
+class _Whitened:
+    """``y -> R^-T P R^-1 y / sP`` without forming it."""
+
+    def __init__(self, P: BlockDiag, R_inv: BlockDiag, sP=1.0):
+        self.P, self.R_inv, self.sP, self.n = P, R_inv, sP, P.n
+
+    def __matmul__(self, Y):
+        return (self.R_inv.T @ (self.P @ (self.R_inv @ Y))) / self.sP
+
+
 @dataclass
 class _Problem:
-    """The whitened, normalised problem ``max y'Ph y``, ``y'Ch y = c``, ``|y| <= 1``, in the
-    permuted coordinates ``y[perm]`` in which every (k, l) block is a contiguous range."""
-    raw: list            # Ph: one writable dense array per harmonic (diagonal blocks)
-    starts: list         # first permuted position of each harmonic
-    groups: list         # per harmonic: [(offset, R_inv blocks (b, s, s))] of its (k, l) blocks
-    Ch: BlockDiag        # C_w / kappa (lambda_max = 1), permuted
-    R_inv: BlockDiag     # in the original coordinates
-    perm: np.ndarray
+    """The whitened, normalised problem ``max y'Ph y``, ``y'Ch y = c``, ``|y| <= 1``."""
+    Ph: _Whitened
+    Ch: BlockDiag        # C_w / kappa (lambda_max = 1)
     c: float
     kappa: float
     a_eff: float
-    sP: float = 1.0
-
-    @property
-    def Ph(self) -> BlockDiag:
-        """A BlockDiag view of ``raw`` (no copy)."""
-        index = [np.arange(s0, s0 + D.shape[0])[None] for s0, D in zip(self.starts, self.raw)]
-        return BlockDiag(self.perm.size, index, [D[None] for D in self.raw])   # views: raw stays
-        # writable
-
-
-def _layout(P: BlockDiag, fine: BlockDiag):
-    """The permutation that makes each fine block (of R^-1, C, A) contiguous inside its block of
-    P: ``(perm, starts, groups, harmonic members)``, fine blocks ordered by size."""
-    owner = np.empty(P.n, dtype=np.intp)
-    coarse = [h for ix in P.index for h in ix]
-    for i, h in enumerate(coarse):
-        owner[h] = i
-    perm, starts, groups = [], [], []
-    offset = 0
-    for i, h in enumerate(coarse):
-        starts.append(offset)
-        local, o = [], 0
-        for fix, R in zip(fine.index, fine.data):
-            sel = owner[fix[:, 0]] == i
-            if sel.any():
-                local.append((o, sel, fix[sel]))
-                o += fix[sel].size
-        perm.extend(f.ravel() for _, _, f in local)
-        groups.append([(o, sel) for o, sel, _ in local])
-        offset += h.size
-    return np.concatenate(perm), starts, groups, coarse
-
-
-def _whiten_rows_cols(D, groups):
-    """``D <- R' D R`` for the block-diagonal R of ``groups`` ([(offset, (b, s, s) blocks)], the
-    blocks contiguous from offset), in chunks of block rows and block columns."""
-    m = D.shape[0]
-    for o, R in groups:
-        b, s = R.shape[:2]
-        step = max(1, _ROWS // (s * m))
-        for b0 in range(0, b, step):
-            Rc = R[b0:b0 + step]
-            r = slice(o + b0 * s, o + (b0 + len(Rc)) * s)
-            D[r] = (Rc.transpose(0, 2, 1) @ D[r].reshape(len(Rc), s, m)).reshape(-1, m)
-            cols = D[:, r].reshape(m, len(Rc), s).transpose(1, 0, 2)          # (b, m, s)
-            D[:, r] = (cols @ Rc).transpose(1, 0, 2).reshape(m, -1)
-
-
-def _diagonal_blocks(D, o, b, s):
-    """A (b, s, s) view of the b diagonal s x s blocks of D from position o."""
-    m = D.shape[0]
-    st = D.strides[1]
-    return np.lib.stride_tricks.as_strided(D[o:, o:], shape=(b, s, s),
-                                           strides=(s * (m + 1) * st, m * st, st))
 
 
 def whiten(P, C, A, cost, amplitude, tol, infeasible):
@@ -137,24 +90,18 @@ def whiten(P, C, A, cost, amplitude, tol, infeasible):
     chat = cost / amplitude / kappa if kappa > 0 else math.inf
     if not chat <= 1.0 + tol:
         raise infeasible(kappa)
-    P = as_blocks(P)
-    perm, starts, sel_groups, coarse = _layout(P, R_inv)
-    where = np.empty(P.n, dtype=np.intp)
-    where[perm] = np.arange(P.n)
-    blocks = [blk for stack in P.data for blk in stack]
-    raw, groups = [], []
-    local = np.empty(P.n, dtype=np.intp)
-    for h, blk, s0, sg in zip(coarse, blocks, starts, sel_groups):
-        local[h] = np.arange(h.size)
-        order = perm[s0:s0 + h.size]
-        D = blk[np.ix_(local[order], local[order])]          # the one copy, permuted
-        g = [(o, R[sel]) for (o, sel), R in zip(sg, R_inv.data)]
-        _whiten_rows_cols(D, g)
-        raw.append(D)
-        groups.append(g)
-    Ch = BlockDiag(P.n, [where[ix] for ix in Cw.index], [d / kappa for d in Cw.data])
-    return _Problem(raw=raw, starts=starts, groups=groups, Ch=Ch, R_inv=R_inv, perm=perm,
-                    c=chat / max(1.0, chat), kappa=kappa, a_eff=max(1.0, chat))
+    Ph = _Whitened(as_blocks(P), R_inv)
+    Ph.sP = _scale(Ph, np.random.default_rng(0))
+    return _Problem(Ph=Ph, Ch=Cw / kappa, c=chat / max(1.0, chat), kappa=kappa,
+                    a_eff=max(1.0, chat))
+
+
+def _scale(op, rng):
+    """An estimate of ``|P_w|`` (largest |Ritz value| on a small Krylov space): the unit of the
+    normalised problem (any positive scale is exact; this one makes ``|Ph|`` about 1)."""
+    G = rng.standard_normal((op.n, 4))
+    Q = _orth_against(None, np.hstack([G, op @ G, op @ (op @ G)]))
+    return float(np.abs(np.linalg.eigvalsh(Q.T @ (op @ Q))).max()) or 1.0
 
 
 def _orth_against(V, W, drop=1e-8):
@@ -196,7 +143,7 @@ class _Subspace:
         return 0.5 * (Ps + Ps.T), 0.5 * (Cs + Cs.T)
 
 
-def _start_block(pb: _Problem, Ph, rng):
+def _start_block(pb: _Problem, rng):
     """Top eigenvectors of Ch (the subspace problem is then feasible), random directions and
     their first Krylov vectors under Ph."""
     Ch, n = pb.Ch, pb.Ch.n
@@ -208,7 +155,7 @@ def _start_block(pb: _Problem, Ph, rng):
             u[ix[b]] = U[b, :, -1]
             tops.append(u)
     G = rng.standard_normal((n, 4))
-    return np.column_stack(tops[:4] + [G, Ph @ G, Ph @ (Ph @ G)])
+    return np.column_stack(tops[:4] + [G, pb.Ph @ G, pb.Ph @ (pb.Ph @ G)])
 
 
 def _converge_top(sub: _Subspace, mu, max_steps):
@@ -243,8 +190,7 @@ def search(pb: _Problem, dense_solver, rng):
     """Step 2: ``(y, mu, nu, residual, gap, steps)``: the subspace optimum and multipliers
     (solved exactly by ``dense_solver``), once the subspace holds the top eigenpair of
     ``Ph - mu Ch`` at its own multiplier to EIG_TOL (module docstring)."""
-    Ph = pb.Ph
-    sub = _Subspace(Ph, pb.Ch, _start_block(pb, Ph, rng))
+    sub = _Subspace(pb.Ph, pb.Ch, _start_block(pb, rng))
     steps = 0
     for _ in range(MAX_OUTER):
         Ps, Cs = sub.projected()
@@ -257,37 +203,59 @@ def search(pb: _Problem, dense_solver, rng):
     return y, sol.mu, sol.nu, res, gap, steps
 
 
-def certify(pb: _Problem, mu, nu, res, gap):
-    """Step 3: ``nu'`` such that ``Ph - mu Ch - nu' I`` is negative semidefinite, proved by a
-    Cholesky factorisation per harmonic (destroys the blocks of Ph); None if one fails."""
-    n = pb.perm.size
-    delta = 2.0 * res**2 / gap + 4.0 * math.sqrt(n) * np.finfo(float).eps
-    level = max(nu, 0.0) + delta
-    where = np.empty(n, dtype=np.intp)
-    for D, s0 in zip(pb.raw, pb.starts):
-        where[s0:s0 + D.shape[0]] = np.arange(D.shape[0])
-    for D, s0 in zip(pb.raw, pb.starts):
-        for ix, d in zip(pb.Ch.index, pb.Ch.data):
-            sel = (ix[:, 0] >= s0) & (ix[:, 0] < s0 + D.shape[0])
-            if sel.any():
-                b, s = int(sel.sum()), ix.shape[1]
-                view = _diagonal_blocks(D, int(where[ix[sel][0, 0]]), b, s)
-                view -= mu * d[sel]
-        D *= -1.0
-        D[np.diag_indices_from(D)] += level
-        try:
-            sla.cholesky(D, lower=False, overwrite_a=True, check_finite=False)
-        except sla.LinAlgError:
-            return None
-    return level
+def _packed(P_h, corrections):
+    """``-P_h`` plus ``corrections`` (rows, cols, values; row <= col) in LAPACK's rectangular
+    full packed storage (TRANSR='N', UPLO='U', even order m): a (m/2, m + 1) C-order array
+    (the Fortran (m + 1, m/2) array) holding the upper triangle."""
+    m = P_h.shape[0]
+    k = m // 2
+    R = np.empty((k, m + 1))
+    np.negative(P_h[k:, :k], out=R[:, :k])
+    for j in range(k):
+        np.negative(P_h[k + j, k:k + j + 1], out=R[j, k:k + j + 1])
+        np.negative(P_h[j, j:k], out=R[j, k + 1 + j:])
+    p, q, v = corrections
+    low = q < k
+    rows = np.where(low, p, q - k)
+    cols = np.where(low, k + 1 + q, p)
+    np.add.at(R, (rows, cols), v)
+    return R
 
 
-def _scale(op, rng):
-    """An estimate of ``|P_w|`` (largest |Ritz value| on a small Krylov space): the unit of the
-    normalised problem (any positive scale is exact; this one makes ``|Ph|`` about 1)."""
-    G = rng.standard_normal((op.n, 4))
-    Q = _orth_against(None, np.hstack([G, op @ G, op @ (op @ G)]))
-    return float(np.abs(np.linalg.eigvalsh(Q.T @ (op @ Q))).max()) or 1.0
+def certify(P, C, A, mu, nu):
+    """Step 3: whether ``nu A + mu C - P`` is positive definite, by one Cholesky factorisation
+    (``dpftrf``) per block of P (an odd block is bordered by a unit row and column)."""
+    P = as_blocks(P)
+    owner = np.full(P.n, -1, dtype=np.intp)
+    local = np.empty(P.n, dtype=np.intp)
+    blocks = [(h, blk) for ix, stack in zip(P.index, P.data) for h, blk in zip(ix, stack)]
+    for b, (h, _) in enumerate(blocks):
+        owner[h], local[h] = b, np.arange(h.size)
+    for b, (h, blk) in enumerate(blocks):
+        ps, qs, vs = [], [], []
+        for ix, dA, dC in zip(A.index, A.data, C.data):
+            sel = owner[ix[:, 0]] == b
+            if not sel.any():
+                continue
+            li = local[ix[sel]]
+            pp = np.broadcast_to(li[:, :, None], dA[sel].shape)
+            qq = np.broadcast_to(li[:, None, :], dA[sel].shape)
+            keep = pp <= qq
+            ps.append(pp[keep])
+            qs.append(qq[keep])
+            vs.append((nu * dA[sel] + mu * dC[sel])[keep])
+        m = h.size
+        if m % 2:                                        # border: a unit row and column
+            blk = np.pad(blk, ((0, 1), (0, 1)))
+            ps.append(np.array([m]))
+            qs.append(np.array([m]))
+            vs.append(np.array([1.0]))
+            m += 1
+        packed = _packed(blk, (np.concatenate(ps), np.concatenate(qs), np.concatenate(vs)))
+        _, info = lapack.dpftrf(m, packed.reshape(-1), transr="N", uplo="U", overwrite_a=1)
+        if info != 0:
+            return False
+    return True
 
 
 def solve_large(P, C, A, cost, amplitude, tol, dense_solver, infeasible, boundary_tol):
@@ -296,23 +264,19 @@ def solve_large(P, C, A, cost, amplitude, tol, dense_solver, infeasible, boundar
     pb = whiten(P, C, A, cost, amplitude, tol, infeasible)
     if pb.c >= 1.0 - boundary_tol:
         return None                                  # the boundary case: the dense route
-    pb.sP = _scale(pb.Ph, np.random.default_rng(0))
-    for D in pb.raw:
-        D /= pb.sP
     y, mu, nu, res, gap, steps = search(pb, dense_solver, np.random.default_rng(1))
     if res > EIG_TOL:
         return None
-    level = certify(pb, mu, nu, res, gap)
-    if level is None:
+    delta = 2.0 * res**2 / gap + 4.0 * math.sqrt(C.n) * np.finfo(float).eps
+    sP = pb.Ph.sP
+    mu_o, nu_o = mu * sP / pb.kappa, (max(nu, 0.0) + delta) * sP   # original scaling
+    if not certify(P, C, A, mu_o, nu_o):
         return None
     amp_used = amplitude * pb.a_eff
-    y_full = np.empty_like(y)
-    y_full[pb.perm] = y
-    x = math.sqrt(amp_used) * (pb.R_inv @ y_full)
+    x = math.sqrt(amp_used) * (pb.Ph.R_inv @ y)
     x = x * math.sqrt(cost / C.quad(x))
     active = float(y @ y) > 1.0 - boundary_tol
-    return dict(x=x, value=float(as_blocks(P).quad(x)),
-                upper_bound=float(amp_used * pb.sP * (mu * pb.c + level)),
-                mu=float(mu * pb.sP / pb.kappa), nu=float(level * pb.sP),
-                amplitude_used=amp_used, amplitude_active=active,
+    return dict(x=x, value=float(as_blocks(P).quad(x)), upper_bound=float(mu_o * cost
+                                                                          + nu_o * amp_used),
+                mu=float(mu_o), nu=float(nu_o), amplitude_used=amp_used, amplitude_active=active,
                 case="amplitude active" if active else "amplitude inactive", iterations=steps + 1)
