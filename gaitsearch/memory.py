@@ -12,14 +12,14 @@ fraction of the machine's memory: ``0.8``), by default half of the machine's phy
 The estimates are peak resident memory measured on this code (``ru_maxrss`` minus the
 interpreter's, basis ``Basis(L=l)`` with n = 8 l coefficients):
 
-* quadratic forms (``forms_bytes``), with the certified optimum that follows them: the forms
-  are four dense n x n matrices assembled in O(n**2) memory
-  (:mod:`gaitsearch.weak.spectral_blocks`; 1.98 GB at n = 8000, 3.9 times ``8 n**2``), and
-  ``optimize`` peaked at 13.7 to 14.5 times ``8 n**2`` (the forms, C, the whitened copies in
-  the QCQP and the eigensolver's work; n = 1024 by tracemalloc, n = 2000 by ``ru_maxrss``:
-  benchmarks/bench_scaling.py, bench_memory.py), 11 times since the QCQP no longer copies
-  exactly symmetric input (n = 768, tracemalloc).  The estimate uses 16 times ``8 n**2`` plus
-  64 MB.
+* quadratic forms (``forms_bytes``), with the certified optimum or search that follows them:
+  the spectral forms keep P as one dense block per harmonic and C_mech, C_chem, A in (k, l)
+  blocks of at most 8 x 8 (:mod:`gaitsearch.weak.blockdiag`): ``8 n**2 / K`` bytes plus
+  O(n).  The large-n QCQP (:mod:`gaitsearch.optimization.qcqp_blocks`) adds the certificate's
+  Cholesky factor of one harmonic in packed storage, half a block, and O(n) vectors.  The
+  estimate is ``8 n**2 / K`` plus half of ``8 (n / K)**2`` plus ``2048 n`` plus 64 MB
+  (measured peaks: benchmarks/bench_forms.py).  The FD forms are four dense n x n matrices:
+  16 times ``8 n**2`` plus 64 MB, as before.
 * tolerance-driven finite differences (``fd_bytes``): the (n, Ny) mode tables dominate,
   4.9 to 5.6 times ``8 n Ny`` at the finest grid (293 MB at n = 800, Ny = 8192; 1.03 GB at
   n = 1600, Ny = 16384); the estimate uses 6 times ``8 n Ny`` at the finest grid the grid
@@ -83,9 +83,13 @@ def require(what: str, nbytes: float, hint: str = "use a smaller basis") -> None
             f"{human(limit)} ({source}; set {BUDGET_ENV}, e.g. 32G, to change it): {hint}")
 
 
-def forms_bytes(n: int) -> float:
-    """Peak memory of the quadratic forms of an n-coefficient basis (module docstring)."""
-    return 16.0 * 8 * n * n + 64 * 2**20
+def forms_bytes(n: int, K: int = 1, solver: str = "spectral") -> float:
+    """Peak memory of the quadratic forms of an n-coefficient basis with K harmonics and of the
+    certified optimum or search that follows them (module docstring)."""
+    if solver != "spectral":                     # FD: four dense n x n matrices and products
+        return 16.0 * 8 * n * n + 64 * 2**20
+    block = 8.0 * (n / K) ** 2                   # one harmonic's dense block of P
+    return K * block + 0.5 * block + 2048.0 * n + 64 * 2**20
 
 
 def fd_bytes(n: int, Ny: int) -> float:

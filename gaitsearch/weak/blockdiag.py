@@ -16,8 +16,12 @@ other numpy function sees the dense matrix.  A dense ndarray becomes one block
 """
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import scipy.linalg as sla
+
+from gaitsearch.weak import quad_kernels as qk
 
 __all__ = ["BlockDiag", "as_blocks", "quad_many"]
 
@@ -222,41 +226,80 @@ def quad_many(mats, X):
     all the forms that share a layout (the search's four forms: P, then C_mech, C_chem, A)."""
     X = np.asarray(X, dtype=float)
     one = X.ndim == 1
-    X2 = X[None, :] if one else X
-    mats = [as_blocks(M) for M in mats]
+    X2 = np.ascontiguousarray(X[None, :] if one else X)
+    if X2.ndim != 2:
+        raise ValueError(f"X must have shape (n,) or (m, n), got {X.shape}")
     out = [None] * len(mats)
-    done = set()
-    for i, M in enumerate(mats):
-        if i in done:
-            continue
-        group = [j for j in range(i, len(mats)) if j not in done and mats[j].same_layout(M)]
-        done.update(group)
-        vals = _quad_layout([mats[j] for j in group], X2)
-        for j, v in zip(group, vals):
+    for group, steps in _plan(mats):
+        total = np.zeros((len(group), X2.shape[0]))
+        for step in steps:
+            step(X2, total)
+        for j, v in zip(group, total):
             out[j] = float(v[0]) if one else v
     return out
 
 
-def _quad_layout(mats, X):
-    """x'Mx per row for forms of one layout: per block size, the rows' block entries are
-    gathered once and multiplied by all the forms' stacked blocks in one product."""
-    M0 = mats[0]
-    if M0._whole:
-        stacked = np.concatenate([M.data[0][0] for M in mats], axis=1)   # (n, f n)
-        Y = X @ stacked
-        m, n = X.shape
-        return list(np.einsum("mfi,mi->fm", Y.reshape(m, len(mats), n), X))
-    total = np.zeros((len(mats), X.shape[0]))
-    for g, ix in enumerate(M0.index):
-        b, s = ix.shape
-        Xg = X[:, ix.ravel()]                                          # (m, b s)
-        if b == 1:
-            W = np.concatenate([M.data[g][0] for M in mats], axis=1)   # (s, f s)
-            Y = (Xg @ W).reshape(X.shape[0], len(mats), s)
-            total += np.einsum("mfi,mi->fm", Y, Xg)
+def _plan(mats):
+    """The forms grouped by layout, each group's kernel calls (cached on the first form when it
+    is a BlockDiag, per tuple of forms: held with the forms, dropped with them)."""
+    key = tuple(id(M) for M in mats)
+    cache = mats[0].__dict__.setdefault("_plans", {}) if isinstance(mats[0], BlockDiag) else {}
+    hit = cache.get(key)
+    if hit is not None and all(a is b for a, b in zip(hit[0], mats[1:])):
+        return hit[1]
+    blocks = [as_blocks(M) for M in mats]
+    plan, done = [], set()
+    for i, M in enumerate(blocks):
+        if i in done:
             continue
-        W = np.stack([M.data[g] for M in mats], axis=1)                # (b, f, s, s)
-        Xb = Xg.reshape(X.shape[0], b, s)
-        Y = np.einsum("mbj,bfij->fmbi", Xb, W, optimize=True)
-        total += np.einsum("fmbi,mbi->fm", Y, Xb, optimize=True)
-    return list(total)
+        group = [j for j in range(i, len(blocks)) if j not in done and blocks[j].same_layout(M)]
+        done.update(group)
+        plan.append((group, _steps([blocks[j] for j in group])))
+    if len(cache) > 8:
+        cache.clear()
+    cache[key] = (tuple(mats[1:]), plan)      # the other forms held: their ids stay theirs
+    return plan
+
+
+#: blocks up to this size go through the compiled small-block kernel, up to DENSE_MAX through
+#: the compiled dense one, larger ones through BLAS (cache-blocked GEMM)
+SMALL_MAX, DENSE_MAX = 16, 256
+
+
+def _steps(mats):
+    """Kernel calls ``step(X, total)`` adding x'Mx of the forms ``mats`` (one layout) into the
+    rows of ``total``: per size group, the small-block kernel for up to four forms at once,
+    the dense kernel per form, or GEMM for blocks over DENSE_MAX."""
+    steps = []
+    for g, ix in enumerate(mats[0].index):
+        s = ix.shape[1]
+        if s <= SMALL_MAX:
+            for q in range(0, len(mats), qk.LANES):
+                W, pi, pj = qk.pack_small([M.data[g] for M in mats[q:q + qk.LANES]])
+                steps.append(functools.partial(_small_step, ix, W, pi, pj, q,
+                                               min(qk.LANES, len(mats) - q)))
+        elif s <= DENSE_MAX:
+            for q, M in enumerate(mats):
+                sym = 0.5 * (M.data[g] + M.data[g].transpose(0, 2, 1))   # (small: a copy)
+                steps.append(functools.partial(_dense_step, ix, sym, q))
+        else:
+            for q, M in enumerate(mats):
+                whole = M._whole
+                steps.append(functools.partial(_gemm_step, ix, M.data[g], q, whole))
+    return steps
+
+
+def _small_step(ix, W, pi, pj, q, f, X, total):
+    out = np.zeros((qk.LANES, X.shape[0]))
+    qk.quad_small(X, ix, W, pi, pj, out)
+    total[q:q + f] += out[:f]
+
+
+def _dense_step(ix, D, q, X, total):
+    qk.quad_dense(X, ix, D, total[q])
+
+
+def _gemm_step(ix, data, q, whole, X, total):
+    for h, d in zip(ix, data):
+        Xh = X if whole else X[:, h]
+        total[q] += np.einsum("mi,mi->m", Xh @ d, Xh)

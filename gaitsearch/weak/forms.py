@@ -268,5 +268,5 @@ def quadratic_forms(basis: Basis, lam, solver: str = "spectral", **options) -> F
         raise TypeError(f"solver='spectral' takes no options, got {sorted(options)}")
     if isinstance(basis, Basis):                # (anything else is refused by assemble)
         memory.require(f"the quadratic forms of {basis.describe()} ({basis.size} "
-                       "coefficients)", memory.forms_bytes(basis.size))
+                       "coefficients)", memory.forms_bytes(basis.size, basis.K, solver))
     return assemble(basis, lam, **options)
