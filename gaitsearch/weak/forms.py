@@ -133,7 +133,9 @@ def spectral_forms(basis: Basis, lam) -> Forms:
 
     Cost: O(n**2) work and memory (:mod:`gaitsearch.weak.spectral_blocks`): each basis vector
     holds the modes +-l of one harmonic, so C_mech, C_chem and A are block-diagonal by (k, l)
-    and P, dense within a harmonic, is a short sum over modes per entry, formed in row chunks.
+    and P, dense within a harmonic, is a short sum over modes per entry, formed in one compiled
+    pass (:mod:`gaitsearch.weak.perf_kernel`).  The forms are kept in that block structure
+    (:class:`~gaitsearch.weak.blockdiag.BlockDiag`).
     The last forms are kept in a cache bounded in bytes (:mod:`gaitsearch.weak.bytes_cache`).
     """
     if not isinstance(basis, Basis):

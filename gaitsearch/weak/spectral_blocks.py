@@ -27,11 +27,9 @@ from __future__ import annotations
 import numpy as np
 
 from gaitsearch.weak.blockdiag import BlockDiag
+from gaitsearch.weak.perf_kernel import perf_block
 
-__all__ = ["assemble", "by_harmonic", "mode_amplitudes", "symmetrise", "CHUNK_ENTRIES"]
-
-#: entries of one row chunk of P (bounds the temporaries: ~8 real arrays of this many entries)
-CHUNK_ENTRIES = 1 << 19
+__all__ = ["assemble", "by_harmonic", "mode_amplitudes", "symmetrise"]
 
 # synthesis weights of Basis.synthesis: (time, space) -> amplitude at +l and at -l
 _PLUS = {(0, 0): 0.5, (0, 1): -0.5j, (1, 0): -0.5j, (1, 1): -0.5}
@@ -105,7 +103,8 @@ def _seam_gamma(L, lam):
 
 
 def _perf_block(idx, q, S, U, Z, lamZ, W, l, gamma, L, lam):
-    """P of the vectors ``idx`` of one harmonic (an (m, m) array), formed in row chunks (module
+    """P of the vectors ``idx`` of one harmonic (an (m, m) array, by the compiled
+    :func:`gaitsearch.weak.perf_kernel.perf_block`; module
     docstring).  With a1 = dW + V1, b1 = d(Z + U), a2 = lam(Z + U), b2 = U + 3Z
     (eq. (26) through :func:`gaitsearch.weak.functionals.second_order_rhs`),
     ``P = Re sum (a1 conj b1 / 2 + a2 conj b2 / 4) G``; with gamma odd the mode sums collapse to
@@ -120,18 +119,11 @@ def _perf_block(idx, q, S, U, Z, lamZ, W, l, gamma, L, lam):
     A = np.stack([0.5 * a1[:, 0], -0.5 * a1[:, 1], 0.25 * a2[:, 0], -0.25 * a2[:, 1]], axis=1)
     BX = np.stack([b1[:, 0], b1[:, 1], b2[:, 0], b2[:, 1]], axis=1)
     BY = np.stack([b1[:, 1], b1[:, 0], b2[:, 1], b2[:, 0]], axis=1)
-    m = idx.size
-    out = np.empty((m, m))
-    step = max(1, CHUNK_ENTRIES // max(m, 1))
-    for r0 in range(0, m, step):
-        r = slice(r0, r0 + step)
-        ImX = A[r].imag @ BX.real.T - A[r].real @ BX.imag.T
-        ImY = A[r].imag @ BY.real.T - A[r].real @ BY.imag.T
-        blk = gamma[np.subtract.outer(li[r], li) + 2 * L] * ImX
-        blk += gamma[np.add.outer(li[r], li) + 2 * L] * ImY
-        blk += 0.5 * (np.outer(V1[r].imag, v.real) - np.outer(V1[r].real, v.imag))
-        np.negative(blk, out=out[r0:r0 + blk.shape[0]])
-    return symmetrise(out)
+    out = np.empty((idx.size, idx.size))
+    parts = [np.ascontiguousarray(z) for z in (A.real, A.imag, BX.real, BX.imag, BY.real, BY.imag)]
+    perf_block(*parts, np.ascontiguousarray(li), gamma, 2 * L, V1.real.copy(), V1.imag.copy(),
+               v.real.copy(), v.imag.copy(), out)      # the symmetric part, in one pass
+    return out
 
 
 def symmetrise(M, rows=256):
