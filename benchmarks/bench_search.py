@@ -18,9 +18,10 @@ lambda = 37 on random controls mapped onto the constraint set (C2 = 1/2, amplitu
   Richardson-extrapolated until the estimate meets the tolerance: what
   ``random_search(path="fd")`` uses);
 * ``forms``: the assembled spectral quadratic forms, ``x'Px``, ``x'C_mech x``, ``x'C_chem x`` and
-  ``x'Ax`` for every row (as ``random_search(path="forms")`` does, BLAS on one thread), 1 thread
-  and 2 threads over chunks; the one-off assembly of the forms is timed separately
-  (``setting="assembly"``);
+  ``x'Ax`` for every row, in chunks of 2048 rows as ``random_search(path="forms")`` does (the
+  compiled kernels of :mod:`gaitsearch.weak.quad_kernels`: each block's entries of a row read
+  once for all the forms of its layout; one thread each), 1 thread and 2 threads over chunks;
+  the one-off assembly of the forms is timed separately (``setting="assembly"``);
 * ``spectral``: one ``gs.evaluate`` per control, and the batched exact evaluator
   (``spectral.batch_spectra`` + ``spectral.evaluate_spectra``), per control;
 * ``search``: wall time of ``random_search(Basis(), 37.0, 10_000, strategy=...)`` for each
@@ -47,7 +48,7 @@ from gaitsearch.cli import resolution
 from gaitsearch.search.feasible import FeasibleMap
 from gaitsearch.weak.forms import quadratic_forms
 from gaitsearch.provenance import stamp
-from gaitsearch.search.driver import STRATEGIES, random_search
+from gaitsearch.search.driver import STRATEGIES, _forms_chunk, random_search
 
 OUT = Path(__file__).resolve().parents[1] / "data"
 LAM = 37.0
@@ -108,14 +109,15 @@ def choose_ny(basis, X, target=TARGET, ny_max=2**14):
 
 
 def forms_values(F, X):
-    """The forms path's arithmetic: the four quadratic forms of every row."""
-    return {name: np.einsum("ij,ij->i", X @ M, X)
-            for name, M in (("P2", F.P), ("C2_mech", F.C_mech), ("C2_chem", F.C_chem),
-                            ("amplitude", F.A))}
+    """The forms path's arithmetic, as ``random_search(path="forms")`` runs it: the four
+    quadratic forms of every row, a chunk of CHUNK rows at a time
+    (:func:`gaitsearch.search.driver._forms_chunk`)."""
+    parts = [_forms_chunk(F, X[i:i + CHUNK]) for i in range(0, len(X), CHUNK)]
+    return {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
 
 
 def forms_threaded(F, X, executor):
-    parts = list(executor.map(lambda c: forms_values(F, c),
+    parts = list(executor.map(lambda c: _forms_chunk(F, c),
                               [X[i:i + CHUNK] for i in range(0, len(X), CHUNK)]))
     return {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
 

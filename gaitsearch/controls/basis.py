@@ -19,6 +19,7 @@ from functools import cached_property
 
 import numpy as np
 import pandas as pd
+from scipy import sparse
 
 from gaitsearch import memory
 from gaitsearch.checks import integer, positive_number
@@ -175,16 +176,28 @@ class Basis:
         """
         memory.require(f"the synthesis matrix of {self.describe()}",
                        memory.synthesis_bytes(self.size, self.K, self.L))
+        G = self.synthesis_sparse.toarray().reshape(2, self.K, 2 * self.L + 1, self.size)
+        G.setflags(write=False)
+        return G
+
+    @cached_property
+    def synthesis_sparse(self):
+        """:attr:`synthesis` as a sparse matrix of shape (2 K (2L+1), size) (CSR): each basis
+        vector holds two modes (one for l = 0), so it takes O(size) memory where the dense
+        matrix takes O(size L)."""
         f, k, tm, l, sp = self.index_arrays
-        G = np.zeros((2, self.K, 2 * self.L + 1, self.size), dtype=complex)
         # weights for (time, space) = (cos,cos), (cos,sin), (sin,cos), (sin,sin)
         plus = {(0, 0): 0.5, (0, 1): -0.5j, (1, 0): -0.5j, (1, 1): -0.5}
         minus = {(0, 0): 0.5, (0, 1): 0.5j, (1, 0): -0.5j, (1, 1): 0.5}
-        for i in range(self.size):
-            if l[i] == 0:
-                G[f[i], k[i] - 1, self.L, i] += 1.0 if tm[i] == 0 else -1.0j
-            else:
-                G[f[i], k[i] - 1, self.L + l[i], i] += plus[(tm[i], sp[i])]
-                G[f[i], k[i] - 1, self.L - l[i], i] += minus[(tm[i], sp[i])]
-        G.setflags(write=False)
-        return G
+        key = list(zip(tm.tolist(), sp.tolist()))
+        zero = l == 0
+        w_plus = np.array([plus[t] for t in key])
+        w_minus = np.array([minus[t] for t in key])
+        w_plus[zero] = np.where(tm[zero] == 0, 1.0, -1.0j)
+        base = (f * self.K + k - 1) * (2 * self.L + 1) + self.L
+        cols = np.arange(self.size)
+        keep = ~zero
+        rows = np.concatenate([base + l, (base - l)[keep]])
+        vals = np.concatenate([w_plus, w_minus[keep]])
+        shape = (2 * self.K * (2 * self.L + 1), self.size)
+        return sparse.csr_matrix((vals, (rows, np.concatenate([cols, cols[keep]]))), shape=shape)

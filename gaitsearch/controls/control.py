@@ -157,7 +157,8 @@ class Control:
     @cached_property
     def spectrum(self):
         """Complex amplitudes, shape (2, K, 2L+1): see :attr:`Basis.synthesis`."""
-        A = self.basis.synthesis @ self.coeffs
+        b = self.basis
+        A = (b.synthesis_sparse @ self.coeffs).reshape(2, b.K, 2 * b.L + 1)
         A.setflags(write=False)
         return A
 

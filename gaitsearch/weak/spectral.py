@@ -199,7 +199,7 @@ def batch_spectra(basis, X, Ny=None):
     """FFT-ordered amplitudes (S, U), shape (n, K, Ny), for coefficient rows X (n, size)."""
     Ny = Ny or fft_size(basis.L)
     X = np.asarray(X, dtype=float)
-    G = basis.synthesis
-    A = (X @ G.reshape(-1, G.shape[-1]).T).reshape((X.shape[0],) + G.shape[:-1])
+    G = basis.synthesis_sparse                  # O(size): no dense (2, K, 2L+1, size) matrix
+    A = np.asarray((G @ X.T).T).reshape((X.shape[0], 2, basis.K, 2 * basis.L + 1))
     A = to_fft_order(A, Ny)
     return A[:, 0], A[:, 1]
