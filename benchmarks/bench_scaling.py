@@ -12,8 +12,8 @@ per case) and ``data/bench_scaling_fit.csv`` (the exponents), and prints both wi
   upper half of the sizes measured (small sizes measure call overhead, not scaling).  Ideal: the
   work and memory the problem needs with n = 8 K L coefficients: evaluate O(K L log L) time and
   O(K L) memory; forms O(n^2) (C and A block-diagonal, P dense per harmonic: K blocks of
-  (n/K)^2, stored as dense n x n); optimize and random_search O(n^3) time (dense symmetric
-  eigenproblems) and O(n^2) memory.
+  (n/K)^2, stored so: :mod:`gaitsearch.weak.blockdiag`); optimize and random_search O(n^3)
+  time (one Cholesky factorisation certifies the optimum) and O(n^2) memory.
 """
 import argparse
 import os

@@ -17,8 +17,9 @@ interpreter's, basis ``Basis(L=l)`` with n = 8 l coefficients):
   blocks of at most 8 x 8 (:mod:`gaitsearch.weak.blockdiag`): ``8 n**2 / K`` bytes plus
   O(n).  The large-n QCQP (:mod:`gaitsearch.optimization.qcqp_blocks`) adds the certificate's
   Cholesky factor of one harmonic in packed storage, half a block, and O(n) vectors.  The
-  estimate is ``8 n**2 / K`` plus half of ``8 (n / K)**2`` plus ``2048 n`` plus 64 MB
-  (measured peaks: benchmarks/bench_forms.py).  The FD forms are four dense n x n matrices:
+  estimate is ``8 n**2 / K`` plus half of ``8 (n / K)**2`` plus ``8192 n`` plus 64 MB: 3.05 GB
+  at n = 16,000 (L = 2000), where ``optimize`` peaked at 2.97 GB and a 10-sample
+  ``random_search`` at 1.99 GB beside the interpreter's 0.17 GB (benchmarks/bench_forms.py).  The FD forms are four dense n x n matrices:
   16 times ``8 n**2`` plus 64 MB, as before.
 * tolerance-driven finite differences (``fd_bytes``): the (n, Ny) mode tables dominate,
   4.9 to 5.6 times ``8 n Ny`` at the finest grid (293 MB at n = 800, Ny = 8192; 1.03 GB at
@@ -89,7 +90,7 @@ def forms_bytes(n: int, K: int = 1, solver: str = "spectral") -> float:
     if solver != "spectral":                     # FD: four dense n x n matrices and products
         return 16.0 * 8 * n * n + 64 * 2**20
     block = 8.0 * (n / K) ** 2                   # one harmonic's dense block of P
-    return K * block + 0.5 * block + 2048.0 * n + 64 * 2**20
+    return K * block + 0.5 * block + 8192.0 * n + 64 * 2**20
 
 
 def fd_bytes(n: int, Ny: int) -> float:

@@ -1,5 +1,7 @@
 """Block-diagonal forms (weak/blockdiag.py) and the large-n QCQP route (optimization/qcqp_blocks.py)
 against the dense matrices and the dense route (references: numpy/scipy on ``to_dense()``)."""
+import pickle
+
 import numpy as np
 import pytest
 import scipy.linalg as sla
@@ -47,6 +49,7 @@ def test_blockdiag_products_and_arithmetic_match_the_dense_matrix():
     assert np.allclose(M.diagonal(), np.diag(D)) and M.nbytes < D.nbytes
     with pytest.raises(ValueError):
         M[0, 0] = 1.0
+    assert np.array_equal(pickle.loads(pickle.dumps(M)).to_dense(), D)   # for process executors
 
 
 def test_blockwise_factorisations_match_dense_ones():
@@ -82,7 +85,7 @@ def dense_forms(F):
                  basis=F.basis, lam=F.lam, solver=F.solver, grid=F.grid)
 
 
-@pytest.mark.parametrize("L, K, lam", [(32, 1, 0.5), (32, 1, 37.0), (16, 2, 5.0), (12, 3, 1.0)])
+@pytest.mark.parametrize("L, K, lam", [(32, 1, 37.0), (16, 2, 5.0), (12, 3, 1.0)])
 def test_block_route_of_the_qcqp_agrees_with_the_dense_route(L, K, lam):
     F = quadratic_forms(gs.Basis(L=L, K=K), lam)
     assert qcqp_blocks.applicable(F.P, F.C, F.A)

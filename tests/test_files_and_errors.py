@@ -204,8 +204,9 @@ def test_debug_shows_the_traceback(tmp_path):
 # --- memory ------------------------------------------------------------------------------
 def test_large_bases_are_refused_with_the_estimate(monkeypatch):
     # a fixed budget, so that the test means the same on any machine: the estimates at
-    # L = 2000 (16000 coefficients) are 31 GB (forms and optimum) and 47 GB (finite differences)
-    monkeypatch.setenv(memory.BUDGET_ENV, "16G")
+    # L = 2000 (16000 coefficients) are 3.0 GB (block forms and optimum: memory.forms_bytes)
+    # and 47 GB (finite differences)
+    monkeypatch.setenv(memory.BUDGET_ENV, "2G")
     big = gs.Basis(L=2000)
     for call in (lambda: gs.optimize(big, 1.0),
                  lambda: gs.random_search(big, 1.0, n_samples=10),

@@ -16,9 +16,13 @@ Why the dual bound is tight, and how the QCQP is solved: :mod:`gaitsearch.optimi
 
 Cost
 ----
-One Cholesky factorisation of A, then extreme eigenpairs of n x n matrices (LAPACK's subset
-driver): 3 to set up, 10 to 30 in the search for mu*.  A basis of a few hundred coefficients
-takes about 0.1-0.5 s, forms included; dense linear algebra runs with one BLAS thread
+Below 256 coefficients: one Cholesky factorisation of A, then extreme eigenpairs of n x n
+matrices (LAPACK's subset driver), 3 to set up and 10 to 30 in the search for mu*.  From 256
+coefficients, with the forms block-diagonal (:mod:`gaitsearch.weak.blockdiag`): A factorised
+and C whitened block by block, the search run on a subspace of products with P, and the bound
+certified by one Cholesky factorisation (:mod:`gaitsearch.optimization.qcqp_blocks`): measured
+0.37 (n = 512) and 0.10 (n = 2048) times one dense eigensolve of an n x n matrix, forms
+included (benchmarks/bench_forms.py, load 10).  Dense linear algebra runs with one BLAS thread
 (:mod:`gaitsearch.threads`).
 
 Canonical phase

@@ -168,6 +168,10 @@ class BlockDiag:
         dense = [x.to_dense() if isinstance(x, BlockDiag) else x for x in inputs]
         return getattr(ufunc, method)(*dense, **kwargs)
 
+    def __getstate__(self):
+        """Pickled without the kernel plans cached on it (rebuilt on first use)."""
+        return {k: v for k, v in self.__dict__.items() if k != "_plans"}
+
     def __repr__(self):
         sizes = {int(ix.shape[1]): int(ix.shape[0]) for ix in self.index}
         return f"BlockDiag(n={self.n}, blocks={sizes})"
