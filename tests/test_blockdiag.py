@@ -85,7 +85,8 @@ def dense_forms(F):
                  basis=F.basis, lam=F.lam, solver=F.solver, grid=F.grid)
 
 
-@pytest.mark.parametrize("L, K, lam", [(32, 1, 37.0), (16, 2, 5.0), (12, 3, 1.0)])
+@pytest.mark.parametrize("L, K, lam", [(32, 1, 37.0), (16, 2, 5.0), (12, 3, 1.0),
+                                       (40, 1, 1e-3)])     # small lambda: a near-double top
 def test_block_route_of_the_qcqp_agrees_with_the_dense_route(L, K, lam):
     F = quadratic_forms(gs.Basis(L=L, K=K), lam)
     assert qcqp_blocks.applicable(F.P, F.C, F.A)
@@ -146,3 +147,18 @@ def test_feasible_map_by_blocks_equals_the_dense_map():
     by_blocks = FeasibleMap(F.C, F.A)(X)
     dense = FeasibleMap(np.asarray(F.C), np.asarray(F.A))(X)
     assert np.allclose(by_blocks, dense, rtol=0, atol=1e-10 * np.abs(dense).max())
+
+
+def test_block_route_converges_at_large_lambda():
+    """At lam = 1e5 (C nearly singular along s = -u, the cost 1e-5 of its largest value) plain
+    Krylov vectors stall; the block-diagonal Davidson correction converges, certified."""
+    F = quadratic_forms(gs.Basis(L=40), 1e5)
+    out = qcqp_blocks.solve_large(F.P, F.C, F.A, 0.5, 1.0, qcqp.FEASIBILITY_TOL, qcqp.solve_qcqp,
+                                  infeasible=None, boundary_tol=qcqp.BOUNDARY_TOL)
+    assert out is not None
+    ref = qcqp._solve_dense(np.asarray(F.P), np.asarray(F.C), np.asarray(F.A), 0.5, 1.0,
+                            qcqp.FEASIBILITY_TOL, 1e-15, 200)
+    assert out["value"] == pytest.approx(ref.value, rel=1e-12)
+    # delta (the round-off allowance of the certificate) is 1.6e-14 of |P_w|, and P2 is 2e-3 of
+    # |P_w| here: the bound is looser than the dense route's by about 1e-11
+    assert ref.value <= out["upper_bound"] <= ref.upper_bound * (1 + 3e-11)

@@ -231,7 +231,7 @@ def test_the_budget_variable(monkeypatch):
 
 
 def test_cli_refuses_a_large_basis_with_a_message(capsys, monkeypatch):
-    monkeypatch.setenv(memory.BUDGET_ENV, "16G")
+    monkeypatch.setenv(memory.BUDGET_ENV, "2G")      # L = 2000: 3.0 GB of block forms
     assert cli.main(["optimize", "--lam", "1", "--L", "2000", "--out", "x.json"]) == 2
     err = capsys.readouterr().err
     assert "over the memory budget" in err and "Traceback" not in err

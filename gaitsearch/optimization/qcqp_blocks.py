@@ -11,11 +11,13 @@ and then solves 10 to 30 eigenproblems of ``P - mu C``, each O(n**3).  Here:
    P and O(n) block work.
 2. **Subspace search** (Davidson): the normalised problem ``max y'P_w y``, ``y'C_w y = c``,
    ``|y| <= 1`` is solved exactly (with its dual certificate) on a subspace V by the dense
-   solver; the subspace is extended by the residual of the top Ritz pair of
-   ``P_w - mu C_w`` at the subspace's multiplier mu and its Krylov vectors (restarted on the
-   top Ritz vectors), until that residual ``r`` is below EIG_TOL: the top eigenvalue is then
-   exact to ``|r|**2 / gap`` and the subspace's dual bound is the full problem's.  Each step
-   costs a few products with P, O(n**2).
+   solver; the subspace is extended by the residual r of the top Ritz pair (theta, u) of
+   ``P_w - mu C_w`` at the subspace's multiplier mu, its Davidson correction
+   ``(D - theta I)^-1 r`` (D the (k, l) block diagonal of ``P_w - mu C_w``: exact in C_w, which
+   dominates at large lambda, where plain Krylov vectors stall) and a Krylov vector
+   (restarted on the top Ritz vectors), until ``|r|`` is below EIG_TOL and ``|r|**2 / gap``,
+   the error bound of theta, below EIG_ERROR: the subspace's dual bound is then the full
+   problem's.  Each step costs a few products with P, O(n**2).
 3. **Certificate**: the bound ``mu cost + nu' a`` holds when ``P - mu C - nu' A`` is negative
    semidefinite (``nu' = nu + delta``, delta of the size of ``|r|**2 / gap`` and of the
    factorisation's round-off), which one Cholesky factorisation of ``nu' A + mu C - P`` per
@@ -42,8 +44,10 @@ __all__ = ["LARGE_N", "applicable", "solve_large"]
 
 #: smallest n for which the subspace route is used (below it the dense route is as fast)
 LARGE_N = 256
-EIG_TOL = 1e-9       # Ritz residual: the top eigenvalue is then exact to |r|^2 / gap
-KRYLOV = 3           # vectors added per step: r, M r, M^2 r (M = Ph - mu Ch)
+EIG_TOL = 1e-9       # Ritz residual: the top eigenvalue is then exact to |r|^2 / gap ...
+EIG_ERROR = 1e-16    # ... which must be below this (a small gap asks for a smaller residual)
+RESIDUAL_FLOOR = 1e-13   # or the residual at round-off
+KRYLOV = 3           # vectors added per step: r, t = (D - theta)^-1 r, M t (M = Ph - mu Ch)
 MAX_OUTER = 20
 MAX_DIM = 72         # subspace size at which the search restarts on its top Ritz vectors
 KEEP = 24            # Ritz vectors kept at a restart
@@ -73,6 +77,7 @@ class _Problem:
     """The whitened, normalised problem ``max y'Ph y``, ``y'Ch y = c``, ``|y| <= 1``."""
     Ph: _Whitened
     Ch: BlockDiag        # C_w / kappa (lambda_max = 1)
+    Pd: BlockDiag        # the (k, l) diagonal blocks of Ph (the preconditioner's part of Ph)
     c: float
     kappa: float
     a_eff: float
@@ -92,8 +97,37 @@ def whiten(P, C, A, cost, amplitude, tol, infeasible):
         raise infeasible(kappa)
     Ph = _Whitened(as_blocks(P), R_inv)
     Ph.sP = _scale(Ph, np.random.default_rng(0))
-    return _Problem(Ph=Ph, Ch=Cw / kappa, c=chat / max(1.0, chat), kappa=kappa,
+    Pd = R_inv.T @ _diagonal_blocks_of(as_blocks(P), A) @ R_inv
+    return _Problem(Ph=Ph, Ch=Cw / kappa, Pd=Pd / Ph.sP, c=chat / max(1.0, chat), kappa=kappa,
                     a_eff=max(1.0, chat))
+
+
+def _diagonal_blocks_of(P: BlockDiag, fine: BlockDiag) -> BlockDiag:
+    """The blocks of P on the diagonal blocks of the finer layout of ``fine``."""
+    pos = np.full(P.n, -1, dtype=np.intp)
+    data = [np.zeros(ix.shape + (ix.shape[1],)) for ix in fine.index]
+    for hix, stack in zip(P.index, P.data):
+        for h, blk in zip(hix, stack):
+            pos[:] = -1
+            pos[h] = np.arange(h.size)
+            for ix, d in zip(fine.index, data):
+                sel = pos[ix[:, 0]] >= 0
+                p = pos[ix[sel]]
+                d[sel] = blk[p[:, :, None], p[:, None, :]]
+    return BlockDiag(P.n, fine.index, data)
+
+
+def _precondition(pb: _Problem, mu, theta, r):
+    """The Davidson correction ``(D - theta I)^-1 r`` with D the (k, l) block diagonal of
+    ``Ph - mu Ch`` (exact in Ch, which dominates at large mu); r itself where singular."""
+    t = np.empty_like(r)
+    for ix, dp, dc in zip(pb.Pd.index, pb.Pd.data, pb.Ch.data):
+        M = dp - mu * dc - theta * np.eye(ix.shape[1])
+        try:
+            t[ix] = np.linalg.solve(M, r[ix][:, :, None])[:, :, 0]
+        except np.linalg.LinAlgError:
+            t[ix] = r[ix]
+    return t
 
 
 def _scale(op, rng):
@@ -158,9 +192,10 @@ def _start_block(pb: _Problem, rng):
     return np.column_stack(tops[:4] + [G, pb.Ph @ G, pb.Ph @ (pb.Ph @ G)])
 
 
-def _converge_top(sub: _Subspace, mu, max_steps):
+def _converge_top(pb, sub: _Subspace, mu, max_steps):
     """Davidson on ``Ph - mu Ch``: extend the subspace by the residual of its top Ritz pair and
-    Krylov vectors of it until the residual is below EIG_TOL.  Returns ``(residual, gap, steps,
+    Krylov vectors of it until the residual is below EIG_TOL and the top eigenvalue's error
+    bound ``|r|**2 / gap`` below EIG_ERROR (or the residual at RESIDUAL_FLOOR).  Returns ``(residual, gap, steps,
     grown)``: the Ritz residual norm, the gap below the top Ritz cluster, the steps taken and
     whether the subspace changed."""
     grown, res, gap = False, math.inf, 1.0
@@ -172,10 +207,10 @@ def _converge_top(sub: _Subspace, mu, max_steps):
         res = float(np.linalg.norm(r))
         below = th[th < th[-1] - 1e-8 * max(1.0, abs(th[-1]))]
         gap = float(th[-1] - below[-1]) if below.size else 1.0
-        if res <= EIG_TOL:
+        if res <= EIG_TOL and (res * res <= EIG_ERROR * gap or res <= RESIDUAL_FLOOR):
             return res, gap, step, grown
-        new = [r]
-        for _ in range(KRYLOV - 1):
+        new = [r, _precondition(pb, mu, th[-1], r)]
+        for _ in range(KRYLOV - 2):
             new.append(sub.Ph @ new[-1] - mu * (sub.Ch @ new[-1]))
             new[-1] /= max(np.linalg.norm(new[-1]), 1e-300)
         if sub.V.shape[1] + len(new) > MAX_DIM:
@@ -196,7 +231,7 @@ def search(pb: _Problem, dense_solver, rng):
         Ps, Cs = sub.projected()
         sol = dense_solver(Ps, Cs, np.eye(Ps.shape[0]), pb.c, 1.0)
         y = sub.V @ sol.x
-        res, gap, taken, grown = _converge_top(sub, sol.mu, MAX_STEPS - steps)
+        res, gap, taken, grown = _converge_top(pb, sub, sol.mu, MAX_STEPS - steps)
         steps += taken + 1
         if not grown or steps >= MAX_STEPS:
             break
