@@ -22,8 +22,13 @@ from gaitsearch.optimization import qcqp_kernels as QK
 from gaitsearch.optimization.qcqp import FEASIBILITY_TOL, KERNEL_CONSTS, solve_qcqp
 from gaitsearch.search import ascent_kernels
 from gaitsearch.search.samplers import correlated_gaussian
+from gaitsearch.weak.blockdiag import as_blocks
 
 STRATEGIES = ("blind", "cem", "ascent")
+
+COMPILED_ASCENT_MAX = 256
+"""Bases up to this many coefficients run the ascent's starts compiled on dense forms; larger
+ones keep the forms' block storage (dense copies would cost n^2 memory and n^3 time)."""
 
 __all__ = ["STRATEGIES", "blind", "cem", "ascent", "cem_sizes"]
 
@@ -98,10 +103,7 @@ def ascent(forms, cost, amplitude, n_samples, evaluate, candidates, pool, probe,
     ``rtol``).  The iterations of a start run in one compiled call
     (:func:`gaitsearch.search.ascent_kernels.start`); its iterates are then evaluated together.
     """
-    P, C, A = (np.array(M, dtype=float, order="C") for M in (forms.P, forms.C, forms.A))
-    A_cho = np.linalg.cholesky(A)                  # A = L L'
-    Lt_inv = np.linalg.inv(A_cho.T)                # small and fixed: one inversion, then matvecs
-    A_inv = Lt_inv @ Lt_inv.T
+    dense = forms.P.shape[0] <= COMPILED_ASCENT_MAX
     n0 = int(min(max(n_samples // 10, 1), 2048, len(probe)))
     X = candidates(probe[:n0])
     vals = evaluate(X)
@@ -110,25 +112,73 @@ def ascent(forms, cost, amplitude, n_samples, evaluate, candidates, pool, probe,
     if not len(X):
         return
     starts = X[np.argsort(vals["P2"])[::-1]]
+    if dense:       # compiled starts (dense forms: small bases)
+        P, C, A = (np.array(M, dtype=float, order="C") for M in (forms.P, forms.C, forms.A))
+        A_cho = np.linalg.cholesky(A)                  # A = L L'
+        Lt_inv = np.linalg.inv(A_cho.T)                # small and fixed: one inversion, then matvecs
+        A_inv = Lt_inv @ Lt_inv.T
+        for x in starts:
+            if evaluate.count >= n_samples:
+                break
+            status, iterates, *restricted = _START.call(
+                np.array(x, dtype=float), P, C, A, A_cho, Lt_inv, A_inv, float(cost),
+                float(amplitude), int(n_samples - evaluate.count), int(krylov), int(max_iter),
+                float(rtol), _QCQP_ARGS, KERNEL_CONSTS)
+            evaluate.count += krylov * len(iterates)      # the products with the forms
+            bar.update(krylov * len(iterates))
+            if len(iterates):
+                pool.add(iterates, evaluate(iterates))
+                bar.update(len(iterates))
+            if status != QK.OK:
+                solve_qcqp(*restricted, cost, amplitude)   # raises the restricted solve's error
+                raise RuntimeError(f"the restricted QCQP failed (status {status})")  # pragma: no cover
+        return
+    # block forms (large bases): the same iteration in numpy, without dense n x n matrices
+    P, C, A = as_blocks(forms.P), as_blocks(forms.C), as_blocks(forms.A)
+    R = A.cholesky_upper()                         # A = R'R, block by block
+    R_inv = R.inv()                                # small blocks: one inversion, then matvecs
+    precondition = lambda v: R_inv @ (R_inv.T @ v)  # noqa: E731
     for x in starts:
         if evaluate.count >= n_samples:
             break
-        status, iterates, *restricted = _START.call(
-            np.array(x, dtype=float), P, C, A, A_cho, Lt_inv, A_inv, float(cost),
-            float(amplitude), int(n_samples - evaluate.count), int(krylov), int(max_iter),
-            float(rtol), _QCQP_ARGS, KERNEL_CONSTS)
-        evaluate.count += krylov * len(iterates)      # the products with the forms
-        bar.update(krylov * len(iterates))
-        if len(iterates):
-            pool.add(iterates, evaluate(iterates))
-            bar.update(len(iterates))
-        if status != QK.OK:
-            solve_qcqp(*restricted, cost, amplitude)   # raises the restricted solve's error
-            raise RuntimeError(f"the restricted QCQP failed (status {status})")  # pragma: no cover
+        prev = None
+        mu, nu = float(x @ P @ x) / cost, 0.0
+        best, stall = -np.inf, 0
+        for _ in range(max_iter):
+            if evaluate.count + krylov + 1 > n_samples:
+                break
+            L = lambda v: P @ v - mu * (C @ v) - nu * (A @ v)  # noqa: E731
+            d = precondition(L(x))
+            vecs = [x, d] + ([x - prev] if prev is not None else [])
+            for _ in range(krylov - 1):
+                d = precondition(L(d))
+                d /= max(np.abs(d).max(), 1e-300)
+                vecs.append(d)
+            evaluate.count += krylov                  # the products with the forms
+            bar.update(krylov)
+            Q = _a_orthonormal(np.array(vecs).T, R, R_inv)
+            sol = solve_qcqp(Q.T @ P @ Q, Q.T @ C @ Q, Q.T @ A @ Q, cost, amplitude)
+            prev, x = x, Q @ sol.x
+            mu, nu = sol.mu, sol.nu
+            pool.add(x[None, :], evaluate(x[None, :]))
+            bar.update(1)
+            value = float(x @ P @ x)     # the stall test uses the forms: solver noise would stop it
+            stall = stall + 1 if value <= best + rtol * max(abs(best), 1e-300) else 0
+            best = max(best, value)
+            if stall >= 2:
+                break
 
 
 _START = Entry(ascent_kernels.start, "search ascent")
 _QCQP_ARGS = (FEASIBILITY_TOL, 1e-15, 200)       # solve_qcqp's defaults
+
+
+def _a_orthonormal(V, R, R_inv):
+    """Columns of V orthonormalised in the A inner product; near-dependent ones dropped."""
+    W = R @ V                             # A = R'R, so <u, v>_A = (Ru).(Rv)
+    Qw, T = np.linalg.qr(W)
+    keep = np.abs(np.diag(T)) > 1e-12 * np.abs(np.diag(T)).max()
+    return R_inv @ Qw[:, keep]
 
 
 def cem_sizes(n, n_samples):
