@@ -6,8 +6,21 @@ estimate before allocating (one line: :func:`gaitsearch.weak.forms.quadratic_for
 matrix of a :class:`~gaitsearch.controls.basis.Basis`).  Work over the budget raises
 :class:`MemoryBudgetError` naming the estimate and the budget, in well under a second.
 
-The budget is ``GAITSEARCH_MEMORY_BUDGET`` (bytes, or with a suffix K, M, G, T: ``16G``; or a
-fraction of the machine's memory: ``0.8``), by default half of the machine's physical memory.
+The budget is set by :func:`set_budget` (or, for a block of code, :func:`budget_limit`), else by
+``GAITSEARCH_MEMORY_BUDGET`` (bytes, or with a suffix K, M, G, T: ``16G``; or a fraction of the
+machine's memory: ``0.8``), by default half of the machine's physical memory.  It bounds what one
+operation allocates on top of what the process already holds (the interpreter, imported
+libraries, the caller's arrays).
+
+Chunking.  The same budget sizes every chunk of batched work (:func:`rows_per_chunk`): the
+search's evaluation chunks and blind draws (:mod:`gaitsearch.search.driver`), the batched
+spectral evaluation (:func:`gaitsearch.weak.spectral.evaluate_rows`) and the finite-difference
+batches (:func:`gaitsearch.weak.fd.evaluate_batch`).  Each states its fixed memory (what the
+whole operation holds: forms, mode tables) and its memory per row; the chunk is the largest
+number of rows whose total stays within the budget, capped by the size that is fastest when
+memory is plentiful, so the default budget changes nothing for ordinary work.  Results do not
+depend on the chunk size beyond round-off (tested).  Work whose fixed part plus one row is over
+the budget is refused at once, like any other estimate.
 
 The estimates are peak resident memory measured on this code (``ru_maxrss`` minus the
 interpreter's, basis ``Basis(L=l)`` with n = 8 l coefficients):
@@ -19,21 +32,29 @@ interpreter's, basis ``Basis(L=l)`` with n = 8 l coefficients):
   the QCQP and the eigensolver's work; n = 1024 by tracemalloc, n = 2000 by ``ru_maxrss``:
   benchmarks/bench_scaling.py, bench_memory.py), 11 times since the QCQP no longer copies
   exactly symmetric input (n = 768, tracemalloc).  The estimate uses 16 times ``8 n**2`` plus
-  64 MB.
+  ``SLACK`` (8 MB).
 * tolerance-driven finite differences (``fd_bytes``): the (n, Ny) mode tables dominate,
   4.9 to 5.6 times ``8 n Ny`` at the finest grid (293 MB at n = 800, Ny = 8192; 1.03 GB at
   n = 1600, Ny = 16384); the estimate uses 6 times ``8 n Ny`` at the finest grid the grid
-  budget allows, plus 64 MB.
+  budget allows, plus ``SLACK``.
 * the synthesis matrix (``synthesis_bytes``): ``2 K (2L+1) n`` complex numbers.
+* per row of a chunk: :func:`gaitsearch.weak.spectral.row_bytes` (17 complex (K, Ny) arrays
+  measured), :func:`gaitsearch.weak.fd.row_bytes` and the search's own
+  (:mod:`gaitsearch.search.driver`).
+
+The first call of a compiled kernel (Numba) also spends about 100 MB once while it compiles;
+that is not counted (the note of :mod:`gaitsearch.kernel_cache` says when it happens).
 """
 from __future__ import annotations
 
 import os
 import re
+from contextlib import contextmanager
 
 BUDGET_ENV = "GAITSEARCH_MEMORY_BUDGET"
 DEFAULT_FRACTION = 0.5
 _UNITS = {"": 1, "K": 2**10, "M": 2**20, "G": 2**30, "T": 2**40}
+_SETTING = None          # (bytes, text) set by set_budget, or None: the variable or the default
 
 
 class MemoryBudgetError(MemoryError):
@@ -48,19 +69,69 @@ def machine_memory() -> int:
         return 8 * 2**30
 
 
-def budget() -> int:
-    """The memory budget in bytes (module docstring); ValueError for a malformed variable."""
-    text = os.environ.get(BUDGET_ENV, "").strip()
-    if not text:
-        return int(DEFAULT_FRACTION * machine_memory())
-    m = re.fullmatch(r"(\d+(?:\.\d*)?|\.\d+)\s*([KMGT]?)i?B?", text, flags=re.IGNORECASE)
-    if not m:
-        raise ValueError(f"{BUDGET_ENV} must be a number of bytes (e.g. 16G, 500M) or a "
+def parse(text, name=BUDGET_ENV) -> int:
+    """Bytes of a budget written as ``16G``, ``500M``, ``123456`` or a fraction ``0.8`` of the
+    machine's memory (a number of bytes is taken as it is); ValueError otherwise."""
+    if isinstance(text, bool):
+        raise ValueError(f"{name} must be a number of bytes or a fraction, got {text!r}")
+    if isinstance(text, (int, float)):
+        text = repr(text)
+    m = re.fullmatch(r"(\d+(?:\.\d*)?|\.\d+)\s*([KMGT]?)i?B?", str(text).strip(),
+                     flags=re.IGNORECASE)
+    if not m or float(m.group(1)) <= 0:
+        raise ValueError(f"{name} must be a positive number of bytes (e.g. 16G, 500M) or a "
                          f"fraction of the machine's memory (e.g. 0.8), got {text!r}")
     value, unit = float(m.group(1)), m.group(2).upper()
     if not unit and value <= 1:
         return int(value * machine_memory())
     return int(value * _UNITS[unit])
+
+
+def budget() -> int:
+    """The memory budget in bytes (module docstring); ValueError for a malformed variable."""
+    if _SETTING is not None:
+        return _SETTING[0]
+    text = os.environ.get(BUDGET_ENV, "").strip()
+    if not text:
+        return int(DEFAULT_FRACTION * machine_memory())
+    return parse(text)
+
+
+def set_budget(value) -> None:
+    """Set the budget for this process: bytes (``50 * 2**20``), text (``"50M"``, ``"16G"``) or
+    a fraction of the machine's memory (``0.8``); None returns to ``GAITSEARCH_MEMORY_BUDGET``
+    or the default.  It takes precedence over the variable.
+
+    Examples
+    --------
+    >>> from gaitsearch import memory
+    >>> memory.set_budget("50M"); memory.budget() == 50 * 2**20
+    True
+    >>> memory.set_budget(None)
+    """
+    global _SETTING
+    _SETTING = None if value is None else (parse(value, "the memory budget"), str(value))
+
+
+@contextmanager
+def budget_limit(value):
+    """The budget :func:`set_budget` ``(value)`` inside a ``with`` block, the previous one
+    after it."""
+    global _SETTING
+    previous = _SETTING
+    set_budget(value)
+    try:
+        yield budget()
+    finally:
+        _SETTING = previous
+
+
+def _source() -> str:
+    if _SETTING is not None:
+        return f"set_budget({_SETTING[1]!r})"
+    if os.environ.get(BUDGET_ENV):
+        return f"{BUDGET_ENV}={os.environ[BUDGET_ENV]}"
+    return f"half of this machine's {human(machine_memory())}"
 
 
 def human(nbytes) -> str:
@@ -76,21 +147,32 @@ def require(what: str, nbytes: float, hint: str = "use a smaller basis") -> None
     """Raise :class:`MemoryBudgetError` if ``nbytes`` exceeds :func:`budget`."""
     limit = budget()
     if nbytes > limit:
-        source = (f"{BUDGET_ENV}={os.environ[BUDGET_ENV]}" if os.environ.get(BUDGET_ENV)
-                  else f"half of this machine's {human(machine_memory())}")
         raise MemoryBudgetError(
             f"{what} would need about {human(nbytes)}, over the memory budget of "
-            f"{human(limit)} ({source}; set {BUDGET_ENV}, e.g. 32G, to change it): {hint}")
+            f"{human(limit)} ({_source()}; set {BUDGET_ENV}, e.g. 32G, to change it): {hint}")
+
+
+def rows_per_chunk(what: str, per_row: float, fixed: float = 0.0, cap: int = 2**31,
+                   hint: str = "use a smaller basis") -> int:
+    """The number of rows to process at a time: the largest m <= ``cap`` with
+    ``fixed + m per_row`` within the budget (at least 1).  Raises :class:`MemoryBudgetError`
+    (via :func:`require`) when ``fixed + per_row`` alone is over the budget."""
+    require(what, fixed + per_row, hint)
+    return int(max(1, min(cap, (budget() - fixed) // max(per_row, 1.0))))
+
+
+SLACK = 8 * 2**20
+"""Added to the estimates below for the small temporaries of any operation."""
 
 
 def forms_bytes(n: int) -> float:
     """Peak memory of the quadratic forms of an n-coefficient basis (module docstring)."""
-    return 16.0 * 8 * n * n + 64 * 2**20
+    return 16.0 * 8 * n * n + SLACK
 
 
 def fd_bytes(n: int, Ny: int) -> float:
     """Peak memory of finite differences of an n-coefficient basis on Ny points in y."""
-    return 6.0 * 8 * n * Ny + 64 * 2**20
+    return 6.0 * 8 * n * Ny + SLACK
 
 
 def synthesis_bytes(n: int, K: int, L: int) -> float:

@@ -40,8 +40,14 @@ is kept when it is not, up to a time shift, the same gait as a better one
 relative ``distinct_rtol``, default 2%).  The first ``n_keep`` distinct gaits are the rows.
 
 ``n_samples`` counts control evaluations.  Candidates are drawn in the calling process from
-``numpy.random.SeedSequence(seed)``, and evaluated in chunks of fixed size, optionally through an
-executor, so the table is the same whatever the number of workers.
+``numpy.random.SeedSequence(seed)``, and evaluated in chunks, optionally through an executor, so
+the table is the same whatever the number of workers.  Chunks are sized from the memory budget
+(:mod:`gaitsearch.memory`; :func:`chunk_rows`, :func:`draw_rows`), at most 2048 rows per
+evaluation and 8192 per blind draw: under the default budget these caps decide.  A smaller
+budget changes the table only by round-off, except where it cannot hold these sizes: the
+first draw (4096 rows at most: the acceptance estimate and the ascent's starts) then holds
+fewer rows, and the ``"sparse"`` sampler's blind draws come in smaller pieces (the Gaussian
+samplers draw the same numbers in any pieces).
 """
 from __future__ import annotations
 
@@ -53,7 +59,7 @@ import numpy as np
 import pandas as pd
 from tqdm import tqdm
 
-from gaitsearch import checks
+from gaitsearch import checks, memory
 from gaitsearch.checks import nonnegative_lam as check_lam
 from gaitsearch.controls import waves
 from gaitsearch.controls.basis import Basis
@@ -69,7 +75,8 @@ from gaitsearch.weak.forms import quadratic_forms
 
 DEFAULT_STRATEGY = "ascent"
 PATHS = ("forms", "spectral", "fd")
-CHUNK = 2048
+CHUNK = 2048        # most rows per evaluation chunk (the memory budget may ask for fewer)
+PROBE = 4096        # rows of the first draw (the acceptance estimate and the ascent's starts)
 MAP_THRESHOLD = 0.01
 POOL_FACTOR, POOL_MIN = 10, 100     # candidates examined for distinct gaits: max(10 n_keep, 100)
 
@@ -84,9 +91,7 @@ def _forms_chunk(forms, X):
 
 
 def _spectral_chunk(basis, lam, X):
-    S, U = spectral.batch_spectra(basis, X)
-    out = spectral.evaluate_spectra(S, U, basis.omega, lam)
-    return {k: out[k] for k in ("P2", "C2_mech", "C2_chem", "amplitude")}
+    return spectral.evaluate_rows(basis, X, lam)
 
 
 def _fd_chunk(basis, lam, fd_options, X):
@@ -94,8 +99,35 @@ def _fd_chunk(basis, lam, fd_options, X):
     return {k: np.asarray(out[k]) for k in ("P2", "C2_mech", "C2_chem", "amplitude")}
 
 
+def chunk_rows(basis, path, executor=None, cap=CHUNK):
+    """Rows per evaluation chunk of the search: the largest number (at most ``cap``) whose
+    memory, beside the four n x n forms the search holds, keeps within the budget
+    (:func:`gaitsearch.memory.rows_per_chunk`), shared among the executor's workers.  Per row:
+    the products ``X @ M`` of the forms path (three (n,) rows), the spectral evaluator's
+    temporaries (:func:`gaitsearch.weak.spectral.row_bytes`), or the finite-difference batch's
+    (:func:`gaitsearch.weak.fd.row_bytes`) and its mode tables."""
+    n = basis.size
+    fixed = 4 * 8.0 * n * n + memory.SLACK
+    per_row = {"forms": 3 * 8.0 * n, "spectral": spectral.row_bytes(basis),
+               "fd": fd.row_bytes(basis)}[path]
+    workers = max(1, int(getattr(executor, "_max_workers", 1) or 1)) if executor else 1
+    rows = memory.rows_per_chunk(f"the search's evaluations in {basis.describe()}",
+                                 per_row * workers, fixed, cap)
+    return rows
+
+
+def draw_rows(basis, cap=4 * CHUNK):
+    """Rows per blind draw: a draw, its map onto the feasible set and its values hold about
+    eight (n,) rows per sample (the generalised-eigen coordinates, their weights, the mapped
+    and rescaled copies)."""
+    n = basis.size
+    return memory.rows_per_chunk(f"the search's draws in {basis.describe()}", 8 * 8.0 * n,
+                                 4 * 8.0 * n * n + memory.SLACK, cap)
+
+
 class _Evaluator:
-    """Evaluates coefficient rows through one path, in chunks, optionally on an executor."""
+    """Evaluates coefficient rows through one path, in chunks (:func:`chunk_rows`),
+    optionally on an executor."""
 
     def __init__(self, basis, lam, path, forms, fd_options, executor):
         self.path, self.executor = path, executor
@@ -105,10 +137,11 @@ class _Evaluator:
             self.fn, self.args = _spectral_chunk, (basis, lam)
         else:
             self.fn, self.args = _fd_chunk, (basis, lam, dict(fd_options or {}))
+        self.rows = chunk_rows(basis, path, executor)
         self.count = 0
 
     def __call__(self, X):
-        chunks = [X[i:i + CHUNK] for i in range(0, len(X), CHUNK)]
+        chunks = [X[i:i + self.rows] for i in range(0, len(X), self.rows)]
         if self.executor is None or len(chunks) == 1:
             parts = [self.fn(*self.args, c) for c in chunks]
         else:
@@ -197,7 +230,9 @@ def random_search(basis: Basis, lam, n_samples: int = 10_000, seed: int = 0,
     rng = np.random.default_rng(np.random.SeedSequence(seed))
 
     # acceptance of blind rescaling, on the first draw of the sampler
-    probe = sample_coefficients(basis, min(n_samples, 4096), rng, sampler, smoothness, density)
+    draw = draw_rows(basis)
+    probe = sample_coefficients(basis, min(n_samples, PROBE, draw), rng, sampler, smoothness,
+                                density)
     on_sphere = fmap.rescale(probe)
     acceptance = float(np.mean(fmap.feasible(on_sphere)))
     # blind rescaling is kept where enough samples are feasible; the CEM needs a full set of
@@ -214,7 +249,7 @@ def random_search(basis: Basis, lam, n_samples: int = 10_000, seed: int = 0,
     if strategy == "blind":
         blind(n_samples, evaluate, candidates, pool, probe, bar,
               lambda m: sample_coefficients(basis, m, rng, sampler, smoothness, density),
-              chunk=CHUNK * 4)
+              chunk=draw)
     elif strategy == "cem":
         cem(basis, rng, n_samples, evaluate, candidates, pool, probe, bar)
     else:

@@ -103,7 +103,8 @@ from gaitsearch.checks import nonnegative_lam as check_lam
 from gaitsearch.weak.result import Evaluation
 
 __all__ = ["evaluate_fd", "evaluate_sampled", "evaluate_functions", "evaluate_batch",
-           "functionals_of", "seam_weights", "warped_frequencies", "DEFAULT_TOL", "MAX_POINTS"]
+           "functionals_of", "seam_weights", "warped_frequencies", "row_bytes", "DEFAULT_TOL",
+           "MAX_POINTS"]
 
 DEFAULT_TOL = 1e-6
 """Tolerance used when neither ``grid`` nor ``tol`` is given."""
@@ -703,7 +704,9 @@ def evaluate_batch(basis: Basis, X, lam, *, grid=None, tol=None, max_points=MAX_
         (it equals :func:`evaluate_fd` of that row); ``error_estimate`` per row.  ValueError
         if a row needs more than ``max_points``.
     max_points, executor, chunk_size
-        See above.
+        See above.  Without an executor the rows are evaluated in chunks that keep within the
+        memory budget (:func:`gaitsearch.memory.rows_per_chunk`, :func:`row_bytes` per row
+        beside the mode tables): rows are independent, so the chunks change nothing.
 
     Returns
     -------
@@ -728,11 +731,13 @@ def evaluate_batch(basis: Basis, X, lam, *, grid=None, tol=None, max_points=MAX_
         parts = [X[i:i + chunk_size] for i in range(0, X.shape[0], chunk_size)]
         futures = [executor.submit(evaluate_batch, basis, p, lam, grid=grid, tol=tol,
                                    max_points=max_points) for p in parts]
-        results = [f.result() for f in futures]
-        out = {k: np.concatenate([r[k] for r in results])
-               for k in _NAMES + ("error_estimate", "grids")}
-        out["grid"] = _finest(out["grids"])
-        return out
+        return _joined([f.result() for f in futures])
+    rows = memory.rows_per_chunk(f"finite differences of {basis.describe()}", row_bytes(basis),
+                                 _batch_bytes(basis, X, grid, max_points))
+    if X.shape[0] > rows:          # rows are independent: the chunks change nothing
+        return _joined([evaluate_batch(basis, X[i:i + rows], lam, grid=grid, tol=tol,
+                                       max_points=max_points)
+                        for i in range(0, X.shape[0], rows)])
     n = X.shape[0]
     if grid is not None:
         Nt, Ny = _check_grid(grid, basis.K, basis.L)
@@ -759,6 +764,30 @@ def evaluate_batch(basis: Basis, X, lam, *, grid=None, tol=None, max_points=MAX_
     out["grids"] = grids
     out["grid"] = (_finest(grids) if n else
                    (grid if grid is not None else _initial_grid(*_effective_KL(basis, X))))
+    return out
+
+
+def row_bytes(basis: Basis, levels: int = 24) -> float:
+    """Memory per row of :func:`evaluate_batch`: its contiguous copy, the masks of
+    :func:`_row_initial_grids` (three (n, size) arrays) and the values of up to ``levels``
+    grids of the tolerance mode."""
+    return 8.0 * 4 * basis.size + 8.0 * 4 * 3 * levels
+
+
+def _batch_bytes(basis, X, grid, max_points):
+    """Fixed memory of :func:`evaluate_batch`: the mode tables of the finest grid
+    (:func:`gaitsearch.memory.fd_bytes`)."""
+    if grid is not None:
+        return memory.fd_bytes(basis.size, _check_grid(grid, basis.K, basis.L)[1])
+    max_points = integer("max_points", max_points, 16)
+    return memory.fd_bytes(basis.size, _finest_ny(_initial_grid(*_effective_KL(basis, X)),
+                                                  max_points))
+
+
+def _joined(results):
+    """One result of :func:`evaluate_batch` from those of consecutive chunks of rows."""
+    out = {k: np.concatenate([r[k] for r in results]) for k in _NAMES + ("error_estimate", "grids")}
+    out["grid"] = _finest(out["grids"])
     return out
 
 

@@ -19,7 +19,9 @@ For band-limited controls every step is exact up to round-off:
   as node weights (:func:`seam_nodes`).  The m = 0 mode never enters P2; at lam = 0 it is the
   solvability condition (R_0 = 0, checked in the tests) and the gauge (mean of <w2> zero).
 
-Arrays carry leading batch dimensions, so one call evaluates many controls of one basis.
+Arrays carry leading batch dimensions, so one call evaluates many controls of one basis;
+:func:`evaluate_rows` does so for coefficient rows in chunks sized from the memory budget
+(:mod:`gaitsearch.memory`).
 """
 from __future__ import annotations
 
@@ -29,6 +31,7 @@ from typing import NamedTuple
 import numpy as np
 import scipy.fft as sfft
 
+from gaitsearch import memory
 from gaitsearch.weak import functionals as F
 
 
@@ -203,3 +206,36 @@ def batch_spectra(basis, X, Ny=None):
     A = (X @ G.reshape(-1, G.shape[-1]).T).reshape((X.shape[0],) + G.shape[:-1])
     A = to_fft_order(A, Ny)
     return A[:, 0], A[:, 1]
+
+
+ROWS_CAP = 4096
+"""Most rows :func:`evaluate_rows` evaluates at a time (the budget may ask for fewer)."""
+
+_VALUES = ("P2", "C2_mech", "C2_chem", "amplitude")
+
+
+def row_bytes(basis, Ny=None) -> float:
+    """Memory per coefficient row of :func:`batch_spectra` followed by :func:`evaluate_spectra`:
+    17 complex (K, Ny) arrays measured (tracemalloc, L = 3..50, K = 1..4), 20 assumed, plus
+    the row's amplitudes and its coefficients (real and complex copies)."""
+    Ny = Ny or fft_size(basis.L)
+    return 16.0 * (20 * basis.K * Ny + 2 * basis.K * (2 * basis.L + 1)) + 24.0 * basis.size
+
+
+def evaluate_rows(basis, X, lam, cap=ROWS_CAP) -> dict:
+    """P2, C2_mech, C2_chem and amplitude (arrays of shape (n,)) of the coefficient rows X
+    (n, size), exact: :func:`evaluate_spectra` of :func:`batch_spectra` in chunks of rows,
+    each within the memory budget beside the synthesis matrix (:func:`memory.rows_per_chunk`,
+    at most ``cap`` rows).  The values do not depend on the chunk beyond round-off (the
+    matrix product of :func:`batch_spectra` may sum in another order for another chunk)."""
+    X = np.atleast_2d(np.asarray(X, dtype=float))
+    rows = memory.rows_per_chunk(
+        f"the spectral evaluation of {basis.describe()}", row_bytes(basis),
+        memory.synthesis_bytes(basis.size, basis.K, basis.L), cap)
+    parts = []
+    for i in range(0, len(X), rows):
+        out = evaluate_spectra(*batch_spectra(basis, X[i:i + rows]), basis.omega, lam)
+        parts.append({k: out[k] for k in _VALUES})
+    if not parts:
+        return {k: np.empty(0) for k in _VALUES}
+    return {k: np.concatenate([p[k] for p in parts]) for k in _VALUES}
