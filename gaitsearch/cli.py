@@ -14,8 +14,8 @@ Subcommands
     (:meth:`gaitsearch.SegmentControl.save`, JSON) with its lambda, cost, amplitude bound,
     result (P2, error estimate, ...) and provenance; ``evaluate FILE`` reads it back.
 ``search --lam L [basis options] --n-samples N [--seed S] [--strategy NAME] [--keep N] --out DIR``
-    A random search (:func:`gaitsearch.random_search`): its best distinct gaits (up to a time
-    shift, :func:`gaitsearch.controls.symmetry.distinct_gaits`) as mode tables
+    A random search (:func:`gaitsearch.random_search`): its best distinct gaits (up to the
+    symmetries, :func:`gaitsearch.controls.symmetry.distinct_gaits`) as mode tables
     ``DIR/gait_000.json``, ... (:func:`gaitsearch.search.driver.save_gaits`) and its table
     ``DIR/search.csv``.  An output of another request is refused.
 ``sweep SPEC --out DIR [--workers N | --scheduler ADDRESS] [--quiet] [--dry-run]``
@@ -269,7 +269,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="search strategy ('blind' for pure sampling; default: the best one)")
     p.add_argument("--keep", type=_int_at_least("keep", 1), default=5, metavar="N",
                    help="how many of the best distinct gaits to write (default 5; gaits equal "
-                        "up to a time shift count once)")
+                        "up to the model's symmetries count once)")
     p.add_argument("--out", required=True, type=Path, metavar="DIR",
                    help="folder for the mode tables: new, empty, or holding the same search "
                         "(rerun); another search's folder is refused")

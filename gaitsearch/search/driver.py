@@ -33,11 +33,17 @@ Strategies (``strategy=``):
   quadratic forms (see :func:`gaitsearch.search.strategies.ascent`).
 
 Distinct gaits.  A search finds each optimum many times (every restart of the ascent that
-converges to it, its time-shifted copies, the samples around it), so the table keeps one row per
-gait: the best ``max(10 n_keep, 100)`` feasible evaluations are the candidates, and a candidate
-is kept when it is not, up to a time shift, the same gait as a better one
-(:func:`gaitsearch.controls.symmetry.distinct_gaits`: canonical-phase coefficients within a
-relative ``distinct_rtol``, default 2%).  The first ``n_keep`` distinct gaits are the rows.
+converges to it, its images under the symmetries, the samples around it), so the table keeps
+one row per gait: the best ``max(10 n_keep, 100)`` feasible evaluations are the candidates, and
+a candidate is kept when it is not the same gait as a better one, up to every symmetry that
+keeps P2, the costs and the amplitude (time shifts and the sign; at lam = 0 also space shifts
+and ``(t, y) -> (-t, -y)``: :func:`gaitsearch.controls.symmetry.symmetry_group`).  For the
+ascent, "the same gait" means the same local optimum: candidates are polished by further ascent
+steps until they meet an earlier optimum's points (:mod:`gaitsearch.search.distinct`), so an
+unconverged ascent still returns one row per optimum.  For ``"blind"`` and ``"cem"`` it means
+within ``distinct_rtol`` (default 2%) of an image of a better candidate
+(:func:`gaitsearch.controls.symmetry.distinct_gaits`).  The first ``n_keep`` distinct gaits
+are the rows.
 
 ``n_samples`` counts control evaluations.  Candidates are drawn in the calling process from
 ``numpy.random.SeedSequence(seed)``, and evaluated in chunks, optionally through an executor, so
@@ -65,7 +71,8 @@ from gaitsearch.controls import waves
 from gaitsearch.controls.basis import Basis
 from gaitsearch.controls.control import Control
 from gaitsearch.provenance import provenance
-from gaitsearch.controls.symmetry import DISTINCT_RTOL, canonical_phase, distinct_gaits
+from gaitsearch.controls.symmetry import DISTINCT_RTOL, canonical_phase, distinct_rows
+from gaitsearch.search.distinct import distinct_optima
 from gaitsearch.search.strategies import STRATEGIES, ascent, blind, cem, cem_sizes
 from gaitsearch.search.feasible import AMPLITUDE_TOL, FeasibleMap, Infeasible
 from gaitsearch.search.samplers import SAMPLERS, sample_coefficients
@@ -183,9 +190,9 @@ def random_search(basis: Basis, lam, n_samples: int = 10_000, seed: int = 0,
         Most rows in the returned table: the best ``n_keep`` distinct gaits (module docstring);
         fewer when the search found fewer.
     distinct_rtol : float >= 0
-        Candidates whose canonical-phase coefficients differ by at most this fraction of their
-        norm are one gait (:func:`gaitsearch.controls.symmetry.distinct_gaits`); 0 keeps
-        every candidate that is not an exact time shift of a better one.
+        Candidates within this fraction of their norm of an image of a better one (under the
+        symmetries) are one gait (:func:`gaitsearch.controls.symmetry.distinct_gaits`; for the
+        ascent along polished paths too, :mod:`gaitsearch.search.distinct`).
     executor : concurrent.futures.Executor, optional
         Evaluates chunks of candidates in parallel (the FD kernels release the GIL, so a
         ``ThreadPoolExecutor(2)`` uses both cores); the table does not depend on it.
@@ -200,11 +207,12 @@ def random_search(basis: Basis, lam, n_samples: int = 10_000, seed: int = 0,
         Best first: lam, basis, extension, strategy, path, P2, C2, C2_mech, C2_chem, amplitude,
         theta (section VIII, of the dominant s1 block), theta_weighted, travelling_s,
         travelling_u (energy-weighted travelling fractions, :mod:`gaitsearch.waves`) and coeffs
-        (JSON list, canonical phase); one row per distinct gait (up to a time shift).
+        (JSON list, canonical phase); one row per distinct gait (module docstring).
         ``attrs`` records the counts ``n_evaluations`` (control evaluations), ``n_candidates``
         (feasible evaluations examined for distinct gaits, the best ``max(10 n_keep, 100)``),
-        ``n_distinct`` (distinct gaits among them) and ``n_kept`` (rows, ``min(n_keep,
-        n_distinct)``); the acceptance rate, whether the feasible map was used, seed, sampler,
+        ``n_distinct`` (distinct gaits among them), ``n_kept`` (rows, ``min(n_keep,
+        n_distinct)``) and ``n_polish_products`` (products with the forms spent by the polish
+        of the ascent's candidates, not counted in ``n_evaluations``); the acceptance rate, whether the feasible map was used, seed, sampler,
         cost, amplitude bound, basis and the direct recheck of the kept gaits.
     """
     lam = check_lam(lam)
@@ -256,8 +264,10 @@ def random_search(basis: Basis, lam, n_samples: int = 10_000, seed: int = 0,
         ascent(forms, cost, amplitude, n_samples, evaluate, candidates, pool, probe, bar)
     bar.close()
 
-    table, n_distinct = pool.table(basis, lam, strategy, path, n_keep, distinct_rtol)
+    table, n_distinct = pool.table(basis, lam, strategy, path, n_keep, distinct_rtol,
+                                   forms if strategy == "ascent" else None)
     table.attrs.update(dict(n_candidates=pool.size, n_distinct=n_distinct, n_kept=len(table),
+                            n_polish_products=pool.n_polish_products,
                             acceptance_rate=acceptance, feasible_map=use_map,
                             n_evaluations=evaluate.count, seed=seed, sampler=sampler,
                             cost=cost, amplitude_bound=amplitude, basis=basis.to_dict()))
@@ -272,12 +282,17 @@ def random_search(basis: Basis, lam, n_samples: int = 10_000, seed: int = 0,
 
 
 class _Pool:
-    """The best feasible gaits seen, rescaled to the evaluating solver's cost sphere."""
+    """The best feasible gaits seen, rescaled to the evaluating solver's cost sphere, with a
+    label per row: rows of one label lie on one ascent path (:mod:`gaitsearch.search.distinct`);
+    rows added without labels get new ones."""
 
     def __init__(self, n_keep, cost, amplitude):
         self.n_keep, self.cost, self.bound = n_keep, cost, amplitude
         self.X = None
         self.vals = None
+        self.labels = None
+        self.added_labels = np.empty(0, dtype=np.int64)
+        self._next_label = 0
 
     @property
     def size(self):
@@ -287,35 +302,52 @@ class _Pool:
     def best_x(self):
         return self.X[0]
 
-    def add(self, X, vals):
+    def add(self, X, vals, labels=None):
+        """Offer rows X with their values; returns the feasible ones, rescaled, and their
+        values (their labels in ``added_labels``)."""
+        if labels is None:
+            labels = self._next_label + np.arange(len(X))
+            self._next_label += len(X)
+        labels = np.asarray(labels, dtype=np.int64)
         C2 = vals["C2_mech"] + vals["C2_chem"]
         with np.errstate(invalid="ignore", divide="ignore"):
             r = np.where(C2 > 0, self.cost / C2, np.nan)
         vals = {k: v * r for k, v in vals.items()}
         X = X * np.sqrt(r)[:, None]
         ok = np.isfinite(r) & (vals["amplitude"] <= self.bound * (1 + AMPLITUDE_TOL))
-        X = X[ok]
+        X, labels = X[ok], labels[ok]
         vals = {k: v[ok] for k, v in vals.items()}
+        self.added_labels = labels
         if self.X is None:
-            allX, allv = X, vals
+            allX, allv, alll = X, vals, labels
         else:
             allX = np.concatenate([self.X, X])
             allv = {k: np.concatenate([self.vals[k], vals[k]]) for k in vals}
+            alll = np.concatenate([self.labels, labels])
         if len(allX):
             order = np.argsort(allv["P2"], kind="stable")[::-1][: self.n_keep]
             self.X, self.vals = allX[order], {k: v[order] for k, v in allv.items()}
+            self.labels = alll[order]
         return X, vals
 
-    def table(self, basis, lam, strategy, path, n_keep, rtol=DISTINCT_RTOL):
+    def table(self, basis, lam, strategy, path, n_keep, rtol=DISTINCT_RTOL, forms=None):
         """``(table, n_distinct)``: the best ``n_keep`` distinct gaits of the pool, one row
-        each, and the number of distinct gaits in the pool."""
+        each, and the number of distinct gaits in the pool.  With ``forms`` the candidates are
+        polished first (:func:`gaitsearch.search.distinct.distinct_optima`; the forms products
+        spent are ``self.n_polish_products``); without, distinct up to the symmetries within
+        ``rtol`` (:func:`gaitsearch.controls.symmetry.distinct_rows`)."""
         rows = []
+        self.n_polish_products = 0
         if self.X is None:
             return pd.DataFrame(rows), 0
-        controls = [canonical_phase(Control(basis, x)) for x in self.X]
-        distinct = distinct_gaits(controls, rtol)
+        if forms is not None:
+            distinct, products = distinct_optima(forms, self.cost, self.bound, self.X,
+                                                 self.labels, rtol, lam)
+        else:
+            distinct, products = distinct_rows(basis, self.X, rtol, lam), 0
+        self.n_polish_products = products
         for i in distinct[:n_keep]:
-            ctrl = controls[i]
+            ctrl = canonical_phase(Control(basis, self.X[i]))
             v = {k: float(self.vals[k][i]) for k in self.vals}
             rows.append(dict(
                 lam=lam, basis=basis.describe(), extension=basis.extension, strategy=strategy,

@@ -3,7 +3,7 @@
 Each strategy spends a budget of ``n_samples`` evaluations through ``evaluate`` (the driver's
 chunked evaluator, whose ``count`` it reads), maps raw directions onto the constraint set with
 ``candidates`` and offers what it evaluates to ``pool`` (the best feasible gaits, with
-``best_x``); ``probe`` is the driver's first draw of the sampler, ``bar`` a progress bar.  Random
+``best_x``; rows may carry labels, ``pool.added_labels`` those of the rows just kept); ``probe`` is the driver's first draw of the sampler, ``bar`` a progress bar.  Random
 draws come from :mod:`gaitsearch.search.samplers` only.
 
 * :func:`blind`: pure sampling;
@@ -14,6 +14,9 @@ draws come from :mod:`gaitsearch.search.samplers` only.
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
+from typing import Optional
+
 import numpy as np
 
 from gaitsearch.controls import symmetry
@@ -22,7 +25,7 @@ from gaitsearch.search.samplers import correlated_gaussian
 
 STRATEGIES = ("blind", "cem", "ascent")
 
-__all__ = ["STRATEGIES", "blind", "cem", "ascent", "cem_sizes"]
+__all__ = ["STRATEGIES", "blind", "cem", "ascent", "Climber", "cem_sizes"]
 
 
 def blind(n_samples, evaluate, candidates, pool, probe, bar, draw, chunk):
@@ -83,58 +86,92 @@ def ascent(forms, cost, amplitude, n_samples, evaluate, candidates, pool, probe,
     """Random restarts followed by subspace ascent on the constraint set.
 
     A tenth of the budget (at most 2048) goes to blind candidates on the feasible set.  From the
-    best of them, in turn, each iteration replaces x by the certified optimum of the problem
-    restricted to span{x, x - x_prev, d, M d, ..., M^(b-1) d}: d = A^-1 r with
-    r = (P - mu C - nu A) x the residual of the optimality condition (multipliers of the last
-    restricted solve) and M = A^-1 (P - mu C - nu A), a Krylov block of b = ``krylov``
-    directions (a small QCQP solved exactly by :func:`gaitsearch.optimization.qcqp.solve_qcqp`).  So P2
-    never decreases and every iterate is feasible: LOBPCG's idea applied to the two-constraint
-    problem.  Each iterate counts as one evaluation and is evaluated through the search's path;
-    each product with the forms (a gradient-sized computation) counts as one evaluation too.
-    A start ends when P2 stalls (two iterations without relative gain above ``rtol``).
+    best of them, in turn, each iteration is a step of :class:`Climber`.  So P2 never decreases
+    and every iterate is feasible: LOBPCG's idea applied to the two-constraint problem.  Each
+    iterate counts as one evaluation and is evaluated through the search's path; each product
+    with the forms (a gradient-sized computation) counts as one evaluation too.  A start ends
+    when P2 stalls (two iterations without relative gain above ``rtol``).  The iterates of a
+    start enter the pool with the start's label (one ascent path: one optimum, for
+    :mod:`gaitsearch.search.distinct`).
     """
-    P, C, A = forms.P, forms.C, forms.A
-    A_cho = np.linalg.cholesky(A)                  # A = L L'
-    Lt_inv = np.linalg.inv(A_cho.T)                # small and fixed: one inversion, then matvecs
-    A_inv = Lt_inv @ Lt_inv.T
+    climb = Climber(forms, cost, amplitude, krylov)
     n0 = int(min(max(n_samples // 10, 1), 2048, len(probe)))
     X = candidates(probe[:n0])
     vals = evaluate(X)
     X, vals = pool.add(X, vals)
+    labels = pool.added_labels
     bar.update(n0)
     if not len(X):
         return
-    starts = X[np.argsort(vals["P2"])[::-1]]
-    precondition = lambda v: A_inv @ v  # noqa: E731
-    for x in starts:
+    for r in np.argsort(vals["P2"])[::-1]:
         if evaluate.count >= n_samples:
             break
-        prev = None
-        mu, nu = float(x @ P @ x) / cost, 0.0
-        best, stall = -np.inf, 0
+        x, label = X[r], labels[r:r + 1]        # the start's iterates carry its label
+        state = climb.start(x)
         for _ in range(max_iter):
             if evaluate.count + krylov + 1 > n_samples:
                 break
-            L = lambda v: P @ v - mu * (C @ v) - nu * (A @ v)  # noqa: E731
-            d = precondition(L(x))
-            vecs = [x, d] + ([x - prev] if prev is not None else [])
-            for _ in range(krylov - 1):
-                d = precondition(L(d))
-                d /= max(np.abs(d).max(), 1e-300)
-                vecs.append(d)
+            state = climb.step(state, rtol)
             evaluate.count += krylov                  # the products with the forms
             bar.update(krylov)
-            Q = _a_orthonormal(np.array(vecs).T, A_cho, Lt_inv)
-            sol = solve_qcqp(Q.T @ P @ Q, Q.T @ C @ Q, Q.T @ A @ Q, cost, amplitude)
-            prev, x = x, Q @ sol.x
-            mu, nu = sol.mu, sol.nu
-            pool.add(x[None, :], evaluate(x[None, :]))
+            x = state.x
+            pool.add(x[None, :], evaluate(x[None, :]), label)
             bar.update(1)
-            value = float(x @ P @ x)     # the stall test uses the forms: solver noise would stop it
-            stall = stall + 1 if value <= best + rtol * max(abs(best), 1e-300) else 0
-            best = max(best, value)
-            if stall >= 2:
+            if state.stall >= 2:
                 break
+
+
+class Climber:
+    """One ascent step on the constraint set ``C2 = cost``, ``amplitude <= amplitude``.
+
+    The step replaces x by the certified optimum of the problem restricted to
+    span{x, x - x_prev, d, M d, ..., M^(b-1) d}: d = A^-1 r with r = (P - mu C - nu A) x the
+    residual of the optimality condition (multipliers of the last restricted solve) and
+    M = A^-1 (P - mu C - nu A), a Krylov block of b = ``krylov`` directions (a small QCQP
+    solved exactly by :func:`gaitsearch.optimization.qcqp.solve_qcqp`).  P2 never decreases.
+    Used by :func:`ascent` and by the polish of :mod:`gaitsearch.search.distinct`.
+    """
+
+    def __init__(self, forms, cost, amplitude, krylov=4):
+        self.P, self.C, self.A = forms.P, forms.C, forms.A
+        self.cost, self.amplitude, self.krylov = cost, amplitude, krylov
+        self.A_cho = np.linalg.cholesky(self.A)               # A = L L'
+        self.Lt_inv = np.linalg.inv(self.A_cho.T)     # small and fixed: one inversion, then matvecs
+        self.A_inv = self.Lt_inv @ self.Lt_inv.T
+
+    def start(self, x):
+        """The state at x."""
+        return _State(x, None, float(x @ self.P @ x) / self.cost, 0.0, -np.inf, 0)
+
+    def step(self, st, rtol=1e-13):
+        """The next state (``krylov`` products with the forms and one small QCQP); its
+        ``stall`` counts the steps in a row that raised P2 by at most ``rtol`` (relative)."""
+        P, C, A = self.P, self.C, self.A
+        x, prev, mu, nu = st.x, st.prev, st.mu, st.nu
+        L = lambda v: P @ v - mu * (C @ v) - nu * (A @ v)  # noqa: E731
+        d = self.A_inv @ L(x)
+        vecs = [x, d] + ([x - prev] if prev is not None else [])
+        for _ in range(self.krylov - 1):
+            d = self.A_inv @ L(d)
+            d /= max(np.abs(d).max(), 1e-300)
+            vecs.append(d)
+        Q = _a_orthonormal(np.array(vecs).T, self.A_cho, self.Lt_inv)
+        sol = solve_qcqp(Q.T @ P @ Q, Q.T @ C @ Q, Q.T @ A @ Q, self.cost, self.amplitude)
+        new = Q @ sol.x
+        value = float(new @ P @ new)   # the stall test uses the forms: solver noise would stop it
+        stall = st.stall + 1 if value <= st.best + rtol * max(abs(st.best), 1e-300) else 0
+        return _State(new, x, sol.mu, sol.nu, max(st.best, value), stall)
+
+
+@dataclass(frozen=True)
+class _State:
+    """The ascent's state: iterate, previous iterate, multipliers, best P2, stall count."""
+    x: np.ndarray
+    prev: Optional[np.ndarray]
+    mu: float
+    nu: float
+    best: float
+    stall: int
 
 
 def _a_orthonormal(V, A_cho, Lt_inv):
