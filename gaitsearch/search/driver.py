@@ -50,10 +50,11 @@ are the rows.
 the table is the same whatever the number of workers.  Chunks are sized from the memory budget
 (:mod:`gaitsearch.memory`; :func:`chunk_rows`, :func:`draw_rows`), at most 2048 rows per
 evaluation and 8192 per blind draw: under the default budget these caps decide.  A smaller
-budget changes the table only by round-off, except where it cannot hold these sizes: the
-first draw (4096 rows at most: the acceptance estimate and the ascent's starts) then holds
-fewer rows, and the ``"sparse"`` sampler's blind draws come in smaller pieces (the Gaussian
-samplers draw the same numbers in any pieces).
+budget changes the table only by round-off (tested), except where it cannot hold the first
+draw (4096 rows at most, about three coefficient rows of memory each: the acceptance estimate,
+the ascent's starts), which then holds fewer rows, and for the ``"sparse"`` sampler, whose
+blind draws come in smaller pieces (the Gaussian samplers draw the same numbers in any
+pieces).
 """
 from __future__ import annotations
 
@@ -121,6 +122,14 @@ def chunk_rows(basis, path, executor=None, cap=CHUNK):
     rows = memory.rows_per_chunk(f"the search's evaluations in {basis.describe()}",
                                  per_row * workers, fixed, cap)
     return rows
+
+
+def probe_rows(basis, cap=PROBE):
+    """Rows of the first draw: the draw, its rescaled copy and its mask, about three (n,) rows
+    per sample, beside the forms."""
+    n = basis.size
+    return memory.rows_per_chunk(f"the search's first draw in {basis.describe()}", 3 * 8.0 * n,
+                                 4 * 8.0 * n * n + memory.SLACK, cap)
 
 
 def draw_rows(basis, cap=4 * CHUNK):
@@ -239,8 +248,8 @@ def random_search(basis: Basis, lam, n_samples: int = 10_000, seed: int = 0,
 
     # acceptance of blind rescaling, on the first draw of the sampler
     draw = draw_rows(basis)
-    probe = sample_coefficients(basis, min(n_samples, PROBE, draw), rng, sampler, smoothness,
-                                density)
+    probe = sample_coefficients(basis, min(n_samples, probe_rows(basis)), rng, sampler,
+                                smoothness, density)
     on_sphere = fmap.rescale(probe)
     acceptance = float(np.mean(fmap.feasible(on_sphere)))
     # blind rescaling is kept where enough samples are feasible; the CEM needs a full set of

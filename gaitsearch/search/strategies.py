@@ -29,12 +29,14 @@ __all__ = ["STRATEGIES", "blind", "cem", "ascent", "Climber", "cem_sizes"]
 
 
 def blind(n_samples, evaluate, candidates, pool, probe, bar, draw, chunk):
-    """Pure sampling: ``draw(m)`` rows at a time (the probe first), mapped and evaluated."""
-    first = True
+    """Pure sampling, ``chunk`` rows at a time, mapped and evaluated: the probe's rows when it
+    holds the whole budget, else ``draw(m)`` rows (so the samples do not depend on ``chunk``
+    for the Gaussian samplers, whose draws are the same numbers in any pieces)."""
+    from_probe, done = n_samples <= len(probe), 0
     while evaluate.count < n_samples:
         m = min(chunk, n_samples - evaluate.count)
-        X = probe[:m] if first and m <= len(probe) else draw(m)
-        first = False
+        X = probe[done:done + m] if from_probe else draw(m)
+        done += m
         X = candidates(X)
         pool.add(X, evaluate(X))
         bar.update(m)
