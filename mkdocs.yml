@@ -16,6 +16,7 @@ nav:
       - Mode tables (files of controls): howto/mode-tables.md
       - Figures of your own gaits: howto/plots.md
       - Reproduce the study: howto/reproduce.md
+      - The memory budget: howto/memory.md
   - The physics: physics.md
   - The paper's equations: paper_equations.md
   - API reference:

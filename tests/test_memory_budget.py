@@ -8,6 +8,7 @@ import json
 import os
 import subprocess
 import sys
+import tracemalloc
 from pathlib import Path
 
 import numpy as np
@@ -86,9 +87,9 @@ def test_a_search_under_a_small_budget_gives_the_same_table():
     kw = dict(n_samples=4500, seed=0, strategy="blind", path="spectral")
     ref = gs.random_search(basis, 3.0, **kw)
     with memory.budget_limit("20M"):
-        assert driver.chunk_rows(basis, "spectral") < driver.CHUNK / 2  # smaller chunks ...
-        assert driver.draw_rows(basis) < driver.CHUNK                   # ... and draws
-        assert driver.probe_rows(basis) == driver.PROBE                 # the same first draw
+        probe, draw, chunk = driver.memory_plan(basis, "spectral", 4500)
+        assert chunk < driver.CHUNK / 2 and draw < driver.CHUNK       # smaller chunks, draws
+        assert probe == driver.PROBE                                    # the same first draw
         small = gs.random_search(basis, 3.0, **kw)
     err = small.attrs.pop("recheck_max_error"), ref.attrs.pop("recheck_max_error")
     assert max(err) < 1e-12 and small.attrs == ref.attrs
@@ -136,12 +137,21 @@ def _peak(budget):
 
 
 def test_peak_memory_stays_under_a_50MB_budget():
-    small, full = _peak("50M"), _peak("default")
-    assert full["traced"] > 50 * MB               # unchunked, the work would not fit ...
+    small = _peak("50M")
+    basis = gs.Basis(L=40, K=2)                   # the subprocess's work, here unchunked
+    X = np.random.default_rng(0).standard_normal((800, basis.size))
+    spectral.evaluate_rows(basis, X[:4], 1.0)
+    tracemalloc.start()
+    try:
+        full = spectral.evaluate_rows(basis, X, 1.0)["P2"]
+        traced = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert traced > 50 * MB                       # unchunked, the work would not fit ...
     assert small["traced"] < 50 * MB              # ... chunked, its allocations do
     if small["rss"] is not None:                  # and so does the resident memory
         assert small["rss"] < 50 * MB
-    np.testing.assert_allclose(small["P2"], full["P2"], rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(small["P2"], full, rtol=1e-12, atol=1e-14)
 
 
 def test_work_that_cannot_fit_is_refused_with_the_estimate():

@@ -48,7 +48,7 @@ are the rows.
 ``n_samples`` counts control evaluations.  Candidates are drawn in the calling process from
 ``numpy.random.SeedSequence(seed)``, and evaluated in chunks, optionally through an executor, so
 the table is the same whatever the number of workers.  Chunks are sized from the memory budget
-(:mod:`gaitsearch.memory`; :func:`chunk_rows`, :func:`draw_rows`), at most 2048 rows per
+(:mod:`gaitsearch.memory`; :func:`memory_plan`), at most 2048 rows per
 evaluation and 8192 per blind draw: under the default budget these caps decide.  A smaller
 budget changes the table only by round-off (tested), except where it cannot hold the first
 draw (4096 rows at most, about three coefficient rows of memory each: the acceptance estimate,
@@ -107,45 +107,40 @@ def _fd_chunk(basis, lam, fd_options, X):
     return {k: np.asarray(out[k]) for k in ("P2", "C2_mech", "C2_chem", "amplitude")}
 
 
-def chunk_rows(basis, path, executor=None, cap=CHUNK):
-    """Rows per evaluation chunk of the search: the largest number (at most ``cap``) whose
-    memory, beside the four n x n forms the search holds, keeps within the budget
-    (:func:`gaitsearch.memory.rows_per_chunk`), shared among the executor's workers.  Per row:
-    the products ``X @ M`` of the forms path (three (n,) rows), the spectral evaluator's
-    temporaries (:func:`gaitsearch.weak.spectral.row_bytes`), or the finite-difference batch's
-    (:func:`gaitsearch.weak.fd.row_bytes`) and its mode tables."""
-    n = basis.size
+def memory_plan(basis, path, n_samples, executor=None):
+    """``(probe, draw, chunk)``: rows of the first draw, of each blind draw and of each
+    evaluation chunk, within the memory budget (:func:`gaitsearch.memory.rows_per_chunk`).
+
+    Fixed: the four n x n forms the search holds and ``memory.SLACK``; then the first draw
+    (about three (n,) rows per sample: the draw, its rescaled copy, masks; at most 4096 rows),
+    which is kept.  What is left is shared in halves by a blind draw (about eight (n,) rows per
+    sample: the generalised-eigen coordinates, their weights, the mapped and rescaled copies;
+    at most 8192 rows) and the evaluation chunks it is cut into (at most 2048 rows), split
+    among the executor's workers; per evaluated row: the products ``X @ M`` of the forms path
+    (three (n,) rows), the spectral evaluator's temporaries
+    (:func:`gaitsearch.weak.spectral.row_bytes`) or the finite-difference batch's
+    (:func:`gaitsearch.weak.fd.row_bytes`)."""
+    n, where = basis.size, basis.describe()
     fixed = 4 * 8.0 * n * n + memory.SLACK
+    probe = memory.rows_per_chunk(f"the search's first draw in {where}", 3 * 8.0 * n, fixed,
+                                  min(n_samples, PROBE))
+    fixed += 8.0 * n * probe
+    half = max(0.0, (memory.budget() - fixed) / 2)
+    draw = memory.rows_per_chunk(f"the search's draws in {where}", 8 * 8.0 * n, fixed + half,
+                                 4 * CHUNK)
     per_row = {"forms": 3 * 8.0 * n, "spectral": spectral.row_bytes(basis),
                "fd": fd.row_bytes(basis)}[path]
     workers = max(1, int(getattr(executor, "_max_workers", 1) or 1)) if executor else 1
-    rows = memory.rows_per_chunk(f"the search's evaluations in {basis.describe()}",
-                                 per_row * workers, fixed, cap)
-    return rows
-
-
-def probe_rows(basis, cap=PROBE):
-    """Rows of the first draw: the draw, its rescaled copy and its mask, about three (n,) rows
-    per sample, beside the forms."""
-    n = basis.size
-    return memory.rows_per_chunk(f"the search's first draw in {basis.describe()}", 3 * 8.0 * n,
-                                 4 * 8.0 * n * n + memory.SLACK, cap)
-
-
-def draw_rows(basis, cap=4 * CHUNK):
-    """Rows per blind draw: a draw, its map onto the feasible set and its values hold about
-    eight (n,) rows per sample (the generalised-eigen coordinates, their weights, the mapped
-    and rescaled copies)."""
-    n = basis.size
-    return memory.rows_per_chunk(f"the search's draws in {basis.describe()}", 8 * 8.0 * n,
-                                 4 * 8.0 * n * n + memory.SLACK, cap)
+    chunk = memory.rows_per_chunk(f"the search's evaluations in {where}", per_row * workers,
+                                  fixed + half, CHUNK)
+    return probe, draw, chunk
 
 
 class _Evaluator:
-    """Evaluates coefficient rows through one path, in chunks (:func:`chunk_rows`),
-    optionally on an executor."""
+    """Evaluates coefficient rows through one path, in chunks of ``rows``
+    (:func:`memory_plan`), optionally on an executor."""
 
-    def __init__(self, basis, lam, path, forms, fd_options, executor):
+    def __init__(self, basis, lam, path, forms, fd_options, executor, rows):
         self.path, self.executor = path, executor
         if path == "forms":
             self.fn, self.args = _forms_chunk, (forms,)
@@ -153,7 +148,7 @@ class _Evaluator:
             self.fn, self.args = _spectral_chunk, (basis, lam)
         else:
             self.fn, self.args = _fd_chunk, (basis, lam, dict(fd_options or {}))
-        self.rows = chunk_rows(basis, path, executor)
+        self.rows = rows
         self.count = 0
 
     def __call__(self, X):
@@ -243,13 +238,12 @@ def random_search(basis: Basis, lam, n_samples: int = 10_000, seed: int = 0,
 
     forms = quadratic_forms(basis, lam, solver=solver)
     fmap = FeasibleMap(forms.C, forms.A, cost, amplitude)   # raises Infeasible
-    evaluate = _Evaluator(basis, lam, path, forms, fd_options, executor)
+    n_probe, draw, chunk = memory_plan(basis, path, n_samples, executor)
+    evaluate = _Evaluator(basis, lam, path, forms, fd_options, executor, chunk)
     rng = np.random.default_rng(np.random.SeedSequence(seed))
 
     # acceptance of blind rescaling, on the first draw of the sampler
-    draw = draw_rows(basis)
-    probe = sample_coefficients(basis, min(n_samples, probe_rows(basis)), rng, sampler,
-                                smoothness, density)
+    probe = sample_coefficients(basis, n_probe, rng, sampler, smoothness, density)
     on_sphere = fmap.rescale(probe)
     acceptance = float(np.mean(fmap.feasible(on_sphere)))
     # blind rescaling is kept where enough samples are feasible; the CEM needs a full set of
