@@ -13,9 +13,10 @@ operation allocates on top of what the process already holds (the interpreter, i
 libraries, the caller's arrays).
 
 Chunking.  The same budget sizes every chunk of batched work (:func:`rows_per_chunk`): the
-search's evaluation chunks and blind draws (:mod:`gaitsearch.search.driver`), the batched
-spectral evaluation (:func:`gaitsearch.weak.spectral.evaluate_rows`) and the finite-difference
-batches (:func:`gaitsearch.weak.fd.evaluate_batch`).  Each states its fixed memory (what the
+search's evaluation chunks and blind draws (:func:`gaitsearch.search.driver.memory_plan`),
+the batched spectral evaluation (:func:`gaitsearch.weak.spectral.evaluate_rows`), the
+finite-difference batches (:func:`gaitsearch.weak.fd.evaluate_batch`) and the finite-difference
+quadratic forms (:func:`gaitsearch.weak.fd.gram_functionals`, blocks of basis vectors).  Each states its fixed memory (what the
 whole operation holds: forms, mode tables) and its memory per row; the chunk is the largest
 number of rows whose total stays within the budget, capped by the size that is fastest when
 memory is plentiful, so the default budget changes nothing for ordinary work.  Results do not

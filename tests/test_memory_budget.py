@@ -165,3 +165,20 @@ def test_work_that_cannot_fit_is_refused_with_the_estimate():
                      lambda: fd.evaluate_batch(big, x, 1.0, grid=(8, 2**17))):
             with pytest.raises(memory.MemoryBudgetError, match=r"would need about [\d.]+ GB"):
                 call()
+
+
+def test_fd_forms_in_blocks_of_basis_vectors_are_the_same():
+    from gaitsearch.weak.forms import fd_forms
+    basis = gs.Basis(L=6, K=2)
+    ref = fd_forms(basis, 3.0, grid=(32, 1024), richardson=False)
+    n, Ny, per_harmonic = basis.size, 1024, basis.size // 2
+    with memory.budget_limit("8M"):
+        held = 72.0 * n * Ny + 64.0 * n * n      # what forms.py declares held
+        one_block = 2 * 16.0 * fd.GRAM_ROW_ARRAYS * Ny * per_harmonic
+        assert memory.budget() - held < one_block / 4          # several blocks per harmonic
+        small = fd_forms(basis, 3.0, grid=(32, 1024), richardson=False)
+        with pytest.raises(memory.MemoryBudgetError, match="finite-difference forms"):
+            fd_forms(gs.Basis(L=20), 3.0, grid=(32, 4096), richardson=False)
+    for key in ("P", "C_mech", "C_chem", "A"):
+        M, R = getattr(small, key), getattr(ref, key)
+        np.testing.assert_allclose(M, R, rtol=0, atol=1e-13 * np.abs(R).max())

@@ -103,7 +103,7 @@ from gaitsearch.checks import nonnegative_lam as check_lam
 from gaitsearch.weak.result import Evaluation
 
 __all__ = ["evaluate_fd", "evaluate_sampled", "evaluate_functions", "evaluate_batch",
-           "functionals_of", "seam_weights", "warped_frequencies", "row_bytes", "DEFAULT_TOL",
+           "functionals_of", "gram_functionals", "seam_weights", "warped_frequencies", "row_bytes", "DEFAULT_TOL",
            "MAX_POINTS"]
 
 DEFAULT_TOL = 1e-6
@@ -303,6 +303,38 @@ def functionals_of(Sh, Uh, Z, wt, lam, integrate=F.points):
         amplitude=F.amplitude_density(dS, U, mean),
         P2=(F.transport_rhs(dW, V, dZ, dU, integrate(0.5 * (g + np.roll(g, -1))))
             + F.turnover_rhs(lam * Zc, lam * U, Zc, U, integrate(g))))
+
+
+GRAM_ROW_ARRAYS = 16
+"""Complex (nk, Ny) arrays per basis vector that :func:`functionals_of` with the Gram pair holds
+at its peak (its inputs and temporaries: 17.7 measured with tracemalloc, inputs included,
+Basis(L=20), Ny = 4096; 16 assumed for the temporaries)."""
+
+
+def gram_functionals(Sh, Uh, Z, wt, lam, held=0.0):
+    """:func:`functionals_of` with the Gram pair (:func:`gaitsearch.weak.functionals.gram`) for
+    the basis vectors on axis 0: the matrices of the FD quadratic forms, assembled in blocks of
+    basis vectors so that the temporaries stay within the memory budget beside ``held`` bytes
+    (:func:`gaitsearch.memory.rows_per_chunk`).  Block (I, J) comes from the rows I and J
+    stacked: the Gram pair of a stack holds every cross product, and each entry depends on its
+    two rows only, so the blocks are those of the whole (to round-off: the matrix products
+    sum in another order)."""
+    n = Sh.shape[0]
+    per_row = 16.0 * GRAM_ROW_ARRAYS * Sh[0].size
+    rows = memory.rows_per_chunk("the finite-difference forms", 2 * per_row, held, cap=n)
+    if rows >= n:
+        return functionals_of(Sh, Uh, Z, wt, lam, integrate=F.gram)
+    rows = max(1, rows)
+    blocks = [np.arange(i, min(i + rows, n)) for i in range(0, n, rows)]
+    out = {}
+    for a, I in enumerate(blocks):
+        for J in blocks[a:]:
+            idx = I if J is I else np.concatenate([I, J])
+            part = functionals_of(Sh[idx], Uh[idx], Z[idx], wt, lam, integrate=F.gram)
+            for key, M in part.items():
+                full = out.setdefault(key, np.empty((n, n)))
+                full[np.ix_(idx, idx)] = M
+    return out
 
 
 # --------------------------------------------------------------------------------------------

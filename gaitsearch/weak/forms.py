@@ -41,7 +41,6 @@ from gaitsearch import memory
 from gaitsearch.weak import fd, spectral, spectral_blocks
 from gaitsearch.weak.bytes_cache import BytesLRU
 from gaitsearch.weak import fd_kernels as FK
-from gaitsearch.weak import functionals as F
 from gaitsearch.controls.basis import Basis
 from gaitsearch.checks import nonnegative_lam as check_lam
 from gaitsearch.threads import single_threaded_blas
@@ -171,7 +170,8 @@ def _fd_forms_on_grid(basis: Basis, lam: float, Nt: int, Ny: int):
             FK.first_order_frequency(Sh[r, 0], Uh[r, 0], float(Om[kk - 1]), lam, h, Z[r, 0],
                                      *work)
         # Nt > 2K: no Nyquist term, Parseval weight 2
-        out = fd.functionals_of(Sh, Uh, Z, np.array([2.0]), lam, integrate=F.gram)
+        out = fd.gram_functionals(Sh, Uh, Z, np.array([2.0]), lam,
+                                  held=72.0 * n * Ny + 64.0 * n * n)   # tables, e_i, forms
         for M, key in zip(mats, _KEYS):
             M[np.ix_(idx, idx)] = out[key]
     return tuple(mats)
