@@ -43,6 +43,11 @@ def prepare():
         X = np.random.default_rng(0).standard_normal((3000, basis.size))
         fd.evaluate_batch(basis, X[:2], 1.0, tol=1e-6)
         return lambda: fd.evaluate_batch(basis, X, 1.0, tol=1e-6)["P2"]
+    if case == "fd_forms":
+        from gaitsearch.weak.forms import fd_forms
+        fd_forms(gs.Basis(L=2), 1.0)
+        basis = gs.Basis(L=20)
+        return lambda: fd_forms(basis, 1.0, grid=(32, 4096), richardson=False).P.ravel()
     big = gs.Basis(L=2000)
     x = np.ones(big.size)
     return {"refuse_optimize": lambda: gs.optimize(big, 1.0),
@@ -81,7 +86,7 @@ def main():
     with open("/proc/loadavg") as fh:
         print("load:", fh.read().split()[:3])
     for case, small in (("spectral_rows", "50M"), ("search_blind_spectral", "30M"),
-                        ("fd_batch_tol", "16M")):
+                        ("fd_batch_tol", "16M"), ("fd_forms", "60M")):
         rows = [run(case, small), run(case, "default")]
         a, b = rows[0]["values"], rows[1]["values"]
         rel = max(abs(x - y) / max(abs(y), 1e-300) for x, y in zip(a, b))

@@ -305,10 +305,10 @@ def functionals_of(Sh, Uh, Z, wt, lam, integrate=F.points):
             + F.turnover_rhs(lam * Zc, lam * U, Zc, U, integrate(g))))
 
 
-GRAM_ROW_ARRAYS = 16
+GRAM_ROW_ARRAYS = 20
 """Complex (nk, Ny) arrays per basis vector that :func:`functionals_of` with the Gram pair holds
-at its peak (its inputs and temporaries: 17.7 measured with tracemalloc, inputs included,
-Basis(L=20), Ny = 4096; 16 assumed for the temporaries)."""
+at its peak (17.7 measured with tracemalloc, the forms' inputs included, Basis(L=20),
+Ny = 4096; 20 assumed)."""
 
 
 def gram_functionals(Sh, Uh, Z, wt, lam, held=0.0):
