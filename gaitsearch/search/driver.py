@@ -33,15 +33,28 @@ Strategies (``strategy=``):
   quadratic forms (see :func:`gaitsearch.search.strategies.ascent`).
 
 Distinct gaits.  A search finds each optimum many times (every restart of the ascent that
-converges to it, its time-shifted copies, the samples around it), so the table keeps one row per
-gait: the best ``max(10 n_keep, 100)`` feasible evaluations are the candidates, and a candidate
-is kept when it is not, up to a time shift, the same gait as a better one
-(:func:`gaitsearch.controls.symmetry.distinct_gaits`: canonical-phase coefficients within a
-relative ``distinct_rtol``, default 2%).  The first ``n_keep`` distinct gaits are the rows.
+converges to it, its images under the symmetries, the samples around it), so the table keeps
+one row per gait: the best ``max(10 n_keep, 100)`` feasible evaluations are the candidates, and
+a candidate is kept when it is not the same gait as a better one, up to every symmetry that
+keeps P2, the costs and the amplitude (time shifts and the sign; at lam = 0 also space shifts
+and ``(t, y) -> (-t, -y)``: :func:`gaitsearch.controls.symmetry.symmetry_group`).  For the
+ascent, "the same gait" means the same local optimum: candidates are polished by further ascent
+steps until they meet an earlier optimum's points (:mod:`gaitsearch.search.distinct`), so an
+unconverged ascent still returns one row per optimum.  For ``"blind"`` and ``"cem"`` it means
+within ``distinct_rtol`` (default 2%) of an image of a better candidate
+(:func:`gaitsearch.controls.symmetry.distinct_gaits`).  The first ``n_keep`` distinct gaits
+are the rows.
 
 ``n_samples`` counts control evaluations.  Candidates are drawn in the calling process from
-``numpy.random.SeedSequence(seed)``, and evaluated in chunks of fixed size, optionally through an
-executor, so the table is the same whatever the number of workers.
+``numpy.random.SeedSequence(seed)``, and evaluated in chunks, optionally through an executor, so
+the table is the same whatever the number of workers.  Chunks are sized from the memory budget
+(:mod:`gaitsearch.memory`; :func:`memory_plan`), at most 2048 rows per
+evaluation and 8192 per blind draw: under the default budget these caps decide.  A smaller
+budget changes the table only by round-off (tested), except where it cannot hold the first
+draw (4096 rows at most, about three coefficient rows of memory each: the acceptance estimate,
+the ascent's starts), which then holds fewer rows, and for the ``"sparse"`` sampler, whose
+blind draws come in smaller pieces (the Gaussian samplers draw the same numbers in any
+pieces).
 """
 from __future__ import annotations
 
@@ -53,14 +66,15 @@ import numpy as np
 import pandas as pd
 from tqdm import tqdm
 
-from gaitsearch import checks
+from gaitsearch import checks, memory
 from gaitsearch.checks import nonnegative_lam as check_lam
 from gaitsearch.controls import waves
 from gaitsearch.controls.basis import Basis
 from gaitsearch.controls.control import Control
 from gaitsearch.provenance import provenance
-from gaitsearch.controls.symmetry import DISTINCT_RTOL, canonical_phase, distinct_gaits
+from gaitsearch.controls.symmetry import DISTINCT_RTOL, canonical_phase, distinct_rows
 from gaitsearch.search import segment_gaits
+from gaitsearch.search.distinct import distinct_optima
 from gaitsearch.search.strategies import STRATEGIES, ascent, blind, cem, cem_sizes
 from gaitsearch.search.feasible import AMPLITUDE_TOL, FeasibleMap, Infeasible
 from gaitsearch.search.samplers import SAMPLERS, sample_coefficients
@@ -72,7 +86,8 @@ from gaitsearch.weak.segment_basis import SegmentBasis
 
 DEFAULT_STRATEGY = "ascent"
 PATHS = ("forms", "spectral", "fd")
-CHUNK = 2048
+CHUNK = 2048        # most rows per evaluation chunk (the memory budget may ask for fewer)
+PROBE = 4096        # rows of the first draw (the acceptance estimate and the ascent's starts)
 MAP_THRESHOLD = 0.01
 POOL_FACTOR, POOL_MIN = 10, 100     # candidates examined for distinct gaits: max(10 n_keep, 100)
 
@@ -85,9 +100,7 @@ def _forms_chunk(forms, X):
 
 
 def _spectral_chunk(basis, lam, X):
-    S, U = spectral.batch_spectra(basis, X)
-    out = spectral.evaluate_spectra(S, U, basis.omega, lam)
-    return {k: out[k] for k in ("P2", "C2_mech", "C2_chem", "amplitude")}
+    return spectral.evaluate_rows(basis, X, lam)
 
 
 def _fd_chunk(basis, lam, fd_options, X):
@@ -95,10 +108,40 @@ def _fd_chunk(basis, lam, fd_options, X):
     return {k: np.asarray(out[k]) for k in ("P2", "C2_mech", "C2_chem", "amplitude")}
 
 
-class _Evaluator:
-    """Evaluates coefficient rows through one path, in chunks, optionally on an executor."""
+def memory_plan(basis, path, n_samples, executor=None):
+    """``(probe, draw, chunk)``: rows of the first draw, of each blind draw and of each
+    evaluation chunk, within the memory budget (:func:`gaitsearch.memory.rows_per_chunk`).
 
-    def __init__(self, basis, lam, path, forms, fd_options, executor):
+    Fixed: the four n x n forms the search holds and ``memory.SLACK``; then the first draw
+    (about three (n,) rows per sample: the draw, its rescaled copy, masks; at most 4096 rows),
+    which is kept.  What is left is shared in halves by a blind draw (about eight (n,) rows per
+    sample: the generalised-eigen coordinates, their weights, the mapped and rescaled copies;
+    at most 8192 rows) and the evaluation chunks it is cut into (at most 2048 rows), split
+    among the executor's workers; per evaluated row: the products ``X @ M`` of the forms path
+    (three (n,) rows), the spectral evaluator's temporaries
+    (:func:`gaitsearch.weak.spectral.row_bytes`) or the finite-difference batch's
+    (:func:`gaitsearch.weak.fd.row_bytes`)."""
+    n, where = basis.size, basis.describe()
+    fixed = 4 * 8.0 * n * n + memory.SLACK
+    probe = memory.rows_per_chunk(f"the search's first draw in {where}", 3 * 8.0 * n, fixed,
+                                  min(n_samples, PROBE))
+    fixed += 8.0 * n * probe
+    half = max(0.0, (memory.budget() - fixed) / 2)
+    draw = memory.rows_per_chunk(f"the search's draws in {where}", 8 * 8.0 * n, fixed + half,
+                                 4 * CHUNK)
+    per_row = {"forms": 3 * 8.0 * n, "spectral": spectral.row_bytes(basis),
+               "fd": fd.row_bytes(basis)}[path]
+    workers = max(1, int(getattr(executor, "_max_workers", 1) or 1)) if executor else 1
+    chunk = memory.rows_per_chunk(f"the search's evaluations in {where}", per_row * workers,
+                                  fixed + half, CHUNK)
+    return probe, draw, chunk
+
+
+class _Evaluator:
+    """Evaluates coefficient rows through one path, in chunks of ``rows``
+    (:func:`memory_plan`), optionally on an executor."""
+
+    def __init__(self, basis, lam, path, forms, fd_options, executor, rows):
         self.path, self.executor = path, executor
         if path == "forms":
             self.fn, self.args = _forms_chunk, (forms,)
@@ -106,10 +149,11 @@ class _Evaluator:
             self.fn, self.args = _spectral_chunk, (basis, lam)
         else:
             self.fn, self.args = _fd_chunk, (basis, lam, dict(fd_options or {}))
+        self.rows = rows
         self.count = 0
 
     def __call__(self, X):
-        chunks = [X[i:i + CHUNK] for i in range(0, len(X), CHUNK)]
+        chunks = [X[i:i + self.rows] for i in range(0, len(X), self.rows)]
         if self.executor is None or len(chunks) == 1:
             parts = [self.fn(*self.args, c) for c in chunks]
         else:
@@ -153,9 +197,9 @@ def random_search(basis: Basis, lam, n_samples: int = 10_000, seed: int = 0,
         Most rows in the returned table: the best ``n_keep`` distinct gaits (module docstring);
         fewer when the search found fewer.
     distinct_rtol : float >= 0
-        Candidates whose canonical-phase coefficients differ by at most this fraction of their
-        norm are one gait (:func:`gaitsearch.controls.symmetry.distinct_gaits`); 0 keeps
-        every candidate that is not an exact time shift of a better one.
+        Candidates within this fraction of their norm of an image of a better one (under the
+        symmetries) are one gait (:func:`gaitsearch.controls.symmetry.distinct_gaits`; for the
+        ascent along polished paths too, :mod:`gaitsearch.search.distinct`).
     executor : concurrent.futures.Executor, optional
         Evaluates chunks of candidates in parallel (the FD kernels release the GIL, so a
         ``ThreadPoolExecutor(2)`` uses both cores); the table does not depend on it.
@@ -170,11 +214,12 @@ def random_search(basis: Basis, lam, n_samples: int = 10_000, seed: int = 0,
         Best first: lam, basis, extension, strategy, path, P2, C2, C2_mech, C2_chem, amplitude,
         theta (section VIII, of the dominant s1 block), theta_weighted, travelling_s,
         travelling_u (energy-weighted travelling fractions, :mod:`gaitsearch.waves`) and coeffs
-        (JSON list, canonical phase); one row per distinct gait (up to a time shift).
+        (JSON list, canonical phase); one row per distinct gait (module docstring).
         ``attrs`` records the counts ``n_evaluations`` (control evaluations), ``n_candidates``
         (feasible evaluations examined for distinct gaits, the best ``max(10 n_keep, 100)``),
-        ``n_distinct`` (distinct gaits among them) and ``n_kept`` (rows, ``min(n_keep,
-        n_distinct)``); the acceptance rate, whether the feasible map was used, seed, sampler,
+        ``n_distinct`` (distinct gaits among them), ``n_kept`` (rows, ``min(n_keep,
+        n_distinct)``) and ``n_polish_products`` (products with the forms spent by the polish
+        of the ascent's candidates, not counted in ``n_evaluations``); the acceptance rate, whether the feasible map was used, seed, sampler,
         cost, amplitude bound, basis and the direct recheck of the kept gaits.
     """
     lam = check_lam(lam)
@@ -201,11 +246,12 @@ def random_search(basis: Basis, lam, n_samples: int = 10_000, seed: int = 0,
 
     forms = quadratic_forms(basis, lam, solver=solver)
     fmap = FeasibleMap(forms.C, forms.A, cost, amplitude)   # raises Infeasible
-    evaluate = _Evaluator(basis, lam, path, forms, fd_options, executor)
+    n_probe, draw, chunk = memory_plan(basis, path, n_samples, executor)
+    evaluate = _Evaluator(basis, lam, path, forms, fd_options, executor, chunk)
     rng = np.random.default_rng(np.random.SeedSequence(seed))
 
     # acceptance of blind rescaling, on the first draw of the sampler
-    probe = sample_coefficients(basis, min(n_samples, 4096), rng, sampler, smoothness, density)
+    probe = sample_coefficients(basis, n_probe, rng, sampler, smoothness, density)
     on_sphere = fmap.rescale(probe)
     acceptance = float(np.mean(fmap.feasible(on_sphere)))
     # blind rescaling is kept where enough samples are feasible; the CEM needs a full set of
@@ -222,14 +268,15 @@ def random_search(basis: Basis, lam, n_samples: int = 10_000, seed: int = 0,
     if strategy == "blind":
         blind(n_samples, evaluate, candidates, pool, probe, bar,
               lambda m: sample_coefficients(basis, m, rng, sampler, smoothness, density),
-              chunk=CHUNK * 4)
+              chunk=draw)
     elif strategy == "cem":
         cem(basis, rng, n_samples, evaluate, candidates, pool, probe, bar)
     else:
         ascent(forms, cost, amplitude, n_samples, evaluate, candidates, pool, probe, bar)
     bar.close()
 
-    table, n_distinct = pool.table(basis, lam, strategy, path, n_keep, distinct_rtol)
+    table, n_distinct = pool.table(basis, lam, strategy, path, n_keep, distinct_rtol,
+                                   forms if strategy == "ascent" else None)
     _record_counts(table, pool, n_distinct, evaluate, n_samples, strategy,
                    dict(acceptance_rate=acceptance, feasible_map=use_map, seed=seed,
                         sampler=sampler, cost=cost, amplitude_bound=amplitude,
@@ -247,17 +294,23 @@ def _record_counts(table, pool, n_distinct, evaluate, n_samples, strategy, conte
     """``table.attrs``: the counts (module docstring) and the search's ``context``; checks that
     the strategy used its budget."""
     table.attrs.update(dict(n_candidates=pool.size, n_distinct=n_distinct, n_kept=len(table),
+                            n_polish_products=getattr(pool, "n_polish_products", 0),
                             n_evaluations=evaluate.count, **context))
     checks.budget_used(evaluate.count, n_samples, strategy)
 
 
 class _Pool:
-    """The best feasible gaits seen, rescaled to the evaluating solver's cost sphere."""
+    """The best feasible gaits seen, rescaled to the evaluating solver's cost sphere, with a
+    label per row: rows of one label lie on one ascent path (:mod:`gaitsearch.search.distinct`);
+    rows added without labels get new ones."""
 
     def __init__(self, n_keep, cost, amplitude):
         self.n_keep, self.cost, self.bound = n_keep, cost, amplitude
         self.X = None
         self.vals = None
+        self.labels = None
+        self.added_labels = np.empty(0, dtype=np.int64)
+        self._next_label = 0
 
     @property
     def size(self):
@@ -267,35 +320,52 @@ class _Pool:
     def best_x(self):
         return self.X[0]
 
-    def add(self, X, vals):
+    def add(self, X, vals, labels=None):
+        """Offer rows X with their values; returns the feasible ones, rescaled, and their
+        values (their labels in ``added_labels``)."""
+        if labels is None:
+            labels = self._next_label + np.arange(len(X))
+            self._next_label += len(X)
+        labels = np.asarray(labels, dtype=np.int64)
         C2 = vals["C2_mech"] + vals["C2_chem"]
         with np.errstate(invalid="ignore", divide="ignore"):
             r = np.where(C2 > 0, self.cost / C2, np.nan)
         vals = {k: v * r for k, v in vals.items()}
         X = X * np.sqrt(r)[:, None]
         ok = np.isfinite(r) & (vals["amplitude"] <= self.bound * (1 + AMPLITUDE_TOL))
-        X = X[ok]
+        X, labels = X[ok], labels[ok]
         vals = {k: v[ok] for k, v in vals.items()}
+        self.added_labels = labels
         if self.X is None:
-            allX, allv = X, vals
+            allX, allv, alll = X, vals, labels
         else:
             allX = np.concatenate([self.X, X])
             allv = {k: np.concatenate([self.vals[k], vals[k]]) for k in vals}
+            alll = np.concatenate([self.labels, labels])
         if len(allX):
             order = np.argsort(allv["P2"], kind="stable")[::-1][: self.n_keep]
             self.X, self.vals = allX[order], {k: v[order] for k, v in allv.items()}
+            self.labels = alll[order]
         return X, vals
 
-    def table(self, basis, lam, strategy, path, n_keep, rtol=DISTINCT_RTOL):
+    def table(self, basis, lam, strategy, path, n_keep, rtol=DISTINCT_RTOL, forms=None):
         """``(table, n_distinct)``: the best ``n_keep`` distinct gaits of the pool, one row
-        each, and the number of distinct gaits in the pool."""
+        each, and the number of distinct gaits in the pool.  With ``forms`` the candidates are
+        polished first (:func:`gaitsearch.search.distinct.distinct_optima`; the forms products
+        spent are ``self.n_polish_products``); without, distinct up to the symmetries within
+        ``rtol`` (:func:`gaitsearch.controls.symmetry.distinct_rows`)."""
         rows = []
+        self.n_polish_products = 0
         if self.X is None:
             return pd.DataFrame(rows), 0
-        controls = [canonical_phase(Control(basis, x)) for x in self.X]
-        distinct = distinct_gaits(controls, rtol)
+        if forms is not None:
+            distinct, products = distinct_optima(forms, self.cost, self.bound, self.X,
+                                                 self.labels, rtol, lam)
+        else:
+            distinct, products = distinct_rows(basis, self.X, rtol, lam), 0
+        self.n_polish_products = products
         for i in distinct[:n_keep]:
-            ctrl = controls[i]
+            ctrl = canonical_phase(Control(basis, self.X[i]))
             v = {k: float(self.vals[k][i]) for k in self.vals}
             rows.append(dict(
                 lam=lam, basis=basis.describe(), extension=basis.extension, strategy=strategy,

@@ -3,7 +3,7 @@
 Each strategy spends a budget of ``n_samples`` evaluations through ``evaluate`` (the driver's
 chunked evaluator, whose ``count`` it reads), maps raw directions onto the constraint set with
 ``candidates`` and offers what it evaluates to ``pool`` (the best feasible gaits, with
-``best_x``); ``probe`` is the driver's first draw of the sampler, ``bar`` a progress bar.  Random
+``best_x``; rows may carry labels, ``pool.added_labels`` those of the rows just kept); ``probe`` is the driver's first draw of the sampler, ``bar`` a progress bar.  Random
 draws come from :mod:`gaitsearch.search.samplers` only.
 
 * :func:`blind`: pure sampling;
@@ -13,6 +13,9 @@ draws come from :mod:`gaitsearch.search.samplers` only.
   certified QCQP solves.
 """
 from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Optional
 
 import numpy as np
 
@@ -30,16 +33,18 @@ COMPILED_ASCENT_MAX = 256
 """Bases up to this many coefficients run the ascent's starts compiled on dense forms; larger
 ones keep the forms' block storage (dense copies would cost n^2 memory and n^3 time)."""
 
-__all__ = ["STRATEGIES", "blind", "cem", "ascent", "cem_sizes"]
+__all__ = ["STRATEGIES", "blind", "cem", "ascent", "Climber", "cem_sizes"]
 
 
 def blind(n_samples, evaluate, candidates, pool, probe, bar, draw, chunk):
-    """Pure sampling: ``draw(m)`` rows at a time (the probe first), mapped and evaluated."""
-    first = True
+    """Pure sampling, ``chunk`` rows at a time, mapped and evaluated: the probe's rows when it
+    holds the whole budget, else ``draw(m)`` rows (so the samples do not depend on ``chunk``
+    for the Gaussian samplers, whose draws are the same numbers in any pieces)."""
+    from_probe, done = n_samples <= len(probe), 0
     while evaluate.count < n_samples:
         m = min(chunk, n_samples - evaluate.count)
-        X = probe[:m] if first and m <= len(probe) else draw(m)
-        first = False
+        X = probe[done:done + m] if from_probe else draw(m)
+        done += m
         X = candidates(X)
         pool.add(X, evaluate(X))
         bar.update(m)
@@ -91,86 +96,134 @@ def ascent(forms, cost, amplitude, n_samples, evaluate, candidates, pool, probe,
     """Random restarts followed by subspace ascent on the constraint set.
 
     A tenth of the budget (at most 2048) goes to blind candidates on the feasible set.  From the
-    best of them, in turn, each iteration replaces x by the certified optimum of the problem
-    restricted to span{x, x - x_prev, d, M d, ..., M^(b-1) d}: d = A^-1 r with
-    r = (P - mu C - nu A) x the residual of the optimality condition (multipliers of the last
-    restricted solve) and M = A^-1 (P - mu C - nu A), a Krylov block of b = ``krylov``
-    directions (a small QCQP solved exactly, as :func:`gaitsearch.optimization.qcqp.solve_qcqp`
-    does).  So P2 never decreases and every iterate is feasible: LOBPCG's idea applied to the
-    two-constraint problem.  Each iterate counts as one evaluation and is evaluated through the
-    search's path; each product with the forms (a gradient-sized computation) counts as one
-    evaluation too.  A start ends when P2 stalls (two iterations without relative gain above
-    ``rtol``).  The iterations of a start run in one compiled call
-    (:func:`gaitsearch.search.ascent_kernels.start`); its iterates are then evaluated together.
+    best of them, in turn, each iteration is a step of :class:`Climber`.  So P2 never decreases
+    and every iterate is feasible: LOBPCG's idea applied to the two-constraint problem.  Each
+    iterate counts as one evaluation and is evaluated through the search's path; each product
+    with the forms (a gradient-sized computation) counts as one evaluation too.  A start ends
+    when P2 stalls (two iterations without relative gain above ``rtol``).  The iterates of a
+    start enter the pool with the start's label (one ascent path: one optimum, for
+    :mod:`gaitsearch.search.distinct`).  Up to COMPILED_ASCENT_MAX coefficients the iterations
+    of a start run in one compiled call (:func:`gaitsearch.search.ascent_kernels.start`, the
+    same steps as :class:`Climber`), its iterates then evaluated together.
     """
-    dense = forms.P.shape[0] <= COMPILED_ASCENT_MAX
     n0 = int(min(max(n_samples // 10, 1), 2048, len(probe)))
     X = candidates(probe[:n0])
     vals = evaluate(X)
     X, vals = pool.add(X, vals)
+    labels = pool.added_labels
     bar.update(n0)
     if not len(X):
         return
-    starts = X[np.argsort(vals["P2"])[::-1]]
-    if dense:       # compiled starts (dense forms: small bases)
-        P, C, A = (np.array(M, dtype=float, order="C") for M in (forms.P, forms.C, forms.A))
-        A_cho = np.linalg.cholesky(A)                  # A = L L'
-        Lt_inv = np.linalg.inv(A_cho.T)                # small and fixed: one inversion, then matvecs
-        A_inv = Lt_inv @ Lt_inv.T
-        for x in starts:
-            if evaluate.count >= n_samples:
-                break
-            status, iterates, *restricted = _START.call(
-                np.array(x, dtype=float), P, C, A, A_cho, Lt_inv, A_inv, float(cost),
-                float(amplitude), int(n_samples - evaluate.count), int(krylov), int(max_iter),
-                float(rtol), _QCQP_ARGS, KERNEL_CONSTS)
-            evaluate.count += krylov * len(iterates)      # the products with the forms
-            bar.update(krylov * len(iterates))
-            if len(iterates):
-                pool.add(iterates, evaluate(iterates))
-                bar.update(len(iterates))
-            if status != QK.OK:
-                solve_qcqp(*restricted, cost, amplitude)   # raises the restricted solve's error
-                raise RuntimeError(f"the restricted QCQP failed (status {status})")  # pragma: no cover
-        return
-    # block forms (large bases): the same iteration in numpy, without dense n x n matrices
-    P, C, A = as_blocks(forms.P), as_blocks(forms.C), as_blocks(forms.A)
-    R = A.cholesky_upper()                         # A = R'R, block by block
-    R_inv = R.inv()                                # small blocks: one inversion, then matvecs
-    precondition = lambda v: R_inv @ (R_inv.T @ v)  # noqa: E731
-    for x in starts:
+    order = np.argsort(vals["P2"])[::-1]
+    args = (cost, amplitude, n_samples, evaluate, pool, bar, max_iter, rtol, krylov)
+    if forms.P.shape[0] <= COMPILED_ASCENT_MAX:
+        _compiled_starts(forms, X[order], labels[order], *args)
+    else:
+        _climber_starts(Climber(forms, cost, amplitude, krylov), X[order], labels[order], *args)
+
+
+def _compiled_starts(forms, starts, labels, cost, amplitude, n_samples, evaluate, pool, bar,
+                     max_iter, rtol, krylov):
+    """:func:`ascent`'s starts, each in one compiled call on dense copies of the forms."""
+    P, C, A = (np.array(M, dtype=float, order="C") for M in (forms.P, forms.C, forms.A))
+    A_cho = np.linalg.cholesky(A)                  # A = L L'
+    Lt_inv = np.linalg.inv(A_cho.T)                # small and fixed: one inversion, then matvecs
+    A_inv = Lt_inv @ Lt_inv.T
+    for x, label in zip(starts, labels):
         if evaluate.count >= n_samples:
             break
-        prev = None
-        mu, nu = float(x @ P @ x) / cost, 0.0
-        best, stall = -np.inf, 0
+        status, iterates, *restricted = _START.call(
+            np.array(x, dtype=float), P, C, A, A_cho, Lt_inv, A_inv, float(cost),
+            float(amplitude), int(n_samples - evaluate.count), int(krylov), int(max_iter),
+            float(rtol), _QCQP_ARGS, KERNEL_CONSTS)
+        evaluate.count += krylov * len(iterates)      # the products with the forms
+        bar.update(krylov * len(iterates))
+        if len(iterates):                              # the start's iterates carry its label
+            pool.add(iterates, evaluate(iterates), np.repeat(label, len(iterates)))
+            bar.update(len(iterates))
+        if status != QK.OK:
+            solve_qcqp(*restricted, cost, amplitude)   # raises the restricted solve's error
+            raise RuntimeError(f"the restricted QCQP failed (status {status})")  # pragma: no cover
+
+
+def _climber_starts(climb, starts, labels, cost, amplitude, n_samples, evaluate, pool, bar,
+                    max_iter, rtol, krylov):
+    """:func:`ascent`'s starts by :class:`Climber` steps (block forms, no dense copies)."""
+    for x, label in zip(starts, labels):
+        if evaluate.count >= n_samples:
+            break
+        state = climb.start(x)
         for _ in range(max_iter):
             if evaluate.count + krylov + 1 > n_samples:
                 break
-            L = lambda v: P @ v - mu * (C @ v) - nu * (A @ v)  # noqa: E731
-            d = precondition(L(x))
-            vecs = [x, d] + ([x - prev] if prev is not None else [])
-            for _ in range(krylov - 1):
-                d = precondition(L(d))
-                d /= max(np.abs(d).max(), 1e-300)
-                vecs.append(d)
+            state = climb.step(state, rtol)
             evaluate.count += krylov                  # the products with the forms
             bar.update(krylov)
-            Q = _a_orthonormal(np.array(vecs).T, R, R_inv)
-            sol = solve_qcqp(Q.T @ P @ Q, Q.T @ C @ Q, Q.T @ A @ Q, cost, amplitude)
-            prev, x = x, Q @ sol.x
-            mu, nu = sol.mu, sol.nu
-            pool.add(x[None, :], evaluate(x[None, :]))
+            x = state.x
+            pool.add(x[None, :], evaluate(x[None, :]), np.atleast_1d(label))
             bar.update(1)
-            value = float(x @ P @ x)     # the stall test uses the forms: solver noise would stop it
-            stall = stall + 1 if value <= best + rtol * max(abs(best), 1e-300) else 0
-            best = max(best, value)
-            if stall >= 2:
+            if state.stall >= 2:
                 break
 
 
 _START = Entry(ascent_kernels.start, "search ascent")
 _QCQP_ARGS = (FEASIBILITY_TOL, 1e-15, 200)       # solve_qcqp's defaults
+
+
+class Climber:
+    """One ascent step on the constraint set ``C2 = cost``, ``amplitude <= amplitude``.
+
+    The step replaces x by the certified optimum of the problem restricted to
+    span{x, x - x_prev, d, M d, ..., M^(b-1) d}: d = A^-1 r with r = (P - mu C - nu A) x the
+    residual of the optimality condition (multipliers of the last restricted solve) and
+    M = A^-1 (P - mu C - nu A), a Krylov block of b = ``krylov`` directions (a small QCQP
+    solved exactly by :func:`gaitsearch.optimization.qcqp.solve_qcqp`).  P2 never decreases.
+    The forms stay in their block storage (A = R'R block by block).  Used by :func:`ascent`
+    and by the polish of :mod:`gaitsearch.search.distinct`.
+    """
+
+    def __init__(self, forms, cost, amplitude, krylov=4):
+        self.P, self.C, self.A = as_blocks(forms.P), as_blocks(forms.C), as_blocks(forms.A)
+        self.cost, self.amplitude, self.krylov = cost, amplitude, krylov
+        self.R = self.A.cholesky_upper()           # A = R'R, block by block
+        self.R_inv = self.R.inv()                  # small blocks: one inversion, then matvecs
+
+    def _precondition(self, v):
+        return self.R_inv @ (self.R_inv.T @ v)
+
+    def start(self, x):
+        """The state at x."""
+        return _State(x, None, float(x @ self.P @ x) / self.cost, 0.0, -np.inf, 0)
+
+    def step(self, st, rtol=1e-13):
+        """The next state (``krylov`` products with the forms and one small QCQP); its
+        ``stall`` counts the steps in a row that raised P2 by at most ``rtol`` (relative)."""
+        P, C, A = self.P, self.C, self.A
+        x, prev, mu, nu = st.x, st.prev, st.mu, st.nu
+        L = lambda v: P @ v - mu * (C @ v) - nu * (A @ v)  # noqa: E731
+        d = self._precondition(L(x))
+        vecs = [x, d] + ([x - prev] if prev is not None else [])
+        for _ in range(self.krylov - 1):
+            d = self._precondition(L(d))
+            d /= max(np.abs(d).max(), 1e-300)
+            vecs.append(d)
+        Q = _a_orthonormal(np.array(vecs).T, self.R, self.R_inv)
+        sol = solve_qcqp(Q.T @ P @ Q, Q.T @ C @ Q, Q.T @ A @ Q, self.cost, self.amplitude)
+        new = Q @ sol.x
+        value = float(new @ P @ new)   # the stall test uses the forms: solver noise would stop it
+        stall = st.stall + 1 if value <= st.best + rtol * max(abs(st.best), 1e-300) else 0
+        return _State(new, x, sol.mu, sol.nu, max(st.best, value), stall)
+
+
+@dataclass(frozen=True)
+class _State:
+    """The ascent's state: iterate, previous iterate, multipliers, best P2, stall count."""
+    x: np.ndarray
+    prev: Optional[np.ndarray]
+    mu: float
+    nu: float
+    best: float
+    stall: int
 
 
 def _a_orthonormal(V, R, R_inv):
