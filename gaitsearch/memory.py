@@ -31,10 +31,10 @@ interpreter's, basis ``Basis(L=l)`` with n = 8 l coefficients):
   blocks of at most 8 x 8 (:mod:`gaitsearch.weak.blockdiag`): ``8 n**2 / K`` bytes plus
   O(n).  The large-n QCQP (:mod:`gaitsearch.optimization.qcqp_blocks`) adds the certificate's
   Cholesky factor of one harmonic in packed storage, half a block, and O(n) vectors.  The
-  estimate is ``8 n**2 / K`` plus half of ``8 (n / K)**2`` plus ``8192 n`` plus 64 MB: 3.05 GB
+  estimate is ``8 n**2 / K`` plus half of ``8 (n / K)**2`` plus ``8192 n`` plus ``SLACK`` (8 MB): 3.0 GB
   at n = 16,000 (L = 2000), where ``optimize`` peaked at 2.97 GB and a 10-sample
   ``random_search`` at 1.99 GB beside the interpreter's 0.17 GB (benchmarks/bench_forms.py).  The FD forms are four dense n x n matrices:
-  16 times ``8 n**2`` plus 64 MB, as before.
+  16 times ``8 n**2`` plus ``SLACK``.
 * tolerance-driven finite differences (``fd_bytes``): the (n, Ny) mode tables dominate,
   4.9 to 5.6 times ``8 n Ny`` at the finest grid (293 MB at n = 800, Ny = 8192; 1.03 GB at
   n = 1600, Ny = 16384); the estimate uses 6 times ``8 n Ny`` at the finest grid the grid
@@ -171,9 +171,9 @@ def forms_bytes(n: int, K: int = 1, solver: str = "spectral") -> float:
     """Peak memory of the quadratic forms of an n-coefficient basis with K harmonics and of the
     certified optimum or search that follows them (module docstring)."""
     if solver != "spectral":                     # FD: four dense n x n matrices and products
-        return 16.0 * 8 * n * n + 64 * 2**20
+        return 16.0 * 8 * n * n + SLACK
     block = 8.0 * (n / K) ** 2                   # one harmonic's dense block of P
-    return K * block + 0.5 * block + 8192.0 * n + 64 * 2**20
+    return K * block + 0.5 * block + 8192.0 * n + SLACK
 
 
 def fd_bytes(n: int, Ny: int) -> float:

@@ -464,7 +464,10 @@ def _segment_search(basis, lam, n_samples, seed, strategy, *, cost, amplitude, s
                          "Fourier modes")
     forms = basis.forms(lam)
     fmap = FeasibleMap(forms.C, forms.A, cost, amplitude)   # raises Infeasible
-    evaluate = _Evaluator(basis, lam, "forms", forms, None, None)
+    n = forms.size
+    chunk = memory.rows_per_chunk(f"the search's evaluations in {basis.describe()}", 3 * 8.0 * n,
+                                  4 * 8.0 * n * n + memory.SLACK, CHUNK)   # as memory_plan
+    evaluate = _Evaluator(basis, lam, "forms", forms, None, None, chunk)
     rng = np.random.default_rng(np.random.SeedSequence(seed))
     draw = lambda m: rng.standard_normal((m, forms.size))  # noqa: E731
     probe = draw(min(n_samples, 4096))
