@@ -113,8 +113,12 @@ def adjoint_gradient(ctrl: Control, lam, eps, *, adjoint_tol=1e-9, max_adjoint_p
     **options
         Passed to :func:`periodic_state`.
 
-    Raises SolverError where the state needed substeps (the adjoint follows the fixed steps:
-    use more steps), PeriodicStateError where the adjoint does not become periodic.
+    Raises
+    ------
+    SolverError
+        Where the state needed substeps (the adjoint follows the fixed steps: use more steps).
+    PeriodicStateError
+        Where the adjoint does not become periodic.
     """
     adjoint_tol = positive_number("adjoint_tol", adjoint_tol)
     max_adjoint_periods = integer("max_adjoint_periods", max_adjoint_periods, 1)

@@ -198,8 +198,11 @@ def fd_forms(basis: Basis, lam, grid=None, richardson=None) -> Forms:
         (the scheme's errors are expansions in even powers of h and dt with dt proportional to
         h: this removes the O(h^2) term).  Default: True without ``grid``, False with it.
 
-    Cost: n tridiagonal solves of size Ny per grid (one per basis vector, at its harmonic),
-    Ny seam solves for the functional of eq. (27), and matrix products.
+
+    Notes
+    -----
+    The work is n tridiagonal solves of size Ny per grid (one per basis vector, at its
+    harmonic), Ny seam solves for the functional of eq. (27), and matrix products.
     """
     if not isinstance(basis, Basis):
         raise TypeError(f"basis must be a gaitsearch.Basis, got {type(basis).__name__}")
