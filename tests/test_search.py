@@ -189,3 +189,15 @@ def test_bad_search_input():
         random_search(gs.Basis(), -1.0, 10)
     with pytest.raises(ValueError, match="path"):
         random_search(gs.Basis(), 1.0, 10, path="gpu")
+
+
+def test_a_short_ascent_at_low_acceptance_still_finds_feasible_gaits():
+    """At 1% acceptance a 400-evaluation ascent's 40 blind starts held no feasible row and the
+    table came back empty; the feasible map now takes over, and the best gait lies on the
+    constraint set below the certified optimum."""
+    basis = gs.Basis(L=2, K=2)
+    table = gs.random_search(basis, 1.0, 400, seed=0)
+    assert len(table) >= 1 and table.attrs["feasible_map"]
+    ev = gs.evaluate(gs.search.gaits(table, basis)[0], 1.0)
+    assert abs(ev.C2 - 0.5) < 1e-9 and ev.amplitude <= 1.0 + 1e-9
+    assert ev.P2 <= gs.optimize(basis, 1.0).upper_bound + 1e-12

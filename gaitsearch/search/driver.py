@@ -89,7 +89,17 @@ PATHS = ("forms", "spectral", "fd")
 CHUNK = 2048        # most rows per evaluation chunk (the memory budget may ask for fewer)
 PROBE = 4096        # rows of the first draw (the acceptance estimate and the ascent's starts)
 MAP_THRESHOLD = 0.01
+MIN_FEASIBLE = 8    # blind rescaling must be expected to give at least this many feasible rows
 POOL_FACTOR, POOL_MIN = 10, 100     # candidates examined for distinct gaits: max(10 n_keep, 100)
+
+
+def _use_map(acceptance, threshold, strategy, n_samples):
+    """Whether candidates go through the feasible map rather than blind rescaling: below the
+    acceptance ``threshold``, or when the rows rescaling would see (the ascent's first tenth
+    of the budget, else the whole budget) are expected to hold fewer than MIN_FEASIBLE
+    feasible ones (at 1% acceptance a 400-evaluation ascent's 40 starts held none)."""
+    first = min(max(n_samples // 10, 1), 2048) if strategy == "ascent" else n_samples
+    return acceptance < threshold or acceptance * first < MIN_FEASIBLE
 
 
 # --- evaluators -------------------------------------------------------------------------------
@@ -258,7 +268,7 @@ def random_search(basis: Basis, lam, n_samples: int = 10_000, seed: int = 0,
     # feasible elites from every population, so it maps below its elite fraction too
     pop, n_elite = cem_sizes(basis.size, n_samples)
     threshold = max(MAP_THRESHOLD, n_elite / pop) if strategy == "cem" else MAP_THRESHOLD
-    use_map = acceptance < threshold
+    use_map = _use_map(acceptance, threshold, strategy, n_samples)
 
     def candidates(X):
         return fmap(X) if use_map else fmap.rescale(X)
@@ -472,7 +482,7 @@ def _segment_search(basis, lam, n_samples, seed, strategy, *, cost, amplitude, s
     draw = lambda m: rng.standard_normal((m, forms.size))  # noqa: E731
     probe = draw(min(n_samples, 4096))
     acceptance = float(np.mean(fmap.feasible(fmap.rescale(probe))))
-    use_map = acceptance < MAP_THRESHOLD
+    use_map = _use_map(acceptance, MAP_THRESHOLD, strategy, n_samples)
     candidates = fmap if use_map else fmap.rescale
     bar = _progress(n_samples, progress)
     pool = _Pool(n_keep=max(POOL_FACTOR * n_keep, POOL_MIN), cost=cost, amplitude=amplitude)
