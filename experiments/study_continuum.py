@@ -59,11 +59,20 @@ def row(lam, tol=1e-4):
                 P2_cross=v["P2"] - P2_s - P2_u, split_residual=split_residual,
                 p=g.sequence[-1][0], C2_mech=g.C2_mech, C2_chem=g.C2_chem,
                 amplitude_mech=v["amplitude_mech"], amplitude_chem=v["amplitude_chem"],
-                theta_s=waves.theta_weighted(F, "s"), theta_u=waves.theta_weighted(F, "u"),
-                travelling_s=waves.travelling_fraction(F, "s"),
-                travelling_u=waves.travelling_fraction(F, "u"),
+                theta_s=_wave(waves.theta_weighted, F, "s"),
+                theta_u=_wave(waves.theta_weighted, F, "u"),
+                travelling_s=_wave(waves.travelling_fraction, F, "s"),
+                travelling_u=_wave(waves.travelling_fraction, F, "u"),
                 u_jump=float(abs(g.control.seam_jump()[0])),
                 seconds=time.perf_counter() - t0, status="converged"), g
+
+
+def _wave(measure, F, field):
+    """A wave measure of one field, NaN where the field is zero (lambda = 0: u1 = 0 exactly)."""
+    try:
+        return measure(F, field)
+    except ValueError:
+        return float("nan")
 
 
 def plot(df, ed):
