@@ -55,8 +55,17 @@ def test_two_worker_sweep_leaves_no_process(forked, tmp_path):
     assert not _wait_gone(_children() - before)
 
 
-def test_sigint_mid_sweep_leaves_no_process_and_no_lock_in_workers(forked, tmp_path,
-                                                                   monkeypatch):
+@pytest.fixture
+def python_sigint():
+    """Python's own SIGINT handler for the test: the sweep leaves an ignored SIGINT alone, and
+    pytest started as a background job of a non-interactive shell inherits SIGINT ignored."""
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, previous)
+
+
+def test_sigint_mid_sweep_leaves_no_process_and_no_lock_in_workers(forked, python_sigint,
+                                                                   tmp_path, monkeypatch):
     original = tasks.run_task
 
     def slow(payload):                       # forked workers inherit the patch
