@@ -46,6 +46,8 @@ WIDE = gs.Basis(L=8)
 EPS = (0.5, 1.0, 2.0)
 LAMS = (0.0, 1e2, 1e4, 1e6)
 COST, AMPLITUDE = 0.5, 1.0
+#: SLSQP iterations per run (the default 30 stops lambda = 1e6, eps = 2 short of convergence)
+MAX_ITER = 60
 MAP_LAMBDA = 1e4
 WORKERS = 2
 NT_SAMPLES, NY_SAMPLES = 64, 1024
@@ -100,7 +102,7 @@ def run_case(case):
     row = dict(L=basis.L, coefficients=basis.size, lam=lam, eps=eps)
     weak = gs.optimize(basis, lam)
     try:
-        g = fm.optimize(basis, lam, eps, cost=COST, amplitude=AMPLITUDE)
+        g = fm.optimize(basis, lam, eps, cost=COST, amplitude=AMPLITUDE, max_iter=MAX_ITER)
     except fm.FullModelError as exc:
         row.update(status="weak start leaves the density range",
                    reason=f"{type(exc).__name__}: {exc}", wall_s=time.perf_counter() - t0,
@@ -190,11 +192,13 @@ def main():
     shapes = pd.DataFrame([s for _, rows, _ in results for s in rows])
     coeffs = {(r["lam"], r["eps"]): c for r, _, c in results if c is not None}
     table = table.sort_values(["lam", "eps"]).reset_index(drop=True)
+    if len(shapes):
+        shapes = shapes.sort_values(["lam", "eps", "gait"], ascending=[True, True, False])
     basis = todo[0][0]
     OUT.mkdir(exist_ok=True)
     params = dict(level=level, basis=repr(basis), lams=sorted({c[1] for c in todo}),
                   eps=sorted({c[2] for c in todo}), cost=COST, amplitude=AMPLITUDE,
-                  workers=WORKERS, edge_width="min(0.1, 2 lambda^-1/2)")
+                  max_iter=MAX_ITER, workers=WORKERS, edge_width="min(0.1, 2 lambda^-1/2)")
     paths = [stamp(table, OUT / "full_model_optimum.csv", script=__file__, params=params),
              stamp(shapes, OUT / "full_model_optimum_shape.csv", script=__file__, params=params)]
     plot(table, coeffs, basis, OUT / "full_model_optimum.png")

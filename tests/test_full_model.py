@@ -14,6 +14,7 @@ What is checked, and against what:
 * errors: bad input, density collapse and blow-up as exceptions, never NaN.
 """
 import math
+import sys
 from fractions import Fraction
 
 import numpy as np
@@ -524,6 +525,37 @@ def test_full_model_optimum():
     assert abs(g.mean_V - fm.mean_velocity(g.control, lam, 1.0, grid=grid)) < 1e-12
     small = fm.optimize(basis, lam, 0.05, grid=grid)
     assert 1.0 <= small.gain < 1 + 1e-3, small
+
+
+def test_rescaling_to_the_cost_beyond_breakdown(monkeypatch):
+    """The weak optimum rescaled to the full-model cost: with a cost that is sigma^2 at small
+    sigma and 260 times the target at sigma = 1 (C = 0.002 sigma^2 + sigma^12 in units of the
+    target, the shape measured for Basis(L=8) at lambda = 1e6, eps = 2, where the former
+    secant on C jumped to sigma = 7.4), the root is found in at most 12 solves, never beyond
+    sigma = 1, and equals to 1e-8 the root of the same function by scipy's brentq (an
+    independent root finder)."""
+    from scipy.optimize import brentq
+
+    optimize_module = sys.modules["gaitsearch.full_model.optimize"]
+    target, eps = 0.5, 2.0
+    cost_of = lambda sigma: target * eps**2 * (0.002 * sigma**2 + 260 * sigma**12)  # noqa: E731
+    calls = []
+
+    class State:
+        def __init__(self, sigma):
+            self.cost = cost_of(sigma)
+
+    def fake_state(ctrl, lam, eps_, **options):
+        sigma = float(ctrl.coeffs[0])
+        calls.append(sigma)
+        return State(sigma)
+
+    monkeypatch.setattr(optimize_module, "periodic_state", fake_state)
+    ctrl = gs.Control(gs.Basis(L=1), np.eye(8)[0])
+    sigma, state = optimize_module._at_cost(ctrl, 0.0, eps, target, State(1.0), {})
+    reference = brentq(lambda s: cost_of(s) / (target * eps**2) - 1, 1e-3, 1.0, xtol=1e-14)
+    assert abs(sigma - reference) < 1e-8 * reference and abs(state.cost - cost_of(sigma)) == 0
+    assert len(calls) <= 12 and max(calls) < 1.0, calls
 
 
 def test_optimiser_rejects_steps_that_leave_the_density_range():

@@ -324,18 +324,36 @@ def optimize(basis: Basis, lam, eps, cost=0.5, amplitude=1.0, *, start=None, max
 
 def _at_cost(ctrl, lam, eps, cost, sol, options):
     """``(sigma, state)`` with the full-model cost of ``sigma * ctrl`` equal to ``cost eps^2``
-    (secant iteration on sigma from ``C ~ sigma^2``; the cost is smooth and increasing)."""
-    sigma, prev = 1.0, None
-    for _ in range(20):
-        ratio = sol.cost / (cost * eps**2)
-        if abs(ratio - 1) <= 1e-10:
-            break
-        new = sigma / np.sqrt(ratio) if prev is None else sigma - (ratio - 1) * (
-            sigma - prev[0]) / (ratio - prev[1])
-        prev = (sigma, ratio)
-        sigma = float(new)
-        sol = periodic_state(ctrl.scaled(sigma), lam, eps, **options)
-    return sigma, sol
+    to 1e-8 relative (the periodic state holds to tol = 1e-9 eps^2).
+
+    The cost is smooth and increasing in sigma but far from ``sigma^2`` beyond the breakdown
+    amplitude (Basis(L=8) optimum at lambda = 1e6, eps = 2: C/eps^2 = 130 at sigma = 1, 0.32 at
+    0.5), where a secant on the cost itself jumps out of the density range (from sigma = 0.06
+    to 7.4).  So: a secant on ``log C`` against ``log sigma`` through the last two points
+    (exact for a power law), kept inside the bracket of the sigmas seen on either side (the
+    geometric mean where it would leave it); SolverError if 40 solves do not reach the
+    cost."""
+    target = cost * eps**2
+    lo = hi = prev = None                 # (log sigma, log ratio): below, above, last
+    x = 0.0
+    for _ in range(40):
+        r = float(np.log(sol.cost / target))
+        if abs(r) <= 1e-8:
+            return float(np.exp(x)), sol
+        if r < 0:
+            lo = (x, r)
+        else:
+            hi = (x, r)
+        if prev is None:
+            new = x - r / 2                # C ~ sigma^2
+        else:
+            new = x - r * (x - prev[0]) / (r - prev[1])
+        if lo is not None and hi is not None and not lo[0] < new < hi[0]:
+            new = 0.5 * (lo[0] + hi[0])
+        prev, x = (x, r), float(new)
+        sol = periodic_state(ctrl.scaled(float(np.exp(x))), lam, eps, **options)
+    raise SolverError(f"the rescaled weak optimum did not reach the cost {cost:g} eps^2 in 40 "
+                      f"solves (sigma = {np.exp(x):.6g}, C/eps^2 = {sol.cost / eps**2:.6g})")
 
 
 def _log_range(sol):
