@@ -142,13 +142,18 @@ def gain_table(table):
                                                                values="text")
 
 
+def _power(lam):
+    """``lam`` as math text: 0 or a power of ten."""
+    return "0" if lam == 0 else f"10^{{{np.log10(lam):.0f}}}"
+
+
 def plot(table, coeffs, basis, path):
     plots.style()
     fig = plt.figure(figsize=(13, 7.2), layout="constrained")
     grid = fig.add_gridspec(2, 3)
     ax = fig.add_subplot(grid[0, 0])
     for lam, g in table[table.status == "converged"].groupby("lam"):
-        ax.plot(g.eps, g.gain, "o-", label=rf"$\lambda = {lam:g}$")
+        ax.plot(g.eps, g.gain, "o-", label=rf"$\lambda = {_power(lam)}$")
     ax.axhline(1.0, color="0.6", lw=0.6)
     ax.set(xlabel=r"$\varepsilon$", ylabel="gain at equal cost",
            title=f"gain, {basis.size} coefficients")
@@ -165,7 +170,7 @@ def plot(table, coeffs, basis, path):
                                                  (full, "full-model optimum"))):
                 a = fig.add_subplot(grid[row_, col])
                 plots.space_time(ctrl, field, ax=a, vmax=vmax)
-                a.set_title(rf"{name}, $\lambda = {lam:g}$, $\varepsilon = {eps:g}$")
+                a.set_title(rf"{name}, $\lambda = {_power(lam)}$, $\varepsilon = {eps:g}$")
                 axes.append(a)
         a = fig.add_subplot(grid[1, 0])
         zone = 0.5 - 2.5 * edge_width(lam)
