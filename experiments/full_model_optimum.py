@@ -19,7 +19,9 @@ Writes ``full_model_optimum.csv`` (one row per case) and ``full_model_optimum_sh
 row per case and gait) and ``full_model_optimum.png`` to the output folder (results/ by default;
 data/ through ``gaitsearch reproduce --full --write-data``).  The cases run side by side on
 :data:`WORKERS` processes, longest first; each row records its wall and CPU seconds.  Run:
-``python experiments/full_model_optimum.py`` (resolution from ``GAITSEARCH_RESOLUTION``).
+``python experiments/full_model_optimum.py`` (resolution from ``GAITSEARCH_RESOLUTION``; full:
+111 s wall, 92 s CPU at load 2-5 with the kernels' first compilation, the longest cases
+lambda = 1e4 and 1e6 at eps = 2, 26-28 s CPU each; quick: 8-30 s).
 """
 import os
 import time

@@ -11,6 +11,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
 
 import gaitsearch as gs
@@ -134,3 +135,37 @@ def test_fd_search_agrees_with_forms_and_certificate():
     assert abs(blind.P2["fd"] - blind.P2["forms"]) <= fds.FD_TOL
     g = optimize(gs.Basis(), 3.0)
     assert table.P2_opt.iloc[0] == pytest.approx(g.P2, rel=1e-14)
+
+
+# --- the full-model optimum study (experiments/full_model_optimum.py) -----------------------
+def test_full_model_optimum_shape_measures_of_a_standing_mode():
+    """s1 = cos(omega t) sin(2 pi y), u1 = 0: f1 = -2 pi cos(omega t) cos(2 pi y), so <f1^2>(y)
+    = 2 pi^2 cos^2(2 pi y), peak |f1| = 2 pi, no u1; the share of the amplitude within 0.1 of
+    the edges is 2 int_0.4^0.5 cos^2 / int_-0.5^0.5 cos^2 = 4 (0.05 + sin(0.4 pi) / (8 pi)) =
+    0.35137 (to the O(1/Ny) of a Riemann sum over part of the period); a standing wave has
+    signed travelling fraction 0, a zero u1 none."""
+    study = load("full_model_optimum")
+    basis = gs.Basis(L=1, K=1, fields="s")
+    coeffs = np.zeros(basis.size)
+    coeffs[basis.index("s", 1, "cos", 1, "sin")] = 1.0
+    m = study.shape(gs.Control(basis, coeffs), 100.0)       # edge width min(0.1, 0.2) = 0.1
+    assert m["u_share"] == 0 and m["u1_peak"] == 0 and m["u_travelling"] is None
+    assert m["f1_peak"] == pytest.approx(2 * np.pi, rel=1e-4)
+    assert m["edge_share"] == pytest.approx(4 * (0.05 + np.sin(0.4 * np.pi) / (8 * np.pi)),
+                                            rel=3e-3)
+    assert abs(m["s_travelling"]) < 1e-12
+
+
+def test_full_model_optimum_keeps_a_failed_case_with_its_reason():
+    """eps = 50 drives the weak optimum of the ansatz at lambda = 100 out of the density range
+    in its first step: the case is a row with the status and the error, no gain, and the gain
+    table says so instead of printing a NaN."""
+    study = load("full_model_optimum")
+    row, shapes, coeffs = study.run_case((gs.Basis(L=1), 100.0, 50.0))
+    assert row["status"] == "weak start leaves the density range"
+    assert row["reason"].startswith("DensityBlowUpError") and "gain" not in row
+    assert shapes == [] and coeffs is None
+    ok = dict(lam=100.0, eps=1.0, status="converged", gain=1.04)
+    text = study.gain_table(pd.DataFrame([ok, row]))
+    assert text.loc[1.0, 100.0] == "1.0400"
+    assert text.loc[50.0, 100.0] == "- (weak start leaves the density range)"
