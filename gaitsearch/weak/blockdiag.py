@@ -22,6 +22,8 @@ import numpy as np
 import scipy.linalg as sla
 
 from gaitsearch.weak import quad_kernels as qk
+from gaitsearch.weak._quad8 import quad8
+from gaitsearch.weak.quad_unrolled_source import SIZE as UNROLLED
 
 __all__ = ["BlockDiag", "as_blocks", "quad_many"]
 
@@ -235,7 +237,8 @@ def quad_many(mats, X):
         raise ValueError(f"X must have shape (n,) or (m, n), got {X.shape}")
     out = [None] * len(mats)
     for group, steps in _plan(mats):
-        total = np.zeros((len(group), X2.shape[0]))
+        # rows padded to whole kernel passes (LANES forms each), which add into them in place
+        total = np.zeros((-(-len(group) // qk.LANES) * qk.LANES, X2.shape[0]))
         for step in steps:
             step(X2, total)
         for j, v in zip(group, total):
@@ -265,45 +268,57 @@ def _plan(mats):
     return plan
 
 
-#: blocks up to this size go through the compiled small-block kernel, up to DENSE_MAX through
-#: the compiled dense one, larger ones through BLAS (cache-blocked GEMM)
-SMALL_MAX, DENSE_MAX = 16, 256
+#: blocks up to this size go through the compiled small-block kernels (the unrolled one for
+#: blocks of UNROLLED), up to DENSE_MAX through the compiled dense one unless they are contiguous
+#: ranges of at least GEMM_MIN rows (then, and above DENSE_MAX, BLAS: ``(X_k @ M_k) . X_k``)
+SMALL_MAX, GEMM_MIN, DENSE_MAX = 16, 32, 256
 
 
 def _steps(mats):
     """Kernel calls ``step(X, total)`` adding x'Mx of the forms ``mats`` (one layout) into the
     rows of ``total``: per size group, the small-block kernel for up to four forms at once,
-    the dense kernel per form, or GEMM for blocks over DENSE_MAX."""
+    the dense kernel per form, or GEMM (module constants)."""
     steps = []
     for g, ix in enumerate(mats[0].index):
         s = ix.shape[1]
         if s <= SMALL_MAX:
             for q in range(0, len(mats), qk.LANES):
                 W, pi, pj = qk.pack_small([M.data[g] for M in mats[q:q + qk.LANES]])
-                steps.append(functools.partial(_small_step, ix, W, pi, pj, q,
-                                               min(qk.LANES, len(mats) - q)))
-        elif s <= DENSE_MAX:
+                if s == UNROLLED:
+                    steps.append(functools.partial(_unrolled_step, ix, W, q))
+                else:
+                    steps.append(functools.partial(_small_step, ix, W, pi, pj, q))
+        elif s <= DENSE_MAX and not (s >= GEMM_MIN and _ranges(ix) is not None):
             for q, M in enumerate(mats):
                 sym = 0.5 * (M.data[g] + M.data[g].transpose(0, 2, 1))   # (small: a copy)
                 steps.append(functools.partial(_dense_step, ix, sym, q))
         else:
             for q, M in enumerate(mats):
-                whole = M._whole
-                steps.append(functools.partial(_gemm_step, ix, M.data[g], q, whole))
+                cols = _ranges(ix) or list(ix)
+                steps.append(functools.partial(_gemm_step, cols, M.data[g], q))
     return steps
 
 
-def _small_step(ix, W, pi, pj, q, f, X, total):
-    out = np.zeros((qk.LANES, X.shape[0]))
-    qk.quad_small(X, ix, W, pi, pj, out)
-    total[q:q + f] += out[:f]
+def _ranges(ix):
+    """The blocks' rows as slices where each is a contiguous range (views of X, no copy)."""
+    if all(np.array_equal(h, np.arange(h[0], h[0] + h.size)) for h in ix):
+        return [slice(int(h[0]), int(h[0]) + h.size) for h in ix]
+    return None
+
+
+def _small_step(ix, W, pi, pj, q, X, total):
+    qk.quad_small(X, ix, W, pi, pj, total[q:q + qk.LANES])
+
+
+def _unrolled_step(ix, W, q, X, total):
+    quad8(X, ix, W, total[q:q + qk.LANES])
 
 
 def _dense_step(ix, D, q, X, total):
     qk.quad_dense(X, ix, D, total[q])
 
 
-def _gemm_step(ix, data, q, whole, X, total):
-    for h, d in zip(ix, data):
-        Xh = X if whole else X[:, h]
+def _gemm_step(cols, data, q, X, total):
+    for h, d in zip(cols, data):
+        Xh = X[:, h]
         total[q] += np.einsum("mi,mi->m", Xh @ d, Xh)
