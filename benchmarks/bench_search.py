@@ -27,12 +27,19 @@ lambda = 37 on random controls mapped onto the constraint set (C2 = 1/2, amplitu
 * ``search``: wall time of ``random_search(Basis(), 37.0, 10_000, strategy=...)`` for each
   strategy (forms path, recheck included), and of the blind search through the FD path.
 
+``python benchmarks/bench_search.py --forms`` prints only the forms path's throughput in process
+CPU time (best of 7; the machine is shared, and CPU time counts only this process's share), for
+both bases, on the current kernels and on the generic kernels they replace (the "before" route:
+the pair-loop small-block kernel for the 8 x 8 blocks and the dense kernel for P's blocks), in one
+process, against the targets of issue 15 (5e7 and 3e6 controls/s).  Writes nothing.
+
 Best of several repeats for each throughput.  The machine is shared: the 1-minute load average
 at the start is recorded (``load_1min``); a second busy core halves the 2-thread speed-up.
 """
 from __future__ import annotations
 
 import os
+import sys
 import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
@@ -43,7 +50,7 @@ from threadpoolctl import threadpool_limits
 
 import gaitsearch as gs
 from gaitsearch.weak import fd
-from gaitsearch.weak import spectral
+from gaitsearch.weak import blockdiag, spectral
 from gaitsearch.cli import resolution
 from gaitsearch.search.feasible import FeasibleMap
 from gaitsearch.weak.forms import quadratic_forms
@@ -204,7 +211,52 @@ def search_rows(cfg, executor):
     return rows
 
 
+FORMS_TARGETS = {"ansatz": 5e7, "L6K2": 3e6}
+
+
+def cpu_rate(fn, n, repeats=7):
+    """Best controls per CPU second of this process over ``repeats`` calls."""
+    fn()
+    best = np.inf
+    for _ in range(repeats):
+        t0 = time.process_time()
+        fn()
+        best = min(best, time.process_time() - t0)
+    return n / best
+
+
+def forms_report():
+    """The forms path's throughput, current and generic kernels, in CPU time (module docstring)."""
+    routes = {"current": {}, "generic": dict(UNROLLED=-1, GEMM_MIN=10**9)}
+    saved = {k: getattr(blockdiag, k) for k in ("UNROLLED", "GEMM_MIN")}
+    rates = {}
+    with threadpool_limits(limits=1, user_api="blas"):
+        for name, (L, K) in BASES.items():
+            basis = gs.Basis(L=L, K=K)
+            X = controls(basis, 200_000 if name == "ansatz" else 30_000, seed=3)
+            for route, patch in routes.items():
+                F = quadratic_forms(basis, LAM)
+                F.P.__dict__.pop("_plans", None)            # plans are built per route
+                for k, v in {**saved, **patch}.items():
+                    setattr(blockdiag, k, v)
+                rates[name, route] = cpu_rate(lambda: forms_values(F, X), len(X))
+                values = forms_values(F, X[:500])
+                err = max_error(values, spectral_batch(basis, X[:500]))
+                print(f"forms {name:6s} ({basis.size:3d} coefficients) {route:8s}: "
+                      f"{rates[name, route]:.3g} controls/CPU-s (target {FORMS_TARGETS[name]:.0e}),"
+                      f" largest error vs spectral {err:.1e}", flush=True)
+            F.P.__dict__.pop("_plans", None)
+            for k, v in saved.items():
+                setattr(blockdiag, k, v)
+            print(f"forms {name}: current / generic = "
+                  f"{rates[name, 'current'] / rates[name, 'generic']:.2f}x")
+    print(f"(1-minute load average: {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores)")
+
+
 def main():
+    if "--forms" in sys.argv[1:]:
+        forms_report()
+        return
     level = resolution()
     cfg = settings(level)
     load = os.getloadavg()[0]

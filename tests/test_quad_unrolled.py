@@ -4,7 +4,7 @@ import numpy as np
 
 from gaitsearch.weak import quad_unrolled_source
 from gaitsearch.weak._quad8 import quad8
-from gaitsearch.weak.blockdiag import BlockDiag, quad_many
+from gaitsearch.weak.blockdiag import BlockDiag, _parity_lanes, quad_many
 from gaitsearch.weak.quad_kernels import pack_small
 
 
@@ -47,3 +47,25 @@ def test_quad_many_routes_agree_with_dense():
     for M, v in zip(mats, quad_many(mats, X)):
         ref = np.einsum("mi,ij,mj->m", X, M.to_dense(), X)
         assert np.max(np.abs(v - ref)) <= 1e-13 * np.max(np.abs(ref))
+
+
+def test_parity_kernel_for_forms_split_by_parity_equals_dense():
+    """P-like forms couple opposite parities of i, j in a block, cost-like ones equal parities
+    (the layout of a Basis): the parity kernel (chosen by _parity_lanes), with and without a
+    P-like form, against numpy on the dense matrices; a form of mixed parity is refused."""
+    rng = np.random.default_rng(3)
+    n, m = 29, 700
+    index = [rng.permutation(n)[:24].reshape(3, 8)]
+    odd = np.add.outer(np.arange(8), np.arange(8)) % 2 == 1
+    X = rng.standard_normal((m, n))
+    even_forms = [BlockDiag(n, index, [np.where(odd, 0.0, _sym(rng, (3, 8, 8)))]) for _ in range(3)]
+    p_form = BlockDiag(n, index, [np.where(odd, _sym(rng, (3, 8, 8)), 0.0)])
+    for mats, lanes in (([p_form] + even_forms, [0, 1, 2, 3]),
+                        (even_forms[:2] + [p_form], [2, 0, 1, None]),
+                        (even_forms, [None, 0, 1, 2])):
+        assert _parity_lanes(mats) == lanes
+        for M, v in zip(mats, quad_many(mats, X)):
+            ref = np.einsum("mi,ij,mj->m", X, M.to_dense(), X)
+            assert np.max(np.abs(v - ref)) <= 1e-13 * np.max(np.abs(ref))
+    mixed = BlockDiag(n, index, [_sym(rng, (3, 8, 8))])
+    assert _parity_lanes([mixed] + even_forms) is None

@@ -22,7 +22,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from gaitsearch.weak import quad_kernels as qk
-from gaitsearch.weak._quad8 import quad8
+from gaitsearch.weak._quad8 import quad8, quad8_parity
 from gaitsearch.weak.quad_unrolled_source import SIZE as UNROLLED
 
 __all__ = ["BlockDiag", "as_blocks", "quad_many"]
@@ -242,7 +242,8 @@ def quad_many(mats, X):
         for step in steps:
             step(X2, total)
         for j, v in zip(group, total):
-            out[j] = float(v[0]) if one else v
+            if j is not None:
+                out[j] = float(v[0]) if one else v
     return out
 
 
@@ -261,7 +262,11 @@ def _plan(mats):
             continue
         group = [j for j in range(i, len(blocks)) if j not in done and blocks[j].same_layout(M)]
         done.update(group)
-        plan.append((group, _steps([blocks[j] for j in group])))
+        lanes = _parity_lanes([blocks[j] for j in group])
+        if lanes is not None:
+            group = [None if k is None else group[k] for k in lanes]
+        plan.append((group, _steps([None if j is None else blocks[j] for j in group],
+                                   parity=lanes is not None)))
     if len(cache) > 8:
         cache.clear()
     cache[key] = (tuple(mats[1:]), plan)      # the other forms held: their ids stay theirs
@@ -274,26 +279,56 @@ def _plan(mats):
 SMALL_MAX, GEMM_MIN, DENSE_MAX = 16, 32, 256
 
 
-def _steps(mats):
-    """Kernel calls ``step(X, total)`` adding x'Mx of the forms ``mats`` (one layout) into the
-    rows of ``total``: per size group, the small-block kernel for up to four forms at once,
-    the dense kernel per form, or GEMM (module constants)."""
+def _parity_lanes(mats):
+    """Lanes for ``quad8_parity`` (:mod:`gaitsearch.weak.quad_unrolled_source`): positions of
+    the forms ``mats`` (one layout with blocks of UNROLLED) in lanes 0..3, None for an empty
+    lane: the form whose UNROLLED-blocks vanish where ``i + j`` is even in lane 0, those that
+    vanish where it is odd in lanes 1..3; None when the forms are not so split."""
+    sizes = [ix.shape[1] for ix in mats[0].index]
+    if UNROLLED not in sizes or len(mats) > qk.LANES:
+        return None
+    g = sizes.index(UNROLLED)
+    odd = np.add.outer(np.arange(UNROLLED), np.arange(UNROLLED)) % 2 == 1
+    even_forms, odd_forms = [], []
+    for k, M in enumerate(mats):
+        d = M.data[g]
+        if not np.any(d[:, odd]):
+            even_forms.append(k)
+        elif not np.any(d[:, ~odd]):
+            odd_forms.append(k)
+        else:
+            return None
+    if len(odd_forms) > 1 or len(even_forms) > qk.LANES - 1:
+        return None
+    return (odd_forms or [None]) + even_forms + [None] * (qk.LANES - 1 - len(even_forms))
+
+
+def _steps(mats, parity=False):
+    """Kernel calls ``step(X, total)`` adding x'Mx of the forms ``mats`` (one layout; None for
+    an empty lane) into the rows of ``total``: per size group, the small-block kernel for up to
+    four forms at once (``quad8_parity`` where ``parity``: :func:`_parity_lanes`), the dense
+    kernel per form, or GEMM (module constants)."""
     steps = []
-    for g, ix in enumerate(mats[0].index):
+    ix0 = next(M for M in mats if M is not None).index
+    for g, ix in enumerate(ix0):
         s = ix.shape[1]
         if s <= SMALL_MAX:
             for q in range(0, len(mats), qk.LANES):
-                W, pi, pj = qk.pack_small([M.data[g] for M in mats[q:q + qk.LANES]])
+                W, pi, pj = qk.pack_small([None if M is None else M.data[g]
+                                           for M in mats[q:q + qk.LANES]])
                 if s == UNROLLED:
-                    steps.append(functools.partial(_unrolled_step, ix, W, q))
+                    kernel = quad8_parity if parity else quad8
+                    steps.append(functools.partial(_unrolled_step, kernel, ix, W, q))
                 else:
                     steps.append(functools.partial(_small_step, ix, W, pi, pj, q))
-        elif s <= DENSE_MAX and not (s >= GEMM_MIN and _ranges(ix) is not None):
-            for q, M in enumerate(mats):
+            continue
+        forms = [(q, M) for q, M in enumerate(mats) if M is not None]
+        if s <= DENSE_MAX and not (s >= GEMM_MIN and _ranges(ix) is not None):
+            for q, M in forms:
                 sym = 0.5 * (M.data[g] + M.data[g].transpose(0, 2, 1))   # (small: a copy)
                 steps.append(functools.partial(_dense_step, ix, sym, q))
         else:
-            for q, M in enumerate(mats):
+            for q, M in forms:
                 cols = _ranges(ix) or list(ix)
                 steps.append(functools.partial(_gemm_step, cols, M.data[g], q))
     return steps
@@ -310,8 +345,8 @@ def _small_step(ix, W, pi, pj, q, X, total):
     qk.quad_small(X, ix, W, pi, pj, total[q:q + qk.LANES])
 
 
-def _unrolled_step(ix, W, q, X, total):
-    quad8(X, ix, W, total[q:q + qk.LANES])
+def _unrolled_step(kernel, ix, W, q, X, total):
+    kernel(X, ix, W, total[q:q + qk.LANES])
 
 
 def _dense_step(ix, D, q, X, total):

@@ -25,12 +25,14 @@ TILE = 256         # rows per tile: the SIMD lanes run over rows
 
 def pack_small(stacks):
     """Packed upper-triangle weights ``(blocks, pairs, LANES)`` of up to LANES stacks of
-    ``(blocks, s, s)`` blocks (``M_ij + M_ji`` off the diagonal), and the pairs (i, j)."""
-    b, s = stacks[0].shape[:2]
+    ``(blocks, s, s)`` blocks (``M_ij + M_ji`` off the diagonal; None: a lane of zeros), and
+    the pairs (i, j)."""
+    b, s = next(d for d in stacks if d is not None).shape[:2]
     i, j = np.triu_indices(s)
     W = np.zeros((b, i.size, LANES))
     for q, d in enumerate(stacks):
-        W[:, :, q] = np.where(i == j, d[:, i, j], d[:, i, j] + d[:, j, i])
+        if d is not None:
+            W[:, :, q] = np.where(i == j, d[:, i, j], d[:, i, j] + d[:, j, i])
     return W, i.astype(np.intp), j.astype(np.intp)
 
 
