@@ -30,8 +30,9 @@ lambda = 37 on random controls mapped onto the constraint set (C2 = 1/2, amplitu
 ``python benchmarks/bench_search.py --forms`` prints only the forms path's throughput in process
 CPU time (best of 7; the machine is shared, and CPU time counts only this process's share), for
 both bases, on the current kernels and on the generic kernels they replace (the "before" route:
-the pair-loop small-block kernel for the 8 x 8 blocks and the dense kernel for P's blocks), in one
-process, against the targets of issue 15 (5e7 and 3e6 controls/s).  Writes nothing.
+the pair-loop small-block kernel for the 8 x 8 blocks and the dense kernel for P's blocks, as
+merged before issue 15's throughput work), in one process, against the targets of issue 15
+(5e7 and 3e6 controls/s).  Writes nothing.
 
 Best of several repeats for each throughput.  The machine is shared: the 1-minute load average
 at the start is recorded (``load_1min``); a second busy core halves the 2-thread speed-up.
@@ -227,8 +228,8 @@ def cpu_rate(fn, n, repeats=7):
 
 def forms_report():
     """The forms path's throughput, current and generic kernels, in CPU time (module docstring)."""
-    routes = {"current": {}, "generic": dict(UNROLLED=-1, GEMM_MIN=10**9)}
-    saved = {k: getattr(blockdiag, k) for k in ("UNROLLED", "GEMM_MIN")}
+    routes = {"current": {}, "generic": dict(UNROLLED=-1, GEMM_MIN=10**9, CROSS_MIN=10**9)}
+    saved = {k: getattr(blockdiag, k) for k in routes["generic"]}
     rates = {}
     with threadpool_limits(limits=1, user_api="blas"):
         for name, (L, K) in BASES.items():

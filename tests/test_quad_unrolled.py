@@ -69,3 +69,17 @@ def test_parity_kernel_for_forms_split_by_parity_equals_dense():
             assert np.max(np.abs(v - ref)) <= 1e-13 * np.max(np.abs(ref))
     mixed = BlockDiag(n, index, [_sym(rng, (3, 8, 8))])
     assert _parity_lanes([mixed] + even_forms) is None
+
+
+def test_cross_parity_gemm_for_large_blocks_equals_dense():
+    """Large blocks coupling only opposite parities of their positions (P2 per harmonic),
+    not symmetric: x'Mx through the cross GEMM against numpy on the dense matrix."""
+    rng = np.random.default_rng(4)
+    n, m = 70, 400
+    index = [rng.permutation(n)[:60].reshape(2, 30)]
+    odd = np.add.outer(np.arange(30), np.arange(30)) % 2 == 1
+    M = BlockDiag(n, index, [np.where(odd, rng.standard_normal((2, 30, 30)), 0.0)])
+    X = rng.standard_normal((m, n))
+    (v,) = quad_many([M], X)
+    ref = np.einsum("mi,ij,mj->m", X, M.to_dense(), X)
+    assert np.max(np.abs(v - ref)) <= 1e-13 * np.max(np.abs(ref))

@@ -232,7 +232,7 @@ def quad_many(mats, X):
     all the forms that share a layout (the search's four forms: P, then C_mech, C_chem, A)."""
     X = np.asarray(X, dtype=float)
     one = X.ndim == 1
-    X2 = np.ascontiguousarray(X[None, :] if one else X)
+    X2 = X[None, :] if one else X        # any strides: the kernels gather a tile of rows
     if X2.ndim != 2:
         raise ValueError(f"X must have shape (n,) or (m, n), got {X.shape}")
     out = [None] * len(mats)
@@ -277,6 +277,8 @@ def _plan(mats):
 #: blocks of UNROLLED), up to DENSE_MAX through the compiled dense one unless they are contiguous
 #: ranges of at least GEMM_MIN rows (then, and above DENSE_MAX, BLAS: ``(X_k @ M_k) . X_k``)
 SMALL_MAX, GEMM_MIN, DENSE_MAX = 16, 32, 256
+#: blocks from this size that couple only opposite parities go through :func:`_cross_step`
+CROSS_MIN = SMALL_MAX + 1
 
 
 def _parity_lanes(mats):
@@ -288,7 +290,7 @@ def _parity_lanes(mats):
     if UNROLLED not in sizes or len(mats) > qk.LANES:
         return None
     g = sizes.index(UNROLLED)
-    odd = np.add.outer(np.arange(UNROLLED), np.arange(UNROLLED)) % 2 == 1
+    odd = ~_even_pairs(UNROLLED)
     even_forms, odd_forms = [], []
     for k, M in enumerate(mats):
         d = M.data[g]
@@ -306,8 +308,9 @@ def _parity_lanes(mats):
 def _steps(mats, parity=False):
     """Kernel calls ``step(X, total)`` adding x'Mx of the forms ``mats`` (one layout; None for
     an empty lane) into the rows of ``total``: per size group, the small-block kernel for up to
-    four forms at once (``quad8_parity`` where ``parity``: :func:`_parity_lanes`), the dense
-    kernel per form, or GEMM (module constants)."""
+    four forms at once (``quad8_parity`` where ``parity``: :func:`_parity_lanes`); for larger
+    blocks that couple only opposite parities of their positions (P2's) a GEMM of their cross
+    part (:func:`_cross_step`), else the dense kernel per form or GEMM (module constants)."""
     steps = []
     ix0 = next(M for M in mats if M is not None).index
     for g, ix in enumerate(ix0):
@@ -323,6 +326,12 @@ def _steps(mats, parity=False):
                     steps.append(functools.partial(_small_step, ix, W, pi, pj, q))
             continue
         forms = [(q, M) for q, M in enumerate(mats) if M is not None]
+        if s >= CROSS_MIN and s % 2 == 0 and all(not np.any(M.data[g][:, _even_pairs(s)]) for q, M in forms):
+            for q, M in forms:
+                d = M.data[g]
+                cross = d[:, 0::2, 1::2] + d[:, 1::2, 0::2].transpose(0, 2, 1)
+                steps.append(functools.partial(_cross_step, ix[:, 0::2], ix[:, 1::2], cross, q))
+            continue
         if s <= DENSE_MAX and not (s >= GEMM_MIN and _ranges(ix) is not None):
             for q, M in forms:
                 sym = 0.5 * (M.data[g] + M.data[g].transpose(0, 2, 1))   # (small: a copy)
@@ -332,6 +341,11 @@ def _steps(mats, parity=False):
                 cols = _ranges(ix) or list(ix)
                 steps.append(functools.partial(_gemm_step, cols, M.data[g], q))
     return steps
+
+
+def _even_pairs(s):
+    """Mask of the entries (i, j) of an s x s block with ``i + j`` even."""
+    return np.add.outer(np.arange(s), np.arange(s)) % 2 == 0
 
 
 def _ranges(ix):
@@ -357,3 +371,10 @@ def _gemm_step(cols, data, q, X, total):
     for h, d in zip(cols, data):
         Xh = X[:, h]
         total[q] += np.einsum("mi,mi->m", Xh @ d, Xh)
+
+
+def _cross_step(even, odd, cross, q, X, total):
+    """A block coupling only opposite parities of its positions (P2's per harmonic):
+    ``x'Mx = x_e' (M_eo + M_oe') x_o``, a GEMM of a quarter of the block's size."""
+    for e, o, c in zip(even, odd, cross):
+        total[q] += np.einsum("mi,mi->m", X[:, e] @ c, X[:, o])
