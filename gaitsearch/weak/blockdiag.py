@@ -22,6 +22,8 @@ import numpy as np
 import scipy.linalg as sla
 
 from gaitsearch.weak import quad_kernels as qk
+from gaitsearch.weak._quad8 import quad8, quad8_parity
+from gaitsearch.weak.quad_unrolled_source import SIZE as UNROLLED
 
 __all__ = ["BlockDiag", "as_blocks", "quad_many"]
 
@@ -230,16 +232,18 @@ def quad_many(mats, X):
     all the forms that share a layout (the search's four forms: P, then C_mech, C_chem, A)."""
     X = np.asarray(X, dtype=float)
     one = X.ndim == 1
-    X2 = np.ascontiguousarray(X[None, :] if one else X)
+    X2 = X[None, :] if one else X        # any strides: the kernels gather a tile of rows
     if X2.ndim != 2:
         raise ValueError(f"X must have shape (n,) or (m, n), got {X.shape}")
     out = [None] * len(mats)
     for group, steps in _plan(mats):
-        total = np.zeros((len(group), X2.shape[0]))
+        # rows padded to whole kernel passes (LANES forms each), which add into them in place
+        total = np.zeros((-(-len(group) // qk.LANES) * qk.LANES, X2.shape[0]))
         for step in steps:
             step(X2, total)
         for j, v in zip(group, total):
-            out[j] = float(v[0]) if one else v
+            if j is not None:
+                out[j] = float(v[0]) if one else v
     return out
 
 
@@ -258,52 +262,119 @@ def _plan(mats):
             continue
         group = [j for j in range(i, len(blocks)) if j not in done and blocks[j].same_layout(M)]
         done.update(group)
-        plan.append((group, _steps([blocks[j] for j in group])))
+        lanes = _parity_lanes([blocks[j] for j in group])
+        if lanes is not None:
+            group = [None if k is None else group[k] for k in lanes]
+        plan.append((group, _steps([None if j is None else blocks[j] for j in group],
+                                   parity=lanes is not None)))
     if len(cache) > 8:
         cache.clear()
     cache[key] = (tuple(mats[1:]), plan)      # the other forms held: their ids stay theirs
     return plan
 
 
-#: blocks up to this size go through the compiled small-block kernel, up to DENSE_MAX through
-#: the compiled dense one, larger ones through BLAS (cache-blocked GEMM)
-SMALL_MAX, DENSE_MAX = 16, 256
+#: blocks up to this size go through the compiled small-block kernels (the unrolled one for
+#: blocks of UNROLLED), up to DENSE_MAX through the compiled dense one unless they are contiguous
+#: ranges of at least GEMM_MIN rows (then, and above DENSE_MAX, BLAS: ``(X_k @ M_k) . X_k``)
+SMALL_MAX, GEMM_MIN, DENSE_MAX = 16, 32, 256
+#: blocks from this size that couple only opposite parities go through :func:`_cross_step`
+CROSS_MIN = SMALL_MAX + 1
 
 
-def _steps(mats):
-    """Kernel calls ``step(X, total)`` adding x'Mx of the forms ``mats`` (one layout) into the
-    rows of ``total``: per size group, the small-block kernel for up to four forms at once,
-    the dense kernel per form, or GEMM for blocks over DENSE_MAX."""
+def _parity_lanes(mats):
+    """Lanes for ``quad8_parity`` (:mod:`gaitsearch.weak.quad_unrolled_source`): positions of
+    the forms ``mats`` (one layout with blocks of UNROLLED) in lanes 0..3, None for an empty
+    lane: the form whose UNROLLED-blocks vanish where ``i + j`` is even in lane 0, those that
+    vanish where it is odd in lanes 1..3; None when the forms are not so split."""
+    sizes = [ix.shape[1] for ix in mats[0].index]
+    if UNROLLED not in sizes or len(mats) > qk.LANES:
+        return None
+    g = sizes.index(UNROLLED)
+    odd = ~_even_pairs(UNROLLED)
+    even_forms, odd_forms = [], []
+    for k, M in enumerate(mats):
+        d = M.data[g]
+        if not np.any(d[:, odd]):
+            even_forms.append(k)
+        elif not np.any(d[:, ~odd]):
+            odd_forms.append(k)
+        else:
+            return None
+    if len(odd_forms) > 1 or len(even_forms) > qk.LANES - 1:
+        return None
+    return (odd_forms or [None]) + even_forms + [None] * (qk.LANES - 1 - len(even_forms))
+
+
+def _steps(mats, parity=False):
+    """Kernel calls ``step(X, total)`` adding x'Mx of the forms ``mats`` (one layout; None for
+    an empty lane) into the rows of ``total``: per size group, the small-block kernel for up to
+    four forms at once (``quad8_parity`` where ``parity``: :func:`_parity_lanes`); for larger
+    blocks that couple only opposite parities of their positions (P2's) a GEMM of their cross
+    part (:func:`_cross_step`), else the dense kernel per form or GEMM (module constants)."""
     steps = []
-    for g, ix in enumerate(mats[0].index):
+    ix0 = next(M for M in mats if M is not None).index
+    for g, ix in enumerate(ix0):
         s = ix.shape[1]
         if s <= SMALL_MAX:
             for q in range(0, len(mats), qk.LANES):
-                W, pi, pj = qk.pack_small([M.data[g] for M in mats[q:q + qk.LANES]])
-                steps.append(functools.partial(_small_step, ix, W, pi, pj, q,
-                                               min(qk.LANES, len(mats) - q)))
-        elif s <= DENSE_MAX:
-            for q, M in enumerate(mats):
+                W, pi, pj = qk.pack_small([None if M is None else M.data[g]
+                                           for M in mats[q:q + qk.LANES]])
+                if s == UNROLLED:
+                    kernel = quad8_parity if parity else quad8
+                    steps.append(functools.partial(_unrolled_step, kernel, ix, W, q))
+                else:
+                    steps.append(functools.partial(_small_step, ix, W, pi, pj, q))
+            continue
+        forms = [(q, M) for q, M in enumerate(mats) if M is not None]
+        if s >= CROSS_MIN and s % 2 == 0 and all(not np.any(M.data[g][:, _even_pairs(s)]) for q, M in forms):
+            for q, M in forms:
+                d = M.data[g]
+                cross = d[:, 0::2, 1::2] + d[:, 1::2, 0::2].transpose(0, 2, 1)
+                steps.append(functools.partial(_cross_step, ix[:, 0::2], ix[:, 1::2], cross, q))
+            continue
+        if s <= DENSE_MAX and not (s >= GEMM_MIN and _ranges(ix) is not None):
+            for q, M in forms:
                 sym = 0.5 * (M.data[g] + M.data[g].transpose(0, 2, 1))   # (small: a copy)
                 steps.append(functools.partial(_dense_step, ix, sym, q))
         else:
-            for q, M in enumerate(mats):
-                whole = M._whole
-                steps.append(functools.partial(_gemm_step, ix, M.data[g], q, whole))
+            for q, M in forms:
+                cols = _ranges(ix) or list(ix)
+                steps.append(functools.partial(_gemm_step, cols, M.data[g], q))
     return steps
 
 
-def _small_step(ix, W, pi, pj, q, f, X, total):
-    out = np.zeros((qk.LANES, X.shape[0]))
-    qk.quad_small(X, ix, W, pi, pj, out)
-    total[q:q + f] += out[:f]
+def _even_pairs(s):
+    """Mask of the entries (i, j) of an s x s block with ``i + j`` even."""
+    return np.add.outer(np.arange(s), np.arange(s)) % 2 == 0
+
+
+def _ranges(ix):
+    """The blocks' rows as slices where each is a contiguous range (views of X, no copy)."""
+    if all(np.array_equal(h, np.arange(h[0], h[0] + h.size)) for h in ix):
+        return [slice(int(h[0]), int(h[0]) + h.size) for h in ix]
+    return None
+
+
+def _small_step(ix, W, pi, pj, q, X, total):
+    qk.quad_small(X, ix, W, pi, pj, total[q:q + qk.LANES])
+
+
+def _unrolled_step(kernel, ix, W, q, X, total):
+    kernel(X, ix, W, total[q:q + qk.LANES])
 
 
 def _dense_step(ix, D, q, X, total):
     qk.quad_dense(X, ix, D, total[q])
 
 
-def _gemm_step(ix, data, q, whole, X, total):
-    for h, d in zip(ix, data):
-        Xh = X if whole else X[:, h]
+def _gemm_step(cols, data, q, X, total):
+    for h, d in zip(cols, data):
+        Xh = X[:, h]
         total[q] += np.einsum("mi,mi->m", Xh @ d, Xh)
+
+
+def _cross_step(even, odd, cross, q, X, total):
+    """A block coupling only opposite parities of its positions (P2's per harmonic):
+    ``x'Mx = x_e' (M_eo + M_oe') x_o``, a GEMM of a quarter of the block's size."""
+    for e, o, c in zip(even, odd, cross):
+        total[q] += np.einsum("mi,mi->m", X[:, e] @ c, X[:, o])
