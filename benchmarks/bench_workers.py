@@ -3,8 +3,8 @@ a user runs it (a fresh driver process per run, workers included), and whether a
 outlives its sweep.
 
 Two specs of default searches (``random_search`` of the paper's ansatz at lambda from 0.5 to
-20, seeds from the spec): *long*, 64 tasks of 2,000 samples (about 33 s of CPU serially: 32 of
-them took 16.5 s), for the target "2 workers >= 1.7x faster when both cores are free";
+20, seeds from the spec): *long*, 96 tasks of 10,000 samples in Basis(L=8, K=2) (about 31 s of CPU
+serially), for the target "2 workers >= 1.7x faster when both cores are free";
 *short*, 6 tasks of 500 samples (about 2 s of CPU), for "short sweeps are not slowed".  Serial and 2-worker runs alternate, each
 in a fresh output folder; the best of ``--repeats`` runs of each is kept and the ratio
 serial / 2 workers printed with the load average (``/proc/loadavg``) before and after, since
@@ -39,15 +39,17 @@ from pathlib import Path
 
 import pandas as pd
 
-SPECS = {
-    "long": dict(n_samples=2000, lams=[0.5, 1.0, 2.0, 3.0, 5.0, 8.0, 13.0, 20.0], seeds=8),
-    "short": dict(n_samples=500, lams=[1.0, 5.0, 20.0], seeds=2),
+SPECS = {   # the searches got fast (a default ansatz search of 10,000 samples: 0.2 s), so the
+            # long spec searches Basis(L=8, K=2): 0.32 s a task, 96 tasks, ~31 s serially
+    "long": dict(n_samples=10000, lams=[0.5, 1.0, 2.0, 3.0, 5.0, 8.0, 13.0, 20.0], seeds=12,
+                 L=8, K=2),
+    "short": dict(n_samples=500, lams=[1.0, 5.0, 20.0], seeds=2, L=1, K=1),
 }
 
 
-def spec_toml(n_samples, lams, seeds):
+def spec_toml(n_samples, lams, seeds, L=1, K=1):
     return (f'[sweep]\nname = "bench_workers"\nseed = 3\n\n[params]\nkind = "search"\n'
-            f'n_samples = {n_samples}\n\n[grid]\nlam = {lams!r}\n'
+            f'n_samples = {n_samples}\nL = {L}\nK = {K}\n\n[grid]\nlam = {lams!r}\n'
             f'seed = {list(range(seeds))!r}\n')
 
 
