@@ -126,7 +126,14 @@ def test_spawned_workers_still_work(monkeypatch, tmp_path):
     # with the pool's semaphore finalizers, so it is not counted here (it ends with the
     # interpreter: a CLI sweep leaves nothing behind)
     left = _wait_gone(_children() - before, within=10)
-    assert not {p for p in left if "resource_tracker" not in " ".join(psutil.Process(p).cmdline())}
+    assert not {p for p in left if "resource_tracker" not in _cmdline(p)}
+
+
+def _cmdline(pid):
+    try:
+        return " ".join(psutil.Process(pid).cmdline())
+    except psutil.Error:                   # gone meanwhile
+        return "resource_tracker"
 
 
 def test_largest_tasks_go_first():
