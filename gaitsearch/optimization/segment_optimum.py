@@ -91,14 +91,7 @@ def space_optimum(basis: SegmentBasis, lam, cost=0.5, amplitude=1.0, tol=FEASIBI
 
     Raises Infeasible when no control of the space reaches the cost within the bound."""
     F = basis.forms(lam)
-    sol = solve_qcqp(F.P, F.C, F.A, cost, amplitude, tol=tol)
-    if sol.case != "boundary" and sol.nu > 0:      # as discrete_optimum: polished (Round-off)
-        Qs = _assembled(basis, lam)[1]
-        x, value, mu, nu, _, _ = polish_kkt(F.P, F.C, F.A, sol.x, sol.mu, sol.nu, cost,
-                                            amplitude, _phase_generators(Qs))
-        if value > sol.value:
-            sol = replace(sol, x=x, value=value, mu=mu, nu=nu, amplitude_active=True,
-                          case="amplitude active")
+    sol = _polished_qcqp(F.P, F.C, F.A, cost, amplitude, _assembled(basis, lam)[1], tol=tol)
     x = sol.x
     vals = {"P": float(x @ F.P @ x), "C_mech": float(x @ F.C_mech @ x),
             "C_chem": float(x @ F.C_chem @ x), "A": float(x @ F.A @ x)}
@@ -144,13 +137,7 @@ def discrete_optimum(lam, dnodes, p, omega=OMEGA_PAPER, K=1, cost=0.5, amplitude
     C = F["C_mech"] + F["C_chem"]
     sol = _certified_from(F, C, spaces, start, cost, amplitude) if start is not None else None
     if sol is None:
-        sol = solve_qcqp(F["P"], C, F["A"], cost, amplitude)
-        if sol.case != "boundary" and sol.nu > 0:
-            x, value, mu, nu, _, _ = polish_kkt(F["P"], C, F["A"], sol.x, sol.mu, sol.nu, cost,
-                                                amplitude, _phase_generators(Qs))
-            if value > sol.value:       # both feasible: the better one (module docstring)
-                sol = replace(sol, x=x, value=value, mu=mu, nu=nu, amplitude_active=True,
-                              case="amplitude active")
+        sol = _polished_qcqp(F["P"], C, F["A"], cost, amplitude, Qs)
     x = sol.x
     coefs, start = [], 0
     for Q in Qs:
@@ -161,6 +148,20 @@ def discrete_optimum(lam, dnodes, p, omega=OMEGA_PAPER, K=1, cost=0.5, amplitude
     ctrl = SegmentControl(D, lam, omega, np.array(coefs))
     vals = {key: float(x @ F[key] @ x) for key in F}
     return sol, ctrl, vals
+
+
+def _polished_qcqp(P, C, A, cost, amplitude, Qs, tol=FEASIBILITY_TOL):
+    """The certified QCQP (:func:`solve_qcqp`), polished by Newton on its KKT conditions with
+    long-double residuals (:func:`polish_kkt`; continuum module docstring, Round-off) when the
+    amplitude bound is active; of the two feasible points, the better one."""
+    sol = solve_qcqp(P, C, A, cost, amplitude, tol=tol)
+    if sol.case != "boundary" and sol.nu > 0:
+        x, value, mu, nu, _, _ = polish_kkt(P, C, A, sol.x, sol.mu, sol.nu, cost, amplitude,
+                                            _phase_generators(Qs))
+        if value > sol.value:
+            sol = replace(sol, x=x, value=value, mu=mu, nu=nu, amplitude_active=True,
+                          case="amplitude active")
+    return sol
 
 
 def _phase_generators(Qs):
