@@ -20,11 +20,10 @@ same form with ``mu = lam h^2``.
 from __future__ import annotations
 
 import math
-import os
 
 import numpy as np
 
-from gaitsearch.kernel_cache import njit
+from gaitsearch.kernel_cache import drop_stale_cache, njit
 from gaitsearch.weak import functionals
 
 _jit = njit(nogil=True)
@@ -33,7 +32,7 @@ _jit = njit(nogil=True)
 # Compiled twins of the densities of gaitsearch.weak.functionals: the same Python functions,
 # compiled by Numba, called on complex scalars with pair_point.  Numba's on-disk cache of a
 # kernel is keyed on this file only, although the twins are compiled into it:
-# _drop_stale_cache (below) discards the kernels' cache when functionals.py is newer.
+# drop_stale_cache (at the end) discards the kernels' cache when functionals.py is newer.
 amplitude_density = _jit(functionals.amplitude_density)
 mech_cost_density = _jit(functionals.mech_cost_density)
 chem_cost_density = _jit(functionals.chem_cost_density)
@@ -712,16 +711,6 @@ def estimate_rows(V, h, smooth, tol, best, est_rel, order, amp_ok):
         amp_ok[r] = e_amp <= tol * amp
 
 
-def _drop_stale_cache():
-    """Flush the on-disk cache of the kernels that inline :mod:`gaitsearch.weak.functionals`
-    when that file is newer than their cache index (Numba checks the kernel's own file only)."""
-    stamp = os.path.getmtime(functionals.__file__)
-    for kernel in (frequency, frequency_functionals, sampled_control, modal_rows):
-        cache = getattr(kernel, "_cache", None)
-        # Numba internals (stable since 0.49); without them nothing is flushed
-        index = getattr(getattr(cache, "_cache_file", None), "_index_path", None)
-        if index and os.path.isfile(index) and os.path.getmtime(index) < stamp:
-            cache.flush()
-
-
-_drop_stale_cache()
+# the kernels inline functionals.py: flush their cache when it is newer (Numba checks only this file)
+drop_stale_cache((frequency, frequency_functionals, sampled_control, modal_rows),
+                 (functionals.__file__,))
