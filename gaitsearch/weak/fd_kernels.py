@@ -711,6 +711,6 @@ def estimate_rows(V, h, smooth, tol, best, est_rel, order, amp_ok):
         amp_ok[r] = e_amp <= tol * amp
 
 
-# the kernels inline functionals.py: flush their cache when it is newer (Numba checks only this file)
+# the kernels inline functionals.py: flush their cache when it is newer (Numba checks this file)
 drop_stale_cache((frequency, frequency_functionals, sampled_control, modal_rows),
                  (functionals.__file__,))
