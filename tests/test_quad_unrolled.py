@@ -25,7 +25,7 @@ def test_unrolled_kernel_equals_dense_quadratic_forms():
     X = rng.standard_normal((m, n))
     W, _, _ = pack_small(blocks)
     out = np.full((4, m), 2.0)                           # the kernel adds into out
-    quad8(X, index, W, out)
+    quad8(X, index, W, np.arange(4), out)
     for q, d in enumerate(blocks):
         D = BlockDiag(n, [index], [d]).to_dense()
         ref = np.einsum("mi,ij,mj->m", X, D, X)

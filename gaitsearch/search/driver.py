@@ -49,7 +49,8 @@ are the rows.
 ``numpy.random.SeedSequence(seed)``, and evaluated in chunks, optionally through an executor, so
 the table is the same whatever the number of workers.  Chunks are sized from the memory budget
 (:mod:`gaitsearch.memory`; :func:`memory_plan`), at most 2048 rows per
-evaluation and 8192 per blind draw: under the default budget these caps decide.  A smaller
+evaluation (8192 through the forms) and 8192 per blind draw: under the default budget these
+caps decide.  A smaller
 budget changes the table only by round-off (tested), except where it cannot hold the first
 draw (4096 rows at most, about three coefficient rows of memory each: the acceptance estimate,
 the ascent's starts), which then holds fewer rows, and for the ``"sparse"`` sampler, whose
@@ -103,10 +104,15 @@ def _use_map(acceptance, threshold, strategy, n_samples):
 
 
 # --- evaluators -------------------------------------------------------------------------------
-def _forms_chunk(forms, X):
-    """The four quadratic forms of every row of X (each block's rows of X read once)."""
+FORMS_KEYS = ("P2", "C2_mech", "C2_chem", "amplitude")
+
+
+def _forms_chunk(forms, X, out=None, executor=None):
+    """The four quadratic forms of every row of X (each block's rows of X read once), written
+    into ``out`` (4, m) when given (:func:`gaitsearch.weak.blockdiag.quad_many`; a
+    ``ThreadPoolExecutor`` shares large batches among its threads)."""
     mats = (forms.P, forms.C_mech, forms.C_chem, forms.A)
-    return dict(zip(("P2", "C2_mech", "C2_chem", "amplitude"), quad_many(mats, X)))
+    return dict(zip(FORMS_KEYS, quad_many(mats, X, out, executor)))
 
 
 def _spectral_chunk(basis, lam, X):
@@ -127,10 +133,11 @@ def memory_plan(basis, path, n_samples, executor=None):
     which is kept.  What is left is shared in halves by a blind draw (about eight (n,) rows per
     sample: the generalised-eigen coordinates, their weights, the mapped and rescaled copies;
     at most 8192 rows) and the evaluation chunks it is cut into (at most 2048 rows), split
-    among the executor's workers; per evaluated row: the products ``X @ M`` of the forms path
-    (three (n,) rows), the spectral evaluator's temporaries
-    (:func:`gaitsearch.weak.spectral.row_bytes`) or the finite-difference batch's
-    (:func:`gaitsearch.weak.fd.row_bytes`)."""
+    among the executor's workers; per evaluated row: the four values of the forms path (its
+    kernels' temporaries are per block of rows, :func:`gaitsearch.weak.blockdiag.block_rows`,
+    not per row; its chunks are at most a blind draw, shared among threads in one output), the
+    spectral evaluator's temporaries (:func:`gaitsearch.weak.spectral.row_bytes`) or the
+    finite-difference batch's (:func:`gaitsearch.weak.fd.row_bytes`)."""
     n, where = basis.size, basis.describe()
     fixed = 4 * 8.0 * n * n + memory.SLACK
     probe = memory.rows_per_chunk(f"the search's first draw in {where}", 3 * 8.0 * n, fixed,
@@ -139,8 +146,11 @@ def memory_plan(basis, path, n_samples, executor=None):
     half = max(0.0, (memory.budget() - fixed) / 2)
     draw = memory.rows_per_chunk(f"the search's draws in {where}", 8 * 8.0 * n, fixed + half,
                                  4 * CHUNK)
-    per_row = {"forms": 3 * 8.0 * n, "spectral": spectral.row_bytes(basis),
-               "fd": fd.row_bytes(basis)}[path]
+    if path == "forms":
+        chunk = memory.rows_per_chunk(f"the search's evaluations in {where}", 4 * 8.0,
+                                      fixed + half, 4 * CHUNK)
+        return probe, draw, chunk
+    per_row = {"spectral": spectral.row_bytes(basis), "fd": fd.row_bytes(basis)}[path]
     workers = max(1, int(getattr(executor, "_max_workers", 1) or 1)) if executor else 1
     chunk = memory.rows_per_chunk(f"the search's evaluations in {where}", per_row * workers,
                                   fixed + half, CHUNK)
@@ -149,7 +159,9 @@ def memory_plan(basis, path, n_samples, executor=None):
 
 class _Evaluator:
     """Evaluates coefficient rows through one path, in chunks of ``rows``
-    (:func:`memory_plan`), optionally on an executor."""
+    (:func:`memory_plan`), optionally on an executor.  The forms path writes every chunk into
+    one preallocated output (no temporaries per row; a ``ThreadPoolExecutor`` shares the rows
+    of large chunks among its threads, other executors are not used by it)."""
 
     def __init__(self, basis, lam, path, forms, fd_options, executor, rows):
         self.path, self.executor = path, executor
@@ -163,12 +175,18 @@ class _Evaluator:
         self.count = 0
 
     def __call__(self, X):
+        self.count += len(X)
+        if self.path == "forms":
+            out = np.empty((len(FORMS_KEYS), len(X)))
+            for i in range(0, len(X), self.rows):
+                _forms_chunk(*self.args, X[i:i + self.rows], out[:, i:i + self.rows],
+                             self.executor)
+            return dict(zip(FORMS_KEYS, out))
         chunks = [X[i:i + self.rows] for i in range(0, len(X), self.rows)]
         if self.executor is None or len(chunks) == 1:
             parts = [self.fn(*self.args, c) for c in chunks]
         else:
             parts = list(self.executor.map(_call, [(self.fn, self.args, c) for c in chunks]))
-        self.count += len(X)
         return {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
 
 
@@ -212,7 +230,9 @@ def random_search(basis: Basis, lam, n_samples: int = 10_000, seed: int = 0,
         ascent along polished paths too, :mod:`gaitsearch.search.distinct`).
     executor : concurrent.futures.Executor, optional
         Evaluates chunks of candidates in parallel (the FD kernels release the GIL, so a
-        ``ThreadPoolExecutor(2)`` uses both cores); the table does not depend on it.
+        ``ThreadPoolExecutor(2)`` uses both cores; the forms path shares the rows of large
+        batches among a ``ThreadPoolExecutor``'s threads and runs serially with any other
+        executor); the table does not depend on it.
     recheck : bool
         Re-evaluate the kept gaits with the exact spectral evaluator
         (``attrs["recheck_max_error"]``); through the spectral forms a deviation above 1e-9
@@ -475,8 +495,8 @@ def _segment_search(basis, lam, n_samples, seed, strategy, *, cost, amplitude, s
     forms = basis.forms(lam)
     fmap = FeasibleMap(forms.C, forms.A, cost, amplitude)   # raises Infeasible
     n = forms.size
-    chunk = memory.rows_per_chunk(f"the search's evaluations in {basis.describe()}", 3 * 8.0 * n,
-                                  4 * 8.0 * n * n + memory.SLACK, CHUNK)   # as memory_plan
+    chunk = memory.rows_per_chunk(f"the search's evaluations in {basis.describe()}", 4 * 8.0,
+                                  4 * 8.0 * n * n + memory.SLACK, 4 * CHUNK)   # as memory_plan
     evaluate = _Evaluator(basis, lam, "forms", forms, None, None, chunk)
     rng = np.random.default_rng(np.random.SeedSequence(seed))
     draw = lambda m: rng.standard_normal((m, forms.size))  # noqa: E731

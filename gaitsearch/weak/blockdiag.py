@@ -17,15 +17,16 @@ other numpy function sees the dense matrix.  A dense ndarray becomes one block
 from __future__ import annotations
 
 import functools
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 import scipy.linalg as sla
 
 from gaitsearch.weak import quad_kernels as qk
-from gaitsearch.weak._quad8 import quad8, quad8_parity
+from gaitsearch.weak._quad8 import quad8, quad8_even, quad8_parity
 from gaitsearch.weak.quad_unrolled_source import SIZE as UNROLLED
 
-__all__ = ["BlockDiag", "as_blocks", "quad_many"]
+__all__ = ["BlockDiag", "as_blocks", "quad_many", "block_rows"]
 
 
 class BlockDiag:
@@ -227,29 +228,73 @@ def as_blocks(M) -> BlockDiag:
     return BlockDiag(M.shape[0], [np.arange(M.shape[0])[None, :]], [M[None]])
 
 
-def quad_many(mats, X):
+def quad_many(mats, X, out=None, executor=None):
     """``[x'Mx for M in mats]`` for every row x of X, reading each block's rows of X once for
-    all the forms that share a layout (the search's four forms: P, then C_mech, C_chem, A)."""
+    all the forms that share a layout (the search's four forms: P, then C_mech, C_chem, A).
+
+    The rows go through every kernel a block of :func:`block_rows` at a time (read from memory
+    once, then from the cache).  ``out``: an optional (len(mats), m) float64 array (a view of a
+    larger one is fine) written in place and returned as its rows; no temporary grows with m.
+    ``executor``: a ``ThreadPoolExecutor`` whose threads share the row blocks (the kernels
+    release the GIL and write disjoint parts of out) from PARALLEL_MIN entries of X on; the
+    values do not depend on it (the same blocks, the same arithmetic)."""
     X = np.asarray(X, dtype=float)
     one = X.ndim == 1
     X2 = X[None, :] if one else X        # any strides: the kernels gather a tile of rows
     if X2.ndim != 2:
         raise ValueError(f"X must have shape (n,) or (m, n), got {X.shape}")
-    out = [None] * len(mats)
-    for group, steps in _plan(mats):
-        # rows padded to whole kernel passes (LANES forms each), which add into them in place
-        total = np.zeros((-(-len(group) // qk.LANES) * qk.LANES, X2.shape[0]))
+    m = X2.shape[0]
+    if out is None:
+        out = np.empty((len(mats), m))
+    elif out.shape != (len(mats), m) or out.dtype != np.float64:
+        raise ValueError(f"out must be a float64 array of shape {(len(mats), m)}, got "
+                         f"{out.dtype} {out.shape}")
+    steps = _plan(mats)
+    rows = block_rows(X2.shape[1])
+    workers = _threads(executor) if X2.size >= PARALLEL_MIN else 1
+    if workers > 1 and m > rows:
+        per = -(-m // rows // workers) * rows           # whole blocks per thread
+        jobs = [executor.submit(_run, steps, X2[a:a + per], out[:, a:a + per], rows)
+                for a in range(0, m, per)]
+        for job in jobs:
+            job.result()
+    else:
+        _run(steps, X2, out, rows)
+    return [float(v[0]) for v in out] if one else list(out)
+
+
+def _run(steps, X, out, rows):
+    for r0 in range(0, X.shape[0], rows):
+        Xb, ob = X[r0:r0 + rows], out[:, r0:r0 + rows]
+        ob[...] = 0.0                    # the kernels add into their rows
         for step in steps:
-            step(X2, total)
-        for j, v in zip(group, total):
-            if j is not None:
-                out[j] = float(v[0]) if one else v
-    return out
+            step(Xb, ob)
+
+
+def _threads(executor):
+    """Threads of a ThreadPoolExecutor (1 for None or any other executor: the output is
+    shared memory)."""
+    if isinstance(executor, ThreadPoolExecutor):
+        return max(1, int(executor._max_workers))
+    return 1
+
+
+#: entries of X (rows x coefficients) from which quad_many shares rows among threads (the
+#: measured break-even of two threads on two cores is below a quarter of it)
+PARALLEL_MIN = 2**17
+#: rows of X that go through all the kernels before the next (about half the L2 cache)
+ROW_BLOCK_BYTES = 2**19
+
+
+def block_rows(n):
+    """Rows per block of :func:`quad_many` for rows of n coefficients (a multiple of 256)."""
+    return max(256, ROW_BLOCK_BYTES // (8 * max(n, 1)) // 256 * 256)
 
 
 def _plan(mats):
-    """The forms grouped by layout, each group's kernel calls (cached on the first form when it
-    is a BlockDiag, per tuple of forms: held with the forms, dropped with them)."""
+    """The kernel calls ``step(X, out)`` that add the forms into the rows of out: the forms
+    grouped by layout, each group's kernels (cached on the first form when it is a BlockDiag,
+    per tuple of forms: held with the forms, dropped with them)."""
     key = tuple(id(M) for M in mats)
     cache = mats[0].__dict__.setdefault("_plans", {}) if isinstance(mats[0], BlockDiag) else {}
     hit = cache.get(key)
@@ -265,8 +310,8 @@ def _plan(mats):
         lanes = _parity_lanes([blocks[j] for j in group])
         if lanes is not None:
             group = [None if k is None else group[k] for k in lanes]
-        plan.append((group, _steps([None if j is None else blocks[j] for j in group],
-                                   parity=lanes is not None)))
+        plan += _steps([None if j is None else blocks[j] for j in group], group,
+                       parity=lanes is not None)
     if len(cache) > 8:
         cache.clear()
     cache[key] = (tuple(mats[1:]), plan)      # the other forms held: their ids stay theirs
@@ -305,12 +350,13 @@ def _parity_lanes(mats):
     return (odd_forms or [None]) + even_forms + [None] * (qk.LANES - 1 - len(even_forms))
 
 
-def _steps(mats, parity=False):
-    """Kernel calls ``step(X, total)`` adding x'Mx of the forms ``mats`` (one layout; None for
-    an empty lane) into the rows of ``total``: per size group, the small-block kernel for up to
-    four forms at once (``quad8_parity`` where ``parity``: :func:`_parity_lanes`); for larger
-    blocks that couple only opposite parities of their positions (P2's) a GEMM of their cross
-    part (:func:`_cross_step`), else the dense kernel per form or GEMM (module constants)."""
+def _steps(mats, targets, parity=False):
+    """Kernel calls ``step(X, out)`` adding x'Mx of the forms ``mats`` (one layout; None for an
+    empty lane) into the rows ``targets`` of out: per size group, the small-block kernel for up
+    to four forms at once (``quad8_parity`` where ``parity``: :func:`_parity_lanes`,
+    ``quad8_even`` when its lane 0 is empty); for larger blocks that couple only opposite
+    parities of their positions (P2's) the cross kernel (:func:`qk.quad_cross`), else the dense
+    kernel per form or GEMM (module constants)."""
     steps = []
     ix0 = next(M for M in mats if M is not None).index
     for g, ix in enumerate(ix0):
@@ -319,27 +365,32 @@ def _steps(mats, parity=False):
             for q in range(0, len(mats), qk.LANES):
                 W, pi, pj = qk.pack_small([None if M is None else M.data[g]
                                            for M in mats[q:q + qk.LANES]])
+                rows = np.full(qk.LANES, -1, dtype=np.intp)
+                for k, t in enumerate(targets[q:q + qk.LANES]):
+                    rows[k] = -1 if t is None else t
                 if s == UNROLLED:
-                    kernel = quad8_parity if parity else quad8
-                    steps.append(functools.partial(_unrolled_step, kernel, ix, W, q))
+                    kernel = (quad8 if not parity else quad8_even if rows[0] < 0
+                              else quad8_parity)
+                    steps.append(functools.partial(_unrolled_step, kernel, ix, W, rows))
                 else:
-                    steps.append(functools.partial(_small_step, ix, W, pi, pj, q))
+                    steps.append(functools.partial(_small_step, ix, W, pi, pj, rows))
             continue
-        forms = [(q, M) for q, M in enumerate(mats) if M is not None]
-        if s >= CROSS_MIN and s % 2 == 0 and all(not np.any(M.data[g][:, _even_pairs(s)]) for q, M in forms):
-            for q, M in forms:
+        forms = [(t, M) for t, M in zip(targets, mats) if M is not None]
+        if s >= CROSS_MIN and s % 2 == 0 and all(not np.any(M.data[g][:, _even_pairs(s)]) for t, M in forms):
+            for t, M in forms:
                 d = M.data[g]
                 cross = d[:, 0::2, 1::2] + d[:, 1::2, 0::2].transpose(0, 2, 1)
-                steps.append(functools.partial(_cross_step, ix[:, 0::2], ix[:, 1::2], cross, q))
+                packed = qk.pack_cross(ix[:, 0::2], ix[:, 1::2], cross)
+                steps.append(functools.partial(_cross_step, *packed, t))
             continue
         if s <= DENSE_MAX and not (s >= GEMM_MIN and _ranges(ix) is not None):
-            for q, M in forms:
+            for t, M in forms:
                 sym = 0.5 * (M.data[g] + M.data[g].transpose(0, 2, 1))   # (small: a copy)
-                steps.append(functools.partial(_dense_step, ix, sym, q))
+                steps.append(functools.partial(_dense_step, ix, sym, t))
         else:
-            for q, M in forms:
+            for t, M in forms:
                 cols = _ranges(ix) or list(ix)
-                steps.append(functools.partial(_gemm_step, cols, M.data[g], q))
+                steps.append(functools.partial(_gemm_step, cols, M.data[g], t))
     return steps
 
 
@@ -355,26 +406,25 @@ def _ranges(ix):
     return None
 
 
-def _small_step(ix, W, pi, pj, q, X, total):
-    qk.quad_small(X, ix, W, pi, pj, total[q:q + qk.LANES])
+def _small_step(ix, W, pi, pj, rows, X, out):
+    qk.quad_small(X, ix, W, pi, pj, rows, out)
 
 
-def _unrolled_step(kernel, ix, W, q, X, total):
-    kernel(X, ix, W, total[q:q + qk.LANES])
+def _unrolled_step(kernel, ix, W, rows, X, out):
+    kernel(X, ix, W, rows, out)
 
 
-def _dense_step(ix, D, q, X, total):
-    qk.quad_dense(X, ix, D, total[q])
+def _dense_step(ix, D, t, X, out):
+    qk.quad_dense(X, ix, D, out[t])
 
 
-def _gemm_step(cols, data, q, X, total):
+def _gemm_step(cols, data, t, X, out):
     for h, d in zip(cols, data):
         Xh = X[:, h]
-        total[q] += np.einsum("mi,mi->m", Xh @ d, Xh)
+        out[t] += np.einsum("mi,mi->m", Xh @ d, Xh)
 
 
-def _cross_step(even, odd, cross, q, X, total):
+def _cross_step(even, odd, cross, t, X, out):
     """A block coupling only opposite parities of its positions (P2's per harmonic):
-    ``x'Mx = x_e' (M_eo + M_oe') x_o``, a GEMM of a quarter of the block's size."""
-    for e, o, c in zip(even, odd, cross):
-        total[q] += np.einsum("mi,mi->m", X[:, e] @ c, X[:, o])
+    ``x'Mx = x_e' (M_eo + M_oe') x_o``, a quarter of the block's products."""
+    qk.quad_cross(X, even, odd, cross, out[t])
