@@ -18,21 +18,24 @@ lambda = 37 on random controls mapped onto the constraint set (C2 = 1/2, amplitu
   Richardson-extrapolated until the estimate meets the tolerance: what
   ``random_search(path="fd")`` uses);
 * ``forms``: the assembled spectral quadratic forms, ``x'Px``, ``x'C_mech x``, ``x'C_chem x`` and
-  ``x'Ax`` for every row, in chunks of 2048 rows as ``random_search(path="forms")`` does (the
+  ``x'Ax`` for every row, through the evaluator of ``random_search(path="forms")`` (the
   compiled kernels of :mod:`gaitsearch.weak.quad_kernels`: each block's entries of a row read
-  once for all the forms of its layout; one thread each), 1 thread and 2 threads over chunks;
+  once for all the forms of its layout), 1 thread, and 2 threads sharing the rows;
   the one-off assembly of the forms is timed separately (``setting="assembly"``);
 * ``spectral``: one ``gs.evaluate`` per control, and the batched exact evaluator
   (``spectral.batch_spectra`` + ``spectral.evaluate_spectra``), per control;
 * ``search``: wall time of ``random_search(Basis(), 37.0, 10_000, strategy=...)`` for each
   strategy (forms path, recheck included), and of the blind search through the FD path.
 
-``python benchmarks/bench_search.py --forms`` prints only the forms path's throughput in process
-CPU time (best of 7; the machine is shared, and CPU time counts only this process's share), for
-both bases, on the current kernels and on the generic kernels they replace (the "before" route:
-the pair-loop small-block kernel for the 8 x 8 blocks and the dense kernel for P's blocks, as
-merged before issue 15's throughput work), in one process, against the targets of issue 15
-(5e7 and 3e6 controls/s).  Writes nothing.
+``python benchmarks/bench_search.py --forms`` prints only the forms path's throughput, as
+``random_search(path="forms")`` evaluates (its evaluator: chunks of ``memory_plan`` written
+into one output), for both bases against the targets of issue 15 (5e7 and 3e6 controls/s): on
+one thread in process CPU time (best of 7; the machine is shared, and CPU time counts only
+this process's share), on the current kernels and on the generic kernels they replace (the
+"before" route: the pair-loop small-block kernel for the 8 x 8 blocks and the dense kernel for
+P's blocks, as merged before issue 15's throughput work), in one process; then in wall time on
+one thread and on a ``ThreadPoolExecutor(2)`` (rows shared among the threads), interleaved,
+with the load average (two threads pay only with both cores free).  Writes nothing.
 
 Best of several repeats for each throughput.  The machine is shared: the 1-minute load average
 at the start is recorded (``load_1min``); a second busy core halves the 2-thread speed-up.
@@ -56,14 +59,13 @@ from gaitsearch.cli import resolution
 from gaitsearch.search.feasible import FeasibleMap
 from gaitsearch.weak.forms import quadratic_forms
 from gaitsearch.provenance import stamp
-from gaitsearch.search.driver import STRATEGIES, _forms_chunk, random_search
+from gaitsearch.search.driver import STRATEGIES, _Evaluator, memory_plan, random_search
 
 OUT = Path(__file__).resolve().parents[1] / "data"
 LAM = 37.0
 TARGET = 1e-6
 NT = 2**16
 BASES = {"ansatz": (1, 1), "L6K2": (6, 2)}
-CHUNK = 2048
 # tol mode with a larger grid budget than the default 2**22: for a few random controls the FD
 # error estimate of C2_mech stalls at round-off (reported as inf) on the default budget, and one
 # such row makes the whole batch raise (see experiments/study_fd_search.py)
@@ -116,18 +118,12 @@ def choose_ny(basis, X, target=TARGET, ny_max=2**14):
         ny *= 2
 
 
-def forms_values(F, X):
-    """The forms path's arithmetic, as ``random_search(path="forms")`` runs it: the four
-    quadratic forms of every row, a chunk of CHUNK rows at a time
-    (:func:`gaitsearch.search.driver._forms_chunk`)."""
-    parts = [_forms_chunk(F, X[i:i + CHUNK]) for i in range(0, len(X), CHUNK)]
-    return {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
-
-
-def forms_threaded(F, X, executor):
-    parts = list(executor.map(lambda c: _forms_chunk(F, c),
-                              [X[i:i + CHUNK] for i in range(0, len(X), CHUNK)]))
-    return {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
+def forms_values(basis, F, X, executor=None):
+    """The forms path as ``random_search(path="forms")`` runs it: the four quadratic forms of
+    every row, through the search's evaluator (chunks of :func:`memory_plan` written into one
+    output; a ``ThreadPoolExecutor`` shares the rows of each chunk among its threads)."""
+    _, _, chunk = memory_plan(basis, "forms", len(X), executor)
+    return _Evaluator(basis, LAM, "forms", F, None, executor, chunk)(X)
 
 
 def throughput_rows(cfg, executor, serial):
@@ -164,9 +160,8 @@ def throughput_rows(cfg, executor, serial):
         ref_small = spectral_batch(basis, Xf[:500])
         with threadpool_limits(limits=1, user_api="blas"):
             for threads in (1, 2):
-                fn = (lambda: forms_values(F, Xf)) if threads == 1 else (
-                    lambda: forms_threaded(F, Xf, executor))
-                t, out = best_of(fn, cfg["repeats"])
+                ex = executor if threads == 2 else None
+                t, out = best_of(lambda: forms_values(basis, F, Xf, ex), cfg["repeats"])
                 rows.append(dict(common, path="forms", method="forms", setting="x'Mx, 4 forms",
                                  threads=threads, n=len(Xf), seconds=t,
                                  controls_per_s=len(Xf) / t, us_per_control=1e6 * t / len(Xf),
@@ -226,32 +221,53 @@ def cpu_rate(fn, n, repeats=7):
     return n / best
 
 
+def wall_rates(fns, n, rounds=7):
+    """Best controls per wall second of each of ``fns`` (a dict), calls interleaved."""
+    for fn in fns.values():
+        fn()
+    best = dict.fromkeys(fns, np.inf)
+    for _ in range(rounds):
+        for k, fn in fns.items():
+            t0 = time.perf_counter()
+            fn()
+            best[k] = min(best[k], time.perf_counter() - t0)
+    return {k: n / t for k, t in best.items()}
+
+
 def forms_report():
-    """The forms path's throughput, current and generic kernels, in CPU time (module docstring)."""
+    """The forms path's throughput (module docstring): current and generic kernels in CPU time
+    on one thread, and the current one in wall time on one and two threads."""
     routes = {"current": {}, "generic": dict(UNROLLED=-1, GEMM_MIN=10**9, CROSS_MIN=10**9)}
     saved = {k: getattr(blockdiag, k) for k in routes["generic"]}
     rates = {}
-    with threadpool_limits(limits=1, user_api="blas"):
+    load = os.getloadavg()[0]
+    with threadpool_limits(limits=1, user_api="blas"), ThreadPoolExecutor(2) as pool:
         for name, (L, K) in BASES.items():
             basis = gs.Basis(L=L, K=K)
             X = controls(basis, 200_000 if name == "ansatz" else 30_000, seed=3)
+            F = quadratic_forms(basis, LAM)
             for route, patch in routes.items():
-                F = quadratic_forms(basis, LAM)
                 F.P.__dict__.pop("_plans", None)            # plans are built per route
                 for k, v in {**saved, **patch}.items():
                     setattr(blockdiag, k, v)
-                rates[name, route] = cpu_rate(lambda: forms_values(F, X), len(X))
-                values = forms_values(F, X[:500])
+                rates[name, route] = cpu_rate(lambda: forms_values(basis, F, X), len(X))
+                values = forms_values(basis, F, X[:500])
                 err = max_error(values, spectral_batch(basis, X[:500]))
                 print(f"forms {name:6s} ({basis.size:3d} coefficients) {route:8s}: "
-                      f"{rates[name, route]:.3g} controls/CPU-s (target {FORMS_TARGETS[name]:.0e}),"
-                      f" largest error vs spectral {err:.1e}", flush=True)
+                      f"{rates[name, route]:.3g} controls/CPU-s, 1 thread "
+                      f"(target {FORMS_TARGETS[name]:.0e}), largest error vs spectral {err:.1e}",
+                      flush=True)
             F.P.__dict__.pop("_plans", None)
             for k, v in saved.items():
                 setattr(blockdiag, k, v)
             print(f"forms {name}: current / generic = "
                   f"{rates[name, 'current'] / rates[name, 'generic']:.2f}x")
-    print(f"(1-minute load average: {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores)")
+            wall = wall_rates({1: lambda: forms_values(basis, F, X),
+                               2: lambda: forms_values(basis, F, X, pool)}, len(X))
+            print(f"forms {name}: {wall[1]:.3g} controls/s on 1 thread, {wall[2]:.3g} on 2 "
+                  f"threads (wall time; {wall[2] / wall[1]:.2f}x)", flush=True)
+    print(f"(1-minute load average: {load:.2f} at the start, {os.getloadavg()[0]:.2f} at the "
+          f"end, on {os.cpu_count()} cores: the 2-thread rate needs both cores free)")
 
 
 def main():

@@ -11,16 +11,27 @@ from __future__ import annotations
 import functools
 import threading
 
-from threadpoolctl import threadpool_limits
+from threadpoolctl import ThreadpoolController
 
 _state = threading.local()
+_controller = []     # the ThreadpoolController, made on first use (its scan of the libraries)
+
+
+def _blas():
+    """The process's ThreadpoolController, made once: a fresh one scans every loaded library
+    (measured 3.4 ms under load; its cached limit 34 us).  gaitsearch has loaded numpy's and
+    scipy's BLAS by the time any decorated function runs."""
+    if not _controller:
+        _controller.append(ThreadpoolController())
+    return _controller[0]
 
 
 def single_threaded_blas(fn):
     """Decorator: run ``fn`` with the BLAS thread pools limited to one thread.
 
-    Entering the limit costs a scan of the loaded libraries (about a millisecond), so nested
-    calls (a search calling the small-QCQP solver thousands of times) enter it once."""
+    Entering the limit costs tens of microseconds (the library scan once per process,
+    :func:`_blas`), so nested calls (a search calling the small-QCQP solver thousands of
+    times) enter it once."""
 
     @functools.wraps(fn)
     def wrapper(*args, **kwargs):
@@ -28,7 +39,7 @@ def single_threaded_blas(fn):
             return fn(*args, **kwargs)
         _state.depth = 1
         try:
-            with threadpool_limits(limits=1, user_api="blas"):
+            with _blas().limit(limits=1, user_api="blas"):
                 return fn(*args, **kwargs)
         finally:
             _state.depth = 0

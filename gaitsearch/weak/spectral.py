@@ -32,6 +32,7 @@ import numpy as np
 import scipy.fft as sfft
 
 from gaitsearch import memory
+from gaitsearch.threads import single_threaded_blas
 from gaitsearch.weak import functionals as F
 
 
@@ -222,12 +223,14 @@ def row_bytes(basis, Ny=None) -> float:
     return 16.0 * (20 * basis.K * Ny + 2 * basis.K * (2 * basis.L + 1)) + 24.0 * basis.size
 
 
+@single_threaded_blas
 def evaluate_rows(basis, X, lam, cap=ROWS_CAP) -> dict:
     """P2, C2_mech, C2_chem and amplitude (arrays of shape (n,)) of the coefficient rows X
     (n, size), exact: :func:`evaluate_spectra` of :func:`batch_spectra` in chunks of rows,
     each within the memory budget beside the synthesis matrix (:func:`memory.rows_per_chunk`,
     at most ``cap`` rows).  The values do not depend on the chunk beyond round-off (the
-    matrix product of :func:`batch_spectra` may sum in another order for another chunk)."""
+    matrix product of :func:`batch_spectra` may sum in another order for another chunk).  One
+    BLAS thread (:func:`gaitsearch.threads.single_threaded_blas`: its products are small)."""
     X = np.atleast_2d(np.asarray(X, dtype=float))
     rows = memory.rows_per_chunk(
         f"the spectral evaluation of {basis.describe()}", row_bytes(basis),
