@@ -11,7 +11,8 @@ are best of 3 on one core (BLAS single-threaded, the kernels are serial); print
 ``/proc/loadavg`` beside them.
 
 Cases: ``gs.continuum_optimum(lam).control`` (SegmentControls: edge layers of width ~lambda^-1/2,
-f1 ~ lambda^(1/4) at the edges, u1 jumping across the seam) at lambda = 1e2, 1e4, 1e6, at
+f1 ~ lambda^(1/4) at the edges, u1 jumping across the seam) at lambda = 0, 1e2, 1e3, 1e4, 1e5,
+1e6, at
 eps = 0.1 (the full model differs from eps^2 P2 by at most 4e-4 there, so the grid is what is
 measured).
 
@@ -51,6 +52,7 @@ EPS = 0.1
 TOLS = [1e-3, 1e-4, 1e-5]
 RTOL_LADDER = [1e-3, 1e-4, 1e-5, 1e-6]
 LIMIT_EPS = [0.025, 0.05, 0.1, 0.2, 0.4]
+LAMS = [0.0, 1e2, 1e3, 1e4, 1e5, 1e6]
 RULE_LAMS = [0.0, 1.0, 3.0, 10.0, 30.0, 100.0, 300.0, 1e3, 1e4, 3e4, 1e5, 3e5, 1e6]
 
 
@@ -197,7 +199,7 @@ def main(argv=None):
         print("load:", f.read().strip())
     fm.periodic_state(gs.limits.travelling_wave(), 0.0, 0.1, grid=(8, 16))   # compile / load
     rows, limits = [], []
-    for lam in ([1e6] if args.quick else [1e2, 1e4, 1e6]):
+    for lam in ([1e6] if args.quick else LAMS):
         ctrl = gs.continuum_optimum(lam).control
         Nt, cells = fm.default_grid(ctrl, lam)
         t0 = time.perf_counter()

@@ -12,13 +12,18 @@ forms):
    DensityBlowUpError) or the solver gives up; ``<V>/(eps^2 P2)`` and the full-model cost
    ``C/eps^2`` (eq. (18); ``-> C2`` of eq. (23)).
 2. **eps_10**: the amplitude at which ``eps^2 P2`` is 10% off (Brent on the ladder's bracket),
-   with a grid check there (the same solve with twice the cells and steps).
-3. **eps_max**: the largest eps before the density leaves its range (bisection to 2%; NaN
-   with ``stop = "eps_max"`` where it stays in range up to EPS_MAX = 16, 8 in the quick mode).
+   with a grid check there (the same solve with twice its cells and steps).
+3. **eps_max**: the largest eps before the density leaves its range (bisection to 2%,
+   ``eps_max_bound = "bisected"``).  Where the density stays in range over the whole ladder
+   (``stop = "eps_max"``: up to EPS_MAX = 16, 8 in the quick mode) eps_max is only bounded
+   below, by the ladder's top rung (15.2 in the full ladder, 6.4 in the quick one):
+   ``eps_max_bound = "lower"``, and so is ``eps_max_f1_peak``.
 4. **<V> at fixed full-model cost**: for each cost level c, the eps with ``C(eps) = c`` (Brent)
    and the full model's <V> there, against the weak prediction ``c P2 / C2``.
 5. **Scaling laws**: least-squares slopes against log lambda, over 1e2..1e6 and 1e4..1e6, of
-   log eps_10, log eps_max, the log of the second-order correction coefficient c
+   log eps_10, log eps_max (bisected values only: the lower bounds are left out, and the fits
+   table counts the points and names the lambdas left out), the log of the second-order
+   correction coefficient c
    (``<V>/(eps^2 P2) = 1 + c eps^2 + ...``), log P2 and log <V> at each fixed cost; beside them
    the control's pointwise peaks ``f1_peak = max |f1|`` and ``u1_peak = max |u1|`` (over y and
    t) and ``eps_max * f1_peak`` (the breakdown amplitude against the peak mechanical forcing).
@@ -108,10 +113,10 @@ def eps_10(ctrl, lam, P2, rows):
     sign = math.copysign(1.0, dev[i])
     f = lambda e: solve(ctrl, lam, e).P2_estimate / P2 - 1 - 0.1 * sign  # noqa: E731
     e10 = brentq(f, rows[i - 1]["eps"], rows[i]["eps"], xtol=1e-4, rtol=1e-3)
-    Nt, cells = fm.default_grid(ctrl, lam)
-    fine = (2 * Nt, cells.with_cells(2 * cells.N))
-    coarse, refined = solve(ctrl, lam, e10).mean_V, solve(ctrl, lam, e10, grid=fine).mean_V
-    return e10, "above" if sign > 0 else "below", abs(refined - coarse) / abs(refined)
+    sol = solve(ctrl, lam, e10)                 # on the steps its amplitude asked for
+    fine = (2 * sol.grid[0], sol.cells.with_cells(2 * sol.cells.N))
+    refined = solve(ctrl, lam, e10, grid=fine).mean_V
+    return e10, "above" if sign > 0 else "below", abs(refined - sol.mean_V) / abs(refined)
 
 
 def at_cost(ctrl, lam, rows, c):
@@ -137,13 +142,16 @@ def one_lambda(args):
     P2, C2 = values["P2"], values["C2"]
     rows, stop, bad = ladder(ctrl, lam, P2, step, eps_top)
     e10, side, check = eps_10(ctrl, lam, P2, rows)
-    emax = eps_max(ctrl, lam, rows[-1]["eps"], bad) if stop != "eps_max" else math.nan
+    if stop == "eps_max":             # in range up to the ladder's top: a lower bound
+        emax, bound = rows[-1]["eps"], "lower"
+    else:
+        emax, bound = eps_max(ctrl, lam, rows[-1]["eps"], bad), "bisected"
     # the second-order correction <V>/(eps^2 P2) = 1 + c eps^2 + ... from the two smallest eps
     # (their difference cancels the grid error of the eps -> 0 limit, ~1e-5)
     (e1, r1), (e2, r2) = ((r["eps"], r["ratio"]) for r in rows[:2])
     f1_peak, u1_peak = peaks(ctrl)
     summary = dict(lam=lam, P2=P2, C2=C2, P2_continuum=gait.P2, eps_10=e10, side=side,
-                   grid_check=check, eps_max=emax, f1_peak=f1_peak, u1_peak=u1_peak,
+                   grid_check=check, eps_max=emax, eps_max_bound=bound, f1_peak=f1_peak, u1_peak=u1_peak,
                    eps_max_f1_peak=emax * f1_peak, stop=stop, ratio_at_eps0=r1,
                    correction_coeff=(r2 - r1) / (e2**2 - e1**2))
     for c in COSTS:
@@ -153,7 +161,7 @@ def one_lambda(args):
         summary[f"weak_V_at_C{c:g}"] = c * P2 / C2
     summary["seconds"] = time.perf_counter() - t0
     print(f"lam = {lam:8g}: P2 = {P2:.4f}, eps_10 = {e10:.3g} ({side}, grid check "
-          f"{check:.1e}), eps_max = {emax:.3g} ({stop}), correction {summary['correction_coeff']:+.3f}"
+          f"{check:.1e}), eps_max {'>=' if bound == 'lower' else '='} {emax:.3g} ({stop}), correction {summary['correction_coeff']:+.3f}"
           f" eps^2; <V> at C = {COSTS[-1]:g}: {summary[f'V_at_C{COSTS[-1]:g}']:.4g} (weak "
           f"{summary[f'weak_V_at_C{COSTS[-1]:g}']:.4g})  [{summary['seconds']:.0f} s]", flush=True)
     return rows, summary
@@ -169,12 +177,39 @@ def peaks(ctrl):
     return float(f1.max()), float(u1.max())
 
 
-def fit_slope(x, y, lo, hi):
+BOUNDED = ("eps_max", "eps_max_f1_peak")   # lower bounds where eps_max_bound == "lower"
+
+
+def fit_slope(x, y, lo, hi, use=None):
+    """``(slope, prefactor, points)`` of the least-squares power law through the finite y with
+    x in [lo, hi] (and ``use``, where given)."""
     ok = np.isfinite(y) & (x >= lo) & (x <= hi)
+    if use is not None:
+        ok &= use
     if ok.sum() < 2:
-        return math.nan, math.nan
+        return math.nan, math.nan, int(ok.sum())
     slope, intercept = np.polyfit(np.log(x[ok]), np.log(y[ok]), 1)
-    return float(slope), float(math.exp(intercept))
+    return float(slope), float(math.exp(intercept)), int(ok.sum())
+
+
+def fit_table(summary, quantities):
+    """The power-law fits of each quantity over FIT_RANGES; eps_max and eps_max_f1_peak over
+    their bisected values only (``excluded``: the lambdas in range left out as lower bounds)."""
+    lam = summary.lam.to_numpy()
+    lower = summary.eps_max_bound.to_numpy() == "lower"
+    fits = []
+    for lo, hi in FIT_RANGES:
+        for col in quantities:
+            use = ~lower if col in BOUNDED else None
+            slope, pref, n = fit_slope(lam, np.abs(summary[col].to_numpy()), lo, hi, use)
+            left_out = lam[lower & (lam >= lo) & (lam <= hi)] if col in BOUNDED else []
+            fits.append(dict(quantity=col, lambda_from=lo, lambda_to=hi, exponent=slope,
+                             prefactor=pref, points=n,
+                             excluded=" ".join(f"{v:g}" for v in left_out)))
+            print(f"|{col}| ~ {pref:.3g} lambda^{slope:.3f} for {lo:g} <= lambda <= {hi:g} "
+                  f"({n} points" + (f"; lower bounds left out at lambda = {fits[-1]['excluded']}"
+                                    if len(left_out) else "") + ")")
+    return pd.DataFrame(fits)
 
 
 def plot(sweep, summary, path):
@@ -190,7 +225,11 @@ def plot(sweep, summary, path):
     axes[0].legend(fontsize=6, ncol=2)
     pos = summary[summary.lam > 0]
     axes[1].loglog(pos.lam, pos.eps_10, "o-", label="eps_10 (10% off)")
-    axes[1].loglog(pos.lam, pos.eps_max, "s--", label="eps_max (density range)")
+    exact, lower = pos[pos.eps_max_bound == "bisected"], pos[pos.eps_max_bound == "lower"]
+    axes[1].loglog(exact.lam, exact.eps_max, "s--", label="eps_max (density range)")
+    if len(lower):
+        axes[1].loglog(lower.lam, lower.eps_max, "^", mfc="none", color="C1",
+                       label="eps_max >= (in range up to the ladder's top)")
     axes[1].set(xlabel="lambda", ylabel="eps", title="breakdown amplitude")
     axes[1].legend(fontsize=8)
     for c, marker in zip(COSTS, "o^sv"):
@@ -212,17 +251,9 @@ def main():
         results = list(pool.map(one_lambda, tasks))
     sweep = pd.DataFrame([r for rows, _ in results for r in rows])
     summary = pd.DataFrame([s for _, s in results])
-    fits = []
-    lam = summary.lam.to_numpy()
     quantities = ["eps_10", "eps_max", "eps_max_f1_peak", "f1_peak", "correction_coeff",
                   "P2"] + [f"V_at_C{c:g}" for c in COSTS]
-    for lo, hi in FIT_RANGES:
-        for col in quantities:
-            slope, pref = fit_slope(lam, np.abs(summary[col].to_numpy()), lo, hi)
-            fits.append(dict(quantity=col, lambda_from=lo, lambda_to=hi, exponent=slope,
-                             prefactor=pref))
-            print(f"|{col}| ~ {pref:.3g} lambda^{slope:.3f} for {lo:g} <= lambda <= {hi:g}")
-    fits = pd.DataFrame(fits)
+    fits = fit_table(summary, quantities)
     OUT.mkdir(exist_ok=True)
     params = dict(level=level, rho_floor=RHO_FLOOR, rho_ceiling=RHO_CEILING, eps0=EPS0,
                   eps_max=EPS_MAX, costs=COSTS, **{k: v for k, v in cfg.items()})

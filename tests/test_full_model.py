@@ -596,3 +596,74 @@ def test_default_grid_holds_its_tolerance_at_large_eps():
     assert sol.grid[0] > fm.default_grid(ctrl, 0.0)[0]
     assert abs(sol.mean_V / reference - 1) < 1e-4
     assert abs(fine / reference - 1) < 1e-5           # the extrapolation is a small correction
+
+
+# --------------------------------------------------------------------------------------------
+# the cost's chemical part and the time steps chosen from the tolerance
+def test_chemical_cost_carries_no_lam_amplified_time_error():
+    """The chemical cost in the form of kernels.chemical_density (summed by parts in y and t)
+    against the direct form integrated by scipy's Radau as one more component ``dQ/dt = lam
+    sum_k hc_k u_k (u_k + 1/r_k - 1)`` (an independent integrator of the same
+    semi-discretisation, one period from the periodic state: at lam = 1e6 the start's
+    transient decays within 1e-5 of the period; rtol 1e-6 and 1e-7 agree to 1e-11).  The bulk
+    is quasi-static there, ``u - v/(1+v) = O(omega/lam)``, and the direct form on the SDIRK4
+    step points carries lam times the time error of v: measured 14% off at 48 steps, against
+    1.65e-5 for the summed-by-parts form."""
+    import scipy.sparse as sparse
+
+    lam, eps = 1e6, 0.5
+    ctrl = gs.optimize(gs.Basis(L=4, K=1), lam).control
+    sol = fm.periodic_state(ctrl, lam, eps, grid=(48, 64))
+    sd = fm.SemiDiscretisation(ctrl, lam, eps, sol.cells)
+    N = sd.Ny
+
+    def u_at(t):
+        return sd.fields([t])[1][0]
+
+    def rhs(t, y):
+        r, u = y[:N], u_at(t)
+        return np.append(sd.rhs(t, r), lam * np.sum(sd.hc * u * (u + 1.0 / r - 1.0)))
+
+    def jac(t, y):
+        r, u = y[:N], u_at(t)
+        row = sparse.csr_matrix((-lam * sd.hc * u / r**2).reshape(1, N))
+        return sparse.bmat([[sd.jac(t, r), None], [row, sparse.csr_matrix((1, 1))]],
+                           format="csc")
+    ref = solve_ivp(rhs, (0.0, sd.period), np.append(1.0 + sol.deviation, 0.0), method="Radau",
+                    jac=jac, rtol=1e-6, atol=1e-12)
+    chem_ref = ref.y[N, -1] / sd.period
+    assert abs(sol.cost_chem - chem_ref) < 1e-4 * abs(sol.cost)
+    _, u = sd.fields(sol.t)
+    v = sol.rho - 1.0
+    direct = lam * np.mean((u * (u - v / (1.0 + v))) @ sd.hc)
+    assert abs(direct - chem_ref) > 1e-2 * abs(sol.cost)
+
+
+@pytest.mark.parametrize("lam", [0.0, 100.0, 1e4, 1e5, 1e6])
+def test_default_steps_hold_half_the_tolerance(lam):
+    """The default steps (resolution.py, "Steps": the fewest with the modelled time error at
+    most tol/2 = 5e-5) against four times as many on the same cells, for <V> and the cost, at
+    the certified optimum of Basis(L=4, K=1) at eps = 0.5 (a gait outside the calibration
+    set; measured: 1.7e-5, 4.7e-6, 1.3e-5, 1.7e-5, 6.4e-6 in <V>, at most 2.5e-5 in C).  Four
+    times the steps are at least 2.5 times more accurate (order >= 0.66, measured >= 1
+    everywhere), so the difference bounds the error within a factor 1.7."""
+    ctrl = gs.optimize(gs.Basis(L=4, K=1), lam).control
+    sol = fm.periodic_state(ctrl, lam, 0.5)
+    fine = fm.periodic_state(ctrl, lam, 0.5, grid=(4 * sol.grid[0], sol.cells))
+    assert sol.grid[0] == fm.default_grid(ctrl, lam)[0]
+    assert abs(sol.mean_V / fine.mean_V - 1) < 5e-5
+    assert abs(sol.cost / fine.cost - 1) < 5e-5
+
+
+def test_step_doubling_resolves_a_large_amplitude_at_large_lambda():
+    """At lambda = 1e6 the continuum optimum's density at eps = 2.4 spans a log range of 5.6;
+    the small-amplitude steps times time_sharpness**(1/4) (68) are 3e-4 off in <V> (measured),
+    so periodic_state doubles them until <V> and the cost settle (resolve_steps, 552 steps);
+    the result is then within tol/2 = 5e-5 of four times its steps (measured 2.3e-6)."""
+    lam, eps = 1e6, 2.4
+    ctrl = gs.continuum_optimum(lam).control
+    sol = fm.periodic_state(ctrl, lam, eps)
+    assert sol.grid[0] >= 2 * fm.default_grid(ctrl, lam, log_range=5.5)[0]
+    fine = fm.periodic_state(ctrl, lam, eps, grid=(4 * sol.grid[0], sol.cells))
+    assert abs(sol.mean_V / fine.mean_V - 1) < 5e-5
+    assert abs(sol.cost / fine.cost - 1) < 5e-5

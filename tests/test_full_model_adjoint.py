@@ -147,7 +147,7 @@ def test_optimiser_routes_agree():
 
 def test_optimiser_adds_steps_for_the_optimum_density_range():
     """From a weak start (log range 1.0 at eps = 3) the optimum at cost 1/2 has a log range
-    about 1.6, where the resolution rule asks for more steps than the start's 192: the
+    about 1.6, where the resolution rule asks for more steps than the start's 122: the
     optimiser runs again on that grid, so the returned state is resolved by the rule at its own
     amplitude."""
     from gaitsearch.full_model.resolution import default_steps
@@ -180,7 +180,7 @@ def test_optimiser_rejects_a_trial_point_without_periodic_state():
 def test_weak_limit_default_grid_follows_the_amplitude():
     """weak_limit on its default grid uses the steps periodic_state takes at that eps (the
     density's log range at eps = 8 is about 3.4 for the ansatz optimum at lambda = 0, where the
-    small-amplitude 48 steps are not enough), the same grid for +eps and -eps.  Equal up to the
+    small-amplitude 22 steps are not enough), the same grid for +eps and -eps.  Equal up to the
     periodicity tolerance (periodic_state's second solve starts from the first's state;
     measured 1.6e-10)."""
     ctrl = gs.optimize(gs.Basis(), 0.0).control

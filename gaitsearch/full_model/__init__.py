@@ -62,15 +62,16 @@ the defect stagnates at round-off (scale-aware: relative to max |v|).  ``<V>`` i
 over the Nt step points of the last period (spectrally accurate for a periodic V).
 
 *Resolution* (:mod:`~gaitsearch.full_model.resolution`): :func:`default_grid` picks the cells
-(graded where the control's actuation sits in a seam layer) and the steps (by the stiffness
-``lam T``) from the control, lambda and a tolerance: ``<V>`` within 1e-4 relative of its grid
+(graded where the control's actuation sits in a seam layer) and the steps (the fewest that an
+error model of SDIRK4 in the stiffness ``lam T`` allows for half the tolerance) from the
+control, lambda and a tolerance: ``<V>`` and the cost within 1e-4 relative of their grid
 limit, measured on the Fourier L = 64 optima at lambda = 1e2 .. 1e6 and the travelling wave
 (``benchmarks/bench_full_model.py``, ``tests/test_full_model.py``), and on the continuum optima
 (SegmentControls, graded to ``3 |kappa|^-1/2``) at 13 lambdas from 0 to 1e6
 (``benchmarks/bench_full_model_continuum.py``, ``tests/test_full_model_continuum.py``).  At
 large eps the density's log range sharpens it in time: :func:`periodic_state` on the default
-grid adds steps for the log range it finds and solves again (2.2e-5 off at eps = 32 for the
-ansatz optimum, was 2.3e-4).
+grid adds steps for the log range it finds, solves again and doubles the steps until ``<V>``
+and the cost settle (:func:`~gaitsearch.full_model.solver.resolve_steps`).
 
 *Controls* (:mod:`~gaitsearch.full_model.drive`): a Control or a SegmentControl, sampled at
 the cell centres (a SegmentControl by its own fields, from the centres' distance to the edge),

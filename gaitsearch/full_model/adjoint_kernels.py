@@ -28,8 +28,9 @@ import math
 
 import numpy as np
 
-from gaitsearch.full_model.kernels import (NEWTON, OK, _stage, control_at,
-                                           factor_newton_matrix, jacobian)
+from gaitsearch.full_model.kernels import (NEWTON, OK, _stage, bern, control_at,
+                                           control_rate_at, dbern, factor_newton_matrix,
+                                           jacobian, seam_velocity)
 from gaitsearch.kernel_cache import njit
 
 
@@ -136,19 +137,21 @@ def _control_adjoint(w, gJ, b, lam, hc, dc, ads, au):
 
 
 @njit()
-def _functional_adjoint(v, ds, u, lam, hc, dc, scale, gv, ads, au):
+def _functional_adjoint(v, ds, u, udot, lam, hc, dc, scale, gv, ads, au, aud):
     """The derivatives, times ``scale``, of the step-point functionals of
     :func:`~gaitsearch.full_model.kernels._step_point_sensitivities` at the state v: row 0 of
     the outputs for V (eq. (2)), row 1 for the mechanical plus chemical cost density of
-    :meth:`SemiDiscretisation.cost` (``sum_j ds_j (ds_j + dq_j) / dc_j + lam sum_k hc_k u_k
-    (u_k - v_k / (1 + v_k))``, dq the face differences of log r).  gv (2, N): in v; ads, au
-    (2, N): in ds and u.  Overwrites the outputs."""
+    :meth:`SemiDiscretisation.cost` (``sum_j ds_j (ds_j + dq_j) / dc_j``, dq the face
+    differences of log r, plus, where lam > 0, :func:`~gaitsearch.full_model.kernels.
+    chemical_density` ``sum_f J_f (u_{f+1} - u_f) - sum_k hc_k v_k udot_k``).  gv (2, N): in v;
+    ads, au, aud (2, N): in ds, u and udot.  Overwrites the outputs."""
     N = v.size
     for q in range(2):
         for k in range(N):
             gv[q, k] = 0.0
             ads[q, k] = 0.0
             au[q, k] = 0.0
+            aud[q, k] = 0.0
     dcs = dc[N - 1]
     gv[0, 0] = -scale / ((1.0 + v[0]) * dcs)
     gv[0, N - 1] = scale / ((1.0 + v[N - 1]) * dcs)
@@ -164,10 +167,53 @@ def _functional_adjoint(v, ds, u, lam, hc, dc, scale, gv, ads, au):
         gv[1, jn] += g / (1.0 + v[jn])
         gv[1, j] -= g / (1.0 + v[j])
     if lam != 0.0:
-        for k in range(N):
-            w = 1.0 / (1.0 + v[k])
-            au[1, k] = scale * lam * hc[k] * (2.0 * u[k] - v[k] * w)
-            gv[1, k] -= scale * lam * hc[k] * u[k] * w * w
+        _chemical_adjoint(v, ds, u, udot, hc, dc, scale, gv[1], ads[1], au[1], aud[1])
+
+
+@njit()
+def _chemical_adjoint(v, ds, u, udot, hc, dc, scale, gv, ads, au, aud):
+    """Add ``scale`` times the derivatives of
+    :func:`~gaitsearch.full_model.kernels.chemical_density` in v, ds, u and udot: through the
+    face fluxes ``J_f(v_f, v_{f+1}, x_f)``, ``x_f = ds_f + V dc_f``, V of eq. (2) (through
+    v_0, v_{N-1} and ds_{N-1}), and the explicit u, udot."""
+    N = v.size
+    dcs = dc[N - 1]
+    V = seam_velocity(v, ds, dc)
+    G = 0.0                           # d(density)/dV
+    Jm = 0.0                          # the flux of the face before (the seam's: 0)
+    for f in range(N - 1):
+        x = ds[f] + V * dc[f]
+        Bp = bern(x)
+        du = u[f + 1] - u[f]
+        J = (x * (1.0 + v[f + 1]) + Bp * (v[f + 1] - v[f])) / dc[f]
+        gJ = ((1.0 + v[f + 1]) + dbern(x) * (v[f + 1] - v[f])) / dc[f]
+        gv[f] -= scale * Bp / dc[f] * du
+        gv[f + 1] += scale * (Bp + x) / dc[f] * du
+        ads[f] += scale * gJ * du
+        G += gJ * dc[f] * du
+        au[f] += scale * (Jm - J)
+        Jm = J
+    au[N - 1] += scale * Jm
+    gv[0] -= scale * G / ((1.0 + v[0]) * dcs)
+    gv[N - 1] += scale * G / ((1.0 + v[N - 1]) * dcs)
+    ads[N - 1] -= scale * G / dcs
+    for k in range(N):
+        gv[k] -= scale * hc[k] * udot[k]
+        aud[k] -= scale * hc[k] * v[k]
+
+
+@njit()
+def _accumulate_rate(t, omega, weight, aud, H):
+    """Add the adjoint ``weight * aud`` of ``du/dt`` at time t to the u rows of H (4, K, N)
+    (the transpose of :func:`~gaitsearch.full_model.kernels.control_rate_at`)."""
+    K, N = H.shape[1], H.shape[2]
+    for k in range(K):
+        wk = (k + 1) * omega
+        ck = weight * wk * math.cos(wk * t)
+        sk = weight * wk * math.sin(wk * t)
+        for j in range(N):
+            H[2, k, j] -= sk * aud[j]
+            H[3, k, j] += ck * aud[j]
 
 
 @njit()
@@ -197,6 +243,8 @@ def adjoint_period(lbar, R, Ys, T, omega, dsc, dss, uc, us, lam, hc, dc, A, H):
     gv = np.empty((Q, N))
     fds = np.empty((Q, N))
     fu = np.empty((Q, N))
+    fud = np.empty((Q, N))
+    udot = np.empty(N)
     ds, u = work[10], work[11]
     lo, di, up, bb, cc = work[5], work[6], work[7], work[8], work[9]
     cp, im, y2 = work[12], work[13], work[14]
@@ -237,9 +285,11 @@ def adjoint_period(lbar, R, Ys, T, omega, dsc, dss, uc, us, lam, hc, dc, A, H):
                     for j in range(i):
                         Kbar[j, q, k] += dt * A[i, j] * zb
         control_at(t, omega, dsc, dss, uc, us, ds, u)
-        _functional_adjoint(R[n], ds, u, lam, hc, dc, 1.0 / Nt, gv, fds, fu)
+        control_rate_at(t, omega, uc, us, udot)
+        _functional_adjoint(R[n], ds, u, udot, lam, hc, dc, 1.0 / Nt, gv, fds, fu, fud)
         for q in range(Q):
             _accumulate(t, omega, 1.0, fds[q], fu[q], H[q])
+            _accumulate_rate(t, omega, 1.0, fud[q], H[q])
             for k in range(N):
                 lbar[q, k] = rbar[q, k] + gv[q, k]
     return OK

@@ -188,6 +188,42 @@ def control_at(t, omega, dsc, dss, uc, us, ds, u):
 
 
 @njit()
+def control_rate_at(t, omega, uc, us, udot):
+    """The time derivative of the u part of :func:`control_at`: ``udot = sum_k k omega (us_k
+    cos(k omega t) - uc_k sin(k omega t))``."""
+    K, N = uc.shape
+    for j in range(N):
+        udot[j] = 0.0
+    for k in range(K):
+        wk = (k + 1) * omega
+        ck = wk * math.cos(wk * t)
+        sk = wk * math.sin(wk * t)
+        for j in range(N):
+            udot[j] += us[k, j] * ck - uc[k, j] * sk
+
+
+@njit()
+def chemical_density(v, ds, u, udot, hc, dc):
+    """The chemical cost density ``lam sum_k hc_k u_k (u_k - v_k / (1 + v_k))`` written through
+    the semi-discrete eq. (1) (``hc_k lam (u_k - v_k/(1+v_k)) = hc_k dv_k/dt - (J_k - J_{k-1})``)
+    and summed by parts in y (no flux through the seam) and, under the period mean, in t:
+    ``sum_f J_f (u_{f+1} - u_f) - sum_k hc_k v_k udot_k``.  Its period mean is the chemical cost
+    of the periodic state; unlike the direct form it carries no factor lam on the small
+    difference ``u - v/(1+v)`` (O(omega/lam) where the bulk is quasi-static), so the time error of
+    v is not amplified by lam (:meth:`SemiDiscretisation.cost`)."""
+    N = v.size
+    V = seam_velocity(v, ds, dc)
+    acc = 0.0
+    for k in range(N - 1):
+        x = ds[k] + V * dc[k]
+        J = (x * (1.0 + v[k + 1]) + bern(x) * (v[k + 1] - v[k])) / dc[k]
+        acc += J * (u[k + 1] - u[k])
+    for k in range(N):
+        acc -= hc[k] * v[k] * udot[k]
+    return acc
+
+
+@njit()
 def _refactor(Y, ds, lam, hc, dc, a, work, fac):
     """Jacobian at Y and its Newton-matrix factors into work rows 5-9, 12-14; fac[0] = den."""
     lo, di, up, bb, cc = work[5], work[6], work[7], work[8], work[9]
@@ -379,6 +415,13 @@ def _control_tangents(t, omega, Tdsc, Tdss, Tuc, Tus, dds, du):
 
 
 @njit()
+def _control_rate_tangents(t, omega, Tuc, Tus, dudot):
+    """:func:`control_rate_at` for each of the P coefficient directions: dudot (P, N)."""
+    for p in range(Tuc.shape[0]):
+        control_rate_at(t, omega, Tuc[p], Tus[p], dudot[p])
+
+
+@njit()
 def _flux_x_derivative(v, ds, dc, gJ):
     """``gJ[k] = dJ_k / dx_k`` for the faces k < N-1 (gJ[N-1] = 0: the seam flux is zero)."""
     N = v.size
@@ -404,17 +447,31 @@ def _rhs_control_derivative(gJ, b, lam, hc, dc, dds, du, out):
 
 
 @njit()
-def _step_point_sensitivities(v, X, ds, u, dds, du, lam, hc, dc, dV, dmech, dchem):
+def _step_point_sensitivities(v, X, ds, u, udot, dds, du, dudot, lam, hc, dc, dV, dmech,
+                              dchem):
     """Add the derivatives of V (eq. (2)) and of the two cost densities of
-    SemiDiscretisation.cost at one step point, for every direction (X: (P, N) tangents of v)."""
+    SemiDiscretisation.cost (the chemical one in the form of :func:`chemical_density`) at one
+    step point, for every direction (X: (P, N) tangents of v; dds, du, dudot: of the control)."""
     P, N = X.shape
     w = np.empty(N)                   # 1 / r
     dq = np.empty(N)                  # face differences of log r, the seam last
+    Bp = np.empty(N)                  # B(x_f), B(-x_f), J_f, dJ_f/dx_f on the faces f < N-1
+    Bm = np.empty(N)
+    J = np.empty(N)
+    gJ = np.empty(N)
     for k in range(N):
         w[k] = 1.0 / (1.0 + v[k])
     for j in range(N):
         jn = j + 1 if j < N - 1 else 0
         dq[j] = math.log1p(v[jn]) - math.log1p(v[j])
+    if lam != 0.0:
+        V = seam_velocity(v, ds, dc)
+        for f in range(N - 1):
+            x = ds[f] + V * dc[f]
+            Bp[f] = bern(x)
+            Bm[f] = Bp[f] + x
+            J[f] = (x * (1.0 + v[f + 1]) + Bp[f] * (v[f + 1] - v[f])) / dc[f]
+            gJ[f] = ((1.0 + v[f + 1]) + dbern(x) * (v[f + 1] - v[f])) / dc[f]
     for p in range(P):
         dV[p] = -(dds[p, N - 1] + X[p, 0] * w[0] - X[p, N - 1] * w[N - 1]) / dc[N - 1]
         m = 0.0
@@ -425,9 +482,13 @@ def _step_point_sensitivities(v, X, ds, u, dds, du, lam, hc, dc, dV, dmech, dche
         dmech[p] += m
         if lam != 0.0:
             c = 0.0
+            for f in range(N - 1):
+                dJ = ((Bm[f] * X[p, f + 1] - Bp[f] * X[p, f]) / dc[f]
+                      + gJ[f] * (dds[p, f] + dV[p] * dc[f]))
+                c += dJ * (u[f + 1] - u[f]) + J[f] * (du[p, f + 1] - du[p, f])
             for k in range(N):
-                c += hc[k] * ((2.0 * u[k] - v[k] * w[k]) * du[p, k] - u[k] * X[p, k] * w[k] * w[k])
-            dchem[p] += lam * c
+                c -= hc[k] * (X[p, k] * udot[k] + v[k] * dudot[p, k])
+            dchem[p] += c
 
 
 @njit()
@@ -458,12 +519,17 @@ def tangent_period(r, X, Nt, T, omega, dsc, dss, uc, us, Tdsc, Tdss, Tuc, Tus, l
     fac = np.zeros(2)
     ds = np.empty(N)
     u = np.empty(N)
+    udot = np.empty(N)
+    dudot = np.empty((P, N))
     Y = work[1]
     for n in range(Nt):
         t = n * dt
         control_at(t, omega, dsc, dss, uc, us, ds, u)
+        control_rate_at(t, omega, uc, us, udot)
         _control_tangents(t, omega, Tdsc, Tdss, Tuc, Tus, dds, du)
-        _step_point_sensitivities(r, X, ds, u, dds, du, lam, hc, dc, dV_out[n], dmech, dchem)
+        _control_rate_tangents(t, omega, Tuc, Tus, dudot)
+        _step_point_sensitivities(r, X, ds, u, udot, dds, du, dudot, lam, hc, dc, dV_out[n],
+                                  dmech, dchem)
         fac[1] = 0.0
         for i in range(S):
             if not _stage(i, r, t, dt, omega, dsc, dss, uc, us, lam, hc, dc, A, newton_tol,

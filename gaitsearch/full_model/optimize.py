@@ -27,10 +27,11 @@ lambda = 1e2, eps = 1: 5 iterations to a KKT point, first-order residual 8e-7).
 Steps.  The gradients differentiate a fixed-step scheme, so the grid is fixed for one SLSQP run:
 by default the grid :func:`gaitsearch.full_model.periodic_state` chooses for the start at this
 eps (its steps raised for the density's log range, :mod:`~gaitsearch.full_model.resolution`,
-"Large amplitude"; multiplied further where the start needs substeps).  If the optimum's log
-range asks for more steps than the run used, SLSQP is run again from the optimum on that grid
-(at most :data:`MAX_ROUNDS` runs), so the result is resolved like a periodic_state at its own
-amplitude.
+"Large amplitude"; multiplied further where the start needs substeps).  If the optimum's
+density range asks for more steps than the run used (its steps fail the step-doubling check of
+:func:`~gaitsearch.full_model.solver.resolve_steps`), SLSQP is run again from the optimum on
+the steps that check accepts (at most :data:`MAX_ROUNDS` runs), so the result is resolved like
+a periodic_state at its own amplitude.
 
 Rejected steps.  SLSQP has no notion of a point where the model is undefined.  A trial point
 where the density leaves its range (DensityCollapseError, DensityBlowUpError), the period map
@@ -64,7 +65,7 @@ from gaitsearch.full_model.errors import FullModelError, SolverError
 from gaitsearch.full_model.resolution import default_steps
 from gaitsearch.full_model.semidiscrete import check_eps
 from gaitsearch.full_model.sensitivity import tangent_gradient
-from gaitsearch.full_model.solver import FullModelSolution, periodic_state
+from gaitsearch.full_model.solver import FullModelSolution, periodic_state, resolve_steps
 from gaitsearch.optimization.certified import optimize as weak_optimize
 from gaitsearch.weak.evaluation import evaluate
 from gaitsearch.weak.forms import spectral_forms
@@ -303,8 +304,12 @@ def optimize(basis: Basis, lam, eps, cost=0.5, amplitude=1.0, *, start=None, max
         nit, evaluations, rejected = nit + n, evaluations + prob.evaluations, (
             rejected + prob.rejected)
         sol = periodic_state(Control(basis, c), lam, eps, **options)
-        Nt = default_steps(sol.control, lam, log_range=_log_range(sol))
-        if fixed_grid or Nt <= options["grid"][0]:
+        if fixed_grid:
+            break
+        # resolve_steps returns the finer of its last two step counts: the steps in use pass
+        # its doubling check when that is at most twice them
+        Nt = resolve_steps(sol, **_solver_options(options)).grid[0]
+        if Nt <= 2 * options["grid"][0]:
             break
         options = {**options, "grid": (Nt, options["grid"][1])}
     weak_sol = periodic_state(weak, lam, eps, **options)
@@ -356,8 +361,9 @@ def _at_cost(ctrl, lam, eps, cost, sol, options):
                       f"solves (sigma = {np.exp(x):.6g}, C/eps^2 = {sol.cost / eps**2:.6g})")
 
 
-def _log_range(sol):
-    return float(np.log(sol.rho_max / sol.rho_min))
+def _solver_options(options):
+    """The periodic_state options other than the grid and the start (for resolve_steps)."""
+    return {k: v for k, v in options.items() if k not in ("grid", "rho0")}
 
 
 def _fixed_steps(ctrl, lam, eps, options, cells):
@@ -370,9 +376,9 @@ def _fixed_steps(ctrl, lam, eps, options, cells):
         sol = periodic_state(ctrl, lam, eps, **options)
         options["grid"] = (sol.grid[0], sol.cells)
     elif options.get("grid") is None:
-        Nt = default_steps(ctrl, lam)
-        sol = periodic_state(ctrl, lam, eps, **{**options, "grid": (Nt, cells)})
-        options["grid"] = (max(Nt, default_steps(ctrl, lam, log_range=_log_range(sol))), cells)
+        sol = periodic_state(ctrl, lam, eps, **{**options, "grid": (default_steps(ctrl, lam),
+                                                                    cells)})
+        options["grid"] = (resolve_steps(sol, **_solver_options(options)).grid[0], cells)
     Nt, cells = options["grid"]
     for _ in range(4):
         sol = periodic_state(ctrl, lam, eps, **{**options, "grid": (Nt, cells)})

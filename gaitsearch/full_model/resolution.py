@@ -29,16 +29,31 @@ lam^-1/2`` instead is erratic (orders 0.5-4 at lam = 1e6: the control's layer re
 lam^-1/2), at ``10 lam^-1/2`` ten times worse (144), and uniform cells at lam = 300 are 3.5
 times worse (45).  The same ``C_Y = 20`` bound then gives the cells.
 
-Steps.  SDIRK4 is fourth order in dt where the reaction is not stiff over a period (``lam T <
-50``) and stiffly accurate, hence convergent at first order with a small constant, where it is
-very stiff (``lam T > 5e4``: the bulk is quasi-static); between, its stage order 1 shows as an
-erratic, slower convergence.  Measured time errors of ``<V>`` at the Fourier L = 64 optima,
-eps = 0.1 and 1, against 384 or 4 times the steps: lam = 0: 7e-7 (48 steps); lam = 1: 3.6e-6
-(48); lam = 10: 1.1e-4 (48), 1.8e-5 (96); lam = 1e2: 3.8e-4 (48), 4.7e-5 (96); lam = 1e4:
-4.2e-5 (96), 3.1e-5 (192), ~2e-6 (384); lam = 1e5: 1.4e-5 (96), 4.7e-6 (192); lam = 1e6: 3e-6
-(48), 1e-6 (96).  Hence ``Nt = 48 K`` steps per period (K the highest harmonic) where ``lam T <
-0.5``, ``192 K`` up to the band, ``384 K`` in it, ``96 K`` above, scaled by ``(1e-4 /
-tol)**(1/4)``.
+Steps.  SDIRK4 is fourth order in dt where the reaction is not stiff over a period, and
+stiffly accurate with stage order 1, so where it is stiff its order drops (order reduction):
+to about 2.6 while ``lam dt`` is below a few, to about 1.25 where ``lam dt`` is large and the
+bulk is quasi-static.  The steps per harmonic ``n = Nt / K`` are the fewest (at least 12) for
+which the error model
+
+    E(n) = C_4 / (n**4 (1 + s)) + g(x) / (n s),   g(x) = min(C_MID x**1.6, C_STIFF x**0.25),
+
+with ``s = lam T`` and ``x = lam dt = s / n``, is at most ``tol / 2`` (the other half is the
+cells'), found by bisection (:func:`time_error_model`, :func:`steps_per_harmonic`).  It bounds
+the time errors of both ``<V>`` and the cost C (the cost's chemical part in the form of
+:meth:`~gaitsearch.full_model.semidiscrete.SemiDiscretisation.cost`).  Measured against 1536 K
+steps (continuum optima at eps = 0.1 and 1, Fourier L = 64 optima at 0.1, certified optima of
+Basis(L=8) at 1 and of Basis(L=4, K=2) at 0.5; 634 cells; n = 12 .. 384): at lam = 0, ``E
+n**4`` = 4.1-4.4 for <V> (order 4), 0.8 for C; at lam = 1 up to 9.6; from lam = 10 to 1e6
+``E n s`` depends on ``x`` alone to within a factor 3 for every gait: ``~2 x**1.6`` for ``x <
+3`` (largest ratio to ``x**1.6``: 1.9, <V> at lam = 10, n = 48), and up to 15 (<V>) and 26 (C,
+eps = 1, lam = 1e5) times ``x**0.25`` for ``x`` from 4 to 13000 (lam = 1e4: x = 4 .. 130,
+erratic, e.g. <V> 2.8e-4, 1.6e-4, 4.6e-5, 9.2e-6 at 48 .. 384 steps for Basis(L=8); lam = 1e5,
+1e6: order 1-1.3).  Hence ``C_4 = 10``, ``C_MID = 2.5``, ``C_STIFF = 26`` (envelopes).  At the
+default ``tol = 1e-4`` that is 22 steps per harmonic at lam = 0, 72 at 10, 122 at 1e2, 207 at
+1e3, 352 at 1e4, 113 at 1e5, 29 at 1e6 (the former bands: 48, 192, 192, 384, 384, 384, 96).
+Around lam = 1e4 (``x`` of a few to a hundred at any affordable n) stage order 1 costs most: a
+method of higher stage order (Radau IIA, stage order 3) takes about ten times fewer steps
+there.
 
 Large amplitude.  These constants hold while the density varies little; at large eps the
 density's log range ``D = log(rho_max / rho_min)`` grows about linearly in eps (0.43 eps at the
@@ -47,10 +62,16 @@ time.  Measured there at 48 steps (against 480, both on 63246 uniform cells): ti
 ``<V>`` 6.8e-7 at D = 0.34 (eps = 1), 4.9e-6 at D = 3.2 (eps = 8), 3.3e-5 at D = 6.9 (eps = 16),
 2.1e-4 at D = 14 (eps = 32; 1.2e-5 at 96 steps: fourth order), i.e. the small-amplitude value
 times ``(D / 1.56)**2.6``; the cell error at 634 cells stays 1.6e-5 to 2.2e-5 over the same
-range.  So the steps are multiplied by :func:`time_sharpness` ``**(1/4)``, ``max(1, (D /
-1.5)**2.6)**(1/4)``.  D is known only after a solve: :func:`gaitsearch.full_model.periodic_state`
-solves on the default grid and, where D asks for more steps, solves again on
-``default_grid(ctrl, lam, tol, log_range=D)``.
+range.  So the model's steps are multiplied by :func:`time_sharpness` ``**(1/4)``, ``max(1, (D /
+1.5)**2.6)**(1/4)``.  That holds where the time error is fourth order; in the stiff regime the
+order is lower and the growth with D differs from gait to gait (continuum optima on those
+steps, against 4 times as many: lambda = 1e6, eps = 2.4, D = 5.6: 3.3e-4 off; lambda = 1e4,
+eps = 7.5, D = 8.3: 1.3e-6), so no a-priori factor fits both.  D is known only after a solve:
+:func:`gaitsearch.full_model.periodic_state` solves on the default grid and, where D exceeds
+1.5, :func:`gaitsearch.full_model.solver.resolve_steps` solves again on
+``default_steps(ctrl, lam, tol, log_range=D)`` and then doubles the steps until ``<V>`` and
+the cost change by at most ``tol / 2`` relative (step doubling: the finer solution is kept,
+its error at most that change where the order is at least 1).
 """
 from __future__ import annotations
 
@@ -65,8 +86,8 @@ SEGMENT_LAYER = 3.0
 LAYER_PER_MODE = 0.64
 GRADED_BELOW = 0.1
 GRADED_REACH = 0.3
-STIFF_BAND = (50.0, 5e4)
-SLOW_TURNOVER = 0.5
+C_4, C_MID, C_STIFF = 10.0, 2.5, 26.0
+MIN_STEPS = 12
 SHARP_RANGE = 1.5
 SHARP_POWER = 2.6
 
@@ -113,24 +134,43 @@ def time_sharpness(log_range) -> float:
     return max(1.0, (log_range / SHARP_RANGE) ** SHARP_POWER)
 
 
+def time_error_model(stiffness, n) -> float:
+    """The modelled relative time error of ``<V>`` on ``n`` SDIRK4 steps per harmonic at the
+    stiffness ``s = lam T`` (module docstring, "Steps"): ``C_4 / (n**4 (1 + s)) + g(s / n) /
+    (n s)`` with ``g(x) = min(C_MID x**1.6, C_STIFF x**0.25)``."""
+    err = C_4 / (n**4 * (1.0 + stiffness))
+    if stiffness > 0:
+        x = stiffness / n
+        err += min(C_MID * x**1.6, C_STIFF * x**0.25) / (n * stiffness)
+    return err
+
+
+def steps_per_harmonic(stiffness, budget) -> int:
+    """The fewest steps per harmonic, at least MIN_STEPS, with :func:`time_error_model` at most
+    ``budget`` (the model decreases in n: bisection on the integers)."""
+    lo, hi = MIN_STEPS - 1, MIN_STEPS
+    while time_error_model(stiffness, hi) > budget:
+        lo, hi = hi, 2 * hi
+    while hi - lo > 1:                 # error(lo) > budget >= error(hi), or lo below MIN_STEPS
+        mid = (lo + hi) // 2
+        lo, hi = (mid, hi) if time_error_model(stiffness, mid) > budget else (lo, mid)
+    return hi
+
+
 def default_steps(ctrl, lam=0.0, tol=1e-4, log_range=0.0) -> int:
-    """The steps per period of :func:`default_grid`; ``log_range`` is the density's
+    """The steps per period of :func:`default_grid`: per harmonic the fewest with the modelled
+    time error at most ``tol / 2`` (:func:`steps_per_harmonic`); ``log_range`` is the density's
     ``log(rho_max / rho_min)`` where known (more steps where it exceeds 1.5)."""
     lam, tol = nonnegative_lam(lam), positive_number("tol", tol)
-    stiffness = lam * float(ctrl.period)
-    if stiffness < SLOW_TURNOVER:
-        per = 48
-    else:
-        per = 192 if stiffness < STIFF_BAND[0] else (384 if stiffness <= STIFF_BAND[1] else 96)
-    scale = max(1.0, (1e-4 / tol) ** 0.25) * time_sharpness(log_range) ** 0.25
-    return int(math.ceil(per * drive.harmonics(ctrl) * scale))
+    per = steps_per_harmonic(lam * float(ctrl.period), tol / 2)
+    return int(math.ceil(per * drive.harmonics(ctrl) * time_sharpness(log_range) ** 0.25))
 
 
 def default_grid(ctrl, lam=0.0, tol=1e-4, log_range=0.0):
     """``(Nt, cells)`` for ``<V>`` within about ``tol`` relative of its grid limit (module
     docstring): cells graded towards the seam where the control and lambda make a layer
-    narrower than 0.1, about ``sqrt(40 / tol)`` of them (at least 8 L), and ``48 K`` to ``384 K``
-    steps per period by the stiffness ``lam T``, more where the density's log range
+    narrower than 0.1, about ``sqrt(40 / tol)`` of them (at least 8 L), and the steps per period
+    that an error model of SDIRK4 in the stiffness ``lam T`` gives for ``tol / 2``, more where the density's log range
     ``log_range = log(rho_max / rho_min)`` (known after a solve) exceeds 1.5.  A SegmentControl's
     cells are graded to ``3 |kappa|^-1/2`` at every lambda (module docstring)."""
     return default_steps(ctrl, lam, tol, log_range), default_cells(ctrl, lam, tol)

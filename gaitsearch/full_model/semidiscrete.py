@@ -107,14 +107,33 @@ class SemiDiscretisation:
         (23) (``-f d_y w -> d_y s1 d_y w1``, ``u (u + 1/r - 1) -> u1 (u1 + s1 - w1)``).  The
         mechanical integral is the midpoint rule on the faces (``sum ds dw / dc``), the chemical
         one on the cells (both second order).
+
+        The chemical integral is not taken in that direct form: where the bulk is quasi-static
+        (large lam) ``u - v/(1+v)`` is O(omega / lam) and the factor lam would carry the time
+        error of v into the cost undamped (first order in dt with a large constant: 5% off at
+        96 steps at lambda = 1e6, 1e-3 at 384 steps at 1e4, for the continuum optima).  The
+        semi-discrete eq. (1) gives ``hc_k lam (u_k - v_k/(1+v_k)) = hc_k dv_k/dt - (J_k -
+        J_{k-1})``; summed by parts in y (no flux through the seam) and in t (periodic state),
+        the chemical cost is the period mean of ``sum_f J_f (u_{f+1} - u_f) - sum_k hc_k v_k
+        du_k/dt`` (:func:`~gaitsearch.full_model.kernels.chemical_density`), equal to the direct
+        form for the time-continuous periodic state and free of the factor lam.
         """
         s, u = self.fields(t)
         v = np.asarray(v, dtype=float)
         w = s + np.log1p(v)
         face = lambda a: np.roll(a, -1, axis=-1) - a  # noqa: E731
         mech = float(np.mean(face(s) * face(w) @ (1.0 / self.dc)))
-        chem = float(self.lam * np.mean(u * (u - v / (1.0 + v)) @ self.hc)) if self.lam else 0.0
-        return mech, chem
+        if not self.lam:
+            return mech, 0.0
+        ds, uk, udot = np.empty(self.Ny), np.empty(self.Ny), np.empty(self.Ny)
+        chem = 0.0
+        for tn, vn in zip(np.atleast_1d(t), np.atleast_2d(v)):
+            kernels.control_at(float(tn), self.omega, self.dsc, self.dss, self.uc, self.us, ds,
+                               uk)
+            kernels.control_rate_at(float(tn), self.omega, self.uc, self.us, udot)
+            chem += kernels.chemical_density(np.ascontiguousarray(vn), ds, uk, udot, self.hc,
+                                             self.dc)
+        return mech, chem / len(np.atleast_1d(t))
 
     def control_data(self, t):
         """``(ds, u)`` at time t: face differences of ``eps s1`` and cell values of ``eps u1``."""

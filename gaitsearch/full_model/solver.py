@@ -35,13 +35,15 @@ from gaitsearch.full_model import drive, kernels
 from gaitsearch.full_model.errors import (DensityBlowUpError, DensityCollapseError,
                                           PeriodicStateError, SolverError)
 from gaitsearch.full_model.grid import CellGrid
-from gaitsearch.full_model.resolution import default_grid
+from gaitsearch.full_model.resolution import default_grid, default_steps, time_sharpness
 from gaitsearch.full_model.semidiscrete import (SemiDiscretisation, check_cells, check_control,
                                                 check_eps)
 from gaitsearch.kernel_cache import note_first_compile
 from gaitsearch.weak.segment_control import SegmentControl
 
 STAGNATION_PERIODS = 4
+RESOLUTION_TOL = 1e-4             # the default grid's tolerance on <V> (resolution.default_grid)
+MAX_DOUBLINGS = 4
 ROUNDOFF_FACTOR = 64.0
 UNIT_ROUNDOFF = np.finfo(float).eps / 2
 
@@ -295,10 +297,11 @@ def periodic_state(ctrl, lam, eps, *, grid=None, tol=1e-9, max_periods=200,
         Actuation amplitude.
     grid : (Nt, Ny) or (Nt, CellGrid), optional
         Time steps per period and cells (an integer: uniform cells); default
-        :func:`default_grid` (graded towards the seam for the control and lambda), and where the
+        :func:`default_grid` at ``tol = 1e-4`` on ``<V>`` (graded towards the seam for the
+        control and lambda; the steps from an error model of SDIRK4 in ``lam T``), and where the
         periodic state on it has a density of log range ``log(rho_max / rho_min) > 1.5`` (large
-        eps), solved again, from that state, with the more steps :func:`default_grid` asks for
-        at that range (:mod:`~gaitsearch.full_model.resolution`, "Large amplitude").
+        eps), solved again, from that state, on more steps, doubled until ``<V>`` settles
+        (:func:`resolve_steps`; :mod:`~gaitsearch.full_model.resolution`, "Large amplitude").
     tol : float
         Periodicity tolerance, relative to eps**2 (it bounds the error of ``<V>/eps**2`` by
         about tol).
@@ -343,15 +346,43 @@ def periodic_state(ctrl, lam, eps, *, grid=None, tol=1e-9, max_periods=200,
     note_first_compile("full-model", kernels.integrate_period)
     ctrl = check_control(ctrl)
     lam, eps = nonnegative_lam(lam), check_eps(eps)
-    opts = _options(tol, rho_floor, rho_ceiling, max_periods, newton_tol, newton_maxit,
-                    max_halvings, anderson)
+    options = dict(tol=tol, max_periods=max_periods, rho_floor=rho_floor,
+                   rho_ceiling=rho_ceiling, newton_tol=newton_tol, newton_maxit=newton_maxit,
+                   max_halvings=max_halvings, anderson=anderson)
+    opts = _options(**options)
     if grid is not None:
         return _solve(ctrl, lam, eps, check_grid(grid, ctrl), opts, rho0)
-    sol = _solve(ctrl, lam, eps, check_grid(default_grid(ctrl, lam), ctrl), opts, rho0)
-    Nt, cells = default_grid(ctrl, lam, log_range=float(np.log(sol.rho_max / sol.rho_min)))
-    if Nt <= sol.grid[0]:
+    sol = _solve(ctrl, lam, eps, check_grid(default_grid(ctrl, lam, RESOLUTION_TOL), ctrl),
+                 opts, rho0)
+    return resolve_steps(sol, **options)
+
+
+def resolve_steps(sol, resolution_tol=RESOLUTION_TOL, **options) -> FullModelSolution:
+    """The periodic state of ``sol``'s control, lambda and eps on its cells with the steps its
+    amplitude asks for (:mod:`~gaitsearch.full_model.resolution`, "Large amplitude"): ``sol``
+    itself where the density's log range ``D = log(rho_max / rho_min)`` is at most 1.5;
+    otherwise solved again, from ``sol``'s state, on ``default_steps(ctrl, lam,
+    resolution_tol, log_range=D)`` and on twice as many steps, doubling (at most MAX_DOUBLINGS
+    times) until ``<V>`` and the cost change by at most ``resolution_tol / 2`` relative; the
+    finer of the last two is returned.  ``options`` go to :func:`periodic_state` (not grid, rho0)."""
+    D = float(np.log(sol.rho_max / sol.rho_min))
+    if time_sharpness(D) == 1.0:
         return sol
-    return _solve(ctrl, lam, eps, (Nt, cells), opts, 1.0 + sol.deviation)
+    ctrl, cells = sol.control, sol.cells
+
+    def on(Nt, start):
+        return periodic_state(ctrl, sol.lam, sol.eps, grid=(Nt, cells),
+                              rho0=1.0 + start.deviation, **options)
+    Nt = default_steps(ctrl, sol.lam, resolution_tol, log_range=D)
+    if Nt > sol.grid[0]:
+        sol = on(Nt, sol)
+    for _ in range(MAX_DOUBLINGS):
+        fine = on(2 * sol.grid[0], sol)
+        if (abs(fine.mean_V - sol.mean_V) <= 0.5 * resolution_tol * abs(fine.mean_V)
+                and abs(fine.cost - sol.cost) <= 0.5 * resolution_tol * abs(fine.cost)):
+            break
+        sol = fine
+    return fine
 
 
 def _solve(ctrl, lam, eps, grid, opts, rho0):
