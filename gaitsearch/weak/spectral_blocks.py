@@ -102,9 +102,9 @@ def _seam_gamma(L, lam):
     return np.where(d % 2 == 0, -1.0, 1.0) * q / den
 
 
-def _perf_block(idx, q, S, U, Z, lamZ, W, l, gamma, L, lam):
-    """P of the vectors ``idx`` of one harmonic (an (m, m) array, by the compiled
-    :func:`gaitsearch.weak.perf_kernel.perf_block`; module
+def _perf_block(idx, q, S, U, Z, lamZ, W, l, gamma, L, lam, out):
+    """P of the vectors ``idx`` of one harmonic, written into ``out`` (a C-contiguous (m, m)
+    array), by the compiled :func:`gaitsearch.weak.perf_kernel.perf_block`; module
     docstring).  With a1 = dW + V1, b1 = d(Z + U), a2 = lam(Z + U), b2 = U + 3Z
     (eq. (26) through :func:`gaitsearch.weak.functionals.second_order_rhs`),
     ``P = Re sum (a1 conj b1 / 2 + a2 conj b2 / 4) G``; with gamma odd the mode sums collapse to
@@ -119,11 +119,9 @@ def _perf_block(idx, q, S, U, Z, lamZ, W, l, gamma, L, lam):
     A = np.stack([0.5 * a1[:, 0], -0.5 * a1[:, 1], 0.25 * a2[:, 0], -0.25 * a2[:, 1]], axis=1)
     BX = np.stack([b1[:, 0], b1[:, 1], b2[:, 0], b2[:, 1]], axis=1)
     BY = np.stack([b1[:, 1], b1[:, 0], b2[:, 1], b2[:, 0]], axis=1)
-    out = np.empty((idx.size, idx.size))
     parts = [np.ascontiguousarray(z) for z in (A.real, A.imag, BX.real, BX.imag, BY.real, BY.imag)]
     perf_block(*parts, np.ascontiguousarray(li), gamma, 2 * L, V1.real.copy(), V1.imag.copy(),
                v.real.copy(), v.imag.copy(), out)      # the symmetric part, in one pass
-    return out
 
 
 def symmetrise(M, rows=256):
@@ -152,8 +150,24 @@ def assemble(basis, lam):
     gamma = _seam_gamma(basis.L, lam)
     harmonics = [idx for idx in (np.flatnonzero(k == kk) for kk in range(1, basis.K + 1))
                  if idx.size]
-    blocks = [_perf_block(idx, q, S, U, Z, lamZ, W, l, gamma, basis.L, lam) for idx in harmonics]
-    return by_harmonic(basis.size, harmonics, blocks), Cm, Cc, A
+    index, data = _harmonic_stacks(harmonics, lambda idx, out: _perf_block(
+        idx, q, S, U, Z, lamZ, W, l, gamma, basis.L, lam, out))
+    return BlockDiag(basis.size, index, data), Cm, Cc, A
+
+
+def _harmonic_stacks(harmonics, fill):
+    """Index and data of a :class:`BlockDiag` of one dense block per harmonic: equal-sized
+    blocks in one ``(blocks, s, s)`` stack, each written in place by ``fill(idx, out)`` (no
+    stacking copy: the peak is the forms' own size)."""
+    index, data = [], []
+    for s in sorted({idx.size for idx in harmonics}):
+        members = [idx for idx in harmonics if idx.size == s]
+        stack = np.empty((len(members), s, s))
+        for idx, out in zip(members, stack):
+            fill(idx, out)
+        index.append(np.stack(members))
+        data.append(stack)
+    return index, data
 
 
 def by_harmonic(n, harmonics, blocks):
