@@ -99,8 +99,34 @@ IDEAL = {"evaluate": (1, 1, 1, 1), "forms": (2, 1, 2, 1),
          "optimize": (3, 1, 2, 1), "random_search": (2, 1, 2, 1)}
 QUANTITIES = ("time_L", "time_K", "memory_L", "memory_K")
 
-#: known causes of a fitted exponent away from the ideal one, (function, quantity) -> text
-CAUSES = {}
+#: known causes of a fitted exponent away from the ideal one, (function, quantity, "above" or
+#: "below") -> text (profiles of these calls, README)
+CAUSES = {
+    ("evaluate", "time_L", "below"):
+        "the compiled single-call path serves K (2L+1)^2 <= 2048 (L <= 22) in 3-17 us; above "
+        "it the array route's fixed ~60 us of numpy dispatch is part of every fitted size",
+    ("evaluate", "time_K", "above"):
+        "the array route's ~17 complex (K, Ny) temporaries (2.2 MB at K = 2, 8.8 MB at K = 8, "
+        "L = 1000) leave the 4 MiB L2 cache from K = 4: its elementwise passes then run at "
+        "memory bandwidth (the same jump from L = 2000 to 4000 at K = 1)",
+    ("optimize", "time_L", "below"):
+        "up to L ~ 256 the O(n^2) parts (the forms, the subspace search's products with P) "
+        "outweigh the one O(n^3/3) Cholesky certificate; the cubic term leads from L ~ 512",
+    ("optimize", "time_K", "above"):
+        "products with a P of K >= 2 blocks run np.einsum (no BLAS) where one block (K = 1) "
+        "runs a GEMM (blockdiag.BlockDiag._apply)",
+    ("random_search", "time_L", "above"):
+        "~580 products with P per call (ascent, polish; as many at L = 512 as at 1000), "
+        "memory-bound, and the quad_many plan's s x s int64 masks of P's blocks "
+        "(blockdiag._even_pairs: a quarter of the time at L = 1000)",
+    ("random_search", "time_K", "above"):
+        "the ~580 products with P run np.einsum for K >= 2 blocks (blockdiag.BlockDiag._apply)",
+    ("optimize", "memory_K", "below"):
+        "the quad_many plan's s x s masks (blockdiag._even_pairs: two int64 arrays of P's size "
+        "at K = 1) do not grow with K: 3.2 times the forms at K = 1, 1.9 at K = 8",
+    ("random_search", "memory_K", "below"):
+        "as for optimize: blockdiag._even_pairs' s x s masks, the same at every K",
+}
 
 FULL = {"evaluate": [1, 4, 16, 64, 256, 1000, 2000],
         "forms": [1, 4, 16, 64, 256, 512, 1000, 2000],
@@ -238,7 +264,8 @@ def agreement(what, fitted):
     notes = []
     for q, ideal in zip(QUANTITIES, IDEAL[what]):
         if abs(fitted[q] - ideal) > TOLERANCE:
-            notes.append(f"{q}: {CAUSES.get((what, q), 'cause not known')}")
+            side = "above" if fitted[q] > ideal else "below"
+            notes.append(f"{q} {side}: {CAUSES.get((what, q, side), 'cause not known')}")
     return "; ".join(notes) or "agrees"
 
 

@@ -78,4 +78,4 @@ def test_agreement_names_what_is_off(bench):
     ideal = dict(zip(bench.QUANTITIES, bench.IDEAL["forms"]))
     assert bench.agreement("forms", ideal) == "agrees"
     off = dict(ideal, time_L=ideal["time_L"] + 0.5)
-    assert bench.agreement("forms", off).startswith("time_L: ")
+    assert bench.agreement("forms", off).startswith("time_L above: ")
