@@ -110,9 +110,10 @@ class BlockDiag:
             d = self.data[0][0]
             return (d.T if transpose else d) @ X
         out = np.zeros(X.shape, dtype=np.result_type(X, *self.data))
-        sub = "bji" if transpose else "bij"
         for ix, d in zip(self.index, self.data):
-            out[ix] = np.einsum(f"{sub},bj...->bi...", d, X[ix])
+            d = d.transpose(0, 2, 1) if transpose else d
+            xb = X[ix]                       # (b, s) or (b, s, m): stacked BLAS products
+            out[ix] = (d @ xb[..., None])[..., 0] if xb.ndim == 2 else d @ xb
         return out
 
     def __matmul__(self, X):
@@ -377,7 +378,8 @@ def _steps(mats, targets, parity=False):
                     steps.append(functools.partial(_small_step, ix, W, pi, pj, rows))
             continue
         forms = [(t, M) for t, M in zip(targets, mats) if M is not None]
-        if s >= CROSS_MIN and s % 2 == 0 and all(not np.any(M.data[g][:, _even_pairs(s)]) for t, M in forms):
+        if s >= CROSS_MIN and s % 2 == 0 and all(_parity_coupling_only(M.data[g])
+                                                  for t, M in forms):
             for t, M in forms:
                 d = M.data[g]
                 cross = d[:, 0::2, 1::2] + d[:, 1::2, 0::2].transpose(0, 2, 1)
@@ -393,6 +395,12 @@ def _steps(mats, targets, parity=False):
                 cols = _ranges(ix) or list(ix)
                 steps.append(functools.partial(_gemm_step, cols, M.data[g], t))
     return steps
+
+
+def _parity_coupling_only(d):
+    """True when the blocks ``d`` (b, s, s) vanish at every entry (i, j) with ``i + j`` even,
+    i.e. at equal parities of i and j (read through strided views: no mask, no copy)."""
+    return not (np.any(d[:, 0::2, 0::2]) or np.any(d[:, 1::2, 1::2]))
 
 
 def _even_pairs(s):
