@@ -21,6 +21,7 @@ import functools
 import numpy as np
 import scipy.linalg as sla
 
+from gaitsearch import routes
 from gaitsearch.weak import quad_kernels as qk
 from gaitsearch.weak._quad8 import quad8, quad8_parity
 from gaitsearch.weak.quad_unrolled_source import SIZE as UNROLLED
@@ -235,6 +236,9 @@ def quad_many(mats, X):
     X2 = X[None, :] if one else X        # any strides: the kernels gather a tile of rows
     if X2.ndim != 2:
         raise ValueError(f"X must have shape (n,) or (m, n), got {X.shape}")
+    if routes.reference():                      # the generic products (gaitsearch.routes)
+        out = [np.einsum("mi,mi->m", X2 @ np.asarray(M), X2) for M in mats]
+        return [float(v[0]) for v in out] if one else out
     out = [None] * len(mats)
     for group, steps in _plan(mats):
         # rows padded to whole kernel passes (LANES forms each), which add into them in place

@@ -1,0 +1,174 @@
+"""Check that the fast routes leave every table unchanged: run the experiments twice, compare.
+
+Run: ``python benchmarks/check_routes.py [--full] [--only NAME ...] [--keep DIR]
+[--compare A B]`` (quick resolution: about 4 minutes as is and 6 with the reference routes on an
+idle 2-core machine; prints the summary, exits 1 when a table differs beyond the tolerance).
+
+The experiment scripts (``python -m gaitsearch reproduce``, :mod:`gaitsearch.cli`) are run into
+two temporary folders (or ``DIR/fast`` and ``DIR/reference`` with ``--keep``): once as is, once
+with ``GAITSEARCH_REFERENCE_ROUTES=1`` (:mod:`gaitsearch.routes`: every fast route of the
+package replaced by the slow, obvious route it replaced: dense forms, dense QCQP, Climber
+ascent, array-route evaluations, generic x'Mx, per-row FD solves).  Every CSV table of the two
+folders is compared; with ``--full`` the as-is run is also compared against the committed
+``data/`` (whose tables are written at full resolution), which checks that ``data/`` is
+reproducible from the code.  ``--compare A B`` compares two existing folders and runs nothing.
+
+Per table: the same columns and number of rows (rows are compared in order), identical
+non-numeric columns (text cells holding numbers, e.g. coefficient lists, are compared as
+numbers), and for each numeric column the largest deviation
+
+    |a - b| / max(|a|, |b|, FLOOR * max|column|)
+
+(FLOOR = 1e-12: an entry twelve orders of magnitude below its column's largest, a round-off
+residue such as a certificate gap of 1e-17 beside gaps of 1e-5, is compared at that level);
+NaN only against NaN.  Timing columns (:data:`TIMING`) are skipped.  A table passes when every
+deviation is at most ``--rtol`` (default :data:`RTOL`).  The worst column of each table is
+printed; ``--columns`` prints every column.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import re
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from gaitsearch.routes import ENV
+
+ROOT = Path(__file__).resolve().parents[1]
+RTOL = 1e-9
+FLOOR = 1e-12
+#: columns that hold times or machine load, not results
+TIMING = re.compile(r"(^|_)(seconds|seconds_optimize|wall_s|cpu_s|time_s|load|load_1min|"
+                    r"controls_per_s|us_per_control)$")
+_NUMBER = re.compile(r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?|nan|inf", re.IGNORECASE)
+
+
+def run(folder, full, only, reference):
+    """``gaitsearch reproduce`` into ``folder``, the reference routes on or off."""
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "MPLBACKEND": "Agg"}
+    env.pop(ENV, None)
+    if reference:
+        env[ENV] = "1"
+    cmd = [sys.executable, "-m", "gaitsearch", "reproduce", "--quiet", "--out", str(folder)]
+    cmd += ["--full"] if full else []
+    cmd += ["--only", *only] if only else []
+    print(f"== {'reference' if reference else 'as is'}: {' '.join(cmd[1:])}", flush=True)
+    return subprocess.run(cmd, cwd=ROOT, env=env).returncode
+
+
+def _numbers(cells):
+    """The text cells split into their numbers and the text around them: (skeletons, values)."""
+    skeletons, values = [], []
+    for c in cells:
+        c = "" if pd.isna(c) else str(c)
+        skeletons.append(_NUMBER.sub("#", c))
+        values.append([float(v) for v in _NUMBER.findall(c)])
+    return skeletons, values
+
+
+def deviation(a, b):
+    """The largest deviation of two numeric arrays (module docstring); inf for a NaN mismatch."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    nan_a, nan_b = np.isnan(a), np.isnan(b)
+    if np.any(nan_a != nan_b):
+        return float("inf")
+    a, b = a[~nan_a], b[~nan_a]
+    if not a.size:
+        return 0.0
+    same = a == b                               # equal infinities too
+    if np.all(same):
+        return 0.0
+    a, b = a[~same], b[~same]
+    finite = np.isfinite(a) & np.isfinite(b)
+    if not np.all(finite):
+        return float("inf")
+    scale = FLOOR * max(np.abs(a).max(), np.abs(b).max())
+    return float(np.max(np.abs(a - b) / np.maximum(np.maximum(np.abs(a), np.abs(b)), scale)))
+
+
+def compare_table(path_a, path_b):
+    """``(problem, {column: deviation})`` of two CSV tables; problem None when comparable."""
+    a, b = pd.read_csv(path_a), pd.read_csv(path_b)
+    if list(a.columns) != list(b.columns):
+        return f"columns differ: {sorted(set(a.columns) ^ set(b.columns))}", {}
+    if len(a) != len(b):
+        return f"{len(a)} rows against {len(b)}", {}
+    devs = {}
+    for col in a.columns:
+        if TIMING.search(col):
+            continue
+        x, y = a[col], b[col]
+        if pd.api.types.is_numeric_dtype(x) and pd.api.types.is_numeric_dtype(y):
+            devs[col] = deviation(x.to_numpy(dtype=float), y.to_numpy(dtype=float))
+            continue
+        (sx, vx), (sy, vy) = _numbers(x), _numbers(y)
+        if sx != sy or any(len(p) != len(q) for p, q in zip(vx, vy)):
+            first = next(i for i in range(len(x)) if sx[i] != sy[i] or len(vx[i]) != len(vy[i]))
+            return f"column {col!r} differs (row {first}: {x.iloc[first]!r} / {y.iloc[first]!r})", devs
+        flat = [v for row in vx for v in row], [v for row in vy for v in row]
+        devs[col] = deviation(*flat) if flat[0] else 0.0
+    return None, devs
+
+
+def compare_folders(folder_a, folder_b, rtol=RTOL, names=None, columns=False, label="b"):
+    """Compare the CSV tables of two folders (those of ``names``, else of folder_a); prints
+    one line per table and returns the number of tables that fail."""
+    folder_a, folder_b = Path(folder_a), Path(folder_b)
+    tables = sorted(p.name for p in folder_a.glob("*.csv")) if names is None else sorted(names)
+    print(f"\n{'table':40s} {'rows':>6s} {'max deviation':>14s}  worst column / problem "
+          f"({folder_a} against {label})")
+    failed = 0
+    for name in tables:
+        if not (folder_b / name).exists():
+            print(f"{name:40s} {'':6s} {'':14s}  missing in {label}")
+            failed += 1
+            continue
+        problem, devs = compare_table(folder_a / name, folder_b / name)
+        rows = len(pd.read_csv(folder_a / name))
+        worst = max(devs, key=devs.get) if devs else None
+        dev = devs[worst] if worst else 0.0
+        bad = problem is not None or dev > rtol
+        failed += bad
+        what = problem or (worst or "-")
+        print(f"{name:40s} {rows:6d} {dev:14.2e}  {what}{'   FAIL' if bad else ''}")
+        if columns:
+            for col, d in sorted(devs.items(), key=lambda kv: -kv[1]):
+                if d > 0:
+                    print(f"{'':49s}{d:14.2e}  {col}")
+    print(f"== {len(tables) - failed} of {len(tables)} tables agree within {rtol:g}")
+    return failed
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--full", action="store_true", help="full resolution; also compare with data/")
+    p.add_argument("--only", nargs="+", metavar="NAME", help="experiment scripts to run")
+    p.add_argument("--keep", metavar="DIR", help="run into DIR/fast and DIR/reference, kept")
+    p.add_argument("--compare", nargs=2, metavar=("A", "B"), help="compare two folders only")
+    p.add_argument("--rtol", type=float, default=RTOL)
+    p.add_argument("--columns", action="store_true", help="print every column's deviation")
+    args = p.parse_args(argv)
+    if args.compare:
+        return int(compare_folders(*args.compare, rtol=args.rtol, columns=args.columns,
+                                   label=args.compare[1]) > 0)
+    with tempfile.TemporaryDirectory(prefix="check_routes_") as tmp:
+        base = Path(args.keep) if args.keep else Path(tmp)
+        fast, ref = base / "fast", base / "reference"
+        if run(fast, args.full, args.only, False) or run(ref, args.full, args.only, True):
+            print("an experiment script failed (see above)")
+            return 1
+        failed = compare_folders(fast, ref, args.rtol, columns=args.columns, label="reference")
+        if args.full:
+            failed += compare_folders(fast, ROOT / "data", args.rtol, columns=args.columns,
+                                      label="data/")
+    return int(failed > 0)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
