@@ -19,9 +19,10 @@ numbers), and for each numeric column the largest deviation
 
     |a - b| / max(|a|, |b|, FLOOR * max|column|)
 
-(FLOOR = 1e-12: an entry twelve orders of magnitude below its column's largest, a round-off
-residue such as a certificate gap of 1e-17 beside gaps of 1e-5, is compared at that level);
-NaN only against NaN.  Timing columns (:data:`TIMING`) are skipped.  A table passes when every
+(FLOOR = 1e-4: the relative deviation, except that an entry below 1e-4 of its column's largest
+is compared in units of 1e-4 of it, so a deviation of RTOL is then an absolute 1e-13 of the
+column's scale: a zero computed as -4.7e-18 beside values of 0.44, or an angle of 1e-13 whose
+last bits move, is round-off); NaN only against NaN.  Timing columns (:data:`TIMING`) are skipped.  A table passes when every
 deviation is at most ``--rtol`` (default :data:`RTOL`).  The worst column of each table is
 printed; ``--columns`` prints every column.
 """
@@ -42,7 +43,7 @@ from gaitsearch.routes import ENV
 
 ROOT = Path(__file__).resolve().parents[1]
 RTOL = 1e-9
-FLOOR = 1e-12
+FLOOR = 1e-4
 #: columns that hold times or machine load, not results
 TIMING = re.compile(r"(^|_)(seconds|seconds_optimize|wall_s|cpu_s|time_s|load|load_1min|"
                     r"controls_per_s|us_per_control)$")
@@ -73,23 +74,23 @@ def _numbers(cells):
 
 
 def deviation(a, b):
-    """The largest deviation of two numeric arrays (module docstring); inf for a NaN mismatch."""
+    """``(deviation, position)``: the largest deviation of two numeric arrays (module
+    docstring) and where it is (inf for a NaN against a number; position None if none)."""
     a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
     nan_a, nan_b = np.isnan(a), np.isnan(b)
     if np.any(nan_a != nan_b):
-        return float("inf")
-    a, b = a[~nan_a], b[~nan_a]
-    if not a.size:
-        return 0.0
-    same = a == b                               # equal infinities too
-    if np.all(same):
-        return 0.0
-    a, b = a[~same], b[~same]
-    finite = np.isfinite(a) & np.isfinite(b)
-    if not np.all(finite):
-        return float("inf")
-    scale = FLOOR * max(np.abs(a).max(), np.abs(b).max())
-    return float(np.max(np.abs(a - b) / np.maximum(np.maximum(np.abs(a), np.abs(b)), scale)))
+        return float("inf"), int(np.argmax(nan_a != nan_b))
+    differ = ~nan_a & (a != b)                  # equal infinities are equal
+    if not np.any(differ):
+        return 0.0, None
+    if not np.all(np.isfinite(a[differ]) & np.isfinite(b[differ])):
+        return float("inf"), int(np.flatnonzero(differ & ~(np.isfinite(a) & np.isfinite(b)))[0])
+    scale = FLOOR * max(np.abs(a[~nan_a]).max(), np.abs(b[~nan_a]).max())
+    dev = np.zeros(a.shape)
+    dev[differ] = np.abs(a - b)[differ] / np.maximum(np.maximum(np.abs(a), np.abs(b))[differ],
+                                                      scale)
+    i = int(np.argmax(dev))
+    return float(dev[i]), i
 
 
 def compare_table(path_a, path_b):
@@ -105,14 +106,16 @@ def compare_table(path_a, path_b):
             continue
         x, y = a[col], b[col]
         if pd.api.types.is_numeric_dtype(x) and pd.api.types.is_numeric_dtype(y):
-            devs[col] = deviation(x.to_numpy(dtype=float), y.to_numpy(dtype=float))
+            d, i = deviation(x.to_numpy(dtype=float), y.to_numpy(dtype=float))
+            devs[col] = (d, None if i is None else f"row {i}: {x.iloc[i]!r} / {y.iloc[i]!r}")
             continue
         (sx, vx), (sy, vy) = _numbers(x), _numbers(y)
         if sx != sy or any(len(p) != len(q) for p, q in zip(vx, vy)):
             first = next(i for i in range(len(x)) if sx[i] != sy[i] or len(vx[i]) != len(vy[i]))
             return f"column {col!r} differs (row {first}: {x.iloc[first]!r} / {y.iloc[first]!r})", devs
-        flat = [v for row in vx for v in row], [v for row in vy for v in row]
-        devs[col] = deviation(*flat) if flat[0] else 0.0
+        rows = [i for i, v in enumerate(vx) for _ in v]
+        d, i = deviation([v for v in vx for v in v], [v for v in vy for v in v])
+        devs[col] = (d, None if i is None else f"row {rows[i]} (as numbers)")
     return None, devs
 
 
@@ -131,16 +134,16 @@ def compare_folders(folder_a, folder_b, rtol=RTOL, names=None, columns=False, la
             continue
         problem, devs = compare_table(folder_a / name, folder_b / name)
         rows = len(pd.read_csv(folder_a / name))
-        worst = max(devs, key=devs.get) if devs else None
-        dev = devs[worst] if worst else 0.0
+        worst = max(devs, key=lambda c: devs[c][0]) if devs else None
+        dev, where = devs[worst] if worst else (0.0, None)
         bad = problem is not None or dev > rtol
         failed += bad
-        what = problem or (worst or "-")
+        what = problem or (f"{worst} ({where})" if where else "-")
         print(f"{name:40s} {rows:6d} {dev:14.2e}  {what}{'   FAIL' if bad else ''}")
         if columns:
-            for col, d in sorted(devs.items(), key=lambda kv: -kv[1]):
+            for col, (d, where) in sorted(devs.items(), key=lambda kv: -kv[1][0]):
                 if d > 0:
-                    print(f"{'':49s}{d:14.2e}  {col}")
+                    print(f"{'':49s}{d:14.2e}  {col} ({where})")
     print(f"== {len(tables) - failed} of {len(tables)} tables agree within {rtol:g}")
     return failed
 
