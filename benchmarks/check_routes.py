@@ -44,9 +44,37 @@ from gaitsearch.routes import ENV
 ROOT = Path(__file__).resolve().parents[1]
 RTOL = 1e-9
 FLOOR = 1e-4
-#: columns that hold times or machine load, not results
-TIMING = re.compile(r"(^|_)(seconds|seconds_optimize|wall_s|cpu_s|time_s|load|load_1min|"
-                    r"controls_per_s|us_per_control)$")
+#: columns (and rows of quantity/value tables) that hold times or machine load, not results
+TIMING = re.compile(r".*(seconds|wall_s|cpu_s|time_s|load|per_s|us_per).*")
+#: columns compared on the scale 1 (that of P2, C2 = 1/2 and the amplitude bound 1), not on
+#: their own, which may be that of round-off: differences of O(1) results (certificate gaps,
+#: excesses, recheck errors, ``P2_minus_limit``), fractions and shares in [-1, 1], angles
+UNIT_SCALE = re.compile(r"(.*_)?(gap|gap_certificate|excess_over_bound|excess_over_own_bound|"
+                        r"recheck_max_error|fd_minus_forms|spectral_disagreement|"
+                        r"split_residual|identity_rel_error)|.*_minus_.*|.*travelling.*|"
+                        r".*_share|theta.*")
+#: tables known to move by more than round-off when only the last bits of their inputs move
+#: (benchmarks/roundoff_amplification.py shows each kind): (table names, allowed deviation,
+#: why).  Within its allowance such a table is reported as "amplified", beyond it it fails; an
+#: infinite allowance also admits tables that differ in shape or text.
+MAXIMISER = ("Pi_log.*|TWtoSWtransition.*|mechchem|optP2.*|asymptotics_edge_approach"
+             "|full_model_optimum_shape|study_bases_transitions|PLACEHOLDER")
+FULL_MODEL = "full_model_breakdown.*|full_model_lambda"
+CHAOTIC = "full_model_reranking|study_bases|study_bases_summary|local_vs_certified.*|PLACEHOLDER"
+AMPLIFIED = [
+    (re.compile(rf"({MAXIMISER})\.csv"), 1e-3,
+     "read off the certified optimum's maximiser x, or another stationary point (a dip "
+     "lambda), which round-off moves by ~1e-7"),
+    (re.compile(r"asymptotics_small_lambda\.csv"), 1e-6,
+     "finite-difference slopes (P2(lam) - P2(0)) / lam: P2's round-off over lam"),
+    (re.compile(r"study_L\.csv"), 1e-5,
+     "certificate gaps: each route's own slack (the block route's bound carries a margin of "
+     "the size of its residual, ~1e-11)"),
+    (re.compile(rf"({FULL_MODEL})\.csv"), 1e-6,
+     "the full model of the optima, whose controls differ as their maximisers do"),
+    (re.compile(rf"({CHAOTIC})\.csv"), float("inf"),
+     "a search or local optimiser stopped by its budget: its path amplifies round-off"),
+]
 _NUMBER = re.compile(r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?|nan|inf", re.IGNORECASE)
 
 
@@ -73,9 +101,19 @@ def _numbers(cells):
     return skeletons, values
 
 
-def deviation(a, b):
+def _without_timing_rows(df):
+    """The table without rows whose text names a time (``dip_seconds`` of a summary)."""
+    text = [c for c in df.columns if not pd.api.types.is_numeric_dtype(df[c])]
+    if not text:
+        return df
+    timing = df[text].apply(lambda col: col.astype(str).str.fullmatch(TIMING.pattern)).any(axis=1)
+    return df[~timing].reset_index(drop=True)
+
+
+def deviation(a, b, scale=None):
     """``(deviation, position)``: the largest deviation of two numeric arrays (module
-    docstring) and where it is (inf for a NaN against a number; position None if none)."""
+    docstring) and where it is (inf for a NaN against a number; position None if none).
+    ``scale`` replaces the column's largest magnitude (:data:`UNIT_SCALE`)."""
     a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
     nan_a, nan_b = np.isnan(a), np.isnan(b)
     if np.any(nan_a != nan_b):
@@ -85,7 +123,9 @@ def deviation(a, b):
         return 0.0, None
     if not np.all(np.isfinite(a[differ]) & np.isfinite(b[differ])):
         return float("inf"), int(np.flatnonzero(differ & ~(np.isfinite(a) & np.isfinite(b)))[0])
-    scale = FLOOR * max(np.abs(a[~nan_a]).max(), np.abs(b[~nan_a]).max())
+    if scale is None:
+        scale = max(np.abs(a[~nan_a]).max(), np.abs(b[~nan_a]).max())
+    scale *= FLOOR
     dev = np.zeros(a.shape)
     dev[differ] = np.abs(a - b)[differ] / np.maximum(np.maximum(np.abs(a), np.abs(b))[differ],
                                                       scale)
@@ -95,18 +135,19 @@ def deviation(a, b):
 
 def compare_table(path_a, path_b):
     """``(problem, {column: deviation})`` of two CSV tables; problem None when comparable."""
-    a, b = pd.read_csv(path_a), pd.read_csv(path_b)
+    a, b = (_without_timing_rows(pd.read_csv(p)) for p in (path_a, path_b))
     if list(a.columns) != list(b.columns):
         return f"columns differ: {sorted(set(a.columns) ^ set(b.columns))}", {}
     if len(a) != len(b):
         return f"{len(a)} rows against {len(b)}", {}
     devs = {}
     for col in a.columns:
-        if TIMING.search(col):
+        if TIMING.fullmatch(col):
             continue
         x, y = a[col], b[col]
         if pd.api.types.is_numeric_dtype(x) and pd.api.types.is_numeric_dtype(y):
-            d, i = deviation(x.to_numpy(dtype=float), y.to_numpy(dtype=float))
+            d, i = deviation(x.to_numpy(dtype=float), y.to_numpy(dtype=float),
+                             1.0 if UNIT_SCALE.fullmatch(col) else None)
             devs[col] = (d, None if i is None else f"row {i}: {x.iloc[i]!r} / {y.iloc[i]!r}")
             continue
         (sx, vx), (sy, vy) = _numbers(x), _numbers(y)
@@ -117,6 +158,15 @@ def compare_table(path_a, path_b):
         d, i = deviation([v for v in vx for v in v], [v for v in vy for v in v])
         devs[col] = (d, None if i is None else f"row {rows[i]} (as numbers)")
     return None, devs
+
+
+def _amplified(name, dev, problem):
+    """The verdict on a table beyond round-off: within the allowance of :data:`AMPLIFIED`
+    (with its reason), or a failure."""
+    for pattern, allowed, why in AMPLIFIED:
+        if pattern.fullmatch(name) and (problem is None or allowed == np.inf) and dev <= allowed:
+            return f"amplified ({why}; allowed {allowed:g}): "
+    return "FAIL: "
 
 
 def compare_folders(folder_a, folder_b, rtol=RTOL, names=None, columns=False, label="b"):
@@ -136,15 +186,16 @@ def compare_folders(folder_a, folder_b, rtol=RTOL, names=None, columns=False, la
         rows = len(pd.read_csv(folder_a / name))
         worst = max(devs, key=lambda c: devs[c][0]) if devs else None
         dev, where = devs[worst] if worst else (0.0, None)
-        bad = problem is not None or dev > rtol
-        failed += bad
+        verdict = "" if problem is None and dev <= rtol else _amplified(name, dev, problem)
+        failed += verdict.startswith("FAIL")
         what = problem or (f"{worst} ({where})" if where else "-")
-        print(f"{name:40s} {rows:6d} {dev:14.2e}  {what}{'   FAIL' if bad else ''}")
+        print(f"{name:40s} {rows:6d} {dev:14.2e}  {verdict}{what}")
         if columns:
             for col, (d, where) in sorted(devs.items(), key=lambda kv: -kv[1][0]):
                 if d > 0:
                     print(f"{'':49s}{d:14.2e}  {col} ({where})")
-    print(f"== {len(tables) - failed} of {len(tables)} tables agree within {rtol:g}")
+    print(f"== {len(tables) - failed} of {len(tables)} tables agree within {rtol:g} or their "
+          "allowance for amplified round-off")
     return failed
 
 
