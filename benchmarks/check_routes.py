@@ -58,9 +58,10 @@ UNIT_SCALE = re.compile(r"(.*_)?(gap|gap_certificate|excess_over_bound|excess_ov
 #: why).  Within its allowance such a table is reported as "amplified", beyond it it fails; an
 #: infinite allowance also admits tables that differ in shape or text.
 MAXIMISER = ("Pi_log.*|TWtoSWtransition.*|mechchem|optP2.*|asymptotics_edge_approach"
-             "|full_model_optimum_shape|study_bases_transitions|PLACEHOLDER")
+             "|full_model_optimum_shape|study_bases_transitions|study_extensions|study_maps")
 FULL_MODEL = "full_model_breakdown.*|full_model_lambda"
-CHAOTIC = "full_model_reranking|study_bases|study_bases_summary|local_vs_certified.*|PLACEHOLDER"
+CHAOTIC = ("full_model_reranking|study_bases|study_bases_summary|study_convergence|"
+           "study_convergence_summary|study_fd_search|local_vs_certified.*")
 AMPLIFIED = [
     (re.compile(rf"({MAXIMISER})\.csv"), 1e-3,
      "read off the certified optimum's maximiser x, or another stationary point (a dip "

@@ -1,8 +1,8 @@
 """Where the fast and the reference routes differ beyond round-off: the same difference from
 perturbing only the last bits of the input.
 
-Run: ``python benchmarks/roundoff_amplification.py [--n-search N]`` (about 3 minutes on an idle
-machine; prints the tables, writes nothing).
+Run: ``python benchmarks/roundoff_amplification.py [--n-search N] [--seeds S]`` (about 5
+minutes on an idle machine; prints the tables, writes nothing).
 
 ``benchmarks/check_routes.py`` finds three kinds of table entries that differ between the fast
 routes and the reference routes (:mod:`gaitsearch.routes`) by more than round-off:
@@ -30,7 +30,8 @@ round-off by the method, not a route's error.
 Last, **data/ against the code**: rows of ``data/study_bases.csv`` whose search P2 the current
 code does not reproduce, rerun as is, with lambda moved by one ulp, with the generic x'Mx
 kernels of the code that wrote ``data/`` and with the reference routes: the generic kernels give
-the committed value to the last digit, the others scatter by as much as each other.
+the committed value to the last digit, the others scatter by as much as each other; and the
+ascent's gap to the certificate over seeds on each route, the worst row of study_convergence.
 """
 from __future__ import annotations
 
@@ -67,6 +68,22 @@ def search_rows(n_search, lams=(10.0, 100.0)):
                          dev_last_bit=_rel(best(np.nextafter(lam, np.inf)), fast),
                          dev_reference=_rel(best(lam, True), fast),
                          below_optimum=1 - fast / gs.optimize(RICH, lam).P2))
+    return rows
+
+
+def seed_rows(n_seeds, basis=gs.Basis(L=6, K=2), lam=1e3, budget=3000):
+    """The ascent's gap to the certificate over seeds, each route (the worst row of
+    study_convergence at quick resolution): do the routes differ beyond the scatter?"""
+    opt = gs.optimize(basis, lam).P2
+    rows = []
+    for seed in range(n_seeds):
+        row = dict(case=f"ascent L={basis.L} K={basis.K} lam={lam:g} {budget} evaluations",
+                   seed=seed)
+        for name, reference in (("gap_fast", False), ("gap_reference", True)):
+            with reference_routes(reference):
+                t = gs.random_search(basis, lam, budget, seed=seed, strategy="ascent")
+            row[name] = 1 - float(t["P2"].iloc[0]) / opt
+        rows.append(row)
     return rows
 
 
@@ -140,12 +157,18 @@ def full_model_rows(cases=((100.0, PAPER, 9.050967), (100.0, RICH, 7.610926))):
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--n-search", type=int, default=500)
+    p.add_argument("--seeds", type=int, default=10, help="seeds of the ascent comparison")
     args = p.parse_args(argv)
     pd.set_option("display.width", 200)
     print(pd.DataFrame(maximiser_rows()).to_string(index=False, float_format="%.3g"))
     print(pd.DataFrame(search_rows(args.n_search)).to_string(index=False, float_format="%.3g"))
     print(pd.DataFrame(full_model_rows()).to_string(index=False, float_format="%.3g"))
     print(pd.DataFrame(data_rows()).to_string(index=False, float_format="%.10f"))
+    seeds = pd.DataFrame(seed_rows(args.seeds))
+    print(seeds.to_string(index=False, float_format="%.3g"))
+    print(f"median gap: fast {seeds.gap_fast.median():.3g}, reference "
+          f"{seeds.gap_reference.median():.3g}; fast smaller in "
+          f"{int((seeds.gap_fast < seeds.gap_reference).sum())} of {len(seeds)} seeds")
 
 
 if __name__ == "__main__":
