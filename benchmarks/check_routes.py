@@ -1,8 +1,9 @@
 """Check that the fast routes leave every table unchanged: run the experiments twice, compare.
 
 Run: ``python benchmarks/check_routes.py [--full] [--only NAME ...] [--keep DIR]
-[--compare A B]`` (quick resolution: about 4 minutes as is and 6 with the reference routes on an
-idle 2-core machine; prints the summary, exits 1 when a table differs beyond the tolerance).
+[--compare A B]`` (quick resolution, all scripts: about 4 minutes per run on an idle 2-core
+machine, measured 45 min as is and 48 min with the reference routes at load 9-14; prints the
+summary, exits 1 when a table differs beyond its tolerance).
 
 The experiment scripts (``python -m gaitsearch reproduce``, :mod:`gaitsearch.cli`) are run into
 two temporary folders (or ``DIR/fast`` and ``DIR/reference`` with ``--keep``): once as is, once
@@ -22,8 +23,11 @@ numbers), and for each numeric column the largest deviation
 (FLOOR = 1e-4: the relative deviation, except that an entry below 1e-4 of its column's largest
 is compared in units of 1e-4 of it, so a deviation of RTOL is then an absolute 1e-13 of the
 column's scale: a zero computed as -4.7e-18 beside values of 0.44, or an angle of 1e-13 whose
-last bits move, is round-off); NaN only against NaN.  Timing columns (:data:`TIMING`) are skipped.  A table passes when every
-deviation is at most ``--rtol`` (default :data:`RTOL`).  The worst column of each table is
+last bits move, is round-off; columns of :data:`UNIT_SCALE` use the scale 1); NaN only against
+NaN.  Timing columns and rows (:data:`TIMING`) are skipped.  A table passes when every
+deviation is at most ``--rtol`` (default :data:`RTOL`), or, for the tables of
+:data:`AMPLIFIED`, within the allowance of their kind of amplified round-off (each with its
+reason, shown by ``benchmarks/roundoff_amplification.py``).  The worst column of each table is
 printed; ``--columns`` prints every column.
 """
 from __future__ import annotations
@@ -149,12 +153,14 @@ def compare_table(path_a, path_b):
         if pd.api.types.is_numeric_dtype(x) and pd.api.types.is_numeric_dtype(y):
             d, i = deviation(x.to_numpy(dtype=float), y.to_numpy(dtype=float),
                              1.0 if UNIT_SCALE.fullmatch(col) else None)
-            devs[col] = (d, None if i is None else f"row {i}: {x.iloc[i]!r} / {y.iloc[i]!r}")
+            devs[col] = (d, None if i is None else
+                         f"row {i}: {float(x.iloc[i]):.17g} / {float(y.iloc[i]):.17g}")
             continue
         (sx, vx), (sy, vy) = _numbers(x), _numbers(y)
         if sx != sy or any(len(p) != len(q) for p, q in zip(vx, vy)):
             first = next(i for i in range(len(x)) if sx[i] != sy[i] or len(vx[i]) != len(vy[i]))
-            return f"column {col!r} differs (row {first}: {x.iloc[first]!r} / {y.iloc[first]!r})", devs
+            return (f"column {col!r} differs (row {first}: {x.iloc[first]!r} / "
+                    f"{y.iloc[first]!r})"), devs
         rows = [i for i, v in enumerate(vx) for _ in v]
         d, i = deviation([v for v in vx for v in v], [v for v in vy for v in v])
         devs[col] = (d, None if i is None else f"row {rows[i]} (as numbers)")

@@ -1,27 +1,24 @@
 """The reference routes: every fast route of the package switched to the slow, obvious one.
 
-The fast routes give the same numbers as the routes they replaced, to round-off (their tests
-say so case by case; ``benchmarks/check_routes.py`` says so for every table of ``data/``).  With
+The fast routes give the numbers of the routes they replaced, to round-off: their tests say so
+case by case, ``benchmarks/check_routes.py`` for every table of the experiments (where a method
+amplifies round-off, within that table's stated allowance).  With
 the environment variable ``GAITSEARCH_REFERENCE_ROUTES=1`` (read once, at import) or inside
 :func:`reference_routes`, each of them takes the route it replaced instead:
 
-=============================================  =============================================
-fast route                                     reference route
-=============================================  =============================================
-spectral forms per harmonic, block-diagonal    dense forms from the batched first-order
-(:mod:`~gaitsearch.weak.spectral_blocks`,      amplitudes of the n basis vectors and the Gram
-:class:`~gaitsearch.weak.blockdiag.BlockDiag`) functionals (:func:`gaitsearch.weak.spectral.functionals_of`);
-                                               FD forms dense
-compiled x'Mx kernels (:func:`~gaitsearch.     ``einsum("mi,mi->m", X @ M, X)`` on the dense
-weak.blockdiag.quad_many`)                     matrix
-block-whitened subspace QCQP (n >= 256) and    the dense QCQP (one dense eigensolve per
-compiled small-n QCQP (n <= 16)                multiplier, :mod:`gaitsearch.optimization.qcqp`)
-compiled ascent starts (n <= 256)              :class:`gaitsearch.search.strategies.Climber`
-compiled single calls of ``gs.evaluate``       the array routes (:mod:`gaitsearch.weak.spectral`,
-(:mod:`gaitsearch.weak.single`)                :func:`gaitsearch.weak.fd.evaluate_fd`'s kernel)
-FD batch factored once per harmonic            one single-control FD solve per row
-(:func:`gaitsearch.weak.fd_kernels.modal_rows`)
-=============================================  =============================================
+* the spectral forms per harmonic, block-diagonal (:mod:`~gaitsearch.weak.spectral_blocks`,
+  :class:`~gaitsearch.weak.blockdiag.BlockDiag`) -> dense forms from the batched first-order
+  amplitudes of the n basis vectors and the Gram functionals
+  (:func:`gaitsearch.weak.spectral.functionals_of`); the FD forms dense;
+* the compiled x'Mx kernels (:func:`~gaitsearch.weak.blockdiag.quad_many`) ->
+  ``einsum("mi,mi->m", X @ M, X)`` on the dense matrix;
+* the block-whitened subspace QCQP (n >= 256) and the compiled small-n QCQP (n <= 16) -> the
+  dense QCQP of :mod:`gaitsearch.optimization.qcqp` (one dense eigensolve per multiplier);
+* the compiled ascent starts (n <= 256) -> :class:`gaitsearch.search.strategies.Climber`;
+* the compiled single calls of ``gs.evaluate`` (:mod:`gaitsearch.weak.single`) -> the array
+  routes (:mod:`gaitsearch.weak.spectral`, :func:`gaitsearch.weak.fd.evaluate_fd`'s kernel);
+* the FD batch factored once per harmonic (:func:`gaitsearch.weak.fd_kernels.modal_rows`) ->
+  one single-control FD solve per row.
 
 (Forked sweep workers have their own switch, ``GAITSEARCH_WORKER_START=spawn``,
 :mod:`gaitsearch.sweep.executors`; no experiment script runs a sweep.)
