@@ -65,7 +65,8 @@ MAXIMISER = ("Pi_log.*|TWtoSWtransition.*|mechchem|optP2.*|asymptotics_edge_appr
              "|full_model_optimum_shape|study_bases_transitions|study_extensions|study_maps")
 FULL_MODEL = "full_model_breakdown.*|full_model_lambda"
 CHAOTIC = ("full_model_reranking|study_bases|study_bases_summary|study_convergence|"
-           "study_convergence_summary|study_fd_search|local_vs_certified.*")
+           "study_convergence_summary|study_convergence_lambda_grid|study_fd_search|"
+           "local_vs_certified.*")
 AMPLIFIED = [
     (re.compile(rf"({MAXIMISER})\.csv"), 1e-3,
      "read off the certified optimum's maximiser x, or another stationary point (a dip "

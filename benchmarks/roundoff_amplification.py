@@ -30,8 +30,10 @@ round-off by the method, not a route's error.
 Last, **data/ against the code**: rows of ``data/study_bases.csv`` whose search P2 the current
 code does not reproduce, rerun as is, with lambda moved by one ulp, with the generic x'Mx
 kernels of the code that wrote ``data/`` and with the reference routes: the generic kernels give
-the committed value to the last digit, the others scatter by as much as each other; and the
-ascent's gap to the certificate over seeds on each route, the worst row of study_convergence.
+the committed value to the last digit, the others scatter by as much as each other; the
+cross-entropy search of study_fd_search's most different row at lambda moved by 0, 1, 2 ulps;
+and the ascent's gap to the certificate over seeds on each route, the worst row of
+study_convergence.
 """
 from __future__ import annotations
 
@@ -68,6 +70,22 @@ def search_rows(n_search, lams=(10.0, 100.0)):
                          dev_last_bit=_rel(best(np.nextafter(lam, np.inf)), fast),
                          dev_reference=_rel(best(lam, True), fast),
                          below_optimum=1 - fast / gs.optimize(RICH, lam).P2))
+    return rows
+
+
+def cem_rows(ulps=3, basis=gs.Basis(L=4, K=1), lam=1e3, seed=3435286386, budget=10_000):
+    """The cross-entropy search of study_fd_search's most different row (full resolution), at
+    lambda moved by 0, 1, 2 ulps, each route: its elites are ranked by P2, so a near tie that
+    round-off breaks either way sends the population to another gait."""
+    rows = []
+    for k in range(ulps):
+        row = dict(case=f"cem L={basis.L} K={basis.K} lam={lam:g}+{k} ulp, {budget} evaluations")
+        for name, reference in (("P2_fast", False), ("P2_reference", True)):
+            with reference_routes(reference):
+                t = gs.random_search(basis, lam, budget, seed=seed, strategy="cem")
+            row[name] = float(t["P2"].iloc[0])
+        rows.append(row)
+        lam = np.nextafter(lam, np.inf)
     return rows
 
 
@@ -164,6 +182,7 @@ def main(argv=None):
     print(pd.DataFrame(search_rows(args.n_search)).to_string(index=False, float_format="%.3g"))
     print(pd.DataFrame(full_model_rows()).to_string(index=False, float_format="%.3g"))
     print(pd.DataFrame(data_rows()).to_string(index=False, float_format="%.10f"))
+    print(pd.DataFrame(cem_rows()).to_string(index=False, float_format="%.6f"))
     seeds = pd.DataFrame(seed_rows(args.seeds))
     print(seeds.to_string(index=False, float_format="%.3g"))
     print(f"median gap: fast {seeds.gap_fast.median():.3g}, reference "
