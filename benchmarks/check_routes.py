@@ -3,7 +3,8 @@
 Run: ``python benchmarks/check_routes.py [--full] [--only NAME ...] [--keep DIR]
 [--compare A B]`` (quick resolution, all scripts: about 4 minutes per run on an idle 2-core
 machine, measured 45 min as is and 48 min with the reference routes at load 9-14; prints the
-summary, exits 1 when a table differs beyond its tolerance).
+summary, exits 1 when a table differs beyond its tolerance).  The package must be importable
+(``pip install -e .``, or ``PYTHONPATH=.``); the runs use this checkout's code.
 
 The experiment scripts (``python -m gaitsearch reproduce``, :mod:`gaitsearch.cli`) are run into
 two temporary folders (or ``DIR/fast`` and ``DIR/reference`` with ``--keep``): once as is, once
