@@ -197,32 +197,33 @@ def _row_tables(basis: Basis, Nt: int, Ny: int):
     harmonics 1..K', ``K' = min(K, (Nt - 1) // 2)`` (the harmonics below the temporal Nyquist
     frequency; the callers check that no row uses the others)."""
     f, k, tm, l, sp = basis.index_arrays
-    modes = sorted(set(zip(l.tolist(), sp.tolist())))           # (0, cos) first if present
+    modes = sorted(set(zip(sp.tolist(), l.tolist())))           # cos (sp = 0) first, by l
     where = {mode: i for i, mode in enumerate(modes)}
     Kg = min(basis.K, (Nt - 1) // 2)
     idx = np.full((Kg, 4, len(modes)), -1, dtype=np.int64)
     for i in np.flatnonzero(k <= Kg):
-        idx[k[i] - 1, 2 * f[i] + tm[i], where[(l[i], sp[i])]] = i
-    y = -0.5 + np.arange(Ny) / Ny
-    ls, sps = (np.array(v) for v in zip(*modes))
+        idx[k[i] - 1, 2 * f[i] + tm[i], where[(sp[i], l[i])]] = i
+    y = -0.5 + np.arange(Ny // 2 + 1) / Ny
+    sps, ls = (np.array(v) for v in zip(*modes))
     arg = 2 * np.pi * np.outer(ls, y)
     phi = np.ascontiguousarray(np.where(sps[:, None] == 0, np.cos(arg), np.sin(arg)))
+    ev = np.ascontiguousarray(4.0 * np.sin(np.pi * ls / Ny) ** 2)
     Om = np.ascontiguousarray(warped_frequencies(basis.omega, Nt, np.arange(1, Kg + 1)))
-    for arr in (idx, phi, Om):
+    for arr in (idx, phi, ev, Om):
         arr.setflags(write=False)
-    return idx, phi, Om
+    return idx, phi, int(np.count_nonzero(sps == 0)), ev, Om
 
 
 def _run_modal(basis, X, lam, Nt, Ny, block=K_.ROW_BLOCK):
     """(n, 4) array of (P2, C2_mech, C2_chem, amplitude) on grid (Nt, Ny), one kernel call
     (:func:`gaitsearch.weak.fd_kernels.modal_rows`: the systems factored once per harmonic)."""
     note_first_compile("finite-difference", K_.modal_rows)
-    idx, phi, Om = _row_tables(basis, Nt, Ny)
+    idx, phi, mc, ev, Om = _row_tables(basis, Nt, Ny)
     X = np.ascontiguousarray(X, dtype=np.float64)
     if idx.shape[0] < basis.K and np.any(X[:, basis.index_arrays[1] > idx.shape[0]]):
         raise ValueError(f"grid Nt = {Nt} must exceed twice the highest harmonic used")
     out = np.empty((X.shape[0], 4))
-    K_.modal_rows(X, idx, phi, Om, float(lam), 1.0 / Ny, int(block), out)
+    K_.modal_rows(X, idx, phi, mc, ev, Om, float(lam), 1.0 / Ny, int(block), out)
     return out
 
 

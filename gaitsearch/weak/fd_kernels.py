@@ -188,58 +188,6 @@ def first_order_frequency(sh, uh, Om, lam, h, z, g, cp, e):
 
 
 @njit(nogil=True)
-def factor_periodic(mu, inv, y):
-    """The part of :func:`solve_periodic` that depends on ``mu`` only (not on the right-hand
-    side), done once for many right-hand sides: the reciprocal pivots ``inv[i]`` of the Thomas
-    algorithm on nodes 1..N-1, ``y[i] = 1 - mu E[i]`` (the homogeneous part of the pinned
-    solution) and the returned ``q = 1 / (mu (1 + E1 + E_{N-1}))`` (0 for ``mu == 0``, the
-    gauge ``x0 = 0``).  The arithmetic is that of :func:`solve_periodic`."""
-    N = inv.shape[0]
-    d = 2.0 + mu
-    inv[1] = 1.0 / d
-    y[1] = inv[1]
-    for i in range(2, N):
-        inv[i] = 1.0 / (d - inv[i - 1])
-        y[i] = (1.0 + y[i - 1]) * inv[i]
-    for i in range(N - 2, 0, -1):
-        y[i] += inv[i] * y[i + 1]
-    q = 0.0j if mu == 0.0 else 1.0 / (mu * (1.0 + y[1] + y[N - 1]))
-    for i in range(1, N):
-        y[i] = 1.0 - mu * y[i]
-    return q
-
-
-@njit(nogil=True)
-def first_order_factored(sh, uh, iO, lam, h2, inv, y, q, z, x0, ubar, zbar):
-    """:func:`first_order_frequency` (finite ``Om``) for B controls at once, arrays (N, B), with
-    the factors of :func:`factor_periodic`: the right-hand side of :func:`_forcing` formed
-    inside the forward sweep, the back sweep, the seam node (a product by the reciprocal ``q``
-    instead of a division) and the exact mean of :func:`_exact_mean` summed in the last sweep,
-    each in the order of those functions (so the values are theirs); x0, ubar, zbar (B,) work."""
-    N, B = sh.shape
-    for r in range(B):
-        z[1, r] = _rhs(sh, uh, 0, 1, 2 % N, r, iO, h2) * inv[1]
-    for i in range(2, N):
-        ip = i + 1 if i < N - 1 else 0
-        for r in range(B):
-            z[i, r] = (_rhs(sh, uh, i - 1, i, ip, r, iO, h2) + z[i - 1, r]) * inv[i]
-    for i in range(N - 2, 0, -1):
-        for r in range(B):
-            z[i, r] += inv[i] * z[i + 1, r]
-    for r in range(B):
-        x0[r] = (_rhs(sh, uh, N - 1, 0, 1, r, iO, h2) + z[1, r] + z[N - 1, r]) * q
-        z[0, r] = x0[r]
-        ubar[r] = uh[0, r]
-        zbar[r] = x0[r]
-    for i in range(1, N):
-        for r in range(B):
-            z[i, r] += x0[r] * y[i]
-            ubar[r] += uh[i, r]
-            zbar[r] += z[i, r]
-    _shift_columns(z, ubar, zbar, iO, lam)
-
-
-@njit(nogil=True)
 def factor_dirichlet(lam, h, inv):
     """Reciprocal pivots of the real Dirichlet matrix ``tridiag(-1, 2 + lam h^2, -1)`` on nodes
     1..N-1 of :func:`seam_slope` (once per grid and lam, for :func:`seam_slope_factored`)."""
@@ -396,26 +344,46 @@ def sampled_control(Sh, Uh, Om, wt, lam, h, Z, R):
 
 
 @njit(nogil=True)
-def _synthesise(xb, phi, F):
-    """``F = xb @ phi`` (B controls' coefficients times the sampled modes), each entry summed
-    in the order of the modes, four at a time: a control's samples do not depend on the other
-    controls of its block (a BLAS product would sum differently for different block sizes)."""
+def _mode_sum(a, phi, i0, i1, f):
+    """``f = sum_{i0 <= i < i1} a[i] phi[i, :len(f)]``, summed in the order of the modes, four
+    at a time."""
+    H = f.shape[0]
+    f[:] = 0.0
+    i = i0
+    while i + 3 < i1:
+        a0, a1, a2, a3 = a[i], a[i + 1], a[i + 2], a[i + 3]
+        p0, p1, p2, p3 = phi[i], phi[i + 1], phi[i + 2], phi[i + 3]
+        for j in range(H):
+            f[j] = f[j] + a0 * p0[j] + a1 * p1[j] + a2 * p2[j] + a3 * p3[j]
+        i += 4
+    while i < i1:
+        a0, p0 = a[i], phi[i]
+        for j in range(H):
+            f[j] += a0 * p0[j]
+        i += 1
+
+
+@njit(nogil=True)
+def _synthesise(xb, phi, mc, F, T):
+    """``F = xb @ phi`` on all N nodes (B controls' coefficients times the sampled modes) from
+    the modes sampled at nodes 0..N/2 (phi (m, N//2 + 1), the mc cos modes first): the cos modes
+    are even about y = 0 and the sin modes odd, and ``y_{N-j} = -y_j``, so the sums e (cos
+    modes) and o (sin modes) at node j give nodes j and N - j as ``e + o`` and ``e - o``.  Each
+    sum runs in the order of the modes (:func:`_mode_sum`): a control's samples do not depend
+    on the other controls of its block (a BLAS product would sum differently for different
+    block sizes).  T (N//2 + 1,) work."""
     B, m = xb.shape
-    N = phi.shape[1]
-    m4 = m - m % 4
+    N = F.shape[1]
+    H = phi.shape[1]
     for r in range(B):
         f = F[r]
-        f[:] = 0.0
-        for i in range(0, m4, 4):
-            a0, a1, a2, a3 = xb[r, i], xb[r, i + 1], xb[r, i + 2], xb[r, i + 3]
-            p0, p1, p2, p3 = phi[i], phi[i + 1], phi[i + 2], phi[i + 3]
-            for j in range(N):
-                f[j] = f[j] + a0 * p0[j] + a1 * p1[j] + a2 * p2[j] + a3 * p3[j]
-        for i in range(m4, m):
-            a = xb[r, i]
-            p = phi[i]
-            for j in range(N):
-                f[j] += a * p[j]
+        e = f[:H]
+        _mode_sum(xb[r], phi, 0, mc, e)
+        _mode_sum(xb[r], phi, mc, m, T)
+        for j in range(1, N - H + 1):
+            f[N - j] = e[j] - T[j]
+        for j in range(H):
+            e[j] = e[j] + T[j]
 
 
 ROW_BLOCK = 16
@@ -423,31 +391,56 @@ ROW_BLOCK = 16
 
 
 @njit(nogil=True)
-def modal_rows(X, idx, phi, Om, lam, h, block, out):
-    """All functionals of many controls of one basis (rows of X), with the systems factored
-    once per harmonic and grid.
+def mode_responses(xb, w, ev, dinv):
+    """The first-order solution z of one harmonic, spatial mode by spatial mode, for the B
+    controls of a block: ``xb[0:4]`` (B, m) hold their coefficients (s cos, s sin, u cos, u sin
+    in time), and ``xb[4], xb[5]`` get the real and imaginary parts of the coefficient of z.
+
+    The periodic system ``-z[j-1] + (2 + mu) z[j] - z[j+1] = h^2 (-i Om u) + D2 (s + u)`` of
+    :func:`first_order_frequency` is circulant, so the sampled modes ``cos/sin(2 pi l y_j)``
+    are its eigenvectors: ``D2`` (times h^2) multiplies mode l by ``-ev_l``,
+    ``ev_l = 4 sin^2(pi l h)``, and the coefficient of z is
+    ``(w u - ev_l (s + u)) / (mu + ev_l)``, ``w = -h^2 i Om``, with the DFT coefficients
+    ``s = (s cos - i s sin) / 2``, ``u = (u cos - i u sin) / 2`` of the mode: the exact
+    solution of the system (its mean, the l = 0 mode, is the exact mean of
+    :func:`_mean_shift`).  ``dinv[i] = 1 / (mu + ev_i)``."""
+    B, m = xb.shape[1], xb.shape[2]
+    for r in range(B):
+        for i in range(m):
+            sv = complex(0.5 * xb[0, r, i], -0.5 * xb[1, r, i])
+            uv = complex(0.5 * xb[2, r, i], -0.5 * xb[3, r, i])
+            zc = (w * uv - ev[i] * (sv + uv)) * dinv[i]
+            xb[4, r, i] = zc.real
+            xb[5, r, i] = zc.imag
+
+
+@njit(nogil=True)
+def modal_rows(X, idx, phi, mc, ev, Om, lam, h, block, out):
+    """All functionals of many controls of one basis (rows of X), the first-order systems
+    solved in closed form mode by mode (:func:`mode_responses`).
 
     The temporal DFT of a modal control sampled on a grid with ``Nt > 2K`` is known in closed
     form: harmonic k of ``cos(k omega t)`` contributes 1/2 and of ``sin(k omega t)`` ``-i/2`` at
     frequency k, and nothing else (so only the K frequencies 1..K are solved; the others have
-    zero forcing and zero solution).  The left-hand side of frequency k,
-    ``tridiag(-1, 2 + h^2 (lam + i Om_k), -1)``, is the same for every control: it is
-    factored once (:func:`factor_periodic`, and :func:`factor_dirichlet` for eq. (26)), and a
-    control costs two substitution sweeps per harmonic (:func:`first_order_factored`).  The spatial
-    samples of its four real fields per harmonic (s and u times cos and sin in time) are the
-    product of its coefficients with the table ``phi`` of the modes ``cos/sin(2 pi l y_j)``
-    (:func:`_synthesise`).  Controls go in blocks of ``block`` (:data:`ROW_BLOCK`), one per
-    lane of the inner loops; each control's arithmetic is its own (bit for bit whatever the
-    block) and that of :func:`frequency` but for the seam node of the solve (a product by a
-    reciprocal, not a division); an inactive harmonic of a control in a block with active
-    ones is solved with zero forcing and adds exact zeros.
+    zero forcing and zero solution).  In space the system of each frequency is circulant, so
+    the control's spatial modes are its eigenvectors (one division per mode, by
+    ``h^2 (lam + i Om_k) + ev_l``, computed once per harmonic and grid).  The samples of the
+    real fields (s and u times cos and sin in time, Re and Im z) are the product of their mode
+    coefficients with the table ``phi`` of the modes ``cos/sin(2 pi l y_j)``
+    (:func:`_synthesise`), and the functionals are those of :func:`frequency`.  Controls go in
+    blocks of ``block`` (:data:`ROW_BLOCK`), one per lane of the inner loops; each control's
+    arithmetic is its own (bit for bit whatever the block); a harmonic that no control of a
+    block uses is skipped, one that a control does not use adds exact zeros to it.
 
     Parameters
     ----------
     X : float64[n, size]          coefficient rows
     idx : int64[K, 4, m]          coefficient of (harmonic, block, spatial mode), -1 if none;
                                   blocks (s cos, s sin, u cos, u sin) in time
-    phi : float64[m, N]           the spatial modes sampled on the grid
+    phi : float64[m, N//2 + 1]    the spatial modes sampled at nodes 0..N/2 (the others by
+                                  symmetry, :func:`_synthesise`), the mc cos modes first
+    mc : int
+    ev : float64[m]               ``4 sin^2(pi l h)`` of each mode (its eigenvalue of -D2 h^2)
     Om : float64[K]               warped frequencies of harmonics 1..K (finite)
     lam, h : float
     block : int                   controls per block (>= 1; the results do not depend on it)
@@ -455,24 +448,22 @@ def modal_rows(X, idx, phi, Om, lam, h, block, out):
     """
     n = X.shape[0]
     K, nb, m = idx.shape
-    N = phi.shape[1]
+    N = int(round(1.0 / h))
     h2 = h * h
-    inv = np.empty((K, N), dtype=np.complex128)
-    y = np.empty((K, N), dtype=np.complex128)
-    q = np.empty(K, dtype=np.complex128)
+    dinv = np.empty((K, m), dtype=np.complex128)
     for k in range(K):
-        q[k] = factor_periodic(h2 * (lam + 1j * Om[k]), inv[k], y[k])
+        mu = h2 * (lam + 1j * Om[k])
+        for i in range(m):
+            dinv[k, i] = 1.0 / (mu + ev[i])
     invr = np.empty(N, dtype=np.float64)
     factor_dirichlet(lam, h, invr)
     B = max(1, min(block, n))
-    xb = np.empty((nb, B, m))
-    F = np.empty((nb, B, N))
+    xb = np.empty((6, B, m))
+    F = np.empty((6, B, N))
+    T = np.empty(phi.shape[1])
     sh = np.empty((N, B), dtype=np.complex128)
     uh = np.empty((N, B), dtype=np.complex128)
     z = np.empty((N, B), dtype=np.complex128)
-    x0 = np.empty(B, dtype=np.complex128)
-    ubar = np.empty(B, dtype=np.complex128)
-    zbar = np.empty(B, dtype=np.complex128)
     R = np.empty((N, B))
     xr = np.empty((N, B))
     acc = np.empty((3, B))
@@ -492,18 +483,20 @@ def modal_rows(X, idx, phi, Om, lam, h, block, out):
                         xb[b, r, i] = v
                         used = used or v != 0.0
                 if used:
-                    _synthesise(xb[b], phi, F[b])
+                    _synthesise(xb[b], phi, mc, F[b], T)
                 else:
                     F[b] = 0.0
                 active = active or used
             if not active:
                 continue
+            mode_responses(xb, -h2 * 1j * Om[k], ev, dinv[k])
+            _synthesise(xb[4], phi, mc, F[4], T)
+            _synthesise(xb[5], phi, mc, F[5], T)
             for j in range(N):
                 for r in range(B):
                     sh[j, r] = complex(0.5 * F[0, r, j], -0.5 * F[1, r, j])
                     uh[j, r] = complex(0.5 * F[2, r, j], -0.5 * F[3, r, j])
-            first_order_factored(sh, uh, 1j * Om[k], lam, h2, inv[k], y[k], q[k], z, x0, ubar,
-                                 zbar)
+                    z[j, r] = complex(F[4, r, j], F[5, r, j])
             frequency_functionals(sh, uh, z, 2.0, lam, h, R, acc)
         seam_slope_factored(R, h, invr, xr, P2)
         for r in range(rows):
