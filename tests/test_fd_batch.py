@@ -1,7 +1,7 @@
-"""The FD batch route (systems factored once per harmonic and grid, fields synthesised by one
-product per block of controls, controls in SIMD lanes: issue 15) against the per-row route
-(the sampled-control kernel: its own tridiagonal factorisation per row and frequency) and
-against the independent Chebyshev reference of tests/naive.py."""
+"""The FD batch route (the first-order systems solved in closed form mode by mode, the fields
+synthesised from their modes, each row on its own: issue 15) against the per-row route (the
+sampled-control kernel: its own tridiagonal solve per row and frequency) and against the
+independent Chebyshev reference of tests/naive.py."""
 from __future__ import annotations
 
 import numpy as np
@@ -9,7 +9,7 @@ import pytest
 
 import gaitsearch as gs
 from gaitsearch.weak import fd
-from gaitsearch.weak import fd_kernels as K_
+from gaitsearch.weak import fd_rows
 
 from naive import functionals as naive_functionals
 
@@ -27,10 +27,10 @@ def per_row(basis, x, lam, Nt, Ny):
 @pytest.mark.parametrize("basis", [gs.Basis(L=6, K=2), gs.Basis(L=2, K=3, u_mean=True),
                                    gs.Basis(L=3, K=1, fields="s"), gs.Basis(L=2, K=2, fields="u")],
                          ids=["L6K2", "L2K3-umean", "s-only", "u-only"])
-@pytest.mark.parametrize("lam", [0.0, 1.0, 37.0, 1e6])
+@pytest.mark.parametrize("lam", [0.0, 1.0, 37.0, 1e6, 1e12])
 def test_batch_equals_per_row_route(basis, lam):
     rng = np.random.default_rng(1)
-    n = 2 * K_.ROW_BLOCK + 5                      # full blocks and a partial one
+    n = 21
     X = rng.standard_normal((n, basis.size))
     f, k, tm, l, sp = basis.index_arrays
     X[1, k == 1] = 0.0                            # an inactive harmonic inside a block
@@ -91,12 +91,36 @@ def test_rows_above_the_nyquist_harmonic_refused():
     assert np.isfinite(fd._run_modal(basis, y, 1.0, 6, 16)).all()
 
 
-def test_rows_do_not_depend_on_the_block_they_share():
-    # a row's arithmetic is its own in every SIMD lane: any block size gives identical bits
+@pytest.mark.parametrize("n", [1, 15, 16, 17])
+def test_rows_do_not_depend_on_the_batch_they_share(n):
+    # each row is computed on its own, in the same order: alone or in any batch, identical bits
     basis = gs.Basis(L=6, K=2)
-    X = np.random.default_rng(3).standard_normal((23, basis.size))
-    X[4, basis.index_arrays[1] == 2] = 0.0
-    ref = fd._run_modal(basis, X, 37.0, 16, 64, block=1)
-    for block in (2, 7, 16, 64):
-        assert np.array_equal(fd._run_modal(basis, X, 37.0, 16, 64, block=block), ref), block
-    assert np.array_equal(fd._run_modal(basis, X[5:6], 37.0, 16, 64), ref[5:6])
+    X = np.random.default_rng(3).standard_normal((n, basis.size))
+    X[n // 2, basis.index_arrays[1] == 2] = 0.0          # an inactive harmonic
+    got = fd._run_modal(basis, X, 37.0, 16, 64)
+    for i in sorted({0, n // 2, n - 1}):
+        assert np.array_equal(fd._run_modal(basis, X[i:i + 1], 37.0, 16, 64), got[i:i + 1]), i
+    assert np.array_equal(fd._run_modal(basis, X[::-1], 37.0, 16, 64), got[::-1])
+
+
+@pytest.mark.parametrize("lam", [0.0, 1.0, 1e12])
+@pytest.mark.parametrize("Ny", [4, 7, 16, 33])
+def test_seam_weights_against_lapack(lam, Ny):
+    # the compiled seam weights (Thomas algorithm) against fd.seam_weights (LAPACK's banded
+    # Cholesky solve of the same Dirichlet system), on odd and even grids
+    g = np.empty(Ny + 1)
+    fd_rows.seam_weights(lam, 1.0 / Ny, g)
+    ref = fd.seam_weights(lam, Ny)
+    assert g[Ny] == 0.0 and g[0] == 0.0
+    assert np.allclose(g[:Ny], ref, rtol=1e-13, atol=1e-15 * np.max(np.abs(ref)))
+
+
+def test_odd_grids_and_three_harmonics():
+    # the mirror symmetry of the synthesis on an odd Ny (no node at y = 0) and K = 3
+    basis = gs.Basis(L=2, K=3)
+    X = np.random.default_rng(5).standard_normal((5, basis.size))
+    for grid in ((8, 9), (8, 15)):
+        got = fd._run_modal(basis, X, 2.0, *grid)
+        ref = np.stack([per_row(basis, x, 2.0, *grid) for x in X])
+        scale = np.maximum(np.abs(ref), ref[:, 3:4])
+        assert np.all(np.abs(got - ref) <= 1e-13 * grid[1] * scale)

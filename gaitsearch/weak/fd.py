@@ -95,6 +95,7 @@ import scipy.linalg as sla
 from gaitsearch import memory
 from gaitsearch.kernel_cache import note_first_compile
 from gaitsearch.weak import fd_kernels as K_
+from gaitsearch.weak import fd_rows as KR
 from gaitsearch.weak import functionals as F
 from gaitsearch.controls.basis import Basis
 from gaitsearch.controls.control import Control, grid as std_grid
@@ -190,7 +191,7 @@ def _modal_hat(basis, x, Nt, Ny):
 
 @lru_cache(maxsize=64)
 def _row_tables(basis: Basis, Nt: int, Ny: int):
-    """Arrays for :func:`gaitsearch.weak.fd_kernels.modal_rows` on grid (Nt, Ny): ``idx``
+    """Arrays for :func:`gaitsearch.weak.fd_rows.modal_rows` on grid (Nt, Ny): ``idx``
     (K', 4, m), the coefficient of each (harmonic, block, spatial mode) with blocks (s, u) x
     (cos, sin) in time (-1 where the basis has none), ``phi`` (m, Ny), the m spatial modes
     ``cos/sin(2 pi l y_j)`` of the basis sampled on the grid, and the warped frequencies of
@@ -214,16 +215,17 @@ def _row_tables(basis: Basis, Nt: int, Ny: int):
     return idx, phi, int(np.count_nonzero(sps == 0)), ev, Om
 
 
-def _run_modal(basis, X, lam, Nt, Ny, block=K_.ROW_BLOCK):
+def _run_modal(basis, X, lam, Nt, Ny):
     """(n, 4) array of (P2, C2_mech, C2_chem, amplitude) on grid (Nt, Ny), one kernel call
-    (:func:`gaitsearch.weak.fd_kernels.modal_rows`: the systems factored once per harmonic)."""
-    note_first_compile("finite-difference", K_.modal_rows)
+    (:func:`gaitsearch.weak.fd_rows.modal_rows`: each row on its own, the first-order systems
+    solved mode by mode)."""
+    note_first_compile("finite-difference", KR.modal_rows)
     idx, phi, mc, ev, Om = _row_tables(basis, Nt, Ny)
     X = np.ascontiguousarray(X, dtype=np.float64)
     if idx.shape[0] < basis.K and np.any(X[:, basis.index_arrays[1] > idx.shape[0]]):
         raise ValueError(f"grid Nt = {Nt} must exceed twice the highest harmonic used")
     out = np.empty((X.shape[0], 4))
-    K_.modal_rows(X, idx, phi, mc, ev, Om, float(lam), 1.0 / Ny, int(block), out)
+    KR.modal_rows(X, idx, phi, mc, ev, Om, float(lam), 1.0 / Ny, out)
     return out
 
 
@@ -745,7 +747,7 @@ def evaluate_batch(basis: Basis, X, lam, *, grid=None, tol=None, max_points=MAX_
                    executor=None, chunk_size=4096) -> dict:
     """P2, C2_mech, C2_chem and amplitude of many controls of one basis (rows of X).
 
-    One compiled kernel call per grid (:func:`gaitsearch.weak.fd_kernels.modal_rows`), serial
+    One compiled kernel call per grid (:func:`gaitsearch.weak.fd_rows.modal_rows`), serial
     inside; with an ``executor`` (any :class:`concurrent.futures.Executor`, e.g. a
     ProcessPoolExecutor whose workers set NUMBA_NUM_THREADS=1) the rows are split into chunks of
     ``chunk_size`` evaluated in parallel.  Row by row the arithmetic is that of

@@ -190,30 +190,13 @@ def first_order_frequency(sh, uh, Om, lam, h, z, g, cp, e):
 @njit(nogil=True)
 def factor_dirichlet(lam, h, inv):
     """Reciprocal pivots of the real Dirichlet matrix ``tridiag(-1, 2 + lam h^2, -1)`` on nodes
-    1..N-1 of :func:`seam_slope` (once per grid and lam, for :func:`seam_slope_factored`)."""
+    1..N-1 of :func:`seam_slope` (once per grid and lam, for
+    :func:`gaitsearch.weak.fd_rows.seam_weights`)."""
     N = inv.shape[0]
     d = 2.0 + lam * h * h
     inv[1] = 1.0 / d
     for i in range(2, N):
         inv[i] = 1.0 / (d - inv[i - 1])
-
-
-@njit(nogil=True)
-def seam_slope_factored(R, h, inv, x, P2):
-    """:func:`seam_slope` of the B columns of R (N, B) with the pivots of
-    :func:`factor_dirichlet` (the same arithmetic), into P2 (B,); x (N, B) work."""
-    N, B = R.shape
-    h2 = h * h
-    for r in range(B):
-        x[1, r] = h2 * R[1, r] * inv[1]
-    for i in range(2, N):
-        for r in range(B):
-            x[i, r] = (h2 * R[i, r] + x[i - 1, r]) * inv[i]
-    for i in range(N - 2, 0, -1):
-        for r in range(B):
-            x[i, r] += inv[i] * x[i + 1, r]
-    for r in range(B):
-        P2[r] = -(x[1, r] - x[N - 1, r]) / (2.0 * h)
 
 
 @njit(nogil=True)
@@ -341,169 +324,6 @@ def sampled_control(Sh, Uh, Om, wt, lam, h, Z, R):
         c2c += b
         amp += c
     return seam_slope(R, lam, h, x, cpr), c2m, c2c, amp
-
-
-@njit(nogil=True)
-def _mode_sum(a, phi, i0, i1, f):
-    """``f = sum_{i0 <= i < i1} a[i] phi[i, :len(f)]``, summed in the order of the modes, four
-    at a time."""
-    H = f.shape[0]
-    f[:] = 0.0
-    i = i0
-    while i + 3 < i1:
-        a0, a1, a2, a3 = a[i], a[i + 1], a[i + 2], a[i + 3]
-        p0, p1, p2, p3 = phi[i], phi[i + 1], phi[i + 2], phi[i + 3]
-        for j in range(H):
-            f[j] = f[j] + a0 * p0[j] + a1 * p1[j] + a2 * p2[j] + a3 * p3[j]
-        i += 4
-    while i < i1:
-        a0, p0 = a[i], phi[i]
-        for j in range(H):
-            f[j] += a0 * p0[j]
-        i += 1
-
-
-@njit(nogil=True)
-def _synthesise(xb, phi, mc, F, T):
-    """``F = xb @ phi`` on all N nodes (B controls' coefficients times the sampled modes) from
-    the modes sampled at nodes 0..N/2 (phi (m, N//2 + 1), the mc cos modes first): the cos modes
-    are even about y = 0 and the sin modes odd, and ``y_{N-j} = -y_j``, so the sums e (cos
-    modes) and o (sin modes) at node j give nodes j and N - j as ``e + o`` and ``e - o``.  Each
-    sum runs in the order of the modes (:func:`_mode_sum`): a control's samples do not depend
-    on the other controls of its block (a BLAS product would sum differently for different
-    block sizes).  T (N//2 + 1,) work."""
-    B, m = xb.shape
-    N = F.shape[1]
-    H = phi.shape[1]
-    for r in range(B):
-        f = F[r]
-        e = f[:H]
-        _mode_sum(xb[r], phi, 0, mc, e)
-        _mode_sum(xb[r], phi, mc, m, T)
-        for j in range(1, N - H + 1):
-            f[N - j] = e[j] - T[j]
-        for j in range(H):
-            e[j] = e[j] + T[j]
-
-
-ROW_BLOCK = 16
-"""Controls solved together by :func:`modal_rows` (one per SIMD lane of the inner loops)."""
-
-
-@njit(nogil=True)
-def mode_responses(xb, w, ev, dinv):
-    """The first-order solution z of one harmonic, spatial mode by spatial mode, for the B
-    controls of a block: ``xb[0:4]`` (B, m) hold their coefficients (s cos, s sin, u cos, u sin
-    in time), and ``xb[4], xb[5]`` get the real and imaginary parts of the coefficient of z.
-
-    The periodic system ``-z[j-1] + (2 + mu) z[j] - z[j+1] = h^2 (-i Om u) + D2 (s + u)`` of
-    :func:`first_order_frequency` is circulant, so the sampled modes ``cos/sin(2 pi l y_j)``
-    are its eigenvectors: ``D2`` (times h^2) multiplies mode l by ``-ev_l``,
-    ``ev_l = 4 sin^2(pi l h)``, and the coefficient of z is
-    ``(w u - ev_l (s + u)) / (mu + ev_l)``, ``w = -h^2 i Om``, with the DFT coefficients
-    ``s = (s cos - i s sin) / 2``, ``u = (u cos - i u sin) / 2`` of the mode: the exact
-    solution of the system (its mean, the l = 0 mode, is the exact mean of
-    :func:`_mean_shift`).  ``dinv[i] = 1 / (mu + ev_i)``."""
-    B, m = xb.shape[1], xb.shape[2]
-    for r in range(B):
-        for i in range(m):
-            sv = complex(0.5 * xb[0, r, i], -0.5 * xb[1, r, i])
-            uv = complex(0.5 * xb[2, r, i], -0.5 * xb[3, r, i])
-            zc = (w * uv - ev[i] * (sv + uv)) * dinv[i]
-            xb[4, r, i] = zc.real
-            xb[5, r, i] = zc.imag
-
-
-@njit(nogil=True)
-def modal_rows(X, idx, phi, mc, ev, Om, lam, h, block, out):
-    """All functionals of many controls of one basis (rows of X), the first-order systems
-    solved in closed form mode by mode (:func:`mode_responses`).
-
-    The temporal DFT of a modal control sampled on a grid with ``Nt > 2K`` is known in closed
-    form: harmonic k of ``cos(k omega t)`` contributes 1/2 and of ``sin(k omega t)`` ``-i/2`` at
-    frequency k, and nothing else (so only the K frequencies 1..K are solved; the others have
-    zero forcing and zero solution).  In space the system of each frequency is circulant, so
-    the control's spatial modes are its eigenvectors (one division per mode, by
-    ``h^2 (lam + i Om_k) + ev_l``, computed once per harmonic and grid).  The samples of the
-    real fields (s and u times cos and sin in time, Re and Im z) are the product of their mode
-    coefficients with the table ``phi`` of the modes ``cos/sin(2 pi l y_j)``
-    (:func:`_synthesise`), and the functionals are those of :func:`frequency`.  Controls go in
-    blocks of ``block`` (:data:`ROW_BLOCK`), one per lane of the inner loops; each control's
-    arithmetic is its own (bit for bit whatever the block); a harmonic that no control of a
-    block uses is skipped, one that a control does not use adds exact zeros to it.
-
-    Parameters
-    ----------
-    X : float64[n, size]          coefficient rows
-    idx : int64[K, 4, m]          coefficient of (harmonic, block, spatial mode), -1 if none;
-                                  blocks (s cos, s sin, u cos, u sin) in time
-    phi : float64[m, N//2 + 1]    the spatial modes sampled at nodes 0..N/2 (the others by
-                                  symmetry, :func:`_synthesise`), the mc cos modes first
-    mc : int
-    ev : float64[m]               ``4 sin^2(pi l h)`` of each mode (its eigenvalue of -D2 h^2)
-    Om : float64[K]               warped frequencies of harmonics 1..K (finite)
-    lam, h : float
-    block : int                   controls per block (>= 1; the results do not depend on it)
-    out : float64[n, 4]           output rows (P2, C2_mech, C2_chem, amplitude)
-    """
-    n = X.shape[0]
-    K, nb, m = idx.shape
-    N = int(round(1.0 / h))
-    h2 = h * h
-    dinv = np.empty((K, m), dtype=np.complex128)
-    for k in range(K):
-        mu = h2 * (lam + 1j * Om[k])
-        for i in range(m):
-            dinv[k, i] = 1.0 / (mu + ev[i])
-    invr = np.empty(N, dtype=np.float64)
-    factor_dirichlet(lam, h, invr)
-    B = max(1, min(block, n))
-    xb = np.empty((6, B, m))
-    F = np.empty((6, B, N))
-    T = np.empty(phi.shape[1])
-    sh = np.empty((N, B), dtype=np.complex128)
-    uh = np.empty((N, B), dtype=np.complex128)
-    z = np.empty((N, B), dtype=np.complex128)
-    R = np.empty((N, B))
-    xr = np.empty((N, B))
-    acc = np.empty((3, B))
-    P2 = np.empty(B)
-    for c0 in range(0, n, B):
-        rows = min(B, n - c0)
-        R[:] = 0.0
-        acc[:] = 0.0
-        for k in range(K):
-            active = False
-            for b in range(nb):
-                used = False
-                for r in range(B):
-                    for i in range(m):
-                        col = idx[k, b, i]
-                        v = X[c0 + r, col] if (col >= 0 and r < rows) else 0.0
-                        xb[b, r, i] = v
-                        used = used or v != 0.0
-                if used:
-                    _synthesise(xb[b], phi, mc, F[b], T)
-                else:
-                    F[b] = 0.0
-                active = active or used
-            if not active:
-                continue
-            mode_responses(xb, -h2 * 1j * Om[k], ev, dinv[k])
-            _synthesise(xb[4], phi, mc, F[4], T)
-            _synthesise(xb[5], phi, mc, F[5], T)
-            for j in range(N):
-                for r in range(B):
-                    sh[j, r] = complex(0.5 * F[0, r, j], -0.5 * F[1, r, j])
-                    uh[j, r] = complex(0.5 * F[2, r, j], -0.5 * F[3, r, j])
-                    z[j, r] = complex(F[4, r, j], F[5, r, j])
-            frequency_functionals(sh, uh, z, 2.0, lam, h, R, acc)
-        seam_slope_factored(R, h, invr, xr, P2)
-        for r in range(rows):
-            out[c0 + r, 0] = P2[r]
-            out[c0 + r, 1] = acc[0, r]
-            out[c0 + r, 2] = acc[1, r]
-            out[c0 + r, 3] = acc[2, r]
 
 
 # --------------------------------------------------------------------------------------------
@@ -705,5 +525,5 @@ def estimate_rows(V, h, smooth, tol, best, est_rel, order, amp_ok):
 
 
 # the kernels inline functionals.py: flush their cache when it is newer (Numba checks this file)
-drop_stale_cache((frequency, frequency_functionals, sampled_control, modal_rows),
+drop_stale_cache((frequency, frequency_functionals, sampled_control),
                  (functionals.__file__,))
