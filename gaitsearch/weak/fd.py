@@ -189,6 +189,12 @@ def _modal_hat(basis, x, Nt, Ny):
     return Sh, Uh, np.arange(1, basis.K + 1), Om
 
 
+FULL_TABLE_NY = 64
+"""Up to this Ny the batch kernel samples the modes on every node (one sum over all modes a
+field: fewer, longer loops where they are short); above it on nodes 0..Ny/2 only, the others
+by the mirror symmetry of the modes (half the products)."""
+
+
 @lru_cache(maxsize=64)
 def _row_tables(basis: Basis, Nt: int, Ny: int):
     """Arrays for :func:`gaitsearch.weak.fd_rows.modal_rows` on grid (Nt, Ny): ``idx``
@@ -204,7 +210,7 @@ def _row_tables(basis: Basis, Nt: int, Ny: int):
     idx = np.full((Kg, 4, len(modes)), -1, dtype=np.int64)
     for i in np.flatnonzero(k <= Kg):
         idx[k[i] - 1, 2 * f[i] + tm[i], where[(sp[i], l[i])]] = i
-    y = -0.5 + np.arange(Ny // 2 + 1) / Ny
+    y = -0.5 + np.arange(Ny // 2 + 1 if Ny > FULL_TABLE_NY else Ny + 1) / Ny
     sps, ls = (np.array(v) for v in zip(*modes))
     arg = 2 * np.pi * np.outer(ls, y)
     phi = np.ascontiguousarray(np.where(sps[:, None] == 0, np.cos(arg), np.sin(arg)))

@@ -136,6 +136,10 @@ def _synthesise(a, phi, mc, F, t):
     and N - j as ``e + o`` and ``e - o``.  t (1, N//2 + 1) work."""
     m, H = phi.shape
     N = F.shape[1] - 1
+    if H == N + 1:                      # the table of all nodes: one sum over every mode
+        for b in range(F.shape[0]):
+            _mode_sum(a[b], phi, 0, m, F, b, H)
+        return
     for b in range(F.shape[0]):
         _mode_sum(a[b], phi, 0, mc, F, b, H)
         _mode_sum(a[b], phi, mc, m, t, 0, H)
@@ -217,7 +221,7 @@ def modal_rows(X, idx, phi, mc, ev, Om, lam, h, out):
     seam_weights(lam, h, g)
     a = np.empty((6, m))
     F = np.empty((6, N + 1))
-    t = np.empty((1, phi.shape[1]))
+    t = np.empty((1, min(phi.shape[1], N)))
     acc = np.empty(4)
     for r in range(n):
         acc[:] = 0.0
