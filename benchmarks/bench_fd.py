@@ -39,12 +39,16 @@ Batches (issue 15): ``python benchmarks/bench_fd.py --batch [--quick]`` times
 coefficients) and ``Basis(L=6, K=2)`` (96) at lambda = 37, grids (8, 32), (64, 256),
 (256, 1024) and tol = 1e-6, through the route before issue 15 (:func:`per_row_batch`: each
 row's fields synthesised coefficient by coefficient and each of its tridiagonal systems
-factored anew) and the current one (factored once per harmonic and grid, rows in SIMD lanes),
-alternating in one process, best of 5 in wall time and in CPU time (``process_time``: on a
+factored anew) and the current one (:mod:`gaitsearch.weak.fd_rows`: the circulant systems
+solved mode by mode, the fields synthesised from their modes, each row vectorised over the
+nodes), alternating in one process, best of 5 in wall time and in CPU time (``process_time``: on a
 busy machine the wall time mostly measures the scheduler, the CPU time the work); then the
 current route on 1 and 2 threads (4 chunks on a ThreadPoolExecutor, wall time).  Prints the ratios, the largest difference between the routes (relative
 to the amplitude) and the load average before and after; writes ``bench_fd_batch.csv`` to
-:func:`gaitsearch.provenance.output_dir` (results/), not to data/.
+:func:`gaitsearch.provenance.output_dir` (results/), not to data/.  Then the synthesis of the
+fields from their modes (six real fields a harmonic) on each grid: the kernel's mode sums
+against ``scipy.fft.irfft`` of the same coefficients (one transform per field, batched over
+the rows), CPU time per row, node and field (``bench_fd_synthesis.csv``).
 """
 from __future__ import annotations
 
@@ -57,6 +61,7 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+import scipy.fft as sfft
 import scipy.integrate as si
 import scipy.linalg as sla
 import scipy.sparse as sp
@@ -67,6 +72,7 @@ from gaitsearch.kernel_cache import njit
 from gaitsearch.provenance import output_dir, stamp
 from gaitsearch.weak import fd
 from gaitsearch.weak import fd_kernels as K_
+from gaitsearch.weak import fd_rows
 from gaitsearch.weak import spectral
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -476,7 +482,53 @@ def batch_main(quick=False):
     out.mkdir(parents=True, exist_ok=True)
     stamp(table, out / "bench_fd_batch.csv", script=__file__,
           params=dict(n=n, repeats=repeats, lam=BATCH_LAM, quick=quick))
+    synth = synthesis_timings(gs.Basis(L=6, K=2), n, repeats)
+    stamp(synth, out / "bench_fd_synthesis.csv", script=__file__,
+          params=dict(n=n, repeats=repeats, quick=quick))
     return table
+
+
+@njit(nogil=True)
+def _direct_synthesis(A, phi, mc, F, t):
+    """The kernel's synthesis (:func:`gaitsearch.weak.fd_rows._synthesise`) of the six fields
+    of every row of A (n, 6, m)."""
+    for r in range(A.shape[0]):
+        fd_rows._synthesise(A[r], phi, mc, F, t)
+
+
+def synthesis_timings(basis, n, repeats):
+    """CPU time per row, node and field of the synthesis of six fields from their m modes: the
+    kernel's mode sums against an inverse real FFT of the same coefficients (batched over the
+    rows and fields, ``scipy.fft.irfft``; the phases of the grid's offset y_0 = -1/2 and the
+    packing into the FFT's layout are not timed)."""
+    rng = np.random.default_rng(5)
+    rows = []
+    for Ny in (32, 256, 1024):
+        idx, phi, mc, ev, Om = fd._row_tables(basis, 16, Ny)
+        m = phi.shape[0]
+        A = rng.standard_normal((n, 6, m))
+        F = np.empty((6, Ny + 1))
+        t = np.empty((1, min(phi.shape[1], Ny)))
+        C = np.zeros((n * 6, Ny // 2 + 1), dtype=complex)
+        C[:, 1:basis.L + 1] = rng.standard_normal((n * 6, basis.L)) + 1j * rng.standard_normal(
+            (n * 6, basis.L))
+        C[:, 0] = rng.standard_normal(n * 6)
+        _direct_synthesis(A, phi, mc, F, t)
+        t_direct = t_fft = np.inf
+        for _ in range(repeats):
+            c0 = time.process_time()
+            _direct_synthesis(A, phi, mc, F, t)
+            c1 = time.process_time()
+            sfft.irfft(C, n=Ny, axis=1)
+            c2 = time.process_time()
+            t_direct, t_fft = min(t_direct, c1 - c0), min(t_fft, c2 - c1)
+        per = 1e9 / (n * Ny * 6)
+        rows.append(dict(Ny=Ny, modes=m, direct_ns=t_direct * per, fft_ns=t_fft * per,
+                         fft_over_direct=t_fft / t_direct, load=_load()))
+        print(f"synthesis Ny={Ny:5d} ({m} modes): direct {t_direct * per:.2f} ns, irfft "
+              f"{t_fft * per:.2f} ns per row, node and field ({t_fft / t_direct:.2f}x)",
+              flush=True)
+    return pd.DataFrame(rows)
 
 
 def speed_ratios(table):
