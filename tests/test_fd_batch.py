@@ -4,6 +4,7 @@ sampled-control kernel: its own tridiagonal solve per row and frequency) and aga
 independent Chebyshev reference of tests/naive.py."""
 from __future__ import annotations
 
+import mpmath
 import numpy as np
 import pytest
 
@@ -124,3 +125,57 @@ def test_odd_grids_and_three_harmonics():
         ref = np.stack([per_row(basis, x, 2.0, *grid) for x in X])
         scale = np.maximum(np.abs(ref), ref[:, 3:4])
         assert np.all(np.abs(got - ref) <= 1e-13 * grid[1] * scale)
+
+
+def test_mode_responses_are_the_exact_discrete_solution():
+    # z of one harmonic from the mode route (fd_rows) against the solution of the same periodic
+    # system in 40-digit arithmetic: -z[j-1] + (2 + mu) z[j] - z[j+1] = h^2 (-i Om u) + D2 (s+u)
+    # with the exact samples, solved by its own circulant eigen-decomposition written out here
+    # (the sampled modes are eigenvectors; checked below by applying the operator in mpmath).
+    # The tridiagonal route forms D2 of rounded samples (a cancellation of eps / ev_l, ev_l ~
+    # (2 pi l h)^2): here (Ny = 1024) its z is off by 5.6e-14 of max|z|, the mode route's by
+    # 5.8e-16.
+    mpmath.mp.dps = 40
+    basis = gs.Basis(L=2, K=1)
+    Ny, Nt, lam = 1024, 8, 37.0
+    x = np.zeros(basis.size)
+    x[basis.index("s", 1, "cos", 1, "cos")] = 1.0
+    x[basis.index("u", 1, "sin", 2, "sin")] = 0.7
+    x[basis.index("s", 1, "sin", 2, "cos")] = -0.4
+    idx, phi, mc, ev, Om = fd._row_tables(basis, Nt, Ny)
+    a = np.zeros((6, phi.shape[0]))
+    for b in range(4):
+        for i in range(phi.shape[0]):
+            if idx[0, b, i] >= 0:
+                a[b, i] = (0.5 if b % 2 == 0 else -0.5) * x[idx[0, b, i]]
+    h = 1.0 / Ny
+    mu = h * h * (lam + 1j * Om[0])
+    fd_rows._mode_responses(a, -h * h * 1j * Om[0], ev, 1.0 / (mu + ev))
+    F = np.empty((6, Ny + 1))
+    fd_rows._synthesise(a, phi, mc, F, np.empty((1, min(phi.shape[1], Ny))))
+    z = F[fd_rows.Z_RE, :Ny] + 1j * F[fd_rows.Z_IM, :Ny]
+    # the exact discrete solution: fields s, u (DFT coefficients at frequency 1) on the nodes
+    hm, Om_m = mpmath.mpf(1) / Ny, mpmath.mpf(float(Om[0]))
+    mu_m = hm * hm * (lam + 1j * Om_m)
+    ys = [-mpmath.mpf(1) / 2 + j * hm for j in range(Ny)]
+    cos1 = [mpmath.cos(2 * mpmath.pi * y) for y in ys]
+    cos2 = [mpmath.cos(4 * mpmath.pi * y) for y in ys]
+    sin2 = [mpmath.sin(4 * mpmath.pi * y) for y in ys]
+    ev1, ev2 = (4 * mpmath.sin(mpmath.pi * l * hm) ** 2 for l in (1, 2))
+    w = -hm * hm * 1j * Om_m
+    # s = 1/2 cos1 + (0.4 i / 2) cos2, u = (-0.7 i / 2) sin2
+    zc1 = -ev1 * mpmath.mpf("0.5") / (mu_m + ev1)
+    zc2 = -ev2 * mpmath.mpc(0, 0.2) / (mu_m + ev2)
+    zs2 = (w - ev2) * mpmath.mpc(0, -0.35) / (mu_m + ev2)
+    zex = [zc1 * c1 + zc2 * c2 + zs2 * s2 for c1, c2, s2 in zip(cos1, cos2, sin2)]
+    # it solves the system: residual of the periodic operator in 40 digits
+    s = [mpmath.mpf("0.5") * c1 + mpmath.mpc(0, 0.2) * c2 for c1, c2 in zip(cos1, cos2)]
+    u = [mpmath.mpc(0, -0.35) * s2 for s2 in sin2]
+    for j in (0, 1, 17, Ny // 2, Ny - 1):
+        jm, jp = j - 1, (j + 1) % Ny
+        lhs = -zex[jm] + (2 + mu_m) * zex[j] - zex[jp]
+        rhs = w * u[j] + (s[jm] + u[jm]) - 2 * (s[j] + u[j]) + (s[jp] + u[jp])
+        assert abs(lhs - rhs) < mpmath.mpf(10) ** -35
+    zex = np.array([complex(v) for v in zex])
+    scale = np.max(np.abs(zex))
+    assert np.max(np.abs(z - zex)) <= 1e-14 * scale, np.max(np.abs(z - zex)) / scale

@@ -92,57 +92,39 @@ def _mode_responses(a, w, ev, dinv):
 
 
 @_jit
-def _modes_pass(a, phi, i, n, f, q, H, add):
-    """``f[q, :H] (+)= sum_{i <= i' < i + n} a[i'] phi[i', :H]``, n <= 4 modes in their order,
-    added to f when ``add`` (else written): one loop over the nodes."""
-    a0 = a[i]
-    a1 = a[i + 1] if n > 1 else 0.0
-    a2 = a[i + 2] if n > 2 else 0.0
-    a3 = a[i + 3] if n > 3 else 0.0
-    i1 = i + 1 if n > 1 else i             # rows of phi for the missing modes: any, times 0
-    i2 = i + 2 if n > 2 else i
-    i3 = i + 3 if n > 3 else i
-    if n == 4 and add:
-        for j in range(H):
-            f[q, j] = (f[q, j] + a0 * phi[i, j] + a1 * phi[i1, j] + a2 * phi[i2, j]
-                       + a3 * phi[i3, j])
-    elif n == 4:
-        for j in range(H):
-            f[q, j] = a0 * phi[i, j] + a1 * phi[i1, j] + a2 * phi[i2, j] + a3 * phi[i3, j]
-    elif n == 3 and add:
-        for j in range(H):
-            f[q, j] = f[q, j] + a0 * phi[i, j] + a1 * phi[i1, j] + a2 * phi[i2, j]
-    elif n == 3:
-        for j in range(H):
-            f[q, j] = a0 * phi[i, j] + a1 * phi[i1, j] + a2 * phi[i2, j]
-    elif n == 2 and add:
-        for j in range(H):
-            f[q, j] = f[q, j] + a0 * phi[i, j] + a1 * phi[i1, j]
-    elif n == 2:
-        for j in range(H):
-            f[q, j] = a0 * phi[i, j] + a1 * phi[i1, j]
-    elif add:
-        for j in range(H):
-            f[q, j] = f[q, j] + a0 * phi[i, j]
-    else:
-        for j in range(H):
-            f[q, j] = a0 * phi[i, j]
-
-
-@_jit
 def _mode_sum(a, phi, i0, i1, f, q, H):
-    """``f[q, :H] = sum_{i0 <= i < i1} a[i] phi[i, :H]``, in the order of the modes, four a
-    pass (:func:`_modes_pass`: few passes over f, and no array views: on coarse grids the
-    loops are short)."""
-    if i1 == i0:
+    """``f[q, :H] = sum_{i0 <= i < i1} a[i] phi[i, :H]``, in the order of the modes: four at a
+    time, then the last one to three in one pass (few passes over f, and no array views: on
+    coarse grids the loops are short)."""
+    i = i0
+    if i1 - i0 < 4:
         for j in range(H):
             f[q, j] = 0.0
-        return
-    i = i0
-    while i < i1:
-        n = min(4, i1 - i)
-        _modes_pass(a, phi, i, n, f, q, H, i > i0)
-        i += n
+    else:
+        a0, a1, a2, a3 = a[i], a[i + 1], a[i + 2], a[i + 3]
+        for j in range(H):
+            f[q, j] = (a0 * phi[i, j] + a1 * phi[i + 1, j] + a2 * phi[i + 2, j]
+                       + a3 * phi[i + 3, j])
+        i += 4
+    while i + 3 < i1:
+        a0, a1, a2, a3 = a[i], a[i + 1], a[i + 2], a[i + 3]
+        for j in range(H):
+            f[q, j] = (f[q, j] + a0 * phi[i, j] + a1 * phi[i + 1, j] + a2 * phi[i + 2, j]
+                       + a3 * phi[i + 3, j])
+        i += 4
+    left = i1 - i
+    if left == 3:
+        a0, a1, a2 = a[i], a[i + 1], a[i + 2]
+        for j in range(H):
+            f[q, j] = f[q, j] + a0 * phi[i, j] + a1 * phi[i + 1, j] + a2 * phi[i + 2, j]
+    elif left == 2:
+        a0, a1 = a[i], a[i + 1]
+        for j in range(H):
+            f[q, j] = f[q, j] + a0 * phi[i, j] + a1 * phi[i + 1, j]
+    elif left == 1:
+        a0 = a[i]
+        for j in range(H):
+            f[q, j] = f[q, j] + a0 * phi[i, j]
 
 
 @_jit
