@@ -73,7 +73,9 @@ Resolution
 For a modal :class:`~gaitsearch.controls.control.Control` the temporal DFT of its samples on a grid with
 ``Nt > 2K`` is known in closed form (nonzero at frequencies 1..K only), so only those K systems
 are solved: the result is the exact solution of the (Nt, Ny) space-time difference equations at
-a cost independent of Nt.  Sampled arrays (any function, smooth or not) go through an FFT in t
+a cost independent of Nt.  Each of those systems is circulant in space, so it is solved in
+closed form in the control's spatial modes (:mod:`gaitsearch.weak.fd_rows`, the kernel of
+:func:`evaluate_fd` and :func:`evaluate_batch`).  Sampled arrays (any function, smooth or not) go through an FFT in t
 and every frequency is solved.
 
 Public functions: :func:`evaluate_fd` (what ``gs.evaluate(ctrl, lam, method="fd")`` calls),
