@@ -508,7 +508,7 @@ def synthesis_timings(basis, n, repeats):
         m = phi.shape[0]
         A = rng.standard_normal((n, 6, m))
         F = np.empty((6, Ny + 1))
-        t = np.empty((1, min(phi.shape[1], Ny)))
+        t = np.empty((2, min(phi.shape[1], Ny)))
         C = np.zeros((n * 6, Ny // 2 + 1), dtype=complex)
         C[:, 1:basis.L + 1] = rng.standard_normal((n * 6, basis.L)) + 1j * rng.standard_normal(
             (n * 6, basis.L))

@@ -152,7 +152,7 @@ def test_mode_responses_are_the_exact_discrete_solution():
     mu = h * h * (lam + 1j * Om[0])
     fd_rows._mode_responses(a, -h * h * 1j * Om[0], ev, 1.0 / (mu + ev))
     F = np.empty((6, Ny + 1))
-    fd_rows._synthesise(a, phi, mc, F, np.empty((1, min(phi.shape[1], Ny))))
+    fd_rows._synthesise(a, phi, mc, F, np.empty((2, min(phi.shape[1], Ny))))
     z = F[fd_rows.Z_RE, :Ny] + 1j * F[fd_rows.Z_IM, :Ny]
     # the exact discrete solution: fields s, u (DFT coefficients at frequency 1) on the nodes
     hm, Om_m = mpmath.mpf(1) / Ny, mpmath.mpf(float(Om[0]))

@@ -92,39 +92,52 @@ def _mode_responses(a, w, ev, dinv):
 
 
 @_jit
-def _mode_sum(a, phi, i0, i1, f, q, H):
-    """``f[q, :H] = sum_{i0 <= i < i1} a[i] phi[i, :H]``, in the order of the modes: four at a
-    time, then the last one to three in one pass (few passes over f, and no array views: on
-    coarse grids the loops are short)."""
+def _mode_sum(a, p, phi, i0, i1, f, q, H):
+    """``f[q + k, :H] = sum_{i0 <= i < i1} a[p + k, i] phi[i, :H]`` for the two fields k = 0, 1,
+    in the order of the modes: four at a time, then the last one to three in one pass (few
+    passes over f, each reading the modes once for both fields, and no array views: on coarse
+    grids the loops are short)."""
     i = i0
+    r, s = q + 1, p + 1
     if i1 - i0 < 4:
         for j in range(H):
             f[q, j] = 0.0
+            f[r, j] = 0.0
     else:
-        a0, a1, a2, a3 = a[i], a[i + 1], a[i + 2], a[i + 3]
+        a0, a1, a2, a3 = a[p, i], a[p, i + 1], a[p, i + 2], a[p, i + 3]
+        b0, b1, b2, b3 = a[s, i], a[s, i + 1], a[s, i + 2], a[s, i + 3]
         for j in range(H):
-            f[q, j] = (a0 * phi[i, j] + a1 * phi[i + 1, j] + a2 * phi[i + 2, j]
-                       + a3 * phi[i + 3, j])
+            p0, p1, p2, p3 = phi[i, j], phi[i + 1, j], phi[i + 2, j], phi[i + 3, j]
+            f[q, j] = a0 * p0 + a1 * p1 + a2 * p2 + a3 * p3
+            f[r, j] = b0 * p0 + b1 * p1 + b2 * p2 + b3 * p3
         i += 4
     while i + 3 < i1:
-        a0, a1, a2, a3 = a[i], a[i + 1], a[i + 2], a[i + 3]
+        a0, a1, a2, a3 = a[p, i], a[p, i + 1], a[p, i + 2], a[p, i + 3]
+        b0, b1, b2, b3 = a[s, i], a[s, i + 1], a[s, i + 2], a[s, i + 3]
         for j in range(H):
-            f[q, j] = (f[q, j] + a0 * phi[i, j] + a1 * phi[i + 1, j] + a2 * phi[i + 2, j]
-                       + a3 * phi[i + 3, j])
+            p0, p1, p2, p3 = phi[i, j], phi[i + 1, j], phi[i + 2, j], phi[i + 3, j]
+            f[q, j] = f[q, j] + a0 * p0 + a1 * p1 + a2 * p2 + a3 * p3
+            f[r, j] = f[r, j] + b0 * p0 + b1 * p1 + b2 * p2 + b3 * p3
         i += 4
     left = i1 - i
     if left == 3:
-        a0, a1, a2 = a[i], a[i + 1], a[i + 2]
+        a0, a1, a2, b0, b1, b2 = a[p, i], a[p, i + 1], a[p, i + 2], a[s, i], a[s, i + 1], a[s, i + 2]
         for j in range(H):
-            f[q, j] = f[q, j] + a0 * phi[i, j] + a1 * phi[i + 1, j] + a2 * phi[i + 2, j]
+            p0, p1, p2 = phi[i, j], phi[i + 1, j], phi[i + 2, j]
+            f[q, j] = f[q, j] + a0 * p0 + a1 * p1 + a2 * p2
+            f[r, j] = f[r, j] + b0 * p0 + b1 * p1 + b2 * p2
     elif left == 2:
-        a0, a1 = a[i], a[i + 1]
+        a0, a1, b0, b1 = a[p, i], a[p, i + 1], a[s, i], a[s, i + 1]
         for j in range(H):
-            f[q, j] = f[q, j] + a0 * phi[i, j] + a1 * phi[i + 1, j]
+            p0, p1 = phi[i, j], phi[i + 1, j]
+            f[q, j] = f[q, j] + a0 * p0 + a1 * p1
+            f[r, j] = f[r, j] + b0 * p0 + b1 * p1
     elif left == 1:
-        a0 = a[i]
+        a0, b0 = a[p, i], a[s, i]
         for j in range(H):
-            f[q, j] = f[q, j] + a0 * phi[i, j]
+            p0 = phi[i, j]
+            f[q, j] = f[q, j] + a0 * p0
+            f[r, j] = f[r, j] + b0 * p0
 
 
 @_jit
@@ -133,21 +146,23 @@ def _synthesise(a, phi, mc, F, t):
     (``F[b, N] = F[b, 0]``, the periodic neighbour of node N-1), from the modes sampled at nodes
     0..N/2 (phi (m, N//2 + 1), the mc cos modes first): cos modes are even about y = 0 and sin
     modes odd, and ``y_{N-j} = -y_j``, so the sums e (cos) and o (sin) at node j give nodes j
-    and N - j as ``e + o`` and ``e - o``.  t (1, N//2 + 1) work."""
+    and N - j as ``e + o`` and ``e - o``.  Two fields a pass (:func:`_mode_sum`); t (2, N//2 + 1)
+    work."""
     m, H = phi.shape
     N = F.shape[1] - 1
     if H == N + 1:                      # the table of all nodes: one sum over every mode
-        for b in range(F.shape[0]):
-            _mode_sum(a[b], phi, 0, m, F, b, H)
+        for b in range(0, F.shape[0], 2):
+            _mode_sum(a, b, phi, 0, m, F, b, H)
         return
-    for b in range(F.shape[0]):
-        _mode_sum(a[b], phi, 0, mc, F, b, H)
-        _mode_sum(a[b], phi, mc, m, t, 0, H)
-        for j in range(1, N - H + 1):
-            F[b, N - j] = F[b, j] - t[0, j]
-        for j in range(H):
-            F[b, j] = F[b, j] + t[0, j]
-        F[b, N] = F[b, 0]
+    for b in range(0, F.shape[0], 2):
+        _mode_sum(a, b, phi, 0, mc, F, b, H)
+        _mode_sum(a, b, phi, mc, m, t, 0, H)
+        for k in range(2):
+            for j in range(1, N - H + 1):
+                F[b + k, N - j] = F[b + k, j] - t[k, j]
+            for j in range(H):
+                F[b + k, j] = F[b + k, j] + t[k, j]
+            F[b + k, N] = F[b + k, 0]
 
 
 @njit(nogil=True, fastmath={"reassoc"})
@@ -221,7 +236,7 @@ def modal_rows(X, idx, phi, mc, ev, Om, lam, h, out):
     seam_weights(lam, h, g)
     a = np.empty((6, m))
     F = np.empty((6, N + 1))
-    t = np.empty((1, min(phi.shape[1], N)))
+    t = np.empty((2, min(phi.shape[1], N)))
     acc = np.empty(4)
     for r in range(n):
         acc[:] = 0.0
