@@ -13,7 +13,7 @@ from pathlib import Path
 import gaitsearch
 from gaitsearch.full_model import kernels as fm_kernels
 from gaitsearch import kernel_cache
-from gaitsearch.weak import fd_kernels
+from gaitsearch.weak import fd_kernels, fd_rows
 
 ROOT = Path(gaitsearch.__file__).resolve().parents[1]
 KERNEL = '''
@@ -39,7 +39,7 @@ def _cache_files(cache):
 
 
 def test_every_kernel_of_the_package_uses_the_guarded_cache():
-    kernels = [v for m in (fd_kernels, fm_kernels) for v in vars(m).values()
+    kernels = [v for m in (fd_kernels, fd_rows, fm_kernels) for v in vars(m).values()
                if hasattr(v, "py_func") and v.__module__ == m.__name__]
     assert len(kernels) >= 15
     assert all(isinstance(k._cache, kernel_cache.GuardedCache) for k in kernels)
