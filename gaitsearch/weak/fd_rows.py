@@ -17,11 +17,12 @@ controls of one basis, each in closed form in its spatial modes and vectorised o
   computed once per (harmonic, grid) instead of a tridiagonal solve per control.  Its mean
   (l = 0) is the exact mean of :func:`gaitsearch.weak.fd_kernels._mean_shift`.
 - **Samples.**  The six real fields of a harmonic (Re and Im of s, u and z) on the nodes are the
-  products of their mode coefficients with the sampled modes (:func:`_synthesise`), halved by
-  the mirror symmetry ``y_{N-j} = -y_j`` of the grid (cos modes even, sin modes odd).  A
-  synthesis by FFT would cost ``O(log N)`` per node and field against the ``m/2`` products of
-  the m <= 13 modes of the bases searched (``python benchmarks/bench_fd.py --batch`` times
-  both).
+  products of their mode coefficients with the sampled modes (:func:`_synthesise`, two fields
+  a pass), above ``Ny = 64`` halved by the mirror symmetry ``y_{N-j} = -y_j`` of the grid (cos
+  modes even, sin modes odd; on coarser grids one sum over every mode on every node: fewer,
+  longer loops).  An inverse FFT of the same coefficients is 4-6 times slower at Ny = 256 and
+  1024 and no faster at Ny = 32 for the 12 modes of ``Basis(L=6, K=2)`` (measured by
+  ``python benchmarks/bench_fd.py --batch``).
 - **Functionals.**  The densities of :mod:`gaitsearch.weak.functionals` (eqs. (23), (28)) and
   the right-hand side R of eq. (26) at the half points and nodes, as in
   :func:`gaitsearch.weak.fd_kernels.frequency_functionals`; eq. (27) as
