@@ -73,7 +73,9 @@ Resolution
 For a modal :class:`~gaitsearch.controls.control.Control` the temporal DFT of its samples on a grid with
 ``Nt > 2K`` is known in closed form (nonzero at frequencies 1..K only), so only those K systems
 are solved: the result is the exact solution of the (Nt, Ny) space-time difference equations at
-a cost independent of Nt.  Sampled arrays (any function, smooth or not) go through an FFT in t
+a cost independent of Nt.  Each of those systems is circulant in space, so it is solved in
+closed form in the control's spatial modes (:mod:`gaitsearch.weak.fd_rows`, the kernel of
+:func:`evaluate_fd` and :func:`evaluate_batch`).  Sampled arrays (any function, smooth or not) go through an FFT in t
 and every frequency is solved.
 
 Public functions: :func:`evaluate_fd` (what ``gs.evaluate(ctrl, lam, method="fd")`` calls),
@@ -95,6 +97,7 @@ import scipy.linalg as sla
 from gaitsearch import memory, routes
 from gaitsearch.kernel_cache import note_first_compile
 from gaitsearch.weak import fd_kernels as K_
+from gaitsearch.weak import fd_rows as KR
 from gaitsearch.weak import functionals as F
 from gaitsearch.controls.basis import Basis
 from gaitsearch.controls.control import Control, grid as std_grid
@@ -188,43 +191,51 @@ def _modal_hat(basis, x, Nt, Ny):
     return Sh, Uh, np.arange(1, basis.K + 1), Om
 
 
+FULL_TABLE_NY = 64
+"""Up to this Ny the batch kernel samples the modes on every node (one sum over all modes a
+field: fewer, longer loops where they are short); above it on nodes 0..Ny/2 only, the others
+by the mirror symmetry of the modes (half the products)."""
+
+
 @lru_cache(maxsize=64)
 def _row_tables(basis: Basis, Nt: int, Ny: int):
-    """Arrays for :func:`gaitsearch.weak.fd_kernels.modal_rows` on grid (Nt, Ny): ``idx``
+    """Arrays for :func:`gaitsearch.weak.fd_rows.modal_rows` on grid (Nt, Ny): ``idx``
     (K', 4, m), the coefficient of each (harmonic, block, spatial mode) with blocks (s, u) x
     (cos, sin) in time (-1 where the basis has none), ``phi`` (m, Ny), the m spatial modes
     ``cos/sin(2 pi l y_j)`` of the basis sampled on the grid, and the warped frequencies of
     harmonics 1..K', ``K' = min(K, (Nt - 1) // 2)`` (the harmonics below the temporal Nyquist
     frequency; the callers check that no row uses the others)."""
     f, k, tm, l, sp = basis.index_arrays
-    modes = sorted(set(zip(l.tolist(), sp.tolist())))           # (0, cos) first if present
+    modes = sorted(set(zip(sp.tolist(), l.tolist())))           # cos (sp = 0) first, by l
     where = {mode: i for i, mode in enumerate(modes)}
     Kg = min(basis.K, (Nt - 1) // 2)
     idx = np.full((Kg, 4, len(modes)), -1, dtype=np.int64)
     for i in np.flatnonzero(k <= Kg):
-        idx[k[i] - 1, 2 * f[i] + tm[i], where[(l[i], sp[i])]] = i
-    y = -0.5 + np.arange(Ny) / Ny
-    ls, sps = (np.array(v) for v in zip(*modes))
+        idx[k[i] - 1, 2 * f[i] + tm[i], where[(sp[i], l[i])]] = i
+    y = -0.5 + np.arange(Ny // 2 + 1 if Ny > FULL_TABLE_NY else Ny + 1) / Ny
+    sps, ls = (np.array(v) for v in zip(*modes))
     arg = 2 * np.pi * np.outer(ls, y)
     phi = np.ascontiguousarray(np.where(sps[:, None] == 0, np.cos(arg), np.sin(arg)))
+    ev = np.ascontiguousarray(4.0 * np.sin(np.pi * ls / Ny) ** 2)
     Om = np.ascontiguousarray(warped_frequencies(basis.omega, Nt, np.arange(1, Kg + 1)))
-    for arr in (idx, phi, Om):
+    for arr in (idx, phi, ev, Om):
         arr.setflags(write=False)
-    return idx, phi, Om
+    return idx, phi, int(np.count_nonzero(sps == 0)), ev, Om
 
 
-def _run_modal(basis, X, lam, Nt, Ny, block=K_.ROW_BLOCK):
+def _run_modal(basis, X, lam, Nt, Ny):
     """(n, 4) array of (P2, C2_mech, C2_chem, amplitude) on grid (Nt, Ny), one kernel call
-    (:func:`gaitsearch.weak.fd_kernels.modal_rows`: the systems factored once per harmonic)."""
-    note_first_compile("finite-difference", K_.modal_rows)
-    idx, phi, Om = _row_tables(basis, Nt, Ny)
+    (:func:`gaitsearch.weak.fd_rows.modal_rows`: each row on its own, the first-order systems
+    solved mode by mode)."""
+    note_first_compile("finite-difference", KR.modal_rows)
+    idx, phi, mc, ev, Om = _row_tables(basis, Nt, Ny)
     X = np.ascontiguousarray(X, dtype=np.float64)
     if idx.shape[0] < basis.K and np.any(X[:, basis.index_arrays[1] > idx.shape[0]]):
         raise ValueError(f"grid Nt = {Nt} must exceed twice the highest harmonic used")
     if routes.reference():                      # one single-control solve per row
         return _rows_one_by_one(basis, X, lam, Nt, Ny, idx.shape[0])
     out = np.empty((X.shape[0], 4))
-    K_.modal_rows(X, idx, phi, Om, float(lam), 1.0 / Ny, int(block), out)
+    KR.modal_rows(X, idx, phi, mc, ev, Om, float(lam), 1.0 / Ny, out)
     return out
 
 
@@ -756,7 +767,7 @@ def evaluate_batch(basis: Basis, X, lam, *, grid=None, tol=None, max_points=MAX_
                    executor=None, chunk_size=4096) -> dict:
     """P2, C2_mech, C2_chem and amplitude of many controls of one basis (rows of X).
 
-    One compiled kernel call per grid (:func:`gaitsearch.weak.fd_kernels.modal_rows`), serial
+    One compiled kernel call per grid (:func:`gaitsearch.weak.fd_rows.modal_rows`), serial
     inside; with an ``executor`` (any :class:`concurrent.futures.Executor`, e.g. a
     ProcessPoolExecutor whose workers set NUMBA_NUM_THREADS=1) the rows are split into chunks of
     ``chunk_size`` evaluated in parallel.  Row by row the arithmetic is that of

@@ -188,84 +188,15 @@ def first_order_frequency(sh, uh, Om, lam, h, z, g, cp, e):
 
 
 @njit(nogil=True)
-def factor_periodic(mu, inv, y):
-    """The part of :func:`solve_periodic` that depends on ``mu`` only (not on the right-hand
-    side), done once for many right-hand sides: the reciprocal pivots ``inv[i]`` of the Thomas
-    algorithm on nodes 1..N-1, ``y[i] = 1 - mu E[i]`` (the homogeneous part of the pinned
-    solution) and the returned ``q = 1 / (mu (1 + E1 + E_{N-1}))`` (0 for ``mu == 0``, the
-    gauge ``x0 = 0``).  The arithmetic is that of :func:`solve_periodic`."""
-    N = inv.shape[0]
-    d = 2.0 + mu
-    inv[1] = 1.0 / d
-    y[1] = inv[1]
-    for i in range(2, N):
-        inv[i] = 1.0 / (d - inv[i - 1])
-        y[i] = (1.0 + y[i - 1]) * inv[i]
-    for i in range(N - 2, 0, -1):
-        y[i] += inv[i] * y[i + 1]
-    q = 0.0j if mu == 0.0 else 1.0 / (mu * (1.0 + y[1] + y[N - 1]))
-    for i in range(1, N):
-        y[i] = 1.0 - mu * y[i]
-    return q
-
-
-@njit(nogil=True)
-def first_order_factored(sh, uh, iO, lam, h2, inv, y, q, z, x0, ubar, zbar):
-    """:func:`first_order_frequency` (finite ``Om``) for B controls at once, arrays (N, B), with
-    the factors of :func:`factor_periodic`: the right-hand side of :func:`_forcing` formed
-    inside the forward sweep, the back sweep, the seam node (a product by the reciprocal ``q``
-    instead of a division) and the exact mean of :func:`_exact_mean` summed in the last sweep,
-    each in the order of those functions (so the values are theirs); x0, ubar, zbar (B,) work."""
-    N, B = sh.shape
-    for r in range(B):
-        z[1, r] = _rhs(sh, uh, 0, 1, 2 % N, r, iO, h2) * inv[1]
-    for i in range(2, N):
-        ip = i + 1 if i < N - 1 else 0
-        for r in range(B):
-            z[i, r] = (_rhs(sh, uh, i - 1, i, ip, r, iO, h2) + z[i - 1, r]) * inv[i]
-    for i in range(N - 2, 0, -1):
-        for r in range(B):
-            z[i, r] += inv[i] * z[i + 1, r]
-    for r in range(B):
-        x0[r] = (_rhs(sh, uh, N - 1, 0, 1, r, iO, h2) + z[1, r] + z[N - 1, r]) * q
-        z[0, r] = x0[r]
-        ubar[r] = uh[0, r]
-        zbar[r] = x0[r]
-    for i in range(1, N):
-        for r in range(B):
-            z[i, r] += x0[r] * y[i]
-            ubar[r] += uh[i, r]
-            zbar[r] += z[i, r]
-    _shift_columns(z, ubar, zbar, iO, lam)
-
-
-@njit(nogil=True)
 def factor_dirichlet(lam, h, inv):
     """Reciprocal pivots of the real Dirichlet matrix ``tridiag(-1, 2 + lam h^2, -1)`` on nodes
-    1..N-1 of :func:`seam_slope` (once per grid and lam, for :func:`seam_slope_factored`)."""
+    1..N-1 of :func:`seam_slope` (once per grid and lam, for
+    :func:`gaitsearch.weak.fd_rows.seam_weights`)."""
     N = inv.shape[0]
     d = 2.0 + lam * h * h
     inv[1] = 1.0 / d
     for i in range(2, N):
         inv[i] = 1.0 / (d - inv[i - 1])
-
-
-@njit(nogil=True)
-def seam_slope_factored(R, h, inv, x, P2):
-    """:func:`seam_slope` of the B columns of R (N, B) with the pivots of
-    :func:`factor_dirichlet` (the same arithmetic), into P2 (B,); x (N, B) work."""
-    N, B = R.shape
-    h2 = h * h
-    for r in range(B):
-        x[1, r] = h2 * R[1, r] * inv[1]
-    for i in range(2, N):
-        for r in range(B):
-            x[i, r] = (h2 * R[i, r] + x[i - 1, r]) * inv[i]
-    for i in range(N - 2, 0, -1):
-        for r in range(B):
-            x[i, r] += inv[i] * x[i + 1, r]
-    for r in range(B):
-        P2[r] = -(x[1, r] - x[N - 1, r]) / (2.0 * h)
 
 
 @njit(nogil=True)
@@ -393,124 +324,6 @@ def sampled_control(Sh, Uh, Om, wt, lam, h, Z, R):
         c2c += b
         amp += c
     return seam_slope(R, lam, h, x, cpr), c2m, c2c, amp
-
-
-@njit(nogil=True)
-def _synthesise(xb, phi, F):
-    """``F = xb @ phi`` (B controls' coefficients times the sampled modes), each entry summed
-    in the order of the modes, four at a time: a control's samples do not depend on the other
-    controls of its block (a BLAS product would sum differently for different block sizes)."""
-    B, m = xb.shape
-    N = phi.shape[1]
-    m4 = m - m % 4
-    for r in range(B):
-        f = F[r]
-        f[:] = 0.0
-        for i in range(0, m4, 4):
-            a0, a1, a2, a3 = xb[r, i], xb[r, i + 1], xb[r, i + 2], xb[r, i + 3]
-            p0, p1, p2, p3 = phi[i], phi[i + 1], phi[i + 2], phi[i + 3]
-            for j in range(N):
-                f[j] = f[j] + a0 * p0[j] + a1 * p1[j] + a2 * p2[j] + a3 * p3[j]
-        for i in range(m4, m):
-            a = xb[r, i]
-            p = phi[i]
-            for j in range(N):
-                f[j] += a * p[j]
-
-
-ROW_BLOCK = 16
-"""Controls solved together by :func:`modal_rows` (one per SIMD lane of the inner loops)."""
-
-
-@njit(nogil=True)
-def modal_rows(X, idx, phi, Om, lam, h, block, out):
-    """All functionals of many controls of one basis (rows of X), with the systems factored
-    once per harmonic and grid.
-
-    The temporal DFT of a modal control sampled on a grid with ``Nt > 2K`` is known in closed
-    form: harmonic k of ``cos(k omega t)`` contributes 1/2 and of ``sin(k omega t)`` ``-i/2`` at
-    frequency k, and nothing else (so only the K frequencies 1..K are solved; the others have
-    zero forcing and zero solution).  The left-hand side of frequency k,
-    ``tridiag(-1, 2 + h^2 (lam + i Om_k), -1)``, is the same for every control: it is
-    factored once (:func:`factor_periodic`, and :func:`factor_dirichlet` for eq. (26)), and a
-    control costs two substitution sweeps per harmonic (:func:`first_order_factored`).  The spatial
-    samples of its four real fields per harmonic (s and u times cos and sin in time) are the
-    product of its coefficients with the table ``phi`` of the modes ``cos/sin(2 pi l y_j)``
-    (:func:`_synthesise`).  Controls go in blocks of ``block`` (:data:`ROW_BLOCK`), one per
-    lane of the inner loops; each control's arithmetic is its own (bit for bit whatever the
-    block) and that of :func:`frequency` but for the seam node of the solve (a product by a
-    reciprocal, not a division); an inactive harmonic of a control in a block with active
-    ones is solved with zero forcing and adds exact zeros.
-
-    Parameters
-    ----------
-    X : float64[n, size]          coefficient rows
-    idx : int64[K, 4, m]          coefficient of (harmonic, block, spatial mode), -1 if none;
-                                  blocks (s cos, s sin, u cos, u sin) in time
-    phi : float64[m, N]           the spatial modes sampled on the grid
-    Om : float64[K]               warped frequencies of harmonics 1..K (finite)
-    lam, h : float
-    block : int                   controls per block (>= 1; the results do not depend on it)
-    out : float64[n, 4]           output rows (P2, C2_mech, C2_chem, amplitude)
-    """
-    n = X.shape[0]
-    K, nb, m = idx.shape
-    N = phi.shape[1]
-    h2 = h * h
-    inv = np.empty((K, N), dtype=np.complex128)
-    y = np.empty((K, N), dtype=np.complex128)
-    q = np.empty(K, dtype=np.complex128)
-    for k in range(K):
-        q[k] = factor_periodic(h2 * (lam + 1j * Om[k]), inv[k], y[k])
-    invr = np.empty(N, dtype=np.float64)
-    factor_dirichlet(lam, h, invr)
-    B = max(1, min(block, n))
-    xb = np.empty((nb, B, m))
-    F = np.empty((nb, B, N))
-    sh = np.empty((N, B), dtype=np.complex128)
-    uh = np.empty((N, B), dtype=np.complex128)
-    z = np.empty((N, B), dtype=np.complex128)
-    x0 = np.empty(B, dtype=np.complex128)
-    ubar = np.empty(B, dtype=np.complex128)
-    zbar = np.empty(B, dtype=np.complex128)
-    R = np.empty((N, B))
-    xr = np.empty((N, B))
-    acc = np.empty((3, B))
-    P2 = np.empty(B)
-    for c0 in range(0, n, B):
-        rows = min(B, n - c0)
-        R[:] = 0.0
-        acc[:] = 0.0
-        for k in range(K):
-            active = False
-            for b in range(nb):
-                used = False
-                for r in range(B):
-                    for i in range(m):
-                        col = idx[k, b, i]
-                        v = X[c0 + r, col] if (col >= 0 and r < rows) else 0.0
-                        xb[b, r, i] = v
-                        used = used or v != 0.0
-                if used:
-                    _synthesise(xb[b], phi, F[b])
-                else:
-                    F[b] = 0.0
-                active = active or used
-            if not active:
-                continue
-            for j in range(N):
-                for r in range(B):
-                    sh[j, r] = complex(0.5 * F[0, r, j], -0.5 * F[1, r, j])
-                    uh[j, r] = complex(0.5 * F[2, r, j], -0.5 * F[3, r, j])
-            first_order_factored(sh, uh, 1j * Om[k], lam, h2, inv[k], y[k], q[k], z, x0, ubar,
-                                 zbar)
-            frequency_functionals(sh, uh, z, 2.0, lam, h, R, acc)
-        seam_slope_factored(R, h, invr, xr, P2)
-        for r in range(rows):
-            out[c0 + r, 0] = P2[r]
-            out[c0 + r, 1] = acc[0, r]
-            out[c0 + r, 2] = acc[1, r]
-            out[c0 + r, 3] = acc[2, r]
 
 
 # --------------------------------------------------------------------------------------------
@@ -712,5 +525,5 @@ def estimate_rows(V, h, smooth, tol, best, est_rel, order, amp_ok):
 
 
 # the kernels inline functionals.py: flush their cache when it is newer (Numba checks this file)
-drop_stale_cache((frequency, frequency_functionals, sampled_control, modal_rows),
+drop_stale_cache((frequency, frequency_functionals, sampled_control),
                  (functionals.__file__,))
