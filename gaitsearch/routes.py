@@ -17,8 +17,8 @@ the environment variable ``GAITSEARCH_REFERENCE_ROUTES=1`` (read once, at import
 * the compiled ascent starts (n <= 256) -> :class:`gaitsearch.search.strategies.Climber`;
 * the compiled single calls of ``gs.evaluate`` (:mod:`gaitsearch.weak.single`) -> the array
   routes (:mod:`gaitsearch.weak.spectral`, :func:`gaitsearch.weak.fd.evaluate_fd`'s kernel);
-* the FD batch factored once per harmonic (:func:`gaitsearch.weak.fd_kernels.modal_rows`) ->
-  one single-control FD solve per row.
+* the FD batch diagonalised once per harmonic and grid (:func:`gaitsearch.weak.fd_rows.modal_rows`)
+  -> one single-control FD solve per row (tridiagonal sweeps, :mod:`gaitsearch.weak.fd_kernels`).
 
 (Forked sweep workers have their own switch, ``GAITSEARCH_WORKER_START=spawn``,
 :mod:`gaitsearch.sweep.executors`; no experiment script runs a sweep.)

@@ -29,7 +29,7 @@ LARGE = gs.Basis(L=8, K=4)          # 256: the block-whitened QCQP's smallest si
 
 FAST = [(strategies, "_compiled_starts"), (qcqp, "_solve_small"), (qcqp_blocks, "solve_large"),
         (single, "spectral_values"), (single, "fd_tol_values"), (blockdiag, "_plan"),
-        (fd.K_, "modal_rows"), (spectral_blocks, "assemble"), (forms, "_sym_by_harmonic")]
+        (fd.KR, "modal_rows"), (spectral_blocks, "assemble"), (forms, "_sym_by_harmonic")]
 
 
 def _cases():
