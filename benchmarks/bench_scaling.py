@@ -112,20 +112,9 @@ CAUSES = {
     ("optimize", "time_L", "below"):
         "up to L ~ 256 the O(n^2) parts (the forms, the subspace search's products with P) "
         "outweigh the one O(n^3/3) Cholesky certificate; the cubic term leads from L ~ 512",
-    ("optimize", "time_K", "above"):
-        "products with a P of K >= 2 blocks run np.einsum (no BLAS) where one block (K = 1) "
-        "runs a GEMM (blockdiag.BlockDiag._apply)",
     ("random_search", "time_L", "above"):
         "~580 products with P per call (ascent, polish; as many at L = 512 as at 1000), "
-        "memory-bound, and the quad_many plan's s x s int64 masks of P's blocks "
-        "(blockdiag._even_pairs: a quarter of the time at L = 1000)",
-    ("random_search", "time_K", "above"):
-        "the ~580 products with P run np.einsum for K >= 2 blocks (blockdiag.BlockDiag._apply)",
-    ("optimize", "memory_K", "below"):
-        "the quad_many plan's s x s masks (blockdiag._even_pairs: two int64 arrays of P's size "
-        "at K = 1) do not grow with K: 3.2 times the forms at K = 1, 1.9 at K = 8",
-    ("random_search", "memory_K", "below"):
-        "as for optimize: blockdiag._even_pairs' s x s masks, the same at every K",
+        "memory-bound once P outgrows the caches",
 }
 
 FULL = {"evaluate": [1, 4, 16, 64, 256, 1000, 2000],
@@ -289,8 +278,11 @@ def fit_table(table, k_series_L):
         t = table[table.what == what]
         base = t[(t.L == 1) & (t.K == 1)].iloc[0]
         byL, byK = t[t.K == 1], t[t.L == k_series_L[what]]
-        floors = (max(base.rss_MB, RSS_RESOLUTION_MB), base.traced_MB)
-        memory_L, source_L = memory_exponent(byL.L, byL.rss_MB, byL.traced_MB, *floors)
+        # the resident growth of a child's first case holds one-off allocations (31 MB for
+        # optimize at L = 1), so the L = K = 1 case sets no floor for it and is not fitted
+        floors = (RSS_RESOLUTION_MB, base.traced_MB)
+        memL = byL[byL.L > 1]
+        memory_L, source_L = memory_exponent(memL.L, memL.rss_MB, memL.traced_MB, *floors)
         memory_K, source_K = memory_exponent(byK.K, byK.rss_MB, byK.traced_MB, *floors)
         fitted = dict(time_L=exponent(byL.L, byL.seconds, base.seconds),
                       time_K=exponent(byK.K, byK.seconds, base.seconds),
