@@ -112,6 +112,15 @@ CAUSES = {
     ("optimize", "time_L", "below"):
         "up to L ~ 256 the O(n^2) parts (the forms, the subspace search's products with P) "
         "outweigh the one O(n^3/3) Cholesky certificate; the cubic term leads from L ~ 512",
+    ("forms", "time_L", "above"):
+        "P's kernel (perf_kernel.perf_block) at L = 2000 writes a fresh 2 GB array: first-touch "
+        "page faults cost ~4 us per 4 KB page on this machine (2.1 of its 5.4 s at m = 16000) "
+        "and the mirrored writes' TLB misses raise it from 9 to 12.7 ns per entry (m = 4000 to "
+        "16000, pre-touched); partly explained: the L = 1000 to 2000 step is 11x in this table",
+    ("random_search", "time_K", "above"):
+        "the distinct-gait polish runs to its step cap at K >= 2 (101 Climber steps, 2630 "
+        "products with the forms at L = 256, K = 2 and 4) against 18-22 steps (472-576 "
+        "products) at K = 1; the time per product is linear in K",
     ("random_search", "time_L", "above"):
         "~580 products with P per call (ascent, polish; as many at L = 512 as at 1000), "
         "memory-bound once P outgrows the caches",
