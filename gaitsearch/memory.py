@@ -31,9 +31,9 @@ interpreter's, basis ``Basis(L=l)`` with n = 8 l coefficients):
   blocks of at most 8 x 8 (:mod:`gaitsearch.weak.blockdiag`): ``8 n**2 / K`` bytes plus
   O(n).  The large-n QCQP (:mod:`gaitsearch.optimization.qcqp_blocks`) adds the certificate's
   Cholesky factor of one harmonic in packed storage, half a block, and O(n) vectors.  The
-  estimate is ``8 n**2 / K`` plus half of ``8 (n / K)**2`` plus ``8192 n`` plus ``SLACK`` (8 MB): 3.0 GB
-  at n = 16,000 (L = 2000), where ``optimize`` peaked at 2.97 GB and a 10-sample
-  ``random_search`` at 1.99 GB beside the interpreter's 0.17 GB (benchmarks/bench_forms.py).  The FD forms are four dense n x n matrices:
+  estimate is ``8 n**2 / K`` plus half of ``8 (n / K)**2`` plus ``8192 n`` plus ``SLACK`` (8 MB): 2.99 GiB
+  at n = 16,000 (L = 2000), where the resident peak of ``optimize`` grew by 2.93 GiB and that
+  of a 10-sample ``random_search`` by 2.41 GiB (benchmarks/bench_scaling.py).  The FD forms are four dense n x n matrices:
   16 times ``8 n**2`` plus ``SLACK``.
 * tolerance-driven finite differences (``fd_bytes``): the (n, Ny) mode tables dominate,
   4.9 to 5.6 times ``8 n Ny`` at the finest grid (293 MB at n = 800, Ny = 8192; 1.03 GB at
