@@ -89,6 +89,10 @@ DEFAULT_STRATEGY = "ascent"
 PATHS = ("forms", "spectral", "fd")
 CHUNK = 2048        # most rows per evaluation chunk (the memory budget may ask for fewer)
 PROBE = 4096        # rows of the first draw (the acceptance estimate and the ascent's starts)
+#: most rows per call of the forms path (32 bytes of output each: 8 MB): whole batches go to
+#: one call, whose row blocks a ThreadPoolExecutor's threads share (waking a worker costs
+#: ~0.7 ms on this machine, so 8192-row calls gained only 1.3x on 2 threads, 30,000-row ones 1.8x)
+FORMS_CHUNK = 2**18
 MAP_THRESHOLD = 0.01
 MIN_FEASIBLE = 8    # blind rescaling must be expected to give at least this many feasible rows
 POOL_FACTOR, POOL_MIN = 10, 100     # candidates examined for distinct gaits: max(10 n_keep, 100)
@@ -135,7 +139,7 @@ def memory_plan(basis, path, n_samples, executor=None):
     at most 8192 rows) and the evaluation chunks it is cut into (at most 2048 rows), split
     among the executor's workers; per evaluated row: the four values of the forms path (its
     kernels' temporaries are per block of rows, :func:`gaitsearch.weak.blockdiag.block_rows`,
-    not per row; its chunks are at most a blind draw, shared among threads in one output), the
+    not per row; its chunks of up to FORMS_CHUNK rows are shared among threads in one output), the
     spectral evaluator's temporaries (:func:`gaitsearch.weak.spectral.row_bytes`) or the
     finite-difference batch's (:func:`gaitsearch.weak.fd.row_bytes`)."""
     n, where = basis.size, basis.describe()
@@ -148,7 +152,7 @@ def memory_plan(basis, path, n_samples, executor=None):
                                  4 * CHUNK)
     if path == "forms":
         chunk = memory.rows_per_chunk(f"the search's evaluations in {where}", 4 * 8.0,
-                                      fixed + half, 4 * CHUNK)
+                                      fixed + half, FORMS_CHUNK)
         return probe, draw, chunk
     per_row = {"spectral": spectral.row_bytes(basis), "fd": fd.row_bytes(basis)}[path]
     workers = max(1, int(getattr(executor, "_max_workers", 1) or 1)) if executor else 1
