@@ -192,6 +192,10 @@ def search_rows(cfg, executor):
     runs = [(s, "forms", None) for s in (None, *STRATEGIES)]
     runs.append(("blind", "fd", FD_TOL_OPTIONS))
     for strategy, path, fd_options in runs:
+        # a short run first, so that no compile or cache load is timed (a cold Numba cache
+        # once put 27 s of compiling into the default strategy's row)
+        random_search(basis, LAM, 200, seed=1, strategy=strategy, path=path,
+                      fd_options=fd_options, executor=executor if path == "fd" else None)
         t0 = time.perf_counter()
         table = random_search(basis, LAM, n, seed=0, strategy=strategy, path=path,
                               fd_options=fd_options, executor=executor if path == "fd" else None)
