@@ -114,10 +114,11 @@ _CACHE = BytesLRU()
 def _sym_by_harmonic(M, basis):
     """The FD form M (zero between harmonics), symmetrised, as one block per harmonic."""
     M = spectral_blocks.symmetrise(M)
-    k = basis.index_arrays[1]
-    harmonics = [idx for idx in (np.flatnonzero(k == kk) for kk in range(1, basis.K + 1))
-                 if idx.size]
-    return spectral_blocks.by_harmonic(M.shape[0], harmonics, [M[np.ix_(i, i)] for i in harmonics])
+
+    def fill(idx, out):
+        out[...] = M[np.ix_(idx, idx)]
+
+    return spectral_blocks.by_harmonic(M.shape[0], spectral_blocks.harmonic_indices(basis), fill)
 
 
 def _spectral_forms_cached(basis: Basis, lam: float):

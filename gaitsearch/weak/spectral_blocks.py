@@ -29,7 +29,7 @@ import numpy as np
 from gaitsearch.weak.blockdiag import BlockDiag
 from gaitsearch.weak.perf_kernel import perf_block
 
-__all__ = ["assemble", "by_harmonic", "mode_amplitudes", "symmetrise"]
+__all__ = ["assemble", "by_harmonic", "harmonic_indices", "mode_amplitudes", "symmetrise"]
 
 # synthesis weights of Basis.synthesis: (time, space) -> amplitude at +l and at -l
 _PLUS = {(0, 0): 0.5, (0, 1): -0.5j, (1, 0): -0.5j, (1, 1): -0.5}
@@ -146,19 +146,23 @@ def assemble(basis, lam):
     Cc = -_pair_blocks(lamZ, U, groups)
     A = _pair_blocks(np.concatenate([iq * S, U], axis=1), np.concatenate([iq * S, U], axis=1),
                      groups)                     # pair(dS, dS) + pair(U, U), one sum of modes
-    _, k, _, l, _ = basis.index_arrays
+    l = basis.index_arrays[3]
     gamma = _seam_gamma(basis.L, lam)
-    harmonics = [idx for idx in (np.flatnonzero(k == kk) for kk in range(1, basis.K + 1))
-                 if idx.size]
-    index, data = _harmonic_stacks(harmonics, lambda idx, out: _perf_block(
+    P = by_harmonic(basis.size, harmonic_indices(basis), lambda idx, out: _perf_block(
         idx, q, S, U, Z, lamZ, W, l, gamma, basis.L, lam, out))
-    return BlockDiag(basis.size, index, data), Cm, Cc, A
+    return P, Cm, Cc, A
 
 
-def _harmonic_stacks(harmonics, fill):
-    """Index and data of a :class:`BlockDiag` of one dense block per harmonic: equal-sized
-    blocks in one ``(blocks, s, s)`` stack, each written in place by ``fill(idx, out)`` (no
-    stacking copy: the peak is the forms' own size)."""
+def harmonic_indices(basis):
+    """The coefficient indices of each harmonic k = 1..K of ``basis`` that has any."""
+    k = basis.index_arrays[1]
+    return [idx for idx in (np.flatnonzero(k == kk) for kk in range(1, basis.K + 1)) if idx.size]
+
+
+def by_harmonic(n, harmonics, fill):
+    """A :class:`BlockDiag` of one dense block per harmonic (index arrays ``harmonics``):
+    equal-sized blocks in one ``(blocks, s, s)`` stack, each written in place by
+    ``fill(idx, out)`` (no stacking copy: the peak is the forms' own size)."""
     index, data = [], []
     for s in sorted({idx.size for idx in harmonics}):
         members = [idx for idx in harmonics if idx.size == s]
@@ -167,17 +171,4 @@ def _harmonic_stacks(harmonics, fill):
             fill(idx, out)
         index.append(np.stack(members))
         data.append(stack)
-    return index, data
-
-
-def by_harmonic(n, harmonics, blocks):
-    """A :class:`BlockDiag` of one dense block per harmonic (index arrays ``harmonics``),
-    equal-sized blocks stacked (one harmonic: the block itself, no copy)."""
-    sizes = sorted({idx.size for idx in harmonics})
-    index, data = [], []
-    for s in sizes:
-        members = [i for i, idx in enumerate(harmonics) if idx.size == s]
-        index.append(np.stack([harmonics[i] for i in members]))
-        data.append(blocks[members[0]][None] if len(members) == 1
-                    else np.stack([blocks[i] for i in members]))
     return BlockDiag(n, index, data)
