@@ -49,8 +49,8 @@ are the rows.
 ``numpy.random.SeedSequence(seed)``, and evaluated in chunks, optionally through an executor, so
 the table is the same whatever the number of workers.  Chunks are sized from the memory budget
 (:mod:`gaitsearch.memory`; :func:`memory_plan`), at most 2048 rows per
-evaluation (8192 through the forms) and 8192 per blind draw: under the default budget these
-caps decide.  A smaller
+evaluation (FORMS_CHUNK through the forms) and 8192 per blind draw: under the default budget
+these caps decide.  A smaller
 budget changes the table only by round-off (tested), except where it cannot hold the first
 draw (4096 rows at most, about three coefficient rows of memory each: the acceptance estimate,
 the ascent's starts), which then holds fewer rows, and for the ``"sparse"`` sampler, whose
@@ -500,7 +500,7 @@ def _segment_search(basis, lam, n_samples, seed, strategy, *, cost, amplitude, s
     fmap = FeasibleMap(forms.C, forms.A, cost, amplitude)   # raises Infeasible
     n = forms.size
     chunk = memory.rows_per_chunk(f"the search's evaluations in {basis.describe()}", 4 * 8.0,
-                                  4 * 8.0 * n * n + memory.SLACK, 4 * CHUNK)   # as memory_plan
+                                  4 * 8.0 * n * n + memory.SLACK, FORMS_CHUNK)  # as memory_plan
     evaluate = _Evaluator(basis, lam, "forms", forms, None, None, chunk)
     rng = np.random.default_rng(np.random.SeedSequence(seed))
     draw = lambda m: rng.standard_normal((m, forms.size))  # noqa: E731
