@@ -14,16 +14,14 @@ import threading
 from threadpoolctl import ThreadpoolController
 
 _state = threading.local()
-_controller = []     # the ThreadpoolController, made on first use (its scan of the libraries)
 
 
+@functools.lru_cache(maxsize=None)
 def _blas():
-    """The process's ThreadpoolController, made once: a fresh one scans every loaded library
-    (measured 3.4 ms under load; its cached limit 34 us).  gaitsearch has loaded numpy's and
-    scipy's BLAS by the time any decorated function runs."""
-    if not _controller:
-        _controller.append(ThreadpoolController())
-    return _controller[0]
+    """The process's ThreadpoolController, made on first use: a fresh one scans every loaded
+    library (measured 3.4 ms under load; its cached limit 34 us).  gaitsearch has loaded
+    numpy's and scipy's BLAS by the time any decorated function runs."""
+    return ThreadpoolController()
 
 
 def single_threaded_blas(fn):
