@@ -117,11 +117,11 @@ def seam_slope(R, lam, h, x, cp):
 
 
 @_jit
-def _rhs(sh, uh, jm, j, jp, r, iO, h2):
-    """Node j of column r of the first-order right-hand side ``h^2 (-i Om u) + D2 (s + u)``
-    (times h^2), with neighbours jm and jp."""
-    return (-h2 * iO * uh[j, r] + (sh[jm, r] + uh[jm, r]) - 2.0 * (sh[j, r] + uh[j, r])
-            + (sh[jp, r] + uh[jp, r]))
+def _rhs(sh, uh, jm, j, jp, iO, h2):
+    """Node j of the first-order right-hand side ``h^2 (-i Om u) + D2 (s + u)`` (times h^2),
+    with neighbours jm and jp."""
+    return (-h2 * iO * uh[j] + (sh[jm] + uh[jm]) - 2.0 * (sh[j] + uh[j])
+            + (sh[jp] + uh[jp]))
 
 
 @_jit
@@ -135,39 +135,26 @@ def _mean_shift(ubar, zbar, N, iO, lam):
 
 @njit(nogil=True)
 def _forcing(sh, uh, iO, h2, g):
-    """The right-hand side :func:`_rhs` of the first-order system for B right-hand sides at
-    once: arrays (N, B), one column per control."""
-    N, B = sh.shape
+    """The right-hand side :func:`_rhs` of the first-order system into g (N,)."""
+    N = sh.shape[0]
     for j in range(N):
         jm = j - 1 if j > 0 else N - 1
         jp = j + 1 if j < N - 1 else 0
-        for r in range(B):
-            g[j, r] = _rhs(sh, uh, jm, j, jp, r, iO, h2)
+        g[j] = _rhs(sh, uh, jm, j, jp, iO, h2)
 
 
 @njit(nogil=True)
 def _exact_mean(uh, z, iO, lam):
-    """Give each column of z (N, B) its exact spatial mean (:func:`_mean_shift`)."""
-    N, B = uh.shape
-    ubar = np.zeros(B, dtype=np.complex128)
-    zbar = np.zeros(B, dtype=np.complex128)
+    """Give z (N,) its exact spatial mean (:func:`_mean_shift`)."""
+    N = uh.shape[0]
+    ubar = 0.0j
+    zbar = 0.0j
     for j in range(N):
-        for r in range(B):
-            ubar[r] += uh[j, r]
-            zbar[r] += z[j, r]
-    _shift_columns(z, ubar, zbar, iO, lam)
-
-
-@njit(nogil=True)
-def _shift_columns(z, ubar, zbar, iO, lam):
-    """Add :func:`_mean_shift` to each column r of z (N, B), from the sums ubar[r], zbar[r]
-    (zbar is overwritten with the shift)."""
-    N, B = z.shape
-    for r in range(B):
-        zbar[r] = _mean_shift(ubar[r], zbar[r], N, iO, lam)
+        ubar += uh[j]
+        zbar += z[j]
+    shift = _mean_shift(ubar, zbar, N, iO, lam)
     for j in range(N):
-        for r in range(B):
-            z[j, r] += zbar[r]
+        z[j] += shift
 
 
 @njit(nogil=True)
@@ -182,9 +169,9 @@ def first_order_frequency(sh, uh, Om, lam, h, z, g, cp, e):
         return
     iO = 1j * Om
     h2 = h * h
-    _forcing(sh.reshape((N, 1)), uh.reshape((N, 1)), iO, h2, g.reshape((N, 1)))
+    _forcing(sh, uh, iO, h2, g)
     solve_periodic(h2 * (lam + iO), g, z, cp, e)
-    _exact_mean(uh.reshape((N, 1)), z.reshape((N, 1)), iO, lam)
+    _exact_mean(uh, z, iO, lam)
 
 
 @njit(nogil=True)
@@ -230,12 +217,8 @@ def frequency(sh, uh, Om, wt, lam, h, z, g, cp, e, R):
     evaluated with :func:`pair_point` on the amplitudes ``sqrt(2 wt)`` times the DFT
     coefficients (so that pair is the grid's exact time mean).
     """
-    N = sh.shape[0]
     first_order_frequency(sh, uh, Om, lam, h, z, g, cp, e)
-    acc = np.zeros((3, 1))
-    frequency_functionals(sh.reshape((N, 1)), uh.reshape((N, 1)), z.reshape((N, 1)), wt, lam,
-                          h, R.reshape((N, 1)), acc)
-    return acc[0, 0], acc[1, 0], acc[2, 0]
+    return frequency_functionals(sh, uh, z, wt, lam, h, R)
 
 
 @_jit
@@ -246,44 +229,39 @@ def _scaled(a, w):
 
 
 @njit(nogil=True)
-def frequency_functionals(sh, uh, z, wt, lam, h, R, acc):
+def frequency_functionals(sh, uh, z, wt, lam, h, R):
     """The share of one frequency in every functional (the second half of :func:`frequency`,
-    whose parameters these are) for B controls at once: sh, uh, z complex128[N, B] and
-    R float64[N, B] (accumulated), one column per control; acc float64[3, B] accumulates the
-    (C2_mech, C2_chem, amplitude) contributions (grid means) of each column."""
-    N, B = sh.shape
+    whose parameters these are): R (N,) accumulates eq. (26)'s right-hand side; returns the
+    (C2_mech, C2_chem, amplitude) contributions (grid means)."""
+    N = sh.shape[0]
     # amplitudes of the real fields: pair() of them is the grid's exact (Parseval) time mean
     c = math.sqrt(2.0 * wt)
     # V1 = -d_y w1 at the seam, central difference across node 0
-    V = np.empty(B, dtype=np.complex128)
-    for r in range(B):
-        V[r] = -c * ((z[1, r] + sh[1, r] + uh[1, r])
-                     - (z[N - 1, r] + sh[N - 1, r] + uh[N - 1, r])) / (2.0 * h)
-    sums = np.zeros((3, B))
+    V = -c * ((z[1] + sh[1] + uh[1]) - (z[N - 1] + sh[N - 1] + uh[N - 1])) / (2.0 * h)
+    mech = 0.0
+    chem = 0.0
+    amp = 0.0
     # a product, not a complex division (Numba divides complex by real as complex by complex,
     # which does not vectorise); identical for the power-of-two Ny of the tolerance mode
     ih = 1.0 / h
     for j in range(N):
         jp = j + 1 if j < N - 1 else 0
-        for r in range(B):
-            Zj, Uj = _scaled(c, z[j, r]), _scaled(c, uh[j, r])
-            # forward differences: the half point j + 1/2
-            Ds = _scaled(ih, _scaled(c, sh[jp, r] - sh[j, r]))
-            Dz = _scaled(ih, _scaled(c, z[jp, r] - z[j, r]))
-            Du = _scaled(ih, _scaled(c, uh[jp, r] - uh[j, r]))
-            Dw = Dz + Ds + Du
-            lamZ, lamU = _scaled(lam, Zj), _scaled(lam, Uj)
-            sums[0, r] += mech_cost_density(Dw, Ds, pair_point)
-            sums[1, r] += chem_cost_density(lamZ, Uj, pair_point)
-            sums[2, r] += amplitude_density(Ds, Uj, pair_point)
-            # transport term at the half point, averaged to its two nodes; turnover at the node
-            p = 0.5 * transport_rhs(Dw, V[r], Dz, Du, pair_point)
-            R[j, r] += p
-            R[jp, r] += p
-            R[j, r] += turnover_rhs(lamZ, lamU, Zj, Uj, pair_point)
-    for q in range(3):
-        for r in range(B):
-            acc[q, r] += sums[q, r] / N
+        Zj, Uj = _scaled(c, z[j]), _scaled(c, uh[j])
+        # forward differences: the half point j + 1/2
+        Ds = _scaled(ih, _scaled(c, sh[jp] - sh[j]))
+        Dz = _scaled(ih, _scaled(c, z[jp] - z[j]))
+        Du = _scaled(ih, _scaled(c, uh[jp] - uh[j]))
+        Dw = Dz + Ds + Du
+        lamZ, lamU = _scaled(lam, Zj), _scaled(lam, Uj)
+        mech += mech_cost_density(Dw, Ds, pair_point)
+        chem += chem_cost_density(lamZ, Uj, pair_point)
+        amp += amplitude_density(Ds, Uj, pair_point)
+        # transport term at the half point, averaged to its two nodes; turnover at the node
+        p = 0.5 * transport_rhs(Dw, V, Dz, Du, pair_point)
+        R[j] += p
+        R[jp] += p
+        R[j] += turnover_rhs(lamZ, lamU, Zj, Uj, pair_point)
+    return mech / N, chem / N, amp / N
 
 
 @njit(nogil=True)
