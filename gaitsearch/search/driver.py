@@ -183,8 +183,8 @@ class _Evaluator:
         if self.path == "forms":
             out = np.empty((len(FORMS_KEYS), len(X)))
             for i in range(0, len(X), self.rows):
-                _forms_chunk(*self.args, X[i:i + self.rows], out[:, i:i + self.rows],
-                             self.executor)
+                self.fn(*self.args, X[i:i + self.rows], out[:, i:i + self.rows],
+                        self.executor)
             return dict(zip(FORMS_KEYS, out))
         chunks = [X[i:i + self.rows] for i in range(0, len(X), self.rows)]
         if self.executor is None or len(chunks) == 1:
