@@ -86,6 +86,7 @@ SEGMENT_LAYER = 3.0
 LAYER_PER_MODE = 0.64
 GRADED_BELOW = 0.1
 GRADED_REACH = 0.3
+DEFAULT_TOL = 1e-4                # the tolerance on <V> of the default grid
 C_4, C_MID, C_STIFF = 10.0, 2.5, 26.0
 MIN_STEPS = 12
 SHARP_RANGE = 1.5
@@ -114,7 +115,7 @@ def kappa_length(lam, omega) -> float:
     return (lam * lam + omega * omega) ** -0.25
 
 
-def default_cells(ctrl, lam=0.0, tol=1e-4):
+def default_cells(ctrl, lam=0.0, tol=DEFAULT_TOL):
     """The cells of :func:`default_grid`."""
     tol = positive_number("tol", tol)
     L = drive.fourier_modes(ctrl) or 1
@@ -157,7 +158,7 @@ def steps_per_harmonic(stiffness, budget) -> int:
     return hi
 
 
-def default_steps(ctrl, lam=0.0, tol=1e-4, log_range=0.0) -> int:
+def default_steps(ctrl, lam=0.0, tol=DEFAULT_TOL, log_range=0.0) -> int:
     """The steps per period of :func:`default_grid`: per harmonic the fewest with the modelled
     time error at most ``tol / 2`` (:func:`steps_per_harmonic`); ``log_range`` is the density's
     ``log(rho_max / rho_min)`` where known (more steps where it exceeds 1.5)."""
@@ -166,7 +167,7 @@ def default_steps(ctrl, lam=0.0, tol=1e-4, log_range=0.0) -> int:
     return int(math.ceil(per * drive.harmonics(ctrl) * time_sharpness(log_range) ** 0.25))
 
 
-def default_grid(ctrl, lam=0.0, tol=1e-4, log_range=0.0):
+def default_grid(ctrl, lam=0.0, tol=DEFAULT_TOL, log_range=0.0):
     """``(Nt, cells)`` for ``<V>`` within about ``tol`` relative of its grid limit (module
     docstring): cells graded towards the seam where the control and lambda make a layer
     narrower than 0.1, about ``sqrt(40 / tol)`` of them (at least 8 L), and the steps per period

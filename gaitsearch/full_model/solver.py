@@ -35,14 +35,14 @@ from gaitsearch.full_model import drive, kernels
 from gaitsearch.full_model.errors import (DensityBlowUpError, DensityCollapseError,
                                           PeriodicStateError, SolverError)
 from gaitsearch.full_model.grid import CellGrid
-from gaitsearch.full_model.resolution import default_grid, default_steps, time_sharpness
+from gaitsearch.full_model.resolution import (DEFAULT_TOL, default_grid, default_steps,
+                                              time_sharpness)
 from gaitsearch.full_model.semidiscrete import (SemiDiscretisation, check_cells, check_control,
                                                 check_eps)
 from gaitsearch.kernel_cache import note_first_compile
 from gaitsearch.weak.segment_control import SegmentControl
 
 STAGNATION_PERIODS = 4
-RESOLUTION_TOL = 1e-4             # the default grid's tolerance on <V> (resolution.default_grid)
 MAX_DOUBLINGS = 4
 ROUNDOFF_FACTOR = 64.0
 UNIT_ROUNDOFF = np.finfo(float).eps / 2
@@ -352,12 +352,11 @@ def periodic_state(ctrl, lam, eps, *, grid=None, tol=1e-9, max_periods=200,
     opts = _options(**options)
     if grid is not None:
         return _solve(ctrl, lam, eps, check_grid(grid, ctrl), opts, rho0)
-    sol = _solve(ctrl, lam, eps, check_grid(default_grid(ctrl, lam, RESOLUTION_TOL), ctrl),
-                 opts, rho0)
+    sol = _solve(ctrl, lam, eps, check_grid(default_grid(ctrl, lam), ctrl), opts, rho0)
     return resolve_steps(sol, **options)
 
 
-def resolve_steps(sol, resolution_tol=RESOLUTION_TOL, **options) -> FullModelSolution:
+def resolve_steps(sol, resolution_tol=DEFAULT_TOL, **options) -> FullModelSolution:
     """The periodic state of ``sol``'s control, lambda and eps on its cells with the steps its
     amplitude asks for (:mod:`~gaitsearch.full_model.resolution`, "Large amplitude"): ``sol``
     itself where the density's log range ``D = log(rho_max / rho_min)`` is at most 1.5;
