@@ -27,18 +27,13 @@ routes and the reference routes (:mod:`gaitsearch.routes`) by more than round-of
 When (b) differs from (a) by as much as (c) does, the difference is the amplification of
 round-off by the method, not a route's error.
 
-Last, **data/ against the code**: rows of ``data/study_bases.csv`` whose search P2 the current
-code does not reproduce, rerun as is, with lambda moved by one ulp, with the generic x'Mx
-kernels of the code that wrote ``data/`` and with the reference routes: the generic kernels give
-the committed value to the last digit, the others scatter by as much as each other; the
-cross-entropy search of study_fd_search's most different row at lambda moved by 0, 1, 2 ulps;
-and the ascent's gap to the certificate over seeds on each route, the worst row of
+Last, the cross-entropy search of study_fd_search's most different row at lambda moved by 0,
+1, 2 ulps, and the ascent's gap to the certificate over seeds on each route, the worst row of
 study_convergence.
 """
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -46,11 +41,8 @@ import pandas as pd
 import gaitsearch as gs
 from gaitsearch import full_model as fm
 from gaitsearch.routes import reference_routes
-from gaitsearch.weak import blockdiag
 
 RICH, PAPER = gs.Basis(L=4, K=2), gs.Basis(L=1, K=1)
-ROOT = Path(__file__).resolve().parents[1]
-GENERIC = dict(UNROLLED=-1, GEMM_MIN=10**9, CROSS_MIN=10**9)
 
 
 def _rel(a, b):
@@ -105,37 +97,6 @@ def seed_rows(n_seeds, basis=gs.Basis(L=6, K=2), lam=1e3, budget=3000):
     return rows
 
 
-def data_rows(rows=(323, 269)):
-    """Rows of data/study_bases.csv whose search P2 the current code does not reproduce: the
-    search rerun as is, with lambda moved by one ulp, with the generic x'Mx kernels of the code
-    that wrote data/ (``blockdiag.UNROLLED = -1``, ``GEMM_MIN = CROSS_MIN = 10**9``, the
-    "generic" route of benchmarks/bench_search.py) and with the reference routes."""
-    table, out = pd.read_csv(ROOT / "data" / "study_bases.csv"), []
-    for i in rows:
-        r = table.loc[i]
-        basis, lam = gs.Basis(L=int(r.L), K=int(r.K)), float(r.lam)
-
-        def best(lam_=lam, reference=False):
-            with reference_routes(reference):
-                t = gs.random_search(basis, lam_, int(r.search_evaluations),
-                                     seed=int(r.search_seed))
-            return float(t["P2"].iloc[0])
-        row = dict(case=f"data/study_bases.csv row {i} (L={basis.L} K={basis.K} lam={lam:.6g})",
-                   data=r.P2_search, as_is=best(), last_bit=best(np.nextafter(lam, np.inf)))
-        saved = {k: getattr(blockdiag, k) for k in GENERIC}
-        try:
-            for k, v in GENERIC.items():
-                setattr(blockdiag, k, v)
-            row["generic_kernels"] = best()
-        finally:
-            for k, v in saved.items():
-                setattr(blockdiag, k, v)
-        row["reference"] = best(reference=True)
-        row["optimum"] = r.P2_opt
-        out.append(row)
-    return out
-
-
 def maximiser_rows(cases=((PAPER, 100.0), (PAPER, 79.43282347242814), (RICH, 100.0))):
     """The certified optimum's P2 and maximiser x: one ulp of lambda against the other route."""
     rows = []
@@ -181,7 +142,6 @@ def main(argv=None):
     print(pd.DataFrame(maximiser_rows()).to_string(index=False, float_format="%.3g"))
     print(pd.DataFrame(search_rows(args.n_search)).to_string(index=False, float_format="%.3g"))
     print(pd.DataFrame(full_model_rows()).to_string(index=False, float_format="%.3g"))
-    print(pd.DataFrame(data_rows()).to_string(index=False, float_format="%.10f"))
     print(pd.DataFrame(cem_rows()).to_string(index=False, float_format="%.6f"))
     seeds = pd.DataFrame(seed_rows(args.seeds))
     print(seeds.to_string(index=False, float_format="%.3g"))
