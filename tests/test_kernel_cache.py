@@ -1,21 +1,258 @@
-"""The Numba cache policy (gaitsearch.kernel_cache): a damaged cache is reported once, cleared
-and recompiled; an unwritable cache location falls back with one warning, never an import
-failure.  Each case runs in a fresh interpreter with its own NUMBA_CACHE_DIR, on a one-line
-kernel (the policy is the decorator's, the same for every kernel of the package)."""
+"""The Numba cache policy (gaitsearch.kernel_cache): every kernel of the package goes through it;
+the cache is shared by every checkout of the same sources on a machine and keyed on the sources a
+kernel imports; a damaged cache is reported once, cleared and recompiled with identical results;
+an unwritable cache location falls back with one warning, never an import failure.  Each case
+runs in a fresh interpreter with its own cache folder."""
 from __future__ import annotations
 
+import importlib
 import os
+import pkgutil
+import re
 import shutil
 import subprocess
 import sys
 from pathlib import Path
 
+import numba
+import pytest
+
 import gaitsearch
-from gaitsearch.full_model import kernels as fm_kernels
 from gaitsearch import kernel_cache
-from gaitsearch.weak import fd_kernels, fd_rows
 
 ROOT = Path(gaitsearch.__file__).resolve().parents[1]
+PACKAGE = ROOT / "gaitsearch"
+
+
+def _run(code, env, cwd, root=ROOT):
+    full = {k: v for k, v in os.environ.items()
+            if k not in ("NUMBA_CACHE_DIR", kernel_cache.CACHE_ENV)}
+    full.update(env, PYTHONPATH=os.pathsep.join([str(cwd), str(root)]))
+    return subprocess.run([sys.executable, "-c", code], env=full, cwd=cwd, capture_output=True,
+                          text=True, stdin=subprocess.DEVNULL, timeout=300)
+
+
+def _cache_files(cache):
+    return sorted(p for p in Path(cache).rglob("*") if p.suffix in (".nbi", ".nbc"))
+
+
+# ---------------------------------------------------------------------------------------------
+# every kernel of the package
+def _package_modules():
+    names = [m.name for m in pkgutil.walk_packages([str(PACKAGE)], "gaitsearch.")
+             if not m.name.endswith("__main__")]
+    return [importlib.import_module(n) for n in names]
+
+
+def test_every_kernel_of_the_package_uses_the_guarded_cache():
+    """Import every module of the package (the generated _quad8 included) and check each Numba
+    dispatcher found in them."""
+    modules = _package_modules()
+    kernels = {id(v): (m.__name__, name, v) for m in modules for name, v in vars(m).items()
+               if isinstance(v, numba.core.dispatcher.Dispatcher)}
+    assert len(kernels) >= 100
+    unguarded = [f"{m}.{n}" for m, n, k in kernels.values()
+                 if not isinstance(k._cache, kernel_cache.GuardedCache)]
+    assert unguarded == []
+    defined = {k.py_func.__module__ for _, _, k in kernels.values()}
+    assert {"gaitsearch.weak._quad8", "gaitsearch.weak.quad_kernels",
+            "gaitsearch.weak.perf_kernel", "gaitsearch.full_model.kernels"} <= defined
+
+
+#: any way of compiling with Numba other than gaitsearch.kernel_cache.njit
+DIRECT = re.compile(r"\b(nb|numba)\.(njit|jit|vectorize|guvectorize|cfunc|jitclass|stencil)\b"
+                    r"|from numba import|cache=True|^\s*@(njit|jit)\b", re.M)
+
+
+def test_no_module_compiles_around_the_guarded_cache():
+    """Kernels made inside functions, or a decorator imported from numba, escape the walk above:
+    no source of the package (the generator's template included) names numba's decorators."""
+    offenders = [str(p.relative_to(ROOT)) for p in sorted(PACKAGE.rglob("*.py"))
+                 if p.name != "kernel_cache.py"
+                 and DIRECT.search(re.sub(r"@njit\(", "@K(", p.read_text()))]
+    assert offenders == []
+    from gaitsearch.weak import quad_unrolled_source
+    assert "@njit(" in quad_unrolled_source.source()
+    assert not DIRECT.search(quad_unrolled_source.source().replace("@njit(", "@K("))
+
+
+# ---------------------------------------------------------------------------------------------
+# one cache per machine, keyed on the sources
+PROBE = '''
+from gaitsearch.kernel_cache import njit
+from gaitsearch.weak.quad_kernels import TILE
+
+
+@njit()
+def probe(x):
+    return x * TILE
+'''
+PROBE_CALL = ("from gaitsearch import _probe; print(_probe.probe(2.0), "
+              "sum(_probe.probe.stats.cache_hits.values()), "
+              "sum(_probe.probe.stats.cache_misses.values()))")
+REAL_CALL = ("import gaitsearch as gs; from gaitsearch.limits import travelling_wave; "
+             "from gaitsearch.weak import modal_kernels as M; "
+             "print(repr(gs.evaluate(travelling_wave(), 10.0).P2), "
+             "sum(M.spectral_single.stats.cache_hits.values()), "
+             "sum(M.spectral_single.stats.cache_misses.values()))")
+
+
+def _clone(where):
+    shutil.copytree(PACKAGE, where / "gaitsearch", ignore=shutil.ignore_patterns("__pycache__"))
+    (where / "gaitsearch" / "_probe.py").write_text(PROBE)
+    return where
+
+
+@pytest.fixture(scope="module")
+def warm(tmp_path_factory):
+    """A cache filled by a spectral evaluation of this checkout (it compiles), and its output."""
+    where = tmp_path_factory.mktemp("warm")
+    env = {kernel_cache.CACHE_ENV: str(where / "cache")}
+    res = _run(REAL_CALL, env, where)
+    assert res.returncode == 0, res.stderr
+    p2, hits, misses = res.stdout.split()
+    assert (hits, misses) == ("0", "1") and "note: compiling" in res.stderr
+    return where / "cache", p2
+
+
+def test_a_second_checkout_loads_the_kernels_of_the_first(tmp_path, warm):
+    """Copies of the package in other folders share the cache folder of this checkout: they
+    compile nothing.  An edit of a file a kernel imports compiles that kernel again (and keeps
+    the other version); an edit of a file it does not import compiles nothing."""
+    cache, p2 = warm
+    shutil.copytree(cache, tmp_path / "cache")
+    env = {kernel_cache.CACHE_ENV: str(tmp_path / "cache")}
+    a, b = _clone(tmp_path / "a"), _clone(tmp_path / "b")
+    first = _run(f"{REAL_CALL}; {PROBE_CALL}", env, tmp_path, root=a)
+    assert first.returncode == 0, first.stderr
+    assert first.stdout.split()[:3] == [p2, "1", "0"]                 # loaded, not compiled
+    value = first.stdout.split()[3]
+    assert first.stdout.split()[4:] == ["0", "1"]                     # the probe is new
+    second = _run(f"{REAL_CALL}; {PROBE_CALL}", env, tmp_path, root=b)
+    assert second.returncode == 0, second.stderr
+    assert second.stdout.split() == [p2, "1", "0", value, "1", "0"]
+    assert "note: compiling" not in second.stderr
+    with open(b / "gaitsearch" / "plots.py", "a") as f:          # not imported by the probe
+        f.write("\n# an edit\n")
+    assert _run(PROBE_CALL, env, tmp_path, root=b).stdout.split() == [value, "1", "0"]
+    with open(b / "gaitsearch" / "weak" / "quad_kernels.py", "a") as f:   # imported
+        f.write("\n# an edit\n")
+    assert _run(PROBE_CALL, env, tmp_path, root=b).stdout.split() == [value, "0", "1"]
+    assert _run(PROBE_CALL, env, tmp_path, root=a).stdout.split() == [value, "1", "0"]
+    folders = sorted(p.name.rsplit("-", 1)[0] for p in (tmp_path / "cache").glob("kernels/*/*"))
+    assert folders.count("gaitsearch._probe") == 2
+
+
+def test_the_cache_location(tmp_path, monkeypatch):
+    for name in (kernel_cache.CACHE_ENV, "NUMBA_CACHE_DIR", "XDG_CACHE_HOME"):
+        monkeypatch.delenv(name, raising=False)
+    monkeypatch.setenv("HOME", str(tmp_path / "home"))
+    assert kernel_cache.cache_root() == tmp_path / "home" / ".cache" / "gaitsearch"
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
+    assert kernel_cache.cache_root() == tmp_path / "xdg" / "gaitsearch"
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path / "numba"))
+    assert kernel_cache.cache_root() == tmp_path / "numba"
+    monkeypatch.setenv(kernel_cache.CACHE_ENV, str(tmp_path / "own"))
+    assert kernel_cache.cache_root() == tmp_path / "own"
+    machine = kernel_cache.machine_folder()
+    assert machine.parent == tmp_path / "own" / "kernels"
+    assert f"numba{numba.__version__}" in machine.name and ROOT not in machine.parents
+
+
+def test_old_versions_are_pruned(tmp_path):
+    machine = tmp_path / "m"
+    for i in range(kernel_cache.KEEP_VERSIONS + 3):
+        folder = machine / f"gaitsearch.x-{i:016x}"
+        folder.mkdir(parents=True)
+        (folder / "k.nbi").write_text("")
+        os.utime(folder, (1000 + i, 1000 + i))
+    (machine / "gaitsearch.x.y-0000000000000000").mkdir()     # another module: kept
+    kernel_cache._prune(machine / f"gaitsearch.x-{3:016x}")
+    kept = sorted(p.name for p in machine.iterdir())
+    assert kept == sorted([f"gaitsearch.x-{i:016x}" for i in range(3, kernel_cache.KEEP_VERSIONS + 3)]
+                          + ["gaitsearch.x.y-0000000000000000"])
+
+
+def test_sources_digest_follows_imports(tmp_path):
+    """The digest of a kernel module covers the modules it imports, transitively: fd_rows
+    imports fd_kernels, which imports functionals."""
+    files = set()
+    todo = [PACKAGE / "weak" / "fd_rows.py"]
+    while todo:
+        p = todo.pop()
+        if p not in files:
+            files.add(p)
+            todo += kernel_cache._imports(p)
+    rel = {p.relative_to(PACKAGE).as_posix() for p in files}
+    assert {"weak/fd_rows.py", "weak/fd_kernels.py", "weak/functionals.py"} <= rel
+    assert "kernel_cache.py" not in rel
+
+
+# ---------------------------------------------------------------------------------------------
+# damage
+#: one kernel per kind of damage (each kernel has its own index and data file)
+DAMAGE = {"garbage_index": (".nbi", b"garbage"), "truncated_index": (".nbi", 9),
+          "garbage_data": (".nbc", b"\x80\x04garbage"), "empty_data": (".nbc", b""),
+          "truncated_data": (".nbc", -7), "flipped_data": (".nbc", "flip")}
+KERNELS = "from gaitsearch.kernel_cache import njit\n" + "".join(
+    f"\n@njit()\ndef {name}(x):\n    return {i + 2}.0 * x\n" for i, name in enumerate(DAMAGE))
+CALL_ALL = "import kerns; print(*(getattr(kerns, n)(1.5) for n in %r))" % list(DAMAGE)
+
+
+def _damage(path, damage):
+    data = path.read_bytes()
+    if damage == "flip":                     # one bit in the middle of the compiled code
+        i = len(data) // 2
+        data = data[:i] + bytes([data[i] ^ 0x10]) + data[i + 1:]
+    elif isinstance(damage, int):
+        data = data[:damage]
+    else:
+        data = damage
+    path.write_bytes(data)
+
+
+def test_damaged_cache_is_reported_once_cleared_and_recompiled(tmp_path):
+    (tmp_path / "kerns.py").write_text(KERNELS)
+    cache = tmp_path / "cache"
+    env = {kernel_cache.CACHE_ENV: str(cache)}
+    expected = [str((i + 2) * 1.5) for i in range(len(DAMAGE))]
+    first = _run(CALL_ALL, env, tmp_path)
+    assert first.returncode == 0 and first.stdout.split() == expected, first.stderr
+    for name, (suffix, damage) in DAMAGE.items():
+        (path,) = [p for p in _cache_files(cache) if p.name.startswith(f"kerns.{name}-")
+                   and p.suffix == suffix]
+        _damage(path, damage)
+    machine = _cache_files(cache)[0].parent.parent
+    second = _run(CALL_ALL, env, tmp_path)
+    assert second.returncode == 0 and second.stdout.split() == expected, second.stderr
+    assert second.stderr.count("KernelCacheWarning") == 1            # once, naming the folder
+    assert f"the Numba cache in {str(machine)!r} is damaged" in second.stderr
+    third = _run(CALL_ALL, env, tmp_path)             # repaired: silent, loaded from the cache
+    assert third.returncode == 0 and third.stdout.split() == expected and not third.stderr
+    assert len(_cache_files(cache)) == 2 * len(DAMAGE)
+
+
+def test_damage_to_every_file_of_a_real_computation_repairs_bit_identically(tmp_path, warm):
+    """Every cache file of a spectral evaluation damaged at once (garbage, truncated, one bit
+    flipped, in turn): one warning, the same digits as the undamaged cache, then silence."""
+    cache, p2 = warm
+    shutil.copytree(cache, tmp_path / "cache")
+    env = {kernel_cache.CACHE_ENV: str(tmp_path / "cache")}
+    files = _cache_files(tmp_path / "cache")
+    assert len(files) >= 10
+    kinds = [b"\x80\x04garbage", 20, "flip", b""]
+    for i, path in enumerate(files):
+        _damage(path, kinds[i % len(kinds)])
+    second = _run(REAL_CALL, env, tmp_path)
+    assert second.returncode == 0, second.stderr
+    assert second.stdout.split() == [p2, "0", "1"]                   # compiled again
+    assert second.stderr.count("KernelCacheWarning") == 1 and "is damaged" in second.stderr
+    third = _run(REAL_CALL, env, tmp_path)
+    assert third.stdout.split() == [p2, "1", "0"] and "KernelCacheWarning" not in third.stderr
+
+
+# ---------------------------------------------------------------------------------------------
+# unwritable locations
 KERNEL = '''
 from gaitsearch.kernel_cache import njit
 
@@ -23,77 +260,23 @@ from gaitsearch.kernel_cache import njit
 def twice(x):
     return 2.0 * x
 '''
-CALL = "import kern; print(kern.twice(1.5))"
-
-
-def _run(code, env, cwd):
-    path = os.pathsep.join([str(cwd), env.get("ROOT", str(ROOT))])
-    full = {**os.environ, **env, "PYTHONPATH": path}
-    full.pop("ROOT", None)
-    return subprocess.run([sys.executable, "-c", code], env=full, cwd=cwd, capture_output=True,
-                          text=True, stdin=subprocess.DEVNULL, timeout=120)
-
-
-def _cache_files(cache):
-    return sorted(p for p in cache.rglob("*") if p.suffix in (".nbi", ".nbc"))
-
-
-def test_every_kernel_of_the_package_uses_the_guarded_cache():
-    kernels = [v for m in (fd_kernels, fd_rows, fm_kernels) for v in vars(m).values()
-               if hasattr(v, "py_func") and v.__module__ == m.__name__]
-    assert len(kernels) >= 15
-    assert all(isinstance(k._cache, kernel_cache.GuardedCache) for k in kernels)
-
-
-#: one kernel per kind of damage (each kernel has its own index and data file)
-DAMAGE = {"garbage_index": (".nbi", b"garbage"), "truncated_index": (".nbi", 9),
-          "garbage_data": (".nbc", b"\x80\x04garbage"), "empty_data": (".nbc", b"")}
-KERNELS = "from gaitsearch.kernel_cache import njit\n" + "".join(
-    f"\n@njit()\ndef {name}(x):\n    return {i + 2}.0 * x\n" for i, name in enumerate(DAMAGE))
-CALL_ALL = "import kerns; print(*(getattr(kerns, n)(1.5) for n in %r))" % list(DAMAGE)
-
-
-def test_damaged_cache_is_reported_once_cleared_and_recompiled(tmp_path):
-    (tmp_path / "kerns.py").write_text(KERNELS)
-    cache = tmp_path / "cache"
-    env = {"NUMBA_CACHE_DIR": str(cache)}
-    expected = [str((i + 2) * 1.5) for i in range(len(DAMAGE))]
-    first = _run(CALL_ALL, env, tmp_path)
-    assert first.returncode == 0 and first.stdout.split() == expected, first.stderr
-    for name, (suffix, damage) in DAMAGE.items():
-        (path,) = [p for p in _cache_files(cache) if p.name.startswith(f"kerns.{name}-")
-                   and p.suffix == suffix]
-        path.write_bytes(path.read_bytes()[:damage] if isinstance(damage, int) else damage)
-    folder = _cache_files(cache)[0].parent
-    second = _run(CALL_ALL, env, tmp_path)
-    assert second.returncode == 0 and second.stdout.split() == expected, second.stderr
-    assert second.stderr.count("KernelCacheWarning") == 1            # once, naming the folder
-    assert f"the Numba cache in {str(folder)!r} is damaged" in second.stderr
-    third = _run(CALL_ALL, env, tmp_path)             # repaired: silent, loaded from the cache
-    assert third.returncode == 0 and third.stdout.split() == expected and not third.stderr
-    assert len(_cache_files(cache)) == 2 * len(DAMAGE)
 
 
 def test_unwritable_cache_locations_fall_back_with_one_warning(tmp_path):
-    """Read-only package folder, unwritable NUMBA_CACHE_DIR and HOME: as root no folder is
-    read-only, so each location is made impossible instead (a file where a folder must be)."""
-    package = tmp_path / "ro"
-    shutil.copytree(ROOT / "gaitsearch", package / "gaitsearch",
-                    ignore=shutil.ignore_patterns("__pycache__"))
-    (package / "kern.py").write_text(KERNEL)
-    for folder in [package, *(p for p in package.rglob("*") if p.is_dir())]:
-        (folder / "__pycache__").write_text("")        # no in-tree cache
+    """An impossible cache root (a file where a folder must be: as root no folder is
+    read-only): one warning, kernels cached in the private temporary folder, which the
+    environment names for worker processes."""
+    (tmp_path / "kern.py").write_text(KERNEL)
     blocker = tmp_path / "blocker"
     blocker.write_text("")
     tmp = tmp_path / "tmp"
     tmp.mkdir()
-    env = {"NUMBA_CACHE_DIR": str(blocker / "cache"), "HOME": str(blocker / "home"),
-           "XDG_CACHE_HOME": str(blocker / "xdg"), "TMPDIR": str(tmp), "ROOT": str(package)}
-    code = ("import gaitsearch, numba, os; " + CALL
-            + "; print(numba.config.CACHE_DIR == os.environ['NUMBA_CACHE_DIR'])")
-    res = _run(code, env, package)
+    env = {kernel_cache.CACHE_ENV: str(blocker / "cache"), "TMPDIR": str(tmp)}
+    code = ("import os, kern; print(kern.twice(1.5)); "
+            f"print(os.environ[{kernel_cache.CACHE_ENV!r}])")
+    res = _run(code, env, tmp_path)
     assert res.returncode == 0, res.stderr
-    assert res.stdout.split() == ["3.0", "True"]
-    assert res.stderr.count("KernelCacheWarning") == 1 and "no writable Numba cache" in res.stderr
     fallback = tmp / f"gaitsearch-numba-cache-{os.getuid()}"
+    assert res.stdout.split() == ["3.0", str(fallback)]
+    assert res.stderr.count("KernelCacheWarning") == 1 and "is not writable" in res.stderr
     assert str(fallback) in res.stderr and _cache_files(fallback)    # cached there

@@ -16,8 +16,7 @@ import math
 
 import numpy as np
 
-from gaitsearch.kernel_cache import drop_stale_cache, njit
-from gaitsearch.optimization import small_eigh
+from gaitsearch.kernel_cache import njit
 from gaitsearch.optimization.small_eigh import eigh
 
 OK, NOT_FINITE, ASYMMETRIC, NOT_PD, INFEASIBLE, UNBOUNDED, NO_BRACKET, NO_CANDIDATE = range(8)
@@ -311,7 +310,3 @@ def solve(P, C, A, cost, amplitude, tol, rtol, max_iter, consts):
     return (OK, 0, x, cand @ cand, _quad(P, x), amp_used * sP * tab[b, D_],
             tab[b, M_] * sP / kappa, max(tab[b, LAM], 0.0) * sP, amp_used, boundary,
             count[0], kappa)
-
-
-# the eigensolver is compiled into these kernels, whose Numba cache is keyed on this file only
-drop_stale_cache((_at, _from_top_eigenspace_of_C, solve), (small_eigh.__file__,))

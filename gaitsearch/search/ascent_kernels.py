@@ -10,9 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from gaitsearch.kernel_cache import drop_stale_cache, njit
+from gaitsearch.kernel_cache import njit
 from gaitsearch.optimization import qcqp_kernels as QK
-from gaitsearch.optimization import small_eigh
 
 _jit = njit(nogil=True)
 
@@ -89,7 +88,3 @@ def start(x, P, C, A, A_cho, Lt_inv, A_inv, cost, amplitude, left, krylov, max_i
             break
     e = np.empty((0, 0))
     return QK.OK, X[:count], e, e, e
-
-
-# the QCQP solver is compiled into this kernel, whose Numba cache is keyed on this file only
-drop_stale_cache((start,), (QK.__file__, small_eigh.__file__))

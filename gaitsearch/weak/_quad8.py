@@ -4,13 +4,14 @@
 packed as ``W`` (blocks, pairs, 4) by :func:`gaitsearch.weak.quad_kernels.pack_small`, lanes with
 ``rows[q] < 0`` dropped (module docstring of the generator for the three kernels).
 """
-import numba as nb
 import numpy as np
+
+from gaitsearch.kernel_cache import njit
 
 TILE = 256
 
 
-@nb.njit(cache=True, fastmath=True, nogil=True)
+@njit(fastmath=True, nogil=True)
 def quad8(X, index, W, rows, out):
     m = X.shape[0]
     xt = np.empty((8, TILE))
@@ -152,7 +153,7 @@ def quad8(X, index, W, rows, out):
                     out[o3, r0 + t] += a3[t]
 
 
-@nb.njit(cache=True, fastmath=True, nogil=True)
+@njit(fastmath=True, nogil=True)
 def quad8_parity(X, index, W, rows, out):
     m = X.shape[0]
     xt = np.empty((8, TILE))
@@ -285,7 +286,7 @@ def quad8_parity(X, index, W, rows, out):
                     out[o3, r0 + t] += a3[t]
 
 
-@nb.njit(cache=True, fastmath=True, nogil=True)
+@njit(fastmath=True, nogil=True)
 def quad8_even(X, index, W, rows, out):
     m = X.shape[0]
     xt = np.empty((8, TILE))

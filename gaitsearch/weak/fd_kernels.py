@@ -1,6 +1,6 @@
 """Compiled kernels of the finite-difference solver (:mod:`gaitsearch.fd`).
 
-Every kernel is a module-level ``numba.njit(cache=True, nogil=True)`` function that takes all
+Every kernel is a module-level ``njit(nogil=True)`` function (:mod:`gaitsearch.kernel_cache`) that takes all
 its parameters as arguments and parses no options, so each compiles once per signature (one
 signature each: C-contiguous float64/complex128 arrays and float64/int64 scalars) and is reused
 for a whole search; ``nogil`` lets threads of a ThreadPoolExecutor run them in parallel.  The
@@ -23,16 +23,15 @@ import math
 
 import numpy as np
 
-from gaitsearch.kernel_cache import drop_stale_cache, njit
+from gaitsearch.kernel_cache import njit
 from gaitsearch.weak import functionals
 
 _jit = njit(nogil=True)
 
 
 # Compiled twins of the densities of gaitsearch.weak.functionals: the same Python functions,
-# compiled by Numba, called on complex scalars with pair_point.  Numba's on-disk cache of a
-# kernel is keyed on this file only, although the twins are compiled into it:
-# drop_stale_cache (at the end) discards the kernels' cache when functionals.py is newer.
+# compiled by Numba, called on complex scalars with pair_point (the kernels' cache is keyed on
+# functionals.py too: gaitsearch.kernel_cache).
 amplitude_density = _jit(functionals.amplitude_density)
 mech_cost_density = _jit(functionals.mech_cost_density)
 chem_cost_density = _jit(functionals.chem_cost_density)
@@ -503,5 +502,3 @@ def estimate_rows(V, h, smooth, tol, best, est_rel, order, amp_ok):
 
 
 # the kernels inline functionals.py: flush their cache when it is newer (Numba checks this file)
-drop_stale_cache((frequency, frequency_functionals, sampled_control),
-                 (functionals.__file__,))

@@ -39,7 +39,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from gaitsearch.kernel_cache import drop_stale_cache, njit
+from gaitsearch.kernel_cache import njit
 from gaitsearch.weak import fd_kernels as K_
 from gaitsearch.weak import functionals
 
@@ -263,4 +263,3 @@ def modal_rows(X, idx, phi, mc, ev, Om, lam, h, out):
 
 # the kernel inlines functionals.py and fd_kernels.py: flush its cache when one is newer (Numba
 # checks this file only)
-drop_stale_cache((modal_rows,), (functionals.__file__, K_.__file__))

@@ -42,7 +42,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from gaitsearch.kernel_cache import drop_stale_cache, njit
+from gaitsearch.kernel_cache import njit
 from gaitsearch.weak import fd_kernels as K_
 from gaitsearch.weak import functionals
 
@@ -194,9 +194,3 @@ def fd_ladder(x, G, T, lam, tol, max_points):
             if est[0] <= tol and amp_ok[0]:
                 return 0, best[0, 0], best[0, 1], best[0, 2], best[0, 3], est[0], Nt, Ny
     return 2, 0.0, 0.0, 0.0, 0.0, np.inf, 0, 0
-
-
-# the twins of gaitsearch.weak.functionals and the extrapolation are compiled into these
-# kernels, whose Numba cache is keyed on this file only
-drop_stale_cache((synthesise, modal_values, spectral_single, fd_ladder),
-                 (functionals.__file__, K_.__file__))

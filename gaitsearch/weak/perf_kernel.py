@@ -12,15 +12,16 @@ result only.  Numba, one thread.
 """
 from __future__ import annotations
 
-import numba as nb
 import numpy as np
+
+from gaitsearch.kernel_cache import njit
 
 __all__ = ["perf_block", "TILE"]
 
 TILE = 64
 
 
-@nb.njit(cache=True, fastmath=False, nogil=True, inline="always")
+@njit(fastmath=False, nogil=True, inline="always")
 def _entry(i, j, Ar, Ai, BXr, BXi, BYr, BYi, li, gamma, L2, V1r, V1i, vr, vi):
     imx = 0.0
     imy = 0.0
@@ -31,7 +32,7 @@ def _entry(i, j, Ar, Ai, BXr, BXi, BYr, BYi, li, gamma, L2, V1r, V1i, vr, vi):
              + 0.5 * (V1i[i] * vr[j] - V1r[i] * vi[j]))
 
 
-@nb.njit(cache=True, nogil=True)
+@njit(nogil=True)
 def perf_block(Ar, Ai, BXr, BXi, BYr, BYi, li, gamma, L2, V1r, V1i, vr, vi, out):
     """Fill ``out`` (m, m) with the symmetric P of one harmonic (module docstring)."""
     m = out.shape[0]

@@ -20,8 +20,9 @@ each, ``fastmath`` for the reductions (sums reassociated: round-off only).
 """
 from __future__ import annotations
 
-import numba as nb
 import numpy as np
+
+from gaitsearch.kernel_cache import njit
 
 __all__ = ["pack_small", "pack_cross", "quad_small", "quad_dense", "quad_cross", "LANES"]
 
@@ -43,7 +44,7 @@ def pack_small(stacks):
     return W, i.astype(np.intp), j.astype(np.intp)
 
 
-@nb.njit(cache=True, fastmath=True, nogil=True)
+@njit(fastmath=True, nogil=True)
 def _gather(X, r0, T, idx, xt):
     """``xt[u, t] = X[r0 + t, idx[u]]``: a tile of rows, transposed (SIMD runs over rows), read
     along X's contiguous axis (columns of a column-major X, as the search draws them)."""
@@ -58,7 +59,7 @@ def _gather(X, r0, T, idx, xt):
                 xt[u, t] = X[r0 + t, idx[u]]
 
 
-@nb.njit(cache=True, fastmath=True, nogil=True)
+@njit(fastmath=True, nogil=True)
 def quad_small(X, index, W, pi, pj, rows, out):
     """``out[rows[q], r] += x_r' M_q x_r`` for the packed small blocks W of :func:`pack_small`
     (lanes with ``rows[q] < 0`` dropped), a tile of TILE rows at a time (the products
@@ -88,7 +89,7 @@ def quad_small(X, index, W, pi, pj, rows, out):
                     out[o, r0 + t] += acc[q, t]
 
 
-@nb.njit(cache=True, fastmath=True, nogil=True)
+@njit(fastmath=True, nogil=True)
 def quad_dense(X, index, D, out):
     """``out[r] += x_r' M x_r`` for dense symmetric blocks ``D`` (b, s, s) at ``index``:
     ``x_i (M_ii x_i + 2 sum_{j>i} M_ij x_j)``, a tile of TILE rows at a time."""
@@ -125,7 +126,7 @@ def pack_cross(even, odd, C):
             np.ascontiguousarray(C))
 
 
-@nb.njit(cache=True, fastmath=True, nogil=True)
+@njit(fastmath=True, nogil=True)
 def quad_cross(X, even, odd, C, out):
     """``out[r] += x_e' C x_o`` for blocks C (b, h, h) between the positions ``even`` and
     ``odd`` (b, h) of :func:`pack_cross` (h a multiple of 4): per 4 x 4 piece of C, its 16
