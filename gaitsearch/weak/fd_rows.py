@@ -259,7 +259,3 @@ def modal_rows(X, idx, phi, mc, ev, Om, lam, h, out):
             _functionals(F, 2.0, lam, h, g, acc)
         for q in range(4):
             out[r, q] = acc[q]
-
-
-# the kernel inlines functionals.py and fd_kernels.py: flush its cache when one is newer (Numba
-# checks this file only)
