@@ -3,7 +3,40 @@ site_description: Optimal gaits of the 1D chemo-mechanical crawler (arXiv:2405.0
 docs_dir: docs
 strict: true
 theme:
-  name: mkdocs
+  name: material
+  font: false            # system fonts: the site fetches nothing from outside
+  features:
+    - navigation.sections
+    - navigation.top
+    - navigation.footer
+    - content.code.copy
+  palette:
+    primary: blue grey
+    accent: deep orange
+hooks:
+  - docs/hooks/mathjax.py
+extra_javascript:
+  - assets/mathjax-config.js
+  - assets/mathjax/tex-svg.js
+markdown_extensions:
+  - admonition
+  - attr_list
+  - md_in_html
+  - tables
+  - toc:
+      permalink: true
+  - pymdownx.arithmatex:
+      generic: true
+  - pymdownx.superfences
+  - pymdownx.details
+validation:
+  nav:
+    omitted_files: warn
+    not_found: warn
+  links:
+    not_found: warn
+    anchors: warn
+    unrecognized_links: warn
 nav:
   - Home: index.md
   - Getting started: getting-started.md
@@ -19,6 +52,7 @@ nav:
       - Reproduce the study: howto/reproduce.md
       - The memory budget: howto/memory.md
   - The physics: physics.md
+  - Notes on the paper: paper-notes.md
   - The paper's equations: paper_equations.md
   - API reference:
       - Controls: reference/controls.md
@@ -42,5 +76,5 @@ plugins:
             members_order: source
             show_if_no_docstring: false
 exclude_docs: |
-  make_paper_equations.py
+  *.py
   *.csv

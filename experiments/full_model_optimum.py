@@ -1,4 +1,4 @@
-"""The best gait of the full model against the weak optimum, over eps and lambda (issue 12 item 3).
+"""The best gait of the full model against the weak optimum, over eps and lambda.
 
 For Basis(L=8) (64 coefficients, the most the optimiser takes) at lambda in {0, 1e2, 1e4, 1e6}
 and eps in {0.5, 1, 2} (quick: lambda = 0 and 1e6 at eps = 0.5): :func:`gaitsearch.full_model.optimize` (maximise the full model's <V> at full-model

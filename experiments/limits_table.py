@@ -1,9 +1,9 @@
 """The closed-form protocols of the paper evaluated exactly over lambda.
 
-Writes ``OUT/limits_table.csv``: for the travelling wave (lambda -> 0 optimum, PAPER-NOTES
-item 1) and the amplitude-1 standing wave (lambda -> infinity optimum, PAPER-NOTES item 2), the
-exact spectral P2, C2_mech, C2_chem and amplitude at lambda = 0 and on a log grid, beside the
-two closed-form limits.  Run: ``python experiments/limits_table.py``.
+Writes ``OUT/limits_table.csv``: for the travelling wave (lambda -> 0 optimum; docs/paper-notes.md,
+note 1) and the amplitude-1 standing wave (lambda -> infinity optimum; note 2), the exact spectral
+P2, C2_mech, C2_chem and amplitude at lambda = 0 and on a log grid, beside the two closed-form
+limits.  Run: ``python experiments/limits_table.py``.
 """
 
 import numpy as np

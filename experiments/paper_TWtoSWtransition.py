@@ -1,6 +1,6 @@
 """Fig. TWtoSWtransition of the paper: from a travelling to a standing wave.
 
-(a) the order parameter theta(lambda) of section VIII (PAPER-NOTES item 10:
+(a) the order parameter theta(lambda) of section VIII (docs/paper-notes.md, note 10:
 ``theta = 1 - sigma_max(S)/|S|_F`` of the 2x2 block of s1 coefficients) of the certified optimum
 of the 8-coefficient ansatz at C2 = 1/2, amplitude <= 1, omega = 4 pi^2, on 91 log-spaced
 lambda from 1e-3 to 1e6, with the lambda where it falls below 0.01; (b) space-time maps of the

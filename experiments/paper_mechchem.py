@@ -1,12 +1,12 @@
 """Fig. mechchem of the paper: optimal P2 with the restricted ansatz.
 
-Mechanical only (u1 = 0, ``Basis(fields="s")``) and chemical only (s1 = 0,
-``Basis(fields="u")``), at C2 = 1/2, amplitude <= 1, omega = 4 pi^2, on 91 log-spaced lambda
-from 1e-3 to 1e6 (and lambda = 0), beside the full 8-coefficient ansatz.  The chemical-only
-problem is infeasible below the lambda where its largest reachable C2 at amplitude 1 is 1/2
-(C2 <= lambda * amplitude, PAPER-NOTES item 9): those rows are kept, marked infeasible, and the
-range is shaded in the figure.  Writes ``OUT/mechchem.csv``, ``OUT/mechchem_summary.csv`` and
-``OUT/mechchem.png``.  Run: ``python experiments/paper_mechchem.py``.
+Mechanical only (u1 = 0, ``Basis(fields="s")``) and chemical only (s1 = 0, ``Basis(fields="u")``),
+at C2 = 1/2, amplitude <= 1, omega = 4 pi^2, on 91 log-spaced lambda from 1e-3 to 1e6 (and lambda =
+0), beside the full 8-coefficient ansatz.  The chemical-only problem is infeasible below the lambda
+where its largest reachable C2 at amplitude 1 is 1/2 (C2 <= lambda * amplitude;
+docs/paper-notes.md, note 9): those rows are kept, marked infeasible, and the range is shaded in
+the figure.  Writes ``OUT/mechchem.csv``, ``OUT/mechchem_summary.csv`` and ``OUT/mechchem.png``.
+Run: ``python experiments/paper_mechchem.py``.
 """
 
 import matplotlib

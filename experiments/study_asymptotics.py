@@ -1,4 +1,4 @@
-"""Asymptotic limits of the optimum (issue 10, items 4 and 6): small lam, omega -> 0, large lam.
+"""Asymptotic limits of the optimum: small lam, omega -> 0, large lam.
 
 K = 1 (and K = 2 where said), C2 = 1/2, amplitude <= 1, no uniform chemical mode.
 

@@ -1,4 +1,4 @@
-"""The continuum optimum P2*(lambda) (issue 10): every admissible control, edges resolved.
+"""The continuum optimum P2*(lambda): every admissible control, edges resolved.
 
 K = 1, omega = 4 pi^2, C2 = 1/2, amplitude <= 1, no uniform mode, by
 :func:`gaitsearch.continuum_optimum` (p-refinement on a mesh graded towards both edges, see

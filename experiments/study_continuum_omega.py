@@ -1,4 +1,4 @@
-"""Frequency with the continuum forms (issue 10, item 6): sup over omega of the continuum optimum.
+"""Frequency with the continuum forms: sup over omega of the continuum optimum.
 
 For each lambda (full: 0.1 ... 1e6, 9 values; quick: 2): the continuum optimum
 (:func:`gaitsearch.continuum_optimum`, K = 1, C2 = 1/2, amplitude <= 1, tol 1e-6) on a scan

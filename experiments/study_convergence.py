@@ -1,4 +1,4 @@
-"""How fast each search strategy closes the gap to the certified optimum (issue 5, item 3).
+"""How fast each search strategy closes the gap to the certified optimum.
 
 For the paper's 8-coefficient ansatz ``Basis()``, a 32-coefficient basis ``Basis(L=4, K=1)`` and
 a 96-coefficient basis ``Basis(L=6, K=2)`` (omega = 4 pi^2, no uniform mode), at a few lambda,

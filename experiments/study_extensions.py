@@ -1,4 +1,4 @@
-"""Two extensions beyond the paper's problem, labelled as such (issue 5, item 5).
+"""Two extensions beyond the paper's problem, labelled as such.
 
 (a) **The uniform chemical mode** (EXTENSION: outside the paper's admissible controls, eq.
     (17) asks for zero spatial mean of mu).  ``Basis(L, K=1, u_mean=True)`` adds the modes

@@ -150,7 +150,8 @@ def fd_search_table(cfg: dict, threads=THREADS) -> pd.DataFrame:
 
 
 def verdicts(table: pd.DataFrame) -> dict:
-    """The two claims of issue 5, item 6, for the FD path."""
+    """The FD path's two claims: it agrees with the spectral evaluation to its tolerance, and
+    no search exceeds the certified bound."""
     fdr = table[table.path == "fd"]
     forms = table[table.path == "forms"]
     return dict(

@@ -1,13 +1,14 @@
 """The study, omega optimised: where on 1e-3..1e2 times 4 pi^2 does the best frequency sit?
 
-For the bases ``Basis(L, K=1, omega)`` with L in {1, 2, 4, 8} (quick: {1, 2, 4}) and a log grid
-of lambda from 1e-2 to 1e5 (full: 25 values, quick: 5), maximises the certified optimum
+For the bases ``Basis(L, K=1, omega)`` with L in {1, 2, 4, 8} (quick: {1, 2, 4}) and a log grid of
+lambda from 1e-2 to 1e5 (full: 25 values, quick: 5), maximises the certified optimum
 ``gs.optimize(basis, lam).P2`` over omega in [1e-3, 1e2] x 4 pi^2: a coarse log grid (21 points,
 quick 11) and a bounded Brent refinement in log10(omega) around the best grid point.  Records
-omega*, P2*(omega*), P2* at omega = 4 pi^2, and where omega* sits: interior, pinned at an end
-of the range, or at the feasibility edge (the lowest omega at which C2 = 1/2 is reachable with
-amplitude <= 1; at lambda -> 0 that edge is omega = 4 pi^2, PAPER-NOTES item 1).  Harmonics k > 1 of a K > 1 basis are frequencies k omega, so K = 1 with free
-omega already spans the single-harmonic gaits.
+omega*, P2*(omega*), P2* at omega = 4 pi^2, and where omega* sits: interior, pinned at an end of
+the range, or at the feasibility edge (the lowest omega at which C2 = 1/2 is reachable with
+amplitude <= 1; at lambda -> 0 that edge is omega = 4 pi^2, docs/paper-notes.md, note 1). Harmonics
+k > 1 of a K > 1 basis are frequencies k omega, so K = 1 with free omega already spans the
+single-harmonic gaits.
 
 Writes ``OUT/study_omega.csv`` and ``OUT/study_omega.png``.
 Run: ``python experiments/study_omega.py``.

@@ -173,8 +173,8 @@ def _add_basis(p):
     g.add_argument("--fields", choices=("su", "s", "u"), default="su",
                    help="controls spanned: both, mechanical only, chemical only (default su)")
     g.add_argument("--u-mean", action="store_true",
-                   help="add the spatially uniform chemical mode (an extension beyond eq. "
-                        "expansions1)")
+                   help="add the spatially uniform chemical mode (an extension beyond the "
+                        "admissible controls of eq. (17) of arXiv:2405.09302)")
     g.add_argument("--segment-p", type=_int_at_least("segment-p", P_MIN), default=None,
                    metavar="P", help="the edge-resolving segment basis of degree P "
                    "(gaitsearch.SegmentBasis, with --K and --omega; --L, --fields and --u-mean "

@@ -1,12 +1,12 @@
 """Closed-form limits of the paper and the travelling/standing order parameter.
 
-* lambda -> 0 (section V, eq. (39) with PAPER-NOTES item 1): the travelling
+* lambda -> 0 (section VII, eq. (39); docs/paper-notes.md, note 1): the travelling
   wave ``s1 = (sqrt(2)/(2 pi)) sin(2 pi (2 pi t - y))`` has amplitude 1, C2 = 1/2 and
   ``P2 = 1/(4 pi)``.
-* lambda -> infinity (section VI, eq. (47), times sqrt(2) per PAPER-NOTES item 2):
+* lambda -> infinity (section VIII, eq. (47) times sqrt(2); docs/paper-notes.md, note 2):
   a standing wave with amplitude 1, C2 -> 1/2 and
   ``P2 -> 1/(1/pi + 12 pi - 4 sqrt(1 + 8 pi^2))`` = 0.444447, approached from below.
-* theta (section VIII): the travelling/standing order parameter, defined in
+* theta (section IX): the travelling/standing order parameter, defined in
   :mod:`gaitsearch.controls.waves` (``block``, ``theta_of_block``, ``theta`` are re-exported
   here); ``THETA_TRAVELLING = 1 - 1/sqrt(2)`` is its value for a pure travelling wave.
 """
@@ -30,7 +30,7 @@ def travelling_wave(basis: Basis | None = None, phase: float = 0.0) -> Control:
     ``u1 = 0``, in ``basis`` (default: the paper's ansatz at omega = 4 pi^2).
 
     It moves towards +y with ``P2 = 1/(4 pi)``, C2 = 1/2 and amplitude 1 at lambda = 0 when
-    omega = 4 pi^2 (PAPER-NOTES item 1)."""
+    omega = 4 pi^2 (docs/paper-notes.md, note 1)."""
     basis = basis or Basis()
     a = math.sqrt(2.0) / (2.0 * math.pi)
     # sin(wt - qy + p) = cos p (sin wt cos qy - cos wt sin qy) + sin p (cos wt cos qy + sin wt sin qy)
@@ -41,7 +41,7 @@ def travelling_wave(basis: Basis | None = None, phase: float = 0.0) -> Control:
 
 def standing_wave(basis: Basis | None = None) -> Control:
     """The lambda -> infinity optimum of eq. (47), normalised to amplitude 1
-    (the printed protocol times sqrt(2), PAPER-NOTES item 2):
+    (the printed protocol times sqrt(2), docs/paper-notes.md, note 2):
     ``(u1, s1) = phi(t) (A_u, A_s) sin(pi (1/4 - 2 y))``, ``phi = 2 sin(4 pi^2 t)``."""
     basis = basis or Basis()
     pi = math.pi

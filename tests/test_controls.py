@@ -145,7 +145,7 @@ def test_bad_inputs():
 
 
 def test_theta_limits():
-    # PAPER-NOTES item 10
+    # docs/paper-notes.md, note 10
     assert gs.limits.theta(gs.limits.travelling_wave()) == pytest.approx(1 - 1 / math.sqrt(2), abs=1e-15)
     assert gs.limits.theta(gs.limits.standing_wave()) == pytest.approx(0.0, abs=1e-15)
     # the paper's section-VIII form: theta = 1 - (s+ + s-)/(2 s0)
@@ -172,7 +172,7 @@ def test_zero_controls_are_refused_where_normalised():
         gs.limits.theta(zero)
     with pytest.raises(ValueError, match="C2"):
         gs.weak.evaluation.scale_to_cost(zero, 1.0)
-    # a chemical-only control costs nothing at lam = 0 (PAPER-NOTES item 6)
+    # a chemical-only control costs nothing at lam = 0 (docs/paper-notes.md, note 6)
     chem = gs.Control(gs.Basis(fields="u"), np.ones(4))
     with pytest.raises(ValueError, match="costs nothing"):
         gs.weak.evaluation.scale_to_cost(chem, 0.0)

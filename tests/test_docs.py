@@ -30,3 +30,32 @@ def test_page_examples_run(page, tmp_path, monkeypatch):
     for i, block in enumerate(BLOCK.findall(page.read_text())):
         exec(compile(block, f"{page.name}[block {i}]", "exec"), namespace)
     plt.close("all")
+
+
+ROOT = DOCS.parent
+NOTE_CITE = re.compile(r"paper-notes\.md,\s+notes?\s+(\d+)(?:\s+and\s+(\d+))?", re.S)
+
+
+def _repo_texts():
+    for folder in ("gaitsearch", "tests", "experiments", "benchmarks", "docs"):
+        for path in sorted((ROOT / folder).rglob("*")):
+            if path.suffix in (".py", ".md", ".toml") and path.is_file():
+                yield path, path.read_text()
+    for name in ("README.md", "CHANGELOG.md", "mkdocs.yml"):
+        yield ROOT / name, (ROOT / name).read_text()
+
+
+def test_paper_note_citations_name_notes_of_the_docs_page():
+    """Every citation of the notes on the paper names a note that docs/paper-notes.md has, and
+    no file cites a notes file outside the repository."""
+    notes = {int(n) for n in re.findall(r"^## (\d+)\. ", (DOCS / "paper-notes.md").read_text(),
+                                          re.M)}
+    assert notes == set(range(1, max(notes) + 1))
+    cited = set()
+    for path, text in _repo_texts():
+        if path.name == "test_docs.py":
+            continue
+        assert "PAPER-NOTES" not in text, path
+        for m in NOTE_CITE.finditer(text):
+            cited |= {int(g) for g in m.groups() if g}
+    assert cited and cited <= notes, sorted(cited - notes)

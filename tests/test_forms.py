@@ -1,4 +1,4 @@
-"""Quadratic forms of P2, C2_mech, C2_chem and the amplitude (gaitsearch.forms).
+"""Quadratic forms of P2, C2_mech, C2_chem and the amplitude (gaitsearch.weak.forms).
 
 References, none of them computed by the code under test:
 
@@ -123,7 +123,7 @@ def test_lam0_closed_form(basis):
 
 
 def test_travelling_wave_values():
-    # PAPER-NOTES item 1: P2 = 1/(4 pi), C2 = 1/2, amplitude 1 at lam = 0
+    # docs/paper-notes.md, note 1: P2 = 1/(4 pi), C2 = 1/2, amplitude 1 at lam = 0
     F = quadratic_forms(gs.Basis(), 0.0)
     v = F.values(gs.limits.travelling_wave().coeffs)
     assert v["P2"] == pytest.approx(1 / (4 * math.pi), rel=1e-14)
@@ -135,7 +135,7 @@ def test_travelling_wave_values():
 # lam -> infinity: eqs. (40) and (41)
 # --------------------------------------------------------------------------------------------
 def _reference_lam_inf(basis):
-    """Limits as lam -> infinity (section VI, PAPER-NOTES item 3: w1 - s1 - u1 -> 0).
+    """Limits as lam -> infinity (section VI, docs/paper-notes.md, note 3: w1 - s1 - u1 -> 0).
 
     ``C2 -> <mean((d_y (s1 + u1))^2)>`` (eq. (40)): per (k, l >= 1) coefficient pair of s1 and
     u1 with the same (time, space) functions, ``q^2 (x_s + x_u)^2 / 4``.
@@ -145,7 +145,7 @@ def _reference_lam_inf(basis):
     and ``d_y <u1^2> = alpha alpha' + beta beta'``.  At y = 1/2, ``cos(q_l/2) = (-1)^l`` and
     ``sin(q_l/2) = 0``, so ``alpha(1/2) = sum_l a_l (-1)^l`` (cos-space coefficients, the uniform
     mode l = 0 included) and ``alpha'(1/2) = sum_l b_l q_l (-1)^l`` (sin-space).  Different l
-    couple (PAPER-NOTES item 4).
+    couple (docs/paper-notes.md, note 4).
     """
     n = basis.size
     P, C, A = np.zeros((n, n)), np.zeros((n, n)), np.zeros((n, n))

@@ -2,9 +2,9 @@
 
 What is checked, and against what:
 
-* the equations: the discrete right-hand side against PAPER-NOTES item 7 written out with exact
-  derivatives (the nonlinear model), its linearisation against eq. (21), the first-order
-  velocity against the exact spectral V1, the lam = 0 bulk formula for <V>;
+* the equations: the discrete right-hand side against the equation of docs/paper-notes.md,
+  note 7, written out with exact derivatives (the nonlinear model), its linearisation against eq.
+  (21), the first-order velocity against the exact spectral V1, the lam = 0 bulk formula for <V>;
 * the numerics: the SDIRK4 and ESDIRK4 tableaus, the Jacobian, one period against scipy's Radau
   on the same semi-discretisation, second-order grid convergence in y and fourth-order in t, the
   order reduction at large lam (SDIRK4) and its absence (ESDIRK4, stage order 2), exact mass
@@ -202,7 +202,7 @@ def test_one_period_matches_scipy_radau():
 @pytest.mark.parametrize("lam", [0.0, 5.0, 300.0])
 def test_rhs_is_paper_notes_item7(lam):
     """Eq. (1) discretised equals d_t q = d_yy w + d_y q (d_y w + V) + lam (e^{-2q} - e^{-q}
-    + u e^{-q}) (PAPER-NOTES item 7, from eq. (12)) up to O(h^2), for a large, nonlinear
+    + u e^{-q}) (docs/paper-notes.md, note 7, from eq. (12)) up to O(h^2), for a large, nonlinear
     state: this checks the derivation, not only the linearisation."""
     ctrl = random_control(11, L=2, K=1, scale=0.4)
     eps, t = 1.5, 0.021

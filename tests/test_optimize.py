@@ -6,8 +6,8 @@ References, none computed by the code under test:
   A = R'R the substitution t_i = (Q'R x)_i^2 >= 0 turns the problem into the LP
   ``max p.t  s.t.  c.t = cost, sum t <= amplitude, t >= 0`` (scipy's HiGHS solves it), with
   degenerate p, singular and indefinite C, an inactive amplitude bound and infeasible cases;
-* the closed-form limits of sections V and VI (gaitsearch.limits, PAPER-NOTES items 1, 2) and the
-  chemical-only limit 1/(4 pi) derived in test_chemical_only_large_lam;
+* the closed-form limits of sections VII and VIII (gaitsearch.limits; docs/paper-notes.md,
+  notes 1 and 2) and the chemical-only limit 1/(4 pi) derived in test_chemical_only_large_lam;
 * an independent check of the certificate (generalised eigenvalues by scipy), random feasible
   controls evaluated by gaitsearch.evaluate, and scipy's trust-constr.
 """
@@ -203,7 +203,8 @@ def test_never_below_random_feasible_controls():
 # the paper's limits
 # --------------------------------------------------------------------------------------------
 def test_slow_turnover_limit():
-    # lam = 0: exactly P2_slow_turnover (PAPER-NOTES item 1), a travelling wave, no chemistry
+    # lam = 0: exactly P2_slow_turnover (docs/paper-notes.md, note 1), a travelling wave, no
+    # chemistry
     g = optimize(ANSATZ, 0.0)
     assert g.P2 == pytest.approx(gs.limits.P2_slow_turnover, rel=1e-13)
     assert np.abs(g.control.coeffs[4:]).max() < 1e-12
@@ -215,8 +216,8 @@ def test_slow_turnover_limit():
 
 
 def test_fast_turnover_limit_from_below():
-    # lam -> infinity: P2_fast_turnover = 0.444447 (PAPER-NOTES item 2), approached from below,
-    # the deficit falling like 1/lam (ratio 10 per decade, within 5%)
+    # lam -> infinity: P2_fast_turnover = 0.444447 (docs/paper-notes.md, note 2), approached from
+    # below, the deficit falling like 1/lam (ratio 10 per decade, within 5%)
     d = [gs.limits.P2_fast_turnover - optimize(ANSATZ, lam).P2 for lam in (1e5, 1e6, 1e7)]
     assert all(x > 0 for x in d)
     assert 9.5 < d[0] / d[1] < 10.5 and 9.5 < d[1] / d[2] < 10.5
@@ -234,8 +235,9 @@ def test_fast_turnover_gait_is_the_standing_wave():
 
 
 def test_mechanical_only_lam0_is_travelling_wave():
-    # s-only ansatz at lam = 0: amplitude = 2 C2 for every control (PAPER-NOTES item 9), so the
-    # feasible set is its own boundary; the optimum is the travelling wave, theta = 1 - 1/sqrt2
+    # s-only ansatz at lam = 0: amplitude = 2 C2 for every control (docs/paper-notes.md, note 9),
+    # so the feasible set is its own boundary; the optimum is the travelling wave,
+    # theta = 1 - 1/sqrt2
     g = optimize(gs.Basis(fields="s"), 0.0)
     assert g.case == "boundary"
     assert g.P2 == pytest.approx(P2_0, rel=1e-13)
@@ -278,7 +280,7 @@ def test_chemical_only_large_lam():
 # --------------------------------------------------------------------------------------------
 @pytest.mark.parametrize("lam", [0.0, 1e-3, 0.3, 0.45])
 def test_chemical_only_infeasible_at_slow_turnover(lam):
-    # s1 = 0: C2 <= lam * amplitude (PAPER-NOTES item 9), below 1/2 for lam < 1/2
+    # s1 = 0: C2 <= lam * amplitude (docs/paper-notes.md, note 9), below 1/2 for lam < 1/2
     with pytest.raises(Infeasible) as info:
         optimize(gs.Basis(fields="u"), lam)
     assert isinstance(info.value, ValueError)

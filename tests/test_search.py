@@ -57,7 +57,7 @@ def test_feasible_map_follows_the_generalised_eigen_flow():
 
 @pytest.mark.parametrize("lam", [0.0, 0.1])
 def test_chemical_only_is_infeasible_at_small_lambda(lam):
-    # PAPER-NOTES items 6 and 9: C2 <= lam * amplitude for s1 = 0
+    # docs/paper-notes.md, notes 6 and 9: C2 <= lam * amplitude for s1 = 0
     with pytest.raises(Infeasible):
         random_search(gs.Basis(fields="u"), lam, 100, seed=0)
 

@@ -61,7 +61,7 @@ def test_distinct_harmonics_add_up(lam):
 
 
 def test_travelling_wave_closed_form():
-    # PAPER-NOTES item 1: P2 = 1/(4 pi), C2 = 1/2, amplitude 1 at lam = 0 (to round-off).
+    # docs/paper-notes.md, note 1: P2 = 1/(4 pi), C2 = 1/2, amplitude 1 at lam = 0 (to round-off).
     ev = gs.evaluate(gs.limits.travelling_wave(), 0.0)
     assert ev.P2 == pytest.approx(gs.limits.P2_slow_turnover, rel=1e-14)
     assert ev.C2 == pytest.approx(0.5, rel=1e-14)
@@ -77,7 +77,7 @@ def test_travelling_wave_phase_is_free(phase):
 
 
 def test_standing_wave_tends_to_fast_turnover_limit():
-    # PAPER-NOTES item 2: approached from below; C2 -> 1/2, amplitude 1.
+    # docs/paper-notes.md, note 2: approached from below; C2 -> 1/2, amplitude 1.
     sw = gs.limits.standing_wave()
     lams = 10.0 ** np.arange(2, 13)
     gaps = np.array([gs.limits.P2_fast_turnover - gs.evaluate(sw, lam).P2 for lam in lams])
@@ -167,7 +167,8 @@ def test_solvability_at_zero_lambda():
 
 
 def test_chemical_only_zero_cost_at_zero_lambda():
-    # PAPER-NOTES item 6: a chemical-only control costs nothing at lam = 0 (and does not move).
+    # docs/paper-notes.md, note 6: a chemical-only control costs nothing at lam = 0 (and does not
+    # move).
     rng = np.random.default_rng(9)
     ev = gs.evaluate(random_control(rng, 2, 2, fields="u"), 0.0)
     assert ev.C2 == 0.0 and abs(ev.P2) < 1e-15

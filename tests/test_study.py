@@ -35,7 +35,7 @@ def load(name):
 
 
 # --- the cost-to-amplitude identity ---------------------------------------------------------
-# P2, C2 and the amplitude are quadratic forms of the coefficients x (gaitsearch.forms), so
+# P2, C2 and the amplitude are quadratic forms of the coefficients x (gaitsearch.weak.forms), so
 # x -> sqrt(m) x multiplies each of them by m: it maps {C2 = c/m, amplitude <= 1} one-to-one
 # onto {C2 = c, amplitude <= m} and P2 to m P2.  Hence P2*(c, m) = m P2*(c/m, 1), and one
 # problem is infeasible exactly when the other is.  The certified optimiser solves both to

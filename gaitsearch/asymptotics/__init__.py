@@ -1,4 +1,4 @@
-"""Asymptotic limits of the optimal-gait problem (issue 10, items 4 and 6).
+"""Asymptotic limits of the optimal-gait problem: small lambda, omega -> 0, large lambda.
 
 * :mod:`~gaitsearch.asymptotics.small_lambda`: ``P2*(lam) = 1/(4 pi) + a lam + O(lam^2)``,
   ``a = -1/(8 pi^3)``, derived by perturbing the (boundary-case) lam = 0 problem;

@@ -10,7 +10,7 @@ A does not depend on lam.  In A-whitened coordinates (``|y|^2`` = amplitude):
    ``C2 = sum_l (q^2 |S|^2 / 2) Omega^2 / (Omega^2 + q^4)`` while the amplitude is
    ``sum (q^2 |S|^2 + |U|^2) / 2``: the largest C2 at unit amplitude is 1/2, reached only on the
    4-dimensional space E of l = 1, k = 1 mechanical modes (``Omega = q_1^2``).  C2 = 1/2 then
-   forces y in the unit sphere of E (PAPER-NOTES item 9); the multipliers of the lam = 0
+   forces y in the unit sphere of E (docs/paper-notes.md, note 9); the multipliers of the lam = 0
    optimum are not finite in general (see :mod:`gaitsearch.optimization.certified`).
 2. **Degeneracy.** On E, ``P0`` has top eigenvalue ``1/(4 pi)`` on the 2-dimensional span O of
    the travelling waves ``sin(omega t - 2 pi y + phi)`` (a time shift and a space shift act

@@ -1,6 +1,6 @@
 """Space-time controls s1(y, t), u1(y, t): a coefficient vector in a :class:`Basis`.
 
-Conventions (shared/API.md): a mode ``(field, k, time, l, space, coef)`` adds
+Conventions: a mode ``(field, k, time, l, space, coef)`` adds
 ``coef * time(omega*k*t) * space(2*pi*l*y)`` to ``field``; sampled fields have shape (Nt, Ny) on
 ``t_n = n*T/Nt``, ``y_j = -1/2 + j/Ny``; both controls are T-periodic with zero time mean.
 """
@@ -41,7 +41,7 @@ class Control:
     Examples
     --------
     >>> import numpy as np, gaitsearch as gs
-    >>> a = np.sqrt(2) / (2 * np.pi)        # s1 = a sin(omega t - 2 pi y), PAPER-NOTES item 1
+    >>> a = np.sqrt(2) / (2 * np.pi)        # s1 = a sin(omega t - 2 pi y)
     >>> tw = gs.Control.from_modes([("s", 1, "sin", 1, "cos", a), ("s", 1, "cos", 1, "sin", -a)],
     ...                            omega=4 * np.pi**2)
     """
@@ -258,7 +258,7 @@ class Control:
 
 
 def grid(Nt, Ny, T):
-    """The standard sample points ``t_n = n*T/Nt``, ``y_j = -1/2 + j/Ny`` (API.md)."""
+    """The standard sample points ``t_n = n*T/Nt``, ``y_j = -1/2 + j/Ny``."""
     for name, n in (("Nt", Nt), ("Ny", Ny)):
         if isinstance(n, bool) or int(n) != n or n < 1:
             raise ValueError(f"{name} must be a positive integer, got {n!r}")

@@ -8,7 +8,8 @@ Each (k, l >= 1) component of a field is a sum of two travelling waves,
 
 with Omega = k omega, q = 2 pi l and A+- the amplitudes of :attr:`Basis.synthesis`.
 
-* **theta** (section VIII, PAPER-NOTES item 10; :func:`theta`, :func:`theta_of_block`): per block, ``1 - sigma_max(S)/|S|_F`` for the
+* **theta** (section IX; docs/paper-notes.md, note 10; :func:`theta`, :func:`theta_of_block`):
+  per block, ``1 - sigma_max(S)/|S|_F`` for the
   2x2 coefficient block S (rows time cos/sin, columns space cos/sin).  The singular values of S
   are ``|A+| + |A-|`` and ``||A+| - |A-||``, so ``theta = 1 - (|A+| + |A-|)/sqrt(2 (|A+|^2 +
   |A-|^2))``: 1 - 1/sqrt(2) for a pure travelling wave, 0 for a standing one.

@@ -15,11 +15,11 @@ with ``lam = 1 / (tau rho_tilde**2)`` (eq. (16)): dividing eq. (12) by rho_tilde
 ``rho (f - V) - d_y rho = -rho_tilde J`` and ``(1/tau)(1/rho - 1/rho_tilde + mu) / rho_tilde =
 lam (1/r - 1 + u)``.  The boundary conditions eq. (13) (rho equal at both edges, zero flux
 ``J = 0`` at both edges, which defines V) make it a problem on the circle y in [-1/2, 1/2)
-(PAPER-NOTES item 5) with the crawler's edges at the seam y = +-1/2, where
+(docs/paper-notes.md, note 5) with the crawler's edges at the seam y = +-1/2, where
 
     V(t) = -d_y w at the seam,    w = s + log r.                            (2)
 
-In ``q = log r`` eq. (1) is PAPER-NOTES item 7,
+In ``q = log r`` eq. (1) is docs/paper-notes.md, note 7,
 ``d_t q = d_yy w + d_y q (d_y w + V) + lam (e^{-2q} - e^{-q} + u e^{-q})``; the flux form (1) is
 the one discretised, because it conserves the mass ``mean(r)`` exactly at lam = 0.  Linearised
 about r = 1 (``q = eps q1``, ``w1 = s1 + q1``), (1) gives ``d_t q1 = d_yy w1 + lam (u1 - q1)``, i.e.

@@ -18,7 +18,7 @@ The drift enters the kernels as the face differences of ``eps s1`` (:func:`face_
 the seam face their centred difference is V (eq. (2) of :mod:`gaitsearch.full_model`,
 ``V = -(w_0 - w_{N-1}) / dc``), which is second order only where w'' is continuous across the
 seam.  Where u1 jumps there, so does w'': on both sides ``d_y w + V = 0`` and q = log r, d_t q
-are continuous, so eq. (1) in q (PAPER-NOTES item 7) gives
+are continuous, so eq. (1) in q (docs/paper-notes.md, note 7) gives
 
     w''(-1/2) - w''(1/2) = -lam (u(-1/2) - u(1/2)) / r_seam,
 

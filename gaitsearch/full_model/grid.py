@@ -1,6 +1,6 @@
 """Cell grids in y for the full model: uniform, or graded towards the crawler's edges.
 
-The crawler's edges are the seam y = +-1/2 of the circle (PAPER-NOTES item 5).  The weak
+The crawler's edges are the seam y = +-1/2 of the circle (docs/paper-notes.md, note 5).  The weak
 optimum at large lambda concentrates its actuation in a layer of width ~lambda^-1/2 at the
 seam, where a uniform grid wastes its cells.  :class:`CellGrid` holds any grid whose cells are
 symmetric about y = 0 with the seam a face; :func:`graded` equidistributes the monitor

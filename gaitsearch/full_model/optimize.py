@@ -1,6 +1,6 @@
 """The best gait of the full model: maximise its <V> at fixed full-model cost and amplitude.
 
-Problem (issue 12 item 3): over the coefficients c of a control basis, at fixed eps and lambda,
+Problem: over the coefficients c of a control basis, at fixed eps and lambda,
 
     maximise <V>(c)   subject to   C(c) / eps**2 = cost,   <f1**2 + u1**2>(c) <= amplitude,
 

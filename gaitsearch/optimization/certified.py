@@ -5,7 +5,7 @@ quadratically constrained quadratic programme
 
     maximise  P2 = x'Px   subject to   C2 = x'Cx = cost,   amplitude = x'Ax <= a,
 
-with the forms of :mod:`gaitsearch.forms`: A positive definite, C symmetric (positive
+with the forms of :mod:`gaitsearch.weak.forms`: A positive definite, C symmetric (positive
 semi-definite for this model, singular at lam = 0, nearly singular at large lam; it is never
 inverted) and P indefinite.  :func:`optimize` returns its global maximum together with a dual
 bound that proves it; :func:`gaitsearch.optimization.local.optimize_local` runs scipy's
@@ -154,7 +154,7 @@ def optimize(basis: Basis, lam, cost=0.5, amplitude=1.0, solver="spectral", tol=
 
     Maximises P2 (eqs. (26), (27)) over the controls of ``basis`` subject to the
     cost C2 of eq. (23) equal to ``cost`` and the amplitude of eq. (28) at most
-    ``amplitude``.  The problem is a QCQP in the coefficients (:mod:`gaitsearch.forms`); its
+    ``amplitude``.  The problem is a QCQP in the coefficients (:mod:`gaitsearch.weak.forms`); its
     global maximum is found with a dual bound proving it (module docstring: the bound is tight
     for two quadratic constraints one of which is positive definite).
 
@@ -188,7 +188,7 @@ def optimize(basis: Basis, lam, cost=0.5, amplitude=1.0, solver="spectral", tol=
     ------
     Infeasible
         When no control of the basis reaches the cost within the amplitude bound, e.g. the
-        chemical-only ansatz below lambda of about 1/2 (PAPER-NOTES item 9) or at lam = 0
+        chemical-only ansatz below lambda of about 1/2 (docs/paper-notes.md, note 9) or at lam = 0
         (C2 = 0 identically, item 6).  With FD forms at small lambda (below about 1e-2 for the
         ansatz, where the largest C2 at amplitude 1 exceeds 1/2 by only ~0.013 lambda^2) the
         truncation error can decide feasibility: the message says so, and ``tol=`` of the FD
@@ -298,9 +298,10 @@ def _optimize_segment(basis, lam, cost, amplitude, tol, canonical, rtol=None, es
         sol, _, vals, F = space_optimum(basis, lam, cost, amplitude, tol)
     except Infeasible as exc:
         raise Infeasible(f"{basis.describe()} at lam = {lam:g}: {exc} (as lam -> 0 only controls "
-                         "near the l = 1 travelling modes reach C2 = amplitude/2, PAPER-NOTES "
-                         "item 9: raise p, e.g. p = 8 at lam = 1e-3, or use Basis(L=1) at "
-                         "lam = 0)", cost=exc.cost, max_cost=exc.max_cost) from None
+                         "near the l = 1 travelling modes reach C2 = amplitude/2; see 'Notes on "
+                         "the paper', note 9, in the documentation: raise p, e.g. p = 8 at "
+                         "lam = 1e-3, or use Basis(L=1) at lam = 0)",
+                         cost=exc.cost, max_cost=exc.max_cost) from None
     x = canonical_coordinates(basis, lam, sol.x) if canonical else sol.x
     v = F.values(x)
     err, seq = (sequence_estimate(basis, lam, sol.value, cost, amplitude) if estimate

@@ -22,9 +22,9 @@ Levels after the first start from the previous optimum (``discrete_optimum(start
 Newton from it, certified by one eigen-solve of ``P - mu C`` at its multipliers, instead of
 the ~16 eigen-solves of a fresh QCQP; the first level (p = 4) is a full certified QCQP.
 
-lambda = 0 is not refined: there C2 <= amplitude/2 for every control, with equality only on the
-l = 1 travelling modes (PAPER-NOTES item 9, the boundary case of the QCQP), so the feasible set
-at C2 = 1/2, amplitude <= 1 is that of the Fourier basis L = 1 and the optimum is exactly
+lambda = 0 is not refined: there C2 <= amplitude/2 for every control, with equality only on the l =
+1 travelling modes (docs/paper-notes.md, note 9: the boundary case of the QCQP), so the feasible
+set at C2 = 1/2, amplitude <= 1 is that of the Fourier basis L = 1 and the optimum is exactly
 ``1/(4 pi)`` (:func:`gaitsearch.optimize` on ``Basis(L=1)``).
 
 Round-off

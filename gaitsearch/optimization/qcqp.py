@@ -33,8 +33,8 @@ time-shift symmetry makes every eigenspace at least two-dimensional, and C is a 
 identity on each such symmetric pair).
 
 The boundary case ``c = lambda_max(C)`` (the feasible set is its own boundary: at lam = 0 the
-s-only ansatz has amplitude = 2 C2 identically, PAPER-NOTES item 9) has its optimum on the top
-eigenspace E_C of C, ``lambda_max(P|E_C)``, computed directly; D then decreases to it as
+s-only ansatz has amplitude = 2 C2 identically; docs/paper-notes.md, note 9) has its optimum on
+the top eigenspace E_C of C, ``lambda_max(P|E_C)``, computed directly; D then decreases to it as
 mu -> -infinity.  It is reached at finite mu when E_C is invariant under P, as in both lam = 0
 cases of the paper (gap at round-off); otherwise the reported bound is D at the mu where the
 subgradient vanished to 1e-13, and the gap is of order 1e-6.

@@ -9,7 +9,7 @@ it draws no figures, hence the name.)
 * :func:`log_crossing`, :func:`log_minimum` -- where a quantity crosses a level, where it is
   smallest, located to ~1e-10 in log10(lambda) from the certified optimum at any lambda;
 * :func:`feasibility_threshold` -- the lambda below which ``C2 = cost`` is out of reach within
-  the amplitude bound (the chemical-only ansatz: about 1/2, PAPER-NOTES item 9).
+  the amplitude bound (the chemical-only ansatz: about 1/2, docs/paper-notes.md, note 9).
 """
 from __future__ import annotations
 

@@ -9,8 +9,8 @@ acceptance rate of blind rescaling is reported either way (``table.attrs``).
 
 Evaluation paths (``path=``):
 
-* ``"forms"``: the assembled quadratic forms of :mod:`gaitsearch.forms` (``solver="spectral"`` or
-  ``"fd"``): millions of samples;
+* ``"forms"``: the assembled quadratic forms of :mod:`gaitsearch.weak.forms`
+  (``solver="spectral"`` or ``"fd"``): millions of samples;
 * ``"spectral"``: the batched exact spectral evaluator, one control at a time in spirit;
 * ``"fd"``: the batched Numba finite-difference solver (the design's direct path).
 

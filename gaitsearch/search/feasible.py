@@ -8,8 +8,9 @@ rescaling ``x sqrt(c / C(x))``, and the result is feasible iff the Rayleigh rati
 
 Blind rescaled samples are almost never feasible at small lambda: the largest ratio, the top
 generalised eigenvalue mu_max of (C, A), tends to c/m as lambda -> 0 (at lambda = 0 the
-mechanical-only ansatz has A = 2C identically, PAPER-NOTES item 9), so the feasible set shrinks to
-its boundary.  :class:`FeasibleMap` then maps every direction onto the feasible set by the flow
+mechanical-only ansatz has A = 2C identically; docs/paper-notes.md, note 9), so the feasible set
+shrinks to its boundary.  :class:`FeasibleMap` then maps every direction onto the feasible set by
+the flow
 
     x(tau) = V diag(exp(tau mu)) V^{-1} x,     (C V = A V diag(mu), V'AV = I)
 

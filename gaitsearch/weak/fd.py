@@ -1,14 +1,14 @@
 """Finite-difference solvers of the first- and second-order weak-actuation problems.
 
 The time-periodic solution is computed directly on the periodic space-time grid
-``t_n = n T/Nt``, ``y_j = -1/2 + j/Ny`` (API.md), with node ``j = 0`` at the seam.
+``t_n = n T/Nt``, ``y_j = -1/2 + j/Ny``, with node ``j = 0`` at the seam.
 
 First order (eq. (21), with eq. (22))
-    The unknown is ``z = w1 - s1 - u1`` (the large-lambda balance of section VII,
-    PAPER-NOTES item 3), which solves ``d_t z - d_yy z + lam z = -d_t u1 + d_yy (s1 + u1)``: it
-    is small when lam is large, so ``lam (s1 + u1 - w1) = -lam z`` is formed without
-    cancellation.  Space: the 3-point Laplacian ``(z[j-1] - 2 z[j] + z[j+1]) / h^2``.  Time: the
-    periodic trapezoidal rule (Crank-Nicolson on a circle),
+    The unknown is ``z = w1 - s1 - u1`` (the large-lambda balance of section VIII;
+    docs/paper-notes.md, note 3), which solves
+    ``d_t z - d_yy z + lam z = -d_t u1 + d_yy (s1 + u1)``: it is small when lam is large, so
+    ``lam (s1 + u1 - w1) = -lam z`` is formed without cancellation.  Space: the 3-point
+    Laplacian ``(z[j-1] - 2 z[j] + z[j+1]) / h^2``.  Time: the periodic trapezoidal rule (Crank-Nicolson on a circle),
     ``(z_n - z_{n-1})/dt + A (z_n + z_{n-1})/2 = ...`` for every term, including
     ``-d_t u1 -> -(u_n - u_{n-1})/dt``.  The system is circulant in time, so the temporal DFT
     diagonalises it exactly: frequency k of the grid sees the exact resolvent of the spatial

@@ -16,7 +16,7 @@ evaluations.
 A is positive definite (``f1 = -d_y s1`` and ``u1`` vanish only for x = 0 when every spatial
 mode has l >= 1, or is the uniform chemical mode).  The cost form C = Cm + Cc is in general
 neither definite nor invertible: at lam = 0 the chemical coefficients are in its null space
-(PAPER-NOTES item 6) and at large lam it is nearly singular along s1 = -u1 (eq. (40):
+(docs/paper-notes.md, note 6) and at large lam it is nearly singular along s1 = -u1 (eq. (40):
 C2 -> <(d_y (s1 + u1))^2>).  Nothing here inverts it.
 
 Solvers
