@@ -15,6 +15,9 @@ theme:
     accent: deep orange
 hooks:
   - docs/hooks/mathjax.py
+  - docs/hooks/data_files.py
+extra_css:
+  - assets/extra.css
 extra_javascript:
   - assets/mathjax-config.js
   - assets/mathjax/tex-svg.js
@@ -40,11 +43,22 @@ validation:
 nav:
   - Home: index.md
   - Getting started: getting-started.md
+  - Results:
+      - The answer: results/index.md
+      - The continuum optimum: results/continuum.md
+      - Asymptotic limits: results/asymptotics.md
+      - "Frequency: the quasi-static limit": results/frequency.md
+      - The paper reproduced: results/ansatz.md
+      - Richer Fourier bases and the search: results/bases.md
+      - "Finite amplitude: the full model": results/full-model.md
+  - Validation: validation.md
+  - Performance: performance.md
   - How-to:
       - Evaluate a control: howto/evaluate.md
       - Optimise in a basis: howto/optimise.md
-      - Search richer control spaces: howto/search.md
+      - The continuum optimum: howto/continuum.md
       - The edge-resolving basis: howto/segment-basis.md
+      - Search richer control spaces: howto/search.md
       - Sweeps and the spec format: howto/sweeps.md
       - The full model: howto/full-model.md
       - Mode tables (files of controls): howto/mode-tables.md
@@ -58,11 +72,13 @@ nav:
       - Controls: reference/controls.md
       - Weak-actuation solvers: reference/weak.md
       - Optimisation: reference/optimization.md
+      - Continuum optimum: reference/continuum.md
       - Search: reference/search.md
       - Segment basis: reference/segment.md
       - Sweeps: reference/sweep.md
       - Full model: reference/full_model.md
       - Utilities: reference/utilities.md
+  - Contributing to the docs: contributing.md
 plugins:
   - search
   - mkdocstrings:
@@ -78,3 +94,5 @@ plugins:
 exclude_docs: |
   *.py
   *.csv
+  sources/
+  hooks/

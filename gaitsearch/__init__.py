@@ -22,7 +22,7 @@ from gaitsearch.weak.evaluation import Evaluation, evaluate
 from gaitsearch.weak.segment_basis import SegmentBasis
 from gaitsearch.weak.segment_control import SegmentControl
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 __all__ = ["Basis", "SegmentBasis", "Control", "Evaluation", "evaluate", "optimize",
            "random_search", "continuum_optimum", "SegmentControl", "limits", "units", "waves",
            "weak", "full_model", "search", "OMEGA_PAPER"]

@@ -59,3 +59,39 @@ def test_paper_note_citations_name_notes_of_the_docs_page():
         for m in NOTE_CITE.finditer(text):
             cited |= {int(g) for g in m.groups() if g}
     assert cited and cited <= notes, sorted(cited - notes)
+
+
+def test_the_version_is_stated_once_everywhere():
+    """pyproject.toml, the package, CITATION.cff and the changelog's latest release agree."""
+    import tomllib
+
+    import gaitsearch
+
+    version = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["version"]
+    assert gaitsearch.__version__ == version
+    assert re.search(rf"^version: {re.escape(version)}$", (ROOT / "CITATION.cff").read_text(), re.M)
+    releases = re.findall(r"^## \[([^\]]+)\]", (ROOT / "CHANGELOG.md").read_text(), re.M)
+    assert releases[0] == version
+
+
+def test_readme_example_runs(tmp_path, monkeypatch):
+    """The README's ```python blocks run as written (one namespace, in a temporary folder)."""
+    import matplotlib.pyplot as plt
+
+    monkeypatch.chdir(tmp_path)
+    namespace = {"__name__": "__readme__"}
+    blocks = BLOCK.findall((ROOT / "README.md").read_text())
+    assert blocks
+    for i, block in enumerate(blocks):
+        exec(compile(block, f"README.md[block {i}]", "exec"), namespace)
+    plt.close("all")
+
+
+def test_readme_is_a_front_door():
+    """At most 200 lines, the two set-up commands, and no file outside the repository cited."""
+    text = (ROOT / "README.md").read_text()
+    assert len(text.splitlines()) <= 200
+    assert "python -m pip install -e . && python experiments/run_all.py" in text
+    assert "python -m pip install -e '.[test,dask]' && python -m pytest -q" in text
+    for banned in ("PAPER-NOTES", "API.md", "issue ", "load average", "session"):
+        assert banned not in text, banned

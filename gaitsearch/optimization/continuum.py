@@ -138,7 +138,7 @@ class ContinuumGait:
 
 def continuum_optimum(lam, *, omega=OMEGA_PAPER, K=1, cost=0.5, amplitude=1.0, tol=1e-4,
                       p_start=4, p_max=14, dnodes=None) -> ContinuumGait:
-    """The continuum optimum of P2 at ``C2 = cost``, ``amplitude <= amplitude`` (section IV),
+    """The continuum optimum of P2 at ``C2 = cost``, ``amplitude <= amplitude`` (eq. (28)),
     over all admissible controls with K harmonics of omega, to relative accuracy ``tol``.
 
     Refines the degree p on the graded mesh (:func:`default_mesh`, or the half-mesh ``dnodes``) from

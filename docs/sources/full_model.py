@@ -1,0 +1,65 @@
+"""Finite amplitude: where the weak theory holds, and the full model at the continuum optima."""
+from __future__ import annotations
+
+import numpy as np
+
+from _lib import lam, pct, sci, sig, table
+
+PAGE = "results/full-model.md"
+
+
+def values(data):
+    b10 = data("full_model_breakdown_eps10")
+    b_rows = [[lam(r.lam), r.gait.replace("optimum ", ""), sig(r.correction_coeff, 3),
+               sig(r.eps_10, 3)] for r in b10.itertuples()]
+    rr = data("full_model_reranking")
+    fl = data("full_model_lambda")
+    fits = data("full_model_lambda_fits")
+    big = fits[fits.lambda_from == 1e4].set_index("quantity")
+    lam_rows = [[lam(r.lam), sig(r.P2, 4), sig(r.correction_coeff, 3), sig(r.eps_10, 3),
+                 ("≥ " if r.eps_max_bound == "lower" else "") + sig(r.eps_max, 3),
+                 sig(r["V_at_C0.5"], 3), sig(r["weak_V_at_C0.5"], 3)]
+                for _, r in fl.iterrows()]
+    neg = fl[fl.correction_coeff < 0].lam
+    pos = fl[fl.correction_coeff > 0].lam
+    bounded = fl[fl.eps_max_bound == "lower"]
+    fo = data("full_model_optimum")
+    eps_values = sorted(fo.eps.unique())
+    gain_rows = [[sig(e, 2)] + [sig(fo[(fo.eps == e) & (fo.lam == x)].gain.iloc[0], 5)
+                                for x in sorted(fo.lam.unique())] for e in eps_values]
+    cont = data("continuum_omega")
+    cont = cont[cont.K == 1].set_index("lam")
+    compare = []
+    for x in (1e4, 1e6):
+        row = fo[(fo.lam == x) & (fo.eps == 1.0)].iloc[0]
+        flr = fl[fl.lam == x].iloc[0]
+        compare.append(dict(lam=lam(x), P2_L8=sig(row.P2_weak, 4),
+                            P2_cont=sig(cont.loc[x, "P2_at_4pi2"], 4),
+                            V_L8=sig(row.mean_V, 4), V_cont=sig(flr["V_at_C0.5"], 4),
+                            ratio=sig(flr["V_at_C0.5"] / row.mean_V, 3)))
+    return dict(
+        breakdown_figure=data.figure("full_model_breakdown"),
+        lambda_figure=data.figure("full_model_lambda"),
+        optimum_figure=data.figure("full_model_optimum"),
+        breakdown_table=table([r"$\lambda$", "certified optimum of", r"$c$ in $1 + c\epsilon^2$",
+                               r"$\epsilon$ where the weak prediction is 10% off"], b_rows),
+        c_lo=sig(b10.correction_coeff.min(), 2), c_hi=sig(b10.correction_coeff.max(), 2),
+        rerank_eps=", ".join(sig(e, 2) for e in sorted(rr.eps.unique())),
+        rerank_gaits=rr.gait.nunique(),
+        rerank_first=bool((rr[rr.rank_P2 == 1].rank_full == 1).all()),
+        lam_table=table([r"$\lambda$", r"$P_2$", r"$c$", r"$\epsilon_{10}$", r"$\epsilon_{\max}$",
+                         r"$\langle V\rangle$ at $C = 0.5$", r"weak $\epsilon^2 P_2$ at $C = 0.5$"],
+                        lam_rows),
+        n_lam=len(fl), c_neg_to=lam(neg.max()), c_pos_from=lam(pos.min()),
+        bounded_to=lam(bounded.lam.max()), top_eps=sig(bounded.eps_max.max(), 3),
+        eps10_exp=sig(big.loc["eps_10", "exponent"], 2), eps10_pref=sig(big.loc["eps_10", "prefactor"], 3),
+        epsmax_exp=sig(big.loc["eps_max", "exponent"], 2), epsmax_pref=sig(big.loc["eps_max", "prefactor"], 2),
+        V05_exp=sig(big.loc["V_at_C0.5", "exponent"], 3), V2_exp=sig(big.loc["V_at_C2", "exponent"], 3),
+        P2_exp=sig(big.loc["P2", "exponent"], 3),
+        peak_lo=sig(fl[fl.lam >= 1e3].eps_max_f1_peak.min(), 2),
+        peak_hi=sig(fl[fl.lam >= 1e3].eps_max_f1_peak.max(), 2),
+        gain_table=table([r"$\epsilon$ \ $\lambda$"] + [lam(x) for x in sorted(fo.lam.unique())],
+                         gain_rows),
+        all_converged=bool((fo.status == "converged").all()), n_runs=len(fo),
+        compare=compare, L=int(fo.L.iloc[0]), n_coef=int(fo.coefficients.iloc[0]),
+    )

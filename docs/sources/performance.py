@@ -1,0 +1,177 @@
+"""The Performance page: one table per benchmark table ``data/bench_*.csv``.
+
+Adding a benchmark's table to the page is one entry in :data:`BENCHMARKS`: the table's name,
+a title, the command that writes it, a sentence saying what is measured, and a function that
+turns its DataFrame into the rows shown.  ``tests/test_docs_pages.py`` fails while a
+``data/bench_*.csv`` has no entry here.
+"""
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from typing import Callable
+
+import pandas as pd
+
+from _lib import lam, sci, sig, table
+
+PAGE = "performance.md"
+
+
+@dataclass(frozen=True)
+class Benchmark:
+    table: str                                   # data/<table>.csv
+    title: str
+    command: str
+    what: str                                    # one or two sentences: what is timed, how
+    rows: Callable[[pd.DataFrame], tuple[list, list]]   # DataFrame -> (header, rows)
+
+
+def us(seconds) -> str:
+    return f"{sig(float(seconds) * 1e6, 3)} us"
+
+
+def secs(seconds) -> str:
+    s = float(seconds)
+    if s < 1e-3:
+        return us(s)
+    return f"{sig(s * 1e3, 3)} ms" if s < 1 else f"{sig(s, 3)} s"
+
+
+def spectral_rows(d):
+    return (["basis", "coefficients", "one `gs.evaluate`", "per control, batched"],
+            [[f"L = {r.L}, K = {r.K}", str(r.size), f"{sig(r.single_us, 3)} us",
+              f"{sig(r.batched_us, 3)} us"] for r in d.itertuples()])
+
+
+def fd_rows(d):
+    d = d[d.lam == d.lam.max()]
+    picks = [("spectral", None), ("fd-grid", "1024x1024"), ("fd-tol", "tol=1e-06"),
+             ("ivp", "Ny=256 rtol=1e-09")]
+    out = []
+    for control, g in d.groupby("control", sort=False):
+        for method, setting in picks:
+            h = g[g.method == method]
+            if setting is not None:
+                h = h[h.setting == setting]
+            if len(h):
+                r = h.iloc[0]
+                out.append([control, method, r.setting, us(r.time_s) if r.time_s < 1e-2
+                            else secs(r.time_s), sci(r.err_P2, 2)])
+    return ["control", "method", "setting", "time per evaluation", "error in P2"], out
+
+
+def full_model_rows(d):
+    out = []
+    for (case, x), g in d.groupby(["case", "lam"], sort=False):
+        ours = g[g["default"].astype(str) == "True"].iloc[0]
+        out.append([case, lam(x), "gaitsearch ESDIRK4 (default grid)", f"{ours.Nt} x {ours.Ny}",
+                    secs(ours.seconds), sci(ours.rel_error, 2)])
+        for method, h in g[g.method != "gaitsearch ESDIRK4"].groupby("method"):
+            best = h[h.rel_error <= 2 * ours.rel_error]
+            r = best.sort_values("seconds").iloc[0] if len(best) else h.sort_values("rel_error").iloc[0]
+            out.append([case, lam(x), f"{method} (rtol {sci(r.rtol, 1)})", f"adaptive x {r.Ny}",
+                        secs(r.seconds), sci(r.rel_error, 2)])
+    return ["gait", "lambda", "method", "steps per period x cells", "CPU time", "error in <V>"], out
+
+
+def full_model_limits_rows(d):
+    return (["gait", "lambda", "P2", "<V>/eps^2 - P2 at eps = 0.1", "limit eps -> 0 minus P2",
+             "order in eps", "c in 1 + c eps^2"],
+            [[r.case, lam(r.lam), sig(r.P2, 5), sci(r._5, 2), sci(r.grid_error_eps0, 2),
+              sig(r.order, 3), sig(r.coefficient, 3)] for r in d.itertuples()])
+
+
+def search_rows(d):
+    out = []
+    for r in d.itertuples():
+        if pd.isna(r.controls_per_s) and r.measure == "throughput":
+            continue                                   # the forms' one-off set-up row
+        rate = (f"{sci(r.controls_per_s, 2)} /s" if r.measure == "throughput"
+                else secs(r.seconds))
+        out.append([r.measure, f"{r.basis} ({r.size})", r.path, r.method, str(r.threads),
+                    f"{r.n:,}", rate, sci(r.max_error, 1) if not pd.isna(r.max_error) else ""])
+    return (["measure", "basis (coefficients)", "path", "method", "threads", "calls or rows",
+             "throughput or time", "largest error"], out)
+
+
+def scaling_rows(d):
+    return (["function", "L", "K", "coefficients", "time", "peak memory growth",
+             "necessary memory (forms)"],
+            [[r.what, str(r.L), str(r.K), f"{r.n:,}", secs(r.seconds), f"{sig(r.rss_MB, 3)} MB",
+              "" if pd.isna(r.necessary_MB) else f"{sig(r.necessary_MB, 3)} MB"]
+             for r in d.itertuples()])
+
+
+def scaling_fit_rows(d):
+    return (["function", "time in L (ideal)", "time in K (ideal)", "memory in L (ideal)",
+             "memory in K (ideal)", "largest L: time, peak memory", "agreement"],
+            [[r.what, f"{sig(r.time_L, 3)} ({r.ideal_time_L})", f"{sig(r.time_K, 3)} ({r.ideal_time_K})",
+              f"{sig(r.memory_L, 3)} ({r.ideal_memory_L})", f"{sig(r.memory_K, 3)} ({r.ideal_memory_K})",
+              f"{secs(r.largest_seconds)}, {sig(r.largest_rss_MB, 3)} MB", str(r.agreement)]
+             for r in d.itertuples()])
+
+
+BENCHMARKS = [
+    Benchmark("bench_spectral", "Exact spectral evaluation", "python benchmarks/bench_spectral.py",
+              "Time per control of the exact spectral evaluator: one compiled `gs.evaluate` call "
+              "after warm-up, and per control in a batch.", spectral_rows),
+    Benchmark("bench_fd", "Finite differences: speed against error",
+              "python benchmarks/bench_fd.py",
+              "Time per evaluation and error in P2 against the exact value, at the largest "
+              "lambda of the table: the spectral evaluator, the finite-difference grid at "
+              "1024 x 1024, its tolerance mode at 1e-6, and a method-of-lines baseline "
+              "(scipy `solve_ivp`, BDF).  The full table has every grid and tolerance.",
+              fd_rows),
+    Benchmark("bench_search", "Search throughput", "GAITSEARCH_RESOLUTION=full python benchmarks/bench_search.py",
+              "Controls evaluated per second on each path of `gs.random_search` (best wall time of "
+              "repeated calls), and the time of whole searches of 10,000 evaluations.", search_rows),
+    Benchmark("bench_scaling", "Scaling with the basis size", "python benchmarks/bench_scaling.py",
+              "Time (best of the calls) and growth of the resident memory peak of one call, each "
+              "case in a child process, as the number of spatial (L) and temporal (K) harmonics "
+              "grows.", scaling_rows),
+    Benchmark("bench_scaling_fit", "Scaling exponents", "python benchmarks/bench_scaling.py",
+              "Least-squares exponents of the times and memory of the scaling table against the "
+              "ideal ones derived from what each call must do (the script's docstring).",
+              scaling_fit_rows),
+    Benchmark("bench_full_model", "Full model: the periodic state against scipy",
+              "python benchmarks/bench_full_model.py",
+              "CPU time of one periodic-state solve (eps = 0.1) and its error in <V> against the "
+              "refined-grid limit: the package's ESDIRK4 stepper on its default grid, and scipy's "
+              "`solve_ivp` on the same semi-discretisation at the fastest tolerance that reaches "
+              "at most twice that error (or its most accurate one).", full_model_rows),
+    Benchmark("bench_full_model_limits", "Full model: the weak limit",
+              "python benchmarks/bench_full_model.py",
+              "<V>/eps^2 against the exact P2 as eps -> 0 on the default grid: the deviation at "
+              "eps = 0.1, the extrapolated limit's distance from P2 (the grid error), and the "
+              "measured order in eps.", full_model_limits_rows),
+]
+
+
+def machine(meta: dict) -> str:
+    params = meta.get("params") or {}
+    cores = params.get("cpu_count")
+    parts = [meta.get("platform", "unknown platform"), f"Python {meta.get('python', '?')}"]
+    if cores:
+        parts.append(f"{cores} cores")
+    return ", ".join(parts)
+
+
+def values(data):
+    sections = []
+    for b in BENCHMARKS:
+        d = data(b.table)
+        meta = data.meta(b.table)
+        header, rows = b.rows(d)
+        sections.append(dict(title=b.title, table_name=b.table, command=b.command, what=b.what,
+                             machine=machine(meta), commit=meta.get("commit", "")[:12],
+                             written=meta.get("written", "")[:10], table=table(header, rows)))
+    record = json.loads((data.folder / "reproduce.json").read_text())
+    data.read.add("reproduce.json")
+    scripts = sorted(record["scripts"], key=lambda s: -s["seconds"])
+    total = sum(s["seconds"] for s in scripts)
+    reproduce = table(["script", "seconds"], [[f"`experiments/{s['script']}`", sig(s["seconds"], 3)]
+                                               for s in scripts])
+    return dict(sections=sections, reproduce=reproduce, n_scripts=len(scripts),
+                total=sig(total, 3), resolution=record["resolution"],
+                reproduce_python=record.get("python", "?"))

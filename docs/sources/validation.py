@@ -1,0 +1,101 @@
+"""The Validation page: each solver, its independent reference, the measured error, its test."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from _lib import lam, sci, sig, table
+
+PAGE = "validation.md"
+
+
+def fd_order(d, control="ansatz optimum"):
+    """Observed order of the FD grid in h = dt: log2 of the error ratio of the last halving."""
+    g = d[(d.control == control) & (d.method == "fd-grid")].copy()
+    g = g[g.lam == g.lam.max()]
+    g["n"] = g.setting.str.split("x").str[0].astype(int)
+    g = g.sort_values("n")
+    return float(np.log2(g.err_P2.iloc[-2] / g.err_P2.iloc[-1]))
+
+
+def values(data):
+    rows = []
+    refs = data("validation_references")
+    for r in refs.itertuples():
+        text = getattr(r, "tolerance_text", "")
+        tol = text if isinstance(text, str) and text \
+            else sci(r.tolerance, 1)
+        rows.append([r.route, r.reference.replace("naive Chebyshev reference (tests/naive.py)",
+                                                  "naive reference (`tests/naive.py`)"),
+                     f"{r.cases} cases", sci(r.worst_error, 2), tol,
+                     f"`{r.test.replace('tests/', '')}`"])
+    fd = data("bench_fd")
+    tolmode = fd[fd.method == "fd-tol"].copy()
+    tolmode["tol"] = tolmode.setting.str.replace("tol=", "").astype(float)
+    honest = float((tolmode.err_P2 / tolmode.tol).max())
+    rows.append(["finite differences, one grid", "exact spectral evaluation (`data/bench_fd.csv`)",
+                 "grids 16 to 1024", f"observed order {sig(fd_order(fd), 3)}", "order 2",
+                 "`test_fd.py::test_second_order_in_h`, `::test_second_order_in_dt`"])
+    rows.append(["finite differences, tolerance mode", "exact spectral evaluation",
+                 f"{len(tolmode)} cases", f"error at most {sig(honest, 2)} of the tolerance",
+                 "the tolerance", "`test_fd.py::test_hard_cases_lambda`, `::test_hard_cases_omega`"])
+    opt = data.value("optP2_summary", "max |gap| / P2")
+    bases = data("study_bases")
+    gap = float((bases.gap_certificate / bases.P2_opt).abs().max())
+    rows.append(["certified optimum (`gs.optimize`)", "its own dual bound (S-lemma certificate)",
+                 f"{len(bases)} optima up to {int(bases['size'].max())} coefficients",
+                 f"gap {sci(gap, 2)} relative (ansatz: {sci(opt, 1)})", "1e-9",
+                 "`test_optimize.py::test_certificate`"])
+    excess = float((bases.P2_search - bases.upper_bound).max())
+    rows.append(["random search (`gs.random_search`)", "the certified bound",
+                 f"{len(bases)} searches", f"excess over the bound {sci(max(excess, 0), 1)}",
+                 "round-off", "`test_search.py`"])
+    cont = data("continuum")
+    edge = data("asymptotics_edge_constant").iloc[0]
+    top = cont.iloc[-1]
+    dev = abs(top.P2 / (edge.c * top.lam ** 0.25) - 1)
+    rows.append(["continuum optimum (`gs.continuum_optimum`)",
+                 "the derived edge-layer constant c at lambda = 1e12",
+                 "1 case", f"{sci(dev, 2)} relative", f"its error bar {sci(top.P2_error / top.P2, 1)}",
+                 "`test_continuum.py::test_large_lambda_approaches_edge_layer_constant`"])
+    small = data("asymptotics_small_lambda")
+    lowest = small[small.lam == small.lam.min()]
+    rows.append(["certified Fourier optima at small lambda", "the derived slope a = -1/(8 pi^3)",
+                 f"L = 1 to {int(small.L.max())}", f"slope - a = {sci(lowest.slope_minus_a.max(), 2)} "
+                 f"at lambda = {lam(small.lam.min())} (the O(lambda) term)", "",
+                 "`test_asymptotics.py::test_certified_optima_have_the_derived_slope`"])
+    ref = data("asymptotics_edge_refinement")
+    rows.append(["edge-layer constant (reduced problem)", "finite elements on the stretched line, "
+                 "without the reductions", f"{len(ref)} refinements",
+                 f"{sci(ref.error.iloc[-1], 2)}, halving per refinement "
+                 f"(ratio {sig(ref.error_ratio.iloc[-1], 3)})", "",
+                 "`test_asymptotics.py::test_leading_constant_and_its_unreduced_discretisation`"])
+    lim = data("bench_full_model_limits")
+    rows.append(["full model (`gs.full_model`)", "the exact weak P2 as eps -> 0",
+                 f"{len(lim)} gaits, lambda = 0 to {lam(lim.lam.max())}",
+                 f"limit within {sci(lim.grid_error_eps0.abs().max(), 2)} of P2; order in eps "
+                 f"{sig(lim.order.min(), 3)} to {sig(lim.order.max(), 3)}", "",
+                 "`test_full_model.py::test_travelling_wave_at_lam0_tends_to_P2`, "
+                 "`::test_optimised_gait_at_lam100_tends_to_P2`"])
+    fm = data("bench_full_model")
+    ours = fm[fm["default"].astype(str) == "True"]
+    rows.append(["full model, default grid", "refined grids (2x and 4x cells, Richardson), "
+                 "and scipy `solve_ivp` on the same semi-discretisation",
+                 f"{len(ours)} gaits", f"error in <V> at most {sci(ours.rel_error.max(), 2)}",
+                 "1e-4", "`test_full_model.py::test_default_grid_resolves_the_edge_layer_optima`, "
+                 "`::test_one_period_matches_scipy_radau`"])
+    closed = [
+        ["P2 of the ansatz optimum at lambda = 0", "1/(4 pi)",
+         sci(abs(data.value("optP2_summary", "P2(lam=0) - P2_slow_turnover")), 1)],
+        ["chemical-only P2 vanishes at lambda", "8 pi^2",
+         sci(abs(data.value("mechchem_summary", "that lambda - 8 pi^2")), 1)],
+        ["mechanical-only optimum at lambda = 0", "P2 = 1/(4 pi)",
+         sci(abs(data.value("mechchem_summary", "mechanical only P2(lam=0) - 1/(4 pi)")), 1)],
+        ["sum of the costs along the ansatz scan", "C2 = 1/2",
+         sci(data.value("Pi_log_summary", "max |C2 - 1/2|"), 1)],
+    ]
+    return dict(table=table(["solver or route", "independent reference", "cases", "measured error",
+                             "tolerance of the test", "test"], rows),
+                closed=table(["quantity", "closed form", "deviation"], closed),
+                refs_meta=data.meta("validation_references"))
