@@ -5,9 +5,9 @@ and ``NAME.py``, which names the page (``PAGE = "results/continuum.md"``) and co
 template prints from the committed tables of ``data/`` (``values(data)``).  A source with
 ``BLOCK = "name"`` writes a marked block of a file instead (``PAGE`` relative to the repository
 root): the text between ``<!-- BEGIN generated: name -->`` and ``<!-- END generated: name -->``,
-which is how the README's answer gets its numbers.  So every number on
-a generated page is read from ``data/``, and after ``gaitsearch reproduce --full --write-data``
-(or a benchmark that rewrites its table) this command brings the pages up to date.
+which is how the README's answer gets its numbers.  So every number on a generated page is read
+from ``data/``, and after ``python experiments/run_all.py --full --write-data`` (or a benchmark
+that rewrites its table) this command brings the pages up to date.
 
 ``python docs/generate.py --check`` writes nothing and exits 1, naming the stale pages, when a
 page on disk differs from what its source gives (``tests/test_docs_pages.py`` runs the same
