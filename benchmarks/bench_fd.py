@@ -12,7 +12,7 @@ discontinuous "square wave" control ``s1 = a sq(omega t) sin(2 pi y)``,
 
 Methods, each timed per evaluation (best of several repeats for the fast ones):
 
-* ``fd-grid``: :func:`gaitsearch.weak.fd.evaluate_fd` (or ``evaluate_functions`` for the square
+* ``fd-grid``: :func:`gaitsearch.weak.fd.solver.evaluate_fd` (or ``evaluate_functions`` for the square
   wave) on square grids N x N, no error estimate;
 * ``fd-tol``: the tolerance-driven FD at tol in {1e-3, 1e-6, 1e-9} (1e-3 only for the square
   wave, whose convergence is algebraic);
@@ -35,11 +35,11 @@ first tol-mode call compiles the extrapolation kernels, seconds that used to be 
 tol-mode run), and the fast methods are timed as the best of at least two calls.
 
 Batches (issue 15): ``python benchmarks/bench_fd.py --batch [--quick]`` times
-:func:`gaitsearch.weak.fd.evaluate_batch` on 512 random controls of ``Basis()`` (8
+:func:`gaitsearch.weak.fd.batch.evaluate_batch` on 512 random controls of ``Basis()`` (8
 coefficients) and ``Basis(L=6, K=2)`` (96) at lambda = 37, grids (8, 32), (64, 256),
 (256, 1024) and tol = 1e-6, through the route before issue 15 (:func:`per_row_batch`: each
 row's fields synthesised coefficient by coefficient and each of its tridiagonal systems
-factored anew) and the current one (:mod:`gaitsearch.weak.fd_rows`: the circulant systems
+factored anew) and the current one (:mod:`gaitsearch.weak.fd.rows`: the circulant systems
 solved mode by mode, the fields synthesised from their modes, each row vectorised over the
 nodes), alternating in one process, best of 5 in wall time and in CPU time (``process_time``: on a
 busy machine the wall time mostly measures the scheduler, the CPU time the work); then the
@@ -71,9 +71,9 @@ import gaitsearch as gs
 from gaitsearch.kernel_cache import njit
 from gaitsearch.provenance import output_dir, stamp
 from gaitsearch.weak import fd
-from gaitsearch.weak import fd_kernels as K_
-from gaitsearch.weak import fd_rows
-from gaitsearch.weak import spectral
+from gaitsearch.weak.fd import kernels as K_
+from gaitsearch.weak.fd import rows as fd_rows
+from gaitsearch.weak.spectral import solver as spectral
 
 ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "data"
@@ -361,7 +361,7 @@ def warm_up():
 def _per_row_kernel(X, fld, kk, tre, tim, phi, Om, lam, h, out):
     """The FD batch kernel before issue 15 (kept here as the benchmark's baseline): per row and
     harmonic, the DFT samples summed coefficient by coefficient in complex arithmetic, and the
-    periodic tridiagonal system factored anew (:func:`gaitsearch.weak.fd_kernels.frequency`)."""
+    periodic tridiagonal system factored anew (:func:`gaitsearch.weak.fd.kernels.frequency`)."""
     n, size = X.shape
     N = phi.shape[1]
     K = Om.shape[0]
@@ -405,8 +405,8 @@ def _per_row_kernel(X, fld, kk, tre, tim, phi, Om, lam, h, out):
 
 
 def per_row_batch(basis, X, lam, Nt, Ny):
-    """Drop-in for :func:`gaitsearch.weak.fd._run_modal` through :func:`_per_row_kernel`."""
-    f, k, tre, tim, phi, Om = fd._modal_tables(basis, Nt, Ny)
+    """Drop-in for :func:`gaitsearch.weak.fd.grid._run_modal` through :func:`_per_row_kernel`."""
+    f, k, tre, tim, phi, Om = fd.grid._modal_tables(basis, Nt, Ny)
     out = np.empty((X.shape[0], 4))
     _per_row_kernel(np.ascontiguousarray(X, dtype=float), f, k, tre, tim, phi, Om, float(lam),
                     1.0 / Ny, out)
@@ -415,13 +415,13 @@ def per_row_batch(basis, X, lam, Nt, Ny):
 
 def _batch(route, basis, X, options, executor=None):
     """evaluate_batch with ``route`` as its per-grid kernel call (the tol machinery as is)."""
-    current = fd._run_modal
-    fd._run_modal = route
+    current = fd.grid._run_modal
+    fd.grid._run_modal = route
     try:
         return fd.evaluate_batch(basis, X, BATCH_LAM, executor=executor,
                                  chunk_size=max(1, -(-len(X) // 4)), **options)
     finally:
-        fd._run_modal = current
+        fd.grid._run_modal = current
 
 
 BATCH_LAM = 37.0
@@ -437,7 +437,7 @@ def _load():
 def batch_main(quick=False):
     n, repeats = (128, 3) if quick else (512, 5)
     warm_up()
-    current = fd._run_modal
+    current = fd.grid._run_modal
     rows = []
     pool = ThreadPoolExecutor(2)
     for name, (L, K) in {"ansatz (8)": (1, 1), "L6K2 (96)": (6, 2)}.items():
@@ -490,7 +490,7 @@ def batch_main(quick=False):
 
 @njit(nogil=True)
 def _direct_synthesis(A, phi, mc, F, t):
-    """The kernel's synthesis (:func:`gaitsearch.weak.fd_rows._synthesise`) of the six fields
+    """The kernel's synthesis (:func:`gaitsearch.weak.fd.rows._synthesise`) of the six fields
     of every row of A (n, 6, m)."""
     for r in range(A.shape[0]):
         fd_rows._synthesise(A[r], phi, mc, F, t)
@@ -504,7 +504,7 @@ def synthesis_timings(basis, n, repeats):
     rng = np.random.default_rng(5)
     rows = []
     for Ny in (32, 256, 1024):
-        idx, phi, mc, ev, Om = fd._row_tables(basis, 16, Ny)
+        idx, phi, mc, ev, Om = fd.grid._row_tables(basis, 16, Ny)
         m = phi.shape[0]
         A = rng.standard_normal((n, 6, m))
         F = np.empty((6, Ny + 1))

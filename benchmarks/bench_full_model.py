@@ -50,7 +50,7 @@ from scipy.integrate import solve_ivp
 import gaitsearch as gs
 from gaitsearch import full_model as fm
 from gaitsearch.provenance import output_dir, stamp
-from gaitsearch.threads import single_threaded_blas
+from gaitsearch.linalg.threads import single_threaded_blas
 
 OUT = Path(__file__).resolve().parents[1] / "data"
 EPS = 0.1

@@ -46,7 +46,7 @@ from scipy.integrate import solve_ivp
 import gaitsearch as gs
 from gaitsearch import full_model as fm
 from gaitsearch.provenance import output_dir, stamp
-from gaitsearch.threads import single_threaded_blas
+from gaitsearch.linalg.threads import single_threaded_blas
 
 EPS = 0.1
 TOLS = [1e-3, 1e-4, 1e-5]

@@ -48,7 +48,7 @@ from gaitsearch.full_model import drive
 from gaitsearch.full_model.resolution import default_cells
 from gaitsearch.full_model.semidiscrete import ESDIRK4_A, SDIRK4_A
 from gaitsearch.provenance import output_dir, stamp
-from gaitsearch.threads import single_threaded_blas
+from gaitsearch.linalg.threads import single_threaded_blas
 
 EPS = 0.1
 LADDER = [12, 24, 48, 96, 192, 384]

@@ -19,8 +19,9 @@ import json, sys, time, tracemalloc
 import numpy as np
 import gaitsearch as gs
 from gaitsearch import memory
-from gaitsearch.weak import fd, spectral
+from gaitsearch.weak import fd
 
+from gaitsearch.weak.spectral import solver as spectral
 case, budget = sys.argv[1], sys.argv[2]
 
 def status(key):

@@ -10,7 +10,7 @@ on the spectral forms); the L series at K = 1 (L = 1 .. 2000, n = 8 K L coeffici
 series (K = 1, 2, 4, 8) at ``L = K_SERIES_L``: 1000 for evaluate, 256 for the others, where
 K = 1 already takes over 10 times the call at L = K = 1 and, for evaluate, over 5 times the
 array route's fixed ~60 us (the compiled single-call path serves only K (2L + 1)^2 <= 2048:
-:mod:`gaitsearch.weak.single`), so the work is measured, not the call overhead (at L = 64
+:mod:`gaitsearch.weak.fd.single`), so the work is measured, not the call overhead (at L = 64
 forms and random_search at K = 1 take only 4 to 5 times their L = K = 1 call).
 
 Measurement.  Cases run in child processes: those with n < ``OWN_PROCESS_N`` in one child per

@@ -8,7 +8,7 @@ writes ``data/bench_search.csv`` (with
 Measured, for the paper's ansatz ``Basis()`` (8 coefficients) and ``Basis(L=6, K=2)`` (96), at
 lambda = 37 on random controls mapped onto the constraint set (C2 = 1/2, amplitude <= 1):
 
-* ``fd-grid``: the direct FD path, :func:`gaitsearch.weak.fd.evaluate_batch` on one fixed grid
+* ``fd-grid``: the direct FD path, :func:`gaitsearch.weak.fd.batch.evaluate_batch` on one fixed grid
   ``(Nt, Ny) = (2**16, Ny)``, Ny the smallest power of two (from 256) whose largest error
   against the exact spectral evaluator over the measured controls, |FD - spectral| / amplitude
   for P2, C2_mech, C2_chem and the amplitude, is at most 1e-6 (the modal kernel's cost does not
@@ -19,7 +19,7 @@ lambda = 37 on random controls mapped onto the constraint set (C2 = 1/2, amplitu
   ``random_search(path="fd")`` uses);
 * ``forms``: the assembled spectral quadratic forms, ``x'Px``, ``x'C_mech x``, ``x'C_chem x`` and
   ``x'Ax`` for every row, through the evaluator of ``random_search(path="forms")`` (the
-  compiled kernels of :mod:`gaitsearch.weak.quad_kernels`: each block's entries of a row read
+  compiled kernels of :mod:`gaitsearch.linalg.quad_kernels`: each block's entries of a row read
   once for all the forms of its layout), 1 thread, and 2 threads sharing the rows;
   the one-off assembly of the forms is timed separately (``setting="assembly"``);
 * ``spectral``: one ``gs.evaluate`` per control, and the batched exact evaluator
@@ -54,11 +54,14 @@ from threadpoolctl import threadpool_limits
 
 import gaitsearch as gs
 from gaitsearch.weak import fd
-from gaitsearch.weak import blockdiag, spectral
-from gaitsearch.cli import resolution
+from gaitsearch.linalg import blockdiag
+from gaitsearch.weak.spectral import solver as spectral
 from gaitsearch.search.feasible import FeasibleMap
 from gaitsearch.weak.forms import quadratic_forms
 from gaitsearch.provenance import stamp
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "experiments"))
+from _resolution import resolution  # noqa: E402  (the experiments' resolution switch)
 from gaitsearch.search.driver import STRATEGIES, _Evaluator, memory_plan, random_search
 
 OUT = Path(__file__).resolve().parents[1] / "data"

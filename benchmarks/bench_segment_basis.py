@@ -13,7 +13,7 @@ import time
 
 import gaitsearch as gs
 from gaitsearch.optimization.continuum import NotConverged
-from gaitsearch.weak import segment_basis
+from gaitsearch.weak.segment import basis as segment_basis
 
 
 def timed(fn):

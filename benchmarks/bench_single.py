@@ -5,13 +5,13 @@ Run: ``python benchmarks/bench_single.py`` (about a minute; prints the tables, w
 For random controls of small bases at lambda = 37, the best per-call time over repeats of
 
 * ``gs.evaluate(ctrl, lam)`` (spectral) and ``gs.evaluate(ctrl, lam, method="fd", tol=1e-6)``:
-  the compiled single-call path of :mod:`gaitsearch.weak.single` where the basis is small
+  the compiled single-call path of :mod:`gaitsearch.weak.fd.single` where the basis is small
   (``single.small``), else the array routes;
 * the array routes they replace, in the same process, alternating with the new path
   (the machine is shared: the ratios mean more than the absolute times):
-  :func:`gaitsearch.weak.evaluation._spectral_route` and :func:`gaitsearch.weak.fd.evaluate_fd`;
+  :func:`gaitsearch.weak.evaluation._spectral_route` and :func:`gaitsearch.weak.fd.solver.evaluate_fd`;
 * the cost of building an :class:`Evaluation` by its dataclass constructor and by
-  :func:`gaitsearch.weak.single.evaluation`;
+  :func:`gaitsearch.weak.fd.single.evaluation`;
 * the search: the wall time of the default ``random_search(Basis(), lam, 10_000)`` (best of
   3, after a warm-up run at that lambda: forms cached, kernels loaded), and per solve the
   compiled small QCQP (:mod:`gaitsearch.optimization.qcqp_kernels`) against the Python solver
@@ -35,8 +35,10 @@ import gaitsearch as gs
 from gaitsearch.checks import finite_outputs
 from gaitsearch.optimization import qcqp
 from gaitsearch.optimization.qcqp import solve_qcqp
-from gaitsearch.threads import single_threaded_blas
-from gaitsearch.weak import evaluation, fd, single
+from gaitsearch.linalg.threads import single_threaded_blas
+from gaitsearch.weak import evaluation
+from gaitsearch.weak import fd
+from gaitsearch.weak.fd import single
 from gaitsearch.weak.forms import quadratic_forms
 from gaitsearch.weak.result import Evaluation
 

@@ -8,7 +8,7 @@ single call is also timed with that module swapped in, alternating the two in on
 (the machine is shared: ratios in one run mean more than absolute times), and the load is
 printed beside the numbers.
 
-Since the single-call path (:mod:`gaitsearch.weak.single`), ``gs.evaluate`` of a small basis
+Since the single-call path (:mod:`gaitsearch.weak.fd.single`), ``gs.evaluate`` of a small basis
 (``single.small``: here L = 1, 4 and 16 at their K) no longer goes through this module's array
 route, so ``single_us`` is that path's time and swapping the module changes nothing there;
 ``python benchmarks/bench_single.py`` times the single-call path against the array route.
@@ -23,7 +23,8 @@ import numpy as np
 import pandas as pd
 
 import gaitsearch as gs
-from gaitsearch.weak import evaluation, spectral
+from gaitsearch.weak import evaluation
+from gaitsearch.weak.spectral import solver as spectral
 from gaitsearch.provenance import stamp
 
 OUT = Path(__file__).resolve().parents[1] / "data"

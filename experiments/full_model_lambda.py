@@ -31,7 +31,7 @@ forms):
 Writes ``data/full_model_lambda_sweep.csv`` (the ladders), ``data/full_model_lambda.csv`` (one
 row per lambda), ``data/full_model_lambda_fits.csv`` (the slopes) and
 ``data/full_model_lambda.png``.  Run: ``python experiments/full_model_lambda.py`` (resolution
-from ``GAITSEARCH_RESOLUTION``, :func:`gaitsearch.cli.resolution`; quick: 5 lambdas, ladder ratio
+from ``GAITSEARCH_RESOLUTION``, :func:`_resolution.resolution`; quick: 5 lambdas, ladder ratio
 2^(1/2); full: 13 lambdas, ratio 2^(1/4)).
 """
 import math
@@ -49,7 +49,7 @@ from scipy.optimize import brentq  # noqa: E402
 
 import gaitsearch as gs  # noqa: E402
 from gaitsearch import full_model as fm  # noqa: E402
-from gaitsearch.cli import resolution  # noqa: E402
+from _resolution import resolution  # noqa: E402
 from gaitsearch.provenance import output_dir, stamp  # noqa: E402
 
 OUT = output_dir()

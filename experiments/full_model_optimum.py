@@ -37,7 +37,7 @@ import pandas as pd  # noqa: E402
 import gaitsearch as gs  # noqa: E402
 from gaitsearch import full_model as fm  # noqa: E402
 from gaitsearch import plots  # noqa: E402
-from gaitsearch.cli import resolution  # noqa: E402
+from _resolution import resolution  # noqa: E402
 from gaitsearch.controls import waves  # noqa: E402
 from gaitsearch.controls.control import Control  # noqa: E402
 from gaitsearch.provenance import output_dir, stamp  # noqa: E402

@@ -2,7 +2,7 @@
 
 For the 8-coefficient ansatz (eq. (48)) at C2 = 1/2, amplitude <= 1, omega = 4 pi^2, on
 lambda = 0 and 19 log-spaced values from 1e-3 to 1e6: scipy ``trust-constr`` from 8 random
-starts per lambda (:func:`gaitsearch.optimization.certified.optimize_local`, exact gradients and Hessians of
+starts per lambda (:func:`_local.optimize_local`, exact gradients and Hessians of
 the quadratic forms), each run classified against the certified optimum
 (:func:`gaitsearch.optimization.certified.optimize`) as
 
@@ -27,9 +27,9 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 import gaitsearch as gs  # noqa: E402
-from gaitsearch.optimization import scans as pf  # noqa: E402
+import _scans as pf  # noqa: E402
 from gaitsearch.optimization.certified import optimize  # noqa: E402
-from gaitsearch.optimization.local import optimize_local  # noqa: E402
+from _local import optimize_local  # noqa: E402
 from gaitsearch.provenance import output_dir, stamp  # noqa: E402
 
 OUT = output_dir()

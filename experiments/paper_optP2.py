@@ -15,7 +15,7 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 import gaitsearch as gs  # noqa: E402
-from gaitsearch.optimization import scans as pf  # noqa: E402
+import _scans as pf  # noqa: E402
 from gaitsearch.provenance import output_dir, stamp  # noqa: E402
 
 OUT = output_dir()

@@ -21,7 +21,7 @@ import pandas as pd  # noqa: E402
 
 import gaitsearch as gs  # noqa: E402
 from gaitsearch.controls import waves  # noqa: E402
-from gaitsearch.cli import resolution  # noqa: E402
+from _resolution import resolution  # noqa: E402
 from gaitsearch.provenance import output_dir, stamp  # noqa: E402
 
 OUT = output_dir()

@@ -35,7 +35,7 @@ import gaitsearch as gs  # noqa: E402
 from gaitsearch.asymptotics import edge_layer as el  # noqa: E402
 from gaitsearch.asymptotics import quasi_static as qs  # noqa: E402
 from gaitsearch.asymptotics import small_lambda as sl  # noqa: E402
-from gaitsearch.cli import resolution  # noqa: E402
+from _resolution import resolution  # noqa: E402
 from gaitsearch.optimization.certified import Infeasible  # noqa: E402
 from gaitsearch.provenance import output_dir, stamp  # noqa: E402
 

@@ -24,8 +24,8 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 import gaitsearch as gs  # noqa: E402
-from gaitsearch.optimization import scans as pf  # noqa: E402
-from gaitsearch.cli import resolution  # noqa: E402
+import _scans as pf  # noqa: E402
+from _resolution import resolution  # noqa: E402
 from gaitsearch.optimization.certified import optimize  # noqa: E402
 from gaitsearch import plots  # noqa: E402
 from gaitsearch.provenance import output_dir, stamp  # noqa: E402
@@ -94,7 +94,7 @@ def main(workers=2):
 
 def transitions(table):
     """Per K = 1 basis, located precisely from the certified optimum (Brent in log10 lambda,
-    :mod:`gaitsearch.optimization.scans`): the dip of P2*(lambda) (position, depth below 1/(4 pi)) and
+    :mod:`_scans`): the dip of P2*(lambda) (position, depth below 1/(4 pi)) and
     the lambda where theta falls below 0.01, each bracketed by the study's grid."""
     rows = []
     for L, grp in table[table.K == 1].groupby("L"):

@@ -36,7 +36,7 @@ from scipy.optimize import minimize_scalar  # noqa: E402
 
 import gaitsearch as gs  # noqa: E402
 from gaitsearch.controls import waves  # noqa: E402
-from gaitsearch.cli import resolution  # noqa: E402
+from _resolution import resolution  # noqa: E402
 from gaitsearch.optimization.continuum import NotConverged  # noqa: E402
 from gaitsearch.provenance import output_dir, stamp  # noqa: E402
 

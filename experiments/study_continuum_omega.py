@@ -22,7 +22,7 @@ from scipy.optimize import minimize_scalar
 
 import gaitsearch as gs
 from gaitsearch.asymptotics.quasi_static import OMEGA_STATIC
-from gaitsearch.cli import resolution
+from _resolution import resolution
 from gaitsearch.controls.basis import OMEGA_PAPER
 from gaitsearch.optimization.certified import Infeasible
 from gaitsearch.provenance import output_dir, stamp

@@ -42,7 +42,7 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 import gaitsearch as gs  # noqa: E402
-from gaitsearch.cli import resolution  # noqa: E402
+from _resolution import resolution  # noqa: E402
 from gaitsearch.search.feasible import AMPLITUDE_TOL  # noqa: E402
 from gaitsearch.optimization.certified import optimize  # noqa: E402
 from gaitsearch.provenance import output_dir, stamp  # noqa: E402

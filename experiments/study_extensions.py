@@ -43,7 +43,7 @@ import scipy.linalg as sla  # noqa: E402
 from scipy.optimize import brentq  # noqa: E402
 
 import gaitsearch as gs  # noqa: E402
-from gaitsearch.cli import resolution  # noqa: E402
+from _resolution import resolution  # noqa: E402
 from gaitsearch.weak.forms import quadratic_forms  # noqa: E402
 from gaitsearch.optimization.certified import Infeasible, optimize  # noqa: E402
 from gaitsearch import plots  # noqa: E402

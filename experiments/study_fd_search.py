@@ -41,8 +41,9 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 import gaitsearch as gs  # noqa: E402
-from gaitsearch.weak import fd, spectral  # noqa: E402
-from gaitsearch.cli import resolution  # noqa: E402
+from gaitsearch.weak import fd  # noqa: E402
+from gaitsearch.weak.spectral import solver as spectral
+from _resolution import resolution  # noqa: E402
 from gaitsearch.optimization.certified import optimize  # noqa: E402
 from gaitsearch.provenance import output_dir, stamp  # noqa: E402
 from gaitsearch.search.driver import random_search  # noqa: E402

@@ -22,7 +22,7 @@ import pandas as pd  # noqa: E402
 import scipy.optimize as so  # noqa: E402
 
 import gaitsearch as gs  # noqa: E402
-from gaitsearch.cli import resolution  # noqa: E402
+from _resolution import resolution  # noqa: E402
 from gaitsearch.optimization.certified import Infeasible  # noqa: E402
 from gaitsearch.provenance import output_dir, stamp  # noqa: E402
 

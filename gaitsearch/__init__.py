@@ -12,6 +12,7 @@ lambda scans), ``search/`` (samplers, constraint set, strategies, driver), ``ful
 closed-form limits, units and provenance.
 """
 from gaitsearch import full_model, limits, search, units, weak
+from gaitsearch._version import __version__
 from gaitsearch.controls import waves
 from gaitsearch.controls.basis import OMEGA_PAPER, Basis
 from gaitsearch.controls.control import Control
@@ -19,10 +20,9 @@ from gaitsearch.optimization.certified import optimize
 from gaitsearch.optimization.continuum import continuum_optimum
 from gaitsearch.search.driver import random_search
 from gaitsearch.weak.evaluation import Evaluation, evaluate
-from gaitsearch.weak.segment_basis import SegmentBasis
-from gaitsearch.weak.segment_control import SegmentControl
+from gaitsearch.weak.segment.basis import SegmentBasis
+from gaitsearch.weak.segment.control import SegmentControl
 
-__version__ = "0.1.0"
 __all__ = ["Basis", "SegmentBasis", "Control", "Evaluation", "evaluate", "optimize",
            "random_search", "continuum_optimum", "SegmentControl", "limits", "units", "waves",
            "weak", "full_model", "search", "OMEGA_PAPER"]

@@ -14,9 +14,9 @@ libraries, the caller's arrays).
 
 Chunking.  The same budget sizes every chunk of batched work (:func:`rows_per_chunk`): the
 search's evaluation chunks and blind draws (:func:`gaitsearch.search.driver.memory_plan`),
-the batched spectral evaluation (:func:`gaitsearch.weak.spectral.evaluate_rows`), the
-finite-difference batches (:func:`gaitsearch.weak.fd.evaluate_batch`) and the finite-difference
-quadratic forms (:func:`gaitsearch.weak.fd.gram_functionals`, blocks of basis vectors).  Each states its fixed memory (what the
+the batched spectral evaluation (:func:`gaitsearch.weak.spectral.solver.evaluate_rows`), the
+finite-difference batches (:func:`gaitsearch.weak.fd.batch.evaluate_batch`) and the finite-difference
+quadratic forms (:func:`gaitsearch.weak.fd.grid.gram_functionals`, blocks of basis vectors).  Each states its fixed memory (what the
 whole operation holds: forms, mode tables) and its memory per row; the chunk is the largest
 number of rows whose total stays within the budget, capped by the size that is fastest when
 memory is plentiful, so the default budget changes nothing for ordinary work.  Results do not
@@ -28,7 +28,7 @@ interpreter's, basis ``Basis(L=l)`` with n = 8 l coefficients):
 
 * quadratic forms (``forms_bytes``), with the certified optimum or search that follows them:
   the spectral forms keep P as one dense block per harmonic and C_mech, C_chem, A in (k, l)
-  blocks of at most 8 x 8 (:mod:`gaitsearch.weak.blockdiag`): ``8 n**2 / K`` bytes plus
+  blocks of at most 8 x 8 (:mod:`gaitsearch.linalg.blockdiag`): ``8 n**2 / K`` bytes plus
   O(n).  The large-n QCQP (:mod:`gaitsearch.optimization.qcqp_blocks`) adds the certificate's
   Cholesky factor of one harmonic in packed storage, half a block, and O(n) vectors.  The
   estimate is ``8 n**2 / K`` plus half of ``8 (n / K)**2`` plus ``8192 n`` plus ``SLACK`` (8 MB): 2.99 GiB
@@ -40,8 +40,8 @@ interpreter's, basis ``Basis(L=l)`` with n = 8 l coefficients):
   n = 1600, Ny = 16384); the estimate uses 6 times ``8 n Ny`` at the finest grid the grid
   budget allows, plus ``SLACK``.
 * the synthesis matrix (``synthesis_bytes``): ``2 K (2L+1) n`` complex numbers.
-* per row of a chunk: :func:`gaitsearch.weak.spectral.row_bytes` (17 complex (K, Ny) arrays
-  measured), :func:`gaitsearch.weak.fd.row_bytes` and the search's own
+* per row of a chunk: :func:`gaitsearch.weak.spectral.solver.row_bytes` (17 complex (K, Ny) arrays
+  measured), :func:`gaitsearch.weak.fd.batch.row_bytes` and the search's own
   (:mod:`gaitsearch.search.driver`).
 
 The first call of a compiled kernel (Numba) also spends about 100 MB once while it compiles;

@@ -19,6 +19,8 @@ import sys
 import time
 from pathlib import Path
 
+from gaitsearch._version import __version__
+
 OUTPUT_ENV = "GAITSEARCH_OUTPUT"
 #: the default output folder, relative to the repository root (listed in .gitignore)
 DEFAULT_OUTPUT = "results"
@@ -84,8 +86,6 @@ def code_version(ignore=None) -> str:
 
 
 def _version_text(state):
-    from gaitsearch import __version__
-
     if state is None:
         return __version__
     return f"{__version__}+g{state['commit'][:12]}" + ("-dirty" if state["dirty"] else "")

@@ -6,19 +6,19 @@ amplifies round-off, within that table's stated allowance).  With
 the environment variable ``GAITSEARCH_REFERENCE_ROUTES=1`` (read once, at import) or inside
 :func:`reference_routes`, each of them takes the route it replaced instead:
 
-* the spectral forms per harmonic, block-diagonal (:mod:`~gaitsearch.weak.spectral_blocks`,
-  :class:`~gaitsearch.weak.blockdiag.BlockDiag`) -> dense forms from the batched first-order
+* the spectral forms per harmonic, block-diagonal (:mod:`~gaitsearch.weak.spectral.blocks`,
+  :class:`~gaitsearch.linalg.blockdiag.BlockDiag`) -> dense forms from the batched first-order
   amplitudes of the n basis vectors and the Gram functionals
-  (:func:`gaitsearch.weak.spectral.functionals_of`); the FD forms dense;
-* the compiled x'Mx kernels (:func:`~gaitsearch.weak.blockdiag.quad_many`) ->
+  (:func:`gaitsearch.weak.spectral.solver.functionals_of`); the FD forms dense;
+* the compiled x'Mx kernels (:func:`~gaitsearch.linalg.blockdiag.quad_many`) ->
   ``einsum("mi,mi->m", X @ M, X)`` on the dense matrix;
 * the block-whitened subspace QCQP (n >= 256) and the compiled small-n QCQP (n <= 16) -> the
   dense QCQP of :mod:`gaitsearch.optimization.qcqp` (one dense eigensolve per multiplier);
 * the compiled ascent starts (n <= 256) -> :class:`gaitsearch.search.strategies.Climber`;
-* the compiled single calls of ``gs.evaluate`` (:mod:`gaitsearch.weak.single`) -> the array
-  routes (:mod:`gaitsearch.weak.spectral`, :func:`gaitsearch.weak.fd.evaluate_fd`'s kernel);
-* the FD batch diagonalised once per harmonic and grid (:func:`gaitsearch.weak.fd_rows.modal_rows`)
-  -> one single-control FD solve per row (tridiagonal sweeps, :mod:`gaitsearch.weak.fd_kernels`).
+* the compiled single calls of ``gs.evaluate`` (:mod:`gaitsearch.weak.fd.single`) -> the array
+  routes (:mod:`gaitsearch.weak.spectral.solver`, :func:`gaitsearch.weak.fd.solver.evaluate_fd`'s kernel);
+* the FD batch diagonalised once per harmonic and grid (:func:`gaitsearch.weak.fd.rows.modal_rows`)
+  -> one single-control FD solve per row (tridiagonal sweeps, :mod:`gaitsearch.weak.fd.kernels`).
 
 (Forked sweep workers have their own switch, ``GAITSEARCH_WORKER_START=spawn``,
 :mod:`gaitsearch.sweep.executors`; no experiment script runs a sweep.)

@@ -26,7 +26,7 @@ from gaitsearch.asymptotics import edge_layer as el
 from gaitsearch.asymptotics import quasi_static as qs
 from gaitsearch.asymptotics import small_lambda as sl
 from gaitsearch.optimization.certified import Infeasible, solve_qcqp
-from gaitsearch.weak import spectral
+from gaitsearch.weak.spectral import solver as spectral
 from gaitsearch.weak.forms import quadratic_forms
 
 P2_0 = 1 / (4 * math.pi)

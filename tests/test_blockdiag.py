@@ -1,4 +1,4 @@
-"""Block-diagonal forms (weak/blockdiag.py) and the large-n QCQP route (optimization/qcqp_blocks.py)
+"""Block-diagonal forms (linalg/blockdiag.py) and the large-n QCQP route (optimization/qcqp_blocks.py)
 against the dense matrices and the dense route (references: numpy/scipy on ``to_dense()``)."""
 import pickle
 
@@ -11,7 +11,7 @@ from gaitsearch.optimization import qcqp, qcqp_blocks
 from gaitsearch.search import driver
 from gaitsearch.search.feasible import FeasibleMap
 from gaitsearch.weak import forms as forms_module
-from gaitsearch.weak.blockdiag import BlockDiag, as_blocks, quad_many
+from gaitsearch.linalg.blockdiag import BlockDiag, as_blocks, quad_many
 from gaitsearch.weak.forms import Forms, quadratic_forms
 
 

@@ -1,4 +1,4 @@
-"""The ``gaitsearch`` command line: help, evaluate, optimize, search, sweep, reproduce, errors.
+"""The ``gaitsearch`` command line: help, evaluate, optimize, search, sweep, errors.
 
 Most commands are run in-process through :func:`gaitsearch.cli.main` (fast); a few go through
 ``python -m gaitsearch`` in a subprocess to check the module entry point and exit statuses.
@@ -41,15 +41,13 @@ def test_help_explains_every_command(capsys):
         cli.main(["--help"])
     assert info.value.code == 0
     top = capsys.readouterr().out
-    for command in ("evaluate", "optimize", "search", "sweep", "reproduce"):
+    for command in ("evaluate", "optimize", "search", "sweep"):
         assert command in top
     expected = {
         "evaluate": ["--lam", "--method", "--tol", "mode table", "travelling_wave"],
         "optimize": ["--lam", "--cost", "--amplitude", "--out", "--L", "--K", "--u-mean"],
         "search": ["--n-samples", "--seed", "--strategy", "--keep", "--out"],
         "sweep": ["--out", "--workers", "--scheduler", "--quiet", "kill -9", "NUMBA_NUM_THREADS"],
-        "reproduce": ["--full", "GAITSEARCH_RESOLUTION", "--only", "data/", "--out",
-                      "--write-data", "results/"],
     }
     for command, words in expected.items():
         with pytest.raises(SystemExit) as info:
@@ -113,7 +111,6 @@ BAD_INPUT = [
     (["sweep", "s.toml", "--out", "d", "--workers", "0"], "workers must be >= 1, got '0'"),
     (["sweep", "s.toml", "--out", "d", "--workers", "2", "--scheduler", "tcp://x:1"],
      "not allowed with argument"),
-    (["reproduce", "--only", "no_such_experiment"], "unknown experiment(s) ['no_such_experiment.py']"),
     (["frobnicate"], "invalid choice: 'frobnicate'"),
 ]
 
@@ -224,74 +221,3 @@ def test_sweep_command_on_the_example_spec_through_python_dash_m(tmp_path):
     proc = run("sweep", spec, "--out", tmp_path / "ex", "--dry-run")
     assert proc.returncode == 0, proc.stderr
     assert "tasks, 0 already done" in proc.stdout
-
-
-# --------------------------------------------------------------------------------------------
-# reproduce
-# --------------------------------------------------------------------------------------------
-SCRIPT = """
-import os, pathlib, sys
-data = pathlib.Path(os.environ["GAITSEARCH_OUTPUT"])
-(data / "{name}.txt").write_text(os.environ["GAITSEARCH_RESOLUTION"])
-print("{name} ran")
-sys.exit({rc})
-"""
-
-
-def _experiments(tmp_path, failing=()):
-    folder = tmp_path / "repo" / "experiments"
-    folder.mkdir(parents=True)
-    for name in ("limits_table", "b_second", "a_first", "run_all", "_helper"):
-        (folder / f"{name}.py").write_text(SCRIPT.format(name=name,
-                                                         rc=1 if name in failing else 0))
-    return folder
-
-
-@pytest.mark.parametrize("full", [False, True], ids=["quick", "full"])
-def test_reproduce_runs_every_script_at_the_resolution(tmp_path, full, capsys, monkeypatch):
-    monkeypatch.delenv(cli.RESOLUTION_ENV, raising=False)
-    folder = _experiments(tmp_path)
-    argv = ["reproduce", "--experiments", str(folder), "--quiet"] + (["--full"] if full else [])
-    assert cli.main(argv) == 0
-    data = folder.parent / "results"
-    assert not (folder.parent / "data").exists()
-    level = "full" if full else "quick"
-    ran = sorted(p.stem for p in data.glob("*.txt"))
-    assert ran == ["a_first", "b_second", "limits_table"]      # not run_all, not _helper
-    assert {(data / f"{n}.txt").read_text() for n in ran} == {level}
-    summary = json.loads((data / "reproduce.json").read_text())
-    assert summary["resolution"] == level
-    assert [s["script"] for s in summary["scripts"]] == ["limits_table.py", "a_first.py",
-                                                         "b_second.py"]
-    assert all(s["returncode"] == 0 and s["seconds"] >= 0 for s in summary["scripts"])
-    assert "3 of 3 scripts succeeded" in capsys.readouterr().out
-
-
-def test_reproduce_goes_on_after_a_failing_script_and_exits_1(tmp_path, capsys):
-    folder = _experiments(tmp_path, failing=("a_first",))
-    assert cli.main(["reproduce", "--experiments", str(folder), "--quiet"]) == 1
-    captured = capsys.readouterr()
-    assert "a_first.py FAILED (exit 1)" in captured.out and "a_first ran" in captured.err
-    assert (folder.parent / "results" / "b_second.txt").exists()
-    assert cli.main(["reproduce", "--experiments", str(folder), "--only", "b_second",
-                     "--quiet"]) == 0
-    assert cli.main(["reproduce", "--experiments", str(folder), "--list"]) == 0
-    assert capsys.readouterr().out.split()[-3:] == ["limits_table.py", "a_first.py", "b_second.py"]
-
-
-def test_run_all_delegates_to_reproduce():
-    proc = subprocess.run([sys.executable, str(ROOT / "experiments" / "run_all.py"), "--list"],
-                          capture_output=True, text=True)
-    assert proc.returncode == 0, proc.stderr
-    names = proc.stdout.split()
-    assert names[0] == "limits_table.py" and "run_all.py" not in names
-
-
-def test_resolution_reads_the_environment(monkeypatch):
-    monkeypatch.delenv(cli.RESOLUTION_ENV, raising=False)
-    assert cli.resolution() == "quick"
-    monkeypatch.setenv(cli.RESOLUTION_ENV, "FULL")
-    assert cli.resolution() == "full"
-    monkeypatch.setenv(cli.RESOLUTION_ENV, "medium")
-    with pytest.raises(ValueError, match="got 'medium'"):
-        cli.resolution()

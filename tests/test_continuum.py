@@ -1,7 +1,7 @@
-"""The segment discretisation and the continuum optimum (gaitsearch.weak.segment_forms,
+"""The segment discretisation and the continuum optimum (gaitsearch.weak.segment.forms,
 gaitsearch.optimization.continuum).
 
-References: the exact spectral evaluator (gaitsearch.weak.spectral) for band-limited controls;
+References: the exact spectral evaluator (gaitsearch.weak.spectral.solver) for band-limited controls;
 an extended-precision (long double) evaluation of a segment control written here (Cox-de Boor
 recursion, Gauss-Legendre nodes refined by Newton, the seam weight in long double) for the
 round-off;
@@ -22,11 +22,11 @@ from gaitsearch.optimization.continuum import (NotConverged, _estimate, continuu
 from gaitsearch.optimization.polish import polish_kkt
 from gaitsearch.optimization.qcqp import solve_qcqp
 from gaitsearch.weak import functionals as fn
-from gaitsearch.weak import spectral
+from gaitsearch.weak.spectral import solver as spectral
 from gaitsearch.weak.evaluation import fourier_projection
-from gaitsearch.weak.segment_forms import (SegmentDiscretisation, _rule, forms_of_fields,
+from gaitsearch.weak.segment.forms import (SegmentDiscretisation, _rule, forms_of_fields,
                                            layer_width, segment_forms)
-from gaitsearch.weak.splines import gauss_rule, half_nodes
+from gaitsearch.weak.segment.splines import gauss_rule, half_nodes
 
 OM = 4 * math.pi**2
 

@@ -19,7 +19,7 @@ from scipy.special import polygamma
 import gaitsearch as gs
 from gaitsearch.weak import fd
 from gaitsearch.weak import forms as gs_forms
-from gaitsearch.weak import spectral
+from gaitsearch.weak.spectral import solver as spectral
 
 LAMS = [0.0, 1e-12, 1e-6, 1.0, 37.0, 1e4, 1e8, 1e12]
 NAMES = ("P2", "C2_mech", "C2_chem", "amplitude")
@@ -345,7 +345,7 @@ def test_lambda_zero_solvability_and_gauge():
     ctrl = random_control(4, 2, seed=8)
     Nt, Ny = 16, 64
     s, u = ctrl.sample(Nt, Ny)
-    _, (Sh, Uh, ks, Z, R) = fd._sampled_values(s, u, ctrl.omega, 0.0)
+    _, (Sh, Uh, ks, Z, R) = fd.solver._sampled_values(s, u, ctrl.omega, 0.0)
     assert abs(R.sum()) <= 1e-13 * np.abs(R).sum()
     ev = fd.evaluate_fd(ctrl, 0.0, grid=(Nt, Ny))
     y, W = ev.w2_mean()
@@ -364,7 +364,7 @@ def test_w2_solves_the_discrete_problem(lam):
     ctrl = random_control(4, 2, seed=9)
     Nt, Ny = 16, 64
     s, u = ctrl.sample(Nt, Ny)
-    _, (Sh, Uh, ks, Z, R) = fd._sampled_values(s, u, ctrl.omega, lam)
+    _, (Sh, Uh, ks, Z, R) = fd.solver._sampled_values(s, u, ctrl.omega, lam)
     y, W = fd.evaluate_sampled(s, u, ctrl.omega, lam).w2_mean()
     h = 1.0 / Ny
     rhs = R - R.mean() if lam == 0 else R
@@ -383,7 +383,7 @@ def test_lambda_1e12_seam_layer_is_oscillation_free():
     t, y = np.arange(Nt) / Nt * (2 * np.pi / OM), -0.5 + np.arange(Ny) / Ny
     u = np.cos(OM * t)[:, None] * y[None, :]
     s = np.zeros_like(u)
-    _, (Sh, Uh, ks, Z, R) = fd._sampled_values(s, u, OM, lam)
+    _, (Sh, Uh, ks, Z, R) = fd.solver._sampled_values(s, u, OM, lam)
     ev = fd.evaluate_sampled(s, u, OM, lam)
     _, W = ev.w2_mean()
     slack = 1e-12 * np.max(np.abs(R)) / lam
@@ -513,17 +513,17 @@ def test_extrapolate_smooth_round_off_and_sign_change():
     # (a) no h^2 term: a pure h^4 error, then round-off; the estimate must stay finite,
     # honest, and near the round-off level rather than the unextrapolated |D|
     F = 1.0 + 3.0 * h**4 + eps_h * noise_rng.uniform(-1, 1, h.size)
-    v, e, p = fd._extrapolate(F, floor, True)
+    v, e, p = fd.ladder._extrapolate(F, floor, True)
     assert math.isfinite(e) and abs(v - 1.0) <= e <= 1e-9, (v - 1.0, e)
     # (b) the error exactly h^2: the next column is round-off only
     F = 1.0 + 0.5 * h**2 + eps_h * noise_rng.uniform(-1, 1, h.size)
-    v, e, p = fd._extrapolate(F, floor, True)
+    v, e, p = fd.ladder._extrapolate(F, floor, True)
     assert math.isfinite(e) and abs(v - 1.0) <= e <= 1e-9, (v - 1.0, e)
     # (c) a small h^2 coefficient against a large h^4 one: the differences change sign
     # between grids; the h^4 column confirms the expansion, and the estimate is honest
     for J in range(3, h.size + 1):
         F = (1.0 - 1e-3 * h**2 + 2.0 * h**4 + 5.0 * h**6)[:J]
-        v, e, p = fd._extrapolate(F, 256 * 2.2e-16 / h[J - 1], True)
+        v, e, p = fd.ladder._extrapolate(F, 256 * 2.2e-16 / h[J - 1], True)
         assert abs(v - 1.0) <= e, (J, v - 1.0, e)
 
 

@@ -10,7 +10,7 @@ import pytest
 
 import gaitsearch as gs
 from gaitsearch.weak import fd
-from gaitsearch.weak import fd_rows
+from gaitsearch.weak.fd import rows as fd_rows
 
 from naive import functionals as naive_functionals
 
@@ -19,9 +19,9 @@ NAMES = ("P2", "C2_mech", "C2_chem", "amplitude")
 
 def per_row(basis, x, lam, Nt, Ny):
     """The per-row route: the control's temporal DFT (closed form) and the sampled-control
-    kernel, which factors every system itself (:func:`gaitsearch.weak.fd_kernels.solve_periodic`)."""
-    Sh, Uh, ks, Om = fd._modal_hat(basis, x, Nt, Ny)
-    vals, _, _ = fd._solve_hat(Sh, Uh, ks, Om, Nt, Ny, lam)
+    kernel, which factors every system itself (:func:`gaitsearch.weak.fd.kernels.solve_periodic`)."""
+    Sh, Uh, ks, Om = fd.grid._modal_hat(basis, x, Nt, Ny)
+    vals, _, _ = fd.grid._solve_hat(Sh, Uh, ks, Om, Nt, Ny, lam)
     return vals
 
 
@@ -85,11 +85,11 @@ def test_rows_above_the_nyquist_harmonic_refused():
     x = np.zeros((1, basis.size))
     x[0, basis.index("s", 3, "cos", 1, "sin")] = 1.0
     with pytest.raises(ValueError, match="Nt = 6"):
-        fd._run_modal(basis, x, 1.0, 6, 16)
+        fd.grid._run_modal(basis, x, 1.0, 6, 16)
     # a control of harmonic 1 only is fine on that grid (its higher harmonics are zero)
     y = np.zeros((1, basis.size))
     y[0, basis.index("s", 1, "cos", 1, "sin")] = 1.0
-    assert np.isfinite(fd._run_modal(basis, y, 1.0, 6, 16)).all()
+    assert np.isfinite(fd.grid._run_modal(basis, y, 1.0, 6, 16)).all()
 
 
 @pytest.mark.parametrize("n", [1, 15, 16, 17])
@@ -98,10 +98,10 @@ def test_rows_do_not_depend_on_the_batch_they_share(n):
     basis = gs.Basis(L=6, K=2)
     X = np.random.default_rng(3).standard_normal((n, basis.size))
     X[n // 2, basis.index_arrays[1] == 2] = 0.0          # an inactive harmonic
-    got = fd._run_modal(basis, X, 37.0, 16, 64)
+    got = fd.grid._run_modal(basis, X, 37.0, 16, 64)
     for i in sorted({0, n // 2, n - 1}):
-        assert np.array_equal(fd._run_modal(basis, X[i:i + 1], 37.0, 16, 64), got[i:i + 1]), i
-    assert np.array_equal(fd._run_modal(basis, X[::-1], 37.0, 16, 64), got[::-1])
+        assert np.array_equal(fd.grid._run_modal(basis, X[i:i + 1], 37.0, 16, 64), got[i:i + 1]), i
+    assert np.array_equal(fd.grid._run_modal(basis, X[::-1], 37.0, 16, 64), got[::-1])
 
 
 @pytest.mark.parametrize("lam", [0.0, 1.0, 1e12])
@@ -121,7 +121,7 @@ def test_odd_grids_and_three_harmonics():
     basis = gs.Basis(L=2, K=3)
     X = np.random.default_rng(5).standard_normal((5, basis.size))
     for grid in ((8, 9), (8, 15)):
-        got = fd._run_modal(basis, X, 2.0, *grid)
+        got = fd.grid._run_modal(basis, X, 2.0, *grid)
         ref = np.stack([per_row(basis, x, 2.0, *grid) for x in X])
         scale = np.maximum(np.abs(ref), ref[:, 3:4])
         assert np.all(np.abs(got - ref) <= 1e-13 * grid[1] * scale)
@@ -142,7 +142,7 @@ def test_mode_responses_are_the_exact_discrete_solution():
     x[basis.index("s", 1, "cos", 1, "cos")] = 1.0
     x[basis.index("u", 1, "sin", 2, "sin")] = 0.7
     x[basis.index("s", 1, "sin", 2, "cos")] = -0.4
-    idx, phi, mc, ev, Om = fd._row_tables(basis, Nt, Ny)
+    idx, phi, mc, ev, Om = fd.grid._row_tables(basis, Nt, Ny)
     a = np.zeros((6, phi.shape[0]))
     for b in range(4):
         for i in range(phi.shape[0]):

@@ -156,7 +156,7 @@ def run(*argv, **kw):
 
 
 def test_an_unwritable_out_is_refused_before_computing(tmp_path, monkeypatch, capsys):
-    monkeypatch.setattr(cli.os, "access", lambda path, mode: False)   # as for a read-only folder
+    monkeypatch.setattr(os, "access", lambda path, mode: False)   # as for a read-only folder
     assert cli.main(["optimize", "--lam", "1", "--out", str(tmp_path / "g.json")]) == 2
     assert "is not writable" in capsys.readouterr().err
 

@@ -1,10 +1,10 @@
-"""The forms cache is bounded in bytes (gaitsearch.weak.bytes_cache)."""
+"""The forms cache is bounded in bytes (gaitsearch.linalg.bytes_cache)."""
 import numpy as np
 import pytest
 
 import gaitsearch as gs
 from gaitsearch.weak import forms
-from gaitsearch.weak.bytes_cache import BytesLRU, nbytes
+from gaitsearch.linalg.bytes_cache import BytesLRU, nbytes
 
 
 def test_the_cache_never_holds_more_than_its_budget():

@@ -9,7 +9,7 @@ import pytest
 import gaitsearch as gs
 from gaitsearch import full_model as fm
 from gaitsearch.full_model import drive
-from gaitsearch.weak.segment_control import SegmentControl
+from gaitsearch.weak.segment.control import SegmentControl
 
 
 @pytest.fixture(scope="module")

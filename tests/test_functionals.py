@@ -107,7 +107,7 @@ def test_seam_weight_rejects_negative_lam():
 # --------------------------------------------------------------------------------------------
 @pytest.mark.parametrize("lam", [0.0, 3.0, 400.0])
 def test_spectral_seam_fourier_is_the_fourier_transform_of_seam_weight(lam):
-    from gaitsearch.weak import spectral
+    from gaitsearch.weak.spectral import solver as spectral
 
     Ny = 16
     ls, q = spectral.wavenumbers(Ny)
@@ -122,8 +122,9 @@ def test_spectral_seam_fourier_is_the_fourier_transform_of_seam_weight(lam):
 
 @pytest.mark.parametrize("lam", [0.0, 5.0, 1e4, 1e12])
 def test_fd_seam_weights_are_the_discrete_green_function(lam):
-    from gaitsearch.weak import fd, fd_kernels
+    from gaitsearch.weak import fd
 
+    from gaitsearch.weak.fd import kernels as fd_kernels
     Ny = 256
     h = 1.0 / Ny
     g = fd.seam_weights(lam, Ny)

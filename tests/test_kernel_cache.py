@@ -13,8 +13,9 @@ from pathlib import Path
 import gaitsearch
 from gaitsearch.full_model import kernels as fm_kernels
 from gaitsearch import kernel_cache
-from gaitsearch.weak import fd_kernels, fd_rows
+from gaitsearch.weak.fd import kernels as fd_kernels
 
+from gaitsearch.weak.fd import rows as fd_rows
 ROOT = Path(gaitsearch.__file__).resolve().parents[1]
 KERNEL = '''
 from gaitsearch.kernel_cache import njit

@@ -17,8 +17,9 @@ import pytest
 import gaitsearch as gs
 from gaitsearch import memory
 from gaitsearch.search import driver
-from gaitsearch.weak import fd, spectral
+from gaitsearch.weak import fd
 
+from gaitsearch.weak.spectral import solver as spectral
 ROOT = Path(__file__).resolve().parents[1]
 MB = 2**20
 
@@ -74,7 +75,7 @@ def test_fd_rows_in_chunks_give_the_same_values():
     X = np.random.default_rng(1).standard_normal((400, basis.size))
     X[::3, 8:] = 0.0                                         # rows with other first grids
     ref = fd.evaluate_batch(basis, X, 1.0, tol=1e-6)
-    fixed = fd._batch_bytes(basis, X, None, fd.MAX_POINTS)
+    fixed = fd.batch._batch_bytes(basis, X, None, fd.MAX_POINTS)
     with memory.budget_limit(int(fixed + 100 * fd.row_bytes(basis))):   # 100 rows a chunk
         small = fd.evaluate_batch(basis, X, 1.0, tol=1e-6)
     for k in ("P2", "C2_mech", "C2_chem", "amplitude", "error_estimate", "grids"):
@@ -104,7 +105,7 @@ import json, sys, tracemalloc
 import numpy as np
 import gaitsearch as gs
 from gaitsearch import memory
-from gaitsearch.weak import spectral
+from gaitsearch.weak.spectral import solver as spectral
 
 def status(key):
     with open("/proc/self/status") as fh:
@@ -174,7 +175,7 @@ def test_fd_forms_in_blocks_of_basis_vectors_are_the_same():
     n, Ny, per_harmonic = basis.size, 1024, basis.size // 2
     with memory.budget_limit("8M"):
         held = 72.0 * n * Ny + 64.0 * n * n      # what forms.py declares held
-        one_block = 2 * 16.0 * fd.GRAM_ROW_ARRAYS * Ny * per_harmonic
+        one_block = 2 * 16.0 * fd.grid.GRAM_ROW_ARRAYS * Ny * per_harmonic
         assert memory.budget() - held < one_block / 4          # several blocks per harmonic
         small = fd_forms(basis, 3.0, grid=(32, 1024), richardson=False)
         with pytest.raises(memory.MemoryBudgetError, match="finite-difference forms"):

@@ -23,7 +23,7 @@ import gaitsearch as gs
 from gaitsearch.weak.forms import quadratic_forms
 from gaitsearch.controls.symmetry import canonical_phase
 from gaitsearch.optimization.certified import Gait, optimize
-from gaitsearch.optimization.local import optimize_local
+from _local import optimize_local
 from gaitsearch.optimization.qcqp import FEASIBILITY_TOL, Infeasible, solve_qcqp
 
 P2_0 = 1 / (4 * math.pi)

@@ -1,4 +1,5 @@
-"""Where the experiments write: never the committed data/ unless asked; honest provenance.
+"""The main job (experiments/run_all.py) and where the experiments write: never the committed
+data/ unless asked; honest provenance.
 
 The fresh-clone test copies the working tree's files into a new git repository (so it checks
 the code as it is now, committed or not), runs the README's main job on one quick script there
@@ -15,7 +16,9 @@ from pathlib import Path
 
 import pytest
 
-from gaitsearch import cli, provenance
+import run_all
+from _resolution import resolution
+from gaitsearch import provenance
 
 ROOT = Path(__file__).resolve().parents[1]
 SCRIPT = """
@@ -48,7 +51,7 @@ def clone(tmp_path_factory):
 
 def run_main_job(clone, *args, env=None):
     environ = {k: v for k, v in os.environ.items()
-               if k not in (provenance.OUTPUT_ENV, cli.RESOLUTION_ENV)}
+               if k not in (provenance.OUTPUT_ENV, run_all.RESOLUTION_ENV)}
     environ.update(PYTHONPATH=str(clone), MPLBACKEND="Agg", **(env or {}))
     return subprocess.run([sys.executable, "experiments/run_all.py", "--quiet", *args],
                           cwd=clone, env=environ, capture_output=True, text=True)
@@ -83,11 +86,11 @@ def test_write_data_needs_full_and_refuses_out(tmp_path):
     folder = tmp_path / "repo" / "experiments"
     folder.mkdir(parents=True)
     (folder / "a.py").write_text(SCRIPT.format(name="a"))
-    with pytest.raises(cli.UsageError, match="needs the full resolution"):
-        cli.reproduce(full=False, experiments=folder, write_data=True, quiet=True)
-    with pytest.raises(cli.UsageError, match="cannot be combined with --out"):
-        cli.reproduce(full=True, experiments=folder, write_data=True, out=tmp_path / "o")
-    cli.reproduce(full=True, experiments=folder, write_data=True, quiet=True)
+    with pytest.raises(run_all.UsageError, match="needs the full resolution"):
+        run_all.reproduce(full=False, experiments=folder, write_data=True, quiet=True)
+    with pytest.raises(run_all.UsageError, match="cannot be combined with --out"):
+        run_all.reproduce(full=True, experiments=folder, write_data=True, out=tmp_path / "o")
+    run_all.reproduce(full=True, experiments=folder, write_data=True, quiet=True)
     assert (tmp_path / "repo" / "data" / "a.txt").read_text() == "full"
     assert not (tmp_path / "repo" / "results").exists()
 
@@ -99,11 +102,11 @@ def test_only_keeps_the_records_of_other_scripts_and_the_resolution_variable_rul
     for name in ("a", "b"):
         (folder / f"{name}.py").write_text(SCRIPT.format(name=name))
     out = tmp_path / "out"
-    monkeypatch.setenv(cli.RESOLUTION_ENV, "full")
-    cli.reproduce(experiments=folder, out=out, quiet=True)
+    monkeypatch.setenv(run_all.RESOLUTION_ENV, "full")
+    run_all.reproduce(experiments=folder, out=out, quiet=True)
     assert (out / "a.txt").read_text() == "full"          # the variable is not overridden
-    monkeypatch.setenv(cli.RESOLUTION_ENV, "quick")
-    cli.reproduce(experiments=folder, out=out, only=["b"], quiet=True)
+    monkeypatch.setenv(run_all.RESOLUTION_ENV, "quick")
+    run_all.reproduce(experiments=folder, out=out, only=["b"], quiet=True)
     records = {r["script"]: r for r in json.loads((out / "reproduce.json").read_text())["scripts"]}
     assert sorted(records) == ["a.py", "b.py"]
     assert (records["a.py"]["resolution"], records["b.py"]["resolution"]) == ("full", "quick")
@@ -114,8 +117,8 @@ def test_out_naming_a_file_is_refused(tmp_path):
     folder.mkdir(parents=True)
     (folder / "a.py").write_text(SCRIPT.format(name="a"))
     (tmp_path / "file").write_text("x")
-    assert cli.main(["reproduce", "--experiments", str(folder), "--out",
-                     str(tmp_path / "file")]) == cli.EXIT_USAGE
+    assert run_all.main(["--experiments", str(folder), "--out",
+                         str(tmp_path / "file")]) == run_all.EXIT_USAGE
 
 
 def test_output_dir_reads_the_variable(monkeypatch, tmp_path):
@@ -123,3 +126,90 @@ def test_output_dir_reads_the_variable(monkeypatch, tmp_path):
     assert provenance.output_dir() == tmp_path.resolve()
     monkeypatch.delenv(provenance.OUTPUT_ENV)
     assert provenance.output_dir() == ROOT / "results"
+
+
+# --------------------------------------------------------------------------------------------
+# the main job (experiments/run_all.py)
+# --------------------------------------------------------------------------------------------
+REPRODUCE_SCRIPT = """
+import os, pathlib, sys
+data = pathlib.Path(os.environ["GAITSEARCH_OUTPUT"])
+(data / "{name}.txt").write_text(os.environ["GAITSEARCH_RESOLUTION"])
+print("{name} ran")
+sys.exit({rc})
+"""
+
+
+def _experiments(tmp_path, failing=()):
+    folder = tmp_path / "repo" / "experiments"
+    folder.mkdir(parents=True)
+    for name in ("limits_table", "b_second", "a_first", "run_all", "_helper"):
+        (folder / f"{name}.py").write_text(REPRODUCE_SCRIPT.format(name=name,
+                                                         rc=1 if name in failing else 0))
+    return folder
+
+
+@pytest.mark.parametrize("full", [False, True], ids=["quick", "full"])
+def test_reproduce_runs_every_script_at_the_resolution(tmp_path, full, capsys, monkeypatch):
+    monkeypatch.delenv(run_all.RESOLUTION_ENV, raising=False)
+    folder = _experiments(tmp_path)
+    argv = ["--experiments", str(folder), "--quiet"] + (["--full"] if full else [])
+    assert run_all.main(argv) == 0
+    data = folder.parent / "results"
+    assert not (folder.parent / "data").exists()
+    level = "full" if full else "quick"
+    ran = sorted(p.stem for p in data.glob("*.txt"))
+    assert ran == ["a_first", "b_second", "limits_table"]      # not run_all, not _helper
+    assert {(data / f"{n}.txt").read_text() for n in ran} == {level}
+    summary = json.loads((data / "reproduce.json").read_text())
+    assert summary["resolution"] == level
+    assert [s["script"] for s in summary["scripts"]] == ["limits_table.py", "a_first.py",
+                                                         "b_second.py"]
+    assert all(s["returncode"] == 0 and s["seconds"] >= 0 for s in summary["scripts"])
+    assert "3 of 3 scripts succeeded" in capsys.readouterr().out
+
+
+def test_reproduce_goes_on_after_a_failing_script_and_exits_1(tmp_path, capsys):
+    folder = _experiments(tmp_path, failing=("a_first",))
+    assert run_all.main(["--experiments", str(folder), "--quiet"]) == 1
+    captured = capsys.readouterr()
+    assert "a_first.py FAILED (exit 1)" in captured.out and "a_first ran" in captured.err
+    assert (folder.parent / "results" / "b_second.txt").exists()
+    assert run_all.main(["--experiments", str(folder), "--only", "b_second",
+                     "--quiet"]) == 0
+    assert run_all.main(["--experiments", str(folder), "--list"]) == 0
+    assert capsys.readouterr().out.split()[-3:] == ["limits_table.py", "a_first.py", "b_second.py"]
+
+
+def test_run_all_lists_the_scripts_as_a_script():
+    proc = subprocess.run([sys.executable, str(ROOT / "experiments" / "run_all.py"), "--list"],
+                          capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    names = proc.stdout.split()
+    assert names[0] == "limits_table.py" and "run_all.py" not in names
+
+
+def test_resolution_reads_the_environment(monkeypatch):
+    monkeypatch.delenv(run_all.RESOLUTION_ENV, raising=False)
+    assert resolution() == "quick"
+    monkeypatch.setenv(run_all.RESOLUTION_ENV, "FULL")
+    assert resolution() == "full"
+    monkeypatch.setenv(run_all.RESOLUTION_ENV, "medium")
+    with pytest.raises(ValueError, match="got 'medium'"):
+        resolution()
+
+
+def test_help_explains_the_options(capsys):
+    with pytest.raises(SystemExit) as info:
+        run_all.main(["--help"])
+    assert info.value.code == 0
+    text = " ".join(capsys.readouterr().out.split())
+    for w in ["--full", "GAITSEARCH_RESOLUTION", "--only", "data/", "--out", "--write-data",
+              "results/"]:
+        assert w in text, w
+
+
+def test_unknown_script_names_it_and_exits_2(capsys):
+    assert run_all.main(["--only", "no_such_experiment"]) == run_all.EXIT_USAGE
+    err = " ".join(capsys.readouterr().err.split())
+    assert "unknown experiment(s) ['no_such_experiment.py']" in err

@@ -4,7 +4,9 @@ several hundred random problems, degenerate ones included."""
 import numpy as np
 import pytest
 
-from gaitsearch.optimization import qcqp, small_eigh
+from gaitsearch.optimization import qcqp
+
+from gaitsearch.linalg import small_eigh
 from gaitsearch.optimization.qcqp import Infeasible, solve_qcqp
 
 

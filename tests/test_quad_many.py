@@ -1,4 +1,4 @@
-"""``quad_many`` (weak/blockdiag.py) and the search's forms evaluator against an independent
+"""``quad_many`` (linalg/blockdiag.py) and the search's forms evaluator against an independent
 reference, plain numpy ``einsum('ij,jk,ik->i', X, M, X)`` on the dense matrices: row counts
 around the kernels' tiles and row blocks (0, 1, odd), strided and Fortran-ordered X, outputs
 given as views, threads sharing the rows of row- and column-major X (the values then equal the serial ones exactly: the
@@ -10,8 +10,8 @@ import pytest
 
 import gaitsearch as gs
 from gaitsearch.search import driver
-from gaitsearch.weak import blockdiag
-from gaitsearch.weak.blockdiag import BlockDiag, block_rows, quad_many
+from gaitsearch.linalg import blockdiag
+from gaitsearch.linalg.blockdiag import BlockDiag, block_rows, quad_many
 from gaitsearch.weak.forms import quadratic_forms
 
 

@@ -1,11 +1,11 @@
-"""The unrolled 8 x 8 block kernel (weak/_quad8.py) and the GEMM route of quad_many against the
+"""The unrolled 8 x 8 block kernel (linalg/_quad8.py) and the GEMM route of quad_many against the
 dense ``x'Mx`` (numpy on ``to_dense()``), and the generated file against its generator."""
 import numpy as np
 
-from gaitsearch.weak import quad_unrolled_source
-from gaitsearch.weak._quad8 import quad8
-from gaitsearch.weak.blockdiag import BlockDiag, _parity_lanes, quad_many
-from gaitsearch.weak.quad_kernels import pack_small
+from gaitsearch.linalg import quad_unrolled_source
+from gaitsearch.linalg._quad8 import quad8
+from gaitsearch.linalg.blockdiag import BlockDiag, _parity_lanes, quad_many
+from gaitsearch.linalg.quad_kernels import pack_small
 
 
 def test_generated_kernel_file_equals_its_generator():

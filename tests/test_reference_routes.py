@@ -21,7 +21,11 @@ from gaitsearch import routes
 from gaitsearch.optimization import qcqp, qcqp_blocks
 from gaitsearch.routes import reference_routes
 from gaitsearch.search import strategies
-from gaitsearch.weak import blockdiag, fd, forms, single, spectral_blocks
+from gaitsearch.weak import forms
+from gaitsearch.linalg import blockdiag
+from gaitsearch.weak import fd
+from gaitsearch.weak.fd import single
+from gaitsearch.weak.spectral import blocks as spectral_blocks
 from gaitsearch.weak.forms import quadratic_forms
 
 SMALL = gs.Basis(L=2, K=2)          # 24 coefficients
@@ -29,7 +33,7 @@ LARGE = gs.Basis(L=8, K=4)          # 256: the block-whitened QCQP's smallest si
 
 FAST = [(strategies, "_compiled_starts"), (qcqp, "_solve_small"), (qcqp_blocks, "solve_large"),
         (single, "spectral_values"), (single, "fd_tol_values"), (blockdiag, "_plan"),
-        (fd.KR, "modal_rows"), (spectral_blocks, "assemble"), (forms, "_sym_by_harmonic")]
+        (fd.rows, "modal_rows"), (spectral_blocks, "assemble"), (forms, "_sym_by_harmonic")]
 
 
 def _cases():

@@ -28,7 +28,8 @@ import numpy as np
 import pytest
 
 import gaitsearch as gs
-from gaitsearch.weak import fd, spectral
+from gaitsearch.weak import fd
+from gaitsearch.weak.spectral import solver as spectral
 from gaitsearch.weak.forms import quadratic_forms
 
 import naive

@@ -9,7 +9,7 @@ import gaitsearch as gs
 from gaitsearch.controls import waves
 from gaitsearch.search.feasible import FeasibleMap, Infeasible
 from gaitsearch.weak.forms import quadratic_forms
-from gaitsearch.search.samplers import sample_coefficients
+from gaitsearch.controls.samplers import sample_coefficients
 from gaitsearch.search.driver import _Pool, _forms_chunk, random_search, save_gaits
 from gaitsearch.controls.symmetry import canonical_phase
 from gaitsearch.optimization.certified import optimize

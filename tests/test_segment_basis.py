@@ -20,7 +20,7 @@ import pytest
 import gaitsearch as gs
 from gaitsearch import cli
 from gaitsearch.optimization.certified import SegmentGait, UnresolvedMesh
-from gaitsearch.weak.segment_basis import (canonical_coordinates, load_gait, shift_distance)
+from gaitsearch.weak.segment.basis import (canonical_coordinates, load_gait, shift_distance)
 
 sw = importlib.import_module("gaitsearch.sweep")
 

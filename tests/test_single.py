@@ -1,4 +1,4 @@
-"""The single-call path of gs.evaluate (gaitsearch.weak.single, modal_kernels) against the array
+"""The single-call path of gs.evaluate (gaitsearch.weak.fd.single, modal_kernels) against the array
 routes it replaces for small bases: the spectral array route (exact) and fd.evaluate_fd in
 tolerance mode (the grid kernels), on many random controls and lambdas including 0 and 1e12."""
 import dataclasses
@@ -8,7 +8,8 @@ import pytest
 
 import gaitsearch as gs
 from gaitsearch.weak import evaluation as E
-from gaitsearch.weak import fd, single
+from gaitsearch.weak import fd
+from gaitsearch.weak.fd import single
 from gaitsearch.weak.result import Evaluation
 
 EPS = np.finfo(float).eps

@@ -4,7 +4,7 @@ import pytest
 from hypothesis import given, settings, strategies as st
 
 import gaitsearch as gs
-from gaitsearch.weak import spectral
+from gaitsearch.weak.spectral import solver as spectral
 from single_mode import single_mode
 
 LAMS = [0.0, 1e-12, 1e-6, 1.0, 37.0, 1e4, 1e8, 1e12]

@@ -1,7 +1,7 @@
 """Fast turnover: the edge layer coupled to an outer field, ``P2* ~ c lam^(1/4)``, c = 0.20741.
 
 Setting: K = 1, C2 = 1/2, amplitude <= 1, no uniform chemical mode (eq. (17)), the
-circle picture of :mod:`gaitsearch.weak.spectral` (the seam y = +-1/2 is the crawler's two
+circle picture of :mod:`gaitsearch.weak.spectral.solver` (the seam y = +-1/2 is the crawler's two
 edges, where u1 and f1 = -d_y s1 may jump but s1, w1, d_y w1 are continuous).  Notation: T = S + U
 (complex time amplitudes), Z = W - T, pair(a, b) = Re(a conj b)/2, and
 ``R = pair(W' + V1, Z' + U') + (1/2) pair(lam (Z + U), U + 3 Z)`` (eq. (26)),
@@ -84,7 +84,7 @@ import numpy as np
 from scipy.optimize import minimize_scalar
 
 from gaitsearch.optimization.certified import solve_qcqp
-from gaitsearch.weak import spectral
+from gaitsearch.weak.spectral import solver as spectral
 
 __all__ = ["BETA", "outer_frontier", "leading_value", "leading_constant", "layer_fe",
            "discretised_problem", "optimal_shape", "asymptotic_control", "evaluate_amplitudes",

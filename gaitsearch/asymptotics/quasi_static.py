@@ -1,7 +1,7 @@
 """The quasi-static limit omega -> 0 as a problem of its own, and the sup over omega.
 
 Derivation (harmonic k has Omega = k omega; every term below is from eq. (21), eq. (23),
-eq. (28), eqs. (26) and (27) as written in :mod:`gaitsearch.weak.spectral`):
+eq. (28), eqs. (26) and (27) as written in :mod:`gaitsearch.weak.spectral.solver`):
 
 1. **Which terms survive.**  In ``kappa W - W'' = i Omega S + lam (S + U)``, kappa = i Omega +
    lam, the terms ``i Omega W`` (d_t w1) and ``i Omega S`` (d_t s1) are O(Omega) relative to the
@@ -29,7 +29,7 @@ eq. (28), eqs. (26) and (27) as written in :mod:`gaitsearch.weak.spectral`):
 Computation: the limit forms are the exact spectral forms evaluated at
 ``omega = OMEGA_STATIC = 1e-150``, where every Omega-dependent term lies below round-off
 relative to its Omega = 0 value (``i Omega`` enters only added to ``q^2 + lam >= 4 pi^2``);
-the tests check them against :func:`gaitsearch.weak.spectral.evaluate_spectra` called with
+the tests check them against :func:`gaitsearch.weak.spectral.solver.evaluate_spectra` called with
 Omega = 0 exactly, and against the real (cos-in-time) half of the basis.
 """
 from __future__ import annotations

@@ -35,7 +35,7 @@ A does not depend on lam.  In A-whitened coordinates (``|y|^2`` = amplitude):
    shift symmetry ``P1|O`` is a multiple of the identity, so ``a = e'P1 e`` for any travelling
    wave e: the lam-derivative of the P2 of the *fixed* lam = 0 optimum.
 4. **Closed form.** For ``s1 = Re(A e^{i(Omega t - 2 pi y)})``, ``A^2 = 1/(2 pi^2)`` (amplitude 1),
-   ``u1 = 0``, the exact spectral solution (:mod:`gaitsearch.weak.spectral`) has one mode:
+   ``u1 = 0``, the exact spectral solution (:mod:`gaitsearch.weak.spectral.solver`) has one mode:
    ``D = i Omega + p + lam`` (p = 4 pi^2), ``Z = -p A/D``, ``W = A (i Omega + lam)/D``,
    ``V1 = -2 pi i W``; the right-hand side of eq. (26) is
    ``R = 2 pi^2 Re(W conj(Z) (1 + e^{2 pi i y})) + const`` and eq. (27) gives

@@ -6,9 +6,9 @@ centres (``s1 = Re sum_k S_k(y) e^{i k omega t}``).  Two kinds of control give t
 
 * a :class:`~gaitsearch.controls.control.Control` (Fourier modes l = -L..L): synthesised
   exactly at the centres;
-* a :class:`~gaitsearch.weak.segment_control.SegmentControl` (piecewise polynomials graded
+* a :class:`~gaitsearch.weak.segment.control.SegmentControl` (piecewise polynomials graded
   towards the edges, e.g. the continuum optimum ``gs.continuum_optimum(lam).control``): its own
-  fields (:meth:`~gaitsearch.weak.segment_control.SegmentControl.complex_fields`) at the
+  fields (:meth:`~gaitsearch.weak.segment.control.SegmentControl.complex_fields`) at the
   centres, given by their side and distance to the edge (:attr:`CellGrid.side`,
   :attr:`CellGrid.dist`), which keeps full relative precision in cells of width 1e-6 next to
   the seam.  u1 may jump across the seam (the continuum optimum's does): the cells on either
@@ -36,7 +36,7 @@ import numpy as np
 
 from gaitsearch.controls.control import Control
 from gaitsearch.full_model.grid import CellGrid
-from gaitsearch.weak.segment_control import SegmentControl
+from gaitsearch.weak.segment.control import SegmentControl
 
 
 def check_control(ctrl):

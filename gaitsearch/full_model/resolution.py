@@ -17,7 +17,7 @@ lam = 0: 6.4; Fourier L = 64 optima, graded, lam = 1e2, 1e4, 1e6: 9.8, 1.4, 6.5)
 sqrt(C_Y / (tol / 2))``, at least 8 L (each mode l <= L needs 8 cells per wavelength in the
 layer, 4 in the bulk of a graded grid) and even.
 
-Segment controls.  A :class:`~gaitsearch.weak.segment_control.SegmentControl` (the continuum
+Segment controls.  A :class:`~gaitsearch.weak.segment.control.SegmentControl` (the continuum
 optimum ``gs.continuum_optimum(lam).control``) has true edge layers: S = W - (W'' + lam U)/kappa
 varies on the scale ``|kappa|^-1/2 = (lam^2 + omega^2)^-1/4`` (its own mesh is graded down to 0.3
 times that), with ``f1 ~ lam^(1/4)`` at the edge.  Its cells are graded at every lambda with

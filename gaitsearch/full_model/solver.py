@@ -41,7 +41,7 @@ from gaitsearch.full_model.semidiscrete import (DEFAULT_TABLEAU, NEWTON_MAXIT,
                                                 SemiDiscretisation, check_cells, check_control,
                                                 check_eps, check_tableau)
 from gaitsearch.kernel_cache import note_first_compile
-from gaitsearch.weak.segment_control import SegmentControl
+from gaitsearch.weak.segment.control import SegmentControl
 
 STAGNATION_PERIODS = 4
 MAX_DOUBLINGS = 4

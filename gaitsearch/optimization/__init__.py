@@ -1,3 +1,4 @@
 """Optimisation of P2 at fixed cost and bounded amplitude: the QCQP with its certificate
-(``qcqp``), the certified optimum in a basis (``certified``), the paper's local optimiser
-(``local``) and scans of the optimum over lambda (``scans``)."""
+(``qcqp``, with its compiled small-n route ``qcqp_kernels`` and block route ``qcqp_blocks``),
+the certified optimum in a basis (``certified``), the optimum in the segment basis
+(``segment_optimum``, ``polish``) and the continuum optimum (``continuum``)."""

@@ -5,12 +5,11 @@ quadratically constrained quadratic programme
 
     maximise  P2 = x'Px   subject to   C2 = x'Cx = cost,   amplitude = x'Ax <= a,
 
-with the forms of :mod:`gaitsearch.forms`: A positive definite, C symmetric (positive
+with the forms of :mod:`gaitsearch.weak.forms`: A positive definite, C symmetric (positive
 semi-definite for this model, singular at lam = 0, nearly singular at large lam; it is never
 inverted) and P indefinite.  :func:`optimize` returns its global maximum together with a dual
-bound that proves it; :func:`gaitsearch.optimization.local.optimize_local` runs scipy's
-interior-point ``trust-constr`` from random starts, as the paper did for Fig. optP2, so the two
-can be compared.
+bound that proves it (the paper's local optimiser, scipy's interior-point ``trust-constr`` from
+random starts, is compared with it by ``experiments/paper_local_vs_certified.py``).
 
 Why the dual bound is tight, and how the QCQP is solved: :mod:`gaitsearch.optimization.qcqp`.
 
@@ -18,12 +17,12 @@ Cost
 ----
 Below 256 coefficients: one Cholesky factorisation of A, then extreme eigenpairs of n x n
 matrices (LAPACK's subset driver), 3 to set up and 10 to 30 in the search for mu*.  From 256
-coefficients, with the forms block-diagonal (:mod:`gaitsearch.weak.blockdiag`): A factorised
+coefficients, with the forms block-diagonal (:mod:`gaitsearch.linalg.blockdiag`): A factorised
 and C whitened block by block, the search run on a subspace of products with P, and the bound
 certified by one Cholesky factorisation (:mod:`gaitsearch.optimization.qcqp_blocks`): measured
 0.37 (n = 512) and 0.10 (n = 2048) times one dense eigensolve of an n x n matrix, forms
 included (benchmarks/bench_forms.py, load 10).  Dense linear algebra runs with one BLAS thread
-(:mod:`gaitsearch.threads`).
+(:mod:`gaitsearch.linalg.threads`).
 
 Canonical phase
 ---------------
@@ -51,11 +50,11 @@ from gaitsearch.optimization.qcqp import FEASIBILITY_TOL, Infeasible, QCQPSoluti
 from gaitsearch.optimization.segment_optimum import (UnresolvedMesh, sequence_estimate,
                                                      space_optimum)
 from gaitsearch.provenance import provenance
-from gaitsearch.threads import single_threaded_blas
+from gaitsearch.linalg.threads import single_threaded_blas
 from gaitsearch.weak.evaluation import evaluate
 from gaitsearch.weak.forms import Forms, quadratic_forms
 from gaitsearch.weak.result import Values
-from gaitsearch.weak.segment_basis import SegmentBasis, canonical_coordinates
+from gaitsearch.weak.segment.basis import SegmentBasis, canonical_coordinates
 
 __all__ = ["Gait", "SegmentGait", "Infeasible", "QCQPSolution", "solve_qcqp", "optimize",
            "canonical_phase", "FEASIBILITY_TOL", "UnresolvedMesh"]
@@ -154,7 +153,7 @@ def optimize(basis: Basis, lam, cost=0.5, amplitude=1.0, solver="spectral", tol=
 
     Maximises P2 (eqs. (26), (27)) over the controls of ``basis`` subject to the
     cost C2 of eq. (23) equal to ``cost`` and the amplitude of eq. (28) at most
-    ``amplitude``.  The problem is a QCQP in the coefficients (:mod:`gaitsearch.forms`); its
+    ``amplitude``.  The problem is a QCQP in the coefficients (:mod:`gaitsearch.weak.forms`); its
     global maximum is found with a dual bound proving it (module docstring: the bound is tight
     for two quadratic constraints one of which is positive definite).
 
@@ -204,7 +203,7 @@ def optimize(basis: Basis, lam, cost=0.5, amplitude=1.0, solver="spectral", tol=
     if isinstance(basis, SegmentBasis):
         if solver != "spectral":
             raise ValueError(f"solver={solver!r} does not apply to a SegmentBasis: its forms are "
-                             "exact in its space (gaitsearch.weak.segment_forms)")
+                             "exact in its space (gaitsearch.weak.segment.forms)")
         return _optimize_segment(basis, lam, cost, amplitude, tol, canonical, **solver_options)
     if not isinstance(basis, Basis):
         raise TypeError("basis must be a gaitsearch.Basis or SegmentBasis, got "
@@ -237,10 +236,10 @@ def optimize(basis: Basis, lam, cost=0.5, amplitude=1.0, solver="spectral", tol=
 
 @dataclass(frozen=True)
 class SegmentGait(Gait):
-    """A certified optimal gait of a :class:`~gaitsearch.weak.segment_basis.SegmentBasis`.
+    """A certified optimal gait of a :class:`~gaitsearch.weak.segment.basis.SegmentBasis`.
 
     The attributes of :class:`Gait` (``control`` a
-    :class:`~gaitsearch.weak.segment_control.SegmentControl` at ``lam``, ``basis`` the
+    :class:`~gaitsearch.weak.segment.control.SegmentControl` at ``lam``, ``basis`` the
     SegmentBasis, ``solver = "segment"``, ``grid = (None, elements)``, ``forms`` in whitened
     coordinates), and
 
@@ -279,7 +278,7 @@ class SegmentGait(Gait):
     def save(self, path, metadata=None):
         """Write the control (:meth:`SegmentControl.save`) with lam, cost, amplitude (the
         bound), the basis, the result (:meth:`as_dict`), the provenance and the entries of
-        ``metadata``; read back by :func:`gaitsearch.weak.segment_basis.load_gait`."""
+        ``metadata``; read back by :func:`gaitsearch.weak.segment.basis.load_gait`."""
         meta = {"lam": self.lam, "cost": self.cost, "amplitude": self.amplitude_bound,
                 "basis": self.basis.to_dict(), **(metadata or {}),
                 "result": {k: (None if isinstance(v, float) and not math.isfinite(v) else v)

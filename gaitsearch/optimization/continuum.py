@@ -1,6 +1,6 @@
 """The continuum optimum: max P2 over every admissible control, by p-refinement on the segment.
 
-:mod:`gaitsearch.weak.segment_forms` gives, for a mesh graded towards both edges and a degree
+:mod:`gaitsearch.weak.segment.forms` gives, for a mesh graded towards both edges and a degree
 p, the exact quadratic forms of a subspace of the admissible controls (eq. (17), jumps of
 u1 across the seam allowed); the certified QCQP solver (:func:`solve_qcqp`) gives its optimum,
 polished by Newton on its KKT conditions (:func:`gaitsearch.optimization.polish.polish_kkt`,
@@ -50,7 +50,7 @@ Dense linear algebra dominates and stays in LAPACK/BLAS: the first level's certi
 double: 0.19 s) and float64 solves (0.14 s), the amplitude SVDs of the whitening (0.17 s), the
 Gram products of the forms (0.16 s).  The one Python-level hot loop, the B-spline design
 matrices (0.48 s of 2.7 s before), is compiled with Numba
-(:func:`gaitsearch.weak.splines._basis_derivatives`, now 0.06 s).  Before this module polished
+(:func:`gaitsearch.weak.segment.splines._basis_derivatives`, now 0.06 s).  Before this module polished
 and warm-started, lam = 1e12 took 12.4 s (six fresh QCQPs up to 894 unknowns, 116
 eigen-solves, 2.9 s of eigen-solves in a 6 s profile).
 
@@ -76,8 +76,8 @@ from gaitsearch.optimization.certified import Infeasible, optimize
 from gaitsearch.checks import nonnegative_lam as check_lam
 from gaitsearch.optimization.segment_optimum import (NotConverged, discrete_optimum, round_off,
                                                      estimate as _estimate)
-from gaitsearch.weak.segment_forms import default_mesh
-from gaitsearch.weak.segment_control import SegmentControl
+from gaitsearch.weak.segment.forms import default_mesh
+from gaitsearch.weak.segment.control import SegmentControl
 
 __all__ = ["ContinuumGait", "NotConverged", "continuum_optimum", "discrete_optimum",
            "default_mesh", "round_off"]

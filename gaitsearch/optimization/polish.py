@@ -32,7 +32,7 @@ from typing import NamedTuple
 import numpy as np
 import scipy.linalg as sla
 
-from gaitsearch.threads import single_threaded_blas
+from gaitsearch.linalg.threads import single_threaded_blas
 
 __all__ = ["polish_kkt", "Polished"]
 

@@ -70,8 +70,8 @@ from gaitsearch.checks import positive_number
 from gaitsearch.kernel_cache import Entry
 from gaitsearch.optimization import qcqp_kernels as QK
 from gaitsearch.optimization import qcqp_blocks
-from gaitsearch.weak.blockdiag import BlockDiag
-from gaitsearch.threads import single_threaded_blas
+from gaitsearch.linalg.blockdiag import BlockDiag
+from gaitsearch.linalg.threads import single_threaded_blas
 
 __all__ = ["Infeasible", "QCQPSolution", "solve_qcqp", "FEASIBILITY_TOL"]
 
@@ -455,7 +455,7 @@ def solve_qcqp(P, C, A, cost, amplitude=1.0, tol=FEASIBILITY_TOL, rtol=1e-15, ma
     ----------
     P, C, A : array_like or BlockDiag, shape (n, n)
         Symmetric; A positive definite (factorised), C any symmetric matrix (not inverted).
-        With C and A block-diagonal of one layout (:class:`~gaitsearch.weak.blockdiag.BlockDiag`,
+        With C and A block-diagonal of one layout (:class:`~gaitsearch.linalg.blockdiag.BlockDiag`,
         as the forms are) and n >= 256, the problem is whitened block by block and solved on
         a subspace with a Cholesky certificate (:mod:`gaitsearch.optimization.qcqp_blocks`),
         in about the time of one dense eigensolve; otherwise densely.

@@ -3,7 +3,7 @@
     maximise  x'Px   subject to   x'Cx = cost,   x'Ax <= a,
 
 with C and A block-diagonal by (k, l) (blocks of at most 8 x 8) and P block-diagonal by
-harmonic (:mod:`gaitsearch.weak.blockdiag`).  The dense route factorises A, whitens P and C
+harmonic (:mod:`gaitsearch.linalg.blockdiag`).  The dense route factorises A, whitens P and C
 and then solves 10 to 30 eigenproblems of ``P - mu C``, each O(n**3).  Here:
 
 1. **Whitening by blocks**: ``A = R'R`` block by block, ``C_w = R^-T C R^-1`` block-diagonal;
@@ -38,7 +38,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg.lapack as lapack
 
-from gaitsearch.weak.blockdiag import BlockDiag, as_blocks
+from gaitsearch.linalg.blockdiag import BlockDiag, as_blocks
 
 __all__ = ["LARGE_N", "applicable", "solve_large"]
 

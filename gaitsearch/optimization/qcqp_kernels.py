@@ -17,8 +17,8 @@ import math
 import numpy as np
 
 from gaitsearch.kernel_cache import drop_stale_cache, njit
-from gaitsearch.optimization import small_eigh
-from gaitsearch.optimization.small_eigh import eigh
+from gaitsearch.linalg import small_eigh
+from gaitsearch.linalg.small_eigh import eigh
 
 OK, NOT_FINITE, ASYMMETRIC, NOT_PD, INFEASIBLE, UNBOUNDED, NO_BRACKET, NO_CANDIDATE = range(8)
 M_, LAM, CV, PV, D_, S_ = range(6)          # columns of the table of multipliers tried

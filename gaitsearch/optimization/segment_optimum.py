@@ -2,7 +2,7 @@
 continuum optimum.
 
 :func:`space_optimum` solves the QCQP of section IV (eqs. (23), (27), (28)) on the forms of a
-:class:`~gaitsearch.weak.segment_basis.SegmentBasis` at one lambda with the certified solver
+:class:`~gaitsearch.weak.segment.basis.SegmentBasis` at one lambda with the certified solver
 (:func:`~gaitsearch.optimization.qcqp.solve_qcqp`): the exact optimum over that subspace of the
 admissible controls, a lower bound on the continuum optimum.  On a fixed mesh the spaces of
 degree p nest, so ``P2(p)`` increases with p; :func:`estimate` turns the last increments into an
@@ -20,10 +20,10 @@ import scipy.linalg as sla
 from gaitsearch.controls.basis import OMEGA_PAPER
 from gaitsearch.optimization.polish import CONVERGED, polish_kkt
 from gaitsearch.optimization.qcqp import FEASIBILITY_TOL, Infeasible, QCQPSolution, solve_qcqp
-from gaitsearch.threads import single_threaded_blas
-from gaitsearch.weak.segment_basis import P_MIN, SegmentBasis, _assembled
-from gaitsearch.weak.segment_control import SegmentControl
-from gaitsearch.weak.segment_forms import SegmentDiscretisation, real_forms, segment_spaces
+from gaitsearch.linalg.threads import single_threaded_blas
+from gaitsearch.weak.segment.basis import P_MIN, SegmentBasis, _assembled
+from gaitsearch.weak.segment.control import SegmentControl
+from gaitsearch.weak.segment.forms import SegmentDiscretisation, real_forms, segment_spaces
 
 __all__ = ["NotConverged", "UnresolvedMesh", "round_off", "estimate", "space_optimum",
            "sequence_estimate", "discrete_optimum"]

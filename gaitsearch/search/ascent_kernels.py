@@ -12,7 +12,7 @@ import numpy as np
 
 from gaitsearch.kernel_cache import drop_stale_cache, njit
 from gaitsearch.optimization import qcqp_kernels as QK
-from gaitsearch.optimization import small_eigh
+from gaitsearch.linalg import small_eigh
 
 _jit = njit(nogil=True)
 

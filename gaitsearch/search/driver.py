@@ -60,7 +60,6 @@ pieces).
 from __future__ import annotations
 
 import json
-from pathlib import Path
 from typing import Optional
 
 import numpy as np
@@ -69,21 +68,20 @@ from tqdm import tqdm
 
 from gaitsearch import checks, memory
 from gaitsearch.checks import nonnegative_lam as check_lam
-from gaitsearch.controls import waves
 from gaitsearch.controls.basis import Basis
-from gaitsearch.controls.control import Control
-from gaitsearch.provenance import provenance
-from gaitsearch.controls.symmetry import DISTINCT_RTOL, canonical_phase, distinct_rows
+from gaitsearch.controls.symmetry import DISTINCT_RTOL
 from gaitsearch.search import segment_gaits
-from gaitsearch.search.distinct import distinct_optima
 from gaitsearch.search.strategies import STRATEGIES, ascent, blind, cem, cem_sizes
-from gaitsearch.search.feasible import AMPLITUDE_TOL, FeasibleMap, Infeasible
-from gaitsearch.search.samplers import SAMPLERS, sample_coefficients
-from gaitsearch.threads import single_threaded_blas
-from gaitsearch.weak import fd, spectral
-from gaitsearch.weak.blockdiag import quad_many
+from gaitsearch.search.feasible import FeasibleMap, Infeasible
+from gaitsearch.search.pool import _Pool
+from gaitsearch.search.tables import gaits, save_gaits, wave_measures
+from gaitsearch.controls.samplers import SAMPLERS, sample_coefficients
+from gaitsearch.linalg.threads import single_threaded_blas
+from gaitsearch.weak import fd
+from gaitsearch.weak.spectral import solver as spectral
+from gaitsearch.linalg.blockdiag import quad_many
 from gaitsearch.weak.forms import quadratic_forms
-from gaitsearch.weak.segment_basis import SegmentBasis
+from gaitsearch.weak.segment.basis import SegmentBasis
 
 DEFAULT_STRATEGY = "ascent"
 PATHS = ("forms", "spectral", "fd")
@@ -113,7 +111,7 @@ FORMS_KEYS = ("P2", "C2_mech", "C2_chem", "amplitude")
 
 def _forms_chunk(forms, X, out=None, executor=None):
     """The four quadratic forms of every row of X (each block's rows of X read once), written
-    into ``out`` (4, m) when given (:func:`gaitsearch.weak.blockdiag.quad_many`; a
+    into ``out`` (4, m) when given (:func:`gaitsearch.linalg.blockdiag.quad_many`; a
     ``ThreadPoolExecutor`` shares large batches among its threads)."""
     mats = (forms.P, forms.C_mech, forms.C_chem, forms.A)
     return dict(zip(FORMS_KEYS, quad_many(mats, X, out, executor)))
@@ -138,10 +136,10 @@ def memory_plan(basis, path, n_samples, executor=None):
     sample: the generalised-eigen coordinates, their weights, the mapped and rescaled copies;
     at most 8192 rows) and the evaluation chunks it is cut into (at most 2048 rows), split
     among the executor's workers; per evaluated row: the four values of the forms path (its
-    kernels' temporaries are per block of rows, :func:`gaitsearch.weak.blockdiag.block_rows`,
+    kernels' temporaries are per block of rows, :func:`gaitsearch.linalg.blockdiag.block_rows`,
     not per row; its chunks of up to FORMS_CHUNK rows are shared among threads in one output), the
-    spectral evaluator's temporaries (:func:`gaitsearch.weak.spectral.row_bytes`) or the
-    finite-difference batch's (:func:`gaitsearch.weak.fd.row_bytes`)."""
+    spectral evaluator's temporaries (:func:`gaitsearch.weak.spectral.solver.row_bytes`) or the
+    finite-difference batch's (:func:`gaitsearch.weak.fd.batch.row_bytes`)."""
     n, where = basis.size, basis.describe()
     fixed = 4 * 8.0 * n * n + memory.SLACK
     probe = memory.rows_per_chunk(f"the search's first draw in {where}", 3 * 8.0 * n, fixed,
@@ -212,7 +210,7 @@ def random_search(basis: Basis, lam, n_samples: int = 10_000, seed: int = 0,
     Parameters
     ----------
     basis : Basis or SegmentBasis
-        A :class:`~gaitsearch.weak.segment_basis.SegmentBasis` is searched in its whitened
+        A :class:`~gaitsearch.weak.segment.basis.SegmentBasis` is searched in its whitened
         coordinates through its forms (:func:`_segment_search`).
     lam : float >= 0
     n_samples : int
@@ -333,103 +331,6 @@ def _record_counts(table, pool, n_distinct, evaluate, n_samples, strategy, conte
     checks.budget_used(evaluate.count, n_samples, strategy)
 
 
-class _Pool:
-    """The best feasible gaits seen, rescaled to the evaluating solver's cost sphere, with a
-    label per row: rows of one label lie on one ascent path (:mod:`gaitsearch.search.distinct`);
-    rows added without labels get new ones."""
-
-    def __init__(self, n_keep, cost, amplitude):
-        self.n_keep, self.cost, self.bound = n_keep, cost, amplitude
-        self.X = None
-        self.vals = None
-        self.labels = None
-        self.added_labels = np.empty(0, dtype=np.int64)
-        self._next_label = 0
-
-    @property
-    def size(self):
-        return 0 if self.X is None else len(self.X)
-
-    @property
-    def best_x(self):
-        return self.X[0]
-
-    def add(self, X, vals, labels=None):
-        """Offer rows X with their values; returns the feasible ones, rescaled, and their
-        values (their labels in ``added_labels``)."""
-        if labels is None:
-            labels = self._next_label + np.arange(len(X))
-            self._next_label += len(X)
-        labels = np.asarray(labels, dtype=np.int64)
-        C2 = vals["C2_mech"] + vals["C2_chem"]
-        with np.errstate(invalid="ignore", divide="ignore"):
-            r = np.where(C2 > 0, self.cost / C2, np.nan)
-        vals = {k: v * r for k, v in vals.items()}
-        X = X * np.sqrt(r)[:, None]
-        ok = np.isfinite(r) & (vals["amplitude"] <= self.bound * (1 + AMPLITUDE_TOL))
-        X, labels = X[ok], labels[ok]
-        vals = {k: v[ok] for k, v in vals.items()}
-        self.added_labels = labels
-        if self.X is None:
-            allX, allv, alll = X, vals, labels
-        else:
-            allX = np.concatenate([self.X, X])
-            allv = {k: np.concatenate([self.vals[k], vals[k]]) for k in vals}
-            alll = np.concatenate([self.labels, labels])
-        if len(allX):
-            order = np.argsort(allv["P2"], kind="stable")[::-1][: self.n_keep]
-            self.X, self.vals = allX[order], {k: v[order] for k, v in allv.items()}
-            self.labels = alll[order]
-        return X, vals
-
-    def table(self, basis, lam, strategy, path, n_keep, rtol=DISTINCT_RTOL, forms=None):
-        """``(table, n_distinct)``: the best ``n_keep`` distinct gaits of the pool, one row
-        each, and the number of distinct gaits in the pool.  With ``forms`` the candidates are
-        polished first (:func:`gaitsearch.search.distinct.distinct_optima`; the forms products
-        spent are ``self.n_polish_products``); without, distinct up to the symmetries within
-        ``rtol`` (:func:`gaitsearch.controls.symmetry.distinct_rows`)."""
-        rows = []
-        self.n_polish_products = 0
-        if self.X is None:
-            return pd.DataFrame(rows), 0
-        if forms is not None:
-            distinct, products = distinct_optima(forms, self.cost, self.bound, self.X,
-                                                 self.labels, rtol, lam)
-        else:
-            distinct, products = distinct_rows(basis, self.X, rtol, lam), 0
-        self.n_polish_products = products
-        for i in distinct[:n_keep]:
-            ctrl = canonical_phase(Control(basis, self.X[i]))
-            v = {k: float(self.vals[k][i]) for k in self.vals}
-            rows.append(dict(
-                lam=lam, basis=basis.describe(), extension=basis.extension, strategy=strategy,
-                path=path, P2=v["P2"], C2=v["C2_mech"] + v["C2_chem"], C2_mech=v["C2_mech"],
-                C2_chem=v["C2_chem"], amplitude=v["amplitude"], **wave_measures(ctrl),
-                coeffs=json.dumps(ctrl.coeffs.tolist())))
-        return pd.DataFrame(rows), len(distinct)
-
-
-def wave_measures(ctrl: Control) -> dict:
-    """theta of the dominant s1 block, energy-weighted theta, travelling fractions of s1, u1.
-
-    A measure of a field the gait does not use (zero s1 or u1) is reported as NaN."""
-
-    def guarded(fn, *args):
-        try:
-            return fn(*args)
-        except ValueError:
-            return float("nan")
-
-    def dominant_theta():
-        k, l = waves.dominant_block(ctrl, "s")
-        return waves.theta(ctrl, k, l)
-
-    return dict(theta=guarded(dominant_theta),
-                theta_weighted=guarded(waves.theta_weighted, ctrl, "s"),
-                travelling_s=guarded(waves.travelling_fraction, ctrl, "s"),
-                travelling_u=guarded(waves.travelling_fraction, ctrl, "u"))
-
-
 def _recheck(basis, lam, table, path, solver, fd_options):
     """Largest |exact - reported| over the kept gaits, divided by the amplitude: the exact
     spectral evaluator re-evaluates every kept gait, whatever path reported it (for the FD
@@ -441,41 +342,6 @@ def _recheck(basis, lam, table, path, solver, fd_options):
         err = max(err, float(np.max(np.abs(direct[name] - table[name].to_numpy())
                                     / table["amplitude"].to_numpy())))
     return err
-
-
-def gaits(table: pd.DataFrame, basis: Basis):
-    """The table's gaits as :class:`Control` objects, best first."""
-    return [Control(basis, json.loads(c)) for c in table["coeffs"]]
-
-
-def save_gaits(table: pd.DataFrame, basis: Basis, directory, prefix="gait", metadata=None):
-    """Write each gait of a :func:`random_search` table as a JSON mode table
-    ``directory/{prefix}_000.json``, ... (``Control.save``, read back by ``Control.load``),
-    best first, with the context it was found in (``Control.load_with_metadata``): ``lam``
-    (from the row), ``cost`` and ``amplitude`` (the bound, from ``table.attrs``, else the
-    row's C2 and amplitude), ``basis``, ``rank``, the row's values under ``result`` (P2,
-    C2_mech, C2_chem, amplitude, wave measures...), the provenance, and the entries of
-    ``metadata`` (a dict, e.g. the request of ``gaitsearch search``).  Returns the paths."""
-    if metadata is not None and not isinstance(metadata, dict):
-        raise TypeError(f"metadata must be a dict, got {type(metadata).__name__}")
-    directory = Path(directory)
-    directory.mkdir(parents=True, exist_ok=True)
-    paths = []
-    for rank, ((_, row), ctrl) in enumerate(zip(table.iterrows(), gaits(table, basis))):
-        result = {k: _plain(v) for k, v in row.items() if k not in ("coeffs", "lam")}
-        meta = {"lam": _plain(row["lam"]),
-                "cost": float(table.attrs.get("cost", row["C2"])),
-                "amplitude": float(table.attrs.get("amplitude_bound", row["amplitude"])),
-                "basis": basis.to_dict(), "rank": rank, **(metadata or {}),
-                "result": result, "provenance": provenance([])}
-        paths.append(ctrl.save(directory / f"{prefix}_{rank:03d}.json", metadata=meta))
-    return paths
-
-
-def _plain(v):
-    """A JSON-able Python value of a table entry (NaN as None)."""
-    v = v.item() if hasattr(v, "item") else v
-    return None if isinstance(v, float) and not np.isfinite(v) else v
 
 
 def _segment_search(basis, lam, n_samples, seed, strategy, *, cost, amplitude, sampler, path,

@@ -24,7 +24,7 @@ from __future__ import annotations
 import numpy as np
 
 from gaitsearch.optimization.qcqp import Infeasible
-from gaitsearch.weak.blockdiag import as_blocks
+from gaitsearch.linalg.blockdiag import as_blocks
 
 __all__ = ["FeasibleMap", "Infeasible", "AMPLITUDE_TOL"]
 
@@ -36,7 +36,7 @@ class FeasibleMap:
 
     Parameters
     ----------
-    C, A : (n, n) symmetric, as arrays or :class:`~gaitsearch.weak.blockdiag.BlockDiag` of one
+    C, A : (n, n) symmetric, as arrays or :class:`~gaitsearch.linalg.blockdiag.BlockDiag` of one
         layout (the generalised eigenproblem is then solved block by block); A positive
         definite.
     cost, amplitude : float > 0

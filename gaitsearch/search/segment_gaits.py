@@ -1,10 +1,10 @@
-"""The gaits of a random search in a :class:`~gaitsearch.weak.segment_basis.SegmentBasis`: distinct
+"""The gaits of a random search in a :class:`~gaitsearch.weak.segment.basis.SegmentBasis`: distinct
 gaits, the table, its independent recheck, and the gait files.
 
 The search itself (:func:`gaitsearch.random_search`) works in the basis's whitened coordinates,
 where the amplitude (eq. (28)) is ``|x|^2``.  Two candidates are one gait when the amplitude norm
 of their difference, minimised over time shifts
-(:func:`~gaitsearch.weak.segment_basis.shift_distance`, exact for K = 1), is at most ``rtol``
+(:func:`~gaitsearch.weak.segment.basis.shift_distance`, exact for K = 1), is at most ``rtol``
 times the larger of their norms: the rule of
 :func:`gaitsearch.controls.symmetry.distinct_gaits` with the amplitude norm in place of the
 Euclidean norm of Fourier coefficients.  Rows hold the spline coefficients of the control in
@@ -21,7 +21,7 @@ import pandas as pd
 
 from gaitsearch.optimization.segment_optimum import round_off
 from gaitsearch.provenance import provenance
-from gaitsearch.weak.segment_basis import SegmentBasis, canonical_coordinates, shift_distance
+from gaitsearch.weak.segment.basis import SegmentBasis, canonical_coordinates, shift_distance
 
 __all__ = ["distinct", "table", "recheck", "gaits", "save_gaits", "WAVE_L"]
 
@@ -86,7 +86,7 @@ def save_gaits(table: pd.DataFrame, basis: SegmentBasis, directory, prefix="gait
     """Each row as a segment gait file ``directory/{prefix}_000.json``, ... (best first;
     :meth:`SegmentControl.save` with lam, cost, amplitude bound, basis, rank, the row's values
     under ``result``, provenance and ``metadata``; read by
-    :func:`gaitsearch.weak.segment_basis.load_gait`).  Returns the paths."""
+    :func:`gaitsearch.weak.segment.basis.load_gait`).  Returns the paths."""
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
     paths = []

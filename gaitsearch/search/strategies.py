@@ -4,7 +4,7 @@ Each strategy spends a budget of ``n_samples`` evaluations through ``evaluate`` 
 chunked evaluator, whose ``count`` it reads), maps raw directions onto the constraint set with
 ``candidates`` and offers what it evaluates to ``pool`` (the best feasible gaits, with
 ``best_x``; rows may carry labels, ``pool.added_labels`` those of the rows just kept); ``probe`` is the driver's first draw of the sampler, ``bar`` a progress bar.  Random
-draws come from :mod:`gaitsearch.search.samplers` only.
+draws come from :mod:`gaitsearch.controls.samplers` only.
 
 * :func:`blind`: pure sampling;
 * :func:`cem`: the cross-entropy method over directions, elites aligned by the symmetries
@@ -25,8 +25,8 @@ from gaitsearch.kernel_cache import Entry
 from gaitsearch.optimization import qcqp_kernels as QK
 from gaitsearch.optimization.qcqp import FEASIBILITY_TOL, KERNEL_CONSTS, solve_qcqp
 from gaitsearch.search import ascent_kernels
-from gaitsearch.search.samplers import correlated_gaussian
-from gaitsearch.weak.blockdiag import as_blocks
+from gaitsearch.controls.samplers import correlated_gaussian
+from gaitsearch.linalg.blockdiag import as_blocks
 
 STRATEGIES = ("blind", "cem", "ascent")
 

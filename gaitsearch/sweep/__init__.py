@@ -45,7 +45,7 @@ any kind                  ``kind`` ("evaluate", "optimize", "search"; required),
                           best strategy, i.e. ``None``), ``keep`` (how many of the best gaits
                           to write as mode tables, default 1), ``options``
 optimize and search       ``segment_p`` (an integer >= 3): the edge-resolving
-                          :class:`~gaitsearch.weak.segment_basis.SegmentBasis` of that degree
+                          :class:`~gaitsearch.weak.segment.basis.SegmentBasis` of that degree
                           with ``K`` and ``omega`` (``L``, ``fields``, ``u_mean`` refused),
                           ``segment_mesh`` (optional half-mesh, a string "0, 0.01, ..., 0.5");
                           its gait files are segment controls

@@ -34,6 +34,7 @@ from multiprocessing import resource_tracker
 import threadpoolctl
 
 from gaitsearch import checks
+from gaitsearch.linalg.threads import cap_numba_threads
 
 #: environment of worker processes: one thread per process (parallel over tasks only)
 SINGLE_THREAD_ENV = {"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1",
@@ -97,13 +98,6 @@ def _watch_parent(parent_pid):
         if os.getppid() != parent_pid:
             os._exit(3)
         time.sleep(0.5)
-
-
-def cap_numba_threads():
-    """One Numba thread for the calling thread (``set_num_threads`` is per thread)."""
-    if "numba" in sys.modules:
-        with contextlib.suppress(Exception):
-            sys.modules["numba"].set_num_threads(1)
 
 
 def _numba_threads_launched():

@@ -27,8 +27,8 @@ from gaitsearch.controls.control import Control
 from gaitsearch.optimization.certified import optimize
 from gaitsearch.search.driver import random_search
 from gaitsearch.checks import nonnegative_lam as check_lam
-from gaitsearch.weak.segment_basis import SegmentBasis
-from gaitsearch.weak.segment_control import is_segment_file
+from gaitsearch.weak.segment.basis import SegmentBasis
+from gaitsearch.weak.segment.control import is_segment_file
 
 FORMAT = "gaitsearch-sweep"
 FORMAT_VERSION = 1
@@ -333,7 +333,7 @@ def _basis_keys(t, control_basis):
 def _segment_keys(t):
     """``K``, ``omega``, ``segment_p`` (integer >= 3) and ``segment_mesh`` (optional: the
     half-mesh as a comma-separated string, a list being a grid axis) of a segment-basis task,
-    checked by building the :class:`~gaitsearch.weak.segment_basis.SegmentBasis`."""
+    checked by building the :class:`~gaitsearch.weak.segment.basis.SegmentBasis`."""
     if "segment_p" not in t.raw:
         t.fail("segment_mesh", "segment_mesh applies only with segment_p")
     for key in FOURIER_ONLY_KEYS:

@@ -21,13 +21,13 @@ from gaitsearch.controls.basis import Basis
 from gaitsearch.controls.control import Control
 from gaitsearch.optimization.certified import optimize
 from gaitsearch.search.driver import random_search
-from gaitsearch.search.samplers import random_control_coefficients
-from gaitsearch.sweep.executors import cap_numba_threads
+from gaitsearch.controls.samplers import random_control_coefficients
+from gaitsearch.linalg.threads import cap_numba_threads
 from gaitsearch.search import segment_gaits
 from gaitsearch.sweep.spec import BASIS_KEYS, segment_basis
 from gaitsearch.weak.evaluation import evaluate
-from gaitsearch.weak.segment_basis import SegmentBasis
-from gaitsearch.weak.segment_control import SegmentControl
+from gaitsearch.weak.segment.basis import SegmentBasis
+from gaitsearch.weak.segment.control import SegmentControl
 
 
 def basis_of(params):
@@ -44,7 +44,7 @@ def _float(x):
 def gait_record(ctrl, rank, metadata=None):
     """A control as plain data: ``{"rank", "basis", "coeffs"}``; a SegmentControl as
     ``{"rank", "segment"}``, its file's text (:meth:`SegmentControl.to_json` with
-    ``metadata``, read back by :func:`gaitsearch.weak.segment_basis.load_gait`)."""
+    ``metadata``, read back by :func:`gaitsearch.weak.segment.basis.load_gait`)."""
     if isinstance(ctrl, SegmentControl):
         return {"rank": rank, "segment": ctrl.to_json(metadata)}
     return {"rank": rank, "basis": ctrl.basis.to_dict(), "coeffs": [float(c) for c in ctrl.coeffs]}

@@ -8,10 +8,11 @@ import numpy as np
 
 from gaitsearch.checks import finite_outputs, nonnegative_lam
 from gaitsearch.controls.control import Control, grid
-from gaitsearch.weak import single, spectral
-from gaitsearch.weak.fd import evaluate_fd
+from gaitsearch.weak.fd import single
+from gaitsearch.weak.spectral import solver as spectral
+from gaitsearch.weak.fd.solver import evaluate_fd
 from gaitsearch.weak.result import Evaluation
-from gaitsearch.weak.segment_control import SegmentControl
+from gaitsearch.weak.segment.control import SegmentControl
 
 __all__ = ["Evaluation", "evaluate", "scale_to_cost", "evaluate_spectral", "fourier_projection"]
 
@@ -109,7 +110,7 @@ def fourier_projection(ctrl: SegmentControl, lam, rtol=PROJECTION_RTOL, L_max=25
 
 
 def _evaluate_segment(ctrl: SegmentControl, lam: float, method: str) -> Evaluation:
-    """A segment control: exact at its own lambda (gaitsearch.weak.segment_forms); at another
+    """A segment control: exact at its own lambda (gaitsearch.weak.segment.forms); at another
     lambda through :meth:`SegmentControl.at_lambda`, whose fit residual r (the amplitude of
     the difference between the control evaluated and the control given) gives
     ``error_estimate = 2 sqrt(r)`` (relative, by Cauchy-Schwarz on amplitude-bounded forms)."""
@@ -127,7 +128,7 @@ def _evaluate_segment(ctrl: SegmentControl, lam: float, method: str) -> Evaluati
 
 def evaluate_spectral(ctrl: Control, lam: float) -> Evaluation:
     """The exact spectral evaluation (see :mod:`gaitsearch.spectral`): one compiled call for a
-    small basis (:mod:`gaitsearch.weak.single`), else the array route."""
+    small basis (:mod:`gaitsearch.weak.fd.single`), else the array route."""
     if not single.small(ctrl.basis):
         return _spectral_route(ctrl, lam)
     P2, C2m, C2c, amp = single.spectral_values(ctrl, lam)
@@ -141,7 +142,7 @@ def _lazy_spectral_fields(ctrl, lam, what, **kw):
 
 
 def _spectral_route(ctrl: Control, lam: float) -> Evaluation:
-    """The array route of :mod:`gaitsearch.weak.spectral` (any basis; the fields)."""
+    """The array route of :mod:`gaitsearch.weak.spectral.solver` (any basis; the fields)."""
     S, U = spectral.spectra_of(ctrl)
     out = spectral.evaluate_spectra(S, U, ctrl.omega, lam)
     Ny = out["Ny"]

@@ -23,12 +23,12 @@ Solvers
 -------
 Both solvers evaluate the one definition of the functionals (:mod:`gaitsearch.weak.functionals`)
 (the spectral one with the Gram ``pair`` written out for two-mode basis vectors,
-:mod:`gaitsearch.weak.spectral_blocks`) with a Gram ``pair`` (:func:`gaitsearch.weak.functionals.gram`) in place of the pointwise one, so
+:mod:`gaitsearch.weak.spectral.blocks`) with a Gram ``pair`` (:func:`gaitsearch.weak.functionals.gram`) in place of the pointwise one, so
 each density becomes the matrix of its quadratic form.  ``solver="spectral"`` (default) uses the
-exact Fourier solution (:func:`gaitsearch.weak.spectral.functionals_of`): the forms agree with
+exact Fourier solution (:func:`gaitsearch.weak.spectral.solver.functionals_of`): the forms agree with
 :func:`gaitsearch.evaluate` to round-off.  ``solver="fd"`` uses the finite-difference
-discretisation (:func:`gaitsearch.weak.fd.functionals_of`, n first-order solves by the FD
-kernel): on one grid the forms agree with :func:`gaitsearch.weak.fd.evaluate_batch` on that grid
+discretisation (:func:`gaitsearch.weak.fd.grid.functionals_of`, n first-order solves by the FD
+kernel): on one grid the forms agree with :func:`gaitsearch.weak.fd.batch.evaluate_batch` on that grid
 to round-off; by default two grids are combined by Richardson extrapolation.
 """
 from __future__ import annotations
@@ -40,14 +40,16 @@ from functools import lru_cache
 import numpy as np
 
 from gaitsearch import memory, routes
-from gaitsearch.weak import fd, spectral, spectral_blocks
-from gaitsearch.weak.blockdiag import BlockDiag, quad_many
-from gaitsearch.weak.bytes_cache import BytesLRU
-from gaitsearch.weak import fd_kernels as FK
+from gaitsearch.weak import fd
+from gaitsearch.weak.spectral import solver as spectral
+from gaitsearch.weak.spectral import blocks as spectral_blocks
+from gaitsearch.linalg.blockdiag import BlockDiag, quad_many
+from gaitsearch.linalg.bytes_cache import BytesLRU
+from gaitsearch.weak.fd import kernels as FK
 from gaitsearch.weak import functionals as F
 from gaitsearch.controls.basis import Basis
 from gaitsearch.checks import nonnegative_lam as check_lam
-from gaitsearch.threads import single_threaded_blas
+from gaitsearch.linalg.threads import single_threaded_blas
 
 __all__ = ["Forms", "quadratic_forms", "spectral_forms", "fd_forms", "fd_default_grid",
            "SOLVERS"]
@@ -60,7 +62,7 @@ class Forms:
     Attributes
     ----------
     P, C_mech, C_chem, A : BlockDiag, shape (n, n)
-        Symmetric, read-only, kept block-diagonal (:class:`~gaitsearch.weak.blockdiag.BlockDiag`:
+        Symmetric, read-only, kept block-diagonal (:class:`~gaitsearch.linalg.blockdiag.BlockDiag`:
         P by harmonic, the others by (k, l) for the spectral solver; ``np.asarray`` gives the
         dense matrix).  ``x @ P @ x`` is P2 (eq. (27)), ``x @ C_mech @ x`` is
         ``<mean(d_y w1 d_y s1)>`` and ``x @ C_chem @ x`` is ``lam <mean(u1 (s1 + u1 - w1))>``
@@ -134,7 +136,7 @@ def _spectral_forms_cached(basis: Basis, lam: float):
 def _dense_spectral_forms(basis: Basis, lam: float):
     """The spectral forms as dense matrices, the reference route of :mod:`gaitsearch.routes`:
     the first-order amplitudes of the n basis vectors in one batch and the Gram functionals of
-    :func:`gaitsearch.weak.spectral.functionals_of` (six dense products of (n, K Ny) arrays)."""
+    :func:`gaitsearch.weak.spectral.solver.functionals_of` (six dense products of (n, K Ny) arrays)."""
     Ny = spectral.fft_size(basis.L)
     S, U = spectral.batch_spectra(basis, np.eye(basis.size), Ny)     # (n, K, Ny)
     out = spectral.functionals_of(S, U, basis.omega, lam, integrate=F.gram)
@@ -150,14 +152,14 @@ def _dense_sym(M):
 
 @single_threaded_blas
 def spectral_forms(basis: Basis, lam) -> Forms:
-    """The forms from the exact spectral solution (:mod:`gaitsearch.weak.spectral`).
+    """The forms from the exact spectral solution (:mod:`gaitsearch.weak.spectral.solver`).
 
-    Cost: O(n**2) work and memory (:mod:`gaitsearch.weak.spectral_blocks`): each basis vector
+    Cost: O(n**2) work and memory (:mod:`gaitsearch.weak.spectral.blocks`): each basis vector
     holds the modes +-l of one harmonic, so C_mech, C_chem and A are block-diagonal by (k, l)
     and P, dense within a harmonic, is a short sum over modes per entry, formed in one compiled
-    pass (:mod:`gaitsearch.weak.perf_kernel`).  The forms are kept in that block structure
-    (:class:`~gaitsearch.weak.blockdiag.BlockDiag`).
-    The last forms are kept in a cache bounded in bytes (:mod:`gaitsearch.weak.bytes_cache`).
+    pass (:mod:`gaitsearch.weak.spectral.perf_kernel`).  The forms are kept in that block structure
+    (:class:`~gaitsearch.linalg.blockdiag.BlockDiag`).
+    The last forms are kept in a cache bounded in bytes (:mod:`gaitsearch.linalg.bytes_cache`).
     """
     if not isinstance(basis, Basis):
         raise TypeError(f"basis must be a gaitsearch.Basis, got {type(basis).__name__}")
@@ -180,10 +182,10 @@ def fd_default_grid(basis: Basis):
 def _fd_forms_on_grid(basis: Basis, lam: float, Nt: int, Ny: int):
     """The FD forms on one grid: per basis vector e_i the first-order DFT coefficient z_i at its
     own harmonic (one periodic tridiagonal solve, by the FD kernel), then the FD route of
-    :func:`gaitsearch.weak.fd.functionals_of` with the Gram pair, harmonic by harmonic:
+    :func:`gaitsearch.weak.fd.grid.functionals_of` with the Gram pair, harmonic by harmonic:
     harmonics do not mix (Parseval per frequency), so blocks of different harmonics are zero."""
     n, h = basis.size, 1.0 / Ny
-    f, k, tre, tim, phi, Om = fd._modal_tables(basis, Nt, Ny)
+    f, k, tre, tim, phi, Om = fd.grid._modal_tables(basis, Nt, Ny)
     factor = (tre + 1j * tim)[:, None] * phi                     # (n, Ny) DFT samples of e_i
     work = [np.empty(Ny, dtype=complex) for _ in range(3)]
     mats = [np.zeros((n, n)) for _ in _KEYS]
@@ -214,7 +216,7 @@ def fd_forms(basis: Basis, lam, grid=None, richardson=None) -> Forms:
     lam : float >= 0
     grid : (Nt, Ny), optional
         The space-time grid (``Nt > 2K``, ``Ny > 2L``).  On one grid the forms reproduce
-        :func:`gaitsearch.weak.fd.evaluate_batch` with the same grid to round-off.  Default:
+        :func:`gaitsearch.weak.fd.batch.evaluate_batch` with the same grid to round-off.  Default:
         :func:`fd_default_grid`, with Richardson extrapolation.
     richardson : bool, optional
         Combine the grid and the grid doubled in both directions, ``(4 F(2Nt, 2Ny) - F(Nt, Ny))/3``
@@ -234,7 +236,7 @@ def fd_forms(basis: Basis, lam, grid=None, richardson=None) -> Forms:
         richardson = grid is None
     if grid is None:
         grid = fd_default_grid(basis)
-    Nt, Ny = fd._check_grid(grid, basis.K, basis.L)
+    Nt, Ny = fd.grid._check_grid(grid, basis.K, basis.L)
     mats = _fd_forms_on_grid(basis, lam, Nt, Ny)
     used = (Nt, Ny)
     if richardson:

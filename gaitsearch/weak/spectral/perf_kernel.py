@@ -1,11 +1,11 @@
-"""Compiled assembly of the performance form P of one harmonic (:mod:`gaitsearch.weak.spectral_blocks`).
+"""Compiled assembly of the performance form P of one harmonic (:mod:`gaitsearch.weak.spectral.blocks`).
 
 Each entry is a short sum over the modes of the two basis vectors,
 
     f(i, j) = -(gamma(l_i - l_j) Im X_ij + gamma(l_i + l_j) Im Y_ij + Im(V1_i conj v_j) / 2),
     Im X_ij = sum_q Im(A_iq conj BX_jq),   Im Y_ij = sum_q Im(A_iq conj BY_jq)   (q = 0..3),
 
-(the derivation is in :func:`gaitsearch.weak.spectral_blocks._perf_block`), and the form is its
+(the derivation is in :func:`gaitsearch.weak.spectral.blocks._perf_block`), and the form is its
 symmetric part ``P_ij = P_ji = (f(i, j) + f(j, i)) / 2``.  One pass over the upper triangle in
 square tiles (the mirrored writes stay in cache), no temporaries: O(m**2) work and the m x m
 result only.  Numba, one thread.

@@ -8,7 +8,9 @@ side by side instead (processes, a sweep's workers).
 """
 from __future__ import annotations
 
+import contextlib
 import functools
+import sys
 import threading
 
 from threadpoolctl import ThreadpoolController
@@ -43,3 +45,10 @@ def single_threaded_blas(fn):
             _state.depth = 0
 
     return wrapper
+
+
+def cap_numba_threads():
+    """One Numba thread for the calling thread (``set_num_threads`` is per thread)."""
+    if "numba" in sys.modules:
+        with contextlib.suppress(Exception):
+            sys.modules["numba"].set_num_threads(1)

@@ -2,18 +2,18 @@
 
 A :class:`~gaitsearch.controls.basis.Basis` is a fixed set of Fourier modes whose coefficients
 are the control; the functionals are quadratic forms in them (eqs. (23), (27), (28)).  The
-edge-resolving space of :mod:`gaitsearch.weak.segment_forms` is parametrised differently: by
+edge-resolving space of :mod:`gaitsearch.weak.segment.forms` is parametrised differently: by
 the pair (W, U), W the first-order field of eq. (21), so that ``S = W - (W'' + lam U)/kappa``
 follows pointwise.  That map depends on lambda, and so does the graded mesh that resolves the
-edge layers of width ``|kappa|^-1/2`` (:func:`~gaitsearch.weak.segment_forms.default_mesh`).
+edge layers of width ``|kappa|^-1/2`` (:func:`~gaitsearch.weak.segment.forms.default_mesh`).
 
 Design.  :class:`SegmentBasis` is therefore a small immutable *recipe* (degree ``p``, an optional
 fixed half-mesh, K harmonics of omega) rather than a list of coefficients: at a given lambda it
 produces its discretisation (:meth:`SegmentBasis.discretisation`), the real quadratic forms of
 P2, C2_mech, C2_chem and the amplitude in whitened coordinates in which the amplitude form is
 the identity (:meth:`SegmentBasis.forms`, a :class:`~gaitsearch.weak.forms.Forms` with
-``solver = "segment"``, from :func:`~gaitsearch.weak.segment_forms.segment_forms`: no new
-physics here), and the :class:`~gaitsearch.weak.segment_control.SegmentControl` of a
+``solver = "segment"``, from :func:`~gaitsearch.weak.segment.forms.segment_forms`: no new
+physics here), and the :class:`~gaitsearch.weak.segment.control.SegmentControl` of a
 coordinate vector (:meth:`SegmentBasis.control`).  The optimiser (:func:`gaitsearch.optimize`)
 and the search (:func:`gaitsearch.random_search`) then work on those forms exactly as on the
 Fourier forms; their gaits carry (basis, lambda), from which the control's spline space is
@@ -27,7 +27,7 @@ ball and an isotropic Gaussian sample (uniform directions in the amplitude norm)
 knowledge of the splines; directions below ``RCOND`` of the largest amplitude per unit
 coefficient are dropped (still a subspace of the admissible controls, eq. (17)).
 
-The default mesh of lambda is :func:`~gaitsearch.weak.segment_forms.default_mesh`; a fixed
+The default mesh of lambda is :func:`~gaitsearch.weak.segment.forms.default_mesh`; a fixed
 ``mesh`` (distances to the edge, 0 ... 1/2, the same on both halves) is used as given, and
 the optimiser's error estimate (:mod:`gaitsearch.optimization.segment_optimum`) says whether it
 resolves the lambda asked for.
@@ -40,10 +40,10 @@ import numpy as np
 
 from gaitsearch import checks
 from gaitsearch.controls.basis import OMEGA_PAPER
-from gaitsearch.weak.bytes_cache import BytesLRU
+from gaitsearch.linalg.bytes_cache import BytesLRU
 from gaitsearch.weak.forms import Forms
-from gaitsearch.weak.segment_control import SegmentControl
-from gaitsearch.weak.segment_forms import SegmentDiscretisation, default_mesh, segment_forms
+from gaitsearch.weak.segment.control import SegmentControl
+from gaitsearch.weak.segment.forms import SegmentDiscretisation, default_mesh, segment_forms
 
 __all__ = ["SegmentBasis", "P_MIN"]
 
@@ -129,7 +129,7 @@ class SegmentBasis:
 
     def forms(self, lam) -> Forms:
         """Real forms of P2, C2_mech, C2_chem, amplitude (= identity) in whitened coordinates
-        at ``lam`` (:func:`gaitsearch.weak.segment_forms.segment_forms`; cached)."""
+        at ``lam`` (:func:`gaitsearch.weak.segment.forms.segment_forms`; cached)."""
         return _assembled(self, checks.nonnegative_lam(lam))[0]
 
     def dimension(self, lam) -> int:

@@ -1,8 +1,8 @@
 """The single-call path of ``gs.evaluate``: one control of a small basis in one compiled call.
 
 :func:`spectral_values` and :func:`fd_tol_values` give the values of the spectral route
-(:mod:`gaitsearch.weak.spectral`) and of :func:`gaitsearch.weak.fd.evaluate_fd` in tolerance
-mode (to round-off) from the mode-wise closed forms of :mod:`gaitsearch.weak.modal_kernels`, whose
+(:mod:`gaitsearch.weak.spectral.solver`) and of :func:`gaitsearch.weak.fd.solver.evaluate_fd` in tolerance
+mode (to round-off) from the mode-wise closed forms of :mod:`gaitsearch.weak.fd.modal_kernels`, whose
 per-basis tables (synthesis matrix, symbols of every grid of the FD ladder) are built once per
 basis here.  A call costs a few microseconds, against ~60 us (spectral) and ~120 us (FD,
 tol = 1e-6) for the array routes, whose per-call numpy dispatch dominates at this size;
@@ -22,8 +22,9 @@ from gaitsearch import routes
 from gaitsearch.checks import integer, positive_number
 from gaitsearch.controls.basis import Basis
 from gaitsearch.kernel_cache import Entry
-from gaitsearch.weak import fd
-from gaitsearch.weak import modal_kernels as MK
+from gaitsearch.weak.fd import solver as fd
+from gaitsearch.weak.fd.grid import warped_frequencies
+from gaitsearch.weak.fd import modal_kernels as MK
 from gaitsearch.weak.result import Evaluation
 
 __all__ = ["SMALL", "small", "spectral_values", "fd_tol_values", "evaluation",
@@ -35,7 +36,7 @@ array route up to about L = 16 at K = 2)."""
 
 LEVELS = 21
 """Grids ``2**p``, p < LEVELS, tabulated for the FD ladder (2**20 points per axis; a ladder
-that needs more goes through :func:`gaitsearch.weak.fd.evaluate_fd`)."""
+that needs more goes through :func:`gaitsearch.weak.fd.solver.evaluate_fd`)."""
 
 
 def small(basis: Basis) -> bool:
@@ -52,7 +53,7 @@ def _frozen(*arrays):
 
 
 def _table(L, Om, h):
-    """The table T (7, W) of :mod:`gaitsearch.weak.modal_kernels` (rows OM, SIG, DSYM, VSYM,
+    """The table T (7, W) of :mod:`gaitsearch.weak.fd.modal_kernels` (rows OM, SIG, DSYM, VSYM,
     SIG2, VSYM2, HALF) for frequencies Om; ``h = 0`` gives the spectral symbols, else those of
     the FD grid of spacing h."""
     T = np.zeros((7, max(Om.size, 4 * L + 1)), dtype=complex)
@@ -92,7 +93,7 @@ def fd_tables(basis: Basis):
     ``Nt = 2**p`` and the symbols of ``Ny = 2**p``, p < LEVELS."""
     ks = np.arange(1, basis.K + 1)
     with np.errstate(all="ignore"):            # the rows p with 2**p <= 2K are never used
-        T = np.array([_table(basis.L, fd.warped_frequencies(basis.omega, 2**p, ks), 2.0**-p)
+        T = np.array([_table(basis.L, warped_frequencies(basis.omega, 2**p, ks), 2.0**-p)
                       for p in range(LEVELS)])
     return _frozen(basis.synthesis, T)
 
@@ -137,7 +138,7 @@ def fd_tol_values(ctrl, lam: float, options):
     ``fd.evaluate_fd(ctrl, lam, **options)`` in tolerance mode from the compiled ladder (a
     control of a small basis, ``lam`` a float, checked), or None where it does not apply (grid
     mode, options it does not know, a ladder beyond the tables or the budget): the caller then
-    runs :func:`gaitsearch.weak.fd.evaluate_fd`, which raises what it raises."""
+    runs :func:`gaitsearch.weak.fd.solver.evaluate_fd`, which raises what it raises."""
     if options and (not options.keys() <= _FD_OPTIONS or options.get("grid") is not None):
         return None
     tol = options.get("tol")

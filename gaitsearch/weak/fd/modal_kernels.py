@@ -1,5 +1,5 @@
 """Compiled mode-wise closed forms of the spectral and finite-difference evaluations of one
-modal control (the single-call path of :mod:`gaitsearch.weak.single`).
+modal control (the single-call path of :mod:`gaitsearch.weak.fd.single`).
 
 A control of a :class:`~gaitsearch.controls.basis.Basis` holds, per temporal harmonic k, the
 spatial Fourier modes ``e^{2 pi i l y}``, ``|l| <= L``, with complex amplitudes ``S, U``
@@ -20,7 +20,7 @@ finite sum over the modes (or over pairs of them), independent of any grid size:
 Symbols of the two routes (``q = 2 pi l``, ``h = 1/Ny``, ``Om_k`` warped for FD):
 
 =========  =====================  =====================================================
-symbol     spectral               finite differences (:mod:`gaitsearch.weak.fd`)
+symbol     spectral               finite differences (:mod:`gaitsearch.weak.fd.solver`)
 =========  =====================  =====================================================
 sig        q^2                    4 sin^2(q h/2) / h^2   (3-point Laplacian)
 dsym       i q                    (e^{i q h} - 1) / h     (forward difference, half point)
@@ -30,20 +30,20 @@ Om_k       k omega                (2/dt) tan(pi k/Nt)     (periodic trapezoidal 
 =========  =====================  =====================================================
 
 The densities are the compiled twins of :mod:`gaitsearch.weak.functionals`
-(:mod:`gaitsearch.weak.fd_kernels`), called on complex scalars with
-:func:`~gaitsearch.weak.fd_kernels.pair_point`; the products of the weighted P2 sum enter them
+(:mod:`gaitsearch.weak.fd.kernels`), called on complex scalars with
+:func:`~gaitsearch.weak.fd.kernels.pair_point`; the products of the weighted P2 sum enter them
 through their first argument (``pair(G a, b) = Re(G a conj b)/2``, the densities are linear in
 each argument).  The FD values are those of the grid kernels
-(:func:`gaitsearch.weak.fd_kernels.modal_batch`) to round-off, and the tolerance ladder is the
-same as :func:`gaitsearch.weak.fd._run_levels` (grids doubled from the control's first grid,
-:func:`gaitsearch.weak.fd_kernels.estimate_rows` after each level from the third), in one call.
+(:func:`gaitsearch.weak.fd.kernels.modal_batch`) to round-off, and the tolerance ladder is the
+same as :func:`gaitsearch.weak.fd.ladder._run_levels` (grids doubled from the control's first grid,
+:func:`gaitsearch.weak.fd.kernels.estimate_rows` after each level from the third), in one call.
 """
 from __future__ import annotations
 
 import numpy as np
 
 from gaitsearch.kernel_cache import drop_stale_cache, njit
-from gaitsearch.weak import fd_kernels as K_
+from gaitsearch.weak.fd import kernels as K_
 from gaitsearch.weak import functionals
 
 OM, SIG, DSYM, VSYM, SIG2, VSYM2, HALF = range(7)
@@ -146,7 +146,7 @@ def _first_power(n):
 
 @_jit
 def _first_grid(x, G):
-    """log2 of :func:`gaitsearch.weak.fd._initial_grid` for the highest harmonic and spatial
+    """log2 of :func:`gaitsearch.weak.fd.ladder._initial_grid` for the highest harmonic and spatial
     mode (read off the synthesis matrix G) of a nonzero coefficient of x."""
     K, M, n = G.shape[1], G.shape[2], G.shape[3]
     L = (M - 1) // 2

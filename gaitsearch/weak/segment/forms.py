@@ -21,7 +21,7 @@ continuous there) with a free jump across the seam, tied to W by the periodicity
 plus int U = 0 and int W = 0 (= int S: it removes the uniform s, which changes nothing).
 
 The discrete space: W a C^2 spline of degree p, U a C^0 spline of degree p, on a mesh graded
-geometrically towards both edges (:mod:`gaitsearch.weak.splines`), each half written in the
+geometrically towards both edges (:mod:`gaitsearch.weak.segment.splines`), each half written in the
 distance d to its own edge (so that points 1e-8 from an edge keep full precision), with those
 five linear constraints and C^2 (W), C^0 (U) matching of the halves at y = 0.  For every
 control of this space the functionals are computed exactly: the costs and the amplitude (eqs. (23), (28)) are integrals of products of piecewise polynomials (Gauss
@@ -50,9 +50,9 @@ import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sp
 
-from gaitsearch.threads import single_threaded_blas
+from gaitsearch.linalg.threads import single_threaded_blas
 from gaitsearch.weak import functionals as fn
-from gaitsearch.weak.splines import HalfSpace, half_nodes, half_rule
+from gaitsearch.weak.segment.splines import HalfSpace, half_nodes, half_rule
 
 
 RCOND = 1e-13

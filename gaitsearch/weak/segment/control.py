@@ -1,6 +1,6 @@
 """Controls of the segment discretisation: piecewise polynomials, free to jump across the seam.
 
-A :class:`SegmentControl` is a control of :mod:`gaitsearch.weak.segment_forms`: per harmonic k
+A :class:`SegmentControl` is a control of :mod:`gaitsearch.weak.segment.forms`: per harmonic k
 the complex spline coefficients of (W, U) (W the first-order field, a C^2 spline, U the chemical
 control, a C^0 spline free at the edges) on a graded mesh, at the lambda it was built for; the
 active-stress potential is ``S = W - (W'' + lam U)/kappa`` (eq. (21)).  It is written
@@ -24,8 +24,8 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from gaitsearch.weak.segment_forms import SegmentDiscretisation, default_mesh, forms_of_fields, _rule
-from gaitsearch.weak.splines import half_rule, to_side_distance
+from gaitsearch.weak.segment.forms import SegmentDiscretisation, default_mesh, forms_of_fields, _rule
+from gaitsearch.weak.segment.splines import half_rule, to_side_distance
 
 FORMAT = "gaitsearch-segment"
 
@@ -93,7 +93,7 @@ class SegmentControl:
     # --- functionals ----------------------------------------------------------------------
     def values(self):
         """dict P2, C2_mech, C2_chem, amplitude, amplitude_mech (<f1^2>), amplitude_chem
-        (<u1^2>), exact at the control's own lambda (:mod:`gaitsearch.weak.segment_forms`)."""
+        (<u1^2>), exact at the control's own lambda (:mod:`gaitsearch.weak.segment.forms`)."""
         D, lam = self.disc, self.lam
         rule = _rule(D, lam)
         out = dict(P2=0.0, C2_mech=0.0, C2_chem=0.0, amplitude=0.0)

@@ -32,7 +32,7 @@ import numpy as np
 import scipy.fft as sfft
 
 from gaitsearch import memory
-from gaitsearch.threads import single_threaded_blas
+from gaitsearch.linalg.threads import single_threaded_blas
 from gaitsearch.weak import functionals as F
 
 
@@ -230,7 +230,7 @@ def evaluate_rows(basis, X, lam, cap=ROWS_CAP) -> dict:
     each within the memory budget beside the synthesis matrix (:func:`memory.rows_per_chunk`,
     at most ``cap`` rows).  The values do not depend on the chunk beyond round-off (the
     matrix product of :func:`batch_spectra` may sum in another order for another chunk).  One
-    BLAS thread (:func:`gaitsearch.threads.single_threaded_blas`: its products are small)."""
+    BLAS thread (:func:`gaitsearch.linalg.threads.single_threaded_blas`: its products are small)."""
     X = np.atleast_2d(np.asarray(X, dtype=float))
     rows = memory.rows_per_chunk(
         f"the spectral evaluation of {basis.describe()}", row_bytes(basis),

@@ -2,23 +2,23 @@
 
 A basis vector (field, k, time, l, space) of :class:`~gaitsearch.controls.basis.Basis` holds the
 two Fourier modes +l and -l of harmonic k only (l = 0: the mode 0).  The first-order solution
-(eq. (21), :func:`gaitsearch.weak.spectral.first_order`) is diagonal in the modes, so
+(eq. (21), :func:`gaitsearch.weak.spectral.solver.first_order`) is diagonal in the modes, so
 each vector's fields S, U, Z, lam Z, W are two complex amplitudes each, and
 
 * the costs (eq. (23)) and the amplitude (eq. (28)) are Parseval sums of
   :func:`gaitsearch.weak.functionals.pair` over modes: nonzero only between vectors of the
   same (k, l), so C_mech, C_chem and A are block-diagonal with blocks of at most 8 x 8;
 * P2 (eqs. (26), (27)) is ``sum_m g_m R(y_m)`` with the seam nodes g of
-  :func:`gaitsearch.weak.spectral.seam_nodes`; for trigonometric polynomials a, b of modes
+  :func:`gaitsearch.weak.spectral.solver.seam_nodes`; for trigonometric polynomials a, b of modes
   below Ny/2 (``Ny > 4L``) ``sum_m g_m a(y_m) conj b(y_m) = sum_{p, r} a_p conj(b_r) G_{p-r}``
-  with G of :func:`gaitsearch.weak.spectral.seam_fourier`, ``G_d = i gamma(d)``,
+  with G of :func:`gaitsearch.weak.spectral.solver.seam_fourier`, ``G_d = i gamma(d)``,
   ``gamma(d) = -2 pi d (-1)^d / ((2 pi d)^2 + lam)`` (real and odd in d).  So P is dense within
   a harmonic and zero between harmonics (distinct harmonics average to zero), and each entry
   is a short sum over the modes +-l_i, +-l_j and the mode 0 of V1 (eq. (22)).
 
 The densities are those of :mod:`gaitsearch.weak.functionals` with its Gram ``pair`` written out
 for two-mode vectors; the fields on the product grid are never formed.  The forms agree with
-the grid route (:func:`gaitsearch.weak.spectral.functionals_of` with
+the grid route (:func:`gaitsearch.weak.spectral.solver.functionals_of` with
 :func:`gaitsearch.weak.functionals.gram`) to round-off (tests/test_forms.py checks them against
 :func:`gaitsearch.evaluate`).
 """
@@ -26,8 +26,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from gaitsearch.weak.blockdiag import BlockDiag
-from gaitsearch.weak.perf_kernel import perf_block
+from gaitsearch.linalg.blockdiag import BlockDiag
+from gaitsearch.weak.spectral.perf_kernel import perf_block
 
 __all__ = ["assemble", "by_harmonic", "harmonic_indices", "mode_amplitudes", "symmetrise"]
 
@@ -53,7 +53,7 @@ def mode_amplitudes(basis):
 
 def _fields(basis, lam):
     """Per vector (rows) and mode (+l, -l): q, S, U, Z, lam Z, W (eq. (21), as in
-    :func:`gaitsearch.weak.spectral.first_order`)."""
+    :func:`gaitsearch.weak.spectral.solver.first_order`)."""
     f, k, _, l, _ = basis.index_arrays
     c = mode_amplitudes(basis)
     S = np.where((f == 0)[:, None], c, 0.0)
@@ -95,7 +95,7 @@ def _groups(basis):
 
 def _seam_gamma(L, lam):
     """``gamma(d)`` for d = -2L..2L (index d + 2L), with ``G_d = i gamma(d)`` of
-    :func:`gaitsearch.weak.spectral.seam_fourier`."""
+    :func:`gaitsearch.weak.spectral.solver.seam_fourier`."""
     d = np.arange(-2 * L, 2 * L + 1)
     q = 2 * np.pi * d
     den = np.where(d == 0, 1.0, q**2 + lam)          # gamma(0) = 0 (G_0 = 0), also at lam = 0
@@ -104,7 +104,7 @@ def _seam_gamma(L, lam):
 
 def _perf_block(idx, q, S, U, Z, lamZ, W, l, gamma, L, lam, out):
     """P of the vectors ``idx`` of one harmonic, written into ``out`` (a C-contiguous (m, m)
-    array), by the compiled :func:`gaitsearch.weak.perf_kernel.perf_block`; module
+    array), by the compiled :func:`gaitsearch.weak.spectral.perf_kernel.perf_block`; module
     docstring).  With a1 = dW + V1, b1 = d(Z + U), a2 = lam(Z + U), b2 = U + 3Z
     (eq. (26) through :func:`gaitsearch.weak.functionals.second_order_rhs`),
     ``P = Re sum (a1 conj b1 / 2 + a2 conj b2 / 4) G``; with gamma odd the mode sums collapse to

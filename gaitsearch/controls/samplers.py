@@ -42,7 +42,7 @@ def sample_coefficients(basis: Basis, n: int, rng: np.random.Generator, sampler=
 
 
 def local_starts(Rinv, n_starts: int, seed: int):
-    """Start directions of :func:`gaitsearch.optimization.local.optimize_local`: Gaussian in
+    """Start directions of the experiments' local optimiser (``experiments/_local.py``): Gaussian in
     the coordinates where the amplitude form is the identity (``Rinv`` = R^{-1}, A = R'R), so
     uniform on the amplitude ellipsoid after normalisation.  Start i draws from
     ``SeedSequence(seed).spawn(n_starts)[i]``, so it does not depend on how many precede it."""

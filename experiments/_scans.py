@@ -1,8 +1,7 @@
 """Scans of the certified optimum over lambda: the tables behind the paper's section VIII.
 
 The experiment scripts ``experiments/paper_*.py`` call these functions and write the tables and
-figures themselves (``data/``, with provenance).  (This module was ``gaitsearch.paperfigs``;
-it draws no figures, hence the name.)
+figures themselves (``data/``, with provenance); a helper of those scripts, not one of them.
 
 * :func:`optimal_table` -- the certified optimum (:func:`gaitsearch.optimization.certified.optimize`) on a
   lambda grid, one row per lambda, infeasible problems kept as rows with ``feasible = False``;

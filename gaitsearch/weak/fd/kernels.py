@@ -178,7 +178,7 @@ def first_order_frequency(sh, uh, Om, lam, h, z, g, cp, e):
 def factor_dirichlet(lam, h, inv):
     """Reciprocal pivots of the real Dirichlet matrix ``tridiag(-1, 2 + lam h^2, -1)`` on nodes
     1..N-1 of :func:`seam_slope` (once per grid and lam, for
-    :func:`gaitsearch.weak.fd_rows.seam_weights`)."""
+    :func:`gaitsearch.weak.fd.rows.seam_weights`)."""
     N = inv.shape[0]
     d = 2.0 + lam * h * h
     inv[1] = 1.0 / d
@@ -305,7 +305,7 @@ def sampled_control(Sh, Uh, Om, wt, lam, h, Z, R):
 
 
 # --------------------------------------------------------------------------------------------
-# error estimation (see gaitsearch.weak.fd._extrapolate for the rules); compiled because the
+# error estimation (see gaitsearch.weak.fd.ladder._extrapolate for the rules); compiled because the
 # tolerance-driven path calls it once per output and level, and in Python it cost more than
 # the solves themselves
 # --------------------------------------------------------------------------------------------
@@ -315,7 +315,7 @@ SCHEME_ORDER = 2
 @njit(nogil=True)
 def _order(c, n, noise, n_ratios):
     """(p, last difference, converged) for the first n entries of column c; p = -1 if no
-    integer order is confirmed by the last n_ratios ratios (see gaitsearch.weak.fd._extrapolate)."""
+    integer order is confirmed by the last n_ratios ratios (see gaitsearch.weak.fd.ladder._extrapolate)."""
     m = n_ratios + 1
     d = np.empty(m)
     for i in range(m):
@@ -357,7 +357,7 @@ def _confirmed(d0, d1, p):
 @njit(nogil=True)
 def _extrapolate_smooth(F, noise):
     """Romberg table with the fixed even orders 2, 4, 6, ... of a band-limited control (see
-    :func:`gaitsearch.weak.fd._extrapolate`); (value, estimate, order)."""
+    :func:`gaitsearch.weak.fd.ladder._extrapolate`); (value, estimate, order)."""
     n = F.shape[0]
     col = F.copy()
     ncol = n
@@ -409,7 +409,7 @@ def _extrapolate_smooth(F, noise):
 @njit(nogil=True)
 def extrapolate(F, noise, smooth):
     """(value, absolute error estimate, order) of one output from its values F on grids refined
-    by 2; the rules are documented in :func:`gaitsearch.weak.fd._extrapolate`."""
+    by 2; the rules are documented in :func:`gaitsearch.weak.fd.ladder._extrapolate`."""
     n = F.shape[0]
     n_ratios = 1 if smooth else 2
     if n < 2 + n_ratios:

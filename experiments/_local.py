@@ -17,8 +17,8 @@ from gaitsearch.checks import nonnegative_lam as check_lam
 from gaitsearch.checks import positive_number
 from gaitsearch.controls.basis import Basis
 from gaitsearch.optimization.certified import Gait
-from gaitsearch.search.samplers import local_starts
-from gaitsearch.threads import single_threaded_blas
+from gaitsearch.controls.samplers import local_starts
+from gaitsearch.linalg.threads import single_threaded_blas
 from gaitsearch.weak.forms import quadratic_forms
 
 __all__ = ["optimize_local"]

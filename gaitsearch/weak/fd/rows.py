@@ -1,8 +1,8 @@
-"""The finite-difference batch kernel (:func:`gaitsearch.weak.fd.evaluate_batch`): many
+"""The finite-difference batch kernel (:func:`gaitsearch.weak.fd.batch.evaluate_batch`): many
 controls of one basis, each in closed form in its spatial modes and vectorised over the nodes.
 
-:func:`modal_rows` evaluates the discretisation of :mod:`gaitsearch.weak.fd` (that of
-:func:`gaitsearch.weak.fd_kernels.frequency`, whose docstrings state it) for modal controls:
+:func:`modal_rows` evaluates the discretisation of :mod:`gaitsearch.weak.fd.solver` (that of
+:func:`gaitsearch.weak.fd.kernels.frequency`, whose docstrings state it) for modal controls:
 
 - **Time.**  The temporal DFT of a modal control sampled on a grid with ``Nt > 2K`` is known in
   closed form: harmonic k of ``cos(k omega t)`` contributes 1/2 and of ``sin(k omega t)``
@@ -15,7 +15,7 @@ controls of one basis, each in closed form in its spatial modes and vectorised o
   z in mode l is ``(w u_l - ev_l (s_l + u_l)) / (mu + ev_l)``, ``w = -h^2 i Om_k``
   (:func:`_mode_responses`): the exact solution of the system, one product by a reciprocal
   computed once per (harmonic, grid) instead of a tridiagonal solve per control.  Its mean
-  (l = 0) is the exact mean of :func:`gaitsearch.weak.fd_kernels._mean_shift`.
+  (l = 0) is the exact mean of :func:`gaitsearch.weak.fd.kernels._mean_shift`.
 - **Samples.**  The six real fields of a harmonic (Re and Im of s, u and z) on the nodes are the
   products of their mode coefficients with the sampled modes (:func:`_synthesise`, two fields
   a pass), above ``Ny = 64`` halved by the mirror symmetry ``y_{N-j} = -y_j`` of the grid (cos
@@ -25,9 +25,9 @@ controls of one basis, each in closed form in its spatial modes and vectorised o
   ``python benchmarks/bench_fd.py --batch``).
 - **Functionals.**  The densities of :mod:`gaitsearch.weak.functionals` (eqs. (23), (28)) and
   the right-hand side R of eq. (26) at the half points and nodes, as in
-  :func:`gaitsearch.weak.fd_kernels.frequency_functionals`; eq. (27) as
+  :func:`gaitsearch.weak.fd.kernels.frequency_functionals`; eq. (27) as
   ``P2 = sum_j g_j R_j`` with the discrete seam weights g (:func:`seam_weights`, the exact
-  equivalent of the Dirichlet solve of :func:`gaitsearch.weak.fd_kernels.seam_slope`), so that
+  equivalent of the Dirichlet solve of :func:`gaitsearch.weak.fd.kernels.seam_slope`), so that
   no R is stored: each harmonic adds ``(g_j + g_{j+1}) p_{j+1/2} + g_j t_j`` for the transport
   term p (half of it to each node) and the turnover term t (:func:`_functionals`).
 
@@ -40,7 +40,7 @@ from __future__ import annotations
 import numpy as np
 
 from gaitsearch.kernel_cache import drop_stale_cache, njit
-from gaitsearch.weak import fd_kernels as K_
+from gaitsearch.weak.fd import kernels as K_
 from gaitsearch.weak import functionals
 
 _jit = njit(nogil=True)
@@ -61,10 +61,10 @@ S_RE, S_IM, U_RE, U_IM, Z_RE, Z_IM = range(6)
 def seam_weights(lam, h, g):
     """The weights ``g_j`` (j = 0..N, ``g_0 = g_N = 0``) with ``P2 = sum_j g_j R_j`` for the
     seam difference of the Dirichlet problem ``A X = h^2 R`` on nodes 1..N-1 of
-    :func:`gaitsearch.weak.fd_kernels.seam_slope` (A = tridiag(-1, 2 + lam h^2, -1),
+    :func:`gaitsearch.weak.fd.kernels.seam_slope` (A = tridiag(-1, 2 + lam h^2, -1),
     symmetric): ``g = -(h/2) A^{-1} (e_1 - e_{N-1})``, by the Thomas algorithm with the pivots
-    of :func:`gaitsearch.weak.fd_kernels.factor_dirichlet` (as
-    :func:`gaitsearch.weak.fd.seam_weights`, which solves it by LAPACK)."""
+    of :func:`gaitsearch.weak.fd.kernels.factor_dirichlet` (as
+    :func:`gaitsearch.weak.fd.grid.seam_weights`, which solves it by LAPACK)."""
     N = g.shape[0] - 1
     inv = np.empty(N)
     K_.factor_dirichlet(lam, h, inv)

@@ -3,7 +3,7 @@
 The cost forms C_mech, C_chem and the amplitude A (eqs. (23), (28)) of a
 :class:`~gaitsearch.controls.basis.Basis` couple only the vectors of one (k, l) (blocks of at
 most 8 x 8), and P2 (eq. (27)) only the vectors of one harmonic k
-(:mod:`gaitsearch.weak.spectral_blocks`).  :class:`BlockDiag` keeps such a matrix as its diagonal
+(:mod:`gaitsearch.weak.spectral.blocks`).  :class:`BlockDiag` keeps such a matrix as its diagonal
 blocks: groups of equal-sized blocks stacked into ``(blocks, s, s)`` arrays with the
 ``(blocks, s)`` positions of their rows in the full matrix.  Storage and products then cost
 ``sum s**2`` instead of ``n**2``.
@@ -23,9 +23,9 @@ import numpy as np
 import scipy.linalg as sla
 
 from gaitsearch import routes
-from gaitsearch.weak import quad_kernels as qk
-from gaitsearch.weak._quad8 import quad8, quad8_even, quad8_parity
-from gaitsearch.weak.quad_unrolled_source import SIZE as UNROLLED
+from gaitsearch.linalg import quad_kernels as qk
+from gaitsearch.linalg._quad8 import quad8, quad8_even, quad8_parity
+from gaitsearch.linalg.quad_unrolled_source import SIZE as UNROLLED
 
 __all__ = ["BlockDiag", "as_blocks", "quad_many", "block_rows"]
 
@@ -345,7 +345,7 @@ CROSS_MIN = SMALL_MAX + 1
 
 
 def _parity_lanes(mats):
-    """Lanes for ``quad8_parity`` (:mod:`gaitsearch.weak.quad_unrolled_source`): positions of
+    """Lanes for ``quad8_parity`` (:mod:`gaitsearch.linalg.quad_unrolled_source`): positions of
     the forms ``mats`` (one layout with blocks of UNROLLED) in lanes 0..3, None for an empty
     lane: the form whose UNROLLED-blocks vanish where ``i + j`` is even in lane 0, those that
     vanish where it is odd in lanes 1..3; None when the forms are not so split."""

@@ -18,7 +18,7 @@ DEFAULT_BUDGET = 256 * 2**20
 
 def nbytes(value) -> int:
     """Bytes of the numpy arrays in ``value`` (an array, an object with ``nbytes`` such as a
-    :class:`~gaitsearch.weak.blockdiag.BlockDiag`, or a tuple of them; other items: 0)."""
+    :class:`~gaitsearch.linalg.blockdiag.BlockDiag`, or a tuple of them; other items: 0)."""
     if isinstance(value, np.ndarray) or hasattr(value, "nbytes"):
         return int(value.nbytes)
     if isinstance(value, (tuple, list)):

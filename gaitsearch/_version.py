@@ -1,0 +1,2 @@
+"""The version of gaitsearch (one place: the package, its metadata and provenance read it)."""
+__version__ = "0.1.0"
