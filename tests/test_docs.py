@@ -62,13 +62,17 @@ def test_paper_note_citations_name_notes_of_the_docs_page():
 
 
 def test_the_version_is_stated_once_everywhere():
-    """pyproject.toml, the package, CITATION.cff and the changelog's latest release agree."""
+    """The package's version (gaitsearch/_version.py, which pyproject.toml reads), CITATION.cff
+    and the changelog's latest release agree."""
     import tomllib
 
     import gaitsearch
 
-    version = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["version"]
-    assert gaitsearch.__version__ == version
+    project = tomllib.loads((ROOT / "pyproject.toml").read_text())
+    assert "version" in project["project"]["dynamic"]
+    attr = project["tool"]["setuptools"]["dynamic"]["version"]["attr"]
+    assert attr == "gaitsearch._version.__version__"
+    version = gaitsearch.__version__
     assert re.search(rf"^version: {re.escape(version)}$", (ROOT / "CITATION.cff").read_text(), re.M)
     releases = re.findall(r"^## \[([^\]]+)\]", (ROOT / "CHANGELOG.md").read_text(), re.M)
     assert releases[0] == version
