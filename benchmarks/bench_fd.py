@@ -1,4 +1,4 @@
-"""Speed against error of the finite-difference solver (issue 3), on one set of controls.
+"""Speed against error of the finite-difference solver, on one set of controls.
 
 Run: ``python benchmarks/bench_fd.py`` (about 1-2 minutes; ``--quick`` for a smoke run);
 writes ``data/bench_fd.csv`` (with ``bench_fd.meta.json``) and ``data/bench_fd.png`` and prints
@@ -34,17 +34,15 @@ Every mode is run once before any timing (grid and tol modes, modal and sampled 
 first tol-mode call compiles the extrapolation kernels, seconds that used to be recorded as a
 tol-mode run), and the fast methods are timed as the best of at least two calls.
 
-Batches (issue 15): ``python benchmarks/bench_fd.py --batch [--quick]`` times
-:func:`gaitsearch.weak.fd.batch.evaluate_batch` on 512 random controls of ``Basis()`` (8
-coefficients) and ``Basis(L=6, K=2)`` (96) at lambda = 37, grids (8, 32), (64, 256),
-(256, 1024) and tol = 1e-6, through the route before issue 15 (:func:`per_row_batch`: each
-row's fields synthesised coefficient by coefficient and each of its tridiagonal systems
-factored anew) and the current one (:mod:`gaitsearch.weak.fd.rows`: the circulant systems
-solved mode by mode, the fields synthesised from their modes, each row vectorised over the
-nodes), alternating in one process, best of 5 in wall time and in CPU time (``process_time``: on a
-busy machine the wall time mostly measures the scheduler, the CPU time the work); then the
-current route on 1 and 2 threads (4 chunks on a ThreadPoolExecutor, wall time).  Prints the ratios, the largest difference between the routes (relative
-to the amplitude) and the load average before and after; writes ``bench_fd_batch.csv`` to
+Batches: ``python benchmarks/bench_fd.py --batch [--quick]`` times
+:func:`gaitsearch.weak.fd.batch.evaluate_batch` (:mod:`gaitsearch.weak.fd.rows`: the circulant
+systems solved mode by mode, the fields synthesised from their modes) on 512 random controls of
+``Basis()`` (8 coefficients) and ``Basis(L=6, K=2)`` (96) at lambda = 37, grids (8, 32),
+(64, 256), (256, 1024) and tol = 1e-6, on 1 and 2 threads (4 chunks on a ThreadPoolExecutor),
+alternating in one process, best of 5 in wall time and, on one thread, in CPU time
+(``process_time``: on a busy machine the wall time mostly measures the scheduler, the CPU time
+the work).  Prints the times and the load average before and after; writes
+``bench_fd_batch.csv`` to
 :func:`gaitsearch.provenance.output_dir` (results/), not to data/.  Then the synthesis of the
 fields from their modes (six real fields a harmonic) on each grid: the kernel's mode sums
 against ``scipy.fft.irfft`` of the same coefficients (one transform per field, batched over
@@ -71,7 +69,6 @@ import gaitsearch as gs
 from gaitsearch.kernel_cache import njit
 from gaitsearch.provenance import output_dir, stamp
 from gaitsearch.weak import fd
-from gaitsearch.weak.fd import kernels as K_
 from gaitsearch.weak.fd import rows as fd_rows
 from gaitsearch.weak.spectral import solver as spectral
 
@@ -257,7 +254,7 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true", help="fewer grids and baseline runs")
     ap.add_argument("--batch", action="store_true",
-                    help="only the batch timings (per-row route against the current one)")
+                    help="only the batch timings (one and two threads) and the field synthesis")
     args = ap.parse_args(argv)
     if args.batch:
         return batch_main(args.quick)
@@ -355,73 +352,12 @@ def warm_up():
 
 
 # --------------------------------------------------------------------------------------------
-# batches: the route before issue 15 against the current one
+# batches: the batch route on one and two threads, and the synthesis of the fields
 # --------------------------------------------------------------------------------------------
-@njit(nogil=True)
-def _per_row_kernel(X, fld, kk, tre, tim, phi, Om, lam, h, out):
-    """The FD batch kernel before issue 15 (kept here as the benchmark's baseline): per row and
-    harmonic, the DFT samples summed coefficient by coefficient in complex arithmetic, and the
-    periodic tridiagonal system factored anew (:func:`gaitsearch.weak.fd.kernels.frequency`)."""
-    n, size = X.shape
-    N = phi.shape[1]
-    K = Om.shape[0]
-    sh = np.empty(N, dtype=np.complex128)
-    uh = np.empty(N, dtype=np.complex128)
-    z = np.empty(N, dtype=np.complex128)
-    g = np.empty(N, dtype=np.complex128)
-    cp = np.empty(N, dtype=np.complex128)
-    e = np.empty(N, dtype=np.complex128)
-    R = np.empty(N, dtype=np.float64)
-    x = np.empty(N, dtype=np.float64)
-    cpr = np.empty(N, dtype=np.float64)
-    for c in range(n):
-        R[:] = 0.0
-        c2m = 0.0
-        c2c = 0.0
-        amp = 0.0
-        for k in range(K):
-            active = False
-            sh[:] = 0.0
-            uh[:] = 0.0
-            for i in range(size):
-                xi = X[c, i]
-                if kk[i] != k + 1 or xi == 0.0:
-                    continue
-                active = True
-                f = xi * (tre[i] + 1j * tim[i])
-                target = sh if fld[i] == 0 else uh
-                for j in range(N):
-                    target[j] += f * phi[i, j]
-            if not active:
-                continue
-            a, b, cc = K_.frequency(sh, uh, Om[k], 2.0, lam, h, z, g, cp, e, R)
-            c2m += a
-            c2c += b
-            amp += cc
-        out[c, 0] = K_.seam_slope(R, lam, h, x, cpr)
-        out[c, 1] = c2m
-        out[c, 2] = c2c
-        out[c, 3] = amp
-
-
-def per_row_batch(basis, X, lam, Nt, Ny):
-    """Drop-in for :func:`gaitsearch.weak.fd.grid._run_modal` through :func:`_per_row_kernel`."""
-    f, k, tre, tim, phi, Om = fd.grid._modal_tables(basis, Nt, Ny)
-    out = np.empty((X.shape[0], 4))
-    _per_row_kernel(np.ascontiguousarray(X, dtype=float), f, k, tre, tim, phi, Om, float(lam),
-                    1.0 / Ny, out)
-    return out
-
-
-def _batch(route, basis, X, options, executor=None):
-    """evaluate_batch with ``route`` as its per-grid kernel call (the tol machinery as is)."""
-    current = fd.grid._run_modal
-    fd.grid._run_modal = route
-    try:
-        return fd.evaluate_batch(basis, X, BATCH_LAM, executor=executor,
-                                 chunk_size=max(1, -(-len(X) // 4)), **options)
-    finally:
-        fd.grid._run_modal = current
+def _batch(basis, X, options, executor=None):
+    """evaluate_batch in 4 chunks (the chunks of the threaded run)."""
+    return fd.evaluate_batch(basis, X, BATCH_LAM, executor=executor,
+                             chunk_size=max(1, -(-len(X) // 4)), **options)
 
 
 BATCH_LAM = 37.0
@@ -437,7 +373,6 @@ def _load():
 def batch_main(quick=False):
     n, repeats = (128, 3) if quick else (512, 5)
     warm_up()
-    current = fd.grid._run_modal
     rows = []
     pool = ThreadPoolExecutor(2)
     for name, (L, K) in {"ansatz (8)": (1, 1), "L6K2 (96)": (6, 2)}.items():
@@ -447,35 +382,25 @@ def batch_main(quick=False):
             if basis.K * 2 >= options.get("grid", (99,))[0]:
                 continue
             before = _load()
-            _batch(per_row_batch, basis, X, options)          # warm both routes on this case
-            _batch(current, basis, X, options)
-            t_old = t_new = t_two = c_old = c_new = np.inf
+            _batch(basis, X, options)                          # warm on this case
+            t_one = t_two = c_one = np.inf
             for _ in range(repeats):
                 t0, c0 = time.perf_counter(), time.process_time()
-                old = _batch(per_row_batch, basis, X, options)
+                one = _batch(basis, X, options)
                 t1, c1 = time.perf_counter(), time.process_time()
-                new = _batch(current, basis, X, options)
-                t2, c2 = time.perf_counter(), time.process_time()
-                two = _batch(current, basis, X, options, executor=pool)
-                t3 = time.perf_counter()
-                t_old, t_new, t_two = min(t_old, t1 - t0), min(t_new, t2 - t1), min(t_two, t3 - t2)
-                c_old, c_new = min(c_old, c1 - c0), min(c_new, c2 - c1)
-            diff = max(float(np.max(np.abs(old[q] - new[q]) / old["amplitude"]))
-                       for q in ("P2", "C2_mech", "C2_chem", "amplitude"))
-            same_threads = all(np.array_equal(new[q], two[q]) for q in ("P2", "C2_mech"))
-            rows.append(dict(basis=name, setting=setting, n=n, before_us=1e6 * t_old / n,
-                             after_us=1e6 * t_new / n, speedup=t_old / t_new,
-                             before_cpu_us=1e6 * c_old / n, after_cpu_us=1e6 * c_new / n,
-                             speedup_cpu=c_old / c_new,
-                             two_threads_us=1e6 * t_two / n, two_over_one=t_new / t_two,
-                             max_diff_over_amp=diff, threads_identical=same_threads,
+                two = _batch(basis, X, options, executor=pool)
+                t2 = time.perf_counter()
+                t_one, t_two, c_one = min(t_one, t1 - t0), min(t_two, t2 - t1), min(c_one, c1 - c0)
+            same_threads = all(np.array_equal(one[q], two[q]) for q in ("P2", "C2_mech"))
+            rows.append(dict(basis=name, setting=setting, n=n, one_thread_us=1e6 * t_one / n,
+                             cpu_us=1e6 * c_one / n, two_threads_us=1e6 * t_two / n,
+                             two_over_one=t_one / t_two, threads_identical=same_threads,
                              load_before=before, load_after=_load()))
             r = rows[-1]
-            print(f"{name:10s} {setting:17s} before {r['before_us']:8.2f} us/row, after "
-                  f"{r['after_us']:8.2f} ({r['speedup']:.2f}x; CPU time {r['speedup_cpu']:.2f}x), "
-                  f"2 threads "
-                  f"{r['two_threads_us']:8.2f} ({r['two_over_one']:.2f}x of 1), diff "
-                  f"{diff:.1e}, load {before:.2f} -> {r['load_after']:.2f}", flush=True)
+            print(f"{name:10s} {setting:17s} {r['one_thread_us']:8.2f} us/row (CPU "
+                  f"{r['cpu_us']:8.2f}), 2 threads {r['two_threads_us']:8.2f} "
+                  f"({r['two_over_one']:.2f}x of 1), load {before:.2f} -> {r['load_after']:.2f}",
+                  flush=True)
     pool.shutdown()
     table = pd.DataFrame(rows)
     out = output_dir()

@@ -29,11 +29,12 @@ lambda = 37 on random controls mapped onto the constraint set (C2 = 1/2, amplitu
 
 ``python benchmarks/bench_search.py --forms`` prints only the forms path's throughput, as
 ``random_search(path="forms")`` evaluates (its evaluator: chunks of ``memory_plan`` written
-into one output), for both bases against the targets of issue 15 (5e7 and 3e6 controls/s): on
-one thread in process CPU time (best of 7; the machine is shared, and CPU time counts only
-this process's share), on the current kernels and on the generic kernels they replace (the
-"before" route: the pair-loop small-block kernel for the 8 x 8 blocks and the dense kernel for
-P's blocks, as merged before issue 15's throughput work), in one process; then in wall time on
+into one output), for both bases against the targets of :data:`FORMS_TARGETS` (5e7 and 3e6
+controls/s): on one thread in process CPU time (best of 7; the machine is shared, and CPU time
+counts only this process's share), on the kernels the forms use and on the generic kernels of
+:mod:`gaitsearch.linalg.blockdiag` that serve other layouts (the pair-loop small-block kernel
+for the 8 x 8 blocks and the dense kernel for P's blocks, selected by setting the layout
+thresholds out of reach), in one process; then in wall time on
 one thread and on a ``ThreadPoolExecutor(2)`` (rows shared among the threads), interleaved,
 with the load average (two threads pay only with both cores free).  Writes nothing.
 

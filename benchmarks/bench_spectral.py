@@ -1,6 +1,6 @@
 """Time per evaluation of the exact spectral evaluator (no accuracy trade-off: it is exact).
 
-Run: ``python benchmarks/bench_spectral.py [--baseline PATH/gaitsearch/weak/spectral.py]``;
+Run: ``python benchmarks/bench_spectral.py [--baseline PATH/gaitsearch/weak/spectral/solver.py]``;
 writes ``data/bench_spectral.csv``.  Measures ``gs.evaluate`` one control at a time and the
 batched path (``spectral.batch_spectra`` + ``spectral.evaluate_spectra``) for several bases.
 With ``--baseline`` (another checkout's spectral module, e.g. the code before a change) the

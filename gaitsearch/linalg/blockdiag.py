@@ -22,7 +22,6 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 import scipy.linalg as sla
 
-from gaitsearch import routes
 from gaitsearch.linalg import quad_kernels as qk
 from gaitsearch.linalg._quad8 import quad8, quad8_even, quad8_parity
 from gaitsearch.linalg.quad_unrolled_source import SIZE as UNROLLED
@@ -251,10 +250,6 @@ def quad_many(mats, X, out=None, executor=None):
     elif out.shape != (len(mats), m) or out.dtype != np.float64:
         raise ValueError(f"out must be a float64 array of shape {(len(mats), m)}, got "
                          f"{out.dtype} {out.shape}")
-    if routes.reference():                      # the generic products (gaitsearch.routes)
-        for j, M in enumerate(mats):
-            out[j] = np.einsum("mi,mi->m", X2 @ np.asarray(M), X2)
-        return [float(v[0]) for v in out] if one else list(out)
     steps = _plan(mats)
     rows = block_rows(X2.shape[1])
     workers = _threads(executor) if X2.size >= PARALLEL_MIN else 1

@@ -65,7 +65,6 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg as sla
 
-from gaitsearch import routes
 from gaitsearch.checks import positive_number
 from gaitsearch.kernel_cache import Entry
 from gaitsearch.optimization import qcqp_kernels as QK
@@ -491,8 +490,6 @@ def solve_qcqp(P, C, A, cost, amplitude=1.0, tol=FEASIBILITY_TOL, rtol=1e-15, ma
     """
     cost = positive_number("cost", cost)
     amplitude = positive_number("amplitude", amplitude)
-    if routes.reference():                      # the dense route only (gaitsearch.routes)
-        return _solve_dense(P, C, A, cost, amplitude, tol, rtol, max_iter)
     if qcqp_blocks.applicable(P, C, A):
         for name, M in (("P", P), ("C", C), ("A", A)):
             _check_blocks(name, M, C.n)

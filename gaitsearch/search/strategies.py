@@ -19,7 +19,6 @@ from typing import Optional
 
 import numpy as np
 
-from gaitsearch import routes
 from gaitsearch.controls import symmetry
 from gaitsearch.kernel_cache import Entry
 from gaitsearch.optimization import qcqp_kernels as QK
@@ -117,7 +116,7 @@ def ascent(forms, cost, amplitude, n_samples, evaluate, candidates, pool, probe,
         return
     order = np.argsort(vals["P2"])[::-1]
     args = (cost, amplitude, n_samples, evaluate, pool, bar, max_iter, rtol, krylov)
-    if forms.P.shape[0] <= COMPILED_ASCENT_MAX and not routes.reference():
+    if forms.P.shape[0] <= COMPILED_ASCENT_MAX:
         _compiled_starts(forms, X[order], labels[order], *args)
     else:
         _climber_starts(Climber(forms, cost, amplitude, krylov), X[order], labels[order], *args)

@@ -35,18 +35,16 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from functools import lru_cache
 
 import numpy as np
 
-from gaitsearch import memory, routes
+from gaitsearch import memory
 from gaitsearch.weak import fd
 from gaitsearch.weak.spectral import solver as spectral
 from gaitsearch.weak.spectral import blocks as spectral_blocks
 from gaitsearch.linalg.blockdiag import BlockDiag, quad_many
 from gaitsearch.linalg.bytes_cache import BytesLRU
 from gaitsearch.weak.fd import kernels as FK
-from gaitsearch.weak import functionals as F
 from gaitsearch.controls.basis import Basis
 from gaitsearch.checks import nonnegative_lam as check_lam
 from gaitsearch.linalg.threads import single_threaded_blas
@@ -132,24 +130,6 @@ def _spectral_forms_cached(basis: Basis, lam: float):
     return (*hit, spectral.fft_size(basis.L))
 
 
-@lru_cache(maxsize=4)
-def _dense_spectral_forms(basis: Basis, lam: float):
-    """The spectral forms as dense matrices, the reference route of :mod:`gaitsearch.routes`:
-    the first-order amplitudes of the n basis vectors in one batch and the Gram functionals of
-    :func:`gaitsearch.weak.spectral.solver.functionals_of` (six dense products of (n, K Ny) arrays)."""
-    Ny = spectral.fft_size(basis.L)
-    S, U = spectral.batch_spectra(basis, np.eye(basis.size), Ny)     # (n, K, Ny)
-    out = spectral.functionals_of(S, U, basis.omega, lam, integrate=F.gram)
-    return (*(_dense_sym(out[k]) for k in _KEYS), Ny)
-
-
-def _dense_sym(M):
-    """The symmetric part of M, dense and read-only (the reference route)."""
-    M = spectral_blocks.symmetrise(np.array(M, dtype=float))
-    M.setflags(write=False)
-    return M
-
-
 @single_threaded_blas
 def spectral_forms(basis: Basis, lam) -> Forms:
     """The forms from the exact spectral solution (:mod:`gaitsearch.weak.spectral.solver`).
@@ -164,8 +144,7 @@ def spectral_forms(basis: Basis, lam) -> Forms:
     if not isinstance(basis, Basis):
         raise TypeError(f"basis must be a gaitsearch.Basis, got {type(basis).__name__}")
     lam = check_lam(lam)
-    cached = _dense_spectral_forms if routes.reference() else _spectral_forms_cached
-    P, Cm, Cc, A, Ny = cached(basis, lam)
+    P, Cm, Cc, A, Ny = _spectral_forms_cached(basis, lam)
     return Forms(P=P, C_mech=Cm, C_chem=Cc, A=A, basis=basis, lam=lam, solver="spectral",
                  grid=(None, Ny))
 
@@ -243,8 +222,7 @@ def fd_forms(basis: Basis, lam, grid=None, richardson=None) -> Forms:
         fine = _fd_forms_on_grid(basis, lam, 2 * Nt, 2 * Ny)
         mats = tuple((4.0 * b - a) / 3.0 for a, b in zip(mats, fine))
         used = (2 * Nt, 2 * Ny)
-    dense = routes.reference()                  # dense forms (gaitsearch.routes)
-    P, Cm, Cc, A = (_dense_sym(M) if dense else _sym_by_harmonic(M, basis) for M in mats)
+    P, Cm, Cc, A = (_sym_by_harmonic(M, basis) for M in mats)
     return Forms(P=P, C_mech=Cm, C_chem=Cc, A=A, basis=basis, lam=lam,
                  solver="fd+richardson" if richardson else "fd", grid=used)
 

@@ -13,7 +13,7 @@ import numpy as np
 
 import scipy.linalg as sla
 
-from gaitsearch import memory, routes
+from gaitsearch import memory
 from gaitsearch.kernel_cache import note_first_compile
 from gaitsearch.weak.fd import kernels as K_
 from gaitsearch.weak.fd import rows as KR
@@ -126,20 +126,8 @@ def _run_modal(basis, X, lam, Nt, Ny):
     X = np.ascontiguousarray(X, dtype=np.float64)
     if idx.shape[0] < basis.K and np.any(X[:, basis.index_arrays[1] > idx.shape[0]]):
         raise ValueError(f"grid Nt = {Nt} must exceed twice the highest harmonic used")
-    if routes.reference():                      # one single-control solve per row
-        return _rows_one_by_one(basis, X, lam, Nt, Ny, idx.shape[0])
     out = np.empty((X.shape[0], 4))
     KR.modal_rows(X, idx, phi, mc, ev, Om, float(lam), 1.0 / Ny, out)
-    return out
-
-
-def _rows_one_by_one(basis, X, lam, Nt, Ny, Kg):
-    """:func:`_run_modal` by the single-control kernel, row by row (the reference route of
-    :mod:`gaitsearch.routes`): harmonics 1..Kg, those below the temporal Nyquist frequency."""
-    out = np.empty((X.shape[0], 4))
-    for r, x in enumerate(X):
-        Sh, Uh, ks, Om = _modal_hat(basis, x, Nt, Ny)
-        out[r] = _solve_hat(Sh[:Kg], Uh[:Kg], ks[:Kg], Om[:Kg], Nt, Ny, lam)[0]
     return out
 
 

@@ -18,7 +18,6 @@ from functools import lru_cache
 
 import numpy as np
 
-from gaitsearch import routes
 from gaitsearch.checks import integer, positive_number
 from gaitsearch.controls.basis import Basis
 from gaitsearch.kernel_cache import Entry
@@ -40,9 +39,8 @@ that needs more goes through :func:`gaitsearch.weak.fd.solver.evaluate_fd`)."""
 
 
 def small(basis: Basis) -> bool:
-    """Whether ``basis`` is served by the single-call path (not with the reference routes,
-    :mod:`gaitsearch.routes`)."""
-    return not routes.reference() and basis.K * (2 * basis.L + 1) ** 2 <= SMALL
+    """Whether ``basis`` is served by the single-call path."""
+    return basis.K * (2 * basis.L + 1) ** 2 <= SMALL
 
 
 def _frozen(*arrays):

@@ -1,19 +1,10 @@
-"""Check that the fast routes leave every table unchanged: run the experiments twice, compare.
+"""Compare two folders of tables: whether every CSV table of one agrees with the other's.
 
-Run: ``python benchmarks/check_routes.py [--full] [--only NAME ...] [--keep DIR]
-[--compare A B]`` (quick resolution, all scripts: about 4 minutes per run on an idle 2-core
-machine, measured 45 min as is and 48 min with the reference routes at load 9-14; prints the
-summary, exits 1 when a table differs beyond its tolerance).  The package must be importable
-(``pip install -e .``, or ``PYTHONPATH=.``); the runs use this checkout's code.
-
-The experiment scripts (``python -m gaitsearch reproduce``, :mod:`gaitsearch.cli`) are run into
-two temporary folders (or ``DIR/fast`` and ``DIR/reference`` with ``--keep``): once as is, once
-with ``GAITSEARCH_REFERENCE_ROUTES=1`` (:mod:`gaitsearch.routes`: every fast route of the
-package replaced by the slow, obvious route it replaced: dense forms, dense QCQP, Climber
-ascent, array-route evaluations, generic x'Mx, per-row FD solves).  Every CSV table of the two
-folders is compared; with ``--full`` the as-is run is also compared against the committed
-``data/`` (whose tables are written at full resolution), which checks that ``data/`` is
-reproducible from the code.  ``--compare A B`` compares two existing folders and runs nothing.
+Run: ``python benchmarks/compare_tables.py A B [--rtol R] [--columns]`` (prints one line per
+table, exits 1 when a table differs beyond its tolerance).  Its use: a full run of the
+experiments (``python experiments/run_all.py --full --out DIR``) against the committed
+``data/``, which checks that ``data/`` is reproducible from the code, or two runs of different
+code against each other.
 
 Per table: the same columns and number of rows (rows are compared in order), identical
 non-numeric columns (text cells holding numbers, e.g. coefficient lists, are compared as
@@ -28,25 +19,18 @@ last bits move, is round-off; columns of :data:`UNIT_SCALE` use the scale 1); Na
 NaN.  Timing columns and rows (:data:`TIMING`) are skipped.  A table passes when every
 deviation is at most ``--rtol`` (default :data:`RTOL`), or, for the tables of
 :data:`AMPLIFIED`, within the allowance of their kind of amplified round-off (each with its
-reason, shown by ``benchmarks/roundoff_amplification.py``).  The worst column of each table is
-printed; ``--columns`` prints every column.
+reason).  The worst column of each table is printed; ``--columns`` prints every column.
 """
 from __future__ import annotations
 
 import argparse
-import os
 import re
-import subprocess
 import sys
-import tempfile
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
-from gaitsearch.routes import ENV
-
-ROOT = Path(__file__).resolve().parents[1]
 RTOL = 1e-9
 FLOOR = 1e-4
 #: columns (and rows of quantity/value tables) that hold times or machine load, not results
@@ -59,8 +43,7 @@ UNIT_SCALE = re.compile(r"(.*_)?(gap|gap_certificate|excess_over_bound|excess_ov
                         r"split_residual|identity_rel_error)|.*_minus_.*|.*travelling.*|"
                         r".*_share|theta.*")
 #: tables known to move by more than round-off when only the last bits of their inputs move
-#: (benchmarks/roundoff_amplification.py shows each kind): (table names, allowed deviation,
-#: why).  Within its allowance such a table is reported as "amplified", beyond it it fails; an
+#: (a change of lambda by one ulp moves them as much): (table names, allowed deviation, why).  Within its allowance such a table is reported as "amplified", beyond it it fails; an
 #: infinite allowance also admits tables that differ in shape or text.
 MAXIMISER = ("Pi_log.*|TWtoSWtransition.*|mechchem|optP2.*|asymptotics_edge_approach"
              "|full_model_optimum_shape|study_bases_transitions|study_extensions|study_maps")
@@ -83,19 +66,6 @@ AMPLIFIED = [
      "a search or local optimiser stopped by its budget: its path amplifies round-off"),
 ]
 _NUMBER = re.compile(r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?|nan|inf", re.IGNORECASE)
-
-
-def run(folder, full, only, reference):
-    """``gaitsearch reproduce`` into ``folder``, the reference routes on or off."""
-    env = {**os.environ, "PYTHONPATH": str(ROOT), "MPLBACKEND": "Agg"}
-    env.pop(ENV, None)
-    if reference:
-        env[ENV] = "1"
-    cmd = [sys.executable, "-m", "gaitsearch", "reproduce", "--quiet", "--out", str(folder)]
-    cmd += ["--full"] if full else []
-    cmd += ["--only", *only] if only else []
-    print(f"== {'reference' if reference else 'as is'}: {' '.join(cmd[1:])}", flush=True)
-    return subprocess.run(cmd, cwd=ROOT, env=env).returncode
 
 
 def _numbers(cells):
@@ -210,27 +180,13 @@ def compare_folders(folder_a, folder_b, rtol=RTOL, names=None, columns=False, la
 
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--full", action="store_true", help="full resolution; also compare with data/")
-    p.add_argument("--only", nargs="+", metavar="NAME", help="experiment scripts to run")
-    p.add_argument("--keep", metavar="DIR", help="run into DIR/fast and DIR/reference, kept")
-    p.add_argument("--compare", nargs=2, metavar=("A", "B"), help="compare two folders only")
+    p.add_argument("a", metavar="A", help="folder of tables")
+    p.add_argument("b", metavar="B", help="folder of tables to compare with")
     p.add_argument("--rtol", type=float, default=RTOL)
     p.add_argument("--columns", action="store_true", help="print every column's deviation")
     args = p.parse_args(argv)
-    if args.compare:
-        return int(compare_folders(*args.compare, rtol=args.rtol, columns=args.columns,
-                                   label=args.compare[1]) > 0)
-    with tempfile.TemporaryDirectory(prefix="check_routes_") as tmp:
-        base = Path(args.keep) if args.keep else Path(tmp)
-        fast, ref = base / "fast", base / "reference"
-        if run(fast, args.full, args.only, False) or run(ref, args.full, args.only, True):
-            print("an experiment script failed (see above)")
-            return 1
-        failed = compare_folders(fast, ref, args.rtol, columns=args.columns, label="reference")
-        if args.full:
-            failed += compare_folders(fast, ROOT / "data", args.rtol, columns=args.columns,
-                                      label="data/")
-    return int(failed > 0)
+    return int(compare_folders(args.a, args.b, rtol=args.rtol, columns=args.columns,
+                               label=args.b) > 0)
 
 
 if __name__ == "__main__":
