@@ -1,4 +1,4 @@
-"""The best gait of the full model against the weak optimum, over eps and lambda (issue 12 item 3).
+"""The best gait of the full model against the weak optimum, over eps and lambda.
 
 For Basis(L=8) (64 coefficients, the most the optimiser takes) at lambda in {0, 1e2, 1e4, 1e6}
 and eps in {0.5, 1, 2} (quick: lambda = 0 and 1e6 at eps = 0.5): :func:`gaitsearch.full_model.optimize` (maximise the full model's <V> at full-model
@@ -37,7 +37,7 @@ import pandas as pd  # noqa: E402
 import gaitsearch as gs  # noqa: E402
 from gaitsearch import full_model as fm  # noqa: E402
 from gaitsearch import plots  # noqa: E402
-from gaitsearch.cli import resolution  # noqa: E402
+from _resolution import resolution  # noqa: E402
 from gaitsearch.controls import waves  # noqa: E402
 from gaitsearch.controls.control import Control  # noqa: E402
 from gaitsearch.provenance import output_dir, stamp  # noqa: E402

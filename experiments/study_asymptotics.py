@@ -1,4 +1,4 @@
-"""Asymptotic limits of the optimum (issue 10, items 4 and 6): small lam, omega -> 0, large lam.
+"""Asymptotic limits of the optimum: small lam, omega -> 0, large lam.
 
 K = 1 (and K = 2 where said), C2 = 1/2, amplitude <= 1, no uniform chemical mode.
 
@@ -35,7 +35,7 @@ import gaitsearch as gs  # noqa: E402
 from gaitsearch.asymptotics import edge_layer as el  # noqa: E402
 from gaitsearch.asymptotics import quasi_static as qs  # noqa: E402
 from gaitsearch.asymptotics import small_lambda as sl  # noqa: E402
-from gaitsearch.cli import resolution  # noqa: E402
+from _resolution import resolution  # noqa: E402
 from gaitsearch.optimization.certified import Infeasible  # noqa: E402
 from gaitsearch.provenance import output_dir, stamp  # noqa: E402
 

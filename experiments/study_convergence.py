@@ -1,4 +1,4 @@
-"""How fast each search strategy closes the gap to the certified optimum (issue 5, item 3).
+"""How fast each search strategy closes the gap to the certified optimum.
 
 For the paper's 8-coefficient ansatz ``Basis()``, a 32-coefficient basis ``Basis(L=4, K=1)`` and
 a 96-coefficient basis ``Basis(L=6, K=2)`` (omega = 4 pi^2, no uniform mode), at a few lambda,
@@ -42,7 +42,7 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 import gaitsearch as gs  # noqa: E402
-from gaitsearch.cli import resolution  # noqa: E402
+from _resolution import resolution  # noqa: E402
 from gaitsearch.search.feasible import AMPLITUDE_TOL  # noqa: E402
 from gaitsearch.optimization.certified import optimize  # noqa: E402
 from gaitsearch.provenance import output_dir, stamp  # noqa: E402

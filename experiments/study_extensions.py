@@ -1,4 +1,4 @@
-"""Two extensions beyond the paper's problem, labelled as such (issue 5, item 5).
+"""Two extensions beyond the paper's problem, labelled as such.
 
 (a) **The uniform chemical mode** (EXTENSION: outside the paper's admissible controls, eq.
     (17) asks for zero spatial mean of mu).  ``Basis(L, K=1, u_mean=True)`` adds the modes
@@ -43,7 +43,7 @@ import scipy.linalg as sla  # noqa: E402
 from scipy.optimize import brentq  # noqa: E402
 
 import gaitsearch as gs  # noqa: E402
-from gaitsearch.cli import resolution  # noqa: E402
+from _resolution import resolution  # noqa: E402
 from gaitsearch.weak.forms import quadratic_forms  # noqa: E402
 from gaitsearch.optimization.certified import Infeasible, optimize  # noqa: E402
 from gaitsearch import plots  # noqa: E402

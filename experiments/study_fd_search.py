@@ -41,8 +41,9 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 import gaitsearch as gs  # noqa: E402
-from gaitsearch.weak import fd, spectral  # noqa: E402
-from gaitsearch.cli import resolution  # noqa: E402
+from gaitsearch.weak import fd  # noqa: E402
+from gaitsearch.weak.spectral import solver as spectral
+from _resolution import resolution  # noqa: E402
 from gaitsearch.optimization.certified import optimize  # noqa: E402
 from gaitsearch.provenance import output_dir, stamp  # noqa: E402
 from gaitsearch.search.driver import random_search  # noqa: E402
@@ -150,7 +151,8 @@ def fd_search_table(cfg: dict, threads=THREADS) -> pd.DataFrame:
 
 
 def verdicts(table: pd.DataFrame) -> dict:
-    """The two claims of issue 5, item 6, for the FD path."""
+    """The FD path's two claims: it agrees with the spectral evaluation to its tolerance, and
+    no search exceeds the certified bound."""
     fdr = table[table.path == "fd"]
     forms = table[table.path == "forms"]
     return dict(

@@ -55,8 +55,8 @@ def test_every_kernel_of_the_package_uses_the_guarded_cache():
                  if not isinstance(k._cache, kernel_cache.GuardedCache)]
     assert unguarded == []
     defined = {k.py_func.__module__ for _, _, k in kernels.values()}
-    assert {"gaitsearch.weak._quad8", "gaitsearch.weak.quad_kernels",
-            "gaitsearch.weak.perf_kernel", "gaitsearch.full_model.kernels"} <= defined
+    assert {"gaitsearch.linalg._quad8", "gaitsearch.linalg.quad_kernels",
+            "gaitsearch.weak.spectral.perf_kernel", "gaitsearch.full_model.kernels"} <= defined
 
 
 #: any way of compiling with Numba other than gaitsearch.kernel_cache.njit
@@ -71,7 +71,7 @@ def test_no_module_compiles_around_the_guarded_cache():
                  if p.name != "kernel_cache.py"
                  and DIRECT.search(re.sub(r"@njit\(", "@K(", p.read_text()))]
     assert offenders == []
-    from gaitsearch.weak import quad_unrolled_source
+    from gaitsearch.linalg import quad_unrolled_source
     assert "@njit(" in quad_unrolled_source.source()
     assert not DIRECT.search(quad_unrolled_source.source().replace("@njit(", "@K("))
 
@@ -80,7 +80,7 @@ def test_no_module_compiles_around_the_guarded_cache():
 # one cache per machine, keyed on the sources
 PROBE = '''
 from gaitsearch.kernel_cache import njit
-from gaitsearch.weak.quad_kernels import TILE
+from gaitsearch.linalg.quad_kernels import TILE
 
 
 @njit()
@@ -91,7 +91,7 @@ PROBE_CALL = ("from gaitsearch import _probe; print(_probe.probe(2.0), "
               "sum(_probe.probe.stats.cache_hits.values()), "
               "sum(_probe.probe.stats.cache_misses.values()))")
 REAL_CALL = ("import gaitsearch as gs; from gaitsearch.limits import travelling_wave; "
-             "from gaitsearch.weak import modal_kernels as M; "
+             "from gaitsearch.weak.fd import modal_kernels as M; "
              "print(repr(gs.evaluate(travelling_wave(), 10.0).P2), "
              "sum(M.spectral_single.stats.cache_hits.values()), "
              "sum(M.spectral_single.stats.cache_misses.values()))")
@@ -135,7 +135,7 @@ def test_a_second_checkout_loads_the_kernels_of_the_first(tmp_path, warm):
     with open(b / "gaitsearch" / "plots.py", "a") as f:          # not imported by the probe
         f.write("\n# an edit\n")
     assert _run(PROBE_CALL, env, tmp_path, root=b).stdout.split() == [value, "1", "0"]
-    with open(b / "gaitsearch" / "weak" / "quad_kernels.py", "a") as f:   # imported
+    with open(b / "gaitsearch" / "linalg" / "quad_kernels.py", "a") as f:   # imported
         f.write("\n# an edit\n")
     assert _run(PROBE_CALL, env, tmp_path, root=b).stdout.split() == [value, "0", "1"]
     assert _run(PROBE_CALL, env, tmp_path, root=a).stdout.split() == [value, "1", "0"]
@@ -174,17 +174,17 @@ def test_old_versions_are_pruned(tmp_path):
 
 
 def test_sources_digest_follows_imports(tmp_path):
-    """The digest of a kernel module covers the modules it imports, transitively: fd_rows
-    imports fd_kernels, which imports functionals."""
+    """The digest of a kernel module covers the modules it imports, transitively: fd.rows
+    imports fd.kernels, which imports functionals."""
     files = set()
-    todo = [PACKAGE / "weak" / "fd_rows.py"]
+    todo = [PACKAGE / "weak" / "fd" / "rows.py"]
     while todo:
         p = todo.pop()
         if p not in files:
             files.add(p)
             todo += kernel_cache._imports(p)
     rel = {p.relative_to(PACKAGE).as_posix() for p in files}
-    assert {"weak/fd_rows.py", "weak/fd_kernels.py", "weak/functionals.py"} <= rel
+    assert {"weak/fd/rows.py", "weak/fd/kernels.py", "weak/functionals.py"} <= rel
     assert "kernel_cache.py" not in rel
 
 

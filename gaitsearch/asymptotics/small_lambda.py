@@ -10,7 +10,7 @@ A does not depend on lam.  In A-whitened coordinates (``|y|^2`` = amplitude):
    ``C2 = sum_l (q^2 |S|^2 / 2) Omega^2 / (Omega^2 + q^4)`` while the amplitude is
    ``sum (q^2 |S|^2 + |U|^2) / 2``: the largest C2 at unit amplitude is 1/2, reached only on the
    4-dimensional space E of l = 1, k = 1 mechanical modes (``Omega = q_1^2``).  C2 = 1/2 then
-   forces y in the unit sphere of E (PAPER-NOTES item 9); the multipliers of the lam = 0
+   forces y in the unit sphere of E (docs/paper-notes.md, note 9); the multipliers of the lam = 0
    optimum are not finite in general (see :mod:`gaitsearch.optimization.certified`).
 2. **Degeneracy.** On E, ``P0`` has top eigenvalue ``1/(4 pi)`` on the 2-dimensional span O of
    the travelling waves ``sin(omega t - 2 pi y + phi)`` (a time shift and a space shift act
@@ -35,7 +35,7 @@ A does not depend on lam.  In A-whitened coordinates (``|y|^2`` = amplitude):
    shift symmetry ``P1|O`` is a multiple of the identity, so ``a = e'P1 e`` for any travelling
    wave e: the lam-derivative of the P2 of the *fixed* lam = 0 optimum.
 4. **Closed form.** For ``s1 = Re(A e^{i(Omega t - 2 pi y)})``, ``A^2 = 1/(2 pi^2)`` (amplitude 1),
-   ``u1 = 0``, the exact spectral solution (:mod:`gaitsearch.weak.spectral`) has one mode:
+   ``u1 = 0``, the exact spectral solution (:mod:`gaitsearch.weak.spectral.solver`) has one mode:
    ``D = i Omega + p + lam`` (p = 4 pi^2), ``Z = -p A/D``, ``W = A (i Omega + lam)/D``,
    ``V1 = -2 pi i W``; the right-hand side of eq. (26) is
    ``R = 2 pi^2 Re(W conj(Z) (1 + e^{2 pi i y})) + const`` and eq. (27) gives

@@ -6,9 +6,9 @@ centres (``s1 = Re sum_k S_k(y) e^{i k omega t}``).  Two kinds of control give t
 
 * a :class:`~gaitsearch.controls.control.Control` (Fourier modes l = -L..L): synthesised
   exactly at the centres;
-* a :class:`~gaitsearch.weak.segment_control.SegmentControl` (piecewise polynomials graded
+* a :class:`~gaitsearch.weak.segment.control.SegmentControl` (piecewise polynomials graded
   towards the edges, e.g. the continuum optimum ``gs.continuum_optimum(lam).control``): its own
-  fields (:meth:`~gaitsearch.weak.segment_control.SegmentControl.complex_fields`) at the
+  fields (:meth:`~gaitsearch.weak.segment.control.SegmentControl.complex_fields`) at the
   centres, given by their side and distance to the edge (:attr:`CellGrid.side`,
   :attr:`CellGrid.dist`), which keeps full relative precision in cells of width 1e-6 next to
   the seam.  u1 may jump across the seam (the continuum optimum's does): the cells on either
@@ -18,7 +18,7 @@ The drift enters the kernels as the face differences of ``eps s1`` (:func:`face_
 the seam face their centred difference is V (eq. (2) of :mod:`gaitsearch.full_model`,
 ``V = -(w_0 - w_{N-1}) / dc``), which is second order only where w'' is continuous across the
 seam.  Where u1 jumps there, so does w'': on both sides ``d_y w + V = 0`` and q = log r, d_t q
-are continuous, so eq. (1) in q (PAPER-NOTES item 7) gives
+are continuous, so eq. (1) in q (docs/paper-notes.md, note 7) gives
 
     w''(-1/2) - w''(1/2) = -lam (u(-1/2) - u(1/2)) / r_seam,
 
@@ -36,7 +36,7 @@ import numpy as np
 
 from gaitsearch.controls.control import Control
 from gaitsearch.full_model.grid import CellGrid
-from gaitsearch.weak.segment_control import SegmentControl
+from gaitsearch.weak.segment.control import SegmentControl
 
 
 def check_control(ctrl):

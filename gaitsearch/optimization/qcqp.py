@@ -33,8 +33,8 @@ time-shift symmetry makes every eigenspace at least two-dimensional, and C is a 
 identity on each such symmetric pair).
 
 The boundary case ``c = lambda_max(C)`` (the feasible set is its own boundary: at lam = 0 the
-s-only ansatz has amplitude = 2 C2 identically, PAPER-NOTES item 9) has its optimum on the top
-eigenspace E_C of C, ``lambda_max(P|E_C)``, computed directly; D then decreases to it as
+s-only ansatz has amplitude = 2 C2 identically; docs/paper-notes.md, note 9) has its optimum on
+the top eigenspace E_C of C, ``lambda_max(P|E_C)``, computed directly; D then decreases to it as
 mu -> -infinity.  It is reached at finite mu when E_C is invariant under P, as in both lam = 0
 cases of the paper (gap at round-off); otherwise the reported bound is D at the mu where the
 subgradient vanished to 1e-13, and the gap is of order 1e-6.
@@ -65,13 +65,12 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg as sla
 
-from gaitsearch import routes
 from gaitsearch.checks import positive_number
 from gaitsearch.kernel_cache import Entry
 from gaitsearch.optimization import qcqp_kernels as QK
 from gaitsearch.optimization import qcqp_blocks
-from gaitsearch.weak.blockdiag import BlockDiag
-from gaitsearch.threads import single_threaded_blas
+from gaitsearch.linalg.blockdiag import BlockDiag
+from gaitsearch.linalg.threads import single_threaded_blas
 
 __all__ = ["Infeasible", "QCQPSolution", "solve_qcqp", "FEASIBILITY_TOL"]
 
@@ -455,7 +454,7 @@ def solve_qcqp(P, C, A, cost, amplitude=1.0, tol=FEASIBILITY_TOL, rtol=1e-15, ma
     ----------
     P, C, A : array_like or BlockDiag, shape (n, n)
         Symmetric; A positive definite (factorised), C any symmetric matrix (not inverted).
-        With C and A block-diagonal of one layout (:class:`~gaitsearch.weak.blockdiag.BlockDiag`,
+        With C and A block-diagonal of one layout (:class:`~gaitsearch.linalg.blockdiag.BlockDiag`,
         as the forms are) and n >= 256, the problem is whitened block by block and solved on
         a subspace with a Cholesky certificate (:mod:`gaitsearch.optimization.qcqp_blocks`),
         in about the time of one dense eigensolve; otherwise densely.
@@ -491,8 +490,6 @@ def solve_qcqp(P, C, A, cost, amplitude=1.0, tol=FEASIBILITY_TOL, rtol=1e-15, ma
     """
     cost = positive_number("cost", cost)
     amplitude = positive_number("amplitude", amplitude)
-    if routes.reference():                      # the dense route only (gaitsearch.routes)
-        return _solve_dense(P, C, A, cost, amplitude, tol, rtol, max_iter)
     if qcqp_blocks.applicable(P, C, A):
         for name, M in (("P", P), ("C", C), ("A", A)):
             _check_blocks(name, M, C.n)

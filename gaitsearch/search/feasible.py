@@ -8,8 +8,9 @@ rescaling ``x sqrt(c / C(x))``, and the result is feasible iff the Rayleigh rati
 
 Blind rescaled samples are almost never feasible at small lambda: the largest ratio, the top
 generalised eigenvalue mu_max of (C, A), tends to c/m as lambda -> 0 (at lambda = 0 the
-mechanical-only ansatz has A = 2C identically, PAPER-NOTES item 9), so the feasible set shrinks to
-its boundary.  :class:`FeasibleMap` then maps every direction onto the feasible set by the flow
+mechanical-only ansatz has A = 2C identically; docs/paper-notes.md, note 9), so the feasible set
+shrinks to its boundary.  :class:`FeasibleMap` then maps every direction onto the feasible set by
+the flow
 
     x(tau) = V diag(exp(tau mu)) V^{-1} x,     (C V = A V diag(mu), V'AV = I)
 
@@ -24,7 +25,7 @@ from __future__ import annotations
 import numpy as np
 
 from gaitsearch.optimization.qcqp import Infeasible
-from gaitsearch.weak.blockdiag import as_blocks
+from gaitsearch.linalg.blockdiag import as_blocks
 
 __all__ = ["FeasibleMap", "Infeasible", "AMPLITUDE_TOL"]
 
@@ -36,7 +37,7 @@ class FeasibleMap:
 
     Parameters
     ----------
-    C, A : (n, n) symmetric, as arrays or :class:`~gaitsearch.weak.blockdiag.BlockDiag` of one
+    C, A : (n, n) symmetric, as arrays or :class:`~gaitsearch.linalg.blockdiag.BlockDiag` of one
         layout (the generalised eigenproblem is then solved block by block); A positive
         definite.
     cost, amplitude : float > 0
