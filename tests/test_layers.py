@@ -14,8 +14,10 @@ from pathlib import Path
 PACKAGE = Path(__file__).resolve().parents[1] / "gaitsearch"
 
 LAYERS = [
-    # foundation: input checks, memory budget, compiled-kernel cache, provenance, linear algebra
-    {"_version", "checks", "memory", "kernel_cache", "provenance", "units", "linalg"},
+    # foundation: input checks, memory budget, compiled-kernel cache, signals, provenance,
+    # linear algebra
+    {"_version", "checks", "memory", "kernel_cache", "interrupts", "provenance", "units",
+     "linalg"},
     {"controls"},                                    # bases, controls, samplers, symmetries
     {"weak", "limits"},                              # the weak-actuation solvers, closed forms
     {"optimization"},                                # certified optima

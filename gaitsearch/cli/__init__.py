@@ -47,11 +47,11 @@ import logging
 import os
 import sys
 
+from gaitsearch import interrupts
 from gaitsearch.cli.common import (ENVIRONMENT_ERRNOS, EXIT_ENVIRONMENT, EXIT_FAILED,
-                                   EXIT_USAGE, UsageError)
+                                   EXIT_USAGE, CommandSignals, UsageError)
 from gaitsearch.cli.compute import load_control, load_control_with_metadata
 from gaitsearch.cli.parser import build_parser
-from gaitsearch.cli.sweeps import _restore_handlers
 from gaitsearch.memory import MemoryBudgetError
 from gaitsearch.sweep import SpecError, StorageError, SweepFolderError
 
@@ -70,26 +70,28 @@ def main(argv=None) -> int:
     logging.basicConfig(level=logging.DEBUG if args.debug else logging.INFO,
                         format="gaitsearch: %(message)s", stream=sys.stderr, force=True)
     prog = f"gaitsearch {args.command}"
+    signals = CommandSignals()
     try:
-        status = int(args.run(args) or 0)
-        sys.stdout.flush()
+        with signals, interrupts.guarded():
+            status = int(args.run(args) or 0)
+            sys.stdout.flush()
         return status
     except BrokenPipeError:
         # the reader went away (`gaitsearch ... | head`): stop quietly, like a shell tool
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 128 + 13
     except KeyboardInterrupt as e:
-        signum = getattr(e, "signum", None)             # SweepInterrupted: SIGTERM, SIGHUP
-        if signum is None:
+        signum = int(getattr(e, "signum", None) or 2)
+        if not getattr(e, "reported", False):       # a sweep says what it saved
             print(f"{prog}: interrupted", file=sys.stderr)
-        return 128 + int(signum or 2)
+        return 128 + signum
     except Exception as e:                                      # noqa: BLE001 - see below
         if args.debug:
             raise
         return _report_error(prog, e)
     finally:
         if argv is not None:        # in-process call: give the caller its handlers back
-            _restore_handlers()
+            signals.restore()
 
 
 def _report_error(prog, e) -> int:

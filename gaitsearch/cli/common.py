@@ -6,9 +6,11 @@ from __future__ import annotations
 import errno
 import json
 import logging
+import signal
 import tempfile
 from pathlib import Path
 
+from gaitsearch.interrupts import SIGNALS, Interrupted
 from gaitsearch.provenance import provenance
 
 __all__ = ["UsageError", "EXIT_FAILED", "EXIT_USAGE", "EXIT_ENVIRONMENT", "NAMED_PROTOCOLS"]
@@ -59,3 +61,40 @@ def _save_somewhere(write, target):
         log.warning("could not write %s (%s); the result is saved in %s instead",
                     target, e.strerror or e, path)
         return path, e
+
+
+class CommandSignals:
+    """The command line's handlers of SIGINT, SIGTERM and SIGHUP, from the start of a command
+    until the process exits.
+
+    While the command runs, a signal raises :class:`~gaitsearch.interrupts.Interrupted` (through
+    :class:`gaitsearch.interrupts.guarded`: never inside a compiled call), which ``main`` turns
+    into one line and exit status 128 + the signal.  Once the command has returned (its result
+    saved) or is being reported, a signal is ignored, so the exit status stays the command's
+    instead of death by the signal.  A signal ignored when the command starts (``nohup``) stays
+    ignored.  An in-process caller of ``main`` gets its own handlers back (:meth:`restore`)."""
+
+    def __init__(self):
+        self.running = False
+        self.saved = {}
+
+    def __enter__(self):
+        self.running = True
+        for sig in SIGNALS:
+            if signal.getsignal(sig) != signal.SIG_IGN:
+                self.saved.setdefault(sig, signal.signal(sig, self._handle))
+        return self
+
+    def __exit__(self, *exc):
+        self.running = False
+        return False
+
+    def _handle(self, signum, frame):
+        if self.running:
+            self.running = False          # a second signal while stopping is ignored
+            raise Interrupted(signum)
+
+    def restore(self):
+        for sig, old in self.saved.items():
+            signal.signal(sig, old if old is not None else signal.SIG_DFL)
+        self.saved.clear()

@@ -1,15 +1,14 @@
 """The sweep commands of the ``gaitsearch`` command line: ``sweep SPEC --out DIR`` and
-``sweep --check DIR`` (:mod:`gaitsearch.sweep`), with the signal handling around a sweep."""
+``sweep --check DIR`` (:mod:`gaitsearch.sweep`)."""
 from __future__ import annotations
 
 import shlex
-import signal
 import sys
 
 import pandas as pd
 
 from gaitsearch.cli.common import EXIT_FAILED, UsageError
-from gaitsearch.sweep import HANDLED_SIGNALS, SweepInterrupted, check, plan, sweep
+from gaitsearch.sweep import check, plan, sweep
 
 
 def _cmd_sweep(args):
@@ -24,50 +23,14 @@ def _cmd_sweep(args):
             print(info["tasks"].to_string(index=False, max_rows=40))
         print(f"{info['n_tasks']} tasks, {info['done']} already done in {str(args.out)!r}")
         return 0
-    with _LateSignals():
-        res = sweep(args.spec, args.out, workers=args.workers, scheduler=args.scheduler,
-                    quiet=args.quiet, scheduler_timeout=args.scheduler_timeout)
+    res = sweep(args.spec, args.out, workers=args.workers, scheduler=args.scheduler,
+                quiet=args.quiet, scheduler_timeout=args.scheduler_timeout)
     if not res.complete:
         print(f"gaitsearch sweep: {len(res.done)} of {res.n_tasks} tasks done, "
               f"{len(res.failed)} failed (see {str(res.out / 'failures.jsonl')!r}), "
               f"{len(res.pending)} pending: rerun the same command to retry", file=sys.stderr)
         return EXIT_FAILED
     return 0
-
-
-class _LateSignals:
-    """The CLI's handlers around :func:`sweep` for the signals it handles.
-
-    :func:`sweep` installs its own handlers for its duration and restores these on return.
-    Before it has (folder set-up), a signal raises :class:`SweepInterrupted`, which ``main``
-    turns into exit status 128 + signal.  After it has returned, the sweep is finished and
-    saved: a signal that lands while the program is exiting is recorded and ignored, so the
-    exit status stays that of the finished sweep (0) instead of death by the signal.  The
-    handlers stay until the process exits; an in-process caller of :func:`main` gets its own
-    handlers back when ``main`` returns (``_restore_handlers``)."""
-
-    saved: dict = {}
-
-    def __enter__(self):
-        self.running = True
-        for name in HANDLED_SIGNALS:
-            sig = getattr(signal, name, None)
-            if sig is not None and signal.getsignal(sig) != signal.SIG_IGN:
-                _LateSignals.saved.setdefault(sig, signal.signal(sig, self._handle))
-        return self
-
-    def __exit__(self, *exc):
-        self.running = False
-
-    def _handle(self, signum, frame):
-        if self.running:
-            raise SweepInterrupted(signum)
-
-
-def _restore_handlers():
-    for sig, old in _LateSignals.saved.items():
-        signal.signal(sig, old if old is not None else signal.SIG_DFL)
-    _LateSignals.saved.clear()
 
 
 def _cmd_sweep_check(args):

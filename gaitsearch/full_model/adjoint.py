@@ -44,6 +44,7 @@ from gaitsearch.full_model.semidiscrete import (DEFAULT_TABLEAU, NEWTON_MAXIT,
 from gaitsearch.full_model.sensitivity import (Sensitivity, require_fixed_steps,
                                                tangent_gradient)
 from gaitsearch.full_model.solver import anderson_step, periodic_state
+from gaitsearch.interrupts import interruptible
 
 ADJOINT_ANDERSON = 3
 
@@ -99,6 +100,7 @@ class _Recorded:
         return lbar, H
 
 
+@interruptible
 def adjoint_gradient(ctrl: Control, lam, eps, *, adjoint_tol=1e-9, max_adjoint_periods=100,
                      **options) -> Sensitivity:
     """The periodic state of :func:`periodic_state` (same options) and the gradients of its
@@ -158,6 +160,7 @@ def solution_gradient(sol, *, adjoint_tol=1e-9, max_adjoint_periods=100, newton_
                              f"lam = {sd.lam:g}; raise max_adjoint_periods")
 
 
+@interruptible
 def gradient(ctrl: Control, lam, eps, *, method="adjoint", **options) -> Sensitivity:
     """The periodic state of ``ctrl`` and the gradients of its ``<V>`` and full-model cost with
     respect to ``ctrl.coeffs`` at fixed eps.

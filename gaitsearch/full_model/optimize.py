@@ -66,6 +66,7 @@ from gaitsearch.full_model.resolution import default_steps
 from gaitsearch.full_model.semidiscrete import NEWTON_MAXIT, check_eps
 from gaitsearch.full_model.sensitivity import tangent_gradient
 from gaitsearch.full_model.solver import FullModelSolution, periodic_state, resolve_steps
+from gaitsearch.interrupts import interruptible
 from gaitsearch.optimization.certified import optimize as weak_optimize
 from gaitsearch.weak.evaluation import evaluate
 from gaitsearch.weak.forms import spectral_forms
@@ -246,6 +247,7 @@ def _slsqp(prob, c0, cost, amplitude, max_iter, ftol):
     return c, int(res.nit), bool(res.success), str(res.message)
 
 
+@interruptible
 def optimize(basis: Basis, lam, eps, cost=0.5, amplitude=1.0, *, start=None, max_iter=30,
              ftol=1e-9, method="adjoint", cells=None, **options) -> FullModelGait:
     """Maximise the full model's <V> over ``basis`` at fixed full-model cost and amplitude

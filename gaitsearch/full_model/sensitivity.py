@@ -24,6 +24,7 @@ from gaitsearch.full_model import kernels
 from gaitsearch.full_model.errors import PeriodicStateError, SolverError
 from gaitsearch.full_model.semidiscrete import NEWTON_MAXIT, SemiDiscretisation
 from gaitsearch.full_model.solver import FullModelSolution, periodic_state
+from gaitsearch.interrupts import interruptible
 
 
 @dataclass(frozen=True)
@@ -64,6 +65,7 @@ def require_fixed_steps(sol, route):
                           "steps (grid)")
 
 
+@interruptible
 def tangent_gradient(ctrl: Control, lam, eps, *, tangent_tol=1e-10, max_tangent_periods=400,
                      **options) -> Sensitivity:
     """The periodic state of :func:`periodic_state` (same options) and the gradients of its

@@ -40,6 +40,7 @@ from gaitsearch.full_model.resolution import (DEFAULT_TOL, default_grid, default
 from gaitsearch.full_model.semidiscrete import (DEFAULT_TABLEAU, NEWTON_MAXIT,
                                                 SemiDiscretisation, check_cells, check_control,
                                                 check_eps, check_tableau)
+from gaitsearch.interrupts import interruptible
 from gaitsearch.kernel_cache import note_first_compile
 from gaitsearch.weak.segment.control import SegmentControl
 
@@ -283,6 +284,7 @@ class _Stopping:
             f"{sd.eps:g}, lam = {sd.lam:g}; {advice}")
 
 
+@interruptible
 def periodic_state(ctrl, lam, eps, *, grid=None, tol=1e-9, max_periods=200,
                    rho_floor=1e-6, rho_ceiling=1e6, newton_tol=1e-12,
                    newton_maxit=NEWTON_MAXIT, max_halvings=10, anderson=3, rho0=None,
@@ -433,6 +435,7 @@ def _solution(sd, Nt, x, V, v, residual, phi, how, ctrl):
         cells=sd.grid, deviation=x.copy(), control=ctrl, tableau=phi.opts["tableau"])
 
 
+@interruptible
 def mean_velocity(ctrl, lam, eps, **options) -> float:
     """``<V>`` over a period of the full model (eq. (12), eq. (13)) driven by
     ``eps*s1`` and ``eps*u1``, at its periodic state; ``<V>/eps**2 -> P2`` as eps -> 0.
@@ -459,6 +462,7 @@ def mean_velocity(ctrl, lam, eps, **options) -> float:
     return periodic_state(ctrl, lam, eps, **options).mean_V
 
 
+@interruptible
 def weak_limit(ctrl, lam, *, grid=None, eps=1e-2, **options) -> float:
     """P2 of this semi-discretisation: ``lim <V>/eps**2`` as eps -> 0 on a fixed grid.
 

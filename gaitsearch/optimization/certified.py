@@ -46,6 +46,7 @@ from gaitsearch.controls import waves
 from gaitsearch.controls.basis import Basis
 from gaitsearch.controls.control import Control
 from gaitsearch.controls.symmetry import canonical_phase
+from gaitsearch.interrupts import interruptible
 from gaitsearch.optimization.qcqp import FEASIBILITY_TOL, Infeasible, QCQPSolution, solve_qcqp
 from gaitsearch.optimization.segment_optimum import (UnresolvedMesh, sequence_estimate,
                                                      space_optimum)
@@ -146,6 +147,7 @@ class Gait(Values):
                               "coeffs": json.dumps(self.control.coeffs.tolist())}])
 
 
+@interruptible
 @single_threaded_blas
 def optimize(basis: Basis, lam, cost=0.5, amplitude=1.0, solver="spectral", tol=FEASIBILITY_TOL,
              canonical=True, **solver_options) -> Gait:

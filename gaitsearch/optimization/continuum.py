@@ -72,6 +72,7 @@ import numpy as np
 
 from gaitsearch.checks import integer, positive_number
 from gaitsearch.controls.basis import OMEGA_PAPER, Basis
+from gaitsearch.interrupts import interruptible
 from gaitsearch.optimization.certified import Infeasible, optimize
 from gaitsearch.checks import nonnegative_lam as check_lam
 from gaitsearch.optimization.segment_optimum import (NotConverged, discrete_optimum, round_off,
@@ -136,6 +137,7 @@ class ContinuumGait:
         return self.C2_mech + self.C2_chem
 
 
+@interruptible
 def continuum_optimum(lam, *, omega=OMEGA_PAPER, K=1, cost=0.5, amplitude=1.0, tol=1e-4,
                       p_start=4, p_max=14, dnodes=None) -> ContinuumGait:
     """The continuum optimum of P2 at ``C2 = cost``, ``amplitude <= amplitude`` (eq. (28)),

@@ -36,8 +36,8 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg.lapack as lapack
 
+from gaitsearch.linalg import packed_cholesky
 from gaitsearch.linalg.blockdiag import BlockDiag, as_blocks
 
 __all__ = ["LARGE_N", "applicable", "solve_large"]
@@ -287,8 +287,7 @@ def certify(P, C, A, mu, nu):
             vs.append(np.array([1.0]))
             m += 1
         packed = _packed(blk, (np.concatenate(ps), np.concatenate(qs), np.concatenate(vs)))
-        _, info = lapack.dpftrf(m, packed.reshape(-1), transr="N", uplo="U", overwrite_a=1)
-        if info != 0:
+        if packed_cholesky.dpftrf(m, packed) != 0:
             return False
     return True
 

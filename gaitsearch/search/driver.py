@@ -70,6 +70,7 @@ from gaitsearch import checks, memory
 from gaitsearch.checks import nonnegative_lam as check_lam
 from gaitsearch.controls.basis import Basis
 from gaitsearch.controls.symmetry import DISTINCT_RTOL
+from gaitsearch.interrupts import interruptible
 from gaitsearch.search import segment_gaits
 from gaitsearch.search.strategies import STRATEGIES, ascent, blind, cem, cem_sizes
 from gaitsearch.search.feasible import FeasibleMap, Infeasible
@@ -198,6 +199,7 @@ def _call(job):
 
 
 # --- the search -------------------------------------------------------------------------------
+@interruptible
 @single_threaded_blas
 def random_search(basis: Basis, lam, n_samples: int = 10_000, seed: int = 0,
                   strategy: Optional[str] = None, *, cost: float = 0.5, amplitude: float = 1.0,

@@ -31,6 +31,7 @@ from pathlib import Path
 import pandas as pd
 from tqdm.auto import tqdm
 
+from gaitsearch.interrupts import Interrupted
 from gaitsearch.provenance import code_version
 from gaitsearch.sweep import store
 from gaitsearch.sweep.executors import SCHEDULER_TIMEOUT, Engine, check_engine_args
@@ -41,13 +42,13 @@ from gaitsearch.sweep.tasks import run_guarded
 HANDLED_SIGNALS = ("SIGINT", "SIGTERM", "SIGHUP")
 
 
-class SweepInterrupted(KeyboardInterrupt):
+class SweepInterrupted(Interrupted):
     """Raised by :func:`sweep` on SIGINT, SIGTERM or SIGHUP after the finished results are
-    saved; ``signum`` is the signal."""
+    saved; ``signum`` is the signal, ``reported`` whether the sweep said so on stderr."""
 
-    def __init__(self, signum):
-        super().__init__(f"interrupted by {signal.Signals(signum).name}")
-        self.signum = signum
+    def __init__(self, signum, reported=False):
+        super().__init__(signum)
+        self.reported = reported
 
 
 class Signals:
@@ -283,7 +284,7 @@ def _run(spec, folder, engine, signals, say, quiet):
     if interrupted:
         say(f"interrupted ({signal.Signals(interrupted).name}): {len(state['done'])} of {n} "
             "tasks done and saved; rerun the same command to resume")
-        raise SweepInterrupted(interrupted)
+        raise SweepInterrupted(interrupted, reported=not quiet)
     return SweepResult(out=folder.root, table=table, n_tasks=n, completed=run["completed"],
                        failed_now=run["failed"], done=sorted(state["done"]),
                        failed=state["failed"],

@@ -8,6 +8,7 @@ import numpy as np
 
 from gaitsearch.checks import finite_outputs, nonnegative_lam
 from gaitsearch.controls.control import Control, grid
+from gaitsearch.interrupts import interruptible
 from gaitsearch.weak.fd import single
 from gaitsearch.weak.spectral import solver as spectral
 from gaitsearch.weak.fd.solver import evaluate_fd
@@ -20,6 +21,7 @@ PROJECTION_RTOL = 1e-2
 """Default tolerance of :func:`fourier_projection` on P2 (relative)."""
 
 
+@interruptible
 def evaluate(ctrl: Control, lam, method: str = "spectral", **options) -> Evaluation:
     """Cost C2 (eq. (23)), performance P2 (eqs. (26), (27)) and amplitude of a
     control at turnover ratio ``lam``.

@@ -26,8 +26,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from gaitsearch import interrupts
 from gaitsearch.linalg.blockdiag import BlockDiag
-from gaitsearch.weak.spectral.perf_kernel import perf_block
+from gaitsearch.weak.spectral.perf_kernel import TILE, WORK_PER_ENTRY, perf_block
 
 __all__ = ["assemble", "by_harmonic", "harmonic_indices", "mode_amplitudes", "symmetrise"]
 
@@ -120,8 +121,12 @@ def _perf_block(idx, q, S, U, Z, lamZ, W, l, gamma, L, lam, out):
     BX = np.stack([b1[:, 0], b1[:, 1], b2[:, 0], b2[:, 1]], axis=1)
     BY = np.stack([b1[:, 1], b1[:, 0], b2[:, 1], b2[:, 0]], axis=1)
     parts = [np.ascontiguousarray(z) for z in (A.real, A.imag, BX.real, BX.imag, BY.real, BY.imag)]
-    perf_block(*parts, np.ascontiguousarray(li), gamma, 2 * L, V1.real.copy(), V1.imag.copy(),
-               v.real.copy(), v.imag.copy(), out)      # the symmetric part, in one pass
+    args = (*parts, np.ascontiguousarray(li), gamma, 2 * L, V1.real.copy(), V1.imag.copy(),
+            v.real.copy(), v.imag.copy(), out)
+    m = out.shape[0]
+    tiles = -(-m // TILE)
+    for t0, t1 in interrupts.chunks(tiles, WORK_PER_ENTRY * TILE * m):   # bands of tile rows
+        perf_block(*args, t0 * TILE, t1 * TILE)      # the symmetric part, in one pass
 
 
 def symmetrise(M, rows=256):

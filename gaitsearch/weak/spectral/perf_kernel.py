@@ -8,7 +8,8 @@ Each entry is a short sum over the modes of the two basis vectors,
 (the derivation is in :func:`gaitsearch.weak.spectral.blocks._perf_block`), and the form is its
 symmetric part ``P_ij = P_ji = (f(i, j) + f(j, i)) / 2``.  One pass over the upper triangle in
 square tiles (the mirrored writes stay in cache), no temporaries: O(m**2) work and the m x m
-result only.  Numba, one thread.
+result only.  Numba, one thread; the caller passes bands of tile rows (:data:`WORK_PER_ENTRY`
+sizes them).
 """
 from __future__ import annotations
 
@@ -16,9 +17,11 @@ import numpy as np
 
 from gaitsearch.kernel_cache import njit
 
-__all__ = ["perf_block", "TILE"]
+__all__ = ["perf_block", "TILE", "WORK_PER_ENTRY"]
 
 TILE = 64
+WORK_PER_ENTRY = 40
+"""Elementary operations per entry (two sums of four complex products, and the mirror)."""
 
 
 @njit(fastmath=False, nogil=True, inline="always")
@@ -33,10 +36,12 @@ def _entry(i, j, Ar, Ai, BXr, BXi, BYr, BYi, li, gamma, L2, V1r, V1i, vr, vi):
 
 
 @njit(nogil=True)
-def perf_block(Ar, Ai, BXr, BXi, BYr, BYi, li, gamma, L2, V1r, V1i, vr, vi, out):
-    """Fill ``out`` (m, m) with the symmetric P of one harmonic (module docstring)."""
+def perf_block(Ar, Ai, BXr, BXi, BYr, BYi, li, gamma, L2, V1r, V1i, vr, vi, out, r0, r1):
+    """Fill the rows ``r0:r1`` (multiples of TILE) of the upper triangle of ``out`` (m, m)
+    and their mirror with the symmetric P of one harmonic (module docstring): rows of tiles
+    at a time, so that a long assembly is called in pieces (:mod:`gaitsearch.interrupts`)."""
     m = out.shape[0]
-    for i0 in range(0, m, TILE):
+    for i0 in range(r0, min(r1, m), TILE):
         for j0 in range(i0, m, TILE):
             for i in range(i0, min(i0 + TILE, m)):
                 for j in range(max(j0, i), min(j0 + TILE, m)):
