@@ -8,7 +8,7 @@ writes ``data/bench_search.csv`` (with
 Measured, for the paper's ansatz ``Basis()`` (8 coefficients) and ``Basis(L=6, K=2)`` (96), at
 lambda = 37 on random controls mapped onto the constraint set (C2 = 1/2, amplitude <= 1):
 
-* ``fd-grid``: the direct FD path, :func:`gaitsearch.weak.fd.evaluate_batch` on one fixed grid
+* ``fd-grid``: the direct FD path, :func:`gaitsearch.weak.fd.batch.evaluate_batch` on one fixed grid
   ``(Nt, Ny) = (2**16, Ny)``, Ny the smallest power of two (from 256) whose largest error
   against the exact spectral evaluator over the measured controls, |FD - spectral| / amplitude
   for P2, C2_mech, C2_chem and the amplitude, is at most 1e-6 (the modal kernel's cost does not
@@ -19,7 +19,7 @@ lambda = 37 on random controls mapped onto the constraint set (C2 = 1/2, amplitu
   ``random_search(path="fd")`` uses);
 * ``forms``: the assembled spectral quadratic forms, ``x'Px``, ``x'C_mech x``, ``x'C_chem x`` and
   ``x'Ax`` for every row, through the evaluator of ``random_search(path="forms")`` (the
-  compiled kernels of :mod:`gaitsearch.weak.quad_kernels`: each block's entries of a row read
+  compiled kernels of :mod:`gaitsearch.linalg.quad_kernels`: each block's entries of a row read
   once for all the forms of its layout), 1 thread, and 2 threads sharing the rows;
   the one-off assembly of the forms is timed separately (``setting="assembly"``);
 * ``spectral``: one ``gs.evaluate`` per control, and the batched exact evaluator
@@ -29,11 +29,12 @@ lambda = 37 on random controls mapped onto the constraint set (C2 = 1/2, amplitu
 
 ``python benchmarks/bench_search.py --forms`` prints only the forms path's throughput, as
 ``random_search(path="forms")`` evaluates (its evaluator: chunks of ``memory_plan`` written
-into one output), for both bases against the targets of issue 15 (5e7 and 3e6 controls/s): on
-one thread in process CPU time (best of 7; the machine is shared, and CPU time counts only
-this process's share), on the current kernels and on the generic kernels they replace (the
-"before" route: the pair-loop small-block kernel for the 8 x 8 blocks and the dense kernel for
-P's blocks, as merged before issue 15's throughput work), in one process; then in wall time on
+into one output), for both bases against the targets of :data:`FORMS_TARGETS` (5e7 and 3e6
+controls/s): on one thread in process CPU time (best of 7; the machine is shared, and CPU time
+counts only this process's share), on the kernels the forms use and on the generic kernels of
+:mod:`gaitsearch.linalg.blockdiag` that serve other layouts (the pair-loop small-block kernel
+for the 8 x 8 blocks and the dense kernel for P's blocks, selected by setting the layout
+thresholds out of reach), in one process; then in wall time on
 one thread and on a ``ThreadPoolExecutor(2)`` (rows shared among the threads), interleaved,
 with the load average (two threads pay only with both cores free).  Writes nothing.
 
@@ -54,11 +55,14 @@ from threadpoolctl import threadpool_limits
 
 import gaitsearch as gs
 from gaitsearch.weak import fd
-from gaitsearch.weak import blockdiag, spectral
-from gaitsearch.cli import resolution
+from gaitsearch.linalg import blockdiag
+from gaitsearch.weak.spectral import solver as spectral
 from gaitsearch.search.feasible import FeasibleMap
 from gaitsearch.weak.forms import quadratic_forms
 from gaitsearch.provenance import stamp
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "experiments"))
+from _resolution import resolution  # noqa: E402  (the experiments' resolution switch)
 from gaitsearch.search.driver import STRATEGIES, _Evaluator, memory_plan, random_search
 
 OUT = Path(__file__).resolve().parents[1] / "data"

@@ -4,7 +4,7 @@ Each strategy spends a budget of ``n_samples`` evaluations through ``evaluate`` 
 chunked evaluator, whose ``count`` it reads), maps raw directions onto the constraint set with
 ``candidates`` and offers what it evaluates to ``pool`` (the best feasible gaits, with
 ``best_x``; rows may carry labels, ``pool.added_labels`` those of the rows just kept); ``probe`` is the driver's first draw of the sampler, ``bar`` a progress bar.  Random
-draws come from :mod:`gaitsearch.search.samplers` only.
+draws come from :mod:`gaitsearch.controls.samplers` only.
 
 * :func:`blind`: pure sampling;
 * :func:`cem`: the cross-entropy method over directions, elites aligned by the symmetries
@@ -19,14 +19,13 @@ from typing import Optional
 
 import numpy as np
 
-from gaitsearch import routes
 from gaitsearch.controls import symmetry
 from gaitsearch.kernel_cache import Entry
 from gaitsearch.optimization import qcqp_kernels as QK
 from gaitsearch.optimization.qcqp import FEASIBILITY_TOL, KERNEL_CONSTS, solve_qcqp
 from gaitsearch.search import ascent_kernels
-from gaitsearch.search.samplers import correlated_gaussian
-from gaitsearch.weak.blockdiag import as_blocks
+from gaitsearch.controls.samplers import correlated_gaussian
+from gaitsearch.linalg.blockdiag import as_blocks
 
 STRATEGIES = ("blind", "cem", "ascent")
 
@@ -117,7 +116,7 @@ def ascent(forms, cost, amplitude, n_samples, evaluate, candidates, pool, probe,
         return
     order = np.argsort(vals["P2"])[::-1]
     args = (cost, amplitude, n_samples, evaluate, pool, bar, max_iter, rtol, krylov)
-    if forms.P.shape[0] <= COMPILED_ASCENT_MAX and not routes.reference():
+    if forms.P.shape[0] <= COMPILED_ASCENT_MAX:
         _compiled_starts(forms, X[order], labels[order], *args)
     else:
         _climber_starts(Climber(forms, cost, amplitude, krylov), X[order], labels[order], *args)
