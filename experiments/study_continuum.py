@@ -1,4 +1,4 @@
-"""The continuum optimum P2*(lambda) (issue 10): every admissible control, edges resolved.
+"""The continuum optimum P2*(lambda): every admissible control, edges resolved.
 
 K = 1, omega = 4 pi^2, C2 = 1/2, amplitude <= 1, no uniform mode, by
 :func:`gaitsearch.continuum_optimum` (p-refinement on a mesh graded towards both edges, see
@@ -20,11 +20,18 @@ The dip: Brent's method on the continuum optimum (tol 1e-8) between the table's 
 smallest P2, written to data/continuum_summary.csv (lambda of the minimum, P2 there, depth
 below 1/(4 pi)).
 
+The headline figure, continuum.png (:func:`gaitsearch.plots.headline`): P2* with its error
+bars against the 8-coefficient ansatz optimum (optP2.csv), the asymptote c lambda^(1/4)
+(c from asymptotics_edge_constant.csv) and the small-lambda law 1/(4 pi) + a lambda (a from
+asymptotics_small_lambda.csv), those tables read from the output folder where this run's
+scripts wrote them, else from data/; continuum_edge.png: the edge profiles.
+
 Writes data/continuum.csv, data/continuum_edge.csv, data/continuum_summary.csv,
-data/continuum.png.
+data/continuum.png, data/continuum_edge.png.
 Run: ``python experiments/study_continuum.py`` (GAITSEARCH_RESOLUTION=quick for CI).
 """
 import time
+from pathlib import Path
 
 import matplotlib
 
@@ -35,12 +42,14 @@ import pandas as pd  # noqa: E402
 from scipy.optimize import minimize_scalar  # noqa: E402
 
 import gaitsearch as gs  # noqa: E402
+from gaitsearch import plots  # noqa: E402
 from gaitsearch.controls import waves  # noqa: E402
 from gaitsearch.cli import resolution  # noqa: E402
 from gaitsearch.optimization.continuum import NotConverged  # noqa: E402
 from gaitsearch.provenance import output_dir, stamp  # noqa: E402
 
 OUT = output_dir()
+DATA = Path(__file__).resolve().parents[1] / "data"
 
 
 def row(lam, tol=1e-4):
@@ -75,25 +84,34 @@ def _wave(measure, F, field):
         return float("nan")
 
 
-def plot(df, ed):
-    """P2*(lambda) with error bars; f1 and u1 near the edge in the stretched coordinate."""
-    ok = df[(df.status == "converged") & (df.lam > 0)]
-    fig, ax = plt.subplots(1, 3, figsize=(13, 4))
-    ax[0].errorbar(ok.lam, ok.P2, yerr=ok.P2_error, fmt=".-")
-    ax[0].set(xscale="log", yscale="log", xlabel="lambda", ylabel="continuum P2*",
-              title="K = 1, omega = 4 pi^2, C2 = 1/2, amplitude <= 1")
-    if len(ed):
-        lams = sorted(ed.lam.unique())
-        for lam in [x for x in lams if abs(np.log10(x) - round(np.log10(x))) < 0.2][::2]:
-            grp = ed[ed.lam == lam]
-            ax[1].plot(grp.xi, grp.abs_f1 * lam**-0.25, label=f"lam = {lam:.0e}")
-            ax[2].plot(grp.xi, grp.abs_u1, label=f"lam = {lam:.0e}")
-    ax[1].set(xscale="log", xlabel="xi = sqrt(lam) (1/2 - y)", ylabel="|f1| lam^-1/4 (harmonic 1)")
-    ax[2].set(xscale="log", xlabel="xi = sqrt(lam) (1/2 - y)", ylabel="|u1| (harmonic 1)")
-    for a in ax[1:]:
+def plot(df, ed, summary):
+    """The headline figure (continuum.png: gaitsearch.plots.headline, from this run's tables
+    and, for the ansatz and the limit laws, the output folder's or else data/'s), and the edge
+    profiles in the stretched coordinate (continuum_edge.png)."""
+    tables = plots.headline_tables(OUT, DATA)
+    tables.update(continuum=df, summary=summary)
+    fig = plots.headline(**tables)
+    fig.savefig(OUT / "continuum.png", dpi=130)
+    plt.close(fig)
+    if not len(ed):
+        return
+    plots.style()
+    fig, ax = plt.subplots(1, 2, figsize=(9.0, 3.6), layout="constrained")
+    lams = sorted(ed.lam.unique())
+    for lam in [x for x in lams if abs(np.log10(x) - round(np.log10(x))) < 0.2][::2]:
+        grp = ed[ed.lam == lam]
+        label = rf"$\lambda = 10^{{{np.log10(lam):.0f}}}$"
+        ax[0].plot(grp.xi, grp.abs_f1 * lam**-0.25, label=label)
+        ax[1].plot(grp.xi, grp.abs_u1, label=label)
+    ax[0].set(xscale="log", xlabel=r"$\xi = \sqrt{\lambda}\,(1/2 - y)$",
+              ylabel=r"$|F_1|\,\lambda^{-1/4}$ (harmonic 1)",
+              title=r"active force $f_1$ in the edge layer")
+    ax[1].set(xscale="log", xlabel=r"$\xi = \sqrt{\lambda}\,(1/2 - y)$",
+              ylabel=r"$|U_1|$ (harmonic 1)", title=r"chemical control $u_1$")
+    for a in ax:
         a.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(OUT / "continuum.png", dpi=120)
+    plots.panel_labels(ax)
+    fig.savefig(OUT / "continuum_edge.png", dpi=130)
     plt.close(fig)
 
 
@@ -117,12 +135,12 @@ def main():
     OUT.mkdir(exist_ok=True)
     stamp(df, OUT / "continuum.csv", __file__, {"resolution": resolution()})
     stamp(pd.DataFrame(edge), OUT / "continuum_edge.csv", __file__, {"resolution": resolution()})
-    plot(df, pd.DataFrame(edge))
     ok = df[df.status == "converged"]
     print(f"{len(ok)} of {len(df)} converged; total {df.seconds.sum():.1f} s")
     summary = pd.DataFrame([dict(quantity=k, value=v) for k, v in dip(ok).items()])
     stamp(summary, OUT / "continuum_summary.csv", __file__, {"resolution": resolution()})
     print(summary.to_string(index=False))
+    plot(df, pd.DataFrame(edge), summary)
 
 
 def dip(ok, tol=1e-8):

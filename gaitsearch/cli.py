@@ -27,6 +27,12 @@ Subcommands
 ``sweep --check DIR [SPEC]``
     Verify a sweep folder (checksums, gait files, manifest) and say what a run would rerun
     (:func:`gaitsearch.sweep.check`); changes nothing.
+``animate CONTROL --out FILE [--lam L] [--eps E] [--model full|first-order] [--periods N]``
+    A movie of a gait (:func:`gaitsearch.plots.animate`): CONTROL is a mode table, a segment
+    control file, a named protocol, or ``continuum`` (the continuum optimum at ``--lam``);
+    ``.gif`` (Pillow) or ``.mp4`` (ffmpeg, where installed) by the suffix of FILE.
+``animate --lambda-sweep --out FILE [--lams L1,L2,...]``
+    A movie of the continuum optimum as lambda grows (:func:`gaitsearch.plots.animate_lambda`).
 ``reproduce [--full] [--only NAME ...] [--out DIR | --write-data] [--list]``
     Run every experiment script in ``experiments/``, at ``$GAITSEARCH_RESOLUTION`` (default
     quick) or, with ``--full``, at full resolution, writing tables and figures into
@@ -217,6 +223,54 @@ def _add_sweep_parser(sub):
     p.set_defaults(run=_cmd_sweep)
 
 
+def _lams_arg(text):
+    values = [_lam(v) for v in text.split(",") if v.strip()]
+    if not values:
+        raise argparse.ArgumentTypeError(f"lams must be comma-separated numbers >= 0, got "
+                                         f"{text!r}")
+    return tuple(values)
+
+
+def _add_animate_parser(sub):
+    """The ``animate`` subcommand's options."""
+    p = sub.add_parser("animate", help="movie of a gait, or of the optimum across lambda",
+                       description=(
+                           "Write a movie (.gif through Pillow, .mp4 through ffmpeg where "
+                           "installed) of a gait in motion: the body at its position coloured "
+                           "by its density, the density map, the profiles of density and "
+                           "actuation, the position and the phase (gaitsearch.plots.animate). "
+                           "With --lambda-sweep: the continuum optimum as lambda grows "
+                           "(gaitsearch.plots.animate_lambda). Prints a JSON summary."))
+    p.add_argument("control", nargs="?", default=None,
+                   help="a mode table, a segment control file ('gaitsearch continuum'), a "
+                        f"named protocol ({', '.join(NAMED_PROTOCOLS)}), or 'continuum' (the "
+                        "continuum optimum at --lam)")
+    p.add_argument("--out", required=True, type=Path, metavar="FILE",
+                   help="movie to write, .gif or .mp4 (replaced if it exists)")
+    p.add_argument("--lam", type=_lam, default=None,
+                   help="turnover ratio lambda >= 0 (default: the lambda saved with the "
+                        "control, else 0)")
+    p.add_argument("--eps", type=_positive_float("eps"), default=0.5,
+                   help="actuation amplitude: the body is driven by eps*s1, eps*u1 (default 0.5)")
+    p.add_argument("--model", choices=("full", "first-order"), default="full",
+                   help="density of the full nonlinear model (default) or of the "
+                        "weak-actuation expansion")
+    p.add_argument("--periods", type=_int_at_least("periods", 1), default=3,
+                   help="periods shown (default 3)")
+    p.add_argument("--frames-per-period", type=_int_at_least("frames-per-period", 4),
+                   default=24, metavar="N", help="frames per period (default 24)")
+    p.add_argument("--lambda-sweep", action="store_true",
+                   help="the continuum optimum across lambda instead of one gait")
+    p.add_argument("--lams", type=_lams_arg, default=None, metavar="L1,L2,...",
+                   help="with --lambda-sweep: the lambdas (default 0 and 29 values from 1e-2 "
+                        "to 1e12)")
+    p.add_argument("--fps", type=_positive_float("fps"), default=None,
+                   help="frames per second (default 12; 3 with --lambda-sweep)")
+    p.add_argument("--dpi", type=_int_at_least("dpi", 20), default=80,
+                   help="resolution (default 80: 640 x 448 pixels)")
+    p.set_defaults(run=_cmd_animate)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``gaitsearch`` command."""
     parser = argparse.ArgumentParser(prog="gaitsearch", description=(
@@ -302,6 +356,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(run=_cmd_search)
 
     _add_sweep_parser(sub)
+    _add_animate_parser(sub)
 
     p = sub.add_parser("reproduce", help="rerun every experiment: tables and figures",
                        description=(
@@ -483,6 +538,73 @@ def _cmd_continuum(args):
     _print_json({"out": str(path), **request, "amplitude_bound": args.amplitude,
                  **meta["result"]})
     return EXIT_FAILED if error else 0
+
+
+def _cmd_animate(args):
+    from gaitsearch import plots
+    from gaitsearch.full_model import FullModelError
+
+    plots.check_movie_path(args.out)
+    if args.lambda_sweep:
+        wrong = [f for f, on in (("CONTROL", args.control is not None),
+                                 ("--lam", args.lam is not None),
+                                 ("--model", args.model != "full"), ("--eps", args.eps != 0.5),
+                                 ("--periods", args.periods != 3),
+                                 ("--frames-per-period", args.frames_per_period != 24)) if on]
+        if wrong:
+            raise UsageError(f"{', '.join(wrong)}: options of a one-gait movie, not of "
+                             "--lambda-sweep (which takes --lams, --fps, --dpi)")
+        lams = args.lams or plots.DEFAULT_LAMBDAS
+        path = plots.animate_lambda(args.out, lams, fps=args.fps or 3, dpi=args.dpi,
+                                    progress=lambda lam: log.info("continuum optimum at "
+                                                                  "lambda = %g", lam))
+        _print_json({"out": str(path), "frames": len(lams), "lams": list(lams)})
+        return 0
+    if args.lams is not None:
+        raise UsageError("--lams applies only with --lambda-sweep")
+    if args.control is None:
+        raise UsageError("name a CONTROL (a file, a named protocol or 'continuum'), or pass "
+                         "--lambda-sweep")
+    ctrl, lam, source = _animated_control(args)
+    log.info("animate: lambda = %g (%s), eps = %g, %s model", lam, source, args.eps, args.model)
+    try:
+        frames = plots.gait_frames(ctrl, lam, args.eps, model=args.model, periods=args.periods,
+                                   frames_per_period=args.frames_per_period)
+    except FullModelError as e:
+        raise UsageError(f"no periodic state of the full model to show ({e}); try a smaller "
+                         "--eps, or --model first-order") from None
+    path = plots.animate(None, lam, args.out, frames=frames, fps=args.fps or 12, dpi=args.dpi)
+    _print_json({"out": str(path), "frames": frames.n_frames, "lam": lam, "lam_source": source,
+                 "eps": args.eps, "model": args.model, "mean_V": frames.mean_V,
+                 "mean_V_over_eps2": frames.P2, "travelling_fraction_s": frames.travelling})
+    return 0
+
+
+def _animated_control(args):
+    """``(control, lambda, where lambda came from)`` for ``animate``."""
+    if args.control == "continuum":
+        if args.lam is None:
+            raise UsageError("'continuum' needs --lam (the continuum optimum at that lambda)")
+        log.info("animate: continuum optimum at lambda = %g", args.lam)
+        return continuum_optimum(args.lam).control, args.lam, "--lam"
+    if is_segment_file(args.control):
+        try:
+            ctrl = SegmentControl.load(args.control)
+        except (ValueError, KeyError, TypeError, IndexError) as e:
+            raise UsageError(f"control {args.control!r} is not a readable segment control: "
+                             f"{e}") from None
+        if args.lam is None:
+            return ctrl, ctrl.lam, f"saved in {args.control}"
+        return ctrl, args.lam, "--lam"
+    ctrl, meta = load_control_with_metadata(args.control)
+    if args.lam is not None:
+        return ctrl, args.lam, "--lam"
+    if "lam" in meta:
+        try:
+            return ctrl, nonnegative_lam(meta["lam"]), f"saved in {args.control}"
+        except ValueError as e:
+            raise UsageError(f"{args.control}: the saved {e}; pass --lam") from None
+    return ctrl, 0.0, "default (the mode table records no lambda)"
 
 
 def _basis(args):

@@ -79,6 +79,16 @@ class SegmentControl:
             U.append(Un)
         return np.array(S), np.array(U)
 
+    def first_order_fields(self, y=None, nu=0, side=None, d=None):
+        """Complex amplitudes of ``w1^(nu)``, the first-order field of eq. (21) (a C^2 spline),
+        per harmonic at points y, shape (K, len(y)); arguments as :meth:`complex_fields`.
+        ``V1 = -d_y w1`` at the seam: ``-first_order_fields(None, 1, [1.0], [0.0])``."""
+        if y is not None:
+            side, d = to_side_distance(np.atleast_1d(y))
+        side, d = np.broadcast_arrays(np.asarray(side, dtype=float), np.atleast_1d(d))
+        return np.array([self.disc.W.evaluate(self._parts(k)[0], side, d, nu)
+                         for k in range(self.K)])
+
     def fields(self, t, y):
         """Real ``(s1, u1)`` on the tensor grid of 1-D arrays t and y, shape (len(t), len(y))."""
         t = np.atleast_1d(np.asarray(t, dtype=float))

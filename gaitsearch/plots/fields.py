@@ -1,4 +1,4 @@
-"""Figures of your own controls and gaits: space-time maps, snapshots, wave measures.
+"""Figures of controls and gaits: space-time maps, snapshots, wave measures, and the style.
 
 Every function takes a :class:`~gaitsearch.controls.control.Control` or anything with a
 ``control`` attribute (a :class:`~gaitsearch.optimization.certified.Gait`), draws on ``ax`` (a
