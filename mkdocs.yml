@@ -16,8 +16,22 @@ nav:
       - The full model: howto/full-model.md
       - Mode tables (files of controls): howto/mode-tables.md
       - Figures of your own gaits: howto/plots.md
+      - Movies of the crawler: howto/movies.md
       - Reproduce the study: howto/reproduce.md
       - The memory budget: howto/memory.md
+  - Gallery:
+      - gallery/index.md
+      - "The answer: the continuum optimum P2*(lambda)": gallery/01_plot_headline.md
+      - "The travelling wave of slow turnover": gallery/02_plot_travelling_wave.md
+      - "Travelling or standing: the crossover": gallery/03_plot_crossover.md
+      - "Which field carries the gain": gallery/04_plot_mechanism.md
+      - "The edge layer of fast turnover": gallery/05_plot_edge_layer.md
+      - "The full model's density against the first-order theory": gallery/06_plot_full_model_density.md
+      - "The weak-actuation limit: <V>/eps^2 tends to P2": gallery/07_plot_eps_limit.md
+      - "Random search against the certified optimum": gallery/08_plot_random_search.md
+      - "Movie: the travelling wave crawls": gallery/09_movie_travelling_wave.md
+      - "Movie: the optimum of fast turnover crawls": gallery/10_movie_crawler.md
+      - "Movie: the optimal gait from lambda = 0 to 1e12": gallery/11_movie_lambda.md
   - The physics: physics.md
   - The paper's equations: paper_equations.md
   - API reference:
@@ -43,4 +57,5 @@ plugins:
             show_if_no_docstring: false
 exclude_docs: |
   make_paper_equations.py
+  make_gallery.py
   *.csv

@@ -1,0 +1,39 @@
+"""Which field carries the gain
+
+The cost of the continuum optimum split into its mechanical part <d_y w1 d_y s1> and chemical
+part lambda <u1 (s1 + u1 - w1)> (eq. (23)), and its performance split into what s1 alone, u1
+alone and their interplay give (the optimum's u1 or s1 set to zero), from
+`data/continuum.csv`. At slow turnover the mechanics does everything. At fast turnover the
+chemical part of the cost exceeds the whole budget while the mechanical part turns negative
+(the active stress gives work back); u1 alone carries most of the gain, the interplay of the
+two fields the rest, and s1 alone nothing.
+"""
+from pathlib import Path
+
+import matplotlib.pyplot as plt
+import pandas as pd
+
+from gaitsearch import plots
+from gaitsearch.provenance import output_dir
+
+DATA = Path(__file__).resolve().parents[1] / "data"
+df = pd.read_csv(DATA / "continuum.csv")
+df = df[(df.status == "converged") & (df.lam > 0)]
+
+plots.style()
+fig, axes = plt.subplots(1, 2, figsize=(8.5, 3.3), layout="constrained")
+axes[0].plot(df.lam, df.C2_mech, "o-", ms=3, label=r"$C_{2,\mathrm{mech}}$")
+axes[0].plot(df.lam, df.C2_chem, "s-", ms=3, label=r"$C_{2,\mathrm{chem}}$")
+axes[0].axhline(0.5, color="0.7", lw=0.8)
+axes[0].set(xscale="log", xlabel=r"$\lambda$", ylabel="cost", title=r"cost split, $C_2 = 1/2$")
+for column, label in (("P2_s_only", r"$s_1$ alone"), ("P2_u_only", r"$u_1$ alone"),
+                      ("P2_cross", "interplay")):
+    axes[1].plot(df.lam, df[column] / df.P2, "o-", ms=3, label=label)
+axes[1].set(xscale="log", xlabel=r"$\lambda$", ylabel=r"fraction of $P_2^*$",
+            title="performance split")
+for ax in axes:
+    ax.legend(fontsize=8)
+plots.panel_labels(axes)
+output_dir().mkdir(parents=True, exist_ok=True)
+fig.savefig(output_dir() / f"{Path(__file__).stem}.png", dpi=110)
+plt.close(fig)
