@@ -27,7 +27,7 @@ nav:
       - "Which field carries the gain": gallery/04_plot_mechanism.md
       - "The edge layer of fast turnover": gallery/05_plot_edge_layer.md
       - "The full model's density against the first-order theory": gallery/06_plot_full_model_density.md
-      - "The weak-actuation limit: <V>/eps^2 tends to P2": gallery/07_plot_eps_limit.md
+      - "The weak-actuation limit: the mean velocity over eps^2 tends to P2": gallery/07_plot_eps_limit.md
       - "Random search against the certified optimum": gallery/08_plot_random_search.md
       - "Movie: the travelling wave crawls": gallery/09_movie_travelling_wave.md
       - "Movie: the optimum of fast turnover crawls": gallery/10_movie_crawler.md

@@ -1,7 +1,7 @@
 """Which field carries the gain
 
-The cost of the continuum optimum split into its mechanical part <d_y w1 d_y s1> and chemical
-part lambda <u1 (s1 + u1 - w1)> (eq. (23)), and its performance split into what s1 alone, u1
+The cost of the continuum optimum split into its mechanical part `<d_y w1 d_y s1>` and chemical
+part `lambda <u1 (s1 + u1 - w1)>` (eq. (23)), and its performance split into what s1 alone, u1
 alone and their interplay give (the optimum's u1 or s1 set to zero), from
 `data/continuum.csv`. At slow turnover the mechanics does everything. At fast turnover the
 chemical part of the cost exceeds the whole budget while the mechanical part turns negative
