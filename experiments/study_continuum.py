@@ -100,7 +100,7 @@ def plot(df, ed, summary):
     lams = sorted(ed.lam.unique())
     for lam in [x for x in lams if abs(np.log10(x) - round(np.log10(x))) < 0.2][::2]:
         grp = ed[ed.lam == lam]
-        label = rf"$\lambda = 10^{{{np.log10(lam):.0f}}}$"
+        label = rf"$\lambda = {plots.tex_number(lam)}$"
         ax[0].plot(grp.xi, grp.abs_f1 * lam**-0.25, label=label)
         ax[1].plot(grp.xi, grp.abs_u1, label=label)
     ax[0].set(xscale="log", xlabel=r"$\xi = \sqrt{\lambda}\,(1/2 - y)$",

@@ -107,6 +107,12 @@ def test_lambda_frames_resolve_the_edge_layer():
     assert abs(f1.travelling_s) < 0.05
 
 
+def test_numbers_in_math_text():
+    assert [plots.tex_number(x) for x in (0.0, 13.6, 316.0, 3162.3, 1e4, 2e5, 9.996e6, 1e-3)] == [
+        "0", "13.6", "316", r"3.16 \times 10^{3}", "10^{4}", r"2 \times 10^{5}", "10^{7}",
+        "10^{-3}"]
+
+
 def test_bad_frame_requests():
     tw = gs.limits.travelling_wave()
     with pytest.raises(ValueError, match="model must be"):

@@ -19,15 +19,15 @@ Examples
 3
 """
 from gaitsearch.plots.fields import (FIELD_LABELS, STYLE, overview, panel_labels, snapshot,
-                                     space_time, style, wave_measures)
+                                     space_time, style, tex_number, wave_measures)
 from gaitsearch.plots.frames import (GaitFrames, LambdaFrame, gait_frames, lambda_frames,
                                      position)
 from gaitsearch.plots.headline import HEADLINE_TABLES, headline, headline_tables
 from gaitsearch.plots.movies import (DEFAULT_LAMBDAS, MovieFormatError, animate,
                                      animate_lambda, check_movie_path)
 
-__all__ = ["FIELD_LABELS", "STYLE", "style", "panel_labels", "space_time", "snapshot",
-           "wave_measures", "overview", "GaitFrames", "LambdaFrame", "gait_frames",
+__all__ = ["FIELD_LABELS", "STYLE", "style", "tex_number", "panel_labels", "space_time",
+           "snapshot", "wave_measures", "overview", "GaitFrames", "LambdaFrame", "gait_frames",
            "lambda_frames", "position", "animate", "animate_lambda", "MovieFormatError",
            "check_movie_path", "DEFAULT_LAMBDAS", "headline", "headline_tables",
            "HEADLINE_TABLES"]

@@ -16,6 +16,8 @@ Examples
 """
 from __future__ import annotations
 
+import math
+
 import matplotlib.pyplot as plt
 import numpy as np
 
@@ -32,6 +34,20 @@ STYLE = {"axes.labelsize": 10, "axes.titlesize": 10, "legend.fontsize": 8,
 def style() -> None:
     """Apply the common style of gaitsearch figures to matplotlib's rcParams."""
     plt.rcParams.update(STYLE)
+
+
+def tex_number(x) -> str:
+    """``x`` for math text, three significant digits: ``0``, ``13.6``, ``10^{4}``,
+    ``2 \\times 10^{5}``."""
+    if x == 0:
+        return "0"
+    e = math.floor(math.log10(abs(x)))
+    if -2 <= e <= 2:
+        return f"{x:.3g}"
+    m = round(x / 10.0**e, 2)
+    if m >= 10:
+        m, e = m / 10, e + 1
+    return rf"10^{{{e}}}" if m == 1 else rf"{m:g} \times 10^{{{e}}}"
 
 
 def panel_labels(axes, start: str = "a") -> None:

@@ -85,8 +85,8 @@ def headline(continuum, ansatz, edge_constant, small_lambda, summary=None):
            title=r"the optimum over every admissible control")
     ax.text(ok.lam.max(), P_tw * 0.93, r"travelling wave at $\lambda = 0$: $1/(4\pi)$",
             fontsize=8, color="0.35", va="top", ha="right")
-    ax.text(ok.lam.max(), P_inf * 1.08, r"ansatz plateau $0.4444$", fontsize=8, color="0.35",
-            va="bottom", ha="right")
+    ax.text(ok.lam.max(), P_inf * 1.08, rf"ansatz plateau ${P_inf:.4f}$", fontsize=8,
+            color="0.35", va="bottom", ha="right")
     ax.legend(loc="upper left", fontsize=8)
 
     ax = axes[1]

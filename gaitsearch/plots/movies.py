@@ -38,7 +38,7 @@ from matplotlib import animation
 from matplotlib.colors import TwoSlopeNorm
 
 from gaitsearch.checks import positive_number
-from gaitsearch.plots.fields import STYLE, style
+from gaitsearch.plots.fields import STYLE, style, tex_number
 from gaitsearch.plots.frames import GaitFrames, gait_frames, lambda_frames
 
 __all__ = ["animate", "animate_lambda", "draw_gait", "draw_lambda", "MovieFormatError",
@@ -206,7 +206,7 @@ def draw_gait(fr: GaitFrames, title=None):
     ax_clock = fig.add_subplot(gs[2, 2])
     if title is None:
         kind = "full model" if fr.model == "full" else "first order"
-        title = (rf"{kind}, $\lambda = {_tex_number(fr.lam)}$, $\varepsilon = {fr.eps:g}$:  "
+        title = (rf"{kind}, $\lambda = {tex_number(fr.lam)}$, $\varepsilon = {fr.eps:g}$:  "
                  rf"$\langle V\rangle/\varepsilon^2 = {fr.P2:.4g}$, travelling fraction of "
                  rf"$s$ {fr.travelling:+.2f}")
     fig.suptitle(title, fontsize=10)
@@ -291,17 +291,6 @@ def draw_gait(fr: GaitFrames, title=None):
         return [body, front, stamp, now, rho_line, s_line, u_line, dot, hand, phase_text]
 
     return fig, update
-
-
-def _tex_number(x):
-    """``x`` for math text: 0, 13.6, 10^{4}, 3.2 \\times 10^{9}."""
-    if x == 0:
-        return "0"
-    e = math.floor(math.log10(abs(x)))
-    if -2 <= e <= 3:
-        return f"{x:.3g}"
-    m = x / 10.0**e
-    return rf"10^{{{e}}}" if abs(m - 1) < 5e-3 else rf"{m:.2g} \times 10^{{{e}}}"
 
 
 # --------------------------------------------------------------------------------------------
@@ -421,11 +410,11 @@ def draw_lambda(frames, ansatz=True):
                                         shading="gouraud", animated=True))
             ax.set(xlim=(0, 1), ylim=(-0.5, 0.5))
         info.set_text("\n".join([
-            rf"$\lambda = {_tex_number(f.lam)}$",
+            rf"$\lambda = {tex_number(f.lam)}$",
             rf"$P_2^* = {f.P2:.5g} \pm {f.P2_error:.1g}$",
             rf"$C_2$: mechanical {f.C2_mech:.3f}, chemical {f.C2_chem:.3f}",
             rf"travelling fraction: $s_1$ {_fmt(f.travelling_s)}, $u_1$ {_fmt(f.travelling_u)}",
-            r"layer width $\lambda^{-1/2}$" + (rf" $= {_tex_number(f.lam**-0.5)}$"
+            r"layer width $\lambda^{-1/2}$" + (rf" $= {tex_number(f.lam**-0.5)}$"
                                                if f.lam > 0 else ": none"),
         ]))
         return [cur_p, cur_w, f_line, u_line, layer, *meshes, info]
