@@ -23,8 +23,8 @@ matplotlib.use("Agg")
 import pandas as pd  # noqa: E402
 
 import gaitsearch as gs  # noqa: E402
+from _resolution import resolution  # noqa: E402
 from gaitsearch import plots  # noqa: E402
-from gaitsearch.cli import resolution  # noqa: E402
 from gaitsearch.provenance import output_dir, stamp  # noqa: E402
 
 OUT = output_dir()

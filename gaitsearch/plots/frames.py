@@ -32,7 +32,7 @@ import numpy as np
 from gaitsearch.checks import integer, nonnegative_lam, positive_number
 from gaitsearch.controls import waves
 from gaitsearch.controls.control import Control
-from gaitsearch.weak.segment_control import SegmentControl
+from gaitsearch.weak.segment.control import SegmentControl
 
 MODELS = ("full", "first-order")
 
@@ -244,8 +244,8 @@ def _first_order_period(ctrl, lam, eps, fpp):
 
 def _w1_at(ctrl: Control, lam, t, y):
     """w1 of a Fourier control at times t and points y: the spectral solution of eq. (21)
-    (:func:`gaitsearch.weak.spectral.first_order`) summed at y."""
-    from gaitsearch.weak import spectral
+    (:func:`gaitsearch.weak.spectral.solver.first_order`) summed at y."""
+    from gaitsearch.weak.spectral import solver as spectral
 
     S, U = spectral.spectra_of(ctrl)
     W = spectral.first_order(S, U, ctrl.omega, lam)[2]           # (K, Ny), FFT order in y
