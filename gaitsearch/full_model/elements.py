@@ -1,0 +1,197 @@
+"""Spectral elements in y for the full model: the Legendre-Gauss-Lobatto rule and the element
+mesh on the circle, with the seam an element end.
+
+The crawler's edges are the seam y = +-1/2 of the circle (PAPER-NOTES item 5).  An
+:class:`ElementMesh` is a list of elements covering [-1/2, 1/2], the seam the start of the
+first and the end of the last, each carrying the ``p + 1`` Legendre-Gauss-Lobatto (LGL) points
+of degree p; points shared by neighbours are one global node, so there are ``N = E p`` nodes,
+node ``e p + j`` the j-th point of element e (node 0 the seam).  Positions are kept as the
+distance to the nearer edge with the side (``y = side (1/2 - d)``), which holds full relative
+precision next to the seam (elements of width 1e-4 at lambda = 1e6).
+
+:func:`mesh_for` places the elements where the control has its own knots: a
+:class:`~gaitsearch.weak.segment.control.SegmentControl` is a piecewise polynomial on a mesh
+graded towards the edges (its S' jumps at every knot, its u1 at the seam), so its knots are
+the element ends and the solution is smooth inside every element; a Fourier
+:class:`~gaitsearch.controls.control.Control` is smooth and periodic, so its elements are equal.
+"""
+from __future__ import annotations
+
+import math
+from functools import lru_cache
+
+import numpy as np
+from numpy.polynomial import legendre
+
+from gaitsearch.checks import integer
+
+P_MIN = 2
+
+
+@lru_cache(maxsize=64)
+def lgl(p):
+    """``(x, w, D)``: the LGL points of degree p on [-1, 1] (increasing: -1, the roots of
+    ``P_p'``, 1), their quadrature weights ``2 / (p (p + 1) P_p(x)^2)`` (exact for degree
+    ``2 p - 1``) and the differentiation matrix of the interpolant, ``D[i, j] = l_j'(x_i)``."""
+    p = integer("p", p, P_MIN)
+    c = np.zeros(p + 1)
+    c[p] = 1.0
+    inner = np.sort(np.real(legendre.legroots(legendre.legder(c))))
+    x = np.concatenate([[-1.0], inner, [1.0]])
+    for _ in range(3):                               # polish the roots by Newton's method
+        d1 = legendre.legval(inner, legendre.legder(c))
+        d2 = legendre.legval(inner, legendre.legder(c, 2))
+        inner = inner - d1 / d2
+    x[1:-1] = inner
+    P = legendre.legval(x, c)
+    w = 2.0 / (p * (p + 1) * P * P)
+    X = x[:, None] - x[None, :]
+    off = ~np.eye(p + 1, dtype=bool)
+    D = np.zeros((p + 1, p + 1))
+    D[off] = (P[:, None] / P[None, :])[off] / X[off]
+    D[0, 0], D[p, p] = -p * (p + 1) / 4.0, p * (p + 1) / 4.0
+    for a in (x, w, D):
+        a.setflags(write=False)
+    return x, w, D
+
+
+class ElementMesh:
+    """Elements on the circle y in [-1/2, 1/2), the seam an element end (module docstring).
+
+    Parameters
+    ----------
+    side, d_start, d_end : array (E,)
+        Element e covers ``y = side (1/2 - d)`` for d from ``d_start`` to ``d_end`` (its
+        start and end in increasing y): on the left half (side -1) d grows with y, on the
+        right (+1) it falls.  Elements must follow each other from y = -1/2 to y = 1/2.
+    p : int >= 2
+        Polynomial degree on every element.
+    label : str
+
+    Attributes
+    ----------
+    E, p, N : int
+        Elements, degree, nodes (``E p``).
+    h : ndarray (E,)
+        Element widths.
+    node_side, node_dist : ndarray (E, p + 1)
+        Side and distance to the edge of every element point.
+    y : ndarray (N,)
+        The nodes in global order (node 0 at y = -1/2).
+    weights : ndarray (E, p + 1)
+        LGL weights of the element points, ``w_j h / 2``.
+    W : ndarray (N,)
+        The lumped mass: each node's weights summed over its elements (``sum(W) = 1``).
+    """
+
+    def __init__(self, side, d_start, d_end, p, label=""):
+        side = np.asarray(side, dtype=float)
+        a, b = np.asarray(d_start, dtype=float), np.asarray(d_end, dtype=float)
+        if side.ndim != 1 or a.shape != side.shape or b.shape != side.shape or side.size < 2:
+            raise ValueError("an ElementMesh needs at least 2 elements: side, d_start, d_end "
+                             "of equal shape (E,)")
+        ys, ye = side * (0.5 - a), side * (0.5 - b)
+        if not (np.all(np.abs(side) == 1) and np.all(ye > ys) and ys[0] == -0.5
+                and ye[-1] == 0.5 and np.all(np.abs(ys[1:] - ye[:-1]) <= 1e-15)):
+            raise ValueError("elements must follow each other from y = -1/2 to y = 1/2")
+        self.side, self.d_start, self.d_end = side, a, b
+        self.p = integer("p", p, P_MIN)
+        self.E = side.size
+        self.N = self.E * self.p
+        self.label = label
+        x, w, D = lgl(self.p)
+        self.h = np.abs(b - a)
+        self.node_side = np.repeat(side[:, None], self.p + 1, axis=1)
+        self.node_dist = a[:, None] + (b - a)[:, None] * (1.0 + x[None, :]) / 2.0
+        self.node_dist[:, 0], self.node_dist[:, -1] = a, b
+        self.weights = w[None, :] * self.h[:, None] / 2.0
+        self.index = (np.arange(self.E)[:, None] * self.p + np.arange(self.p + 1)[None]) % self.N
+        self.W = np.zeros(self.N)
+        np.add.at(self.W, self.index, self.weights)
+        self.y = (self.node_side * (0.5 - self.node_dist))[:, :-1].ravel()
+        self.y[0] = -0.5
+
+    @property
+    def ends(self) -> np.ndarray:
+        """The element ends in y, ``(E + 1,)`` from -1/2 to 1/2."""
+        return np.r_[self.side * (0.5 - self.d_start), 0.5]
+
+    def with_degree(self, p) -> "ElementMesh":
+        """The same elements with degree p (what refinement studies use)."""
+        return ElementMesh(self.side, self.d_start, self.d_end, p, self.label)
+
+    def split(self, m) -> "ElementMesh":
+        """Each element cut into m equal ones (the same degree)."""
+        m = integer("m", m, 1)
+        f = np.arange(m + 1) / m
+        a = self.d_start[:, None] + (self.d_end - self.d_start)[:, None] * f[None]
+        return ElementMesh(np.repeat(self.side, m), a[:, :-1].ravel(), a[:, 1:].ravel(), self.p,
+                           self.label + (f" split {m}" if m > 1 else ""))
+
+    def interpolate(self, values, other: "ElementMesh") -> np.ndarray:
+        """Node values (..., N) of this mesh at the nodes of ``other``, a mesh of the same
+        elements (any degree): the element polynomials evaluated there."""
+        if not (other.E == self.E and np.array_equal(other.d_start, self.d_start)
+                and np.array_equal(other.d_end, self.d_end)):
+            raise ValueError("interpolate needs a mesh of the same elements")
+        values = np.asarray(values, dtype=float)
+        if other.p == self.p:
+            return values.copy()
+        x = lgl(self.p)[0]
+        xo = lgl(other.p)[0]
+        Lm = _lagrange_matrix(x, xo)                             # (po + 1, p + 1)
+        local = values[..., self.index]                          # (..., E, p + 1)
+        out = np.einsum("ij,...ej->...ei", Lm, local)            # (..., E, po + 1)
+        res = np.empty(values.shape[:-1] + (other.N,))
+        res[..., other.index[:, :-1]] = out[..., :-1]
+        return res
+
+    def __repr__(self):
+        return (f"ElementMesh(E={self.E}, p={self.p}, N={self.N}, h_min={self.h.min():.3g}"
+                + (f", {self.label}" if self.label else "") + ")")
+
+
+def _lagrange_matrix(x, xo):
+    """``L[i, j] = l_j(xo[i])`` for the Lagrange basis on the points x (barycentric form)."""
+    wb = 1.0 / np.prod(x[:, None] - x[None, :] + np.eye(x.size), axis=1)
+    diff = xo[:, None] - x[None, :]
+    exact = np.isclose(diff, 0.0, atol=1e-15)
+    diff[exact] = 1.0
+    M = wb[None, :] / diff
+    M /= M.sum(axis=1, keepdims=True)
+    rows = np.where(exact.any(axis=1))[0]
+    M[rows] = exact[rows].astype(float)
+    return M
+
+
+def half_mesh(dnodes, p, label="") -> ElementMesh:
+    """The elements between the distances ``dnodes`` (0 ... 1/2, increasing) to the edge,
+    mirrored on both halves: the left half from the seam to y = 0, then the right."""
+    dn = np.asarray(dnodes, dtype=float)
+    if dn.ndim != 1 or dn.size < 2 or dn[0] != 0.0 or dn[-1] != 0.5 or np.any(np.diff(dn) <= 0):
+        raise ValueError("dnodes must increase strictly from 0 (the edge) to 1/2 (y = 0)")
+    m = dn.size - 1
+    side = np.r_[-np.ones(m), np.ones(m)]
+    start = np.r_[dn[:-1], dn[::-1][:-1]]
+    end = np.r_[dn[1:], dn[::-1][1:]]
+    return ElementMesh(side, start, end, p, label)
+
+
+def uniform_mesh(E, p) -> ElementMesh:
+    """E equal elements (E even)."""
+    E = integer("E", E, 2)
+    if E % 2:
+        raise ValueError(f"the elements are mirrored about y = 0: E must be even, got {E}")
+    return half_mesh(np.linspace(0.0, 0.5, E // 2 + 1), p, label="uniform")
+
+
+def mesh_for(ctrl, p, split=1) -> ElementMesh:
+    """The elements of a control (module docstring): a SegmentControl's own knots, or, for a
+    Fourier Control with highest mode L, ``max(4, 2 ceil(L / 2))`` equal elements; each cut
+    into ``split``."""
+    if hasattr(ctrl, "disc"):
+        mesh = half_mesh(ctrl.disc.dnodes, p, label="knots")
+    else:
+        L = ctrl.basis.L
+        mesh = uniform_mesh(max(4, 2 * math.ceil(L / 2)), p)
+    return mesh.split(split) if split > 1 else mesh

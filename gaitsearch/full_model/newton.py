@@ -1,0 +1,254 @@
+"""The periodic Galerkin equations of the full model in space and time, and their solution by
+Newton's method with preconditioned GMRES.
+
+Unknowns: the density deviation ``v = r - 1`` at the N nodes and the velocity V, at the Nt
+(odd) time points ``t_n = n T / Nt`` of one period, and at lam = 0 a multiplier mu of the mass
+condition.  Equations (:mod:`~gaitsearch.full_model.galerkin`):
+
+    R_v = W D_t v - G(v, V) + W mu = 0,    R_g = g(v, V) = 0,    R_mu = W . mean_n v_n = 0,
+
+``D_t`` the Fourier collocation derivative (exact for trigonometric polynomials of degree below
+Nt/2: the periodic state is analytic in t, so its error falls exponentially in Nt).  At lam = 0
+the equations conserve the mass (the columns of A sum to zero, as does b), so one direction
+of solutions (the density's scale, which no output depends on) is fixed by unit mass; summing
+R_v over nodes and times gives mu = 0 at the solution.  At lam > 0 there is no mu.
+
+Newton's method from ``v = 0, V = 0`` (or a given start), each step ``J dX = -R`` solved by
+GMRES (:mod:`~gaitsearch.full_model.krylov`) on the rows scaled to the units of ``dv/dt``
+(R_v / W), right-preconditioned by the time-averaged Jacobian
+(:mod:`~gaitsearch.full_model.precondition`); the step is shortened where it would make the
+density non-positive or raise the scaled residual.  It stops when the update is below
+``newton_tol`` relative to the state (v and V separately).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from gaitsearch.full_model import galerkin, precondition
+from gaitsearch.full_model.elements import ElementMesh, lgl
+from gaitsearch.full_model.errors import DensityBlowUpError, DensityCollapseError, SolverError
+from gaitsearch.full_model.krylov import gmres
+from gaitsearch.full_model.nodal_drive import node_harmonics, sampled
+
+NEWTON_TOL = 1e-12
+MAX_ITERATIONS = 40
+GMRES_TOL = 1e-11
+ETA_MAX = 1e-2
+MAX_BACKTRACKS = 12
+
+
+class SpaceTime:
+    """The discrete periodic problem for one control, lambda, eps, element mesh and Nt."""
+
+    def __init__(self, ctrl, lam, eps, mesh: ElementMesh, Nt):
+        if Nt % 2 == 0:
+            raise ValueError(f"Nt must be odd, got {Nt}")
+        self.ctrl, self.lam, self.eps, self.mesh, self.Nt = ctrl, float(lam), float(eps), mesh, Nt
+        self.omega = float(ctrl.omega)
+        self.period = 2 * math.pi / self.omega
+        self.t = np.arange(Nt) * (self.period / Nt)
+        self.Sp, self.U = node_harmonics(ctrl, mesh)
+        self.K = self.Sp.shape[0]
+        self.sp = np.ascontiguousarray(sampled(self.Sp, self.omega, Nt, eps))
+        self.u = np.ascontiguousarray(sampled(self.U, self.omega, Nt, eps))
+        self.ut = np.ascontiguousarray(sampled(self.U, self.omega, Nt, eps, rate=True))
+        self.N = mesh.N
+        self.mass = self.lam == 0.0
+        self.size = Nt * (self.N + 1) + (1 if self.mass else 0)
+        _, self.wref, self.Dref = lgl(mesh.p)
+        self.wref = np.ascontiguousarray(self.wref)
+        self.Dref = np.ascontiguousarray(self.Dref)
+        self.h = np.ascontiguousarray(mesh.h)
+        self.W = mesh.W
+        self.index = np.ascontiguousarray(mesh.index, dtype=np.int64)
+        self.nk = (Nt + 1) // 2
+        self.freq = self.omega * np.arange(self.nk)
+        self.Dt, self.F, self.Finv = fourier_matrices(Nt, self.omega)
+        self.scale = np.concatenate([np.tile(1.0 / self.W, Nt), np.ones(Nt + self.mass)])
+        E, P1 = mesh.E, mesh.p + 1
+        self.G = np.empty((Nt, self.N))
+        self.g = np.empty(Nt)
+        self.A = np.empty((Nt, E, P1, P1))
+        self.b = np.empty((Nt, E, P1))
+        self.c = np.empty((Nt, 2, P1))
+        self.d = np.empty(Nt)
+        self._factors = None
+
+    # --- layout -------------------------------------------------------------------------
+    def unpack(self, X):
+        Nt, N = self.Nt, self.N
+        v = X[:Nt * N].reshape(Nt, N)
+        V = X[Nt * N:Nt * N + Nt]
+        mu = X[-1] if self.mass else 0.0
+        return v, V, mu
+
+    def pack(self, v, V, mu=0.0):
+        return np.concatenate([np.ravel(v), V] + ([[mu]] if self.mass else []))
+
+    def dt(self, v):
+        """The Fourier collocation derivative along axis 0 (Nt odd)."""
+        return self.Dt @ v
+
+    # --- equations ----------------------------------------------------------------------
+    def terms(self, X, jacobian=True):
+        """Assemble at X; False where the density is not positive."""
+        v, V, _ = self.unpack(X)
+        st = galerkin.element_terms(np.ascontiguousarray(v), np.ascontiguousarray(V), self.sp,
+                                    self.u, self.Dref, self.wref, self.h, self.lam, self.G,
+                                    self.g, self.A, self.b, self.c, self.d, jacobian)
+        return st == galerkin.OK
+
+    def residual(self, X):
+        """R at X from the last :meth:`terms` (at the same X)."""
+        v, V, mu = self.unpack(X)
+        Rv = self.W[None, :] * (self.dt(v) + mu) - self.G
+        out = [Rv.ravel(), self.g.copy()]
+        if self.mass:
+            out.append([self.W @ v.mean(axis=0)])
+        return np.concatenate(out)
+
+    def jvp(self, x):
+        """J x with the blocks of the last :meth:`terms`."""
+        xv, xV, xmu = self.unpack(x)
+        yv, yV = np.empty((self.Nt, self.N)), np.empty(self.Nt)
+        galerkin.apply_blocks(self.A, self.b, self.c, self.d, self.index,
+                              np.ascontiguousarray(xv), np.ascontiguousarray(xV), yv, yV)
+        yv += self.W[None, :] * (self.dt(xv) + xmu)
+        out = [yv.ravel(), yV]
+        if self.mass:
+            out.append([self.W @ xv.mean(axis=0)])
+        return np.concatenate(out)
+
+    def vjp(self, y):
+        """J^T y with the blocks of the last :meth:`terms`."""
+        yv, yV, ymu = self.unpack(y)
+        xv, xV = np.empty((self.Nt, self.N)), np.empty(self.Nt)
+        galerkin.apply_blocks_transposed(self.A, self.b, self.c, self.d, self.index,
+                                         np.ascontiguousarray(yv), np.ascontiguousarray(yV),
+                                         xv, xV)
+        Wy = self.W[None, :] * yv
+        xv -= self.dt(Wy)                          # D_t^T = -D_t (Nt odd)
+        if self.mass:
+            xv += self.W[None, :] * (ymu / self.Nt)
+        out = [xv.ravel(), xV]
+        if self.mass:
+            out.append([float(np.sum(Wy))])
+        return np.concatenate(out)
+
+    # --- preconditioner -----------------------------------------------------------------
+    def factor(self):
+        """Factor the time-averaged Jacobian (:mod:`~gaitsearch.full_model.precondition`)."""
+        E, p = self.mesh.E, self.mesh.p
+        nI, nb = p - 1, 3 + self.mass
+        nS = E + 1 + self.mass
+        f = dict(Minv=np.empty((self.nk, E, nI, nI), complex),
+                 Z=np.empty((self.nk, E, nI, nb), complex),
+                 C=np.empty((self.nk, E, nb, nI), complex),
+                 Sinv=np.empty((self.nk, nS, nS), complex))
+        precondition.factor(self.A.mean(axis=0), self.b.mean(axis=0), self.c.mean(axis=0),
+                            float(self.d.mean()), self.mesh.weights, self.freq, self.mass,
+                            f["Minv"], f["Z"], f["C"], f["Sinv"])
+        self._factors = f
+
+    def psolve(self, r, transposed=False):
+        """The preconditioner's solve (its conjugate-transposed per frequency: the transpose
+        in time)."""
+        Nt, N = self.Nt, self.N
+        rv = r[:Nt * N].reshape(Nt, N)
+        rV = r[Nt * N:Nt * N + Nt]
+        Rh = self.F @ np.concatenate([rv, rV[:, None]], axis=1)
+        if self.mass:
+            Rh = np.concatenate([Rh, np.zeros((self.nk, 1), complex)], axis=1)
+            Rh[0, N + 1] = Nt * r[-1] if not transposed else r[-1]
+        Xh = np.empty_like(Rh)
+        f = self._factors
+        precondition.solve(f["Minv"], f["Z"], f["C"], f["Sinv"], Rh, Xh, transposed)
+        X = (self.Finv @ Xh[:, :N + 1]).real
+        out = [X[:, :N].ravel(), X[:, N]]
+        if self.mass:
+            out.append([Xh[0, N + 1].real / Nt if not transposed else Xh[0, N + 1].real])
+        return np.concatenate(out)
+
+
+def fourier_matrices(Nt, omega):
+    """For Nt (odd) points of a period: the collocation derivative ``Dt`` (Nt, Nt), the
+    discrete Fourier transform to the frequencies 0..(Nt-1)/2 ``F`` (rfft's) and its inverse
+    ``Finv`` (real part taken: irfft's)."""
+    n = np.arange(Nt)
+    k = np.arange((Nt + 1) // 2)
+    F = np.exp(-2j * np.pi * np.outer(k, n) / Nt)
+    c = np.where(k == 0, 1.0, 2.0) / Nt
+    Finv = (np.exp(2j * np.pi * np.outer(n, k) / Nt) * c[None, :])
+    Dt = (Finv * (1j * omega * k)[None, :]) @ F
+    return np.ascontiguousarray(Dt.real), F, Finv
+
+
+def solve(st: SpaceTime, X0=None, *, newton_tol=NEWTON_TOL, max_iterations=MAX_ITERATIONS,
+          rho_floor=1e-6, rho_ceiling=1e6):
+    """Newton's method on the periodic equations (module docstring).  Returns ``(X,
+    iterations, gmres_iterations)``."""
+    X = np.zeros(st.size) if X0 is None else np.array(X0, dtype=float)
+    if not st.terms(X):
+        raise ValueError("the start has a non-positive density")
+    R = st.residual(X)
+    sR = st.scale * R
+    norm = float(np.linalg.norm(sR))
+    total = 0
+    S, Sinv = st.scale, 1.0 / st.scale
+    eta, prev_norm = ETA_MAX, None
+    for it in range(1, max_iterations + 1):
+        st.factor()
+        if prev_norm is not None:               # Eisenstat & Walker (1996), choice 2
+            eta_new = 0.9 * (norm / prev_norm) ** 2
+            if 0.9 * eta * eta > 0.1:
+                eta_new = max(eta_new, 0.9 * eta * eta)
+            eta = min(ETA_MAX, max(eta_new, GMRES_TOL))
+        dX, k, _ = gmres(lambda z: S * st.jvp(z), lambda q: st.psolve(Sinv * q), -sR, eta)
+        total += k
+        prev_norm = norm
+        v, V, _ = st.unpack(X)
+        dv, dV, _ = st.unpack(dX)
+        step = 1.0
+        neg = dv < 0
+        if np.any(neg):
+            step = min(1.0, 0.9 * float(np.min((1.0 + v[neg]) / -dv[neg])))
+        for _ in range(MAX_BACKTRACKS):
+            Xn = X + step * dX
+            if st.terms(Xn):
+                Rn = st.residual(Xn)
+                nn = float(np.linalg.norm(st.scale * Rn))
+                if nn < norm or step * max(np.abs(dv).max(), 0) <= 1e-3 * (1 + np.abs(v).max()):
+                    break
+            step *= 0.5
+        else:
+            raise SolverError("full model: Newton's method made no progress (the residual "
+                              f"{norm:.3g} did not fall along its step) for eps = {st.eps:g}, "
+                              f"lam = {st.lam:g}")
+        X, R, norm = Xn, Rn, nn
+        sR = st.scale * R
+        vn, Vn, _ = st.unpack(X)
+        _check_range(st, vn, rho_floor, rho_ceiling)
+        small_v = step * np.abs(dv).max() <= newton_tol * max(np.abs(vn).max(), 1e-300)
+        small_V = step * np.abs(dV).max() <= newton_tol * max(np.abs(Vn).max(), 1e-300)
+        if step == 1.0 and small_v and small_V:
+            return X, it, total
+    raise SolverError(f"full model: Newton's method did not converge in {max_iterations} "
+                      f"iterations (scaled residual {norm:.3g}) for eps = {st.eps:g}, lam = "
+                      f"{st.lam:g}")
+
+
+def _check_range(st, v, rho_floor, rho_ceiling):
+    lo, hi = float(v.min()), float(v.max())
+    if 1.0 + lo <= rho_floor or 1.0 + hi >= rho_ceiling:
+        collapse = 1.0 + lo <= rho_floor
+        n, k = np.unravel_index(int(np.argmin(v) if collapse else np.argmax(v)), v.shape)
+        cls = DensityCollapseError if collapse else DensityBlowUpError
+        val = 1.0 + (lo if collapse else hi)
+        what = (f"fell to {val:.3g} <= rho_floor = {rho_floor:g}" if collapse
+                else f"rose to {val:.3g} >= rho_ceiling = {rho_ceiling:g}")
+        raise cls(f"full model: rho/rho_tilde {what} at y = {st.mesh.y[k]:.4f}, t = "
+                  f"{st.t[n]:.4g}, for eps = {st.eps:g}, lam = {st.lam:g}: the control is too "
+                  "strong for the model; reduce eps", st.eps, st.lam, float(st.t[n]),
+                  float(st.mesh.y[k]), val)

@@ -1,0 +1,363 @@
+"""The periodic state of the full model: resolution levels, the error estimate, the result.
+
+:func:`periodic_state` solves the periodic Galerkin equations (:mod:`~gaitsearch.full_model.
+newton`) on a ladder of resolution levels, each finer in both y (degree p on the control's
+elements) and t (time points Nt), each Newton solve started from the level before
+(interpolated), until two successive levels agree to ``tol`` relative in ``<V>`` and in the
+cost.  Both discretisations converge exponentially (measured:
+``benchmarks/bench_full_model.py``), so the coarser level's error is about that difference
+and the finer one's far below it: the finer is returned, and the difference is its
+``error_estimate`` (an upper bound where the convergence is monotone, as measured).  A given
+``grid`` is solved as it is (no estimate).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Optional, Union
+
+import numpy as np
+
+from gaitsearch.checks import actuation_amplitude, integer, nonnegative_lam, positive_number
+from gaitsearch.controls.control import Control
+from gaitsearch.full_model import galerkin
+from gaitsearch.full_model.elements import ElementMesh, mesh_for
+from gaitsearch.full_model.errors import FullModelError, SolverError
+from gaitsearch.full_model.newton import MAX_ITERATIONS, NEWTON_TOL, SpaceTime, solve
+from gaitsearch.full_model.nodal_drive import check_control, harmonics, negated
+from gaitsearch.kernel_cache import note_first_compile
+from gaitsearch.weak.segment.control import SegmentControl
+
+DEFAULT_TOL = 1e-4
+P_START = 4
+P_STEP = 2
+MAX_LEVELS = 8
+CONTINUATION = (0.25, 0.5, 1.0)
+
+
+@dataclass(frozen=True)
+class FullModelSolution:
+    """The periodic state of the full model (eqs. (12), (13)) for one control.
+
+    Attributes
+    ----------
+    mean_V : float
+        ``<V>``, the mean edge velocity over one period (eq. (24): P = <V>).
+    t : ndarray (Nt,)
+        Time points ``t_n = n T / Nt`` of the period (Nt odd).
+    V : ndarray (Nt,)
+        Edge velocity V(t_n) = -d_y w at the seam (eq. (13)).
+    y : ndarray (N,)
+        The nodes (node 0 the seam, y = -1/2).
+    rho : ndarray (Nt, N)
+        ``rho / rho_tilde`` at (t_n, y_j).
+    deviation : ndarray (Nt, N)
+        ``rho / rho_tilde - 1`` to full relative precision.
+    eps, lam : float
+    grid : (Nt, N)
+    mesh : ElementMesh
+        The elements and their degree.
+    iterations, gmres_iterations : int
+        Newton iterations and GMRES iterations (all levels).
+    residual : float
+        Largest scaled residual (units of ``dv/dt``) of the returned state.
+    mass : float
+        ``integral of rho / rho_tilde dy`` (= 1 at lam = 0).
+    cost_mech, cost_chem : float
+        The full-model actuation cost (section IV, eq. (18)), mechanical and chemical
+        parts; ``cost / eps**2 -> C2`` (eq. (23)).
+    error_estimate : float or None
+        Relative error estimate of ``<V>`` and the cost (the larger): the change from the
+        level before (module docstring); None on a given grid.
+    levels : tuple
+        ``(Nt, p, mean_V, cost)`` of every level solved.
+    control : Control or SegmentControl
+    """
+
+    mean_V: float
+    t: np.ndarray
+    V: np.ndarray
+    y: np.ndarray
+    rho: np.ndarray
+    deviation: np.ndarray
+    eps: float
+    lam: float
+    grid: tuple
+    mesh: ElementMesh
+    iterations: int
+    gmres_iterations: int
+    residual: float
+    mass: float
+    cost_mech: float
+    cost_chem: float
+    error_estimate: Optional[float] = None
+    levels: tuple = ()
+    control: Optional[Union[Control, SegmentControl]] = field(default=None, repr=False,
+                                                              compare=False)
+
+    @property
+    def P2_estimate(self) -> float:
+        """``<V> / eps**2``, which tends to P2 (eq. (27)) as eps -> 0."""
+        return self.mean_V / self.eps**2
+
+    @property
+    def cost(self) -> float:
+        """Full-model cost C = cost_mech + cost_chem; ``C / eps**2 -> C2`` (eq. (23))."""
+        return self.cost_mech + self.cost_chem
+
+    @property
+    def C2_estimate(self) -> float:
+        """``C / eps**2``, which tends to C2 (eq. (23)) as eps -> 0."""
+        return self.cost / self.eps**2
+
+    @property
+    def rho_min(self) -> float:
+        return float(self.rho.min())
+
+    @property
+    def rho_max(self) -> float:
+        return float(self.rho.max())
+
+
+def level(ctrl, eps, j):
+    """``(Nt, p)`` of resolution level j: degree ``4 + 2 j``; time points for
+    :func:`time_points` at that level."""
+    return time_points(ctrl, eps, j), P_START + P_STEP * j
+
+
+def time_points(ctrl, eps, j) -> int:
+    """Nt (odd) at level j: ``K (5 + 4 j)`` points per period, more at large eps (the
+    nonlinearity's harmonics: times ``max(1, 2 eps)``)."""
+    K = harmonics(ctrl)
+    n = int(math.ceil(K * (5 + 4 * j) * max(1.0, 2.0 * eps)))
+    return n + 1 - n % 2
+
+
+def first_level(tol) -> int:
+    """The level to start from for a tolerance (its estimate compares it with the next)."""
+    return max(0, int(math.ceil((math.log10(1.0 / tol) - 3.0) / 2.0)))
+
+
+def check_grid(grid, ctrl):
+    """``(Nt, mesh)`` from ``(Nt, ElementMesh)`` or ``(Nt, p)`` (the control's elements,
+    :func:`~gaitsearch.full_model.elements.mesh_for`)."""
+    try:
+        Nt, m = grid
+    except (TypeError, ValueError):
+        raise ValueError(f"grid must be a pair (Nt, p) or (Nt, ElementMesh), got {grid!r}") \
+            from None
+    Nt = integer("Nt", Nt, 3)
+    if Nt % 2 == 0:
+        raise ValueError(f"Nt must be odd (Fourier collocation in time), got {Nt}")
+    K = harmonics(ctrl)
+    if Nt < 2 * K + 1:
+        raise ValueError(f"Nt = {Nt} time points under-resolve harmonic K = {K}: use "
+                         "Nt >= 2 K + 1")
+    mesh = m if isinstance(m, ElementMesh) else mesh_for(ctrl, integer("p", m, 2))
+    return Nt, mesh
+
+
+def periodic_state(ctrl, lam, eps, *, tol=DEFAULT_TOL, grid=None, start=None,
+                   rho_floor=1e-6, rho_ceiling=1e6, newton_tol=NEWTON_TOL,
+                   max_iterations=MAX_ITERATIONS) -> FullModelSolution:
+    """Periodic state of the full model driven by ``eps*s1`` and ``eps*u1``: <V>, V(t), rho(y, t).
+
+    Solves eq. (12) with its boundary conditions eq. (13), in the flux form (1) of
+    :mod:`gaitsearch.full_model`, by Galerkin spectral elements in y on the control's own
+    elements and Fourier collocation in t, the periodic state directly (Newton's method with
+    preconditioned GMRES; :mod:`~gaitsearch.full_model.newton`).
+
+    Parameters
+    ----------
+    ctrl : Control or SegmentControl
+        The first-order controls (s1, u1); the model is driven by ``s = eps s1`` and
+        ``u = mu rho_tilde = eps u1``.
+    lam : float >= 0
+        Turnover ratio lambda = 1 / (tau rho_tilde^2) (eq. (16)).
+    eps : float > 0
+        Actuation amplitude.
+    tol : float
+        Relative tolerance on ``<V>`` and the cost: levels are refined until two agree to
+        tol (module docstring); the result's ``error_estimate`` says how far they were.
+    grid : (Nt, p) or (Nt, ElementMesh), optional
+        Solve on this grid only (Nt odd time points; degree p on the control's elements).
+    start : FullModelSolution, optional
+        A periodic state of a nearby problem (another eps or control) to start Newton from.
+    rho_floor, rho_ceiling : float
+        ``rho / rho_tilde`` must stay in (rho_floor, rho_ceiling), else DensityCollapseError or
+        DensityBlowUpError.
+    newton_tol : float
+        Newton stops when its update is below this relative to the state.
+    max_iterations : int
+        Newton iterations at most (per level).
+
+    Returns
+    -------
+    FullModelSolution
+
+    Raises
+    ------
+    DensityCollapseError, DensityBlowUpError
+        rho left (rho_floor, rho_ceiling).
+    SolverError
+        Newton's method failed (even by continuation in eps from a quarter of it).
+
+    Examples
+    --------
+    >>> import gaitsearch as gs
+    >>> from gaitsearch import full_model
+    >>> sol = full_model.periodic_state(gs.limits.travelling_wave(), 0.0, 0.5, grid=(9, 8))
+    >>> sol.rho.shape, round(sol.mass, 12), sol.rho_min > 0.9
+    ((9, 32), 1.0, True)
+    """
+    note_first_compile("full-model", galerkin.element_terms)
+    ctrl = check_control(ctrl)
+    lam, eps = nonnegative_lam(lam), actuation_amplitude(eps)
+    tol = positive_number("tol", tol)
+    opts = dict(newton_tol=positive_number("newton_tol", newton_tol),
+                max_iterations=integer("max_iterations", max_iterations, 1),
+                rho_floor=positive_number("rho_floor", rho_floor, 1.0),
+                rho_ceiling=float(rho_ceiling))
+    if not opts["rho_ceiling"] > 1.0:
+        raise ValueError(f"rho_ceiling must be > 1, got {rho_ceiling!r}")
+    if grid is not None:
+        Nt, mesh = check_grid(grid, ctrl)
+        st = SpaceTime(ctrl, lam, eps, mesh, Nt)
+        X, it, kry = _solve(st, start, opts)
+        return _solution(st, X, it, kry, None, ((Nt, mesh.p),))
+    j = first_level(tol)
+    prev, levels, its, krys = None, [], 0, 0
+    for _ in range(MAX_LEVELS):
+        Nt, p = level(ctrl, eps, j)
+        st = SpaceTime(ctrl, lam, eps, mesh_for(ctrl, p), Nt)
+        X, it, kry = _solve(st, prev if prev is not None else start, opts)
+        its, krys = its + it, krys + kry
+        sol = _solution(st, X, its, krys, None, ())
+        levels.append((Nt, p, sol.mean_V, sol.cost))
+        if prev is not None:
+            est = max(abs(sol.mean_V - prev.mean_V) / max(abs(sol.mean_V), 1e-300),
+                      abs(sol.cost - prev.cost) / max(abs(sol.cost), 1e-300))
+            if est <= tol:
+                return _solution(st, X, its, krys, est, tuple(levels))
+        prev, j = sol, j + 1
+    raise SolverError(f"full model: {MAX_LEVELS} resolution levels did not agree to tol = "
+                      f"{tol:g} (last change {est:.3g}) for eps = {eps:g}, lam = {lam:g}")
+
+
+def _solve(st, start, opts):
+    """Newton from ``start`` (resampled) or from zero; from zero failing, by continuation in
+    eps (a quarter, a half of it, then eps; each solution scaled to start the next)."""
+    X0 = None if start is None else resample(start, st)
+    try:
+        return solve(st, X0, **opts)
+    except SolverError:
+        if start is not None:
+            raise
+    X, its, krys, prev_f = None, 0, 0, 1.0
+    for f in CONTINUATION:
+        sub = SpaceTime(st.ctrl, st.lam, f * st.eps, st.mesh, st.Nt)
+        X0 = None if X is None else X * (f / prev_f)
+        X, it, kry = solve(sub, X0, **opts)
+        its, krys, prev_f = its + it, krys + kry, f
+    return X, its, krys
+
+
+def resample(sol: FullModelSolution, st: SpaceTime) -> np.ndarray:
+    """The unknowns of ``sol`` on the grid of ``st``: in t by Fourier interpolation, in y by
+    the element polynomials (the same elements), scaled by the ratio of the amplitudes."""
+    v, V = sol.deviation, sol.V
+    if sol.mesh.E == st.mesh.E and np.array_equal(sol.mesh.d_start, st.mesh.d_start):
+        v = sol.mesh.interpolate(v, st.mesh)
+    else:
+        v = np.array([np.interp(st.mesh.y, np.r_[sol.y, 0.5], np.r_[row, row[0]]) for row in v])
+    v, V = _fourier_resample(v, st.Nt), _fourier_resample(V, st.Nt)
+    f = st.eps / sol.eps
+    return st.pack(f * v, f * V)
+
+
+def _fourier_resample(a, Nt):
+    """Samples ``a`` (n odd, ...) of a trigonometric polynomial at Nt (odd) points."""
+    n = a.shape[0]
+    if n == Nt:
+        return a.copy()
+    A = np.fft.rfft(a, axis=0) / n
+    m = (Nt + 1) // 2
+    B = np.zeros((m,) + A.shape[1:], dtype=complex)
+    k = min(m, A.shape[0])
+    B[:k] = A[:k]
+    return np.fft.irfft(B * Nt, n=Nt, axis=0)
+
+
+def _solution(st, X, its, krys, est, levels):
+    v, V, _ = st.unpack(X)
+    v, V = np.ascontiguousarray(v), np.ascontiguousarray(V)
+    st.terms(X, jacobian=False)
+    R = st.scale * st.residual(X)
+    mech, chem = costs(st, v, V)
+    return FullModelSolution(
+        mean_V=float(V.mean()), t=st.t, V=V.copy(), y=st.mesh.y.copy(), rho=1.0 + v,
+        deviation=v.copy(), eps=st.eps, lam=st.lam, grid=(st.Nt, st.N), mesh=st.mesh,
+        iterations=its, gmres_iterations=krys, residual=float(np.abs(R).max()),
+        mass=float(st.W @ (1.0 + v[0])), cost_mech=mech, cost_chem=chem, error_estimate=est,
+        levels=levels, control=st.ctrl)
+
+
+def costs(st, v, V):
+    """``(C_mech, C_chem)``, the period means of :func:`~gaitsearch.full_model.galerkin.
+    cost_terms`' densities."""
+    Nt, N = v.shape
+    E, P1 = st.mesh.E, st.mesh.p + 1
+    mech, chem = np.empty(Nt), np.empty(Nt)
+    z2, z1 = np.empty((Nt, N)), np.empty(Nt)
+    zsp, zu = np.empty((2, Nt, E, P1)), np.empty((Nt, E, P1))
+    galerkin.cost_terms(v, V, st.sp, st.u, st.ut, st.Dref, st.wref, st.h, False, mech, chem,
+                        z2, z2, z1, zsp, zu, zu)
+    return float(mech.mean()), (float(chem.mean()) if st.lam else 0.0)
+
+
+def mean_velocity(ctrl, lam, eps, **options) -> float:
+    """``<V>`` over a period of the full model (eq. (12), eq. (13)) driven by
+    ``eps*s1`` and ``eps*u1``, at its periodic state; ``<V>/eps**2 -> P2`` as eps -> 0.
+
+    Parameters
+    ----------
+    ctrl : Control or SegmentControl
+        A SegmentControl (e.g. ``gs.continuum_optimum(lam).control``) drives the model by its
+        own fields on elements at its own knots (:mod:`~gaitsearch.full_model.nodal_drive`).
+    lam : float >= 0
+    eps : float > 0
+    **options
+        Passed to :func:`periodic_state` (``tol``, ``grid``, ...).
+
+    Examples
+    --------
+    >>> import gaitsearch as gs
+    >>> from gaitsearch import full_model
+    >>> V = full_model.mean_velocity(gs.limits.travelling_wave(), 0.0, 0.1)
+    >>> round(V / 0.1**2, 3)
+    0.08
+    """
+    return periodic_state(ctrl, lam, eps, **options).mean_V
+
+
+def weak_limit(ctrl, lam, *, grid=None, eps=1e-2, **options) -> float:
+    """P2 of this discretisation: ``lim <V>/eps**2`` as eps -> 0 on a fixed grid.
+
+    Estimated as ``(<V>(eps) + <V>(-eps)) / (2 eps**2)`` (the control ``-s1, -u1`` gives
+    ``<V>(-eps)``) on one grid (default: the one :func:`periodic_state` reaches at this eps),
+    which cancels the odd orders in eps and leaves an O(eps**2) error (a few 1e-6 relative at
+    the default eps = 1e-2 for the gaits of the paper's ansatz).  Comparing ``<V>/eps**2``
+    with it on the same grid separates the finite-amplitude effect from the grid error.
+    """
+    eps = actuation_amplitude(eps)
+    if grid is None:
+        sol = periodic_state(ctrl, lam, eps, **options)
+        grid = (sol.grid[0], sol.mesh)
+    else:
+        sol = periodic_state(ctrl, lam, eps, grid=grid, **options)
+    minus = periodic_state(negated(ctrl), lam, eps, grid=grid, **options).mean_V
+    return (sol.mean_V + minus) / (2 * eps**2)
+
+
+__all__ = ["FullModelSolution", "periodic_state", "mean_velocity", "weak_limit", "resample",
+           "FullModelError"]

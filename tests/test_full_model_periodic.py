@@ -1,0 +1,166 @@
+"""The spectral-element full model (gaitsearch.full_model.periodic): its building blocks, its
+exponential convergence in the degree and the time points, its agreement with the independent
+Chebyshev-collocation reference (tests/full_model_reference.py), its error estimate, the weak
+limit, and its adjoint gradients against finite differences."""
+import math
+
+import numpy as np
+import pytest
+
+import full_model_reference as ref
+import gaitsearch as gs
+from gaitsearch.full_model import periodic as P
+from gaitsearch.full_model.elements import half_mesh, lgl, mesh_for, uniform_mesh
+from gaitsearch.full_model.newton import SpaceTime
+from gaitsearch.full_model.periodic_adjoint import solution_gradient
+from gaitsearch.optimization.certified import optimize
+from gaitsearch.weak.segment.control import SegmentControl
+
+
+@pytest.fixture(scope="module")
+def edge():
+    return gs.continuum_optimum(1e4).control
+
+
+@pytest.fixture(scope="module")
+def smooth():
+    return optimize(gs.Basis(L=4, K=1), 100.0).control
+
+
+def test_lgl_rule_integrates_and_differentiates_exactly():
+    for p in (2, 5, 10):
+        x, w, D = lgl(p)
+        for k in range(2 * p):
+            assert w @ x**k == pytest.approx((1 - (-1) ** (k + 1)) / (k + 1), abs=1e-14)
+        for k in range(p + 1):
+            np.testing.assert_allclose(D @ x**k, k * x ** max(k - 1, 0) * (k > 0), atol=1e-12)
+
+
+def test_element_mesh_nodes_weights_and_interpolation():
+    m = half_mesh([0.0, 1e-3, 0.05, 0.5], 6)
+    assert m.E == 6 and m.N == 36 and m.W.sum() == pytest.approx(1.0, abs=1e-15)
+    np.testing.assert_allclose(m.y[1:], -m.y[1:][::-1], atol=1e-16)       # mirror symmetric
+    assert m.node_dist[0, 1] == pytest.approx(1e-3 * (1 + lgl(6)[0][1]) / 2, rel=1e-14)
+    f = lambda y: y**4 - 2 * y**2  # noqa: E731         # degree 4 <= 6, equal at both edges
+    fine = m.with_degree(9)
+    np.testing.assert_allclose(m.interpolate(f(m.y), fine), f(fine.y), atol=1e-13)
+    with pytest.raises(ValueError, match="even"):
+        uniform_mesh(3, 4)
+
+
+def test_jacobian_products_and_preconditioner_are_consistent():
+    """J x against central differences of R, J^T against J, and the preconditioner's
+    transposed solve against the transpose of its solve (lambda = 0: with the mass row)."""
+    basis = gs.Basis(L=2, K=2)
+    ctrl = gs.Control(basis, 0.2 * np.random.default_rng(0).standard_normal(basis.size))
+    for lam in (0.0, 30.0):
+        st = SpaceTime(ctrl, lam, 0.5, uniform_mesh(4, 4), 9)
+        rng = np.random.default_rng(1)
+        X = 0.05 * rng.standard_normal(st.size)
+        x, y = rng.standard_normal(st.size), rng.standard_normal(st.size)
+        h = 1e-7
+        st.terms(X + h * x, False)
+        Rp = st.residual(X + h * x)
+        st.terms(X - h * x, False)
+        Rm = st.residual(X - h * x)
+        st.terms(X)
+        jv = st.jvp(x)
+        np.testing.assert_allclose(jv, (Rp - Rm) / (2 * h), atol=1e-6 * np.abs(jv).max())
+        assert y @ jv == pytest.approx(x @ st.vjp(y), rel=1e-12)
+        st.factor()
+        assert y @ st.psolve(x) == pytest.approx(x @ st.psolve(y, transposed=True), rel=1e-11)
+
+
+def test_lambda_zero_keeps_unit_mass_and_matches_the_closed_form():
+    """The travelling wave at lambda = 0: mass 1, and <V>/eps^2 = P2 (1 + c eps^2) with
+    P2 = 1/(4 pi) (Richardson in eps^2 removes c)."""
+    tw = gs.limits.travelling_wave()
+    sols = [P.periodic_state(tw, 0.0, e, tol=1e-10) for e in (0.04, 0.02)]
+    assert all(s.mass == pytest.approx(1.0, abs=1e-13) for s in sols)
+    r = [s.mean_V / s.eps**2 / gs.limits.P2_slow_turnover for s in sols]
+    assert (4 * r[1] - r[0]) / 3 == pytest.approx(1.0, abs=1e-9)
+
+
+@pytest.mark.parametrize("which", ["smooth", "edge"])
+def test_exponential_convergence_in_degree_and_time_points(which, smooth, edge):
+    """The error falls at least tenfold per step of 2 in the degree (and of 4 in the time
+    points) down to 1e-10: spectral convergence (measured rates: benchmarks/
+    bench_full_model.py)."""
+    ctrl, lam = (smooth, 100.0) if which == "smooth" else (edge, 1e4)
+    best = P.periodic_state(ctrl, lam, 0.5, grid=(25, 14)).mean_V
+    err_p = [abs(P.periodic_state(ctrl, lam, 0.5, grid=(25, p)).mean_V / best - 1)
+             for p in (4, 6, 8, 10)]
+    err_t = [abs(P.periodic_state(ctrl, lam, 0.5, grid=(Nt, 14)).mean_V / best - 1)
+             for Nt in (5, 9, 13)]
+    for errs in (err_p, err_t):
+        assert all(b < 0.1 * a or b < 1e-11 for a, b in zip(errs, errs[1:])), errs
+    assert err_p[-1] < 1e-8 and err_t[-1] < 1e-9
+
+
+@pytest.mark.parametrize("which", ["smooth", "edge"])
+def test_agrees_with_the_independent_reference(which, smooth, edge):
+    """Chebyshev collocation in log density with Radau (tests/full_model_reference.py) against
+    the Galerkin elements with Fourier time: two discretisations, one <V> and one cost, to
+    the reference's own accuracy; the default's error estimate bounds its true error."""
+    ctrl, lam, n, rtol = (smooth, 100.0, 20, 1e-10) if which == "smooth" else (edge, 1e4, 12,
+                                                                                1e-9)
+    want = ref.periodic_state(ctrl, lam, 0.5, n=n, rtol=rtol)
+    got = P.periodic_state(ctrl, lam, 0.5, tol=1e-9)
+    assert got.mean_V == pytest.approx(want.mean_V, rel=3e-9)
+    assert got.cost == pytest.approx(want.cost, rel=3e-9)
+    default = P.periodic_state(ctrl, lam, 0.5)
+    err = abs(default.mean_V / want.mean_V - 1)
+    assert err <= default.error_estimate <= 1e-4
+    assert abs(default.cost / want.cost - 1) <= max(default.error_estimate, 3e-9)
+
+
+def test_edge_layer_gait_tends_to_its_weak_P2(edge):
+    r = [P.periodic_state(edge, 1e4, e, tol=1e-9).P2_estimate for e in (0.1, 0.05)]
+    assert (4 * r[1] - r[0]) / 3 == pytest.approx(edge.values()["P2"], rel=1e-6)
+
+
+@pytest.mark.parametrize("lam", [0.0, 10.0, 1e4])
+def test_adjoint_gradient_matches_finite_differences(lam):
+    basis = gs.Basis(L=2, K=2)
+    c = gs.Control(basis, 0.15 * np.random.default_rng(1).standard_normal(basis.size))
+    grid = (15, 8)
+    S = solution_gradient(P.periodic_state(c, lam, 0.7, grid=grid))
+    h = 1e-6
+    for p in (0, 7, 13):
+        e = np.zeros(basis.size)
+        e[p] = h
+        a = P.periodic_state(gs.Control(basis, c.coeffs + e), lam, 0.7, grid=grid)
+        b = P.periodic_state(gs.Control(basis, c.coeffs - e), lam, 0.7, grid=grid)
+        assert S.grad_V[p] == pytest.approx((a.mean_V - b.mean_V) / (2 * h), rel=1e-6,
+                                            abs=1e-8 * np.abs(S.grad_V).max())
+        assert S.grad_cost[p] == pytest.approx((a.cost - b.cost) / (2 * h), rel=1e-6,
+                                               abs=1e-8 * np.abs(S.grad_cost).max())
+
+
+def test_adjoint_directional_derivative_of_a_segment_control(edge):
+    grid = (13, 8)
+    S = solution_gradient(P.periodic_state(edge, 1e4, 0.5, grid=grid))
+    rng = np.random.default_rng(2)
+    d = SegmentControl(edge.disc, edge.lam, edge.omega,
+                       0.1 * np.abs(edge.coefs).max() * rng.standard_normal(edge.coefs.shape))
+    h = 1e-5
+    vals = [P.periodic_state(SegmentControl(edge.disc, edge.lam, edge.omega,
+                                            edge.coefs + s * h * d.coefs), 1e4, 0.5, grid=grid)
+            for s in (1, -1)]
+    assert S.directional(d, "V") == pytest.approx(
+        (vals[0].mean_V - vals[1].mean_V) / (2 * h), rel=1e-7)
+    assert S.directional(d, "cost") == pytest.approx(
+        (vals[0].cost - vals[1].cost) / (2 * h), rel=1e-5)
+
+
+def test_large_amplitude_and_bad_input(edge):
+    sol = P.periodic_state(edge, 1e4, 2.0, grid=(25, 8))
+    assert sol.rho_max > 5 and math.isfinite(sol.mean_V) and sol.mean_V > 0
+    with pytest.raises(ValueError, match="odd"):
+        P.periodic_state(edge, 1e4, 0.5, grid=(8, 6))
+    with pytest.raises(ValueError, match="harmonic"):
+        P.periodic_state(gs.Control(gs.Basis(L=1, K=3), np.ones(24)), 0.0, 0.1, grid=(5, 6))
+    with pytest.raises(TypeError):
+        P.periodic_state("gait", 0.0, 0.1)
+    assert math.isfinite(P.mean_velocity(edge, 1e4, 0.1))
+    assert mesh_for(edge, 6).E == 2 * (edge.disc.dnodes.size - 1)
