@@ -163,7 +163,8 @@ def _add_animate_parser(sub):
     p.add_argument("--fps", type=_positive_float("fps"), default=None,
                    help="frames per second (default 12; 3 with --lambda-sweep)")
     p.add_argument("--dpi", type=_int_at_least("dpi", 20), default=80,
-                   help="resolution (default 80: 640 x 448 pixels)")
+                   help="resolution (default 80: 640 x 448 pixels for a gait, 720 x 448 for "
+                        "--lambda-sweep)")
     p.set_defaults(run=_cmd_animate)
 
 
