@@ -14,8 +14,13 @@ they actually are, for the documentation's Validation page:
   units of the amplitude, the tolerance the test allows (its largest over the cases) and the
   largest ratio of an error to the tolerance of its own case.
 
+* the continuum optimum's error estimate (``gs.continuum_optimum(lam, tol=1e-4)``) against the
+  distance to a space three spline degrees richer on the same mesh, solved afresh by the
+  certified QCQP (``tests/test_continuum.py::test_error_estimate_is_conservative``), at lambda
+  from 1 to 1e12.
+
 Run: ``python benchmarks/validate_references.py`` (a few minutes); writes
-``data/validation_references.csv``.
+``data/validation_references.csv`` and ``data/validation_continuum.csv``.
 """
 from __future__ import annotations
 
@@ -36,6 +41,8 @@ import test_routes as routes                               # noqa: E402
 import test_spectral as spectral_tests                     # noqa: E402
 
 OUT = ROOT / "data" / "validation_references.csv"
+OUT_CONTINUUM = ROOT / "data" / "validation_continuum.csv"
+CONTINUUM_LAMS = (1.0, 1e2, 1e4, 1e6, 1e8, 1e10, 1e12)
 
 ROUTE_TEXT = {
     "spectral": "gs.evaluate (spectral)",
@@ -98,11 +105,31 @@ def route_rows():
     return rows
 
 
+def continuum_rows():
+    from gaitsearch.optimization.continuum import discrete_optimum
+
+    rows = []
+    for lam in CONTINUUM_LAMS:
+        g = gs.continuum_optimum(lam, tol=1e-4)
+        p = g.sequence[-1][0]
+        finer, _, _ = discrete_optimum(lam, g.control.disc.dnodes, p + 3)
+        distance = abs(g.P2 - finer.value)
+        rows.append(dict(lam=lam, p=p, P2=g.P2, error_estimate=g.error_estimate,
+                         P2_finer=finer.value, distance=distance,
+                         estimate_over_distance=g.error_estimate / distance if distance else None))
+        print(f"continuum lam = {lam:g}: p = {p}, estimate {g.error_estimate:.2e}, "
+              f"distance to p + 3 {distance:.2e}")
+    return rows
+
+
 def main():
     rows = [single_mode_row()] + route_rows()
+    continuum = continuum_rows()
     stamp(pd.DataFrame(rows), OUT, script=__file__,
           params={"lams": list(routes.LAMS), "controls": list(routes.CONTROLS)})
-    print(f"wrote {OUT}")
+    stamp(pd.DataFrame(continuum), OUT_CONTINUUM, script=__file__,
+          params={"lams": list(CONTINUUM_LAMS), "tol": 1e-4, "finer": "p + 3"})
+    print(f"wrote {OUT} and {OUT_CONTINUUM}")
 
 
 if __name__ == "__main__":

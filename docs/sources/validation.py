@@ -95,7 +95,15 @@ def values(data):
         ["sum of the costs along the ansatz scan", "C2 = 1/2",
          sci(data.value("Pi_log_summary", "max |C2 - 1/2|"), 1)],
     ]
-    return dict(table=table(["solver or route", "independent reference", "cases", "measured error",
+    vc = data("validation_continuum")
+    continuum_rows = [[lam(r.lam), str(r.p), sig(r.P2, 7), sci(r.error_estimate, 2),
+                       sci(r.distance, 2), sig(r.estimate_over_distance, 2)]
+                      for r in vc.itertuples()]
+    return dict(continuum=table([r"$\lambda$", "degree p", r"$P_2^*$", "error estimate",
+                                 "distance to degree p + 3", "estimate / distance"],
+                                continuum_rows),
+                continuum_min_ratio=sig(vc.estimate_over_distance.min(), 2),
+                table=table(["solver or route", "independent reference", "cases", "measured error",
                              "tolerance of the test", "test"], rows),
                 closed=table(["quantity", "closed form", "deviation"], closed),
                 refs_meta=data.meta("validation_references"))
