@@ -46,7 +46,9 @@ def values(data):
         c_lo=sig(b10.correction_coeff.min(), 2), c_hi=sig(b10.correction_coeff.max(), 2),
         rerank_eps=", ".join(sig(e, 2) for e in sorted(rr.eps.unique())),
         rerank_gaits=rr.gait.nunique(),
-        rerank_first=bool((rr[rr.rank_P2 == 1].rank_full == 1).all()),
+        rerank_first=all(g.V_over_eps2.max() <= g[g.rank_P2 == 1].V_over_eps2.max()
+                         for _, g in rr.groupby(["lam", "eps"])),
+        rerank_cases=rr.groupby(["lam", "eps"]).ngroups,
         lam_table=table([r"$\lambda$", r"$P_2$", r"$c$", r"$\epsilon_{10}$", r"$\epsilon_{\max}$",
                          r"$\langle V\rangle$ at $C = 0.5$", r"weak $\epsilon^2 P_2$ at $C = 0.5$"],
                         lam_rows),

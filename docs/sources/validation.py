@@ -103,6 +103,7 @@ def values(data):
                                  "distance to degree p + 3", "estimate / distance"],
                                 continuum_rows),
                 continuum_min_ratio=sig(vc.estimate_over_distance.min(), 2),
+                continuum_covers=bool((vc.estimate_over_distance > 1).all()),
                 table=table(["solver or route", "independent reference", "cases", "measured error",
                              "tolerance of the test", "test"], rows),
                 closed=table(["quantity", "closed form", "deviation"], closed),
