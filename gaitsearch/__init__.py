@@ -10,19 +10,54 @@ solvers, quadratic forms, ``evaluate``), ``optimization/`` (QCQP, certified and 
 lambda scans), ``search/`` (samplers, constraint set, strategies, driver), ``full_model/``
 (the nonlinear model), ``sweep/`` (resumable sweeps), and at the top the CLI, input checks,
 closed-form limits, units and provenance.
+
+Every public name is imported on first use (module ``__getattr__``): ``import gaitsearch``
+costs no more than its dependencies, and a script that never touches the full model never
+imports it (benchmarks/bench_import.py measures both).
 """
-from gaitsearch import full_model, limits, search, units, weak
-from gaitsearch.controls import waves
-from gaitsearch.controls.basis import OMEGA_PAPER, Basis
-from gaitsearch.controls.control import Control
-from gaitsearch.optimization.certified import optimize
-from gaitsearch.optimization.continuum import continuum_optimum
-from gaitsearch.search.driver import random_search
-from gaitsearch.weak.evaluation import Evaluation, evaluate
-from gaitsearch.weak.segment_basis import SegmentBasis
-from gaitsearch.weak.segment_control import SegmentControl
+import importlib
 
 __version__ = "0.1.0"
+
+_ATTRIBUTES = {
+    "Basis": "gaitsearch.controls.basis",
+    "OMEGA_PAPER": "gaitsearch.controls.basis",
+    "Control": "gaitsearch.controls.control",
+    "optimize": "gaitsearch.optimization.certified",
+    "continuum_optimum": "gaitsearch.optimization.continuum",
+    "random_search": "gaitsearch.search.driver",
+    "Evaluation": "gaitsearch.weak.evaluation",
+    "evaluate": "gaitsearch.weak.evaluation",
+    "SegmentBasis": "gaitsearch.weak.segment_basis",
+    "SegmentControl": "gaitsearch.weak.segment_control",
+}
+"""Public classes and functions: the module each is defined in."""
+
+_MODULES = {
+    "full_model": "gaitsearch.full_model",
+    "limits": "gaitsearch.limits",
+    "search": "gaitsearch.search",
+    "units": "gaitsearch.units",
+    "weak": "gaitsearch.weak",
+    "waves": "gaitsearch.controls.waves",
+}
+"""Public modules (``gs.waves`` is ``gaitsearch.controls.waves``)."""
+
 __all__ = ["Basis", "SegmentBasis", "Control", "Evaluation", "evaluate", "optimize",
            "random_search", "continuum_optimum", "SegmentControl", "limits", "units", "waves",
            "weak", "full_model", "search", "OMEGA_PAPER"]
+
+
+def __getattr__(name):
+    if name in _ATTRIBUTES:
+        value = getattr(importlib.import_module(_ATTRIBUTES[name]), name)
+    elif name in _MODULES:
+        value = importlib.import_module(_MODULES[name])
+    else:
+        raise AttributeError(f"module 'gaitsearch' has no attribute {name!r}")
+    globals()[name] = value          # later lookups do not come here
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(__all__))

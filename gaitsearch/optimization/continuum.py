@@ -76,6 +76,7 @@ from gaitsearch.optimization.certified import Infeasible, optimize
 from gaitsearch.checks import nonnegative_lam as check_lam
 from gaitsearch.optimization.segment_optimum import (NotConverged, discrete_optimum, round_off,
                                                      estimate as _estimate)
+from gaitsearch.weak.segment_basis import P_MIN
 from gaitsearch.weak.segment_forms import default_mesh
 from gaitsearch.weak.segment_control import SegmentControl
 
@@ -166,7 +167,8 @@ def continuum_optimum(lam, *, omega=OMEGA_PAPER, K=1, cost=0.5, amplitude=1.0, t
                            "segment forms (cancellation of O(lam) terms in int H R) exceeds "
                            "1e-4 of P2 there; no converged value can be given")
     dnodes = default_mesh(lam, omega) if dnodes is None else np.asarray(dnodes, dtype=float)
-    seq, P, start = [], [], None
+    seq, P = [], []
+    start = _first_start(lam, dnodes, p_start - 1, omega, K, cost, amplitude)
     for p in range(p_start, p_max + 1):
         try:
             sol, ctrl, vals = discrete_optimum(lam, dnodes, p, omega, K, cost, amplitude, start)
@@ -191,6 +193,21 @@ def continuum_optimum(lam, *, omega=OMEGA_PAPER, K=1, cost=0.5, amplitude=1.0, t
                 sequence=seq, seconds=_time.perf_counter() - t0, at_floor=at_floor)
     raise NotConverged(f"lam = {lam:g}: no estimate below tol = {tol:g} by p = {p_max}; "
                        f"sequence {[f'{v:.10g}' for v in P]}")
+
+
+def _first_start(lam, dnodes, p, omega, K, cost, amplitude):
+    """The warm start of the first level: the optimum of degree ``p_start - 1`` on the same
+    mesh, ``(control, mu, nu)``, or None (no such degree, infeasible, or the amplitude bound
+    inactive there).  Its certified QCQP costs a third of the first level's (n^3, with n
+    two thirds as large), and the first level then needs only Newton and a Cholesky
+    certificate (Speed, module docstring)."""
+    if p < P_MIN:
+        return None
+    try:
+        sol, ctrl, _ = discrete_optimum(lam, dnodes, p, omega, K, cost, amplitude)
+    except Infeasible:
+        return None
+    return (ctrl, sol.mu, sol.nu) if sol.amplitude_active and sol.nu > 0 else None
 
 
 def _zero_lambda(omega, K, cost, amplitude, t0):

@@ -32,6 +32,7 @@ from typing import NamedTuple
 import numpy as np
 import scipy.linalg as sla
 
+from gaitsearch.optimization import dd_kernels as dd
 from gaitsearch.threads import single_threaded_blas
 
 __all__ = ["polish_kkt", "Polished"]
@@ -57,6 +58,12 @@ class Polished(NamedTuple):
         return self.residual <= CONVERGED
 
 
+FREEZE = 1e-6
+"""Below this residual the Newton matrix is no longer refactorised: the one of that point is
+then exact to about the residual, so the steps that follow (each a pair of triangular solves)
+still shrink the residual by orders of magnitude, as refactorised ones would."""
+
+
 @single_threaded_blas
 def polish_kkt(P, C, A, x, mu, nu, cost, amplitude, generators, max_iter=8):
     """Refine a KKT point ``(x, mu, nu)`` of the QCQP with the amplitude active (module
@@ -76,49 +83,74 @@ def polish_kkt(P, C, A, x, mu, nu, cost, amplitude, generators, max_iter=8):
     -------
     Polished
         ``(x, value, mu, nu, steps, residual)``: the refined point (float64, scaled onto the cost
-        exactly in long double), ``x'Px`` in long double, the multipliers, the number of steps
-        taken and the relative KKT residual reached (``converged`` when below CONVERGED); the
-        starting point (re-evaluated) when no step improved the residual.
+        exactly in extended precision), ``x'Px`` in extended precision, the multipliers, the
+        number of steps taken and the relative KKT residual reached (``converged`` when below
+        CONVERGED); the starting point (re-evaluated) when no step improved the residual.
+
+    Notes
+    -----
+    The products with P, C and A are formed in double-double arithmetic
+    (:mod:`gaitsearch.optimization.dd_kernels`: about 100 bits, the rest of the residual in long
+    double); the Newton matrix is factorised (LU) while the residual is above FREEZE and
+    reused below it.
     """
-    PL, CL, AL = (np.asarray(M, dtype=LD) for M in (P, C, A))
+    forms = _Exact(P), _Exact(C), _Exact(A)
     xL, mu, nu = np.asarray(x, dtype=LD), LD(mu), LD(nu)
-    best, steps = _residual(PL, CL, AL, xL, mu, nu, cost, amplitude), 0
+    best, steps = _residual(forms, xL, mu, nu, cost, amplitude), 0
     x = np.asarray(x, dtype=float)
     G0 = np.column_stack([g(x) for g in generators] or [np.zeros((x.size, 0))])
     norms = np.linalg.norm(G0, axis=0)
     keep = norms > 1e-8 * np.linalg.norm(x)
     G0 = G0[:, keep] / norms[keep]
     n, m = x.size, G0.shape[1]
+    lu = None
     for _ in range(max_iter):
         r, Cx, Ax = best[1], best[2], best[3]
-        Cx64, Ax64 = Cx.astype(float), Ax.astype(float)
-        J = np.zeros((n + 2 + m, n + 2 + m))
-        J[:n, :n] = P - float(mu) * C - float(nu) * A
-        J[:n, n], J[:n, n + 1], J[:n, n + 2:] = -Cx64, -Ax64, -G0
-        J[n, :n], J[n + 1, :n], J[n + 2:, :n] = -Cx64, -Ax64, -G0.T     # symmetric
-        rhs = np.r_[-r[:n].astype(float), -0.5 * r[n:].astype(float), np.zeros(m)]
-        try:
+        if lu is None or best[0] > FREEZE:
+            Cx64, Ax64 = Cx.astype(float), Ax.astype(float)
+            J = np.zeros((n + 2 + m, n + 2 + m))
+            J[:n, :n] = P - float(mu) * C - float(nu) * A
+            J[:n, n], J[:n, n + 1], J[:n, n + 2:] = -Cx64, -Ax64, -G0
+            J[n, :n], J[n + 1, :n], J[n + 2:, :n] = -Cx64, -Ax64, -G0.T     # symmetric
             with warnings.catch_warnings():    # ill-conditioned by design (module docstring)
                 warnings.simplefilter("ignore", sla.LinAlgWarning)
-                step = sla.solve(J, rhs, assume_a="sym")
-        except (sla.LinAlgError, ValueError):
+                lu = sla.lu_factor(J, check_finite=False)
+        rhs = np.r_[-r[:n].astype(float), -0.5 * r[n:].astype(float), np.zeros(m)]
+        step = sla.lu_solve(lu, rhs, check_finite=False)
+        if not np.all(np.isfinite(step)):
             break
         xn = xL + step[:n].astype(LD)
         mun, nun = mu + LD(step[n]), nu + LD(step[n + 1])
-        trial = _residual(PL, CL, AL, xn, mun, nun, cost, amplitude)
+        trial = _residual(forms, xn, mun, nun, cost, amplitude)
         if not trial[0] < best[0]:
             break
         xL, mu, nu, best, steps = xn, mun, nun, trial, steps + 1
-    xL = xL * np.sqrt(LD(cost) / (xL @ (CL @ xL)))
+    xL = xL * np.sqrt(LD(cost) / (xL @ (forms[1] @ xL)))
     x64 = xL.astype(float)
     xL = x64.astype(LD)
-    return Polished(x64, float(xL @ (PL @ xL)), float(mu), float(nu), steps, best[0])
+    return Polished(x64, float(xL @ (forms[0] @ xL)), float(mu), float(nu), steps, best[0])
 
 
-def _residual(PL, CL, AL, x, mu, nu, cost, amplitude):
+class _Exact:
+    """A float64 symmetric matrix taken as exact data: ``M @ xL`` for a long double vector xL
+    in double-double arithmetic (:func:`gaitsearch.optimization.dd_kernels.matvec`), returned
+    in long double."""
+
+    def __init__(self, M):
+        self.Mt = np.ascontiguousarray(np.asarray(M, dtype=float).T)
+        self.hi, self.lo = dd.split(self.Mt)
+
+    def __matmul__(self, xL):
+        x_hi = xL.astype(float)
+        x_lo = (xL - x_hi.astype(LD)).astype(float)
+        y_hi, y_lo = dd.matvec(self.Mt, self.hi, self.lo, x_hi, x_lo)
+        return y_hi.astype(LD) + y_lo.astype(LD)
+
+
+def _residual(forms, x, mu, nu, cost, amplitude):
     """``(size, r, Cx, Ax)``: the KKT residual r = (stationarity, cost, amplitude) in long
     double, its size relative to the terms it balances."""
-    Px, Cx, Ax = PL @ x, CL @ x, AL @ x
+    Px, Cx, Ax = (M @ x for M in forms)
     g = Px - mu * Cx - nu * Ax
     r = np.r_[g, LD(cost) - x @ Cx, LD(amplitude) - x @ Ax]
     scale = np.abs(Px).max() + abs(mu) * np.abs(Cx).max() + abs(nu) * np.abs(Ax).max()

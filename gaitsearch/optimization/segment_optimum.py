@@ -180,6 +180,22 @@ def _phase_generators(Qs):
     return gens
 
 
+def _top_bound(N, A, nu, noise):
+    """An upper bound t >= nu on the largest eigenvalue of the pencil (N, A), proved by a
+    Cholesky factorisation of ``t A - N`` (positive definite), or None when none succeeds up to
+    ``t = nu + noise``.  At a KKT point nu is that eigenvalue (if it is the top one), so ``t``
+    is tried at ``nu + s`` for s from ``noise / 1024`` up in steps of 8: the factorisation
+    needs s above its own round-off, ``~ eps |N|``, which is also the accuracy of an
+    eigen-solve's largest eigenvalue; one factorisation costs ``n^3 / 3``, a twelfth of the
+    top eigenvalue by LAPACK's subset driver."""
+    for k in range(5):
+        t = nu + noise * 8.0 ** (k - 10 / 3)
+        _, info = sla.lapack.dpotrf(t * A - N, lower=False, clean=False, overwrite_a=True)
+        if info == 0:
+            return t
+    return None
+
+
 def _certified_from(F, C, spaces, start, cost, amplitude):
     """Newton (:func:`polish_kkt`) from a lower-degree optimum ``start = (control, mu, nu)``,
     as a QCQPSolution whose upper bound is the dual value at the Newton multipliers,
@@ -201,11 +217,13 @@ def _certified_from(F, C, spaces, start, cost, amplitude):
                                                _phase_generators([h.Q for h in spaces]))
     if not residual <= CONVERGED:
         return None
-    n, N = x.size, F["P"] - mu * C
-    top = sla.eigh(N, F["A"], subset_by_index=[n - 1, n - 1], eigvals_only=True)
-    upper = mu * cost + amplitude * max(float(top[0]), 0.0)
+    N = F["P"] - mu * C
     noise = 64 * np.finfo(float).eps * amplitude * float(np.linalg.norm(N))    # Frobenius
-    if not (nu > 0 and upper - value <= min(CERTIFY_RTOL * abs(value), noise)):
+    top = _top_bound(N, F["A"], nu, noise / amplitude) if nu > 0 else None
+    if top is None:
+        return None
+    upper = mu * cost + amplitude * top
+    if not upper - value <= min(CERTIFY_RTOL * abs(value), noise):
         return None
     return QCQPSolution(x=x, value=value, upper_bound=upper, mu=mu, nu=nu,
                         amplitude_used=amplitude, amplitude_active=True,

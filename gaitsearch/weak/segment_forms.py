@@ -52,7 +52,7 @@ import scipy.sparse as sp
 
 from gaitsearch.threads import single_threaded_blas
 from gaitsearch.weak import functionals as fn
-from gaitsearch.weak.splines import HalfSpace, half_nodes, half_rule
+from gaitsearch.weak.splines import HalfSpace, _basis_derivatives, half_nodes, half_rule
 
 
 RCOND = 1e-13
@@ -134,17 +134,40 @@ def _fields(Wd, Ud, lam, Omega, shared=False):
 def constraints(D: SegmentDiscretisation, lam, rule):
     """The real constraint rows on (W, U) coefficients (module docstring): periodic W and W',
     the W'' jump tied to the U jump, zero means, and continuity across y = 0 (C^2 for W, C^0
-    for U) between the two halves."""
-    side, d, w = rule
-    e0 = np.zeros(1)
-    jump = lambda S, nu: (S.design([1], e0, nu) - S.design([-1], e0, nu)).toarray()[0]  # noqa
+    for U) between the two halves.  ``rule`` = (side, d, w) lists the same distances on both
+    halves (:func:`half_rule`)."""
+    w = rule[2][:rule[2].size // 2]
+    d = np.ascontiguousarray(rule[1][:w.size])
     zW, zU = np.zeros(D.W.size), np.zeros(D.U.size)
-    rows = [np.r_[jump(D.W, 0), zU], np.r_[jump(D.W, 1), zU],
-            np.r_[jump(D.W, 2), lam * jump(D.U, 0)],
-            np.r_[zW, w @ D.U.design(side, d, 0)], np.r_[w @ D.W.design(side, d, 0), zU]]
-    rows += [np.r_[r, zU] for r in D.W.middle_rows()]
-    rows += [np.r_[zW, r] for r in D.U.middle_rows()]
+    jW, jU = _jumps(D.W, 0.0, 2), _jumps(D.U, 0.0, 0)
+    rows = [np.r_[jW[0], zU], np.r_[jW[1], zU], np.r_[jW[2], lam * jU[0]],
+            np.r_[zW, _integral_row(D.U, d, w)], np.r_[_integral_row(D.W, d, w), zU]]
+    rows += [np.r_[r, zU] for r in _jumps(D.W, 0.5, D.W.smooth)]
+    rows += [np.r_[zW, r] for r in _jumps(D.U, 0.5, D.U.smooth)]
     return np.array(rows)
+
+
+def _jumps(space: HalfSpace, d0, nu_max):
+    """Rows (nu_max + 1, size): the y-derivatives nu = 0 .. nu_max at distance d0 on the right
+    half minus those on the left half (at d0 = 0 the seam jumps, at 1/2 the mismatch at y = 0)."""
+    S, h = space.half, space.half.size
+    first, ders = _basis_derivatives(S.knots, S.degree, np.array([float(d0)]), nu_max)
+    rows = np.zeros((nu_max + 1, 2 * h))
+    i = first[0] + np.arange(S.degree + 1)
+    for nu in range(nu_max + 1):
+        rows[nu, i] = -ders[nu, 0]
+        rows[nu, h + i] = (-1.0) ** nu * ders[nu, 0]
+    return rows
+
+
+def _integral_row(space: HalfSpace, d, w):
+    """The row of the integral over the segment (both halves) of each basis function, from the
+    half's rule (d, w)."""
+    S = space.half
+    first, ders = _basis_derivatives(S.knots, S.degree, d, 0)
+    cols = (first[:, None] + np.arange(S.degree + 1)).ravel()
+    r = np.bincount(cols, (w[:, None] * ders[0]).ravel(), S.size)
+    return np.r_[r, r]
 
 
 SUBNORMAL_GUARD = 1e-100
@@ -203,13 +226,13 @@ class HarmonicSpace:
     """One harmonic's constrained space in whitened coordinates (:func:`harmonic_space`).
 
     ``M`` the Hermitian (r, r) forms P, C_mech, C_chem, A (``value = y^H M y``), ``Q`` the
-    (n, r) map ``c = Q y`` to spline coefficients, ``basis`` the amplitude square-root fields of
-    the r directions (orthonormal columns) at the points ``rule`` = (side, d, w) of the
-    amplitude's Gauss rule."""
+    (n, r) map ``c = Q y`` to spline coefficients, ``projection`` = (basis, R) the projection
+    onto the r directions in the amplitude inner product (:func:`_whitening`) at the points
+    ``rule`` = (side, d, w) of the amplitude's Gauss rule."""
 
     M: dict
     Q: np.ndarray
-    basis: np.ndarray
+    projection: tuple
     rule: tuple
 
     def coordinates(self, dS, U):
@@ -217,7 +240,9 @@ class HarmonicSpace:
         ``dS``, ``U``: its orthogonal projection in the amplitude inner product (exact for a
         control of the space, e.g. one of a lower degree on the same mesh)."""
         r2 = np.sqrt(self.rule[2] / 2)
-        return self.basis.conj().T @ np.r_[r2 * dS, r2 * U]
+        basis, R = self.projection
+        y = basis.conj().T @ np.r_[r2 * dS, r2 * U]
+        return y if R is None else sla.solve_triangular(R, y, trans="C", check_finite=False)
 
 
 def harmonic_space(D: SegmentDiscretisation, lam, Omega, rcond=RCOND) -> HarmonicSpace:
@@ -232,24 +257,106 @@ def harmonic_space(D: SegmentDiscretisation, lam, Omega, rcond=RCOND) -> Harmoni
     where the third derivative of W dominates f1, against smooth ones).  Directions with
     ``s < rcond * s_max`` (amplitude below 1e-18 of the largest per unit coefficient) are
     dropped, so the space used is still a subspace of the admissible controls.
+
+    The costs and the amplitude are integrated with that amplitude rule (p + 1 Gauss points a
+    cell: exact, their densities are of degree 2p at most), P2 with the rule refined to the
+    seam weight (:func:`_rule`) at the points where the weight is above SUBNORMAL_GUARD of its
+    largest value (at lam = 1e12 the weight falls below it within 2.3e-4 of the edges).
+    Every field is a product of the B-spline values with the coefficients
+    (:meth:`~gaitsearch.weak.splines.HalfSpace.products`), never a design matrix.
     """
+    kap = 1j * Omega + lam
+    inv, lam_k, iom_k = (_guarded(z) for z in (1 / kap, lam / kap, 1j * Omega / kap))
     sa, da, wa = half_rule(D.dnodes, D.p + 1)
-    Wd = [D.W.design(sa, da, nu) for nu in range(4)]
-    Ud = [D.U.design(sa, da, nu) for nu in range(2)]
-    fa = _fields(Wd, Ud, lam, Omega)
-    T = reduction(D, lam, fa, (sa, da, wa))
+    half = da[:da.size // 2]
+    T = reduction(D, lam, (sa, da, wa), inv, lam_k)
+    nW = D.W.size
+    W = D.W.products(half, T[:nW], (1, 3))
+    U = D.U.products(half, T[nW:], (0, 1))
     r2 = np.sqrt(wa / 2)[:, None]
-    B = _flush(np.vstack([r2 * (fa["Sp"] @ T), r2 * (fa["U"] @ T)]))
+    B = np.vstack([r2 * _combination((1.0, W[1]), (-inv, W[3]), (-lam_k, U[1])), r2 * U[0]])
+    V, proj = _whitening(B, rcond)
+    Q = (T @ V.real) + 1j * (T @ V.imag)
+    fa = _whitened_fields(D, half, Q, inv, lam_k, iom_k)
+    rule = _rule(D, lam)
+    wH = rule[2] * fn.seam_weight(rule[0] * (0.5 - rule[1]), lam)
+    big = np.abs(wH) >= SUBNORMAL_GUARD * np.abs(wH).max()
+    rule = tuple(a[big] for a in rule)
+    fr = _whitened_fields(D, rule[1], Q, inv, lam_k, iom_k, rule[0])
+    v1 = -D.W.products(np.zeros(1), Q[:nW], (1,))[1][1]             # V1 = -W'(1/2)
+    pw = lambda a, b: _gram(a, b, wa)  # noqa: E731
+    pH = lambda a, b: _gram(a, b, wH[big])  # noqa: E731
+    M = dict(P=fn.second_order_rhs(fr["Wp"], v1[None, :], fr["dZU"], 0.0, lam * fr["Z"],
+                                   lam * fr["U"], fr["Z"], fr["U"], pair=pH),
+             C_mech=fn.mech_cost_density(fa["Wp"], fa["Sp"], pair=pw),
+             C_chem=fn.chem_cost_density(lam * fa["Z"], fa["U"], pair=pw),
+             A=fn.amplitude_density(fa["Sp"], fa["U"], pair=pw))
+    M = {k: _flush((v + v.conj().T) / 4) for k, v in M.items()}
+    return HarmonicSpace(M, Q, proj, (sa, da, wa))
+
+
+def _whitening(B, rcond):
+    """``(V, (basis, R))``: the map ``a = V y`` to whitened coordinates, in which ``|B a| = |y|``,
+    and what :meth:`HarmonicSpace.coordinates` needs to project onto them.
+
+    By the QR decomposition ``B = Q_B R`` (``y = R a``, ``V = R^-1``, and the projection of
+    fields f is ``R^-H B^H f = Q_B^H f``) when the 1-norm condition estimate of R is below
+    ``1/rcond`` (every direction is then kept: measured estimates up to 8e11, at lam = 1e12
+    and p = 9); else by the singular value decomposition ``B = U s V^H``, which drops the
+    directions with ``s < rcond s_max`` (``V = V_kept / s``, basis U_kept, R None)."""
+    m = B.shape[1]
+    R, piv = sla.qr(B, mode="r", pivoting=True, check_finite=False)
+    R = R[:m]
+    trcon = sla.lapack.ztrcon if np.iscomplexobj(R) else sla.lapack.dtrcon
+    rc, info = trcon(R, norm="1")
+    if info == 0 and rc > rcond:
+        V = np.empty((m, m), dtype=R.dtype)
+        V[piv] = sla.solve_triangular(R, np.eye(m), check_finite=False)
+        return V, (B[:, piv], R)
     Ub, s, Vh = sla.svd(B, full_matrices=False)
     keep = s > rcond * s[0]
-    Q = T @ (Vh[keep].conj().T / s[keep])
-    rule = _rule(D, lam)
-    Wd = [D.W.design(rule[0], rule[1], nu) @ Q[:D.W.size] for nu in range(4)]
-    Ud = [D.U.design(rule[0], rule[1], nu) @ Q[D.W.size:] for nu in range(2)]
-    W1_seam = D.W.design([1], np.zeros(1), 1).toarray()[0] @ Q[:D.W.size]
-    M = forms_of_fields(Wd, Ud, W1_seam, rule, lam, Omega, shared=True)
-    M = {k: _flush((v + v.conj().T) / 4) for k, v in M.items()}
-    return HarmonicSpace(M, Q, Ub[:, keep], (sa, da, wa))
+    return Vh[keep].conj().T / s[keep], (Ub[:, keep], None)
+
+
+def _guarded(z, rel=SUBNORMAL_GUARD):
+    """The complex number z with a real or imaginary part below ``rel |z|`` set to zero: the
+    fields' coefficients 1/kappa, lam/kappa, i Omega/kappa, so that no field carries parts far
+    below round-off whose products are subnormal (:func:`_flush`)."""
+    z = complex(z)
+    t = rel * abs(z)
+    return complex(0.0 if abs(z.real) < t else z.real, 0.0 if abs(z.imag) < t else z.imag)
+
+
+def _whitened_fields(D, d, Q, inv, lam_k, iom_k, side=None):
+    """The fields of :func:`_fields` (those the forms need) of the directions Q at the points
+    d of both halves (or at the points (side, d) of a rule that holds every point twice, left
+    half first, as :func:`half_rule` does: then d is the whole rule's)."""
+    if side is not None:
+        n = d.size // 2
+        if not (np.all(side[:n] < 0) and np.all(side[n:] > 0) and np.array_equal(d[:n], d[n:])):
+            raise ValueError("the rule must list the same distances on the left and right halves")
+        d = d[:n]
+    nW = D.W.size
+    W = D.W.products(d, Q[:nW], (1, 2, 3))
+    U = D.U.products(d, Q[nW:], (0, 1))
+    return dict(Wp=W[1], Sp=_combination((1.0, W[1]), (-inv, W[3]), (-lam_k, U[1])), U=U[0],
+                Z=_combination((inv, W[2]), (-iom_k, U[0])),
+                dZU=_combination((inv, W[3]), (lam_k, U[1])))
+
+
+def _combination(*terms, rel=SUBNORMAL_GUARD):
+    """``sum c X`` over the terms (c, X), without the terms whose largest entry
+    ``|c| max |X|`` is below ``rel`` times the largest term's: far below round-off, and the
+    source of subnormal products (:func:`_flush`; at omega = 1e-150 the term
+    ``i Omega/kappa U`` of Z)."""
+    scale = [abs(c) * max(float(X.view(float).max(initial=0.0)),
+                          -float(X.view(float).min(initial=0.0))) for c, X in terms]
+    top = max(scale)
+    out = None
+    for (c, X), a in zip(terms, scale):
+        if a >= rel * top and c != 0:
+            out = c * X if out is None else out + c * X
+    return out if out is not None else 0.0 * terms[0][1]
 
 
 def harmonic_forms(D: SegmentDiscretisation, lam, Omega, rcond=RCOND):
@@ -260,25 +367,41 @@ def harmonic_forms(D: SegmentDiscretisation, lam, Omega, rcond=RCOND):
     return h.M, h.Q
 
 
-def reduction(D: SegmentDiscretisation, lam, fa, rule):
+def reduction(D: SegmentDiscretisation, lam, rule, inv, lam_k):
     """Real (n, m) matrix T whose columns span the constrained space, columns scaled by the
-    amplitude of each basis function (from the fields ``fa`` on the rule ``wa``)."""
-    wa = rule[2]
-    diag = np.asarray(wa @ (abs(fa["Sp"]).power(2) + abs(fa["U"]).power(2))).ravel() / 2
-    d = 1.0 / np.sqrt(np.maximum(diag, 1e-300))
-    Cs = constraints(D, lam, rule) * d
+    amplitude of each basis function on the rule (side, d, w) (both halves, the same d on
+    each); ``inv`` = 1/kappa, ``lam_k`` = lam/kappa."""
+    w = rule[2][:rule[2].size // 2]
+    d = rule[1][:w.size]
+    p = D.p
+    fW, vW = _basis_derivatives(D.W.half.knots, p, np.ascontiguousarray(d), 3)
+    fU, vU = _basis_derivatives(D.U.half.knots, p, np.ascontiguousarray(d), 1)
+    cols = lambda f: (f[:, None] + np.arange(p + 1)).ravel()  # noqa: E731
+    hW, hU = D.W.half.size, D.U.half.size
+    dW = np.bincount(cols(fW), (w[:, None] * np.abs(vW[1] - inv * vW[3]) ** 2).ravel(), hW) / 2
+    dU = np.bincount(cols(fU), (w[:, None] * (np.abs(lam_k * vU[1]) ** 2 + vU[0] ** 2)).ravel(),
+                     hU) / 2
+    diag = np.r_[dW, dW, dU, dU]         # the same on both halves (|sign| = 1)
+    dsc = 1.0 / np.sqrt(np.maximum(diag, 1e-300))
+    Cs = constraints(D, lam, rule) * dsc
     Cs /= np.linalg.norm(Cs, axis=1, keepdims=True)
     _, s, Vh = sla.svd(Cs, full_matrices=True)
     rank = int(np.sum(s > 1e-12 * s[0]))
     if rank != Cs.shape[0]:
         raise RuntimeError(f"constraints are degenerate (rank {rank} of {Cs.shape[0]})")
-    return d[:, None] * Vh[rank:].T
+    return dsc[:, None] * Vh[rank:].T
 
 
-def hermitian_real(H):
-    """Real symmetric embedding of a Hermitian H: ``y^H H y = x' E x`` for ``x = (Re y, Im y)``."""
-    E = np.block([[H.real, -H.imag], [H.imag, H.real]])
-    return 0.5 * (E + E.T)
+def hermitian_real(H, out=None):
+    """Real symmetric embedding of a Hermitian H: ``y^H H y = x' E x`` for ``x = (Re y, Im y)``
+    (written into ``out``, a (2r, 2r) view, when given)."""
+    r = H.shape[0]
+    E = np.empty((2 * r, 2 * r)) if out is None else out
+    S = 0.5 * (H.real + H.real.T)
+    A = 0.5 * (H.imag - H.imag.T)
+    E[:r, :r] = E[r:, r:] = S
+    E[:r, r:], E[r:, :r] = -A, A
+    return E
 
 
 @single_threaded_blas
@@ -291,8 +414,14 @@ def real_forms(spaces):
     """Real forms (P, C_mech, C_chem, A) of the harmonics' spaces in whitened coordinates:
     harmonics in diagonal blocks, each block the embedding ``x = (Re y, Im y)`` of
     :func:`hermitian_real`.  Returns ``(forms, Qs)`` as :func:`segment_forms`."""
-    forms = {key: sla.block_diag(*[hermitian_real(h.M[key]) for h in spaces])
-             for key in ("P", "C_mech", "C_chem", "A")}
+    sizes = [2 * h.Q.shape[1] for h in spaces]
+    ends = np.cumsum(sizes)
+    forms = {}
+    for key in ("P", "C_mech", "C_chem", "A"):
+        E = np.zeros((ends[-1], ends[-1]))
+        for h, a, b in zip(spaces, ends - sizes, ends):
+            hermitian_real(h.M[key], E[a:b, a:b])
+        forms[key] = E
     return forms, [h.Q for h in spaces]
 
 

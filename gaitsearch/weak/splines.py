@@ -14,6 +14,7 @@ at points are sparse design matrices (each point meets p + 1 basis functions).
 """
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from functools import cached_property
@@ -96,11 +97,21 @@ def gauss_rule(nodes, n: int, refine_at=None, width=None, reach=60.0):
             cuts += [c + steps, c - steps]
     edges = np.unique(np.concatenate(cuts))
     edges = edges[(edges >= nodes[0]) & (edges <= nodes[-1])]
-    xi, wi = np.polynomial.legendre.leggauss(n)
+    xi, wi = _leggauss(n)
     a, b = edges[:-1, None], edges[1:, None]
     pts = 0.5 * (a + b) + 0.5 * (b - a) * xi
     wts = 0.5 * (b - a) * wi
     return pts.ravel(), wts.ravel()
+
+
+@functools.lru_cache(maxsize=64)
+def _leggauss(n):
+    """Gauss-Legendre points and weights on [-1, 1] (read-only; cached: numpy computes them
+    by an eigen-solve each call)."""
+    xi, wi = np.polynomial.legendre.leggauss(n)
+    xi.setflags(write=False)
+    wi.setflags(write=False)
+    return xi, wi
 
 
 def half_nodes(width: float, sigma: float = 0.3, center: float = 0.25) -> np.ndarray:
@@ -139,7 +150,34 @@ class HalfSpace:
         return _csr(first + right * self.half.size, vals, self.size)
 
     def evaluate(self, coef, side, d, nu: int = 0):
-        return self.design(side, d, nu) @ coef
+        """The nu-th y-derivative at the points (side, d) of the spline with coefficients
+        ``coef`` (size,) (each point combines the p + 1 B-splines nonzero there)."""
+        side = np.asarray(side, dtype=float)
+        d = np.ascontiguousarray(np.atleast_1d(np.asarray(d, dtype=float)))
+        first, ders = _basis_derivatives(self.half.knots, self.half.degree, d, nu)
+        side = np.broadcast_to(side, d.shape)
+        right = side > 0
+        vals = ders[nu] * np.where(right, (-1.0) ** nu, 1.0)[:, None]
+        vals[side == 0] = 0.0
+        idx = (first + right * self.half.size)[:, None] + np.arange(self.half.degree + 1)
+        return np.einsum("qi,qi->q", vals, np.asarray(coef)[idx])
+
+    def products(self, d, X, nus):
+        """``{nu: design(side, (d, d), nu) @ X}`` for the points d on both halves (left half's
+        rows first, as :func:`half_rule` orders them), without a design matrix: each row
+        combines the p + 1 rows of X of the B-splines nonzero at its point
+        (:func:`_halves_product`).  X real or complex, (size, m)."""
+        d = np.ascontiguousarray(np.atleast_1d(np.asarray(d, dtype=float)))
+        X = np.asarray(X)
+        cplx = np.iscomplexobj(X)
+        Xr = np.ascontiguousarray(X, dtype=complex if cplx else float)
+        Xr = Xr.view(float) if cplx else Xr
+        first, ders = _basis_derivatives(self.half.knots, self.half.degree, d, max(nus))
+        out = {}
+        for nu in nus:
+            o = _halves_product(first, ders[nu], Xr, self.half.size, (-1.0) ** nu)
+            out[nu] = o.view(complex) if cplx else o
+        return out
 
     def middle_rows(self):
         """Rows (smooth + 1, size) whose vanishing makes the spline C^smooth across y = 0."""
@@ -221,3 +259,24 @@ def _basis_derivatives(t, k, x, n):
                 ders[kk, q, j] *= fac
             fac *= k - kk
     return first, ders
+
+
+@njit(nogil=True)
+def _halves_product(first, vals, X, h, sign):
+    """Rows ``q`` (left half) and ``m + q`` (right half, times ``sign``) of the product of the
+    design matrix whose row q holds ``vals[q]`` in columns ``first[q] ...`` of each half
+    (``h`` coefficients a half) with X (2 h, ncol): the same sums, in the same order, as the
+    sparse product of :meth:`HalfSpace.design` with X."""
+    m, k1 = vals.shape
+    ncol = X.shape[1]
+    out = np.zeros((2 * m, ncol))
+    for q in range(m):
+        for i in range(k1):
+            v = vals[q, i]
+            left, right = first[q] + i, h + first[q] + i
+            for c in range(ncol):
+                out[q, c] += v * X[left, c]
+            v = sign * v
+            for c in range(ncol):
+                out[m + q, c] += v * X[right, c]
+    return out
