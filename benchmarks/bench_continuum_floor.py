@@ -55,7 +55,7 @@ def cpu_best(fn, repeat):
 def floor_rows(repeat):
     import gaitsearch as gs
     from gaitsearch.optimization.segment_optimum import discrete_optimum
-    from gaitsearch.weak.segment_forms import (SegmentDiscretisation, default_mesh, real_forms,
+    from gaitsearch.weak.segment.forms import (SegmentDiscretisation, default_mesh, real_forms,
                                                segment_spaces)
     rows = []
     with threadpool_limits(limits=1):

@@ -16,8 +16,21 @@ costs no more than its dependencies, and a script that never touches the full mo
 imports it (benchmarks/bench_import.py measures both).
 """
 import importlib
+from typing import TYPE_CHECKING
 
-__version__ = "0.1.0"
+from gaitsearch._version import __version__
+
+if TYPE_CHECKING:       # what __getattr__ imports, spelled out for readers and type checkers
+    from gaitsearch import full_model, limits, search, units, weak
+    from gaitsearch.controls import waves
+    from gaitsearch.controls.basis import OMEGA_PAPER, Basis
+    from gaitsearch.controls.control import Control
+    from gaitsearch.optimization.certified import optimize
+    from gaitsearch.optimization.continuum import continuum_optimum
+    from gaitsearch.search.driver import random_search
+    from gaitsearch.weak.evaluation import Evaluation, evaluate
+    from gaitsearch.weak.segment.basis import SegmentBasis
+    from gaitsearch.weak.segment.control import SegmentControl
 
 _ATTRIBUTES = {
     "Basis": "gaitsearch.controls.basis",
@@ -28,8 +41,8 @@ _ATTRIBUTES = {
     "random_search": "gaitsearch.search.driver",
     "Evaluation": "gaitsearch.weak.evaluation",
     "evaluate": "gaitsearch.weak.evaluation",
-    "SegmentBasis": "gaitsearch.weak.segment_basis",
-    "SegmentControl": "gaitsearch.weak.segment_control",
+    "SegmentBasis": "gaitsearch.weak.segment.basis",
+    "SegmentControl": "gaitsearch.weak.segment.control",
 }
 """Public classes and functions: the module each is defined in."""
 

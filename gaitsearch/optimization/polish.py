@@ -32,8 +32,8 @@ from typing import NamedTuple
 import numpy as np
 import scipy.linalg as sla
 
-from gaitsearch.optimization import dd_kernels as dd
-from gaitsearch.threads import single_threaded_blas
+from gaitsearch.linalg import dd_kernels as dd
+from gaitsearch.linalg.threads import single_threaded_blas
 
 __all__ = ["polish_kkt", "Polished"]
 
@@ -90,7 +90,7 @@ def polish_kkt(P, C, A, x, mu, nu, cost, amplitude, generators, max_iter=8):
     Notes
     -----
     The products with P, C and A are formed in double-double arithmetic
-    (:mod:`gaitsearch.optimization.dd_kernels`: about 100 bits, the rest of the residual in long
+    (:mod:`gaitsearch.linalg.dd_kernels`: about 100 bits, the rest of the residual in long
     double); the Newton matrix is factorised (LU) while the residual is above FREEZE and
     reused below it.
     """
@@ -133,7 +133,7 @@ def polish_kkt(P, C, A, x, mu, nu, cost, amplitude, generators, max_iter=8):
 
 class _Exact:
     """A float64 symmetric matrix taken as exact data: ``M @ xL`` for a long double vector xL
-    in double-double arithmetic (:func:`gaitsearch.optimization.dd_kernels.matvec`), returned
+    in double-double arithmetic (:func:`gaitsearch.linalg.dd_kernels.matvec`), returned
     in long double."""
 
     def __init__(self, M):
