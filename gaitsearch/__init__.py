@@ -18,7 +18,10 @@ imports it (benchmarks/bench_import.py measures both).
 import importlib
 from typing import TYPE_CHECKING
 
+from gaitsearch._lazy import submodules
 from gaitsearch._version import __version__
+
+_submodule = submodules(__name__)
 
 if TYPE_CHECKING:       # what __getattr__ imports, spelled out for readers and type checkers
     from gaitsearch import full_model, limits, search, units, weak
@@ -67,7 +70,7 @@ def __getattr__(name):
     elif name in _MODULES:
         value = importlib.import_module(_MODULES[name])
     else:
-        raise AttributeError(f"module 'gaitsearch' has no attribute {name!r}")
+        return _submodule(name)      # gs.controls, gs.sweep, ... (raises AttributeError)
     globals()[name] = value          # later lookups do not come here
     return value
 

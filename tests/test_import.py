@@ -19,7 +19,7 @@ def _run(code):
 def test_import_loads_no_submodule():
     loaded = _run("import sys, gaitsearch; print(' '.join(m for m in sys.modules "
                   "if m.startswith(('gaitsearch.', 'scipy', 'pandas', 'numba'))))")
-    assert loaded == ["gaitsearch._version"]
+    assert sorted(loaded) == ["gaitsearch._lazy", "gaitsearch._version"]
 
 
 def test_the_core_names_do_not_import_the_full_model():
@@ -60,3 +60,17 @@ def test_the_lazy_table_matches_the_type_checking_imports():
     for name, module in gs._MODULES.items():
         assert module in (seen[name], f"{seen[name]}.{name}")
     assert set(table) == set(gs.__all__)
+
+
+def test_submodules_are_attributes_of_their_packages_on_first_use():
+    """``gs.weak.evaluation``, ``gs.controls.basis``: what an eager __init__ made attributes."""
+    out = _run("import gaitsearch as gs; print(gs.weak.evaluation.__name__, "
+               "gs.controls.basis.__name__, gs.weak.segment.basis.__name__)")
+    assert out == ["gaitsearch.weak.evaluation", "gaitsearch.controls.basis",
+                   "gaitsearch.weak.segment.basis"]
+    try:
+        gs.weak.no_such_module
+    except AttributeError as e:
+        assert "no_such_module" in str(e)
+    else:
+        raise AssertionError("an unknown submodule must raise AttributeError")

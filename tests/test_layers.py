@@ -15,7 +15,8 @@ PACKAGE = Path(__file__).resolve().parents[1] / "gaitsearch"
 
 LAYERS = [
     # foundation: input checks, memory budget, compiled-kernel cache, provenance, linear algebra
-    {"_version", "checks", "memory", "kernel_cache", "routes", "provenance", "units", "linalg"},
+    {"_version", "_lazy", "checks", "memory", "kernel_cache", "routes", "provenance", "units",
+     "linalg"},
     {"controls"},                                    # bases, controls, samplers, symmetries
     {"weak", "limits"},                              # the weak-actuation solvers, closed forms
     {"optimization"},                                # certified optima

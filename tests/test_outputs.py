@@ -8,12 +8,14 @@ and asserts that ``git status`` stays clean and that the provenance names the cl
 from __future__ import annotations
 
 import json
+import math
 import os
 import shutil
 import subprocess
 import sys
 from pathlib import Path
 
+import pandas as pd
 import pytest
 
 import run_all
@@ -149,15 +151,15 @@ def _experiments(tmp_path, failing=()):
     return folder
 
 
-@pytest.mark.parametrize("full", [False, True], ids=["quick", "full"])
-def test_reproduce_runs_every_script_at_the_resolution(tmp_path, full, capsys, monkeypatch):
+@pytest.mark.parametrize("flags", [["--all"], ["--full"]], ids=["quick --all", "full"])
+def test_reproduce_runs_every_script_at_the_resolution(tmp_path, flags, capsys, monkeypatch):
     monkeypatch.delenv(run_all.RESOLUTION_ENV, raising=False)
     folder = _experiments(tmp_path)
-    argv = ["--experiments", str(folder), "--quiet"] + (["--full"] if full else [])
+    argv = ["--experiments", str(folder), "--quiet"] + flags
     assert run_all.main(argv) == 0
     data = folder.parent / "results"
     assert not (folder.parent / "data").exists()
-    level = "full" if full else "quick"
+    level = "full" if "--full" in flags else "quick"
     ran = sorted(p.stem for p in data.glob("*.txt"))
     assert ran == ["a_first", "b_second", "limits_table"]      # not run_all, not _helper
     assert {(data / f"{n}.txt").read_text() for n in ran} == {level}
@@ -165,15 +167,48 @@ def test_reproduce_runs_every_script_at_the_resolution(tmp_path, full, capsys, m
     assert summary["resolution"] == level
     assert [s["script"] for s in summary["scripts"]] == ["limits_table.py", "a_first.py",
                                                          "b_second.py"]
-    assert all(s["returncode"] == 0 and s["seconds"] >= 0 for s in summary["scripts"])
+    assert all(s["returncode"] == 0 and s["seconds"] >= 0 and s["cpu_seconds"] >= 0
+               for s in summary["scripts"])
     assert "3 of 3 scripts succeeded" in capsys.readouterr().out
+
+
+def test_the_default_quick_run_is_the_main_job_with_logs_and_a_short_summary(
+        tmp_path, capsys, monkeypatch):
+    """At quick resolution only the MAIN_JOB scripts run (here limits_table of the three); each
+    script's printed output lands in OUT/logs/NAME.log, not on the terminal, which gets one line
+    per script (with the files it wrote) and the summary."""
+    monkeypatch.delenv(run_all.RESOLUTION_ENV, raising=False)
+    folder = _experiments(tmp_path)
+    assert run_all.main(["--experiments", str(folder)]) == 0
+    out = capsys.readouterr().out
+    data = folder.parent / "results"
+    assert sorted(p.stem for p in data.glob("*.txt")) == ["limits_table"]
+    assert (data / "logs" / "limits_table.log").read_text() == "limits_table ran\n"
+    assert "limits_table ran" not in out
+    assert "limits_table.txt" in out and "1 of 1 scripts succeeded" in out
+    assert len(out.splitlines()) <= 4
+    record = json.loads((data / "reproduce.json").read_text())["scripts"][0]
+    assert record["wrote"] == ["limits_table.txt"] and record["log"] == "logs/limits_table.log"
+
+
+def test_headline_reads_the_answer_from_the_tables(tmp_path):
+    """The closing summary's numbers are the tables' (the continuum optimum, its dip)."""
+    pd.DataFrame(dict(lam=[0.0, 1e12], P2=[1 / (4 * math.pi), 207.4], P2_error=[1e-15, 0.008])
+                 ).to_csv(tmp_path / "continuum.csv", index=False)
+    pd.DataFrame(dict(quantity=["dip_lam", "dip_P2", "dip_relative_depth"],
+                      value=[13.6, 0.069, 0.1324])).to_csv(tmp_path / "continuum_summary.csv",
+                                                           index=False)
+    text = "\n".join(run_all.headline(tmp_path))
+    assert "P2*(0) = 0.079577" in text and "P2*(1e+12) = 207.4" in text
+    assert "P2*/lambda^(1/4) = 0.2074" in text and "13.24% below" in text
+    assert run_all.headline(tmp_path / "empty") == []
 
 
 def test_reproduce_goes_on_after_a_failing_script_and_exits_1(tmp_path, capsys):
     folder = _experiments(tmp_path, failing=("a_first",))
-    assert run_all.main(["--experiments", str(folder), "--quiet"]) == 1
+    assert run_all.main(["--experiments", str(folder), "--quiet", "--all"]) == 1
     captured = capsys.readouterr()
-    assert "a_first.py FAILED (exit 1)" in captured.out and "a_first ran" in captured.err
+    assert "a_first.py FAILED (exit 1)" in captured.out and "a_first ran" in captured.out
     assert (folder.parent / "results" / "b_second.txt").exists()
     assert run_all.main(["--experiments", str(folder), "--only", "b_second",
                      "--quiet"]) == 0

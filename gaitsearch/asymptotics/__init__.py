@@ -10,3 +10,7 @@
 from gaitsearch.asymptotics import edge_layer, quasi_static, small_lambda
 
 __all__ = ["small_lambda", "quasi_static", "edge_layer"]
+
+from gaitsearch._lazy import submodules as _submodules  # noqa: E402
+
+__getattr__ = _submodules(__name__)

@@ -118,3 +118,7 @@ __all__ = ["mean_velocity", "periodic_state", "weak_limit", "default_grid", "Ful
            "SemiDiscretisation", "CellGrid", "graded", "uniform", "FullModelError",
            "DensityError", "DensityCollapseError", "DensityBlowUpError", "SolverError",
            "PeriodicStateError", "SDIRK4_A", "SDIRK4_C", "ESDIRK4_A", "ESDIRK4_C"]
+
+from gaitsearch._lazy import submodules as _submodules  # noqa: E402
+
+__getattr__ = _submodules(__name__)

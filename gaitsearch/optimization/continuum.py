@@ -18,9 +18,12 @@ after one above it) refinement stops there whatever tol asks: the estimate is th
 ``2 * round_off + max |last two increments|``, and ``at_floor`` is set (since the polishing
 no lambda of the study grid stops there at tol = 1e-4; tol = 1e-9 at lam = 1e12 does).
 
-Levels after the first start from the previous optimum (``discrete_optimum(start=...)``):
-Newton from it, certified by one eigen-solve of ``P - mu C`` at its multipliers, instead of
-the ~16 eigen-solves of a fresh QCQP; the first level (p = 4) is a full certified QCQP.
+Every level starts from the optimum of the degree below it on the same mesh
+(``discrete_optimum(start=...)``): Newton from it, certified by one Cholesky factorisation of
+``t A - (P - mu C)`` at its multipliers (:func:`gaitsearch.optimization.segment_optimum._top_bound`),
+instead of the 10 to 20 eigen-solves of a fresh QCQP; only the degree ``p_start - 1`` below the
+first level (3), whose space has two thirds of the first level's dimension, is a full
+certified QCQP.
 
 lambda = 0 is not refined: there C2 <= amplitude/2 for every control, with equality only on the
 l = 1 travelling modes (PAPER-NOTES item 9, the boundary case of the QCQP), so the feasible set
@@ -39,20 +42,21 @@ reaches lam per unit amplitude (a u1 rough on the layer scale) and P2 about lam/
 ``|P - mu C| ~ 2e14`` at lam = 1e12 while the top eigenvalue is 120; a dense eigen-solve has
 the backward error ``eps |P - mu C| ~ 0.04``, so the optimum was found only to ~1e-2 (the
 certificate's gap 0.06 to 0.12, values scattered by 5e-3 under round-off changes of the
-forms, and the former floor ``1e-14 lam``).  Newton on the KKT conditions with long-double
-residuals removes that (:mod:`gaitsearch.optimization.polish`), leaving the forms' own
-round-off; :func:`round_off` is set 40 to 70 times above the measured values.
+forms, and the former floor ``1e-14 lam``).  Newton on the KKT conditions with
+extended-precision residuals (double-double products, :mod:`gaitsearch.optimization.polish`)
+removes that, leaving the forms' own round-off; :func:`round_off` is set 40 to 70 times above
+the measured values at lam = 1e8 .. 1e12 (at lam ~ 1e3 .. 1e5, where the round-off is that of
+the whitening, ``eps cond(B)``, the measured errors come within a few times of it).
 
-Speed (one thread; profile of lam = 1e12, 1.7 s under a load of 6 on two cores, cProfile)
----------------------------------------------------------------------------------------
-Dense linear algebra dominates and stays in LAPACK/BLAS: the first level's certified QCQP
-(16 top eigenpairs, 0.26 s), the polishing's long-double residuals (numpy, no BLAS for long
-double: 0.19 s) and float64 solves (0.14 s), the amplitude SVDs of the whitening (0.17 s), the
-Gram products of the forms (0.16 s).  The one Python-level hot loop, the B-spline design
-matrices (0.48 s of 2.7 s before), is compiled with Numba
-(:func:`gaitsearch.weak.segment.splines._basis_derivatives`, now 0.06 s).  Before this module polished
-and warm-started, lam = 1e12 took 12.4 s (six fresh QCQPs up to 894 unknowns, 116
-eigen-solves, 2.9 s of eigen-solves in a 6 s profile).
+Speed (one thread; benchmarks/bench_continuum_floor.py measures it against one dense
+eigen-solve of the finest space)
+---------------------------------------------------------------------------------------------
+Per level: the forms (:func:`gaitsearch.weak.segment.forms.harmonic_space`: B-spline values
+times the coefficients, a pivoted QR, Gram products on the points that count), Newton (two or
+three LU factorisations, its other steps reuse the last one) and one Cholesky certificate;
+below the first level one certified QCQP.  The QCQP's eigen-solves (most of them bracketing
+its multiplier at large lam), the Gram products and the factorisations are the remaining cost,
+all in LAPACK/BLAS.
 
 Limits
 ------

@@ -15,8 +15,10 @@ The remedy is the classical iterative refinement of an eigenpair (Dongarra, Mole
 
     (P - mu C - nu A) x = 0,   x'Cx = cost,   x'Ax = amplitude,
 
-Newton steps whose residuals are formed in extended precision (``np.longdouble``: the float64
-forms taken as exact data) and whose linear systems are solved in float64.  The Jacobian's
+Newton steps whose residuals are formed in extended precision (the float64 forms taken as
+exact data: their products with the point in double-double arithmetic,
+:mod:`gaitsearch.linalg.dd_kernels`, the rest in ``np.longdouble``) and whose linear systems
+are solved in float64.  The Jacobian's
 float64 error only slows the convergence (by ``eps |P - mu C| / gap ~ 3e-4`` per step at
 lam = 1e12, gap the distance of the top eigenvalue to the next), it does not limit the accuracy,
 which is that of the residuals.  The invariances of the forms (a phase rotation of each

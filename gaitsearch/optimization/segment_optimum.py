@@ -126,10 +126,10 @@ def discrete_optimum(lam, dnodes, p, omega=OMEGA_PAPER, K=1, cost=0.5, amplitude
     """Optimum of one (mesh, p) space: ``(QCQPSolution, SegmentControl, values)``.
 
     Without ``start``: the certified QCQP (:func:`solve_qcqp`), then polished by Newton on its
-    KKT conditions with long-double residuals (:func:`polish_kkt`; module docstring, Round-off)
+    KKT conditions with extended-precision residuals (:func:`polish_kkt`; module docstring, Round-off)
     when the amplitude bound is active.  With ``start = (control, mu, nu)``, the optimum of a
     lower degree on the same mesh with its multipliers: Newton from there (the spaces are
-    nested, so it starts close), accepted when one eigen-solve certifies it
+    nested, so it starts close), accepted when one Cholesky factorisation certifies it
     (:func:`_certified_from`), else the QCQP as above."""
     D = SegmentDiscretisation(np.asarray(dnodes, dtype=float), p)
     spaces = segment_spaces(D, lam, omega, K)
@@ -152,7 +152,7 @@ def discrete_optimum(lam, dnodes, p, omega=OMEGA_PAPER, K=1, cost=0.5, amplitude
 
 def _polished_qcqp(P, C, A, cost, amplitude, Qs, tol=FEASIBILITY_TOL):
     """The certified QCQP (:func:`solve_qcqp`), polished by Newton on its KKT conditions with
-    long-double residuals (:func:`polish_kkt`; continuum module docstring, Round-off) when the
+    extended-precision residuals (:func:`polish_kkt`; continuum module docstring, Round-off) when the
     amplitude bound is active; of the two feasible points, the better one."""
     sol = solve_qcqp(P, C, A, cost, amplitude, tol=tol)
     if sol.case != "boundary" and sol.nu > 0:
@@ -199,7 +199,8 @@ def _top_bound(N, A, nu, noise):
 def _certified_from(F, C, spaces, start, cost, amplitude):
     """Newton (:func:`polish_kkt`) from a lower-degree optimum ``start = (control, mu, nu)``,
     as a QCQPSolution whose upper bound is the dual value at the Newton multipliers,
-    ``mu cost + amplitude max(lambda_max(P - mu C, A), 0)`` (one eigen-solve); None when
+    ``mu cost + amplitude t``, ``t >= lambda_max(P - mu C, A)`` proved by a Cholesky
+    factorisation (:func:`_top_bound`); None when
     Newton did not converge (residual above polish.CONVERGED), the bound does not certify the
     point (gap above CERTIFY_RTOL of P2: a KKT point that is not the global optimum) or the
     amplitude is not active."""

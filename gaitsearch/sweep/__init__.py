@@ -112,3 +112,7 @@ __all__ = ["sweep", "plan", "check", "read_results", "load_spec", "Spec", "Sweep
            "plain_values", "optimum_summary", "atomic_write_text", "SINGLE_THREAD_ENV",
            "SCHEDULER_TIMEOUT", "HANDLED_SIGNALS", "FORMAT", "FORMAT_VERSION", "KINDS",
            "NAMED_CONTROLS"]
+
+from gaitsearch._lazy import submodules as _submodules  # noqa: E402
+
+__getattr__ = _submodules(__name__)

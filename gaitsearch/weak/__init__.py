@@ -8,3 +8,7 @@ and the second-order mean velocity.
 * ``forms`` -- the quadratic forms of either route in a basis;
 * ``evaluation`` (``evaluate``) and ``result`` (``Values``, ``Evaluation``).
 """
+
+from gaitsearch._lazy import submodules as _submodules  # noqa: E402
+
+__getattr__ = _submodules(__name__)

@@ -12,3 +12,7 @@ from gaitsearch.weak.fd.solver import (DEFAULT_TOL, MAX_POINTS, evaluate_fd, eva
 __all__ = ["evaluate_fd", "evaluate_sampled", "evaluate_functions", "evaluate_batch",
            "functionals_of", "gram_functionals", "seam_weights", "warped_frequencies",
            "row_bytes", "DEFAULT_TOL", "MAX_POINTS", "SCHEME_ORDER"]
+
+from gaitsearch._lazy import submodules as _submodules  # noqa: E402
+
+__getattr__ = _submodules(__name__)

@@ -171,7 +171,9 @@ def _integral_row(space: HalfSpace, d, w):
 
 
 SUBNORMAL_GUARD = 1e-100
-"""Parts of a field below this fraction of its largest entry are set to zero (:func:`_flush`)."""
+"""Parts below this fraction of the largest are dropped: of a form's entries (:func:`_flush`),
+of the terms of a field (:func:`_combination`), of the seam weight at the points of P2's rule
+(:func:`harmonic_space`), of the fields' complex coefficients (:func:`_guarded`)."""
 
 
 def _flush(a, rel=SUBNORMAL_GUARD):
