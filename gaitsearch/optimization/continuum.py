@@ -25,9 +25,9 @@ instead of the 10 to 20 eigen-solves of a fresh QCQP; only the degree ``p_start 
 first level (3), whose space has two thirds of the first level's dimension, is a full
 certified QCQP.
 
-lambda = 0 is not refined: there C2 <= amplitude/2 for every control, with equality only on the
-l = 1 travelling modes (PAPER-NOTES item 9, the boundary case of the QCQP), so the feasible set
-at C2 = 1/2, amplitude <= 1 is that of the Fourier basis L = 1 and the optimum is exactly
+lambda = 0 is not refined: there C2 <= amplitude/2 for every control, with equality only on the l =
+1 travelling modes (docs/paper-notes.md, note 9: the boundary case of the QCQP), so the feasible
+set at C2 = 1/2, amplitude <= 1 is that of the Fourier basis L = 1 and the optimum is exactly
 ``1/(4 pi)`` (:func:`gaitsearch.optimize` on ``Basis(L=1)``).
 
 Round-off
@@ -143,7 +143,7 @@ class ContinuumGait:
 
 def continuum_optimum(lam, *, omega=OMEGA_PAPER, K=1, cost=0.5, amplitude=1.0, tol=1e-4,
                       p_start=4, p_max=14, dnodes=None) -> ContinuumGait:
-    """The continuum optimum of P2 at ``C2 = cost``, ``amplitude <= amplitude`` (section IV),
+    """The continuum optimum of P2 at ``C2 = cost``, ``amplitude <= amplitude`` (eq. (28)),
     over all admissible controls with K harmonics of omega, to relative accuracy ``tol``.
 
     Refines the degree p on the graded mesh (:func:`default_mesh`, or the half-mesh ``dnodes``) from
