@@ -21,7 +21,8 @@ LAYERS = [
     {"optimization"},                                # certified optima
     {"search", "full_model", "asymptotics"},         # users of the optimisers
     {"sweep"},                                       # resumable sweeps of searches and optima
-    {"cli", "plots"},                                # the command line, figures
+    {"plots"},                                       # figures and movies
+    {"cli"},                                         # the command line (animate draws movies)
     {"__main__", ""},                                # the package's entry points
 ]
 FOUNDATION = 0

@@ -1,6 +1,6 @@
 """The argument parser of the ``gaitsearch`` command: argument types whose errors name the bad
 value, the basis options, and one subparser per command (the commands are in
-:mod:`gaitsearch.cli.compute` and :mod:`gaitsearch.cli.sweeps`)."""
+:mod:`gaitsearch.cli.compute`, :mod:`gaitsearch.cli.sweeps` and :mod:`gaitsearch.cli.movies`)."""
 from __future__ import annotations
 
 import argparse
@@ -10,6 +10,7 @@ from pathlib import Path
 from gaitsearch._version import __version__
 from gaitsearch.cli.common import NAMED_PROTOCOLS
 from gaitsearch.cli.compute import _cmd_continuum, _cmd_evaluate, _cmd_optimize, _cmd_search
+from gaitsearch.cli.movies import _cmd_animate
 from gaitsearch.cli.sweeps import _cmd_sweep
 from gaitsearch.controls.basis import OMEGA_PAPER
 from gaitsearch.sweep import SCHEDULER_TIMEOUT
@@ -118,6 +119,54 @@ def _add_sweep_parser(sub):
     p.set_defaults(run=_cmd_sweep)
 
 
+def _lams_arg(text):
+    values = [_lam(v) for v in text.split(",") if v.strip()]
+    if not values:
+        raise argparse.ArgumentTypeError(f"lams must be comma-separated numbers >= 0, got "
+                                         f"{text!r}")
+    return tuple(values)
+
+
+def _add_animate_parser(sub):
+    """The ``animate`` subcommand's options."""
+    p = sub.add_parser("animate", help="movie of a gait, or of the optimum across lambda",
+                       description=(
+                           "Write a movie (.gif through Pillow, .mp4 through ffmpeg where "
+                           "installed) of a gait in motion: the body at its position coloured "
+                           "by its density, the density map, the profiles of density and "
+                           "actuation, the position and the phase (gaitsearch.plots.animate). "
+                           "With --lambda-sweep: the continuum optimum as lambda grows "
+                           "(gaitsearch.plots.animate_lambda). Prints a JSON summary."))
+    p.add_argument("control", nargs="?", default=None,
+                   help="a mode table, a segment control file ('gaitsearch continuum'), a "
+                        f"named protocol ({', '.join(NAMED_PROTOCOLS)}), or 'continuum' (the "
+                        "continuum optimum at --lam)")
+    p.add_argument("--out", required=True, type=Path, metavar="FILE",
+                   help="movie to write, .gif or .mp4 (replaced if it exists)")
+    p.add_argument("--lam", type=_lam, default=None,
+                   help="turnover ratio lambda >= 0 (default: the lambda saved with the "
+                        "control, else 0)")
+    p.add_argument("--eps", type=_positive_float("eps"), default=0.5,
+                   help="actuation amplitude: the body is driven by eps*s1, eps*u1 (default 0.5)")
+    p.add_argument("--model", choices=("full", "first-order"), default="full",
+                   help="density of the full nonlinear model (default) or of the "
+                        "weak-actuation expansion")
+    p.add_argument("--periods", type=_int_at_least("periods", 1), default=3,
+                   help="periods shown (default 3)")
+    p.add_argument("--frames-per-period", type=_int_at_least("frames-per-period", 4),
+                   default=24, metavar="N", help="frames per period (default 24)")
+    p.add_argument("--lambda-sweep", action="store_true",
+                   help="the continuum optimum across lambda instead of one gait")
+    p.add_argument("--lams", type=_lams_arg, default=None, metavar="L1,L2,...",
+                   help="with --lambda-sweep: the lambdas (default 0 and 29 values from 1e-2 "
+                        "to 1e12)")
+    p.add_argument("--fps", type=_positive_float("fps"), default=None,
+                   help="frames per second (default 12; 3 with --lambda-sweep)")
+    p.add_argument("--dpi", type=_int_at_least("dpi", 20), default=80,
+                   help="resolution (default 80: 640 x 448 pixels)")
+    p.set_defaults(run=_cmd_animate)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``gaitsearch`` command."""
     parser = argparse.ArgumentParser(prog="gaitsearch", description=(
@@ -203,5 +252,6 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(run=_cmd_search)
 
     _add_sweep_parser(sub)
+    _add_animate_parser(sub)
 
     return parser
