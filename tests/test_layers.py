@@ -15,13 +15,14 @@ PACKAGE = Path(__file__).resolve().parents[1] / "gaitsearch"
 
 LAYERS = [
     # foundation: input checks, memory budget, compiled-kernel cache, provenance, linear algebra
-    {"_version", "checks", "memory", "kernel_cache", "provenance", "units", "linalg"},
+    {"_version", "_lazy", "checks", "memory", "kernel_cache", "provenance", "units", "linalg"},
     {"controls"},                                    # bases, controls, samplers, symmetries
     {"weak", "limits"},                              # the weak-actuation solvers, closed forms
     {"optimization"},                                # certified optima
     {"search", "full_model", "asymptotics"},         # users of the optimisers
     {"sweep"},                                       # resumable sweeps of searches and optima
-    {"cli", "plots"},                                # the command line, figures
+    {"plots"},                                       # figures and movies
+    {"cli"},                                         # the command line (animate draws movies)
     {"__main__", ""},                                # the package's entry points
 ]
 FOUNDATION = 0
