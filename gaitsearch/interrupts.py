@@ -46,13 +46,12 @@ Examples
 from __future__ import annotations
 
 import functools
+import importlib.util
 import os
 import signal
 from _signal import getsignal as _getsignal   # signal.getsignal's enum conversion costs us
 import sys
 import threading
-
-import numba
 
 #: the signals handled (where the platform has them)
 SIGNALS = tuple(getattr(signal, n) for n in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, n))
@@ -61,7 +60,8 @@ WORK_PER_CALL = 2**24
 """Most elementary operations (multiply-adds of a kernel's inner loop, 1 to 10 ns each on one
 core) of one compiled call in a chunked loop: 0.2 s or less."""
 
-_NUMBA_CALLBACK = os.path.join(os.path.dirname(numba.__file__), "core", "serialize.py")
+_NUMBA_CALLBACK = os.path.join(os.path.dirname(importlib.util.find_spec("numba").origin), "core",
+                               "serialize.py")     # found without importing Numba
 _MAIN = [threading.main_thread().ident]      # the main thread's id (a forked child's is its own)
 os.register_at_fork(after_in_child=lambda: _MAIN.__setitem__(0, threading.get_ident()))
 
