@@ -1,7 +1,9 @@
 """gaitsearch: optimal gaits of the 1D chemo-mechanical crawler of arXiv:2405.09302.
 
 Public names: :class:`Basis`, :class:`SegmentBasis` (the edge-resolving control space, accepted
-wherever a Basis is), :class:`Control`, :class:`SegmentControl`, :func:`evaluate`,
+wherever a Basis is), :class:`Control`, :class:`SegmentControl`, :class:`Coupling` (one drive
+for both controls: the ``coupling=`` of :func:`optimize`, :func:`continuum_optimum` and
+:func:`random_search`), :func:`evaluate`,
 :func:`optimize`, :func:`random_search`, :func:`continuum_optimum`, :mod:`limits`, :mod:`units`, :mod:`full_model`.
 
 Layout: ``controls/`` (bases, controls, symmetries, wave measures), ``weak/`` (the
@@ -15,6 +17,7 @@ from gaitsearch import full_model, limits, search, units, weak
 from gaitsearch.controls import waves
 from gaitsearch.controls.basis import OMEGA_PAPER, Basis
 from gaitsearch.controls.control import Control
+from gaitsearch.controls.coupling import Coupling
 from gaitsearch.optimization.certified import optimize
 from gaitsearch.optimization.continuum import continuum_optimum
 from gaitsearch.search.driver import random_search
@@ -23,6 +26,6 @@ from gaitsearch.weak.segment_basis import SegmentBasis
 from gaitsearch.weak.segment_control import SegmentControl
 
 __version__ = "0.1.0"
-__all__ = ["Basis", "SegmentBasis", "Control", "Evaluation", "evaluate", "optimize",
+__all__ = ["Basis", "SegmentBasis", "Control", "Coupling", "Evaluation", "evaluate", "optimize",
            "random_search", "continuum_optimum", "SegmentControl", "limits", "units", "waves",
            "weak", "full_model", "search", "OMEGA_PAPER"]

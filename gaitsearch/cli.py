@@ -22,6 +22,10 @@ Subcommands
     ``DIR/gait_000.json``, ... (:func:`gaitsearch.search.driver.save_gaits`) and its table
     ``DIR/search.csv``.  An output of another request is refused.  With ``--segment-p`` the
     gaits are segment gait files.
+``--phi PHI [--tau TAU]`` (optimize, continuum, search)
+    Coupled actuation (:class:`gaitsearch.Coupling`): one drive a for both controls,
+    ``s1 = cos(phi) a``, ``tau d_t u1 + u1 = sin(phi) a``; the optimum or search is over the
+    coupled controls, and the gaits written are their (s1, u1) controls.
 ``sweep SPEC --out DIR [--workers N | --scheduler ADDRESS] [--quiet] [--dry-run]``
     A resumable sweep over the grid of a TOML spec (:func:`gaitsearch.sweep.sweep`).
 ``sweep --check DIR [SPEC]``
@@ -66,6 +70,7 @@ from gaitsearch import __version__, limits
 from gaitsearch.controls.basis import OMEGA_PAPER, Basis
 from gaitsearch.checks import nonnegative_lam
 from gaitsearch.controls.control import Control
+from gaitsearch.controls.coupling import Coupling
 from gaitsearch.memory import MemoryBudgetError
 from gaitsearch.optimization.certified import optimize
 from gaitsearch.provenance import DEFAULT_OUTPUT, OUTPUT_ENV, code_version, provenance
@@ -184,6 +189,40 @@ def _add_basis(p):
                         "0.5, comma-separated (default: graded for each lambda)")
 
 
+def _number(name):
+    def parse(text):
+        try:
+            return float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} must be a number, got {text!r}") from None
+    parse.__name__ = name
+    return parse
+
+
+def _add_coupling(p):
+    g = p.add_argument_group("coupled actuation: one drive a for both controls, "
+                             "s1 = cos(phi) a, tau d_t u1 + u1 = sin(phi) a")
+    g.add_argument("--phi", type=_number("phi"), default=None, metavar="PHI",
+                   help="coupling angle in [-pi/2, pi/2] (0: mechanics only, +-pi/2: "
+                        "chemistry only); without it the controls are independent")
+    g.add_argument("--tau", type=_number("tau"), default=None, metavar="TAU",
+                   help="chemical response time >= 0 (default 0; needs --phi)")
+
+
+def _coupling(args):
+    """The Coupling of ``--phi``/``--tau``, or None."""
+    if args.phi is None:
+        if args.tau is not None:
+            raise UsageError("--tau applies only with --phi (the coupled actuation)")
+        return None
+    return Coupling(args.phi, 0.0 if args.tau is None else args.tau)
+
+
+def _with_coupling(request, coupling):
+    """``request`` with the coupling's phi and tau (unchanged without a coupling)."""
+    return request if coupling is None else {**request, "coupling": coupling.to_dict()}
+
+
 def _add_sweep_parser(sub):
     """The ``sweep`` subcommand's options."""
     p = sub.add_parser("sweep", help="resumable sweep over a TOML spec",
@@ -256,6 +295,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--rtol", type=_positive_float("rtol"), default=None,
                    help="with --segment-p: refuse (exit 2) when the estimated distance to the "
                         "continuum optimum exceeds rtol * P2 (the basis does not resolve lambda)")
+    _add_coupling(p)
     p.add_argument("--out", required=True, type=Path, metavar="FILE",
                    help="mode table to write (.json, or .csv by suffix), with lambda, cost, "
                         "amplitude and provenance; an existing file is replaced only if it "
@@ -275,6 +315,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--cost", type=_positive_float("cost"), default=0.5, help="C2 (default 0.5)")
     p.add_argument("--amplitude", type=_positive_float("amplitude"), default=1.0,
                    help="amplitude <f1^2 + u1^2> (default 1)")
+    _add_coupling(p)
     p.add_argument("--out", required=True, type=Path, metavar="FILE",
                    help="segment-control file to write (.json), with lambda, cost, amplitude, "
                         "result and provenance; an existing file is not replaced")
@@ -295,6 +336,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--keep", type=_int_at_least("keep", 1), default=5, metavar="N",
                    help="how many of the best distinct gaits to write (default 5; gaits equal "
                         "up to the model's symmetries count once)")
+    _add_coupling(p)
     p.add_argument("--out", required=True, type=Path, metavar="DIR",
                    help="folder for the mode tables: new, empty, or holding the same search "
                         "(rerun); another search's folder is refused")
@@ -470,10 +512,12 @@ def _cmd_continuum(args):
     if not args.out.parent.exists():
         raise UsageError(f"--out {str(args.out)!r}: folder {str(args.out.parent)!r} does not "
                          "exist")
-    request = {"lam": args.lam, "omega": args.omega, "K": args.K, "cost": args.cost,
-               "amplitude": args.amplitude, "tol": args.tol}
+    coupling = _coupling(args)
+    request = _with_coupling({"lam": args.lam, "omega": args.omega, "K": args.K,
+                              "cost": args.cost, "amplitude": args.amplitude, "tol": args.tol},
+                             coupling)
     g = continuum_optimum(args.lam, omega=args.omega, K=args.K, cost=args.cost,
-                          amplitude=args.amplitude, tol=args.tol)
+                          amplitude=args.amplitude, tol=args.tol, coupling=coupling)
     values = {"P2": g.P2, "error_estimate": g.error_estimate, "P2_discrete": g.P2_discrete,
               "upper_bound": g.upper_bound, "C2": g.C2, "C2_mech": g.C2_mech,
               "C2_chem": g.C2_chem, "amplitude": g.amplitude, "p": g.sequence[-1][0],
@@ -539,25 +583,26 @@ def _save_somewhere(write, target):
 
 def _cmd_optimize(args):
     _check_table_path(args.out)
-    basis = _basis(args)
+    basis, coupling = _basis(args), _coupling(args)
     if isinstance(basis, SegmentBasis):
-        return _optimize_segment(args, basis)
+        return _optimize_segment(args, basis.coupled(coupling))
     if args.rtol is not None:
         raise UsageError(f"--rtol {args.rtol!r} applies only with --segment-p")
-    request = {"basis": basis.to_dict(), "lam": args.lam, "cost": args.cost,
-               "amplitude": args.amplitude}
+    request = _with_coupling({"basis": basis.to_dict(), "lam": args.lam, "cost": args.cost,
+                              "amplitude": args.amplitude}, coupling)
     if args.out.exists():
         try:
             saved = Control.load_with_metadata(args.out)[1]
         except ValueError:
             saved = None
         _refuse_other_gait(args.out, saved, request, "gaitsearch gait")
-    gait = optimize(basis, args.lam, cost=args.cost, amplitude=args.amplitude)
+    gait = optimize(basis, args.lam, cost=args.cost, amplitude=args.amplitude, coupling=coupling)
     values = optimum_summary(gait)
     meta = _gait_metadata("gaitsearch optimize", request, **values)
     path, error = _save_somewhere(lambda p: gait.control.save(p, metadata=meta), args.out)
-    _print_json({"out": str(path), "basis": basis.to_dict(), "lam": args.lam,
-                 "cost": args.cost, "amplitude_bound": args.amplitude, **values})
+    _print_json({"out": str(path), **_with_coupling({"basis": basis.to_dict()}, coupling),
+                 "lam": args.lam, "cost": args.cost, "amplitude_bound": args.amplitude,
+                 **values})
     return EXIT_FAILED if error else 0
 
 
@@ -617,14 +662,16 @@ def _search_folder(out, request):
 
 
 def _cmd_search(args):
-    basis = _basis(args)
-    request = {"basis": basis.to_dict(), "lam": args.lam, "cost": 0.5, "amplitude": 1.0,
-               "n_samples": args.n_samples, "seed": args.seed, "strategy": args.strategy,
-               "keep": args.keep}
+    basis, coupling = _basis(args), _coupling(args)
+    if isinstance(basis, SegmentBasis):
+        basis, coupling = basis.coupled(coupling), None
+    request = _with_coupling({"basis": basis.to_dict(), "lam": args.lam, "cost": 0.5,
+                              "amplitude": 1.0, "n_samples": args.n_samples, "seed": args.seed,
+                              "strategy": args.strategy, "keep": args.keep}, coupling)
     state = _search_folder(args.out, request)
     table = random_search(basis, args.lam, n_samples=args.n_samples, seed=args.seed,
                           strategy=args.strategy, n_keep=args.keep,
-                          progress=not args.quiet and sys.stderr.isatty())
+                          progress=not args.quiet and sys.stderr.isatty(), coupling=coupling)
     if len(table) < args.keep:
         log.info("search: %d distinct gait(s) among the %d best feasible evaluations "
                  "(asked for %d)", len(table), table.attrs.get("n_candidates", 0), args.keep)

@@ -46,12 +46,14 @@ from gaitsearch.checks import nonnegative_lam as check_lam
 from gaitsearch.controls import waves
 from gaitsearch.controls.basis import Basis
 from gaitsearch.controls.control import Control
+from gaitsearch.controls.coupling import Coupling, check_coupling, drive_matrix
 from gaitsearch.controls.symmetry import canonical_phase
 from gaitsearch.optimization.qcqp import FEASIBILITY_TOL, Infeasible, QCQPSolution, solve_qcqp
 from gaitsearch.optimization.segment_optimum import (UnresolvedMesh, sequence_estimate,
                                                      space_optimum)
 from gaitsearch.provenance import provenance
 from gaitsearch.threads import single_threaded_blas
+from gaitsearch.weak.coupled_forms import coupled_forms
 from gaitsearch.weak.evaluation import evaluate
 from gaitsearch.weak.forms import Forms, quadratic_forms
 from gaitsearch.weak.result import Values
@@ -96,6 +98,13 @@ class Gait(Values):
         Eigenvalue problems solved.
     seconds : float
         Wall time, forms included.
+    coupling : Coupling or None
+        The coupling of a coupled optimum (:mod:`gaitsearch.controls.coupling`): ``control``
+        is then the (s1, u1) of one drive a.
+    drive : Control or None
+        For a coupled optimum in a Basis, the drive a, held as the ``s`` field of a control of
+        :func:`~gaitsearch.controls.coupling.drive_basis` (``mu``, ``nu``, ``upper_bound`` and
+        ``forms`` are those of the problem in its coefficients).
     """
 
     control: Control
@@ -113,6 +122,8 @@ class Gait(Values):
     iterations: int
     seconds: float = 0.0
     forms: Optional[Forms] = field(default=None, repr=False, compare=False)
+    coupling: Optional[Coupling] = None
+    drive: Optional[Control] = field(default=None, repr=False, compare=False)
 
     @property
     def amplitude_active(self) -> bool:
@@ -127,18 +138,21 @@ class Gait(Values):
     @property
     def theta(self) -> float:
         """The order parameter of section VIII from the (k, l) = (1, 1) block of s1 (of u1 for a
-        chemical-only basis)."""
-        return waves.theta(self.control, field="s" if "s" in self.basis.fields else "u")
+        chemical-only basis or coupling)."""
+        return waves.theta(self.control, field=_theta_field(self.basis.fields, self.coupling))
 
     def evaluate(self, method="spectral", **options):
         """Re-evaluate the control with :func:`gaitsearch.evaluate` (an independent check)."""
         return evaluate(self.control, self.lam, method=method, **options)
 
     def as_dict(self) -> dict:
-        return dict(lam=self.lam, P2=self.P2, upper_bound=self.upper_bound, gap=self.gap,
-                    C2=self.C2, C2_mech=self.C2_mech, C2_chem=self.C2_chem,
-                    amplitude=self.amplitude, mu=self.mu, nu=self.nu, case=self.case,
-                    theta=self.theta)
+        out = dict(lam=self.lam, P2=self.P2, upper_bound=self.upper_bound, gap=self.gap,
+                   C2=self.C2, C2_mech=self.C2_mech, C2_chem=self.C2_chem,
+                   amplitude=self.amplitude, mu=self.mu, nu=self.nu, case=self.case,
+                   theta=self.theta)
+        if self.coupling is not None:
+            out.update(phi=self.coupling.phi, tau=self.coupling.tau)
+        return out
 
     def to_frame(self) -> pd.DataFrame:
         """One-row DataFrame of :meth:`as_dict` with the coefficients as a JSON list
@@ -147,9 +161,16 @@ class Gait(Values):
                               "coeffs": json.dumps(self.control.coeffs.tolist())}])
 
 
+def _theta_field(fields, coupling):
+    """The field whose (1, 1) block gives theta: s1, unless the gait has none."""
+    if coupling is not None:
+        return "s" if coupling.mechanical != 0.0 else "u"
+    return "s" if "s" in fields else "u"
+
+
 @single_threaded_blas
 def optimize(basis: Basis, lam, cost=0.5, amplitude=1.0, solver="spectral", tol=FEASIBILITY_TOL,
-             canonical=True, **solver_options) -> Gait:
+             canonical=True, coupling=None, **solver_options) -> Gait:
     """Certified global optimum of P2 at ``C2 = cost``, ``amplitude <= amplitude`` in ``basis``.
 
     Maximises P2 (eqs. (26), (27)) over the controls of ``basis`` subject to the
@@ -176,6 +197,13 @@ def optimize(basis: Basis, lam, cost=0.5, amplitude=1.0, solver="spectral", tol=
         Feasibility tolerance on the amplitude (default 1e-10, see the module docstring).
     canonical : bool
         Put the control in canonical phase (:func:`canonical_phase`).
+    coupling : Coupling, optional
+        Drive both controls by one field a (:class:`~gaitsearch.controls.coupling.Coupling`):
+        the optimum over the coupled controls of the basis, i.e. over the drives a of
+        :func:`~gaitsearch.controls.coupling.drive_basis` (a Basis: the forms pulled back to
+        a, :mod:`gaitsearch.weak.coupled_forms`; it must have ``fields="su"``) or of the
+        coupled segment space (a SegmentBasis, :mod:`gaitsearch.weak.segment_coupled`).
+        ``gait.control`` is the (s1, u1) control, evaluated like any other.
     **solver_options
         Passed to the solver: for "fd", ``grid=(Nt, Ny)`` and ``richardson=``
         (:func:`gaitsearch.weak.forms.fd_forms`).
@@ -193,6 +221,9 @@ def optimize(basis: Basis, lam, cost=0.5, amplitude=1.0, solver="spectral", tol=
         ansatz, where the largest C2 at amplitude 1 exceeds 1/2 by only ~0.013 lambda^2) the
         truncation error can decide feasibility: the message says so, and ``tol=`` of the FD
         error's size lifts it.
+        With a ``coupling`` the same holds of the coupled controls: the message names the
+        largest C2 they reach at the amplitude bound (at lam = 0 every phi != 0 is short of
+        amplitude/2, since u1 takes amplitude and drives nothing there).
 
     Examples
     --------
@@ -201,17 +232,22 @@ def optimize(basis: Basis, lam, cost=0.5, amplitude=1.0, solver="spectral", tol=
     >>> round(g.P2 * 4 * 3.141592653589793, 10), abs(g.gap) < 1e-14
     (1.0, True)
     """
+    coupling = check_coupling(coupling)
     if isinstance(basis, SegmentBasis):
         if solver != "spectral":
             raise ValueError(f"solver={solver!r} does not apply to a SegmentBasis: its forms are "
                              "exact in its space (gaitsearch.weak.segment_forms)")
-        return _optimize_segment(basis, lam, cost, amplitude, tol, canonical, **solver_options)
+        return _optimize_segment(basis.coupled(coupling), lam, cost, amplitude, tol, canonical,
+                                 **solver_options)
     if not isinstance(basis, Basis):
         raise TypeError("basis must be a gaitsearch.Basis or SegmentBasis, got "
                         f"{type(basis).__name__}")
     lam = check_lam(lam)
     t0 = _time.perf_counter()
-    F = quadratic_forms(basis, lam, solver=solver, **solver_options)
+    if coupling is None:
+        F = quadratic_forms(basis, lam, solver=solver, **solver_options)
+    else:                       # the forms pulled back to the drive's coefficients
+        F = coupled_forms(basis, lam, coupling, solver=solver, **solver_options)
     try:
         sol = solve_qcqp(F.P, F.C, F.A, cost, amplitude, tol=tol)
     except Infeasible as exc:
@@ -220,19 +256,21 @@ def optimize(basis: Basis, lam, cost=0.5, amplitude=1.0, solver="spectral", tol=
             hint = (f" (the {F.solver} forms on grid {F.grid} carry a discretisation error that "
                     "can exceed the feasibility tolerance this close to the boundary: pass a "
                     "larger tol= or use solver='spectral')")
-        raise Infeasible(f"{basis.describe()} at lam = {lam:g}: {exc}{hint}", cost=exc.cost,
+        where = basis.describe() + ("" if coupling is None else f" {coupling.describe()}")
+        raise Infeasible(f"{where} at lam = {lam:g}: {exc}{hint}", cost=exc.cost,
                          max_cost=exc.max_cost) from None
-    ctrl = Control(basis, sol.x)
+    x = Control(F.basis, sol.x)             # the control, or the drive of a coupled one
     if canonical:
-        ctrl = canonical_phase(ctrl)
-    v = F.values(ctrl.coeffs)
+        x = canonical_phase(x)
+    ctrl = x if coupling is None else Control(basis, drive_matrix(basis, coupling) @ x.coeffs)
+    v = F.values(x.coeffs)
     return Gait(P2=float(v["P2"]), C2_mech=float(v["C2_mech"]), C2_chem=float(v["C2_chem"]),
                 amplitude=float(v["amplitude"]), control=ctrl, upper_bound=sol.upper_bound,
                 lam=lam, basis=basis, cost=float(cost), amplitude_bound=float(amplitude),
                 mu=sol.mu, nu=sol.nu, amplitude_used=sol.amplitude_used, case=sol.case,
                 solver=F.solver, grid=F.grid, iterations=sol.iterations,
-                seconds=_time.perf_counter() - t0, forms=F)
-
+                seconds=_time.perf_counter() - t0, forms=F, coupling=coupling,
+                drive=None if coupling is None else x)
 
 
 @dataclass(frozen=True)
@@ -259,9 +297,10 @@ class SegmentGait(Gait):
 
     @property
     def theta(self) -> float:
-        """Section VIII's theta of the (k, l) = (1, 1) block of s1: the L2 projection on that
-        Fourier block (:meth:`SegmentControl.to_control`, exact for any L)."""
-        return waves.theta(self.control.to_control(1), field="s")
+        """Section VIII's theta of the (k, l) = (1, 1) block of s1 (of u1 for a chemistry-only
+        coupling): the L2 projection on that Fourier block (:meth:`SegmentControl.to_control`,
+        exact for any L)."""
+        return waves.theta(self.control.to_control(1), field=_theta_field("su", self.coupling))
 
     def fourier(self, L: int) -> Control:
         """The L2 projection of the control on ``Basis(L, K, omega)``."""
@@ -297,10 +336,12 @@ def _optimize_segment(basis, lam, cost, amplitude, tol, canonical, rtol=None, es
     try:
         sol, _, vals, F = space_optimum(basis, lam, cost, amplitude, tol)
     except Infeasible as exc:
-        raise Infeasible(f"{basis.describe()} at lam = {lam:g}: {exc} (as lam -> 0 only controls "
-                         "near the l = 1 travelling modes reach C2 = amplitude/2, PAPER-NOTES "
-                         "item 9: raise p, e.g. p = 8 at lam = 1e-3, or use Basis(L=1) at "
-                         "lam = 0)", cost=exc.cost, max_cost=exc.max_cost) from None
+        hint = ("" if basis.coupling is not None else
+                " (as lam -> 0 only controls near the l = 1 travelling modes reach C2 = "
+                "amplitude/2, PAPER-NOTES item 9: raise p, e.g. p = 8 at lam = 1e-3, or use "
+                "Basis(L=1) at lam = 0)")
+        raise Infeasible(f"{basis.describe()} at lam = {lam:g}: {exc}{hint}", cost=exc.cost,
+                         max_cost=exc.max_cost) from None
     x = canonical_coordinates(basis, lam, sol.x) if canonical else sol.x
     v = F.values(x)
     err, seq = (sequence_estimate(basis, lam, sol.value, cost, amplitude) if estimate
@@ -318,4 +359,4 @@ def _optimize_segment(basis, lam, cost, amplitude, tol, canonical, rtol=None, es
         amplitude_bound=float(amplitude), mu=sol.mu, nu=sol.nu,
         amplitude_used=sol.amplitude_used, case=sol.case, solver=F.solver, grid=F.grid,
         iterations=sol.iterations, seconds=_time.perf_counter() - t0, forms=F,
-        error_estimate=err, sequence=tuple(seq))
+        coupling=basis.coupling, error_estimate=err, sequence=tuple(seq))

@@ -67,11 +67,13 @@ from __future__ import annotations
 
 import time as _time
 from dataclasses import dataclass, field
+from typing import Optional
 
 import numpy as np
 
 from gaitsearch.checks import integer, positive_number
 from gaitsearch.controls.basis import OMEGA_PAPER, Basis
+from gaitsearch.controls.coupling import Coupling, check_coupling
 from gaitsearch.optimization.certified import Infeasible, optimize
 from gaitsearch.checks import nonnegative_lam as check_lam
 from gaitsearch.optimization.segment_optimum import (NotConverged, discrete_optimum, round_off,
@@ -113,6 +115,8 @@ class ContinuumGait:
         True when refinement stopped because the increments reached the round-off floor
         (:func:`round_off`); ``error_estimate`` may then exceed ``tol * P2`` (it is what the
         floor allows: 1e-7 relative at lam = 1e12).
+    coupling : Coupling or None
+        The coupling of a coupled optimum (``control`` is then the (s1, u1) of one drive).
     """
 
     P2: float
@@ -130,6 +134,7 @@ class ContinuumGait:
     sequence: list = field(default_factory=list)
     seconds: float = 0.0
     at_floor: bool = False
+    coupling: Optional[Coupling] = None
 
     @property
     def C2(self):
@@ -137,12 +142,17 @@ class ContinuumGait:
 
 
 def continuum_optimum(lam, *, omega=OMEGA_PAPER, K=1, cost=0.5, amplitude=1.0, tol=1e-4,
-                      p_start=4, p_max=14, dnodes=None) -> ContinuumGait:
+                      p_start=4, p_max=14, dnodes=None, coupling=None) -> ContinuumGait:
     """The continuum optimum of P2 at ``C2 = cost``, ``amplitude <= amplitude`` (section IV),
     over all admissible controls with K harmonics of omega, to relative accuracy ``tol``.
 
     Refines the degree p on the graded mesh (:func:`default_mesh`, or the half-mesh ``dnodes``) from
     ``p_start`` until the error estimate (module docstring) is below ``tol * P2``.
+
+    With a ``coupling`` (:class:`~gaitsearch.controls.coupling.Coupling`) the optimum is over
+    the coupled controls, one drive a for s1 and u1 (the segment spaces of
+    :mod:`gaitsearch.weak.segment_coupled`, refined in the same way; at lam = 0 the Fourier
+    L = 1 coupled optimum, as without coupling).
 
     Raises
     ------
@@ -158,9 +168,10 @@ def continuum_optimum(lam, *, omega=OMEGA_PAPER, K=1, cost=0.5, amplitude=1.0, t
     cost = positive_number("cost", cost)
     amplitude = positive_number("amplitude", amplitude)
     tol = positive_number("tol", tol)
+    coupling = check_coupling(coupling)
     t0 = _time.perf_counter()
     if lam == 0:
-        return _zero_lambda(omega, K, cost, amplitude, t0)
+        return _zero_lambda(omega, K, cost, amplitude, t0, coupling)
     if lam > LAM_MAX:
         raise NotConverged(f"lam = {lam:g} is above LAM_MAX = {LAM_MAX:g}: the round-off of the "
                            "segment forms (cancellation of O(lam) terms in int H R) exceeds "
@@ -169,10 +180,13 @@ def continuum_optimum(lam, *, omega=OMEGA_PAPER, K=1, cost=0.5, amplitude=1.0, t
     seq, P, start = [], [], None
     for p in range(p_start, p_max + 1):
         try:
-            sol, ctrl, vals = discrete_optimum(lam, dnodes, p, omega, K, cost, amplitude, start)
-        except Infeasible:          # small lam: the cost is reached only near the l = 1 modes
+            sol, ctrl, vals = discrete_optimum(lam, dnodes, p, omega, K, cost, amplitude, start,
+                                               coupling)
+        except Infeasible as exc:   # small lam: the cost is reached only near the l = 1 modes
             if p == p_max:
-                raise
+                where = "" if coupling is None else f" {coupling.describe()}"
+                raise Infeasible(f"lam = {lam:g}{where}, degrees {p_start}..{p_max}: {exc}",
+                                 cost=exc.cost, max_cost=exc.max_cost) from None
             continue
         start = (ctrl, sol.mu, sol.nu) if sol.amplitude_active and sol.nu > 0 else None
         seq.append((p, sol.x.size, sol.value))
@@ -188,17 +202,22 @@ def continuum_optimum(lam, *, omega=OMEGA_PAPER, K=1, cost=0.5, amplitude=1.0, t
                 P2=P[-1] + tail, error_estimate=err, control=ctrl, P2_discrete=P[-1],
                 C2_mech=vals["C_mech"], C2_chem=vals["C_chem"], amplitude=vals["A"], lam=lam,
                 omega=omega, cost=cost, amplitude_bound=amplitude, upper_bound=sol.upper_bound,
-                sequence=seq, seconds=_time.perf_counter() - t0, at_floor=at_floor)
+                sequence=seq, seconds=_time.perf_counter() - t0, at_floor=at_floor,
+                coupling=coupling)
     raise NotConverged(f"lam = {lam:g}: no estimate below tol = {tol:g} by p = {p_max}; "
                        f"sequence {[f'{v:.10g}' for v in P]}")
 
 
-def _zero_lambda(omega, K, cost, amplitude, t0):
-    """lambda = 0 (module docstring): the Fourier L = 1 optimum is the continuum optimum."""
-    g = optimize(Basis(L=1, K=K, omega=omega), 0.0, cost=cost, amplitude=amplitude)
+def _zero_lambda(omega, K, cost, amplitude, t0, coupling=None):
+    """lambda = 0 (module docstring): the Fourier L = 1 optimum is the continuum optimum.  With a
+    coupling too: at lam = 0 u1 enters only the amplitude, so the feasible set is that of the
+    l = 1 travelling modes of s1 with u1 = 0 (phi = 0) or empty."""
+    g = optimize(Basis(L=1, K=K, omega=omega), 0.0, cost=cost, amplitude=amplitude,
+                 coupling=coupling)
     ctrl = SegmentControl.from_control(g.control, default_mesh(0.0, omega), 12)
     return ContinuumGait(
         P2=g.P2, error_estimate=abs(g.gap) + 1e-15, control=ctrl, P2_discrete=g.P2,
         C2_mech=g.C2_mech, C2_chem=g.C2_chem, amplitude=g.amplitude, lam=0.0, omega=omega,
         cost=cost, amplitude_bound=amplitude, upper_bound=g.upper_bound,
-        sequence=[(1, g.basis.size, g.P2)], seconds=_time.perf_counter() - t0)
+        sequence=[(1, g.basis.size, g.P2)], seconds=_time.perf_counter() - t0,
+        coupling=coupling)

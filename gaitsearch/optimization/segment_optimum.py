@@ -122,7 +122,8 @@ def sequence_estimate(basis: SegmentBasis, lam, P2, cost=0.5, amplitude=1.0):
 
 
 @single_threaded_blas
-def discrete_optimum(lam, dnodes, p, omega=OMEGA_PAPER, K=1, cost=0.5, amplitude=1.0, start=None):
+def discrete_optimum(lam, dnodes, p, omega=OMEGA_PAPER, K=1, cost=0.5, amplitude=1.0, start=None,
+                     coupling=None):
     """Optimum of one (mesh, p) space: ``(QCQPSolution, SegmentControl, values)``.
 
     Without ``start``: the certified QCQP (:func:`solve_qcqp`), then polished by Newton on its
@@ -130,9 +131,11 @@ def discrete_optimum(lam, dnodes, p, omega=OMEGA_PAPER, K=1, cost=0.5, amplitude
     when the amplitude bound is active.  With ``start = (control, mu, nu)``, the optimum of a
     lower degree on the same mesh with its multipliers: Newton from there (the spaces are
     nested, so it starts close), accepted when one eigen-solve certifies it
-    (:func:`_certified_from`), else the QCQP as above."""
+    (:func:`_certified_from`), else the QCQP as above.  With a ``coupling``
+    (:class:`~gaitsearch.controls.coupling.Coupling`) the space is that of the coupled controls
+    (:mod:`gaitsearch.weak.segment_coupled`)."""
     D = SegmentDiscretisation(np.asarray(dnodes, dtype=float), p)
-    spaces = segment_spaces(D, lam, omega, K)
+    spaces = segment_spaces(D, lam, omega, K, coupling)
     F, Qs = real_forms(spaces)
     C = F["C_mech"] + F["C_chem"]
     sol = _certified_from(F, C, spaces, start, cost, amplitude) if start is not None else None

@@ -72,6 +72,7 @@ from gaitsearch.checks import nonnegative_lam as check_lam
 from gaitsearch.controls import waves
 from gaitsearch.controls.basis import Basis
 from gaitsearch.controls.control import Control
+from gaitsearch.controls.coupling import check_coupling, control_from_drive, drive_basis
 from gaitsearch.provenance import provenance
 from gaitsearch.controls.symmetry import DISTINCT_RTOL, canonical_phase, distinct_rows
 from gaitsearch.search import segment_gaits
@@ -82,6 +83,7 @@ from gaitsearch.search.samplers import SAMPLERS, sample_coefficients
 from gaitsearch.threads import single_threaded_blas
 from gaitsearch.weak import fd, spectral
 from gaitsearch.weak.blockdiag import quad_many
+from gaitsearch.weak.coupled_forms import coupled_forms
 from gaitsearch.weak.forms import quadratic_forms
 from gaitsearch.weak.segment_basis import SegmentBasis
 
@@ -206,7 +208,7 @@ def random_search(basis: Basis, lam, n_samples: int = 10_000, seed: int = 0,
                   sampler: str = "gaussian", smoothness: float = 1.0, density: float = 0.25,
                   path: str = "forms", solver: str = "spectral", fd_options=None,
                   n_keep: int = 10, distinct_rtol: float = DISTINCT_RTOL, executor=None,
-                  recheck: bool = True, progress: bool = False) -> pd.DataFrame:
+                  recheck: bool = True, progress: bool = False, coupling=None) -> pd.DataFrame:
     """Search ``basis`` for the gait of largest P2 at ``C2 = cost``, ``amplitude <= amplitude``.
 
     Parameters
@@ -241,6 +243,14 @@ def random_search(basis: Basis, lam, n_samples: int = 10_000, seed: int = 0,
         Re-evaluate the kept gaits with the exact spectral evaluator
         (``attrs["recheck_max_error"]``); through the spectral forms a deviation above 1e-9
         of the amplitude means the forms are wrong and raises RuntimeError.
+    coupling : Coupling, optional
+        Search the coupled controls, one drive a for s1 and u1
+        (:class:`~gaitsearch.controls.coupling.Coupling`): in a Basis (``fields="su"``) the
+        candidates are drive coefficients in :func:`~gaitsearch.controls.coupling.drive_basis`,
+        evaluated through the forms pulled back to them (``path="forms"``,
+        :mod:`gaitsearch.weak.coupled_forms`), and the recheck evaluates their (s1, u1)
+        controls; in a SegmentBasis, its coupled space.  Rows hold the (s1, u1)
+        coefficients (``coeffs``), the drive's (``drive``, Basis only), ``phi`` and ``tau``.
 
     Returns
     -------
@@ -273,24 +283,31 @@ def random_search(basis: Basis, lam, n_samples: int = 10_000, seed: int = 0,
         raise ValueError(f"distinct_rtol must be a number >= 0, got {distinct_rtol!r}")
     cost, amplitude = (checks.positive_number("cost", cost),
                        checks.positive_number("amplitude", amplitude))
+    coupling = check_coupling(coupling)
     if isinstance(basis, SegmentBasis):
-        return _segment_search(basis, lam, n_samples, seed, strategy, cost=cost,
-                               amplitude=amplitude, sampler=sampler, path=path, n_keep=n_keep,
-                               distinct_rtol=distinct_rtol, recheck=recheck, progress=progress)
-
-    forms = quadratic_forms(basis, lam, solver=solver)
+        return _segment_search(basis.coupled(coupling), lam, n_samples, seed, strategy,
+                               cost=cost, amplitude=amplitude, sampler=sampler, path=path,
+                               n_keep=n_keep, distinct_rtol=distinct_rtol, recheck=recheck,
+                               progress=progress)
+    if coupling is None:
+        space, forms = basis, quadratic_forms(basis, lam, solver=solver)
+    else:
+        if path != "forms":
+            raise ValueError(f"a coupled search evaluates drives through the pulled-back forms "
+                             f"(path='forms'), got path={path!r}")
+        space, forms = drive_basis(basis), coupled_forms(basis, lam, coupling, solver=solver)
     fmap = FeasibleMap(forms.C, forms.A, cost, amplitude)   # raises Infeasible
-    n_probe, draw, chunk = memory_plan(basis, path, n_samples, executor)
-    evaluate = _Evaluator(basis, lam, path, forms, fd_options, executor, chunk)
+    n_probe, draw, chunk = memory_plan(space, path, n_samples, executor)
+    evaluate = _Evaluator(space, lam, path, forms, fd_options, executor, chunk)
     rng = np.random.default_rng(np.random.SeedSequence(seed))
 
     # acceptance of blind rescaling, on the first draw of the sampler
-    probe = sample_coefficients(basis, n_probe, rng, sampler, smoothness, density)
+    probe = sample_coefficients(space, n_probe, rng, sampler, smoothness, density)
     on_sphere = fmap.rescale(probe)
     acceptance = float(np.mean(fmap.feasible(on_sphere)))
     # blind rescaling is kept where enough samples are feasible; the CEM needs a full set of
     # feasible elites from every population, so it maps below its elite fraction too
-    pop, n_elite = cem_sizes(basis.size, n_samples)
+    pop, n_elite = cem_sizes(space.size, n_samples)
     threshold = max(MAP_THRESHOLD, n_elite / pop) if strategy == "cem" else MAP_THRESHOLD
     use_map = _use_map(acceptance, threshold, strategy, n_samples)
 
@@ -301,20 +318,22 @@ def random_search(basis: Basis, lam, n_samples: int = 10_000, seed: int = 0,
     pool = _Pool(n_keep=max(POOL_FACTOR * n_keep, POOL_MIN), cost=cost, amplitude=amplitude)
     if strategy == "blind":
         blind(n_samples, evaluate, candidates, pool, probe, bar,
-              lambda m: sample_coefficients(basis, m, rng, sampler, smoothness, density),
+              lambda m: sample_coefficients(space, m, rng, sampler, smoothness, density),
               chunk=draw)
     elif strategy == "cem":
-        cem(basis, rng, n_samples, evaluate, candidates, pool, probe, bar)
+        cem(space, rng, n_samples, evaluate, candidates, pool, probe, bar)
     else:
         ascent(forms, cost, amplitude, n_samples, evaluate, candidates, pool, probe, bar)
     bar.close()
 
-    table, n_distinct = pool.table(basis, lam, strategy, path, n_keep, distinct_rtol,
-                                   forms if strategy == "ascent" else None)
-    _record_counts(table, pool, n_distinct, evaluate, n_samples, strategy,
-                   dict(acceptance_rate=acceptance, feasible_map=use_map, seed=seed,
-                        sampler=sampler, cost=cost, amplitude_bound=amplitude,
-                        basis=basis.to_dict()))
+    table, n_distinct = pool.table(space, lam, strategy, path, n_keep, distinct_rtol,
+                                   forms if strategy == "ascent" else None,
+                                   coupling=coupling, control_basis=basis)
+    context = dict(acceptance_rate=acceptance, feasible_map=use_map, seed=seed, sampler=sampler,
+                   cost=cost, amplitude_bound=amplitude, basis=basis.to_dict())
+    if coupling is not None:
+        context["coupling"] = coupling.to_dict()
+    _record_counts(table, pool, n_distinct, evaluate, n_samples, strategy, context)
     if recheck and len(table):
         err = _recheck(basis, lam, table, path, solver, fd_options)
         table.attrs["recheck_max_error"] = err
@@ -382,12 +401,15 @@ class _Pool:
             self.labels = alll[order]
         return X, vals
 
-    def table(self, basis, lam, strategy, path, n_keep, rtol=DISTINCT_RTOL, forms=None):
+    def table(self, basis, lam, strategy, path, n_keep, rtol=DISTINCT_RTOL, forms=None,
+              coupling=None, control_basis=None):
         """``(table, n_distinct)``: the best ``n_keep`` distinct gaits of the pool, one row
         each, and the number of distinct gaits in the pool.  With ``forms`` the candidates are
         polished first (:func:`gaitsearch.search.distinct.distinct_optima`; the forms products
         spent are ``self.n_polish_products``); without, distinct up to the symmetries within
-        ``rtol`` (:func:`gaitsearch.controls.symmetry.distinct_rows`)."""
+        ``rtol`` (:func:`gaitsearch.controls.symmetry.distinct_rows`).  With a ``coupling`` the
+        pool holds drives in ``basis`` (the drive basis of ``control_basis``): rows show their
+        (s1, u1) controls in ``control_basis``, with the drive, phi and tau."""
         rows = []
         self.n_polish_products = 0
         if self.X is None:
@@ -400,12 +422,18 @@ class _Pool:
         self.n_polish_products = products
         for i in distinct[:n_keep]:
             ctrl = canonical_phase(Control(basis, self.X[i]))
+            extra, shown = {}, basis.describe()
+            if coupling is not None:
+                extra = dict(phi=coupling.phi, tau=coupling.tau,
+                             drive=json.dumps(ctrl.coeffs.tolist()))
+                ctrl = control_from_drive(ctrl, coupling)
+                shown = f"{control_basis.describe()} {coupling.describe()}"
             v = {k: float(self.vals[k][i]) for k in self.vals}
             rows.append(dict(
-                lam=lam, basis=basis.describe(), extension=basis.extension, strategy=strategy,
+                lam=lam, basis=shown, extension=basis.extension, strategy=strategy,
                 path=path, P2=v["P2"], C2=v["C2_mech"] + v["C2_chem"], C2_mech=v["C2_mech"],
                 C2_chem=v["C2_chem"], amplitude=v["amplitude"], **wave_measures(ctrl),
-                coeffs=json.dumps(ctrl.coeffs.tolist())))
+                coeffs=json.dumps(ctrl.coeffs.tolist()), **extra))
         return pd.DataFrame(rows), len(distinct)
 
 

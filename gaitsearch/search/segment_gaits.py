@@ -57,7 +57,8 @@ def table(basis: SegmentBasis, lam, strategy, X, vals, n_keep, rtol, wave_measur
             P2=v["P2"], C2=v["C2_mech"] + v["C2_chem"], C2_mech=v["C2_mech"],
             C2_chem=v["C2_chem"], amplitude=v["amplitude"],
             **wave_measures(ctrl.to_control(WAVE_L)),
-            coeffs=json.dumps(basis.coefficients(ctrl))))
+            coeffs=json.dumps(basis.coefficients(ctrl)),
+            **({} if basis.coupling is None else basis.coupling.to_dict())))
     return pd.DataFrame(rows), len(keep)
 
 

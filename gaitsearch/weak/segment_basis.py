@@ -34,12 +34,13 @@ resolves the lambda asked for.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from gaitsearch import checks
 from gaitsearch.controls.basis import OMEGA_PAPER
+from gaitsearch.controls.coupling import Coupling, check_coupling
 from gaitsearch.weak.bytes_cache import BytesLRU
 from gaitsearch.weak.forms import Forms
 from gaitsearch.weak.segment_control import SegmentControl
@@ -67,6 +68,11 @@ class SegmentBasis:
         Time harmonics of omega.
     omega : float > 0
         Fundamental frequency (default 4 pi^2).
+    coupling : Coupling or None
+        With a :class:`~gaitsearch.controls.coupling.Coupling`, the space of the coupled
+        controls (one drive a for s1 and u1; :mod:`gaitsearch.weak.segment_coupled`), a
+        subspace of the independent one on the same mesh and degree.  ``gs.optimize(basis, lam,
+        coupling=c)`` and ``gs.random_search(..., coupling=c)`` set it.
 
     Examples
     --------
@@ -82,6 +88,7 @@ class SegmentBasis:
     mesh: tuple | None = None
     K: int = 1
     omega: float = OMEGA_PAPER
+    coupling: Coupling | None = None
 
     def __post_init__(self):
         object.__setattr__(self, "p", checks.integer("p", self.p, P_MIN))
@@ -89,6 +96,7 @@ class SegmentBasis:
         object.__setattr__(self, "omega", checks.positive_number("omega", self.omega))
         if self.mesh is not None:
             object.__setattr__(self, "mesh", _half_mesh(self.mesh))
+        check_coupling(self.coupling)
 
     # --- what the drivers need of a basis ---------------------------------------------------
     extension = False
@@ -96,27 +104,43 @@ class SegmentBasis:
 
     def describe(self) -> str:
         mesh = "graded" if self.mesh is None else f"{len(self.mesh) - 1}-element half-mesh"
-        return f"segment p={self.p} mesh={mesh} K={self.K} omega={self.omega:.6g}"
+        text = f"segment p={self.p} mesh={mesh} K={self.K} omega={self.omega:.6g}"
+        return text if self.coupling is None else f"{text} {self.coupling.describe()}"
 
     def to_dict(self) -> dict:
-        return {"segment": True, "p": self.p,
-                "mesh": None if self.mesh is None else list(self.mesh), "K": self.K,
-                "omega": self.omega}
+        d = {"segment": True, "p": self.p,
+             "mesh": None if self.mesh is None else list(self.mesh), "K": self.K,
+             "omega": self.omega}
+        if self.coupling is not None:
+            d["coupling"] = self.coupling.to_dict()
+        return d
 
     @classmethod
     def from_dict(cls, d) -> "SegmentBasis":
         """The basis of :meth:`to_dict`'s dict (ValueError naming a bad or unknown key)."""
         if not isinstance(d, dict) or not d.get("segment"):
             raise ValueError(f"not a segment basis dict (no 'segment': true): {d!r}")
-        keys = ("segment", "p", "mesh", "K", "omega")
+        keys = ("segment", "p", "mesh", "K", "omega", "coupling")
         unknown = [k for k in d if k not in keys]
         if unknown:
             raise ValueError(f"unknown segment basis key {unknown[0]!r}; it has {', '.join(keys)}")
-        return cls(**{k: d[k] for k in keys[1:] if k in d})
+        args = {k: d[k] for k in keys[1:] if k in d}
+        if args.get("coupling") is not None:
+            args["coupling"] = Coupling.from_dict(args["coupling"])
+        return cls(**args)
 
     def with_p(self, p) -> "SegmentBasis":
         """The same basis at another degree (the spaces nest on a fixed mesh)."""
-        return SegmentBasis(p=p, mesh=self.mesh, K=self.K, omega=self.omega)
+        return replace(self, p=p)
+
+    def coupled(self, coupling) -> "SegmentBasis":
+        """The basis with ``coupling`` (itself for None; ValueError if it has another one)."""
+        coupling = check_coupling(coupling)
+        if coupling is None or coupling == self.coupling:
+            return self
+        if self.coupling is not None:
+            raise ValueError(f"{self.describe()} has a coupling already; got {coupling!r}")
+        return replace(self, coupling=coupling)
 
     # --- the discretisation at one lambda --------------------------------------------------
     def half_mesh(self, lam) -> np.ndarray:
@@ -199,7 +223,7 @@ def _assembled(basis: SegmentBasis, lam: float):
     D = basis.discretisation(lam)
     hit = _CACHE.get((basis, lam))
     if hit is None:
-        F, Qs = segment_forms(D, lam, basis.omega, basis.K)
+        F, Qs = segment_forms(D, lam, basis.omega, basis.K, basis.coupling)
         hit = (F["P"], F["C_mech"], F["C_chem"], F["A"], *Qs)
         for M in hit:
             M.setflags(write=False)

@@ -52,6 +52,7 @@ import scipy.sparse as sp
 
 from gaitsearch.threads import single_threaded_blas
 from gaitsearch.weak import functionals as fn
+from gaitsearch.weak.segment_coupled import coupled_reduction
 from gaitsearch.weak.splines import HalfSpace, half_nodes, half_rule
 
 
@@ -220,7 +221,8 @@ class HarmonicSpace:
         return self.basis.conj().T @ np.r_[r2 * dS, r2 * U]
 
 
-def harmonic_space(D: SegmentDiscretisation, lam, Omega, rcond=RCOND) -> HarmonicSpace:
+def harmonic_space(D: SegmentDiscretisation, lam, Omega, rcond=RCOND,
+                   coupling=None) -> HarmonicSpace:
     """Hermitian forms of one harmonic in whitened coordinates of the constrained space.
 
     The constrained coefficients are ``c = T a`` (:func:`reduction`).  The amplitude is
@@ -232,12 +234,18 @@ def harmonic_space(D: SegmentDiscretisation, lam, Omega, rcond=RCOND) -> Harmoni
     where the third derivative of W dominates f1, against smooth ones).  Directions with
     ``s < rcond * s_max`` (amplitude below 1e-18 of the largest per unit coefficient) are
     dropped, so the space used is still a subspace of the admissible controls.
+
+    With a :class:`~gaitsearch.controls.coupling.Coupling` the constrained coefficients are
+    those of the coupled controls (:func:`gaitsearch.weak.segment_coupled.coupled_reduction`).
     """
     sa, da, wa = half_rule(D.dnodes, D.p + 1)
     Wd = [D.W.design(sa, da, nu) for nu in range(4)]
     Ud = [D.U.design(sa, da, nu) for nu in range(2)]
     fa = _fields(Wd, Ud, lam, Omega)
-    T = reduction(D, lam, fa, (sa, da, wa))
+    if coupling is None:
+        T = reduction(D, lam, fa, (sa, da, wa))
+    else:
+        T = coupled_reduction(D, lam, fa, (sa, da, wa), coupling=coupling, Omega=Omega)
     r2 = np.sqrt(wa / 2)[:, None]
     B = _flush(np.vstack([r2 * (fa["Sp"] @ T), r2 * (fa["U"] @ T)]))
     Ub, s, Vh = sla.svd(B, full_matrices=False)
@@ -282,9 +290,10 @@ def hermitian_real(H):
 
 
 @single_threaded_blas
-def segment_spaces(D: SegmentDiscretisation, lam, omega, K=1):
-    """The :class:`HarmonicSpace` of each harmonic k = 1..K (Omega = k omega)."""
-    return [harmonic_space(D, lam, k * omega) for k in range(1, K + 1)]
+def segment_spaces(D: SegmentDiscretisation, lam, omega, K=1, coupling=None):
+    """The :class:`HarmonicSpace` of each harmonic k = 1..K (Omega = k omega); of the coupled
+    controls with a :class:`~gaitsearch.controls.coupling.Coupling`."""
+    return [harmonic_space(D, lam, k * omega, coupling=coupling) for k in range(1, K + 1)]
 
 
 def real_forms(spaces):
@@ -296,11 +305,12 @@ def real_forms(spaces):
     return forms, [h.Q for h in spaces]
 
 
-def segment_forms(D: SegmentDiscretisation, lam, omega, K=1):
-    """Real forms (P, C_mech, C_chem, A) of all K harmonics in whitened coordinates.
+def segment_forms(D: SegmentDiscretisation, lam, omega, K=1, coupling=None):
+    """Real forms (P, C_mech, C_chem, A) of all K harmonics in whitened coordinates (of the
+    coupled controls with a ``coupling``).
 
     Returns ``(forms, Qs)``: ``forms`` a dict of real symmetric matrices (harmonics in diagonal
     blocks, each block the embedding ``x = (Re y, Im y)`` of :func:`harmonic_forms`), and per
     harmonic the map Q with spline coefficients ``c = Q (x_re + 1j x_im)``.
     """
-    return real_forms(segment_spaces(D, lam, omega, K))
+    return real_forms(segment_spaces(D, lam, omega, K, coupling))
