@@ -1,5 +1,5 @@
 """Coupled actuation: one drive a for both controls (gaitsearch.controls.coupling,
-gaitsearch.weak.coupled_forms, gaitsearch.weak.segment_coupled, and the ``coupling=`` of
+gaitsearch.weak.coupled_forms, gaitsearch.weak.segment.coupled, and the ``coupling=`` of
 optimize, continuum_optimum, random_search and the CLI).
 
 References, none sharing the coupling's algebra:
@@ -29,10 +29,10 @@ from gaitsearch.checks import WrongType
 from gaitsearch.controls.coupling import (control_from_drive, drive_basis, drive_matrix)
 from gaitsearch.optimization.qcqp import Infeasible, solve_qcqp
 from gaitsearch.weak.coupled_forms import coupled_forms
-from gaitsearch.weak.segment_basis import load_gait
-from gaitsearch.weak.segment_forms import (SegmentDiscretisation, _fields, default_mesh,
+from gaitsearch.weak.segment.basis import load_gait
+from gaitsearch.weak.segment.forms import (SegmentDiscretisation, _fields, default_mesh,
                                            harmonic_space, hermitian_real)
-from gaitsearch.weak.splines import half_rule
+from gaitsearch.weak.segment.splines import half_rule
 
 OM = 4 * math.pi**2
 HALF_PI = math.pi / 2

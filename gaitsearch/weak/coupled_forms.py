@@ -8,8 +8,9 @@ quadratic in a with the matrix ``M' F M``.  No new solver: the forms are those o
 subspace of coupled controls.
 
 M maps each drive mode (k, l) onto modes of the same (k, l) of both fields, so the pulled-back
-forms keep the block structure of the independent ones (:class:`~gaitsearch.weak.blockdiag
-.BlockDiag`): C_mech, C_chem and A by (k, l), P by harmonic, each block half the size.
+forms keep the block structure of the independent ones
+(:class:`~gaitsearch.linalg.blockdiag.BlockDiag`): C_mech, C_chem and A by (k, l), P by
+harmonic, each block half the size.
 """
 from __future__ import annotations
 
@@ -17,7 +18,7 @@ import numpy as np
 
 from gaitsearch.controls.basis import Basis
 from gaitsearch.controls.coupling import Coupling, check_coupling, drive_basis, drive_matrix
-from gaitsearch.weak.blockdiag import BlockDiag
+from gaitsearch.linalg.blockdiag import BlockDiag
 from gaitsearch.weak.forms import Forms, quadratic_forms
 
 __all__ = ["coupled_forms", "pull_back"]

@@ -1,6 +1,6 @@
 """The coupled controls in the segment spaces: one drive a for S and U (no new functionals).
 
-The segment spaces of :mod:`gaitsearch.weak.segment_forms` parametrise a control of one
+The segment spaces of :mod:`gaitsearch.weak.segment.forms` parametrise a control of one
 harmonic (Omega = k omega, kappa = i Omega + lam) by (W, U), W the first-order field of eq.
 (21), with ``S = W - (W'' + lam U)/kappa``.  A coupled control (:mod:`gaitsearch.controls
 .coupling`) has ``S = c A`` and ``U = g A`` with ``c = cos(phi)`` and ``g = sin(phi)/(1 + i Omega
@@ -25,7 +25,7 @@ the U space of the segment discretisation, and its coefficients are the least-sq
 * C^2 matching of the two halves at y = 0 (C^0 for U follows).
 
 :func:`coupled_reduction` returns the (W, U) coefficient map of that space; the whitening, the
-forms (:func:`gaitsearch.weak.segment_forms.forms_of_fields`, the one definition of the
+forms (:func:`gaitsearch.weak.segment.forms.forms_of_fields`, the one definition of the
 functionals) and the controls are those of the independent segment spaces.  The coupled space
 of a mesh and degree is a subspace of the independent one, so its optimum is at most the
 independent optimum of that space.
@@ -45,9 +45,9 @@ larger one means the space does not hold ``kappa W - W''`` and the construction 
 def coupled_reduction(D, lam, fa, rule, *, coupling, Omega):
     """Complex (n, m) matrix T whose columns span the coupled controls of one harmonic in the
     (W, U) coefficients of the discretisation D (module docstring), columns scaled by their
-    amplitude as :func:`gaitsearch.weak.segment_forms.reduction`.
+    amplitude as :func:`gaitsearch.weak.segment.forms.reduction`.
 
-    ``fa`` are the fields of :func:`gaitsearch.weak.segment_forms._fields` over the (W, U)
+    ``fa`` are the fields of :func:`gaitsearch.weak.segment.forms._fields` over the (W, U)
     coefficients at the points of ``rule`` = (side, d, w), a Gauss rule exact for the
     amplitude.
     """
