@@ -175,6 +175,9 @@ def test_chemistry_only_at_lam_zero_is_infeasible():
         gs.optimize(gs.Basis(L=2), 0.0, coupling=gs.Coupling(HALF_PI))
     with pytest.raises(Infeasible):
         gs.continuum_optimum(0.0, coupling=gs.Coupling(-HALF_PI))
+    with pytest.raises(Infeasible) as info:
+        gs.optimize(gs.SegmentBasis(p=5), 0.0, coupling=gs.Coupling(HALF_PI))
+    assert info.value.max_cost == 0.0
 
 
 @pytest.mark.parametrize("phi,tau", [(0.3, 0.0), (-1.2, 0.01), (1.0, 1.0)])

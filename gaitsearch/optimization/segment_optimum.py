@@ -23,6 +23,7 @@ from gaitsearch.optimization.qcqp import FEASIBILITY_TOL, Infeasible, QCQPSoluti
 from gaitsearch.linalg.threads import single_threaded_blas
 from gaitsearch.weak.segment.basis import P_MIN, SegmentBasis, _assembled
 from gaitsearch.weak.segment.control import SegmentControl
+from gaitsearch.weak.segment.coupled import EmptySpace
 from gaitsearch.weak.segment.forms import SegmentDiscretisation, real_forms, segment_spaces
 
 __all__ = ["NotConverged", "UnresolvedMesh", "round_off", "estimate", "space_optimum",
@@ -90,7 +91,11 @@ def space_optimum(basis: SegmentBasis, lam, cost=0.5, amplitude=1.0, tol=FEASIBI
     ``basis`` at ``lam``; values are ``dict(P, C_mech, C_chem, A)`` of the forms at the optimum.
 
     Raises Infeasible when no control of the space reaches the cost within the bound."""
-    F = basis.forms(lam)
+    try:
+        F = basis.forms(lam)
+    except EmptySpace as exc:
+        raise Infeasible(f"{exc}: no control reaches C2 = {cost:g}", cost=cost,
+                         max_cost=0.0) from None
     sol = _polished_qcqp(F.P, F.C, F.A, cost, amplitude, _assembled(basis, lam)[1], tol=tol)
     x = sol.x
     vals = {"P": float(x @ F.P @ x), "C_mech": float(x @ F.C_mech @ x),

@@ -35,7 +35,12 @@ from __future__ import annotations
 import numpy as np
 import scipy.linalg as sla
 
-__all__ = ["coupled_reduction", "FIT_RTOL"]
+__all__ = ["coupled_reduction", "EmptySpace", "FIT_RTOL"]
+
+
+class EmptySpace(ValueError):
+    """The coupled controls do nothing: phi = +-pi/2 at lam = 0 (C2 = 0 for every drive)."""
+
 
 FIT_RTOL = 1e-9
 """Largest relative residual of the least-squares fit of U in its space (exact to round-off: a
@@ -56,8 +61,8 @@ def coupled_reduction(D, lam, fa, rule, *, coupling, Omega):
     kap = 1j * Omega + lam
     beta = c * kap + lam * g
     if beta == 0:
-        raise ValueError("the drive does nothing at lam = 0 with phi = +-pi/2 (C2 = 0 for "
-                         "every control): the coupled space is empty")
+        raise EmptySpace("the drive does nothing at lam = 0 with phi = +-pi/2 (C2 = 0 for "
+                         "every control)")
     BW0 = D.W.design(side, d, 0).toarray()
     BW2 = D.W.design(side, d, 2).toarray()
     BU = D.U.design(side, d, 0).toarray()
