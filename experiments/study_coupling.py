@@ -149,6 +149,17 @@ def ratio_fit(ctrl):
     return su / ss, float(abs(su) ** 2 / (ss * uu))
 
 
+def reproducing(r):
+    """``(phi, omega tau)`` whose coupling has the ratio ``u1/s1 = r`` (K = 1): ``tan(phi) =
+    |r|^2 / Re r``, ``omega tau = -tan(phi) Im r / |r|^2``; nan where no tau >= 0 gives it
+    (u1 would have to lead s1: Re r and Im r of the same sign)."""
+    if not (math.isfinite(r.real) and r.real != 0):
+        return math.nan, math.nan
+    t = abs(r) ** 2 / r.real
+    wt = -t * r.imag / abs(r) ** 2
+    return (math.atan(t), wt) if wt >= 0 else (math.nan, math.nan)
+
+
 def fields(g):
     """The optimum's amplitudes, costs and wave measure (K = 1)."""
     v = g.control.values()
@@ -185,9 +196,11 @@ def case(job):
     P_mech, _, _ = continuum(lam, gs.Coupling(0.0))
     P_chem, _, _ = continuum(lam, gs.Coupling(HALF_PI))
     r_fit, coherence = ratio_fit(g_ind.control) if lam > 0 else (complex(math.nan), math.nan)
+    phi_fit, wt_fit = reproducing(r_fit)
     row = dict(lam=lam, P2_independent=P_ind, P2_independent_error=e_ind, P2_mech_only=P_mech,
                P2_chem_only=P_chem, independent_r_re=r_fit.real, independent_r_im=r_fit.imag,
-               independent_coherence=coherence)
+               independent_coherence=coherence, phi_reproducing=phi_fit,
+               omega_tau_reproducing=wt_fit)
     if lam == 0:
         c = gs.Coupling(0.0)
         x, nfev, phi0, nfev0, P_scan, on_boundary = np.zeros(2), 0, 0.0, 0, math.nan, True
@@ -257,6 +270,11 @@ def summary(table, dip, crossover):
     return pd.DataFrame(rows, columns=["quantity", "value"])
 
 
+def _lam_tex(lam):
+    e = math.log10(lam) if lam > 0 else 0.5
+    return f"10^{{{int(round(e))}}}" if lam >= 1e3 and e == round(e) else f"{lam:.4g}"
+
+
 def figure(table, maps, path_main, path_maps):
     t = table[table.lam > 0]
     fig, ax = plt.subplots(2, 2, figsize=(11, 7.5))
@@ -281,8 +299,8 @@ def figure(table, maps, path_main, path_maps):
     a.legend(fontsize=8)
     a = ax[1, 0]
     a.semilogx(t.lam, t.phi, "C3o-", label=r"$\phi^*$")
-    a.semilogx(t.lam, np.arctan(t.independent_r_re), "k--", lw=1,
-               label=r"$\arctan(\mathrm{Re}\, r_{fit})$ of the independent optimum")
+    a.semilogx(t.lam, t.phi_reproducing, "k+--", lw=1,
+               label=r"reproducing $u_1/s_1$ of the independent optimum")
     bd = t[t.on_boundary]
     a.semilogx(bd.lam, bd.phi, "kx", ms=8, label="on the feasibility boundary")
     a.set(xlabel=r"$\lambda$", ylabel=r"$\phi^*$ (rad)", ylim=(-HALF_PI, HALF_PI),
@@ -290,6 +308,9 @@ def figure(table, maps, path_main, path_maps):
     a.legend(fontsize=8)
     a = ax[1, 1]
     a.semilogx(t.lam, t.omega_tau, "C3o-", label=r"$\omega \tau^*$")
+    a.semilogx(t.lam, t.omega_tau_reproducing, "k+--", lw=1,
+               label=r"reproducing $u_1/s_1$ of the independent optimum")
+    a.set_yscale("symlog", linthresh=0.1)
     a.set(xlabel=r"$\lambda$", ylabel=r"$\omega\tau^*$", title="delay of the best coupled gait")
     a.legend(fontsize=8)
     fig.tight_layout()
@@ -298,23 +319,24 @@ def figure(table, maps, path_main, path_maps):
 
     lams = sorted(maps.lam.unique())
     fig, axes = plt.subplots(1, len(lams), figsize=(4.2 * len(lams), 3.9), squeeze=False)
+    fig.suptitle(r"coupled $P_2^*$ (segment space $p = %d$) over the independent continuum "
+                 r"optimum; grey: $C_2 = 1/2$ out of reach at amplitude 1; star: best" % P_SCAN,
+                 fontsize=9)
     for a, lam in zip(axes[0], lams):
         m = maps[maps.lam == lam]
         phis, psis = np.unique(m.phi), np.unique(m.psi)
         Z = m.pivot(index="psi", columns="phi", values="P2").loc[psis, phis].to_numpy()
         ind = float(table.loc[np.isclose(table.lam, lam), "P2_independent"].iloc[0])
-        im = a.pcolormesh(phis, np.tan(psis), Z / ind, shading="nearest", cmap="viridis",
-                          vmin=0, vmax=1)
-        bad = ~np.isfinite(Z)
-        a.contourf(phis, np.tan(psis), bad.astype(float), levels=[0.5, 1.5],
-                   colors="none", hatches=["////"])
-        a.contour(phis, np.tan(psis), bad.astype(float), levels=[0.5], colors="w",
-                  linewidths=1)
+        cmap = plt.get_cmap("viridis").copy()
+        cmap.set_bad("0.85")
+        im = a.pcolormesh(phis, psis, np.ma.masked_invalid(Z / ind), shading="nearest",
+                          cmap=cmap, vmin=0, vmax=1)
         row = table[np.isclose(table.lam, lam)]
         if len(row):
-            a.plot(row.phi, row.omega_tau, "r*", ms=12, label="best")
-        a.set_yscale("symlog", linthresh=0.1)
-        a.set(xlabel=r"$\phi$", ylabel=r"$\omega\tau$", title=rf"$\lambda = {lam:g}$")
+            a.plot(row.phi, np.arctan(row.omega_tau), "r*", ms=12)
+        ticks = [0, 0.1, 0.3, 1, 3, 10]
+        a.set_yticks(np.arctan(ticks), [f"{v:g}" for v in ticks])
+        a.set(xlabel=r"$\phi$", ylabel=r"$\omega\tau$", title=rf"$\lambda = {_lam_tex(lam)}$")
         fig.colorbar(im, ax=a, label="coupled / independent $P_2^*$")
     fig.tight_layout()
     fig.savefig(path_maps, dpi=130)
