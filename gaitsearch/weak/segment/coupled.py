@@ -47,15 +47,11 @@ FIT_RTOL = 1e-9
 larger one means the space does not hold ``kappa W - W''`` and the construction is wrong)."""
 
 
-def coupled_reduction(D, lam, fa, rule, *, coupling, Omega):
+def coupled_reduction(D, lam, rule, *, coupling, Omega):
     """Complex (n, m) matrix T whose columns span the coupled controls of one harmonic in the
     (W, U) coefficients of the discretisation D (module docstring), columns scaled by their
-    amplitude as :func:`gaitsearch.weak.segment.forms.reduction`.
-
-    ``fa`` are the fields of :func:`gaitsearch.weak.segment.forms._fields` over the (W, U)
-    coefficients at the points of ``rule`` = (side, d, w), a Gauss rule exact for the
-    amplitude.
-    """
+    amplitude as :func:`gaitsearch.weak.segment.forms.reduction`; ``rule`` = (side, d, w) is a
+    Gauss rule exact for the amplitude."""
     side, d, w = rule
     c, g = coupling.mechanical, coupling.transfer(Omega)
     kap = 1j * Omega + lam
@@ -63,27 +59,26 @@ def coupled_reduction(D, lam, fa, rule, *, coupling, Omega):
     if beta == 0:
         raise EmptySpace("the drive does nothing at lam = 0 with phi = +-pi/2 (C2 = 0 for "
                          "every control)")
-    BW0 = D.W.design(side, d, 0).toarray()
-    BW2 = D.W.design(side, d, 2).toarray()
-    BU = D.U.design(side, d, 0).toarray()
-    target = (g / beta) * (kap * BW0 - BW2)                  # U of each W basis function
-    R, *_ = np.linalg.lstsq(BU, target, rcond=None)
-    resid = np.linalg.norm(BU @ R - target) / max(np.linalg.norm(target), 1e-300)
+    BW = [D.W.design(side, d, nu).toarray() for nu in range(4)]
+    BU = [D.U.design(side, d, nu).toarray() for nu in range(2)]
+    target = (g / beta) * (kap * BW[0] - BW[2])               # U of each W basis function
+    R, *_ = np.linalg.lstsq(BU[0], target, rcond=None)
+    resid = np.linalg.norm(BU[0] @ R - target) / max(np.linalg.norm(target), 1e-300)
     if not resid <= FIT_RTOL:
         raise RuntimeError(f"U = g (kappa W - W'')/beta is not in the U space (relative "
                            f"residual {resid:.3g})")
-    E = np.vstack([np.eye(D.W.size), R])                      # (W, U) coefficients of W's
-    Sp, U = fa["Sp"] @ E, fa["U"] @ E
+    Sp = BW[1] - BW[3] / kap - (lam / kap) * (BU[1] @ R)      # S' and U of each W basis
+    U = BU[0] @ R
     diag = (w @ (np.abs(Sp) ** 2 + np.abs(U) ** 2)) / 2
     scale = 1.0 / np.sqrt(np.maximum(diag, 1e-300))
     e0 = np.zeros(1)
     jump = lambda nu: (D.W.design([1], e0, nu) - D.W.design([-1], e0, nu)).toarray()[0]  # noqa
     rows = [jump(0), jump(1)] + ([jump(2)] if c != 0.0 else [])
-    rows += [w @ BW0, *D.W.middle_rows()]
+    rows += [w @ BW[0], *D.W.middle_rows()]
     Cs = np.array(rows) * scale
     Cs /= np.linalg.norm(Cs, axis=1, keepdims=True)
     _, s, Vh = sla.svd(Cs, full_matrices=True)
     rank = int(np.sum(s > 1e-12 * s[0]))
     if rank != Cs.shape[0]:
         raise RuntimeError(f"coupled constraints are degenerate (rank {rank} of {Cs.shape[0]})")
-    return E @ (scale[:, None] * Vh[rank:].T)
+    return np.vstack([np.eye(D.W.size), R]) @ (scale[:, None] * Vh[rank:].T)
