@@ -101,7 +101,7 @@ def table_rows(workers=2):
     wall = time.perf_counter() - t0
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
-    table = pd.DataFrame(rows)
+    table = pd.DataFrame(rows).assign(workers=workers, table_wall_s=wall)
     print(f"{len(lams)} optima on {workers} workers: wall {wall:.2f} s, worker CPU {cpu:.2f} s "
           f"(optima alone {table.cpu_s.sum():.2f} s CPU; slowest {table.cpu_s.max():.3f} s at "
           f"lam = {table.lam[table.cpu_s.idxmax()]:.3g}); load {os.getloadavg()[0]:.1f}")
@@ -115,7 +115,7 @@ def machine():
             model = next(line.split(":", 1)[1].strip() for line in f if "model name" in line)
     except (OSError, StopIteration):
         model = platform.processor()
-    return dict(cpu=model, cores=os.cpu_count(), load_1min_start=os.getloadavg()[0])
+    return dict(cpu=model, cpu_count=os.cpu_count(), load_1min_start=os.getloadavg()[0])
 
 
 def main():

@@ -66,7 +66,7 @@ def main():
     OUT.mkdir(exist_ok=True)
     stamp(table, OUT / "bench_import.csv", script=__file__,
           params=dict(repeat=args.repeat, timer="RUSAGE_CHILDREN user+system, best of repeat, "
-                      "alternated", python=sys.version.split()[0], cores=os.cpu_count(),
+                      "alternated", python=sys.version.split()[0], cpu_count=os.cpu_count(),
                       load_1min=os.getloadavg()[0]))
 
 

@@ -279,9 +279,10 @@ def headline(out) -> list:
         ok = full.dropna(subset=["ratio_at_eps0"])
         if len(ok):
             row = ok.loc[ok.lam.idxmax()]
+            within = (f", within 10% up to eps = {row.eps_10:.3g}"
+                      if math.isfinite(row.eps_10) else "")
             lines.append(f"  full model driven by the continuum optimum at lambda = {row.lam:.3g}:"
-                         f" <V>/(eps^2 P2) -> {row.ratio_at_eps0:.4f} as eps -> 0, within 10% "
-                         f"up to eps = {row.eps_10:.3g}")
+                         f" <V>/(eps^2 P2) -> {row.ratio_at_eps0:.4f} as eps -> 0{within}")
     return lines
 
 

@@ -112,6 +112,29 @@ def scaling_fit_rows(d):
              for r in d.itertuples()])
 
 
+def continuum_floor_rows(d):
+    return (["lambda", "p", "n", "`gs.continuum_optimum`", "one eigen-solve (numpy / scipy)",
+             "ratio", "ratio to scipy's eigh"],
+            [[lam(r.lam), str(r.p), str(r.n), secs(r.optimum_s),
+              f"{secs(r.numpy_eigh_s)} / {secs(r.scipy_eigh_s)}", sig(r.ratio, 3),
+              sig(r.ratio_scipy_eigh, 3)] for r in d.itertuples()])
+
+
+def continuum_table_rows(d):
+    slow = d.loc[d.cpu_s.idxmax()]
+    return (["optima", "lambda", "workers", "wall time of the table", "CPU of the optima",
+             "slowest optimum"],
+            [[str(len(d)), f"{lam(d.lam.min())} ... {lam(d.lam.max())}", str(d.workers.iloc[0]),
+              secs(d.table_wall_s.iloc[0]), secs(d.cpu_s.sum()),
+              f"{secs(slow.cpu_s)} (lambda = {lam(slow.lam)})"]])
+
+
+def import_rows(d):
+    return (["import", "statement", "CPU time", "ratio to the dependencies"],
+            [[r.what, f"`{r.statement}`", secs(r.cpu_s), sig(r.ratio, 3)]
+             for r in d.itertuples()])
+
+
 BENCHMARKS = [
     Benchmark("bench_spectral", "Exact spectral evaluation", "python benchmarks/bench_spectral.py",
               "Time per control of the exact spectral evaluator: one compiled `gs.evaluate` call "
@@ -145,6 +168,24 @@ BENCHMARKS = [
               "<V>/eps^2 against the exact P2 as eps -> 0 on the default grid: the deviation at "
               "eps = 0.1, the extrapolated limit's distance from P2 (the grid error), and the "
               "measured order in eps.", full_model_limits_rows),
+    Benchmark("bench_continuum_floor", "The continuum optimum against one eigen-solve",
+              "python benchmarks/bench_continuum_floor.py",
+              "CPU time of `gs.continuum_optimum(lam)` at its defaults (BLAS on one thread) "
+              "against the floor of its finest space: one dense eigen-solve of its n x n "
+              "matrix P - mu C, the faster of numpy's (divide and conquer) and scipy's "
+              "(relatively robust representations); the two alternated, best of each.",
+              continuum_floor_rows),
+    Benchmark("bench_continuum_table", "A table of continuum optima",
+              "python benchmarks/bench_continuum_floor.py",
+              "The 61 continuum optima of lambda = 0 ... 1e12 (a third of them between 2 and "
+              "200, around the dip and the crossover) at default settings on two worker "
+              "processes: the wall time of the whole table, start-up included, and the CPU "
+              "time of the optima.", continuum_table_rows),
+    Benchmark("bench_import", "Import time", "python benchmarks/bench_import.py",
+              "CPU time of a fresh interpreter running each statement (best of alternated "
+              "runs): `import gaitsearch` imports its names on first use, so it costs less than "
+              "its dependencies; the first use of the core names adds the package's own "
+              "modules.", import_rows),
 ]
 
 

@@ -19,38 +19,32 @@ import numpy as np
 
 from gaitsearch.kernel_cache import njit
 
-__all__ = ["split", "matvec"]
+__all__ = ["matvec"]
 
 SPLITTER = 134217729.0
 """2^27 + 1: ``c = SPLITTER a; a_hi = c - (c - a)`` keeps the upper 26 bits of a's mantissa."""
 
 
-def split(M):
-    """``(M_hi, M_lo)`` with ``M = M_hi + M_lo`` exactly and 26-bit ``M_hi`` (|M| < 1e300)."""
-    M = np.asarray(M, dtype=float)
-    c = SPLITTER * M
-    hi = c - (c - M)
-    return hi, M - hi
-
-
 @njit(nogil=True)
-def matvec(Mt, Mt_hi, Mt_lo, x_hi, x_lo):
+def matvec(M, x_hi, x_lo):
     """``(y_hi, y_lo)`` with ``y_hi + y_lo = M (x_hi + x_lo)`` to about 2^-100 relative to
-    ``|M| |x|``, for ``Mt = M'`` (C-contiguous) and its :func:`split` halves."""
-    n, m = Mt.shape
-    y_hi = np.zeros(m)
-    y_lo = np.zeros(m)
+    ``|M| |x|``, for a symmetric M (read by rows as its columns, contiguous; |M| < 1e300)."""
+    n = M.shape[0]
+    y_hi = np.zeros(n)
+    y_lo = np.zeros(n)
     for j in range(n):
         b = x_hi[j]
         bl = x_lo[j]
         c = SPLITTER * b
         b_hi = c - (c - b)
         b_lo = b - b_hi
-        for i in range(m):
-            a = Mt[j, i]
+        for i in range(n):
+            a = M[j, i]
+            c = SPLITTER * a
+            a_hi = c - (c - a)
+            a_lo = a - a_hi
             p = a * b
-            e = ((Mt_hi[j, i] * b_hi - p) + Mt_hi[j, i] * b_lo + Mt_lo[j, i] * b_hi) \
-                + Mt_lo[j, i] * b_lo
+            e = ((a_hi * b_hi - p) + a_hi * b_lo + a_lo * b_hi) + a_lo * b_lo
             s = y_hi[i] + p
             z = s - y_hi[i]
             y_lo[i] += ((y_hi[i] - (s - z)) + (p - z)) + (e + a * bl)

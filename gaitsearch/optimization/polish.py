@@ -73,7 +73,7 @@ def polish_kkt(P, C, A, x, mu, nu, cost, amplitude, generators, max_iter=8):
 
     Parameters
     ----------
-    P, C, A : (n, n) float arrays, symmetric (A positive definite).
+    P, C, A : (n, n) float arrays, exactly symmetric (A positive definite), as the forms are.
     x : (n,) the starting point (e.g. :func:`solve_qcqp`'s), mu, nu its multipliers.
     cost, amplitude : the constraint values.
     generators : list of callables ``g(x) -> (n,)``, the infinitesimal invariances of the forms
@@ -110,14 +110,18 @@ def polish_kkt(P, C, A, x, mu, nu, cost, amplitude, generators, max_iter=8):
         r, Cx, Ax = best[1], best[2], best[3]
         if lu is None or best[0] > FREEZE:
             Cx64, Ax64 = Cx.astype(float), Ax.astype(float)
-            J = np.zeros((n + 2 + m, n + 2 + m))
-            J[:n, :n] = P - float(mu) * C - float(nu) * A
+            J = np.empty((n + 2 + m, n + 2 + m))
+            N = J[:n, :n]
+            np.multiply(C, -float(mu), out=N)
+            N += P
+            N -= float(nu) * A
+            J[n:, n:] = 0.0
             J[:n, n], J[:n, n + 1], J[:n, n + 2:] = -Cx64, -Ax64, -G0
             J[n, :n], J[n + 1, :n], J[n + 2:, :n] = -Cx64, -Ax64, -G0.T     # symmetric
             with warnings.catch_warnings():    # ill-conditioned by design (module docstring)
                 warnings.simplefilter("ignore", sla.LinAlgWarning)
                 lu = sla.lu_factor(J, check_finite=False)
-        rhs = np.r_[-r[:n].astype(float), -0.5 * r[n:].astype(float), np.zeros(m)]
+        rhs = np.concatenate([-r[:n].astype(float), -0.5 * r[n:].astype(float), np.zeros(m)])
         step = sla.lu_solve(lu, rhs, check_finite=False)
         if not np.all(np.isfinite(step)):
             break
@@ -135,17 +139,16 @@ def polish_kkt(P, C, A, x, mu, nu, cost, amplitude, generators, max_iter=8):
 
 class _Exact:
     """A float64 symmetric matrix taken as exact data: ``M @ xL`` for a long double vector xL
-    in double-double arithmetic (:func:`gaitsearch.linalg.dd_kernels.matvec`), returned
-    in long double."""
+    in double-double arithmetic (:func:`gaitsearch.linalg.dd_kernels.matvec`), returned in
+    long double."""
 
     def __init__(self, M):
-        self.Mt = np.ascontiguousarray(np.asarray(M, dtype=float).T)
-        self.hi, self.lo = dd.split(self.Mt)
+        self.M = np.ascontiguousarray(M, dtype=float)
 
     def __matmul__(self, xL):
         x_hi = xL.astype(float)
         x_lo = (xL - x_hi.astype(LD)).astype(float)
-        y_hi, y_lo = dd.matvec(self.Mt, self.hi, self.lo, x_hi, x_lo)
+        y_hi, y_lo = dd.matvec(self.M, x_hi, x_lo)
         return y_hi.astype(LD) + y_lo.astype(LD)
 
 
@@ -154,7 +157,7 @@ def _residual(forms, x, mu, nu, cost, amplitude):
     double, its size relative to the terms it balances."""
     Px, Cx, Ax = (M @ x for M in forms)
     g = Px - mu * Cx - nu * Ax
-    r = np.r_[g, LD(cost) - x @ Cx, LD(amplitude) - x @ Ax]
+    r = np.concatenate([g, [LD(cost) - x @ Cx, LD(amplitude) - x @ Ax]])
     scale = np.abs(Px).max() + abs(mu) * np.abs(Cx).max() + abs(nu) * np.abs(Ax).max()
     size = max(float(np.abs(g).max() / scale), abs(float(r[-2])) / cost,
                abs(float(r[-1])) / amplitude)

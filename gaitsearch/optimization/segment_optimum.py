@@ -212,7 +212,7 @@ def _certified_from(F, C, spaces, start, cost, amplitude):
         side, d, _ = h.rule
         y = h.coordinates(ctrl.complex_fields(None, 1, side, d)[0][k],
                           ctrl.complex_fields(None, 0, side, d)[1][k])
-        x0.append(np.r_[y.real, y.imag])
+        x0.append(np.concatenate([y.real, y.imag]))
     x0 = np.concatenate(x0)
     x, value, mu, nu, _, residual = polish_kkt(F["P"], C, F["A"], x0, mu, nu, cost, amplitude,
                                                _phase_generators([h.Q for h in spaces]))

@@ -138,13 +138,17 @@ def constraints(D: SegmentDiscretisation, lam, rule):
     halves (:func:`half_rule`)."""
     w = rule[2][:rule[2].size // 2]
     d = np.ascontiguousarray(rule[1][:w.size])
-    zW, zU = np.zeros(D.W.size), np.zeros(D.U.size)
+    nW = D.W.size
     jW, jU = _jumps(D.W, 0.0, 2), _jumps(D.U, 0.0, 0)
-    rows = [np.r_[jW[0], zU], np.r_[jW[1], zU], np.r_[jW[2], lam * jU[0]],
-            np.r_[zW, _integral_row(D.U, d, w)], np.r_[_integral_row(D.W, d, w), zU]]
-    rows += [np.r_[r, zU] for r in _jumps(D.W, 0.5, D.W.smooth)]
-    rows += [np.r_[zW, r] for r in _jumps(D.U, 0.5, D.U.smooth)]
-    return np.array(rows)
+    mW, mU = _jumps(D.W, 0.5, D.W.smooth), _jumps(D.U, 0.5, D.U.smooth)
+    rows = np.zeros((5 + len(mW) + len(mU), nW + D.U.size))
+    rows[:3, :nW] = jW
+    rows[2, nW:] = lam * jU[0]
+    rows[3, nW:] = _integral_row(D.U, d, w)
+    rows[4, :nW] = _integral_row(D.W, d, w)
+    rows[5:5 + len(mW), :nW] = mW
+    rows[5 + len(mW):, nW:] = mU
+    return rows
 
 
 def _jumps(space: HalfSpace, d0, nu_max):
@@ -167,7 +171,7 @@ def _integral_row(space: HalfSpace, d, w):
     first, ders = _basis_derivatives(S.knots, S.degree, d, 0)
     cols = (first[:, None] + np.arange(S.degree + 1)).ravel()
     r = np.bincount(cols, (w[:, None] * ders[0]).ravel(), S.size)
-    return np.r_[r, r]
+    return np.concatenate([r, r])
 
 
 SUBNORMAL_GUARD = 1e-100
@@ -194,7 +198,13 @@ def _flush(a, rel=SUBNORMAL_GUARD):
 
 def _gram(a, b, w):
     """``G = b^H diag(w) a`` for dense field matrices (points x directions): the value of the
-    weighted pair of the two fields is ``Re(c^H G c)/2``."""
+    weighted pair of the two fields is ``Re(c^H G c)/2``.  For ``a is b`` with w >= 0 (the
+    amplitude's terms) one Hermitian rank-k update (BLAS herk) of ``sqrt(w) a``."""
+    if a is b and np.iscomplexobj(a) and a.ndim == 2 and np.all(w >= 0):
+        G = sla.blas.zherk(1.0, a * np.sqrt(w)[:, None], trans=2)
+        iu = np.triu_indices(G.shape[0], 1)
+        G[iu[::-1]] = G[iu].conj()
+        return G
     return b.conj().T @ (a * w[:, None])
 
 
@@ -243,7 +253,7 @@ class HarmonicSpace:
         control of the space, e.g. one of a lower degree on the same mesh)."""
         r2 = np.sqrt(self.rule[2] / 2)
         basis, R = self.projection
-        y = basis.conj().T @ np.r_[r2 * dS, r2 * U]
+        y = basis.conj().T @ np.concatenate([r2 * dS, r2 * U])
         return y if R is None else sla.solve_triangular(R, y, trans="C", check_finite=False)
 
 
@@ -273,10 +283,11 @@ def harmonic_space(D: SegmentDiscretisation, lam, Omega, rcond=RCOND) -> Harmoni
     half = da[:da.size // 2]
     T = reduction(D, lam, (sa, da, wa), inv, lam_k)
     nW = D.W.size
-    W = D.W.products(half, T[:nW], (1, 3))
-    U = D.U.products(half, T[nW:], (0, 1))
+    W, bW = D.W.products(half, T[:nW], (1, 3))
+    U, bU = D.U.products(half, T[nW:], (0, 1))
     r2 = np.sqrt(wa / 2)[:, None]
-    B = np.vstack([r2 * _combination((1.0, W[1]), (-inv, W[3]), (-lam_k, U[1])), r2 * U[0]])
+    B = np.vstack([r2 * _combination((1.0, W[1], bW[1]), (-inv, W[3], bW[3]),
+                                     (-lam_k, U[1], bU[1])), r2 * U[0]])
     V, proj = _whitening(B, rcond)
     Q = (T @ V.real) + 1j * (T @ V.imag)
     fa = _whitened_fields(D, half, Q, inv, lam_k, iom_k)
@@ -285,7 +296,7 @@ def harmonic_space(D: SegmentDiscretisation, lam, Omega, rcond=RCOND) -> Harmoni
     big = np.abs(wH) >= SUBNORMAL_GUARD * np.abs(wH).max()
     rule = tuple(a[big] for a in rule)
     fr = _whitened_fields(D, rule[1], Q, inv, lam_k, iom_k, rule[0])
-    v1 = -D.W.products(np.zeros(1), Q[:nW], (1,))[1][1]             # V1 = -W'(1/2)
+    v1 = -D.W.products(np.zeros(1), Q[:nW], (1,))[0][1][1]          # V1 = -W'(1/2)
     pw = lambda a, b: _gram(a, b, wa)  # noqa: E731
     pH = lambda a, b: _gram(a, b, wH[big])  # noqa: E731
     M = dict(P=fn.second_order_rhs(fr["Wp"], v1[None, :], fr["dZU"], 0.0, lam * fr["Z"],
@@ -339,34 +350,25 @@ def _whitened_fields(D, d, Q, inv, lam_k, iom_k, side=None):
             raise ValueError("the rule must list the same distances on the left and right halves")
         d = d[:n]
     nW = D.W.size
-    W = D.W.products(d, Q[:nW], (1, 2, 3))
-    U = D.U.products(d, Q[nW:], (0, 1))
-    return dict(Wp=W[1], Sp=_combination((1.0, W[1]), (-inv, W[3]), (-lam_k, U[1])), U=U[0],
-                Z=_combination((inv, W[2]), (-iom_k, U[0])),
-                dZU=_combination((inv, W[3]), (lam_k, U[1])))
+    W, bW = D.W.products(d, Q[:nW], (1, 2, 3))
+    U, bU = D.U.products(d, Q[nW:], (0, 1))
+    return dict(Wp=W[1], U=U[0],
+                Sp=_combination((1.0, W[1], bW[1]), (-inv, W[3], bW[3]), (-lam_k, U[1], bU[1])),
+                Z=_combination((inv, W[2], bW[2]), (-iom_k, U[0], bU[0])),
+                dZU=_combination((inv, W[3], bW[3]), (lam_k, U[1], bU[1])))
 
 
 def _combination(*terms, rel=SUBNORMAL_GUARD):
-    """``sum c X`` over the terms (c, X), without the terms whose largest entry
-    ``|c| max |X|`` is below ``rel`` times the largest term's: far below round-off, and the
-    source of subnormal products (:func:`_flush`; at omega = 1e-150 the term
-    ``i Omega/kappa U`` of Z)."""
-    scale = [abs(c) * max(float(X.view(float).max(initial=0.0)),
-                          -float(X.view(float).min(initial=0.0))) for c, X in terms]
+    """``sum c X`` over the terms (c, X, bound), ``bound >= max |X|``, without the terms with
+    ``|c| bound`` below ``rel`` times the largest: far below round-off, and the source of
+    subnormal products (:func:`_flush`; at omega = 1e-150 the term ``i Omega/kappa U`` of Z)."""
+    scale = [abs(c) * b for c, _, b in terms]
     top = max(scale)
     out = None
-    for (c, X), a in zip(terms, scale):
-        if a >= rel * top and c != 0:
+    for (c, X, _), a in zip(terms, scale):
+        if a > rel * top and c != 0:
             out = c * X if out is None else out + c * X
     return out if out is not None else 0.0 * terms[0][1]
-
-
-def harmonic_forms(D: SegmentDiscretisation, lam, Omega, rcond=RCOND):
-    """``(M, Q)`` of :func:`harmonic_space`: dict of Hermitian (r, r) matrices P, C_mech,
-    C_chem, A (A = identity to round-off) with ``value = y^H M y``, and the (n, r) complex map
-    ``c = Q y`` to spline coefficients."""
-    h = harmonic_space(D, lam, Omega, rcond)
-    return h.M, h.Q
 
 
 def reduction(D: SegmentDiscretisation, lam, rule, inv, lam_k):
@@ -383,7 +385,7 @@ def reduction(D: SegmentDiscretisation, lam, rule, inv, lam_k):
     dW = np.bincount(cols(fW), (w[:, None] * np.abs(vW[1] - inv * vW[3]) ** 2).ravel(), hW) / 2
     dU = np.bincount(cols(fU), (w[:, None] * (np.abs(lam_k * vU[1]) ** 2 + vU[0] ** 2)).ravel(),
                      hU) / 2
-    diag = np.r_[dW, dW, dU, dU]         # the same on both halves (|sign| = 1)
+    diag = np.concatenate([dW, dW, dU, dU])     # the same on both halves (|sign| = 1)
     dsc = 1.0 / np.sqrt(np.maximum(diag, 1e-300))
     Cs = constraints(D, lam, rule) * dsc
     Cs /= np.linalg.norm(Cs, axis=1, keepdims=True)

@@ -166,18 +166,23 @@ class HalfSpace:
         """``{nu: design(side, (d, d), nu) @ X}`` for the points d on both halves (left half's
         rows first, as :func:`half_rule` orders them), without a design matrix: each row
         combines the p + 1 rows of X of the B-splines nonzero at its point
-        (:func:`_halves_product`).  X real or complex, (size, m)."""
+        (:func:`_halves_product`).  X real or complex, (size, m).  Also ``{nu: bound}``, with
+        ``bound >= max |entry|`` of that product (the largest row sum of |design| times max |X|).
+        """
         d = np.ascontiguousarray(np.atleast_1d(np.asarray(d, dtype=float)))
         X = np.asarray(X)
         cplx = np.iscomplexobj(X)
         Xr = np.ascontiguousarray(X, dtype=complex if cplx else float)
         Xr = Xr.view(float) if cplx else Xr
         first, ders = _basis_derivatives(self.half.knots, self.half.degree, d, max(nus))
-        out = {}
+        xmax = max(float(Xr.max(initial=0.0)), -float(Xr.min(initial=0.0))) * (2 ** 0.5 if cplx
+                                                                               else 1.0)
+        out, bound = {}, {}
         for nu in nus:
             o = _halves_product(first, ders[nu], Xr, self.half.size, (-1.0) ** nu)
             out[nu] = o.view(complex) if cplx else o
-        return out
+            bound[nu] = float(np.abs(ders[nu]).sum(axis=1).max(initial=0.0)) * xmax
+        return out, bound
 
     def middle_rows(self):
         """Rows (smooth + 1, size) whose vanishing makes the spline C^smooth across y = 0."""
@@ -189,8 +194,8 @@ class HalfSpace:
 def half_rule(dnodes, n: int, width=None, reach=60.0):
     """A composite Gauss rule on both halves: arrays (side, d, w) (see :func:`gauss_rule`)."""
     d, w = gauss_rule(dnodes, n, None if width is None else [0.0], width, reach)
-    side = np.r_[-np.ones(d.size), np.ones(d.size)]
-    return side, np.r_[d, d], np.r_[w, w]
+    side = np.concatenate([-np.ones(d.size), np.ones(d.size)])
+    return side, np.concatenate([d, d]), np.concatenate([w, w])
 
 
 def to_side_distance(y):
