@@ -1,7 +1,7 @@
 """Spectral elements in y for the full model: the Legendre-Gauss-Lobatto rule and the element
 mesh on the circle, with the seam an element end.
 
-The crawler's edges are the seam y = +-1/2 of the circle (PAPER-NOTES item 5).  An
+The crawler's edges are the seam y = +-1/2 of the circle (docs/paper-notes.md, note 5).  An
 :class:`ElementMesh` is a list of elements covering [-1/2, 1/2], the seam the start of the
 first and the end of the last, each carrying the ``p + 1`` Legendre-Gauss-Lobatto (LGL) points
 of degree p; points shared by neighbours are one global node, so there are ``N = E p`` nodes,
