@@ -164,3 +164,13 @@ def test_large_amplitude_and_bad_input(edge):
         P.periodic_state("gait", 0.0, 0.1)
     assert math.isfinite(P.mean_velocity(edge, 1e4, 0.1))
     assert mesh_for(edge, 6).E == 2 * (edge.disc.dnodes.size - 1)
+
+
+def test_slow_turnover_tends_to_lambda_zero():
+    """lambda = 1e-8 .. 1e-3 (the mass relaxes at the rate lambda: a near-singular direction
+    of the Newton matrix): the state converges, its <V> tends to lambda = 0's linearly in
+    lambda, its mass to a limit of its own (lambda = 0 has unit mass by convention)."""
+    ctrl = gs.continuum_optimum(0.0).control
+    V0 = P.periodic_state(ctrl, 0.0, 0.5, grid=(9, 6)).mean_V
+    dV = [P.periodic_state(ctrl, lam, 0.5, grid=(9, 6)).mean_V - V0 for lam in (1e-8, 1e-6)]
+    assert abs(dV[0]) < 1e-9 * abs(V0) and dV[1] == pytest.approx(100 * dV[0], rel=1e-3)

@@ -18,7 +18,9 @@ GMRES (:mod:`~gaitsearch.full_model.krylov`) on the rows scaled to the units of 
 (R_v / W), right-preconditioned by the time-averaged Jacobian
 (:mod:`~gaitsearch.full_model.precondition`); the step is shortened where it would make the
 density non-positive or raise the scaled residual.  It stops when the update is below
-``newton_tol`` relative to the state (v and V separately).
+``newton_tol`` relative to the state (v and V separately), or when it has stagnated below
+1e-8 relative for two iterations (round-off at its floor); where the turnover is slow the
+change of scale is left out of the test (:func:`_shape_update`).
 """
 from __future__ import annotations
 
@@ -36,6 +38,8 @@ NEWTON_TOL = 1e-12
 MAX_ITERATIONS = 40
 GMRES_TOL = 1e-11
 ETA_MAX = 1e-2
+STAGNATION_TOL = 1e-8
+SLOW_TURNOVER = 1e-4
 MAX_BACKTRACKS = 12
 
 
@@ -197,7 +201,7 @@ def solve(st: SpaceTime, X0=None, *, newton_tol=NEWTON_TOL, max_iterations=MAX_I
     norm = float(np.linalg.norm(sR))
     total = 0
     S, Sinv = st.scale, 1.0 / st.scale
-    eta, prev_norm = ETA_MAX, None
+    eta, prev_norm, history = ETA_MAX, None, []
     for it in range(1, max_iterations + 1):
         st.factor()
         if prev_norm is not None:               # Eisenstat & Walker (1996), choice 2
@@ -205,7 +209,7 @@ def solve(st: SpaceTime, X0=None, *, newton_tol=NEWTON_TOL, max_iterations=MAX_I
             if 0.9 * eta * eta > 0.1:
                 eta_new = max(eta_new, 0.9 * eta * eta)
             eta = min(ETA_MAX, max(eta_new, GMRES_TOL))
-        dX, k, _ = gmres(lambda z: S * st.jvp(z), lambda q: st.psolve(Sinv * q), -sR, eta)
+        dX, k, _ = gmres(lambda z: st.psolve(st.jvp(z)), lambda q: q, -st.psolve(R), eta)
         total += k
         prev_norm = norm
         v, V, _ = st.unpack(X)
@@ -230,13 +234,32 @@ def solve(st: SpaceTime, X0=None, *, newton_tol=NEWTON_TOL, max_iterations=MAX_I
         sR = st.scale * R
         vn, Vn, _ = st.unpack(X)
         _check_range(st, vn, rho_floor, rho_ceiling)
-        small_v = step * np.abs(dv).max() <= newton_tol * max(np.abs(vn).max(), 1e-300)
-        small_V = step * np.abs(dV).max() <= newton_tol * max(np.abs(Vn).max(), 1e-300)
-        if step == 1.0 and small_v and small_V:
+        rel = max(step * np.abs(_shape_update(st, dv, vn)).max() / max(np.abs(vn).max(),
+                                                                       1e-300),
+                  step * np.abs(dV).max() / max(np.abs(Vn).max(), 1e-300))
+        history.append(rel)
+        if step == 1.0 and rel <= newton_tol:
+            return X, it, total
+        # at round-off: the update stagnates (an ill-conditioned direction, e.g. the mass at
+        # lambda -> 0, amplifies the residual's round-off) well below what any output needs
+        if (step == 1.0 and rel <= STAGNATION_TOL and len(history) > 2
+                and rel > 0.5 * min(history[:-2])):
             return X, it, total
     raise SolverError(f"full model: Newton's method did not converge in {max_iterations} "
                       f"iterations (scaled residual {norm:.3g}) for eps = {st.eps:g}, lam = "
                       f"{st.lam:g}")
+
+
+def _shape_update(st, dv, v):
+    """The update of v without its change of scale where the turnover is slow (``lam T <
+    1e-4``): there the mass relaxes at the rate lam, the Jacobian is near-singular in that one
+    direction (``dv ~ c (1 + v)``), and round-off moves the mass by about u / (lam T) per
+    iteration while changing the outputs by O(lam) of it; the convergence test reads the rest."""
+    if st.lam == 0.0 or st.lam * st.period >= SLOW_TURNOVER:
+        return dv
+    r = 1.0 + v
+    c = float(np.sum(st.W * dv.mean(axis=0)) / np.sum(st.W * r.mean(axis=0)))
+    return dv - c * r
 
 
 def _check_range(st, v, rho_floor, rho_ceiling):
