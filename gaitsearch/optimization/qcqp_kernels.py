@@ -3,7 +3,9 @@
 The same algorithm, step by step, as the Python solver there (whiten, dual, bracket,
 candidates, refine, unwhiten; see that module's docstring for why the dual bound is tight),
 written for n up to a few dozen, where the Python solver's cost is the per-call overhead of
-numpy and its small objects (~1 ms for n = 6) rather than arithmetic.  The multipliers tried
+numpy and its small objects rather than arithmetic; above that the Python solver, on LAPACK,
+is the faster one (why both stay: :mod:`gaitsearch.optimization.qcqp`, "Two
+implementations").  The multipliers tried
 are kept as rows of a table (``m, lambda_max, v'Cv, v'Pv, D, s`` and the eigenvector v), in
 place of the Python solver's ``_Point`` objects; ``-1`` marks an absent bracket end.
 
@@ -29,7 +31,7 @@ _jit = njit(nogil=True)
 @_jit
 def _symmetric(M):
     """(status, a copy of M or (M + M')/2): NOT_FINITE for a non-finite entry, ASYMMETRIC for an
-    asymmetry above 1e-10 of the largest entry (as ``qcqp._check_matrix`` decides)."""
+    asymmetry above 1e-10 of the largest entry (as ``qcqp_problem._check_matrix`` decides)."""
     n = M.shape[0]
     scale = 2.2250738585072014e-308
     asym = 0.0
@@ -98,7 +100,7 @@ def _bilinear(M, u, v):
 def _at(m, Ph, Ch, c, tab, V, count, best):
     """Row of the table for multiplier m (computed once per m): the top eigenpair of
     ``Ph - m Ch``, ``D(m) = m c + max(lambda_max, 0)`` and its subgradient; ``best[0]`` is the
-    row of the smallest D so far (``qcqp._Dual.at``)."""
+    row of the smallest D so far (``qcqp_dense._Dual.at``)."""
     for i in range(count[0]):
         if tab[i, M_] == m:
             return i
@@ -121,7 +123,7 @@ def _at(m, Ph, Ch, c, tab, V, count, best):
 @_jit
 def _bracket(Ph, Ch, c, boundary, tab, V, count, best, flat, max_step):
     """(status, lo, hi) with ``s(lo) < 0 <= s(hi)``, lo = -1 in the boundary case when D
-    decreases to the left with a flat subgradient (``qcqp._bracket``)."""
+    decreases to the left with a flat subgradient (``qcqp_dense._bracket``)."""
     hi = _at(0.0, Ph, Ch, c, tab, V, count, best)
     step = 1.0
     if tab[hi, S_] < 0:
@@ -160,7 +162,7 @@ def _offer(y, val, cand, cval):
 
 @_jit
 def _combine(u, v, Ch, Ph, c, cand, cval):
-    """Offer the best unit vector of span(u, v) with ``y'Cy = c`` (``qcqp._combine``)."""
+    """Offer the best unit vector of span(u, v) with ``y'Cy = c`` (``qcqp_dense._combine``)."""
     v = v - (u @ v) * u
     nv = math.sqrt(v @ v)
     if nv < 1e-8:
@@ -185,7 +187,7 @@ def _combine(u, v, Ch, Ph, c, cand, cval):
 
 @_jit
 def _from_bracket(lo, hi, Ph, Ch, c, tab, V, cand, cval):
-    """Feasible candidates of a bracket (``qcqp._Candidates.from_bracket``)."""
+    """Feasible candidates of a bracket (``qcqp_dense._Candidates.from_bracket``)."""
     for side in (lo, hi):
         if side >= 0 and tab[side, LAM] > 0 and tab[side, CV] >= c:
             r = c / tab[side, CV]
@@ -196,7 +198,7 @@ def _from_bracket(lo, hi, Ph, Ch, c, tab, V, cand, cval):
 
 @_jit
 def _from_top_eigenspace_of_C(Ph, Ch, c, cluster, cand, cval):
-    """The boundary case (``qcqp._Candidates.from_top_eigenspace_of_C``)."""
+    """The boundary case (``qcqp_dense._Candidates.from_top_eigenspace_of_C``)."""
     evC, VC = eigh(Ch)
     n = Ch.shape[0]
     top = np.flatnonzero(evC >= 1.0 - cluster)
@@ -212,7 +214,7 @@ def _from_top_eigenspace_of_C(Ph, Ch, c, cluster, cand, cval):
 @_jit
 def _next_multiplier(lo, hi, f_lo, f_hi, tab, safeguard):
     """Newton towards the kink, else an Illinois secant step, else bisection
-    (``qcqp._next_multiplier``)."""
+    (``qcqp_dense._next_multiplier``)."""
     width = tab[hi, M_] - tab[lo, M_]
     if tab[hi, LAM] <= 0:
         m = tab[lo, M_] + tab[lo, LAM] / tab[lo, CV]
@@ -226,7 +228,7 @@ def _next_multiplier(lo, hi, f_lo, f_hi, tab, safeguard):
 
 @_jit
 def _refine(lo, hi, Ph, Ch, c, tab, V, count, best, cand, cval, rtol, max_iter, safeguard):
-    """Shrink the bracket until primal and dual agree to round-off (``qcqp._refine``)."""
+    """Shrink the bracket until primal and dual agree to round-off (``qcqp_dense._refine``)."""
     f_lo, f_hi, kept = tab[lo, S_], tab[hi, S_], 0
     for _ in range(max_iter):
         b = best[0]

@@ -4,7 +4,9 @@ compiled: the iterations on the forms, each a small certified QCQP solved by
 
 A start costs a few hundred microseconds in Python per iteration (numpy calls on 8 x 8
 matrices and the QCQP's objects); compiled, the iterations cost their arithmetic.  The
-iterates come back as rows, evaluated by the search's path once per start.
+iterates come back as rows, evaluated by the search's path once per start.  The same steps in
+Python on block storage are :class:`gaitsearch.search.strategies.Climber`, for larger bases
+(why both stay: :data:`gaitsearch.search.strategies.COMPILED_ASCENT_MAX`).
 """
 from __future__ import annotations
 

@@ -30,8 +30,13 @@ from gaitsearch.linalg.blockdiag import as_blocks
 STRATEGIES = ("blind", "cem", "ascent")
 
 COMPILED_ASCENT_MAX = 256
-"""Bases up to this many coefficients run the ascent's starts compiled on dense forms; larger
-ones keep the forms' block storage (dense copies would cost n^2 memory and n^3 time)."""
+"""Bases up to this many coefficients run the ascent's starts compiled on dense forms
+(:mod:`gaitsearch.search.ascent_kernels`); larger ones run :class:`Climber` on the forms' block
+storage (dense copies would cost n^2 memory and n^3 time).  Both stay: the compiled starts are
+2.6 to 3.9 times faster up to 96 coefficients, and as fast as Climber at 256
+(``benchmarks/bench_compiled_small.py``); Climber also polishes every search's candidates
+(:mod:`gaitsearch.search.distinct`).  tests/test_fast_routes.py holds the two against each
+other."""
 
 __all__ = ["STRATEGIES", "blind", "cem", "ascent", "Climber", "cem_sizes"]
 
@@ -179,7 +184,9 @@ class Climber:
     M = A^-1 (P - mu C - nu A), a Krylov block of b = ``krylov`` directions (a small QCQP
     solved exactly by :func:`gaitsearch.optimization.qcqp.solve_qcqp`).  P2 never decreases.
     The forms stay in their block storage (A = R'R block by block).  Used by :func:`ascent`
-    and by the polish of :mod:`gaitsearch.search.distinct`.
+    above :data:`COMPILED_ASCENT_MAX` coefficients (below it the same steps run compiled,
+    :mod:`gaitsearch.search.ascent_kernels`) and by the polish of
+    :mod:`gaitsearch.search.distinct`.
     """
 
     def __init__(self, forms, cost, amplitude, krylov=4):

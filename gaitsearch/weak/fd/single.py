@@ -10,7 +10,10 @@ tol = 1e-6) for the array routes, whose per-call numpy dispatch dominates at thi
 fields of the result (``V1``, ``w1``, ``<w2>``) on demand by the array routes.
 
 Used for bases with ``K (2L + 1)^2 <= SMALL`` (the closed forms sum over pairs of modes);
-larger bases go through the array routes, which scale better.
+larger bases go through the array routes, which scale better, and the fields of any result
+come from them.  Both stay: per call the single path is 4 to 17 times faster in CPU time up to
+128 coefficients, the array routes faster at 256 (``benchmarks/bench_single.py``);
+tests/test_single.py and tests/test_fast_routes.py hold the two against each other.
 """
 from __future__ import annotations
 
@@ -30,8 +33,8 @@ __all__ = ["SMALL", "small", "spectral_values", "fd_tol_values", "evaluation",
            "spectral_tables", "fd_tables"]
 
 SMALL = 2048
-"""Largest ``K (2L + 1)^2`` served by the single-call path (measured: it is faster than the
-array route up to about L = 16 at K = 2)."""
+"""Largest ``K (2L + 1)^2`` served by the single-call path: where it stops being faster than
+the array routes, about L = 16 at K = 2 (``benchmarks/bench_single.py``)."""
 
 LEVELS = 21
 """Grids ``2**p``, p < LEVELS, tabulated for the FD ladder (2**20 points per axis; a ladder
