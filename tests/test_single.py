@@ -57,7 +57,7 @@ def test_spectral_matches_array_route(basis):
 def test_fd_tol_matches_grid_kernels(basis):
     """The closed forms solve the same difference equations as the grid kernels
     (fd_kernels.modal_batch), and the ladder is the same: same grid, values within the FD
-    route's own round-off level (fd_kernels.NOISE_ULPS = 256 ulps of max(|value|,
+    route's own round-off level (ladder_kernels.NOISE_ULPS = 256 ulps of max(|value|,
     amplitude) / h, h the finest grid's spacing), and the same error estimate to the round-off
     of a difference of those values."""
     for ctrl in random_controls(basis, 12, 2):

@@ -1,7 +1,7 @@
 """The finite-difference route of the weak-actuation problem: the public evaluators
 (``solver``), the discretisation on the periodic space-time grid (``grid``), the refinement
-ladder with Richardson extrapolation (``ladder``), the compiled kernels (``kernels``, the
-batch kernel ``rows``) and the single-control path for small bases (``single``,
+ladder with Richardson extrapolation (``ladder``, compiled in ``ladder_kernels``), the
+compiled kernels (``kernels``, the batch kernel ``rows``) and the single-control path for small bases (``single``,
 ``modal_kernels``)."""
 from gaitsearch.weak.fd.batch import evaluate_batch, row_bytes
 from gaitsearch.weak.fd.grid import (SCHEME_ORDER, functionals_of, gram_functionals,

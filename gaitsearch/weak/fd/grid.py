@@ -17,6 +17,7 @@ from gaitsearch import memory
 from gaitsearch.kernel_cache import note_first_compile
 from gaitsearch.weak.fd import kernels as K_
 from gaitsearch.weak.fd import rows as KR
+from gaitsearch.weak.fd.ladder_kernels import SCHEME_ORDER
 from gaitsearch.weak import functionals as F
 from gaitsearch.controls.basis import Basis
 from gaitsearch.controls.control import grid as std_grid
@@ -25,8 +26,6 @@ from gaitsearch.checks import integer
 __all__ = ["warped_frequencies", "seam_weights", "functionals_of", "gram_functionals",
            "SCHEME_ORDER"]
 
-SCHEME_ORDER = K_.SCHEME_ORDER
-"""Order of the discretisation in h and dt (both expansions are in even powers)."""
 
 
 def _check_grid(grid, K=None, L=None):

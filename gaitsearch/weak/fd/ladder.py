@@ -8,7 +8,7 @@ import math
 
 import numpy as np
 
-from gaitsearch.weak.fd import kernels as K_
+from gaitsearch.weak.fd import ladder_kernels as K_
 
 
 def _extrapolate(F, noise, smooth):
@@ -108,7 +108,7 @@ def _estimate_rows(vals, h, smooth, tol=np.inf):
     tol (relative).  The round-off level of each output on the finest grid is 256 ulps of
     max(|value|, amplitude), times 1/h for P2, C2_mech and C2_chem (difference quotients and
     sums of their products: the measured round-off grows like eps/h, about 3 eps/h of the
-    amplitude at most).  Compiled: :func:`gaitsearch.weak.fd.kernels.estimate_rows`."""
+    amplitude at most).  Compiled: :func:`gaitsearch.weak.fd.ladder_kernels.estimate_rows`."""
     V = np.ascontiguousarray(np.stack(vals), dtype=np.float64)      # (levels, n, 4)
     n = V.shape[1]
     best = np.empty((n, 4))

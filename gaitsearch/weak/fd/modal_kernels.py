@@ -36,7 +36,7 @@ through their first argument (``pair(G a, b) = Re(G a conj b)/2``, the densities
 each argument).  The FD values are those of the grid kernels
 (:func:`gaitsearch.weak.fd.kernels.modal_batch`) to round-off, and the tolerance ladder is the
 same as :func:`gaitsearch.weak.fd.ladder._run_levels` (grids doubled from the control's first grid,
-:func:`gaitsearch.weak.fd.kernels.estimate_rows` after each level from the third), in one call.
+:func:`gaitsearch.weak.fd.ladder_kernels.estimate_rows` after each level from the third), in one call.
 """
 from __future__ import annotations
 
@@ -44,6 +44,7 @@ import numpy as np
 
 from gaitsearch.kernel_cache import drop_stale_cache, njit
 from gaitsearch.weak.fd import kernels as K_
+from gaitsearch.weak.fd import ladder_kernels as LK
 from gaitsearch.weak import functionals
 
 OM, SIG, DSYM, VSYM, SIG2, VSYM2, HALF = range(7)
@@ -190,7 +191,7 @@ def fd_ladder(x, G, T, lam, tol, max_points):
         for q in range(4):
             hist[level, 0, q] = v[q]
         if level >= 2:
-            K_.estimate_rows(hist[:level + 1], 1.0 / Ny, True, tol, best, est, order, amp_ok)
+            LK.estimate_rows(hist[:level + 1], 1.0 / Ny, True, tol, best, est, order, amp_ok)
             if est[0] <= tol and amp_ok[0]:
                 return 0, best[0, 0], best[0, 1], best[0, 2], best[0, 3], est[0], Nt, Ny
     return 2, 0.0, 0.0, 0.0, 0.0, np.inf, 0, 0
@@ -199,4 +200,4 @@ def fd_ladder(x, G, T, lam, tol, max_points):
 # the twins of gaitsearch.weak.functionals and the extrapolation are compiled into these
 # kernels, whose Numba cache is keyed on this file only
 drop_stale_cache((synthesise, modal_values, spectral_single, fd_ladder),
-                 (functionals.__file__, K_.__file__))
+                 (functionals.__file__, K_.__file__, LK.__file__))
