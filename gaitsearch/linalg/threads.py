@@ -1,10 +1,10 @@
-"""One BLAS thread inside gaitsearch's dense linear algebra.
+"""Threads of the libraries gaitsearch calls: one BLAS thread inside its dense linear algebra
+(:func:`single_threaded_blas`), one Numba thread in a sweep's workers (:func:`cap_numba_threads`).
 
-The matrices here are small (a few hundred rows at most) and many: on a two-core machine a
-multithreaded BLAS spends more time waking threads than computing (measured: a 3x3 triangular
-solve 600 us with two OpenBLAS threads under load, 13 us with one; the certified optimum of a
-256-coefficient basis 0.48 s against 0.06 s).  Parallelism comes from running controls or tasks
-side by side instead (processes, a sweep's workers).
+The matrices here are small (a few hundred rows at most) and many: a multithreaded BLAS spends
+more time waking its threads than computing on them, by up to an order of magnitude for the
+certified optimum of a 256-coefficient basis on two cores.  Parallelism comes from running
+controls or tasks side by side instead (processes, a sweep's workers).
 """
 from __future__ import annotations
 
@@ -21,8 +21,8 @@ _state = threading.local()
 @functools.lru_cache(maxsize=None)
 def _blas():
     """The process's ThreadpoolController, made on first use: a fresh one scans every loaded
-    library (measured 3.4 ms under load; its cached limit 34 us).  gaitsearch has loaded
-    numpy's and scipy's BLAS by the time any decorated function runs."""
+    library (milliseconds; the cached one sets a limit in tens of microseconds).  gaitsearch
+    has loaded numpy's and scipy's BLAS by the time any decorated function runs."""
     return ThreadpoolController()
 
 
