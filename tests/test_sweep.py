@@ -1,5 +1,7 @@
 """Sweeps: spec validation, per-task seeds, atomic checkpoints, resume after SIGINT, SIGTERM and
-kill -9, independence of worker count and order, Dask, failures, progress.
+kill -9, independence of worker count and order, Dask, failures, progress.  The interruption
+tests here signal a running sweep from outside and bound how fast it stops (marker
+``timing``); their deterministic variants are in test_sweep_signals.py.
 
 The machinery is exercised on cheap tasks (spectral evaluations of the closed-form protocols
 and of random controls, about a millisecond each); the interruption tests slow each task down
@@ -357,6 +359,7 @@ def test_dask_is_imported_only_when_asked_for(tmp_path):
 # --------------------------------------------------------------------------------------------
 # resume
 # --------------------------------------------------------------------------------------------
+@pytest.mark.timing
 @pytest.mark.parametrize("workers", [None, 2], ids=["serial", "2-workers"])
 def test_resume_after_kill_9(reference, tmp_path, workers):
     _, text = reference
@@ -384,6 +387,7 @@ def test_resume_after_kill_9(reference, tmp_path, workers):
     assert not list(out.rglob(".tmp-*"))
 
 
+@pytest.mark.timing
 @pytest.mark.parametrize("signame, workers", [("SIGTERM", None), ("SIGINT", 2)],
                          ids=["SIGTERM-serial", "SIGINT-2-workers"])
 def test_resume_after_sigterm_and_sigint(reference, tmp_path, signame, workers):

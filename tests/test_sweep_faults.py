@@ -4,6 +4,8 @@ files and manifests, and writes refused by the environment.
 
 Each fault is followed by a resume; the reference for the final table is an uninterrupted
 serial run of the same spec (``reference``), so "resumable" means "ends in the same bytes".
+The signal tests that send from outside at a moment chosen by the clock carry the marker
+``timing`` (deterministic variants: test_sweep_signals.py and the final-write test here).
 Signal tests give the child its own dispositions (``SLOW_CLI`` of test_sweep), so they pass
 however the suite is launched (from a background job with SIGINT ignored, stdin closed).
 """
@@ -52,6 +54,7 @@ def _resume_and_compare(out, tmp_path, text):
 # --------------------------------------------------------------------------------------------
 # signals
 # --------------------------------------------------------------------------------------------
+@pytest.mark.timing
 @pytest.mark.parametrize("trial", range(SIGNAL_TRIALS))
 def test_signal_at_a_random_moment_of_a_2_worker_sweep(reference, tmp_path, trial):
     """A signal at the start, mid-run, at the last task or during the final write: the sweep
@@ -124,6 +127,7 @@ def test_a_signal_during_the_final_manifest_write_is_recorded_in_it(reference, t
     assert res.completed == 0
 
 
+@pytest.mark.timing
 def test_sigterm_to_the_whole_process_group_records_no_failures(reference, tmp_path):
     """A service manager or ``kill -- -PGID`` ends the driver and its workers at once: the
     workers' deaths are not task failures, and the resume gives the reference table."""
@@ -137,6 +141,7 @@ def test_sigterm_to_the_whole_process_group_records_no_failures(reference, tmp_p
     _resume_and_compare(out, tmp_path, text)
 
 
+@pytest.mark.timing
 def test_ignored_sighup_and_sigint_stay_ignored(reference, tmp_path):
     """Under nohup (SIGHUP ignored) or in a background job (SIGINT ignored) those signals do
     not stop the sweep; SIGTERM still does."""

@@ -64,6 +64,7 @@ def python_sigint():
     signal.signal(signal.SIGINT, previous)
 
 
+@pytest.mark.timing
 def test_sigint_mid_sweep_leaves_no_process_and_no_lock_in_workers(forked, python_sigint,
                                                                    tmp_path, monkeypatch):
     original = tasks.run_task
@@ -97,6 +98,38 @@ def test_sigint_mid_sweep_leaves_no_process_and_no_lock_in_workers(forked, pytho
     assert len(seen["workers"]) == 2
     assert seen["lock_held"] == []            # forked before the folder's lock was taken
     assert not _wait_gone(seen["workers"] | (_children() - before))
+    res = sw.sweep(SPEC, out, quiet=True)     # and the folder resumes
+    assert res.complete
+
+
+def test_sigint_from_a_worker_leaves_no_process_and_no_lock_in_workers(forked, python_sigint,
+                                                                      tmp_path, monkeypatch):
+    """The deterministic variant of the test above: the worker that starts the fourth task
+    looks at its own open files and then sends SIGINT to the driver (this process)."""
+    original = tasks.run_task
+    out = tmp_path / "out"
+    flag = tmp_path / "sent"
+    driver_pid = os.getpid()
+
+    def interrupting(payload):               # forked workers inherit the patch
+        done = list((out / "tasks").glob("*.json"))
+        if len(done) >= 3 and os.getpid() != driver_pid:
+            try:
+                os.close(os.open(flag, os.O_CREAT | os.O_EXCL))
+            except FileExistsError:
+                return original(payload)
+            locks = [f.path for f in psutil.Process().open_files() if f.path.endswith(".lock")]
+            (tmp_path / "locks.json").write_text(json.dumps(locks))
+            os.kill(driver_pid, signal.SIGINT)
+        return original(payload)
+
+    monkeypatch.setattr(tasks, "run_task", interrupting)
+    before = _children()
+    with pytest.raises(sw.SweepInterrupted):
+        sw.sweep(SPEC, out, workers=2, quiet=True)
+    assert flag.exists()
+    assert json.loads((tmp_path / "locks.json").read_text()) == []   # forked before the lock
+    assert not _wait_gone(_children() - before, within=30)
     res = sw.sweep(SPEC, out, quiet=True)     # and the folder resumes
     assert res.complete
 
