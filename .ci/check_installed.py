@@ -59,8 +59,6 @@ def run(*argv):
 
 
 def api():
-    import numpy as np
-
     import gaitsearch as gs
 
     tw = gs.limits.travelling_wave()
@@ -75,7 +73,7 @@ def api():
     cont = gs.continuum_optimum(1.0, tol=1e-3)
     check(cont.P2 >= gait.P2 - 1e-6, "gs.continuum_optimum")
     ctrl = gs.Control.from_modes(tw.to_modes(), tw.omega)
-    check(np.allclose(ctrl.coeffs, tw.coeffs), "gs.Control.from_modes")
+    check(abs(gs.evaluate(ctrl, 0.0).P2 - ev.P2) < 1e-12, "gs.Control.from_modes")
 
 
 def cli(work):

@@ -1,5 +1,6 @@
-"""Interrupted sweeps at a deterministic moment: the signal is sent from inside a task, once a
-given number of tasks is done, so the outcome does not depend on timing (the deterministic
+"""Interrupted sweeps at a deterministic moment: the signal is sent from inside the task that
+starts after a given number of others, which then waits for the end, so the outcome does not
+depend on timing (the deterministic
 variants of the signal tests marked ``timing`` in test_sweep.py and test_sweep_faults.py,
 which signal a running sweep from outside and bound how fast it stops).
 
@@ -22,13 +23,14 @@ import pytest
 from gaitsearch import sweep as sw
 from test_sweep import N_TASKS, _files, _spec_file, reference  # noqa: F401 - fixture
 
-#: tasks done when the signal is sent
+#: the task that sends the signal: the one started after AT others
 AT = 5
 
-# The CLI with a task that, once AT task files exist, sends GAITSEARCH_TEST_SIGNALS to the
-# driver (or its process group) once; dispositions as in test_sweep.SLOW_CLI.
+# The CLI with a task that, started after AT others (each start takes the next free name of
+# START-i), sends GAITSEARCH_TEST_SIGNALS to the driver (or its process group) and then waits,
+# so that the sweep cannot finish first; dispositions as in test_sweep.SLOW_CLI.
 SIGNAL_CLI = """
-import importlib, os, signal, sys
+import importlib, os, signal, sys, time
 from pathlib import Path
 IGNORED = os.environ.get("GAITSEARCH_TEST_IGNORE", "").split(",")
 for name in ("SIGINT", "SIGTERM", "SIGHUP"):
@@ -39,20 +41,25 @@ signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM, signa
 os.environ.setdefault("GAITSEARCH_TEST_DRIVER", str(os.getpid()))
 tasks = importlib.import_module("gaitsearch.sweep.tasks")
 _run = tasks.run_task
-def _signalling(payload):
-    out = Path(os.environ["GAITSEARCH_TEST_OUT"])
-    done = [p for p in (out / "tasks").glob("*.json") if ".failed" not in p.name]
-    if len(done) >= int(os.environ["GAITSEARCH_TEST_AT"]):
+def _start_index():
+    i = 0
+    while True:
         try:
-            os.close(os.open(os.environ["GAITSEARCH_TEST_FLAG"], os.O_CREAT | os.O_EXCL))
+            os.close(os.open(os.environ["GAITSEARCH_TEST_STARTS"] + f"-{i}",
+                             os.O_CREAT | os.O_EXCL))
+            return i
         except FileExistsError:
-            return _run(payload)
-        driver = int(os.environ["GAITSEARCH_TEST_DRIVER"])
-        for name in os.environ["GAITSEARCH_TEST_SIGNALS"].split(","):
-            if os.environ.get("GAITSEARCH_TEST_GROUP"):
-                os.killpg(os.getpgid(driver), getattr(signal, name))
-            else:
-                os.kill(driver, getattr(signal, name))
+            i += 1
+def _signalling(payload):
+    if _start_index() != int(os.environ["GAITSEARCH_TEST_AT"]):
+        return _run(payload)
+    driver = int(os.environ["GAITSEARCH_TEST_DRIVER"])
+    for name in os.environ["GAITSEARCH_TEST_SIGNALS"].split(","):
+        if os.environ.get("GAITSEARCH_TEST_GROUP"):
+            os.killpg(os.getpgid(driver), getattr(signal, name))
+        else:
+            os.kill(driver, getattr(signal, name))
+    time.sleep(300)                  # ended with the sweep (or interrupted in a serial one)
     return _run(payload)
 tasks.run_task = _signalling
 if __name__ == "__main__":
@@ -75,7 +82,7 @@ def _run_signalled(tmp_path, out, signals, workers, group=False, ignored=()):
     script = tmp_path / "signal_cli.py"
     script.write_text(SIGNAL_CLI)
     env = {**os.environ, "GAITSEARCH_TEST_OUT": str(out), "GAITSEARCH_TEST_AT": str(AT),
-           "GAITSEARCH_TEST_FLAG": str(tmp_path / "signal-sent"),
+           "GAITSEARCH_TEST_STARTS": str(tmp_path / "start"),
            "GAITSEARCH_TEST_SIGNALS": ",".join(signals),
            "GAITSEARCH_TEST_IGNORE": ",".join(ignored),
            "GAITSEARCH_TEST_GROUP": "1" if group else ""}
@@ -94,15 +101,16 @@ def test_resume_after_a_signal_from_inside_a_task(reference, tmp_path, case):
     out = tmp_path / "out"
     proc = _run_signalled(tmp_path, out, **spec)
     last = getattr(signal, spec["signals"][-1])
-    assert (tmp_path / "signal-sent").exists()
+    assert (tmp_path / f"start-{AT}").exists()
     k = len(_files(out))
-    assert AT <= k < N_TASKS, k
+    if spec["workers"] is None:
+        assert k == AT                             # the tasks before the signalling one
+    else:
+        assert 0 <= k <= AT, k                     # at most the tasks started before it
     assert not (out / "failures.jsonl").exists() and not list(out.glob("tasks/*.failed.json"))
     manifest = json.loads((out / "manifest.json").read_text())
     if last == signal.SIGKILL:
         assert proc.returncode == -signal.SIGKILL
-        if spec["workers"] is None:
-            assert k == AT                        # killed at the start of the next task
         assert not (out / "results.csv").exists()   # killed before any table was written
     else:
         assert proc.returncode == 128 + last, proc.stderr

@@ -105,29 +105,35 @@ def test_sigint_mid_sweep_leaves_no_process_and_no_lock_in_workers(forked, pytho
 def test_sigint_from_a_worker_leaves_no_process_and_no_lock_in_workers(forked, python_sigint,
                                                                       tmp_path, monkeypatch):
     """The deterministic variant of the test above: the worker that starts the fourth task
-    looks at its own open files and then sends SIGINT to the driver (this process)."""
+    looks at its own open files, sends SIGINT to the driver (this process) and waits to be
+    ended, so the sweep cannot finish first."""
     original = tasks.run_task
     out = tmp_path / "out"
-    flag = tmp_path / "sent"
     driver_pid = os.getpid()
 
-    def interrupting(payload):               # forked workers inherit the patch
-        done = list((out / "tasks").glob("*.json"))
-        if len(done) >= 3 and os.getpid() != driver_pid:
+    def start_index():                       # 0, 1, 2, ... in the order tasks start
+        i = 0
+        while True:
             try:
-                os.close(os.open(flag, os.O_CREAT | os.O_EXCL))
+                os.close(os.open(tmp_path / f"start-{i}", os.O_CREAT | os.O_EXCL))
+                return i
             except FileExistsError:
-                return original(payload)
-            locks = [f.path for f in psutil.Process().open_files() if f.path.endswith(".lock")]
-            (tmp_path / "locks.json").write_text(json.dumps(locks))
-            os.kill(driver_pid, signal.SIGINT)
+                i += 1
+
+    def interrupting(payload):               # forked workers inherit the patch
+        if os.getpid() == driver_pid or start_index() != 3:
+            return original(payload)
+        locks = [f.path for f in psutil.Process().open_files() if f.path.endswith(".lock")]
+        (tmp_path / "locks.json").write_text(json.dumps(locks))
+        os.kill(driver_pid, signal.SIGINT)
+        time.sleep(300)                      # ended by the driver
         return original(payload)
 
     monkeypatch.setattr(tasks, "run_task", interrupting)
     before = _children()
     with pytest.raises(sw.SweepInterrupted):
         sw.sweep(SPEC, out, workers=2, quiet=True)
-    assert flag.exists()
+    assert (tmp_path / "locks.json").exists()
     assert json.loads((tmp_path / "locks.json").read_text()) == []   # forked before the lock
     assert not _wait_gone(_children() - before, within=30)
     res = sw.sweep(SPEC, out, quiet=True)     # and the folder resumes

@@ -361,10 +361,16 @@ def _run_parallel(engine, pending, payloads, on_outcome, signals):
     broken = 0
 
     def submit_next():
+        nonlocal broken
         e = next(todo, None)
         if e is None:
             return False
-        inflight[engine.executor.submit(run_guarded, payloads[e["task"]])] = e
+        try:
+            fut = engine.executor.submit(run_guarded, payloads[e["task"]])
+        except cf.BrokenExecutor:   # workers gone (a process group's signal): e stays pending
+            broken += 1
+            return False
+        inflight[fut] = e
         return True
 
     for _ in range(engine.max_inflight):
