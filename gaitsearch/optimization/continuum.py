@@ -22,9 +22,9 @@ Levels after the first start from the previous optimum (``discrete_optimum(start
 Newton from it, certified by one eigen-solve of ``P - mu C`` at its multipliers, instead of
 the ~16 eigen-solves of a fresh QCQP; the first level (p = 4) is a full certified QCQP.
 
-lambda = 0 is not refined: there C2 <= amplitude/2 for every control, with equality only on the
-l = 1 travelling modes (PAPER-NOTES item 9, the boundary case of the QCQP), so the feasible set
-at C2 = 1/2, amplitude <= 1 is that of the Fourier basis L = 1 and the optimum is exactly
+lambda = 0 is not refined: there C2 <= amplitude/2 for every control, with equality only on the l =
+1 travelling modes (docs/paper-notes.md, note 9: the boundary case of the QCQP), so the feasible
+set at C2 = 1/2, amplitude <= 1 is that of the Fourier basis L = 1 and the optimum is exactly
 ``1/(4 pi)`` (:func:`gaitsearch.optimize` on ``Basis(L=1)``).
 
 Round-off
@@ -138,7 +138,7 @@ class ContinuumGait:
 
 def continuum_optimum(lam, *, omega=OMEGA_PAPER, K=1, cost=0.5, amplitude=1.0, tol=1e-4,
                       p_start=4, p_max=14, dnodes=None) -> ContinuumGait:
-    """The continuum optimum of P2 at ``C2 = cost``, ``amplitude <= amplitude`` (section IV),
+    """The continuum optimum of P2 at ``C2 = cost``, ``amplitude <= amplitude`` (eq. (28)),
     over all admissible controls with K harmonics of omega, to relative accuracy ``tol``.
 
     Refines the degree p on the graded mesh (:func:`default_mesh`, or the half-mesh ``dnodes``) from
