@@ -4,7 +4,7 @@ source tree.
 
 Checks that ``gaitsearch`` is imported from that environment, not from the checkout; that the
 public API answers (a few small calls); that every command of the ``gaitsearch`` script works
-(evaluate, optimize, continuum, search, sweep, sweep --check); and that every Python example
+(evaluate, optimize, continuum, search, sweep, sweep --check, animate); and that every Python example
 of the documentation runs, each page in a fresh folder (as tests/test_docs.py runs them from
 the source tree).
 
@@ -92,6 +92,9 @@ def cli(work):
     run("sweep", work / "spec.toml", "--out", work / "sweep", "--quiet")
     run("sweep", "--check", work / "sweep", work / "spec.toml")
     check((work / "sweep" / "results.csv").exists(), "gaitsearch sweep, sweep --check")
+    run("animate", "travelling_wave", "--model", "first-order", "--periods", "1",
+        "--frames-per-period", "4", "--dpi", "30", "--out", work / "tw.gif")
+    check((work / "tw.gif").stat().st_size > 0, "gaitsearch animate")
 
 
 def docs(repo):
