@@ -5,8 +5,9 @@ runs in a helper thread so the main thread handles a signal at once; the command
 with one line and exit status 128 + signal.
 
 The deterministic tests deliver the signal at a chosen point (from inside the code, or with the
-callback's file named by the test); the randomised ones (marker ``signal_timing``) send it from
-another thread or process at random moments, and assert what must hold at any moment."""
+callback's file named by the test); the randomised ones send it from another thread at random
+moments and assert what must hold at any moment (those that bound a time carry the marker
+``timing``)."""
 from __future__ import annotations
 
 import ctypes
@@ -224,10 +225,14 @@ def test_the_packed_cholesky_matches_scipy_bit_for_bit():
             assert np.array_equal(ours, theirs)
 
 
-def test_offload_returns_raises_and_is_interrupted_at_once(sigint_default):
+def test_offload_returns_and_raises():
     assert interrupts.offload(lambda a, b: a + b, 2, 3) == 5
     with pytest.raises(ZeroDivisionError):
         interrupts.offload(lambda: 1 / 0)
+
+
+@pytest.mark.timing
+def test_offload_is_interrupted_at_once(sigint_default):
     sleep = ctypes.CDLL(None).sleep            # releases the interpreter, like the LAPACK call
     threading.Timer(0.2, os.kill, (os.getpid(), signal.SIGINT)).start()
     start = time.monotonic()
