@@ -1,27 +1,31 @@
-"""The best gait of the full model against the weak optimum, over eps and lambda (issue 12 item 3).
+"""The finite-amplitude optimum: the full model's best gait in the edge-resolving space.
 
-For Basis(L=8) (64 coefficients, the most the optimiser takes) at lambda in {0, 1e2, 1e4, 1e6}
-and eps in {0.5, 1, 2} (quick: lambda = 0 and 1e6 at eps = 0.5): :func:`gaitsearch.full_model.optimize` (maximise the full model's <V> at full-model
-cost C/eps^2 = 1/2 and amplitude <= 1, from the certified weak optimum, adjoint gradients),
-against the weak optimum at the same eps (``weak_mean_V``) and rescaled to the same full-model
-cost (``gain``).  A case whose weak start leaves the density range, whose optimiser stops short
-of convergence, or whose rescaled weak optimum leaves the density range is kept in the table
-with its ``status`` and the reason (``gain`` empty, never a NaN presented as a number).
+At each lambda in :data:`LAMS` the space is the SegmentBasis that contains the continuum
+optimum (:func:`gaitsearch.full_model.optimize.continuum_basis`: graded mesh, 158 to 318
+coordinates), and along the eps ladder :data:`EPS` :func:`gaitsearch.full_model.optimize`
+maximises the full model's <V> at full-model cost ``C / eps^2 = 1/2`` and amplitude <= 1, from
+the continuum optimum rescaled to that cost (the comparison: ``gain``).  The ladder of one
+lambda stops at the first eps where no optimum is found (the rescaled start leaves the density
+range, or the optimiser fails): the row records why, and the eps before it is the largest
+admissible one of the ladder.
 
-Shape: per case, measured on both controls (:func:`shape`): the chemical share of the amplitude
-<u1^2> / <f1^2 + u1^2>, the share of the amplitude within ``edge_width(lam)`` of the edges, the
-peaks max|f1| and max|u1|, the signed travelling fractions of s1 and u1, and the distance of
-the full-model optimum from the weak one in the amplitude norm.  The figure: gain against eps;
-the space-time maps of s1 and u1 of both gaits at lambda = :data:`MAP_LAMBDA` and the largest
-eps; the time-averaged <f1^2>(y) and <u1^2>(y) of both near the edge.
+Per case (``full_model_optimum.csv``): ``V_eps2 = <V>/eps^2`` of the optimum, ``P2_star`` (the
+continuum optimum P2*(lambda)), ``weak_V_eps2`` (the rescaled continuum optimum), ``gain``; the
+constraints reached and the KKT residual; and the structure of both gaits from their own
+fields (:func:`structure`): the edge-layer width ``d50`` (the distance from the edges within
+which half of the amplitude <f1^2 + u1^2> lies; over ``|kappa|^-1/2``, the weak theory's layer),
+the chemical share of the amplitude and of the full-model cost, and the signed travelling
+fractions of s1 and u1 (of their Fourier projections, L = 64).  ``full_model_optimum_summary.csv``:
+per eps the growth exponent of ``V_eps2`` in lambda (least squares over lambda = 1e4 .. 1e6,
+and between neighbours) against P2*'s; per lambda the eps at which the gain reaches 1 % and
+10 % (log-linear interpolation on the ladder).  The figure: ``V_eps2`` against lambda per eps
+with P2*; the gain against eps; the edge-layer width and the chemical share against eps.
 
-Writes ``full_model_optimum.csv`` (one row per case) and ``full_model_optimum_shape.csv`` (one
-row per case and gait) and ``full_model_optimum.png`` to the output folder (results/ by default;
-data/ through ``gaitsearch reproduce --full --write-data``).  The cases run side by side on
-:data:`WORKERS` processes, longest first; each row records its wall and CPU seconds.  Run:
-``python experiments/full_model_optimum.py`` (resolution from ``GAITSEARCH_RESOLUTION``; full:
-111 s wall, 92 s CPU at load 2-5 with the kernels' first compilation, the longest cases
-lambda = 1e4 and 1e6 at eps = 2, 26-28 s CPU each; quick: 8-30 s).
+Resolution (``GAITSEARCH_RESOLUTION``): full, the study (lambda = 1e2 .. 1e6, :data:`EPS`);
+quick (the main job), one case (lambda = 1e2, eps = 0.5) into results/.  The lambdas run on
+:data:`WORKERS` processes, longest first; each row records its CPU seconds.  Run:
+``python experiments/full_model_optimum.py``; data/ through ``gaitsearch reproduce --full
+--write-data --only full_model_optimum``.
 """
 import os
 import time
@@ -34,156 +38,163 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-import gaitsearch as gs  # noqa: E402
 from gaitsearch import full_model as fm  # noqa: E402
 from gaitsearch import plots  # noqa: E402
 from gaitsearch.cli import resolution  # noqa: E402
 from gaitsearch.controls import waves  # noqa: E402
-from gaitsearch.controls.control import Control  # noqa: E402
+from gaitsearch.full_model.optimize import continuum_basis  # noqa: E402
+from gaitsearch.full_model.resolution import kappa_length  # noqa: E402
 from gaitsearch.provenance import output_dir, stamp  # noqa: E402
-from gaitsearch.weak.forms import spectral_forms  # noqa: E402
+from gaitsearch.weak.splines import half_rule  # noqa: E402
 
 OUT = output_dir()
-WIDE = gs.Basis(L=8)
-EPS = (0.5, 1.0, 2.0)
-LAMS = (0.0, 1e2, 1e4, 1e6)
+LAMS = (1e2, 1e3, 1e4, 1e5, 1e6)
+EPS = (0.05, 0.1, 0.2, 0.3, 0.5, 0.7, 1.0, 1.4, 2.0, 2.8, 4.0, 5.6, 8.0)
+QUICK = ((1e2, (0.5,)),)
 COST, AMPLITUDE = 0.5, 1.0
-#: SLSQP iterations per run (the default 30 stops lambda = 1e6, eps = 2 short of convergence)
-MAX_ITER = 60
-MAP_LAMBDA = 1e4
 WORKERS = 2
-NT_SAMPLES, NY_SAMPLES = 64, 1024
-#: a field whose peak is below ZERO times the other's is round-off (no wave measure)
-ZERO = 1e-9
+FIT_LAMS = (1e4, 1e5, 1e6)
+GAINS = (0.01, 0.10)
+#: Fourier modes of the projection the travelling fractions are measured on
+TRAVEL_L = 64
 
 
-def cases(level):
-    """``(basis, lambda, eps)`` of one level, the expensive ones (large eps, lambda) first."""
-    if level == "full":
-        return [(WIDE, lam, eps) for eps in EPS[::-1] for lam in LAMS[::-1]]
-    return [(WIDE, 1e6, 0.5), (WIDE, 0.0, 0.5)]
+def structure(ctrl):
+    """The structure measures of one SegmentControl from its own fields (module docstring):
+    ``d50`` and its ratio to ``|kappa|^-1/2``, the chemical share of the amplitude, and the
+    signed travelling fractions of s1 and u1."""
+    D = ctrl.disc
+    side, d, w = half_rule(D.dnodes, D.p + 4)
+    S1 = ctrl.complex_fields(None, 1, side, d)[0]
+    U0 = ctrl.complex_fields(None, 0, side, d)[1]
+    dens_f = w * np.sum(np.abs(S1) ** 2, axis=0) / 2
+    dens_u = w * np.sum(np.abs(U0) ** 2, axis=0) / 2
+    order = np.argsort(d, kind="stable")
+    cum = np.cumsum((dens_f + dens_u)[order])
+    d50 = float(np.interp(0.5 * cum[-1], cum, d[order]))
+    proj = ctrl.to_control(TRAVEL_L)
+    return dict(d50=d50, d50_over_layer=d50 / kappa_length(ctrl.lam, ctrl.omega),
+                chem_amplitude_share=float(dens_u.sum() / (dens_f.sum() + dens_u.sum())),
+                s_travelling=waves.travelling_fraction(proj, "s", signed=True),
+                u_travelling=waves.travelling_fraction(proj, "u", signed=True))
 
 
-def edge_width(lam):
-    """The edge zone of the shape measures: two edge-layer widths ``2 lambda^-1/2``, at most
-    0.1 (lambda <= 400, where the layer is not thinner than the body's modes)."""
-    return min(0.1, 2.0 / np.sqrt(lam)) if lam > 0 else 0.1
+def run_lambda(job):
+    """The eps ladder of one lambda: a list of rows (module docstring)."""
+    lam, ladder = job
+    basis = continuum_basis(lam)
+    rows, weak_shape = [], None
+    for eps in ladder:
+        c0 = time.process_time()
+        row = dict(lam=lam, eps=eps, p=basis.p)
+        try:
+            g = fm.optimize(basis, lam, eps, cost=COST, amplitude=AMPLITUDE)
+        except fm.FullModelError as exc:
+            row.update(status="start leaves the density range",
+                       reason=f"{type(exc).__name__}: {exc}", cpu_s=time.process_time() - c0)
+            rows.append(row)
+            break
+        if weak_shape is None:
+            weak_shape = structure(g.weak_control)
+        sol = g.solution
+        status = "converged" if g.success else "not converged"
+        if g.gain is None:
+            status = "no equal-cost comparison"
+        row.update(
+            status=status, reason="" if g.success else g.message, dimension=g.dimension,
+            V_eps2=g.mean_V / eps**2, P2_star=g.weak_P2,
+            weak_V_eps2=(None if g.weak_mean_V_at_cost is None
+                         else g.weak_mean_V_at_cost / eps**2),
+            gain=g.gain, V_over_P2=g.mean_V / eps**2 / g.weak_P2, P2_of_optimum=g.P2,
+            cost=g.cost, cost_error=g.cost_error, amplitude=g.amplitude,
+            weak_cost=g.weak_cost, weak_amplitude_at_cost=g.weak_amplitude_at_cost,
+            kkt_residual=g.kkt_residual, mu=g.mu, nu=g.nu, amplitude_active=g.amplitude_active,
+            chem_cost_share=sol.cost_chem / sol.cost,
+            **structure(g.control),
+            **{f"weak_{k}": v for k, v in weak_shape.items()},
+            rho_min=sol.rho_min, rho_max=sol.rho_max, Nt=sol.grid[0], cells=sol.grid[1],
+            iterations=g.iterations, evaluations=g.evaluations, rejected=g.rejected,
+            rounds=g.rounds, message=g.message, cpu_s=time.process_time() - c0)
+        rows.append(row)
+        if not g.success:
+            break
+    return rows
 
 
-def profiles(ctrl):
-    """``y`` and the time averages <f1^2>(y), <u1^2>(y), and max|f1|, max|u1| on the samples;
-    f1 = -d_y s1 by central differences (periodic in y)."""
-    s1, u1 = ctrl.sample(NT_SAMPLES, NY_SAMPLES)
-    f1 = -(np.roll(s1, -1, axis=-1) - np.roll(s1, 1, axis=-1)) * NY_SAMPLES / 2
-    y = -0.5 + np.arange(NY_SAMPLES) / NY_SAMPLES
-    return y, (f1**2).mean(axis=0), (u1**2).mean(axis=0), np.abs(f1).max(), np.abs(u1).max()
+def summary(table):
+    """Growth exponents per eps and the gain thresholds per lambda (module docstring)."""
+    ok = table[table.status == "converged"]
+    rows = []
+    star = ok.drop_duplicates("lam").set_index("lam").P2_star
+    fit = [lam for lam in FIT_LAMS if lam in star.index]
+    star_exp = float(np.polyfit(np.log(fit), np.log(star[fit]), 1)[0]) if len(fit) > 1 else None
+    for eps, g in ok.groupby("eps"):
+        g = g.set_index("lam").sort_index()
+        have = [lam for lam in FIT_LAMS if lam in g.index]
+        row = dict(kind="growth exponent", eps=eps, lams=" ".join(f"{v:g}" for v in have),
+                   exponent=(float(np.polyfit(np.log(have), np.log(g.V_eps2[have]), 1)[0])
+                             if len(have) > 1 else None),
+                   P2_star_exponent=star_exp)
+        lams = g.index.to_numpy()
+        for a, b in zip(lams[:-1], lams[1:]):
+            row[f"exponent_{a:g}_{b:g}"] = float(np.log(g.V_eps2[b] / g.V_eps2[a])
+                                                 / np.log(b / a))
+        rows.append(row)
+    for lam, g in ok.groupby("lam"):
+        g = g.sort_values("eps")
+        row = dict(kind="gain threshold", lam=lam, largest_eps=float(g.eps.max()))
+        for q in GAINS:
+            row[f"eps_gain_{q:g}"] = _crossing(g.eps.to_numpy(), g.gain.to_numpy() - 1.0, q)
+        rows.append(row)
+    return pd.DataFrame(rows)
 
 
-def shape(ctrl, lam):
-    """The shape measures of one control (module docstring)."""
-    y, f2, u2, f_peak, u_peak = profiles(ctrl)
-    edge = 0.5 - np.abs(y) <= edge_width(lam)
-    total = f2 + u2
-    return dict(u_share=u2.sum() / total.sum(), edge_share=total[edge].sum() / total.sum(),
-                f1_peak=f_peak, u1_peak=u_peak,
-                s_travelling=_travelling(ctrl, "s", f_peak > ZERO * u_peak),
-                u_travelling=_travelling(ctrl, "u", u_peak > ZERO * f_peak))
-
-
-def _travelling(ctrl, field, present):
-    """The signed travelling fraction of ``field``; None where it is zero or round-off
-    (no wave: at lambda = 0 the optimum has no u1)."""
-    return waves.travelling_fraction(ctrl, field, signed=True) if present else None
-
-
-def run_case(case):
-    """One optimisation: ``(row, shape rows, (weak coefficients, full coefficients))``; a case
-    that fails keeps its row with the status and the reason."""
-    basis, lam, eps = case
-    t0, c0 = time.perf_counter(), time.process_time()
-    row = dict(L=basis.L, coefficients=basis.size, lam=lam, eps=eps)
-    weak = gs.optimize(basis, lam)
-    try:
-        g = fm.optimize(basis, lam, eps, cost=COST, amplitude=AMPLITUDE, max_iter=MAX_ITER)
-    except fm.FullModelError as exc:
-        row.update(status="weak start leaves the density range",
-                   reason=f"{type(exc).__name__}: {exc}", wall_s=time.perf_counter() - t0,
-                   cpu_s=time.process_time() - c0)
-        return row, [], None
-    if not g.success:
-        status, reason = "not converged", g.message
-    elif g.gain is None:
-        status, reason = ("no equal-cost comparison",
-                          "the weak optimum rescaled to the full-model cost leaves the density "
-                          "range")
-    else:
-        status, reason = "converged", ""
-    A = np.asarray(spectral_forms(basis, lam).A)
-    dc = g.control.coeffs - weak.control.coeffs
-    row.update(status=status, reason=reason, gain=g.gain, mean_V=g.mean_V,
-               weak_mean_V=g.weak_mean_V, V_over_weak=g.mean_V / g.weak_mean_V,
-               weak_mean_V_at_cost=g.weak_mean_V_at_cost, cost=g.cost, amplitude=g.amplitude,
-               weak_cost=g.weak_cost, weak_amplitude_at_cost=g.weak_amplitude_at_cost,
-               P2_of_full=g.P2, P2_weak=weak.P2,
-               distance=np.sqrt(dc @ A @ dc / (weak.control.coeffs @ A @ weak.control.coeffs)),
-               iterations=g.iterations, evaluations=g.evaluations, rejected=g.rejected,
-               rounds=g.rounds, Nt=g.solution.grid[0], cells=len(g.solution.cells.y),
-               rho_min=g.solution.rho_min, rho_max=g.solution.rho_max, message=g.message,
-               wall_s=time.perf_counter() - t0, cpu_s=time.process_time() - c0)
-    shapes = [dict(lam=lam, eps=eps, gait=name, **shape(ctrl, lam))
-              for name, ctrl in (("weak", weak.control), ("full", g.control))]
-    return row, shapes, (weak.control.coeffs, g.control.coeffs)
-
-
-def gain_table(table):
-    """The gain as text, eps by lambda, with the status where the case did not converge."""
-    def cell(r):
-        gain = f"{r.gain:.4f}" if pd.notna(r.get("gain")) else "-"
-        return gain if r.status == "converged" else f"{gain} ({r.status})"
-    return table.assign(text=table.apply(cell, axis=1)).pivot(index="eps", columns="lam",
-                                                               values="text")
+def _crossing(eps, excess, level):
+    """The eps where ``excess`` first reaches ``level`` (log-linear in eps between ladder
+    points); None where it never does."""
+    for i in range(1, len(eps)):
+        if excess[i] >= level > excess[i - 1]:
+            t = (level - excess[i - 1]) / (excess[i] - excess[i - 1])
+            return float(np.exp(np.log(eps[i - 1]) + t * np.log(eps[i] / eps[i - 1])))
+    return float(eps[0]) if len(eps) and excess[0] >= level else None
 
 
 def _power(lam):
-    """``lam`` as math text: 0 or a power of ten."""
-    return "0" if lam == 0 else f"10^{{{np.log10(lam):.0f}}}"
+    return f"10^{{{np.log10(lam):.0f}}}"
 
 
-def plot(table, coeffs, basis, path):
+def plot(table, path):
     plots.style()
-    fig = plt.figure(figsize=(13, 7.2), layout="constrained")
-    grid = fig.add_gridspec(2, 3)
-    ax = fig.add_subplot(grid[0, 0])
-    for lam, g in table[table.status == "converged"].groupby("lam"):
-        ax.plot(g.eps, g.gain, "o-", label=rf"$\lambda = {_power(lam)}$")
-    ax.axhline(1.0, color="0.6", lw=0.6)
-    ax.set(xlabel=r"$\varepsilon$", ylabel="gain at equal cost",
-           title=f"gain, {basis.size} coefficients")
-    ax.legend()
-    axes = [ax]
-    maps = [k for k in coeffs if k[0] == MAP_LAMBDA] or list(coeffs)
-    if maps:
-        lam, eps = max(maps, key=lambda k: (k[0] == MAP_LAMBDA, k[1]))
-        weak, full = (Control(basis, c) for c in coeffs[(lam, eps)])
-        for col, field in ((1, "s"), (2, "u")):
-            index = 0 if field == "s" else 1
-            vmax = max(np.abs(c.sample(64, 256)[index]).max() for c in (weak, full))
-            for row_, (ctrl, name) in enumerate(((weak, "weak optimum"),
-                                                 (full, "full-model optimum"))):
-                a = fig.add_subplot(grid[row_, col])
-                plots.space_time(ctrl, field, ax=a, vmax=vmax)
-                a.set_title(rf"{name}, $\lambda = {_power(lam)}$, $\varepsilon = {eps:g}$")
-                axes.append(a)
-        a = fig.add_subplot(grid[1, 0])
-        zone = 0.5 - 2.5 * edge_width(lam)
-        for ctrl, name, ls in ((weak, "weak", "--"), (full, "full", "-")):
-            y, f2, u2, _, _ = profiles(ctrl)
-            keep = y >= zone
-            a.plot(y[keep], f2[keep], ls, color="C1", label=rf"$\langle f_1^2\rangle$, {name}")
-            a.plot(y[keep], u2[keep], ls, color="C0", label=rf"$\langle u_1^2\rangle$, {name}")
-        a.set(xlabel=r"$y$", title=r"near the edge $y = 1/2$")
-        a.legend()
-        axes.insert(1, a)
+    ok = table[table.status == "converged"]
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4.6), layout="constrained")
+    ax = axes[0]
+    star = ok.drop_duplicates("lam").sort_values("lam")
+    ax.loglog(star.lam, star.P2_star, "k-", lw=2, label=r"$P_2^*(\lambda)$ (weak)")
+    cmap = plt.get_cmap("viridis")
+    eps_all = sorted(ok.eps.unique())
+    for i, eps in enumerate(eps_all):
+        g = ok[ok.eps == eps].sort_values("lam")
+        ax.loglog(g.lam, g.V_eps2, "o-", ms=3, color=cmap(i / max(len(eps_all) - 1, 1)),
+                  label=rf"$\varepsilon = {eps:g}$" if i % 2 == 0 else None)
+    ax.set(xlabel=r"$\lambda$", ylabel=r"optimal $\langle V\rangle/\varepsilon^2$",
+           title=r"full-model optimum at $C/\varepsilon^2 = 1/2$")
+    ax.legend(fontsize=7, ncol=2)
+    ax = axes[1]
+    for lam, g in ok.groupby("lam"):
+        ax.semilogx(g.eps, g.gain, "o-", ms=3, label=rf"$\lambda = {_power(lam)}$")
+    for q in GAINS:
+        ax.axhline(1 + q, color="0.6", lw=0.6, ls=":")
+    ax.set(xlabel=r"$\varepsilon$", ylabel="gain over the rescaled weak optimum",
+           title="gain at equal full-model cost")
+    ax.legend(fontsize=8)
+    ax = axes[2]
+    for i, (lam, g) in enumerate(ok.groupby("lam")):
+        ax.semilogx(g.eps, g.d50_over_layer, "o-", ms=3, color=f"C{i}",
+                    label=rf"$d_{{50}}/|\kappa|^{{-1/2}}$, $\lambda = {_power(lam)}$")
+        ax.semilogx(g.eps, 10 * g.chem_amplitude_share, "s--", ms=3, color=f"C{i}", alpha=0.6)
+    ax.set(xlabel=r"$\varepsilon$", ylabel=r"edge width $d_{50}/|\kappa|^{-1/2}$ (solid); "
+           r"10 $\times$ chemical share (dashed)", title="structure of the optimum")
+    ax.legend(fontsize=7)
     plots.panel_labels(axes)
     fig.savefig(path, dpi=120)
     plt.close(fig)
@@ -191,40 +202,29 @@ def plot(table, coeffs, basis, path):
 
 def main():
     level = resolution()
-    t0, c0, load0 = time.perf_counter(), time.process_time(), os.getloadavg()
-    todo = cases(level)
-    with ProcessPoolExecutor(WORKERS) as pool:
-        results = list(pool.map(run_case, todo))
-    table = pd.DataFrame([r for r, _, _ in results])
-    shapes = pd.DataFrame([s for _, rows, _ in results for s in rows])
-    coeffs = {(r["lam"], r["eps"]): c for r, _, c in results if c is not None}
-    table = table.sort_values(["lam", "eps"]).reset_index(drop=True)
-    if len(shapes):
-        shapes = shapes.sort_values(["lam", "eps", "gait"], ascending=[True, True, False])
-    basis = todo[0][0]
+    t0, c0 = time.perf_counter(), time.process_time()
+    jobs = [(lam, EPS) for lam in LAMS[::-1]] if level == "full" else list(QUICK)
+    with ProcessPoolExecutor(min(WORKERS, len(jobs))) as pool:
+        rows = [r for rs in pool.map(run_lambda, jobs) for r in rs]
+    table = pd.DataFrame(rows).sort_values(["lam", "eps"]).reset_index(drop=True)
+    summ = summary(table)
     OUT.mkdir(exist_ok=True)
-    params = dict(level=level, basis=repr(basis), lams=sorted({c[1] for c in todo}),
-                  eps=sorted({c[2] for c in todo}), cost=COST, amplitude=AMPLITUDE,
-                  max_iter=MAX_ITER, workers=WORKERS, edge_width="min(0.1, 2 lambda^-1/2)")
+    params = dict(level=level, lams=[j[0] for j in jobs], eps=list(jobs[0][1]), cost=COST,
+                  amplitude=AMPLITUDE, workers=WORKERS, fit_lams=list(FIT_LAMS),
+                  travel_L=TRAVEL_L, machine=f"{os.cpu_count()} cores")
     paths = [stamp(table, OUT / "full_model_optimum.csv", script=__file__, params=params),
-             stamp(shapes, OUT / "full_model_optimum_shape.csv", script=__file__, params=params)]
-    plot(table, coeffs, basis, OUT / "full_model_optimum.png")
-    with pd.option_context("display.width", 220, "display.max_columns", 40,
-                           "display.max_colwidth", 60):
-        print(table.drop(columns=["reason", "message"], errors="ignore").to_string(
+             stamp(summ, OUT / "full_model_optimum_summary.csv", script=__file__,
+                   params=params)]
+    plot(table, OUT / "full_model_optimum.png")
+    cols = ["lam", "eps", "status", "V_eps2", "P2_star", "weak_V_eps2", "gain", "kkt_residual",
+            "d50_over_layer", "chem_amplitude_share", "s_travelling", "iterations", "cpu_s"]
+    with pd.option_context("display.width", 200, "display.max_columns", 40):
+        print(table[[c for c in cols if c in table]].to_string(
             index=False, na_rep="-", float_format=lambda v: f"{v:.5g}"))
-        print("gain at equal cost (eps by lambda):")
-        print(gain_table(table).to_string())
-        for r in table.itertuples():
-            if r.status != "converged":
-                print(f"lambda = {r.lam:g}, eps = {r.eps:g}: {r.status}: {r.reason}")
-        if len(shapes):
-            print(shapes.to_string(index=False, na_rep="-", float_format=lambda v: f"{v:.4g}"))
-    children = sum(r["cpu_s"] for r, _, _ in results)
+        print(summ.to_string(index=False, na_rep="-", float_format=lambda v: f"{v:.4g}"))
     print("wrote", *paths, OUT / "full_model_optimum.png")
-    print(f"done in {time.perf_counter() - t0:.0f} s wall, {children:.0f} s CPU in the workers "
-          f"+ {time.process_time() - c0:.0f} s here; load {load0[0]:.1f} at the start, "
-          f"{os.getloadavg()[0]:.1f} at the end")
+    print(f"done in {time.perf_counter() - t0:.0f} s wall, "
+          f"{table.cpu_s.sum():.0f} s CPU in the workers + {time.process_time() - c0:.0f} s here")
 
 
 if __name__ == "__main__":

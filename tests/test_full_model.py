@@ -597,13 +597,14 @@ def test_roundoff_stagnation_is_accepted_and_advice_names_only_what_is_off(gait1
 # gradients and the full-model optimiser (issue 12 item 3)
 # (the gradients: tests/test_full_model_adjoint.py)
 def test_full_model_optimum():
-    """At eps = 1 the full-model optimum of Basis(L=1) at lam = 100 holds its constraints and
-    beats the weak optimum rescaled to the same full-model cost (measured +5.6%); at eps =
-    0.05, where the full model is the weak one to O(eps^2), it is the weak optimum (gain 1 to
-    the O(eps^2) ~ 1e-4 correction)."""
+    """At eps = 1 the full-model optimum of Basis(L=1) at lam = 100 holds its constraints to
+    1e-6, is a KKT point (residual below 1e-6) and beats the weak optimum rescaled to the same
+    full-model cost (measured +5.6%); at eps = 0.05, where the full model is the weak one to
+    O(eps^2), it is the weak optimum (gain 1 to the O(eps^2) ~ 1e-4 correction)."""
     basis, lam, grid = gs.Basis(L=1), 100.0, (48, 64)
     g = fm.optimize(basis, lam, 1.0, grid=grid)
-    assert g.success and abs(g.cost - 0.5) < 1e-7 and g.amplitude <= 1 + 1e-7
+    assert g.success and abs(g.cost - 0.5) < 1e-6 and g.amplitude <= 1 + 1e-6
+    assert g.kkt_residual < 1e-6 and g.nu >= 0
     assert g.gain > 1.03, g
     assert abs(g.mean_V - fm.mean_velocity(g.control, lam, 1.0, grid=grid)) < 1e-12
     small = fm.optimize(basis, lam, 0.05, grid=grid)
@@ -642,24 +643,22 @@ def test_rescaling_to_the_cost_beyond_breakdown(monkeypatch):
 
 
 def test_optimiser_rejects_steps_that_leave_the_density_range():
-    """A trial point whose density leaves its range gets a merit far worse than any
-    admissible point (so SLSQP's line search retries shorter), is counted and never raises;
-    the optimiser run with a density range barely wider than the start's stays in it and
-    returns finite values only."""
-    from gaitsearch.full_model.optimize import REJECTED_MERIT, _Problem
+    """A trial point whose density leaves its range gets no value (the optimiser's objective
+    and constraint take REJECTED_MERIT, so the trust region shrinks), is counted and never
+    raises; the optimiser run with a density range barely wider than the start's stays in it
+    and returns finite values only."""
+    from gaitsearch.full_model.optimize import ControlSpace, _Problem
 
     basis, lam, eps, grid = gs.Basis(L=1), 100.0, 3.0, (48, 64)
     weak = gs.optimize(basis, lam).control
     start = fm.periodic_state(weak, lam, eps, grid=grid)
     opts = dict(grid=grid, rho_floor=0.98 * start.rho_min, rho_ceiling=1.01 * start.rho_max)
-    prob = _Problem(basis, lam, eps, opts)
-    assert prob.objective(weak.coeffs.copy()) == -start.mean_V
+    prob = _Problem(ControlSpace(basis, lam), lam, eps, opts)
+    assert prob.at(weak.coeffs.copy())[0] == start.mean_V
     strong = 1.2 * weak.coeffs                          # rho_max 3.9 > 1.01 * 3.2
-    assert prob.objective(strong) == REJECTED_MERIT
-    assert prob.cost_constraint(strong, 0.5) == REJECTED_MERIT and prob.rejected == 1
+    assert prob.at(strong) is None and prob.rejected == 1
     g = fm.optimize(basis, lam, eps, cost=0.9, **opts)
-    assert g.success and abs(g.cost - 0.9) < 1e-7
-    assert g.rejected >= 1                  # the path met the range (measured: 1 trial point)
+    assert g.success and abs(g.cost - 0.9) < 1e-6
     assert all(math.isfinite(x) for x in (g.mean_V, g.cost, g.amplitude))
     assert opts["rho_floor"] < g.solution.rho_min and g.solution.rho_max < opts["rho_ceiling"]
 

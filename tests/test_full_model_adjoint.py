@@ -151,8 +151,8 @@ def test_gradient_errors():
 # --------------------------------------------------------------------------------------------
 # the optimiser on the adjoint gradients
 def test_optimiser_routes_agree():
-    """SLSQP on the adjoint and on the tangent-linear gradients takes the same path: the same
-    optimum to the periodicity and SLSQP tolerances."""
+    """The optimiser on the adjoint and on the tangent-linear gradients takes the same path:
+    the same optimum to the periodicity and SQP tolerances."""
     basis, lam, grid = gs.Basis(L=1), 100.0, (48, 64)
     a = fm.optimize(basis, lam, 1.0, grid=grid)
     t = fm.optimize(basis, lam, 1.0, grid=grid, method="tangent")
@@ -181,16 +181,15 @@ def test_optimiser_adds_steps_for_the_optimum_density_range():
 
 def test_optimiser_rejects_a_trial_point_without_periodic_state():
     """A trial point whose period map does not converge (PeriodicStateError, here forced by
-    max_periods = 1) gets the rejected merit, is counted, and has no gradient."""
-    from gaitsearch.full_model.optimize import REJECTED_MERIT, _Problem, _RejectedIterate
+    max_periods = 1) gets no value, is counted, and has no gradient."""
+    from gaitsearch.full_model.optimize import ControlSpace, _Problem, _RejectedIterate
 
     basis, lam = gs.Basis(L=1), 10.0
-    prob = _Problem(basis, lam, 1.0, dict(grid=(48, 64), max_periods=1))
+    prob = _Problem(ControlSpace(basis, lam), lam, 1.0, dict(grid=(48, 64), max_periods=1))
     c = gs.optimize(basis, lam).control.coeffs.copy()
-    assert prob.objective(c) == REJECTED_MERIT
-    assert prob.cost_constraint(c, 0.5) == REJECTED_MERIT and prob.rejected == 1
+    assert prob.at(c) is None and prob.rejected == 1
     with pytest.raises(_RejectedIterate, match="periodic state"):
-        prob.objective_grad(c)
+        prob.gradients(c)
 
 
 def test_weak_limit_default_grid_follows_the_amplitude():

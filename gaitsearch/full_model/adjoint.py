@@ -37,13 +37,14 @@ import numpy as np
 from gaitsearch import memory
 from gaitsearch.checks import integer, positive_number
 from gaitsearch.controls.control import Control
-from gaitsearch.full_model import adjoint_kernels, kernels
+from gaitsearch.full_model import adjoint_kernels, drive, kernels
 from gaitsearch.full_model.errors import PeriodicStateError, SolverError
 from gaitsearch.full_model.semidiscrete import (DEFAULT_TABLEAU, NEWTON_MAXIT,
                                                 SemiDiscretisation)
 from gaitsearch.full_model.sensitivity import (Sensitivity, require_fixed_steps,
                                                tangent_gradient)
 from gaitsearch.full_model.solver import anderson_step, periodic_state
+from gaitsearch.weak.segment_control import SegmentControl
 
 ADJOINT_ANDERSON = 3
 
@@ -56,6 +57,8 @@ def coefficient_gradient(ctrl, sd, H):
     (G the basis' synthesis matrix, ey the cell values of ``e^{2 pi i l y}``, differenced over
     the faces for s), so ``dG/dc_p = eps Re sum (G[f] @ e_p) . (E_f Z_f)`` with
     ``Z = H_cos + i H_sin``."""
+    if isinstance(ctrl, SegmentControl):
+        return _segment_gradient(ctrl, sd, H)
     L = ctrl.basis.L
     ey = np.exp(2j * np.pi * np.outer(np.arange(-L, L + 1), sd.y))
     dey = np.roll(ey, -1, axis=-1) - ey
@@ -64,6 +67,20 @@ def coefficient_gradient(ctrl, sd, H):
     Ws, Wu = (np.einsum("qkj,lj->qkl", Z, e) for Z, e in ((Zs, dey), (Zu, ey)))  # (Q, K, 2L+1)
     return sd.eps * np.real(np.einsum("qkl,klp->qp", Ws, G[0])
                             + np.einsum("qkl,klp->qp", Wu, G[1]))
+
+
+def _segment_gradient(ctrl, sd, H):
+    """``dG_q/dc`` (Q, 2 K n) of a SegmentControl with respect to its real coefficient vector
+    ``[Re coefs.ravel(), Im coefs.ravel()]`` (the order of
+    :meth:`gaitsearch.SegmentBasis.coefficients`): the data are ``Re(P e^{i k omega t})`` with
+    ``P_k = eps M_k @ coefs_k`` (:func:`~gaitsearch.full_model.drive.segment_synthesis`), so
+    ``dG = Re sum_k (Z_k M_k) . dcoefs_k``: ``Re(Z M)`` on the real parts, ``-Im(Z M)`` on the
+    imaginary ones."""
+    Ms, Mu = drive.segment_synthesis(ctrl, sd.grid, sd.lam)
+    Zs, Zu = H[:, 0] + 1j * H[:, 1], H[:, 2] + 1j * H[:, 3]      # (Q, K, Ny)
+    W = np.stack([Zs[:, k] @ Ms[k] + Zu[:, k] @ Mu[k] for k in range(ctrl.K)], axis=1)
+    W = W.reshape(W.shape[0], -1)                                 # (Q, K n)
+    return sd.eps * np.concatenate([W.real, -W.imag], axis=1)
 
 
 class _Recorded:

@@ -75,6 +75,38 @@ def cell_harmonics(ctrl, grid: CellGrid, eps):
     return eps * S, eps * U
 
 
+def segment_synthesis(ctrl: SegmentControl, grid: CellGrid, lam):
+    """The linear maps from a SegmentControl's spline coefficients to its cell data: per
+    harmonic k the complex matrices ``(Ms_k, Mu_k)``, shape (Ny, n), with
+    ``Pds[k] = eps Ms_k @ coefs[k]`` (:func:`face_harmonics` of :func:`cell_harmonics`, the
+    seam correction included) and ``Pu[k] = eps Mu_k @ coefs[k]``.
+
+    They are the design matrices of the control's own fields at the centres (side and
+    distance to the edge, as :meth:`~gaitsearch.weak.segment_control.SegmentControl.
+    complex_fields` evaluates them): ``S = W - (W'' + lam_c U) / kappa_k`` with the control's
+    lambda ``lam_c``, U itself; the gradient of a functional of the cell data with respect to
+    the coefficients is their transpose (:func:`gaitsearch.full_model.adjoint.
+    coefficient_gradient`)."""
+    D = ctrl.disc
+    side, d = grid.side, grid.dist
+    BW0, BW2 = (D.W.design(side, d, nu).toarray() for nu in (0, 2))
+    BU = D.U.design(side, d, 0).toarray()
+    edges = D.U.design([-1.0, 1.0], [0.0, 0.0], 0).toarray()
+    a = 0.5 * grid.hc[0]
+    Ms, Mu = [], []
+    for k in range(ctrl.K):
+        kap = 1j * (k + 1) * ctrl.omega + ctrl.lam
+        S = np.hstack([BW0 - BW2 / kap, -ctrl.lam * BU / kap])
+        U = np.hstack([np.zeros_like(BW0), BU])
+        dS = np.roll(S, -1, axis=0) - S
+        if lam:
+            jump = np.r_[np.zeros(D.W.size), edges[0] - edges[1]]
+            dS[-1] += lam * jump * a * a / 2
+        Ms.append(dS)
+        Mu.append(U)
+    return Ms, Mu
+
+
 def face_harmonics(ctrl, grid: CellGrid, eps, lam, Ps):
     """Per harmonic the face differences of ``eps s1``, ``Pds[:, k] = Ps[:, k+1] - Ps[:, k]``,
     the seam face k = N-1 corrected for the jump of u1 there (module docstring)."""

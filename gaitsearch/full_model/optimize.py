@@ -1,61 +1,72 @@
 """The best gait of the full model: maximise its <V> at fixed full-model cost and amplitude.
 
-Problem (issue 12 item 3): over the coefficients c of a control basis, at fixed eps and lambda,
+Problem.  Over the coordinates x of a control space, at fixed eps and lambda,
 
-    maximise <V>(c)   subject to   C(c) / eps**2 = cost,   <f1**2 + u1**2>(c) <= amplitude,
+    maximise <V>(x)   subject to   C(x) / eps**2 = cost,   <f1**2 + u1**2>(x) <= amplitude,
 
-where <V> and C (the cost of eq. (23) evaluated on the nonlinear solution, section IV eq.
-(18)) are the full model's (:func:`gaitsearch.full_model.periodic_state`) and the
-amplitude is the quadratic form of eq. (28) (:func:`gaitsearch.weak.forms.spectral_forms`).
-As eps -> 0 this is the weak problem (P2 at C2 = cost, amplitude bound), whose certified optimum
-(:func:`gaitsearch.optimize`) is the start.
+where <V> and C (the cost of section IV, eq. (18), on the nonlinear solution) are the full
+model's (:func:`gaitsearch.full_model.periodic_state`) and the amplitude is the quadratic form
+of eq. (28).  As eps -> 0 this is the weak problem (P2 at C2 = cost, amplitude bound; eqs.
+(23), (27), (28)).
 
-Method: SLSQP (scipy) with the exact gradients of the discrete <V> and C (the discrete
-adjoint through the periodic state, :mod:`gaitsearch.full_model.adjoint`: one solve, one
-recorded period and two or three backward sweeps per gradient, whatever the number of
-coefficients; ``method="tangent"`` for the tangent-linear reference) and of the amplitude
-(``2 A c``).
+Spaces (:class:`ControlSpace`).  A :class:`~gaitsearch.SegmentBasis` (the graded edge-resolving
+space: hundreds of coordinates, whitened so that the amplitude is ``|x|^2``) or a Fourier
+:class:`~gaitsearch.Basis` (its coefficients).  Either gives the control of x, the weak forms
+``P, C, A`` in x, and the linear map from the full model's gradient (with respect to the
+control's own coefficients, :func:`gaitsearch.full_model.gradient`) to x.
 
-Scaling.  SLSQP's quasi-Newton model of the Lagrangian's Hessian starts from the identity,
-which for 64 coefficients is far from the curvature and costs tens of iterations to learn (the
-constraints still 1.5% off after 30 iterations at eps = 1).  SLSQP therefore works in the
-coordinates ``z = R (c - c0)``, ``R = M^{1/2}``, with M the absolute value of the weak problem's
-Lagrangian Hessian at the start (:func:`weak_metric`; exact as eps -> 0, where the full problem
-is the weak one), and on ``-<V> / eps**2``: its identity is then the weak curvature (Basis(L=8),
-lambda = 1e2, eps = 1: 5 iterations to a KKT point, first-order residual 8e-7).
+Start.  By default the weak optimum of the space's continuum: for a SegmentBasis the
+continuum optimum at this lambda (:func:`gaitsearch.continuum_optimum`, projected on the space:
+exact where the space contains it, e.g. the basis of :func:`continuum_basis`), for a Basis its
+certified optimum (:func:`gaitsearch.optimize`).  It is rescaled by one factor to the
+full-model cost (:func:`_at_cost`): that gait, ``weak_mean_V_at_cost``, is the comparison, and
+where its amplitude is within the bound it is feasible, so the result is never worse (should the
+iteration end below it, the rescaled gait itself is returned, with ``success`` False).
 
-Steps.  The gradients differentiate a fixed-step scheme, so the grid is fixed for one SLSQP run:
-by default the grid :func:`gaitsearch.full_model.periodic_state` chooses for the start at this
+Method: trust-region SQP (scipy's ``trust-constr``, Byrd-Omojokun steps with projected CG) on
+``-<V>/eps**2``, with the exact gradients of the discrete <V> and C (the discrete adjoint) and,
+as the model of the Lagrangian's Hessian, the weak problem's: ``-2 P`` for the objective,
+``2 C`` and ``2 A`` for the constraints (exact as eps -> 0, where the full problem is the weak
+one; no quasi-Newton matrix to learn, no dense update).  The amplitude bound is handled by an
+active set: first as an equality (the weak optima have it active), and if its multiplier at
+the end has the wrong sign, again with the cost alone, from there.  Convergence is certified by
+the KKT conditions at the returned point: the multipliers by least squares from the gradients,
+the residual ``|grad(-V) + mu grad C + nu grad A|_inf / |grad V|_inf`` (``kkt_residual``),
+``nu >= 0``, and the constraints' violations (``cost_error``, ``amplitude`` against the
+bound).
+
+Cost per iteration: one full-model solve at the trial point and, where it is accepted, one
+adjoint gradient (about two solves' work whatever the number of coordinates n; its contraction
+with the control's synthesis is O(n Ny)), plus the SQP step's projected CG: O(n^2) per CG
+iteration with the dense weak Hessian, at most a few tens of iterations.  At n = 300-600 the
+linear algebra is milliseconds against tens to hundreds of milliseconds of a solve
+(``benchmarks/bench_full_model_optimum.py`` measures both).
+
+Steps.  The gradients differentiate a fixed-step scheme, so the grid is fixed for one run: by
+default the grid :func:`gaitsearch.full_model.periodic_state` chooses for the start at this
 eps (its steps raised for the density's log range, :mod:`~gaitsearch.full_model.resolution`,
-"Large amplitude"; multiplied further where the start needs substeps).  If the optimum's
-density range asks for more steps than the run used (its steps fail the step-doubling check of
-:func:`~gaitsearch.full_model.solver.resolve_steps`), SLSQP is run again from the optimum on
-the steps that check accepts (at most :data:`MAX_ROUNDS` runs), so the result is resolved like
-a periodic_state at its own amplitude.
+"Large amplitude"; multiplied further where the start needs substeps).  If the optimum's density
+range asks for more steps (its steps fail the step-doubling check of
+:func:`~gaitsearch.full_model.solver.resolve_steps`), the run is repeated from the optimum on the
+steps that check accepts (at most :data:`MAX_ROUNDS` runs).
 
-Rejected steps.  SLSQP has no notion of a point where the model is undefined.  A trial point
-where the density leaves its range (DensityCollapseError, DensityBlowUpError), the period map
-does not converge (PeriodicStateError), Newton's method fails or substeps are needed (a
-different discrete map than the fixed steps the gradients follow; SolverError) is rejected: the
-objective and the cost constraint are given the value :data:`REJECTED_MERIT`, far worse than
-at any admissible point, so SLSQP's line search (an L1 merit function, step factor at least
-0.1 per retry) retries a shorter step.  Trial points are solved without substeps
-(``max_halvings = 0``: a Newton failure rejects at once, as substeps would) and with at most
-:data:`TRIAL_MAX_PERIODS` period maps (the admissible iterates need 2 to 10), so that a
-rejection costs about what an accepted point does (Basis(L=1) at lambda = 1e6, eps = 2, 20 of
-its trial points rejected: 1087 s before, 330 s after, the same result, load 11).
-Rejections are counted (:attr:`FullModelGait.rejected`); gradients are taken only at accepted
-points, and should SLSQP ever ask for one at a rejected point, or end on one, the run stops at
-the last accepted iterate (success False, the reason in the message).  No NaN reaches the
-result.
+Rejected points.  A trial point where the density leaves its range, the period map does not
+converge, Newton's method fails or substeps are needed (a different discrete map than the fixed
+steps the gradients follow) is rejected: the objective and the constraints are given
+:data:`REJECTED_MERIT`, far worse than at any admissible point, so the trust region shrinks.
+Trial points are solved without substeps and with at most :data:`TRIAL_MAX_PERIODS` period
+maps.  Gradients are taken only at accepted points; should one be asked for at a rejected
+point, the run stops at the last accepted iterate (success False).  No NaN reaches the result.
 """
 from __future__ import annotations
 
+import time
+import warnings
 from dataclasses import dataclass, field
 from typing import Optional
 
 import numpy as np
-from scipy.optimize import minimize
+from scipy.optimize import SR1, NonlinearConstraint, minimize
 
 from gaitsearch.checks import integer, nonnegative_lam, positive_number
 from gaitsearch.controls.basis import Basis
@@ -66,9 +77,8 @@ from gaitsearch.full_model.resolution import default_steps
 from gaitsearch.full_model.semidiscrete import NEWTON_MAXIT, check_eps
 from gaitsearch.full_model.sensitivity import tangent_gradient
 from gaitsearch.full_model.solver import FullModelSolution, periodic_state, resolve_steps
-from gaitsearch.optimization.certified import optimize as weak_optimize
-from gaitsearch.weak.evaluation import evaluate
-from gaitsearch.weak.forms import spectral_forms
+from gaitsearch.weak.segment_basis import SegmentBasis, _assembled
+from gaitsearch.weak.segment_forms import segment_spaces
 
 REJECTED_MERIT = 1e3
 MAX_ROUNDS = 3
@@ -81,14 +91,18 @@ class FullModelGait:
 
     Attributes
     ----------
-    control : Control
+    control : Control or SegmentControl
         The optimised first-order control (the model is driven by ``eps`` times it).
+    x : ndarray
+        Its coordinates in the space (:class:`ControlSpace`).
     mean_V : float
         Its full-model ``<V>``.
     weak_mean_V : float
-        The full model's ``<V>`` of the weak optimum (the start) at the same eps.
+        The full model's ``<V>`` of the weak optimum (the start, unscaled) at the same eps.
     cost, amplitude : float
         The constraint values reached: ``C / eps**2`` (full model) and ``<f1**2 + u1**2>``.
+    cost_error : float
+        ``|C / eps**2 - cost|``, the cost constraint's violation.
     weak_cost : float
         ``C / eps**2`` of the weak optimum at this eps.
     weak_mean_V_at_cost, weak_amplitude_at_cost : float or None
@@ -96,34 +110,57 @@ class FullModelGait:
         to the same full-model cost: the comparison at equal cost (its amplitude may exceed
         the bound where the full model's cost is below the weak one); None where that rescaled
         gait leaves the density range.
+    weak_control : Control or SegmentControl
+        The weak optimum (the start, unscaled).
+    weak_P2 : float
+        P2 (eq. (27)) of the weak optimum: P2*(lambda) for a SegmentBasis start.
     P2 : float
         The weak-theory P2 (eq. (27)) of the optimised control.
+    kkt_residual : float
+        ``|grad(-<V>) + mu grad C + nu grad A|_inf / |grad <V>|_inf`` at the result (module
+        docstring), the multipliers ``mu`` (cost) and ``nu`` (amplitude, >= 0 where active)
+        by least squares; ``amplitude_active`` says whether the bound is.
     lam, eps : float
+    dimension : int
+        Coordinates of the space.
     iterations, evaluations, rejected : int
-        SLSQP iterations, full-model solves, and trial points rejected (density, periodicity
-        or solver failure), summed over the runs.
+        SQP iterations, full-model solves, and trial points rejected (density, periodicity or
+        solver failure), summed over the runs.
     rounds : int
-        SLSQP runs (more than one where the optimum's density range asked for more steps).
+        Runs (more than one where the optimum's density range asked for more steps, or the
+        amplitude bound was released).
+    seconds : float
+        CPU seconds of the call.
     success : bool
     message : str
     solution : FullModelSolution
     """
 
-    control: Control
+    control: object
+    x: np.ndarray
     mean_V: float
     weak_mean_V: float
     cost: float
     amplitude: float
+    cost_error: float
     weak_cost: float
     weak_mean_V_at_cost: Optional[float]
     weak_amplitude_at_cost: Optional[float]
+    weak_control: object
+    weak_P2: float
     P2: float
+    kkt_residual: float
+    mu: float
+    nu: float
+    amplitude_active: bool
     lam: float
     eps: float
+    dimension: int
     iterations: int
     evaluations: int
     rejected: int
     rounds: int
+    seconds: float
     success: bool
     message: str
     solution: Optional[FullModelSolution] = field(default=None, repr=False, compare=False)
@@ -137,33 +174,134 @@ class FullModelGait:
         return self.mean_V / self.weak_mean_V_at_cost
 
 
+class ControlSpace:
+    """A control space in the coordinates the optimiser works in (module docstring, Spaces).
+
+    Attributes
+    ----------
+    basis : Basis or SegmentBasis
+    lam : float
+    P, C, A : ndarray (n, n)
+        The weak forms of P2, C2 and the amplitude in the coordinates (``x @ P @ x`` is P2).
+    """
+
+    def __init__(self, basis, lam):
+        self.basis, self.lam = basis, lam
+        if isinstance(basis, SegmentBasis):
+            F, Qs, self._disc = _assembled(basis, lam)
+            # [Re c; Im c] of harmonic k = [[Re Q, -Im Q], [Im Q, Re Q]] [x_re; x_im]
+            blocks, self._Qs = [], Qs
+            n_coef = self._disc.n
+            K, n = len(Qs), F.size
+            T = np.zeros((2 * K * n_coef, n))
+            start = 0
+            for k, Q in enumerate(Qs):
+                r = Q.shape[1]
+                re, im = slice(k * n_coef, (k + 1) * n_coef), slice((K + k) * n_coef,
+                                                                    (K + k + 1) * n_coef)
+                T[re, start:start + r], T[re, start + r:start + 2 * r] = Q.real, -Q.imag
+                T[im, start:start + r], T[im, start + r:start + 2 * r] = Q.imag, Q.real
+                start += 2 * r
+            self.T = T
+        elif isinstance(basis, Basis):
+            F = _fourier_forms(basis, lam)
+            self.T = None
+        else:
+            raise TypeError(f"basis must be a gaitsearch.Basis or SegmentBasis, got "
+                            f"{type(basis).__name__}")
+        self.P, self.A = np.asarray(F.P), np.asarray(F.A)
+        self.C = np.asarray(F.C_mech) + np.asarray(F.C_chem)
+        self.n = self.P.shape[0]
+
+    @property
+    def segment(self) -> bool:
+        return self.T is not None
+
+    def control(self, x):
+        x = np.asarray(x, dtype=float)
+        if self.segment:
+            return self.basis.control(self.lam, x)
+        return Control(self.basis, x.copy())
+
+    def pullback(self, g):
+        """A gradient with respect to the control's own coefficients, in the coordinates."""
+        return g if self.T is None else self.T.T @ g
+
+    def coordinates(self, ctrl):
+        """The coordinates of a control (a SegmentControl is projected on the space in the
+        amplitude inner product: exact for a control of the space); ``(x, residual)``, the
+        residual the amplitude of what the projection leaves out."""
+        if not self.segment:
+            return np.array(ctrl.coeffs, dtype=float), 0.0
+        spaces = segment_spaces(self._disc, self.lam, self.basis.omega, self.basis.K)
+        parts = []
+        for k, h in enumerate(spaces):
+            side, d, _ = h.rule
+            y = h.coordinates(ctrl.complex_fields(None, 1, side, d)[0][k],
+                              ctrl.complex_fields(None, 0, side, d)[1][k])
+            parts.append(np.r_[y.real, y.imag])
+        x = np.concatenate(parts)
+        total = ctrl.values()["amplitude"] if hasattr(ctrl, "values") else float(x @ x)
+        return x, max(total - float(x @ self.A @ x), 0.0)
+
+    def amplitude(self, x):
+        return float(x @ self.A @ x)
+
+
+def _fourier_forms(basis, lam):
+    from gaitsearch.weak.forms import spectral_forms
+    return spectral_forms(basis, lam)
+
+
+def continuum_basis(lam, tol=1e-4, **kwargs) -> SegmentBasis:
+    """The SegmentBasis whose space contains the continuum optimum at ``lam`` (its degree,
+    on the default mesh; :func:`gaitsearch.continuum_optimum` with ``tol`` and kwargs)."""
+    from gaitsearch.optimization.continuum import continuum_optimum
+    g = continuum_optimum(lam, tol=tol, **kwargs)
+    return SegmentBasis(p=g.control.disc.p, K=g.control.K, omega=g.omega)
+
+
+QUASI_NEWTON = True
+
+
+class _WeakSR1(SR1):
+    """SR1 updates of a Hessian model that starts from the weak problem's (module docstring)."""
+
+    def __init__(self, H0):
+        super().__init__(init_scale=H0)
+        self._H0 = H0
+
+    def initialize(self, n, approx_type):
+        super().initialize(n, approx_type)
+        self.B = np.array(self._H0, dtype=float)
+
+
 class _RejectedIterate(FullModelError):
-    """SLSQP asked for a gradient at a rejected point."""
+    """The optimiser asked for a gradient at a rejected point."""
 
 
 class _Problem:
-    """Values and gradients at c, cached (SLSQP asks for the objective, the constraints and
-    their gradients at the same points); the solve of a value call serves the gradient."""
+    """Values and gradients at x, cached (the optimiser asks for the objective, the constraints
+    and their gradients at the same points); the solve of a value call serves the gradient."""
 
-    def __init__(self, basis, lam, eps, options, method="adjoint"):
-        self.basis, self.lam, self.eps, self.options = basis, lam, eps, options
+    def __init__(self, space, lam, eps, options, method="adjoint"):
+        self.space, self.lam, self.eps, self.options = space, lam, eps, options
         # a trial that needs substeps is rejected anyway: no halvings; no long period maps
         self.trial = {"max_halvings": 0, **options,
                       "max_periods": min(options.get("max_periods", 200), TRIAL_MAX_PERIODS)}
         self.method = method
-        self.A = np.asarray(spectral_forms(basis, lam).A)
         self.key, self.value, self.grad, self.sol = None, None, None, None
         self.evaluations = self.rejected = 0
         self.accepted = None                 # the last point with gradients (an iterate)
+        self.error = None
 
-    def _at(self, c):
-        """``(<V>, C)`` at c, or None where c is rejected (module docstring)."""
-        key = c.tobytes()
+    def at(self, x):
+        """``(<V>, C)`` at x, or None where x is rejected (module docstring)."""
+        key = x.tobytes()
         if key != self.key:
             self.key, self.grad = key, None
             try:
-                sol = periodic_state(Control(self.basis, c.copy()), self.lam, self.eps,
-                                     **self.trial)
+                sol = periodic_state(self.space.control(x), self.lam, self.eps, **self.trial)
                 if sol.max_substeps > 1:
                     raise SolverError("substeps: not the fixed-step discrete map")
                 self.sol, self.value = sol, (sol.mean_V, sol.cost)
@@ -173,10 +311,10 @@ class _Problem:
                 self.sol, self.value, self.error = None, None, exc
         return self.value
 
-    def _gradients(self, c):
-        if self._at(c) is None:
-            raise _RejectedIterate(f"SLSQP asked for a gradient at a rejected point "
-                                   f"({self.error})")
+    def gradients(self, x):
+        """``(grad <V>, grad C)`` in the coordinates at an accepted x."""
+        if self.at(x) is None:
+            raise _RejectedIterate(f"gradient asked at a rejected point ({self.error})")
         if self.grad is None:
             if self.method == "adjoint":
                 o = self.options
@@ -184,166 +322,219 @@ class _Problem:
                                       newton_maxit=o.get("newton_maxit", NEWTON_MAXIT))
             else:
                 s = tangent_gradient(self.sol.control, self.lam, self.eps, **self.options)
-            self.grad = (s.grad_V, s.grad_cost)
-            self.accepted = c.copy()
+            self.grad = (self.space.pullback(s.grad_V), self.space.pullback(s.grad_cost))
+            self.accepted = x.copy()
         return self.grad
 
-    def objective(self, c):
-        v = self._at(c)
-        return REJECTED_MERIT if v is None else -v[0]
 
-    def objective_grad(self, c):
-        return -self._gradients(c)[0]
-
-    def cost_constraint(self, c, target):
-        v = self._at(c)
-        return REJECTED_MERIT if v is None else v[1] / self.eps**2 - target
-
-    def cost_constraint_grad(self, c, target=None):
-        return self._gradients(c)[1] / self.eps**2
-
-    def amplitude(self, c):
-        return float(c @ self.A @ c)
+def kkt(space, grad_V, grad_C, x, amplitude_active):
+    """``(residual, mu, nu)``: the multipliers of ``grad(-V) + mu grad C + nu grad A = 0``
+    (nu = 0 where the bound is inactive) by least squares, and the relative residual
+    (module docstring)."""
+    gA = 2.0 * space.A @ x
+    B = np.stack([grad_C, gA], axis=1) if amplitude_active else grad_C[:, None]
+    m = np.linalg.lstsq(B, grad_V, rcond=None)[0]
+    r = -grad_V + B @ m
+    res = float(np.abs(r).max() / max(np.abs(grad_V).max(), 1e-300))
+    return res, float(m[0]), (float(m[1]) if amplitude_active else 0.0)
 
 
-def weak_metric(forms, c0, cost):
-    """``R = M^{1/2}`` with M the absolute value of the weak problem's Lagrangian Hessian at c0
-    (module docstring, "Scaling"): ``2 (mu C + nu A - P)`` with the multipliers of
-    ``P c0 = mu C c0 + nu A c0`` (least squares, nu >= 0), eigenvalues floored at 1e-3 of the
-    largest; returns ``(R, R^{-1})``."""
-    P, C, A = forms.P, forms.C_mech + forms.C_chem, forms.A
-    B = np.stack([C @ c0, A @ c0], axis=1)
-    mu, nu = np.linalg.lstsq(B, P @ c0, rcond=None)[0]
-    if nu < 0:
-        mu, nu = float((C @ c0) @ (P @ c0) / max((C @ c0) @ (C @ c0), 1e-300)), 0.0
-    w, Q = np.linalg.eigh(2.0 * (mu * C + nu * A - P))
-    w = np.maximum(np.abs(w), 1e-3 * np.abs(w).max())
-    return (Q * np.sqrt(w)) @ Q.T, (Q / np.sqrt(w)) @ Q.T
+def _sqp(prob, x0, cost, amplitude, active, max_iter, gtol):
+    """One trust-constr run from x0 with the amplitude an equality (active) or left out:
+    ``(x, iterations, message)``, x accepted (module docstring)."""
+    sp, e2 = prob.space, prob.eps**2
+    H_obj = -2.0 * sp.P
+    H_C, H_A = 2.0 * sp.C, 2.0 * sp.A
 
+    def f(x):
+        v = prob.at(x)
+        return REJECTED_MERIT if v is None else -v[0] / e2
 
-def _slsqp(prob, c0, cost, amplitude, max_iter, ftol):
-    """One SLSQP run from c0 in the coordinates ``z = R (c - c0)`` of :func:`weak_metric`:
-    ``(c, iterations, success, message)``, c accepted (module docstring)."""
-    R, Ri = weak_metric(spectral_forms(prob.basis, prob.lam), c0, cost)
-    c_of = lambda z: c0 + Ri @ z  # noqa: E731
-    e2 = prob.eps**2
-    constraints = [
-        dict(type="eq", fun=lambda z: prob.cost_constraint(c_of(z), cost),
-             jac=lambda z: Ri @ prob.cost_constraint_grad(c_of(z))),
-        dict(type="ineq", fun=lambda z: amplitude - prob.amplitude(c_of(z)),
-             jac=lambda z: -2.0 * Ri @ (prob.A @ c_of(z)))]
+    def g(x):
+        return -prob.gradients(x)[0] / e2
+
+    def c(x):
+        v = prob.at(x)
+        out = [REJECTED_MERIT if v is None else v[1] / e2]
+        if active:
+            out.append(sp.amplitude(x))
+        return np.array(out)
+
+    def jac(x):
+        rows = [prob.gradients(x)[1] / e2]
+        if active:
+            rows.append(2.0 * sp.A @ x)
+        return np.array(rows)
+
+    lb = np.array([cost, amplitude] if active else [cost])
+    if QUASI_NEWTON:
+        con = [NonlinearConstraint(lambda x: c(x)[:1], lb[:1], lb[:1], jac=lambda x: jac(x)[:1],
+                                   hess=_WeakSR1(H_C))]
+        if active:
+            con.append(NonlinearConstraint(sp.amplitude, amplitude, amplitude,
+                                           jac=lambda x: 2.0 * sp.A @ x,
+                                           hess=lambda x, v: v[0] * H_A))
+        hobj = _WeakSR1(H_obj)
+    else:
+        con = [NonlinearConstraint(c, lb, lb, jac=jac, hess=lambda x, v: v[0] * H_C + (
+            v[1] * H_A if active else 0.0))]
+        hobj = lambda x: H_obj  # noqa: E731
     try:
-        res = minimize(lambda z: prob.objective(c_of(z)) / e2, np.zeros(c0.size),
-                       jac=lambda z: Ri @ prob.objective_grad(c_of(z)) / e2, method="SLSQP",
-                       constraints=constraints, options=dict(maxiter=max_iter, ftol=ftol))
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)   # "delta_grad == 0.0" and the like
+            res = minimize(f, x0, jac=g, hess=hobj, method="trust-constr",
+                           constraints=con,
+                           options=dict(maxiter=max_iter, gtol=gtol, xtol=1e-12,
+                                        initial_tr_radius=0.05 * np.sqrt(max(x0 @ x0, 1e-30))))
     except _RejectedIterate as exc:
-        return prob.accepted, 0, False, f"stopped at the last accepted iterate: {exc}"
-    c = c_of(np.asarray(res.x, dtype=float))
-    if prob._at(c) is None:
-        return prob.accepted, int(res.nit), False, (
-            f"SLSQP ended on a rejected point ({res.message}); returned the last accepted "
-            "iterate")
-    return c, int(res.nit), bool(res.success), str(res.message)
+        return prob.accepted, 0, f"stopped at the last accepted iterate: {exc}"
+    x = np.asarray(res.x, dtype=float)
+    if prob.at(x) is None:
+        return prob.accepted, int(res.nit), (f"ended on a rejected point ({res.message}); "
+                                             "returned the last accepted iterate")
+    return x, int(res.nit), str(res.message)
 
 
-def optimize(basis: Basis, lam, eps, cost=0.5, amplitude=1.0, *, start=None, max_iter=30,
-             ftol=1e-9, method="adjoint", cells=None, **options) -> FullModelGait:
-    """Maximise the full model's <V> over ``basis`` at fixed full-model cost and amplitude
-    (module docstring), from the weak optimum.
+def optimize(basis, lam, eps, cost=0.5, amplitude=1.0, *, start=None, max_iter=200,
+             gtol=1e-9, kkt_tol=1e-6, method="adjoint", cells=None, **options) -> FullModelGait:
+    """Maximise the full model's <V> over a control space at fixed full-model cost and
+    amplitude (module docstring), from the weak optimum.
 
     Parameters
     ----------
-    basis : Basis
-        Up to 64 coefficients.
+    basis : SegmentBasis or Basis
+        The space: a SegmentBasis (the edge-resolving space; :func:`continuum_basis` gives the
+        one that contains the continuum optimum at lam) or a Fourier Basis.
     lam : float >= 0
     eps : float > 0
     cost : float > 0
         Full-model ``C / eps**2`` to hold (C2 = cost in the weak limit).
     amplitude : float > 0
         Bound on ``<f1**2 + u1**2>`` (eq. (28)).
-    start : Control, optional
-        Start (default: the certified weak optimum ``gaitsearch.optimize(basis, lam)``).
+    start : Control or SegmentControl, optional
+        The weak gait to start from and compare with (default: the continuum optimum at lam
+        for a SegmentBasis, the certified optimum of a Basis), rescaled to the full-model cost.
     max_iter : int
-        SLSQP iterations per run.
-    ftol : float
-        SLSQP's tolerance on the objective.
+        SQP iterations per run.
+    gtol : float
+        trust-constr's tolerance on the Lagrangian's gradient and the constraints.
+    kkt_tol : float
+        The KKT residual and the cost error (relative) below which the result is a success.
     method : {"adjoint", "tangent"}
-        The gradient route (:func:`gaitsearch.full_model.gradient`).
+        The gradient route (:func:`gaitsearch.full_model.gradient`; "tangent" for a Basis only).
     cells : int or CellGrid, optional
-        The cells in y (default: :func:`gaitsearch.full_model.default_grid`'s); the steps
-        follow the resolution rule at the density's log range (module docstring, "Steps").
+        The cells in y (default: :func:`gaitsearch.full_model.default_grid`'s).
     **options
         Passed to :func:`gaitsearch.full_model.periodic_state` (grid, tol, rho_floor, ...);
-        a given ``grid = (Nt, cells)`` is used as it is (no further steps for the density
-        range).
+        a given ``grid = (Nt, cells)`` is used as it is.
 
     Returns
     -------
     FullModelGait
     """
-    if not isinstance(basis, Basis):
-        raise TypeError(f"basis must be a gaitsearch.Basis, got {type(basis).__name__}")
-    if basis.size > 64:
-        raise ValueError(f"basis has {basis.size} coefficients; the full-model optimiser takes "
-                         "at most 64")
+    c0 = time.process_time()
     if method not in ("adjoint", "tangent"):
         raise ValueError(f"method must be 'adjoint' or 'tangent', got {method!r}")
+    if method == "tangent" and isinstance(basis, SegmentBasis):
+        raise ValueError("method='tangent' needs a Fourier Basis (one tangent per coefficient)")
     lam, eps = nonnegative_lam(lam), check_eps(eps)
     cost, amplitude = positive_number("cost", cost), positive_number("amplitude", amplitude)
     max_iter = integer("max_iter", max_iter, 1)
-    weak = weak_optimize(basis, lam).control
-    c = np.array((start if start is not None else weak).coeffs, dtype=float)
+    space = ControlSpace(basis, lam)
+    weak_ctrl, weak_P2 = _weak_start(space, start)
+    xw, _ = space.coordinates(weak_ctrl)
     fixed_grid = options.get("grid") is not None
     if fixed_grid and cells is not None:
         raise ValueError("give grid or cells, not both")
-    options = _fixed_steps(Control(basis, c), lam, eps, options, cells)
-    nit, evaluations, rejected = 0, 0, 0
-    for rounds in range(1, MAX_ROUNDS + 1):
-        prob = _Problem(basis, lam, eps, options, method)
-        c, n, success, message = _slsqp(prob, c, cost, amplitude, max_iter, ftol)
+    options = _fixed_steps(space.control(xw), lam, eps, options, cells)
+    weak_sol = periodic_state(space.control(xw), lam, eps, **options)
+    try:
+        scale, scaled = _at_cost(space.control(xw), lam, eps, cost, weak_sol, options)
+        xs = scale * xw
+        V_at_cost, A_at_cost = scaled.mean_V, space.amplitude(xs)
+    except FullModelError:
+        xs, V_at_cost, A_at_cost = xw, None, None
+    # start feasible where the rescaled gait is within the bound; else on the bound
+    x = xs if A_at_cost is None or A_at_cost <= amplitude else xs * np.sqrt(
+        amplitude / A_at_cost)
+    active = True
+    nit = evaluations = rejected = rounds = 0
+    message = ""
+    while rounds < MAX_ROUNDS + 1:
+        rounds += 1
+        prob = _Problem(space, lam, eps, options, method)
+        x, n, message = _sqp(prob, x, cost, amplitude, active, max_iter, gtol)
         nit, evaluations, rejected = nit + n, evaluations + prob.evaluations, (
             rejected + prob.rejected)
-        sol = periodic_state(Control(basis, c), lam, eps, **options)
-        if fixed_grid:
+        gV, gC = prob.gradients(x)
+        res, mu, nu = kkt(space, gV, gC, x, active)
+        if active and nu < 0 and rounds <= MAX_ROUNDS:
+            active = False                    # the bound pushes the wrong way: release it
+            x = x * (1 - 1e-3)
+            continue
+        if fixed_grid or rounds > MAX_ROUNDS:
             break
-        # resolve_steps returns the finer of its last two step counts: the steps in use pass
-        # its doubling check when that is at most twice them
+        sol = prob.sol
         Nt = resolve_steps(sol, **_solver_options(options)).grid[0]
         if Nt <= 2 * options["grid"][0]:
             break
         options = {**options, "grid": (Nt, options["grid"][1])}
-    weak_sol = periodic_state(weak, lam, eps, **options)
-    try:
-        scale, scaled = _at_cost(weak, lam, eps, cost, weak_sol, options)
-        V_at_cost, A_at_cost = scaled.mean_V, prob.amplitude(scale * weak.coeffs)
-    except FullModelError:
-        V_at_cost = A_at_cost = None
+        weak_sol = periodic_state(space.control(xw), lam, eps, **options)
+        if V_at_cost is not None:
+            scale, scaled = _at_cost(space.control(xw), lam, eps, cost, weak_sol, options)
+            V_at_cost = scaled.mean_V
+    sol = prob.sol
+    A_x = space.amplitude(x)
+    cost_error = abs(sol.cost / eps**2 - cost)
+    success = bool(res <= kkt_tol and cost_error <= kkt_tol * cost
+                   and A_x <= amplitude * (1 + kkt_tol) and (not active or nu >= 0))
+    if V_at_cost is not None and A_at_cost <= amplitude and sol.mean_V < V_at_cost:
+        success, message = False, (f"ended below the rescaled weak optimum ({message}); "
+                                   "returned that gait")
+        x, sol = xs, periodic_state(space.control(xs), lam, eps, **options)
+        A_x, cost_error = space.amplitude(xs), abs(sol.cost / eps**2 - cost)
     return FullModelGait(
-        control=sol.control, mean_V=sol.mean_V, weak_mean_V=weak_sol.mean_V,
-        cost=sol.cost / eps**2, amplitude=prob.amplitude(c), weak_cost=weak_sol.cost / eps**2,
-        weak_mean_V_at_cost=V_at_cost, weak_amplitude_at_cost=A_at_cost,
-        P2=evaluate(sol.control, lam).P2, lam=lam, eps=eps, iterations=nit,
-        evaluations=evaluations, rejected=rejected, rounds=rounds, success=success,
-        message=message, solution=sol)
+        control=sol.control, x=x, mean_V=sol.mean_V, weak_mean_V=weak_sol.mean_V,
+        cost=sol.cost / eps**2, amplitude=A_x, cost_error=cost_error,
+        weak_cost=weak_sol.cost / eps**2, weak_mean_V_at_cost=V_at_cost,
+        weak_amplitude_at_cost=A_at_cost, weak_control=weak_ctrl, weak_P2=weak_P2, P2=float(x @ space.P @ x),
+        kkt_residual=res, mu=mu, nu=nu, amplitude_active=active, lam=lam, eps=eps,
+        dimension=space.n, iterations=nit, evaluations=evaluations, rejected=rejected,
+        rounds=rounds, seconds=time.process_time() - c0, success=success, message=message,
+        solution=sol)
+
+
+def _weak_start(space, start):
+    """``(control, P2)`` of the start: given, or the weak optimum of the space's continuum
+    (module docstring)."""
+    if start is not None:
+        x, _ = space.coordinates(start)
+        return start, float(x @ space.P @ x)
+    if space.segment:
+        from gaitsearch.optimization.continuum import continuum_optimum
+        b = space.basis
+        g = continuum_optimum(space.lam, omega=b.omega, K=b.K)
+        return g.control, g.P2
+    from gaitsearch.optimization.certified import optimize as weak_optimize
+    g = weak_optimize(space.basis, space.lam)
+    return g.control, g.P2
 
 
 def _at_cost(ctrl, lam, eps, cost, sol, options):
     """``(sigma, state)`` with the full-model cost of ``sigma * ctrl`` equal to ``cost eps^2``
-    to 1e-8 relative (the periodic state holds to tol = 1e-9 eps^2).
+    to 1e-10 relative.
 
     The cost is smooth and increasing in sigma but far from ``sigma^2`` beyond the breakdown
-    amplitude (Basis(L=8) optimum at lambda = 1e6, eps = 2: C/eps^2 = 130 at sigma = 1, 0.32 at
-    0.5), where a secant on the cost itself jumps out of the density range (from sigma = 0.06
-    to 7.4).  So: a secant on ``log C`` against ``log sigma`` through the last two points
-    (exact for a power law), kept inside the bracket of the sigmas seen on either side (the
-    geometric mean where it would leave it); SolverError if 40 solves do not reach the
-    cost."""
+    amplitude, where a secant on the cost itself jumps out of the density range.  So: a secant
+    on ``log C`` against ``log sigma`` through the last two points (exact for a power law),
+    kept inside the bracket of the sigmas seen on either side (the geometric mean where it
+    would leave it); SolverError if 40 solves do not reach the cost."""
     target = cost * eps**2
     lo = hi = prev = None                 # (log sigma, log ratio): below, above, last
     x = 0.0
     for _ in range(40):
         r = float(np.log(sol.cost / target))
-        if abs(r) <= 1e-8:
+        if abs(r) <= 1e-10:
             return float(np.exp(x)), sol
         if r < 0:
             lo = (x, r)
@@ -356,9 +547,15 @@ def _at_cost(ctrl, lam, eps, cost, sol, options):
         if lo is not None and hi is not None and not lo[0] < new < hi[0]:
             new = 0.5 * (lo[0] + hi[0])
         prev, x = (x, r), float(new)
-        sol = periodic_state(ctrl.scaled(float(np.exp(x))), lam, eps, **options)
+        sol = periodic_state(_scaled(ctrl, float(np.exp(x))), lam, eps, **options)
     raise SolverError(f"the rescaled weak optimum did not reach the cost {cost:g} eps^2 in 40 "
                       f"solves (sigma = {np.exp(x):.6g}, C/eps^2 = {sol.cost / eps**2:.6g})")
+
+
+def _scaled(ctrl, sigma):
+    if isinstance(ctrl, Control):
+        return ctrl.scaled(sigma)
+    return type(ctrl)(ctrl.disc, ctrl.lam, ctrl.omega, sigma * ctrl.coefs)
 
 
 def _solver_options(options):
@@ -367,9 +564,9 @@ def _solver_options(options):
 
 
 def _fixed_steps(ctrl, lam, eps, options, cells):
-    """The options with a grid on which the start needs no substeps, fixed for one SLSQP run:
-    the given grid, or the one :func:`periodic_state` chooses for the start at this eps (steps
-    for its density's log range; on the given cells), its steps multiplied by the substeps the
+    """The options with a grid on which the start needs no substeps, fixed for one run: the
+    given grid, or the one :func:`periodic_state` chooses for the start at this eps (steps for
+    its density's log range; on the given cells), its steps multiplied by the substeps the
     start needed."""
     options = dict(options)
     if options.get("grid") is None and cells is None:

@@ -151,8 +151,10 @@ class SemiDiscretisation:
         1/rho - 1/rho_tilde))>`` is ``<int -f d_y w dy> + lam <int u (u + 1/r - 1) dy>`` with
         ``f = -d_y s``, ``w = s + log r``, ``r = rho / rho_tilde``; ``C / eps**2 -> C2`` of eq.
         (23) (``-f d_y w -> d_y s1 d_y w1``, ``u (u + 1/r - 1) -> u1 (u1 + s1 - w1)``).  The
-        mechanical integral is the midpoint rule on the faces (``sum ds dw / dc``), the chemical
-        one on the cells (both second order).
+        mechanical integral is the midpoint rule on the faces (``sum ds dw / dc``, with ds the
+        face data of the steps, whose seam face carries the correction for a jump of u1,
+        :mod:`~gaitsearch.full_model.drive`, so that the cost is the function the adjoint
+        differentiates), the chemical one on the cells (both second order).
 
         The chemical integral is not taken in that direct form: where the bulk is quasi-static
         (large lam) ``u - v/(1+v)`` is O(omega / lam) and the factor lam would carry the time
@@ -164,22 +166,24 @@ class SemiDiscretisation:
         du_k/dt`` (:func:`~gaitsearch.full_model.kernels.chemical_density`), equal to the direct
         form for the time-continuous periodic state and free of the factor lam.
         """
-        s, u = self.fields(t)
-        v = np.asarray(v, dtype=float)
-        w = s + np.log1p(v)
-        face = lambda a: np.roll(a, -1, axis=-1) - a  # noqa: E731
-        mech = float(np.mean(face(s) * face(w) @ (1.0 / self.dc)))
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        v = np.atleast_2d(np.asarray(v, dtype=float))
+        et = np.exp(1j * self.omega * np.outer(t, np.arange(1, self.K + 1)))
+        Pds = self.dsc - 1j * self.dss
+        ds_all = np.real(et @ Pds)                 # the face data the steps and V use
+        q = np.log1p(v)
+        mech = float(np.mean((ds_all * (ds_all + np.roll(q, -1, axis=-1) - q)) @ (1.0 / self.dc)))
         if not self.lam:
             return mech, 0.0
         ds, uk, udot = np.empty(self.Ny), np.empty(self.Ny), np.empty(self.Ny)
         chem = 0.0
-        for tn, vn in zip(np.atleast_1d(t), np.atleast_2d(v)):
+        for tn, vn in zip(t, v):
             kernels.control_at(float(tn), self.omega, self.dsc, self.dss, self.uc, self.us, ds,
                                uk)
             kernels.control_rate_at(float(tn), self.omega, self.uc, self.us, udot)
             chem += kernels.chemical_density(np.ascontiguousarray(vn), ds, uk, udot, self.hc,
                                              self.dc)
-        return mech, chem / len(np.atleast_1d(t))
+        return mech, chem / len(t)
 
     def control_data(self, t):
         """``(ds, u)`` at time t: face differences of ``eps s1`` and cell values of ``eps u1``."""
