@@ -40,7 +40,7 @@ import pandas as pd  # noqa: E402
 
 from gaitsearch import full_model as fm  # noqa: E402
 from gaitsearch import plots  # noqa: E402
-from gaitsearch.cli import resolution  # noqa: E402
+from _resolution import resolution  # noqa: E402
 from gaitsearch.controls import waves  # noqa: E402
 from gaitsearch.full_model.optimize import continuum_basis  # noqa: E402
 from gaitsearch.full_model.resolution import kappa_length  # noqa: E402
