@@ -45,11 +45,12 @@ from gaitsearch.controls import waves  # noqa: E402
 from gaitsearch.full_model.optimize import continuum_basis  # noqa: E402
 from gaitsearch.full_model.resolution import kappa_length  # noqa: E402
 from gaitsearch.provenance import output_dir, stamp  # noqa: E402
-from gaitsearch.weak.splines import half_rule  # noqa: E402
+from gaitsearch.weak.segment.splines import gauss_rule  # noqa: E402
+from scipy.optimize import brentq  # noqa: E402
 
 OUT = output_dir()
 LAMS = (1e2, 1e3, 1e4, 1e5, 1e6)
-EPS = (0.05, 0.1, 0.2, 0.3, 0.5, 0.7, 1.0, 1.4, 2.0, 2.8, 4.0, 5.6, 8.0)
+EPS = (0.05, 0.1, 0.2, 0.3, 0.5, 0.7, 1.0, 1.4, 2.0, 2.8, 4.0, 5.6)
 QUICK = ((1e2, (0.5,)),)
 COST, AMPLITUDE = 0.5, 1.0
 WORKERS = 2
@@ -64,19 +65,36 @@ def structure(ctrl):
     ``d50`` and its ratio to ``|kappa|^-1/2``, the chemical share of the amplitude, and the
     signed travelling fractions of s1 and u1."""
     D = ctrl.disc
-    side, d, w = half_rule(D.dnodes, D.p + 4)
-    S1 = ctrl.complex_fields(None, 1, side, d)[0]
-    U0 = ctrl.complex_fields(None, 0, side, d)[1]
-    dens_f = w * np.sum(np.abs(S1) ** 2, axis=0) / 2
-    dens_u = w * np.sum(np.abs(U0) ** 2, axis=0) / 2
-    order = np.argsort(d, kind="stable")
-    cum = np.cumsum((dens_f + dens_u)[order])
-    d50 = float(np.interp(0.5 * cum[-1], cum, d[order]))
+    total_f, total_u = (_within(ctrl, 0.5, part) for part in (0, 1))
+    total = total_f + total_u
+    d50 = brentq(lambda d: _within(ctrl, d, 0) + _within(ctrl, d, 1) - 0.5 * total, 0.0, 0.5,
+                 xtol=1e-14 * max(D.dnodes[1], 1e-300), rtol=1e-12)
     proj = ctrl.to_control(TRAVEL_L)
     return dict(d50=d50, d50_over_layer=d50 / kappa_length(ctrl.lam, ctrl.omega),
-                chem_amplitude_share=float(dens_u.sum() / (dens_f.sum() + dens_u.sum())),
-                s_travelling=waves.travelling_fraction(proj, "s", signed=True),
-                u_travelling=waves.travelling_fraction(proj, "u", signed=True))
+                chem_amplitude_share=total_u / total,
+                s_travelling=_travelling(proj, "s"), u_travelling=_travelling(proj, "u"))
+
+
+def _within(ctrl, dist, part):
+    """The amplitude of f1 (part 0) or u1 (part 1) within ``dist`` of the edges: the time mean
+    of the field squared, integrated over both halves by a Gauss rule exact on every element
+    of the control's mesh (cut at dist)."""
+    dn = ctrl.disc.dnodes
+    nodes = np.r_[dn[dn < dist], dist]
+    d, w = gauss_rule(nodes, ctrl.disc.p + 4)
+    total = 0.0
+    for side in (-1.0, 1.0):
+        F = ctrl.complex_fields(None, 1 - part, np.full(d.size, side), d)[part]
+        total += float(w @ np.sum(np.abs(F) ** 2, axis=0)) / 2
+    return total
+
+
+def _travelling(ctrl, field):
+    """The signed travelling fraction of ``field``; None where the field is zero."""
+    try:
+        return waves.travelling_fraction(ctrl, field, signed=True)
+    except ValueError:
+        return None
 
 
 def run_lambda(job):
@@ -116,6 +134,9 @@ def run_lambda(job):
             iterations=g.iterations, evaluations=g.evaluations, rejected=g.rejected,
             rounds=g.rounds, message=g.message, cpu_s=time.process_time() - c0)
         rows.append(row)
+        print(f"lambda = {lam:g}, eps = {eps:g}: {status}, <V>/eps^2 = {row['V_eps2']:.6g}, "
+              f"gain {row['gain'] if row['gain'] is None else round(row['gain'], 5)}, "
+              f"{g.iterations} iterations, {row['cpu_s']:.1f} s CPU", flush=True)
         if not g.success:
             break
     return rows

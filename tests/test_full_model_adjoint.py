@@ -152,11 +152,12 @@ def test_gradient_errors():
 # the optimiser on the adjoint gradients
 def test_optimiser_routes_agree():
     """The optimiser on the adjoint and on the tangent-linear gradients takes the same path:
-    the same optimum to the periodicity and SQP tolerances."""
+    after the same 6 SQP iterations the same iterate to the periodicity and Newton tolerances
+    (the tangent route costs a tangent per coefficient: a short path keeps the test short)."""
     basis, lam, grid = gs.Basis(L=1), 100.0, (48, 64)
-    a = fm.optimize(basis, lam, 1.0, grid=grid)
-    t = fm.optimize(basis, lam, 1.0, grid=grid, method="tangent")
-    assert a.success and t.success and a.iterations == t.iterations
+    a = fm.optimize(basis, lam, 1.0, grid=grid, max_iter=6)
+    t = fm.optimize(basis, lam, 1.0, grid=grid, max_iter=6, method="tangent")
+    assert a.iterations == t.iterations == 6
     np.testing.assert_allclose(a.control.coeffs, t.control.coeffs, rtol=0, atol=1e-7)
     assert abs(a.mean_V / t.mean_V - 1) < 1e-9
 

@@ -96,12 +96,15 @@ def test_segment_optimum_at_finite_amplitude(space):
 
 
 def test_segment_optimum_small_eps_is_the_weak_optimum(space):
-    """At eps = 0.05 the full problem is the weak one to O(eps^2): the optimum is within 1e-3 of
-    the rescaled continuum optimum (gain 1 to that order) and its P2 within 1e-4 of P2*."""
-    g = fm.optimize(space.basis, LAM, 0.05, grid=GRID)
+    """At eps = 0.05 the full problem is the weak one to O(eps^2): on the default grid (within
+    1e-4 of its grid limit) the optimum is within 2e-3 of the rescaled continuum optimum (gain 1
+    to that order; measured 1.0004) and its P2 within 1e-3 of P2* (measured 3.1e-4 below: the
+    optimum follows the O(eps^2) and grid corrections of the model).  (On the coarse test grid
+    the discrete model's own weak optimum differs from the continuum's by 0.6%.)"""
+    g = fm.optimize(space.basis, LAM, 0.05)
     assert g.success, g.message
-    assert 1.0 <= g.gain < 1 + 1e-3
-    assert g.P2 == pytest.approx(g.weak_P2, rel=1e-4)
+    assert 1.0 <= g.gain < 1 + 2e-3
+    assert g.P2 == pytest.approx(g.weak_P2, rel=1e-3)
 
 
 def test_optimize_errors():

@@ -138,34 +138,44 @@ def test_fd_search_agrees_with_forms_and_certificate():
 
 
 # --- the full-model optimum study (experiments/full_model_optimum.py) -----------------------
-def test_full_model_optimum_shape_measures_of_a_standing_mode():
-    """s1 = cos(omega t) sin(2 pi y), u1 = 0: f1 = -2 pi cos(omega t) cos(2 pi y), so <f1^2>(y)
-    = 2 pi^2 cos^2(2 pi y), peak |f1| = 2 pi, no u1; the share of the amplitude within 0.1 of
-    the edges is 2 int_0.4^0.5 cos^2 / int_-0.5^0.5 cos^2 = 4 (0.05 + sin(0.4 pi) / (8 pi)) =
-    0.35137 (to the O(1/Ny) of a Riemann sum over part of the period); a standing wave has
-    signed travelling fraction 0, a zero u1 none."""
+def test_full_model_optimum_structure_of_a_standing_mode():
+    """s1 = cos(omega t) cos(2 pi y), u1 = 0, written in the segment spaces: <f1^2>(y) is
+    proportional to sin^2(2 pi y) = sin^2(2 pi d), d = 1/2 - |y|, so the amplitude within d of
+    the edges is proportional to d/2 - sin(4 pi d)/(8 pi) per half (of 1/4): half of it lies
+    within d50 = 1/4 exactly (sin(pi) = 0); no u1 (chemical share 0); a standing wave (signed
+    travelling fraction 0)."""
+    from gaitsearch.weak.segment.control import SegmentControl
+    from gaitsearch.weak.segment.forms import default_mesh
+
     study = load("full_model_optimum")
     basis = gs.Basis(L=1, K=1, fields="s")
     coeffs = np.zeros(basis.size)
-    coeffs[basis.index("s", 1, "cos", 1, "sin")] = 1.0
-    m = study.shape(gs.Control(basis, coeffs), 100.0)       # edge width min(0.1, 0.2) = 0.1
-    assert m["u_share"] == 0 and m["u1_peak"] == 0 and m["u_travelling"] is None
-    assert m["f1_peak"] == pytest.approx(2 * np.pi, rel=1e-4)
-    assert m["edge_share"] == pytest.approx(4 * (0.05 + np.sin(0.4 * np.pi) / (8 * np.pi)),
-                                            rel=3e-3)
-    assert abs(m["s_travelling"]) < 1e-12
+    coeffs[basis.index("s", 1, "cos", 1, "cos")] = 1.0
+    lam = 100.0
+    seg = SegmentControl.from_control(gs.Control(basis, coeffs), default_mesh(lam), 8, lam)
+    m = study.structure(seg)
+    assert m["d50"] == pytest.approx(0.25, abs=1e-6)
+    assert m["chem_amplitude_share"] < 1e-12
+    assert abs(m["s_travelling"]) < 1e-9
 
 
-def test_full_model_optimum_keeps_a_failed_case_with_its_reason():
-    """eps = 50 drives the weak optimum of the ansatz at lambda = 100 out of the density range
-    in its first step: the case is a row with the status and the error, no gain, and the gain
-    table says so instead of printing a NaN."""
+def test_full_model_optimum_summary():
+    """The growth exponent of a pure power law lambda^0.3 is 0.3 (least squares over 1e4 .. 1e6
+    and between neighbours); the gain thresholds interpolate log-linearly in eps: a gain that is
+    0 at eps = 1 and 0.02 at eps = 4 reaches 1 % at eps = 2; never reached gives None; a case
+    that did not converge takes no part."""
     study = load("full_model_optimum")
-    row, shapes, coeffs = study.run_case((gs.Basis(L=1), 100.0, 50.0))
-    assert row["status"] == "weak start leaves the density range"
-    assert row["reason"].startswith("DensityBlowUpError") and "gain" not in row
-    assert shapes == [] and coeffs is None
-    ok = dict(lam=100.0, eps=1.0, status="converged", gain=1.04)
-    text = study.gain_table(pd.DataFrame([ok, row]))
-    assert text.loc[1.0, 100.0] == "1.0400"
-    assert text.loc[50.0, 100.0] == "- (weak start leaves the density range)"
+    rows = []
+    for lam in (1e4, 1e5, 1e6):
+        for eps, gain in ((1.0, 1.0), (4.0, 1.02)):
+            rows.append(dict(lam=lam, eps=eps, status="converged", V_eps2=lam**0.3,
+                             P2_star=2 * lam**0.25, gain=gain))
+    rows.append(dict(lam=1e6, eps=8.0, status="not converged", V_eps2=1.0, P2_star=0, gain=9))
+    s = study.summary(pd.DataFrame(rows))
+    growth = s[s.kind == "growth exponent"].set_index("eps")
+    assert growth.exponent[1.0] == pytest.approx(0.3, rel=1e-12)
+    assert growth.P2_star_exponent[1.0] == pytest.approx(0.25, rel=1e-12)
+    assert growth["exponent_10000_100000"][4.0] == pytest.approx(0.3, rel=1e-12)
+    thr = s[s.kind == "gain threshold"].set_index("lam")
+    assert thr["eps_gain_0.01"][1e6] == pytest.approx(2.0, rel=1e-12)
+    assert thr["eps_gain_0.1"].isna().all() and thr.largest_eps[1e6] == 4.0

@@ -44,7 +44,7 @@ from gaitsearch.full_model.semidiscrete import (DEFAULT_TABLEAU, NEWTON_MAXIT,
 from gaitsearch.full_model.sensitivity import (Sensitivity, require_fixed_steps,
                                                tangent_gradient)
 from gaitsearch.full_model.solver import anderson_step, periodic_state
-from gaitsearch.weak.segment_control import SegmentControl
+from gaitsearch.weak.segment.control import SegmentControl
 
 ADJOINT_ANDERSON = 3
 

@@ -75,6 +75,9 @@ def cell_harmonics(ctrl, grid: CellGrid, eps):
     return eps * S, eps * U
 
 
+_SYNTHESIS = {}
+
+
 def segment_synthesis(ctrl: SegmentControl, grid: CellGrid, lam):
     """The linear maps from a SegmentControl's spline coefficients to its cell data: per
     harmonic k the complex matrices ``(Ms_k, Mu_k)``, shape (Ny, n), with
@@ -82,11 +85,16 @@ def segment_synthesis(ctrl: SegmentControl, grid: CellGrid, lam):
     seam correction included) and ``Pu[k] = eps Mu_k @ coefs[k]``.
 
     They are the design matrices of the control's own fields at the centres (side and
-    distance to the edge, as :meth:`~gaitsearch.weak.segment_control.SegmentControl.
+    distance to the edge, as :meth:`~gaitsearch.weak.segment.control.SegmentControl.
     complex_fields` evaluates them): ``S = W - (W'' + lam_c U) / kappa_k`` with the control's
     lambda ``lam_c``, U itself; the gradient of a functional of the cell data with respect to
     the coefficients is their transpose (:func:`gaitsearch.full_model.adjoint.
-    coefficient_gradient`)."""
+    coefficient_gradient`).  The last one is kept (an optimiser asks for it at every gradient
+    on one grid and one space)."""
+    key = (id(ctrl.disc), ctrl.lam, ctrl.omega, ctrl.K, id(grid), float(lam))
+    hit = _SYNTHESIS.get(key)
+    if hit is not None and hit[0] is ctrl.disc and hit[1] is grid:
+        return hit[2]
     D = ctrl.disc
     side, d = grid.side, grid.dist
     BW0, BW2 = (D.W.design(side, d, nu).toarray() for nu in (0, 2))
@@ -104,6 +112,8 @@ def segment_synthesis(ctrl: SegmentControl, grid: CellGrid, lam):
             dS[-1] += lam * jump * a * a / 2
         Ms.append(dS)
         Mu.append(U)
+    _SYNTHESIS.clear()
+    _SYNTHESIS[key] = (ctrl.disc, grid, (Ms, Mu))
     return Ms, Mu
 
 

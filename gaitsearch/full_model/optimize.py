@@ -66,19 +66,24 @@ from dataclasses import dataclass, field
 from typing import Optional
 
 import numpy as np
-from scipy.optimize import SR1, NonlinearConstraint, minimize
+from scipy.optimize import SR1, LinearConstraint, NonlinearConstraint, minimize
 
 from gaitsearch.checks import integer, nonnegative_lam, positive_number
 from gaitsearch.controls.basis import Basis
 from gaitsearch.controls.control import Control
+from gaitsearch.controls.symmetry import time_pairs
 from gaitsearch.full_model.adjoint import solution_gradient
 from gaitsearch.full_model.errors import FullModelError, SolverError
 from gaitsearch.full_model.resolution import default_steps
 from gaitsearch.full_model.semidiscrete import NEWTON_MAXIT, check_eps
 from gaitsearch.full_model.sensitivity import tangent_gradient
+from gaitsearch.linalg.threads import single_threaded_blas
 from gaitsearch.full_model.solver import FullModelSolution, periodic_state, resolve_steps
-from gaitsearch.weak.segment_basis import SegmentBasis, _assembled
-from gaitsearch.weak.segment_forms import segment_spaces
+from gaitsearch.optimization.certified import optimize as weak_optimize
+from gaitsearch.optimization.continuum import continuum_optimum
+from gaitsearch.weak.forms import spectral_forms
+from gaitsearch.weak.segment.basis import SegmentBasis, _assembled
+from gaitsearch.weak.segment.forms import segment_spaces
 
 REJECTED_MERIT = 1e3
 MAX_ROUNDS = 3
@@ -204,7 +209,7 @@ class ControlSpace:
                 start += 2 * r
             self.T = T
         elif isinstance(basis, Basis):
-            F = _fourier_forms(basis, lam)
+            F = spectral_forms(basis, lam)
             self.T = None
         else:
             raise TypeError(f"basis must be a gaitsearch.Basis or SegmentBasis, got "
@@ -247,16 +252,25 @@ class ControlSpace:
     def amplitude(self, x):
         return float(x @ self.A @ x)
 
-
-def _fourier_forms(basis, lam):
-    from gaitsearch.weak.forms import spectral_forms
-    return spectral_forms(basis, lam)
+    def phase_generator(self, x):
+        """``d/dtau`` of the coordinates of the control shifted in time by tau, per unit of
+        ``omega tau``: harmonic k's phasor turns at rate k (orthogonal to x)."""
+        x = np.asarray(x, dtype=float)
+        if self.segment:
+            k, part = self.basis.phases(self.lam)
+            g = np.empty_like(x)
+            re, im = np.flatnonzero(part == 0), np.flatnonzero(part == 1)
+            g[re], g[im] = -k[re] * x[im], k[im] * x[re]
+            return g
+        c, s_, k = time_pairs(self.basis)
+        g = np.zeros_like(x)
+        g[c], g[s_] = k * x[s_], -k * x[c]
+        return g
 
 
 def continuum_basis(lam, tol=1e-4, **kwargs) -> SegmentBasis:
     """The SegmentBasis whose space contains the continuum optimum at ``lam`` (its degree,
     on the default mesh; :func:`gaitsearch.continuum_optimum` with ``tol`` and kwargs)."""
-    from gaitsearch.optimization.continuum import continuum_optimum
     g = continuum_optimum(lam, tol=tol, **kwargs)
     return SegmentBasis(p=g.control.disc.p, K=g.control.K, omega=g.omega)
 
@@ -281,8 +295,11 @@ class _RejectedIterate(FullModelError):
 
 
 class _Problem:
-    """Values and gradients at x, cached (the optimiser asks for the objective, the constraints
-    and their gradients at the same points); the solve of a value call serves the gradient."""
+    """Values and gradients at x, cached for the last few points (the optimiser asks for the
+    objective, the constraints and their gradients at the same points, and returns to the
+    iterate after a rejected trial); the solve of a value call serves the gradient."""
+
+    CACHED = 4
 
     def __init__(self, space, lam, eps, options, method="adjoint"):
         self.space, self.lam, self.eps, self.options = space, lam, eps, options
@@ -290,56 +307,69 @@ class _Problem:
         self.trial = {"max_halvings": 0, **options,
                       "max_periods": min(options.get("max_periods", 200), TRIAL_MAX_PERIODS)}
         self.method = method
-        self.key, self.value, self.grad, self.sol = None, None, None, None
+        self.cache = {}                      # x bytes -> [value or None, sol, grad, error]
         self.evaluations = self.rejected = 0
-        self.accepted = None                 # the last point with gradients (an iterate)
-        self.error = None
+        self.accepted = None                 # the last admissible point with gradients
+        self.accepted_grad = None
 
-    def at(self, x):
-        """``(<V>, C)`` at x, or None where x is rejected (module docstring)."""
+    def _entry(self, x):
         key = x.tobytes()
-        if key != self.key:
-            self.key, self.grad = key, None
+        if key not in self.cache:
             try:
                 sol = periodic_state(self.space.control(x), self.lam, self.eps, **self.trial)
                 if sol.max_substeps > 1:
                     raise SolverError("substeps: not the fixed-step discrete map")
-                self.sol, self.value = sol, (sol.mean_V, sol.cost)
+                entry = [(sol.mean_V, sol.cost), sol, None, None]
                 self.evaluations += 1
             except FullModelError as exc:
                 self.rejected += 1
-                self.sol, self.value, self.error = None, None, exc
-        return self.value
+                entry = [None, None, None, exc]
+            if len(self.cache) >= self.CACHED:
+                self.cache.pop(next(iter(self.cache)))
+            self.cache[key] = entry
+        return self.cache[key]
+
+    def at(self, x):
+        """``(<V>, C)`` at x, or None where x is rejected (module docstring)."""
+        return self._entry(x)[0]
+
+    def solution(self, x):
+        return self._entry(x)[1]
 
     def gradients(self, x):
-        """``(grad <V>, grad C)`` in the coordinates at an accepted x."""
-        if self.at(x) is None:
-            raise _RejectedIterate(f"gradient asked at a rejected point ({self.error})")
-        if self.grad is None:
+        """``(grad <V>, grad C)`` in the coordinates at x; at a rejected x those of the last
+        admissible point (a quasi-Newton update then sees no change and skips; the point
+        itself has the rejected merit), _RejectedIterate where there is none yet."""
+        e = self._entry(x)
+        if e[0] is None:
+            if self.accepted_grad is None:
+                raise _RejectedIterate(f"gradient asked at a rejected point ({e[3]})")
+            return self.accepted_grad
+        if e[2] is None:
             if self.method == "adjoint":
                 o = self.options
-                s = solution_gradient(self.sol, newton_tol=o.get("newton_tol", 1e-12),
+                s = solution_gradient(e[1], newton_tol=o.get("newton_tol", 1e-12),
                                       newton_maxit=o.get("newton_maxit", NEWTON_MAXIT))
             else:
-                s = tangent_gradient(self.sol.control, self.lam, self.eps, **self.options)
-            self.grad = (self.space.pullback(s.grad_V), self.space.pullback(s.grad_cost))
-            self.accepted = x.copy()
-        return self.grad
+                s = tangent_gradient(e[1].control, self.lam, self.eps, **self.options)
+            e[2] = (self.space.pullback(s.grad_V), self.space.pullback(s.grad_cost))
+            self.accepted, self.accepted_grad = x.copy(), e[2]
+        return e[2]
 
 
-def kkt(space, grad_V, grad_C, x, amplitude_active):
-    """``(residual, mu, nu)``: the multipliers of ``grad(-V) + mu grad C + nu grad A = 0``
-    (nu = 0 where the bound is inactive) by least squares, and the relative residual
-    (module docstring)."""
-    gA = 2.0 * space.A @ x
-    B = np.stack([grad_C, gA], axis=1) if amplitude_active else grad_C[:, None]
+def kkt(space, grad_V, grad_C, x, amplitude_active, gauge):
+    """``(residual, mu, nu)``: the multipliers of ``grad(-V) + mu grad C + nu grad A + g gauge
+    = 0`` (nu = 0 where the bound is inactive; ``gauge`` the phase condition's normal, module
+    docstring) by least squares, and the relative residual."""
+    cols = [grad_C] + ([2.0 * space.A @ x] if amplitude_active else []) + [gauge]
+    B = np.stack(cols, axis=1)
     m = np.linalg.lstsq(B, grad_V, rcond=None)[0]
     r = -grad_V + B @ m
     res = float(np.abs(r).max() / max(np.abs(grad_V).max(), 1e-300))
     return res, float(m[0]), (float(m[1]) if amplitude_active else 0.0)
 
 
-def _sqp(prob, x0, cost, amplitude, active, max_iter, gtol):
+def _sqp(prob, x0, cost, amplitude, active, gauge, max_iter, gtol):
     """One trust-constr run from x0 with the amplitude an equality (active) or left out:
     ``(x, iterations, message)``, x accepted (module docstring)."""
     sp, e2 = prob.space, prob.eps**2
@@ -379,6 +409,7 @@ def _sqp(prob, x0, cost, amplitude, active, max_iter, gtol):
         con = [NonlinearConstraint(c, lb, lb, jac=jac, hess=lambda x, v: v[0] * H_C + (
             v[1] * H_A if active else 0.0))]
         hobj = lambda x: H_obj  # noqa: E731
+    con.append(LinearConstraint(gauge[None, :], 0.0, 0.0))
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", UserWarning)   # "delta_grad == 0.0" and the like
@@ -395,6 +426,7 @@ def _sqp(prob, x0, cost, amplitude, active, max_iter, gtol):
     return x, int(res.nit), str(res.message)
 
 
+@single_threaded_blas
 def optimize(basis, lam, eps, cost=0.5, amplitude=1.0, *, start=None, max_iter=200,
              gtol=1e-9, kkt_tol=1e-6, method="adjoint", cells=None, **options) -> FullModelGait:
     """Maximise the full model's <V> over a control space at fixed full-model cost and
@@ -457,24 +489,26 @@ def optimize(basis, lam, eps, cost=0.5, amplitude=1.0, *, start=None, max_iter=2
     # start feasible where the rescaled gait is within the bound; else on the bound
     x = xs if A_at_cost is None or A_at_cost <= amplitude else xs * np.sqrt(
         amplitude / A_at_cost)
+    gauge = space.phase_generator(x)
+    gauge /= np.linalg.norm(gauge)
     active = True
     nit = evaluations = rejected = rounds = 0
     message = ""
     while rounds < MAX_ROUNDS + 1:
         rounds += 1
         prob = _Problem(space, lam, eps, options, method)
-        x, n, message = _sqp(prob, x, cost, amplitude, active, max_iter, gtol)
+        x, n, message = _sqp(prob, x, cost, amplitude, active, gauge, max_iter, gtol)
         nit, evaluations, rejected = nit + n, evaluations + prob.evaluations, (
             rejected + prob.rejected)
         gV, gC = prob.gradients(x)
-        res, mu, nu = kkt(space, gV, gC, x, active)
+        res, mu, nu = kkt(space, gV, gC, x, active, gauge)
         if active and nu < 0 and rounds <= MAX_ROUNDS:
             active = False                    # the bound pushes the wrong way: release it
             x = x * (1 - 1e-3)
             continue
         if fixed_grid or rounds > MAX_ROUNDS:
             break
-        sol = prob.sol
+        sol = prob.solution(x)
         Nt = resolve_steps(sol, **_solver_options(options)).grid[0]
         if Nt <= 2 * options["grid"][0]:
             break
@@ -483,7 +517,7 @@ def optimize(basis, lam, eps, cost=0.5, amplitude=1.0, *, start=None, max_iter=2
         if V_at_cost is not None:
             scale, scaled = _at_cost(space.control(xw), lam, eps, cost, weak_sol, options)
             V_at_cost = scaled.mean_V
-    sol = prob.sol
+    sol = prob.solution(x)
     A_x = space.amplitude(x)
     cost_error = abs(sol.cost / eps**2 - cost)
     success = bool(res <= kkt_tol and cost_error <= kkt_tol * cost
@@ -511,11 +545,9 @@ def _weak_start(space, start):
         x, _ = space.coordinates(start)
         return start, float(x @ space.P @ x)
     if space.segment:
-        from gaitsearch.optimization.continuum import continuum_optimum
         b = space.basis
         g = continuum_optimum(space.lam, omega=b.omega, K=b.K)
         return g.control, g.P2
-    from gaitsearch.optimization.certified import optimize as weak_optimize
     g = weak_optimize(space.basis, space.lam)
     return g.control, g.P2
 
