@@ -22,11 +22,15 @@ and between neighbours) against P2*'s; per lambda the eps at which the gain reac
 with P2*; the gain against eps; the edge-layer width and the chemical share against eps.
 
 Resolution (``GAITSEARCH_RESOLUTION``): full, the study (lambda = 1e2 .. 1e6, :data:`EPS`);
-quick (the main job), one case (lambda = 1e2, eps = 0.5) into results/.  The lambdas run on
+quick (the main job), one case (lambda = 1e2, eps = 0.5) into results/.  Every optimum's
+control is kept in ``full_model_optimum_controls.json`` (key ``"lambda eps"``, the
+:meth:`~gaitsearch.weak.segment.control.SegmentControl.to_json` of each), from which
+``benchmarks/check_full_model_optimum.py`` evaluates them with the independent reference.  The lambdas run on
 :data:`WORKERS` processes, longest first; each row records its CPU seconds.  Run:
 ``python experiments/full_model_optimum.py``; data/ through ``gaitsearch reproduce --full
 --write-data --only full_model_optimum``.
 """
+import json
 import os
 import time
 from concurrent.futures import ProcessPoolExecutor
@@ -132,7 +136,8 @@ def run_lambda(job):
             **{f"weak_{k}": v for k, v in weak_shape.items()},
             rho_min=sol.rho_min, rho_max=sol.rho_max, Nt=sol.grid[0], cells=sol.grid[1],
             iterations=g.iterations, evaluations=g.evaluations, rejected=g.rejected,
-            rounds=g.rounds, message=g.message, cpu_s=time.process_time() - c0)
+            rounds=g.rounds, message=g.message, cpu_s=time.process_time() - c0,
+            control=g.control.to_json())
         rows.append(row)
         print(f"lambda = {lam:g}, eps = {eps:g}: {status}, <V>/eps^2 = {row['V_eps2']:.6g}, "
               f"gain {row['gain'] if row['gain'] is None else round(row['gain'], 5)}, "
@@ -228,6 +233,9 @@ def main():
     with ProcessPoolExecutor(min(WORKERS, len(jobs))) as pool:
         rows = [r for rs in pool.map(run_lambda, jobs) for r in rs]
     table = pd.DataFrame(rows).sort_values(["lam", "eps"]).reset_index(drop=True)
+    controls = {f"{r.lam:g} {r.eps:g}": json.loads(r.control) for r in table.itertuples()
+                if isinstance(r.control, str)}
+    table = table.drop(columns="control")
     summ = summary(table)
     OUT.mkdir(exist_ok=True)
     params = dict(level=level, lams=[j[0] for j in jobs], eps=list(jobs[0][1]), cost=COST,
@@ -236,6 +244,7 @@ def main():
     paths = [stamp(table, OUT / "full_model_optimum.csv", script=__file__, params=params),
              stamp(summ, OUT / "full_model_optimum_summary.csv", script=__file__,
                    params=params)]
+    (OUT / "full_model_optimum_controls.json").write_text(json.dumps(controls))
     plot(table, OUT / "full_model_optimum.png")
     cols = ["lam", "eps", "status", "V_eps2", "P2_star", "weak_V_eps2", "gain", "kkt_residual",
             "d50_over_layer", "chem_amplitude_share", "s_travelling", "iterations", "cpu_s"]
