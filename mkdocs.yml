@@ -3,15 +3,62 @@ site_description: Optimal gaits of the 1D chemo-mechanical crawler (arXiv:2405.0
 docs_dir: docs
 strict: true
 theme:
-  name: mkdocs
+  name: material
+  font: false            # system fonts: the site fetches nothing from outside
+  features:
+    - navigation.sections
+    - navigation.top
+    - navigation.footer
+    - content.code.copy
+  palette:
+    primary: blue grey
+    accent: deep orange
+hooks:
+  - docs/hooks/mathjax.py
+  - docs/hooks/data_files.py
+extra_css:
+  - assets/extra.css
+extra_javascript:
+  - assets/mathjax-config.js
+  - assets/mathjax/tex-svg.js
+markdown_extensions:
+  - admonition
+  - attr_list
+  - md_in_html
+  - tables
+  - toc:
+      permalink: true
+  - pymdownx.arithmatex:
+      generic: true
+  - pymdownx.superfences
+  - pymdownx.details
+validation:
+  nav:
+    omitted_files: warn
+    not_found: warn
+  links:
+    not_found: warn
+    anchors: warn
+    unrecognized_links: warn
 nav:
   - Home: index.md
   - Getting started: getting-started.md
+  - Results:
+      - The answer: results/index.md
+      - The continuum optimum: results/continuum.md
+      - Asymptotic limits: results/asymptotics.md
+      - "Frequency: the quasi-static limit": results/frequency.md
+      - The paper reproduced: results/ansatz.md
+      - Richer Fourier bases and the search: results/bases.md
+      - "Finite amplitude: the full model": results/full-model.md
+  - Validation: validation.md
+  - Performance: performance.md
   - How-to:
       - Evaluate a control: howto/evaluate.md
       - Optimise in a basis: howto/optimise.md
-      - Search richer control spaces: howto/search.md
+      - The continuum optimum: howto/continuum.md
       - The edge-resolving basis: howto/segment-basis.md
+      - Search richer control spaces: howto/search.md
       - Sweeps and the spec format: howto/sweeps.md
       - The full model: howto/full-model.md
       - Mode tables (files of controls): howto/mode-tables.md
@@ -19,16 +66,19 @@ nav:
       - Reproduce the study: howto/reproduce.md
       - The memory budget: howto/memory.md
   - The physics: physics.md
+  - Notes on the paper: paper-notes.md
   - The paper's equations: paper_equations.md
   - API reference:
       - Controls: reference/controls.md
       - Weak-actuation solvers: reference/weak.md
       - Optimisation: reference/optimization.md
+      - Continuum optimum: reference/continuum.md
       - Search: reference/search.md
       - Segment basis: reference/segment.md
       - Sweeps: reference/sweep.md
       - Full model: reference/full_model.md
       - Utilities: reference/utilities.md
+  - Contributing to the docs: contributing.md
 plugins:
   - search
   - mkdocstrings:
@@ -42,5 +92,7 @@ plugins:
             members_order: source
             show_if_no_docstring: false
 exclude_docs: |
-  make_paper_equations.py
+  *.py
   *.csv
+  sources/
+  hooks/

@@ -187,7 +187,7 @@ def optimize(basis: Basis, lam, cost=0.5, amplitude=1.0, solver="spectral", tol=
     ------
     Infeasible
         When no control of the basis reaches the cost within the amplitude bound, e.g. the
-        chemical-only ansatz below lambda of about 1/2 (PAPER-NOTES item 9) or at lam = 0
+        chemical-only ansatz below lambda of about 1/2 (docs/paper-notes.md, note 9) or at lam = 0
         (C2 = 0 identically, item 6).  With FD forms at small lambda (below about 1e-2 for the
         ansatz, where the largest C2 at amplitude 1 exceeds 1/2 by only ~0.013 lambda^2) the
         truncation error can decide feasibility: the message says so, and ``tol=`` of the FD
@@ -297,9 +297,10 @@ def _optimize_segment(basis, lam, cost, amplitude, tol, canonical, rtol=None, es
         sol, _, vals, F = space_optimum(basis, lam, cost, amplitude, tol)
     except Infeasible as exc:
         raise Infeasible(f"{basis.describe()} at lam = {lam:g}: {exc} (as lam -> 0 only controls "
-                         "near the l = 1 travelling modes reach C2 = amplitude/2, PAPER-NOTES "
-                         "item 9: raise p, e.g. p = 8 at lam = 1e-3, or use Basis(L=1) at "
-                         "lam = 0)", cost=exc.cost, max_cost=exc.max_cost) from None
+                         "near the l = 1 travelling modes reach C2 = amplitude/2; see 'Notes on "
+                         "the paper', note 9, in the documentation: raise p, e.g. p = 8 at "
+                         "lam = 1e-3, or use Basis(L=1) at lam = 0)",
+                         cost=exc.cost, max_cost=exc.max_cost) from None
     x = canonical_coordinates(basis, lam, sol.x) if canonical else sol.x
     v = F.values(x)
     err, seq = (sequence_estimate(basis, lam, sol.value, cost, amplitude) if estimate
