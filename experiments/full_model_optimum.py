@@ -45,7 +45,7 @@ from gaitsearch import full_model as fm  # noqa: E402
 from gaitsearch import plots  # noqa: E402
 from _resolution import resolution  # noqa: E402
 from gaitsearch.controls import waves  # noqa: E402
-from gaitsearch.full_model.optimize import continuum_basis  # noqa: E402
+from gaitsearch.full_model import continuum_basis  # noqa: E402
 from gaitsearch.full_model.resolution import kappa_length  # noqa: E402
 from gaitsearch.provenance import output_dir, stamp  # noqa: E402
 from gaitsearch.weak.segment.splines import gauss_rule  # noqa: E402

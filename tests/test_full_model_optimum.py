@@ -11,7 +11,8 @@ import pytest
 import gaitsearch as gs
 from gaitsearch import full_model as fm
 from gaitsearch.full_model.grid import graded
-from gaitsearch.full_model.optimize import ControlSpace, continuum_basis
+from gaitsearch.full_model import continuum_basis
+from gaitsearch.full_model.optimize import ControlSpace
 
 LAM = 1e3
 #: a coarse graded grid for speed (the gradient is the exact derivative of the discrete model

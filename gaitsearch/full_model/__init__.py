@@ -89,7 +89,9 @@ linearisation with the adjoint's periodicity solved by Anderson-accelerated back
 (about 2.2 solves' time for 8 to 64 coefficients); ``method="tangent"``
 (:mod:`~gaitsearch.full_model.sensitivity`) is the tangent-linear reference, one tangent per
 coefficient.  :func:`optimize` (:mod:`~gaitsearch.full_model.optimize`) maximises the full
-model's <V> at fixed full-model cost and amplitude from the weak optimum.
+model's <V> at fixed full-model cost and amplitude over a SegmentBasis (the edge-resolving
+space; :func:`continuum_basis` gives the one that contains the continuum optimum) or a Basis,
+from the weak optimum rescaled to that cost.
 
 Examples
 --------
@@ -106,15 +108,15 @@ from gaitsearch.full_model.grid import CellGrid, graded, uniform
 from gaitsearch.full_model.resolution import default_grid
 from gaitsearch.full_model.semidiscrete import (ESDIRK4_A, ESDIRK4_C, SDIRK4_A, SDIRK4_C,
                                                 SemiDiscretisation)
-from gaitsearch.full_model.optimize import FullModelGait, optimize
+from gaitsearch.full_model.optimize import FullModelGait, continuum_basis, optimize
 from gaitsearch.full_model.sensitivity import Sensitivity, tangent_gradient
 from gaitsearch.full_model.adjoint import adjoint_gradient, gradient
 from gaitsearch.full_model.solver import (FullModelSolution, mean_velocity, periodic_state,
                                           weak_limit)
 
 __all__ = ["mean_velocity", "periodic_state", "weak_limit", "default_grid", "FullModelSolution",
-           "optimize", "FullModelGait", "gradient", "adjoint_gradient", "tangent_gradient",
-           "Sensitivity",
+           "optimize", "FullModelGait", "continuum_basis", "gradient", "adjoint_gradient",
+           "tangent_gradient", "Sensitivity",
            "SemiDiscretisation", "CellGrid", "graded", "uniform", "FullModelError",
            "DensityError", "DensityCollapseError", "DensityBlowUpError", "SolverError",
            "PeriodicStateError", "SDIRK4_A", "SDIRK4_C", "ESDIRK4_A", "ESDIRK4_C"]
