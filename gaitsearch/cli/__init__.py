@@ -27,10 +27,17 @@ Subcommands
 ``sweep --check DIR [SPEC]``
     Verify a sweep folder (checksums, gait files, manifest) and say what a run would rerun
     (:func:`gaitsearch.sweep.check`); changes nothing.
+``animate CONTROL --out FILE [--lam L] [--eps E] [--model full|first-order] [--periods N]``
+    A movie of a gait (:func:`gaitsearch.plots.animate`): CONTROL is a mode table, a segment
+    control file, a named protocol, or ``continuum`` (the continuum optimum at ``--lam``);
+    ``.gif`` (Pillow) or ``.mp4`` (ffmpeg, where installed) by the suffix of FILE.
+``animate --lambda-sweep --out FILE [--lams L1,L2,...]``
+    A movie of the continuum optimum as lambda grows (:func:`gaitsearch.plots.animate_lambda`).
 
 The parser is :mod:`gaitsearch.cli.parser`, the commands :mod:`gaitsearch.cli.compute`
-(evaluate, optimize, continuum, search) and :mod:`gaitsearch.cli.sweeps` (sweep); what they
-share (errors, exit statuses, saving) is :mod:`gaitsearch.cli.common`.  The experiments'
+(evaluate, optimize, continuum, search), :mod:`gaitsearch.cli.sweeps` (sweep) and
+:mod:`gaitsearch.cli.movies` (animate); what they share (errors, exit statuses, saving) is
+:mod:`gaitsearch.cli.common`.  The experiments'
 driver, ``python experiments/run_all.py``, lives beside the experiment scripts.
 
 ``gaitsearch --debug COMMAND ...`` shows the traceback of an error instead of one line.

@@ -126,10 +126,10 @@ def discrete_optimum(lam, dnodes, p, omega=OMEGA_PAPER, K=1, cost=0.5, amplitude
     """Optimum of one (mesh, p) space: ``(QCQPSolution, SegmentControl, values)``.
 
     Without ``start``: the certified QCQP (:func:`solve_qcqp`), then polished by Newton on its
-    KKT conditions with long-double residuals (:func:`polish_kkt`; module docstring, Round-off)
+    KKT conditions with extended-precision residuals (:func:`polish_kkt`; module docstring, Round-off)
     when the amplitude bound is active.  With ``start = (control, mu, nu)``, the optimum of a
     lower degree on the same mesh with its multipliers: Newton from there (the spaces are
-    nested, so it starts close), accepted when one eigen-solve certifies it
+    nested, so it starts close), accepted when one Cholesky factorisation certifies it
     (:func:`_certified_from`), else the QCQP as above."""
     D = SegmentDiscretisation(np.asarray(dnodes, dtype=float), p)
     spaces = segment_spaces(D, lam, omega, K)
@@ -152,7 +152,7 @@ def discrete_optimum(lam, dnodes, p, omega=OMEGA_PAPER, K=1, cost=0.5, amplitude
 
 def _polished_qcqp(P, C, A, cost, amplitude, Qs, tol=FEASIBILITY_TOL):
     """The certified QCQP (:func:`solve_qcqp`), polished by Newton on its KKT conditions with
-    long-double residuals (:func:`polish_kkt`; continuum module docstring, Round-off) when the
+    extended-precision residuals (:func:`polish_kkt`; continuum module docstring, Round-off) when the
     amplitude bound is active; of the two feasible points, the better one."""
     sol = solve_qcqp(P, C, A, cost, amplitude, tol=tol)
     if sol.case != "boundary" and sol.nu > 0:
@@ -180,10 +180,27 @@ def _phase_generators(Qs):
     return gens
 
 
+def _top_bound(N, A, nu, noise):
+    """An upper bound t >= nu on the largest eigenvalue of the pencil (N, A), proved by a
+    Cholesky factorisation of ``t A - N`` (positive definite), or None when none succeeds up to
+    ``t = nu + noise``.  At a KKT point nu is that eigenvalue (if it is the top one), so ``t``
+    is tried at ``nu + s`` for s from ``noise / 1024`` up in steps of 8: the factorisation
+    needs s above its own round-off, ``~ eps |N|``, which is also the accuracy of an
+    eigen-solve's largest eigenvalue; one factorisation costs ``n^3 / 3``, a twelfth of the
+    top eigenvalue by LAPACK's subset driver."""
+    for k in range(5):
+        t = nu + noise * 8.0 ** (k - 10 / 3)
+        _, info = sla.lapack.dpotrf(t * A - N, lower=False, clean=False, overwrite_a=True)
+        if info == 0:
+            return t
+    return None
+
+
 def _certified_from(F, C, spaces, start, cost, amplitude):
     """Newton (:func:`polish_kkt`) from a lower-degree optimum ``start = (control, mu, nu)``,
     as a QCQPSolution whose upper bound is the dual value at the Newton multipliers,
-    ``mu cost + amplitude max(lambda_max(P - mu C, A), 0)`` (one eigen-solve); None when
+    ``mu cost + amplitude t``, ``t >= lambda_max(P - mu C, A)`` proved by a Cholesky
+    factorisation (:func:`_top_bound`); None when
     Newton did not converge (residual above polish.CONVERGED), the bound does not certify the
     point (gap above CERTIFY_RTOL of P2: a KKT point that is not the global optimum) or the
     amplitude is not active."""
@@ -201,11 +218,13 @@ def _certified_from(F, C, spaces, start, cost, amplitude):
                                                _phase_generators([h.Q for h in spaces]))
     if not residual <= CONVERGED:
         return None
-    n, N = x.size, F["P"] - mu * C
-    top = sla.eigh(N, F["A"], subset_by_index=[n - 1, n - 1], eigvals_only=True)
-    upper = mu * cost + amplitude * max(float(top[0]), 0.0)
+    N = F["P"] - mu * C
     noise = 64 * np.finfo(float).eps * amplitude * float(np.linalg.norm(N))    # Frobenius
-    if not (nu > 0 and upper - value <= min(CERTIFY_RTOL * abs(value), noise)):
+    top = _top_bound(N, F["A"], nu, noise / amplitude) if nu > 0 else None
+    if top is None:
+        return None
+    upper = mu * cost + amplitude * top
+    if not upper - value <= min(CERTIFY_RTOL * abs(value), noise):
         return None
     return QCQPSolution(x=x, value=value, upper_bound=upper, mu=mu, nu=nu,
                         amplitude_used=amplitude, amplitude_active=True,
