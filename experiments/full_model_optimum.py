@@ -25,8 +25,9 @@ Resolution (``GAITSEARCH_RESOLUTION``): full, the study (lambda = 1e2 .. 1e6, :d
 quick (the main job), one case (lambda = 1e2, eps = 0.5) into results/.  Every optimum's
 control is kept in ``full_model_optimum_controls.json`` (key ``"lambda eps"``, the
 :meth:`~gaitsearch.weak.segment.control.SegmentControl.to_json` of each), from which
-``benchmarks/check_full_model_optimum.py`` evaluates them with the independent reference.  The lambdas run on :data:`WORKERS` processes, longest first; each row
-records its CPU seconds.  Run: ``python experiments/full_model_optimum.py``; data/ through
+``benchmarks/check_full_model_optimum.py`` evaluates them with the independent reference.
+The lambdas run on :data:`WORKERS` processes, longest first; each row records its CPU seconds.
+Run: ``python experiments/full_model_optimum.py``; data/ through
 ``python experiments/run_all.py --full --write-data --only full_model_optimum``.
 """
 import json
