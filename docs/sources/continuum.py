@@ -92,6 +92,7 @@ def values(data):
         n=len(d), lam_max=lam(d.lam.max()), all_converged=bool((d.status == "converged").all()),
         worst_rel=sci((d.P2_error / d.P2).max()), worst_rel_lam=lam(d.lam[(d.P2_error / d.P2).idxmax()]),
         figure=data.figure("continuum"),
+        edge_figure=data.figure("continuum_edge"),
         value_table=table([r"$\lambda$", r"$P_2^*$", "estimated error", "8-coefficient ansatz",
                            r"$P_2^*$ / ansatz", r"$P_2^*/(c\lambda^{1/4})$"], value_rows),
         c=sig(c, 6), c_err=sci(c_err, 1), beta=sig(edge.beta, 3),
