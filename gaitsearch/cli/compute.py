@@ -14,6 +14,7 @@ from gaitsearch.cli.common import (EXIT_FAILED, NAMED_PROTOCOLS, UsageError, _ga
                                    _print_json, _request_matches, _save_somewhere, log)
 from gaitsearch.controls.basis import Basis
 from gaitsearch.controls.control import Control
+from gaitsearch.controls.coupling import Coupling
 from gaitsearch.optimization.certified import optimize
 from gaitsearch.optimization.continuum import continuum_optimum
 from gaitsearch.search import segment_gaits
@@ -101,10 +102,12 @@ def _cmd_continuum(args):
     if not args.out.parent.exists():
         raise UsageError(f"--out {str(args.out)!r}: folder {str(args.out.parent)!r} does not "
                          "exist")
-    request = {"lam": args.lam, "omega": args.omega, "K": args.K, "cost": args.cost,
-               "amplitude": args.amplitude, "tol": args.tol}
+    coupling = _coupling(args)
+    request = _with_coupling({"lam": args.lam, "omega": args.omega, "K": args.K,
+                              "cost": args.cost, "amplitude": args.amplitude, "tol": args.tol},
+                             coupling)
     g = continuum_optimum(args.lam, omega=args.omega, K=args.K, cost=args.cost,
-                          amplitude=args.amplitude, tol=args.tol)
+                          amplitude=args.amplitude, tol=args.tol, coupling=coupling)
     values = {"P2": g.P2, "error_estimate": g.error_estimate, "P2_discrete": g.P2_discrete,
               "upper_bound": g.upper_bound, "C2": g.C2, "C2_mech": g.C2_mech,
               "C2_chem": g.C2_chem, "amplitude": g.amplitude, "p": g.sequence[-1][0],
@@ -114,6 +117,20 @@ def _cmd_continuum(args):
     _print_json({"out": str(path), **request, "amplitude_bound": args.amplitude,
                  **meta["result"]})
     return EXIT_FAILED if error else 0
+
+
+def _coupling(args):
+    """The Coupling of ``--phi``/``--tau``, or None."""
+    if args.phi is None:
+        if args.tau is not None:
+            raise UsageError("--tau applies only with --phi (the coupled actuation)")
+        return None
+    return Coupling(args.phi, 0.0 if args.tau is None else args.tau)
+
+
+def _with_coupling(request, coupling):
+    """``request`` with the coupling's phi and tau (unchanged without a coupling)."""
+    return request if coupling is None else {**request, "coupling": coupling.to_dict()}
 
 
 def _basis(args):
@@ -144,25 +161,26 @@ def _check_table_path(path, what="--out"):
 
 def _cmd_optimize(args):
     _check_table_path(args.out)
-    basis = _basis(args)
+    basis, coupling = _basis(args), _coupling(args)
     if isinstance(basis, SegmentBasis):
-        return _optimize_segment(args, basis)
+        return _optimize_segment(args, basis.coupled(coupling))
     if args.rtol is not None:
         raise UsageError(f"--rtol {args.rtol!r} applies only with --segment-p")
-    request = {"basis": basis.to_dict(), "lam": args.lam, "cost": args.cost,
-               "amplitude": args.amplitude}
+    request = _with_coupling({"basis": basis.to_dict(), "lam": args.lam, "cost": args.cost,
+                              "amplitude": args.amplitude}, coupling)
     if args.out.exists():
         try:
             saved = Control.load_with_metadata(args.out)[1]
         except ValueError:
             saved = None
         _refuse_other_gait(args.out, saved, request, "gaitsearch gait")
-    gait = optimize(basis, args.lam, cost=args.cost, amplitude=args.amplitude)
+    gait = optimize(basis, args.lam, cost=args.cost, amplitude=args.amplitude, coupling=coupling)
     values = optimum_summary(gait)
     meta = _gait_metadata("gaitsearch optimize", request, **values)
     path, error = _save_somewhere(lambda p: gait.control.save(p, metadata=meta), args.out)
-    _print_json({"out": str(path), "basis": basis.to_dict(), "lam": args.lam,
-                 "cost": args.cost, "amplitude_bound": args.amplitude, **values})
+    _print_json({"out": str(path), **_with_coupling({"basis": basis.to_dict()}, coupling),
+                 "lam": args.lam, "cost": args.cost, "amplitude_bound": args.amplitude,
+                 **values})
     return EXIT_FAILED if error else 0
 
 
@@ -222,14 +240,16 @@ def _search_folder(out, request):
 
 
 def _cmd_search(args):
-    basis = _basis(args)
-    request = {"basis": basis.to_dict(), "lam": args.lam, "cost": 0.5, "amplitude": 1.0,
-               "n_samples": args.n_samples, "seed": args.seed, "strategy": args.strategy,
-               "keep": args.keep}
+    basis, coupling = _basis(args), _coupling(args)
+    if isinstance(basis, SegmentBasis):
+        basis, coupling = basis.coupled(coupling), None
+    request = _with_coupling({"basis": basis.to_dict(), "lam": args.lam, "cost": 0.5,
+                              "amplitude": 1.0, "n_samples": args.n_samples, "seed": args.seed,
+                              "strategy": args.strategy, "keep": args.keep}, coupling)
     state = _search_folder(args.out, request)
     table = random_search(basis, args.lam, n_samples=args.n_samples, seed=args.seed,
                           strategy=args.strategy, n_keep=args.keep,
-                          progress=not args.quiet and sys.stderr.isatty())
+                          progress=not args.quiet and sys.stderr.isatty(), coupling=coupling)
     if len(table) < args.keep:
         log.info("search: %d distinct gait(s) among the %d best feasible evaluations "
                  "(asked for %d)", len(table), table.attrs.get("n_candidates", 0), args.keep)
