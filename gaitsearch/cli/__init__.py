@@ -22,6 +22,10 @@ Subcommands
     ``DIR/gait_000.json``, ... (:func:`gaitsearch.search.driver.save_gaits`) and its table
     ``DIR/search.csv``.  An output of another request is refused.  With ``--segment-p`` the
     gaits are segment gait files.
+``--phi PHI [--tau TAU]`` (optimize, continuum, search)
+    Coupled actuation (:class:`gaitsearch.Coupling`): one drive a for both controls,
+    ``s1 = cos(phi) a``, ``tau d_t u1 + u1 = sin(phi) a``; the optimum or search is over the
+    coupled controls, and the gaits written are their (s1, u1) controls.
 ``sweep SPEC --out DIR [--workers N | --scheduler ADDRESS] [--quiet] [--dry-run]``
     A resumable sweep over the grid of a TOML spec (:func:`gaitsearch.sweep.sweep`).
 ``sweep --check DIR [SPEC]``

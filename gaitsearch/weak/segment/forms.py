@@ -52,6 +52,7 @@ import scipy.sparse as sp
 
 from gaitsearch.linalg.threads import single_threaded_blas
 from gaitsearch.weak import functionals as fn
+from gaitsearch.weak.segment.coupled import coupled_reduction
 from gaitsearch.weak.segment.splines import HalfSpace, _basis_derivatives, half_nodes, half_rule
 
 
@@ -257,7 +258,8 @@ class HarmonicSpace:
         return y if R is None else sla.solve_triangular(R, y, trans="C", check_finite=False)
 
 
-def harmonic_space(D: SegmentDiscretisation, lam, Omega, rcond=RCOND) -> HarmonicSpace:
+def harmonic_space(D: SegmentDiscretisation, lam, Omega, rcond=RCOND,
+                   coupling=None) -> HarmonicSpace:
     """Hermitian forms of one harmonic in whitened coordinates of the constrained space.
 
     The constrained coefficients are ``c = T a`` (:func:`reduction`).  The amplitude is
@@ -276,12 +278,19 @@ def harmonic_space(D: SegmentDiscretisation, lam, Omega, rcond=RCOND) -> Harmoni
     largest value (at lam = 1e12 the weight falls below it within 2.3e-4 of the edges).
     Every field is a product of the B-spline values with the coefficients
     (:meth:`~gaitsearch.weak.segment.splines.HalfSpace.products`), never a design matrix.
+
+    With a :class:`~gaitsearch.controls.coupling.Coupling` the constrained coefficients are
+    those of the coupled controls (:func:`gaitsearch.weak.segment.coupled.coupled_reduction`,
+    complex).
     """
     kap = 1j * Omega + lam
     inv, lam_k, iom_k = (_guarded(z) for z in (1 / kap, lam / kap, 1j * Omega / kap))
     sa, da, wa = half_rule(D.dnodes, D.p + 1)
     half = da[:da.size // 2]
-    T = reduction(D, lam, (sa, da, wa), inv, lam_k)
+    if coupling is None:
+        T = reduction(D, lam, (sa, da, wa), inv, lam_k)
+    else:
+        T = coupled_reduction(D, lam, (sa, da, wa), coupling=coupling, Omega=Omega)
     nW = D.W.size
     W, bW = D.W.products(half, T[:nW], (1, 3))
     U, bU = D.U.products(half, T[nW:], (0, 1))
@@ -409,9 +418,10 @@ def hermitian_real(H, out=None):
 
 
 @single_threaded_blas
-def segment_spaces(D: SegmentDiscretisation, lam, omega, K=1):
-    """The :class:`HarmonicSpace` of each harmonic k = 1..K (Omega = k omega)."""
-    return [harmonic_space(D, lam, k * omega) for k in range(1, K + 1)]
+def segment_spaces(D: SegmentDiscretisation, lam, omega, K=1, coupling=None):
+    """The :class:`HarmonicSpace` of each harmonic k = 1..K (Omega = k omega); of the coupled
+    controls with a :class:`~gaitsearch.controls.coupling.Coupling`."""
+    return [harmonic_space(D, lam, k * omega, coupling=coupling) for k in range(1, K + 1)]
 
 
 def real_forms(spaces):
@@ -429,11 +439,12 @@ def real_forms(spaces):
     return forms, [h.Q for h in spaces]
 
 
-def segment_forms(D: SegmentDiscretisation, lam, omega, K=1):
-    """Real forms (P, C_mech, C_chem, A) of all K harmonics in whitened coordinates.
+def segment_forms(D: SegmentDiscretisation, lam, omega, K=1, coupling=None):
+    """Real forms (P, C_mech, C_chem, A) of all K harmonics in whitened coordinates (of the
+    coupled controls with a ``coupling``).
 
     Returns ``(forms, Qs)``: ``forms`` a dict of real symmetric matrices (harmonics in diagonal
     blocks, each block the embedding ``x = (Re y, Im y)`` of :func:`harmonic_forms`), and per
     harmonic the map Q with spline coefficients ``c = Q (x_re + 1j x_im)``.
     """
-    return real_forms(segment_spaces(D, lam, omega, K))
+    return real_forms(segment_spaces(D, lam, omega, K, coupling))
