@@ -12,6 +12,8 @@ import warnings
 
 import numpy as np
 
+from gaitsearch.diagnostics import SearchStoppedEarly
+
 
 class WrongType(TypeError, ValueError):
     """A parameter of the wrong type (a string for a number, a float for an integer...)."""
@@ -128,9 +130,10 @@ def actuation_amplitude(eps) -> float:
 
 
 def budget_used(n_evaluations, n_samples, strategy) -> None:
-    """Warn (RuntimeWarning, with the numbers) when a search stopped before spending its
-    budget of ``n_samples`` evaluations, e.g. the default strategy once every start stalled."""
+    """Warn (:class:`~gaitsearch.diagnostics.SearchStoppedEarly`, a RuntimeWarning, with the
+    numbers) when a search stopped before spending its budget of ``n_samples`` evaluations,
+    e.g. the default strategy once every start stalled."""
     if n_evaluations < n_samples:
         warnings.warn(f"random_search stopped early: {n_evaluations} of n_samples = {n_samples} "
                       f"evaluations (strategy {strategy!r} ended when every start had stalled; "
-                      "see table.attrs['n_evaluations'])", RuntimeWarning, stacklevel=4)
+                      "see table.attrs['n_evaluations'])", SearchStoppedEarly, stacklevel=4)

@@ -50,6 +50,8 @@ from pathlib import Path
 import numba
 from numba.core import caching
 
+from gaitsearch.diagnostics import GaitsearchWarning
+
 CACHE_ENV = "GAITSEARCH_CACHE_DIR"
 KEEP_VERSIONS = 8
 """Versions of a module's kernels kept in a machine folder (the newest by use)."""
@@ -60,7 +62,7 @@ _MAGIC = b"gaitsearch-sha256:"
 _reported = set()   # events already reported in this process
 
 
-class KernelCacheWarning(RuntimeWarning):
+class KernelCacheWarning(GaitsearchWarning, RuntimeWarning):
     """The Numba cache was damaged (and repaired), or could not be used."""
 
 

@@ -10,6 +10,7 @@ import pytest
 
 import gaitsearch as gs
 from gaitsearch import checks
+from gaitsearch.diagnostics import SearchStoppedEarly
 
 BASIS = gs.Basis()
 COEFFS = np.ones(BASIS.size)
@@ -45,7 +46,7 @@ def test_integral_floats_count_and_real_complex_coefficients_pass():
 
 
 def test_a_search_that_stops_early_says_so():
-    with pytest.warns(RuntimeWarning, match=r"stopped early: 127073 of n_samples = 100000000"):
+    with pytest.warns(SearchStoppedEarly, match=r"stopped early: 127073 of n_samples = 100000000"):
         checks.budget_used(127073, 100_000_000, "ascent")
     with warnings.catch_warnings():
         warnings.simplefilter("error")

@@ -293,3 +293,32 @@ def test_a_signal_after_the_result_is_saved_changes_nothing(monkeypatch, capsys,
     assert code == 143                  # the signal came while the command was still running
     saved = json.loads(out.read_text())  # but the result written before it is whole
     assert saved["metadata"]["result"]["P2"] > 0
+
+
+# ---------------------------------------------------------------------------------------------
+# warnings on the command line
+@pytest.mark.parametrize("quiet", [False, True])
+def test_a_warning_is_one_clean_line_once_and_quiet_silences_it(monkeypatch, capsys, quiet):
+    import warnings
+
+    from gaitsearch.cli import compute
+    from gaitsearch.diagnostics import GaitsearchWarning, SearchStoppedEarly
+    original = compute.evaluate
+
+    def warning_evaluate(*args, **kwargs):
+        for _ in range(3):
+            warnings.warn("the search stopped early:\n  10 of 20", SearchStoppedEarly)
+        warnings.warn("another thing", GaitsearchWarning)
+        return original(*args, **kwargs)
+
+    monkeypatch.setattr(compute, "evaluate", warning_evaluate)
+    code = cli.main(["evaluate", "travelling_wave", *(["--quiet"] if quiet else [])])
+    captured = capsys.readouterr()
+    assert code == 0 and json.loads(captured.out)["P2"] > 0
+    lines = [l for l in captured.err.splitlines() if "warning" in l]
+    if quiet:
+        assert lines == []
+    else:
+        assert lines == ["gaitsearch evaluate: warning: the search stopped early: 10 of 20",
+                         "gaitsearch evaluate: warning: another thing"]
+    assert ".py:" not in captured.err and "warnings.warn" not in captured.err

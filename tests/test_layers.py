@@ -16,8 +16,8 @@ PACKAGE = Path(__file__).resolve().parents[1] / "gaitsearch"
 LAYERS = [
     # foundation: input checks, memory budget, compiled-kernel cache, signals, provenance,
     # linear algebra
-    {"_version", "_lazy", "checks", "memory", "kernel_cache", "interrupts", "provenance",
-     "units", "linalg"},
+    {"_version", "_lazy", "checks", "diagnostics", "memory", "kernel_cache", "interrupts",
+     "provenance", "units", "linalg"},
     {"controls"},                                    # bases, controls, samplers, symmetries
     {"weak", "limits"},                              # the weak-actuation solvers, closed forms
     {"optimization"},                                # certified optima

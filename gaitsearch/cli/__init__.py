@@ -60,7 +60,7 @@ import sys
 
 from gaitsearch import interrupts
 from gaitsearch.cli.common import (ENVIRONMENT_ERRNOS, EXIT_ENVIRONMENT, EXIT_FAILED,
-                                   EXIT_USAGE, CommandSignals, UsageError)
+                                   EXIT_USAGE, CommandSignals, CommandWarnings, UsageError)
 from gaitsearch.cli.compute import load_control, load_control_with_metadata
 from gaitsearch.cli.parser import build_parser
 from gaitsearch.memory import MemoryBudgetError
@@ -83,7 +83,7 @@ def main(argv=None) -> int:
     prog = f"gaitsearch {args.command}"
     signals = CommandSignals()
     try:
-        with signals, interrupts.guarded():
+        with signals, interrupts.guarded(), CommandWarnings(prog, getattr(args, "quiet", False)):
             status = int(args.run(args) or 0)
             sys.stdout.flush()
         return status

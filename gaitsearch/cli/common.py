@@ -7,7 +7,9 @@ import errno
 import json
 import logging
 import signal
+import sys
 import tempfile
+import warnings
 from pathlib import Path
 
 from gaitsearch.interrupts import SIGNALS, Interrupted
@@ -98,3 +100,33 @@ class CommandSignals:
         for sig, old in self.saved.items():
             signal.signal(sig, old if old is not None else signal.SIG_DFL)
         self.saved.clear()
+
+
+class CommandWarnings:
+    """The warnings issued while a command runs: each printed once, as one line
+    ``PROG: warning: MESSAGE`` on stderr (through tqdm, so that a progress bar stays whole; no
+    Python source line), none with ``--quiet``."""
+
+    def __init__(self, prog, quiet=False):
+        self.prog, self.quiet = prog, quiet
+        self.seen = []
+
+    def __enter__(self):
+        self._catch = warnings.catch_warnings()
+        self._catch.__enter__()
+        warnings.simplefilter("default")
+        warnings.showwarning = self._show
+        return self
+
+    def __exit__(self, *exc):
+        self._catch.__exit__(*exc)
+        return False
+
+    def _show(self, message, category, filename, lineno, file=None, line=None):
+        text = " ".join(str(message).split())
+        if text in self.seen:
+            return
+        self.seen.append(text)
+        if not self.quiet:
+            from tqdm import tqdm
+            tqdm.write(f"{self.prog}: warning: {text}", file=sys.stderr)

@@ -213,6 +213,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="exact spectral solver (default) or finite differences")
     p.add_argument("--tol", type=_positive_float("tol"), default=None,
                    help="target error of the finite-difference solver (only with --method fd)")
+    p.add_argument("--quiet", action="store_true", help="no warnings or progress on stderr")
     p.set_defaults(run=_cmd_evaluate)
 
     p = sub.add_parser("optimize", help="certified optimum in a basis, as a mode table",
@@ -232,6 +233,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="mode table to write (.json, or .csv by suffix), with lambda, cost, "
                         "amplitude and provenance; an existing file is replaced only if it "
                         "holds the same request")
+    p.add_argument("--quiet", action="store_true", help="no warnings or progress on stderr")
     p.set_defaults(run=_cmd_optimize)
 
     p = sub.add_parser("continuum", help="continuum optimum, as a segment control (JSON)",
@@ -251,6 +253,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, type=Path, metavar="FILE",
                    help="segment-control file to write (.json), with lambda, cost, amplitude, "
                         "result and provenance; an existing file is not replaced")
+    p.add_argument("--quiet", action="store_true", help="no warnings or progress on stderr")
     p.set_defaults(run=_cmd_continuum)
 
     p = sub.add_parser("search", help="random search; best gaits as mode tables",
