@@ -51,3 +51,18 @@ def test_a_search_that_stops_early_says_so():
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         checks.budget_used(100, 100, "blind")      # the budget spent: silent
+
+
+def test_continuum_parameters_out_of_range_are_parameter_errors():
+    for kwargs, name in ((dict(dnodes=[]), "dnodes"), (dict(p_start=20), "p_max"),
+                         (dict(p_start=2), "p_start"), (dict(dnodes=[0.0, float("nan")]),
+                                                        "dnodes")):
+        with pytest.raises(ValueError, match=name):
+            gs.continuum_optimum(100.0, **kwargs)
+
+
+def test_a_documented_limit_is_an_input_error_on_the_command_line(capsys, tmp_path):
+    from gaitsearch import cli
+    code = cli.main(["continuum", "--lam", "1e13", "--out", str(tmp_path / "c.json")])
+    err = capsys.readouterr().err
+    assert code == 2 and "LAM_MAX = 1e+12" in err and "internal error" not in err

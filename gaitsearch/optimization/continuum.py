@@ -92,6 +92,10 @@ __all__ = ["ContinuumGait", "NotConverged", "continuum_optimum", "discrete_optim
 
 
 LAM_MAX = 1e12
+
+
+class AboveLamMax(NotConverged, ValueError):
+    """lam above :data:`LAM_MAX`: a documented limit of the input (a ValueError too)."""
 """Largest lambda at which the p-sequence was checked to converge (module docstring, Limits)."""
 
 
@@ -176,11 +180,18 @@ def continuum_optimum(lam, *, omega=OMEGA_PAPER, K=1, cost=0.5, amplitude=1.0, t
     amplitude = positive_number("amplitude", amplitude)
     tol = positive_number("tol", tol)
     coupling = check_coupling(coupling)
+    p_start = integer("p_start", p_start, P_MIN + 1)
+    p_max = integer("p_max", p_max, p_start)
+    if dnodes is not None:
+        dnodes = np.asarray(dnodes, dtype=float)
+        if dnodes.ndim != 1 or dnodes.size < 2 or not np.all(np.isfinite(dnodes)):
+            raise ValueError("dnodes must be a half-mesh of at least two finite distances to "
+                             f"the edge (0 to 0.5), got {dnodes.tolist()!r}")
     t0 = _time.perf_counter()
     if lam == 0:
         return _zero_lambda(omega, K, cost, amplitude, t0, coupling)
     if lam > LAM_MAX:
-        raise NotConverged(f"lam = {lam:g} is above LAM_MAX = {LAM_MAX:g}: the round-off of the "
+        raise AboveLamMax(f"lam = {lam:g} is above LAM_MAX = {LAM_MAX:g}: the round-off of the "
                            "segment forms (cancellation of O(lam) terms in int H R) exceeds "
                            "1e-4 of P2 there; no converged value can be given")
     dnodes = default_mesh(lam, omega) if dnodes is None else np.asarray(dnodes, dtype=float)
