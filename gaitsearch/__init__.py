@@ -1,7 +1,9 @@
 """gaitsearch: optimal gaits of the 1D chemo-mechanical crawler of arXiv:2405.09302.
 
 Public names: :class:`Basis`, :class:`SegmentBasis` (the edge-resolving control space, accepted
-wherever a Basis is), :class:`Control`, :class:`SegmentControl`, :func:`evaluate`,
+wherever a Basis is), :class:`Control`, :class:`SegmentControl`, :class:`Coupling` (one drive
+for both controls: the ``coupling=`` of :func:`optimize`, :func:`continuum_optimum` and
+:func:`random_search`), :func:`evaluate`,
 :func:`optimize`, :func:`random_search`, :func:`continuum_optimum`, :mod:`limits`, :mod:`units`, :mod:`full_model`.
 
 Layout: ``controls/`` (bases, controls, symmetries, wave measures), ``weak/`` (the
@@ -28,6 +30,7 @@ if TYPE_CHECKING:       # what __getattr__ imports, spelled out for readers and 
     from gaitsearch.controls import waves
     from gaitsearch.controls.basis import OMEGA_PAPER, Basis
     from gaitsearch.controls.control import Control
+    from gaitsearch.controls.coupling import Coupling
     from gaitsearch.optimization.certified import optimize
     from gaitsearch.optimization.continuum import continuum_optimum
     from gaitsearch.search.driver import random_search
@@ -39,6 +42,7 @@ _ATTRIBUTES = {
     "Basis": "gaitsearch.controls.basis",
     "OMEGA_PAPER": "gaitsearch.controls.basis",
     "Control": "gaitsearch.controls.control",
+    "Coupling": "gaitsearch.controls.coupling",
     "optimize": "gaitsearch.optimization.certified",
     "continuum_optimum": "gaitsearch.optimization.continuum",
     "random_search": "gaitsearch.search.driver",
@@ -59,7 +63,7 @@ _MODULES = {
 }
 """Public modules (``gs.waves`` is ``gaitsearch.controls.waves``)."""
 
-__all__ = ["Basis", "SegmentBasis", "Control", "Evaluation", "evaluate", "optimize",
+__all__ = ["Basis", "SegmentBasis", "Control", "Coupling", "Evaluation", "evaluate", "optimize",
            "random_search", "continuum_optimum", "SegmentControl", "limits", "units", "waves",
            "weak", "full_model", "search", "OMEGA_PAPER"]
 

@@ -86,6 +86,26 @@ def _add_basis(p):
                         "0.5, comma-separated (default: graded for each lambda)")
 
 
+def _number(name):
+    def parse(text):
+        try:
+            return float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} must be a number, got {text!r}") from None
+    parse.__name__ = name
+    return parse
+
+
+def _add_coupling(p):
+    g = p.add_argument_group("coupled actuation: one drive a for both controls, "
+                             "s1 = cos(phi) a, tau d_t u1 + u1 = sin(phi) a")
+    g.add_argument("--phi", type=_number("phi"), default=None, metavar="PHI",
+                   help="coupling angle in [-pi/2, pi/2] (0: mechanics only, +-pi/2: "
+                        "chemistry only); without it the controls are independent")
+    g.add_argument("--tau", type=_number("tau"), default=None, metavar="TAU",
+                   help="chemical response time >= 0 (default 0; needs --phi)")
+
+
 def _add_sweep_parser(sub):
     """The ``sweep`` subcommand's options."""
     p = sub.add_parser("sweep", help="resumable sweep over a TOML spec",
@@ -193,6 +213,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="exact spectral solver (default) or finite differences")
     p.add_argument("--tol", type=_positive_float("tol"), default=None,
                    help="target error of the finite-difference solver (only with --method fd)")
+    p.add_argument("--quiet", action="store_true", help="no warnings or progress on stderr")
     p.set_defaults(run=_cmd_evaluate)
 
     p = sub.add_parser("optimize", help="certified optimum in a basis, as a mode table",
@@ -207,10 +228,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--rtol", type=_positive_float("rtol"), default=None,
                    help="with --segment-p: refuse (exit 2) when the estimated distance to the "
                         "continuum optimum exceeds rtol * P2 (the basis does not resolve lambda)")
+    _add_coupling(p)
     p.add_argument("--out", required=True, type=Path, metavar="FILE",
                    help="mode table to write (.json, or .csv by suffix), with lambda, cost, "
                         "amplitude and provenance; an existing file is replaced only if it "
                         "holds the same request")
+    p.add_argument("--quiet", action="store_true", help="no warnings or progress on stderr")
     p.set_defaults(run=_cmd_optimize)
 
     p = sub.add_parser("continuum", help="continuum optimum, as a segment control (JSON)",
@@ -226,9 +249,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--cost", type=_positive_float("cost"), default=0.5, help="C2 (default 0.5)")
     p.add_argument("--amplitude", type=_positive_float("amplitude"), default=1.0,
                    help="amplitude <f1^2 + u1^2> (default 1)")
+    _add_coupling(p)
     p.add_argument("--out", required=True, type=Path, metavar="FILE",
                    help="segment-control file to write (.json), with lambda, cost, amplitude, "
                         "result and provenance; an existing file is not replaced")
+    p.add_argument("--quiet", action="store_true", help="no warnings or progress on stderr")
     p.set_defaults(run=_cmd_continuum)
 
     p = sub.add_parser("search", help="random search; best gaits as mode tables",
@@ -246,6 +271,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--keep", type=_int_at_least("keep", 1), default=5, metavar="N",
                    help="how many of the best distinct gaits to write (default 5; gaits equal "
                         "up to the model's symmetries count once)")
+    _add_coupling(p)
     p.add_argument("--out", required=True, type=Path, metavar="DIR",
                    help="folder for the mode tables: new, empty, or holding the same search "
                         "(rerun); another search's folder is refused")
