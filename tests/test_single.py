@@ -48,7 +48,7 @@ def test_spectral_matches_array_route(basis):
     below 100 eps of max(|value|, amplitude)."""
     for ctrl in random_controls(basis, 25, 1):
         for lam in LAMS:
-            fast, ref = gs.evaluate(ctrl, lam), E._spectral_route(ctrl, lam)
+            fast, ref = E.evaluate_spectral(ctrl, lam), E._spectral_route(ctrl, lam)
             assert np.all(np.abs(values(fast) - values(ref)) <= 100 * EPS * scale(ref))
             assert (fast.grid, fast.method, fast.error_estimate) == (ref.grid, "spectral", 0.0)
 

@@ -45,11 +45,18 @@ The parser is :mod:`gaitsearch.cli.parser`, the commands :mod:`gaitsearch.cli.co
 driver, ``python experiments/run_all.py``, lives beside the experiment scripts.
 
 ``gaitsearch --debug COMMAND ...`` shows the traceback of an error instead of one line.
+``--force`` (optimize, continuum, search) replaces an existing output of another request.
 
 Exit status: 0 on success; 1 when tasks failed (the rest ran), or when a computed result had to be saved elsewhere than asked
 (the path is said); 1 also when ``sweep --check`` finds tasks to rerun; 2 for bad input (the message names the bad value) and for work over the
-memory budget; 3 when a feature is missing from this version (e.g. no optimiser yet); 128 +
-signal number when interrupted (130 for Ctrl-C, 143 for SIGTERM, 141 when the reader of the
+memory budget; 3 when a feature is missing from this version (e.g. no optimiser yet); 4 when
+the environment refuses a write (full disk, read-only or unwritable folder); 5 when a result is
+doubtful (:class:`gaitsearch.diagnostics.DoubtfulResult`: an error estimate large against the
+value, a tolerance not met, a value at the round-off floor, a gait file whose coefficients no
+longer give the P2 it records), said on stderr as ``gaitsearch COMMAND: doubtful: ...`` and
+listed under ``"doubtful"`` in the JSON output, its files written all the same
+(``--accept-doubtful`` makes the status 0; in ``sweep`` and ``animate`` a doubtful value of
+a task or frame is an ordinary warning); 128 + signal number when interrupted (130 for Ctrl-C, 143 for SIGTERM, 141 when the reader of the
 output went away).
 """
 from __future__ import annotations
@@ -59,15 +66,16 @@ import os
 import sys
 
 from gaitsearch import interrupts
-from gaitsearch.cli.common import (ENVIRONMENT_ERRNOS, EXIT_ENVIRONMENT, EXIT_FAILED,
-                                   EXIT_USAGE, CommandSignals, CommandWarnings, UsageError)
+from gaitsearch.cli.common import (ENVIRONMENT_ERRNOS, EXIT_DOUBTFUL, EXIT_ENVIRONMENT,
+                                   EXIT_FAILED, EXIT_USAGE, CommandSignals, CommandWarnings,
+                                   UsageError)
 from gaitsearch.cli.compute import load_control, load_control_with_metadata
 from gaitsearch.cli.parser import build_parser
 from gaitsearch.memory import MemoryBudgetError
 from gaitsearch.sweep import SpecError, StorageError, SweepFolderError
 
 __all__ = ["main", "build_parser", "load_control", "load_control_with_metadata", "UsageError",
-           "EXIT_FAILED", "EXIT_USAGE", "EXIT_ENVIRONMENT"]
+           "EXIT_FAILED", "EXIT_USAGE", "EXIT_ENVIRONMENT", "EXIT_DOUBTFUL"]
 
 
 def main(argv=None) -> int:
@@ -83,10 +91,12 @@ def main(argv=None) -> int:
     prog = f"gaitsearch {args.command}"
     signals = CommandSignals()
     try:
-        with signals, interrupts.guarded(), CommandWarnings(prog, getattr(args, "quiet", False)):
+        shown = CommandWarnings(prog, getattr(args, "quiet", False),
+                                getattr(args, "accept_doubtful", True))   # sweep, animate
+        with signals, interrupts.guarded(), shown:
             status = int(args.run(args) or 0)
             sys.stdout.flush()
-        return status
+        return EXIT_DOUBTFUL if status == 0 and shown.doubts else status
     except BrokenPipeError:
         # the reader went away (`gaitsearch ... | head`): stop quietly, like a shell tool
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())

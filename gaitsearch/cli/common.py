@@ -12,10 +12,12 @@ import tempfile
 import warnings
 from pathlib import Path
 
-from gaitsearch.interrupts import SIGNALS, Interrupted
+from gaitsearch.diagnostics import DoubtfulResult
+from gaitsearch.interrupts import SIGNALS, Interrupted, deferred
 from gaitsearch.provenance import provenance
 
-__all__ = ["UsageError", "EXIT_FAILED", "EXIT_USAGE", "EXIT_ENVIRONMENT", "NAMED_PROTOCOLS"]
+__all__ = ["UsageError", "EXIT_FAILED", "EXIT_USAGE", "EXIT_ENVIRONMENT", "EXIT_DOUBTFUL",
+           "NAMED_PROTOCOLS"]
 
 log = logging.getLogger("gaitsearch")
 
@@ -23,7 +25,7 @@ log = logging.getLogger("gaitsearch")
 NAMED_PROTOCOLS = ("travelling_wave", "standing_wave")
 
 
-EXIT_FAILED, EXIT_USAGE, EXIT_ENVIRONMENT = 1, 2, 4
+EXIT_FAILED, EXIT_USAGE, EXIT_ENVIRONMENT, EXIT_DOUBTFUL = 1, 2, 4, 5
 
 
 #: errno values of an environment that refuses a write (exit status EXIT_ENVIRONMENT)
@@ -36,7 +38,10 @@ class UsageError(ValueError):
 
 
 def _print_json(obj):
-    print(json.dumps(obj, indent=1))
+    """``obj`` as JSON on stdout, with the doubtful results met so far under ``"doubtful"``
+    (:class:`CommandWarnings`)."""
+    doubts = CommandWarnings.current.doubts if CommandWarnings.current else []
+    print(json.dumps({**obj, "doubtful": list(doubts)} if doubts else obj, indent=1))
 
 
 def _request_matches(saved, request):
@@ -48,18 +53,23 @@ def _gait_metadata(command, request, **result):
     """A saved gait's context: the request (lambda, cost, amplitude bound, basis...) at the top
     level, the computed values under ``result``, and the provenance."""
     plain = {k: (v.item() if hasattr(v, "item") else v) for k, v in result.items()}
+    doubts = CommandWarnings.current.doubts if CommandWarnings.current else []
     return {"command": command, **request, "result": plain,
-            "provenance": provenance([])}
+            **({"doubtful": list(doubts)} if doubts else {}), "provenance": provenance([])}
 
 
 def _save_somewhere(write, target):
     """``write(target)``; if that fails (OSError), ``write`` into a fresh temporary folder
-    instead, so that a computed result is never lost.  Returns ``(path, error or None)``."""
+    instead, so that a computed result is never lost.  Returns ``(path, error or None)``.
+    A signal during a write takes effect once it is done (:class:`gaitsearch.interrupts.
+    deferred`): no file is left half-written by an interrupt."""
     try:
-        return write(target), None
+        with deferred():
+            return write(target), None
     except OSError as e:
         fallback = Path(tempfile.mkdtemp(prefix="gaitsearch-")) / Path(target).name
-        path = write(fallback)
+        with deferred():
+            path = write(fallback)
         log.warning("could not write %s (%s); the result is saved in %s instead",
                     target, e.strerror or e, path)
         return path, e
@@ -105,20 +115,31 @@ class CommandSignals:
 class CommandWarnings:
     """The warnings issued while a command runs: each printed once, as one line
     ``PROG: warning: MESSAGE`` on stderr (through tqdm, so that a progress bar stays whole; no
-    Python source line), none with ``--quiet``."""
+    Python source line), none with ``--quiet``.
 
-    def __init__(self, prog, quiet=False):
-        self.prog, self.quiet = prog, quiet
+    A :class:`~gaitsearch.diagnostics.DoubtfulResult` is printed as ``PROG: doubtful: MESSAGE``
+    even with ``--quiet`` and kept in :attr:`doubts` (the JSON output and the saved file list
+    them; ``main`` then exits with :data:`EXIT_DOUBTFUL`), unless ``accept`` (the option
+    ``--accept-doubtful``) makes it an ordinary warning.  :attr:`current` is the instance of
+    the command running."""
+
+    current = None
+
+    def __init__(self, prog, quiet=False, accept=False):
+        self.prog, self.quiet, self.accept = prog, quiet, accept
         self.seen = []
+        self.doubts = []
 
     def __enter__(self):
         self._catch = warnings.catch_warnings()
         self._catch.__enter__()
         warnings.simplefilter("default")
         warnings.showwarning = self._show
+        self._outer, CommandWarnings.current = CommandWarnings.current, self
         return self
 
     def __exit__(self, *exc):
+        CommandWarnings.current = self._outer
         self._catch.__exit__(*exc)
         return False
 
@@ -127,6 +148,10 @@ class CommandWarnings:
         if text in self.seen:
             return
         self.seen.append(text)
-        if not self.quiet:
+        doubtful = issubclass(category, DoubtfulResult) and not self.accept
+        if doubtful:
+            self.doubts.append(text)
+        if doubtful or not self.quiet:
             from tqdm import tqdm
-            tqdm.write(f"{self.prog}: warning: {text}", file=sys.stderr)
+            kind = "doubtful" if doubtful else "warning"
+            tqdm.write(f"{self.prog}: {kind}: {text}", file=sys.stderr)

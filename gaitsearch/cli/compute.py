@@ -10,6 +10,7 @@ from pathlib import Path
 
 from gaitsearch import limits
 from gaitsearch.checks import nonnegative_lam
+from gaitsearch.diagnostics import saved_result_differs
 from gaitsearch.cli.common import (EXIT_FAILED, NAMED_PROTOCOLS, UsageError, _gait_metadata,
                                    _print_json, _request_matches, _save_somewhere, log)
 from gaitsearch.controls.basis import Basis
@@ -67,6 +68,7 @@ def _cmd_evaluate(args):
     log.info("evaluate: lambda = %g (%s)", lam, source)
     options = {} if args.tol is None else {"tol": args.tol}
     ev = evaluate(ctrl, lam, method=args.method, **options)
+    _check_saved_P2(args.control, meta, ev, "P2")
     out = {"control": args.control, "basis": ctrl.basis.to_dict(), **ev.as_dict(),
            "lam_source": source}
     _print_json(out)
@@ -89,16 +91,35 @@ def _evaluate_segment_file(args):
     else:
         lam, source = ctrl.lam, f"saved in {args.control}"
     ev = evaluate(ctrl, lam)
+    _check_saved_P2(args.control, meta, ev, "P2_discrete" if "P2_discrete" in
+                    (meta.get("result") or {}) else "P2")
     _print_json({"control": args.control, "segment": repr(ctrl), "basis": meta.get("basis"),
                  **ev.as_dict(), "lam_source": source, "saved_result": meta.get("result")})
     return 0
 
 
+def _check_saved_P2(path, meta, ev, key):
+    """Warn (DoubtfulResult) when the file ``path`` evaluated at its own lambda records a P2
+    (``result[key]``: that of its coefficients) that the evaluation ``ev`` does not give, beyond
+    the evaluation's error estimate and round-off floor and 1e-6 relative: the coefficients
+    were edited or damaged after the file was written."""
+    result = meta.get("result") if isinstance(meta, dict) else None
+    saved = result.get(key) if isinstance(result, dict) else None
+    if (not isinstance(saved, (int, float)) or isinstance(saved, bool)
+            or not math.isfinite(saved) or meta.get("lam") != ev.lam):
+        return
+    saved_result_differs("P2", float(saved), ev.P2, path, rtol=1e-6,
+                         floor=ev.round_off + ev.error_estimate * ev.amplitude)
+
+
 def _cmd_continuum(args):
     if args.out.suffix.lower() != ".json":
         raise UsageError(f"--out {str(args.out)!r} must end in .json (a segment control)")
-    if args.out.exists():
-        raise UsageError(f"--out {str(args.out)!r} exists: remove it or choose another name")
+    if args.out.exists() and not args.force:
+        raise UsageError(f"--out {str(args.out)!r} exists: remove it, choose another name or "
+                         "pass --force")
+    if args.out.is_dir():
+        raise UsageError(f"--out {str(args.out)!r} is a folder, not a segment-control file name")
     if not args.out.parent.exists():
         raise UsageError(f"--out {str(args.out)!r}: folder {str(args.out.parent)!r} does not "
                          "exist")
@@ -138,6 +159,8 @@ def _basis(args):
     if args.segment_p is None:
         if args.segment_mesh is not None:
             raise UsageError("--segment-mesh applies only with --segment-p")
+        if args.L == 0 and not args.u_mean:
+            raise UsageError("--L must be >= 1 (--L 0 is allowed only with --u-mean), got 0")
         return Basis(L=args.L, K=args.K, omega=args.omega, u_mean=args.u_mean,
                      fields=args.fields)
     fourier = [f for f, on in (("--L", args.L != 1), ("--fields", args.fields != "su"),
@@ -168,7 +191,7 @@ def _cmd_optimize(args):
         raise UsageError(f"--rtol {args.rtol!r} applies only with --segment-p")
     request = _with_coupling({"basis": basis.to_dict(), "lam": args.lam, "cost": args.cost,
                               "amplitude": args.amplitude}, coupling)
-    if args.out.exists():
+    if args.out.exists() and not args.force:
         try:
             saved = Control.load_with_metadata(args.out)[1]
         except ValueError:
@@ -185,13 +208,14 @@ def _cmd_optimize(args):
 
 
 def _refuse_other_gait(out, saved, request, what):
-    """UsageError unless the existing ``out`` holds a gait (metadata ``saved``) of ``request``."""
+    """UsageError unless the existing ``out`` holds a gait (metadata ``saved``) of ``request``
+    (without ``--force``, which replaces it unread)."""
     if not saved or _request_matches(saved, request):
         raise UsageError(f"--out {str(out)!r} exists and holds "
                          + (f"no {what}" if not saved else
                             "the gait of another request (differs in "
                             + ", ".join(_request_matches(saved, request)) + ")")
-                         + ": remove it or choose another name")
+                         + ": remove it, choose another name or pass --force")
 
 
 def _optimize_segment(args, basis):
@@ -200,7 +224,7 @@ def _optimize_segment(args, basis):
         raise UsageError(f"--out {str(args.out)!r} must end in .json (a segment control)")
     request = {"basis": basis.to_dict(), "lam": args.lam, "cost": args.cost,
                "amplitude": args.amplitude, "rtol": args.rtol}
-    if args.out.exists():
+    if args.out.exists() and not args.force:
         saved = (SegmentControl.load_with_metadata(args.out)[1]
                  if is_segment_file(args.out) else None)
         _refuse_other_gait(args.out, saved, request, "segment gait")
@@ -217,8 +241,9 @@ def _optimize_segment(args, basis):
     return EXIT_FAILED if error else 0
 
 
-def _search_folder(out, request):
-    """Check ``out`` for ``gaitsearch search``: new, empty, or holding the same request."""
+def _search_folder(out, request, force=False):
+    """Check ``out`` for ``gaitsearch search``: new, empty, holding the same request, or (with
+    ``force``) holding another search, whose gaits and table are then replaced."""
     if out.exists() and not out.is_dir():
         raise UsageError(f"--out {str(out)!r} exists and is not a folder")
     existing = next(p for p in (out, *out.absolute().parents) if p.exists())
@@ -233,9 +258,12 @@ def _search_folder(out, request):
         raise UsageError(f"--out {str(out)!r} is not empty and holds no gaitsearch search: "
                          "choose a new folder") from None
     differs = _request_matches(saved, request)
+    if differs and force:
+        return "replaced"
     if differs:
         raise UsageError(f"--out {str(out)!r} holds another search (differs in "
-                         f"{', '.join(differs)}): choose a new folder or remove it")
+                         f"{', '.join(differs)}): choose a new folder, remove it or pass "
+                         "--force")
     return "same request"
 
 
@@ -246,7 +274,7 @@ def _cmd_search(args):
     request = _with_coupling({"basis": basis.to_dict(), "lam": args.lam, "cost": 0.5,
                               "amplitude": 1.0, "n_samples": args.n_samples, "seed": args.seed,
                               "strategy": args.strategy, "keep": args.keep}, coupling)
-    state = _search_folder(args.out, request)
+    state = _search_folder(args.out, request, args.force)
     table = random_search(basis, args.lam, n_samples=args.n_samples, seed=args.seed,
                           strategy=args.strategy, n_keep=args.keep,
                           progress=not args.quiet and sys.stderr.isatty(), coupling=coupling)

@@ -13,6 +13,7 @@ from gaitsearch.cli.compute import _cmd_continuum, _cmd_evaluate, _cmd_optimize,
 from gaitsearch.cli.movies import _cmd_animate
 from gaitsearch.cli.sweeps import _cmd_sweep
 from gaitsearch.controls.basis import OMEGA_PAPER
+from gaitsearch.search.strategies import STRATEGIES
 from gaitsearch.sweep import SCHEDULER_TIMEOUT
 from gaitsearch.weak.segment.basis import P_MIN
 
@@ -42,15 +43,16 @@ def _positive_float(name):
     return parse
 
 
-def _int_at_least(name, minimum):
+def _int_at_least(name, minimum, note=""):
+    shown = f">= 1{note}" if note else f">= {minimum}"
     def parse(text):
         try:
             value = int(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"{name} must be an integer >= {minimum}, "
+            raise argparse.ArgumentTypeError(f"{name} must be an integer {shown}, "
                                              f"got {text!r}") from None
         if value < minimum:
-            raise argparse.ArgumentTypeError(f"{name} must be >= {minimum}, got {text!r}")
+            raise argparse.ArgumentTypeError(f"{name} must be {shown}, got {text!r}")
         return value
     parse.__name__ = name
     return parse
@@ -66,8 +68,8 @@ def _half_mesh_arg(text):
 
 def _add_basis(p):
     g = p.add_argument_group("basis (default: the paper's 8-coefficient ansatz)")
-    g.add_argument("--L", type=_int_at_least("L", 1), default=1,
-                   help="highest spatial mode l (default 1)")
+    g.add_argument("--L", type=_int_at_least("L", 0, " (0 only with --u-mean)"), default=1,
+                   help="highest spatial mode l (default 1; 0 only with --u-mean)")
     g.add_argument("--K", type=_int_at_least("K", 1), default=1,
                    help="highest temporal harmonic k (default 1)")
     g.add_argument("--omega", type=_positive_float("omega"), default=OMEGA_PAPER,
@@ -188,6 +190,18 @@ def _add_animate_parser(sub):
     p.set_defaults(run=_cmd_animate)
 
 
+def _add_result_flags(p, force=True):
+    """``--accept-doubtful``, and ``--force`` for a command that writes an output."""
+    p.add_argument("--accept-doubtful", action="store_true",
+                   help="exit 0 even when a result is doubtful (its error estimate large "
+                        "against the value, a tolerance not met, a value at the round-off "
+                        "floor, a file contradicting its coefficients), which is then an "
+                        "ordinary warning; without it such a result exits with status 5")
+    if force:
+        p.add_argument("--force", action="store_true",
+                       help="replace an existing output that holds another request")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``gaitsearch`` command."""
     parser = argparse.ArgumentParser(prog="gaitsearch", description=(
@@ -214,6 +228,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--tol", type=_positive_float("tol"), default=None,
                    help="target error of the finite-difference solver (only with --method fd)")
     p.add_argument("--quiet", action="store_true", help="no warnings or progress on stderr")
+    _add_result_flags(p, force=False)
     p.set_defaults(run=_cmd_evaluate)
 
     p = sub.add_parser("optimize", help="certified optimum in a basis, as a mode table",
@@ -234,6 +249,7 @@ def build_parser() -> argparse.ArgumentParser:
                         "amplitude and provenance; an existing file is replaced only if it "
                         "holds the same request")
     p.add_argument("--quiet", action="store_true", help="no warnings or progress on stderr")
+    _add_result_flags(p)
     p.set_defaults(run=_cmd_optimize)
 
     p = sub.add_parser("continuum", help="continuum optimum, as a segment control (JSON)",
@@ -254,6 +270,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="segment-control file to write (.json), with lambda, cost, amplitude, "
                         "result and provenance; an existing file is not replaced")
     p.add_argument("--quiet", action="store_true", help="no warnings or progress on stderr")
+    _add_result_flags(p)
     p.set_defaults(run=_cmd_continuum)
 
     p = sub.add_parser("search", help="random search; best gaits as mode tables",
@@ -266,7 +283,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="number of control evaluations")
     p.add_argument("--seed", type=_int_at_least("seed", 0), default=0, metavar="S",
                    help="random seed (default 0)")
-    p.add_argument("--strategy", default=None, metavar="NAME",
+    p.add_argument("--strategy", default=None, choices=STRATEGIES,
                    help="search strategy ('blind' for pure sampling; default: the best one)")
     p.add_argument("--keep", type=_int_at_least("keep", 1), default=5, metavar="N",
                    help="how many of the best distinct gaits to write (default 5; gaits equal "
@@ -276,6 +293,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="folder for the mode tables: new, empty, or holding the same search "
                         "(rerun); another search's folder is refused")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    _add_result_flags(p)
     p.set_defaults(run=_cmd_search)
 
     _add_sweep_parser(sub)

@@ -60,7 +60,10 @@ class Basis:
     fields: str = "su"
 
     def __post_init__(self):
-        object.__setattr__(self, "L", integer("L", self.L, 0))
+        L = integer("L", self.L, -2**62)
+        if L < (0 if self.u_mean is True else 1):
+            raise ValueError(f"L must be >= 1 (L = 0 is allowed only with u_mean=True), got {L}")
+        object.__setattr__(self, "L", L)
         object.__setattr__(self, "K", integer("K", self.K, 1))
         if self.fields not in ("su", "s", "u"):
             raise ValueError(f"fields must be 'su', 's' or 'u', got {self.fields!r}")
@@ -70,8 +73,6 @@ class Basis:
         object.__setattr__(self, "u_mean", bool(self.u_mean))
         if self.u_mean and "u" not in self.fields:
             raise ValueError("u_mean=True needs the chemical field: fields must contain 'u'")
-        if self.L == 0 and not self.u_mean:
-            raise ValueError("L must be >= 1 (L = 0 is allowed only with u_mean=True)")
 
     # --- layout -------------------------------------------------------------------------
     @cached_property

@@ -31,6 +31,7 @@ import numpy as np
 
 from gaitsearch.checks import integer, nonnegative_lam, positive_number
 from gaitsearch.controls.control import Control
+from gaitsearch.diagnostics import at_floor
 from gaitsearch.full_model import drive, kernels
 from gaitsearch.full_model.errors import (DensityBlowUpError, DensityCollapseError,
                                           PeriodicStateError, SolverError)
@@ -119,6 +120,21 @@ class FullModelSolution:
     def P2_estimate(self) -> float:
         """``<V> / eps**2``, which tends to P2 (eq. (27)) as eps -> 0."""
         return self.mean_V / self.eps**2
+
+    @property
+    def mean_V_floor(self) -> float:
+        """The accuracy floor of :attr:`mean_V` (absolute): the periodicity defect carried to
+        V through the seam difference ``V = -(w_0 - w_{N-1}) / dc`` (a state error delta moves
+        ``w = s + log r`` by at most ``delta / rho_min`` at each of the two cells), plus the
+        round-off of the mean of the Nt values of V, ``64 eps sqrt(Nt) max |V|``.  Measured:
+        the travelling wave at lam = 1e12, eps = 0.1 gives ``<V> = -2.7e-13`` against the true
+        1e-34 (eq. (27) times eps^2), with this floor at 1.1e-9; at lam = 1e10 and 1e6
+        ``|<V>|`` = 1e-17 and 8e-17 (true 1e-28, 9.8e-17) against 9e-15; at lam = 100 the floor
+        is 3e-4 of ``<V>`` at eps = 0.1 and 3e-8 of it at eps = 1e-3."""
+        Nt = len(self.V)
+        dc = float(self.cells.dc[-1]) if self.cells is not None else 1.0 / max(self.grid[1], 1)
+        carried = 2.0 * self.residual / (max(self.rho_min, 1e-300) * dc)
+        return carried + 64.0 * UNIT_ROUNDOFF * 2 * np.sqrt(Nt) * float(np.max(np.abs(self.V)))
 
     @property
     def cost(self) -> float:
@@ -451,6 +467,13 @@ def mean_velocity(ctrl, lam, eps, **options) -> float:
     **options
         Passed to :func:`periodic_state` (``grid=(Nt, Ny)``, ``tol``, ``rho_floor``, ...).
 
+    Warns
+    -----
+    DoubtfulResult
+        When ``|<V>|`` lies at or below the accuracy floor of its computation
+        (:attr:`FullModelSolution.mean_V_floor`): it is then returned as 0, not with the sign
+        its round-off happened to have (:mod:`gaitsearch.diagnostics`).
+
     Examples
     --------
     >>> import gaitsearch as gs
@@ -459,7 +482,10 @@ def mean_velocity(ctrl, lam, eps, **options) -> float:
     >>> round(V / 0.1**2, 3)
     0.08
     """
-    return periodic_state(ctrl, lam, eps, **options).mean_V
+    sol = periodic_state(ctrl, lam, eps, **options)
+    value, _ = at_floor("<V>", sol.mean_V, sol.mean_V_floor, stacklevel=3,
+                        why=f"full model at lam = {sol.lam:g}, eps = {sol.eps:g}")
+    return value
 
 
 @interruptible

@@ -78,6 +78,7 @@ import numpy as np
 from gaitsearch.checks import integer, positive_number
 from gaitsearch.controls.basis import OMEGA_PAPER, Basis
 from gaitsearch.controls.coupling import Coupling, check_coupling
+from gaitsearch.diagnostics import tolerance_missed
 from gaitsearch.interrupts import interruptible
 from gaitsearch.optimization.certified import Infeasible, optimize
 from gaitsearch.checks import nonnegative_lam as check_lam
@@ -124,7 +125,8 @@ class ContinuumGait:
     at_floor : bool
         True when refinement stopped because the increments reached the round-off floor
         (:func:`round_off`); ``error_estimate`` may then exceed ``tol * P2`` (it is what the
-        floor allows: 1e-7 relative at lam = 1e12).
+        floor allows: 1e-7 relative at lam = 1e12), and when it does
+        :func:`continuum_optimum` warns (:class:`~gaitsearch.diagnostics.DoubtfulResult`).
     coupling : Coupling or None
         The coupling of a coupled optimum (``control`` is then the (s1, u1) of one drive).
     """
@@ -164,6 +166,12 @@ def continuum_optimum(lam, *, omega=OMEGA_PAPER, K=1, cost=0.5, amplitude=1.0, t
     the coupled controls, one drive a for s1 and u1 (the segment spaces of
     :mod:`gaitsearch.weak.segment.coupled`, refined in the same way; at lam = 0 the Fourier
     L = 1 coupled optimum, as without coupling).
+
+    Warns
+    -----
+    DoubtfulResult
+        When refinement stopped at the round-off floor with an error estimate above
+        ``tol * P2`` (``at_floor``; :mod:`gaitsearch.diagnostics`).
 
     Raises
     ------
@@ -217,6 +225,10 @@ def continuum_optimum(lam, *, omega=OMEGA_PAPER, K=1, cost=0.5, amplitude=1.0, t
             continue
         tail, err, at_floor = est
         if err <= tol * abs(P[-1]) or at_floor:
+            if at_floor:
+                tolerance_missed("P2", err, tol, P[-1] + tail, stacklevel=3, why=(
+                    f"at lam = {lam:g} the p-refinement reached the round-off floor of the "
+                    f"segment forms at p = {p}; tol >= {err / abs(P[-1] + tail):.2g} is met"))
             return ContinuumGait(
                 P2=P[-1] + tail, error_estimate=err, control=ctrl, P2_discrete=P[-1],
                 C2_mech=vals["C_mech"], C2_chem=vals["C_chem"], amplitude=vals["A"], lam=lam,

@@ -24,7 +24,8 @@ from gaitsearch.linalg.threads import single_threaded_blas
 from gaitsearch.weak.segment.basis import P_MIN, SegmentBasis, _assembled
 from gaitsearch.weak.segment.control import SegmentControl
 from gaitsearch.weak.segment.coupled import EmptySpace
-from gaitsearch.weak.segment.forms import SegmentDiscretisation, real_forms, segment_spaces
+from gaitsearch.weak.segment.forms import (SegmentDiscretisation, real_forms, round_off,
+                                           segment_spaces)
 
 __all__ = ["NotConverged", "UnresolvedMesh", "round_off", "estimate", "space_optimum",
            "sequence_estimate", "discrete_optimum"]
@@ -45,15 +46,6 @@ P2 by less than the eigen-solver's noise ``64 eps |P - mu C|_F`` and less than t
 (the bound's own error is eps |P - mu C|: 3e-4 of P2 at lam = 1e12, 1e-10 at 1e4).  A KKT point
 on another branch of the pencil is off by the distance to the top eigenvalue (120 against 0.13
 for the next at lam = 1e12), so it is rejected, and the QCQP solves that level afresh."""
-
-
-def round_off(lam, value):
-    """Round-off floor of the discrete optima (absolute): ``1e-12 |P2| + 1e-17 lam``.
-
-    Measured error of the polished float64 optimum against long double (module docstring,
-    Round-off): 1.4e-11 at lam = 1e8, 2.4e-9 at 1e10, 1.6e-7 at 1e12, against floors 1.0e-9,
-    1.0e-7, 1.0e-5 (tests/test_continuum.py checks it at those three)."""
-    return 1e-12 * abs(value) + 1e-17 * lam
 
 
 def estimate(d, noise, lam, p, P):

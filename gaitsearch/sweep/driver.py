@@ -467,8 +467,8 @@ def check(out, spec=None) -> dict:
     entries = manifest["tasks"]
     folder = store.Folder(out, len(entries))
     text, _, state = store.table(folder, entries)
-    try:
-        stale = folder.results.read_text() != text
+    try:                        # bytes: a damaged file (invalid UTF-8, say) is simply stale
+        stale = folder.results.read_bytes() != text.encode()
     except OSError:
         stale = True
     return {"n_tasks": len(entries), "done": len(state["done"]), "failed": state["failed"],

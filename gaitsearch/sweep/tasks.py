@@ -13,12 +13,14 @@ import numbers
 import os
 import time
 import traceback
+import warnings
 
 import numpy as np
 
 from gaitsearch import limits
 from gaitsearch.controls.basis import Basis
 from gaitsearch.controls.control import Control
+from gaitsearch.diagnostics import DoubtfulResult
 from gaitsearch.optimization.certified import optimize
 from gaitsearch.search.driver import random_search
 from gaitsearch.controls.samplers import random_control_coefficients
@@ -83,7 +85,9 @@ def _evaluate_task(p, seed, table):
     elif name == "random":
         x = random_control_coefficients(basis, seed)
         ctrl = Control(basis, x)
-        amp = evaluate(ctrl, 0.0).amplitude
+        with warnings.catch_warnings():     # only the amplitude (lam-free) is used
+            warnings.simplefilter("ignore", DoubtfulResult)
+            amp = evaluate(ctrl, 0.0).amplitude
         ctrl = ctrl.scaled(1.0 / math.sqrt(amp))
     else:
         ctrl = Control(Basis.from_dict(table["basis"]), table["coeffs"])

@@ -2,10 +2,13 @@
 from __future__ import annotations
 
 import math
+import warnings
+from dataclasses import replace
 from functools import partial
 
 import numpy as np
 
+from gaitsearch import diagnostics
 from gaitsearch.checks import finite_outputs, nonnegative_lam
 from gaitsearch.controls.control import Control, grid
 from gaitsearch.interrupts import interruptible
@@ -14,6 +17,7 @@ from gaitsearch.weak.spectral import solver as spectral
 from gaitsearch.weak.fd.solver import evaluate_fd
 from gaitsearch.weak.result import Evaluation
 from gaitsearch.weak.segment.control import SegmentControl
+from gaitsearch.weak.segment.forms import round_off
 
 __all__ = ["Evaluation", "evaluate", "scale_to_cost", "evaluate_spectral", "fourier_projection"]
 
@@ -42,22 +46,47 @@ def evaluate(ctrl: Control, lam, method: str = "spectral", **options) -> Evaluat
     (1.0, 0.5, 1.0)
     """
     if isinstance(ctrl, SegmentControl):
-        return _evaluate_segment(ctrl, nonnegative_lam(lam), method)
+        return _doubts(_evaluate_segment(ctrl, nonnegative_lam(lam), method), ctrl)
     if not isinstance(ctrl, Control):
         raise TypeError(f"ctrl must be a gaitsearch.Control, got {type(ctrl).__name__}")
     lam = nonnegative_lam(lam)
     if method == "spectral":
         if options:
-            raise TypeError(f"method='spectral' takes no options, got {sorted(options)}")
-        return _finite(evaluate_spectral(ctrl, lam), ctrl, lam)
+            raise TypeError(f"unexpected keyword argument(s) {', '.join(sorted(options))}: "
+                            "method='spectral' (the default) takes no options; method='fd' "
+                            "takes tol=, grid=, max_points= and estimate=")
+        return _doubts(_finite(evaluate_spectral(ctrl, lam), ctrl, lam))
     if method == "fd":
         fast = single.fd_tol_values(ctrl, lam, options) if single.small(ctrl.basis) else None
         if fast is None:
-            return finite_outputs(evaluate_fd(ctrl, lam, **options), ctrl, lam)
+            return _doubts(finite_outputs(evaluate_fd(ctrl, lam, **options), ctrl, lam))
         (P2, C2m, C2c, amp), est, grid = fast
-        return _finite(single.evaluation(P2, C2m, C2c, amp, lam, "fd", grid, est, ctrl,
-                                         partial(_fd_fields, ctrl, lam, grid)), ctrl, lam)
+        return _doubts(_finite(single.evaluation(P2, C2m, C2c, amp, lam, "fd", grid, est, ctrl,
+                                                 partial(_fd_fields, ctrl, lam, grid)),
+                               ctrl, lam))
     raise ValueError(f"method must be 'spectral' or 'fd', got {method!r}")
+
+
+def _doubts(ev, segment=None):
+    """``ev``, or the same with P2 = 0 where it lies at its round-off floor; warns
+    (:class:`~gaitsearch.diagnostics.DoubtfulResult`) for that and for an error estimate above
+    :data:`~gaitsearch.diagnostics.DOUBTFUL_FRACTION` of P2 (:mod:`gaitsearch.diagnostics`)."""
+    error = ev.error_estimate * ev.amplitude
+    if ev.round_off < abs(ev.P2) and not error:
+        return ev                                   # the common case, in two comparisons
+    where = f"at lam = {ev.lam:g}"
+    P2, low = diagnostics.at_floor("P2", ev.P2, ev.round_off, why=where, stacklevel=4)
+    if low:
+        scale = ev.amplitude if ev.amplitude > 0 else 1.0
+        return replace(ev, P2=P2, error_estimate=max(ev.error_estimate, ev.round_off / scale))
+    where += (f" (error_estimate {ev.error_estimate:.3g} times the amplitude "
+              f"{ev.amplitude:.3g})")
+    why = where if segment is None or segment.lam == ev.lam else (
+        f"{where}; a control found at lam = {segment.lam:g}, whose fit at this lambda "
+        "(SegmentControl.at_lambda) is poor: evaluate its Fourier projection or find the "
+        "control at this lambda")
+    diagnostics.error_above("P2", ev.P2, error, why=why, stacklevel=4)
+    return ev
 
 
 def _finite(ev, ctrl, lam):
@@ -77,7 +106,9 @@ def scale_to_cost(ctrl: Control, lam, cost: float = 0.5, method: str = "spectral
     """The control rescaled to ``C2 = cost`` (exact: C2 is quadratic).
 
     ValueError for a zero control or one whose cost is not positive (it cannot be normalised)."""
-    ev = evaluate(ctrl, lam, method, **options)
+    with warnings.catch_warnings():             # only C2 is used: a doubtful P2 is no matter
+        warnings.simplefilter("ignore", diagnostics.DoubtfulResult)
+        ev = evaluate(ctrl, lam, method, **options)
     if not ev.C2 > 0:
         raise ValueError(f"cannot rescale to C2 = {cost}: this control has C2 = {ev.C2!r} "
                          "(a zero control, or one that costs nothing at this lambda)")
@@ -125,7 +156,8 @@ def _evaluate_segment(ctrl: SegmentControl, lam: float, method: str) -> Evaluati
     return Evaluation(P2=v["P2"], C2_mech=v["C2_mech"], C2_chem=v["C2_chem"],
                       amplitude=v["amplitude"], lam=lam, method="segment",
                       grid=(None, len(ctrl.disc.nodes) - 1),
-                      error_estimate=2 * math.sqrt(residual))
+                      error_estimate=2 * math.sqrt(residual),
+                      round_off=round_off(lam, 0.0) * v["amplitude"])
 
 
 def evaluate_spectral(ctrl: Control, lam: float) -> Evaluation:
@@ -133,10 +165,10 @@ def evaluate_spectral(ctrl: Control, lam: float) -> Evaluation:
     small basis (:mod:`gaitsearch.weak.fd.single`), else the array route."""
     if not single.small(ctrl.basis):
         return _spectral_route(ctrl, lam)
-    P2, C2m, C2c, amp = single.spectral_values(ctrl, lam)
+    P2, C2m, C2c, amp, floor = single.spectral_values(ctrl, lam)
     return single.evaluation(P2, C2m, C2c, amp, lam, "spectral",
                              (None, spectral.fft_size(ctrl.basis.L)), 0.0, ctrl,
-                             partial(_lazy_spectral_fields, ctrl, lam))
+                             partial(_lazy_spectral_fields, ctrl, lam), floor)
 
 
 def _lazy_spectral_fields(ctrl, lam, what, **kw):
@@ -146,12 +178,13 @@ def _lazy_spectral_fields(ctrl, lam, what, **kw):
 def _spectral_route(ctrl: Control, lam: float) -> Evaluation:
     """The array route of :mod:`gaitsearch.weak.spectral.solver` (any basis; the fields)."""
     S, U = spectral.spectra_of(ctrl)
-    out = spectral.evaluate_spectra(S, U, ctrl.omega, lam)
+    out = spectral.evaluate_spectra(S, U, ctrl.omega, lam, round_off=True)
     Ny = out["Ny"]
     return Evaluation(
         P2=float(out["P2"]), C2_mech=float(out["C2_mech"]), C2_chem=float(out["C2_chem"]),
         amplitude=float(out["amplitude"]), lam=lam, method="spectral", grid=(None, Ny),
-        control=ctrl, _fields=lambda what, **kw: _spectral_fields(ctrl, out, lam, what, **kw))
+        control=ctrl, _fields=lambda what, **kw: _spectral_fields(ctrl, out, lam, what, **kw),
+        round_off=float(out["P2_round_off"]))
 
 
 def _spectral_fields(ctrl, out, lam, what, Nt=None, Ny=None):

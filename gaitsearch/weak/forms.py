@@ -231,7 +231,8 @@ def _fd_forms(basis: Basis, lam, **options) -> Forms:
     """Forms from the finite-difference solver; see :func:`fd_forms`."""
     unknown = set(options) - {"grid", "richardson"}
     if unknown:
-        raise TypeError(f"solver='fd' takes grid= and richardson=, got {sorted(unknown)}")
+        raise TypeError(f"unexpected keyword argument(s) {', '.join(sorted(unknown))}: "
+                        "solver='fd' takes grid= and richardson=")
     return fd_forms(basis, lam, **options)
 
 
@@ -274,7 +275,9 @@ def quadratic_forms(basis: Basis, lam, solver: str = "spectral", **options) -> F
     except (KeyError, TypeError):
         raise ValueError(f"solver must be one of {sorted(SOLVERS)}, got {solver!r}") from None
     if solver == "spectral" and options:
-        raise TypeError(f"solver='spectral' takes no options, got {sorted(options)}")
+        raise TypeError(f"unexpected keyword argument(s) {', '.join(sorted(options))}: the "
+                        "spectral solver (the default) takes no options; solver='fd' takes "
+                        "grid= and richardson=")
     if isinstance(basis, Basis):                # (anything else is refused by assemble)
         memory.require(f"the quadratic forms of {basis.describe()} ({basis.size} "
                        "coefficients)", memory.forms_bytes(basis.size, basis.K, solver))

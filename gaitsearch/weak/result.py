@@ -47,6 +47,9 @@ class Evaluation(Values):
     error_estimate : float
         Bound on the absolute error of P2, C2_mech, C2_chem divided by the amplitude
         (0 for the exact spectral solver, round-off aside).
+    round_off : float
+        The round-off floor of P2 (absolute; the spectral solver's, 0 where not computed).
+        A P2 at or below it is returned as 0 (:func:`gaitsearch.diagnostics.at_floor`).
     """
 
     lam: float
@@ -55,6 +58,7 @@ class Evaluation(Values):
     error_estimate: float = 0.0
     control: Optional[Control] = field(default=None, repr=False, compare=False)
     _fields: Optional[Callable[..., Any]] = field(default=None, repr=False, compare=False)
+    round_off: float = field(default=0.0, repr=False, compare=False)
 
     def V1(self, Nt=128):
         """``(t, V1)``: first-order edge velocity over one period (eq. (22))."""

@@ -46,6 +46,7 @@ from gaitsearch.kernel_cache import njit
 from gaitsearch.weak.fd import kernels as K_
 from gaitsearch.weak.fd import ladder_kernels as LK
 from gaitsearch.weak import functionals
+from gaitsearch import diagnostics
 
 OM, SIG, DSYM, VSYM, SIG2, VSYM2, HALF = range(7)
 """Rows of a route's table T (7, W): the frequencies Om_k (row OM, K entries, real), the
@@ -56,6 +57,7 @@ _jit = njit(nogil=True)
 _pair = K_.pair_point
 _amplitude, _mech, _chem = K_.amplitude_density, K_.mech_cost_density, K_.chem_cost_density
 _transport, _turnover = K_.transport_rhs, K_.turnover_rhs
+_round_off_of_sum = _jit(diagnostics.round_off_of_sum)
 
 
 @_jit
@@ -77,14 +79,23 @@ def synthesise(x, G, S, U):
 
 @_jit
 def modal_values(S, U, T, lam, work):
-    """(P2, C2_mech, C2_chem, amplitude) of amplitudes S, U (K, M) with the route's table T
-    (rows OM... HALF, module docstring); ``work``: complex (6, >= 4L + 1)."""
+    """(P2, C2_mech, C2_chem, amplitude, round_off) of amplitudes S, U (K, M) with the route's
+    table T (rows OM... HALF, module docstring); ``work``: complex (6, >= 4L + 1).
+
+    ``round_off`` is the round-off floor of P2: :func:`gaitsearch.diagnostics.round_off_of_sum`
+    of a bound on the magnitudes of its terms (one per pair of modes and harmonic):
+    ``|pair(a, b)| <= |a| |b| / 2``, each seam weight at most the largest, ``max |G|``, which
+    is applied last so that the sum does not underflow where the terms do (lam ~ 1e300); the
+    double sum over the modes of a harmonic is bounded by the product of two single sums."""
     K, M = S.shape
     L = (M - 1) // 2
     G, Z, lamZ, dW, dZ, dU = work[0], work[1], work[2], work[3], work[4], work[5]
+    g_max = 0.0
     for d in range(4 * L + 1):
         v = T[VSYM2, d]
         G[d] = 0j if v == 0 else -v / (T[SIG2, d] + lam)
+        g_max = max(g_max, abs(G[d]))
+    mag = 0.0
     p2 = 0.0
     c2m = 0.0
     c2c = 0.0
@@ -92,6 +103,7 @@ def modal_values(S, U, T, lam, work):
     for k in range(K):
         iO = 1j * T[OM, k].real
         V = 0j
+        a1 = b1 = a2 = b2 = 0.0      # sums of the factors' magnitudes (|half| <= 1)
         for m in range(M):
             sig = T[SIG, m]
             D = iO + sig + lam
@@ -108,6 +120,11 @@ def modal_values(S, U, T, lam, work):
             c2m += _mech(dW[m], dS, _pair)
             c2c += _chem(lamZ[m], U[k, m], _pair)
             amp += _amplitude(dS, U[k, m], _pair)
+            a1 += abs(dW[m])
+            b1 += abs(dZ[m]) + abs(dU[m])
+            a2 += abs(lamZ[m]) + lam * abs(U[k, m])
+            b2 += abs(U[k, m]) + 3 * abs(Z[m])
+        mag += 0.5 * (a1 + abs(V)) * b1 + 0.25 * a2 * b2
         for m1 in range(M):
             Vm = V if m1 == L else 0j             # V1 is uniform in y: the mode l = 0
             for m2 in range(M):
@@ -116,7 +133,7 @@ def modal_values(S, U, T, lam, work):
                 gt = g * T[HALF, d]
                 p2 += _transport(gt * dW[m1], gt * Vm, dZ[m2], dU[m2], _pair)
                 p2 += _turnover(g * lamZ[m1], g * (lam * U[k, m1]), Z[m2], U[k, m2], _pair)
-    return p2, c2m, c2c, amp
+    return p2, c2m, c2c, amp, _round_off_of_sum(mag, K * M * M, g_max)
 
 
 @_jit
@@ -129,8 +146,9 @@ def _workspace(G):
 
 @_jit
 def spectral_single(x, G, T, lam):
-    """The spectral route's (P2, C2_mech, C2_chem, amplitude) of coefficients x, with the
-    synthesis matrix G (2, K, 2L+1, size) of the basis and the spectral table T (1, 7, W)."""
+    """The spectral route's (P2, C2_mech, C2_chem, amplitude, round_off) of coefficients x
+    (:func:`modal_values`), with the synthesis matrix G (2, K, 2L+1, size) of
+    the basis and the spectral table T (1, 7, W)."""
     S, U, work = _workspace(G)
     synthesise(x, G, S, U)
     return modal_values(S, U, T[0], lam, work)

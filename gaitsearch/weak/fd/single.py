@@ -104,14 +104,14 @@ _set = object.__setattr__
 
 
 def evaluation(P2, C2_mech, C2_chem, amplitude, lam, method, grid, error_estimate, control,
-               fields):
+               fields, round_off=0.0):
     """``Evaluation(...)`` without the dataclass' per-field ``object.__setattr__`` (a frozen
     dataclass' __init__ costs ~2.4 us; this ~0.5 us); equal to the one it builds (tested)."""
     ev = _new(Evaluation)
     _set(ev, "__dict__", {"P2": P2, "C2_mech": C2_mech, "C2_chem": C2_chem,
                           "amplitude": amplitude, "lam": lam, "method": method, "grid": grid,
                           "error_estimate": error_estimate, "control": control,
-                          "_fields": fields})
+                          "_fields": fields, "round_off": round_off})
     return ev
 
 
@@ -121,8 +121,10 @@ _F64 = np.dtype(np.float64)
 
 
 def spectral_values(ctrl, lam: float):
-    """(P2, C2_mech, C2_chem, amplitude) of the spectral route for a control of a small
-    basis (``lam`` a float, checked by the caller)."""
+    """(P2, C2_mech, C2_chem, amplitude, round_off) of the spectral route for a control of a
+    small basis (``lam`` a float, checked by the caller); ``round_off`` is the round-off floor
+    of P2 (:func:`gaitsearch.diagnostics.round_off_of_sum` of its terms' magnitudes, one term
+    per pair of modes and harmonic)."""
     G, T = spectral_tables(ctrl.basis)
     x = ctrl.coeffs
     if x.dtype is not _F64:              # a Control's coefficients are float64: never taken

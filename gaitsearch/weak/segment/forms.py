@@ -100,6 +100,17 @@ def default_mesh(lam, omega=4 * math.pi**2, width_factor=0.3, sigma=0.3):
     return half_nodes(min(width_factor * delta, 0.2), sigma)
 
 
+def round_off(lam, value):
+    """Round-off floor (absolute) of P2 from these forms at cost 1/2 and amplitude 1, and of
+    the discrete optima on them: ``1e-12 |P2| + 1e-17 lam``.
+
+    Measured error of the polished float64 optimum against long double
+    (:mod:`gaitsearch.optimization.continuum`, Round-off): 1.4e-11 at lam = 1e8, 2.4e-9 at
+    1e10, 1.6e-7 at 1e12, against floors 1.0e-9, 1.0e-7, 1.0e-5 (tests/test_continuum.py
+    checks it at those three)."""
+    return 1e-12 * abs(value) + 1e-17 * lam
+
+
 def _rule(D, lam):
     """(side, d, w): Gauss rule refined near the edges to the scale of the seam weight."""
     width = layer_width(lam)

@@ -25,6 +25,7 @@ Arrays carry leading batch dimensions, so one call evaluates many controls of on
 """
 from __future__ import annotations
 
+import math
 from functools import lru_cache
 from typing import NamedTuple
 
@@ -32,6 +33,7 @@ import numpy as np
 import scipy.fft as sfft
 
 from gaitsearch import memory
+from gaitsearch.diagnostics import round_off_of_sum
 from gaitsearch.linalg.threads import single_threaded_blas
 from gaitsearch.weak import functionals as F
 
@@ -132,7 +134,7 @@ def seam_nodes(Ny, lam):
     return g
 
 
-def functionals_of(S, U, omega, lam, integrate=F.points):
+def functionals_of(S, U, omega, lam, integrate=F.points, round_off=False):
     """P2, C2_mech, C2_chem, amplitude from the exact first-order solution, with the
     functionals of :mod:`gaitsearch.weak.functionals`.
 
@@ -157,7 +159,25 @@ def functionals_of(S, U, omega, lam, integrate=F.points):
     grid = _on_grid(W, Z, lamZ, U, lam, V)
     out["P2"] = F.second_order_rhs(*grid, pair=integrate(seam_nodes(Ny, lam)))
     out["V"], out["W"] = V, W
+    if round_off:
+        out["P2_round_off"] = p2_round_off(grid, seam_nodes(Ny, lam))
     return out
+
+
+def p2_round_off(grid, g):
+    """The round-off floor of ``P2 = sum_j g_j R(y_j)`` (eq. (27)) from the arguments ``grid``
+    of :func:`gaitsearch.weak.functionals.second_order_rhs` on the points (…, K, Ny): the
+    magnitudes of its terms, ``|pair(a, b)| <= |a| |b| / 2`` for each sum a, b of fields and
+    harmonic, summed with the weights ``|g_j|`` (scaled by the largest, against underflow) into
+    :func:`gaitsearch.diagnostics.round_off_of_sum`, with about ``2 log2(Ny)`` roundings more
+    in each product (the FFT that gave the fields) against its sixteen.  Shape (…)."""
+    dW, V, dZ, dU, lamZ, lamU, Z, U = (np.abs(a) for a in grid)
+    g_max = float(np.max(np.abs(g))) if g.size else 0.0
+    weights = np.abs(g) / g_max if g_max > 0 else np.zeros_like(g)
+    dens = 0.5 * (dW + V) * (dZ + dU) + 0.25 * (lamZ + lamU) * (U + 3 * Z)
+    mag = dens.sum(axis=-2) @ weights * (1.0 + math.log2(g.size) / 8)
+    n_terms = dens.shape[-2] * g.size
+    return np.vectorize(lambda m: round_off_of_sum(m, n_terms, g_max), otypes=[float])(mag)
 
 
 def _on_grid(W, Z, lamZ, U, lam, V):
@@ -171,13 +191,14 @@ def _on_grid(W, Z, lamZ, U, lam, V):
     return dW, V[..., None], dZ, dU, lamZg, lam * Ug, Zg, Ug
 
 
-def evaluate_spectra(S, U, omega, lam):
+def evaluate_spectra(S, U, omega, lam, round_off=False):
     """All functionals for amplitudes S, U of shape (…, K, Ny) with ``Ny > 4L``.
 
     Returns a dict of arrays of shape (…): P2, C2_mech, C2_chem, amplitude, and the
-    intermediate amplitudes ``V`` (…, K) of V1(t) and ``W`` of w1, and ``Ny``.
+    intermediate amplitudes ``V`` (…, K) of V1(t) and ``W`` of w1, and ``Ny``; with
+    ``round_off`` also ``P2_round_off``, the round-off floor of P2 (:func:`p2_round_off`).
     """
-    out = functionals_of(S, U, omega, lam)
+    out = functionals_of(S, U, omega, lam, round_off=round_off)
     out["Ny"] = S.shape[-1]
     return out
 
