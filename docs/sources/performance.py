@@ -135,6 +135,39 @@ def import_rows(d):
              for r in d.itertuples()])
 
 
+def full_model_reference_summary_rows(d):
+    return (["gait", "lambda", "target error", "solver, fixed grid", "solver, `tol` = target",
+             "reference", "ratio (fixed grid)", "ratio (`tol`)"],
+            [[r.gait, lam(r.lam), sci(r.target, 1),
+              f"{secs(r.solver_fixed_s)} ({r.solver_fixed})",
+              secs(r.solver_tol_s) + ("" if r.solver_tol_within else " (outside)"),
+              f"{secs(r.reference_s)} ({r.reference})", sig(r.ratio_fixed, 3),
+              sig(r.ratio_tol, 3)] for r in d.itertuples()])
+
+
+def full_model_reference_rows(d):
+    out = []
+    for (gait, x), g in d.groupby(["gait", "lam"], sort=False):
+        default = g[(g.method == "solver, tol") & (g.tol == 1e-4)].iloc[0]
+        finest = g[g.method == "reference"].iloc[-1]
+        out.append([gait, lam(x), f"{int(default.Nt)} x {int(default.degree)}",
+                    secs(default.cpu_s), sci(default.error, 2), sci(default.error_estimate, 2),
+                    sci(default.cost_error, 2), f"{secs(finest.cpu_s)} ({finest.setting})",
+                    sci(finest.truth_gap, 2)])
+    return (["gait", "lambda", "default grid (Nt x degree)", "CPU time", "error in <V>",
+             "error estimate", "error in the cost", "reference's finest run",
+             "its distance to the solver's truth"], out)
+
+
+def full_model_gradient_rows(d):
+    return (["gait", "lambda", "tol", "grid (Nt x degree)", "one solve on that grid",
+             "the `tol` solve", "gradient (<V> and cost)", "gradient / solve",
+             "adjoint GMRES iterations"],
+            [[r.gait, lam(r.lam), sci(r.tol, 1), f"{r.Nt} x {r.degree}", secs(r.solve_s),
+              secs(r.tol_solve_s), secs(r.gradient_s), sig(r.gradient_over_solve, 2),
+              str(r.adjoint_gmres)] for r in d.itertuples()])
+
+
 BENCHMARKS = [
     Benchmark("bench_spectral", "Exact spectral evaluation", "python benchmarks/bench_spectral.py",
               "Time per control of the exact spectral evaluator: one compiled `gs.evaluate` call "
@@ -186,6 +219,29 @@ BENCHMARKS = [
               "runs): `import gaitsearch` imports its names on first use, so it costs less than "
               "its dependencies; the first use of the core names adds the package's own "
               "modules.", import_rows),
+    Benchmark("bench_full_model_reference_summary",
+              "Full model: the spectral-element solver against its independent reference",
+              "python benchmarks/bench_full_model_reference.py",
+              "CPU time (one core, best of 3; the reference best of 2, alternated) to reach each "
+              "target relative error in <V> and in the cost at eps = 0.5: the spectral-element "
+              "periodic state (`gaitsearch.full_model.periodic`) on the cheapest fixed grid "
+              "that reaches it, the same called with `tol` equal to the target, and the "
+              "independent reference of `tests/full_model_reference.py` (Chebyshev collocation "
+              "in log density, scipy Radau, nothing compiled) on the cheapest rung of its "
+              "ladder; errors against the solver at degree 20.",
+              full_model_reference_summary_rows),
+    Benchmark("bench_full_model_reference", "Full model: the default tolerance and the truth",
+              "python benchmarks/bench_full_model_reference.py",
+              "For each gait, the solver at its default `tol` = 1e-4 (its grid, CPU time, true "
+              "errors in <V> and the cost, and the error estimate it returns), and the "
+              "reference's finest run with its distance to the solver's degree-20 truth.  The "
+              "full table has every rung of the three ladders.", full_model_reference_rows),
+    Benchmark("bench_full_model_reference_gradient", "Full model: the adjoint gradient",
+              "python benchmarks/bench_full_model_reference.py",
+              "CPU time (best of 5) of the adjoint gradient of <V> and of the cost "
+              "(`solution_gradient`, two linear solves) against one Newton solve of the periodic "
+              "state on the same grid from rest and against the tolerance-driven solve.",
+              full_model_gradient_rows),
 ]
 
 
