@@ -3,7 +3,8 @@
 Each entry point that allocates in proportion to the basis calls :func:`require` with its
 estimate before allocating (one line: :func:`gaitsearch.weak.forms.quadratic_forms`, hence
 ``optimize`` and ``random_search``; the tolerance-driven finite differences; the synthesis
-matrix of a :class:`~gaitsearch.controls.basis.Basis`).  Work over the budget raises
+matrix of a :class:`~gaitsearch.controls.basis.Basis`; the segment forms, hence
+``continuum_optimum`` and a :class:`~gaitsearch.SegmentBasis`; the full model's grid).  Work over the budget raises
 :class:`MemoryBudgetError` naming the estimate and the budget, in well under a second.
 
 The budget is set by :func:`set_budget` (or, for a block of code, :func:`budget_limit`), else by
@@ -40,6 +41,14 @@ interpreter's, basis ``Basis(L=l)`` with n = 8 l coefficients):
   n = 1600, Ny = 16384); the estimate uses 6 times ``8 n Ny`` at the finest grid the grid
   budget allows, plus ``SLACK``.
 * the synthesis matrix (``synthesis_bytes``): ``2 K (2L+1) n`` complex numbers.
+* the segment forms (``segment_bytes``, :func:`gaitsearch.weak.segment.forms.segment_spaces`,
+  hence the continuum optimum at each degree, and ``optimize`` or ``random_search`` on a
+  :class:`~gaitsearch.SegmentBasis`): their four dense real N x N matrices (N at most twice
+  K times the spline coefficients of the mesh and degree) and the certified QCQP on them;
+  measured 10 to 13 times ``8 N**2`` plus about 50 MB at N = 1264 .. 2528 (lam = 100, p = 6
+  and 12, K = 4 .. 16); the estimate is 16 times ``8 N**2`` plus 64 MB.
+* the full model's periodic state (``full_model_bytes``): the (Nt, Ny) density and velocity
+  records of a period and the stage work of each step, 8 times ``8 Nt Ny`` plus O(Ny).
 * per row of a chunk: :func:`gaitsearch.weak.spectral.solver.row_bytes` (17 complex (K, Ny) arrays
   measured), :func:`gaitsearch.weak.fd.batch.row_bytes` and the search's own
   (:mod:`gaitsearch.search.driver`).
@@ -179,6 +188,18 @@ def forms_bytes(n: int, K: int = 1, solver: str = "spectral") -> float:
 def fd_bytes(n: int, Ny: int) -> float:
     """Peak memory of finite differences of an n-coefficient basis on Ny points in y."""
     return 6.0 * 8 * n * Ny + SLACK
+
+
+def segment_bytes(N: int) -> float:
+    """Peak memory of the segment forms of real dimension N (all harmonics) and of the
+    certified optimum on them (module docstring)."""
+    return 16.0 * 8 * N * N + 64 * 2**20
+
+
+def full_model_bytes(Nt: int, Ny: int) -> float:
+    """Peak memory of one periodic state of the full model on Nt steps and Ny cells (module
+    docstring)."""
+    return 8.0 * 8 * Nt * Ny + 4096.0 * Ny + SLACK
 
 
 def synthesis_bytes(n: int, K: int, L: int) -> float:

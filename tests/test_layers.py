@@ -17,7 +17,7 @@ LAYERS = [
     # foundation: input checks, memory budget, compiled-kernel cache, signals, provenance,
     # linear algebra
     {"_version", "_lazy", "checks", "diagnostics", "memory", "kernel_cache", "interrupts",
-     "provenance", "units", "linalg"},
+     "progress", "provenance", "units", "linalg"},
     {"controls"},                                    # bases, controls, samplers, symmetries
     {"weak", "limits"},                              # the weak-actuation solvers, closed forms
     {"optimization"},                                # certified optima

@@ -128,7 +128,8 @@ def _cmd_continuum(args):
                               "cost": args.cost, "amplitude": args.amplitude, "tol": args.tol},
                              coupling)
     g = continuum_optimum(args.lam, omega=args.omega, K=args.K, cost=args.cost,
-                          amplitude=args.amplitude, tol=args.tol, coupling=coupling)
+                          amplitude=args.amplitude, tol=args.tol, coupling=coupling,
+                          progress=_progress(args))
     values = {"P2": g.P2, "error_estimate": g.error_estimate, "P2_discrete": g.P2_discrete,
               "upper_bound": g.upper_bound, "C2": g.C2, "C2_mech": g.C2_mech,
               "C2_chem": g.C2_chem, "amplitude": g.amplitude, "p": g.sequence[-1][0],
@@ -138,6 +139,12 @@ def _cmd_continuum(args):
     _print_json({"out": str(path), **request, "amplitude_bound": args.amplitude,
                  **meta["result"]})
     return EXIT_FAILED if error else 0
+
+
+def _progress(args):
+    """The ``progress`` of a long operation: off with ``--quiet``, else on a terminal
+    (:mod:`gaitsearch.progress`)."""
+    return False if args.quiet else None
 
 
 def _coupling(args):
@@ -197,7 +204,8 @@ def _cmd_optimize(args):
         except ValueError:
             saved = None
         _refuse_other_gait(args.out, saved, request, "gaitsearch gait")
-    gait = optimize(basis, args.lam, cost=args.cost, amplitude=args.amplitude, coupling=coupling)
+    gait = optimize(basis, args.lam, cost=args.cost, amplitude=args.amplitude, coupling=coupling,
+                    progress=_progress(args))
     values = optimum_summary(gait)
     meta = _gait_metadata("gaitsearch optimize", request, **values)
     path, error = _save_somewhere(lambda p: gait.control.save(p, metadata=meta), args.out)
@@ -228,7 +236,8 @@ def _optimize_segment(args, basis):
         saved = (SegmentControl.load_with_metadata(args.out)[1]
                  if is_segment_file(args.out) else None)
         _refuse_other_gait(args.out, saved, request, "segment gait")
-    gait = optimize(basis, args.lam, cost=args.cost, amplitude=args.amplitude, rtol=args.rtol)
+    gait = optimize(basis, args.lam, cost=args.cost, amplitude=args.amplitude, rtol=args.rtol,
+                    progress=_progress(args))
     values = optimum_summary(gait)
     meta = _gait_metadata("gaitsearch optimize", request)
     path, error = _save_somewhere(

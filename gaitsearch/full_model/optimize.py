@@ -68,6 +68,7 @@ from typing import Optional
 import numpy as np
 from scipy.optimize import SR1, LinearConstraint, NonlinearConstraint, minimize
 
+from gaitsearch import progress
 from gaitsearch.checks import integer, nonnegative_lam, positive_number
 from gaitsearch.controls.basis import Basis
 from gaitsearch.controls.control import Control
@@ -427,6 +428,7 @@ def _sqp(prob, x0, cost, amplitude, active, gauge, max_iter, gtol):
     return x, int(res.nit), str(res.message)
 
 
+@progress.reported("full_model.optimize", unit="solve")
 @interruptible
 @single_threaded_blas
 def optimize(basis, lam, eps, cost=0.5, amplitude=1.0, *, start=None, max_iter=200,

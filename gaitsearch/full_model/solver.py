@@ -29,6 +29,7 @@ from typing import Optional, Union
 
 import numpy as np
 
+from gaitsearch import memory, progress
 from gaitsearch.checks import integer, nonnegative_lam, positive_number
 from gaitsearch.controls.control import Control
 from gaitsearch.diagnostics import at_floor
@@ -200,6 +201,9 @@ def check_grid(grid, ctrl):
     if Nt < 4 * K:
         raise ValueError(f"Nt = {Nt} steps per period under-resolve harmonic K = {K}: use "
                          "Nt >= 4 K")
+    Ny = cells.N if isinstance(cells, CellGrid) else integer("Ny", cells, 8)
+    memory.require(f"the full model on Nt = {Nt} steps and Ny = {Ny} cells",
+                   memory.full_model_bytes(Nt, Ny), "use a coarser grid")
     return Nt, check_cells(cells, ctrl)
 
 
@@ -385,8 +389,11 @@ def periodic_state(ctrl, lam, eps, *, grid=None, tol=1e-9, max_periods=200,
                    max_halvings=max_halvings, anderson=anderson, tableau=tableau)
     opts = _options(**options)
     if grid is not None:
-        return _solve(ctrl, lam, eps, check_grid(grid, ctrl), opts, rho0)
+        sol = _solve(ctrl, lam, eps, check_grid(grid, ctrl), opts, rho0)
+        progress.advance()          # one solve of a reported operation (gaitsearch.progress)
+        return sol
     sol = _solve(ctrl, lam, eps, check_grid(default_grid(ctrl, lam), ctrl), opts, rho0)
+    progress.advance()
     return resolve_steps(sol, **options)
 
 

@@ -41,6 +41,7 @@ from typing import Optional
 
 import pandas as pd
 
+from gaitsearch import progress
 from gaitsearch.checks import nonnegative_lam as check_lam
 from gaitsearch.controls import waves
 from gaitsearch.controls.basis import Basis
@@ -168,6 +169,7 @@ def _theta_field(fields, coupling):
     return "s" if "s" in fields else "u"
 
 
+@progress.reported("optimize")
 @interruptible
 @single_threaded_blas
 def optimize(basis: Basis, lam, cost=0.5, amplitude=1.0, solver="spectral", tol=FEASIBILITY_TOL,
@@ -205,6 +207,9 @@ def optimize(basis: Basis, lam, cost=0.5, amplitude=1.0, solver="spectral", tol=
         a, :mod:`gaitsearch.weak.coupled_forms`; it must have ``fields="su"``) or of the
         coupled segment space (a SegmentBasis, :mod:`gaitsearch.weak.segment.coupled`).
         ``gait.control`` is the (s1, u1) control, evaluated like any other.
+    progress : None, True or False
+        A bar of the stages (the forms' bands, the QCQP's steps, the certificate's blocks) on
+        stderr after 2 s: None when stderr is a terminal (:mod:`gaitsearch.progress`).
     **solver_options
         Passed to the solver: for "fd", ``grid=(Nt, Ny)`` and ``richardson=``
         (:func:`gaitsearch.weak.forms.fd_forms`).

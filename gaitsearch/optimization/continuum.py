@@ -75,6 +75,7 @@ from typing import Optional
 
 import numpy as np
 
+from gaitsearch import memory, progress
 from gaitsearch.checks import integer, positive_number
 from gaitsearch.controls.basis import OMEGA_PAPER, Basis
 from gaitsearch.controls.coupling import Coupling, check_coupling
@@ -85,7 +86,7 @@ from gaitsearch.checks import nonnegative_lam as check_lam
 from gaitsearch.optimization.segment_optimum import (NotConverged, discrete_optimum, round_off,
                                                      estimate as _estimate)
 from gaitsearch.weak.segment.basis import P_MIN
-from gaitsearch.weak.segment.forms import default_mesh
+from gaitsearch.weak.segment.forms import SegmentDiscretisation, default_mesh
 from gaitsearch.weak.segment.control import SegmentControl
 
 __all__ = ["ContinuumGait", "NotConverged", "continuum_optimum", "discrete_optimum",
@@ -153,6 +154,7 @@ class ContinuumGait:
         return self.C2_mech + self.C2_chem
 
 
+@progress.reported("continuum_optimum", unit="level")
 @interruptible
 def continuum_optimum(lam, *, omega=OMEGA_PAPER, K=1, cost=0.5, amplitude=1.0, tol=1e-4,
                       p_start=4, p_max=14, dnodes=None, coupling=None) -> ContinuumGait:
@@ -161,6 +163,9 @@ def continuum_optimum(lam, *, omega=OMEGA_PAPER, K=1, cost=0.5, amplitude=1.0, t
 
     Refines the degree p on the graded mesh (:func:`default_mesh`, or the half-mesh ``dnodes``) from
     ``p_start`` until the error estimate (module docstring) is below ``tol * P2``.
+
+    ``progress`` (None: when stderr is a terminal; True; False) shows a bar of the levels with
+    the error estimate reached (:mod:`gaitsearch.progress`).
 
     With a ``coupling`` (:class:`~gaitsearch.controls.coupling.Coupling`) the optimum is over
     the coupled controls, one drive a for s1 and u1 (the segment spaces of
@@ -180,6 +185,9 @@ def continuum_optimum(lam, *, omega=OMEGA_PAPER, K=1, cost=0.5, amplitude=1.0, t
     NotConverged
         When p reaches ``p_max`` first, or the sequence stops increasing beyond round-off
         (the forms have lost their accuracy: module docstring, Limits).
+    MemoryBudgetError
+        At once, when the forms of degree ``p_max`` with K harmonics would not fit the memory
+        budget (:mod:`gaitsearch.memory`).
     """
     lam = check_lam(lam)
     omega = positive_number("omega", omega)
@@ -203,8 +211,11 @@ def continuum_optimum(lam, *, omega=OMEGA_PAPER, K=1, cost=0.5, amplitude=1.0, t
                            "segment forms (cancellation of O(lam) terms in int H R) exceeds "
                            "1e-4 of P2 there; no converged value can be given")
     dnodes = default_mesh(lam, omega) if dnodes is None else np.asarray(dnodes, dtype=float)
+    _require_levels(dnodes, p_max, K)
     seq, P = [], []
+    progress.stage("refinement")
     start = _first_start(lam, dnodes, p_start - 1, omega, K, cost, amplitude, coupling)
+    progress.advance(p=p_start - 1)
     for p in range(p_start, p_max + 1):
         try:
             sol, ctrl, vals = discrete_optimum(lam, dnodes, p, omega, K, cost, amplitude, start,
@@ -218,9 +229,9 @@ def continuum_optimum(lam, *, omega=OMEGA_PAPER, K=1, cost=0.5, amplitude=1.0, t
         start = (ctrl, sol.mu, sol.nu) if sol.amplitude_active and sol.nu > 0 else None
         seq.append((p, sol.x.size, sol.value))
         P.append(sol.value)
-        if len(P) < 3:
-            continue
-        est = _estimate(np.diff(P), round_off(lam, P[-1]), lam, p, P)
+        est = _estimate(np.diff(P), round_off(lam, P[-1]), lam, p, P) if len(P) >= 3 else None
+        progress.advance(p=p, P2=f"{P[-1]:.8g}", **({} if est is None else {
+            "error": f"{est[1] / abs(P[-1]):.1e} (tol {tol:g})"}))
         if est is None:
             continue
         tail, err, at_floor = est
@@ -237,6 +248,16 @@ def continuum_optimum(lam, *, omega=OMEGA_PAPER, K=1, cost=0.5, amplitude=1.0, t
                 coupling=coupling)
     raise NotConverged(f"lam = {lam:g}: no estimate below tol = {tol:g} by p = {p_max}; "
                        f"sequence {[f'{v:.10g}' for v in P]}")
+
+
+def _require_levels(dnodes, p_max, K):
+    """MemoryBudgetError at once when the finest level the refinement may reach (degree
+    ``p_max``) would not fit the memory budget (:func:`gaitsearch.memory.segment_bytes`)."""
+    D = SegmentDiscretisation(dnodes, p_max)
+    N = 2 * K * D.n
+    memory.require(f"the continuum optimum with K = {K}, refined up to p_max = "
+                   f"{p_max} on {dnodes.size} half-mesh nodes (segment forms of real dimension "
+                   f"up to {N})", memory.segment_bytes(N), "use a smaller K or p_max")
 
 
 def _first_start(lam, dnodes, p, omega, K, cost, amplitude, coupling=None):

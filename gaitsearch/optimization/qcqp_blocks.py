@@ -37,6 +37,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from gaitsearch import progress
 from gaitsearch.linalg import packed_cholesky
 from gaitsearch.linalg.blockdiag import BlockDiag, as_blocks
 
@@ -227,12 +228,14 @@ def search(pb: _Problem, dense_solver, rng):
     ``Ph - mu Ch`` at its own multiplier to EIG_TOL (module docstring)."""
     sub = _Subspace(pb.Ph, pb.Ch, _start_block(pb, rng))
     steps = 0
+    progress.stage("QCQP")
     for _ in range(MAX_OUTER):
         Ps, Cs = sub.projected()
         sol = dense_solver(Ps, Cs, np.eye(Ps.shape[0]), pb.c, 1.0)
         y = sub.V @ sol.x
         res, gap, taken, grown = _converge_top(pb, sub, sol.mu, MAX_STEPS - steps)
         steps += taken + 1
+        progress.advance(taken + 1, residual=f"{res:.1e}")
         if not grown or steps >= MAX_STEPS:
             break
     return y, sol.mu, sol.nu, res, gap, steps
@@ -266,6 +269,7 @@ def certify(P, C, A, mu, nu):
     blocks = [(h, blk) for ix, stack in zip(P.index, P.data) for h, blk in zip(ix, stack)]
     for b, (h, _) in enumerate(blocks):
         owner[h], local[h] = b, np.arange(h.size)
+    progress.stage("certificate", len(blocks))
     for b, (h, blk) in enumerate(blocks):
         ps, qs, vs = [], [], []
         for ix, dA, dC in zip(A.index, A.data, C.data):
@@ -289,6 +293,7 @@ def certify(P, C, A, mu, nu):
         packed = _packed(blk, (np.concatenate(ps), np.concatenate(qs), np.concatenate(vs)))
         if packed_cholesky.dpftrf(m, packed) != 0:
             return False
+        progress.advance()
     return True
 
 

@@ -50,6 +50,7 @@ import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sp
 
+from gaitsearch import memory
 from gaitsearch.linalg.threads import single_threaded_blas
 from gaitsearch.weak import functionals as fn
 from gaitsearch.weak.segment.coupled import coupled_reduction
@@ -431,8 +432,20 @@ def hermitian_real(H, out=None):
 @single_threaded_blas
 def segment_spaces(D: SegmentDiscretisation, lam, omega, K=1, coupling=None):
     """The :class:`HarmonicSpace` of each harmonic k = 1..K (Omega = k omega); of the coupled
-    controls with a :class:`~gaitsearch.controls.coupling.Coupling`."""
+    controls with a :class:`~gaitsearch.controls.coupling.Coupling`.  Refused at once
+    (:class:`~gaitsearch.memory.MemoryBudgetError`) when the forms and the optimum on them
+    would not fit the memory budget (:func:`gaitsearch.memory.segment_bytes`)."""
+    require_space(D, K)
     return [harmonic_space(D, lam, k * omega, coupling=coupling) for k in range(1, K + 1)]
+
+
+def require_space(D: SegmentDiscretisation, K=1):
+    """:func:`gaitsearch.memory.require` for the forms of K harmonics on ``D`` (their real
+    dimension is at most ``2 K D.n``)."""
+    N = 2 * int(K) * D.n
+    memory.require(f"the segment forms of degree p = {D.p} on {D.dnodes.size} half-mesh nodes "
+                   f"with K = {K} (real dimension up to {N})",
+                   memory.segment_bytes(N), "use a smaller p, K or mesh")
 
 
 def real_forms(spaces):

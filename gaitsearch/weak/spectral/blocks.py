@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from gaitsearch import progress
 from gaitsearch import interrupts
 from gaitsearch.linalg.blockdiag import BlockDiag
 from gaitsearch.weak.spectral.perf_kernel import TILE, WORK_PER_ENTRY, perf_block
@@ -125,8 +126,11 @@ def _perf_block(idx, q, S, U, Z, lamZ, W, l, gamma, L, lam, out):
             v.real.copy(), v.imag.copy(), out)
     m = out.shape[0]
     tiles = -(-m // TILE)
-    for t0, t1 in interrupts.chunks(tiles, WORK_PER_ENTRY * TILE * m):   # bands of tile rows
+    bands = list(interrupts.chunks(tiles, WORK_PER_ENTRY * TILE * m))   # bands of tile rows
+    progress.stage("forms", len(bands))
+    for t0, t1 in bands:
         perf_block(*args, t0 * TILE, t1 * TILE)      # the symmetric part, in one pass
+        progress.advance()
 
 
 def symmetrise(M, rows=256):

@@ -1,0 +1,66 @@
+"""Progress bars of the package's long operations (tqdm, on stderr).
+
+An entry point decorated with :func:`reported` (``optimize``, ``continuum_optimum``, the full
+model's ``optimize``) accepts ``progress=None | True | False``: None (the default) shows a bar
+when stderr is a terminal, True always, False never.  The bar appears only once the operation
+has run :data:`DELAY` seconds, so short calls print nothing.  Inside, the work reports its
+stages (:func:`stage`, with a total where one is known, so that tqdm estimates the time
+left: the bands of the quadratic forms, the blocks of the certificate) and its steps
+(:func:`advance`, with what it has reached so far: the QCQP's residual, the continuum's degree
+and error estimate against its tolerance, the full model's solves).  An entry point called inside another shares the outer bar.  The command line passes
+``progress=False`` with ``--quiet``.
+"""
+from __future__ import annotations
+
+import functools
+import sys
+
+__all__ = ["DELAY", "reported", "stage", "advance"]
+
+DELAY = 2.0
+"""Seconds before a bar appears."""
+
+MININTERVAL = 0.5
+"""Seconds between two redraws at most."""
+
+_BAR = [None, ""]       # the bar of the operation running (or None) and its name
+
+
+def reported(name, unit="step"):
+    """Decorator: the function runs with a bar named ``name`` (module docstring); it takes the
+    keyword ``progress``."""
+    def wrap(fn):
+        @functools.wraps(fn)
+        def wrapper(*args, progress=None, **kwargs):
+            if _BAR[0] is not None or progress is False:
+                return fn(*args, **kwargs)
+            from tqdm import tqdm
+            bar = tqdm(total=None, desc=name, unit=unit, delay=DELAY, leave=False,
+                       file=sys.stderr, disable=None if progress is None else False,
+                       dynamic_ncols=True, mininterval=MININTERVAL)
+            _BAR[:] = [bar, name]
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                _BAR[:] = [None, ""]
+                bar.close()
+        return wrapper
+    return wrap
+
+
+def stage(what, total=None):
+    """Start the stage ``what`` of the operation running, with ``total`` steps if known."""
+    bar = _BAR[0]
+    if bar is not None:
+        bar.set_postfix_str("", refresh=False)
+        bar.set_description_str(f"{_BAR[1]}: {what}", refresh=False)
+        bar.reset(total=total)          # redraws (once the delay has passed)
+
+
+def advance(n=1, **reached):
+    """``n`` steps of the stage done; ``reached`` (name: value) is shown after the bar."""
+    bar = _BAR[0]
+    if bar is not None:
+        if reached:
+            bar.set_postfix(reached, refresh=False)
+        bar.update(n)

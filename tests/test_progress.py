@@ -1,0 +1,47 @@
+"""Progress bars of the long operations (gaitsearch.progress): on stderr when asked, with the
+stage and what it has reached; nothing with progress=False, and the result unchanged."""
+from __future__ import annotations
+
+import pytest
+
+import gaitsearch as gs
+from gaitsearch import cli, progress
+
+
+@pytest.fixture
+def no_delay(monkeypatch):
+    monkeypatch.setattr(progress, "DELAY", 0.0)
+    monkeypatch.setattr(progress, "MININTERVAL", 0.0)
+
+
+def test_continuum_shows_its_levels_and_error(no_delay, capsys):
+    shown = gs.continuum_optimum(100.0, progress=True)
+    err = capsys.readouterr().err
+    assert "continuum_optimum: refinement" in err and "error=" in err and "(tol 0.0001)" in err
+    quiet = gs.continuum_optimum(100.0, progress=False)
+    assert capsys.readouterr().err == ""
+    assert quiet.P2 == shown.P2
+
+
+def test_optimize_shows_its_stages(no_delay, capsys):
+    """Basis(L=40): 320 coefficients, the large-problem QCQP (n >= 256): the forms' bands, the
+    QCQP's steps with their residual and the certificate's blocks."""
+    gait = gs.optimize(gs.Basis(L=40), 10.0, progress=True)
+    err = capsys.readouterr().err
+    for stage in ("optimize: forms", "optimize: QCQP", "residual=", "optimize: certificate"):
+        assert stage in err
+    assert gs.optimize(gs.Basis(L=40), 10.0, progress=False).P2 == gait.P2
+    assert capsys.readouterr().err == ""
+
+
+def test_nested_operations_share_one_bar(no_delay, capsys):
+    """continuum_optimum at lam = 0 calls optimize: one bar, the outer one's."""
+    gs.continuum_optimum(0.0, progress=True)
+    assert "optimize" not in capsys.readouterr().err
+
+
+def test_the_command_line_is_quiet_with_quiet(no_delay, capsys, tmp_path):
+    """Under pytest stderr is no terminal: no bar by default; --quiet passes progress=False."""
+    assert cli.main(["continuum", "--lam", "100", "--out", str(tmp_path / "c.json"),
+                     "--quiet"]) == 0
+    assert capsys.readouterr().err == ""
