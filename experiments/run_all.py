@@ -20,7 +20,9 @@ the committed ``data/``), ``--only NAME ...`` (some scripts), ``--list`` (every 
 order).  The resolution and the folder reach the scripts as the
 environment variables ``GAITSEARCH_RESOLUTION`` (read with :func:`_resolution.resolution`) and
 ``GAITSEARCH_OUTPUT`` (read with :func:`gaitsearch.provenance.output_dir`).  Exit status: 0 when
-every script succeeded, 1 when one failed (the others ran), 2 for bad options.
+every script succeeded, 1 when one failed (the others ran), 2 for bad options, 128 + the
+signal when interrupted (one line ``run_all.py: interrupted``; the script running is stopped
+with it, and the summary keeps only the scripts that finished).
 """
 from __future__ import annotations
 
@@ -29,14 +31,28 @@ import json
 import math
 import os
 import resource
+import signal
 import subprocess
 import sys
 import time
 from pathlib import Path
 
-from _resolution import RESOLUTION_ENV, resolution
-from gaitsearch.provenance import DEFAULT_OUTPUT, OUTPUT_ENV, code_version
-from gaitsearch.sweep import atomic_write_text
+
+def _stop(signum, frame):
+    print("run_all.py: interrupted", file=sys.stderr)
+    raise SystemExit(128 + signum)
+
+
+if __name__ == "__main__":      # a signal during the package's imports: one line too
+    for _sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+        if signal.getsignal(_sig) != signal.SIG_IGN:
+            signal.signal(_sig, _stop)
+
+from _resolution import RESOLUTION_ENV, resolution  # noqa: E402
+from gaitsearch import interrupts  # noqa: E402
+from gaitsearch.cli.common import CommandSignals  # noqa: E402
+from gaitsearch.provenance import DEFAULT_OUTPUT, OUTPUT_ENV, code_version  # noqa: E402
+from gaitsearch.sweep import atomic_write_text  # noqa: E402
 
 EXIT_FAILED, EXIT_USAGE = 1, 2
 
@@ -360,11 +376,19 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv=None) -> int:
     """Run the main job with the options ``argv``; returns the exit status."""
     args = build_parser().parse_args(argv)
+    signals = CommandSignals()      # SIGINT, SIGTERM, SIGHUP: one line, 128 + the signal
     try:
-        return _cmd_reproduce(args)
+        with signals, interrupts.guarded():
+            return _cmd_reproduce(args)
     except UsageError as e:
         print(f"run_all.py: error: {e}", file=sys.stderr)
         return EXIT_USAGE
+    except KeyboardInterrupt as e:  # the running script is killed with it (subprocess.run)
+        print("run_all.py: interrupted", file=sys.stderr)
+        return 128 + int(getattr(e, "signum", None) or signal.SIGINT)
+    finally:
+        if argv is not None:        # in-process call: give the caller its handlers back
+            signals.restore()
 
 
 if __name__ == "__main__":

@@ -103,7 +103,7 @@ BAD_INPUT = [
     (["evaluate", "travelling_wave", "--method", "rk4"], "'rk4'"),
     (["evaluate", "travelling_wave", "--tol", "1e-3"], "--tol 0.001 applies only to --method fd"),
     (["evaluate", "travelling_wave", "--method", "fd", "--tol", "-2"], "got '-2'"),
-    (["optimize", "--lam", "1", "--L", "0", "--out", "g.json"], "L must be >= 1, got '0'"),
+    (["optimize", "--lam", "1", "--L", "0", "--out", "g.json"], "L must be >= 1 (--L 0 is allowed only with --u-mean), got 0"),
     (["optimize", "--lam", "1", "--out", "g.txt"], "'g.txt' must end in .json or .csv"),
     (["optimize", "--lam", "1", "--out", "no/such/dir/g.json"], "does not exist"),
     (["search", "--lam", "1", "--n-samples", "0", "--out", "d"], "n-samples must be >= 1, got '0'"),

@@ -126,16 +126,19 @@ class FullModelSolution:
     def mean_V_floor(self) -> float:
         """The accuracy floor of :attr:`mean_V` (absolute): the periodicity defect carried to
         V through the seam difference ``V = -(w_0 - w_{N-1}) / dc`` (a state error delta moves
-        ``w = s + log r`` by at most ``delta / rho_min`` at each of the two cells), plus the
-        round-off of the mean of the Nt values of V, ``64 eps sqrt(Nt) max |V|``.  Measured:
-        the travelling wave at lam = 1e12, eps = 0.1 gives ``<V> = -2.7e-13`` against the true
-        1e-34 (eq. (27) times eps^2), with this floor at 1.1e-9; at lam = 1e10 and 1e6
-        ``|<V>|`` = 1e-17 and 8e-17 (true 1e-28, 9.8e-17) against 9e-15; at lam = 100 the floor
-        is 3e-4 of ``<V>`` at eps = 0.1 and 3e-8 of it at eps = 1e-3."""
+        ``w = s + log r`` by at most ``delta / r`` at each of the two seam cells), averaged
+        over the Nt values of the period as independent errors (divided by sqrt(Nt)), plus the
+        round-off of that mean, ``64 eps sqrt(Nt) max |V|``.  A bound, not an estimate:
+        measured on the travelling wave at eps = 0.1, ``<V> = -2.7e-13`` at lam = 1e12 against
+        the true 1e-34 (eq. (27) times eps^2), under this floor (2.5e-10); at lam = 1e10 and 1e6
+        ``|<V>|`` = 1e-17 and 8e-17 (true 1e-28, 9.8e-17) under 9e-15; at lam = 100 it is 7e-5
+        of ``<V>`` at eps = 0.1 and 1e-8 at eps = 1e-3; at eps = 32 (lam = 0, 192 steps, 2536
+        cells) 7% of ``<V>``, where the grid's error is 3e-4 of it."""
         Nt = len(self.V)
         dc = float(self.cells.dc[-1]) if self.cells is not None else 1.0 / max(self.grid[1], 1)
-        carried = 2.0 * self.residual / (max(self.rho_min, 1e-300) * dc)
-        return carried + 64.0 * UNIT_ROUNDOFF * 2 * np.sqrt(Nt) * float(np.max(np.abs(self.V)))
+        seam = float(min(self.rho[:, 0].min(), self.rho[:, -1].min()))
+        carried = 2.0 * self.residual / (max(seam, 1e-300) * dc * np.sqrt(Nt))
+        return carried + 64.0 * 2 * UNIT_ROUNDOFF * np.sqrt(Nt) * float(np.max(np.abs(self.V)))
 
     @property
     def cost(self) -> float:

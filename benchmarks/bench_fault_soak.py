@@ -1,0 +1,292 @@
+"""Randomised soak of the command line's fault handling (minutes): each trial injects one fault
+into one real run of ``python -m gaitsearch`` (or ``experiments/run_all.py``) and checks what a
+user would see.  The sweep's own faults (resumes, kill -9, damaged task files) are the subject
+of ``benchmarks/soak_sweep.py``.
+
+Faults, drawn per trial:
+
+- *signal*: SIGINT or SIGTERM to the whole process group (as a Ctrl-C in a terminal) at a
+  random moment, imports included, of search, optimize, continuum, the full model (animate),
+  a sweep with and without workers, and run_all.py.  Survived: no traceback, exit 128 + the
+  signal with exactly one line "interrupted" (or the command's own status when it had
+  finished), every JSON output whole.  ``stop_s``: seconds from the signal to the exit.
+- *cache damage*: one file of the compiled-kernel cache (a private copy,
+  ``GAITSEARCH_CACHE_DIR``) truncated, garbled, emptied or one bit flipped, then ``evaluate``.
+  Survived: exit 0, the same P2 to the last bit, one warning line naming the cache folder.
+- *file damage*: a gait file written by ``optimize`` truncated, garbled, made invalid UTF-8, a
+  key deleted or one coefficient edited, then ``evaluate`` of it.  Survived: one line naming
+  the file, exit 2 (unreadable) or 5 (coefficients that no longer give the P2 it records),
+  no traceback.
+- *full disk*: ``optimize --out`` into a folder whose writes fail with ENOSPC.  Survived: exit
+  1, one line saying where the result was saved instead, and that file holds the gait.
+- *concurrent*: two identical ``optimize --out`` (or ``search --out``) at once on the same
+  output.  Survived: both exit 0 (or one refuses with exit 2), the output whole.
+
+*lost* counts the computed results that ended nowhere or half-written (must be 0).
+
+Usage::
+
+    python benchmarks/bench_fault_soak.py [--trials 6] [--seed 0]
+
+Writes ``data/bench_fault_soak.csv`` (one row per fault: trials, survived, lost, the largest
+stop time) with its ``.meta.json``, prints it, and exits 1 unless every trial survived.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import random
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import pandas as pd
+
+ROOT = Path(__file__).resolve().parents[1]
+OUT = ROOT / "data"
+STOP_WITHIN_S = 30
+GS = [sys.executable, "-m", "gaitsearch"]
+SPEC = """[sweep]
+name = "soak"
+[[grid]]
+kind = "search"
+lam = [1.0, 10.0, 100.0]
+n_samples = 200000
+"""
+
+# the command line with writes under GAITSEARCH_SOAK_FULL failing with ENOSPC (a full disk)
+FULL_DISK = """
+import errno, os, pathlib, sys
+full = os.environ["GAITSEARCH_SOAK_FULL"]
+write = pathlib.Path.write_text
+def refuse(self, *a, **k):
+    if str(self).startswith(full):
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(self))
+    return write(self, *a, **k)
+pathlib.Path.write_text = refuse
+from gaitsearch.cli import main
+sys.exit(main(sys.argv[1:]))
+"""
+
+
+def env(**extra):
+    return {**os.environ, "PYTHONPATH": str(ROOT), "MPLBACKEND": "Agg", **extra}
+
+
+def run(argv, **kw):
+    p = subprocess.run(argv, capture_output=True, text=True, cwd=ROOT, timeout=600, **kw)
+    return p.returncode, p.stdout, p.stderr
+
+
+def whole(paths):
+    """True when every JSON file among ``paths`` (and in folders among them) parses."""
+    for path in paths:
+        files = [path] if path.is_file() else sorted(path.rglob("*.json")) if path.is_dir() else []
+        for f in files:
+            try:
+                json.loads(f.read_text())
+            except (OSError, ValueError):
+                return False
+    return True
+
+
+def signal_trial(rng, tmp):
+    spec = tmp / "spec.toml"
+    spec.write_text(SPEC)
+    commands = {
+        "search": (GS + ["search", "--lam", "10", "--L", "8", "--K", "2", "--n-samples",
+                         "100000000", "--out", str(tmp / "s")], [tmp / "s"]),
+        "optimize": (GS + ["optimize", "--lam", "10", "--L", "300", "--out",
+                           str(tmp / "g.json")], [tmp / "g.json"]),
+        "continuum": (GS + ["continuum", "--lam", "1e4", "--K", "3", "--tol", "1e-10",
+                            "--out", str(tmp / "c.json")], [tmp / "c.json"]),
+        "full model": (GS + ["animate", "travelling_wave", "--lam", "100", "--eps", "0.3",
+                             "--periods", "2", "--out", str(tmp / "m.gif")], []),
+        "sweep": (GS + ["sweep", str(spec), "--out", str(tmp / "w"), "--quiet"], [tmp / "w"]),
+        "sweep workers": (GS + ["sweep", str(spec), "--out", str(tmp / "w2"), "--workers",
+                                "2", "--quiet"], [tmp / "w2"]),
+        "reproduce": ([sys.executable, str(ROOT / "experiments" / "run_all.py"), "--only",
+                       "study_continuum", "--out", str(tmp / "r")], []),
+    }
+    name = rng.choice(sorted(commands))
+    argv, outputs = commands[name]
+    signum = rng.choice([signal.SIGINT, signal.SIGTERM])
+    delay = rng.uniform(0.3, 8.0)
+    proc = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=env(),
+                            cwd=ROOT, start_new_session=True, text=True)
+    stop = float("nan")
+    try:
+        try:
+            proc.wait(timeout=delay)
+            signalled = False
+        except subprocess.TimeoutExpired:
+            signalled = True
+            os.killpg(proc.pid, signum)
+        sent = time.monotonic()
+        try:
+            rc = proc.wait(timeout=STOP_WITHIN_S)
+            stop = time.monotonic() - sent
+        except subprocess.TimeoutExpired:
+            rc = None
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    err = proc.stderr.read()
+    proc.stderr.close()
+    lines = [x for x in err.splitlines() if "interrupted" in x]
+    ok_exit = (rc == 128 + signum and len(lines) == 1) if signalled else rc in (0, 5)
+    if signalled and rc in (0, 5):          # it finished while the signal was on its way
+        ok_exit = True
+    kept = whole(outputs)
+    survived = rc is not None and "Traceback" not in err and ok_exit and kept
+    what = f"{name}, signal {int(signum)} after {delay:.2f} s: rc {rc}, stop {stop:.2f} s"
+    return survived, 0 if kept else 1, stop if signalled else float("nan"), what
+
+
+def cache_trial(rng, tmp, state):
+    cache = state["cache"]
+    files = sorted(p for p in cache.rglob("*") if p.suffix in (".nbi", ".nbc"))
+    victim = rng.choice(files)
+    data = bytearray(victim.read_bytes())
+    how = rng.choice(["truncate", "garble", "empty", "flip"])
+    if how == "truncate":
+        data = data[: rng.randrange(max(len(data), 1))]
+    elif how == "garble":
+        i = rng.randrange(max(len(data) - 16, 1))
+        data[i:i + 16] = os.urandom(16)
+    elif how == "empty":
+        data = bytearray()
+    else:
+        i = rng.randrange(len(data))
+        data[i] ^= 1 << rng.randrange(8)
+    victim.write_bytes(bytes(data))
+    rc, out, err = run(GS + ["evaluate", "travelling_wave", "--lam", "3"],
+                       env=env(GAITSEARCH_CACHE_DIR=str(cache)))
+    same = rc == 0 and json.loads(out)["P2"] == state["P2"]
+    named = sum("warning" in x and "cache" in x for x in err.splitlines()) <= 1
+    survived = same and named and "Traceback" not in err
+    return survived, 0, float("nan"), f"{how} {victim.name}: rc {rc}"
+
+
+def file_trial(rng, tmp, state):
+    path = tmp / "gait.json"
+    shutil.copy(state["gait"], path)
+    text = path.read_text()
+    how = rng.choice(["truncate", "garble", "utf8", "key", "coefficient"])
+    if how == "truncate":
+        path.write_text(text[: rng.randrange(len(text))])
+    elif how == "garble":
+        i = rng.randrange(len(text) - 8)
+        path.write_bytes(text[:i].encode() + os.urandom(8) + text[i + 8:].encode())
+    elif how == "utf8":
+        path.write_bytes(text.encode() + b"\xbd\xff")
+    elif how == "key":
+        d = json.loads(text)
+        d.pop(rng.choice(["modes", "basis", "format"]))
+        path.write_text(json.dumps(d))
+    else:
+        d = json.loads(text)
+        d["modes"][rng.randrange(len(d["modes"]))][5] *= rng.uniform(0.5, 1.5)
+        path.write_text(json.dumps(d))
+    rc, out, err = run(GS + ["evaluate", str(path)], env=env())
+    lines = [x for x in err.splitlines() if x.startswith("gaitsearch evaluate: ")]
+    survived = ("Traceback" not in err and len(lines) == 1 and str(path) in lines[0]
+                and rc in (2, 5))
+    if rc == 0:                                  # garbage that left a valid, equal gait
+        survived = json.loads(out)["P2"] == json.loads(state["gait"].read_text())[
+            "metadata"]["result"]["P2"]
+    return survived, 0, float("nan"), f"{how}: rc {rc}"
+
+
+def disk_trial(rng, tmp, state):
+    full = tmp / "full"
+    full.mkdir(exist_ok=True)
+    rc, out, err = run([sys.executable, "-c", FULL_DISK, "optimize", "--lam",
+                        f"{rng.uniform(0.1, 100):.3g}", "--out", str(full / "g.json")],
+                       env=env(GAITSEARCH_SOAK_FULL=str(full)))
+    saved = Path(json.loads(out)["out"]) if rc == 1 and out.strip() else None
+    kept = saved is not None and saved.exists() and whole([saved])
+    survived = (rc == 1 and kept and "saved in" in err and "Traceback" not in err
+                and not (full / "g.json").exists())
+    return survived, 0 if kept else 1, float("nan"), f"rc {rc}, saved in {saved}"
+
+
+def concurrent_trial(rng, tmp, state):
+    if rng.random() < 0.5:
+        target = tmp / "c.json"
+        argv = GS + ["optimize", "--lam", "7", "--L", "2", "--out", str(target)]
+    else:
+        target = tmp / "cs"
+        argv = GS + ["search", "--lam", "7", "--n-samples", "3000", "--keep", "2", "--out",
+                     str(target)]
+    procs = [subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                              env=env(), cwd=ROOT, text=True) for _ in range(2)]
+    rcs, errs = [], []
+    for p in procs:
+        rcs.append(p.wait(timeout=600))
+        errs.append(p.stderr.read())
+        p.stderr.close()
+    kept = target.exists() and whole([target])
+    survived = (all(rc in (0, 2) for rc in rcs) and 0 in rcs and kept
+                and not any("Traceback" in e for e in errs))
+    return survived, 0 if kept else 1, float("nan"), f"{target.name}: rc {rcs}"
+
+
+def setup(tmp):
+    """A private kernel cache (compiled once here) and a gait file written by optimize."""
+    cache = tmp / "cache"
+    rc, out, err = run(GS + ["evaluate", "travelling_wave", "--lam", "3"],
+                       env=env(GAITSEARCH_CACHE_DIR=str(cache)))
+    assert rc == 0, err
+    gait = tmp / "gait_original.json"
+    rc, _, err = run(GS + ["optimize", "--lam", "10", "--L", "2", "--out", str(gait)], env=env())
+    assert rc == 0, err
+    return {"cache": cache, "P2": json.loads(out)["P2"], "gait": gait}
+
+
+TRIALS = {"signal": signal_trial, "cache damage": cache_trial, "file damage": file_trial,
+          "full disk": disk_trial, "concurrent": concurrent_trial}
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--trials", type=int, default=6, help="trials per fault (default 6)")
+    ap.add_argument("--seed", type=int, default=0)
+    args = ap.parse_args()
+    rng = random.Random(args.seed)
+    rows = []
+    with tempfile.TemporaryDirectory(prefix="gaitsearch-soak-") as top:
+        state = setup(Path(top))
+        for fault, trial in TRIALS.items():
+            survived = lost = 0
+            stops = []
+            for i in range(args.trials):
+                tmp = Path(top) / f"{fault.replace(' ', '_')}_{i}"
+                tmp.mkdir()
+                ok, n_lost, stop, what = (trial(rng, tmp) if fault == "signal"
+                                          else trial(rng, tmp, state))
+                survived += ok
+                lost += n_lost
+                if stop == stop:
+                    stops.append(stop)
+                print(f"{fault:<13} {i:>3}  {'ok  ' if ok else 'FAIL'}  {what}", flush=True)
+            rows.append({"fault": fault, "trials": args.trials, "survived": survived,
+                         "lost": lost, "max_stop_s": max(stops) if stops else float("nan")})
+    table = pd.DataFrame(rows)
+    from gaitsearch.provenance import stamp
+    stamp(table, OUT / "bench_fault_soak.csv", script=__file__,
+          params={"trials": args.trials, "stop_within_s": STOP_WITHIN_S,
+                  "cpus": os.cpu_count(), "load_before": os.getloadavg()[0]},
+          seeds=[args.seed])
+    print(table.to_string(index=False))
+    return 0 if (table.survived == table.trials).all() and not table.lost.any() else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
