@@ -21,8 +21,11 @@ For each lambda (full: 0, 1e-2 ... 1e12, 19 values; quick: 3):
 4. references: the independent continuum optimum; the coupled ones at phi = 0 (mechanics only)
    and phi = pi/2, tau = 0 (chemistry only); the best over phi with tau = 0 (bounded Brent on
    the same objective); and, from the independent optimum's fields, the complex ratio ``r_fit``
-   that best explains its u1 by its s1 in L2 (``U = r S + residual``) and the coherence
-   ``|<S, U>|^2 / (|S|^2 |U|^2)`` (1: u1 is exactly a multiple of s1 everywhere).
+   that best explains its u1 by its s1 in L2 (``U = r S + residual``), the coherence
+   ``|<S, U>|^2 / (|S|^2 |U|^2)`` (1: u1 is exactly a multiple of s1 everywhere), the share of
+   the residual within 3 lam^-1/2 of the edges, the (phi, omega tau) that reproduce r_fit
+   (where a tau >= 0 does), and the P2, C2 and amplitude of the independent optimum with u1
+   replaced by r_fit s1 (what the proportional part of the gait does on its own).
 
 lambda = 0 is not scanned: there u1 drives nothing and only takes amplitude, so C2 = 1/2 is
 reached only with u1 = 0 (phi = 0, any tau), and the optimum is the travelling wave 1/(4 pi)
@@ -53,6 +56,8 @@ from _resolution import resolution  # noqa: E402
 from gaitsearch.controls.basis import OMEGA_PAPER  # noqa: E402
 from gaitsearch.optimization.qcqp import Infeasible  # noqa: E402
 from gaitsearch.provenance import output_dir, stamp  # noqa: E402
+from gaitsearch.weak.segment.control import SegmentControl  # noqa: E402
+from gaitsearch.weak.segment.forms import SegmentDiscretisation  # noqa: E402
 from gaitsearch.weak.segment.splines import half_rule  # noqa: E402
 
 OUT = output_dir()
@@ -141,12 +146,28 @@ def continuum(lam, c):
 
 
 def ratio_fit(ctrl):
-    """(r_fit, coherence) of a segment control's first harmonic: U = r S + residual in L2."""
+    """(r_fit, coherence, layer share) of a segment control's first harmonic: U = r S +
+    residual in L2; the share of the residual's L2 norm squared within 3 lam^-1/2 of the
+    edges."""
     D = ctrl.disc
     side, d, w = half_rule(D.dnodes, D.p + 4)
     S, U = (a[0] for a in ctrl.complex_fields(None, 0, side, d))
     su, ss, uu = np.sum(w * np.conj(S) * U), np.sum(w * abs(S) ** 2), np.sum(w * abs(U) ** 2)
-    return su / ss, float(abs(su) ** 2 / (ss * uu))
+    r = su / ss
+    res = w * abs(U - r * S) ** 2
+    layer = d < 3 / math.sqrt(max(ctrl.lam, 1.0))
+    return r, float(abs(su) ** 2 / (ss * uu)), float(res[layer].sum() / res.sum())
+
+
+def proportional(ctrl, r):
+    """The values (P2, C2, amplitude) of the control with the same s1 and u1 replaced by
+    r s1 (fitted in the segment spaces of degree p + 2 on the same mesh: exact)."""
+    def target(side, d):
+        S0 = ctrl.complex_fields(None, 0, side, d)[0]
+        return S0, ctrl.complex_fields(None, 1, side, d)[0], r * S0
+    D = SegmentDiscretisation(ctrl.disc.dnodes, ctrl.disc.p + 2)
+    v = SegmentControl.fit(D, ctrl.lam, ctrl.omega, target, ctrl.K)[0].values()
+    return v["P2"], v["C2"], v["amplitude"]
 
 
 def reproducing(r):
@@ -183,24 +204,32 @@ def grid_points(level, maps=False):
 
 
 def scan_row(job):
-    """One psi row of a landscape grid: rows (lam, phi, psi, P2, h, Pb)."""
+    """One psi row of a landscape grid: rows (lam, phi, psi, P2, h, Pb), and its CPU seconds."""
     lam, phis, psi = job
-    return [(lam, phi, psi, *landscape(lam, phi, psi)) for phi in phis]
+    t0 = time.process_time()
+    rows = [(lam, phi, psi, *landscape(lam, phi, psi)) for phi in phis]
+    return rows, time.process_time() - t0
 
 
 def case(job):
     """One lambda of coupling.csv (module docstring, steps 1-4)."""
     lam, grid = job
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     P_ind, e_ind, g_ind = continuum(lam, None)
     P_mech, _, _ = continuum(lam, gs.Coupling(0.0))
     P_chem, _, _ = continuum(lam, gs.Coupling(HALF_PI))
-    r_fit, coherence = ratio_fit(g_ind.control) if lam > 0 else (complex(math.nan), math.nan)
+    if lam > 0:
+        r_fit, coherence, layer_share = ratio_fit(g_ind.control)
+        P_prop, C_prop, A_prop = proportional(g_ind.control, r_fit)
+    else:
+        r_fit, coherence = complex(math.nan), math.nan
+        layer_share = P_prop = C_prop = A_prop = math.nan
     phi_fit, wt_fit = reproducing(r_fit)
     row = dict(lam=lam, P2_independent=P_ind, P2_independent_error=e_ind, P2_mech_only=P_mech,
                P2_chem_only=P_chem, independent_r_re=r_fit.real, independent_r_im=r_fit.imag,
                independent_coherence=coherence, phi_reproducing=phi_fit,
-               omega_tau_reproducing=wt_fit)
+               omega_tau_reproducing=wt_fit, residual_layer_share=layer_share,
+               proportional_P2=P_prop, proportional_C2=C_prop, proportional_amplitude=A_prop)
     if lam == 0:
         c = gs.Coupling(0.0)
         x, nfev, phi0, nfev0, P_scan, on_boundary = np.zeros(2), 0, 0.0, 0, math.nan, True
@@ -217,7 +246,8 @@ def case(job):
                tau=c.tau, omega_tau=c.tau * OMEGA_PAPER, r_re=ratio.real, r_im=ratio.imag,
                on_boundary=bool(on_boundary), P2_coupled_scan=P_scan, P2_tau0=P_tau0,
                phi_tau0=phi0, ratio_tau0=P_tau0 / P_ind, nelder_mead_evaluations=nfev + nfev0,
-               **(fields(g) if g is not None else {}), seconds=time.perf_counter() - t0)
+               **(fields(g) if g is not None else {}), seconds=time.perf_counter() - t0,
+               cpu_seconds=time.process_time() - c0)
     return row
 
 
@@ -266,7 +296,7 @@ def summary(table, dip, crossover):
             ("large_lam_independent_r", float(big.independent_r_re.mean())),
             ("n_boundary", int(t.on_boundary.sum())), ("n_lam", len(table)),
             ("dip_lam", dip), ("crossover_lam", crossover),
-            ("seconds", float(table.seconds.sum()))]
+            ("cpu_seconds_cases", float(table.cpu_seconds.sum()))]
     return pd.DataFrame(rows, columns=["quantity", "value"])
 
 
@@ -345,7 +375,7 @@ def figure(table, maps, path_main, path_maps):
 
 def main(workers=2):
     level = resolution()
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     dip, crossover = landmarks()
     print(f"dip lam = {dip:.5g}, crossover lam = {crossover:.5g}", flush=True)
     if level == "full":
@@ -359,7 +389,8 @@ def main(workers=2):
     scan_jobs = [(lam, phis, psi) for lam in lams if lam > 0 for psi in psis]
     map_jobs = [(lam, mphis, psi) for lam in map_lams for psi in mpsis]
     with ProcessPoolExecutor(workers, initializer=_one_thread) as ex:
-        scans = list(ex.map(scan_row, scan_jobs + map_jobs, chunksize=1))
+        done = list(ex.map(scan_row, scan_jobs + map_jobs, chunksize=1))
+        scans, scan_cpu = [d[0] for d in done], sum(d[1] for d in done)
         rows = np.array([r for rs in scans[:len(scan_jobs)] for r in rs])
         grids = {lam: rows[rows[:, 0] == lam][:, 1:] for lam in lams}
         table = pd.DataFrame(list(ex.map(case, [(lam, grids[lam]) for lam in lams],
@@ -388,8 +419,13 @@ def main(workers=2):
     OUT.mkdir(exist_ok=True)
     stamp(table, OUT / "coupling.csv", __file__, params)
     stamp(maps, OUT / "coupling_maps.csv", __file__, params)
-    stamp(summary(table, dip, crossover), OUT / "coupling_summary.csv", __file__,
-          {**params, "seconds_wall": time.perf_counter() - t0})
+    main_cpu = time.process_time() - c0          # landmarks and checks, in this process
+    cpu = pd.DataFrame([("cpu_seconds_scans", scan_cpu), ("cpu_seconds_main", main_cpu),
+                        ("cpu_seconds_total",
+                         scan_cpu + main_cpu + float(table.cpu_seconds.sum())),
+                        ("seconds_wall", time.perf_counter() - t0)], columns=["quantity", "value"])
+    stamp(pd.concat([summary(table, dip, crossover), cpu], ignore_index=True),
+          OUT / "coupling_summary.csv", __file__, params)
     figure(table, maps, OUT / "coupling.png", OUT / "coupling_maps.png")
     print(f"study_coupling: {len(lams)} lambdas, {len(maps)} map points in "
           f"{time.perf_counter() - t0:.0f} s", flush=True)
