@@ -58,6 +58,7 @@ nav:
       - Optimise in a basis: howto/optimise.md
       - The continuum optimum: howto/continuum.md
       - The edge-resolving basis: howto/segment-basis.md
+      - "Coupled actuation: one drive": howto/coupled.md
       - Search richer control spaces: howto/search.md
       - Sweeps and the spec format: howto/sweeps.md
       - The full model: howto/full-model.md
