@@ -15,10 +15,12 @@ References, none sharing the coupling's algebra:
 * at lam = 0 a closed form for the largest reachable C2 (derivation in the test).
 """
 import functools
+import importlib
 import json
 import math
 
 import numpy as np
+import pandas as pd
 import pytest
 import scipy.linalg as sla
 from scipy.integrate import solve_ivp
@@ -392,3 +394,29 @@ def test_cli_infeasible_names_the_largest_cost(tmp_path, capsys):
     assert status == 2
     err = capsys.readouterr().err
     assert "no control reaches C2 = 0.5" in err and "largest C2 at that amplitude is 0.47" in err
+
+
+# --- sweeps -----------------------------------------------------------------------------------
+def test_sweep_tasks_take_a_coupling(tmp_path):
+    """``phi``/``tau`` keys of optimize and search tasks: the results are those of the coupled
+    routes; the segment gait files record the coupling."""
+    sw = importlib.import_module("gaitsearch.sweep")
+    spec = {"sweep": {"seed": 3},
+            "grid": {"kind": ["optimize"], "lam": [30.0], "L": [3], "phi": [-1.0, 0.5],
+                     "tau": [0.004]}}
+    sw.sweep(spec, tmp_path / "a", quiet=True)
+    table = pd.read_csv(tmp_path / "a" / "results.csv")
+    for row in table.itertuples():
+        g = gs.optimize(gs.Basis(L=3), 30.0, coupling=gs.Coupling(row.phi, row.tau))
+        assert row.P2 == pytest.approx(g.P2, rel=1e-12)
+    spec = {"params": {"kind": "search", "lam": 30.0, "segment_p": 5, "phi": 0.5,
+                       "n_samples": 200}}
+    sw.sweep(spec, tmp_path / "b", quiet=True)
+    ctrl, basis, meta = load_gait(next((tmp_path / "b" / "gaits").glob("*.json")))
+    assert basis.coupling == gs.Coupling(0.5, 0.0)
+    for bad, words in (({"phi": 2.0}, "phi must be a coupling angle"),
+                       ({"tau": 0.1}, "tau applies only with phi"),
+                       ({"phi": 0.1, "tau": -1.0}, "tau must be a finite response time")):
+        with pytest.raises(sw.SpecError, match=words):
+            sw.sweep({"params": {"kind": "optimize", "lam": 1.0, **bad}}, tmp_path / "c",
+                     quiet=True)

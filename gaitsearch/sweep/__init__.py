@@ -48,7 +48,10 @@ optimize and search       ``segment_p`` (an integer >= 3): the edge-resolving
                           :class:`~gaitsearch.weak.segment.basis.SegmentBasis` of that degree
                           with ``K`` and ``omega`` (``L``, ``fields``, ``u_mean`` refused),
                           ``segment_mesh`` (optional half-mesh, a string "0, 0.01, ..., 0.5");
-                          its gait files are segment controls
+                          its gait files are segment controls; ``phi`` and ``tau`` (optional,
+                          tau default 0): coupled actuation, one drive for both controls
+                          (:class:`gaitsearch.Coupling`; the ``coupling=`` of optimize and
+                          search)
 ========================  ===============================================================
 
 Output folder

@@ -24,6 +24,7 @@ import numpy as np
 from gaitsearch import checks
 from gaitsearch.controls.basis import OMEGA_PAPER, Basis
 from gaitsearch.controls.control import Control
+from gaitsearch.controls.coupling import Coupling
 from gaitsearch.optimization.certified import optimize
 from gaitsearch.search.driver import random_search
 from gaitsearch.checks import nonnegative_lam as check_lam
@@ -36,12 +37,14 @@ KINDS = ("evaluate", "optimize", "search")
 BASIS_KEYS = ("L", "K", "omega", "u_mean", "fields")
 #: the segment basis (gaitsearch.SegmentBasis): degree and an optional half-mesh "d0,d1,..."
 SEGMENT_KEYS = ("segment_p", "segment_mesh")
+#: coupled actuation (gaitsearch.Coupling): the coupling angle and the chemical response time
+COUPLING_KEYS = ("phi", "tau")
 FOURIER_ONLY_KEYS = ("L", "u_mean", "fields")
 COMMON_KEYS = ("kind", "lam") + BASIS_KEYS + ("seed",)
 KIND_KEYS = {
     "evaluate": ("control", "method", "tol"),
-    "optimize": ("cost", "amplitude", "options") + SEGMENT_KEYS,
-    "search": ("n_samples", "strategy", "keep", "options") + SEGMENT_KEYS,
+    "optimize": ("cost", "amplitude", "options") + SEGMENT_KEYS + COUPLING_KEYS,
+    "search": ("n_samples", "strategy", "keep", "options") + SEGMENT_KEYS + COUPLING_KEYS,
 }
 ALL_KEYS = COMMON_KEYS + tuple(dict.fromkeys(k for keys in KIND_KEYS.values() for k in keys))
 NAMED_CONTROLS = ("travelling_wave", "standing_wave", "random")
@@ -396,6 +399,26 @@ def _evaluate_keys(t):
 def _optimize_keys(t):
     t.positive("cost", 0.5)
     t.positive("amplitude", 1.0)
+    _coupling_keys(t)
+
+
+def _coupling_keys(t):
+    """``phi`` and ``tau`` (default 0) of a coupled task, checked as :class:`Coupling` checks
+    them; ``tau`` alone is refused."""
+    if "phi" not in t.raw:
+        if "tau" in t.raw:
+            t.fail("tau", "tau applies only with phi (the coupled actuation)")
+        return
+    try:
+        c = Coupling(t.raw["phi"], t.raw.get("tau", 0.0))
+    except ValueError as e:
+        t.fail("tau" if "tau must" in str(e) else "phi", str(e))
+    t.out["phi"], t.out["tau"] = c.phi, c.tau
+
+
+def coupling_of(params):
+    """The :class:`Coupling` of a task's parameters, or None."""
+    return Coupling(params["phi"], params["tau"]) if "phi" in params else None
 
 
 def _search_keys(t):
@@ -407,6 +430,7 @@ def _search_keys(t):
         t.fail("strategy", "strategy must be a name (\"default\" for the best strategy)")
     t.out["strategy"] = strategy
     t.positive("keep", 1, integer=True)
+    _coupling_keys(t)
 
 
 def _options(t, fn):

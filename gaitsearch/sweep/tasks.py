@@ -24,16 +24,17 @@ from gaitsearch.search.driver import random_search
 from gaitsearch.controls.samplers import random_control_coefficients
 from gaitsearch.linalg.threads import cap_numba_threads
 from gaitsearch.search import segment_gaits
-from gaitsearch.sweep.spec import BASIS_KEYS, segment_basis
+from gaitsearch.sweep.spec import BASIS_KEYS, coupling_of, segment_basis
 from gaitsearch.weak.evaluation import evaluate
 from gaitsearch.weak.segment.basis import SegmentBasis
 from gaitsearch.weak.segment.control import SegmentControl
 
 
 def basis_of(params):
-    """The :class:`Basis` of a task's parameters, or its SegmentBasis (``segment_p``)."""
+    """The :class:`Basis` of a task's parameters, or its SegmentBasis (``segment_p``, with the
+    task's coupling: its gait files record it)."""
     if "segment_p" in params:
-        return segment_basis(params)
+        return segment_basis(params).coupled(coupling_of(params))
     return Basis(**{k: params[k] for k in BASIS_KEYS})
 
 
@@ -100,7 +101,7 @@ def _evaluate_task(p, seed, table):
 def _optimize_task(p, seed, table):
     basis = basis_of(p)
     gait = optimize(basis, p["lam"], cost=p["cost"], amplitude=p["amplitude"],
-                    **p.get("options", {}))
+                    coupling=coupling_of(p), **p.get("options", {}))
     result = optimum_summary(gait)
     return {"result": result, "gaits": [gait_record(gait.control, 0, _context(p, basis, result))],
             "table": None}
@@ -135,7 +136,7 @@ def _search_task(p, seed, table):
     basis = basis_of(p)
     strategy = None if p["strategy"] == "default" else p["strategy"]
     found = random_search(basis, p["lam"], n_samples=p["n_samples"], seed=seed,
-                          strategy=strategy, **p.get("options", {}))
+                          strategy=strategy, coupling=coupling_of(p), **p.get("options", {}))
     result = {"n_kept": int(len(found))}
     if len(found):
         result.update(plain_values(found.iloc[0].to_dict(), skip=("lam",), strings=False))
