@@ -47,6 +47,7 @@ from gaitsearch.controls.basis import Basis
 from gaitsearch.controls.control import Control
 from gaitsearch.controls.coupling import Coupling, check_coupling, drive_matrix
 from gaitsearch.controls.symmetry import canonical_phase
+from gaitsearch.interrupts import interruptible
 from gaitsearch.optimization.qcqp import FEASIBILITY_TOL, Infeasible, QCQPSolution, solve_qcqp
 from gaitsearch.optimization.segment_optimum import (UnresolvedMesh, sequence_estimate,
                                                      space_optimum)
@@ -167,6 +168,7 @@ def _theta_field(fields, coupling):
     return "s" if "s" in fields else "u"
 
 
+@interruptible
 @single_threaded_blas
 def optimize(basis: Basis, lam, cost=0.5, amplitude=1.0, solver="spectral", tol=FEASIBILITY_TOL,
              canonical=True, coupling=None, **solver_options) -> Gait:

@@ -78,6 +78,7 @@ import numpy as np
 from gaitsearch.checks import integer, positive_number
 from gaitsearch.controls.basis import OMEGA_PAPER, Basis
 from gaitsearch.controls.coupling import Coupling, check_coupling
+from gaitsearch.interrupts import interruptible
 from gaitsearch.optimization.certified import Infeasible, optimize
 from gaitsearch.checks import nonnegative_lam as check_lam
 from gaitsearch.optimization.segment_optimum import (NotConverged, discrete_optimum, round_off,
@@ -91,6 +92,10 @@ __all__ = ["ContinuumGait", "NotConverged", "continuum_optimum", "discrete_optim
 
 
 LAM_MAX = 1e12
+
+
+class AboveLamMax(NotConverged, ValueError):
+    """lam above :data:`LAM_MAX`: a documented limit of the input (a ValueError too)."""
 """Largest lambda at which the p-sequence was checked to converge (module docstring, Limits)."""
 
 
@@ -146,6 +151,7 @@ class ContinuumGait:
         return self.C2_mech + self.C2_chem
 
 
+@interruptible
 def continuum_optimum(lam, *, omega=OMEGA_PAPER, K=1, cost=0.5, amplitude=1.0, tol=1e-4,
                       p_start=4, p_max=14, dnodes=None, coupling=None) -> ContinuumGait:
     """The continuum optimum of P2 at ``C2 = cost``, ``amplitude <= amplitude`` (eq. (28)),
@@ -174,11 +180,18 @@ def continuum_optimum(lam, *, omega=OMEGA_PAPER, K=1, cost=0.5, amplitude=1.0, t
     amplitude = positive_number("amplitude", amplitude)
     tol = positive_number("tol", tol)
     coupling = check_coupling(coupling)
+    p_start = integer("p_start", p_start, P_MIN + 1)
+    p_max = integer("p_max", p_max, p_start)
+    if dnodes is not None:
+        dnodes = np.asarray(dnodes, dtype=float)
+        if dnodes.ndim != 1 or dnodes.size < 2 or not np.all(np.isfinite(dnodes)):
+            raise ValueError("dnodes must be a half-mesh of at least two finite distances to "
+                             f"the edge (0 to 0.5), got {dnodes.tolist()!r}")
     t0 = _time.perf_counter()
     if lam == 0:
         return _zero_lambda(omega, K, cost, amplitude, t0, coupling)
     if lam > LAM_MAX:
-        raise NotConverged(f"lam = {lam:g} is above LAM_MAX = {LAM_MAX:g}: the round-off of the "
+        raise AboveLamMax(f"lam = {lam:g} is above LAM_MAX = {LAM_MAX:g}: the round-off of the "
                            "segment forms (cancellation of O(lam) terms in int H R) exceeds "
                            "1e-4 of P2 there; no converged value can be given")
     dnodes = default_mesh(lam, omega) if dnodes is None else np.asarray(dnodes, dtype=float)
