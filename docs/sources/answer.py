@@ -7,6 +7,8 @@ PAGE = "results/index.md"
 
 
 def values(data):
-    """The numbers of the continuum, frequency and full-model pages that the answer quotes."""
+    """The numbers of the continuum, frequency, full-model and coupling pages that the answer
+    quotes."""
     return {key: load(name).values(data)
-            for key, name in (("cont", "continuum"), ("freq", "frequency"), ("full", "full_model"))}
+            for key, name in (("cont", "continuum"), ("freq", "frequency"), ("full", "full_model"),
+                                       ("coup", "coupling"))}

@@ -32,11 +32,12 @@ def values(data):
                        f"{sig(r.phi_reproducing, 4)}, {_wt(r.omega_tau_reproducing)}",
                        f"{sig(r.r_re, 4)} {'+' if r.r_im >= 0 else '-'} {sig(abs(r.r_im), 2)}i",
                        sig(r.proportional_C2, 3), sig(r.proportional_P2 / r.P2_independent, 3),
-                       sig(r.residual_layer_share, 3), sig(r.amplitude_chem, 2)])
+                       sig(r.residual_layer_share, 3) if 3 / math.sqrt(r.lam) < 0.5 else "",
+                       sig(r.amplitude_chem, 2)])
     fast = pos[pos.lam >= 1e6]
     slow = pos[pos.lam <= 0.1]
     free = pos[pos.ratio_to_independent >= 0.999]
-    delayed = pos[pos.omega_tau > 1e-3]
+    delayed = pos[pos.ratio_to_independent - pos.ratio_tau0 > 1e-3]   # the delay gains
     worst = pos.loc[pos.ratio_to_independent.idxmin()]
     maps = data("coupling_maps")
     infeasible = maps.groupby("lam").feasible.apply(lambda f: 1 - f.mean())
@@ -71,7 +72,14 @@ def values(data):
         fast_ratio_hi=sig(fast.ratio_to_independent.max(), 3),
         fast_phi=sig(fast.phi.mean(), 4), fast_tan=sig(np.tan(fast.phi).mean(), 4),
         fast_r=sig(fast.independent_r_re.mean(), 4),
-        fast_coherence=sig(1 - fast.independent_coherence.max(), 1),
+        fast_coherence=sig(1 - fast.independent_coherence.min(), 1),
+        mid_coherence=sig(pos[(pos.lam >= 10) & (pos.lam <= 100)].independent_coherence.min(), 2),
+        mid_coherence_lam=lam(pos.loc[pos[(pos.lam >= 10) & (pos.lam <= 100)].independent_coherence.idxmin(), 'lam']),
+        worst_prop_C2=sig(worst.proportional_C2, 2),
+        worst_prop_P2=sig(worst.proportional_P2 / worst.P2_independent, 2),
+        worst_r=f"{sig(worst.independent_r_re, 3)} {'+' if worst.independent_r_im >= 0 else '-'} "
+                f"{sig(abs(worst.independent_r_im), 2)}i",
+        worst_layer=pct(worst.residual_layer_share, 2),
         big_prop_C2_lo=sig(big.proportional_C2.min(), 3),
         big_prop_C2_hi=sig(big.proportional_C2.max(), 3),
         big_prop_P2=pct(1 - (big.proportional_P2 / big.P2_independent).mean(), 2),
@@ -83,5 +91,4 @@ def values(data):
         infeasible=", ".join(f"{pct(v, 2)} at $\\lambda = {tex(lam(k))}$"
                              for k, v in infeasible.items()),
         cpu=sig(s("cpu_seconds_total") / 60, 2),
-        wall=sig(s("seconds_wall") / 60, 2),
     )
