@@ -437,3 +437,44 @@ def test_polishing_recovers_what_the_eigen_solver_loses():
     assert steps >= 2 and residual <= 1e-12
     assert value == pytest.approx(ref.value, rel=1e-12)
     assert mu == pytest.approx(ref.mu, rel=1e-9) and nu == pytest.approx(ref.nu, rel=1e-9)
+
+
+@pytest.mark.parametrize("lam", [1e2, 1e4, 1e12])
+def test_seam_rule_integrates_like_the_refined_rule(lam):
+    """The Gauss rules of the seam weight (p + 1 points a cell, measure_gauss_rule) give the
+    integrals of every polynomial of degree 2p + 1 on each cell (Legendre polynomials of the
+    cell) against |H| dy that the refined Gauss-Legendre rule gives (p + 3 points on every
+    piece), to round-off of the cell's mass."""
+    from numpy.polynomial import legendre
+    from gaitsearch.weak.segment.splines import measure_gauss_rule
+    p = 6
+    dn = default_mesh(lam)
+    width = layer_width(lam)
+    d, w = gauss_rule(dn, p + 3, [0.0] if width < 0.05 else None, width if width < 0.05 else None)
+    h = w * fn.seam_weight(0.5 - d, lam)
+    x, wx = measure_gauss_rule(dn, p + 1, d, h)
+    assert x.size <= (p + 1) * (dn.size - 1) < d.size
+    for a, b in zip(dn[:-1], dn[1:]):
+        on, onx = (d > a) & (d < b), (x > a) & (x < b)
+        mass = h[on].sum()
+        if mass < 1e-100 * h.max():
+            continue
+        for deg in range(2 * p + 2):
+            c = np.eye(deg + 1)[deg]
+            ref = h[on] @ legendre.legval((2 * d[on] - a - b) / (b - a), c)
+            new = wx[onx] @ legendre.legval((2 * x[onx] - a - b) / (b - a), c)
+            assert abs(new - ref) <= 1e-14 * mass, (a, b, deg)
+
+
+@pytest.mark.parametrize("lam", [1e2, 1e12])
+def test_every_level_is_certified_by_its_warm_start(lam, monkeypatch):
+    """The first level starts from the approximate optimum of degree 3 (the multiplier search
+    of _dual_start), the others from the level below: each is accepted by its Cholesky
+    certificate (no certified QCQP runs), and the dual bound lies above the value by less
+    than the round-off floor."""
+    from gaitsearch.optimization import segment_optimum as so
+    ran = []
+    monkeypatch.setattr(so, "_polished_qcqp", lambda *a, **k: ran.append(a) or None)
+    g = continuum_optimum(lam)
+    assert not ran
+    assert 0 <= g.upper_bound - g.P2_discrete <= 2 * round_off(lam, g.P2_discrete)

@@ -21,9 +21,11 @@ no lambda of the study grid stops there at tol = 1e-4; tol = 1e-9 at lam = 1e12 
 Every level starts from the optimum of the degree below it on the same mesh
 (``discrete_optimum(start=...)``): Newton from it, certified by one Cholesky factorisation of
 ``t A - (P - mu C)`` at its multipliers (:func:`gaitsearch.optimization.segment_optimum._top_bound`),
-instead of the 10 to 20 eigen-solves of a fresh QCQP; only the degree ``p_start - 1`` below the
-first level (3), whose space has two thirds of the first level's dimension, is a full
-certified QCQP.
+instead of the 10 to 20 eigen-solves of a fresh QCQP.  The first level starts from an
+approximate optimum of the degree ``p_start - 1`` below it (3), the top eigenvector of
+``P - mu C`` at the multiplier that meets the cost (:func:`_first_start`); a start outside
+the optimum's basin would show as a failed certificate, and that level would then be solved
+by the certified QCQP.
 
 lambda = 0 is not refined: there C2 <= amplitude/2 for every control, with equality only on the l =
 1 travelling modes (docs/paper-notes.md, note 9: the boundary case of the QCQP), so the feasible
@@ -52,11 +54,10 @@ Speed (one thread; benchmarks/bench_continuum_floor.py measures it against one d
 eigen-solve of the finest space)
 ---------------------------------------------------------------------------------------------
 Per level: the forms (:func:`gaitsearch.weak.segment.forms.harmonic_space`: B-spline values
-times the coefficients, a pivoted QR, Gram products on the points that count), Newton (two or
+times the coefficients, a pivoted QR, Gram products on p + 1 points a cell), Newton (two or
 three LU factorisations, its other steps reuse the last one) and one Cholesky certificate;
-below the first level one certified QCQP.  The QCQP's eigen-solves (most of them bracketing
-its multiplier at large lam), the Gram products and the factorisations are the remaining cost,
-all in LAPACK/BLAS.
+below the first level the forms and 6 to 10 Hermitian top-eigenvector solves of half the
+order.  The Gram products and the factorisations are the remaining cost, all in LAPACK/BLAS.
 
 Limits
 ------
@@ -69,10 +70,12 @@ quarter of P2 at lam = 1e12), hence the default 0.3.
 """
 from __future__ import annotations
 
+import math
 import time as _time
 from dataclasses import dataclass, field
 
 import numpy as np
+import scipy.linalg as sla
 
 from gaitsearch.checks import integer, positive_number
 from gaitsearch.controls.basis import OMEGA_PAPER, Basis
@@ -81,7 +84,7 @@ from gaitsearch.checks import nonnegative_lam as check_lam
 from gaitsearch.optimization.segment_optimum import (NotConverged, discrete_optimum, round_off,
                                                      estimate as _estimate)
 from gaitsearch.weak.segment.basis import P_MIN
-from gaitsearch.weak.segment.forms import default_mesh
+from gaitsearch.weak.segment.forms import SegmentDiscretisation, default_mesh, segment_spaces
 from gaitsearch.weak.segment.control import SegmentControl
 
 __all__ = ["ContinuumGait", "NotConverged", "continuum_optimum", "discrete_optimum",
@@ -200,18 +203,103 @@ def continuum_optimum(lam, *, omega=OMEGA_PAPER, K=1, cost=0.5, amplitude=1.0, t
 
 
 def _first_start(lam, dnodes, p, omega, K, cost, amplitude):
-    """The warm start of the first level: the optimum of degree ``p_start - 1`` on the same
-    mesh, ``(control, mu, nu)``, or None (no such degree, infeasible, or the amplitude bound
-    inactive there).  Its certified QCQP costs a third of the first level's (n^3, with n
-    two thirds as large), and the first level then needs only Newton and a Cholesky
-    certificate (Speed, module docstring)."""
+    """The warm start of the first level: an approximate optimum of degree ``p_start - 1`` on
+    the same mesh, ``(control, mu, nu)``, or None (no such degree, infeasible, or the amplitude
+    bound inactive there).
+
+    It only has to lie in the basin of the first level's optimum, which Newton then finds and
+    one Cholesky factorisation certifies (Speed, module docstring), so it is the top
+    eigenvector of ``P - mu C`` in the amplitude-whitened coordinates of each harmonic (where
+    the amplitude is the identity to round-off) at the multiplier where its cost per unit
+    amplitude is ``cost / amplitude`` to :data:`START_RTOL` (:func:`_dual_start`): 6 to 10
+    Hermitian top-eigenvector solves of the harmonic's order, against the 17 to 26 of the
+    real embedding (twice the order) that the certified QCQP needs.  Where that search does
+    not apply (the multiplier negative: lam of order 1 and below) the certified QCQP gives
+    the start."""
     if p < P_MIN:
         return None
-    try:
-        sol, ctrl, _ = discrete_optimum(lam, dnodes, p, omega, K, cost, amplitude)
-    except Infeasible:
+    D = SegmentDiscretisation(dnodes, p)
+    spaces = segment_spaces(D, lam, omega, K)
+    found = _dual_start([(h.M["P"], h.M["C_mech"] + h.M["C_chem"]) for h in spaces],
+                        cost / amplitude)
+    if found is None:
+        try:
+            sol, ctrl, _ = discrete_optimum(lam, dnodes, p, omega, K, cost, amplitude)
+        except Infeasible:
+            return None
+        return (ctrl, sol.mu, sol.nu) if sol.amplitude_active and sol.nu > 0 else None
+    mu, nu, k, v, cv = found
+    coefs = np.zeros((K, D.n), dtype=complex)
+    coefs[k] = spaces[k].Q @ (v * np.sqrt(cost / cv))
+    return SegmentControl(D, lam, omega, coefs), mu, nu
+
+
+START_RTOL = 1e-3
+"""The first level's start is accepted at a multiplier where ``|log(v'Cv / target)|`` is
+below this (:func:`_dual_start`)."""
+
+
+def _top_pair(blocks, m):
+    """``(lambda, k, v, v'C v)``: the largest eigenvalue of ``P_k - m C_k`` over the harmonics'
+    Hermitian blocks, its harmonic k and unit eigenvector."""
+    best = None
+    for k, (P, C) in enumerate(blocks):
+        r = P.shape[0]
+        N = P - m * C
+        if r <= 32:     # small: numpy's full decomposition has far less call overhead
+            w, V = np.linalg.eigh(N)
+            w, v = w[-1], V[:, -1]
+        else:
+            w, V = sla.eigh(N, subset_by_index=[r - 1, r - 1], check_finite=False)
+            w, v = w[0], V[:, 0]
+        if best is None or w > best[0]:
+            best = (float(w), k, v)
+    w, k, v = best
+    return w, k, v, float(np.vdot(v, blocks[k][1] @ v).real)
+
+
+def _dual_start(blocks, target, max_iter=40):
+    """``(mu, nu, k, v, v'Cv)`` with v the top eigenvector of ``P - mu C`` (nu its eigenvalue,
+    k its harmonic) and ``v'Cv`` within START_RTOL of ``target`` in the logarithm, mu > 0; or
+    None (mu would be negative, nu not positive, or no such multiplier within max_iter).
+
+    ``v'Cv`` decreases with mu (the derivative of the top eigenvalue is ``-v'Cv``), roughly as a
+    power of mu over many decades at large lam (mu from 1 to 4e3 in the normalised units of the
+    QCQP at lam = 1e12), so the search is on ``f = log(v'Cv / target)`` against ``log mu``:
+    secant steps from the first multiplier ``nu_0 / v_0'Cv_0`` (the zero of the tangent of the
+    top eigenvalue at mu = 0) until f changes sign, then Illinois steps on that bracket."""
+    nu0, _, _, cv0 = _top_pair(blocks, 0.0)
+    if not (cv0 > target and nu0 > 0):
         return None
-    return (ctrl, sol.mu, sol.nu) if sol.amplitude_active and sol.nu > 0 else None
+    lo = hi = prev = None          # (log mu, f) of the bracket's ends and of the last point
+    side = 0                       # which end the last two steps moved (Illinois)
+    x = math.log(nu0 / cv0)
+    for _ in range(max_iter):
+        mu = math.exp(x)
+        nu, k, v, cv = _top_pair(blocks, mu)
+        if not (nu > 0 and cv > 0):
+            return None
+        f = math.log(cv / target)
+        if abs(f) < START_RTOL:
+            return mu, nu, k, v, cv
+        if f > 0:
+            lo, moved = [x, f], 1
+        else:
+            hi, moved = [x, f], -1
+        if lo is None or hi is None:               # not bracketed yet: secant, at least x2
+            slope = (f - prev[1]) / (x - prev[0]) if prev is not None else -1.0
+            step = -f / slope if slope < 0 else math.copysign(1.0, f)
+            step = math.copysign(min(max(abs(step), math.log(2.0)), math.log(1e6)), f)
+            prev, x = (x, f), x + step
+            continue
+        if moved == side:                          # the same end twice: halve the other's f
+            (hi if side == 1 else lo)[1] *= 0.5
+        side = moved
+        xn = lo[0] - lo[1] * (hi[0] - lo[0]) / (hi[1] - lo[1])
+        if not min(lo[0], hi[0]) < xn < max(lo[0], hi[0]):
+            xn = 0.5 * (lo[0] + hi[0])
+        prev, x = (x, f), xn
+    return None
 
 
 def _zero_lambda(omega, K, cost, amplitude, t0):

@@ -60,6 +60,12 @@ class Polished(NamedTuple):
         return self.residual <= CONVERGED
 
 
+ROUNDED = np.finfo(float).eps / 8
+"""Newton stops once the residual is below this: the point is returned in float64, whose
+rounding alone leaves a residual of 3e-17 (lam = 1e2) to 3e-14 (lam = 1e12) and more, so
+further steps would not change it."""
+
+
 FREEZE = 1e-6
 """Below this residual the Newton matrix is no longer refactorised: the one of that point is
 then exact to about the residual, so the steps that follow (each a pair of triangular solves)
@@ -94,7 +100,7 @@ def polish_kkt(P, C, A, x, mu, nu, cost, amplitude, generators, max_iter=8):
     The products with P, C and A are formed in double-double arithmetic
     (:mod:`gaitsearch.linalg.dd_kernels`: about 100 bits, the rest of the residual in long
     double); the Newton matrix is factorised (LU) while the residual is above FREEZE and
-    reused below it.
+    reused below it; the steps stop when the residual no longer falls or is below ROUNDED.
     """
     forms = _Exact(P), _Exact(C), _Exact(A)
     xL, mu, nu = np.asarray(x, dtype=LD), LD(mu), LD(nu)
@@ -131,6 +137,8 @@ def polish_kkt(P, C, A, x, mu, nu, cost, amplitude, generators, max_iter=8):
         if not trial[0] < best[0]:
             break
         xL, mu, nu, best, steps = xn, mun, nun, trial, steps + 1
+        if best[0] <= ROUNDED:
+            break
     xL = xL * np.sqrt(LD(cost) / (xL @ (forms[1] @ xL)))
     x64 = xL.astype(float)
     xL = x64.astype(LD)

@@ -135,7 +135,7 @@ def discrete_optimum(lam, dnodes, p, omega=OMEGA_PAPER, K=1, cost=0.5, amplitude
     spaces = segment_spaces(D, lam, omega, K)
     F, Qs = real_forms(spaces)
     C = F["C_mech"] + F["C_chem"]
-    sol = _certified_from(F, C, spaces, start, cost, amplitude) if start is not None else None
+    sol = _certified_from(F, C, spaces, start, lam, cost, amplitude) if start is not None else None
     if sol is None:
         sol = _polished_qcqp(F["P"], C, F["A"], cost, amplitude, Qs)
     x = sol.x
@@ -180,23 +180,27 @@ def _phase_generators(Qs):
     return gens
 
 
-def _top_bound(N, A, nu, noise):
+def _top_bound(N, A, nu, noise, floor):
     """An upper bound t >= nu on the largest eigenvalue of the pencil (N, A), proved by a
     Cholesky factorisation of ``t A - N`` (positive definite), or None when none succeeds up to
-    ``t = nu + noise``.  At a KKT point nu is that eigenvalue (if it is the top one), so ``t``
-    is tried at ``nu + s`` for s from ``noise / 1024`` up in steps of 8: the factorisation
-    needs s above its own round-off, ``~ eps |N|``, which is also the accuracy of an
-    eigen-solve's largest eigenvalue; one factorisation costs ``n^3 / 3``, a twelfth of the
-    top eigenvalue by LAPACK's subset driver."""
-    for k in range(5):
-        t = nu + noise * 8.0 ** (k - 10 / 3)
+    ``t = nu + 4 noise``.  At a KKT point nu is that eigenvalue (if it is the top one), so ``t``
+    is tried at ``nu + s`` for s from ``min(floor, noise / 1024)`` up in steps of 8: the
+    factorisation needs s above its own round-off, at most ``~ eps |N|`` (the accuracy of an
+    eigen-solve's largest eigenvalue) and far less on the graded forms of the edge layer
+    (measured: it succeeds at s = 7e-8 at lam = 1e12, where ``eps |N| = 0.04``), and s below
+    ``floor``, the round-off of the value, proves nothing more.  One factorisation costs
+    ``n^3 / 3``, a twelfth of the top eigenvalue by LAPACK's subset driver."""
+    s = min(floor, noise / 1024)
+    while s <= 4 * noise:
+        t = nu + s
         _, info = sla.lapack.dpotrf(t * A - N, lower=False, clean=False, overwrite_a=True)
         if info == 0:
             return t
+        s *= 8.0
     return None
 
 
-def _certified_from(F, C, spaces, start, cost, amplitude):
+def _certified_from(F, C, spaces, start, lam, cost, amplitude):
     """Newton (:func:`polish_kkt`) from a lower-degree optimum ``start = (control, mu, nu)``,
     as a QCQPSolution whose upper bound is the dual value at the Newton multipliers,
     ``mu cost + amplitude t``, ``t >= lambda_max(P - mu C, A)`` proved by a Cholesky
@@ -220,10 +224,12 @@ def _certified_from(F, C, spaces, start, cost, amplitude):
         return None
     N = F["P"] - mu * C
     noise = 64 * np.finfo(float).eps * amplitude * float(np.linalg.norm(N))    # Frobenius
-    top = _top_bound(N, F["A"], nu, noise / amplitude) if nu > 0 else None
+    top = (_top_bound(N, F["A"], nu, noise / amplitude, round_off(lam, value) / amplitude)
+           if nu > 0 else None)
     if top is None:
         return None
     upper = mu * cost + amplitude * top
+    upper += 2 * np.finfo(float).eps * (abs(mu * cost) + amplitude * top)     # its rounding
     if not upper - value <= min(CERTIFY_RTOL * abs(value), noise):
         return None
     return QCQPSolution(x=x, value=value, upper_bound=upper, mu=mu, nu=nu,

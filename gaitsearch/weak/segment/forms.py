@@ -52,7 +52,8 @@ import scipy.sparse as sp
 
 from gaitsearch.linalg.threads import single_threaded_blas
 from gaitsearch.weak import functionals as fn
-from gaitsearch.weak.segment.splines import HalfSpace, _basis_derivatives, half_nodes, half_rule
+from gaitsearch.weak.segment.splines import (HalfSpace, _basis_derivatives, gauss_rule, half_nodes,
+                                             half_rule, measure_gauss_rule)
 
 
 RCOND = 1e-13
@@ -103,6 +104,26 @@ def _rule(D, lam):
     """(side, d, w): Gauss rule refined near the edges to the scale of the seam weight."""
     width = layer_width(lam)
     return half_rule(D.dnodes, D.p + 3, width if width < 0.05 else None)
+
+
+def _seam_rule(D, lam):
+    """(side, d, w H): the rule of P2 = int H R (eq. (27)) with the seam weight H in its
+    weights, p + 1 points a cell: the Gauss rule of each cell for the measure ``|H| dy``
+    (:func:`~gaitsearch.weak.segment.splines.measure_gauss_rule`) of :func:`_rule`'s points,
+    so exact, as that rule is to round-off, for R of degree 2p (the products of two fields
+    of degree p), with p + 1 points instead of p + 3 on every piece of the cells refined to
+    the weight's scale (at lam = 1e4 and p = 6: 84 points against 324).  Points whose weight
+    is below SUBNORMAL_GUARD of the largest are dropped (at lam = 1e12 the weight falls below
+    it within 2.3e-4 of the edges).  The two halves hold the same distances, left half first
+    (where H < 0)."""
+    width = layer_width(lam)
+    refined = width < 0.05
+    d, w = gauss_rule(D.dnodes, D.p + 3, [0.0] if refined else None, width if refined else None)
+    d, w = measure_gauss_rule(D.dnodes, D.p + 1, d, w * fn.seam_weight(0.5 - d, lam))
+    big = w >= SUBNORMAL_GUARD * w.max()
+    d, w = d[big], w[big]
+    side = np.concatenate([-np.ones(d.size), np.ones(d.size)])
+    return side, np.concatenate([d, d]), np.concatenate([-w, w])
 
 
 def _fields(Wd, Ud, lam, Omega, shared=False):
@@ -271,9 +292,8 @@ def harmonic_space(D: SegmentDiscretisation, lam, Omega, rcond=RCOND) -> Harmoni
     dropped, so the space used is still a subspace of the admissible controls.
 
     The costs and the amplitude are integrated with that amplitude rule (p + 1 Gauss points a
-    cell: exact, their densities are of degree 2p at most), P2 with the rule refined to the
-    seam weight (:func:`_rule`) at the points where the weight is above SUBNORMAL_GUARD of its
-    largest value (at lam = 1e12 the weight falls below it within 2.3e-4 of the edges).
+    cell: exact, their densities are of degree 2p at most), P2 with the Gauss rules of the
+    seam weight (:func:`_seam_rule`, p + 1 points a cell, exact as well).
     Every field is a product of the B-spline values with the coefficients
     (:meth:`~gaitsearch.weak.segment.splines.HalfSpace.products`), never a design matrix.
     """
@@ -291,14 +311,11 @@ def harmonic_space(D: SegmentDiscretisation, lam, Omega, rcond=RCOND) -> Harmoni
     V, proj = _whitening(B, rcond)
     Q = (T @ V.real) + 1j * (T @ V.imag)
     fa = _whitened_fields(D, half, Q, inv, lam_k, iom_k)
-    rule = _rule(D, lam)
-    wH = rule[2] * fn.seam_weight(rule[0] * (0.5 - rule[1]), lam)
-    big = np.abs(wH) >= SUBNORMAL_GUARD * np.abs(wH).max()
-    rule = tuple(a[big] for a in rule)
-    fr = _whitened_fields(D, rule[1], Q, inv, lam_k, iom_k, rule[0])
+    sH, dH, wH = _seam_rule(D, lam)
+    fr = _whitened_fields(D, dH, Q, inv, lam_k, iom_k, sH)
     v1 = -D.W.products(np.zeros(1), Q[:nW], (1,))[0][1][1]          # V1 = -W'(1/2)
     pw = lambda a, b: _gram(a, b, wa)  # noqa: E731
-    pH = lambda a, b: _gram(a, b, wH[big])  # noqa: E731
+    pH = lambda a, b: _gram(a, b, wH)  # noqa: E731
     M = dict(P=fn.second_order_rhs(fr["Wp"], v1[None, :], fr["dZU"], 0.0, lam * fr["Z"],
                                    lam * fr["U"], fr["Z"], fr["U"], pair=pH),
              C_mech=fn.mech_cost_density(fa["Wp"], fa["Sp"], pair=pw),

@@ -104,6 +104,94 @@ def gauss_rule(nodes, n: int, refine_at=None, width=None, reach=60.0):
     return pts.ravel(), wts.ravel()
 
 
+def measure_gauss_rule(nodes, n: int, x, w):
+    """Gauss rule of ``n`` points on every cell between ``nodes`` for the discrete measure of
+    the points x (sorted, inside the cells) with weights ``w >= 0``: a rule exact (to
+    round-off) for the polynomials of degree ``2 n - 1`` against that measure, i.e. giving the
+    same integrals of them as the rule (x, w), with n points a cell instead of len(x).
+
+    The recurrence of the measure's orthogonal polynomials on each cell (mapped to [-1, 1]) by
+    the Lanczos process on ``diag(x)`` from ``sqrt(w)``, reorthogonalised
+    (:func:`_measure_recurrence`; the discretised Stieltjes procedure, Gautschi 1982), then
+    the Golub-Welsch eigen-solve of its Jacobi matrix.  A cell with at most n points keeps
+    them (the rule (x, w) itself); cells without points are left out.  Returns (points,
+    weights), cell by cell."""
+    nodes = np.asarray(nodes, dtype=float)
+    x, w = np.asarray(x, dtype=float), np.asarray(w, dtype=float)
+    starts = np.searchsorted(x, nodes, side="left")
+    count = np.diff(starts)
+    big = count > n
+    cells = np.flatnonzero(big)
+    a, b = nodes[cells], nodes[cells + 1]
+    cell = np.repeat(np.arange(cells.size), count[cells])
+    take = np.concatenate([np.arange(starts[c], starts[c + 1]) for c in cells] or [[]])
+    take = take.astype(np.int64)
+    t = (2 * x[take] - (a + b)[cell]) / (b - a)[cell]
+    first = np.concatenate([[0], np.cumsum(count[cells])]).astype(np.int64)
+    alpha, beta, mass = _measure_recurrence(t, w[take], first, n)
+    J = np.zeros((cells.size, n, n))
+    i = np.arange(n)
+    J[:, i, i] = alpha
+    J[:, i[:-1], i[1:]] = J[:, i[1:], i[:-1]] = beta[:, :-1]
+    ev, V = np.linalg.eigh(J)
+    pts = [None] * (nodes.size - 1)
+    wts = [None] * (nodes.size - 1)
+    for j, c in enumerate(cells):
+        pts[c] = 0.5 * (a[j] + b[j]) + 0.5 * (b[j] - a[j]) * ev[j]
+        wts[c] = mass[j] * V[j, 0, :] ** 2
+    for c in np.flatnonzero(~big):
+        pts[c], wts[c] = x[starts[c]:starts[c + 1]], w[starts[c]:starts[c + 1]]
+    return np.concatenate(pts), np.concatenate(wts)
+
+
+@njit(nogil=True)
+def _measure_recurrence(t, w, first, n):
+    """``(alpha, beta, mass)`` per cell c (points ``first[c] ... first[c + 1] - 1`` of t, w):
+    the Jacobi matrix of the measure ``sum w delta(t)`` (diagonal alpha, off-diagonal
+    ``beta[:, :n - 1]``) and its total mass, by Lanczos on ``diag(t)`` from ``sqrt(w)`` with
+    full reorthogonalisation (twice)."""
+    cells = first.size - 1
+    alpha, beta, mass = np.zeros((cells, n)), np.zeros((cells, n)), np.zeros(cells)
+    for c in range(cells):
+        a, b = first[c], first[c + 1]
+        k = b - a
+        Q = np.zeros((n + 1, k))
+        total = 0.0
+        for i in range(k):
+            total += w[a + i]
+        mass[c] = total
+        if total <= 0.0:
+            continue
+        for i in range(k):
+            Q[0, i] = math.sqrt(w[a + i] / total)
+        for j in range(n):
+            z = t[a:b] * Q[j]
+            al = 0.0
+            for i in range(k):
+                al += Q[j, i] * z[i]
+            alpha[c, j] = al
+            for i in range(k):
+                z[i] -= al * Q[j, i]
+                if j > 0:
+                    z[i] -= beta[c, j - 1] * Q[j - 1, i]
+            for _ in range(2):
+                for l in range(j + 1):
+                    h = 0.0
+                    for i in range(k):
+                        h += Q[l, i] * z[i]
+                    for i in range(k):
+                        z[i] -= h * Q[l, i]
+            nz = 0.0
+            for i in range(k):
+                nz += z[i] * z[i]
+            nz = math.sqrt(nz)
+            beta[c, j] = nz
+            if nz > 0.0:
+                for i in range(k):
+                    Q[j + 1, i] = z[i] / nz
+    return alpha, beta, mass
+
+
 @functools.lru_cache(maxsize=64)
 def _leggauss(n):
     """Gauss-Legendre points and weights on [-1, 1] (read-only; cached: numpy computes them
