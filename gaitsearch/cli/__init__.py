@@ -22,6 +22,10 @@ Subcommands
     ``DIR/gait_000.json``, ... (:func:`gaitsearch.search.driver.save_gaits`) and its table
     ``DIR/search.csv``.  An output of another request is refused.  With ``--segment-p`` the
     gaits are segment gait files.
+``--phi PHI [--tau TAU]`` (optimize, continuum, search)
+    Coupled actuation (:class:`gaitsearch.Coupling`): one drive a for both controls,
+    ``s1 = cos(phi) a``, ``tau d_t u1 + u1 = sin(phi) a``; the optimum or search is over the
+    coupled controls, and the gaits written are their (s1, u1) controls.
 ``sweep SPEC --out DIR [--workers N | --scheduler ADDRESS] [--quiet] [--dry-run]``
     A resumable sweep over the grid of a TOML spec (:func:`gaitsearch.sweep.sweep`).
 ``sweep --check DIR [SPEC]``
@@ -54,11 +58,11 @@ import logging
 import os
 import sys
 
+from gaitsearch import interrupts
 from gaitsearch.cli.common import (ENVIRONMENT_ERRNOS, EXIT_ENVIRONMENT, EXIT_FAILED,
-                                   EXIT_USAGE, UsageError)
+                                   EXIT_USAGE, CommandSignals, CommandWarnings, UsageError)
 from gaitsearch.cli.compute import load_control, load_control_with_metadata
 from gaitsearch.cli.parser import build_parser
-from gaitsearch.cli.sweeps import _restore_handlers
 from gaitsearch.memory import MemoryBudgetError
 from gaitsearch.sweep import SpecError, StorageError, SweepFolderError
 
@@ -77,26 +81,28 @@ def main(argv=None) -> int:
     logging.basicConfig(level=logging.DEBUG if args.debug else logging.INFO,
                         format="gaitsearch: %(message)s", stream=sys.stderr, force=True)
     prog = f"gaitsearch {args.command}"
+    signals = CommandSignals()
     try:
-        status = int(args.run(args) or 0)
-        sys.stdout.flush()
+        with signals, interrupts.guarded(), CommandWarnings(prog, getattr(args, "quiet", False)):
+            status = int(args.run(args) or 0)
+            sys.stdout.flush()
         return status
     except BrokenPipeError:
         # the reader went away (`gaitsearch ... | head`): stop quietly, like a shell tool
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 128 + 13
     except KeyboardInterrupt as e:
-        signum = getattr(e, "signum", None)             # SweepInterrupted: SIGTERM, SIGHUP
-        if signum is None:
+        signum = int(getattr(e, "signum", None) or 2)
+        if not getattr(e, "reported", False):       # a sweep says what it saved
             print(f"{prog}: interrupted", file=sys.stderr)
-        return 128 + int(signum or 2)
+        return 128 + signum
     except Exception as e:                                      # noqa: BLE001 - see below
         if args.debug:
             raise
         return _report_error(prog, e)
     finally:
         if argv is not None:        # in-process call: give the caller its handlers back
-            _restore_handlers()
+            signals.restore()
 
 
 def _report_error(prog, e) -> int:
