@@ -82,6 +82,7 @@ from gaitsearch.checks import integer, positive_number
 from gaitsearch.controls.basis import OMEGA_PAPER, Basis
 from gaitsearch.controls.coupling import Coupling, check_coupling
 from gaitsearch.interrupts import interruptible
+from gaitsearch.linalg.threads import single_threaded_blas
 from gaitsearch.optimization.certified import Infeasible, optimize
 from gaitsearch.checks import nonnegative_lam as check_lam
 from gaitsearch.optimization.segment_optimum import (NotConverged, discrete_optimum, round_off,
@@ -155,6 +156,7 @@ class ContinuumGait:
 
 
 @interruptible
+@single_threaded_blas
 def continuum_optimum(lam, *, omega=OMEGA_PAPER, K=1, cost=0.5, amplitude=1.0, tol=1e-4,
                       p_start=4, p_max=14, dnodes=None, coupling=None) -> ContinuumGait:
     """The continuum optimum of P2 at ``C2 = cost``, ``amplitude <= amplitude`` (eq. (28)),
