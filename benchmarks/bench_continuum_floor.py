@@ -5,9 +5,10 @@ Part 1 (``data/bench_continuum_floor.csv``): at lambda = 1e2 ... 1e12, the CPU t
 (eigenvalues and vectors) of the real symmetric n x n matrix ``P - mu C`` of the finest space it
 used at its optimum's multiplier (n = its ``sequence[-1][1]``; the matrix whose top eigenvector
 is that optimum): the faster of ``numpy.linalg.eigh`` (LAPACK's divide and conquer) and
-``scipy.linalg.eigh`` (its default, the relatively robust representations, 2 to 4 times slower
+``scipy.linalg.eigh`` (its default, the relatively robust representations, several times slower
 on these matrices), ``ratio = optimum / floor``.  They are alternated in one process, each the
-best of ``--repeat`` CPU times (time.process_time; BLAS on one thread), so the ratio is measured
+best of ``--repeat`` CPU times (time.process_time; the optimum called as a user calls it, the
+eigen-solves on one BLAS thread as the optimum runs its own), so the ratio is measured
 side by side under the same load.
 
 Part 2 (``data/bench_continuum_table.csv``): the 61 continuum optima of :func:`table_lambdas`
@@ -58,28 +59,28 @@ def floor_rows(repeat):
     from gaitsearch.weak.segment.forms import (SegmentDiscretisation, default_mesh, real_forms,
                                                segment_spaces)
     rows = []
-    with threadpool_limits(limits=1):
-        gs.continuum_optimum(1e2)                        # load the compiled kernels
-        for lam in FLOOR_LAMBDAS:
-            g = gs.continuum_optimum(lam)
-            p, n = g.sequence[-1][0], g.sequence[-1][1]
-            mesh = default_mesh(lam, g.omega)
-            F, _ = real_forms(segment_spaces(SegmentDiscretisation(mesh, p), lam, g.omega))
-            mu = discrete_optimum(lam, mesh, p, g.omega)[0].mu
-            N = F["P"] - mu * (F["C_mech"] + F["C_chem"])
-            t_opt = t_np = t_sp = np.inf
-            for _ in range(repeat):                      # alternated, best of each
-                t_opt = min(t_opt, cpu_best(lambda: gs.continuum_optimum(lam), 1))
+    gs.continuum_optimum(1e2)                            # load the compiled kernels
+    for lam in FLOOR_LAMBDAS:
+        g = gs.continuum_optimum(lam)
+        p, n = g.sequence[-1][0], g.sequence[-1][1]
+        mesh = default_mesh(lam, g.omega)
+        F, _ = real_forms(segment_spaces(SegmentDiscretisation(mesh, p), lam, g.omega))
+        mu = discrete_optimum(lam, mesh, p, g.omega)[0].mu
+        N = F["P"] - mu * (F["C_mech"] + F["C_chem"])
+        t_opt = t_np = t_sp = np.inf
+        for _ in range(repeat):                      # alternated, best of each
+            t_opt = min(t_opt, cpu_best(lambda: gs.continuum_optimum(lam), 1))
+            with threadpool_limits(limits=1):
                 t_np = min(t_np, cpu_best(lambda: np.linalg.eigh(N), 1))
                 t_sp = min(t_sp, cpu_best(lambda: sla.eigh(N), 1))
-            floor = min(t_np, t_sp)
-            rows.append(dict(lam=lam, p=p, n=n, optimum_s=t_opt, numpy_eigh_s=t_np,
-                             scipy_eigh_s=t_sp, floor_s=floor, ratio=t_opt / floor,
-                             ratio_scipy_eigh=t_opt / t_sp, P2=g.P2,
-                             error_estimate=g.error_estimate, load_1min=os.getloadavg()[0]))
-            print(f"lam={lam:8.0e}  p={p}  n={n:4d}  optimum {t_opt * 1e3:7.1f} ms  "
-                  f"eigh: numpy {t_np * 1e3:6.2f} ms, scipy {t_sp * 1e3:6.2f} ms  "
-                  f"ratio {t_opt / floor:5.2f}", flush=True)
+        floor = min(t_np, t_sp)
+        rows.append(dict(lam=lam, p=p, n=n, optimum_s=t_opt, numpy_eigh_s=t_np,
+                         scipy_eigh_s=t_sp, floor_s=floor, ratio=t_opt / floor,
+                         ratio_scipy_eigh=t_opt / t_sp, P2=g.P2,
+                         error_estimate=g.error_estimate, load_1min=os.getloadavg()[0]))
+        print(f"lam={lam:8.0e}  p={p}  n={n:4d}  optimum {t_opt * 1e3:7.1f} ms  "
+              f"eigh: numpy {t_np * 1e3:6.2f} ms, scipy {t_sp * 1e3:6.2f} ms  "
+              f"ratio {t_opt / floor:5.2f}", flush=True)
     return pd.DataFrame(rows)
 
 

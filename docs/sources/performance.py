@@ -203,7 +203,7 @@ BENCHMARKS = [
               "measured order in eps.", full_model_limits_rows),
     Benchmark("bench_continuum_floor", "The continuum optimum against one eigen-solve",
               "python benchmarks/bench_continuum_floor.py",
-              "CPU time of `gs.continuum_optimum(lam)` at its defaults (BLAS on one thread) "
+              "CPU time of `gs.continuum_optimum(lam)` at its defaults (it runs on one BLAS thread) "
               "against the floor of its finest space: one dense eigen-solve of its n x n "
               "matrix P - mu C, the faster of numpy's (divide and conquer) and scipy's "
               "(relatively robust representations); the two alternated, best of each.",
