@@ -1,11 +1,11 @@
 """Time the README's two set-up commands in a fresh clone: the main job and the test suite.
 
-Clones this repository's HEAD into a temporary folder (a clean tree with an empty Numba cache,
-``NUMBA_CACHE_DIR`` inside the clone as in ``.ci/run``), then runs there, with the clone on
-``PYTHONPATH`` (the package is not installed again: the time of ``pip install`` is not
-counted):
+Clones this repository's HEAD into a temporary folder (a clean tree) with the package's kernel
+cache in a new, empty folder (``GAITSEARCH_CACHE_DIR``: a machine that has never compiled the
+kernels), then runs there, with the clone on ``PYTHONPATH`` (the package is not installed
+again: the time of ``pip install`` is not counted):
 
-* the main job, ``python experiments/run_all.py --quiet --out OUT`` (quick resolution);
+* the main job, ``python experiments/run_all.py --out OUT`` (its default, quick, settings);
 * the test suite, ``python -m pytest -q``.
 
 Each is timed in wall-clock seconds and in CPU seconds of its processes (children's user and
@@ -58,22 +58,25 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--skip-tests", action="store_true", help="time the main job only")
     args = ap.parse_args()
+    load = os.getloadavg()[0]
     rows = []
     with tempfile.TemporaryDirectory(prefix="gaitsearch-setup-") as tmp:
         clone = Path(tmp) / "clone"
         subprocess.run(["git", "clone", "-q", "--local", str(ROOT), str(clone)], check=True)
         env = {k: v for k, v in os.environ.items()
-               if not k.startswith("GAITSEARCH_")}
+               if not k.startswith("GAITSEARCH_") and k != "NUMBA_CACHE_DIR"}
         env.update(PYTHONPATH=str(clone), MPLBACKEND="Agg",
-                   NUMBA_CACHE_DIR=str(clone / ".numba_cache"))
-        job = [sys.executable, "experiments/run_all.py", "--quiet", "--out", str(Path(tmp) / "out")]
+                   GAITSEARCH_CACHE_DIR=str(Path(tmp) / "kernel-cache"))
+        job = [sys.executable, "experiments/run_all.py", "--out", str(Path(tmp) / "out")]
         rows.append(timed("main job, first run (kernels compiled)", job, clone, env))
         rows.append(timed("main job, second run (kernels cached)", job, clone, env))
         if not args.skip_tests:
             rows.append(timed("test suite", [sys.executable, "-m", "pytest", "-q", "-p",
                                              "no:cacheprovider"], clone, env))
     stamp(pd.DataFrame(rows), OUT, script=__file__,
-          params={"cpu_count": os.cpu_count(), "skip_tests": args.skip_tests})
+          params={"cpu_count": os.cpu_count(), "skip_tests": args.skip_tests,
+                  "load_1min_start": load, "load_1min_end": os.getloadavg()[0],
+                  "cache": "GAITSEARCH_CACHE_DIR: a new folder"})
     print(f"wrote {OUT}")
 
 
