@@ -44,6 +44,8 @@ def values(data):
     big = pos[pos.lam >= 1e4]
     return dict(
         figure=data.figure("coupling"), maps_figure=data.figure("coupling_maps"),
+        fields_figure=data.figure("coupling_fields"),
+        fields_lams=", ".join(lam(x) for x in sorted(data("coupling_fields").lam.unique())),
         n=len(d), lam_max=lam(d.lam.max()), p_scan=int(data.meta("coupling")["params"]["p_scan"]),
         grid=" x ".join(str(v) for v in data.meta("coupling")["params"]["grid"]),
         map_grid=" x ".join(str(v) for v in data.meta("coupling")["params"]["map_grid"]),
