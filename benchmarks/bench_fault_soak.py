@@ -128,11 +128,14 @@ def signal_trial(rng, tmp):
             signalled = True
             os.killpg(proc.pid, signum)
         sent = time.monotonic()
+        hung = ""
         try:
             rc = proc.wait(timeout=STOP_WITHIN_S)
             stop = time.monotonic() - sent
-        except subprocess.TimeoutExpired:
+        except subprocess.TimeoutExpired:            # say what was left running
             rc = None
+            hung = subprocess.run(["ps", "-o", "pid,stat,etime,args", "-g", str(proc.pid)],
+                                  capture_output=True, text=True).stdout
     finally:
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
@@ -146,6 +149,8 @@ def signal_trial(rng, tmp):
     kept = whole(outputs)
     survived = rc is not None and "Traceback" not in err and ok_exit and kept
     what = f"{name}, signal {int(signum)} after {delay:.2f} s: rc {rc}, stop {stop:.2f} s"
+    if rc is None:
+        what += f"; still running:\n{hung}{err[-2000:]}"
     return survived, 0 if kept else 1, stop if signalled else float("nan"), what
 
 
@@ -198,9 +203,9 @@ def file_trial(rng, tmp, state):
     lines = [x for x in err.splitlines() if x.startswith("gaitsearch evaluate: ")]
     survived = ("Traceback" not in err and len(lines) == 1 and str(path) in lines[0]
                 and rc in (2, 5))
-    if rc == 0:                                  # garbage that left a valid, equal gait
-        survived = json.loads(out)["P2"] == json.loads(state["gait"].read_text())[
-            "metadata"]["result"]["P2"]
+    if rc == 0:          # an optional key removed: still a valid gait of the same P2
+        saved = json.loads(state["gait"].read_text())["metadata"]["result"]["P2"]
+        survived = abs(json.loads(out)["P2"] - saved) <= 1e-9 * abs(saved)
     return survived, 0, float("nan"), f"{how}: rc {rc}"
 
 
@@ -214,6 +219,8 @@ def disk_trial(rng, tmp, state):
     kept = saved is not None and saved.exists() and whole([saved])
     survived = (rc == 1 and kept and "saved in" in err and "Traceback" not in err
                 and not (full / "g.json").exists())
+    if saved is not None and saved.parent.name.startswith("gaitsearch-"):
+        shutil.rmtree(saved.parent)              # the fallback folder the command made
     return survived, 0 if kept else 1, float("nan"), f"rc {rc}, saved in {saved}"
 
 

@@ -182,6 +182,10 @@ def optimize(basis: Basis, lam, cost=0.5, amplitude=1.0, solver="spectral", tol=
     global maximum is found with a dual bound proving it (module docstring: the bound is tight
     for two quadratic constraints one of which is positive definite).
 
+    The keyword ``progress`` (None: when stderr is a terminal; True; False) shows a bar of
+    the stages on stderr after 2 s: the forms' bands with the time left, the QCQP's steps and
+    the certificate's blocks (:mod:`gaitsearch.progress`).
+
     Parameters
     ----------
     basis : Basis or SegmentBasis
@@ -207,9 +211,6 @@ def optimize(basis: Basis, lam, cost=0.5, amplitude=1.0, solver="spectral", tol=
         a, :mod:`gaitsearch.weak.coupled_forms`; it must have ``fields="su"``) or of the
         coupled segment space (a SegmentBasis, :mod:`gaitsearch.weak.segment.coupled`).
         ``gait.control`` is the (s1, u1) control, evaluated like any other.
-    progress : None, True or False
-        A bar of the stages (the forms' bands, the QCQP's steps, the certificate's blocks) on
-        stderr after 2 s: None when stderr is a terminal (:mod:`gaitsearch.progress`).
     **solver_options
         Passed to the solver: for "fd", ``grid=(Nt, Ny)`` and ``richardson=``
         (:func:`gaitsearch.weak.forms.fd_forms`).
