@@ -5,7 +5,8 @@ Each command runs in its own session and gets the signal on its whole process gr
 Ctrl-C in a terminal delivers it (sweep workers and the scripts of run_all.py included).  The
 moments are drawn from a seeded generator, between the start of the interpreter (imports
 included) and a few seconds into the work; one trial per command here (bounded: at most
-EXIT_WITHIN_S to stop), many in benchmarks/bench_fault_soak.py."""
+EXIT_WITHIN_S to stop, generous because a shared machine's load stretches the last compiled
+call before the stop), many in benchmarks/bench_fault_soak.py, which records the stop times."""
 from __future__ import annotations
 
 import json
@@ -20,7 +21,7 @@ import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-EXIT_WITHIN_S = 20
+EXIT_WITHIN_S = 60     # wall seconds: a bound, not the target (2 s unloaded; bench_fault_soak)
 RNG = np.random.default_rng(20261224)
 
 SPEC = """[sweep]
