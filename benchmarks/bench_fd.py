@@ -488,10 +488,16 @@ def figure(table, path):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from gaitsearch import plots
+
+    plots.style()
+    labels = {"fd-grid": "finite differences, one grid", "fd-tol": "finite differences, tol",
+              "spectral": "spectral", "ivp": "solve_ivp (BDF) baseline"}
     groups = list(table.groupby(["control", "lam"], sort=False))
     ncol = 5 if len(groups) > 8 else 4
     nrow = math.ceil(len(groups) / ncol)
-    fig, axes = plt.subplots(nrow, ncol, figsize=(4 * ncol, 3.4 * nrow), squeeze=False)
+    fig, axes = plt.subplots(nrow, ncol, figsize=(4 * ncol, 3.4 * nrow), squeeze=False,
+                             layout="constrained")
     style = {"fd-grid": ("o-", "C0"), "fd-tol": ("s", "C3"), "spectral": ("*", "k"),
              "ivp": ("^-", "C2")}
     for ax, ((name, lam), g) in zip(axes.flat, groups):
@@ -499,17 +505,16 @@ def figure(table, path):
             m = g[g.method == method]
             if len(m):
                 ax.loglog(m.time_s, np.maximum(m.err_P2, 1e-17), marker, color=color,
-                          label=method, ms=6)
-        ax.set_title(f"{name}, lambda = {lam:g}", fontsize=9)
+                          label=labels[method], ms=6)
+        ax.set_title(rf"{name}, $\lambda = {plots.tex_number(lam)}$", fontsize=9)
         ax.set_xlabel("time per evaluation [s]")
-        ax.set_ylabel("|P2 - P2_ref| / amplitude")
+        ax.set_ylabel(r"$|P_2 - P_2^{\mathrm{ref}}|$ / amplitude")
         ax.grid(True, which="both", alpha=0.3)
     for ax in list(axes.flat)[len(groups):]:
         ax.axis("off")
     axes.flat[0].legend(fontsize=8)
-    fig.suptitle("FD (gaitsearch.fd) against spectral and the solve_ivp baseline; errors at "
-                 "round-off (exact) drawn at 1e-17", fontsize=10)
-    fig.tight_layout()
+    fig.suptitle(r"finite differences against the spectral solver and the solve_ivp baseline "
+                 r"(errors at round-off drawn at $10^{-17}$)", fontsize=10)
     fig.savefig(path, dpi=110)
     plt.close(fig)
 

@@ -49,6 +49,7 @@ from scipy.optimize import brentq  # noqa: E402
 
 import gaitsearch as gs  # noqa: E402
 from gaitsearch import full_model as fm  # noqa: E402
+from gaitsearch import plots  # noqa: E402
 from _resolution import resolution  # noqa: E402
 from gaitsearch.provenance import output_dir, stamp  # noqa: E402
 
@@ -213,31 +214,40 @@ def fit_table(summary, quantities):
 
 
 def plot(sweep, summary, path):
-    fig, axes = plt.subplots(1, 3, figsize=(15, 4.4))
+    """(a) <V>/(eps^2 P2) against eps at each lambda; (b) the breakdown amplitudes; (c) the speed
+    at a fixed full-model cost against the weak theory's P2/C2."""
+    plots.style()
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4.4), layout="constrained")
     cmap = plt.get_cmap("viridis")
     lams = sorted(sweep.lam.unique())
     for i, lam in enumerate(lams):
         g = sweep[sweep.lam == lam]
         axes[0].semilogx(g.eps, g.ratio, "o-", ms=2.5, color=cmap(i / max(len(lams) - 1, 1)),
-                         label=f"lambda = {lam:g}")
-    axes[0].axhspan(0.9, 1.1, color="0.9", zorder=0)
-    axes[0].set(xlabel="eps", ylabel="<V> / (eps^2 P2)", title="full model / weak theory")
+                         label=rf"$\lambda = {plots.tex_number(lam)}$")
+    axes[0].axhspan(0.9, 1.1, color="0.9", zorder=0, label="within 10%")
+    axes[0].set(xlabel=r"amplitude $\varepsilon$",
+                ylabel=r"$\langle V\rangle / (\varepsilon^2 P_2)$",
+                title="the full model against the weak theory")
     axes[0].legend(fontsize=6, ncol=2)
     pos = summary[summary.lam > 0]
-    axes[1].loglog(pos.lam, pos.eps_10, "o-", label="eps_10 (10% off)")
+    axes[1].loglog(pos.lam, pos.eps_10, "o-", label=r"$\varepsilon_{10}$ (10% off the weak theory)")
     exact, lower = pos[pos.eps_max_bound == "bisected"], pos[pos.eps_max_bound == "lower"]
-    axes[1].loglog(exact.lam, exact.eps_max, "s--", label="eps_max (density range)")
+    axes[1].loglog(exact.lam, exact.eps_max, "s--",
+                   label=r"$\varepsilon_{\max}$ (density in $[10^{-3}, 10^3]$)")
     if len(lower):
         axes[1].loglog(lower.lam, lower.eps_max, "^", mfc="none", color="C1",
-                       label="eps_max >= (in range up to the ladder's top)")
-    axes[1].set(xlabel="lambda", ylabel="eps", title="breakdown amplitude")
+                       label=r"$\varepsilon_{\max} \geq$ the ladder's top")
+    axes[1].set(xlabel=r"turnover $\lambda$", ylabel=r"amplitude $\varepsilon$",
+                title="where the weak theory breaks down")
     axes[1].legend(fontsize=8)
     for c, marker in zip(COSTS, "o^sv"):
-        axes[2].loglog(pos.lam, pos[f"V_at_C{c:g}"] / c, marker + "-", label=f"full, C = {c:g}")
-    axes[2].loglog(pos.lam, pos.P2 / pos.C2, "k:", label="weak: P2 / C2")
-    axes[2].set(xlabel="lambda", ylabel="<V> / C", title="speed at fixed full-model cost")
+        axes[2].loglog(pos.lam, pos[f"V_at_C{c:g}"] / c, marker + "-",
+                       label=rf"full model, $C = {c:g}$")
+    axes[2].loglog(pos.lam, pos.P2 / pos.C2, "k:", label=r"weak theory $P_2 / C_2$")
+    axes[2].set(xlabel=r"turnover $\lambda$", ylabel=r"$\langle V\rangle / C$",
+                title="the speed at a fixed full-model cost")
     axes[2].legend(fontsize=7)
-    fig.tight_layout()
+    plots.panel_labels(axes)
     fig.savefig(path, dpi=120)
     plt.close(fig)
 

@@ -1,4 +1,4 @@
-"""Fig. Pi_log of the paper: mechanical and chemical costs of the certified optimum.
+"""Fig. 2 of arXiv:2405.09302: mechanical and chemical costs of the certified optimum.
 
 The optimum of the 8-coefficient ansatz (eq. (48)) at C2 = 1/2, amplitude <= 1, omega =
 4 pi^2 on 91 log-spaced lambda from 1e-3 to 1e6: C2_mech = <mean(d_y w1 d_y s1)> and
@@ -16,6 +16,7 @@ import pandas as pd  # noqa: E402
 
 import gaitsearch as gs  # noqa: E402
 import _scans as pf  # noqa: E402
+from gaitsearch import plots  # noqa: E402
 from gaitsearch.provenance import output_dir, stamp  # noqa: E402
 
 OUT = output_dir()
@@ -51,16 +52,21 @@ def main():
           OUT / "Pi_log.csv", script=__file__, params=params)
     stamp(summary, OUT / "Pi_log_summary.csv", script=__file__, params=params)
 
+    plots.style()
     fig, ax = plt.subplots(figsize=(6.4, 4.2))
     ax.semilogx(table.lam, table.C2_mech, "k-", lw=1.8,
-                label=r"mechanical $\langle\Pi_2^m\rangle = C_2^{mech}$")
+                label=r"mechanical $\langle\Pi_2^m\rangle = C_2^{\mathrm{mech}}$")
     ax.semilogx(table.lam, table.C2_chem, "r-", lw=1.8,
-                label=r"chemical $\langle\Pi_2^c\rangle = C_2^{chem}$")
+                label=r"chemical $\langle\Pi_2^c\rangle = C_2^{\mathrm{chem}}$")
     ax.axhline(0.5, ls="--", color="0.5", lw=1, label=r"$C_2 = 1/2$ (their sum)")
     ax.axhline(0.0, ls=":", color="0.5", lw=0.8)
+    big = table.lam[table.lam >= 1e3]
+    ax.plot(big, np.full(len(big), sw.C2_mech), "--", color="k", lw=0.9, alpha=0.6,
+            label=r"$\lambda\to\infty$: the standing wave's two costs")
+    ax.plot(big, np.full(len(big), sw.C2_chem), "--", color="r", lw=0.9, alpha=0.6)
     for x in mech0:
         ax.axvline(x, color="k", lw=0.6, ls=":")
-        ax.annotate(rf"$C_2^{{mech}} = 0$ at $\lambda$ = {x:.1f}", (x, 0.0), xytext=(12, 8),
+        ax.annotate(rf"$C_2^{{\mathrm{{mech}}}} = 0$ at $\lambda = {x:.1f}$", (x, 0.0), xytext=(12, 8),
                     textcoords="offset points", fontsize=8)
     ins = ax.inset_axes([0.09, 0.68, 0.33, 0.2])   # top left: above the curves
     near = pf.optimal_table(basis, np.logspace(-2, 0, 60))   # finer, for the zoom
@@ -69,11 +75,12 @@ def main():
     for x in chem0:
         ins.axvline(x, color="r", lw=0.6, ls=":")
     ins.tick_params(labelsize=7)
-    ins.set_title(r"$10^3\,C_2^{chem}$: slightly negative below "
-                  rf"$\lambda$ = {chem0[0]:.2f}" if chem0 else r"$10^3\,C_2^{chem}$", fontsize=7)
+    ins.set_title(r"$10^3\,C_2^{\mathrm{chem}}$: slightly negative below "
+                  rf"$\lambda = {chem0[0]:.2f}$" if chem0 else r"$10^3\,C_2^{\mathrm{chem}}$",
+                  fontsize=7)
     ax.set_xlabel(r"turnover $\lambda$")
-    ax.set_ylabel("cost")
-    ax.set_title("Fig. Pi_log: costs of the optimal gait")
+    ax.set_ylabel(r"cost $C_2^{\mathrm{mech}}$, $C_2^{\mathrm{chem}}$")
+    ax.set_title("costs of the ansatz optimum (arXiv:2405.09302, Fig. 2)")
     ax.legend(loc="lower left", fontsize=8, frameon=False)
     fig.tight_layout()
     fig.savefig(OUT / "Pi_log.png", dpi=150)

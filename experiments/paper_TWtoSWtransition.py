@@ -1,4 +1,4 @@
-"""Fig. TWtoSWtransition of the paper: from a travelling to a standing wave.
+"""Fig. 4 of arXiv:2405.09302: from a travelling to a standing wave.
 
 (a) the order parameter theta(lambda) of section VIII (docs/paper-notes.md, note 10:
 ``theta = 1 - sigma_max(S)/|S|_F`` of the 2x2 block of s1 coefficients) of the certified optimum
@@ -21,6 +21,7 @@ import pandas as pd  # noqa: E402
 import gaitsearch as gs  # noqa: E402
 import _scans as pf  # noqa: E402
 from gaitsearch.optimization.certified import optimize  # noqa: E402
+from gaitsearch import plots  # noqa: E402
 from gaitsearch.provenance import output_dir, stamp  # noqa: E402
 
 OUT = output_dir()
@@ -69,6 +70,7 @@ def main():
           script=__file__, params=params)
     stamp(summary, OUT / "TWtoSWtransition_summary.csv", script=__file__, params=params)
 
+    plots.style()
     fig = plt.figure(figsize=(9.0, 6.6), layout="constrained")
     top, bottom = fig.subfigures(2, 1, height_ratios=[1.0, 1.15])
     ax = top.subplots()
@@ -77,13 +79,14 @@ def main():
                label=r"travelling wave $1 - 1/\sqrt{2}$")
     ax.axhline(0.01, ls=":", color="tab:red", lw=1, label=r"$\theta = 0.01$")
     ax.axvline(lam01, ls=":", color="tab:red", lw=1)
-    ax.annotate(rf"$\theta < 0.01$ for $\lambda$ > {lam01:.1f}", (lam01, 0.01),
+    ax.annotate(rf"$\theta < 0.01$ for $\lambda > {lam01:.1f}$", (lam01, 0.01),
                 xytext=(10, 30), textcoords="offset points", fontsize=8, color="tab:red")
     ax.plot(MAP_LAMS, [maps[lam][3] for lam in MAP_LAMS], "o", color="tab:orange", ms=4,
             label=r"the $\lambda$ of the maps (b)")
     ax.set_xlabel(r"turnover $\lambda$")
     ax.set_ylabel(r"order parameter $\theta$")
-    ax.set_title(r"(a) travelling ($\theta = 0.293$) to standing ($\theta = 0$) wave")
+    ax.set_title(r"(a) travelling ($\theta = 1 - 1/\sqrt{2}$) to standing ($\theta = 0$) wave "
+                 "(arXiv:2405.09302, Fig. 4)")
     ax.legend(loc="upper right", fontsize=8, frameon=False)
     axes = bottom.subplots(1, len(MAP_LAMS), sharey=True)
     for k, lam in enumerate(MAP_LAMS):
@@ -96,7 +99,7 @@ def main():
         mesh = a.pcolormesh(t2, y, f2.T, cmap="RdBu_r", vmin=-vmax, vmax=vmax, shading="auto")
         cbar = fig.colorbar(mesh, ax=a, pad=0.02)
         cbar.ax.tick_params(labelsize=6)
-        a.set_title(rf"$\lambda$ = {lam:g}, $\theta$ = {theta:.3f}", fontsize=8)
+        a.set_title(rf"$\lambda = {plots.tex_number(lam)}$, $\theta = {theta:.3f}$", fontsize=8)
         a.set_xlabel(r"$t/T$", fontsize=8)
         if k == 0:
             a.set_ylabel(r"$y$", fontsize=8)

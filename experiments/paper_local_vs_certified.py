@@ -30,6 +30,7 @@ import gaitsearch as gs  # noqa: E402
 import _scans as pf  # noqa: E402
 from gaitsearch.optimization.certified import optimize  # noqa: E402
 from _local import optimize_local  # noqa: E402
+from gaitsearch import plots  # noqa: E402
 from gaitsearch.provenance import output_dir, stamp  # noqa: E402
 
 OUT = output_dir()
@@ -69,6 +70,7 @@ def main(n_starts=8):
     stamp(summary, OUT / "local_vs_certified_summary.csv", script=__file__, params=params,
           seeds=SEED)
 
+    plots.style()
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(6.4, 5.2), sharex=True)
     x = np.where(summary.lam > 0, summary.lam, 3e-4)            # lambda = 0 drawn at the left
     a1.semilogx(x, summary.hits / n_starts, "ko-", ms=4, label="hit the certified optimum")
@@ -81,7 +83,8 @@ def main(n_starts=8):
     a1.set_ylabel(f"fraction of {n_starts} starts")
     a1.set_ylim(-0.05, 1.05)
     a1.legend(fontsize=7, frameon=False, loc="center", bbox_to_anchor=(0.55, 0.5))
-    a1.set_title(r"trust-constr from random starts vs the certified optimum", fontsize=10)
+    a1.set_title(r"a local method (scipy trust-constr) from random starts against the "
+                 r"certified optimum $P_2^*$")
     d = runs[runs.feasible]
     xd = np.where(d.lam > 0, d.lam, 3e-4)
     a2.loglog(xd, np.maximum(d.relative_deficit, 1e-16), ".", color="0.3", ms=4,

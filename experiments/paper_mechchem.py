@@ -1,4 +1,4 @@
-"""Fig. mechchem of the paper: optimal P2 with the restricted ansatz.
+"""Fig. 3 of arXiv:2405.09302: optimal P2 with the restricted ansatz.
 
 Mechanical only (u1 = 0, ``Basis(fields="s")``) and chemical only (s1 = 0, ``Basis(fields="u")``),
 at C2 = 1/2, amplitude <= 1, omega = 4 pi^2, on 91 log-spaced lambda from 1e-3 to 1e6 (and lambda =
@@ -20,6 +20,7 @@ import scipy.optimize as so  # noqa: E402
 import gaitsearch as gs  # noqa: E402
 import _scans as pf  # noqa: E402
 from gaitsearch.optimization.certified import optimize  # noqa: E402
+from gaitsearch import plots  # noqa: E402
 from gaitsearch.provenance import output_dir, stamp  # noqa: E402
 
 OUT = output_dir()
@@ -76,6 +77,7 @@ def main():
     stamp(table, OUT / "mechchem.csv", script=__file__, params=params)
     stamp(summary, OUT / "mechchem_summary.csv", script=__file__, params=params)
 
+    plots.style()
     fig, ax = plt.subplots(figsize=(6.4, 4.2))
     g = lambda t: t[t.lam > 0]  # noqa: E731
     ax.semilogx(g(both).lam, g(both).P2, "-", color="0.75", lw=1.2, label="both (full ansatz)")
@@ -84,7 +86,7 @@ def main():
     ax.axvspan(1e-3 / 1.5, lam_c, color="g", alpha=0.08, lw=0)
     ax.axvline(lam_c, color="g", lw=0.8, ls=":")
     ax.text(np.sqrt(1e-3 * lam_c), 0.03, "chemical only\ninfeasible:\n"
-            rf"$\max C_2 < 1/2$ for $\lambda$ < {lam_c:.3f}", color="g", fontsize=8, ha="center")
+            rf"$\max C_2 < 1/2$ for $\lambda < {lam_c:.3f}$", color="g", fontsize=8, ha="center")
     ax.axhline(P0, ls="--", color="0.3", lw=1, label=r"$P_2^0 = 1/(4\pi)$")
     ax.annotate(r"$P_2 \equiv 0$ at $\lambda = 8\pi^2$", (still, 0.0), xytext=(-15, 22),
                 textcoords="offset points", fontsize=7, color="g", ha="right",
@@ -92,8 +94,8 @@ def main():
     ax.set_ylim(0, 0.1)
     ax.set_xlim(1e-3 / 1.5, 1.5e6)
     ax.set_xlabel(r"turnover $\lambda$")
-    ax.set_ylabel(r"optimal performance $P_2$")
-    ax.set_title("Fig. mechchem: restricted actuation")
+    ax.set_ylabel(r"optimal performance $P_2^*$")
+    ax.set_title("restricted actuation (arXiv:2405.09302, Fig. 3)")
     ax.legend(loc="center right", fontsize=8, frameon=False)
     fig.tight_layout()
     fig.savefig(OUT / "mechchem.png", dpi=150)

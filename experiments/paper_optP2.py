@@ -1,4 +1,4 @@
-"""Fig. optP2 of the paper: the certified optimal performance P2(lambda) of the 8-coefficient
+"""Fig. 1 of arXiv:2405.09302: the certified optimal performance P2(lambda) of the 8-coefficient
 ansatz (eq. (48)) at C2 = 1/2, amplitude <= 1, omega = 4 pi^2.
 
 Writes ``OUT/optP2.csv`` (one row per lambda: lambda = 0 and 91 log-spaced values from 1e-3 to
@@ -16,6 +16,7 @@ import pandas as pd  # noqa: E402
 
 import gaitsearch as gs  # noqa: E402
 import _scans as pf  # noqa: E402
+from gaitsearch import plots  # noqa: E402
 from gaitsearch.provenance import output_dir, stamp  # noqa: E402
 
 OUT = output_dir()
@@ -50,17 +51,19 @@ def main():
     stamp(table, OUT / "optP2.csv", script=__file__, params=params)
     stamp(summary, OUT / "optP2_summary.csv", script=__file__, params=params)
 
+    plots.style()
     fig, ax = plt.subplots(figsize=(6.4, 4.2))
     ax.semilogx(grid.lam, grid.P2, "k-", lw=1.8, label="certified optimum, 8-coefficient ansatz")
     ax.axhline(P0, ls="--", color="tab:blue", lw=1,
                label=r"$P_2^0 = 1/(4\pi)$ ($\lambda\to 0$)")
     ax.axhline(Pinf, ls="--", color="tab:red", lw=1,
-               label=r"$P_2^\infty = 0.444447$ ($\lambda\to\infty$)")
+               label=rf"$P_2^\infty = {Pinf:.6f}$ ($\lambda\to\infty$)")
     ax.plot([dip_lam], [dip_P2], "o", color="tab:orange", ms=6,
-            label=rf"dip: $\lambda$ = {dip_lam:.1f}, $P_2$ = {dip_P2:.4f}")
+            label=rf"dip: $\lambda = {dip_lam:.1f}$, $P_2 = {dip_P2:.4f}$")
     ax.set_xlabel(r"turnover $\lambda$")
-    ax.set_ylabel(r"optimal performance $P_2$")
-    ax.set_title(r"Fig. optP2: $\max P_2$ at $C_2 = 1/2$, amplitude $\leq 1$")
+    ax.set_ylabel(r"optimal performance $P_2^*$")
+    ax.set_title(r"the ansatz optimum $\max P_2$ at $C_2 = 1/2$, "
+                 r"$\langle f_1^2 + u_1^2\rangle \leq 1$ (arXiv:2405.09302, Fig. 1)")
     ax.set_ylim(0.0, 0.5)
     ax.legend(loc="upper left", bbox_to_anchor=(0.0, 0.88), fontsize=8, frameon=False)
     ins = ax.inset_axes([0.1, 0.3, 0.38, 0.25])

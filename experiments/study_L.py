@@ -21,7 +21,9 @@ import pandas as pd  # noqa: E402
 
 import gaitsearch as gs  # noqa: E402
 from gaitsearch.controls import waves  # noqa: E402
+import _references as refs  # noqa: E402
 from _resolution import resolution  # noqa: E402
+from gaitsearch import plots  # noqa: E402
 from gaitsearch.provenance import output_dir, stamp  # noqa: E402
 
 OUT = output_dir()
@@ -67,26 +69,49 @@ def main():
     stamp(table, OUT / "study_L.csv", script=__file__, params=dict(level=level, Ls=Ls, lams=LAMS))
     with pd.option_context("display.width", 180, "display.max_rows", 200):
         print(table.to_string(index=False, float_format=lambda v: f"{v:.5g}"))
-    fig, axes = plt.subplots(1, 3, figsize=(16, 4.5))
-    for lam, grp in table.groupby("lam"):
-        axes[0].semilogx(grp.L, grp.P2, "o-", ms=3, base=2, label=rf"$\lambda={lam:g}$")
-    axes[0].set(xlabel=r"$L$ ($K = 1$)", ylabel=r"certified $P_2^*$", yscale="log",
-                title="optimum as the basis grows")
+    figure(table, profiles, Ls)
+
+
+def figure(table, profiles, Ls):
+    """(a) P2*(L) at each lambda against the continuum optimum (dashed); (b) the L -> infinity
+    estimates against the continuum optimum and its law c lambda^(1/4); (c) <u1^2>(y)."""
+    plots.style()
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4.4), layout="constrained")
+    for k, (lam, grp) in enumerate(table.groupby("lam")):
+        colour = f"C{k}"
+        axes[0].plot(grp.L, grp.P2, "o-", ms=3, color=colour,
+                     label=rf"$\lambda = {plots.tex_number(lam)}$")
+        axes[0].axhline(gs.continuum_optimum(lam).P2, color=colour, ls="--", lw=0.9)
+    axes[0].plot([], [], "k--", lw=0.9, label="continuum optimum (every control)")
+    axes[0].set_xscale("log", base=2)
+    axes[0].set(yscale="log", xlabel=r"$L$ ($K = 1$)",
+                ylabel=r"certified optimum $P_2^*(L)$", title="the optimum as the basis grows")
+    axes[0].xaxis.set_major_formatter(plt.FuncFormatter(lambda v, _: f"{v:g}"))
     last = table[table.L == Ls[-1]]
-    axes[1].loglog(last.lam, last.richardson_limit, "o-", label=rf"$2P_2^*({Ls[-1]}) - P_2^*({Ls[-2]})$ (Richardson)")
-    axes[1].loglog(last.lam, last.P2, "s--", label=rf"$P_2^*(L={Ls[-1]})$")
-    lam_ref = np.array([1e3, 1e5])
-    axes[1].loglog(lam_ref, 0.8 * (lam_ref / 1e3) ** 0.25, "k:", label=r"$\propto\lambda^{1/4}$")
-    axes[1].axhline(gs.limits.P2_fast_turnover, color="0.5", lw=0.8, label=r"ansatz limit $P_2^\infty = 0.444$")
-    axes[1].set(xlabel=r"$\lambda$", ylabel=r"$P_2^*$", title=r"scaling with $\lambda$")
+    lams, cont = refs.continuum_curve(last.lam.min(), last.lam.max())
+    c = refs.edge_constant()
+    axes[1].plot(lams, cont, "-", color="0.4", lw=1.4, label=r"continuum optimum $P_2^*$")
+    big = lams[lams >= 1e2]
+    axes[1].plot(big, c * big**0.25, ":", color="C3", lw=1.6,
+                 label=rf"asymptote $c\,\lambda^{{1/4}}$, $c = {c:.4f}$")
+    axes[1].plot(last.lam, last.richardson_limit, "o", ms=5, color="C0",
+                 label=rf"$2P_2^*({Ls[-1]}) - P_2^*({Ls[-2]})$ (Richardson)")
+    axes[1].plot(last.lam, last.P2, "s", ms=4, mfc="none", color="C1",
+                 label=rf"$P_2^*(L = {Ls[-1]})$")
+    axes[1].axhline(gs.limits.P2_fast_turnover, color="0.6", lw=0.8, ls="-.",
+                    label=rf"ansatz plateau $P_2^\infty = {gs.limits.P2_fast_turnover:.4f}$")
+    axes[1].set(xscale="log", yscale="log", xlabel=r"$\lambda$", ylabel=r"$P_2^*$",
+                title=r"the $L \to \infty$ limit against the continuum")
     y = -0.5 + np.arange(2048) / 2048
-    for lam, prof in profiles.items():
-        axes[2].semilogy(y, prof / prof.max(), label=rf"$\lambda={lam:g}$")
-    axes[2].set(xlabel=r"$y$ (edges at $\pm 1/2$)", ylabel=r"$\langle u_1^2\rangle(y)$ / max", ylim=(1e-4, 1.5),
-                title=f"where the optimum acts (L = {Ls[-1]})")
+    for k, (lam, prof) in enumerate(profiles.items()):
+        axes[2].semilogy(y, prof / prof.max(), color=f"C{k}",
+                         label=rf"$\lambda = {plots.tex_number(lam)}$")
+    axes[2].set(xlabel=r"$y$ (edges at $\pm 1/2$)",
+                ylabel=r"$\langle u_1^2\rangle(y)\,/\,\max$", ylim=(1e-4, 1.5),
+                title=rf"where the optimum acts ($L = {Ls[-1]}$)")
     for ax in axes:
         ax.legend(fontsize=7)
-    fig.tight_layout()
+    plots.panel_labels(axes)
     fig.savefig(OUT / "study_L.png", dpi=110)
     plt.close(fig)
 

@@ -37,6 +37,7 @@ from gaitsearch.asymptotics import quasi_static as qs  # noqa: E402
 from gaitsearch.asymptotics import small_lambda as sl  # noqa: E402
 from _resolution import resolution  # noqa: E402
 from gaitsearch.optimization.certified import Infeasible  # noqa: E402
+from gaitsearch import plots  # noqa: E402
 from gaitsearch.provenance import output_dir, stamp  # noqa: E402
 
 OUT = output_dir()
@@ -141,62 +142,75 @@ def profile_panel(a, lam, L):
     """Fourier optimum against the leading-order optimum near the seam, stretched."""
     g = gs.optimize(gs.Basis(L=L), lam)
     spec = g.control.spectrum
-    for (S, U), style, name in (((spec[0, 0], spec[1, 0]), "-", f"Fourier optimum L = {L}"),
+    for (S, U), style, name in (((spec[0, 0], spec[1, 0]), "-", f"Fourier optimum $L = {L}$"),
                                 (el.asymptotic_control(lam, 4096), "--", "leading order")):
         X, f, u = _profiles(S, U, lam)
-        a.plot(X, f * lam**-0.25, "C0" + style, label=f"f1 lam^(-1/4), {name}")
-        a.plot(X, u, "C3" + style, label=f"u1, {name}")
-    a.set(xlabel="X = sqrt(lambda) (y - 1/2), wrapped at the seam",
-          ylabel="rms amplitude", title=f"the optimum near the seam, lambda = {lam:g}")
+        a.plot(X, f * lam**-0.25, "C0" + style, label=rf"$f_1\,\lambda^{{-1/4}}$, {name}")
+        a.plot(X, u, "C3" + style, label=rf"$u_1$, {name}")
+    a.set(xlabel=r"$X = \sqrt{\lambda}\,(y - 1/2)$, wrapped at the seam",
+          ylabel="rms amplitude",
+          title=rf"the optimum near the seam, $\lambda = {plots.tex_number(lam)}$")
     a.legend(fontsize=7)
 
 
 def figure(small, approach, sup, refine, edge, path, L_profile):
+    """Six panels: the small-lambda slope, the omega -> 0 approach, the sup over omega, the
+    approach to c lambda^(1/4) (against the continuum optimum), the optimum near the seam."""
     sup = sup[sup.L == sup.L.iloc[0]]
-    fig, ax = plt.subplots(2, 3, figsize=(16, 8.5))
+    plots.style()
+    fig, ax = plt.subplots(2, 3, figsize=(15, 8.2), layout="constrained")
     profile_panel(ax[0, 2], 1e4, L_profile)
     profile_panel(ax[1, 2], 1e5, L_profile)
     a = ax[0, 0]
     for L, grp in small.groupby("L"):
-        a.semilogx(grp.lam, grp.slope * 1e3, "o-", ms=3, label=f"L = {L}")
-    a.axhline(sl.SLOPE * 1e3, color="k", ls="--", label="a = -1/(8 pi^3)")
-    a.set(xlabel="lambda", ylabel="(P2* - 1/(4 pi))/lambda  [1e-3]",
-          title="small lambda: slope of certified optima")
+        a.semilogx(grp.lam, grp.slope * 1e3, "o-", ms=3, label=rf"$L = {L}$")
+    a.axhline(sl.SLOPE * 1e3, color="k", ls="--", label=r"derived $a = -1/(8\pi^3)$")
+    a.set(xlabel=r"$\lambda$", ylabel=r"$10^3\,(P_2^* - 1/(4\pi))/\lambda$",
+          title=r"slow turnover: the slope of certified optima")
     a.legend(fontsize=7)
     a = ax[0, 1]
     for lam, grp in approach.groupby("lam"):
         d = np.abs(grp.P2_minus_limit)
-        a.loglog(grp.omega_over_4pi2, d, "o-", ms=3, label=f"lambda = {lam:g}")
+        a.loglog(grp.omega_over_4pi2, d, "o-", ms=3,
+                 label=rf"$\lambda = {plots.tex_number(lam)}$")
     w = np.array([1e-4, 1e-1])
-    a.loglog(w, 0.05 * w**2, "k:", label="omega^2")
-    a.set(xlabel="omega / 4 pi^2", ylabel="|P2*(omega) - P2*(0)|",
-          title="omega -> 0: approach to the static problem")
+    a.loglog(w, 0.05 * w**2, "k:", label=r"$\propto \omega^2$")
+    a.set(xlabel=r"$\omega / (4\pi^2)$", ylabel=r"$|P_2^*(\omega) - P_2^*(0)|$",
+          title=r"$\omega \to 0$: the approach to the quasi-static problem")
     a.legend(fontsize=7)
     a = ax[1, 0]
+    a.axhline(1.0, color="0.6", lw=0.8, ls="--")
     a.semilogx(sup.lam, sup.P2_sup_K1 / sup.P2_paper_omega, "o-",
-               label="sup over omega / at 4 pi^2")
+               label=r"$\sup_\omega P_2^*$ / at $4\pi^2$")
     lim = sup.P2_limit_K1 / sup.P2_paper_omega
-    a.semilogx(sup.lam, lim, "s--", ms=4, label="omega -> 0 limit / at 4 pi^2")
+    a.semilogx(sup.lam, lim, "s--", ms=4, label=r"$\omega \to 0$ limit / at $4\pi^2$")
     a2 = a.twinx()
     a2.semilogx(sup.lam, np.where(sup.argmax_omega_over_4pi2_K1 > 0,
                                   sup.argmax_omega_over_4pi2_K1, np.nan), "r^", ms=4)
-    a2.set_ylabel("argmax omega / 4 pi^2 (none: omega -> 0)", color="r")
-    a.set(xlabel="lambda", ylabel="ratio", title=f"sup over omega (L = {sup.L.iloc[0]})")
+    a2.set_ylabel(r"$\arg\max\,\omega / (4\pi^2)$ (none: $\omega \to 0$)", color="r")
+    a.set(xlabel=r"$\lambda$", ylabel="ratio",
+          title=rf"the sup over $\omega$ ($L = {sup.L.iloc[0]}$, $K = 1$)")
     a.legend(fontsize=7, loc="upper left")
     a = ax[1, 1]
     c = el.leading_constant()["c"]
+    lams = np.logspace(2, 9, 15)
+    cont = np.array([gs.continuum_optimum(lam).P2 for lam in lams])
+    a.loglog(lams, np.abs(1 - cont / (c * lams**0.25)), "-", color="0.4", lw=1.6,
+             label="continuum optimum (every control)")
     ctrl = edge[edge.kind == "leading-order control"]
     a.loglog(ctrl.lam, np.abs(ctrl.relative_difference), "ko-", ms=3,
-             label="leading-order control (exact eval.)")
+             label="leading-order control (exact evaluation)")
     four = edge[edge.kind == "certified Fourier optimum"]
     for L, grp in four.groupby("L"):
-        a.loglog(grp.lam, np.abs(grp.relative_difference), "o-", ms=3, label=f"Fourier L = {L}")
-    lam = np.logspace(2, 9, 8)
-    a.loglog(lam, lam**-0.25, "k:", label="lambda^(-1/4)")
-    a.set(xlabel="lambda", ylabel="|1 - P2 / (c lambda^(1/4))|",
-          title=f"large lambda: P2* ~ c lambda^(1/4), c = {c:.5f}")
+        a.loglog(grp.lam, np.abs(grp.relative_difference), "o-", ms=3,
+                 label=rf"Fourier optimum $L = {L}$")
+    ref = lams[lams >= 1e3]
+    a.loglog(ref, lams[-1] ** 0.5 * abs(1 - cont[-1] / (c * lams[-1] ** 0.25)) * ref**-0.5,
+             "k:", label=r"$\propto \lambda^{-1/2}$")
+    a.set(xlabel=r"$\lambda$", ylabel=r"$|1 - P_2 / (c\,\lambda^{1/4})|$",
+          title=rf"fast turnover: $P_2^* \sim c\,\lambda^{{1/4}}$, $c = {c:.5f}$")
     a.legend(fontsize=7)
-    fig.tight_layout()
+    plots.panel_labels([ax[0, 0], ax[0, 1], ax[0, 2], ax[1, 0], ax[1, 1], ax[1, 2]])
     fig.savefig(path, dpi=120)
     plt.close(fig)
 

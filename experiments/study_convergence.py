@@ -42,9 +42,11 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 import gaitsearch as gs  # noqa: E402
+import _references as refs  # noqa: E402
 from _resolution import resolution  # noqa: E402
 from gaitsearch.search.feasible import AMPLITUDE_TOL  # noqa: E402
 from gaitsearch.optimization.certified import optimize  # noqa: E402
+from gaitsearch import plots  # noqa: E402
 from gaitsearch.provenance import output_dir, stamp  # noqa: E402
 from gaitsearch.search.driver import STRATEGIES, random_search  # noqa: E402
 
@@ -219,7 +221,9 @@ def figure(table: pd.DataFrame, path):
     lams = sorted(table.lam.unique())
     styles = dict(zip(lams, ["-", "--", "-.", ":", (0, (5, 1))]))
     names = list(dict.fromkeys(table.basis))
-    fig, axes = plt.subplots(1, len(names) + 1, figsize=(4.4 * (len(names) + 1), 4.6))
+    plots.style()
+    fig, axes = plt.subplots(1, len(names) + 1, figsize=(4.2 * (len(names) + 1), 4.4),
+                             layout="constrained")
     floor = 1e-16
     for ax, name in zip(axes, names):
         sub = table[table.basis == name]
@@ -231,9 +235,12 @@ def figure(table: pd.DataFrame, path):
             lo, hi = np.maximum(g.min(), floor), np.maximum(g.max(), floor)
             ax.fill_between(med.index, lo.values, hi.values, color=colors[strategy], alpha=0.08)
         ax.axhline(GRID_THRESHOLD, color="k", lw=0.6, ls=":")
-        ax.set(xlabel="evaluations (n_samples)",
-               ylabel=r"$(P_2^* - P_2^{best})/P_2^*$ (median, range; $10^{-16}$: round-off)",
-               title=f"{name}: {int(sub['size'].iloc[0])} coefficients", ylim=(floor / 2, 2))
+        ax.set(xlabel=r"evaluations $N$ (n_samples)",
+               ylabel=r"$(P_2^* - P_2^{\mathrm{best}})/P_2^*$ (median and range over seeds)",
+               title=f"{refs.basis_label(name)}: {int(sub['size'].iloc[0])} coefficients",
+               ylim=(floor / 2, 2))
+        ax.text(0.98, 0.03, r"$10^{-16}$: round-off", transform=ax.transAxes, ha="right",
+                fontsize=7, color="0.4")
         ax.grid(True, which="major", lw=0.3)
     ax = axes[-1]
     top = table.budget.max()
@@ -242,16 +249,17 @@ def figure(table: pd.DataFrame, path):
     for lam, grp in blind.groupby("lam"):
         m = grp.groupby("size").gap.median()
         ax.loglog(m.index, m.values, marker="o", ls=styles[lam], color="tab:red")
-    ax.set(xlabel="coefficients", ylabel=r"$(P_2^* - P_2^{best})/P_2^*$ (median)",
-           title=f"blind sampling's best after {top} evaluations")
+    ax.set(xlabel="coefficients", ylabel=r"$(P_2^* - P_2^{\mathrm{best}})/P_2^*$ (median)",
+           title=rf"blind sampling's best after $N = {top:,}$".replace(",", r"\,"))
     ax.set_xticks(sizes, [str(s) for s in sizes])
     ax.grid(True, which="major", lw=0.3)
-    handles = [Line2D([], [], color=c, lw=2, label=s) for s, c in colors.items()]
-    handles += [Line2D([], [], color="k", ls=styles[lam], label=rf"$\lambda = {lam:g}$") for lam in lams]
+    handles = [Line2D([], [], color=c, lw=2, label=refs.STRATEGY_LABELS[s]) for s, c in colors.items()]
+    handles += [Line2D([], [], color="k", ls=styles[lam],
+                       label=rf"$\lambda = {plots.tex_number(lam)}$") for lam in lams]
     handles += [Line2D([], [], color="k", ls=":", lw=0.6, label="1% gap")]
-    fig.legend(handles=handles, loc="lower center", ncol=len(handles), fontsize=8,
+    fig.legend(handles=handles, loc="outside lower center", ncol=len(handles), fontsize=8,
                frameon=False)
-    fig.tight_layout(rect=(0, 0.06, 1, 1))
+    plots.panel_labels(axes)
     fig.savefig(path, dpi=110)
     plt.close(fig)
 

@@ -43,8 +43,10 @@ import pandas as pd  # noqa: E402
 import gaitsearch as gs  # noqa: E402
 from gaitsearch.weak import fd  # noqa: E402
 from gaitsearch.weak.spectral import solver as spectral
+import _references as refs  # noqa: E402
 from _resolution import resolution  # noqa: E402
 from gaitsearch.optimization.certified import optimize  # noqa: E402
+from gaitsearch import plots  # noqa: E402
 from gaitsearch.provenance import output_dir, stamp  # noqa: E402
 from gaitsearch.search.driver import random_search  # noqa: E402
 
@@ -164,32 +166,41 @@ def verdicts(table: pd.DataFrame) -> dict:
         worst_fd_minus_forms=float(np.abs(fdr.fd_minus_forms).max()))
 
 
+PATH_LABELS = {"fd": "finite differences", "spectral": "spectral"}
+
+
 def figure(table: pd.DataFrame, path):
+    """Per basis: the best P2 the search finds through each solver against the certificate;
+    last panel: the finite-difference best re-evaluated spectrally."""
     names = list(dict.fromkeys(table.basis))
     colors = {"blind": "tab:red", "cem": "tab:blue", "ascent": "tab:green"}
-    fig, axes = plt.subplots(1, len(names) + 1, figsize=(4.6 * (len(names) + 1), 4.2))
+    plots.style()
+    fig, axes = plt.subplots(1, len(names) + 1, figsize=(4.4 * (len(names) + 1), 4.2),
+                             layout="constrained")
     for ax, name in zip(axes, names):
         sub = table[table.basis == name]
         cert = sub.drop_duplicates("lam")
-        ax.semilogx(cert.lam, cert.P2_opt, "k-", lw=1, label=r"certificate $P_2^*$")
+        ax.semilogx(cert.lam, cert.P2_opt, "k-", lw=1, label=r"certified optimum $P_2^*$")
         for (strategy, p), grp in sub.groupby(["strategy", "path"]):
             ax.semilogx(grp.lam, grp.P2, "o" if p == "fd" else "x", color=colors[strategy],
                         mfc="none" if p == "fd" else None, ms=7 if p == "fd" else 5,
-                        label=f"{strategy}, {p}")
-        ax.set(xlabel=r"$\lambda$", ylabel=r"best $P_2$",
-               title=f"{name} ({int(sub['size'].iloc[0])} coefficients)")
+                        label=f"{refs.STRATEGY_LABELS[strategy]}, {PATH_LABELS.get(p, p)}")
+        ax.set(xlabel=r"turnover $\lambda$", ylabel=r"best $P_2$ found",
+               title=f"{refs.basis_label(name)} ({int(sub['size'].iloc[0])} coefficients)")
         ax.legend(fontsize=7)
     ax = axes[-1]
     fdr = table[table.path == "fd"]
     for (name, strategy), grp in fdr.groupby(["basis", "strategy"]):
         ax.loglog(grp.lam, np.maximum(grp.spectral_disagreement, 1e-17), marker="o",
                   color=colors[strategy], ls="-" if name == "ansatz" else "--", ms=4,
-                  label=f"{name} {strategy}")
-    ax.axhline(FD_TOL, color="k", ls=":", lw=0.8, label="FD tolerance")
-    ax.set(xlabel=r"$\lambda$", ylabel=r"$|P_2^{FD} - P_2^{spectral}|$ / amplitude (kept gaits)",
-           title="FD best re-evaluated spectrally")
+                  label=f"{refs.basis_label(name)}, {refs.STRATEGY_LABELS[strategy]}")
+    ax.axhline(FD_TOL, color="k", ls=":", lw=0.8,
+               label=rf"finite-difference tolerance ${plots.tex_number(FD_TOL)}$")
+    ax.set(xlabel=r"turnover $\lambda$",
+           ylabel=r"$|P_2^{\mathrm{FD}} - P_2^{\mathrm{spectral}}|$ / amplitude",
+           title="the finite-difference best, re-evaluated spectrally")
     ax.legend(fontsize=6)
-    fig.tight_layout()
+    plots.panel_labels(axes)
     fig.savefig(path, dpi=110)
     plt.close(fig)
 

@@ -25,6 +25,7 @@ import scipy.optimize as so  # noqa: E402
 import gaitsearch as gs  # noqa: E402
 from _resolution import resolution  # noqa: E402
 from gaitsearch.optimization.certified import Infeasible  # noqa: E402
+from gaitsearch import plots  # noqa: E402
 from gaitsearch.provenance import output_dir, stamp  # noqa: E402
 
 OUT = output_dir()
@@ -82,17 +83,22 @@ def main():
           params=dict(level=level, Ls=Ls, lams=lams.tolist(), log_range=LOG_RANGE, n_grid=n_grid))
     with pd.option_context("display.width", 160, "display.max_rows", 200):
         print(table.to_string(index=False, float_format=lambda v: f"{v:.4g}"))
-    fig, axes = plt.subplots(1, 2, figsize=(12, 4.5))
+    plots.style()
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2), layout="constrained")
     for L, grp in table.groupby("L"):
-        axes[0].loglog(grp.lam, grp.omega_over_4pi2, "o-", ms=3, label=f"L={L}")
-        axes[1].semilogx(grp.lam, grp.gain, "o-", ms=3, label=f"L={L}")
-    axes[0].axhspan(10**LOG_RANGE[0], 10**LOG_RANGE[1], color="0.95")
-    axes[0].set(xlabel=r"$\lambda$", ylabel=r"$\omega^* / (4\pi^2)$", title=r"best frequency ($K = 1$)")
+        axes[0].loglog(grp.lam, grp.omega_over_4pi2, "o-", ms=3, label=rf"$L = {L}$")
+        axes[1].semilogx(grp.lam, grp.gain, "o-", ms=3, label=rf"$L = {L}$")
+    axes[0].axhspan(10**LOG_RANGE[0], 10**LOG_RANGE[1], color="0.95", zorder=0,
+                    label=r"searched: $10^{-3} \ldots 10^{2} \times 4\pi^2$")
+    axes[0].axhline(1.0, color="0.4", ls="--", lw=0.9, label=r"the paper's $\omega = 4\pi^2$")
+    axes[0].set(xlabel=r"$\lambda$", ylabel=r"$\omega^* / (4\pi^2)$",
+                title=r"the best frequency ($K = 1$; at the range's low end: $\omega \to 0$)")
+    axes[1].axhline(0.0, color="0.4", ls="--", lw=0.9, label=r"no gain ($\omega^* = 4\pi^2$)")
     axes[1].set(xlabel=r"$\lambda$", ylabel=r"$P_2^*(\omega^*) / P_2^*(4\pi^2) - 1$",
-                title="gain from optimising omega")
+                title=r"the gain from optimising $\omega$")
     for ax in axes:
         ax.legend(fontsize=8)
-    fig.tight_layout()
+    plots.panel_labels(axes)
     fig.savefig(OUT / "study_omega.png", dpi=110)
     plt.close(fig)
 
