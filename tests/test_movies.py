@@ -147,21 +147,26 @@ def test_animate_lambda_writes_one_frame_per_lambda(tmp_path):
     assert gif_frames(path) == (3, (270, 168))
 
 
-def test_mp4_is_written_by_ffmpeg_or_refused_before_any_work(tmp_path, monkeypatch):
+def test_mp4_is_written_by_ffmpeg(tmp_path):
+    """ffmpeg is a requirement of the test suite (.ci/run installs it): without it this fails."""
+    assert shutil.which("ffmpeg") and shutil.which("ffprobe"), \
+        "ffmpeg and ffprobe are needed to test the MP4 movies (apt-get install ffmpeg)"
     tw = gs.limits.travelling_wave()
-    if shutil.which("ffmpeg"):
-        path = plots.animate(tw, 0.0, tmp_path / "tw.mp4", periods=1, frames_per_period=5,
-                             dpi=40)
-        probe = subprocess.run(["ffprobe", "-v", "error", "-count_frames", "-select_streams",
-                                "v:0", "-show_entries", "stream=nb_read_frames,width,height",
-                                "-of", "csv=p=0", str(path)], capture_output=True, text=True)
-        assert probe.stdout.strip() == "320,224,5"
-    else:
-        with pytest.raises(plots.MovieFormatError, match="ffmpeg"):
-            plots.animate(tw, 0.0, tmp_path / "tw.mp4")
+    path = plots.animate(tw, 0.0, tmp_path / "tw.mp4", periods=1, frames_per_period=5, dpi=40)
+    probe = subprocess.run(["ffprobe", "-v", "error", "-count_frames", "-select_streams",
+                            "v:0", "-show_entries", "stream=nb_read_frames,width,height",
+                            "-of", "csv=p=0", str(path)], capture_output=True, text=True)
+    assert probe.stdout.strip() == "320,224,5"
+
+
+def test_mp4_without_ffmpeg_is_refused_before_any_work(tmp_path, monkeypatch):
     monkeypatch.setattr(movies.animation.writers, "is_available", lambda name: False)
+    monkeypatch.setattr(movies, "gait_frames", lambda *a, **k: pytest.fail("work was done"))
+    with pytest.raises(plots.MovieFormatError, match="needs ffmpeg"):
+        plots.animate(gs.limits.travelling_wave(), 0.0, tmp_path / "tw.mp4")
     with pytest.raises(plots.MovieFormatError, match="needs ffmpeg"):
         plots.check_movie_path(tmp_path / "again.mp4")
+    assert not list(tmp_path.iterdir())
 
 
 @pytest.mark.parametrize("name, words", [
