@@ -10,16 +10,23 @@ budget is 5 s per lambda on one core).  One core: BLAS limited to one thread thr
 Wall and CPU seconds of the process are printed, with the load of the machine (on a shared
 machine the CPU seconds are the better measure of one core's work).
 
-Run: ``OMP_NUM_THREADS=1 python benchmarks/bench_continuum.py`` (``--no-grid`` skips the grid).
+Run: ``OMP_NUM_THREADS=1 python benchmarks/bench_continuum.py`` (``--no-grid`` skips the grid);
+writes the time-against-error rows into ``data/bench_continuum.csv`` (the grid is printed).
 """
+import os
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
+import pandas as pd
 from threadpoolctl import threadpool_limits
 
 import gaitsearch as gs
 from gaitsearch.optimization.continuum import NotConverged
+from gaitsearch.provenance import stamp
+
+OUT = Path(__file__).resolve().parents[1] / "data" / "bench_continuum.csv"
 
 
 def timed(fn):
@@ -36,6 +43,7 @@ def load():
 
 
 def time_against_error():
+    rows = []
     for lam in (1e2, 1e4, 1e8, 1e12):
         ref, t = timed(lambda: gs.continuum_optimum(lam, tol=1e-8))
         print(f"lam={lam:g}: reference P2={ref.P2:.12g} +- {ref.error_estimate:.1e} "
@@ -45,8 +53,14 @@ def time_against_error():
                 g, t = timed(lambda: gs.continuum_optimum(lam, tol=tol))
             except NotConverged as exc:
                 print(f"lam={lam:g} continuum tol={tol:g}: not converged ({str(exc)[:80]})")
+                rows.append(dict(lam=lam, method="continuum_optimum", setting=f"tol={tol:g}",
+                                 converged=False))
                 continue
             err = abs(g.P2 - ref.P2) / ref.P2
+            rows.append(dict(lam=lam, method="continuum_optimum", setting=f"tol={tol:g}",
+                             converged=True, wall_s=t, cpu_s=timed.cpu, P2=g.P2,
+                             p=g.sequence[-1][0], estimate=g.error_estimate / g.P2, error=err,
+                             reference_P2=ref.P2))
             print(f"lam={lam:g} continuum tol={tol:g}: {t:.2f} s ({timed.cpu:.2f} s CPU), "
                   f"P2={g.P2:.10g}, p={g.sequence[-1][0]}, "
                   f"estimate {g.error_estimate / g.P2:.1e}, actual {err:.1e} (relative)")
@@ -57,10 +71,15 @@ def time_against_error():
             g, t = timed(lambda: gs.optimize(gs.Basis(L=L), lam))
             err = abs(g.P2 - ref.P2) / ref.P2
             rich = 2 * g.P2 - prev if prev is not None else float("nan")
+            rows.append(dict(lam=lam, method="optimize, Fourier", setting=f"L={L}",
+                             converged=True, wall_s=t, cpu_s=timed.cpu, P2=g.P2, error=err,
+                             extrapolated_error=abs(rich - ref.P2) / ref.P2,
+                             reference_P2=ref.P2))
             print(f"lam={lam:g} Fourier L={L}: {t:.2f} s ({timed.cpu:.2f} s CPU), P2={g.P2:.10g}, "
                   f"error {err:.1e}, "
                   f"1/L-extrapolated error {abs(rich - ref.P2) / ref.P2:.1e}")
             prev = g.P2
+    return rows
 
 
 def study_grid():
@@ -83,7 +102,9 @@ def main(argv=None):
     argv = sys.argv[1:] if argv is None else argv
     with threadpool_limits(limits=1):
         gs.continuum_optimum(1.0)                       # compile / load the Numba kernels
-        time_against_error()
+        load_1min = os.getloadavg()[0]
+        stamp(pd.DataFrame(time_against_error()), OUT, script=__file__,
+              params=dict(threads=1, load_1min=load_1min, cpu_count=os.cpu_count()))
         if "--no-grid" not in argv:
             study_grid()
 

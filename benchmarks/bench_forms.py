@@ -2,8 +2,8 @@
 and peak memory against the forms' necessary size.
 
 Run: ``python benchmarks/bench_forms.py [--floor-L 64 256] [--memory-L 2000] [--forms-L 1000]
-[--skip-memory]`` (about 10 minutes with the defaults on two busy cores; prints the rows, writes
-nothing).
+[--skip-memory]`` (about 10 minutes with the defaults on two busy cores); prints the rows and
+writes ``data/bench_forms.csv`` (one row per case, ``case`` = floor, forms or memory).
 
 * **floor**: in this process, ``gs.optimize(Basis(L), 1.0)`` (forms included, the forms cache
   cleared first) and its QCQP alone (:func:`gaitsearch.optimization.qcqp.solve_qcqp` on the
@@ -22,14 +22,20 @@ import os
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import scipy.linalg as sla
 from threadpoolctl import threadpool_limits
 
+import pandas as pd
+
 import gaitsearch as gs
 from gaitsearch.optimization.qcqp import solve_qcqp
+from gaitsearch.provenance import stamp
 from gaitsearch.weak import forms
+
+OUT = Path(__file__).resolve().parents[1] / "data" / "bench_forms.csv"
 
 CHILD = r"""
 import json, resource, sys, time
@@ -106,16 +112,22 @@ def main(argv=None):
     ap.add_argument("--memory-L", type=int, nargs="*", default=[2000])
     ap.add_argument("--skip-memory", action="store_true")
     args = ap.parse_args(argv)
-    print(f"load (1, 5, 15 min): {os.getloadavg()}")
-    for row in floor_rows(args.floor_L):
+    load = os.getloadavg()
+    print(f"load (1, 5, 15 min): {load}")
+    rows = floor_rows(args.floor_L)
+    for row in rows:
         print(json.dumps(row))
     for L in args.forms_L:
-        print(json.dumps(child(L, "forms")))
+        rows.append(dict(case="forms", **child(L, "forms")))
+        print(json.dumps(rows[-1]))
     if not args.skip_memory:
         for L in args.memory_L:
             for what in ("optimize", "random_search"):
-                print(json.dumps(child(L, what)))
+                rows.append(dict(case="memory", **child(L, what)))
+                print(json.dumps(rows[-1]))
     print(f"load at the end: {os.getloadavg()}")
+    stamp(pd.DataFrame(rows), OUT, script=__file__,
+          params=dict(vars(args), load=list(load), cpu_count=os.cpu_count()))
 
 
 if __name__ == "__main__":

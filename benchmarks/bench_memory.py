@@ -6,7 +6,7 @@ Run: ``python benchmarks/bench_memory.py [--L 250 500 1000] [--K 1] [--tree PATH
 ``--tree`` puts another checkout of gaitsearch on the subprocess's PYTHONPATH (to measure the
 code before a change in the same session, under the same load).  Peak RSS is ``ru_maxrss`` of
 the child minus its peak after the imports (the interpreter, numpy, scipy).  Prints one row per
-case; nothing is written to data/.
+case and, without ``--tree`` and ``--limit``, writes ``data/bench_memory.csv``.
 """
 import argparse
 import json
@@ -14,6 +14,9 @@ import os
 import subprocess
 import sys
 import time
+from pathlib import Path
+
+OUT = Path(__file__).resolve().parents[1] / "data" / "bench_memory.csv"
 
 CHILD = r"""
 import json, resource, sys, time
@@ -91,13 +94,22 @@ def main():
     ap.add_argument("--limit", type=float, default=None,
                     help="stop each case after this many seconds and report VmHWM so far")
     args = ap.parse_args()
-    print("load:", os.getloadavg(), "tree:", args.tree or "this checkout", flush=True)
+    load = os.getloadavg()
+    print("load:", load, "tree:", args.tree or "this checkout", flush=True)
+    rows = []
     for K in args.K:
         for L in args.L:
             for what in args.what:
-                row = (run_limited(L, K, what, args.tree, args.limit) if args.limit
-                       else run_case(L, K, what, args.tree))
-                print(json.dumps(row), flush=True)
+                rows.append(run_limited(L, K, what, args.tree, args.limit) if args.limit
+                            else run_case(L, K, what, args.tree))
+                print(json.dumps(rows[-1]), flush=True)
+    if not args.tree and not args.limit:
+        import pandas as pd
+
+        from gaitsearch.provenance import stamp
+        stamp(pd.DataFrame(rows), OUT, script=__file__,
+              params=dict(L=args.L, K=args.K, what=args.what, load=list(load),
+                          cpu_count=os.cpu_count()))
 
 
 if __name__ == "__main__":

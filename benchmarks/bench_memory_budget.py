@@ -4,7 +4,9 @@ as unchunked, and the time to refuse work that cannot fit.  One subprocess per c
 Run: ``python benchmarks/bench_memory_budget.py``.  Peak memory is measured twice per case:
 tracemalloc's peak of the allocations made during the work (numpy's included), and the
 resident set's high-water mark (VmHWM, reset through /proc/self/clear_refs just before the
-work) minus the resident set before it.  Prints one JSON row per case; writes nothing.
+work) minus the resident set before it.  The refusals run against a budget below what the
+work needs (``Basis(L=2000)``: about 3 GB of spectral forms, 47 GB of finite differences).
+Prints one JSON row per case and writes ``data/bench_memory_budget.csv``.
 """
 import json
 import os
@@ -12,7 +14,13 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pandas as pd
+
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+from gaitsearch.provenance import stamp  # noqa: E402
+
+OUT = ROOT / "data" / "bench_memory_budget.csv"
 
 CHILD = r"""
 import json, sys, time, tracemalloc
@@ -48,7 +56,7 @@ def prepare():
         from gaitsearch.weak.forms import fd_forms
         fd_forms(gs.Basis(L=2), 1.0)
         basis = gs.Basis(L=20)
-        return lambda: fd_forms(basis, 1.0, grid=(32, 4096), richardson=False).P.ravel()
+        return lambda: np.asarray(fd_forms(basis, 1.0, grid=(32, 4096), richardson=False).P).ravel()
     big = gs.Basis(L=2000)
     x = np.ones(big.size)
     return {"refuse_optimize": lambda: gs.optimize(big, 1.0),
@@ -78,14 +86,18 @@ print(json.dumps(dict(case=case, budget=budget, budget_bytes=memory.budget(), se
 
 def run(case, budget):
     env = dict(os.environ, PYTHONPATH=str(ROOT))
-    out = subprocess.run([sys.executable, "-c", CHILD, case, budget], env=env, check=True,
-                         capture_output=True, text=True).stdout
-    return json.loads(out.strip().splitlines()[-1])
+    out = subprocess.run([sys.executable, "-c", CHILD, case, budget], env=env,
+                         capture_output=True, text=True)
+    if out.returncode:
+        raise RuntimeError(f"case {case} at budget {budget} failed:\n{out.stderr[-2000:]}")
+    return json.loads(out.stdout.strip().splitlines()[-1])
 
 
 def main():
     with open("/proc/loadavg") as fh:
-        print("load:", fh.read().split()[:3])
+        load = fh.read().split()[:3]
+    print("load:", load)
+    table = []
     for case, small in (("spectral_rows", "50M"), ("search_blind_spectral", "30M"),
                         ("fd_batch_tol", "16M"), ("fd_forms", "60M")):
         rows = [run(case, small), run(case, "default")]
@@ -93,11 +105,16 @@ def main():
         rel = max(abs(x - y) / max(abs(y), 1e-300) for x, y in zip(a, b))
         for r in rows:
             r.pop("values")
-            print(json.dumps(dict(r, max_rel_difference_to_default=rel)))
-    for case in ("refuse_optimize", "refuse_search", "refuse_fd_tol"):
-        r = run(case, "16G")
+            table.append(dict(r, max_rel_difference_to_default=rel))
+            print(json.dumps(table[-1]))
+    for case, budget in (("refuse_optimize", "1G"), ("refuse_search", "1G"),
+                         ("refuse_fd_tol", "16G")):
+        r = run(case, budget)
         r.pop("values")
+        table.append(r)
         print(json.dumps(r))
+    stamp(pd.DataFrame(table), OUT, script=__file__,
+          params=dict(load=" ".join(load), cpu_count=os.cpu_count()))
 
 
 if __name__ == "__main__":

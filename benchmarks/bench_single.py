@@ -1,6 +1,8 @@
 """Time of one ``gs.evaluate`` call after warm-up: the single-call path against the array routes.
 
-Run: ``python benchmarks/bench_single.py`` (about a minute; prints the tables, writes nothing).
+Run: ``python benchmarks/bench_single.py`` (about a minute); prints the tables and writes
+``data/bench_single.csv`` (the evaluations) and ``data/bench_single_search.csv`` (the
+constructor, the QCQP and the search).
 
 For random controls of small bases at lambda = 37, the best per-call time over repeats of
 
@@ -27,6 +29,7 @@ from __future__ import annotations
 import os
 import time
 import timeit
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -41,7 +44,9 @@ from gaitsearch.weak import fd
 from gaitsearch.weak.fd import single
 from gaitsearch.weak.forms import quadratic_forms
 from gaitsearch.weak.result import Evaluation
+from gaitsearch.provenance import stamp
 
+DATA = Path(__file__).resolve().parents[1] / "data"
 LAM = 37.0
 BASES = [(1, 1), (2, 2), (4, 2), (8, 2), (16, 2)]
 
@@ -101,9 +106,10 @@ def construction_rows():
     kw = dict(P2=1.0, C2_mech=1.0, C2_chem=1.0, amplitude=1.0, lam=LAM, method="fd",
               grid=(8, 8), error_estimate=0.0, control=None, _fields=None)
     args = tuple(kw.values())
-    return [dict(method="Evaluation(...)", us=1e6 * best(lambda: Evaluation(**kw), 20000)),
-            dict(method="single.evaluation(...)",
-                 us=1e6 * best(lambda: single.evaluation(*args), 20000))]
+    return [dict(what="Evaluation(...) (dataclass constructor)",
+                 seconds=best(lambda: Evaluation(**kw), 20000)),
+            dict(what="single.evaluation(...)",
+                 seconds=best(lambda: single.evaluation(*args), 20000))]
 
 
 def search_rows():
@@ -154,14 +160,15 @@ def qcqp_rows():
 def main():
     load = os.getloadavg()[0]
     table = pd.DataFrame(rows())
+    other = pd.DataFrame(construction_rows() + qcqp_rows() + search_rows())
     with pd.option_context("display.width", 160):
         print(table.to_string(index=False, float_format=lambda v: f"{v:.3g}"))
-        print(pd.DataFrame(construction_rows()).to_string(index=False,
-                                                           float_format=lambda v: f"{v:.3g}"))
-        print(pd.DataFrame(qcqp_rows() + search_rows()).to_string(
-            index=False, float_format=lambda v: f"{v:.3g}"))
+        print(other.to_string(index=False, float_format=lambda v: f"{v:.3g}"))
     print(f"(1-minute load average: {load:.2f} at the start, {os.getloadavg()[0]:.2f} at the "
           f"end, on {os.cpu_count()} cores)")
+    params = dict(lam=LAM, load_1min=load, cpu_count=os.cpu_count())
+    stamp(table, DATA / "bench_single.csv", script=__file__, params=params, seeds=0)
+    stamp(other, DATA / "bench_single_search.csv", script=__file__, params=params, seeds=0)
 
 
 if __name__ == "__main__":

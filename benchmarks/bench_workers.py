@@ -1,4 +1,4 @@
-"""Wall time of ``gaitsearch sweep`` serial against ``--workers 2`` (issue 15), from the CLI as
+"""Wall time of ``gaitsearch sweep`` serial against ``--workers 2``, from the CLI as
 a user runs it (a fresh driver process per run, workers included), and whether any process
 outlives its sweep.
 
@@ -22,7 +22,10 @@ Run (quietly, both cores free, about 3 minutes)::
 
     python benchmarks/bench_workers.py --spawn    # --quick: the short spec only, 1 repeat
 
-Writes nothing outside a temporary folder; prints one line per run and a summary.
+Prints one line per run and a summary, and writes ``data/bench_workers.csv`` (per spec run and
+mode: the best wall time, the CPU time of that run, the ratio to serial, whether the tables
+are identical and how many processes outlived the runs); the runs' output goes to a temporary
+folder.
 """
 from __future__ import annotations
 
@@ -38,6 +41,10 @@ import time
 from pathlib import Path
 
 import pandas as pd
+
+from gaitsearch.provenance import stamp
+
+OUT = Path(__file__).resolve().parents[1] / "data" / "bench_workers.csv"
 
 SPECS = {   # the searches got fast (a default ansatz search of 10,000 samples: 0.2 s), so the
             # long spec searches Basis(L=8, K=2): 0.32 s a task, 96 tasks, ~31 s serially
@@ -114,7 +121,7 @@ def main(argv=None):
     ap.add_argument("--repeats", type=int, default=2)
     ap.add_argument("--spawn", action="store_true",
                     help="also time 2 spawned workers (GAITSEARCH_WORKER_START=spawn: the "
-                         "start method before issue 15)")
+                         "start method that re-imports the package in each worker)")
     args = ap.parse_args(argv)
     names = ["short"] if args.quick else ["short", "long"]
     repeats = 1 if args.quick else args.repeats
@@ -127,6 +134,7 @@ def main(argv=None):
             spec.write_text(spec_toml(**SPECS[name]))
             modes = [(None, None), (2, None)] + ([(2, "spawn")] if args.spawn else [])
             best = {m: float("inf") for m in modes}
+            best_cpu = {}
             tables = {}
             for rep in range(repeats):
                 for mode in modes:
@@ -135,7 +143,8 @@ def main(argv=None):
                     out = tmp / f"{name}-{workers or 1}-{start}-{rep}"
                     la = load()
                     wall, cpu, left, text = run(spec, out, workers, start)
-                    best[mode] = min(best[mode], wall)
+                    if wall < best[mode]:
+                        best[mode], best_cpu[mode] = wall, cpu
                     tables[mode] = strip_times(text)
                     print(f"{name:5s} {label:19s} run {rep}: {wall:6.2f} s wall, {cpu:6.2f} s "
                           f"CPU, left {left}, load {la} -> {load()}", flush=True)
@@ -143,11 +152,18 @@ def main(argv=None):
                         raise SystemExit(f"{left} process(es) outlived the sweep in {out}")
                     shutil.rmtree(out, ignore_errors=True)
             same = all(t == tables[modes[0]] for t in tables.values())
-            summary.append((name, best, same))
+            summary.append((name, best, best_cpu, same))
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     print(f"\nload after {load()}")
-    for name, best, same in summary:
+    rows = []
+    for name, best, best_cpu, same in summary:
+        for (workers, start), wall in best.items():
+            rows.append(dict(spec=name, tasks=len(SPECS[name]["lams"]) * SPECS[name]["seeds"],
+                             n_samples=SPECS[name]["n_samples"], workers=workers or 1,
+                             start=start or "fork", wall_s=wall,
+                             cpu_s=best_cpu[(workers, start)],
+                             speedup=best[(None, None)] / wall, tables_identical=same, left=0))
         serial = best[(None, None)]
         parts = [f"serial {serial:.2f} s"] + [
             f"2 workers{' (' + m[1] + ')' if m[1] else ''} {t:.2f} s = {serial / t:.2f}x"
@@ -155,6 +171,9 @@ def main(argv=None):
         print(f"{name:5s}: " + ", ".join(parts) + f"; tables identical: {same}")
     if not all(s[-1] for s in summary):
         raise SystemExit("the tables of the modes differ")
+    stamp(pd.DataFrame(rows), OUT, script=__file__,
+          params=dict(specs=names, repeats=repeats, cpu_count=os.cpu_count(),
+                      load_after=load()))
 
 if __name__ == "__main__":
     main()

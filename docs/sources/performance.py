@@ -168,6 +168,89 @@ def full_model_gradient_rows(d):
               str(r.adjoint_gmres)] for r in d.itertuples()])
 
 
+def segment_basis_rows(d):
+    out = []
+    for r in d.itertuples():
+        search = r.call.startswith("random_search")
+        out.append([lam(r.lam), f"`{r.call}`" if search else f"`optimize`, p = {r.p}",
+                    "" if search else str(int(r.size)), secs(r.cpu_s),
+                    "" if search else secs(r.bare_cpu_s), sig(r.P2, 8),
+                    "" if search else sci(r.estimate, 1), sci(r.actual, 1)])
+    return (["lambda", "call", "dimension", "CPU time", "CPU without the error estimate", "P2",
+             "error estimate (relative)", "below the reference (relative)"], out)
+
+
+def single_rows(d):
+    return (["basis", "coefficients", "method", "compiled single-call path", "`gs.evaluate`",
+             "array route", "ratio"],
+            [[f"L = {r.L}, K = {r.K}", str(r.size), r.method, "yes" if r.single_call else "no",
+              us(r.new_cpu_us / 1e6), us(r.array_route_cpu_us / 1e6),
+              sig(r.array_route_cpu_us / r.new_cpu_us, 3)] for r in d.itertuples()])
+
+
+def single_search_rows(d):
+    return (["what", "wall time", "CPU time"],
+            [[r.what, secs(r.seconds), "" if pd.isna(r.cpu_seconds) else secs(r.cpu_seconds)]
+             for r in d.itertuples()])
+
+
+def continuum_rows(d):
+    out = []
+    for r in d.itertuples():
+        if not r.converged:
+            out.append([lam(r.lam), r.method, r.setting, "not converged", "", "", ""])
+            continue
+        out.append([lam(r.lam), r.method, r.setting, secs(r.cpu_s),
+                    "" if pd.isna(r.estimate) else sci(r.estimate, 1), sci(r.error, 1),
+                    "" if pd.isna(r.extrapolated_error) else sci(r.extrapolated_error, 1)])
+    return (["lambda", "method", "setting", "CPU time", "error estimate", "error",
+             "error of 2 P2*(L) - P2*(L/2)"], out)
+
+
+def memory_rows(d):
+    return (["function", "L", "K", "coefficients", "time", "peak memory growth",
+             "one dense n x n matrix"],
+            [[f"`{r.what}`", str(r.L), str(r.K), f"{int(r.n):,}", secs(r.seconds),
+              f"{sig(r.peak_MB, 3)} MB", f"{sig(r.dense_nxn_MB, 3)} MB"]
+             for r in d.itertuples()])
+
+
+def memory_budget_rows(d):
+    out = []
+    for r in d.itertuples():
+        refused = isinstance(r.refused, str) and r.refused
+        out.append([r.case, r.budget, secs(r.seconds), f"{sig(r.traced_MB, 3)} MB",
+                    f"{sig(r.rss_MB, 3)} MB", "refused" if refused else "ran",
+                    "" if pd.isna(r.max_rel_difference_to_default)
+                    else sci(r.max_rel_difference_to_default, 1)])
+    return (["case", "budget", "time", "traced peak", "resident-set growth", "outcome",
+             "largest difference to the default budget (relative)"], out)
+
+
+def workers_rows(d):
+    return (["sweep", "tasks", "samples each", "workers", "start", "wall time", "CPU time",
+             "serial / this", "same table", "processes left"],
+            [[r.spec, str(r.tasks), f"{r.n_samples:,}", str(r.workers), r.start, secs(r.wall_s),
+              secs(r.cpu_s), sig(r.speedup, 3), "yes" if r.tables_identical else "no",
+              str(r.left)] for r in d.itertuples()])
+
+
+def forms_rows(d):
+    out = []
+    for r in d.itertuples():
+        if r.case == "floor":
+            out.append(["`optimize` against one `eigh`", str(r.L), f"{int(r.n):,}",
+                        f"optimize {secs(r.optimize_s)}, QCQP {secs(r.qcqp_s)}, "
+                        f"eigh {secs(r.eigh_s)}",
+                        f"{sig(r.optimize_over_eigh, 3)} (QCQP {sig(r.qcqp_over_eigh, 3)})"])
+        else:
+            out.append([f"`{r.what}`, peak memory", str(r.L), f"{int(r.n):,}",
+                        f"{secs(r.seconds)}, peak {sig(r.peak_GB, 3)} GB (imports "
+                        f"{sig(r.after_imports_GB, 2)} GB), forms {sig(r.necessary_GB, 3)} GB",
+                        f"peak / forms {sig(r.ratio, 3)}"])
+    return ["case", "L", "coefficients", "measured", "ratio"], out
+
+
 BENCHMARKS = [
     Benchmark("bench_spectral", "Exact spectral evaluation", "python benchmarks/bench_spectral.py",
               "Time per control of the exact spectral evaluator: one compiled `gs.evaluate` call "
@@ -242,6 +325,54 @@ BENCHMARKS = [
               "(`solution_gradient`, two linear solves) against one Newton solve of the periodic "
               "state on the same grid from rest and against the tolerance-driven solve.",
               full_model_gradient_rows),
+    Benchmark("bench_single", "One evaluation: the single-call path",
+              "python benchmarks/bench_single.py",
+              "CPU time per call (best of alternated rounds, after warm-up) of `gs.evaluate` "
+              "at lambda = 37 on random controls, spectral and finite differences at tol = "
+              "1e-6, against the array routes it uses for bases too large for the compiled "
+              "single-call path.", single_rows),
+    Benchmark("bench_single_search", "Small solves and the default search",
+              "python benchmarks/bench_single.py",
+              "The cost of building a result, the certified QCQP on 6 x 6 problems compiled "
+              "and in Python (per solve), and the default `random_search(Basis(), lam, "
+              "10_000)` after a warm-up at that lambda (best of 3).", single_search_rows),
+    Benchmark("bench_continuum", "The continuum optimum: time against error",
+              "OMP_NUM_THREADS=1 python benchmarks/bench_continuum.py --no-grid",
+              "CPU time (one core) of `gs.continuum_optimum` at three tolerances, its returned "
+              "error estimate and its actual error against a tol = 1e-8 reference, beside "
+              "certified Fourier optima `gs.optimize(Basis(L))` and their 1/L extrapolation.",
+              continuum_rows),
+    Benchmark("bench_segment_basis", "SegmentBasis through the public calls",
+              "python benchmarks/bench_segment_basis.py",
+              "CPU time of `gs.optimize(SegmentBasis(p))` with and without its error estimate "
+              "(the spaces p - 2 and p - 1 solved too), its estimate and its distance to a "
+              "tol = 1e-7 continuum optimum, and `gs.random_search` of 1,000 samples in "
+              "SegmentBasis(p = 6), forms included.", segment_basis_rows),
+    Benchmark("bench_memory", "Peak memory of the certified optimum",
+              "python benchmarks/bench_memory.py",
+              "Wall time and growth of the resident memory peak (`ru_maxrss` after the "
+              "imports) of `gs.optimize(Basis(L), 1.0)`, one child process per case, against "
+              "the size of one dense n x n matrix.", memory_rows),
+    Benchmark("bench_memory_budget", "The memory budget at work",
+              "python benchmarks/bench_memory_budget.py",
+              "Chunked work under a small budget against the default one (tracemalloc's peak, "
+              "the resident-set growth, and the largest difference of the values), and the "
+              "time to refuse work that cannot fit in the budget, one child process per case.",
+              memory_budget_rows),
+    Benchmark("bench_workers", "Sweeps on two worker processes",
+              "python benchmarks/bench_workers.py --quick",
+              "`gaitsearch sweep` from the command line, serially and with `--workers 2` "
+              "(`--quick`: the short spec, one run each; without it the long spec too, best "
+              "of 2), with the CPU time of the driver and its workers: the tables must be "
+              "identical and no process may outlive its sweep.  On a shared machine the "
+              "wall-time ratio measures the free cores.", workers_rows),
+    Benchmark("bench_forms", "The block-diagonal forms against the machine",
+              "python benchmarks/bench_forms.py --memory-L 1000",
+              "`gs.optimize(Basis(L), 1.0)` and its QCQP alone against one dense "
+              "`scipy.linalg.eigh` of the same size (one BLAS thread, best of 3, "
+              "interleaved), the spectral forms' time, and the peak memory of `optimize` and "
+              "`random_search` against the forms' necessary size (one child process each).",
+              forms_rows),
 ]
 
 
