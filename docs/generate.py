@@ -62,7 +62,11 @@ def render(name: str, data_folder: Path | None = None) -> tuple[Path, str]:
     tables = ", ".join(f"data/{t}" for t in sorted(data.read)) or "no table"
     block = getattr(mod, "BLOCK", None)
     if block is None:
-        return DOCS / mod.PAGE, HEADER.format(name=name, tables=tables) + body
+        front = ""                      # a page's front matter (--- ... ---) stays on top
+        if body.startswith("---\n"):
+            end = body.index("\n---\n", 4) + 5
+            front, body = body[:end], body[end:]
+        return DOCS / mod.PAGE, front + HEADER.format(name=name, tables=tables) + body
     target = _lib.ROOT / mod.PAGE
     text = target.read_text()
     begin, end = markers(block)

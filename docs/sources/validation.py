@@ -85,6 +85,28 @@ def values(data):
                  f"{len(ours)} gaits", f"error in <V> at most {sci(ours.rel_error.max(), 2)}",
                  "1e-4", "`test_full_model.py::test_default_grid_resolves_the_edge_layer_optima`, "
                  "`::test_one_period_matches_scipy_radau`"])
+    grad = data("validation_full_model_gradient")
+    tests = {("finite volumes", "central"): (
+                 "1e-6 of the largest component",
+                 "`test_full_model_adjoint.py::test_adjoint_gradient_matches_finite_differences`"),
+             ("finite volumes", "tangent"): (
+                 "1e-10 of the largest component",
+                 "`test_full_model_adjoint.py::test_adjoint_gradient_matches_the_tangent_linear"
+                 "_gradient`"),
+             ("spectral elements", "central"): (
+                 "1e-6 relative",
+                 "`test_full_model_periodic.py::test_adjoint_gradient_matches_finite_differences`")}
+    routes = {"finite volumes": "full-model adjoint gradient (`gs.full_model.gradient`)",
+              "spectral elements": "spectral-element adjoint gradient "
+                                   "(`full_model.periodic_adjoint.gradient`)"}
+    for (model, reference), g in grad.groupby(["model", "reference"], sort=False):
+        tol, test = tests[(model, reference.split()[0].replace("tangent-linear", "tangent"))]
+        rows.append([routes[model], reference.replace("central differences",
+                                                      "central differences of the periodic state"),
+                     f"a control of {int(g.coefficients.max())} coefficients at lambda = "
+                     + ", ".join(lam(x) for x in g.lam),
+                     f"<V>: {sci(g.error_V.max(), 2)}, cost: {sci(g.error_cost.max(), 2)} of the "
+                     "largest component", tol, test])
     closed = [
         ["P2 of the ansatz optimum at lambda = 0", "1/(4 pi)",
          sci(abs(data.value("optP2_summary", "P2(lam=0) - P2_slow_turnover")), 1)],
