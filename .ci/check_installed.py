@@ -72,6 +72,9 @@ def api():
     check(table["P2"].iloc[0] <= gait.upper_bound + 1e-9, "gs.random_search")
     cont = gs.continuum_optimum(1.0, tol=1e-3)
     check(cont.P2 >= gait.P2 - 1e-6, "gs.continuum_optimum")
+    from gaitsearch import provenance
+    check(provenance.source_tree() is None and provenance.code_version() == gs.__version__,
+          "provenance: an installed package records its version, no commit")
     ctrl = gs.Control.from_modes(tw.to_modes(), tw.omega)
     check(abs(gs.evaluate(ctrl, 0.0).P2 - ev.P2) < 1e-12, "gs.Control.from_modes")
 

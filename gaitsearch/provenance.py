@@ -31,6 +31,13 @@ def repository_root() -> Path:
     return Path(__file__).resolve().parents[1]
 
 
+def source_tree() -> Path | None:
+    """The source checkout the package runs from (its ``pyproject.toml`` beside the package),
+    or None for an installed package: only a checkout has a commit to record."""
+    root = repository_root()
+    return root if (root / "pyproject.toml").is_file() else None
+
+
 def output_dir() -> Path:
     """The folder experiment scripts write their tables and figures to (not created here).
 
@@ -40,9 +47,7 @@ def output_dir() -> Path:
     value = os.environ.get(OUTPUT_ENV, "").strip()
     if value:
         return Path(value).expanduser().resolve()
-    root = repository_root()
-    base = root if (root / "pyproject.toml").exists() else Path.cwd()
-    return base / DEFAULT_OUTPUT
+    return (source_tree() or Path.cwd()) / DEFAULT_OUTPUT
 
 
 def _git(*args, cwd):
@@ -55,12 +60,15 @@ def _git(*args, cwd):
 
 
 def git_state(ignore=()) -> dict | None:
-    """``{"commit": full hash, "dirty": bool}`` of the source tree, or None outside git.
+    """``{"commit": full hash, "dirty": bool}`` of the source tree, or None for an installed
+    package or a tree outside git.
 
     ``dirty`` is True when a tracked file differs from the commit, files under the paths of
     ``ignore`` excepted (the outputs being written; untracked files never count).
     """
-    root = repository_root()
+    root = source_tree()
+    if root is None:
+        return None
     commit = _git("rev-parse", "HEAD", cwd=root)
     if not commit:
         return None
