@@ -24,9 +24,17 @@ settings.register_profile("ci", derandomize=True, deadline=None, print_blob=True
 settings.register_profile("explore", derandomize=False, deadline=None)
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
 
-#: the slow tests, by module and function (every parametrisation): each took 2 s or more in a
-#: full run, most of the suite's time
+#: the slow tests, by module and function (every parametrisation; "*": every test of the
+#: module): each took 2 s or more in a full run, most of the suite's time
 SLOW = {
+    "test_full_model_reference": "*",                # the independent reference: every test
+    "test_full_model_periodic": (
+        "test_agrees_with_the_independent_reference",
+    ),
+    "test_import": (
+        "test_the_core_names_do_not_import_the_full_model",
+        "test_submodules_are_attributes_of_their_packages_on_first_use",
+    ),
     "test_ascent_kernels": (
         "test_default_search_unchanged",
         "test_unconverged_search_within_its_convergence",
@@ -160,5 +168,6 @@ SLOW = {
 def pytest_collection_modifyitems(config, items):
     for item in items:
         module = Path(str(item.fspath)).stem
-        if item.originalname in SLOW.get(module, ()) or item.get_closest_marker("timing"):
+        names = SLOW.get(module, ())
+        if names == "*" or item.originalname in names or item.get_closest_marker("timing"):
             item.add_marker(pytest.mark.slow)
