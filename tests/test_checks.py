@@ -10,6 +10,7 @@ import pytest
 
 import gaitsearch as gs
 from gaitsearch import checks
+from gaitsearch.diagnostics import SearchStoppedEarly
 
 BASIS = gs.Basis()
 COEFFS = np.ones(BASIS.size)
@@ -45,8 +46,23 @@ def test_integral_floats_count_and_real_complex_coefficients_pass():
 
 
 def test_a_search_that_stops_early_says_so():
-    with pytest.warns(RuntimeWarning, match=r"stopped early: 127073 of n_samples = 100000000"):
+    with pytest.warns(SearchStoppedEarly, match=r"stopped early: 127073 of n_samples = 100000000"):
         checks.budget_used(127073, 100_000_000, "ascent")
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         checks.budget_used(100, 100, "blind")      # the budget spent: silent
+
+
+def test_continuum_parameters_out_of_range_are_parameter_errors():
+    for kwargs, name in ((dict(dnodes=[]), "dnodes"), (dict(p_start=20), "p_max"),
+                         (dict(p_start=2), "p_start"), (dict(dnodes=[0.0, float("nan")]),
+                                                        "dnodes")):
+        with pytest.raises(ValueError, match=name):
+            gs.continuum_optimum(100.0, **kwargs)
+
+
+def test_a_documented_limit_is_an_input_error_on_the_command_line(capsys, tmp_path):
+    from gaitsearch import cli
+    code = cli.main(["continuum", "--lam", "1e13", "--out", str(tmp_path / "c.json")])
+    err = capsys.readouterr().err
+    assert code == 2 and "LAM_MAX = 1e+12" in err and "internal error" not in err
