@@ -18,7 +18,10 @@ import gaitsearch as gs
 from gaitsearch.optimization import certified, qcqp, qcqp_blocks
 from gaitsearch.search import driver, strategies
 from gaitsearch.weak import evaluation, fd, forms
+from gaitsearch.weak.fd import single
 from gaitsearch.weak.forms import Forms, quadratic_forms
+from gaitsearch.weak.spectral import blocks as spectral_blocks
+from gaitsearch.linalg import blockdiag
 from gaitsearch.linalg.blockdiag import BlockDiag
 
 import slow_routes
@@ -26,6 +29,37 @@ import slow_routes
 SMALL = gs.Basis(L=2, K=2)          # 24 coefficients
 LARGE = gs.Basis(L=8, K=4)          # 256: the block-whitened QCQP's smallest size
 KEYS = ("P2", "C2_mech", "C2_chem", "amplitude")
+
+
+#: the entry point of every fast route
+FAST = [(strategies, "_compiled_starts"), (qcqp, "_solve_small"), (qcqp_blocks, "solve_large"),
+        (single, "spectral_values"), (single, "fd_tol_values"), (blockdiag, "_plan"),
+        (fd.rows, "modal_rows"), (spectral_blocks, "assemble"), (forms, "_sym_by_harmonic")]
+
+
+def test_the_default_paths_take_every_fast_route(monkeypatch):
+    """Each fast route's entry point, wrapped in a counter, is called by these uses of the
+    public API (fresh lambdas: nothing cached from another test): no fast route is silently
+    bypassed."""
+    calls = {}
+    for module, name in FAST:
+        fn = getattr(module, name)
+
+        def counted(*args, _fn=fn, _key=name, **kwargs):
+            calls[_key] = calls.get(_key, 0) + 1
+            return _fn(*args, **kwargs)
+
+        monkeypatch.setattr(module, name, counted)
+    monkeypatch.setattr(forms, "_CACHE", forms.BytesLRU())       # a fresh forms cache
+    rng = np.random.default_rng(1)
+    ctrl = gs.Control(SMALL, rng.standard_normal(SMALL.size))
+    gs.evaluate(ctrl, 3.25)
+    gs.evaluate(ctrl, 3.25, method="fd", tol=1e-6)
+    fd.evaluate_batch(SMALL, rng.standard_normal((3, SMALL.size)), 3.25, grid=(16, 32))
+    quadratic_forms(SMALL, 3.25, "fd", grid=(16, 32)).values(rng.standard_normal(SMALL.size))
+    gs.random_search(gs.Basis(), 3.25, 300, seed=2, recheck=False)
+    gs.optimize(LARGE, 3.25)
+    assert sorted(calls) == sorted(name for _, name in FAST)
 
 
 def _close(a, b, rtol):
