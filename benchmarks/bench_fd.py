@@ -31,7 +31,7 @@ from the Fourier series of the square-wave control with its analytic tail correc
 tests/test_fd.py).
 
 Every mode is run once before any timing (grid and tol modes, modal and sampled routes: the
-first tol-mode call compiles the extrapolation kernels, seconds that used to be recorded as a
+first tol-mode call compiles the extrapolation kernels, seconds that would otherwise count as a
 tol-mode run), and the fast methods are timed as the best of at least two calls.
 
 Batches: ``python benchmarks/bench_fd.py --batch [--quick]`` times

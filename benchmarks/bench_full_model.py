@@ -27,7 +27,7 @@ amplitude, is what is measured).
    exact P2 (eq. (27), spectral): the correction ``<V>/(eps^2 P2) - 1 = c eps^p`` (p and c
    measured) and the limit's gap to P2 (the grid error of the eps -> 0 limit).
 
-``--gradient`` instead times one gradient of <V> and the cost (issue 12 item 4: at most 3
+``--gradient`` instead times one gradient of <V> and the cost (the promise: at most 3
 solves' time) against one periodic-state solve, in one process on one core (BLAS single
 threaded), best of 5 each in process CPU time (``time.process_time``: a shared machine's load
 stretches wall times, not the CPU time a computation takes): the certified weak optima of Basis(L=1) (8 coefficients), Basis(L=4)

@@ -7,7 +7,8 @@ For random controls of small bases at lambda = 37, the best per-call time over r
 * ``gs.evaluate(ctrl, lam)`` (spectral) and ``gs.evaluate(ctrl, lam, method="fd", tol=1e-6)``:
   the compiled single-call path of :mod:`gaitsearch.weak.fd.single` where the basis is small
   (``single.small``), else the array routes;
-* the array routes they replace, in the same process, alternating with the new path
+* the array routes (which serve large bases and give fields), in the same process, alternating
+  with the single-call path
   (the machine is shared: the ratios mean more than the absolute times):
   :func:`gaitsearch.weak.evaluation._spectral_route` and :func:`gaitsearch.weak.fd.solver.evaluate_fd`;
 * the cost of building an :class:`Evaluation` by its dataclass constructor and by

@@ -8,9 +8,9 @@ single call is also timed with that module swapped in, alternating the two in on
 (the machine is shared: ratios in one run mean more than absolute times), and the load is
 printed beside the numbers.
 
-Since the single-call path (:mod:`gaitsearch.weak.fd.single`), ``gs.evaluate`` of a small basis
-(``single.small``: here L = 1, 4 and 16 at their K) no longer goes through this module's array
-route, so ``single_us`` is that path's time and swapping the module changes nothing there;
+``gs.evaluate`` of a small basis (``single.small``: here L = 1, 4 and 16 at their K) takes the
+single-call path (:mod:`gaitsearch.weak.fd.single`), not this module's array route, so
+``single_us`` is that path's time and swapping the module changes nothing there;
 ``python benchmarks/bench_single.py`` times the single-call path against the array route.
 """
 import argparse

@@ -1,4 +1,4 @@
-"""Wall time of ``gaitsearch sweep`` serial against ``--workers 2`` (issue 15), from the CLI as
+"""Wall time of ``gaitsearch sweep`` serial against ``--workers 2``, from the CLI as
 a user runs it (a fresh driver process per run, workers included), and whether any process
 outlives its sweep.
 
@@ -114,7 +114,7 @@ def main(argv=None):
     ap.add_argument("--repeats", type=int, default=2)
     ap.add_argument("--spawn", action="store_true",
                     help="also time 2 spawned workers (GAITSEARCH_WORKER_START=spawn: the "
-                         "start method before issue 15)")
+                         "start method of other platforms)")
     args = ap.parse_args(argv)
     names = ["short"] if args.quick else ["short", "long"]
     repeats = 1 if args.quick else args.repeats

@@ -1,6 +1,6 @@
 """The compiled ascent (search.ascent_kernels: one start in one call, with the compiled QCQP)
-against the ascent as it was written in Python (kept here as the slow reference: numpy
-products and the Python QCQP solver, one evaluation per iterate)."""
+against the same ascent written in Python (the slow reference: numpy products and the Python
+QCQP solver, one evaluation per iterate)."""
 import numpy as np
 import pytest
 
@@ -11,7 +11,7 @@ from gaitsearch.search import driver, strategies
 
 def python_ascent(forms, cost, amplitude, n_samples, evaluate, candidates, pool, probe, bar,
                   max_iter=200, rtol=1e-13, krylov=4):
-    """strategies.ascent before it was compiled (the Python QCQP solver: SMALL_N = 0)."""
+    """strategies.ascent step by step in Python (the Python QCQP solver: SMALL_N = 0)."""
     P, C, A = forms.P, forms.C, forms.A
     A_cho = np.linalg.cholesky(A)
     Lt_inv = np.linalg.inv(A_cho.T)

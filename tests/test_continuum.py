@@ -6,7 +6,7 @@ an extended-precision (long double) evaluation of a segment control written here
 recursion, Gauss-Legendre nodes refined by Newton, the seam weight in long double) for the
 round-off;
 the Fourier projection (L = 256, 512, error O(1/L) for a control that jumps across the seam) for a
-seam-jump control; the Fourier L-sequence of certified optima, extrapolated in 1/L (issue 10).
+seam-jump control; the Fourier L-sequence of certified optima, extrapolated in 1/L.
 """
 import json
 import math
@@ -209,9 +209,9 @@ def test_segment_control_evaluate_matches_spectral(lam, which):
 
 def test_floor_rule_needs_convergence_into_the_band():
     """The round-off rule of the estimate (continuum.py, _estimate): increments within twice the
-    floor stop the refinement only after one above it was seen; the lam = 1e12 sequence of the
-    unpolished QCQP with the former floor 1e-14 lam (p = 4 .. 9, measured before the polishing)
-    has p = 5, 6 in the band and p = 7 0.035 above p = 6."""
+    floor stop the refinement only after one above it; the lam = 1e12 sequence of the QCQP
+    without the Newton polish, with a floor of 1e-14 lam (p = 4 .. 9), has p = 5, 6 in the band
+    and p = 7 0.035 above p = 6."""
     P = [207.360485, 207.371803, 207.370077, 207.404893, 207.408303, 207.405339]
     noise = 1e-12 * 207.4 + 1e-14 * 1e12
     assert _estimate(np.diff(P[:3]), noise, 1e12, 6, P[:3]) is None

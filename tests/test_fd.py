@@ -1,6 +1,6 @@
 """The finite-difference solver (gaitsearch.fd) against the exact spectral evaluator.
 
-Covers issue 3: measured orders in dt and h, the hard cases (stiff lambda and omega, many
+Covers the measured orders in dt and h, the hard cases (stiff lambda and omega, many
 modes, discontinuous sampled controls against their analytic Fourier series), the honesty of
 the tolerance-driven error estimate, the batched kernel, the second-order problem (lambda = 0
 solvability and gauge, the lambda = 1e12 layer) and input validation.
@@ -302,7 +302,7 @@ def test_discontinuous_controls_against_fourier_series(lam):
     err = np.abs(vals - ref)
     print(f"discontinuous, lam={lam:g}: grid {ev.grid}, est {ev.error_estimate:.2e}, "
           f"errors {err}")
-    # issue 3: within 1e-3 of the amplitude, less what the reference itself may be off by
+    # the promise: within 1e-3 of the amplitude, less what the reference itself may be off by
     assert np.all(err[:3] <= 1e-3 * ref[3] - bound[:3])
     # and within the solver's own estimate (honesty), up to the reference's bound
     assert np.max(err[:3] - bound[:3]) / ref[3] <= ev.error_estimate
@@ -428,7 +428,7 @@ def test_batch_matches_one_at_a_time(seed, lam, LK, u_mean):
     for i, x in enumerate(X):
         one = values(fd.evaluate_fd(gs.Control(basis, x), lam, grid=grid, estimate=False))
         got = np.array([out[n][i] for n in NAMES])
-        # same kernel, same arithmetic: 1e-14 relative to the row's scale (issue 3)
+        # same kernel, same arithmetic: 1e-14 relative to the row's scale
         assert np.all(np.abs(got - one) <= 1e-14 * np.maximum(np.abs(one), one[3]))
 
 
@@ -457,12 +457,12 @@ def _exact_rows(basis, X, lam):
 @pytest.mark.parametrize("L, n, lam, finest", [(1, 4000, 37.0, (256, 256)),
                                                (4, 2000, 1e3, (256, 1024))])
 def test_batch_tol_mode_random_rows_honest(L, n, lam, finest):
-    # Regression: rows whose h^2 error term (nearly) vanishes, or is exactly h^2, leave the
+    # Hard rows: those whose h^2 error term (nearly) vanishes, or is exactly h^2, leave the
     # next Richardson column at round-off, which grows like eps/h for C2_mech and C2_chem as
     # for P2; and rows whose h^2 coefficient is small next to the h^4 one change sign between
-    # grids.  Such rows used to get infinite or 1e7-times conservative estimates (so that
-    # tol=1e-6 raised for the whole batch at L = 4, lam = 1e3), or estimates below their true
-    # error.  Now every row meets tol honestly and none needs more than 6 grids.
+    # grids.  A naive estimate gives such rows infinite or 1e7-times conservative estimates (so
+    # that tol=1e-6 raises for the whole batch at L = 4, lam = 1e3), or estimates below their
+    # true error.  Every row must meet tol honestly with at most 6 grids.
     basis = gs.Basis(L=L)
     X = np.random.default_rng(13).standard_normal((n, basis.size))
     out = fd.evaluate_batch(basis, X, lam, tol=1e-6)

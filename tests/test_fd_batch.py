@@ -1,5 +1,5 @@
 """The FD batch route (the first-order systems solved in closed form mode by mode, the fields
-synthesised from their modes, each row on its own: issue 15) against the per-row route (the
+synthesised from their modes, each row on its own) against the per-row route (the
 sampled-control kernel: its own tridiagonal solve per row and frequency) and against the
 independent Chebyshev reference of tests/naive.py."""
 from __future__ import annotations

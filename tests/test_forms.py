@@ -86,7 +86,7 @@ def _reference_lam0(basis):
         C2 = q^2 Omega^2 (a^2 + b^2 + c^2 + d^2) / (4 (Omega^2 + q^4)),
         amplitude = q^2 (a^2 + b^2 + c^2 + d^2)/4  (+ (a^2 + ...)/4 for u1, 1/2 per l = 0 term).
 
-    The travelling wave of API.md (a = d = 0, c = -b = sqrt(2)/(2 pi), k = l = 1) gives
+    The travelling wave of ``gs.limits.travelling_wave`` (a = d = 0, c = -b = sqrt(2)/(2 pi), k = l = 1) gives
     1/(4 pi), 1/2 and 1.  u1 enters nothing but the amplitude, and C2_chem = 0.
     """
     n = basis.size

@@ -304,7 +304,7 @@ def test_reflection_and_time_shift_symmetry():
     ctrl = random_control(12)
     lam, eps, grid = 3.0, 1.5, (32, 64)
     sol = fm.periodic_state(ctrl, lam, eps, grid=grid)
-    # y -> -y maps the cell grid onto itself and reverses the motion (P2 odd, API.md): exact
+    # y -> -y maps the cell grid onto itself and reverses the motion (P2 odd in the reflection): exact
     mirror = fm.periodic_state(ctrl.reflected(), lam, eps, grid=grid)
     assert abs(mirror.mean_V + sol.mean_V) <= 1e-10 * abs(sol.mean_V)
     # a time shift by whole steps gives the same discrete periodic orbit, rotated
@@ -491,7 +491,7 @@ def test_bad_input():
 
 
 # --------------------------------------------------------------------------------------------
-# graded cells (issue 12 item 1)
+# graded cells
 def test_graded_cells_equidistribute_the_monitor():
     """Faces and centres are the images of uniform points under the inverse of the monitor's
     closed-form integral M(d) = d + A ell (1 - e^{-d/ell}): equal monitor mass per cell, the
@@ -558,7 +558,7 @@ def test_default_grid_resolves_the_edge_layer_optima(lam, fourier64):
 
 
 # --------------------------------------------------------------------------------------------
-# the periodic state at small eps (issue 12 item 5)
+# the periodic state at small eps
 @pytest.mark.parametrize("lam", [100.0, 1e6])
 def test_small_eps_reaches_the_periodic_state(lam, gait100):
     """Down to eps = 1e-4 the state converges (the deviation v = rho/rho_tilde - 1 keeps its
@@ -594,7 +594,7 @@ def test_roundoff_stagnation_is_accepted_and_advice_names_only_what_is_off(gait1
 
 
 # --------------------------------------------------------------------------------------------
-# gradients and the full-model optimiser (issue 12 item 3)
+# gradients and the full-model optimiser
 # (the gradients: tests/test_full_model_adjoint.py)
 def test_full_model_optimum():
     """At eps = 1 the full-model optimum of Basis(L=1) at lam = 100 holds its constraints to
@@ -614,8 +614,8 @@ def test_full_model_optimum():
 def test_rescaling_to_the_cost_beyond_breakdown(monkeypatch):
     """The weak optimum rescaled to the full-model cost: with a cost that is sigma^2 at small
     sigma and 260 times the target at sigma = 1 (C = 0.002 sigma^2 + sigma^12 in units of the
-    target, the shape measured for Basis(L=8) at lambda = 1e6, eps = 2, where the former
-    secant on C jumped to sigma = 7.4), the root is found in at most 12 solves, never beyond
+    target, the shape measured for Basis(L=8) at lambda = 1e6, eps = 2, where a plain
+    secant on C jumps to sigma = 7.4), the root is found in at most 12 solves, never beyond
     sigma = 1, and equals to 1e-8 the root of the same function by scipy's brentq (an
     independent root finder)."""
     from scipy.optimize import brentq

@@ -127,9 +127,9 @@ def test_adjoint_gradient_with_two_harmonics_and_graded_cells():
 @pytest.mark.parametrize("L,lam", [(1, 1e4), (4, 1e6)])
 def test_default_steps_need_no_substeps_at_large_amplitude(L, lam):
     """The gradients follow fixed steps, so the default grid's steps must not need substeps
-    where the optimiser works (eps up to ~2): ESDIRK4's first implicit stage needed up to 36
+    where the optimiser works (eps up to ~2): ESDIRK4's first implicit stage needs up to 36
     simplified-Newton iterations there on the default 21-23 steps (semidiscrete.NEWTON_MAXIT =
-    50; at the former limit 25 both cases took substeps and the gradient refused them).  (At
+    50; with a limit of 25 both cases take substeps and the gradient refuses them).  (At
     eps = 2 the default route adds steps for the density's log range, from a first solve on
     these steps.)"""
     ctrl = gs.optimize(gs.Basis(L=L), lam).control

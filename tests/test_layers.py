@@ -1,4 +1,5 @@
-"""The package's import graph: no cycle, and no import upwards across its layers.
+"""The package's import graph (no cycle, no import upwards across its layers), the size of its
+modules, and prose that describes the present.
 
 The graph is read from the source (every ``import`` and ``from ... import`` of a gaitsearch
 module, those inside functions included), so it holds for the lazy imports too.  A *unit* is a
@@ -9,9 +10,11 @@ also its neighbours.  A new unit must be placed in :data:`LAYERS`.
 from __future__ import annotations
 
 import ast
+import re
 from pathlib import Path
 
-PACKAGE = Path(__file__).resolve().parents[1] / "gaitsearch"
+ROOT = Path(__file__).resolve().parents[1]
+PACKAGE = ROOT / "gaitsearch"
 
 LAYERS = [
     # foundation: input checks, memory budget, compiled-kernel cache, signals, provenance,
@@ -134,3 +137,66 @@ def test_no_upward_import_across_layers():
             if lb > la or (lb == la and la != FOUNDATION):
                 bad.append(f"{module} -> {target}")
     assert bad == []
+
+
+def test_every_unit_has_a_layer():
+    """Every module and subpackage of the package is placed in :data:`LAYERS`, and every name
+    there is a unit of the package."""
+    units = {unit(m) for m in modules()}
+    placed = set().union(*LAYERS)
+    assert units - placed == set()
+    assert placed - units == set()
+
+
+#: most lines of a module of the package, and of a file of tests/, benchmarks/ or experiments/
+PACKAGE_LINES, OTHER_LINES = 500, 600
+#: files of the finite-volume full model that the spectral-element solver replaces (their
+#: successors are under the limits), and the full-model optimiser that moves onto it
+OVERSIZE = {"gaitsearch/full_model/kernels.py", "gaitsearch/full_model/optimize.py",
+            "tests/test_full_model.py"}
+
+
+def python_files(*folders):
+    return sorted(p for folder in folders for p in (ROOT / folder).rglob("*.py"))
+
+
+def test_modules_fit_in_a_head():
+    long = []
+    for path in python_files("gaitsearch", "tests", "benchmarks", "experiments"):
+        name = path.relative_to(ROOT).as_posix()
+        limit = PACKAGE_LINES if name.startswith("gaitsearch/") else OTHER_LINES
+        n = len(path.read_text().splitlines())
+        if n > limit and name not in OVERSIZE:
+            long.append(f"{name}: {n} lines (at most {limit}): split it along its topics")
+    assert long == []
+
+
+#: words of a history or a measurement log, not of a description of the present (docstrings,
+#: comments and messages); a fitted constant names its benchmark instead of the measurement
+HISTORY = re.compile("|".join([
+    r"\bformer(ly)?\b", r"\bissue \d", r"\bused to (be|get|take|give|run|have|return)\b",
+    r"\b(machine |a )?load (of |~)?\d", r"\bthis session\b", "(?-i:PAPER" + "-NOTES)", "API" + r"\.md",
+]), re.IGNORECASE)
+#: the tests that check documents for the same words, naming them
+NAMES_THE_WORDS = {"tests/test_docs.py", "tests/test_layers.py"}
+
+
+def test_history_words_are_found():
+    for text in ("the former stepper", "(issue 12 item 3)", "1.7 s under a load of 6",
+                 "rows used to get infinite estimates", "see API" + ".md", "PAPER" + "-NOTES.md"):
+        assert HISTORY.search(text), text
+    for text in ("the formula", "an issue with", "the load is balanced", "used to make time "
+                 "nondimensional", "docs/paper-notes.md, note 9", "it was interrupted"):
+        assert not HISTORY.search(text), text
+
+
+def test_code_speaks_of_the_present():
+    found = []
+    for path in python_files("gaitsearch", "tests", "benchmarks", "experiments"):
+        name = path.relative_to(ROOT).as_posix()
+        if name in NAMES_THE_WORDS:
+            continue
+        for i, line in enumerate(path.read_text().splitlines(), 1):
+            if HISTORY.search(line):
+                found.append(f"{name}:{i}: {line.strip()}")
+    assert found == []

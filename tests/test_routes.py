@@ -170,7 +170,7 @@ def test_route_against_naive_reference(route, name, lam):
 
 
 def test_naive_reference_reproduces_the_paper_closed_form():
-    """The travelling wave at lam = 0 (API.md, eq. (39)): P2 = 1/(4 pi),
+    """The travelling wave at lam = 0 (arXiv:2405.09302, eq. (39)): P2 = 1/(4 pi),
     C2 = 1/2, amplitude 1, from the reference alone."""
     tw = gs.limits.travelling_wave()
     out = naive.functionals(*callables(tw), tw.omega, 0.0, 1, N=48)

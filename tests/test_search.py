@@ -192,9 +192,9 @@ def test_bad_search_input():
 
 
 def test_a_short_ascent_at_low_acceptance_still_finds_feasible_gaits():
-    """At 1% acceptance a 400-evaluation ascent's 40 blind starts held no feasible row and the
-    table came back empty; the feasible map now takes over, and the best gait lies on the
-    constraint set below the certified optimum."""
+    """At 1% acceptance a 400-evaluation ascent's 40 blind starts hold no feasible row; the
+    feasible map takes over, the table is not empty, and the best gait lies on the constraint
+    set below the certified optimum."""
     basis = gs.Basis(L=2, K=2)
     table = gs.random_search(basis, 1.0, 400, seed=0)
     assert len(table) >= 1 and table.attrs["feasible_map"]

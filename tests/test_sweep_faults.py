@@ -97,9 +97,9 @@ def test_signal_at_a_random_moment_of_a_2_worker_sweep(reference, tmp_path, tria
 
 def test_a_signal_during_the_final_manifest_write_is_recorded_in_it(reference, tmp_path,
                                                                      monkeypatch):
-    """The race behind a rare failure of the test above at the "final write" moment: a SIGTERM
-    arriving while the last manifest is written (after its run record was composed) made the
-    sweep exit interrupted with a manifest saying it was not.  Here the signal is delivered to
+    """The race at the test above's "final write" moment: a SIGTERM arriving while the last
+    manifest is written (after its run record is composed) must not leave a manifest that says
+    the run was not interrupted.  Here the signal is delivered to
     this process from inside that write (the sweep's handler records it, never raising during
     bookkeeping): the sweep raises, and the manifest on disk names the signal."""
     _, text = reference

@@ -1,4 +1,4 @@
-"""Local sweep workers (issue 15): started once per sweep (forked on Linux, so that they cost
+"""Local sweep workers: started once per sweep (forked on Linux, so that they cost
 milliseconds rather than the imports of a spawned process), fed the largest tasks first, and
 gone when the sweep returns, also after a SIGINT."""
 from __future__ import annotations

@@ -51,8 +51,8 @@ columns through which v_0 and v_{N-1} set V (a rank-one term).
 ESDIRK of Kennedy & Carpenter (ARK4(3)6L[2]SA's implicit part, gamma = 1/4: an explicit first
 stage and five implicit ones; ``ESDIRK4_A``), stable for any lam and any cell width.  Its stage
 order 2 keeps the error small where the reaction is stiff over a step (``lam dt`` from ~1 to
-~1e4), where the 5-stage SDIRK4 of Hairer & Wanner (stage order 1; ``SDIRK4_A``, the former
-stepper, still selectable by ``periodic_state(..., tableau=SDIRK4_A)``) loses its order: 5 to
+~1e4), where the 5-stage SDIRK4 of Hairer & Wanner (stage order 1; ``SDIRK4_A``,
+selectable by ``periodic_state(..., tableau=SDIRK4_A)``) loses its order: 5 to
 10 times fewer steps at the same error from lambda = 10 to 1e4, at the same cost per step
 (``benchmarks/bench_full_model_stepper.py``).  The implicit stages are solved
 by simplified Newton (the Newton matrix ``I - gamma dt J`` factored once per step, refreshed

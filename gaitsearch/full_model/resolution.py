@@ -33,7 +33,7 @@ Steps.  The stepper, ESDIRK4 (:data:`~gaitsearch.full_model.semidiscrete.ESDIRK4
 first stage, stage order 2), is fourth order in dt where the reaction is not stiff over a
 step, and where it is (``x = lam dt`` above ~0.1) its order drops (order reduction) only to
 about 3 for ``<V>`` and 2 for the cost (towards its stage order plus one and its stage order;
-the former stepper SDIRK4, stage order 1, dropped to about 2.6 and 1.25).  The steps per
+SDIRK4, stage order 1, drops to about 2.6 and 1.25).  The steps per
 harmonic ``n = Nt / K`` are the fewest (at least 12) for which the error model
 
     E(n) = C_4 / n**4 + min(C_MID x**1.5, C_STIFF) / (n**2 s),

@@ -335,8 +335,7 @@ def periodic_state(ctrl, lam, eps, *, grid=None, tol=1e-9, max_periods=200,
         its mass is kept, and ``<V>`` does not depend on it.
     tableau : array (S, S), optional
         The stiffly accurate DIRK of the steps (:func:`~gaitsearch.full_model.semidiscrete.
-        check_tableau`): ESDIRK4_A (default, stage order 2) or SDIRK4_A (stage order 1, the
-        former stepper).  The default grid's steps are ESDIRK4's
+        check_tableau`): ESDIRK4_A (default, stage order 2) or SDIRK4_A (stage order 1).  The default grid's steps are ESDIRK4's
         (:mod:`~gaitsearch.full_model.resolution`); the gradients
         (:mod:`~gaitsearch.full_model.adjoint`) differentiate the solution's own steps.
 

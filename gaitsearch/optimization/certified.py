@@ -21,7 +21,7 @@ coefficients, with the forms block-diagonal (:mod:`gaitsearch.linalg.blockdiag`)
 and C whitened block by block, the search run on a subspace of products with P, and the bound
 certified by one Cholesky factorisation (:mod:`gaitsearch.optimization.qcqp_blocks`): measured
 0.37 (n = 512) and 0.10 (n = 2048) times one dense eigensolve of an n x n matrix, forms
-included (benchmarks/bench_forms.py, load 10).  Dense linear algebra runs with one BLAS thread
+included (benchmarks/bench_forms.py).  Dense linear algebra runs with one BLAS thread
 (:mod:`gaitsearch.linalg.threads`).
 
 Canonical phase
@@ -218,10 +218,10 @@ def optimize(basis: Basis, lam, cost=0.5, amplitude=1.0, solver="spectral", tol=
     Infeasible
         When no control of the basis reaches the cost within the amplitude bound, e.g. the
         chemical-only ansatz below lambda of about 1/2 (docs/paper-notes.md, note 9) or at lam = 0
-        (C2 = 0 identically, item 6).  With FD forms at small lambda (below about 1e-2 for the
-        ansatz, where the largest C2 at amplitude 1 exceeds 1/2 by only ~0.013 lambda^2) the
-        truncation error can decide feasibility: the message says so, and ``tol=`` of the FD
-        error's size lifts it.
+        (C2 = 0 identically: docs/paper-notes.md, note 6).  With FD forms at small lambda
+        (below about 1e-2 for the ansatz, where the largest C2 at amplitude 1 exceeds 1/2 by
+        only ~0.013 lambda^2) the truncation error can decide feasibility: the message says so,
+        and ``tol=`` of the FD error's size lifts it.
         With a ``coupling`` the same holds of the coupled controls: the message names the
         largest C2 they reach at the amplitude bound (at lam = 0 every phi != 0 is short of
         amplitude/2, since u1 takes amplitude and drives nothing there).

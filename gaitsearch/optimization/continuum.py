@@ -15,8 +15,8 @@ Estimate: with the last two increments ``d_p``, ``d_{p-1}`` and ``r = d_p / d_{p
 is negative beyond round-off means the forms are no longer accurate (see Limits) and raises.
 When the increments reach the round-off floor (two in a row within twice :func:`round_off`,
 after one above it) refinement stops there whatever tol asks: the estimate is then the floor,
-``2 * round_off + max |last two increments|``, and ``at_floor`` is set (since the polishing
-no lambda of the study grid stops there at tol = 1e-4; tol = 1e-9 at lam = 1e12 does).
+``2 * round_off + max |last two increments|``, and ``at_floor`` is set (with the Newton
+polish no lambda of the study grid stops there at tol = 1e-4; tol = 1e-9 at lam = 1e12 does).
 
 Every level starts from the optimum of the degree below it on the same mesh
 (``discrete_optimum(start=...)``): Newton from it, certified by one Cholesky factorisation of
@@ -36,13 +36,13 @@ The forms evaluate P2, C2 and the amplitude of a given control accurately: again
 evaluation of the same control (tests/test_continuum.py) the float64 optimum of the space is off
 by 1.4e-11 at lam = 1e8, 2.4e-9 at 1e10 and 1.6e-7 at 1e12 (P2 = 207; p = 6), i.e. about
 ``2e-19 lam``.  The cancellation of O(lam) terms in int H R (eq. (27)) costs nothing there:
-the z-form of :mod:`gaitsearch.weak.functionals` forms ``lam Z`` without it.  What carried an
-O(lam) error was the QCQP's eigen-solver: in amplitude-whitened coordinates the chemical cost
+the z-form of :mod:`gaitsearch.weak.functionals` forms ``lam Z`` without it.  An O(lam) error
+comes from the QCQP's eigen-solver: in amplitude-whitened coordinates the chemical cost
 reaches lam per unit amplitude (a u1 rough on the layer scale) and P2 about lam/15, so
 ``|P - mu C| ~ 2e14`` at lam = 1e12 while the top eigenvalue is 120; a dense eigen-solve has
-the backward error ``eps |P - mu C| ~ 0.04``, so the optimum was found only to ~1e-2 (the
-certificate's gap 0.06 to 0.12, values scattered by 5e-3 under round-off changes of the
-forms, and the former floor ``1e-14 lam``).  Newton on the KKT conditions with
+the backward error ``eps |P - mu C| ~ 0.04``, so it alone finds the optimum only to ~1e-2 (a
+certificate gap of 0.06 to 0.12, values scattered by 5e-3 under round-off changes of the
+forms, a floor of ``1e-14 lam``).  Newton on the KKT conditions with
 extended-precision residuals (double-double products, :mod:`gaitsearch.optimization.polish`)
 removes that, leaving the forms' own round-off; :func:`round_off` is set 40 to 70 times above
 the measured values at lam = 1e8 .. 1e12 (at lam ~ 1e3 .. 1e5, where the round-off is that of

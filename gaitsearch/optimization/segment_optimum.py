@@ -62,9 +62,9 @@ def estimate(d, noise, lam, p, P):
     (:mod:`gaitsearch.optimization.continuum`, Estimate).
 
     At the floor: the last two increments both within ``2 noise`` after an earlier increment above
-    it (the sequence was seen to converge into the round-off band; two in-band increments
-    alone are not enough: in the unpolished lam = 1e12 sequence of the former floor 1e-14 lam,
-    p = 4, 5, 6 lay in the band and p = 7 was 0.035 higher).
+    it (the sequence has converged into the round-off band; two in-band increments alone are
+    not enough: without the Newton polish, in a band of 1e-14 lam at lam = 1e12, p = 4, 5, 6
+    lie in the band and p = 7 is 0.035 higher).
     The error is then ``2 noise + max |last two increments|`` and refinement stops: further
     degrees only move P2 within the band.  NotConverged when the sequence decreases beyond
     round-off (nested spaces: the forms lost accuracy)."""

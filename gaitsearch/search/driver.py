@@ -92,7 +92,8 @@ CHUNK = 2048        # most rows per evaluation chunk (the memory budget may ask 
 PROBE = 4096        # rows of the first draw (the acceptance estimate and the ascent's starts)
 #: most rows per call of the forms path (32 bytes of output each: 8 MB): whole batches go to
 #: one call, whose row blocks a ThreadPoolExecutor's threads share (waking a worker costs
-#: ~0.7 ms on this machine, so 8192-row calls gained only 1.3x on 2 threads, 30,000-row ones 1.8x)
+#: ~0.7 ms, so 8192-row calls gain only 1.3x on 2 threads, 30,000-row ones 1.8x:
+#: benchmarks/bench_search.py)
 FORMS_CHUNK = 2**18
 MAP_THRESHOLD = 0.01
 MIN_FEASIBLE = 8    # blind rescaling must be expected to give at least this many feasible rows

@@ -79,7 +79,7 @@ Output folder
 
 Executors
 ---------
-Serial by default; ``workers=N`` starts ``N`` local processes (``spawn``, with
+Serial by default; ``workers=N`` starts ``N`` local processes (forked on Linux, with
 ``NUMBA_NUM_THREADS=1`` and one BLAS thread in each, see :func:`init_worker`); any
 :class:`concurrent.futures.Executor` runs the tasks as given; a Dask
 :class:`distributed.Client` (or ``client.get_executor()``), or ``scheduler="tcp://host:8786"``,
@@ -92,10 +92,10 @@ than recompiled.
 Modules: :mod:`~gaitsearch.sweep.spec` (parsing and validation), :mod:`~gaitsearch.sweep.tasks`
 (the task function), :mod:`~gaitsearch.sweep.store` (the output folder),
 :mod:`~gaitsearch.sweep.executors` (where tasks run), :mod:`~gaitsearch.sweep.driver`
-(:func:`sweep`, signals, :func:`plan`, :func:`check`).
+(:func:`sweep`, signals), :mod:`~gaitsearch.sweep.preview` (:func:`plan`, :func:`check`).
 """
-from gaitsearch.sweep.driver import (HANDLED_SIGNALS, Signals, SweepInterrupted, SweepResult,
-                                     check, plan, sweep)
+from gaitsearch.sweep.driver import HANDLED_SIGNALS, Signals, SweepInterrupted, SweepResult, sweep
+from gaitsearch.sweep.preview import check, plan
 from gaitsearch.sweep.executors import (SCHEDULER_TIMEOUT, SINGLE_THREAD_ENV, Engine,
                                         SchedulerError, init_worker, probe_scheduler)
 from gaitsearch.sweep.spec import (FORMAT, FORMAT_VERSION, KINDS, NAMED_CONTROLS, Spec,

@@ -4,8 +4,8 @@
 Local workers run with ``NUMBA_NUM_THREADS=1`` and one BLAS thread each (:func:`init_worker`):
 parallel over tasks, serial inside each.  On Linux they are forked from the driver, which has
 imported the package already, so a worker costs milliseconds to start instead of the ~1-3 s
-of imports and cache loading of a spawned one (what made short 2-worker sweeps slower than
-serial ones); they are started when the :class:`Engine` is made, before the driver opens the
+of imports and cache loading of a spawned one (which would make short 2-worker sweeps slower
+than serial ones); they are started when the :class:`Engine` is made, before the driver opens the
 sweep's folder, so no worker inherits the folder's lock.  Where forking is unsafe (Numba's
 thread pool already launched in the driver) or unavailable, or when
 ``GAITSEARCH_WORKER_START=spawn`` (or ``forkserver``) says so, they are spawned and import the

@@ -187,8 +187,8 @@ def _flush(a, rel=SUBNORMAL_GUARD):
     Far below round-off, so the forms do not change; but products of such parts are subnormal
     numbers, on which arithmetic is about a hundred times slower: at the quasi-static limit
     omega = 1e-150 (:data:`gaitsearch.asymptotics.quasi_static.OMEGA_STATIC`) the imaginary parts
-    ``Omega/kappa ~ 1e-156`` made the Gram products and SVDs of lam = 1e6 take 18 s instead of
-    1.5 s."""
+    ``Omega/kappa ~ 1e-156`` would make the Gram products and SVDs of lam = 1e6 take 18 s
+    instead of 1.5 s."""
     a = np.asarray(a)
     t = rel * float(np.abs(a).max(initial=0.0))
     if np.iscomplexobj(a):
