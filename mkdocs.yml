@@ -92,7 +92,7 @@ nav:
       - Sweeps: reference/sweep.md
       - Full model: reference/full_model.md
       - Utilities: reference/utilities.md
-  - Contributing to the docs: contributing.md
+  - Contributing: contributing.md
 plugins:
   - search
   - mkdocstrings:

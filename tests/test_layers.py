@@ -32,6 +32,18 @@ LAYERS = [
 ]
 FOUNDATION = 0
 
+#: the layers inside ``gaitsearch.weak``, bottom first: the two solvers of the first-order
+#: problem (spectral, finite differences) share only the functionals and the result type, the
+#: forms sit on both, the segment discretisation on the forms, and the evaluation on top
+WEAK_LAYERS = [
+    {"functionals", "result"},
+    {"spectral", "fd"},
+    {"forms"},
+    {"segment", "coupled_forms"},
+    {"evaluation"},
+    {""},                                            # the subpackage's __init__
+]
+
 
 def modules():
     """``{dotted name: (path, is_package)}`` of every module of the package."""
@@ -66,16 +78,17 @@ def import_graph():
     return graph
 
 
-def unit(module):
+def unit(module, depth=1):
+    """The unit of ``module`` at ``depth`` (1: in the package, 2: in a subpackage)."""
     parts = module.split(".")
-    return parts[1] if len(parts) > 1 else ""
+    return parts[depth] if len(parts) > depth else ""
 
 
-def layer(u):
-    for i, units in enumerate(LAYERS):
+def layer(u, layers=LAYERS):
+    for i, units in enumerate(layers):
         if u in units:
             return i
-    raise AssertionError(f"unit gaitsearch.{u} is in no layer: place it in LAYERS")
+    raise AssertionError(f"unit {u!r} is in no layer: place it in LAYERS (or WEAK_LAYERS)")
 
 
 def cycles(graph):
@@ -137,6 +150,22 @@ def test_no_upward_import_across_layers():
             if lb > la or (lb == la and la != FOUNDATION):
                 bad.append(f"{module} -> {target}")
     assert bad == []
+
+
+def test_no_upward_import_inside_weak():
+    """Inside ``gaitsearch.weak`` no import runs up :data:`WEAK_LAYERS` or across one of its
+    layers (the spectral and finite-difference solvers do not import each other)."""
+    bad = []
+    inside = {m: ts for m, ts in import_graph().items() if unit(m) == "weak"}
+    for module, targets in inside.items():
+        for target in targets:
+            a, b = unit(module, 2), unit(target, 2)
+            if unit(target) != "weak" or a == b:
+                continue
+            if layer(b, WEAK_LAYERS) >= layer(a, WEAK_LAYERS):
+                bad.append(f"{module} -> {target}")
+    assert bad == []
+    assert {unit(m, 2) for m in inside} == set().union(*WEAK_LAYERS)
 
 
 def test_every_unit_has_a_layer():

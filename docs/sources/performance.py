@@ -135,6 +135,13 @@ def import_rows(d):
              for r in d.itertuples()])
 
 
+def suite_rows(d):
+    return (["run", "tests", "left out (slow)", "CPU time", "wall time", "load average"],
+            [[str(r.run), str(r.tests), str(r.deselected), secs(r.cpu_seconds),
+              secs(r.wall_seconds), f"{sig(r.load_before, 2)} to {sig(r.load_after, 2)}"]
+             for r in d.itertuples()])
+
+
 def full_model_reference_summary_rows(d):
     return (["gait", "lambda", "target error", "solver, fixed grid", "solver, `tol` = target",
              "reference", "ratio (fixed grid)", "ratio (`tol`)"],
@@ -219,6 +226,12 @@ BENCHMARKS = [
               "runs): `import gaitsearch` imports its names on first use, so it costs less than "
               "its dependencies; the first use of the core names adds the package's own "
               "modules.", import_rows),
+    Benchmark("bench_suite", "The quick test suite", "python benchmarks/bench_suite.py",
+              "The developer's quick suite, `python -m pytest -q -m \"not slow\"`, with the "
+              "compiled kernels cached (after one warm-up run): CPU seconds of its processes "
+              "(one, as pytest runs the tests in one process: on idle cores its wall time) and "
+              "the wall time, with the machine's load average before and after each run.",
+              suite_rows),
     Benchmark("bench_full_model_reference_summary",
               "Full model: the spectral-element solver against its independent reference",
               "python benchmarks/bench_full_model_reference.py",
