@@ -97,12 +97,15 @@ SLOW = {
         "test_density_collapse_and_blow_up_are_errors_not_nan",
         "test_one_period_matches_scipy_radau",
         "test_step_doubling_resolves_a_large_amplitude_at_large_lambda",
+        "test_full_model_optimum",
     ),
     "test_full_model_adjoint": (
         "test_weak_limit_default_grid_follows_the_amplitude",
+        "test_optimiser_adds_steps_for_the_optimum_density_range",
     ),
     "test_full_model_continuum": (
         "test_mean_velocity_drives_the_segment_control_itself",
+        "test_segment_fields_match_the_fourier_control_they_were_fitted_to",
     ),
     "test_gallery": (
         "test_example_runs_and_writes_its_image",
@@ -110,6 +113,8 @@ SLOW = {
     "test_kernel_cache": (
         "test_damaged_cache_is_reported_once_cleared_and_recompiled",
         "test_unwritable_cache_locations_fall_back_with_one_warning",
+        "test_a_second_checkout_loads_the_kernels_of_the_first",
+        "test_damage_to_every_file_of_a_real_computation_repairs_bit_identically",
     ),
     "test_memory_budget": (
         "test_fd_forms_in_blocks_of_basis_vectors_are_the_same",
@@ -160,6 +165,20 @@ SLOW = {
     ),
     "test_workers": (
         "test_spawned_workers_still_work",
+    ),
+    "test_coupling": (
+        "test_coupled_segment_space_is_the_restricted_independent_one",
+        "test_coupled_never_beats_the_independent_optimum",
+    ),
+    "test_full_model_optimum": (
+        "test_segment_optimum_small_eps_is_the_weak_optimum",
+        "test_segment_optimum_at_finite_amplitude",
+    ),
+    "test_routes": (
+        "test_route_against_naive_reference",
+    ),
+    "test_interrupts": (
+        "test_sigint_storm_on_compiled_calls_never_gives_a_system_error",
     ),
 }
 

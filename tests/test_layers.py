@@ -5,11 +5,13 @@ The graph is read from the source (every ``import`` and ``from ... import`` of a
 module, those inside functions included), so it holds for the lazy imports too.  A *unit* is a
 top-level module or subpackage of ``gaitsearch``; :data:`LAYERS` orders them from the bottom:
 a unit may import its own modules and the units of lower layers, and in the foundation layer
-also its neighbours.  A new unit must be placed in :data:`LAYERS`.
+also its neighbours.  A new unit must be placed in :data:`LAYERS`; inside ``gaitsearch.weak``
+:data:`WEAK_LAYERS` orders the solvers' modules the same way.
 """
 from __future__ import annotations
 
 import ast
+import functools
 import re
 from pathlib import Path
 
@@ -45,6 +47,7 @@ WEAK_LAYERS = [
 ]
 
 
+@functools.lru_cache(maxsize=None)
 def modules():
     """``{dotted name: (path, is_package)}`` of every module of the package."""
     out = {}
@@ -55,8 +58,9 @@ def modules():
     return out
 
 
+@functools.lru_cache(maxsize=None)
 def import_graph():
-    """``{module: set of gaitsearch modules it imports}``."""
+    """``{module: set of gaitsearch modules it imports}`` (read once; not to be changed)."""
     mods = modules()
     graph = {}
     for name, (path, is_package) in mods.items():
