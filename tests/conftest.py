@@ -174,9 +174,6 @@ SLOW = {
         "test_segment_optimum_small_eps_is_the_weak_optimum",
         "test_segment_optimum_at_finite_amplitude",
     ),
-    "test_routes": (
-        "test_route_against_naive_reference",
-    ),
     "test_interrupts": (
         "test_sigint_storm_on_compiled_calls_never_gives_a_system_error",
     ),
