@@ -179,3 +179,36 @@ def test_full_model_optimum_summary():
     thr = s[s.kind == "gain threshold"].set_index("lam")
     assert thr["eps_gain_0.01"][1e6] == pytest.approx(2.0, rel=1e-12)
     assert thr["eps_gain_0.1"].isna().all() and thr.largest_eps[1e6] == 4.0
+
+
+# --- study_coupling: the diagnostics of the results page ------------------------------------
+# u1/s1 = r = t / (1 + i w) with t = tan(phi), w = omega tau, so 1/r = (1 + i w) / t: Re(1/r) =
+# 1/t and Im(1/r) = w/t.  reproducing() inverts through conj(r)/|r|^2; Coupling.ratio computes
+# r forwards from its chemical and mechanical gains, so the two share no algebra.
+@pytest.mark.parametrize("phi,tau", [(-1.0, 0.004), (0.7, 0.0), (-0.3, 0.05), (1.4, 0.001)])
+def test_coupling_reproducing_inverts_the_ratio(phi, tau):
+    study = load("study_coupling")
+    omega = gs.Basis().omega
+    got = study.reproducing(gs.Coupling(phi, tau).ratio(1, omega))
+    assert got == pytest.approx((phi, omega * tau), rel=1e-12, abs=1e-14)
+
+
+def test_coupling_reproducing_refuses_a_leading_ratio():
+    """u1 ahead of s1 (Re r and Im r of the same sign) needs tau < 0: no coupling gives it."""
+    study = load("study_coupling")
+    assert all(math.isnan(v) for v in study.reproducing(complex(-1.3, -0.02)))
+    assert all(math.isnan(v) for v in study.reproducing(complex(0.0, 0.5)))
+
+
+def test_coupling_ratio_fit_and_proportional_on_a_coupled_gait():
+    """A coupled gait's u1 is exactly r s1: the L2 fit returns its r with coherence 1, and
+    replacing u1 by r s1 changes none of its values."""
+    study = load("study_coupling")
+    c = gs.Coupling(-0.9, 0.01)
+    g = gs.optimize(gs.SegmentBasis(p=5), 30.0, coupling=c, estimate=False)
+    r, coherence, _ = study.ratio_fit(g.control)
+    assert r == pytest.approx(c.ratio(1, g.control.omega), rel=1e-9)
+    assert coherence == pytest.approx(1.0, abs=1e-12)
+    P2, C2, amplitude = study.proportional(g.control, r)
+    v = g.control.values()
+    assert (P2, C2, amplitude) == pytest.approx((v["P2"], v["C2"], v["amplitude"]), rel=1e-8)
