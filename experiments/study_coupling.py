@@ -364,7 +364,7 @@ def figure(table, maps, path_main, path_maps):
         row = table[np.isclose(table.lam, lam)]
         if len(row):
             a.plot(row.phi, np.arctan(row.omega_tau), "r*", ms=12)
-        ticks = [0, 0.1, 0.3, 1, 3, 10]
+        ticks = [0, 0.3, 1, 3, 10]
         a.set_yticks(np.arctan(ticks), [f"{v:g}" for v in ticks])
         a.set(xlabel=r"$\phi$", ylabel=r"$\omega\tau$", title=rf"$\lambda = {_lam_tex(lam)}$")
         fig.colorbar(im, ax=a, label="coupled / independent $P_2^*$")

@@ -41,6 +41,11 @@ def values(data):
     worst = pos.loc[pos.ratio_to_independent.idxmin()]
     maps = data("coupling_maps")
     infeasible = maps.groupby("lam").feasible.apply(lambda f: 1 - f.mean())
+    ind_P2 = {k: float(d.loc[np.isclose(d.lam, k), "P2_independent"].iloc[0])
+              for k in maps.lam.unique()}
+    half = {k: float((m.P2 / ind_P2[k] > 0.5).mean()) for k, m in maps.groupby("lam")}
+    top = max(maps.lam.unique())
+    m_top = maps[(maps.lam == top) & (maps.P2 / ind_P2[top] > 0.5)]
     big = pos[pos.lam >= 1e4]
     return dict(
         figure=data.figure("coupling"), maps_figure=data.figure("coupling_maps"),
@@ -93,4 +98,6 @@ def values(data):
         infeasible=", ".join(f"{pct(v, 2)} at $\\lambda = {tex(lam(k))}$"
                              for k, v in infeasible.items()),
         cpu=sig(s("cpu_seconds_total") / 60, 2),
+        half=", ".join(f"{pct(v, 2)} at $\\lambda = {tex(lam(k))}$" for k, v in half.items()),
+        top_lam=lam(top), top_phi_lo=sig(m_top.phi.min(), 3), top_phi_hi=sig(m_top.phi.max(), 3),
     )
