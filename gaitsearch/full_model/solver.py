@@ -32,8 +32,7 @@ import numpy as np
 from gaitsearch import memory, progress
 from gaitsearch.checks import integer, nonnegative_lam, positive_number
 from gaitsearch.controls.control import Control
-from gaitsearch.diagnostics import at_floor
-from gaitsearch.full_model import drive, kernels
+from gaitsearch.full_model import accuracy, drive, kernels
 from gaitsearch.full_model.errors import (DensityBlowUpError, DensityCollapseError,
                                           PeriodicStateError, SolverError)
 from gaitsearch.full_model.grid import CellGrid
@@ -124,21 +123,8 @@ class FullModelSolution:
 
     @property
     def mean_V_floor(self) -> float:
-        """The accuracy floor of :attr:`mean_V` (absolute): the periodicity defect carried to
-        V through the seam difference ``V = -(w_0 - w_{N-1}) / dc`` (a state error delta moves
-        ``w = s + log r`` by at most ``delta / r`` at each of the two seam cells), averaged
-        over the Nt values of the period as independent errors (divided by sqrt(Nt)), plus the
-        round-off of that mean, ``64 eps sqrt(Nt) max |V|``.  A bound, not an estimate:
-        measured on the travelling wave at eps = 0.1, ``<V> = -2.7e-13`` at lam = 1e12 against
-        the true 1e-34 (eq. (27) times eps^2), under this floor (2.5e-10); at lam = 1e10 and 1e6
-        ``|<V>|`` = 1e-17 and 8e-17 (true 1e-28, 9.8e-17) under 9e-15; at lam = 100 it is 7e-5
-        of ``<V>`` at eps = 0.1 and 1e-8 at eps = 1e-3; at eps = 32 (lam = 0, 192 steps, 2536
-        cells) 7% of ``<V>``, where the grid's error is 3e-4 of it."""
-        Nt = len(self.V)
-        dc = float(self.cells.dc[-1]) if self.cells is not None else 1.0 / max(self.grid[1], 1)
-        seam = float(min(self.rho[:, 0].min(), self.rho[:, -1].min()))
-        carried = 2.0 * self.residual / (max(seam, 1e-300) * dc * np.sqrt(Nt))
-        return carried + 64.0 * 2 * UNIT_ROUNDOFF * np.sqrt(Nt) * float(np.max(np.abs(self.V)))
+        """The accuracy floor of :attr:`mean_V` (:func:`.accuracy.mean_V_floor`)."""
+        return accuracy.mean_V_floor(self)
 
     @property
     def cost(self) -> float:
@@ -392,7 +378,7 @@ def periodic_state(ctrl, lam, eps, *, grid=None, tol=1e-9, max_periods=200,
     opts = _options(**options)
     if grid is not None:
         sol = _solve(ctrl, lam, eps, check_grid(grid, ctrl), opts, rho0)
-        progress.advance()          # one solve of a reported operation (gaitsearch.progress)
+        progress.advance()                  # one solve (gaitsearch.progress)
         return sol
     sol = _solve(ctrl, lam, eps, check_grid(default_grid(ctrl, lam), ctrl), opts, rho0)
     progress.advance()
@@ -476,12 +462,7 @@ def mean_velocity(ctrl, lam, eps, **options) -> float:
     **options
         Passed to :func:`periodic_state` (``grid=(Nt, Ny)``, ``tol``, ``rho_floor``, ...).
 
-    Warns
-    -----
-    DoubtfulResult
-        When ``|<V>|`` lies at or below the accuracy floor of its computation
-        (:attr:`FullModelSolution.mean_V_floor`): it is then returned as 0, not with the sign
-        its round-off happened to have (:mod:`gaitsearch.diagnostics`).
+    At or below its accuracy floor ``<V>`` is 0, with a warning (:mod:`.accuracy`).
 
     Examples
     --------
@@ -491,10 +472,7 @@ def mean_velocity(ctrl, lam, eps, **options) -> float:
     >>> round(V / 0.1**2, 3)
     0.08
     """
-    sol = periodic_state(ctrl, lam, eps, **options)
-    value, _ = at_floor("<V>", sol.mean_V, sol.mean_V_floor, stacklevel=3,
-                        why=f"full model at lam = {sol.lam:g}, eps = {sol.eps:g}")
-    return value
+    return accuracy.checked_mean_V(periodic_state(ctrl, lam, eps, **options), stacklevel=4)
 
 
 @interruptible
