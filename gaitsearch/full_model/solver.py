@@ -450,6 +450,7 @@ def _solution(sd, Nt, x, V, v, residual, phi, how, ctrl):
 def mean_velocity(ctrl, lam, eps, **options) -> float:
     """``<V>`` over a period of the full model (eq. (12), eq. (13)) driven by
     ``eps*s1`` and ``eps*u1``, at its periodic state; ``<V>/eps**2 -> P2`` as eps -> 0.
+    At or below its accuracy floor ``<V>`` is 0, with a warning (:mod:`.accuracy`).
 
     Parameters
     ----------
@@ -461,8 +462,6 @@ def mean_velocity(ctrl, lam, eps, **options) -> float:
     eps : float > 0
     **options
         Passed to :func:`periodic_state` (``grid=(Nt, Ny)``, ``tol``, ``rho_floor``, ...).
-
-    At or below its accuracy floor ``<V>`` is 0, with a warning (:mod:`.accuracy`).
 
     Examples
     --------
