@@ -1,18 +1,23 @@
-"""How the full-model optimiser's cost scales with the number of coordinates.
+"""How the full-model optimiser's cost scales with the number of coordinates, and its Hessian
+models.
 
 For the SegmentBasis of degree p = 4, 6, 8, 10 on the default graded mesh at lambda = 1e4 (n =
 142 to 334 whitened coordinates; the space of p = 6 contains the continuum optimum, the others
 start from its projection) and one lambda = 1e6 case, one call of
 :func:`gaitsearch.full_model.optimize` at eps = 1 on the default grid, with the CPU time split
 into the full-model solves (``periodic_state``), the adjoint gradients (``solution_gradient``)
-and the rest (trust-constr's SQP steps with the dense weak Hessian and its SR1 updates, the
-pull-back of the gradients, the start).  Per iteration the model's part is about constant in n
-(the solve and the adjoint do not see n; the gradient's contraction with the synthesis is O(n
-Ny)), and the rest is O(n^2) per CG iteration.
+and the rest (trust-constr's SQP steps with the dense weak Hessian, the pull-back of the
+gradients, the start).  Per iteration the model's part is about constant in n (the solve and the
+adjoint do not see n; the gradient's contraction with the synthesis is O(n Ny)), and the rest is
+O(n^2) per CG iteration.
 
-Writes ``bench_full_model_optimum.csv`` (one row per case: n, iterations, evaluations,
-gradients, CPU seconds of each part, per iteration, the KKT residual) to the output folder
-(results/ by default, data/ with ``--write-data``).  Run: ``python
+Each case runs twice, alternated: with the optimiser's Hessian models (the fixed weak Hessians,
+then SR1 from them where those do not reach a KKT point: ``hessian = "weak, then SR1"``) and
+with SR1 models from the start (``"SR1"``), so the two are compared side by side.
+
+Writes ``bench_full_model_optimum.csv`` (one row per case and Hessian model: n, iterations,
+evaluations, gradients, CPU seconds of each part, per iteration, the KKT residual) to the output
+folder (results/ by default, data/ with ``--write-data``).  Run: ``python
 benchmarks/bench_full_model_optimum.py [--quick] [--write-data]``; CPU time (process time),
 one process, single-threaded BLAS.
 """
@@ -57,21 +62,34 @@ class Timer:
         setattr(OPT, self.name, self.fn)
 
 
-def run(lam, p):
+HESSIANS = ("weak, then SR1", "SR1")
+
+
+def _sr1_only(sqp):
+    def wrapped(prob, x0, cost, amplitude, active, gauge, max_iter, gtol, quasi_newton):
+        return sqp(prob, x0, cost, amplitude, active, gauge, max_iter, gtol, True)
+    return wrapped
+
+
+def run(lam, p, hessian):
     basis = gs.SegmentBasis(p=p)
     fm.optimize(basis, lam, 0.05)                     # compile, caches of forms and mesh
     timers = [Timer("periodic_state"), Timer("solution_gradient")]
+    sqp = OPT._sqp
+    if hessian == "SR1":
+        OPT._sqp = _sr1_only(sqp)
     t = time.process_time()
     try:
         g = fm.optimize(basis, lam, EPS)
     finally:
+        OPT._sqp = sqp
         for tm in timers:
             tm.restore()
     total = time.process_time() - t
     solve, grad = timers
     rest = total - solve.seconds - grad.seconds
     it = max(g.iterations, 1)
-    return dict(lam=lam, p=p, n=g.dimension, eps=EPS, success=g.success,
+    return dict(lam=lam, p=p, n=g.dimension, eps=EPS, hessian=hessian, success=g.success,
                 kkt_residual=g.kkt_residual, iterations=g.iterations, solves=solve.calls,
                 gradients=grad.calls, cpu_total_s=total, cpu_solves_s=solve.seconds,
                 cpu_gradients_s=grad.seconds, cpu_rest_s=rest,
@@ -87,14 +105,15 @@ def main(argv=None):
     args = ap.parse_args(argv)
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     rows = []
-    for lam, p in (QUICK if args.quick else CASES):
-        rows.append(run(lam, p))
+    cases = [(lam, p, h) for lam, p in (QUICK if args.quick else CASES) for h in HESSIANS]
+    for lam, p, hessian in cases:
+        rows.append(run(lam, p, hessian))
         r = rows[-1]
-        print(f"lambda = {lam:g}, p = {p}, n = {r['n']}: {r['iterations']} iterations, "
-              f"{r['cpu_total_s']:.1f} s CPU (solves {r['cpu_solves_s']:.1f}, gradients "
-              f"{r['cpu_gradients_s']:.1f}, rest {r['cpu_rest_s']:.1f}); per iteration "
-              f"{r['per_iteration_model_s'] * 1e3:.0f} ms model, "
-              f"{r['per_iteration_rest_s'] * 1e3:.0f} ms rest", flush=True)
+        print(f"lambda = {lam:g}, p = {p}, n = {r['n']}, {hessian}: success {r['success']}, "
+              f"{r['iterations']} iterations, {r['cpu_total_s']:.1f} s CPU (solves "
+              f"{r['cpu_solves_s']:.1f}, gradients {r['cpu_gradients_s']:.1f}, rest "
+              f"{r['cpu_rest_s']:.1f}); per iteration {r['per_iteration_model_s'] * 1e3:.0f} ms "
+              f"model, {r['per_iteration_rest_s'] * 1e3:.0f} ms rest", flush=True)
     out = (Path(__file__).resolve().parents[1] / "data") if args.write_data else output_dir()
     out.mkdir(exist_ok=True)
     path = stamp(pd.DataFrame(rows), out / "bench_full_model_optimum.csv", script=__file__,

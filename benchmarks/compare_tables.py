@@ -46,9 +46,9 @@ UNIT_SCALE = re.compile(r"(.*_)?(gap|gap_certificate|excess_over_bound|excess_ov
 #: (a change of lambda by one ulp moves them as much): (table names, allowed deviation, why).  Within its allowance such a table is reported as "amplified", beyond it it fails; an
 #: infinite allowance also admits tables that differ in shape or text.
 MAXIMISER = ("Pi_log.*|TWtoSWtransition.*|mechchem|optP2.*|asymptotics_edge_approach"
-             "|full_model_optimum_shape|study_bases_transitions|study_extensions|study_maps")
+             "|study_bases_transitions|study_extensions|study_maps")
 FULL_MODEL = "full_model_breakdown.*|full_model_lambda"
-CHAOTIC = ("full_model_reranking|study_bases|study_bases_summary|study_convergence|"
+CHAOTIC = ("full_model_reranking|full_model_optimum.*|study_bases|study_bases_summary|study_convergence|"
            "study_convergence_summary|study_convergence_lambda_grid|study_fd_search|"
            "local_vs_certified.*")
 AMPLIFIED = [
@@ -63,7 +63,8 @@ AMPLIFIED = [
     (re.compile(rf"({FULL_MODEL})\.csv"), 1e-6,
      "the full model of the optima, whose controls differ as their maximisers do"),
     (re.compile(rf"({CHAOTIC})\.csv"), float("inf"),
-     "a search or local optimiser stopped by its budget: its path amplifies round-off"),
+     "a search or local optimiser stopped by its budget or tolerance: its path (iterations, "
+     "last digits) amplifies round-off"),
 ]
 _NUMBER = re.compile(r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?|nan|inf", re.IGNORECASE)
 

@@ -6,8 +6,9 @@ coordinates), and along the eps ladder :data:`EPS` :func:`gaitsearch.full_model.
 maximises the full model's <V> at full-model cost ``C / eps^2 = 1/2`` and amplitude <= 1, from
 the continuum optimum rescaled to that cost (the comparison: ``gain``).  The ladder of one
 lambda stops at the first eps where no optimum is found (the rescaled start leaves the density
-range, or the optimiser fails): the row records why, and the eps before it is the largest
-admissible one of the ladder.
+range, or the optimiser fails): the row records why.  :data:`BISECTIONS` more optima, each at
+the geometric mean of the largest eps with an optimum and the smallest without (``ladder`` =
+"bisection"), narrow down the largest admissible eps.
 
 Per case (``full_model_optimum.csv``): ``V_eps2 = <V>/eps^2`` of the optimum, ``P2_star`` (the
 continuum optimum P2*(lambda)), ``weak_V_eps2`` (the rescaled continuum optimum), ``gain``; the
@@ -18,7 +19,8 @@ the chemical share of the amplitude and of the full-model cost, and the signed t
 fractions of s1 and u1 (of their Fourier projections, L = 64).  ``full_model_optimum_summary.csv``:
 per eps the growth exponent of ``V_eps2`` in lambda (least squares over lambda = 1e4 .. 1e6,
 and between neighbours) against P2*'s; per lambda the eps at which the gain reaches 1 % and
-10 % (log-linear interpolation on the ladder).  The figure: ``V_eps2`` against lambda per eps
+10 % (log-linear interpolation on the ladder), the largest eps with an optimum and the
+smallest without.  The figure: ``V_eps2`` against lambda per eps
 with P2*; the gain against eps; the edge-layer width and the chemical share against eps.
 
 Resolution (``GAITSEARCH_RESOLUTION``): full, the study (lambda = 1e2 .. 1e6, :data:`EPS`);
@@ -60,6 +62,8 @@ COST, AMPLITUDE = 0.5, 1.0
 WORKERS = 2
 FIT_LAMS = (1e4, 1e5, 1e6)
 GAINS = (0.01, 0.10)
+#: bisections (in log eps) between the ladder's last optimum and its first failure
+BISECTIONS = 3
 #: Fourier modes of the projection the travelling fractions are measured on
 TRAVEL_L = 64
 
@@ -102,49 +106,69 @@ def _travelling(ctrl, field):
 
 
 def run_lambda(job):
-    """The eps ladder of one lambda: a list of rows (module docstring)."""
+    """The eps ladder of one lambda, and the bisections at its end: a list of rows (module
+    docstring)."""
     lam, ladder = job
     basis = continuum_basis(lam)
-    rows, weak_shape = [], None
+    rows, weak_shape = [], {}
+    ok = failed = None
     for eps in ladder:
-        c0 = time.process_time()
-        row = dict(lam=lam, eps=eps, p=basis.p)
-        try:
-            g = fm.optimize(basis, lam, eps, cost=COST, amplitude=AMPLITUDE)
-        except fm.FullModelError as exc:
-            row.update(status="start leaves the density range",
-                       reason=f"{type(exc).__name__}: {exc}", cpu_s=time.process_time() - c0)
-            rows.append(row)
+        rows.append(_case(basis, lam, eps, weak_shape))
+        if rows[-1]["status"] != "converged":
+            failed = eps
             break
-        if weak_shape is None:
-            weak_shape = structure(g.weak_control)
-        sol = g.solution
-        status = "converged" if g.success else "not converged"
-        if g.gain is None:
-            status = "no equal-cost comparison"
-        row.update(
-            status=status, reason="" if g.success else g.message, dimension=g.dimension,
-            V_eps2=g.mean_V / eps**2, P2_star=g.weak_P2,
-            weak_V_eps2=(None if g.weak_mean_V_at_cost is None
-                         else g.weak_mean_V_at_cost / eps**2),
-            gain=g.gain, V_over_P2=g.mean_V / eps**2 / g.weak_P2, P2_of_optimum=g.P2,
-            cost=g.cost, cost_error=g.cost_error, amplitude=g.amplitude,
-            weak_cost=g.weak_cost, weak_amplitude_at_cost=g.weak_amplitude_at_cost,
-            kkt_residual=g.kkt_residual, mu=g.mu, nu=g.nu, amplitude_active=g.amplitude_active,
-            chem_cost_share=sol.cost_chem / sol.cost,
-            **structure(g.control),
-            **{f"weak_{k}": v for k, v in weak_shape.items()},
-            rho_min=sol.rho_min, rho_max=sol.rho_max, Nt=sol.grid[0], cells=sol.grid[1],
-            iterations=g.iterations, evaluations=g.evaluations, rejected=g.rejected,
-            rounds=g.rounds, message=g.message, cpu_s=time.process_time() - c0,
-            control=g.control.to_json())
-        rows.append(row)
-        print(f"lambda = {lam:g}, eps = {eps:g}: {status}, <V>/eps^2 = {row['V_eps2']:.6g}, "
-              f"gain {row['gain'] if row['gain'] is None else round(row['gain'], 5)}, "
-              f"{g.iterations} iterations, {row['cpu_s']:.1f} s CPU", flush=True)
-        if not g.success:
+        ok = eps
+    for _ in range(BISECTIONS if failed is not None and ok is not None else 0):
+        eps = float(f"{np.sqrt(ok * failed):.3g}")
+        if not ok < eps < failed:
             break
+        rows.append(_case(basis, lam, eps, weak_shape, ladder="bisection"))
+        if rows[-1]["status"] == "converged":
+            ok = eps
+        else:
+            failed = eps
     return rows
+
+
+def _case(basis, lam, eps, weak_shape, ladder="ladder"):
+    """One optimum: its row (module docstring); ``weak_shape`` caches the structure of the
+    start (the same at every eps)."""
+    c0 = time.process_time()
+    row = dict(lam=lam, eps=eps, ladder=ladder, p=basis.p)
+    try:
+        g = fm.optimize(basis, lam, eps, cost=COST, amplitude=AMPLITUDE)
+    except fm.FullModelError as exc:
+        row.update(status="no admissible start", reason=f"{type(exc).__name__}: {exc}",
+                   cpu_s=time.process_time() - c0)
+        print(f"lambda = {lam:g}, eps = {eps:g}: {row['status']} ({row['reason'][:200]})",
+              flush=True)
+        return row
+    if not weak_shape:
+        weak_shape.update(structure(g.weak_control))
+    sol = g.solution
+    status = "converged" if g.success else "not converged"
+    if g.gain is None:
+        status = "no equal-cost comparison"
+    row.update(
+        status=status, reason="" if g.success else g.message, dimension=g.dimension,
+        V_eps2=g.mean_V / eps**2, P2_star=g.weak_P2,
+        weak_V_eps2=(None if g.weak_mean_V_at_cost is None
+                     else g.weak_mean_V_at_cost / eps**2),
+        gain=g.gain, V_over_P2=g.mean_V / eps**2 / g.weak_P2, P2_of_optimum=g.P2,
+        cost=g.cost, cost_error=g.cost_error, amplitude=g.amplitude,
+        weak_cost=g.weak_cost, weak_amplitude_at_cost=g.weak_amplitude_at_cost,
+        kkt_residual=g.kkt_residual, mu=g.mu, nu=g.nu, amplitude_active=g.amplitude_active,
+        chem_cost_share=sol.cost_chem / sol.cost,
+        **structure(g.control),
+        **{f"weak_{k}": v for k, v in weak_shape.items()},
+        rho_min=sol.rho_min, rho_max=sol.rho_max, Nt=sol.grid[0], cells=sol.grid[1],
+        iterations=g.iterations, evaluations=g.evaluations, rejected=g.rejected,
+        rounds=g.rounds, message=g.message, cpu_s=time.process_time() - c0,
+        control=g.control.to_json())
+    print(f"lambda = {lam:g}, eps = {eps:g}: {status}, <V>/eps^2 = {row['V_eps2']:.6g}, "
+          f"gain {row['gain'] if row['gain'] is None else round(row['gain'], 5)}, "
+          f"{g.iterations} iterations, {row['cpu_s']:.1f} s CPU", flush=True)
+    return row
 
 
 def summary(table):
@@ -154,7 +178,8 @@ def summary(table):
     star = ok.drop_duplicates("lam").set_index("lam").P2_star
     fit = [lam for lam in FIT_LAMS if lam in star.index]
     star_exp = float(np.polyfit(np.log(fit), np.log(star[fit]), 1)[0]) if len(fit) > 1 else None
-    for eps, g in ok.groupby("eps"):
+    ladder = ok[ok.ladder == "ladder"] if "ladder" in ok else ok
+    for eps, g in ladder.groupby("eps"):
         g = g.set_index("lam").sort_index()
         have = [lam for lam in FIT_LAMS if lam in g.index]
         row = dict(kind="growth exponent", eps=eps, lams=" ".join(f"{v:g}" for v in have),
@@ -168,7 +193,10 @@ def summary(table):
         rows.append(row)
     for lam, g in ok.groupby("lam"):
         g = g.sort_values("eps")
-        row = dict(kind="gain threshold", lam=lam, largest_eps=float(g.eps.max()))
+        failed = table[(table.lam == lam) & (table.status != "converged")].sort_values("eps")
+        row = dict(kind="gain threshold", lam=lam, largest_eps=float(g.eps.max()),
+                   failed_eps=float(failed.eps.iloc[0]) if len(failed) else None,
+                   failed_status=failed.status.iloc[0] if len(failed) else None)
         for q in GAINS:
             row[f"eps_gain_{q:g}"] = _crossing(g.eps.to_numpy(), g.gain.to_numpy() - 1.0, q)
         rows.append(row)
@@ -197,7 +225,7 @@ def plot(table, path):
     star = ok.drop_duplicates("lam").sort_values("lam")
     ax.loglog(star.lam, star.P2_star, "k-", lw=2, label=r"$P_2^*(\lambda)$ (weak)")
     cmap = plt.get_cmap("viridis")
-    eps_all = sorted(ok.eps.unique())
+    eps_all = sorted((ok[ok.ladder == "ladder"] if "ladder" in ok else ok).eps.unique())
     for i, eps in enumerate(eps_all):
         g = ok[ok.eps == eps].sort_values("lam")
         ax.loglog(g.lam, g.V_eps2, "o-", ms=3, color=cmap(i / max(len(eps_all) - 1, 1)),

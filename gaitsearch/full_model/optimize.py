@@ -27,18 +27,26 @@ Method: trust-region SQP (scipy's ``trust-constr``, Byrd-Omojokun steps with pro
 ``-<V>/eps**2``, with the exact gradients of the discrete <V> and C (the discrete adjoint) and,
 as the model of the Lagrangian's Hessian, the weak problem's: ``-2 P`` for the objective,
 ``2 C`` and ``2 A`` for the constraints (exact as eps -> 0, where the full problem is the weak
-one; no quasi-Newton matrix to learn, no dense update).  The amplitude bound is handled by an
-active set: first as an equality (the weak optima have it active), and if its multiplier at
-the end has the wrong sign, again with the cost alone, from there.  Convergence is certified by
-the KKT conditions at the returned point: the multipliers by least squares from the gradients,
-the residual ``|grad(-V) + mu grad C + nu grad A|_inf / |grad V|_inf`` (``kkt_residual``),
-``nu >= 0``, and the constraints' violations (``cost_error``, ``amplitude`` against the
-bound).
+one).  Where that fixed model does not reach a KKT point (at large eps the full problem's
+curvature departs from the weak one's), the run goes on from where it stopped with SR1
+quasi-Newton models started from the same weak Hessians, and the better of the two points (the
+smaller KKT residual) is kept.  The fixed model first: it needs 1.2 to 3 times fewer
+iterations than SR1 up to eps = 1 and converges where SR1 wanders off
+(``benchmarks/bench_full_model_optimum.py`` measures both).  A linear time-phase gauge (the
+control's shift in time is orthogonal to the step) removes the near-flat direction that the
+time discretisation's slight breaking of the shift symmetry leaves.  The amplitude bound is
+handled by an active set: first as an equality (the weak optima have it active), and if its
+multiplier at the end has the wrong sign, again with the cost alone, from there.  Convergence
+is certified by the KKT conditions at the returned point: the multipliers by least squares from
+the gradients, the residual ``|grad(-V) + mu grad C + nu grad A|_inf / |grad V|_inf``
+(``kkt_residual``), ``nu >= 0``, and the constraints' violations (``cost_error``,
+``amplitude`` against the bound).
 
 Cost per iteration: one full-model solve at the trial point and, where it is accepted, one
 adjoint gradient (about two solves' work whatever the number of coordinates n; its contraction
 with the control's synthesis is O(n Ny)), plus the SQP step's projected CG: O(n^2) per CG
-iteration with the dense weak Hessian, at most a few tens of iterations.  At n = 300-600 the
+iteration with the dense weak Hessian (and the SR1 update, O(n^2), where it is used), at most a
+few tens of CG iterations.  At n = 300-600 the
 linear algebra is milliseconds against tens to hundreds of milliseconds of a solve
 (``benchmarks/bench_full_model_optimum.py`` measures both).
 
@@ -276,9 +284,6 @@ def continuum_basis(lam, tol=1e-4, **kwargs) -> SegmentBasis:
     return SegmentBasis(p=g.control.disc.p, K=g.control.K, omega=g.omega)
 
 
-QUASI_NEWTON = True
-
-
 class _WeakSR1(SR1):
     """SR1 updates of a Hessian model that starts from the weak problem's (module docstring)."""
 
@@ -370,9 +375,34 @@ def kkt(space, grad_V, grad_C, x, amplitude_active, gauge):
     return res, float(m[0]), (float(m[1]) if amplitude_active else 0.0)
 
 
-def _sqp(prob, x0, cost, amplitude, active, gauge, max_iter, gtol):
-    """One trust-constr run from x0 with the amplitude an equality (active) or left out:
-    ``(x, iterations, message)``, x accepted (module docstring)."""
+def _run(prob, x0, cost, amplitude, active, gauge, max_iter, gtol, kkt_tol):
+    """The fixed weak Hessian model from x0, then SR1 from its end where that is no KKT point
+    (module docstring, Method): ``(x, residual, mu, nu, iterations, message)`` of the better
+    point; SolverError where not even x0 is admissible on the run's grid."""
+    x, n, message = _sqp(prob, x0, cost, amplitude, active, gauge, max_iter, gtol, False)
+    if x is None:
+        raise SolverError(f"no admissible point: the start is rejected on the grid "
+                          f"{prob.options['grid'][0]} steps x {prob.options['grid'][1]} "
+                          f"({message})")
+    best = (x, *kkt(prob.space, *prob.gradients(x), x, active, gauge), n, message)
+    if best[1] <= kkt_tol:
+        return best
+    y, m, msg = _sqp(prob, x, cost, amplitude, active, gauge, max_iter, gtol, True)
+    n += m
+    if y is not None:
+        r = kkt(prob.space, *prob.gradients(y), y, active, gauge)
+        (Vx, Cx), (Vy, Cy) = prob.at(x), prob.at(y)
+        e2 = prob.eps**2
+        if (r[0] < best[1] and Vy >= Vx * (1 - kkt_tol)
+                and abs(Cy / e2 - cost) <= max(abs(Cx / e2 - cost), kkt_tol * cost)):
+            return (y, *r, n, f"{msg} (SR1 after the fixed weak model)")
+    return best[:4] + (n, best[5])
+
+
+def _sqp(prob, x0, cost, amplitude, active, gauge, max_iter, gtol, quasi_newton):
+    """One trust-constr run from x0 with the amplitude an equality (active) or left out, the
+    Hessian models fixed at the weak ones or SR1 from them (``quasi_newton``):
+    ``(x, iterations, message)``, x accepted or None where no point was (module docstring)."""
     sp, e2 = prob.space, prob.eps**2
     H_obj = -2.0 * sp.P
     H_C, H_A = 2.0 * sp.C, 2.0 * sp.A
@@ -398,7 +428,7 @@ def _sqp(prob, x0, cost, amplitude, active, gauge, max_iter, gtol):
         return np.array(rows)
 
     lb = np.array([cost, amplitude] if active else [cost])
-    if QUASI_NEWTON:
+    if quasi_newton:
         con = [NonlinearConstraint(lambda x: c(x)[:1], lb[:1], lb[:1], jac=lambda x: jac(x)[:1],
                                    hess=_WeakSR1(H_C))]
         if active:
@@ -481,16 +511,14 @@ def optimize(basis, lam, eps, cost=0.5, amplitude=1.0, *, start=None, max_iter=2
     if fixed_grid and cells is not None:
         raise ValueError("give grid or cells, not both")
     options = _fixed_steps(space.control(xw), lam, eps, options, cells)
-    weak_sol = periodic_state(space.control(xw), lam, eps, **options)
-    try:
-        scale, scaled = _at_cost(space.control(xw), lam, eps, cost, weak_sol, options)
-        xs = scale * xw
-        V_at_cost, A_at_cost = scaled.mean_V, space.amplitude(xs)
-    except FullModelError:
-        xs, V_at_cost, A_at_cost = xw, None, None
-    # start feasible where the rescaled gait is within the bound; else on the bound
-    x = xs if A_at_cost is None or A_at_cost <= amplitude else xs * np.sqrt(
-        amplitude / A_at_cost)
+    weak_sol, xs, V_at_cost, A_at_cost, x = _rescaled_start(space, xw, lam, eps, cost,
+                                                            amplitude, options)
+    if not fixed_grid:                # steps on which the start itself needs no substeps
+        grid = options["grid"]
+        options = _fixed_steps(space.control(x), lam, eps, options, None)
+        if options["grid"] != grid:
+            weak_sol, xs, V_at_cost, A_at_cost, x = _rescaled_start(space, xw, lam, eps, cost,
+                                                                    amplitude, options)
     gauge = space.phase_generator(x)
     gauge /= np.linalg.norm(gauge)
     active = True
@@ -499,11 +527,10 @@ def optimize(basis, lam, eps, cost=0.5, amplitude=1.0, *, start=None, max_iter=2
     while rounds < MAX_ROUNDS + 1:
         rounds += 1
         prob = _Problem(space, lam, eps, options, method)
-        x, n, message = _sqp(prob, x, cost, amplitude, active, gauge, max_iter, gtol)
+        x, res, mu, nu, n, message = _run(prob, x, cost, amplitude, active, gauge, max_iter,
+                                          gtol, kkt_tol)
         nit, evaluations, rejected = nit + n, evaluations + prob.evaluations, (
             rejected + prob.rejected)
-        gV, gC = prob.gradients(x)
-        res, mu, nu = kkt(space, gV, gC, x, active, gauge)
         if active and nu < 0 and rounds <= MAX_ROUNDS:
             active = False                    # the bound pushes the wrong way: release it
             x = x * (1 - 1e-3)
@@ -539,6 +566,21 @@ def optimize(basis, lam, eps, cost=0.5, amplitude=1.0, *, start=None, max_iter=2
         dimension=space.n, iterations=nit, evaluations=evaluations, rejected=rejected,
         rounds=rounds, seconds=time.process_time() - c0, success=success, message=message,
         solution=sol)
+
+
+def _rescaled_start(space, xw, lam, eps, cost, amplitude, options):
+    """The weak optimum xw at this eps and rescaled to the full-model cost: ``(its state, the
+    rescaled coordinates xs, their <V> and amplitude, the start x)``; x is xs where its amplitude
+    is within the bound, else xs scaled onto the bound; <V> and amplitude None (and xs = xw)
+    where the rescaled gait leaves the density range."""
+    weak_sol = periodic_state(space.control(xw), lam, eps, **options)
+    try:
+        scale, scaled = _at_cost(space.control(xw), lam, eps, cost, weak_sol, options)
+    except FullModelError:
+        return weak_sol, xw, None, None, xw
+    xs = scale * xw
+    A = space.amplitude(xs)
+    return weak_sol, xs, scaled.mean_V, A, (xs if A <= amplitude else xs * np.sqrt(amplitude / A))
 
 
 def _weak_start(space, start):
