@@ -28,10 +28,13 @@ quick (the main job), one case (lambda = 1e2, eps = 0.5) into results/.  Every o
 control is kept in ``full_model_optimum_controls.json`` (key ``"lambda eps"``, the
 :meth:`~gaitsearch.weak.segment.control.SegmentControl.to_json` of each), from which
 ``benchmarks/check_full_model_optimum.py`` evaluates them with the independent reference.
-The lambdas run on :data:`WORKERS` processes, longest first; each row records its CPU seconds.
-Run: ``python experiments/full_model_optimum.py``; data/ through
-``python experiments/run_all.py --full --write-data --only full_model_optimum``.
+The lambdas run on :data:`WORKERS` processes (``--workers N``: up to one per lambda), longest
+first; each row records its CPU seconds.  ``--max-eps E`` ends the ladder at E (a budget: the
+largest admissible eps is then not sought), ``--bisections N`` sets :data:`BISECTIONS`.  Run:
+``python experiments/full_model_optimum.py [--workers N] [--max-eps E] [--bisections N]``;
+data/ through ``python experiments/run_all.py --full --write-data --only full_model_optimum``.
 """
+import argparse
 import json
 import os
 import time
@@ -108,7 +111,7 @@ def _travelling(ctrl, field):
 def run_lambda(job):
     """The eps ladder of one lambda, and the bisections at its end: a list of rows (module
     docstring)."""
-    lam, ladder = job
+    lam, ladder, bisections = job
     basis = continuum_basis(lam)
     rows, weak_shape = [], {}
     ok = failed = None
@@ -118,7 +121,7 @@ def run_lambda(job):
             failed = eps
             break
         ok = eps
-    for _ in range(BISECTIONS if failed is not None and ok is not None else 0):
+    for _ in range(bisections if failed is not None and ok is not None else 0):
         eps = float(f"{np.sqrt(ok * failed):.3g}")
         if not ok < eps < failed:
             break
@@ -254,11 +257,22 @@ def plot(table, path):
     plt.close(fig)
 
 
-def main():
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--workers", type=int, default=WORKERS,
+                    help=f"processes, one lambda each at a time (default {WORKERS})")
+    ap.add_argument("--max-eps", type=float, default=None,
+                    help="end the ladder at this eps (default: the whole of EPS)")
+    ap.add_argument("--bisections", type=int, default=BISECTIONS,
+                    help=f"bisections after the ladder's first failure (default {BISECTIONS})")
+    args = ap.parse_args(argv)
+    workers = max(1, args.workers)
     level = resolution()
     t0, c0 = time.perf_counter(), time.process_time()
-    jobs = [(lam, EPS) for lam in LAMS[::-1]] if level == "full" else list(QUICK)
-    with ProcessPoolExecutor(min(WORKERS, len(jobs))) as pool:
+    ladder = tuple(e for e in EPS if args.max_eps is None or e <= args.max_eps)
+    jobs = ([(lam, ladder, args.bisections) for lam in LAMS[::-1]] if level == "full"
+            else [(lam, eps, args.bisections) for lam, eps in QUICK])
+    with ProcessPoolExecutor(min(workers, len(jobs))) as pool:
         rows = [r for rs in pool.map(run_lambda, jobs) for r in rs]
     table = pd.DataFrame(rows).sort_values(["lam", "eps"]).reset_index(drop=True)
     controls = {f"{r.lam:g} {r.eps:g}": json.loads(r.control) for r in table.itertuples()
@@ -267,7 +281,8 @@ def main():
     summ = summary(table)
     OUT.mkdir(exist_ok=True)
     params = dict(level=level, lams=[j[0] for j in jobs], eps=list(jobs[0][1]), cost=COST,
-                  amplitude=AMPLITUDE, workers=WORKERS, fit_lams=list(FIT_LAMS),
+                  amplitude=AMPLITUDE, max_eps=args.max_eps, bisections=args.bisections,
+                  workers=workers, fit_lams=list(FIT_LAMS),
                   travel_L=TRAVEL_L, machine=f"{os.cpu_count()} cores")
     paths = [stamp(table, OUT / "full_model_optimum.csv", script=__file__, params=params),
              stamp(summ, OUT / "full_model_optimum_summary.csv", script=__file__,
