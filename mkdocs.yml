@@ -51,6 +51,7 @@ nav:
       - The paper reproduced: results/ansatz.md
       - Richer Fourier bases and the search: results/bases.md
       - "Finite amplitude: the full model": results/full-model.md
+      - "The full model's optimum": results/full-model-optimum.md
   - Validation: validation.md
   - Performance: performance.md
   - How-to:

@@ -232,7 +232,7 @@ def plot(table, path):
     for i, eps in enumerate(eps_all):
         g = ok[ok.eps == eps].sort_values("lam")
         ax.loglog(g.lam, g.V_eps2, "o-", ms=3, color=cmap(i / max(len(eps_all) - 1, 1)),
-                  label=rf"$\varepsilon = {eps:g}$" if i % 2 == 0 else None)
+                  label=rf"$\varepsilon = {eps:g}$")
     ax.set(xlabel=r"$\lambda$", ylabel=r"optimal $\langle V\rangle/\varepsilon^2$",
            title=r"full-model optimum at $C/\varepsilon^2 = 1/2$")
     ax.legend(fontsize=7, ncol=2)

@@ -9,4 +9,5 @@ PAGE = "results/index.md"
 def values(data):
     """The numbers of the continuum, frequency and full-model pages that the answer quotes."""
     return {key: load(name).values(data)
-            for key, name in (("cont", "continuum"), ("freq", "frequency"), ("full", "full_model"))}
+            for key, name in (("cont", "continuum"), ("freq", "frequency"), ("full", "full_model"),
+                              ("fmo", "full_model_optimum"))}

@@ -1,9 +1,7 @@
 """Finite amplitude: where the weak theory holds, and the full model at the continuum optima."""
 from __future__ import annotations
 
-import numpy as np
-
-from _lib import lam, pct, sci, sig, table
+from _lib import lam, sig, table
 
 PAGE = "results/full-model.md"
 
@@ -23,24 +21,9 @@ def values(data):
     neg = fl[fl.correction_coeff < 0].lam
     pos = fl[fl.correction_coeff > 0].lam
     bounded = fl[fl.eps_max_bound == "lower"]
-    fo = data("full_model_optimum")
-    eps_values = sorted(fo.eps.unique())
-    gain_rows = [[sig(e, 2)] + [sig(fo[(fo.eps == e) & (fo.lam == x)].gain.iloc[0], 5)
-                                for x in sorted(fo.lam.unique())] for e in eps_values]
-    cont = data("continuum_omega")
-    cont = cont[cont.K == 1].set_index("lam")
-    compare = []
-    for x in (1e4, 1e6):
-        row = fo[(fo.lam == x) & (fo.eps == 1.0)].iloc[0]
-        flr = fl[fl.lam == x].iloc[0]
-        compare.append(dict(lam=lam(x), P2_L8=sig(row.P2_weak, 4),
-                            P2_cont=sig(cont.loc[x, "P2_at_4pi2"], 4),
-                            V_L8=sig(row.mean_V, 4), V_cont=sig(flr["V_at_C0.5"], 4),
-                            ratio=sig(flr["V_at_C0.5"] / row.mean_V, 3)))
     return dict(
         breakdown_figure=data.figure("full_model_breakdown"),
         lambda_figure=data.figure("full_model_lambda"),
-        optimum_figure=data.figure("full_model_optimum"),
         breakdown_table=table([r"$\lambda$", "certified optimum of", r"$c$ in $1 + c\epsilon^2$",
                                r"$\epsilon$ where the weak prediction is 10% off"], b_rows),
         c_lo=sig(b10.correction_coeff.min(), 2), c_hi=sig(b10.correction_coeff.max(), 2),
@@ -60,8 +43,4 @@ def values(data):
         P2_exp=sig(big.loc["P2", "exponent"], 3),
         peak_lo=sig(fl[fl.lam >= 1e3].eps_max_f1_peak.min(), 2),
         peak_hi=sig(fl[fl.lam >= 1e3].eps_max_f1_peak.max(), 2),
-        gain_table=table([r"$\epsilon$ \ $\lambda$"] + [lam(x) for x in sorted(fo.lam.unique())],
-                         gain_rows),
-        all_converged=bool((fo.status == "converged").all()), n_runs=len(fo),
-        compare=compare, L=int(fo.L.iloc[0]), n_coef=int(fo.coefficients.iloc[0]),
     )

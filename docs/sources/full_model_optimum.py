@@ -1,0 +1,97 @@
+"""The full model's own optimum in the edge-resolving space, lambda = 1e2 .. 1e6."""
+from __future__ import annotations
+
+import numpy as np
+
+from _lib import lam, pct, sci, sig, table
+
+PAGE = "results/full-model-optimum.md"
+SHOWN_EPS = (0.05, 0.2, 0.5, 1.0, 1.4, 2.0, 2.8, 4.0)
+
+
+def top_lam_row(ok, pick):
+    """The row of the largest lambda at its smallest (pick=min) or largest (max) eps."""
+    g = ok[ok.lam == ok.lam.max()]
+    return g[g.eps == pick(g.eps)].iloc[0]
+
+
+def tex_lam(x):
+    return f"10^{{{int(round(np.log10(x)))}}}"
+
+
+def values(data):
+    t = data("full_model_optimum")
+    s = data("full_model_optimum_summary")
+    ok = t[t.status == "converged"]
+    max_eps = (data.meta("full_model_optimum").get("params") or {}).get("max_eps")
+    lams = sorted(ok.lam.unique())
+    star = ok.drop_duplicates("lam").set_index("lam").P2_star
+    eps_rows = [e for e in sorted(ok.eps.unique()) if e in SHOWN_EPS]
+    cell = {(r.lam, r.eps): r for r in ok.itertuples()}
+
+    def vcell(x, e):
+        r = cell.get((x, e))
+        return "–" if r is None else f"{sig(r.V_eps2, 4)} ({pct(r.gain - 1, 2)})"
+
+    v_rows = [[r"$P_2^*$"] + [sig(star[x], 4) for x in lams]]
+    v_rows += [[sig(e, 2)] + [vcell(x, e) for x in lams] for e in eps_rows]
+    growth = s[s.kind == "growth exponent"].dropna(subset=["exponent"])
+    growth = growth[growth.lams == "10000 100000 1e+06"]
+    pairs = list(zip(lams[:-1], lams[1:]))
+    keys = [f"exponent_{a:g}_{b:g}" for a, b in pairs]
+    g_rows = [[r"$P_2^*$", sig(growth.P2_star_exponent.iloc[0], 3)]
+              + [sig(np.log(star[b] / star[a]) / np.log(b / a), 3) for a, b in pairs]]
+    g_rows += [[sig(r.eps, 2), sig(r.exponent, 3)] + [sig(r[k], 3) for k in keys]
+               for _, r in growth.iterrows()]
+    thr = s[s.kind == "gain threshold"]
+    t_rows = [[lam(r.lam), "–" if np.isnan(r["eps_gain_0.01"]) else sig(r["eps_gain_0.01"], 2),
+               "–" if np.isnan(r["eps_gain_0.1"]) else sig(r["eps_gain_0.1"], 2),
+               sig(r.largest_eps, 2)] for _, r in thr.iterrows()]
+    ends = []
+    for x in lams:
+        last = t[t.lam == x].iloc[-1]
+        ends.append(dict(lam=lam(x), eps=sig(last.eps, 2), status=last.status,
+                         reason=str(last.get("reason", ""))[:160]))
+    st_rows = []
+    for x in lams:
+        for e in (0.05, 1.0, float(ok[ok.lam == x].eps.max())):
+            r = cell.get((x, e))
+            if r is None:
+                continue
+            st_rows.append([lam(x), sig(e, 2), sig(r.d50_over_layer, 3),
+                            pct(r.chem_amplitude_share, 2), pct(r.chem_cost_share, 2),
+                            sig(r.s_travelling, 2), sig(r.u_travelling, 2)])
+    top = growth.iloc[-1] if len(growth) else None
+    ratio = ok[ok.eps == 1.0].set_index("lam")
+    at1 = growth[growth.eps == 1.0]
+    return dict(
+        figure=data.figure("full_model_optimum"),
+        v_table=table([r"$\epsilon$ \ $\lambda$"] + [lam(x) for x in lams], v_rows),
+        growth_table=table([r"$\epsilon$", r"exponent, $10^4 \ldots 10^6$"]
+                           + [rf"${tex_lam(a)} \to {tex_lam(b)}$" for a, b in pairs], g_rows),
+        star_exp=sig(growth.P2_star_exponent.iloc[0], 3) if len(growth) else "–",
+        threshold_table=table([r"$\lambda$", "gain 1 %", "gain 10 %", r"largest $\epsilon$"],
+                              t_rows),
+        structure_table=table([r"$\lambda$", r"$\epsilon$", r"$d_{50}/\lvert\kappa\rvert^{-1/2}$",
+                               "chemical share of the amplitude", "chemical cost / cost",
+                               r"travelling $s_1$", r"travelling $u_1$"], st_rows),
+        ends=ends, top_eps=sig(top.eps, 2) if top is not None else "–",
+        top_exp=sig(top.exponent, 3) if top is not None else "–",
+        ratio_lo=sig((ratio.V_eps2 / ratio.P2_star).min(), 3),
+        ratio_hi=sig((ratio.V_eps2 / ratio.P2_star).max(), 3),
+        n_lo=int(ok.dimension.min()), n_hi=int(ok.dimension.max()),
+        kkt_max=sci(ok.kkt_residual.max(), 1), cost_err=sci(ok.cost_error.max(), 1),
+        cpu_1e6=sig(ok[(ok.lam == 1e6) & (ok.eps == 1.0)].cpu_s.iloc[0], 2)
+        if len(ok[(ok.lam == 1e6) & (ok.eps == 1.0)]) else "–",
+        n_runs=len(ok),
+        d50_lo_eps=sig(top_lam_row(ok, min).d50_over_layer, 2),
+        d50_hi_eps=sig(top_lam_row(ok, max).d50_over_layer, 2),
+        hi_eps=sig(top_lam_row(ok, max).eps, 2),
+        chem_lo_eps=pct(top_lam_row(ok, min).chem_amplitude_share, 2),
+        chem_hi_eps=pct(top_lam_row(ok, max).chem_amplitude_share, 2),
+        travel_max=sig(ok[ok.lam >= 1e3][["s_travelling", "u_travelling"]].abs().max().max(), 2),
+        max_eps=sig(max_eps, 2) if max_eps else None,
+        capped_all=all(e["status"] == "converged" for e in ends),
+        exp_eps1=sig(at1.exponent.iloc[0], 3) if len(at1) else "–",
+        gain_top_pct=pct(ratio.gain.loc[1e6] - 1, 3) if 1e6 in ratio.index else "–",
+    )
