@@ -52,6 +52,7 @@ nav:
       - Richer Fourier bases and the search: results/bases.md
       - "Finite amplitude: the full model": results/full-model.md
       - "The full model's optimum": results/full-model-optimum.md
+      - "Coupled actuation: one drive": results/coupling.md
   - Validation: validation.md
   - Performance: performance.md
   - How-to:
@@ -59,6 +60,7 @@ nav:
       - Optimise in a basis: howto/optimise.md
       - The continuum optimum: howto/continuum.md
       - The edge-resolving basis: howto/segment-basis.md
+      - "Coupled actuation: one drive": howto/coupled.md
       - Search richer control spaces: howto/search.md
       - Sweeps and the spec format: howto/sweeps.md
       - The full model: howto/full-model.md
@@ -93,7 +95,7 @@ nav:
       - Sweeps: reference/sweep.md
       - Full model: reference/full_model.md
       - Utilities: reference/utilities.md
-  - Contributing to the docs: contributing.md
+  - Contributing: contributing.md
 plugins:
   - search
   - mkdocstrings:

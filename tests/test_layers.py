@@ -1,17 +1,22 @@
-"""The package's import graph: no cycle, and no import upwards across its layers.
+"""The package's import graph (no cycle, no import upwards across its layers), the size of its
+modules, and prose that describes the present.
 
 The graph is read from the source (every ``import`` and ``from ... import`` of a gaitsearch
 module, those inside functions included), so it holds for the lazy imports too.  A *unit* is a
 top-level module or subpackage of ``gaitsearch``; :data:`LAYERS` orders them from the bottom:
 a unit may import its own modules and the units of lower layers, and in the foundation layer
-also its neighbours.  A new unit must be placed in :data:`LAYERS`.
+also its neighbours.  A new unit must be placed in :data:`LAYERS`; inside ``gaitsearch.weak``
+:data:`WEAK_LAYERS` orders the solvers' modules the same way.
 """
 from __future__ import annotations
 
 import ast
+import functools
+import re
 from pathlib import Path
 
-PACKAGE = Path(__file__).resolve().parents[1] / "gaitsearch"
+ROOT = Path(__file__).resolve().parents[1]
+PACKAGE = ROOT / "gaitsearch"
 
 LAYERS = [
     # foundation: input checks, memory budget, compiled-kernel cache, signals, provenance,
@@ -29,7 +34,20 @@ LAYERS = [
 ]
 FOUNDATION = 0
 
+#: the layers inside ``gaitsearch.weak``, bottom first: the two solvers of the first-order
+#: problem (spectral, finite differences) share only the functionals and the result type, the
+#: forms sit on both, the segment discretisation on the forms, and the evaluation on top
+WEAK_LAYERS = [
+    {"functionals", "result"},
+    {"spectral", "fd"},
+    {"forms"},
+    {"segment", "coupled_forms"},
+    {"evaluation"},
+    {""},                                            # the subpackage's __init__
+]
 
+
+@functools.lru_cache(maxsize=None)
 def modules():
     """``{dotted name: (path, is_package)}`` of every module of the package."""
     out = {}
@@ -40,8 +58,9 @@ def modules():
     return out
 
 
+@functools.lru_cache(maxsize=None)
 def import_graph():
-    """``{module: set of gaitsearch modules it imports}``."""
+    """``{module: set of gaitsearch modules it imports}`` (read once; not to be changed)."""
     mods = modules()
     graph = {}
     for name, (path, is_package) in mods.items():
@@ -63,16 +82,17 @@ def import_graph():
     return graph
 
 
-def unit(module):
+def unit(module, depth=1):
+    """The unit of ``module`` at ``depth`` (1: in the package, 2: in a subpackage)."""
     parts = module.split(".")
-    return parts[1] if len(parts) > 1 else ""
+    return parts[depth] if len(parts) > depth else ""
 
 
-def layer(u):
-    for i, units in enumerate(LAYERS):
+def layer(u, layers=LAYERS):
+    for i, units in enumerate(layers):
         if u in units:
             return i
-    raise AssertionError(f"unit gaitsearch.{u} is in no layer: place it in LAYERS")
+    raise AssertionError(f"unit {u!r} is in no layer: place it in LAYERS (or WEAK_LAYERS)")
 
 
 def cycles(graph):
@@ -134,3 +154,82 @@ def test_no_upward_import_across_layers():
             if lb > la or (lb == la and la != FOUNDATION):
                 bad.append(f"{module} -> {target}")
     assert bad == []
+
+
+def test_no_upward_import_inside_weak():
+    """Inside ``gaitsearch.weak`` no import runs up :data:`WEAK_LAYERS` or across one of its
+    layers (the spectral and finite-difference solvers do not import each other)."""
+    bad = []
+    inside = {m: ts for m, ts in import_graph().items() if unit(m) == "weak"}
+    for module, targets in inside.items():
+        for target in targets:
+            a, b = unit(module, 2), unit(target, 2)
+            if unit(target) != "weak" or a == b:
+                continue
+            if layer(b, WEAK_LAYERS) >= layer(a, WEAK_LAYERS):
+                bad.append(f"{module} -> {target}")
+    assert bad == []
+    assert {unit(m, 2) for m in inside} == set().union(*WEAK_LAYERS)
+
+
+def test_every_unit_has_a_layer():
+    """Every module and subpackage of the package is placed in :data:`LAYERS`, and every name
+    there is a unit of the package."""
+    units = {unit(m) for m in modules()}
+    placed = set().union(*LAYERS)
+    assert units - placed == set()
+    assert placed - units == set()
+
+
+#: most lines of a module of the package, and of a file of tests/, benchmarks/ or experiments/
+PACKAGE_LINES, OTHER_LINES = 500, 600
+#: files of the finite-volume full model that the spectral-element solver replaces (their
+#: successors are under the limits), and the full-model optimiser that moves onto it
+OVERSIZE = {"gaitsearch/full_model/kernels.py", "gaitsearch/full_model/optimize.py",
+            "tests/test_full_model.py"}
+
+
+def python_files(*folders):
+    return sorted(p for folder in folders for p in (ROOT / folder).rglob("*.py"))
+
+
+def test_modules_fit_in_a_head():
+    long = []
+    for path in python_files("gaitsearch", "tests", "benchmarks", "experiments"):
+        name = path.relative_to(ROOT).as_posix()
+        limit = PACKAGE_LINES if name.startswith("gaitsearch/") else OTHER_LINES
+        n = len(path.read_text().splitlines())
+        if n > limit and name not in OVERSIZE:
+            long.append(f"{name}: {n} lines (at most {limit}): split it along its topics")
+    assert long == []
+
+
+#: words of a history or a measurement log, not of a description of the present (docstrings,
+#: comments and messages); a fitted constant names its benchmark instead of the measurement
+HISTORY = re.compile("|".join([
+    r"\bformer(ly)?\b", r"\bissue \d", r"\bused to (be|get|take|give|run|have|return)\b",
+    r"\b(machine |a )?load (of |~)?\d", r"\bthis session\b", "(?-i:PAPER" + "-NOTES)", "API" + r"\.md",
+]), re.IGNORECASE)
+#: the tests that check documents for the same words, naming them
+NAMES_THE_WORDS = {"tests/test_docs.py", "tests/test_layers.py"}
+
+
+def test_history_words_are_found():
+    for text in ("the former stepper", "(issue 12 item 3)", "1.7 s under a load of 6",
+                 "rows used to get infinite estimates", "see API" + ".md", "PAPER" + "-NOTES.md"):
+        assert HISTORY.search(text), text
+    for text in ("the formula", "an issue with", "the load is balanced", "used to make time "
+                 "nondimensional", "docs/paper-notes.md, note 9", "it was interrupted"):
+        assert not HISTORY.search(text), text
+
+
+def test_code_speaks_of_the_present():
+    found = []
+    for path in python_files("gaitsearch", "tests", "benchmarks", "experiments"):
+        name = path.relative_to(ROOT).as_posix()
+        if name in NAMES_THE_WORDS:
+            continue
+        for i, line in enumerate(path.read_text().splitlines(), 1):
+            if HISTORY.search(line):
+                found.append(f"{name}:{i}: {line.strip()}")
+    assert found == []

@@ -7,7 +7,8 @@ PAGE = "results/index.md"
 
 
 def values(data):
-    """The numbers of the continuum, frequency and full-model pages that the answer quotes."""
+    """The numbers of the continuum, frequency, full-model and coupling pages that the answer
+    quotes."""
     return {key: load(name).values(data)
             for key, name in (("cont", "continuum"), ("freq", "frequency"), ("full", "full_model"),
-                              ("fmo", "full_model_optimum"))}
+                              ("fmo", "full_model_optimum"), ("coup", "coupling"))}
