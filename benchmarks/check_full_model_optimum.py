@@ -10,7 +10,7 @@ default tolerance (1e-4 relative, :mod:`gaitsearch.full_model.resolution`) and, 
 solver returns an error estimate (``error_estimate``), whether the difference is within it.
 
 Orders (``--orders``, at lambda = 1e4 and 1e6, eps = 1): the package on its graded cells at
-N = 317 .. 2536 (steps fixed at 4 times the default, so that the cells' error shows) against
+N = 320 .. 2560 (steps fixed at 4 times the default, so that the cells' error shows) against
 the reference's finest run (degree 20, rtol 1e-10); the package on its default cells with 1, 2
 and 4 times the default steps against 8 times (the time stepper's own convergence on those
 cells); the reference at degrees n = 6 .. 16 against its finest run.  The observed order of the
@@ -45,7 +45,7 @@ import full_model_reference as ref  # noqa: E402
 REF_N, REF_RTOL = 12, 1e-9
 DEFAULT_TOL = 1e-4
 ORDER_CASES = ((1e4, 1.0), (1e6, 1.0))
-ORDER_CELLS = (317, 634, 1268, 2536)
+ORDER_CELLS = (320, 640, 1280, 2560)
 ORDER_DEGREES = (6, 8, 10, 12, 16)
 FINEST_N, FINEST_RTOL = 20, 1e-10
 

@@ -13,7 +13,7 @@ from typing import Callable
 
 import pandas as pd
 
-from _lib import lam, sci, sig, table
+from _lib import lam, pct, sci, sig, table
 
 PAGE = "performance.md"
 
@@ -175,6 +175,16 @@ def full_model_gradient_rows(d):
               str(r.adjoint_gmres)] for r in d.itertuples()])
 
 
+def full_model_optimum_rows(d):
+    return (["lambda", "degree p", "coordinates n", "Hessian model", "converged", "KKT residual",
+             "iterations", "solves", "gradients", "CPU time", "solves' share", "gradients' share",
+             "model per iteration", "rest per iteration"],
+            [[lam(r.lam), str(r.p), str(r.n), r.hessian, "yes" if r.success else "no",
+              sci(r.kkt_residual, 1), str(r.iterations), str(r.solves), str(r.gradients),
+              secs(r.cpu_total_s), pct(r.cpu_solves_s / r.cpu_total_s, 2),
+              pct(r.cpu_gradients_s / r.cpu_total_s, 2), secs(r.per_iteration_model_s),
+              secs(r.per_iteration_rest_s)] for r in d.itertuples()])
+
 BENCHMARKS = [
     Benchmark("bench_spectral", "Exact spectral evaluation", "python benchmarks/bench_spectral.py",
               "Time per control of the exact spectral evaluator: one compiled `gs.evaluate` call "
@@ -255,6 +265,15 @@ BENCHMARKS = [
               "(`solution_gradient`, two linear solves) against one Newton solve of the periodic "
               "state on the same grid from rest and against the tolerance-driven solve.",
               full_model_gradient_rows),
+    Benchmark("bench_full_model_optimum", "The full model's optimiser",
+              "python benchmarks/bench_full_model_optimum.py",
+              "CPU time (one process, BLAS on one thread) of one `gs.full_model.optimize` at "
+              "eps = 1 on the edge-resolving SegmentBasis of degree p (n whitened coordinates), "
+              "from the continuum optimum, split into the full-model solves, the adjoint "
+              "gradients and the rest (the SQP steps, the pull-back of the gradients, the "
+              "start); each case with the optimiser's Hessian models (the fixed weak ones, then "
+              "SR1 where those reach no KKT point) and with SR1 from the start, alternated.",
+              full_model_optimum_rows),
 ]
 
 

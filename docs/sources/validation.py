@@ -19,6 +19,26 @@ def fd_order(d, control="ansatz optimum"):
     return float(np.log2(g.err_P2.iloc[-2] / g.err_P2.iloc[-1]))
 
 
+def _orders(orders, method):
+    """The observed orders of one method: 'a' or 'a to b'."""
+    o = orders[orders.method == method].observed_order_V
+    lo, hi = sig(o.min(), 2), sig(o.max(), 2)
+    return lo if lo == hi else f"{lo} to {hi}"
+
+
+def _outside(rows):
+    """': lambda = .., eps = ..; ...' of the rows (empty without rows)."""
+    cases = [f"$\\lambda$ = {lam(r.lam)}, $\\epsilon$ = {sig(r.eps, 2)}" for r in rows.itertuples()]
+    return ": " + "; ".join(cases) if cases else ""
+
+
+ORDER_METHODS = {"package cells":
+                 "package: graded cells N (steps 4x the default), against the reference",
+                 "package steps":
+                 "package: time steps on the default cells, against 8x the steps",
+                 "reference degree": "reference: degree n, against its degree 20"}
+
+
 def values(data):
     rows = []
     refs = data("validation_references")
@@ -85,6 +105,18 @@ def values(data):
                  f"{len(ours)} gaits", f"error in <V> at most {sci(ours.rel_error.max(), 2)}",
                  "1e-4", "`test_full_model.py::test_default_grid_resolves_the_edge_layer_optima`, "
                  "`::test_one_period_matches_scipy_radau`"])
+    fo = data("full_model_optimum_reference")
+    rows.append(["full model on its own optima (edge-layer gaits)",
+                 "spectral-element collocation in log density, scipy Radau "
+                 "(`tests/full_model_reference.py`, degree {}, rtol {}; "
+                 "`data/full_model_optimum_reference.csv`)".format(int(fo.ref_degree.iloc[0]),
+                                                                 sci(fo.ref_rtol.iloc[0], 1)),
+                 f"{len(fo)} optima, lambda = {lam(fo.lam.min())} to {lam(fo.lam.max())}, "
+                 f"eps = {sig(fo.eps.min(), 2)} to {sig(fo.eps.max(), 2)}",
+                 f"<V> within {sci(fo.V_rel_diff.abs().max(), 2)}, cost within "
+                 f"{sci(fo.cost_rel_diff.abs().max(), 2)}", "1e-4 (the default grid's)",
+                 "`test_full_model_reference.py::"
+                 "test_package_default_keeps_its_tolerance_against_the_reference`"])
     closed = [
         ["P2 of the ansatz optimum at lambda = 0", "1/(4 pi)",
          sci(abs(data.value("optP2_summary", "P2(lam=0) - P2_slow_turnover")), 1)],
@@ -99,7 +131,29 @@ def values(data):
     continuum_rows = [[lam(r.lam), str(r.p), sig(r.P2, 7), sci(r.error_estimate, 2),
                        sci(r.distance, 2), sig(r.estimate_over_distance, 2)]
                       for r in vc.itertuples()]
-    return dict(continuum=table([r"$\lambda$", "degree p", r"$P_2^*$", "error estimate",
+    orders = data("full_model_optimum_reference_orders")
+    order_rows = []
+    for (x, e, method), g in orders.groupby(["lam", "eps", "method"], sort=False):
+        errs = ", ".join(f"{int(r.size)}: {sci(abs(r.V_rel_err), 1)}" for r in g.itertuples())
+        o = g.observed_order_V.iloc[0] if "observed_order_V" in g else float("nan")
+        order_rows.append([lam(x), sig(e, 2), ORDER_METHODS[method], errs,
+                           "exponential" if method == "reference degree" or not math.isfinite(o)
+                           else sig(o, 2)])
+    return dict(fm_orders=table([r"$\lambda$", r"$\epsilon$", "discretisation",
+                                 r"size: relative error in $\langle V\rangle$",
+                                 "observed order"], order_rows),
+                fm_cell_order=_orders(orders, "package cells"),
+                fm_step_order=_orders(orders, "package steps"),
+                fm_ref_err=sci(orders[(orders.method == "reference degree")
+                                      & (orders["size"] == 16)].V_rel_err.abs().max(), 1),
+                fm_V_within=bool((fo.V_rel_diff.abs() <= 1e-4).all()), fm_n=len(fo),
+                fm_V_sign=("low" if (fo.V_rel_diff < 0).all() else
+                           "high" if (fo.V_rel_diff > 0).all() else "of either sign"),
+                fm_cost_out=int((fo.cost_rel_diff.abs() > 1e-4).sum()),
+                fm_cost_where=_outside(fo[fo.cost_rel_diff.abs() > 1e-4]),
+                fm_worst_V=sci(fo.V_rel_diff.abs().max(), 2),
+                fm_worst_cost=sci(fo.cost_rel_diff.abs().max(), 2),
+                continuum=table([r"$\lambda$", "degree p", r"$P_2^*$", "error estimate",
                                  "distance to degree p + 3", "estimate / distance"],
                                 continuum_rows),
                 continuum_min_ratio=sig(vc.estimate_over_distance.min(), 2),
