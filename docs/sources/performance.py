@@ -135,6 +135,11 @@ def import_rows(d):
              for r in d.itertuples()])
 
 
+def main_job_rows(d):
+    return (["run", "CPU time", "CPU over the warm run"],
+            [[r.run, secs(r.cpu_s), sig(r.over_warm, 3)] for r in d.itertuples()])
+
+
 def full_model_reference_summary_rows(d):
     return (["gait", "lambda", "target error", "solver, fixed grid", "solver, `tol` = target",
              "reference", "ratio (fixed grid)", "ratio (`tol`)"],
@@ -219,6 +224,13 @@ BENCHMARKS = [
               "runs): `import gaitsearch` imports its names on first use, so it costs less than "
               "its dependencies; the first use of the core names adds the package's own "
               "modules.", import_rows),
+    Benchmark("bench_main_job", "The main job, compiled once per machine",
+              "python benchmarks/bench_main_job.py",
+              "CPU time (user and system of every process) of the main job, "
+              "`python experiments/run_all.py` at its default settings, in fresh copies of the "
+              "repository sharing one kernel cache that starts empty: the first run on the "
+              "machine compiles the kernels, a second copy's first run and its second run "
+              "load them.", main_job_rows),
     Benchmark("bench_full_model_reference_summary",
               "Full model: the spectral-element solver against its independent reference",
               "python benchmarks/bench_full_model_reference.py",
