@@ -77,7 +77,7 @@ def run(lam, p):
                 cpu_gradients_s=grad.seconds, cpu_rest_s=rest,
                 per_iteration_model_s=(solve.seconds + grad.seconds) / it,
                 per_iteration_rest_s=rest / it, gain=g.gain, V_eps2=g.mean_V / EPS**2,
-                cells=g.solution.grid[1], Nt=g.solution.grid[0])
+                degree=g.solution.mesh.p, Nt=g.solution.grid[0])
 
 
 def main(argv=None):

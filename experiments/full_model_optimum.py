@@ -47,7 +47,6 @@ from gaitsearch import plots  # noqa: E402
 from _resolution import resolution  # noqa: E402
 from gaitsearch.controls import waves  # noqa: E402
 from gaitsearch.full_model import continuum_basis  # noqa: E402
-from gaitsearch.full_model.resolution import kappa_length  # noqa: E402
 from gaitsearch.provenance import output_dir, stamp  # noqa: E402
 from gaitsearch.weak.segment.splines import gauss_rule  # noqa: E402
 from scipy.optimize import brentq  # noqa: E402
@@ -63,6 +62,12 @@ GAINS = (0.01, 0.10)
 #: Fourier modes of the projection the travelling fractions are measured on
 TRAVEL_L = 64
 
+
+
+def kappa_length(lam, omega) -> float:
+    """``|kappa|^-1/2 = (lam^2 + omega^2)^-1/4``: the reaction-diffusion length of eq. (21) at
+    the first harmonic, the width of the weak optima's edge layer."""
+    return (lam * lam + omega * omega) ** -0.25
 
 def structure(ctrl):
     """The structure measures of one SegmentControl from its own fields (module docstring):
@@ -134,7 +139,7 @@ def run_lambda(job):
             chem_cost_share=sol.cost_chem / sol.cost,
             **structure(g.control),
             **{f"weak_{k}": v for k, v in weak_shape.items()},
-            rho_min=sol.rho_min, rho_max=sol.rho_max, Nt=sol.grid[0], cells=sol.grid[1],
+            rho_min=sol.rho_min, rho_max=sol.rho_max, Nt=sol.grid[0], p=sol.mesh.p,
             iterations=g.iterations, evaluations=g.evaluations, rejected=g.rejected,
             rounds=g.rounds, message=g.message, cpu_s=time.process_time() - c0,
             control=g.control.to_json())

@@ -1,24 +1,26 @@
-"""The full model's optimum in the edge-resolving space (gaitsearch.full_model.optimize on a
-SegmentBasis) and the gradient it stands on (the adjoint of a SegmentControl).
+"""The full model's optimum (gaitsearch.full_model.optimize) in the edge-resolving space (a
+SegmentBasis) and in a Fourier basis.
 
 References: central finite differences of the full model itself (no adjoint, no weak forms)
 for the gradients and for the first-order optimality of the result; the continuum optimum
-(gaitsearch.continuum_optimum) for the start; the weak problem for the eps -> 0 limit.
+(gaitsearch.continuum_optimum) for the start; the weak problem for the eps -> 0 limit; scipy's
+brentq for the rescaling to the cost.
 """
+import math
+import sys
+
 import numpy as np
 import pytest
 
 import gaitsearch as gs
 from gaitsearch import full_model as fm
-from gaitsearch.full_model.grid import graded
 from gaitsearch.full_model import continuum_basis
 from gaitsearch.full_model.optimize import ControlSpace
 
 LAM = 1e3
-#: a coarse graded grid for speed (the gradient is the exact derivative of the discrete model
-#: on any grid, so the checks hold on it as on the default one)
-GRID = (24, graded(128, 3 * (LAM**2 + (4 * np.pi**2)**2) ** -0.25, 0.5 / (3 * (LAM**2 + (
-    4 * np.pi**2)**2) ** -0.25)))
+#: a coarse grid for speed (the gradient is the exact derivative of the discrete model on any
+#: grid, so the checks hold on it as on the default one)
+GRID = (13, 8)
 
 
 @pytest.fixture(scope="module")
@@ -27,23 +29,20 @@ def space():
 
 
 def _values(space, x, eps):
-    s = fm.periodic_state(space.control(x), LAM, eps, grid=GRID, tol=1e-13)
+    s = fm.periodic_state(space.control(x), LAM, eps, grid=GRID, newton_tol=1e-13)
     return np.array([s.mean_V, s.cost])
 
 
 def test_segment_gradient_matches_finite_differences(space):
-    """The adjoint gradient of a SegmentControl, pulled back to the whitened coordinates, against
-    central differences of <V> and C along random directions (h = 1e-5 of |x|; truncation
-    O(h^2) ~ 1e-10 relative, periodicity 1e-13): both agree to 1e-7 relative to |grad| |d|,
-    which a wrong synthesis of the cell data (a missing seam correction, a sign of an
-    imaginary part) misses by orders of magnitude."""
+    """The adjoint gradient of a SegmentControl, pulled back to the whitened coordinates,
+    against central differences of <V> and C along random directions (h = 1e-5 of |x|): both
+    agree to 1e-7 relative to |grad| |d|, which a wrong synthesis of the control data (a sign
+    of an imaginary part, a missing term of S') misses by orders of magnitude."""
     g = gs.continuum_optimum(LAM)
     x, _ = space.coordinates(g.control)
     eps = 1.0
-    sol = fm.periodic_state(space.control(x), LAM, eps, grid=GRID)
     S = fm.gradient(space.control(x), LAM, eps, grid=GRID)
     gV, gC = space.pullback(S.grad_V), space.pullback(S.grad_cost)
-    assert S.grad_V.shape == (2 * g.control.coefs.size,)
     rng = np.random.default_rng(3)
     h = 1e-5
     for _ in range(3):
@@ -52,7 +51,6 @@ def test_segment_gradient_matches_finite_differences(space):
         fd = (_values(space, x + h * d, eps) - _values(space, x - h * d, eps)) / (2 * h)
         for got, ref, grad in ((gV @ d, fd[0], gV), (gC @ d, fd[1], gC)):
             assert abs(got - ref) <= 1e-7 * np.linalg.norm(grad), (got, ref)
-    assert abs(sol.mean_V - S.solution.mean_V) == 0
 
 
 def test_start_is_the_continuum_optimum(space):
@@ -97,19 +95,101 @@ def test_segment_optimum_at_finite_amplitude(space):
 
 
 def test_segment_optimum_small_eps_is_the_weak_optimum(space):
-    """At eps = 0.05 the full problem is the weak one to O(eps^2): on the default grid (within
-    1e-4 of its grid limit) the optimum is within 2e-3 of the rescaled continuum optimum (gain 1
-    to that order; measured 1.0004) and its P2 within 1e-3 of P2* (measured 3.1e-4 below: the
-    optimum follows the O(eps^2) and grid corrections of the model).  (On the coarse test grid
-    the discrete model's own weak optimum differs from the continuum's by 0.6%.)"""
+    """At eps = 0.05 the full problem is the weak one to O(eps^2): on the default resolution
+    the optimum is within 2e-3 of the rescaled continuum optimum (gain 1 to that order) and
+    its P2 within 1e-3 of P2*."""
     g = fm.optimize(space.basis, LAM, 0.05)
     assert g.success, g.message
     assert 1.0 <= g.gain < 1 + 2e-3
     assert g.P2 == pytest.approx(g.weak_P2, rel=1e-3)
 
 
+def test_fourier_optimum_and_its_resolution():
+    """At eps = 1 the full-model optimum of Basis(L=1) at lam = 100 holds its constraints to
+    1e-6, is a KKT point and beats the weak optimum rescaled to the same full-model cost; its
+    grid is the level a tol-driven solve of the optimum itself needs (module docstring,
+    Grid), and its <V> that solve's to the tolerance.  At eps = 0.05 it is the weak optimum
+    (gain 1 to the O(eps^2) correction)."""
+    basis, lam = gs.Basis(L=1), 100.0
+    g = fm.optimize(basis, lam, 1.0)
+    assert g.success and abs(g.cost - 0.5) < 1e-6 and g.amplitude <= 1 + 1e-6
+    assert g.kkt_residual < 1e-6 and g.nu >= 0
+    assert g.gain > 1.03, g
+    check = fm.periodic_state(g.control, lam, 1.0)
+    assert check.grid[0] <= g.solution.grid[0] and check.mesh.p <= g.solution.mesh.p
+    assert g.mean_V == pytest.approx(check.mean_V, rel=1e-4)
+    small = fm.optimize(basis, lam, 0.05)
+    assert 1.0 <= small.gain < 1 + 1e-3, small
+
+
+def test_rescaling_to_the_cost_beyond_breakdown(monkeypatch):
+    """The weak optimum rescaled to the full-model cost: with a cost that is sigma^2 at small
+    sigma and 260 times the target at sigma = 1 (C = 0.002 sigma^2 + sigma^12 in units of the
+    target, the shape measured for Basis(L=8) at lambda = 1e6, eps = 2), the root is found in
+    at most 12 solves, never beyond sigma = 1, and equals to 1e-8 the root of the same
+    function by scipy's brentq (an independent root finder)."""
+    from scipy.optimize import brentq
+
+    optimize_module = sys.modules["gaitsearch.full_model.optimize"]
+    target, eps = 0.5, 2.0
+    cost_of = lambda sigma: target * eps**2 * (0.002 * sigma**2 + 260 * sigma**12)  # noqa: E731
+    calls = []
+
+    class State:
+        def __init__(self, sigma):
+            self.cost = cost_of(sigma)
+
+    def fake_state(ctrl, lam, eps_, **options):
+        sigma = float(ctrl.coeffs[0])
+        calls.append(sigma)
+        return State(sigma)
+
+    monkeypatch.setattr(optimize_module, "periodic_state", fake_state)
+    ctrl = gs.Control(gs.Basis(L=1), np.eye(8)[0])
+    sigma, state = optimize_module._at_cost(ctrl, 0.0, eps, target, State(1.0), {})
+    reference = brentq(lambda s: cost_of(s) / (target * eps**2) - 1, 1e-3, 1.0, xtol=1e-14)
+    assert abs(sigma - reference) < 1e-8 * reference and abs(state.cost - cost_of(sigma)) == 0
+    assert len(calls) <= 12 and max(calls) < 1.0, calls
+
+
+def test_optimiser_rejects_points_that_leave_the_density_range():
+    """A trial point whose density leaves its range gets no value (the optimiser's objective
+    and constraint take REJECTED_MERIT, so the trust region shrinks), is counted and never
+    raises; the optimiser run with a density range barely wider than the start's stays in it
+    and returns finite values only."""
+    from gaitsearch.full_model.optimize import _Problem
+
+    basis, lam, eps, grid = gs.Basis(L=1), 100.0, 3.0, (25, 8)
+    weak = gs.optimize(basis, lam).control
+    start = fm.periodic_state(weak, lam, eps, grid=grid)
+    opts = dict(grid=grid, rho_floor=0.98 * start.rho_min, rho_ceiling=1.01 * start.rho_max)
+    prob = _Problem(ControlSpace(basis, lam), lam, eps, opts)
+    assert prob.at(weak.coeffs.copy())[0] == start.mean_V
+    strong = 1.2 * weak.coeffs
+    assert prob.at(strong) is None and prob.rejected == 1
+    g = fm.optimize(basis, lam, eps, cost=0.9, **opts)
+    assert g.success and abs(g.cost - 0.9) < 1e-6
+    assert all(math.isfinite(x) for x in (g.mean_V, g.cost, g.amplitude))
+    assert opts["rho_floor"] < g.solution.rho_min and g.solution.rho_max < opts["rho_ceiling"]
+
+
+def test_optimiser_rejects_a_trial_point_without_periodic_state():
+    """A trial point where Newton's method fails (here forced by max_iterations = 1) gets no
+    value, is counted, and has no gradient."""
+    from gaitsearch.full_model.optimize import _Problem, _RejectedIterate
+
+    basis, lam = gs.Basis(L=1), 10.0
+    prob = _Problem(ControlSpace(basis, lam), lam, 1.0, dict(grid=(25, 8), max_iterations=1))
+    c = gs.optimize(basis, lam).control.coeffs.copy()
+    assert prob.at(c) is None and prob.rejected == 1
+    with pytest.raises(_RejectedIterate, match="Newton"):
+        prob.gradients(c)
+
+
 def test_optimize_errors():
     with pytest.raises(TypeError, match="Basis or SegmentBasis"):
         fm.optimize("L=8", 1e3, 1.0)
-    with pytest.raises(ValueError, match="tangent"):
-        fm.optimize(gs.SegmentBasis(p=4), 1e3, 1.0, method="tangent")
+    with pytest.raises(TypeError, match="finite-volume"):
+        fm.optimize(gs.Basis(L=1), 1e3, 1.0, cells=64)
+    with pytest.raises(TypeError, match="unknown option 'method'"):
+        fm.optimize(gs.Basis(L=1), 1e3, 1.0, method="tangent")

@@ -85,7 +85,7 @@ def test_lambda_zero_keeps_unit_mass_and_matches_the_closed_form():
 def test_exponential_convergence_in_degree_and_time_points(which, smooth, edge):
     """The error falls at least tenfold per step of 2 in the degree (and of 4 in the time
     points) down to 1e-10: spectral convergence (measured rates: benchmarks/
-    bench_full_model.py)."""
+    bench_full_model_reference.py)."""
     ctrl, lam = (smooth, 100.0) if which == "smooth" else (edge, 1e4)
     best = P.periodic_state(ctrl, lam, 0.5, grid=(25, 14)).mean_V
     err_p = [abs(P.periodic_state(ctrl, lam, 0.5, grid=(25, p)).mean_V / best - 1)

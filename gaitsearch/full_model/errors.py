@@ -1,4 +1,4 @@
-"""The full-model solver's failures: each says where (y), when (t, step) and what to change."""
+"""The full-model solver's failures: each says where (y), when (t) and what to change."""
 
 
 class FullModelError(RuntimeError):
@@ -13,7 +13,7 @@ class DensityError(FullModelError):
     ----------
     eps, lam : float
     t, y : float
-        Time (within the period being integrated) and cell centre of the extreme value.
+        Time point (within the period) and node of the extreme value.
     rho : float
         The offending value of ``rho / rho_tilde``.
     """
@@ -33,8 +33,8 @@ class DensityBlowUpError(DensityError):
 
 
 class SolverError(FullModelError):
-    """Newton's method failed on an implicit stage (time step too large for the nonlinearity)."""
+    """Newton's method on the periodic equations (or the adjoint's linear solve) failed."""
 
 
 class PeriodicStateError(FullModelError):
-    """The period map did not reach the periodic state within ``max_periods`` periods."""
+    """The resolution levels of the periodic state did not agree to the tolerance."""

@@ -192,10 +192,11 @@ def fourier_matrices(Nt, omega):
 def solve(st: SpaceTime, X0=None, *, newton_tol=NEWTON_TOL, max_iterations=MAX_ITERATIONS,
           rho_floor=1e-6, rho_ceiling=1e6):
     """Newton's method on the periodic equations (module docstring).  Returns ``(X,
-    iterations, gmres_iterations)``."""
+    iterations, gmres_iterations)``; the density range is checked on the converged state
+    (an iterate may overshoot it on the way)."""
     X = np.zeros(st.size) if X0 is None else np.array(X0, dtype=float)
     if not st.terms(X):
-        raise ValueError("the start has a non-positive density")
+        raise SolverError("full model: the start has a non-positive density")
     R = st.residual(X)
     sR = st.scale * R
     norm = float(np.linalg.norm(sR))
@@ -233,17 +234,18 @@ def solve(st: SpaceTime, X0=None, *, newton_tol=NEWTON_TOL, max_iterations=MAX_I
         X, R, norm = Xn, Rn, nn
         sR = st.scale * R
         vn, Vn, _ = st.unpack(X)
-        _check_range(st, vn, rho_floor, rho_ceiling)
         rel = max(step * np.abs(_shape_update(st, dv, vn)).max() / max(np.abs(vn).max(),
                                                                        1e-300),
                   step * np.abs(dV).max() / max(np.abs(Vn).max(), 1e-300))
         history.append(rel)
         if step == 1.0 and rel <= newton_tol:
+            _check_range(st, vn, rho_floor, rho_ceiling)
             return X, it, total
         # at round-off: the update stagnates (an ill-conditioned direction, e.g. the mass at
         # lambda -> 0, amplifies the residual's round-off) well below what any output needs
         if (step == 1.0 and rel <= STAGNATION_TOL and len(history) > 2
                 and rel > 0.5 * min(history[:-2])):
+            _check_range(st, vn, rho_floor, rho_ceiling)
             return X, it, total
     raise SolverError(f"full model: Newton's method did not converge in {max_iterations} "
                       f"iterations (scaled residual {norm:.3g}) for eps = {st.eps:g}, lam = "

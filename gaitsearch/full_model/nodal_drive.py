@@ -51,6 +51,14 @@ def negated(ctrl):
     return SegmentControl(ctrl.disc, ctrl.lam, ctrl.omega, -ctrl.coefs)
 
 
+def _segment_points(mesh: ElementMesh):
+    """``(side, d)`` of every element point (flat), the ends moved into their element."""
+    lo = np.minimum(mesh.d_start, mesh.d_end)[:, None]
+    hi = np.maximum(mesh.d_start, mesh.d_end)[:, None]
+    d = np.clip(mesh.node_dist, np.nextafter(lo, np.inf), np.nextafter(hi, -np.inf))
+    return mesh.node_side.ravel(), d.ravel()
+
+
 def node_harmonics(ctrl, mesh: ElementMesh):
     """``(Sp, U)``, complex (K, E, p + 1): per harmonic the amplitudes of s1' and u1 at every
     element's points (module docstring)."""
@@ -62,14 +70,33 @@ def node_harmonics(ctrl, mesh: ElementMesh):
         A = ctrl.spectrum
         return (np.einsum("kl,lej->kej", A[0] * (2j * np.pi * ls), e),
                 np.einsum("kl,lej->kej", A[1], e))
-    lo = np.minimum(mesh.d_start, mesh.d_end)[:, None]
-    hi = np.maximum(mesh.d_start, mesh.d_end)[:, None]
-    d = np.clip(mesh.node_dist, np.nextafter(lo, np.inf), np.nextafter(hi, -np.inf))
-    side = mesh.node_side.ravel()
-    S1 = ctrl.complex_fields(None, 1, side, d.ravel())[0]
-    U0 = ctrl.complex_fields(None, 0, side, d.ravel())[1]
+    side, d = _segment_points(mesh)
+    S1 = ctrl.complex_fields(None, 1, side, d)[0]
+    U0 = ctrl.complex_fields(None, 0, side, d)[1]
     shape = (S1.shape[0],) + mesh.node_dist.shape
     return S1.reshape(shape), U0.reshape(shape)
+
+
+def segment_synthesis(ctrl: SegmentControl, mesh: ElementMesh):
+    """The linear maps from a SegmentControl's spline coefficients to its data at the element
+    points: per harmonic k the complex matrices ``(Ms_k, Mu_k)``, shape (E (p + 1), n), with
+    ``Sp[k].ravel() = Ms_k @ coefs[k]`` and ``U[k].ravel() = Mu_k @ coefs[k]``
+    (:func:`node_harmonics`).
+
+    They are the design matrices of the control's own fields (as :meth:`~gaitsearch.weak.
+    segment.control.SegmentControl.complex_fields` evaluates them): ``S = W - (W^(2) + lam_c U)
+    / kappa_k`` with the control's lambda ``lam_c`` and ``kappa_k = i k omega + lam_c``, so
+    ``S^(1) = W^(1) - (W^(3) + lam_c U^(1)) / kappa_k``, and U itself."""
+    D = ctrl.disc
+    side, d = _segment_points(mesh)
+    BW1, BW3 = (D.W.design(side, d, nu).toarray() for nu in (1, 3))
+    BU0, BU1 = (D.U.design(side, d, nu).toarray() for nu in (0, 1))
+    Mu = np.hstack([np.zeros_like(BW1), BU0])
+    Ms = []
+    for k in range(ctrl.K):
+        kap = 1j * (k + 1) * ctrl.omega + ctrl.lam
+        Ms.append(np.hstack([BW1 - BW3 / kap, -ctrl.lam * BU1 / kap]))
+    return Ms, [Mu] * ctrl.K
 
 
 def sampled(amplitudes, omega, Nt, eps=1.0, rate=False):

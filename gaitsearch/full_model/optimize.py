@@ -35,27 +35,24 @@ the residual ``|grad(-V) + mu grad C + nu grad A|_inf / |grad V|_inf`` (``kkt_re
 ``nu >= 0``, and the constraints' violations (``cost_error``, ``amplitude`` against the
 bound).
 
-Cost per iteration: one full-model solve at the trial point and, where it is accepted, one
-adjoint gradient (about two solves' work whatever the number of coordinates n; its contraction
-with the control's synthesis is O(n Ny)), plus the SQP step's projected CG: O(n^2) per CG
+Cost per iteration: one full-model solve at the trial point (Newton from the last accepted
+state) and, where it is accepted, one adjoint gradient (two transposed GMRES solves, less than a
+solve's work whatever the number of coordinates n; its contraction with the control's synthesis
+is O(n N) for N element points), plus the SQP step's projected CG: O(n^2) per CG
 iteration with the dense weak Hessian, at most a few tens of iterations.  At n = 300-600 the
 linear algebra is milliseconds against tens to hundreds of milliseconds of a solve
 (``benchmarks/bench_full_model_optimum.py`` measures both).
 
-Steps.  The gradients differentiate a fixed-step scheme, so the grid is fixed for one run: by
-default the grid :func:`gaitsearch.full_model.periodic_state` chooses for the start at this
-eps (its steps raised for the density's log range, :mod:`~gaitsearch.full_model.resolution`,
-"Large amplitude"; multiplied further where the start needs substeps).  If the optimum's density
-range asks for more steps (its steps fail the step-doubling check of
-:func:`~gaitsearch.full_model.solver.resolve_steps`), the run is repeated from the optimum on the
-steps that check accepts (at most :data:`MAX_ROUNDS` runs).
+Grid.  The gradients are those of the discrete equations on one grid ``(Nt, p)``, so the grid
+is fixed for one run: by default the level :func:`gaitsearch.full_model.periodic_state` reaches
+for the start at this eps and its ``tol``.  If the optimum needs a finer level for that ``tol``
+(a tol-driven solve there, started from the optimum, ends on more time points or a higher
+degree), the run is repeated from the optimum on that level (at most :data:`MAX_ROUNDS` runs).
 
-Rejected points.  A trial point where the density leaves its range, the period map does not
-converge, Newton's method fails or substeps are needed (a different discrete map than the fixed
-steps the gradients follow) is rejected: the objective and the constraints are given
-:data:`REJECTED_MERIT`, far worse than at any admissible point, so the trust region shrinks.
-Trial points are solved without substeps and with at most :data:`TRIAL_MAX_PERIODS` period
-maps.  Gradients are taken only at accepted points; should one be asked for at a rejected
+Rejected points.  A trial point where the density leaves its range or Newton's method fails
+(within :data:`TRIAL_MAX_ITERATIONS` iterations from the last accepted state) is rejected: the
+objective and the constraints are given :data:`REJECTED_MERIT`, far worse than at any
+admissible point, so the trust region shrinks.  Gradients are taken only at accepted points; should one be asked for at a rejected
 point, the run stops at the last accepted iterate (success False).  No NaN reaches the result.
 """
 from __future__ import annotations
@@ -68,17 +65,16 @@ from typing import Optional
 import numpy as np
 from scipy.optimize import SR1, LinearConstraint, NonlinearConstraint, minimize
 
-from gaitsearch.checks import integer, nonnegative_lam, positive_number
+from gaitsearch.checks import actuation_amplitude, integer, nonnegative_lam, positive_number
 from gaitsearch.controls.basis import Basis
 from gaitsearch.controls.control import Control
 from gaitsearch.controls.symmetry import time_pairs
-from gaitsearch.full_model.adjoint import solution_gradient
 from gaitsearch.full_model.errors import FullModelError, SolverError
-from gaitsearch.full_model.resolution import default_steps
-from gaitsearch.full_model.semidiscrete import NEWTON_MAXIT, check_eps
-from gaitsearch.full_model.sensitivity import tangent_gradient
+from gaitsearch.full_model.newton import MAX_ITERATIONS
+from gaitsearch.full_model.periodic import (DEFAULT_TOL, FullModelSolution, check_removed,
+                                            periodic_state)
+from gaitsearch.full_model.periodic_adjoint import solution_gradient
 from gaitsearch.linalg.threads import single_threaded_blas
-from gaitsearch.full_model.solver import FullModelSolution, periodic_state, resolve_steps
 from gaitsearch.interrupts import interruptible
 from gaitsearch.optimization.certified import optimize as weak_optimize
 from gaitsearch.optimization.continuum import continuum_optimum
@@ -88,7 +84,7 @@ from gaitsearch.weak.segment.forms import segment_spaces
 
 REJECTED_MERIT = 1e3
 MAX_ROUNDS = 3
-TRIAL_MAX_PERIODS = 60
+TRIAL_MAX_ITERATIONS = 30
 
 
 @dataclass(frozen=True)
@@ -302,24 +298,22 @@ class _Problem:
 
     CACHED = 4
 
-    def __init__(self, space, lam, eps, options, method="adjoint"):
+    def __init__(self, space, lam, eps, options):
         self.space, self.lam, self.eps, self.options = space, lam, eps, options
-        # a trial that needs substeps is rejected anyway: no halvings; no long period maps
-        self.trial = {"max_halvings": 0, **options,
-                      "max_periods": min(options.get("max_periods", 200), TRIAL_MAX_PERIODS)}
-        self.method = method
+        self.trial = {**options, "max_iterations": min(
+            options.get("max_iterations", MAX_ITERATIONS), TRIAL_MAX_ITERATIONS)}
         self.cache = {}                      # x bytes -> [value or None, sol, grad, error]
         self.evaluations = self.rejected = 0
         self.accepted = None                 # the last admissible point with gradients
         self.accepted_grad = None
+        self.accepted_sol = None             # its state (where trial solves start)
 
     def _entry(self, x):
         key = x.tobytes()
         if key not in self.cache:
             try:
-                sol = periodic_state(self.space.control(x), self.lam, self.eps, **self.trial)
-                if sol.max_substeps > 1:
-                    raise SolverError("substeps: not the fixed-step discrete map")
+                sol = periodic_state(self.space.control(x), self.lam, self.eps,
+                                     start=self.accepted_sol, **self.trial)
                 entry = [(sol.mean_V, sol.cost), sol, None, None]
                 self.evaluations += 1
             except FullModelError as exc:
@@ -347,14 +341,9 @@ class _Problem:
                 raise _RejectedIterate(f"gradient asked at a rejected point ({e[3]})")
             return self.accepted_grad
         if e[2] is None:
-            if self.method == "adjoint":
-                o = self.options
-                s = solution_gradient(e[1], newton_tol=o.get("newton_tol", 1e-12),
-                                      newton_maxit=o.get("newton_maxit", NEWTON_MAXIT))
-            else:
-                s = tangent_gradient(e[1].control, self.lam, self.eps, **self.options)
+            s = solution_gradient(e[1])
             e[2] = (self.space.pullback(s.grad_V), self.space.pullback(s.grad_cost))
-            self.accepted, self.accepted_grad = x.copy(), e[2]
+            self.accepted, self.accepted_grad, self.accepted_sol = x.copy(), e[2], e[1]
         return e[2]
 
 
@@ -430,7 +419,7 @@ def _sqp(prob, x0, cost, amplitude, active, gauge, max_iter, gtol):
 @interruptible
 @single_threaded_blas
 def optimize(basis, lam, eps, cost=0.5, amplitude=1.0, *, start=None, max_iter=200,
-             gtol=1e-9, kkt_tol=1e-6, method="adjoint", cells=None, **options) -> FullModelGait:
+             gtol=1e-9, kkt_tol=1e-6, tol=DEFAULT_TOL, grid=None, **options) -> FullModelGait:
     """Maximise the full model's <V> over a control space at fixed full-model cost and
     amplitude (module docstring), from the weak optimum.
 
@@ -454,34 +443,36 @@ def optimize(basis, lam, eps, cost=0.5, amplitude=1.0, *, start=None, max_iter=2
         trust-constr's tolerance on the Lagrangian's gradient and the constraints.
     kkt_tol : float
         The KKT residual and the cost error (relative) below which the result is a success.
-    method : {"adjoint", "tangent"}
-        The gradient route (:func:`gaitsearch.full_model.gradient`; "tangent" for a Basis only).
-    cells : int or CellGrid, optional
-        The cells in y (default: :func:`gaitsearch.full_model.default_grid`'s).
+    tol : float
+        The full model's relative tolerance: the grid is the level
+        :func:`gaitsearch.full_model.periodic_state` reaches for it (module docstring, Grid).
+    grid : (Nt, p), optional
+        Solve on this grid throughout (no check of the resolution).
     **options
-        Passed to :func:`gaitsearch.full_model.periodic_state` (grid, tol, rho_floor, ...);
-        a given ``grid = (Nt, cells)`` is used as it is.
+        Passed to :func:`gaitsearch.full_model.periodic_state` (rho_floor, rho_ceiling,
+        newton_tol, max_iterations).
 
     Returns
     -------
     FullModelGait
     """
     c0 = time.process_time()
-    if method not in ("adjoint", "tangent"):
-        raise ValueError(f"method must be 'adjoint' or 'tangent', got {method!r}")
-    if method == "tangent" and isinstance(basis, SegmentBasis):
-        raise ValueError("method='tangent' needs a Fourier Basis (one tangent per coefficient)")
-    lam, eps = nonnegative_lam(lam), check_eps(eps)
+    check_removed({k: v for k, v in options.items()
+                   if k not in ("rho_floor", "rho_ceiling", "newton_tol", "max_iterations")})
+    lam, eps = nonnegative_lam(lam), actuation_amplitude(eps)
+    tol = positive_number("tol", tol)
     cost, amplitude = positive_number("cost", cost), positive_number("amplitude", amplitude)
     max_iter = integer("max_iter", max_iter, 1)
     space = ControlSpace(basis, lam)
     weak_ctrl, weak_P2 = _weak_start(space, start)
     xw, _ = space.coordinates(weak_ctrl)
-    fixed_grid = options.get("grid") is not None
-    if fixed_grid and cells is not None:
-        raise ValueError("give grid or cells, not both")
-    options = _fixed_steps(space.control(xw), lam, eps, options, cells)
-    weak_sol = periodic_state(space.control(xw), lam, eps, **options)
+    fixed_grid = grid is not None
+    if fixed_grid:
+        options = {**options, "grid": grid}
+        weak_sol = periodic_state(space.control(xw), lam, eps, **options)
+    else:
+        weak_sol = periodic_state(space.control(xw), lam, eps, tol=tol, **options)
+        options = {**options, "grid": (weak_sol.grid[0], weak_sol.mesh.p)}
     try:
         scale, scaled = _at_cost(space.control(xw), lam, eps, cost, weak_sol, options)
         xs = scale * xw
@@ -498,7 +489,7 @@ def optimize(basis, lam, eps, cost=0.5, amplitude=1.0, *, start=None, max_iter=2
     message = ""
     while rounds < MAX_ROUNDS + 1:
         rounds += 1
-        prob = _Problem(space, lam, eps, options, method)
+        prob = _Problem(space, lam, eps, options)
         x, n, message = _sqp(prob, x, cost, amplitude, active, gauge, max_iter, gtol)
         nit, evaluations, rejected = nit + n, evaluations + prob.evaluations, (
             rejected + prob.rejected)
@@ -511,10 +502,12 @@ def optimize(basis, lam, eps, cost=0.5, amplitude=1.0, *, start=None, max_iter=2
         if fixed_grid or rounds > MAX_ROUNDS:
             break
         sol = prob.solution(x)
-        Nt = resolve_steps(sol, **_solver_options(options)).grid[0]
-        if Nt <= 2 * options["grid"][0]:
+        check = periodic_state(space.control(x), lam, eps, tol=tol, start=sol,
+                               **_solver_options(options))
+        Nt, p = options["grid"]
+        if check.grid[0] <= Nt and check.mesh.p <= p:
             break
-        options = {**options, "grid": (Nt, options["grid"][1])}
+        options = {**options, "grid": (max(Nt, check.grid[0]), max(p, check.mesh.p))}
         weak_sol = periodic_state(space.control(xw), lam, eps, **options)
         if V_at_cost is not None:
             scale, scaled = _at_cost(space.control(xw), lam, eps, cost, weak_sol, options)
@@ -582,7 +575,7 @@ def _at_cost(ctrl, lam, eps, cost, sol, options):
         if lo is not None and hi is not None and not lo[0] < new < hi[0]:
             new = 0.5 * (lo[0] + hi[0])
         prev, x = (x, r), float(new)
-        sol = periodic_state(_scaled(ctrl, float(np.exp(x))), lam, eps, **options)
+        sol = periodic_state(_scaled(ctrl, float(np.exp(x))), lam, eps, start=sol, **options)
     raise SolverError(f"the rescaled weak optimum did not reach the cost {cost:g} eps^2 in 40 "
                       f"solves (sigma = {np.exp(x):.6g}, C/eps^2 = {sol.cost / eps**2:.6g})")
 
@@ -594,28 +587,5 @@ def _scaled(ctrl, sigma):
 
 
 def _solver_options(options):
-    """The periodic_state options other than the grid and the start (for resolve_steps)."""
-    return {k: v for k, v in options.items() if k not in ("grid", "rho0")}
-
-
-def _fixed_steps(ctrl, lam, eps, options, cells):
-    """The options with a grid on which the start needs no substeps, fixed for one run: the
-    given grid, or the one :func:`periodic_state` chooses for the start at this eps (steps for
-    its density's log range; on the given cells), its steps multiplied by the substeps the
-    start needed."""
-    options = dict(options)
-    if options.get("grid") is None and cells is None:
-        sol = periodic_state(ctrl, lam, eps, **options)
-        options["grid"] = (sol.grid[0], sol.cells)
-    elif options.get("grid") is None:
-        sol = periodic_state(ctrl, lam, eps, **{**options, "grid": (default_steps(ctrl, lam),
-                                                                    cells)})
-        options["grid"] = (resolve_steps(sol, **_solver_options(options)).grid[0], cells)
-    Nt, cells = options["grid"]
-    for _ in range(4):
-        sol = periodic_state(ctrl, lam, eps, **{**options, "grid": (Nt, cells)})
-        if sol.max_substeps == 1:
-            break
-        Nt *= sol.max_substeps
-    options["grid"] = (Nt, cells)
-    return options
+    """The periodic_state options other than the grid and the start."""
+    return {k: v for k, v in options.items() if k not in ("grid", "start")}

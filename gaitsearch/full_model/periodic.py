@@ -5,7 +5,7 @@ newton`) on a ladder of resolution levels, each finer in both y (degree p on the
 elements) and t (time points Nt), each Newton solve started from the level before
 (interpolated), until two successive levels agree to ``tol`` relative in ``<V>`` and in the
 cost.  Both discretisations converge exponentially (measured:
-``benchmarks/bench_full_model.py``), so the coarser level's error is about that difference
+``benchmarks/bench_full_model_reference.py``), so the coarser level's error is about that difference
 and the finer one's far below it: the finer is returned, and the difference is its
 ``error_estimate`` (an upper bound where the convergence is monotone, as measured).  A given
 ``grid`` is solved as it is (no estimate).
@@ -22,9 +22,10 @@ from gaitsearch.checks import actuation_amplitude, integer, nonnegative_lam, pos
 from gaitsearch.controls.control import Control
 from gaitsearch.full_model import galerkin
 from gaitsearch.full_model.elements import ElementMesh, mesh_for
-from gaitsearch.full_model.errors import FullModelError, SolverError
+from gaitsearch.full_model.errors import FullModelError, PeriodicStateError, SolverError
 from gaitsearch.full_model.newton import MAX_ITERATIONS, NEWTON_TOL, SpaceTime, solve
 from gaitsearch.full_model.nodal_drive import check_control, harmonics, negated
+from gaitsearch.interrupts import interruptible
 from gaitsearch.kernel_cache import note_first_compile
 from gaitsearch.weak.segment.control import SegmentControl
 
@@ -33,6 +34,27 @@ P_START = 4
 P_STEP = 2
 MAX_LEVELS = 8
 CONTINUATION = (0.25, 0.5, 1.0)
+REMOVED_OPTIONS = {
+    "tableau": "the solver has no time stepper (Fourier collocation in time)",
+    "rho0": "start Newton from a nearby state with start=FullModelSolution",
+    "max_periods": "the periodic state is solved directly (Newton), not by period maps; "
+                   "bound Newton with max_iterations",
+    "max_halvings": "there are no time steps to halve",
+    "anderson": "the periodic state is solved directly (Newton), not by Anderson-"
+                "accelerated period maps",
+    "newton_maxit": "bound Newton with max_iterations",
+    "cells": "the grid in y is the degree p on the control's elements: grid=(Nt, p)",
+}
+
+
+def check_removed(options):
+    """TypeError naming an option of the finite-volume time stepper (and what replaces it),
+    or any other unknown option."""
+    for name in options:
+        if name in REMOVED_OPTIONS:
+            raise TypeError(f"full model: option {name!r} belongs to the removed "
+                            f"finite-volume time stepper: {REMOVED_OPTIONS[name]}")
+        raise TypeError(f"full model: unknown option {name!r}")
 
 
 @dataclass(frozen=True)
@@ -112,11 +134,33 @@ class FullModelSolution:
 
     @property
     def rho_min(self) -> float:
+        """Smallest ``rho / rho_tilde`` at the nodes and time points."""
         return float(self.rho.min())
 
     @property
     def rho_max(self) -> float:
+        """Largest ``rho / rho_tilde`` at the nodes and time points."""
         return float(self.rho.max())
+
+    def at_times(self, t):
+        """``(deviation, V)`` at the times t (any, in units of the period's time): the
+        trigonometric interpolants of the time points, which are the discrete solution itself
+        (Fourier collocation); shapes (len(t), N) and (len(t),)."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        omega = 2.0 * math.pi / (self.t[1] * self.t.size) if self.t.size > 1 else 1.0
+        return (trigonometric_values(self.deviation, omega, t),
+                trigonometric_values(self.V, omega, t))
+
+
+def trigonometric_values(a, omega, t):
+    """The trigonometric interpolant of the samples ``a`` (n odd, ...) at ``t_j = j T / n``,
+    ``T = 2 pi / omega``, evaluated at the times t: shape (len(t), ...)."""
+    n = a.shape[0]
+    A = np.fft.rfft(a, axis=0) / n
+    k = np.arange(A.shape[0])
+    e = np.exp(1j * omega * np.outer(t, k))
+    e[:, 1:] *= 2.0
+    return np.real(np.tensordot(e, A, axes=(1, 0)))
 
 
 def level(ctrl, eps, j):
@@ -157,9 +201,10 @@ def check_grid(grid, ctrl):
     return Nt, mesh
 
 
+@interruptible
 def periodic_state(ctrl, lam, eps, *, tol=DEFAULT_TOL, grid=None, start=None,
                    rho_floor=1e-6, rho_ceiling=1e6, newton_tol=NEWTON_TOL,
-                   max_iterations=MAX_ITERATIONS) -> FullModelSolution:
+                   max_iterations=MAX_ITERATIONS, **removed) -> FullModelSolution:
     """Periodic state of the full model driven by ``eps*s1`` and ``eps*u1``: <V>, V(t), rho(y, t).
 
     Solves eq. (12) with its boundary conditions eq. (13), in the flux form (1) of
@@ -190,6 +235,9 @@ def periodic_state(ctrl, lam, eps, *, tol=DEFAULT_TOL, grid=None, start=None,
         Newton stops when its update is below this relative to the state.
     max_iterations : int
         Newton iterations at most (per level).
+    **removed
+        An option of the finite-volume time stepper (``tableau``, ``rho0``, ``max_periods``,
+        ...) raises TypeError saying what replaces it.
 
     Returns
     -------
@@ -201,6 +249,8 @@ def periodic_state(ctrl, lam, eps, *, tol=DEFAULT_TOL, grid=None, start=None,
         rho left (rho_floor, rho_ceiling).
     SolverError
         Newton's method failed (even by continuation in eps from a quarter of it).
+    PeriodicStateError
+        The resolution levels did not agree to ``tol``.
 
     Examples
     --------
@@ -210,6 +260,7 @@ def periodic_state(ctrl, lam, eps, *, tol=DEFAULT_TOL, grid=None, start=None,
     >>> sol.rho.shape, round(sol.mass, 12), sol.rho_min > 0.9
     ((9, 32), 1.0, True)
     """
+    check_removed(removed)
     note_first_compile("full-model", galerkin.element_terms)
     ctrl = check_control(ctrl)
     lam, eps = nonnegative_lam(lam), actuation_amplitude(eps)
@@ -240,13 +291,14 @@ def periodic_state(ctrl, lam, eps, *, tol=DEFAULT_TOL, grid=None, start=None,
             if est <= tol:
                 return _solution(st, X, its, krys, est, tuple(levels))
         prev, j = sol, j + 1
-    raise SolverError(f"full model: {MAX_LEVELS} resolution levels did not agree to tol = "
+    raise PeriodicStateError(f"full model: {MAX_LEVELS} resolution levels did not agree to tol = "
                       f"{tol:g} (last change {est:.3g}) for eps = {eps:g}, lam = {lam:g}")
 
 
 def _solve(st, start, opts):
     """Newton from ``start`` (resampled) or from zero; from zero failing, by continuation in
-    eps (a quarter, a half of it, then eps; each solution scaled to start the next)."""
+    eps (a quarter, a half of it, then eps; each solution scaled to start the next,
+    :func:`scaled`)."""
     X0 = None if start is None else resample(start, st)
     try:
         return solve(st, X0, **opts)
@@ -256,7 +308,9 @@ def _solve(st, start, opts):
     X, its, krys, prev_f = None, 0, 0, 1.0
     for f in CONTINUATION:
         sub = SpaceTime(st.ctrl, st.lam, f * st.eps, st.mesh, st.Nt)
-        X0 = None if X is None else X * (f / prev_f)
+        if X is not None:
+            v, V, _ = sub.unpack(X)
+            X0 = sub.pack(*scaled(v, V, f / prev_f))
         X, it, kry = solve(sub, X0, **opts)
         its, krys, prev_f = its + it, krys + kry, f
     return X, its, krys
@@ -264,15 +318,21 @@ def _solve(st, start, opts):
 
 def resample(sol: FullModelSolution, st: SpaceTime) -> np.ndarray:
     """The unknowns of ``sol`` on the grid of ``st``: in t by Fourier interpolation, in y by
-    the element polynomials (the same elements), scaled by the ratio of the amplitudes."""
+    the element polynomials (the same elements), scaled to the amplitude of ``st``
+    (:func:`scaled`)."""
     v, V = sol.deviation, sol.V
     if sol.mesh.E == st.mesh.E and np.array_equal(sol.mesh.d_start, st.mesh.d_start):
         v = sol.mesh.interpolate(v, st.mesh)
     else:
         v = np.array([np.interp(st.mesh.y, np.r_[sol.y, 0.5], np.r_[row, row[0]]) for row in v])
     v, V = _fourier_resample(v, st.Nt), _fourier_resample(V, st.Nt)
-    f = st.eps / sol.eps
-    return st.pack(f * v, f * V)
+    return st.pack(*scaled(v, V, st.eps / sol.eps))
+
+
+def scaled(v, V, f):
+    """A state for the amplitude f times that of ``(v, V)``: ``log r`` and V scaled by f (the
+    first order of both is linear in eps), so the density stays positive."""
+    return np.expm1(f * np.log1p(v)), f * V
 
 
 def _fourier_resample(a, Nt):

@@ -29,8 +29,9 @@ from gaitsearch.full_model import galerkin
 from gaitsearch.full_model.errors import SolverError
 from gaitsearch.full_model.krylov import gmres
 from gaitsearch.full_model.newton import SpaceTime
-from gaitsearch.full_model.nodal_drive import node_harmonics
+from gaitsearch.full_model.nodal_drive import node_harmonics, segment_synthesis
 from gaitsearch.full_model.periodic import FullModelSolution, periodic_state
+from gaitsearch.interrupts import interruptible
 
 ADJOINT_TOL = 1e-10
 
@@ -62,10 +63,12 @@ class Sensitivity:
         return float(np.real(np.sum(Sp * Zs) + np.sum(U * Zu)))
 
     def coefficient_gradient(self, functional="V") -> np.ndarray:
-        """The gradient with respect to ``ctrl.coeffs`` of a Fourier Control."""
+        """The gradient with respect to the control's own coefficients: ``ctrl.coeffs`` of a
+        Fourier Control; of a SegmentControl the real vector ``[Re coefs.ravel(), Im
+        coefs.ravel()]`` (the order of :meth:`gaitsearch.SegmentBasis.coefficients`)."""
         ctrl = self.solution.control
         if not isinstance(ctrl, Control):
-            raise TypeError("coefficient_gradient needs a Fourier Control; use directional()")
+            return self._segment_gradient(ctrl, functional)
         basis, mesh = ctrl.basis, self.solution.mesh
         L = basis.L
         ls = np.arange(-L, L + 1)
@@ -77,14 +80,23 @@ class Sensitivity:
         G = basis.synthesis                                                # (2, K, 2L+1, P)
         return np.real(np.einsum("kl,klp->p", Ws, G[0]) + np.einsum("kl,klp->p", Wu, G[1]))
 
+    def _segment_gradient(self, ctrl, functional):
+        """``dF = Re sum_k W_k . dcoefs_k`` with ``W_k = Zs_k Ms_k + Zu_k Mu_k``
+        (:func:`~gaitsearch.full_model.nodal_drive.segment_synthesis`): ``Re W`` on the real
+        parts of the coefficients, ``-Im W`` on the imaginary ones."""
+        Ms, Mu = segment_synthesis(ctrl, self.solution.mesh)
+        Zs, Zu = self.fields[functional]
+        W = np.stack([Zs[k].ravel() @ Ms[k] + Zu[k].ravel() @ Mu[k] for k in range(ctrl.K)])
+        return np.concatenate([W.real.ravel(), -W.imag.ravel()])
+
     @property
     def grad_V(self) -> np.ndarray:
-        """``d<V>/dc`` for a Fourier Control."""
+        """``d<V>/dc`` (:meth:`coefficient_gradient`)."""
         return self.coefficient_gradient("V")
 
     @property
     def grad_cost(self) -> np.ndarray:
-        """``dC/dc`` for a Fourier Control."""
+        """``dC/dc`` (:meth:`coefficient_gradient`)."""
         return self.coefficient_gradient("cost")
 
 
@@ -137,6 +149,7 @@ def _harmonic_sensitivities(st, Gsp, Gu, Gut):
     return Zs, Zu
 
 
+@interruptible
 def gradient(ctrl, lam, eps, **options) -> Sensitivity:
     """The periodic state of ``ctrl`` (:func:`~gaitsearch.full_model.periodic.periodic_state`,
     same options) and the adjoint gradients of its ``<V>`` and cost (module docstring).
