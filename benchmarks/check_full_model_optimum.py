@@ -6,13 +6,14 @@ study's table holds) and by the independent spectral-element reference of
 ``tests/full_model_reference.py`` (Chebyshev collocation in log density on elements at the
 control's knots, scipy Radau; it shares no code with :mod:`gaitsearch.full_model`).  Per gait:
 both ``<V>`` and costs, their relative differences, and whether the package is within its
-default tolerance (1e-4 relative, :mod:`gaitsearch.full_model.periodic`).
+default tolerance (1e-4 relative, :mod:`gaitsearch.full_model.resolution`).
 
-Convergence (``--orders``, at lambda = 1e4 and 1e6, eps = 1): the package at degrees p = 4 ..
-14 on its elements (time points fixed at twice the default level's, so that the degree's
-error shows) and at Nt = 5 .. 41 time points (degree 16), the reference at degrees n = 8 .. 24,
-each against the reference at its finest.  All three converge exponentially (the error
-against p, Nt or n).
+Orders (``--orders``, at lambda = 1e4 and 1e6, eps = 1): the package on its graded cells at
+N = 317 .. 2536 (steps fixed at 4 times the default, so that the cells' error shows) and on its
+default cells with the steps doubled from the default, against the reference at its finest;
+the reference at degrees n = 8 .. 24 against its finest.  The observed order of each is the
+slope of log error against log N (or log steps); the reference's is exponential (its error
+against n).
 
 Writes ``full_model_optimum_reference.csv`` and (``--orders``)
 ``full_model_optimum_reference_orders.csv`` to the output folder (results/ by default, data/
@@ -29,6 +30,7 @@ import numpy as np
 import pandas as pd
 
 from gaitsearch import full_model as fm
+from gaitsearch.full_model.grid import graded
 from gaitsearch.provenance import output_dir, stamp
 from gaitsearch.weak.segment.control import SegmentControl
 
@@ -39,8 +41,7 @@ import full_model_reference as ref  # noqa: E402
 REF_N, REF_RTOL = 24, 1e-10
 DEFAULT_TOL = 1e-4
 ORDER_CASES = ((1e4, 1.0), (1e6, 1.0))
-ORDER_PKG_DEGREES = (4, 6, 8, 10, 12, 14)
-ORDER_TIMES = (5, 9, 13, 17, 25, 41)
+ORDER_CELLS = (317, 634, 1268, 2536)
 ORDER_DEGREES = (8, 12, 16, 20, 24)
 
 
@@ -70,22 +71,23 @@ def check(ctrl, lam, eps):
     return dict(lam=lam, eps=eps, V_eps2=pkg.mean_V / eps**2, V_eps2_ref=st.mean_V / eps**2,
                 V_rel_diff=dV, cost_eps2=pkg.cost / eps**2, cost_eps2_ref=st.cost / eps**2,
                 cost_rel_diff=dC, within_default_tol=bool(max(abs(dV), abs(dC)) <= DEFAULT_TOL),
-                grid=f"{pkg.grid[0]}x{pkg.mesh.p}", ref_degree=REF_N, ref_rtol=REF_RTOL,
+                grid=f"{pkg.grid[0]}x{pkg.grid[1]}", ref_degree=REF_N, ref_rtol=REF_RTOL,
                 cpu_package_s=c1 - c0, cpu_reference_s=c2 - c1)
 
 
 def orders(ctrl, lam, eps):
     rows = []
     finest = ref.periodic_state(ctrl, lam, eps, n=max(ORDER_DEGREES) + 8, rtol=REF_RTOL / 10)
-    Nt0 = fm.periodic_state(ctrl, lam, eps).grid[0]
-    for p in ORDER_PKG_DEGREES:
-        sol = fm.periodic_state(ctrl, lam, eps, grid=(2 * Nt0 + 1, p))
-        rows.append(dict(lam=lam, eps=eps, method="package degree", size=p,
+    base = fm.periodic_state(ctrl, lam, eps)
+    Nt0, cells0 = base.grid[0], base.cells
+    for N in ORDER_CELLS:
+        sol = fm.periodic_state(ctrl, lam, eps, grid=(4 * Nt0, graded(N, cells0.ell, cells0.A)))
+        rows.append(dict(lam=lam, eps=eps, method="package cells", size=N,
                          V_rel_err=sol.mean_V / finest.mean_V - 1,
                          cost_rel_err=sol.cost / finest.cost - 1))
-    for Nt in ORDER_TIMES:
-        sol = fm.periodic_state(ctrl, lam, eps, grid=(Nt, 16))
-        rows.append(dict(lam=lam, eps=eps, method="package time points", size=Nt,
+    for f in (1, 2, 4, 8):
+        sol = fm.periodic_state(ctrl, lam, eps, grid=(f * Nt0, cells0))
+        rows.append(dict(lam=lam, eps=eps, method="package steps", size=f * Nt0,
                          V_rel_err=sol.mean_V / finest.mean_V - 1,
                          cost_rel_err=sol.cost / finest.cost - 1))
     for n in ORDER_DEGREES:
@@ -93,7 +95,14 @@ def orders(ctrl, lam, eps):
         rows.append(dict(lam=lam, eps=eps, method="reference degree", size=n,
                          V_rel_err=st.mean_V / finest.mean_V - 1,
                          cost_rel_err=st.cost / finest.cost - 1))
-    return pd.DataFrame(rows)
+    table = pd.DataFrame(rows)
+    for method, g in table.groupby("method"):
+        if method == "reference degree":
+            continue
+        err = np.abs(g.V_rel_err.to_numpy())
+        slope = -np.polyfit(np.log(g["size"]), np.log(err), 1)[0] if np.all(err > 0) else None
+        table.loc[g.index, "observed_order_V"] = slope
+    return table
 
 
 def main(argv=None):
@@ -121,8 +130,7 @@ def main(argv=None):
         t = pd.concat(tables, ignore_index=True)
         print(t.to_string(index=False, float_format=lambda v: f"{v:.3g}"))
         paths.append(stamp(t, out / "full_model_optimum_reference_orders.csv", script=__file__,
-                           params=dict(params, degrees=ORDER_PKG_DEGREES, time_points=ORDER_TIMES,
-                                       ref_degrees=ORDER_DEGREES)))
+                           params=dict(params, cells=ORDER_CELLS, degrees=ORDER_DEGREES)))
     print("wrote", *paths)
 
 

@@ -3,8 +3,8 @@
 For the continuum optimum (``gaitsearch.continuum_optimum``: the weak theory's optimum over every
 admissible control, a SegmentControl with edge layers of width ~lambda^-1/2 and f1 ~ lambda^(1/4)
 at the edges) at 13 lambdas from 0 to 1e6 (quick: 5), the full model (eqs. (12), (13);
-:mod:`gaitsearch.full_model`, spectral elements at the control's own knots, graded into its
-edge layers; relative tolerance ``TOL``) driven by ``eps (s1, u1)``; P2 and C2 are the control's own (exact, segment
+:mod:`gaitsearch.full_model`, driven by the control's own fields on the default grid, graded to
+``3 |kappa|^-1/2``) driven by ``eps (s1, u1)``; P2 and C2 are the control's own (exact, segment
 forms):
 
 1. **<V> against eps** on a geometric ladder from 0.05 (ratio 2^(1/4); quick 2^(1/2)) until the
@@ -12,7 +12,7 @@ forms):
    DensityBlowUpError) or the solver gives up; ``<V>/(eps^2 P2)`` and the full-model cost
    ``C/eps^2`` (eq. (18); ``-> C2`` of eq. (23)).
 2. **eps_10**: the amplitude at which ``eps^2 P2`` is 10% off (Brent on the ladder's bracket),
-   with a resolution check there (the same solve at a hundred times smaller tolerance).
+   with a grid check there (the same solve with twice its cells and steps).
 3. **eps_max**: the largest eps before the density leaves its range (bisection to 2%,
    ``eps_max_bound = "bisected"``).  Where the density stays in range over the whole ladder
    (``stop = "eps_max"``: up to EPS_MAX = 16, 8 in the quick mode) eps_max is only bounded
@@ -59,7 +59,6 @@ RHO_FLOOR, RHO_CEILING = 1e-3, 1e3
 EPS0, EPS_MAX = 0.05, 16.0
 COSTS = [1e-2, 0.1, 0.5, 2.0]
 FIT_RANGES = [(1e2, 1e6), (1e4, 1e6)]
-TOL = 1e-5               # relative tolerance of every full-model solve
 
 
 def settings(level):
@@ -68,26 +67,26 @@ def settings(level):
                 eps_top=EPS_MAX if full else EPS_MAX / 2, workers=2)
 
 
-def solve(ctrl, lam, eps, tol=TOL, start=None):
-    return fm.periodic_state(ctrl, lam, eps, tol=tol, start=start, rho_floor=RHO_FLOOR,
+def solve(ctrl, lam, eps, grid=None, rho0=None):
+    return fm.periodic_state(ctrl, lam, eps, grid=grid, rho0=rho0, rho_floor=RHO_FLOOR,
                              rho_ceiling=RHO_CEILING)
 
 
 def ladder(ctrl, lam, P2, step, eps_top):
     """<V> along the eps ladder until the density leaves its range or the solver fails."""
-    rows, prev, stop = [], None, "eps_max"
+    rows, rho0, stop = [], None, "eps_max"
     eps = EPS0
     while eps <= eps_top * (1 + 1e-9):
         try:
-            sol = solve(ctrl, lam, eps, start=prev)
+            sol = solve(ctrl, lam, eps, rho0=rho0)
         except fm.FullModelError as exc:
             stop = type(exc).__name__
             break
-        prev = sol
+        rho0 = sol.rho[0]
         rows.append(dict(lam=lam, eps=eps, V=sol.mean_V, V_over_eps2=sol.P2_estimate,
                          ratio=sol.P2_estimate / P2, C=sol.cost, C_over_eps2=sol.C2_estimate,
-                         rho_min=sol.rho_min, rho_max=sol.rho_max,
-                         newton_iterations=sol.iterations, Nt=sol.grid[0], p=sol.mesh.p))
+                         rho_min=sol.rho_min, rho_max=sol.rho_max, periods=sol.periods,
+                         substeps=sol.max_substeps))
         eps *= step
     return rows, stop, eps
 
@@ -114,8 +113,9 @@ def eps_10(ctrl, lam, P2, rows):
     sign = math.copysign(1.0, dev[i])
     f = lambda e: solve(ctrl, lam, e).P2_estimate / P2 - 1 - 0.1 * sign  # noqa: E731
     e10 = brentq(f, rows[i - 1]["eps"], rows[i]["eps"], xtol=1e-4, rtol=1e-3)
-    sol = solve(ctrl, lam, e10)
-    refined = solve(ctrl, lam, e10, tol=TOL / 100, start=sol).mean_V
+    sol = solve(ctrl, lam, e10)                 # on the steps its amplitude asked for
+    fine = (2 * sol.grid[0], sol.cells.with_cells(2 * sol.cells.N))
+    refined = solve(ctrl, lam, e10, grid=fine).mean_V
     return e10, "above" if sign > 0 else "below", abs(refined - sol.mean_V) / abs(refined)
 
 

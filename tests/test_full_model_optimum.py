@@ -1,5 +1,6 @@
-"""The full model's optimum (gaitsearch.full_model.optimize) in the edge-resolving space (a
-SegmentBasis) and in a Fourier basis.
+"""The full model's optimum (gaitsearch.full_model.optimize, on the spectral-element periodic
+state of gaitsearch.full_model.periodic) in the edge-resolving space (a SegmentBasis) and in a
+Fourier basis.
 
 References: central finite differences of the full model itself (no adjoint, no weak forms)
 for the gradients and for the first-order optimality of the result; the continuum optimum
@@ -13,9 +14,10 @@ import numpy as np
 import pytest
 
 import gaitsearch as gs
-from gaitsearch import full_model as fm
-from gaitsearch.full_model import continuum_basis
+from gaitsearch.full_model import continuum_basis, optimize
+from gaitsearch.full_model import periodic as fm
 from gaitsearch.full_model.optimize import ControlSpace
+from gaitsearch.full_model.periodic_adjoint import gradient
 
 LAM = 1e3
 #: a coarse grid for speed (the gradient is the exact derivative of the discrete model on any
@@ -41,7 +43,7 @@ def test_segment_gradient_matches_finite_differences(space):
     g = gs.continuum_optimum(LAM)
     x, _ = space.coordinates(g.control)
     eps = 1.0
-    S = fm.gradient(space.control(x), LAM, eps, grid=GRID)
+    S = gradient(space.control(x), LAM, eps, grid=GRID)
     gV, gC = space.pullback(S.grad_V), space.pullback(S.grad_cost)
     rng = np.random.default_rng(3)
     h = 1e-5
@@ -72,7 +74,7 @@ def test_segment_optimum_at_finite_amplitude(space):
     random directions tangent to both constraints the central difference of <V> (the model's
     own values, no adjoint) is below 1e-4 of |grad <V>|."""
     eps = 1.0
-    g = fm.optimize(space.basis, LAM, eps, grid=GRID)
+    g = optimize(space.basis, LAM, eps, grid=GRID)
     assert g.success, g.message
     assert g.dimension == space.n
     assert abs(g.cost - 0.5) < 1e-6 and g.amplitude <= 1 + 1e-6
@@ -80,7 +82,7 @@ def test_segment_optimum_at_finite_amplitude(space):
     assert g.weak_P2 == pytest.approx(gs.continuum_optimum(LAM).P2, rel=1e-12)
     assert g.weak_amplitude_at_cost < 1 and g.gain > 1.0
     x = g.x
-    S = fm.gradient(space.control(x), LAM, eps, grid=GRID)
+    S = gradient(space.control(x), LAM, eps, grid=GRID)
     gV, gC = space.pullback(S.grad_V), space.pullback(S.grad_cost)
     B = np.stack([gC, 2 * space.A @ x], axis=1)
     Qb, _ = np.linalg.qr(B)
@@ -98,7 +100,7 @@ def test_segment_optimum_small_eps_is_the_weak_optimum(space):
     """At eps = 0.05 the full problem is the weak one to O(eps^2): on the default resolution
     the optimum is within 2e-3 of the rescaled continuum optimum (gain 1 to that order) and
     its P2 within 1e-3 of P2*."""
-    g = fm.optimize(space.basis, LAM, 0.05)
+    g = optimize(space.basis, LAM, 0.05)
     assert g.success, g.message
     assert 1.0 <= g.gain < 1 + 2e-3
     assert g.P2 == pytest.approx(g.weak_P2, rel=1e-3)
@@ -111,14 +113,14 @@ def test_fourier_optimum_and_its_resolution():
     Grid), and its <V> that solve's to the tolerance.  At eps = 0.05 it is the weak optimum
     (gain 1 to the O(eps^2) correction)."""
     basis, lam = gs.Basis(L=1), 100.0
-    g = fm.optimize(basis, lam, 1.0)
+    g = optimize(basis, lam, 1.0)
     assert g.success and abs(g.cost - 0.5) < 1e-6 and g.amplitude <= 1 + 1e-6
     assert g.kkt_residual < 1e-6 and g.nu >= 0
     assert g.gain > 1.03, g
     check = fm.periodic_state(g.control, lam, 1.0)
     assert check.grid[0] <= g.solution.grid[0] and check.mesh.p <= g.solution.mesh.p
     assert g.mean_V == pytest.approx(check.mean_V, rel=1e-4)
-    small = fm.optimize(basis, lam, 0.05)
+    small = optimize(basis, lam, 0.05)
     assert 1.0 <= small.gain < 1 + 1e-3, small
 
 
@@ -167,7 +169,7 @@ def test_optimiser_rejects_points_that_leave_the_density_range():
     assert prob.at(weak.coeffs.copy())[0] == start.mean_V
     strong = 1.2 * weak.coeffs
     assert prob.at(strong) is None and prob.rejected == 1
-    g = fm.optimize(basis, lam, eps, cost=0.9, **opts)
+    g = optimize(basis, lam, eps, cost=0.9, **opts)
     assert g.success and abs(g.cost - 0.9) < 1e-6
     assert all(math.isfinite(x) for x in (g.mean_V, g.cost, g.amplitude))
     assert opts["rho_floor"] < g.solution.rho_min and g.solution.rho_max < opts["rho_ceiling"]
@@ -188,8 +190,8 @@ def test_optimiser_rejects_a_trial_point_without_periodic_state():
 
 def test_optimize_errors():
     with pytest.raises(TypeError, match="Basis or SegmentBasis"):
-        fm.optimize("L=8", 1e3, 1.0)
+        optimize("L=8", 1e3, 1.0)
     with pytest.raises(TypeError, match="finite-volume"):
-        fm.optimize(gs.Basis(L=1), 1e3, 1.0, cells=64)
+        optimize(gs.Basis(L=1), 1e3, 1.0, cells=64)
     with pytest.raises(TypeError, match="unknown option 'method'"):
-        fm.optimize(gs.Basis(L=1), 1e3, 1.0, method="tangent")
+        optimize(gs.Basis(L=1), 1e3, 1.0, method="tangent")

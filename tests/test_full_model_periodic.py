@@ -174,3 +174,42 @@ def test_slow_turnover_tends_to_lambda_zero():
     V0 = P.periodic_state(ctrl, 0.0, 0.5, grid=(9, 6)).mean_V
     dV = [P.periodic_state(ctrl, lam, 0.5, grid=(9, 6)).mean_V - V0 for lam in (1e-8, 1e-6)]
     assert abs(dV[0]) < 1e-9 * abs(V0) and dV[1] == pytest.approx(100 * dV[0], rel=1e-3)
+
+
+def test_large_amplitude_preconditioner_inverts_the_cyclic_implicit_euler_operator(edge):
+    """The sweep preconditioner (gaitsearch.full_model.sweep) against its definition, applied
+    with the Jacobian's own block products (galerkin.apply_blocks, not the assembled matrices):
+    ``(P x)_n = W (xv_n - xv_{n-1}) / dt + K_n x_n``; its solve inverts P and its transposed
+    solve is the transpose.  On a large-amplitude state (eps = 2, density from 0.46 to 8) it
+    is what Newton uses, and GMRES needs several times fewer iterations than with the
+    time-averaged Jacobian."""
+    from gaitsearch.full_model import galerkin, newton
+    from gaitsearch.full_model.sweep import PeriodicSweep
+
+    sol = P.periodic_state(edge, 1e4, 2.0, grid=(15, 6))
+    st = SpaceTime(edge, 1e4, 2.0, sol.mesh, 15)
+    st.terms(st.pack(sol.deviation, sol.V))
+    assert st.log_range > newton.SWEEP_LOG_RANGE
+    dt = st.period / st.Nt
+    sw = PeriodicSweep(st.A, st.b, st.c, st.d, st.index, st.W, dt)
+    rng = np.random.default_rng(3)
+    xv, xV = rng.standard_normal((15, st.N)), rng.standard_normal(15)
+    yv, yV = np.empty_like(xv), np.empty_like(xV)
+    galerkin.apply_blocks(st.A, st.b, st.c, st.d, st.index, xv, xV, yv, yV)
+    yv += st.W[None, :] * (xv - np.roll(xv, 1, axis=0)) / dt
+    gv, gV = sw.solve(yv, yV)
+    np.testing.assert_allclose(gv, xv, atol=1e-9 * np.abs(xv).max())
+    np.testing.assert_allclose(gV, xV, atol=1e-9 * np.abs(xV).max())
+    a = rng.standard_normal(st.size)
+    b = rng.standard_normal(st.size)
+    st.factor()
+    assert b @ st.psolve(a) == pytest.approx(a @ st.psolve(b, transposed=True), rel=1e-10)
+    its = {}
+    for thr in (newton.SWEEP_LOG_RANGE, math.inf):
+        old = newton.SWEEP_LOG_RANGE
+        newton.SWEEP_LOG_RANGE = thr
+        try:
+            its[thr] = P.periodic_state(edge, 1e4, 2.0, grid=(31, 8)).gmres_iterations
+        finally:
+            newton.SWEEP_LOG_RANGE = old
+    assert its[newton.SWEEP_LOG_RANGE] < its[math.inf] / 3, its

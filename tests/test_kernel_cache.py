@@ -56,7 +56,7 @@ def test_every_kernel_of_the_package_uses_the_guarded_cache():
     assert unguarded == []
     defined = {k.py_func.__module__ for _, _, k in kernels.values()}
     assert {"gaitsearch.linalg._quad8", "gaitsearch.linalg.quad_kernels",
-            "gaitsearch.weak.spectral.perf_kernel", "gaitsearch.full_model.galerkin"} <= defined
+            "gaitsearch.weak.spectral.perf_kernel", "gaitsearch.full_model.kernels"} <= defined
 
 
 #: any way of compiling with Numba other than gaitsearch.kernel_cache.njit

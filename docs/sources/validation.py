@@ -71,23 +71,20 @@ def values(data):
                  f"{sci(ref.error.iloc[-1], 2)}, halving per refinement "
                  f"(ratio {sig(ref.error_ratio.iloc[-1], 3)})", "",
                  "`test_asymptotics.py::test_leading_constant_and_its_unreduced_discretisation`"])
-    fmr = data("bench_full_model_reference")
-    default = fmr[(fmr.method == "solver, tol") & (fmr.tol == 1e-4)]
-    rows.append(["full model (`gs.full_model`), default tolerance 1e-4",
-                 "an independent Chebyshev-collocation solver with scipy Radau "
-                 "(`tests/full_model_reference.py`)",
-                 f"{len(default)} gaits, lambda = 0 to {lam(default.lam.max())}, eps = 0.5",
-                 f"error in <V> at most {sci(default.error.max(), 2)}, in the cost at most "
-                 f"{sci(default.cost_error.max(), 2)}", "1e-4",
-                 "`test_full_model_periodic.py::test_agrees_with_the_independent_reference`, "
-                 "`test_full_model_reference.py`"])
-    rows.append(["full model as eps -> 0", "the exact weak P2 (closed form at lambda = 0, "
-                 "spectral and segment forms)", "travelling wave, L = 4 optimum, continuum "
-                 "optima at lambda = 1e2, 1e4, 1e6", "O(eps^2) correction; Richardson limit "
-                 "within 1e-6 of P2", "",
+    lim = data("bench_full_model_limits")
+    rows.append(["full model (`gs.full_model`)", "the exact weak P2 as eps -> 0",
+                 f"{len(lim)} gaits, lambda = 0 to {lam(lim.lam.max())}",
+                 f"limit within {sci(lim.grid_error_eps0.abs().max(), 2)} of P2; order in eps "
+                 f"{sig(lim.order.min(), 3)} to {sig(lim.order.max(), 3)}", "",
                  "`test_full_model.py::test_travelling_wave_at_lam0_tends_to_P2`, "
-                 "`test_full_model_continuum.py::test_eps_limit_is_the_continuum_P2_with_a_"
-                 "second_order_correction`"])
+                 "`::test_optimised_gait_at_lam100_tends_to_P2`"])
+    fm = data("bench_full_model")
+    ours = fm[fm["default"].astype(str) == "True"]
+    rows.append(["full model, default grid", "refined grids (2x and 4x cells, Richardson), "
+                 "and scipy `solve_ivp` on the same semi-discretisation",
+                 f"{len(ours)} gaits", f"error in <V> at most {sci(ours.rel_error.max(), 2)}",
+                 "1e-4", "`test_full_model.py::test_default_grid_resolves_the_edge_layer_optima`, "
+                 "`::test_one_period_matches_scipy_radau`"])
     closed = [
         ["P2 of the ansatz optimum at lambda = 0", "1/(4 pi)",
          sci(abs(data.value("optP2_summary", "P2(lam=0) - P2_slow_turnover")), 1)],

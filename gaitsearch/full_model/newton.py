@@ -33,6 +33,7 @@ from gaitsearch.full_model.elements import ElementMesh, lgl
 from gaitsearch.full_model.errors import DensityBlowUpError, DensityCollapseError, SolverError
 from gaitsearch.full_model.krylov import gmres
 from gaitsearch.full_model.nodal_drive import node_harmonics, sampled
+from gaitsearch.full_model.sweep import PeriodicSweep
 
 NEWTON_TOL = 1e-12
 MAX_ITERATIONS = 40
@@ -41,6 +42,12 @@ ETA_MAX = 1e-2
 STAGNATION_TOL = 1e-8
 SLOW_TURNOVER = 1e-4
 MAX_BACKTRACKS = 12
+#: where the sweep preconditioner is used: density log range and lam T above these (measured,
+#: continuum optima: at lam = 1e4 and eps = 1.5 to 2 it takes 5 to 8 times fewer GMRES
+#: iterations and half the time; at lam = 100, or at a log range near 1, the averaged Jacobian
+#: is the faster, the implicit Euler symbol's error at the high frequencies dominating there)
+SWEEP_LOG_RANGE = 1.5
+SWEEP_LAM_T = 100.0
 
 
 class SpaceTime:
@@ -79,6 +86,8 @@ class SpaceTime:
         self.c = np.empty((Nt, 2, P1))
         self.d = np.empty(Nt)
         self._factors = None
+        self._sweep = None
+        self.log_range = 0.0
 
     # --- layout -------------------------------------------------------------------------
     def unpack(self, X):
@@ -99,6 +108,8 @@ class SpaceTime:
     def terms(self, X, jacobian=True):
         """Assemble at X; False where the density is not positive."""
         v, V, _ = self.unpack(X)
+        lo, hi = 1.0 + float(v.min()), 1.0 + float(v.max())
+        self.log_range = math.log(hi / lo) if lo > 0 else math.inf
         st = galerkin.element_terms(np.ascontiguousarray(v), np.ascontiguousarray(V), self.sp,
                                     self.u, self.Dref, self.wref, self.h, self.lam, self.G,
                                     self.g, self.A, self.b, self.c, self.d, jacobian)
@@ -143,7 +154,16 @@ class SpaceTime:
 
     # --- preconditioner -----------------------------------------------------------------
     def factor(self):
-        """Factor the time-averaged Jacobian (:mod:`~gaitsearch.full_model.precondition`)."""
+        """Factor the preconditioner at the blocks of the last :meth:`terms`: the cyclic
+        implicit-Euler sweep with every time point's Jacobian (:mod:`~gaitsearch.full_model.
+        sweep`) where the density's log range exceeds :data:`SWEEP_LOG_RANGE` and lam T
+        :data:`SWEEP_LAM_T`, else the time-averaged Jacobian (:mod:`~gaitsearch.full_model.
+        precondition`)."""
+        if self.lam * self.period >= SWEEP_LAM_T and self.log_range > SWEEP_LOG_RANGE:
+            self._sweep = PeriodicSweep(self.A, self.b, self.c, self.d, self.index, self.W,
+                                        self.period / self.Nt)
+            return
+        self._sweep = None
         E, p = self.mesh.E, self.mesh.p
         nI, nb = p - 1, 3 + self.mass
         nS = E + 1 + self.mass
@@ -162,6 +182,9 @@ class SpaceTime:
         Nt, N = self.Nt, self.N
         rv = r[:Nt * N].reshape(Nt, N)
         rV = r[Nt * N:Nt * N + Nt]
+        if self._sweep is not None:
+            xv, xV = self._sweep.solve(rv, rV, transposed)
+            return np.concatenate([xv.ravel(), xV])
         Rh = self.F @ np.concatenate([rv, rV[:, None]], axis=1)
         if self.mass:
             Rh = np.concatenate([Rh, np.zeros((self.nk, 1), complex)], axis=1)

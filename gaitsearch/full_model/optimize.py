@@ -5,15 +5,17 @@ Problem.  Over the coordinates x of a control space, at fixed eps and lambda,
     maximise <V>(x)   subject to   C(x) / eps**2 = cost,   <f1**2 + u1**2>(x) <= amplitude,
 
 where <V> and C (the cost of section IV, eq. (18), on the nonlinear solution) are the full
-model's (:func:`gaitsearch.full_model.periodic_state`) and the amplitude is the quadratic form
-of eq. (28).  As eps -> 0 this is the weak problem (P2 at C2 = cost, amplitude bound; eqs.
+model's spectral-element periodic state (:func:`gaitsearch.full_model.periodic.periodic_state`:
+exponentially convergent in the degree and the time points) and the amplitude is the quadratic
+form of eq. (28).  As eps -> 0 this is the weak problem (P2 at C2 = cost, amplitude bound; eqs.
 (23), (27), (28)).
 
 Spaces (:class:`ControlSpace`).  A :class:`~gaitsearch.SegmentBasis` (the graded edge-resolving
 space: hundreds of coordinates, whitened so that the amplitude is ``|x|^2``) or a Fourier
 :class:`~gaitsearch.Basis` (its coefficients).  Either gives the control of x, the weak forms
 ``P, C, A`` in x, and the linear map from the full model's gradient (with respect to the
-control's own coefficients, :func:`gaitsearch.full_model.gradient`) to x.
+control's own coefficients, :func:`gaitsearch.full_model.periodic_adjoint.solution_gradient`)
+to x.
 
 Start.  By default the weak optimum of the space's continuum: for a SegmentBasis the
 continuum optimum at this lambda (:func:`gaitsearch.continuum_optimum`, projected on the space:
@@ -44,16 +46,17 @@ linear algebra is milliseconds against tens to hundreds of milliseconds of a sol
 (``benchmarks/bench_full_model_optimum.py`` measures both).
 
 Grid.  The gradients are those of the discrete equations on one grid ``(Nt, p)``, so the grid
-is fixed for one run: by default the level :func:`gaitsearch.full_model.periodic_state` reaches
-for the start at this eps and its ``tol``.  If the optimum needs a finer level for that ``tol``
-(a tol-driven solve there, started from the optimum, ends on more time points or a higher
-degree), the run is repeated from the optimum on that level (at most :data:`MAX_ROUNDS` runs).
+is fixed for one run: by default the level :func:`gaitsearch.full_model.periodic.
+periodic_state` reaches for the start at this eps and its ``tol``.  If the optimum needs a
+finer level for that ``tol`` (a tol-driven solve there, started from the optimum, ends on more
+time points or a higher degree), the run is repeated from the optimum on that level (at most
+:data:`MAX_ROUNDS` runs).
 
 Rejected points.  A trial point where the density leaves its range or Newton's method fails
 (within :data:`TRIAL_MAX_ITERATIONS` iterations from the last accepted state) is rejected: the
 objective and the constraints are given :data:`REJECTED_MERIT`, far worse than at any
-admissible point, so the trust region shrinks.  Gradients are taken only at accepted points; should one be asked for at a rejected
-point, the run stops at the last accepted iterate (success False).  No NaN reaches the result.
+admissible point, so the trust region shrinks.  Gradients are taken only at accepted points;
+should one be asked for at a rejected point, the run stops at the last accepted iterate (success False).  No NaN reaches the result.
 """
 from __future__ import annotations
 
@@ -71,7 +74,7 @@ from gaitsearch.controls.control import Control
 from gaitsearch.controls.symmetry import time_pairs
 from gaitsearch.full_model.errors import FullModelError, SolverError
 from gaitsearch.full_model.newton import MAX_ITERATIONS
-from gaitsearch.full_model.periodic import (DEFAULT_TOL, FullModelSolution, check_removed,
+from gaitsearch.full_model.periodic import (DEFAULT_TOL, FullModelSolution, check_options,
                                             periodic_state)
 from gaitsearch.full_model.periodic_adjoint import solution_gradient
 from gaitsearch.linalg.threads import single_threaded_blas
@@ -445,11 +448,12 @@ def optimize(basis, lam, eps, cost=0.5, amplitude=1.0, *, start=None, max_iter=2
         The KKT residual and the cost error (relative) below which the result is a success.
     tol : float
         The full model's relative tolerance: the grid is the level
-        :func:`gaitsearch.full_model.periodic_state` reaches for it (module docstring, Grid).
+        :func:`gaitsearch.full_model.periodic.periodic_state` reaches for it (module docstring,
+        Grid).
     grid : (Nt, p), optional
         Solve on this grid throughout (no check of the resolution).
     **options
-        Passed to :func:`gaitsearch.full_model.periodic_state` (rho_floor, rho_ceiling,
+        Passed to :func:`gaitsearch.full_model.periodic.periodic_state` (rho_floor, rho_ceiling,
         newton_tol, max_iterations).
 
     Returns
@@ -457,7 +461,7 @@ def optimize(basis, lam, eps, cost=0.5, amplitude=1.0, *, start=None, max_iter=2
     FullModelGait
     """
     c0 = time.process_time()
-    check_removed({k: v for k, v in options.items()
+    check_options({k: v for k, v in options.items()
                    if k not in ("rho_floor", "rho_ceiling", "newton_tol", "max_iterations")})
     lam, eps = nonnegative_lam(lam), actuation_amplitude(eps)
     tol = positive_number("tol", tol)

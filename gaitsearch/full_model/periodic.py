@@ -34,7 +34,7 @@ P_START = 4
 P_STEP = 2
 MAX_LEVELS = 8
 CONTINUATION = (0.25, 0.5, 1.0)
-REMOVED_OPTIONS = {
+FINITE_VOLUME_OPTIONS = {
     "tableau": "the solver has no time stepper (Fourier collocation in time)",
     "rho0": "start Newton from a nearby state with start=FullModelSolution",
     "max_periods": "the periodic state is solved directly (Newton), not by period maps; "
@@ -47,13 +47,13 @@ REMOVED_OPTIONS = {
 }
 
 
-def check_removed(options):
-    """TypeError naming an option of the finite-volume time stepper (and what replaces it),
-    or any other unknown option."""
+def check_options(options):
+    """TypeError naming an option of the finite-volume solver (:mod:`~gaitsearch.full_model.
+    solver`) and what replaces it here, or any other unknown option."""
     for name in options:
-        if name in REMOVED_OPTIONS:
-            raise TypeError(f"full model: option {name!r} belongs to the removed "
-                            f"finite-volume time stepper: {REMOVED_OPTIONS[name]}")
+        if name in FINITE_VOLUME_OPTIONS:
+            raise TypeError(f"full model (spectral elements): {name!r} is an option of the "
+                            f"finite-volume solver: {FINITE_VOLUME_OPTIONS[name]}")
         raise TypeError(f"full model: unknown option {name!r}")
 
 
@@ -204,7 +204,7 @@ def check_grid(grid, ctrl):
 @interruptible
 def periodic_state(ctrl, lam, eps, *, tol=DEFAULT_TOL, grid=None, start=None,
                    rho_floor=1e-6, rho_ceiling=1e6, newton_tol=NEWTON_TOL,
-                   max_iterations=MAX_ITERATIONS, **removed) -> FullModelSolution:
+                   max_iterations=MAX_ITERATIONS, **other) -> FullModelSolution:
     """Periodic state of the full model driven by ``eps*s1`` and ``eps*u1``: <V>, V(t), rho(y, t).
 
     Solves eq. (12) with its boundary conditions eq. (13), in the flux form (1) of
@@ -235,9 +235,9 @@ def periodic_state(ctrl, lam, eps, *, tol=DEFAULT_TOL, grid=None, start=None,
         Newton stops when its update is below this relative to the state.
     max_iterations : int
         Newton iterations at most (per level).
-    **removed
-        An option of the finite-volume time stepper (``tableau``, ``rho0``, ``max_periods``,
-        ...) raises TypeError saying what replaces it.
+    **other
+        An option of the finite-volume solver (``tableau``, ``rho0``, ``max_periods``, ...)
+        raises TypeError saying what replaces it.
 
     Returns
     -------
@@ -260,7 +260,7 @@ def periodic_state(ctrl, lam, eps, *, tol=DEFAULT_TOL, grid=None, start=None,
     >>> sol.rho.shape, round(sol.mass, 12), sol.rho_min > 0.9
     ((9, 32), 1.0, True)
     """
-    check_removed(removed)
+    check_options(other)
     note_first_compile("full-model", galerkin.element_terms)
     ctrl = check_control(ctrl)
     lam, eps = nonnegative_lam(lam), actuation_amplitude(eps)
