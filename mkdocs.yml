@@ -51,6 +51,7 @@ nav:
       - The paper reproduced: results/ansatz.md
       - Richer Fourier bases and the search: results/bases.md
       - "Finite amplitude: the full model": results/full-model.md
+      - "Coupled actuation: one drive": results/coupling.md
   - Validation: validation.md
   - Performance: performance.md
   - How-to:
@@ -58,6 +59,7 @@ nav:
       - Optimise in a basis: howto/optimise.md
       - The continuum optimum: howto/continuum.md
       - The edge-resolving basis: howto/segment-basis.md
+      - "Coupled actuation: one drive": howto/coupled.md
       - Search richer control spaces: howto/search.md
       - Sweeps and the spec format: howto/sweeps.md
       - The full model: howto/full-model.md
