@@ -44,10 +44,11 @@ SLOW_TURNOVER = 1e-4
 MAX_BACKTRACKS = 12
 #: where the sweep preconditioner is used: density log range and lam T above these (measured,
 #: continuum optima: at lam = 1e4 and eps = 1.5 to 2 it takes 5 to 8 times fewer GMRES
-#: iterations and half the time; at lam = 100, or at a log range near 1, the averaged Jacobian
-#: is the faster, the implicit Euler symbol's error at the high frequencies dominating there)
+#: iterations and half the time; at lam = 100 to 1e3, or at a log range near 1, the averaged
+#: Jacobian is the faster, the implicit Euler symbol's error at the high frequencies
+#: dominating there)
 SWEEP_LOG_RANGE = 1.5
-SWEEP_LAM_T = 100.0
+SWEEP_LAM_T = 1000.0
 
 
 class SpaceTime:

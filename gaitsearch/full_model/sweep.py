@@ -24,7 +24,7 @@ period's linear map on the density, N square) and a the end of a sweep from z = 
 sweep from z gives every x_n.  The transpose runs the sweeps backwards with ``M_n^T`` and
 ``(I - Phi)^T``.  Factor: Nt LU factorisations and the product Phi, O(Nt N^3); solve: 2 Nt
 triangular solves, O(Nt N^2).  :meth:`gaitsearch.full_model.newton.SpaceTime.factor` uses it
-where the turnover is fast (lam T >= 100: the implicit Euler symbol's error at the high
+where the turnover is fast (lam T >= 1000: the implicit Euler symbol's error at the high
 frequencies is damped there) and the density's log range is above 1.5; at lam = 0 the mass is
 conserved and ``I - Phi`` is singular (the averaged preconditioner, bordered by the mass
 condition, is used there).
