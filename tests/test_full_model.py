@@ -303,7 +303,7 @@ def test_reflection_and_time_shift_symmetry():
     ctrl = random_control(12)
     lam, eps, grid = 3.0, 1.5, (32, 64)
     sol = fm.periodic_state(ctrl, lam, eps, grid=grid)
-    # y -> -y maps the cell grid onto itself and reverses the motion (P2 odd, API.md): exact
+    # y -> -y maps the cell grid onto itself and reverses the motion (P2 odd in the reflection): exact
     mirror = fm.periodic_state(ctrl.reflected(), lam, eps, grid=grid)
     assert abs(mirror.mean_V + sol.mean_V) <= 1e-10 * abs(sol.mean_V)
     # a time shift by whole steps gives the same discrete periodic orbit, rotated
@@ -490,7 +490,7 @@ def test_bad_input():
 
 
 # --------------------------------------------------------------------------------------------
-# graded cells (issue 12 item 1)
+# graded cells
 def test_graded_cells_equidistribute_the_monitor():
     """Faces and centres are the images of uniform points under the inverse of the monitor's
     closed-form integral M(d) = d + A ell (1 - e^{-d/ell}): equal monitor mass per cell, the
@@ -557,7 +557,7 @@ def test_default_grid_resolves_the_edge_layer_optima(lam, fourier64):
 
 
 # --------------------------------------------------------------------------------------------
-# the periodic state at small eps (issue 12 item 5)
+# the periodic state at small eps
 @pytest.mark.parametrize("lam", [100.0, 1e6])
 def test_small_eps_reaches_the_periodic_state(lam, gait100):
     """Down to eps = 1e-4 the state converges (the deviation v = rho/rho_tilde - 1 keeps its
