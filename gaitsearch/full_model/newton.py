@@ -33,6 +33,7 @@ from gaitsearch.full_model.elements import ElementMesh, lgl
 from gaitsearch.full_model.errors import DensityBlowUpError, DensityCollapseError, SolverError
 from gaitsearch.full_model.krylov import gmres
 from gaitsearch.full_model.nodal_drive import node_harmonics, sampled
+from gaitsearch.full_model.sweep import PeriodicSweep
 
 NEWTON_TOL = 1e-12
 MAX_ITERATIONS = 40
@@ -41,6 +42,13 @@ ETA_MAX = 1e-2
 STAGNATION_TOL = 1e-8
 SLOW_TURNOVER = 1e-4
 MAX_BACKTRACKS = 12
+#: where the sweep preconditioner is used: density log range and lam T above these (measured,
+#: continuum optima: at lam = 1e4 and eps = 1.5 to 2 it takes 5 to 8 times fewer GMRES
+#: iterations and half the time; at lam = 100 to 1e3, or at a log range near 1, the averaged
+#: Jacobian is the faster, the implicit Euler symbol's error at the high frequencies
+#: dominating there)
+SWEEP_LOG_RANGE = 1.5
+SWEEP_LAM_T = 1000.0
 
 
 class SpaceTime:
@@ -79,6 +87,8 @@ class SpaceTime:
         self.c = np.empty((Nt, 2, P1))
         self.d = np.empty(Nt)
         self._factors = None
+        self._sweep = None
+        self.log_range = 0.0
 
     # --- layout -------------------------------------------------------------------------
     def unpack(self, X):
@@ -99,6 +109,8 @@ class SpaceTime:
     def terms(self, X, jacobian=True):
         """Assemble at X; False where the density is not positive."""
         v, V, _ = self.unpack(X)
+        lo, hi = 1.0 + float(v.min()), 1.0 + float(v.max())
+        self.log_range = math.log(hi / lo) if lo > 0 else math.inf
         st = galerkin.element_terms(np.ascontiguousarray(v), np.ascontiguousarray(V), self.sp,
                                     self.u, self.Dref, self.wref, self.h, self.lam, self.G,
                                     self.g, self.A, self.b, self.c, self.d, jacobian)
@@ -143,7 +155,16 @@ class SpaceTime:
 
     # --- preconditioner -----------------------------------------------------------------
     def factor(self):
-        """Factor the time-averaged Jacobian (:mod:`~gaitsearch.full_model.precondition`)."""
+        """Factor the preconditioner at the blocks of the last :meth:`terms`: the cyclic
+        implicit-Euler sweep with every time point's Jacobian (:mod:`~gaitsearch.full_model.
+        sweep`) where the density's log range exceeds :data:`SWEEP_LOG_RANGE` and lam T
+        :data:`SWEEP_LAM_T`, else the time-averaged Jacobian (:mod:`~gaitsearch.full_model.
+        precondition`)."""
+        if self.lam * self.period >= SWEEP_LAM_T and self.log_range > SWEEP_LOG_RANGE:
+            self._sweep = PeriodicSweep(self.A, self.b, self.c, self.d, self.index, self.W,
+                                        self.period / self.Nt)
+            return
+        self._sweep = None
         E, p = self.mesh.E, self.mesh.p
         nI, nb = p - 1, 3 + self.mass
         nS = E + 1 + self.mass
@@ -162,6 +183,9 @@ class SpaceTime:
         Nt, N = self.Nt, self.N
         rv = r[:Nt * N].reshape(Nt, N)
         rV = r[Nt * N:Nt * N + Nt]
+        if self._sweep is not None:
+            xv, xV = self._sweep.solve(rv, rV, transposed)
+            return np.concatenate([xv.ravel(), xV])
         Rh = self.F @ np.concatenate([rv, rV[:, None]], axis=1)
         if self.mass:
             Rh = np.concatenate([Rh, np.zeros((self.nk, 1), complex)], axis=1)
@@ -192,10 +216,11 @@ def fourier_matrices(Nt, omega):
 def solve(st: SpaceTime, X0=None, *, newton_tol=NEWTON_TOL, max_iterations=MAX_ITERATIONS,
           rho_floor=1e-6, rho_ceiling=1e6):
     """Newton's method on the periodic equations (module docstring).  Returns ``(X,
-    iterations, gmres_iterations)``."""
+    iterations, gmres_iterations)``; the density range is checked on the converged state
+    (an iterate may overshoot it on the way)."""
     X = np.zeros(st.size) if X0 is None else np.array(X0, dtype=float)
     if not st.terms(X):
-        raise ValueError("the start has a non-positive density")
+        raise SolverError("full model: the start has a non-positive density")
     R = st.residual(X)
     sR = st.scale * R
     norm = float(np.linalg.norm(sR))
@@ -233,17 +258,18 @@ def solve(st: SpaceTime, X0=None, *, newton_tol=NEWTON_TOL, max_iterations=MAX_I
         X, R, norm = Xn, Rn, nn
         sR = st.scale * R
         vn, Vn, _ = st.unpack(X)
-        _check_range(st, vn, rho_floor, rho_ceiling)
         rel = max(step * np.abs(_shape_update(st, dv, vn)).max() / max(np.abs(vn).max(),
                                                                        1e-300),
                   step * np.abs(dV).max() / max(np.abs(Vn).max(), 1e-300))
         history.append(rel)
         if step == 1.0 and rel <= newton_tol:
+            _check_range(st, vn, rho_floor, rho_ceiling)
             return X, it, total
         # at round-off: the update stagnates (an ill-conditioned direction, e.g. the mass at
         # lambda -> 0, amplifies the residual's round-off) well below what any output needs
         if (step == 1.0 and rel <= STAGNATION_TOL and len(history) > 2
                 and rel > 0.5 * min(history[:-2])):
+            _check_range(st, vn, rho_floor, rho_ceiling)
             return X, it, total
     raise SolverError(f"full model: Newton's method did not converge in {max_iterations} "
                       f"iterations (scaled residual {norm:.3g}) for eps = {st.eps:g}, lam = "
