@@ -13,7 +13,7 @@ from typing import Callable
 
 import pandas as pd
 
-from _lib import lam, pct, sci, sig, table
+from _lib import lam, sci, sig, table
 
 PAGE = "performance.md"
 
