@@ -409,10 +409,10 @@ def values(data):
                              written=meta.get("written", "")[:10], table=table(header, rows)))
     record = json.loads((data.folder / "reproduce.json").read_text())
     data.read.add("reproduce.json")
-    scripts = sorted(record["scripts"], key=lambda s: -s["seconds"])
-    total = sum(s["seconds"] for s in scripts)
-    reproduce = table(["script", "seconds"], [[f"`experiments/{s['script']}`", sig(s["seconds"], 3)]
-                                               for s in scripts])
+    scripts = sorted(record["scripts"], key=lambda s: -s.get("cpu_seconds", s["seconds"]))
+    reproduce = table(["script", "CPU seconds", "wall seconds", "run on"],
+                      [[f"`experiments/{s['script']}`",
+                        sig(s["cpu_seconds"], 3) if "cpu_seconds" in s else "",
+                        sig(s["seconds"], 3), s["finished"][:10]] for s in scripts])
     return dict(sections=sections, reproduce=reproduce, n_scripts=len(scripts),
-                total=sig(total, 3), resolution=record["resolution"],
-                reproduce_python=record.get("python", "?"))
+                resolution=record["resolution"], reproduce_python=record.get("python", "?"))
