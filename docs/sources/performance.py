@@ -135,6 +135,11 @@ def import_rows(d):
              for r in d.itertuples()])
 
 
+def main_job_rows(d):
+    return (["run", "CPU time", "CPU over the warm run"],
+            [[r.run, secs(r.cpu_s), sig(r.over_warm, 3)] for r in d.itertuples()])
+
+
 def suite_rows(d):
     return (["run", "tests", "left out (slow)", "CPU time", "wall time", "load average"],
             [[str(r.run), str(r.tests), str(r.deselected), secs(r.cpu_seconds),
@@ -309,6 +314,13 @@ BENCHMARKS = [
               "runs): `import gaitsearch` imports its names on first use, so it costs less than "
               "its dependencies; the first use of the core names adds the package's own "
               "modules.", import_rows),
+    Benchmark("bench_main_job", "The main job, compiled once per machine",
+              "python benchmarks/bench_main_job.py",
+              "CPU time (user and system of every process) of the main job, "
+              "`python experiments/run_all.py` at its default settings, in fresh copies of the "
+              "repository sharing one kernel cache that starts empty: the first run on the "
+              "machine compiles the kernels, a second copy's first run and its second run "
+              "load them.", main_job_rows),
     Benchmark("bench_suite", "The quick test suite", "python benchmarks/bench_suite.py",
               "The developer's quick suite, `python -m pytest -q -m \"not slow\"`, with the "
               "compiled kernels cached (after one warm-up run): CPU seconds of its processes "
