@@ -134,7 +134,7 @@ def run_lambda(job):
             chem_cost_share=sol.cost_chem / sol.cost,
             **structure(g.control),
             **{f"weak_{k}": v for k, v in weak_shape.items()},
-            rho_min=sol.rho_min, rho_max=sol.rho_max, Nt=sol.grid[0], cells=sol.grid[1],
+            rho_min=sol.rho_min, rho_max=sol.rho_max, Nt=sol.grid[0], p=sol.mesh.p,
             iterations=g.iterations, evaluations=g.evaluations, rejected=g.rejected,
             rounds=g.rounds, message=g.message, cpu_s=time.process_time() - c0,
             control=g.control.to_json())

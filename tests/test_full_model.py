@@ -15,7 +15,6 @@ What is checked, and against what:
 * errors: bad input, density collapse and blow-up as exceptions, never NaN.
 """
 import math
-import sys
 from fractions import Fraction
 
 import numpy as np
@@ -594,75 +593,8 @@ def test_roundoff_stagnation_is_accepted_and_advice_names_only_what_is_off(gait1
 
 
 # --------------------------------------------------------------------------------------------
-# gradients and the full-model optimiser
-# (the gradients: tests/test_full_model_adjoint.py)
-def test_full_model_optimum():
-    """At eps = 1 the full-model optimum of Basis(L=1) at lam = 100 holds its constraints to
-    1e-6, is a KKT point (residual below 1e-6) and beats the weak optimum rescaled to the same
-    full-model cost (measured +5.6%); at eps = 0.05, where the full model is the weak one to
-    O(eps^2), it is the weak optimum (gain 1 to the O(eps^2) ~ 1e-4 correction)."""
-    basis, lam, grid = gs.Basis(L=1), 100.0, (48, 64)
-    g = fm.optimize(basis, lam, 1.0, grid=grid)
-    assert g.success and abs(g.cost - 0.5) < 1e-6 and g.amplitude <= 1 + 1e-6
-    assert g.kkt_residual < 1e-6 and g.nu >= 0
-    assert g.gain > 1.03, g
-    assert abs(g.mean_V - fm.mean_velocity(g.control, lam, 1.0, grid=grid)) < 1e-12
-    small = fm.optimize(basis, lam, 0.05, grid=grid)
-    assert 1.0 <= small.gain < 1 + 1e-3, small
-
-
-def test_rescaling_to_the_cost_beyond_breakdown(monkeypatch):
-    """The weak optimum rescaled to the full-model cost: with a cost that is sigma^2 at small
-    sigma and 260 times the target at sigma = 1 (C = 0.002 sigma^2 + sigma^12 in units of the
-    target, the shape measured for Basis(L=8) at lambda = 1e6, eps = 2, where a plain
-    secant on C jumps to sigma = 7.4), the root is found in at most 12 solves, never beyond
-    sigma = 1, and equals to 1e-8 the root of the same function by scipy's brentq (an
-    independent root finder)."""
-    from scipy.optimize import brentq
-
-    optimize_module = sys.modules["gaitsearch.full_model.optimize"]
-    target, eps = 0.5, 2.0
-    cost_of = lambda sigma: target * eps**2 * (0.002 * sigma**2 + 260 * sigma**12)  # noqa: E731
-    calls = []
-
-    class State:
-        def __init__(self, sigma):
-            self.cost = cost_of(sigma)
-
-    def fake_state(ctrl, lam, eps_, **options):
-        sigma = float(ctrl.coeffs[0])
-        calls.append(sigma)
-        return State(sigma)
-
-    monkeypatch.setattr(optimize_module, "periodic_state", fake_state)
-    ctrl = gs.Control(gs.Basis(L=1), np.eye(8)[0])
-    sigma, state = optimize_module._at_cost(ctrl, 0.0, eps, target, State(1.0), {})
-    reference = brentq(lambda s: cost_of(s) / (target * eps**2) - 1, 1e-3, 1.0, xtol=1e-14)
-    assert abs(sigma - reference) < 1e-8 * reference and abs(state.cost - cost_of(sigma)) == 0
-    assert len(calls) <= 12 and max(calls) < 1.0, calls
-
-
-def test_optimiser_rejects_steps_that_leave_the_density_range():
-    """A trial point whose density leaves its range gets no value (the optimiser's objective
-    and constraint take REJECTED_MERIT, so the trust region shrinks), is counted and never
-    raises; the optimiser run with a density range barely wider than the start's stays in it
-    and returns finite values only."""
-    from gaitsearch.full_model.optimize import ControlSpace, _Problem
-
-    basis, lam, eps, grid = gs.Basis(L=1), 100.0, 3.0, (48, 64)
-    weak = gs.optimize(basis, lam).control
-    start = fm.periodic_state(weak, lam, eps, grid=grid)
-    opts = dict(grid=grid, rho_floor=0.98 * start.rho_min, rho_ceiling=1.01 * start.rho_max)
-    prob = _Problem(ControlSpace(basis, lam), lam, eps, opts)
-    assert prob.at(weak.coeffs.copy())[0] == start.mean_V
-    strong = 1.2 * weak.coeffs                          # rho_max 3.9 > 1.01 * 3.2
-    assert prob.at(strong) is None and prob.rejected == 1
-    g = fm.optimize(basis, lam, eps, cost=0.9, **opts)
-    assert g.success and abs(g.cost - 0.9) < 1e-6
-    assert all(math.isfinite(x) for x in (g.mean_V, g.cost, g.amplitude))
-    assert opts["rho_floor"] < g.solution.rho_min and g.solution.rho_max < opts["rho_ceiling"]
-
-
+# large amplitude (the gradients: tests/test_full_model_adjoint.py; the optimiser, which runs
+# on the spectral-element periodic state: tests/test_full_model_optimum.py)
 def test_default_grid_holds_its_tolerance_at_large_eps():
     """At eps = 32 the certified ansatz optimum (lambda = 0) drives the density over a log range
     of about 14 (rho from 5e-6 to 6.6), where 48 steps per period are 2.1e-4 off; the default

@@ -149,50 +149,6 @@ def test_gradient_errors():
 
 
 # --------------------------------------------------------------------------------------------
-# the optimiser on the adjoint gradients
-def test_optimiser_routes_agree():
-    """The optimiser on the adjoint and on the tangent-linear gradients takes the same path:
-    after the same 6 SQP iterations the same iterate to the periodicity and Newton tolerances
-    (the tangent route costs a tangent per coefficient: a short path keeps the test short)."""
-    basis, lam, grid = gs.Basis(L=1), 100.0, (48, 64)
-    a = fm.optimize(basis, lam, 1.0, grid=grid, max_iter=6)
-    t = fm.optimize(basis, lam, 1.0, grid=grid, max_iter=6, method="tangent")
-    assert a.iterations == t.iterations == 6
-    np.testing.assert_allclose(a.control.coeffs, t.control.coeffs, rtol=0, atol=1e-7)
-    assert abs(a.mean_V / t.mean_V - 1) < 1e-9
-
-
-def test_optimiser_adds_steps_for_the_optimum_density_range():
-    """From a weak start (log range 1.0 at eps = 3) the optimum at cost 1/2 has a log range
-    about 1.6, where the resolution rule asks for more steps than the start's 122: the
-    optimiser runs again on that grid, so the returned state is resolved by the rule at its own
-    amplitude."""
-    from gaitsearch.full_model.resolution import default_steps
-
-    basis, lam, eps = gs.Basis(L=1), 100.0, 3.0
-    start = gs.optimize(basis, lam).control.scaled(0.6)
-    g = fm.optimize(basis, lam, eps, start=start, cells=64)
-    s = g.solution
-    D = np.log(s.rho_max / s.rho_min)
-    assert g.success and g.rounds == 2 and abs(g.cost - 0.5) < 1e-7
-    assert s.grid[0] >= default_steps(g.control, lam, log_range=D) > default_steps(start, lam)
-    with pytest.raises(ValueError, match="grid or cells"):
-        fm.optimize(basis, lam, eps, grid=(48, 64), cells=64)
-
-
-def test_optimiser_rejects_a_trial_point_without_periodic_state():
-    """A trial point whose period map does not converge (PeriodicStateError, here forced by
-    max_periods = 1) gets no value, is counted, and has no gradient."""
-    from gaitsearch.full_model.optimize import ControlSpace, _Problem, _RejectedIterate
-
-    basis, lam = gs.Basis(L=1), 10.0
-    prob = _Problem(ControlSpace(basis, lam), lam, 1.0, dict(grid=(48, 64), max_periods=1))
-    c = gs.optimize(basis, lam).control.coeffs.copy()
-    assert prob.at(c) is None and prob.rejected == 1
-    with pytest.raises(_RejectedIterate, match="periodic state"):
-        prob.gradients(c)
-
-
 def test_weak_limit_default_grid_follows_the_amplitude():
     """weak_limit on its default grid uses the steps periodic_state takes at that eps (the
     density's log range at eps = 8 is about 3.4 for the ansatz optimum at lambda = 0, where the

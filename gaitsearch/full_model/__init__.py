@@ -88,10 +88,21 @@ the discrete adjoint of the periodic state, the exact transpose of the ESDIRK4 s
 linearisation with the adjoint's periodicity solved by Anderson-accelerated backward sweeps
 (about 2.2 solves' time for 8 to 64 coefficients); ``method="tangent"``
 (:mod:`~gaitsearch.full_model.sensitivity`) is the tangent-linear reference, one tangent per
-coefficient.  :func:`optimize` (:mod:`~gaitsearch.full_model.optimize`) maximises the full
-model's <V> at fixed full-model cost and amplitude over a SegmentBasis (the edge-resolving
-space; :func:`continuum_basis` gives the one that contains the continuum optimum) or a Basis,
-from the weak optimum rescaled to that cost.
+coefficient.
+
+*The spectral-element periodic state* (:mod:`~gaitsearch.full_model.periodic`): the same model
+by Galerkin spectral elements on the control's own knots and Fourier collocation in time, the
+periodic state solved directly by Newton-GMRES (:mod:`~gaitsearch.full_model.newton`), refined
+until two levels agree to ``tol``; it converges exponentially (called with its ``tol``, 16 to
+130 times faster than an independent Chebyshev-collocation reference at equal accuracy from
+1e-4 to 1e-9 at eps = 0.5, ``benchmarks/bench_full_model_reference.py``), and its adjoint
+(:mod:`~gaitsearch.full_model.periodic_adjoint`) is two linear solves whatever the number of
+coefficients.  :func:`optimize` (:mod:`~gaitsearch.full_model.optimize`) runs on it: it
+maximises the full model's <V> at fixed full-model cost and amplitude over a SegmentBasis (the
+edge-resolving space; :func:`continuum_basis` gives the one that contains the continuum
+optimum) or a Basis, from the weak optimum rescaled to that cost.  At large amplitude (a
+density range of tens and more) its Newton solves cost far more than the time stepper's period
+maps, which is why the finite-volume solver above stays the one behind :func:`periodic_state`.
 
 Examples
 --------
