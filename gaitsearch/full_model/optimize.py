@@ -29,9 +29,13 @@ Method: trust-region SQP (scipy's ``trust-constr``, Byrd-Omojokun steps with pro
 ``-<V>/eps**2``, with the exact gradients of the discrete <V> and C (the discrete adjoint) and,
 as the model of the Lagrangian's Hessian, the weak problem's: ``-2 P`` for the objective,
 ``2 C`` and ``2 A`` for the constraints (exact as eps -> 0, where the full problem is the weak
-one; no quasi-Newton matrix to learn, no dense update).  The amplitude bound is handled by an
-active set: first as an equality (the weak optima have it active), and if its multiplier at
-the end has the wrong sign, again with the cost alone, from there.  Convergence is certified by
+one).  Where that fixed model reaches no KKT point (at large eps the full problem's curvature
+departs from the weak one's), the run goes on from where it stopped with SR1 quasi-Newton
+models started from the same weak Hessians, and the better of the two points (the smaller KKT
+residual) is kept: the fixed model first needs fewer iterations than SR1 from the start and
+converges where SR1 alone wanders off.  The amplitude bound is handled by an active set: first
+as an equality (the weak optima have it active), and if its multiplier at the end has the wrong
+sign, again with the cost alone, from there.  Convergence is certified by
 the KKT conditions at the returned point: the multipliers by least squares from the gradients,
 the residual ``|grad(-V) + mu grad C + nu grad A|_inf / |grad V|_inf`` (``kkt_residual``),
 ``nu >= 0``, and the constraints' violations (``cost_error``, ``amplitude`` against the
@@ -275,9 +279,6 @@ def continuum_basis(lam, tol=1e-4, **kwargs) -> SegmentBasis:
     return SegmentBasis(p=g.control.disc.p, K=g.control.K, omega=g.omega)
 
 
-QUASI_NEWTON = True
-
-
 class _WeakSR1(SR1):
     """SR1 updates of a Hessian model that starts from the weak problem's (module docstring)."""
 
@@ -362,7 +363,30 @@ def kkt(space, grad_V, grad_C, x, amplitude_active, gauge):
     return res, float(m[0]), (float(m[1]) if amplitude_active else 0.0)
 
 
-def _sqp(prob, x0, cost, amplitude, active, gauge, max_iter, gtol):
+def _run(prob, x0, cost, amplitude, active, gauge, max_iter, gtol, kkt_tol):
+    """The fixed weak Hessian models from x0, then SR1 from their end where that is no KKT point
+    (module docstring, Method): ``(x, residual, mu, nu, iterations, message)`` of the better
+    point; SolverError where not even x0 is admissible on the run's grid."""
+    x, n, message = _sqp(prob, x0, cost, amplitude, active, gauge, max_iter, gtol, False)
+    if x is None:
+        raise SolverError(f"no admissible point: the start is rejected on the grid "
+                          f"{prob.options['grid']} ({message})")
+    best = (x, *kkt(prob.space, *prob.gradients(x), x, active, gauge), n, message)
+    if best[1] <= kkt_tol:
+        return best
+    y, m, msg = _sqp(prob, x, cost, amplitude, active, gauge, max_iter, gtol, True)
+    n += m
+    if y is not None:
+        r = kkt(prob.space, *prob.gradients(y), y, active, gauge)
+        (Vx, Cx), (Vy, Cy) = prob.at(x), prob.at(y)
+        e2 = prob.eps**2
+        if (r[0] < best[1] and Vy >= Vx * (1 - kkt_tol)
+                and abs(Cy / e2 - cost) <= max(abs(Cx / e2 - cost), kkt_tol * cost)):
+            return (y, *r, n, f"{msg} (SR1 after the fixed weak model)")
+    return best[:4] + (n, best[5])
+
+
+def _sqp(prob, x0, cost, amplitude, active, gauge, max_iter, gtol, quasi_newton):
     """One trust-constr run from x0 with the amplitude an equality (active) or left out:
     ``(x, iterations, message)``, x accepted (module docstring)."""
     sp, e2 = prob.space, prob.eps**2
@@ -390,7 +414,7 @@ def _sqp(prob, x0, cost, amplitude, active, gauge, max_iter, gtol):
         return np.array(rows)
 
     lb = np.array([cost, amplitude] if active else [cost])
-    if QUASI_NEWTON:
+    if quasi_newton:
         con = [NonlinearConstraint(lambda x: c(x)[:1], lb[:1], lb[:1], jac=lambda x: jac(x)[:1],
                                    hess=_WeakSR1(H_C))]
         if active:
@@ -494,11 +518,10 @@ def optimize(basis, lam, eps, cost=0.5, amplitude=1.0, *, start=None, max_iter=2
     while rounds < MAX_ROUNDS + 1:
         rounds += 1
         prob = _Problem(space, lam, eps, options)
-        x, n, message = _sqp(prob, x, cost, amplitude, active, gauge, max_iter, gtol)
+        x, res, mu, nu, n, message = _run(prob, x, cost, amplitude, active, gauge, max_iter,
+                                          gtol, kkt_tol)
         nit, evaluations, rejected = nit + n, evaluations + prob.evaluations, (
             rejected + prob.rejected)
-        gV, gC = prob.gradients(x)
-        res, mu, nu = kkt(space, gV, gC, x, active, gauge)
         if active and nu < 0 and rounds <= MAX_ROUNDS:
             active = False                    # the bound pushes the wrong way: release it
             x = x * (1 - 1e-3)
