@@ -22,6 +22,7 @@ LAYERS = [
     {"search", "full_model", "asymptotics"},         # users of the optimisers
     {"sweep"},                                       # resumable sweeps of searches and optima
     {"plots"},                                       # figures and movies
+    {"explore"},                                     # the explorer page (draws with plots)
     {"cli"},                                         # the command line (animate draws movies)
     {"__main__", ""},                                # the package's entry points
 ]

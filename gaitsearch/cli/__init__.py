@@ -33,10 +33,15 @@ Subcommands
     ``.gif`` (Pillow) or ``.mp4`` (ffmpeg, where installed) by the suffix of FILE.
 ``animate --lambda-sweep --out FILE [--lams L1,L2,...]``
     A movie of the continuum optimum as lambda grows (:func:`gaitsearch.plots.animate_lambda`).
+``explore [GAIT ...] --out FILE.html [--table DIR]``
+    One self-contained HTML page of the continuum optimum over lambda in [0, 1e12]
+    (:mod:`gaitsearch.explore`; needs ``pip install 'gaitsearch[explore]'``), with the gait
+    files given beside the optimum at their lambda; opens offline, ``FILE.html#lam=1e4`` picks
+    a lambda.
 
 The parser is :mod:`gaitsearch.cli.parser`, the commands :mod:`gaitsearch.cli.compute`
 (evaluate, optimize, continuum, search), :mod:`gaitsearch.cli.sweeps` (sweep) and
-:mod:`gaitsearch.cli.movies` (animate); what they share (errors, exit statuses, saving) is
+:mod:`gaitsearch.cli.movies` (animate), :mod:`gaitsearch.cli.explore` (explore); what they share (errors, exit statuses, saving) is
 :mod:`gaitsearch.cli.common`.  The experiments'
 driver, ``python experiments/run_all.py``, lives beside the experiment scripts.
 

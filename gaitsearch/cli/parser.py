@@ -1,6 +1,7 @@
 """The argument parser of the ``gaitsearch`` command: argument types whose errors name the bad
 value, the basis options, and one subparser per command (the commands are in
-:mod:`gaitsearch.cli.compute`, :mod:`gaitsearch.cli.sweeps` and :mod:`gaitsearch.cli.movies`)."""
+:mod:`gaitsearch.cli.compute`, :mod:`gaitsearch.cli.sweeps`, :mod:`gaitsearch.cli.movies` and
+:mod:`gaitsearch.cli.explore`)."""
 from __future__ import annotations
 
 import argparse
@@ -10,6 +11,7 @@ from pathlib import Path
 from gaitsearch._version import __version__
 from gaitsearch.cli.common import NAMED_PROTOCOLS
 from gaitsearch.cli.compute import _cmd_continuum, _cmd_evaluate, _cmd_optimize, _cmd_search
+from gaitsearch.cli.explore import _cmd_explore
 from gaitsearch.cli.movies import _cmd_animate
 from gaitsearch.cli.sweeps import _cmd_sweep
 from gaitsearch.controls.basis import OMEGA_PAPER
@@ -168,6 +170,32 @@ def _add_animate_parser(sub):
     p.set_defaults(run=_cmd_animate)
 
 
+def _add_explore_parser(sub):
+    """The ``explore`` subcommand's options."""
+    p = sub.add_parser("explore", help="one offline HTML page of the optimal gaits over lambda",
+                       description=(
+                           "Write one self-contained HTML page (gaitsearch.explore; drawn by "
+                           "Plotly: pip install 'gaitsearch[explore]') of the continuum optimum "
+                           "at 65 values of lambda from 0 to 1e12: P2*(lambda) against the "
+                           "8-coefficient ansatz and the lambda^(1/4) asymptote, the maps of s1, "
+                           "u1 and the density on the graded grid, the crawler in motion and the "
+                           "readouts, for the lambda chosen with a slider or with the page's "
+                           "fragment (explorer.html#lam=1e4). It opens offline from disk. Gait "
+                           "files given are evaluated and shown beside the optimum at their "
+                           "lambda. Prints a JSON summary."))
+    p.add_argument("gaits", nargs="*", metavar="GAIT",
+                   help="gait files to add: mode tables (.json/.csv: Control.save, 'gaitsearch "
+                        "optimize', 'gaitsearch search') or segment controls ('gaitsearch "
+                        "continuum'), each at the lambda saved in it (else 0)")
+    p.add_argument("--out", required=True, type=Path, metavar="FILE.html",
+                   help="page to write (replaced if it exists)")
+    p.add_argument("--table", type=Path, default=None, metavar="DIR",
+                   help="read the table from DIR (explorer.csv, explorer_controls.json, "
+                        "explorer_summary.csv, as experiments/explorer_table.py writes them) "
+                        "instead of the one shipped with the package")
+    p.set_defaults(run=_cmd_explore)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``gaitsearch`` command."""
     parser = argparse.ArgumentParser(prog="gaitsearch", description=(
@@ -254,5 +282,6 @@ def build_parser() -> argparse.ArgumentParser:
 
     _add_sweep_parser(sub)
     _add_animate_parser(sub)
+    _add_explore_parser(sub)
 
     return parser

@@ -272,12 +272,23 @@ class SegmentControl:
         """``(control, metadata)`` from a file written by :meth:`save` (metadata ``{}`` if
         none was saved)."""
         d = json.loads(Path(path).read_text())
+        try:
+            return cls.from_dict(d), d.get("metadata") or {}
+        except _FormatError as e:
+            raise ValueError(f"{path}: {e}") from None
+
+    @classmethod
+    def from_dict(cls, d):
+        """The control of a dict of :meth:`to_json`'s form (ValueError for another format)."""
         if not isinstance(d, dict) or d.get("format") != FORMAT:
             got = d.get("format") if isinstance(d, dict) else type(d).__name__
-            raise ValueError(f"{path}: format is {got!r}, expected {FORMAT!r}")
+            raise _FormatError(f"format is {got!r}, expected {FORMAT!r}")
         D = SegmentDiscretisation(np.array(d["dnodes"]), int(d["p"]))
-        ctrl = cls(D, d["lam"], d["omega"], np.array(d["re"]) + 1j * np.array(d["im"]))
-        return ctrl, d.get("metadata") or {}
+        return cls(D, d["lam"], d["omega"], np.array(d["re"]) + 1j * np.array(d["im"]))
+
+
+class _FormatError(ValueError):
+    """A dict that is not a saved segment control."""
 
 
 def is_segment_file(path) -> bool:
