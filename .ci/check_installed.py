@@ -4,7 +4,8 @@ source tree.
 
 Checks that ``gaitsearch`` is imported from that environment, not from the checkout; that the
 public API answers (a few small calls); that every command of the ``gaitsearch`` script works
-(evaluate, optimize, continuum, search, sweep, sweep --check, animate); and that every Python example
+(evaluate, optimize, continuum, search, sweep, sweep --check, animate, explore); and that every
+Python example
 of the documentation runs, each page in a fresh folder (as tests/test_docs.py runs them from
 the source tree).
 
@@ -95,6 +96,14 @@ def cli(work):
     run("animate", "travelling_wave", "--model", "first-order", "--periods", "1",
         "--frames-per-period", "4", "--dpi", "30", "--out", work / "tw.gif")
     check((work / "tw.gif").stat().st_size > 0, "gaitsearch animate")
+    # the explorer reads the table shipped in the wheel (computing it would take a minute)
+    from gaitsearch import explore
+
+    check(explore.packaged_table() is not None and
+          "site-packages" in str(explore.table.PACKAGED), "the explorer's table in the wheel")
+    page = json.loads(run("explore", work / "gait.json", "--out", work / "explorer.html"))
+    check(page["lambdas"] >= 60 and len(page["gaits"]) == 1 and
+          (work / "explorer.html").stat().st_size == page["bytes"], "gaitsearch explore")
 
 
 def docs(repo):

@@ -187,7 +187,7 @@ def _p2_figure(go, table: ExplorerTable, gaits):
         fig.add_trace(go.Scatter(
             x=_slider_x([g.lam for g in gaits]), y=[_scaled(g)["P2"] for g in gaits],
             mode="markers", name="your gaits (at C2 = 1/2)", text=[g.name for g in gaits],
-            marker=dict(symbol="star", size=13, color="#2ca02c", line=dict(width=1, color="k")),
+            marker=dict(symbol="star", size=13, color="#2ca02c", line=dict(width=1, color="#000")),
             hovertemplate="%{text}<br>P2 = %{y:.6g} at C2 = 1/2<extra></extra>"), row=1, col=1)
     fig.add_trace(go.Scatter(x=[], y=[], mode="markers", name="chosen \u03bb",
                              marker=dict(size=16, color="rgba(0,0,0,0)",

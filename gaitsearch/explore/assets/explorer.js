@@ -22,8 +22,8 @@
   function fmtLam(x) {
     if (x === 0) return "0";
     var e = Math.floor(Math.log10(x) + 1e-12);
-    if (Math.abs(x / Math.pow(10, e) - 1) < 1e-12) return e === 0 ? "1" : "1e" + e;
-    if (x >= 1e-3 && x < 1e5) return String(Number(x.toPrecision(5)));
+    if (x >= 1e-3 && x < 1e4) return String(Number(x.toPrecision(5)));
+    if (Math.abs(x / Math.pow(10, e) - 1) < 1e-12) return "1e" + e;
     var m = Number((x / Math.pow(10, e)).toPrecision(5));
     return String(m) + "e" + e;
   }
