@@ -23,6 +23,7 @@ from gaitsearch.optimization.qcqp import FEASIBILITY_TOL, Infeasible, QCQPSoluti
 from gaitsearch.linalg.threads import single_threaded_blas
 from gaitsearch.weak.segment.basis import P_MIN, SegmentBasis, _assembled
 from gaitsearch.weak.segment.control import SegmentControl
+from gaitsearch.weak.segment.coupled import EmptySpace
 from gaitsearch.weak.segment.forms import SegmentDiscretisation, real_forms, segment_spaces
 
 __all__ = ["NotConverged", "UnresolvedMesh", "round_off", "estimate", "space_optimum",
@@ -90,7 +91,11 @@ def space_optimum(basis: SegmentBasis, lam, cost=0.5, amplitude=1.0, tol=FEASIBI
     ``basis`` at ``lam``; values are ``dict(P, C_mech, C_chem, A)`` of the forms at the optimum.
 
     Raises Infeasible when no control of the space reaches the cost within the bound."""
-    F = basis.forms(lam)
+    try:
+        F = basis.forms(lam)
+    except EmptySpace as exc:
+        raise Infeasible(f"{exc}: no control reaches C2 = {cost:g}", cost=cost,
+                         max_cost=0.0) from None
     sol = _polished_qcqp(F.P, F.C, F.A, cost, amplitude, _assembled(basis, lam)[1], tol=tol)
     x = sol.x
     vals = {"P": float(x @ F.P @ x), "C_mech": float(x @ F.C_mech @ x),
@@ -122,7 +127,8 @@ def sequence_estimate(basis: SegmentBasis, lam, P2, cost=0.5, amplitude=1.0):
 
 
 @single_threaded_blas
-def discrete_optimum(lam, dnodes, p, omega=OMEGA_PAPER, K=1, cost=0.5, amplitude=1.0, start=None):
+def discrete_optimum(lam, dnodes, p, omega=OMEGA_PAPER, K=1, cost=0.5, amplitude=1.0, start=None,
+                     coupling=None):
     """Optimum of one (mesh, p) space: ``(QCQPSolution, SegmentControl, values)``.
 
     Without ``start``: the certified QCQP (:func:`solve_qcqp`), then polished by Newton on its
@@ -130,9 +136,11 @@ def discrete_optimum(lam, dnodes, p, omega=OMEGA_PAPER, K=1, cost=0.5, amplitude
     when the amplitude bound is active.  With ``start = (control, mu, nu)``, the optimum of a
     lower degree on the same mesh with its multipliers: Newton from there (the spaces are
     nested, so it starts close), accepted when one Cholesky factorisation certifies it
-    (:func:`_certified_from`), else the QCQP as above."""
+    (:func:`_certified_from`), else the QCQP as above.  With a ``coupling``
+    (:class:`~gaitsearch.controls.coupling.Coupling`) the space is that of the coupled controls
+    (:mod:`gaitsearch.weak.segment.coupled`)."""
     D = SegmentDiscretisation(np.asarray(dnodes, dtype=float), p)
-    spaces = segment_spaces(D, lam, omega, K)
+    spaces = segment_spaces(D, lam, omega, K, coupling)
     F, Qs = real_forms(spaces)
     C = F["C_mech"] + F["C_chem"]
     sol = _certified_from(F, C, spaces, start, cost, amplitude) if start is not None else None
@@ -212,7 +220,7 @@ def _certified_from(F, C, spaces, start, cost, amplitude):
         side, d, _ = h.rule
         y = h.coordinates(ctrl.complex_fields(None, 1, side, d)[0][k],
                           ctrl.complex_fields(None, 0, side, d)[1][k])
-        x0.append(np.r_[y.real, y.imag])
+        x0.append(np.concatenate([y.real, y.imag]))
     x0 = np.concatenate(x0)
     x, value, mu, nu, _, residual = polish_kkt(F["P"], C, F["A"], x0, mu, nu, cost, amplitude,
                                                _phase_generators([h.Q for h in spaces]))

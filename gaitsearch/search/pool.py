@@ -7,6 +7,7 @@ import numpy as np
 import pandas as pd
 
 from gaitsearch.controls.control import Control
+from gaitsearch.controls.coupling import control_from_drive
 from gaitsearch.controls.symmetry import DISTINCT_RTOL, canonical_phase, distinct_rows
 from gaitsearch.search.distinct import distinct_optima
 from gaitsearch.search.feasible import AMPLITUDE_TOL
@@ -62,12 +63,15 @@ class _Pool:
             self.labels = alll[order]
         return X, vals
 
-    def table(self, basis, lam, strategy, path, n_keep, rtol=DISTINCT_RTOL, forms=None):
+    def table(self, basis, lam, strategy, path, n_keep, rtol=DISTINCT_RTOL, forms=None,
+              coupling=None, control_basis=None):
         """``(table, n_distinct)``: the best ``n_keep`` distinct gaits of the pool, one row
         each, and the number of distinct gaits in the pool.  With ``forms`` the candidates are
         polished first (:func:`gaitsearch.search.distinct.distinct_optima`; the forms products
         spent are ``self.n_polish_products``); without, distinct up to the symmetries within
-        ``rtol`` (:func:`gaitsearch.controls.symmetry.distinct_rows`)."""
+        ``rtol`` (:func:`gaitsearch.controls.symmetry.distinct_rows`).  With a ``coupling`` the
+        pool holds drives in ``basis`` (the drive basis of ``control_basis``): rows show their
+        (s1, u1) controls in ``control_basis``, with the drive, phi and tau."""
         rows = []
         self.n_polish_products = 0
         if self.X is None:
@@ -80,10 +84,16 @@ class _Pool:
         self.n_polish_products = products
         for i in distinct[:n_keep]:
             ctrl = canonical_phase(Control(basis, self.X[i]))
+            extra, shown = {}, basis.describe()
+            if coupling is not None:
+                extra = dict(phi=coupling.phi, tau=coupling.tau,
+                             drive=json.dumps(ctrl.coeffs.tolist()))
+                ctrl = control_from_drive(ctrl, coupling)
+                shown = f"{control_basis.describe()} {coupling.describe()}"
             v = {k: float(self.vals[k][i]) for k in self.vals}
             rows.append(dict(
-                lam=lam, basis=basis.describe(), extension=basis.extension, strategy=strategy,
+                lam=lam, basis=shown, extension=basis.extension, strategy=strategy,
                 path=path, P2=v["P2"], C2=v["C2_mech"] + v["C2_chem"], C2_mech=v["C2_mech"],
                 C2_chem=v["C2_chem"], amplitude=v["amplitude"], **wave_measures(ctrl),
-                coeffs=json.dumps(ctrl.coeffs.tolist())))
+                coeffs=json.dumps(ctrl.coeffs.tolist()), **extra))
         return pd.DataFrame(rows), len(distinct)
