@@ -16,6 +16,7 @@ theme:
 hooks:
   - docs/hooks/mathjax.py
   - docs/hooks/data_files.py
+  - docs/hooks/explorer.py
 extra_css:
   - assets/extra.css
 extra_javascript:
@@ -51,6 +52,7 @@ nav:
       - The paper reproduced: results/ansatz.md
       - Richer Fourier bases and the search: results/bases.md
       - "Finite amplitude: the full model": results/full-model.md
+      - "The explorer: every optimum on one page": results/explorer.md
   - Validation: validation.md
   - Performance: performance.md
   - How-to:

@@ -8,7 +8,8 @@ port is opened and no client library is needed.  Every name of a host resolves t
 request for anything outside the page fails; the page's session records every request it makes
 (``Network.requestWillBeSent``), so a test can also count them.
 
-Used by tests/test_explore_browser.py and by docs/make_explorer.py (the screenshot in the docs).
+Used by tests/test_explore_browser.py and by benchmarks/bench_explorer.py (the page's timings and
+the screenshot the docs show).
 """
 from __future__ import annotations
 
@@ -87,7 +88,7 @@ class Browser:
         os.close(from_child_w)
         self._reader = threading.Thread(target=self._read, daemon=True)
         self._reader.start()
-        self.call("Browser.getVersion")
+        self.version = self.call("Browser.getVersion").get("product")
 
     # --- the protocol ---------------------------------------------------------------------
     def _read(self):

@@ -7,9 +7,8 @@ request it makes is recorded: none may leave the file.  A screenshot is saved (i
 ``$GAITSEARCH_SCREENSHOTS`` when set, else pytest's temporary folder;
 ``benchmarks/bench_explorer.py`` makes the one the docs show).
 
-Without Chromium this fails in CI (``CI`` set; ``.ci/run`` installs Chromium when missing),
-saying how to install it; elsewhere it is skipped with the same words.  One browser serves every test of the module (about 3 s of CPU a page
-load on two free cores).
+Without Chromium every test here fails, saying how to install it (``.ci/run`` installs it when
+missing): a page nobody opened is not tested.  One browser serves every test of the module.
 """
 from __future__ import annotations
 
@@ -47,9 +46,7 @@ def page_url(tmp_path_factory):
 @pytest.fixture(scope="module")
 def browser():
     if find_chromium() is None:
-        if os.environ.get("CI"):
-            pytest.fail(INSTALL_HINT)
-        pytest.skip(INSTALL_HINT + "; in CI (CI=true) this test fails instead")
+        pytest.fail(INSTALL_HINT)
     with Browser(timeout=180) as b:
         yield b
 

@@ -135,6 +135,38 @@ def import_rows(d):
              for r in d.itertuples()])
 
 
+EXPLORER_QUANTITIES = {
+    "page_bytes": "the page (`gaitsearch explore --out`)",
+    "plotly_bytes": "of which Plotly's bundle",
+    "data_bytes": "of which the table and the optima's fields",
+    "figures_bytes": "of which the figures' specifications",
+    "page_build_cpu": "writing the page (CPU)",
+    "table_cpu": "the table: 65 continuum optima and their readouts (CPU)",
+    "table_max_row_cpu": "its slowest value of lambda (CPU)",
+    "table_max_rel_diff": "its P2* against the committed table (largest relative difference)",
+    "browser_load_wall": "headless Chromium: open from disk and draw (wall)",
+    "browser_load_cpu": "the same, CPU of every Chromium process",
+    "slider_step_cpu": "one move of the slider, everything redrawn (Chromium's CPU)",
+    "slider_step": "the same, wall time (median over the 65 values)",
+    "requests_outside": "requests to anything but the page itself",
+}
+
+
+def explorer_rows(d):
+    def shown(r):
+        if r.unit == "bytes":
+            return f"{sig(r.value / 1e6, 3)} MB"
+        if r.unit == "s":
+            return secs(r.value)
+        if r.unit == "ms":
+            return f"{sig(r.value, 3)} ms"
+        if r.unit == "requests":
+            return str(int(r.value))
+        return sci(r.value, 2)
+    return (["quantity", "value"],
+            [[EXPLORER_QUANTITIES.get(r.quantity, r.quantity), shown(r)] for r in d.itertuples()])
+
+
 def full_model_reference_summary_rows(d):
     return (["gait", "lambda", "target error", "solver, fixed grid", "solver, `tol` = target",
              "reference", "ratio (fixed grid)", "ratio (`tol`)"],
@@ -219,6 +251,11 @@ BENCHMARKS = [
               "runs): `import gaitsearch` imports its names on first use, so it costs less than "
               "its dependencies; the first use of the core names adds the package's own "
               "modules.", import_rows),
+    Benchmark("bench_explorer", "The explorer page", "python benchmarks/bench_explorer.py",
+              "The size of the [explorer](results/explorer.md) page, what it costs to write, "
+              "to open in headless Chromium and to move its slider, and the table behind it "
+              "recomputed (CPU time with `time.process_time`; Chromium's with psutil over all "
+              "its processes; best of 3).", explorer_rows),
     Benchmark("bench_full_model_reference_summary",
               "Full model: the spectral-element solver against its independent reference",
               "python benchmarks/bench_full_model_reference.py",
