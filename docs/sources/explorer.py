@@ -12,7 +12,7 @@ def values(data):
     rows = data("explorer")
     bench = data("bench_explorer").set_index("quantity")["value"]
     positive = rows[rows.lam > 0]
-    dense = positive[(positive.lam > 3) & (positive.lam < 1e3)]
+    dense = positive[(positive.lam > 3) & (positive.lam < 1.001e3)]
     dip = rows.loc[rows.P2.idxmin()]
     rel = rows.P2_error / rows.P2
     top = rows.iloc[-1]

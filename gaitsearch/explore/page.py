@@ -4,10 +4,11 @@ The drawing is done by Plotly (``pip install 'gaitsearch[explore]'``): its JavaS
 is written into the page, with the figures' specifications (built here with
 ``plotly.graph_objects``), the table and a short script of the page's own
 (``assets/explorer.js``), so the file opens from disk with no network request.  Plotly rather
-than Bokeh: its heatmaps take cell coordinates that are not equally spaced (the maps' rows are
-the cells of the graded grid), and the page keeps its controls (the slider, the play button)
-and its readout as plain elements of its own document, which a script or a test reaches with
-``document.getElementById``.
+than Bokeh: Plotly draws into plain elements of the page's own document and is redrawn by the
+page's script (``Plotly.react``), so the page keeps its controls (the slider, the play button)
+and its readout as plain elements, which a script or a test reaches with
+``document.getElementById`` (Bokeh's widgets render inside shadow roots, and its callbacks are
+JavaScript strings inside Python).
 
 What the page shows, for the lambda picked with the slider (log scale, 0 at its left end) or
 the fragment ``#lam=VALUE`` (the tabulated lambda nearest to VALUE on the slider's scale):
