@@ -172,10 +172,12 @@
     if (c === null) return;
     var i = state.frame % c.taus.length, n = c.f.y.length, xs = [], idx = [];
     for (var j = 0; j < n; j++) { xs.push(c.X[i] + c.f.y[j]); idx.push(j); }
-    // the lab axis follows the body, so that its ticks show the motion
-    Plotly.update("fig-crawler", {x: [xs], z: [[c.rho[i]]]},
-                  {"xaxis.range": [c.X[i] - 0.7, c.X[i] + 0.7]}, [0]);
-    Plotly.restyle("fig-crawler", {x: [idx, [c.taus[i]]], y: [c.rho[i], [c.X[i]]]}, [1, 3]);
+    // one redraw a frame: the body (trace 0), the density (1) and the clock's marker (3); the
+    // lab axis follows the body, so that its ticks show the motion
+    Plotly.update("fig-crawler",
+                  {x: [xs, idx, [c.taus[i]]], y: [undefined, c.rho[i], [c.X[i]]],
+                   z: [[c.rho[i]], undefined, undefined]},
+                  {"xaxis.range": [c.X[i] - 0.7, c.X[i] + 0.7]}, [0, 1, 3]);
     clock.textContent = "t/T = " + c.taus[i].toFixed(3) + ",  X = " + c.X[i].toExponential(3);
   }
   function play(on) {
