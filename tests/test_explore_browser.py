@@ -146,10 +146,13 @@ def test_play_moves_the_crawler_and_pause_stops_it(page):
     page.wait_for("document.getElementById('readout').textContent.startsWith('\u03bb = 100,')",
                   timeout=60)
     clock = "document.getElementById('clock').textContent"
-    start = page.evaluate(clock)
+    ranges = ("(() => { const l = document.getElementById('fig-crawler').layout;"
+              " return [l.yaxis2.range, l.yaxis3.range]; })()")
+    start, fixed = page.evaluate(clock), page.evaluate(ranges)
     page.evaluate("document.getElementById('play').click()")
     assert page.evaluate("document.getElementById('play').textContent") == "Pause"
     page.wait_for(f"{clock} !== {start!r}", timeout=60)
+    assert page.evaluate(ranges) == fixed          # the axes hold the whole movie, not a frame
     page.evaluate("document.getElementById('play').click()")
     assert page.evaluate("document.getElementById('play').textContent") == "Play"
     stopped = page.evaluate(clock)

@@ -164,21 +164,40 @@
     layout.title = {text: "The crawler: " + shownName() + ", \u03b5 = " + eps, font: {size: 13}};
     data[0].zmin = lo; data[0].zmax = hi;
     data[2].x = fine; data[2].y = Xf;
+    var fr = frameOf(state.crawler, state.frame);
+    data[0].x = fr.xs; data[0].z = [fr.rho];
+    data[1].x = fr.cells; data[1].y = fr.rho;
+    data[3].x = [fr.tau]; data[3].y = [fr.X];
+    layout.xaxis.range = fr.range;
+    // fixed ranges over the whole movie: no axis is fitted to one frame
+    ["xaxis", "xaxis2", "yaxis2", "xaxis3", "yaxis3"].forEach(function (a) {
+      layout[a].autorange = false;
+    });
     Plotly.react("fig-crawler", data, layout, CONFIG);
-    drawFrame();
+    showClock(fr);
   }
+  // frame i of the crawler: the body's lab coordinates and density, the cells, t/T and X; the
+  // lab axis follows the body, so that its ticks show the motion
+  function frameOf(c, i) {
+    i = i % c.taus.length;
+    var n = c.f.y.length, xs = [], cells = [];
+    for (var j = 0; j < n; j++) { xs.push(c.X[i] + c.f.y[j]); cells.push(j); }
+    return {xs: xs, cells: cells, rho: c.rho[i], tau: c.taus[i], X: c.X[i],
+            range: [c.X[i] - 0.7, c.X[i] + 0.7]};
+  }
+  function showClock(fr) {
+    clock.textContent = "t/T = " + fr.tau.toFixed(3) + ",  X = " + fr.X.toExponential(3);
+  }
+  // one redraw a frame: the body (trace 0), the density (1) and the clock's marker (3)
   function drawFrame() {
     var c = state.crawler;
     if (c === null) return;
-    var i = state.frame % c.taus.length, n = c.f.y.length, xs = [], idx = [];
-    for (var j = 0; j < n; j++) { xs.push(c.X[i] + c.f.y[j]); idx.push(j); }
-    // one redraw a frame: the body (trace 0), the density (1) and the clock's marker (3); the
-    // lab axis follows the body, so that its ticks show the motion
+    var fr = frameOf(c, state.frame);
     Plotly.update("fig-crawler",
-                  {x: [xs, idx, [c.taus[i]]], y: [undefined, c.rho[i], [c.X[i]]],
-                   z: [[c.rho[i]], undefined, undefined]},
-                  {"xaxis.range": [c.X[i] - 0.7, c.X[i] + 0.7]}, [0, 1, 3]);
-    clock.textContent = "t/T = " + c.taus[i].toFixed(3) + ",  X = " + c.X[i].toExponential(3);
+                  {x: [fr.xs, fr.cells, [fr.tau]], y: [undefined, fr.rho, [fr.X]],
+                   z: [[fr.rho], undefined, undefined]},
+                  {"xaxis.range": fr.range}, [0, 1, 3]);
+    showClock(fr);
   }
   function play(on) {
     if (state.timer !== null) { clearInterval(state.timer); state.timer = null; }
