@@ -160,7 +160,7 @@
     layout.xaxis2.range = [-0.5, n - 0.5];
     var xlo = Math.min.apply(null, Xf), xhi = Math.max.apply(null, Xf), xpad = 0.08 * (xhi - xlo + 1e-12);
     layout.yaxis3.range = [xlo - xpad, xhi + xpad];
-    layout.xaxis3.range = [0, PERIODS];
+    layout.xaxis3.range = [-0.02 * PERIODS, 1.02 * PERIODS];
     layout.title = {text: "The crawler: " + shownName() + ", \u03b5 = " + eps, font: {size: 13}};
     data[0].zmin = lo; data[0].zmax = hi;
     data[2].x = fine; data[2].y = Xf;
