@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from _lib import lam, nearest, sci, sig
+from _lib import lam, nearest, sci, sig, tex
 
 PAGE = "results/explorer.md"
 
@@ -26,7 +26,8 @@ def values(data):
         worst_rel=sci(rel.max(), 2), worst_rel_lam=lam(rows.lam[rel.idxmax()]),
         table_cpu=sig(rows.cpu_seconds.sum(), 2), row_cpu_max=sig(rows.cpu_seconds.max(), 2),
         bench_table_cpu=sig(bench["table_cpu"], 2),
-        bench_table_diff=sci(bench["table_max_rel_diff"], 1),
+        bench_table_diff=("exactly" if bench["table_max_rel_diff"] == 0 else
+                          f"to ${tex(sci(bench['table_max_rel_diff'], 1))}$ relative"),
         top_P2=sig(top.P2, 5), top_ratio=sig(top.P2 / top.P2_ansatz, 3),
         example=f"λ = 1e4, P2* = {edge.P2:.5g}", edge_lam=lam(edge.lam), edge_width=sig(edge.edge_width, 3),
         edge_scaled=sig(edge.edge_width * np.sqrt(edge.lam), 3),
