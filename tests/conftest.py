@@ -28,6 +28,7 @@ settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
 #: module): each took 2 s or more in a full run, most of the suite's time
 SLOW = {
     "test_full_model_reference": "*",                # the independent reference: every test
+    "test_explore_browser": "*",                     # the page in headless Chromium
     "test_full_model_periodic": (
         "test_agrees_with_the_independent_reference",
     ),
