@@ -52,6 +52,7 @@ nav:
       - The paper reproduced: results/ansatz.md
       - Richer Fourier bases and the search: results/bases.md
       - "Finite amplitude: the full model": results/full-model.md
+      - "The full model's optimum": results/full-model-optimum.md
       - "Coupled actuation: one drive": results/coupling.md
       - "The explorer: every optimum on one page": results/explorer.md
   - Validation: validation.md

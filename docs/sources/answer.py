@@ -11,4 +11,4 @@ def values(data):
     quotes."""
     return {key: load(name).values(data)
             for key, name in (("cont", "continuum"), ("freq", "frequency"), ("full", "full_model"),
-                                       ("coup", "coupling"))}
+                              ("fmo", "full_model_optimum"), ("coup", "coupling"))}
