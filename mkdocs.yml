@@ -16,6 +16,7 @@ theme:
 hooks:
   - docs/hooks/mathjax.py
   - docs/hooks/data_files.py
+  - docs/hooks/explorer.py
 extra_css:
   - assets/extra.css
 extra_javascript:
@@ -53,6 +54,7 @@ nav:
       - "Finite amplitude: the full model": results/full-model.md
       - "The full model's optimum": results/full-model-optimum.md
       - "Coupled actuation: one drive": results/coupling.md
+      - "The explorer: every optimum on one page": results/explorer.md
   - Validation: validation.md
   - Performance: performance.md
   - How-to:
