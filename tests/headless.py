@@ -156,7 +156,7 @@ class Browser:
         """A new tab of ``width`` x ``height`` CSS pixels, with request recording on."""
         target = self.call("Target.createTarget", url="about:blank")["targetId"]
         session = self.call("Target.attachToTarget", targetId=target, flatten=True)["sessionId"]
-        page = Page(self, session)
+        page = Page(self, session, target)
         for method in ("Page.enable", "Runtime.enable", "Network.enable"):
             self.call(method, session)
         self.call("Emulation.setDeviceMetricsOverride", session, width=width, height=height,
@@ -188,8 +188,8 @@ class Page:
     """One tab: navigate, evaluate JavaScript, take screenshots; ``requests`` lists the URL of
     every request the tab made (the page itself included)."""
 
-    def __init__(self, browser, session):
-        self.browser, self.session = browser, session
+    def __init__(self, browser, session, target):
+        self.browser, self.session, self.target = browser, session, target
         self.requests = []
         self.failed = []
         self.console_errors = []
@@ -253,8 +253,15 @@ class Page:
                 raise BrowserError(f"{expression!r} still false after {timeout:g} s")
             time.sleep(interval)
 
+    def close(self):
+        """Close the tab (an open later tab keeps the earlier ones in the background, where
+        Chromium draws no frames)."""
+        self.browser.call("Target.closeTarget", targetId=self.target)
+
     def screenshot(self, path):
-        """Save a PNG of the whole page (its full height) to ``path``."""
+        """Save a PNG of the whole page (its full height) to ``path``.  The tab is brought to
+        the front first: a background tab draws no frame, so a capture there never returns."""
+        self.browser.call("Page.bringToFront", self.session)
         height = self.evaluate("Math.ceil(document.documentElement.scrollHeight)")
         width = self.evaluate("Math.ceil(document.documentElement.scrollWidth)")
         data = self.browser.call("Page.captureScreenshot", self.session, format="png",

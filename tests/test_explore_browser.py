@@ -93,13 +93,16 @@ def test_the_readout_is_the_tables_at_the_opening_fragment(page, table):
 
 def test_a_second_fragment_opens_its_lambda(browser, page_url, table):
     p = browser.new_page(1200, 900)
-    p.goto(page_url + "#lam=13.6", timeout=300)                # near the dip
-    p.wait_for("document.body.getAttribute('data-ready') === 'true'", timeout=120)
-    row = nearest_row(table, 13.6)
-    assert row.lam != 13.6
-    check_readout(p, row)
-    outside = [u for u in p.requests if not u.startswith(("data:", page_url))]
-    assert outside == [] and p.console_errors == []
+    try:
+        p.goto(page_url + "#lam=13.6", timeout=300)                # near the dip
+        p.wait_for("document.body.getAttribute('data-ready') === 'true'", timeout=120)
+        row = nearest_row(table, 13.6)
+        assert row.lam != 13.6
+        check_readout(p, row)
+        outside = [u for u in p.requests if not u.startswith(("data:", page_url))]
+        assert outside == [] and p.console_errors == []
+    finally:
+        p.close()
 
 
 def test_moving_the_slider_changes_the_readout_and_the_fragment(page, table):
