@@ -7,9 +7,10 @@ Faults, drawn per trial:
 
 - *signal*: SIGINT or SIGTERM to the whole process group (as a Ctrl-C in a terminal) at a
   random moment, imports included, of search, optimize, continuum, the full model (animate),
-  a sweep with and without workers, and run_all.py.  Survived: no traceback, exit 128 + the
-  signal with exactly one line "interrupted" (or the command's own status when it had
-  finished), every JSON output whole.  ``stop_s``: seconds from the signal to the exit.
+  a sweep with and without workers, run_all.py and explore (the commands and the trial of
+  ``tests/signal_trials.py``).  Survived: no traceback, exit 128 + the signal with exactly
+  one line "interrupted", every output whole.  ``stop_s``: seconds from the signal to the
+  exit.
 - *cache damage*: one file of the compiled-kernel cache (a private copy,
   ``GAITSEARCH_CACHE_DIR``) truncated, garbled, emptied or one bit flipped, then ``evaluate``.
   Survived: exit 0, the same P2 to the last bit, one warning line naming the cache folder.
@@ -28,8 +29,8 @@ Usage::
 
     python benchmarks/bench_fault_soak.py [--trials 6] [--seed 0]
 
-Writes ``data/bench_fault_soak.csv`` (one row per fault: trials, survived, lost, the largest
-stop time) with its ``.meta.json``, prints it, and exits 1 unless every trial survived.
+Writes ``data/bench_fault_soak.csv`` (one row per fault: trials, survived, lost, the median and
+largest stop times) with its ``.meta.json``, prints it, and exits 1 unless every trial survived.
 """
 from __future__ import annotations
 
@@ -45,20 +46,15 @@ import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "tests"))
+import signal_trials  # noqa: E402 - the commands and the trial of tests/test_signals_commands.py
 OUT = ROOT / "data"
 STOP_WITHIN_S = 30
 GS = [sys.executable, "-m", "gaitsearch"]
-SPEC = """[sweep]
-name = "soak"
-[[grid]]
-kind = "search"
-lam = [1.0, 10.0, 100.0]
-n_samples = 200000
-"""
-
 # the command line with writes under GAITSEARCH_SOAK_FULL failing with ENOSPC (a full disk)
 FULL_DISK = """
 import errno, os, pathlib, sys
@@ -96,62 +92,26 @@ def whole(paths):
 
 
 def signal_trial(rng, tmp):
-    spec = tmp / "spec.toml"
-    spec.write_text(SPEC)
-    commands = {
-        "search": (GS + ["search", "--lam", "10", "--L", "8", "--K", "2", "--n-samples",
-                         "100000000", "--out", str(tmp / "s")], [tmp / "s"]),
-        "optimize": (GS + ["optimize", "--lam", "10", "--L", "300", "--out",
-                           str(tmp / "g.json")], [tmp / "g.json"]),
-        "continuum": (GS + ["continuum", "--lam", "1e4", "--K", "3", "--tol", "1e-10",
-                            "--out", str(tmp / "c.json")], [tmp / "c.json"]),
-        "full model": (GS + ["animate", "travelling_wave", "--lam", "100", "--eps", "0.3",
-                             "--periods", "2", "--out", str(tmp / "m.gif")], []),
-        "sweep": (GS + ["sweep", str(spec), "--out", str(tmp / "w"), "--quiet"], [tmp / "w"]),
-        "sweep workers": (GS + ["sweep", str(spec), "--out", str(tmp / "w2"), "--workers",
-                                "2", "--quiet"], [tmp / "w2"]),
-        "reproduce": ([sys.executable, str(ROOT / "experiments" / "run_all.py"), "--only",
-                       "study_continuum", "--out", str(tmp / "r")], []),
-    }
-    name = rng.choice(sorted(commands))
-    argv, outputs = commands[name]
+    name = rng.choice(sorted(signal_trials.commands(tmp)))
+    argv, outputs = signal_trials.commands(tmp)[name]
     signum = rng.choice([signal.SIGINT, signal.SIGTERM])
-    delay = rng.uniform(0.3, 8.0)
-    proc = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=env(),
-                            cwd=ROOT, start_new_session=True, text=True)
-    stop = float("nan")
-    try:
-        try:
-            proc.wait(timeout=delay)
-            signalled = False
-        except subprocess.TimeoutExpired:
-            signalled = True
-            os.killpg(proc.pid, signum)
-        sent = time.monotonic()
-        hung = ""
-        try:
-            rc = proc.wait(timeout=STOP_WITHIN_S)
-            stop = time.monotonic() - sent
-        except subprocess.TimeoutExpired:            # say what was left running
-            rc = None
-            hung = subprocess.run(["ps", "-o", "pid,stat,etime,args", "-g", str(proc.pid)],
-                                  capture_output=True, text=True).stdout
-    finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait()
-    err = proc.stderr.read()
-    proc.stderr.close()
+    delay = rng.uniform(0.3, signal_trials.LATEST_S)
+    done = signal_trials.trial(argv, signum, delay, env(), within=STOP_WITHIN_S)
+    rc, err = done["rc"], done["stderr"]
     lines = [x for x in err.splitlines() if "interrupted" in x]
-    ok_exit = (rc == 128 + signum and len(lines) == 1) if signalled else rc in (0, 5)
-    if signalled and rc in (0, 5):          # it finished while the signal was on its way
-        ok_exit = True
-    kept = whole(outputs)
-    survived = rc is not None and "Traceback" not in err and ok_exit and kept
-    what = f"{name}, signal {int(signum)} after {delay:.2f} s: rc {rc}, stop {stop:.2f} s"
+    try:
+        signal_trials.whole(outputs)
+        kept = True
+    except (OSError, ValueError, AssertionError):
+        kept = False
+    survived = (done["signalled"] and rc == 128 + signum and len(lines) == 1
+                and "Traceback" not in err and kept)
+    what = f"{name}, signal {int(signum)} after {delay:.2f} s: rc {rc}, stop {done['stop_s']:.2f} s"
     if rc is None:
-        what += f"; still running:\n{hung}{err[-2000:]}"
-    return survived, 0 if kept else 1, stop if signalled else float("nan"), what
+        what += f"; still running:\n{done['left']}{err[-2000:]}"
+    elif not survived:
+        what += f"\n{err[-2000:]}"
+    return survived, 0 if kept else 1, done["stop_s"], what
 
 
 def cache_trial(rng, tmp, state):
@@ -284,7 +244,9 @@ def main():
                     stops.append(stop)
                 print(f"{fault:<13} {i:>3}  {'ok  ' if ok else 'FAIL'}  {what}", flush=True)
             rows.append({"fault": fault, "trials": args.trials, "survived": survived,
-                         "lost": lost, "max_stop_s": max(stops) if stops else float("nan")})
+                         "lost": lost,
+                         "median_stop_s": float(np.median(stops)) if stops else float("nan"),
+                         "max_stop_s": max(stops) if stops else float("nan")})
     table = pd.DataFrame(rows)
     from gaitsearch.provenance import stamp
     stamp(table, OUT / "bench_fault_soak.csv", script=__file__,

@@ -1,4 +1,5 @@
-"""``python -m gaitsearch``: the ``gaitsearch`` command line (see :mod:`gaitsearch.cli`).
+"""``python -m gaitsearch`` and the ``gaitsearch`` console script: the command line (see
+:mod:`gaitsearch.cli`).
 
 A signal while the package is still being imported stops it like one during a command: one
 line, exit status 128 + the signal, no traceback."""
@@ -11,9 +12,15 @@ def _stop(signum, frame):
     raise SystemExit(128 + signum)
 
 
-if __name__ == "__main__":
-    for _sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
-        if signal.getsignal(_sig) != signal.SIG_IGN:     # nohup stays nohup
-            signal.signal(_sig, _stop)
+def run():
+    """The command line, with a handler of SIGINT, SIGTERM and SIGHUP from its first import on
+    (a signal ignored when it starts, as under ``nohup``, stays ignored)."""
+    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+        if signal.getsignal(sig) != signal.SIG_IGN:
+            signal.signal(sig, _stop)
     from gaitsearch.cli import main
     sys.exit(main())
+
+
+if __name__ == "__main__":
+    run()

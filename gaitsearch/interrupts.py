@@ -10,7 +10,12 @@ fast and how cleanly a signal stops the package's work:
   (:func:`chunks`: rows, tiles, time steps; a small fraction of a second each), so a signal is
   handled within one piece.  A LAPACK factorisation that cannot be cut runs in a helper thread
   that releases the interpreter (:func:`offload`), and the main thread handles the signal at
-  once (the helper finishes its call in the background; its result is dropped).
+  once (the helper finishes its call in the background; its result is dropped).  Such a call
+  must not be running when the process exits: the libraries' exit handlers would run beside
+  it (OpenBLAS then waits for its own threads, for seconds or for ever).  At exit, a helper
+  still inside its call is therefore waited for, unless the exit status is known
+  (:func:`exit_status`: the command line) or the exit is an uncaught KeyboardInterrupt: then
+  the process ends at once, with that status (or by SIGINT), output flushed.
 - **No handler inside a kernel's result.**  Numba builds a kernel's result by calling back into
   Python (``numba.core.serialize._numba_unpickle``); a handler that raises there leaves an
   exception set inside the kernel call, which surfaces as ``SystemError: ... returned a result
@@ -45,6 +50,7 @@ Examples
 """
 from __future__ import annotations
 
+import atexit
 import functools
 import importlib.util
 import os
@@ -247,18 +253,65 @@ def offload(fn, *args):
     the main thread) it simply calls ``fn``."""
     if threading.get_ident() != _MAIN[0]:
         return fn(*args)
-    box = {}
+    box, done = {}, threading.Event()
 
     def run():
         try:
             box["value"] = fn(*args)
         except BaseException as e:  # noqa: BLE001 - re-raised in the caller's thread
             box["error"] = e
+        finally:
+            done.set()
 
-    worker = threading.Thread(target=run, name="gaitsearch-offload", daemon=True)
-    worker.start()
-    while worker.is_alive():
-        worker.join(0.05)
+    threading.Thread(target=run, name="gaitsearch-offload", daemon=True).start()
+    try:
+        # an Event, not Thread.join: a join that a signal's exception interrupts marks the
+        # thread stopped while it still runs (Python 3.11), hiding it from the exit below
+        while not done.wait(0.05):
+            pass
+    except BaseException:
+        _abandoned.append(done)              # a signal stopped the caller (module docstring)
+        raise
     if "error" in box:
         raise box["error"]
     return box["value"]
+
+
+_abandoned: list = []      # the done-Events of offload calls whose caller stopped during them
+_status = [None]           # the exit status announced by exit_status
+
+
+def exit_status(status: int) -> None:
+    """Announce that the process is about to exit with ``status`` (the command line calls it
+    before ``sys.exit``): a helper thread of :func:`offload` still inside its call then does
+    not delay the exit (module docstring)."""
+    _status[0] = int(status)
+
+
+@atexit.register
+def _settle_abandoned():
+    """At exit: no call of an :func:`offload` helper may still run when the libraries' exit
+    handlers do (module docstring).  Ends the process at once where its status is known, else
+    waits for the helpers (a second signal ends it at once)."""
+    running = [done for done in _abandoned if not done.is_set()]
+    if not running:
+        return
+    last = getattr(sys, "last_exc", None) or getattr(sys, "last_value", None)
+    if _status[0] is None and not isinstance(last, KeyboardInterrupt):
+        try:
+            for done in running:
+                done.wait()
+            return
+        except KeyboardInterrupt as e:
+            _status[0] = 128 + getattr(e, "signum", signal.SIGINT)
+        except SystemExit as e:
+            _status[0] = e.code if isinstance(e.code, int) else 1
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (AttributeError, OSError, ValueError):
+            pass
+    if _status[0] is None:            # as Python ends on an uncaught KeyboardInterrupt
+        signal.signal(signal.SIGINT, signal.SIG_DFL)
+        os.kill(os.getpid(), signal.SIGINT)
+    os._exit(_status[0])

@@ -240,6 +240,56 @@ def test_offload_is_interrupted_at_once(sigint_default):
         with interrupts.guarded():
             interrupts.offload(sleep, 20)
     assert time.monotonic() - start < 10      # handled while the helper sleeps on
+    interrupts._abandoned.clear()             # a sleeping helper need not be waited for at exit
+
+
+# A helper thread still inside its call when the process exits: the exit must not run the
+# libraries' exit handlers beside it (OpenBLAS's waits for its threads, for ever at times).
+# The helper here sleeps in libc for HELPER_S; the signal comes 0.3 s after the call starts.
+HELPER_S = 60
+ABANDONING = '''
+import atexit, ctypes, os, signal, sys, threading
+# registered before the package's exit handler, so run after it (last in, first out)
+atexit.register(lambda: print("helper finished:", all(d.is_set() for d in interrupts._abandoned)))
+from gaitsearch import interrupts
+mode, seconds = sys.argv[1], int(sys.argv[2])
+def stop(signum, frame):
+    if mode == "status known":
+        interrupts.exit_status(128 + signum)
+    raise SystemExit(128 + signum)
+if mode != "keyboard interrupt":
+    signal.signal(signal.SIGTERM, stop)
+timer = threading.Timer(0.3, os.kill, (os.getpid(), signal.SIGINT if mode == "keyboard interrupt"
+                                       else signal.SIGTERM))
+timer.daemon = True
+timer.start()
+interrupts.offload(ctypes.CDLL(None).sleep, seconds)
+'''
+
+
+def _abandon(mode, seconds):
+    import subprocess
+    env = {**os.environ, "PYTHONPATH": os.path.dirname(os.path.dirname(interrupts.__file__))}
+    return subprocess.run([sys.executable, "-c", ABANDONING, mode, str(seconds)], env=env,
+                          capture_output=True, text=True, timeout=HELPER_S / 2,
+                          preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+
+
+def test_a_known_exit_status_ends_the_process_beside_an_abandoned_call():
+    done = _abandon("status known", HELPER_S)      # a timeout here: the exit waited for it
+    assert done.returncode == 143, done.stderr
+    assert "Traceback" not in done.stderr
+
+
+def test_an_uncaught_keyboard_interrupt_ends_the_process_by_sigint():
+    done = _abandon("keyboard interrupt", HELPER_S)
+    assert done.returncode == -signal.SIGINT, done.stderr
+
+
+def test_an_unknown_exit_status_waits_for_the_abandoned_call():
+    done = _abandon("status unknown", 1)
+    assert done.returncode == 143, done.stderr
+    assert "helper finished: True" in done.stdout, done.stdout + done.stderr
 
 
 # ---------------------------------------------------------------------------------------------

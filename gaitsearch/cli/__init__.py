@@ -84,11 +84,23 @@ __all__ = ["main", "build_parser", "load_control", "load_control_with_metadata",
 
 
 def main(argv=None) -> int:
-    """Entry point of the ``gaitsearch`` console script; returns the exit status.
+    """Entry point of the ``gaitsearch`` command (through :func:`gaitsearch.__main__.run`);
+    returns the exit status.
 
     Errors of input or environment (a bad value, a missing or unwritable file, a closed pipe)
-    print one line naming the problem; ``--debug`` shows the traceback instead.
+    print one line naming the problem; ``--debug`` shows the traceback instead.  Without
+    ``argv`` (the command line's own arguments) the status is announced as the process's
+    (:func:`gaitsearch.interrupts.exit_status`: an interrupted LAPACK call does not delay the
+    exit).
     """
+    status = _command(argv)
+    if argv is None:
+        interrupts.exit_status(status)
+    return status
+
+
+def _command(argv) -> int:
+    """:func:`main`'s work."""
     parser = build_parser()
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.DEBUG if args.debug else logging.INFO,
