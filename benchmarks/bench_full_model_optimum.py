@@ -29,20 +29,23 @@ import gaitsearch as gs
 from gaitsearch import full_model as fm
 from gaitsearch.provenance import output_dir, stamp
 
-import gaitsearch.full_model.optimize  # noqa: F401  (the module, for its timers)
+import gaitsearch.full_model.optimize  # noqa: F401  (the modules, for their timers)
+import gaitsearch.full_model.sqp  # noqa: F401
 
-OPT = sys.modules["gaitsearch.full_model.optimize"]
+#: the optimiser's modules: the result and its start (optimize), the iteration (sqp)
+MODULES = [sys.modules["gaitsearch.full_model.optimize"], sys.modules["gaitsearch.full_model.sqp"]]
 CASES = [(1e4, 4), (1e4, 6), (1e4, 8), (1e4, 10), (1e6, 6)]
 QUICK = [(1e4, 4), (1e4, 6)]
 EPS = 1.0
 
 
 class Timer:
-    """Wraps a function of the optimiser's module, summing its CPU time and calls."""
+    """Wraps a function where the optimiser's modules call it, summing its CPU time and calls."""
 
     def __init__(self, name):
         self.name, self.seconds, self.calls = name, 0.0, 0
-        self.fn = getattr(OPT, name)
+        self.modules = [m for m in MODULES if hasattr(m, name)]
+        self.fn = getattr(self.modules[0], name)
 
         def wrapped(*args, **kwargs):
             t = time.process_time()
@@ -51,10 +54,12 @@ class Timer:
             finally:
                 self.seconds += time.process_time() - t
                 self.calls += 1
-        setattr(OPT, name, wrapped)
+        for m in self.modules:
+            setattr(m, name, wrapped)
 
     def restore(self):
-        setattr(OPT, self.name, self.fn)
+        for m in self.modules:
+            setattr(m, self.name, self.fn)
 
 
 def run(lam, p):

@@ -1,7 +1,7 @@
 """The finite-amplitude optimum: the full model's best gait in the edge-resolving space.
 
 At each lambda in :data:`LAMS` the space is the SegmentBasis that contains the continuum
-optimum (:func:`gaitsearch.full_model.optimize.continuum_basis`: graded mesh, 158 to 318
+optimum (:func:`gaitsearch.full_model.continuum_basis`: graded mesh, 158 to 318
 coordinates), and along the eps ladder :data:`EPS` :func:`gaitsearch.full_model.optimize`
 maximises the full model's <V> at full-model cost ``C / eps^2 = 1/2`` and amplitude <= 1, from
 the continuum optimum rescaled to that cost (the comparison: ``gain``).  The ladder of one

@@ -16,7 +16,7 @@ import pytest
 import gaitsearch as gs
 from gaitsearch.full_model import continuum_basis, optimize
 from gaitsearch.full_model import periodic as fm
-from gaitsearch.full_model.optimize import ControlSpace
+from gaitsearch.full_model.control_space import ControlSpace
 from gaitsearch.full_model.periodic_adjoint import gradient
 
 LAM = 1e3
@@ -159,13 +159,13 @@ def test_optimiser_rejects_points_that_leave_the_density_range():
     and constraint take REJECTED_MERIT, so the trust region shrinks), is counted and never
     raises; the optimiser run with a density range barely wider than the start's stays in it
     and returns finite values only."""
-    from gaitsearch.full_model.optimize import _Problem
+    from gaitsearch.full_model.sqp import Problem
 
     basis, lam, eps, grid = gs.Basis(L=1), 100.0, 3.0, (25, 8)
     weak = gs.optimize(basis, lam).control
     start = fm.periodic_state(weak, lam, eps, grid=grid)
     opts = dict(grid=grid, rho_floor=0.98 * start.rho_min, rho_ceiling=1.01 * start.rho_max)
-    prob = _Problem(ControlSpace(basis, lam), lam, eps, opts)
+    prob = Problem(ControlSpace(basis, lam), lam, eps, opts)
     assert prob.at(weak.coeffs.copy())[0] == start.mean_V
     strong = 1.2 * weak.coeffs
     assert prob.at(strong) is None and prob.rejected == 1
@@ -178,13 +178,13 @@ def test_optimiser_rejects_points_that_leave_the_density_range():
 def test_optimiser_rejects_a_trial_point_without_periodic_state():
     """A trial point where Newton's method fails (here forced by max_iterations = 1) gets no
     value, is counted, and has no gradient."""
-    from gaitsearch.full_model.optimize import _Problem, _RejectedIterate
+    from gaitsearch.full_model.sqp import Problem, RejectedIterate
 
     basis, lam = gs.Basis(L=1), 10.0
-    prob = _Problem(ControlSpace(basis, lam), lam, 1.0, dict(grid=(25, 8), max_iterations=1))
+    prob = Problem(ControlSpace(basis, lam), lam, 1.0, dict(grid=(25, 8), max_iterations=1))
     c = gs.optimize(basis, lam).control.coeffs.copy()
     assert prob.at(c) is None and prob.rejected == 1
-    with pytest.raises(_RejectedIterate, match="Newton"):
+    with pytest.raises(RejectedIterate, match="Newton"):
         prob.gradients(c)
 
 

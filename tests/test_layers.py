@@ -185,9 +185,8 @@ def test_every_unit_has_a_layer():
 #: most lines of a module of the package, and of a file of tests/, benchmarks/ or experiments/
 PACKAGE_LINES, OTHER_LINES = 500, 600
 #: files of the finite-volume full model that the spectral-element solver replaces (their
-#: successors are under the limits), and the full-model optimiser that moves onto it
-OVERSIZE = {"gaitsearch/full_model/kernels.py", "gaitsearch/full_model/optimize.py",
-            "tests/test_full_model.py"}
+#: successors are under the limits)
+OVERSIZE = {"gaitsearch/full_model/kernels.py", "tests/test_full_model.py"}
 
 
 def python_files(*folders):

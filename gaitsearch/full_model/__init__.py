@@ -119,7 +119,8 @@ from gaitsearch.full_model.grid import CellGrid, graded, uniform
 from gaitsearch.full_model.resolution import default_grid
 from gaitsearch.full_model.semidiscrete import (ESDIRK4_A, ESDIRK4_C, SDIRK4_A, SDIRK4_C,
                                                 SemiDiscretisation)
-from gaitsearch.full_model.optimize import FullModelGait, continuum_basis, optimize
+from gaitsearch.full_model.control_space import continuum_basis
+from gaitsearch.full_model.optimize import FullModelGait, optimize
 from gaitsearch.full_model.sensitivity import Sensitivity, tangent_gradient
 from gaitsearch.full_model.adjoint import adjoint_gradient, gradient
 from gaitsearch.full_model.solver import (FullModelSolution, mean_velocity, periodic_state,

@@ -4,50 +4,32 @@ Problem.  Over the coordinates x of a control space, at fixed eps and lambda,
 
     maximise <V>(x)   subject to   C(x) / eps**2 = cost,   <f1**2 + u1**2>(x) <= amplitude,
 
-where <V> and C (the cost of section IV, eq. (18), on the nonlinear solution) are the full
-model's spectral-element periodic state (:func:`gaitsearch.full_model.periodic.periodic_state`:
-exponentially convergent in the degree and the time points) and the amplitude is the quadratic
-form of eq. (28).  As eps -> 0 this is the weak problem (P2 at C2 = cost, amplitude bound; eqs.
-(23), (27), (28)).
+where <V> and C (the cost of arXiv:2405.09302 section IV, eq. (18), on the nonlinear solution)
+are the full model's spectral-element periodic state
+(:func:`gaitsearch.full_model.periodic.periodic_state`: exponentially convergent in the degree
+and the time points) and the amplitude is the quadratic form of eq. (28).  As eps -> 0 this is
+the weak problem (P2 at C2 = cost, amplitude bound; eqs. (23), (27), (28)).
 
-Spaces (:class:`ControlSpace`).  A :class:`~gaitsearch.SegmentBasis` (the graded edge-resolving
-space: hundreds of coordinates, whitened so that the amplitude is ``|x|^2``) or a Fourier
-:class:`~gaitsearch.Basis` (its coefficients).  Either gives the control of x, the weak forms
-``P, C, A`` in x, and the linear map from the full model's gradient (with respect to the
-control's own coefficients, :func:`gaitsearch.full_model.periodic_adjoint.solution_gradient`)
-to x.
+Spaces (:class:`~gaitsearch.full_model.control_space.ControlSpace`).  A
+:class:`~gaitsearch.SegmentBasis` (the graded edge-resolving space: hundreds of coordinates,
+whitened so that the amplitude is ``|x|^2``) or a Fourier :class:`~gaitsearch.Basis`.
 
 Start.  By default the weak optimum of the space's continuum: for a SegmentBasis the
 continuum optimum at this lambda (:func:`gaitsearch.continuum_optimum`, projected on the space:
-exact where the space contains it, e.g. the basis of :func:`continuum_basis`), for a Basis its
-certified optimum (:func:`gaitsearch.optimize`).  It is rescaled by one factor to the
-full-model cost (:func:`_at_cost`): that gait, ``weak_mean_V_at_cost``, is the comparison, and
-where its amplitude is within the bound it is feasible, so the result is never worse (should the
+exact where the space contains it, e.g. the basis of
+:func:`~gaitsearch.full_model.control_space.continuum_basis`), for a Basis its certified
+optimum (:func:`gaitsearch.optimize`).  It is rescaled by one factor to the full-model cost
+(:func:`_at_cost`): that gait, ``weak_mean_V_at_cost``, is the comparison, and where its
+amplitude is within the bound it is feasible, so the result is never worse (should the
 iteration end below it, the rescaled gait itself is returned, with ``success`` False).
 
-Method: trust-region SQP (scipy's ``trust-constr``, Byrd-Omojokun steps with projected CG) on
-``-<V>/eps**2``, with the exact gradients of the discrete <V> and C (the discrete adjoint) and,
-as the model of the Lagrangian's Hessian, the weak problem's: ``-2 P`` for the objective,
-``2 C`` and ``2 A`` for the constraints (exact as eps -> 0, where the full problem is the weak
-one).  Where that fixed model reaches no KKT point (at large eps the full problem's curvature
-departs from the weak one's), the run goes on from where it stopped with SR1 quasi-Newton
-models started from the same weak Hessians, and the better of the two points (the smaller KKT
-residual) is kept: the fixed model first needs fewer iterations than SR1 from the start and
-converges where SR1 alone wanders off.  The amplitude bound is handled by an active set: first
-as an equality (the weak optima have it active), and if its multiplier at the end has the wrong
-sign, again with the cost alone, from there.  Convergence is certified by
-the KKT conditions at the returned point: the multipliers by least squares from the gradients,
-the residual ``|grad(-V) + mu grad C + nu grad A|_inf / |grad V|_inf`` (``kkt_residual``),
-``nu >= 0``, and the constraints' violations (``cost_error``, ``amplitude`` against the
-bound).
-
-Cost per iteration: one full-model solve at the trial point (Newton from the last accepted
-state) and, where it is accepted, one adjoint gradient (two transposed GMRES solves, less than a
-solve's work whatever the number of coordinates n; its contraction with the control's synthesis
-is O(n N) for N element points), plus the SQP step's projected CG: O(n^2) per CG
-iteration with the dense weak Hessian, at most a few tens of iterations.  At n = 300-600 the
-linear algebra is milliseconds against tens to hundreds of milliseconds of a solve
-(``benchmarks/bench_full_model_optimum.py`` measures both).
+Method (:mod:`gaitsearch.full_model.sqp`): trust-region SQP with the exact adjoint gradients
+and the weak problem's Hessians as the model, SR1 from their end where they reach no KKT
+point; rejected trial points (density out of range, no periodic state) shrink the trust
+region.  The amplitude bound is handled by an active set: first as an equality (the weak
+optima have it active), and if its multiplier at the end has the wrong sign, again with the
+cost alone, from there.  The result states the KKT residual, the multipliers (``nu >= 0``) and
+the constraints' violations (``cost_error``, ``amplitude`` against the bound).
 
 Grid.  The gradients are those of the discrete equations on one grid ``(Nt, p)``, so the grid
 is fixed for one run: by default the level :func:`gaitsearch.full_model.periodic.
@@ -55,44 +37,29 @@ periodic_state` reaches for the start at this eps and its ``tol``.  If the optim
 finer level for that ``tol`` (a tol-driven solve there, started from the optimum, ends on more
 time points or a higher degree), the run is repeated from the optimum on that level (at most
 :data:`MAX_ROUNDS` runs).
-
-Rejected points.  A trial point where the density leaves its range or Newton's method fails
-(within :data:`TRIAL_MAX_ITERATIONS` iterations from the last accepted state) is rejected: the
-objective and the constraints are given :data:`REJECTED_MERIT`, far worse than at any
-admissible point, so the trust region shrinks.  Gradients are taken only at accepted points;
-should one be asked for at a rejected point, the run stops at the last accepted iterate (success False).  No NaN reaches the result.
 """
 from __future__ import annotations
 
 import time
-import warnings
 from dataclasses import dataclass, field
 from typing import Optional
 
 import numpy as np
-from scipy.optimize import SR1, LinearConstraint, NonlinearConstraint, minimize
 
 from gaitsearch import progress
 from gaitsearch.checks import actuation_amplitude, integer, nonnegative_lam, positive_number
-from gaitsearch.controls.basis import Basis
 from gaitsearch.controls.control import Control
-from gaitsearch.controls.symmetry import time_pairs
-from gaitsearch.full_model.errors import FullModelError, SolverError
-from gaitsearch.full_model.newton import MAX_ITERATIONS
+from gaitsearch.full_model.control_space import ControlSpace
+from gaitsearch.full_model.errors import FullModelError
 from gaitsearch.full_model.periodic import (DEFAULT_TOL, FullModelSolution, check_options,
                                             periodic_state)
-from gaitsearch.full_model.periodic_adjoint import solution_gradient
-from gaitsearch.linalg.threads import single_threaded_blas
+from gaitsearch.full_model.sqp import Problem, run_sqp
 from gaitsearch.interrupts import interruptible
+from gaitsearch.linalg.threads import single_threaded_blas
 from gaitsearch.optimization.certified import optimize as weak_optimize
 from gaitsearch.optimization.continuum import continuum_optimum
-from gaitsearch.weak.forms import spectral_forms
-from gaitsearch.weak.segment.basis import SegmentBasis, _assembled
-from gaitsearch.weak.segment.forms import segment_spaces
 
-REJECTED_MERIT = 1e3
 MAX_ROUNDS = 3
-TRIAL_MAX_ITERATIONS = 30
 
 
 @dataclass(frozen=True)
@@ -184,266 +151,6 @@ class FullModelGait:
         return self.mean_V / self.weak_mean_V_at_cost
 
 
-class ControlSpace:
-    """A control space in the coordinates the optimiser works in (module docstring, Spaces).
-
-    Attributes
-    ----------
-    basis : Basis or SegmentBasis
-    lam : float
-    P, C, A : ndarray (n, n)
-        The weak forms of P2, C2 and the amplitude in the coordinates (``x @ P @ x`` is P2).
-    """
-
-    def __init__(self, basis, lam):
-        self.basis, self.lam = basis, lam
-        if isinstance(basis, SegmentBasis):
-            F, Qs, self._disc = _assembled(basis, lam)
-            # [Re c; Im c] of harmonic k = [[Re Q, -Im Q], [Im Q, Re Q]] [x_re; x_im]
-            blocks, self._Qs = [], Qs
-            n_coef = self._disc.n
-            K, n = len(Qs), F.size
-            T = np.zeros((2 * K * n_coef, n))
-            start = 0
-            for k, Q in enumerate(Qs):
-                r = Q.shape[1]
-                re, im = slice(k * n_coef, (k + 1) * n_coef), slice((K + k) * n_coef,
-                                                                    (K + k + 1) * n_coef)
-                T[re, start:start + r], T[re, start + r:start + 2 * r] = Q.real, -Q.imag
-                T[im, start:start + r], T[im, start + r:start + 2 * r] = Q.imag, Q.real
-                start += 2 * r
-            self.T = T
-        elif isinstance(basis, Basis):
-            F = spectral_forms(basis, lam)
-            self.T = None
-        else:
-            raise TypeError(f"basis must be a gaitsearch.Basis or SegmentBasis, got "
-                            f"{type(basis).__name__}")
-        self.P, self.A = np.asarray(F.P), np.asarray(F.A)
-        self.C = np.asarray(F.C_mech) + np.asarray(F.C_chem)
-        self.n = self.P.shape[0]
-
-    @property
-    def segment(self) -> bool:
-        return self.T is not None
-
-    def control(self, x):
-        x = np.asarray(x, dtype=float)
-        if self.segment:
-            return self.basis.control(self.lam, x)
-        return Control(self.basis, x.copy())
-
-    def pullback(self, g):
-        """A gradient with respect to the control's own coefficients, in the coordinates."""
-        return g if self.T is None else self.T.T @ g
-
-    def coordinates(self, ctrl):
-        """The coordinates of a control (a SegmentControl is projected on the space in the
-        amplitude inner product: exact for a control of the space); ``(x, residual)``, the
-        residual the amplitude of what the projection leaves out."""
-        if not self.segment:
-            return np.array(ctrl.coeffs, dtype=float), 0.0
-        spaces = segment_spaces(self._disc, self.lam, self.basis.omega, self.basis.K)
-        parts = []
-        for k, h in enumerate(spaces):
-            side, d, _ = h.rule
-            y = h.coordinates(ctrl.complex_fields(None, 1, side, d)[0][k],
-                              ctrl.complex_fields(None, 0, side, d)[1][k])
-            parts.append(np.r_[y.real, y.imag])
-        x = np.concatenate(parts)
-        total = ctrl.values()["amplitude"] if hasattr(ctrl, "values") else float(x @ x)
-        return x, max(total - float(x @ self.A @ x), 0.0)
-
-    def amplitude(self, x):
-        return float(x @ self.A @ x)
-
-    def phase_generator(self, x):
-        """``d/dtau`` of the coordinates of the control shifted in time by tau, per unit of
-        ``omega tau``: harmonic k's phasor turns at rate k (orthogonal to x)."""
-        x = np.asarray(x, dtype=float)
-        if self.segment:
-            k, part = self.basis.phases(self.lam)
-            g = np.empty_like(x)
-            re, im = np.flatnonzero(part == 0), np.flatnonzero(part == 1)
-            g[re], g[im] = -k[re] * x[im], k[im] * x[re]
-            return g
-        c, s_, k = time_pairs(self.basis)
-        g = np.zeros_like(x)
-        g[c], g[s_] = k * x[s_], -k * x[c]
-        return g
-
-
-def continuum_basis(lam, tol=1e-4, **kwargs) -> SegmentBasis:
-    """The SegmentBasis whose space contains the continuum optimum at ``lam`` (its degree,
-    on the default mesh; :func:`gaitsearch.continuum_optimum` with ``tol`` and kwargs)."""
-    g = continuum_optimum(lam, tol=tol, **kwargs)
-    return SegmentBasis(p=g.control.disc.p, K=g.control.K, omega=g.omega)
-
-
-class _WeakSR1(SR1):
-    """SR1 updates of a Hessian model that starts from the weak problem's (module docstring)."""
-
-    def __init__(self, H0):
-        super().__init__(init_scale=H0)
-        self._H0 = H0
-
-    def initialize(self, n, approx_type):
-        super().initialize(n, approx_type)
-        self.B = np.array(self._H0, dtype=float)
-
-
-class _RejectedIterate(FullModelError):
-    """The optimiser asked for a gradient at a rejected point."""
-
-
-class _Problem:
-    """Values and gradients at x, cached for the last few points (the optimiser asks for the
-    objective, the constraints and their gradients at the same points, and returns to the
-    iterate after a rejected trial); the solve of a value call serves the gradient."""
-
-    CACHED = 4
-
-    def __init__(self, space, lam, eps, options):
-        self.space, self.lam, self.eps, self.options = space, lam, eps, options
-        self.trial = {**options, "max_iterations": min(
-            options.get("max_iterations", MAX_ITERATIONS), TRIAL_MAX_ITERATIONS)}
-        self.cache = {}                      # x bytes -> [value or None, sol, grad, error]
-        self.evaluations = self.rejected = 0
-        self.accepted = None                 # the last admissible point with gradients
-        self.accepted_grad = None
-        self.accepted_sol = None             # its state (where trial solves start)
-
-    def _entry(self, x):
-        key = x.tobytes()
-        if key not in self.cache:
-            try:
-                sol = periodic_state(self.space.control(x), self.lam, self.eps,
-                                     start=self.accepted_sol, **self.trial)
-                entry = [(sol.mean_V, sol.cost), sol, None, None]
-                self.evaluations += 1
-            except FullModelError as exc:
-                self.rejected += 1
-                entry = [None, None, None, exc]
-            if len(self.cache) >= self.CACHED:
-                self.cache.pop(next(iter(self.cache)))
-            self.cache[key] = entry
-        return self.cache[key]
-
-    def at(self, x):
-        """``(<V>, C)`` at x, or None where x is rejected (module docstring)."""
-        return self._entry(x)[0]
-
-    def solution(self, x):
-        return self._entry(x)[1]
-
-    def gradients(self, x):
-        """``(grad <V>, grad C)`` in the coordinates at x; at a rejected x those of the last
-        admissible point (a quasi-Newton update then sees no change and skips; the point
-        itself has the rejected merit), _RejectedIterate where there is none yet."""
-        e = self._entry(x)
-        if e[0] is None:
-            if self.accepted_grad is None:
-                raise _RejectedIterate(f"gradient asked at a rejected point ({e[3]})")
-            return self.accepted_grad
-        if e[2] is None:
-            s = solution_gradient(e[1])
-            e[2] = (self.space.pullback(s.grad_V), self.space.pullback(s.grad_cost))
-            self.accepted, self.accepted_grad, self.accepted_sol = x.copy(), e[2], e[1]
-        return e[2]
-
-
-def kkt(space, grad_V, grad_C, x, amplitude_active, gauge):
-    """``(residual, mu, nu)``: the multipliers of ``grad(-V) + mu grad C + nu grad A + g gauge
-    = 0`` (nu = 0 where the bound is inactive; ``gauge`` the phase condition's normal, module
-    docstring) by least squares, and the relative residual."""
-    cols = [grad_C] + ([2.0 * space.A @ x] if amplitude_active else []) + [gauge]
-    B = np.stack(cols, axis=1)
-    m = np.linalg.lstsq(B, grad_V, rcond=None)[0]
-    r = -grad_V + B @ m
-    res = float(np.abs(r).max() / max(np.abs(grad_V).max(), 1e-300))
-    return res, float(m[0]), (float(m[1]) if amplitude_active else 0.0)
-
-
-def _run(prob, x0, cost, amplitude, active, gauge, max_iter, gtol, kkt_tol):
-    """The fixed weak Hessian models from x0, then SR1 from their end where that is no KKT point
-    (module docstring, Method): ``(x, residual, mu, nu, iterations, message)`` of the better
-    point; SolverError where not even x0 is admissible on the run's grid."""
-    x, n, message = _sqp(prob, x0, cost, amplitude, active, gauge, max_iter, gtol, False)
-    if x is None:
-        raise SolverError(f"no admissible point: the start is rejected on the grid "
-                          f"{prob.options['grid']} ({message})")
-    best = (x, *kkt(prob.space, *prob.gradients(x), x, active, gauge), n, message)
-    if best[1] <= kkt_tol:
-        return best
-    y, m, msg = _sqp(prob, x, cost, amplitude, active, gauge, max_iter, gtol, True)
-    n += m
-    if y is not None:
-        r = kkt(prob.space, *prob.gradients(y), y, active, gauge)
-        (Vx, Cx), (Vy, Cy) = prob.at(x), prob.at(y)
-        e2 = prob.eps**2
-        if (r[0] < best[1] and Vy >= Vx * (1 - kkt_tol)
-                and abs(Cy / e2 - cost) <= max(abs(Cx / e2 - cost), kkt_tol * cost)):
-            return (y, *r, n, f"{msg} (SR1 after the fixed weak model)")
-    return best[:4] + (n, best[5])
-
-
-def _sqp(prob, x0, cost, amplitude, active, gauge, max_iter, gtol, quasi_newton):
-    """One trust-constr run from x0 with the amplitude an equality (active) or left out:
-    ``(x, iterations, message)``, x accepted (module docstring)."""
-    sp, e2 = prob.space, prob.eps**2
-    H_obj = -2.0 * sp.P
-    H_C, H_A = 2.0 * sp.C, 2.0 * sp.A
-
-    def f(x):
-        v = prob.at(x)
-        return REJECTED_MERIT if v is None else -v[0] / e2
-
-    def g(x):
-        return -prob.gradients(x)[0] / e2
-
-    def c(x):
-        v = prob.at(x)
-        out = [REJECTED_MERIT if v is None else v[1] / e2]
-        if active:
-            out.append(sp.amplitude(x))
-        return np.array(out)
-
-    def jac(x):
-        rows = [prob.gradients(x)[1] / e2]
-        if active:
-            rows.append(2.0 * sp.A @ x)
-        return np.array(rows)
-
-    lb = np.array([cost, amplitude] if active else [cost])
-    if quasi_newton:
-        con = [NonlinearConstraint(lambda x: c(x)[:1], lb[:1], lb[:1], jac=lambda x: jac(x)[:1],
-                                   hess=_WeakSR1(H_C))]
-        if active:
-            con.append(NonlinearConstraint(sp.amplitude, amplitude, amplitude,
-                                           jac=lambda x: 2.0 * sp.A @ x,
-                                           hess=lambda x, v: v[0] * H_A))
-        hobj = _WeakSR1(H_obj)
-    else:
-        con = [NonlinearConstraint(c, lb, lb, jac=jac, hess=lambda x, v: v[0] * H_C + (
-            v[1] * H_A if active else 0.0))]
-        hobj = lambda x: H_obj  # noqa: E731
-    con.append(LinearConstraint(gauge[None, :], 0.0, 0.0))
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", UserWarning)   # "delta_grad == 0.0" and the like
-            res = minimize(f, x0, jac=g, hess=hobj, method="trust-constr",
-                           constraints=con,
-                           options=dict(maxiter=max_iter, gtol=gtol, xtol=1e-12,
-                                        initial_tr_radius=0.05 * np.sqrt(max(x0 @ x0, 1e-30))))
-    except _RejectedIterate as exc:
-        return prob.accepted, 0, f"stopped at the last accepted iterate: {exc}"
-    x = np.asarray(res.x, dtype=float)
-    if prob.at(x) is None:
-        return prob.accepted, int(res.nit), (f"ended on a rejected point ({res.message}); "
-                                             "returned the last accepted iterate")
-    return x, int(res.nit), str(res.message)
-
-
 @progress.reported("full_model.optimize", unit="solve")
 @interruptible
 @single_threaded_blas
@@ -455,7 +162,8 @@ def optimize(basis, lam, eps, cost=0.5, amplitude=1.0, *, start=None, max_iter=2
     Parameters
     ----------
     basis : SegmentBasis or Basis
-        The space: a SegmentBasis (the edge-resolving space; :func:`continuum_basis` gives the
+        The space: a SegmentBasis (the edge-resolving space;
+        :func:`~gaitsearch.full_model.control_space.continuum_basis` gives the
         one that contains the continuum optimum at lam) or a Fourier Basis.
     lam : float >= 0
     eps : float > 0
@@ -519,9 +227,9 @@ def optimize(basis, lam, eps, cost=0.5, amplitude=1.0, *, start=None, max_iter=2
     message = ""
     while rounds < MAX_ROUNDS + 1:
         rounds += 1
-        prob = _Problem(space, lam, eps, options)
-        x, res, mu, nu, n, message = _run(prob, x, cost, amplitude, active, gauge, max_iter,
-                                          gtol, kkt_tol)
+        prob = Problem(space, lam, eps, options)
+        x, res, mu, nu, n, message = run_sqp(prob, x, cost, amplitude, active, gauge,
+                                             max_iter, gtol, kkt_tol)
         nit, evaluations, rejected = nit + n, evaluations + prob.evaluations, (
             rejected + prob.rejected)
         if active and nu < 0 and rounds <= MAX_ROUNDS:
