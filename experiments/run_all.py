@@ -39,8 +39,11 @@ from pathlib import Path
 
 
 def _stop(signum, frame):
-    print("run_all.py: interrupted", file=sys.stderr)
-    raise SystemExit(128 + signum)
+    """Before the work starts nothing is written: the process ends at once (an exception
+    raised inside an import could meet library code that catches it and goes on)."""
+    sys.stderr.write("run_all.py: interrupted\n")
+    sys.stderr.flush()
+    os._exit(128 + signum)
 
 
 if __name__ == "__main__":      # a signal during the package's imports: one line too

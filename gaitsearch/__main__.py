@@ -3,13 +3,17 @@
 
 A signal while the package is still being imported stops it like one during a command: one
 line, exit status 128 + the signal, no traceback."""
+import os
 import signal
 import sys
 
 
 def _stop(signum, frame):
-    print("gaitsearch: interrupted", file=sys.stderr)
-    raise SystemExit(128 + signum)
+    """Before the command starts nothing is written, so the process ends at once (an exception
+    raised inside an import could meet library code that catches it and goes on)."""
+    sys.stderr.write("gaitsearch: interrupted\n")
+    sys.stderr.flush()
+    os._exit(128 + signum)
 
 
 def run():

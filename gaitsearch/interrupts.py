@@ -58,6 +58,7 @@ import signal
 from _signal import getsignal as _getsignal   # signal.getsignal's enum conversion costs us
 import sys
 import threading
+import time
 
 #: the signals handled (where the platform has them)
 SIGNALS = tuple(getattr(signal, n) for n in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, n))
@@ -288,6 +289,18 @@ def exit_status(status: int) -> None:
     _status[0] = int(status)
 
 
+def wait_abandoned(timeout=None) -> bool:
+    """Wait (at most ``timeout`` s) for the calls of :func:`offload` helpers whose caller a
+    signal stopped (a benchmark's next trial, a caller that must not exit beside them);
+    whether none is left running."""
+    end = None if timeout is None else time.monotonic() + timeout
+    for done in list(_abandoned):
+        if not done.wait(None if end is None else max(end - time.monotonic(), 0.0)):
+            return False
+    _abandoned.clear()
+    return True
+
+
 @atexit.register
 def _settle_abandoned():
     """At exit: no call of an :func:`offload` helper may still run when the libraries' exit
@@ -299,8 +312,7 @@ def _settle_abandoned():
     last = getattr(sys, "last_exc", None) or getattr(sys, "last_value", None)
     if _status[0] is None and not isinstance(last, KeyboardInterrupt):
         try:
-            for done in running:
-                done.wait()
+            wait_abandoned()
             return
         except KeyboardInterrupt as e:
             _status[0] = 128 + getattr(e, "signum", signal.SIGINT)

@@ -212,6 +212,18 @@ def test_the_chunked_assembly_of_p_is_bit_identical(monkeypatch):
     assert all(np.array_equal(a, b) for a, b in zip(whole.data, pieces.data))
 
 
+def test_the_finite_difference_rows_in_pieces_are_bit_identical(monkeypatch):
+    from gaitsearch import Basis
+    from gaitsearch.weak.fd.batch import evaluate_batch
+    basis = Basis(L=3, K=2)
+    X = np.random.default_rng(5).standard_normal((37, basis.size))
+    whole = evaluate_batch(basis, X, 10.0, grid=(33, 65))
+    monkeypatch.setattr(interrupts, "WORK_PER_CALL", 1)          # one row a call
+    pieces = evaluate_batch(basis, X, 10.0, grid=(33, 65))
+    for name in ("P2", "C2_mech", "C2_chem", "amplitude"):
+        assert np.array_equal(whole[name], pieces[name]), name
+
+
 def test_the_packed_cholesky_matches_scipy_bit_for_bit():
     from gaitsearch.linalg import packed_cholesky
     rng = np.random.default_rng(1)

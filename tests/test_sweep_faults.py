@@ -12,6 +12,7 @@ however the suite is launched (from a background job with SIGINT ignored, stdin 
 from __future__ import annotations
 
 import errno
+import importlib
 import json
 import os
 import random
@@ -26,6 +27,7 @@ import pytest
 
 from gaitsearch import cli
 from gaitsearch import sweep as sw
+from gaitsearch.sweep.executors import import_distributed
 from test_sweep import (N_TASKS, SPEC, _assert_all_exit, _children, _files, _spec_file,
                         _start_slow, _wait_for_files, reference)  # noqa: F401 - fixture
 
@@ -192,6 +194,10 @@ class _FakeServer:
 ], ids=["silent", "not-dask"])
 def test_scheduler_that_does_not_answer_is_a_clear_error(tmp_path, capsys, reply, words):
     server = _FakeServer(reply)
+    # the imports first: on a loaded machine they take seconds, and the bound below is on the
+    # wait the code controls (the handshake's timeout), not on them
+    import_distributed()
+    importlib.import_module("gaitsearch.sweep.tasks")
     try:
         start = time.monotonic()
         with pytest.raises(sw.SchedulerError, match=words):

@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from gaitsearch import memory
+from gaitsearch.interrupts import interruptible
 from gaitsearch.controls.basis import Basis
 from gaitsearch.checks import integer
 from gaitsearch.checks import nonnegative_lam as check_lam
@@ -17,6 +18,7 @@ from gaitsearch.weak.fd.solver import MAX_POINTS, _NAMES, _grid_or_tol
 __all__ = ["evaluate_batch", "row_bytes"]
 
 
+@interruptible
 def evaluate_batch(basis: Basis, X, lam, *, grid=None, tol=None, max_points=MAX_POINTS,
                    executor=None, chunk_size=4096) -> dict:
     """P2, C2_mech, C2_chem and amplitude of many controls of one basis (rows of X).

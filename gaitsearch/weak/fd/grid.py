@@ -13,7 +13,7 @@ import numpy as np
 
 import scipy.linalg as sla
 
-from gaitsearch import memory
+from gaitsearch import interrupts, memory
 from gaitsearch.kernel_cache import note_first_compile
 from gaitsearch.weak.fd import kernels as K_
 from gaitsearch.weak.fd import rows as KR
@@ -117,16 +117,19 @@ def _row_tables(basis: Basis, Nt: int, Ny: int):
 
 
 def _run_modal(basis, X, lam, Nt, Ny):
-    """(n, 4) array of (P2, C2_mech, C2_chem, amplitude) on grid (Nt, Ny), one kernel call
+    """(n, 4) array of (P2, C2_mech, C2_chem, amplitude) on grid (Nt, Ny)
     (:func:`gaitsearch.weak.fd.rows.modal_rows`: each row on its own, the first-order systems
-    solved mode by mode)."""
+    solved mode by mode), one kernel call per piece of rows of bounded work
+    (:func:`gaitsearch.interrupts.chunks`: a signal waits for one piece, not the batch)."""
     note_first_compile("finite-difference", KR.modal_rows)
     idx, phi, mc, ev, Om = _row_tables(basis, Nt, Ny)
     X = np.ascontiguousarray(X, dtype=np.float64)
     if idx.shape[0] < basis.K and np.any(X[:, basis.index_arrays[1] > idx.shape[0]]):
         raise ValueError(f"grid Nt = {Nt} must exceed twice the highest harmonic used")
     out = np.empty((X.shape[0], 4))
-    KR.modal_rows(X, idx, phi, mc, ev, Om, float(lam), 1.0 / Ny, out)
+    per_row = idx.size * phi.shape[1]          # a row's modes sampled at half the nodes
+    for a, b in interrupts.chunks(X.shape[0], work_per_item=per_row):
+        KR.modal_rows(X[a:b], idx, phi, mc, ev, Om, float(lam), 1.0 / Ny, out[a:b])
     return out
 
 
