@@ -36,10 +36,12 @@ space.  Work runs on a pool of 2 processes (one thread each); results do not dep
 
 Writes OUT/coupling.csv (one row per lambda), OUT/coupling_maps.csv (one row per lambda, phi,
 psi), OUT/coupling_summary.csv (quantity, value), OUT/coupling.png, OUT/coupling_maps.png.
-Run: ``python experiments/study_coupling.py`` (``GAITSEARCH_RESOLUTION=full`` for data/).
+Run: ``python experiments/study_coupling.py`` (``GAITSEARCH_RESOLUTION=full`` for data/);
+``python experiments/study_coupling.py --figures`` redraws the figures from the tables.
 """
 import math
 import os
+import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
 
@@ -53,6 +55,7 @@ from scipy.optimize import brentq, minimize, minimize_scalar  # noqa: E402
 
 import gaitsearch as gs  # noqa: E402
 from _resolution import resolution  # noqa: E402
+from gaitsearch import plots  # noqa: E402
 from gaitsearch.controls.basis import OMEGA_PAPER  # noqa: E402
 from gaitsearch.optimization.qcqp import Infeasible  # noqa: E402
 from gaitsearch.provenance import output_dir, stamp  # noqa: E402
@@ -300,76 +303,78 @@ def summary(table, dip, crossover):
     return pd.DataFrame(rows, columns=["quantity", "value"])
 
 
-def _lam_tex(lam):
-    e = math.log10(lam) if lam > 0 else 0.5
-    return f"10^{{{int(round(e))}}}" if lam >= 1e3 and e == round(e) else f"{lam:.4g}"
-
-
 def figure(table, maps, path_main, path_maps):
+    """Two figures: (a) the best coupled P2* against the independent continuum optimum and the
+    two single-control limits, (b) their ratio, (c) the coupling angle and (d) the delay of the
+    best coupled gait; and the maps of the landscape over (phi, omega tau), one per lambda."""
+    plots.style()
     t = table[table.lam > 0]
-    fig, ax = plt.subplots(2, 2, figsize=(11, 7.5))
+    fig, ax = plt.subplots(2, 2, figsize=(11, 7.5), layout="constrained")
     a = ax[0, 0]
-    a.loglog(t.lam, t.P2_independent, "k-", lw=2, label="independent $s_1$, $u_1$")
-    a.loglog(t.lam, t.P2_coupled, "C3o-", label=r"coupled, best $(\phi, \tau)$")
+    a.loglog(t.lam, t.P2_independent, "k-", lw=2, label=r"independent $s_1$, $u_1$")
+    a.loglog(t.lam, t.P2_coupled, "C3o-", ms=4, label=r"coupled, best $(\phi, \tau)$")
     a.loglog(t.lam, t.P2_mech_only, "C0--", label=r"$\phi = 0$ (mechanics only)")
     a.loglog(t.lam, t.P2_chem_only, "C2:", label=r"$\phi = \pi/2$, $\tau = 0$ (chemistry only)")
     big = t[t.lam >= 1e6]
     if len(big):
         c = float(np.exp(np.mean(np.log(big.P2_coupled / big.lam ** 0.25))))
         a.loglog(t.lam[t.lam >= 1e3], c * t.lam[t.lam >= 1e3] ** 0.25, "C3:", lw=1,
-                 label=rf"${c:.3f}\,\lambda^{{1/4}}$")
-    a.set(xlabel=r"$\lambda$", ylabel=r"$P_2^*$", title="best coupled optimum")
-    a.legend(fontsize=8)
+                 label=rf"${c:.3f}\,\lambda^{{1/4}}$ (coupled, $\lambda \geq 10^6$)")
+    a.set(xlabel=r"$\lambda$", ylabel=r"$P_2^*$", title="the best coupled optimum")
+    a.legend()
     a = ax[0, 1]
-    a.semilogx(t.lam, t.ratio_to_independent, "C3o-", label=r"best $(\phi, \tau)$")
-    a.semilogx(t.lam, t.ratio_tau0, "C1s--", ms=4, label=r"best $\phi$ at $\tau = 0$")
-    a.axhline(1, color="k", lw=0.8)
-    a.set(xlabel=r"$\lambda$", ylabel="coupled / independent", ylim=(0, 1.05),
-          title="what coupling costs")
-    a.legend(fontsize=8)
+    a.semilogx(t.lam, t.ratio_to_independent, "C3o-", ms=4, label=r"best $(\phi, \tau)$")
+    a.semilogx(t.lam, t.ratio_tau0, "C1s--", ms=3, label=r"best $\phi$ at $\tau = 0$")
+    a.axhline(1, color="0.4", lw=0.8, ls="--")
+    a.set(xlabel=r"$\lambda$", ylabel=r"coupled $P_2^*$ / independent $P_2^*$",
+          ylim=(0, 1.05), title="what the coupling costs")
+    a.legend()
     a = ax[1, 0]
-    a.semilogx(t.lam, t.phi, "C3o-", label=r"$\phi^*$")
+    a.semilogx(t.lam, t.phi, "C3o-", ms=4, label=r"$\phi^*$")
     a.semilogx(t.lam, t.phi_reproducing, "k+--", lw=1,
                label=r"reproducing $u_1/s_1$ of the independent optimum")
     bd = t[t.on_boundary]
     a.semilogx(bd.lam, bd.phi, "kx", ms=8, label="on the feasibility boundary")
     a.set(xlabel=r"$\lambda$", ylabel=r"$\phi^*$ (rad)", ylim=(-HALF_PI, HALF_PI),
-          title="coupling angle of the best coupled gait")
-    a.legend(fontsize=8)
+          title="the coupling angle of the best coupled gait")
+    a.legend()
     a = ax[1, 1]
-    a.semilogx(t.lam, t.omega_tau, "C3o-", label=r"$\omega \tau^*$")
+    a.semilogx(t.lam, t.omega_tau, "C3o-", ms=4, label=r"$\omega \tau^*$")
     a.semilogx(t.lam, t.omega_tau_reproducing, "k+--", lw=1,
                label=r"reproducing $u_1/s_1$ of the independent optimum")
     a.set_yscale("symlog", linthresh=0.1)
-    a.set(xlabel=r"$\lambda$", ylabel=r"$\omega\tau^*$", title="delay of the best coupled gait")
-    a.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path_main, dpi=130)
+    a.set(xlabel=r"$\lambda$", ylabel=r"$\omega\tau^*$",
+          title="the delay of the best coupled gait")
+    a.legend()
+    plots.panel_labels(ax.ravel())
+    fig.savefig(path_main, dpi=110)
     plt.close(fig)
 
     lams = sorted(maps.lam.unique())
-    fig, axes = plt.subplots(1, len(lams), figsize=(4.2 * len(lams), 3.9), squeeze=False)
-    fig.suptitle(r"coupled $P_2^*$ (segment space $p = %d$) over the independent continuum "
-                 r"optimum; grey: $C_2 = 1/2$ out of reach at amplitude 1; star: best" % P_SCAN,
-                 fontsize=9)
+    fig, axes = plt.subplots(1, len(lams), figsize=(3.9 * len(lams), 3.6), squeeze=False,
+                             layout="constrained")
+    fig.suptitle(rf"coupled $P_2^*$ of the segment space $p = {P_SCAN}$ over the independent "
+                 r"continuum optimum (grey: $C_2 = 1/2$ out of reach at amplitude 1; star: the "
+                 "best coupled gait)", fontsize=9)
+    cmap = plt.get_cmap("viridis").copy()
+    cmap.set_bad("0.85")
     for a, lam in zip(axes[0], lams):
         m = maps[maps.lam == lam]
         phis, psis = np.unique(m.phi), np.unique(m.psi)
         Z = m.pivot(index="psi", columns="phi", values="P2").loc[psis, phis].to_numpy()
         ind = float(table.loc[np.isclose(table.lam, lam), "P2_independent"].iloc[0])
-        cmap = plt.get_cmap("viridis").copy()
-        cmap.set_bad("0.85")
         im = a.pcolormesh(phis, psis, np.ma.masked_invalid(Z / ind), shading="nearest",
                           cmap=cmap, vmin=0, vmax=1)
         row = table[np.isclose(table.lam, lam)]
         if len(row):
-            a.plot(row.phi, np.arctan(row.omega_tau), "r*", ms=12)
+            a.plot(row.phi, np.arctan(row.omega_tau), "*", color="C3", mec="w", ms=12)
         ticks = [0, 0.3, 1, 3, 10]
         a.set_yticks(np.arctan(ticks), [f"{v:g}" for v in ticks])
-        a.set(xlabel=r"$\phi$", ylabel=r"$\omega\tau$", title=rf"$\lambda = {_lam_tex(lam)}$")
-        fig.colorbar(im, ax=a, label="coupled / independent $P_2^*$")
-    fig.tight_layout()
-    fig.savefig(path_maps, dpi=130)
+        a.set(xlabel=r"$\phi$ (rad)", ylabel=r"$\omega\tau$",
+              title=rf"$\lambda = {plots.tex_number(lam)}$")
+    fig.colorbar(im, ax=axes[0], label=r"coupled / independent $P_2^*$", shrink=0.9)
+    plots.panel_labels(axes[0])
+    fig.savefig(path_maps, dpi=110)
     plt.close(fig)
 
 
@@ -431,5 +436,11 @@ def main(workers=2):
           f"{time.perf_counter() - t0:.0f} s", flush=True)
 
 
+def redraw():
+    """The two figures again from the tables in the output folder (``--figures``)."""
+    figure(pd.read_csv(OUT / "coupling.csv"), pd.read_csv(OUT / "coupling_maps.csv"),
+           OUT / "coupling.png", OUT / "coupling_maps.png")
+
+
 if __name__ == "__main__":
-    main()
+    redraw() if sys.argv[1:] == ["--figures"] else main()

@@ -10,9 +10,11 @@ ratio ``U(y) / S(y)`` shows where on the body it wants another ratio.
 
 Writes OUT/coupling_fields.csv (lam, gait, where, x, y, S_re, S_im, U_re, U_im) and
 OUT/coupling_fields.png.  Run: ``python experiments/study_coupling.py`` first, then this script
-(``python experiments/run_all.py --only study_coupling study_coupling_fields``).
+(``python experiments/run_all.py --only study_coupling study_coupling_fields``); ``--figures``
+redraws the figure from the table.
 """
 import math
+import sys
 
 import matplotlib
 
@@ -23,6 +25,7 @@ import pandas as pd  # noqa: E402
 
 import gaitsearch as gs  # noqa: E402
 from _resolution import resolution  # noqa: E402
+from gaitsearch import plots  # noqa: E402
 from gaitsearch.provenance import output_dir, stamp  # noqa: E402
 
 OUT = output_dir()
@@ -73,29 +76,33 @@ def main():
 
 
 def figure(df, path):
+    """One column per lambda: |S| and |U| on the body (top) and against the distance to the
+    front edge (middle), the independent optimum solid and the best coupled one dashed; the
+    independent optimum's ratio U/S along the body against the coupled r (bottom)."""
+    plots.style()
     lams = sorted(df.lam.unique())
-    fig, axes = plt.subplots(3, len(lams), figsize=(3.6 * len(lams), 8.4), squeeze=False)
+    fig, axes = plt.subplots(3, len(lams), figsize=(3.6 * len(lams), 8.6), squeeze=False,
+                             layout="constrained")
     for j, lam in enumerate(lams):
         m = df[df.lam == lam]
         ind = m[m.gait == "independent"]
         cpl = m[m.gait == "coupled"]
-        title = (rf"$\lambda = {lam:.4g}$" if lam < 1e3 else
-                 rf"$\lambda = 10^{{{int(round(math.log10(lam)))}}}$")
         for i, (where, xs) in enumerate((("body", "linear"), ("layer", "log"))):
             a = axes[i, j]
-            for g, style in ((ind, "-"), (cpl, "--")):
+            for g, ls in ((ind, "-"), (cpl, "--")):
                 w = g[g["where"] == where]
-                a.plot(w.x, np.hypot(w.S_re, w.S_im), "C0" + style)
-                a.plot(w.x, np.hypot(w.U_re, w.U_im), "C3" + style)
+                a.plot(w.x, np.hypot(w.S_re, w.S_im), color="C0", ls=ls)
+                a.plot(w.x, np.hypot(w.U_re, w.U_im), color="C3", ls=ls)
             a.set_xscale(xs)
             a.set(xlabel="$y$" if where == "body" else r"distance to the front edge $1/2 - y$",
                   ylabel="first-harmonic amplitude" if j == 0 else None)
             if i == 0:
-                a.set_title(title + rf", coupled: {cpl.P2.iloc[0] / ind.P2.iloc[0]:.3f} of $P_2^*$",
-                            fontsize=9)
+                a.set_title(rf"$\lambda = {plots.tex_number(lam)}$; coupled: "
+                            rf"{cpl.P2.iloc[0] / ind.P2.iloc[0]:.3f} of $P_2^*$")
         a = axes[2, j]
         w = ind[ind["where"] == "body"]
-        ratio = (w.U_re.to_numpy() + 1j * w.U_im.to_numpy()) / (w.S_re.to_numpy() + 1j * w.S_im.to_numpy())
+        ratio = ((w.U_re.to_numpy() + 1j * w.U_im.to_numpy())
+                 / (w.S_re.to_numpy() + 1j * w.S_im.to_numpy()))
         a.plot(w.x, ratio.real, "k-", lw=1.2)
         a.plot(w.x, ratio.imag, "k:", lw=1.2)
         r = math.tan(cpl.phi.iloc[0]) / (1 + 1j * cpl.omega_tau.iloc[0])
@@ -109,11 +116,14 @@ def figure(df, path):
     fig.legend(handles, ["$|S|$ (stress)", "$|U|$ (chemistry)", "independent optimum",
                          "best coupled", r"Re $U/S$, independent",
                          r"Im $U/S$, independent", r"the coupled $r$ (Re solid, Im dotted)"],
-               loc="lower center", ncol=7, fontsize=8, frameon=False)
-    fig.tight_layout(rect=(0, 0.04, 1, 1))
-    fig.savefig(path, dpi=120)
+               loc="outside lower center", ncol=7, frameon=False)
+    plots.panel_labels(axes.ravel())
+    fig.savefig(path, dpi=110)
     plt.close(fig)
 
 
 if __name__ == "__main__":
-    main()
+    if sys.argv[1:] == ["--figures"]:           # the figure again from the table
+        figure(pd.read_csv(OUT / "coupling_fields.csv"), OUT / "coupling_fields.png")
+    else:
+        main()
