@@ -2,8 +2,8 @@
 the faster one.
 
 Run: ``python benchmarks/bench_compiled_small.py [--quick]`` (a few minutes; ``--quick``
-fewer sizes); prints the tables and writes ``bench_compiled_small.csv`` into
-:func:`gaitsearch.provenance.output_dir` (``results/``).
+fewer sizes, written into :func:`gaitsearch.provenance.output_dir`, ``results/``); prints the
+tables and writes ``data/bench_compiled_small.csv`` (the Performance page's table).
 
 Two pairs, each timed in process CPU time (best of 3 rounds of repeated calls, the two routes
 alternating in one process, BLAS on one thread):
@@ -22,6 +22,7 @@ from __future__ import annotations
 import argparse
 import os
 import time
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -35,6 +36,7 @@ from gaitsearch.weak.forms import quadratic_forms
 
 QCQP_BASES = [(1, 1), (2, 1), (3, 1), (4, 1), (6, 1), (8, 1), (6, 2), (8, 2), (12, 2), (15, 2)]
 ASCENT_BASES = [(1, 1), (3, 1), (6, 2), (8, 4)]
+DATA = Path(__file__).resolve().parents[1] / "data"
 
 
 def cpu(fn, repeats, rounds=3):
@@ -105,7 +107,7 @@ def main(argv=None):
     with threadpool_limits(limits=1, user_api="blas"):
         table = pd.DataFrame(qcqp_rows(qb) + ascent_rows(ab))
     table["load_1min"] = load
-    out = output_dir()
+    out = output_dir() if args.quick else DATA
     out.mkdir(parents=True, exist_ok=True)
     stamp(table, out / "bench_compiled_small.csv", script=__file__,
           params=dict(quick=args.quick, cpu_count=os.cpu_count(), load_1min=load))

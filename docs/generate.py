@@ -53,8 +53,10 @@ def markers(block: str) -> tuple[str, str]:
     return f"<!-- BEGIN generated: {block} -->\n", f"<!-- END generated: {block} -->"
 
 
-def render(name: str, data_folder: Path | None = None) -> tuple[Path, str]:
-    """(output file, its full new text) of one source."""
+def render(name: str, data_folder: Path | None = None,
+           written: dict[Path, str] | None = None) -> tuple[Path, str]:
+    """(output file, its full new text) of one source; a block is written into the text that
+    ``written`` already holds for its file (several blocks of one file), else into the file."""
     mod = module(name)
     data = _lib.Data(data_folder or _lib.DATA)
     values = mod.values(data)
@@ -68,7 +70,7 @@ def render(name: str, data_folder: Path | None = None) -> tuple[Path, str]:
             front, body = body[:end], body[end:]
         return DOCS / mod.PAGE, front + HEADER.format(name=name, tables=tables) + body
     target = _lib.ROOT / mod.PAGE
-    text = target.read_text()
+    text = (written or {}).get(target) or target.read_text()
     begin, end = markers(block)
     if text.count(begin) != 1 or text.count(end) != 1:
         raise ValueError(f"{mod.PAGE} needs exactly one pair of markers {begin.strip()} ... {end}")
@@ -79,11 +81,14 @@ def render(name: str, data_folder: Path | None = None) -> tuple[Path, str]:
 
 def pages(data_folder: Path | None = None) -> dict[Path, str]:
     """Every generated file: {path: text}."""
-    out = {}
+    out, blocks = {}, set()
     for name in sources():
-        path, text = render(name, data_folder)
-        if path in out:
+        block = getattr(module(name), "BLOCK", None)
+        path, text = render(name, data_folder, out)
+        if path in out and (block is None or path not in blocks):
             raise ValueError(f"two sources write {path}")
+        if block is not None:
+            blocks.add(path)
         out[path] = text
     return out
 

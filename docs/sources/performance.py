@@ -13,6 +13,8 @@ from typing import Callable
 
 import pandas as pd
 
+from markdown.extensions.toc import slugify
+
 from _lib import lam, sci, sig, table
 
 PAGE = "performance.md"
@@ -39,7 +41,7 @@ def secs(seconds) -> str:
 
 
 def spectral_rows(d):
-    return (["basis", "coefficients", "one `gs.evaluate`", "per control, batched"],
+    return (["basis", "coefficients", "one `gs.evaluate` (wall)", "per control, batched (wall)"],
             [[f"L = {r.L}, K = {r.K}", str(r.size), f"{sig(r.single_us, 3)} us",
               f"{sig(r.batched_us, 3)} us"] for r in d.itertuples()])
 
@@ -58,7 +60,7 @@ def fd_rows(d):
                 r = h.iloc[0]
                 out.append([control, method, r.setting, us(r.time_s) if r.time_s < 1e-2
                             else secs(r.time_s), sci(r.err_P2, 2)])
-    return ["control", "method", "setting", "time per evaluation", "error in P2"], out
+    return ["control", "method", "setting", "wall time per evaluation", "error in P2"], out
 
 
 def full_model_rows(d):
@@ -92,11 +94,11 @@ def search_rows(d):
         out.append([r.measure, f"{r.basis} ({r.size})", r.path, r.method, str(r.threads),
                     f"{r.n:,}", rate, sci(r.max_error, 1) if not pd.isna(r.max_error) else ""])
     return (["measure", "basis (coefficients)", "path", "method", "threads", "calls or rows",
-             "throughput or time", "largest error"], out)
+             "throughput or time (wall)", "largest error"], out)
 
 
 def scaling_rows(d):
-    return (["function", "L", "K", "coefficients", "time", "peak memory growth",
+    return (["function", "L", "K", "coefficients", "wall time", "peak memory growth",
              "necessary memory (forms)"],
             [[r.what, str(r.L), str(r.K), f"{r.n:,}", secs(r.seconds), f"{sig(r.rss_MB, 3)} MB",
               "" if pd.isna(r.necessary_MB) else f"{sig(r.necessary_MB, 3)} MB"]
@@ -105,7 +107,7 @@ def scaling_rows(d):
 
 def scaling_fit_rows(d):
     return (["function", "time in L (ideal)", "time in K (ideal)", "memory in L (ideal)",
-             "memory in K (ideal)", "largest L: time, peak memory", "agreement"],
+             "memory in K (ideal)", "largest L: wall time, peak memory", "agreement"],
             [[r.what, f"{sig(r.time_L, 3)} ({r.ideal_time_L})", f"{sig(r.time_K, 3)} ({r.ideal_time_K})",
               f"{sig(r.memory_L, 3)} ({r.ideal_memory_L})", f"{sig(r.memory_K, 3)} ({r.ideal_memory_K})",
               f"{secs(r.largest_seconds)}, {sig(r.largest_rss_MB, 3)} MB", str(r.agreement)]
@@ -170,6 +172,19 @@ def explorer_rows(d):
 def main_job_rows(d):
     return (["run", "CPU time", "CPU over the warm run"],
             [[r.run, secs(r.cpu_s), sig(r.over_warm, 3)] for r in d.itertuples()])
+
+
+def setup_command(command) -> str:
+    """The command as the README gives it (the benchmark's temporary output folder left out)."""
+    command = command.split(" --out ")[0]
+    return f"`python {command}`"
+
+
+def setup_rows(d):
+    return (["what", "command", "wall time", "CPU time", "tests passed", "load average"],
+            [[r.what, setup_command(r.command), secs(r.wall_seconds), secs(r.cpu_seconds),
+              "" if pd.isna(r.tests) else f"{int(r.tests):,}",
+              f"{sig(r.load_before, 2)} to {sig(r.load_after, 2)}"] for r in d.itertuples()])
 
 
 def suite_rows(d):
@@ -252,7 +267,7 @@ def continuum_rows(d):
 
 
 def memory_rows(d):
-    return (["function", "L", "K", "coefficients", "time", "peak memory growth",
+    return (["function", "L", "K", "coefficients", "wall time", "peak memory growth",
              "one dense n x n matrix"],
             [[f"`{r.what}`", str(r.L), str(r.K), f"{int(r.n):,}", secs(r.seconds),
               f"{sig(r.peak_MB, 3)} MB", f"{sig(r.dense_nxn_MB, 3)} MB"]
@@ -267,7 +282,7 @@ def memory_budget_rows(d):
                     f"{sig(r.rss_MB, 3)} MB", "refused" if refused else "ran",
                     "" if pd.isna(r.max_rel_difference_to_default)
                     else sci(r.max_rel_difference_to_default, 1)])
-    return (["case", "budget", "time", "traced peak", "resident-set growth", "outcome",
+    return (["case", "budget", "wall time", "traced peak", "resident-set growth", "outcome",
              "largest difference to the default budget (relative)"], out)
 
 
@@ -277,6 +292,16 @@ def workers_rows(d):
             [[r.spec, str(r.tasks), f"{r.n_samples:,}", str(r.workers), r.start, secs(r.wall_s),
               secs(r.cpu_s), sig(r.speedup, 3), "yes" if r.tables_identical else "no",
               str(r.left)] for r in d.itertuples()])
+
+
+def compiled_small_rows(d):
+    names = {"qcqp": "certified QCQP", "ascent": "search ascent, 4,000 samples"}
+    return (["what", "coefficients", "compiled (CPU)", "Python (CPU)", "Python / compiled",
+             "difference of the optima"],
+            [[names.get(r.pair, r.pair), str(r.n), secs(r.compiled_ms / 1e3),
+              secs(r.python_ms / 1e3), sig(r.python_over_compiled, 3),
+              sci(r.value_difference, 1) if r.value_difference else "0"]
+             for r in d.itertuples()])
 
 
 def forms_rows(d):
@@ -292,10 +317,19 @@ def forms_rows(d):
                         f"{secs(r.seconds)}, peak {sig(r.peak_GB, 3)} GB (imports "
                         f"{sig(r.after_imports_GB, 2)} GB), forms {sig(r.necessary_GB, 3)} GB",
                         f"peak / forms {sig(r.ratio, 3)}"])
-    return ["case", "L", "coefficients", "measured", "ratio"], out
+    return ["case", "L", "coefficients", "measured (wall times)", "ratio"], out
 
 
 BENCHMARKS = [
+    Benchmark("bench_setup", "The two set-up commands", "python benchmarks/bench_setup.py",
+              "The README's main job (`python experiments/run_all.py`, quick resolution) and "
+              "test suite, in a fresh clone of the repository with an empty kernel cache (the "
+              "package installed beforehand; the time of `pip install` is not counted): the "
+              "main job's first run compiles the kernels, its second run loads them, and the "
+              "suite runs after both.  Wall time, and CPU time of every process (user and "
+              "system); the machine's load average before and after each run.  On a shared "
+              "machine the wall time measures the load; the CPU time is the commands' own "
+              "work.", setup_rows),
     Benchmark("bench_spectral", "Exact spectral evaluation", "python benchmarks/bench_spectral.py",
               "Time per control of the exact spectral evaluator: one compiled `gs.evaluate` call "
               "after warm-up, and per control in a batch.", spectral_rows),
@@ -435,6 +469,16 @@ BENCHMARKS = [
               "interleaved), the spectral forms' time, and the peak memory of `optimize` and "
               "`random_search` against the forms' necessary size (one child process each).",
               forms_rows),
+    Benchmark("bench_compiled_small", "The compiled small-size routes",
+              "python benchmarks/bench_compiled_small.py",
+              "Where the package keeps a compiled route beside a general Python one, the two "
+              "timed in one process, alternating, in CPU time (best of 3 rounds, BLAS on one "
+              "thread): the certified QCQP on the spectral forms of `Basis(L, K)` at lambda = "
+              "1 (the compiled solver, used up to `qcqp.SMALL_N` coefficients, against the "
+              "dense Python solver), and the ascent of `random_search(Basis(L, K), 5.0, 4000)` "
+              "(compiled starts, used up to `strategies.COMPILED_ASCENT_MAX` coefficients, "
+              "against the Python climber); the difference of the two routes' optima.",
+              compiled_small_rows),
 ]
 
 
@@ -453,7 +497,7 @@ def values(data):
         d = data(b.table)
         meta = data.meta(b.table)
         header, rows = b.rows(d)
-        sections.append(dict(title=b.title, table_name=b.table, command=b.command, what=b.what,
+        sections.append(dict(title=b.title, anchor=slugify(b.title, "-"), table_name=b.table, command=b.command, what=b.what,
                              machine=machine(meta), commit=meta.get("commit", "")[:12],
                              written=meta.get("written", "")[:10], table=table(header, rows)))
     record = json.loads((data.folder / "reproduce.json").read_text())
