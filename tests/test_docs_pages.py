@@ -59,3 +59,23 @@ def test_generated_pages_are_in_the_navigation(generate):
         rel = path.relative_to(ROOT)
         if rel.parts[0] == "docs":
             assert str(Path(*rel.parts[1:])) in nav, rel
+
+
+def test_the_readme_set_up_times_are_read_from_the_set_up_table(generate, tmp_path):
+    """Both README blocks (the answer and the set-up times) are written into one file: a
+    changed set-up table makes the README (and the Performance page) stale, and the README's text
+    then says the new time."""
+    import shutil
+
+    import pandas as pd
+
+    data = tmp_path / "data"
+    shutil.copytree(ROOT / "data", data)
+    table = pd.read_csv(data / "bench_setup.csv")
+    table.loc[table.what.str.startswith("main job, first run"), "wall_seconds"] = 600.0
+    table.to_csv(data / "bench_setup.csv", index=False)
+    assert sorted(generate.stale(data)) == ["README.md", "docs/performance.md"]
+    readme = generate.pages(data)[ROOT / "README.md"]
+    assert "takes about 10 minutes the first time" in readme
+    assert readme.count("<!-- BEGIN generated: answer -->") == 1
+    assert readme.count("<!-- BEGIN generated: setup -->") == 1
