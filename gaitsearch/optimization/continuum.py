@@ -18,8 +18,15 @@ after one above it) refinement stops there whatever tol asks: the estimate is th
 ``2 * round_off + max |last two increments|``, and ``at_floor`` is set (no lambda of the
 study grid stops there at tol = 1e-4; tol = 1e-9 at lam = 1e12 does).
 
-Every level starts from the optimum of the degree below it on the same mesh
-(``discrete_optimum(start=...)``): Newton from it, certified by one Cholesky factorisation of
+The degrees ``p_start - 1 .. p_start + 2`` share one set of forms: the spaces of
+:mod:`gaitsearch.weak.segment.nested` are those of degree ``p_start + 2`` in whitened
+coordinates whose leading ``r_p`` span the space of degree p, so each lower space's forms are
+leading blocks of the top one's (in exact arithmetic the same optimum as its own forms give;
+measured against them: 1e-13 to 1e-9 relative at lam = 1e-2 .. 1e12, within
+:func:`round_off`), formed once.  A degree above them forms its own space.  Every level starts
+from the optimum of the degree below it on the same mesh (``discrete_optimum(start=...)``; in
+the nested spaces its coordinates with zeros appended): Newton from it, certified by one
+Cholesky factorisation of
 ``t A - (P - mu C)`` at its multipliers (:func:`gaitsearch.optimization.segment_optimum._top_bound`),
 instead of the 10 to 20 eigen-solves of a fresh QCQP.  The first level starts from an
 approximate optimum of the degree ``p_start - 1`` below it (3), the top eigenvector of
@@ -53,11 +60,12 @@ the whitening, ``eps cond(B)``, the measured errors come within a few times of i
 Speed (one thread; benchmarks/bench_continuum_floor.py measures it against one dense
 eigen-solve of the finest space)
 ---------------------------------------------------------------------------------------------
-Per level: the forms (:func:`gaitsearch.weak.segment.forms.harmonic_space`: B-spline values
-times the coefficients, a pivoted QR, Gram products on p + 1 points a cell), Newton (two or
-three LU factorisations, its other steps reuse the last one) and one Cholesky certificate;
-below the first level the forms and 6 to 10 Hermitian top-eigenvector solves of half the
-order.  The Gram products and the factorisations are the remaining cost, all in LAPACK/BLAS.
+The forms of the nested spaces (B-spline values times the coefficients, a pivoted QR in
+blocks, Gram products on p + 1 points a cell, about 1.2 to 1.8 times the forms of the top
+degree alone); per level Newton (two or three LU factorisations, its other steps reuse the
+last one) and one Cholesky certificate; below the first level 6 to 10 Hermitian
+top-eigenvector solves of its order.  At large lam the Gram products and the factorisations
+are the cost, all in LAPACK/BLAS; at lam of order 1e2 the Python and numpy calls around them.
 
 Limits
 ------
@@ -90,7 +98,9 @@ from gaitsearch.checks import nonnegative_lam as check_lam
 from gaitsearch.optimization.segment_optimum import (NotConverged, discrete_optimum, round_off,
                                                      estimate as _estimate)
 from gaitsearch.weak.segment.basis import P_MIN
-from gaitsearch.weak.segment.forms import SegmentDiscretisation, default_mesh, segment_spaces
+from gaitsearch.weak.segment.forms import (SegmentDiscretisation, default_mesh, require_space,
+                                           segment_spaces)
+from gaitsearch.weak.segment.nested import nested_spaces
 from gaitsearch.weak.segment.control import SegmentControl
 
 __all__ = ["ContinuumGait", "NotConverged", "continuum_optimum", "discrete_optimum",
@@ -219,19 +229,27 @@ def continuum_optimum(lam, *, omega=OMEGA_PAPER, K=1, cost=0.5, amplitude=1.0, t
     _require_levels(dnodes, p_max, K)
     seq, P = [], []
     progress.stage("refinement")
-    start = _first_start(lam, dnodes, p_start - 1, omega, K, cost, amplitude, coupling)
+    nested = _nested_levels(lam, dnodes, p_start - 1, min(p_start + 2, p_max), omega, K,
+                            coupling)
+    start = _first_start(lam, dnodes, p_start - 1, omega, K, cost, amplitude, coupling,
+                         nested.get(p_start - 1))
     progress.advance(p=p_start - 1)
     for p in range(p_start, p_max + 1):
+        spaces = nested.get(p)
+        if start is not None and spaces is not None:
+            start = (_padded(start[0], spaces[1]), start[1], start[2])
         try:
             sol, ctrl, vals = discrete_optimum(lam, dnodes, p, omega, K, cost, amplitude, start,
-                                               coupling)
+                                               coupling, spaces)
         except Infeasible as exc:   # small lam: the cost is reached only near the l = 1 modes
             if p == p_max:
                 where = "" if coupling is None else f" {coupling.describe()}"
                 raise Infeasible(f"lam = {lam:g}{where}, degrees {p_start}..{p_max}: {exc}",
                                  cost=exc.cost, max_cost=exc.max_cost) from None
             continue
-        start = (ctrl, sol.mu, sol.nu) if sol.amplitude_active and sol.nu > 0 else None
+        coords = spaces is not None and p + 1 in nested
+        start = (((sol.x, spaces[1]) if coords else ctrl), sol.mu, sol.nu) \
+            if sol.amplitude_active and sol.nu > 0 else None
         seq.append((p, sol.x.size, sol.value))
         P.append(sol.value)
         est = _estimate(np.diff(P), round_off(lam, P[-1]), lam, p, P) if len(P) >= 3 else None
@@ -265,7 +283,44 @@ def _require_levels(dnodes, p_max, K):
                    f"up to {N})", memory.segment_bytes(N), "use a smaller K or p_max")
 
 
-def _first_start(lam, dnodes, p, omega, K, cost, amplitude, coupling=None):
+def _nested_levels(lam, dnodes, p_low, p_top, omega, K, coupling):
+    """``{p: (D, [HarmonicSpace per harmonic])}`` for p = p_low .. p_top: the nested spaces of
+    these degrees (:func:`gaitsearch.weak.segment.nested.nested_spaces`, forms made once on
+    degree p_top, D its discretisation); empty (each level then forms its own space) with a
+    coupling, or when a harmonic's blocks are not well conditioned for them."""
+    if coupling is not None or p_top <= p_low:
+        return {}
+    D = SegmentDiscretisation(dnodes, p_top)
+    require_space(D, K)
+    per_harmonic = []
+    for k in range(1, K + 1):
+        levels = nested_spaces(D, lam, k * omega, p_low)
+        if levels is None:
+            return {}
+        per_harmonic.append(levels)
+    return {p: (D, [levels[i] for levels in per_harmonic])
+            for i, p in enumerate(range(p_low, p_top + 1))}
+
+
+def _padded(start, spaces):
+    """The real coordinates of a start in the nested ``spaces`` (one per harmonic): a control
+    (returned as it is: :func:`discrete_optimum` projects it), or ``(x, lower)``, coordinates
+    x in the nested spaces ``lower`` of a degree below, whose leading coordinates these are
+    (the rest zero)."""
+    if not isinstance(start, tuple):
+        return start
+    x, lower = start
+    out, a = [], 0
+    for h_low, h in zip(lower, spaces):
+        r_low, r = h_low.Q.shape[1], h.Q.shape[1]
+        y = np.zeros(2 * r)
+        y[:r_low], y[r:r + r_low] = x[a:a + r_low], x[a + r_low:a + 2 * r_low]
+        out.append(y)
+        a += 2 * r_low
+    return np.concatenate(out)
+
+
+def _first_start(lam, dnodes, p, omega, K, cost, amplitude, coupling=None, nested=None):
     """The warm start of the first level: an approximate optimum of degree ``p_start - 1`` on
     the same mesh, ``(control, mu, nu)``, or None (no such degree, infeasible, or the amplitude
     bound inactive there).
@@ -281,18 +336,25 @@ def _first_start(lam, dnodes, p, omega, K, cost, amplitude, coupling=None):
     the start.  With a ``coupling`` the spaces are those of the coupled controls."""
     if p < P_MIN:
         return None
-    D = SegmentDiscretisation(dnodes, p)
-    spaces = segment_spaces(D, lam, omega, K, coupling)
+    D, spaces = nested if nested is not None else (
+        SegmentDiscretisation(dnodes, p), segment_spaces(SegmentDiscretisation(dnodes, p), lam,
+                                                         omega, K, coupling))
     found = _dual_start([(h.M["P"], h.M["C_mech"] + h.M["C_chem"]) for h in spaces],
                         cost / amplitude)
     if found is None:
         try:
             sol, ctrl, _ = discrete_optimum(lam, dnodes, p, omega, K, cost, amplitude,
-                                            coupling=coupling)
+                                            coupling=coupling, spaces=nested)
         except Infeasible:
             return None
-        return (ctrl, sol.mu, sol.nu) if sol.amplitude_active and sol.nu > 0 else None
+        start = (sol.x, spaces) if nested is not None else ctrl
+        return (start, sol.mu, sol.nu) if sol.amplitude_active and sol.nu > 0 else None
     mu, nu, k, v, cv = found
+    if nested is not None:
+        x = [np.zeros(2 * h.Q.shape[1]) for h in spaces]
+        y = v * np.sqrt(cost / cv)
+        x[k] = np.concatenate([y.real, y.imag])
+        return (np.concatenate(x), spaces), mu, nu
     coefs = np.zeros((K, D.n), dtype=complex)
     coefs[k] = spaces[k].Q @ (v * np.sqrt(cost / cv))
     return SegmentControl(D, lam, omega, coefs), mu, nu

@@ -120,7 +120,7 @@ def sequence_estimate(basis: SegmentBasis, lam, P2, cost=0.5, amplitude=1.0):
 
 @single_threaded_blas
 def discrete_optimum(lam, dnodes, p, omega=OMEGA_PAPER, K=1, cost=0.5, amplitude=1.0, start=None,
-                     coupling=None):
+                     coupling=None, spaces=None):
     """Optimum of one (mesh, p) space: ``(QCQPSolution, SegmentControl, values)``.
 
     Without ``start``: the certified QCQP (:func:`solve_qcqp`), then polished by Newton on its
@@ -130,9 +130,17 @@ def discrete_optimum(lam, dnodes, p, omega=OMEGA_PAPER, K=1, cost=0.5, amplitude
     nested, so it starts close), accepted when one Cholesky factorisation certifies it
     (:func:`_certified_from`), else the QCQP as above.  With a ``coupling``
     (:class:`~gaitsearch.controls.coupling.Coupling`) the space is that of the coupled controls
-    (:mod:`gaitsearch.weak.segment.coupled`)."""
-    D = SegmentDiscretisation(np.asarray(dnodes, dtype=float), p)
-    spaces = segment_spaces(D, lam, omega, K, coupling)
+    (:mod:`gaitsearch.weak.segment.coupled`).
+
+    ``spaces = (D, [HarmonicSpace per harmonic])`` gives the space's forms ready made, in the
+    spline coefficients of D (the nested spaces of :mod:`gaitsearch.weak.segment.nested`, whose
+    controls live on the finest degree's discretisation D); ``start`` may then hold, in place
+    of the control, its whitened coordinates in these spaces (the real embedding x)."""
+    if spaces is None:
+        D = SegmentDiscretisation(np.asarray(dnodes, dtype=float), p)
+        spaces = segment_spaces(D, lam, omega, K, coupling)
+    else:
+        D, spaces = spaces
     F, Qs = real_forms(spaces)
     C = F["C_mech"] + F["C_chem"]
     sol = _certified_from(F, C, spaces, start, lam, cost, amplitude) if start is not None else None
@@ -211,13 +219,16 @@ def _certified_from(F, C, spaces, start, lam, cost, amplitude):
     ctrl, mu, nu = start
     if not nu > 0:
         return None
-    x0 = []
-    for k, h in enumerate(spaces):
-        side, d, _ = h.rule
-        y = h.coordinates(ctrl.complex_fields(None, 1, side, d)[0][k],
-                          ctrl.complex_fields(None, 0, side, d)[1][k])
-        x0.append(np.concatenate([y.real, y.imag]))
-    x0 = np.concatenate(x0)
+    if isinstance(ctrl, np.ndarray):        # coordinates in these spaces already
+        x0 = ctrl
+    else:
+        x0 = []
+        for k, h in enumerate(spaces):
+            side, d, _ = h.rule
+            y = h.coordinates(ctrl.complex_fields(None, 1, side, d)[0][k],
+                              ctrl.complex_fields(None, 0, side, d)[1][k])
+            x0.append(np.concatenate([y.real, y.imag]))
+        x0 = np.concatenate(x0)
     x, value, mu, nu, _, residual = polish_kkt(F["P"], C, F["A"], x0, mu, nu, cost, amplitude,
                                                _phase_generators([h.Q for h in spaces]))
     if not residual <= CONVERGED:

@@ -54,6 +54,8 @@ from gaitsearch import memory
 from gaitsearch.linalg.threads import single_threaded_blas
 from gaitsearch.weak import functionals as fn
 from gaitsearch.weak.segment.coupled import coupled_reduction
+from gaitsearch.weak.segment.gram import (SUBNORMAL_GUARD, _flush, _gram, _hermitian_from_upper,
+                                          _hermitian_pair)
 from gaitsearch.weak.segment.splines import (HalfSpace, _basis_derivatives, gauss_rule, half_nodes,
                                              half_rule, measure_gauss_rule)
 
@@ -208,40 +210,6 @@ def _integral_row(space: HalfSpace, d, w):
     return np.concatenate([r, r])
 
 
-SUBNORMAL_GUARD = 1e-100
-"""Parts below this fraction of the largest are dropped: of a form's entries (:func:`_flush`),
-of the terms of a field (:func:`_combination`), of the seam weight at the points of P2's rule
-(:func:`harmonic_space`), of the fields' complex coefficients (:func:`_guarded`)."""
-
-
-def _flush(a, rel=SUBNORMAL_GUARD):
-    """``a`` with real and imaginary parts below ``rel * max |a|`` set to zero.
-
-    Far below round-off, so the forms do not change; but products of such parts are subnormal
-    numbers, on which arithmetic is about a hundred times slower: at the quasi-static limit
-    omega = 1e-150 (:data:`gaitsearch.asymptotics.quasi_static.OMEGA_STATIC`) the imaginary parts
-    ``Omega/kappa ~ 1e-156`` would make the Gram products and SVDs of lam = 1e6 take 18 s
-    instead of 1.5 s."""
-    a = np.asarray(a)
-    t = rel * float(np.abs(a).max(initial=0.0))
-    if np.iscomplexobj(a):
-        return np.where(np.abs(a.real) < t, 0.0, a.real) + 1j * np.where(np.abs(a.imag) < t, 0.0,
-                                                                       a.imag)
-    return np.where(np.abs(a) < t, 0.0, a)
-
-
-def _gram(a, b, w):
-    """``G = b^H diag(w) a`` for dense field matrices (points x directions): the value of the
-    weighted pair of the two fields is ``Re(c^H G c)/2``.  For ``a is b`` with w >= 0 (the
-    amplitude's terms) one Hermitian rank-k update (BLAS herk) of ``sqrt(w) a``."""
-    if a is b and np.iscomplexobj(a) and a.ndim == 2 and np.all(w >= 0):
-        G = sla.blas.zherk(1.0, a * np.sqrt(w)[:, None], trans=2)
-        iu = np.triu_indices(G.shape[0], 1)
-        G[iu[::-1]] = G[iu].conj()
-        return G
-    return b.conj().T @ (a * w[:, None])
-
-
 def forms_of_fields(Wd, Ud, W1_seam, rule, lam, Omega, shared=False):
     """Complex sesquilinear matrices of one harmonic from basis values (see :func:`_fields`).
 
@@ -315,35 +283,56 @@ def harmonic_space(D: SegmentDiscretisation, lam, Omega, rcond=RCOND,
     those of the coupled controls (:func:`gaitsearch.weak.segment.coupled.coupled_reduction`,
     complex).
     """
-    kap = 1j * Omega + lam
-    inv, lam_k, iom_k = (_guarded(z) for z in (1 / kap, lam / kap, 1j * Omega / kap))
+    inv, lam_k, iom_k = field_coefficients(lam, Omega)
     sa, da, wa = half_rule(D.dnodes, D.p + 1)
     half = da[:da.size // 2]
     if coupling is None:
         T = reduction(D, lam, (sa, da, wa), inv, lam_k)
     else:
         T = coupled_reduction(D, lam, (sa, da, wa), coupling=coupling, Omega=Omega)
-    nW = D.W.size
-    W, bW = D.W.products(half, T[:nW], (1, 3))
-    U, bU = D.U.products(half, T[nW:], (0, 1))
-    r2 = np.sqrt(wa / 2)[:, None]
-    B = np.vstack([r2 * _combination((1.0, W[1], bW[1]), (-inv, W[3], bW[3]),
-                                     (-lam_k, U[1], bU[1])), r2 * U[0]])
-    V, proj = _whitening(B, rcond)
+    V, proj = _whitening(amplitude_roots(D, half, wa, T, inv, lam_k), rcond)
     Q = (T @ V.real) + 1j * (T @ V.imag)
-    fa = _whitened_fields(D, half, Q, inv, lam_k, iom_k)
+    return HarmonicSpace(whitened_forms(D, lam, Q, (sa, da, wa), inv, lam_k, iom_k), Q, proj,
+                         (sa, da, wa))
+
+
+def field_coefficients(lam, Omega):
+    """``(1/kappa, lam/kappa, i Omega/kappa)``, kappa = i Omega + lam, each with its parts far
+    below round-off dropped (:func:`_guarded`)."""
+    kap = 1j * Omega + lam
+    return tuple(_guarded(z) for z in (1 / kap, lam / kap, 1j * Omega / kap))
+
+
+def amplitude_roots(D, half, wa, X, inv, lam_k):
+    """The square-root fields B of the amplitude for the coefficient columns X: f1 and u1 of
+    each column at the points ``half`` of both halves, times ``sqrt(wa / 2)``, so that the
+    amplitude of ``X a`` is ``|B a|^2``."""
+    nW = D.W.size
+    W, bW = D.W.products(half, X[:nW], (1, 3))
+    U, bU = D.U.products(half, X[nW:], (0, 1))
+    r2 = np.sqrt(wa / 2)[:, None]
+    return np.vstack([r2 * _combination((1.0, W[1], bW[1]), (-inv, W[3], bW[3]),
+                                        (-lam_k, U[1], bU[1])), r2 * U[0]])
+
+
+def whitened_forms(D, lam, Q, rule, inv, lam_k, iom_k):
+    """The Hermitian forms P, C_mech, C_chem, A (``value = y^H M y``) of the directions Q
+    (spline coefficients of D, one column each): the costs and the amplitude on the amplitude
+    rule ``rule`` (p + 1 Gauss points a cell), P2 on the Gauss rules of the seam weight
+    (:func:`_seam_rule`)."""
+    sa, da, wa = rule
+    nW = D.W.size
+    fa = _whitened_fields(D, da[:da.size // 2], Q, inv, lam_k, iom_k)
     sH, dH, wH = _seam_rule(D, lam)
     fr = _whitened_fields(D, dH, Q, inv, lam_k, iom_k, sH)
     v1 = -D.W.products(np.zeros(1), Q[:nW], (1,))[0][1][1]          # V1 = -W'(1/2)
-    pw = lambda a, b: _gram(a, b, wa)  # noqa: E731
-    pH = lambda a, b: _gram(a, b, wH)  # noqa: E731
+    pw, pH = _hermitian_pair(wa), _hermitian_pair(wH)
     M = dict(P=fn.second_order_rhs(fr["Wp"], v1[None, :], fr["dZU"], 0.0, lam * fr["Z"],
                                    lam * fr["U"], fr["Z"], fr["U"], pair=pH),
              C_mech=fn.mech_cost_density(fa["Wp"], fa["Sp"], pair=pw),
              C_chem=fn.chem_cost_density(lam * fa["Z"], fa["U"], pair=pw),
              A=fn.amplitude_density(fa["Sp"], fa["U"], pair=pw))
-    M = {k: _flush((v + v.T.conj()) * 0.25) for k, v in M.items()}   # faster than v.conj().T
-    return HarmonicSpace(M, Q, proj, (sa, da, wa))
+    return {k: _hermitian_from_upper(v, SUBNORMAL_GUARD) for k, v in M.items()}
 
 
 def _whitening(B, rcond):
@@ -409,10 +398,12 @@ def _combination(*terms, rel=SUBNORMAL_GUARD):
     return out if out is not None else 0.0 * terms[0][1]
 
 
-def reduction(D: SegmentDiscretisation, lam, rule, inv, lam_k):
+def reduction(D: SegmentDiscretisation, lam, rule, inv, lam_k, parts=False):
     """Real (n, m) matrix T whose columns span the constrained space, columns scaled by the
     amplitude of each basis function on the rule (side, d, w) (both halves, the same d on
-    each); ``inv`` = 1/kappa, ``lam_k`` = lam/kappa."""
+    each); ``inv`` = 1/kappa, ``lam_k`` = lam/kappa.  With ``parts``: ``(dsc, N)``, N with
+    orthonormal columns and ``T = dsc[:, None] * N`` (the orthogonal projection onto the
+    constrained space in the scaled coefficients ``c / dsc`` is ``N N'``)."""
     w = rule[2][:rule[2].size // 2]
     d = rule[1][:w.size]
     p = D.p
@@ -431,7 +422,8 @@ def reduction(D: SegmentDiscretisation, lam, rule, inv, lam_k):
     rank = int(np.sum(s > 1e-12 * s[0]))
     if rank != Cs.shape[0]:
         raise RuntimeError(f"constraints are degenerate (rank {rank} of {Cs.shape[0]})")
-    return dsc[:, None] * Vh[rank:].T
+    N = Vh[rank:].T
+    return (dsc, N) if parts else dsc[:, None] * N
 
 
 def hermitian_real(H, out=None):

@@ -1,0 +1,153 @@
+"""The spaces of several degrees on one mesh from one set of forms, in nested coordinates.
+
+On a fixed mesh the constrained spaces of degree p nest, ``V_p0 in V_p0+1 in ... in V_p1``
+(:mod:`gaitsearch.weak.segment.forms`: a C^2 spline of degree p is one of degree p + 1, a C^0
+one too, and the constraints are conditions on the functions).  :func:`nested_spaces` writes
+V_p1 in a basis whose leading columns span each V_p, whitens it in the amplitude inner product
+by a QR factorisation whose pivoting stays inside the blocks ``V_p minus V_p-1`` (Householder
+reflections of each block applied to the blocks after it), and forms P, C_mech, C_chem and A
+once, on V_p1's quadrature rules, which are exact for every V_p.  The whitened coordinates then
+nest as well: the first ``r_p`` of them span V_p, so the forms of V_p are the leading
+``r_p x r_p`` blocks of V_p1's and the optimum of V_p is a start for V_p+1 with zeros
+appended.  This replaces the Gram products of every degree below p1 (in exact arithmetic
+the leading blocks are the forms that :func:`~gaitsearch.weak.segment.forms.harmonic_space`
+gives at that degree, in other whitened coordinates of the same space).
+
+The basis is built upwards: the basis of V_p-1 (spline coefficients of degree p - 1) is raised
+to degree p (:func:`elevation`: the coefficients of each B-spline of degree p - 1 in those of
+degree p on the same knots, fitted at p + 1 Gauss points a cell, where the fit is exact),
+written in the orthonormal coordinates of V_p's constrained coefficients
+(:func:`~gaitsearch.weak.segment.forms.reduction`; the orthogonal projection there also
+removes the fit's round-off from the constraints), and completed by the orthogonal complement
+of those coordinates.
+"""
+from __future__ import annotations
+
+import numpy as np
+import scipy.linalg as sla
+
+from gaitsearch.weak.segment.forms import (RCOND, HarmonicSpace, SegmentDiscretisation,
+                                           amplitude_roots, field_coefficients, reduction,
+                                           whitened_forms)
+from gaitsearch.weak.segment.splines import _basis_derivatives, gauss_rule, half_rule
+
+__all__ = ["nested_spaces", "elevation", "raised"]
+
+
+def elevation(low: SegmentDiscretisation, top: SegmentDiscretisation):
+    """``(X_W, X_U)``: per half, the real matrices with ``spline_top(X c) = spline_low(c)`` for the
+    W and the U coefficients c of one half of ``low`` (same half-mesh, ``low.p <= top.p``): the
+    least-squares fit of the low B-splines by the top ones at ``top.p + 1`` Gauss points a cell
+    (exact: the low space lies in the top one).  The same on both halves; :func:`raised`
+    applies them to (W, U) coefficients."""
+    if not np.array_equal(low.dnodes, top.dnodes) or low.p > top.p:
+        raise ValueError("elevation needs the same half-mesh and low.p <= top.p")
+    d, _ = gauss_rule(top.dnodes, top.p + 1)
+    return tuple(sla.lstsq(_dense_values(hi, d), _dense_values(lo, d), check_finite=False,
+                           lapack_driver="gelsy")[0]
+                 for lo, hi in ((low.W.half, top.W.half), (low.U.half, top.U.half)))
+
+
+def raised(low: SegmentDiscretisation, top: SegmentDiscretisation, C):
+    """The (W, U) coefficients on ``top`` of the splines whose coefficients on ``low`` are the
+    columns of C (:func:`elevation`; halves left then right, W then U, as the
+    discretisations order them)."""
+    XW, XU = elevation(low, top)
+    hW, hU = low.W.half.size, low.U.half.size
+    parts = [C[:hW], C[hW:2 * hW], C[2 * hW:2 * hW + hU], C[2 * hW + hU:]]
+    return np.vstack([XW @ parts[0], XW @ parts[1], XU @ parts[2], XU @ parts[3]])
+
+
+def _dense_values(space, d):
+    """Dense (len(d), size) values of the B-splines of ``space`` at the points d."""
+    first, ders = _basis_derivatives(space.knots, space.degree, d, 0)
+    out = np.zeros((d.size, space.size))
+    rows = np.repeat(np.arange(d.size), space.degree + 1)
+    out[rows, (first[:, None] + np.arange(space.degree + 1)).ravel()] = ders[0].ravel()
+    return out
+
+
+def nested_spaces(top: SegmentDiscretisation, lam, Omega, p_low, rcond=RCOND):
+    """The :class:`~gaitsearch.weak.segment.forms.HarmonicSpace` of each degree p = p_low ..
+    top.p on top's mesh for one harmonic (Omega), all in top's spline coefficients and nested
+    whitened coordinates (module docstring); or None when the whitening of the blocks is not
+    well conditioned (1-norm condition estimate of its triangle above ``1/rcond``: the caller
+    then forms each degree on its own, where directions can be dropped)."""
+    inv, lam_k, iom_k = field_coefficients(lam, Omega)
+    rule = half_rule(top.dnodes, top.p + 1)
+    H, sizes, below = None, [], None
+    for p in range(p_low, top.p + 1):
+        D = top if p == top.p else SegmentDiscretisation(top.dnodes, p)
+        dsc, N = reduction(D, lam, rule if p == top.p else half_rule(D.dnodes, p + 1), inv,
+                           lam_k, parts=True)
+        if H is None:
+            a = np.eye(N.shape[1])
+        else:     # V_{p-1} in V_p's orthonormal coordinates, and their complement there
+            low = N.T @ (raised(below, D, H) / dsc[:, None])
+            a = np.hstack([low, _complement(low)])
+        H, below = dsc[:, None] * (N @ a), D
+        sizes.append(H.shape[1])
+    B = amplitude_roots(top, rule[1][:rule[1].size // 2], rule[2], H, inv, lam_k)
+    whitened = _block_whitening(B, sizes, rcond)
+    if whitened is None:
+        return None
+    perm, R = whitened
+    V, info = sla.lapack.ztrtri(R)
+    if info != 0:
+        return None
+    Hp = H[:, perm]
+    Q = (Hp @ V.real) + 1j * (Hp @ V.imag)
+    M = whitened_forms(top, lam, Q, rule, inv, lam_k, iom_k)
+    basis = B[:, perm]
+    return [HarmonicSpace({k: v[:r, :r] for k, v in M.items()}, Q[:, :r],
+                          (basis[:, :r], R[:r, :r]), rule) for r in sizes]
+
+
+def _complement(X):
+    """Orthonormal columns spanning the orthogonal complement of the range of X (m, k), k < m,
+    of full column rank: the last m - k columns of the Q of its QR factorisation, from its
+    Householder reflections (LAPACK geqrf, ormqr) without forming the first k."""
+    m, k = X.shape
+    qr, tau, _, info = sla.lapack.dgeqrf(X, lwork=max(1, k) * 64)
+    E = np.zeros((m, m - k), order="F")
+    E[k:] = np.eye(m - k)
+    out, _, info2 = sla.lapack.dormqr("L", "N", qr, tau, E, lwork=max(1, m - k) * 64 + 4160,
+                                      overwrite_c=1)
+    if info != 0 or info2 != 0:
+        raise np.linalg.LinAlgError("QR factorisation failed")
+    return out
+
+
+def _block_whitening(B, sizes, rcond):
+    """``(perm, R)`` with ``B[:, perm] = Q_B R``, Q_B orthonormal and R upper triangular, the
+    columns pivoted only within the blocks ``sizes[i - 1] .. sizes[i]`` (so the leading
+    ``sizes[i]`` columns of ``B[:, perm]`` span those of B); None when R's 1-norm condition
+    estimate exceeds ``1/rcond``.  Each block is factorised by LAPACK's pivoted QR (geqp3) on
+    the rows its predecessors left, and its reflections are applied to the blocks after it
+    (unmqr)."""
+    rows, m = B.shape
+    work = np.array(B, dtype=complex, order="F")
+    R = np.zeros((m, m), dtype=complex)
+    perm = np.arange(m)
+    start = 0
+    for end in sizes:
+        k = end - start
+        if k > rows - start:
+            return None
+        qr, jpvt, tau, _, info = sla.lapack.zgeqp3(work[start:, start:end], lwork=(k + 1) * 64)
+        if info != 0:
+            return None
+        piv = jpvt - 1
+        R[start:end, start:end] = np.triu(qr[:k, :k])
+        R[:start, start:end] = R[:start, start:end][:, piv]
+        perm[start:end] = start + piv
+        if end < m:
+            c, _, info = sla.lapack.zunmqr("L", "C", qr, tau, work[start:, end:],
+                                           lwork=(m - end) * 64 + 4160)
+            if info != 0:
+                return None
+            R[start:end, end:] = c[:k]
+            work[start:, end:] = c
+        start = end
+    rc, info = sla.lapack.ztrcon(R, norm="1")
+    return (perm, R) if info == 0 and rc > rcond else None
