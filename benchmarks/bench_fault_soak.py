@@ -251,7 +251,7 @@ def main():
     from gaitsearch.provenance import stamp
     stamp(table, OUT / "bench_fault_soak.csv", script=__file__,
           params={"trials": args.trials, "stop_within_s": STOP_WITHIN_S,
-                  "cpus": os.cpu_count(), "load_before": os.getloadavg()[0]},
+                  "cpu_count": os.cpu_count(), "load_before": os.getloadavg()[0]},
           seeds=[args.seed])
     print(table.to_string(index=False))
     return 0 if (table.survived == table.trials).all() and not table.lost.any() else 1

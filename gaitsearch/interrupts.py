@@ -19,7 +19,9 @@ fast and how cleanly a signal stops the package's work:
 - **No handler inside a kernel's result.**  Numba builds a kernel's result by calling back into
   Python (``numba.core.serialize._numba_unpickle``); a handler that raises there leaves an
   exception set inside the kernel call, which surfaces as ``SystemError: ... returned a result
-  with an exception set``, a crash recorded as a failure.  The package's entry points
+  with an exception set``, a crash recorded as a failure.  While Numba compiles, LLVM calls
+  back into llvmlite's bindings through ctypes, which prints an exception raised there and
+  drops it (the command would run on); the same holds there.  The package's entry points
   (:func:`interruptible`, :class:`guarded`) therefore put a wrapper over each Python handler of
   these signals: it calls the handler, except inside that callback, where it records the signal
   and has it handled at the first function call or return after the compiled call has
@@ -69,6 +71,10 @@ core) of one compiled call in a chunked loop: 0.2 s or less."""
 
 _NUMBA_CALLBACK = os.path.join(os.path.dirname(importlib.util.find_spec("numba").origin), "core",
                                "serialize.py")     # found without importing Numba
+# llvmlite's bindings: LLVM calls back into them through ctypes while Numba compiles (the object
+# cache's notify), and ctypes prints and drops an exception raised in a callback
+_LLVM_CALLBACKS = os.path.join(os.path.dirname(importlib.util.find_spec("llvmlite").origin),
+                               "binding", "")
 _MAIN = [threading.main_thread().ident]      # the main thread's id (a forked child's is its own)
 os.register_at_fork(after_in_child=lambda: _MAIN.__setitem__(0, threading.get_ident()))
 
@@ -82,9 +88,11 @@ class Interrupted(KeyboardInterrupt):
 
 
 def _in_numba_callback(frame) -> bool:
-    """Whether ``frame`` runs inside Numba's callback (or inside a handler called there)."""
+    """Whether ``frame`` runs inside Numba's callback or llvmlite's bindings (or inside a
+    handler called there): places where an exception raised by a handler is lost."""
     while frame is not None:
-        if frame.f_code.co_filename == _NUMBA_CALLBACK:
+        name = frame.f_code.co_filename
+        if name == _NUMBA_CALLBACK or name.startswith(_LLVM_CALLBACKS):
             return True
         frame = frame.f_back
     return False

@@ -204,20 +204,3 @@ def test_cli_force_replaces_an_output_of_another_request(capsys, tmp_path):
     bad = base[:-1] + [str(tmp_path / "x"), "--force"]
     assert cli.main(bad) == cli.EXIT_USAGE                  # never a folder of something else
     assert (tmp_path / "x" / "mine.txt").exists()
-
-
-def test_a_sweep_records_its_doubtful_tasks_in_the_results_table(tmp_path):
-    """A task whose result is doubtful (here P2 at the round-off floor: the standing wave at
-    lambda = 0, whose P2 cancels to round-off) has the warning's message in the ``doubtful``
-    column; the others have none, and the warning is still issued."""
-    from gaitsearch import sweep as sw
-    spec = {"sweep": {"name": "doubts", "seed": 7}, "params": {"kind": "evaluate"},
-            "grid": {"control": ["travelling_wave", "standing_wave"], "lam": [0.0, 10.0]}}
-    with pytest.warns(DoubtfulResult, match="round-off floor"):
-        sw.sweep(spec, tmp_path / "out", quiet=True)
-    t = sw.read_results(tmp_path / "out").set_index(["control", "lam"])
-    flagged = t["doubtful"].notna()
-    assert flagged[("standing_wave", 0.0)] and not flagged.drop(("standing_wave", 0.0)).any()
-    assert "round-off floor" in t.loc[("standing_wave", 0.0), "doubtful"]
-    csv = (tmp_path / "out" / "results.csv").read_text().splitlines()[0].split(",")
-    assert csv[-1] == "doubtful"

@@ -69,6 +69,38 @@ def test_a_signal_inside_the_callback_is_handled_after_it(sigint_default, monkey
     assert sys.getprofile() is None            # the profile hook removed itself
 
 
+FAKE_LLVM_FILE = "/fake/llvmlite/binding/executionengine.py"
+FAKE_LLVM = """
+import os, signal
+
+
+def notify(a, b):
+    os.kill(os.getpid(), signal.SIGINT)        # the handler runs inside this ctypes callback
+    return 0
+"""
+_namespace_llvm = {}
+exec(compile(FAKE_LLVM, FAKE_LLVM_FILE, "exec"), _namespace_llvm)
+
+
+def test_a_signal_inside_a_ctypes_callback_of_llvmlite_is_not_lost(sigint_default, monkeypatch):
+    """LLVM calls llvmlite's bindings back through ctypes while Numba compiles; an exception
+    raised there would be printed and dropped, and the work would go on.  Here C (qsort) calls
+    a callback whose file plays the part of llvmlite's bindings."""
+    monkeypatch.setattr(interrupts, "_LLVM_CALLBACKS", "/fake/llvmlite/binding/")
+    compare = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p)(
+        _namespace_llvm["notify"])
+    items = (ctypes.c_int * 2)(2, 1)
+    qsort = ctypes.CDLL(None).qsort
+    qsort.restype = None
+    log = []
+    with pytest.raises(KeyboardInterrupt):
+        with interrupts.guarded():
+            qsort(items, 2, ctypes.sizeof(ctypes.c_int), compare)
+            log.append("after the C call")       # the first call after it: handled here
+    assert log == []                             # handled at the append's call, not lost
+    assert sys.getprofile() is None
+
+
 def test_the_profile_function_set_before_is_restored(sigint_default, monkeypatch):
     _callback_here(monkeypatch)
     events = []

@@ -320,6 +320,20 @@ def forms_rows(d):
     return ["case", "L", "coefficients", "measured (wall times)", "ratio"], out
 
 
+def fault_soak_rows(d):
+    return (["fault", "trials", "survived", "lost", "median stop", "longest stop"],
+            [[r.fault, str(r.trials), str(r.survived), str(r.lost),
+              "" if pd.isna(r.median_stop_s) else secs(r.median_stop_s),
+              "" if pd.isna(r.max_stop_s) else secs(r.max_stop_s)] for r in d.itertuples()])
+
+
+def interrupt_latency_rows(d):
+    return (["workload", "trials", "interrupted", "median stop", "longest stop"],
+            [[f"`{r.workload}`", str(r.trials), str(r.interrupted),
+              "" if pd.isna(r.median_stop_s) else secs(r.median_stop_s),
+              "" if pd.isna(r.max_stop_s) else secs(r.max_stop_s)] for r in d.itertuples()])
+
+
 BENCHMARKS = [
     Benchmark("bench_setup", "The two set-up commands", "python benchmarks/bench_setup.py",
               "The README's main job (`python experiments/run_all.py`, quick resolution) and "
@@ -479,6 +493,24 @@ BENCHMARKS = [
               "(compiled starts, used up to `strategies.COMPILED_ASCENT_MAX` coefficients, "
               "against the Python climber); the difference of the two routes' optima.",
               compiled_small_rows),
+    Benchmark("bench_fault_soak", "Faults injected into the command line",
+              "python benchmarks/bench_fault_soak.py --trials 12",
+              "Each trial injects one fault into one real command: SIGINT or SIGTERM to its "
+              "process group at a random moment (imports included) of each long command, a "
+              "damaged compiled-kernel cache file, a damaged gait file, a full disk, two runs "
+              "at once on one output.  Survived: the documented exit status with one line, no "
+              "traceback, every output whole; lost: results that ended nowhere or "
+              "half-written.  Stop: wall seconds from the signal to the exit.",
+              fault_soak_rows),
+    Benchmark("bench_interrupt_latency", "How long a signal waits for compiled work",
+              "python benchmarks/bench_interrupt_latency.py --trials 6",
+              "SIGINT from another process at random moments of long calls in one Python "
+              "process; stop: wall seconds from the signal to the KeyboardInterrupt in the "
+              "caller: the longest stretch of that work a signal cannot cut (the workloads and "
+              "their sizes are listed in the script's docstring).  `full model` is the "
+              "finite-volume solver, which advances a whole period in one compiled call; "
+              "`full model elements` the spectral-element one.",
+              interrupt_latency_rows),
 ]
 
 

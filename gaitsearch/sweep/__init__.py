@@ -77,12 +77,8 @@ Output folder
     Mode tables of the best gaits (optimize, search) and the table a search returned.
 ``results.csv``
     One row per task in task order: ``task``, ``status`` (done, failed, pending), the
-    parameters, ``seed`` and the results, and, when some result is doubtful
-    (:class:`gaitsearch.diagnostics.DoubtfulResult`, issued as a warning too), a last column
-    ``doubtful`` with the warning's message on that task's row (tasks run serially or by
-    local workers; a Dask worker's threads leave it empty); rebuilt from ``tasks/`` at the
-    end of every run, so it depends only on which tasks are done, not on the order, the
-    workers or the interruptions.
+    parameters, ``seed`` and the results; rebuilt from ``tasks/`` at the end of every run, so it
+    depends only on which tasks are done, not on the order, the workers or the interruptions.
 
 Executors
 ---------

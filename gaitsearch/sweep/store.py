@@ -315,11 +315,8 @@ def table(folder, entries, state=None):
                 k = f"{k}_result" if k in param_cols or k in ("task", "status", "seed") else k
                 result_cols.setdefault(k, None)
                 row[k] = v
-            if rec.get("doubtful"):
-                row["doubtful"] = rec["doubtful"]
         rows.append(row)
-    doubtful = ["doubtful"] if any("doubtful" in r for r in rows) else []
-    cols = ["task", "status", *param_cols, "seed", *result_cols, *doubtful]
+    cols = ["task", "status", *param_cols, "seed", *result_cols]
     # object dtype keeps integers integral next to missing values; floats are written with
     # repr (shortest round trip), so the text depends only on the values
     text = pd.DataFrame(rows, columns=cols, dtype=object).to_csv(index=False)
@@ -476,8 +473,6 @@ def record(folder, entry, outcome, meta):
            "files": {p.relative_to(folder.root).as_posix(): file_sha256(p) for p in files},
            "elapsed_s": outcome.get("elapsed_s"), **meta, "pid": outcome.get("pid"),
            "finished": now}
-    if outcome.get("doubtful"):
-        rec["doubtful"] = outcome["doubtful"]
     rec = json.loads(dumps(rec))            # the checksum is of the values as read back
     rec["sha256"] = checksum(rec)
     atomic_write_text(folder.task_file(i), dumps(rec))        # the commit point

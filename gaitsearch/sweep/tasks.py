@@ -7,12 +7,10 @@ taken and the worker's pid.
 """
 from __future__ import annotations
 
-import contextlib
 import json
 import math
 import numbers
 import os
-import threading
 import time
 import traceback
 import warnings
@@ -201,41 +199,16 @@ def scalar_columns(table):
 
 
 def run_guarded(payload):
-    """``run_task`` with its failure (if any) returned as data, with the time taken, and the
-    messages of the :class:`~gaitsearch.diagnostics.DoubtfulResult` warnings it issued under
-    ``"doubtful"`` (the sweep's results table has them in its ``doubtful`` column)."""
+    """``run_task`` with its failure (if any) returned as data, with the time taken."""
     start = time.perf_counter()
     if payload.get("single_thread"):
         cap_numba_threads()
     try:
-        with _warnings_noted() as doubts:
-            out = run_task(payload)
+        out = run_task(payload)
         out["status"] = "done"
-        if doubts:
-            out["doubtful"] = "; ".join(dict.fromkeys(doubts))
     except Exception as e:  # noqa: BLE001 - a task's failure is recorded, never fatal
         out = {"status": "failed", "error": f"{type(e).__name__}: {e}",
                "traceback": traceback.format_exc()}
     out["elapsed_s"] = time.perf_counter() - start
     out["pid"] = os.getpid()
     return out
-
-
-@contextlib.contextmanager
-def _warnings_noted():
-    """The messages of the DoubtfulResult warnings issued inside the block; every warning
-    caught is issued again after it, so that it is shown (or not) as it would have been.
-    In the main thread only (a serial sweep, a local worker process): the warnings module's
-    state is one per process, and tasks that run in threads (a Dask worker's) would interleave
-    their changes of it, so there the list stays empty."""
-    doubts = []
-    if threading.current_thread() is not threading.main_thread():
-        yield doubts
-        return
-    with warnings.catch_warnings(record=True) as caught:
-        try:
-            yield doubts
-        finally:
-            doubts.extend(str(w.message) for w in caught if issubclass(w.category, DoubtfulResult))
-    for w in caught:
-        warnings.warn_explicit(w.message, w.category, w.filename, w.lineno, source=w.source)
