@@ -28,12 +28,12 @@ system is square and nonsingular.
 """
 from __future__ import annotations
 
-import warnings
 from typing import NamedTuple
 
 import numpy as np
 import scipy.linalg as sla
 
+from gaitsearch.kernel_cache import njit
 from gaitsearch.linalg import dd_kernels as dd
 from gaitsearch.linalg.threads import single_threaded_blas
 
@@ -117,18 +117,16 @@ def polish_kkt(P, C, A, x, mu, nu, cost, amplitude, generators, max_iter=8):
         if lu is None or best[0] > FREEZE:
             Cx64, Ax64 = Cx.astype(float), Ax.astype(float)
             J = np.empty((n + 2 + m, n + 2 + m))
-            N = J[:n, :n]
-            np.multiply(C, -float(mu), out=N)
-            N += P
-            N -= float(nu) * A
+            _stationarity_matrix(P, C, A, float(mu), float(nu), J[:n, :n])
             J[n:, n:] = 0.0
             J[:n, n], J[:n, n + 1], J[:n, n + 2:] = -Cx64, -Ax64, -G0
             J[n, :n], J[n + 1, :n], J[n + 2:, :n] = -Cx64, -Ax64, -G0.T     # symmetric
-            with warnings.catch_warnings():    # ill-conditioned by design (module docstring)
-                warnings.simplefilter("ignore", sla.LinAlgWarning)
-                lu = sla.lu_factor(J, check_finite=False)
+            # J is symmetric, so its transpose (a Fortran view, no copy) is factorised in place;
+            # ill-conditioned by design (module docstring): an exact zero pivot gives a
+            # nonfinite step, which ends the iteration
+            lu = sla.lapack.dgetrf(J.T, overwrite_a=1)[:2]
         rhs = np.concatenate([-r[:n].astype(float), -0.5 * r[n:].astype(float), np.zeros(m)])
-        step = sla.lu_solve(lu, rhs, check_finite=False)
+        step = sla.lapack.dgetrs(lu[0], lu[1], rhs)[0]
         if not np.all(np.isfinite(step)):
             break
         xn = xL + step[:n].astype(LD)
@@ -143,6 +141,16 @@ def polish_kkt(P, C, A, x, mu, nu, cost, amplitude, generators, max_iter=8):
     x64 = xL.astype(float)
     xL = x64.astype(LD)
     return Polished(x64, float(xL @ (forms[0] @ xL)), float(mu), float(nu), steps, best[0])
+
+
+@njit(nogil=True)
+def _stationarity_matrix(P, C, A, mu, nu, out):
+    """``out = P - mu C - nu A`` in one pass over the three matrices, rounded as numpy's
+    ``(-mu C + P) - nu A``."""
+    n = P.shape[0]
+    for i in range(n):
+        for j in range(n):
+            out[i, j] = (C[i, j] * -mu + P[i, j]) - nu * A[i, j]
 
 
 class _Exact:

@@ -18,6 +18,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from gaitsearch.controls.basis import OMEGA_PAPER
+from gaitsearch.kernel_cache import njit
 from gaitsearch.optimization.polish import CONVERGED, polish_kkt
 from gaitsearch.optimization.qcqp import FEASIBILITY_TOL, Infeasible, QCQPSolution, solve_qcqp
 from gaitsearch.linalg.threads import single_threaded_blas
@@ -141,20 +142,22 @@ def discrete_optimum(lam, dnodes, p, omega=OMEGA_PAPER, K=1, cost=0.5, amplitude
         spaces = segment_spaces(D, lam, omega, K, coupling)
     else:
         D, spaces = spaces
-    F, Qs = real_forms(spaces)
-    C = F["C_mech"] + F["C_chem"]
+    F, Qs = real_forms(spaces, cost_only=True)
+    C = F["C"]
     sol = _certified_from(F, C, spaces, start, lam, cost, amplitude) if start is not None else None
     if sol is None:
         sol = _polished_qcqp(F["P"], C, F["A"], cost, amplitude, Qs)
     x = sol.x
     coefs, start = [], 0
-    for Q in Qs:
-        r = Q.shape[1]
+    vals = {"P": float(x @ F["P"] @ x), "C_mech": 0.0, "C_chem": 0.0, "A": float(x @ F["A"] @ x)}
+    for h in spaces:
+        r = h.Q.shape[1]
         y = x[start:start + r] + 1j * x[start + r:start + 2 * r]
-        coefs.append(Q @ y)
+        coefs.append(h.Q @ y)
+        for key in ("C_mech", "C_chem"):
+            vals[key] += float(np.vdot(y, h.M[key] @ y).real)
         start += 2 * r
     ctrl = SegmentControl(D, lam, omega, np.array(coefs))
-    vals = {key: float(x @ F[key] @ x) for key in F}
     return sol, ctrl, vals
 
 
@@ -199,13 +202,25 @@ def _top_bound(N, A, nu, noise, floor):
     ``floor``, the round-off of the value, proves nothing more.  One factorisation costs
     ``n^3 / 3``, a twelfth of the top eigenvalue by LAPACK's subset driver."""
     s = min(floor, noise / 1024)
+    work = np.empty_like(N)
     while s <= 4 * noise:
         t = nu + s
-        _, info = sla.lapack.dpotrf(t * A - N, lower=False, clean=False, overwrite_a=True)
+        _shifted(N, A, t, work)
+        # symmetric: the transpose (a Fortran view) is factorised in place, no copy
+        _, info = sla.lapack.dpotrf(work.T, lower=False, clean=False, overwrite_a=True)
         if info == 0:
             return t
         s *= 8.0
     return None
+
+
+@njit(nogil=True)
+def _shifted(N, A, t, out):
+    """``out = t A - N`` in one pass (rounded as numpy's)."""
+    n = N.shape[0]
+    for i in range(n):
+        for j in range(n):
+            out[i, j] = t * A[i, j] - N[i, j]
 
 
 def _certified_from(F, C, spaces, start, lam, cost, amplitude):

@@ -457,17 +457,19 @@ def require_space(D: SegmentDiscretisation, K=1):
                    memory.segment_bytes(N), "use a smaller p, K or mesh")
 
 
-def real_forms(spaces):
+def real_forms(spaces, cost_only=False):
     """Real forms (P, C_mech, C_chem, A) of the harmonics' spaces in whitened coordinates:
     harmonics in diagonal blocks, each block the embedding ``x = (Re y, Im y)`` of
-    :func:`hermitian_real`.  Returns ``(forms, Qs)`` as :func:`segment_forms`."""
+    :func:`hermitian_real`.  Returns ``(forms, Qs)`` as :func:`segment_forms`.  With
+    ``cost_only`` the forms are P, C = C_mech + C_chem and A (what an optimum needs)."""
     sizes = [2 * h.Q.shape[1] for h in spaces]
     ends = np.cumsum(sizes)
     forms = {}
-    for key in ("P", "C_mech", "C_chem", "A"):
+    for key in (("P", "C", "A") if cost_only else ("P", "C_mech", "C_chem", "A")):
         E = np.zeros((ends[-1], ends[-1]))
         for h, a, b in zip(spaces, ends - sizes, ends):
-            hermitian_real(h.M[key], E[a:b, a:b])
+            M = h.M["C_mech"] + h.M["C_chem"] if key == "C" else h.M[key]
+            hermitian_real(M, E[a:b, a:b])
         forms[key] = E
     return forms, [h.Q for h in spaces]
 
