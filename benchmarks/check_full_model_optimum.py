@@ -1,27 +1,28 @@
 """The full-model optima of the finite-amplitude study checked by a second discretisation.
 
-Every optimum of ``data/full_model_optimum_controls.json`` (edge-layer gaits: SegmentControls
-at lambda = 1e2 .. 1e6) is evaluated by the package's full model on its default grid (what the
-study's table holds) and by the independent spectral-element reference of
-``tests/full_model_reference.py`` (Chebyshev collocation in log density on elements at the
-control's knots, scipy Radau; it shares no code with :mod:`gaitsearch.full_model`).  Per gait:
-both ``<V>`` and costs, their relative differences, whether the package is within its
-default tolerance (1e-4 relative, :mod:`gaitsearch.full_model.resolution`) and, where the
-solver returns an error estimate (``error_estimate``), whether the difference is within it.
+Every converged optimum of ``data/full_model_optimum.csv`` (edge-layer gaits: SegmentControls at
+lambda = 1e2 .. 1e6, their controls in ``full_model_optimum_controls.json``) is evaluated by the
+independent reference of ``tests/full_model_reference.py`` (strong-form Chebyshev collocation
+in log density on elements at the control's knots, scipy Radau in time; it shares no code with
+:mod:`gaitsearch.full_model`).  Per optimum: the study's ``<V>/eps^2`` and ``C/eps^2`` (the
+spectral-element solver of :mod:`gaitsearch.full_model.periodic` on the optimiser's grid),
+the reference's, their relative differences, whether they are within the solver's default
+tolerance (``tol`` = 1e-4 relative) and within the optimum's own ``error_estimate`` (the
+relative error estimate of the tol-driven solve started from it: ``within_estimate`` says
+whether both differences are at most it).
 
-Orders (``--orders``, at lambda = 1e4 and 1e6, eps = 1): the package on its graded cells at
-N = 320 .. 2560 (steps fixed at 4 times the default, so that the cells' error shows) against
-the reference's finest run (degree 20, rtol 1e-10); the package on its default cells with 1, 2
-and 4 times the default steps against 8 times (the time stepper's own convergence on those
-cells); the reference at degrees n = 6 .. 16 against its finest run.  The observed order of the
-package's two is the slope of log error against log N (or log steps); the reference's
-convergence is exponential in n (its errors are listed).
+Orders (``--orders``, at lambda = 1e4 and 1e6, eps = 1): the spectral-element solver at degrees
+p = 4 .. 12 on the control's elements (time points fixed at the finest level's) and at Nt = 9 ..
+41 time points (degree fixed at 14), and the reference at degrees n = 6 .. 16, each against the
+reference's finest run (degree 20, rtol 1e-10).  All three converge exponentially: the table
+lists the errors, and ``rate_V`` is the least-squares slope of ``-ln |error|`` against the size
+(per unit of degree or per time point) over the sizes whose error is above 1e-9 (the
+reference's own floor).
 
-The optima are checked on ``--workers`` processes.  Writes
-``full_model_optimum_reference.csv`` and (``--orders``) ``full_model_optimum_reference_orders.csv``
-to the output folder (results/ by default, data/ with ``--write-data``).  Run: ``python
-benchmarks/check_full_model_optimum.py [--orders] [--write-data] [--workers N] [--controls
-PATH]``.
+The optima are checked on ``--workers`` processes.  Writes ``full_model_optimum_reference.csv``
+and (``--orders``) ``full_model_optimum_reference_orders.csv`` to the output folder (results/ by
+default, data/ with ``--write-data``).  Run: ``python benchmarks/check_full_model_optimum.py
+[--orders] [--write-data] [--workers N] [--table PATH] [--controls PATH]``.
 """
 import argparse
 import json
@@ -33,119 +34,123 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from gaitsearch import full_model as fm
-from gaitsearch.full_model.grid import graded
+from gaitsearch.full_model import periodic
 from gaitsearch.provenance import output_dir, stamp
 from gaitsearch.weak.segment.control import SegmentControl
+from gaitsearch.weak.segment.forms import SegmentDiscretisation
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
 import full_model_reference as ref  # noqa: E402
 
 REF_N, REF_RTOL = 12, 1e-9
-DEFAULT_TOL = 1e-4
+DEFAULT_TOL = periodic.DEFAULT_TOL
 ORDER_CASES = ((1e4, 1.0), (1e6, 1.0))
-ORDER_CELLS = (320, 640, 1280, 2560)
-ORDER_DEGREES = (6, 8, 10, 12, 16)
+ORDER_DEGREES = (4, 6, 8, 10, 12)
+ORDER_TIMES = (9, 13, 17, 21, 29, 41)
+ORDER_FIXED_DEGREE = 14
+REF_DEGREES = (6, 8, 10, 12, 16)
 FINEST_N, FINEST_RTOL = 20, 1e-10
+#: errors below this are the reference's own floor and stay out of the rate's fit
+RATE_FLOOR = 1e-9
 
 
 def load_controls(path):
-    raw = json.loads(Path(path).read_text())
-    out = {}
-    for key, d in raw.items():
-        lam, eps = (float(v) for v in key.split())
-        out[(lam, eps)] = _control(d)
-    return out
+    return {tuple(float(v) for v in key.split()): _control(d)
+            for key, d in json.loads(Path(path).read_text()).items()}
 
 
 def _control(d):
-    from gaitsearch.weak.segment.forms import SegmentDiscretisation
     D = SegmentDiscretisation(np.array(d["dnodes"]), int(d["p"]))
     return SegmentControl(D, d["lam"], d["omega"], np.array(d["re"]) + 1j * np.array(d["im"]))
 
 
-def check(ctrl, lam, eps):
+def check(job):
+    """One optimum against the reference: its row (module docstring)."""
+    row, ctrl = job
+    lam, eps = row["lam"], row["eps"]
     c0 = time.process_time()
-    pkg = fm.periodic_state(ctrl, lam, eps)
-    c1 = time.process_time()
     st = ref.periodic_state(ctrl, lam, eps, n=REF_N, rtol=REF_RTOL)
-    c2 = time.process_time()
-    dV = pkg.mean_V / st.mean_V - 1
-    dC = pkg.cost / st.cost - 1
-    est = getattr(pkg, "error_estimate", None)      # where the solver states one
-    return dict(lam=lam, eps=eps, V_eps2=pkg.mean_V / eps**2, V_eps2_ref=st.mean_V / eps**2,
-                V_rel_diff=dV, cost_eps2=pkg.cost / eps**2, cost_eps2_ref=st.cost / eps**2,
+    cpu = time.process_time() - c0
+    V_ref, C_ref = st.mean_V / eps**2, st.cost / eps**2
+    dV, dC = row["V_eps2"] / V_ref - 1, row["cost"] / C_ref - 1
+    est = row.get("error_estimate")
+    est = None if est is None or not np.isfinite(est) else float(est)
+    return dict(lam=lam, eps=eps, ladder=row.get("ladder", "ladder"), V_eps2=row["V_eps2"],
+                V_eps2_ref=V_ref, V_rel_diff=dV, cost_eps2=row["cost"], cost_eps2_ref=C_ref,
                 cost_rel_diff=dC, within_default_tol=bool(max(abs(dV), abs(dC)) <= DEFAULT_TOL),
                 error_estimate=est,
-                within_estimate=None if est is None else bool(abs(dV) <= est),
-                grid=f"{pkg.grid[0]}x{pkg.grid[1]}", ref_degree=REF_N, ref_rtol=REF_RTOL,
-                cpu_package_s=c1 - c0, cpu_reference_s=c2 - c1)
-
-
-def _check_job(item):
-    (lam, eps), ctrl = item
-    return check(ctrl, lam, eps)
+                within_estimate=None if est is None else bool(max(abs(dV), abs(dC)) <= est),
+                grid=f"{int(row['Nt'])}x{int(row['degree'])}", ref_degree=REF_N,
+                ref_rtol=REF_RTOL, cpu_reference_s=cpu)
 
 
 def orders(ctrl, lam, eps):
-    rows = []
+    """The three convergence ladders of one optimum (module docstring)."""
     finest = ref.periodic_state(ctrl, lam, eps, n=FINEST_N, rtol=FINEST_RTOL)
-    base = fm.periodic_state(ctrl, lam, eps)
-    Nt0, cells0 = base.grid[0], base.cells
-    for N in ORDER_CELLS:
-        sol = fm.periodic_state(ctrl, lam, eps, grid=(4 * Nt0, graded(N, cells0.ell, cells0.A)))
-        rows.append(dict(lam=lam, eps=eps, method="package cells", size=N,
-                         V_rel_err=sol.mean_V / finest.mean_V - 1,
-                         cost_rel_err=sol.cost / finest.cost - 1))
-    fine_steps = fm.periodic_state(ctrl, lam, eps, grid=(8 * Nt0, cells0))
-    for f in (1, 2, 4):
-        sol = fm.periodic_state(ctrl, lam, eps, grid=(f * Nt0, cells0))
-        rows.append(dict(lam=lam, eps=eps, method="package steps", size=f * Nt0,
-                         V_rel_err=sol.mean_V / fine_steps.mean_V - 1,
-                         cost_rel_err=sol.cost / fine_steps.cost - 1))
-    for n in ORDER_DEGREES:
+    top = periodic.periodic_state(ctrl, lam, eps, tol=1e-10)
+    Nt_fine = top.grid[0]
+    rows = []
+
+    def add(method, size, V, C):
+        rows.append(dict(lam=lam, eps=eps, method=method, size=size,
+                         V_rel_err=V / finest.mean_V - 1, cost_rel_err=C / finest.cost - 1))
+
+    for p in ORDER_DEGREES:
+        sol = periodic.periodic_state(ctrl, lam, eps, grid=(Nt_fine, p), start=top)
+        add("package degree", p, sol.mean_V, sol.cost)
+    for Nt in ORDER_TIMES:
+        sol = periodic.periodic_state(ctrl, lam, eps, grid=(Nt, ORDER_FIXED_DEGREE), start=top)
+        add("package time points", Nt, sol.mean_V, sol.cost)
+    for n in REF_DEGREES:
         st = ref.periodic_state(ctrl, lam, eps, n=n, rtol=REF_RTOL)
-        rows.append(dict(lam=lam, eps=eps, method="reference degree", size=n,
-                         V_rel_err=st.mean_V / finest.mean_V - 1,
-                         cost_rel_err=st.cost / finest.cost - 1))
+        add("reference degree", n, st.mean_V, st.cost)
     table = pd.DataFrame(rows)
     for method, g in table.groupby("method"):
-        if method == "reference degree":
-            continue
         err = np.abs(g.V_rel_err.to_numpy())
-        slope = -np.polyfit(np.log(g["size"]), np.log(err), 1)[0] if np.all(err > 0) else None
-        table.loc[g.index, "observed_order_V"] = slope
+        keep = err > RATE_FLOOR
+        table.loc[g.index, "rate_V"] = (
+            -np.polyfit(g["size"].to_numpy()[keep], np.log(err[keep]), 1)[0]
+            if keep.sum() >= 2 else None)
     return table
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--controls", default=str(ROOT / "data" / "full_model_optimum_controls.json"))
-    ap.add_argument("--orders", action="store_true", help="also the observed orders")
+    ap.add_argument("--table", default=str(ROOT / "data" / "full_model_optimum.csv"))
+    ap.add_argument("--controls", default=None,
+                    help="the optima's controls (default: beside --table)")
+    ap.add_argument("--orders", action="store_true", help="also the convergence ladders")
     ap.add_argument("--write-data", action="store_true", help="write into data/")
     ap.add_argument("--workers", type=int, default=2, help="processes (default 2)")
     args = ap.parse_args(argv)
-    controls = load_controls(args.controls)
+    table = pd.read_csv(args.table, comment="#")
+    controls = load_controls(args.controls or Path(args.table).with_name(
+        "full_model_optimum_controls.json"))
+    ok = table[table.status == "converged"]
+    jobs = [(r._asdict(), controls[(r.lam, r.eps)]) for r in ok.itertuples(index=False)]
     out = ROOT / "data" if args.write_data else output_dir()
     out.mkdir(exist_ok=True)
+    rows = []
     with ProcessPoolExecutor(max(1, args.workers)) as pool:
-        rows = []
-        for r in pool.map(_check_job, sorted(controls.items(), key=lambda kv: kv[0])):
+        for r in pool.map(check, jobs):
             rows.append(r)
             print(f"lambda = {r['lam']:g}, eps = {r['eps']:g}: <V> {r['V_rel_diff']:+.2e}, cost "
-                  f"{r['cost_rel_diff']:+.2e} against the reference ({r['cpu_reference_s']:.1f} s)",
-                  flush=True)
-    params = dict(controls=Path(args.controls).name, ref_degree=REF_N, ref_rtol=REF_RTOL,
+                  f"{r['cost_rel_diff']:+.2e} against the reference (estimate "
+                  f"{r['error_estimate']}; {r['cpu_reference_s']:.1f} s)", flush=True)
+    params = dict(table=Path(args.table).name, ref_degree=REF_N, ref_rtol=REF_RTOL,
                   default_tol=DEFAULT_TOL)
     paths = [stamp(pd.DataFrame(rows), out / "full_model_optimum_reference.csv",
                    script=__file__, params=params)]
     if args.orders:
-        tables = [orders(controls[key], *key) for key in ORDER_CASES if key in controls]
-        t = pd.concat(tables, ignore_index=True)
+        t = pd.concat([orders(controls[key], *key) for key in ORDER_CASES if key in controls],
+                      ignore_index=True)
         print(t.to_string(index=False, float_format=lambda v: f"{v:.3g}"))
         paths.append(stamp(t, out / "full_model_optimum_reference_orders.csv", script=__file__,
-                           params=dict(params, cells=ORDER_CELLS, degrees=ORDER_DEGREES)))
+                           params=dict(params, degrees=ORDER_DEGREES, times=ORDER_TIMES,
+                                       fixed_degree=ORDER_FIXED_DEGREE,
+                                       reference_degrees=REF_DEGREES, finest=FINEST_N,
+                                       finest_rtol=FINEST_RTOL)))
     print("wrote", *paths)
 
 

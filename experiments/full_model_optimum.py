@@ -12,11 +12,13 @@ the geometric mean of the largest eps with an optimum and the smallest without (
 
 Per case (``full_model_optimum.csv``): ``V_eps2 = <V>/eps^2`` of the optimum, ``P2_star`` (the
 continuum optimum P2*(lambda)), ``weak_V_eps2`` (the rescaled continuum optimum), ``gain``; the
-constraints reached and the KKT residual; and the structure of both gaits from their own
-fields (:func:`structure`): the edge-layer width ``d50`` (the distance from the edges within
-which half of the amplitude <f1^2 + u1^2> lies; over ``|kappa|^-1/2``, the weak theory's layer),
-the chemical share of the amplitude and of the full-model cost, and the signed travelling
-fractions of s1 and u1 (of their Fourier projections, L = 64).  ``full_model_optimum_summary.csv``:
+constraints reached, the KKT residual and the relative error estimate of <V> and the cost
+(``error_estimate``, :class:`gaitsearch.full_model.FullModelGait`); and the structure of both
+gaits from their own fields (:func:`structure`): the edge-layer width ``d50`` (the distance from
+the edges within which half of the amplitude <f1^2 + u1^2> lies; over ``|kappa|^-1/2``, the weak
+theory's layer), the chemical share of the amplitude and of the full-model cost, and the signed
+travelling fractions of s1 and u1 (of their Fourier projections, L = 64).
+``full_model_optimum_summary.csv``:
 per eps the growth exponent of ``V_eps2`` in lambda (least squares over lambda = 1e4 .. 1e6,
 and between neighbours) against P2*'s; per lambda the eps at which the gain reaches 1 % and
 10 % (log-linear interpolation on the ladder), the largest eps with an optimum and the
@@ -52,7 +54,6 @@ from gaitsearch import plots  # noqa: E402
 from _resolution import resolution  # noqa: E402
 from gaitsearch.controls import waves  # noqa: E402
 from gaitsearch.full_model import continuum_basis  # noqa: E402
-from gaitsearch.full_model.resolution import kappa_length  # noqa: E402
 from gaitsearch.provenance import output_dir, stamp  # noqa: E402
 from gaitsearch.weak.segment.splines import gauss_rule  # noqa: E402
 from scipy.optimize import brentq  # noqa: E402
@@ -84,6 +85,12 @@ def structure(ctrl):
     return dict(d50=d50, d50_over_layer=d50 / kappa_length(ctrl.lam, ctrl.omega),
                 chem_amplitude_share=total_u / total,
                 s_travelling=_travelling(proj, "s"), u_travelling=_travelling(proj, "u"))
+
+
+def kappa_length(lam, omega):
+    """``|kappa|^-1/2 = (lam^2 + omega^2)^-1/4``: the reaction-diffusion length of the first
+    harmonic (arXiv:2405.09302 eq. (21)), the width of the weak optima's edge layer."""
+    return (lam * lam + omega * omega) ** -0.25
 
 
 def _within(ctrl, dist, part):
@@ -161,6 +168,7 @@ def _case(basis, lam, eps, weak_shape, ladder="ladder"):
         cost=g.cost, cost_error=g.cost_error, amplitude=g.amplitude,
         weak_cost=g.weak_cost, weak_amplitude_at_cost=g.weak_amplitude_at_cost,
         kkt_residual=g.kkt_residual, mu=g.mu, nu=g.nu, amplitude_active=g.amplitude_active,
+        error_estimate=g.error_estimate,
         chem_cost_share=sol.cost_chem / sol.cost,
         **structure(g.control),
         **{f"weak_{k}": v for k, v in weak_shape.items()},

@@ -76,7 +76,7 @@ def test_segment_optimum_at_finite_amplitude(space):
     eps = 1.0
     g = optimize(space.basis, LAM, eps, grid=GRID)
     assert g.success, g.message
-    assert g.dimension == space.n
+    assert g.dimension == space.n and g.error_estimate is None      # a given grid
     assert abs(g.cost - 0.5) < 1e-6 and g.amplitude <= 1 + 1e-6
     assert g.kkt_residual < 1e-6 and g.nu >= 0 and g.amplitude_active
     assert g.weak_P2 == pytest.approx(gs.continuum_optimum(LAM).P2, rel=1e-12)
@@ -99,11 +99,17 @@ def test_segment_optimum_at_finite_amplitude(space):
 def test_segment_optimum_small_eps_is_the_weak_optimum(space):
     """At eps = 0.05 the full problem is the weak one to O(eps^2): on the default resolution
     the optimum is within 2e-3 of the rescaled continuum optimum (gain 1 to that order) and
-    its P2 within 1e-3 of P2*."""
-    g = optimize(space.basis, LAM, 0.05)
+    its P2 within 1e-3 of P2*.  Its error estimate is within the tolerance and bounds the
+    distance of its <V> and cost to a solve of the same gait at tol = 1e-10."""
+    eps = 0.05
+    g = optimize(space.basis, LAM, eps)
     assert g.success, g.message
     assert 1.0 <= g.gain < 1 + 2e-3
     assert g.P2 == pytest.approx(g.weak_P2, rel=1e-3)
+    assert 0 < g.error_estimate <= 1e-4
+    fine = fm.periodic_state(g.control, LAM, eps, tol=1e-10)
+    assert abs(g.mean_V / fine.mean_V - 1) <= g.error_estimate
+    assert abs(g.cost * eps**2 / fine.cost - 1) <= g.error_estimate
 
 
 def test_fourier_optimum_and_its_resolution():

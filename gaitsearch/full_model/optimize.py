@@ -97,6 +97,12 @@ class FullModelGait:
         ``|grad(-<V>) + mu grad C + nu grad A|_inf / |grad <V>|_inf`` at the result (module
         docstring), the multipliers ``mu`` (cost) and ``nu`` (amplitude, >= 0 where active)
         by least squares; ``amplitude_active`` says whether the bound is.
+    error_estimate : float or None
+        The relative error estimate of ``mean_V`` and ``cost`` (the larger): that of the
+        tol-driven solve started from the result (the check of module docstring, Grid), whose
+        last level is the run's grid or coarser; None on a given ``grid``, where that check
+        failed (``success`` False, ``message`` says why) or where the rescaled weak optimum is
+        returned.
     lam, eps : float
     dimension : int
         Coordinates of the space.
@@ -130,6 +136,7 @@ class FullModelGait:
     mu: float
     nu: float
     amplitude_active: bool
+    error_estimate: Optional[float]
     lam: float
     eps: float
     dimension: int
@@ -175,7 +182,7 @@ def optimize(basis, lam, eps, cost=0.5, amplitude=1.0, *, start=None, max_iter=2
         The weak gait to start from and compare with (default: the continuum optimum at lam
         for a SegmentBasis, the certified optimum of a Basis), rescaled to the full-model cost.
     max_iter : int
-        SQP iterations per run.
+        SQP iterations per phase of a run (the fixed weak model, then SR1).
     gtol : float
         trust-constr's tolerance on the Lagrangian's gradient and the constraints.
     kkt_tol : float
@@ -224,7 +231,8 @@ def optimize(basis, lam, eps, cost=0.5, amplitude=1.0, *, start=None, max_iter=2
     gauge /= np.linalg.norm(gauge)
     active = True
     nit = evaluations = rejected = rounds = 0
-    message = ""
+    message = unresolved = ""
+    estimate = None
     while rounds < MAX_ROUNDS + 1:
         rounds += 1
         prob = Problem(space, lam, eps, options)
@@ -239,10 +247,15 @@ def optimize(basis, lam, eps, cost=0.5, amplitude=1.0, *, start=None, max_iter=2
         if fixed_grid or rounds > MAX_ROUNDS:
             break
         sol = prob.solution(x)
-        check = periodic_state(space.control(x), lam, eps, tol=tol, start=sol,
-                               **_solver_options(options))
+        try:
+            check = periodic_state(space.control(x), lam, eps, tol=tol, start=sol,
+                                   **_solver_options(options))
+        except FullModelError as exc:
+            unresolved = f"; the resolution check failed ({type(exc).__name__}: {exc})"
+            break
         Nt, p = options["grid"]
         if check.grid[0] <= Nt and check.mesh.p <= p:
+            estimate = check.error_estimate
             break
         options = {**options, "grid": (max(Nt, check.grid[0]), max(p, check.mesh.p))}
         weak_sol = periodic_state(space.control(xw), lam, eps, **options)
@@ -253,11 +266,14 @@ def optimize(basis, lam, eps, cost=0.5, amplitude=1.0, *, start=None, max_iter=2
     A_x = space.amplitude(x)
     cost_error = abs(sol.cost / eps**2 - cost)
     success = bool(res <= kkt_tol and cost_error <= kkt_tol * cost
-                   and A_x <= amplitude * (1 + kkt_tol) and (not active or nu >= 0))
+                   and A_x <= amplitude * (1 + kkt_tol) and (not active or nu >= 0)
+                   and not unresolved)
+    message += unresolved
     if V_at_cost is not None and A_at_cost <= amplitude and sol.mean_V < V_at_cost:
         success, message = False, (f"ended below the rescaled weak optimum ({message}); "
                                    "returned that gait")
         x, sol = xs, periodic_state(space.control(xs), lam, eps, **options)
+        estimate = None
         A_x, cost_error = space.amplitude(xs), abs(sol.cost / eps**2 - cost)
     return FullModelGait(
         control=sol.control, x=x, mean_V=sol.mean_V, weak_mean_V=weak_sol.mean_V,
@@ -265,7 +281,8 @@ def optimize(basis, lam, eps, cost=0.5, amplitude=1.0, *, start=None, max_iter=2
         weak_cost=weak_sol.cost / eps**2, weak_mean_V_at_cost=V_at_cost,
         weak_amplitude_at_cost=A_at_cost, weak_control=weak_ctrl, weak_P2=weak_P2,
         P2=float(x @ space.P @ x),
-        kkt_residual=res, mu=mu, nu=nu, amplitude_active=active, lam=lam, eps=eps,
+        kkt_residual=res, mu=mu, nu=nu, amplitude_active=active, error_estimate=estimate,
+        lam=lam, eps=eps,
         dimension=space.n, iterations=nit, evaluations=evaluations, rejected=rejected,
         rounds=rounds, seconds=time.process_time() - c0, success=success, message=message,
         solution=sol)
