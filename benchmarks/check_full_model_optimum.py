@@ -16,8 +16,8 @@ p = 4 .. 12 on the control's elements (time points fixed at the finest level's) 
 41 time points (degree fixed at 14), and the reference at degrees n = 6 .. 16, each against the
 reference's finest run (degree 20, rtol 1e-10).  All three converge exponentially: the table
 lists the errors, and ``rate_V`` is the least-squares slope of ``-ln |error|`` against the size
-(per unit of degree or per time point) over the sizes whose error is above 1e-9 (the
-reference's own floor).
+(per unit of degree or per time point) over the sizes whose error is above the floor of the
+comparison (:data:`RATE_FLOOR`).
 
 The optima are checked on ``--workers`` processes.  Writes ``full_model_optimum_reference.csv``
 and (``--orders``) ``full_model_optimum_reference_orders.csv`` to the output folder (results/ by
@@ -51,8 +51,10 @@ ORDER_TIMES = (9, 13, 17, 21, 29, 41)
 ORDER_FIXED_DEGREE = 14
 REF_DEGREES = (6, 8, 10, 12, 16)
 FINEST_N, FINEST_RTOL = 20, 1e-10
-#: errors below this are the reference's own floor and stay out of the rate's fit
-RATE_FLOOR = 1e-9
+#: errors below these stay out of the rates' fit: the package's against the finest reference
+#: (the two agree to ~1e-12 there), the reference's ladder at its own rtol
+RATE_FLOOR = {"package degree": 1e-11, "package time points": 1e-11,
+              "reference degree": 10 * REF_RTOL}
 
 
 def load_controls(path):
@@ -108,7 +110,7 @@ def orders(ctrl, lam, eps):
     table = pd.DataFrame(rows)
     for method, g in table.groupby("method"):
         err = np.abs(g.V_rel_err.to_numpy())
-        keep = err > RATE_FLOOR
+        keep = err > RATE_FLOOR[method]
         table.loc[g.index, "rate_V"] = (
             -np.polyfit(g["size"].to_numpy()[keep], np.log(err[keep]), 1)[0]
             if keep.sum() >= 2 else None)

@@ -31,8 +31,9 @@ control is kept in ``full_model_optimum_controls.json`` (key ``"lambda eps"``, t
 :meth:`~gaitsearch.weak.segment.control.SegmentControl.to_json` of each), from which
 ``benchmarks/check_full_model_optimum.py`` evaluates them with the independent reference.
 The lambdas run on :data:`WORKERS` processes (``--workers N``: up to one per lambda), longest
-first; each row records its CPU seconds.  ``--max-eps E`` ends the ladder at E (a budget: the
-largest admissible eps is then not sought), ``--bisections N`` sets :data:`BISECTIONS`.  Run:
+first; each row records its CPU seconds.  ``--max-eps E`` ends the ladder at E (default
+:data:`MAX_EPS`, a budget: beyond it the largest admissible eps is not sought; 0 for the whole
+ladder), ``--bisections N`` sets :data:`BISECTIONS`.  Run:
 ``python experiments/full_model_optimum.py [--workers N] [--max-eps E] [--bisections N]``;
 data/ through ``python experiments/run_all.py --full --write-data --only full_model_optimum``.
 """
@@ -68,6 +69,9 @@ FIT_LAMS = (1e4, 1e5, 1e6)
 GAINS = (0.01, 0.10)
 #: bisections (in log eps) between the ladder's last optimum and its first failure
 BISECTIONS = 3
+#: the largest eps of the ladder by default: the budget (an optimum at eps = 2 costs tens of
+#: times one at eps = 1; its CPU seconds are in the table)
+MAX_EPS = 2.0
 #: Fourier modes of the projection the travelling fractions are measured on
 TRAVEL_L = 64
 
@@ -269,15 +273,16 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--workers", type=int, default=WORKERS,
                     help=f"processes, one lambda each at a time (default {WORKERS})")
-    ap.add_argument("--max-eps", type=float, default=None,
-                    help="end the ladder at this eps (default: the whole of EPS)")
+    ap.add_argument("--max-eps", type=float, default=MAX_EPS,
+                    help=f"end the ladder at this eps (default {MAX_EPS}; 0: the whole of EPS)")
     ap.add_argument("--bisections", type=int, default=BISECTIONS,
                     help=f"bisections after the ladder's first failure (default {BISECTIONS})")
     args = ap.parse_args(argv)
     workers = max(1, args.workers)
     level = resolution()
     t0, c0 = time.perf_counter(), time.process_time()
-    ladder = tuple(e for e in EPS if args.max_eps is None or e <= args.max_eps)
+    max_eps = args.max_eps or None
+    ladder = tuple(e for e in EPS if max_eps is None or e <= max_eps)
     jobs = ([(lam, ladder, args.bisections) for lam in LAMS[::-1]] if level == "full"
             else [(lam, eps, args.bisections) for lam, eps in QUICK])
     with ProcessPoolExecutor(min(workers, len(jobs))) as pool:
@@ -289,7 +294,7 @@ def main(argv=None):
     summ = summary(table)
     OUT.mkdir(exist_ok=True)
     params = dict(level=level, lams=[j[0] for j in jobs], eps=list(jobs[0][1]), cost=COST,
-                  amplitude=AMPLITUDE, max_eps=args.max_eps, bisections=args.bisections,
+                  amplitude=AMPLITUDE, max_eps=max_eps, bisections=args.bisections,
                   workers=workers, fit_lams=list(FIT_LAMS),
                   travel_L=TRAVEL_L, machine=f"{os.cpu_count()} cores")
     paths = [stamp(table, OUT / "full_model_optimum.csv", script=__file__, params=params),

@@ -94,4 +94,18 @@ def values(data):
         capped_all=all(e["status"] == "converged" for e in ends),
         exp_eps1=sig(at1.exponent.iloc[0], 3) if len(at1) else "–",
         gain_top_pct=pct(ratio.gain.loc[1e6] - 1, 3) if 1e6 in ratio.index else "–",
+        est_max=sci(ok.error_estimate.max(), 1) if "error_estimate" in ok else "–",
+        cpu_eps1=_cpu_range(ok, 1.0), cpu_top=_cpu_range(ok, float(ok.eps.max())),
+        it_eps1=_range(ok[ok.eps == 1.0].iterations),
+        it_top=_range(ok[ok.eps == ok.eps.max()].iterations),
     )
+
+
+def _range(values):
+    lo, hi = sig(values.min(), 2), sig(values.max(), 2)
+    return lo if lo == hi else f"{lo} to {hi}"
+
+
+def _cpu_range(ok, eps):
+    """'a to b' CPU seconds of the optima at eps (over lambda)."""
+    return _range(ok[ok.eps == eps].cpu_s)

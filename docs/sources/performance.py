@@ -212,6 +212,14 @@ def full_model_gradient_rows(d):
               str(r.adjoint_gmres)] for r in d.itertuples()])
 
 
+def full_model_optimum_rows(d):
+    return (["lambda", "basis degree p", "coordinates n", "SQP iterations", "CPU time",
+             "solves + adjoints per iteration", "rest per iteration", "KKT residual"],
+            [[lam(r.lam), str(r.p), str(r.n), str(r.iterations), secs(r.cpu_total_s),
+              secs(r.per_iteration_model_s), secs(r.per_iteration_rest_s),
+              sci(r.kkt_residual, 1)] for r in d.itertuples()])
+
+
 def segment_basis_rows(d):
     out = []
     for r in d.itertuples():
@@ -387,6 +395,14 @@ BENCHMARKS = [
               "(`solution_gradient`, two linear solves) against one Newton solve of the periodic "
               "state on the same grid from rest and against the tolerance-driven solve.",
               full_model_gradient_rows),
+    Benchmark("bench_full_model_optimum", "The full-model optimiser against the space's size",
+              "python benchmarks/bench_full_model_optimum.py",
+              "CPU time (one process, one BLAS thread) of one `gs.full_model.optimize` call at "
+              "eps = 1 on `SegmentBasis(p)`, split into the model's part (the periodic-state "
+              "solves and the adjoint gradients, which do not see the number of coordinates) "
+              "and the rest (the SQP steps with the dense weak Hessian, O(n^2) per CG "
+              "iteration, the pull-back of the gradients, the start).",
+              full_model_optimum_rows),
     Benchmark("bench_single", "One evaluation: the single-call path",
               "python benchmarks/bench_single.py",
               "CPU time per call (best of alternated rounds, after warm-up) of `gs.evaluate` "

@@ -19,10 +19,10 @@ def fd_order(d, control="ansatz optimum"):
     return float(np.log2(g.err_P2.iloc[-2] / g.err_P2.iloc[-1]))
 
 
-def _orders(orders, method):
-    """The observed orders of one method: 'a' or 'a to b'."""
-    o = orders[orders.method == method].observed_order_V
-    lo, hi = sig(o.min(), 2), sig(o.max(), 2)
+def _rates(orders, method):
+    """The convergence rates of one method (decades of error per unit of size): 'a' or 'a to b'."""
+    r = orders[orders.method == method].rate_V.dropna() / math.log(10)
+    lo, hi = sig(r.min(), 2), sig(r.max(), 2)
     return lo if lo == hi else f"{lo} to {hi}"
 
 
@@ -32,10 +32,11 @@ def _outside(rows):
     return ": " + "; ".join(cases) if cases else ""
 
 
-ORDER_METHODS = {"package cells":
-                 "package: graded cells N (steps 4x the default), against the reference",
-                 "package steps":
-                 "package: time steps on the default cells, against 8x the steps",
+ORDER_METHODS = {"package degree":
+                 "package: degree p on the control's elements (fine time grid), against the "
+                 "reference's finest",
+                 "package time points":
+                 "package: Nt time points (degree 14), against the reference's finest",
                  "reference degree": "reference: degree n, against its degree 20"}
 
 
@@ -114,7 +115,8 @@ def values(data):
                  f"{len(fo)} optima, lambda = {lam(fo.lam.min())} to {lam(fo.lam.max())}, "
                  f"eps = {sig(fo.eps.min(), 2)} to {sig(fo.eps.max(), 2)}",
                  f"<V> within {sci(fo.V_rel_diff.abs().max(), 2)}, cost within "
-                 f"{sci(fo.cost_rel_diff.abs().max(), 2)}", "1e-4 (the default grid's)",
+                 f"{sci(fo.cost_rel_diff.abs().max(), 2)}",
+                 "1e-4 (the default tolerance) and each optimum's error estimate",
                  "`test_full_model_reference.py::"
                  "test_package_default_keeps_its_tolerance_against_the_reference`"])
     grad = data("validation_full_model_gradient")
@@ -157,15 +159,17 @@ def values(data):
     order_rows = []
     for (x, e, method), g in orders.groupby(["lam", "eps", "method"], sort=False):
         errs = ", ".join(f"{int(r.size)}: {sci(abs(r.V_rel_err), 1)}" for r in g.itertuples())
-        o = g.observed_order_V.iloc[0] if "observed_order_V" in g else float("nan")
+        rate = g.rate_V.iloc[0]
         order_rows.append([lam(x), sig(e, 2), ORDER_METHODS[method], errs,
-                           "exponential" if method == "reference degree" or not math.isfinite(o)
-                           else sig(o, 2)])
+                           sig(rate / math.log(10), 2) if math.isfinite(rate) else "–"])
+    fe = fo.dropna(subset=["error_estimate"]) if "error_estimate" in fo else fo.iloc[:0]
     return dict(fm_orders=table([r"$\lambda$", r"$\epsilon$", "discretisation",
                                  r"size: relative error in $\langle V\rangle$",
-                                 "observed order"], order_rows),
-                fm_cell_order=_orders(orders, "package cells"),
-                fm_step_order=_orders(orders, "package steps"),
+                                 "decades per unit of size"], order_rows),
+                fm_degree_rate=_rates(orders, "package degree"),
+                fm_time_rate=_rates(orders, "package time points"),
+                fm_est_n=len(fe), fm_est_within=int(fe.within_estimate.astype(bool).sum()),
+                fm_est_max=sci(fe.error_estimate.max(), 1) if len(fe) else "–",
                 fm_ref_err=sci(orders[(orders.method == "reference degree")
                                       & (orders["size"] == 16)].V_rel_err.abs().max(), 1),
                 fm_V_within=bool((fo.V_rel_diff.abs() <= 1e-4).all()), fm_n=len(fo),
