@@ -15,9 +15,9 @@ Orders (``--orders``, at lambda = 1e4 and 1e6, eps = 1): the spectral-element so
 p = 4 .. 12 on the control's elements (time points fixed at the finest level's) and at Nt = 9 ..
 41 time points (degree fixed at 14), and the reference at degrees n = 6 .. 16, each against the
 reference's finest run (degree 20, rtol 1e-10).  All three converge exponentially: the table
-lists the errors, and ``rate_V`` is the least-squares slope of ``-ln |error|`` against the size
-(per unit of degree or per time point) over the sizes whose error is above the floor of the
-comparison (:data:`RATE_FLOOR`).
+lists the errors of <V> and of the cost, and ``rate`` is the least-squares slope of ``-ln`` of
+the larger of the two against the size (per unit of degree or per time point) over the sizes
+where it is above the floor of the comparison (:data:`RATE_FLOOR`).
 
 The optima are checked on ``--workers`` processes.  Writes ``full_model_optimum_reference.csv``
 and (``--orders``) ``full_model_optimum_reference_orders.csv`` to the output folder (results/ by
@@ -109,9 +109,9 @@ def orders(ctrl, lam, eps):
         add("reference degree", n, st.mean_V, st.cost)
     table = pd.DataFrame(rows)
     for method, g in table.groupby("method"):
-        err = np.abs(g.V_rel_err.to_numpy())
+        err = np.maximum(np.abs(g.V_rel_err.to_numpy()), np.abs(g.cost_rel_err.to_numpy()))
         keep = err > RATE_FLOOR[method]
-        table.loc[g.index, "rate_V"] = (
+        table.loc[g.index, "rate"] = (
             -np.polyfit(g["size"].to_numpy()[keep], np.log(err[keep]), 1)[0]
             if keep.sum() >= 2 else None)
     return table

@@ -46,7 +46,8 @@ def values(data):
     thr = s[s.kind == "gain threshold"]
     t_rows = [[lam(r.lam), "–" if np.isnan(r["eps_gain_0.01"]) else sig(r["eps_gain_0.01"], 2),
                "–" if np.isnan(r["eps_gain_0.1"]) else sig(r["eps_gain_0.1"], 2),
-               sig(r.largest_eps, 2)] for _, r in thr.iterrows()]
+               sig(r.largest_eps, 2), _density_range(cell[(r.lam, r.largest_eps)])]
+              for _, r in thr.iterrows()]
     ends = []
     for x in lams:
         last = t[t.lam == x].iloc[-1]
@@ -70,8 +71,8 @@ def values(data):
         growth_table=table([r"$\epsilon$", r"exponent, $10^4 \ldots 10^6$"]
                            + [rf"${tex_lam(a)} \to {tex_lam(b)}$" for a, b in pairs], g_rows),
         star_exp=sig(growth.P2_star_exponent.iloc[0], 3) if len(growth) else "–",
-        threshold_table=table([r"$\lambda$", "gain 1 %", "gain 10 %", r"largest $\epsilon$"],
-                              t_rows),
+        threshold_table=table([r"$\lambda$", "gain 1 %", "gain 10 %", r"largest $\epsilon$",
+                               r"$\rho/\tilde\rho$ there (min to max)"], t_rows),
         structure_table=table([r"$\lambda$", r"$\epsilon$", r"$d_{50}/\lvert\kappa\rvert^{-1/2}$",
                                "chemical share of the amplitude", "chemical cost / cost",
                                r"travelling $s_1$", r"travelling $u_1$"], st_rows),
@@ -98,7 +99,12 @@ def values(data):
         cpu_eps1=_cpu_range(ok, 1.0), cpu_top=_cpu_range(ok, float(ok.eps.max())),
         it_eps1=_range(ok[ok.eps == 1.0].iterations),
         it_top=_range(ok[ok.eps == ok.eps.max()].iterations),
+        nt_eps1=_range(ok[ok.eps == 1.0].Nt), nt_top=_range(ok[ok.eps == ok.eps.max()].Nt),
     )
+
+
+def _density_range(row):
+    return f"{sig(row.rho_min, 2)} to {sig(row.rho_max, 2)}"
 
 
 def _range(values):

@@ -21,9 +21,22 @@ def fd_order(d, control="ansatz optimum"):
 
 def _rates(orders, method):
     """The convergence rates of one method (decades of error per unit of size): 'a' or 'a to b'."""
-    r = orders[orders.method == method].rate_V.dropna() / math.log(10)
+    r = orders[orders.method == method].rate.dropna() / math.log(10)
     lo, hi = sig(r.min(), 2), sig(r.max(), 2)
     return lo if lo == hi else f"{lo} to {hi}"
+
+
+def _range_of(values):
+    """'a to b' of the values (two significant digits); '–' without any."""
+    if not len(values):
+        return "–"
+    lo, hi = sig(values.min(), 2), sig(values.max(), 2)
+    return lo if lo == hi else f"{lo} to {hi}"
+
+
+def _larger_error(rows):
+    """The largest relative error of <V> or of the cost over the rows."""
+    return max(rows.V_rel_err.abs().max(), rows.cost_rel_err.abs().max())
 
 
 def _outside(rows):
@@ -158,13 +171,14 @@ def values(data):
     orders = data("full_model_optimum_reference_orders")
     order_rows = []
     for (x, e, method), g in orders.groupby(["lam", "eps", "method"], sort=False):
-        errs = ", ".join(f"{int(r.size)}: {sci(abs(r.V_rel_err), 1)}" for r in g.itertuples())
-        rate = g.rate_V.iloc[0]
+        errs = "; ".join(f"{int(r.size)}: {sci(abs(r.V_rel_err), 1)} / {sci(abs(r.cost_rel_err), 1)}"
+                         for r in g.itertuples())
+        rate = g.rate.iloc[0]
         order_rows.append([lam(x), sig(e, 2), ORDER_METHODS[method], errs,
                            sig(rate / math.log(10), 2) if math.isfinite(rate) else "–"])
     fe = fo.dropna(subset=["error_estimate"]) if "error_estimate" in fo else fo.iloc[:0]
     return dict(fm_orders=table([r"$\lambda$", r"$\epsilon$", "discretisation",
-                                 r"size: relative error in $\langle V\rangle$",
+                                 r"size: relative error in $\langle V\rangle$ / in the cost",
                                  "decades per unit of size"], order_rows),
                 fm_degree_rate=_rates(orders, "package degree"),
                 fm_time_rate=_rates(orders, "package time points"),
@@ -172,6 +186,11 @@ def values(data):
                 fm_est_max=sci(fe.error_estimate.max(), 1) if len(fe) else "–",
                 fm_ref_err=sci(orders[(orders.method == "reference degree")
                                       & (orders["size"] == 16)].V_rel_err.abs().max(), 1),
+                fm_ref_check=sci(_larger_error(orders[(orders.method == "reference degree")
+                                 & (orders["size"] == int(fo.ref_degree.iloc[0]))]), 1),
+                fm_ref_degree=int(fo.ref_degree.iloc[0]),
+                fm_est_ratio=_range_of(fe.error_estimate / np.maximum(
+                    fe.V_rel_diff.abs(), fe.cost_rel_diff.abs())),
                 fm_V_within=bool((fo.V_rel_diff.abs() <= 1e-4).all()), fm_n=len(fo),
                 fm_V_sign=("low" if (fo.V_rel_diff < 0).all() else
                            "high" if (fo.V_rel_diff > 0).all() else "of either sign"),
