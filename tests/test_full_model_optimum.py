@@ -181,6 +181,26 @@ def test_optimiser_rejects_points_that_leave_the_density_range():
     assert opts["rho_floor"] < g.solution.rho_min and g.solution.rho_max < opts["rho_ceiling"]
 
 
+def test_start_without_periodic_state_is_rescaled_from_a_fraction():
+    """A weak optimum whose own periodic state leaves the density range (here: rho_floor just
+    above its density's minimum at eps = 3) while the gait rescaled to a lower cost stays in
+    it: the rescaling starts from half of it, the result holds the cost and is a KKT point at
+    least as fast as the rescaled gait, and the unscaled values are None."""
+    basis, lam, eps, grid = gs.Basis(L=1), 100.0, 3.0, (25, 8)
+    weak = gs.optimize(basis, lam).control
+    full = fm.periodic_state(weak, lam, eps, grid=grid)
+    half = fm.periodic_state(weak.scaled(0.5), lam, eps, grid=grid)
+    floor = 0.5 * (full.rho_min + half.rho_min)
+    with pytest.raises(gs.full_model.DensityCollapseError):
+        fm.periodic_state(weak, lam, eps, grid=grid, rho_floor=floor)
+    g = optimize(basis, lam, eps, cost=0.1, grid=grid, rho_floor=floor)
+    assert g.success, g.message
+    assert abs(g.cost - 0.1) < 1e-6 and g.amplitude <= 1 + 1e-6
+    assert g.weak_mean_V is None and g.weak_cost is None
+    assert g.weak_mean_V_at_cost is not None and g.gain >= 1.0
+    assert g.solution.rho_min > floor
+
+
 def test_optimiser_rejects_a_trial_point_without_periodic_state():
     """A trial point where Newton's method fails (here forced by max_iterations = 1) gets no
     value, is counted, and has no gradient."""

@@ -21,7 +21,11 @@ exact where the space contains it, e.g. the basis of
 optimum (:func:`gaitsearch.optimize`).  It is rescaled by one factor to the full-model cost
 (:func:`_at_cost`): that gait, ``weak_mean_V_at_cost``, is the comparison, and where its
 amplitude is within the bound it is feasible, so the result is never worse (should the
-iteration end below it, the rescaled gait itself is returned, with ``success`` False).
+iteration end below it, the rescaled gait itself is returned, with ``success`` False).  At large
+eps the weak optimum itself may have no periodic state (the density leaves its range, or
+Newton's method fails) while the rescaled one, smaller where the full-model cost exceeds the
+weak one, has: the rescaling then starts from the largest of :data:`START_FRACTIONS` of it
+that has one.
 
 Method (:mod:`gaitsearch.full_model.sqp`): trust-region SQP with the exact adjoint gradients
 and the weak problem's Hessians as the model, SR1 from their end where they reach no KKT
@@ -60,6 +64,8 @@ from gaitsearch.optimization.certified import optimize as weak_optimize
 from gaitsearch.optimization.continuum import continuum_optimum
 
 MAX_ROUNDS = 3
+#: multiples of the weak optimum the rescaling starts from, the largest with a periodic state
+START_FRACTIONS = (1.0, 0.5, 0.25)
 
 
 @dataclass(frozen=True)
@@ -74,14 +80,15 @@ class FullModelGait:
         Its coordinates in the space (:class:`ControlSpace`).
     mean_V : float
         Its full-model ``<V>``.
-    weak_mean_V : float
+    weak_mean_V : float or None
         The full model's ``<V>`` of the weak optimum (the start, unscaled) at the same eps.
     cost, amplitude : float
         The constraint values reached: ``C / eps**2`` (full model) and ``<f1**2 + u1**2>``.
     cost_error : float
         ``|C / eps**2 - cost|``, the cost constraint's violation.
-    weak_cost : float
-        ``C / eps**2`` of the weak optimum at this eps.
+    weak_cost : float or None
+        ``C / eps**2`` of the weak optimum at this eps; with ``weak_mean_V`` None where it has
+        no periodic state there (module docstring, Start).
     weak_mean_V_at_cost, weak_amplitude_at_cost : float or None
         The full model's ``<V>`` and the amplitude of the weak optimum rescaled (by one factor)
         to the same full-model cost: the comparison at equal cost (its amplitude may exceed
@@ -122,11 +129,11 @@ class FullModelGait:
     control: object
     x: np.ndarray
     mean_V: float
-    weak_mean_V: float
+    weak_mean_V: Optional[float]
     cost: float
     amplitude: float
     cost_error: float
-    weak_cost: float
+    weak_cost: Optional[float]
     weak_mean_V_at_cost: Optional[float]
     weak_amplitude_at_cost: Optional[float]
     weak_control: object
@@ -214,16 +221,17 @@ def optimize(basis, lam, eps, cost=0.5, amplitude=1.0, *, start=None, max_iter=2
     fixed_grid = grid is not None
     if fixed_grid:
         options = {**options, "grid": grid}
-        weak_sol = periodic_state(space.control(xw), lam, eps, **options)
+        sigma0, weak_sol = _weak_state(space, xw, lam, eps, options)
     else:
-        weak_sol = periodic_state(space.control(xw), lam, eps, tol=tol, **options)
+        sigma0, weak_sol = _weak_state(space, xw, lam, eps, {**options, "tol": tol})
         options = {**options, "grid": (weak_sol.grid[0], weak_sol.mesh.p)}
+    unscaled = weak_sol if sigma0 == 1.0 else None
     try:
-        scale, scaled = _at_cost(space.control(xw), lam, eps, cost, weak_sol, options)
+        scale, scaled = _at_cost(space.control(xw), lam, eps, cost, weak_sol, options, sigma0)
         xs = scale * xw
         V_at_cost, A_at_cost = scaled.mean_V, space.amplitude(xs)
     except FullModelError:
-        xs, V_at_cost, A_at_cost = xw, None, None
+        xs, V_at_cost, A_at_cost = sigma0 * xw, None, None
     # start feasible where the rescaled gait is within the bound; else on the bound
     x = xs if A_at_cost is None or A_at_cost <= amplitude else xs * np.sqrt(
         amplitude / A_at_cost)
@@ -258,9 +266,11 @@ def optimize(basis, lam, eps, cost=0.5, amplitude=1.0, *, start=None, max_iter=2
             estimate = check.error_estimate
             break
         options = {**options, "grid": (max(Nt, check.grid[0]), max(p, check.mesh.p))}
-        weak_sol = periodic_state(space.control(xw), lam, eps, **options)
+        weak_sol = periodic_state(space.control(sigma0 * xw), lam, eps, **options)
+        unscaled = weak_sol if sigma0 == 1.0 else None
         if V_at_cost is not None:
-            scale, scaled = _at_cost(space.control(xw), lam, eps, cost, weak_sol, options)
+            scale, scaled = _at_cost(space.control(xw), lam, eps, cost, weak_sol, options,
+                                     sigma0)
             V_at_cost = scaled.mean_V
     sol = prob.solution(x)
     A_x = space.amplitude(x)
@@ -276,9 +286,11 @@ def optimize(basis, lam, eps, cost=0.5, amplitude=1.0, *, start=None, max_iter=2
         estimate = None
         A_x, cost_error = space.amplitude(xs), abs(sol.cost / eps**2 - cost)
     return FullModelGait(
-        control=sol.control, x=x, mean_V=sol.mean_V, weak_mean_V=weak_sol.mean_V,
+        control=sol.control, x=x, mean_V=sol.mean_V,
+        weak_mean_V=None if unscaled is None else unscaled.mean_V,
         cost=sol.cost / eps**2, amplitude=A_x, cost_error=cost_error,
-        weak_cost=weak_sol.cost / eps**2, weak_mean_V_at_cost=V_at_cost,
+        weak_cost=None if unscaled is None else unscaled.cost / eps**2,
+        weak_mean_V_at_cost=V_at_cost,
         weak_amplitude_at_cost=A_at_cost, weak_control=weak_ctrl, weak_P2=weak_P2,
         P2=float(x @ space.P @ x),
         kkt_residual=res, mu=mu, nu=nu, amplitude_active=active, error_estimate=estimate,
@@ -302,9 +314,21 @@ def _weak_start(space, start):
     return g.control, g.P2
 
 
-def _at_cost(ctrl, lam, eps, cost, sol, options):
+def _weak_state(space, xw, lam, eps, options):
+    """``(sigma, state)``: the periodic state of the largest multiple ``sigma`` of the weak
+    optimum in :data:`START_FRACTIONS` that has one (module docstring, Start); the last error
+    where none has."""
+    for sigma in START_FRACTIONS:
+        try:
+            return sigma, periodic_state(space.control(sigma * xw), lam, eps, **options)
+        except FullModelError as exc:
+            error = exc
+    raise error
+
+
+def _at_cost(ctrl, lam, eps, cost, sol, options, sigma=1.0):
     """``(sigma, state)`` with the full-model cost of ``sigma * ctrl`` equal to ``cost eps^2``
-    to 1e-10 relative.
+    to 1e-10 relative, from ``sol``, the state of ``sigma * ctrl`` for the given sigma.
 
     The cost is smooth and increasing in sigma but far from ``sigma^2`` beyond the breakdown
     amplitude, where a secant on the cost itself jumps out of the density range.  So: a secant
@@ -313,7 +337,7 @@ def _at_cost(ctrl, lam, eps, cost, sol, options):
     would leave it); SolverError if 40 solves do not reach the cost."""
     target = cost * eps**2
     lo = hi = prev = None                 # (log sigma, log ratio): below, above, last
-    x = 0.0
+    x = float(np.log(sigma))
     for _ in range(40):
         r = float(np.log(sol.cost / target))
         if abs(r) <= 1e-10:
