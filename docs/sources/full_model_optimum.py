@@ -100,6 +100,9 @@ def values(data):
         it_eps1=_range(ok[ok.eps == 1.0].iterations),
         it_top=_range(ok[ok.eps == ok.eps.max()].iterations),
         nt_eps1=_range(ok[ok.eps == 1.0].Nt), nt_top=_range(ok[ok.eps == ok.eps.max()].Nt),
+        weak_cost_top=sig(top_lam_row(ok, max).weak_cost, 3),
+        weak_amp_top=sig(top_lam_row(ok, max).weak_amplitude_at_cost, 2),
+        all_active=bool(ok.amplitude_active.astype(str).eq("True").all()),
     )
 
 
