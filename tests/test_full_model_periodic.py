@@ -191,7 +191,7 @@ def test_large_amplitude_preconditioner_inverts_the_cyclic_implicit_euler_operat
     st.terms(st.pack(sol.deviation, sol.V))
     assert st.log_range > newton.SWEEP_LOG_RANGE
     dt = st.period / st.Nt
-    sw = PeriodicSweep(st.A, st.b, st.c, st.d, st.index, st.W, dt)
+    sw = PeriodicSweep(st.A, st.b, st.c, st.d, st.index, st.mesh.weights, dt)
     rng = np.random.default_rng(3)
     xv, xV = rng.standard_normal((15, st.N)), rng.standard_normal(15)
     yv, yV = np.empty_like(xv), np.empty_like(xV)

@@ -77,7 +77,7 @@ class SpaceTime:
         self.index = np.ascontiguousarray(mesh.index, dtype=np.int64)
         self.nk = (Nt + 1) // 2
         self.freq = self.omega * np.arange(self.nk)
-        self.Dt, self.F, self.Finv = fourier_matrices(Nt, self.omega)
+        self._ik = 1j * self.freq[:, None]
         self.scale = np.concatenate([np.tile(1.0 / self.W, Nt), np.ones(Nt + self.mass)])
         E, P1 = mesh.E, mesh.p + 1
         self.G = np.empty((Nt, self.N))
@@ -102,8 +102,8 @@ class SpaceTime:
         return np.concatenate([np.ravel(v), V] + ([[mu]] if self.mass else []))
 
     def dt(self, v):
-        """The Fourier collocation derivative along axis 0 (Nt odd)."""
-        return self.Dt @ v
+        """The Fourier collocation derivative along axis 0 (Nt odd: no Nyquist frequency)."""
+        return np.fft.irfft(self._ik * np.fft.rfft(v, axis=0), n=self.Nt, axis=0)
 
     # --- equations ----------------------------------------------------------------------
     def terms(self, X, jacobian=True):
@@ -161,8 +161,8 @@ class SpaceTime:
         :data:`SWEEP_LAM_T`, else the time-averaged Jacobian (:mod:`~gaitsearch.full_model.
         precondition`)."""
         if self.lam * self.period >= SWEEP_LAM_T and self.log_range > SWEEP_LOG_RANGE:
-            self._sweep = PeriodicSweep(self.A, self.b, self.c, self.d, self.index, self.W,
-                                        self.period / self.Nt)
+            self._sweep = PeriodicSweep(self.A, self.b, self.c, self.d, self.index,
+                                        self.mesh.weights, self.period / self.Nt)
             return
         self._sweep = None
         E, p = self.mesh.E, self.mesh.p
@@ -177,6 +177,15 @@ class SpaceTime:
                             f["Minv"], f["Z"], f["C"], f["Sinv"])
         self._factors = f
 
+    def merit(self, R, pR=None):
+        """The norm Newton's line search reduces: with the sweep preconditioner the
+        preconditioned residual ``|P^-1 R|`` (an estimate of the distance to the solution; the
+        scaled residual, dominated by the stiff reaction rows at a large density, would take
+        steps of a few percent there), else the scaled residual."""
+        if self._sweep is None:
+            return float(np.linalg.norm(self.scale * R))
+        return float(np.linalg.norm(self.psolve(R) if pR is None else pR))
+
     def psolve(self, r, transposed=False):
         """The preconditioner's solve (its conjugate-transposed per frequency: the transpose
         in time)."""
@@ -186,31 +195,18 @@ class SpaceTime:
         if self._sweep is not None:
             xv, xV = self._sweep.solve(rv, rV, transposed)
             return np.concatenate([xv.ravel(), xV])
-        Rh = self.F @ np.concatenate([rv, rV[:, None]], axis=1)
+        Rh = np.fft.rfft(np.concatenate([rv, rV[:, None]], axis=1), axis=0)
         if self.mass:
             Rh = np.concatenate([Rh, np.zeros((self.nk, 1), complex)], axis=1)
             Rh[0, N + 1] = Nt * r[-1] if not transposed else r[-1]
         Xh = np.empty_like(Rh)
         f = self._factors
         precondition.solve(f["Minv"], f["Z"], f["C"], f["Sinv"], Rh, Xh, transposed)
-        X = (self.Finv @ Xh[:, :N + 1]).real
+        X = np.fft.irfft(Xh[:, :N + 1], n=Nt, axis=0)
         out = [X[:, :N].ravel(), X[:, N]]
         if self.mass:
             out.append([Xh[0, N + 1].real / Nt if not transposed else Xh[0, N + 1].real])
         return np.concatenate(out)
-
-
-def fourier_matrices(Nt, omega):
-    """For Nt (odd) points of a period: the collocation derivative ``Dt`` (Nt, Nt), the
-    discrete Fourier transform to the frequencies 0..(Nt-1)/2 ``F`` (rfft's) and its inverse
-    ``Finv`` (real part taken: irfft's)."""
-    n = np.arange(Nt)
-    k = np.arange((Nt + 1) // 2)
-    F = np.exp(-2j * np.pi * np.outer(k, n) / Nt)
-    c = np.where(k == 0, 1.0, 2.0) / Nt
-    Finv = (np.exp(2j * np.pi * np.outer(n, k) / Nt) * c[None, :])
-    Dt = (Finv * (1j * omega * k)[None, :]) @ F
-    return np.ascontiguousarray(Dt.real), F, Finv
 
 
 def solve(st: SpaceTime, X0=None, *, newton_tol=NEWTON_TOL, max_iterations=MAX_ITERATIONS,
@@ -222,21 +218,19 @@ def solve(st: SpaceTime, X0=None, *, newton_tol=NEWTON_TOL, max_iterations=MAX_I
     if not st.terms(X):
         raise SolverError("full model: the start has a non-positive density")
     R = st.residual(X)
-    sR = st.scale * R
-    norm = float(np.linalg.norm(sR))
     total = 0
-    S, Sinv = st.scale, 1.0 / st.scale
-    eta, prev_norm, history = ETA_MAX, None, []
+    eta, ratio, history = ETA_MAX, None, []
     for it in range(1, max_iterations + 1):
         st.factor()
-        if prev_norm is not None:               # Eisenstat & Walker (1996), choice 2
-            eta_new = 0.9 * (norm / prev_norm) ** 2
+        pR = st.psolve(R)
+        norm = st.merit(R, pR)
+        if ratio is not None:                   # Eisenstat & Walker (1996), choice 2
+            eta_new = 0.9 * ratio ** 2
             if 0.9 * eta * eta > 0.1:
                 eta_new = max(eta_new, 0.9 * eta * eta)
             eta = min(ETA_MAX, max(eta_new, GMRES_TOL))
-        dX, k, _ = gmres(lambda z: st.psolve(st.jvp(z)), lambda q: q, -st.psolve(R), eta)
+        dX, k, _ = gmres(lambda z: st.psolve(st.jvp(z)), lambda q: q, -pR, eta)
         total += k
-        prev_norm = norm
         v, V, _ = st.unpack(X)
         dv, dV, _ = st.unpack(dX)
         step = 1.0
@@ -247,7 +241,7 @@ def solve(st: SpaceTime, X0=None, *, newton_tol=NEWTON_TOL, max_iterations=MAX_I
             Xn = X + step * dX
             if st.terms(Xn):
                 Rn = st.residual(Xn)
-                nn = float(np.linalg.norm(st.scale * Rn))
+                nn = st.merit(Rn)
                 if nn < norm or step * max(np.abs(dv).max(), 0) <= 1e-3 * (1 + np.abs(v).max()):
                     break
             step *= 0.5
@@ -255,8 +249,8 @@ def solve(st: SpaceTime, X0=None, *, newton_tol=NEWTON_TOL, max_iterations=MAX_I
             raise SolverError("full model: Newton's method made no progress (the residual "
                               f"{norm:.3g} did not fall along its step) for eps = {st.eps:g}, "
                               f"lam = {st.lam:g}")
-        X, R, norm = Xn, Rn, nn
-        sR = st.scale * R
+        ratio = nn / norm
+        X, R = Xn, Rn
         vn, Vn, _ = st.unpack(X)
         rel = max(step * np.abs(_shape_update(st, dv, vn)).max() / max(np.abs(vn).max(),
                                                                        1e-300),

@@ -34,6 +34,7 @@ P_START = 4
 P_STEP = 2
 MAX_LEVELS = 8
 CONTINUATION = (0.25, 0.5, 1.0)
+STEPS_FROM_START = 4
 FINITE_VOLUME_OPTIONS = {
     "tableau": "the solver has no time stepper (Fourier collocation in time)",
     "rho0": "start Newton from a nearby state with start=FullModelSolution",
@@ -170,16 +171,29 @@ def level(ctrl, eps, j):
 
 
 def time_points(ctrl, eps, j) -> int:
-    """Nt (odd) at level j: ``K (5 + 4 j)`` points per period, more at large eps (the
-    nonlinearity's harmonics: times ``max(1, 2 eps)``)."""
+    """Nt (odd) at level j: ``K (5 a + 4 j b)`` points per period, a = max(1, 2 eps) and
+    b = max(1, eps): more at large eps (the nonlinearity's harmonics), each level's increment
+    growing more slowly than the base (at large eps the degree in y, not Nt, limits the
+    accuracy)."""
     K = harmonics(ctrl)
-    n = int(math.ceil(K * (5 + 4 * j) * max(1.0, 2.0 * eps)))
+    n = int(math.ceil(K * (5 * max(1.0, 2.0 * eps) + 4 * j * max(1.0, eps))))
     return n + 1 - n % 2
 
 
 def first_level(tol) -> int:
     """The level to start from for a tolerance (its estimate compares it with the next)."""
     return max(0, int(math.ceil((math.log10(1.0 / tol) - 3.0) / 2.0)))
+
+
+def next_level(j, start) -> int:
+    """The level after j: j + 1, or one below the level a nearby ``start`` (a
+    FullModelSolution) was returned at where that is higher.  Along an eps ladder at a large
+    amplitude the levels between hardly ever agree to tol and cost more than the one the
+    answer comes from; the first level, coarse, takes Newton across the change of amplitude
+    at little cost, and a jump is never taken for agreement (the finer level is compared
+    with the next one)."""
+    j_start = (start.mesh.p - P_START) // P_STEP if start is not None and start.levels else 0
+    return max(j + 1, j_start - 1)
 
 
 def check_grid(grid, ctrl):
@@ -277,7 +291,7 @@ def periodic_state(ctrl, lam, eps, *, tol=DEFAULT_TOL, grid=None, start=None,
         X, it, kry = _solve(st, start, opts)
         return _solution(st, X, it, kry, None, ((Nt, mesh.p),))
     j = first_level(tol)
-    prev, levels, its, krys = None, [], 0, 0
+    prev, levels, its, krys, est = None, [], 0, 0, math.inf
     for _ in range(MAX_LEVELS):
         Nt, p = level(ctrl, eps, j)
         st = SpaceTime(ctrl, lam, eps, mesh_for(ctrl, p), Nt)
@@ -290,43 +304,56 @@ def periodic_state(ctrl, lam, eps, *, tol=DEFAULT_TOL, grid=None, start=None,
                       abs(sol.cost - prev.cost) / max(abs(sol.cost), 1e-300))
             if est <= tol:
                 return _solution(st, X, its, krys, est, tuple(levels))
-        prev, j = sol, j + 1
+        prev, j = sol, next_level(j, start)
     raise PeriodicStateError(f"full model: {MAX_LEVELS} resolution levels did not agree to tol = "
                       f"{tol:g} (last change {est:.3g}) for eps = {eps:g}, lam = {lam:g}")
 
 
 def _solve(st, start, opts):
-    """Newton from ``start`` (resampled) or from zero; from zero failing, by continuation in
-    eps (a quarter, a half of it, then eps; each solution scaled to start the next,
-    :func:`scaled`)."""
+    """Newton from ``start`` (resampled) or from zero; that failing, by continuation in eps:
+    from zero through a quarter and a half of eps, from a start at another amplitude through
+    :data:`STEPS_FROM_START` geometric steps from its eps (each solution scaled to start the
+    next, :func:`scaled`)."""
     X0 = None if start is None else resample(start, st)
     try:
         return solve(st, X0, **opts)
     except SolverError:
-        if start is not None:
+        if start is not None and start.eps == st.eps:
             raise
-    X, its, krys, prev_f = None, 0, 0, 1.0
-    for f in CONTINUATION:
-        sub = SpaceTime(st.ctrl, st.lam, f * st.eps, st.mesh, st.Nt)
+    if start is None:
+        X, prev, amplitudes = None, None, [f * st.eps for f in CONTINUATION]
+    else:
+        prev = start.eps
+        X = resample(start, SpaceTime(st.ctrl, st.lam, prev, st.mesh, st.Nt))
+        ratio = st.eps / prev
+        amplitudes = [prev * ratio ** (k / STEPS_FROM_START)
+                      for k in range(1, STEPS_FROM_START + 1)]
+        amplitudes[-1] = st.eps
+    its = krys = 0
+    for a in amplitudes:
+        sub = SpaceTime(st.ctrl, st.lam, a, st.mesh, st.Nt)
+        X0 = None
         if X is not None:
             v, V, _ = sub.unpack(X)
-            X0 = sub.pack(*scaled(v, V, f / prev_f))
+            X0 = sub.pack(*scaled(v, V, a / prev))
         X, it, kry = solve(sub, X0, **opts)
-        its, krys, prev_f = its + it, krys + kry, f
+        its, krys, prev = its + it, krys + kry, a
     return X, its, krys
 
 
 def resample(sol: FullModelSolution, st: SpaceTime) -> np.ndarray:
-    """The unknowns of ``sol`` on the grid of ``st``: in t by Fourier interpolation, in y by
-    the element polynomials (the same elements), scaled to the amplitude of ``st``
+    """The unknowns of ``sol`` on the grid of ``st``: ``log r`` in t by Fourier interpolation,
+    in y by the element polynomials (the same elements; the log keeps the density positive
+    between the nodes where it varies by a large factor), scaled to the amplitude of ``st``
     (:func:`scaled`)."""
-    v, V = sol.deviation, sol.V
+    ell, V = np.log1p(sol.deviation), sol.V
     if sol.mesh.E == st.mesh.E and np.array_equal(sol.mesh.d_start, st.mesh.d_start):
-        v = sol.mesh.interpolate(v, st.mesh)
+        ell = sol.mesh.interpolate(ell, st.mesh)
     else:
-        v = np.array([np.interp(st.mesh.y, np.r_[sol.y, 0.5], np.r_[row, row[0]]) for row in v])
-    v, V = _fourier_resample(v, st.Nt), _fourier_resample(V, st.Nt)
-    return st.pack(*scaled(v, V, st.eps / sol.eps))
+        ell = np.array([np.interp(st.mesh.y, np.r_[sol.y, 0.5], np.r_[row, row[0]])
+                        for row in ell])
+    ell, V = _fourier_resample(ell, st.Nt), _fourier_resample(V, st.Nt)
+    return st.pack(*scaled(np.expm1(ell), V, st.eps / sol.eps))
 
 
 def scaled(v, V, f):
