@@ -9,10 +9,11 @@ lambda in {0, 1, 10, 100}:
    density approaches zero (``min rho/rho_tilde <= 0.05``), where it piles up instead
    (``max rho/rho_tilde >= 20``: at lam > 0 the reaction has no positive equilibrium where
    ``u >= 1``), or where the solver gives up; against the weak-theory P2 (eq. (27), exact
-   spectral) and the eps -> 0 limit of the same discretisation (so the grid error is separated).
+   spectral) and the eps -> 0 limit of the same discretisation (``weak_limit``).
 2. **eps_10**: the amplitude at which the second-order prediction ``eps**2 P2`` is off by 10%
    (root of ``|<V>/(eps**2 P2) - 1| = 0.1``, bracketed by the sweep and refined by Brent's
-   method), with a grid check there (the same solve on a grid twice as fine in y and t).
+   method), with a resolution check there (the same solve at a hundred times smaller
+   tolerance).
 3. **Re-ranking.**  The top gaits of :func:`gaitsearch.random_search` in Basis(L=4, K=2), the two
    optima and the closed-form protocols (travelling and standing wave), ranked by P2 and by their
    full-model ``<V>/eps**2`` at eps in {0.5, 1, 2, 4}: is the weak-theory optimum still the best?
@@ -42,8 +43,9 @@ OUT = output_dir()
 LAMS = [0.0, 1.0, 10.0, 100.0]
 RERANK_LAMS = [0.0, 10.0, 100.0]
 RERANK_EPS = [0.5, 1.0, 2.0, 4.0]
-GRID = (96, 256)          # ~1e-4 for K = 1 gaits at eps <= 1; the grid check covers larger eps
-FINE = (192, 512)
+TOL = 1e-6               # relative tolerance of every full-model solve
+FINE_TOL = 1e-8          # the resolution check at eps_10
+FD_NY = 256              # nodes of the FD weak-theory P2 shown for comparison
 RHO_LOW, RHO_HIGH = 0.05, 20.0
 EPS_MAX = 40.0
 PAPER, RICH = gs.Basis(L=1, K=1), gs.Basis(L=4, K=2)
@@ -68,17 +70,18 @@ def fd_P2(ctrl, lam, Ny):
         return float("nan")
 
 
-def solve(ctrl, lam, eps, grid=GRID, rho0=None):
-    return fm.periodic_state(ctrl, lam, eps, grid=grid, rho0=rho0)
+def solve(ctrl, lam, eps, tol=TOL, start=None):
+    return fm.periodic_state(ctrl, lam, eps, tol=tol, start=start)
 
 
 def sweep(name, ctrl, lam, P2, eps_ladder):
-    """<V>/eps^2 along the ladder until rho approaches zero, piles up, or the solver fails."""
-    rows, rho0, stop = [], None, "eps_max"
-    P2_grid = fm.weak_limit(ctrl, lam, grid=GRID)
+    """<V>/eps^2 along the ladder until rho approaches zero, piles up, or the solver fails;
+    each rung started from the one below.  Returns the rows, why it stopped and the solutions."""
+    rows, sols, prev, stop = [], [], None, "eps_max"
+    P2_grid = fm.weak_limit(ctrl, lam, tol=TOL)
     for eps in eps_ladder:
         try:
-            sol = solve(ctrl, lam, eps, rho0=rho0)
+            sol = solve(ctrl, lam, eps, start=prev)
         except fm.DensityCollapseError:
             stop = "collapse (solver)"
             break
@@ -88,24 +91,26 @@ def sweep(name, ctrl, lam, P2, eps_ladder):
         except fm.FullModelError as exc:
             stop = f"solver: {type(exc).__name__}"
             break
-        rho0 = sol.rho[0]
+        prev = sol
+        sols.append(sol)
         ev = gs.evaluate(ctrl, lam)
         rows.append(dict(lam=lam, gait=name, eps=eps, P2=P2, P2_grid=P2_grid,
                          V_over_eps2=sol.P2_estimate, ratio=sol.P2_estimate / P2,
                          ratio_grid=sol.P2_estimate / P2_grid, C_over_eps2=sol.C2_estimate,
                          C2=ev.C2, rho_min=sol.rho_min, rho_max=sol.rho_max,
-                         periods=sol.periods, substeps=sol.max_substeps))
+                         newton_iterations=sol.iterations, Nt=sol.grid[0], p=sol.mesh.p))
         if sol.rho_min <= RHO_LOW:
             stop = f"rho_min <= {RHO_LOW}"
             break
         if sol.rho_max >= RHO_HIGH:
             stop = f"rho_max >= {RHO_HIGH}"
             break
-    return rows, stop
+    return rows, stop, sols
 
 
-def eps_at_10_percent(name, ctrl, lam, P2, rows):
-    """Root of |<V>/(eps^2 P2) - 1| = 0.1 bracketed by the sweep, refined by Brent's method."""
+def eps_at_10_percent(name, ctrl, lam, P2, rows, sols):
+    """Root of |<V>/(eps^2 P2) - 1| = 0.1 bracketed by the sweep, refined by Brent's method
+    (each trial started from the rung below the bracket)."""
     dev = np.array([r["ratio"] - 1 for r in rows])
     dev_grid = np.array([r["ratio_grid"] - 1 for r in rows])
     eps = np.array([r["eps"] for r in rows])
@@ -113,9 +118,8 @@ def eps_at_10_percent(name, ctrl, lam, P2, rows):
     out = dict(lam=lam, gait=name, P2=P2, eps_10=np.nan, side="", ratio_at_eps_10=np.nan,
                grid_check=np.nan, rho_min_at_eps_10=np.nan, rho_max_at_eps_10=np.nan,
                correction_coeff=np.nan, order=np.nan)
-    # the leading correction from the small-eps end of the sweep, against the eps -> 0 limit on
-    # the same grid (the grid error, ~1e-4, is as large as the correction at eps = 0.1):
-    # ratio_grid - 1 ~ c eps^p
+    # the leading correction from the small-eps end of the sweep, against the eps -> 0 limit of
+    # the same discretisation: ratio_grid - 1 ~ c eps^p
     small = [(e, d) for e, d in zip(eps, dev_grid) if e <= 0.45]
     if len(small) >= 3:
         (e1, d1), (e2, d2) = small[0], small[2]
@@ -125,9 +129,11 @@ def eps_at_10_percent(name, ctrl, lam, P2, rows):
         return out
     i = hit[0]
     sign = math.copysign(1.0, dev[i])
-    f = lambda e: solve(ctrl, lam, e).P2_estimate / P2 - 1 - 0.1 * sign  # noqa: E731
+    start = sols[i - 1]
+    f = lambda e: solve(ctrl, lam, e, start=start).P2_estimate / P2 - 1 - 0.1 * sign  # noqa: E731
     e10 = brentq(f, eps[i - 1], eps[i], xtol=1e-3 * eps[i], rtol=1e-4)
-    sol, fine = solve(ctrl, lam, e10), solve(ctrl, lam, e10, grid=FINE)
+    sol = solve(ctrl, lam, e10, start=start)
+    fine = solve(ctrl, lam, e10, tol=FINE_TOL, start=sol)
     out.update(eps_10=e10, side="above" if sign > 0 else "below",
                ratio_at_eps_10=sol.P2_estimate / P2,
                grid_check=abs(fine.P2_estimate - sol.P2_estimate) / abs(fine.P2_estimate),
@@ -153,10 +159,10 @@ def rerank(lam, n_search, seed):
     rows = []
     for label, ctrl in cands:
         ev = gs.evaluate(ctrl, lam)
-        grid = (GRID[0] * ctrl.basis.K, GRID[1])
-        for eps in RERANK_EPS:
+        prev = None
+        for eps in RERANK_EPS:                  # increasing: each started from the one before
             try:
-                sol = solve(ctrl, lam, eps, grid=grid)
+                sol = prev = solve(ctrl, lam, eps, start=prev)
                 V, C, rmin, rmax = sol.P2_estimate, sol.C2_estimate, sol.rho_min, sol.rho_max
             except fm.FullModelError as exc:
                 V = C = rmin = rmax = np.nan
@@ -235,14 +241,14 @@ def main(argv=None):
                 print(f"lam = {lam:6g}  {name}: the same gait as {twin} (P2 = {P2:.5f})")
                 continue
             seen[name] = P2
-            rows, stop = sweep(name, ctrl, lam, P2, eps_ladder)
+            rows, stop, sols = sweep(name, ctrl, lam, P2, eps_ladder)
             for r in rows:
                 r["stop"] = stop
             sweep_rows += rows
-            e10 = eps_at_10_percent(name, ctrl, lam, P2, rows)
+            e10 = eps_at_10_percent(name, ctrl, lam, P2, rows, sols)
             e10.update(stop=stop, eps_last=rows[-1]["eps"] if rows else np.nan,
                        P2_grid=rows[0]["P2_grid"] if rows else np.nan,
-                       P2_fd=fd_P2(ctrl, lam, GRID[1]))
+                       P2_fd=fd_P2(ctrl, lam, FD_NY))
             eps10_rows.append(e10)
             print(f"lam = {lam:6g}  {name}: P2 = {P2:.5f}, eps -> 0 on grid {e10['P2_grid']:.5f}; "
                   f"correction ~ {e10['correction_coeff']:+.4f} eps^{e10['order']:.2f}; "
@@ -270,7 +276,7 @@ def main(argv=None):
     rerank_df = pd.concat(rerank_frames, ignore_index=True)
 
     OUT.mkdir(parents=True, exist_ok=True)
-    params = dict(lams=lams, grid=GRID, fine=FINE, rho_low=RHO_LOW, rho_high=RHO_HIGH,
+    params = dict(lams=lams, tol=TOL, fine_tol=FINE_TOL, rho_low=RHO_LOW, rho_high=RHO_HIGH,
                   eps_ladder=eps_ladder, rerank_eps=RERANK_EPS, n_search=args.n_search,
                   quick=args.quick)
     paths = [stamp(sweep_df, OUT / "full_model_breakdown.csv", script=__file__, params=params),

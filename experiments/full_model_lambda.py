@@ -3,16 +3,16 @@
 For the continuum optimum (``gaitsearch.continuum_optimum``: the weak theory's optimum over every
 admissible control, a SegmentControl with edge layers of width ~lambda^-1/2 and f1 ~ lambda^(1/4)
 at the edges) at 13 lambdas from 0 to 1e6 (quick: 5), the full model (eqs. (12), (13);
-:mod:`gaitsearch.full_model`, driven by the control's own fields on the default grid, graded to
-``3 |kappa|^-1/2``) driven by ``eps (s1, u1)``; P2 and C2 are the control's own (exact, segment
-forms):
+:mod:`gaitsearch.full_model`: spectral elements at the control's own knots, relative tolerance
+``TOL`` on <V> and the cost) driven by ``eps (s1, u1)``, each solve started from the nearest
+solved amplitude below it; P2 and C2 are the control's own (exact, segment forms):
 
 1. **<V> against eps** on a geometric ladder from 0.05 (ratio 2^(1/4); quick 2^(1/2)) until the
    density leaves ``(RHO_FLOOR, RHO_CEILING) = (1e-3, 1e3)`` (DensityCollapseError /
    DensityBlowUpError) or the solver gives up; ``<V>/(eps^2 P2)`` and the full-model cost
    ``C/eps^2`` (eq. (18); ``-> C2`` of eq. (23)).
 2. **eps_10**: the amplitude at which ``eps^2 P2`` is 10% off (Brent on the ladder's bracket),
-   with a grid check there (the same solve with twice its cells and steps).
+   with a resolution check there (the same solve at a hundred times smaller tolerance).
 3. **eps_max**: the largest eps before the density leaves its range (bisection to 2%,
    ``eps_max_bound = "bisected"``).  Where the density stays in range over the whole ladder
    (``stop = "eps_max"``: up to EPS_MAX = 16, 8 in the quick mode) eps_max is only bounded
@@ -35,7 +35,6 @@ from ``GAITSEARCH_RESOLUTION``, :func:`_resolution.resolution`; quick: 5 lambdas
 2^(1/2); full: 13 lambdas, ratio 2^(1/4)).
 """
 import math
-import os
 import time
 from concurrent.futures import ProcessPoolExecutor
 
@@ -45,6 +44,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
+import threadpoolctl  # noqa: E402
 from scipy.optimize import brentq  # noqa: E402
 
 import gaitsearch as gs  # noqa: E402
@@ -60,6 +60,8 @@ RHO_FLOOR, RHO_CEILING = 1e-3, 1e3
 EPS0, EPS_MAX = 0.05, 16.0
 COSTS = [1e-2, 0.1, 0.5, 2.0]
 FIT_RANGES = [(1e2, 1e6), (1e4, 1e6)]
+TOL = 1e-4               # relative tolerance of every full-model solve on <V> and the cost
+RANGE_TOL = 1e-3         # the eps_max bisection asks only whether the density stays in range
 
 
 def settings(level):
@@ -68,43 +70,47 @@ def settings(level):
                 eps_top=EPS_MAX if full else EPS_MAX / 2, workers=2)
 
 
-def solve(ctrl, lam, eps, grid=None, rho0=None):
-    return fm.periodic_state(ctrl, lam, eps, grid=grid, rho0=rho0, rho_floor=RHO_FLOOR,
+def solve(ctrl, lam, eps, start=None, tol=TOL):
+    return fm.periodic_state(ctrl, lam, eps, tol=tol, start=start, rho_floor=RHO_FLOOR,
                              rho_ceiling=RHO_CEILING)
 
 
 def ladder(ctrl, lam, P2, step, eps_top):
-    """<V> along the eps ladder until the density leaves its range or the solver fails."""
-    rows, rho0, stop = [], None, "eps_max"
+    """<V> along the eps ladder until the density leaves its range or the solver fails;
+    each rung started from the one below.  Returns the rows, why it stopped, the first eps
+    not solved and the solutions."""
+    rows, sols, stop = [], [], "eps_max"
     eps = EPS0
     while eps <= eps_top * (1 + 1e-9):
         try:
-            sol = solve(ctrl, lam, eps, rho0=rho0)
+            sol = solve(ctrl, lam, eps, start=sols[-1] if sols else None)
         except fm.FullModelError as exc:
             stop = type(exc).__name__
             break
-        rho0 = sol.rho[0]
+        sols.append(sol)
         rows.append(dict(lam=lam, eps=eps, V=sol.mean_V, V_over_eps2=sol.P2_estimate,
                          ratio=sol.P2_estimate / P2, C=sol.cost, C_over_eps2=sol.C2_estimate,
-                         rho_min=sol.rho_min, rho_max=sol.rho_max, periods=sol.periods,
-                         substeps=sol.max_substeps))
+                         rho_min=sol.rho_min, rho_max=sol.rho_max,
+                         newton_iterations=sol.iterations, Nt=sol.grid[0], p=sol.mesh.p))
         eps *= step
-    return rows, stop, eps
+    return rows, stop, eps, sols
 
 
 def eps_max(ctrl, lam, ok, bad):
-    """Bisection (in log eps, to 2%) for the largest eps whose periodic state stays in range."""
-    while bad / ok > 1.02:
-        mid = math.sqrt(ok * bad)
+    """Bisection (in log eps, to 2%) for the largest eps whose periodic state stays in range;
+    ``ok`` the solution at the lower end (each trial starts from the largest solved below)."""
+    lo = ok.eps
+    while bad / lo > 1.02:
+        mid = math.sqrt(lo * bad)
         try:
-            solve(ctrl, lam, mid)
-            ok = mid
+            ok = solve(ctrl, lam, mid, start=ok, tol=RANGE_TOL)
+            lo = mid
         except fm.FullModelError:
             bad = mid
-    return ok
+    return lo
 
 
-def eps_10(ctrl, lam, P2, rows):
+def eps_10(ctrl, lam, P2, rows, sols):
     """Root of ``|<V>/(eps^2 P2) - 1| = 0.1`` bracketed by the ladder; NaN if not reached."""
     dev = np.array([r["ratio"] - 1 for r in rows])
     hit = np.flatnonzero(np.abs(dev) >= 0.1)
@@ -112,41 +118,41 @@ def eps_10(ctrl, lam, P2, rows):
         return math.nan, "", math.nan
     i = hit[0]
     sign = math.copysign(1.0, dev[i])
-    f = lambda e: solve(ctrl, lam, e).P2_estimate / P2 - 1 - 0.1 * sign  # noqa: E731
+    start = sols[i - 1]
+    f = lambda e: solve(ctrl, lam, e, start).P2_estimate / P2 - 1 - 0.1 * sign  # noqa: E731
     e10 = brentq(f, rows[i - 1]["eps"], rows[i]["eps"], xtol=1e-4, rtol=1e-3)
-    sol = solve(ctrl, lam, e10)                 # on the steps its amplitude asked for
-    fine = (2 * sol.grid[0], sol.cells.with_cells(2 * sol.cells.N))
-    refined = solve(ctrl, lam, e10, grid=fine).mean_V
+    sol = solve(ctrl, lam, e10, start)
+    refined = solve(ctrl, lam, e10, sol, tol=TOL / 100).mean_V
     return e10, "above" if sign > 0 else "below", abs(refined - sol.mean_V) / abs(refined)
 
 
-def at_cost(ctrl, lam, rows, c):
+def at_cost(ctrl, lam, rows, sols, c):
     """(eps, <V>) with full-model cost C(eps) = c, bracketed by the ladder; NaNs outside."""
     C = np.array([r["C"] for r in rows])
     hit = np.flatnonzero(C >= c)
     if hit.size == 0 or hit[0] == 0:
         return math.nan, math.nan
     i = hit[0]
-    e = brentq(lambda x: solve(ctrl, lam, x).cost - c, rows[i - 1]["eps"], rows[i]["eps"],
-               xtol=1e-5, rtol=1e-4)
-    return e, solve(ctrl, lam, e).mean_V
+    start = sols[i - 1]
+    e = brentq(lambda x: solve(ctrl, lam, x, start).cost - c, rows[i - 1]["eps"],
+               rows[i]["eps"], xtol=1e-5, rtol=1e-4)
+    return e, solve(ctrl, lam, e, start).mean_V
 
 
 def one_lambda(args):
     """Everything for one lambda (a worker task)."""
     lam, step, eps_top = args
-    os.environ.setdefault("OMP_NUM_THREADS", "1")
     t0 = time.perf_counter()
     gait = gs.continuum_optimum(lam)
     ctrl = gait.control
     values = ctrl.values()
     P2, C2 = values["P2"], values["C2"]
-    rows, stop, bad = ladder(ctrl, lam, P2, step, eps_top)
-    e10, side, check = eps_10(ctrl, lam, P2, rows)
+    rows, stop, bad, sols = ladder(ctrl, lam, P2, step, eps_top)
+    e10, side, check = eps_10(ctrl, lam, P2, rows, sols)
     if stop == "eps_max":             # in range up to the ladder's top: a lower bound
         emax, bound = rows[-1]["eps"], "lower"
     else:
-        emax, bound = eps_max(ctrl, lam, rows[-1]["eps"], bad), "bisected"
+        emax, bound = eps_max(ctrl, lam, sols[-1], bad), "bisected"
     # the second-order correction <V>/(eps^2 P2) = 1 + c eps^2 + ... from the two smallest eps
     # (their difference cancels the grid error of the eps -> 0 limit, ~1e-5)
     (e1, r1), (e2, r2) = ((r["eps"], r["ratio"]) for r in rows[:2])
@@ -156,7 +162,7 @@ def one_lambda(args):
                    eps_max_f1_peak=emax * f1_peak, stop=stop, ratio_at_eps0=r1,
                    correction_coeff=(r2 - r1) / (e2**2 - e1**2))
     for c in COSTS:
-        e, V = at_cost(ctrl, lam, rows, c)
+        e, V = at_cost(ctrl, lam, rows, sols, c)
         summary[f"eps_at_C{c:g}"] = e
         summary[f"V_at_C{c:g}"] = V
         summary[f"weak_V_at_C{c:g}"] = c * P2 / C2
@@ -166,6 +172,12 @@ def one_lambda(args):
           f" eps^2; <V> at C = {COSTS[-1]:g}: {summary[f'V_at_C{COSTS[-1]:g}']:.4g} (weak "
           f"{summary[f'weak_V_at_C{COSTS[-1]:g}']:.4g})  [{summary['seconds']:.0f} s]", flush=True)
     return rows, summary
+
+
+def one_thread():
+    """A worker's BLAS on one thread (two workers share two cores; the solver's dense
+    factorisations are small, and threads that spin beside the other worker cost CPU time)."""
+    threadpoolctl.threadpool_limits(1)
 
 
 def peaks(ctrl):
@@ -257,7 +269,7 @@ def main():
     cfg = settings(level)
     t0 = time.perf_counter()
     tasks = [(lam, cfg["step"], cfg["eps_top"]) for lam in cfg["lams"]]
-    with ProcessPoolExecutor(cfg["workers"]) as pool:
+    with ProcessPoolExecutor(cfg["workers"], initializer=one_thread) as pool:
         results = list(pool.map(one_lambda, tasks))
     sweep = pd.DataFrame([r for rows, _ in results for r in rows])
     summary = pd.DataFrame([s for _, s in results])
@@ -265,7 +277,7 @@ def main():
                   "P2"] + [f"V_at_C{c:g}" for c in COSTS]
     fits = fit_table(summary, quantities)
     OUT.mkdir(exist_ok=True)
-    params = dict(level=level, rho_floor=RHO_FLOOR, rho_ceiling=RHO_CEILING, eps0=EPS0,
+    params = dict(level=level, tol=TOL, range_tol=RANGE_TOL, rho_floor=RHO_FLOOR, rho_ceiling=RHO_CEILING, eps0=EPS0,
                   eps_max=EPS_MAX, costs=COSTS, **{k: v for k, v in cfg.items()})
     paths = [stamp(sweep, OUT / "full_model_lambda_sweep.csv", script=__file__, params=params),
              stamp(summary, OUT / "full_model_lambda.csv", script=__file__, params=params),
