@@ -6,16 +6,14 @@ study's table holds) and by the independent spectral-element reference of
 ``tests/full_model_reference.py`` (Chebyshev collocation in log density on elements at the
 control's knots, scipy Radau; it shares no code with :mod:`gaitsearch.full_model`).  Per gait:
 both ``<V>`` and costs, their relative differences, whether the package is within its
-default tolerance (1e-4 relative, :mod:`gaitsearch.full_model.resolution`) and, where the
-solver returns an error estimate (``error_estimate``), whether the difference is within it.
+default tolerance (1e-4 relative, :mod:`gaitsearch.full_model.periodic`) and whether the
+difference is within the solver's own ``error_estimate``.
 
-Orders (``--orders``, at lambda = 1e4 and 1e6, eps = 1): the package on its graded cells at
-N = 320 .. 2560 (steps fixed at 4 times the default, so that the cells' error shows) against
-the reference's finest run (degree 20, rtol 1e-10); the package on its default cells with 1, 2
-and 4 times the default steps against 8 times (the time stepper's own convergence on those
-cells); the reference at degrees n = 6 .. 16 against its finest run.  The observed order of the
-package's two is the slope of log error against log N (or log steps); the reference's
-convergence is exponential in n (its errors are listed).
+Convergence (``--orders``, at lambda = 1e4 and 1e6, eps = 1): the package at degrees p = 4 ..
+14 on its elements (time points fixed at twice the default level's, so that the degree's
+error shows) and at Nt = 5 .. 41 time points (degree 16), the reference at degrees n = 8 .. 24,
+each against the reference at its finest.  All three converge exponentially (the error
+against p, Nt or n).
 
 The optima are checked on ``--workers`` processes.  Writes
 ``full_model_optimum_reference.csv`` and (``--orders``) ``full_model_optimum_reference_orders.csv``
@@ -34,7 +32,6 @@ import numpy as np
 import pandas as pd
 
 from gaitsearch import full_model as fm
-from gaitsearch.full_model.grid import graded
 from gaitsearch.provenance import output_dir, stamp
 from gaitsearch.weak.segment.control import SegmentControl
 
@@ -45,9 +42,9 @@ import full_model_reference as ref  # noqa: E402
 REF_N, REF_RTOL = 12, 1e-9
 DEFAULT_TOL = 1e-4
 ORDER_CASES = ((1e4, 1.0), (1e6, 1.0))
-ORDER_CELLS = (320, 640, 1280, 2560)
-ORDER_DEGREES = (6, 8, 10, 12, 16)
-FINEST_N, FINEST_RTOL = 20, 1e-10
+ORDER_PKG_DEGREES = (4, 6, 8, 10, 12, 14)
+ORDER_TIMES = (5, 9, 13, 17, 25, 41)
+ORDER_DEGREES = (8, 12, 16, 20, 24)
 
 
 def load_controls(path):
@@ -79,7 +76,7 @@ def check(ctrl, lam, eps):
                 cost_rel_diff=dC, within_default_tol=bool(max(abs(dV), abs(dC)) <= DEFAULT_TOL),
                 error_estimate=est,
                 within_estimate=None if est is None else bool(abs(dV) <= est),
-                grid=f"{pkg.grid[0]}x{pkg.grid[1]}", ref_degree=REF_N, ref_rtol=REF_RTOL,
+                grid=f"{pkg.grid[0]}x{pkg.mesh.p}", ref_degree=REF_N, ref_rtol=REF_RTOL,
                 cpu_package_s=c1 - c0, cpu_reference_s=c2 - c1)
 
 
@@ -90,33 +87,24 @@ def _check_job(item):
 
 def orders(ctrl, lam, eps):
     rows = []
-    finest = ref.periodic_state(ctrl, lam, eps, n=FINEST_N, rtol=FINEST_RTOL)
-    base = fm.periodic_state(ctrl, lam, eps)
-    Nt0, cells0 = base.grid[0], base.cells
-    for N in ORDER_CELLS:
-        sol = fm.periodic_state(ctrl, lam, eps, grid=(4 * Nt0, graded(N, cells0.ell, cells0.A)))
-        rows.append(dict(lam=lam, eps=eps, method="package cells", size=N,
+    finest = ref.periodic_state(ctrl, lam, eps, n=max(ORDER_DEGREES) + 8, rtol=REF_RTOL / 10)
+    Nt0 = fm.periodic_state(ctrl, lam, eps).grid[0]
+    for p in ORDER_PKG_DEGREES:
+        sol = fm.periodic_state(ctrl, lam, eps, grid=(2 * Nt0 + 1, p))
+        rows.append(dict(lam=lam, eps=eps, method="package degree", size=p,
                          V_rel_err=sol.mean_V / finest.mean_V - 1,
                          cost_rel_err=sol.cost / finest.cost - 1))
-    fine_steps = fm.periodic_state(ctrl, lam, eps, grid=(8 * Nt0, cells0))
-    for f in (1, 2, 4):
-        sol = fm.periodic_state(ctrl, lam, eps, grid=(f * Nt0, cells0))
-        rows.append(dict(lam=lam, eps=eps, method="package steps", size=f * Nt0,
-                         V_rel_err=sol.mean_V / fine_steps.mean_V - 1,
-                         cost_rel_err=sol.cost / fine_steps.cost - 1))
+    for Nt in ORDER_TIMES:
+        sol = fm.periodic_state(ctrl, lam, eps, grid=(Nt, 16))
+        rows.append(dict(lam=lam, eps=eps, method="package time points", size=Nt,
+                         V_rel_err=sol.mean_V / finest.mean_V - 1,
+                         cost_rel_err=sol.cost / finest.cost - 1))
     for n in ORDER_DEGREES:
         st = ref.periodic_state(ctrl, lam, eps, n=n, rtol=REF_RTOL)
         rows.append(dict(lam=lam, eps=eps, method="reference degree", size=n,
                          V_rel_err=st.mean_V / finest.mean_V - 1,
                          cost_rel_err=st.cost / finest.cost - 1))
-    table = pd.DataFrame(rows)
-    for method, g in table.groupby("method"):
-        if method == "reference degree":
-            continue
-        err = np.abs(g.V_rel_err.to_numpy())
-        slope = -np.polyfit(np.log(g["size"]), np.log(err), 1)[0] if np.all(err > 0) else None
-        table.loc[g.index, "observed_order_V"] = slope
-    return table
+    return pd.DataFrame(rows)
 
 
 def main(argv=None):
@@ -145,7 +133,8 @@ def main(argv=None):
         t = pd.concat(tables, ignore_index=True)
         print(t.to_string(index=False, float_format=lambda v: f"{v:.3g}"))
         paths.append(stamp(t, out / "full_model_optimum_reference_orders.csv", script=__file__,
-                           params=dict(params, cells=ORDER_CELLS, degrees=ORDER_DEGREES)))
+                           params=dict(params, degrees=ORDER_PKG_DEGREES, time_points=ORDER_TIMES,
+                                       ref_degrees=ORDER_DEGREES)))
     print("wrote", *paths)
 
 

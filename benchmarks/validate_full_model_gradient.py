@@ -4,17 +4,13 @@ The tests assert that the adjoint gradients of ``<V>`` and of the full-model cos
 their references to stated tolerances; this script records how closely they actually agree,
 for the documentation's Validation page:
 
-* the finite-volume model (``gs.full_model.gradient``, the discrete adjoint of its ESDIRK4
-  period map) against central differences of its periodic state (``fm.periodic_state`` at
-  coefficients +- h, every coefficient, on the same grid) and against the tangent-linear
-  route (``method="tangent"``: one tangent per coefficient), as
-  ``tests/test_full_model_adjoint.py`` does;
-* the spectral-element model (``gaitsearch.full_model.periodic_adjoint.gradient``: the
-  adjoint of its space-time Newton system) against central differences of its periodic state,
-  as ``tests/test_full_model_periodic.py`` does.
+``gs.full_model.gradient`` (the adjoint of the spectral-element model's space-time Newton
+system, :mod:`gaitsearch.full_model.periodic_adjoint`) against central differences of its
+periodic state (``gs.full_model.periodic_state`` at coefficients +- h, every coefficient, on
+the same grid), as ``tests/test_full_model_periodic.py`` does.
 
-Controls: random ``Basis(L=2, K=1)`` and ``Basis(L=2, K=2)`` controls (seeds 5 and 1, scale
-0.3 and 0.15, the tests' cases) at eps = 0.7, lambda in {0, 100, 1e4}.  The error is the
+Control: a random ``Basis(L=2, K=2)`` control (seed 1, scale 0.15, the test's case) at
+eps = 0.7, lambda in {0, 100, 1e4}.  The error is the
 largest difference over the coefficients in units of the largest component of the reference.
 
 Run: ``python benchmarks/validate_full_model_gradient.py`` (a few minutes); writes
@@ -30,8 +26,6 @@ import pandas as pd
 
 import gaitsearch as gs
 from gaitsearch import full_model as fm
-from gaitsearch.full_model import periodic as spectral_elements
-from gaitsearch.full_model import periodic_adjoint
 from gaitsearch.provenance import stamp
 
 OUT = Path(__file__).resolve().parents[1] / "data" / "validation_full_model_gradient.csv"
@@ -62,50 +56,27 @@ def relative(a, ref):
     return float(np.abs(a - ref).max() / np.abs(ref).max())
 
 
-def rows_for(model, test, lam, ctrl, adjoint, state, tangent=None):
-    t = time.process_time()
-    S = adjoint()
-    adjoint_s = time.process_time() - t
-    references = {f"central differences (h = {H:g})": central_differences(state, ctrl)}
-    if tangent is not None:
-        T = tangent()
-        references["tangent-linear route"] = (T.grad_V, T.grad_cost)
-    out = []
-    for reference, (dV, dC) in references.items():
-        out.append(dict(model=model, lam=lam, eps=EPS, coefficients=ctrl.basis.size,
-                        reference=reference, error_V=relative(S.grad_V, dV),
-                        error_cost=relative(S.grad_cost, dC), adjoint_cpu_s=adjoint_s,
-                        test=test))
-        print(f"{model:16s} lam = {lam:6g} vs {reference:30s}: <V> {out[-1]['error_V']:.2e}, "
-              f"cost {out[-1]['error_cost']:.2e}", flush=True)
-    return out
-
-
-def finite_volume(lam):
-    ctrl = random_control(5, 2, 1, 0.3)
-    cells = 48 if lam == 0 else fm.graded(48, 0.15, 1 / 0.3)
-    opts = dict(grid=(32, cells), tol=1e-13)
-    return rows_for(
-        "finite volumes", "test_full_model_adjoint.py", lam, ctrl,
-        lambda: fm.gradient(ctrl, lam, EPS, adjoint_tol=1e-13, **opts),
-        lambda c: fm.periodic_state(c, lam, EPS, **opts),
-        lambda: fm.gradient(ctrl, lam, EPS, method="tangent", tangent_tol=1e-13, **opts))
-
-
-def spectral_element(lam):
+def rows_for(lam):
     ctrl = random_control(1, 2, 2, 0.15)
     grid = (15, 8)
-    return rows_for(
-        "spectral elements", "test_full_model_periodic.py", lam, ctrl,
-        lambda: periodic_adjoint.gradient(ctrl, lam, EPS, grid=grid),
-        lambda c: spectral_elements.periodic_state(c, lam, EPS, grid=grid))
+    t = time.process_time()
+    S = fm.gradient(ctrl, lam, EPS, grid=grid)
+    adjoint_s = time.process_time() - t
+    reference = f"central differences (h = {H:g})"
+    dV, dC = central_differences(lambda c: fm.periodic_state(c, lam, EPS, grid=grid), ctrl)
+    row = dict(model="spectral elements", lam=lam, eps=EPS, coefficients=ctrl.basis.size,
+               reference=reference, error_V=relative(S.grad_V, dV),
+               error_cost=relative(S.grad_cost, dC), adjoint_cpu_s=adjoint_s,
+               test="test_full_model_periodic.py")
+    print(f"lam = {lam:6g} vs {reference}: <V> {row['error_V']:.2e}, cost "
+          f"{row['error_cost']:.2e}", flush=True)
+    return [row]
 
 
 def main():
     rows = []
     for lam in LAMS:
-        rows += finite_volume(lam)
-        rows += spectral_element(lam)
+        rows += rows_for(lam)
     stamp(pd.DataFrame(rows), OUT, script=__file__,
           params=dict(eps=EPS, lams=list(LAMS), h=H))
     print(f"wrote {OUT}")

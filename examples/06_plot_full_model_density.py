@@ -3,7 +3,8 @@
 The full nonlinear model driven by eps s1, eps u1 at its periodic state: the density
 rho(y, t) / rho_tilde over one period and the edge velocity V(t), for the continuum optimum at
 lambda = 100 and eps = 0.5, beside the weak-actuation fields at the same eps,
-1 + eps (w1 - s1) and eps V1 + eps^2 P2, on the same graded cells (`gaitsearch.plots.gait_frames`).
+1 + eps (w1 - s1) and eps V1 + eps^2 P2, at the same points, graded towards the edges
+(`gaitsearch.plots.gait_frames`).
 """
 from pathlib import Path
 

@@ -52,7 +52,6 @@ from gaitsearch import plots  # noqa: E402
 from _resolution import resolution  # noqa: E402
 from gaitsearch.controls import waves  # noqa: E402
 from gaitsearch.full_model import continuum_basis  # noqa: E402
-from gaitsearch.full_model.resolution import kappa_length  # noqa: E402
 from gaitsearch.provenance import output_dir, stamp  # noqa: E402
 from gaitsearch.weak.segment.splines import gauss_rule  # noqa: E402
 from scipy.optimize import brentq  # noqa: E402
@@ -69,6 +68,12 @@ GAINS = (0.01, 0.10)
 BISECTIONS = 3
 #: Fourier modes of the projection the travelling fractions are measured on
 TRAVEL_L = 64
+
+
+def kappa_length(lam, omega) -> float:
+    """``|kappa|^-1/2 = (lam^2 + omega^2)^-1/4``: the reaction-diffusion length of eq. (21) at
+    the first harmonic, the width of the weak optima's edge layer."""
+    return (lam * lam + omega * omega) ** -0.25
 
 
 def structure(ctrl):

@@ -92,17 +92,7 @@ SLOW = {
         "test_search_writes_distinct_gaits_true_counts_and_guards_its_folder",
     ),
     "test_full_model": (
-        "test_chemical_cost_carries_no_lam_amplified_time_error",
-        "test_default_grid_holds_its_tolerance_at_large_eps",
-        "test_default_grid_resolves_the_edge_layer_optima",
         "test_density_collapse_and_blow_up_are_errors_not_nan",
-        "test_one_period_matches_scipy_radau",
-        "test_step_doubling_resolves_a_large_amplitude_at_large_lambda",
-        "test_full_model_optimum",
-    ),
-    "test_full_model_adjoint": (
-        "test_weak_limit_default_grid_follows_the_amplitude",
-        "test_optimiser_adds_steps_for_the_optimum_density_range",
     ),
     "test_full_model_continuum": (
         "test_mean_velocity_drives_the_segment_control_itself",

@@ -50,13 +50,13 @@ def test_every_kernel_of_the_package_uses_the_guarded_cache():
     modules = _package_modules()
     kernels = {id(v): (m.__name__, name, v) for m in modules for name, v in vars(m).items()
                if isinstance(v, numba.core.dispatcher.Dispatcher)}
-    assert len(kernels) >= 100
+    assert len(kernels) >= 75
     unguarded = [f"{m}.{n}" for m, n, k in kernels.values()
                  if not isinstance(k._cache, kernel_cache.GuardedCache)]
     assert unguarded == []
     defined = {k.py_func.__module__ for _, _, k in kernels.values()}
     assert {"gaitsearch.linalg._quad8", "gaitsearch.linalg.quad_kernels",
-            "gaitsearch.weak.spectral.perf_kernel", "gaitsearch.full_model.kernels"} <= defined
+            "gaitsearch.weak.spectral.perf_kernel", "gaitsearch.full_model.galerkin"} <= defined
 
 
 #: any way of compiling with Numba other than gaitsearch.kernel_cache.njit

@@ -184,9 +184,6 @@ def test_every_unit_has_a_layer():
 
 #: most lines of a module of the package, and of a file of tests/, benchmarks/ or experiments/
 PACKAGE_LINES, OTHER_LINES = 500, 600
-#: files of the finite-volume full model that the spectral-element solver replaces (their
-#: successors are under the limits)
-OVERSIZE = {"gaitsearch/full_model/kernels.py", "tests/test_full_model.py"}
 
 
 def python_files(*folders):
@@ -199,7 +196,7 @@ def test_modules_fit_in_a_head():
         name = path.relative_to(ROOT).as_posix()
         limit = PACKAGE_LINES if name.startswith("gaitsearch/") else OTHER_LINES
         n = len(path.read_text().splitlines())
-        if n > limit and name not in OVERSIZE:
+        if n > limit:
             long.append(f"{name}: {n} lines (at most {limit}): split it along its topics")
     assert long == []
 

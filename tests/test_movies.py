@@ -1,7 +1,7 @@
 """Movies of the crawler: the frames hold the physics they claim, the files hold the frames.
 
 The frame data are checked against closed forms and against the independent route (the full
-model's finite volumes against the spectral or spline first-order fields); the movies by
+model's spectral elements against the spectral or spline first-order fields); the movies by
 reading the written files back (frame count, size); the ``animate`` command by its output and
 its one-line errors.
 """

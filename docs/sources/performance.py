@@ -61,27 +61,6 @@ def fd_rows(d):
     return ["control", "method", "setting", "time per evaluation", "error in P2"], out
 
 
-def full_model_rows(d):
-    out = []
-    for (case, x), g in d.groupby(["case", "lam"], sort=False):
-        ours = g[g["default"].astype(str) == "True"].iloc[0]
-        out.append([case, lam(x), "gaitsearch ESDIRK4 (default grid)", f"{ours.Nt} x {ours.Ny}",
-                    secs(ours.seconds), sci(ours.rel_error, 2)])
-        for method, h in g[g.method != "gaitsearch ESDIRK4"].groupby("method"):
-            best = h[h.rel_error <= 2 * ours.rel_error]
-            r = best.sort_values("seconds").iloc[0] if len(best) else h.sort_values("rel_error").iloc[0]
-            out.append([case, lam(x), f"{method} (rtol {sci(r.rtol, 1)})", f"adaptive x {r.Ny}",
-                        secs(r.seconds), sci(r.rel_error, 2)])
-    return ["gait", "lambda", "method", "steps per period x cells", "CPU time", "error in <V>"], out
-
-
-def full_model_limits_rows(d):
-    return (["gait", "lambda", "P2", "<V>/eps^2 - P2 at eps = 0.1", "limit eps -> 0 minus P2",
-             "order in eps", "c in 1 + c eps^2"],
-            [[r.case, lam(r.lam), sig(r.P2, 5), sci(r._5, 2), sci(r.grid_error_eps0, 2),
-              sig(r.order, 3), sig(r.coefficient, 3)] for r in d.itertuples()])
-
-
 def search_rows(d):
     out = []
     for r in d.itertuples():
@@ -317,17 +296,6 @@ BENCHMARKS = [
               "Least-squares exponents of the times and memory of the scaling table against the "
               "ideal ones derived from what each call must do (the script's docstring).",
               scaling_fit_rows),
-    Benchmark("bench_full_model", "Full model: the periodic state against scipy",
-              "python benchmarks/bench_full_model.py",
-              "CPU time of one periodic-state solve (eps = 0.1) and its error in <V> against the "
-              "refined-grid limit: the package's ESDIRK4 stepper on its default grid, and scipy's "
-              "`solve_ivp` on the same semi-discretisation at the fastest tolerance that reaches "
-              "at most twice that error (or its most accurate one).", full_model_rows),
-    Benchmark("bench_full_model_limits", "Full model: the weak limit",
-              "python benchmarks/bench_full_model.py",
-              "<V>/eps^2 against the exact P2 as eps -> 0 on the default grid: the deviation at "
-              "eps = 0.1, the extrapolated limit's distance from P2 (the grid error), and the "
-              "measured order in eps.", full_model_limits_rows),
     Benchmark("bench_continuum_floor", "The continuum optimum against one eigen-solve",
               "python benchmarks/bench_continuum_floor.py",
               "CPU time of `gs.continuum_optimum(lam)` at its defaults (it runs on one BLAS thread) "

@@ -19,11 +19,15 @@ def fd_order(d, control="ansatz optimum"):
     return float(np.log2(g.err_P2.iloc[-2] / g.err_P2.iloc[-1]))
 
 
-def _orders(orders, method):
-    """The observed orders of one method: 'a' or 'a to b'."""
-    o = orders[orders.method == method].observed_order_V
-    lo, hi = sig(o.min(), 2), sig(o.max(), 2)
-    return lo if lo == hi else f"{lo} to {hi}"
+def _largest(orders, method):
+    """The largest size of one method of the convergence table."""
+    return str(int(orders[orders.method == method]["size"].max()))
+
+
+def _error_at_largest(orders, method):
+    """The largest |relative error in <V>| of one method at its largest size (every case)."""
+    g = orders[orders.method == method]
+    return sci(g[g["size"] == g["size"].max()].V_rel_err.abs().max(), 1)
 
 
 def _outside(rows):
@@ -32,11 +36,10 @@ def _outside(rows):
     return ": " + "; ".join(cases) if cases else ""
 
 
-ORDER_METHODS = {"package cells":
-                 "package: graded cells N (steps 4x the default), against the reference",
-                 "package steps":
-                 "package: time steps on the default cells, against 8x the steps",
-                 "reference degree": "reference: degree n, against its degree 20"}
+ORDER_METHODS = {"package degree":
+                 "package: degree p on its elements (time points twice the default level's)",
+                 "package time points": "package: Nt time points (degree 16)",
+                 "reference degree": "reference: degree n"}
 
 
 def values(data):
@@ -91,54 +94,44 @@ def values(data):
                  f"{sci(ref.error.iloc[-1], 2)}, halving per refinement "
                  f"(ratio {sig(ref.error_ratio.iloc[-1], 3)})", "",
                  "`test_asymptotics.py::test_leading_constant_and_its_unreduced_discretisation`"])
-    lim = data("bench_full_model_limits")
-    rows.append(["full model (`gs.full_model`)", "the exact weak P2 as eps -> 0",
-                 f"{len(lim)} gaits, lambda = 0 to {lam(lim.lam.max())}",
-                 f"limit within {sci(lim.grid_error_eps0.abs().max(), 2)} of P2; order in eps "
-                 f"{sig(lim.order.min(), 3)} to {sig(lim.order.max(), 3)}", "",
+    fmr = data("bench_full_model_reference")
+    default = fmr[(fmr.method == "solver, tol") & (fmr.tol == 1e-4)]
+    rows.append(["full model (`gs.full_model`), default tolerance 1e-4",
+                 "an independent Chebyshev-collocation solver with scipy Radau "
+                 "(`tests/full_model_reference.py`)",
+                 f"{len(default)} gaits, lambda = 0 to {lam(default.lam.max())}, eps = 0.5",
+                 f"error in <V> at most {sci(default.error.max(), 2)}, in the cost at most "
+                 f"{sci(default.cost_error.max(), 2)}", "1e-4",
+                 "`test_full_model_periodic.py::test_agrees_with_the_independent_reference`, "
+                 "`test_full_model_reference.py`"])
+    rows.append(["full model as eps -> 0", "the exact weak P2 (closed form at lambda = 0, "
+                 "spectral and segment forms)", "travelling wave, L = 4 optimum, continuum "
+                 "optima at lambda = 1e2, 1e4, 1e6", "O(eps^2) correction; Richardson limit "
+                 "within 1e-6 of P2", "",
                  "`test_full_model.py::test_travelling_wave_at_lam0_tends_to_P2`, "
-                 "`::test_optimised_gait_at_lam100_tends_to_P2`"])
-    fm = data("bench_full_model")
-    ours = fm[fm["default"].astype(str) == "True"]
-    rows.append(["full model, default grid", "refined grids (2x and 4x cells, Richardson), "
-                 "and scipy `solve_ivp` on the same semi-discretisation",
-                 f"{len(ours)} gaits", f"error in <V> at most {sci(ours.rel_error.max(), 2)}",
-                 "1e-4", "`test_full_model.py::test_default_grid_resolves_the_edge_layer_optima`, "
-                 "`::test_one_period_matches_scipy_radau`"])
+                 "`test_full_model_continuum.py::test_eps_limit_is_the_continuum_P2_with_a_"
+                 "second_order_correction`"])
     fo = data("full_model_optimum_reference")
     rows.append(["full model on its own optima (edge-layer gaits)",
-                 "spectral-element collocation in log density, scipy Radau "
+                 "an independent Chebyshev-collocation solver with scipy Radau "
                  "(`tests/full_model_reference.py`, degree {}, rtol {}; "
                  "`data/full_model_optimum_reference.csv`)".format(int(fo.ref_degree.iloc[0]),
                                                                  sci(fo.ref_rtol.iloc[0], 1)),
                  f"{len(fo)} optima, lambda = {lam(fo.lam.min())} to {lam(fo.lam.max())}, "
                  f"eps = {sig(fo.eps.min(), 2)} to {sig(fo.eps.max(), 2)}",
                  f"<V> within {sci(fo.V_rel_diff.abs().max(), 2)}, cost within "
-                 f"{sci(fo.cost_rel_diff.abs().max(), 2)}", "1e-4 (the default grid's)",
+                 f"{sci(fo.cost_rel_diff.abs().max(), 2)}", "1e-4 (the default tolerance)",
                  "`test_full_model_reference.py::"
                  "test_package_default_keeps_its_tolerance_against_the_reference`"])
     grad = data("validation_full_model_gradient")
-    tests = {("finite volumes", "central"): (
-                 "1e-6 of the largest component",
-                 "`test_full_model_adjoint.py::test_adjoint_gradient_matches_finite_differences`"),
-             ("finite volumes", "tangent"): (
-                 "1e-10 of the largest component",
-                 "`test_full_model_adjoint.py::test_adjoint_gradient_matches_the_tangent_linear"
-                 "_gradient`"),
-             ("spectral elements", "central"): (
-                 "1e-6 relative",
-                 "`test_full_model_periodic.py::test_adjoint_gradient_matches_finite_differences`")}
-    routes = {"finite volumes": "full-model adjoint gradient (`gs.full_model.gradient`)",
-              "spectral elements": "spectral-element adjoint gradient "
-                                   "(`full_model.periodic_adjoint.gradient`)"}
-    for (model, reference), g in grad.groupby(["model", "reference"], sort=False):
-        tol, test = tests[(model, reference.split()[0].replace("tangent-linear", "tangent"))]
-        rows.append([routes[model], reference.replace("central differences",
-                                                      "central differences of the periodic state"),
-                     f"a control of {int(g.coefficients.max())} coefficients at lambda = "
-                     + ", ".join(lam(x) for x in g.lam),
-                     f"<V>: {sci(g.error_V.max(), 2)}, cost: {sci(g.error_cost.max(), 2)} of the "
-                     "largest component", tol, test])
+    rows.append(["full-model adjoint gradient (`gs.full_model.gradient`)",
+                 "central differences of the periodic state (h = {})".format(
+                     sci(float(grad.reference.iloc[0].split("= ")[1].rstrip(")")), 0)),
+                 f"a control of {int(grad.coefficients.max())} coefficients at lambda = "
+                 + ", ".join(lam(x) for x in grad.lam),
+                 f"<V>: {sci(grad.error_V.max(), 2)}, cost: {sci(grad.error_cost.max(), 2)} of "
+                 "the largest component", "1e-6 relative",
+                 "`test_full_model_periodic.py::test_adjoint_gradient_matches_finite_differences`"])
     closed = [
         ["P2 of the ansatz optimum at lambda = 0", "1/(4 pi)",
          sci(abs(data.value("optP2_summary", "P2(lam=0) - P2_slow_turnover")), 1)],
@@ -164,10 +157,12 @@ def values(data):
     return dict(fm_orders=table([r"$\lambda$", r"$\epsilon$", "discretisation",
                                  r"size: relative error in $\langle V\rangle$",
                                  "observed order"], order_rows),
-                fm_cell_order=_orders(orders, "package cells"),
-                fm_step_order=_orders(orders, "package steps"),
-                fm_ref_err=sci(orders[(orders.method == "reference degree")
-                                      & (orders["size"] == 16)].V_rel_err.abs().max(), 1),
+                fm_deg=_largest(orders, "package degree"),
+                fm_deg_err=_error_at_largest(orders, "package degree"),
+                fm_times=_largest(orders, "package time points"),
+                fm_times_err=_error_at_largest(orders, "package time points"),
+                fm_ref_deg=_largest(orders, "reference degree"),
+                fm_ref_err=_error_at_largest(orders, "reference degree"),
                 fm_V_within=bool((fo.V_rel_diff.abs() <= 1e-4).all()), fm_n=len(fo),
                 fm_V_sign=("low" if (fo.V_rel_diff < 0).all() else
                            "high" if (fo.V_rel_diff > 0).all() else "of either sign"),

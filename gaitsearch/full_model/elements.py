@@ -185,13 +185,36 @@ def uniform_mesh(E, p) -> ElementMesh:
     return half_mesh(np.linspace(0.0, 0.5, E // 2 + 1), p, label="uniform")
 
 
-def mesh_for(ctrl, p, split=1) -> ElementMesh:
+def mesh_for(ctrl, p, split=1, lam=0.0) -> ElementMesh:
     """The elements of a control (module docstring): a SegmentControl's own knots, or, for a
-    Fourier Control with highest mode L, ``max(4, 2 ceil(L / 2))`` equal elements; each cut
-    into ``split``."""
+    Fourier Control with highest mode L, ``max(4, 2 ceil(L / 2))`` equal elements, graded
+    into the edge layers that fast turnover gives the density (:func:`edge_layer_nodes`);
+    each cut into ``split``."""
     if hasattr(ctrl, "disc"):
         mesh = half_mesh(ctrl.disc.dnodes, p, label="knots")
     else:
-        L = ctrl.basis.L
-        mesh = uniform_mesh(max(4, 2 * math.ceil(L / 2)), p)
+        E = max(4, 2 * math.ceil(ctrl.basis.L / 2))
+        dn = np.linspace(0.0, 0.5, E // 2 + 1)
+        layer = edge_layer_nodes(lam, dn[1])
+        if layer.size:
+            mesh = half_mesh(np.r_[0.0, layer, dn[1:]], p, label="uniform, graded at the edges")
+        else:
+            mesh = uniform_mesh(E, p)
     return mesh.split(split) if split > 1 else mesh
+
+
+def edge_layer_nodes(lam, h) -> np.ndarray:
+    """Distances to the edge of the element ends inside the first element (width h) of a
+    Fourier Control's mesh: ``delta 2^k`` below h/2 with ``delta = lam^(-1/2)``, the width of
+    the layer in which the turnover relaxes the density to the control's (a diffusion of unit
+    rate against a reaction of rate lam), where that layer is under a quarter of h; none
+    otherwise.  The density is smooth on the scale of each element, so the error falls
+    exponentially in p again (on equal elements it stalls where the layer is thinner than the
+    points near the edge)."""
+    if not lam > 0.0:
+        return np.zeros(0)
+    delta = 1.0 / math.sqrt(lam)
+    if delta >= h / 4.0:
+        return np.zeros(0)
+    n = int(math.floor(math.log2(h / (2.0 * delta)))) + 1
+    return delta * 2.0 ** np.arange(n)

@@ -170,7 +170,7 @@ def apply_blocks_transposed(A, b, c, d, index, yv, yV, xv, xV):
 def cost_terms(v, V, sp, u, ut, Dref, wref, h, with_gradient, mech, chem, dmech, dchem,
                dchemV, gsp, gu, gut):
     """The cost densities at every time point (their period means are the costs of
-    :meth:`~gaitsearch.full_model.solver.FullModelSolution`):
+    :class:`~gaitsearch.full_model.periodic.FullModelSolution`):
 
     * mechanical ``int -f d_y w dy = sum_q w_q s'_q (s'_q + (D l)_q)`` (``f = -d_y s``);
     * chemical ``lam int u (u + 1/r - 1) dy``, written through the discrete equations (module

@@ -20,7 +20,7 @@ import numpy as np
 
 from gaitsearch.checks import actuation_amplitude, integer, nonnegative_lam, positive_number
 from gaitsearch.controls.control import Control
-from gaitsearch.full_model import galerkin
+from gaitsearch.full_model import accuracy, galerkin
 from gaitsearch.full_model.elements import ElementMesh, mesh_for
 from gaitsearch.full_model.errors import FullModelError, PeriodicStateError, SolverError
 from gaitsearch.full_model.newton import MAX_ITERATIONS, NEWTON_TOL, SpaceTime, solve
@@ -49,12 +49,12 @@ FINITE_VOLUME_OPTIONS = {
 
 
 def check_options(options):
-    """TypeError naming an option of the finite-volume solver (:mod:`~gaitsearch.full_model.
-    solver`) and what replaces it here, or any other unknown option."""
+    """TypeError naming an option of the removed finite-volume time stepper and what replaces
+    it here, or any other unknown option."""
     for name in options:
         if name in FINITE_VOLUME_OPTIONS:
-            raise TypeError(f"full model (spectral elements): {name!r} is an option of the "
-                            f"finite-volume solver: {FINITE_VOLUME_OPTIONS[name]}")
+            raise TypeError(f"full model: option {name!r} belongs to the removed "
+                            f"finite-volume time stepper: {FINITE_VOLUME_OPTIONS[name]}")
         raise TypeError(f"full model: unknown option {name!r}")
 
 
@@ -122,6 +122,11 @@ class FullModelSolution:
     def P2_estimate(self) -> float:
         """``<V> / eps**2``, which tends to P2 (eq. (27)) as eps -> 0."""
         return self.mean_V / self.eps**2
+
+    @property
+    def mean_V_floor(self) -> float:
+        """The accuracy floor of :attr:`mean_V` (:func:`.accuracy.mean_V_floor`)."""
+        return accuracy.mean_V_floor(self)
 
     @property
     def cost(self) -> float:
@@ -196,7 +201,7 @@ def next_level(j, start) -> int:
     return max(j + 1, j_start - 1)
 
 
-def check_grid(grid, ctrl):
+def check_grid(grid, ctrl, lam=0.0):
     """``(Nt, mesh)`` from ``(Nt, ElementMesh)`` or ``(Nt, p)`` (the control's elements,
     :func:`~gaitsearch.full_model.elements.mesh_for`)."""
     try:
@@ -211,7 +216,7 @@ def check_grid(grid, ctrl):
     if Nt < 2 * K + 1:
         raise ValueError(f"Nt = {Nt} time points under-resolve harmonic K = {K}: use "
                          "Nt >= 2 K + 1")
-    mesh = m if isinstance(m, ElementMesh) else mesh_for(ctrl, integer("p", m, 2))
+    mesh = m if isinstance(m, ElementMesh) else mesh_for(ctrl, integer("p", m, 2), lam=lam)
     return Nt, mesh
 
 
@@ -250,8 +255,8 @@ def periodic_state(ctrl, lam, eps, *, tol=DEFAULT_TOL, grid=None, start=None,
     max_iterations : int
         Newton iterations at most (per level).
     **other
-        An option of the finite-volume solver (``tableau``, ``rho0``, ``max_periods``, ...)
-        raises TypeError saying what replaces it.
+        An option of the removed finite-volume time stepper (``tableau``, ``rho0``,
+        ``max_periods``, ...) raises TypeError saying what replaces it.
 
     Returns
     -------
@@ -286,7 +291,7 @@ def periodic_state(ctrl, lam, eps, *, tol=DEFAULT_TOL, grid=None, start=None,
     if not opts["rho_ceiling"] > 1.0:
         raise ValueError(f"rho_ceiling must be > 1, got {rho_ceiling!r}")
     if grid is not None:
-        Nt, mesh = check_grid(grid, ctrl)
+        Nt, mesh = check_grid(grid, ctrl, lam)
         st = SpaceTime(ctrl, lam, eps, mesh, Nt)
         X, it, kry = _solve(st, start, opts)
         return _solution(st, X, it, kry, None, ((Nt, mesh.p),))
@@ -294,19 +299,30 @@ def periodic_state(ctrl, lam, eps, *, tol=DEFAULT_TOL, grid=None, start=None,
     prev, levels, its, krys, est = None, [], 0, 0, math.inf
     for _ in range(MAX_LEVELS):
         Nt, p = level(ctrl, eps, j)
-        st = SpaceTime(ctrl, lam, eps, mesh_for(ctrl, p), Nt)
+        st = SpaceTime(ctrl, lam, eps, mesh_for(ctrl, p, lam=lam), Nt)
         X, it, kry = _solve(st, prev if prev is not None else start, opts)
         its, krys = its + it, krys + kry
         sol = _solution(st, X, its, krys, None, ())
         levels.append((Nt, p, sol.mean_V, sol.cost))
         if prev is not None:
-            est = max(abs(sol.mean_V - prev.mean_V) / max(abs(sol.mean_V), 1e-300),
-                      abs(sol.cost - prev.cost) / max(abs(sol.cost), 1e-300))
+            est = level_change(sol, prev)
             if est <= tol:
                 return _solution(st, X, its, krys, est, tuple(levels))
         prev, j = sol, next_level(j, start)
     raise PeriodicStateError(f"full model: {MAX_LEVELS} resolution levels did not agree to tol = "
                       f"{tol:g} (last change {est:.3g}) for eps = {eps:g}, lam = {lam:g}")
+
+
+def level_change(sol, prev) -> float:
+    """The relative change of ``<V>`` and the cost (the larger) from level ``prev`` to ``sol``;
+    a change of ``<V>`` within the two levels' accuracy floors (:attr:`FullModelSolution.
+    mean_V_floor`: a ``<V>`` at round-off, e.g. the travelling wave at lam >= 1e6) counts as
+    none (the floor is then its error, and :func:`mean_velocity` reports 0)."""
+    dV = abs(sol.mean_V - prev.mean_V)
+    if dV <= sol.mean_V_floor + prev.mean_V_floor:
+        dV = 0.0
+    return max(dV / max(abs(sol.mean_V), 1e-300),
+               abs(sol.cost - prev.cost) / max(abs(sol.cost), 1e-300))
 
 
 def _solve(st, start, opts):
@@ -405,6 +421,7 @@ def costs(st, v, V):
 def mean_velocity(ctrl, lam, eps, **options) -> float:
     """``<V>`` over a period of the full model (eq. (12), eq. (13)) driven by
     ``eps*s1`` and ``eps*u1``, at its periodic state; ``<V>/eps**2 -> P2`` as eps -> 0.
+    At or below its accuracy floor ``<V>`` is 0, with a warning (:mod:`.accuracy`).
 
     Parameters
     ----------
@@ -424,7 +441,7 @@ def mean_velocity(ctrl, lam, eps, **options) -> float:
     >>> round(V / 0.1**2, 3)
     0.08
     """
-    return periodic_state(ctrl, lam, eps, **options).mean_V
+    return accuracy.checked_mean_V(periodic_state(ctrl, lam, eps, **options), stacklevel=4)
 
 
 def weak_limit(ctrl, lam, *, grid=None, eps=1e-2, **options) -> float:

@@ -3,9 +3,9 @@
 * :mod:`~gaitsearch.plots.fields`: space-time maps, snapshots and wave measures of a control,
   and the one style of the package's figures (:func:`style`: math text for symbols, a colorbar
   on every map, time in periods ``t/T`` across, the body coordinate ``y`` up);
-* :mod:`~gaitsearch.plots.frames`: what a movie's frame shows (density on the graded cells,
-  actuation, velocity, position; the continuum optimum at one lambda), computed apart from the
-  drawing;
+* :mod:`~gaitsearch.plots.frames`: what a movie's frame shows (density at points graded
+  towards the edges, actuation, velocity, position; the continuum optimum at one lambda),
+  computed apart from the drawing;
 * :mod:`~gaitsearch.plots.movies`: :func:`animate` (one gait in motion) and
   :func:`animate_lambda` (the optimum as lambda grows), as GIF or MP4;
 * :mod:`~gaitsearch.plots.headline`: P2*(lambda) against the ansatz and the asymptotic laws.

@@ -1,9 +1,9 @@
 """What a frame of a crawler movie shows, computed apart from any drawing.
 
-:func:`gait_frames` samples one gait over a few periods: the density ``rho / rho_tilde`` on the
-cells of the full model's grid (graded towards the edges where the gait has an edge layer), the
-actuation ``s`` and ``u`` on the same cells, the edge velocity ``V(t)`` and the position of the
-body's centre.  :func:`lambda_frames` gives, for a list of lambdas, the continuum optimum's
+:func:`gait_frames` samples one gait over a few periods: the density ``rho / rho_tilde`` at the
+nodes of the full model's elements for the gait (graded towards the edges where the gait has an
+edge layer, :func:`display_points`), the actuation ``s`` and ``u`` at the same points, the edge
+velocity ``V(t)`` and the position of the body's centre.  :func:`lambda_frames` gives, for a list of lambdas, the continuum optimum's
 fields over one period with their edge-layer profiles and wave measures.  Both return plain
 arrays in dataclasses, so that a movie (:mod:`gaitsearch.plots.movies`), a figure or a web page
 can draw the same frames.
@@ -19,7 +19,7 @@ Two models give the density:
 
 The body's centre moves with the edges (the length is fixed), so its position is
 ``X(t) = integral of V`` from 0; it is integrated exactly for the trigonometric interpolant of
-``V`` on the period's step points.
+``V`` on the frames' times.
 """
 from __future__ import annotations
 
@@ -35,6 +35,7 @@ from gaitsearch.controls.control import Control
 from gaitsearch.weak.segment.control import SegmentControl
 
 MODELS = ("full", "first-order")
+DISPLAY_DEGREE = 8
 
 __all__ = ["GaitFrames", "LambdaFrame", "gait_frames", "lambda_frames", "position", "MODELS"]
 
@@ -56,9 +57,9 @@ class GaitFrames:
     phase : ndarray (n,)
         ``t / T`` modulo 1, the phase within the period.
     y : ndarray (Ny,)
-        Body coordinate of the cells (centres), in [-1/2, 1/2].
+        Body coordinate of the display points (:func:`display_points`), in [-1/2, 1/2).
     faces : ndarray (Ny + 1,)
-        Cell faces (for maps with ``pcolormesh``).
+        Midpoints between them and the edges (for maps with ``pcolormesh``).
     rho : ndarray (n, Ny)
         Density ``rho / rho_tilde`` at ``(t[n], y[j])``.
     s, u : ndarray (n, Ny)
@@ -195,21 +196,29 @@ def gait_frames(ctrl, lam, eps=0.5, *, model="full", periods=3, frames_per_perio
         control=ctrl)
 
 
+def display_points(ctrl, lam):
+    """``(mesh, y, faces)``: the points the frames show the density at, the nodes of the full
+    model's elements for this control at ``lam`` at degree :data:`DISPLAY_DEGREE` (graded into
+    the edge layers where the control or the turnover has them), and the midpoints between them
+    (for ``pcolormesh``)."""
+    from gaitsearch.full_model.elements import mesh_for
+
+    mesh = mesh_for(ctrl, DISPLAY_DEGREE, lam=lam)
+    y = mesh.y
+    return mesh, y, np.r_[-0.5, 0.5 * (y[1:] + y[:-1]), 0.5]
+
+
 def _full_period(ctrl, lam, eps, fpp, options):
-    """Density and V at ``fpp`` equally spaced times of the full model's periodic state: on its
-    default grid, re-solved on a multiple of ``fpp`` steps (the same cells) when needed."""
+    """Density and V at ``fpp`` equally spaced times of the full model's periodic state: its
+    element polynomials at the display points and its trigonometric interpolant in time (the
+    discrete solution itself, :meth:`~gaitsearch.full_model.FullModelSolution.at_times`)."""
     from gaitsearch.full_model import periodic_state
 
     sol = periodic_state(ctrl, lam, eps, **options)
-    Nt = sol.t.size
-    if Nt % fpp:
-        steps = fpp * math.ceil(Nt / fpp)
-        sol = periodic_state(ctrl, lam, eps, grid=(steps, sol.cells), rho0=sol.rho[0],
-                             **{k: v for k, v in options.items() if k != "grid"})
-    every = sol.t.size // fpp
-    V = np.asarray(sol.V)
-    # V at the frames is the period's samples; the mean over all steps is <V>
-    return (sol.y, sol.cells.faces, sol.rho[::every], _with_mean(V[::every], float(np.mean(V))))
+    mesh, y, faces = display_points(ctrl, lam)
+    v, V = sol.at_times(np.arange(fpp) * ctrl.period / fpp)
+    # V at the frames: the mean over fewer points than the solution's is set to <V>
+    return y, faces, 1.0 + sol.mesh.interpolate(v, mesh), _with_mean(V, sol.mean_V)
 
 
 def _with_mean(V, mean):
@@ -219,12 +228,10 @@ def _with_mean(V, mean):
 
 
 def _first_order_period(ctrl, lam, eps, fpp):
-    """``1 + eps (w1 - s1)`` and ``eps V1 + eps**2 P2`` on the full model's default cells."""
-    from gaitsearch.full_model.resolution import default_cells
+    """``1 + eps (w1 - s1)`` and ``eps V1 + eps**2 P2`` at the display points."""
     from gaitsearch.weak.evaluation import evaluate
 
-    cells = default_cells(ctrl, lam)
-    y = cells.y
+    _, y, faces = display_points(ctrl, lam)
     t = np.arange(fpp) * ctrl.period / fpp
     if isinstance(ctrl, SegmentControl):
         ctrl_lam = ctrl if ctrl.lam == lam else ctrl.at_lambda(lam)[0]
@@ -239,7 +246,7 @@ def _first_order_period(ctrl, lam, eps, fpp):
         V1 = ev.V1(Nt=fpp)[1]
         P2 = ev.P2
     s1 = ctrl.fields(t, y)[0]
-    return y, cells.faces, 1.0 + eps * (w1 - s1), eps * V1 + eps**2 * P2
+    return y, faces, 1.0 + eps * (w1 - s1), eps * V1 + eps**2 * P2
 
 
 def _w1_at(ctrl: Control, lam, t, y):
