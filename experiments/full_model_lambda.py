@@ -44,7 +44,6 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
-import threadpoolctl  # noqa: E402
 from scipy.optimize import brentq  # noqa: E402
 
 import gaitsearch as gs  # noqa: E402
@@ -174,12 +173,6 @@ def one_lambda(args):
     return rows, summary
 
 
-def one_thread():
-    """A worker's BLAS on one thread (two workers share two cores; the solver's dense
-    factorisations are small, and threads that spin beside the other worker cost CPU time)."""
-    threadpoolctl.threadpool_limits(1)
-
-
 def peaks(ctrl):
     """``(max |f1|, max |u1|)`` over y and t of a SegmentControl (K harmonics: bounded by the
     sum of the harmonics' moduli, exact for K = 1), sampled geometrically towards both edges."""
@@ -269,7 +262,7 @@ def main():
     cfg = settings(level)
     t0 = time.perf_counter()
     tasks = [(lam, cfg["step"], cfg["eps_top"]) for lam in cfg["lams"]]
-    with ProcessPoolExecutor(cfg["workers"], initializer=one_thread) as pool:
+    with ProcessPoolExecutor(cfg["workers"]) as pool:
         results = list(pool.map(one_lambda, tasks))
     sweep = pd.DataFrame([r for rows, _ in results for r in rows])
     summary = pd.DataFrame([s for _, s in results])

@@ -191,6 +191,17 @@ def full_model_gradient_rows(d):
               str(r.adjoint_gmres)] for r in d.itertuples()])
 
 
+def full_model_amplitude_rows(d):
+    out = []
+    for r in d.itertuples():
+        out.append([sci(r.tol, 1), sig(r.eps, 3), r.preconditioner, secs(r.cpu_s),
+                    f"{r.newton_iterations} / {r.gmres_iterations}", str(r.levels),
+                    f"{r.Nt} x {r.degree}", f"{sig(r.rho_min, 2)} .. {sig(r.rho_max, 3)}",
+                    sig(r.V_over_eps2, 6)])
+    return (["tol", "eps", "preconditioner", "CPU time", "Newton / GMRES iterations",
+             "levels", "grid (Nt x degree)", "density range", "<V>/eps^2"], out)
+
+
 def segment_basis_rows(d):
     out = []
     for r in d.itertuples():
@@ -355,6 +366,14 @@ BENCHMARKS = [
               "(`solution_gradient`, two linear solves) against one Newton solve of the periodic "
               "state on the same grid from rest and against the tolerance-driven solve.",
               full_model_gradient_rows),
+    Benchmark("bench_full_model_amplitude", "Full model: large amplitude",
+              "python benchmarks/bench_full_model_amplitude.py",
+              "CPU time (one core, best of 2, the two preconditioners alternated rung by rung) "
+              "of `gs.full_model.periodic_state` along the eps ladder of the continuum optimum "
+              "at lambda = 1e4, each rung started from the one below: with the default "
+              "preconditioner (the periodic implicit-Euler sweep where the density's log range "
+              "exceeds 1.5) and with the time-averaged Jacobian only (left out beyond 30 s).",
+              full_model_amplitude_rows),
     Benchmark("bench_single", "One evaluation: the single-call path",
               "python benchmarks/bench_single.py",
               "CPU time per call (best of alternated rounds, after warm-up) of `gs.evaluate` "

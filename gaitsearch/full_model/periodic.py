@@ -26,6 +26,7 @@ from gaitsearch.full_model.errors import FullModelError, PeriodicStateError, Sol
 from gaitsearch.full_model.newton import MAX_ITERATIONS, NEWTON_TOL, SpaceTime, solve
 from gaitsearch.full_model.nodal_drive import check_control, harmonics, negated
 from gaitsearch.interrupts import interruptible
+from gaitsearch.linalg.threads import single_threaded_blas
 from gaitsearch.kernel_cache import note_first_compile
 from gaitsearch.weak.segment.control import SegmentControl
 
@@ -221,6 +222,7 @@ def check_grid(grid, ctrl, lam=0.0):
 
 
 @interruptible
+@single_threaded_blas
 def periodic_state(ctrl, lam, eps, *, tol=DEFAULT_TOL, grid=None, start=None,
                    rho_floor=1e-6, rho_ceiling=1e6, newton_tol=NEWTON_TOL,
                    max_iterations=MAX_ITERATIONS, **other) -> FullModelSolution:
@@ -229,7 +231,8 @@ def periodic_state(ctrl, lam, eps, *, tol=DEFAULT_TOL, grid=None, start=None,
     Solves eq. (12) with its boundary conditions eq. (13), in the flux form (1) of
     :mod:`gaitsearch.full_model`, by Galerkin spectral elements in y on the control's own
     elements and Fourier collocation in t, the periodic state directly (Newton's method with
-    preconditioned GMRES; :mod:`~gaitsearch.full_model.newton`).
+    preconditioned GMRES; :mod:`~gaitsearch.full_model.newton`), on one BLAS thread (its dense
+    blocks are small: :mod:`gaitsearch.linalg.threads`).
 
     Parameters
     ----------

@@ -32,6 +32,7 @@ from gaitsearch.full_model.newton import SpaceTime
 from gaitsearch.full_model.nodal_drive import node_harmonics, segment_synthesis
 from gaitsearch.full_model.periodic import FullModelSolution, periodic_state
 from gaitsearch.interrupts import interruptible
+from gaitsearch.linalg.threads import single_threaded_blas
 
 ADJOINT_TOL = 1e-10
 
@@ -100,6 +101,7 @@ class Sensitivity:
         return self.coefficient_gradient("cost")
 
 
+@single_threaded_blas
 def solution_gradient(sol: FullModelSolution, adjoint_tol=ADJOINT_TOL) -> Sensitivity:
     """The gradients of ``sol``'s ``<V>`` and cost (module docstring), on its own grid."""
     st = SpaceTime(sol.control, sol.lam, sol.eps, sol.mesh, sol.grid[0])
