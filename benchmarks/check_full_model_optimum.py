@@ -11,15 +11,15 @@ difference is within the solver's own ``error_estimate``.
 
 Convergence (``--orders``, at lambda = 1e4 and 1e6, eps = 1): the package at degrees p = 4 ..
 14 on its elements (time points fixed at twice the default level's, so that the degree's
-error shows) and at Nt = 5 .. 41 time points (degree 16), the reference at degrees n = 8 .. 24,
-each against the reference at its finest.  All three converge exponentially (the error
+error shows) and at Nt = 5 .. 41 time points (degree 16), the reference at degrees n = 8 .. 16,
+each against the reference at its finest (degree 20, rtol 1e-10).  All three converge exponentially (the error
 against p, Nt or n).
 
 The optima are checked on ``--workers`` processes.  Writes
 ``full_model_optimum_reference.csv`` and (``--orders``) ``full_model_optimum_reference_orders.csv``
 to the output folder (results/ by default, data/ with ``--write-data``).  Run: ``python
 benchmarks/check_full_model_optimum.py [--orders] [--write-data] [--workers N] [--controls
-PATH]``.
+PATH] [--orders-only]``.
 """
 import argparse
 import json
@@ -44,7 +44,8 @@ DEFAULT_TOL = 1e-4
 ORDER_CASES = ((1e4, 1.0), (1e6, 1.0))
 ORDER_PKG_DEGREES = (4, 6, 8, 10, 12, 14)
 ORDER_TIMES = (5, 9, 13, 17, 25, 41)
-ORDER_DEGREES = (8, 12, 16, 20, 24)
+ORDER_DEGREES = (8, 12, 16)
+FINEST_N = 20
 
 
 def load_controls(path):
@@ -87,7 +88,7 @@ def _check_job(item):
 
 def orders(ctrl, lam, eps):
     rows = []
-    finest = ref.periodic_state(ctrl, lam, eps, n=max(ORDER_DEGREES) + 8, rtol=REF_RTOL / 10)
+    finest = ref.periodic_state(ctrl, lam, eps, n=FINEST_N, rtol=REF_RTOL / 10)
     Nt0 = fm.periodic_state(ctrl, lam, eps).grid[0]
     for p in ORDER_PKG_DEGREES:
         sol = fm.periodic_state(ctrl, lam, eps, grid=(2 * Nt0 + 1, p))
@@ -110,13 +111,32 @@ def orders(ctrl, lam, eps):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--controls", default=str(ROOT / "data" / "full_model_optimum_controls.json"))
-    ap.add_argument("--orders", action="store_true", help="also the observed orders")
+    ap.add_argument("--orders", action="store_true", help="also the convergence table")
+    ap.add_argument("--orders-only", action="store_true",
+                    help="the convergence table only (the optima's table is left as it is)")
     ap.add_argument("--write-data", action="store_true", help="write into data/")
     ap.add_argument("--workers", type=int, default=2, help="processes (default 2)")
     args = ap.parse_args(argv)
     controls = load_controls(args.controls)
     out = ROOT / "data" if args.write_data else output_dir()
     out.mkdir(exist_ok=True)
+    params = dict(controls=Path(args.controls).name, ref_degree=REF_N, ref_rtol=REF_RTOL,
+                  default_tol=DEFAULT_TOL)
+    paths = []
+    if not args.orders_only:
+        paths.append(check_table(controls, args, out, params))
+    if args.orders or args.orders_only:
+        tables = [orders(controls[key], *key) for key in ORDER_CASES if key in controls]
+        t = pd.concat(tables, ignore_index=True)
+        print(t.to_string(index=False, float_format=lambda v: f"{v:.3g}"))
+        paths.append(stamp(t, out / "full_model_optimum_reference_orders.csv", script=__file__,
+                           params=dict(params, degrees=ORDER_PKG_DEGREES, time_points=ORDER_TIMES,
+                                       ref_degrees=ORDER_DEGREES, finest_degree=FINEST_N)))
+    print("wrote", *paths)
+
+
+def check_table(controls, args, out, params):
+    """Every optimum against the reference (on ``args.workers`` processes); its table's path."""
     with ProcessPoolExecutor(max(1, args.workers)) as pool:
         rows = []
         for r in pool.map(_check_job, sorted(controls.items(), key=lambda kv: kv[0])):
@@ -124,18 +144,8 @@ def main(argv=None):
             print(f"lambda = {r['lam']:g}, eps = {r['eps']:g}: <V> {r['V_rel_diff']:+.2e}, cost "
                   f"{r['cost_rel_diff']:+.2e} against the reference ({r['cpu_reference_s']:.1f} s)",
                   flush=True)
-    params = dict(controls=Path(args.controls).name, ref_degree=REF_N, ref_rtol=REF_RTOL,
-                  default_tol=DEFAULT_TOL)
-    paths = [stamp(pd.DataFrame(rows), out / "full_model_optimum_reference.csv",
-                   script=__file__, params=params)]
-    if args.orders:
-        tables = [orders(controls[key], *key) for key in ORDER_CASES if key in controls]
-        t = pd.concat(tables, ignore_index=True)
-        print(t.to_string(index=False, float_format=lambda v: f"{v:.3g}"))
-        paths.append(stamp(t, out / "full_model_optimum_reference_orders.csv", script=__file__,
-                           params=dict(params, degrees=ORDER_PKG_DEGREES, time_points=ORDER_TIMES,
-                                       ref_degrees=ORDER_DEGREES)))
-    print("wrote", *paths)
+    return stamp(pd.DataFrame(rows), out / "full_model_optimum_reference.csv",
+                 script=__file__, params=params)
 
 
 if __name__ == "__main__":

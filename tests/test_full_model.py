@@ -164,6 +164,20 @@ def test_small_eps_keeps_full_relative_precision(lam, gait100):
     assert abs(P[0] / limit - 1) < 1e-7 and abs(P[1] / limit - 1) < 1e-3
 
 
+@pytest.mark.parametrize("lam", [1e3, 1e4])
+def test_fourier_control_at_fast_turnover_is_graded_into_its_edge_layers(lam):
+    """Fast turnover gives the density of a smooth Fourier control edge layers of width
+    lam^-1/2 (the weak theory's too, eq. (21)); the elements are graded into them, so the
+    travelling wave's <V>/eps^2 at eps = 0.05 is its weak P2 (the spectral solver, another
+    discretisation) to the O(eps^2) correction (measured 4.4e-6 at lam = 1e3, 4e-9 at 1e4,
+    where P2 has fallen to 1e-8 of its lam = 0 value)."""
+    sol = fm.periodic_state(TW, lam, 0.05)
+    P2 = gs.evaluate(TW, lam).P2
+    assert abs(sol.P2_estimate / P2 - 1) < 1e-5
+    assert sol.mesh.E > 4 and sol.mesh.h.min() <= lam**-0.5
+    assert sol.error_estimate <= 1e-4
+
+
 # --------------------------------------------------------------------------------------------
 # errors
 def test_density_collapse_and_blow_up_are_errors_not_nan():

@@ -15,9 +15,13 @@ R_v over nodes and times gives mu = 0 at the solution.  At lam > 0 there is no m
 
 Newton's method from ``v = 0, V = 0`` (or a given start), each step ``J dX = -R`` solved by
 GMRES (:mod:`~gaitsearch.full_model.krylov`) on the rows scaled to the units of ``dv/dt``
-(R_v / W), right-preconditioned by the time-averaged Jacobian
-(:mod:`~gaitsearch.full_model.precondition`); the step is shortened where it would make the
-density non-positive or raise the scaled residual.  It stops when the update is below
+(R_v / W), preconditioned on the left by the time-averaged Jacobian
+(:mod:`~gaitsearch.full_model.precondition`) or, at a large density range and fast turnover,
+by the periodic implicit-Euler sweep (:mod:`~gaitsearch.full_model.sweep`, :meth:`SpaceTime.
+factor`); the step is shortened where it would make the density non-positive or raise the
+line search's norm (:meth:`SpaceTime.merit`: the scaled residual, or with the sweep the
+preconditioned one, which measures the distance to the solution where the stiff reaction
+rows dominate the residual).  It stops when the update is below
 ``newton_tol`` relative to the state (v and V separately), or when it has stagnated below
 1e-8 relative for two iterations (round-off at its floor); where the turnover is slow the
 change of scale is left out of the test (:func:`_shape_update`).
