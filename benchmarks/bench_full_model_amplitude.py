@@ -14,8 +14,8 @@ of 2, BLAS single-threaded):
   implicit-Euler sweep (:mod:`gaitsearch.full_model.sweep`) where the density's log range
   exceeds 1.5 (from eps ~ 1.6 here), else the time-averaged Jacobian;
 * **averaged only**: the time-averaged Jacobian (:mod:`gaitsearch.full_model.precondition`)
-  at every rung, where it finishes within ``AVERAGED_LIMIT`` s (beyond, GMRES needs hundreds
-  of iterations per Newton step and the rung is left out).
+  at every rung, up to the first rung that takes over ``AVERAGED_LIMIT`` s (beyond, GMRES
+  needs hundreds of iterations per Newton step and the higher rungs are left out).
 
 Recorded per rung: CPU time, Newton and GMRES iterations (all levels), the levels solved and
 the returned (Nt, degree), the error estimate, ``rho_min``, ``rho_max`` and ``<V>/eps^2``.
@@ -42,7 +42,7 @@ LAM = 1e4
 EPS0, RATIO, EPS_TOP = 0.05, 2 ** 0.5, 6.4
 TOLS = (1e-4, 1e-5)
 REPEATS = 2
-AVERAGED_LIMIT = 30.0
+AVERAGED_LIMIT = 5.0
 
 
 def ladder():

@@ -372,7 +372,8 @@ BENCHMARKS = [
               "of `gs.full_model.periodic_state` along the eps ladder of the continuum optimum "
               "at lambda = 1e4, each rung started from the one below: with the default "
               "preconditioner (the periodic implicit-Euler sweep where the density's log range "
-              "exceeds 1.5) and with the time-averaged Jacobian only (left out beyond 30 s).",
+              "exceeds 1.5) and with the time-averaged Jacobian only (up to the first rung "
+              "over 5 s).",
               full_model_amplitude_rows),
     Benchmark("bench_single", "One evaluation: the single-call path",
               "python benchmarks/bench_single.py",
