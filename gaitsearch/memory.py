@@ -47,8 +47,10 @@ interpreter's, basis ``Basis(L=l)`` with n = 8 l coefficients):
   K times the spline coefficients of the mesh and degree) and the certified QCQP on them;
   measured 10 to 13 times ``8 N**2`` plus about 50 MB at N = 1264 .. 2528 (lam = 100, p = 6
   and 12, K = 4 .. 16); the estimate is 16 times ``8 N**2`` plus 64 MB.
-* the full model's periodic state (``full_model_bytes``): the (Nt, Ny) density and velocity
-  records of a period and the stage work of each step, 8 times ``8 Nt Ny`` plus O(Ny).
+* the full model's periodic state (``full_model_bytes``, Nt time points, E elements of degree
+  p, N = E p nodes): GMRES's 121 vectors of the Nt (N + 1) unknowns, the Jacobian's element
+  blocks (Nt E (p + 1)^2) and the large-amplitude preconditioner's factors (about as many,
+  and its N x N period map twice), in doubles.
 * per row of a chunk: :func:`gaitsearch.weak.spectral.solver.row_bytes` (17 complex (K, Ny) arrays
   measured), :func:`gaitsearch.weak.fd.batch.row_bytes` and the search's own
   (:mod:`gaitsearch.search.driver`).
@@ -196,10 +198,11 @@ def segment_bytes(N: int) -> float:
     return 16.0 * 8 * N * N + 64 * 2**20
 
 
-def full_model_bytes(Nt: int, Ny: int) -> float:
-    """Peak memory of one periodic state of the full model on Nt steps and Ny cells (module
-    docstring)."""
-    return 8.0 * 8 * Nt * Ny + 4096.0 * Ny + SLACK
+def full_model_bytes(Nt: int, E: int, p: int) -> float:
+    """Peak memory of one periodic state of the full model on Nt time points and E elements of
+    degree p (module docstring)."""
+    N = float(E) * p
+    return 8.0 * (121.0 * Nt * (N + 1) + 2.0 * Nt * E * (p + 1) ** 2 + 2.0 * N * N) + SLACK
 
 
 def synthesis_bytes(n: int, K: int, L: int) -> float:

@@ -22,6 +22,7 @@ import pytest
 
 import gaitsearch as gs
 from gaitsearch import full_model as fm
+from gaitsearch.full_model.elements import element_count
 
 TW = gs.limits.travelling_wave()
 P2_TW = gs.limits.P2_slow_turnover
@@ -175,6 +176,7 @@ def test_fourier_control_at_fast_turnover_is_graded_into_its_edge_layers(lam):
     P2 = gs.evaluate(TW, lam).P2
     assert abs(sol.P2_estimate / P2 - 1) < 1e-5
     assert sol.mesh.E > 4 and sol.mesh.h.min() <= lam**-0.5
+    assert element_count(TW, lam) == sol.mesh.E
     assert sol.error_estimate <= 1e-4
 
 

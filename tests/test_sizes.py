@@ -42,10 +42,12 @@ def test_a_segment_basis_too_large_is_refused(small_budget, basis):
         gs.optimize(basis(), 100.0)
 
 
-@pytest.mark.parametrize("grid", [(10**6, 10**6), (100, 10**12)])
+@pytest.mark.parametrize("grid", [(10**6 + 1, 8), (101, 10**12)])
 def test_a_full_model_grid_too_large_is_refused(small_budget, grid):
-    with pytest.raises(memory.MemoryBudgetError, match=rf"Nt = {grid[0]} steps and Ny = "
-                                                       rf"{grid[1]} cells.*coarser grid"):
+    """Refused before anything of that size is made (the mesh of degree 1e12 included)."""
+    with pytest.raises(memory.MemoryBudgetError, match=rf"Nt = {grid[0]} time points and "
+                                                       rf"degree p = {grid[1]} on 4 elements"
+                                                       r".*coarser grid"):
         full_model.periodic_state(gs.limits.travelling_wave(), 1.0, 0.1, grid=grid)
 
 

@@ -125,8 +125,8 @@ def values(data):
                  "test_package_default_keeps_its_tolerance_against_the_reference`"])
     grad = data("validation_full_model_gradient")
     rows.append(["full-model adjoint gradient (`gs.full_model.gradient`)",
-                 "central differences of the periodic state (h = {})".format(
-                     sci(float(grad.reference.iloc[0].split("= ")[1].rstrip(")")), 0)),
+                 grad.reference.iloc[0].replace("central differences",
+                                                "central differences of the periodic state"),
                  f"a control of {int(grad.coefficients.max())} coefficients at lambda = "
                  + ", ".join(lam(x) for x in grad.lam),
                  f"<V>: {sci(grad.error_V.max(), 2)}, cost: {sci(grad.error_cost.max(), 2)} of "
@@ -164,8 +164,8 @@ def values(data):
                 fm_ref_deg=_largest(orders, "reference degree"),
                 fm_ref_err=_error_at_largest(orders, "reference degree"),
                 fm_V_within=bool((fo.V_rel_diff.abs() <= 1e-4).all()), fm_n=len(fo),
-                fm_V_sign=("low" if (fo.V_rel_diff < 0).all() else
-                           "high" if (fo.V_rel_diff > 0).all() else "of either sign"),
+                fm_V_sign=("always low" if (fo.V_rel_diff < 0).all() else
+                           "always high" if (fo.V_rel_diff > 0).all() else "of either sign"),
                 fm_cost_out=int((fo.cost_rel_diff.abs() > 1e-4).sum()),
                 fm_cost_where=_outside(fo[fo.cost_rel_diff.abs() > 1e-4]),
                 fm_worst_V=sci(fo.V_rel_diff.abs().max(), 2),

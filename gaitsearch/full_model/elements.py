@@ -203,6 +203,14 @@ def mesh_for(ctrl, p, split=1, lam=0.0) -> ElementMesh:
     return mesh.split(split) if split > 1 else mesh
 
 
+def element_count(ctrl, lam=0.0) -> int:
+    """The number of elements of :func:`mesh_for` (any degree), without building the mesh."""
+    if hasattr(ctrl, "disc"):
+        return 2 * (len(ctrl.disc.dnodes) - 1)
+    E = max(4, 2 * math.ceil(ctrl.basis.L / 2))
+    return E + 2 * edge_layer_nodes(lam, 1.0 / E).size
+
+
 def edge_layer_nodes(lam, h) -> np.ndarray:
     """Distances to the edge of the element ends inside the first element (width h) of a
     Fourier Control's mesh: ``delta 2^k`` below h/2 with ``delta = lam^(-1/2)``, the width of

@@ -18,10 +18,11 @@ from typing import Optional, Union
 
 import numpy as np
 
+from gaitsearch import memory
 from gaitsearch.checks import actuation_amplitude, integer, nonnegative_lam, positive_number
 from gaitsearch.controls.control import Control
 from gaitsearch.full_model import accuracy, galerkin
-from gaitsearch.full_model.elements import ElementMesh, mesh_for
+from gaitsearch.full_model.elements import ElementMesh, element_count, mesh_for
 from gaitsearch.full_model.errors import FullModelError, PeriodicStateError, SolverError
 from gaitsearch.full_model.newton import MAX_ITERATIONS, NEWTON_TOL, SpaceTime, solve
 from gaitsearch.full_model.nodal_drive import check_control, harmonics, negated
@@ -217,7 +218,13 @@ def check_grid(grid, ctrl, lam=0.0):
     if Nt < 2 * K + 1:
         raise ValueError(f"Nt = {Nt} time points under-resolve harmonic K = {K}: use "
                          "Nt >= 2 K + 1")
-    mesh = m if isinstance(m, ElementMesh) else mesh_for(ctrl, integer("p", m, 2), lam=lam)
+    if isinstance(m, ElementMesh):
+        E, p = m.E, m.p
+    else:
+        E, p = element_count(ctrl, lam), integer("p", m, 2)
+    memory.require(f"the full model on Nt = {Nt} time points and degree p = {p} on {E} "
+                   f"elements", memory.full_model_bytes(Nt, E, p), "use a coarser grid")
+    mesh = m if isinstance(m, ElementMesh) else mesh_for(ctrl, p, lam=lam)
     return Nt, mesh
 
 
