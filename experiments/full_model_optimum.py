@@ -97,12 +97,6 @@ def structure(ctrl):
                 s_travelling=_travelling(proj, "s"), u_travelling=_travelling(proj, "u"))
 
 
-def kappa_length(lam, omega):
-    """``|kappa|^-1/2 = (lam^2 + omega^2)^-1/4``: the reaction-diffusion length of the first
-    harmonic (arXiv:2405.09302 eq. (21)), the width of the weak optima's edge layer."""
-    return (lam * lam + omega * omega) ** -0.25
-
-
 def _within(ctrl, dist, part):
     """The amplitude of f1 (part 0) or u1 (part 1) within ``dist`` of the edges: the time mean
     of the field squared, integrated over both halves by a Gauss rule exact on every element
