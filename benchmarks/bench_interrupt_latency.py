@@ -22,11 +22,8 @@ Workloads (each runs well past the latest delay):
   certificate's factorisation in a helper thread);
 - ``continuum 1e12``: ``gs.continuum_optimum(1e12, tol=1e-9, K=2)`` (below its floor: every
   level);
-- ``full model``: ``gs.full_model.periodic_state`` of the travelling wave at lambda = 1e4,
-  eps = 0.3 on a fine grid (4097 time steps, 2048 cells);
-- ``full model elements``: the spectral-element periodic state
-  (:func:`gaitsearch.full_model.periodic.periodic_state`) of the same at 1025 time points,
-  degree 32.
+- ``full model``: ``gs.full_model.periodic_state`` (spectral elements) of the travelling wave
+  at lambda = 1e4, eps = 0.3 on a fine grid (1025 time points, degree 32).
 
 Usage::
 
@@ -105,20 +102,12 @@ def _continuum():
 def _full_model():
     from gaitsearch.limits import travelling_wave
     ctrl = travelling_wave()
-    return lambda: gs.full_model.periodic_state(ctrl, 1e4, 0.3, grid=(4097, 2048))
-
-
-def _full_model_elements():
-    from gaitsearch.full_model.periodic import periodic_state
-    from gaitsearch.limits import travelling_wave
-    ctrl = travelling_wave()
-    return lambda: periodic_state(ctrl, 1e4, 0.3, grid=(1025, 32))
+    return lambda: gs.full_model.periodic_state(ctrl, 1e4, 0.3, grid=(1025, 32))
 
 
 WORKLOADS = {"random_search": (_random_search, 6.0), "quad_many": (_quad_many, 3.0),
              "fd_batch": (_fd_batch, 4.0), "optimize": (_optimize, 8.0),
-             "continuum 1e12": (_continuum, 2.0), "full model": (_full_model, 4.0),
-             "full model elements": (_full_model_elements, 4.0)}
+             "continuum 1e12": (_continuum, 2.0), "full model": (_full_model, 4.0)}
 """name: (set-up returning the workload, latest delay of the signal in seconds)."""
 
 

@@ -76,6 +76,12 @@ MAX_EPS = 2.0
 TRAVEL_L = 64
 
 
+def kappa_length(lam, omega) -> float:
+    """``|kappa|^-1/2 = (lam^2 + omega^2)^-1/4``: the reaction-diffusion length of eq. (21) at
+    the first harmonic, the width of the weak optima's edge layer."""
+    return (lam * lam + omega * omega) ** -0.25
+
+
 def structure(ctrl):
     """The structure measures of one SegmentControl from its own fields (module docstring):
     ``d50`` and its ratio to ``|kappa|^-1/2``, the chemical share of the amplitude, and the
@@ -89,12 +95,6 @@ def structure(ctrl):
     return dict(d50=d50, d50_over_layer=d50 / kappa_length(ctrl.lam, ctrl.omega),
                 chem_amplitude_share=total_u / total,
                 s_travelling=_travelling(proj, "s"), u_travelling=_travelling(proj, "u"))
-
-
-def kappa_length(lam, omega):
-    """``|kappa|^-1/2 = (lam^2 + omega^2)^-1/4``: the reaction-diffusion length of the first
-    harmonic (arXiv:2405.09302 eq. (21)), the width of the weak optima's edge layer."""
-    return (lam * lam + omega * omega) ** -0.25
 
 
 def _within(ctrl, dist, part):

@@ -63,27 +63,6 @@ def fd_rows(d):
     return ["control", "method", "setting", "wall time per evaluation", "error in P2"], out
 
 
-def full_model_rows(d):
-    out = []
-    for (case, x), g in d.groupby(["case", "lam"], sort=False):
-        ours = g[g["default"].astype(str) == "True"].iloc[0]
-        out.append([case, lam(x), "gaitsearch ESDIRK4 (default grid)", f"{ours.Nt} x {ours.Ny}",
-                    secs(ours.seconds), sci(ours.rel_error, 2)])
-        for method, h in g[g.method != "gaitsearch ESDIRK4"].groupby("method"):
-            best = h[h.rel_error <= 2 * ours.rel_error]
-            r = best.sort_values("seconds").iloc[0] if len(best) else h.sort_values("rel_error").iloc[0]
-            out.append([case, lam(x), f"{method} (rtol {sci(r.rtol, 1)})", f"adaptive x {r.Ny}",
-                        secs(r.seconds), sci(r.rel_error, 2)])
-    return ["gait", "lambda", "method", "steps per period x cells", "CPU time", "error in <V>"], out
-
-
-def full_model_limits_rows(d):
-    return (["gait", "lambda", "P2", "<V>/eps^2 - P2 at eps = 0.1", "limit eps -> 0 minus P2",
-             "order in eps", "c in 1 + c eps^2"],
-            [[r.case, lam(r.lam), sig(r.P2, 5), sci(r._5, 2), sci(r.grid_error_eps0, 2),
-              sig(r.order, 3), sig(r.coefficient, 3)] for r in d.itertuples()])
-
-
 def search_rows(d):
     out = []
     for r in d.itertuples():
@@ -225,6 +204,17 @@ def full_model_gradient_rows(d):
             [[r.gait, lam(r.lam), sci(r.tol, 1), f"{r.Nt} x {r.degree}", secs(r.solve_s),
               secs(r.tol_solve_s), secs(r.gradient_s), sig(r.gradient_over_solve, 2),
               str(r.adjoint_gmres)] for r in d.itertuples()])
+
+
+def full_model_amplitude_rows(d):
+    out = []
+    for r in d.itertuples():
+        out.append([sci(r.tol, 1), sig(r.eps, 3), r.preconditioner, secs(r.cpu_s),
+                    f"{r.newton_iterations} / {r.gmres_iterations}", str(r.levels),
+                    f"{r.Nt} x {r.degree}", f"{sig(r.rho_min, 2)} .. {sig(r.rho_max, 3)}",
+                    sig(r.V_over_eps2, 6)])
+    return (["tol", "eps", "preconditioner", "CPU time", "Newton / GMRES iterations",
+             "levels", "grid (Nt x degree)", "density range", "<V>/eps^2"], out)
 
 
 def full_model_optimum_rows(d):
@@ -373,17 +363,6 @@ BENCHMARKS = [
               "Least-squares exponents of the times and memory of the scaling table against the "
               "ideal ones derived from what each call must do (the script's docstring).",
               scaling_fit_rows),
-    Benchmark("bench_full_model", "Full model: the periodic state against scipy",
-              "python benchmarks/bench_full_model.py",
-              "CPU time of one periodic-state solve (eps = 0.1) and its error in <V> against the "
-              "refined-grid limit: the package's ESDIRK4 stepper on its default grid, and scipy's "
-              "`solve_ivp` on the same semi-discretisation at the fastest tolerance that reaches "
-              "at most twice that error (or its most accurate one).", full_model_rows),
-    Benchmark("bench_full_model_limits", "Full model: the weak limit",
-              "python benchmarks/bench_full_model.py",
-              "<V>/eps^2 against the exact P2 as eps -> 0 on the default grid: the deviation at "
-              "eps = 0.1, the extrapolated limit's distance from P2 (the grid error), and the "
-              "measured order in eps.", full_model_limits_rows),
     Benchmark("bench_continuum_floor", "The continuum optimum against one eigen-solve",
               "python benchmarks/bench_continuum_floor.py",
               "CPU time of `gs.continuum_optimum(lam)` at its defaults (it runs on one BLAS thread) "
@@ -443,6 +422,15 @@ BENCHMARKS = [
               "(`solution_gradient`, two linear solves) against one Newton solve of the periodic "
               "state on the same grid from rest and against the tolerance-driven solve.",
               full_model_gradient_rows),
+    Benchmark("bench_full_model_amplitude", "Full model: large amplitude",
+              "python benchmarks/bench_full_model_amplitude.py",
+              "CPU time (one core, best of 2, the two preconditioners alternated rung by rung) "
+              "of `gs.full_model.periodic_state` along the eps ladder of the continuum optimum "
+              "at lambda = 1e4, each rung started from the one below: with the default "
+              "preconditioner (the periodic implicit-Euler sweep where the density's log range "
+              "exceeds 1.5) and with the time-averaged Jacobian only (up to the first rung "
+              "over 5 s).",
+              full_model_amplitude_rows),
     Benchmark("bench_full_model_optimum", "The full-model optimiser against the space's size",
               "python benchmarks/bench_full_model_optimum.py",
               "CPU time (one process, one BLAS thread) of one `gs.full_model.optimize` call at "
@@ -523,9 +511,7 @@ BENCHMARKS = [
               "SIGINT from another process at random moments of long calls in one Python "
               "process; stop: wall seconds from the signal to the KeyboardInterrupt in the "
               "caller: the longest stretch of that work a signal cannot cut (the workloads and "
-              "their sizes are listed in the script's docstring).  `full model` is the "
-              "finite-volume solver, which advances a whole period in one compiled call; "
-              "`full model elements` the spectral-element one.",
+              "their sizes are listed in the script's docstring).",
               interrupt_latency_rows),
 ]
 
