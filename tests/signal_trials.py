@@ -53,7 +53,7 @@ def commands(tmp):
         "continuum": (gs + ["continuum", "--lam", "1e4", "--K", "6", "--tol", "1e-10",
                             "--out", str(tmp / "c.json")], [tmp / "c.json"]),
         "full model": (gs + ["animate", "travelling_wave", "--lam", "100", "--eps", "0.3",
-                             "--periods", "12", "--out", str(tmp / "m.gif")], [tmp / "m.gif"]),
+                             "--periods", "30", "--out", str(tmp / "m.gif")], [tmp / "m.gif"]),
         "sweep": (gs + ["sweep", str(spec), "--out", str(tmp / "w"), "--quiet"], [tmp / "w"]),
         "sweep workers": (gs + ["sweep", str(spec), "--out", str(tmp / "w2"), "--workers",
                                 "2", "--quiet"], [tmp / "w2"]),
