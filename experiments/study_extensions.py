@@ -43,6 +43,7 @@ import scipy.linalg as sla  # noqa: E402
 from scipy.optimize import brentq  # noqa: E402
 
 import gaitsearch as gs  # noqa: E402
+from _references import basis_label  # noqa: E402
 from _resolution import resolution  # noqa: E402
 from gaitsearch.weak.forms import quadratic_forms  # noqa: E402
 from gaitsearch.optimization.certified import Infeasible, optimize  # noqa: E402
@@ -183,16 +184,16 @@ def figure(um: pd.DataFrame, cr: pd.DataFrame, th: pd.DataFrame, path):
     ax = axes[0]
     for (L, u_mean), grp in um.groupby(["L", "u_mean"]):
         ax.semilogx(grp.lam, grp.P2, ls="--" if u_mean else "-", marker="." if u_mean else None,
-                    label=f"L={L}, K=1" + (" + uniform u (ext.)" if u_mean else ""))
+                    label=f"$L = {L}$, $K = 1$" + (r" + uniform $u_1$ (ext.)" if u_mean else ""))
     ax.set(xlabel=r"$\lambda$", ylabel=r"certified optimum $P_2^*$",
            title="extension: uniform chemical mode")
     ax.legend(fontsize=7)
     ax = axes[1]
     ext = um[um.u_mean]
     for (L, grp), color in zip(ext.groupby("L"), ["tab:orange", "tab:red"]):
-        ax.semilogx(grp.lam, 100 * grp.gain, marker="o", ms=3, color=color, label=f"gain, L={L}")
+        ax.semilogx(grp.lam, 100 * grp.gain, marker="o", ms=3, color=color, label=f"gain, $L = {L}$")
         ax.semilogx(grp.lam, 100 * grp.uniform_share, ls=":", color=color,
-                    label=f"uniform share of the amplitude, L={L}")
+                    label=f"uniform share of the amplitude, $L = {L}$")
     ax.set(xlabel=r"$\lambda$", ylabel="%",
            title=r"gain $P_2^*(u_{mean})/P_2^* - 1$, and uniform share")
     ax.legend(fontsize=7)
@@ -200,7 +201,7 @@ def figure(um: pd.DataFrame, cr: pd.DataFrame, th: pd.DataFrame, path):
     colors = dict(zip(COSTS, ["tab:blue", "tab:green", "tab:orange", "tab:red"]))
     for (name, c), grp in cr.groupby(["basis", "cost"]):
         ax.loglog(grp.lam, grp.P2, color=colors[c], ls="-" if name == "ansatz" else "--",
-                  marker="." , label=f"c={c:g}, {name}")
+                  marker=".", label=f"$c = {c:g}$, {basis_label(name)}")
         bad = grp[~grp.feasible]
         if len(bad) and name == "ansatz":
             level = cr.P2.min() / (2.0 if c < 2 else 4.0)

@@ -76,13 +76,14 @@ def main():
             mesh = ax.pcolormesh(t / T, y, F.T, cmap="RdBu_r", vmin=-vmax, vmax=vmax,
                                  shading="auto")
             fig.colorbar(mesh, ax=ax, label=name)
-            ax.set_title(rf"{name}, $\lambda = {lam:g}$", fontsize=9)
+            ax.set_title(rf"{name}, $\lambda = {plots.tex_number(lam)}$")
             if i == 2:
                 ax.set_xlabel(r"$t/T$")
             if j == 0:
                 ax.set_ylabel(r"$y$")
-    fig.suptitle(r"certified optima of Basis(L=8, K=1) at $\omega = 4\pi^2$ "
+    fig.suptitle(r"certified optima of $L = 8$, $K = 1$ at $\omega = 4\pi^2$ "
                  "(colour scale per panel)")
+    plots.panel_labels(axes.ravel())
     fig.savefig(OUT / "study_maps.png", dpi=100)
     plt.close(fig)
 
