@@ -12,11 +12,13 @@ the geometric mean of the largest eps with an optimum and the smallest without (
 
 Per case (``full_model_optimum.csv``): ``V_eps2 = <V>/eps^2`` of the optimum, ``P2_star`` (the
 continuum optimum P2*(lambda)), ``weak_V_eps2`` (the rescaled continuum optimum), ``gain``; the
-constraints reached and the KKT residual; and the structure of both gaits from their own
-fields (:func:`structure`): the edge-layer width ``d50`` (the distance from the edges within
-which half of the amplitude <f1^2 + u1^2> lies; over ``|kappa|^-1/2``, the weak theory's layer),
-the chemical share of the amplitude and of the full-model cost, and the signed travelling
-fractions of s1 and u1 (of their Fourier projections, L = 64).  ``full_model_optimum_summary.csv``:
+constraints reached, the KKT residual and the relative error estimate of <V> and the cost
+(``error_estimate``, :class:`gaitsearch.full_model.FullModelGait`); and the structure of both
+gaits from their own fields (:func:`structure`): the edge-layer width ``d50`` (the distance from
+the edges within which half of the amplitude <f1^2 + u1^2> lies; over ``|kappa|^-1/2``, the weak
+theory's layer), the chemical share of the amplitude and of the full-model cost, and the signed
+travelling fractions of s1 and u1 (of their Fourier projections, L = 64).
+``full_model_optimum_summary.csv``:
 per eps the growth exponent of ``V_eps2`` in lambda (least squares over lambda = 1e4 .. 1e6,
 and between neighbours) against P2*'s; per lambda the eps at which the gain reaches 1 % and
 10 % (log-linear interpolation on the ladder), the largest eps with an optimum and the
@@ -29,8 +31,9 @@ control is kept in ``full_model_optimum_controls.json`` (key ``"lambda eps"``, t
 :meth:`~gaitsearch.weak.segment.control.SegmentControl.to_json` of each), from which
 ``benchmarks/check_full_model_optimum.py`` evaluates them with the independent reference.
 The lambdas run on :data:`WORKERS` processes (``--workers N``: up to one per lambda), longest
-first; each row records its CPU seconds.  ``--max-eps E`` ends the ladder at E (a budget: the
-largest admissible eps is then not sought), ``--bisections N`` sets :data:`BISECTIONS`.  Run:
+first; each row records its CPU seconds.  ``--max-eps E`` ends the ladder at E (default
+:data:`MAX_EPS`, a budget: beyond it the largest admissible eps is not sought; 0 for the whole
+ladder), ``--bisections N`` sets :data:`BISECTIONS`.  Run:
 ``python experiments/full_model_optimum.py [--workers N] [--max-eps E] [--bisections N]``;
 data/ through ``python experiments/run_all.py --full --write-data --only full_model_optimum``.
 """
@@ -52,7 +55,6 @@ from gaitsearch import plots  # noqa: E402
 from _resolution import resolution  # noqa: E402
 from gaitsearch.controls import waves  # noqa: E402
 from gaitsearch.full_model import continuum_basis  # noqa: E402
-from gaitsearch.full_model.resolution import kappa_length  # noqa: E402
 from gaitsearch.provenance import output_dir, stamp  # noqa: E402
 from gaitsearch.weak.segment.splines import gauss_rule  # noqa: E402
 from scipy.optimize import brentq  # noqa: E402
@@ -67,6 +69,9 @@ FIT_LAMS = (1e4, 1e5, 1e6)
 GAINS = (0.01, 0.10)
 #: bisections (in log eps) between the ladder's last optimum and its first failure
 BISECTIONS = 3
+#: the largest eps of the ladder by default: the budget (an optimum at eps = 2 costs tens of
+#: times one at eps = 1; its CPU seconds are in the table)
+MAX_EPS = 2.0
 #: Fourier modes of the projection the travelling fractions are measured on
 TRAVEL_L = 64
 
@@ -84,6 +89,12 @@ def structure(ctrl):
     return dict(d50=d50, d50_over_layer=d50 / kappa_length(ctrl.lam, ctrl.omega),
                 chem_amplitude_share=total_u / total,
                 s_travelling=_travelling(proj, "s"), u_travelling=_travelling(proj, "u"))
+
+
+def kappa_length(lam, omega):
+    """``|kappa|^-1/2 = (lam^2 + omega^2)^-1/4``: the reaction-diffusion length of the first
+    harmonic (arXiv:2405.09302 eq. (21)), the width of the weak optima's edge layer."""
+    return (lam * lam + omega * omega) ** -0.25
 
 
 def _within(ctrl, dist, part):
@@ -161,6 +172,7 @@ def _case(basis, lam, eps, weak_shape, ladder="ladder"):
         cost=g.cost, cost_error=g.cost_error, amplitude=g.amplitude,
         weak_cost=g.weak_cost, weak_amplitude_at_cost=g.weak_amplitude_at_cost,
         kkt_residual=g.kkt_residual, mu=g.mu, nu=g.nu, amplitude_active=g.amplitude_active,
+        error_estimate=g.error_estimate,
         chem_cost_share=sol.cost_chem / sol.cost,
         **structure(g.control),
         **{f"weak_{k}": v for k, v in weak_shape.items()},
@@ -261,15 +273,16 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--workers", type=int, default=WORKERS,
                     help=f"processes, one lambda each at a time (default {WORKERS})")
-    ap.add_argument("--max-eps", type=float, default=None,
-                    help="end the ladder at this eps (default: the whole of EPS)")
+    ap.add_argument("--max-eps", type=float, default=MAX_EPS,
+                    help=f"end the ladder at this eps (default {MAX_EPS}; 0: the whole of EPS)")
     ap.add_argument("--bisections", type=int, default=BISECTIONS,
                     help=f"bisections after the ladder's first failure (default {BISECTIONS})")
     args = ap.parse_args(argv)
     workers = max(1, args.workers)
     level = resolution()
     t0, c0 = time.perf_counter(), time.process_time()
-    ladder = tuple(e for e in EPS if args.max_eps is None or e <= args.max_eps)
+    max_eps = args.max_eps or None
+    ladder = tuple(e for e in EPS if max_eps is None or e <= max_eps)
     jobs = ([(lam, ladder, args.bisections) for lam in LAMS[::-1]] if level == "full"
             else [(lam, eps, args.bisections) for lam, eps in QUICK])
     with ProcessPoolExecutor(min(workers, len(jobs))) as pool:
@@ -281,7 +294,7 @@ def main(argv=None):
     summ = summary(table)
     OUT.mkdir(exist_ok=True)
     params = dict(level=level, lams=[j[0] for j in jobs], eps=list(jobs[0][1]), cost=COST,
-                  amplitude=AMPLITUDE, max_eps=args.max_eps, bisections=args.bisections,
+                  amplitude=AMPLITUDE, max_eps=max_eps, bisections=args.bisections,
                   workers=workers, fit_lams=list(FIT_LAMS),
                   travel_L=TRAVEL_L, machine=f"{os.cpu_count()} cores")
     paths = [stamp(table, OUT / "full_model_optimum.csv", script=__file__, params=params),
