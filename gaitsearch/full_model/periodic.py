@@ -18,14 +18,16 @@ from typing import Optional, Union
 
 import numpy as np
 
+from gaitsearch import memory
 from gaitsearch.checks import actuation_amplitude, integer, nonnegative_lam, positive_number
 from gaitsearch.controls.control import Control
-from gaitsearch.full_model import galerkin
-from gaitsearch.full_model.elements import ElementMesh, mesh_for
+from gaitsearch.full_model import accuracy, galerkin
+from gaitsearch.full_model.elements import ElementMesh, element_count, mesh_for
 from gaitsearch.full_model.errors import FullModelError, PeriodicStateError, SolverError
 from gaitsearch.full_model.newton import MAX_ITERATIONS, NEWTON_TOL, SpaceTime, solve
 from gaitsearch.full_model.nodal_drive import check_control, harmonics, negated
 from gaitsearch.interrupts import interruptible
+from gaitsearch.linalg.threads import single_threaded_blas
 from gaitsearch.kernel_cache import note_first_compile
 from gaitsearch.weak.segment.control import SegmentControl
 
@@ -34,6 +36,7 @@ P_START = 4
 P_STEP = 2
 MAX_LEVELS = 8
 CONTINUATION = (0.25, 0.5, 1.0)
+STEPS_FROM_START = 4
 FINITE_VOLUME_OPTIONS = {
     "tableau": "the solver has no time stepper (Fourier collocation in time)",
     "rho0": "start Newton from a nearby state with start=FullModelSolution",
@@ -48,12 +51,12 @@ FINITE_VOLUME_OPTIONS = {
 
 
 def check_options(options):
-    """TypeError naming an option of the finite-volume solver (:mod:`~gaitsearch.full_model.
-    solver`) and what replaces it here, or any other unknown option."""
+    """TypeError naming an option of the removed finite-volume time stepper and what replaces
+    it here, or any other unknown option."""
     for name in options:
         if name in FINITE_VOLUME_OPTIONS:
-            raise TypeError(f"full model (spectral elements): {name!r} is an option of the "
-                            f"finite-volume solver: {FINITE_VOLUME_OPTIONS[name]}")
+            raise TypeError(f"full model: option {name!r} belongs to the removed "
+                            f"finite-volume time stepper: {FINITE_VOLUME_OPTIONS[name]}")
         raise TypeError(f"full model: unknown option {name!r}")
 
 
@@ -123,6 +126,11 @@ class FullModelSolution:
         return self.mean_V / self.eps**2
 
     @property
+    def mean_V_floor(self) -> float:
+        """The accuracy floor of :attr:`mean_V` (:func:`.accuracy.mean_V_floor`)."""
+        return accuracy.mean_V_floor(self)
+
+    @property
     def cost(self) -> float:
         """Full-model cost C = cost_mech + cost_chem; ``C / eps**2 -> C2`` (eq. (23))."""
         return self.cost_mech + self.cost_chem
@@ -170,10 +178,12 @@ def level(ctrl, eps, j):
 
 
 def time_points(ctrl, eps, j) -> int:
-    """Nt (odd) at level j: ``K (5 + 4 j)`` points per period, more at large eps (the
-    nonlinearity's harmonics: times ``max(1, 2 eps)``)."""
+    """Nt (odd) at level j: ``K (5 a + 4 j b)`` points per period, a = max(1, 2 eps) and
+    b = max(1, eps): more at large eps (the nonlinearity's harmonics), each level's increment
+    growing more slowly than the base (at large eps the degree in y, not Nt, limits the
+    accuracy)."""
     K = harmonics(ctrl)
-    n = int(math.ceil(K * (5 + 4 * j) * max(1.0, 2.0 * eps)))
+    n = int(math.ceil(K * (5 * max(1.0, 2.0 * eps) + 4 * j * max(1.0, eps))))
     return n + 1 - n % 2
 
 
@@ -182,7 +192,18 @@ def first_level(tol) -> int:
     return max(0, int(math.ceil((math.log10(1.0 / tol) - 3.0) / 2.0)))
 
 
-def check_grid(grid, ctrl):
+def next_level(j, start) -> int:
+    """The level after j: j + 1, or one below the level a nearby ``start`` (a
+    FullModelSolution) was returned at where that is higher.  Along an eps ladder at a large
+    amplitude the levels between hardly ever agree to tol and cost more than the one the
+    answer comes from; the first level, coarse, takes Newton across the change of amplitude
+    at little cost, and a jump is never taken for agreement (the finer level is compared
+    with the next one)."""
+    j_start = (start.mesh.p - P_START) // P_STEP if start is not None and start.levels else 0
+    return max(j + 1, j_start - 1)
+
+
+def check_grid(grid, ctrl, lam=0.0):
     """``(Nt, mesh)`` from ``(Nt, ElementMesh)`` or ``(Nt, p)`` (the control's elements,
     :func:`~gaitsearch.full_model.elements.mesh_for`)."""
     try:
@@ -197,11 +218,18 @@ def check_grid(grid, ctrl):
     if Nt < 2 * K + 1:
         raise ValueError(f"Nt = {Nt} time points under-resolve harmonic K = {K}: use "
                          "Nt >= 2 K + 1")
-    mesh = m if isinstance(m, ElementMesh) else mesh_for(ctrl, integer("p", m, 2))
+    if isinstance(m, ElementMesh):
+        E, p = m.E, m.p
+    else:
+        E, p = element_count(ctrl, lam), integer("p", m, 2)
+    memory.require(f"the full model on Nt = {Nt} time points and degree p = {p} on {E} "
+                   f"elements", memory.full_model_bytes(Nt, E, p), "use a coarser grid")
+    mesh = m if isinstance(m, ElementMesh) else mesh_for(ctrl, p, lam=lam)
     return Nt, mesh
 
 
 @interruptible
+@single_threaded_blas
 def periodic_state(ctrl, lam, eps, *, tol=DEFAULT_TOL, grid=None, start=None,
                    rho_floor=1e-6, rho_ceiling=1e6, newton_tol=NEWTON_TOL,
                    max_iterations=MAX_ITERATIONS, **other) -> FullModelSolution:
@@ -210,7 +238,8 @@ def periodic_state(ctrl, lam, eps, *, tol=DEFAULT_TOL, grid=None, start=None,
     Solves eq. (12) with its boundary conditions eq. (13), in the flux form (1) of
     :mod:`gaitsearch.full_model`, by Galerkin spectral elements in y on the control's own
     elements and Fourier collocation in t, the periodic state directly (Newton's method with
-    preconditioned GMRES; :mod:`~gaitsearch.full_model.newton`).
+    preconditioned GMRES; :mod:`~gaitsearch.full_model.newton`), on one BLAS thread (its dense
+    blocks are small: :mod:`gaitsearch.linalg.threads`).
 
     Parameters
     ----------
@@ -236,8 +265,8 @@ def periodic_state(ctrl, lam, eps, *, tol=DEFAULT_TOL, grid=None, start=None,
     max_iterations : int
         Newton iterations at most (per level).
     **other
-        An option of the finite-volume solver (``tableau``, ``rho0``, ``max_periods``, ...)
-        raises TypeError saying what replaces it.
+        An option of the removed finite-volume time stepper (``tableau``, ``rho0``,
+        ``max_periods``, ...) raises TypeError saying what replaces it.
 
     Returns
     -------
@@ -272,61 +301,85 @@ def periodic_state(ctrl, lam, eps, *, tol=DEFAULT_TOL, grid=None, start=None,
     if not opts["rho_ceiling"] > 1.0:
         raise ValueError(f"rho_ceiling must be > 1, got {rho_ceiling!r}")
     if grid is not None:
-        Nt, mesh = check_grid(grid, ctrl)
+        Nt, mesh = check_grid(grid, ctrl, lam)
         st = SpaceTime(ctrl, lam, eps, mesh, Nt)
         X, it, kry = _solve(st, start, opts)
         return _solution(st, X, it, kry, None, ((Nt, mesh.p),))
     j = first_level(tol)
-    prev, levels, its, krys = None, [], 0, 0
+    prev, levels, its, krys, est = None, [], 0, 0, math.inf
     for _ in range(MAX_LEVELS):
         Nt, p = level(ctrl, eps, j)
-        st = SpaceTime(ctrl, lam, eps, mesh_for(ctrl, p), Nt)
+        st = SpaceTime(ctrl, lam, eps, mesh_for(ctrl, p, lam=lam), Nt)
         X, it, kry = _solve(st, prev if prev is not None else start, opts)
         its, krys = its + it, krys + kry
         sol = _solution(st, X, its, krys, None, ())
         levels.append((Nt, p, sol.mean_V, sol.cost))
         if prev is not None:
-            est = max(abs(sol.mean_V - prev.mean_V) / max(abs(sol.mean_V), 1e-300),
-                      abs(sol.cost - prev.cost) / max(abs(sol.cost), 1e-300))
+            est = level_change(sol, prev)
             if est <= tol:
                 return _solution(st, X, its, krys, est, tuple(levels))
-        prev, j = sol, j + 1
+        prev, j = sol, next_level(j, start)
     raise PeriodicStateError(f"full model: {MAX_LEVELS} resolution levels did not agree to tol = "
                       f"{tol:g} (last change {est:.3g}) for eps = {eps:g}, lam = {lam:g}")
 
 
+def level_change(sol, prev) -> float:
+    """The relative change of ``<V>`` and the cost (the larger) from level ``prev`` to ``sol``;
+    a change of ``<V>`` within the two levels' accuracy floors (:attr:`FullModelSolution.
+    mean_V_floor`: a ``<V>`` at round-off, e.g. the travelling wave at lam >= 1e6) counts as
+    none (the floor is then its error, and :func:`mean_velocity` reports 0)."""
+    dV = abs(sol.mean_V - prev.mean_V)
+    if dV <= sol.mean_V_floor + prev.mean_V_floor:
+        dV = 0.0
+    return max(dV / max(abs(sol.mean_V), 1e-300),
+               abs(sol.cost - prev.cost) / max(abs(sol.cost), 1e-300))
+
+
 def _solve(st, start, opts):
-    """Newton from ``start`` (resampled) or from zero; from zero failing, by continuation in
-    eps (a quarter, a half of it, then eps; each solution scaled to start the next,
-    :func:`scaled`)."""
+    """Newton from ``start`` (resampled) or from zero; that failing, by continuation in eps:
+    from zero through a quarter and a half of eps, from a start at another amplitude through
+    :data:`STEPS_FROM_START` geometric steps from its eps (each solution scaled to start the
+    next, :func:`scaled`)."""
     X0 = None if start is None else resample(start, st)
     try:
         return solve(st, X0, **opts)
     except SolverError:
-        if start is not None:
+        if start is not None and start.eps == st.eps:
             raise
-    X, its, krys, prev_f = None, 0, 0, 1.0
-    for f in CONTINUATION:
-        sub = SpaceTime(st.ctrl, st.lam, f * st.eps, st.mesh, st.Nt)
+    if start is None:
+        X, prev, amplitudes = None, None, [f * st.eps for f in CONTINUATION]
+    else:
+        prev = start.eps
+        X = resample(start, SpaceTime(st.ctrl, st.lam, prev, st.mesh, st.Nt))
+        ratio = st.eps / prev
+        amplitudes = [prev * ratio ** (k / STEPS_FROM_START)
+                      for k in range(1, STEPS_FROM_START + 1)]
+        amplitudes[-1] = st.eps
+    its = krys = 0
+    for a in amplitudes:
+        sub = SpaceTime(st.ctrl, st.lam, a, st.mesh, st.Nt)
+        X0 = None
         if X is not None:
             v, V, _ = sub.unpack(X)
-            X0 = sub.pack(*scaled(v, V, f / prev_f))
+            X0 = sub.pack(*scaled(v, V, a / prev))
         X, it, kry = solve(sub, X0, **opts)
-        its, krys, prev_f = its + it, krys + kry, f
+        its, krys, prev = its + it, krys + kry, a
     return X, its, krys
 
 
 def resample(sol: FullModelSolution, st: SpaceTime) -> np.ndarray:
-    """The unknowns of ``sol`` on the grid of ``st``: in t by Fourier interpolation, in y by
-    the element polynomials (the same elements), scaled to the amplitude of ``st``
+    """The unknowns of ``sol`` on the grid of ``st``: ``log r`` in t by Fourier interpolation,
+    in y by the element polynomials (the same elements; the log keeps the density positive
+    between the nodes where it varies by a large factor), scaled to the amplitude of ``st``
     (:func:`scaled`)."""
-    v, V = sol.deviation, sol.V
+    ell, V = np.log1p(sol.deviation), sol.V
     if sol.mesh.E == st.mesh.E and np.array_equal(sol.mesh.d_start, st.mesh.d_start):
-        v = sol.mesh.interpolate(v, st.mesh)
+        ell = sol.mesh.interpolate(ell, st.mesh)
     else:
-        v = np.array([np.interp(st.mesh.y, np.r_[sol.y, 0.5], np.r_[row, row[0]]) for row in v])
-    v, V = _fourier_resample(v, st.Nt), _fourier_resample(V, st.Nt)
-    return st.pack(*scaled(v, V, st.eps / sol.eps))
+        ell = np.array([np.interp(st.mesh.y, np.r_[sol.y, 0.5], np.r_[row, row[0]])
+                        for row in ell])
+    ell, V = _fourier_resample(ell, st.Nt), _fourier_resample(V, st.Nt)
+    return st.pack(*scaled(np.expm1(ell), V, st.eps / sol.eps))
 
 
 def scaled(v, V, f):
@@ -378,6 +431,7 @@ def costs(st, v, V):
 def mean_velocity(ctrl, lam, eps, **options) -> float:
     """``<V>`` over a period of the full model (eq. (12), eq. (13)) driven by
     ``eps*s1`` and ``eps*u1``, at its periodic state; ``<V>/eps**2 -> P2`` as eps -> 0.
+    At or below its accuracy floor ``<V>`` is 0, with a warning (:mod:`.accuracy`).
 
     Parameters
     ----------
@@ -397,7 +451,7 @@ def mean_velocity(ctrl, lam, eps, **options) -> float:
     >>> round(V / 0.1**2, 3)
     0.08
     """
-    return periodic_state(ctrl, lam, eps, **options).mean_V
+    return accuracy.checked_mean_V(periodic_state(ctrl, lam, eps, **options), stacklevel=4)
 
 
 def weak_limit(ctrl, lam, *, grid=None, eps=1e-2, **options) -> float:
