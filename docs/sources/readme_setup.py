@@ -21,5 +21,5 @@ def values(data):
     suite = d.loc["test suite"]
     return dict(first_wall=minutes(first.wall_seconds), first_cpu=round(first.cpu_seconds),
                 again_wall=minutes(again.wall_seconds), again_cpu=round(again.cpu_seconds),
-                suite_cpu=minutes(suite.cpu_seconds), tests=f"{int(suite.tests):,}",
+                suite_cpu=minutes(suite.cpu_seconds),
                 cores=data.meta("bench_setup")["params"]["cpu_count"])
