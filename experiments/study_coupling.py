@@ -180,7 +180,8 @@ def reproducing(r):
     if not (math.isfinite(r.real) and r.real != 0):
         return math.nan, math.nan
     t = abs(r) ** 2 / r.real
-    wt = -t * r.imag / abs(r) ** 2
+    # An imaginary part within round-off (1e-14 of |r|) is zero: u1 in phase with s1, tau = 0.
+    wt = 0.0 if abs(r.imag) <= 1e-14 * abs(r) else -t * r.imag / abs(r) ** 2
     return (math.atan(t), wt) if wt >= 0 else (math.nan, math.nan)
 
 

@@ -212,3 +212,13 @@ def test_coupling_ratio_fit_and_proportional_on_a_coupled_gait():
     P2, C2, amplitude = study.proportional(g.control, r)
     v = g.control.values()
     assert (P2, C2, amplitude) == pytest.approx((v["P2"], v["C2"], v["amplitude"]), rel=1e-8)
+
+
+def test_coupling_reproducing_reads_a_round_off_imaginary_part_as_zero():
+    """At fast turnover Im r falls below round-off and changes sign at random: either sign at
+    1e-16 of |r| is u1 in phase with s1 (tau = 0, tan(phi) = Re r), a lead of 1e-13 of |r| is not."""
+    study = load("study_coupling")
+    for im in (1.5e-16, -1.5e-16):
+        phi, wt = study.reproducing(complex(-1.7154, im))
+        assert wt == 0.0 and phi == pytest.approx(math.atan(-1.7154), rel=1e-12)
+    assert all(math.isnan(v) for v in study.reproducing(complex(-1.7155, -3.5e-13)))
