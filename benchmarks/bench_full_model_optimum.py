@@ -1,17 +1,21 @@
-"""How the full-model optimiser's cost scales with the number of coordinates.
+"""How the full-model optimiser's cost scales with the number of coordinates and the amplitude.
 
-For the SegmentBasis of degree p = 4, 6, 8, 10 on the default graded mesh at lambda = 1e4 (n =
-142 to 334 whitened coordinates; the space of p = 6 contains the continuum optimum, the others
-start from its projection) and one lambda = 1e6 case, one call of
-:func:`gaitsearch.full_model.optimize` at eps = 1 on the default grid, with the CPU time split
-into the full-model solves (``periodic_state``), the adjoint gradients (``solution_gradient``)
-and the rest (trust-constr's SQP steps with the dense weak Hessian and its SR1 updates, the
-pull-back of the gradients, the start).  Per iteration the model's part is about constant in n
+Space (``study`` = "dimension"): for the SegmentBasis of degree p = 4, 6, 8, 10 on the default
+graded mesh at lambda = 1e4 (n = 142 to 430 whitened coordinates; the space of p = 6 contains
+the continuum optimum, the others start from its projection) and one lambda = 1e6 case, one
+call of :func:`gaitsearch.full_model.optimize` at eps = 1.  Amplitude (``study`` =
+"amplitude"): on the space of the finite-amplitude study
+(:func:`gaitsearch.full_model.continuum_basis`) at lambda = 1e4 and 1e6, eps = 1, 2, 2.8.
+Each on the default grid, with the CPU time split into the full-model solves
+(``periodic_state``: the trial points' and the Hessian products'), the adjoint gradients
+(``solution_gradient``) and the rest (trust-constr's SQP steps, the coordinates' map, the
+pull-back of the gradients, the start).  Per iteration the model's part does not grow with n
 (the solve and the adjoint do not see n; the gradient's contraction with the synthesis is O(n
 Ny)), and the rest is O(n^2) per CG iteration.
 
-Writes ``bench_full_model_optimum.csv`` (one row per case: n, iterations, evaluations,
-gradients, CPU seconds of each part, per iteration, the KKT residual) to the output folder
+Writes ``bench_full_model_optimum.csv`` (one row per case: n, iterations, trial solves
+(``evaluations``), Hessian products (``curvature_solves``), gradients, CPU seconds of each part,
+per iteration, the KKT residual) to the output folder
 (results/ by default, data/ with ``--write-data``).  Run: ``python
 benchmarks/bench_full_model_optimum.py [--quick] [--write-data]``; CPU time (process time),
 one process, single-threaded BLAS.
@@ -35,6 +39,7 @@ import gaitsearch.full_model.sqp  # noqa: F401
 #: the optimiser's modules: the result and its start (optimize), the iteration (sqp)
 MODULES = [sys.modules["gaitsearch.full_model.optimize"], sys.modules["gaitsearch.full_model.sqp"]]
 CASES = [(1e4, 4), (1e4, 6), (1e4, 8), (1e4, 10), (1e6, 6)]
+AMPLITUDES = [(1e4, 1.0), (1e4, 2.0), (1e4, 2.8), (1e6, 1.0), (1e6, 2.0), (1e6, 2.8)]
 QUICK = [(1e4, 4), (1e4, 6)]
 EPS = 1.0
 
@@ -62,13 +67,12 @@ class Timer:
             setattr(m, self.name, self.fn)
 
 
-def run(lam, p):
-    basis = gs.SegmentBasis(p=p)
+def run(lam, basis, eps, study):
     fm.optimize(basis, lam, 0.05)                     # compile, caches of forms and mesh
     timers = [Timer("periodic_state"), Timer("solution_gradient")]
     t = time.process_time()
     try:
-        g = fm.optimize(basis, lam, EPS)
+        g = fm.optimize(basis, lam, eps)
     finally:
         for tm in timers:
             tm.restore()
@@ -76,12 +80,14 @@ def run(lam, p):
     solve, grad = timers
     rest = total - solve.seconds - grad.seconds
     it = max(g.iterations, 1)
-    return dict(lam=lam, p=p, n=g.dimension, eps=EPS, success=g.success,
-                kkt_residual=g.kkt_residual, iterations=g.iterations, solves=solve.calls,
+    return dict(study=study, lam=lam, p=basis.p, n=g.dimension, eps=eps, success=g.success,
+                kkt_residual=g.kkt_residual, iterations=g.iterations,
+                evaluations=g.evaluations, curvature_solves=g.curvature_solves,
+                solves=solve.calls,
                 gradients=grad.calls, cpu_total_s=total, cpu_solves_s=solve.seconds,
                 cpu_gradients_s=grad.seconds, cpu_rest_s=rest,
                 per_iteration_model_s=(solve.seconds + grad.seconds) / it,
-                per_iteration_rest_s=rest / it, gain=g.gain, V_eps2=g.mean_V / EPS**2,
+                per_iteration_rest_s=rest / it, gain=g.gain, V_eps2=g.mean_V / eps**2,
                 degree=g.solution.mesh.p, Nt=g.solution.grid[0])
 
 
@@ -92,10 +98,16 @@ def main(argv=None):
     args = ap.parse_args(argv)
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     rows = []
-    for lam, p in (QUICK if args.quick else CASES):
-        rows.append(run(lam, p))
+    cases = [(lam, gs.SegmentBasis(p=p), EPS, "dimension")
+             for lam, p in (QUICK if args.quick else CASES)]
+    if not args.quick:
+        cases += [(lam, fm.continuum_basis(lam), eps, "amplitude") for lam, eps in AMPLITUDES]
+    for lam, basis, eps, study in cases:
+        rows.append(run(lam, basis, eps, study))
         r = rows[-1]
-        print(f"lambda = {lam:g}, p = {p}, n = {r['n']}: {r['iterations']} iterations, "
+        print(f"lambda = {lam:g}, eps = {eps:g}, p = {basis.p}, n = {r['n']}: "
+              f"{r['iterations']} iterations, {r['evaluations']} + {r['curvature_solves']} "
+              f"solves, KKT {r['kkt_residual']:.2g}, "
               f"{r['cpu_total_s']:.1f} s CPU (solves {r['cpu_solves_s']:.1f}, gradients "
               f"{r['cpu_gradients_s']:.1f}, rest {r['cpu_rest_s']:.1f}); per iteration "
               f"{r['per_iteration_model_s'] * 1e3:.0f} ms model, "
@@ -104,6 +116,7 @@ def main(argv=None):
     out.mkdir(exist_ok=True)
     path = stamp(pd.DataFrame(rows), out / "bench_full_model_optimum.csv", script=__file__,
                  params=dict(cases=QUICK if args.quick else CASES, eps=EPS,
+                             amplitudes=[] if args.quick else AMPLITUDES,
                              machine=f"{platform.processor() or platform.machine()}, "
                                      f"{os.cpu_count()} cores, shared",
                              timing="process time, one process, single-threaded BLAS"))

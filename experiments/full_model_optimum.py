@@ -31,9 +31,10 @@ control is kept in ``full_model_optimum_controls.json`` (key ``"lambda eps"``, t
 :meth:`~gaitsearch.weak.segment.control.SegmentControl.to_json` of each), from which
 ``benchmarks/check_full_model_optimum.py`` evaluates them with the independent reference.
 The lambdas run on :data:`WORKERS` processes (``--workers N``: up to one per lambda), longest
-first; each row records its CPU seconds.  ``--max-eps E`` ends the ladder at E (default
-:data:`MAX_EPS`, a budget: beyond it the largest admissible eps is not sought; 0 for the whole
-ladder), ``--bisections N`` sets :data:`BISECTIONS`.  Run:
+first; each row records its CPU seconds.  ``--max-eps E`` ends the ladder at E (default: the
+whole of :data:`EPS`; 0 the same), ``--bisections N`` sets :data:`BISECTIONS`.  The density's
+range (``rho_min``, ``rho_max``) is read from the solution's interpolant (:func:`density_range`),
+``rho_min_nodes`` and ``rho_max_nodes`` are its extremes at the grid's own points.  Run:
 ``python experiments/full_model_optimum.py [--workers N] [--max-eps E] [--bisections N]``;
 data/ through ``python experiments/run_all.py --full --write-data --only full_model_optimum``.
 """
@@ -69,11 +70,13 @@ FIT_LAMS = (1e4, 1e5, 1e6)
 GAINS = (0.01, 0.10)
 #: bisections (in log eps) between the ladder's last optimum and its first failure
 BISECTIONS = 3
-#: the largest eps of the ladder by default: the budget (an optimum at eps = 2 costs tens of
-#: times one at eps = 1; its CPU seconds are in the table)
-MAX_EPS = 2.0
+#: the largest eps of the ladder by default (None: the whole of EPS)
+MAX_EPS = None
 #: Fourier modes of the projection the travelling fractions are measured on
 TRAVEL_L = 64
+#: the density's extremes are read from its interpolant at this many times the time points
+#: and at the nodes of this degree on the solution's elements
+RHO_TIME_FACTOR, RHO_DEGREE = 32, 40
 
 
 def kappa_length(lam, omega) -> float:
@@ -109,6 +112,18 @@ def _within(ctrl, dist, part):
         F = ctrl.complex_fields(None, 1 - part, np.full(d.size, side), d)[part]
         total += float(w @ np.sum(np.abs(F) ** 2, axis=0)) / 2
     return total
+
+
+def density_range(sol, time_factor=RHO_TIME_FACTOR, degree=RHO_DEGREE):
+    """``(min, max)`` of ``rho / rho_tilde`` over the period and the body, from the discrete
+    solution's own interpolant (trigonometric in t, the element polynomials in y) sampled at
+    ``time_factor`` times its time points and at the nodes of ``degree`` on its elements
+    (the extremes at its own nodes move with the grid)."""
+    Nt = sol.grid[0]
+    t = np.arange(time_factor * Nt) * (sol.t[1] / time_factor)
+    dev, _ = sol.at_times(t)
+    fine = sol.mesh.interpolate(dev, sol.mesh.with_degree(max(degree, sol.mesh.p)))
+    return 1.0 + float(fine.min()), 1.0 + float(fine.max())
 
 
 def _travelling(ctrl, field):
@@ -176,8 +191,10 @@ def _case(basis, lam, eps, weak_shape, ladder="ladder"):
         chem_cost_share=sol.cost_chem / sol.cost,
         **structure(g.control),
         **{f"weak_{k}": v for k, v in weak_shape.items()},
-        rho_min=sol.rho_min, rho_max=sol.rho_max, Nt=sol.grid[0], degree=sol.mesh.p,
-        iterations=g.iterations, evaluations=g.evaluations, rejected=g.rejected,
+        **dict(zip(("rho_min", "rho_max"), density_range(sol))),
+        rho_min_nodes=sol.rho_min, rho_max_nodes=sol.rho_max, Nt=sol.grid[0],
+        degree=sol.mesh.p, iterations=g.iterations, evaluations=g.evaluations,
+        curvature_solves=g.curvature_solves, rejected=g.rejected,
         rounds=g.rounds, message=g.message, cpu_s=time.process_time() - c0,
         control=g.control.to_json())
     print(f"lambda = {lam:g}, eps = {eps:g}: {status}, <V>/eps^2 = {row['V_eps2']:.6g}, "
@@ -274,7 +291,7 @@ def main(argv=None):
     ap.add_argument("--workers", type=int, default=WORKERS,
                     help=f"processes, one lambda each at a time (default {WORKERS})")
     ap.add_argument("--max-eps", type=float, default=MAX_EPS,
-                    help=f"end the ladder at this eps (default {MAX_EPS}; 0: the whole of EPS)")
+                    help="end the ladder at this eps (default and 0: the whole of EPS)")
     ap.add_argument("--bisections", type=int, default=BISECTIONS,
                     help=f"bisections after the ladder's first failure (default {BISECTIONS})")
     args = ap.parse_args(argv)

@@ -55,6 +55,46 @@ def test_segment_gradient_matches_finite_differences(space):
             assert abs(got - ref) <= 1e-7 * np.linalg.norm(grad), (got, ref)
 
 
+def test_curvature_products_match_second_differences(space):
+    """The optimiser's Hessian products (forward differences of the adjoint gradients,
+    Problem.curvature) at lambda = 1e3, eps = 1: along random directions d, ``d . H_V d`` and
+    ``d . H_C d`` against the second central differences of <V> and C themselves (the model's
+    values, no adjoint; h = 1e-3 of |x|, error O(h^2)) to 1e-5 of |H d| (measured 1.5e-7);
+    and ``q . H p = p . H q`` (a Hessian is symmetric; a product at a stale point or a wrong
+    pull-back is not)."""
+    from gaitsearch.full_model.sqp import Problem
+
+    eps = 1.0
+    x, _ = space.coordinates(gs.continuum_optimum(LAM).control)
+    prob = Problem(space, LAM, eps, dict(grid=GRID, newton_tol=1e-13))
+    rng = np.random.default_rng(7)
+    d, q = (v / np.linalg.norm(v) for v in rng.standard_normal((2, x.size)))
+    h = 1e-3 * np.linalg.norm(x)
+    second = (_values(space, x + h * d, eps) - 2 * _values(space, x, eps)
+              + _values(space, x - h * d, eps)) / h**2
+    Hd, Hq = prob.curvature(x, d), prob.curvature(x, q)
+    for k in (0, 1):
+        assert abs(d @ Hd[k] - second[k]) <= 1e-5 * np.linalg.norm(Hd[k]), (d @ Hd[k], second)
+        assert abs(q @ Hd[k] - d @ Hq[k]) <= 1e-5 * np.linalg.norm(Hd[k])
+
+
+def test_curvature_products_are_the_weak_hessians_at_small_eps(space):
+    """As eps -> 0, <V> and C are eps^2 times the weak forms P2 and C2 (eqs. (23), (27)), so the
+    products of Problem.curvature divided by eps^2 are ``2 P d`` and ``2 C d`` of the weak
+    problem's spectral-element forms (ControlSpace), to O(eps^2): within 2e-4 at eps = 1e-2
+    (measured 1.8e-5 and 8e-7)."""
+    from gaitsearch.full_model.sqp import Problem
+
+    eps = 1e-2
+    x, _ = space.coordinates(gs.continuum_optimum(LAM).control)
+    prob = Problem(space, LAM, eps, dict(grid=GRID))
+    d = np.random.default_rng(8).standard_normal(x.size)
+    d /= np.linalg.norm(d)
+    HV, HC = (v / eps**2 for v in prob.curvature(x, d))
+    for got, ref in ((HV, 2 * space.P @ d), (HC, 2 * space.C @ d)):
+        assert np.linalg.norm(got - ref) <= 2e-4 * np.linalg.norm(ref)
+
+
 def test_start_is_the_continuum_optimum(space):
     """The space of continuum_basis contains the continuum optimum: its coordinates give back
     its P2 (eq. (27)) and amplitude exactly, and nothing is left out by the projection."""

@@ -218,9 +218,11 @@ def full_model_amplitude_rows(d):
 
 
 def full_model_optimum_rows(d):
-    return (["lambda", "basis degree p", "coordinates n", "SQP iterations", "CPU time",
-             "solves + adjoints per iteration", "rest per iteration", "KKT residual"],
-            [[lam(r.lam), str(r.p), str(r.n), str(r.iterations), secs(r.cpu_total_s),
+    return (["lambda", "eps", "basis degree p", "coordinates n", "SQP iterations",
+             "trial solves + Hessian products", "CPU time", "solves + adjoints per iteration",
+             "rest per iteration", "KKT residual"],
+            [[lam(r.lam), sig(r.eps, 2), str(r.p), str(r.n), str(r.iterations),
+              f"{r.evaluations} + {r.curvature_solves}", secs(r.cpu_total_s),
               secs(r.per_iteration_model_s), secs(r.per_iteration_rest_s),
               sci(r.kkt_residual, 1)] for r in d.itertuples()])
 
@@ -431,13 +433,15 @@ BENCHMARKS = [
               "exceeds 1.5) and with the time-averaged Jacobian only (up to the first rung "
               "over 5 s).",
               full_model_amplitude_rows),
-    Benchmark("bench_full_model_optimum", "The full-model optimiser against the space's size",
+    Benchmark("bench_full_model_optimum",
+              "The full-model optimiser against the space's size and the amplitude",
               "python benchmarks/bench_full_model_optimum.py",
-              "CPU time (one process, one BLAS thread) of one `gs.full_model.optimize` call at "
-              "eps = 1 on `SegmentBasis(p)`, split into the model's part (the periodic-state "
-              "solves and the adjoint gradients, which do not see the number of coordinates) "
-              "and the rest (the SQP steps with the dense weak Hessian, O(n^2) per CG "
-              "iteration, the pull-back of the gradients, the start).",
+              "CPU time (one process, one BLAS thread) of one `gs.full_model.optimize` call: at "
+              "eps = 1 on `SegmentBasis(p)`, and at eps = 1, 2, 2.8 on the space of the "
+              "finite-amplitude study; split into the model's part (the periodic-state solves "
+              "of the trial points and of the Hessian products, and the adjoint gradients, "
+              "which do not see the number of coordinates) and the rest (the SQP steps, "
+              "O(n^2) per CG iteration, the pull-back of the gradients, the start).",
               full_model_optimum_rows),
     Benchmark("bench_single", "One evaluation: the single-call path",
               "python benchmarks/bench_single.py",

@@ -28,12 +28,13 @@ weak one, has: the rescaling then starts from the largest of :data:`START_FRACTI
 that has one.
 
 Method (:mod:`gaitsearch.full_model.sqp`): trust-region SQP with the exact adjoint gradients
-and the weak problem's Hessians as the model, SR1 from their end where they reach no KKT
-point; rejected trial points (density out of range, no periodic state) shrink the trust
-region.  The amplitude bound is handled by an active set: first as an equality (the weak
-optima have it active), and if its multiplier at the end has the wrong sign, again with the
-cost alone, from there.  The result states the KKT residual, the multipliers (``nu >= 0``) and
-the constraints' violations (``cost_error``, ``amplitude`` against the bound).
+and the Lagrangian's curvature from differences of them (a Newton model), in coordinates that
+the weak problem's Hessian at the start makes the identity; rejected trial points (density out
+of range, no periodic state) shrink the trust region.  The amplitude bound is handled by an
+active set: first as an equality (the weak optima have it active), and if its multiplier at
+the end has the wrong sign, again with the cost alone, from there.  The result states the KKT
+residual, the multipliers (``nu >= 0``) and the constraints' violations (``cost_error``,
+``amplitude`` against the bound).
 
 Grid.  The gradients are those of the discrete equations on one grid ``(Nt, p)``, so the grid
 is fixed for one run: by default the level :func:`gaitsearch.full_model.periodic.
@@ -113,9 +114,10 @@ class FullModelGait:
     lam, eps : float
     dimension : int
         Coordinates of the space.
-    iterations, evaluations, rejected : int
-        SQP iterations, full-model solves, and trial points rejected (density, periodicity or
-        solver failure), summed over the runs.
+    iterations, evaluations, curvature_solves, rejected : int
+        SQP iterations, full-model solves at trial points, solves of the Hessian products
+        (:meth:`gaitsearch.full_model.sqp.Problem.curvature`, one each), and trial points
+        rejected (density, periodicity or solver failure), summed over the runs.
     rounds : int
         Runs (more than one where the optimum's density range asked for more steps, or the
         amplitude bound was released).
@@ -149,6 +151,7 @@ class FullModelGait:
     dimension: int
     iterations: int
     evaluations: int
+    curvature_solves: int
     rejected: int
     rounds: int
     seconds: float
@@ -189,7 +192,8 @@ def optimize(basis, lam, eps, cost=0.5, amplitude=1.0, *, start=None, max_iter=2
         The weak gait to start from and compare with (default: the continuum optimum at lam
         for a SegmentBasis, the certified optimum of a Basis), rescaled to the full-model cost.
     max_iter : int
-        SQP iterations per phase of a run (the fixed weak model, then SR1).
+        SQP iterations per run of the SQP (:data:`gaitsearch.full_model.sqp.RUNS` runs at
+        most, each from the end of the one before).
     gtol : float
         trust-constr's tolerance on the Lagrangian's gradient and the constraints.
     kkt_tol : float
@@ -238,7 +242,7 @@ def optimize(basis, lam, eps, cost=0.5, amplitude=1.0, *, start=None, max_iter=2
     gauge = space.phase_generator(x)
     gauge /= np.linalg.norm(gauge)
     active = True
-    nit = evaluations = rejected = rounds = 0
+    nit = evaluations = curvature = rejected = rounds = 0
     message = unresolved = ""
     estimate = None
     while rounds < MAX_ROUNDS + 1:
@@ -248,6 +252,7 @@ def optimize(basis, lam, eps, cost=0.5, amplitude=1.0, *, start=None, max_iter=2
                                              max_iter, gtol, kkt_tol)
         nit, evaluations, rejected = nit + n, evaluations + prob.evaluations, (
             rejected + prob.rejected)
+        curvature += prob.curvature_solves
         if active and nu < 0 and rounds <= MAX_ROUNDS:
             active = False                    # the bound pushes the wrong way: release it
             x = x * (1 - 1e-3)
@@ -295,7 +300,8 @@ def optimize(basis, lam, eps, cost=0.5, amplitude=1.0, *, start=None, max_iter=2
         P2=float(x @ space.P @ x),
         kkt_residual=res, mu=mu, nu=nu, amplitude_active=active, error_estimate=estimate,
         lam=lam, eps=eps,
-        dimension=space.n, iterations=nit, evaluations=evaluations, rejected=rejected,
+        dimension=space.n, iterations=nit, evaluations=evaluations,
+        curvature_solves=curvature, rejected=rejected,
         rounds=rounds, seconds=time.process_time() - c0, success=success, message=message,
         solution=sol)
 

@@ -3,39 +3,46 @@
 Method: trust-region SQP (scipy's ``trust-constr``, Byrd-Omojokun steps with projected CG) on
 ``-<V>/eps**2`` at ``C/eps**2 = cost`` (the cost of arXiv:2405.09302 section IV, eq. (18), on
 the nonlinear solution) and the amplitude (eq. (28)) on its bound, with the exact gradients of
-the discrete <V> and C (the discrete adjoint) and, as the model of the Lagrangian's Hessian,
-the weak problem's: ``-2 P`` for the objective, ``2 C`` and ``2 A`` for the constraints (exact
-as eps -> 0, where the full problem is the weak one).  Where that fixed model reaches no KKT
-point (at large eps the full problem's curvature departs from the weak one's), the run goes on
-from where it stopped with SR1 quasi-Newton models started from the same weak Hessians, and
-the better of the two points (the smaller KKT residual) is kept (:func:`run_sqp`): the fixed
-model first needs fewer iterations than SR1 from the start and converges where SR1 alone
-wanders off.  A phase condition (a linear constraint normal to the time-shift direction)
-removes the time-translation invariance.  Convergence is certified by the KKT conditions at
-the returned point (:func:`kkt`): the multipliers by least squares from the gradients, the
-residual ``|grad(-V) + mu grad C + nu grad A|_inf / |grad V|_inf``.
+the discrete <V> and C (the discrete adjoint) and the exact curvature of the Lagrangian as a
+Newton model: each product of a Hessian with a direction p is the forward difference of the
+adjoint gradients along p (:meth:`Problem.curvature`: one solve at ``x + h p``, started from
+the state at x, where Newton's method needs one or two iterations, and one adjoint).  The
+projected CG asks for one product per iteration, so it must need few: the SQP runs in
+coordinates ``y = S^-1 x`` in which the weak problem's Lagrangian Hessian at the start (``-2 P
++ 2 mu C + 2 nu A``, with the multipliers of the start; its eigenvalues in absolute value,
+floored at the smallest of its restriction to the constraints' tangent space) is the identity.
+The weak Hessian is exact as eps -> 0 and, at finite eps, close enough to the full one that in
+these coordinates the reduced Hessian has a small spread of eigenvalues, while in the
+whitened ones its condition number is that of the cost form (``benchmarks/
+bench_full_model_optimum.py`` measures the iterations, solves and CPU time).  A phase condition
+(a linear constraint normal to the time-shift direction) removes the time-translation
+invariance.  Where a run ends on no KKT point, a second starts from its end, with the
+coordinates and the trust region made afresh there (:data:`RUNS`).  Convergence is certified by
+the KKT conditions at the returned point (:func:`kkt`): the multipliers by least squares from
+the gradients, the residual ``|grad(-V) + mu grad C + nu grad A|_inf / |grad V|_inf``.
 
 Cost per iteration: one full-model solve at the trial point (Newton from the last accepted
 state) and, where it is accepted, one adjoint gradient (two transposed GMRES solves, less than a
 solve's work whatever the number of coordinates n; its contraction with the control's synthesis
-is O(n N) for N element points), plus the SQP step's projected CG: O(n^2) per CG iteration
-with the dense weak Hessian, at most a few tens of iterations.  At n = 300-600 the linear
-algebra is milliseconds against tens to hundreds of milliseconds of a solve
-(``benchmarks/bench_full_model_optimum.py`` measures both).
+is O(n N) for N element points); per CG iteration one curvature product (a solve from a
+neighbouring state and an adjoint) and O(n^2) of dense linear algebra (the coordinates' map).
+At n = 300-600 the linear algebra is milliseconds against tens to hundreds of milliseconds of a
+solve.
 
 Rejected points (:class:`Problem`).  A trial point where the density leaves its range or
 Newton's method fails (within :data:`TRIAL_MAX_ITERATIONS` iterations from the last accepted
 state) is rejected: the objective and the constraints are given :data:`REJECTED_MERIT`, far
-worse than at any admissible point, so the trust region shrinks.  Gradients are taken only at
-accepted points; should one be asked for at a rejected point, the run stops at the last
-accepted iterate.  No NaN reaches the result.
+worse than at any admissible point, so the trust region shrinks.  Gradients and curvature are
+taken only at accepted points; should one be asked for at a rejected point, the run stops at the
+last accepted iterate.  No NaN reaches the result.
 """
 from __future__ import annotations
 
 import warnings
 
 import numpy as np
-from scipy.optimize import SR1, LinearConstraint, NonlinearConstraint, minimize
+from scipy.optimize import LinearConstraint, NonlinearConstraint, minimize
+from scipy.sparse.linalg import LinearOperator
 
 from gaitsearch.full_model.errors import FullModelError, SolverError
 from gaitsearch.full_model.newton import MAX_ITERATIONS
@@ -44,18 +51,13 @@ from gaitsearch.full_model.periodic_adjoint import solution_gradient
 
 REJECTED_MERIT = 1e3
 TRIAL_MAX_ITERATIONS = 30
-
-
-class WeakSR1(SR1):
-    """SR1 updates of a Hessian model that starts from the weak problem's (module docstring)."""
-
-    def __init__(self, H0):
-        super().__init__(init_scale=H0)
-        self._H0 = H0
-
-    def initialize(self, n, approx_type):
-        super().initialize(n, approx_type)
-        self.B = np.array(self._H0, dtype=float)
+#: relative size of the step of the forward differences of the gradients (curvature products)
+CURVATURE_STEP = 1e-5
+#: Newton tolerance of the solves of the curvature products: from a state CURVATURE_STEP away,
+#: two Newton iterations reach it, and the product's error is about it / CURVATURE_STEP
+CURVATURE_NEWTON_TOL = 1e-9
+#: runs of :func:`newton_constr`, each from the end of the one before, until a KKT point
+RUNS = 2
 
 
 class RejectedIterate(FullModelError):
@@ -73,11 +75,15 @@ class Problem:
         self.space, self.lam, self.eps, self.options = space, lam, eps, options
         self.trial = {**options, "max_iterations": min(
             options.get("max_iterations", MAX_ITERATIONS), TRIAL_MAX_ITERATIONS)}
+        self.curvature_options = {**options, "newton_tol": max(
+            options.get("newton_tol", 0.0), CURVATURE_NEWTON_TOL)}
         self.cache = {}                      # x bytes -> [value or None, sol, grad, error]
         self.evaluations = self.rejected = 0
         self.accepted = None                 # the last admissible point with gradients
         self.accepted_grad = None
         self.accepted_sol = None             # its state (where trial solves start)
+        self.products = {}                   # (x, p) bytes -> (H_V p, H_C p) at one x
+        self.curvature_solves = 0
 
     def _entry(self, x):
         key = x.tobytes()
@@ -118,6 +124,38 @@ class Problem:
         return e[2]
 
 
+    def curvature(self, x, p):
+        """``(H_V p, H_C p)``: the derivatives of the gradients of <V> and C at x along p, by a
+        forward difference of the adjoint gradients (one solve started from x's state and one
+        adjoint; the step is CURVATURE_STEP of |x|, its sign reversed where the forward point
+        has no periodic state)."""
+        key = (x.tobytes(), p.tobytes())
+        if key in self.products:
+            return self.products[key]
+        if self.products and next(iter(self.products))[0] != key[0]:
+            self.products.clear()            # the products of another iterate
+        gV, gC = self.gradients(x)
+        norm_p = float(np.linalg.norm(p))
+        if norm_p == 0.0:
+            return np.zeros_like(gV), np.zeros_like(gC)
+        h = CURVATURE_STEP * max(float(np.linalg.norm(x)), 1e-300) / norm_p
+        for step in (h, -h):
+            try:
+                sol = periodic_state(self.space.control(x + step * p), self.lam, self.eps,
+                                     start=self.solution(x), **self.curvature_options)
+                break
+            except FullModelError:
+                sol = None
+        if sol is None:
+            raise RejectedIterate("no periodic state within a difference step of an iterate")
+        self.curvature_solves += 1
+        s = solution_gradient(sol)
+        out = ((self.space.pullback(s.grad_V) - gV) / step,
+               (self.space.pullback(s.grad_cost) - gC) / step)
+        self.products[key] = out
+        return out
+
+
 def kkt(space, grad_V, grad_C, x, amplitude_active, gauge):
     """``(residual, mu, nu)``: the multipliers of ``grad(-V) + mu grad C + nu grad A + g gauge
     = 0`` (nu = 0 where the bound is inactive; ``gauge`` the phase condition's normal) by
@@ -131,79 +169,102 @@ def kkt(space, grad_V, grad_C, x, amplitude_active, gauge):
 
 
 def run_sqp(prob, x0, cost, amplitude, active, gauge, max_iter, gtol, kkt_tol):
-    """The fixed weak Hessian models from x0, then SR1 from their end where that is no KKT point
-    (module docstring): ``(x, residual, mu, nu, iterations, message)`` of the better
-    point; SolverError where not even x0 is admissible on the run's grid."""
-    x, n, message = trust_constr(prob, x0, cost, amplitude, active, gauge, max_iter, gtol, False)
-    if x is None:
-        raise SolverError(f"no admissible point: the start is rejected on the grid "
-                          f"{prob.options['grid']} ({message})")
-    best = (x, *kkt(prob.space, *prob.gradients(x), x, active, gauge), n, message)
-    if best[1] <= kkt_tol:
-        return best
-    y, m, msg = trust_constr(prob, x, cost, amplitude, active, gauge, max_iter, gtol, True)
-    n += m
-    if y is not None:
+    """:func:`newton_constr` from x0 and, where its end is no KKT point, once more from there
+    (with the coordinates and the trust region made afresh at that point): ``(x, residual, mu,
+    nu, iterations, message)`` of the better point; SolverError where not even x0 is
+    admissible on the run's grid."""
+    best, n = None, 0
+    x = x0
+    for attempt in range(RUNS):
+        y, m, message = newton_constr(prob, x, cost, amplitude, active, gauge, max_iter, gtol)
+        n += m
+        if y is None:
+            if best is None:
+                raise SolverError(f"no admissible point: the start is rejected on the grid "
+                                  f"{prob.options['grid']} ({message})")
+            break
         r = kkt(prob.space, *prob.gradients(y), y, active, gauge)
-        (Vx, Cx), (Vy, Cy) = prob.at(x), prob.at(y)
-        e2 = prob.eps**2
-        if (r[0] < best[1] and Vy >= Vx * (1 - kkt_tol)
-                and abs(Cy / e2 - cost) <= max(abs(Cx / e2 - cost), kkt_tol * cost)):
-            return (y, *r, n, f"{msg} (SR1 after the fixed weak model)")
-    return best[:4] + (n, best[5])
+        if best is None or _better(prob, r[0], y, best, kkt_tol):
+            best = (y, *r, message if attempt == 0 else f"{message} (run {attempt + 1})")
+        if best[1] <= kkt_tol:
+            break
+        x = best[0]
+    return best[:4] + (n, best[4])
 
 
-def trust_constr(prob, x0, cost, amplitude, active, gauge, max_iter, gtol, quasi_newton):
-    """One trust-constr run from x0 with the amplitude an equality (active) or left out:
-    ``(x, iterations, message)``, x accepted (module docstring)."""
+def _better(prob, residual, y, best, kkt_tol):
+    """Whether y, with KKT residual ``residual``, improves on ``best`` without losing <V>."""
+    (Vy, _), (Vx, _) = prob.at(y), prob.at(best[0])
+    return residual < best[1] and Vy >= Vx * (1 - kkt_tol)
+
+
+def newton_constr(prob, x0, cost, amplitude, active, gauge, max_iter, gtol):
+    """trust-constr from x0 with the Lagrangian's curvature from differences of the adjoint
+    gradients (:meth:`Problem.curvature`), in coordinates ``y = S^-1 x`` in which the weak
+    Lagrangian at x0 is the identity (|eigenvalues|, floored at the smallest of its reduced
+    Hessian): ``(x, iterations, message)``."""
     sp, e2 = prob.space, prob.eps**2
-    H_obj = -2.0 * sp.P
-    H_C, H_A = 2.0 * sp.C, 2.0 * sp.A
+    if prob.at(x0) is None:
+        return None, 0, f"the start has no periodic state ({prob.cache[x0.tobytes()][3]})"
+    gV, gC = prob.gradients(x0)
+    _, mu, nu = kkt(sp, gV, gC, x0, active, gauge)
+    Hw = -2.0 * sp.P + 2.0 * mu * sp.C + (2.0 * nu / e2) * sp.A
+    J = np.stack([gC, 2.0 * sp.A @ x0, gauge])
+    Z = np.linalg.qr(J.T, mode="complete")[0][:, 3:]
+    red = np.linalg.eigvalsh(Z.T @ Hw @ Z)
+    lam_w, U = np.linalg.eigh(Hw)
+    floor = red[0] if red[0] > 0 else 1e-6 * red[-1]
+    d = np.maximum(np.abs(lam_w), floor)
+    S = (U / np.sqrt(d)) @ U.T
+    Sinv = (U * np.sqrt(d)) @ U.T
+    SAS = 2.0 * S @ sp.A @ S
+    n = sp.n
 
-    def f(x):
-        v = prob.at(x)
+    def X(y):
+        return S @ y
+
+    def f(y):
+        v = prob.at(X(y))
         return REJECTED_MERIT if v is None else -v[0] / e2
 
-    def g(x):
-        return -prob.gradients(x)[0] / e2
+    def g(y):
+        return S @ (-prob.gradients(X(y))[0] / e2)
 
-    def c(x):
-        v = prob.at(x)
-        out = [REJECTED_MERIT if v is None else v[1] / e2]
-        if active:
-            out.append(sp.amplitude(x))
-        return np.array(out)
+    def products(y, which):
+        x = X(y)
+        return lambda p: S @ (prob.curvature(x, S @ np.ravel(p))[which] / e2)
 
-    def jac(x):
-        rows = [prob.gradients(x)[1] / e2]
-        if active:
-            rows.append(2.0 * sp.A @ x)
-        return np.array(rows)
+    def hess_f(y):
+        hv = products(y, 0)
+        return LinearOperator((n, n), matvec=lambda p: -hv(p), dtype=float)
 
-    lb = np.array([cost, amplitude] if active else [cost])
-    if quasi_newton:
-        con = [NonlinearConstraint(lambda x: c(x)[:1], lb[:1], lb[:1], jac=lambda x: jac(x)[:1],
-                                   hess=WeakSR1(H_C))]
-        if active:
-            con.append(NonlinearConstraint(sp.amplitude, amplitude, amplitude,
-                                           jac=lambda x: 2.0 * sp.A @ x,
-                                           hess=lambda x, v: v[0] * H_A))
-        hobj = WeakSR1(H_obj)
-    else:
-        con = [NonlinearConstraint(c, lb, lb, jac=jac, hess=lambda x, v: v[0] * H_C + (
-            v[1] * H_A if active else 0.0))]
-        hobj = lambda x: H_obj  # noqa: E731
-    con.append(LinearConstraint(gauge[None, :], 0.0, 0.0))
+    def c_cost(y):
+        v = prob.at(X(y))
+        return np.array([REJECTED_MERIT if v is None else v[1] / e2])
+
+    def jac_cost(y):
+        return (S @ (prob.gradients(X(y))[1] / e2))[None, :]
+
+    def hess_cost(y, v):
+        hv = products(y, 1)
+        return LinearOperator((n, n), matvec=lambda p: v[0] * hv(p), dtype=float)
+
+    con = [NonlinearConstraint(c_cost, cost, cost, jac=jac_cost, hess=hess_cost)]
+    if active:
+        con.append(NonlinearConstraint(lambda y: sp.amplitude(X(y)), amplitude, amplitude,
+                                       jac=lambda y: (SAS @ y)[None, :],
+                                       hess=lambda y, v: v[0] * SAS))
+    con.append(LinearConstraint((S @ gauge)[None, :], 0.0, 0.0))
+    y0 = Sinv @ x0
     try:
         with warnings.catch_warnings():
-            warnings.simplefilter("ignore", UserWarning)   # "delta_grad == 0.0" and the like
-            res = minimize(f, x0, jac=g, hess=hobj, method="trust-constr",
-                           constraints=con,
+            warnings.simplefilter("ignore", UserWarning)
+            res = minimize(f, y0, jac=g, hess=hess_f, method="trust-constr", constraints=con,
                            options=dict(maxiter=max_iter, gtol=gtol, xtol=1e-12,
-                                        initial_tr_radius=0.05 * np.sqrt(max(x0 @ x0, 1e-30))))
+                                        initial_tr_radius=0.05 * np.linalg.norm(y0)))
     except RejectedIterate as exc:
         return prob.accepted, 0, f"stopped at the last accepted iterate: {exc}"
-    x = np.asarray(res.x, dtype=float)
+    x = X(np.asarray(res.x, dtype=float))
     if prob.at(x) is None:
         return prob.accepted, int(res.nit), (f"ended on a rejected point ({res.message}); "
                                              "returned the last accepted iterate")
