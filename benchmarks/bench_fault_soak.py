@@ -95,7 +95,7 @@ def signal_trial(rng, tmp):
     name = rng.choice(sorted(signal_trials.commands(tmp)))
     argv, outputs = signal_trials.commands(tmp)[name]
     signum = rng.choice([signal.SIGINT, signal.SIGTERM])
-    delay = rng.uniform(0.3, signal_trials.LATEST_S)
+    delay = rng.uniform(0.3, signal_trials.latest_s(name))
     done = signal_trials.trial(argv, signum, delay, env(), within=STOP_WITHIN_S)
     rc, err = done["rc"], done["stderr"]
     lines = [x for x in err.splitlines() if "interrupted" in x]

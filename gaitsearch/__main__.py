@@ -18,12 +18,18 @@ def _stop(signum, frame):
 
 def run():
     """The command line, with a handler of SIGINT, SIGTERM and SIGHUP from its first import on
-    (a signal ignored when it starts, as under ``nohup``, stays ignored)."""
+    (a signal ignored when it starts, as under ``nohup``, stays ignored) until the command has
+    returned; after it, during the interpreter's exit, they are ignored."""
     for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
         if signal.getsignal(sig) != signal.SIG_IGN:
             signal.signal(sig, _stop)
     from gaitsearch.cli import main
-    sys.exit(main())
+    status = main()
+    # The command has returned and its status is known: a signal from here on is ignored (the
+    # interpreter's finalisation would put back the default action, death by the signal).
+    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+        signal.signal(sig, signal.SIG_IGN)
+    sys.exit(status)
 
 
 if __name__ == "__main__":

@@ -5,8 +5,9 @@ session, the signal sent to its whole process group at a chosen moment.
 A terminal's foreground job has SIGINT, SIGTERM and SIGHUP at their default, whatever the
 process that starts it inherited (a background job of a non-interactive shell starts with
 SIGINT ignored, and a command keeps a signal ignored, as under ``nohup``): :data:`FOREGROUND`
-sets them before the command's interpreter starts.  Every command runs well past
-:data:`LATEST_S` (on a quiet machine too), so a signal sent by then always finds it working."""
+sets them before the command's interpreter starts.  Every command runs well past its latest
+moment (:func:`latest_s`; on a quiet machine too), so a signal sent by then always finds it
+working."""
 from __future__ import annotations
 
 import json
@@ -21,6 +22,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 EXIT_WITHIN_S = 60     # wall seconds: a guard against a hang, not the target
 LATEST_S = 5.0         # the latest moment of a signal, seconds after the start
+SHORT_S = {"explore": 2.0}   # commands whose whole run is shorter: about 3 s on a quiet machine
 
 # Starts the command given after it with the dispositions of a terminal's foreground job.
 FOREGROUND = """
@@ -61,6 +63,11 @@ def commands(tmp):
                        "study_continuum", "--out", str(tmp / "r")], []),
         "explore": (gs + ["explore", "--out", str(tmp / "e.html")], [tmp / "e.html"]),
     }
+
+
+def latest_s(name):
+    """The latest moment of a signal to command ``name``, seconds after its start."""
+    return SHORT_S.get(name, LATEST_S)
 
 
 def trial(argv, signum, delay, env, within=EXIT_WITHIN_S):

@@ -416,3 +416,28 @@ def test_a_warning_is_one_clean_line_once_and_quiet_silences_it(monkeypatch, cap
         assert lines == ["gaitsearch evaluate: warning: the search stopped early: 10 of 20",
                          "gaitsearch evaluate: warning: another thing"]
     assert ".py:" not in captured.err and "warnings.warn" not in captured.err
+
+
+EXIT_PROBE = """
+import atexit, signal, sys
+def probe():    # runs at exit, after the command returned (registered first, so run last)
+    sys.stderr.write("at exit: " + " ".join(
+        str(signal.getsignal(s) == signal.SIG_IGN) for s in (signal.SIGINT, signal.SIGTERM,
+                                                             signal.SIGHUP)) + "\\n")
+atexit.register(probe)
+sys.argv = ["gaitsearch", "evaluate", "travelling_wave", "--lam", "1"]
+from gaitsearch.__main__ import run
+run()
+"""
+
+
+def test_a_signal_during_the_interpreter_exit_is_ignored(tmp_path):
+    """Once the command has returned, the interpreter's finalisation would put SIGINT, SIGTERM
+    and SIGHUP back to their default action (death by the signal, exit status -signum instead
+    of the command's): the console script sets them to ignored before it exits."""
+    import subprocess
+    env = {**os.environ, "PYTHONPATH": str(os.path.dirname(os.path.dirname(__file__)))}
+    done = subprocess.run([sys.executable, "-c", EXIT_PROBE], capture_output=True, text=True,
+                          env=env, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert "at exit: True True True" in done.stderr, done.stderr

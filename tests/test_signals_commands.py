@@ -18,7 +18,7 @@ import signal
 import numpy as np
 import pytest
 
-from signal_trials import LATEST_S, ROOT, commands, trial, whole
+from signal_trials import ROOT, commands, latest_s, trial, whole
 
 RNG = np.random.default_rng(20261224)
 
@@ -30,7 +30,7 @@ NAMES = ["search", "optimize", "continuum", "full model", "sweep", "sweep worker
 def test_a_signal_at_a_random_moment(name, tmp_path):
     argv, outputs = commands(tmp_path)[name]
     signum = [signal.SIGINT, signal.SIGTERM][int(RNG.integers(2))]
-    delay = float(RNG.uniform(0.5, LATEST_S))
+    delay = float(RNG.uniform(0.5, latest_s(name)))
     env = {**os.environ, "PYTHONPATH": str(ROOT), "MPLBACKEND": "Agg"}
     done = trial(argv, signum, delay, env)
     rc, err = done["rc"], done["stderr"]
@@ -39,6 +39,7 @@ def test_a_signal_at_a_random_moment(name, tmp_path):
     print(note)
     assert rc is not None, f"{note}: did not stop; left running:\n{done['left']}\n{err}"
     assert done["signalled"], f"{note}: finished before the signal (make the command longer)\n{err}"
+    assert rc != 0, f"{note}: its work was done before the signal (make the command longer)\n{err}"
     assert rc == 128 + signum, f"{note}\n{err}"
     assert "Traceback" not in err, f"{note}\n{err}"
     lines = [line for line in err.splitlines() if "interrupted" in line]
