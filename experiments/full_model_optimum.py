@@ -30,8 +30,12 @@ quick (the main job), one case (lambda = 1e2, eps = 0.5) into results/.  Every o
 control is kept in ``full_model_optimum_controls.json`` (key ``"lambda eps"``, the
 :meth:`~gaitsearch.weak.segment.control.SegmentControl.to_json` of each), from which
 ``benchmarks/check_full_model_optimum.py`` evaluates them with the independent reference.
-The lambdas run on :data:`WORKERS` processes (``--workers N``: up to one per lambda), longest
-first; each row records its CPU seconds.  ``--max-eps E`` ends the ladder at E (default: the
+The lambdas run on :data:`WORKERS` processes (``--workers N``: up to one per lambda), the
+largest first and then the others from the smallest (the cheap ladders end early); each row
+records its CPU seconds.  ``--checkpoint PATH`` appends every case's row to a JSON-lines file
+as it is done; ``--resume`` takes the cases found there instead of computing them, and
+``--no-compute`` makes the tables of those cases alone (each ladder ending where its cases
+do).  ``--max-eps E`` ends the ladder at E (default: the
 whole of :data:`EPS`; 0 the same), ``--bisections N`` sets :data:`BISECTIONS`.  The density's
 range (``rho_min``, ``rho_max``) is read from the solution's interpolant (:func:`density_range`),
 ``rho_min_nodes`` and ``rho_max_nodes`` are its extremes at the grid's own points.  Run:
@@ -136,14 +140,30 @@ def _travelling(ctrl, field):
 
 def run_lambda(job):
     """The eps ladder of one lambda, and the bisections at its end: a list of rows (module
-    docstring)."""
-    lam, ladder, bisections = job
-    basis = continuum_basis(lam)
+    docstring).  ``done`` maps ``(eps, ladder)`` to rows of a checkpoint, taken instead of
+    computed; with ``compute`` False the ladder ends where they do."""
+    lam, ladder, bisections, checkpoint, done, compute = job
+    basis = continuum_basis(lam) if compute else None
     rows, weak_shape = [], {}
     ok = failed = None
+
+    def case(eps, kind):
+        if (eps, kind) in done:
+            rows.append(done[(eps, kind)])
+        elif compute:
+            rows.append(_case(basis, lam, eps, weak_shape, ladder=kind))
+            if checkpoint:
+                with open(checkpoint, "a") as f:
+                    f.write(json.dumps(rows[-1], default=_plain) + "\n")
+        else:
+            return None
+        return rows[-1]["status"] == "converged"
+
     for eps in ladder:
-        rows.append(_case(basis, lam, eps, weak_shape))
-        if rows[-1]["status"] != "converged":
+        converged = case(eps, "ladder")
+        if converged is None:
+            return rows
+        if not converged:
             failed = eps
             break
         ok = eps
@@ -151,12 +171,31 @@ def run_lambda(job):
         eps = float(f"{np.sqrt(ok * failed):.3g}")
         if not ok < eps < failed:
             break
-        rows.append(_case(basis, lam, eps, weak_shape, ladder="bisection"))
-        if rows[-1]["status"] == "converged":
+        converged = case(eps, "bisection")
+        if converged is None:
+            break
+        if converged:
             ok = eps
         else:
             failed = eps
     return rows
+
+
+def _plain(v):
+    """A numpy scalar as the Python number JSON writes."""
+    return v.item()
+
+
+def _checkpointed(path):
+    """Rows of a checkpoint file by lambda: ``{lam: {(eps, ladder): row}}``."""
+    out = {}
+    if path and os.path.exists(path):
+        with open(path) as f:
+            for line in f:
+                if line.strip():
+                    r = json.loads(line)
+                    out.setdefault(r["lam"], {})[(r["eps"], r["ladder"])] = r
+    return out
 
 
 def _case(basis, lam, eps, weak_shape, ladder="ladder"):
@@ -294,14 +333,24 @@ def main(argv=None):
                     help="end the ladder at this eps (default and 0: the whole of EPS)")
     ap.add_argument("--bisections", type=int, default=BISECTIONS,
                     help=f"bisections after the ladder's first failure (default {BISECTIONS})")
+    ap.add_argument("--checkpoint", default=None,
+                    help="append each case's row to this JSON-lines file as it is done")
+    ap.add_argument("--resume", action="store_true",
+                    help="take the cases found in the checkpoint instead of computing them")
+    ap.add_argument("--no-compute", action="store_true",
+                    help="the tables of the checkpoint's cases only (each ladder ends where "
+                         "they do)")
     args = ap.parse_args(argv)
     workers = max(1, args.workers)
     level = resolution()
     t0, c0 = time.perf_counter(), time.process_time()
     max_eps = args.max_eps or None
     ladder = tuple(e for e in EPS if max_eps is None or e <= max_eps)
-    jobs = ([(lam, ladder, args.bisections) for lam in LAMS[::-1]] if level == "full"
-            else [(lam, eps, args.bisections) for lam, eps in QUICK])
+    done = _checkpointed(args.checkpoint) if args.resume or args.no_compute else {}
+    cases = ([(lam, ladder) for lam in (LAMS[-1],) + LAMS[:-1]] if level == "full"
+             else list(QUICK))
+    jobs = [(lam, eps, args.bisections, args.checkpoint, done.get(lam, {}),
+             not args.no_compute) for lam, eps in cases]
     with ProcessPoolExecutor(min(workers, len(jobs))) as pool:
         rows = [r for rs in pool.map(run_lambda, jobs) for r in rs]
     table = pd.DataFrame(rows).sort_values(["lam", "eps"]).reset_index(drop=True)
@@ -311,6 +360,7 @@ def main(argv=None):
     summ = summary(table)
     OUT.mkdir(exist_ok=True)
     params = dict(level=level, lams=[j[0] for j in jobs], eps=list(jobs[0][1]), cost=COST,
+                  checkpoint=bool(args.checkpoint), no_compute=args.no_compute,
                   amplitude=AMPLITUDE, max_eps=max_eps, bisections=args.bisections,
                   workers=workers, fit_lams=list(FIT_LAMS),
                   travel_L=TRAVEL_L, machine=f"{os.cpu_count()} cores")
