@@ -23,6 +23,7 @@ def values(data):
     t = data("full_model_optimum")
     s = data("full_model_optimum_summary")
     ok = t[t.status == "converged"]
+    max_eps = (data.meta("full_model_optimum").get("params") or {}).get("max_eps")
     lams = sorted(ok.lam.unique())
     star = ok.drop_duplicates("lam").set_index("lam").P2_star
     eps_rows = [e for e in sorted(ok.eps.unique()) if e in SHOWN_EPS]
@@ -62,14 +63,6 @@ def values(data):
                             pct(r.chem_amplitude_share, 2), pct(r.chem_cost_share, 2),
                             sig(r.s_travelling, 2), sig(r.u_travelling, 2)])
     top = growth.iloc[-1] if len(growth) else None
-    top_eps = float(ok.eps.max())
-    top_rows = ok[ok.eps == top_eps]
-    all_top = all(e["status"] == "converged" for e in ends) and len(top_rows) == len(lams)
-    g6 = ok[(ok.lam == ok.lam.max()) & (ok.ladder == "ladder")]
-    rho_1e6 = g6[g6.eps.isin([1.0, 2.0, top_eps])].sort_values("eps")
-    with_weak = g6[g6.weak_cost.notna()]
-    weak_row = with_weak[with_weak.eps == with_weak.eps.max()].iloc[0]
-    weak_none = g6[g6.weak_cost.isna()]
     ratio = ok[ok.eps == 1.0].set_index("lam")
     at1 = growth[growth.eps == 1.0]
     return dict(
@@ -89,13 +82,8 @@ def values(data):
         ratio_hi=sig((ratio.V_eps2 / ratio.P2_star).max(), 3),
         n_lo=int(ok.dimension.min()), n_hi=int(ok.dimension.max()),
         kkt_max=sci(ok.kkt_residual.max(), 1), cost_err=sci(ok.cost_error.max(), 1),
-        cpu_1e6=_at(ok, 1e6, 1.0, "cpu_s"), it_1e6=_at(ok, 1e6, 1.0, "iterations"),
-        cpu_1e6_top=_at(ok, 1e6, float(ok.eps.max()), "cpu_s"),
-        it_1e6_top=_at(ok, 1e6, float(ok.eps.max()), "iterations"),
-        all_top=all_top, rho_top_lo=sig(top_rows.rho_min.min(), 2),
-        rho_top_hi=sig(top_rows.rho_max.max(), 2),
-        rho1e6=", ".join(sig(v, 2) for v in rho_1e6.rho_min),
-        rho1e6_eps=", ".join(sig(v, 2) for v in rho_1e6.eps),
+        cpu_1e6=sig(ok[(ok.lam == 1e6) & (ok.eps == 1.0)].cpu_s.iloc[0], 2)
+        if len(ok[(ok.lam == 1e6) & (ok.eps == 1.0)]) else "–",
         n_runs=len(ok),
         d50_lo_eps=sig(top_lam_row(ok, min).d50_over_layer, 2),
         d50_hi_eps=sig(top_lam_row(ok, max).d50_over_layer, 2),
@@ -103,6 +91,8 @@ def values(data):
         chem_lo_eps=pct(top_lam_row(ok, min).chem_amplitude_share, 2),
         chem_hi_eps=pct(top_lam_row(ok, max).chem_amplitude_share, 2),
         travel_max=sig(ok[ok.lam >= 1e3][["s_travelling", "u_travelling"]].abs().max().max(), 2),
+        max_eps=sig(max_eps, 2) if max_eps else None,
+        capped_all=all(e["status"] == "converged" for e in ends),
         exp_eps1=sig(at1.exponent.iloc[0], 3) if len(at1) else "–",
         gain_top_pct=pct(ratio.gain.loc[1e6] - 1, 3) if 1e6 in ratio.index else "–",
         est_max=sci(ok.error_estimate.max(), 1) if "error_estimate" in ok else "–",
@@ -110,21 +100,10 @@ def values(data):
         it_eps1=_range(ok[ok.eps == 1.0].iterations),
         it_top=_range(ok[ok.eps == ok.eps.max()].iterations),
         nt_eps1=_range(ok[ok.eps == 1.0].Nt), nt_top=_range(ok[ok.eps == ok.eps.max()].Nt),
-        weak_cost_top=sig(weak_row.weak_cost, 3), weak_cost_eps=sig(weak_row.eps, 2),
-        weak_amp_top=sig(weak_row.weak_amplitude_at_cost, 2),
-        weak_none_eps=sig(weak_none.eps.min(), 2) if len(weak_none) else None,
+        weak_cost_top=sig(top_lam_row(ok, max).weak_cost, 3),
+        weak_amp_top=sig(top_lam_row(ok, max).weak_amplitude_at_cost, 2),
         all_active=bool(ok.amplitude_active.astype(str).eq("True").all()),
     )
-
-
-def _at(ok, lam_, eps, column):
-    """``column`` of the optimum at (lam_, eps): a count whole, else two digits; "–" where
-    there is none."""
-    r = ok[(ok.lam == lam_) & (ok.eps == eps)]
-    if not len(r):
-        return "–"
-    v = r[column].iloc[0]
-    return str(int(v)) if column == "iterations" else sig(v, 2)
 
 
 def _density_range(row):
