@@ -282,7 +282,7 @@ def default_dnodes(ctrl):
 
 
 def periodic_state(ctrl, lam, eps, *, n=24, rtol=1e-10, atol=None, dnodes=None,
-                   period_tol=None, max_periods=60) -> ReferenceState:
+                   period_tol=None, max_periods=60, mass=1.0) -> ReferenceState:
     """The periodic state of the full model driven by ``eps s1``, ``eps u1`` (module docstring).
 
     Parameters
@@ -297,13 +297,17 @@ def periodic_state(ctrl, lam, eps, *, n=24, rtol=1e-10, atol=None, dnodes=None,
     period_tol : float, optional
         The state is periodic when one period moves it by at most this (max norm; default
         ``10 rtol eps``) and ``<V>`` by at most ``rtol`` relative.
+    mass : float
+        The start's mass (a uniform density).  Where the turnover is slow the mass relaxes
+        only at the rate lam (over ``1 / lam``, many periods); a start at the periodic state's
+        mass leaves a transient of the shape alone.
     """
     with threadpool_limits(1, "blas"):        # small dense matrices: threads only cost
         return _periodic_state(ctrl, float(lam), float(eps), n, rtol, atol, dnodes, period_tol,
-                               max_periods)
+                               max_periods, float(mass))
 
 
-def _periodic_state(ctrl, lam, eps, n, rtol, atol, dnodes, period_tol, max_periods):
+def _periodic_state(ctrl, lam, eps, n, rtol, atol, dnodes, period_tol, max_periods, mass):
     model = _Model(ctrl, lam, eps, default_dnodes(ctrl) if dnodes is None else dnodes, n)
     T = 2 * math.pi / model.el.omega
     NI = model.NI
@@ -311,7 +315,7 @@ def _periodic_state(ctrl, lam, eps, n, rtol, atol, dnodes, period_tol, max_perio
     scale = [eps / model.el.omega, eps * eps, eps * eps]
     atols = np.r_[np.full(NI, atol), [atol * s / eps for s in scale]]
     period_tol = 10 * rtol * eps if period_tol is None else period_tol
-    qI = np.zeros(NI)
+    qI = np.full(NI, math.log(mass))
     prev = None
     for p in range(1, max_periods + 1):
         sol = solve_ivp(model.rhs, (0.0, T), np.r_[qI, 0.0, 0.0, 0.0], method="Radau",

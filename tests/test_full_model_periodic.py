@@ -50,10 +50,11 @@ def test_element_mesh_nodes_weights_and_interpolation():
 
 def test_jacobian_products_and_preconditioner_are_consistent():
     """J x against central differences of R, J^T against J, and the preconditioner's
-    transposed solve against the transpose of its solve (lambda = 0: with the mass row)."""
+    transposed solve against the transpose of its solve (lambda = 0: with the mass row;
+    lambda = 1e-3: with the solvability row)."""
     basis = gs.Basis(L=2, K=2)
     ctrl = gs.Control(basis, 0.2 * np.random.default_rng(0).standard_normal(basis.size))
-    for lam in (0.0, 30.0):
+    for lam in (0.0, 1e-3, 30.0):
         st = SpaceTime(ctrl, lam, 0.5, uniform_mesh(4, 4), 9)
         rng = np.random.default_rng(1)
         X = 0.05 * rng.standard_normal(st.size)
@@ -119,14 +120,14 @@ def test_edge_layer_gait_tends_to_its_weak_P2(edge):
     assert (4 * r[1] - r[0]) / 3 == pytest.approx(edge.values()["P2"], rel=1e-6)
 
 
-@pytest.mark.parametrize("lam", [0.0, 10.0, 1e4])
+@pytest.mark.parametrize("lam", [0.0, 1e-3, 10.0, 1e4])
 def test_adjoint_gradient_matches_finite_differences(lam):
     basis = gs.Basis(L=2, K=2)
     c = gs.Control(basis, 0.15 * np.random.default_rng(1).standard_normal(basis.size))
     grid = (15, 8)
     S = solution_gradient(P.periodic_state(c, lam, 0.7, grid=grid))
     h = 1e-6
-    for p in (0, 7, 13):
+    for p in (0, 7, 13, 20):            # 20: a coefficient of u1
         e = np.zeros(basis.size)
         e[p] = h
         a = P.periodic_state(gs.Control(basis, c.coeffs + e), lam, 0.7, grid=grid)
@@ -166,14 +167,43 @@ def test_large_amplitude_and_bad_input(edge):
     assert mesh_for(edge, 6).E == 2 * (edge.disc.dnodes.size - 1)
 
 
-def test_slow_turnover_tends_to_lambda_zero():
-    """lambda = 1e-8 .. 1e-3 (the mass relaxes at the rate lambda: a near-singular direction
-    of the Newton matrix): the state converges, its <V> tends to lambda = 0's linearly in
-    lambda, its mass to a limit of its own (lambda = 0 has unit mass by convention)."""
-    ctrl = gs.continuum_optimum(0.0).control
-    V0 = P.periodic_state(ctrl, 0.0, 0.5, grid=(9, 6)).mean_V
-    dV = [P.periodic_state(ctrl, lam, 0.5, grid=(9, 6)).mean_V - V0 for lam in (1e-8, 1e-6)]
-    assert abs(dV[0]) < 1e-9 * abs(V0) and dV[1] == pytest.approx(100 * dV[0], rel=1e-3)
+def test_tiny_turnover_tends_to_lambda_zero_with_its_derived_limit_and_slope():
+    """lambda = 1e-14, 1e-11, 1e-8 (lambda T far below round-off: the bordered solvability
+    condition of gaitsearch.full_model.newton fixes the mass) against lambda = 0.  Derived
+    limit: the state tends to m r0, r0 the lambda = 0 state (unit mass) and m = <int dy / r0>
+    (the solvability condition <int (1/r - 1 + u) dy> = 0 at lambda = 0+); <V> = V0 + lambda
+    V1 + O(lambda^2), the slope V1 from the independent reference (tests/full_model_reference.py)
+    at lambda = 1e-5 started at the mass m (its own transient of the mass lasts 1/lambda)."""
+    tw, eps, grid = gs.limits.travelling_wave(), 0.5, (15, 8)
+    s0 = P.periodic_state(tw, 0.0, eps, grid=grid)
+    m = float(np.mean((1.0 / s0.rho) @ s0.mesh.W))
+    assert m > 1.003                                     # Jensen: m > 1 unless r0 = 1
+    r0, r1 = (ref.periodic_state(tw, lam, eps, n=12, rtol=1e-10, mass=m if lam else 1.0)
+              for lam in (0.0, 1e-5))
+    assert s0.mean_V == pytest.approx(r0.mean_V, rel=1e-10)
+    V1 = (r1.mean_V - r0.mean_V) / 1e-5
+    for lam in (1e-14, 1e-11, 1e-8):
+        sol = P.periodic_state(tw, lam, eps, grid=grid)
+        np.testing.assert_allclose(sol.rho, m * s0.rho, rtol=0, atol=1e-15 + 10 * lam)
+        assert sol.mass == pytest.approx(m, abs=1e-15 + 10 * lam)
+        assert sol.mean_V - s0.mean_V == pytest.approx(lam * V1, rel=1e-3, abs=1e-15)
+        assert sol.cost == pytest.approx(s0.cost, rel=1e-14 + 10 * lam)
+        assert sol.iterations <= 8
+
+
+def test_bordered_and_unbordered_systems_agree_where_they_meet():
+    """The solvability border (lambda T below newton.BORDER_LAM_T) has the unbordered system's
+    solutions: on either side of its threshold the state is the same to Newton's tolerance."""
+    from gaitsearch.full_model import newton
+    basis = gs.Basis(L=2, K=2)
+    ctrl = gs.Control(basis, 0.2 * np.random.default_rng(4).standard_normal(basis.size))
+    lam = newton.BORDER_LAM_T * ctrl.omega / (2 * math.pi)
+    a, b = (P.periodic_state(ctrl, lam * f, 0.8, grid=(15, 8)) for f in (1 - 1e-9, 1 + 1e-9))
+    assert SpaceTime(ctrl, lam * (1 - 1e-9), 0.8, a.mesh, 15).mass
+    assert not SpaceTime(ctrl, lam * (1 + 1e-9), 0.8, a.mesh, 15).mass
+    assert a.mean_V == pytest.approx(b.mean_V, rel=1e-11)
+    assert a.cost == pytest.approx(b.cost, rel=1e-11)
+    np.testing.assert_allclose(a.rho, b.rho, rtol=1e-11)
 
 
 def test_large_amplitude_preconditioner_inverts_the_cyclic_implicit_euler_operator(edge):

@@ -122,6 +122,12 @@ def values(data):
                  "`test_full_model.py::test_travelling_wave_at_lam0_tends_to_P2`, "
                  "`test_full_model_continuum.py::test_eps_limit_is_the_continuum_P2_with_a_"
                  "second_order_correction`"])
+    rows.append(["full model at tiny turnover", "lambda = 0 times the derived mass <int dy / "
+                 "r0>; the slope of <V> in lambda from the independent reference at lambda = "
+                 "1e-5", "travelling wave, lambda = 1e-14, 1e-11, 1e-8, eps = 0.5",
+                 "density within 1e-15 + 10 lambda, <V> - <V>(0) within 1e-3 of lambda times "
+                 "the slope", "", "`test_full_model_periodic.py::test_tiny_turnover_tends_to_"
+                 "lambda_zero_with_its_derived_limit_and_slope`"])
     fo = data("full_model_optimum_reference")
     rows.append(["full model on its own optima (edge-layer gaits)",
                  "spectral-element collocation in log density, scipy Radau "

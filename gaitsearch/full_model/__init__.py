@@ -26,7 +26,11 @@ check against the weak solvers.
 
 At lam = 0 eq. (1) is homogeneous of degree one in r (a constant factor only shifts w), so the
 periodic states form a one-parameter family indexed by the mass and ``<V>`` does not depend on
-it; the solver fixes the mass to 1 (``rho = rho_tilde`` on average).  At lam = 0 the mean
+it; the solver fixes the mass to 1 (``rho = rho_tilde`` on average).  At lam > 0 the mass is
+fixed by the solvability condition ``<int (1/r - 1 + u) dy> = 0`` (integrate (1) over the body
+and the period), which the solver imposes directly where the turnover is slow, so every lam in
+[0, 1e12] converges; as lam -> 0+ the state tends to ``m`` times the lam = 0 one, ``m = <int dy
+/ r>`` of that state (:mod:`~gaitsearch.full_model.newton`, "The density's scale").  At lam = 0 the mean
 velocity is also a bulk integral, ``<V> = <mean(r f)> / mean(r)`` (integrate ``y`` times (1)
 over the body), which the tests use as an independent check of the seam formula (2).
 

@@ -2,16 +2,38 @@
 Newton's method with preconditioned GMRES.
 
 Unknowns: the density deviation ``v = r - 1`` at the N nodes and the velocity V, at the Nt
-(odd) time points ``t_n = n T / Nt`` of one period, and at lam = 0 a multiplier mu of the mass
-condition.  Equations (:mod:`~gaitsearch.full_model.galerkin`):
+(odd) time points ``t_n = n T / Nt`` of one period, and where the turnover is slow a
+multiplier mu of a border row (below).  Equations (:mod:`~gaitsearch.full_model.galerkin`):
 
-    R_v = W D_t v - G(v, V) + W mu = 0,    R_g = g(v, V) = 0,    R_mu = W . mean_n v_n = 0,
+    R_v = W D_t v - G(v, V) + W mu = 0,    R_g = g(v, V) = 0,    R_mu = 0,
 
 ``D_t`` the Fourier collocation derivative (exact for trigonometric polynomials of degree below
-Nt/2: the periodic state is analytic in t, so its error falls exponentially in Nt).  At lam = 0
-the equations conserve the mass (the columns of A sum to zero, as does b), so one direction
-of solutions (the density's scale, which no output depends on) is fixed by unit mass; summing
-R_v over nodes and times gives mu = 0 at the solution.  At lam > 0 there is no mu.
+Nt/2: the periodic state is analytic in t, so its error falls exponentially in Nt).
+
+*The density's scale.*  Integrating eq. (1) of :mod:`gaitsearch.full_model` over the circle,
+the flux term drops (J = 0 at the seam), so ``d/dt int r dy = lam int (1/r - 1 + u) dy``, and
+over one period of the periodic state ``lam <int (1/r - 1 + u) dy> = 0``: for lam > 0 the
+*solvability condition* ``<int (1/r - 1 + u) dy> = 0`` is what fixes the mass.  The discrete
+equations keep it exactly (``D_t`` has zero mean and the flux terms telescope, so the sum of
+R_v over nodes and time points is ``-lam Nt S`` with ``S = mean_n sum_e sum_i w_i (u_i -
+v_i/r_i)``, the element points' GLL weights and u, :mod:`~gaitsearch.full_model.galerkin`),
+but only multiplied by lam: the scale direction ``dv ~ c (1 + v)`` of the Newton matrix has
+an eigenvalue of order ``lam T``, and below ``lam T ~ 1e-8`` round-off (relative ``1e-16 /
+(lam T)``) swamps it and Newton fails.  Where ``lam T <`` :data:`BORDER_LAM_T` the system is
+therefore bordered: the multiplier mu (column W) and the row
+
+    R_mu = mean_n sum_e sum_i w_i (v_i / r_i - u_i) = -S         (0 < lam T < BORDER_LAM_T)
+
+the solvability condition without its factor lam.  Summing R_v then gives ``mu = lam S``, so
+``mu = 0`` at the solution: the bordered system has exactly the solutions of the unbordered
+one (the switch is continuous in lam) and a scale direction of order one at every lam > 0.
+At lam = 0 every multiple of a periodic state is one (the equations are homogeneous of degree
+one in r and conserve the mass, the columns of A summing to zero, as does b); the row there is
+unit mass, ``R_mu = W . mean_n v_n = 0`` (rho_tilde the mean density), and again mu = 0 at the
+solution.  As lam -> 0+ the state tends to ``m r0``, r0 the lam = 0 state and ``m = <int dy /
+r0>`` (the solvability condition at lam = 0+; u has zero period mean), so the mass is
+discontinuous at lam = 0 (a convention there) while ``<V>`` and the cost, which do not depend
+on the scale at lam = 0, are continuous, with corrections of order lam.
 
 Newton's method from ``v = 0, V = 0`` (or a given start), each step ``J dX = -R`` solved by
 GMRES (:mod:`~gaitsearch.full_model.krylov`) on the rows scaled to the units of ``dv/dt``
@@ -23,8 +45,7 @@ line search's norm (:meth:`SpaceTime.merit`: the scaled residual, or with the sw
 preconditioned one, which measures the distance to the solution where the stiff reaction
 rows dominate the residual).  It stops when the update is below
 ``newton_tol`` relative to the state (v and V separately), or when it has stagnated below
-1e-8 relative for two iterations (round-off at its floor); where the turnover is slow the
-change of scale is left out of the test (:func:`_shape_update`).
+1e-8 relative for two iterations (round-off at its floor).
 """
 from __future__ import annotations
 
@@ -44,7 +65,8 @@ MAX_ITERATIONS = 40
 GMRES_TOL = 1e-11
 ETA_MAX = 1e-2
 STAGNATION_TOL = 1e-8
-SLOW_TURNOVER = 1e-4
+#: below this lam T the system is bordered by the solvability condition (module docstring)
+BORDER_LAM_T = 1e-2
 MAX_BACKTRACKS = 12
 #: where the sweep preconditioner is used: density log range and lam T above these (measured,
 #: continuum optima: at lam = 1e4 and eps = 1.5 to 2 it takes 5 to 8 times fewer GMRES
@@ -71,7 +93,7 @@ class SpaceTime:
         self.u = np.ascontiguousarray(sampled(self.U, self.omega, Nt, eps))
         self.ut = np.ascontiguousarray(sampled(self.U, self.omega, Nt, eps, rate=True))
         self.N = mesh.N
-        self.mass = self.lam == 0.0
+        self.mass = self.lam * self.period < BORDER_LAM_T       # bordered (module docstring)
         self.size = Nt * (self.N + 1) + (1 if self.mass else 0)
         _, self.wref, self.Dref = lgl(mesh.p)
         self.wref = np.ascontiguousarray(self.wref)
@@ -93,6 +115,7 @@ class SpaceTime:
         self._factors = None
         self._sweep = None
         self.log_range = 0.0
+        self.border_row = np.tile(self.W, (Nt, 1))      # d R_mu / d v_n, times Nt
 
     # --- layout -------------------------------------------------------------------------
     def unpack(self, X):
@@ -118,7 +141,16 @@ class SpaceTime:
         st = galerkin.element_terms(np.ascontiguousarray(v), np.ascontiguousarray(V), self.sp,
                                     self.u, self.Dref, self.wref, self.h, self.lam, self.G,
                                     self.g, self.A, self.b, self.c, self.d, jacobian)
+        if st == galerkin.OK and self.mass and self.lam:
+            self.border_row = self.W[None, :] / (1.0 + v) ** 2
         return st == galerkin.OK
+
+    def border(self, v):
+        """R_mu (module docstring): unit mass at lam = 0, else the solvability condition."""
+        if not self.lam:
+            return float(self.W @ v.mean(axis=0))
+        ve = v[:, self.index]
+        return float(np.sum(self.mesh.weights * (ve / (1.0 + ve) - self.u)) / self.Nt)
 
     def residual(self, X):
         """R at X from the last :meth:`terms` (at the same X)."""
@@ -126,7 +158,7 @@ class SpaceTime:
         Rv = self.W[None, :] * (self.dt(v) + mu) - self.G
         out = [Rv.ravel(), self.g.copy()]
         if self.mass:
-            out.append([self.W @ v.mean(axis=0)])
+            out.append([self.border(v)])
         return np.concatenate(out)
 
     def jvp(self, x):
@@ -138,7 +170,7 @@ class SpaceTime:
         yv += self.W[None, :] * (self.dt(xv) + xmu)
         out = [yv.ravel(), yV]
         if self.mass:
-            out.append([self.W @ xv.mean(axis=0)])
+            out.append([float(np.sum(self.border_row * xv)) / self.Nt])
         return np.concatenate(out)
 
     def vjp(self, y):
@@ -151,7 +183,7 @@ class SpaceTime:
         Wy = self.W[None, :] * yv
         xv -= self.dt(Wy)                          # D_t^T = -D_t (Nt odd)
         if self.mass:
-            xv += self.W[None, :] * (ymu / self.Nt)
+            xv += self.border_row * (ymu / self.Nt)
         out = [xv.ravel(), xV]
         if self.mass:
             out.append([float(np.sum(Wy))])
@@ -176,9 +208,13 @@ class SpaceTime:
                  Z=np.empty((self.nk, E, nI, nb), complex),
                  C=np.empty((self.nk, E, nb, nI), complex),
                  Sinv=np.empty((self.nk, nS, nS), complex))
+        mrow = self.mesh.weights
+        if self.mass and self.lam:
+            mrow = np.ascontiguousarray(self.border_row.mean(axis=0)[self.index]
+                                        * (self.mesh.weights / self.W[self.index]))
         precondition.factor(self.A.mean(axis=0), self.b.mean(axis=0), self.c.mean(axis=0),
-                            float(self.d.mean()), self.mesh.weights, self.freq, self.mass,
-                            f["Minv"], f["Z"], f["C"], f["Sinv"])
+                            float(self.d.mean()), self.mesh.weights, mrow, self.freq,
+                            self.mass, f["Minv"], f["Z"], f["C"], f["Sinv"])
         self._factors = f
 
     def merit(self, R, pR=None):
@@ -256,15 +292,14 @@ def solve(st: SpaceTime, X0=None, *, newton_tol=NEWTON_TOL, max_iterations=MAX_I
         ratio = nn / norm
         X, R = Xn, Rn
         vn, Vn, _ = st.unpack(X)
-        rel = max(step * np.abs(_shape_update(st, dv, vn)).max() / max(np.abs(vn).max(),
-                                                                       1e-300),
+        rel = max(step * np.abs(dv).max() / max(np.abs(vn).max(), 1e-300),
                   step * np.abs(dV).max() / max(np.abs(Vn).max(), 1e-300))
         history.append(rel)
         if step == 1.0 and rel <= newton_tol:
             _check_range(st, vn, rho_floor, rho_ceiling)
             return X, it, total
-        # at round-off: the update stagnates (an ill-conditioned direction, e.g. the mass at
-        # lambda -> 0, amplifies the residual's round-off) well below what any output needs
+        # at round-off: the update stagnates (an ill-conditioned direction amplifies the
+        # residual's round-off) well below what any output needs
         if (step == 1.0 and rel <= STAGNATION_TOL and len(history) > 2
                 and rel > 0.5 * min(history[:-2])):
             _check_range(st, vn, rho_floor, rho_ceiling)
@@ -272,18 +307,6 @@ def solve(st: SpaceTime, X0=None, *, newton_tol=NEWTON_TOL, max_iterations=MAX_I
     raise SolverError(f"full model: Newton's method did not converge in {max_iterations} "
                       f"iterations (scaled residual {norm:.3g}) for eps = {st.eps:g}, lam = "
                       f"{st.lam:g}")
-
-
-def _shape_update(st, dv, v):
-    """The update of v without its change of scale where the turnover is slow (``lam T <
-    1e-4``): there the mass relaxes at the rate lam, the Jacobian is near-singular in that one
-    direction (``dv ~ c (1 + v)``), and round-off moves the mass by about u / (lam T) per
-    iteration while changing the outputs by O(lam) of it; the convergence test reads the rest."""
-    if st.lam == 0.0 or st.lam * st.period >= SLOW_TURNOVER:
-        return dv
-    r = 1.0 + v
-    c = float(np.sum(st.W * dv.mean(axis=0)) / np.sum(st.W * r.mean(axis=0)))
-    return dv - c * r
 
 
 def _check_range(st, v, rho_floor, rho_ceiling):

@@ -87,7 +87,8 @@ class FullModelSolution:
     residual : float
         Largest scaled residual (units of ``dv/dt``) of the returned state.
     mass : float
-        ``integral of rho / rho_tilde dy`` (= 1 at lam = 0).
+        ``integral of rho / rho_tilde dy`` at t = 0: 1 at lam = 0; as lam -> 0+ it tends to
+        ``<int dy / r>`` of the lam = 0 state (:mod:`~gaitsearch.full_model.newton`).
     cost_mech, cost_chem : float
         The full-model actuation cost (section IV, eq. (18)), mechanical and chemical
         parts; ``cost / eps**2 -> C2`` (eq. (23)).

@@ -131,10 +131,12 @@ def solution_gradient(sol: FullModelSolution, adjoint_tol=ADJOINT_TOL) -> Sensit
         if rel > 10 * adjoint_tol:
             raise SolverError(f"full model: the adjoint solve stalled at a relative residual "
                               f"{rel:.3g}")
-        lv, lV, _ = st.unpack(lam_)
+        lv, lV, lmu = st.unpack(lam_)
         asp, au = np.empty((Nt, E, P1)), np.empty((Nt, E, P1))
         galerkin.control_adjoint(np.ascontiguousarray(lv), np.ascontiguousarray(lV), v,
                                  st.Dref, st.wref, st.h, st.lam, asp, au)
+        if st.mass and st.lam:          # the solvability row's -mean_n sum w u
+            au -= lmu * st.mesh.weights[None] / Nt
         Gsp, Gu, Gut = direct[name]
         Gsp, Gu = Gsp - asp, Gu - au
         fields[name] = _harmonic_sensitivities(st, Gsp, Gu, Gut)

@@ -10,8 +10,9 @@ at frequency ``k omega``
     M_k = [[ i k omega W - Abar,  -bbar ],
            [ cbar,                 dbar ]]                (N + 1 square, complex)
 
-(at lam = 0 bordered, at k = 0 only, by the mass condition and its multiplier mu: column W,
-row W^T).  Each M_k is an element-structured sparse matrix: the p - 1 interior points of an
+(where the turnover is slow, ``lam T`` below :data:`~gaitsearch.full_model.newton.
+BORDER_LAM_T`, bordered at k = 0 only by the mass or solvability row and its multiplier mu:
+column W, row the period mean of that row's derivative, ``m``).  Each M_k is an element-structured sparse matrix: the p - 1 interior points of an
 element couple only to its own points, V and mu.  They are eliminated element by element
 (dense ``(p - 1)``-square inverses), leaving the Schur complement on the skeleton, the E element
 ends plus V (and mu), a dense (E + 1 or E + 2)-square system.  Factor: O(nk E p^3); solve:
@@ -25,7 +26,7 @@ from gaitsearch.kernel_cache import njit
 
 
 @njit()
-def _local(k, e, E, Abar, bbar, cbar, wts, omk, mass, M):
+def _local(k, e, E, Abar, bbar, cbar, wts, mrow, omk, mass, M):
     """Element e's share of M_k on its points, V and mu: rows and columns (0..p, V, mu)."""
     P1 = Abar.shape[1]
     p = P1 - 1
@@ -47,17 +48,18 @@ def _local(k, e, E, Abar, bbar, cbar, wts, omk, mass, M):
     if mass and k == 0:
         for i in range(P1):
             M[i, P1 + 1] = wts[e, i]
-            M[P1 + 1, i] = wts[e, i]
+            M[P1 + 1, i] = mrow[e, i]
     _ = p
 
 
 @njit()
-def factor(Abar, bbar, cbar, dbar, wts, omegas, mass, Minv, Z, C, Sinv):
+def factor(Abar, bbar, cbar, dbar, wts, mrow, omegas, mass, Minv, Z, C, Sinv):
     """Factors of M_k for the frequencies ``omegas`` (k omega, k = 0..nk-1): per frequency and
     element the inverse of the interior block (Minv (nk, E, p-1, p-1)), ``Z = Minv M_IB`` and
     ``C = M_BI`` (local skeleton: the element's two ends, V, mu), and the inverse of the
-    skeleton's Schur complement (Sinv (nk, nS, nS), nS = E + 1 + mass).  Returns False where a
-    block is singular."""
+    skeleton's Schur complement (Sinv (nk, nS, nS), nS = E + 1 + mass).  Where ``mass`` the
+    system is bordered at k = 0 by the column ``wts`` and the row ``mrow`` (E, p + 1, at the
+    element points).  Returns False where a block is singular."""
     nk = omegas.size
     E, P1 = wts.shape
     p = P1 - 1
@@ -79,7 +81,7 @@ def factor(Abar, bbar, cbar, dbar, wts, omegas, mass, Minv, Z, C, Sinv):
             for j in range(nS):
                 S[i, j] = 0.0
         for e in range(E):
-            _local(k, e, E, Abar, bbar, cbar, wts, omegas[k], mass, M)
+            _local(k, e, E, Abar, bbar, cbar, wts, mrow, omegas[k], mass, M)
             sk[0], sk[1], sk[2] = e, (e + 1) % E, E
             if mass:
                 sk[3] = E + 1
