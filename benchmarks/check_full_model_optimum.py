@@ -19,7 +19,8 @@ lists the errors of <V> and of the cost, and ``rate`` is the least-squares slope
 the larger of the two against the size (per unit of degree or per time point) over the sizes
 where it is above the floor of the comparison (:data:`RATE_FLOOR`).
 
-The optima are checked on ``--workers`` processes.  Writes ``full_model_optimum_reference.csv``
+The optima are checked on ``--workers`` processes; ``--reuse PATH`` keeps the rows of an
+earlier reference table for the same optima (lambda, eps and <V>/eps^2 equal).  Writes ``full_model_optimum_reference.csv``
 and (``--orders``) ``full_model_optimum_reference_orders.csv`` to the output folder (results/ by
 default, data/ with ``--write-data``).  Run: ``python benchmarks/check_full_model_optimum.py
 [--orders] [--write-data] [--workers N] [--table PATH] [--controls PATH]``.
@@ -125,15 +126,24 @@ def main(argv=None):
     ap.add_argument("--orders", action="store_true", help="also the convergence ladders")
     ap.add_argument("--write-data", action="store_true", help="write into data/")
     ap.add_argument("--workers", type=int, default=2, help="processes (default 2)")
+    ap.add_argument("--reuse", default=None,
+                    help="a reference table of an earlier run: its rows of the same optima "
+                         "(lambda, eps and <V>/eps^2 equal) are kept, not recomputed")
     args = ap.parse_args(argv)
     table = pd.read_csv(args.table, comment="#")
     controls = load_controls(args.controls or Path(args.table).with_name(
         "full_model_optimum_controls.json"))
     ok = table[table.status == "converged"]
-    jobs = [(r._asdict(), controls[(r.lam, r.eps)]) for r in ok.itertuples(index=False)]
+    kept = {}
+    if args.reuse:
+        for r in pd.read_csv(args.reuse, comment="#").to_dict("records"):
+            kept[(r["lam"], r["eps"], r["V_eps2"])] = r
+    rows = [kept[(r.lam, r.eps, r.V_eps2)] for r in ok.itertuples(index=False)
+            if (r.lam, r.eps, r.V_eps2) in kept]
+    jobs = [(r._asdict(), controls[(r.lam, r.eps)]) for r in ok.itertuples(index=False)
+            if (r.lam, r.eps, r.V_eps2) not in kept]
     out = ROOT / "data" if args.write_data else output_dir()
     out.mkdir(exist_ok=True)
-    rows = []
     with ProcessPoolExecutor(max(1, args.workers)) as pool:
         for r in pool.map(check, jobs):
             rows.append(r)
@@ -141,7 +151,8 @@ def main(argv=None):
                   f"{r['cost_rel_diff']:+.2e} against the reference (estimate "
                   f"{r['error_estimate']}; {r['cpu_reference_s']:.1f} s)", flush=True)
     params = dict(table=Path(args.table).name, ref_degree=REF_N, ref_rtol=REF_RTOL,
-                  default_tol=DEFAULT_TOL)
+                  default_tol=DEFAULT_TOL, reused=len(ok) - len(jobs))
+    rows = sorted(rows, key=lambda r: (r["lam"], r["eps"]))
     paths = [stamp(pd.DataFrame(rows), out / "full_model_optimum_reference.csv",
                    script=__file__, params=params)]
     if args.orders:

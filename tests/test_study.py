@@ -181,6 +181,54 @@ def test_full_model_optimum_summary():
     assert thr["eps_gain_0.1"].isna().all() and thr.largest_eps[1e6] == 4.0
 
 
+def test_full_model_optimum_density_range_between_the_grid_points():
+    """The density's extremes from the solution's interpolant: for rho - 1 = a cos(omega t -
+    theta) (1 - 4 y^2), a single harmonic (its trigonometric interpolant is exact) times a
+    quadratic in y (exact on every element), with theta halfway between two of Nt = 9 time
+    points, min and max are 1 -+ a at t = theta / omega, y = 0: within 1e-4 a of that, where the
+    grid's own points miss the peak by 1 - cos(pi / 9) = 6 % of a."""
+    from types import SimpleNamespace
+
+    from gaitsearch.full_model.elements import mesh_for
+    from gaitsearch.full_model.periodic import trigonometric_values
+
+    study = load("full_model_optimum")
+    Nt, a, omega = 9, 0.3, 2 * math.pi
+    mesh = mesh_for(gs.Control(gs.Basis(L=1), np.eye(8)[0]), 6)
+    t = np.arange(Nt) / Nt
+    theta = 2 * math.pi * 2.5 / Nt
+    dev = a * np.cos(omega * t[:, None] - theta) * (1 - 4 * mesh.y[None, :] ** 2)
+    sol = SimpleNamespace(grid=(Nt, mesh.N), t=t, mesh=mesh,
+                          at_times=lambda ts: (trigonometric_values(dev, omega, ts), None))
+    lo, hi = study.density_range(sol)
+    assert abs(lo - (1 - a)) < 1e-4 * a and abs(hi - (1 + a)) < 1e-4 * a
+    assert 1 + dev.max() < 1 + a * (1 - 0.05)
+
+
+def test_full_model_optimum_ladder_from_a_checkpoint(tmp_path):
+    """Rows of a checkpoint (JSON lines, numpy scalars written as numbers) are read back by
+    lambda and (eps, ladder); a ladder made of them alone ends where they do, and one whose
+    last case failed stops there."""
+    import json
+
+    study = load("full_model_optimum")
+    path = tmp_path / "rows.jsonl"
+    rows = [dict(lam=1e3, eps=e, ladder="ladder", status=s, Nt=np.int64(13),
+                 V_eps2=np.float64(0.8))
+            for e, s in ((0.1, "converged"), (0.2, "converged"), (0.3, "not converged"))]
+    with open(path, "w") as f:
+        for r in rows[:2]:
+            f.write(json.dumps(r, default=study._plain) + "\n")
+    done = study._checkpointed(str(path))
+    assert set(done) == {1e3} and set(done[1e3]) == {(0.1, "ladder"), (0.2, "ladder")}
+    assert done[1e3][(0.2, "ladder")]["Nt"] == 13
+    got = study.run_lambda((1e3, (0.1, 0.2, 0.3, 0.5), 0, None, done[1e3], False))
+    assert [r["eps"] for r in got] == [0.1, 0.2]
+    failed = {(r["eps"], r["ladder"]): r for r in rows}
+    got = study.run_lambda((1e3, (0.1, 0.2, 0.3, 0.5), 2, None, failed, False))
+    assert [r["eps"] for r in got] == [0.1, 0.2, 0.3]
+
+
 # --- study_coupling: the diagnostics of the results page ------------------------------------
 # u1/s1 = r = t / (1 + i w) with t = tan(phi), w = omega tau, so 1/r = (1 + i w) / t: Re(1/r) =
 # 1/t and Im(1/r) = w/t.  reproducing() inverts through conj(r)/|r|^2; Coupling.ratio computes
