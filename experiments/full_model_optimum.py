@@ -35,7 +35,7 @@ largest first and then the others from the smallest (the cheap ladders end early
 records its CPU seconds.  ``--checkpoint PATH`` appends every case's row to a JSON-lines file
 as it is done; ``--resume`` takes the cases found there instead of computing them, and
 ``--no-compute`` makes the tables of those cases alone (each ladder ending where its cases
-do).  ``--max-eps E`` ends the ladder at E (default: the
+do); ``--lams`` runs some of :data:`LAMS` only.  ``--max-eps E`` ends the ladder at E (default: the
 whole of :data:`EPS`; 0 the same), ``--bisections N`` sets :data:`BISECTIONS`.  The density's
 range (``rho_min``, ``rho_max``) is read from the solution's interpolant (:func:`density_range`),
 ``rho_min_nodes`` and ``rho_max_nodes`` are its extremes at the grid's own points.  Run:
@@ -333,6 +333,8 @@ def main(argv=None):
                     help="end the ladder at this eps (default and 0: the whole of EPS)")
     ap.add_argument("--bisections", type=int, default=BISECTIONS,
                     help=f"bisections after the ladder's first failure (default {BISECTIONS})")
+    ap.add_argument("--lams", default=None,
+                    help="comma-separated lambdas of LAMS to run (default: all)")
     ap.add_argument("--checkpoint", default=None,
                     help="append each case's row to this JSON-lines file as it is done")
     ap.add_argument("--resume", action="store_true",
@@ -347,8 +349,11 @@ def main(argv=None):
     max_eps = args.max_eps or None
     ladder = tuple(e for e in EPS if max_eps is None or e <= max_eps)
     done = _checkpointed(args.checkpoint) if args.resume or args.no_compute else {}
-    cases = ([(lam, ladder) for lam in (LAMS[-1],) + LAMS[:-1]] if level == "full"
-             else list(QUICK))
+    lams = (LAMS[-1],) + LAMS[:-1]
+    if args.lams:
+        wanted = {float(v) for v in args.lams.split(",")}
+        lams = tuple(lam for lam in lams if lam in wanted)
+    cases = [(lam, ladder) for lam in lams] if level == "full" else list(QUICK)
     jobs = [(lam, eps, args.bisections, args.checkpoint, done.get(lam, {}),
              not args.no_compute) for lam, eps in cases]
     with ProcessPoolExecutor(min(workers, len(jobs))) as pool:
