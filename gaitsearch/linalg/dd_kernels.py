@@ -8,7 +8,9 @@ without BLAS, at a few hundred megaflops; here every product ``M_ij x_j`` is for
 cross terms are exact in float64) and summed with Knuth's two-sum into a pair ``(hi, lo)``,
 column by column so that the inner loop runs over contiguous rows.  The result carries about
 100 bits (the error of the pair is that of summing ``n`` terms with unit round-off 2^-106,
-against 2^-64 for long double).
+against 2^-64 for long double).  :func:`matvec3` forms the products with three matrices in one
+pass; :func:`two_sum`, :func:`add` and :func:`mul` are the scalar operations on such pairs
+(Dekker's add2 and mul2) that the compiled Newton iteration of the polish works with.
 
 Dekker, "A floating-point technique for extending the available precision", Numer. Math. 18
 (1971); Knuth, TAOCP vol. 2, sec. 4.2.2.
@@ -19,7 +21,7 @@ import numpy as np
 
 from gaitsearch.kernel_cache import njit
 
-__all__ = ["matvec"]
+__all__ = ["matvec", "matvec3", "two_sum", "add", "mul"]
 
 SPLITTER = 134217729.0
 """2^27 + 1: ``c = SPLITTER a; a_hi = c - (c - a)`` keeps the upper 26 bits of a's mantissa."""
@@ -33,20 +35,77 @@ def matvec(M, x_hi, x_lo):
     y_hi = np.zeros(n)
     y_lo = np.zeros(n)
     for j in range(n):
-        b = x_hi[j]
-        bl = x_lo[j]
-        c = SPLITTER * b
-        b_hi = c - (c - b)
-        b_lo = b - b_hi
-        for i in range(n):
-            a = M[j, i]
-            c = SPLITTER * a
-            a_hi = c - (c - a)
-            a_lo = a - a_hi
-            p = a * b
-            e = ((a_hi * b_hi - p) + a_hi * b_lo + a_lo * b_hi) + a_lo * b_lo
-            s = y_hi[i] + p
-            z = s - y_hi[i]
-            y_lo[i] += ((y_hi[i] - (s - z)) + (p - z)) + (e + a * bl)
-            y_hi[i] = s
+        _add_column(M, j, x_hi[j], x_lo[j], y_hi, y_lo)
     return y_hi, y_lo
+
+
+@njit(nogil=True)
+def matvec3(P, C, A, x_hi, x_lo):
+    """:func:`matvec` of the three symmetric matrices P, C, A with the same x, in one pass:
+    ``(Px_hi, Px_lo, Cx_hi, Cx_lo, Ax_hi, Ax_lo)``."""
+    n = P.shape[0]
+    out = np.zeros((6, n))
+    for j in range(n):
+        _add_column(P, j, x_hi[j], x_lo[j], out[0], out[1])
+        _add_column(C, j, x_hi[j], x_lo[j], out[2], out[3])
+        _add_column(A, j, x_hi[j], x_lo[j], out[4], out[5])
+    return out[0], out[1], out[2], out[3], out[4], out[5]
+
+
+@njit(nogil=True)
+def _add_column(M, j, b, bl, y_hi, y_lo):
+    """``(y_hi, y_lo) += M[j] (b + bl)``: each product exact (Dekker's splitting), summed by
+    Knuth's two-sum into the pairs."""
+    c = SPLITTER * b
+    b_hi = c - (c - b)
+    b_lo = b - b_hi
+    for i in range(M.shape[0]):
+        a = M[j, i]
+        c = SPLITTER * a
+        a_hi = c - (c - a)
+        a_lo = a - a_hi
+        p = a * b
+        e = ((a_hi * b_hi - p) + a_hi * b_lo + a_lo * b_hi) + a_lo * b_lo
+        s = y_hi[i] + p
+        z = s - y_hi[i]
+        y_lo[i] += ((y_hi[i] - (s - z)) + (p - z)) + (e + a * bl)
+        y_hi[i] = s
+
+
+@njit(nogil=True)
+def two_sum(a, b):
+    """``(s, e)`` with ``s = fl(a + b)`` and ``s + e = a + b`` exactly (Knuth)."""
+    s = a + b
+    z = s - a
+    return s, (a - (s - z)) + (b - z)
+
+
+@njit(nogil=True)
+def _two_prod(a, b):
+    """``(p, e)`` with ``p = fl(a b)`` and ``p + e = a b`` exactly (Dekker's splitting)."""
+    p = a * b
+    c = SPLITTER * a
+    a_hi = c - (c - a)
+    a_lo = a - a_hi
+    c = SPLITTER * b
+    b_hi = c - (c - b)
+    b_lo = b - b_hi
+    return p, ((a_hi * b_hi - p) + a_hi * b_lo + a_lo * b_hi) + a_lo * b_lo
+
+
+@njit(nogil=True)
+def add(a_hi, a_lo, b_hi, b_lo):
+    """The pair nearest to ``(a_hi + a_lo) + (b_hi + b_lo)`` (Dekker's add2)."""
+    s, e = two_sum(a_hi, b_hi)
+    e += a_lo + b_lo
+    hi = s + e
+    return hi, e - (hi - s)
+
+
+@njit(nogil=True)
+def mul(a_hi, a_lo, b_hi, b_lo):
+    """The pair nearest to ``(a_hi + a_lo) (b_hi + b_lo)`` (Dekker's mul2)."""
+    p, e = _two_prod(a_hi, b_hi)
+    e += a_hi * b_lo + a_lo * b_hi
+    hi = p + e
+    return hi, e - (hi - p)

@@ -365,6 +365,13 @@ START_RTOL = 1e-3
 below this (:func:`_dual_start`)."""
 
 
+FIRST_SLOPE = -3.5
+"""The slope of ``log v'Cv`` against ``log mu`` assumed for the first secant step of
+:func:`_dual_start`: between the first multiplier and the one that meets the cost it is -3.2
+to -4.2 at lam = 1e2 .. 1e12 (measured), and with it the search takes 6 or 7 eigen-solves
+there, against 8 to 10 with a slope of -1."""
+
+
 def _top_pair(blocks, m):
     """``(lambda, k, v, v'C v)``: the largest eigenvalue of ``P_k - m C_k`` over the harmonics'
     Hermitian blocks, its harmonic k and unit eigenvector."""
@@ -372,7 +379,8 @@ def _top_pair(blocks, m):
     for k, (P, C) in enumerate(blocks):
         r = P.shape[0]
         N = P - m * C
-        if r <= 32:     # small: numpy's full decomposition has far less call overhead
+        if r <= 10:     # small: numpy's full decomposition has less call overhead (measured:
+            # equal at r = 10, half the subset driver's 15 us at r = 6, twice its 48 us at 31)
             w, V = np.linalg.eigh(N)
             w, v = w[-1], V[:, -1]
         else:
@@ -393,7 +401,8 @@ def _dual_start(blocks, target, max_iter=40):
     power of mu over many decades at large lam (mu from 1 to 4e3 in the normalised units of the
     QCQP at lam = 1e12), so the search is on ``f = log(v'Cv / target)`` against ``log mu``:
     secant steps from the first multiplier ``nu_0 / v_0'Cv_0`` (the zero of the tangent of the
-    top eigenvalue at mu = 0) until f changes sign, then Illinois steps on that bracket."""
+    top eigenvalue at mu = 0), the first with the slope :data:`FIRST_SLOPE`, until f changes
+    sign, then Illinois steps on that bracket."""
     nu0, _, _, cv0 = _top_pair(blocks, 0.0)
     if not (cv0 > target and nu0 > 0):
         return None
@@ -413,7 +422,7 @@ def _dual_start(blocks, target, max_iter=40):
         else:
             hi, moved = [x, f], -1
         if lo is None or hi is None:               # not bracketed yet: secant, at least x2
-            slope = (f - prev[1]) / (x - prev[0]) if prev is not None else -1.0
+            slope = (f - prev[1]) / (x - prev[0]) if prev is not None else FIRST_SLOPE
             step = -f / slope if slope < 0 else math.copysign(1.0, f)
             step = math.copysign(min(max(abs(step), math.log(2.0)), math.log(1e6)), f)
             prev, x = (x, f), x + step

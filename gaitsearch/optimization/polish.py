@@ -16,8 +16,8 @@ The remedy is the classical iterative refinement of an eigenpair (Dongarra, Mole
     (P - mu C - nu A) x = 0,   x'Cx = cost,   x'Ax = amplitude,
 
 Newton steps whose residuals are formed in extended precision (the float64 forms taken as
-exact data: their products with the point in double-double arithmetic,
-:mod:`gaitsearch.linalg.dd_kernels`, the rest in ``np.longdouble``) and whose linear systems
+exact data, the point and the multipliers double-double pairs, every product and sum in
+double-double arithmetic, :mod:`gaitsearch.linalg.dd_kernels`) and whose linear systems
 are solved in float64.  The Jacobian's
 float64 error only slows the convergence (by ``eps |P - mu C| / gap ~ 3e-4`` per step at
 lam = 1e12, gap the distance of the top eigenvalue to the next), it does not limit the accuracy,
@@ -31,15 +31,13 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
-import scipy.linalg as sla
 
 from gaitsearch.kernel_cache import njit
 from gaitsearch.linalg import dd_kernels as dd
+from gaitsearch.linalg.lapack_kernels import getrf, lu_solve
 from gaitsearch.linalg.threads import single_threaded_blas
 
 __all__ = ["polish_kkt", "Polished"]
-
-LD = np.longdouble
 
 CONVERGED = 1e-12
 """A polished point counts as a KKT point when its residual (:func:`_residual`) is below this;
@@ -97,84 +95,130 @@ def polish_kkt(P, C, A, x, mu, nu, cost, amplitude, generators, max_iter=8):
 
     Notes
     -----
-    The products with P, C and A are formed in double-double arithmetic
-    (:mod:`gaitsearch.linalg.dd_kernels`: about 100 bits, the rest of the residual in long
-    double); the Newton matrix is factorised (LU) while the residual is above FREEZE and
-    reused below it; the steps stop when the residual no longer falls or is below ROUNDED.
+    The whole iteration is one compiled kernel (:func:`_newton`).  The point and the
+    multipliers are double-double pairs, the products with P, C and A are formed in
+    double-double arithmetic (:mod:`gaitsearch.linalg.dd_kernels`: about 100 bits), and so
+    is the rest of the residual; the Newton matrix is factorised (LAPACK's LU,
+    :mod:`gaitsearch.linalg.lapack_kernels`) while the residual is above FREEZE and reused
+    below it; the steps stop when the residual no longer falls or is below ROUNDED.
     """
-    forms = _Exact(P), _Exact(C), _Exact(A)
-    xL, mu, nu = np.asarray(x, dtype=LD), LD(mu), LD(nu)
-    best, steps = _residual(forms, xL, mu, nu, cost, amplitude), 0
     x = np.asarray(x, dtype=float)
     G0 = np.column_stack([g(x) for g in generators] or [np.zeros((x.size, 0))])
     norms = np.linalg.norm(G0, axis=0)
     keep = norms > 1e-8 * np.linalg.norm(x)
-    G0 = G0[:, keep] / norms[keep]
-    n, m = x.size, G0.shape[1]
-    lu = None
-    for _ in range(max_iter):
-        r, Cx, Ax = best[1], best[2], best[3]
-        if lu is None or best[0] > FREEZE:
-            Cx64, Ax64 = Cx.astype(float), Ax.astype(float)
-            J = np.empty((n + 2 + m, n + 2 + m))
-            _stationarity_matrix(P, C, A, float(mu), float(nu), J[:n, :n])
-            J[n:, n:] = 0.0
-            J[:n, n], J[:n, n + 1], J[:n, n + 2:] = -Cx64, -Ax64, -G0
-            J[n, :n], J[n + 1, :n], J[n + 2:, :n] = -Cx64, -Ax64, -G0.T     # symmetric
-            # J is symmetric, so its transpose (a Fortran view, no copy) is factorised in place;
-            # ill-conditioned by design (module docstring): an exact zero pivot gives a
-            # nonfinite step, which ends the iteration
-            lu = sla.lapack.dgetrf(J.T, overwrite_a=1)[:2]
-        rhs = np.concatenate([-r[:n].astype(float), -0.5 * r[n:].astype(float), np.zeros(m)])
-        step = sla.lapack.dgetrs(lu[0], lu[1], rhs)[0]
-        if not np.all(np.isfinite(step)):
-            break
-        xn = xL + step[:n].astype(LD)
-        mun, nun = mu + LD(step[n]), nu + LD(step[n + 1])
-        trial = _residual(forms, xn, mun, nun, cost, amplitude)
-        if not trial[0] < best[0]:
-            break
-        xL, mu, nu, best, steps = xn, mun, nun, trial, steps + 1
-        if best[0] <= ROUNDED:
-            break
-    xL = xL * np.sqrt(LD(cost) / (xL @ (forms[1] @ xL)))
-    x64 = xL.astype(float)
-    xL = x64.astype(LD)
-    return Polished(x64, float(xL @ (forms[0] @ xL)), float(mu), float(nu), steps, best[0])
+    G0 = np.ascontiguousarray(G0[:, keep] / norms[keep])
+    forms = [np.ascontiguousarray(M, dtype=float) for M in (P, C, A)]
+    x64, value, mu, nu, steps, residual = _newton(*forms, G0, x.copy(), float(mu), float(nu),
+                                                  float(cost), float(amplitude), int(max_iter),
+                                                  FREEZE, ROUNDED)
+    return Polished(x64, value, mu, nu, steps, residual)
 
 
 @njit(nogil=True)
-def _stationarity_matrix(P, C, A, mu, nu, out):
-    """``out = P - mu C - nu A`` in one pass over the three matrices, rounded as numpy's
-    ``(-mu C + P) - nu A``."""
-    n = P.shape[0]
+def _newton(P, C, A, G, x, mu, nu, cost, amplitude, max_iter, freeze, rounded):
+    """The Newton iteration of :func:`polish_kkt` on the bordered KKT system
+
+        [[P - mu C - nu A, -Cx, -Ax, -G], [-Cx', 0, 0, 0], [-Ax', 0, 0, 0], [-G', 0, 0, 0]]
+
+    (symmetric; G the unit generators), its right-hand side ``-(g, r_cost / 2, r_amp / 2, 0)``
+    from :func:`_residual`; returns ``(x, value, mu, nu, steps, residual)``."""
+    n, m = x.size, G.shape[1]
+    size_n = n + 2 + m
+    xh, xl = x, np.zeros(n)
+    muh, mul = mu, 0.0
+    nuh, nul = nu, 0.0
+    best, g, rc, ra, Cx, Ax, qh, ql = _residual(P, C, A, xh, xl, muh, mul, nuh, nul, cost,
+                                                amplitude)
+    J = np.empty((size_n, size_n))
+    ipiv = np.empty(size_n, dtype=np.intc)
+    rhs = np.empty(size_n)
+    factored = False
+    steps = 0
+    for _ in range(max_iter):
+        if not factored or best > freeze:
+            for i in range(n):          # P - mu C - nu A, rounded as numpy's (-mu C + P) - nu A
+                for j in range(n):
+                    J[i, j] = (C[i, j] * -muh + P[i, j]) - nuh * A[i, j]
+            J[n:, n:] = 0.0
+            for i in range(n):
+                J[i, n], J[n, i] = -Cx[i], -Cx[i]
+                J[i, n + 1], J[n + 1, i] = -Ax[i], -Ax[i]
+                for k in range(m):
+                    J[i, n + 2 + k], J[n + 2 + k, i] = -G[i, k], -G[i, k]
+            # an exact zero pivot (the system is ill-conditioned by design, module docstring)
+            # gives a nonfinite step, which ends the iteration
+            getrf(J, ipiv)
+            factored = True
+        rhs[:n] = -g
+        rhs[n], rhs[n + 1] = -0.5 * rc, -0.5 * ra
+        rhs[n + 2:] = 0.0
+        lu_solve(J, ipiv, rhs)
+        if not np.all(np.isfinite(rhs)):
+            break
+        yh, yl = np.empty(n), np.empty(n)
+        for i in range(n):
+            yh[i], yl[i] = dd.add(xh[i], xl[i], rhs[i], 0.0)
+        mh, ml = dd.add(muh, mul, rhs[n], 0.0)
+        vh, vl = dd.add(nuh, nul, rhs[n + 1], 0.0)
+        trial = _residual(P, C, A, yh, yl, mh, ml, vh, vl, cost, amplitude)
+        if not trial[0] < best:
+            break
+        xh, xl, muh, mul, nuh, nul = yh, yl, mh, ml, vh, vl
+        best, g, rc, ra, Cx, Ax, qh, ql = trial
+        steps += 1
+        if best <= rounded:
+            break
+    # onto the cost: x (1 + c), 1 + c = (cost / x'Cx)^(1/2), c formed without cancellation
+    dh, dl = dd.add(qh, ql, -cost, 0.0)
+    delta = (dh + dl) / cost
+    root = np.sqrt(1.0 + delta)
+    c = -delta / (root * (1.0 + root))
+    out = np.empty(n)
     for i in range(n):
-        for j in range(n):
-            out[i, j] = (C[i, j] * -mu + P[i, j]) - nu * A[i, j]
+        ph, pl = dd.mul(xh[i], xl[i], c, 0.0)
+        sh, sl = dd.add(xh[i], xl[i], ph, pl)
+        out[i] = sh + sl
+    Ph, Pl = dd.matvec(P, out, np.zeros(n))
+    vh, vl = 0.0, 0.0
+    for i in range(n):
+        ph, pl = dd.mul(out[i], 0.0, Ph[i], Pl[i])
+        vh, vl = dd.add(vh, vl, ph, pl)
+    return out, vh + vl, muh + mul, nuh + nul, steps, best
 
 
-class _Exact:
-    """A float64 symmetric matrix taken as exact data: ``M @ xL`` for a long double vector xL
-    in double-double arithmetic (:func:`gaitsearch.linalg.dd_kernels.matvec`), returned in
-    long double."""
-
-    def __init__(self, M):
-        self.M = np.ascontiguousarray(M, dtype=float)
-
-    def __matmul__(self, xL):
-        x_hi = xL.astype(float)
-        x_lo = (xL - x_hi.astype(LD)).astype(float)
-        y_hi, y_lo = dd.matvec(self.M, x_hi, x_lo)
-        return y_hi.astype(LD) + y_lo.astype(LD)
-
-
-def _residual(forms, x, mu, nu, cost, amplitude):
-    """``(size, r, Cx, Ax)``: the KKT residual r = (stationarity, cost, amplitude) in long
-    double, its size relative to the terms it balances."""
-    Px, Cx, Ax = (M @ x for M in forms)
-    g = Px - mu * Cx - nu * Ax
-    r = np.concatenate([g, [LD(cost) - x @ Cx, LD(amplitude) - x @ Ax]])
-    scale = np.abs(Px).max() + abs(mu) * np.abs(Cx).max() + abs(nu) * np.abs(Ax).max()
-    size = max(float(np.abs(g).max() / scale), abs(float(r[-2])) / cost,
-               abs(float(r[-1])) / amplitude)
-    return size, r, Cx, Ax
+@njit(nogil=True)
+def _residual(P, C, A, xh, xl, muh, mul, nuh, nul, cost, amplitude):
+    """``(size, g, r_cost, r_amp, Cx, Ax, x'Cx hi, lo)`` at the double-double point ``x = xh + xl``
+    and multipliers: the stationarity ``g = Px - mu Cx - nu Ax`` and the constraint residuals
+    ``cost - x'Cx``, ``amplitude - x'Ax``, all formed in double-double and returned rounded
+    (Cx, Ax to float64), and the residual's size relative to the terms it balances."""
+    n = xh.size
+    Ph, Pl, Ch, Cl, Ah, Al = dd.matvec3(P, C, A, xh, xl)
+    g = np.empty(n)
+    qh, ql, ah, al = 0.0, 0.0, 0.0, 0.0
+    gmax, pmax, cmax, amax = 0.0, 0.0, 0.0, 0.0
+    for i in range(n):
+        th, tl = dd.mul(muh, mul, Ch[i], Cl[i])
+        sh, sl = dd.add(Ph[i], Pl[i], -th, -tl)
+        th, tl = dd.mul(nuh, nul, Ah[i], Al[i])
+        sh, sl = dd.add(sh, sl, -th, -tl)
+        g[i] = sh + sl
+        th, tl = dd.mul(xh[i], xl[i], Ch[i], Cl[i])
+        qh, ql = dd.add(qh, ql, th, tl)
+        th, tl = dd.mul(xh[i], xl[i], Ah[i], Al[i])
+        ah, al = dd.add(ah, al, th, tl)
+        gmax = max(gmax, abs(g[i]))
+        pmax = max(pmax, abs(Ph[i] + Pl[i]))
+        cmax = max(cmax, abs(Ch[i] + Cl[i]))
+        amax = max(amax, abs(Ah[i] + Al[i]))
+    th, tl = dd.add(cost, 0.0, -qh, -ql)
+    rc = th + tl
+    th, tl = dd.add(amplitude, 0.0, -ah, -al)
+    ra = th + tl
+    scale = pmax + abs(muh + mul) * cmax + abs(nuh + nul) * amax
+    size = max(gmax / scale if scale > 0 else np.inf, abs(rc) / cost, abs(ra) / amplitude)
+    Cx, Ax = np.empty(n), np.empty(n)
+    for i in range(n):
+        Cx[i] = Ch[i] + Cl[i]
+        Ax[i] = Ah[i] + Al[i]
+    return size, g, rc, ra, Cx, Ax, qh, ql

@@ -15,12 +15,12 @@ from __future__ import annotations
 from dataclasses import replace
 
 import numpy as np
-import scipy.linalg as sla
 
 from gaitsearch.controls.basis import OMEGA_PAPER
 from gaitsearch.kernel_cache import njit
 from gaitsearch.optimization.polish import CONVERGED, polish_kkt
 from gaitsearch.optimization.qcqp import FEASIBILITY_TOL, Infeasible, QCQPSolution, solve_qcqp
+from gaitsearch.linalg.lapack_kernels import potrf
 from gaitsearch.linalg.threads import single_threaded_blas
 from gaitsearch.weak.segment.basis import P_MIN, SegmentBasis, _assembled
 from gaitsearch.weak.segment.control import SegmentControl
@@ -191,36 +191,42 @@ def _phase_generators(Qs):
     return gens
 
 
-def _top_bound(N, A, nu, noise, floor):
-    """An upper bound t >= nu on the largest eigenvalue of the pencil (N, A), proved by a
-    Cholesky factorisation of ``t A - N`` (positive definite), or None when none succeeds up to
-    ``t = nu + 4 noise``.  At a KKT point nu is that eigenvalue (if it is the top one), so ``t``
-    is tried at ``nu + s`` for s from ``min(floor, noise / 1024)`` up in steps of 8: the
-    factorisation needs s above its own round-off, at most ``~ eps |N|`` (the accuracy of an
-    eigen-solve's largest eigenvalue) and far less on the graded forms of the edge layer
-    (measured: it succeeds at s = 7e-8 at lam = 1e12, where ``eps |N| = 0.04``), and s below
-    ``floor``, the round-off of the value, proves nothing more.  One factorisation costs
-    ``n^3 / 3``, a twelfth of the top eigenvalue by LAPACK's subset driver."""
+@njit(nogil=True)
+def _top_bound(P, C, mu, A, nu, noise, floor):
+    """An upper bound t >= nu on the largest eigenvalue of the pencil (N, A), N = P - mu C,
+    proved by a Cholesky factorisation of ``t A - N`` (positive definite), or -inf when none
+    succeeds up to ``t = nu + 4 noise``.  At a KKT point nu is that eigenvalue (if it is the
+    top one), so ``t`` is tried at ``nu + s`` for s from ``min(floor, noise / 1024)`` up in
+    steps of 8: the factorisation needs s above its own round-off, at most ``~ eps |N|`` (the
+    accuracy of an eigen-solve's largest eigenvalue) and far less on the graded forms of the
+    edge layer (measured: it succeeds at s = 7e-8 at lam = 1e12, where ``eps |N| = 0.04``),
+    and s below ``floor``, the round-off of the value, proves nothing more.  One factorisation
+    (LAPACK dpotrf, :func:`gaitsearch.linalg.lapack_kernels.potrf`) costs ``n^3 / 3``, a
+    twelfth of the top eigenvalue by LAPACK's subset driver."""
+    n = P.shape[0]
     s = min(floor, noise / 1024)
-    work = np.empty_like(N)
+    work = np.empty((n, n))
     while s <= 4 * noise:
         t = nu + s
-        _shifted(N, A, t, work)
-        # symmetric: the transpose (a Fortran view) is factorised in place, no copy
-        _, info = sla.lapack.dpotrf(work.T, lower=False, clean=False, overwrite_a=True)
-        if info == 0:
+        for i in range(n):
+            for j in range(n):
+                work[i, j] = t * A[i, j] - (P[i, j] - mu * C[i, j])
+        if potrf(work) == 0:
             return t
         s *= 8.0
-    return None
+    return -np.inf
 
 
 @njit(nogil=True)
-def _shifted(N, A, t, out):
-    """``out = t A - N`` in one pass (rounded as numpy's)."""
-    n = N.shape[0]
+def _shifted_norm(P, C, mu):
+    """The Frobenius norm of ``P - mu C``, without forming it."""
+    total = 0.0
+    n = P.shape[0]
     for i in range(n):
         for j in range(n):
-            out[i, j] = t * A[i, j] - N[i, j]
+            v = P[i, j] - mu * C[i, j]
+            total += v * v
+    return np.sqrt(total)
 
 
 def _certified_from(F, C, spaces, start, lam, cost, amplitude):
@@ -248,11 +254,12 @@ def _certified_from(F, C, spaces, start, lam, cost, amplitude):
                                                _phase_generators([h.Q for h in spaces]))
     if not residual <= CONVERGED:
         return None
-    N = F["P"] - mu * C
-    noise = 64 * np.finfo(float).eps * amplitude * float(np.linalg.norm(N))    # Frobenius
-    top = (_top_bound(N, F["A"], nu, noise / amplitude, round_off(lam, value) / amplitude)
-           if nu > 0 else None)
-    if top is None:
+    noise = 64 * np.finfo(float).eps * amplitude * _shifted_norm(F["P"], C, mu)  # Frobenius
+    if not nu > 0:
+        return None
+    top = _top_bound(F["P"], C, mu, F["A"], nu, noise / amplitude,
+                     round_off(lam, value) / amplitude)
+    if top == -np.inf:
         return None
     upper = mu * cost + amplitude * top
     upper += 2 * np.finfo(float).eps * (abs(mu * cost) + amplitude * top)     # its rounding

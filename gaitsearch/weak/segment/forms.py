@@ -51,8 +51,10 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 
 from gaitsearch import memory
+from gaitsearch.kernel_cache import njit
 from gaitsearch.linalg.threads import single_threaded_blas
 from gaitsearch.weak import functionals as fn
+from gaitsearch.weak.segment.constraints import constraints
 from gaitsearch.weak.segment.coupled import coupled_reduction
 from gaitsearch.weak.segment.gram import (SUBNORMAL_GUARD, _flush, _gram, _hermitian_from_upper,
                                           _hermitian_pair)
@@ -165,49 +167,6 @@ def _fields(Wd, Ud, lam, Omega, shared=False):
         dZU=cat(Wd[3] / kap, (lam / kap) * Ud[1]),
         S=cat(Wd[0] - Wd[2] / kap, -(lam / kap) * Ud[0]),
     )
-
-
-def constraints(D: SegmentDiscretisation, lam, rule):
-    """The real constraint rows on (W, U) coefficients (module docstring): periodic W and W',
-    the W'' jump tied to the U jump, zero means, and continuity across y = 0 (C^2 for W, C^0
-    for U) between the two halves.  ``rule`` = (side, d, w) lists the same distances on both
-    halves (:func:`half_rule`)."""
-    w = rule[2][:rule[2].size // 2]
-    d = np.ascontiguousarray(rule[1][:w.size])
-    nW = D.W.size
-    jW, jU = _jumps(D.W, 0.0, 2), _jumps(D.U, 0.0, 0)
-    mW, mU = _jumps(D.W, 0.5, D.W.smooth), _jumps(D.U, 0.5, D.U.smooth)
-    rows = np.zeros((5 + len(mW) + len(mU), nW + D.U.size))
-    rows[:3, :nW] = jW
-    rows[2, nW:] = lam * jU[0]
-    rows[3, nW:] = _integral_row(D.U, d, w)
-    rows[4, :nW] = _integral_row(D.W, d, w)
-    rows[5:5 + len(mW), :nW] = mW
-    rows[5 + len(mW):, nW:] = mU
-    return rows
-
-
-def _jumps(space: HalfSpace, d0, nu_max):
-    """Rows (nu_max + 1, size): the y-derivatives nu = 0 .. nu_max at distance d0 on the right
-    half minus those on the left half (at d0 = 0 the seam jumps, at 1/2 the mismatch at y = 0)."""
-    S, h = space.half, space.half.size
-    first, ders = _basis_derivatives(S.knots, S.degree, np.array([float(d0)]), nu_max)
-    rows = np.zeros((nu_max + 1, 2 * h))
-    i = first[0] + np.arange(S.degree + 1)
-    for nu in range(nu_max + 1):
-        rows[nu, i] = -ders[nu, 0]
-        rows[nu, h + i] = (-1.0) ** nu * ders[nu, 0]
-    return rows
-
-
-def _integral_row(space: HalfSpace, d, w):
-    """The row of the integral over the segment (both halves) of each basis function, from the
-    half's rule (d, w)."""
-    S = space.half
-    first, ders = _basis_derivatives(S.knots, S.degree, d, 0)
-    cols = (first[:, None] + np.arange(S.degree + 1)).ravel()
-    r = np.bincount(cols, (w[:, None] * ders[0]).ravel(), S.size)
-    return np.concatenate([r, r])
 
 
 def forms_of_fields(Wd, Ud, W1_seam, rule, lam, Omega, shared=False):
@@ -431,11 +390,24 @@ def hermitian_real(H, out=None):
     (written into ``out``, a (2r, 2r) view, when given)."""
     r = H.shape[0]
     E = np.empty((2 * r, 2 * r)) if out is None else out
-    S = 0.5 * (H.real + H.real.T)
-    A = 0.5 * (H.imag - H.imag.T)
-    E[:r, :r] = E[r:, r:] = S
-    E[:r, r:], E[r:, :r] = -A, A
+    _embed(np.asarray(H, dtype=complex), E)
     return E
+
+
+@njit(nogil=True)
+def _embed(H, E):
+    """``E = [[S, -A], [A, S]]`` with S and A the symmetric and antisymmetric parts of Re H and
+    Im H, ``S = (Re H + Re H') / 2``, ``A = (Im H - Im H') / 2``."""
+    r = H.shape[0]
+    for i in range(r):
+        for j in range(r):
+            a, b = H[i, j], H[j, i]
+            sym = 0.5 * (a.real + b.real)
+            anti = 0.5 * (a.imag - b.imag)
+            E[i, j] = sym
+            E[r + i, r + j] = sym
+            E[i, r + j] = -anti
+            E[r + i, j] = anti
 
 
 @single_threaded_blas

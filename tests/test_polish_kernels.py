@@ -1,0 +1,175 @@
+"""The compiled Newton polish (gaitsearch.optimization.polish) and the kernels it is made of
+(gaitsearch.linalg.dd_kernels, gaitsearch.linalg.lapack_kernels), and the compiled Cholesky
+certificate (gaitsearch.optimization.segment_optimum._top_bound).
+
+References, sharing no code with the kernels: exact rational arithmetic (fractions.Fraction) for
+the double-double operations and products; numpy.linalg.solve / numpy.linalg.cholesky for the
+LAPACK calls; for the Newton iteration a plain long double Newton written here (numpy
+np.longdouble products, no double-double, scipy's LU), and the KKT residual of the result
+evaluated in long double; for the certificate the generalized eigenvalues of scipy.linalg.eigh.
+"""
+from fractions import Fraction
+
+import numpy as np
+import pytest
+import scipy.linalg as sla
+
+from gaitsearch.linalg import dd_kernels as dd
+from gaitsearch.linalg.lapack_kernels import getrf, lu_solve, potrf
+from gaitsearch.optimization.polish import CONVERGED, polish_kkt
+from gaitsearch.optimization.segment_optimum import _shifted_norm, _top_bound
+from gaitsearch.weak.segment.forms import (SegmentDiscretisation, default_mesh, round_off,
+                                           segment_forms)
+
+OM = 4 * np.pi**2
+LD = np.longdouble
+
+
+def _exact(hi, lo=0.0):
+    return Fraction(float(hi)) + Fraction(float(lo))
+
+
+def test_double_double_operations_are_exact_to_106_bits():
+    rng = np.random.default_rng(3)
+    for _ in range(300):
+        a, b = rng.standard_normal(2) * 10.0 ** rng.integers(-20, 20, 2)
+        al, bl = a * 1e-17 * rng.standard_normal(), b * 1e-17 * rng.standard_normal()
+        s, e = dd.two_sum(a, b)
+        assert _exact(s, e) == Fraction(a) + Fraction(b)
+        for op, ref in ((dd.add, lambda x, y: x + y), (dd.mul, lambda x, y: x * y)):
+            hi, lo = op(a, al, b, bl)
+            want = ref(_exact(a, al), _exact(b, bl))
+            assert abs(_exact(hi, lo) - want) <= 2.0 ** -104 * abs(want)
+            assert abs(lo) <= np.spacing(abs(hi))                     # a normalised pair
+
+
+def test_three_products_in_one_pass_are_exact_to_100_bits():
+    rng = np.random.default_rng(4)
+    n = 7
+    mats = []
+    for scale in (1.0, 1e8, 1e-6):
+        M = rng.standard_normal((n, n)) * scale
+        mats.append(M + M.T)
+    x = rng.standard_normal(n)
+    xl = x * 1e-17 * rng.standard_normal(n)
+    out = dd.matvec3(*mats, x, xl)
+    for k, M in enumerate(mats):
+        for i in range(n):
+            want = sum(Fraction(M[i, j]) * _exact(x[j], xl[j]) for j in range(n))
+            size = sum(abs(Fraction(M[i, j]) * _exact(x[j], xl[j])) for j in range(n))
+            assert abs(_exact(out[2 * k][i], out[2 * k + 1][i]) - want) <= 2.0 ** -100 * size
+
+
+@pytest.mark.parametrize("n", [2, 5, 64, 161])
+def test_lu_factors_solve_as_numpy_does(n):
+    rng = np.random.default_rng(n)
+    J = rng.standard_normal((n, n))
+    J = J + J.T                                  # symmetric indefinite (pivoting needed)
+    J[-1, -1] = 0.0
+    b = rng.standard_normal(n)
+    lu = J.copy()
+    ipiv = np.empty(n, dtype=np.intc)
+    assert getrf(lu, ipiv) == 0
+    x = b.copy()
+    lu_solve(lu, ipiv, x)
+    ref = np.linalg.solve(J, b)
+    assert np.abs(x - ref).max() <= 1e-10 * np.abs(ref).max()
+    y = rng.standard_normal(n)                   # the factors are reused for a second system
+    z = y.copy()
+    lu_solve(lu, ipiv, z)
+    assert np.abs(z - np.linalg.solve(J, y)).max() <= 1e-10 * np.abs(z).max()
+
+
+def test_cholesky_info_tells_positive_definite():
+    rng = np.random.default_rng(5)
+    X = rng.standard_normal((30, 30))
+    S = X @ X.T + 1e-3 * np.eye(30)
+    work = S.copy()
+    assert potrf(work) == 0
+    R = np.triu(work.T)                          # LAPACK's upper factor, column-major
+    assert np.allclose(R.T @ R, S, atol=1e-12 * np.abs(S).max())
+    assert np.allclose(R, np.linalg.cholesky(S).T, atol=1e-10)
+    S[4, 4] = -1.0
+    assert potrf(S.copy()) > 0
+    with pytest.raises(np.linalg.LinAlgError):
+        np.linalg.cholesky(S)
+
+
+def test_certificate_bounds_the_top_generalized_eigenvalue():
+    """_top_bound proves t >= lambda_max(P - mu C, A) by a Cholesky factorisation: the t it
+    returns is above the top generalized eigenvalue (scipy.linalg.eigh) and within 4 noise of
+    it; below it (nu one unit under) no t up to nu + 4 noise is proved."""
+    rng = np.random.default_rng(6)
+    n = 40
+    X, Y, Z = rng.standard_normal((3, n, n))
+    P, C = X + X.T, Y @ Y.T
+    A = Z @ Z.T + n * np.eye(n)
+    mu = 0.7
+    N = P - mu * C
+    top = sla.eigh(N, A, eigvals_only=True)[-1]
+    noise = 64 * np.finfo(float).eps * np.linalg.norm(N)
+    assert _shifted_norm(P, C, mu) == pytest.approx(np.linalg.norm(N), rel=1e-14)
+    t = _top_bound(P, C, mu, A, top, noise, 1e-12)
+    assert top - 1e-12 * abs(top) <= t <= top + 4 * noise
+    assert _top_bound(P, C, mu, A, top - 1.0, noise, 1e-12) == -np.inf
+
+
+def _ld_newton(P, C, A, x, mu, nu, cost, amplitude, G, steps=12):
+    """A plain Newton iteration on the bordered KKT system, residuals in numpy long double
+    (np.longdouble matrix products), the systems solved by scipy's LU; the reference."""
+    PL, CL, AL = (M.astype(LD) for M in (P, C, A))
+    x, mu, nu = x.astype(LD), LD(mu), LD(nu)
+    n, m = x.size, G.shape[1]
+    for _ in range(steps):
+        Px, Cx, Ax = PL @ x, CL @ x, AL @ x
+        g = Px - mu * Cx - nu * Ax
+        J = np.zeros((n + 2 + m, n + 2 + m))
+        J[:n, :n] = P - float(mu) * C - float(nu) * A
+        J[:n, n], J[:n, n + 1], J[:n, n + 2:] = -Cx.astype(float), -Ax.astype(float), -G
+        J[n:, :n] = J[:n, n:].T
+        rhs = np.concatenate([-g.astype(float), [-0.5 * float(LD(cost) - x @ Cx),
+                                                 -0.5 * float(LD(amplitude) - x @ Ax)],
+                              np.zeros(m)])
+        step = sla.lu_solve(sla.lu_factor(J), rhs)
+        x, mu, nu = x + step[:n].astype(LD), mu + LD(step[n]), nu + LD(step[n + 1])
+    x = x * np.sqrt(LD(cost) / (x @ (CL @ x)))
+    return x, float(x @ (PL @ x)), float(mu), float(nu)
+
+
+def _ld_residual(P, C, A, x, mu, nu, cost, amplitude):
+    PL, CL, AL = (M.astype(LD) for M in (P, C, A))
+    x = x.astype(LD)
+    Px, Cx, Ax = PL @ x, CL @ x, AL @ x
+    g = Px - LD(mu) * Cx - LD(nu) * Ax
+    scale = np.abs(Px).max() + abs(mu) * np.abs(Cx).max() + abs(nu) * np.abs(Ax).max()
+    return max(float(np.abs(g).max() / scale), abs(float(LD(cost) - x @ Cx)) / cost,
+               abs(float(LD(amplitude) - x @ Ax)) / amplitude)
+
+
+@pytest.mark.parametrize("lam, shake", [(1e2, 1e-3), (1e6, 1e-5), (1e12, 0.0)])
+def test_compiled_newton_against_a_long_double_newton(lam, shake):
+    """From the p = 5 optimum's neighbourhood (its QCQP point perturbed by ``shake``, the
+    multipliers by 1 %; at lam = 1e12 the QCQP point itself, off by the eigen-solver's
+    eps |P - mu C|), the compiled polish and the long double reference reach the same optimum:
+    values within the round-off floor, multipliers to 1e-9, the compiled point's KKT residual
+    in long double below CONVERGED."""
+    from gaitsearch.optimization.qcqp import solve_qcqp
+    D = SegmentDiscretisation(default_mesh(lam), 5)
+    F, Qs = segment_forms(D, lam, OM)
+    C = F["C_mech"] + F["C_chem"]
+    ref = solve_qcqp(F["P"], C, F["A"], 0.5, 1.0)
+    r = Qs[0].shape[1]
+    G = np.r_[-ref.x[r:], ref.x[:r]][:, None] / np.linalg.norm(ref.x)
+    rng = np.random.default_rng(7)
+    x0 = ref.x + shake * np.linalg.norm(ref.x) * rng.standard_normal(ref.x.size) / np.sqrt(2 * r)
+    mu0, nu0 = 1.01 * ref.mu, 0.99 * ref.nu
+    out = polish_kkt(F["P"], C, F["A"], x0, mu0, nu0, 0.5, 1.0,
+                     [lambda x: np.r_[-x[r:], x[:r]]])
+    xr, vr, mur, nur = _ld_newton(F["P"], C, F["A"], x0, mu0, nu0, 0.5, 1.0, G)
+    assert out.converged and out.steps >= 2
+    floor = round_off(lam, vr)
+    assert abs(out.value - vr) <= floor, (out.value, vr, floor)
+    assert out.mu == pytest.approx(mur, rel=1e-9) and out.nu == pytest.approx(nur, rel=1e-9)
+    assert _ld_residual(F["P"], C, F["A"], out.x, out.mu, out.nu, 0.5, 1.0) <= CONVERGED
+    xl = out.x.astype(LD)
+    assert abs(float(xl @ (F["P"].astype(LD) @ xl)) - out.value) <= 1e-15 * abs(out.value)
