@@ -173,3 +173,21 @@ def test_compiled_newton_against_a_long_double_newton(lam, shake):
     assert _ld_residual(F["P"], C, F["A"], out.x, out.mu, out.nu, 0.5, 1.0) <= CONVERGED
     xl = out.x.astype(LD)
     assert abs(float(xl @ (F["P"].astype(LD) @ xl)) - out.value) <= 1e-15 * abs(out.value)
+
+
+def test_direct_lapack_calls_agree_with_numpy():
+    """The LAPACK calls made without scipy's wrappers: the top eigenpair (zheevr) of the first
+    level's multiplier search against numpy.linalg.eigh, the degree elevation's least squares
+    (dgelsy) against numpy.linalg.lstsq (SVD)."""
+    from gaitsearch.optimization.continuum import _top_eigenpair
+    from gaitsearch.weak.segment.nested import _fit
+    rng = np.random.default_rng(8)
+    for r in (11, 40):
+        X = rng.standard_normal((r, r)) + 1j * rng.standard_normal((r, r))
+        H = X + X.conj().T
+        w, V = np.linalg.eigh(H)
+        top, v = _top_eigenpair(H.copy())
+        assert top == pytest.approx(w[-1], rel=1e-13)
+        assert abs(abs(np.vdot(V[:, -1], v)) - 1) < 1e-12
+    a, b = rng.standard_normal((30, 12)), rng.standard_normal((30, 5))
+    assert np.allclose(_fit(a, b), np.linalg.lstsq(a, b, rcond=None)[0], rtol=0, atol=1e-12)

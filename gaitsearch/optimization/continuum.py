@@ -95,8 +95,9 @@ from gaitsearch.interrupts import interruptible
 from gaitsearch.linalg.threads import single_threaded_blas
 from gaitsearch.optimization.certified import Infeasible, optimize
 from gaitsearch.checks import nonnegative_lam as check_lam
-from gaitsearch.optimization.segment_optimum import (NotConverged, discrete_optimum, round_off,
-                                                     estimate as _estimate)
+from gaitsearch.optimization.segment_optimum import (NotConverged, _control_of,
+                                                     _discrete_solution, discrete_optimum,
+                                                     round_off, estimate as _estimate)
 from gaitsearch.weak.segment.basis import P_MIN
 from gaitsearch.weak.segment.forms import (SegmentDiscretisation, default_mesh, require_space,
                                            segment_spaces)
@@ -239,7 +240,7 @@ def continuum_optimum(lam, *, omega=OMEGA_PAPER, K=1, cost=0.5, amplitude=1.0, t
         if start is not None and spaces is not None:
             start = (_padded(start[0], spaces[1]), start[1], start[2])
         try:
-            sol, ctrl, vals = discrete_optimum(lam, dnodes, p, omega, K, cost, amplitude, start,
+            sol, space, F = _discrete_solution(lam, dnodes, p, omega, K, cost, amplitude, start,
                                                coupling, spaces)
         except Infeasible as exc:   # small lam: the cost is reached only near the l = 1 modes
             if p == p_max:
@@ -248,8 +249,10 @@ def continuum_optimum(lam, *, omega=OMEGA_PAPER, K=1, cost=0.5, amplitude=1.0, t
                                  cost=exc.cost, max_cost=exc.max_cost) from None
             continue
         coords = spaces is not None and p + 1 in nested
-        start = (((sol.x, spaces[1]) if coords else ctrl), sol.mu, sol.nu) \
-            if sol.amplitude_active and sol.nu > 0 else None
+        active = sol.amplitude_active and sol.nu > 0
+        # the control of a level is made when the next level starts from it, or returned
+        ctrl = None if coords or not active else _control_of(lam, omega, space, F, sol.x)[0]
+        start = (((sol.x, spaces[1]) if coords else ctrl), sol.mu, sol.nu) if active else None
         seq.append((p, sol.x.size, sol.value))
         P.append(sol.value)
         est = _estimate(np.diff(P), round_off(lam, P[-1]), lam, p, P) if len(P) >= 3 else None
@@ -263,6 +266,7 @@ def continuum_optimum(lam, *, omega=OMEGA_PAPER, K=1, cost=0.5, amplitude=1.0, t
                 tolerance_missed("P2", err, tol, P[-1] + tail, stacklevel=3, why=(
                     f"at lam = {lam:g} the p-refinement reached the round-off floor of the "
                     f"segment forms at p = {p}; tol >= {err / abs(P[-1] + tail):.2g} is met"))
+            ctrl, vals = _control_of(lam, omega, space, F, sol.x)
             return ContinuumGait(
                 P2=P[-1] + tail, error_estimate=err, control=ctrl, P2_discrete=P[-1],
                 C2_mech=vals["C_mech"], C2_chem=vals["C_chem"], amplitude=vals["A"], lam=lam,
@@ -384,12 +388,25 @@ def _top_pair(blocks, m):
             w, V = np.linalg.eigh(N)
             w, v = w[-1], V[:, -1]
         else:
-            w, V = sla.eigh(N, subset_by_index=[r - 1, r - 1], check_finite=False)
-            w, v = w[0], V[:, 0]
+            w, v = _top_eigenpair(N)
         if best is None or w > best[0]:
             best = (float(w), k, v)
     w, k, v = best
     return w, k, v, float(np.vdot(v, blocks[k][1] @ v).real)
+
+
+def _top_eigenpair(N):
+    """The largest eigenvalue of the Hermitian N and its unit eigenvector: LAPACK's zheevr for
+    that one index, called as ``scipy.linalg.eigh(N, subset_by_index=[r - 1, r - 1])`` calls it
+    (lower triangle, optimal workspaces), without its checks."""
+    r = N.shape[0]
+    lwork, lrwork, liwork, info = sla.lapack.zheevr_lwork(r, lower=True)
+    w, V, m, _, info = sla.lapack.zheevr(N, compute_v=1, lower=True, range="I", il=r, iu=r,
+                                         lwork=int(lwork.real), lrwork=int(lrwork),
+                                         liwork=int(liwork), overwrite_a=True)
+    if info != 0 or m != 1:
+        raise np.linalg.LinAlgError(f"the top eigenpair was not found (info {info})")
+    return w[0], V[:, 0]
 
 
 def _dual_start(blocks, target, max_iter=40):

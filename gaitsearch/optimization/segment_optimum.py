@@ -137,6 +137,15 @@ def discrete_optimum(lam, dnodes, p, omega=OMEGA_PAPER, K=1, cost=0.5, amplitude
     spline coefficients of D (the nested spaces of :mod:`gaitsearch.weak.segment.nested`, whose
     controls live on the finest degree's discretisation D); ``start`` may then hold, in place
     of the control, its whitened coordinates in these spaces (the real embedding x)."""
+    sol, space, F = _discrete_solution(lam, dnodes, p, omega, K, cost, amplitude, start,
+                                       coupling, spaces)
+    return (sol, *_control_of(lam, omega, space, F, sol.x))
+
+
+@single_threaded_blas
+def _discrete_solution(lam, dnodes, p, omega, K, cost, amplitude, start, coupling, spaces):
+    """:func:`discrete_optimum`'s ``QCQPSolution``, with the space ``(D, [HarmonicSpace])`` and
+    the real forms it was found on (what :func:`_control_of` needs)."""
     if spaces is None:
         D = SegmentDiscretisation(np.asarray(dnodes, dtype=float), p)
         spaces = segment_spaces(D, lam, omega, K, coupling)
@@ -147,7 +156,14 @@ def discrete_optimum(lam, dnodes, p, omega=OMEGA_PAPER, K=1, cost=0.5, amplitude
     sol = _certified_from(F, C, spaces, start, lam, cost, amplitude) if start is not None else None
     if sol is None:
         sol = _polished_qcqp(F["P"], C, F["A"], cost, amplitude, Qs)
-    x = sol.x
+    return sol, (D, spaces), F
+
+
+def _control_of(lam, omega, space, F, x):
+    """``(SegmentControl, values)`` of the point x (real embedding) of the space ``(D,
+    [HarmonicSpace])`` with real forms F: its spline coefficients and ``dict(P, C_mech,
+    C_chem, A)``."""
+    D, spaces = space
     coefs, start = [], 0
     vals = {"P": float(x @ F["P"] @ x), "C_mech": 0.0, "C_chem": 0.0, "A": float(x @ F["A"] @ x)}
     for h in spaces:
@@ -157,8 +173,7 @@ def discrete_optimum(lam, dnodes, p, omega=OMEGA_PAPER, K=1, cost=0.5, amplitude
         for key in ("C_mech", "C_chem"):
             vals[key] += float(np.vdot(y, h.M[key] @ y).real)
         start += 2 * r
-    ctrl = SegmentControl(D, lam, omega, np.array(coefs))
-    return sol, ctrl, vals
+    return SegmentControl(D, lam, omega, np.array(coefs)), vals
 
 
 def _polished_qcqp(P, C, A, cost, amplitude, Qs, tol=FEASIBILITY_TOL):

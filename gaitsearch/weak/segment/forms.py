@@ -377,7 +377,12 @@ def reduction(D: SegmentDiscretisation, lam, rule, inv, lam_k, parts=False):
     dsc = 1.0 / np.sqrt(np.maximum(diag, 1e-300))
     Cs = constraints(D, lam, rule) * dsc
     Cs /= np.linalg.norm(Cs, axis=1, keepdims=True)
-    _, s, Vh = sla.svd(Cs, full_matrices=True)
+    # LAPACK's dgesdd with its optimal workspace, as scipy.linalg.svd calls it
+    lwork, _ = sla.lapack.dgesdd_lwork(*Cs.shape, compute_uv=1, full_matrices=1)
+    _, s, Vh, info = sla.lapack.dgesdd(Cs, compute_uv=1, lwork=int(lwork), full_matrices=1,
+                                       overwrite_a=1)
+    if info != 0:
+        raise np.linalg.LinAlgError(f"the SVD of the constraints failed (info {info})")
     rank = int(np.sum(s > 1e-12 * s[0]))
     if rank != Cs.shape[0]:
         raise RuntimeError(f"constraints are degenerate (rank {rank} of {Cs.shape[0]})")

@@ -43,9 +43,24 @@ def elevation(low: SegmentDiscretisation, top: SegmentDiscretisation):
     if not np.array_equal(low.dnodes, top.dnodes) or low.p > top.p:
         raise ValueError("elevation needs the same half-mesh and low.p <= top.p")
     d, _ = gauss_rule(top.dnodes, top.p + 1)
-    return tuple(sla.lstsq(_dense_values(hi, d), _dense_values(lo, d), check_finite=False,
-                           lapack_driver="gelsy")[0]
+    return tuple(_fit(_dense_values(hi, d), _dense_values(lo, d))
                  for lo, hi in ((low.W.half, top.W.half), (low.U.half, top.U.half)))
+
+
+_EPS = float(np.finfo(float).eps)
+
+
+def _fit(a, b):
+    """The least-squares solution of ``a x = b`` (a of full column rank, more rows than
+    columns) by LAPACK's dgelsy, as ``scipy.linalg.lstsq(a, b, lapack_driver="gelsy")`` calls
+    it (rcond eps, the optimal workspace, so the same factorisation), without its checks."""
+    m, n = a.shape
+    lwork, info = sla.lapack.dgelsy_lwork(m, n, b.shape[1], _EPS)
+    jpvt = np.zeros((n, 1), dtype=np.int32)
+    _, x, _, _, info = sla.lapack.dgelsy(a, b, jpvt, _EPS, int(lwork), False, False)
+    if info != 0:
+        raise np.linalg.LinAlgError(f"dgelsy failed (info {info})")
+    return x[:n]
 
 
 def raised(low: SegmentDiscretisation, top: SegmentDiscretisation, C):

@@ -88,15 +88,18 @@ def gauss_rule(nodes, n: int, refine_at=None, width=None, reach=60.0):
     on the scale ``width`` near them (the seam weight of eq. (27), or a solution layer) is
     integrated to round-off.  Returns (points, weights).
     """
-    cuts = [np.asarray(nodes, dtype=float)]
+    edges = np.asarray(nodes, dtype=float)
     if refine_at is not None and width is not None:
+        cuts = [edges]
         steps = np.concatenate([np.arange(0.0, 8.0) * width,
                                 width * 8.0 * 1.5 ** np.arange(0, 40)])
         steps = steps[steps <= reach * width]
         for c in np.atleast_1d(refine_at):
             cuts += [c + steps, c - steps]
-    edges = np.unique(np.concatenate(cuts))
-    edges = edges[(edges >= nodes[0]) & (edges <= nodes[-1])]
+        edges = np.unique(np.concatenate(cuts))
+        edges = edges[(edges >= nodes[0]) & (edges <= nodes[-1])]
+    elif not np.all(edges[1:] > edges[:-1]):
+        edges = np.unique(edges)
     xi, wi = _leggauss(n)
     a, b = edges[:-1, None], edges[1:, None]
     pts = 0.5 * (a + b) + 0.5 * (b - a) * xi
