@@ -251,8 +251,8 @@ def continuum_optimum(lam, *, omega=OMEGA_PAPER, K=1, cost=0.5, amplitude=1.0, t
         coords = spaces is not None and p + 1 in nested
         active = sol.amplitude_active and sol.nu > 0
         # the control of a level is made when the next level starts from it, or returned
-        ctrl = None if coords or not active else _control_of(lam, omega, space, F, sol.x)[0]
-        start = (((sol.x, spaces[1]) if coords else ctrl), sol.mu, sol.nu) if active else None
+        made = None if coords or not active else _control_of(lam, omega, space, F, sol.x)
+        start = (((sol.x, spaces[1]) if coords else made[0]), sol.mu, sol.nu) if active else None
         seq.append((p, sol.x.size, sol.value))
         P.append(sol.value)
         est = _estimate(np.diff(P), round_off(lam, P[-1]), lam, p, P) if len(P) >= 3 else None
@@ -266,7 +266,7 @@ def continuum_optimum(lam, *, omega=OMEGA_PAPER, K=1, cost=0.5, amplitude=1.0, t
                 tolerance_missed("P2", err, tol, P[-1] + tail, stacklevel=3, why=(
                     f"at lam = {lam:g} the p-refinement reached the round-off floor of the "
                     f"segment forms at p = {p}; tol >= {err / abs(P[-1] + tail):.2g} is met"))
-            ctrl, vals = _control_of(lam, omega, space, F, sol.x)
+            ctrl, vals = made if made is not None else _control_of(lam, omega, space, F, sol.x)
             return ContinuumGait(
                 P2=P[-1] + tail, error_estimate=err, control=ctrl, P2_discrete=P[-1],
                 C2_mech=vals["C_mech"], C2_chem=vals["C_chem"], amplitude=vals["A"], lam=lam,
