@@ -62,10 +62,11 @@ eigen-solve of the finest space)
 ---------------------------------------------------------------------------------------------
 The forms of the nested spaces (B-spline values times the coefficients, a pivoted QR in
 blocks, Gram products on p + 1 points a cell, about 1.2 to 1.8 times the forms of the top
-degree alone); per level Newton (two or three LU factorisations, its other steps reuse the
-last one) and one Cholesky certificate; below the first level 6 to 10 Hermitian
-top-eigenvector solves of its order.  At large lam the Gram products and the factorisations
-are the cost, all in LAPACK/BLAS; at lam of order 1e2 the Python and numpy calls around them.
+degree alone); per level Newton (one compiled call: two or three LU factorisations, its
+other steps reuse the last one) and one Cholesky certificate (one compiled call); below the
+first level 6 or 7 Hermitian top-eigenvector solves of its order.  At large lam the Gram
+products and the factorisations are the cost, all in LAPACK/BLAS; at lam of order 1e2 the
+many small calls around them, the nested forms taking about 60 % of the time there.
 
 Limits
 ------

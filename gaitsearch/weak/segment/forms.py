@@ -113,7 +113,15 @@ def round_off(lam, value):
     Measured error of the polished float64 optimum against long double
     (:mod:`gaitsearch.optimization.continuum`, Round-off): 1.4e-11 at lam = 1e8, 2.4e-9 at
     1e10, 1.6e-7 at 1e12, against floors 1.0e-9, 1.0e-7, 1.0e-5 (tests/test_continuum.py
-    checks it at those three)."""
+    checks it at those three).
+
+    It does not hold on the default meshes whose second element is far smaller than the first
+    (:func:`default_mesh` ends its grading at the width node, which can fall just below the
+    last geometric node): at lam = 3.16e7 (elements 5.3e-5, then 1.3e-6) the float64
+    optimum of degree 6 is 6.4e-9 off its long double value and the nested spaces' optimum
+    1.2e-7 below that degree's own, against a floor of 3.3e-10; at lam = 3e5 (5.5e-4, then
+    6.0e-5) 2.3e-11 against 7.8e-12.  The error estimates at the default tolerance are over
+    1e3 times larger there."""
     return 1e-12 * abs(value) + 1e-17 * lam
 
 
