@@ -210,7 +210,7 @@ def _run_script(path, cwd, env, level, out, quiet, stream):
     cpu = (after.ru_utime - usage.ru_utime) + (after.ru_stime - usage.ru_stime)
     wrote = sorted(p for p, stamp in _listing(out).items()
                    if before.get(p) != stamp and not p.endswith(".meta.json")
-                   and p != "reproduce.json")
+                   and p != "reproduce.json" and _written_by(out / p, path.name))
     if proc.returncode:
         tail = log.read_text(errors="replace")[-4000:]
         print(f"{path.name} FAILED (exit {proc.returncode}) after {seconds:.1f} s; the end of "
@@ -222,6 +222,16 @@ def _run_script(path, cwd, env, level, out, quiet, stream):
     return {"script": path.name, "resolution": level, "seconds": round(seconds, 2),
             "cpu_seconds": round(cpu, 2), "returncode": proc.returncode, "wrote": wrote,
             "log": str(log.relative_to(out)), "finished": time.strftime("%Y-%m-%dT%H:%M:%S%z")}
+
+
+def _written_by(path, script):
+    """Whether ``path`` is the output of ``script``: a table whose provenance record
+    (``.meta.json`` beside it) names another script was written by a run beside this one."""
+    meta = path.with_suffix(".meta.json")
+    try:
+        return json.loads(meta.read_text()).get("script", script) == script
+    except (OSError, ValueError, AttributeError):
+        return True
 
 
 def _listing(folder):

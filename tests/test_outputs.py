@@ -114,6 +114,27 @@ def test_only_keeps_the_records_of_other_scripts_and_the_resolution_variable_rul
     assert (records["a.py"]["resolution"], records["b.py"]["resolution"]) == ("full", "quick")
 
 
+BESIDE_SCRIPT = """
+import json, os, pathlib
+out = pathlib.Path(os.environ["GAITSEARCH_OUTPUT"])
+for name, script in (("mine", "a.py"), ("other", "elsewhere.py")):
+    # "other" stands for a table that a run of another script beside this one rewrote
+    (out / f"{name}.csv").write_text("x\\n1\\n")
+    (out / f"{name}.meta.json").write_text(json.dumps({"script": script}))
+(out / "figure.png").write_bytes(b"png")
+"""
+
+
+def test_wrote_lists_only_the_scripts_own_outputs(tmp_path):
+    folder = tmp_path / "repo" / "experiments"
+    folder.mkdir(parents=True)
+    (folder / "a.py").write_text(BESIDE_SCRIPT)
+    out = tmp_path / "out"
+    run_all.reproduce(experiments=folder, out=out, quiet=True, everything=True)
+    record, = json.loads((out / "reproduce.json").read_text())["scripts"]
+    assert record["wrote"] == ["figure.png", "mine.csv"]
+
+
 def test_out_naming_a_file_is_refused(tmp_path):
     folder = tmp_path / "repo" / "experiments"
     folder.mkdir(parents=True)
