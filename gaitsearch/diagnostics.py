@@ -10,7 +10,9 @@ flag a doubtful result.
   round-off floor of its computation (:func:`at_floor`: the value is then returned as 0, with
   the floor as its error, never with the sign of its round-off), or (4) a saved gait's
   coefficients no longer give the P2 its file records (:func:`saved_result_differs`).  Make it
-  an error with ``warnings.simplefilter("error", DoubtfulResult)``.
+  an error with ``warnings.simplefilter("error", DoubtfulResult)``.  :func:`quiet` keeps a
+  thread from issuing it (where the doubtful number is not used); :func:`collected` gathers
+  a thread's messages instead of issuing them (a sweep's task: its ``doubtful`` column).
 * :class:`SearchStoppedEarly`: a search ended before spending its budget of evaluations.
 * :class:`~gaitsearch.kernel_cache.KernelCacheWarning`: the compiled-kernel cache was damaged
   (and repaired) or could not be written.
@@ -25,11 +27,13 @@ from __future__ import annotations
 
 import math
 import sys
+import threading
 import warnings
+from contextlib import contextmanager
 
 __all__ = ["GaitsearchWarning", "DoubtfulResult", "SearchStoppedEarly", "DOUBTFUL_FRACTION",
            "EPS", "error_above", "tolerance_missed", "at_floor", "saved_result_differs",
-           "round_off_of_sum"]
+           "round_off_of_sum", "quiet", "collected", "doubt"]
 
 DOUBTFUL_FRACTION = 0.01
 """An error estimate above this fraction of the value makes the value doubtful: its second
@@ -56,8 +60,53 @@ class SearchStoppedEarly(GaitsearchWarning, RuntimeWarning):
     """A search stopped before spending its budget (``n_samples`` evaluations)."""
 
 
+_thread = threading.local()     # per thread: depth of quiet() blocks, the collector's list
+
+
+@contextmanager
+def quiet():
+    """``with quiet():`` no :class:`DoubtfulResult` is issued by this thread inside the block:
+    for an evaluation of which only a number that cannot be doubtful is used (the amplitude,
+    the cost).  Unlike a warnings filter it is the thread's own (a filter is the process's,
+    and threads that run tasks beside each other would change each other's)."""
+    _thread.quiet = getattr(_thread, "quiet", 0) + 1
+    try:
+        yield
+    finally:
+        _thread.quiet -= 1
+
+
+@contextmanager
+def collected():
+    """``with collected() as doubts:`` the messages of the :class:`DoubtfulResult` warnings
+    this thread would issue inside the block are appended to the list ``doubts`` (each once,
+    in order) instead of being issued: a sweep's task records them in its row (the column
+    ``doubtful`` of ``results.csv``), whichever thread or process runs it."""
+    outer = getattr(_thread, "doubts", None)
+    _thread.doubts = doubts = []
+    try:
+        yield doubts
+    finally:
+        _thread.doubts = outer
+
+
 def _doubt(message, stacklevel):
+    """Issue the doubt ``message``: the one place a :class:`DoubtfulResult` is issued."""
+    if getattr(_thread, "quiet", 0):
+        return
+    doubts = getattr(_thread, "doubts", None)
+    if doubts is not None:
+        if message not in doubts:
+            doubts.append(message)
+        return
     warnings.warn(message, DoubtfulResult, stacklevel=stacklevel + 1)
+
+
+def doubt(message, *, stacklevel=2) -> None:
+    """Issue ``message`` as a :class:`DoubtfulResult` (through the same place as the tests
+    below, :func:`quiet` and :func:`collected` included): a doubt found elsewhere, e.g. in a
+    sweep's task that ran in another thread or process."""
+    _doubt(message, stacklevel + 1)
 
 
 def _g(x) -> str:

@@ -8,7 +8,8 @@ fast and how cleanly a signal stops the package's work:
   returns; the handler runs when it does.  Every kernel whose work grows with a size a user
   chooses is called in pieces of at most :data:`WORK_PER_CALL` elementary operations
   (:func:`chunks`: rows, tiles, time steps; a small fraction of a second each), so a signal is
-  handled within one piece.  A LAPACK factorisation that cannot be cut runs in a helper thread
+  handled within one piece.  A large array such a kernel writes across is made by
+  :func:`zeros` (its pages' first-touch faults taken in pieces too).  A LAPACK factorisation that cannot be cut runs in a helper thread
   that releases the interpreter (:func:`offload`), and the main thread handles the signal at
   once (the helper finishes its call in the background; its result is dropped).  Such a call
   must not be running when the process exits: the libraries' exit handlers would run beside
@@ -253,6 +254,21 @@ def chunks(total: int, work_per_item: float, cap: int | None = None):
         size = min(size, max(1, int(cap)))
     for start in range(0, int(total), size):
         yield start, min(start + size, int(total))
+
+
+def zeros(shape, dtype=float):
+    """``np.zeros(shape, dtype)`` with its memory touched in pieces of at most
+    :data:`WORK_PER_CALL` bytes, from Python: fresh pages cost a fault each at their first
+    write (about 15 us a page on a virtual machine, seconds for a gigabyte), and a kernel that
+    writes across a fresh array (a symmetric block's mirrored columns) would take them all in
+    one uninterruptible call."""
+    import numpy as np
+    out = np.empty(shape, dtype)
+    flat = out.reshape(-1)
+    step = max(1, WORK_PER_CALL // max(out.itemsize, 1))
+    for start in range(0, flat.size, step):
+        flat[start:start + step] = 0
+    return out
 
 
 def offload(fn, *args):

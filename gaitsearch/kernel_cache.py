@@ -17,10 +17,14 @@ policy; a test walks the package to hold that):
   other versions in place (the :data:`KEEP_VERSIONS` newest per module are kept).
 - **A damaged cache repairs itself.**  Every index (``.nbi``) and data (``.nbc``) file carries
   the sha256 of its content, checked before it is unpickled: a truncated, garbage or
-  bit-flipped file, or any failure inside Numba's loading, is reported once per process (a
-  :class:`KernelCacheWarning` naming the machine folder), the affected kernel's files are
-  deleted, and the kernel is compiled again (and cached afresh), with results identical to
-  those of an undamaged cache.  A cache that cannot be written (disk full) only warns.
+  bit-flipped file is reported once per process (a
+  :class:`KernelCacheWarning` naming the machine folder), the affected kernel's files that
+  fail their checksum are deleted, and the kernel is compiled again (and cached afresh), with
+  results identical to those of an undamaged cache.  A failure to load files that pass their
+  checksums is no damage of the cache but of Numba in this process (a signal during its very
+  first compile, in a long-lived interpreter, can leave it half-initialised): the files are
+  kept and :class:`NumbaStateError` says to restart Python.  A cache that cannot be written
+  (disk full) only warns.
 - **An unwritable cache location is not an import failure.**  When :func:`cache_root` cannot
   be written, the cache moves to a private temporary folder
   (``$TMPDIR/gaitsearch-numba-cache-UID``, shared by later runs; ``GAITSEARCH_CACHE_DIR`` is
@@ -216,6 +220,11 @@ class _Locator(caching._CacheLocator):
         return self
 
 
+class NumbaStateError(RuntimeError):
+    """Loading a kernel whose cache files are intact failed: Numba itself is broken in this
+    process (a signal during its first compile can leave it so); only a new process helps."""
+
+
 class DamagedCacheFile(Exception):
     """A cache file whose checksum does not match its content."""
 
@@ -251,6 +260,22 @@ class _CheckedFile(caching.IndexDataCacheFile):
             data = f.read()
         return pickle.loads(self._verified(data, path))
 
+    def damaged(self, paths):
+        """Those of ``paths`` (this kernel's index and data files) that fail their checksum:
+        unreadable, truncated, garbled, or an index whose version header does not unpickle."""
+        bad = []
+        for path in paths:
+            try:
+                with open(path, "rb") as f:
+                    if str(path).endswith(".nbi"):
+                        pickle.load(f)               # Numba's version, outside the checksum
+                    self._verified(f.read(), path)
+            except FileNotFoundError:
+                continue
+            except Exception:  # noqa: BLE001 - whatever a damaged header does to unpickling
+                bad.append(path)
+        return bad
+
 
 class _Impl(caching.CompileResultCacheImpl):
     _locator_classes = [_Locator]
@@ -283,7 +308,8 @@ def _make_cache(py_func):
 
 
 class GuardedCache:
-    """A Numba function cache whose load and save failures repair or skip, never raise.
+    """A Numba function cache whose load and save failures repair or skip; it raises only
+    :class:`NumbaStateError` (intact files that Numba fails to load).
 
     Made at the kernel's first compile (nothing is read at import); every other attribute is
     the wrapped cache's."""
@@ -314,11 +340,20 @@ class GuardedCache:
             return self._wrapped.load_overload(sig, target_context)
         except Exception as e:  # noqa: BLE001 - whatever a damaged file does to unpickling
             name = f"{self._py_func.__module__}.{self._py_func.__qualname__}"
+            checked = getattr(self._wrapped, "_cache_file", None)
+            files = self.files()
+            damaged = checked.damaged(files) if isinstance(checked, _CheckedFile) else files
+            if files and not damaged:
+                raise NumbaStateError(
+                    f"loading the compiled kernel {name} failed ({type(e).__name__}: {e}) "
+                    f"although its cache files in {str(machine_folder())!r} pass their "
+                    "checksums: Numba is broken in this process (a signal during its first "
+                    "compile leaves it so); restart Python (the cache is intact)") from e
             _warn_once(("damaged",),
                        f"the Numba cache in {str(machine_folder())!r} is damaged "
                        f"({type(e).__name__} while loading {name}): clearing the damaged "
                        "kernels' files there and compiling them again")
-            for path in self.files():
+            for path in damaged:
                 with contextlib.suppress(OSError):
                     path.unlink()
             return None   # Numba compiles, then saves a fresh entry

@@ -204,3 +204,38 @@ def test_cli_force_replaces_an_output_of_another_request(capsys, tmp_path):
     bad = base[:-1] + [str(tmp_path / "x"), "--force"]
     assert cli.main(bad) == cli.EXIT_USAGE                  # never a folder of something else
     assert (tmp_path / "x" / "mine.txt").exists()
+
+
+# ---- per thread: quiet() and collected()
+
+def test_quiet_and_collected_are_each_threads_own():
+    """A thread inside ``quiet()`` (or collecting) does not silence or capture another thread's
+    doubt (a warnings filter would: it is the process's)."""
+    import threading
+    inside, done = threading.Event(), threading.Event()
+    seen = {}
+
+    def quiet_thread():
+        with diagnostics.quiet(), diagnostics.collected() as doubts:
+            inside.set()
+            done.wait(30)
+            seen["quiet"] = list(doubts)
+
+    t = threading.Thread(target=quiet_thread)
+    t.start()
+    assert inside.wait(30)
+    try:
+        with diagnostics.collected() as doubts:
+            assert gs.evaluate(travelling_wave(), 1e300).P2 == 0.0
+            assert gs.evaluate(travelling_wave(), 1e300).P2 == 0.0     # the same doubt once
+        with pytest.warns(DoubtfulResult, match="round-off floor"):
+            gs.evaluate(travelling_wave(), 1e300)
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", DoubtfulResult)
+            with diagnostics.quiet():
+                assert gs.evaluate(travelling_wave(), 1e300).P2 == 0.0
+    finally:
+        done.set()
+        t.join(30)
+    assert len(doubts) == 1 and "below the round-off floor" in doubts[0]
+    assert seen["quiet"] == []

@@ -234,6 +234,28 @@ def test_chunks_cover_the_range_in_bounded_pieces(monkeypatch):
     assert list(interrupts.chunks(10, work_per_item=1, cap=4)) == [(0, 4), (4, 8), (8, 10)]
 
 
+def test_zeros_are_zeros_written_in_pieces(monkeypatch):
+    """interrupts.zeros: np.zeros, its pages first written from Python in pieces of at most
+    WORK_PER_CALL bytes (a kernel writing across a fresh array would fault them all in one
+    call); counted by a flat view that records each slice written."""
+    monkeypatch.setattr(interrupts, "WORK_PER_CALL", 800)          # 100 doubles a piece
+    for shape, dtype in (((3, 57, 11), float), ((0, 4), float), ((1001,), np.int32)):
+        z = interrupts.zeros(shape, dtype)
+        assert z.shape == shape and z.dtype == dtype and not z.any()
+        assert z.flags.c_contiguous
+    writes = []
+
+    class Recorded(np.ndarray):
+        def __setitem__(self, key, value):
+            writes.append(key)
+            super().__setitem__(key, value)
+
+    monkeypatch.setattr(np, "empty", lambda shape, dtype: np.ndarray.__new__(
+        Recorded, shape, dtype))
+    interrupts.zeros((7, 50), float)
+    assert [(k.start, k.stop) for k in writes] == [(0, 100), (100, 200), (200, 300), (300, 400)]
+
+
 def test_the_chunked_assembly_of_p_is_bit_identical(monkeypatch):
     from gaitsearch import Basis
     from gaitsearch.weak.spectral import blocks

@@ -251,6 +251,53 @@ def test_damage_to_every_file_of_a_real_computation_repairs_bit_identically(tmp_
     assert third.stdout.split() == [p2, "1", "0"] and "KernelCacheWarning" not in third.stderr
 
 
+BROKEN_NUMBA = """
+import numba, pathlib, sys
+from numba.core import caching
+import kerns
+from gaitsearch import kernel_cache
+
+def broken(self, sig, target_context):          # what a half-initialised Numba raises
+    raise AttributeError("module 'numba' has no attribute 'core'")
+
+caching.Cache.load_overload = broken
+try:
+    kerns.{name}(1.5)
+except kernel_cache.NumbaStateError as e:
+    print("NumbaStateError:", e)
+"""
+
+
+def test_intact_files_that_numba_fails_to_load_are_kept(tmp_path):
+    """Numba broken in a process (a signal during its first compile) fails to load a kernel
+    whose cache files pass their checksums: that is no damage of the cache, so its files stay
+    (byte for byte) and the error says to restart Python; only files that fail their checksum
+    are deleted."""
+    (tmp_path / "kerns.py").write_text(KERNELS)
+    cache = tmp_path / "cache"
+    env = {kernel_cache.CACHE_ENV: str(cache)}
+    assert _run(CALL_ALL, env, tmp_path).returncode == 0
+    name, other = list(DAMAGE)[:2]
+    files = {p: p.read_bytes() for p in _cache_files(cache)}
+    res = _run(BROKEN_NUMBA.format(name=name), env, tmp_path)
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.startswith("NumbaStateError: loading the compiled kernel kerns." + name)
+    assert "restart Python" in res.stdout and "pass their checksums" in res.stdout
+    assert "KernelCacheWarning" not in res.stderr
+    assert {p: p.read_bytes() for p in _cache_files(cache)} == files
+    # one damaged data file: the same failure now deletes that file only
+    (data,) = [p for p in files if p.name.startswith(f"kerns.{other}-") and p.suffix == ".nbc"]
+    _damage(data, b"\x80\x04garbage")
+    res = _run(BROKEN_NUMBA.format(name=other), env, tmp_path)
+    assert res.returncode == 0 and "NumbaStateError" not in res.stdout, res.stdout
+    assert res.stderr.count("KernelCacheWarning") == 1 and "is damaged" in res.stderr
+    left = {p: p.read_bytes() for p in _cache_files(cache)}     # compiled and saved again
+    assert left.keys() == files.keys() and left[data] != b"\x80\x04garbage"
+    assert all(left[p] == files[p] for p in files if not p.name.startswith(f"kerns.{other}-"))
+    again = _run(CALL_ALL, env, tmp_path)
+    assert again.returncode == 0 and not again.stderr, again.stderr
+
+
 # ---------------------------------------------------------------------------------------------
 # unwritable locations
 KERNEL = '''

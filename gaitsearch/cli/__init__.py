@@ -61,7 +61,8 @@ value, a tolerance not met, a value at the round-off floor, a gait file whose co
 longer give the P2 it records), said on stderr as ``gaitsearch COMMAND: doubtful: ...`` and
 listed under ``"doubtful"`` in the JSON output, its files written all the same
 (``--accept-doubtful`` makes the status 0; in ``sweep`` and ``animate`` a doubtful value of
-a task or frame is an ordinary warning); 128 + signal number when interrupted (130 for Ctrl-C, 143 for SIGTERM, 141 when the reader of the
+a task or frame is an ordinary warning, and a sweep's task records it in the ``doubtful``
+column of ``results.csv``); 128 + signal number when interrupted (130 for Ctrl-C, 143 for SIGTERM, 141 when the reader of the
 output went away).
 """
 from __future__ import annotations

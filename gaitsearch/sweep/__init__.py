@@ -77,8 +77,12 @@ Output folder
     Mode tables of the best gaits (optimize, search) and the table a search returned.
 ``results.csv``
     One row per task in task order: ``task``, ``status`` (done, failed, pending), the
-    parameters, ``seed`` and the results; rebuilt from ``tasks/`` at the end of every run, so it
-    depends only on which tasks are done, not on the order, the workers or the interruptions.
+    parameters, ``seed``, the results and ``doubtful``: the messages of the
+    :class:`~gaitsearch.diagnostics.DoubtfulResult` warnings the task raised (an error estimate
+    large against its value, a tolerance not met, a value at the round-off floor), joined by
+    `` | ``, empty for a sound result; each is also issued once as a warning naming the task
+    when it finishes.  Rebuilt from ``tasks/`` at the end of every run, so it depends only on
+    which tasks are done, not on the order, the workers or the interruptions.
 
 Executors
 ---------

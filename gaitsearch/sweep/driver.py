@@ -30,6 +30,7 @@ from pathlib import Path
 import pandas as pd
 from tqdm.auto import tqdm
 
+from gaitsearch import diagnostics
 from gaitsearch.interrupts import Interrupted
 from gaitsearch.provenance import code_version
 from gaitsearch.sweep import store
@@ -259,6 +260,9 @@ def _run(spec, folder, engine, signals, say, quiet):
             counts["failed"] += 1
             _log(bar, say, f"task {entry['task']} failed ({brief(entry['params'])}): "
                            f"{outcome['error']}")
+        elif outcome["result"].get("doubtful"):      # its row's doubtful column says it too
+            diagnostics.doubt(f"task {entry['task']} ({brief(entry['params'])}): "
+                              f"{outcome['result']['doubtful']}")
         if bar is not None:
             bar.update(1)
             if counts["failed"]:

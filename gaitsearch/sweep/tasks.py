@@ -13,14 +13,12 @@ import numbers
 import os
 import time
 import traceback
-import warnings
 
 import numpy as np
 
-from gaitsearch import limits
+from gaitsearch import diagnostics, limits
 from gaitsearch.controls.basis import Basis
 from gaitsearch.controls.control import Control
-from gaitsearch.diagnostics import DoubtfulResult
 from gaitsearch.optimization.certified import optimize
 from gaitsearch.search.driver import random_search
 from gaitsearch.controls.samplers import random_control_coefficients
@@ -86,8 +84,7 @@ def _evaluate_task(p, seed, table):
     elif name == "random":
         x = random_control_coefficients(basis, seed)
         ctrl = Control(basis, x)
-        with warnings.catch_warnings():     # only the amplitude (lam-free) is used
-            warnings.simplefilter("ignore", DoubtfulResult)
+        with diagnostics.quiet():           # only the amplitude (lam-free) is used
             amp = evaluate(ctrl, 0.0).amplitude
         ctrl = ctrl.scaled(1.0 / math.sqrt(amp))
     else:
@@ -199,12 +196,18 @@ def scalar_columns(table):
 
 
 def run_guarded(payload):
-    """``run_task`` with its failure (if any) returned as data, with the time taken."""
+    """``run_task`` with its failure (if any) returned as data, with the time taken; the
+    :class:`~gaitsearch.diagnostics.DoubtfulResult` messages of a finished task are its
+    result's ``doubtful`` entry (joined by `` | ``; empty when there is none), collected in the
+    thread that runs it (:func:`gaitsearch.diagnostics.collected`), so that the table is the
+    same whatever runs the tasks."""
     start = time.perf_counter()
     if payload.get("single_thread"):
         cap_numba_threads()
     try:
-        out = run_task(payload)
+        with diagnostics.collected() as doubts:
+            out = run_task(payload)
+        out["result"]["doubtful"] = " | ".join(doubts)
         out["status"] = "done"
     except Exception as e:  # noqa: BLE001 - a task's failure is recorded, never fatal
         out = {"status": "failed", "error": f"{type(e).__name__}: {e}",

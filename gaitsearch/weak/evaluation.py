@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import math
-import warnings
 from dataclasses import replace
 from functools import partial
 
@@ -106,8 +105,7 @@ def scale_to_cost(ctrl: Control, lam, cost: float = 0.5, method: str = "spectral
     """The control rescaled to ``C2 = cost`` (exact: C2 is quadratic).
 
     ValueError for a zero control or one whose cost is not positive (it cannot be normalised)."""
-    with warnings.catch_warnings():             # only C2 is used: a doubtful P2 is no matter
-        warnings.simplefilter("ignore", diagnostics.DoubtfulResult)
+    with diagnostics.quiet():                   # only C2 is used: a doubtful P2 is no matter
         ev = evaluate(ctrl, lam, method, **options)
     if not ev.C2 > 0:
         raise ValueError(f"cannot rescale to C2 = {cost}: this control has C2 = {ev.C2!r} "

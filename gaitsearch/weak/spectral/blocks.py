@@ -175,7 +175,7 @@ def by_harmonic(n, harmonics, fill):
     index, data = [], []
     for s in sorted({idx.size for idx in harmonics}):
         members = [idx for idx in harmonics if idx.size == s]
-        stack = np.empty((len(members), s, s))
+        stack = interrupts.zeros((len(members), s, s))    # first touch in pieces
         for idx, out in zip(members, stack):
             fill(idx, out)
         index.append(np.stack(members))
