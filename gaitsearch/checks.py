@@ -43,12 +43,16 @@ def nonnegative_lam(lam) -> float:
     return v
 
 
-def integer(name, value, minimum) -> int:
-    """An integer >= ``minimum`` (numpy integers accepted, booleans and floats refused)."""
+def integer(name, value, minimum, maximum=None, why="") -> int:
+    """An integer >= ``minimum`` (and <= ``maximum``, ``why`` saying what is beyond it; numpy
+    integers accepted, booleans and floats refused)."""
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Integral):
         raise WrongType(f"{name} must be an integer, got {value!r}")
     if value < minimum:
         raise ValueError(f"{name} must be >= {minimum}, got {value}")
+    if maximum is not None and value > maximum:
+        raise ValueError(f"{name} must be <= {maximum}{' (' + why + ')' if why else ''}, "
+                         f"got {value}")
     return int(value)
 
 

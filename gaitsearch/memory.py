@@ -4,7 +4,8 @@ Each entry point that allocates in proportion to the basis calls :func:`require`
 estimate before allocating (one line: :func:`gaitsearch.weak.forms.quadratic_forms`, hence
 ``optimize`` and ``random_search``; the tolerance-driven finite differences; the synthesis
 matrix of a :class:`~gaitsearch.controls.basis.Basis`; the segment forms, hence
-``continuum_optimum`` and a :class:`~gaitsearch.SegmentBasis`; the full model's grid).  Work over the budget raises
+``continuum_optimum`` and a :class:`~gaitsearch.SegmentBasis`; the full model's grid; the
+coefficient table of a :class:`~gaitsearch.controls.basis.Basis`; a sweep's tasks).  Work over the budget raises
 :class:`MemoryBudgetError` naming the estimate and the budget, in well under a second.
 
 The budget is set by :func:`set_budget` (or, for a block of code, :func:`budget_limit`), else by
@@ -41,6 +42,12 @@ interpreter's, basis ``Basis(L=l)`` with n = 8 l coefficients):
   n = 1600, Ny = 16384); the estimate uses 6 times ``8 n Ny`` at the finest grid the grid
   budget allows, plus ``SLACK``.
 * the synthesis matrix (``synthesis_bytes``): ``2 K (2L+1) n`` complex numbers.
+* the coefficient table of a :class:`~gaitsearch.controls.basis.Basis` (``table_bytes``: its
+  labelled rows, position map and index arrays, Python objects): measured 309 bytes per
+  coefficient at n = 1.6e6; the estimate is 400 bytes each.
+* a sweep (``sweep_bytes``, checked when its spec is read, before its tasks are listed): the
+  tasks' parameters, the manifest, the payloads, the records and the table; measured 7.4 KB
+  per task over a whole run of 5000 evaluate tasks; the estimate is 10 KB a task.
 * the segment forms (``segment_bytes``, :func:`gaitsearch.weak.segment.forms.segment_spaces`,
   hence the continuum optimum at each degree, and ``optimize`` or ``random_search`` on a
   :class:`~gaitsearch.SegmentBasis`): their four dense real N x N matrices (N at most twice
@@ -203,6 +210,18 @@ def full_model_bytes(Nt: int, E: int, p: int) -> float:
     degree p (module docstring)."""
     N = float(E) * p
     return 8.0 * (121.0 * Nt * (N + 1) + 2.0 * Nt * E * (p + 1) ** 2 + 2.0 * N * N) + SLACK
+
+
+def table_bytes(n: int) -> float:
+    """The coefficient table of an n-coefficient :class:`~gaitsearch.controls.basis.Basis`:
+    its rows, position map and index arrays (module docstring)."""
+    return 400.0 * n
+
+
+def sweep_bytes(n_tasks: int) -> float:
+    """A sweep of ``n_tasks`` tasks: its spec, manifest, payloads, records and table (module
+    docstring)."""
+    return 10240.0 * n_tasks + SLACK
 
 
 def synthesis_bytes(n: int, K: int, L: int) -> float:

@@ -239,3 +239,45 @@ def test_quiet_and_collected_are_each_threads_own():
         t.join(30)
     assert len(doubts) == 1 and "below the round-off floor" in doubts[0]
     assert seen["quiet"] == []
+
+
+# ---- in sweeps: the doubtful column
+
+DOUBT_SPEC = {"sweep": {"name": "doubts", "seed": 3}, "params": {"kind": "evaluate"},
+              "grid": {"control": ["travelling_wave", "random"], "lam": [1.0, 1e300]}}
+
+
+def test_a_sweeps_doubtful_results_are_a_column_whatever_runs_the_tasks(tmp_path):
+    """A task's DoubtfulResult is its row's ``doubtful`` text (empty for a sound one) and one
+    warning naming the task; the column is collected in the thread that runs the task, so the
+    table is the same in this process, in two threads (tasks at once), in worker processes
+    and on Dask."""
+    import concurrent.futures as cf
+
+    import distributed
+    import pandas as pd
+
+    from gaitsearch.sweep import sweep
+
+    with pytest.warns(DoubtfulResult) as caught:
+        sweep(DOUBT_SPEC, tmp_path / "serial", quiet=True)
+    text = (tmp_path / "serial" / "results.csv").read_text()
+    table = pd.read_csv(tmp_path / "serial" / "results.csv")
+    doubtful = table["doubtful"].fillna("")
+    tw = table["control"] == "travelling_wave"
+    far, near = tw & (table["lam"] == 1e300), tw & (table["lam"] == 1.0)
+    assert (table["P2"][far] == 0.0).all()                      # at the round-off floor
+    assert doubtful[far].str.startswith("P2 is below the round-off floor").all()
+    assert (doubtful[near] == "").all()
+    messages = sorted(str(w.message) for w in caught)
+    assert len(messages) == (doubtful != "").sum() >= 1
+    assert all(m.startswith("task ") for m in messages)
+    assert any("lam=1e+300" in m and "round-off floor" in m for m in messages)
+    with cf.ThreadPoolExecutor(2) as threads, \
+            distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False,
+                                     dashboard_address=None) as cluster, \
+            distributed.Client(cluster) as client:
+        for name, how in (("processes", {"workers": 2}), ("threads", {"executor": threads}),
+                          ("dask", {"executor": client})):
+            sweep(DOUBT_SPEC, tmp_path / name, quiet=True, **how)
+            assert (tmp_path / name / "results.csv").read_text() == text, name

@@ -299,16 +299,11 @@ def test_table_does_not_depend_on_worker_count_or_order(reference, tmp_path):
     assert (tmp_path / "procs" / "results.csv").read_text() == text
     pids = {json.loads(p.read_text())["pid"] for p in _files(tmp_path / "procs")}
     assert os.getpid() not in pids and len(pids) >= 1          # ran in worker processes
-    _same_table_in_threads(SPEC, tmp_path, text, seed=3)
-
-
-def _same_table_in_threads(spec, tmp_path, text, seed):
-    """The sweep of ``spec`` on two threads, and on a shuffling executor, writes ``text``."""
     with cf.ThreadPoolExecutor(2) as ex:
-        sw.sweep(spec, tmp_path / "threads", executor=ex, quiet=True)
+        sw.sweep(SPEC, tmp_path / "threads", executor=ex, quiet=True)
     assert (tmp_path / "threads" / "results.csv").read_text() == text
-    ex = ShuffledExecutor(seed)
-    sw.sweep(spec, tmp_path / "shuffled", executor=ex, quiet=True)
+    ex = ShuffledExecutor(3)
+    sw.sweep(SPEC, tmp_path / "shuffled", executor=ex, quiet=True)
     ex.shutdown()
     assert (tmp_path / "shuffled" / "results.csv").read_text() == text
 
@@ -570,38 +565,3 @@ def test_optimize_and_search_tasks_write_mode_tables(tmp_path):
     assert t.loc[2, "P2"] <= t.loc[1, "upper_bound"] + 1e-12     # search below the certified bound
     search_table = pd.read_csv(tmp_path / "out" / "gaits" / "000002.csv")
     assert search_table["P2"].iloc[0] == t.loc[2, "P2"]
-
-
-DOUBT_SPEC = {"sweep": {"name": "doubts", "seed": 3}, "params": {"kind": "evaluate"},
-              "grid": {"control": ["travelling_wave", "random"], "lam": [1.0, 1e300]}}
-
-
-def test_doubtful_results_are_a_column_whatever_runs_the_tasks(tmp_path):
-    """A task's DoubtfulResult is its row's ``doubtful`` text (empty for a sound one) and one
-    warning naming the task; the column is collected in the thread that runs the task, so the
-    table is the same in this process, in threads (two tasks at once), in worker processes
-    and on Dask."""
-    import distributed
-
-    with pytest.warns(gs.diagnostics.DoubtfulResult) as caught:
-        sw.sweep(DOUBT_SPEC, tmp_path / "serial", quiet=True)
-    text = (tmp_path / "serial" / "results.csv").read_text()
-    table = pd.read_csv(tmp_path / "serial" / "results.csv")
-    doubtful = table["doubtful"].fillna("")
-    tw = table["control"] == "travelling_wave"
-    far, near = tw & (table["lam"] == 1e300), tw & (table["lam"] == 1.0)
-    assert (table["P2"][far] == 0.0).all()                      # at the round-off floor
-    assert doubtful[far].str.startswith("P2 is below the round-off floor").all()
-    assert (doubtful[near] == "").all()
-    messages = sorted(str(w.message) for w in caught)
-    assert len(messages) == (doubtful != "").sum() >= 1
-    assert all(m.startswith("task ") for m in messages)
-    assert any("lam=1e+300" in m and "round-off floor" in m for m in messages)
-    res = sw.sweep(DOUBT_SPEC, tmp_path / "procs", workers=2, quiet=True)
-    assert res.complete and (tmp_path / "procs" / "results.csv").read_text() == text
-    _same_table_in_threads(DOUBT_SPEC, tmp_path, text, seed=5)
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False,
-                                  dashboard_address=None) as cluster, \
-            distributed.Client(cluster) as client:
-        sw.sweep(DOUBT_SPEC, tmp_path / "dask", executor=client, quiet=True)
-    assert (tmp_path / "dask" / "results.csv").read_text() == text

@@ -77,6 +77,8 @@ class Basis:
     # --- layout -------------------------------------------------------------------------
     @cached_property
     def _table(self):
+        memory.require(f"the coefficient table of {self.describe()} ({self.size} "
+                       "coefficients)", memory.table_bytes(self.size), "use a smaller L or K")
         rows = []
         for field in self.fields:
             for k in range(1, self.K + 1):
@@ -90,8 +92,9 @@ class Basis:
 
     @property
     def size(self) -> int:
-        """Number of coefficients."""
-        return len(self._table)
+        """Number of coefficients (counted, not listed: estimates of large bases need it)."""
+        per_k = {f: 4 * self.L + (2 if f == "u" and self.u_mean else 0) for f in self.fields}
+        return self.K * sum(per_k.values())
 
     @property
     def labels(self) -> pd.DataFrame:

@@ -196,13 +196,16 @@ class Control:
         """The same control written in a larger ``basis`` (ValueError if it does not fit)."""
         if not math.isclose(basis.omega, self.omega, rel_tol=1e-14):
             raise ValueError(f"omega differs: {basis.omega} vs {self.omega}")
-        x = np.zeros(basis.size)
+        where = []          # positions first: a basis over the memory budget is refused at once
         for row, c in zip(self.basis._table, self.coeffs):
             try:
-                x[basis.index(*row)] = c
+                where.append((basis.index(*row), c))
             except KeyError:
                 if c != 0.0:
                     raise ValueError(f"mode {row} is not in {basis.describe()}") from None
+        x = np.zeros(basis.size)
+        for i, c in where:
+            x[i] = c
         return Control(basis, x)
 
     def __eq__(self, other):

@@ -97,7 +97,7 @@ from gaitsearch.optimization.certified import Infeasible, optimize
 from gaitsearch.checks import nonnegative_lam as check_lam
 from gaitsearch.optimization.segment_optimum import (NotConverged, discrete_optimum, round_off,
                                                      estimate as _estimate)
-from gaitsearch.weak.segment.basis import P_MIN
+from gaitsearch.weak.segment.basis import P_MAX, P_MIN, P_RANGE
 from gaitsearch.weak.segment.forms import (SegmentDiscretisation, default_mesh, require_space,
                                            segment_spaces)
 from gaitsearch.weak.segment.nested import nested_spaces
@@ -212,7 +212,7 @@ def continuum_optimum(lam, *, omega=OMEGA_PAPER, K=1, cost=0.5, amplitude=1.0, t
     tol = positive_number("tol", tol)
     coupling = check_coupling(coupling)
     p_start = integer("p_start", p_start, P_MIN + 1)
-    p_max = integer("p_max", p_max, p_start)
+    p_max = integer("p_max", p_max, p_start, P_MAX, P_RANGE)
     if dnodes is not None:
         dnodes = np.asarray(dnodes, dtype=float)
         if dnodes.ndim != 1 or dnodes.size < 2 or not np.all(np.isfinite(dnodes)):

@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from gaitsearch import checks
+from gaitsearch import checks, memory
 from gaitsearch.controls.basis import OMEGA_PAPER, Basis
 from gaitsearch.controls.control import Control
 from gaitsearch.controls.coupling import Coupling
@@ -191,6 +191,10 @@ def parse(source, base):
     blocks = grid if isinstance(grid, list) else [grid]
     if not blocks:
         raise SpecError("[[grid]] is empty: the sweep would have no tasks")
+    n = sum(math.prod(len(v) if isinstance(v, list) else 1 for v in block.values())
+            for block in blocks if isinstance(block, dict))
+    memory.require(f"a sweep of {n} tasks", memory.sweep_bytes(n),
+                   "use a smaller grid, or several sweeps")
     tasks = []
     hashes = {}
     for b, block in enumerate(blocks):

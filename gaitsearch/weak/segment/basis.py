@@ -51,6 +51,13 @@ __all__ = ["SegmentBasis", "P_MIN"]
 P_MIN = 3
 """Smallest degree: W is a C^2 spline (eq. (21) needs W'')."""
 
+P_MAX = 40
+"""Largest degree: above it round-off swamps what a degree adds.  The certified optimum at
+lam = 100 on the default mesh has P2 equal to 13 digits for p = 16 .. 32, and off by
+3e-10 (relative) at p = 40, 2e-8 at p = 48 and 2e-5 at p = 64."""
+
+P_RANGE = f"degrees above {P_MAX} lose accuracy to round-off; refine the mesh instead"
+
 
 @dataclass(frozen=True)
 class SegmentBasis:
@@ -58,9 +65,10 @@ class SegmentBasis:
 
     Parameters
     ----------
-    p : int >= 3
+    p : int, 3 <= p <= 40
         Degree of the W (C^2) and U (C^0) splines; 6 reaches 1e-5 relative on the continuum
         optimum up to lambda = 1e4 (``error_estimate`` of the optimum says how far it is).
+        Above :data:`P_MAX` round-off swamps what a degree adds.
     mesh : sequence of float or None
         Half-mesh: distances to the nearest edge, strictly increasing from 0 to 1/2.  None (the
         default) grades it towards the edges for each lambda (``default_mesh(lam, omega)``).
@@ -91,7 +99,7 @@ class SegmentBasis:
     coupling: Coupling | None = None
 
     def __post_init__(self):
-        object.__setattr__(self, "p", checks.integer("p", self.p, P_MIN))
+        object.__setattr__(self, "p", checks.integer("p", self.p, P_MIN, P_MAX, P_RANGE))
         object.__setattr__(self, "K", checks.integer("K", self.K, 1))
         object.__setattr__(self, "omega", checks.positive_number("omega", self.omega))
         if self.mesh is not None:

@@ -62,11 +62,14 @@ class SplineSpace:
     def knots(self) -> np.ndarray:
         p, m = self.degree, self.degree - self.smooth
         inner = np.repeat(self.nodes[1:-1], m)
-        return np.concatenate([[self.nodes[0]] * (p + 1), inner, [self.nodes[-1]] * (p + 1)])
+        return np.concatenate([np.full(p + 1, self.nodes[0]), inner,
+                               np.full(p + 1, self.nodes[-1])])
 
     @property
     def size(self) -> int:
-        return self.knots.size - self.degree - 1
+        """The number of B-splines, ``len(knots) - degree - 1`` (counted, not listed: the
+        memory estimates of large spaces need it before anything is made)."""
+        return (self.nodes.size - 2) * (self.degree - self.smooth) + self.degree + 1
 
     def design(self, x, nu: int = 0) -> sp.csr_matrix:
         """Sparse (len(x), size): the nu-th derivative of every basis function at x (points
