@@ -1,13 +1,15 @@
 """Progress bars of the package's long operations (tqdm, on stderr).
 
 An entry point decorated with :func:`reported` (``optimize``, ``continuum_optimum``, the full
-model's ``optimize``) accepts ``progress=None | True | False``: None (the default) shows a bar
-when stderr is a terminal, True always, False never.  The bar appears only once the operation
-has run :data:`DELAY` seconds, so short calls print nothing.  Inside, the work reports its
-stages (:func:`stage`, with a total where one is known, so that tqdm estimates the time
-left: the bands of the quadratic forms, the blocks of the certificate) and its steps
-(:func:`advance`, with what it has reached so far: the QCQP's residual, the continuum's degree
-and error estimate against its tolerance, the full model's solves).  An entry point called inside another shares the outer bar.  The command line passes
+model's ``periodic_state`` and ``optimize``) accepts ``progress=None | True | False``: None (the
+default) shows a bar when stderr is a terminal, True always, False never.  The bar appears
+only once the operation has run :data:`DELAY` seconds, so short calls print nothing.  Inside,
+the work reports its stages (:func:`stage`, with a total where one is known, so that tqdm
+estimates the time left: the bands of the quadratic forms, the blocks of the certificate) and
+its steps (:func:`advance`, with what it has reached so far: the QCQP's residual, the
+continuum's degree and error estimate against its tolerance, the full model's resolution
+levels with their change against its tolerance, and Newton's steps with their residual).  An
+entry point called inside another shares the outer bar.  The command line passes
 ``progress=False`` with ``--quiet``.
 """
 from __future__ import annotations

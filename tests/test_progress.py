@@ -45,3 +45,18 @@ def test_the_command_line_is_quiet_with_quiet(no_delay, capsys, tmp_path):
     assert cli.main(["continuum", "--lam", "100", "--out", str(tmp_path / "c.json"),
                      "--quiet"]) == 0
     assert capsys.readouterr().err == ""
+
+
+def test_the_full_models_periodic_state_shows_its_levels_and_newton_steps(no_delay, capsys):
+    """The travelling wave at lam = 10, eps = 0.3 (two resolution levels): each level with its
+    grid, the second with the change against tol, and Newton's residual; nothing with
+    progress=False, and the same state."""
+    from gaitsearch import full_model
+    ctrl = gs.limits.travelling_wave()
+    shown = full_model.periodic_state(ctrl, 10.0, 0.3, progress=True)
+    err = capsys.readouterr().err
+    assert "full_model.periodic_state: level 1 (Nt = " in err and "residual=" in err
+    assert len(shown.levels) >= 2 and "full_model.periodic_state: level 2 (Nt = " in err
+    quiet = full_model.periodic_state(ctrl, 10.0, 0.3, progress=False)
+    assert capsys.readouterr().err == ""
+    assert quiet.mean_V == shown.mean_V

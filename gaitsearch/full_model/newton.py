@@ -53,6 +53,7 @@ import math
 
 import numpy as np
 
+from gaitsearch import progress
 from gaitsearch.full_model import galerkin, precondition
 from gaitsearch.full_model.elements import ElementMesh, lgl
 from gaitsearch.full_model.errors import DensityBlowUpError, DensityCollapseError, SolverError
@@ -271,6 +272,7 @@ def solve(st: SpaceTime, X0=None, *, newton_tol=NEWTON_TOL, max_iterations=MAX_I
             eta = min(ETA_MAX, max(eta_new, GMRES_TOL))
         dX, k, _ = gmres(lambda z: st.psolve(st.jvp(z)), lambda q: q, -pR, eta)
         total += k
+        progress.advance(residual=f"{norm:.1e}", gmres=k)
         v, V, _ = st.unpack(X)
         dv, dV, _ = st.unpack(dX)
         step = 1.0

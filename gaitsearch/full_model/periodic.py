@@ -18,7 +18,7 @@ from typing import Optional, Union
 
 import numpy as np
 
-from gaitsearch import memory
+from gaitsearch import memory, progress
 from gaitsearch.checks import actuation_amplitude, integer, nonnegative_lam, positive_number
 from gaitsearch.controls.control import Control
 from gaitsearch.full_model import accuracy, galerkin
@@ -229,6 +229,7 @@ def check_grid(grid, ctrl, lam=0.0):
     return Nt, mesh
 
 
+@progress.reported("full_model.periodic_state", unit="step")
 @interruptible
 @single_threaded_blas
 def periodic_state(ctrl, lam, eps, *, tol=DEFAULT_TOL, grid=None, start=None,
@@ -265,6 +266,10 @@ def periodic_state(ctrl, lam, eps, *, tol=DEFAULT_TOL, grid=None, start=None,
         Newton stops when its update is below this relative to the state.
     max_iterations : int
         Newton iterations at most (per level).
+    progress : None, True or False
+        A bar of the resolution levels (with the change between the last two against
+        ``tol``) and of Newton's steps (with the residual): None (the default) when stderr is
+        a terminal, True always, False never (:mod:`gaitsearch.progress`).
     **other
         An option of the removed finite-volume time stepper (``tableau``, ``rho0``,
         ``max_periods``, ...) raises TypeError saying what replaces it.
@@ -310,6 +315,8 @@ def periodic_state(ctrl, lam, eps, *, tol=DEFAULT_TOL, grid=None, start=None,
     prev, levels, its, krys, est = None, [], 0, 0, math.inf
     for _ in range(MAX_LEVELS):
         Nt, p = level(ctrl, eps, j)
+        progress.stage(f"level {len(levels) + 1} (Nt = {Nt}, p = {p}"
+                       + (f"; change {est:.1e}, tol {tol:g})" if levels[1:] else ")"))
         st = SpaceTime(ctrl, lam, eps, mesh_for(ctrl, p, lam=lam), Nt)
         X, it, kry = _solve(st, prev if prev is not None else start, opts)
         its, krys = its + it, krys + kry
