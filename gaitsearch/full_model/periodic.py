@@ -243,6 +243,10 @@ def periodic_state(ctrl, lam, eps, *, tol=DEFAULT_TOL, grid=None, start=None,
     preconditioned GMRES; :mod:`~gaitsearch.full_model.newton`), on one BLAS thread (its dense
     blocks are small: :mod:`gaitsearch.linalg.threads`).
 
+    The keyword ``progress`` (None: when stderr is a terminal; True; False) shows a bar of
+    the resolution levels (with the change between the last two against ``tol``) and of
+    Newton's steps (with the residual) (:mod:`gaitsearch.progress`).
+
     Parameters
     ----------
     ctrl : Control or SegmentControl
@@ -266,10 +270,6 @@ def periodic_state(ctrl, lam, eps, *, tol=DEFAULT_TOL, grid=None, start=None,
         Newton stops when its update is below this relative to the state.
     max_iterations : int
         Newton iterations at most (per level).
-    progress : None, True or False
-        A bar of the resolution levels (with the change between the last two against
-        ``tol``) and of Newton's steps (with the residual): None (the default) when stderr is
-        a terminal, True always, False never (:mod:`gaitsearch.progress`).
     **other
         An option of the removed finite-volume time stepper (``tableau``, ``rho0``,
         ``max_periods``, ...) raises TypeError saying what replaces it.
