@@ -13,11 +13,15 @@ solved amplitude below it; P2 and C2 are the control's own (exact, segment forms
    ``C/eps^2`` (eq. (18); ``-> C2`` of eq. (23)).
 2. **eps_10**: the amplitude at which ``eps^2 P2`` is 10% off (Brent on the ladder's bracket),
    with a resolution check there (the same solve at a hundred times smaller tolerance).
-3. **eps_max**: the largest eps before the density leaves its range (bisection to 2%,
-   ``eps_max_bound = "bisected"``).  Where the density stays in range over the whole ladder
-   (``stop = "eps_max"``: up to EPS_MAX = 16, 8 in the quick mode) eps_max is only bounded
-   below, by the ladder's top rung (15.2 in the full ladder, 6.4 in the quick one):
-   ``eps_max_bound = "lower"``, and so is ``eps_max_f1_peak``.
+3. **eps_max**: the largest eps before the density leaves its range (bisection to 2% between
+   the last rung and the first that left the range, ``eps_max_bound = "bisected"``; only a
+   density error counts as out of range).  Where the density stays in range over the whole
+   ladder (``stop = "eps_max"``: up to EPS_MAX = 16, 8 in the quick mode) eps_max is only
+   bounded below, by the ladder's top rung (15.2 in the full ladder, 6.4 in the quick one):
+   ``eps_max_bound = "lower"``.  Where the solver fails first (``stop`` = SolverError or
+   PeriodicStateError, on the ladder or in a bisection trial) the density was in range at the
+   largest eps solved, which bounds eps_max below only: ``eps_max_bound = "solver"``.  In
+   both cases so is ``eps_max_f1_peak``.
 4. **<V> at fixed full-model cost**: for each cost level c, the eps with ``C(eps) = c`` (Brent)
    and the full model's <V> there, against the weak prediction ``c P2 / C2``.
 5. **Scaling laws**: least-squares slopes against log lambda, over 1e2..1e6 and 1e4..1e6, of
@@ -97,16 +101,21 @@ def ladder(ctrl, lam, P2, step, eps_top):
 
 def eps_max(ctrl, lam, ok, bad):
     """Bisection (in log eps, to 2%) for the largest eps whose periodic state stays in range;
-    ``ok`` the solution at the lower end (each trial starts from the largest solved below)."""
+    ``ok`` the solution at the lower end (each trial starts from the largest solved below),
+    ``bad`` an eps whose density left the range.  Returns ``(eps, bound)``: "bisected", or
+    "solver" where a trial's solve failed (its density unknown: the lower end bounds eps_max
+    below only)."""
     lo = ok.eps
     while bad / lo > 1.02:
         mid = math.sqrt(lo * bad)
         try:
             ok = solve(ctrl, lam, mid, start=ok, tol=RANGE_TOL)
             lo = mid
-        except fm.FullModelError:
+        except fm.DensityError:
             bad = mid
-    return lo
+        except fm.FullModelError:
+            return lo, "solver"
+    return lo, "bisected"
 
 
 def eps_10(ctrl, lam, P2, rows, sols):
@@ -150,8 +159,10 @@ def one_lambda(args):
     e10, side, check = eps_10(ctrl, lam, P2, rows, sols)
     if stop == "eps_max":             # in range up to the ladder's top: a lower bound
         emax, bound = rows[-1]["eps"], "lower"
-    else:
-        emax, bound = eps_max(ctrl, lam, sols[-1], bad), "bisected"
+    elif stop in ("DensityCollapseError", "DensityBlowUpError"):
+        emax, bound = eps_max(ctrl, lam, sols[-1], bad)
+    else:                             # the solver failed in range: a lower bound
+        emax, bound = rows[-1]["eps"], "solver"
     # the second-order correction <V>/(eps^2 P2) = 1 + c eps^2 + ... from the two smallest eps
     # (their difference cancels the grid error of the eps -> 0 limit, ~1e-5)
     (e1, r1), (e2, r2) = ((r["eps"], r["ratio"]) for r in rows[:2])
@@ -167,7 +178,7 @@ def one_lambda(args):
         summary[f"weak_V_at_C{c:g}"] = c * P2 / C2
     summary["seconds"] = time.perf_counter() - t0
     print(f"lam = {lam:8g}: P2 = {P2:.4f}, eps_10 = {e10:.3g} ({side}, grid check "
-          f"{check:.1e}), eps_max {'>=' if bound == 'lower' else '='} {emax:.3g} ({stop}), correction {summary['correction_coeff']:+.3f}"
+          f"{check:.1e}), eps_max {'=' if bound == 'bisected' else '>='} {emax:.3g} ({stop}), correction {summary['correction_coeff']:+.3f}"
           f" eps^2; <V> at C = {COSTS[-1]:g}: {summary[f'V_at_C{COSTS[-1]:g}']:.4g} (weak "
           f"{summary[f'weak_V_at_C{COSTS[-1]:g}']:.4g})  [{summary['seconds']:.0f} s]", flush=True)
     return rows, summary
@@ -183,7 +194,7 @@ def peaks(ctrl):
     return float(f1.max()), float(u1.max())
 
 
-BOUNDED = ("eps_max", "eps_max_f1_peak")   # lower bounds where eps_max_bound == "lower"
+BOUNDED = ("eps_max", "eps_max_f1_peak")   # lower bounds where eps_max_bound != "bisected"
 
 
 def fit_slope(x, y, lo, hi, use=None):
@@ -202,7 +213,7 @@ def fit_table(summary, quantities):
     """The power-law fits of each quantity over FIT_RANGES; eps_max and eps_max_f1_peak over
     their bisected values only (``excluded``: the lambdas in range left out as lower bounds)."""
     lam = summary.lam.to_numpy()
-    lower = summary.eps_max_bound.to_numpy() == "lower"
+    lower = summary.eps_max_bound.to_numpy() != "bisected"
     fits = []
     for lo, hi in FIT_RANGES:
         for col in quantities:
@@ -236,12 +247,12 @@ def plot(sweep, summary, path):
     axes[0].legend(fontsize=6, ncol=2)
     pos = summary[summary.lam > 0]
     axes[1].loglog(pos.lam, pos.eps_10, "o-", label=r"$\varepsilon_{10}$ (10% off the weak theory)")
-    exact, lower = pos[pos.eps_max_bound == "bisected"], pos[pos.eps_max_bound == "lower"]
+    exact, lower = pos[pos.eps_max_bound == "bisected"], pos[pos.eps_max_bound != "bisected"]
     axes[1].loglog(exact.lam, exact.eps_max, "s--",
                    label=r"$\varepsilon_{\max}$ (density in $[10^{-3}, 10^3]$)")
     if len(lower):
         axes[1].loglog(lower.lam, lower.eps_max, "^", mfc="none", color="C1",
-                       label=r"$\varepsilon_{\max} \geq$ the ladder's top")
+                       label=r"$\varepsilon_{\max} \geq$ (in range where the ladder ends)")
     axes[1].set(xlabel=r"turnover $\lambda$", ylabel=r"amplitude $\varepsilon$",
                 title="where the weak theory breaks down")
     axes[1].legend(fontsize=8)

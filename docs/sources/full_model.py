@@ -15,12 +15,13 @@ def values(data):
     fits = data("full_model_lambda_fits")
     big = fits[fits.lambda_from == 1e4].set_index("quantity")
     lam_rows = [[lam(r.lam), sig(r.P2, 4), sig(r.correction_coeff, 3), sig(r.eps_10, 3),
-                 ("≥ " if r.eps_max_bound == "lower" else "") + sig(r.eps_max, 3),
+                 ("≥ " if r.eps_max_bound != "bisected" else "") + sig(r.eps_max, 3),
                  sig(r["V_at_C0.5"], 3), sig(r["weak_V_at_C0.5"], 3)]
                 for _, r in fl.iterrows()]
     neg = fl[fl.correction_coeff < 0].lam
     pos = fl[fl.correction_coeff > 0].lam
     bounded = fl[fl.eps_max_bound == "lower"]
+    solver = fl[fl.eps_max_bound == "solver"]
     return dict(
         breakdown_figure=data.figure("full_model_breakdown"),
         lambda_figure=data.figure("full_model_lambda"),
@@ -37,6 +38,8 @@ def values(data):
                         lam_rows),
         n_lam=len(fl), c_neg_to=lam(neg.max()), c_pos_from=lam(pos.min()),
         bounded_to=lam(bounded.lam.max()), top_eps=sig(bounded.eps_max.max(), 3),
+        solver_rows=", ".join(f"{lam(r.lam)} (≥ {sig(r.eps_max, 3)})"
+                              for r in solver.itertuples()),
         eps10_exp=sig(big.loc["eps_10", "exponent"], 2), eps10_pref=sig(big.loc["eps_10", "prefactor"], 3),
         epsmax_exp=sig(big.loc["eps_max", "exponent"], 2), epsmax_pref=sig(big.loc["eps_max", "prefactor"], 2),
         V05_exp=sig(big.loc["V_at_C0.5", "exponent"], 3), V2_exp=sig(big.loc["V_at_C2", "exponent"], 3),

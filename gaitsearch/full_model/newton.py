@@ -68,13 +68,27 @@ STAGNATION_TOL = 1e-8
 #: below this lam T the system is bordered by the solvability condition (module docstring)
 BORDER_LAM_T = 1e-2
 MAX_BACKTRACKS = 12
-#: where the sweep preconditioner is used: density log range and lam T above these (measured,
-#: continuum optima: at lam = 1e4 and eps = 1.5 to 2 it takes 5 to 8 times fewer GMRES
-#: iterations and half the time; at lam = 100 to 1e3, or at a log range near 1, the averaged
-#: Jacobian is the faster, the implicit Euler symbol's error at the high frequencies
-#: dominating there)
+#: where the sweep preconditioner is used: lam T and the density's log range above these
+#: (measured on the continuum optima at tol 1e-4, each eps started from the one below: at
+#: lam = 1e4 and eps = 1.5 to 2 it takes 5 to 8 times fewer GMRES iterations and half the
+#: time; at lam = 1e3, eps = 9 and 12.8, 1.1 s and 4 s against 25 s and a Newton failure with
+#: the averaged Jacobian; at lam = 300, eps = 12.8, 1.1 s against 39 s; at lam = 100, eps =
+#: 12.8, 0.56 s against 5.6 s), and below SWEEP_LAM_T the log range SWEEP_LOG_RANGE_SLOW (at
+#: lam T of a few to 100 and a log range below about 4.5 the averaged Jacobian is the faster,
+#: the implicit Euler symbol's error at the high frequencies dominating: lam = 100, eps =
+#: 6.4, 0.25 s against 0.37 s).  Below SWEEP_MIN_LAM_T, and where the system is bordered
+#: (BORDER_LAM_T), only the averaged Jacobian.
 SWEEP_LOG_RANGE = 1.5
-SWEEP_LAM_T = 1000.0
+SWEEP_LOG_RANGE_SLOW = 4.5
+SWEEP_LAM_T = 100.0
+SWEEP_MIN_LAM_T = 3.0
+
+
+def uses_sweep(lam_T, log_range) -> bool:
+    """Whether the sweep preconditioner is used at this lam T and density log range (above)."""
+    if lam_T >= SWEEP_LAM_T:
+        return log_range > SWEEP_LOG_RANGE
+    return lam_T >= SWEEP_MIN_LAM_T and log_range > max(SWEEP_LOG_RANGE, SWEEP_LOG_RANGE_SLOW)
 
 
 class SpaceTime:
@@ -193,10 +207,10 @@ class SpaceTime:
     def factor(self):
         """Factor the preconditioner at the blocks of the last :meth:`terms`: the cyclic
         implicit-Euler sweep with every time point's Jacobian (:mod:`~gaitsearch.full_model.
-        sweep`) where the density's log range exceeds :data:`SWEEP_LOG_RANGE` and lam T
-        :data:`SWEEP_LAM_T`, else the time-averaged Jacobian (:mod:`~gaitsearch.full_model.
+        sweep`) where the turnover is fast and the density's log range large
+        (:func:`uses_sweep`), else the time-averaged Jacobian (:mod:`~gaitsearch.full_model.
         precondition`)."""
-        if self.lam * self.period >= SWEEP_LAM_T and self.log_range > SWEEP_LOG_RANGE:
+        if uses_sweep(self.lam * self.period, self.log_range):
             self._sweep = PeriodicSweep(self.A, self.b, self.c, self.d, self.index,
                                         self.mesh.weights, self.period / self.Nt)
             return

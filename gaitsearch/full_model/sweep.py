@@ -29,10 +29,11 @@ preconditioner is: per element the inverse of its interior block, then the dense
 complement on the skeleton (the E element ends and V).  Factor: O(Nt E p^3 + Nt E^3), and
 Phi's N columns through the same factors; a solve with ``M_n``: O(E p^2 + E^2) instead of the
 O(N^2) of a dense factorisation.  :meth:`gaitsearch.full_model.newton.SpaceTime.factor` uses it
-where the turnover is fast (lam T >= 1000: the implicit Euler symbol's error at the high
-frequencies is damped there) and the density's log range is above 1.5; at lam = 0 the mass is
-conserved and ``I - Phi`` is singular (the averaged preconditioner, bordered by the mass
-condition, is used there).
+where the turnover is fast and the density's log range large (:func:`~gaitsearch.full_model.
+newton.uses_sweep`: where the reaction is fast the implicit Euler symbol's error at the high
+frequencies is damped); where the turnover is slow the mass relaxes slowly and ``I - Phi`` is
+near-singular (singular at lam = 0: the averaged preconditioner, bordered by the mass or
+solvability condition, is used there).
 """
 from __future__ import annotations
 
