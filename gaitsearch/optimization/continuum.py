@@ -62,10 +62,11 @@ eigen-solve of the finest space)
 ---------------------------------------------------------------------------------------------
 The forms of the nested spaces (B-spline values times the coefficients, a pivoted QR in
 blocks, Gram products on p + 1 points a cell, about 1.2 to 1.8 times the forms of the top
-degree alone); per level Newton (two or three LU factorisations, its other steps reuse the
-last one) and one Cholesky certificate; below the first level 6 to 10 Hermitian
-top-eigenvector solves of its order.  At large lam the Gram products and the factorisations
-are the cost, all in LAPACK/BLAS; at lam of order 1e2 the Python and numpy calls around them.
+degree alone); per level Newton (one compiled call: two or three LU factorisations, its
+other steps reuse the last one) and one Cholesky certificate (one compiled call); below the
+first level 6 or 7 Hermitian top-eigenvector solves of its order.  At large lam the Gram
+products and the factorisations are the cost, all in LAPACK/BLAS; at lam of order 1e2 the
+many small calls around them, the nested forms taking about 60 % of the time there.
 
 Limits
 ------
@@ -95,8 +96,9 @@ from gaitsearch.interrupts import interruptible
 from gaitsearch.linalg.threads import single_threaded_blas
 from gaitsearch.optimization.certified import Infeasible, optimize
 from gaitsearch.checks import nonnegative_lam as check_lam
-from gaitsearch.optimization.segment_optimum import (NotConverged, discrete_optimum, round_off,
-                                                     estimate as _estimate)
+from gaitsearch.optimization.segment_optimum import (NotConverged, _control_of,
+                                                     _discrete_solution, discrete_optimum,
+                                                     round_off, estimate as _estimate)
 from gaitsearch.weak.segment.basis import P_MIN
 from gaitsearch.weak.segment.forms import (SegmentDiscretisation, default_mesh, require_space,
                                            segment_spaces)
@@ -239,7 +241,7 @@ def continuum_optimum(lam, *, omega=OMEGA_PAPER, K=1, cost=0.5, amplitude=1.0, t
         if start is not None and spaces is not None:
             start = (_padded(start[0], spaces[1]), start[1], start[2])
         try:
-            sol, ctrl, vals = discrete_optimum(lam, dnodes, p, omega, K, cost, amplitude, start,
+            sol, space, F = _discrete_solution(lam, dnodes, p, omega, K, cost, amplitude, start,
                                                coupling, spaces)
         except Infeasible as exc:   # small lam: the cost is reached only near the l = 1 modes
             if p == p_max:
@@ -248,8 +250,10 @@ def continuum_optimum(lam, *, omega=OMEGA_PAPER, K=1, cost=0.5, amplitude=1.0, t
                                  cost=exc.cost, max_cost=exc.max_cost) from None
             continue
         coords = spaces is not None and p + 1 in nested
-        start = (((sol.x, spaces[1]) if coords else ctrl), sol.mu, sol.nu) \
-            if sol.amplitude_active and sol.nu > 0 else None
+        active = sol.amplitude_active and sol.nu > 0
+        # the control of a level is made when the next level starts from it, or returned
+        made = None if coords or not active else _control_of(lam, omega, space, F, sol.x)
+        start = (((sol.x, spaces[1]) if coords else made[0]), sol.mu, sol.nu) if active else None
         seq.append((p, sol.x.size, sol.value))
         P.append(sol.value)
         est = _estimate(np.diff(P), round_off(lam, P[-1]), lam, p, P) if len(P) >= 3 else None
@@ -263,6 +267,7 @@ def continuum_optimum(lam, *, omega=OMEGA_PAPER, K=1, cost=0.5, amplitude=1.0, t
                 tolerance_missed("P2", err, tol, P[-1] + tail, stacklevel=3, why=(
                     f"at lam = {lam:g} the p-refinement reached the round-off floor of the "
                     f"segment forms at p = {p}; tol >= {err / abs(P[-1] + tail):.2g} is met"))
+            ctrl, vals = made if made is not None else _control_of(lam, omega, space, F, sol.x)
             return ContinuumGait(
                 P2=P[-1] + tail, error_estimate=err, control=ctrl, P2_discrete=P[-1],
                 C2_mech=vals["C_mech"], C2_chem=vals["C_chem"], amplitude=vals["A"], lam=lam,
@@ -365,6 +370,13 @@ START_RTOL = 1e-3
 below this (:func:`_dual_start`)."""
 
 
+FIRST_SLOPE = -3.5
+"""The slope of ``log v'Cv`` against ``log mu`` assumed for the first secant step of
+:func:`_dual_start`: between the first multiplier and the one that meets the cost it is -3.2
+to -4.2 at lam = 1e2 .. 1e12 (measured), and with it the search takes 6 or 7 eigen-solves
+there, against 8 to 10 with a slope of -1."""
+
+
 def _top_pair(blocks, m):
     """``(lambda, k, v, v'C v)``: the largest eigenvalue of ``P_k - m C_k`` over the harmonics'
     Hermitian blocks, its harmonic k and unit eigenvector."""
@@ -372,16 +384,30 @@ def _top_pair(blocks, m):
     for k, (P, C) in enumerate(blocks):
         r = P.shape[0]
         N = P - m * C
-        if r <= 32:     # small: numpy's full decomposition has far less call overhead
+        if r <= 10:     # small: numpy's full decomposition has less call overhead (measured:
+            # equal at r = 10, half the subset driver's 15 us at r = 6, twice its 48 us at 31)
             w, V = np.linalg.eigh(N)
             w, v = w[-1], V[:, -1]
         else:
-            w, V = sla.eigh(N, subset_by_index=[r - 1, r - 1], check_finite=False)
-            w, v = w[0], V[:, 0]
+            w, v = _top_eigenpair(N)
         if best is None or w > best[0]:
             best = (float(w), k, v)
     w, k, v = best
     return w, k, v, float(np.vdot(v, blocks[k][1] @ v).real)
+
+
+def _top_eigenpair(N):
+    """The largest eigenvalue of the Hermitian N and its unit eigenvector: LAPACK's zheevr for
+    that one index, called as ``scipy.linalg.eigh(N, subset_by_index=[r - 1, r - 1])`` calls it
+    (lower triangle, optimal workspaces), without its checks."""
+    r = N.shape[0]
+    lwork, lrwork, liwork, info = sla.lapack.zheevr_lwork(r, lower=True)
+    w, V, m, _, info = sla.lapack.zheevr(N, compute_v=1, lower=True, range="I", il=r, iu=r,
+                                         lwork=int(lwork.real), lrwork=int(lrwork),
+                                         liwork=int(liwork), overwrite_a=True)
+    if info != 0 or m != 1:
+        raise np.linalg.LinAlgError(f"the top eigenpair was not found (info {info})")
+    return w[0], V[:, 0]
 
 
 def _dual_start(blocks, target, max_iter=40):
@@ -393,7 +419,8 @@ def _dual_start(blocks, target, max_iter=40):
     power of mu over many decades at large lam (mu from 1 to 4e3 in the normalised units of the
     QCQP at lam = 1e12), so the search is on ``f = log(v'Cv / target)`` against ``log mu``:
     secant steps from the first multiplier ``nu_0 / v_0'Cv_0`` (the zero of the tangent of the
-    top eigenvalue at mu = 0) until f changes sign, then Illinois steps on that bracket."""
+    top eigenvalue at mu = 0), the first with the slope :data:`FIRST_SLOPE`, until f changes
+    sign, then Illinois steps on that bracket."""
     nu0, _, _, cv0 = _top_pair(blocks, 0.0)
     if not (cv0 > target and nu0 > 0):
         return None
@@ -413,7 +440,7 @@ def _dual_start(blocks, target, max_iter=40):
         else:
             hi, moved = [x, f], -1
         if lo is None or hi is None:               # not bracketed yet: secant, at least x2
-            slope = (f - prev[1]) / (x - prev[0]) if prev is not None else -1.0
+            slope = (f - prev[1]) / (x - prev[0]) if prev is not None else FIRST_SLOPE
             step = -f / slope if slope < 0 else math.copysign(1.0, f)
             step = math.copysign(min(max(abs(step), math.log(2.0)), math.log(1e6)), f)
             prev, x = (x, f), x + step
