@@ -6,7 +6,7 @@ import numpy as np
 from _lib import lam, pct, sci, sig, table
 
 PAGE = "results/full-model-optimum.md"
-SHOWN_EPS = (0.05, 0.2, 0.5, 1.0, 1.4, 2.0, 2.8, 4.0)
+SHOWN_EPS = (0.05, 0.2, 0.5, 1.0, 1.4, 2.0, 2.8, 4.0, 5.6)
 
 
 def top_lam_row(ok, pick):
@@ -23,7 +23,6 @@ def values(data):
     t = data("full_model_optimum")
     s = data("full_model_optimum_summary")
     ok = t[t.status == "converged"]
-    max_eps = (data.meta("full_model_optimum").get("params") or {}).get("max_eps")
     lams = sorted(ok.lam.unique())
     star = ok.drop_duplicates("lam").set_index("lam").P2_star
     eps_rows = [e for e in sorted(ok.eps.unique()) if e in SHOWN_EPS]
@@ -44,15 +43,22 @@ def values(data):
     g_rows += [[sig(r.eps, 2), sig(r.exponent, 3)] + [sig(r[k], 3) for k in keys]
                for _, r in growth.iterrows()]
     thr = s[s.kind == "gain threshold"]
-    t_rows = [[lam(r.lam), "–" if np.isnan(r["eps_gain_0.01"]) else sig(r["eps_gain_0.01"], 2),
-               "–" if np.isnan(r["eps_gain_0.1"]) else sig(r["eps_gain_0.1"], 2),
-               sig(r.largest_eps, 2), _density_range(cell[(r.lam, r.largest_eps)])]
-              for _, r in thr.iterrows()]
+    ladder_top = max((data.meta("full_model_optimum").get("params") or {}).get("eps")
+                     or [float(t.eps.max())])
     ends = []
     for x in lams:
-        last = t[t.lam == x].iloc[-1]
-        ends.append(dict(lam=lam(x), eps=sig(last.eps, 2), status=last.status,
+        last = t[t.lam == x].sort_values("eps").iloc[-1]
+        end = ("beyond the ladder" if last.status == "converged" and last.eps >= ladder_top
+               else "the CPU budget" if last.status == "converged"
+               else f"{last.status} at {sig(last.eps, 2)}")
+        ends.append(dict(lam=lam(x), eps=sig(last.eps, 2), status=last.status, end=end,
                          reason=str(last.get("reason", ""))[:160]))
+    end_of = {x: e["end"] for x, e in zip(lams, ends)}
+    t_rows = [[lam(r.lam), "–" if np.isnan(r["eps_gain_0.01"]) else sig(r["eps_gain_0.01"], 2),
+               "–" if np.isnan(r["eps_gain_0.1"]) else sig(r["eps_gain_0.1"], 2),
+               sig(r.largest_eps, 2), _density_range(cell[(r.lam, r.largest_eps)]),
+               end_of[r.lam]]
+              for _, r in thr.iterrows()]
     st_rows = []
     for x in lams:
         for e in (0.05, 1.0, float(ok[ok.lam == x].eps.max())):
@@ -63,6 +69,15 @@ def values(data):
                             pct(r.chem_amplitude_share, 2), pct(r.chem_cost_share, 2),
                             sig(r.s_travelling, 2), sig(r.u_travelling, 2)])
     top = growth.iloc[-1] if len(growth) else None
+    top_eps = float(ok.eps.max())
+    top_rows = ok[ok.eps == top_eps]
+    all_top = all(e["end"] == "beyond the ladder" for e in ends)
+    budget = [e["lam"] for e in ends if e["end"] == "the CPU budget"]
+    g6 = ok[(ok.lam == ok.lam.max()) & (ok.ladder == "ladder")]
+    rho_1e6 = g6[g6.eps.isin([1.0, 2.0, float(g6.eps.max())])].sort_values("eps")
+    with_weak = g6[g6.weak_cost.notna()]
+    weak_row = with_weak[with_weak.eps == with_weak.eps.max()].iloc[0]
+    weak_none = g6[g6.weak_cost.isna()]
     ratio = ok[ok.eps == 1.0].set_index("lam")
     at1 = growth[growth.eps == 1.0]
     return dict(
@@ -72,7 +87,8 @@ def values(data):
                            + [rf"${tex_lam(a)} \to {tex_lam(b)}$" for a, b in pairs], g_rows),
         star_exp=sig(growth.P2_star_exponent.iloc[0], 3) if len(growth) else "–",
         threshold_table=table([r"$\lambda$", "gain 1 %", "gain 10 %", r"largest $\epsilon$",
-                               r"$\rho/\tilde\rho$ there (min to max)"], t_rows),
+                               r"$\rho/\tilde\rho$ there (min to max)",
+                               "what ends the ladder"], t_rows),
         structure_table=table([r"$\lambda$", r"$\epsilon$", r"$d_{50}/\lvert\kappa\rvert^{-1/2}$",
                                "chemical share of the amplitude", "chemical cost / cost",
                                r"travelling $s_1$", r"travelling $u_1$"], st_rows),
@@ -82,17 +98,23 @@ def values(data):
         ratio_hi=sig((ratio.V_eps2 / ratio.P2_star).max(), 3),
         n_lo=int(ok.dimension.min()), n_hi=int(ok.dimension.max()),
         kkt_max=sci(ok.kkt_residual.max(), 1), cost_err=sci(ok.cost_error.max(), 1),
-        cpu_1e6=sig(ok[(ok.lam == 1e6) & (ok.eps == 1.0)].cpu_s.iloc[0], 2)
-        if len(ok[(ok.lam == 1e6) & (ok.eps == 1.0)]) else "–",
+        cpu_1e6=_at(ok, 1e6, 1.0, "cpu_s"), it_1e6=_at(ok, 1e6, 1.0, "iterations"),
+        cpu_1e6_top=_at(ok, 1e6, float(top_lam_row(ok, max).eps), "cpu_s"),
+        it_1e6_top=_at(ok, 1e6, float(top_lam_row(ok, max).eps), "iterations"),
+        eps_all_top=sig(top_eps, 2), all_top=all_top, budget=", ".join(budget),
+        ladder_top=sig(ladder_top, 2),
+        rho_top_lo=sig(top_rows.rho_min.min(), 2),
+        rho_top_hi=sig(top_rows.rho_max.max(), 2),
+        rho1e6=", ".join(f"{sig(r.rho_min, 2)} to {sig(r.rho_max, 2)} at $\\epsilon = "
+                         f"{sig(r.eps, 2)}$" for r in rho_1e6.itertuples()),
         n_runs=len(ok),
         d50_lo_eps=sig(top_lam_row(ok, min).d50_over_layer, 2),
         d50_hi_eps=sig(top_lam_row(ok, max).d50_over_layer, 2),
         hi_eps=sig(top_lam_row(ok, max).eps, 2),
         chem_lo_eps=pct(top_lam_row(ok, min).chem_amplitude_share, 2),
         chem_hi_eps=pct(top_lam_row(ok, max).chem_amplitude_share, 2),
-        travel_max=sig(ok[ok.lam >= 1e3][["s_travelling", "u_travelling"]].abs().max().max(), 2),
-        max_eps=sig(max_eps, 2) if max_eps else None,
-        capped_all=all(e["status"] == "converged" for e in ends),
+        travel_max=sig(ok[ok.lam >= 1e4][["s_travelling", "u_travelling"]].abs().max().max(), 2),
+        travel_list="; ".join(_travel(ok[ok.lam == x], x) for x in lams if x < 1e4),
         exp_eps1=sig(at1.exponent.iloc[0], 3) if len(at1) else "–",
         gain_top_pct=pct(ratio.gain.loc[1e6] - 1, 3) if 1e6 in ratio.index else "–",
         est_max=sci(ok.error_estimate.max(), 1) if "error_estimate" in ok else "–",
@@ -100,10 +122,30 @@ def values(data):
         it_eps1=_range(ok[ok.eps == 1.0].iterations),
         it_top=_range(ok[ok.eps == ok.eps.max()].iterations),
         nt_eps1=_range(ok[ok.eps == 1.0].Nt), nt_top=_range(ok[ok.eps == ok.eps.max()].Nt),
-        weak_cost_top=sig(top_lam_row(ok, max).weak_cost, 3),
-        weak_amp_top=sig(top_lam_row(ok, max).weak_amplitude_at_cost, 2),
+        weak_cost_top=sig(weak_row.weak_cost, 3), weak_cost_eps=sig(weak_row.eps, 2),
+        weak_amp_top=sig(weak_row.weak_amplitude_at_cost, 2),
+        weak_none_eps=sig(weak_none.eps.min(), 2) if len(weak_none) else None,
         all_active=bool(ok.amplitude_active.astype(str).eq("True").all()),
     )
+
+
+def _travel(g, x):
+    """'from a at eps = e0 to b at e1 at lambda = x': the travelling fraction of s1 along the
+    ladder of one lambda."""
+    g = g.sort_values("eps")
+    lo, hi = g.iloc[0], g.iloc[-1]
+    return (rf"from {sig(lo.s_travelling, 2)} at $\epsilon = {sig(lo.eps, 2)}$ to "
+            rf"{sig(hi.s_travelling, 2)} at ${sig(hi.eps, 2)}$ at $\lambda = {tex_lam(x)}$")
+
+
+def _at(ok, lam_, eps, column):
+    """``column`` of the optimum at (lam_, eps): a count whole, else two digits; "–" where
+    there is none."""
+    r = ok[(ok.lam == lam_) & (ok.eps == eps)]
+    if not len(r):
+        return "–"
+    v = r[column].iloc[0]
+    return str(int(v)) if column == "iterations" else sig(v, 2)
 
 
 def _density_range(row):
@@ -111,7 +153,10 @@ def _density_range(row):
 
 
 def _range(values):
-    lo, hi = sig(values.min(), 2), sig(values.max(), 2)
+    """'a to b' of the values, two digits (counts whole)."""
+    whole = np.issubdtype(values.dtype, np.integer)
+    lo, hi = ((str(int(values.min())), str(int(values.max()))) if whole
+              else (sig(values.min(), 2), sig(values.max(), 2)))
     return lo if lo == hi else f"{lo} to {hi}"
 
 
