@@ -498,7 +498,7 @@ BENCHMARKS = [
               "against the Python climber); the difference of the two routes' optima.",
               compiled_small_rows),
     Benchmark("bench_fault_soak", "Faults injected into the command line",
-              "python benchmarks/bench_fault_soak.py --trials 6",
+              "python benchmarks/bench_fault_soak.py --trials 12 --seed 1",
               "Each trial injects one fault into one real command: SIGINT or SIGTERM to its "
               "process group at a random moment (imports included) of each long command, a "
               "damaged compiled-kernel cache file, a damaged gait file, a full disk, two runs "
