@@ -243,3 +243,21 @@ def test_large_amplitude_preconditioner_inverts_the_cyclic_implicit_euler_operat
         finally:
             newton.SWEEP_LOG_RANGE = old
     assert its[newton.SWEEP_LOG_RANGE] < its[math.inf] / 3, its
+
+
+def test_elements_are_cut_where_the_density_is_steep_and_the_estimate_holds():
+    """lambda = 1e6, eps = 2.65 (density 0.42 to 340, steep in the bulk where the continuum
+    optimum's elements are wide): the default tolerance cuts the steep elements, and its
+    error estimate bounds the error against a grid twice as fine in y and with 401 time
+    points (self-convergence; the reference's elements are cut twice as often)."""
+    from gaitsearch.full_model.elements import mesh_for
+    ctrl = gs.continuum_optimum(1e6).control
+    sol = None
+    for e in np.geomspace(0.5, 2.65, 6):
+        sol = P.periodic_state(ctrl, 1e6, e, start=sol)
+    assert sol.mesh.E > mesh_for(ctrl, 4, lam=1e6).E
+    counts = 2 * P.steep_splits(sol, mesh_for(ctrl, 4, lam=1e6))
+    fine = P.periodic_state(ctrl, 1e6, 2.65, start=sol,
+                            grid=(401, mesh_for(ctrl, 12, lam=1e6).refined(counts)))
+    err = max(abs(sol.mean_V / fine.mean_V - 1), abs(sol.cost / fine.cost - 1))
+    assert sol.rho_max > 300 and err <= sol.error_estimate <= P.DEFAULT_TOL

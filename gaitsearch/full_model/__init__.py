@@ -66,9 +66,10 @@ solve started from the level before, until two successive levels agree to ``tol`
 ``error_estimate`` (``benchmarks/bench_full_model_reference.py`` measures the true errors,
 far below it, against an independent Chebyshev-collocation reference with its own time
 integrator, ``tests/full_model_reference.py``).  At a large amplitude (a density range of
-hundreds) the error falls more slowly with p and more levels are solved: at lambda = 1e4 and
-eps = 6.4 (density from 0.2 to 460) the default tolerance takes degree 10 and about 1 s, a
-tolerance of 1e-5 degree 18 and about 9 s (``benchmarks/bench_full_model_amplitude.py``).
+hundreds) the density is steep in the bulk, where the control's elements can be wide: there
+the elements are cut where ``log r`` spreads by more than 1 over one
+(:func:`~gaitsearch.full_model.periodic.steep_splits`), and Nt, which then limits the
+accuracy, grows faster per level (``benchmarks/bench_full_model_amplitude.py``).
 
 *Controls* (:mod:`~gaitsearch.full_model.nodal_drive`): a Control or a SegmentControl, its
 complex harmonics of s1' and u1 at every element's own points (a SegmentControl by its own

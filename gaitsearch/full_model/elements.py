@@ -123,10 +123,20 @@ class ElementMesh:
     def split(self, m) -> "ElementMesh":
         """Each element cut into m equal ones (the same degree)."""
         m = integer("m", m, 1)
-        f = np.arange(m + 1) / m
-        a = self.d_start[:, None] + (self.d_end - self.d_start)[:, None] * f[None]
-        return ElementMesh(np.repeat(self.side, m), a[:, :-1].ravel(), a[:, 1:].ravel(), self.p,
-                           self.label + (f" split {m}" if m > 1 else ""))
+        return self.refined(np.full(self.E, m), f" split {m}" if m > 1 else "")
+
+    def refined(self, counts, label=" refined") -> "ElementMesh":
+        """Element e cut into ``counts[e]`` equal ones (the same degree)."""
+        counts = np.asarray(counts, dtype=int)
+        if counts.shape != (self.E,) or counts.min() < 1:
+            raise ValueError(f"counts must be {self.E} integers >= 1, got {counts!r}")
+        side, a, b = [], [], []
+        for e, m in enumerate(counts):
+            d = self.d_start[e] + (self.d_end[e] - self.d_start[e]) * np.arange(m + 1) / m
+            side += [self.side[e]] * m
+            a += list(d[:-1])
+            b += list(d[1:])
+        return ElementMesh(side, a, b, self.p, self.label + label)
 
     def interpolate(self, values, other: "ElementMesh") -> np.ndarray:
         """Node values (..., N) of this mesh at the nodes of ``other``, a mesh of the same

@@ -224,7 +224,7 @@ def optimize(basis, lam, eps, cost=0.5, amplitude=1.0, *, start=None, max_iter=2
         sigma0, weak_sol = _weak_state(space, xw, lam, eps, options)
     else:
         sigma0, weak_sol = _weak_state(space, xw, lam, eps, {**options, "tol": tol})
-        options = {**options, "grid": (weak_sol.grid[0], weak_sol.mesh.p)}
+        options = {**options, "grid": (weak_sol.grid[0], weak_sol.mesh)}
     unscaled = weak_sol if sigma0 == 1.0 else None
     try:
         scale, scaled = _at_cost(space.control(xw), lam, eps, cost, weak_sol, options, sigma0)
@@ -261,11 +261,13 @@ def optimize(basis, lam, eps, cost=0.5, amplitude=1.0, *, start=None, max_iter=2
         except FullModelError as exc:
             unresolved = f"; the resolution check failed ({type(exc).__name__}: {exc})"
             break
-        Nt, p = options["grid"]
-        if check.grid[0] <= Nt and check.mesh.p <= p:
+        Nt, mesh = options["grid"]
+        if check.grid[0] <= Nt and check.mesh.p <= mesh.p and check.mesh.E <= mesh.E:
             estimate = check.error_estimate
             break
-        options = {**options, "grid": (max(Nt, check.grid[0]), max(p, check.mesh.p))}
+        finer = check.mesh if check.mesh.E > mesh.E else mesh      # elements cut where steep
+        options = {**options, "grid": (max(Nt, check.grid[0]),
+                                       finer.with_degree(max(mesh.p, check.mesh.p)))}
         weak_sol = periodic_state(space.control(sigma0 * xw), lam, eps, **options)
         unscaled = weak_sol if sigma0 == 1.0 else None
         if V_at_cost is not None:

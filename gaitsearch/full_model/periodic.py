@@ -9,6 +9,15 @@ cost.  Both discretisations converge exponentially (measured:
 and the finer one's far below it: the finer is returned, and the difference is its
 ``error_estimate`` (an upper bound where the convergence is monotone, as measured).  A given
 ``grid`` is solved as it is (no estimate).
+
+Where the density is steep, the degree alone converges slowly: at a density range of hundreds
+``log r`` spreads by 3 to 4 over elements of the continuum optimum's bulk (measured at lambda =
+1e4, eps = 4.5: the cost's error falls only 2.7 times per two degrees).  Each level therefore
+cuts the control's elements where ``log r`` spreads by more than :data:`SPLIT_LOG_RANGE`
+(:func:`steep_splits`, from the level before or the start; the cuts only grow), which restores
+the fast convergence in p (the same case: 9e-8 at degree 6 on 22 elements against 1.3e-5 at
+degree 12 on 12), and Nt then grows twice as fast per level (:func:`time_points`), the time
+resolution being the limit there.
 """
 from __future__ import annotations
 
@@ -35,6 +44,9 @@ DEFAULT_TOL = 1e-4
 P_START = 4
 P_STEP = 2
 MAX_LEVELS = 8
+#: an element is cut where log r spreads by more than this over it (:func:`steep_splits`)
+SPLIT_LOG_RANGE = 1.0
+MAX_SPLIT = 8
 CONTINUATION = (0.25, 0.5, 1.0)
 STEPS_FROM_START = 4
 FINITE_VOLUME_OPTIONS = {
@@ -172,19 +184,21 @@ def trigonometric_values(a, omega, t):
     return np.real(np.tensordot(e, A, axes=(1, 0)))
 
 
-def level(ctrl, eps, j):
+def level(ctrl, eps, j, refined=False):
     """``(Nt, p)`` of resolution level j: degree ``4 + 2 j``; time points for
     :func:`time_points` at that level."""
-    return time_points(ctrl, eps, j), P_START + P_STEP * j
+    return time_points(ctrl, eps, j, refined), P_START + P_STEP * j
 
 
-def time_points(ctrl, eps, j) -> int:
+def time_points(ctrl, eps, j, refined=False) -> int:
     """Nt (odd) at level j: ``K (5 a + 4 j b)`` points per period, a = max(1, 2 eps) and
     b = max(1, eps): more at large eps (the nonlinearity's harmonics), each level's increment
-    growing more slowly than the base (at large eps the degree in y, not Nt, limits the
-    accuracy)."""
+    growing more slowly than the base (on the control's elements the degree in y, not Nt,
+    limits the accuracy at large eps); ``K (5 a + 8 j b)`` on ``refined`` elements, where
+    the time resolution is the limit."""
     K = harmonics(ctrl)
-    n = int(math.ceil(K * (5 * max(1.0, 2.0 * eps) + 4 * j * max(1.0, eps))))
+    n = int(math.ceil(K * (5 * max(1.0, 2.0 * eps) + (8 if refined else 4) * j
+                           * max(1.0, eps))))
     return n + 1 - n % 2
 
 
@@ -308,13 +322,18 @@ def periodic_state(ctrl, lam, eps, *, tol=DEFAULT_TOL, grid=None, start=None,
         return _solution(st, X, it, kry, None, ((Nt, mesh.p),))
     j = first_level(tol)
     prev, levels, its, krys, est = None, [], 0, 0, math.inf
+    base = mesh_for(ctrl, P_START, lam=lam)
+    counts = (np.ones(base.E, dtype=int) if start is None
+              else steep_splits(start, base, eps / start.eps))
     for _ in range(MAX_LEVELS):
-        Nt, p = level(ctrl, eps, j)
-        st = SpaceTime(ctrl, lam, eps, mesh_for(ctrl, p, lam=lam), Nt)
+        Nt, p = level(ctrl, eps, j, refined=counts.max() > 1)
+        mesh = mesh_for(ctrl, p, lam=lam)
+        st = SpaceTime(ctrl, lam, eps, mesh.refined(counts) if counts.max() > 1 else mesh, Nt)
         X, it, kry = _solve(st, prev if prev is not None else start, opts)
         its, krys = its + it, krys + kry
         sol = _solution(st, X, its, krys, None, ())
         levels.append((Nt, p, sol.mean_V, sol.cost))
+        counts = np.maximum(counts, steep_splits(sol, base))
         if prev is not None:
             est = level_change(sol, prev)
             if est <= tol:
@@ -322,6 +341,27 @@ def periodic_state(ctrl, lam, eps, *, tol=DEFAULT_TOL, grid=None, start=None,
         prev, j = sol, next_level(j, start)
     raise PeriodicStateError(f"full model: {MAX_LEVELS} resolution levels did not agree to tol = "
                       f"{tol:g} (last change {est:.3g}) for eps = {eps:g}, lam = {lam:g}")
+
+
+def steep_splits(sol, base, scale=1.0) -> np.ndarray:
+    """Per element of ``base`` (the control's elements) the number of equal pieces to cut it
+    into where the density is steep: ``ceil(scale * range / SPLIT_LOG_RANGE)`` (at most
+    :data:`MAX_SPLIT`, at least 1), ``range`` the largest over the period of the spread of
+    ``log r`` over the element's nodes in ``sol`` (``scale``: the ratio of amplitudes where
+    ``sol`` is a start at another eps; log r is about linear in eps)."""
+    ell = np.log(sol.rho)
+    y = np.r_[sol.y, 0.5]
+    ell = np.concatenate([ell, ell[:, :1]], axis=1)             # the seam at both edges
+    ends = base.ends
+    counts = np.ones(base.E, dtype=int)
+    for e in range(base.E):
+        sel = (y >= ends[e] - 1e-14) & (y <= ends[e + 1] + 1e-14)
+        if sel.sum() < 2:
+            continue
+        part = ell[:, sel]
+        spread = float(np.max(part.max(axis=1) - part.min(axis=1)))
+        counts[e] = min(MAX_SPLIT, max(1, math.ceil(scale * spread / SPLIT_LOG_RANGE - 1e-9)))
+    return counts
 
 
 def level_change(sol, prev) -> float:
