@@ -236,3 +236,29 @@ def edge_layer_nodes(lam, h) -> np.ndarray:
         return np.zeros(0)
     n = int(math.floor(math.log2(h / (2.0 * delta)))) + 1
     return delta * 2.0 ** np.arange(n)
+
+
+#: an element is cut where log r spreads by more than this over it (:func:`steep_splits`)
+SPLIT_LOG_RANGE = 1.0
+MAX_SPLIT = 8
+
+
+def steep_splits(sol, base, scale=1.0) -> np.ndarray:
+    """Per element of ``base`` (the control's elements) the number of equal pieces to cut it
+    into where the density is steep: ``ceil(scale * range / SPLIT_LOG_RANGE)`` (at most
+    :data:`MAX_SPLIT`, at least 1), ``range`` the largest over the period of the spread of
+    ``log r`` over the element's nodes in ``sol`` (``scale``: the ratio of amplitudes where
+    ``sol`` is a start at another eps; log r is about linear in eps)."""
+    ell = np.log(sol.rho)
+    y = np.r_[sol.y, 0.5]
+    ell = np.concatenate([ell, ell[:, :1]], axis=1)             # the seam at both edges
+    ends = base.ends
+    counts = np.ones(base.E, dtype=int)
+    for e in range(base.E):
+        sel = (y >= ends[e] - 1e-14) & (y <= ends[e + 1] + 1e-14)
+        if sel.sum() < 2:
+            continue
+        part = ell[:, sel]
+        spread = float(np.max(part.max(axis=1) - part.min(axis=1)))
+        counts[e] = min(MAX_SPLIT, max(1, math.ceil(scale * spread / SPLIT_LOG_RANGE - 1e-9)))
+    return counts

@@ -13,11 +13,11 @@ and the finer one's far below it: the finer is returned, and the difference is i
 Where the density is steep, the degree alone converges slowly: at a density range of hundreds
 ``log r`` spreads by 3 to 4 over elements of the continuum optimum's bulk (measured at lambda =
 1e4, eps = 4.5: the cost's error falls only 2.7 times per two degrees).  Each level therefore
-cuts the control's elements where ``log r`` spreads by more than :data:`SPLIT_LOG_RANGE`
-(:func:`steep_splits`, from the level before or the start; the cuts only grow), which restores
-the fast convergence in p (the same case: 9e-8 at degree 6 on 22 elements against 1.3e-5 at
-degree 12 on 12), and Nt then grows twice as fast per level (:func:`time_points`), the time
-resolution being the limit there.
+cuts the control's elements where ``log r`` spreads by more than 1 over one (:func:`~gaitsearch.
+full_model.elements.steep_splits`, from the level before or the start; the cuts only grow),
+which restores the fast convergence in p (the same case: 9e-8 at degree 6 on 22 elements
+against 1.3e-5 at degree 12 on 12), and Nt then grows twice as fast per level
+(:func:`time_points`), the time resolution being the limit there.
 """
 from __future__ import annotations
 
@@ -31,7 +31,8 @@ from gaitsearch import memory
 from gaitsearch.checks import actuation_amplitude, integer, nonnegative_lam, positive_number
 from gaitsearch.controls.control import Control
 from gaitsearch.full_model import accuracy, galerkin
-from gaitsearch.full_model.elements import ElementMesh, element_count, mesh_for
+from gaitsearch.full_model.elements import (ElementMesh, element_count, mesh_for,
+                                           steep_splits)
 from gaitsearch.full_model.errors import FullModelError, PeriodicStateError, SolverError
 from gaitsearch.full_model.newton import MAX_ITERATIONS, NEWTON_TOL, SpaceTime, solve
 from gaitsearch.full_model.nodal_drive import check_control, harmonics, negated
@@ -44,9 +45,6 @@ DEFAULT_TOL = 1e-4
 P_START = 4
 P_STEP = 2
 MAX_LEVELS = 8
-#: an element is cut where log r spreads by more than this over it (:func:`steep_splits`)
-SPLIT_LOG_RANGE = 1.0
-MAX_SPLIT = 8
 CONTINUATION = (0.25, 0.5, 1.0)
 STEPS_FROM_START = 4
 FINITE_VOLUME_OPTIONS = {
@@ -341,27 +339,6 @@ def periodic_state(ctrl, lam, eps, *, tol=DEFAULT_TOL, grid=None, start=None,
         prev, j = sol, next_level(j, start)
     raise PeriodicStateError(f"full model: {MAX_LEVELS} resolution levels did not agree to tol = "
                       f"{tol:g} (last change {est:.3g}) for eps = {eps:g}, lam = {lam:g}")
-
-
-def steep_splits(sol, base, scale=1.0) -> np.ndarray:
-    """Per element of ``base`` (the control's elements) the number of equal pieces to cut it
-    into where the density is steep: ``ceil(scale * range / SPLIT_LOG_RANGE)`` (at most
-    :data:`MAX_SPLIT`, at least 1), ``range`` the largest over the period of the spread of
-    ``log r`` over the element's nodes in ``sol`` (``scale``: the ratio of amplitudes where
-    ``sol`` is a start at another eps; log r is about linear in eps)."""
-    ell = np.log(sol.rho)
-    y = np.r_[sol.y, 0.5]
-    ell = np.concatenate([ell, ell[:, :1]], axis=1)             # the seam at both edges
-    ends = base.ends
-    counts = np.ones(base.E, dtype=int)
-    for e in range(base.E):
-        sel = (y >= ends[e] - 1e-14) & (y <= ends[e + 1] + 1e-14)
-        if sel.sum() < 2:
-            continue
-        part = ell[:, sel]
-        spread = float(np.max(part.max(axis=1) - part.min(axis=1)))
-        counts[e] = min(MAX_SPLIT, max(1, math.ceil(scale * spread / SPLIT_LOG_RANGE - 1e-9)))
-    return counts
 
 
 def level_change(sol, prev) -> float:
