@@ -10,14 +10,11 @@ and the finer one's far below it: the finer is returned, and the difference is i
 ``error_estimate`` (an upper bound where the convergence is monotone, as measured).  A given
 ``grid`` is solved as it is (no estimate).
 
-Where the density is steep, the degree alone converges slowly: at a density range of hundreds
-``log r`` spreads by 3 to 4 over elements of the continuum optimum's bulk (measured at lambda =
-1e4, eps = 4.5: the cost's error falls only 2.7 times per two degrees).  Each level therefore
-cuts the control's elements where ``log r`` spreads by more than 1 over one (:func:`~gaitsearch.
-full_model.elements.steep_splits`, from the level before or the start; the cuts only grow),
-which restores the fast convergence in p (the same case: 9e-8 at degree 6 on 22 elements
-against 1.3e-5 at degree 12 on 12), and Nt then grows twice as fast per level
-(:func:`time_points`), the time resolution being the limit there.
+Where the density is steep (at lambda = 1e4, eps = 4.5 ``log r`` spreads by 3 to 4 over the
+continuum optimum's bulk elements, and the cost's error falls 2.7 times per two degrees) each
+level cuts the elements where ``log r`` spreads by more than 1 (:func:`~gaitsearch.full_model.
+elements.steep_splits`; 9e-8 at degree 6 on 22 elements against 1.3e-5 at degree 12 on 12),
+and Nt, then the limit, grows twice as fast per level (:func:`time_points`).
 """
 from __future__ import annotations
 
@@ -27,7 +24,7 @@ from typing import Optional, Union
 
 import numpy as np
 
-from gaitsearch import memory
+from gaitsearch import memory, progress
 from gaitsearch.checks import actuation_amplitude, integer, nonnegative_lam, positive_number
 from gaitsearch.controls.control import Control
 from gaitsearch.full_model import accuracy, galerkin
@@ -241,6 +238,7 @@ def check_grid(grid, ctrl, lam=0.0):
     return Nt, mesh
 
 
+@progress.reported("full_model.periodic_state", unit="step")
 @interruptible
 @single_threaded_blas
 def periodic_state(ctrl, lam, eps, *, tol=DEFAULT_TOL, grid=None, start=None,
@@ -253,6 +251,10 @@ def periodic_state(ctrl, lam, eps, *, tol=DEFAULT_TOL, grid=None, start=None,
     elements and Fourier collocation in t, the periodic state directly (Newton's method with
     preconditioned GMRES; :mod:`~gaitsearch.full_model.newton`), on one BLAS thread (its dense
     blocks are small: :mod:`gaitsearch.linalg.threads`).
+
+    The keyword ``progress`` (None: when stderr is a terminal; True; False) shows a bar of
+    the resolution levels (with the change between the last two against ``tol``) and of
+    Newton's steps (with the residual) (:mod:`gaitsearch.progress`).
 
     Parameters
     ----------
@@ -326,7 +328,10 @@ def periodic_state(ctrl, lam, eps, *, tol=DEFAULT_TOL, grid=None, start=None,
     for _ in range(MAX_LEVELS):
         Nt, p = level(ctrl, eps, j, refined=counts.max() > 1)
         mesh = mesh_for(ctrl, p, lam=lam)
-        st = SpaceTime(ctrl, lam, eps, mesh.refined(counts) if counts.max() > 1 else mesh, Nt)
+        mesh = mesh.refined(counts) if counts.max() > 1 else mesh
+        progress.stage(f"level {len(levels) + 1} (Nt = {Nt}, p = {p}, {mesh.E} elements"
+                       + (f"; change {est:.1e}, tol {tol:g})" if levels[1:] else ")"))
+        st = SpaceTime(ctrl, lam, eps, mesh, Nt)
         X, it, kry = _solve(st, prev if prev is not None else start, opts)
         its, krys = its + it, krys + kry
         sol = _solution(st, X, its, krys, None, ())
