@@ -9,8 +9,8 @@ estimates the time left: the bands of the quadratic forms, the blocks of the cer
 its steps (:func:`advance`, with what it has reached so far: the QCQP's residual, the
 continuum's degree and error estimate against its tolerance, the full model's resolution
 levels with their change against its tolerance, and Newton's steps with their residual).  An
-entry point called inside another shares the outer bar.  The command line passes
-``progress=False`` with ``--quiet``.
+entry point called inside another shares the outer bar: its steps count there, under the
+outer operation's stage.  The command line passes ``progress=False`` with ``--quiet``.
 """
 from __future__ import annotations
 
@@ -25,7 +25,7 @@ DELAY = 2.0
 MININTERVAL = 0.5
 """Seconds between two redraws at most."""
 
-_BAR = [None, ""]       # the bar of the operation running (or None) and its name
+_BAR = [None, "", 0]    # the bar of the operation running (or None), its name, nested calls
 
 
 def reported(name, unit="step"):
@@ -34,26 +34,33 @@ def reported(name, unit="step"):
     def wrap(fn):
         @functools.wraps(fn)
         def wrapper(*args, progress=None, **kwargs):
-            if _BAR[0] is not None or progress is False:
+            if _BAR[0] is not None:          # inside another: its steps count, its stages
+                _BAR[2] += 1                   # are the outer operation's own
+                try:
+                    return fn(*args, **kwargs)
+                finally:
+                    _BAR[2] -= 1
+            if progress is False:
                 return fn(*args, **kwargs)
             from tqdm import tqdm
             bar = tqdm(total=None, desc=name, unit=unit, delay=DELAY, leave=False,
                        file=sys.stderr, disable=None if progress is None else False,
                        dynamic_ncols=True, mininterval=MININTERVAL)
-            _BAR[:] = [bar, name]
+            _BAR[:] = [bar, name, 0]
             try:
                 return fn(*args, **kwargs)
             finally:
-                _BAR[:] = [None, ""]
+                _BAR[:] = [None, "", 0]
                 bar.close()
         return wrapper
     return wrap
 
 
 def stage(what, total=None):
-    """Start the stage ``what`` of the operation running, with ``total`` steps if known."""
+    """Start the stage ``what`` of the operation running, with ``total`` steps if known (not
+    inside an entry point called by another: the bar keeps the outer operation's stage)."""
     bar = _BAR[0]
-    if bar is not None:
+    if bar is not None and not _BAR[2]:
         bar.set_postfix_str("", refresh=False)
         bar.set_description_str(f"{_BAR[1]}: {what}", refresh=False)
         bar.reset(total=total)          # redraws (once the delay has passed)

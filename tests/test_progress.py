@@ -60,3 +60,18 @@ def test_the_full_models_periodic_state_shows_its_levels_and_newton_steps(no_del
     quiet = full_model.periodic_state(ctrl, 10.0, 0.3, progress=False)
     assert capsys.readouterr().err == ""
     assert quiet.mean_V == shown.mean_V
+
+
+def test_a_nested_entry_point_counts_under_the_outer_stage(no_delay, capsys):
+    """full_model.optimize's solves: the periodic state's Newton steps count on the outer bar,
+    whose stage stays the outer operation's (not the inner one's resolution level)."""
+    from gaitsearch import full_model
+
+    @progress.reported("outer")
+    def outer():
+        progress.stage("my stage")
+        return full_model.periodic_state(gs.limits.travelling_wave(), 10.0, 0.3)
+
+    outer(progress=True)
+    err = capsys.readouterr().err
+    assert "outer: my stage" in err and "residual=" in err and "level" not in err
