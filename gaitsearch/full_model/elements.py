@@ -123,10 +123,20 @@ class ElementMesh:
     def split(self, m) -> "ElementMesh":
         """Each element cut into m equal ones (the same degree)."""
         m = integer("m", m, 1)
-        f = np.arange(m + 1) / m
-        a = self.d_start[:, None] + (self.d_end - self.d_start)[:, None] * f[None]
-        return ElementMesh(np.repeat(self.side, m), a[:, :-1].ravel(), a[:, 1:].ravel(), self.p,
-                           self.label + (f" split {m}" if m > 1 else ""))
+        return self.refined(np.full(self.E, m), f" split {m}" if m > 1 else "")
+
+    def refined(self, counts, label=" refined") -> "ElementMesh":
+        """Element e cut into ``counts[e]`` equal ones (the same degree)."""
+        counts = np.asarray(counts, dtype=int)
+        if counts.shape != (self.E,) or counts.min() < 1:
+            raise ValueError(f"counts must be {self.E} integers >= 1, got {counts!r}")
+        side, a, b = [], [], []
+        for e, m in enumerate(counts):
+            d = self.d_start[e] + (self.d_end[e] - self.d_start[e]) * np.arange(m + 1) / m
+            side += [self.side[e]] * m
+            a += list(d[:-1])
+            b += list(d[1:])
+        return ElementMesh(side, a, b, self.p, self.label + label)
 
     def interpolate(self, values, other: "ElementMesh") -> np.ndarray:
         """Node values (..., N) of this mesh at the nodes of ``other``, a mesh of the same
@@ -226,3 +236,29 @@ def edge_layer_nodes(lam, h) -> np.ndarray:
         return np.zeros(0)
     n = int(math.floor(math.log2(h / (2.0 * delta)))) + 1
     return delta * 2.0 ** np.arange(n)
+
+
+#: an element is cut where log r spreads by more than this over it (:func:`steep_splits`)
+SPLIT_LOG_RANGE = 1.0
+MAX_SPLIT = 8
+
+
+def steep_splits(sol, base, scale=1.0) -> np.ndarray:
+    """Per element of ``base`` (the control's elements) the number of equal pieces to cut it
+    into where the density is steep: ``ceil(scale * range / SPLIT_LOG_RANGE)`` (at most
+    :data:`MAX_SPLIT`, at least 1), ``range`` the largest over the period of the spread of
+    ``log r`` over the element's nodes in ``sol`` (``scale``: the ratio of amplitudes where
+    ``sol`` is a start at another eps; log r is about linear in eps)."""
+    ell = np.log(sol.rho)
+    y = np.r_[sol.y, 0.5]
+    ell = np.concatenate([ell, ell[:, :1]], axis=1)             # the seam at both edges
+    ends = base.ends
+    counts = np.ones(base.E, dtype=int)
+    for e in range(base.E):
+        sel = (y >= ends[e] - 1e-14) & (y <= ends[e + 1] + 1e-14)
+        if sel.sum() < 2:
+            continue
+        part = ell[:, sel]
+        spread = float(np.max(part.max(axis=1) - part.min(axis=1)))
+        counts[e] = min(MAX_SPLIT, max(1, math.ceil(scale * spread / SPLIT_LOG_RANGE - 1e-9)))
+    return counts
