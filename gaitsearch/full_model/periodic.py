@@ -9,6 +9,12 @@ cost.  Both discretisations converge exponentially (measured:
 and the finer one's far below it: the finer is returned, and the difference is its
 ``error_estimate`` (an upper bound where the convergence is monotone, as measured).  A given
 ``grid`` is solved as it is (no estimate).
+
+Where the density is steep (at lambda = 1e4, eps = 4.5 ``log r`` spreads by 3 to 4 over the
+continuum optimum's bulk elements, and the cost's error falls 2.7 times per two degrees) each
+level cuts the elements where ``log r`` spreads by more than 1 (:func:`~gaitsearch.full_model.
+elements.steep_splits`; 9e-8 at degree 6 on 22 elements against 1.3e-5 at degree 12 on 12),
+and Nt, then the limit, grows twice as fast per level (:func:`time_points`).
 """
 from __future__ import annotations
 
@@ -22,7 +28,8 @@ from gaitsearch import memory, progress
 from gaitsearch.checks import actuation_amplitude, integer, nonnegative_lam, positive_number
 from gaitsearch.controls.control import Control
 from gaitsearch.full_model import accuracy, galerkin
-from gaitsearch.full_model.elements import ElementMesh, element_count, mesh_for
+from gaitsearch.full_model.elements import (ElementMesh, element_count, mesh_for,
+                                           steep_splits)
 from gaitsearch.full_model.errors import FullModelError, PeriodicStateError, SolverError
 from gaitsearch.full_model.newton import MAX_ITERATIONS, NEWTON_TOL, SpaceTime, solve
 from gaitsearch.full_model.nodal_drive import check_control, harmonics, negated
@@ -172,19 +179,21 @@ def trigonometric_values(a, omega, t):
     return np.real(np.tensordot(e, A, axes=(1, 0)))
 
 
-def level(ctrl, eps, j):
+def level(ctrl, eps, j, refined=False):
     """``(Nt, p)`` of resolution level j: degree ``4 + 2 j``; time points for
     :func:`time_points` at that level."""
-    return time_points(ctrl, eps, j), P_START + P_STEP * j
+    return time_points(ctrl, eps, j, refined), P_START + P_STEP * j
 
 
-def time_points(ctrl, eps, j) -> int:
+def time_points(ctrl, eps, j, refined=False) -> int:
     """Nt (odd) at level j: ``K (5 a + 4 j b)`` points per period, a = max(1, 2 eps) and
     b = max(1, eps): more at large eps (the nonlinearity's harmonics), each level's increment
-    growing more slowly than the base (at large eps the degree in y, not Nt, limits the
-    accuracy)."""
+    growing more slowly than the base (on the control's elements the degree in y, not Nt,
+    limits the accuracy at large eps); ``K (5 a + 8 j b)`` on ``refined`` elements, where
+    the time resolution is the limit."""
     K = harmonics(ctrl)
-    n = int(math.ceil(K * (5 * max(1.0, 2.0 * eps) + 4 * j * max(1.0, eps))))
+    n = int(math.ceil(K * (5 * max(1.0, 2.0 * eps) + (8 if refined else 4) * j
+                           * max(1.0, eps))))
     return n + 1 - n % 2
 
 
@@ -313,15 +322,21 @@ def periodic_state(ctrl, lam, eps, *, tol=DEFAULT_TOL, grid=None, start=None,
         return _solution(st, X, it, kry, None, ((Nt, mesh.p),))
     j = first_level(tol)
     prev, levels, its, krys, est = None, [], 0, 0, math.inf
+    base = mesh_for(ctrl, P_START, lam=lam)
+    counts = (np.ones(base.E, dtype=int) if start is None
+              else steep_splits(start, base, eps / start.eps))
     for _ in range(MAX_LEVELS):
-        Nt, p = level(ctrl, eps, j)
-        progress.stage(f"level {len(levels) + 1} (Nt = {Nt}, p = {p}"
+        Nt, p = level(ctrl, eps, j, refined=counts.max() > 1)
+        mesh = mesh_for(ctrl, p, lam=lam)
+        mesh = mesh.refined(counts) if counts.max() > 1 else mesh
+        progress.stage(f"level {len(levels) + 1} (Nt = {Nt}, p = {p}, {mesh.E} elements"
                        + (f"; change {est:.1e}, tol {tol:g})" if levels[1:] else ")"))
-        st = SpaceTime(ctrl, lam, eps, mesh_for(ctrl, p, lam=lam), Nt)
+        st = SpaceTime(ctrl, lam, eps, mesh, Nt)
         X, it, kry = _solve(st, prev if prev is not None else start, opts)
         its, krys = its + it, krys + kry
         sol = _solution(st, X, its, krys, None, ())
         levels.append((Nt, p, sol.mean_V, sol.cost))
+        counts = np.maximum(counts, steep_splits(sol, base))
         if prev is not None:
             est = level_change(sol, prev)
             if est <= tol:
