@@ -10,7 +10,9 @@ its steps (:func:`advance`, with what it has reached so far: the QCQP's residual
 continuum's degree and error estimate against its tolerance, the full model's resolution
 levels with their change against its tolerance, and Newton's steps with their residual).  An
 entry point called inside another shares the outer bar: its steps count there, under the
-outer operation's stage.  The command line passes ``progress=False`` with ``--quiet``.
+outer operation's stage, unless that stage has a total (its own steps are then what the
+estimate counts: the full-model optimum's SQP iterations), when they only show what they
+reached.  The command line passes ``progress=False`` with ``--quiet``.
 """
 from __future__ import annotations
 
@@ -67,9 +69,14 @@ def stage(what, total=None):
 
 
 def advance(n=1, **reached):
-    """``n`` steps of the stage done; ``reached`` (name: value) is shown after the bar."""
+    """``n`` steps of the stage done; ``reached`` (name: value) is shown after the bar.  The
+    steps of an entry point called inside another do not count against an outer stage with
+    a total (module docstring)."""
     bar = _BAR[0]
     if bar is not None:
         if reached:
             bar.set_postfix(reached, refresh=False)
-        bar.update(n)
+        if _BAR[2] and bar.total is not None:
+            bar.refresh()
+        else:
+            bar.update(n)

@@ -75,3 +75,33 @@ def test_a_nested_entry_point_counts_under_the_outer_stage(no_delay, capsys):
     outer(progress=True)
     err = capsys.readouterr().err
     assert "outer: my stage" in err and "residual=" in err and "level" not in err
+
+
+def test_steps_of_a_nested_entry_point_do_not_count_against_an_outer_total(no_delay, capsys):
+    """Under an outer stage with a total, only the outer steps count (the estimate is theirs);
+    the nested periodic state's Newton steps still show what they reached."""
+    from gaitsearch import full_model
+
+    @progress.reported("outer")
+    def outer():
+        progress.stage("rungs", total=2)
+        for _ in range(2):
+            full_model.periodic_state(gs.limits.travelling_wave(), 10.0, 0.3)
+            progress.advance(rung="done")
+        return progress._BAR[0].n, progress._BAR[0].total
+
+    assert outer(progress=True) == (2, 2)
+    err = capsys.readouterr().err
+    assert "outer: rungs" in err and "residual=" in err and "2/2" in err
+
+
+def test_the_full_model_optimum_counts_its_sqp_iterations(no_delay, capsys):
+    """full_model.optimize: a stage of SQP iterations with max_iter as its total, each with its
+    optimality; the result unchanged with progress=False."""
+    from gaitsearch import full_model
+    shown = full_model.optimize(gs.Basis(L=2), 10.0, 0.3, progress=True)
+    err = capsys.readouterr().err
+    assert "full_model.optimize: SQP iterations (at most)" in err and "optimality=" in err
+    quiet = full_model.optimize(gs.Basis(L=2), 10.0, 0.3, progress=False)
+    assert capsys.readouterr().err == ""
+    assert quiet.mean_V == shown.mean_V

@@ -44,6 +44,7 @@ import numpy as np
 from scipy.optimize import LinearConstraint, NonlinearConstraint, minimize
 from scipy.sparse.linalg import LinearOperator
 
+from gaitsearch import progress
 from gaitsearch.full_model.errors import FullModelError, SolverError
 from gaitsearch.full_model.newton import MAX_ITERATIONS
 from gaitsearch.full_model.periodic import periodic_state
@@ -256,10 +257,16 @@ def newton_constr(prob, x0, cost, amplitude, active, gauge, max_iter, gtol):
                                        hess=lambda y, v: v[0] * SAS))
     con.append(LinearConstraint((S @ gauge)[None, :], 0.0, 0.0))
     y0 = Sinv @ x0
+
+    def iteration(xk, state):
+        progress.advance(optimality=f"{state.optimality:.1e}")
+
+    progress.stage("SQP iterations (at most)", total=max_iter)
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", UserWarning)
             res = minimize(f, y0, jac=g, hess=hess_f, method="trust-constr", constraints=con,
+                           callback=iteration,
                            options=dict(maxiter=max_iter, gtol=gtol, xtol=1e-12,
                                         initial_tr_radius=0.05 * np.linalg.norm(y0)))
     except RejectedIterate as exc:
