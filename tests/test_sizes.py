@@ -124,3 +124,26 @@ def test_a_sweep_grid_too_large_is_refused_before_its_tasks_are_listed(small_bud
     rc = cli.main(["sweep", str(path), "--out", str(tmp_path / "w"), "--dry-run"])
     err = capsys.readouterr().err
     assert rc == cli.EXIT_USAGE and "a sweep of 100000000 tasks" in err and err.count("\n") == 1
+
+
+def test_a_sweep_task_too_large_is_refused_when_the_spec_is_read(small_budget, capsys, tmp_path):
+    """Under a 1 GB budget: an optimize task on Basis(L=2000) (16000 coefficients: its dense
+    forms 2 GB) and an evaluate task on L = 10^7 (its coefficient table 32 GB) are refused
+    with the task named, before anything runs; an evaluate task on L = 2000 (no forms) is not."""
+    from gaitsearch.sweep.spec import load_spec
+    assert gs.Basis(L=2000).size == 16000
+    with pytest.raises(memory.MemoryBudgetError,
+                       match=r"grid, task 0 \(L = 2000, K = 1\): the quadratic forms"):
+        load_spec({"grid": {"kind": "optimize", "lam": 1.0, "L": 2000}})
+    with pytest.raises(memory.MemoryBudgetError, match=r"task 0 \(L = 10000000, K = 1\): the "
+                                                       r"coefficient table"):
+        load_spec({"grid": {"kind": "evaluate", "control": "travelling_wave", "lam": 1.0,
+                            "L": 10**7}})
+    assert len(load_spec({"grid": {"kind": "evaluate", "control": "travelling_wave",
+                                   "lam": 1.0, "L": 2000}}).tasks) == 1
+    path = tmp_path / "big.toml"
+    path.write_text("[grid]\nkind = 'optimize'\nlam = [1.0, 2.0]\nL = 2000\n")
+    rc = cli.main(["sweep", str(path), "--out", str(tmp_path / "w")])
+    err = capsys.readouterr().err
+    assert rc == cli.EXIT_USAGE and "the quadratic forms of 16000" in err and err.count("\n") == 1
+    assert not (tmp_path / "w").exists()

@@ -291,7 +291,26 @@ def normalise_task(raw, where, index, base, hashes):
     {"evaluate": _evaluate_keys, "optimize": _optimize_keys, "search": _search_keys}[kind](t)
     if kind in TASK_FUNCTIONS:
         _options(t, TASK_FUNCTIONS[kind])
+    _require_memory(t)
     return t.out
+
+
+def _require_memory(t):
+    """A task whose Fourier basis, or the quadratic forms an optimize or search task assembles
+    on it, would not fit the memory budget is refused when the spec is read (the estimates
+    :class:`Basis` and :func:`gaitsearch.weak.forms.quadratic_forms` check before they
+    allocate), not in every task of the run.  A segment basis checks its own size when built;
+    a coupled task's forms are on its drive basis and are checked when assembled."""
+    if "segment_p" in t.out:
+        return
+    n, K = Basis(**{k: t.out[k] for k in BASIS_KEYS}).size, t.out["K"]
+    task = f"{t.where}, task {t.index} (L = {t.out['L']}, K = {K})"
+    memory.require(f"{task}: the coefficient table of {n} coefficients",
+                   memory.table_bytes(n), "use a smaller L or K")
+    if t.out["kind"] in ("optimize", "search") and "phi" not in t.out:
+        solver = t.out.get("options", {}).get("solver", "spectral")
+        memory.require(f"{task}: the quadratic forms of {n} coefficients",
+                       memory.forms_bytes(n, K, solver), "use a smaller L or K")
 
 
 def _control_basis(t, base, hashes):
