@@ -76,7 +76,4 @@ def advance(n=1, **reached):
     if bar is not None:
         if reached:
             bar.set_postfix(reached, refresh=False)
-        if _BAR[2] and bar.total is not None:
-            bar.refresh()
-        else:
-            bar.update(n)
+        bar.update(0 if _BAR[2] and bar.total is not None else n)   # redrawn at its interval

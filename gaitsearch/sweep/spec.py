@@ -236,6 +236,7 @@ class _Task:
 
     def __init__(self, raw, where, index):
         self.raw, self.where, self.index, self.out = raw, where, index, {}
+        self.basis = None       # the checked Fourier basis (None for a segment basis)
 
     def fail(self, key, msg):
         value = self.raw.get(key, "<missing>")
@@ -301,9 +302,9 @@ def _require_memory(t):
     :class:`Basis` and :func:`gaitsearch.weak.forms.quadratic_forms` check before they
     allocate), not in every task of the run.  A segment basis checks its own size when built;
     a coupled task's forms are on its drive basis and are checked when assembled."""
-    if "segment_p" in t.out:
+    if t.basis is None:
         return
-    n, K = Basis(**{k: t.out[k] for k in BASIS_KEYS}).size, t.out["K"]
+    n, K = t.basis.size, t.basis.K
     task = f"{t.where}, task {t.index} (L = {t.out['L']}, K = {K})"
     memory.require(f"{task}: the coefficient table of {n} coefficients",
                    memory.table_bytes(n), "use a smaller L or K")
@@ -350,7 +351,7 @@ def _basis_keys(t, control_basis):
             t.fail(key, "fields must be 'su', 's' or 'u'")
         t.out[key] = float(value) if key == "omega" else value
     try:
-        Basis(**{k: t.out[k] for k in BASIS_KEYS})
+        t.basis = Basis(**{k: t.out[k] for k in BASIS_KEYS})
     except (TypeError, ValueError) as e:
         bad = next((k for k in BASIS_KEYS if k in str(e).split()[0]), "L")
         t.fail(bad, str(e))
