@@ -261,3 +261,60 @@ def test_elements_are_cut_where_the_density_is_steep_and_the_estimate_holds():
                             grid=(401, mesh_for(ctrl, 12, lam=1e6).refined(counts)))
     err = max(abs(sol.mean_V / fine.mean_V - 1), abs(sol.cost / fine.cost - 1))
     assert sol.rho_max > 300 and err <= sol.error_estimate <= P.DEFAULT_TOL
+
+
+def _with_reuse(flag, fn):
+    from gaitsearch.full_model import newton
+    old = newton.REUSE
+    newton.REUSE = flag
+    try:
+        return fn()
+    finally:
+        newton.REUSE = old
+
+
+def test_a_kept_factorisation_changes_nothing_but_the_cost(edge):
+    """At a large amplitude (eps = 2.5, the sweep preconditioner): Newton keeping its
+    factorisation reaches the state of Newton factoring at every iteration to its tolerance,
+    with fewer factorisations; a solve started from that state on its grid, and the adjoint
+    gradient of the result, reuse it (none built) and agree with fresh factorisations."""
+    grid = (31, 8)
+    fresh = _with_reuse(False, lambda: P.periodic_state(edge, 1e4, 2.5, grid=grid))
+    kept = P.periodic_state(edge, 1e4, 2.5, grid=grid)
+    assert kept.factorization.kind == "sweep"
+    assert fresh.factorizations == fresh.iterations
+    assert kept.factorizations < fresh.factorizations / 2
+    assert kept.mean_V == pytest.approx(fresh.mean_V, rel=1e-11)
+    assert kept.cost == pytest.approx(fresh.cost, rel=1e-11)
+    np.testing.assert_allclose(kept.rho, fresh.rho, rtol=1e-10)
+    Sa = solution_gradient(kept)
+    Sb = _with_reuse(False, lambda: solution_gradient(kept))
+    assert Sa.factorizations == 0 and Sb.factorizations == 1
+    for f in ("V", "cost"):
+        g, h = Sa.coefficient_gradient(f), Sb.coefficient_gradient(f)
+        assert np.abs(g - h).max() <= 1e-8 * np.abs(h).max()
+    near = SegmentControl(edge.disc, edge.lam, edge.omega, edge.coefs * (1 + 1e-4))
+    a = P.periodic_state(near, 1e4, 2.5, grid=grid, start=kept)
+    b = _with_reuse(False, lambda: P.periodic_state(near, 1e4, 2.5, grid=grid, start=kept))
+    assert a.factorizations == 0 and a.factorization is kept.factorization
+    assert a.mean_V == pytest.approx(b.mean_V, rel=1e-11)
+    assert a.cost == pytest.approx(b.cost, rel=1e-11)
+
+
+def test_a_factorisation_serves_only_its_own_grid_and_is_released_when_old(edge):
+    """A solution's factorisation is not taken on another grid; beyond the most recently used
+    KEPT_FACTORIZATIONS it is released (and a pickled solution carries none): the next solve
+    from it factors afresh and reaches the same state."""
+    import pickle
+    from gaitsearch.full_model import newton
+    sol = P.periodic_state(edge, 1e4, 0.5, grid=(13, 8))
+    other = P.periodic_state(edge, 1e4, 0.5, grid=(15, 8), start=sol)
+    assert other.factorizations >= 1 and other.factorization is not sol.factorization
+    again = pickle.loads(pickle.dumps(sol))
+    assert not again.factorization.alive and sol.factorization.alive
+    for _ in range(newton.KEPT_FACTORIZATIONS):
+        P.periodic_state(edge, 1e4, 0.5, grid=(13, 6))
+    assert not sol.factorization.alive
+    redo = P.periodic_state(edge, 1e4, 0.5, grid=(13, 8), start=sol)
+    assert redo.factorizations >= 1
+    assert redo.mean_V == pytest.approx(sol.mean_V, rel=1e-11)

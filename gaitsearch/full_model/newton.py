@@ -46,10 +46,30 @@ preconditioned one, which measures the distance to the solution where the stiff 
 rows dominate the residual).  It stops when the update is below
 ``newton_tol`` relative to the state (v and V separately), or when it has stagnated below
 1e-8 relative for two iterations (round-off at its floor).
+
+*Keeping the factorisation.*  A factorised preconditioner (:class:`Factorization`) is kept
+across Newton iterations, and passed from a solution to the solves started from it on its grid
+(``start=``) and to its adjoint gradient (:mod:`~gaitsearch.full_model.periodic_adjoint`), as
+long as it serves: the Newton matrix is exact at every iterate (only GMRES's speed depends on
+the preconditioner), so a preconditioner of a nearby state changes the result only within the
+solve's tolerance.  The first GMRES solve with a factorisation sets its rate (iterations per
+decade of residual reduction, separately for the Newton steps and the transposed adjoint
+solves); every later solve adds the iterations it took beyond that rate to the
+factorisation's excess, and once the excess exceeds what a factorisation costs
+(:data:`FACTOR_COST`, in GMRES iterations) it is rebuilt at the current iterate: the
+iterations lost to a stale factorisation stay about the cost of a fresh one.  It is also
+rebuilt after a Newton step that reduced the residual's norm by less than
+:data:`REUSE_CONTRACTION` (far from the solution, where the state moves most).  With the sweep
+a factorisation costs 20 to 50 GMRES iterations (its period map is N sweeps), so at a large
+amplitude it is most of a solve started near its solution; the averaged Jacobian's, 3 to 5.
+Only the :data:`KEPT_FACTORIZATIONS` most recently used factorisations are kept alive (a
+stored solution keeps its handle, not the memory).
 """
 from __future__ import annotations
 
 import math
+import threading
+from collections import OrderedDict
 
 import numpy as np
 
@@ -83,6 +103,17 @@ SWEEP_LOG_RANGE = 1.5
 SWEEP_LOG_RANGE_SLOW = 4.5
 SWEEP_LAM_T = 100.0
 SWEEP_MIN_LAM_T = 3.0
+#: a factorisation costs about this many preconditioned GMRES iterations (measured: the sweep
+#: 18 to 50 at N = 176 .. 360, Nt = 73 .. 167; the averaged Jacobian 3 to 5): it is rebuilt
+#: once the GMRES iterations it cost beyond those at its own first rate add up to that
+#: (module docstring); REUSE = False factors afresh at every Newton iteration and adjoint
+REUSE = True
+FACTOR_COST = {"sweep": 20.0, "averaged": 3.0}
+#: ... and when a Newton step reduced the residual's norm by less than this
+REUSE_CONTRACTION = 0.5
+#: factorisations kept alive for reuse (the most recently used; older ones are released and
+#: rebuilt where asked for again): bounds the memory that stored solutions hold
+KEPT_FACTORIZATIONS = 8
 
 
 def uses_sweep(lam_T, log_range) -> bool:
@@ -90,6 +121,65 @@ def uses_sweep(lam_T, log_range) -> bool:
     if lam_T >= SWEEP_LAM_T:
         return log_range > SWEEP_LOG_RANGE
     return lam_T >= SWEEP_MIN_LAM_T and log_range > max(SWEEP_LOG_RANGE, SWEEP_LOG_RANGE_SLOW)
+
+
+class Factorization:
+    """A factorised preconditioner of the Newton matrix (module docstring), at the blocks of
+    one state, on one grid.
+
+    Attributes
+    ----------
+    kind : str
+        ``"sweep"`` (:class:`~gaitsearch.full_model.sweep.PeriodicSweep`) or ``"averaged"``
+        (the time-averaged Jacobian's frequency blocks, :mod:`~gaitsearch.full_model.
+        precondition`).
+    signature : tuple
+        The grid, lambda and bordering it fits (:meth:`SpaceTime.signature`): it serves any
+        state and control on that grid, as a preconditioner.
+    eps : float
+        The amplitude of the state it was built at.
+    rate : dict
+        GMRES iterations per decade of residual reduction in the first solve with it, of the
+        Newton steps (key False) and of the adjoint (True); None before.
+    excess : float
+        GMRES iterations spent beyond that rate in the solves since (module docstring).
+    alive : bool
+        False once released (only the :data:`KEPT_FACTORIZATIONS` most recently used are
+        kept; a pickled copy has none): it is then rebuilt where asked for.
+    """
+
+    def __init__(self, kind, data, signature, eps):
+        self.kind, self.data, self.signature, self.eps = kind, data, signature, float(eps)
+        self.rate = {False: None, True: None}
+        self.excess = 0.0
+
+    @property
+    def alive(self) -> bool:
+        return self.data is not None
+
+    def release(self):
+        self.data = None
+
+    def __getstate__(self):
+        return {**self.__dict__, "data": None}
+
+    def __repr__(self):
+        return (f"Factorization({self.kind}, Nt={self.signature[0]}, N={self.signature[1]}, "
+                f"eps={self.eps:g}{'' if self.alive else ', released'})")
+
+
+_kept: "OrderedDict[int, Factorization]" = OrderedDict()
+_kept_lock = threading.Lock()
+
+
+def _keep(f: Factorization):
+    """Mark f as the most recently used; release the least recently used beyond
+    :data:`KEPT_FACTORIZATIONS`."""
+    with _kept_lock:
+        _kept[id(f)] = f
+        _kept.move_to_end(id(f))
+        while len(_kept) > max(KEPT_FACTORIZATIONS, 1):
+            _kept.popitem(last=False)[1].release()
 
 
 class SpaceTime:
@@ -127,8 +217,8 @@ class SpaceTime:
         self.b = np.empty((Nt, E, P1))
         self.c = np.empty((Nt, 2, P1))
         self.d = np.empty(Nt)
-        self._factors = None
-        self._sweep = None
+        self.pre = None                 # the Factorization psolve uses
+        self.factorizations = 0         # built by this SpaceTime
         self.log_range = 0.0
         self.border_row = np.tile(self.W, (Nt, 1))      # d R_mu / d v_n, times Nt
 
@@ -205,17 +295,34 @@ class SpaceTime:
         return np.concatenate(out)
 
     # --- preconditioner -----------------------------------------------------------------
-    def factor(self):
-        """Factor the preconditioner at the blocks of the last :meth:`terms`: the cyclic
-        implicit-Euler sweep with every time point's Jacobian (:mod:`~gaitsearch.full_model.
-        sweep`) where the turnover is fast and the density's log range large
-        (:func:`uses_sweep`), else the time-averaged Jacobian (:mod:`~gaitsearch.full_model.
-        precondition`)."""
+    def signature(self) -> tuple:
+        """What a :class:`Factorization` must fit to serve here: the grid, lambda, the
+        bordering."""
+        m = self.mesh
+        return (self.Nt, self.N, m.E, m.p, m.ends.tobytes(), self.lam, self.mass)
+
+    def adopt(self, f) -> bool:
+        """Use the factorisation f (of a nearby state) where it fits this grid (and is alive);
+        whether it was taken."""
+        if not REUSE or f is None or not f.alive or f.signature != self.signature():
+            return False
+        self.pre = f
+        _keep(f)
+        return True
+
+    def factor(self) -> Factorization:
+        """Factor the preconditioner at the blocks of the last :meth:`terms` (it becomes
+        :attr:`pre`): the cyclic implicit-Euler sweep with every time point's Jacobian
+        (:mod:`~gaitsearch.full_model.sweep`) where the turnover is fast and the density's
+        log range large (:func:`uses_sweep`), else the time-averaged Jacobian
+        (:mod:`~gaitsearch.full_model.precondition`)."""
+        self.factorizations += 1
         if uses_sweep(self.lam * self.period, self.log_range):
-            self._sweep = PeriodicSweep(self.A, self.b, self.c, self.d, self.index,
-                                        self.mesh.weights, self.period / self.Nt)
-            return
-        self._sweep = None
+            data = PeriodicSweep(self.A, self.b, self.c, self.d, self.index,
+                                 self.mesh.weights, self.period / self.Nt)
+            self.pre = Factorization("sweep", data, self.signature(), self.eps)
+            _keep(self.pre)
+            return self.pre
         E, p = self.mesh.E, self.mesh.p
         nI, nb = p - 1, 3 + self.mass
         nS = E + 1 + self.mass
@@ -230,14 +337,16 @@ class SpaceTime:
         precondition.factor(self.A.mean(axis=0), self.b.mean(axis=0), self.c.mean(axis=0),
                             float(self.d.mean()), self.mesh.weights, mrow, self.freq,
                             self.mass, f["Minv"], f["Z"], f["C"], f["Sinv"])
-        self._factors = f
+        self.pre = Factorization("averaged", f, self.signature(), self.eps)
+        _keep(self.pre)
+        return self.pre
 
     def merit(self, R, pR=None):
         """The norm Newton's line search reduces: with the sweep preconditioner the
         preconditioned residual ``|P^-1 R|`` (an estimate of the distance to the solution; the
         scaled residual, dominated by the stiff reaction rows at a large density, would take
         steps of a few percent there), else the scaled residual."""
-        if self._sweep is None:
+        if self.pre.kind != "sweep":
             return float(np.linalg.norm(self.scale * R))
         return float(np.linalg.norm(self.psolve(R) if pR is None else pR))
 
@@ -247,15 +356,15 @@ class SpaceTime:
         Nt, N = self.Nt, self.N
         rv = r[:Nt * N].reshape(Nt, N)
         rV = r[Nt * N:Nt * N + Nt]
-        if self._sweep is not None:
-            xv, xV = self._sweep.solve(rv, rV, transposed)
+        if self.pre.kind == "sweep":
+            xv, xV = self.pre.data.solve(rv, rV, transposed)
             return np.concatenate([xv.ravel(), xV])
         Rh = np.fft.rfft(np.concatenate([rv, rV[:, None]], axis=1), axis=0)
         if self.mass:
             Rh = np.concatenate([Rh, np.zeros((self.nk, 1), complex)], axis=1)
             Rh[0, N + 1] = Nt * r[-1] if not transposed else r[-1]
         Xh = np.empty_like(Rh)
-        f = self._factors
+        f = self.pre.data
         precondition.solve(f["Minv"], f["Z"], f["C"], f["Sinv"], Rh, Xh, transposed)
         X = np.fft.irfft(Xh[:, :N + 1], n=Nt, axis=0)
         out = [X[:, :N].ravel(), X[:, N]]
@@ -265,18 +374,24 @@ class SpaceTime:
 
 
 def solve(st: SpaceTime, X0=None, *, newton_tol=NEWTON_TOL, max_iterations=MAX_ITERATIONS,
-          rho_floor=1e-6, rho_ceiling=1e6):
-    """Newton's method on the periodic equations (module docstring).  Returns ``(X,
-    iterations, gmres_iterations)``; the density range is checked on the converged state
-    (an iterate may overshoot it on the way)."""
+          rho_floor=1e-6, rho_ceiling=1e6, factorization=None):
+    """Newton's method on the periodic equations (module docstring), its preconditioner
+    ``factorization`` (a :class:`Factorization` of a nearby state, used where it fits the
+    grid) or factored at the start, kept while it serves (module docstring).  Returns ``(X,
+    iterations, gmres_iterations)``; ``st.pre`` is the last factorisation used, and
+    ``st.factorizations`` counts those built.  The density range is checked on the converged
+    state (an iterate may overshoot it on the way)."""
     X = np.zeros(st.size) if X0 is None else np.array(X0, dtype=float)
     if not st.terms(X):
         raise SolverError("full model: the start has a non-positive density")
     R = st.residual(X)
     total = 0
     eta, ratio, history = ETA_MAX, None, []
+    rebuild = not st.adopt(factorization)
     for it in range(1, max_iterations + 1):
-        st.factor()
+        if rebuild:
+            st.factor()
+        fresh, rebuild = st.pre.rate[False] is None, False
         pR = st.psolve(R)
         norm = st.merit(R, pR)
         if ratio is not None:                   # Eisenstat & Walker (1996), choice 2
@@ -284,8 +399,9 @@ def solve(st: SpaceTime, X0=None, *, newton_tol=NEWTON_TOL, max_iterations=MAX_I
             if 0.9 * eta * eta > 0.1:
                 eta_new = max(eta_new, 0.9 * eta * eta)
             eta = min(ETA_MAX, max(eta_new, GMRES_TOL))
-        dX, k, _ = gmres(lambda z: st.psolve(st.jvp(z)), lambda q: q, -pR, eta)
+        dX, k, rel = gmres(lambda z: st.psolve(st.jvp(z)), lambda q: q, -pR, eta)
         total += k
+        rebuild = not serves(st.pre, k, rel, fresh)
         progress.advance(residual=f"{norm:.1e}", gmres=k)
         v, V, _ = st.unpack(X)
         dv, dV, _ = st.unpack(dX)
@@ -306,6 +422,7 @@ def solve(st: SpaceTime, X0=None, *, newton_tol=NEWTON_TOL, max_iterations=MAX_I
                               f"{norm:.3g} did not fall along its step) for eps = {st.eps:g}, "
                               f"lam = {st.lam:g}")
         ratio = nn / norm
+        rebuild = rebuild or (ratio > REUSE_CONTRACTION and not fresh)
         X, R = Xn, Rn
         vn, Vn, _ = st.unpack(X)
         rel = max(step * np.abs(dv).max() / max(np.abs(vn).max(), 1e-300),
@@ -323,6 +440,24 @@ def solve(st: SpaceTime, X0=None, *, newton_tol=NEWTON_TOL, max_iterations=MAX_I
     raise SolverError(f"full model: Newton's method did not converge in {max_iterations} "
                       f"iterations (scaled residual {norm:.3g}) for eps = {st.eps:g}, lam = "
                       f"{st.lam:g}")
+
+
+def serves(f, k, rel, fresh, transposed=False) -> bool:
+    """Whether the factorisation f still serves after a GMRES solve of k iterations to rel
+    (module docstring): the first solve with it (of the Newton steps, or of the adjoint,
+    ``transposed``) sets its rate (iterations per decade), each later one adds its iterations
+    beyond that rate to f's excess, and f serves while the excess is below
+    :data:`FACTOR_COST`."""
+    if not REUSE:
+        return False
+    if k == 0:
+        return True
+    decades = max(math.log10(1.0 / max(rel, 1e-300)), 1.0)
+    if fresh or f.rate[transposed] is None:
+        f.rate[transposed] = k / decades
+        return True
+    f.excess += max(0.0, k - f.rate[transposed] * decades)
+    return f.excess <= FACTOR_COST[f.kind]
 
 
 def _check_range(st, v, rho_floor, rho_ceiling):

@@ -31,7 +31,8 @@ from gaitsearch.full_model import accuracy, galerkin
 from gaitsearch.full_model.elements import (ElementMesh, element_count, mesh_for,
                                            steep_splits)
 from gaitsearch.full_model.errors import FullModelError, PeriodicStateError, SolverError
-from gaitsearch.full_model.newton import MAX_ITERATIONS, NEWTON_TOL, SpaceTime, solve
+from gaitsearch.full_model.newton import (MAX_ITERATIONS, NEWTON_TOL, Factorization,
+                                          SpaceTime, solve)
 from gaitsearch.full_model.nodal_drive import check_control, harmonics, negated
 from gaitsearch.interrupts import interruptible
 from gaitsearch.linalg.threads import single_threaded_blas
@@ -105,6 +106,14 @@ class FullModelSolution:
     levels : tuple
         ``(Nt, p, mean_V, cost)`` of every level solved.
     control : Control or SegmentControl
+    factorizations : int
+        Preconditioner factorisations built (all levels).
+    factorization : Factorization or None
+        The factorised preconditioner of the last Newton iterations, on this grid
+        (:class:`~gaitsearch.full_model.newton.Factorization`): a solve on the same grid
+        started from this solution (``start=``) and :func:`~gaitsearch.full_model.
+        periodic_adjoint.solution_gradient` use it while it serves, instead of factoring
+        afresh (:mod:`~gaitsearch.full_model.newton`).
     """
 
     mean_V: float
@@ -127,6 +136,8 @@ class FullModelSolution:
     levels: tuple = ()
     control: Optional[Union[Control, SegmentControl]] = field(default=None, repr=False,
                                                               compare=False)
+    factorizations: int = 0
+    factorization: Optional[Factorization] = field(default=None, repr=False, compare=False)
 
     @property
     def P2_estimate(self) -> float:
@@ -319,9 +330,9 @@ def periodic_state(ctrl, lam, eps, *, tol=DEFAULT_TOL, grid=None, start=None,
         Nt, mesh = check_grid(grid, ctrl, lam)
         st = SpaceTime(ctrl, lam, eps, mesh, Nt)
         X, it, kry = _solve(st, start, opts)
-        return _solution(st, X, it, kry, None, ((Nt, mesh.p),))
+        return _solution(st, X, it, kry, None, ((Nt, mesh.p),), st.factorizations)
     j = first_level(tol)
-    prev, levels, its, krys, est = None, [], 0, 0, math.inf
+    prev, levels, its, krys, facs, est = None, [], 0, 0, 0, math.inf
     base = mesh_for(ctrl, P_START, lam=lam)
     counts = (np.ones(base.E, dtype=int) if start is None
               else steep_splits(start, base, eps / start.eps))
@@ -333,14 +344,14 @@ def periodic_state(ctrl, lam, eps, *, tol=DEFAULT_TOL, grid=None, start=None,
                        + (f"; change {est:.1e}, tol {tol:g})" if levels[1:] else ")"))
         st = SpaceTime(ctrl, lam, eps, mesh, Nt)
         X, it, kry = _solve(st, prev if prev is not None else start, opts)
-        its, krys = its + it, krys + kry
-        sol = _solution(st, X, its, krys, None, ())
+        its, krys, facs = its + it, krys + kry, facs + st.factorizations
+        sol = _solution(st, X, its, krys, None, (), facs)
         levels.append((Nt, p, sol.mean_V, sol.cost))
         counts = np.maximum(counts, steep_splits(sol, base))
         if prev is not None:
             est = level_change(sol, prev)
             if est <= tol:
-                return _solution(st, X, its, krys, est, tuple(levels))
+                return _solution(st, X, its, krys, est, tuple(levels), facs)
         prev, j = sol, next_level(j, start)
     raise PeriodicStateError(f"full model: {MAX_LEVELS} resolution levels did not agree to tol = "
                       f"{tol:g} (last change {est:.3g}) for eps = {eps:g}, lam = {lam:g}")
@@ -365,7 +376,8 @@ def _solve(st, start, opts):
     next, :func:`scaled`)."""
     X0 = None if start is None else resample(start, st)
     try:
-        return solve(st, X0, **opts)
+        return solve(st, X0, factorization=None if start is None else start.factorization,
+                     **opts)
     except SolverError:
         if start is not None and start.eps == st.eps:
             raise
@@ -379,14 +391,16 @@ def _solve(st, start, opts):
                       for k in range(1, STEPS_FROM_START + 1)]
         amplitudes[-1] = st.eps
     its = krys = 0
+    factorization = None if start is None else start.factorization   # not the failed one's
     for a in amplitudes:
         sub = SpaceTime(st.ctrl, st.lam, a, st.mesh, st.Nt)
         X0 = None
         if X is not None:
             v, V, _ = sub.unpack(X)
             X0 = sub.pack(*scaled(v, V, a / prev))
-        X, it, kry = solve(sub, X0, **opts)
-        its, krys, prev = its + it, krys + kry, a
+        X, it, kry = solve(sub, X0, factorization=factorization, **opts)
+        its, krys, prev, factorization = its + it, krys + kry, a, sub.pre
+        st.pre, st.factorizations = sub.pre, st.factorizations + sub.factorizations
     return X, its, krys
 
 
@@ -424,7 +438,7 @@ def _fourier_resample(a, Nt):
     return np.fft.irfft(B * Nt, n=Nt, axis=0)
 
 
-def _solution(st, X, its, krys, est, levels):
+def _solution(st, X, its, krys, est, levels, factorizations):
     v, V, _ = st.unpack(X)
     v, V = np.ascontiguousarray(v), np.ascontiguousarray(V)
     st.terms(X, jacobian=False)
@@ -435,7 +449,7 @@ def _solution(st, X, its, krys, est, levels):
         deviation=v.copy(), eps=st.eps, lam=st.lam, grid=(st.Nt, st.N), mesh=st.mesh,
         iterations=its, gmres_iterations=krys, residual=float(np.abs(R).max()),
         mass=float(st.W @ (1.0 + v[0])), cost_mech=mech, cost_chem=chem, error_estimate=est,
-        levels=levels, control=st.ctrl)
+        levels=levels, control=st.ctrl, factorizations=factorizations, factorization=st.pre)
 
 
 def costs(st, v, V):

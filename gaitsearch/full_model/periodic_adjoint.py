@@ -10,7 +10,10 @@ cost_terms`).  With the adjoint ``Lambda`` solving
 
 ``dF/dtheta = partial F/partial theta - Lambda . partial R/partial theta``.  J^T is solved by
 GMRES with the transpose of the Newton steps' preconditioner (the conjugate transposes of its
-frequency blocks, :mod:`~gaitsearch.full_model.precondition`): one linear solve per functional,
+frequency blocks, :mod:`~gaitsearch.full_model.precondition`, or the sweeps run backwards,
+:mod:`~gaitsearch.full_model.sweep`), the solution's own factorisation while it serves (the
+rule of :mod:`~gaitsearch.full_model.newton`; else factored at the state): one linear solve
+per functional,
 no time stepping, whatever the number of coefficients.  The control data are time harmonics of
 the control's amplitudes at the points (``s' = eps Re sum_k Sp_k e^{i k omega t}``, likewise u),
 so ``dF = eps Re sum_k sum (dSp_k Zs_k + dU_k Zu_k)`` with ``Zs_k = sum_n (dF/ds'_n)
@@ -28,7 +31,7 @@ from gaitsearch.controls.control import Control
 from gaitsearch.full_model import galerkin
 from gaitsearch.full_model.errors import SolverError
 from gaitsearch.full_model.krylov import gmres
-from gaitsearch.full_model.newton import SpaceTime
+from gaitsearch.full_model.newton import SpaceTime, serves
 from gaitsearch.full_model.nodal_drive import node_harmonics, segment_synthesis
 from gaitsearch.full_model.periodic import FullModelSolution, periodic_state
 from gaitsearch.interrupts import interruptible
@@ -50,11 +53,15 @@ class Sensitivity:
         docstring; eps included): ``dF = Re sum (dSp Zs + dU Zu)``.
     gmres_iterations : int
         GMRES iterations of the two adjoint solves.
+    factorizations : int
+        Preconditioner factorisations built: 0 where the solution's own served
+        (:attr:`FullModelSolution.factorization`), else 1.
     """
 
     solution: FullModelSolution
     fields: dict
     gmres_iterations: int
+    factorizations: int = 0
 
     def directional(self, direction, functional="V") -> float:
         """The derivative of ``<V>`` (or ``"cost"``) along a control direction (a Control or
@@ -108,7 +115,9 @@ def solution_gradient(sol: FullModelSolution, adjoint_tol=ADJOINT_TOL) -> Sensit
     X = st.pack(sol.deviation, sol.V)
     if not st.terms(X):
         raise SolverError("full model: the state has a non-positive density")
-    st.factor()
+    reused = st.adopt(sol.factorization)
+    if not reused:
+        st.factor()
     Nt, N = sol.deviation.shape
     E, P1 = sol.mesh.E, sol.mesh.p + 1
     v, V = np.ascontiguousarray(sol.deviation), np.ascontiguousarray(sol.V)
@@ -125,9 +134,16 @@ def solution_gradient(sol: FullModelSolution, adjoint_tol=ADJOINT_TOL) -> Sensit
                        chem_on * gut / Nt)}
     fields, iterations = {}, 0
     for name in ("V", "cost"):
-        lam_, k, rel = gmres(st.vjp, lambda q: st.psolve(q, transposed=True), dF[name],
-                             adjoint_tol)
-        iterations += k
+        while True:
+            lam_, k, rel = gmres(st.vjp, lambda q: st.psolve(q, transposed=True), dF[name],
+                                 adjoint_tol)
+            iterations += k
+            if reused and not (rel <= 10 * adjoint_tol and serves(st.pre, k, rel, False, True)):
+                st.factor()             # the solution's factorisation no longer serves
+                reused = False
+                if rel > 10 * adjoint_tol:
+                    continue
+            break
         if rel > 10 * adjoint_tol:
             raise SolverError(f"full model: the adjoint solve stalled at a relative residual "
                               f"{rel:.3g}")
@@ -140,7 +156,7 @@ def solution_gradient(sol: FullModelSolution, adjoint_tol=ADJOINT_TOL) -> Sensit
         Gsp, Gu, Gut = direct[name]
         Gsp, Gu = Gsp - asp, Gu - au
         fields[name] = _harmonic_sensitivities(st, Gsp, Gu, Gut)
-    return Sensitivity(sol, fields, iterations)
+    return Sensitivity(sol, fields, iterations, st.factorizations)
 
 
 def _harmonic_sensitivities(st, Gsp, Gu, Gut):
