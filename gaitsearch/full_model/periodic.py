@@ -31,6 +31,8 @@ from gaitsearch.full_model import accuracy, galerkin
 from gaitsearch.full_model.elements import (ElementMesh, element_count, mesh_for,
                                            steep_splits)
 from gaitsearch.full_model.errors import FullModelError, PeriodicStateError, SolverError
+from gaitsearch.full_model.levels import (P_START, P_STEP, first_level, level,  # noqa: F401
+                                          level_change, next_level, time_points)
 from gaitsearch.full_model.newton import (MAX_ITERATIONS, NEWTON_TOL, Factorization,
                                           SpaceTime, solve)
 from gaitsearch.full_model.nodal_drive import check_control, harmonics, negated
@@ -40,8 +42,6 @@ from gaitsearch.kernel_cache import note_first_compile
 from gaitsearch.weak.segment.control import SegmentControl
 
 DEFAULT_TOL = 1e-4
-P_START = 4
-P_STEP = 2
 MAX_LEVELS = 8
 CONTINUATION = (0.25, 0.5, 1.0)
 STEPS_FROM_START = 4
@@ -190,40 +190,6 @@ def trigonometric_values(a, omega, t):
     return np.real(np.tensordot(e, A, axes=(1, 0)))
 
 
-def level(ctrl, eps, j, refined=False):
-    """``(Nt, p)`` of resolution level j: degree ``4 + 2 j``; time points for
-    :func:`time_points` at that level."""
-    return time_points(ctrl, eps, j, refined), P_START + P_STEP * j
-
-
-def time_points(ctrl, eps, j, refined=False) -> int:
-    """Nt (odd) at level j: ``K (5 a + 4 j b)`` points per period, a = max(1, 2 eps) and
-    b = max(1, eps): more at large eps (the nonlinearity's harmonics), each level's increment
-    growing more slowly than the base (on the control's elements the degree in y, not Nt,
-    limits the accuracy at large eps); ``K (5 a + 8 j b)`` on ``refined`` elements, where
-    the time resolution is the limit."""
-    K = harmonics(ctrl)
-    n = int(math.ceil(K * (5 * max(1.0, 2.0 * eps) + (8 if refined else 4) * j
-                           * max(1.0, eps))))
-    return n + 1 - n % 2
-
-
-def first_level(tol) -> int:
-    """The level to start from for a tolerance (its estimate compares it with the next)."""
-    return max(0, int(math.ceil((math.log10(1.0 / tol) - 3.0) / 2.0)))
-
-
-def next_level(j, start) -> int:
-    """The level after j: j + 1, or one below the level a nearby ``start`` (a
-    FullModelSolution) was returned at where that is higher.  Along an eps ladder at a large
-    amplitude the levels between hardly ever agree to tol and cost more than the one the
-    answer comes from; the first level, coarse, takes Newton across the change of amplitude
-    at little cost, and a jump is never taken for agreement (the finer level is compared
-    with the next one)."""
-    j_start = (start.mesh.p - P_START) // P_STEP if start is not None and start.levels else 0
-    return max(j + 1, j_start - 1)
-
-
 def check_grid(grid, ctrl, lam=0.0):
     """``(Nt, mesh)`` from ``(Nt, ElementMesh)`` or ``(Nt, p)`` (the control's elements,
     :func:`~gaitsearch.full_model.elements.mesh_for`)."""
@@ -355,18 +321,6 @@ def periodic_state(ctrl, lam, eps, *, tol=DEFAULT_TOL, grid=None, start=None,
         prev, j = sol, next_level(j, start)
     raise PeriodicStateError(f"full model: {MAX_LEVELS} resolution levels did not agree to tol = "
                       f"{tol:g} (last change {est:.3g}) for eps = {eps:g}, lam = {lam:g}")
-
-
-def level_change(sol, prev) -> float:
-    """The relative change of ``<V>`` and the cost (the larger) from level ``prev`` to ``sol``;
-    a change of ``<V>`` within the two levels' accuracy floors (:attr:`FullModelSolution.
-    mean_V_floor`: a ``<V>`` at round-off, e.g. the travelling wave at lam >= 1e6) counts as
-    none (the floor is then its error, and :func:`mean_velocity` reports 0)."""
-    dV = abs(sol.mean_V - prev.mean_V)
-    if dV <= sol.mean_V_floor + prev.mean_V_floor:
-        dV = 0.0
-    return max(dV / max(abs(sol.mean_V), 1e-300),
-               abs(sol.cost - prev.cost) / max(abs(sol.cost), 1e-300))
 
 
 def _solve(st, start, opts):
