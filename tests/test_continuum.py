@@ -386,18 +386,38 @@ def _values_ld(ctrl):
     return tot
 
 
-@pytest.mark.parametrize("lam", [1e8, 1e10, 1e12])
-def test_round_off_floor_against_long_double(lam):
-    """The floor of the estimate (round_off) covers the float64 error of the discrete optimum
-    of the finest space, measured against the same control's functionals in long double
-    (_values_ld) carried to first order onto the constraints with the optimum's multipliers:
+@pytest.mark.parametrize("lam, p", [(1e8, 6), (1e10, 6), (1e12, 6), (3.16e7, 6), (10**5.5, 6),
+                                    (237.1, 3), (1e3, 3)])
+def test_round_off_floor_against_long_double(lam, p):
+    """The floor of the estimate (round_off) covers the float64 error of the discrete optimum,
+    measured against the same control's functionals in long double (_values_ld) carried to
+    first order onto the constraints with the optimum's multipliers:
     ``P_ld + mu (cost - C_ld) + nu (1 - A_ld)`` is the optimum of the exact forms to second
-    order.  Measured differences: 1.4e-11 (1e8), 2.4e-9 (1e10), 1.6e-7 (1e12), against floors
-    1.0e-9, 1.0e-7, 1.0e-5."""
-    sol, ctrl, _ = discrete_optimum(lam, default_mesh(lam), 6)
+    order.  Measured differences (p = 6): 1.4e-11 (1e8), 2.4e-9 (1e10), 1.6e-7 (1e12), against
+    floors 1.0e-9, 1.0e-7, 1.0e-5.  At lam = 3.16e7 and 10^5.5 the width node falls just
+    below a geometric node of the grading (an element of 0.025 and 0.14 times its inner
+    neighbour if both were kept: 19 and 2.3 times the floor off); at lam = 237.1 the seam
+    weight's scale is a fifth of the largest cells (the forms on the unsplit cells: 5800 times
+    the floor off at p = 3); at lam = 1e3 and p = 3 the p + 3 Gauss points a piece of the
+    weight's rule leave 4.2 times the floor."""
+    sol, ctrl, _ = discrete_optimum(lam, default_mesh(lam), p)
     v = _values_ld(ctrl)
     exact = float(v["P"]) + sol.mu * (0.5 - float(v["C"])) + sol.nu * (1.0 - float(v["A"]))
     assert abs(sol.value - exact) <= round_off(lam, sol.value), (sol.value, exact)
+
+
+def test_default_mesh_has_no_tiny_element():
+    """From the edge inwards, every element of the default half-mesh is at least sigma = 0.3
+    times the one before it and at most (1 - sigma^2) / sigma^2 times it (the geometric
+    grading's own ratio 1/sigma, and the width node between two geometric nodes), at every
+    lam of a fine grid over 1e-2 .. 1e12 and at small omega."""
+    sigma = 0.3
+    for lam in np.r_[np.logspace(-2, 12, 1401), 3.16e7]:
+        for omega in (OM, 1e-3):
+            h = np.diff(default_mesh(lam, omega))
+            q = h[1:] / h[:-1]
+            assert q.min() >= sigma and q.max() <= (1 + 1e-9) * (1 - sigma**2) / sigma**2, (
+                lam, omega, q)
 
 
 def test_polishing_recovers_what_the_eigen_solver_loses():
@@ -449,8 +469,7 @@ def test_seam_rule_integrates_like_the_refined_rule(lam):
     from gaitsearch.weak.segment.splines import measure_gauss_rule
     p = 6
     dn = default_mesh(lam)
-    width = layer_width(lam)
-    d, w = gauss_rule(dn, p + 3, [0.0] if width < 0.05 else None, width if width < 0.05 else None)
+    d, w = gauss_rule(dn, p + 3, [0.0], layer_width(lam))
     h = w * fn.seam_weight(0.5 - d, lam)
     x, wx = measure_gauss_rule(dn, p + 1, d, h)
     assert x.size <= (p + 1) * (dn.size - 1) < d.size

@@ -101,7 +101,9 @@ class SegmentDiscretisation:
 
 def default_mesh(lam, omega=4 * math.pi**2, width_factor=0.3, sigma=0.3):
     """Half-mesh (distances to the edge) graded geometrically (ratio ``sigma``) down to
-    ``width_factor * |kappa|^-1/2``, kappa = i omega + lam (the scale of S = W - W''/kappa)."""
+    ``width_factor * |kappa|^-1/2``, kappa = i omega + lam (the scale of S = W - W''/kappa),
+    without a geometric node closer to that width node than ``sigma`` times the width
+    (:func:`~gaitsearch.weak.segment.splines.graded_nodes`)."""
     delta = (lam * lam + omega * omega) ** -0.25
     return half_nodes(min(width_factor * delta, 0.2), sigma)
 
@@ -112,23 +114,28 @@ def round_off(lam, value):
 
     Measured error of the polished float64 optimum against long double
     (:mod:`gaitsearch.optimization.continuum`, Round-off): 1.4e-11 at lam = 1e8, 2.4e-9 at
-    1e10, 1.6e-7 at 1e12, against floors 1.0e-9, 1.0e-7, 1.0e-5 (tests/test_continuum.py
-    checks it at those three).
+    1e10, 1.6e-7 at 1e12, against floors 1.0e-9, 1.0e-7, 1.0e-5.
 
-    It does not hold on the default meshes whose second element is far smaller than the first
-    (:func:`default_mesh` ends its grading at the width node, which can fall just below the
-    last geometric node): at lam = 3.16e7 (elements 5.3e-5, then 1.3e-6) the float64
-    optimum of degree 6 is 6.4e-9 off its long double value and the nested spaces' optimum
-    1.2e-7 below that degree's own, against a floor of 3.3e-10; at lam = 3e5 (5.5e-4, then
-    6.0e-5) 2.3e-11 against 7.8e-12.  The error estimates at the default tolerance are over
-    1e3 times larger there."""
+    On the default meshes (:func:`default_mesh`: no element below 0.3 times its inner
+    neighbour) the float64 optima of degrees 3, 4, 6 and 8 at 113 lambdas from 1e-2 to 1e12
+    are within 0.61 times this floor of their long double values (largest at lam = 1e5 .. 1e7;
+    tests/test_continuum.py checks seven cases, among them lam = 3.16e7, where an element of
+    0.025 times its neighbour put the optimum 19 times the floor off)."""
     return 1e-12 * abs(value) + 1e-17 * lam
 
 
 def _rule(D, lam):
-    """(side, d, w): Gauss rule refined near the edges to the scale of the seam weight."""
-    width = layer_width(lam)
-    return half_rule(D.dnodes, D.p + 3, width if width < 0.05 else None)
+    """(side, d, w): Gauss rule for the seam weight's integrals (:func:`_weight_points` a
+    piece), on the cells split near the edges down to the weight's scale ``lam^-1/2``."""
+    return half_rule(D.dnodes, _weight_points(D.p), layer_width(lam))
+
+
+def _weight_points(p):
+    """Gauss points a piece of the rules that integrate the seam weight H times the product
+    of two fields of degree p: ``p + 3``, and at least 8 (measured against long double: with
+    p + 3 the optimum of degree 3 is 4e-12 of P2 off at lam = 1e3, with 8 points 1e-15;
+    without splitting the cells down to the weight's scale, 2e-9 off at lam = 237)."""
+    return max(p + 3, 8)
 
 
 def _seam_rule(D, lam):
@@ -136,14 +143,12 @@ def _seam_rule(D, lam):
     weights, p + 1 points a cell: the Gauss rule of each cell for the measure ``|H| dy``
     (:func:`~gaitsearch.weak.segment.splines.measure_gauss_rule`) of :func:`_rule`'s points,
     so exact, as that rule is to round-off, for R of degree 2p (the products of two fields
-    of degree p), with p + 1 points instead of p + 3 on every piece of the cells refined to
-    the weight's scale (at lam = 1e4 and p = 6: 84 points against 324).  Points whose weight
+    of degree p), with p + 1 points instead of :func:`_weight_points` on every piece of the
+    cells refined to the weight's scale (at lam = 1e4 and p = 6: 84 points against 324).  Points whose weight
     is below SUBNORMAL_GUARD of the largest are dropped (at lam = 1e12 the weight falls below
     it within 2.3e-4 of the edges).  The two halves hold the same distances, left half first
     (where H < 0)."""
-    width = layer_width(lam)
-    refined = width < 0.05
-    d, w = gauss_rule(D.dnodes, D.p + 3, [0.0] if refined else None, width if refined else None)
+    d, w = gauss_rule(D.dnodes, _weight_points(D.p), [0.0], layer_width(lam))
     d, w = measure_gauss_rule(D.dnodes, D.p + 1, d, w * fn.seam_weight(0.5 - d, lam))
     big = w >= SUBNORMAL_GUARD * w.max()
     d, w = d[big], w[big]

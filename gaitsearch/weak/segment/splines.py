@@ -29,7 +29,12 @@ def graded_nodes(width: float, sigma: float = 0.3, center: float = 0.25) -> np.n
     """Mesh nodes on [-1/2, 1/2], geometric towards both edges down to ``width``.
 
     Nodes sit at distances ``center * sigma**j`` (j = 0, 1, ... while above ``width``, then
-    ``width`` itself) from each edge, plus the midpoint y = 0.
+    ``width`` itself) from each edge, plus the midpoint y = 0.  A geometric node closer to the
+    width node than ``sigma * width`` is left out, so that from the edge inwards every element
+    is at least sigma and at most ``(1 - sigma^2) / sigma^2`` times the one before it: kept,
+    the element between them would be tiny (1.3e-6 next to 5.3e-5 at lambda = 3.16e7), and
+    the forms on it lose float64 accuracy beyond
+    :func:`~gaitsearch.weak.segment.forms.round_off`.
     """
     if not (0 < sigma < 1) or not (0 < width <= center < 0.5):
         raise ValueError(f"need 0 < sigma < 1 and 0 < width <= center < 1/2, got "
@@ -37,6 +42,8 @@ def graded_nodes(width: float, sigma: float = 0.3, center: float = 0.25) -> np.n
     n = int(math.floor(math.log(width / center) / math.log(sigma) + 1e-9))
     d = center * sigma ** np.arange(n + 1)
     if d[-1] > width * (1 + 1e-9):
+        if d[-1] < width * (1 + sigma):
+            d = d[:-1]
         d = np.append(d, width)
     left = -0.5 + d[::-1]
     return np.concatenate([[-0.5], left, [0.0], -left[::-1], [0.5]])
