@@ -247,9 +247,10 @@ def test_large_amplitude_preconditioner_inverts_the_cyclic_implicit_euler_operat
 
 def test_elements_are_cut_where_the_density_is_steep_and_the_estimate_holds():
     """lambda = 1e6, eps = 2.65 (density 0.42 to 340, steep in the bulk where the continuum
-    optimum's elements are wide): the default tolerance cuts the steep elements, and its
-    error estimate bounds the error against a grid twice as fine in y and with 401 time
-    points (self-convergence; the reference's elements are cut twice as often)."""
+    optimum's elements are wide): the levels converge slowly on the control's elements, the
+    default tolerance cuts the steep ones, and its error estimate bounds the error against a
+    grid twice as fine in y and with 401 time points (self-convergence; the reference's
+    elements are cut twice as often)."""
     from gaitsearch.full_model.elements import mesh_for
     ctrl = gs.continuum_optimum(1e6).control
     sol = None
@@ -318,3 +319,30 @@ def test_a_factorisation_serves_only_its_own_grid_and_is_released_when_old(edge)
     redo = P.periodic_state(edge, 1e4, 0.5, grid=(13, 8), start=sol)
     assert redo.factorizations >= 1
     assert redo.mean_V == pytest.approx(sol.mean_V, rel=1e-11)
+
+
+def test_no_element_is_cut_where_the_levels_converge_fast():
+    """lambda = 100, eps = 6.4: the density spreads from 0.24 to 13 (log r by more than 1 over
+    some of the control's elements), yet the levels converge fast on them: no element is cut,
+    and the error estimate bounds the error against a grid cut twice where steep, of degree
+    12 and 301 time points."""
+    ctrl = gs.continuum_optimum(100.0).control
+    base = mesh_for(ctrl, 4, lam=100.0)
+    sol = None
+    for e in np.geomspace(0.5, 6.4, 5):
+        sol = P.periodic_state(ctrl, 100.0, e, start=sol)
+    assert sol.mesh.E == base.E and P.steep_splits(sol, base).max() > 1
+    counts = 2 * P.steep_splits(sol, base)
+    fine = P.periodic_state(ctrl, 100.0, 6.4, start=sol,
+                            grid=(301, mesh_for(ctrl, 12, lam=100.0).refined(counts)))
+    err = max(abs(sol.mean_V / fine.mean_V - 1), abs(sol.cost / fine.cost - 1))
+    assert err <= sol.error_estimate <= P.DEFAULT_TOL
+
+
+def test_slow_convergence_of_the_levels():
+    from gaitsearch.full_model.levels import converges_slowly
+    assert not converges_slowly(1e-3, [], 1e-4)                 # one change: no ratio
+    assert converges_slowly(1e-4, [3e-4], 1e-4)                # fell by 3 only
+    assert not converges_slowly(1e-4, [1e-3], 1e-4)            # fell by 10
+    assert not converges_slowly(5e-6, [6e-6], 1e-4)            # far below tol
+

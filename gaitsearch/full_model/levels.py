@@ -9,6 +9,10 @@ from gaitsearch.full_model.nodal_drive import harmonics
 
 P_START = 4
 P_STEP = 2
+#: the levels converge slowly where a change falls by less than this factor from the one
+#: before, and the change is above SLOW_FLOOR tol (:func:`converges_slowly`)
+SLOW_RATIO = 0.25
+SLOW_FLOOR = 0.1
 
 
 def level(ctrl, eps, j, refined=False):
@@ -56,3 +60,13 @@ def level_change(sol, prev) -> float:
         dV = 0.0
     return max(dV / max(abs(sol.mean_V), 1e-300),
                abs(sol.cost - prev.cost) / max(abs(sol.cost), 1e-300))
+
+
+def converges_slowly(change, changes, tol) -> bool:
+    """Whether the levels converge too slowly for their last change to be taken for the finer
+    level's error: it fell by less than :data:`SLOW_RATIO` from the change before, and it is
+    above ``SLOW_FLOOR tol``.  Measured on the control's elements where the density is steep:
+    at lambda = 1e4, eps = 6.4 the changes fall from 2.9e-4 to 8.9e-5 (0.31) with the finer
+    level's ``<V>`` 1.1e-4 off; at lambda = 1e6, eps = 2.65 they fall over eight levels to
+    4e-5 with the cost 1.15e-4 off."""
+    return bool(changes) and change > SLOW_RATIO * changes[-1] and change > SLOW_FLOOR * tol

@@ -11,10 +11,16 @@ and the finer one's far below it: the finer is returned, and the difference is i
 ``grid`` is solved as it is (no estimate).
 
 Where the density is steep (at lambda = 1e4, eps = 4.5 ``log r`` spreads by 3 to 4 over the
-continuum optimum's bulk elements, and the cost's error falls 2.7 times per two degrees) each
-level cuts the elements where ``log r`` spreads by more than 1 (:func:`~gaitsearch.full_model.
-elements.steep_splits`; 9e-8 at degree 6 on 22 elements against 1.3e-5 at degree 12 on 12),
-and Nt, then the limit, grows twice as fast per level (:func:`time_points`).
+continuum optimum's bulk elements) the levels converge slowly on the control's elements, and
+then their change underestimates the error (8 levels to degree 20 there, the cost 1.15e-4 off
+at an estimate of 4e-5).  Where a change falls by less than a factor 4 from the one before
+(:func:`~gaitsearch.full_model.levels.converges_slowly`) the elements are cut where ``log r``
+spreads by more than 1 (:func:`~gaitsearch.full_model.elements.steep_splits`) and the levels
+start again from the first on the cut elements, with Nt growing twice as fast per level
+(:func:`~gaitsearch.full_model.levels.time_points`); a start that was cut passes its cuts on
+(scaled to the new amplitude).  Where the levels converge fast, as at slow turnover (lambda
+= 100, eps = 6.4, the density from 0.24 to 12.9: the estimate 8e-8, the error 1.7e-9), no
+element is cut.
 """
 from __future__ import annotations
 
@@ -31,8 +37,9 @@ from gaitsearch.full_model import accuracy, galerkin
 from gaitsearch.full_model.elements import (ElementMesh, element_count, mesh_for,
                                            steep_splits)
 from gaitsearch.full_model.errors import FullModelError, PeriodicStateError, SolverError
-from gaitsearch.full_model.levels import (P_START, P_STEP, first_level, level,  # noqa: F401
-                                          level_change, next_level, time_points)
+from gaitsearch.full_model.levels import (P_START, P_STEP, converges_slowly,  # noqa: F401
+                                          first_level, level, level_change, next_level,
+                                          time_points)
 from gaitsearch.full_model.newton import (MAX_ITERATIONS, NEWTON_TOL, Factorization,
                                           SpaceTime, solve)
 from gaitsearch.full_model.nodal_drive import check_control, harmonics, negated
@@ -300,8 +307,9 @@ def periodic_state(ctrl, lam, eps, *, tol=DEFAULT_TOL, grid=None, start=None,
     j = first_level(tol)
     prev, levels, its, krys, facs, est = None, [], 0, 0, 0, math.inf
     base = mesh_for(ctrl, P_START, lam=lam)
-    counts = (np.ones(base.E, dtype=int) if start is None
-              else steep_splits(start, base, eps / start.eps))
+    counts = (steep_splits(start, base, eps / start.eps)
+              if start is not None and start.mesh.E > base.E else np.ones(base.E, dtype=int))
+    changes, compared, jump = [], None, start   # changes so far, the level compared with
     for _ in range(MAX_LEVELS):
         Nt, p = level(ctrl, eps, j, refined=counts.max() > 1)
         mesh = mesh_for(ctrl, p, lam=lam)
@@ -313,12 +321,19 @@ def periodic_state(ctrl, lam, eps, *, tol=DEFAULT_TOL, grid=None, start=None,
         its, krys, facs = its + it, krys + kry, facs + st.factorizations
         sol = _solution(st, X, its, krys, None, (), facs)
         levels.append((Nt, p, sol.mean_V, sol.cost))
-        counts = np.maximum(counts, steep_splits(sol, base))
-        if prev is not None:
-            est = level_change(sol, prev)
-            if est <= tol:
+        if compared is not None:
+            est = level_change(sol, compared)
+            slow = converges_slowly(est, changes, tol)
+            changes.append(est)
+            if est <= tol and not slow:
                 return _solution(st, X, its, krys, est, tuple(levels), facs)
-        prev, j = sol, next_level(j, start)
+            cut = np.maximum(counts, steep_splits(sol, base))
+            if slow and np.any(cut > counts):   # levels again from the first, on cut elements
+                counts, changes, j, jump = cut, [], first_level(tol), None
+                prev, compared = sol, None
+                continue
+            counts = cut if counts.max() > 1 else counts
+        prev, compared, j = sol, sol, next_level(j, jump)
     raise PeriodicStateError(f"full model: {MAX_LEVELS} resolution levels did not agree to tol = "
                       f"{tol:g} (last change {est:.3g}) for eps = {eps:g}, lam = {lam:g}")
 
