@@ -18,7 +18,8 @@ at an estimate of 4e-5).  Where a change falls by less than a factor 4 from the 
 spreads by more than 1 (:func:`~gaitsearch.full_model.elements.steep_splits`) and the levels
 start again from the first on the cut elements, with Nt growing twice as fast per level
 (:func:`~gaitsearch.full_model.levels.time_points`); a start that was cut passes its cuts on
-(scaled to the new amplitude).  Where the levels converge fast, as at slow turnover (lambda
+(scaled to the new amplitude); where nothing is steep enough to cut, the change is taken as it
+is.  Where the levels converge fast, as at slow turnover (lambda
 = 100, eps = 6.4, the density from 0.24 to 12.9: the estimate 8e-8, the error 1.7e-9), no
 element is cut.
 """
@@ -325,13 +326,13 @@ def periodic_state(ctrl, lam, eps, *, tol=DEFAULT_TOL, grid=None, start=None,
             est = level_change(sol, compared)
             slow = converges_slowly(est, changes, tol)
             changes.append(est)
-            if est <= tol and not slow:
-                return _solution(st, X, its, krys, est, tuple(levels), facs)
             cut = np.maximum(counts, steep_splits(sol, base))
             if slow and np.any(cut > counts):   # levels again from the first, on cut elements
                 counts, changes, j, jump = cut, [], first_level(tol), None
                 prev, compared = sol, None
                 continue
+            if est <= tol:
+                return _solution(st, X, its, krys, est, tuple(levels), facs)
             counts = cut if counts.max() > 1 else counts
         prev, compared, j = sol, sol, next_level(j, jump)
     raise PeriodicStateError(f"full model: {MAX_LEVELS} resolution levels did not agree to tol = "
