@@ -13,11 +13,15 @@ of 2, BLAS single-threaded):
 * **default**: what :meth:`gaitsearch.full_model.newton.SpaceTime.factor` picks, the periodic
   implicit-Euler sweep (:mod:`gaitsearch.full_model.sweep`) where the density's log range
   exceeds 1.5 (from eps ~ 1.6 here), else the time-averaged Jacobian;
+* **default, factored every iteration**: the same preconditioner factored afresh at every
+  Newton iteration (``newton.REUSE = False``), against the default's factorisation kept while
+  it serves (:mod:`gaitsearch.full_model.newton`): what keeping it saves;
 * **averaged only**: the time-averaged Jacobian (:mod:`gaitsearch.full_model.precondition`)
   at every rung, up to the first rung that takes over ``AVERAGED_LIMIT`` s (beyond, GMRES
   needs hundreds of iterations per Newton step and the higher rungs are left out).
 
-Recorded per rung: CPU time, Newton and GMRES iterations (all levels), the levels solved and
+Recorded per rung: CPU time, Newton and GMRES iterations and factorisations (all levels), the
+levels solved, the elements and
 the returned (Nt, degree), the error estimate, ``rho_min``, ``rho_max`` and ``<V>/eps^2``.
 
 Run: ``python benchmarks/bench_full_model_amplitude.py`` (a few minutes on one core); writes
@@ -64,14 +68,16 @@ def main():
     ctrl = gs.continuum_optimum(LAM).control
     rows = []
     for tol in TOLS:
-        prev = {"default": None, "averaged only": None}
+        prev = {"default": None, "default, factored every iteration": None,
+                "averaged only": None}
         for eps in ladder():
             for method in prev:
                 if method == "averaged only" and prev[method] == "gave up":
                     continue
-                saved = newton.SWEEP_LOG_RANGE
+                saved = newton.SWEEP_LOG_RANGE, newton.REUSE
                 if method == "averaged only":
                     newton.SWEEP_LOG_RANGE = math.inf
+                newton.REUSE = method != "default, factored every iteration"
                 try:
                     cpu, sol = timed(ctrl, eps, tol, prev[method])
                 except fm.FullModelError as exc:
@@ -79,19 +85,22 @@ def main():
                     prev[method] = "gave up"
                     continue
                 finally:
-                    newton.SWEEP_LOG_RANGE = saved
+                    newton.SWEEP_LOG_RANGE, newton.REUSE = saved
                 prev[method] = sol
                 if method == "averaged only" and cpu > AVERAGED_LIMIT:
                     prev[method] = "gave up"
                 rows.append(dict(lam=LAM, eps=eps, tol=tol, preconditioner=method, cpu_s=cpu,
                                  newton_iterations=sol.iterations,
                                  gmres_iterations=sol.gmres_iterations,
+                                 factorizations=sol.factorizations,
                                  levels=len(sol.levels), Nt=sol.grid[0], degree=sol.mesh.p,
+                                 elements=sol.mesh.E,
                                  error_estimate=sol.error_estimate, rho_min=sol.rho_min,
                                  rho_max=sol.rho_max, V_over_eps2=sol.P2_estimate))
                 print(f"tol {tol:g} eps {eps:6.3f} {method:14s}: {cpu:7.3f} s, Newton "
-                      f"{sol.iterations}, GMRES {sol.gmres_iterations}, {sol.grid[0]} x "
-                      f"{sol.mesh.p}, rho {sol.rho_min:.3g} .. {sol.rho_max:.3g}", flush=True)
+                      f"{sol.iterations}, GMRES {sol.gmres_iterations}, factorisations "
+                      f"{sol.factorizations}, {sol.grid[0]} x {sol.mesh.p} on {sol.mesh.E} "
+                      f"elements, rho {sol.rho_min:.3g} .. {sol.rho_max:.3g}", flush=True)
     stamp(pd.DataFrame(rows), OUT, script=__file__,
           params=dict(lam=LAM, eps0=EPS0, ratio=RATIO, eps_top=EPS_TOP, tols=list(TOLS),
                       repeats=REPEATS, averaged_limit=AVERAGED_LIMIT,

@@ -210,11 +210,12 @@ def full_model_amplitude_rows(d):
     out = []
     for r in d.itertuples():
         out.append([sci(r.tol, 1), sig(r.eps, 3), r.preconditioner, secs(r.cpu_s),
-                    f"{r.newton_iterations} / {r.gmres_iterations}", str(r.levels),
-                    f"{r.Nt} x {r.degree}", f"{sig(r.rho_min, 2)} .. {sig(r.rho_max, 3)}",
-                    sig(r.V_over_eps2, 6)])
-    return (["tol", "eps", "preconditioner", "CPU time", "Newton / GMRES iterations",
-             "levels", "grid (Nt x degree)", "density range", "<V>/eps^2"], out)
+                    f"{r.newton_iterations} / {r.gmres_iterations} / {r.factorizations}",
+                    str(r.levels), f"{r.Nt} x {r.degree}, {r.elements}",
+                    f"{sig(r.rho_min, 2)} .. {sig(r.rho_max, 3)}", sig(r.V_over_eps2, 6)])
+    return (["tol", "eps", "preconditioner", "CPU time",
+             "Newton / GMRES iterations / factorisations", "levels",
+             "grid (Nt x degree, elements)", "density range", "<V>/eps^2"], out)
 
 
 def full_model_optimum_rows(d):
@@ -430,8 +431,9 @@ BENCHMARKS = [
               "of `gs.full_model.periodic_state` along the eps ladder of the continuum optimum "
               "at lambda = 1e4, each rung started from the one below: with the default "
               "preconditioner (the periodic implicit-Euler sweep where the density's log range "
-              "exceeds 1.5) and with the time-averaged Jacobian only (up to the first rung "
-              "over 5 s).",
+              "exceeds 1.5; its factorisation kept while it serves), the same factored afresh "
+              "at every Newton iteration, and the time-averaged Jacobian only (up to the first "
+              "rung over 5 s).",
               full_model_amplitude_rows),
     Benchmark("bench_full_model_optimum",
               "The full-model optimiser against the space's size and the amplitude",
