@@ -45,7 +45,9 @@ data/ through ``python experiments/run_all.py --full --write-data --only full_mo
 import argparse
 import json
 import os
+import signal
 import time
+from contextlib import contextmanager
 from concurrent.futures import ProcessPoolExecutor
 
 import matplotlib
@@ -66,7 +68,7 @@ from scipy.optimize import brentq  # noqa: E402
 
 OUT = output_dir()
 LAMS = (1e2, 1e3, 1e4, 1e5, 1e6)
-EPS = (0.05, 0.1, 0.2, 0.3, 0.5, 0.7, 1.0, 1.4, 2.0, 2.8, 4.0, 5.6)
+EPS = (0.05, 0.1, 0.2, 0.3, 0.5, 0.7, 1.0, 1.4, 2.0, 2.8, 4.0, 5.6, 8.0, 11.3, 16.0, 22.6)
 QUICK = ((1e2, (0.5,)),)
 COST, AMPLITUDE = 0.5, 1.0
 WORKERS = 2
@@ -76,6 +78,11 @@ GAINS = (0.01, 0.10)
 BISECTIONS = 3
 #: the largest eps of the ladder by default (None: the whole of EPS)
 MAX_EPS = None
+#: CPU seconds one optimum may take (0: no limit): an optimum that reaches it is stopped and
+#: ends its lambda's ladder (status "CPU limit", no bisections)
+CASE_CPU = 600.0
+#: converged ladder rungs the trend of the density's minimum is fitted on (:func:`rho_trend`)
+RHO_TREND_POINTS = 3
 #: Fourier modes of the projection the travelling fractions are measured on
 TRAVEL_L = 64
 #: the density's extremes are read from its interpolant at this many times the time points
@@ -138,11 +145,40 @@ def _travelling(ctrl, field):
         return None
 
 
+class CPULimit(Exception):
+    """An optimum reached :data:`CASE_CPU`."""
+
+
+@contextmanager
+def cpu_limit(seconds):
+    """Raise :class:`CPULimit` in the block once the process has used ``seconds`` of CPU in it
+    (``ITIMER_PROF``: user and system time of all its threads); the returned list says
+    whether it fired (an exception raised inside a compiled call's callback may surface as
+    another one).  No limit where ``seconds`` is 0 or None."""
+    fired = []
+    if not seconds:
+        yield fired
+        return
+
+    def expire(signum, frame):
+        fired.append(True)
+        raise CPULimit(f"stopped at the CPU limit of one optimum ({seconds:g} s)")
+
+    old = signal.signal(signal.SIGPROF, expire)
+    signal.setitimer(signal.ITIMER_PROF, float(seconds))
+    try:
+        yield fired
+    finally:
+        signal.setitimer(signal.ITIMER_PROF, 0.0)
+        signal.signal(signal.SIGPROF, old)
+
+
 def run_lambda(job):
     """The eps ladder of one lambda, and the bisections at its end: a list of rows (module
     docstring).  ``done`` maps ``(eps, ladder)`` to rows of a checkpoint, taken instead of
     computed; with ``compute`` False the ladder ends where they do."""
-    lam, ladder, bisections, checkpoint, done, compute = job
+    lam, ladder, bisections, checkpoint, done, compute, *rest = job
+    case_cpu = rest[0] if rest else CASE_CPU
     basis = continuum_basis(lam) if compute else None
     rows, weak_shape = [], {}
     ok = failed = None
@@ -151,7 +187,7 @@ def run_lambda(job):
         if (eps, kind) in done:
             rows.append(done[(eps, kind)])
         elif compute:
-            rows.append(_case(basis, lam, eps, weak_shape, ladder=kind))
+            rows.append(_case(basis, lam, eps, weak_shape, ladder=kind, case_cpu=case_cpu))
             if checkpoint:
                 with open(checkpoint, "a") as f:
                     f.write(json.dumps(rows[-1], default=_plain) + "\n")
@@ -164,7 +200,8 @@ def run_lambda(job):
         if converged is None:
             return rows
         if not converged:
-            failed = eps
+            if rows[-1]["status"] != "CPU limit":
+                failed = eps
             break
         ok = eps
     for _ in range(bisections if failed is not None and ok is not None else 0):
@@ -198,15 +235,21 @@ def _checkpointed(path):
     return out
 
 
-def _case(basis, lam, eps, weak_shape, ladder="ladder"):
+def _case(basis, lam, eps, weak_shape, ladder="ladder", case_cpu=CASE_CPU):
     """One optimum: its row (module docstring); ``weak_shape`` caches the structure of the
-    start (the same at every eps)."""
+    start (the same at every eps).  An optimum that reaches ``case_cpu`` seconds of CPU is
+    stopped (status "CPU limit")."""
     c0 = time.process_time()
     row = dict(lam=lam, eps=eps, ladder=ladder, p=basis.p)
     try:
-        g = fm.optimize(basis, lam, eps, cost=COST, amplitude=AMPLITUDE)
-    except fm.FullModelError as exc:
-        row.update(status="no admissible start", reason=f"{type(exc).__name__}: {exc}",
+        with cpu_limit(case_cpu) as fired:
+            g = fm.optimize(basis, lam, eps, cost=COST, amplitude=AMPLITUDE)
+    except Exception as exc:
+        if not fired and not isinstance(exc, fm.FullModelError):
+            raise
+        status = "CPU limit" if fired else "no admissible start"
+        row.update(status=status, reason=(f"more than {case_cpu:g} s of CPU" if fired
+                                          else f"{type(exc).__name__}: {exc}"),
                    cpu_s=time.process_time() - c0)
         print(f"lambda = {lam:g}, eps = {eps:g}: {row['status']} ({row['reason'][:200]})",
               flush=True)
@@ -333,6 +376,8 @@ def main(argv=None):
                     help="end the ladder at this eps (default and 0: the whole of EPS)")
     ap.add_argument("--bisections", type=int, default=BISECTIONS,
                     help=f"bisections after the ladder's first failure (default {BISECTIONS})")
+    ap.add_argument("--case-cpu", type=float, default=CASE_CPU,
+                    help=f"CPU seconds one optimum may take, 0 no limit (default {CASE_CPU:g})")
     ap.add_argument("--lams", default=None,
                     help="comma-separated lambdas of LAMS to run (default: all)")
     ap.add_argument("--checkpoint", default=None,
@@ -355,7 +400,7 @@ def main(argv=None):
         lams = tuple(lam for lam in lams if lam in wanted)
     cases = [(lam, ladder) for lam in lams] if level == "full" else list(QUICK)
     jobs = [(lam, eps, args.bisections, args.checkpoint, done.get(lam, {}),
-             not args.no_compute) for lam, eps in cases]
+             not args.no_compute, args.case_cpu) for lam, eps in cases]
     with ProcessPoolExecutor(min(workers, len(jobs))) as pool:
         rows = [r for rs in pool.map(run_lambda, jobs) for r in rs]
     table = pd.DataFrame(rows).sort_values(["lam", "eps"]).reset_index(drop=True)
@@ -367,6 +412,7 @@ def main(argv=None):
     params = dict(level=level, lams=[j[0] for j in jobs], eps=list(jobs[0][1]), cost=COST,
                   checkpoint=bool(args.checkpoint), no_compute=args.no_compute,
                   amplitude=AMPLITUDE, max_eps=max_eps, bisections=args.bisections,
+                  case_cpu=args.case_cpu,
                   workers=workers, fit_lams=list(FIT_LAMS),
                   travel_L=TRAVEL_L, machine=f"{os.cpu_count()} cores")
     paths = [stamp(table, OUT / "full_model_optimum.csv", script=__file__, params=params),

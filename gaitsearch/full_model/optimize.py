@@ -55,7 +55,7 @@ from gaitsearch import progress
 from gaitsearch.checks import actuation_amplitude, integer, nonnegative_lam, positive_number
 from gaitsearch.controls.control import Control
 from gaitsearch.full_model.control_space import ControlSpace
-from gaitsearch.full_model.errors import FullModelError
+from gaitsearch.full_model.errors import FullModelError, SolverError
 from gaitsearch.full_model.periodic import (DEFAULT_TOL, FullModelSolution, check_options,
                                             periodic_state)
 from gaitsearch.full_model.sqp import Problem, run_sqp
