@@ -9,7 +9,10 @@ spectral-element solver of :mod:`gaitsearch.full_model.periodic` on the optimise
 the reference's, their relative differences, whether they are within the solver's default
 tolerance (``tol`` = 1e-4 relative) and within the optimum's own ``error_estimate`` (the
 relative error estimate of the tol-driven solve started from it: ``within_estimate`` says
-whether both differences are at most it).
+whether both differences are at most it).  From eps = :data:`FINE_EPS` on, where the density's
+range is widest, a finer reference (every element halved, degree :data:`FINE_N`) gives the
+differences against it (``V_rel_diff_fine``, ``cost_rel_diff_fine``) and the reference's own
+change between the two (``ref_change``).
 
 Orders (``--orders``, at lambda = 1e4 and 1e6, eps = 1): the spectral-element solver at degrees
 p = 4 .. 12 on the control's elements (time points fixed at the finest level's) and at Nt = 9 ..
@@ -45,6 +48,9 @@ sys.path.insert(0, str(ROOT / "tests"))
 import full_model_reference as ref  # noqa: E402
 
 REF_N, REF_RTOL = 12, 1e-9
+#: from this eps on (the density's range widest) each optimum is also evaluated by a finer
+#: reference: every element of the control halved, degree FINE_N (the reference's own error)
+FINE_EPS, FINE_N = 2.8, 16
 DEFAULT_TOL = periodic.DEFAULT_TOL
 ORDER_CASES = ((1e4, 1.0), (1e6, 1.0))
 ORDER_DEGREES = (4, 6, 8, 10, 12)
@@ -74,18 +80,26 @@ def check(job):
     lam, eps = row["lam"], row["eps"]
     c0 = time.process_time()
     st = ref.periodic_state(ctrl, lam, eps, n=REF_N, rtol=REF_RTOL)
-    cpu = time.process_time() - c0
     V_ref, C_ref = st.mean_V / eps**2, st.cost / eps**2
     dV, dC = row["V_eps2"] / V_ref - 1, row["cost"] / C_ref - 1
     est = row.get("error_estimate")
     est = None if est is None or not np.isfinite(est) else float(est)
+    fine = {}
+    if eps >= FINE_EPS:
+        dn = np.asarray(ctrl.disc.dnodes, dtype=float)
+        halved = np.sort(np.r_[dn, 0.5 * (dn[:-1] + dn[1:])])
+        f = ref.periodic_state(ctrl, lam, eps, n=FINE_N, rtol=REF_RTOL, dnodes=halved)
+        fV, fC = f.mean_V / eps**2, f.cost / eps**2
+        fine = dict(V_rel_diff_fine=row["V_eps2"] / fV - 1,
+                    cost_rel_diff_fine=row["cost"] / fC - 1,
+                    ref_change=max(abs(fV / V_ref - 1), abs(fC / C_ref - 1)))
     return dict(lam=lam, eps=eps, ladder=row.get("ladder", "ladder"), V_eps2=row["V_eps2"],
                 V_eps2_ref=V_ref, V_rel_diff=dV, cost_eps2=row["cost"], cost_eps2_ref=C_ref,
                 cost_rel_diff=dC, within_default_tol=bool(max(abs(dV), abs(dC)) <= DEFAULT_TOL),
                 error_estimate=est,
                 within_estimate=None if est is None else bool(max(abs(dV), abs(dC)) <= est),
                 grid=f"{int(row['Nt'])}x{int(row['degree'])}", ref_degree=REF_N,
-                ref_rtol=REF_RTOL, cpu_reference_s=cpu)
+                ref_rtol=REF_RTOL, **fine, cpu_reference_s=time.process_time() - c0)
 
 
 def orders(ctrl, lam, eps):
@@ -151,6 +165,7 @@ def main(argv=None):
                   f"{r['cost_rel_diff']:+.2e} against the reference (estimate "
                   f"{r['error_estimate']}; {r['cpu_reference_s']:.1f} s)", flush=True)
     params = dict(table=Path(args.table).name, ref_degree=REF_N, ref_rtol=REF_RTOL,
+                  fine_eps=FINE_EPS, fine_degree=FINE_N,
                   default_tol=DEFAULT_TOL, reused=len(ok) - len(jobs))
     rows = sorted(rows, key=lambda r: (r["lam"], r["eps"]))
     paths = [stamp(pd.DataFrame(rows), out / "full_model_optimum_reference.csv",

@@ -6,9 +6,10 @@ coordinates), and along the eps ladder :data:`EPS` :func:`gaitsearch.full_model.
 maximises the full model's <V> at full-model cost ``C / eps^2 = 1/2`` and amplitude <= 1, from
 the continuum optimum rescaled to that cost (the comparison: ``gain``).  The ladder of one
 lambda stops at the first eps where no optimum is found (the rescaled start leaves the density
-range, or the optimiser fails): the row records why.  :data:`BISECTIONS` more optima, each at
-the geometric mean of the largest eps with an optimum and the smallest without (``ladder`` =
-"bisection"), narrow down the largest admissible eps.
+range, or the optimiser fails) or where one optimum takes more than :data:`CASE_CPU` seconds of
+CPU (it is stopped there): the row records why.  Where no optimum was found, :data:`BISECTIONS`
+more optima, each at the geometric mean of the largest eps with an optimum and the smallest
+without (``ladder`` = "bisection"), narrow down the largest admissible eps.
 
 Per case (``full_model_optimum.csv``): ``V_eps2 = <V>/eps^2`` of the optimum, ``P2_star`` (the
 continuum optimum P2*(lambda)), ``weak_V_eps2`` (the rescaled continuum optimum), ``gain``; the
@@ -22,7 +23,9 @@ travelling fractions of s1 and u1 (of their Fourier projections, L = 64).
 per eps the growth exponent of ``V_eps2`` in lambda (least squares over lambda = 1e4 .. 1e6,
 and between neighbours) against P2*'s; per lambda the eps at which the gain reaches 1 % and
 10 % (log-linear interpolation on the ladder), the largest eps with an optimum and the
-smallest without.  The figure: ``V_eps2`` against lambda per eps
+smallest without, what ends the ladder (``stop``, ``stop_eps``, ``stop_reason``:
+:func:`ladder_end`) and the trend of the optimum's density minimum over the last rungs, with
+the eps where it would reach 0 (:func:`rho_trend`).  The figure: ``V_eps2`` against lambda per eps
 with P2*; the gain against eps; the edge-layer width and the chemical share against eps.
 
 Resolution (``GAITSEARCH_RESOLUTION``): full, the study (lambda = 1e2 .. 1e6, :data:`EPS`);
@@ -35,7 +38,7 @@ largest first and then the others from the smallest (the cheap ladders end early
 records its CPU seconds.  ``--checkpoint PATH`` appends every case's row to a JSON-lines file
 as it is done; ``--resume`` takes the cases found there instead of computing them, and
 ``--no-compute`` makes the tables of those cases alone (each ladder ending where its cases
-do); ``--lams`` runs some of :data:`LAMS` only.  ``--max-eps E`` ends the ladder at E (default: the
+do); ``--lams`` runs some of :data:`LAMS` only; ``--case-cpu S`` sets :data:`CASE_CPU`.  ``--max-eps E`` ends the ladder at E (default: the
 whole of :data:`EPS`; 0 the same), ``--bisections N`` sets :data:`BISECTIONS`.  The density's
 range (``rho_min``, ``rho_max``) is read from the solution's interpolant (:func:`density_range`),
 ``rho_min_nodes`` and ``rho_max_nodes`` are its extremes at the grid's own points.  Run:
@@ -285,8 +288,10 @@ def _case(basis, lam, eps, weak_shape, ladder="ladder", case_cpu=CASE_CPU):
     return row
 
 
-def summary(table):
-    """Growth exponents per eps and the gain thresholds per lambda (module docstring)."""
+def summary(table, ladder_top=None):
+    """Growth exponents per eps and, per lambda, the gain thresholds, what ends the ladder
+    (:func:`ladder_end`, ``ladder_top`` the ladder's largest eps) and the trend of the
+    density's minimum (:func:`rho_trend`) (module docstring)."""
     ok = table[table.status == "converged"]
     rows = []
     star = ok.drop_duplicates("lam").set_index("lam").P2_star
@@ -310,11 +315,48 @@ def summary(table):
         failed = table[(table.lam == lam) & (table.status != "converged")].sort_values("eps")
         row = dict(kind="gain threshold", lam=lam, largest_eps=float(g.eps.max()),
                    failed_eps=float(failed.eps.iloc[0]) if len(failed) else None,
-                   failed_status=failed.status.iloc[0] if len(failed) else None)
+                   failed_status=failed.status.iloc[0] if len(failed) else None,
+                   **ladder_end(table[table.lam == lam], ladder_top),
+                   **rho_trend(g[g.ladder == "ladder"] if "ladder" in g else g))
         for q in GAINS:
             row[f"eps_gain_{q:g}"] = _crossing(g.eps.to_numpy(), g.gain.to_numpy() - 1.0, q)
         rows.append(row)
     return pd.DataFrame(rows)
+
+
+def ladder_end(rows, ladder_top=None):
+    """What ends the ladder of one lambda: ``stop`` is "ladder top" (an optimum at the
+    ladder's largest eps ``ladder_top``), "not computed" (the rows end on an optimum below
+    it: the study was stopped there), or the status of its first case without an optimum
+    ("CPU limit", "no admissible start", "not converged", ...); ``stop_eps`` and
+    ``stop_reason`` say where and why."""
+    rows = rows.sort_values("eps")
+    lad = rows[rows.ladder == "ladder"] if "ladder" in rows else rows
+    bad = lad[lad.status != "converged"]
+    if len(bad):
+        first = bad.iloc[0]
+        reason = first.get("reason", "")
+        return dict(stop=first.status, stop_eps=float(first.eps),
+                    stop_reason="" if not isinstance(reason, str) else reason[:300])
+    top = float(lad.eps.max())
+    end = "ladder top" if ladder_top is None or top >= ladder_top else "not computed"
+    return dict(stop=end, stop_eps=top, stop_reason="")
+
+
+def rho_trend(ok, points=RHO_TREND_POINTS):
+    """The trend of the optimum's density minimum along the last ``points`` converged rungs
+    of one ladder: ``rho_min = a + b ln eps`` by least squares (``rho_min_slope`` = b) and the
+    eps where that line reaches 0 (``eps_rho_zero``, an extrapolation; None where the minimum
+    does not fall), and the local power ``d ln rho_min / d ln eps`` (``rho_min_power``) on
+    the same rungs."""
+    g = ok.sort_values("eps").tail(points)
+    if len(g) < 2 or "rho_min" not in g:
+        return dict(rho_min_slope=None, eps_rho_zero=None, rho_min_power=None)
+    le, r = np.log(g.eps.to_numpy(float)), g.rho_min.to_numpy(float)
+    b, a = np.polyfit(le, r, 1)
+    power = float(np.polyfit(le, np.log(r), 1)[0])
+    return dict(rho_min_slope=float(b), eps_rho_zero=float(np.exp(-a / b)) if b < 0 else None,
+                rho_min_power=power)
 
 
 def _crossing(eps, excess, level):
@@ -407,7 +449,7 @@ def main(argv=None):
     controls = {f"{r.lam:g} {r.eps:g}": json.loads(r.control) for r in table.itertuples()
                 if isinstance(r.control, str)}
     table = table.drop(columns="control")
-    summ = summary(table)
+    summ = summary(table, ladder_top=max(ladder))
     OUT.mkdir(exist_ok=True)
     params = dict(level=level, lams=[j[0] for j in jobs], eps=list(jobs[0][1]), cost=COST,
                   checkpoint=bool(args.checkpoint), no_compute=args.no_compute,

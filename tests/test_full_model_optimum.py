@@ -254,6 +254,36 @@ def test_optimiser_rejects_a_trial_point_without_periodic_state():
         prob.gradients(c)
 
 
+def test_the_first_solve_starts_from_a_nearby_state_or_from_zero(monkeypatch):
+    """The first point of a Problem is solved from the state of a nearby control (here 0.9 of
+    it), in fewer Newton iterations than from zero and to the same values (Newton's
+    tolerance); where Newton's method does not reach it from that state (forced), it is solved
+    from zero instead, and the point is accepted."""
+    from gaitsearch.full_model import sqp
+    from gaitsearch.full_model.errors import SolverError
+
+    basis, lam, eps, grid = gs.Basis(L=1), 10.0, 1.0, (25, 8)
+    c = gs.optimize(basis, lam).control.coeffs.copy()
+    space = ControlSpace(basis, lam)
+    near = fm.periodic_state(space.control(0.9 * c), lam, eps, grid=grid)
+    cold = fm.periodic_state(space.control(c), lam, eps, grid=grid)
+    prob = sqp.Problem(space, lam, eps, dict(grid=grid), start=near)
+    warm = prob.solution(c)
+    assert warm.iterations < cold.iterations
+    assert warm.mean_V == pytest.approx(cold.mean_V, rel=1e-10)
+    assert warm.cost == pytest.approx(cold.cost, rel=1e-10)
+    real = sqp.periodic_state
+
+    def refuse_the_start(ctrl, lam_, eps_, start=None, **kw):
+        if start is near:
+            raise SolverError("forced")
+        return real(ctrl, lam_, eps_, start=start, **kw)
+
+    monkeypatch.setattr(sqp, "periodic_state", refuse_the_start)
+    prob = sqp.Problem(space, lam, eps, dict(grid=grid), start=near)
+    assert prob.at(c)[0] == pytest.approx(cold.mean_V, rel=1e-10) and prob.rejected == 0
+
+
 def test_optimize_errors():
     with pytest.raises(TypeError, match="Basis or SegmentBasis"):
         optimize("L=8", 1e3, 1.0)

@@ -229,6 +229,49 @@ def test_full_model_optimum_ladder_from_a_checkpoint(tmp_path):
     assert [r["eps"] for r in got] == [0.1, 0.2, 0.3]
 
 
+def test_full_model_optimum_cpu_limit_stops_an_optimum_and_ends_its_ladder():
+    """A block that uses more CPU than its limit is stopped by CPULimit (the list says it
+    fired); one within it runs to the end.  A ladder whose case reached the limit ends there,
+    with no bisections (those narrow down an admissibility limit, not a CPU one)."""
+    study = load("full_model_optimum")
+    with pytest.raises(study.CPULimit):
+        with study.cpu_limit(0.05) as fired:
+            while True:
+                sum(range(1000))
+    assert fired == [True]
+    with study.cpu_limit(5.0) as fired:
+        sum(range(1000))
+    assert fired == []
+    rows = {(e, "ladder"): dict(lam=1e3, eps=e, ladder="ladder", status=s)
+            for e, s in ((0.1, "converged"), (0.2, "CPU limit"))}
+    got = study.run_lambda((1e3, (0.1, 0.2, 0.3), 3, None, rows, False))
+    assert [(r["eps"], r["status"]) for r in got] == [(0.1, "converged"), (0.2, "CPU limit")]
+
+
+def test_full_model_optimum_ladder_end_and_density_trend():
+    """What ends a ladder: its first case without an optimum (status, eps, reason), "ladder
+    top" where the last rung has one, "not computed" where the rows stop below the top.  The
+    density trend: rho_min = 0.9 - 0.2 ln eps on the last three rungs gives slope -0.2 and
+    reaches 0 at eps = exp(4.5); a minimum c eps^-0.3 gives the power -0.3 exactly."""
+    study = load("full_model_optimum")
+    eps = (1.0, 2.0, 4.0, 8.0)
+    rows = pd.DataFrame([dict(lam=1e4, eps=e, ladder="ladder", status="converged",
+                              rho_min=0.9 - 0.2 * math.log(e), reason="") for e in eps])
+    assert study.ladder_end(rows, 8.0) == dict(stop="ladder top", stop_eps=8.0, stop_reason="")
+    assert study.ladder_end(rows, 16.0)["stop"] == "not computed"
+    bad = pd.concat([rows, pd.DataFrame([dict(lam=1e4, eps=16.0, ladder="ladder",
+                                              status="CPU limit", reason="over 600 s")])])
+    assert study.ladder_end(bad, 22.6) == dict(stop="CPU limit", stop_eps=16.0,
+                                               stop_reason="over 600 s")
+    t = study.rho_trend(rows)
+    assert t["rho_min_slope"] == pytest.approx(-0.2, rel=1e-10)
+    assert t["eps_rho_zero"] == pytest.approx(math.exp(4.5), rel=1e-10)
+    power = rows.assign(rho_min=[0.7 * e**-0.3 for e in eps])
+    assert study.rho_trend(power)["rho_min_power"] == pytest.approx(-0.3, rel=1e-10)
+    rising = rows.assign(rho_min=[0.5 + 0.01 * e for e in eps])
+    assert study.rho_trend(rising)["eps_rho_zero"] is None
+
+
 # --- study_coupling: the diagnostics of the results page ------------------------------------
 # u1/s1 = r = t / (1 + i w) with t = tan(phi), w = omega tau, so 1/r = (1 + i w) / t: Re(1/r) =
 # 1/t and Im(1/r) = w/t.  reproducing() inverts through conj(r)/|r|^2; Coupling.ratio computes

@@ -43,21 +43,19 @@ def values(data):
     g_rows += [[sig(r.eps, 2), sig(r.exponent, 3)] + [sig(r[k], 3) for k in keys]
                for _, r in growth.iterrows()]
     thr = s[s.kind == "gain threshold"]
-    ladder_top = max((data.meta("full_model_optimum").get("params") or {}).get("eps")
-                     or [float(t.eps.max())])
-    ends = []
-    for x in lams:
-        last = t[t.lam == x].sort_values("eps").iloc[-1]
-        end = ("beyond the ladder" if last.status == "converged" and last.eps >= ladder_top
-               else "the CPU budget" if last.status == "converged"
-               else f"{last.status} at {sig(last.eps, 2)}")
-        ends.append(dict(lam=lam(x), eps=sig(last.eps, 2), status=last.status, end=end,
-                         reason=str(last.get("reason", ""))[:160]))
-    end_of = {x: e["end"] for x, e in zip(lams, ends)}
+    params = data.meta("full_model_optimum").get("params") or {}
+    ladder_top = max(params.get("eps") or [float(t.eps.max())])
+    case_cpu = params.get("case_cpu")
+    ends = [dict(lam=lam(r.lam), stop=r.stop, eps=sig(r.stop_eps, 2),
+                 end=_end(r, case_cpu),
+                 zero="–" if _missing(r.eps_rho_zero) else sig(r.eps_rho_zero, 2),
+                 slope=sig(r.rho_min_slope, 2), power=sig(r.rho_min_power, 2))
+            for _, r in thr.iterrows()]
+    end_of = {r.lam: e for (_, r), e in zip(thr.iterrows(), ends)}
     t_rows = [[lam(r.lam), "–" if np.isnan(r["eps_gain_0.01"]) else sig(r["eps_gain_0.01"], 2),
                "–" if np.isnan(r["eps_gain_0.1"]) else sig(r["eps_gain_0.1"], 2),
                sig(r.largest_eps, 2), _density_range(cell[(r.lam, r.largest_eps)]),
-               end_of[r.lam]]
+               end_of[r.lam]["end"], end_of[r.lam]["zero"]]
               for _, r in thr.iterrows()]
     st_rows = []
     for x in lams:
@@ -71,8 +69,9 @@ def values(data):
     top = growth.iloc[-1] if len(growth) else None
     top_eps = float(ok.eps.max())
     top_rows = ok[ok.eps == top_eps]
-    all_top = all(e["end"] == "beyond the ladder" for e in ends)
-    budget = [e["lam"] for e in ends if e["end"] == "the CPU budget"]
+    all_top = all(e["stop"] == "ladder top" for e in ends)
+    cpu_stops = [e for e in ends if e["stop"] == "CPU limit"]
+    other_stops = [e for e in ends if e["stop"] not in ("ladder top", "CPU limit")]
     g6 = ok[(ok.lam == ok.lam.max()) & (ok.ladder == "ladder")]
     rho_1e6 = g6[g6.eps.isin([1.0, 2.0, float(g6.eps.max())])].sort_values("eps")
     with_weak = g6[g6.weak_cost.notna()]
@@ -88,7 +87,9 @@ def values(data):
         star_exp=sig(growth.P2_star_exponent.iloc[0], 3) if len(growth) else "–",
         threshold_table=table([r"$\lambda$", "gain 1 %", "gain 10 %", r"largest $\epsilon$",
                                r"$\rho/\tilde\rho$ there (min to max)",
-                               "what ends the ladder"], t_rows),
+                               "what ends the ladder",
+                               r"$\epsilon$ where the trend of $\rho_{\min}$ reaches 0"],
+                          t_rows),
         structure_table=table([r"$\lambda$", r"$\epsilon$", r"$d_{50}/\lvert\kappa\rvert^{-1/2}$",
                                "chemical share of the amplitude", "chemical cost / cost",
                                r"travelling $s_1$", r"travelling $u_1$"], st_rows),
@@ -101,7 +102,8 @@ def values(data):
         cpu_1e6=_at(ok, 1e6, 1.0, "cpu_s"), it_1e6=_at(ok, 1e6, 1.0, "iterations"),
         cpu_1e6_top=_at(ok, 1e6, float(top_lam_row(ok, max).eps), "cpu_s"),
         it_1e6_top=_at(ok, 1e6, float(top_lam_row(ok, max).eps), "iterations"),
-        eps_all_top=sig(top_eps, 2), all_top=all_top, budget=", ".join(budget),
+        eps_all_top=sig(top_eps, 2), all_top=all_top, cpu_stops=cpu_stops,
+        other_stops=other_stops, case_cpu=sig(case_cpu, 3) if case_cpu else None,
         ladder_top=sig(ladder_top, 2),
         rho_top_lo=sig(top_rows.rho_min.min(), 2),
         rho_top_hi=sig(top_rows.rho_max.max(), 2),
@@ -146,6 +148,23 @@ def _at(ok, lam_, eps, column):
         return "–"
     v = r[column].iloc[0]
     return str(int(v)) if column == "iterations" else sig(v, 2)
+
+
+def _missing(v):
+    return v is None or (isinstance(v, float) and np.isnan(v))
+
+
+def _end(r, case_cpu):
+    """The "what ends the ladder" cell of one lambda (the summary's stop columns)."""
+    e = sig(r.stop_eps, 2)
+    if r.stop == "ladder top":
+        return f"nothing: an optimum at the ladder's last $\\epsilon$ ({e})"
+    if r.stop == "CPU limit":
+        return f"one optimum over {sig(case_cpu, 3)} s of CPU at {e}"
+    if r.stop == "not computed":
+        return f"not computed beyond {e}"
+    reason = "" if _missing(r.stop_reason) else str(r.stop_reason).split(":")[0]
+    return f"{r.stop} at {e}" + (f" ({reason})" if reason else "")
 
 
 def _density_range(row):

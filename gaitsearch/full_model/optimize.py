@@ -241,13 +241,14 @@ def optimize(basis, lam, eps, cost=0.5, amplitude=1.0, *, start=None, max_iter=2
         amplitude / A_at_cost)
     gauge = space.phase_generator(x)
     gauge /= np.linalg.norm(gauge)
+    near = weak_sol if V_at_cost is None else scaled          # a state near x (same grid)
     active = True
     nit = evaluations = curvature = rejected = rounds = 0
     message = unresolved = ""
     estimate = None
     while rounds < MAX_ROUNDS + 1:
         rounds += 1
-        prob = Problem(space, lam, eps, options)
+        prob = Problem(space, lam, eps, options, start=near)
         x, res, mu, nu, n, message = run_sqp(prob, x, cost, amplitude, active, gauge,
                                              max_iter, gtol, kkt_tol)
         nit, evaluations, rejected = nit + n, evaluations + prob.evaluations, (
@@ -255,6 +256,7 @@ def optimize(basis, lam, eps, cost=0.5, amplitude=1.0, *, start=None, max_iter=2
         curvature += prob.curvature_solves
         if active and nu < 0 and rounds <= MAX_ROUNDS:
             active = False                    # the bound pushes the wrong way: release it
+            near = prob.solution(x)
             x = x * (1 - 1e-3)
             continue
         if fixed_grid or rounds > MAX_ROUNDS:
@@ -273,7 +275,8 @@ def optimize(basis, lam, eps, cost=0.5, amplitude=1.0, *, start=None, max_iter=2
         finer = check.mesh if check.mesh.E > mesh.E else mesh      # elements cut where steep
         options = {**options, "grid": (max(Nt, check.grid[0]),
                                        finer.with_degree(max(mesh.p, check.mesh.p)))}
-        weak_sol = periodic_state(space.control(sigma0 * xw), lam, eps, **options)
+        near = check                                  # the optimum's state, near the grid
+        weak_sol = _state(space.control(sigma0 * xw), lam, eps, weak_sol, options)
         unscaled = weak_sol if sigma0 == 1.0 else None
         if V_at_cost is not None:
             scale, scaled = _at_cost(space.control(xw), lam, eps, cost, weak_sol, options,
@@ -289,7 +292,7 @@ def optimize(basis, lam, eps, cost=0.5, amplitude=1.0, *, start=None, max_iter=2
     if V_at_cost is not None and A_at_cost <= amplitude and sol.mean_V < V_at_cost:
         success, message = False, (f"ended below the rescaled weak optimum ({message}); "
                                    "returned that gait")
-        x, sol = xs, periodic_state(space.control(xs), lam, eps, **options)
+        x, sol = xs, _state(space.control(xs), lam, eps, near, options)
         estimate = None
         A_x, cost_error = space.amplitude(xs), abs(sol.cost / eps**2 - cost)
     return FullModelGait(
@@ -332,6 +335,16 @@ def _weak_state(space, xw, lam, eps, options):
         except FullModelError as exc:
             error = exc
     raise error
+
+
+def _state(ctrl, lam, eps, start, options):
+    """The periodic state of ``ctrl`` on the grid of ``options``, from the state ``start`` (of
+    the same control on another grid), or from zero where Newton's method does not reach it
+    from there."""
+    try:
+        return periodic_state(ctrl, lam, eps, start=start, **options)
+    except FullModelError:
+        return periodic_state(ctrl, lam, eps, **options)
 
 
 def _at_cost(ctrl, lam, eps, cost, sol, options, sigma=1.0):

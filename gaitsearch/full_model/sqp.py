@@ -68,12 +68,16 @@ class RejectedIterate(FullModelError):
 class Problem:
     """Values and gradients at x, cached for the last few points (the optimiser asks for the
     objective, the constraints and their gradients at the same points, and returns to the
-    iterate after a rejected trial); the solve of a value call serves the gradient."""
+    iterate after a rejected trial); the solve of a value call serves the gradient.  Trial
+    solves start from the last accepted point's state; the first from ``start`` (a state of a
+    nearby control, on any grid), or from zero (with continuation in eps) where none is given
+    or Newton's method does not reach the point from it."""
 
     CACHED = 4
 
-    def __init__(self, space, lam, eps, options):
+    def __init__(self, space, lam, eps, options, start=None):
         self.space, self.lam, self.eps, self.options = space, lam, eps, options
+        self.start = start                   # a state near the first point (its solve starts there)
         self.trial = {**options, "max_iterations": min(
             options.get("max_iterations", MAX_ITERATIONS), TRIAL_MAX_ITERATIONS)}
         self.curvature_options = {**options, "newton_tol": max(
@@ -82,7 +86,7 @@ class Problem:
         self.evaluations = self.rejected = 0
         self.accepted = None                 # the last admissible point with gradients
         self.accepted_grad = None
-        self.accepted_sol = None             # its state (where trial solves start)
+        self.accepted_sol = start            # its state (where trial solves start)
         self.products = {}                   # (x, p) bytes -> (H_V p, H_C p) at one x
         self.curvature_solves = 0
 
@@ -90,8 +94,15 @@ class Problem:
         key = x.tobytes()
         if key not in self.cache:
             try:
-                sol = periodic_state(self.space.control(x), self.lam, self.eps,
-                                     start=self.accepted_sol, **self.trial)
+                try:
+                    sol = periodic_state(self.space.control(x), self.lam, self.eps,
+                                         start=self.accepted_sol, **self.trial)
+                except FullModelError:
+                    if self.accepted is not None or self.accepted_sol is None:
+                        raise
+                    # the given start does not lead there: from zero, with continuation
+                    sol = periodic_state(self.space.control(x), self.lam, self.eps,
+                                         **self.options)
                 entry = [(sol.mean_V, sol.cost), sol, None, None]
                 self.evaluations += 1
             except FullModelError as exc:
