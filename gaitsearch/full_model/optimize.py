@@ -38,7 +38,9 @@ residual, the multipliers (``nu >= 0``) and the constraints' violations (``cost_
 
 Grid.  The gradients are those of the discrete equations on one grid ``(Nt, p)``, so the grid
 is fixed for one run: by default the level :func:`gaitsearch.full_model.periodic.
-periodic_state` reaches for the start at this eps and its ``tol``.  If the optimum needs a
+periodic_state` reaches for the rescaled start at this eps and its ``tol`` (the weak optimum
+itself, at full amplitude, may need a far finer one).  Each run's first solve starts from the
+state of a nearby gait (the rescaled start's, or the check's below).  If the optimum needs a
 finer level for that ``tol`` (a tol-driven solve there, started from the optimum, ends on more
 time points or a higher degree), the run is repeated from the optimum on that level (at most
 :data:`MAX_ROUNDS` runs).
@@ -232,6 +234,17 @@ def optimize(basis, lam, eps, cost=0.5, amplitude=1.0, *, start=None, max_iter=2
     unscaled = weak_sol if sigma0 == 1.0 else None
     try:
         scale, scaled = _at_cost(space.control(xw), lam, eps, cost, weak_sol, options, sigma0)
+        if not fixed_grid:
+            # the run's grid: the level the rescaled gait needs for tol (the weak optimum's,
+            # at full amplitude, is often far finer)
+            pick = periodic_state(space.control(scale * xw), lam, eps, tol=tol, start=scaled,
+                                  **_solver_options(options))
+            Nt, mesh = options["grid"]
+            if pick.grid[0] != Nt or pick.mesh.N != mesh.N or pick.mesh.E != mesh.E:
+                grid_at_cost = {**options, "grid": (pick.grid[0], pick.mesh)}
+                scale, scaled = _at_cost(space.control(xw), lam, eps, cost, pick,
+                                         grid_at_cost, scale)
+                options = grid_at_cost
         xs = scale * xw
         V_at_cost, A_at_cost = scaled.mean_V, space.amplitude(xs)
     except FullModelError:
@@ -276,12 +289,12 @@ def optimize(basis, lam, eps, cost=0.5, amplitude=1.0, *, start=None, max_iter=2
         options = {**options, "grid": (max(Nt, check.grid[0]),
                                        finer.with_degree(max(mesh.p, check.mesh.p)))}
         near = check                                  # the optimum's state, near the grid
-        weak_sol = _state(space.control(sigma0 * xw), lam, eps, weak_sol, options)
-        unscaled = weak_sol if sigma0 == 1.0 else None
-        if V_at_cost is not None:
-            scale, scaled = _at_cost(space.control(xw), lam, eps, cost, weak_sol, options,
-                                     sigma0)
-            V_at_cost = scaled.mean_V
+        if V_at_cost is not None:                     # the comparison on the finer grid
+            scaled = _state(space.control(xs), lam, eps, scaled, options)
+            scale, scaled = _at_cost(space.control(xw), lam, eps, cost, scaled, options,
+                                     scale)
+            xs = scale * xw
+            V_at_cost, A_at_cost = scaled.mean_V, space.amplitude(xs)
     sol = prob.solution(x)
     A_x = space.amplitude(x)
     cost_error = abs(sol.cost / eps**2 - cost)
