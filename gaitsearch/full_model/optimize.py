@@ -39,7 +39,8 @@ residual, the multipliers (``nu >= 0``) and the constraints' violations (``cost_
 Grid.  The gradients are those of the discrete equations on one grid ``(Nt, p)``, so the grid
 is fixed for one run: by default the level :func:`gaitsearch.full_model.periodic.
 periodic_state` reaches for the rescaled start at this eps and its ``tol`` (the weak optimum
-itself, at full amplitude, may need a far finer one).  Each run's first solve starts from the
+itself, at full amplitude, may need a far finer one): a rough rescaling by tol-driven solves
+(to :data:`ROUGH_COST` in the cost) finds it, and the rescaling is finished on it.  Each run's first solve starts from the
 state of a nearby gait (the rescaled start's, or the check's below).  If the optimum needs a
 finer level for that ``tol`` (a tol-driven solve there, started from the optimum, ends on more
 time points or a higher degree), the run is repeated from the optimum on that level (at most
@@ -47,6 +48,7 @@ time points or a higher degree), the run is repeated from the optimum on that le
 """
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass, field
 from typing import Optional
@@ -69,6 +71,8 @@ from gaitsearch.optimization.continuum import continuum_optimum
 MAX_ROUNDS = 3
 #: multiples of the weak optimum the rescaling starts from, the largest with a periodic state
 START_FRACTIONS = (1.0, 0.5, 0.25)
+#: the relative cost the rough rescaling (tol-driven solves) that picks the run's grid reaches
+ROUGH_COST = 1e-3
 
 
 @dataclass(frozen=True)
@@ -233,18 +237,19 @@ def optimize(basis, lam, eps, cost=0.5, amplitude=1.0, *, start=None, max_iter=2
         options = {**options, "grid": (weak_sol.grid[0], weak_sol.mesh)}
     unscaled = weak_sol if sigma0 == 1.0 else None
     try:
-        scale, scaled = _at_cost(space.control(xw), lam, eps, cost, weak_sol, options, sigma0)
-        if not fixed_grid:
+        if fixed_grid:
+            scale, scaled = _at_cost(space.control(xw), lam, eps, cost, weak_sol, options,
+                                     sigma0)
+        else:
             # the run's grid: the level the rescaled gait needs for tol (the weak optimum's,
-            # at full amplitude, is often far finer)
-            pick = periodic_state(space.control(scale * xw), lam, eps, tol=tol, start=scaled,
-                                  **_solver_options(options))
-            Nt, mesh = options["grid"]
-            if pick.grid[0] != Nt or pick.mesh.N != mesh.N or pick.mesh.E != mesh.E:
-                grid_at_cost = {**options, "grid": (pick.grid[0], pick.mesh)}
-                scale, scaled = _at_cost(space.control(xw), lam, eps, cost, pick,
-                                         grid_at_cost, scale)
-                options = grid_at_cost
+            # at full amplitude, is often far finer), found by a rough rescaling with
+            # tol-driven solves, then the rescaling on that grid
+            scale, rough = _at_cost(space.control(xw), lam, eps, cost, weak_sol,
+                                    {**_solver_options(options), "tol": tol}, sigma0,
+                                    rel=ROUGH_COST)
+            on_grid = {**options, "grid": (rough.grid[0], rough.mesh)}
+            scale, scaled = _at_cost(space.control(xw), lam, eps, cost, rough, on_grid, scale)
+            options = on_grid
         xs = scale * xw
         V_at_cost, A_at_cost = scaled.mean_V, space.amplitude(xs)
     except FullModelError:
@@ -254,7 +259,8 @@ def optimize(basis, lam, eps, cost=0.5, amplitude=1.0, *, start=None, max_iter=2
         amplitude / A_at_cost)
     gauge = space.phase_generator(x)
     gauge /= np.linalg.norm(gauge)
-    near = weak_sol if V_at_cost is None else scaled          # a state near x (same grid)
+    near = (weak_sol if V_at_cost is None       # a state near x (same grid)
+            else _as_start(scaled, float(np.linalg.norm(xs) / np.linalg.norm(x))))
     active = True
     nit = evaluations = curvature = rejected = rounds = 0
     message = unresolved = ""
@@ -360,36 +366,49 @@ def _state(ctrl, lam, eps, start, options):
         return periodic_state(ctrl, lam, eps, **options)
 
 
-def _at_cost(ctrl, lam, eps, cost, sol, options, sigma=1.0):
+def _at_cost(ctrl, lam, eps, cost, sol, options, sigma=1.0, rel=1e-10):
     """``(sigma, state)`` with the full-model cost of ``sigma * ctrl`` equal to ``cost eps^2``
-    to 1e-10 relative, from ``sol``, the state of ``sigma * ctrl`` for the given sigma.
+    to ``rel`` relative, from ``sol``, the state of ``sigma * ctrl`` for the given sigma.
 
     The cost is smooth and increasing in sigma but far from ``sigma^2`` beyond the breakdown
     amplitude, where a secant on the cost itself jumps out of the density range.  So: a secant
     on ``log C`` against ``log sigma`` through the last two points (exact for a power law),
     kept inside the bracket of the sigmas seen on either side (the geometric mean where it
-    would leave it); SolverError if 40 solves do not reach the cost."""
+    would leave it; the first step at most a factor e), each solve from the last state
+    (:func:`_as_start`); SolverError if 40 solves do not reach the cost."""
     target = cost * eps**2
     lo = hi = prev = None                 # (log sigma, log ratio): below, above, last
     x = float(np.log(sigma))
     for _ in range(40):
         r = float(np.log(sol.cost / target))
-        if abs(r) <= 1e-10:
+        if abs(r) <= rel:
             return float(np.exp(x)), sol
         if r < 0:
             lo = (x, r)
         else:
             hi = (x, r)
         if prev is None:
-            new = x - r / 2                # C ~ sigma^2
+            new = x - float(np.clip(r / 2, -1.0, 1.0))      # C ~ sigma^2, at most a factor e
         else:
             new = x - r * (x - prev[0]) / (r - prev[1])
         if lo is not None and hi is not None and not lo[0] < new < hi[0]:
             new = 0.5 * (lo[0] + hi[0])
         prev, x = (x, r), float(new)
-        sol = periodic_state(_scaled(ctrl, float(np.exp(x))), lam, eps, start=sol, **options)
+        sol = periodic_state(_scaled(ctrl, float(np.exp(x))), lam, eps,
+                             start=_as_start(sol, np.exp(prev[0] - x)), **options)
     raise SolverError(f"the rescaled weak optimum did not reach the cost {cost:g} eps^2 in 40 "
                       f"solves (sigma = {np.exp(x):.6g}, C/eps^2 = {sol.cost / eps**2:.6g})")
+
+
+def _as_start(sol, ratio):
+    """The state ``sol`` of a control c at eps as the start of a solve of ``c / ratio`` at
+    eps: the model sees only eps times the control, so it is the state of ``c / ratio`` at
+    ``ratio eps`` (the solve scales it to eps to first order and continues in eps from there
+    where Newton's method needs it), with no resolution levels of its own (the solve picks
+    its level afresh)."""
+    if not isinstance(sol, FullModelSolution):
+        return sol
+    return dataclasses.replace(sol, eps=sol.eps * ratio, levels=())
 
 
 def _scaled(ctrl, sigma):
