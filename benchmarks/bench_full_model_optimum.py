@@ -5,7 +5,7 @@ graded mesh at lambda = 1e4 (n = 142 to 430 whitened coordinates; the space of p
 the continuum optimum, the others start from its projection) and one lambda = 1e6 case, one
 call of :func:`gaitsearch.full_model.optimize` at eps = 1.  Amplitude (``study`` =
 "amplitude"): on the space of the finite-amplitude study
-(:func:`gaitsearch.full_model.continuum_basis`) at lambda = 1e4 and 1e6, eps = 1, 2, 2.8.
+(:func:`gaitsearch.full_model.continuum_basis`) at lambda = 1e4 and 1e6, eps = 1, 2, 2.8, 4.
 Each on the default grid, with the CPU time split into the full-model solves
 (``periodic_state``: the trial points' and the Hessian products'), the adjoint gradients
 (``solution_gradient``) and the rest (trust-constr's SQP steps, the coordinates' map, the
@@ -39,7 +39,8 @@ import gaitsearch.full_model.sqp  # noqa: F401
 #: the optimiser's modules: the result and its start (optimize), the iteration (sqp)
 MODULES = [sys.modules["gaitsearch.full_model.optimize"], sys.modules["gaitsearch.full_model.sqp"]]
 CASES = [(1e4, 4), (1e4, 6), (1e4, 8), (1e4, 10), (1e6, 6)]
-AMPLITUDES = [(1e4, 1.0), (1e4, 2.0), (1e4, 2.8), (1e6, 1.0), (1e6, 2.0), (1e6, 2.8)]
+AMPLITUDES = [(1e4, 1.0), (1e4, 2.0), (1e4, 2.8), (1e4, 4.0), (1e6, 1.0), (1e6, 2.0),
+              (1e6, 2.8), (1e6, 4.0)]
 QUICK = [(1e4, 4), (1e4, 6)]
 EPS = 1.0
 

@@ -376,7 +376,8 @@ def _power(lam):
 def plot(table, path):
     plots.style()
     ok = table[table.status == "converged"]
-    fig, axes = plt.subplots(1, 3, figsize=(15, 4.6), layout="constrained")
+    fig, grid = plt.subplots(2, 2, figsize=(12.5, 9.5), layout="constrained")
+    axes = grid.ravel()
     ax = axes[0]
     star = ok.drop_duplicates("lam").sort_values("lam")
     ax.loglog(star.lam, star.P2_star, "k-", lw=2, label=r"$P_2^*(\lambda)$ (weak)")
@@ -405,6 +406,16 @@ def plot(table, path):
     ax.set(xlabel=r"$\varepsilon$", ylabel=r"edge width $d_{50}/|\kappa|^{-1/2}$ (solid); "
            r"10 $\times$ chemical share (dashed)", title="structure of the optimum")
     ax.legend(fontsize=7)
+    ax = axes[3]
+    for i, (lam, g) in enumerate(ok.groupby("lam")):
+        ax.semilogx(g.eps, g.rho_min, "o-", ms=3, color=f"C{i}",
+                    label=rf"$\lambda = {_power(lam)}$")
+        ax.semilogx(g.eps, 1.0 / g.rho_max, "s--", ms=3, color=f"C{i}", alpha=0.6)
+    ax.axhline(0.0, color="0.3", lw=0.8)
+    ax.set(xlabel=r"$\varepsilon$", ylim=(-0.05, 1.05),
+           ylabel=r"$\min \rho/\tilde\rho$ (solid); $1/\max \rho/\tilde\rho$ (dashed)",
+           title="density range of the optimum (admissible while $\\rho > 0$)")
+    ax.legend(fontsize=8)
     plots.panel_labels(axes)
     fig.savefig(path, dpi=120)
     plt.close(fig)

@@ -6,7 +6,7 @@ import numpy as np
 from _lib import lam, pct, sci, sig, table
 
 PAGE = "results/full-model-optimum.md"
-SHOWN_EPS = (0.05, 0.2, 0.5, 1.0, 1.4, 2.0, 2.8, 4.0, 5.6)
+SHOWN_EPS = (0.05, 0.2, 0.5, 1.0, 1.4, 2.0, 2.8, 4.0, 5.6, 8.0, 11.3, 16.0, 22.6)
 
 
 def top_lam_row(ok, pick):
@@ -34,14 +34,22 @@ def values(data):
 
     v_rows = [[r"$P_2^*$"] + [sig(star[x], 4) for x in lams]]
     v_rows += [[sig(e, 2)] + [vcell(x, e) for x in lams] for e in eps_rows]
-    growth = s[s.kind == "growth exponent"].dropna(subset=["exponent"])
-    growth = growth[growth.lams == "10000 100000 1e+06"]
+    fitted = s[s.kind == "growth exponent"].dropna(subset=["exponent"])
+    growth = fitted[fitted.lams == "10000 100000 1e+06"]          # all three lambdas
     pairs = list(zip(lams[:-1], lams[1:]))
     keys = [f"exponent_{a:g}_{b:g}" for a, b in pairs]
-    g_rows = [[r"$P_2^*$", sig(growth.P2_star_exponent.iloc[0], 3)]
+    fit = [x for x in (1e4, 1e5, 1e6) if x in star.index]
+    star_fit = float(np.polyfit(np.log(fit), np.log(star[fit]), 1)[0])
+
+    def pair_cell(r, k):
+        return "–" if k not in r or _missing(r[k]) else sig(r[k], 3)
+
+    g_rows = [[r"$P_2^*$", sig(star_fit, 3)]
               + [sig(np.log(star[b] / star[a]) / np.log(b / a), 3) for a, b in pairs]]
-    g_rows += [[sig(r.eps, 2), sig(r.exponent, 3)] + [sig(r[k], 3) for k in keys]
-               for _, r in growth.iterrows()]
+    g_rows += [[sig(r.eps, 2), sig(r.exponent, 3) + (
+        "" if r.lams == "10000 100000 1e+06"
+        else " (" + ", ".join(lam(float(v)) for v in r.lams.split()) + ")")]
+        + [pair_cell(r, k) for k in keys] for _, r in fitted.iterrows()]
     thr = s[s.kind == "gain threshold"]
     params = data.meta("full_model_optimum").get("params") or {}
     ladder_top = max(params.get("eps") or [float(t.eps.max())])
@@ -49,7 +57,9 @@ def values(data):
     ends = [dict(lam=lam(r.lam), stop=r.stop, eps=sig(r.stop_eps, 2),
                  end=_end(r, case_cpu),
                  zero="–" if _missing(r.eps_rho_zero) else sig(r.eps_rho_zero, 2),
-                 slope=sig(r.rho_min_slope, 2), power=sig(r.rho_min_power, 2))
+                 slope=sig(r.rho_min_slope, 2), power=sig(r.rho_min_power, 2),
+                 slope_v=r.rho_min_slope, power_v=r.rho_min_power,
+                 zero_v=None if _missing(r.eps_rho_zero) else r.eps_rho_zero)
             for _, r in thr.iterrows()]
     end_of = {r.lam: e for (_, r), e in zip(thr.iterrows(), ends)}
     t_rows = [[lam(r.lam), "–" if np.isnan(r["eps_gain_0.01"]) else sig(r["eps_gain_0.01"], 2),
@@ -84,7 +94,7 @@ def values(data):
         v_table=table([r"$\epsilon$ \ $\lambda$"] + [lam(x) for x in lams], v_rows),
         growth_table=table([r"$\epsilon$", r"exponent, $10^4 \ldots 10^6$"]
                            + [rf"${tex_lam(a)} \to {tex_lam(b)}$" for a, b in pairs], g_rows),
-        star_exp=sig(growth.P2_star_exponent.iloc[0], 3) if len(growth) else "–",
+        star_exp=sig(star_fit, 3),
         threshold_table=table([r"$\lambda$", "gain 1 %", "gain 10 %", r"largest $\epsilon$",
                                r"$\rho/\tilde\rho$ there (min to max)",
                                "what ends the ladder",
@@ -102,6 +112,9 @@ def values(data):
         cpu_1e6=_at(ok, 1e6, 1.0, "cpu_s"), it_1e6=_at(ok, 1e6, 1.0, "iterations"),
         cpu_1e6_top=_at(ok, 1e6, float(top_lam_row(ok, max).eps), "cpu_s"),
         it_1e6_top=_at(ok, 1e6, float(top_lam_row(ok, max).eps), "iterations"),
+        slope_range=_span([-e["slope_v"] for e in ends]),
+        power_range=_span([e["power_v"] for e in ends]),
+        zero_range=_span([e["zero_v"] for e in ends]),
         eps_all_top=sig(top_eps, 2), all_top=all_top, cpu_stops=cpu_stops,
         other_stops=other_stops, case_cpu=sig(case_cpu, 3) if case_cpu else None,
         ladder_top=sig(ladder_top, 2),
@@ -148,6 +161,15 @@ def _at(ok, lam_, eps, column):
         return "–"
     v = r[column].iloc[0]
     return str(int(v)) if column == "iterations" else sig(v, 2)
+
+
+def _span(values):
+    """'a to b' (two digits) of the values that are not missing; "–" where none is."""
+    v = [x for x in values if not _missing(x)]
+    if not v:
+        return "–"
+    lo, hi = sig(min(v), 2), sig(max(v), 2)
+    return lo if lo == hi else f"{lo} to {hi}"
 
 
 def _missing(v):

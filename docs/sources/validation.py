@@ -193,6 +193,7 @@ def values(data):
                 fm_cost_out=int((fo.cost_rel_diff.abs() > 1e-4).sum()),
                 fm_cost_where=_outside(fo[fo.cost_rel_diff.abs() > 1e-4]),
                 fm_worst_V=sci(fo.V_rel_diff.abs().max(), 2),
+                **_fine_reference(fo),
                 fm_worst_cost=sci(fo.cost_rel_diff.abs().max(), 2),
                 continuum=table([r"$\lambda$", "degree p", r"$P_2^*$", "error estimate",
                                  "distance to degree p + 3", "estimate / distance"],
@@ -203,3 +204,16 @@ def values(data):
                              "tolerance of the test", "test"], rows),
                 closed=table(["quantity", "closed form", "deviation"], closed),
                 refs_meta=data.meta("validation_references"))
+
+
+def _fine_reference(fo):
+    """The finer reference of the large-amplitude optima (elements halved, a higher degree):
+    how many, its own change and the package's largest difference from it."""
+    if "ref_change" not in fo:
+        return dict(fm_fine_n=0)
+    f = fo.dropna(subset=["ref_change"])
+    worst = np.maximum(f.V_rel_diff_fine.abs(), f.cost_rel_diff_fine.abs())
+    return dict(fm_fine_n=len(f), fm_fine_eps=sig(f.eps.min(), 2) if len(f) else "–",
+                fm_fine_change=sci(f.ref_change.max(), 1) if len(f) else "–",
+                fm_fine_worst=sci(worst.max(), 1) if len(f) else "–",
+                fm_fine_within=int((worst <= 1e-4).sum()))
