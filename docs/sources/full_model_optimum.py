@@ -62,6 +62,11 @@ def values(data):
                  zero_v=None if _missing(r.eps_rho_zero) else r.eps_rho_zero)
             for _, r in thr.iterrows()]
     end_of = {r.lam: e for (_, r), e in zip(thr.iterrows(), ends)}
+    grouped = {}
+    for e in ends:
+        grouped.setdefault(e["end"], []).append(e["lam"])
+    end_groups = [dict(lams=_and([f"${lam_tex(x)}$" for x in xs]), end=end)
+                  for end, xs in grouped.items()]
     t_rows = [[lam(r.lam), "–" if np.isnan(r["eps_gain_0.01"]) else sig(r["eps_gain_0.01"], 2),
                "–" if np.isnan(r["eps_gain_0.1"]) else sig(r["eps_gain_0.1"], 2),
                sig(r.largest_eps, 2), _density_range(cell[(r.lam, r.largest_eps)]),
@@ -103,7 +108,7 @@ def values(data):
         structure_table=table([r"$\lambda$", r"$\epsilon$", r"$d_{50}/\lvert\kappa\rvert^{-1/2}$",
                                "chemical share of the amplitude", "chemical cost / cost",
                                r"travelling $s_1$", r"travelling $u_1$"], st_rows),
-        ends=ends, top_eps=sig(top.eps, 2) if top is not None else "–",
+        ends=ends, end_groups=end_groups, top_eps=sig(top.eps, 2) if top is not None else "–",
         top_exp=sig(top.exponent, 3) if top is not None else "–",
         ratio_lo=sig((ratio.V_eps2 / ratio.P2_star).min(), 3),
         ratio_hi=sig((ratio.V_eps2 / ratio.P2_star).max(), 3),
@@ -161,6 +166,16 @@ def _at(ok, lam_, eps, column):
         return "–"
     v = r[column].iloc[0]
     return str(int(v)) if column == "iterations" else sig(v, 2)
+
+
+def lam_tex(label):
+    """A lambda label of the tables ("100", "1e3") in TeX (100, 10^{3})."""
+    return label if "e" not in label else f"10^{{{int(label.split('e')[1])}}}"
+
+
+def _and(items):
+    """'a', 'a and b', 'a, b and c'."""
+    return items[0] if len(items) == 1 else ", ".join(items[:-1]) + " and " + items[-1]
 
 
 def _span(values):
