@@ -38,8 +38,9 @@ largest first and then the others from the smallest (the cheap ladders end early
 records its CPU seconds.  ``--checkpoint PATH`` appends every case's row to a JSON-lines file
 as it is done; ``--resume`` takes the cases found there instead of computing them, and
 ``--no-compute`` makes the tables of those cases alone (each ladder ending where its cases
-do); ``--lams`` runs some of :data:`LAMS` only; ``--case-cpu S`` sets :data:`CASE_CPU`.  ``--max-eps E`` ends the ladder at E (default: the
-whole of :data:`EPS`; 0 the same), ``--bisections N`` sets :data:`BISECTIONS`.  The density's
+do); ``--lams`` runs some of :data:`LAMS` only; ``--case-cpu S`` sets :data:`CASE_CPU`.
+``--max-eps E`` ends the ladder at E (default: the whole of :data:`EPS`; 0 the same),
+``--bisections N`` sets :data:`BISECTIONS`.  The density's
 range (``rho_min``, ``rho_max``) is read from the solution's interpolant (:func:`density_range`),
 ``rho_min_nodes`` and ``rho_max_nodes`` are its extremes at the grid's own points.  Run:
 ``python experiments/full_model_optimum.py [--workers N] [--max-eps E] [--bisections N]``;

@@ -40,8 +40,9 @@ Grid.  The gradients are those of the discrete equations on one grid ``(Nt, p)``
 is fixed for one run: by default the level :func:`gaitsearch.full_model.periodic.
 periodic_state` reaches for the rescaled start at this eps and its ``tol`` (the weak optimum
 itself, at full amplitude, may need a far finer one): a rough rescaling by tol-driven solves
-(to :data:`ROUGH_COST` in the cost) finds it, and the rescaling is finished on it.  Each run's first solve starts from the
-state of a nearby gait (the rescaled start's, or the check's below).  If the optimum needs a
+(to :data:`ROUGH_COST` in the cost) finds it, and the rescaling is finished on it.  Each
+run's first solve starts from the state of a nearby gait (the rescaled start's, or the
+check's below).  If the optimum needs a
 finer level for that ``tol`` (a tol-driven solve there, started from the optimum, ends on more
 time points or a higher degree), the run is repeated from the optimum on that level (at most
 :data:`MAX_ROUNDS` runs).
