@@ -6,9 +6,10 @@ coordinates), and along the eps ladder :data:`EPS` :func:`gaitsearch.full_model.
 maximises the full model's <V> at full-model cost ``C / eps^2 = 1/2`` and amplitude <= 1, from
 the continuum optimum rescaled to that cost (the comparison: ``gain``).  The ladder of one
 lambda stops at the first eps where no optimum is found (the rescaled start leaves the density
-range, or the optimiser fails): the row records why.  :data:`BISECTIONS` more optima, each at
-the geometric mean of the largest eps with an optimum and the smallest without (``ladder`` =
-"bisection"), narrow down the largest admissible eps.
+range, or the optimiser fails) or where one optimum takes more than :data:`CASE_CPU` seconds of
+CPU (it is stopped there): the row records why.  Where no optimum was found, :data:`BISECTIONS`
+more optima, each at the geometric mean of the largest eps with an optimum and the smallest
+without (``ladder`` = "bisection"), narrow down the largest admissible eps.
 
 Per case (``full_model_optimum.csv``): ``V_eps2 = <V>/eps^2`` of the optimum, ``P2_star`` (the
 continuum optimum P2*(lambda)), ``weak_V_eps2`` (the rescaled continuum optimum), ``gain``; the
@@ -22,7 +23,9 @@ travelling fractions of s1 and u1 (of their Fourier projections, L = 64).
 per eps the growth exponent of ``V_eps2`` in lambda (least squares over lambda = 1e4 .. 1e6,
 and between neighbours) against P2*'s; per lambda the eps at which the gain reaches 1 % and
 10 % (log-linear interpolation on the ladder), the largest eps with an optimum and the
-smallest without.  The figure: ``V_eps2`` against lambda per eps
+smallest without, what ends the ladder (``stop``, ``stop_eps``, ``stop_reason``:
+:func:`ladder_end`) and the trend of the optimum's density minimum over the last rungs, with
+the eps where it would reach 0 (:func:`rho_trend`).  The figure: ``V_eps2`` against lambda per eps
 with P2*; the gain against eps; the edge-layer width and the chemical share against eps.
 
 Resolution (``GAITSEARCH_RESOLUTION``): full, the study (lambda = 1e2 .. 1e6, :data:`EPS`);
@@ -35,8 +38,9 @@ largest first and then the others from the smallest (the cheap ladders end early
 records its CPU seconds.  ``--checkpoint PATH`` appends every case's row to a JSON-lines file
 as it is done; ``--resume`` takes the cases found there instead of computing them, and
 ``--no-compute`` makes the tables of those cases alone (each ladder ending where its cases
-do); ``--lams`` runs some of :data:`LAMS` only.  ``--max-eps E`` ends the ladder at E (default: the
-whole of :data:`EPS`; 0 the same), ``--bisections N`` sets :data:`BISECTIONS`.  The density's
+do); ``--lams`` runs some of :data:`LAMS` only; ``--case-cpu S`` sets :data:`CASE_CPU`.
+``--max-eps E`` ends the ladder at E (default: the whole of :data:`EPS`; 0 the same),
+``--bisections N`` sets :data:`BISECTIONS`.  The density's
 range (``rho_min``, ``rho_max``) is read from the solution's interpolant (:func:`density_range`),
 ``rho_min_nodes`` and ``rho_max_nodes`` are its extremes at the grid's own points.  Run:
 ``python experiments/full_model_optimum.py [--workers N] [--max-eps E] [--bisections N]``;
@@ -45,7 +49,9 @@ data/ through ``python experiments/run_all.py --full --write-data --only full_mo
 import argparse
 import json
 import os
+import signal
 import time
+from contextlib import contextmanager
 from concurrent.futures import ProcessPoolExecutor
 
 import matplotlib
@@ -66,7 +72,7 @@ from scipy.optimize import brentq  # noqa: E402
 
 OUT = output_dir()
 LAMS = (1e2, 1e3, 1e4, 1e5, 1e6)
-EPS = (0.05, 0.1, 0.2, 0.3, 0.5, 0.7, 1.0, 1.4, 2.0, 2.8, 4.0, 5.6)
+EPS = (0.05, 0.1, 0.2, 0.3, 0.5, 0.7, 1.0, 1.4, 2.0, 2.8, 4.0, 5.6, 8.0, 11.3, 16.0, 22.6)
 QUICK = ((1e2, (0.5,)),)
 COST, AMPLITUDE = 0.5, 1.0
 WORKERS = 2
@@ -76,6 +82,11 @@ GAINS = (0.01, 0.10)
 BISECTIONS = 3
 #: the largest eps of the ladder by default (None: the whole of EPS)
 MAX_EPS = None
+#: CPU seconds one optimum may take (0: no limit): an optimum that reaches it is stopped and
+#: ends its lambda's ladder (status "CPU limit", no bisections)
+CASE_CPU = 600.0
+#: converged ladder rungs the trend of the density's minimum is fitted on (:func:`rho_trend`)
+RHO_TREND_POINTS = 3
 #: Fourier modes of the projection the travelling fractions are measured on
 TRAVEL_L = 64
 #: the density's extremes are read from its interpolant at this many times the time points
@@ -138,11 +149,40 @@ def _travelling(ctrl, field):
         return None
 
 
+class CPULimit(Exception):
+    """An optimum reached :data:`CASE_CPU`."""
+
+
+@contextmanager
+def cpu_limit(seconds):
+    """Raise :class:`CPULimit` in the block once the process has used ``seconds`` of CPU in it
+    (``ITIMER_PROF``: user and system time of all its threads); the returned list says
+    whether it fired (an exception raised inside a compiled call's callback may surface as
+    another one).  No limit where ``seconds`` is 0 or None."""
+    fired = []
+    if not seconds:
+        yield fired
+        return
+
+    def expire(signum, frame):
+        fired.append(True)
+        raise CPULimit(f"stopped at the CPU limit of one optimum ({seconds:g} s)")
+
+    old = signal.signal(signal.SIGPROF, expire)
+    signal.setitimer(signal.ITIMER_PROF, float(seconds))
+    try:
+        yield fired
+    finally:
+        signal.setitimer(signal.ITIMER_PROF, 0.0)
+        signal.signal(signal.SIGPROF, old)
+
+
 def run_lambda(job):
     """The eps ladder of one lambda, and the bisections at its end: a list of rows (module
     docstring).  ``done`` maps ``(eps, ladder)`` to rows of a checkpoint, taken instead of
     computed; with ``compute`` False the ladder ends where they do."""
-    lam, ladder, bisections, checkpoint, done, compute = job
+    lam, ladder, bisections, checkpoint, done, compute, *rest = job
+    case_cpu = rest[0] if rest else CASE_CPU
     basis = continuum_basis(lam) if compute else None
     rows, weak_shape = [], {}
     ok = failed = None
@@ -151,7 +191,7 @@ def run_lambda(job):
         if (eps, kind) in done:
             rows.append(done[(eps, kind)])
         elif compute:
-            rows.append(_case(basis, lam, eps, weak_shape, ladder=kind))
+            rows.append(_case(basis, lam, eps, weak_shape, ladder=kind, case_cpu=case_cpu))
             if checkpoint:
                 with open(checkpoint, "a") as f:
                     f.write(json.dumps(rows[-1], default=_plain) + "\n")
@@ -164,7 +204,8 @@ def run_lambda(job):
         if converged is None:
             return rows
         if not converged:
-            failed = eps
+            if rows[-1]["status"] != "CPU limit":
+                failed = eps
             break
         ok = eps
     for _ in range(bisections if failed is not None and ok is not None else 0):
@@ -198,15 +239,21 @@ def _checkpointed(path):
     return out
 
 
-def _case(basis, lam, eps, weak_shape, ladder="ladder"):
+def _case(basis, lam, eps, weak_shape, ladder="ladder", case_cpu=CASE_CPU):
     """One optimum: its row (module docstring); ``weak_shape`` caches the structure of the
-    start (the same at every eps)."""
+    start (the same at every eps).  An optimum that reaches ``case_cpu`` seconds of CPU is
+    stopped (status "CPU limit")."""
     c0 = time.process_time()
     row = dict(lam=lam, eps=eps, ladder=ladder, p=basis.p)
     try:
-        g = fm.optimize(basis, lam, eps, cost=COST, amplitude=AMPLITUDE)
-    except fm.FullModelError as exc:
-        row.update(status="no admissible start", reason=f"{type(exc).__name__}: {exc}",
+        with cpu_limit(case_cpu) as fired:
+            g = fm.optimize(basis, lam, eps, cost=COST, amplitude=AMPLITUDE)
+    except Exception as exc:
+        if not fired and not isinstance(exc, fm.FullModelError):
+            raise
+        status = "CPU limit" if fired else "no admissible start"
+        row.update(status=status, reason=(f"more than {case_cpu:g} s of CPU" if fired
+                                          else f"{type(exc).__name__}: {exc}"),
                    cpu_s=time.process_time() - c0)
         print(f"lambda = {lam:g}, eps = {eps:g}: {row['status']} ({row['reason'][:200]})",
               flush=True)
@@ -242,8 +289,10 @@ def _case(basis, lam, eps, weak_shape, ladder="ladder"):
     return row
 
 
-def summary(table):
-    """Growth exponents per eps and the gain thresholds per lambda (module docstring)."""
+def summary(table, ladder_top=None):
+    """Growth exponents per eps and, per lambda, the gain thresholds, what ends the ladder
+    (:func:`ladder_end`, ``ladder_top`` the ladder's largest eps) and the trend of the
+    density's minimum (:func:`rho_trend`) (module docstring)."""
     ok = table[table.status == "converged"]
     rows = []
     star = ok.drop_duplicates("lam").set_index("lam").P2_star
@@ -267,11 +316,48 @@ def summary(table):
         failed = table[(table.lam == lam) & (table.status != "converged")].sort_values("eps")
         row = dict(kind="gain threshold", lam=lam, largest_eps=float(g.eps.max()),
                    failed_eps=float(failed.eps.iloc[0]) if len(failed) else None,
-                   failed_status=failed.status.iloc[0] if len(failed) else None)
+                   failed_status=failed.status.iloc[0] if len(failed) else None,
+                   **ladder_end(table[table.lam == lam], ladder_top),
+                   **rho_trend(g[g.ladder == "ladder"] if "ladder" in g else g))
         for q in GAINS:
             row[f"eps_gain_{q:g}"] = _crossing(g.eps.to_numpy(), g.gain.to_numpy() - 1.0, q)
         rows.append(row)
     return pd.DataFrame(rows)
+
+
+def ladder_end(rows, ladder_top=None):
+    """What ends the ladder of one lambda: ``stop`` is "ladder top" (an optimum at the
+    ladder's largest eps ``ladder_top``), "not computed" (the rows end on an optimum below
+    it: the study was stopped there), or the status of its first case without an optimum
+    ("CPU limit", "no admissible start", "not converged", ...); ``stop_eps`` and
+    ``stop_reason`` say where and why."""
+    rows = rows.sort_values("eps")
+    lad = rows[rows.ladder == "ladder"] if "ladder" in rows else rows
+    bad = lad[lad.status != "converged"]
+    if len(bad):
+        first = bad.iloc[0]
+        reason = first.get("reason", "")
+        return dict(stop=first.status, stop_eps=float(first.eps),
+                    stop_reason="" if not isinstance(reason, str) else reason[:300])
+    top = float(lad.eps.max())
+    end = "ladder top" if ladder_top is None or top >= ladder_top else "not computed"
+    return dict(stop=end, stop_eps=top, stop_reason="")
+
+
+def rho_trend(ok, points=RHO_TREND_POINTS):
+    """The trend of the optimum's density minimum along the last ``points`` converged rungs
+    of one ladder: ``rho_min = a + b ln eps`` by least squares (``rho_min_slope`` = b) and the
+    eps where that line reaches 0 (``eps_rho_zero``, an extrapolation; None where the minimum
+    does not fall), and the local power ``d ln rho_min / d ln eps`` (``rho_min_power``) on
+    the same rungs."""
+    g = ok.sort_values("eps").tail(points)
+    if len(g) < 2 or "rho_min" not in g:
+        return dict(rho_min_slope=None, eps_rho_zero=None, rho_min_power=None)
+    le, r = np.log(g.eps.to_numpy(float)), g.rho_min.to_numpy(float)
+    b, a = np.polyfit(le, r, 1)
+    power = float(np.polyfit(le, np.log(r), 1)[0])
+    return dict(rho_min_slope=float(b), eps_rho_zero=float(np.exp(-a / b)) if b < 0 else None,
+                rho_min_power=power)
 
 
 def _crossing(eps, excess, level):
@@ -291,7 +377,8 @@ def _power(lam):
 def plot(table, path):
     plots.style()
     ok = table[table.status == "converged"]
-    fig, axes = plt.subplots(1, 3, figsize=(15, 4.6), layout="constrained")
+    fig, grid = plt.subplots(2, 2, figsize=(12.5, 9.5), layout="constrained")
+    axes = grid.ravel()
     ax = axes[0]
     star = ok.drop_duplicates("lam").sort_values("lam")
     ax.loglog(star.lam, star.P2_star, "k-", lw=2, label=r"$P_2^*(\lambda)$ (weak)")
@@ -320,6 +407,16 @@ def plot(table, path):
     ax.set(xlabel=r"$\varepsilon$", ylabel=r"edge width $d_{50}/|\kappa|^{-1/2}$ (solid); "
            r"10 $\times$ chemical share (dashed)", title="structure of the optimum")
     ax.legend(fontsize=7)
+    ax = axes[3]
+    for i, (lam, g) in enumerate(ok.groupby("lam")):
+        ax.semilogx(g.eps, g.rho_min, "o-", ms=3, color=f"C{i}",
+                    label=rf"$\lambda = {_power(lam)}$")
+        ax.semilogx(g.eps, 1.0 / g.rho_max, "s--", ms=3, color=f"C{i}", alpha=0.6)
+    ax.axhline(0.0, color="0.3", lw=0.8)
+    ax.set(xlabel=r"$\varepsilon$", ylim=(-0.05, 1.05),
+           ylabel=r"$\min \rho/\tilde\rho$ (solid); $1/\max \rho/\tilde\rho$ (dashed)",
+           title="density range of the optimum (admissible while $\\rho > 0$)")
+    ax.legend(fontsize=8)
     plots.panel_labels(axes)
     fig.savefig(path, dpi=120)
     plt.close(fig)
@@ -333,6 +430,8 @@ def main(argv=None):
                     help="end the ladder at this eps (default and 0: the whole of EPS)")
     ap.add_argument("--bisections", type=int, default=BISECTIONS,
                     help=f"bisections after the ladder's first failure (default {BISECTIONS})")
+    ap.add_argument("--case-cpu", type=float, default=CASE_CPU,
+                    help=f"CPU seconds one optimum may take, 0 no limit (default {CASE_CPU:g})")
     ap.add_argument("--lams", default=None,
                     help="comma-separated lambdas of LAMS to run (default: all)")
     ap.add_argument("--checkpoint", default=None,
@@ -355,18 +454,19 @@ def main(argv=None):
         lams = tuple(lam for lam in lams if lam in wanted)
     cases = [(lam, ladder) for lam in lams] if level == "full" else list(QUICK)
     jobs = [(lam, eps, args.bisections, args.checkpoint, done.get(lam, {}),
-             not args.no_compute) for lam, eps in cases]
+             not args.no_compute, args.case_cpu) for lam, eps in cases]
     with ProcessPoolExecutor(min(workers, len(jobs))) as pool:
         rows = [r for rs in pool.map(run_lambda, jobs) for r in rs]
     table = pd.DataFrame(rows).sort_values(["lam", "eps"]).reset_index(drop=True)
     controls = {f"{r.lam:g} {r.eps:g}": json.loads(r.control) for r in table.itertuples()
                 if isinstance(r.control, str)}
     table = table.drop(columns="control")
-    summ = summary(table)
+    summ = summary(table, ladder_top=max(ladder))
     OUT.mkdir(exist_ok=True)
     params = dict(level=level, lams=[j[0] for j in jobs], eps=list(jobs[0][1]), cost=COST,
                   checkpoint=bool(args.checkpoint), no_compute=args.no_compute,
                   amplitude=AMPLITUDE, max_eps=max_eps, bisections=args.bisections,
+                  case_cpu=args.case_cpu,
                   workers=workers, fit_lams=list(FIT_LAMS),
                   travel_L=TRAVEL_L, machine=f"{os.cpu_count()} cores")
     paths = [stamp(table, OUT / "full_model_optimum.csv", script=__file__, params=params),
