@@ -66,7 +66,10 @@ degree alone); per level Newton (one compiled call: two or three LU factorisatio
 other steps reuse the last one) and one Cholesky certificate (one compiled call); below the
 first level 6 or 7 Hermitian top-eigenvector solves of its order.  At large lam the Gram
 products and the factorisations are the cost, all in LAPACK/BLAS; at lam of order 1e2 the
-many small calls around them, the nested forms taking about 60 % of the time there.
+many small calls around them, the nested forms taking about 60 % of the time there.  Their
+temporaries (0.1 to 2.5 MB blocks) are reused from call to call instead of being mapped afresh
+(:func:`gaitsearch.linalg.malloc.keep_freed_memory`, on glibc: 7200 page faults a call at
+lam = 1e12 otherwise, 10 to 15 % of the time from lam = 1e3 up).
 
 Limits
 ------
@@ -93,6 +96,7 @@ from gaitsearch.controls.basis import OMEGA_PAPER, Basis
 from gaitsearch.controls.coupling import Coupling, check_coupling
 from gaitsearch.diagnostics import tolerance_missed
 from gaitsearch.interrupts import interruptible
+from gaitsearch.linalg.malloc import keep_freed_memory
 from gaitsearch.linalg.threads import single_threaded_blas
 from gaitsearch.optimization.certified import Infeasible, optimize
 from gaitsearch.checks import nonnegative_lam as check_lam
@@ -206,6 +210,7 @@ def continuum_optimum(lam, *, omega=OMEGA_PAPER, K=1, cost=0.5, amplitude=1.0, t
         At once, when the forms of degree ``p_max`` with K harmonics would not fit the memory
         budget (:mod:`gaitsearch.memory`).
     """
+    keep_freed_memory()
     lam = check_lam(lam)
     omega = positive_number("omega", omega)
     K = integer("K", K, 1)

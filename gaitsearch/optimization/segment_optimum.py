@@ -21,6 +21,7 @@ from gaitsearch.kernel_cache import njit
 from gaitsearch.optimization.polish import CONVERGED, polish_kkt
 from gaitsearch.optimization.qcqp import FEASIBILITY_TOL, Infeasible, QCQPSolution, solve_qcqp
 from gaitsearch.linalg.lapack_kernels import potrf
+from gaitsearch.linalg.malloc import keep_freed_memory
 from gaitsearch.linalg.threads import single_threaded_blas
 from gaitsearch.weak.segment.basis import P_MIN, SegmentBasis, _assembled
 from gaitsearch.weak.segment.control import SegmentControl
@@ -137,6 +138,7 @@ def discrete_optimum(lam, dnodes, p, omega=OMEGA_PAPER, K=1, cost=0.5, amplitude
     spline coefficients of D (the nested spaces of :mod:`gaitsearch.weak.segment.nested`, whose
     controls live on the finest degree's discretisation D); ``start`` may then hold, in place
     of the control, its whitened coordinates in these spaces (the real embedding x)."""
+    keep_freed_memory()
     sol, space, F = _discrete_solution(lam, dnodes, p, omega, K, cost, amplitude, start,
                                        coupling, spaces)
     return (sol, *_control_of(lam, omega, space, F, sol.x))
