@@ -7,9 +7,11 @@ used at its optimum's multiplier (n = its ``sequence[-1][1]``; the matrix whose 
 is that optimum): the faster of ``numpy.linalg.eigh`` (LAPACK's divide and conquer) and
 ``scipy.linalg.eigh`` (its default, the relatively robust representations, several times slower
 on these matrices), ``ratio = optimum / floor``.  They are alternated in one process, each the
-best of ``--repeat`` CPU times (time.process_time; the optimum called as a user calls it, the
-eigen-solves on one BLAS thread as the optimum runs its own), so the ratio is measured
-side by side under the same load.
+best of ``samples`` CPU times (time.process_time; the optimum called as a user calls it, the
+eigen-solves on one BLAS thread as the optimum runs its own), so the ratio is measured side by
+side under the same load: ``--repeat``, or more where the optima would take less than
+``--min-seconds`` of CPU (on a loaded machine the best of more samples is closer to a quiet
+machine's time, for both).
 
 Part 2 (``data/bench_continuum_table.csv``): the 61 continuum optima of :func:`table_lambdas`
 (lambda = 0 and 60 values from 1e-2 to 1e12, a third of them between 2 and 200, around the dip
@@ -18,7 +20,7 @@ table of all the optima would be made: the CPU seconds of each optimum (in its w
 wall time of the whole table (start-up and import of the workers included) and the CPU time of
 the workers.
 
-Run: ``python benchmarks/bench_continuum_floor.py [--repeat 7] [--no-table]``.
+Run: ``python benchmarks/bench_continuum_floor.py [--repeat 7] [--min-seconds 1] [--no-table]``.
 """
 import argparse
 import os
@@ -53,7 +55,7 @@ def cpu_best(fn, repeat):
     return best
 
 
-def floor_rows(repeat):
+def floor_rows(repeat, min_seconds=0.0):
     import gaitsearch as gs
     from gaitsearch.optimization.segment_optimum import discrete_optimum
     from gaitsearch.weak.segment.forms import (SegmentDiscretisation, default_mesh, real_forms,
@@ -61,21 +63,24 @@ def floor_rows(repeat):
     rows = []
     gs.continuum_optimum(1e2)                            # load the compiled kernels
     for lam in FLOOR_LAMBDAS:
+        first = time.process_time()
         g = gs.continuum_optimum(lam)
+        first = time.process_time() - first
+        samples = max(repeat, int(np.ceil(min_seconds / max(first, 1e-6))))
         p, n = g.sequence[-1][0], g.sequence[-1][1]
         mesh = default_mesh(lam, g.omega)
         F, _ = real_forms(segment_spaces(SegmentDiscretisation(mesh, p), lam, g.omega))
         mu = discrete_optimum(lam, mesh, p, g.omega)[0].mu
         N = F["P"] - mu * (F["C_mech"] + F["C_chem"])
         t_opt = t_np = t_sp = np.inf
-        for _ in range(repeat):                      # alternated, best of each
+        for _ in range(samples):                     # alternated, best of each
             t_opt = min(t_opt, cpu_best(lambda: gs.continuum_optimum(lam), 1))
             with threadpool_limits(limits=1):
                 t_np = min(t_np, cpu_best(lambda: np.linalg.eigh(N), 1))
                 t_sp = min(t_sp, cpu_best(lambda: sla.eigh(N), 1))
         floor = min(t_np, t_sp)
-        rows.append(dict(lam=lam, p=p, n=n, optimum_s=t_opt, numpy_eigh_s=t_np,
-                         scipy_eigh_s=t_sp, floor_s=floor, ratio=t_opt / floor,
+        rows.append(dict(lam=lam, p=p, n=n, samples=samples, optimum_s=t_opt,
+                         numpy_eigh_s=t_np, scipy_eigh_s=t_sp, floor_s=floor, ratio=t_opt / floor,
                          ratio_scipy_eigh=t_opt / t_sp, P2=g.P2,
                          error_estimate=g.error_estimate, load_1min=os.getloadavg()[0]))
         print(f"lam={lam:8.0e}  p={p}  n={n:4d}  optimum {t_opt * 1e3:7.1f} ms  "
@@ -123,15 +128,18 @@ def main():
     from gaitsearch.provenance import stamp
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=7)
+    ap.add_argument("--min-seconds", type=float, default=1.0)
     ap.add_argument("--no-table", action="store_true")
     args = ap.parse_args()
     info = machine()
-    floor = floor_rows(args.repeat)
+    floor = floor_rows(args.repeat, args.min_seconds)
     OUT.mkdir(exist_ok=True)
     stamp(floor, OUT / "bench_continuum_floor.csv", script=__file__,
-          params={**info, "repeat": args.repeat, "timer": "time.process_time, best of repeat, "
-                  "alternated", "floor": "min(numpy.linalg.eigh, scipy.linalg.eigh) of the finest "
-                  "space's P - mu C (n x n)"})
+          params={**info, "repeat": args.repeat, "min_seconds": args.min_seconds,
+                  "timer": "time.process_time, best of the samples (at least repeat, until "
+                  "min_seconds of optimum CPU), alternated",
+                  "floor": "min(numpy.linalg.eigh, scipy.linalg.eigh) of the finest space's "
+                  "P - mu C (n x n)"})
     print(f"worst ratio {floor.ratio.max():.2f} (lam = {floor.lam[floor.ratio.idxmax()]:g})")
     if not args.no_table:
         table, summary = table_rows()
