@@ -11,8 +11,8 @@ tolerance (``tol`` = 1e-4 relative) and within the optimum's own ``error_estimat
 relative error estimate of the tol-driven solve started from it: ``within_estimate`` says
 whether both differences are at most it).  From eps = :data:`FINE_EPS` on, where the density's
 range is widest, a finer reference (every element halved, degree :data:`FINE_N`) gives the
-differences against it (``V_rel_diff_fine``, ``cost_rel_diff_fine``) and the reference's own
-change between the two (``ref_change``).
+differences against it (``V_rel_diff_fine``, ``cost_rel_diff_fine``; ``within_estimate`` is
+then judged against it) and the reference's own change between the two (``ref_change``).
 
 Orders (``--orders``, at lambda = 1e4 and 1e6, eps = 1): the spectral-element solver at degrees
 p = 4 .. 12 on the control's elements (time points fixed at the finest level's) and at Nt = 9 ..
@@ -102,6 +102,20 @@ def check(job):
                 ref_rtol=REF_RTOL, **fine, cpu_reference_s=time.process_time() - c0)
 
 
+def _judged(row):
+    """``within_estimate`` of a row against its best reference: the finer one where it was
+    run (module docstring), else the degree-REF_N one."""
+    row = dict(row)
+    est = row.get("error_estimate")
+    if est is None or not np.isfinite(est):
+        return row
+    fine = row.get("V_rel_diff_fine")
+    dV, dC = ((row["V_rel_diff"], row["cost_rel_diff"]) if fine is None or not np.isfinite(fine)
+              else (fine, row["cost_rel_diff_fine"]))
+    row["within_estimate"] = bool(max(abs(dV), abs(dC)) <= est)
+    return row
+
+
 def orders(ctrl, lam, eps):
     """The three convergence ladders of one optimum (module docstring)."""
     finest = ref.periodic_state(ctrl, lam, eps, n=FINEST_N, rtol=FINEST_RTOL)
@@ -167,7 +181,7 @@ def main(argv=None):
     params = dict(table=Path(args.table).name, ref_degree=REF_N, ref_rtol=REF_RTOL,
                   fine_eps=FINE_EPS, fine_degree=FINE_N,
                   default_tol=DEFAULT_TOL, reused=len(ok) - len(jobs))
-    rows = sorted(rows, key=lambda r: (r["lam"], r["eps"]))
+    rows = sorted((_judged(r) for r in rows), key=lambda r: (r["lam"], r["eps"]))
     paths = [stamp(pd.DataFrame(rows), out / "full_model_optimum_reference.csv",
                    script=__file__, params=params)]
     if args.orders:

@@ -185,8 +185,7 @@ def values(data):
                 fm_ref_check=sci(_larger_error(orders[(orders.method == "reference degree")
                                  & (orders["size"] == int(fo.ref_degree.iloc[0]))]), 1),
                 fm_ref_degree=int(fo.ref_degree.iloc[0]),
-                fm_est_ratio=_range_of(fe.error_estimate / np.maximum(
-                    fe.V_rel_diff.abs(), fe.cost_rel_diff.abs())),
+                fm_est_ratio=_range_of(fe.error_estimate / _best_difference(fe)),
                 fm_V_within=bool((fo.V_rel_diff.abs() <= 1e-4).all()), fm_n=len(fo),
                 fm_V_sign=("low" if (fo.V_rel_diff < 0).all() else
                            "high" if (fo.V_rel_diff > 0).all() else "of either sign"),
@@ -217,3 +216,13 @@ def _fine_reference(fo):
                 fm_fine_change=sci(f.ref_change.max(), 1) if len(f) else "–",
                 fm_fine_worst=sci(worst.max(), 1) if len(f) else "–",
                 fm_fine_within=int((worst <= 1e-4).sum()))
+
+
+def _best_difference(fo):
+    """The larger relative difference of <V> and the cost against the best reference of each
+    optimum: the finer one where it was run, else the degree-12 one."""
+    coarse = np.maximum(fo.V_rel_diff.abs(), fo.cost_rel_diff.abs())
+    if "V_rel_diff_fine" not in fo:
+        return coarse
+    fine = np.maximum(fo.V_rel_diff_fine.abs(), fo.cost_rel_diff_fine.abs())
+    return fine.where(fo.V_rel_diff_fine.notna(), coarse)
