@@ -86,7 +86,9 @@ def values(data):
     top_rows = ok[ok.eps == top_eps]
     all_top = all(e["stop"] == "ladder top" for e in ends)
     cpu_stops = [e for e in ends if e["stop"] == "CPU limit"]
-    other_stops = [e for e in ends if e["stop"] not in ("ladder top", "CPU limit")]
+    other_stops = [e for e in ends
+                   if e["stop"] not in ("ladder top", "CPU limit", "not computed")]
+    not_computed = [e for e in ends if e["stop"] == "not computed"]
     g6 = ok[(ok.lam == ok.lam.max()) & (ok.ladder == "ladder")]
     rho_1e6 = g6[g6.eps.isin([1.0, 2.0, float(g6.eps.max())])].sort_values("eps")
     with_weak = g6[g6.weak_cost.notna()]
@@ -110,6 +112,8 @@ def values(data):
                                r"travelling $s_1$", r"travelling $u_1$"], st_rows),
         ends=ends, end_groups=end_groups, top_eps=sig(top.eps, 2) if top is not None else "–",
         top_exp=sig(top.exponent, 3) if top is not None else "–",
+        top_ratio=_span(list((lambda r: r.V_eps2 / r.P2_star)(
+            ok[(ok.eps == (top.eps if top is not None else -1)) & ok.lam.isin([1e4, 1e5, 1e6])]))),
         ratio_lo=sig((ratio.V_eps2 / ratio.P2_star).min(), 3),
         ratio_hi=sig((ratio.V_eps2 / ratio.P2_star).max(), 3),
         n_lo=int(ok.dimension.min()), n_hi=int(ok.dimension.max()),
@@ -121,7 +125,7 @@ def values(data):
         power_range=_span([e["power_v"] for e in ends]),
         zero_range=_span([e["zero_v"] for e in ends]),
         eps_all_top=sig(top_eps, 2), all_top=all_top, cpu_stops=cpu_stops,
-        other_stops=other_stops, case_cpu=sig(case_cpu, 3) if case_cpu else None,
+        other_stops=other_stops, not_computed=not_computed, case_cpu=sig(case_cpu, 3) if case_cpu else None,
         ladder_top=sig(ladder_top, 2),
         rho_top_lo=sig(top_rows.rho_min.min(), 2),
         rho_top_hi=sig(top_rows.rho_max.max(), 2),
@@ -199,7 +203,7 @@ def _end(r, case_cpu):
     if r.stop == "CPU limit":
         return f"one optimum over {sig(case_cpu, 3)} s of CPU at {e}"
     if r.stop == "not computed":
-        return f"not computed beyond {e}"
+        return f"the run stopped after {e}"
     reason = "" if _missing(r.stop_reason) else str(r.stop_reason).split(":")[0]
     return f"{r.stop} at {e}" + (f" ({reason})" if reason else "")
 
