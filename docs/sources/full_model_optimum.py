@@ -114,6 +114,14 @@ def values(data):
         top_exp=sig(top.exponent, 3) if top is not None else "–",
         top_ratio=_span(list((lambda r: r.V_eps2 / r.P2_star)(
             ok[(ok.eps == (top.eps if top is not None else -1)) & ok.lam.isin([1e4, 1e5, 1e6])]))),
+        d50_top_fit=_span(list(ok[(ok.eps == (top.eps if top is not None else -1))
+                                  & ok.lam.isin([1e4, 1e5, 1e6])].d50_over_layer)),
+        d50_eps1_fit=_span(list(ok[(ok.eps == 1.0) & ok.lam.isin([1e4, 1e5, 1e6])]
+                                .d50_over_layer)),
+        d50_small_fit=_span(list(ok[(ok.eps == 0.05) & ok.lam.isin([1e4, 1e5, 1e6])]
+                                 .d50_over_layer)),
+        chem_cost_top=_span([100 * v for v in ok[ok.eps == (top.eps if top is not None
+                                                            else -1)].chem_cost_share]),
         ratio_lo=sig((ratio.V_eps2 / ratio.P2_star).min(), 3),
         ratio_hi=sig((ratio.V_eps2 / ratio.P2_star).max(), 3),
         n_lo=int(ok.dimension.min()), n_hi=int(ok.dimension.max()),
