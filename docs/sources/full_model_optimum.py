@@ -9,6 +9,11 @@ PAGE = "results/full-model-optimum.md"
 SHOWN_EPS = (0.05, 0.2, 0.5, 1.0, 1.4, 2.0, 2.8, 4.0, 5.6, 8.0, 11.3, 16.0, 22.6)
 
 
+def eps_str(e):
+    """An eps of the ladder: two significant digits, three from 10 on (11.3)."""
+    return sig(e, 3) if e >= 10 else sig(e, 2)
+
+
 def top_lam_row(ok, pick):
     """The row of the largest lambda at its smallest (pick=min) or largest (max) eps."""
     g = ok[ok.lam == ok.lam.max()]
@@ -33,7 +38,7 @@ def values(data):
         return "–" if r is None else f"{sig(r.V_eps2, 4)} ({pct(r.gain - 1, 2)})"
 
     v_rows = [[r"$P_2^*$"] + [sig(star[x], 4) for x in lams]]
-    v_rows += [[sig(e, 2)] + [vcell(x, e) for x in lams] for e in eps_rows]
+    v_rows += [[eps_str(e)] + [vcell(x, e) for x in lams] for e in eps_rows]
     fitted = s[s.kind == "growth exponent"].dropna(subset=["exponent"])
     growth = fitted[fitted.lams == "10000 100000 1e+06"]          # all three lambdas
     pairs = list(zip(lams[:-1], lams[1:]))
@@ -46,7 +51,7 @@ def values(data):
 
     g_rows = [[r"$P_2^*$", sig(star_fit, 3)]
               + [sig(np.log(star[b] / star[a]) / np.log(b / a), 3) for a, b in pairs]]
-    g_rows += [[sig(r.eps, 2), sig(r.exponent, 3) + (
+    g_rows += [[eps_str(r.eps), sig(r.exponent, 3) + (
         "" if r.lams == "10000 100000 1e+06"
         else " (" + ", ".join(lam(float(v)) for v in r.lams.split()) + ")")]
         + [pair_cell(r, k) for k in keys] for _, r in fitted.iterrows()]
@@ -54,7 +59,7 @@ def values(data):
     params = data.meta("full_model_optimum").get("params") or {}
     ladder_top = max(params.get("eps") or [float(t.eps.max())])
     case_cpu = params.get("case_cpu")
-    ends = [dict(lam=lam(r.lam), stop=r.stop, eps=sig(r.stop_eps, 2),
+    ends = [dict(lam=lam(r.lam), stop=r.stop, eps=eps_str(r.stop_eps),
                  end=_end(r, case_cpu),
                  zero="–" if _missing(r.eps_rho_zero) else sig(r.eps_rho_zero, 2),
                  slope=sig(r.rho_min_slope, 2), power=sig(r.rho_min_power, 2),
@@ -69,7 +74,7 @@ def values(data):
                   for end, xs in grouped.items()]
     t_rows = [[lam(r.lam), "–" if np.isnan(r["eps_gain_0.01"]) else sig(r["eps_gain_0.01"], 2),
                "–" if np.isnan(r["eps_gain_0.1"]) else sig(r["eps_gain_0.1"], 2),
-               sig(r.largest_eps, 2), _density_range(cell[(r.lam, r.largest_eps)]),
+               eps_str(r.largest_eps), _density_range(cell[(r.lam, r.largest_eps)]),
                end_of[r.lam]["end"], end_of[r.lam]["zero"]]
               for _, r in thr.iterrows()]
     st_rows = []
@@ -78,7 +83,7 @@ def values(data):
             r = cell.get((x, e))
             if r is None:
                 continue
-            st_rows.append([lam(x), sig(e, 2), sig(r.d50_over_layer, 3),
+            st_rows.append([lam(x), eps_str(e), sig(r.d50_over_layer, 3),
                             pct(r.chem_amplitude_share, 2), pct(r.chem_cost_share, 2),
                             sig(r.s_travelling, 2), sig(r.u_travelling, 2)])
     top = growth.iloc[-1] if len(growth) else None
@@ -110,7 +115,7 @@ def values(data):
         structure_table=table([r"$\lambda$", r"$\epsilon$", r"$d_{50}/\lvert\kappa\rvert^{-1/2}$",
                                "chemical share of the amplitude", "chemical cost / cost",
                                r"travelling $s_1$", r"travelling $u_1$"], st_rows),
-        ends=ends, end_groups=end_groups, top_eps=sig(top.eps, 2) if top is not None else "–",
+        ends=ends, end_groups=end_groups, top_eps=eps_str(top.eps) if top is not None else "–",
         top_exp=sig(top.exponent, 3) if top is not None else "–",
         top_ratio=_span(list((lambda r: r.V_eps2 / r.P2_star)(
             ok[(ok.eps == (top.eps if top is not None else -1)) & ok.lam.isin([1e4, 1e5, 1e6])]))),
@@ -132,17 +137,17 @@ def values(data):
         slope_range=_span([-e["slope_v"] for e in ends]),
         power_range=_span([e["power_v"] for e in ends]),
         zero_range=_span([e["zero_v"] for e in ends]),
-        eps_all_top=sig(top_eps, 2), all_top=all_top, cpu_stops=cpu_stops,
+        eps_all_top=eps_str(top_eps), all_top=all_top, cpu_stops=cpu_stops,
         other_stops=other_stops, not_computed=not_computed, case_cpu=sig(case_cpu, 3) if case_cpu else None,
         ladder_top=sig(ladder_top, 2),
         rho_top_lo=sig(top_rows.rho_min.min(), 2),
         rho_top_hi=sig(top_rows.rho_max.max(), 2),
         rho1e6=", ".join(f"{sig(r.rho_min, 2)} to {sig(r.rho_max, 2)} at $\\epsilon = "
-                         f"{sig(r.eps, 2)}$" for r in rho_1e6.itertuples()),
+                         f"{eps_str(r.eps)}$" for r in rho_1e6.itertuples()),
         n_runs=len(ok),
         d50_lo_eps=sig(top_lam_row(ok, min).d50_over_layer, 2),
         d50_hi_eps=sig(top_lam_row(ok, max).d50_over_layer, 2),
-        hi_eps=sig(top_lam_row(ok, max).eps, 2),
+        hi_eps=eps_str(top_lam_row(ok, max).eps),
         chem_lo_eps=pct(top_lam_row(ok, min).chem_amplitude_share, 2),
         chem_hi_eps=pct(top_lam_row(ok, max).chem_amplitude_share, 2),
         travel_max=sig(ok[ok.lam >= 1e4][["s_travelling", "u_travelling"]].abs().max().max(), 2),
@@ -154,7 +159,7 @@ def values(data):
         it_eps1=_range(ok[ok.eps == 1.0].iterations),
         it_top=_range(ok[ok.eps == ok.eps.max()].iterations),
         nt_eps1=_range(ok[ok.eps == 1.0].Nt), nt_top=_range(ok[ok.eps == ok.eps.max()].Nt),
-        weak_cost_top=sig(weak_row.weak_cost, 3), weak_cost_eps=sig(weak_row.eps, 2),
+        weak_cost_top=sig(weak_row.weak_cost, 3), weak_cost_eps=eps_str(weak_row.eps),
         weak_amp_top=sig(weak_row.weak_amplitude_at_cost, 2),
         weak_none_eps=sig(weak_none.eps.min(), 2) if len(weak_none) else None,
         all_active=bool(ok.amplitude_active.astype(str).eq("True").all()),
@@ -166,8 +171,8 @@ def _travel(g, x):
     ladder of one lambda."""
     g = g.sort_values("eps")
     lo, hi = g.iloc[0], g.iloc[-1]
-    return (rf"from {sig(lo.s_travelling, 2)} at $\epsilon = {sig(lo.eps, 2)}$ to "
-            rf"{sig(hi.s_travelling, 2)} at ${sig(hi.eps, 2)}$ at $\lambda = {tex_lam(x)}$")
+    return (rf"from {sig(lo.s_travelling, 2)} at $\epsilon = {eps_str(lo.eps)}$ to "
+            rf"{sig(hi.s_travelling, 2)} at ${eps_str(hi.eps)}$ at $\lambda = {tex_lam(x)}$")
 
 
 def _at(ok, lam_, eps, column):
@@ -205,7 +210,7 @@ def _missing(v):
 
 def _end(r, case_cpu):
     """The "what ends the ladder" cell of one lambda (the summary's stop columns)."""
-    e = sig(r.stop_eps, 2)
+    e = eps_str(r.stop_eps)
     if r.stop == "ladder top":
         return f"nothing: an optimum at the ladder's last $\\epsilon$ ({e})"
     if r.stop == "CPU limit":
