@@ -106,7 +106,10 @@ def test_resume_after_a_signal_from_inside_a_task(reference, tmp_path, case):
     if spec["workers"] is None:
         assert k == AT                             # the tasks before the signalling one
     else:
-        assert 0 <= k <= AT, k                     # at most the tasks started before it
+        # The other worker keeps taking tasks until the driver acts on the signal, so any
+        # number of tasks may finish before the stop, but never the signalling one, which
+        # waits for the end of the sweep.
+        assert 0 <= k < N_TASKS, k
     assert not (out / "failures.jsonl").exists() and not list(out.glob("tasks/*.failed.json"))
     manifest = json.loads((out / "manifest.json").read_text())
     if last == signal.SIGKILL:
