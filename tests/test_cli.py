@@ -221,3 +221,33 @@ def test_sweep_command_on_the_example_spec_through_python_dash_m(tmp_path):
     proc = run("sweep", spec, "--out", tmp_path / "ex", "--dry-run")
     assert proc.returncode == 0, proc.stderr
     assert "tasks, 0 already done" in proc.stdout
+
+
+def test_a_signal_that_library_code_turns_into_another_error_is_reported_as_the_signal(
+        monkeypatch, capsys):
+    """pybind11 (matplotlib's transforms) turns a KeyboardInterrupt raised while it converts a
+    call's arguments into a TypeError ("incompatible function arguments"); the command line must
+    still stop as interrupted (exit 128 + the signal), not report an internal error."""
+    import os
+    import signal
+    import time
+
+    def converting(args):
+        try:
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(5)                               # the handler raises here
+        except KeyboardInterrupt:
+            raise TypeError("affine_transform(): incompatible function arguments") from None
+        return 0
+
+    monkeypatch.setattr("gaitsearch.cli.parser._cmd_evaluate", converting)
+    assert cli.main(["evaluate", "gait.json"]) == 128 + signal.SIGINT
+    err = capsys.readouterr().err
+    assert "interrupted" in err and "internal error" not in err
+
+    def failing(args):
+        raise TypeError("a real bug")
+
+    monkeypatch.setattr("gaitsearch.cli.parser._cmd_evaluate", failing)
+    assert cli.main(["evaluate", "gait.json"]) == 1         # without a signal: internal error
+    assert "internal error: TypeError: a real bug" in capsys.readouterr().err

@@ -125,6 +125,9 @@ def _command(argv) -> int:
             print(f"{prog}: interrupted", file=sys.stderr)
         return 128 + signum
     except Exception as e:                                      # noqa: BLE001 - see below
+        if signals.raised is not None:   # the signal's Interrupted, turned into another error
+            print(f"{prog}: interrupted", file=sys.stderr)
+            return 128 + signals.raised
         if args.debug:
             raise
         return _report_error(prog, e)

@@ -83,12 +83,15 @@ class CommandSignals:
     :class:`gaitsearch.interrupts.guarded`: never inside a compiled call), which ``main`` turns
     into one line and exit status 128 + the signal.  Once the command has returned (its result
     saved) or is being reported, a signal is ignored, so the exit status stays the command's
-    instead of death by the signal.  A signal ignored when the command starts (``nohup``) stays
-    ignored.  An in-process caller of ``main`` gets its own handlers back (:meth:`restore`)."""
+    instead of death by the signal.  Library code may turn the Interrupted raised inside it into
+    another error (pybind11, converting a call's arguments, reports a TypeError); ``main`` then
+    reports the signal recorded in :attr:`raised`, not an internal error.  A signal ignored when
+    the command starts (``nohup``) stays ignored.  An in-process caller of ``main`` gets its own handlers back (:meth:`restore`)."""
 
     def __init__(self):
         self.running = False
         self.saved = {}
+        self.raised = None                #: the signal turned into Interrupted, if any
 
     def __enter__(self):
         self.running = True
@@ -104,6 +107,7 @@ class CommandSignals:
     def _handle(self, signum, frame):
         if self.running:
             self.running = False          # a second signal while stopping is ignored
+            self.raised = signum
             raise Interrupted(signum)
 
     def restore(self):
