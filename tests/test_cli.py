@@ -241,7 +241,14 @@ def test_a_signal_that_library_code_turns_into_another_error_is_reported_as_the_
         return 0
 
     monkeypatch.setattr("gaitsearch.cli.parser._cmd_evaluate", converting)
-    assert cli.main(["evaluate", "gait.json"]) == 128 + signal.SIGINT
+    # Python's own SIGINT handler, as in an interactive shell (pytest may run with SIGINT
+    # ignored, as a background job of a non-interactive shell does; the command keeps an
+    # ignored signal ignored)
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        assert cli.main(["evaluate", "gait.json"]) == 128 + signal.SIGINT
+    finally:
+        signal.signal(signal.SIGINT, previous)
     err = capsys.readouterr().err
     assert "interrupted" in err and "internal error" not in err
 
