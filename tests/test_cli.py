@@ -8,8 +8,11 @@ from __future__ import annotations
 import importlib
 import json
 import math
+import os
+import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -228,10 +231,6 @@ def test_a_signal_that_library_code_turns_into_another_error_is_reported_as_the_
     """pybind11 (matplotlib's transforms) turns a KeyboardInterrupt raised while it converts a
     call's arguments into a TypeError ("incompatible function arguments"); the command line must
     still stop as interrupted (exit 128 + the signal), not report an internal error."""
-    import os
-    import signal
-    import time
-
     def converting(args):
         try:
             os.kill(os.getpid(), signal.SIGINT)
