@@ -4,7 +4,9 @@ At each lambda in :data:`LAMS` the space is the SegmentBasis that contains the c
 optimum (:func:`gaitsearch.full_model.continuum_basis`: graded mesh, 158 to 318
 coordinates), and along the eps ladder :data:`EPS` :func:`gaitsearch.full_model.optimize`
 maximises the full model's <V> at full-model cost ``C / eps^2 = 1/2`` and amplitude <= 1, from
-the continuum optimum rescaled to that cost (the comparison: ``gain``).  The ladder of one
+the optimum of the rung below (continuation: its ``guess``, :func:`_guess`) or from the
+continuum optimum, each rescaled to that cost, whichever is faster there (``start``); the
+rescaled continuum optimum is the comparison either way (``gain``).  The ladder of one
 lambda stops at the first eps where no optimum is found (the rescaled start leaves the density
 range, or the optimiser fails) or where one optimum takes more than :data:`CASE_CPU` seconds of
 CPU (it is stopped there): the row records why.  Where no optimum was found, :data:`BISECTIONS`
@@ -19,7 +21,8 @@ gaits from their own fields (:func:`structure`): the edge-layer width ``d50`` (t
 the edges within which half of the amplitude <f1^2 + u1^2> lies; over ``|kappa|^-1/2``, the weak
 theory's layer), the chemical share of the amplitude and of the full-model cost, and the signed
 travelling fractions of s1 and u1 (of their Fourier projections, L = 64).
-``full_model_optimum_summary.csv``:
+``start`` says which start the optimum came from ("guess" or "weak") and ``guess_V_eps2``
+the rescaled guess's ``<V>/eps^2``.  ``full_model_optimum_summary.csv``:
 per eps the growth exponent of ``V_eps2`` in lambda (least squares over lambda = 1e4 .. 1e6,
 and between neighbours) against P2*'s; per lambda the eps at which the gain reaches 1 % and
 10 % (log-linear interpolation on the ladder), the largest eps with an optimum and the
@@ -67,6 +70,7 @@ from _resolution import resolution  # noqa: E402
 from gaitsearch.controls import waves  # noqa: E402
 from gaitsearch.full_model import continuum_basis  # noqa: E402
 from gaitsearch.provenance import output_dir, stamp  # noqa: E402
+from gaitsearch.weak.segment.control import SegmentControl  # noqa: E402
 from gaitsearch.weak.segment.splines import gauss_rule  # noqa: E402
 from scipy.optimize import brentq  # noqa: E402
 
@@ -186,18 +190,25 @@ def run_lambda(job):
     basis = continuum_basis(lam) if compute else None
     rows, weak_shape = [], {}
     ok = failed = None
+    last = {}                              # the optimum at ok: the next case's guess
 
     def case(eps, kind):
+        gait = None
         if (eps, kind) in done:
             rows.append(done[(eps, kind)])
         elif compute:
-            rows.append(_case(basis, lam, eps, weak_shape, ladder=kind, case_cpu=case_cpu))
+            row, gait = _case(basis, lam, eps, weak_shape, ladder=kind, case_cpu=case_cpu,
+                              guess=_guess(last, eps))
+            rows.append(row)
             if checkpoint:
                 with open(checkpoint, "a") as f:
                     f.write(json.dumps(rows[-1], default=_plain) + "\n")
         else:
             return None
-        return rows[-1]["status"] == "converged"
+        converged = rows[-1]["status"] == "converged"
+        if converged:
+            last.update(eps=eps, gait=gait, control=rows[-1].get("control"))
+        return converged
 
     for eps in ladder:
         converged = case(eps, "ladder")
@@ -222,6 +233,19 @@ def run_lambda(job):
     return rows
 
 
+def _guess(last, eps):
+    """The continuation start of the case at eps: the optimum at the last converged eps (its
+    FullModelGait, with its state, where this process computed it; else its control from
+    the checkpoint, scaled by ``eps_last / eps`` so that the model sees the same drive);
+    None before the first."""
+    if last.get("gait") is not None:
+        return last["gait"]
+    if not isinstance(last.get("control"), str):
+        return None
+    c = SegmentControl.from_dict(json.loads(last["control"]))
+    return SegmentControl(c.disc, c.lam, c.omega, (last["eps"] / eps) * c.coefs)
+
+
 def _plain(v):
     """A numpy scalar as the Python number JSON writes."""
     return v.item()
@@ -239,15 +263,16 @@ def _checkpointed(path):
     return out
 
 
-def _case(basis, lam, eps, weak_shape, ladder="ladder", case_cpu=CASE_CPU):
-    """One optimum: its row (module docstring); ``weak_shape`` caches the structure of the
-    start (the same at every eps).  An optimum that reaches ``case_cpu`` seconds of CPU is
-    stopped (status "CPU limit")."""
+def _case(basis, lam, eps, weak_shape, ladder="ladder", case_cpu=CASE_CPU, guess=None):
+    """One optimum: ``(row, gait)`` (module docstring; gait None where there is none);
+    ``weak_shape`` caches the structure of the weak start (the same at every eps), ``guess``
+    is the continuation start (:func:`_guess`).  An optimum that reaches ``case_cpu`` seconds
+    of CPU is stopped (status "CPU limit")."""
     c0 = time.process_time()
     row = dict(lam=lam, eps=eps, ladder=ladder, p=basis.p)
     try:
         with cpu_limit(case_cpu) as fired:
-            g = fm.optimize(basis, lam, eps, cost=COST, amplitude=AMPLITUDE)
+            g = fm.optimize(basis, lam, eps, cost=COST, amplitude=AMPLITUDE, guess=guess)
     except Exception as exc:
         if not fired and not isinstance(exc, fm.FullModelError):
             raise
@@ -257,7 +282,7 @@ def _case(basis, lam, eps, weak_shape, ladder="ladder", case_cpu=CASE_CPU):
                    cpu_s=time.process_time() - c0)
         print(f"lambda = {lam:g}, eps = {eps:g}: {row['status']} ({row['reason'][:200]})",
               flush=True)
-        return row
+        return row, None
     if not weak_shape:
         weak_shape.update(structure(g.weak_control))
     sol = g.solution
@@ -270,6 +295,9 @@ def _case(basis, lam, eps, weak_shape, ladder="ladder", case_cpu=CASE_CPU):
         weak_V_eps2=(None if g.weak_mean_V_at_cost is None
                      else g.weak_mean_V_at_cost / eps**2),
         gain=g.gain, V_over_P2=g.mean_V / eps**2 / g.weak_P2, P2_of_optimum=g.P2,
+        start=g.started_from,
+        guess_V_eps2=(None if g.guess_mean_V_at_cost is None
+                      else g.guess_mean_V_at_cost / eps**2),
         cost=g.cost, cost_error=g.cost_error, amplitude=g.amplitude,
         weak_cost=g.weak_cost, weak_amplitude_at_cost=g.weak_amplitude_at_cost,
         kkt_residual=g.kkt_residual, mu=g.mu, nu=g.nu, amplitude_active=g.amplitude_active,
@@ -285,8 +313,9 @@ def _case(basis, lam, eps, weak_shape, ladder="ladder", case_cpu=CASE_CPU):
         control=g.control.to_json())
     print(f"lambda = {lam:g}, eps = {eps:g}: {status}, <V>/eps^2 = {row['V_eps2']:.6g}, "
           f"gain {row['gain'] if row['gain'] is None else round(row['gain'], 5)}, "
-          f"{g.iterations} iterations, {row['cpu_s']:.1f} s CPU", flush=True)
-    return row
+          f"{g.iterations} iterations from the {g.started_from} start, "
+          f"{row['cpu_s']:.1f} s CPU", flush=True)
+    return row, g
 
 
 def summary(table, ladder_top=None):

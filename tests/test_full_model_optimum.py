@@ -291,3 +291,70 @@ def test_optimize_errors():
         optimize(gs.Basis(L=1), 1e3, 1.0, cells=64)
     with pytest.raises(TypeError, match="unknown option 'method'"):
         optimize(gs.Basis(L=1), 1e3, 1.0, method="tangent")
+
+
+def test_as_start_relabels_a_state_as_that_of_the_rescaled_control(space):
+    """The model sees only eps times the control (eq. (12) is driven by ``eps s1`` and ``eps
+    u1``), so the state of c at eps is the state of ``c / 2`` at ``2 eps``: the relabelled state
+    (_as_start) has that eps and no levels of its own, a solve of ``c / 2`` at ``2 eps`` started
+    from it takes at most one Newton iteration, and its <V> and cost equal those of the same
+    problem solved from zero (no start, continuation in eps) to 1e-10.  As the start of ``c /
+    2`` at eps itself (the use of the rescaling to the cost) it gives the state that a solve
+    from zero gives, in fewer Newton iterations."""
+    optimize_module = sys.modules["gaitsearch.full_model.optimize"]
+    x, _ = space.coordinates(gs.continuum_optimum(LAM).control)
+    eps = 1.0
+    sol = fm.periodic_state(space.control(x), LAM, eps, grid=GRID)
+    st = optimize_module._as_start(sol, 2.0)
+    assert st.eps == 2 * eps and st.levels == () and sol.eps == eps
+    assert st.mean_V == sol.mean_V and np.array_equal(st.deviation, sol.deviation)
+    half = space.control(0.5 * x)
+    warm = fm.periodic_state(half, LAM, 2 * eps, grid=GRID, start=st)
+    cold = fm.periodic_state(half, LAM, 2 * eps, grid=GRID)
+    assert warm.iterations <= 1 < cold.iterations
+    for a, b in ((warm, cold), (warm, sol)):
+        assert a.mean_V == pytest.approx(b.mean_V, rel=1e-10)
+        assert a.cost == pytest.approx(b.cost, rel=1e-10)
+    warm = fm.periodic_state(half, LAM, eps, grid=GRID, start=st)
+    cold = fm.periodic_state(half, LAM, eps, grid=GRID)
+    assert warm.iterations < cold.iterations
+    assert warm.mean_V == pytest.approx(cold.mean_V, rel=1e-10)
+    assert optimize_module._as_start(space, 2.0) is space         # not a solution: as it is
+
+
+def test_continuation_from_the_optimum_at_a_neighbouring_eps(space):
+    """Along an eps ladder (lambda = 1e3, eps 0.7 -> 1 on a fixed grid) the optimum at 0.7,
+    passed as ``guess``, rescaled to the cost at eps = 1 is faster there than the rescaled
+    continuum optimum, so the run starts from it; it reaches the optimum that the run from
+    the weak start reaches (<V> to 1e-9, the same KKT conditions), in fewer SQP iterations,
+    and carries the same weak comparison (the rescaled continuum optimum on the same grid)."""
+    g07 = optimize(space.basis, LAM, 0.7, grid=GRID)
+    weak = optimize(space.basis, LAM, 1.0, grid=GRID)
+    cont = optimize(space.basis, LAM, 1.0, grid=GRID, guess=g07)
+    assert g07.success and weak.success and cont.success, (weak.message, cont.message)
+    assert weak.started_from == "weak" and weak.guess_mean_V_at_cost is None
+    assert cont.started_from == "guess"
+    assert cont.guess_mean_V_at_cost > cont.weak_mean_V_at_cost
+    assert cont.weak_mean_V_at_cost == pytest.approx(weak.weak_mean_V_at_cost, rel=1e-9)
+    assert cont.mean_V == pytest.approx(weak.mean_V, rel=1e-9)
+    assert abs(cont.cost - 0.5) < 1e-6 and cont.amplitude <= 1 + 1e-6
+    assert cont.kkt_residual < 1e-6 and cont.nu >= 0
+    assert cont.iterations < weak.iterations, (cont.iterations, weak.iterations)
+
+
+def test_a_guess_slower_than_the_weak_start_is_not_used(space):
+    """A guess slower at the cost than the rescaled weak optimum (here the continuum optimum
+    mirrored in y through its Fourier projection: it crawls the other way, <V> < 0) is not the
+    start; the run is the one without a guess (the same <V>, iterations and comparison) and
+    the message says why."""
+    from gaitsearch.weak.segment.control import SegmentControl
+
+    ctrl = gs.continuum_optimum(LAM).control
+    mirrored = SegmentControl.from_control(ctrl.to_control(16).reflected(), ctrl.disc.dnodes,
+                                           ctrl.disc.p, LAM)
+    plain = optimize(space.basis, LAM, 1.0, grid=GRID)
+    g = optimize(space.basis, LAM, 1.0, grid=GRID, guess=mirrored)
+    assert g.started_from == "weak" and g.guess_mean_V_at_cost < 0 < g.mean_V
+    assert "guess not used (below the rescaled weak optimum)" in g.message
+    assert g.mean_V == plain.mean_V and g.iterations == plain.iterations
+    assert g.weak_mean_V_at_cost == plain.weak_mean_V_at_cost

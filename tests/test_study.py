@@ -229,6 +229,21 @@ def test_full_model_optimum_ladder_from_a_checkpoint(tmp_path):
     assert [r["eps"] for r in got] == [0.1, 0.2, 0.3]
 
 
+def test_full_model_optimum_continuation_guess():
+    """The next rung's guess: none before the first optimum; the optimum computed in the
+    process as it is; from a checkpoint row its control, scaled by eps_last / eps (the model
+    then sees the same drive eps times the control)."""
+    study = load("full_model_optimum")
+    assert study._guess({}, 2.0) is None
+    ctrl = gs.continuum_optimum(1e2).control
+    last = dict(eps=1.4, gait=None, control=ctrl.to_json())
+    g = study._guess(last, 2.0)
+    assert g.lam == ctrl.lam and g.omega == ctrl.omega
+    assert np.array_equal(g.disc.dnodes, ctrl.disc.dnodes) and g.disc.p == ctrl.disc.p
+    assert np.allclose(2.0 * g.coefs, 1.4 * ctrl.coefs, rtol=1e-15, atol=0)
+    assert study._guess(dict(last, gait="the gait"), 2.0) == "the gait"
+
+
 def test_full_model_optimum_cpu_limit_stops_an_optimum_and_ends_its_ladder():
     """A block that uses more CPU than its limit is stopped by CPULimit (the list says it
     fired); one within it runs to the end.  A ladder whose case reached the limit ends there,

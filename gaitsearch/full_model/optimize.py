@@ -25,7 +25,11 @@ iteration end below it, the rescaled gait itself is returned, with ``success`` F
 eps the weak optimum itself may have no periodic state (the density leaves its range, or
 Newton's method fails) while the rescaled one, smaller where the full-model cost exceeds the
 weak one, has: the rescaling then starts from the largest of :data:`START_FRACTIONS` of it
-that has one.
+that has one.  A ``guess`` (the optimum at a neighbouring eps, along a ladder) is rescaled to
+the cost the same way (a FullModelGait from its own solution: at ``guess.eps / eps`` times
+its control the model sees the same drive) and is the start instead where it is faster there
+and within the amplitude bound; the weak comparison stays, on the run's grid, so the result
+is never worse than the rescaled weak optimum whichever the start (``started_from``).
 
 Method (:mod:`gaitsearch.full_model.sqp`): trust-region SQP with the exact adjoint gradients
 and the Lagrangian's curvature from differences of them (a Newton model), in coordinates that
@@ -63,7 +67,7 @@ from gaitsearch.full_model.control_space import ControlSpace
 from gaitsearch.full_model.errors import FullModelError, SolverError
 from gaitsearch.full_model.periodic import (DEFAULT_TOL, FullModelSolution, check_options,
                                             periodic_state)
-from gaitsearch.full_model.sqp import Problem, run_sqp
+from gaitsearch.full_model.sqp import Problem, run_sqp, state_near
 from gaitsearch.interrupts import interruptible
 from gaitsearch.linalg.threads import single_threaded_blas
 from gaitsearch.optimization.certified import optimize as weak_optimize
@@ -132,6 +136,15 @@ class FullModelGait:
         CPU seconds of the call.
     success : bool
     message : str
+        Also says where a ``guess`` was not used, and why.
+    started_from : str
+        "weak" (the rescaled weak optimum) or "guess" (the rescaled ``guess`` of
+        :func:`optimize`, where it was faster at the cost).
+    guess_mean_V_at_cost : float or None
+        The full model's ``<V>`` of the guess rescaled to the cost (on the run's grid where
+        the run started from it; else from the rough rescaling, to :data:`ROUGH_COST` in the
+        cost and taken to the cost to first order); None without a guess or where it has
+        no periodic state.
     solution : FullModelSolution
     """
 
@@ -164,6 +177,8 @@ class FullModelGait:
     seconds: float
     success: bool
     message: str
+    started_from: str = "weak"
+    guess_mean_V_at_cost: Optional[float] = None
     solution: Optional[FullModelSolution] = field(default=None, repr=False, compare=False)
 
     @property
@@ -178,7 +193,7 @@ class FullModelGait:
 @progress.reported("full_model.optimize", unit="solve")
 @interruptible
 @single_threaded_blas
-def optimize(basis, lam, eps, cost=0.5, amplitude=1.0, *, start=None, max_iter=200,
+def optimize(basis, lam, eps, cost=0.5, amplitude=1.0, *, start=None, guess=None, max_iter=200,
              gtol=1e-9, kkt_tol=1e-6, tol=DEFAULT_TOL, grid=None, **options) -> FullModelGait:
     """Maximise the full model's <V> over a control space at fixed full-model cost and
     amplitude (module docstring), from the weak optimum.
@@ -198,6 +213,11 @@ def optimize(basis, lam, eps, cost=0.5, amplitude=1.0, *, start=None, max_iter=2
     start : Control or SegmentControl, optional
         The weak gait to start from and compare with (default: the continuum optimum at lam
         for a SegmentBasis, the certified optimum of a Basis), rescaled to the full-model cost.
+    guess : FullModelGait, Control or SegmentControl, optional
+        A gait to start the iteration from instead, e.g. the optimum at a neighbouring eps
+        (continuation along an eps ladder): rescaled to the full-model cost, it is the start
+        where its ``<V>`` there exceeds the rescaled weak optimum's and its amplitude is
+        within the bound (module docstring, Start); the weak comparison is made either way.
     max_iter : int
         SQP iterations per run of the SQP (:data:`gaitsearch.full_model.sqp.RUNS` runs at
         most, each from the end of the one before).
@@ -232,36 +252,69 @@ def optimize(basis, lam, eps, cost=0.5, amplitude=1.0, *, start=None, max_iter=2
     fixed_grid = grid is not None
     if fixed_grid:
         options = {**options, "grid": grid}
-        sigma0, weak_sol = _weak_state(space, xw, lam, eps, options)
-    else:
-        sigma0, weak_sol = _weak_state(space, xw, lam, eps, {**options, "tol": tol})
-        options = {**options, "grid": (weak_sol.grid[0], weak_sol.mesh)}
+    # the first solves: on the given grid, else tol-driven (they pick the run's grid)
+    first = options if fixed_grid else {**_solver_options(options), "tol": tol}
+    rough_rel = 1e-10 if fixed_grid else ROUGH_COST
+    sigma0, weak_sol = _multiple_state(space, xw, lam, eps, first)
     unscaled = weak_sol if sigma0 == 1.0 else None
+    candidates, note = [], ""         # (name, unit coordinates, scale, state at the cost)
     try:
-        if fixed_grid:
-            scale, scaled = _at_cost(space.control(xw), lam, eps, cost, weak_sol, options,
-                                     sigma0)
-        else:
-            # the run's grid: the level the rescaled gait needs for tol (the weak optimum's,
-            # at full amplitude, is often far finer), found by a rough rescaling with
-            # tol-driven solves, then the rescaling on that grid
-            scale, rough = _at_cost(space.control(xw), lam, eps, cost, weak_sol,
-                                    {**_solver_options(options), "tol": tol}, sigma0,
-                                    rel=ROUGH_COST)
-            on_grid = {**options, "grid": (rough.grid[0], rough.mesh)}
-            scale, scaled = _at_cost(space.control(xw), lam, eps, cost, rough, on_grid, scale)
-            options = on_grid
-        xs = scale * xw
-        V_at_cost, A_at_cost = scaled.mean_V, space.amplitude(xs)
+        candidates.append(("weak", xw, *_at_cost(space.control(xw), lam, eps, cost, weak_sol,
+                                                  first, sigma0, rel=rough_rel)))
     except FullModelError:
-        xs, V_at_cost, A_at_cost = sigma0 * xw, None, None
+        pass
+    V_guess = None
+    if guess is not None:
+        try:
+            xg, sigma, gsol = _guess_state(space, guess, lam, eps, first)
+            cand = ("guess", xg, *_at_cost(space.control(xg), lam, eps, cost, gsol, first,
+                                           sigma, rel=rough_rel))
+            V_guess = _value_at_cost(cand[3], cost, eps)
+            weak_value = _value_at_cost(candidates[0][3], cost, eps) if candidates else None
+            if space.amplitude(cand[2] * xg) > amplitude:
+                note = "; the guess not used (its rescaling leaves the amplitude bound)"
+            elif weak_value is not None and V_guess <= weak_value:
+                note = "; the guess not used (below the rescaled weak optimum)"
+            else:
+                candidates.insert(0, cand)
+        except FullModelError as exc:
+            note = f"; the guess not used ({type(exc).__name__}: {exc})"
+    started, xs, near, rescaled = "weak", sigma0 * xw, weak_sol, False
+    scale = scaled = None                    # the rescaled weak optimum and its state
+    if not fixed_grid:
+        options = {**options, "grid": (weak_sol.grid[0], weak_sol.mesh)}
+    for name, xu, sc, sol in candidates:
+        # the run's grid: the level the rescaled start needs for tol (the weak optimum's,
+        # at full amplitude, is often far finer), found by the rough rescaling above
+        on_grid = options if fixed_grid else {**options, "grid": (sol.grid[0], sol.mesh)}
+        try:
+            sc, sol = _rescale_on(space, xu, lam, eps, cost, sc, sol, on_grid, fixed_grid)
+        except FullModelError as exc:
+            note += f"; the {name} start not used ({type(exc).__name__}: {exc})"
+            continue
+        started, xs, near, options, rescaled = name, sc * xu, sol, on_grid, True
+        if name == "weak":
+            scale, scaled = sc, sol
+        else:
+            V_guess = sol.mean_V
+        break
+    if started == "guess" and candidates[-1][0] == "weak":   # the comparison on its grid
+        try:
+            scale, scaled = _rescale_on(space, xw, lam, eps, cost, *candidates[-1][2:],
+                                        options, fixed_grid)
+        except FullModelError as exc:
+            note += f"; no equal-cost comparison ({type(exc).__name__}: {exc})"
+    xw_s = V_at_cost = A_at_cost = None
+    if scaled is not None:
+        xw_s = scale * xw
+        V_at_cost, A_at_cost = scaled.mean_V, space.amplitude(xw_s)
+    A_start = space.amplitude(xs)
     # start feasible where the rescaled gait is within the bound; else on the bound
-    x = xs if A_at_cost is None or A_at_cost <= amplitude else xs * np.sqrt(
-        amplitude / A_at_cost)
+    x = xs if A_start <= amplitude else xs * np.sqrt(amplitude / A_start)
     gauge = space.phase_generator(x)
     gauge /= np.linalg.norm(gauge)
-    near = (weak_sol if V_at_cost is None       # a state near x (same grid)
-            else _as_start(scaled, float(np.linalg.norm(xs) / np.linalg.norm(x))))
+    if rescaled:
+        near = _as_start(near, float(np.linalg.norm(xs) / np.linalg.norm(x)))
     active = True
     nit = evaluations = curvature = rejected = rounds = 0
     message = unresolved = ""
@@ -297,24 +350,23 @@ def optimize(basis, lam, eps, cost=0.5, amplitude=1.0, *, start=None, max_iter=2
                                        finer.with_degree(max(mesh.p, check.mesh.p)))}
         near = check                                  # the optimum's state, near the grid
         if V_at_cost is not None:                     # the comparison on the finer grid
-            scaled = _state(space.control(xs), lam, eps, scaled, options)
-            scale, scaled = _at_cost(space.control(xw), lam, eps, cost, scaled, options,
-                                     scale)
-            xs = scale * xw
-            V_at_cost, A_at_cost = scaled.mean_V, space.amplitude(xs)
+            scale, scaled = _rescale_on(space, xw, lam, eps, cost, scale, scaled, options,
+                                        False)
+            xw_s = scale * xw
+            V_at_cost, A_at_cost = scaled.mean_V, space.amplitude(xw_s)
     sol = prob.solution(x)
     A_x = space.amplitude(x)
     cost_error = abs(sol.cost / eps**2 - cost)
     success = bool(res <= kkt_tol and cost_error <= kkt_tol * cost
                    and A_x <= amplitude * (1 + kkt_tol) and (not active or nu >= 0)
                    and not unresolved)
-    message += unresolved
+    message += unresolved + note
     if V_at_cost is not None and A_at_cost <= amplitude and sol.mean_V < V_at_cost:
         success, message = False, (f"ended below the rescaled weak optimum ({message}); "
                                    "returned that gait")
-        x, sol = xs, _state(space.control(xs), lam, eps, near, options)
+        x, sol = xw_s, scaled
         estimate = None
-        A_x, cost_error = space.amplitude(xs), abs(sol.cost / eps**2 - cost)
+        A_x, cost_error = space.amplitude(x), abs(sol.cost / eps**2 - cost)
     return FullModelGait(
         control=sol.control, x=x, mean_V=sol.mean_V,
         weak_mean_V=None if unscaled is None else unscaled.mean_V,
@@ -328,7 +380,7 @@ def optimize(basis, lam, eps, cost=0.5, amplitude=1.0, *, start=None, max_iter=2
         dimension=space.n, iterations=nit, evaluations=evaluations,
         curvature_solves=curvature, rejected=rejected,
         rounds=rounds, seconds=time.process_time() - c0, success=success, message=message,
-        solution=sol)
+        started_from=started, guess_mean_V_at_cost=V_guess, solution=sol)
 
 
 def _weak_start(space, start):
@@ -345,26 +397,51 @@ def _weak_start(space, start):
     return g.control, g.P2
 
 
-def _weak_state(space, xw, lam, eps, options):
-    """``(sigma, state)``: the periodic state of the largest multiple ``sigma`` of the weak
-    optimum in :data:`START_FRACTIONS` that has one (module docstring, Start); the last error
+def _multiple_state(space, x, lam, eps, options):
+    """``(sigma, state)``: the periodic state of the largest multiple ``sigma`` of the gait
+    x in :data:`START_FRACTIONS` that has one (module docstring, Start); the last error
     where none has."""
     for sigma in START_FRACTIONS:
         try:
-            return sigma, periodic_state(space.control(sigma * xw), lam, eps, **options)
+            return sigma, periodic_state(space.control(sigma * x), lam, eps, **options)
         except FullModelError as exc:
             error = exc
     raise error
 
 
-def _state(ctrl, lam, eps, start, options):
-    """The periodic state of ``ctrl`` on the grid of ``options``, from the state ``start`` (of
-    the same control on another grid), or from zero where Newton's method does not reach it
-    from there."""
-    try:
-        return periodic_state(ctrl, lam, eps, start=start, **options)
-    except FullModelError:
-        return periodic_state(ctrl, lam, eps, **options)
+def _guess_state(space, guess, lam, eps, options):
+    """``(x, sigma, state)``: the guess's coordinates x and the periodic state of ``sigma x``
+    at eps.  For a FullModelGait with its solution (at its own eps), ``sigma = guess.eps /
+    eps``: the model sees the same drive, so the solution is that state, relabelled
+    (:func:`_as_start`) and solved from there on the grid the options ask for; else the
+    largest multiple in :data:`START_FRACTIONS` with a state, from zero."""
+    ctrl = guess
+    if isinstance(guess, FullModelGait):
+        ctrl = guess.control
+        if guess.solution is not None:
+            x, _ = space.coordinates(ctrl)
+            sigma = guess.eps / eps
+            return x, sigma, state_near(space.control(sigma * x), lam, eps,
+                                        _as_start(guess.solution, 1.0 / sigma), options)
+    x, _ = space.coordinates(ctrl)
+    return (x, *_multiple_state(space, x, lam, eps, options))
+
+
+def _value_at_cost(sol, cost, eps):
+    """``<V>`` of a state near the cost, taken to it to first order (``<V>`` and C are both
+    quadratic in a small control): ``<V> cost eps^2 / C``."""
+    return sol.mean_V * cost * eps**2 / sol.cost
+
+
+def _rescale_on(space, x, lam, eps, cost, sigma, sol, options, same_grid):
+    """``(sigma, state)`` of the gait x rescaled to the cost on the grid of ``options``, from
+    ``sol``, the state of ``sigma x`` (on that grid where ``same_grid``, else re-solved on it
+    first)."""
+    if not same_grid:
+        Nt, mesh = options["grid"]
+        if not (sol.grid[0] == Nt and sol.mesh is mesh):
+            sol = state_near(space.control(sigma * x), lam, eps, sol, options)
+    return _at_cost(space.control(x), lam, eps, cost, sol, options, sigma)
 
 
 def _at_cost(ctrl, lam, eps, cost, sol, options, sigma=1.0, rel=1e-10):

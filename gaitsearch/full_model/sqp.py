@@ -94,15 +94,13 @@ class Problem:
         key = x.tobytes()
         if key not in self.cache:
             try:
-                try:
-                    sol = periodic_state(self.space.control(x), self.lam, self.eps,
-                                         start=self.accepted_sol, **self.trial)
-                except FullModelError:
-                    if self.accepted is not None or self.accepted_sol is None:
-                        raise
-                    # the given start does not lead there: from zero, with continuation
-                    sol = periodic_state(self.space.control(x), self.lam, self.eps,
-                                         **self.options)
+                ctrl = self.space.control(x)
+                if self.accepted is None:        # the given start, else from zero
+                    sol = state_near(ctrl, self.lam, self.eps, self.accepted_sol, self.trial,
+                                     fallback=self.options)
+                else:
+                    sol = periodic_state(ctrl, self.lam, self.eps, start=self.accepted_sol,
+                                         **self.trial)
                 entry = [(sol.mean_V, sol.cost), sol, None, None]
                 self.evaluations += 1
             except FullModelError as exc:
@@ -166,6 +164,19 @@ class Problem:
                (self.space.pullback(s.grad_cost) - gC) / step)
         self.products[key] = out
         return out
+
+
+def state_near(ctrl, lam, eps, near, options, fallback=None):
+    """The periodic state of ``ctrl`` solved from ``near``, the state of a nearby control (on
+    any grid, at any eps), or from zero (with continuation in eps; with the options
+    ``fallback``, by default ``options``) where ``near`` is None or Newton's method does not
+    reach the state from it."""
+    if near is not None:
+        try:
+            return periodic_state(ctrl, lam, eps, start=near, **options)
+        except FullModelError:
+            pass
+    return periodic_state(ctrl, lam, eps, **(options if fallback is None else fallback))
 
 
 def kkt(space, grad_V, grad_C, x, amplitude_active, gauge):
