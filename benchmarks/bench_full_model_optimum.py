@@ -98,6 +98,7 @@ def main(argv=None):
     ap.add_argument("--write-data", action="store_true", help="write into data/")
     args = ap.parse_args(argv)
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+    load_before = [round(v, 1) for v in os.getloadavg()]
     rows = []
     cases = [(lam, gs.SegmentBasis(p=p), EPS, "dimension")
              for lam, p in (QUICK if args.quick else CASES)]
@@ -120,7 +121,9 @@ def main(argv=None):
                              amplitudes=[] if args.quick else AMPLITUDES,
                              machine=f"{platform.processor() or platform.machine()}, "
                                      f"{os.cpu_count()} cores, shared",
-                             timing="process time, one process, single-threaded BLAS"))
+                             timing="process time, one process, single-threaded BLAS",
+                             load_average=dict(before=load_before, after=[
+                                 round(v, 1) for v in os.getloadavg()])))
     print("wrote", path)
 
 

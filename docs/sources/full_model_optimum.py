@@ -6,7 +6,8 @@ import numpy as np
 from _lib import lam, pct, sci, sig, table
 
 PAGE = "results/full-model-optimum.md"
-SHOWN_EPS = (0.05, 0.2, 0.5, 1.0, 1.4, 2.0, 2.8, 4.0, 5.6, 8.0, 11.3, 16.0, 22.6)
+SHOWN_EPS = (0.05, 0.2, 0.5, 1.0, 1.4, 2.0, 2.8, 4.0, 5.6, 8.0, 11.3, 16.0, 22.6, 32.0, 45.3,
+             64.0)
 
 
 def eps_str(e):
@@ -145,6 +146,7 @@ def values(data):
         rho1e6=", ".join(f"{sig(r.rho_min, 2)} to {sig(r.rho_max, 2)} at $\\epsilon = "
                          f"{eps_str(r.eps)}$" for r in rho_1e6.itertuples()),
         n_runs=len(ok),
+        n_guess=int((ok.start == "guess").sum()) if "start" in ok else 0,
         d50_lo_eps=sig(top_lam_row(ok, min).d50_over_layer, 2),
         d50_hi_eps=sig(top_lam_row(ok, max).d50_over_layer, 2),
         hi_eps=eps_str(top_lam_row(ok, max).eps),
