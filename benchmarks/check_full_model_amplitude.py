@@ -12,12 +12,18 @@ Radau in time; it shares no code with :mod:`gaitsearch.full_model`) at degrees n
 solution has ``log r`` spreading by more than 1/2 (twice as often as the solver cuts), the same
 cuts on both halves.
 
+At lambda = 1e4, eps = 4.525 the reference is run at three degrees (12, 14, 16, with Radau's
+rtol 1e-8, 1e-9, 1e-10): there it converges slowly (its cost changes by 1.4e-6, then 9.2e-7
+relative), towards the solver's values.
+
 Per gait and tol: the solver's ``<V>`` and cost, its ``error_estimate``, its grid and elements,
-the reference's finest values and the change between its two runs (its own accuracy), the
-relative differences and whether both are within the estimate (``within_estimate``) and
-within tol.  Run: ``python benchmarks/check_full_model_amplitude.py [--write-data]`` (about
-ten minutes on one core, the reference's Radau most of it); writes
-``check_full_model_amplitude.csv`` to results/ (data/ with ``--write-data``).
+its error in time and in space apart (:func:`gaitsearch.full_model.resolution_errors`: the
+change to a grid twice as fine in t, and to the degree 4 higher), the reference's finest values
+and the change between its last two runs (its own accuracy), the relative differences and
+whether both are within the estimate (``within_estimate``) and within tol.  Every reference run
+goes to ``check_full_model_amplitude_reference.csv``.  Run: ``python benchmarks/
+check_full_model_amplitude.py [--write-data]`` (about twenty minutes on one core, the
+reference's Radau most of it); writes both tables to results/ (data/ with ``--write-data``).
 """
 import argparse
 import math
@@ -40,6 +46,8 @@ import full_model_reference as ref  # noqa: E402
 
 TOLS = (1e-4, 1e-5)
 REF_RUNS = ((10, 1e-7), (12, 1e-8))
+#: finer reference runs where the reference converges slowly
+REF_RUNS_AT = {(1e4, 0.05 * 2 ** 6.5): ((12, 1e-8), (14, 1e-9), (16, 1e-10))}
 RHO_FLOOR, RHO_CEILING = 1e-3, 1e3
 
 
@@ -75,24 +83,29 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--write-data", action="store_true")
     args = ap.parse_args(argv)
-    rows = []
+    rows, ref_rows = [], []
     for lam, eps in GAITS:
         ctrl = gs.continuum_optimum(lam).control
         sols = {tol: solved(ctrl, lam, eps, tol) for tol in TOLS}
         dnodes = reference_nodes(ctrl, lam, sols[min(TOLS)])
         runs = []
-        for n, rtol in REF_RUNS:
+        for n, rtol in REF_RUNS_AT.get((lam, eps), REF_RUNS):
             t = time.process_time()
             r = ref.periodic_state(ctrl, lam, eps, n=n, rtol=rtol, dnodes=dnodes)
             runs.append((n, rtol, r.mean_V, r.cost, time.process_time() - t))
+            ref_rows.append(dict(lam=lam, eps=eps, n=n, rtol=rtol, mean_V=r.mean_V, cost=r.cost,
+                                 periods=r.periods, elements=2 * (dnodes.size - 1),
+                                 cpu_s=runs[-1][-1]))
             print(f"lambda {lam:g} eps {eps:.4g}: reference n = {n}: <V> {r.mean_V:.10g}, cost "
                   f"{r.cost:.10g} ({runs[-1][-1]:.0f} s)", flush=True)
         n, rtol, V, C, cpu = runs[-1]
         ref_change = max(abs(runs[-1][2] / runs[-2][2] - 1), abs(runs[-1][3] / runs[-2][3] - 1))
         for tol, sol in sols.items():
             eV, eC = abs(sol.mean_V / V - 1), abs(sol.cost / C - 1)
+            split = fm.resolution_errors(sol, rho_floor=RHO_FLOOR, rho_ceiling=RHO_CEILING)
             rows.append(dict(lam=lam, eps=eps, tol=tol, mean_V=sol.mean_V, cost=sol.cost,
-                             error_estimate=sol.error_estimate, Nt=sol.grid[0],
+                             error_estimate=sol.error_estimate, error_time=split.time,
+                             error_space=split.space, Nt=sol.grid[0],
                              degree=sol.mesh.p, elements=sol.mesh.E,
                              rho_min=sol.rho_min, rho_max=sol.rho_max,
                              reference_mean_V=V, reference_cost=C, reference_n=n,
@@ -102,16 +115,20 @@ def main(argv=None):
                              within_estimate=max(eV, eC) <= sol.error_estimate,
                              within_tol=max(eV, eC) <= tol))
             print(f"  tol {tol:g}: <V> {eV:.1e}, cost {eC:.1e} off, estimate "
-                  f"{sol.error_estimate:.1e} ({sol.grid[0]} x {sol.mesh.p}, {sol.mesh.E} "
-                  f"elements)", flush=True)
+                  f"{sol.error_estimate:.1e}, in time {split.time:.1e}, in space "
+                  f"{split.space:.1e} ({sol.grid[0]} x {sol.mesh.p}, {sol.mesh.E} elements)",
+                  flush=True)
     folder = ROOT / "data" if args.write_data else output_dir()
     folder.mkdir(parents=True, exist_ok=True)
-    out = folder / "check_full_model_amplitude.csv"
-    stamp(pd.DataFrame(rows), out, script=__file__,
-          params=dict(gaits=[list(g) for g in GAITS], tols=list(TOLS),
-                      reference_runs=[list(r) for r in REF_RUNS], rho_floor=RHO_FLOOR,
-                      rho_ceiling=RHO_CEILING))
-    print(f"wrote {out}")
+    params = dict(gaits=[list(g) for g in GAITS], tols=list(TOLS),
+                  reference_runs=[list(r) for r in REF_RUNS],
+                  reference_runs_at=[[list(g), [list(r) for r in runs]]
+                                     for g, runs in REF_RUNS_AT.items()],
+                  rho_floor=RHO_FLOOR, rho_ceiling=RHO_CEILING)
+    for name, table in (("check_full_model_amplitude.csv", rows),
+                        ("check_full_model_amplitude_reference.csv", ref_rows)):
+        stamp(pd.DataFrame(table), folder / name, script=__file__, params=params)
+        print(f"wrote {folder / name}")
 
 
 if __name__ == "__main__":

@@ -32,6 +32,9 @@ SLOW = {
     "test_full_model_periodic": (
         "test_agrees_with_the_independent_reference",
     ),
+    "test_full_model_resolution": (
+        "test_the_time_and_space_errors_add_up_to_the_error_against_the_reference",
+    ),
     "test_import": (
         "test_the_core_names_do_not_import_the_full_model",
         "test_submodules_are_attributes_of_their_packages_on_first_use",

@@ -69,7 +69,9 @@ integrator, ``tests/full_model_reference.py``).  At a large amplitude (a density
 hundreds) the density is steep in the bulk, where the control's elements can be wide: there
 the elements are cut where ``log r`` spreads by more than 1 over one
 (:func:`~gaitsearch.full_model.periodic.steep_splits`), and Nt, which then limits the
-accuracy, grows faster per level (``benchmarks/bench_full_model_amplitude.py``).
+accuracy, grows faster per level (``benchmarks/bench_full_model_amplitude.py``).  A state's
+error in time and in space apart, on any grid: :func:`~gaitsearch.full_model.resolution.
+resolution_errors` (a solve finer in t only and one finer in y only, from the state).
 
 *Controls* (:mod:`~gaitsearch.full_model.nodal_drive`): a Control or a SegmentControl, its
 complex harmonics of s1' and u1 at every element's own points (a SegmentControl by its own
@@ -100,11 +102,13 @@ from gaitsearch.full_model.elements import ElementMesh, mesh_for
 from gaitsearch.full_model.periodic import (DEFAULT_TOL, FullModelSolution, mean_velocity,
                                             periodic_state, weak_limit)
 from gaitsearch.full_model.periodic_adjoint import Sensitivity, gradient, solution_gradient
+from gaitsearch.full_model.resolution import ResolutionErrors, resolution_errors
 from gaitsearch.full_model.control_space import continuum_basis
 from gaitsearch.full_model.optimize import FullModelGait, optimize
 
 __all__ = ["mean_velocity", "periodic_state", "weak_limit", "FullModelSolution", "DEFAULT_TOL",
-           "gradient", "solution_gradient", "Sensitivity", "optimize", "FullModelGait",
+           "gradient", "solution_gradient", "Sensitivity", "resolution_errors",
+           "ResolutionErrors", "optimize", "FullModelGait",
            "continuum_basis", "ElementMesh", "mesh_for", "FullModelError", "DensityError",
            "DensityCollapseError", "DensityBlowUpError", "SolverError", "PeriodicStateError"]
 
