@@ -2,8 +2,9 @@
 
 Gaits: the continuum optimum ``gs.continuum_optimum(lam).control`` at lambda = 1e4, eps =
 4.525 and 6.4 (the top rungs of ``benchmarks/bench_full_model_amplitude.py``'s ladder, each
-rung started from the one below), and at lambda = 1e6, eps = 2.65 (six rungs from eps =
-0.5): densities from 0.21 to 460, steep in the bulk where the control's elements are wide.
+rung started from the one below), at lambda = 1e6, eps = 2.65 and at lambda = 1e3, eps = 9.05
+(six rungs from eps = 0.5): densities from 0.08 to 460, steep in the bulk where the control's
+elements are wide; at lambda = 1e3 the time resolution limits the tol = 1e-4 solve.
 Each is solved by :func:`gaitsearch.full_model.periodic_state` at ``tol`` = 1e-4 (the
 default) and 1e-5, and evaluated by the independent reference of
 ``tests/full_model_reference.py`` (strong-form Chebyshev collocation in log density, scipy
@@ -12,17 +13,13 @@ Radau in time; it shares no code with :mod:`gaitsearch.full_model`) at degrees n
 solution has ``log r`` spreading by more than 1/2 (twice as often as the solver cuts), the same
 cuts on both halves.
 
-At lambda = 1e4, eps = 4.525 the reference is run at three degrees (12, 14, 16, with Radau's
-rtol 1e-8, 1e-9, 1e-10): there it converges slowly (its cost changes by 1.4e-6, then 9.2e-7
-relative), towards the solver's values.
-
 Per gait and tol: the solver's ``<V>`` and cost, its ``error_estimate``, its grid and elements,
 its error in time and in space apart (:func:`gaitsearch.full_model.resolution_errors`: the
 change to a grid twice as fine in t, and to the degree 4 higher), the reference's finest values
 and the change between its last two runs (its own accuracy), the relative differences and
 whether both are within the estimate (``within_estimate``) and within tol.  Every reference run
 goes to ``check_full_model_amplitude_reference.csv``.  Run: ``python benchmarks/
-check_full_model_amplitude.py [--write-data]`` (about twenty minutes on one core, the
+check_full_model_amplitude.py [--write-data]`` (about ten minutes on one core, the
 reference's Radau most of it); writes both tables to results/ (data/ with ``--write-data``).
 """
 import argparse
@@ -46,8 +43,6 @@ import full_model_reference as ref  # noqa: E402
 
 TOLS = (1e-4, 1e-5)
 REF_RUNS = ((10, 1e-7), (12, 1e-8))
-#: finer reference runs where the reference converges slowly
-REF_RUNS_AT = {(1e4, 0.05 * 2 ** 6.5): ((12, 1e-8), (14, 1e-9), (16, 1e-10))}
 RHO_FLOOR, RHO_CEILING = 1e-3, 1e3
 
 
@@ -60,7 +55,7 @@ def ladder(lam, eps):
     return list(np.geomspace(0.5, eps, 6))
 
 
-GAITS = ((1e4, 0.05 * 2 ** 6.5), (1e4, 6.4), (1e6, 2.65))
+GAITS = ((1e3, 0.05 * 2 ** 7.5), (1e4, 0.05 * 2 ** 6.5), (1e4, 6.4), (1e6, 2.65))
 
 
 def solved(ctrl, lam, eps, tol):
@@ -73,10 +68,18 @@ def solved(ctrl, lam, eps, tol):
 
 def reference_nodes(ctrl, lam, sol):
     """The reference's element ends (distances to the edge, both halves alike): the control's
-    knots, each element cut twice as often as :func:`steep_splits` asks on ``sol``."""
-    base = mesh_for(ctrl, 4, lam=lam)
-    m = base.refined(2 * steep_splits(sol, base))
-    return np.unique(np.round(np.r_[m.d_start, m.d_end], 14))
+    knots, exactly, each interval between two knots cut into ``2 m`` equal pieces, m the larger
+    of the two halves' :func:`steep_splits` on ``sol`` there (twice as many as the solver
+    cuts).  The knots must be ends to the last bit: the reference evaluates each element's own
+    spline piece one ulp inside its ends, and an end a few ulps off a knot would take the
+    neighbouring piece's S' there (the reference refuses such elements)."""
+    knots = np.asarray(ctrl.disc.dnodes, dtype=float)
+    m = knots.size - 1
+    splits = steep_splits(sol, mesh_for(ctrl, 4, lam=lam))
+    counts = 2 * np.maximum(splits[:m], splits[m:][::-1])
+    inner = [knots[i] + (knots[i + 1] - knots[i]) * np.arange(1, c) / c
+             for i, c in enumerate(counts)]
+    return np.sort(np.r_[knots, np.concatenate(inner)])
 
 
 def main(argv=None):
@@ -89,7 +92,7 @@ def main(argv=None):
         sols = {tol: solved(ctrl, lam, eps, tol) for tol in TOLS}
         dnodes = reference_nodes(ctrl, lam, sols[min(TOLS)])
         runs = []
-        for n, rtol in REF_RUNS_AT.get((lam, eps), REF_RUNS):
+        for n, rtol in REF_RUNS:
             t = time.process_time()
             r = ref.periodic_state(ctrl, lam, eps, n=n, rtol=rtol, dnodes=dnodes)
             runs.append((n, rtol, r.mean_V, r.cost, time.process_time() - t))
@@ -122,8 +125,6 @@ def main(argv=None):
     folder.mkdir(parents=True, exist_ok=True)
     params = dict(gaits=[list(g) for g in GAITS], tols=list(TOLS),
                   reference_runs=[list(r) for r in REF_RUNS],
-                  reference_runs_at=[[list(g), [list(r) for r in runs]]
-                                     for g, runs in REF_RUNS_AT.items()],
                   rho_floor=RHO_FLOOR, rho_ceiling=RHO_CEILING)
     for name, table in (("check_full_model_amplitude.csv", rows),
                         ("check_full_model_amplitude_reference.csv", ref_rows)):

@@ -151,7 +151,16 @@ def _fields(ctrl, side, d, els):
         return (np.einsum("kl,lej->kej", A[0], de), np.einsum("kl,lej->kej", A[1], e),
                 np.einsum("kl,lej->kej", A[1], de))
     # a SegmentControl: its own splines, each element's ends nudged one ulp inside it so that
-    # the spline evaluates the piece on this element (it is discontinuous in S' at the knots)
+    # the spline evaluates the piece on this element (it is discontinuous in S' at the knots);
+    # that needs every knot to be an element end exactly: an end a few ulps off a knot would
+    # take the neighbouring piece's S' there, and the error would fall only like a power of n
+    knots = np.asarray(ctrl.disc.dnodes, dtype=float)
+    for _, a, b in els:
+        inside = knots[(knots > min(a, b)) & (knots < max(a, b))]
+        if inside.size:
+            raise ValueError(f"the element [{float(min(a, b))!r}, {float(max(a, b))!r}] "
+                             f"contains the control's knot {float(inside[0])!r}: the elements' ends must include "
+                             "every knot exactly (dnodes)")
     dd = d.copy()
     for e, (_, a, b) in enumerate(els):
         lo, hi = min(a, b), max(a, b)

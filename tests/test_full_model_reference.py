@@ -96,3 +96,17 @@ def test_lambda_zero_state_is_normalised_and_periodic():
     mass = sum(hi / 2 * w @ np.exp(qi) for hi, qi in zip(h, st.q0))
     assert mass == pytest.approx(1.0, abs=1e-12)
     assert st.defect < 10 * 1e-8 * 0.3 and math.isfinite(st.mean_V)
+
+
+def test_elements_off_the_controls_knots_are_refused():
+    """An element end a few ulps off a knot of a SegmentControl would evaluate the neighbouring
+    spline piece's S' at that point and the reference would converge only like a power of n
+    (measured: at lambda = 1e4, eps = 0.5, 4.5e-5, 2.9e-5, 1.9e-5 off at n = 8, 10, 12 on
+    such cuts, against 3e-12 with the knots exact): the reference refuses them."""
+    ctrl = gs.continuum_optimum(1e4).control
+    knots = np.asarray(ctrl.disc.dnodes, dtype=float)
+    off = np.r_[0.0, knots[1:-1] + 3e-15, 0.5]
+    with pytest.raises(ValueError, match="knot"):
+        ref.periodic_state(ctrl, 1e4, 0.5, n=4, rtol=1e-5, dnodes=off)
+    mid = np.sort(np.r_[knots, 0.5 * (knots[:-1] + knots[1:])])     # the knots and between
+    assert ref.periodic_state(ctrl, 1e4, 0.05, n=4, rtol=1e-5, dnodes=mid).mean_V > 0

@@ -142,15 +142,17 @@ def values(data):
                  "`test_full_model_reference.py::"
                  "test_package_default_keeps_its_tolerance_against_the_reference`"])
     ca = data("check_full_model_amplitude")
-    resolved = ca[ca.error_estimate > ca.reference_change]
-    ratio = (np.maximum(resolved.error_V, resolved.error_cost) / resolved.error_estimate).max()
-    below = ca[ca.error_estimate <= ca.reference_change]
+    err = np.maximum(ca.error_V, ca.error_cost)
+    resolved = ca[err > ca.reference_change]
+    split = (resolved.error_time + resolved.error_space) / np.maximum(resolved.error_V,
+                                                                     resolved.error_cost)
+    above = ca[err > ca.error_estimate]
     rows.append(["full model at large amplitude (density up to "
                  f"{sig(ca.rho_max.max(), 2)})",
                  "spectral-element collocation in log density, scipy Radau "
                  f"(`tests/full_model_reference.py`, degree {int(ca.reference_n.iloc[0])}, "
-                 f"rtol {sci(ca.reference_rtol.iloc[0], 1)}, elements cut twice as often; "
-                 "`data/check_full_model_amplitude.csv`)",
+                 f"rtol {sci(ca.reference_rtol.iloc[0], 1)}, on the control's knots with the "
+                 "elements cut twice as often; `data/check_full_model_amplitude.csv`)",
                  "the continuum optimum at "
                  + ", ".join(f"lambda = {lam(x)}, eps = {sig(e, 3)}"
                              for x, e in ca[["lam", "eps"]].drop_duplicates().itertuples(
@@ -159,16 +161,19 @@ def values(data):
                  f"<V> within {sci(ca.error_V.max(), 2)}, cost within "
                  f"{sci(ca.error_cost.max(), 2)} (the reference's own change from degree "
                  f"{int(ca.reference_n.iloc[0]) - 2}: up to {sci(ca.reference_change.max(), 2)}"
-                 f"); at most {sig(ratio, 2)} of the error estimate where that exceeds the "
-                 "reference's change"
-                 + (f" ({len(below)} solve below it: "
-                    + ", ".join(f"{sig(max(r.error_V, r.error_cost) / r.error_estimate, 2)} "
-                                f"times at lambda = {lam(r.lam)}, eps = {sig(r.eps, 3)}, tol = "
-                                f"{sci(r.tol, 1)}" for r in below.itertuples()) + ")"
-                    if len(below) else ""),
-                 "each solve's error estimate",
-                 "`test_full_model_periodic.py::test_elements_are_cut_where_the_density_is_"
-                 "steep_and_the_estimate_holds`"])
+                 f"); at most {sig((err / ca.error_estimate).max(), 2)} times the error "
+                 "estimate"
+                 + (" (above it: " + ", ".join(
+                     f"lambda = {lam(r.lam)}, eps = {sig(r.eps, 3)}, tol = {sci(r.tol, 1)}, "
+                     f"where the error in time is {sig(r.error_time / r.error_space, 2)} times "
+                     "that in space" for r in above.itertuples()) + ")" if len(above) else "")
+                 + "; the errors in time and in space apart (`gs.full_model."
+                 f"resolution_errors`) add up to {sig(split.min(), 2)} to "
+                 f"{sig(split.max(), 2)} times the error against the reference (where that "
+                 "exceeds the reference's change)",
+                 "each solve's error estimate; the sum of the two parts",
+                 "`test_full_model_resolution.py::test_the_time_and_space_errors_add_up_to_"
+                 "the_error_against_the_reference`"])
     grad = data("validation_full_model_gradient")
     rows.append(["full-model adjoint gradient (`gs.full_model.gradient`)",
                  grad.reference.iloc[0].replace("central differences",
