@@ -8,7 +8,13 @@ cost.  Both discretisations converge exponentially (measured:
 ``benchmarks/bench_full_model_reference.py``), so the coarser level's error is about that difference
 and the finer one's far below it: the finer is returned, and the difference is its
 ``error_estimate`` (an upper bound where the convergence is monotone, as measured).  A given
-``grid`` is solved as it is (no estimate).
+``grid`` is solved as it is (no estimate); :func:`~gaitsearch.full_model.resolution.
+resolution_errors` measures any state's error in time and in space apart.  At large amplitude
+the time error can dominate and vary erratically with Nt (at lambda = 1e3, eps = 9.05 it changes
+sign from one Nt to the next), and the change between two levels can then fall below the finer
+level's error: there the tol = 1e-4 state is 1.27e-5 off at an estimate of 1.05e-5, measured
+against the independent reference (``benchmarks/check_full_model_amplitude.py``, where every
+other solve is within 0.4 of its estimate).
 
 Where the density is steep (at lambda = 1e4, eps = 4.5 ``log r`` spreads by 3 to 4 over the
 continuum optimum's bulk elements) the levels converge slowly on the control's elements, and
