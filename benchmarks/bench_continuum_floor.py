@@ -1,17 +1,20 @@
 """The continuum optimum against the eigen-solve floor of its final basis, and a 61-lambda table.
 
 Part 1 (``data/bench_continuum_floor.csv``): at lambda = 1e2 ... 1e12, the CPU time of
-``gs.continuum_optimum(lam)`` at its default settings against the floor, one dense eigen-solve
+``gs.continuum_optimum(lam)`` at its defaults against the floor, one dense eigen-solve
 (eigenvalues and vectors) of the real symmetric n x n matrix ``P - mu C`` of the finest space it
 used at its optimum's multiplier (n = its ``sequence[-1][1]``; the matrix whose top eigenvector
 is that optimum): the faster of ``numpy.linalg.eigh`` (LAPACK's divide and conquer) and
 ``scipy.linalg.eigh`` (its default, the relatively robust representations, several times slower
-on these matrices), ``ratio = optimum / floor``.  They are alternated in one process, each the
-best of ``samples`` CPU times (time.process_time; the optimum called as a user calls it, the
-eigen-solves on one BLAS thread as the optimum runs its own), so the ratio is measured side by
-side under the same load: ``--repeat``, or more where the optima would take less than
-``--min-seconds`` of CPU (on a loaded machine the best of more samples is closer to a quiet
-machine's time, for both).
+on these matrices).  Times are CPU times (time.process_time), the eigen-solves on one BLAS
+thread as the optimum runs its own.  The measurement is made in ``--rounds`` rounds; a round
+alternates the optimum and numpy's eigen-solve call by call, as many calls of each as fill
+about ``--round-seconds`` of CPU, then calls scipy's once, and its ratio is the optimum's mean
+CPU over the floor's.  The row's ``ratio`` is the median of the rounds' ratios (``ratio_q1``,
+``ratio_q3`` their quartiles), ``ratio_best`` that of the fastest single calls; the 1-minute
+load average at the start and end of each row is in the table.  Interleaving makes the two
+share the machine's state (another process on the other core slows both), and the median of
+many rounds is robust to the rounds that a burst of load hits.
 
 Part 2 (``data/bench_continuum_table.csv``): the 61 continuum optima of :func:`table_lambdas`
 (lambda = 0 and 60 values from 1e-2 to 1e12, a third of them between 2 and 200, around the dip
@@ -20,7 +23,7 @@ table of all the optima would be made: the CPU seconds of each optimum (in its w
 wall time of the whole table (start-up and import of the workers included) and the CPU time of
 the workers.
 
-Run: ``python benchmarks/bench_continuum_floor.py [--repeat 7] [--min-seconds 1] [--no-table]``.
+Run: ``python benchmarks/bench_continuum_floor.py [--rounds 15] [--round-seconds 0.25] [--no-table]``.
 """
 import argparse
 import os
@@ -46,16 +49,18 @@ def table_lambdas():
     return np.r_[0.0, np.sort(lams)]
 
 
-def cpu_best(fn, repeat):
-    best = np.inf
-    for _ in range(repeat):
-        c = time.process_time()
-        fn()
-        best = min(best, time.process_time() - c)
-    return best
+def _cpu(fn):
+    c = time.process_time()
+    fn()
+    return time.process_time() - c
 
 
-def floor_rows(repeat, min_seconds=0.0):
+def floor_rows(rounds, round_seconds=0.25):
+    """One row per lambda of FLOOR_LAMBDAS: ``rounds`` rounds, each alternating the optimum
+    and numpy's eigh ``calls`` times (as many as fill about ``round_seconds`` of CPU) and
+    calling scipy's eigh once; a round's ratio is its optimum CPU over its floor CPU (the
+    faster eigen-solve's, by their medians over the rounds), and the row holds the median of
+    the rounds' ratios, their quartiles and the ratio of the best single calls."""
     import gaitsearch as gs
     from gaitsearch.optimization.segment_optimum import discrete_optimum
     from gaitsearch.weak.segment.forms import (SegmentDiscretisation, default_mesh, real_forms,
@@ -63,29 +68,50 @@ def floor_rows(repeat, min_seconds=0.0):
     rows = []
     gs.continuum_optimum(1e2)                            # load the compiled kernels
     for lam in FLOOR_LAMBDAS:
-        first = time.process_time()
+        load_start = os.getloadavg()[0]
         g = gs.continuum_optimum(lam)
-        first = time.process_time() - first
-        samples = max(repeat, int(np.ceil(min_seconds / max(first, 1e-6))))
         p, n = g.sequence[-1][0], g.sequence[-1][1]
         mesh = default_mesh(lam, g.omega)
         F, _ = real_forms(segment_spaces(SegmentDiscretisation(mesh, p), lam, g.omega))
         mu = discrete_optimum(lam, mesh, p, g.omega)[0].mu
         N = F["P"] - mu * (F["C_mech"] + F["C_chem"])
-        t_opt = t_np = t_sp = np.inf
-        for _ in range(samples):                     # alternated, best of each
-            t_opt = min(t_opt, cpu_best(lambda: gs.continuum_optimum(lam), 1))
-            with threadpool_limits(limits=1):
-                t_np = min(t_np, cpu_best(lambda: np.linalg.eigh(N), 1))
-                t_sp = min(t_sp, cpu_best(lambda: sla.eigh(N), 1))
-        floor = min(t_np, t_sp)
-        rows.append(dict(lam=lam, p=p, n=n, samples=samples, optimum_s=t_opt,
-                         numpy_eigh_s=t_np, scipy_eigh_s=t_sp, floor_s=floor, ratio=t_opt / floor,
-                         ratio_scipy_eigh=t_opt / t_sp, P2=g.P2,
-                         error_estimate=g.error_estimate, load_1min=os.getloadavg()[0]))
-        print(f"lam={lam:8.0e}  p={p}  n={n:4d}  optimum {t_opt * 1e3:7.1f} ms  "
-              f"eigh: numpy {t_np * 1e3:6.2f} ms, scipy {t_sp * 1e3:6.2f} ms  "
-              f"ratio {t_opt / floor:5.2f}", flush=True)
+
+        def optimum():
+            gs.continuum_optimum(lam)
+
+        def numpy_eigh():
+            np.linalg.eigh(N)
+
+        def scipy_eigh():
+            sla.eigh(N)
+
+        with threadpool_limits(limits=1):    # the eigen-solves' thread limit, set outside the
+            first = _cpu(optimum) + _cpu(numpy_eigh)     # timings (the optimum sets its own)
+            calls = max(1, int(np.ceil(round_seconds / max(first, 1e-6))))
+            t_opt, t_np, t_sp = (np.empty((rounds, calls)) for _ in range(3))
+            for i in range(rounds):                      # alternated call by call
+                for j in range(calls):
+                    t_opt[i, j] = _cpu(optimum)
+                    t_np[i, j] = _cpu(numpy_eigh)
+                t_sp[i] = _cpu(scipy_eigh)
+        opt, np_round, sp_round = t_opt.mean(axis=1), t_np.mean(axis=1), t_sp[:, 0]
+        floor_round = np_round if np.median(np_round) <= np.median(sp_round) else sp_round
+        ratios = opt / floor_round
+        q1, med, q3 = np.percentile(ratios, [25, 50, 75])
+        best = t_opt.min() / min(t_np.min(), t_sp.min())
+        rows.append(dict(lam=lam, p=p, n=n, rounds=rounds, calls_per_round=calls,
+                         optimum_s=float(np.median(opt)), numpy_eigh_s=float(np.median(np_round)),
+                         scipy_eigh_s=float(np.median(sp_round)),
+                         floor_s=float(np.median(floor_round)), ratio=float(med),
+                         ratio_q1=float(q1), ratio_q3=float(q3), ratio_best=float(best),
+                         ratio_scipy_eigh=float(np.median(opt / sp_round)), P2=g.P2,
+                         error_estimate=g.error_estimate, load_1min_start=load_start,
+                         load_1min_end=os.getloadavg()[0]))
+        print(f"lam={lam:8.0e}  p={p}  n={n:4d}  optimum {np.median(opt) * 1e3:7.2f} ms  "
+              f"eigh: numpy {np.median(np_round) * 1e3:6.2f} ms, scipy "
+              f"{np.median(sp_round) * 1e3:6.2f} ms  ratio {med:5.2f} (quartiles {q1:.2f} .. "
+              f"{q3:.2f}, best calls {best:.2f}; {rounds} x {calls} calls, load "
+              f"{load_start:.1f})", flush=True)
     return pd.DataFrame(rows)
 
 
@@ -127,20 +153,23 @@ def machine():
 def main():
     from gaitsearch.provenance import stamp
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--repeat", type=int, default=7)
-    ap.add_argument("--min-seconds", type=float, default=1.0)
+    ap.add_argument("--rounds", type=int, default=15)
+    ap.add_argument("--round-seconds", type=float, default=0.25)
     ap.add_argument("--no-table", action="store_true")
     args = ap.parse_args()
     info = machine()
-    floor = floor_rows(args.repeat, args.min_seconds)
+    floor = floor_rows(args.rounds, args.round_seconds)
     OUT.mkdir(exist_ok=True)
     stamp(floor, OUT / "bench_continuum_floor.csv", script=__file__,
-          params={**info, "repeat": args.repeat, "min_seconds": args.min_seconds,
-                  "timer": "time.process_time, best of the samples (at least repeat, until "
-                  "min_seconds of optimum CPU), alternated",
+          params={**info, "rounds": args.rounds, "round_seconds": args.round_seconds,
+                  "load_1min_end": os.getloadavg()[0],
+                  "timer": "time.process_time; per round the mean CPU of calls alternated with "
+                  "numpy's eigh (scipy's once a round)",
+                  "statistic": "ratio = median over the rounds of the round's optimum / floor; "
+                  "ratio_q1, ratio_q3 its quartiles; ratio_best = fastest optimum / fastest floor",
                   "floor": "min(numpy.linalg.eigh, scipy.linalg.eigh) of the finest space's "
-                  "P - mu C (n x n)"})
-    print(f"worst ratio {floor.ratio.max():.2f} (lam = {floor.lam[floor.ratio.idxmax()]:g})")
+                  "P - mu C (n x n), by their medians over the rounds"})
+    print(f"worst median ratio {floor.ratio.max():.2f} (lam = {floor.lam[floor.ratio.idxmax()]:g})")
     if not args.no_table:
         table, summary = table_rows()
         stamp(table, OUT / "bench_continuum_table.csv", script=__file__,

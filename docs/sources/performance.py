@@ -95,10 +95,13 @@ def scaling_fit_rows(d):
 
 def continuum_floor_rows(d):
     return (["lambda", "p", "n", "`gs.continuum_optimum`", "one eigen-solve (numpy / scipy)",
-             "ratio", "ratio to scipy's eigh"],
+             "ratio: median of the rounds (quartiles)", "ratio of the fastest calls",
+             "rounds x calls", "load (start, end)"],
             [[lam(r.lam), str(r.p), str(r.n), secs(r.optimum_s),
-              f"{secs(r.numpy_eigh_s)} / {secs(r.scipy_eigh_s)}", sig(r.ratio, 3),
-              sig(r.ratio_scipy_eigh, 3)] for r in d.itertuples()])
+              f"{secs(r.numpy_eigh_s)} / {secs(r.scipy_eigh_s)}",
+              f"{sig(r.ratio, 3)} ({sig(r.ratio_q1, 3)} .. {sig(r.ratio_q3, 3)})",
+              sig(r.ratio_best, 3), f"{r.rounds} x {r.calls_per_round}",
+              f"{r.load_1min_start:.1f}, {r.load_1min_end:.1f}"] for r in d.itertuples()])
 
 
 def continuum_table_rows(d):
@@ -371,7 +374,10 @@ BENCHMARKS = [
               "CPU time of `gs.continuum_optimum(lam)` at its defaults (it runs on one BLAS thread) "
               "against the floor of its finest space: one dense eigen-solve of its n x n "
               "matrix P - mu C, the faster of numpy's (divide and conquer) and scipy's "
-              "(relatively robust representations); the two alternated, best of each.",
+              "(relatively robust representations), in rounds that alternate the optimum and "
+              "the eigen-solve call by call; the ratio is the median of the rounds' ratios "
+              "(the machine's 1-minute load average at the start and end of each lambda "
+              "alongside).",
               continuum_floor_rows),
     Benchmark("bench_continuum_table", "A table of continuum optima",
               "python benchmarks/bench_continuum_floor.py",
