@@ -42,8 +42,8 @@ def reported(name, unit="step"):
                     return fn(*args, **kwargs)
                 finally:
                     _BAR[2] -= 1
-            if progress is False:
-                return fn(*args, **kwargs)
+            if progress is False or (progress is None and not _terminal(sys.stderr)):
+                return fn(*args, **kwargs)      # no bar: none made (tens of microseconds)
             from tqdm import tqdm
             bar = tqdm(total=None, desc=name, unit=unit, delay=DELAY, leave=False,
                        file=sys.stderr, disable=None if progress is None else False,
@@ -56,6 +56,18 @@ def reported(name, unit="step"):
                 bar.close()
         return wrapper
     return wrap
+
+
+def _terminal(file):
+    """Whether a bar with ``progress=None`` shows on ``file``: tqdm's rule (shown unless the
+    file has an ``isatty`` that says no); a closed file shows none."""
+    isatty = getattr(file, "isatty", None)
+    if isatty is None:
+        return True
+    try:
+        return bool(isatty())
+    except (ValueError, OSError):
+        return False
 
 
 def stage(what, total=None):

@@ -105,3 +105,33 @@ def test_the_full_model_optimum_counts_its_sqp_iterations(no_delay, capsys):
     quiet = full_model.optimize(gs.Basis(L=2), 10.0, 0.3, progress=False)
     assert capsys.readouterr().err == ""
     assert quiet.mean_V == shown.mean_V
+
+
+def test_no_terminal_no_bar_by_default(no_delay, capsys, monkeypatch):
+    """progress=None on a stderr that is no terminal (pytest's capture): no bar is made at
+    all (tqdm is never called), and the result is the one with a bar."""
+    import tqdm
+
+    made = []
+    real = tqdm.tqdm
+    monkeypatch.setattr(tqdm, "tqdm", lambda *a, **k: made.append(1) or real(*a, **k))
+    quiet = gs.continuum_optimum(100.0)
+    assert made == [] and capsys.readouterr().err == ""
+    assert gs.continuum_optimum(100.0, progress=True).P2 == quiet.P2 and made == [1]
+
+
+def test_terminal_rule_follows_tqdm():
+    class Tty:
+        def isatty(self):
+            return True
+
+    class Pipe:
+        def isatty(self):
+            return False
+
+    class Closed:
+        def isatty(self):
+            raise ValueError("I/O operation on closed file")
+
+    assert progress._terminal(Tty()) and progress._terminal(object())
+    assert not progress._terminal(Pipe()) and not progress._terminal(Closed())

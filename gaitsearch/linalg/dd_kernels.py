@@ -4,13 +4,19 @@
 data and x held to more digits than float64 (its KKT residuals cancel terms up to
 ``|P - mu C| |x|``, 1e14 times the result at lam = 1e12).  numpy's long double product does it
 without BLAS, at a few hundred megaflops; here every product ``M_ij x_j`` is formed exactly
-(Dekker's splitting: ``a = a_hi + a_lo`` with 26-bit halves, so that ``a_hi b_hi`` and the
-cross terms are exact in float64) and summed with Knuth's two-sum into a pair ``(hi, lo)``,
+(``p = fl(a b)`` and its error ``a b - p``, which is a float64, by one fused multiply-add,
+:func:`fma`) and summed with Knuth's two-sum into a pair ``(hi, lo)``,
 column by column so that the inner loop runs over contiguous rows.  The result carries about
 100 bits (the error of the pair is that of summing ``n`` terms with unit round-off 2^-106,
 against 2^-64 for long double).  :func:`matvec3` forms the products with three matrices in one
 pass; :func:`two_sum`, :func:`add` and :func:`mul` are the scalar operations on such pairs
 (Dekker's add2 and mul2) that the compiled Newton iteration of the polish works with.
+
+The error of a product by one fused multiply-add is the same float64 as by Dekker's splitting
+(``a = a_hi + a_lo`` with 26-bit halves; both are exact), at half the operations (measured: a
+matrix-vector product of n = 158 in 6.9 against 11.4 us, identical to the last bit); the
+tests hold it against exact rational arithmetic.  Where the processor has no fused
+multiply-add, LLVM calls the C library's ``fma``, exact as well.
 
 Dekker, "A floating-point technique for extending the available precision", Numer. Math. 18
 (1971); Knuth, TAOCP vol. 2, sec. 4.2.2.
@@ -19,18 +25,29 @@ from __future__ import annotations
 
 import numpy as np
 
+from numba import types
+from numba.extending import intrinsic
+
 from gaitsearch.kernel_cache import njit
 
-__all__ = ["matvec", "matvec3", "two_sum", "add", "mul"]
+__all__ = ["matvec", "matvec3", "two_sum", "add", "mul", "fma"]
 
-SPLITTER = 134217729.0
-"""2^27 + 1: ``c = SPLITTER a; a_hi = c - (c - a)`` keeps the upper 26 bits of a's mantissa."""
+
+@intrinsic
+def fma(typingctx, a, b, c):
+    """``a b + c`` rounded once (LLVM's ``llvm.fma.f64``), for float64 a, b, c in compiled
+    code: ``fma(a, b, -fl(a b))`` is the exact error of the product."""
+    sig = types.float64(types.float64, types.float64, types.float64)
+
+    def codegen(context, builder, signature, args):
+        return builder.fma(*args)
+    return sig, codegen
 
 
 @njit(nogil=True)
 def matvec(M, x_hi, x_lo):
     """``(y_hi, y_lo)`` with ``y_hi + y_lo = M (x_hi + x_lo)`` to about 2^-100 relative to
-    ``|M| |x|``, for a symmetric M (read by rows as its columns, contiguous; |M| < 1e300)."""
+    ``|M| |x|``, for a symmetric M (read by rows as its columns, contiguous)."""
     n = M.shape[0]
     y_hi = np.zeros(n)
     y_lo = np.zeros(n)
@@ -54,18 +71,12 @@ def matvec3(P, C, A, x_hi, x_lo):
 
 @njit(nogil=True)
 def _add_column(M, j, b, bl, y_hi, y_lo):
-    """``(y_hi, y_lo) += M[j] (b + bl)``: each product exact (Dekker's splitting), summed by
-    Knuth's two-sum into the pairs."""
-    c = SPLITTER * b
-    b_hi = c - (c - b)
-    b_lo = b - b_hi
+    """``(y_hi, y_lo) += M[j] (b + bl)``: each product exact (:func:`fma`), summed by Knuth's
+    two-sum into the pairs."""
     for i in range(M.shape[0]):
         a = M[j, i]
-        c = SPLITTER * a
-        a_hi = c - (c - a)
-        a_lo = a - a_hi
         p = a * b
-        e = ((a_hi * b_hi - p) + a_hi * b_lo + a_lo * b_hi) + a_lo * b_lo
+        e = fma(a, b, -p)
         s = y_hi[i] + p
         z = s - y_hi[i]
         y_lo[i] += ((y_hi[i] - (s - z)) + (p - z)) + (e + a * bl)
@@ -82,15 +93,9 @@ def two_sum(a, b):
 
 @njit(nogil=True)
 def _two_prod(a, b):
-    """``(p, e)`` with ``p = fl(a b)`` and ``p + e = a b`` exactly (Dekker's splitting)."""
+    """``(p, e)`` with ``p = fl(a b)`` and ``p + e = a b`` exactly (:func:`fma`)."""
     p = a * b
-    c = SPLITTER * a
-    a_hi = c - (c - a)
-    a_lo = a - a_hi
-    c = SPLITTER * b
-    b_hi = c - (c - b)
-    b_lo = b - b_hi
-    return p, ((a_hi * b_hi - p) + a_hi * b_lo + a_lo * b_hi) + a_lo * b_lo
+    return p, fma(a, b, -p)
 
 
 @njit(nogil=True)

@@ -379,15 +379,11 @@ def reduction(D: SegmentDiscretisation, lam, rule, inv, lam_k, parts=False):
     w = rule[2][:rule[2].size // 2]
     d = rule[1][:w.size]
     p = D.p
-    fW, vW = _basis_derivatives(D.W.half.knots, p, np.ascontiguousarray(d), 3)
-    fU, vU = _basis_derivatives(D.U.half.knots, p, np.ascontiguousarray(d), 1)
-    cols = lambda f: (f[:, None] + np.arange(p + 1)).ravel()  # noqa: E731
-    hW, hU = D.W.half.size, D.U.half.size
-    dW = np.bincount(cols(fW), (w[:, None] * np.abs(vW[1] - inv * vW[3]) ** 2).ravel(), hW) / 2
-    dU = np.bincount(cols(fU), (w[:, None] * (np.abs(lam_k * vU[1]) ** 2 + vU[0] ** 2)).ravel(),
-                     hU) / 2
-    diag = np.concatenate([dW, dW, dU, dU])     # the same on both halves (|sign| = 1)
-    dsc = 1.0 / np.sqrt(np.maximum(diag, 1e-300))
+    d = np.ascontiguousarray(d)
+    fW, vW = _basis_derivatives(D.W.half.knots, p, d, 3)
+    fU, vU = _basis_derivatives(D.U.half.knots, p, d, 1)
+    dsc = _amplitude_scales(fW, np.abs(vW[1] - inv * vW[3]), fU, np.abs(lam_k * vU[1]), vU[0],
+                            np.ascontiguousarray(w), D.W.half.size, D.U.half.size)
     Cs = constraints(D, lam, rule) * dsc
     Cs /= np.linalg.norm(Cs, axis=1, keepdims=True)
     # LAPACK's dgesdd with its optimal workspace, as scipy.linalg.svd calls it
@@ -401,6 +397,32 @@ def reduction(D: SegmentDiscretisation, lam, rule, inv, lam_k, parts=False):
         raise RuntimeError(f"constraints are degenerate (rank {rank} of {Cs.shape[0]})")
     N = Vh[rank:].T
     return (dsc, N) if parts else dsc[:, None] * N
+
+
+@njit(nogil=True)
+def _amplitude_scales(fW, aW, fU, aU, u, w, hW, hU):
+    """The column scales of :func:`reduction`, ``1 / sqrt(amplitude)`` of each basis function
+    of (W left, W right, U left, U right) on the half's rule (weights w at the points of the
+    values, B-splines from fW, fU): ``aW^2 = |W' - W^(3) / kappa|^2`` of each W B-spline and
+    ``aU^2 + u^2 = |lam/kappa U'|^2 + U^2`` of each U one, summed point by point (as
+    ``np.bincount`` of ``w |.|^2`` sums them; the moduli are numpy's, whose complex absolute
+    value is not the C library's hypot to the last bit)."""
+    dW, dU = np.zeros(hW), np.zeros(hU)
+    for q in range(w.size):
+        for i in range(aW.shape[1]):
+            a = aW[q, i]
+            dW[fW[q] + i] += w[q] * (a * a)
+        for i in range(aU.shape[1]):
+            a, b = aU[q, i], u[q, i]
+            dU[fU[q] + i] += w[q] * (a * a + b * b)
+    out = np.empty(2 * hW + 2 * hU)
+    for j in range(hW):
+        s = 1.0 / math.sqrt(max(dW[j] / 2, 1e-300))
+        out[j], out[hW + j] = s, s            # the same on both halves (|sign| = 1)
+    for j in range(hU):
+        s = 1.0 / math.sqrt(max(dU[j] / 2, 1e-300))
+        out[2 * hW + j], out[2 * hW + hU + j] = s, s
+    return out
 
 
 def hermitian_real(H, out=None):

@@ -26,6 +26,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.linalg as sla
 
+from gaitsearch.kernel_cache import njit
 from gaitsearch.weak.segment.forms import (RCOND, HarmonicSpace, SegmentDiscretisation,
                                            amplitude_roots, field_coefficients, reduction,
                                            whitened_forms)
@@ -34,15 +35,16 @@ from gaitsearch.weak.segment.splines import _basis_derivatives, gauss_rule, half
 __all__ = ["nested_spaces", "elevation", "raised"]
 
 
-def elevation(low: SegmentDiscretisation, top: SegmentDiscretisation):
+def elevation(low: SegmentDiscretisation, top: SegmentDiscretisation, d=None):
     """``(X_W, X_U)``: per half, the real matrices with ``spline_top(X c) = spline_low(c)`` for the
     W and the U coefficients c of one half of ``low`` (same half-mesh, ``low.p <= top.p``): the
     least-squares fit of the low B-splines by the top ones at ``top.p + 1`` Gauss points a cell
-    (exact: the low space lies in the top one).  The same on both halves; :func:`raised`
-    applies them to (W, U) coefficients."""
+    (exact: the low space lies in the top one; ``d``: those points, when the caller has them).
+    The same on both halves; :func:`raised` applies them to (W, U) coefficients."""
     if not np.array_equal(low.dnodes, top.dnodes) or low.p > top.p:
         raise ValueError("elevation needs the same half-mesh and low.p <= top.p")
-    d, _ = gauss_rule(top.dnodes, top.p + 1)
+    if d is None:
+        d, _ = gauss_rule(top.dnodes, top.p + 1)
     return tuple(_fit(_dense_values(hi, d), _dense_values(lo, d))
                  for lo, hi in ((low.W.half, top.W.half), (low.U.half, top.U.half)))
 
@@ -63,11 +65,11 @@ def _fit(a, b):
     return x[:n]
 
 
-def raised(low: SegmentDiscretisation, top: SegmentDiscretisation, C):
+def raised(low: SegmentDiscretisation, top: SegmentDiscretisation, C, d=None):
     """The (W, U) coefficients on ``top`` of the splines whose coefficients on ``low`` are the
-    columns of C (:func:`elevation`; halves left then right, W then U, as the
-    discretisations order them)."""
-    XW, XU = elevation(low, top)
+    columns of C (:func:`elevation`, ``d`` its points or None; halves left then right, W then
+    U, as the discretisations order them)."""
+    XW, XU = elevation(low, top, d)
     hW, hU = low.W.half.size, low.U.half.size
     parts = [C[:hW], C[hW:2 * hW], C[2 * hW:2 * hW + hU], C[2 * hW + hU:]]
     return np.vstack([XW @ parts[0], XW @ parts[1], XU @ parts[2], XU @ parts[3]])
@@ -76,9 +78,17 @@ def raised(low: SegmentDiscretisation, top: SegmentDiscretisation, C):
 def _dense_values(space, d):
     """Dense (len(d), size) values of the B-splines of ``space`` at the points d."""
     first, ders = _basis_derivatives(space.knots, space.degree, d, 0)
-    out = np.zeros((d.size, space.size))
-    rows = np.repeat(np.arange(d.size), space.degree + 1)
-    out[rows, (first[:, None] + np.arange(space.degree + 1)).ravel()] = ders[0].ravel()
+    return _dense(first, ders[0], space.size)
+
+
+@njit(nogil=True)
+def _dense(first, vals, size):
+    """The (m, size) matrix whose row q holds ``vals[q]`` in columns ``first[q] ...``."""
+    m, k1 = vals.shape
+    out = np.zeros((m, size))
+    for q in range(m):
+        for i in range(k1):
+            out[q, first[q] + i] = vals[q, i]
     return out
 
 
@@ -93,12 +103,13 @@ def nested_spaces(top: SegmentDiscretisation, lam, Omega, p_low, rcond=RCOND):
     H, sizes, below = None, [], None
     for p in range(p_low, top.p + 1):
         D = top if p == top.p else SegmentDiscretisation(top.dnodes, p)
-        dsc, N = reduction(D, lam, rule if p == top.p else half_rule(D.dnodes, p + 1), inv,
-                           lam_k, parts=True)
+        rule_p = rule if p == top.p else half_rule(D.dnodes, p + 1)
+        d_rule = rule_p[1][:rule_p[1].size // 2]      # p + 1 Gauss points a cell, one half
+        dsc, N = reduction(D, lam, rule_p, inv, lam_k, parts=True)
         if H is None:
             a = np.eye(N.shape[1])
         else:     # V_{p-1} in V_p's orthonormal coordinates, and their complement there
-            low = N.T @ (raised(below, D, H) / dsc[:, None])
+            low = N.T @ (raised(below, D, H, d_rule) / dsc[:, None])
             a = np.hstack([low, _complement(low)])
         H, below = dsc[:, None] * (N @ a), D
         sizes.append(H.shape[1])

@@ -108,13 +108,36 @@ def gauss_rule(nodes, n: int, refine_at=None, width=None, reach=60.0):
             cuts += [c + steps, c - steps]
         edges = np.unique(np.concatenate(cuts))
         edges = edges[(edges >= nodes[0]) & (edges <= nodes[-1])]
-    elif not np.all(edges[1:] > edges[:-1]):
+    elif edges.ndim != 1 or not _increasing(edges):
         edges = np.unique(edges)
     xi, wi = _leggauss(n)
-    a, b = edges[:-1, None], edges[1:, None]
-    pts = 0.5 * (a + b) + 0.5 * (b - a) * xi
-    wts = 0.5 * (b - a) * wi
-    return pts.ravel(), wts.ravel()
+    return _composite(edges, xi, wi)
+
+
+@njit(nogil=True)
+def _increasing(x):
+    """Whether the 1-D x increases strictly."""
+    for i in range(x.size - 1):
+        if not x[i + 1] > x[i]:
+            return False
+    return True
+
+
+@njit(nogil=True)
+def _composite(edges, xi, wi):
+    """The points ``(a + b)/2 + (b - a)/2 xi`` and weights ``(b - a)/2 wi`` of every cell
+    ``[a, b]`` between consecutive edges, cell by cell (the same operations, in the same
+    order, as numpy's broadcast of them)."""
+    n = xi.size
+    cells = edges.size - 1
+    pts, wts = np.empty(cells * n), np.empty(cells * n)
+    for c in range(cells):
+        a, b = edges[c], edges[c + 1]
+        mid, half = 0.5 * (a + b), 0.5 * (b - a)
+        for i in range(n):
+            pts[c * n + i] = mid + half * xi[i]
+            wts[c * n + i] = half * wi[i]
+    return pts, wts
 
 
 def measure_gauss_rule(nodes, n: int, x, w):
@@ -276,13 +299,13 @@ class HalfSpace:
         Xr = np.ascontiguousarray(X, dtype=complex if cplx else float)
         Xr = Xr.view(float) if cplx else Xr
         first, ders = _basis_derivatives(self.half.knots, self.half.degree, d, max(nus))
-        xmax = max(float(Xr.max(initial=0.0)), -float(Xr.min(initial=0.0))) * (2 ** 0.5 if cplx
-                                                                               else 1.0)
+        o, rows, xmax = _halves_products(first, ders, np.asarray(nus, dtype=np.int64), Xr,
+                                         self.half.size)
+        xmax *= 2 ** 0.5 if cplx else 1.0
         out, bound = {}, {}
-        for nu in nus:
-            o = _halves_product(first, ders[nu], Xr, self.half.size, (-1.0) ** nu)
-            out[nu] = o.view(complex) if cplx else o
-            bound[nu] = float(np.abs(ders[nu]).sum(axis=1).max(initial=0.0)) * xmax
+        for i, nu in enumerate(nus):
+            out[nu] = o[i].view(complex) if cplx else o[i]
+            bound[nu] = float(rows[i]) * xmax
         return out, bound
 
     def middle_rows(self):
@@ -365,6 +388,28 @@ def _basis_derivatives(t, k, x, n):
                 ders[kk, q, j] *= fac
             fac *= k - kk
     return first, ders
+
+
+@njit(nogil=True)
+def _halves_products(first, ders, nus, X, h):
+    """``(out, rows, xmax)``: ``out[i]`` the :func:`_halves_product` of the derivatives
+    ``ders[nus[i]]`` (sign ``(-1)^nu`` on the right half) with X, ``rows[i]`` the largest
+    row sum of their absolute values, and ``max |X|``."""
+    m, k1 = ders.shape[1], ders.shape[2]
+    out = np.empty((nus.size, 2 * m, X.shape[1]))
+    rows = np.zeros(nus.size)
+    for i in range(nus.size):
+        nu = nus[i]
+        out[i] = _halves_product(first, ders[nu], X, h, -1.0 if nu % 2 else 1.0)
+        for q in range(m):
+            total = 0.0
+            for j in range(k1):
+                total += abs(ders[nu, q, j])
+            rows[i] = max(rows[i], total)
+    xmax = 0.0
+    for v in X.ravel():
+        xmax = max(xmax, abs(v))
+    return out, rows, xmax
 
 
 @njit(nogil=True)
