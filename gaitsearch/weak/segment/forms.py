@@ -58,8 +58,8 @@ from gaitsearch.weak.segment.constraints import constraints
 from gaitsearch.weak.segment.coupled import coupled_reduction
 from gaitsearch.weak.segment.gram import (SUBNORMAL_GUARD, _flush, _gram, _hermitian_from_upper,
                                           _hermitian_pair)
-from gaitsearch.weak.segment.splines import (HalfSpace, _basis_derivatives, gauss_rule, half_nodes,
-                                             half_rule, measure_gauss_rule)
+from gaitsearch.weak.segment.splines import (HalfSpace, _basis_derivatives, _increasing, gauss_rule,
+                                             half_nodes, half_rule, measure_gauss_rule)
 
 
 RCOND = 1e-13
@@ -83,7 +83,7 @@ class SegmentDiscretisation:
         if isinstance(self.p, bool) or int(self.p) != self.p or self.p < 3:
             raise ValueError(f"p must be an integer >= 3 (W is a C^2 spline), got {self.p!r}")
         d = np.asarray(self.dnodes, dtype=float)
-        if d.ndim != 1 or d[0] != 0.0 or d[-1] != 0.5 or np.any(np.diff(d) <= 0):
+        if d.ndim != 1 or d.size < 2 or d[0] != 0.0 or d[-1] != 0.5 or not _increasing(d):
             raise ValueError("dnodes must increase strictly from 0 (the edge) to 1/2 (y = 0)")
         object.__setattr__(self, "dnodes", d)
         object.__setattr__(self, "W", HalfSpace(d, self.p, 2))
@@ -450,6 +450,24 @@ def _embed(H, E):
             E[r + i, j] = anti
 
 
+@njit(nogil=True)
+def _embed_costs(P, C_mech, C_chem, A):
+    """The embeddings (:func:`_embed`) of P, ``C = C_mech + C_chem`` and A, each (2r, 2r)."""
+    r = P.shape[0]
+    out = []
+    for k in range(3):
+        out.append(np.empty((2 * r, 2 * r)))
+    EP, EC, EA = out[0], out[1], out[2]
+    C = np.empty((r, r), dtype=np.complex128)
+    for i in range(r):
+        for j in range(r):
+            C[i, j] = C_mech[i, j] + C_chem[i, j]
+    _embed(P, EP)
+    _embed(C, EC)
+    _embed(A, EA)
+    return EP, EC, EA
+
+
 @single_threaded_blas
 def segment_spaces(D: SegmentDiscretisation, lam, omega, K=1, coupling=None):
     """The :class:`HarmonicSpace` of each harmonic k = 1..K (Omega = k omega); of the coupled
@@ -474,6 +492,11 @@ def real_forms(spaces, cost_only=False):
     harmonics in diagonal blocks, each block the embedding ``x = (Re y, Im y)`` of
     :func:`hermitian_real`.  Returns ``(forms, Qs)`` as :func:`segment_forms`.  With
     ``cost_only`` the forms are P, C = C_mech + C_chem and A (what an optimum needs)."""
+    if cost_only and len(spaces) == 1:          # one harmonic: the three in one compiled pass
+        M = spaces[0].M
+        P, C, A = _embed_costs(*(np.asarray(M[k], dtype=complex)
+                                 for k in ("P", "C_mech", "C_chem", "A")))
+        return {"P": P, "C": C, "A": A}, [spaces[0].Q]
     sizes = [2 * h.Q.shape[1] for h in spaces]
     ends = np.cumsum(sizes)
     forms = {}

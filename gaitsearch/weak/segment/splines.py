@@ -59,7 +59,7 @@ class SplineSpace:
 
     def __post_init__(self):
         x = np.asarray(self.nodes, dtype=float)
-        if x.ndim != 1 or x.size < 2 or np.any(np.diff(x) <= 0):
+        if x.ndim != 1 or x.size < 2 or not _increasing(x):
             raise ValueError("nodes must be a strictly increasing 1-D array of >= 2 points")
         if not (0 <= self.smooth < self.degree):
             raise ValueError(f"need 0 <= smooth < degree, got {self.smooth}, {self.degree}")
