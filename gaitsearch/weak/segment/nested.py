@@ -135,8 +135,7 @@ def _complement(X):
     Householder reflections (LAPACK geqrf, ormqr) without forming the first k."""
     m, k = X.shape
     qr, tau, _, info = sla.lapack.dgeqrf(X, lwork=max(1, k) * 64)
-    E = np.zeros((m, m - k), order="F")
-    E[k:] = np.eye(m - k)
+    E = np.eye(m, m - k, -k, order="F")         # the last m - k columns of the identity
     out, _, info2 = sla.lapack.dormqr("L", "N", qr, tau, E, lwork=max(1, m - k) * 64 + 4160,
                                       overwrite_c=1)
     if info != 0 or info2 != 0:
