@@ -177,10 +177,11 @@ def test_compiled_newton_against_a_long_double_newton(lam, shake):
 
 def test_direct_lapack_calls_agree_with_numpy():
     """The LAPACK calls made without scipy's wrappers: the top eigenpair (zheevr) of the first
-    level's multiplier search against numpy.linalg.eigh, the degree elevation's least squares
-    (dgelsy) against numpy.linalg.lstsq (SVD)."""
+    level's multiplier search against numpy.linalg.eigh, the compiled least squares (dgelsy)
+    against numpy.linalg.lstsq (SVD), the compiled SVD (dgesdd) against numpy.linalg.svd, the
+    compiled QR (dgeqrf) and product with its Q (dormqr) against numpy.linalg.qr."""
+    from gaitsearch.linalg.lapack_kernels import geqrf, gelsy, gesdd, ormqr
     from gaitsearch.optimization.continuum import _top_eigenpair
-    from gaitsearch.weak.segment.nested import _fit
     rng = np.random.default_rng(8)
     for r in (11, 40):
         X = rng.standard_normal((r, r)) + 1j * rng.standard_normal((r, r))
@@ -190,4 +191,23 @@ def test_direct_lapack_calls_agree_with_numpy():
         assert top == pytest.approx(w[-1], rel=1e-13)
         assert abs(abs(np.vdot(V[:, -1], v)) - 1) < 1e-12
     a, b = rng.standard_normal((30, 12)), rng.standard_normal((30, 5))
-    assert np.allclose(_fit(a, b), np.linalg.lstsq(a, b, rcond=None)[0], rtol=0, atol=1e-12)
+    x, rank, info = gelsy(a, b, np.finfo(float).eps)
+    assert info == 0 and rank == 12
+    assert np.allclose(x, np.linalg.lstsq(a, b, rcond=None)[0], rtol=0, atol=1e-12)
+    C = rng.standard_normal((9, 40))
+    s, Vh, info = gesdd(C)
+    _, s_np, Vh_np = np.linalg.svd(C)
+    assert info == 0 and np.allclose(s, s_np, rtol=1e-13, atol=0)
+    assert np.allclose(np.abs(Vh[:9]), np.abs(Vh_np[:9]), atol=1e-12)      # up to signs
+    assert np.allclose(Vh @ Vh.T, np.eye(40), atol=1e-13)                 # the full Vh
+    assert np.abs(C @ Vh[9:].T).max() < 1e-13                              # its null space
+    X = rng.standard_normal((20, 7))
+    Xt = np.ascontiguousarray(X.T)                     # the Fortran (20, 7) matrix
+    tau, info = geqrf(Xt, 7 * 64)
+    Q_np, R_np = np.linalg.qr(X)
+    assert info == 0 and np.allclose(np.abs(np.triu(Xt.T[:7])), np.abs(R_np), atol=1e-12)
+    E = np.ascontiguousarray(np.eye(20).T)              # Q itself: Q I
+    assert ormqr("L", "N", Xt, tau, E, 20 * 64) == 0
+    Q = E.T
+    assert np.allclose(Q.T @ Q, np.eye(20), atol=1e-13)
+    assert np.allclose(np.abs(Q[:, :7]), np.abs(Q_np), atol=1e-12)

@@ -1,10 +1,16 @@
-"""LAPACK's LU and Cholesky factorisations called from compiled kernels.
+"""LAPACK called from compiled kernels: LU and Cholesky factorisations, QR factorisations and
+the products with their Q, the SVD and least squares.
 
 Numba binds LAPACK through SciPy's ``scipy.linalg.cython_lapack`` for its own ``np.linalg``
 (the routines are found when first called, so the kernels that use them are cached as any
 other); :func:`getrf` and :func:`potrf` call the same bindings directly, so that a compiled
 Newton iteration can factorise its matrix, keep the factors and solve with them
-(:func:`lu_solve`) without returning to Python.
+(:func:`lu_solve`) without returning to Python.  :func:`geqrf`, :func:`ormqr`, :func:`gelsy`
+and :func:`gesdd` call the Fortran routines of ``scipy.linalg.cython_lapack`` themselves (the
+library behind ``scipy.linalg.lapack``, so the same results as its wrappers give with the
+same arguments): their addresses are registered with LLVM under names of their own at
+import, which the cached kernels resolve when they are loaded.  Their matrices are
+Fortran-ordered, i.e. C-contiguous arrays holding the transpose.
 
 The matrices are C-contiguous and symmetric: LAPACK reads the buffer as the transpose, which
 is the same matrix.  Factors are left in LAPACK's (column-major) layout, so the factor's entry
@@ -13,12 +19,14 @@ is the same matrix.  Factors are left in LAPACK's (column-major) layout, so the 
 from __future__ import annotations
 
 import numpy as np
+import llvmlite.binding as llvm
 from numba.core import types
+from numba.extending import get_cython_function_address
 from numba.np.linalg import ensure_lapack
 
 from gaitsearch.kernel_cache import njit
 
-__all__ = ["getrf", "lu_solve", "potrf"]
+__all__ = ["getrf", "lu_solve", "potrf", "geqrf", "ormqr", "gelsy", "gesdd"]
 
 ensure_lapack()
 _XGETRF = types.ExternalFunction("numba_xxgetrf", types.intc(
@@ -28,6 +36,22 @@ _XPOTRF = types.ExternalFunction("numba_xxpotrf", types.intc(
     types.char, types.char, types.intp, types.CPointer(types.float64), types.intp))
 _DOUBLE = 100       # ord("d")
 _UPPER = 85         # ord("U")
+
+_I, _D, _C = (types.CPointer(t) for t in (types.int32, types.float64, types.uint8))
+
+
+def _fortran(name, *args):
+    """The Fortran routine ``name`` of scipy.linalg.cython_lapack as a compiled external
+    function (every argument a pointer), registered with LLVM as ``gaitsearch_<name>``."""
+    symbol = f"gaitsearch_{name}"
+    llvm.add_symbol(symbol, get_cython_function_address("scipy.linalg.cython_lapack", name))
+    return types.ExternalFunction(symbol, types.void(*args))
+
+
+_DGEQRF = _fortran("dgeqrf", _I, _I, _D, _I, _D, _D, _I, _I)
+_DORMQR = _fortran("dormqr", _C, _C, _I, _I, _I, _D, _I, _D, _D, _I, _D, _I, _I)
+_DGELSY = _fortran("dgelsy", _I, _I, _I, _D, _I, _D, _I, _I, _D, _I, _D, _I, _I)
+_DGESDD = _fortran("dgesdd", _C, _I, _I, _D, _I, _D, _D, _I, _D, _I, _D, _I, _I, _I)
 
 
 @njit(nogil=True)
@@ -67,3 +91,93 @@ def potrf(a):
     dpotrf); returns LAPACK's info (0: positive definite)."""
     n = a.shape[0]
     return _XPOTRF(_DOUBLE, _UPPER, n, a.ctypes, n)
+
+
+@njit(nogil=True)
+def _ints(*values):
+    out = np.empty(len(values), dtype=np.int32)
+    for i, v in enumerate(values):
+        out[i] = v
+    return out
+
+
+@njit(nogil=True)
+def geqrf(a, lwork):
+    """QR factorisation (LAPACK dgeqrf) in place of the Fortran (m, n) matrix held by the C
+    array ``a`` of shape (n, m), with the workspace ``lwork``; returns ``(tau, info)``."""
+    n, m = a.shape
+    tau = np.empty(min(m, n))
+    work = np.empty(max(1, lwork))
+    iv = _ints(m, n, max(1, m), lwork, 0)
+    _DGEQRF(iv[0:].ctypes, iv[1:].ctypes, a.ctypes, iv[2:].ctypes, tau.ctypes, work.ctypes,
+            iv[3:].ctypes, iv[4:].ctypes)
+    return tau, iv[4]
+
+
+@njit(nogil=True)
+def ormqr(side, trans, qr, tau, c, lwork):
+    """``c <- op(Q) c`` (side ``"L"``) or ``c op(Q)`` (``"R"``), Q the orthogonal factor of
+    :func:`geqrf`'s ``(qr, tau)``, op given by trans (``"N"``, ``"T"``), in place of the Fortran
+    matrix held by the C array c (LAPACK dormqr, workspace lwork); returns info."""
+    n, m = c.shape
+    k = tau.size
+    work = np.empty(max(1, lwork))
+    flags = np.empty(2, dtype=np.uint8)
+    flags[0], flags[1] = ord(side), ord(trans)
+    iv = _ints(m, n, k, max(1, qr.shape[1]), max(1, m), lwork, 0)
+    _DORMQR(flags[0:].ctypes, flags[1:].ctypes, iv[0:].ctypes, iv[1:].ctypes, iv[2:].ctypes,
+            qr.ctypes, iv[3:].ctypes, tau.ctypes, c.ctypes, iv[4:].ctypes, work.ctypes,
+            iv[5:].ctypes, iv[6:].ctypes)
+    return iv[6]
+
+
+@njit(nogil=True)
+def gelsy(a, b, rcond):
+    """The least-squares solution of ``a x = b`` by LAPACK's dgelsy (complete orthogonal
+    factorisation with column pivoting, rank by ``rcond``, the optimal workspace), as
+    ``scipy.linalg.lapack.dgelsy`` computes it: a (m, n) and b (m, nrhs) float arrays, m >= n;
+    returns ``(x, rank, info)``, x of shape (n, nrhs)."""
+    m, n = a.shape
+    nrhs = b.shape[1]
+    af = np.ascontiguousarray(a.T)                  # Fortran (m, n)
+    bf = np.ascontiguousarray(b.T)                  # Fortran (m, nrhs)
+    jpvt = np.zeros(n, dtype=np.int32)
+    rc = np.array([rcond])
+    iv = _ints(m, n, nrhs, max(1, m), max(1, m), -1, 0, 0)
+    query = np.empty(1)
+    _DGELSY(iv[0:].ctypes, iv[1:].ctypes, iv[2:].ctypes, af.ctypes, iv[3:].ctypes, bf.ctypes,
+            iv[4:].ctypes, jpvt.ctypes, rc.ctypes, iv[6:].ctypes, query.ctypes, iv[5:].ctypes,
+            iv[7:].ctypes)
+    iv[5] = int(query[0])
+    work = np.empty(max(1, iv[5]))
+    _DGELSY(iv[0:].ctypes, iv[1:].ctypes, iv[2:].ctypes, af.ctypes, iv[3:].ctypes, bf.ctypes,
+            iv[4:].ctypes, jpvt.ctypes, rc.ctypes, iv[6:].ctypes, work.ctypes, iv[5:].ctypes,
+            iv[7:].ctypes)
+    return np.ascontiguousarray(bf[:, :n].T), iv[6], iv[7]
+
+
+@njit(nogil=True)
+def gesdd(a):
+    """The singular value decomposition ``a = U diag(s) Vh`` of the (m, n) float array a with
+    the full U and Vh (LAPACK dgesdd, jobz "A", the optimal workspace), as
+    ``scipy.linalg.lapack.dgesdd(a, compute_uv=1, full_matrices=1)`` computes it; returns
+    ``(s, Vh, info)`` (U is computed and dropped)."""
+    m, n = a.shape
+    af = np.ascontiguousarray(a.T)
+    s = np.empty(min(m, n))
+    u = np.empty((m, m))
+    vt = np.empty((n, n))                           # Fortran (n, n): vt.T is Vh
+    iwork = np.empty(8 * min(m, n), dtype=np.int32)
+    job = np.empty(1, dtype=np.uint8)
+    job[0] = ord("A")
+    iv = _ints(m, n, max(1, m), max(1, m), max(1, n), -1, 0)
+    query = np.empty(1)
+    _DGESDD(job.ctypes, iv[0:].ctypes, iv[1:].ctypes, af.ctypes, iv[2:].ctypes, s.ctypes,
+            u.ctypes, iv[3:].ctypes, vt.ctypes, iv[4:].ctypes, query.ctypes, iv[5:].ctypes,
+            iwork.ctypes, iv[6:].ctypes)
+    iv[5] = int(query[0])
+    work = np.empty(max(1, iv[5]))
+    _DGESDD(job.ctypes, iv[0:].ctypes, iv[1:].ctypes, af.ctypes, iv[2:].ctypes, s.ctypes,
+            u.ctypes, iv[3:].ctypes, vt.ctypes, iv[4:].ctypes, work.ctypes, iv[5:].ctypes,
+            iwork.ctypes, iv[6:].ctypes)
+    return s, np.ascontiguousarray(vt.T), iv[6]

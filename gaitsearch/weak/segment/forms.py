@@ -52,6 +52,7 @@ import scipy.sparse as sp
 
 from gaitsearch import memory
 from gaitsearch.kernel_cache import njit
+from gaitsearch.linalg.lapack_kernels import gesdd
 from gaitsearch.linalg.threads import single_threaded_blas
 from gaitsearch.weak import functionals as fn
 from gaitsearch.weak.segment.constraints import constraints
@@ -386,10 +387,7 @@ def reduction(D: SegmentDiscretisation, lam, rule, inv, lam_k, parts=False):
                             np.ascontiguousarray(w), D.W.half.size, D.U.half.size)
     Cs = constraints(D, lam, rule) * dsc
     Cs /= np.linalg.norm(Cs, axis=1, keepdims=True)
-    # LAPACK's dgesdd with its optimal workspace, as scipy.linalg.svd calls it
-    lwork, _ = sla.lapack.dgesdd_lwork(*Cs.shape, compute_uv=1, full_matrices=1)
-    _, s, Vh, info = sla.lapack.dgesdd(Cs, compute_uv=1, lwork=int(lwork), full_matrices=1,
-                                       overwrite_a=1)
+    s, Vh, info = gesdd(Cs)     # LAPACK's dgesdd, optimal workspace, as scipy.linalg.svd calls it
     if info != 0:
         raise np.linalg.LinAlgError(f"the SVD of the constraints failed (info {info})")
     rank = int(np.sum(s > 1e-12 * s[0]))

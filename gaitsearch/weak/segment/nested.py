@@ -27,6 +27,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from gaitsearch.kernel_cache import njit
+from gaitsearch.linalg.lapack_kernels import geqrf, gelsy, ormqr
 from gaitsearch.weak.segment.forms import (RCOND, HarmonicSpace, SegmentDiscretisation,
                                            amplitude_roots, field_coefficients, reduction,
                                            whitened_forms)
@@ -39,30 +40,36 @@ def elevation(low: SegmentDiscretisation, top: SegmentDiscretisation, d=None):
     """``(X_W, X_U)``: per half, the real matrices with ``spline_top(X c) = spline_low(c)`` for the
     W and the U coefficients c of one half of ``low`` (same half-mesh, ``low.p <= top.p``): the
     least-squares fit of the low B-splines by the top ones at ``top.p + 1`` Gauss points a cell
-    (exact: the low space lies in the top one; ``d``: those points, when the caller has them).
-    The same on both halves; :func:`raised` applies them to (W, U) coefficients."""
+    (exact: the low space lies in the top one; ``d``: those points, when the caller has them;
+    LAPACK's dgelsy with rcond eps, in one compiled call).  The same on both halves;
+    :func:`raised` applies them to (W, U) coefficients."""
     if not np.array_equal(low.dnodes, top.dnodes) or low.p > top.p:
         raise ValueError("elevation needs the same half-mesh and low.p <= top.p")
     if d is None:
         d, _ = gauss_rule(top.dnodes, top.p + 1)
-    return tuple(_fit(_dense_values(hi, d), _dense_values(lo, d))
-                 for lo, hi in ((low.W.half, top.W.half), (low.U.half, top.U.half)))
+    XW, XU, info = _elevation(top.W.half.knots, low.W.half.knots, top.U.half.knots,
+                              low.U.half.knots, top.p, low.p, np.ascontiguousarray(d))
+    if info != 0:
+        raise np.linalg.LinAlgError(f"dgelsy failed (info {info})")
+    return XW, XU
 
 
 _EPS = float(np.finfo(float).eps)
 
 
-def _fit(a, b):
-    """The least-squares solution of ``a x = b`` (a of full column rank, more rows than
-    columns) by LAPACK's dgelsy, as ``scipy.linalg.lstsq(a, b, lapack_driver="gelsy")`` calls
-    it (rcond eps, the optimal workspace, so the same factorisation), without its checks."""
-    m, n = a.shape
-    lwork, info = sla.lapack.dgelsy_lwork(m, n, b.shape[1], _EPS)
-    jpvt = np.zeros((n, 1), dtype=np.int32)
-    _, x, _, _, info = sla.lapack.dgelsy(a, b, jpvt, _EPS, int(lwork), False, False)
-    if info != 0:
-        raise np.linalg.LinAlgError(f"dgelsy failed (info {info})")
-    return x[:n]
+@njit(nogil=True)
+def _elevation(tW_top, tW_low, tU_top, tU_low, p_top, p_low, d):
+    """:func:`elevation`'s ``(X_W, X_U, info)`` from the knots of one half of each space."""
+    out = []
+    info = 0
+    for t_top, t_low in ((tW_top, tW_low), (tU_top, tU_low)):
+        f_top, v_top = _basis_derivatives(t_top, p_top, d, 0)
+        f_low, v_low = _basis_derivatives(t_low, p_low, d, 0)
+        x, _, inf = gelsy(_dense(f_top, v_top[0], t_top.size - p_top - 1),
+                          _dense(f_low, v_low[0], t_low.size - p_low - 1), _EPS)
+        info = max(info, abs(inf))
+        out.append(x)
+    return out[0], out[1], info
 
 
 def raised(low: SegmentDiscretisation, top: SegmentDiscretisation, C, d=None):
@@ -73,12 +80,6 @@ def raised(low: SegmentDiscretisation, top: SegmentDiscretisation, C, d=None):
     hW, hU = low.W.half.size, low.U.half.size
     parts = [C[:hW], C[hW:2 * hW], C[2 * hW:2 * hW + hU], C[2 * hW + hU:]]
     return np.vstack([XW @ parts[0], XW @ parts[1], XU @ parts[2], XU @ parts[3]])
-
-
-def _dense_values(space, d):
-    """Dense (len(d), size) values of the B-splines of ``space`` at the points d."""
-    first, ders = _basis_derivatives(space.knots, space.degree, d, 0)
-    return _dense(first, ders[0], space.size)
 
 
 @njit(nogil=True)
@@ -132,15 +133,25 @@ def nested_spaces(top: SegmentDiscretisation, lam, Omega, p_low, rcond=RCOND):
 def _complement(X):
     """Orthonormal columns spanning the orthogonal complement of the range of X (m, k), k < m,
     of full column rank: the last m - k columns of the Q of its QR factorisation, from its
-    Householder reflections (LAPACK geqrf, ormqr) without forming the first k."""
-    m, k = X.shape
-    qr, tau, _, info = sla.lapack.dgeqrf(X, lwork=max(1, k) * 64)
-    E = np.eye(m, m - k, -k, order="F")         # the last m - k columns of the identity
-    out, _, info2 = sla.lapack.dormqr("L", "N", qr, tau, E, lwork=max(1, m - k) * 64 + 4160,
-                                      overwrite_c=1)
-    if info != 0 or info2 != 0:
+    Householder reflections (LAPACK geqrf, ormqr) without forming the first k, in one
+    compiled call."""
+    out, info = _complement_kernel(np.ascontiguousarray(X.T))
+    if info != 0:
         raise np.linalg.LinAlgError("QR factorisation failed")
-    return out
+    return out.T
+
+
+@njit(nogil=True)
+def _complement_kernel(Xt):
+    """:func:`_complement` of the Fortran (m, k) matrix held by the C array Xt (k, m):
+    ``(E, info)``, E (m - k, m) holding the Fortran (m, m - k) complement."""
+    k, m = Xt.shape
+    tau, info = geqrf(Xt, max(1, k) * 64)
+    E = np.zeros((m - k, m))
+    for j in range(m - k):
+        E[j, k + j] = 1.0
+    info2 = ormqr("L", "N", Xt, tau, E, max(1, m - k) * 64 + 4160)
+    return E, max(abs(info), abs(info2))
 
 
 def _block_whitening(B, sizes, rcond):
