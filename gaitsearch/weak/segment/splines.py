@@ -100,18 +100,53 @@ def gauss_rule(nodes, n: int, refine_at=None, width=None, reach=60.0):
     """
     edges = np.asarray(nodes, dtype=float)
     if refine_at is not None and width is not None:
-        cuts = [edges]
-        steps = np.concatenate([np.arange(0.0, 8.0) * width,
-                                width * 8.0 * 1.5 ** np.arange(0, 40)])
-        steps = steps[steps <= reach * width]
-        for c in np.atleast_1d(refine_at):
-            cuts += [c + steps, c - steps]
-        edges = np.unique(np.concatenate(cuts))
-        edges = edges[(edges >= nodes[0]) & (edges <= nodes[-1])]
+        edges = _refined_edges(np.ascontiguousarray(edges),
+                               np.ascontiguousarray(np.atleast_1d(refine_at), dtype=float),
+                               float(width), float(reach), _GROWTH)
     elif edges.ndim != 1 or not _increasing(edges):
         edges = np.unique(edges)
     xi, wi = _leggauss(n)
     return _composite(edges, xi, wi)
+
+
+_GROWTH = 1.5 ** np.arange(0, 40)
+"""The growth of the refined pieces beyond eight of the finest (:func:`gauss_rule`)."""
+
+
+@njit(nogil=True)
+def _refined_edges(nodes, refine_at, width, reach, growth):
+    """:func:`gauss_rule`'s cell edges: the nodes and, around each point of refine_at, the
+    cuts at distances ``k width`` (k = 0 .. 7) and ``8 width 1.5^j`` up to ``reach width``,
+    sorted, without repeats, inside ``[nodes[0], nodes[-1]]``."""
+    steps = np.empty(8 + growth.size)
+    ns = 0
+    for k in range(8):
+        v = k * width
+        if v <= reach * width:
+            steps[ns] = v
+            ns += 1
+    for j in range(growth.size):
+        v = width * 8.0 * growth[j]
+        if v <= reach * width:
+            steps[ns] = v
+            ns += 1
+    cuts = np.empty(nodes.size + 2 * ns * refine_at.size)
+    cuts[:nodes.size] = nodes
+    m = nodes.size
+    for c in refine_at:
+        for i in range(ns):
+            cuts[m] = c + steps[i]
+            cuts[m + 1] = c - steps[i]
+            m += 2
+    cuts = np.sort(cuts)
+    out = np.empty(cuts.size)
+    k = 0
+    for i in range(cuts.size):
+        v = cuts[i]
+        if (k == 0 or v != out[k - 1]) and nodes[0] <= v <= nodes[-1]:
+            out[k] = v
+            k += 1
+    return out[:k]
 
 
 @njit(nogil=True)
@@ -152,32 +187,71 @@ def measure_gauss_rule(nodes, n: int, x, w):
     the Golub-Welsch eigen-solve of its Jacobi matrix.  A cell with at most n points keeps
     them (the rule (x, w) itself); cells without points are left out.  Returns (points,
     weights), cell by cell."""
-    nodes = np.asarray(nodes, dtype=float)
-    x, w = np.asarray(x, dtype=float), np.asarray(w, dtype=float)
-    starts = np.searchsorted(x, nodes, side="left")
-    count = np.diff(starts)
-    big = count > n
-    cells = np.flatnonzero(big)
-    a, b = nodes[cells], nodes[cells + 1]
-    cell = np.repeat(np.arange(cells.size), count[cells])
-    take = np.concatenate([np.arange(starts[c], starts[c + 1]) for c in cells] or [[]])
-    take = take.astype(np.int64)
-    t = (2 * x[take] - (a + b)[cell]) / (b - a)[cell]
-    first = np.concatenate([[0], np.cumsum(count[cells])]).astype(np.int64)
-    alpha, beta, mass = _measure_recurrence(t, w[take], first, n)
-    J = np.zeros((cells.size, n, n))
-    i = np.arange(n)
-    J[:, i, i] = alpha
-    J[:, i[:-1], i[1:]] = J[:, i[1:], i[:-1]] = beta[:, :-1]
+    nodes = np.ascontiguousarray(nodes, dtype=float)
+    x, w = np.ascontiguousarray(x, dtype=float), np.ascontiguousarray(w, dtype=float)
+    J, mass, cells, starts = _jacobi_matrices(nodes, x, w, n)
     ev, V = np.linalg.eigh(J)
-    pts = [None] * (nodes.size - 1)
-    wts = [None] * (nodes.size - 1)
-    for j, c in enumerate(cells):
-        pts[c] = 0.5 * (a[j] + b[j]) + 0.5 * (b[j] - a[j]) * ev[j]
-        wts[c] = mass[j] * V[j, 0, :] ** 2
-    for c in np.flatnonzero(~big):
-        pts[c], wts[c] = x[starts[c]:starts[c + 1]], w[starts[c]:starts[c + 1]]
-    return np.concatenate(pts), np.concatenate(wts)
+    return _measure_points(nodes, x, w, cells, starts, ev, V, mass)
+
+
+@njit(nogil=True)
+def _jacobi_matrices(nodes, x, w, n):
+    """``(J, mass, cells, starts)``: for each cell of :func:`measure_gauss_rule` with more
+    than n points (``cells``, their indices; ``starts``, where each cell's points begin in x)
+    the Jacobi matrix of its measure on [-1, 1] and its mass (:func:`_measure_recurrence`)."""
+    starts = np.searchsorted(x, nodes, side="left")
+    count = starts[1:] - starts[:-1]
+    cells = np.flatnonzero(count > n)
+    first = np.zeros(cells.size + 1, dtype=np.int64)
+    for j in range(cells.size):
+        first[j + 1] = first[j] + count[cells[j]]
+    t, wt = np.empty(first[-1]), np.empty(first[-1])
+    for j in range(cells.size):
+        c = cells[j]
+        a, b = nodes[c], nodes[c + 1]
+        for i in range(count[c]):
+            q = starts[c] + i
+            t[first[j] + i] = (2 * x[q] - (a + b)) / (b - a)
+            wt[first[j] + i] = w[q]
+    alpha, beta, mass = _measure_recurrence(t, wt, first, n)
+    J = np.zeros((cells.size, n, n))
+    for j in range(cells.size):
+        for i in range(n):
+            J[j, i, i] = alpha[j, i]
+        for i in range(n - 1):
+            J[j, i, i + 1] = J[j, i + 1, i] = beta[j, i]
+    return J, mass, cells, starts
+
+
+@njit(nogil=True)
+def _measure_points(nodes, x, w, cells, starts, ev, V, mass):
+    """The points and weights of :func:`measure_gauss_rule`, cell by cell: the eigenvalues of
+    a big cell's Jacobi matrix mapped onto it, its mass times the squared first components of
+    the eigenvectors (Golub-Welsch); a small cell's own points."""
+    n = ev.shape[1] if ev.ndim == 2 and ev.shape[0] > 0 else 0
+    total = 0
+    j = 0
+    for c in range(nodes.size - 1):
+        if j < cells.size and cells[j] == c:
+            total += n
+            j += 1
+        else:
+            total += starts[c + 1] - starts[c]
+    pts, wts = np.empty(total), np.empty(total)
+    k, j = 0, 0
+    for c in range(nodes.size - 1):
+        if j < cells.size and cells[j] == c:
+            a, b = nodes[c], nodes[c + 1]
+            for i in range(n):
+                pts[k] = 0.5 * (a + b) + 0.5 * (b - a) * ev[j, i]
+                wts[k] = mass[j] * (V[j, 0, i] * V[j, 0, i])
+                k += 1
+            j += 1
+        else:
+            for q in range(starts[c], starts[c + 1]):
+                pts[k], wts[k] = x[q], w[q]
+                k += 1
+    return pts, wts
 
 
 @njit(nogil=True)
