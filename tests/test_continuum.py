@@ -466,7 +466,7 @@ def test_seam_rule_integrates_like_the_refined_rule(lam):
     cell) against |H| dy that the refined Gauss-Legendre rule gives (p + 3 points on every
     piece), to round-off of the cell's mass."""
     from numpy.polynomial import legendre
-    from gaitsearch.weak.segment.splines import measure_gauss_rule
+    from gaitsearch.weak.segment.quadrature import measure_gauss_rule
     p = 6
     dn = default_mesh(lam)
     d, w = gauss_rule(dn, p + 3, [0.0], layer_width(lam))

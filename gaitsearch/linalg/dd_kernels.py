@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from numba import types
+from numba.core import types
 from numba.extending import intrinsic
 
 from gaitsearch.kernel_cache import njit
