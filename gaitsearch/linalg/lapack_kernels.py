@@ -6,7 +6,7 @@ Numba binds LAPACK through SciPy's ``scipy.linalg.cython_lapack`` for its own ``
 other); :func:`getrf` and :func:`potrf` call the same bindings directly, so that a compiled
 Newton iteration can factorise its matrix, keep the factors and solve with them
 (:func:`lu_solve`) without returning to Python.  :func:`geqrf`, :func:`ormqr`, :func:`gelsy`
-and :func:`gesdd` call the Fortran routines of ``scipy.linalg.cython_lapack`` themselves (the
+and :func:`gesdd`, :func:`top_eigenpair` call the Fortran routines of ``scipy.linalg.cython_lapack`` themselves (the
 library behind ``scipy.linalg.lapack``, so the same results as its wrappers give with the
 same arguments): their addresses are registered with LLVM under names of their own at
 import, which the cached kernels resolve when they are loaded.  Their matrices are
@@ -26,7 +26,7 @@ from numba.np.linalg import ensure_lapack
 
 from gaitsearch.kernel_cache import njit
 
-__all__ = ["getrf", "lu_solve", "potrf", "geqrf", "ormqr", "gelsy", "gesdd"]
+__all__ = ["getrf", "lu_solve", "potrf", "geqrf", "ormqr", "gelsy", "gesdd", "top_eigenpair"]
 
 ensure_lapack()
 _XGETRF = types.ExternalFunction("numba_xxgetrf", types.intc(
@@ -37,7 +37,8 @@ _XPOTRF = types.ExternalFunction("numba_xxpotrf", types.intc(
 _DOUBLE = 100       # ord("d")
 _UPPER = 85         # ord("U")
 
-_I, _D, _C = (types.CPointer(t) for t in (types.int32, types.float64, types.uint8))
+_I, _D, _C, _Z = (types.CPointer(t) for t in (types.int32, types.float64, types.uint8,
+                                                types.complex128))
 
 
 def _fortran(name, *args):
@@ -52,6 +53,8 @@ _DGEQRF = _fortran("dgeqrf", _I, _I, _D, _I, _D, _D, _I, _I)
 _DORMQR = _fortran("dormqr", _C, _C, _I, _I, _I, _D, _I, _D, _D, _I, _D, _I, _I)
 _DGELSY = _fortran("dgelsy", _I, _I, _I, _D, _I, _D, _I, _I, _D, _I, _D, _I, _I)
 _DGESDD = _fortran("dgesdd", _C, _I, _I, _D, _I, _D, _D, _I, _D, _I, _D, _I, _I, _I)
+_ZHEEVR = _fortran("zheevr", _C, _C, _C, _I, _Z, _I, _D, _D, _I, _I, _D, _I, _D, _Z, _I, _I, _Z,
+                   _I, _D, _I, _I, _I, _I)
 
 
 @njit(nogil=True)
@@ -181,3 +184,34 @@ def gesdd(a):
             u.ctypes, iv[3:].ctypes, vt.ctypes, iv[4:].ctypes, work.ctypes, iv[5:].ctypes,
             iwork.ctypes, iv[6:].ctypes)
     return s, np.ascontiguousarray(vt.T), iv[6]
+
+
+@njit(nogil=True)
+def top_eigenpair(a):
+    """``(w, v, m, info)``: the largest eigenvalue of the Hermitian (n, n) complex array a and
+    its unit eigenvector by LAPACK's zheevr for that one index (lower triangle, abstol 0,
+    the optimal workspaces), as ``scipy.linalg.eigh(a, subset_by_index=[n - 1, n - 1])``
+    computes it; a is overwritten; m is the number of eigenvalues found (1)."""
+    n = a.shape[0]
+    af = np.ascontiguousarray(a.T)                  # Fortran order of a
+    flags = np.empty(3, dtype=np.uint8)
+    flags[0], flags[1], flags[2] = ord("V"), ord("I"), ord("L")
+    bounds = np.array([0.0, 1.0, 0.0])              # vl, vu, abstol
+    iv = _ints(n, max(1, n), n, n, 0, max(1, n), -1, -1, -1, 0)
+    w = np.empty(n)
+    z = np.empty(n, dtype=np.complex128)
+    isuppz = np.empty(2 * max(1, n), dtype=np.int32)
+    qw, qr, qi = np.empty(1, dtype=np.complex128), np.empty(1), np.empty(1, dtype=np.int32)
+    for query in (True, False):
+        if query:
+            work, rwork, iwork = qw, qr, qi
+        else:
+            iv[6], iv[7], iv[8] = int(qw[0].real), int(qr[0]), qi[0]
+            work = np.empty(max(1, iv[6]), dtype=np.complex128)
+            rwork, iwork = np.empty(max(1, iv[7])), np.empty(max(1, iv[8]), dtype=np.int32)
+        _ZHEEVR(flags[0:].ctypes, flags[1:].ctypes, flags[2:].ctypes, iv[0:].ctypes, af.ctypes,
+                iv[1:].ctypes, bounds[0:].ctypes, bounds[1:].ctypes, iv[2:].ctypes,
+                iv[3:].ctypes, bounds[2:].ctypes, iv[4:].ctypes, w.ctypes, z.ctypes,
+                iv[5:].ctypes, isuppz.ctypes, work.ctypes, iv[6:].ctypes, rwork.ctypes,
+                iv[7:].ctypes, iwork.ctypes, iv[8:].ctypes, iv[9:].ctypes)
+    return w[0], z, iv[4], iv[9]

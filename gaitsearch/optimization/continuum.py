@@ -88,7 +88,6 @@ from dataclasses import dataclass, field
 from typing import Optional
 
 import numpy as np
-import scipy.linalg as sla
 
 from gaitsearch import memory, progress
 from gaitsearch.checks import integer, positive_number
@@ -96,6 +95,8 @@ from gaitsearch.controls.basis import OMEGA_PAPER, Basis
 from gaitsearch.controls.coupling import Coupling, check_coupling
 from gaitsearch.diagnostics import tolerance_missed
 from gaitsearch.interrupts import interruptible
+from gaitsearch.kernel_cache import njit
+from gaitsearch.linalg.lapack_kernels import top_eigenpair
 from gaitsearch.linalg.malloc import keep_freed_memory
 from gaitsearch.linalg.threads import single_threaded_blas
 from gaitsearch.optimization.certified import Infeasible, optimize
@@ -388,13 +389,14 @@ def _top_pair(blocks, m):
     best = None
     for k, (P, C) in enumerate(blocks):
         r = P.shape[0]
-        N = P - m * C
         if r <= 10:     # small: numpy's full decomposition has less call overhead (measured:
             # equal at r = 10, half the subset driver's 15 us at r = 6, twice its 48 us at 31)
-            w, V = np.linalg.eigh(N)
+            w, V = np.linalg.eigh(P - m * C)
             w, v = w[-1], V[:, -1]
         else:
-            w, v = _top_eigenpair(N)
+            w, v, found, info = _shifted_top(P, C, float(m))
+            if info != 0 or found != 1:
+                raise np.linalg.LinAlgError(f"the top eigenpair was not found (info {info})")
         if best is None or w > best[0]:
             best = (float(w), k, v)
     w, k, v = best
@@ -404,15 +406,24 @@ def _top_pair(blocks, m):
 def _top_eigenpair(N):
     """The largest eigenvalue of the Hermitian N and its unit eigenvector: LAPACK's zheevr for
     that one index, called as ``scipy.linalg.eigh(N, subset_by_index=[r - 1, r - 1])`` calls it
-    (lower triangle, optimal workspaces), without its checks."""
-    r = N.shape[0]
-    lwork, lrwork, liwork, info = sla.lapack.zheevr_lwork(r, lower=True)
-    w, V, m, _, info = sla.lapack.zheevr(N, compute_v=1, lower=True, range="I", il=r, iu=r,
-                                         lwork=int(lwork.real), lrwork=int(lrwork),
-                                         liwork=int(liwork), overwrite_a=True)
-    if info != 0 or m != 1:
+    (lower triangle, optimal workspaces), from compiled code
+    (:func:`gaitsearch.linalg.lapack_kernels.top_eigenpair`)."""
+    w, v, found, info = top_eigenpair(np.array(N, dtype=complex))
+    if info != 0 or found != 1:
         raise np.linalg.LinAlgError(f"the top eigenpair was not found (info {info})")
-    return w[0], V[:, 0]
+    return w, v
+
+
+@njit(nogil=True)
+def _shifted_top(P, C, m):
+    """:func:`_top_eigenpair` of ``P - m C`` (formed as numpy forms it), in one compiled call:
+    ``(w, v, found, info)``."""
+    r = P.shape[0]
+    N = np.empty((r, r), dtype=np.complex128)
+    for i in range(r):
+        for j in range(r):
+            N[i, j] = P[i, j] - m * C[i, j]
+    return top_eigenpair(N)
 
 
 def _dual_start(blocks, target, max_iter=40):
