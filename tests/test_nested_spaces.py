@@ -121,3 +121,19 @@ def test_continuum_optimum_with_and_without_nested_spaces(lam, monkeypatch):
     floor = round_off(lam, ref.P2)
     assert abs(g.P2_discrete - ref.P2_discrete) <= 2 * floor
     assert abs(g.P2 - ref.P2) <= 4 * floor + 1e-3 * ref.error_estimate
+
+
+def test_compiled_sums_add_in_numpy_order():
+    """The reduction's row norms are summed in numpy's pairwise order
+    (gaitsearch.weak.segment.reduction.numpy_sum), so they are numpy's to the last bit, at
+    every length across its blocks (8 partial sums below 128, halves above); a plain running
+    sum is not (it differs at some of these lengths)."""
+    from gaitsearch.weak.segment.reduction import numpy_sum
+    rng = np.random.default_rng(11)
+    plain_differs = False
+    for n in list(range(1, 300)) + [511, 558, 1000, 4099]:
+        a = rng.standard_normal(n) * np.exp(rng.uniform(-20, 20, n))
+        assert numpy_sum(a, 0, n) == np.sum(a), n
+        assert numpy_sum(np.r_[0.0, a], 1, n) == np.sum(a), n
+        plain_differs |= float(sum(a.tolist())) != float(np.sum(a))
+    assert plain_differs

@@ -211,3 +211,25 @@ def test_direct_lapack_calls_agree_with_numpy():
     Q = E.T
     assert np.allclose(Q.T @ Q, np.eye(20), atol=1e-13)
     assert np.allclose(np.abs(Q[:, :7]), np.abs(Q_np), atol=1e-12)
+
+
+def test_kernels_calling_lapack_by_name_load_from_the_cache(tmp_path):
+    """The compiled kernels that call LAPACK through the names registered with LLVM (and the
+    stack-walked sums beside them) run when a fresh interpreter loads them from the kernel
+    cache: the second of two fresh runs on the machine's cache gives the first's optimum."""
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    code = ("import gaitsearch as gs; g = gs.continuum_optimum(100.0); "
+            "print(repr(g.P2_discrete), repr(gs.continuum_optimum(1e12).P2_discrete))")
+    env = {k: v for k, v in os.environ.items() if k not in ("NUMBA_CACHE_DIR",)}
+    env["PYTHONPATH"] = os.pathsep.join([str(Path(__file__).resolve().parents[1])]
+                                        + [p for p in [os.environ.get("PYTHONPATH")] if p])
+    runs = [subprocess.run([sys.executable, "-c", code], env=env, cwd=tmp_path,
+                           capture_output=True, text=True, stdin=subprocess.DEVNULL,
+                           timeout=600) for _ in range(2)]
+    for r in runs:
+        assert r.returncode == 0, r.stderr[-2000:]
+    assert runs[0].stdout == runs[1].stdout

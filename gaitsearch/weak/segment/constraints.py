@@ -13,23 +13,13 @@ import numpy as np
 from gaitsearch.kernel_cache import njit
 from gaitsearch.weak.segment.splines import _basis_derivatives
 
-__all__ = ["constraints"]
-
-
-def constraints(D, lam, rule):
-    """The real constraint rows on (W, U) coefficients (module docstring): periodic W and W',
-    the W'' jump tied to the U jump, zero means, and continuity across y = 0 (C^2 for W, C^0
-    for U) between the two halves.  ``rule`` = (side, d, w) lists the same distances on both
-    halves (:func:`half_rule`)."""
-    w = np.ascontiguousarray(rule[2][:rule[2].size // 2])
-    d = np.ascontiguousarray(rule[1][:w.size])
-    return _constraint_rows(D.W.half.knots, D.U.half.knots, D.p, D.W.smooth, D.U.smooth,
-                            float(lam), d, w)
+__all__ = ["constraint_rows"]
 
 
 @njit(nogil=True)
-def _constraint_rows(tW, tU, p, smooth_W, smooth_U, lam, d, w):
-    """The rows of :func:`constraints` from the knots of one half of W and of U (degree p): W's
+def constraint_rows(tW, tU, p, smooth_W, smooth_U, lam, d, w):
+    """The real constraint rows on (W, U) coefficients (module docstring) from the knots of one
+    half of W and of U (degree p) and a Gauss rule (d, w) of one half: W's
     seam jumps of the derivatives 0, 1, 2 (the last with lam times U's), the integrals of U and
     of W, and the mismatches at y = 0 of W's derivatives up to ``smooth_W`` and U's up to
     ``smooth_U``; W's columns (left half, right half) first, then U's."""

@@ -11,10 +11,10 @@ import numpy as np
 
 from gaitsearch.kernel_cache import njit
 from gaitsearch.linalg.lapack_kernels import gesdd
-from gaitsearch.weak.segment.constraints import constraints
+from gaitsearch.weak.segment.constraints import constraint_rows
 from gaitsearch.weak.segment.splines import _basis_derivatives
 
-__all__ = ["reduction"]
+__all__ = ["reduction", "numpy_sum"]
 
 
 def reduction(D, lam, rule, inv, lam_k, parts=False):
@@ -29,18 +29,102 @@ def reduction(D, lam, rule, inv, lam_k, parts=False):
     d = np.ascontiguousarray(d)
     fW, vW = _basis_derivatives(D.W.half.knots, p, d, 3)
     fU, vU = _basis_derivatives(D.U.half.knots, p, d, 1)
-    dsc = _amplitude_scales(fW, np.abs(vW[1] - inv * vW[3]), fU, np.abs(lam_k * vU[1]), vU[0],
-                            np.ascontiguousarray(w), D.W.half.size, D.U.half.size)
-    Cs = constraints(D, lam, rule) * dsc
-    Cs /= np.linalg.norm(Cs, axis=1, keepdims=True)
-    s, Vh, info = gesdd(Cs)     # LAPACK's dgesdd, optimal workspace, as scipy.linalg.svd calls it
+    tW, tU = D.W.half.knots, D.U.half.knots
+    dsc, Vh, rank, rows, info = _constrained(
+        fW, np.abs(vW[1] - inv * vW[3]), fU, np.abs(lam_k * vU[1]), vU[0],
+        np.ascontiguousarray(w), d, tW, tU, p, D.W.smooth, D.U.smooth, float(lam))
     if info != 0:
         raise np.linalg.LinAlgError(f"the SVD of the constraints failed (info {info})")
-    rank = int(np.sum(s > 1e-12 * s[0]))
-    if rank != Cs.shape[0]:
-        raise RuntimeError(f"constraints are degenerate (rank {rank} of {Cs.shape[0]})")
+    if rank != rows:
+        raise RuntimeError(f"constraints are degenerate (rank {rank} of {rows})")
     N = Vh[rank:].T
     return (dsc, N) if parts else dsc[:, None] * N
+
+
+@njit(nogil=True)
+def _constrained(fW, aW, fU, aU, u, w, d, tW, tU, p, smooth_W, smooth_U, lam):
+    """``(dsc, Vh, rank, rows, info)`` of :func:`reduction`: the column scales
+    (:func:`_amplitude_scales`), the constraint rows (:mod:`~gaitsearch.weak.segment.constraints`)
+    times them, each row normalised (its norm summed as numpy sums, :func:`numpy_sum`), their
+    SVD's full Vh (LAPACK dgesdd) and numerical rank (singular values above 1e-12 of the
+    largest), the number of rows and LAPACK's info."""
+    dsc = _amplitude_scales(fW, aW, fU, aU, u, w, tW.size - p - 1, tU.size - p - 1)
+    Cs = constraint_rows(tW, tU, p, smooth_W, smooth_U, lam, d, w)
+    sq = np.empty(Cs.shape[1])
+    for i in range(Cs.shape[0]):
+        for j in range(Cs.shape[1]):
+            Cs[i, j] *= dsc[j]
+            sq[j] = Cs[i, j] * Cs[i, j]
+        norm = math.sqrt(numpy_sum(sq, 0, sq.size))
+        for j in range(Cs.shape[1]):
+            Cs[i, j] /= norm
+    s, Vh, info = gesdd(Cs)     # LAPACK's dgesdd, optimal workspace, as scipy.linalg.svd calls it
+    rank = 0
+    for v in s:
+        if v > 1e-12 * s[0]:
+            rank += 1
+    return dsc, Vh, rank, Cs.shape[0], info
+
+
+@njit(nogil=True)
+def numpy_sum(a, lo, n):
+    """``a[lo:lo + n].sum()`` added in numpy's order, so the same to the last bit: its pairwise
+    summation (:func:`_block_sum` on blocks of up to 128, each longer range the sum of its two
+    halves split at a multiple of 8), walked with a stack (a compiled kernel that calls itself
+    does not load from Numba's cache)."""
+    if n <= 128:
+        return _block_sum(a, lo, n)
+    los, ns = np.empty(64, dtype=np.int64), np.empty(64, dtype=np.int64)
+    state, left = np.zeros(64, dtype=np.int64), np.empty(64)
+    top = 0
+    los[0], ns[0] = lo, n
+    while True:
+        m = ns[top]
+        if m > 128:                                  # descend into the left half
+            state[top] = 1
+            half = m // 2
+            half -= half % 8
+            los[top + 1], ns[top + 1], state[top + 1] = los[top], half, 0
+            top += 1
+            continue
+        v = _block_sum(a, los[top], m)
+        top -= 1
+        while True:                                  # hand v up to the waiting frames
+            if top < 0:
+                return v
+            if state[top] == 1:                      # its left half: now the right one
+                left[top], state[top] = v, 2
+                half = ns[top] // 2
+                half -= half % 8
+                los[top + 1], ns[top + 1], state[top + 1] = los[top] + half, ns[top] - half, 0
+                top += 1
+                break
+            v = left[top] + v                        # both halves: the frame's sum
+            top -= 1
+
+
+@njit(nogil=True)
+def _block_sum(a, lo, n):
+    """numpy's sum of at most 128 terms: in order below 8, else eight partial sums over blocks
+    of 8, added as ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7)), then the rest in order."""
+    if n < 8:
+        res = 0.0
+        for i in range(n):
+            res += a[lo + i]
+        return res
+    r = np.empty(8)
+    for k in range(8):
+        r[k] = a[lo + k]
+    i = 8
+    while i < n - n % 8:
+        for k in range(8):
+            r[k] += a[lo + i + k]
+        i += 8
+    res = ((r[0] + r[1]) + (r[2] + r[3])) + ((r[4] + r[5]) + (r[6] + r[7]))
+    while i < n:
+        res += a[lo + i]
+        i += 1
+    return res
 
 
 @njit(nogil=True)
