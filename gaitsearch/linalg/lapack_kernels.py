@@ -6,7 +6,8 @@ Numba binds LAPACK through SciPy's ``scipy.linalg.cython_lapack`` for its own ``
 other); :func:`getrf` and :func:`potrf` call the same bindings directly, so that a compiled
 Newton iteration can factorise its matrix, keep the factors and solve with them
 (:func:`lu_solve`) without returning to Python.  :func:`geqrf`, :func:`ormqr`, :func:`gelsy`
-and :func:`gesdd`, :func:`top_eigenpair` call the Fortran routines of ``scipy.linalg.cython_lapack`` themselves (the
+and :func:`gesdd`, :func:`top_eigenpair`, :func:`zgeqp3`, :func:`zunmqr`, :func:`ztrcon`,
+:func:`ztrtri` call the Fortran routines of ``scipy.linalg.cython_lapack`` themselves (the
 library behind ``scipy.linalg.lapack``, so the same results as its wrappers give with the
 same arguments): their addresses are registered with LLVM under names of their own at
 import, which the cached kernels resolve when they are loaded.  Their matrices are
@@ -26,7 +27,8 @@ from numba.np.linalg import ensure_lapack
 
 from gaitsearch.kernel_cache import njit
 
-__all__ = ["getrf", "lu_solve", "potrf", "geqrf", "ormqr", "gelsy", "gesdd", "top_eigenpair"]
+__all__ = ["getrf", "lu_solve", "potrf", "geqrf", "ormqr", "gelsy", "gesdd", "top_eigenpair",
+           "zgeqp3", "zunmqr", "ztrcon", "ztrtri"]
 
 ensure_lapack()
 _XGETRF = types.ExternalFunction("numba_xxgetrf", types.intc(
@@ -53,6 +55,10 @@ _DGEQRF = _fortran("dgeqrf", _I, _I, _D, _I, _D, _D, _I, _I)
 _DORMQR = _fortran("dormqr", _C, _C, _I, _I, _I, _D, _I, _D, _D, _I, _D, _I, _I)
 _DGELSY = _fortran("dgelsy", _I, _I, _I, _D, _I, _D, _I, _I, _D, _I, _D, _I, _I)
 _DGESDD = _fortran("dgesdd", _C, _I, _I, _D, _I, _D, _D, _I, _D, _I, _D, _I, _I, _I)
+_ZGEQP3 = _fortran("zgeqp3", _I, _I, _Z, _I, _I, _Z, _Z, _I, _D, _I)
+_ZUNMQR = _fortran("zunmqr", _C, _C, _I, _I, _I, _Z, _I, _Z, _Z, _I, _Z, _I, _I)
+_ZTRCON = _fortran("ztrcon", _C, _C, _C, _I, _Z, _I, _D, _Z, _D, _I)
+_ZTRTRI = _fortran("ztrtri", _C, _C, _I, _Z, _I, _I)
 _ZHEEVR = _fortran("zheevr", _C, _C, _C, _I, _Z, _I, _D, _D, _I, _I, _D, _I, _D, _Z, _I, _I, _Z,
                    _I, _D, _I, _I, _I, _I)
 
@@ -215,3 +221,62 @@ def top_eigenpair(a):
                 iv[5:].ctypes, isuppz.ctypes, work.ctypes, iv[6:].ctypes, rwork.ctypes,
                 iv[7:].ctypes, iwork.ctypes, iv[8:].ctypes, iv[9:].ctypes)
     return w[0], z, iv[4], iv[9]
+
+
+@njit(nogil=True)
+def zgeqp3(a, lwork):
+    """QR factorisation with column pivoting (LAPACK zgeqp3, every column free) in place of
+    the Fortran (m, n) complex matrix held by the C array a of shape (n, m); returns
+    ``(jpvt, tau, info)``, jpvt 1-based."""
+    n, m = a.shape
+    jpvt = np.zeros(n, dtype=np.int32)
+    tau = np.empty(min(m, n), dtype=np.complex128)
+    work = np.empty(max(lwork, 1), dtype=np.complex128)
+    rwork = np.empty(2 * n)
+    iv = _ints(m, n, max(1, m), lwork, 0)
+    _ZGEQP3(iv[0:].ctypes, iv[1:].ctypes, a.ctypes, iv[2:].ctypes, jpvt.ctypes, tau.ctypes,
+            work.ctypes, iv[3:].ctypes, rwork.ctypes, iv[4:].ctypes)
+    return jpvt, tau, iv[4]
+
+
+@njit(nogil=True)
+def zunmqr(side, trans, qr, tau, c, lwork):
+    """``c <- op(Q) c`` or ``c op(Q)`` (LAPACK zunmqr) for the complex Q of :func:`zgeqp3`'s or a
+    QR's ``(qr, tau)``, in place of the Fortran matrix held by the C array c; returns info."""
+    n, m = c.shape
+    work = np.empty(max(lwork, 1), dtype=np.complex128)
+    flags = np.empty(2, dtype=np.uint8)
+    flags[0], flags[1] = ord(side), ord(trans)
+    iv = _ints(m, n, tau.size, max(1, qr.shape[1]), max(1, m), lwork, 0)
+    _ZUNMQR(flags[0:].ctypes, flags[1:].ctypes, iv[0:].ctypes, iv[1:].ctypes, iv[2:].ctypes,
+            qr.ctypes, iv[3:].ctypes, tau.ctypes, c.ctypes, iv[4:].ctypes, work.ctypes,
+            iv[5:].ctypes, iv[6:].ctypes)
+    return iv[6]
+
+
+@njit(nogil=True)
+def ztrcon(a):
+    """The reciprocal 1-norm condition estimate of the upper triangular, non-unit Fortran
+    (n, n) complex matrix held by the C array a (LAPACK ztrcon); returns ``(rcond, info)``."""
+    n = a.shape[0]
+    flags = np.empty(3, dtype=np.uint8)
+    flags[0], flags[1], flags[2] = ord("1"), ord("U"), ord("N")
+    rc = np.empty(1)
+    work, rwork = np.empty(2 * n, dtype=np.complex128), np.empty(n)
+    iv = _ints(n, max(1, n), 0)
+    _ZTRCON(flags[0:].ctypes, flags[1:].ctypes, flags[2:].ctypes, iv[0:].ctypes, a.ctypes,
+            iv[1:].ctypes, rc.ctypes, work.ctypes, rwork.ctypes, iv[2:].ctypes)
+    return rc[0], iv[2]
+
+
+@njit(nogil=True)
+def ztrtri(a):
+    """The inverse, in place, of the upper triangular, non-unit Fortran (n, n) complex matrix
+    held by the C array a (LAPACK ztrtri); returns info."""
+    n = a.shape[0]
+    flags = np.empty(2, dtype=np.uint8)
+    flags[0], flags[1] = ord("U"), ord("N")
+    iv = _ints(n, max(1, n), 0)
+    _ZTRTRI(flags[0:].ctypes, flags[1:].ctypes, iv[0:].ctypes, a.ctypes, iv[1:].ctypes,
+            iv[2:].ctypes)
+    return iv[2]

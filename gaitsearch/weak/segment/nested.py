@@ -24,10 +24,9 @@ of those coordinates.
 from __future__ import annotations
 
 import numpy as np
-import scipy.linalg as sla
 
 from gaitsearch.kernel_cache import njit
-from gaitsearch.linalg.lapack_kernels import geqrf, gelsy, ormqr
+from gaitsearch.linalg.lapack_kernels import geqrf, gelsy, ormqr, zgeqp3, ztrcon, ztrtri, zunmqr
 from gaitsearch.weak.segment.forms import (RCOND, HarmonicSpace, SegmentDiscretisation,
                                            amplitude_roots, field_coefficients, reduction,
                                            whitened_forms)
@@ -118,10 +117,7 @@ def nested_spaces(top: SegmentDiscretisation, lam, Omega, p_low, rcond=RCOND):
     whitened = _block_whitening(B, sizes, rcond)
     if whitened is None:
         return None
-    perm, R = whitened
-    V, info = sla.lapack.ztrtri(R)
-    if info != 0:
-        return None
+    perm, R, V = whitened
     Hp = H[:, perm]
     Q = (Hp @ V.real) + 1j * (Hp @ V.imag)
     M = whitened_forms(top, lam, Q, rule, inv, lam_k, iom_k)
@@ -155,35 +151,59 @@ def _complement_kernel(Xt):
 
 
 def _block_whitening(B, sizes, rcond):
-    """``(perm, R)`` with ``B[:, perm] = Q_B R``, Q_B orthonormal and R upper triangular, the
-    columns pivoted only within the blocks ``sizes[i - 1] .. sizes[i]`` (so the leading
-    ``sizes[i]`` columns of ``B[:, perm]`` span those of B); None when R's 1-norm condition
-    estimate exceeds ``1/rcond``.  Each block is factorised by LAPACK's pivoted QR (geqp3) on
-    the rows its predecessors left, and its reflections are applied to the blocks after it
-    (unmqr)."""
-    rows, m = B.shape
-    work = np.array(B, dtype=complex, order="F")
-    R = np.zeros((m, m), dtype=complex)
+    """``(perm, R, V)`` with ``B[:, perm] = Q_B R``, Q_B orthonormal, R upper triangular and
+    ``V = R^-1``, the columns pivoted only within the blocks ``sizes[i - 1] .. sizes[i]`` (so
+    the leading ``sizes[i]`` columns of ``B[:, perm]`` span those of B); None when R's 1-norm
+    condition estimate exceeds ``1/rcond`` or a factorisation fails.  Each block is factorised
+    by LAPACK's pivoted QR (zgeqp3) on the rows its predecessors left, and its reflections are
+    applied to the blocks after it (zunmqr); the estimate is ztrcon's, the inverse ztrtri's,
+    all in one compiled call."""
+    perm, R, V, rc, info = _whitened_blocks(np.ascontiguousarray(B.T, dtype=complex),
+                                            np.asarray(sizes, dtype=np.int64))
+    return (perm, R, V) if info == 0 and rc > rcond else None
+
+
+@njit(nogil=True)
+def _whitened_blocks(Bt, sizes):
+    """:func:`_block_whitening` of the Fortran (rows, m) matrix B held by the C array Bt:
+    ``(perm, R, V, rcond, info)`` (info nonzero: a block with more columns than rows left, or
+    LAPACK's)."""
+    m, rows = Bt.shape
+    work = Bt.copy()                       # work[j, i] is B's (i, j), reflected in place
+    R = np.zeros((m, m), dtype=np.complex128)
     perm = np.arange(m)
+    V = np.zeros((m, m), dtype=np.complex128)
     start = 0
     for end in sizes:
         k = end - start
         if k > rows - start:
-            return None
-        qr, jpvt, tau, _, info = sla.lapack.zgeqp3(work[start:, start:end], lwork=(k + 1) * 64)
+            return perm, R, V, 0.0, -1
+        qr = np.ascontiguousarray(work[start:end, start:])
+        jpvt, tau, info = zgeqp3(qr, (k + 1) * 64)
         if info != 0:
-            return None
+            return perm, R, V, 0.0, info
         piv = jpvt - 1
-        R[start:end, start:end] = np.triu(qr[:k, :k])
-        R[:start, start:end] = R[:start, start:end][:, piv]
-        perm[start:end] = start + piv
+        for i in range(k):
+            for j in range(i, k):
+                R[start + i, start + j] = qr[j, i]
+        above = R[:start, start:end].copy()
+        for j in range(k):
+            R[:start, start + j] = above[:, piv[j]]
+            perm[start + j] = start + piv[j]
         if end < m:
-            c, _, info = sla.lapack.zunmqr("L", "C", qr, tau, work[start:, end:],
-                                           lwork=(m - end) * 64 + 4160)
+            c = np.ascontiguousarray(work[end:, start:])
+            info = zunmqr("L", "C", qr, tau, c, (m - end) * 64 + 4160)
             if info != 0:
-                return None
-            R[start:end, end:] = c[:k]
-            work[start:, end:] = c
+                return perm, R, V, 0.0, info
+            for j in range(m - end):
+                for i in range(k):
+                    R[start + i, end + j] = c[j, i]
+            work[end:, start:] = c
         start = end
-    rc, info = sla.lapack.ztrcon(R, norm="1")
-    return (perm, R) if info == 0 and rc > rcond else None
+    Rt = np.ascontiguousarray(R.T)                 # Fortran order of R
+    rc, info = ztrcon(Rt)
+    if info != 0:
+        return perm, R, V, rc, info
+    info = ztrtri(Rt)
+    V[:, :] = Rt.T
+    return perm, R, V, rc, info
