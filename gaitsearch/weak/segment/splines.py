@@ -67,10 +67,8 @@ class SplineSpace:
 
     @cached_property
     def knots(self) -> np.ndarray:
-        p, m = self.degree, self.degree - self.smooth
-        inner = np.repeat(self.nodes[1:-1], m)
-        return np.concatenate([np.full(p + 1, self.nodes[0]), inner,
-                               np.full(p + 1, self.nodes[-1])])
+        """The open knot vector: each end node p + 1 times, each interior node p - smooth."""
+        return _knots(self.nodes, self.degree, self.degree - self.smooth)
 
     @property
     def size(self) -> int:
@@ -88,6 +86,20 @@ class SplineSpace:
     def evaluate(self, coef, x, nu: int = 0):
         """The spline with coefficients ``coef`` (size, ...) and its nu-th derivative at x."""
         return self.design(x, nu) @ coef
+
+
+@njit(nogil=True)
+def _knots(nodes, p, m):
+    """Knots of B-splines of degree p on the nodes: the end nodes p + 1 times each, the
+    interior ones m times each."""
+    inner = nodes.size - 2
+    t = np.empty(2 * (p + 1) + inner * m)
+    for i in range(p + 1):
+        t[i], t[t.size - 1 - i] = nodes[0], nodes[-1]
+    for j in range(inner):
+        for r in range(m):
+            t[p + 1 + j * m + r] = nodes[j + 1]
+    return t
 
 
 def gauss_rule(nodes, n: int, refine_at=None, width=None, reach=60.0):
