@@ -66,7 +66,12 @@ degree alone); per level Newton (one compiled call: two or three LU factorisatio
 other steps reuse the last one) and one Cholesky certificate (one compiled call); below the
 first level 6 or 7 Hermitian top-eigenvector solves of its order.  At large lam the Gram
 products and the factorisations are the cost, all in LAPACK/BLAS; at lam of order 1e2 the
-many small calls around them, the nested forms taking about 60 % of the time there.  Their
+many small calls around them, the nested forms taking about 55 % of the time there.  So each
+degree's reduction, elevation and complement, the block whitening, the Gauss rules of the
+seam weight and each top eigenpair of the first start are one compiled call each, which
+calls LAPACK itself (:mod:`gaitsearch.linalg.lapack_kernels`) with the arguments scipy's
+wrappers pass, and sums as numpy sums where numpy did the sum: the same results to the
+last bit, with a few hundred Python-level calls an optimum instead of a few thousand.  Their
 temporaries (0.1 to 2.5 MB blocks) are reused from call to call instead of being mapped afresh
 (:func:`gaitsearch.linalg.malloc.keep_freed_memory`, on glibc: 7200 page faults a call at
 lam = 1e12 otherwise, 10 to 15 % of the time from lam = 1e3 up).
