@@ -125,10 +125,10 @@ def test_continuum_optimum_with_and_without_nested_spaces(lam, monkeypatch):
 
 def test_compiled_sums_add_in_numpy_order():
     """The reduction's row norms are summed in numpy's pairwise order
-    (gaitsearch.weak.segment.reduction.numpy_sum), so they are numpy's to the last bit, at
+    (gaitsearch.linalg.sums.numpy_sum), so they are numpy's to the last bit, at
     every length across its blocks (8 partial sums below 128, halves above); a plain running
     sum is not (it differs at some of these lengths)."""
-    from gaitsearch.weak.segment.reduction import numpy_sum
+    from gaitsearch.linalg.sums import numpy_sum
     rng = np.random.default_rng(11)
     plain_differs = False
     for n in list(range(1, 300)) + [511, 558, 1000, 4099]:

@@ -35,6 +35,7 @@ import numpy as np
 from gaitsearch.kernel_cache import njit
 from gaitsearch.linalg import dd_kernels as dd
 from gaitsearch.linalg.lapack_kernels import getrf, lu_solve
+from gaitsearch.linalg.sums import numpy_sum
 from gaitsearch.linalg.threads import single_threaded_blas
 
 __all__ = ["polish_kkt", "Polished"]
@@ -103,15 +104,36 @@ def polish_kkt(P, C, A, x, mu, nu, cost, amplitude, generators, max_iter=8):
     below it; the steps stop when the residual no longer falls or is below ROUNDED.
     """
     x = np.asarray(x, dtype=float)
-    G0 = np.column_stack([g(x) for g in generators] or [np.zeros((x.size, 0))])
-    norms = np.linalg.norm(G0, axis=0)
-    keep = norms > 1e-8 * np.linalg.norm(x)
-    G0 = np.ascontiguousarray(G0[:, keep] / norms[keep])
+    if len(generators) == 1:         # one harmonic: its column normalised in one compiled call
+        G0 = _unit_column(np.ascontiguousarray(generators[0](x), dtype=float), x)
+    else:
+        G0 = np.column_stack([g(x) for g in generators] or [np.zeros((x.size, 0))])
+        norms = np.linalg.norm(G0, axis=0)
+        keep = norms > 1e-8 * np.linalg.norm(x)
+        G0 = np.ascontiguousarray(G0[:, keep] / norms[keep])
     forms = [np.ascontiguousarray(M, dtype=float) for M in (P, C, A)]
     x64, value, mu, nu, steps, residual = _newton(*forms, G0, x.copy(), float(mu), float(nu),
                                                   float(cost), float(amplitude), int(max_iter),
                                                   FREEZE, ROUNDED)
     return Polished(x64, value, mu, nu, steps, residual)
+
+
+@njit(nogil=True)
+def _unit_column(g, x):
+    """The generator g(x) as a unit (n, 1) column (its norm summed in numpy's order, so the
+    column numpy's ``g / norm(g)`` is), or (n, 0) when it is below 1e-8 of |x|."""
+    sq = np.empty(g.size)
+    for i in range(g.size):
+        sq[i] = g[i] * g[i]
+    norm = np.sqrt(numpy_sum(sq, 0, sq.size))
+    for i in range(x.size):
+        sq[i] = x[i] * x[i]
+    if not norm > 1e-8 * np.sqrt(numpy_sum(sq, 0, sq.size)):
+        return np.zeros((g.size, 0))
+    out = np.empty((g.size, 1))
+    for i in range(g.size):
+        out[i, 0] = g[i] / norm
+    return out
 
 
 @njit(nogil=True)
