@@ -59,7 +59,7 @@ class SplineSpace:
 
     def __post_init__(self):
         x = np.asarray(self.nodes, dtype=float)
-        if x.ndim != 1 or x.size < 2 or np.any(np.diff(x) <= 0):
+        if x.ndim != 1 or x.size < 2 or not _increasing(x):
             raise ValueError("nodes must be a strictly increasing 1-D array of >= 2 points")
         if not (0 <= self.smooth < self.degree):
             raise ValueError(f"need 0 <= smooth < degree, got {self.smooth}, {self.degree}")
@@ -67,10 +67,8 @@ class SplineSpace:
 
     @cached_property
     def knots(self) -> np.ndarray:
-        p, m = self.degree, self.degree - self.smooth
-        inner = np.repeat(self.nodes[1:-1], m)
-        return np.concatenate([np.full(p + 1, self.nodes[0]), inner,
-                               np.full(p + 1, self.nodes[-1])])
+        """The open knot vector: each end node p + 1 times, each interior node p - smooth."""
+        return _knots(self.nodes, self.degree, self.degree - self.smooth)
 
     @property
     def size(self) -> int:
@@ -90,6 +88,20 @@ class SplineSpace:
         return self.design(x, nu) @ coef
 
 
+@njit(nogil=True)
+def _knots(nodes, p, m):
+    """Knots of B-splines of degree p on the nodes: the end nodes p + 1 times each, the
+    interior ones m times each."""
+    inner = nodes.size - 2
+    t = np.empty(2 * (p + 1) + inner * m)
+    for i in range(p + 1):
+        t[i], t[t.size - 1 - i] = nodes[0], nodes[-1]
+    for j in range(inner):
+        for r in range(m):
+            t[p + 1 + j * m + r] = nodes[j + 1]
+    return t
+
+
 def gauss_rule(nodes, n: int, refine_at=None, width=None, reach=60.0):
     """Composite Gauss-Legendre rule: ``n`` points on every cell between ``nodes``.
 
@@ -100,109 +112,79 @@ def gauss_rule(nodes, n: int, refine_at=None, width=None, reach=60.0):
     """
     edges = np.asarray(nodes, dtype=float)
     if refine_at is not None and width is not None:
-        cuts = [edges]
-        steps = np.concatenate([np.arange(0.0, 8.0) * width,
-                                width * 8.0 * 1.5 ** np.arange(0, 40)])
-        steps = steps[steps <= reach * width]
-        for c in np.atleast_1d(refine_at):
-            cuts += [c + steps, c - steps]
-        edges = np.unique(np.concatenate(cuts))
-        edges = edges[(edges >= nodes[0]) & (edges <= nodes[-1])]
-    elif not np.all(edges[1:] > edges[:-1]):
+        edges = _refined_edges(np.ascontiguousarray(edges),
+                               np.ascontiguousarray(np.atleast_1d(refine_at), dtype=float),
+                               float(width), float(reach), _GROWTH)
+    elif edges.ndim != 1 or not _increasing(edges):
         edges = np.unique(edges)
     xi, wi = _leggauss(n)
-    a, b = edges[:-1, None], edges[1:, None]
-    pts = 0.5 * (a + b) + 0.5 * (b - a) * xi
-    wts = 0.5 * (b - a) * wi
-    return pts.ravel(), wts.ravel()
+    return _composite(edges, xi, wi)
 
 
-def measure_gauss_rule(nodes, n: int, x, w):
-    """Gauss rule of ``n`` points on every cell between ``nodes`` for the discrete measure of
-    the points x (sorted, inside the cells) with weights ``w >= 0``: a rule exact (to
-    round-off) for the polynomials of degree ``2 n - 1`` against that measure, i.e. giving the
-    same integrals of them as the rule (x, w), with n points a cell instead of len(x).
-
-    The recurrence of the measure's orthogonal polynomials on each cell (mapped to [-1, 1]) by
-    the Lanczos process on ``diag(x)`` from ``sqrt(w)``, reorthogonalised
-    (:func:`_measure_recurrence`; the discretised Stieltjes procedure, Gautschi 1982), then
-    the Golub-Welsch eigen-solve of its Jacobi matrix.  A cell with at most n points keeps
-    them (the rule (x, w) itself); cells without points are left out.  Returns (points,
-    weights), cell by cell."""
-    nodes = np.asarray(nodes, dtype=float)
-    x, w = np.asarray(x, dtype=float), np.asarray(w, dtype=float)
-    starts = np.searchsorted(x, nodes, side="left")
-    count = np.diff(starts)
-    big = count > n
-    cells = np.flatnonzero(big)
-    a, b = nodes[cells], nodes[cells + 1]
-    cell = np.repeat(np.arange(cells.size), count[cells])
-    take = np.concatenate([np.arange(starts[c], starts[c + 1]) for c in cells] or [[]])
-    take = take.astype(np.int64)
-    t = (2 * x[take] - (a + b)[cell]) / (b - a)[cell]
-    first = np.concatenate([[0], np.cumsum(count[cells])]).astype(np.int64)
-    alpha, beta, mass = _measure_recurrence(t, w[take], first, n)
-    J = np.zeros((cells.size, n, n))
-    i = np.arange(n)
-    J[:, i, i] = alpha
-    J[:, i[:-1], i[1:]] = J[:, i[1:], i[:-1]] = beta[:, :-1]
-    ev, V = np.linalg.eigh(J)
-    pts = [None] * (nodes.size - 1)
-    wts = [None] * (nodes.size - 1)
-    for j, c in enumerate(cells):
-        pts[c] = 0.5 * (a[j] + b[j]) + 0.5 * (b[j] - a[j]) * ev[j]
-        wts[c] = mass[j] * V[j, 0, :] ** 2
-    for c in np.flatnonzero(~big):
-        pts[c], wts[c] = x[starts[c]:starts[c + 1]], w[starts[c]:starts[c + 1]]
-    return np.concatenate(pts), np.concatenate(wts)
+_GROWTH = 1.5 ** np.arange(0, 40)
+"""The growth of the refined pieces beyond eight of the finest (:func:`gauss_rule`)."""
 
 
 @njit(nogil=True)
-def _measure_recurrence(t, w, first, n):
-    """``(alpha, beta, mass)`` per cell c (points ``first[c] ... first[c + 1] - 1`` of t, w):
-    the Jacobi matrix of the measure ``sum w delta(t)`` (diagonal alpha, off-diagonal
-    ``beta[:, :n - 1]``) and its total mass, by Lanczos on ``diag(t)`` from ``sqrt(w)`` with
-    full reorthogonalisation (twice)."""
-    cells = first.size - 1
-    alpha, beta, mass = np.zeros((cells, n)), np.zeros((cells, n)), np.zeros(cells)
+def _refined_edges(nodes, refine_at, width, reach, growth):
+    """:func:`gauss_rule`'s cell edges: the nodes and, around each point of refine_at, the
+    cuts at distances ``k width`` (k = 0 .. 7) and ``8 width 1.5^j`` up to ``reach width``,
+    sorted, without repeats, inside ``[nodes[0], nodes[-1]]``."""
+    steps = np.empty(8 + growth.size)
+    ns = 0
+    for k in range(8):
+        v = k * width
+        if v <= reach * width:
+            steps[ns] = v
+            ns += 1
+    for j in range(growth.size):
+        v = width * 8.0 * growth[j]
+        if v <= reach * width:
+            steps[ns] = v
+            ns += 1
+    cuts = np.empty(nodes.size + 2 * ns * refine_at.size)
+    cuts[:nodes.size] = nodes
+    m = nodes.size
+    for c in refine_at:
+        for i in range(ns):
+            cuts[m] = c + steps[i]
+            cuts[m + 1] = c - steps[i]
+            m += 2
+    cuts = np.sort(cuts)
+    out = np.empty(cuts.size)
+    k = 0
+    for i in range(cuts.size):
+        v = cuts[i]
+        if (k == 0 or v != out[k - 1]) and nodes[0] <= v <= nodes[-1]:
+            out[k] = v
+            k += 1
+    return out[:k]
+
+
+@njit(nogil=True)
+def _increasing(x):
+    """Whether the 1-D x increases strictly."""
+    for i in range(x.size - 1):
+        if not x[i + 1] > x[i]:
+            return False
+    return True
+
+
+@njit(nogil=True)
+def _composite(edges, xi, wi):
+    """The points ``(a + b)/2 + (b - a)/2 xi`` and weights ``(b - a)/2 wi`` of every cell
+    ``[a, b]`` between consecutive edges, cell by cell (the same operations, in the same
+    order, as numpy's broadcast of them)."""
+    n = xi.size
+    cells = edges.size - 1
+    pts, wts = np.empty(cells * n), np.empty(cells * n)
     for c in range(cells):
-        a, b = first[c], first[c + 1]
-        k = b - a
-        Q = np.zeros((n + 1, k))
-        total = 0.0
-        for i in range(k):
-            total += w[a + i]
-        mass[c] = total
-        if total <= 0.0:
-            continue
-        for i in range(k):
-            Q[0, i] = math.sqrt(w[a + i] / total)
-        for j in range(n):
-            z = t[a:b] * Q[j]
-            al = 0.0
-            for i in range(k):
-                al += Q[j, i] * z[i]
-            alpha[c, j] = al
-            for i in range(k):
-                z[i] -= al * Q[j, i]
-                if j > 0:
-                    z[i] -= beta[c, j - 1] * Q[j - 1, i]
-            for _ in range(2):
-                for l in range(j + 1):
-                    h = 0.0
-                    for i in range(k):
-                        h += Q[l, i] * z[i]
-                    for i in range(k):
-                        z[i] -= h * Q[l, i]
-            nz = 0.0
-            for i in range(k):
-                nz += z[i] * z[i]
-            nz = math.sqrt(nz)
-            beta[c, j] = nz
-            if nz > 0.0:
-                for i in range(k):
-                    Q[j + 1, i] = z[i] / nz
-    return alpha, beta, mass
+        a, b = edges[c], edges[c + 1]
+        mid, half = 0.5 * (a + b), 0.5 * (b - a)
+        for i in range(n):
+            pts[c * n + i] = mid + half * xi[i]
+            wts[c * n + i] = half * wi[i]
+    return pts, wts
 
 
 @functools.lru_cache(maxsize=64)
@@ -276,13 +258,13 @@ class HalfSpace:
         Xr = np.ascontiguousarray(X, dtype=complex if cplx else float)
         Xr = Xr.view(float) if cplx else Xr
         first, ders = _basis_derivatives(self.half.knots, self.half.degree, d, max(nus))
-        xmax = max(float(Xr.max(initial=0.0)), -float(Xr.min(initial=0.0))) * (2 ** 0.5 if cplx
-                                                                               else 1.0)
+        o, rows, xmax = _halves_products(first, ders, np.asarray(nus, dtype=np.int64), Xr,
+                                         self.half.size)
+        xmax *= 2 ** 0.5 if cplx else 1.0
         out, bound = {}, {}
-        for nu in nus:
-            o = _halves_product(first, ders[nu], Xr, self.half.size, (-1.0) ** nu)
-            out[nu] = o.view(complex) if cplx else o
-            bound[nu] = float(np.abs(ders[nu]).sum(axis=1).max(initial=0.0)) * xmax
+        for i, nu in enumerate(nus):
+            out[nu] = o[i].view(complex) if cplx else o[i]
+            bound[nu] = float(rows[i]) * xmax
         return out, bound
 
     def middle_rows(self):
@@ -365,6 +347,28 @@ def _basis_derivatives(t, k, x, n):
                 ders[kk, q, j] *= fac
             fac *= k - kk
     return first, ders
+
+
+@njit(nogil=True)
+def _halves_products(first, ders, nus, X, h):
+    """``(out, rows, xmax)``: ``out[i]`` the :func:`_halves_product` of the derivatives
+    ``ders[nus[i]]`` (sign ``(-1)^nu`` on the right half) with X, ``rows[i]`` the largest
+    row sum of their absolute values, and ``max |X|``."""
+    m, k1 = ders.shape[1], ders.shape[2]
+    out = np.empty((nus.size, 2 * m, X.shape[1]))
+    rows = np.zeros(nus.size)
+    for i in range(nus.size):
+        nu = nus[i]
+        out[i] = _halves_product(first, ders[nu], X, h, -1.0 if nu % 2 else 1.0)
+        for q in range(m):
+            total = 0.0
+            for j in range(k1):
+                total += abs(ders[nu, q, j])
+            rows[i] = max(rows[i], total)
+    xmax = 0.0
+    for v in X.ravel():
+        xmax = max(xmax, abs(v))
+    return out, rows, xmax
 
 
 @njit(nogil=True)
