@@ -54,12 +54,12 @@ from gaitsearch import memory
 from gaitsearch.kernel_cache import njit
 from gaitsearch.linalg.threads import single_threaded_blas
 from gaitsearch.weak import functionals as fn
-from gaitsearch.weak.segment.constraints import constraints
 from gaitsearch.weak.segment.coupled import coupled_reduction
+from gaitsearch.weak.segment.reduction import reduction
 from gaitsearch.weak.segment.gram import (SUBNORMAL_GUARD, _flush, _gram, _hermitian_from_upper,
                                           _hermitian_pair)
-from gaitsearch.weak.segment.splines import (HalfSpace, _basis_derivatives, gauss_rule, half_nodes,
-                                             half_rule, measure_gauss_rule)
+from gaitsearch.weak.segment.quadrature import measure_gauss_rule
+from gaitsearch.weak.segment.splines import HalfSpace, _increasing, gauss_rule, half_nodes, half_rule
 
 
 RCOND = 1e-13
@@ -83,7 +83,7 @@ class SegmentDiscretisation:
         if isinstance(self.p, bool) or int(self.p) != self.p or self.p < 3:
             raise ValueError(f"p must be an integer >= 3 (W is a C^2 spline), got {self.p!r}")
         d = np.asarray(self.dnodes, dtype=float)
-        if d.ndim != 1 or d[0] != 0.0 or d[-1] != 0.5 or np.any(np.diff(d) <= 0):
+        if d.ndim != 1 or d.size < 2 or d[0] != 0.0 or d[-1] != 0.5 or not _increasing(d):
             raise ValueError("dnodes must increase strictly from 0 (the edge) to 1/2 (y = 0)")
         object.__setattr__(self, "dnodes", d)
         object.__setattr__(self, "W", HalfSpace(d, self.p, 2))
@@ -141,7 +141,7 @@ def _weight_points(p):
 def _seam_rule(D, lam):
     """(side, d, w H): the rule of P2 = int H R (eq. (27)) with the seam weight H in its
     weights, p + 1 points a cell: the Gauss rule of each cell for the measure ``|H| dy``
-    (:func:`~gaitsearch.weak.segment.splines.measure_gauss_rule`) of :func:`_rule`'s points,
+    (:func:`~gaitsearch.weak.segment.quadrature.measure_gauss_rule`) of :func:`_rule`'s points,
     so exact, as that rule is to round-off, for R of degree 2p (the products of two fields
     of degree p), with p + 1 points instead of :func:`_weight_points` on every piece of the
     cells refined to the weight's scale (at lam = 1e4 and p = 6: 84 points against 324).  Points whose weight
@@ -370,39 +370,6 @@ def _combination(*terms, rel=SUBNORMAL_GUARD):
     return out if out is not None else 0.0 * terms[0][1]
 
 
-def reduction(D: SegmentDiscretisation, lam, rule, inv, lam_k, parts=False):
-    """Real (n, m) matrix T whose columns span the constrained space, columns scaled by the
-    amplitude of each basis function on the rule (side, d, w) (both halves, the same d on
-    each); ``inv`` = 1/kappa, ``lam_k`` = lam/kappa.  With ``parts``: ``(dsc, N)``, N with
-    orthonormal columns and ``T = dsc[:, None] * N`` (the orthogonal projection onto the
-    constrained space in the scaled coefficients ``c / dsc`` is ``N N'``)."""
-    w = rule[2][:rule[2].size // 2]
-    d = rule[1][:w.size]
-    p = D.p
-    fW, vW = _basis_derivatives(D.W.half.knots, p, np.ascontiguousarray(d), 3)
-    fU, vU = _basis_derivatives(D.U.half.knots, p, np.ascontiguousarray(d), 1)
-    cols = lambda f: (f[:, None] + np.arange(p + 1)).ravel()  # noqa: E731
-    hW, hU = D.W.half.size, D.U.half.size
-    dW = np.bincount(cols(fW), (w[:, None] * np.abs(vW[1] - inv * vW[3]) ** 2).ravel(), hW) / 2
-    dU = np.bincount(cols(fU), (w[:, None] * (np.abs(lam_k * vU[1]) ** 2 + vU[0] ** 2)).ravel(),
-                     hU) / 2
-    diag = np.concatenate([dW, dW, dU, dU])     # the same on both halves (|sign| = 1)
-    dsc = 1.0 / np.sqrt(np.maximum(diag, 1e-300))
-    Cs = constraints(D, lam, rule) * dsc
-    Cs /= np.linalg.norm(Cs, axis=1, keepdims=True)
-    # LAPACK's dgesdd with its optimal workspace, as scipy.linalg.svd calls it
-    lwork, _ = sla.lapack.dgesdd_lwork(*Cs.shape, compute_uv=1, full_matrices=1)
-    _, s, Vh, info = sla.lapack.dgesdd(Cs, compute_uv=1, lwork=int(lwork), full_matrices=1,
-                                       overwrite_a=1)
-    if info != 0:
-        raise np.linalg.LinAlgError(f"the SVD of the constraints failed (info {info})")
-    rank = int(np.sum(s > 1e-12 * s[0]))
-    if rank != Cs.shape[0]:
-        raise RuntimeError(f"constraints are degenerate (rank {rank} of {Cs.shape[0]})")
-    N = Vh[rank:].T
-    return (dsc, N) if parts else dsc[:, None] * N
-
-
 def hermitian_real(H, out=None):
     """Real symmetric embedding of a Hermitian H: ``y^H H y = x' E x`` for ``x = (Re y, Im y)``
     (written into ``out``, a (2r, 2r) view, when given)."""
@@ -426,6 +393,24 @@ def _embed(H, E):
             E[r + i, r + j] = sym
             E[i, r + j] = -anti
             E[r + i, j] = anti
+
+
+@njit(nogil=True)
+def _embed_costs(P, C_mech, C_chem, A):
+    """The embeddings (:func:`_embed`) of P, ``C = C_mech + C_chem`` and A, each (2r, 2r)."""
+    r = P.shape[0]
+    out = []
+    for k in range(3):
+        out.append(np.empty((2 * r, 2 * r)))
+    EP, EC, EA = out[0], out[1], out[2]
+    C = np.empty((r, r), dtype=np.complex128)
+    for i in range(r):
+        for j in range(r):
+            C[i, j] = C_mech[i, j] + C_chem[i, j]
+    _embed(P, EP)
+    _embed(C, EC)
+    _embed(A, EA)
+    return EP, EC, EA
 
 
 @single_threaded_blas
@@ -452,6 +437,11 @@ def real_forms(spaces, cost_only=False):
     harmonics in diagonal blocks, each block the embedding ``x = (Re y, Im y)`` of
     :func:`hermitian_real`.  Returns ``(forms, Qs)`` as :func:`segment_forms`.  With
     ``cost_only`` the forms are P, C = C_mech + C_chem and A (what an optimum needs)."""
+    if cost_only and len(spaces) == 1:          # one harmonic: the three in one compiled pass
+        M = spaces[0].M
+        P, C, A = _embed_costs(*(np.asarray(M[k], dtype=complex)
+                                 for k in ("P", "C_mech", "C_chem", "A")))
+        return {"P": P, "C": C, "A": A}, [spaces[0].Q]
     sizes = [2 * h.Q.shape[1] for h in spaces]
     ends = np.cumsum(sizes)
     forms = {}
