@@ -358,3 +358,27 @@ def test_a_guess_slower_than_the_weak_start_is_not_used(space):
     assert "guess not used (below the rescaled weak optimum)" in g.message
     assert g.mean_V == plain.mean_V and g.iterations == plain.iterations
     assert g.weak_mean_V_at_cost == plain.weak_mean_V_at_cost
+
+
+def test_a_guess_starts_the_run_where_the_weak_optimum_has_no_state(space, monkeypatch):
+    """Where no fraction of the weak optimum has a periodic state (forced here), a guess (the
+    optimum at eps = 0.7) still starts the run at eps = 1: it reaches the optimum that the
+    weak start reaches (<V> to 1e-9), with no equal-cost comparison (None, and the message
+    says why); without a guess that failure is the call's error."""
+    from gaitsearch.full_model.errors import SolverError
+
+    optimize_module = sys.modules["gaitsearch.full_model.optimize"]
+    g07 = optimize(space.basis, LAM, 0.7, grid=GRID)
+    weak = optimize(space.basis, LAM, 1.0, grid=GRID)
+
+    def no_state(*args, **kwargs):
+        raise SolverError("forced")
+
+    monkeypatch.setattr(optimize_module, "_multiple_state", no_state)
+    g = optimize(space.basis, LAM, 1.0, grid=GRID, guess=g07)
+    assert g.started_from == "guess" and g.weak_mean_V_at_cost is None and g.gain is None
+    assert "no equal-cost comparison" in g.message and "forced" in g.message
+    assert g.mean_V == pytest.approx(weak.mean_V, rel=1e-9)
+    assert g.kkt_residual < 1e-6 and abs(g.cost - 0.5) < 1e-6
+    with pytest.raises(SolverError, match="forced"):
+        optimize(space.basis, LAM, 1.0, grid=GRID)

@@ -29,7 +29,9 @@ that has one.  A ``guess`` (the optimum at a neighbouring eps, along a ladder) i
 the cost the same way (a FullModelGait from its own solution: at ``guess.eps / eps`` times
 its control the model sees the same drive) and is the start instead where it is faster there
 and within the amplitude bound; the weak comparison stays, on the run's grid, so the result
-is never worse than the rescaled weak optimum whichever the start (``started_from``).
+is never worse than the rescaled weak optimum whichever the start (``started_from``).  Where
+no fraction of the weak optimum has a periodic state, a guess still starts the run, without
+the comparison (``weak_mean_V_at_cost`` None, the message says why).
 
 Method (:mod:`gaitsearch.full_model.sqp`): trust-region SQP with the exact adjoint gradients
 and the Lagrangian's curvature from differences of them (a Newton model), in coordinates that
@@ -75,7 +77,7 @@ from gaitsearch.optimization.continuum import continuum_optimum
 
 MAX_ROUNDS = 3
 #: multiples of the weak optimum the rescaling starts from, the largest with a periodic state
-START_FRACTIONS = (1.0, 0.5, 0.25)
+START_FRACTIONS = (1.0, 0.5, 0.25, 0.125, 0.0625)
 #: the relative cost the rough rescaling (tol-driven solves) that picks the run's grid reaches
 ROUGH_COST = 1e-3
 
@@ -105,7 +107,7 @@ class FullModelGait:
         The full model's ``<V>`` and the amplitude of the weak optimum rescaled (by one factor)
         to the same full-model cost: the comparison at equal cost (its amplitude may exceed
         the bound where the full model's cost is below the weak one); None where that rescaled
-        gait leaves the density range.
+        gait has no periodic state (it leaves the density range, or Newton's method fails).
     weak_control : Control or SegmentControl
         The weak optimum (the start, unscaled).
     weak_P2 : float
@@ -255,12 +257,20 @@ def optimize(basis, lam, eps, cost=0.5, amplitude=1.0, *, start=None, guess=None
     # the first solves: on the given grid, else tol-driven (they pick the run's grid)
     first = options if fixed_grid else {**_solver_options(options), "tol": tol}
     rough_rel = 1e-10 if fixed_grid else ROUGH_COST
-    sigma0, weak_sol = _multiple_state(space, xw, lam, eps, first)
-    unscaled = weak_sol if sigma0 == 1.0 else None
     candidates, note = [], ""         # (name, unit coordinates, scale, state at the cost)
     try:
-        candidates.append(("weak", xw, *_at_cost(space.control(xw), lam, eps, cost, weak_sol,
-                                                  first, sigma0, rel=rough_rel)))
+        sigma0, weak_sol = _multiple_state(space, xw, lam, eps, first)
+    except FullModelError as exc:
+        if guess is None:
+            raise
+        sigma0 = weak_sol = None       # no comparison: the guess alone can start the run
+        note = (f"; no equal-cost comparison (no fraction of the weak optimum has a "
+                f"periodic state: {type(exc).__name__}: {exc})")
+    unscaled = weak_sol if sigma0 == 1.0 else None
+    try:
+        if weak_sol is not None:
+            candidates.append(("weak", xw, *_at_cost(space.control(xw), lam, eps, cost,
+                                                      weak_sol, first, sigma0, rel=rough_rel)))
     except FullModelError:
         pass
     V_guess = None
@@ -271,17 +281,19 @@ def optimize(basis, lam, eps, cost=0.5, amplitude=1.0, *, start=None, guess=None
                                            sigma, rel=rough_rel))
             V_guess = _value_at_cost(cand[3], cost, eps)
             weak_value = _value_at_cost(candidates[0][3], cost, eps) if candidates else None
-            if space.amplitude(cand[2] * xg) > amplitude:
+            if candidates and space.amplitude(cand[2] * xg) > amplitude:
                 note = "; the guess not used (its rescaling leaves the amplitude bound)"
             elif weak_value is not None and V_guess <= weak_value:
                 note = "; the guess not used (below the rescaled weak optimum)"
             else:
                 candidates.insert(0, cand)
         except FullModelError as exc:
+            if weak_sol is None:
+                raise
             note = f"; the guess not used ({type(exc).__name__}: {exc})"
-    started, xs, near, rescaled = "weak", sigma0 * xw, weak_sol, False
+    started, xs, near, rescaled = "weak", (sigma0 or 0.0) * xw, weak_sol, False
     scale = scaled = None                    # the rescaled weak optimum and its state
-    if not fixed_grid:
+    if not fixed_grid and weak_sol is not None:
         options = {**options, "grid": (weak_sol.grid[0], weak_sol.mesh)}
     for name, xu, sc, sol in candidates:
         # the run's grid: the level the rescaled start needs for tol (the weak optimum's,
@@ -298,6 +310,8 @@ def optimize(basis, lam, eps, cost=0.5, amplitude=1.0, *, start=None, guess=None
         else:
             V_guess = sol.mean_V
         break
+    if not rescaled and weak_sol is None:
+        raise SolverError(f"no start at the cost{note}")
     if started == "guess" and candidates[-1][0] == "weak":   # the comparison on its grid
         try:
             scale, scaled = _rescale_on(space, xw, lam, eps, cost, *candidates[-1][2:],
