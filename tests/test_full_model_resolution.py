@@ -6,7 +6,7 @@ On each gait the state is solved on grids coarse in t only, coarse in y only, an
 both; the true error (against the reference, whose own error is below 1e-7 relative here) must
 be explained by the sum of the two parts to 20 %, and the part of the coarse direction must
 dominate.  Measured (this test's grids): the sum is 0.98 to 1.03 times the true error, from
-3e-8 to 7e-2.
+3e-8 to 2e-3.
 """
 import numpy as np
 import pytest
