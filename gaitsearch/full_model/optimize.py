@@ -57,8 +57,6 @@ from __future__ import annotations
 
 import dataclasses
 import time
-from dataclasses import dataclass, field
-from typing import Optional
 
 import numpy as np
 
@@ -69,6 +67,7 @@ from gaitsearch.full_model.control_space import ControlSpace
 from gaitsearch.full_model.errors import FullModelError, SolverError
 from gaitsearch.full_model.periodic import (DEFAULT_TOL, FullModelSolution, check_options,
                                             periodic_state)
+from gaitsearch.full_model.gait import FullModelGait
 from gaitsearch.full_model.sqp import Problem, run_sqp, state_near
 from gaitsearch.interrupts import interruptible
 from gaitsearch.linalg.threads import single_threaded_blas
@@ -80,116 +79,6 @@ MAX_ROUNDS = 3
 START_FRACTIONS = (1.0, 0.5, 0.25, 0.125, 0.0625)
 #: the relative cost the rough rescaling (tol-driven solves) that picks the run's grid reaches
 ROUGH_COST = 1e-3
-
-
-@dataclass(frozen=True)
-class FullModelGait:
-    """The result of :func:`optimize`.
-
-    Attributes
-    ----------
-    control : Control or SegmentControl
-        The optimised first-order control (the model is driven by ``eps`` times it).
-    x : ndarray
-        Its coordinates in the space (:class:`ControlSpace`).
-    mean_V : float
-        Its full-model ``<V>``.
-    weak_mean_V : float or None
-        The full model's ``<V>`` of the weak optimum (the start, unscaled) at the same eps.
-    cost, amplitude : float
-        The constraint values reached: ``C / eps**2`` (full model) and ``<f1**2 + u1**2>``.
-    cost_error : float
-        ``|C / eps**2 - cost|``, the cost constraint's violation.
-    weak_cost : float or None
-        ``C / eps**2`` of the weak optimum at this eps; with ``weak_mean_V`` None where it has
-        no periodic state there (module docstring, Start).
-    weak_mean_V_at_cost, weak_amplitude_at_cost : float or None
-        The full model's ``<V>`` and the amplitude of the weak optimum rescaled (by one factor)
-        to the same full-model cost: the comparison at equal cost (its amplitude may exceed
-        the bound where the full model's cost is below the weak one); None where that rescaled
-        gait has no periodic state (it leaves the density range, or Newton's method fails).
-    weak_control : Control or SegmentControl
-        The weak optimum (the start, unscaled).
-    weak_P2 : float
-        P2 (eq. (27)) of the weak optimum: P2*(lambda) for a SegmentBasis start.
-    P2 : float
-        The weak-theory P2 (eq. (27)) of the optimised control.
-    kkt_residual : float
-        ``|grad(-<V>) + mu grad C + nu grad A|_inf / |grad <V>|_inf`` at the result (module
-        docstring), the multipliers ``mu`` (cost) and ``nu`` (amplitude, >= 0 where active)
-        by least squares; ``amplitude_active`` says whether the bound is.
-    error_estimate : float or None
-        The relative error estimate of ``mean_V`` and ``cost`` (the larger): that of the
-        tol-driven solve started from the result (the check of module docstring, Grid), whose
-        last level is the run's grid or coarser; None on a given ``grid``, where that check
-        failed (``success`` False, ``message`` says why) or where the rescaled weak optimum is
-        returned.
-    lam, eps : float
-    dimension : int
-        Coordinates of the space.
-    iterations, evaluations, curvature_solves, rejected : int
-        SQP iterations, full-model solves at trial points, solves of the Hessian products
-        (:meth:`gaitsearch.full_model.sqp.Problem.curvature`, one each), and trial points
-        rejected (density, periodicity or solver failure), summed over the runs.
-    rounds : int
-        Runs (more than one where the optimum's density range asked for more steps, or the
-        amplitude bound was released).
-    seconds : float
-        CPU seconds of the call.
-    success : bool
-    message : str
-        Also says where a ``guess`` was not used, and why.
-    started_from : str
-        "weak" (the rescaled weak optimum) or "guess" (the rescaled ``guess`` of
-        :func:`optimize`, where it was faster at the cost).
-    guess_mean_V_at_cost : float or None
-        The full model's ``<V>`` of the guess rescaled to the cost (on the run's grid where
-        the run started from it; else from the rough rescaling, to :data:`ROUGH_COST` in the
-        cost and taken to the cost to first order); None without a guess or where it has
-        no periodic state.
-    solution : FullModelSolution
-    """
-
-    control: object
-    x: np.ndarray
-    mean_V: float
-    weak_mean_V: Optional[float]
-    cost: float
-    amplitude: float
-    cost_error: float
-    weak_cost: Optional[float]
-    weak_mean_V_at_cost: Optional[float]
-    weak_amplitude_at_cost: Optional[float]
-    weak_control: object
-    weak_P2: float
-    P2: float
-    kkt_residual: float
-    mu: float
-    nu: float
-    amplitude_active: bool
-    error_estimate: Optional[float]
-    lam: float
-    eps: float
-    dimension: int
-    iterations: int
-    evaluations: int
-    curvature_solves: int
-    rejected: int
-    rounds: int
-    seconds: float
-    success: bool
-    message: str
-    started_from: str = "weak"
-    guess_mean_V_at_cost: Optional[float] = None
-    solution: Optional[FullModelSolution] = field(default=None, repr=False, compare=False)
-
-    @property
-    def gain(self) -> Optional[float]:
-        """``mean_V / weak_mean_V_at_cost``: the gain over the weak optimum at equal cost
-        (None where the rescaled weak optimum leaves the density range)."""
-        if self.weak_mean_V_at_cost is None:
-            return None
-        return self.mean_V / self.weak_mean_V_at_cost
 
 
 @progress.reported("full_model.optimize", unit="solve")
