@@ -318,15 +318,12 @@ def _guess_state(space, guess, lam, eps, options):
     eps``: the model sees the same drive, so the solution is that state, relabelled
     (:func:`_as_start`) and solved from there on the grid the options ask for; else the
     largest multiple in :data:`START_FRACTIONS` with a state, from zero."""
-    ctrl = guess
-    if isinstance(guess, FullModelGait):
-        ctrl = guess.control
-        if guess.solution is not None:
-            x, _ = space.coordinates(ctrl)
-            sigma = guess.eps / eps
-            return x, sigma, state_near(space.control(sigma * x), lam, eps,
-                                        _as_start(guess.solution, 1.0 / sigma), options)
-    x, _ = space.coordinates(ctrl)
+    gait = guess if isinstance(guess, FullModelGait) else None
+    x, _ = space.coordinates(guess if gait is None else gait.control)
+    if gait is not None and gait.solution is not None:
+        sigma = gait.eps / eps
+        return x, sigma, state_near(space.control(sigma * x), lam, eps,
+                                    _as_start(gait.solution, 1.0 / sigma), options)
     return (x, *_multiple_state(space, x, lam, eps, options))
 
 

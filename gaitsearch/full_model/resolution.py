@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 from gaitsearch.checks import integer, positive_number
 from gaitsearch.full_model.levels import level_change
+from gaitsearch.full_model.periodic import periodic_state
 
 #: the finer grid in t has about this many times the time points of the state's
 TIME_FACTOR = 2.0
@@ -92,8 +93,6 @@ def resolution_errors(sol, *, time_factor=TIME_FACTOR, degree_step=DEGREE_STEP,
     >>> err.dominant, err.time > 100 * err.space
     ('time', True)
     """
-    from gaitsearch.full_model.periodic import periodic_state
-
     if getattr(sol, "control", None) is None:
         raise ValueError("resolution_errors needs a FullModelSolution that carries its control")
     time_factor = positive_number("time_factor", time_factor)
