@@ -124,6 +124,7 @@ def values(data):
                                   & ok.lam.isin([1e4, 1e5, 1e6])].d50_over_layer)),
         d50_eps1_fit=_span(list(ok[(ok.eps == 1.0) & ok.lam.isin([1e4, 1e5, 1e6])]
                                 .d50_over_layer)),
+        **_d50_exponents(ok),
         d50_small_fit=_span(list(ok[(ok.eps == 0.05) & ok.lam.isin([1e4, 1e5, 1e6])]
                                  .d50_over_layer)),
         chem_cost_top=_span([100 * v for v in ok[ok.eps == (top.eps if top is not None
@@ -166,6 +167,26 @@ def values(data):
         weak_none_eps=sig(weak_none.eps.min(), 2) if len(weak_none) else None,
         all_active=bool(ok.amplitude_active.astype(str).eq("True").all()),
     )
+
+
+def _d50_exponents(ok):
+    """The exponent q of ``d50 ~ lambda^q`` (least squares over lambda = 1e4 .. 1e6) along the
+    ladder: the list at a few eps (``d50_q_list``), the eps where q is closest to the
+    reaction-diffusion length's -1/2 (``d50_q_best``) and q at the largest eps (``d50_q_top``)."""
+    lad = ok[(ok.ladder == "ladder") & ok.lam.isin([1e4, 1e5, 1e6])]
+    q = {}
+    for e, g in lad.groupby("eps"):
+        if len(g) == 3:
+            q[float(e)] = float(np.polyfit(np.log(g.lam), np.log(g.d50), 1)[0])
+    if not q:
+        return dict(d50_q_list="–", d50_q_best="–", d50_q_top=-0.5)
+    top = max(q)
+    shown = [e for e in (0.05, 1.0, 4.0, 8.0, 16.0) if e in q and e < top] + [top]
+    best = min(q, key=lambda e: abs(q[e] + 0.5))
+    return dict(
+        d50_q_list=", ".join(f"{sig(q[e], 2)} at $\\epsilon = {eps_str(e)}$" for e in shown),
+        d50_q_best=f"$\\epsilon = {eps_str(best)}$ ($q = {sig(q[best], 2)}$)",
+        d50_q_top=q[top])
 
 
 def _travel(g, x):
