@@ -22,7 +22,8 @@ the edges within which half of the amplitude <f1^2 + u1^2> lies; over ``|kappa|^
 theory's layer), the chemical share of the amplitude and of the full-model cost, and the signed
 travelling fractions of s1 and u1 (of their Fourier projections, L = 64).
 ``start`` says which start the optimum came from ("guess" or "weak") and ``guess_V_eps2``
-the rescaled guess's ``<V>/eps^2``.  ``full_model_optimum_summary.csv``:
+the rescaled guess's ``<V>/eps^2``; ``comparison`` is False where no multiple of the continuum
+optimum has a periodic state there (no ``gain``: the optimum stands, and the ladder goes on).  ``full_model_optimum_summary.csv``:
 per eps the growth exponent of ``V_eps2`` in lambda (least squares over lambda = 1e4 .. 1e6,
 and between neighbours) against P2*'s; per lambda the eps at which the gain reaches 1 % and
 10 % (log-linear interpolation on the ladder), the largest eps with an optimum and the
@@ -288,10 +289,9 @@ def _case(basis, lam, eps, weak_shape, ladder="ladder", case_cpu=CASE_CPU, guess
         weak_shape.update(structure(g.weak_control))
     sol = g.solution
     status = "converged" if g.success else "not converged"
-    if g.gain is None:
-        status = "no equal-cost comparison"
     row.update(
         status=status, reason="" if g.success else g.message, dimension=g.dimension,
+        comparison=g.gain is not None,
         V_eps2=g.mean_V / eps**2, P2_star=g.weak_P2,
         weak_V_eps2=(None if g.weak_mean_V_at_cost is None
                      else g.weak_mean_V_at_cost / eps**2),

@@ -10,6 +10,19 @@ SHOWN_EPS = (0.05, 0.2, 0.5, 1.0, 1.4, 2.0, 2.8, 4.0, 5.6, 8.0, 11.3, 16.0, 22.6
              64.0)
 
 
+#: what a failed rung's reason (the exception the optimiser raised) means, in the page's words
+FAILURES = (
+    ("DensityCollapseError", "the density reaches the solver's floor ($\\rho/\\tilde\\rho \\le "
+     "10^{-6}$) at every start"),
+    ("DensityBlowUpError", "the density reaches the solver's ceiling ($10^6$) at every start"),
+    ("PeriodicStateError", "no resolved periodic state of any start (the resolution levels do "
+     "not agree to the tolerance)"),
+    ("no admissible point", "no admissible point: every trial point of the optimiser is "
+     "rejected"),
+    ("SolverError", "no periodic state of any start (Newton's method fails)"),
+)
+
+
 def eps_str(e):
     """An eps of the ladder: two significant digits, three from 10 on (11.3)."""
     return sig(e, 3) if e >= 10 else sig(e, 2)
@@ -36,7 +49,9 @@ def values(data):
 
     def vcell(x, e):
         r = cell.get((x, e))
-        return "–" if r is None else f"{sig(r.V_eps2, 4)} ({pct(r.gain - 1, 2)})"
+        if r is None:
+            return "–"
+        return sig(r.V_eps2, 4) + ("" if _missing(r.gain) else f" ({pct(r.gain - 1, 2)})")
 
     v_rows = [[r"$P_2^*$"] + [sig(star[x], 4) for x in lams]]
     v_rows += [[eps_str(e)] + [vcell(x, e) for x in lams] for e in eps_rows]
@@ -141,6 +156,7 @@ def values(data):
         zero_range=_span([e["zero_v"] for e in ends]),
         eps_all_top=eps_str(top_eps), all_top=all_top, cpu_stops=cpu_stops,
         other_stops=other_stops, not_computed=not_computed, case_cpu=sig(case_cpu, 3) if case_cpu else None,
+        bisections=params.get("bisections", "–"),
         ladder_top=sig(ladder_top, 2),
         rho_top_lo=sig(top_rows.rho_min.min(), 2),
         rho_top_hi=sig(top_rows.rho_max.max(), 2),
@@ -240,8 +256,14 @@ def _end(r, case_cpu):
         return f"one optimum over {sig(case_cpu, 3)} s of CPU at {e}"
     if r.stop == "not computed":
         return f"the run stopped after {e}"
-    reason = "" if _missing(r.stop_reason) else str(r.stop_reason).split(":")[0]
-    return f"{r.stop} at {e}" + (f" ({reason})" if reason else "")
+    reason = "" if _missing(r.stop_reason) else str(r.stop_reason)
+    kind = next((text for name, text in FAILURES if name in reason), None)
+    if kind is None:
+        kind = r.stop + (f" ({reason.split(':')[0]})" if reason else "")
+    bracket = ("" if _missing(r.failed_eps) else
+               f"; the largest admissible $\\epsilon$ between {eps_str(r.largest_eps)} and "
+               f"{eps_str(r.failed_eps)}")
+    return f"{kind} at {e}{bracket}"
 
 
 def _density_range(row):
