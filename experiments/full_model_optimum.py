@@ -22,8 +22,10 @@ the edges within which half of the amplitude <f1^2 + u1^2> lies; over ``|kappa|^
 theory's layer), the chemical share of the amplitude and of the full-model cost, and the signed
 travelling fractions of s1 and u1 (of their Fourier projections, L = 64).
 ``start`` says which start the optimum came from ("guess" or "weak") and ``guess_V_eps2``
-the rescaled guess's ``<V>/eps^2``; ``comparison`` is False where no multiple of the continuum
-optimum has a periodic state there (no ``gain``: the optimum stands, and the ladder goes on).  ``full_model_optimum_summary.csv``:
+the rescaled guess's ``<V>/eps^2``; ``gain`` is missing where it means nothing: where no multiple of the
+continuum optimum has a periodic state there (``weak_V_eps2`` missing too) and where the
+rescaled continuum optimum does not move forward (``weak_V_eps2 <= 0``; :func:`gains`); the
+optimum stands either way, and the ladder goes on.  ``full_model_optimum_summary.csv``:
 per eps the growth exponent of ``V_eps2`` in lambda (least squares over lambda = 1e4 .. 1e6,
 and between neighbours) against P2*'s; per lambda the eps at which the gain reaches 1 % and
 10 % (log-linear interpolation on the ladder), the largest eps with an optimum and the
@@ -291,7 +293,6 @@ def _case(basis, lam, eps, weak_shape, ladder="ladder", case_cpu=CASE_CPU, guess
     status = "converged" if g.success else "not converged"
     row.update(
         status=status, reason="" if g.success else g.message, dimension=g.dimension,
-        comparison=g.gain is not None,
         V_eps2=g.mean_V / eps**2, P2_star=g.weak_P2,
         weak_V_eps2=(None if g.weak_mean_V_at_cost is None
                      else g.weak_mean_V_at_cost / eps**2),
@@ -317,6 +318,14 @@ def _case(basis, lam, eps, weak_shape, ladder="ladder", case_cpu=CASE_CPU, guess
           f"{g.iterations} iterations from the {g.started_from} start, "
           f"{row['cpu_s']:.1f} s CPU", flush=True)
     return row, g
+
+
+def gains(table):
+    """The table with ``gain`` kept where the rescaled continuum optimum moves forward
+    (``weak_V_eps2 > 0``) and missing elsewhere: the rule of
+    :attr:`gaitsearch.full_model.FullModelGait.gain`, for the rows of a checkpoint too."""
+    weak = pd.to_numeric(table.weak_V_eps2, errors="coerce")
+    return table.assign(gain=pd.to_numeric(table.gain, errors="coerce").where(weak > 0))
 
 
 def summary(table, ladder_top=None):
@@ -426,8 +435,8 @@ def plot(table, path):
         ax.semilogx(g.eps, g.gain, "o-", ms=3, label=rf"$\lambda = {_power(lam)}$")
     for q in GAINS:
         ax.axhline(1 + q, color="0.6", lw=0.6, ls=":")
-    ax.set(xlabel=r"$\varepsilon$", ylabel="gain over the rescaled weak optimum",
-           title="gain at equal full-model cost")
+    ax.set(xlabel=r"$\varepsilon$", yscale="log", title="gain at equal full-model cost",
+           ylabel="gain over the rescaled weak optimum (where it moves forward)")
     ax.legend(fontsize=8)
     ax = axes[2]
     for i, (lam, g) in enumerate(ok.groupby("lam")):
@@ -490,7 +499,7 @@ def main(argv=None):
     table = pd.DataFrame(rows).sort_values(["lam", "eps"]).reset_index(drop=True)
     controls = {f"{r.lam:g} {r.eps:g}": json.loads(r.control) for r in table.itertuples()
                 if isinstance(r.control, str)}
-    table = table.drop(columns="control")
+    table = gains(table.drop(columns="control"))
     summ = summary(table, ladder_top=max(ladder))
     OUT.mkdir(exist_ok=True)
     params = dict(level=level, lams=[j[0] for j in jobs], eps=list(jobs[0][1]), cost=COST,

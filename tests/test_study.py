@@ -181,6 +181,26 @@ def test_full_model_optimum_summary():
     assert thr["eps_gain_0.1"].isna().all() and thr.largest_eps[1e6] == 4.0
 
 
+def test_full_model_optimum_gain_only_where_the_rescaled_weak_optimum_moves_forward():
+    """The table's gain is kept where the rescaled continuum optimum moves forward and
+    missing where it moves backwards (a ratio to a negative speed, here -50, means nothing)
+    or has no state; FullModelGait.gain follows the same rule."""
+    import dataclasses
+
+    from gaitsearch.full_model import FullModelGait
+
+    study = load("full_model_optimum")
+    t = pd.DataFrame(dict(V_eps2=[0.3, 0.02, 0.1], weak_V_eps2=[0.1, -0.0004, None],
+                          gain=[3.0, -50.0, None]))
+    got = study.gains(t).gain
+    assert got[0] == 3.0 and got[1:].isna().all()
+    names = [f.name for f in dataclasses.fields(FullModelGait)]
+    g = FullModelGait(**{n: None for n in names})
+    assert dataclasses.replace(g, mean_V=0.6, weak_mean_V_at_cost=0.2).gain == pytest.approx(3.0)
+    assert dataclasses.replace(g, mean_V=0.6, weak_mean_V_at_cost=-0.2).gain is None
+    assert dataclasses.replace(g, mean_V=0.6, weak_mean_V_at_cost=None).gain is None
+
+
 def test_full_model_optimum_density_range_between_the_grid_points():
     """The density's extremes from the solution's interpolant: for rho - 1 = a cos(omega t -
     theta) (1 - 4 y^2), a single harmonic (its trigonometric interpolant is exact) times a

@@ -2,8 +2,9 @@
 from __future__ import annotations
 
 import numpy as np
+import pandas as pd
 
-from _lib import lam, pct, sci, sig, table
+from _lib import lam, pct, sci, sig, table, tex
 
 PAGE = "results/full-model-optimum.md"
 SHOWN_EPS = (0.05, 0.2, 0.5, 1.0, 1.4, 2.0, 2.8, 4.0, 5.6, 8.0, 11.3, 16.0, 22.6, 32.0, 45.3,
@@ -117,7 +118,16 @@ def values(data):
     weak_none = g6[g6.weak_cost.isna()]
     ratio = ok[ok.eps == 1.0].set_index("lam")
     at1 = growth[growth.eps == 1.0]
+    back = ok[pd.to_numeric(ok.weak_V_eps2, errors="coerce") <= 0].sort_values("eps")
+    backwards = [rf"$\lambda = {tex_lam(x)}$ from $\epsilon = {eps_str(g.eps.iloc[0])}$ "
+                 rf"(there ${tex(sci(g.weak_V_eps2.iloc[0], 2))}$)"
+                 for x, g in back.groupby("lam")]
+    no_weak = ok[ok.weak_V_eps2.isna()]
     return dict(
+        backwards=_and(backwards) if backwards else "",
+        no_weak=_and([rf"$\lambda = {tex_lam(x)}$ at $\epsilon = "
+                      rf"{', '.join(eps_str(e) for e in g.eps)}$"
+                      for x, g in no_weak.groupby("lam")]) if len(no_weak) else "",
         figure=data.figure("full_model_optimum"),
         v_table=table([r"$\epsilon$ \ $\lambda$"] + [lam(x) for x in lams], v_rows),
         growth_table=table([r"$\epsilon$", r"exponent, $10^4 \ldots 10^6$"]

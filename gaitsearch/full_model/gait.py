@@ -118,7 +118,8 @@ class FullModelGait:
     @property
     def gain(self) -> Optional[float]:
         """``mean_V / weak_mean_V_at_cost``: the gain over the weak optimum at equal cost
-        (None where the rescaled weak optimum leaves the density range)."""
-        if self.weak_mean_V_at_cost is None:
+        (None where the rescaled weak optimum leaves the density range, and where it does not
+        move forward, ``weak_mean_V_at_cost <= 0``: a ratio to it means nothing there)."""
+        if self.weak_mean_V_at_cost is None or self.weak_mean_V_at_cost <= 0:
             return None
         return self.mean_V / self.weak_mean_V_at_cost
