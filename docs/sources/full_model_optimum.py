@@ -205,14 +205,14 @@ def _d50_exponents(ok):
         if len(g) == 3:
             q[float(e)] = float(np.polyfit(np.log(g.lam), np.log(g.d50), 1)[0])
     if not q:
-        return dict(d50_q_list="–", d50_q_best="–", d50_q_top=-0.5)
+        return dict(d50_q_list="–", d50_q_best="–", d50_q_top=-0.5, d50_q_range="–")
     top = max(q)
     shown = [e for e in (0.05, 1.0, 4.0, 8.0, 16.0) if e in q and e < top] + [top]
     best = min(q, key=lambda e: abs(q[e] + 0.5))
     return dict(
         d50_q_list=", ".join(f"{sig(q[e], 2)} at $\\epsilon = {eps_str(e)}$" for e in shown),
         d50_q_best=f"$\\epsilon = {eps_str(best)}$ ($q = {sig(q[best], 2)}$)",
-        d50_q_top=q[top])
+        d50_q_top=q[top], d50_q_range=_span(list(q.values())))
 
 
 def _travel(g, x):
