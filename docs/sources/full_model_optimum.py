@@ -1,6 +1,8 @@
 """The full model's own optimum in the edge-resolving space, lambda = 1e2 .. 1e6."""
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pandas as pd
 
@@ -125,6 +127,9 @@ def values(data):
     no_weak = ok[ok.weak_V_eps2.isna()]
     return dict(
         backwards=_and(backwards) if backwards else "",
+        rho_low=(lambda r: rf"{sig(r.rho_min, 2)} of $\tilde\rho$, at $\lambda = "
+                 rf"{tex_lam(r.lam)}$, $\epsilon = {eps_str(r.eps)}$")(
+            ok.loc[ok.rho_min.idxmin()]),
         no_weak=_and([rf"$\lambda = {tex_lam(x)}$ at $\epsilon = "
                       rf"{', '.join(eps_str(e) for e in g.eps)}$"
                       for x, g in no_weak.groupby("lam")]) if len(no_weak) else "",
@@ -263,7 +268,8 @@ def _end(r, case_cpu):
     if r.stop == "ladder top":
         return f"nothing: an optimum at the ladder's last $\\epsilon$ ({e})"
     if r.stop == "CPU limit":
-        return f"one optimum over {sig(case_cpu, 3)} s of CPU at {e}"
+        m = re.search(r"more than ([0-9.]+) s", "" if _missing(r.stop_reason) else r.stop_reason)
+        return f"one optimum over {m.group(1) if m else sig(case_cpu, 3)} s of CPU at {e}"
     if r.stop == "not computed":
         return f"the run stopped after {e}"
     reason = "" if _missing(r.stop_reason) else str(r.stop_reason)
