@@ -19,7 +19,8 @@ Usage::
 
     python benchmarks/soak_sweep.py [--trials 30] [--seed 0]
 
-Prints one line per trial and a summary; exit status 1 if any count above is not zero.
+Prints one line per trial and a summary; exit status 1 if any count above is not zero.  A
+developer's check, not a benchmark: it writes no table, and no page quotes its counts.
 """
 from __future__ import annotations
 

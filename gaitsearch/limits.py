@@ -22,7 +22,13 @@ from gaitsearch.controls.waves import (  # noqa: F401  (re-exported)
     THETA_TRAVELLING, block, theta, theta_of_block)
 
 P2_slow_turnover = 1.0 / (4.0 * math.pi)
+"""``1/(4 pi)``: P2 of the optimum as lambda -> 0, the travelling wave of eq. (39)
+(docs/paper-notes.md, note 1)."""
 P2_fast_turnover = 1.0 / (1.0 / math.pi + 12.0 * math.pi - 4.0 * math.sqrt(1.0 + 8.0 * math.pi**2))
+"""``1/(1/pi + 12 pi - 4 sqrt(1 + 8 pi^2))`` = 0.444447: P2 of the 8-coefficient ansatz's
+optimum as lambda -> infinity, the standing wave of eq. (47) times sqrt(2) (docs/paper-notes.md,
+note 2): the ansatz's plateau, not the optimum over every admissible control (which grows like
+lambda^(1/4): :mod:`gaitsearch.asymptotics`)."""
 
 
 def travelling_wave(basis: Basis | None = None, phase: float = 0.0) -> Control:

@@ -99,3 +99,109 @@ def test_readme_is_a_front_door():
     assert "python -m pip install -e '.[test,dask]' && python -m pytest -q" in text
     for banned in ("PAPER-NOTES", "API.md", "issue ", "load average", "session"):
         assert banned not in text, banned
+
+
+REFERENCE = DOCS / "reference"
+DIRECTIVE = re.compile(r"^::: (\S+)\n((?:    .*\n)*)", re.M)
+
+
+def _constants_with_docstrings():
+    """``(name, repr(value))`` of the constants assigned at the top of a module of the package
+    with a docstring right after them (what mkdocstrings shows of a constant)."""
+    import ast
+    import importlib
+
+    found = set()
+    for path in sorted((ROOT / "gaitsearch").rglob("*.py")):
+        body = ast.parse(path.read_text()).body
+        names = [node.targets[0].id for node, after in zip(body, body[1:])
+                 if isinstance(node, ast.Assign) and len(node.targets) == 1
+                 and isinstance(node.targets[0], ast.Name) and isinstance(after, ast.Expr)
+                 and isinstance(after.value, ast.Constant) and isinstance(after.value.value, str)]
+        if names:
+            parts = path.relative_to(ROOT).with_suffix("").parts
+            module = importlib.import_module(".".join(parts[:-1] if parts[-1] == "__init__"
+                                                      else parts))
+            found |= {(n, repr(getattr(module, n))) for n in names}
+    return found
+
+
+def _documented_module(name, options, with_docstrings):
+    """What one ``::: name`` block of the API reference shows: the objects (classes, functions,
+    modules) with a docstring, and the constants ``(name, value)`` with one, as mkdocstrings
+    renders them (a ``members`` list filters them, ``members: false`` shows the module's
+    docstring alone)."""
+    import importlib
+    import inspect
+
+    module = importlib.import_module(name)
+    shown = {id(module)}
+    listed = re.search(r"members: (.*)", options)
+    if listed and listed.group(1).strip() == "false":
+        return shown, set()
+    wanted = None if not listed else {m.strip() for m in listed.group(1).strip("[] ").split(",")}
+    names = set(getattr(module, "__all__", ())) | {
+        n for n, o in vars(module).items()
+        if getattr(o, "__module__", None) == name and not n.startswith("_")} | {
+        n for n, _ in with_docstrings if n in vars(module)}
+    constants = set()
+    for n in names if wanted is None else names & wanted:
+        obj = getattr(module, n)
+        if inspect.ismodule(obj) or inspect.isclass(obj) or callable(obj):
+            if obj.__doc__:
+                shown.add(id(obj))
+        elif (n, repr(obj)) in with_docstrings:
+            constants.add((n, repr(obj)))
+    return shown, constants
+
+
+def test_every_public_name_has_an_api_reference_entry():
+    """Every name of ``gaitsearch.__all__``, ``gaitsearch.full_model.__all__`` and the closed-form
+    limits is shown by a ``:::`` block of docs/reference/ (with its docstring: constants too)."""
+    import inspect
+
+    import gaitsearch
+    import gaitsearch.full_model
+    import gaitsearch.limits
+
+    with_docstrings = _constants_with_docstrings()
+    shown, constants = set(), set()
+    for page in sorted(REFERENCE.glob("*.md")):
+        for name, options in DIRECTIVE.findall(page.read_text()):
+            objects, values = (_documented_module(name, options, with_docstrings)
+                               if _is_module(name) else (_object_of(name), set()))
+            shown |= objects
+            constants |= values
+    missing = []
+    limits = ["P2_slow_turnover", "P2_fast_turnover", "travelling_wave", "standing_wave"]
+    for package, public in ((gaitsearch, gaitsearch.__all__),
+                            (gaitsearch.full_model, gaitsearch.full_model.__all__),
+                            (gaitsearch.limits, limits)):
+        for n in public:
+            obj = getattr(package, n)
+            if inspect.ismodule(obj) or inspect.isclass(obj) or callable(obj):
+                ok = id(obj) in shown
+            else:
+                ok = (n, repr(obj)) in constants
+            if not ok:
+                missing.append(f"{package.__name__}.{n}")
+    assert not missing, f"no API-reference entry (docs/reference/*.md) for {missing}"
+
+
+def _is_module(name):
+    import importlib
+
+    try:
+        importlib.import_module(name)
+    except ImportError:
+        return False
+    return True
+
+
+def _object_of(name):
+    """The object a ``::: package.module.object`` block shows (itself, with its docstring)."""
+    import importlib
+
+    module, _, attr = name.rpartition(".")
+    obj = getattr(importlib.import_module(module), attr)
+    return {id(obj)} if obj.__doc__ else set()

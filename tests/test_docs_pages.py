@@ -72,10 +72,10 @@ def test_the_readme_set_up_times_are_read_from_the_set_up_table(generate, tmp_pa
     data = tmp_path / "data"
     shutil.copytree(ROOT / "data", data)
     table = pd.read_csv(data / "bench_setup.csv")
-    table.loc[table.what.str.startswith("main job, first run"), "wall_seconds"] = 600.0
+    table.loc[table.what.str.startswith("main job, first run"), "cpu_seconds"] = 600.4
     table.to_csv(data / "bench_setup.csv", index=False)
     assert sorted(generate.stale(data)) == ["README.md", "docs/performance.md"]
     readme = generate.pages(data)[ROOT / "README.md"]
-    assert "takes about 10 minutes the first time" in readme
+    assert "takes 600 s of CPU time the first time" in readme
     assert readme.count("<!-- BEGIN generated: answer -->") == 1
     assert readme.count("<!-- BEGIN generated: setup -->") == 1

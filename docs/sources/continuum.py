@@ -112,6 +112,8 @@ def values(data):
         theta_001=sig(crossing(pos.lam, pos.theta_s, 0.01, log_y=True), 3),
         travel_09=lam(crossing(pos.lam, pos.travelling_s, 0.9)),
         travel_01=lam(crossing(pos.lam, pos.travelling_s, 0.1)),
+        travel_decades=sig(np.log10(crossing(pos.lam, pos.travelling_s, 0.1)
+                                    / crossing(pos.lam, pos.travelling_s, 0.9)), 2),
         fourier_theta=", ".join(f"{sig(r.theta_below_001_lambda, 4)} (L = {r.L})"
                                 for r in data("study_bases_transitions").itertuples()),
         ansatz_theta_001=sig(data.value("TWtoSWtransition_summary",
@@ -119,6 +121,7 @@ def values(data):
         theta_rise=sci(max(theta_rise, 0.0), 1), travel_rise=sci(max(travel_rise, 0.0), 1),
         biggest_step=sig(steps[i], 2),
         step_from=lam(pos.lam.iloc[i]), step_to=lam(pos.lam.iloc[i + 1]),
+        step_decades=sig(np.log10(pos.lam.iloc[i + 1] / pos.lam.iloc[i]), 2),
         crossover_table=table([r"$\lambda$", r"$\theta$ of $s_1$", r"travelling fraction of $s_1$",
                                r"$C_{2,\mathrm{mech}}$", r"$C_{2,\mathrm{chem}}$",
                                r"seam jump of $u_1$"], crossover_rows),

@@ -1,5 +1,7 @@
 """The README's sentence on how long the two set-up commands take (its "setup" block), read
-from data/bench_setup.csv (``benchmarks/bench_setup.py``)."""
+from data/bench_setup.csv (``benchmarks/bench_setup.py``): their CPU time, the commands' own
+work (the wall time, which on a shared machine also measures the other work there, is on the
+Performance page)."""
 from __future__ import annotations
 
 PAGE = "README.md"
@@ -19,7 +21,6 @@ def values(data):
     first = d.loc["main job, first run (kernels compiled)"]
     again = d.loc["main job, second run (kernels cached)"]
     suite = d.loc["test suite"]
-    return dict(first_wall=minutes(first.wall_seconds), first_cpu=round(first.cpu_seconds),
-                again_wall=minutes(again.wall_seconds), again_cpu=round(again.cpu_seconds),
+    return dict(first_cpu=round(first.cpu_seconds), again_cpu=round(again.cpu_seconds),
                 suite_cpu=minutes(suite.cpu_seconds),
                 cores=data.meta("bench_setup")["params"]["cpu_count"])

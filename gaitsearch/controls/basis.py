@@ -25,6 +25,8 @@ from gaitsearch import memory
 from gaitsearch.checks import integer, positive_number
 
 OMEGA_PAPER = 4.0 * math.pi**2
+"""The paper's frequency omega = 4 pi^2 (the time factor of section IX; at lambda = 0 the
+travelling wave's, docs/paper-notes.md, note 1): the default of every basis and optimum."""
 FIELDS = ("s", "u")
 TRIG = ("cos", "sin")
 

@@ -56,6 +56,9 @@ from gaitsearch.kernel_cache import note_first_compile
 from gaitsearch.weak.segment.control import SegmentControl
 
 DEFAULT_TOL = 1e-4
+"""The default ``tol`` of :func:`periodic_state`: two resolution levels agree to it; its true
+errors against the independent reference are on the Performance page
+(``benchmarks/bench_full_model_reference.py``)."""
 MAX_LEVELS = 8
 CONTINUATION = (0.25, 0.5, 1.0)
 STEPS_FROM_START = 4
