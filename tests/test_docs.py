@@ -205,3 +205,21 @@ def _object_of(name):
     module, _, attr = name.rpartition(".")
     obj = getattr(importlib.import_module(module), attr)
     return {id(obj)} if obj.__doc__ else set()
+
+
+HTML_TAGS = {"a", "b", "br", "code", "details", "div", "em", "figcaption", "figure", "hr", "i",
+             "img", "li", "ol", "p", "pre", "small", "source", "span", "strong", "sub",
+             "summary", "sup", "table", "td", "th", "tr", "ul", "video"}
+
+
+def test_no_text_of_the_docs_reads_as_an_html_tag():
+    """Outside code and math, ``<V>`` or ``<int dy/r>`` in a page is an unknown HTML tag to the
+    browser, which shows nothing of it: the means are written $\\langle V\\rangle$."""
+    found = []
+    for path in sorted(DOCS.rglob("*.md")) + [ROOT / "README.md"]:
+        text = re.sub(r"```.*?```|`[^`\n]*`|\$\$.*?\$\$|\$[^$\n]*\$|<!--.*?-->", "",
+                      path.read_text(), flags=re.S)
+        found += [f"{path.relative_to(ROOT)}: {m.group(0)}"
+                  for m in re.finditer(r"</?([A-Za-z][^\s>/]*)[^>\n]*>", text)
+                  if m.group(1).lower() not in HTML_TAGS]
+    assert not found, found

@@ -27,6 +27,7 @@ class Benchmark:
     command: str
     what: str                                    # one or two sentences: what is timed, how
     rows: Callable[[pd.DataFrame], tuple[list, list]]   # DataFrame -> (header, rows)
+    figure: str | None = None                    # data/<figure>.png drawn from the table
 
 
 def us(seconds) -> str:
@@ -195,14 +196,14 @@ def full_model_reference_rows(d):
                     secs(default.cpu_s), sci(default.error, 2), sci(default.error_estimate, 2),
                     sci(default.cost_error, 2), f"{secs(finest.cpu_s)} ({finest.setting})",
                     sci(finest.truth_gap, 2)])
-    return (["gait", "lambda", "default grid (Nt x degree)", "CPU time", "error in <V>",
+    return (["gait", "lambda", "default grid (Nt x degree)", "CPU time", "error in $\\langle V\\rangle$",
              "error estimate", "error in the cost", "reference's finest run",
              "its distance to the solver's truth"], out)
 
 
 def full_model_gradient_rows(d):
     return (["gait", "lambda", "tol", "grid (Nt x degree)", "one solve on that grid",
-             "the `tol` solve", "gradient (<V> and cost)", "gradient / solve",
+             "the `tol` solve", "gradient ($\\langle V\\rangle$ and cost)", "gradient / solve",
              "adjoint GMRES iterations"],
             [[r.gait, lam(r.lam), sci(r.tol, 1), f"{r.Nt} x {r.degree}", secs(r.solve_s),
               secs(r.tol_solve_s), secs(r.gradient_s), sig(r.gradient_over_solve, 2),
@@ -218,7 +219,7 @@ def full_model_amplitude_rows(d):
                     f"{sig(r.rho_min, 2)} .. {sig(r.rho_max, 3)}", sig(r.V_over_eps2, 6)])
     return (["tol", "eps", "preconditioner", "CPU time",
              "Newton / GMRES iterations / factorisations", "levels",
-             "grid (Nt x degree, elements)", "density range", "<V>/eps^2"], out)
+             "grid (Nt x degree, elements)", "density range", "$\\langle V\\rangle/\\epsilon^2$"], out)
 
 
 def full_model_optimum_rows(d):
@@ -356,8 +357,9 @@ BENCHMARKS = [
               "Time per evaluation and error in P2 against the exact value, at the largest "
               "lambda of the table: the spectral evaluator, the finite-difference grid at "
               "1024 x 1024, its tolerance mode at 1e-6, and a method-of-lines baseline "
-              "(scipy `solve_ivp`, BDF).  The full table has every grid and tolerance.",
-              fd_rows),
+              "(scipy `solve_ivp`, BDF).  The full table has every grid and tolerance; the "
+              "figure draws it.",
+              fd_rows, figure="bench_fd"),
     Benchmark("bench_search", "Search throughput", "GAITSEARCH_RESOLUTION=full python benchmarks/bench_search.py",
               "Controls evaluated per second on each path of `gs.random_search` (best wall time of "
               "repeated calls), and the time of whole searches of 10,000 evaluations.", search_rows),
@@ -412,7 +414,7 @@ BENCHMARKS = [
               "Full model: the spectral-element solver against its independent reference",
               "python benchmarks/bench_full_model_reference.py",
               "CPU time (one core, best of 3; the reference best of 2, alternated) to reach each "
-              "target relative error in <V> and in the cost at eps = 0.5: the spectral-element "
+              "target relative error in $\\langle V\\rangle$ and in the cost at eps = 0.5: the spectral-element "
               "periodic state (`gaitsearch.full_model.periodic`) on the cheapest fixed grid "
               "that reaches it, the same called with `tol` equal to the target, and the "
               "independent reference of `tests/full_model_reference.py` (Chebyshev collocation "
@@ -422,12 +424,12 @@ BENCHMARKS = [
     Benchmark("bench_full_model_reference", "Full model: the default tolerance and the truth",
               "python benchmarks/bench_full_model_reference.py",
               "For each gait, the solver at its default `tol` = 1e-4 (its grid, CPU time, true "
-              "errors in <V> and the cost, and the error estimate it returns), and the "
+              "errors in $\\langle V\\rangle$ and the cost, and the error estimate it returns), and the "
               "reference's finest run with its distance to the solver's degree-20 truth.  The "
               "full table has every rung of the three ladders.", full_model_reference_rows),
     Benchmark("bench_full_model_reference_gradient", "Full model: the adjoint gradient",
               "python benchmarks/bench_full_model_reference.py",
-              "CPU time (best of 5) of the adjoint gradient of <V> and of the cost "
+              "CPU time (best of 5) of the adjoint gradient of $\\langle V\\rangle$ and of the cost "
               "(`solution_gradient`, two linear solves) against one Newton solve of the periodic "
               "state on the same grid from rest and against the tolerance-driven solve.",
               full_model_gradient_rows),
@@ -545,7 +547,8 @@ def values(data):
         header, rows = b.rows(d)
         sections.append(dict(title=b.title, anchor=slugify(b.title, "-"), table_name=b.table, command=b.command, what=b.what,
                              machine=machine(meta), commit=meta.get("commit", "")[:12],
-                             written=meta.get("written", "")[:10], table=table(header, rows)))
+                             written=meta.get("written", "")[:10], table=table(header, rows),
+                             figure=data.figure(b.figure) if b.figure else None))
     record = json.loads((data.folder / "reproduce.json").read_text())
     data.read.add("reproduce.json")
     scripts = sorted(record["scripts"], key=lambda s: -s.get("cpu_seconds", s["seconds"]))

@@ -111,7 +111,7 @@ def values(data):
                  "an independent Chebyshev-collocation solver with scipy Radau "
                  "(`tests/full_model_reference.py`)",
                  f"{len(default)} gaits, lambda = 0 to {lam(default.lam.max())}, eps = 0.5",
-                 f"error in <V> at most {sci(default.error.max(), 2)}, in the cost at most "
+                 f"error in $\\langle V\\rangle$ at most {sci(default.error.max(), 2)}, in the cost at most "
                  f"{sci(default.cost_error.max(), 2)}", "1e-4",
                  "`test_full_model_periodic.py::test_agrees_with_the_independent_reference`, "
                  "`test_full_model_reference.py`"])
@@ -122,11 +122,13 @@ def values(data):
                  "`test_full_model.py::test_travelling_wave_at_lam0_tends_to_P2`, "
                  "`test_full_model_continuum.py::test_eps_limit_is_the_continuum_P2_with_a_"
                  "second_order_correction`"])
-    rows.append(["full model at tiny turnover", "lambda = 0 times the derived mass <int dy / "
-                 "r0>; the slope of <V> in lambda from the independent reference at lambda = "
-                 "1e-5", "travelling wave, lambda = 1e-14, 1e-11, 1e-8, eps = 0.5",
-                 "density within 1e-15 + 10 lambda, <V> - <V>(0) within 1e-3 of lambda times "
-                 "the slope", "", "`test_full_model_periodic.py::test_tiny_turnover_tends_to_"
+    rows.append(["full model at tiny turnover",
+                 "lambda = 0 times the derived mass $\\langle\\int dy/r_0\\rangle$; the slope of "
+                 "$\\langle V\\rangle$ in lambda from the independent reference at lambda = 1e-5",
+                 "travelling wave, lambda = 1e-14, 1e-11, 1e-8, eps = 0.5",
+                 "density within 1e-15 + 10 lambda, $\\langle V\\rangle - \\langle V\\rangle(0)$ "
+                 "within 1e-3 of lambda times the slope", "",
+                 "`test_full_model_periodic.py::test_tiny_turnover_tends_to_"
                  "lambda_zero_with_its_derived_limit_and_slope`"])
     fo = data("full_model_optimum_reference")
     rows.append(["full model on its own optima (edge-layer gaits)",
@@ -136,7 +138,7 @@ def values(data):
                                                                  sci(fo.ref_rtol.iloc[0], 1)),
                  f"{len(fo)} optima, lambda = {lam(fo.lam.min())} to {lam(fo.lam.max())}, "
                  f"eps = {sig(fo.eps.min(), 2)} to {sig(fo.eps.max(), 2)}",
-                 f"<V> within {sci(fo.V_rel_diff.abs().max(), 2)}, cost within "
+                 f"$\\langle V\\rangle$ within {sci(fo.V_rel_diff.abs().max(), 2)}, cost within "
                  f"{sci(fo.cost_rel_diff.abs().max(), 2)}",
                  "1e-4 (the default tolerance) and each optimum's error estimate",
                  "`test_full_model_reference.py::"
@@ -158,7 +160,7 @@ def values(data):
                              for x, e in ca[["lam", "eps"]].drop_duplicates().itertuples(
                                  index=False))
                  + ", tol = " + " and ".join(sci(t, 1) for t in sorted(set(ca.tol))[::-1]),
-                 f"<V> within {sci(ca.error_V.max(), 2)}, cost within "
+                 f"$\\langle V\\rangle$ within {sci(ca.error_V.max(), 2)}, cost within "
                  f"{sci(ca.error_cost.max(), 2)} (the reference's own change from degree "
                  f"{int(ca.reference_n.iloc[0]) - 2}: up to {sci(ca.reference_change.max(), 2)}"
                  f"); at most {sig((err / ca.error_estimate).max(), 2)} times the error "
@@ -180,7 +182,7 @@ def values(data):
                                                 "central differences of the periodic state"),
                  f"a control of {int(grad.coefficients.max())} coefficients at lambda = "
                  + ", ".join(lam(x) for x in grad.lam),
-                 f"<V>: {sci(grad.error_V.max(), 2)}, cost: {sci(grad.error_cost.max(), 2)} of "
+                 f"$\\langle V\\rangle$: {sci(grad.error_V.max(), 2)}, cost: {sci(grad.error_cost.max(), 2)} of "
                  "the largest component", "1e-6 relative",
                  "`test_full_model_periodic.py::test_adjoint_gradient_matches_finite_differences`"])
     closed = [
