@@ -11,8 +11,9 @@ again: the time of ``pip install`` is not counted):
 Each is timed in wall-clock seconds and in CPU seconds of its processes (children's user and
 system time), with the machine's load average before and after; the test count is read from
 pytest's summary line.  A second run of the main job in the same clone measures it with the
-compiled kernels cached.  Run: ``python benchmarks/bench_setup.py [--skip-tests]``; writes
-``data/bench_setup.csv``.
+compiled kernels cached.  The commit measured (the clone's, which the code's commit at the end of
+the run need not be) is ``measured_commit`` in the table's metadata.  Run: ``python
+benchmarks/bench_setup.py [--skip-tests]``; writes ``data/bench_setup.csv``.
 """
 from __future__ import annotations
 
@@ -63,6 +64,8 @@ def main():
     with tempfile.TemporaryDirectory(prefix="gaitsearch-setup-") as tmp:
         clone = Path(tmp) / "clone"
         subprocess.run(["git", "clone", "-q", "--local", str(ROOT), str(clone)], check=True)
+        measured = subprocess.run(["git", "rev-parse", "HEAD"], cwd=clone, check=True,
+                                  capture_output=True, text=True).stdout.strip()
         env = {k: v for k, v in os.environ.items()
                if not k.startswith("GAITSEARCH_") and k != "NUMBA_CACHE_DIR"}
         env.update(PYTHONPATH=str(clone), MPLBACKEND="Agg",
@@ -75,6 +78,7 @@ def main():
                                              "no:cacheprovider"], clone, env))
     stamp(pd.DataFrame(rows), OUT, script=__file__,
           params={"cpu_count": os.cpu_count(), "skip_tests": args.skip_tests,
+                  "measured_commit": measured,
                   "load_1min_start": load, "load_1min_end": os.getloadavg()[0],
                   "cache": "GAITSEARCH_CACHE_DIR: a new folder"})
     print(f"wrote {OUT}")

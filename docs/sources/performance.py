@@ -546,7 +546,8 @@ def values(data):
         meta = data.meta(b.table)
         header, rows = b.rows(d)
         sections.append(dict(title=b.title, anchor=slugify(b.title, "-"), table_name=b.table, command=b.command, what=b.what,
-                             machine=machine(meta), commit=meta.get("commit", "")[:12],
+                             machine=machine(meta), commit=(meta.get("params") or {}).get("measured_commit",
+                                                                    meta.get("commit", ""))[:12],
                              written=meta.get("written", "")[:10], table=table(header, rows),
                              figure=data.figure(b.figure) if b.figure else None))
     record = json.loads((data.folder / "reproduce.json").read_text())
