@@ -67,6 +67,7 @@ nav:
       - Sweeps and the spec format: howto/sweeps.md
       - The full model: howto/full-model.md
       - Mode tables (files of controls): howto/mode-tables.md
+      - Physical units and wave measures: howto/units.md
       - Figures of your own gaits: howto/plots.md
       - Movies of the crawler: howto/movies.md
       - Reproduce the study: howto/reproduce.md

@@ -36,6 +36,9 @@ from gaitsearch.weak.segment.control import SegmentControl
 
 MODELS = ("full", "first-order")
 DISPLAY_DEGREE = 8
+"""The degree whose element nodes the frames show the density at: a display choice, enough for a
+smooth picture of an edge layer in a movie a few hundred pixels wide (the solve itself refines
+its own degree to its tolerance)."""
 
 __all__ = ["GaitFrames", "LambdaFrame", "gait_frames", "lambda_frames", "position", "MODELS"]
 
