@@ -142,4 +142,9 @@ def tex(text) -> str:
     return power if mant in ("1", "1.0") else f"{mant}\\times{power}"
 
 
-FILTERS = {"sig": sig, "sci": sci, "pct": pct, "lam": lam, "tex": tex}
+def texlist(text) -> str:
+    """A comma-separated list of formatted numbers for use inside math, each through :func:`tex`."""
+    return ", ".join(tex(part.strip()) for part in str(text).split(","))
+
+
+FILTERS = {"sig": sig, "sci": sci, "pct": pct, "lam": lam, "tex": tex, "texlist": texlist}

@@ -99,7 +99,7 @@ def values(data):
         top_lam=lam(top.lam), top_P2=sig(top.P2, 6), top_err=sci(top.P2_error, 1),
         top_ratio=sig(top.P2 / ans[-1], 3), plateau=sig(plateau, 6), slow=sig(slow, 6),
         local_exponent=sig(local_exponent, 5),
-        last_lams=f"{lam(last2.lam.iloc[0])} and {lam(last2.lam.iloc[1])}",
+        last_lams=f"{lam(last2.lam.iloc[0])}, {lam(last2.lam.iloc[1])}",
         corr_lo=lam(CORRECTION_RANGE[0]), corr_hi=lam(CORRECTION_RANGE[1]),
         corr_exponent=sig(loglog_slope(big.lam, dev), 3),
         corr_coefficient=sig(float(np.median(dev * np.sqrt(big.lam))), 3),
