@@ -54,6 +54,7 @@ def values(data):
         lead_table=table([r"$\lambda$", r"$P_2/\lambda^{1/4}$", r"$1 - P_2/(c\lambda^{1/4})$",
                           r"$C_2$", "amplitude"], lead_rows),
         lead_slope=sig(lead_slope, 3),
+        fourier_L=int(four.L.max()),
         fourier_table=table([r"$\lambda$", "L", r"$P_2/\lambda^{1/4}$", "share of the amplitude in $f_1$",
                              r"$\lvert u_1\rvert$ at the seam", r"$s_1$ alone", r"$u_1$ alone",
                              "cross term"], four_rows),

@@ -1,7 +1,7 @@
 """Finite amplitude: where the weak theory holds, and the full model at the continuum optima."""
 from __future__ import annotations
 
-from _lib import lam, sig, table
+from _lib import lam, sci, sig, table, tex
 
 PAGE = "results/full-model.md"
 
@@ -22,7 +22,10 @@ def values(data):
     pos = fl[fl.correction_coeff > 0].lam
     bounded = fl[fl.eps_max_bound == "lower"]
     solver = fl[fl.eps_max_bound == "solver"]
+    ladder = data.meta("full_model_lambda")["params"]
     return dict(
+        ladder_eps0=f"{ladder['eps0']:g}", rho_floor=tex(sci(ladder["rho_floor"], 1)),
+        rho_ceiling=tex(sci(ladder["rho_ceiling"], 1)),
         breakdown_figure=data.figure("full_model_breakdown"),
         lambda_figure=data.figure("full_model_lambda"),
         breakdown_table=table([r"$\lambda$", "certified optimum of", r"$c$ in $1 + c\epsilon^2$",
