@@ -2,12 +2,41 @@
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 
-from _lib import lam, sci, sig, table
+from _lib import lam, sci, sig, table, tex, texlist
 
 PAGE = "validation.md"
+
+NUMBER = r"[-+]?[0-9][0-9.]*(?:e[-+]?[0-9]+)?"
+MATH = [  # plain-text mathematics of the table's cells -> TeX, in this order
+    (rf"\blambda = ({NUMBER}) to ({NUMBER})",
+     lambda m: f"$\\lambda = {tex(m[1])}$ to ${tex(m[2])}$"),
+    (rf"\blambda = ({NUMBER}(?:, {NUMBER})*)", lambda m: f"$\\lambda = {texlist(m[1])}$"),
+    (rf"\beps = ({NUMBER}) to ({NUMBER})", lambda m: f"$\\epsilon = {m[1]}$ to ${m[2]}$"),
+    (rf"\beps = ({NUMBER})", lambda m: f"$\\epsilon = {m[1]}$"),
+    (r"\beps -> 0", lambda m: "$\\epsilon \\to 0$"),
+    (r"O\((eps\^2|lambda)\)", lambda m: "$O(" + m[1].replace("eps", "\\epsilon")
+     .replace("lambda", "\\lambda") + ")$"),
+    (r"(\ba = )?-1/\(8 pi\^3\)", lambda m: f"${m[1] or ''}-1/(8\\pi^3)$"),
+    (r"(P2 = )?1/\(4 pi\)", lambda m: f"${'P_2 = ' if m[1] else ''}1/(4\\pi)$"),
+    (r"\b8 pi\^2\b", lambda m: "$8\\pi^2$"),
+    (r"\bC2 = 1/2\b", lambda m: "$C_2 = 1/2$"),
+    (r"\blambda\b", lambda m: "$\\lambda$"),
+    (r"\bP2\b", lambda m: "$P_2$"),
+]
+
+
+def mathify(cell: str) -> str:
+    """A table cell with its plain-text mathematics (``lambda = 1e4``, ``eps -> 0``,
+    ``1/(4 pi)``) in TeX; code spans and math already in TeX are left as they are."""
+    for pattern, to in MATH:               # each rule on the text no rule has made math yet
+        parts = re.split(r"(`[^`]*`|\$[^$]*\$)", cell)
+        parts[::2] = [re.sub(pattern, to, part) for part in parts[::2]]
+        cell = "".join(parts)
+    return cell
 
 
 def fd_order(d, control="ansatz optimum"):
@@ -17,6 +46,12 @@ def fd_order(d, control="ansatz optimum"):
     g["n"] = g.setting.str.split("x").str[0].astype(int)
     g = g.sort_values("n")
     return float(np.log2(g.err_P2.iloc[-2] / g.err_P2.iloc[-1]))
+
+
+def _grid_range(d):
+    """The coarsest and finest finite-difference grids of the benchmark (points per side)."""
+    n = d[d.method == "fd-grid"].setting.str.split("x").str[0].astype(int)
+    return n.min(), n.max()
 
 
 def _rates(orders, method):
@@ -60,16 +95,20 @@ def values(data):
         text = getattr(r, "tolerance_text", "")
         tol = text if isinstance(text, str) and text \
             else sci(r.tolerance, 1)
+        worst = sci(r.worst_error, 2)
+        if isinstance(text, str) and text:       # a tolerance of its own: the ratio says more
+            worst += f" ({sig(r.worst_over_tolerance, 2)} of that tolerance)"
         rows.append([r.route, r.reference.replace("naive Chebyshev reference (tests/naive.py)",
                                                   "naive reference (`tests/naive.py`)"),
-                     f"{r.cases} cases", sci(r.worst_error, 2), tol,
+                     f"{r.cases} cases", worst, tol,
                      f"`{r.test.replace('tests/', '')}`"])
     fd = data("bench_fd")
     tolmode = fd[fd.method == "fd-tol"].copy()
     tolmode["tol"] = tolmode.setting.str.replace("tol=", "").astype(float)
     honest = float((tolmode.err_P2 / tolmode.tol).max())
     rows.append(["finite differences, one grid", "exact spectral evaluation (`data/bench_fd.csv`)",
-                 "grids 16 to 1024", f"observed order {sig(fd_order(fd), 3)}", "order 2",
+                 "grids {} to {}".format(*_grid_range(fd)), f"observed order {sig(fd_order(fd), 3)}",
+                 "order 2",
                  "`test_fd.py::test_second_order_in_h`, `::test_second_order_in_dt`"])
     rows.append(["finite differences, tolerance mode", "exact spectral evaluation",
                  f"{len(tolmode)} cases", f"error at most {sig(honest, 2)} of the tolerance",
@@ -90,7 +129,7 @@ def values(data):
     top = cont.iloc[-1]
     dev = abs(top.P2 / (edge.c * top.lam ** 0.25) - 1)
     rows.append(["continuum optimum (`gs.continuum_optimum`)",
-                 "the derived edge-layer constant c at lambda = 1e12",
+                 f"the derived edge-layer constant c at lambda = {lam(top.lam)}",
                  "1 case", f"{sci(dev, 2)} relative", f"its error bar {sci(top.P2_error / top.P2, 1)}",
                  "`test_continuum.py::test_large_lambda_approaches_edge_layer_constant`"])
     small = data("asymptotics_small_lambda")
@@ -235,8 +274,10 @@ def values(data):
                 continuum_min_ratio=sig(vc.estimate_over_distance.min(), 2),
                 continuum_covers=bool((vc.estimate_over_distance > 1).all()),
                 table=table(["solver or route", "independent reference", "cases", "measured error",
-                             "tolerance of the test", "test"], rows),
-                closed=table(["quantity", "closed form", "deviation"], closed),
+                             "tolerance of the test", "test"],
+                            [[mathify(c) for c in r] for r in rows]),
+                closed=table(["quantity", "closed form", "deviation"],
+                             [[mathify(c) for c in r] for r in closed]),
                 refs_meta=data.meta("validation_references"))
 
 
