@@ -99,7 +99,7 @@ def values(data):
         top_lam=lam(top.lam), top_P2=sig(top.P2, 6), top_err=sci(top.P2_error, 1),
         top_ratio=sig(top.P2 / ans[-1], 3), plateau=sig(plateau, 6), slow=sig(slow, 6),
         local_exponent=sig(local_exponent, 5),
-        last_lams=f"{lam(last2.lam.iloc[0])} and {lam(last2.lam.iloc[1])}",
+        last_lams=f"{lam(last2.lam.iloc[0])}, {lam(last2.lam.iloc[1])}",
         corr_lo=lam(CORRECTION_RANGE[0]), corr_hi=lam(CORRECTION_RANGE[1]),
         corr_exponent=sig(loglog_slope(big.lam, dev), 3),
         corr_coefficient=sig(float(np.median(dev * np.sqrt(big.lam))), 3),
@@ -112,6 +112,8 @@ def values(data):
         theta_001=sig(crossing(pos.lam, pos.theta_s, 0.01, log_y=True), 3),
         travel_09=lam(crossing(pos.lam, pos.travelling_s, 0.9)),
         travel_01=lam(crossing(pos.lam, pos.travelling_s, 0.1)),
+        travel_decades=sig(np.log10(crossing(pos.lam, pos.travelling_s, 0.1)
+                                    / crossing(pos.lam, pos.travelling_s, 0.9)), 2),
         fourier_theta=", ".join(f"{sig(r.theta_below_001_lambda, 4)} (L = {r.L})"
                                 for r in data("study_bases_transitions").itertuples()),
         ansatz_theta_001=sig(data.value("TWtoSWtransition_summary",
@@ -119,6 +121,7 @@ def values(data):
         theta_rise=sci(max(theta_rise, 0.0), 1), travel_rise=sci(max(travel_rise, 0.0), 1),
         biggest_step=sig(steps[i], 2),
         step_from=lam(pos.lam.iloc[i]), step_to=lam(pos.lam.iloc[i + 1]),
+        step_decades=sig(np.log10(pos.lam.iloc[i + 1] / pos.lam.iloc[i]), 2),
         crossover_table=table([r"$\lambda$", r"$\theta$ of $s_1$", r"travelling fraction of $s_1$",
                                r"$C_{2,\mathrm{mech}}$", r"$C_{2,\mathrm{chem}}$",
                                r"seam jump of $u_1$"], crossover_rows),

@@ -2,12 +2,41 @@
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 
-from _lib import lam, sci, sig, table
+from _lib import lam, sci, sig, table, tex, texlist
 
 PAGE = "validation.md"
+
+NUMBER = r"[-+]?[0-9][0-9.]*(?:e[-+]?[0-9]+)?"
+MATH = [  # plain-text mathematics of the table's cells -> TeX, in this order
+    (rf"\blambda = ({NUMBER}) to ({NUMBER})",
+     lambda m: f"$\\lambda = {tex(m[1])}$ to ${tex(m[2])}$"),
+    (rf"\blambda = ({NUMBER}(?:, {NUMBER})*)", lambda m: f"$\\lambda = {texlist(m[1])}$"),
+    (rf"\beps = ({NUMBER}) to ({NUMBER})", lambda m: f"$\\epsilon = {m[1]}$ to ${m[2]}$"),
+    (rf"\beps = ({NUMBER})", lambda m: f"$\\epsilon = {m[1]}$"),
+    (r"\beps -> 0", lambda m: "$\\epsilon \\to 0$"),
+    (r"O\((eps\^2|lambda)\)", lambda m: "$O(" + m[1].replace("eps", "\\epsilon")
+     .replace("lambda", "\\lambda") + ")$"),
+    (r"(\ba = )?-1/\(8 pi\^3\)", lambda m: f"${m[1] or ''}-1/(8\\pi^3)$"),
+    (r"(P2 = )?1/\(4 pi\)", lambda m: f"${'P_2 = ' if m[1] else ''}1/(4\\pi)$"),
+    (r"\b8 pi\^2\b", lambda m: "$8\\pi^2$"),
+    (r"\bC2 = 1/2\b", lambda m: "$C_2 = 1/2$"),
+    (r"\blambda\b", lambda m: "$\\lambda$"),
+    (r"\bP2\b", lambda m: "$P_2$"),
+]
+
+
+def mathify(cell: str) -> str:
+    """A table cell with its plain-text mathematics (``lambda = 1e4``, ``eps -> 0``,
+    ``1/(4 pi)``) in TeX; code spans and math already in TeX are left as they are."""
+    for pattern, to in MATH:               # each rule on the text no rule has made math yet
+        parts = re.split(r"(`[^`]*`|\$[^$]*\$)", cell)
+        parts[::2] = [re.sub(pattern, to, part) for part in parts[::2]]
+        cell = "".join(parts)
+    return cell
 
 
 def fd_order(d, control="ansatz optimum"):
@@ -17,6 +46,12 @@ def fd_order(d, control="ansatz optimum"):
     g["n"] = g.setting.str.split("x").str[0].astype(int)
     g = g.sort_values("n")
     return float(np.log2(g.err_P2.iloc[-2] / g.err_P2.iloc[-1]))
+
+
+def _grid_range(d):
+    """The coarsest and finest finite-difference grids of the benchmark (points per side)."""
+    n = d[d.method == "fd-grid"].setting.str.split("x").str[0].astype(int)
+    return n.min(), n.max()
 
 
 def _rates(orders, method):
@@ -60,16 +95,20 @@ def values(data):
         text = getattr(r, "tolerance_text", "")
         tol = text if isinstance(text, str) and text \
             else sci(r.tolerance, 1)
+        worst = sci(r.worst_error, 2)
+        if isinstance(text, str) and text:       # a tolerance of its own: the ratio says more
+            worst += f" ({sig(r.worst_over_tolerance, 2)} of that tolerance)"
         rows.append([r.route, r.reference.replace("naive Chebyshev reference (tests/naive.py)",
                                                   "naive reference (`tests/naive.py`)"),
-                     f"{r.cases} cases", sci(r.worst_error, 2), tol,
+                     f"{r.cases} cases", worst, tol,
                      f"`{r.test.replace('tests/', '')}`"])
     fd = data("bench_fd")
     tolmode = fd[fd.method == "fd-tol"].copy()
     tolmode["tol"] = tolmode.setting.str.replace("tol=", "").astype(float)
     honest = float((tolmode.err_P2 / tolmode.tol).max())
     rows.append(["finite differences, one grid", "exact spectral evaluation (`data/bench_fd.csv`)",
-                 "grids 16 to 1024", f"observed order {sig(fd_order(fd), 3)}", "order 2",
+                 "grids {} to {}".format(*_grid_range(fd)), f"observed order {sig(fd_order(fd), 3)}",
+                 "order 2",
                  "`test_fd.py::test_second_order_in_h`, `::test_second_order_in_dt`"])
     rows.append(["finite differences, tolerance mode", "exact spectral evaluation",
                  f"{len(tolmode)} cases", f"error at most {sig(honest, 2)} of the tolerance",
@@ -90,7 +129,7 @@ def values(data):
     top = cont.iloc[-1]
     dev = abs(top.P2 / (edge.c * top.lam ** 0.25) - 1)
     rows.append(["continuum optimum (`gs.continuum_optimum`)",
-                 "the derived edge-layer constant c at lambda = 1e12",
+                 f"the derived edge-layer constant c at lambda = {lam(top.lam)}",
                  "1 case", f"{sci(dev, 2)} relative", f"its error bar {sci(top.P2_error / top.P2, 1)}",
                  "`test_continuum.py::test_large_lambda_approaches_edge_layer_constant`"])
     small = data("asymptotics_small_lambda")
@@ -111,7 +150,7 @@ def values(data):
                  "an independent Chebyshev-collocation solver with scipy Radau "
                  "(`tests/full_model_reference.py`)",
                  f"{len(default)} gaits, lambda = 0 to {lam(default.lam.max())}, eps = 0.5",
-                 f"error in <V> at most {sci(default.error.max(), 2)}, in the cost at most "
+                 f"error in $\\langle V\\rangle$ at most {sci(default.error.max(), 2)}, in the cost at most "
                  f"{sci(default.cost_error.max(), 2)}", "1e-4",
                  "`test_full_model_periodic.py::test_agrees_with_the_independent_reference`, "
                  "`test_full_model_reference.py`"])
@@ -122,11 +161,13 @@ def values(data):
                  "`test_full_model.py::test_travelling_wave_at_lam0_tends_to_P2`, "
                  "`test_full_model_continuum.py::test_eps_limit_is_the_continuum_P2_with_a_"
                  "second_order_correction`"])
-    rows.append(["full model at tiny turnover", "lambda = 0 times the derived mass <int dy / "
-                 "r0>; the slope of <V> in lambda from the independent reference at lambda = "
-                 "1e-5", "travelling wave, lambda = 1e-14, 1e-11, 1e-8, eps = 0.5",
-                 "density within 1e-15 + 10 lambda, <V> - <V>(0) within 1e-3 of lambda times "
-                 "the slope", "", "`test_full_model_periodic.py::test_tiny_turnover_tends_to_"
+    rows.append(["full model at tiny turnover",
+                 "lambda = 0 times the derived mass $\\langle\\int dy/r_0\\rangle$; the slope of "
+                 "$\\langle V\\rangle$ in lambda from the independent reference at lambda = 1e-5",
+                 "travelling wave, lambda = 1e-14, 1e-11, 1e-8, eps = 0.5",
+                 "density within 1e-15 + 10 lambda, $\\langle V\\rangle - \\langle V\\rangle(0)$ "
+                 "within 1e-3 of lambda times the slope", "",
+                 "`test_full_model_periodic.py::test_tiny_turnover_tends_to_"
                  "lambda_zero_with_its_derived_limit_and_slope`"])
     fo = data("full_model_optimum_reference")
     rows.append(["full model on its own optima (edge-layer gaits)",
@@ -136,7 +177,7 @@ def values(data):
                                                                  sci(fo.ref_rtol.iloc[0], 1)),
                  f"{len(fo)} optima, lambda = {lam(fo.lam.min())} to {lam(fo.lam.max())}, "
                  f"eps = {sig(fo.eps.min(), 2)} to {sig(fo.eps.max(), 2)}",
-                 f"<V> within {sci(fo.V_rel_diff.abs().max(), 2)}, cost within "
+                 f"$\\langle V\\rangle$ within {sci(fo.V_rel_diff.abs().max(), 2)}, cost within "
                  f"{sci(fo.cost_rel_diff.abs().max(), 2)}",
                  "1e-4 (the default tolerance) and each optimum's error estimate",
                  "`test_full_model_reference.py::"
@@ -158,7 +199,7 @@ def values(data):
                              for x, e in ca[["lam", "eps"]].drop_duplicates().itertuples(
                                  index=False))
                  + ", tol = " + " and ".join(sci(t, 1) for t in sorted(set(ca.tol))[::-1]),
-                 f"<V> within {sci(ca.error_V.max(), 2)}, cost within "
+                 f"$\\langle V\\rangle$ within {sci(ca.error_V.max(), 2)}, cost within "
                  f"{sci(ca.error_cost.max(), 2)} (the reference's own change from degree "
                  f"{int(ca.reference_n.iloc[0]) - 2}: up to {sci(ca.reference_change.max(), 2)}"
                  f"); at most {sig((err / ca.error_estimate).max(), 2)} times the error "
@@ -180,7 +221,7 @@ def values(data):
                                                 "central differences of the periodic state"),
                  f"a control of {int(grad.coefficients.max())} coefficients at lambda = "
                  + ", ".join(lam(x) for x in grad.lam),
-                 f"<V>: {sci(grad.error_V.max(), 2)}, cost: {sci(grad.error_cost.max(), 2)} of "
+                 f"$\\langle V\\rangle$: {sci(grad.error_V.max(), 2)}, cost: {sci(grad.error_cost.max(), 2)} of "
                  "the largest component", "1e-6 relative",
                  "`test_full_model_periodic.py::test_adjoint_gradient_matches_finite_differences`"])
     closed = [
@@ -233,8 +274,10 @@ def values(data):
                 continuum_min_ratio=sig(vc.estimate_over_distance.min(), 2),
                 continuum_covers=bool((vc.estimate_over_distance > 1).all()),
                 table=table(["solver or route", "independent reference", "cases", "measured error",
-                             "tolerance of the test", "test"], rows),
-                closed=table(["quantity", "closed form", "deviation"], closed),
+                             "tolerance of the test", "test"],
+                            [[mathify(c) for c in r] for r in rows]),
+                closed=table(["quantity", "closed form", "deviation"],
+                             [[mathify(c) for c in r] for r in closed]),
                 refs_meta=data.meta("validation_references"))
 
 
