@@ -125,7 +125,15 @@ def values(data):
                  rf"(there ${tex(sci(g.weak_V_eps2.iloc[0], 2))}$)"
                  for x, g in back.groupby("lam")]
     no_weak = ok[ok.weak_V_eps2.isna()]
+    last = growth.sort_values("eps").tail(3)
+    drops = [rf"{sig(a.exponent - b.exponent, 2)} from $\epsilon = {eps_str(a.eps)}$ to "
+             rf"{eps_str(b.eps)}" for (_, a), (_, b) in zip(last.iloc[:-1].iterrows(),
+                                                             last.iloc[1:].iterrows())]
     return dict(
+        exp_drops="; ".join(drops) if drops else "–",
+        exp_faster=len(last) == 3 and (last.exponent.iloc[1] - last.exponent.iloc[2]
+                                       > last.exponent.iloc[0] - last.exponent.iloc[1]),
+        top_exp_ratio=pct(top.exponent / star_fit, 3) if top is not None else "–",
         backwards=_and(backwards) if backwards else "",
         rho_low=(lambda r: rf"{sig(r.rho_min, 2)} of $\tilde\rho$, at $\lambda = "
                  rf"{tex_lam(r.lam)}$, $\epsilon = {eps_str(r.eps)}$")(
