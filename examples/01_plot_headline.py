@@ -1,10 +1,10 @@
-"""The answer: the continuum optimum P2*(lambda)
+r"""The answer: the continuum optimum P2*(lambda)
 
-The best performance over every admissible control (C2 = 1/2, amplitude at most 1) against the
-paper's 8-coefficient ansatz. At slow turnover the optimum is the travelling wave,
-P2* = 1/(4 pi) + a lambda with a = -1/(8 pi^3); it dips near lambda = 14, then rises without
-bound as c lambda^(1/4), where the ansatz saturates at 0.4444. The figure is drawn from the
-committed tables in `data/` by `gaitsearch.plots.headline`.
+The best performance over every admissible control ($C_2 = 1/2$, amplitude at most 1) against
+the paper's 8-coefficient ansatz. At slow turnover the optimum is the travelling wave,
+$P_2^* = 1/(4\pi) + a\lambda$ with $a = -1/(8\pi^3)$; it dips near $\lambda = 14$, then rises
+without bound as $c\,\lambda^{1/4}$, where the ansatz saturates at $0.4444$. The figure is drawn
+from the committed tables in `data/` by `gaitsearch.plots.headline`.
 """
 from pathlib import Path
 

@@ -1,9 +1,9 @@
-"""The travelling wave of slow turnover
+r"""The travelling wave of slow turnover
 
-At lambda = 0 the optimum is the travelling wave s1 = a sin(omega t - 2 pi y) with
-a = sqrt(2)/(2 pi) and omega = 4 pi^2: cost 1/2, amplitude 1, P2 = 1/(4 pi). The maps show the
-active-stress potential over one period (the wave runs towards +y, the direction of motion)
-and the wave measures: travelling fraction and theta both 1.
+At $\lambda = 0$ the optimum is the travelling wave $s_1 = a \sin(\omega t - 2\pi y)$ with
+$a = \sqrt 2/(2\pi)$ and $\omega = 4\pi^2$: cost $1/2$, amplitude 1, $P_2 = 1/(4\pi)$. The maps
+show the active-stress potential over one period (the wave runs towards $+y$, the direction of
+motion) and the wave measures: the travelling fraction and $\theta/(1 - 1/\sqrt 2)$ both 1.
 """
 import math
 from pathlib import Path

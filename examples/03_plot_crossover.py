@@ -1,10 +1,11 @@
-"""Travelling or standing: the crossover
+r"""Travelling or standing: the crossover
 
-The travelling fraction of the optimal active stress s1 (1: a wave travelling towards +y, 0: a
-standing wave) against lambda, for the continuum optimum and for the 8-coefficient ansatz,
-from the committed tables `data/continuum.csv` and `data/optP2.csv`. Both switch from
-travelling to standing continuously, between lambda = 10 and a few hundred, across the dip
-of P2*; the continuum optimum switches later than the ansatz.
+The travelling fraction of the optimal active stress $s_1$ (1: a wave travelling towards $+y$,
+0: a standing wave) against $\lambda$, for the continuum optimum, beside the ansatz's order
+parameter $\theta/(1 - 1/\sqrt 2)$, from the committed tables `data/continuum.csv` and
+`data/optP2.csv`. Both switch from travelling to standing continuously, between $\lambda = 10$
+and a few hundred, across the dip of $P_2^*$, at about the same $\lambda$ (the numbers:
+[the continuum optimum](../results/continuum.md)).
 """
 from pathlib import Path
 

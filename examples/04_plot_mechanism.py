@@ -1,12 +1,13 @@
-"""Which field carries the gain
+r"""Which field carries the gain
 
-The cost of the continuum optimum split into its mechanical part `<d_y w1 d_y s1>` and chemical
-part `lambda <u1 (s1 + u1 - w1)>` (eq. (23)), and its performance split into what s1 alone, u1
-alone and their interplay give (the optimum's u1 or s1 set to zero), from
-`data/continuum.csv`. At slow turnover the mechanics does everything. At fast turnover the
+The cost of the continuum optimum split into its mechanical part
+$\langle \partial_y w_1\, \partial_y s_1\rangle$ and chemical part
+$\lambda \langle u_1 (s_1 + u_1 - w_1)\rangle$ (eq. (23)), and its performance split into what
+$s_1$ alone, $u_1$ alone and their interplay give (the optimum's $u_1$ or $s_1$ set to zero),
+from `data/continuum.csv`. At slow turnover the mechanics does everything. At fast turnover the
 chemical part of the cost exceeds the whole budget while the mechanical part turns negative
-(the active stress gives work back); u1 alone carries most of the gain, the interplay of the
-two fields the rest, and s1 alone nothing.
+(the active stress gives work back); $u_1$ alone carries most of the gain, the interplay of the
+two fields the rest, and $s_1$ alone nothing.
 """
 from pathlib import Path
 

@@ -1,10 +1,10 @@
-"""The edge layer of fast turnover
+r"""The edge layer of fast turnover
 
-At large lambda the optimum is a standing pattern whose active force f1 = -d_y s1 concentrates
-in a layer of width lambda^(-1/2) at the edges, where it grows like lambda^(1/4). In the
-stretched coordinate xi = sqrt(lambda) (1/2 - y) the profiles of the continuum optima at
-different lambdas fall on one curve. Points are placed by distance to the edge, so the layer is
-resolved at every lambda.
+At large $\lambda$ the optimum is a standing pattern whose active force $f_1 = -\partial_y s_1$
+concentrates in a layer of width $\lambda^{-1/2}$ at the edges, where it grows like
+$\lambda^{1/4}$. In the stretched coordinate $\xi = \sqrt\lambda\,(1/2 - y)$ the profiles of the
+continuum optima at different $\lambda$ fall on one curve. Points are placed by distance to the
+edge, so the layer is resolved at every $\lambda$.
 """
 import os
 from pathlib import Path

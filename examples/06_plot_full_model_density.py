@@ -1,10 +1,10 @@
-"""The full model's density against the first-order theory
+r"""The full model's density against the first-order theory
 
-The full nonlinear model driven by eps s1, eps u1 at its periodic state: the density
-rho(y, t) / rho_tilde over one period and the edge velocity V(t), for the continuum optimum at
-lambda = 100 and eps = 0.5, beside the weak-actuation fields at the same eps,
-1 + eps (w1 - s1) and eps V1 + eps^2 P2, at the same points, graded towards the edges
-(`gaitsearch.plots.gait_frames`).
+The full nonlinear model driven by $\epsilon s_1$, $\epsilon u_1$ at its periodic state: the
+density $\rho(y, t)/\tilde\rho$ over one period and the edge velocity $V(t)$, for the continuum
+optimum at $\lambda = 100$ and $\epsilon = 0.5$, beside the weak-actuation fields at the same
+$\epsilon$, $1 + \epsilon (w_1 - s_1)$ and $\epsilon V_1 + \epsilon^2 P_2$, at the same points,
+graded towards the edges (`gaitsearch.plots.gait_frames`).
 """
 from pathlib import Path
 

@@ -1,8 +1,9 @@
-"""The weak-actuation limit: the mean velocity over eps^2 tends to P2
+r"""The weak-actuation limit: the mean velocity over eps^2 tends to P2
 
-The full model's mean velocity `<V>` divided by `eps^2` against the amplitude eps, for the travelling
-wave at lambda = 0 and the continuum optimum at lambda = 100: it tends to the weak-actuation
-P2 with a correction of order eps^2 (right: the difference against eps^2 on log axes).
+The full model's mean velocity $\langle V\rangle$ divided by $\epsilon^2$ against the amplitude
+$\epsilon$, for the travelling wave at $\lambda = 0$ and the continuum optimum at
+$\lambda = 100$: it tends to the weak-actuation $P_2$ with a correction of order $\epsilon^2$
+(right: the difference against $\epsilon^2$ on log axes).
 """
 import math
 import os

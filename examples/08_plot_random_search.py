@@ -1,8 +1,8 @@
-"""Random search against the certified optimum
+r"""Random search against the certified optimum
 
-Random searches over the Fourier basis L = 2 (two spatial modes, one harmonic; 16
-coefficients) at lambda = 100, on the cost sphere C2 = 1/2: the best P2 found against the
-number of samples, for blind sampling and for the package's default strategy, beside the
+Random searches over the Fourier basis $L = 2$ (two spatial modes, one harmonic; 16
+coefficients) at $\lambda = 100$, on the cost sphere $C_2 = 1/2$: the best $P_2$ found against
+the number of samples, for blind sampling and for the package's default strategy, beside the
 certified optimum of that basis (`gs.optimize`) and the continuum optimum over every admissible
 control. Blind sampling creeps towards the certificate, the default strategy (local ascent
 from random starts) reaches it; neither passes it. The basis itself stays well below the

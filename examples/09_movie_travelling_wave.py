@@ -1,8 +1,9 @@
-"""Movie: the travelling wave crawls
+r"""Movie: the travelling wave crawls
 
-The optimum of lambda = 0 in motion, from the full nonlinear model at eps = 1. The density
-wave runs along the body towards +y (oblique stripes in the map); the body rocks within each
-period and creeps forward by `<V> T`, about one percent of its length, per period.
+The optimum of $\lambda = 0$ in motion, from the full nonlinear model at $\epsilon = 1$. The
+density wave runs along the body towards $+y$ (oblique stripes in the map); the body rocks
+within each period and creeps forward by $\langle V\rangle T$, about one percent of its length,
+per period.
 """
 import os
 from pathlib import Path

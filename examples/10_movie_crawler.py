@@ -1,9 +1,9 @@
-"""Movie: the optimum of fast turnover crawls
+r"""Movie: the optimum of fast turnover crawls
 
-The continuum optimum of lambda = 1e4 in motion, from the full nonlinear model at eps = 0.5.
-A standing pattern (vertical bands in the density map) with dense edges, built in a layer of
-width lambda^(-1/2) = 0.01; the body advances in steps, once a period, far faster than the
-travelling wave at the same cost.
+The continuum optimum of $\lambda = 10^4$ in motion, from the full nonlinear model at
+$\epsilon = 0.5$. A standing pattern (vertical bands in the density map) with dense edges,
+built in a layer of width $\lambda^{-1/2} = 0.01$; the body advances in steps, twice a period,
+far faster than the travelling wave at the same cost.
 """
 import os
 from pathlib import Path

@@ -1,9 +1,9 @@
-"""Movie: the optimal gait from lambda = 0 to 1e12
+r"""Movie: the optimal gait from lambda = 0 to 1e12
 
-One frame per lambda: the continuum optimum P2* against the ansatz, the travelling fractions,
-the maps of s1 and u1 over one period, and the first harmonic of f1 and u1 near the front edge
-against the distance to it, where the layer of width lambda^(-1/2) (dotted) narrows from the
-whole body to a millionth of it.
+One frame per $\lambda$: the continuum optimum $P_2^*$ against the ansatz, the travelling
+fractions, the maps of $s_1$ and $u_1$ over one period, and the first harmonic of $f_1$ and
+$u_1$ near the front edge against the distance to it, where the layer of width
+$\lambda^{-1/2}$ (dotted) narrows from the whole body to a millionth of it.
 """
 import os
 from pathlib import Path
