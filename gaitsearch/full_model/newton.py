@@ -89,16 +89,13 @@ STAGNATION_TOL = 1e-8
 #: below this lam T the system is bordered by the solvability condition (module docstring)
 BORDER_LAM_T = 1e-2
 MAX_BACKTRACKS = 12
-#: where the sweep preconditioner is used: lam T and the density's log range above these
-#: (measured on the continuum optima at tol 1e-4, each eps started from the one below: at
-#: lam = 1e4 and eps = 1.5 to 2 it takes 5 to 8 times fewer GMRES iterations and half the
-#: time; at lam = 1e3, eps = 9 and 12.8, 1.1 s and 4 s against 25 s and a Newton failure with
-#: the averaged Jacobian; at lam = 300, eps = 12.8, 1.1 s against 39 s; at lam = 100, eps =
-#: 12.8, 0.56 s against 5.6 s), and below SWEEP_LAM_T the log range SWEEP_LOG_RANGE_SLOW (at
-#: lam T of a few to 100 and a log range below about 4.5 the averaged Jacobian is the faster,
-#: the implicit Euler symbol's error at the high frequencies dominating: lam = 100, eps =
-#: 6.4, 0.25 s against 0.37 s).  Below SWEEP_MIN_LAM_T, and where the system is bordered
-#: (BORDER_LAM_T), only the averaged Jacobian.
+#: where the sweep preconditioner is used: lam T and the density's log range above these, and
+#: below SWEEP_LAM_T the log range above SWEEP_LOG_RANGE_SLOW (at lam T of a few to 100 the
+#: implicit Euler symbol's error at the high frequencies makes the averaged Jacobian the faster
+#: up to that range); below SWEEP_MIN_LAM_T, and where the system is bordered (BORDER_LAM_T),
+#: only the averaged Jacobian.  Fitted on the continuum optima's eps ladders at lambda = 100 to
+#: 1e4, each rung started from the one below; ``benchmarks/bench_full_model_amplitude.py``
+#: times both preconditioners rung by rung at lambda = 1e4.
 SWEEP_LOG_RANGE = 1.5
 SWEEP_LOG_RANGE_SLOW = 4.5
 SWEEP_LAM_T = 100.0

@@ -11,11 +11,11 @@ that large leaves the finer grid's error far below the state's: each change is t
 the state's error (not a bound: a step the finer grid does not resolve better shows little).
 
 Why apart: the two parts converge at different rates and one of them can dominate where the
-other is resolved.  At lambda = 1e3, eps = 9.05 (the continuum optimum, the density from 0.08
-to 60) the time error of the tol = 1e-4 state (Nt = 201, degree 10) is 1.04e-5 and its space
-error 2.3e-6, and the time error changes sign from one Nt to the next (+1.05e-4 at Nt = 127,
-+4.4e-6 at 163, -9.5e-6 at 181, +1.04e-5 at 201, -4.3e-6 at 229), so that a change between
-two close levels can fall below the finer level's own error (there 1.05e-5 against 1.27e-5).
+other is resolved.  At large amplitude and a turnover of lambda ~ 1e3 the time error of a
+tol = 1e-4 state dominates and changes sign from one Nt to the next, so that the change
+between two close levels can fall below the finer level's own error
+(``benchmarks/check_full_model_amplitude.py`` measures both against the independent
+reference).
 """
 from __future__ import annotations
 

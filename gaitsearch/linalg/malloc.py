@@ -4,9 +4,9 @@ glibc's malloc serves a block above its mmap threshold (128 kB at first, raised 
 the largest such block freed so far) by a fresh mapping, and returns the top of its heap to
 the system once more than twice that threshold is free there.  The forms, Newton matrices and
 factorisations of one continuum optimum are blocks of 0.1 to 2.5 MB that live for a level and
-are freed, so every call mapped its temporaries afresh and the kernel zeroed each page on first
-touch: measured after warm-up, 800 minor page faults a call at lambda = 1e3, 2400 at 1e6 and
-7200 at 1e12 (1 to 25 ms of system time a call, more on a loaded machine), none at 1e2.
+are freed, so without a higher threshold every call maps its temporaries afresh and the
+kernel zeroes each page on first touch: thousands of minor page faults a call from lambda ~
+1e3 up (milliseconds of system time a call), none at 1e2.
 
 :func:`keep_freed_memory` sets the mmap threshold to :data:`MMAP_THRESHOLD` and the trim
 threshold to :data:`TRIM_THRESHOLD` (at most that much freed memory stays in the heap for the

@@ -57,24 +57,24 @@ removes that, leaving the forms' own round-off; :func:`round_off` is set 40 to 7
 the measured values at lam = 1e8 .. 1e12 (at lam ~ 1e3 .. 1e5, where the round-off is that of
 the whitening, ``eps cond(B)``, the measured errors come within a few times of it).
 
-Speed (one thread; benchmarks/bench_continuum_floor.py measures it against one dense
-eigen-solve of the finest space)
----------------------------------------------------------------------------------------------
-The forms of the nested spaces (B-spline values times the coefficients, a pivoted QR in
-blocks, Gram products on p + 1 points a cell, about 1.2 to 1.8 times the forms of the top
-degree alone); per level Newton (one compiled call: two or three LU factorisations, its
-other steps reuse the last one) and one Cholesky certificate (one compiled call); below the
-first level 6 or 7 Hermitian top-eigenvector solves of its order.  At large lam the Gram
+Cost
+----
+One thread (``benchmarks/bench_continuum_floor.py`` measures it against one dense eigen-solve
+of the finest space): the forms of the nested spaces (B-spline values times the coefficients,
+a pivoted QR in blocks, Gram products on p + 1 points a cell, about 1.2 to 1.8 times the forms
+of the top degree alone); per level Newton (one compiled call: two or three LU factorisations,
+its other steps reuse the last one) and one Cholesky certificate (one compiled call); below
+the first level 6 or 7 Hermitian top-eigenvector solves of its order.  At large lam the Gram
 products and the factorisations are the cost, all in LAPACK/BLAS; at lam of order 1e2 the
-many small calls around them, the nested forms taking about 55 % of the time there.  So each
-degree's reduction, elevation and complement, the block whitening, the Gauss rules of the
-seam weight and each top eigenpair of the first start are one compiled call each, which
-calls LAPACK itself (:mod:`gaitsearch.linalg.lapack_kernels`) with the arguments scipy's
-wrappers pass, and sums as numpy sums where numpy did the sum: the same results to the
-last bit, with a few hundred Python-level calls an optimum instead of a few thousand.  Their
-temporaries (0.1 to 2.5 MB blocks) are reused from call to call instead of being mapped afresh
-(:func:`gaitsearch.linalg.malloc.keep_freed_memory`, on glibc: 7200 page faults a call at
-lam = 1e12 otherwise, 10 to 15 % of the time from lam = 1e3 up).
+many small calls around them, the nested forms about half of it.  So each degree's reduction,
+elevation and complement, the block whitening, the Gauss rules of the seam weight and each
+top eigenpair of the first start are one compiled call each, which calls LAPACK itself
+(:mod:`gaitsearch.linalg.lapack_kernels`) with the arguments scipy's wrappers pass and sums in
+numpy's order (the same results to the last bit as the numpy and scipy calls), a few hundred
+Python-level calls an optimum rather than a few thousand.  Their temporaries (0.1 to 2.5 MB
+blocks) are reused from call to call rather than mapped afresh
+(:func:`gaitsearch.linalg.malloc.keep_freed_memory`, on glibc: the page faults of fresh
+mappings would cost a tenth of the time from lam = 1e3 up).
 
 Limits
 ------

@@ -33,7 +33,7 @@ COMPILED_ASCENT_MAX = 256
 """Bases up to this many coefficients run the ascent's starts compiled on dense forms
 (:mod:`gaitsearch.search.ascent_kernels`); larger ones run :class:`Climber` on the forms' block
 storage (dense copies would cost n^2 memory and n^3 time).  Both stay: the compiled starts are
-2.6 to 3.9 times faster up to 96 coefficients, and as fast as Climber at 256
+2.5 to 3.9 times faster up to 96 coefficients, and as fast as Climber at 256
 (``benchmarks/bench_compiled_small.py``); Climber also polishes every search's candidates
 (:mod:`gaitsearch.search.distinct`).  tests/test_fast_routes.py holds the two against each
 other."""

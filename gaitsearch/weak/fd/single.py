@@ -4,15 +4,15 @@
 (:mod:`gaitsearch.weak.spectral.solver`) and of :func:`gaitsearch.weak.fd.solver.evaluate_fd` in tolerance
 mode (to round-off) from the mode-wise closed forms of :mod:`gaitsearch.weak.fd.modal_kernels`, whose
 per-basis tables (synthesis matrix, symbols of every grid of the FD ladder) are built once per
-basis here.  A call costs a few microseconds, against ~60 us (spectral) and ~120 us (FD,
-tol = 1e-6) for the array routes, whose per-call numpy dispatch dominates at this size;
+basis here.  A call costs a few microseconds, against about a hundred for the array routes,
+whose per-call numpy dispatch dominates at this size;
 :func:`evaluation` builds the result cheaply.  :mod:`gaitsearch.weak.evaluation` computes the
 fields of the result (``V1``, ``w1``, ``<w2>``) on demand by the array routes.
 
 Used for bases with ``K (2L + 1)^2 <= SMALL`` (the closed forms sum over pairs of modes);
 larger bases go through the array routes, which scale better, and the fields of any result
-come from them.  Both stay: per call the single path is 4 to 17 times faster in CPU time up to
-128 coefficients, the array routes faster at 256 (``benchmarks/bench_single.py``);
+come from them.  Both stay: per call the single path is 4 to 25 times faster in CPU time up to
+128 coefficients (``benchmarks/bench_single.py``), and the array routes serve the larger bases;
 tests/test_single.py and tests/test_fast_routes.py hold the two against each other.
 """
 from __future__ import annotations
