@@ -50,7 +50,7 @@ MAXIMISER = ("Pi_log.*|TWtoSWtransition.*|mechchem|optP2.*|asymptotics_edge_appr
 FULL_MODEL = "full_model_breakdown.*|full_model_lambda"
 CHAOTIC = ("full_model_reranking|full_model_optimum.*|study_bases|study_bases_summary|study_convergence|"
            "study_convergence_summary|study_convergence_lambda_grid|study_fd_search|"
-           "local_vs_certified.*")
+           "local_vs_certified.*|coupling")
 AMPLIFIED = [
     (re.compile(rf"({MAXIMISER})\.csv"), 1e-3,
      "read off the certified optimum's maximiser x, or another stationary point (a dip "
@@ -60,6 +60,12 @@ AMPLIFIED = [
     (re.compile(r"study_L\.csv"), 1e-5,
      "certificate gaps: each route's own slack (the block route's bound carries a margin of "
      "the size of its residual, ~1e-11)"),
+    (re.compile(r"coupling_maps\.csv"), 1e-4,
+     "the P2 just inside the largest cost (1e-9 of it below) where C2 = 1/2 is out of reach: "
+     "a change of lambda in its 12th digit (the dip's lambda) moves it by up to 6e-5"),
+    (re.compile(r"coupling_fields\.csv"), float("inf"),
+     "the fields of continuum optima, whose phase (a time shift) no convention fixes: "
+     "round-off rotates them, the same gait to 1e-11 after the rotation"),
     (re.compile(rf"({FULL_MODEL})\.csv"), 1e-6,
      "the full model of the optima, whose controls differ as their maximisers do"),
     (re.compile(rf"({CHAOTIC})\.csv"), float("inf"),

@@ -31,9 +31,13 @@ SLOW = {
     "test_explore_browser": "*",                     # the page in headless Chromium
     "test_full_model_periodic": (
         "test_agrees_with_the_independent_reference",
+        "test_elements_are_cut_where_the_density_is_steep_and_the_estimate_holds",
+        "test_tiny_turnover_tends_to_lambda_zero_with_its_derived_limit_and_slope",
+        "test_no_element_is_cut_where_the_levels_converge_fast",
     ),
     "test_full_model_resolution": (
         "test_the_time_and_space_errors_add_up_to_the_error_against_the_reference",
+        "test_a_tol_driven_state_is_checked_on_its_own_elements",
     ),
     "test_import": (
         "test_the_core_names_do_not_import_the_full_model",
@@ -79,6 +83,7 @@ SLOW = {
         "test_a_changed_table_makes_its_page_stale",
         "test_generated_pages_are_current",
         "test_generated_pages_are_in_the_navigation",
+        "test_the_readme_set_up_times_are_read_from_the_set_up_table",
     ),
     "test_fast_routes": (
         "test_searches_agree",
@@ -109,10 +114,12 @@ SLOW = {
         "test_unwritable_cache_locations_fall_back_with_one_warning",
         "test_a_second_checkout_loads_the_kernels_of_the_first",
         "test_damage_to_every_file_of_a_real_computation_repairs_bit_identically",
+        "test_intact_files_that_numba_fails_to_load_are_kept",
     ),
     "test_memory_budget": (
         "test_fd_forms_in_blocks_of_basis_vectors_are_the_same",
         "test_peak_memory_stays_under_a_50MB_budget",
+        "test_a_search_under_a_small_budget_gives_the_same_table",
     ),
     "test_movies": (
         "test_animate_command_reads_a_segment_control_and_its_lambda",
@@ -120,7 +127,8 @@ SLOW = {
         "test_animate_lambda_writes_one_frame_per_lambda",
         "test_animate_writes_a_gif_with_every_frame",
         "test_lambda_frames_resolve_the_edge_layer",
-        "test_mp4_is_written_by_ffmpeg_or_refused_before_any_work",
+        "test_mp4_is_written_by_ffmpeg",
+        "test_animate_command_without_a_periodic_state_is_one_line",
     ),
     "test_optimize": (
         "test_local_optimiser_reproducible_per_start",
@@ -139,7 +147,6 @@ SLOW = {
     ),
     "test_study": (
         "test_convergence_table_is_sane",
-        "test_full_model_optimum_keeps_a_failed_case_with_its_reason",
     ),
     "test_sweep": (
         "test_dask_is_imported_only_when_asked_for",
@@ -167,9 +174,36 @@ SLOW = {
     "test_full_model_optimum": (
         "test_segment_optimum_small_eps_is_the_weak_optimum",
         "test_segment_optimum_at_finite_amplitude",
+        "test_start_without_periodic_state_is_rescaled_from_a_fraction",
+        "test_continuation_from_the_optimum_at_a_neighbouring_eps",
+        "test_a_guess_slower_than_the_weak_start_is_not_used",
+        "test_a_guess_starts_the_run_where_the_weak_optimum_has_no_state",
+        "test_optimiser_rejects_points_that_leave_the_density_range",
     ),
     "test_interrupts": (
         "test_sigint_storm_on_compiled_calls_never_gives_a_system_error",
+        "test_a_signal_during_the_interpreter_exit_is_ignored",
+    ),
+    "test_malloc": (
+        "test_continuum_optima_reuse_their_temporaries",
+    ),
+    "test_polish_kernels": (
+        "test_kernels_calling_lapack_by_name_load_from_the_cache",
+    ),
+    "test_nested_spaces": (
+        "test_each_nested_level_is_the_space_of_its_degree",
+        "test_leading_directions_are_splines_of_their_degree",
+    ),
+    "test_explore": (
+        "test_without_plotly_the_command_says_how_to_install_it",
+        "test_explore_adds_the_users_gaits",
+    ),
+    "test_signals_commands": (
+        "test_a_signal_at_a_random_moment",
+    ),
+    "test_doubtful": (
+        "test_a_control_evaluated_far_from_its_lambda_is_doubtful",
+        "test_a_tolerance_not_met_is_doubtful",
     ),
 }
 

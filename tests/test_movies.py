@@ -213,11 +213,20 @@ def test_animate_command_reads_a_segment_control_and_its_lambda(tmp_path, capsys
      "not of --lambda-sweep"),
     (["animate", "travelling_wave", "--lams", "1,2", "--out", "{tmp}/m.gif"],
      "only with --lambda-sweep"),
-    (["animate", "travelling_wave", "--eps", "40", "--out", "{tmp}/m.gif"],
-     "no periodic state of the full model"),
     (["animate", "travelling_wave", "--eps", "-1", "--out", "{tmp}/m.gif"], "eps must be"),
 ])
 def test_animate_command_errors_are_one_line(argv, words, tmp_path, capsys):
+    _fails_in_one_line(argv, words, tmp_path, capsys)
+
+
+def test_animate_command_without_a_periodic_state_is_one_line(tmp_path, capsys):
+    """The full model finds no periodic state at eps = 40 (after its continuation in eps)."""
+    _fails_in_one_line(["animate", "travelling_wave", "--eps", "40", "--out", "{tmp}/m.gif"],
+                       "no periodic state of the full model", tmp_path, capsys)
+
+
+def _fails_in_one_line(argv, words, tmp_path, capsys):
+    """``animate argv`` exits 2 with ``words`` in a one-line message and writes no movie."""
     argv = [a.replace("{tmp}", str(tmp_path)) for a in argv]
     try:
         status = cli.main(argv)
