@@ -425,7 +425,9 @@ def plot(table, path):
     eps_all = sorted((ok[ok.ladder == "ladder"] if "ladder" in ok else ok).eps.unique())
     for i, eps in enumerate(eps_all):
         g = ok[ok.eps == eps].sort_values("lam")
-        ax.loglog(g.lam, g.V_eps2, "o-", ms=3, color=cmap(i / max(len(eps_all) - 1, 1)),
+        gaps = len(g) < len(star)                  # a rung not computed at every lambda: points
+        ax.loglog(g.lam, g.V_eps2, "o" if gaps else "o-", ms=3,
+                  color=cmap(i / max(len(eps_all) - 1, 1)),
                   label=rf"$\varepsilon = {eps:g}$")
     ax.set(xlabel=r"$\lambda$", ylabel=r"optimal $\langle V\rangle/\varepsilon^2$",
            title=r"full-model optimum at $C/\varepsilon^2 = 1/2$")
