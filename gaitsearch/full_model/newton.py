@@ -104,6 +104,7 @@ SWEEP_MIN_LAM_T = 3.0
 #: 18 to 50 at N = 176 .. 360, Nt = 73 .. 167; the averaged Jacobian 3 to 5): it is rebuilt
 #: once the GMRES iterations it cost beyond those at its own first rate add up to that
 #: (module docstring); REUSE = False factors afresh at every Newton iteration and adjoint
+#: (``benchmarks/bench_full_model_amplitude.py`` times the two along an eps ladder)
 REUSE = True
 FACTOR_COST = {"sweep": 20.0, "averaged": 3.0}
 #: ... and when a Newton step reduced the residual's norm by less than this
