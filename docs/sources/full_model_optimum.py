@@ -1,13 +1,29 @@
 """The full model's own optimum in the edge-resolving space, lambda = 1e2 .. 1e6."""
 from __future__ import annotations
 
-import numpy as np
+import re
 
-from _lib import lam, pct, sci, sig, table
+import numpy as np
+import pandas as pd
+
+from _lib import lam, pct, sci, sig, table, tex
 
 PAGE = "results/full-model-optimum.md"
 SHOWN_EPS = (0.05, 0.2, 0.5, 1.0, 1.4, 2.0, 2.8, 4.0, 5.6, 8.0, 11.3, 16.0, 22.6, 32.0, 45.3,
              64.0)
+
+
+#: what a failed rung's reason (the exception the optimiser raised) means, in the page's words
+FAILURES = (
+    ("DensityCollapseError", "the density reaches the solver's floor ($\\rho/\\tilde\\rho \\le "
+     "10^{-6}$) at every start"),
+    ("DensityBlowUpError", "the density reaches the solver's ceiling ($10^6$) at every start"),
+    ("PeriodicStateError", "no resolved periodic state of any start (the resolution levels do "
+     "not agree to the tolerance)"),
+    ("no admissible point", "no admissible point: every trial point of the optimiser is "
+     "rejected"),
+    ("SolverError", "no periodic state of any start (Newton's method fails)"),
+)
 
 
 def eps_str(e):
@@ -36,7 +52,9 @@ def values(data):
 
     def vcell(x, e):
         r = cell.get((x, e))
-        return "–" if r is None else f"{sig(r.V_eps2, 4)} ({pct(r.gain - 1, 2)})"
+        if r is None:
+            return "–"
+        return sig(r.V_eps2, 4) + ("" if _missing(r.gain) else f" ({pct(r.gain - 1, 2)})")
 
     v_rows = [[r"$P_2^*$"] + [sig(star[x], 4) for x in lams]]
     v_rows += [[eps_str(e)] + [vcell(x, e) for x in lams] for e in eps_rows]
@@ -102,7 +120,27 @@ def values(data):
     weak_none = g6[g6.weak_cost.isna()]
     ratio = ok[ok.eps == 1.0].set_index("lam")
     at1 = growth[growth.eps == 1.0]
+    back = ok[pd.to_numeric(ok.weak_V_eps2, errors="coerce") <= 0].sort_values("eps")
+    backwards = [rf"$\lambda = {tex_lam(x)}$ from $\epsilon = {eps_str(g.eps.iloc[0])}$ "
+                 rf"(there ${tex(sci(g.weak_V_eps2.iloc[0], 2))}$)"
+                 for x, g in back.groupby("lam")]
+    no_weak = ok[ok.weak_V_eps2.isna()]
+    last = growth.sort_values("eps").tail(3)
+    drops = [rf"{sig(a.exponent - b.exponent, 2)} from $\epsilon = {eps_str(a.eps)}$ to "
+             rf"{eps_str(b.eps)}" for (_, a), (_, b) in zip(last.iloc[:-1].iterrows(),
+                                                             last.iloc[1:].iterrows())]
     return dict(
+        exp_drops="; ".join(drops) if drops else "–",
+        exp_faster=len(last) == 3 and (last.exponent.iloc[1] - last.exponent.iloc[2]
+                                       > last.exponent.iloc[0] - last.exponent.iloc[1]),
+        top_exp_ratio=pct(top.exponent / star_fit, 3) if top is not None else "–",
+        backwards=_and(backwards) if backwards else "",
+        rho_low=(lambda r: rf"{sig(r.rho_min, 2)} of $\tilde\rho$, at $\lambda = "
+                 rf"{tex_lam(r.lam)}$, $\epsilon = {eps_str(r.eps)}$")(
+            ok.loc[ok.rho_min.idxmin()]),
+        no_weak=_and([rf"$\lambda = {tex_lam(x)}$ at $\epsilon = "
+                      rf"{', '.join(eps_str(e) for e in g.eps)}$"
+                      for x, g in no_weak.groupby("lam")]) if len(no_weak) else "",
         figure=data.figure("full_model_optimum"),
         v_table=table([r"$\epsilon$ \ $\lambda$"] + [lam(x) for x in lams], v_rows),
         growth_table=table([r"$\epsilon$", r"exponent, $10^4 \ldots 10^6$"]
@@ -141,6 +179,7 @@ def values(data):
         zero_range=_span([e["zero_v"] for e in ends]),
         eps_all_top=eps_str(top_eps), all_top=all_top, cpu_stops=cpu_stops,
         other_stops=other_stops, not_computed=not_computed, case_cpu=sig(case_cpu, 3) if case_cpu else None,
+        bisections=params.get("bisections", "–"),
         ladder_top=sig(ladder_top, 2),
         rho_top_lo=sig(top_rows.rho_min.min(), 2),
         rho_top_hi=sig(top_rows.rho_max.max(), 2),
@@ -179,14 +218,14 @@ def _d50_exponents(ok):
         if len(g) == 3:
             q[float(e)] = float(np.polyfit(np.log(g.lam), np.log(g.d50), 1)[0])
     if not q:
-        return dict(d50_q_list="–", d50_q_best="–", d50_q_top=-0.5)
+        return dict(d50_q_list="–", d50_q_best="–", d50_q_top=-0.5, d50_q_range="–")
     top = max(q)
     shown = [e for e in (0.05, 1.0, 4.0, 8.0, 16.0) if e in q and e < top] + [top]
     best = min(q, key=lambda e: abs(q[e] + 0.5))
     return dict(
         d50_q_list=", ".join(f"{sig(q[e], 2)} at $\\epsilon = {eps_str(e)}$" for e in shown),
         d50_q_best=f"$\\epsilon = {eps_str(best)}$ ($q = {sig(q[best], 2)}$)",
-        d50_q_top=q[top])
+        d50_q_top=q[top], d50_q_range=_span(list(q.values())))
 
 
 def _travel(g, x):
@@ -237,11 +276,18 @@ def _end(r, case_cpu):
     if r.stop == "ladder top":
         return f"nothing: an optimum at the ladder's last $\\epsilon$ ({e})"
     if r.stop == "CPU limit":
-        return f"one optimum over {sig(case_cpu, 3)} s of CPU at {e}"
+        m = re.search(r"more than ([0-9.]+) s", "" if _missing(r.stop_reason) else r.stop_reason)
+        return f"one optimum over {m.group(1) if m else sig(case_cpu, 3)} s of CPU at {e}"
     if r.stop == "not computed":
         return f"the run stopped after {e}"
-    reason = "" if _missing(r.stop_reason) else str(r.stop_reason).split(":")[0]
-    return f"{r.stop} at {e}" + (f" ({reason})" if reason else "")
+    reason = "" if _missing(r.stop_reason) else str(r.stop_reason)
+    kind = next((text for name, text in FAILURES if name in reason), None)
+    if kind is None:
+        kind = r.stop + (f" ({reason.split(':')[0]})" if reason else "")
+    bracket = ("" if _missing(r.failed_eps) else
+               f"; the largest admissible $\\epsilon$ between {eps_str(r.largest_eps)} and "
+               f"{eps_str(r.failed_eps)}")
+    return f"{kind} at {e}{bracket}"
 
 
 def _density_range(row):
