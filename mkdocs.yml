@@ -56,7 +56,9 @@ nav:
       - "Coupled actuation: one drive": results/coupling.md
       - "The explorer: every optimum on one page": results/explorer.md
   - Validation: validation.md
-  - Performance: performance.md
+  - Performance:
+      - performance.md
+      - Tuned constants: tuning.md
   - How-to:
       - Evaluate a control: howto/evaluate.md
       - Optimise in a basis: howto/optimise.md

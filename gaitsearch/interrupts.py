@@ -68,7 +68,8 @@ SIGNALS = tuple(getattr(signal, n) for n in ("SIGINT", "SIGTERM", "SIGHUP") if h
 
 WORK_PER_CALL = 2**24
 """Most elementary operations (multiply-adds of a kernel's inner loop, 1 to 10 ns each on one
-core) of one compiled call in a chunked loop: 0.2 s or less."""
+core) of one compiled call in a chunked loop: 0.2 s or less;
+``benchmarks/bench_interrupt_latency.py`` measures the latency it gives."""
 
 _NUMBA_CALLBACK = os.path.join(os.path.dirname(importlib.util.find_spec("numba").origin), "core",
                                "serialize.py")     # found without importing Numba

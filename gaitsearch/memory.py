@@ -72,7 +72,7 @@ import re
 from contextlib import contextmanager
 
 BUDGET_ENV = "GAITSEARCH_MEMORY_BUDGET"
-DEFAULT_FRACTION = 0.5
+DEFAULT_FRACTION = 0.5   # share of the machine's memory budgeted when BUDGET_ENV is unset
 _UNITS = {"": 1, "K": 2**10, "M": 2**20, "G": 2**30, "T": 2**40}
 _SETTING = None          # (bytes, text) set by set_budget, or None: the variable or the default
 

@@ -25,6 +25,9 @@ log = logging.getLogger("gaitsearch")
 NAMED_PROTOCOLS = ("travelling_wave", "standing_wave")
 
 
+#: exit statuses of the command line: a failure (an internal error included), a usage error
+#: (arguments, inputs), the storage refused (full, read-only, no permission: ENVIRONMENT_ERRNOS),
+#: a doubtful result (DoubtfulResult)
 EXIT_FAILED, EXIT_USAGE, EXIT_ENVIRONMENT, EXIT_DOUBTFUL = 1, 2, 4, 5
 
 

@@ -39,7 +39,7 @@ from pathlib import Path
 from gaitsearch.controls.basis import FIELDS, OMEGA_PAPER, TRIG
 
 FORMAT = "gaitsearch-modes"
-VERSION = 1
+VERSION = 1      # version of the mode-table file format (FORMAT); a reader refuses others
 COLUMNS = ("field", "k", "time", "l", "space", "coef")
 KEYS = ("format", "version", "basis", "omega", "metadata", "columns", "modes")
 

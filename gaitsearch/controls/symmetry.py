@@ -252,6 +252,7 @@ def _mean_square(U):
     return 0.5 * (np.abs(U) ** 2).sum(axis=(1, 2))
 
 
+#: default rtol of :func:`distinct_gaits` (its docstring says why 2%; tuned: see docs/tuning.md)
 DISTINCT_RTOL = 0.02
 
 

@@ -25,6 +25,7 @@ from numpy.polynomial import legendre
 
 from gaitsearch.checks import integer
 
+#: smallest element degree: an interior node per element (the LGL rule of degree 2)
 P_MIN = 2
 
 
@@ -238,9 +239,10 @@ def edge_layer_nodes(lam, h) -> np.ndarray:
     return delta * 2.0 ** np.arange(n)
 
 
-#: an element is cut where log r spreads by more than this over it (:func:`steep_splits`)
+#: an element is cut where log r spreads by more than this over it (:func:`steep_splits`);
+#: SPLIT_LOG_RANGE and MAX_SPLIT trade unknowns against levels (tuned: see docs/tuning.md)
 SPLIT_LOG_RANGE = 1.0
-MAX_SPLIT = 8
+MAX_SPLIT = 8   # most pieces one element is cut into
 
 
 def steep_splits(sol, base, scale=1.0) -> np.ndarray:

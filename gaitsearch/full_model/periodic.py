@@ -59,6 +59,10 @@ DEFAULT_TOL = 1e-4
 """The default ``tol`` of :func:`periodic_state`: two resolution levels agree to it; its true
 errors against the independent reference are on the Performance page
 (``benchmarks/bench_full_model_reference.py``)."""
+#: MAX_LEVELS caps the resolution ladder (a tolerance it cannot meet ends in an error);
+#: CONTINUATION the fractions of eps solved in turn from rest, STEPS_FROM_START the geometric
+#: steps in eps from a given start: both trade solves against Newton's reach (tuned: see
+#: docs/tuning.md)
 MAX_LEVELS = 8
 CONTINUATION = (0.25, 0.5, 1.0)
 STEPS_FROM_START = 4

@@ -37,6 +37,8 @@ from gaitsearch.full_model.periodic import FullModelSolution, periodic_state
 from gaitsearch.interrupts import interruptible
 from gaitsearch.linalg.threads import single_threaded_blas
 
+#: relative GMRES tolerance of the adjoint solves: the gradient is then exact to about it;
+#: benchmarks/validate_full_model_gradient.py holds the gradient against finite differences
 ADJOINT_TOL = 1e-10
 
 

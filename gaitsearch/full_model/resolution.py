@@ -27,7 +27,8 @@ from gaitsearch.full_model.periodic import periodic_state
 
 #: the finer grid in t has about this many times the time points of the state's
 TIME_FACTOR = 2.0
-#: the finer grid in y has this much higher a degree on the same elements
+#: the finer grid in y has this much higher a degree on the same elements; TIME_FACTOR and
+#: DEGREE_STEP trade the estimate's cost against its margin (tuned: see docs/tuning.md)
 DEGREE_STEP = 4
 
 __all__ = ["ResolutionErrors", "resolution_errors", "TIME_FACTOR", "DEGREE_STEP"]

@@ -8,7 +8,7 @@ import numpy as np
 
 from gaitsearch.kernel_cache import njit
 
-TILE = 256
+TILE = 256  # rows per tile (quad_kernels.TILE; tuned: see docs/tuning.md)
 
 
 @njit(fastmath=True, nogil=True)

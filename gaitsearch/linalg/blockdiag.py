@@ -293,9 +293,11 @@ def _threads(executor):
 
 #: entries of X (rows x coefficients) from which quad_many shares rows among threads: about
 #: 0.3 ms of one thread's work at the ansatz's 1e8 rows/s, far above a thread's hand-off (tens
-#: of us); a search's blind draws of the ansatz (8192 x 8) stay on the calling thread
+#: of us); a search's blind draws of the ansatz (8192 x 8) stay on the calling thread (tuned:
+#: see docs/tuning.md)
 PARALLEL_MIN = 2**17
-#: rows of X that go through all the kernels before the next (about half the L2 cache)
+#: rows of X that go through all the kernels before the next (about half the L2 cache;
+#: tuned: see docs/tuning.md)
 ROW_BLOCK_BYTES = 2**19
 
 

@@ -13,7 +13,7 @@ from collections import OrderedDict
 import numpy as np
 
 BUDGET_ENV = "GAITSEARCH_FORMS_CACHE"
-DEFAULT_BUDGET = 256 * 2**20
+DEFAULT_BUDGET = 256 * 2**20    # bytes held when BUDGET_ENV is unset: a user choice (memory)
 
 
 def nbytes(value) -> int:

@@ -14,9 +14,9 @@ pass; :func:`two_sum`, :func:`add` and :func:`mul` are the scalar operations on 
 
 The error of a product by one fused multiply-add is the same float64 as by Dekker's splitting
 (``a = a_hi + a_lo`` with 26-bit halves; both are exact), at half the operations (measured: a
-matrix-vector product of n = 158 in 6.9 against 11.4 us, identical to the last bit); the
-tests hold it against exact rational arithmetic.  Where the processor has no fused
-multiply-add, LLVM calls the C library's ``fma``, exact as well.
+matrix-vector product of n = 158 in 6.9 against 11.4 us, identical to the last bit;
+tuned: see docs/tuning.md); the tests hold it against exact rational arithmetic.  Where the
+processor has no fused multiply-add, LLVM calls the C library's ``fma``, exact as well.
 
 Dekker, "A floating-point technique for extending the available precision", Numer. Math. 18
 (1971); Knuth, TAOCP vol. 2, sec. 4.2.2.

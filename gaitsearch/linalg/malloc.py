@@ -31,7 +31,7 @@ TRIM_THRESHOLD = 32 * 2**20
 (``M_TRIM_THRESHOLD``)."""
 
 _M_TRIM_THRESHOLD = -1            # glibc's <malloc.h>
-_M_MMAP_THRESHOLD = -3
+_M_MMAP_THRESHOLD = -3            # glibc's <malloc.h>
 _ENVIRONMENT = ("MALLOC_MMAP_THRESHOLD_", "MALLOC_TRIM_THRESHOLD_")
 _state = {"done": False, "set": False}
 

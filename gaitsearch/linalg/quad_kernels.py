@@ -27,6 +27,7 @@ from gaitsearch.kernel_cache import njit
 __all__ = ["pack_small", "pack_cross", "quad_small", "quad_dense", "quad_cross", "LANES"]
 
 LANES = 4          # forms per pass of quad_small (padded with zero weights)
+#: TILE and CROSS_TILE: tuned, see docs/tuning.md
 TILE = 256         # rows per tile: the SIMD lanes run over rows
 CROSS_TILE = 64    # rows per tile of quad_cross (its two gathered tiles stay in the L1 cache)
 

@@ -20,7 +20,9 @@ from gaitsearch.kernel_cache import njit
 _jit = njit(nogil=True)
 
 MAX_SWEEPS = 60
-"""Implicit QL iterations allowed per eigenvalue before falling back to LAPACK."""
+"""Implicit QL iterations allowed per eigenvalue before falling back to LAPACK (a cap: the
+iteration converges in a few per eigenvalue; tests/test_qcqp_small.py holds the results against
+LAPACK)."""
 
 
 @_jit

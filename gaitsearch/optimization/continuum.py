@@ -385,7 +385,7 @@ FIRST_SLOPE = -3.5
 """The slope of ``log v'Cv`` against ``log mu`` assumed for the first secant step of
 :func:`_dual_start`: between the first multiplier and the one that meets the cost it is -3.2
 to -4.2 at lam = 1e2 .. 1e12 (measured), and with it the search takes 6 or 7 eigen-solves
-there, against 8 to 10 with a slope of -1."""
+there, against 8 to 10 with a slope of -1. Tuned: see docs/tuning.md."""
 
 
 def _top_pair(blocks, m):
@@ -395,7 +395,8 @@ def _top_pair(blocks, m):
     for k, (P, C) in enumerate(blocks):
         r = P.shape[0]
         if r <= 10:     # small: numpy's full decomposition has less call overhead (measured:
-            # equal at r = 10, half the subset driver's 15 us at r = 6, twice its 48 us at 31)
+            # equal at r = 10, half the subset driver's 15 us at r = 6, twice its 48 us at 31;
+            # tuned: see docs/tuning.md)
             w, V = np.linalg.eigh(P - m * C)
             w, v = w[-1], V[:, -1]
         else:

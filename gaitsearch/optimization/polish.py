@@ -42,7 +42,8 @@ __all__ = ["polish_kkt", "Polished"]
 
 CONVERGED = 1e-12
 """A polished point counts as a KKT point when its residual (:func:`_residual`) is below this;
-measured residuals once converged: 1e-19 (lam = 1e-2 ... 1e4) to 1e-14 (lam = 1e12)."""
+measured residuals once converged: 1e-19 (lam = 1e-2 ... 1e4) to 1e-14 (lam = 1e12).
+Tuned: see docs/tuning.md."""
 
 
 class Polished(NamedTuple):
@@ -68,7 +69,8 @@ further steps would not change it."""
 FREEZE = 1e-6
 """Below this residual the Newton matrix is no longer refactorised: the one of that point is
 then exact to about the residual, so the steps that follow (each a pair of triangular solves)
-still shrink the residual by orders of magnitude, as refactorised ones would."""
+still shrink the residual by orders of magnitude, as refactorised ones would.
+Tuned: see docs/tuning.md."""
 
 
 @single_threaded_blas

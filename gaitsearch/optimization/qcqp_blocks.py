@@ -43,16 +43,17 @@ from gaitsearch.linalg.blockdiag import BlockDiag, as_blocks
 
 __all__ = ["LARGE_N", "applicable", "solve_large"]
 
-#: smallest n for which the subspace route is used (below it the dense route is as fast)
+#: smallest n for which the subspace route is used (below it the dense route is as fast;
+#: tuned: see docs/tuning.md); MAX_DIM and KEEP likewise
 LARGE_N = 256
 EIG_TOL = 1e-9       # Ritz residual: the top eigenvalue is then exact to |r|^2 / gap ...
 EIG_ERROR = 1e-16    # ... which must be below this (a small gap asks for a smaller residual)
 RESIDUAL_FLOOR = 1e-13   # or the residual at round-off
 KRYLOV = 3           # vectors added per step: r, t = (D - theta)^-1 r, M t (M = Ph - mu Ch)
-MAX_OUTER = 20
+MAX_OUTER = 20       # restarts at most (a cap: a search that needs more ends with an error)
 MAX_DIM = 72         # subspace size at which the search restarts on its top Ritz vectors
 KEEP = 24            # Ritz vectors kept at a restart
-MAX_STEPS = 150
+MAX_STEPS = 150      # subspace steps at most over all restarts (a cap, as MAX_OUTER)
 
 
 def applicable(P, C, A) -> bool:

@@ -47,7 +47,8 @@ CERTIFY_RTOL = 1e-3
 P2 by less than the eigen-solver's noise ``64 eps |P - mu C|_F`` and less than this fraction of P2
 (the bound's own error is eps |P - mu C|: 3e-4 of P2 at lam = 1e12, 1e-10 at 1e4).  A KKT point
 on another branch of the pencil is off by the distance to the top eigenvalue (120 against 0.13
-for the next at lam = 1e12), so it is rejected, and the QCQP solves that level afresh."""
+for the next at lam = 1e12), so it is rejected, and the QCQP solves that level afresh.
+Tuned: see docs/tuning.md."""
 
 
 def estimate(d, noise, lam, p, P):

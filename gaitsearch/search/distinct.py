@@ -6,7 +6,8 @@ lam = 0: :func:`gaitsearch.controls.symmetry.symmetry_group`), and, before it
 has converged, a cloud of nearby points.  That cloud is wide: the maximum is flat, P2 falls
 only quadratically away from it and much more slowly along some directions than others, so
 after 400 evaluations copies of one optimum lie 2% to 40% apart in coefficients within 0.5% of
-each other in P2 (measured: Basis(L=1..3, K=1..2), lam = 1 and 5).  No fixed threshold on
+each other in P2 (measured: Basis(L=1..3, K=1..2), lam = 1 and 5;
+see docs/tuning.md).  No fixed threshold on
 coefficients separates such copies from genuinely different optima that happen to be close.
 
 The rule.  Candidates (best first) within ``rtol`` of an image of a better candidate are
@@ -39,7 +40,7 @@ from gaitsearch.search.strategies import Climber
 __all__ = ["distinct_optima", "POLISH_STEPS"]
 
 POLISH_STEPS = 100
-"""Most ascent steps per candidate in the polish."""
+"""Most ascent steps per candidate in the polish. Tuned: see docs/tuning.md."""
 
 
 def distinct_optima(forms, cost, amplitude, X, labels, rtol, lam=None):

@@ -88,6 +88,7 @@ from gaitsearch.weak.segment.basis import SegmentBasis
 
 DEFAULT_STRATEGY = "ascent"
 PATHS = ("forms", "spectral", "fd")
+#: CHUNK, PROBE, MAP_THRESHOLD and MIN_FEASIBLE: tuned, see docs/tuning.md
 CHUNK = 2048        # most rows per evaluation chunk (the memory budget may ask for fewer)
 PROBE = 4096        # rows of the first draw (the acceptance estimate and the ascent's starts)
 #: most rows per call of the forms path (32 bytes of output each: 8 MB): whole batches go to
@@ -95,7 +96,7 @@ PROBE = 4096        # rows of the first draw (the acceptance estimate and the as
 #: ~0.7 ms, so 8192-row calls gain only 1.3x on 2 threads, 30,000-row ones 1.8x:
 #: benchmarks/bench_search.py)
 FORMS_CHUNK = 2**18
-MAP_THRESHOLD = 0.01
+MAP_THRESHOLD = 0.01    # acceptance below which candidates go through the feasible map (_use_map)
 MIN_FEASIBLE = 8    # blind rescaling must be expected to give at least this many feasible rows
 POOL_FACTOR, POOL_MIN = 10, 100     # candidates examined for distinct gaits: max(10 n_keep, 100)
 

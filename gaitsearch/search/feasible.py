@@ -29,6 +29,7 @@ from gaitsearch.linalg.blockdiag import as_blocks
 
 __all__ = ["FeasibleMap", "Infeasible", "AMPLITUDE_TOL"]
 
+#: relative tolerance on the amplitude bound of the mapped rows (as qcqp_problem.FEASIBILITY_TOL)
 AMPLITUDE_TOL = 1e-10
 
 

@@ -62,7 +62,7 @@ def cem(basis, rng, n_samples, evaluate, candidates, pool, probe, bar, smoothing
     ``max(3 n, pop/10)`` elites (at most half the population), so that the fitted covariance
     has full rank: with fewer elites than dimensions it collapses onto a subspace and the
     method stalls (measured: 2-3% gaps on the ansatz at lambda = 5 to 10 with 6 elites,
-    below 1e-4 with 24).
+    below 1e-4 with 24).  Tuned: see docs/tuning.md.
     """
     n = basis.size
     pop, n_elite = cem_sizes(n, n_samples)

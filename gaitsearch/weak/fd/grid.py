@@ -87,7 +87,7 @@ def _modal_hat(basis, x, Nt, Ny):
 FULL_TABLE_NY = 64
 """Up to this Ny the batch kernel samples the modes on every node (one sum over all modes a
 field: fewer, longer loops where they are short); above it on nodes 0..Ny/2 only, the others
-by the mirror symmetry of the modes (half the products)."""
+by the mirror symmetry of the modes (half the products). Tuned: see docs/tuning.md."""
 
 
 @lru_cache(maxsize=64)

@@ -169,7 +169,8 @@ def extrapolate(F, noise, smooth):
 
 NOISE_ULPS = 256.0
 """Round-off level of P2, C2_mech and C2_chem on a grid of spacing h, in units of
-``eps max(|value|, amplitude) / h`` (measured: below 3 of those units up to Ny = 8192)."""
+``eps max(|value|, amplitude) / h`` (measured: below 3 of those units up to Ny = 8192).
+Tuned: see docs/tuning.md."""
 
 
 @njit(nogil=True)

@@ -54,7 +54,7 @@ P_MIN = 3
 P_MAX = 40
 """Largest degree: above it round-off swamps what a degree adds.  The certified optimum at
 lam = 100 on the default mesh has P2 equal to 13 digits for p = 16 .. 32, and off by
-3e-10 (relative) at p = 40, 2e-8 at p = 48 and 2e-5 at p = 64."""
+3e-10 (relative) at p = 40, 2e-8 at p = 48 and 2e-5 at p = 64. Tuned: see docs/tuning.md."""
 
 P_RANGE = f"degrees above {P_MAX} lose accuracy to round-off; refine the mesh instead"
 

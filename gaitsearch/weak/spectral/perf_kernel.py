@@ -19,6 +19,7 @@ from gaitsearch.kernel_cache import njit
 
 __all__ = ["perf_block", "TILE", "WORK_PER_ENTRY"]
 
+#: rows and columns of a square tile (two tiles stay in cache; tuned: see docs/tuning.md)
 TILE = 64
 WORK_PER_ENTRY = 40
 """Elementary operations per entry (two sums of four complex products, and the mirror)."""

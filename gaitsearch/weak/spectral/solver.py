@@ -231,7 +231,8 @@ def batch_spectra(basis, X, Ny=None):
 
 
 ROWS_CAP = 4096
-"""Most rows :func:`evaluate_rows` evaluates at a time (the budget may ask for fewer)."""
+"""Most rows :func:`evaluate_rows` evaluates at a time (the budget may ask for fewer).
+Tuned: see docs/tuning.md."""
 
 _VALUES = ("P2", "C2_mech", "C2_chem", "amplitude")
 
