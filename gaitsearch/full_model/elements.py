@@ -25,7 +25,7 @@ from numpy.polynomial import legendre
 
 from gaitsearch.checks import integer
 
-#: smallest element degree: an interior node per element (the LGL rule of degree 2)
+#: smallest element degree (LGL points -1, 0, 1: one interior node per element)
 P_MIN = 2
 
 

@@ -7,8 +7,8 @@ import math
 
 from gaitsearch.full_model.nodal_drive import harmonics
 
-#: P_START and P_STEP, the ladder's first degree and its step per level: the cost of a level against the levels a
-#: tolerance takes (tuned: see docs/tuning.md)
+#: P_START and P_STEP, the ladder's first degree and its step per level: the cost of a level
+#: against the levels a tolerance takes (tuned: see docs/tuning.md)
 P_START = 4
 P_STEP = 2
 #: the levels converge slowly where a change falls by less than this factor from the one

@@ -81,12 +81,12 @@ from gaitsearch.full_model.krylov import gmres
 from gaitsearch.full_model.nodal_drive import node_harmonics, sampled
 from gaitsearch.full_model.sweep import PeriodicSweep
 
-#: Newton's defaults: NEWTON_TOL the relative residual that ends it (near round-off of the
-#: collocation equations); MAX_ITERATIONS a cap that ends a diverging run with an error;
-#: GMRES_TOL the smallest forcing term (below it GMRES works at round-off); ETA_MAX the largest
-#: forcing term, the inexact-Newton trade of GMRES iterations against Newton iterations
-#: (tuned: see docs/tuning.md); STAGNATION_TOL the relative change of a full step below which
-#: the residual counts as at its floor
+#: Newton's defaults: NEWTON_TOL the relative size of a full update that ends it (near
+#: round-off); MAX_ITERATIONS a cap that ends a run that has not converged with an error;
+#: GMRES_TOL the smallest forcing term (a floor that keeps GMRES above round-off); ETA_MAX the
+#: largest forcing term, the inexact-Newton trade of GMRES iterations against Newton iterations
+#: (tuned: see docs/tuning.md); STAGNATION_TOL the relative size of a full update below which
+#: an update that no longer shrinks counts as converged at round-off
 NEWTON_TOL = 1e-12
 MAX_ITERATIONS = 40
 GMRES_TOL = 1e-11
@@ -94,7 +94,7 @@ ETA_MAX = 1e-2
 STAGNATION_TOL = 1e-8
 #: below this lam T the system is bordered by the solvability condition (module docstring)
 BORDER_LAM_T = 1e-2
-MAX_BACKTRACKS = 12     # step halvings of the line search before the step is taken as it is (2^-12)
+MAX_BACKTRACKS = 12     # step halvings of the line search before Newton stops with an error
 #: where the sweep preconditioner is used: lam T and the density's log range above these, and
 #: below SWEEP_LAM_T the log range above SWEEP_LOG_RANGE_SLOW (at lam T of a few to 100 the
 #: implicit Euler symbol's error at the high frequencies makes the averaged Jacobian the faster

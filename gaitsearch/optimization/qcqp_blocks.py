@@ -50,7 +50,7 @@ EIG_TOL = 1e-9       # Ritz residual: the top eigenvalue is then exact to |r|^2 
 EIG_ERROR = 1e-16    # ... which must be below this (a small gap asks for a smaller residual)
 RESIDUAL_FLOOR = 1e-13   # or the residual at round-off
 KRYLOV = 3           # vectors added per step: r, t = (D - theta)^-1 r, M t (M = Ph - mu Ch)
-MAX_OUTER = 20       # restarts at most (a cap: a search that needs more ends with an error)
+MAX_OUTER = 20       # restarts at most (a cap on the work; the residual returned tells)
 MAX_DIM = 72         # subspace size at which the search restarts on its top Ritz vectors
 KEEP = 24            # Ritz vectors kept at a restart
 MAX_STEPS = 150      # subspace steps at most over all restarts (a cap, as MAX_OUTER)

@@ -99,7 +99,7 @@ class QCQPSolution:
         return self.upper_bound - self.value
 
 
-_BAND = 256     # rows per band of _max_asymmetry: bounds its temporaries at _BAND x n
+_BAND = 256     # rows per band of _asymmetry: bounds its temporaries at _BAND x n
 
 
 def _asymmetry(M):

@@ -32,7 +32,7 @@ from gaitsearch.weak.segment.basis import SegmentBasis
 from gaitsearch.weak.segment.control import is_segment_file
 
 FORMAT = "gaitsearch-sweep"
-FORMAT_VERSION = 1      # version of the sweep spec format (FORMAT); a reader refuses others
+FORMAT_VERSION = 1      # version of the sweep spec format (FORMAT) written into a spec
 KINDS = ("evaluate", "optimize", "search")
 BASIS_KEYS = ("L", "K", "omega", "u_mean", "fields")
 #: the segment basis (gaitsearch.SegmentBasis): degree and an optional half-mesh "d0,d1,..."
