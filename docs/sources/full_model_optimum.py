@@ -8,6 +8,8 @@ import pandas as pd
 
 from _lib import lam, pct, sci, sig, table, tex
 
+from gaitsearch.full_model import DEFAULT_TOL
+
 PAGE = "results/full-model-optimum.md"
 SHOWN_EPS = (0.05, 0.2, 0.5, 1.0, 1.4, 2.0, 2.8, 4.0, 5.6, 8.0, 11.3, 16.0, 22.6, 32.0, 45.3,
              64.0)
@@ -130,6 +132,8 @@ def values(data):
              rf"{eps_str(b.eps)}" for (_, a), (_, b) in zip(last.iloc[:-1].iterrows(),
                                                              last.iloc[1:].iterrows())]
     return dict(
+        c_edge=sig(float(data("asymptotics_edge_constant").iloc[0].c), 4),
+        solver_tol=tex(sci(DEFAULT_TOL, 1)),
         exp_drops="; ".join(drops) if drops else "–",
         exp_faster=len(last) == 3 and (last.exponent.iloc[1] - last.exponent.iloc[2]
                                        > last.exponent.iloc[0] - last.exponent.iloc[1]),
